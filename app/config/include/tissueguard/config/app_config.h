@@ -1,0 +1,33 @@
+#pragma once
+// The whole configuration of one run, read from config/default.yaml (or --config F).
+// Each area owns its settings struct and its bind function (schema.h); this file only
+// gathers them.
+#include <string>
+
+#include "tissueguard/config/console_settings.h"
+#include "tissueguard/config/policy_settings.h"
+#include "tissueguard/config/ros_settings.h"
+#include "tissueguard/config/servo_settings.h"
+#include "tissueguard/config/sim_settings.h"
+
+namespace tissueguard::config {
+
+struct AppConfig {
+  std::string source_file;  ///< where it was read from
+  std::string backend{"sim"};  ///< sim | dvrk | replay
+  std::string scenario;        ///< scenario file for the sim backend
+  ServoSettings servo;
+  PolicySettings policy;
+  SimSettings sim;
+  ConsoleSettings console;
+  RosSettings ros;
+};
+
+/// Reads and validates a config file; throws ConfigError (file:line: key.path: message).
+AppConfig load_app_config(const std::string& path);
+
+/// The default config path: $TG_CONFIG, else config/default.yaml under the source tree
+/// the binary was built from, else ./config/default.yaml.
+std::string default_config_path();
+
+}  // namespace tissueguard::config

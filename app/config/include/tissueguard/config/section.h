@@ -1,0 +1,76 @@
+#pragma once
+// Strict YAML reading: every field of a section is read through Section, which remembers
+// what was read, checks type and range, and reports the file, line and key path of any
+// problem. finish() rejects keys nobody asked for. One place per section (a bind function)
+// declares its keys; see schema.h.
+#include <yaml-cpp/yaml.h>
+
+#include <limits>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::config {
+
+struct Range {
+  double min{-std::numeric_limits<double>::infinity()};
+  double max{std::numeric_limits<double>::infinity()};
+};
+
+class Section {
+ public:
+  /// `node` must be a map or null (an absent section: every field keeps its default).
+  Section(YAML::Node node, std::string file, std::string path);
+
+  /// Optional scalar fields: the target keeps its default when the key is absent.
+  void field(const std::string& key, double& target, Range range = {});
+  void field(const std::string& key, float& target, Range range = {});
+  void field(const std::string& key, int& target, Range range = {});
+  void field(const std::string& key, long& target, Range range = {});
+  void field(const std::string& key, bool& target);
+  void field(const std::string& key, std::string& target);
+  /// One of `allowed` (error lists them).
+  void choice(const std::string& key, std::string& target, const std::vector<std::string>& allowed);
+  /// Fixed-size numeric list, e.g. a 3-vector [x, y, z].
+  void vector(const std::string& key, std::vector<double>& target, std::size_t size,
+              Range range = {});
+  /// Numeric list of any length (min_size..max_size).
+  void list(const std::string& key, std::vector<double>& target, std::size_t min_size = 0,
+            std::size_t max_size = std::numeric_limits<std::size_t>::max(), Range range = {});
+  void string_list(const std::string& key, std::vector<std::string>& target);
+  /// A required field: absent is an error.
+  void require(const std::string& key);
+
+  bool has(const std::string& key) const;
+  /// A nested map section (absent -> empty section). Marks the key as used.
+  Section child(const std::string& key);
+  /// Items of a sequence of maps (absent -> empty).
+  std::vector<Section> children(const std::string& key);
+
+  /// Throws ConfigError for every key present but never read.
+  void finish() const;
+
+  /// "file:line: path.key" for messages.
+  std::string where(const std::string& key) const;
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const;
+  const std::string& file() const { return file_; }
+  const std::string& path() const { return path_; }
+  YAML::Node node() const { return node_; }
+
+ private:
+  YAML::Node get(const std::string& key);
+  double number(const std::string& key, const YAML::Node& n, Range range) const;
+  YAML::Node node_;
+  std::string file_;
+  std::string path_;
+  std::set<std::string> used_;
+};
+
+/// Loads a YAML file; a syntax error becomes a ConfigError with file and line; a missing
+/// file names the path.
+YAML::Node load_yaml_file(const std::string& path);
+
+}  // namespace tissueguard::config

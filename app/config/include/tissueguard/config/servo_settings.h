@@ -1,0 +1,40 @@
+#pragma once
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/meta_policy.h"
+#include "tissueguard/core/servo_step.h"
+
+namespace tissueguard::config {
+
+/// Pre-processing of camera frames into network inputs.
+struct CloudSettings {
+  std::vector<double> crop_min_m{-0.15, -0.15, -0.005};  ///< workspace crop, base frame [m]
+  std::vector<double> crop_max_m{0.15, 0.15, 0.15};
+  bool remove_table_plane{true};
+  double table_distance_m{0.003};     ///< RANSAC inlier distance [m]
+  bool remove_outliers{true};
+  int outlier_neighbours{16};
+  double outlier_stddev{2.0};
+  int min_valid_points{300};          ///< fewer is a CloudError
+  int manipulation_neighbours{50};    ///< points flagged 1 near the grasp point
+};
+
+/// The servo loop, the supervisor and the episode record.
+struct ServoSettings {
+  MetaPolicyConfig meta;
+  StepLimits limits;
+  CloudSettings cloud;
+  double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
+  int max_steps{12};               ///< step limit per episode
+  double success_chamfer_mm{4.0};  ///< success: mean symmetric Chamfer below this [mm]
+  double max_frame_age_s{0.5};     ///< older frames are stale [s]
+  double max_decision_age_s{1.0};  ///< a decision older than this may not be acted on [s]
+  double arm_heartbeat_s{0.5};     ///< arm state older than this is a fault [s]
+  double rate_hz{2.0};             ///< servo steps per second in real-time mode [Hz]
+  bool real_time{false};           ///< false: fast mode, steps as fast as the world allows
+  double handover_timeout_s{5.0};  ///< every hand-over wait goes to HOLD after this [s]
+  std::string record_dir{"runs"};  ///< episode records go here
+};
+
+}  // namespace tissueguard::config

@@ -1,0 +1,14 @@
+#pragma once
+#include <string>
+
+namespace tissueguard::config {
+
+/// The simulated world's global settings (the scenario file describes the trial).
+struct SimSettings {
+  double camera_rate_hz{30.0};  ///< frame rate in real-time mode [Hz]
+  double depth_noise_m{0.0005}; ///< D405-like depth noise stddev [m]
+  double dropout_fraction{0.01};///< fraction of pixels without depth [-]
+  long seed{1};                 ///< world seed (noise, grasp jitter)
+};
+
+}  // namespace tissueguard::config

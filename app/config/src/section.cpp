@@ -1,0 +1,200 @@
+#include "tissueguard/config/section.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace tissueguard::config {
+
+namespace {
+std::string join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
+
+Section::Section(YAML::Node node, std::string file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {
+  if (node_ && !node_.IsNull() && !node_.IsMap()) {
+    std::ostringstream m;
+    m << file_ << ":" << node_.Mark().line + 1 << ": " << (path_.empty() ? "<top>" : path_)
+      << ": expected a map of settings";
+    throw ConfigError(m.str());
+  }
+}
+
+std::string Section::where(const std::string& key) const {
+  int line = node_ ? node_.Mark().line + 1 : 0;
+  if (node_ && node_.IsMap() && node_[key]) line = node_[key].Mark().line + 1;
+  std::ostringstream m;
+  m << file_ << ":" << std::max(line, 1) << ": " << join(path_, key);
+  return m.str();
+}
+
+void Section::fail(const std::string& key, const std::string& message) const {
+  throw ConfigError(where(key) + ": " + message);
+}
+
+bool Section::has(const std::string& key) const {
+  return node_ && node_.IsMap() && node_[key].IsDefined();
+}
+
+YAML::Node Section::get(const std::string& key) {
+  used_.insert(key);
+  if (!has(key)) return YAML::Node(YAML::NodeType::Undefined);
+  return node_[key];
+}
+
+double Section::number(const std::string& key, const YAML::Node& n, Range range) const {
+  if (!n.IsScalar()) fail(key, "expected a number");
+  double v = 0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    fail(key, "expected a number, got '" + n.Scalar() + "'");
+  }
+  if (!std::isfinite(v)) fail(key, "value must be finite");
+  if (v < range.min || v > range.max)
+    fail(key, "value " + fmt(v) + " is out of range [" + fmt(range.min) + ", " + fmt(range.max) +
+                  "]");
+  return v;
+}
+
+void Section::field(const std::string& key, double& target, Range range) {
+  auto n = get(key);
+  if (n.IsDefined()) target = number(key, n, range);
+}
+void Section::field(const std::string& key, float& target, Range range) {
+  auto n = get(key);
+  if (n.IsDefined()) target = static_cast<float>(number(key, n, range));
+}
+void Section::field(const std::string& key, int& target, Range range) {
+  long v = target;
+  field(key, v, range);
+  target = static_cast<int>(v);
+}
+void Section::field(const std::string& key, long& target, Range range) {
+  auto n = get(key);
+  if (!n.IsDefined()) return;
+  double v = number(key, n, range);
+  if (std::floor(v) != v) fail(key, "expected an integer, got " + fmt(v));
+  target = static_cast<long>(v);
+}
+void Section::field(const std::string& key, bool& target) {
+  auto n = get(key);
+  if (!n.IsDefined()) return;
+  if (!n.IsScalar()) fail(key, "expected true or false");
+  const std::string& s = n.Scalar();
+  if (s == "true" || s == "True" || s == "yes" || s == "on") {
+    target = true;
+  } else if (s == "false" || s == "False" || s == "no" || s == "off") {
+    target = false;
+  } else {
+    fail(key, "expected true or false, got '" + s + "'");
+  }
+}
+void Section::field(const std::string& key, std::string& target) {
+  auto n = get(key);
+  if (!n.IsDefined()) return;
+  if (!n.IsScalar()) fail(key, "expected a string");
+  target = n.Scalar();
+}
+void Section::choice(const std::string& key, std::string& target,
+                     const std::vector<std::string>& allowed) {
+  std::string v = target;
+  field(key, v);
+  bool ok = false;
+  for (const auto& a : allowed) ok = ok || a == v;
+  if (!ok) {
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    fail(key, "'" + v + "' is not one of: " + list);
+  }
+  target = v;
+}
+void Section::vector(const std::string& key, std::vector<double>& target, std::size_t size,
+                     Range range) {
+  list(key, target, size, size, range);
+}
+void Section::list(const std::string& key, std::vector<double>& target, std::size_t min_size,
+                   std::size_t max_size, Range range) {
+  auto n = get(key);
+  if (!n.IsDefined()) return;
+  if (!n.IsSequence()) fail(key, "expected a list of numbers");
+  if (n.size() < min_size || n.size() > max_size) {
+    if (min_size == max_size)
+      fail(key, "expected " + std::to_string(min_size) + " numbers, got " +
+                    std::to_string(n.size()));
+    fail(key, "expected between " + std::to_string(min_size) + " and " +
+                  std::to_string(max_size) + " numbers, got " + std::to_string(n.size()));
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n.size(); ++i)
+    out.push_back(number(key + "[" + std::to_string(i) + "]", n[i], range));
+  target = out;
+}
+void Section::string_list(const std::string& key, std::vector<std::string>& target) {
+  auto n = get(key);
+  if (!n.IsDefined()) return;
+  if (!n.IsSequence()) fail(key, "expected a list of strings");
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsScalar()) fail(key + "[" + std::to_string(i) + "]", "expected a string");
+    out.push_back(n[i].Scalar());
+  }
+  target = out;
+}
+void Section::require(const std::string& key) {
+  if (!has(key)) fail(key, "required setting is missing");
+}
+
+Section Section::child(const std::string& key) {
+  auto n = get(key);
+  if (!n.IsDefined()) return Section(YAML::Node(), file_, join(path_, key));
+  if (!n.IsMap() && !n.IsNull()) fail(key, "expected a map of settings");
+  return Section(n, file_, join(path_, key));
+}
+
+std::vector<Section> Section::children(const std::string& key) {
+  auto n = get(key);
+  std::vector<Section> out;
+  if (!n.IsDefined() || n.IsNull()) return out;
+  if (!n.IsSequence()) fail(key, "expected a list");
+  for (std::size_t i = 0; i < n.size(); ++i)
+    out.emplace_back(n[i], file_, join(path_, key) + "[" + std::to_string(i) + "]");
+  return out;
+}
+
+void Section::finish() const {
+  if (!node_ || !node_.IsMap()) return;
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    std::string key = it->first.Scalar();
+    if (!used_.count(key)) {
+      std::ostringstream m;
+      m << file_ << ":" << it->first.Mark().line + 1 << ": " << join(path_, key)
+        << ": unknown setting";
+      throw ConfigError(m.str());
+    }
+  }
+}
+
+YAML::Node load_yaml_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open file");
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::ParserException& e) {
+    std::ostringstream m;
+    m << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1 << ": YAML syntax error: "
+      << e.msg;
+    throw ConfigError(m.str());
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+}
+
+}  // namespace tissueguard::config

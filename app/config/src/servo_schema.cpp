@@ -1,0 +1,72 @@
+#include "tissueguard/config/schema.h"
+
+namespace tissueguard::config {
+
+namespace {
+Eigen::Vector3d to_vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+std::vector<double> from_vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+}  // namespace
+
+void bind(Section& s, ServoSettings& v) {
+  {
+    auto m = s.child("meta_policy");
+    std::string mode = to_string(v.meta.mode);
+    m.choice("mode", mode, {"position", "rotation", "both", "either"});
+    v.meta.mode = threshold_mode_from_string(mode);
+    std::string steps = "first";
+    m.choice("steps", steps, {"first", "every", "list"});
+    v.meta.steps = steps == "first" ? CheckSteps::kFirst
+                   : steps == "every" ? CheckSteps::kEvery
+                                      : CheckSteps::kList;
+    std::vector<double> list;
+    m.list("step_list", list, 0, 1000, {1, 100000});
+    v.meta.step_list.assign(list.begin(), list.end());
+    if (v.meta.steps == CheckSteps::kList && v.meta.step_list.empty())
+      m.fail("step_list", "steps: list needs a non-empty step_list");
+    m.field("position_threshold_mm2", v.meta.position_threshold_mm2, {-1e6, 1e6});
+    m.field("rotation_threshold_rad", v.meta.rotation_threshold_rad, {-10, 10});
+    m.finish();
+  }
+  {
+    auto l = s.child("limits");
+    l.field("max_translation_m", v.limits.max_translation_m, {1e-5, 0.05});
+    l.field("max_rotation_rad", v.limits.max_rotation_rad, {0, 1.5708});
+    auto lo = from_vec3(v.limits.workspace_min_m), hi = from_vec3(v.limits.workspace_max_m);
+    l.vector("workspace_min_m", lo, 3, {-2, 2});
+    l.vector("workspace_max_m", hi, 3, {-2, 2});
+    for (int i = 0; i < 3; ++i)
+      if (lo[i] >= hi[i]) l.fail("workspace_max_m", "must be above workspace_min_m on every axis");
+    v.limits.workspace_min_m = to_vec3(lo);
+    v.limits.workspace_max_m = to_vec3(hi);
+    l.finish();
+  }
+  {
+    auto c = s.child("cloud");
+    c.vector("crop_min_m", v.cloud.crop_min_m, 3, {-5, 5});
+    c.vector("crop_max_m", v.cloud.crop_max_m, 3, {-5, 5});
+    for (int i = 0; i < 3; ++i)
+      if (v.cloud.crop_min_m[i] >= v.cloud.crop_max_m[i])
+        c.fail("crop_max_m", "must be above crop_min_m on every axis");
+    c.field("remove_table_plane", v.cloud.remove_table_plane);
+    c.field("table_distance_m", v.cloud.table_distance_m, {0, 0.05});
+    c.field("remove_outliers", v.cloud.remove_outliers);
+    c.field("outlier_neighbours", v.cloud.outlier_neighbours, {1, 200});
+    c.field("outlier_stddev", v.cloud.outlier_stddev, {0.1, 100});
+    c.field("min_valid_points", v.cloud.min_valid_points, {16, 1000000});
+    c.field("manipulation_neighbours", v.cloud.manipulation_neighbours, {1, 1024});
+    c.finish();
+  }
+  s.field("termination_mm", v.termination_mm, {0, 100});
+  s.field("max_steps", v.max_steps, {1, 10000});
+  s.field("success_chamfer_mm", v.success_chamfer_mm, {0, 1000});
+  s.field("max_frame_age_s", v.max_frame_age_s, {0.001, 60});
+  s.field("max_decision_age_s", v.max_decision_age_s, {0.001, 60});
+  s.field("arm_heartbeat_s", v.arm_heartbeat_s, {0.001, 60});
+  s.field("rate_hz", v.rate_hz, {0.01, 100});
+  s.field("real_time", v.real_time);
+  s.field("handover_timeout_s", v.handover_timeout_s, {0.01, 600});
+  s.field("record_dir", v.record_dir);
+  s.finish();
+}
+
+}  // namespace tissueguard::config

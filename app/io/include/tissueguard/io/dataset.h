@@ -1,0 +1,72 @@
+#pragma once
+// The self-supervised dataset that `tissueguard datagen` writes and `tissueguard train`
+// streams. Format (little-endian), documented in docs/dataset.md:
+//   a dataset directory holds shard files `shard-IIII-of-NNNN.tgds` and `dataset.yaml`
+//   (identity: scenario, seed, count, points, created, generator version).
+//   Each shard: 16-byte header "TGDS" magic, u32 version (1), u32 points P, u32 channels C
+//   (4 single-arm, 5 bimanual), then records back to back, each:
+//     u32 record_bytes (of what follows, up to and including the CRC)
+//     u64 seed, u32 scenario_id,
+//     f32 current[C*P] (channel-major: x[0..P), y[..], z[..], m[..]),
+//     f32 goal[3*P], f32 grasp_m[3 * (C-3)],
+//     f32 translation_m[3 * (C-3)], f32 rotation[9 * (C-3)] (row-major),
+//     u32 crc32 of the bytes from seed to the end of rotation.
+//   A truncated tail record (an interrupted writer) is detected and ignored by readers
+//   and truncated away by a resuming writer.
+#include <Eigen/Core>
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace tissueguard::io {
+
+struct Sample {
+  std::uint64_t seed{0};
+  std::uint32_t scenario_id{0};
+  Eigen::MatrixXf current;  ///< C x P: xyz [m] + manipulation channel(s) {0,1}
+  Eigen::MatrixXf goal;     ///< 3 x P [m]
+  std::vector<Eigen::Vector3f> grasp_m;        ///< per arm [m]
+  std::vector<Eigen::Vector3f> translation_m;  ///< per arm: p_final - p_current [m]
+  std::vector<Eigen::Matrix3f> rotation;       ///< per arm: R_final * R_current^T
+};
+
+class DatasetWriter {
+ public:
+  /// Opens (or resumes: keeps the valid records, drops a torn tail) one shard file.
+  DatasetWriter(const std::string& path, int points, int channels);
+  void write(const Sample& s);  ///< validates finiteness and sizes; throws FormatError
+  std::size_t count() const { return count_; }
+  void flush();
+
+ private:
+  std::string path_;
+  int points_;
+  int channels_;
+  std::size_t count_{0};
+  std::ofstream out_;
+};
+
+class DatasetReader {
+ public:
+  /// Opens a shard file or a dataset directory (all shards in name order).
+  explicit DatasetReader(const std::string& path);
+  int points() const { return points_; }
+  int channels() const { return channels_; }
+  /// Next sample; false at the end. Throws FormatError (file, record index) on corruption.
+  bool next(Sample& out);
+  void rewind();
+  /// Counts records without decoding them.
+  std::size_t count();
+
+ private:
+  std::vector<std::string> files_;
+  std::size_t file_index_{0};
+  std::size_t record_index_{0};
+  int points_{0};
+  int channels_{0};
+  std::ifstream in_;
+  bool open_next();
+};
+
+}  // namespace tissueguard::io

@@ -1,0 +1,17 @@
+# core: no I/O, no UI. tg_core is Eigen only; policy/ (LibTorch) and cloud/ (PCL) are
+# separate targets so that only they pay for those headers.
+add_library(tg_core
+  src/uncertainty.cpp
+  src/meta_policy.cpp
+  src/calibration.cpp
+  src/supervisor.cpp
+  src/servo_step.cpp
+)
+target_include_directories(tg_core PUBLIC include)
+target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)
+
+foreach(part policy cloud loop)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

@@ -1,0 +1,48 @@
+#pragma once
+// The meta-policy pi_meta: from the variance slope u(t), decide whether the robot goes
+// on autonomously or asks the surgeon to take over.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/uncertainty.h"
+
+namespace tissueguard {
+
+/// Which components of u(t) are compared with their thresholds.
+enum class ThresholdMode { kPosition, kRotation, kBoth, kEither };
+
+/// Which steps are checked: only t = 1 (the paper), every step, or a given list.
+enum class CheckSteps { kFirst, kEvery, kList };
+
+const char* to_string(ThresholdMode mode);
+ThresholdMode threshold_mode_from_string(const std::string& text);  // throws ConfigError
+
+struct MetaPolicyConfig {
+  ThresholdMode mode{ThresholdMode::kPosition};
+  CheckSteps steps{CheckSteps::kFirst};
+  std::vector<int> step_list;  ///< used when steps == kList; step numbers t >= 1
+  /// A request is raised when the slope is *below* the threshold for the component: in the
+  /// paper, failing trials show a variance that does not fall (a large negative slope is
+  /// the healthy sign), thresholds -0.310 and -0.487. See docs/meta-policy.md.
+  double position_threshold_mm2{-0.310};  ///< on u_p(t) [mm^2/step]
+  double rotation_threshold_rad{-0.487};  ///< on u_R(t) [rad/step]
+};
+
+/// The outcome of one check, with its reason in words for the log and the screen.
+struct Decision {
+  bool checked{false};    ///< false when this step is not one the policy checks
+  bool request{false};    ///< true: ask the surgeon to take over
+  bool position_violated{false};
+  bool rotation_violated{false};
+  int step{0};
+  std::string reason;
+};
+
+/// A component "violates" when the variance fails to drop fast enough: u > threshold.
+Decision decide(const MetaPolicyConfig& config, int step, const std::optional<VarianceSlope>& u);
+
+/// Whether `step` is one the configuration checks.
+bool is_checked_step(const MetaPolicyConfig& config, int step);
+
+}  // namespace tissueguard

@@ -1,0 +1,14 @@
+# hw: the Arm / DepthCamera / Teleop interfaces and their backends.
+add_library(tg_hw src/arm.cpp)
+target_include_directories(tg_hw PUBLIC include)
+target_link_libraries(tg_hw PUBLIC tg_core PRIVATE tg_warnings)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
+  add_subdirectory(sim)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/replay/CMakeLists.txt)
+  add_subdirectory(replay)
+endif()
+if(TG_WITH_ROS1 AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros1/CMakeLists.txt)
+  add_subdirectory(ros1)
+endif()

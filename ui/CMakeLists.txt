@@ -1,0 +1,5 @@
+# ui: the session runner (shared by console and headless), the ncurses console, headless.
+file(GLOB TG_UI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(TG_UI_SOURCES)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/ui.cmake OPTIONAL)
+endif()
