@@ -12,7 +12,10 @@
 //     f32 translation_m[3 * (C-3)], f32 rotation[9 * (C-3)] (row-major),
 //     u32 crc32 of the bytes from seed to the end of rotation.
 //   A truncated tail record (an interrupted writer) is detected and ignored by readers
-//   and truncated away by a resuming writer.
+//   and truncated away by a resuming writer (which also drops a last record whose CRC fails:
+//   a writer killed mid-record can leave zeros). A CRC mismatch anywhere else is corruption:
+//   FormatError naming the file and the record index (0-based).
+//   Shard indices are 0-based: `--shard 2/4` writes shard-0002-of-0004.tgds.
 #include <Eigen/Core>
 #include <cstdint>
 #include <fstream>
@@ -46,6 +49,9 @@ class DatasetWriter {
   std::size_t count_{0};
   std::ofstream out_;
 };
+
+/// "shard-IIII-of-NNNN.tgds" for shard `index` (0-based) of `count`.
+std::string shard_file_name(int index, int count);
 
 class DatasetReader {
  public:

@@ -1,0 +1,409 @@
+#include "tissueguard/io/dataset.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <sstream>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr char kMagic[4] = {'T', 'G', 'D', 'S'};
+constexpr std::uint32_t kVersion = 1;
+constexpr std::size_t kHeaderBytes = 16;
+
+// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320), the one zlib and PNG use, so that a
+// record can be checked with any standard tool.
+const std::array<std::uint32_t, 256>& crc_table() {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  return table;
+}
+
+std::uint32_t crc32(const unsigned char* data, std::size_t n) {
+  const auto& t = crc_table();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = t[(c ^ data[i]) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+// The format is little-endian; x86-64 and aarch64 Linux are too, so values are copied as is.
+static_assert(sizeof(float) == 4, "f32 records need 4-byte floats");
+
+template <typename T>
+void put(std::vector<unsigned char>& buf, T v) {
+  unsigned char b[sizeof(T)];
+  std::memcpy(b, &v, sizeof(T));
+  buf.insert(buf.end(), b, b + sizeof(T));
+}
+
+template <typename T>
+T get(const unsigned char* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+
+int arms_of(int channels) { return channels - 3; }
+
+/// Bytes after the u32 length field: seed, scenario id, payload, CRC.
+std::size_t record_body_bytes(int points, int channels) {
+  const std::size_t p = static_cast<std::size_t>(points);
+  const std::size_t c = static_cast<std::size_t>(channels);
+  const std::size_t k = static_cast<std::size_t>(arms_of(channels));
+  return 8 + 4 + 4 * (c * p + 3 * p + 3 * k + 3 * k + 9 * k) + 4;
+}
+
+struct Header {
+  int points{0};
+  int channels{0};
+};
+
+Header read_header(std::istream& in, const std::string& path) {
+  unsigned char h[kHeaderBytes];
+  in.read(reinterpret_cast<char*>(h), kHeaderBytes);
+  if (in.gcount() != static_cast<std::streamsize>(kHeaderBytes))
+    throw FormatError(path + ": not a tissueguard dataset shard (file shorter than the header)");
+  if (std::memcmp(h, kMagic, 4) != 0)
+    throw FormatError(path + ": not a tissueguard dataset shard (bad magic, expected TGDS)");
+  const auto version = get<std::uint32_t>(h + 4);
+  if (version != kVersion)
+    throw FormatError(path + ": unsupported dataset version " + std::to_string(version) +
+                      " (this build reads version " + std::to_string(kVersion) + ")");
+  Header out;
+  out.points = static_cast<int>(get<std::uint32_t>(h + 8));
+  out.channels = static_cast<int>(get<std::uint32_t>(h + 12));
+  if (out.points <= 0 || out.points > (1 << 20))
+    throw FormatError(path + ": header: point count " + std::to_string(out.points) +
+                      " is out of range");
+  if (out.channels != 4 && out.channels != 5)
+    throw FormatError(path + ": header: channels " + std::to_string(out.channels) +
+                      " (expected 4 single-arm or 5 bimanual)");
+  return out;
+}
+
+std::string record_where(const std::string& path, std::size_t index) {
+  return path + ": record " + std::to_string(index);
+}
+
+/// Decodes one record body (seed .. CRC) into a sample; verifies the CRC.
+void decode(const std::vector<unsigned char>& body, int points, int channels,
+            const std::string& path, std::size_t index, Sample& s) {
+  const std::size_t n = body.size();
+  const auto stored = get<std::uint32_t>(body.data() + n - 4);
+  const auto computed = crc32(body.data(), n - 4);
+  if (stored != computed) {
+    std::ostringstream m;
+    m << record_where(path, index) << ": CRC mismatch (stored 0x" << std::hex << stored
+      << ", computed 0x" << computed << "): the file is corrupt";
+    throw FormatError(m.str());
+  }
+  const unsigned char* p = body.data();
+  s.seed = get<std::uint64_t>(p);
+  p += 8;
+  s.scenario_id = get<std::uint32_t>(p);
+  p += 4;
+  auto read_floats = [&p](float* dst, std::size_t count) {
+    std::memcpy(dst, p, count * 4);
+    p += count * 4;
+  };
+  // Channel-major on disk is row-major for a C x P matrix: row c holds channel c.
+  s.current.resize(channels, points);
+  for (int c = 0; c < channels; ++c)
+    for (int i = 0; i < points; ++i) {
+      float v;
+      read_floats(&v, 1);
+      s.current(c, i) = v;
+    }
+  s.goal.resize(3, points);
+  for (int c = 0; c < 3; ++c)
+    for (int i = 0; i < points; ++i) {
+      float v;
+      read_floats(&v, 1);
+      s.goal(c, i) = v;
+    }
+  const int k = arms_of(channels);
+  s.grasp_m.assign(k, Eigen::Vector3f::Zero());
+  s.translation_m.assign(k, Eigen::Vector3f::Zero());
+  s.rotation.assign(k, Eigen::Matrix3f::Identity());
+  for (int a = 0; a < k; ++a) read_floats(s.grasp_m[a].data(), 3);
+  for (int a = 0; a < k; ++a) read_floats(s.translation_m[a].data(), 3);
+  for (int a = 0; a < k; ++a)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        float v;
+        read_floats(&v, 1);
+        s.rotation[a](r, c) = v;
+      }
+}
+
+/// Result of scanning a shard: how many whole, CRC-valid records, and where they end.
+struct Scan {
+  std::size_t records{0};
+  std::uintmax_t valid_end{kHeaderBytes};
+  bool torn_tail{false};
+};
+
+/// Walks the records of an open shard (positioned after the header). A record that runs
+/// past the end of the file is a torn tail. With `check_crc`, a CRC mismatch in the last
+/// record is also treated as a torn tail (a writer killed between extending the file and
+/// writing its bytes leaves zeros), and anywhere else it is corruption (FormatError).
+Scan scan(std::istream& in, std::uintmax_t file_size, int points, int channels,
+          const std::string& path, bool check_crc) {
+  Scan out;
+  const std::size_t body = record_body_bytes(points, channels);
+  std::vector<unsigned char> buf(body);
+  std::uintmax_t pos = kHeaderBytes;
+  while (pos < file_size) {
+    if (file_size - pos < 4) {
+      out.torn_tail = true;
+      break;
+    }
+    unsigned char lb[4];
+    in.seekg(static_cast<std::streamoff>(pos));
+    in.read(reinterpret_cast<char*>(lb), 4);
+    const auto len = get<std::uint32_t>(lb);
+    if (file_size - pos - 4 < len) {
+      out.torn_tail = true;
+      break;
+    }
+    if (len != body && file_size - pos - 4 < body) {
+      // A wrong length in a tail too short for a whole record: torn as well.
+      out.torn_tail = true;
+      break;
+    }
+    if (len != body)
+      throw FormatError(record_where(path, out.records) + ": record length " +
+                        std::to_string(len) + " bytes, expected " + std::to_string(body) +
+                        " for " + std::to_string(points) + " points x " +
+                        std::to_string(channels) + " channels");
+    if (check_crc) {
+      in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(body));
+      const auto stored = get<std::uint32_t>(buf.data() + body - 4);
+      if (stored != crc32(buf.data(), body - 4)) {
+        if (pos + 4 + len == file_size) {
+          out.torn_tail = true;
+          break;
+        }
+        throw FormatError(record_where(path, out.records) +
+                          ": CRC mismatch: the file is corrupt");
+      }
+    }
+    pos += 4 + len;
+    out.valid_end = pos;
+    ++out.records;
+  }
+  in.clear();
+  return out;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Writer
+
+DatasetWriter::DatasetWriter(const std::string& path, int points, int channels)
+    : path_(path), points_(points), channels_(channels) {
+  if (points <= 0) throw FormatError(path + ": point count must be positive");
+  if (channels != 4 && channels != 5)
+    throw FormatError(path + ": channels must be 4 (single-arm) or 5 (bimanual)");
+  std::error_code ec;
+  // A file shorter than the header was cut off while being created: start it again.
+  const bool exists = fs::exists(path, ec) && fs::file_size(path, ec) >= kHeaderBytes;
+  if (exists) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw FormatError(path + ": cannot open shard to resume");
+    const auto size = fs::file_size(path);
+    Header h = read_header(in, path);
+    if (h.points != points || h.channels != channels)
+      throw FormatError(path + ": cannot resume: shard holds " + std::to_string(h.points) +
+                        " points x " + std::to_string(h.channels) + " channels, asked for " +
+                        std::to_string(points) + " x " + std::to_string(channels));
+    Scan sc = scan(in, size, points, channels, path, /*check_crc=*/true);
+    in.close();
+    if (sc.valid_end != size) fs::resize_file(path, sc.valid_end);
+    count_ = sc.records;
+    out_.open(path, std::ios::binary | std::ios::app);
+  } else {
+    if (fs::path(path).has_parent_path()) fs::create_directories(fs::path(path).parent_path());
+    out_.open(path, std::ios::binary | std::ios::trunc);
+    if (out_) {
+      std::vector<unsigned char> h;
+      h.insert(h.end(), kMagic, kMagic + 4);
+      put<std::uint32_t>(h, kVersion);
+      put<std::uint32_t>(h, static_cast<std::uint32_t>(points));
+      put<std::uint32_t>(h, static_cast<std::uint32_t>(channels));
+      out_.write(reinterpret_cast<const char*>(h.data()), static_cast<std::streamsize>(h.size()));
+      out_.flush();
+    }
+  }
+  if (!out_) throw FormatError(path + ": cannot open shard for writing");
+}
+
+void DatasetWriter::write(const Sample& s) {
+  const int k = arms_of(channels_);
+  auto bad = [this](const std::string& what) {
+    throw FormatError(path_ + ": record " + std::to_string(count_) + ": " + what);
+  };
+  if (s.current.rows() != channels_ || s.current.cols() != points_)
+    bad("current cloud is " + std::to_string(s.current.rows()) + "x" +
+        std::to_string(s.current.cols()) + ", expected " + std::to_string(channels_) + "x" +
+        std::to_string(points_));
+  if (s.goal.rows() != 3 || s.goal.cols() != points_)
+    bad("goal cloud is " + std::to_string(s.goal.rows()) + "x" + std::to_string(s.goal.cols()) +
+        ", expected 3x" + std::to_string(points_));
+  if (static_cast<int>(s.grasp_m.size()) != k || static_cast<int>(s.translation_m.size()) != k ||
+      static_cast<int>(s.rotation.size()) != k)
+    bad("expected " + std::to_string(k) + " grasp point(s), translation(s) and rotation(s)");
+  if (!s.current.allFinite()) bad("current cloud has non-finite values");
+  if (!s.goal.allFinite()) bad("goal cloud has non-finite values");
+  for (int a = 0; a < k; ++a) {
+    if (!s.grasp_m[a].allFinite()) bad("grasp point has non-finite values");
+    if (!s.translation_m[a].allFinite()) bad("translation has non-finite values");
+    if (!s.rotation[a].allFinite()) bad("rotation has non-finite values");
+  }
+
+  const std::size_t body = record_body_bytes(points_, channels_);
+  std::vector<unsigned char> buf;
+  buf.reserve(4 + body);
+  put<std::uint32_t>(buf, static_cast<std::uint32_t>(body));
+  put<std::uint64_t>(buf, s.seed);
+  put<std::uint32_t>(buf, s.scenario_id);
+  for (int c = 0; c < channels_; ++c)
+    for (int i = 0; i < points_; ++i) put<float>(buf, s.current(c, i));
+  for (int c = 0; c < 3; ++c)
+    for (int i = 0; i < points_; ++i) put<float>(buf, s.goal(c, i));
+  for (int a = 0; a < k; ++a)
+    for (int j = 0; j < 3; ++j) put<float>(buf, s.grasp_m[a](j));
+  for (int a = 0; a < k; ++a)
+    for (int j = 0; j < 3; ++j) put<float>(buf, s.translation_m[a](j));
+  for (int a = 0; a < k; ++a)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) put<float>(buf, s.rotation[a](r, c));
+  put<std::uint32_t>(buf, crc32(buf.data() + 4, buf.size() - 4));
+  out_.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+  if (!out_) throw FormatError(path_ + ": write failed at record " + std::to_string(count_));
+  ++count_;
+}
+
+void DatasetWriter::flush() {
+  out_.flush();
+  if (!out_) throw FormatError(path_ + ": flush failed");
+}
+
+// ---------------------------------------------------------------------------------------
+// Reader
+
+DatasetReader::DatasetReader(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    for (const auto& e : fs::directory_iterator(path)) {
+      const std::string name = e.path().filename().string();
+      if (e.is_regular_file() && name.size() > 5 && name.substr(name.size() - 5) == ".tgds")
+        files_.push_back(e.path().string());
+    }
+    std::sort(files_.begin(), files_.end());
+    if (files_.empty()) throw FormatError(path + ": no dataset shards (*.tgds) in directory");
+  } else if (fs::exists(path, ec)) {
+    files_.push_back(path);
+  } else {
+    throw FormatError(path + ": no such dataset file or directory");
+  }
+  // All shards must agree on the sample shape; read every header up front.
+  for (std::size_t i = 0; i < files_.size(); ++i) {
+    std::ifstream in(files_[i], std::ios::binary);
+    if (!in) throw FormatError(files_[i] + ": cannot open");
+    Header h = read_header(in, files_[i]);
+    if (i == 0) {
+      points_ = h.points;
+      channels_ = h.channels;
+    } else if (h.points != points_ || h.channels != channels_) {
+      throw FormatError(files_[i] + ": shard holds " + std::to_string(h.points) + " points x " +
+                        std::to_string(h.channels) + " channels, but " + files_[0] + " holds " +
+                        std::to_string(points_) + " x " + std::to_string(channels_));
+    }
+  }
+  rewind();
+}
+
+bool DatasetReader::open_next() {
+  while (file_index_ < files_.size()) {
+    if (in_.is_open()) in_.close();
+    in_.clear();
+    in_.open(files_[file_index_], std::ios::binary);
+    if (!in_) throw FormatError(files_[file_index_] + ": cannot open");
+    read_header(in_, files_[file_index_]);
+    record_index_ = 0;
+    return true;
+  }
+  return false;
+}
+
+void DatasetReader::rewind() {
+  file_index_ = 0;
+  record_index_ = 0;
+  if (!open_next()) throw FormatError("dataset: no shards");
+}
+
+bool DatasetReader::next(Sample& out) {
+  const std::size_t body = record_body_bytes(points_, channels_);
+  std::vector<unsigned char> buf(body);
+  while (file_index_ < files_.size()) {
+    const std::string& path = files_[file_index_];
+    unsigned char lb[4];
+    in_.read(reinterpret_cast<char*>(lb), 4);
+    const bool whole_len = in_.gcount() == 4;
+    if (whole_len) {
+      const auto len = get<std::uint32_t>(lb);
+      in_.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(body));
+      const bool whole = in_.gcount() == static_cast<std::streamsize>(body);
+      // A length that disagrees with the header is corruption unless the record is also cut
+      // short (a torn tail, e.g. a file extended with zeros by a killed writer).
+      if (len != body && whole)
+        throw FormatError(record_where(path, record_index_) + ": record length " +
+                          std::to_string(len) + " bytes, expected " + std::to_string(body));
+      if (whole) {
+        decode(buf, points_, channels_, path, record_index_, out);
+        ++record_index_;
+        return true;
+      }
+    }
+    // End of this shard (cleanly, or a torn tail left by an interrupted writer: ignored).
+    ++file_index_;
+    if (!open_next()) break;
+  }
+  return false;
+}
+
+std::size_t DatasetReader::count() {
+  std::size_t total = 0;
+  for (const auto& f : files_) {
+    std::ifstream in(f, std::ios::binary);
+    if (!in) throw FormatError(f + ": cannot open");
+    read_header(in, f);
+    total += scan(in, fs::file_size(f), points_, channels_, f, /*check_crc=*/false).records;
+  }
+  return total;
+}
+
+std::string shard_file_name(int index, int count) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "shard-%04d-of-%04d.tgds", index, count);
+  return name;
+}
+
+}  // namespace tissueguard::io
