@@ -1,0 +1,168 @@
+#include "tissueguard/render/png_file.h"
+
+#include <png.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "cairo_image.h"
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::render {
+
+namespace {
+
+struct FileCloser {
+  void operator()(std::FILE* f) const {
+    if (f) std::fclose(f);
+  }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+// libpng reports errors by longjmp; the message is kept here for the exception.
+struct ErrorSink {
+  char message[256]{};
+};
+
+void on_png_error(png_structp png, png_const_charp msg) {
+  auto* sink = static_cast<ErrorSink*>(png_get_error_ptr(png));
+  if (sink) std::snprintf(sink->message, sizeof sink->message, "%s", msg);
+  png_longjmp(png, 1);
+}
+void on_png_warning(png_structp, png_const_charp) {}
+
+// The write itself, kept free of C++ objects with destructors between setjmp and the end
+// (longjmp would skip them).
+bool write_rows(std::FILE* f, const Image& img, const char* caption, ErrorSink* sink) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, sink, on_png_error, on_png_warning);
+  if (!png) return false;
+  png_infop info = png_create_info_struct(png);
+  if (!info) {
+    png_destroy_write_struct(&png, nullptr);
+    return false;
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return false;
+  }
+  png_init_io(png, f);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(img.width), static_cast<png_uint_32>(img.height),
+               8, PNG_COLOR_TYPE_RGBA, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_compression_level(png, 6);
+  png_text text[2];
+  std::memset(text, 0, sizeof text);
+  text[0].compression = PNG_TEXT_COMPRESSION_NONE;
+  text[0].key = const_cast<char*>("Software");
+  text[0].text = const_cast<char*>("tissueguard");
+  int ntext = 1;
+  if (caption && *caption) {
+    text[1].compression = PNG_ITXT_COMPRESSION_NONE;  // UTF-8 safe
+    text[1].key = const_cast<char*>("Description");
+    text[1].text = const_cast<char*>(caption);
+    ntext = 2;
+  }
+  png_set_text(png, info, text, ntext);
+  png_write_info(png, info);
+  for (int y = 0; y < img.height; ++y) png_write_row(png, img.row(y));
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return true;
+}
+
+}  // namespace
+
+Image with_caption(const Image& image, const std::string& caption) {
+  if (caption.empty()) return image;
+  const int strip = std::max(18, image.width / 28);
+  Image out(image.width, image.height + strip, Rgba{20, 20, 24, 255});
+  std::memcpy(out.rgba.data(), image.rgba.data(), image.rgba.size());
+  cairo_surface_t* s = detail::surface_from_image(out);
+  cairo_t* cr = cairo_create(s);
+  cairo_select_font_face(cr, "monospace", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, strip * 0.62);
+  cairo_set_source_rgb(cr, 0.92, 0.92, 0.92);
+  cairo_move_to(cr, strip * 0.35, image.height + strip * 0.72);
+  cairo_show_text(cr, caption.c_str());
+  cairo_destroy(cr);
+  Image result = detail::image_from_surface(s);
+  cairo_surface_destroy(s);
+  // Keep the picture's own pixels bit-exact (the premultiply round trip could touch alpha < 255).
+  std::memcpy(result.rgba.data(), image.rgba.data(), image.rgba.size());
+  return result;
+}
+
+void write_png(const std::string& path, const Image& image, const std::string& caption) {
+  if (image.empty()) throw FormatError(path + ": refusing to write an empty image");
+  const Image img = with_caption(image, caption);
+  File f(std::fopen(path.c_str(), "wb"));
+  if (!f) throw FormatError(path + ": cannot open for writing: " + std::strerror(errno));
+  ErrorSink sink;
+  if (!write_rows(f.get(), img, caption.c_str(), &sink))
+    throw FormatError(path + ": PNG write failed: " + sink.message);
+  if (std::fflush(f.get()) != 0) throw FormatError(path + ": write failed: " + std::strerror(errno));
+}
+
+namespace {
+
+bool read_rows(std::FILE* f, PngFile* out, ErrorSink* sink) {
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, sink, on_png_error, on_png_warning);
+  if (!png) return false;
+  png_infop info = png_create_info_struct(png);
+  if (!info) {
+    png_destroy_read_struct(&png, nullptr, nullptr);
+    return false;
+  }
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    return false;
+  }
+  png_init_io(png, f);
+  png_read_info(png, info);
+  const png_uint_32 w = png_get_image_width(png, info), h = png_get_image_height(png, info);
+  const int type = png_get_color_type(png, info);
+  if (png_get_bit_depth(png, info) == 16) png_set_strip_16(png);
+  if (type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+  if (type == PNG_COLOR_TYPE_GRAY || type == PNG_COLOR_TYPE_GRAY_ALPHA) png_set_gray_to_rgb(png);
+  if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+  if (!(type & PNG_COLOR_MASK_ALPHA) && !png_get_valid(png, info, PNG_INFO_tRNS))
+    png_set_filler(png, 0xff, PNG_FILLER_AFTER);
+  if (png_get_bit_depth(png, info) < 8) png_set_packing(png);
+  png_read_update_info(png, info);
+  if (w > 16384 || h > 16384 || png_get_rowbytes(png, info) != w * 4) {
+    std::snprintf(sink->message, sizeof sink->message, "unsupported size or layout");
+    png_destroy_read_struct(&png, &info, nullptr);
+    return false;
+  }
+  out->image = Image(static_cast<int>(w), static_cast<int>(h));
+  for (png_uint_32 y = 0; y < h; ++y) png_read_row(png, out->image.row(static_cast<int>(y)), nullptr);
+  png_read_end(png, info);
+  png_textp text = nullptr;
+  int ntext = 0;
+  png_get_text(png, info, &text, &ntext);
+  for (int i = 0; i < ntext; ++i)
+    out->text[text[i].key] = text[i].text ? std::string(text[i].text) : std::string();
+  png_destroy_read_struct(&png, &info, nullptr);
+  return true;
+}
+
+}  // namespace
+
+PngFile read_png(const std::string& path) {
+  File f(std::fopen(path.c_str(), "rb"));
+  if (!f) throw FormatError(path + ": cannot open: " + std::strerror(errno));
+  unsigned char sig[8];
+  if (std::fread(sig, 1, 8, f.get()) != 8 || png_sig_cmp(sig, 0, 8) != 0)
+    throw FormatError(path + ": not a PNG file");
+  std::rewind(f.get());
+  PngFile out;
+  ErrorSink sink;
+  if (!read_rows(f.get(), &out, &sink)) throw FormatError(path + ": malformed PNG: " + sink.message);
+  return out;
+}
+
+}  // namespace tissueguard::render

@@ -1,0 +1,85 @@
+// PNG round trips through libpng: pixels, size, orientation and the caption.
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
+#include <fstream>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/render/png_file.h"
+
+using namespace tissueguard::render;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temp_dir() {
+  fs::path d = fs::temp_directory_path() / ("tg_png_test_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+// A picture whose every pixel is distinct and whose top row differs from its bottom row,
+// so a flip, a transpose or a channel swap all show.
+Image pattern(int w, int h) {
+  Image img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img.set(x, y, Rgba{static_cast<std::uint8_t>(x * 7 % 256), static_cast<std::uint8_t>(y * 13 % 256),
+                         static_cast<std::uint8_t>((x + y) % 256), static_cast<std::uint8_t>(255 - (x % 3))});
+  return img;
+}
+
+}  // namespace
+
+TEST_CASE("a PNG written without a caption reads back bit for bit") {
+  const fs::path path = temp_dir() / "plain.png";
+  const Image img = pattern(37, 23);
+  write_png(path.string(), img);
+  const PngFile back = read_png(path.string());
+  REQUIRE(back.image.width == 37);
+  REQUIRE(back.image.height == 23);
+  CHECK(back.image.rgba == img.rgba);
+  // Top-left stays top-left: (0, 0) is (0, 0, 0, 255); (36, 22) is (252, 30, 58, 255).
+  CHECK(back.image.at(0, 0) == Rgba{0, 0, 0, 255});
+  CHECK(back.image.at(36, 22) == Rgba{252, 30, 58, 255});
+  CHECK(back.text.at("Software") == "tissueguard");
+  CHECK(back.text.count("Description") == 0);
+}
+
+TEST_CASE("a caption adds a strip under the picture and is stored as text") {
+  const fs::path path = temp_dir() / "caption.png";
+  const Image img = pattern(640, 40);
+  const std::string caption = "t 12.3 s  step 4  REQUESTED";
+  write_png(path.string(), img, caption);
+  const PngFile back = read_png(path.string());
+  // Strip height: max(18, 640 / 28) = 22 px.
+  REQUIRE(back.image.width == 640);
+  REQUIRE(back.image.height == 40 + 22);
+  // The picture itself is untouched.
+  CHECK(std::equal(img.rgba.begin(), img.rgba.end(), back.image.rgba.begin()));
+  CHECK(back.text.at("Description") == caption);
+  // The strip holds text: some light pixels on the dark strip.
+  int light = 0;
+  for (int y = 40; y < back.image.height; ++y)
+    for (int x = 0; x < back.image.width; ++x)
+      if (back.image.at(x, y).r > 150) ++light;
+  CHECK(light > 50);
+}
+
+TEST_CASE("reading a file that is not a PNG throws a FormatError naming it") {
+  const fs::path path = temp_dir() / "not.png";
+  std::ofstream(path) << "hello";
+  CHECK_THROWS_AS(read_png(path.string()), tissueguard::FormatError);
+  try {
+    read_png(path.string());
+  } catch (const tissueguard::FormatError& e) {
+    CHECK(std::string(e.what()).find(path.string()) != std::string::npos);
+  }
+  CHECK_THROWS_AS(read_png((temp_dir() / "missing.png").string()), tissueguard::FormatError);
+}
+
+TEST_CASE("writing into a folder that does not exist throws a FormatError") {
+  CHECK_THROWS_AS(write_png("/nonexistent-dir-tg/x.png", pattern(4, 4)), tissueguard::FormatError);
+}
