@@ -12,6 +12,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(TG_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(TG_WITH_ROS1 "Build the dVRK backend over ROS1 when ROS1 is found" ON)
+set(TG_DISABLE "" CACHE STRING "Parts to leave out of the build (policy cloud sim ros1 ...), for development")
 option(TG_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 
 # Warnings for the project's own code only (third-party headers are SYSTEM).

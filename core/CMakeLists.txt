@@ -11,7 +11,7 @@ target_include_directories(tg_core PUBLIC include)
 target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)
 
 foreach(part policy cloud loop)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST TG_DISABLE)
     add_subdirectory(${part})
   endif()
 endforeach()

@@ -1,18 +1,72 @@
 #include "tissueguard/config/schema.h"
 
+#include <cmath>
+
 namespace tissueguard::config {
+
+namespace {
+
+// ROS graph resource names: letters, digits, '_' and '/' (leading '/' allowed). An empty
+// name is allowed only where the field is optional.
+void check_name(Section& s, const std::string& key, const std::string& value, bool optional) {
+  if (value.empty()) {
+    if (!optional) s.fail(key, "must not be empty");
+    return;
+  }
+  for (char c : value) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '/';
+    if (!ok) s.fail(key, "'" + value + "' is not a valid ROS name (letters, digits, _ and /)");
+  }
+}
+
+}  // namespace
 
 void bind(Section& s, RosSettings& v) {
   s.field("master_uri", v.master_uri);
+  if (!v.master_uri.empty() && v.master_uri.rfind("http://", 0) != 0) {
+    s.fail("master_uri", "must start with http:// (e.g. http://127.0.0.1:11311)");
+  }
+  s.field("node_name", v.node_name);
+  check_name(s, "node_name", v.node_name, false);
   s.field("arm", v.arm);
+  check_name(s, "arm", v.arm, false);
   s.field("second_arm", v.second_arm);
+  check_name(s, "second_arm", v.second_arm, true);
+  if (!v.second_arm.empty() && v.second_arm == v.arm) {
+    s.fail("second_arm", "must differ from arm '" + v.arm + "'");
+  }
   s.field("teleop_pair", v.teleop_pair);
+  check_name(s, "teleop_pair", v.teleop_pair, false);
+  s.field("second_teleop_pair", v.second_teleop_pair);
+  check_name(s, "second_teleop_pair", v.second_teleop_pair, true);
+  s.field("console_namespace", v.console_namespace);
+  check_name(s, "console_namespace", v.console_namespace, false);
   s.choice("command_topic", v.command_topic, {"servo_cp", "move_cp"});
   s.choice("dvrk_version", v.dvrk_version, {"2.0", "2.1", "2.2", "2.3", "2.4"});
+  s.choice("teleop_select", v.teleop_select, {"auto", "select", "select_teleop_psm"});
+  s.field("base_frame", v.base_frame);
+  check_name(s, "base_frame", v.base_frame, true);
   s.field("camera_topic", v.camera_topic);
+  check_name(s, "camera_topic", v.camera_topic, false);
   s.vector("base_from_camera", v.base_from_camera, 7, {-10, 10});
+  {
+    const double n = std::sqrt(v.base_from_camera[3] * v.base_from_camera[3] +
+                               v.base_from_camera[4] * v.base_from_camera[4] +
+                               v.base_from_camera[5] * v.base_from_camera[5] +
+                               v.base_from_camera[6] * v.base_from_camera[6]);
+    if (std::abs(n - 1.0) > 1e-3) {
+      s.fail("base_from_camera", "quaternion (qx qy qz qw) must have unit norm, has " +
+                                     std::to_string(n));
+    }
+  }
+  s.field("max_frame_age_s", v.max_frame_age_s, {0.01, 60});
+  s.field("arm_timeout_s", v.arm_timeout_s, {0.01, 60});
   s.field("connect_timeout_s", v.connect_timeout_s, {0.1, 600});
+  s.field("handover_timeout_s", v.handover_timeout_s, {0.1, 600});
   s.field("record_bag", v.record_bag);
+  s.field("bag_path", v.bag_path);
+  if (v.record_bag && v.bag_path.empty()) s.fail("bag_path", "must be set when record_bag is on");
   s.finish();
 }
 

@@ -4,18 +4,31 @@
 
 namespace tissueguard::config {
 
-/// The dVRK backend over ROS1.
+/// The dVRK backend over ROS1 (the `ros:` section). Topic names follow the dVRK 2.x CRTK
+/// interface: `/<arm>/measured_cp`, `/<console>/teleop/enable`, `/<teleop_pair>/following`.
 struct RosSettings {
   std::string master_uri;                  ///< empty: $ROS_MASTER_URI
+  std::string node_name{"tissueguard"};    ///< ROS node name (made unique per process)
   std::string arm{"PSM1"};                 ///< autonomous arm namespace
   std::string second_arm;                  ///< bimanual: the teleoperated arm (e.g. PSM2)
   std::string teleop_pair{"MTMR_PSM1"};    ///< console teleop pair for hand-over
+  std::string second_teleop_pair;          ///< bimanual: teleop pair driving second_arm
+  std::string console_namespace{"console"};  ///< dVRK console component name
   std::string command_topic{"servo_cp"};   ///< servo_cp | move_cp
-  std::string dvrk_version{"2.2"};         ///< 2.0 | 2.1 (legacy types) | 2.2+ | 2.3
-  std::string camera_topic{"/camera/depth/color/points"};
+  std::string dvrk_version{"2.2"};         ///< 2.0 | 2.1 (legacy TransformStamped) | 2.2 | 2.3 | 2.4
+  /// How the teleop pair is selected: `select` (std_msgs/String "MTMR_PSM1" on
+  /// /console/teleop/select, dVRK 2.4+), `select_teleop_psm` (diagnostic_msgs/KeyValue
+  /// MTM->PSM on /console/teleop/select_teleop_psm, dVRK 2.0-2.3) or `auto` (by dvrk_version).
+  std::string teleop_select{"auto"};
+  std::string base_frame{"PSM1_base"};     ///< frame_id written into commands
+  std::string camera_topic{"/camera/depth/color/points"};  ///< sensor_msgs/PointCloud2
   std::vector<double> base_from_camera{0, 0, 0.4, 1, 0, 0, 0};  ///< x y z [m], qx qy qz qw
-  double connect_timeout_s{5.0};
-  bool record_bag{false};
+  double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
+  double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
+  double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]
+  double handover_timeout_s{3.0};    ///< each hand-over wait (following false, enabled ack) [s]
+  bool record_bag{false};            ///< write a rosbag of commanded and measured topics
+  std::string bag_path{"tissueguard.bag"};  ///< where the bag goes (the app puts it beside the episode record)
 };
 
 }  // namespace tissueguard::config

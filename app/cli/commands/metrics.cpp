@@ -1,0 +1,52 @@
+// tissueguard metrics: the paper's figures from a confusion table.
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "tissueguard/core/calibration.h"
+
+namespace tissueguard::cli {
+namespace {
+
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+int run(Args& args) {
+  Confusion c;
+  auto count = [&](const char* name) {
+    long v = args.get_int(name, -1);
+    if (v < 0) throw UsageError(std::string("--") + name + " is required and must be >= 0");
+    return static_cast<int>(v);
+  };
+  c.tp = count("tp");
+  c.fp = count("fp");
+  c.fn = count("fn");
+  c.tn = count("tn");
+  args.finish();
+  const Metrics m = compute_metrics(c);
+  nlohmann::json out = {{"tp", c.tp}, {"fp", c.fp}, {"fn", c.fn}, {"tn", c.tn},
+                        {"total", c.total()},
+                        {"accuracy", number_or_null(m.accuracy)},
+                        {"fpr", number_or_null(m.fpr)},
+                        {"fnr", number_or_null(m.fnr)},
+                        {"system_success", number_or_null(m.system_success)},
+                        {"autonomy", number_or_null(m.autonomy)},
+                        {"baseline_success", number_or_null(m.baseline_success)}};
+  std::cout << out.dump(2) << "\n";
+  return kExitOk;
+}
+
+const Registration reg{
+    "metrics", "accuracy, FPR, FNR, system success and autonomy from a confusion table",
+    "--tp N --fp N --fn N --tn N\n\n"
+    "  Positive = intervention requested. TP: requested, the policy alone would have failed;\n"
+    "  FP: requested, would have succeeded; FN: not requested, failed; TN: not requested,\n"
+    "  succeeded. Prints one JSON object: accuracy, fpr = FP/(FP+TN), fnr = FN/(FN+TP),\n"
+    "  system_success = 1 - FN/total, autonomy = TN/(TN+FP), baseline_success =\n"
+    "  (FP+TN)/total (the policy alone). An empty denominator gives null.",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli

@@ -1,0 +1,25 @@
+# tg_policy: DeformerNet (LibTorch), the batched ensemble, MC dropout, model files and the
+# trainer. Torch stays inside src/network.cpp, src/trainer.cpp and src/policy.cpp (each
+# #include <torch/torch.h> costs ~15 s and ~1.2 GB to compile); the public headers in
+# include/tissueguard/policy/ are torch-free so that callers compile fast.
+find_package(Torch REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+add_library(tg_policy
+  src/architecture.cpp
+  src/geometry.cpp
+  src/model_file.cpp
+  src/runtime.cpp
+  src/network.cpp
+  src/policy.cpp
+  src/trainer.cpp
+)
+target_include_directories(tg_policy PUBLIC include PRIVATE src)
+# Torch's headers warn under -Wpedantic/-Wshadow: include them as system headers.
+target_include_directories(tg_policy SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(tg_policy PUBLIC tg_core Eigen3::Eigen
+                      PRIVATE ${TORCH_LIBRARIES} yaml-cpp tg_io Threads::Threads tg_warnings)
+# The density kernel (N^2 exponentials) must vectorise: let the compiler use the vector
+# math library for expf (no errno, no trapping).
+set_source_files_properties(src/geometry.cpp PROPERTIES COMPILE_OPTIONS
+                            "-O3;-fno-math-errno;-fno-trapping-math")

@@ -1,0 +1,63 @@
+#pragma once
+// The numbers that define one DeformerNet of the family: the reference network of
+// Kuntz-Lab/deformernet_core (single arm and bimanual) and the smaller `lite` network that
+// trains on a laptop-class CPU. Everything that changes a tensor shape lives here, so that a
+// model file can carry it and a loader can check it.
+#include <string>
+#include <vector>
+
+namespace tissueguard::policy {
+
+/// One PointConvDensitySetAbstraction layer.
+struct SetAbstractionSpec {
+  int centres{0};          ///< npoint: FPS centres (ignored when group_all)
+  int neighbours{0};       ///< nsample: kNN group size (group_all: all input points)
+  std::vector<int> mlp;    ///< output channels of the 1x1 convolutions, in order
+  double bandwidth_m{0};   ///< Gaussian kernel bandwidth of the density estimate [m]
+  bool group_all{false};   ///< one group of all points, centred on their mean
+  bool operator==(const SetAbstractionSpec& o) const;
+};
+
+struct Architecture {
+  std::string name;                       ///< reference | reference_bimanual | lite
+  int points{1024};                       ///< points per cloud P
+  int current_channels{4};                ///< xyz + one manipulation channel per arm
+  int arms{1};                            ///< outputs: 9 per arm (3 mm + 6D rotation)
+  std::vector<SetAbstractionSpec> levels; ///< the three set-abstraction layers per tower
+  std::vector<int> weightnet_hidden{8, 8};
+  int weight_channels{16};                ///< WeightNet output channels
+  std::vector<int> densitynet_hidden{16, 8};
+  std::vector<int> head_hidden{256, 128, 64};  ///< fc1, fc3, fc4 (the reference's names)
+
+  int outputs() const { return 9 * arms; }
+  int feature_channels() const { return levels.back().mlp.back(); }
+  /// Throws ModelError naming the field when the numbers do not make a network.
+  void validate() const;
+  bool operator==(const Architecture& o) const;
+  bool operator!=(const Architecture& o) const { return !(*this == o); }
+  /// One line with every number, for logs and error messages.
+  std::string summary() const;
+};
+
+/// The reference single-arm network (3.02 M parameters).
+Architecture reference_architecture();
+/// The reference bimanual network: 5 input channels, 18 outputs.
+Architecture reference_bimanual_architecture();
+/// The CPU-trainable network of the same family (see docs/policy.md for its sizing).
+Architecture lite_architecture();
+/// By name: reference, reference_bimanual, lite. Throws ModelError for others.
+Architecture architecture_by_name(const std::string& name);
+
+/// A parameter's name (as in the reference state dict) and shape.
+struct ParameterSpec {
+  std::string name;
+  std::vector<long> shape;
+  enum class Kind { kWeight, kBias, kNormWeight, kNormBias } kind{Kind::kWeight};
+  long numel() const;
+};
+
+/// Every parameter of one member, in the reference state dict's order and naming.
+std::vector<ParameterSpec> parameter_specs(const Architecture& arch);
+long parameter_count(const Architecture& arch);
+
+}  // namespace tissueguard::policy

@@ -1,0 +1,44 @@
+#pragma once
+// The part of DeformerNet that depends only on the input cloud: farthest point sampling,
+// kNN grouping and the inverse kernel density of every set-abstraction layer. Computed
+// once per cloud in plain C++ and shared by every ensemble member and every MC-dropout
+// sample (the learned layers never change which points are grouped).
+#include <cstdint>
+#include <vector>
+
+#include "tissueguard/policy/architecture.h"
+
+namespace tissueguard::policy {
+
+/// The grouping of one set-abstraction layer. Arrays are point-major (channels last).
+struct LevelGeometry {
+  int inputs{0};      ///< N: points entering the layer
+  int centres{0};     ///< S (1 for group-all)
+  int neighbours{0};  ///< K (N for group-all)
+  std::vector<std::int64_t> group_idx;  ///< S*K indices into the layer's input points
+  std::vector<float> offsets;           ///< S*K*3: neighbour xyz - centre xyz [m]
+  std::vector<float> density_scale;     ///< S*K: inverse density / its max over the group
+  std::vector<float> centre_xyz;        ///< S*3: the layer's output points [m]
+};
+
+/// All layers of one tower (the current or the goal cloud).
+struct TowerGeometry {
+  std::vector<LevelGeometry> levels;
+};
+
+/// Farthest point sampling of `count` indices from `n` points (point-major xyz), starting
+/// at `start` as the reference does (index 0); ties go to the lowest index.
+std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int start = 0);
+
+/// The `k` nearest of `n` points (point-major xyz) to `query` (3 floats), unordered.
+void nearest_neighbours(const float* xyz, int n, const float* query, int k, std::int64_t* out,
+                        float* scratch);
+
+/// Inverse Gaussian-kernel density of each point: 1 / mean_j exp(-d_ij^2 / (2 h^2)) / (2.5 h).
+std::vector<float> inverse_density(const float* xyz, int n, double bandwidth_m);
+
+/// The whole tower's geometry for one cloud given channel-major (x row, y row, z row) with
+/// `n` == arch.points columns.
+TowerGeometry tower_geometry(const float* xyz_channel_major, int n, const Architecture& arch);
+
+}  // namespace tissueguard::policy

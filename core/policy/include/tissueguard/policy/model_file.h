@@ -1,0 +1,83 @@
+#pragma once
+// Model files and ensemble directories.
+//
+// A member file (*.tgm) is self-describing and checked end to end (docs/policy.md):
+//   "TGDNMODL" magic, u32 format version (1), u64 total file bytes,
+//   u32 metadata bytes + metadata as YAML text (architecture and all its numbers, units,
+//   seed, data identity, validation errors, created, ...),
+//   u32 tensor count, per tensor: u32 name bytes + name, u32 rank, i64 dims[rank],
+//   f32 data (little-endian, row-major), then u32 CRC-32 of every byte before it.
+// An ensemble directory holds manifest.yaml (architecture, units, data identity, created,
+// and per member: file, seed, CRC, validation errors) plus one member file per member.
+// Every load problem is a ModelError naming the file and what is wrong.
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "tissueguard/policy/architecture.h"
+
+namespace tissueguard::policy {
+
+/// What a model carries about itself besides its weights.
+struct ModelMetadata {
+  Architecture architecture;
+  std::string translation_unit{"mm"};     ///< output [0:3]
+  std::string rotation_encoding{"6d-gram-schmidt-columns"};  ///< output [3:9]
+  std::string input_unit{"m"};            ///< cloud coordinates
+  long seed{0};                           ///< initialisation / data-order seed
+  int member_index{0};
+  double dropout_rate{0.0};               ///< dropout on the last hidden layer when trained
+  std::string data_identity;              ///< the training set: path, count, its dataset.yaml hash
+  int epochs{0};
+  double val_position_mm{-1};             ///< mean translation error on the validation split [mm]
+  double val_rotation_deg{-1};            ///< mean geodesic rotation error [deg]
+  std::string created;                    ///< ISO 8601 UTC
+  std::string source{"tissueguard train"};  ///< or "state-dict import: FILE"
+};
+
+/// A named float tensor (row-major) as stored in a member file.
+struct StoredTensor {
+  std::vector<long> shape;
+  std::vector<float> data;
+};
+using TensorMap = std::map<std::string, StoredTensor>;
+
+std::string metadata_to_yaml(const ModelMetadata& m);
+/// `where` names the file in errors.
+ModelMetadata metadata_from_yaml(const std::string& text, const std::string& where);
+
+void write_member_file(const std::string& path, const ModelMetadata& meta, const TensorMap& tensors);
+/// Reads and checks magic, version, length, CRC, metadata and that the tensors are exactly
+/// the architecture's parameters with their shapes.
+void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors);
+
+struct ManifestMember {
+  std::string file;                 ///< relative to the directory
+  long seed{0};
+  std::uint32_t crc32{0};           ///< of the member file
+  double val_position_mm{-1};
+  double val_rotation_deg{-1};
+};
+
+struct Manifest {
+  Architecture architecture;
+  std::string translation_unit{"mm"};
+  std::string input_unit{"m"};
+  std::string data_identity;
+  std::string created;
+  double dropout_rate{0.0};
+  std::vector<ManifestMember> members;
+};
+
+void write_manifest(const std::string& dir, const Manifest& m);
+Manifest read_manifest(const std::string& dir);
+
+/// CRC-32 (IEEE) of a byte range, and of a whole file (throws ModelError if unreadable).
+std::uint32_t crc32(const void* data, std::size_t n, std::uint32_t crc = 0);
+std::uint32_t file_crc32(const std::string& path);
+
+/// Current UTC time as ISO 8601.
+std::string utc_now_iso8601();
+
+}  // namespace tissueguard::policy

@@ -1,0 +1,259 @@
+#include "network.h"
+
+#include <cmath>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::policy::detail {
+
+using torch::Tensor;
+
+const Tensor& StackedParams::at(const std::string& name) const {
+  auto it = p.find(name);
+  if (it == p.end()) throw ModelError("internal: no parameter '" + name + "'");
+  return it->second;
+}
+
+std::vector<Tensor> StackedParams::list() const {
+  std::vector<Tensor> out;
+  for (const auto& kv : p) out.push_back(kv.second);
+  return out;
+}
+
+StackedParams StackedParams::member(int i) const {
+  StackedParams s;
+  s.arch = arch;
+  s.members = 1;
+  for (const auto& [name, t] : p) s.p[name] = t.narrow(0, i, 1);
+  return s;
+}
+
+StackedParams init_params(const Architecture& arch, const std::vector<long>& seeds,
+                          const torch::Device& device) {
+  StackedParams s;
+  s.arch = arch;
+  s.members = static_cast<int>(seeds.size());
+  const auto specs = parameter_specs(arch);
+  std::map<std::string, std::vector<Tensor>> parts;
+  for (long seed : seeds) {
+    auto gen = at::detail::createCPUGenerator(static_cast<std::uint64_t>(seed));
+    for (const auto& spec : specs) {
+      Tensor t;
+      using K = ParameterSpec::Kind;
+      if (spec.kind == K::kWeight) {
+        // Xavier normal: std = sqrt(2 / (fan_in + fan_out)), 1x1 kernels have no receptive field.
+        const double fan_out = static_cast<double>(spec.shape[0]);
+        const double fan_in = static_cast<double>(spec.shape[1]);
+        t = at::normal(0.0, std::sqrt(2.0 / (fan_in + fan_out)), spec.shape, gen);
+      } else if (spec.kind == K::kNormWeight) {
+        t = torch::ones(spec.shape);
+      } else {
+        t = torch::zeros(spec.shape);
+      }
+      parts[spec.name].push_back(t);
+    }
+  }
+  for (auto& [name, v] : parts) s.p[name] = torch::stack(v).to(device);
+  return s;
+}
+
+StackedParams stack_params(const Architecture& arch, const std::vector<const TensorMap*>& members,
+                           const torch::Device& device) {
+  StackedParams s;
+  s.arch = arch;
+  s.members = static_cast<int>(members.size());
+  for (const auto& spec : parameter_specs(arch)) {
+    std::vector<Tensor> v;
+    for (const TensorMap* m : members) {
+      const StoredTensor& st = m->at(spec.name);
+      v.push_back(torch::from_blob(const_cast<float*>(st.data.data()), spec.shape, torch::kFloat32).clone());
+    }
+    s.p[spec.name] = torch::stack(v).to(device);
+  }
+  return s;
+}
+
+TensorMap unstack_params(const StackedParams& p, int i) {
+  TensorMap out;
+  for (const auto& [name, t] : p.p) {
+    Tensor m = t[i].detach().to(torch::kCPU).contiguous();
+    StoredTensor st;
+    st.shape.assign(m.sizes().begin(), m.sizes().end());
+    st.data.assign(m.data_ptr<float>(), m.data_ptr<float>() + m.numel());
+    out[name] = std::move(st);
+  }
+  return out;
+}
+
+Tensor channels_last(const float* data, int channels, int points) {
+  return torch::from_blob(const_cast<float*>(data), {channels, points}, torch::kFloat32).t().contiguous();
+}
+
+BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
+                             const std::vector<const TowerGeometry*>& goal,
+                             const torch::Device& device) {
+  BatchGeometry g;
+  g.batch = static_cast<int>(current.size());
+  auto tower = [&](const std::vector<const TowerGeometry*>& clouds, std::vector<LevelTensors>& out) {
+    const std::size_t levels = clouds.front()->levels.size();
+    for (std::size_t l = 0; l < levels; ++l) {
+      const LevelGeometry& first = clouds.front()->levels[l];
+      LevelTensors t;
+      t.centres = first.centres;
+      t.neighbours = first.neighbours;
+      t.inputs = first.inputs;
+      const long sk = static_cast<long>(first.centres) * first.neighbours;
+      const long B = static_cast<long>(clouds.size());
+      t.index = torch::empty({B * sk}, torch::kInt64);
+      t.offsets = torch::empty({1, B * sk, 3}, torch::kFloat32);
+      t.density_scale = torch::empty({1, B * sk, 1}, torch::kFloat32);
+      auto* idx = t.index.data_ptr<std::int64_t>();
+      auto* off = t.offsets.data_ptr<float>();
+      auto* ds = t.density_scale.data_ptr<float>();
+      for (long b = 0; b < B; ++b) {
+        const LevelGeometry& lg = clouds[static_cast<std::size_t>(b)]->levels[l];
+        for (long i = 0; i < sk; ++i) idx[b * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
+        std::copy(lg.offsets.begin(), lg.offsets.end(), off + b * sk * 3);
+        std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + b * sk);
+      }
+      if (device != torch::kCPU) {
+        t.index = t.index.to(device);
+        t.offsets = t.offsets.to(device);
+        t.density_scale = t.density_scale.to(device);
+      }
+      out.push_back(std::move(t));
+    }
+  };
+  tower(current, g.current);
+  tower(goal, g.goal);
+  return g;
+}
+
+namespace {
+
+// GroupNorm(1, C) per (member, cloud) over everything it holds, then the per-channel affine
+// of each member, then ReLU. x: [M, B, L, C].
+Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta, bool relu = true) {
+  const long M = x.size(0), C = x.size(3);
+  auto vm = torch::var_mean(x, {2, 3}, /*unbiased=*/false, /*keepdim=*/true);
+  Tensor rstd = (std::get<0>(vm) + 1e-5).rsqrt();
+  Tensor scale = rstd * gamma.view({M, 1, 1, C});
+  Tensor shift = beta.view({M, 1, 1, C}) - std::get<1>(vm) * scale;
+  Tensor y = torch::addcmul(shift, x, scale);
+  if (!relu) return y;
+  return y.requires_grad() ? torch::relu(y) : y.relu_();
+}
+
+// y = x W^T + b for every member: x [M or 1, R, Cin], W [M, Cout, Cin, ...] -> [M, R, Cout].
+Tensor linear(const Tensor& x, const Tensor& w, const Tensor& b) {
+  const long M = w.size(0);
+  Tensor wt = w.flatten(2).transpose(1, 2);  // [M, Cin, Cout]
+  if (x.size(0) == M) return torch::baddbmm(b.unsqueeze(1), x, wt);
+  return torch::matmul(x, wt) + b.unsqueeze(1);
+}
+
+// A reference conv stack (1x1 conv, GroupNorm(1), ReLU per layer) over x [1|M, B*L, Cin].
+Tensor conv_stack(const StackedParams& p, const std::string& prefix, Tensor x, std::size_t layers,
+                  long B) {
+  for (std::size_t i = 0; i < layers; ++i) {
+    const std::string c = prefix + "mlp_convs." + std::to_string(i) + ".";
+    const std::string n = prefix + "mlp_bns." + std::to_string(i) + ".";
+    Tensor y = linear(x, p.at(c + "weight"), p.at(c + "bias"));
+    const long M = y.size(0), C = y.size(2);
+    y = group_norm_relu(y.view({M, B, -1, C}), p.at(n + "weight"), p.at(n + "bias"));
+    x = y.view({M, -1, C});
+  }
+  return x;
+}
+
+// One PointConvDensitySetAbstraction layer. x: [1|M, B*N, Cin] channels-last features of the
+// layer's input points; returns [M, B*S, Cout].
+Tensor set_abstraction(const StackedParams& p, const std::string& pre, const SetAbstractionSpec& spec,
+                       const LevelTensors& g, const Tensor& x, long B) {
+  const Architecture& a = p.arch;
+  const long M = p.members, S = g.centres, K = g.neighbours;
+  const long cin = x.size(2);
+  // First 1x1 convolution over [offset, feature] of every grouped point. It is linear, so
+  // the feature part is applied once per input point and then gathered (K times cheaper).
+  Tensor w = p.at(pre + "mlp_convs.0.weight").flatten(2);  // [M, C0, 3 + cin]
+  Tensor w_off = w.narrow(2, 0, 3).transpose(1, 2);        // [M, 3, C0]
+  Tensor w_pts = w.narrow(2, 3, cin).transpose(1, 2);      // [M, cin, C0]
+  Tensor per_point = x.size(0) == M ? torch::bmm(x, w_pts) : torch::matmul(x, w_pts);
+  const long c0 = w.size(1);
+  Tensor grouped = per_point.index_select(1, g.index);  // [M, B*S*K, C0]
+  grouped = torch::baddbmm(grouped, g.offsets.expand({M, -1, 3}), w_off) +
+            p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
+  grouped = group_norm_relu(grouped.view({M, B, S * K, c0}), p.at(pre + "mlp_bns.0.weight"),
+                            p.at(pre + "mlp_bns.0.bias"));
+  Tensor f = grouped.view({M, B * S * K, c0});
+  for (std::size_t i = 1; i < spec.mlp.size(); ++i) {
+    const std::string c = pre + "mlp_convs." + std::to_string(i) + ".";
+    const std::string n = pre + "mlp_bns." + std::to_string(i) + ".";
+    Tensor y = linear(f, p.at(c + "weight"), p.at(c + "bias"));
+    y = group_norm_relu(y.view({M, B, S * K, y.size(2)}), p.at(n + "weight"), p.at(n + "bias"));
+    f = y.view({M, B * S * K, -1});
+  }
+  const long C = f.size(2);
+  // Inverse-density scale through DensityNet, weights from the local offsets (WeightNet).
+  Tensor density = conv_stack(p, pre + "densitynet.", g.density_scale, a.densitynet_hidden.size() + 1, B);
+  f = f * density;  // [M, B*S*K, C] * [M, B*S*K, 1]
+  Tensor weights = conv_stack(p, pre + "weightnet.", g.offsets, a.weightnet_hidden.size() + 1, B);
+  const long W = weights.size(2);
+  // Per centre: features^T [C, K] x weights [K, W] -> [C, W], flattened c-major as the
+  // reference's view(B, npoint, -1).
+  Tensor agg = torch::bmm(f.view({M * B * S, K, C}).transpose(1, 2), weights.view({M * B * S, K, W}));
+  agg = agg.view({M, B * S, C * W});
+  Tensor y = linear(agg, p.at(pre + "linear.weight"), p.at(pre + "linear.bias"));
+  y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"), p.at(pre + "bn_linear.bias"));
+  return y.view({M, B * S, C});
+}
+
+Tensor tower(const StackedParams& p, const std::string& suffix, const std::vector<LevelTensors>& g,
+             Tensor x, long B) {
+  for (std::size_t l = 0; l < p.arch.levels.size(); ++l)
+    x = set_abstraction(p, "sa" + std::to_string(l + 1) + suffix + ".", p.arch.levels[l], g[l], x, B);
+  return x.view({p.members, B, -1});  // group-all: one centre per cloud
+}
+
+}  // namespace
+
+Tensor encode(const StackedParams& p, const BatchGeometry& g, const Tensor& current, const Tensor& goal) {
+  const long B = g.batch;
+  Tensor xc = tower(p, "", g.current, current, B);
+  Tensor xg = tower(p, "_g", g.goal, goal, B);
+  return torch::cat({xc, xg}, 2);
+}
+
+Tensor head_hidden(const StackedParams& p, const Tensor& x_in) {
+  Tensor x = x_in;
+  const char* fc[] = {"fc1", "fc3", "fc4"};
+  const char* bn[] = {"bn1", "bn3", "bn4"};
+  for (int i = 0; i < 3; ++i) {
+    Tensor y = linear(x, p.at(std::string(fc[i]) + ".weight"), p.at(std::string(fc[i]) + ".bias"));
+    const long M = y.size(0), B = y.size(1), C = y.size(2);
+    y = group_norm_relu(y.view({M, B, 1, C}), p.at(std::string(bn[i]) + ".weight"),
+                        p.at(std::string(bn[i]) + ".bias"));
+    x = y.view({M, B, C});
+  }
+  return x;
+}
+
+Tensor head_output(const StackedParams& p, const Tensor& h) {
+  return linear(h, p.at("fc5.weight"), p.at("fc5.bias"));
+}
+
+Tensor gram_schmidt(const Tensor& six) {
+  auto normalise = [](const Tensor& v) { return v / v.norm(2, -1, true).clamp_min(1e-8); };
+  Tensor x = normalise(six.narrow(-1, 0, 3));
+  Tensor z = normalise(torch::cross(x, six.narrow(-1, 3, 3), -1));
+  Tensor y = torch::cross(z, x, -1);
+  return torch::stack({x, y, z}, -1);
+}
+
+Tensor geodesic(const Tensor& a, const Tensor& b) {
+  Tensor m = torch::matmul(a, b.transpose(-1, -2));
+  Tensor tr = m.diagonal(0, -2, -1).sum(-1);
+  return torch::acos(((tr - 1.0) * 0.5).clamp(-1.0 + 1e-6, 1.0 - 1e-6));
+}
+
+}  // namespace tissueguard::policy::detail

@@ -1,0 +1,68 @@
+#pragma once
+// Internal (torch) side of DeformerNet: the network written as functions over the stacked
+// parameters of M members, so that one call evaluates a whole ensemble as batched matrix
+// products. A single member is M = 1. Used by policy.cpp and trainer.cpp only.
+#include <torch/torch.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/geometry.h"
+#include "tissueguard/policy/model_file.h"
+
+namespace tissueguard::policy::detail {
+
+/// Parameters of M members: name (reference state-dict naming) -> [M, reference shape...].
+struct StackedParams {
+  Architecture arch;
+  int members{0};
+  std::map<std::string, torch::Tensor> p;
+  const torch::Tensor& at(const std::string& name) const;
+  std::vector<torch::Tensor> list() const;
+  /// Member i alone (views, no copy), M = 1.
+  StackedParams member(int i) const;
+};
+
+/// Xavier-normal weights, zero biases, GroupNorm weight 1 bias 0; member i from seeds[i].
+StackedParams init_params(const Architecture& arch, const std::vector<long>& seeds,
+                          const torch::Device& device);
+/// Stacks stored members (each already checked against `arch`).
+StackedParams stack_params(const Architecture& arch, const std::vector<const TensorMap*>& members,
+                           const torch::Device& device);
+/// Member i as stored tensors (copied to CPU).
+TensorMap unstack_params(const StackedParams& p, int i);
+
+/// One layer's grouping for a batch of B clouds as tensors.
+struct LevelTensors {
+  int centres{0}, neighbours{0}, inputs{0};
+  torch::Tensor index;          ///< [B*S*K] int64 into the flattened [B*N] layer input
+  torch::Tensor offsets;        ///< [1, B*S*K, 3]
+  torch::Tensor density_scale;  ///< [1, B*S*K, 1]
+};
+struct BatchGeometry {
+  int batch{0};
+  std::vector<LevelTensors> current, goal;
+};
+BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
+                             const std::vector<const TowerGeometry*>& goal,
+                             const torch::Device& device);
+
+/// Encoders of both towers: current features [1, B*P, C], goal [1, B*P, 3] (channels last)
+/// -> [M, B, 2F].
+torch::Tensor encode(const StackedParams& p, const BatchGeometry& g, const torch::Tensor& current,
+                     const torch::Tensor& goal);
+/// fc1, fc3, fc4 with GroupNorm + ReLU: [M, B, 2F] -> [M, B, H].
+torch::Tensor head_hidden(const StackedParams& p, const torch::Tensor& x);
+/// fc5: [M, B, H] -> [M, B, outputs].
+torch::Tensor head_output(const StackedParams& p, const torch::Tensor& h);
+/// 6D -> rotation matrix with the columns x, y, z: [..., 6] -> [..., 3, 3].
+torch::Tensor gram_schmidt(const torch::Tensor& six);
+/// Geodesic angle between rotation batches [..., 3, 3] -> [...] [rad], clamped for gradients.
+torch::Tensor geodesic(const torch::Tensor& a, const torch::Tensor& b);
+
+/// Channel-major C x P float rows -> [P, C] tensor (channels last).
+torch::Tensor channels_last(const float* data, int channels, int points);
+
+}  // namespace tissueguard::policy::detail

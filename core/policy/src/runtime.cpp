@@ -1,0 +1,49 @@
+#include "tissueguard/policy/runtime.h"
+
+#include <ATen/Parallel.h>
+#include <dlfcn.h>
+#include <link.h>
+#include <malloc.h>
+
+#include <cstring>
+#include <string>
+#include <thread>
+
+namespace tissueguard::policy {
+
+void configure_runtime(const RuntimeOptions& o) {
+  if (o.keep_heap) {
+    // glibc returns freed blocks to the OS; every forward then page-faults its buffers back.
+    mallopt(M_MMAP_MAX, 0);
+    mallopt(M_TRIM_THRESHOLD, -1);
+  } else {
+    mallopt(M_MMAP_MAX, 65536);
+    mallopt(M_TRIM_THRESHOLD, 128 * 1024);
+  }
+  int t = o.threads;
+  if (t <= 0) t = static_cast<int>(std::thread::hardware_concurrency());
+  if (t <= 0) t = 1;
+  at::set_num_threads(t);
+}
+
+int runtime_threads() { return at::get_num_threads(); }
+
+const char* blas_library() {
+  static std::string name = [] {
+    std::string found = "unknown";
+    dl_iterate_phdr(
+        [](dl_phdr_info* info, size_t, void* data) {
+          const char* n = info->dlpi_name;
+          if (n && (std::strstr(n, "libblas") || std::strstr(n, "openblas"))) {
+            *static_cast<std::string*>(data) = n;
+            return 1;
+          }
+          return 0;
+        },
+        &found);
+    return found;
+  }();
+  return name.c_str();
+}
+
+}  // namespace tissueguard::policy

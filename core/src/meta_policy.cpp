@@ -1,0 +1,66 @@
+#include "tissueguard/core/meta_policy.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard {
+
+const char* to_string(ThresholdMode mode) {
+  switch (mode) {
+    case ThresholdMode::kPosition: return "position";
+    case ThresholdMode::kRotation: return "rotation";
+    case ThresholdMode::kBoth: return "both";
+    case ThresholdMode::kEither: return "either";
+  }
+  return "position";
+}
+
+ThresholdMode threshold_mode_from_string(const std::string& text) {
+  if (text == "position") return ThresholdMode::kPosition;
+  if (text == "rotation") return ThresholdMode::kRotation;
+  if (text == "both") return ThresholdMode::kBoth;
+  if (text == "either") return ThresholdMode::kEither;
+  throw ConfigError("threshold mode '" + text + "' is not one of position, rotation, both, either");
+}
+
+bool is_checked_step(const MetaPolicyConfig& config, int step) {
+  if (step < 1) return false;  // u(0) does not exist
+  switch (config.steps) {
+    case CheckSteps::kFirst: return step == 1;
+    case CheckSteps::kEvery: return true;
+    case CheckSteps::kList:
+      return std::find(config.step_list.begin(), config.step_list.end(), step) !=
+             config.step_list.end();
+  }
+  return false;
+}
+
+Decision decide(const MetaPolicyConfig& config, int step, const std::optional<VarianceSlope>& u) {
+  Decision d;
+  d.step = step;
+  if (!is_checked_step(config, step) || !u) {
+    d.reason = "step " + std::to_string(step) + " not checked";
+    return d;
+  }
+  d.checked = true;
+  d.position_violated = u->position_mm2 > config.position_threshold_mm2;
+  d.rotation_violated = u->rotation_rad > config.rotation_threshold_rad;
+  switch (config.mode) {
+    case ThresholdMode::kPosition: d.request = d.position_violated; break;
+    case ThresholdMode::kRotation: d.request = d.rotation_violated; break;
+    case ThresholdMode::kBoth: d.request = d.position_violated && d.rotation_violated; break;
+    case ThresholdMode::kEither: d.request = d.position_violated || d.rotation_violated; break;
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "u_p(%d)=%+.4f mm^2 %s %.4f, u_R(%d)=%+.4f rad %s %.4f [%s]: %s",
+                step, u->position_mm2, d.position_violated ? ">" : "<=",
+                config.position_threshold_mm2, step, u->rotation_rad,
+                d.rotation_violated ? ">" : "<=", config.rotation_threshold_rad,
+                to_string(config.mode), d.request ? "request intervention" : "continue");
+  d.reason = buf;
+  return d;
+}
+
+}  // namespace tissueguard

@@ -1,0 +1,56 @@
+#include "tissueguard/core/servo_step.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <sstream>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard {
+
+StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits) {
+  if (!measured.finite()) throw EnsembleError("measured pose is not finite");
+  if (!action.translation_mm.allFinite() || !action.rotation.allFinite())
+    throw EnsembleError("ensemble action is not finite");
+  const Eigen::Vector3d& p = measured.position_m;
+  const double slack = 0.01;  // [m] tolerance before a pose counts as outside the workspace
+  if ((p.array() < limits.workspace_min_m.array() - slack).any() ||
+      (p.array() > limits.workspace_max_m.array() + slack).any()) {
+    std::ostringstream m;
+    m << "measured tool position (" << p.transpose() << ") m is outside the workspace";
+    throw EnsembleError(m.str());
+  }
+  StepPlan plan;
+  std::ostringstream note;
+  Eigen::Vector3d dp = action.translation_mm * 1e-3;
+  const double len = dp.norm();
+  if (len > limits.max_translation_m) {
+    dp *= limits.max_translation_m / len;
+    plan.clamped_translation = true;
+    note << "translation " << len * 1e3 << " mm clamped to " << limits.max_translation_m * 1e3
+         << " mm; ";
+  }
+  Eigen::AngleAxisd aa(action.rotation);
+  double angle = aa.angle();
+  if (angle > limits.max_rotation_rad) {
+    angle = limits.max_rotation_rad;
+    plan.clamped_rotation = true;
+    note << "rotation " << aa.angle() << " rad clamped to " << angle << " rad; ";
+  }
+  Eigen::Vector3d target = p + dp;
+  Eigen::Vector3d bounded = target.cwiseMax(limits.workspace_min_m).cwiseMin(limits.workspace_max_m);
+  if ((bounded - target).norm() > 0) {
+    plan.clamped_workspace = true;
+    note << "goal held inside the workspace box; ";
+  }
+  const Eigen::Matrix3d dr = Eigen::AngleAxisd(angle, aa.axis()).toRotationMatrix();
+  plan.goal.position_m = bounded;
+  plan.goal.orientation =
+      Eigen::Quaterniond(dr * measured.orientation.normalized().toRotationMatrix()).normalized();
+  plan.applied_translation_m = bounded - p;
+  plan.applied_rotation_rad = angle;
+  plan.note = note.str();
+  return plan;
+}
+
+}  // namespace tissueguard

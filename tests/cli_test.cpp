@@ -1,0 +1,54 @@
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace {
+struct Result {
+  int status;
+  std::string out;
+};
+Result run(const std::string& args) {
+  const char* bin = std::getenv("TG_BIN");
+  REQUIRE(bin != nullptr);
+  std::string cmd = std::string(bin) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  int rc = pclose(p);
+  return {WEXITSTATUS(rc), out};
+}
+}  // namespace
+
+TEST_CASE("metrics on the paper's positional counts prints its figures as JSON") {
+  auto r = run("metrics --tp 19 --fp 4 --fn 2 --tn 15");
+  CHECK(r.status == 0);
+  CHECK(r.out.find("\"accuracy\": 0.85") != std::string::npos);
+  CHECK(r.out.find("\"system_success\": 0.95") != std::string::npos);
+  CHECK(r.out.find("\"baseline_success\": 0.475") != std::string::npos);
+  CHECK(r.out.find("\"fpr\": 0.2105") != std::string::npos);
+  CHECK(r.out.find("\"fnr\": 0.0952") != std::string::npos);
+  CHECK(r.out.find("\"autonomy\": 0.789") != std::string::npos);
+}
+
+TEST_CASE("a missing or unknown flag exits with status 2 and says why") {
+  auto missing = run("metrics --tp 1 --fp 1 --fn 1");
+  CHECK(missing.status == 2);
+  CHECK(missing.out.find("--tn") != std::string::npos);
+  auto unknown = run("metrics --tp 1 --fp 1 --fn 1 --tn 1 --tx 3");
+  CHECK(unknown.status == 2);
+  CHECK(unknown.out.find("unknown flag(s) --tx") != std::string::npos);
+  auto sub = run("frobnicate");
+  CHECK(sub.status == 2);
+}
+
+TEST_CASE("every subcommand answers --help") {
+  auto top = run("--help");
+  CHECK(top.status == 0);
+  CHECK(top.out.find("metrics") != std::string::npos);
+  CHECK(run("metrics --help").status == 0);
+}

@@ -1,0 +1,75 @@
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+
+namespace {
+std::string write_temp(const std::string& name, const std::string& text) {
+  std::string path = "/tmp/tg_config_test_" + name + ".yaml";
+  std::ofstream(path) << text;
+  return path;
+}
+std::string error_of(const std::string& path) {
+  try {
+    config::load_app_config(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST_CASE("the shipped default configuration loads") {
+  auto c = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/default.yaml");
+  CHECK(c.backend == "sim");
+  CHECK(c.servo.max_steps > 0);
+}
+
+TEST_CASE("a good file sets the values it names and keeps the other defaults") {
+  auto p = write_temp("good", "servo:\n  max_steps: 7\n  meta_policy:\n    mode: either\n");
+  auto c = config::load_app_config(p);
+  CHECK(c.servo.max_steps == 7);
+  CHECK(c.servo.meta.mode == ThresholdMode::kEither);
+  CHECK(c.servo.termination_mm == doctest::Approx(1.0));
+}
+
+TEST_CASE("an unknown key is an error naming file, line and key path") {
+  auto p = write_temp("unknown", "servo:\n  max_steps: 7\n  max_stepz: 3\n");
+  CHECK(error_of(p) == p + ":3: servo.max_stepz: unknown setting");
+}
+
+TEST_CASE("a wrong type is an error naming file, line and key path") {
+  auto p = write_temp("type", "servo:\n  termination_mm: fast\n");
+  CHECK(error_of(p) == p + ":2: servo.termination_mm: expected a number, got 'fast'");
+}
+
+TEST_CASE("an out-of-range value is an error with the allowed range") {
+  auto p = write_temp("range", "servo:\n  limits:\n    max_translation_m: 0.5\n");
+  CHECK(error_of(p) == p + ":3: servo.limits.max_translation_m: value 0.5 is out of range [1e-05, 0.05]");
+}
+
+TEST_CASE("a bad choice lists the allowed values") {
+  auto p = write_temp("choice", "backend: gazebo\n");
+  CHECK(error_of(p) == p + ":1: backend: 'gazebo' is not one of: sim, dvrk, replay");
+}
+
+TEST_CASE("a YAML syntax error and a missing file are config errors") {
+  auto p = write_temp("syntax", "servo:\n  max_steps: [1, 2\n");
+  CHECK(error_of(p).find("YAML syntax error") != std::string::npos);
+  CHECK(error_of(p).rfind(p + ":", 0) == 0);
+  CHECK(error_of("/nonexistent/tg.yaml") == "/nonexistent/tg.yaml: cannot open file");
+}
+
+TEST_CASE("an integer field rejects fractions and a vector field checks its length") {
+  CHECK(error_of(write_temp("int", "servo:\n  max_steps: 2.5\n")).find("expected an integer") !=
+        std::string::npos);
+  CHECK(error_of(write_temp("vec", "servo:\n  cloud:\n    crop_min_m: [0, 0]\n"))
+            .find("expected 3 numbers, got 2") != std::string::npos);
+  CHECK(error_of(write_temp("section", "servo: 3\n")).find("expected a map") != std::string::npos);
+}

@@ -1,0 +1,62 @@
+#include <doctest/doctest.h>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/core/meta_policy.h"
+
+using namespace tissueguard;
+
+namespace {
+MetaPolicyConfig paper(ThresholdMode mode) {
+  MetaPolicyConfig c;
+  c.mode = mode;
+  c.position_threshold_mm2 = -0.310;
+  c.rotation_threshold_rad = -0.487;
+  return c;
+}
+}  // namespace
+
+TEST_CASE("a variance that falls faster than the threshold lets the robot continue") {
+  auto d = decide(paper(ThresholdMode::kPosition), 1, VarianceSlope{-1.0, -1.0});
+  CHECK(d.checked);
+  CHECK_FALSE(d.request);
+  CHECK(d.reason.find("continue") != std::string::npos);
+}
+
+TEST_CASE("a variance that does not fall enough requests an intervention") {
+  auto d = decide(paper(ThresholdMode::kPosition), 1, VarianceSlope{-0.1, -1.0});
+  CHECK(d.request);
+  CHECK(d.position_violated);
+  CHECK_FALSE(d.rotation_violated);
+}
+
+TEST_CASE("the four modes combine the two components as documented") {
+  VarianceSlope only_rot{-1.0, 0.0};  // rotation violates, position does not
+  CHECK_FALSE(decide(paper(ThresholdMode::kPosition), 1, only_rot).request);
+  CHECK(decide(paper(ThresholdMode::kRotation), 1, only_rot).request);
+  CHECK_FALSE(decide(paper(ThresholdMode::kBoth), 1, only_rot).request);
+  CHECK(decide(paper(ThresholdMode::kEither), 1, only_rot).request);
+  VarianceSlope both{0.0, 0.0};
+  CHECK(decide(paper(ThresholdMode::kBoth), 1, both).request);
+}
+
+TEST_CASE("only the configured steps are checked") {
+  auto c = paper(ThresholdMode::kPosition);
+  VarianceSlope bad{5.0, 5.0};
+  CHECK(decide(c, 1, bad).request);
+  CHECK_FALSE(decide(c, 2, bad).checked);  // paper: t = 1 only
+  CHECK_FALSE(decide(c, 0, bad).checked);
+  c.steps = CheckSteps::kEvery;
+  CHECK(decide(c, 7, bad).request);
+  c.steps = CheckSteps::kList;
+  c.step_list = {2, 4};
+  CHECK(decide(c, 4, bad).request);
+  CHECK_FALSE(decide(c, 3, bad).checked);
+  CHECK_FALSE(decide(c, 2, std::nullopt).checked);
+}
+
+TEST_CASE("mode names round-trip and unknown names are a config error") {
+  for (auto m : {ThresholdMode::kPosition, ThresholdMode::kRotation, ThresholdMode::kBoth,
+                 ThresholdMode::kEither})
+    CHECK(threshold_mode_from_string(to_string(m)) == m);
+  CHECK_THROWS_AS(threshold_mode_from_string("positional"), ConfigError);
+}

@@ -1,0 +1,68 @@
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/core/servo_step.h"
+
+using namespace tissueguard;
+
+namespace {
+EnsembleEstimate action(Eigen::Vector3d p_mm, Eigen::Matrix3d r = Eigen::Matrix3d::Identity()) {
+  EnsembleEstimate e;
+  e.translation_mm = p_mm;
+  e.rotation = r;
+  return e;
+}
+Pose at(Eigen::Vector3d p) {
+  Pose pose;
+  pose.position_m = p;
+  return pose;
+}
+}  // namespace
+
+TEST_CASE("a small action is applied unchanged in the base frame") {
+  StepLimits lim;
+  auto plan = plan_step(at({0.01, 0.02, 0.05}), action({2, -1, 3}), lim);
+  CHECK((plan.goal.position_m - Eigen::Vector3d(0.012, 0.019, 0.053)).norm() < 1e-12);
+  CHECK_FALSE(plan.clamped_translation);
+  CHECK(plan.note.empty());
+}
+
+TEST_CASE("a long translation is clamped to the per-step limit along its direction") {
+  StepLimits lim;
+  lim.max_translation_m = 0.005;
+  auto plan = plan_step(at({0, 0, 0.05}), action({30, 40, 0}), lim);  // 50 mm along (3,4,0)
+  CHECK(plan.clamped_translation);
+  CHECK(plan.applied_translation_m.norm() == doctest::Approx(0.005));
+  CHECK(plan.applied_translation_m.x() == doctest::Approx(0.003));
+  CHECK(plan.applied_translation_m.y() == doctest::Approx(0.004));
+}
+
+TEST_CASE("the rotation is clamped about its own axis and left-multiplies the measured one") {
+  StepLimits lim;
+  lim.max_rotation_rad = 0.2;
+  Pose start = at({0, 0, 0.05});
+  start.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  Eigen::Matrix3d big = Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  auto plan = plan_step(start, action({0, 0, 0}, big), lim);
+  CHECK(plan.clamped_rotation);
+  Eigen::Matrix3d expected = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                             start.orientation.toRotationMatrix();
+  CHECK((plan.goal.orientation.toRotationMatrix() - expected).norm() < 1e-9);
+}
+
+TEST_CASE("a goal outside the workspace is kept inside the box") {
+  StepLimits lim;
+  lim.workspace_max_m = {0.1, 0.1, 0.1};
+  auto plan = plan_step(at({0.099, 0, 0.05}), action({5, 0, 0}), lim);
+  CHECK(plan.clamped_workspace);
+  CHECK(plan.goal.position_m.x() == doctest::Approx(0.1));
+}
+
+TEST_CASE("non-finite actions and a tool far outside the workspace are impossible steps") {
+  StepLimits lim;
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({NAN, 0, 0}), lim), EnsembleError);
+  CHECK_THROWS_AS(plan_step(at({1.0, 0, 0.05}), action({0, 0, 0}), lim), EnsembleError);
+}
