@@ -1,0 +1,141 @@
+#include "tissueguard/cloud/cloud_file.h"
+
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/point_types.h>
+
+#include <cstdint>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::cloud {
+
+namespace {
+bool ends_with(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// PCL's PCD reader trusts its header and can crash on junk; check the header and the size
+// of the data ourselves first, so a bad file is an error naming it, never a crash.
+void check_pcd_header(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::map<std::string, std::vector<std::string>> h;
+  std::streamoff data_at = -1;
+  for (int n = 0; n < 64 && std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ls(line);
+    std::string key, v;
+    ls >> key;
+    if (key != "VERSION" && key != "FIELDS" && key != "SIZE" && key != "TYPE" && key != "COUNT" &&
+        key != "WIDTH" && key != "HEIGHT" && key != "VIEWPOINT" && key != "POINTS" && key != "DATA")
+      throw FormatError(path + ":" + std::to_string(n + 1) + ": not a PCD header line: '" +
+                        line.substr(0, 40) + "'");
+    while (ls >> v) h[key].push_back(v);
+    if (key == "DATA") {
+      data_at = in.tellg();
+      break;
+    }
+  }
+  for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH", "POINTS", "DATA"})
+    if (h[k].empty()) throw FormatError(path + ": PCD header has no " + std::string(k) + " line");
+  const auto& fields = h["FIELDS"];
+  if (h["SIZE"].size() != fields.size() || h["TYPE"].size() != fields.size())
+    throw FormatError(path + ": PCD header FIELDS, SIZE and TYPE disagree in length");
+  long point_bytes = 0;
+  try {
+    for (std::size_t i = 0; i < fields.size(); ++i) {
+      long count = h["COUNT"].size() == fields.size() ? std::stol(h["COUNT"][i]) : 1;
+      long size = std::stol(h["SIZE"][i]);
+      if (size <= 0 || size > 8 || count <= 0 || count > 1 << 20)
+        throw FormatError(path + ": PCD header has a bad SIZE or COUNT for field " + fields[i]);
+      point_bytes += size * count;
+    }
+    const long width = std::stol(h["WIDTH"][0]);
+    const long height = h["HEIGHT"].empty() ? 1 : std::stol(h["HEIGHT"][0]);
+    const long points = std::stol(h["POINTS"][0]);
+    if (width < 0 || height < 0 || points != width * height)
+      throw FormatError(path + ": PCD header POINTS is not WIDTH x HEIGHT");
+    in.seekg(0, std::ios::end);
+    const long rest = static_cast<long>(in.tellg() - data_at);
+    const std::string& kind = h["DATA"][0];
+    if (kind == "binary" && rest < points * point_bytes)
+      throw FormatError(path + ": PCD binary data is truncated (" + std::to_string(rest) + " of " +
+                        std::to_string(points * point_bytes) + " bytes)");
+    if (kind == "binary_compressed") {
+      if (rest < 8) throw FormatError(path + ": PCD compressed data is truncated");
+      in.seekg(data_at);
+      std::uint32_t sizes[2] = {0, 0};
+      in.read(reinterpret_cast<char*>(sizes), 8);
+      if (static_cast<long>(sizes[0]) > rest - 8)
+        throw FormatError(path + ": PCD compressed data is truncated (" + std::to_string(rest - 8) +
+                          " of " + std::to_string(sizes[0]) + " bytes)");
+      if (static_cast<long>(sizes[1]) != points * point_bytes)
+        throw FormatError(path + ": PCD compressed data size disagrees with the header");
+    }
+    if (kind != "ascii" && kind != "binary" && kind != "binary_compressed")
+      throw FormatError(path + ": PCD DATA kind '" + kind + "' is unknown");
+  } catch (const std::logic_error&) {
+    throw FormatError(path + ": PCD header has a non-numeric SIZE, COUNT, WIDTH, HEIGHT or POINTS");
+  }
+}
+}  // namespace
+
+CameraFrame load_cloud_file(const std::string& path) {
+  if (!std::ifstream(path)) throw FormatError(path + ": cannot open point-cloud file");
+  pcl::PCLPointCloud2 blob;
+  int rc = -1;
+  // PCL prints its own diagnostics to stderr; the FormatError below is the message that counts.
+  if (ends_with(path, ".pcd")) {
+    check_pcd_header(path);
+    pcl::PCDReader reader;
+    rc = reader.read(path, blob);
+  } else if (ends_with(path, ".ply")) {
+    pcl::PLYReader reader;
+    rc = reader.read(path, blob);
+  } else {
+    throw FormatError(path + ": unknown point-cloud format (expected .pcd or .ply)");
+  }
+  if (rc < 0) throw FormatError(path + ": cannot read point cloud (truncated or bad header)");
+  bool has_x = false, has_y = false, has_z = false;
+  for (const auto& f : blob.fields) {
+    has_x = has_x || f.name == "x";
+    has_y = has_y || f.name == "y";
+    has_z = has_z || f.name == "z";
+  }
+  if (!has_x || !has_y || !has_z) throw FormatError(path + ": point cloud has no x, y, z fields");
+  const std::size_t expected = static_cast<std::size_t>(blob.width) * blob.height * blob.point_step;
+  if (blob.data.size() < expected)
+    throw FormatError(path + ": point data is truncated (" + std::to_string(blob.data.size()) +
+                      " of " + std::to_string(expected) + " bytes)");
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  pcl::fromPCLPointCloud2(blob, cloud);
+  CameraFrame f;
+  f.points_m.resize(3, static_cast<Eigen::Index>(cloud.size()));
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    f.points_m.col(static_cast<Eigen::Index>(i)) = cloud[i].getVector3fMap();
+  f.frame_id = path;
+  if (cloud.height > 1) {
+    f.width = static_cast<int>(cloud.width);
+    f.height = static_cast<int>(cloud.height);
+  }
+  return f;
+}
+
+void save_cloud_file(const std::string& path, const Eigen::Matrix3Xf& points_m) {
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (Eigen::Index i = 0; i < points_m.cols(); ++i)
+    cloud.push_back(pcl::PointXYZ(points_m(0, i), points_m(1, i), points_m(2, i)));
+  int rc = -1;
+  if (ends_with(path, ".pcd")) rc = pcl::io::savePCDFileBinary(path, cloud);
+  else if (ends_with(path, ".ply")) rc = pcl::io::savePLYFileBinary(path, cloud);
+  else throw FormatError(path + ": unknown point-cloud format (expected .pcd or .ply)");
+  if (rc < 0) throw FormatError(path + ": cannot write point cloud");
+}
+
+}  // namespace tissueguard::cloud

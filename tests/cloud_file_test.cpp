@@ -1,0 +1,49 @@
+#include <doctest/doctest.h>
+
+#include <fstream>
+
+#include "tissueguard/cloud/cloud_file.h"
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+
+namespace {
+std::string shared(const std::string& name) {
+  return std::string(TG_SHARED_DIR) + "/data/real-clouds/" + name;
+}
+}  // namespace
+
+TEST_CASE("binary_compressed real captures load with their documented sizes") {
+  auto milk = cloud::load_cloud_file(shared("milk.pcd"));
+  CHECK(milk.points_m.cols() == 13704);
+  CHECK(milk.width == 0);  // unorganised
+  auto table = cloud::load_cloud_file(shared("ros_industrial_table.pcd"));
+  CHECK(table.points_m.cols() == 23239);
+  CHECK(table.points_m.row(2).minCoeff() == doctest::Approx(-0.005).epsilon(0.2));
+}
+
+TEST_CASE("PCD and PLY written by us read back identically") {
+  Eigen::Matrix3Xf pts = Eigen::Matrix3Xf::Random(3, 257);
+  for (const char* ext : {".pcd", ".ply"}) {
+    std::string path = std::string("/tmp/tg_cloud_roundtrip") + ext;
+    cloud::save_cloud_file(path, pts);
+    auto back = cloud::load_cloud_file(path);
+    REQUIRE(back.points_m.cols() == 257);
+    CHECK((back.points_m - pts).cwiseAbs().maxCoeff() == 0.0f);
+  }
+}
+
+TEST_CASE("truncated, headerless, missing and unknown files are format errors naming the file") {
+  // Truncate a real file in the middle of its data.
+  std::ifstream in(shared("milk.pcd"), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  const std::string cut = "/tmp/tg_truncated.pcd";
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(cut), doctest::Contains(cut.c_str()), FormatError);
+  const std::string junk = "/tmp/tg_junk.pcd";
+  std::ofstream(junk) << "this is not a point cloud\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(junk), doctest::Contains(junk.c_str()), FormatError);
+  CHECK_THROWS_AS(cloud::load_cloud_file("/tmp/does_not_exist.pcd"), FormatError);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(shared("README.md")), doctest::Contains("unknown point-cloud format"),
+                       FormatError);
+}

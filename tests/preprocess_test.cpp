@@ -1,0 +1,113 @@
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+
+#include "tissueguard/cloud/cloud_file.h"
+#include "tissueguard/cloud/preprocess.h"
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+
+namespace {
+std::string shared(const std::string& name) {
+  return std::string(TG_SHARED_DIR) + "/data/real-clouds/" + name;
+}
+// A 10 x 6 cm slab top at z = 2 cm on a 30 x 30 cm table at z = 0, points every 2.5 mm.
+CameraFrame slab_on_table() {
+  std::vector<Eigen::Vector3f> pts;
+  for (float x = -0.15f; x <= 0.15f; x += 0.0025f)
+    for (float y = -0.15f; y <= 0.15f; y += 0.0025f) {
+      const bool on_slab = std::abs(x) < 0.05f && std::abs(y) < 0.03f;
+      pts.emplace_back(x, y, on_slab ? 0.02f : 0.0f);
+    }
+  CameraFrame f;
+  f.points_m.resize(3, static_cast<Eigen::Index>(pts.size()));
+  for (std::size_t i = 0; i < pts.size(); ++i) f.points_m.col(static_cast<Eigen::Index>(i)) = pts[i];
+  f.stamp_s = 1.0;
+  return f;
+}
+}  // namespace
+
+TEST_CASE("the table plane is removed and the tissue top is kept") {
+  cloud::PreprocessOptions o;
+  o.crop_min_m = {-0.2, -0.2, -0.01};
+  o.crop_max_m = {0.2, 0.2, 0.2};
+  cloud::PreprocessReport r;
+  auto pts = cloud::filter_frame(slab_on_table(), o, &r);
+  CHECK(r.table_points_removed > 10000);
+  CHECK(pts.cols() > 500);
+  CHECK(pts.row(2).minCoeff() > 0.015f);  // only the slab at z = 2 cm remains
+}
+
+TEST_CASE("points are moved into the base frame by the extrinsics before cropping") {
+  CameraFrame f = slab_on_table();
+  // Camera 0.4 m above the base looking down (x kept, z flipped): base = T * camera.
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(0, 0, 0.4);
+  for (Eigen::Index i = 0; i < f.points_m.cols(); ++i)
+    f.points_m.col(i) = (t.inverse().cast<float>() * Eigen::Vector3f(f.points_m.col(i)));
+  f.base_from_camera = t;
+  cloud::PreprocessOptions o;
+  auto pts = cloud::filter_frame(f, o);
+  CHECK(pts.row(2).minCoeff() > 0.015f);
+  CHECK(pts.row(2).maxCoeff() < 0.025f);
+}
+
+TEST_CASE("an organised real capture with NaN holes keeps exactly its valid points") {
+  // table_scene_mug_stereo_textured.pcd: 307200 points, 209280 valid (README), camera frame
+  // with z forward from 0.69 to 2.59 m. A crop that holds everything keeps all valid ones.
+  auto f = cloud::load_cloud_file(shared("table_scene_mug_stereo_textured.pcd"));
+  CHECK(f.points_m.cols() == 307200);
+  CHECK(f.width == 640);
+  CHECK(f.height == 480);
+  cloud::PreprocessOptions o;
+  o.crop_min_m = {-5, -5, -5};
+  o.crop_max_m = {5, 5, 5};
+  o.remove_table_plane = false;
+  o.remove_outliers = false;
+  cloud::PreprocessReport r;
+  auto pts = cloud::filter_frame(f, o, &r);
+  CHECK(r.finite_points == 209280);
+  CHECK(pts.cols() == 209280);
+  CHECK(pts.allFinite());
+}
+
+TEST_CASE("too few valid points is a cloud error that names the stage") {
+  CameraFrame f;
+  f.points_m = Eigen::Matrix3Xf::Constant(3, 1000, NAN);
+  f.points_m.leftCols(10).setZero();
+  cloud::PreprocessOptions o;
+  CHECK_THROWS_WITH_AS(cloud::filter_frame(f, o), doctest::Contains("after dropping NaN/inf"),
+                       CloudError);
+  CameraFrame far = slab_on_table();
+  far.points_m.array() += 3.0f;  // absurd coordinates: all outside the workspace
+  CHECK_THROWS_WITH_AS(cloud::filter_frame(far, o), doctest::Contains("cropping"), CloudError);
+  CameraFrame empty;
+  CHECK_THROWS_AS(cloud::filter_frame(empty, o), CloudError);
+}
+
+TEST_CASE("farthest-point sampling returns spread-out distinct points") {
+  // 11 points on a line 0..10: sampling 3 from index 0 gives 0, then 10, then 5.
+  Eigen::Matrix3Xf line = Eigen::Matrix3Xf::Zero(3, 11);
+  for (int i = 0; i < 11; ++i) line(0, i) = static_cast<float>(i);
+  auto s = cloud::farthest_point_sample(line, 3);
+  CHECK(s(0, 0) == 0.0f);
+  CHECK(s(0, 1) == 10.0f);
+  CHECK(s(0, 2) == 5.0f);
+  CHECK(cloud::farthest_point_sample(line, 20).cols() == 20);
+}
+
+TEST_CASE("the manipulation channel flags the k nearest points to the grasp") {
+  Eigen::Matrix3Xf line = Eigen::Matrix3Xf::Zero(3, 100);
+  for (int i = 0; i < 100; ++i) line(0, i) = static_cast<float>(i) * 0.001f;
+  auto ch = cloud::manipulation_channel(line, Eigen::Vector3d(0.0204, 0, 0), 5);
+  CHECK(ch.sum() == doctest::Approx(5.0));
+  for (int i = 18; i <= 22; ++i) CHECK(ch[i] == 1.0f);  // 18..22 are nearest to 20.4 mm
+  CHECK(ch[17] == 0.0f);
+  auto in = cloud::make_network_input(line, line, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0.099, 0, 0)}, 50);
+  CHECK(in.current.rows() == 5);  // bimanual: xyz + 2 channels
+  CHECK(in.current.row(3).sum() == doctest::Approx(50.0));
+}
