@@ -60,6 +60,15 @@ void bind(Section& s, RosSettings& v) {
                                      std::to_string(n));
     }
   }
+  s.vector("workspace_min_m", v.workspace_min_m, 3, {-2, 2});
+  s.vector("workspace_max_m", v.workspace_max_m, 3, {-2, 2});
+  for (int i = 0; i < 3; ++i) {
+    if (v.workspace_min_m[i] >= v.workspace_max_m[i]) {
+      s.fail("workspace_max_m", "each component must exceed workspace_min_m's");
+    }
+  }
+  s.field("max_step_m", v.max_step_m, {0.0001, 0.05});
+  s.field("max_step_rad", v.max_step_rad, {0.001, 1.6});
   s.field("max_frame_age_s", v.max_frame_age_s, {0.01, 60});
   s.field("arm_timeout_s", v.arm_timeout_s, {0.01, 60});
   s.field("connect_timeout_s", v.connect_timeout_s, {0.1, 600});

@@ -23,6 +23,13 @@ struct RosSettings {
   std::string base_frame{"PSM1_base"};     ///< frame_id written into commands
   std::string camera_topic{"/camera/depth/color/points"};  ///< sensor_msgs/PointCloud2
   std::vector<double> base_from_camera{0, 0, 0.4, 1, 0, 0, 0};  ///< x y z [m], qx qy qz qw
+  /// Box the autonomous goals must stay in, in the arm's base frame [m]. On a PSM the base
+  /// frame is at the remote centre of motion with the tool pointing along -z, so the tip
+  /// sits at negative z; check with `rostopic echo -n 1 /PSM1/measured_cp`.
+  std::vector<double> workspace_min_m{-0.15, -0.15, -0.25};
+  std::vector<double> workspace_max_m{0.15, 0.15, 0.05};
+  double max_step_m{0.01};          ///< largest servo_cp step from measured_cp [m]
+  double max_step_rad{0.5236};      ///< largest servo_cp rotation from measured_cp [rad]
   double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]

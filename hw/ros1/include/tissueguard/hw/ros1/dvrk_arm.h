@@ -1,0 +1,50 @@
+#pragma once
+// A dVRK PSM over its CRTK ROS topics (dVRK >= 2.2: PoseStamped; 2.0/2.1: TransformStamped).
+//   subscribes  /<arm>/measured_cp, /<arm>/setpoint_cp, /<arm>/operating_state (latched),
+//               /<arm>/error, /<arm>/jaw/measured_js, /<pair>/following,
+//               /<console>/teleop/enabled
+//   publishes   /<arm>/servo_cp or /<arm>/move_cp, /<arm>/hold, /<arm>/state_command,
+//               /<arm>/jaw/servo_jp or jaw/move_jp, /<console>/teleop/enable,
+//               /<console>/teleop/select or select_teleop_psm
+// Autonomous commands go out only while the hand-over phase is kAutonomous, the console's
+// teleop pair is not following, operating_state is ENABLED and homed, measured_cp is fresh,
+// the camera interlock passes and the goal is inside the limits; anything else is refused
+// (not sent) with the reason in state().error.
+#include <optional>
+#include <string>
+
+#include "tissueguard/hw/arm.h"
+
+namespace tissueguard::hw::ros1 {
+
+/// Where the hand-over with the console's teleoperation stands.
+enum class Handover {
+  kAutonomous,  ///< teleop disabled and not following: autonomy may command
+  kReleasing,   ///< teleop/enable false sent, waiting for following false
+  kHanding,     ///< hold sent, pair selected, teleop/enable true sent, waiting for enabled
+  kTeleop,      ///< the console drives the arm; autonomy sends nothing
+  kHold,        ///< a wait timed out or the device faulted: nothing is sent until resolved
+};
+const char* to_string(Handover h);
+
+class DvrkArm : public Arm {
+ public:
+  virtual Handover handover() const = 0;
+  /// Why the arm is in kHold (empty otherwise).
+  virtual std::string hold_reason() const = 0;
+  /// Leave kHold after the operator resolved it: the phase becomes what the console
+  /// reports (kTeleop when teleop is enabled, else kAutonomous once not following).
+  virtual void clear_hold() = 0;
+  /// measured_cp / setpoint_cp messages dropped because their header stamp was zero.
+  virtual long zero_stamps_ignored() const = 0;
+  /// The last commanded-and-sent autonomous goals, counted (for logs and tests).
+  virtual long commands_sent() const = 0;
+  virtual Pose setpoint() const = 0;            ///< setpoint_cp [m, base frame]
+  virtual std::optional<double> jaw_rad() const = 0;  ///< jaw/measured_js position [rad]
+  /// Jaw opening [rad] on jaw/servo_jp (or jaw/move_jp with move_cp), same gating as poses.
+  virtual void command_jaw(double angle_rad) = 0;
+  /// Ask the arm controller for a CRTK state: enable, disable, home, unhome, pause, resume.
+  virtual void request_state(const std::string& crtk_command) = 0;
+};
+
+}  // namespace tissueguard::hw::ros1

@@ -1,0 +1,616 @@
+#include "crtk_arm.h"
+
+#include <crtk_msgs/StringStamped.h>
+#include <diagnostic_msgs/KeyValue.h>
+#include <std_msgs/Empty.h>
+
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <thread>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::hw::ros1 {
+
+const char* to_string(Handover h) {
+  switch (h) {
+    case Handover::kAutonomous: return "AUTONOMOUS";
+    case Handover::kReleasing: return "RELEASING";
+    case Handover::kHanding: return "HANDING";
+    case Handover::kTeleop: return "TELEOP";
+    case Handover::kHold: return "HOLD";
+  }
+  return "UNKNOWN";
+}
+
+namespace {
+
+Pose pose_from(const geometry_msgs::Pose& p) {
+  Pose out;
+  out.position_m = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  out.orientation = Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y,
+                                       p.orientation.z);
+  return out;
+}
+
+Pose pose_from(const geometry_msgs::Transform& t) {
+  Pose out;
+  out.position_m = Eigen::Vector3d(t.translation.x, t.translation.y, t.translation.z);
+  out.orientation = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z);
+  return out;
+}
+
+// CRTK states are upper case (DISABLED, ENABLED, PAUSED, FAULT); early 2.x releases and
+// other CRTK devices have been seen to send them in other cases, so compare case-blind.
+OperatingState parse_state(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  if (s == "ENABLED") return OperatingState::kEnabled;
+  if (s == "PAUSED") return OperatingState::kPaused;
+  if (s == "FAULT") return OperatingState::kFault;
+  return OperatingState::kDisabled;
+}
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(precision);
+  o << v;
+  return o.str();
+}
+
+}  // namespace
+
+struct CrtkArm::Shared {
+  Pose measured;
+  double measured_stamp_s{0.0};
+  double measured_received_s{-1.0};  ///< session time the last valid measured_cp arrived
+  Pose setpoint;
+  bool have_state{false};
+  OperatingState operating{OperatingState::kDisabled};
+  bool homed{false};
+  bool busy{false};
+  std::string device_error;
+  std::optional<double> jaw_rad;
+  std::optional<bool> following;  ///< nothing: the pair never published (it is not streaming)
+  std::optional<bool> teleop_enabled;
+  long zero_stamps{0};
+};
+
+CrtkArm::CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options,
+                 MotionInterlock interlock, std::shared_ptr<BagRecorder> bag)
+    : node_(std::move(node)),
+      options_(std::move(options)),
+      interlock_(std::move(interlock)),
+      bag_(std::move(bag)),
+      shared_(std::make_unique<Shared>()) {}
+
+CrtkArm::~CrtkArm() {
+  sub_measured_.shutdown();
+  sub_setpoint_.shutdown();
+  sub_state_.shutdown();
+  sub_error_.shutdown();
+  sub_jaw_.shutdown();
+  sub_following_.shutdown();
+  sub_enabled_.shutdown();
+}
+
+std::string CrtkArm::topic(const std::string& leaf) const { return "/" + options_.arm + "/" + leaf; }
+
+void CrtkArm::configure() {
+  if (configured_) return;
+  ros::NodeHandle& nh = node_->handle();
+  // TCP_NODELAY: servo-rate pose streams must not wait for Nagle.
+  const auto hints = ros::TransportHints().tcpNoDelay();
+  if (options_.legacy_transform) {
+    sub_measured_ = nh.subscribe<geometry_msgs::TransformStamped>(
+        topic("measured_cp"), 10,
+        [this](const geometry_msgs::TransformStamped::ConstPtr& m) {
+          on_measured(m->header.stamp, pose_from(m->transform));
+        },
+        ros::VoidConstPtr(), hints);
+    sub_setpoint_ = nh.subscribe<geometry_msgs::TransformStamped>(
+        topic("setpoint_cp"), 10,
+        [this](const geometry_msgs::TransformStamped::ConstPtr& m) {
+          on_setpoint(m->header.stamp, pose_from(m->transform));
+        },
+        ros::VoidConstPtr(), hints);
+  } else {
+    sub_measured_ = nh.subscribe<geometry_msgs::PoseStamped>(
+        topic("measured_cp"), 10,
+        [this](const geometry_msgs::PoseStamped::ConstPtr& m) {
+          on_measured(m->header.stamp, pose_from(m->pose));
+        },
+        ros::VoidConstPtr(), hints);
+    sub_setpoint_ = nh.subscribe<geometry_msgs::PoseStamped>(
+        topic("setpoint_cp"), 10,
+        [this](const geometry_msgs::PoseStamped::ConstPtr& m) {
+          on_setpoint(m->header.stamp, pose_from(m->pose));
+        },
+        ros::VoidConstPtr(), hints);
+  }
+  sub_state_ = nh.subscribe(topic("operating_state"), 10, &CrtkArm::on_operating_state, this);
+  sub_error_ = nh.subscribe(topic("error"), 10, &CrtkArm::on_error, this);
+  sub_jaw_ = nh.subscribe(topic("jaw/measured_js"), 10, &CrtkArm::on_jaw, this);
+  if (!options_.teleop_pair.empty()) {
+    sub_following_ =
+        nh.subscribe("/" + options_.teleop_pair + "/following", 10, &CrtkArm::on_following, this);
+  }
+  if (!options_.observe_only) {
+    const std::string cmd = options_.use_move_cp ? "move_cp" : "servo_cp";
+    if (options_.legacy_transform) {
+      pub_command_ = nh.advertise<geometry_msgs::TransformStamped>(topic(cmd), 10);
+    } else {
+      pub_command_ = nh.advertise<geometry_msgs::PoseStamped>(topic(cmd), 10);
+    }
+    pub_hold_ = nh.advertise<std_msgs::Empty>(topic("hold"), 10);
+    pub_state_command_ = nh.advertise<crtk_msgs::StringStamped>(topic("state_command"), 10);
+    pub_jaw_ = nh.advertise<sensor_msgs::JointState>(
+        topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"), 10);
+    if (!options_.teleop_pair.empty()) {
+      const std::string ns = "/" + options_.console_namespace + "/teleop/";
+      sub_enabled_ = nh.subscribe(ns + "enabled", 10, &CrtkArm::on_teleop_enabled, this);
+      // Latched: a console that connects late still gets the last enable/select.
+      pub_teleop_enable_ = nh.advertise<std_msgs::Bool>(ns + "enable", 10, true);
+      if (options_.select_key_value) {
+        pub_teleop_select_ =
+            nh.advertise<diagnostic_msgs::KeyValue>(ns + "select_teleop_psm", 10, true);
+      } else {
+        pub_teleop_select_ = nh.advertise<std_msgs::String>(ns + "select", 10, true);
+      }
+    }
+  }
+  configured_ = true;
+}
+
+void CrtkArm::on_measured(const ros::Time& stamp, const Pose& pose) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stamp.isZero() || !pose.finite()) {
+    ++shared_->zero_stamps;  // the dVRK marks invalid data with a zero stamp
+    return;
+  }
+  shared_->measured = pose;
+  shared_->measured_stamp_s = node_->to_session(stamp);
+  shared_->measured_received_s = node_->now_s();
+  if (bag_) {
+    geometry_msgs::PoseStamped m;
+    m.header.stamp = stamp;
+    m.pose.position.x = pose.position_m.x();
+    m.pose.position.y = pose.position_m.y();
+    m.pose.position.z = pose.position_m.z();
+    m.pose.orientation.x = pose.orientation.x();
+    m.pose.orientation.y = pose.orientation.y();
+    m.pose.orientation.z = pose.orientation.z();
+    m.pose.orientation.w = pose.orientation.w();
+    bag_->write(topic("measured_cp"), stamp, m);
+  }
+}
+
+void CrtkArm::on_setpoint(const ros::Time& stamp, const Pose& pose) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (stamp.isZero() || !pose.finite()) {
+    ++shared_->zero_stamps;
+    return;
+  }
+  shared_->setpoint = pose;
+}
+
+void CrtkArm::on_operating_state(const crtk_msgs::OperatingState::ConstPtr& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  shared_->have_state = true;
+  shared_->operating = parse_state(m->state);
+  shared_->homed = m->is_homed;
+  shared_->busy = m->is_busy;
+  if (shared_->operating == OperatingState::kEnabled) shared_->device_error.clear();
+  if (bag_) bag_->write(topic("operating_state"), m->header.stamp, *m);
+}
+
+void CrtkArm::on_error(const std_msgs::String::ConstPtr& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  shared_->device_error = m->data;
+  if (bag_) bag_->write(topic("error"), ros::Time::now(), *m);
+}
+
+void CrtkArm::on_jaw(const sensor_msgs::JointState::ConstPtr& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (m->header.stamp.isZero() || m->position.empty()) return;
+  shared_->jaw_rad = m->position.front();
+}
+
+void CrtkArm::on_following(const std_msgs::Bool::ConstPtr& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  shared_->following = m->data;
+  if (bag_) bag_->write("/" + options_.teleop_pair + "/following", ros::Time::now(), *m);
+}
+
+void CrtkArm::on_teleop_enabled(const std_msgs::Bool::ConstPtr& m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  shared_->teleop_enabled = m->data;
+}
+
+void CrtkArm::activate() {
+  if (!configured_) configure();
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(options_.connect_timeout_s);
+  auto wait_for = [&](const std::function<bool()>& ready, const std::string& what) {
+    while (!ready()) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        throw HardwareError(options_.arm + ": no " + what + " within " +
+                            fmt(options_.connect_timeout_s, 1) +
+                            " s (ros.connect_timeout_s); is the dVRK system running with "
+                            "this arm name and dvrk_version?");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  wait_for([&] {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return shared_->measured_received_s >= 0.0;
+  }, "valid " + topic("measured_cp"));
+  wait_for([&] {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return shared_->have_state;
+  }, topic("operating_state"));
+  if (!options_.observe_only) {
+    // Every one-off command must reach the controller: wait until it has subscribed.
+    wait_for([&] { return pub_command_.getNumSubscribers() > 0 && pub_hold_.getNumSubscribers() > 0; },
+             "subscriber on " + topic(options_.use_move_cp ? "move_cp" : "servo_cp") + "/hold");
+    if (!options_.teleop_pair.empty()) {
+      wait_for([&] { return pub_teleop_enable_.getNumSubscribers() > 0; },
+               "console subscribed to /" + options_.console_namespace + "/teleop/enable");
+    }
+  }
+  read();
+  active_ = true;
+  if (options_.observe_only || options_.teleop_pair.empty()) return;
+  // Autonomy starts with the console's teleop off and the pair not following.
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    phase_ = Handover::kTeleop;  // unknown: treat as the surgeon's until released
+  }
+  while (!set_teleop(false)) {
+    if (handover() == Handover::kHold) {
+      throw HardwareError(options_.arm + ": " + hold_reason());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    read();
+  }
+}
+
+void CrtkArm::deactivate() {
+  if (!active_) return;
+  active_ = false;
+  std::lock_guard<std::mutex> lock(mutex_);
+  pending_ = ArmCommand{};
+  pending_jaw_rad_.reset();
+  if (!options_.observe_only && phase_ == Handover::kAutonomous &&
+      !shared_->following.value_or(false)) {
+    publish_hold();
+  }
+}
+
+void CrtkArm::read() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const double now = node_->now_s();
+  state_.measured = shared_->measured;
+  state_.stamp_s = shared_->measured_stamp_s;
+  state_.operating = shared_->operating;
+  state_.homed = shared_->homed;
+  state_.busy = shared_->busy;
+  state_.connected = shared_->measured_received_s >= 0.0 &&
+                     now - shared_->measured_received_s <= options_.arm_timeout_s;
+  state_.teleop_following = shared_->following.value_or(false);
+  if (phase_ == Handover::kHold) {
+    state_.error = "HOLD: " + hold_reason_;
+  } else if (!shared_->device_error.empty() && shared_->operating == OperatingState::kFault) {
+    state_.error = shared_->device_error;
+  } else {
+    state_.error = refusal_;
+  }
+}
+
+ArmState CrtkArm::state() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return state_;
+}
+
+void CrtkArm::command(const ArmCommand& cmd) {
+  if (options_.observe_only) {
+    throw HardwareError(options_.arm + " is the surgeon's arm (ros.second_arm): observed only");
+  }
+  if ((cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) && !cmd.goal.finite()) {
+    throw HardwareError(options_.arm + ": non-finite goal pose refused");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  pending_ = cmd;
+}
+
+void CrtkArm::command_jaw(double angle_rad) {
+  if (options_.observe_only) {
+    throw HardwareError(options_.arm + " is the surgeon's arm (ros.second_arm): observed only");
+  }
+  if (!std::isfinite(angle_rad)) throw HardwareError(options_.arm + ": non-finite jaw angle");
+  std::lock_guard<std::mutex> lock(mutex_);
+  pending_jaw_rad_ = angle_rad;
+}
+
+std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s) const {
+  if (phase_ != Handover::kAutonomous) {
+    return std::string("hand-over phase is ") + to_string(phase_);
+  }
+  if (shared_->following.value_or(false)) {
+    return "teleop " + options_.teleop_pair + " is following";
+  }
+  if (!shared_->have_state || shared_->operating != OperatingState::kEnabled) {
+    return std::string("operating_state is ") + hw::to_string(shared_->operating);
+  }
+  if (!shared_->homed) return "arm is not homed";
+  if (shared_->measured_received_s < 0.0 ||
+      now_s - shared_->measured_received_s > options_.arm_timeout_s) {
+    return "measured_cp older than " + fmt(options_.arm_timeout_s, 2) + " s";
+  }
+  if (cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) {
+    const ArmLimits& l = options_.limits;
+    const Eigen::Vector3d& p = cmd.goal.position_m;
+    if ((p.array() < l.workspace_min_m.array()).any() ||
+        (p.array() > l.workspace_max_m.array()).any()) {
+      return "goal outside the workspace box";
+    }
+    if (cmd.kind == CommandKind::kServo) {
+      // servo_cp must be reachable in one tick: the same step limits core clamps to.
+      const double step = (p - shared_->measured.position_m).norm();
+      if (step > l.max_step_translation_m + 1e-9) {
+        return "servo_cp step " + fmt(step * 1000.0, 1) + " mm > " +
+               fmt(l.max_step_translation_m * 1000.0, 1) + " mm";
+      }
+      const double angle = cmd.goal.orientation.normalized().angularDistance(
+          shared_->measured.orientation.normalized());
+      if (angle > l.max_step_rotation_rad + 1e-9) {
+        return "servo_cp rotation " + fmt(angle, 3) + " rad > " + fmt(l.max_step_rotation_rad, 3) +
+               " rad";
+      }
+    }
+  }
+  if (interlock_) {
+    if (auto why = interlock_(now_s)) return why;
+  }
+  return std::nullopt;
+}
+
+void CrtkArm::publish_pose(const ros::Publisher& pub, const std::string& topic_name,
+                           const Pose& goal) {
+  const Eigen::Quaterniond q = goal.orientation.normalized();
+  const ros::Time now = ros::Time::now();
+  if (options_.legacy_transform) {
+    geometry_msgs::TransformStamped m;
+    m.header.stamp = now;
+    m.header.frame_id = options_.base_frame;
+    m.transform.translation.x = goal.position_m.x();
+    m.transform.translation.y = goal.position_m.y();
+    m.transform.translation.z = goal.position_m.z();
+    m.transform.rotation.x = q.x();
+    m.transform.rotation.y = q.y();
+    m.transform.rotation.z = q.z();
+    m.transform.rotation.w = q.w();
+    pub.publish(m);
+    if (bag_) bag_->write(topic_name, now, m);
+  } else {
+    geometry_msgs::PoseStamped m;
+    m.header.stamp = now;
+    m.header.frame_id = options_.base_frame;
+    m.pose.position.x = goal.position_m.x();
+    m.pose.position.y = goal.position_m.y();
+    m.pose.position.z = goal.position_m.z();
+    m.pose.orientation.x = q.x();
+    m.pose.orientation.y = q.y();
+    m.pose.orientation.z = q.z();
+    m.pose.orientation.w = q.w();
+    pub.publish(m);
+    if (bag_) bag_->write(topic_name, now, m);
+  }
+}
+
+void CrtkArm::publish_hold() {
+  std_msgs::Empty m;
+  pub_hold_.publish(m);
+  if (bag_) bag_->write(topic("hold"), ros::Time::now(), m);
+}
+
+void CrtkArm::publish_teleop_enable(bool enable) {
+  std_msgs::Bool m;
+  m.data = enable;
+  pub_teleop_enable_.publish(m);
+  if (bag_) bag_->write("/" + options_.console_namespace + "/teleop/enable", ros::Time::now(), m);
+}
+
+void CrtkArm::publish_select() {
+  const std::string ns = "/" + options_.console_namespace + "/teleop/";
+  if (options_.select_key_value) {
+    // dVRK 2.0-2.3: key = MTM, value = PSM (the pair name is MTM_PSM).
+    const auto cut = options_.teleop_pair.find('_');
+    diagnostic_msgs::KeyValue m;
+    m.key = options_.teleop_pair.substr(0, cut);
+    m.value = cut == std::string::npos ? options_.arm : options_.teleop_pair.substr(cut + 1);
+    pub_teleop_select_.publish(m);
+    if (bag_) bag_->write(ns + "select_teleop_psm", ros::Time::now(), m);
+  } else {
+    std_msgs::String m;
+    m.data = options_.teleop_pair;
+    pub_teleop_select_.publish(m);
+    if (bag_) bag_->write(ns + "select", ros::Time::now(), m);
+  }
+}
+
+void CrtkArm::enter_hold(const std::string& reason) {
+  phase_ = Handover::kHold;
+  hold_reason_ = reason;
+  ROS_WARN_STREAM("tissueguard " << options_.arm << " HOLD: " << reason);
+}
+
+void CrtkArm::write() {
+  if (options_.observe_only || !active_) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ArmCommand cmd = pending_;
+  pending_ = ArmCommand{};
+  const std::optional<double> jaw = pending_jaw_rad_;
+  pending_jaw_rad_.reset();
+  const double now = node_->now_s();
+  const bool ours = phase_ == Handover::kAutonomous && !shared_->following.value_or(false);
+
+  if (cmd.kind == CommandKind::kHold) {
+    // Never send hold into the surgeon's teleoperation: it would fight the MTM.
+    if (ours) publish_hold();
+  } else if (cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) {
+    if (auto why = refusal(cmd, now)) {
+      refusal_ = std::string("refused ") + (cmd.kind == CommandKind::kServo ? "servo" : "move") +
+                 ": " + *why;
+      if (ours) publish_hold();  // the arm stops where it is rather than coasting
+    } else {
+      // The configured topic carries both: servo goals are one-tick steps, move goals plan.
+      publish_pose(pub_command_, topic(options_.use_move_cp ? "move_cp" : "servo_cp"), cmd.goal);
+      ++commands_sent_;
+      refusal_.clear();
+    }
+  }
+  if (jaw) {
+    ArmCommand probe;
+    probe.kind = CommandKind::kHold;  // only the state checks apply to the jaw
+    if (auto why = refusal(probe, now)) {
+      refusal_ = "refused jaw: " + *why;
+    } else {
+      sensor_msgs::JointState m;
+      m.header.stamp = ros::Time::now();
+      m.position.push_back(*jaw);
+      pub_jaw_.publish(m);
+      if (bag_) bag_->write(topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"),
+                            m.header.stamp, m);
+    }
+  }
+}
+
+void CrtkArm::request_state(const std::string& crtk_command) {
+  static const char* const allowed[] = {"enable", "disable", "home", "unhome", "pause", "resume"};
+  if (std::find(std::begin(allowed), std::end(allowed), crtk_command) == std::end(allowed)) {
+    throw HardwareError(options_.arm + ": unknown CRTK state command '" + crtk_command +
+                        "' (enable, disable, home, unhome, pause, resume)");
+  }
+  if (options_.observe_only) {
+    throw HardwareError(options_.arm + " is the surgeon's arm (ros.second_arm): observed only");
+  }
+  crtk_msgs::StringStamped m;
+  m.header.stamp = ros::Time::now();
+  m.string = crtk_command;
+  pub_state_command_.publish(m);
+  if (bag_) bag_->write(topic("state_command"), m.header.stamp, m);
+}
+
+bool CrtkArm::set_teleop(bool enabled) {
+  if (options_.observe_only) {
+    if (!enabled) {
+      throw HardwareError(options_.arm +
+                          " is the surgeon's arm (ros.second_arm): it cannot be taken back");
+    }
+    return true;  // always the surgeon's
+  }
+  if (options_.teleop_pair.empty()) {
+    throw HardwareError(options_.arm + ": ros.teleop_pair is empty: no console hand-over");
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  return poll_handover(enabled, node_->now_s());
+}
+
+bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
+  const Handover target = to_teleop ? Handover::kTeleop : Handover::kAutonomous;
+  const Handover moving = to_teleop ? Handover::kHanding : Handover::kReleasing;
+  if (phase_ == target) return true;
+  if (phase_ == Handover::kHold && hold_after_teleop_ == to_teleop) {
+    return false;  // this direction timed out: the operator resolves it (clear_hold)
+  }
+  if (phase_ != moving) {
+    // Start the sequence.
+    pending_ = ArmCommand{};
+    pending_jaw_rad_.reset();
+    if (to_teleop) {
+      // Stop commanding, freeze the arm, select the pair and let the console drive it.
+      publish_hold();
+      publish_select();
+      publish_teleop_enable(true);
+    } else {
+      publish_teleop_enable(false);
+    }
+    phase_ = moving;
+    phase_start_s_ = now_s;
+    hold_reason_.clear();
+  }
+  bool done = false;
+  if (to_teleop) {
+    done = shared_->teleop_enabled.value_or(false);
+  } else {
+    // Released when the pair no longer streams servo_cp; a pair that never reported
+    // following has never streamed.
+    done = !shared_->following.value_or(false) && !shared_->teleop_enabled.value_or(false);
+  }
+  if (done) {
+    phase_ = target;
+    return true;
+  }
+  if (now_s - phase_start_s_ > options_.handover_timeout_s) {
+    hold_after_teleop_ = to_teleop;
+    if (to_teleop) {
+      enter_hold("console did not confirm /" + options_.console_namespace +
+                 "/teleop/enabled true within " + fmt(options_.handover_timeout_s, 1) +
+                 " s of selecting " + options_.teleop_pair);
+    } else {
+      enter_hold("teleop " + options_.teleop_pair + " still " +
+                 (shared_->following.value_or(false) ? std::string("following")
+                                                    : std::string("enabled")) +
+                 " " + fmt(options_.handover_timeout_s, 1) + " s after /" +
+                 options_.console_namespace + "/teleop/enable false");
+    }
+  }
+  return false;
+}
+
+Handover CrtkArm::handover() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return phase_;
+}
+
+std::string CrtkArm::hold_reason() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return hold_reason_;
+}
+
+void CrtkArm::clear_hold() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (phase_ != Handover::kHold) return;
+  hold_reason_.clear();
+  phase_ = shared_->teleop_enabled.value_or(false) || shared_->following.value_or(false)
+               ? Handover::kTeleop
+               : Handover::kAutonomous;
+}
+
+long CrtkArm::zero_stamps_ignored() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return shared_->zero_stamps;
+}
+
+long CrtkArm::commands_sent() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return commands_sent_;
+}
+
+Pose CrtkArm::setpoint() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return shared_->setpoint;
+}
+
+std::optional<double> CrtkArm::jaw_rad() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return shared_->jaw_rad;
+}
+
+}  // namespace tissueguard::hw::ros1

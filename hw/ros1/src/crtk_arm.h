@@ -1,0 +1,119 @@
+#pragma once
+// DvrkArm over CRTK topics; see tissueguard/hw/ros1/dvrk_arm.h for the topics and rules.
+#include <crtk_msgs/OperatingState.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/String.h>
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "bag_recorder.h"
+#include "ros_node.h"
+#include "tissueguard/hw/ros1/dvrk_arm.h"
+
+namespace tissueguard::hw::ros1 {
+
+struct CrtkArmOptions {
+  std::string arm{"PSM1"};               ///< arm namespace
+  std::string console_namespace{"console"};
+  std::string teleop_pair{"MTMR_PSM1"};  ///< empty: no teleop hand-over (observe-only arms)
+  bool select_key_value{false};          ///< select_teleop_psm KeyValue (dVRK 2.0-2.3)
+  bool legacy_transform{false};          ///< TransformStamped _cp topics (dVRK 2.0/2.1)
+  bool use_move_cp{false};               ///< move_cp instead of servo_cp
+  bool observe_only{false};              ///< the surgeon's arm: never commanded
+  std::string base_frame;                ///< frame_id of commands
+  double arm_timeout_s{0.5};             ///< measured_cp older than this: disconnected [s]
+  double connect_timeout_s{5.0};         ///< activate(): first messages [s]
+  double handover_timeout_s{3.0};        ///< each hand-over wait [s]
+  ArmLimits limits;
+};
+
+/// Returns the reason autonomous motion must not be sent now (e.g. a stale camera), or
+/// nothing when it may.
+using MotionInterlock = std::function<std::optional<std::string>(double now_s)>;
+
+class CrtkArm final : public DvrkArm {
+ public:
+  CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options, MotionInterlock interlock,
+          std::shared_ptr<BagRecorder> bag);
+  ~CrtkArm() override;
+
+  // Lifecycle
+  void configure() override;
+  void activate() override;
+  void read() override;
+  void write() override;
+  void deactivate() override;
+
+  // Arm
+  std::string name() const override { return options_.arm; }
+  ArmState state() const override;
+  ArmLimits limits() const override { return options_.limits; }
+  void command(const ArmCommand& cmd) override;
+  bool set_teleop(bool enabled) override;
+
+  // DvrkArm
+  Handover handover() const override;
+  std::string hold_reason() const override;
+  void clear_hold() override;
+  long zero_stamps_ignored() const override;
+  long commands_sent() const override;
+  Pose setpoint() const override;
+  std::optional<double> jaw_rad() const override;
+  void command_jaw(double angle_rad) override;
+  void request_state(const std::string& crtk_command) override;
+
+ private:
+  struct Shared;  // what the callbacks write, under mutex_
+  std::string topic(const std::string& leaf) const;
+  void on_measured(const ros::Time& stamp, const Pose& pose);
+  void on_setpoint(const ros::Time& stamp, const Pose& pose);
+  void on_operating_state(const crtk_msgs::OperatingState::ConstPtr& m);
+  void on_error(const std_msgs::String::ConstPtr& m);
+  void on_jaw(const sensor_msgs::JointState::ConstPtr& m);
+  void on_following(const std_msgs::Bool::ConstPtr& m);
+  void on_teleop_enabled(const std_msgs::Bool::ConstPtr& m);
+  void publish_pose(const ros::Publisher& pub, const std::string& topic_name, const Pose& goal);
+  void publish_hold();
+  void publish_teleop_enable(bool enable);
+  void publish_select();
+  void enter_hold(const std::string& reason);
+  /// Why an autonomous command must not be sent now, or nothing.
+  std::optional<std::string> refusal(const ArmCommand& cmd, double now_s) const;
+  bool poll_handover(bool to_teleop, double now_s);
+
+  std::shared_ptr<RosNode> node_;
+  CrtkArmOptions options_;
+  MotionInterlock interlock_;
+  std::shared_ptr<BagRecorder> bag_;
+  bool configured_{false};
+  bool active_{false};
+
+  ros::Subscriber sub_measured_, sub_setpoint_, sub_state_, sub_error_, sub_jaw_;
+  ros::Subscriber sub_following_, sub_enabled_;
+  ros::Publisher pub_command_, pub_hold_, pub_state_command_, pub_jaw_;
+  ros::Publisher pub_teleop_enable_, pub_teleop_select_;
+
+  mutable std::mutex mutex_;
+  std::unique_ptr<Shared> shared_;
+
+  // control-thread state
+  ArmState state_;
+  ArmCommand pending_;
+  std::optional<double> pending_jaw_rad_;
+  Handover phase_{Handover::kAutonomous};
+  bool hold_after_teleop_{false};  ///< the direction that timed out (true: handing over)
+  double phase_start_s_{0.0};
+  std::string hold_reason_;
+  std::string refusal_;
+  long commands_sent_{0};
+};
+
+}  // namespace tissueguard::hw::ros1

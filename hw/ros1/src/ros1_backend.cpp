@@ -1,0 +1,113 @@
+#include "tissueguard/hw/ros1/ros1_backend.h"
+
+#include <sstream>
+
+#include "bag_recorder.h"
+#include "console_teleop_impl.h"
+#include "crtk_arm.h"
+#include "point_cloud2_camera.h"
+#include "ros_node.h"
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::hw::ros1 {
+
+namespace {
+
+class Backend final : public Ros1Backend {
+ public:
+  explicit Backend(const config::RosSettings& s) {
+    if (s.base_from_camera.size() != 7) {
+      throw ConfigError("ros.base_from_camera: needs 7 numbers (x y z [m], qx qy qz qw)");
+    }
+    node_ = RosNode::acquire(s.master_uri, s.node_name, s.connect_timeout_s);
+    if (s.record_bag) bag_ = std::make_shared<BagRecorder>(s.bag_path);
+
+    Eigen::Isometry3d base_from_camera = Eigen::Isometry3d::Identity();
+    base_from_camera.translation() =
+        Eigen::Vector3d(s.base_from_camera[0], s.base_from_camera[1], s.base_from_camera[2]);
+    base_from_camera.linear() = Eigen::Quaterniond(s.base_from_camera[6], s.base_from_camera[3],
+                                                   s.base_from_camera[4], s.base_from_camera[5])
+                                    .normalized()
+                                    .toRotationMatrix();
+    camera_ = std::make_unique<PointCloud2Camera>(node_, s.camera_topic, base_from_camera,
+                                                  s.max_frame_age_s, s.connect_timeout_s);
+
+    CrtkArmOptions o;
+    o.arm = s.arm;
+    o.console_namespace = s.console_namespace;
+    o.teleop_pair = s.teleop_pair;
+    const bool old_console = s.dvrk_version == "2.0" || s.dvrk_version == "2.1" ||
+                             s.dvrk_version == "2.2" || s.dvrk_version == "2.3";
+    o.select_key_value = s.teleop_select == "select_teleop_psm" ||
+                         (s.teleop_select == "auto" && old_console);
+    o.legacy_transform = s.dvrk_version == "2.0" || s.dvrk_version == "2.1";
+    o.use_move_cp = s.command_topic == "move_cp";
+    o.base_frame = s.base_frame;
+    o.arm_timeout_s = s.arm_timeout_s;
+    o.connect_timeout_s = s.connect_timeout_s;
+    o.handover_timeout_s = s.handover_timeout_s;
+    if (s.workspace_min_m.size() != 3 || s.workspace_max_m.size() != 3) {
+      throw ConfigError("ros.workspace_min_m / workspace_max_m: need 3 numbers [m]");
+    }
+    o.limits.workspace_min_m =
+        Eigen::Vector3d(s.workspace_min_m[0], s.workspace_min_m[1], s.workspace_min_m[2]);
+    o.limits.workspace_max_m =
+        Eigen::Vector3d(s.workspace_max_m[0], s.workspace_max_m[1], s.workspace_max_m[2]);
+    o.limits.max_step_translation_m = s.max_step_m;
+    o.limits.max_step_rotation_rad = s.max_step_rad;
+    // No autonomous motion without a fresh frame (DESIGN: supervision and hand-over).
+    PointCloud2Camera* cam = camera_.get();
+    const double max_age = s.max_frame_age_s;
+    MotionInterlock interlock = [cam, max_age](double now_s) -> std::optional<std::string> {
+      if (!cam->stale(now_s)) return std::nullopt;
+      const double age = cam->frame_age_s(now_s);
+      std::ostringstream o2;
+      o2.setf(std::ios::fixed);
+      o2.precision(2);
+      if (age == std::numeric_limits<double>::infinity()) {
+        o2 << "no camera frame yet";
+      } else {
+        o2 << "camera frame " << age << " s old > " << max_age << " s (ros.max_frame_age_s)";
+      }
+      return o2.str();
+    };
+    arm_ = std::make_unique<CrtkArm>(node_, o, interlock, bag_);
+
+    if (!s.second_arm.empty()) {
+      CrtkArmOptions o2 = o;
+      o2.arm = s.second_arm;
+      o2.teleop_pair = s.second_teleop_pair;
+      o2.observe_only = true;
+      second_ = std::make_unique<CrtkArm>(node_, o2, MotionInterlock{}, bag_);
+    }
+    teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, s.console_namespace, s.teleop_pair);
+  }
+
+  ~Backend() override {
+    arm_.reset();
+    second_.reset();
+    if (bag_) bag_->close();
+  }
+
+  DvrkArm& arm() override { return *arm_; }
+  DvrkArm* second_arm() override { return second_.get(); }
+  DvrkCamera& camera() override { return *camera_; }
+  ConsoleTeleop& teleop() override { return *teleop_; }
+  double now_s() const override { return node_->now_s(); }
+
+ private:
+  std::shared_ptr<RosNode> node_;
+  std::shared_ptr<BagRecorder> bag_;
+  std::unique_ptr<PointCloud2Camera> camera_;
+  std::unique_ptr<CrtkArm> arm_;
+  std::unique_ptr<CrtkArm> second_;
+  std::unique_ptr<ConsoleTeleopImpl> teleop_;
+};
+
+}  // namespace
+
+std::unique_ptr<Ros1Backend> make_ros1_backend(const config::RosSettings& settings) {
+  return std::make_unique<Backend>(settings);
+}
+
+}  // namespace tissueguard::hw::ros1
