@@ -1,0 +1,31 @@
+// tissueguard headless: the console's loop without a terminal, driven by a YAML script.
+#include <iostream>
+
+#include "command.h"
+#include "tissueguard/ui/headless.h"
+
+namespace tissueguard::cli {
+namespace {
+
+int run(Args& args) {
+  const std::string script_path = args.require("script");
+  const std::string out = args.require("out");
+  args.finish();
+  auto script = ui::load_headless_script(script_path);
+  auto result = ui::run_headless(script, out);
+  std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
+  for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";
+  return result.expectations_met ? kExitOk : kExitFailed;
+}
+
+const Registration reg{
+    "headless", "run a scripted episode without a terminal (CI, experiments)",
+    "--script F.yaml --out DIR\n\n"
+    "  Runs the supervised loop as the console would, with surgeon actions, fault\n"
+    "  injections and expectations from the script (docs/headless.md). Writes\n"
+    "  DIR/episode.jsonl, DIR/summary.json and DIR/final.png. Exit 1 when an expectation\n"
+    "  fails, 2 on bad input.",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli

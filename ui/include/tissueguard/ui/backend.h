@@ -1,0 +1,49 @@
+#pragma once
+// What a session runs on: the arms, the camera, the human's teleoperation source, the
+// clock, and (simulation only) the goal, grasp points and fault injection. Every backend
+// (sim, dvrk, replay) is wired into this one bundle by make_backend().
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/core/point_cloud.h"
+#include "tissueguard/hw/arm.h"
+#include "tissueguard/hw/depth_camera.h"
+#include "tissueguard/hw/teleop.h"
+
+namespace tissueguard::ui {
+
+struct Backend {
+  std::string kind;          ///< sim | dvrk | replay
+  std::string description;   ///< for the header line and the screen
+  bool simulated{false};     ///< keyboard jog and the simulated surgeon exist
+  bool fast{false};          ///< fast mode: the clock advances only through advance()
+  hw::Arm* arm{nullptr};          ///< the autonomous (right) arm
+  hw::Arm* second_arm{nullptr};   ///< bimanual: the always-teleoperated left arm
+  hw::DepthCamera* camera{nullptr};
+  hw::Teleop* surgeon{nullptr};       ///< the human (or simulated surgeon) for the right arm
+  hw::Teleop* left_surgeon{nullptr};  ///< bimanual: drives the left arm throughout
+  std::function<double()> now_s;                 ///< the session clock [s]
+  std::function<void(double)> advance;           ///< fast mode: run the world for dt [s]
+  std::function<void(double)> settle;            ///< fast mode: after a command, run until the tissue rests (max [s])
+  std::function<void(const std::string&, double)> inject;  ///< fault injection (sim)
+  CameraFrame goal;                              ///< the goal as a camera frame
+  std::vector<Eigen::Vector3d> grasps_m;         ///< grasp point per autonomous arm, base frame [m]
+  std::function<std::vector<Eigen::Vector3d>()> live_grasps_m;  ///< grasps as they move (sim)
+  std::function<double()> ground_truth_chamfer_mm;  ///< sim: full-surface distance to the goal
+  std::shared_ptr<void> owner;                   ///< keeps the backend objects alive
+};
+
+struct BackendOptions {
+  std::uint64_t trial_seed{1};
+  std::string replay_file;  ///< replay backend: the episode record to feed back
+  std::string goal_file;    ///< dvrk: the goal cloud (PCD/PLY, base frame)
+  std::vector<Eigen::Vector3d> grasps_m;  ///< dvrk: grasp point(s), base frame [m]
+};
+
+/// Builds the backend named in the config (throws ConfigError / HardwareError).
+Backend make_backend(const config::AppConfig& config, const BackendOptions& options);
+
+}  // namespace tissueguard::ui

@@ -1,0 +1,62 @@
+#pragma once
+// The scripted headless mode: the same session as the console, driven by a YAML script of
+// surgeon actions and fault injections, checked against expectations. Script format:
+// docs/headless.md, examples in tests/scripts/.
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tissueguard::ui {
+
+struct ScriptEvent {
+  std::optional<int> at_step;     ///< when the servo step count reaches this
+  std::optional<double> at_time_s;  ///< or when the session clock passes this [s]
+  std::string action;             ///< acknowledge | hand_back | estop | resume | delegate | fault
+  std::string fault;              ///< fault name for action = fault
+  double value{0};                ///< fault duration or size
+  bool done{false};
+};
+
+struct Expectations {
+  std::optional<bool> request;         ///< an intervention request happens (or not)
+  std::optional<int> request_by_step;  ///< ... no later than this step
+  std::optional<std::string> final_state;  ///< AUTONOMOUS | REQUESTED | TELEOP | HOLD | DONE
+  std::optional<bool> success;
+  std::optional<std::string> hold_reason_contains;  ///< a HOLD happened with this in its reason
+  std::optional<int> max_steps_after_request;  ///< autonomous steps after the first request
+};
+
+struct HeadlessScript {
+  std::string file;
+  std::string config;      ///< config file (default: the default config)
+  std::string scenario;    ///< scenario file (overrides the config's)
+  std::string backend{"sim"};
+  std::string replay;      ///< backend replay: the episode record to feed back
+  long trial_seed{1};
+  std::string surgeon{"simulated"};  ///< simulated | none | scripted
+  double acknowledge_after_s{1.0};   ///< simulated surgeon: answers a request after this [s]
+  bool hand_back_after_teleop{false};  ///< simulated surgeon: hands back after driving this long
+  double teleop_for_s{0};              ///< ... [s]
+  int max_ticks{2000};                 ///< safety bound on loop iterations
+  std::string mode;                    ///< meta-policy mode override (empty: config)
+  std::optional<double> position_threshold_mm2;
+  std::optional<double> rotation_threshold_rad;
+  std::vector<ScriptEvent> events;
+  Expectations expect;
+};
+
+/// Strict loader (ConfigError with file:line:key).
+HeadlessScript load_headless_script(const std::string& path);
+
+struct HeadlessResult {
+  bool expectations_met{true};
+  std::vector<std::string> failures;  ///< each failed expectation, in words
+  std::string summary_path;
+  std::string record_path;
+};
+
+/// Runs the script, writing DIR/episode.jsonl, DIR/summary.json (and DIR/final.png when the
+/// renderer is built). Throws ConfigError / ModelError / HardwareError on bad input.
+HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir);
+
+}  // namespace tissueguard::ui

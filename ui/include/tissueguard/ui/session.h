@@ -1,0 +1,113 @@
+#pragma once
+// A session runs the supervised shape-servo loop: sense -> pre-process -> ensemble ->
+// aggregate -> u(t) -> meta-policy -> (command | hold | hand over). The console and the
+// headless runner share it. tick() does one iteration; start() runs ticks on a thread at
+// the configured rate. All surgeon inputs are queued and applied at the next tick, so the
+// UI never blocks on the policy or the hardware.
+#include <Eigen/Core>
+#include <atomic>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/core/meta_policy.h"
+#include "tissueguard/core/policy.h"
+#include "tissueguard/core/supervisor.h"
+#include "tissueguard/ui/backend.h"
+
+namespace tissueguard::ui {
+
+/// A consistent copy of everything the screen shows.
+struct SessionSnapshot {
+  long revision{0};
+  double now_s{0};
+  SupervisorState state{SupervisorState::kAutonomous};
+  std::string state_reason;
+  double state_since_s{0};
+  int step{0};                      ///< servo steps taken in this episode
+  double frame_age_s{0};            ///< age of the frame the last decision used [s]
+  double decision_latency_ms{0};    ///< pre-processing + ensemble + decision [ms]
+  std::vector<double> var_position_mm2, var_rotation_rad;      ///< current autonomous segment
+  std::vector<double> slope_position_mm2, slope_rotation_rad;  ///< u(t), t >= 1 (index 0 = u(1))
+  MetaPolicyConfig meta;
+  std::vector<int> request_steps, handover_steps;
+  Eigen::Matrix3Xf current_cloud_m, goal_cloud_m;  ///< base frame [m], pre-processed
+  Eigen::Vector3d grasp_point_m{Eigen::Vector3d::Zero()};
+  std::vector<Eigen::Vector3d> tool_tips_m;
+  std::vector<std::string> events;  ///< newest last
+  bool arm_moving{false};
+  bool paused{false};
+  bool teleop_following{false};
+  bool simulated_backend{false};
+  std::string teleop_source;        ///< keyboard | simulated surgeon | master console
+  std::string backend, scenario, policy;
+  bool finished{false};
+  std::optional<bool> success;
+  double final_distance_mm{0};
+  std::string record_path;
+};
+
+struct SessionOptions {
+  std::string run_dir;               ///< where the episode record goes (created)
+  std::string scenario_name;
+  BackendOptions backend;
+  bool keyboard_teleop{true};        ///< console: the surgeon jogs; headless: the simulated surgeon drives
+};
+
+class Session {
+ public:
+  Session(config::AppConfig config, Backend backend, std::unique_ptr<Policy> policy,
+          SessionOptions options);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  /// One loop iteration (sense, decide, act). Returns false once the episode is finished.
+  bool tick();
+  /// Runs tick() on a thread at servo.rate_hz (real time) or as fast as possible (fast).
+  void start();
+  void stop();
+
+  SessionSnapshot snapshot() const;
+
+  // Surgeon inputs: queued, applied at the next tick.
+  void acknowledge();
+  void hand_back();
+  void estop();
+  void resume();
+  void set_paused(bool paused);
+  void jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad);
+  void delegate_to_simulated_surgeon();
+  void inject_fault(const std::string& fault, double value);
+
+  /// Writes the state as JSON (snapshot key of the console); returns the path.
+  std::string write_state_json(const std::string& path) const;
+  /// The summary.json object for this episode.
+  std::string summary_json() const;
+
+  SupervisorState state() const;
+  int step() const;
+  bool finished() const;
+  const std::string& record_path() const;
+  double now_s() const;
+
+  struct Impl;  // public so that the implementation's helpers can name it
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Loads the configured policy (ensemble or MC dropout); throws ModelError with a clear
+/// message when the shipped ensemble is missing.
+std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config);
+
+/// Resolves a path from the config relative to the source tree when it is not absolute
+/// and does not exist relative to the working directory.
+std::string resolve_path(const std::string& path);
+
+}  // namespace tissueguard::ui

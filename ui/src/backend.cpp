@@ -1,0 +1,104 @@
+#include "tissueguard/ui/backend.h"
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/ui/session.h"
+#ifdef HAVE_TG_CLOUD
+#include "tissueguard/cloud/cloud_file.h"
+#endif
+#if defined(HAVE_TG_HW_SIM) && __has_include("tissueguard/hw/sim/sim_backend.h")
+#define TG_SIM_BACKEND 1
+#include "tissueguard/config/scenario.h"
+#include "tissueguard/hw/sim/sim_backend.h"
+#endif
+#if defined(HAVE_TG_HW_ROS1)
+#include "tissueguard/hw/ros1/ros1_backend.h"
+#endif
+#if defined(HAVE_TG_HW_REPLAY) && __has_include("tissueguard/hw/replay/replay_backend.h")
+#define TG_REPLAY_BACKEND 1
+#include "tissueguard/hw/replay/replay_backend.h"
+#endif
+
+namespace tissueguard::ui {
+
+namespace {
+
+#ifdef TG_SIM_BACKEND
+Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
+  if (cfg.scenario.empty()) throw ConfigError(cfg.source_file + ": scenario: the sim backend needs a scenario file");
+  auto scenario = config::load_scenario(resolve_path(cfg.scenario));
+  std::shared_ptr<hw::sim::SimBackend> sim = hw::sim::make_sim_backend(scenario, cfg.sim, o.trial_seed);
+  Backend b;
+  b.kind = "sim";
+  b.description = "simulated PSM + depth camera, Bullet FEM (" + cfg.scenario + ", trial " +
+                  std::to_string(o.trial_seed) + ")";
+  b.simulated = true;
+  b.fast = !cfg.servo.real_time;
+  b.arm = &sim->arm();
+  b.second_arm = sim->second_arm();
+  b.camera = &sim->camera();
+  b.surgeon = &sim->surgeon();
+  b.left_surgeon = sim->left_surgeon();
+  hw::sim::SimBackend* raw = sim.get();
+  b.now_s = [raw] { return raw->time_s(); };
+  b.advance = [raw](double dt) { raw->advance(dt); };
+  b.settle = [raw](double max_s) { raw->settle(max_s); };
+  b.inject = [raw](const std::string& f, double v) { raw->inject(f, v); };
+  b.goal = sim->goal_frame();
+  b.grasps_m = sim->grasp_points_m();
+  b.live_grasps_m = [raw] { return raw->grasp_points_m(); };
+  b.owner = sim;
+  return b;
+}
+#endif
+
+#ifdef HAVE_TG_HW_ROS1
+Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
+  if (o.goal_file.empty())
+    throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame)");
+  if (o.grasps_m.empty())
+    throw ConfigError("the dvrk backend needs the grasp point (--grasp X,Y,Z in metres, base frame)");
+  std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
+  Backend b;
+  b.kind = "dvrk";
+  b.description = "dVRK " + cfg.ros.arm + " over ROS1, camera " + cfg.ros.camera_topic;
+  b.arm = &ros->arm();
+  b.second_arm = ros->second_arm();
+  b.camera = &ros->camera();
+  b.surgeon = &ros->teleop();
+  hw::ros1::Ros1Backend* raw = ros.get();
+  b.now_s = [raw] { return raw->now_s(); };
+  b.goal = cloud::load_cloud_file(o.goal_file);  // already in the base frame
+  b.grasps_m = o.grasps_m;
+  b.owner = ros;
+  return b;
+}
+#endif
+
+}  // namespace
+
+Backend make_backend(const config::AppConfig& cfg, const BackendOptions& o) {
+  if (cfg.backend == "sim") {
+#ifdef TG_SIM_BACKEND
+    return make_sim(cfg, o);
+#else
+    throw HardwareError("this build has no simulated backend (Bullet was not found)");
+#endif
+  }
+  if (cfg.backend == "dvrk") {
+#ifdef HAVE_TG_HW_ROS1
+    return make_dvrk(cfg, o);
+#else
+    throw HardwareError("this build has no dVRK backend (ROS1 was not found at build time)");
+#endif
+  }
+  if (cfg.backend == "replay") {
+#ifdef TG_REPLAY_BACKEND
+    return make_replay_backend(cfg, o);
+#else
+    throw HardwareError("this build has no replay backend");
+#endif
+  }
+  throw ConfigError(cfg.source_file + ": backend: unknown backend '" + cfg.backend + "'");
+}
+
+}  // namespace tissueguard::ui

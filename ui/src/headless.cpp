@@ -1,0 +1,229 @@
+#include "tissueguard/ui/headless.h"
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/config/section.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/io/episode_record.h"
+#include "tissueguard/ui/session.h"
+#if defined(HAVE_TG_RENDER) && __has_include("tissueguard/ui/snapshot_writer.h")
+#define TG_SNAPSHOTS 1
+#include "tissueguard/ui/snapshot_writer.h"
+#endif
+
+namespace tissueguard::ui {
+
+HeadlessScript load_headless_script(const std::string& path) {
+  YAML::Node root = config::load_yaml_file(path);
+  config::Section s(root, path, "");
+  HeadlessScript h;
+  h.file = path;
+  s.field("config", h.config);
+  s.field("scenario", h.scenario);
+  s.choice("backend", h.backend, {"sim", "replay", "dvrk"});
+  s.field("replay", h.replay);
+  s.field("trial_seed", h.trial_seed, {0, 4294967295.0});
+  s.choice("surgeon", h.surgeon, {"simulated", "none", "scripted"});
+  s.field("acknowledge_after_s", h.acknowledge_after_s, {0, 3600});
+  s.field("hand_back_after_teleop", h.hand_back_after_teleop);
+  s.field("teleop_for_s", h.teleop_for_s, {0, 3600});
+  s.field("max_ticks", h.max_ticks, {1, 1000000});
+  if (s.has("meta_policy")) {
+    auto m = s.child("meta_policy");
+    m.choice("mode", h.mode, {"", "position", "rotation", "both", "either"});
+    if (m.has("position_threshold_mm2")) {
+      double v = 0;
+      m.field("position_threshold_mm2", v, {-1e6, 1e6});
+      h.position_threshold_mm2 = v;
+    }
+    if (m.has("rotation_threshold_rad")) {
+      double v = 0;
+      m.field("rotation_threshold_rad", v, {-10, 10});
+      h.rotation_threshold_rad = v;
+    }
+    m.finish();
+  }
+  for (auto& e : s.children("events")) {
+    ScriptEvent ev;
+    if (e.has("at_step")) {
+      int v = 0;
+      e.field("at_step", v, {0, 1000000});
+      ev.at_step = v;
+    }
+    if (e.has("at_time_s")) {
+      double v = 0;
+      e.field("at_time_s", v, {0, 1e6});
+      ev.at_time_s = v;
+    }
+    if (!ev.at_step && !ev.at_time_s) e.fail("at_step", "an event needs at_step or at_time_s");
+    e.require("action");
+    e.choice("action", ev.action, {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault"});
+    e.field("fault", ev.fault);
+    e.field("value", ev.value, {0, 1e6});
+    if (ev.action == "fault" && ev.fault.empty()) e.fail("fault", "action fault needs a fault name");
+    e.finish();
+    h.events.push_back(ev);
+  }
+  if (s.has("expect")) {
+    auto x = s.child("expect");
+    if (x.has("request")) {
+      bool v = false;
+      x.field("request", v);
+      h.expect.request = v;
+    }
+    if (x.has("request_by_step")) {
+      int v = 0;
+      x.field("request_by_step", v, {0, 1000000});
+      h.expect.request_by_step = v;
+    }
+    if (x.has("final_state")) {
+      std::string v;
+      x.choice("final_state", v, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
+      h.expect.final_state = v;
+    }
+    if (x.has("success")) {
+      bool v = false;
+      x.field("success", v);
+      h.expect.success = v;
+    }
+    if (x.has("hold_reason_contains")) {
+      std::string v;
+      x.field("hold_reason_contains", v);
+      h.expect.hold_reason_contains = v;
+    }
+    if (x.has("max_steps_after_request")) {
+      int v = 0;
+      x.field("max_steps_after_request", v, {0, 1000000});
+      h.expect.max_steps_after_request = v;
+    }
+    x.finish();
+  }
+  s.finish();
+  return h;
+}
+
+namespace {
+std::string relative_to(const std::string& base_file, const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || fs::path(path).is_absolute()) return path;
+  fs::path beside = fs::path(base_file).parent_path() / path;
+  if (fs::exists(beside)) return beside.string();
+  return resolve_path(path);
+}
+}  // namespace
+
+HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir) {
+  const std::string config_path =
+      script.config.empty() ? config::default_config_path() : relative_to(script.file, script.config);
+  config::AppConfig cfg = config::load_app_config(config_path);
+  cfg.backend = script.backend;
+  if (!script.scenario.empty()) cfg.scenario = relative_to(script.file, script.scenario);
+  if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
+  if (script.position_threshold_mm2) cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
+  if (script.rotation_threshold_rad) cfg.servo.meta.rotation_threshold_rad = *script.rotation_threshold_rad;
+
+  SessionOptions so;
+  so.run_dir = out_dir;
+  so.scenario_name = cfg.scenario;
+  so.backend.trial_seed = static_cast<std::uint64_t>(script.trial_seed);
+  so.backend.replay_file = script.replay.empty() ? "" : relative_to(script.file, script.replay);
+  so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
+  Backend be = make_backend(cfg, so.backend);
+  auto policy = load_configured_policy(cfg);
+  Session session(cfg, std::move(be), std::move(policy), so);
+
+  std::vector<ScriptEvent> events = script.events;
+  double requested_at = -1;
+  double teleop_at = -1;
+  bool any_request = false;
+  int steps_at_request = -1;
+  std::vector<std::string> hold_reasons;
+  std::size_t seen_transitions = 0;
+  for (int i = 0; i < script.max_ticks; ++i) {
+    const double now = session.now_s();
+    for (auto& e : events) {
+      if (e.done) continue;
+      const bool due = (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
+      if (!due) continue;
+      e.done = true;
+      if (e.action == "acknowledge") session.acknowledge();
+      else if (e.action == "hand_back") session.hand_back();
+      else if (e.action == "estop") session.estop();
+      else if (e.action == "resume") session.resume();
+      else if (e.action == "delegate") session.delegate_to_simulated_surgeon();
+      else if (e.action == "fault") session.inject_fault(e.fault, e.value);
+    }
+    const SupervisorState st = session.state();
+    if (st == SupervisorState::kRequested) {
+      if (requested_at < 0) requested_at = now;
+      if (!any_request) steps_at_request = session.step();
+      any_request = true;
+      if (script.surgeon == "simulated" && now - requested_at >= script.acknowledge_after_s)
+        session.acknowledge();
+    } else {
+      requested_at = -1;
+    }
+    if (st == SupervisorState::kTeleop) {
+      if (teleop_at < 0) teleop_at = now;
+      if (script.hand_back_after_teleop && now - teleop_at >= script.teleop_for_s) session.hand_back();
+    } else {
+      teleop_at = -1;
+    }
+    if (!session.tick()) break;
+    auto snap = session.snapshot();
+    (void)seen_transitions;
+    if (snap.state == SupervisorState::kHold) hold_reasons.push_back(snap.state_reason);
+  }
+
+  HeadlessResult r;
+  r.record_path = session.record_path();
+  r.summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
+  nlohmann::json summary = nlohmann::json::parse(session.summary_json());
+  summary["script"] = script.file;
+  summary["ticks_bounded"] = !session.finished();
+#ifdef TG_SNAPSHOTS
+  try {
+    summary["snapshot"] = write_final_snapshot(session, cfg, out_dir);
+  } catch (const std::exception& e) {
+    summary["snapshot_error"] = e.what();
+  }
+#endif
+
+  auto fail = [&](const std::string& what) {
+    r.expectations_met = false;
+    r.failures.push_back(what);
+  };
+  const auto& x = script.expect;
+  const bool requested = !summary["requested_at_step"].is_null();
+  if (x.request && *x.request != requested)
+    fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " + (requested ? "one" : "none"));
+  if (x.request_by_step && (!requested || summary["requested_at_step"].get<int>() > *x.request_by_step))
+    fail("expected a request by step " + std::to_string(*x.request_by_step));
+  const std::string final_state = to_string(session.state());
+  if (x.final_state && *x.final_state != final_state)
+    fail("expected final state " + *x.final_state + ", got " + final_state);
+  if (x.success) {
+    if (summary["success"].is_null()) fail("expected success to be known");
+    else if (summary["success"].get<bool>() != *x.success)
+      fail(std::string("expected ") + (*x.success ? "success" : "failure"));
+  }
+  if (x.hold_reason_contains) {
+    bool found = false;
+    for (const auto& h : summary["handover"])
+      if (h["to"] == "HOLD" && h["reason"].get<std::string>().find(*x.hold_reason_contains) != std::string::npos)
+        found = true;
+    if (!found) fail("expected a HOLD whose reason contains '" + *x.hold_reason_contains + "'");
+  }
+  if (x.max_steps_after_request && any_request &&
+      session.step() - steps_at_request > *x.max_steps_after_request)
+    fail("autonomous steps after the request: " + std::to_string(session.step() - steps_at_request));
+  summary["expectations_met"] = r.expectations_met;
+  summary["expectation_failures"] = r.failures;
+  std::ofstream(r.summary_path) << summary.dump(2) << "\n";
+  return r;
+}
+
+}  // namespace tissueguard::ui

@@ -1,0 +1,738 @@
+#include "tissueguard/ui/session.h"
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "tissueguard/cloud/preprocess.h"
+#include "tissueguard/cloud/shape_distance.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/core/servo_step.h"
+#include "tissueguard/core/uncertainty.h"
+#include "tissueguard/io/episode_record.h"
+#ifdef HAVE_TG_POLICY
+#include "tissueguard/policy/ensemble.h"
+#endif
+
+namespace tissueguard::ui {
+
+using nlohmann::json;
+using S = SupervisorState;
+using E = SupervisorEvent;
+
+namespace {
+
+json pose_json(const Pose& p) {
+  return {{"position_m", {p.position_m.x(), p.position_m.y(), p.position_m.z()}},
+          {"orientation_xyzw",
+           {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
+}
+
+json matrix_json(const Eigen::Matrix3d& m) {
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2)});
+  return rows;
+}
+
+cloud::PreprocessOptions preprocess_options(const config::CloudSettings& c) {
+  cloud::PreprocessOptions o;
+  o.crop_min_m = {c.crop_min_m[0], c.crop_min_m[1], c.crop_min_m[2]};
+  o.crop_max_m = {c.crop_max_m[0], c.crop_max_m[1], c.crop_max_m[2]};
+  o.remove_table_plane = c.remove_table_plane;
+  o.table_distance_m = c.table_distance_m;
+  o.remove_outliers = c.remove_outliers;
+  o.outlier_neighbours = c.outlier_neighbours;
+  o.outlier_stddev = c.outlier_stddev;
+  o.min_valid_points = c.min_valid_points;
+  o.manipulation_neighbours = c.manipulation_neighbours;
+  return o;
+}
+
+/// Keyboard jogging in TELEOP: each jog moves the goal once by the given delta.
+class KeyboardTeleop : public hw::Teleop {
+ public:
+  std::optional<Pose> next_goal(const Pose& measured, double) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_pos_.isZero() && pending_rot_.isZero()) return std::nullopt;
+    Pose goal = measured;
+    goal.position_m += pending_pos_;
+    if (!pending_rot_.isZero()) {
+      Eigen::AngleAxisd aa(pending_rot_.norm(), pending_rot_.normalized());
+      goal.orientation = Eigen::Quaterniond(aa * measured.orientation).normalized();
+    }
+    pending_pos_.setZero();
+    pending_rot_.setZero();
+    return goal;
+  }
+  bool finished() const override { return false; }
+  std::string describe() const override { return "keyboard"; }
+  void jog(const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_pos_ += dp;
+    pending_rot_ += dr;
+  }
+
+ private:
+  std::mutex mutex_;
+  Eigen::Vector3d pending_pos_{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d pending_rot_{Eigen::Vector3d::Zero()};
+};
+
+enum class Input { kAcknowledge, kHandBack, kEstop, kResume, kDelegate };
+
+}  // namespace
+
+std::string resolve_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
+#ifdef TG_SOURCE_DIR_DEFAULT
+  fs::path in_tree = fs::path(TG_SOURCE_DIR_DEFAULT) / path;
+  if (fs::exists(in_tree)) return in_tree.string();
+#endif
+  return path;
+}
+
+std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config) {
+#ifdef HAVE_TG_POLICY
+  const std::string dir = resolve_path(config.policy.ensemble_dir);
+  if (!std::filesystem::exists(dir))
+    throw ModelError(config.policy.ensemble_dir +
+                     ": no trained ensemble here (policy.ensemble_dir). Train one with "
+                     "`tissueguard datagen` and `tissueguard train` (see docs/training.md), or "
+                     "point policy.ensemble_dir at an existing ensemble directory.");
+  policy::EnsembleOptions o;
+  o.threads = config.policy.threads;
+  o.device = config.policy.device;
+  o.seed = config.policy.seed;
+  if (config.policy.kind == "mc_dropout")
+    return policy::load_mc_dropout(dir, config.policy.mc_dropout_rate, config.policy.mc_samples,
+                                   config.policy.seed, o);
+  return policy::load_ensemble(dir, o);
+#else
+  (void)config;
+  throw ModelError("this build has no policy library (LibTorch was not found)");
+#endif
+}
+
+struct Session::Impl {
+  config::AppConfig cfg;
+  Backend be;
+  std::unique_ptr<Policy> policy;
+  SessionOptions opt;
+  Supervisor sup;
+  SlopeTracker slopes;
+  KeyboardTeleop keyboard;
+  hw::Teleop* teleop{nullptr};  // the active source in TELEOP
+  std::unique_ptr<io::EpisodeRecordWriter> record;
+  std::string record_path;
+  cloud::PreprocessOptions pre;
+
+  mutable std::mutex mutex;  // guards snap, inputs
+  SessionSnapshot snap;
+  std::deque<Input> inputs;
+  bool paused{false};
+
+  std::thread thread;
+  std::atomic<bool> running{false};
+  bool finished{false};
+  int step{0};                 // servo steps commanded or decided in this episode
+  long last_sequence{-1};      // camera frame sequence last decided on
+  double last_frame_stamp{-1};
+  Eigen::Matrix3Xf goal_cloud;  // pre-processed goal [m], P points
+  Eigen::Matrix3Xf last_cloud;  // last pre-processed current cloud
+  bool teleop_engaged{false};
+  double teleop_requested_at{0};
+  std::optional<bool> success;
+  double final_distance_mm{std::nan("")};
+  double final_reference_m{std::nan("")};
+  std::optional<int> requested_at_step;
+  json handovers = json::array();
+  bool autonomous_motion{false};
+
+  double now() const { return be.now_s ? be.now_s() : 0.0; }
+
+  void event(const std::string& text) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%8.2f s  step %2d  ", now(), step);
+    std::lock_guard<std::mutex> lock(mutex);
+    snap.events.push_back(buf + text);
+    if (snap.events.size() > 200) snap.events.erase(snap.events.begin());
+    ++snap.revision;
+  }
+
+  void write_record(const json& line) {
+    if (!record) return;
+    try {
+      record->write(line);
+    } catch (const FormatError& e) {
+      // Nothing moves without a record: the arm is held and the surgeon asked.
+      record.reset();
+      transition(E::kFault, std::string("episode record failed: ") + e.what());
+    }
+  }
+
+  bool transition(E ev, const std::string& reason) {
+    const S from = sup.state();
+    if (!sup.handle(ev, now(), step, reason)) return false;
+    const S to = sup.state();
+    const std::string text = std::string(to_string(from)) + " -> " + to_string(to) + ": " + reason;
+    event(text);
+    handovers.push_back({{"step", step}, {"from", to_string(from)}, {"to", to_string(to)},
+                         {"event", to_string(ev)}, {"reason", reason}, {"time_s", now()}});
+    write_record({{"kind", "transition"}, {"time_s", now()}, {"step", step},
+                  {"from", to_string(from)}, {"to", to_string(to)}, {"event", to_string(ev)},
+                  {"reason", reason}});
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (to == S::kRequested) snap.request_steps.push_back(step);
+      if (to == S::kTeleop || (from == S::kTeleop && to == S::kAutonomous))
+        snap.handover_steps.push_back(step);
+    }
+    if (to == S::kRequested && !requested_at_step) requested_at_step = step;
+    if (to == S::kRequested || to == S::kHold || to == S::kDone) hold_arm();
+    return true;
+  }
+
+  void hold_arm() {
+    autonomous_motion = false;
+    if (!be.arm) return;
+    try {
+      hw::ArmCommand c;
+      c.kind = hw::CommandKind::kHold;
+      c.goal = be.arm->state().measured;
+      be.arm->command(c);
+      be.arm->write();
+    } catch (const std::exception& e) {
+      event(std::string("hold failed: ") + e.what());
+    }
+  }
+
+  /// Arm health: returns a reason when the arm may not be used.
+  std::optional<std::string> arm_fault(const hw::ArmState& a) const {
+    if (!a.connected) return std::string("arm ") + be.arm->name() + " disconnected";
+    if (a.operating == hw::OperatingState::kFault)
+      return std::string("arm ") + be.arm->name() + " in FAULT" + (a.error.empty() ? "" : ": " + a.error);
+    if (!(a.stamp_s > 0)) return std::string("arm state has a zero stamp (invalid)");
+    if (now() - a.stamp_s > cfg.servo.arm_heartbeat_s) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "arm heartbeat lost: state %.2f s old (limit %.2f s)",
+                    now() - a.stamp_s, cfg.servo.arm_heartbeat_s);
+      return std::string(buf);
+    }
+    if (!a.measured.finite()) return std::string("arm pose is not finite");
+    return std::nullopt;
+  }
+
+  void apply_inputs() {
+    std::deque<Input> todo;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      todo.swap(inputs);
+    }
+    for (Input in : todo) {
+      switch (in) {
+        case Input::kAcknowledge:
+          if (transition(E::kAcknowledge, "surgeon took over")) engage_teleop();
+          break;
+        case Input::kHandBack:
+          if (sup.state() == S::kTeleop) {
+            if (be.arm && !be.arm->set_teleop(false)) {
+              // The backend is still taking the arm back (dVRK: waiting for the teleop to
+              // stop following); retry at the next tick.
+              std::lock_guard<std::mutex> lock(mutex);
+              inputs.push_back(Input::kHandBack);
+              break;
+            }
+            teleop_engaged = false;
+            transition(E::kHandBack, "surgeon handed the arm back to autonomy");
+          }
+          break;
+        case Input::kEstop: transition(E::kEstop, "surgeon e-stop"); break;
+        case Input::kResume:
+          transition(E::kResume, "surgeon resumed autonomy");
+          break;
+        case Input::kDelegate:
+          if (be.surgeon) {
+            teleop = be.surgeon;
+            event("the simulated surgeon finishes the task");
+          }
+          break;
+      }
+    }
+  }
+
+  void engage_teleop() {
+    teleop = (opt.keyboard_teleop && be.simulated) ? static_cast<hw::Teleop*>(&keyboard) : be.surgeon;
+    if (!teleop) teleop = &keyboard;
+    teleop_engaged = false;
+    teleop_requested_at = now();
+  }
+
+  void finish_episode(const std::string& why) {
+    if (finished) return;
+    finished = true;
+    // Success is judged on the last pre-processed view (what the camera shows).
+    try {
+      if (be.camera && be.fast) be.camera->trigger();
+      if (be.camera) be.camera->read();
+      auto f = be.camera ? be.camera->latest() : std::nullopt;
+      if (f) last_cloud = cloud::farthest_point_sample(cloud::filter_frame(*f, pre), policy->points());
+      if (last_cloud.cols() > 0 && goal_cloud.cols() > 0) {
+        auto d = cloud::shape_distance(last_cloud, goal_cloud);
+        final_distance_mm = d.chamfer_mm;
+        final_reference_m = d.reference_m;
+        success = d.chamfer_mm < cfg.servo.success_chamfer_mm;
+      }
+    } catch (const std::exception& e) {
+      event(std::string("final distance unavailable: ") + e.what());
+    }
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm", why.c_str(),
+                  success ? (*success ? "success" : "failure") : "unknown", final_distance_mm);
+    event(buf);
+    write_record({{"kind", "summary"}, {"summary", summary()}});
+    std::lock_guard<std::mutex> lock(mutex);
+    snap.finished = true;
+    snap.success = success;
+    snap.final_distance_mm = final_distance_mm;
+    ++snap.revision;
+  }
+
+  json summary() const {
+    json s = {{"scenario", opt.scenario_name},
+              {"steps", step},
+              {"requested_at_step", requested_at_step ? json(*requested_at_step) : json(nullptr)},
+              {"handover", handovers},
+              {"success", success ? json(*success) : json(nullptr)},
+              {"final_distance_mm", std::isfinite(final_distance_mm) ? json(final_distance_mm) : json(nullptr)},
+              {"final_reference_distance_m",
+               std::isfinite(final_reference_m) ? json(final_reference_m) : json(nullptr)},
+              {"final_state", to_string(sup.state())},
+              {"record", record_path}};
+    return s;
+  }
+
+  /// Sense and decide on a fresh frame; returns false on a fault (already in HOLD).
+  void autonomous_step(const hw::ArmState& arm_state) {
+    if (sup.needs_rearm()) {
+      slopes.reset();
+      sup.rearmed();
+      event("meta-policy re-armed: u(t) restarts at t = 0 on the next frame");
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    if (be.fast && be.camera) be.camera->trigger();
+    if (be.camera) be.camera->read();
+    auto frame = be.camera ? be.camera->latest() : std::nullopt;
+    const double t_now = now();
+    if (!frame) {
+      transition(E::kFault, "camera silent: no frame received");
+      return;
+    }
+    if (!(frame->stamp_s > 0)) {
+      transition(E::kFault, "camera frame has a zero stamp (invalid)");
+      return;
+    }
+    const double age = t_now - frame->stamp_s;
+    if (age > cfg.servo.max_frame_age_s) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "camera stale: newest frame %.2f s old (limit %.2f s)", age,
+                    cfg.servo.max_frame_age_s);
+      transition(E::kFault, buf);
+      return;
+    }
+    if (frame->sequence == last_sequence || frame->stamp_s == last_frame_stamp) {
+      transition(E::kFault, "camera frozen: no new frame since the last decision");
+      return;
+    }
+    NetworkInput input;
+    cloud::PreprocessReport rep;
+    try {
+      auto filtered = cloud::filter_frame(*frame, pre, &rep);
+      last_cloud = cloud::farthest_point_sample(filtered, policy->points());
+      auto grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
+      input = cloud::make_network_input(last_cloud, goal_cloud, grasps, pre.manipulation_neighbours);
+    } catch (const CloudError& e) {
+      transition(E::kFault, std::string("bad camera cloud: ") + e.what());
+      return;
+    }
+    PolicyOutput out;
+    EnsembleEstimate est;
+    try {
+      out = policy->predict(input);
+      est = aggregate(out.members);
+    } catch (const Error& e) {
+      transition(E::kFault, std::string("policy output rejected: ") + e.what());
+      return;
+    }
+    const int t = slopes.steps();
+    auto u = slopes.push(est);
+    Decision d = decide(cfg.servo.meta, t, u);
+    const double decided_at = now();
+    const double latency_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    last_sequence = frame->sequence;
+    last_frame_stamp = frame->stamp_s;
+
+    json members = json::array();
+    for (const auto& m : out.members)
+      members.push_back({{"p_mm", {m.translation_mm.x(), m.translation_mm.y(), m.translation_mm.z()}},
+                         {"R", matrix_json(m.rotation)}});
+    json line = {{"kind", "step"}, {"time_s", t_now}, {"step", step}, {"t", t},
+                 {"state", to_string(sup.state())}, {"frame_age_s", age},
+                 {"frame_sequence", frame->sequence}, {"frame_stamp_s", frame->stamp_s},
+                 {"points", {{"input", rep.input_points}, {"finite", rep.finite_points},
+                             {"cropped", rep.cropped_points}, {"table_removed", rep.table_points_removed},
+                             {"outliers_removed", rep.outliers_removed}, {"kept", rep.kept_points}}},
+                 {"members", members},
+                 {"p_hat_mm", {est.translation_mm.x(), est.translation_mm.y(), est.translation_mm.z()}},
+                 {"R_hat", matrix_json(est.rotation)},
+                 {"var_p_mm2", est.var_position_mm2}, {"var_r_rad", est.var_rotation_rad},
+                 {"u_p_mm2", u ? json(u->position_mm2) : json(nullptr)},
+                 {"u_r_rad", u ? json(u->rotation_rad) : json(nullptr)},
+                 {"decision", {{"checked", d.checked}, {"request", d.request}, {"reason", d.reason}}},
+                 {"timings_ms", {{"preprocess", rep.elapsed_ms}, {"geometry", out.timings.geometry_ms},
+                                 {"encoder", out.timings.encoder_ms}, {"head", out.timings.head_ms},
+                                 {"policy_total", out.timings.total_ms}, {"decision", latency_ms}}},
+                 {"measured", pose_json(arm_state.measured)}};
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      snap.frame_age_s = age;
+      snap.decision_latency_ms = latency_ms;
+      snap.var_position_mm2 = slopes.var_position_mm2();
+      snap.var_rotation_rad = slopes.var_rotation_rad();
+      snap.slope_position_mm2.clear();
+      snap.slope_rotation_rad.clear();
+      for (const auto& s : slopes.slopes()) {
+        snap.slope_position_mm2.push_back(s.position_mm2);
+        snap.slope_rotation_rad.push_back(s.rotation_rad);
+      }
+      snap.current_cloud_m = last_cloud;
+      ++snap.revision;
+    }
+    if (d.checked) event(d.reason);
+
+    if (d.request) {
+      line["command"] = {{"kind", "hold"}};
+      write_record(line);
+      transition(E::kRequest, "meta-policy: " + d.reason);
+      return;
+    }
+    if (est.translation_mm.norm() < cfg.servo.termination_mm) {
+      line["command"] = {{"kind", "none"}, {"why", "converged"}};
+      write_record(line);
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm",
+                    est.translation_mm.norm(), cfg.servo.termination_mm);
+      transition(E::kConverged, buf);
+      return;
+    }
+    StepPlan plan;
+    try {
+      plan = plan_step(arm_state.measured, est, cfg.servo.limits);
+    } catch (const EnsembleError& e) {
+      line["command"] = {{"kind", "hold"}};
+      write_record(line);
+      transition(E::kFault, std::string("impossible step: ") + e.what());
+      return;
+    }
+    // The gate: AUTONOMOUS, a fresh frame, a decision made on that very frame, and a
+    // decision that is itself fresh.
+    const double t_cmd = now();
+    if (!sup.may_command_autonomously(t_cmd, frame->stamp_s, last_frame_stamp,
+                                      cfg.servo.max_frame_age_s) ||
+        t_cmd - decided_at > cfg.servo.max_decision_age_s) {
+      line["command"] = {{"kind", "hold"}};
+      write_record(line);
+      transition(E::kFault, "decision too old to act on (frame or decision age over limit)");
+      return;
+    }
+    hw::ArmCommand c;
+    c.kind = cfg.ros.command_topic == "move_cp" && be.kind == "dvrk" ? hw::CommandKind::kMove
+                                                                       : hw::CommandKind::kServo;
+    c.goal = plan.goal;
+    line["command"] = {{"kind", c.kind == hw::CommandKind::kMove ? "move" : "servo"},
+                       {"goal", pose_json(plan.goal)}, {"note", plan.note}};
+    write_record(line);  // recorded before it is sent: a crash never hides a command
+    if (sup.state() != S::kAutonomous) return;  // the record failed: now in HOLD
+    try {
+      be.arm->command(c);
+      be.arm->write();
+    } catch (const std::exception& e) {
+      transition(E::kFault, std::string("arm refused the command: ") + e.what());
+      return;
+    }
+    autonomous_motion = true;
+    ++step;
+    if (be.fast && be.settle) be.settle(10.0);
+    autonomous_motion = false;
+    if (step >= cfg.servo.max_steps)
+      transition(E::kStepLimit, "step limit " + std::to_string(cfg.servo.max_steps) + " reached");
+  }
+
+  void teleop_tick(const hw::ArmState& arm_state) {
+    if (!teleop_engaged) {
+      if (be.arm->set_teleop(true)) {
+        teleop_engaged = true;
+        event(std::string("teleoperation engaged: ") + (teleop ? teleop->describe() : "none"));
+      } else if (now() - teleop_requested_at > cfg.servo.handover_timeout_s) {
+        transition(E::kFault, "hand-over to teleoperation timed out");
+        return;
+      } else {
+        return;
+      }
+    }
+    if (!teleop) return;
+    auto goal = teleop->next_goal(arm_state.measured, now());
+    if (goal) {
+      hw::ArmCommand c;
+      c.kind = hw::CommandKind::kServo;
+      c.goal = *goal;
+      try {
+        be.arm->command(c);
+        be.arm->write();
+      } catch (const std::exception& e) {
+        transition(E::kFault, std::string("teleop command refused: ") + e.what());
+        return;
+      }
+      write_record({{"kind", "teleop"}, {"time_s", now()}, {"step", step},
+                    {"source", teleop->describe()}, {"goal", pose_json(*goal)}});
+      if (be.fast && be.settle) be.settle(10.0);
+    } else if (be.fast && be.advance) {
+      be.advance(1.0 / cfg.servo.rate_hz);
+    }
+    if (teleop->finished()) transition(E::kFinished, teleop->describe() + " finished the task");
+  }
+
+  void left_arm_tick() {
+    if (!be.second_arm || !be.left_surgeon) return;
+    be.second_arm->read();
+    auto goal = be.left_surgeon->next_goal(be.second_arm->state().measured, now());
+    if (!goal) return;
+    hw::ArmCommand c;
+    c.kind = hw::CommandKind::kServo;
+    c.goal = *goal;
+    try {
+      be.second_arm->command(c);
+      be.second_arm->write();
+    } catch (const std::exception& e) {
+      event(std::string("left arm command refused: ") + e.what());
+    }
+  }
+
+  bool tick() {
+    if (finished) return false;
+    apply_inputs();
+    bool is_paused;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      is_paused = paused;
+    }
+    be.arm->read();
+    const hw::ArmState a = be.arm->state();
+    if (auto fault = arm_fault(a); fault && sup.state() != S::kHold && sup.state() != S::kDone)
+      transition(E::kFault, *fault);
+    left_arm_tick();
+    switch (sup.state()) {
+      case S::kAutonomous:
+        if (is_paused) {
+          if (be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+          break;
+        }
+        autonomous_step(a);
+        break;
+      case S::kTeleop: teleop_tick(a); break;
+      case S::kRequested:
+      case S::kHold:
+        hold_arm();
+        if (be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+        break;
+      case S::kDone: break;
+    }
+    update_snapshot(a);
+    if (sup.state() == S::kDone) {
+      finish_episode(sup.reason());
+      return false;
+    }
+    return true;
+  }
+
+  void update_snapshot(const hw::ArmState& a) {
+    std::lock_guard<std::mutex> lock(mutex);
+    snap.now_s = now();
+    snap.state = sup.state();
+    snap.state_reason = sup.reason();
+    snap.state_since_s = sup.entered_at_s();
+    snap.step = step;
+    snap.meta = cfg.servo.meta;
+    snap.tool_tips_m.clear();
+    snap.tool_tips_m.push_back(a.measured.position_m);
+    if (be.second_arm) snap.tool_tips_m.push_back(be.second_arm->state().measured.position_m);
+    auto grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
+    if (!grasps.empty()) snap.grasp_point_m = grasps.front();
+    snap.arm_moving = autonomous_motion || a.busy || sup.state() == S::kAutonomous;
+    snap.paused = paused;
+    snap.teleop_following = a.teleop_following || (sup.state() == S::kTeleop && teleop_engaged);
+    snap.teleop_source = sup.state() == S::kTeleop && teleop ? teleop->describe() : "";
+    ++snap.revision;
+  }
+};
+
+Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Policy> policy,
+                 SessionOptions options)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.cfg = std::move(config);
+  m.be = std::move(backend);
+  m.policy = std::move(policy);
+  m.opt = std::move(options);
+  if (!m.be.arm || !m.be.camera) throw HardwareError("backend has no arm or no camera");
+  if (!m.policy) throw ModelError("session started without a policy");
+  m.pre = preprocess_options(m.cfg.servo.cloud);
+  m.goal_cloud = cloud::farthest_point_sample(cloud::filter_frame(m.be.goal, m.pre), m.policy->points());
+
+  std::filesystem::create_directories(m.opt.run_dir);
+  m.record_path = (std::filesystem::path(m.opt.run_dir) / "episode.jsonl").string();
+  m.record = std::make_unique<io::EpisodeRecordWriter>(m.record_path);
+  json header = {{"kind", "header"}, {"format", "tissueguard-episode/1"},
+                 {"config_file", m.cfg.source_file}, {"backend", m.be.kind},
+                 {"backend_description", m.be.description}, {"scenario", m.opt.scenario_name},
+                 {"trial_seed", m.opt.backend.trial_seed}, {"policy", m.policy->describe()},
+                 {"points", m.policy->points()}, {"members", m.policy->members()},
+                 {"meta_policy", {{"mode", to_string(m.cfg.servo.meta.mode)},
+                                  {"position_threshold_mm2", m.cfg.servo.meta.position_threshold_mm2},
+                                  {"rotation_threshold_rad", m.cfg.servo.meta.rotation_threshold_rad}}},
+                 {"limits", {{"max_translation_m", m.cfg.servo.limits.max_translation_m},
+                             {"max_rotation_rad", m.cfg.servo.limits.max_rotation_rad}}},
+                 {"max_steps", m.cfg.servo.max_steps}, {"termination_mm", m.cfg.servo.termination_mm},
+                 {"success_chamfer_mm", m.cfg.servo.success_chamfer_mm}};
+  m.record->write(header);
+
+  m.be.arm->configure();
+  m.be.camera->configure();
+  if (m.be.second_arm) m.be.second_arm->configure();
+  m.be.arm->activate();
+  m.be.camera->activate();
+  if (m.be.second_arm) m.be.second_arm->activate();
+  // Autonomy starts only once the backend has taken the arm from teleoperation.
+  m.be.arm->set_teleop(false);
+
+  std::lock_guard<std::mutex> lock(m.mutex);
+  m.snap.goal_cloud_m = m.goal_cloud;
+  m.snap.backend = m.be.description;
+  m.snap.scenario = m.opt.scenario_name;
+  m.snap.policy = m.policy->describe();
+  m.snap.simulated_backend = m.be.simulated;
+  m.snap.meta = m.cfg.servo.meta;
+  m.snap.record_path = m.record_path;
+}
+
+Session::~Session() {
+  stop();
+  try {
+    impl_->hold_arm();
+    impl_->be.arm->deactivate();
+    impl_->be.camera->deactivate();
+    if (impl_->be.second_arm) impl_->be.second_arm->deactivate();
+  } catch (...) {
+    // Destructors must not throw; the backends hold on deactivate themselves.
+  }
+}
+
+bool Session::tick() { return impl_->tick(); }
+
+void Session::start() {
+  if (impl_->running.exchange(true)) return;
+  impl_->thread = std::thread([this] {
+    Impl& m = *impl_;
+    const auto period = std::chrono::duration<double>(1.0 / m.cfg.servo.rate_hz);
+    while (m.running) {
+      const auto t0 = std::chrono::steady_clock::now();
+      bool more = true;
+      try {
+        more = m.tick();
+      } catch (const std::exception& e) {
+        m.transition(E::kFault, std::string("unexpected error: ") + e.what());
+      }
+      if (!more) {
+        // Keep serving inputs-free snapshots; the episode is over.
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        continue;
+      }
+      const auto spent = std::chrono::steady_clock::now() - t0;
+      const bool idle = m.sup.state() != S::kAutonomous;
+      if (!m.be.fast || idle) {
+        const std::chrono::duration<double> wait =
+            m.be.fast ? std::chrono::duration<double>(0.05)
+                      : std::chrono::duration<double>(period - spent);
+        if (wait.count() > 0) std::this_thread::sleep_for(wait);
+      }
+    }
+  });
+}
+
+void Session::stop() {
+  if (!impl_->running.exchange(false)) return;
+  if (impl_->thread.joinable()) impl_->thread.join();
+}
+
+SessionSnapshot Session::snapshot() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->snap;
+}
+
+namespace {
+void push(Session::Impl& m, Input in) {
+  std::lock_guard<std::mutex> lock(m.mutex);
+  m.inputs.push_back(in);
+}
+}  // namespace
+
+void Session::acknowledge() { push(*impl_, Input::kAcknowledge); }
+void Session::hand_back() { push(*impl_, Input::kHandBack); }
+void Session::estop() { push(*impl_, Input::kEstop); }
+void Session::resume() { push(*impl_, Input::kResume); }
+void Session::delegate_to_simulated_surgeon() { push(*impl_, Input::kDelegate); }
+void Session::set_paused(bool paused) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->paused = paused;
+}
+void Session::jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad) {
+  impl_->keyboard.jog(dpos_m, drot_rad);
+}
+void Session::inject_fault(const std::string& fault, double value) {
+  if (!impl_->be.inject) throw HardwareError("this backend cannot inject faults");
+  impl_->be.inject(fault, value);
+  impl_->event("fault injected: " + fault);
+}
+
+std::string Session::write_state_json(const std::string& path) const {
+  SessionSnapshot s = snapshot();
+  json j = {{"time_s", s.now_s}, {"state", to_string(s.state)}, {"reason", s.state_reason},
+            {"state_since_s", s.state_since_s}, {"step", s.step}, {"frame_age_s", s.frame_age_s},
+            {"decision_latency_ms", s.decision_latency_ms}, {"var_p_mm2", s.var_position_mm2},
+            {"var_r_rad", s.var_rotation_rad}, {"u_p_mm2", s.slope_position_mm2},
+            {"u_r_rad", s.slope_rotation_rad},
+            {"thresholds", {{"position_mm2", s.meta.position_threshold_mm2},
+                            {"rotation_rad", s.meta.rotation_threshold_rad},
+                            {"mode", to_string(s.meta.mode)}}},
+            {"events", s.events}, {"backend", s.backend}, {"scenario", s.scenario},
+            {"policy", s.policy}, {"record", s.record_path}};
+  std::ofstream out(path);
+  if (!out) throw FormatError(path + ": cannot write state JSON");
+  out << j.dump(2) << "\n";
+  return path;
+}
+
+std::string Session::summary_json() const { return impl_->summary().dump(2); }
+SupervisorState Session::state() const { return impl_->sup.state(); }
+int Session::step() const { return impl_->step; }
+bool Session::finished() const { return impl_->finished; }
+const std::string& Session::record_path() const { return impl_->record_path; }
+double Session::now_s() const { return impl_->now(); }
+
+}  // namespace tissueguard::ui
