@@ -400,6 +400,10 @@ std::size_t DatasetReader::count() {
   return total;
 }
 
+std::uintmax_t shard_bytes(int points, int channels, std::size_t records) {
+  return kHeaderBytes + records * (4 + record_body_bytes(points, channels));
+}
+
 std::string shard_file_name(int index, int count) {
   char name[64];
   std::snprintf(name, sizeof(name), "shard-%04d-of-%04d.tgds", index, count);

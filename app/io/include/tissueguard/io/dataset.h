@@ -50,6 +50,9 @@ class DatasetWriter {
   std::ofstream out_;
 };
 
+/// Size of a shard file holding `records` whole records [bytes] (to cut one back to a count).
+std::uintmax_t shard_bytes(int points, int channels, std::size_t records);
+
 /// "shard-IIII-of-NNNN.tgds" for shard `index` (0-based) of `count`.
 std::string shard_file_name(int index, int count);
 

@@ -1,0 +1,77 @@
+#pragma once
+// Self-supervised DeformerNet samples (P_c, P_g, m, A) from the simulated world, as the
+// reference collects them: grasp the tissue, move the gripper by a random transform A,
+// record the partial-view cloud at intermediate states along the motion, settle, and pair each
+// recorded state with the settled final state as its goal. One such motion is a "group";
+// group g of base seed S is fully determined by (scenario, S, g).
+#include <Eigen/Core>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tissueguard/config/scenario.h"
+#include "tissueguard/config/sim_settings.h"
+#include "tissueguard/hw/sim/depth_renderer.h"
+#include "tissueguard/hw/sim/tissue.h"
+#include "tissueguard/hw/sim/trial.h"
+#include "tissueguard/io/dataset.h"
+
+namespace tissueguard::hw::sim {
+
+/// Farthest-point sampling of `n` points, starting from the point nearest the centroid
+/// (deterministic). Fewer than n input points: CloudError.
+Eigen::Matrix3Xf farthest_point_sample(const std::vector<Eigen::Vector3f>& pts, int n);
+
+/// Indices of the k points of `cloud` nearest `p`.
+std::vector<int> nearest_indices(const Eigen::Matrix3Xf& cloud, const Eigen::Vector3f& p, int k);
+
+struct GeneratorOptions {
+  int points{1024};              ///< per cloud
+  int record_every{2};           ///< record the state every this many FEM steps of the motion
+  int groups_per_instance{20};   ///< motions on one drawn tissue before drawing another
+  double max_edge_stretch{3.0};  ///< reject when an element edge exceeds this times its rest length
+  int manipulation_neighbours{50};  ///< manipulation channel: this many points per 1024
+};
+
+struct GroupStats {
+  int fem_steps{0};
+  double fem_s{0}, render_s{0}, sample_s{0};
+};
+
+class SampleGenerator {
+ public:
+  SampleGenerator(const config::Scenario& sc, const config::SimSettings& sim,
+                  GeneratorOptions opt = {});
+  ~SampleGenerator();
+  int channels() const { return scenario_.bimanual() ? 5 : 4; }
+  /// The samples of group g; false (and `reject_reason`) when the group failed validation.
+  bool group(std::uint64_t base_seed, std::uint64_t g, std::vector<io::Sample>& out,
+             std::string& reject_reason, GroupStats* stats = nullptr);
+  const config::Scenario& scenario() const { return scenario_; }
+
+ private:
+  void ensure_instance(std::uint64_t base_seed, std::uint64_t instance);
+  config::Scenario scenario_;
+  config::SimSettings sim_;
+  GeneratorOptions opt_;
+  CameraModel camera_;
+  RenderMethod method_;
+  std::uint64_t instance_{~0ull};
+  std::uint64_t instance_seed_{0};
+  TissueInstance tissue_instance_;
+  std::unique_ptr<Tissue> tissue_;
+  Tissue::State rest_;
+  std::vector<double> rest_edge_;
+};
+
+/// Settles the tissue: steps until every free node is slower than `speed_m_s`, at most
+/// `max_s` of sim time. Returns true when settled.
+bool settle(Tissue& t, double speed_m_s, double max_s);
+
+/// Largest ratio of current to rest length over the mesh's edges.
+double max_edge_stretch(const Tissue& t, const std::vector<double>& rest_lengths);
+std::vector<double> edge_lengths(const TetMesh& m, const std::vector<Eigen::Vector3d>& x);
+
+}  // namespace tissueguard::hw::sim

@@ -1,0 +1,191 @@
+#include "tissueguard/hw/sim/datagen.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/io/dataset.h"
+
+namespace tissueguard::hw::sim {
+
+namespace fs = std::filesystem;
+
+std::size_t DatagenProgress::rejected() const {
+  std::size_t n = 0;
+  for (const auto& [k, v] : rejects) n += v;
+  return n;
+}
+
+std::size_t shard_quota(std::size_t count, int shard, int shards) {
+  const std::size_t n = static_cast<std::size_t>(shards);
+  return count / n + (static_cast<std::size_t>(shard) < count % n ? 1 : 0);
+}
+
+namespace {
+
+std::string utc_now() {
+  std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+// Written to a temporary name and renamed, so that a crash leaves the old or the new file.
+void write_atomically(const fs::path& p, const std::string& text) {
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream o(tmp);
+    o << text;
+    if (!o) throw FormatError(tmp.string() + ": cannot write");
+  }
+  fs::rename(tmp, p);
+}
+
+struct ProgressFile {
+  std::uint64_t next_j{0};
+  std::size_t written{0};
+  std::map<std::string, std::size_t> rejects;
+};
+
+ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const config::Scenario& sc) {
+  ProgressFile pf;
+  if (!fs::exists(p)) return pf;
+  YAML::Node n;
+  try {
+    n = YAML::LoadFile(p.string());
+    if (n["seed"].as<std::uint64_t>() != opt.seed || n["shards"].as<int>() != opt.shards ||
+        n["scenario"].as<std::string>() != sc.name || n["points"].as<int>() != opt.generator.points)
+      throw FormatError(p.string() + ": was written by a run with another seed, shard count, "
+                        "scenario or point count; use another --out or the same flags");
+    pf.next_j = n["next_group"].as<std::uint64_t>();
+    pf.written = n["written"].as<std::size_t>();
+    if (n["rejects"])
+      for (auto it = n["rejects"].begin(); it != n["rejects"].end(); ++it)
+        pf.rejects[it->first.as<std::string>()] = it->second.as<std::size_t>();
+  } catch (const YAML::Exception& e) {
+    throw FormatError(p.string() + ": unreadable progress file: " + e.what());
+  }
+  return pf;
+}
+
+void write_progress(const fs::path& p, const DatagenOptions& opt, const config::Scenario& sc,
+                    const ProgressFile& pf, std::size_t target) {
+  YAML::Emitter e;
+  e << YAML::BeginMap;
+  e << YAML::Key << "scenario" << YAML::Value << sc.name;
+  e << YAML::Key << "seed" << YAML::Value << opt.seed;
+  e << YAML::Key << "shard" << YAML::Value << opt.shard;
+  e << YAML::Key << "shards" << YAML::Value << opt.shards;
+  e << YAML::Key << "points" << YAML::Value << opt.generator.points;
+  e << YAML::Key << "target" << YAML::Value << target;
+  e << YAML::Key << "written" << YAML::Value << pf.written;
+  e << YAML::Key << "next_group" << YAML::Value << pf.next_j;
+  e << YAML::Key << "rejects" << YAML::Value << YAML::BeginMap;
+  for (const auto& [k, v] : pf.rejects) e << YAML::Key << k << YAML::Value << v;
+  e << YAML::EndMap;
+  e << YAML::Key << "updated" << YAML::Value << utc_now();
+  e << YAML::EndMap;
+  write_atomically(p, std::string(e.c_str()) + "\n");
+}
+
+void write_identity(const fs::path& dir, const DatagenOptions& opt, const config::Scenario& sc,
+                    int channels) {
+  YAML::Emitter e;
+  e << YAML::BeginMap;
+  e << YAML::Key << "format" << YAML::Value << "tgds-1";
+  e << YAML::Key << "scenario" << YAML::Value << opt.scenario_arg;
+  e << YAML::Key << "scenario_file" << YAML::Value << sc.source_file;
+  e << YAML::Key << "scenarios" << YAML::Value << YAML::Flow << YAML::BeginSeq << sc.name
+    << YAML::EndSeq;
+  e << YAML::Key << "scenario_id" << YAML::Value << sc.id;
+  e << YAML::Key << "seed" << YAML::Value << opt.seed;
+  e << YAML::Key << "count" << YAML::Value << opt.count;
+  e << YAML::Key << "shards" << YAML::Value << opt.shards;
+  e << YAML::Key << "points" << YAML::Value << opt.generator.points;
+  e << YAML::Key << "channels" << YAML::Value << channels;
+  e << YAML::Key << "record_every" << YAML::Value << opt.generator.record_every;
+  e << YAML::Key << "groups_per_instance" << YAML::Value << opt.generator.groups_per_instance;
+  e << YAML::Key << "units" << YAML::Value << "positions and translations in metres; rotation matrices";
+  e << YAML::Key << "generator" << YAML::Value << "tissueguard 0.1.0 datagen";
+  e << YAML::Key << "created" << YAML::Value << utc_now();
+  e << YAML::EndMap;
+  write_atomically(dir / "dataset.yaml", std::string(e.c_str()) + "\n");
+}
+
+}  // namespace
+
+DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSettings& sim,
+                            const DatagenOptions& opt,
+                            const std::function<void(const DatagenProgress&)>& on_progress) {
+  if (opt.shards < 1 || opt.shard < 0 || opt.shard >= opt.shards)
+    throw ConfigError("datagen: shard " + std::to_string(opt.shard) + "/" +
+                      std::to_string(opt.shards) + " is not in 0.." +
+                      std::to_string(opt.shards - 1));
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path dir(opt.out_dir);
+  fs::create_directories(dir);
+  SampleGenerator gen(sc, sim, opt.generator);
+  const int P = opt.generator.points, C = gen.channels();
+  const fs::path shard = dir / io::shard_file_name(opt.shard, opt.shards);
+  const fs::path progress_path =
+      dir / (shard.stem().string() + ".progress.yaml");
+  const fs::path identity = dir / "dataset.yaml";
+  if (opt.shard == 0 || !fs::exists(identity)) write_identity(dir, opt, sc, C);
+
+  ProgressFile pf = read_progress(progress_path, opt, sc);
+  // Records after the last complete group (a run killed mid-group) are cut away, so the
+  // resumed shard is byte-identical to an uninterrupted one.
+  if (fs::exists(shard) && fs::file_size(shard) > io::shard_bytes(P, C, pf.written))
+    fs::resize_file(shard, io::shard_bytes(P, C, pf.written));
+  io::DatasetWriter writer(shard.string(), P, C);
+  if (writer.count() < pf.written)
+    throw FormatError(shard.string() + ": holds " + std::to_string(writer.count()) +
+                      " samples but its progress file says " + std::to_string(pf.written));
+
+  DatagenProgress pr;
+  pr.target = shard_quota(opt.count, opt.shard, opt.shards);
+  pr.written = pr.resumed_from = writer.count();
+  pr.rejects = pf.rejects;
+  pr.groups = pf.next_j;
+  std::vector<io::Sample> samples;
+  std::string reason;
+  while (pr.written < pr.target) {
+    const std::uint64_t g = static_cast<std::uint64_t>(opt.shard) +
+                            pf.next_j * static_cast<std::uint64_t>(opt.shards);
+    GroupStats st;
+    const bool ok = gen.group(opt.seed, g, samples, reason, &st);
+    pr.fem_s += st.fem_s;
+    pr.render_s += st.render_s;
+    pr.sample_s += st.sample_s;
+    pr.fem_steps += st.fem_steps;
+    if (ok) {
+      for (const auto& s : samples) {
+        if (pr.written >= pr.target) break;
+        writer.write(s);
+        ++pr.written;
+        ++pr.written_this_run;
+      }
+    } else {
+      ++pf.rejects[reason];
+      pr.rejects = pf.rejects;
+    }
+    ++pf.next_j;
+    pr.groups = pf.next_j;
+    writer.flush();
+    pf.written = pr.written;
+    write_progress(progress_path, opt, sc, pf, pr.target);
+    pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (on_progress) on_progress(pr);
+    if (pf.next_j > 1000 + 100 * pr.target)
+      throw HardwareError("datagen: " + std::to_string(pr.rejected()) +
+                          " groups rejected; the scenario does not produce valid samples");
+  }
+  pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return pr;
+}
+
+}  // namespace tissueguard::hw::sim
