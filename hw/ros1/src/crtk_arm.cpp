@@ -160,6 +160,7 @@ void CrtkArm::configure() {
             nh.advertise<diagnostic_msgs::KeyValue>(ns + "select_teleop_psm", 10, true);
       } else {
         pub_teleop_select_ = nh.advertise<std_msgs::String>(ns + "select", 10, true);
+        pub_teleop_unselect_ = nh.advertise<std_msgs::String>(ns + "unselect", 10, true);
       }
     }
   }
@@ -444,6 +445,22 @@ void CrtkArm::publish_select() {
   }
 }
 
+void CrtkArm::publish_unselect() {
+  const std::string ns = "/" + options_.console_namespace + "/teleop/";
+  if (options_.select_key_value) {
+    // dVRK 2.0-2.3: an empty PSM frees the MTM.
+    diagnostic_msgs::KeyValue m;
+    m.key = options_.teleop_pair.substr(0, options_.teleop_pair.find('_'));
+    pub_teleop_select_.publish(m);
+    if (bag_) bag_->write(ns + "select_teleop_psm", ros::Time::now(), m);
+  } else {
+    std_msgs::String m;
+    m.data = options_.teleop_pair;
+    pub_teleop_unselect_.publish(m);
+    if (bag_) bag_->write(ns + "unselect", ros::Time::now(), m);
+  }
+}
+
 void CrtkArm::enter_hold(const std::string& reason) {
   phase_ = Handover::kHold;
   hold_reason_ = reason;
@@ -538,6 +555,8 @@ bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
       publish_hold();
       publish_select();
       publish_teleop_enable(true);
+    } else if (options_.release_by_unselect) {
+      publish_unselect();
     } else {
       publish_teleop_enable(false);
     }
@@ -551,7 +570,8 @@ bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
   } else {
     // Released when the pair no longer streams servo_cp; a pair that never reported
     // following has never streamed.
-    done = !shared_->following.value_or(false) && !shared_->teleop_enabled.value_or(false);
+    done = !shared_->following.value_or(false) &&
+           (options_.release_by_unselect || !shared_->teleop_enabled.value_or(false));
   }
   if (done) {
     phase_ = target;
@@ -567,8 +587,10 @@ bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
       enter_hold("teleop " + options_.teleop_pair + " still " +
                  (shared_->following.value_or(false) ? std::string("following")
                                                     : std::string("enabled")) +
-                 " " + fmt(options_.handover_timeout_s, 1) + " s after /" +
-                 options_.console_namespace + "/teleop/enable false");
+                 " " + fmt(options_.handover_timeout_s, 1) + " s after " +
+                 (options_.release_by_unselect ? std::string("unselecting it")
+                                               : "/" + options_.console_namespace +
+                                                     "/teleop/enable false"));
     }
   }
   return false;

@@ -28,6 +28,9 @@ struct CrtkArmOptions {
   bool legacy_transform{false};          ///< TransformStamped _cp topics (dVRK 2.0/2.1)
   bool use_move_cp{false};               ///< move_cp instead of servo_cp
   bool observe_only{false};              ///< the surgeon's arm: never commanded
+  /// Bimanual: take the arm back by unselecting its pair only, so that the console keeps
+  /// teleoperating the other arm (teleop/enable false would stop both).
+  bool release_by_unselect{false};
   std::string base_frame;                ///< frame_id of commands
   double arm_timeout_s{0.5};             ///< measured_cp older than this: disconnected [s]
   double connect_timeout_s{5.0};         ///< activate(): first messages [s]
@@ -84,6 +87,7 @@ class CrtkArm final : public DvrkArm {
   void publish_hold();
   void publish_teleop_enable(bool enable);
   void publish_select();
+  void publish_unselect();
   void enter_hold(const std::string& reason);
   /// Why an autonomous command must not be sent now, or nothing.
   std::optional<std::string> refusal(const ArmCommand& cmd, double now_s) const;
@@ -99,7 +103,7 @@ class CrtkArm final : public DvrkArm {
   ros::Subscriber sub_measured_, sub_setpoint_, sub_state_, sub_error_, sub_jaw_;
   ros::Subscriber sub_following_, sub_enabled_;
   ros::Publisher pub_command_, pub_hold_, pub_state_command_, pub_jaw_;
-  ros::Publisher pub_teleop_enable_, pub_teleop_select_;
+  ros::Publisher pub_teleop_enable_, pub_teleop_select_, pub_teleop_unselect_;
 
   mutable std::mutex mutex_;
   std::unique_ptr<Shared> shared_;

@@ -71,6 +71,7 @@ class Backend final : public Ros1Backend {
       }
       return o2.str();
     };
+    o.release_by_unselect = !s.second_arm.empty();
     arm_ = std::make_unique<CrtkArm>(node_, o, interlock, bag_);
 
     if (!s.second_arm.empty()) {
@@ -78,6 +79,7 @@ class Backend final : public Ros1Backend {
       o2.arm = s.second_arm;
       o2.teleop_pair = s.second_teleop_pair;
       o2.observe_only = true;
+      o2.release_by_unselect = false;
       second_ = std::make_unique<CrtkArm>(node_, o2, MotionInterlock{}, bag_);
     }
     teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, s.console_namespace, s.teleop_pair);

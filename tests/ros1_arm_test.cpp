@@ -1,0 +1,266 @@
+// The dVRK arm over CRTK topics against the fake dVRK on a real ROS graph (own rosmaster).
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include "test_support.h"
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+using namespace tissueguard::hw;
+using tg_test::drive;
+using tg_test::graph;
+using tg_test::run_capture;
+using tg_test::wait_until;
+
+namespace {
+
+ArmCommand servo_to(const Pose& goal) {
+  ArmCommand c;
+  c.kind = CommandKind::kServo;
+  c.goal = goal;
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("the arm reads measured_cp and operating_state and servo_cp moves measured_cp") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  // Camera frames come from the fake at 15 Hz; the interlock needs them.
+  backend->camera().configure();
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.configure();
+  arm.activate();
+  arm.read();
+  const ArmState s0 = arm.state();
+  CHECK(s0.connected);
+  CHECK(s0.operating == OperatingState::kEnabled);
+  CHECK(s0.homed);
+  // The fake starts its tip 12 cm down the PSM's -z axis.
+  CHECK(s0.measured.position_m.z() == doctest::Approx(-0.12).epsilon(1e-6));
+  CHECK(s0.stamp_s > 0.0);
+  CHECK(std::abs(backend->now_s() - s0.stamp_s) < 0.2);
+
+  // Walk +5 mm in x in 1 mm servo steps. The fake's controller is a first-order lag with
+  // tau = 20 ms: after 0.5 s the residual is e^-25 of the last step, far below 0.1 mm.
+  Pose goal = s0.measured;
+  for (int i = 0; i < 5; ++i) {
+    goal.position_m.x() += 0.001;
+    arm.command(servo_to(goal));
+    arm.write();
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  }
+  drive(arm, 0.5, [] {});
+  const ArmState s1 = arm.state();
+  CHECK(s1.measured.position_m.x() == doctest::Approx(0.005).epsilon(0.02));
+  CHECK(arm.commands_sent() == 5);
+  CHECK(arm.setpoint().position_m.x() == doctest::Approx(0.005).epsilon(1e-6));
+  CHECK(s1.error.empty());
+  arm.deactivate();
+}
+
+TEST_CASE("a servo step beyond the step limit is refused and never reaches the robot") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  Pose goal = arm.state().measured;
+  goal.position_m.x() += 0.02;  // 20 mm > max_step_m 10 mm
+  arm.command(servo_to(goal));
+  arm.write();
+  drive(arm, 0.3, [] {});
+  CHECK(arm.commands_sent() == 0);
+  CHECK(arm.state().error.find("servo_cp step 20.0 mm > 10.0 mm") != std::string::npos);
+  CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
+  CHECK(arm.state().operating == OperatingState::kEnabled);
+
+  Pose bad = goal;
+  bad.position_m.x() = std::nan("");
+  CHECK_THROWS_AS(arm.command(servo_to(bad)), HardwareError);
+}
+
+TEST_CASE("commands wait for ENABLED and homed, and rostopic pub drives state_command") {
+  graph().start_fake({});  // starts DISABLED and not homed, like a powered-down dVRK
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  CHECK(arm.state().operating == OperatingState::kDisabled);
+  Pose goal = arm.state().measured;
+  goal.position_m.y() += 0.002;
+  arm.command(servo_to(goal));
+  arm.write();
+  arm.read();
+  CHECK(arm.commands_sent() == 0);
+  CHECK(arm.state().error.find("operating_state is DISABLED") != std::string::npos);
+
+  // An external client enables and homes the arm: this only works when our generated
+  // crtk_msgs/StringStamped has the dVRK's md5 sum (rostopic uses the genpy module).
+  int rc = -1;
+  run_capture("/usr/bin/rostopic pub -1 /PSM1/state_command crtk_msgs/StringStamped "
+              "'{string: enable}'", 20, &rc);
+  CHECK(rc == 0);
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kEnabled; }, 5));
+  arm.command(servo_to(goal));
+  arm.write();
+  arm.read();
+  CHECK(arm.commands_sent() == 0);
+  CHECK(arm.state().error.find("not homed") != std::string::npos);
+  arm.request_state("home");  // our own publisher this time; the fake homes in 0.3 s
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().homed; }, 5));
+  drive(arm, 0.3, [&] { arm.command(servo_to(goal)); });
+  CHECK(arm.commands_sent() > 0);
+  CHECK(arm.state().measured.position_m.y() == doctest::Approx(0.002).epsilon(0.05));
+  CHECK_THROWS_AS(arm.request_state("explode"), HardwareError);
+}
+
+TEST_CASE("rostopic echo sees operating_state and our servo_cp as documented") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  const std::string state = run_capture("/usr/bin/rostopic echo -n 1 /PSM1/operating_state", 20);
+  CHECK(state.find("state: \"ENABLED\"") != std::string::npos);
+  CHECK(state.find("is_homed: True") != std::string::npos);
+
+  // Stream servo_cp at 100 Hz while an external echo listens for one message.
+  std::string echoed;
+  std::thread echo([&] { echoed = run_capture("/usr/bin/rostopic echo -n 1 /PSM1/servo_cp", 20); });
+  arm.read();
+  Pose goal = arm.state().measured;
+  goal.position_m.x() = 0.004;  // 4 mm: one step within max_step_m
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (echoed.empty() && std::chrono::steady_clock::now() < end) {
+    drive(arm, 0.1, [&] { arm.command(servo_to(goal)); });
+  }
+  echo.join();
+  CHECK(echoed.find("x: 0.004") != std::string::npos);
+  CHECK(echoed.find("z: -0.12") != std::string::npos);
+  CHECK(echoed.find("frame_id: \"PSM1_base\"") != std::string::npos);
+}
+
+TEST_CASE("measured_cp with a zero header stamp is ignored and the arm counts as lost") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  const Pose before = arm.state().measured;
+  tg_test::Hook zero("arm_zero_stamp");
+  zero.set(true);  // the fake now sends (9, 9, 9) m with stamp 0
+  drive(arm, 0.5, [] {});  // longer than arm_timeout_s 0.3 s
+  CHECK(arm.zero_stamps_ignored() > 10);  // 200 Hz for ~0.5 s, two topics
+  CHECK(arm.state().measured.position_m.x() == doctest::Approx(before.position_m.x()));
+  CHECK(arm.state().measured.position_m.x() < 1.0);
+  CHECK_FALSE(arm.state().connected);
+  Pose goal = before;
+  goal.position_m.x() += 0.001;
+  arm.command(servo_to(goal));
+  arm.write();
+  arm.read();
+  CHECK(arm.commands_sent() == 0);
+  CHECK(arm.state().error.find("measured_cp older than") != std::string::npos);
+  zero.set(false);
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().connected; }, 3));
+  CHECK(arm.state().measured.position_m.x() == doctest::Approx(before.position_m.x()).epsilon(1e-6));
+}
+
+TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT with its text") {
+  graph().start_fake({"--start-enabled"});
+  auto settings = tg_test::fake_settings();
+  settings.command_topic = "move_cp";
+  settings.workspace_min_m = {-1.0, -1.0, -1.0};  // our own box lets it through on purpose
+  settings.workspace_max_m = {1.0, 1.0, 1.0};
+  auto backend = ros1::make_ros1_backend(settings);
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  // A reachable move first: 3 cm at the fake's 5 cm/s takes 0.6 s and reports busy.
+  Pose goal = arm.state().measured;
+  goal.position_m.y() = 0.03;
+  ArmCommand move;
+  move.kind = CommandKind::kMove;
+  move.goal = goal;
+  arm.command(move);
+  arm.write();
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().busy; }, 2));
+  REQUIRE(wait_until([&] { arm.read(); return !arm.state().busy; }, 3));
+  drive(arm, 0.2, [] {});
+  CHECK(arm.state().measured.position_m.y() == doctest::Approx(0.03).epsilon(0.01));
+
+  move.goal.position_m = Eigen::Vector3d(0.5, 0.0, -0.12);  // 0.51 m from the RCM
+  arm.command(move);
+  arm.write();
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
+  drive(arm, 0.1, [] {});
+  CHECK(arm.state().error.find("outside the reachable workspace") != std::string::npos);
+  const long sent = arm.commands_sent();
+  arm.command(move);
+  arm.write();
+  CHECK(arm.commands_sent() == sent);
+}
+
+TEST_CASE("the legacy dVRK 2.1 option talks TransformStamped") {
+  graph().start_fake({"--start-enabled", "--legacy"});
+  auto settings = tg_test::fake_settings();
+  settings.dvrk_version = "2.1";
+  auto backend = ros1::make_ros1_backend(settings);
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  CHECK(arm.state().connected);
+  Pose goal = arm.state().measured;
+  goal.position_m.z() = -0.115;  // 5 mm up
+  drive(arm, 0.5, [&] { arm.command(servo_to(goal)); });
+  CHECK(arm.state().measured.position_m.z() == doctest::Approx(-0.115).epsilon(1e-3));
+  const std::string type = run_capture("/usr/bin/rostopic type /PSM1/servo_cp", 20);
+  CHECK(type.find("geometry_msgs/TransformStamped") != std::string::npos);
+}
+
+TEST_CASE("a PoseStamped client cannot talk to a 2.1 dVRK: the md5 check keeps them apart") {
+  graph().start_fake({"--start-enabled", "--legacy"});
+  auto settings = tg_test::fake_settings();
+  settings.dvrk_version = "2.2";
+  settings.connect_timeout_s = 1.0;
+  auto backend = ros1::make_ros1_backend(settings);
+  CHECK_THROWS_AS(backend->arm().activate(), HardwareError);
+}
+
+TEST_CASE("record_bag writes what was commanded and measured") {
+  graph().start_fake({"--start-enabled"});
+  auto settings = tg_test::fake_settings();
+  settings.record_bag = true;
+  settings.bag_path = graph().dir() + "/arm.bag";
+  {
+    auto backend = ros1::make_ros1_backend(settings);
+    backend->camera().activate();
+    ros1::DvrkArm& arm = backend->arm();
+    arm.activate();
+    arm.read();
+    Pose goal = arm.state().measured;
+    goal.position_m.x() = 0.002;
+    drive(arm, 0.5, [&] { arm.command(servo_to(goal)); });
+  }
+  const std::string info = run_capture(
+      "/usr/bin/python3 -c \"import rosbag; b = rosbag.Bag('" + settings.bag_path +
+          "'); t = b.get_type_and_topic_info().topics; "
+          "print(' '.join(k + '=' + str(v.message_count) for k, v in sorted(t.items())))\"",
+      30);
+  INFO(info);
+  // ~50 servo ticks in 0.5 s and the 200 Hz measured_cp stream over the whole test.
+  CHECK(info.find("/PSM1/servo_cp=") != std::string::npos);
+  CHECK(info.find("/PSM1/measured_cp=") != std::string::npos);
+  CHECK(info.find("/PSM1/operating_state=") != std::string::npos);
+  CHECK(info.find("/console/teleop/enable=1") != std::string::npos);
+}

@@ -1,0 +1,127 @@
+// The PointCloud2 camera of the dVRK backend against the fake dVRK's RealSense-like cloud.
+#include <doctest/doctest.h>
+#include <std_msgs/Empty.h>
+
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "test_support.h"
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+using namespace tissueguard::hw;
+using tg_test::drive;
+using tg_test::graph;
+using tg_test::run_capture;
+using tg_test::wait_until;
+
+TEST_CASE("PointCloud2 frames become CameraFrames with the configured extrinsics") {
+  graph().start_fake({"--start-enabled"});
+  auto settings = tg_test::fake_settings();
+  settings.base_from_camera = {0.01, -0.02, 0.4, 1, 0, 0, 0};  // 180 deg about x: looking down
+  auto backend = ros1::make_ros1_backend(settings);
+  ros1::DvrkCamera& cam = backend->camera();
+  cam.configure();
+  cam.activate();
+  const auto f = cam.latest();
+  REQUIRE(f.has_value());
+  // The fake sends 64 x 48 organised points, 3 mm apart, x = (col - 32) * 3 mm,
+  // y = (row - 24) * 3 mm, z = 0.40 m on the table and 0.38 m on the 8 x 6 cm slab.
+  CHECK(f->points_m.cols() == 64 * 48);
+  CHECK(f->width == 64);
+  CHECK(f->height == 48);
+  CHECK(std::isnan(f->points_m(2, 0)));  // its one hole
+  const int k = 24 * 64 + 33;            // row 24, column 33: on the slab
+  CHECK(f->points_m(0, k) == doctest::Approx(0.003));
+  CHECK(f->points_m(1, k) == doctest::Approx(0.0));
+  CHECK(f->points_m(2, k) == doctest::Approx(0.38));
+  CHECK(f->points_m(2, 5 * 64 + 1) == doctest::Approx(0.40));  // far corner: table
+  CHECK(f->frame_id == "camera_depth_optical_frame");
+  CHECK(f->sequence >= 1);
+  CHECK(cam.frame_age_s(backend->now_s()) < 0.5);
+  CHECK_FALSE(cam.stale(backend->now_s()));
+  // base_from_camera maps the slab point (0.003, 0, 0.38) to (0.013, -0.02, 0.02):
+  // x' = 0.01 + x, y' = -0.02 - y, z' = 0.4 - z.
+  const Eigen::Vector3d p = f->base_from_camera * f->points_m.col(k).cast<double>();
+  CHECK(p.x() == doctest::Approx(0.013));
+  CHECK(p.y() == doctest::Approx(-0.02));
+  CHECK(p.z() == doctest::Approx(0.02));
+  // Frames keep coming at 15 Hz: the sequence grows by about 15 per second.
+  const long seq0 = f->sequence;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const long grown = cam.latest()->sequence - seq0;
+  CHECK(grown >= 4);
+  CHECK(grown <= 10);
+}
+
+TEST_CASE("a stale camera holds the arm: no servo_cp is sent and hold is") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  std::atomic<int> holds{0};
+  ros::NodeHandle nh;
+  ros::Subscriber tap = nh.subscribe<std_msgs::Empty>(
+      "/PSM1/hold", 10, [&](const std_msgs::Empty::ConstPtr&) { ++holds; });
+  REQUIRE(wait_until([&] { return tap.getNumPublishers() > 0; }, 5));
+  arm.read();
+  Pose goal = arm.state().measured;
+  goal.position_m.x() += 0.001;
+  ArmCommand c;
+  c.kind = CommandKind::kServo;
+  c.goal = goal;
+
+  tg_test::Hook pause("camera_pause");
+  pause.set(true);
+  // max_frame_age_s is 0.5 s: after 0.7 s without frames the camera is stale.
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  CHECK(backend->camera().stale(backend->now_s()));
+  const int holds_before = holds.load();
+  drive(arm, 0.2, [&] { arm.command(c); });
+  CHECK(arm.commands_sent() == 0);
+  CHECK(arm.state().error.find("camera frame") != std::string::npos);
+  CHECK(arm.state().error.find("ros.max_frame_age_s") != std::string::npos);
+  REQUIRE(wait_until([&] { return holds.load() > holds_before; }, 2));
+
+  pause.set(false);
+  REQUIRE(wait_until([&] { return !backend->camera().stale(backend->now_s()); }, 3));
+  drive(arm, 0.2, [&] { arm.command(c); });
+  CHECK(arm.commands_sent() > 0);
+  CHECK(arm.state().error.empty());
+}
+
+TEST_CASE("clouds with a zero header stamp are dropped and the camera goes stale") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  ros1::DvrkCamera& cam = backend->camera();
+  cam.activate();
+  tg_test::Hook zero("camera_zero_stamp");
+  zero.set(true);
+  const long frames0 = cam.frames_received();
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // At 15 Hz about 10 zero-stamped clouds arrive in 0.7 s; none becomes a frame.
+  CHECK(cam.zero_stamps_ignored() >= 5);
+  CHECK(cam.frames_received() - frames0 <= 1);  // one may have been in flight
+  CHECK(cam.stale(backend->now_s()));
+  zero.set(false);
+  CHECK(wait_until([&] { return !cam.stale(backend->now_s()); }, 3));
+}
+
+TEST_CASE("the realsense-ros topic name is configuration and rostopic sees the cloud") {
+  graph().start_fake({"--start-enabled", "--camera-topic", "/camera/camera/depth/color/points"});
+  auto settings = tg_test::fake_settings();
+  settings.camera_topic = "/camera/camera/depth/color/points";
+  auto backend = ros1::make_ros1_backend(settings);
+  backend->camera().activate();
+  CHECK(backend->camera().frames_received() > 0);
+  const std::string w =
+      run_capture("/usr/bin/rostopic echo -n 1 /camera/camera/depth/color/points/width", 20);
+  CHECK(w.find("64") != std::string::npos);
+
+  settings.camera_topic = "/camera/depth/color/points";  // nobody publishes there now
+  settings.connect_timeout_s = 0.5;
+  auto other = ros1::make_ros1_backend(settings);
+  CHECK_THROWS_AS(other->camera().activate(), HardwareError);
+}
