@@ -82,7 +82,15 @@ Image CloudRenderer::render(const Scene& scene, const OrbitCamera& camera, int w
     const double z = scene.table_z_m ? *scene.table_z_m : lowest_z(scene) - 0.002;
     const double cx = std::round(camera.target_m.x() / st.grid_spacing_m) * st.grid_spacing_m;
     const double cy = std::round(camera.target_m.y() / st.grid_spacing_m) * st.grid_spacing_m;
-    const int n = static_cast<int>(std::ceil(st.grid_half_extent_m / st.grid_spacing_m));
+    // Only around the clouds: a grid to the horizon would dominate a small terminal view.
+    double reach = 0.0;
+    for (const auto* c : {&scene.current_m, &scene.goal_m})
+      for (Eigen::Index i = 0; i < c->cols(); ++i)
+        if (c->col(i).allFinite())
+          reach = std::max({reach, std::abs((*c)(0, i) - cx), std::abs((*c)(1, i) - cy)});
+    const double half = reach > 0 ? std::min(st.grid_half_extent_m, reach + 2 * st.grid_spacing_m)
+                                  : st.grid_half_extent_m;
+    const int n = static_cast<int>(std::ceil(half / st.grid_spacing_m));
     const double e = n * st.grid_spacing_m;
     glLineWidth(1.0f);
     colour(st.grid);

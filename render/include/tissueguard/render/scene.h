@@ -15,12 +15,12 @@ struct SceneStyle {
   Rgb goal{0.9, 0.15, 0.1};
   Rgb grasp{0.15, 0.35, 1.0};
   Rgb background{0.06, 0.06, 0.08};
-  Rgb grid{0.28, 0.28, 0.3};
+  Rgb grid{0.17, 0.17, 0.19};
   std::vector<Rgb> tool_tips{{0.2, 0.85, 0.3}, {0.95, 0.8, 0.2}};  ///< per arm, cycled
   double point_size_px{3.0};
   double grasp_size_px{9.0};
   double grid_spacing_m{0.02};
-  double grid_half_extent_m{0.16};
+  double grid_half_extent_m{0.16};  ///< at most; the grid also stops 2 spacings past the clouds
   bool shade_current_by_height{true};  ///< grey levels by z, for depth on a flat screen
 };
 

@@ -1,0 +1,15 @@
+# Console tests: the key table, the text widgets (braille plots, banner, chafa cells) and
+# the screen itself in tmux (over a scripted session, and over the real `tissueguard
+# console` on the simulated backend).
+if(TARGET tg_ui)
+  tg_test(keymap LIBS tg_ui LABELS console TIMEOUT 60)
+  tg_test(console_widgets LIBS tg_ui tg_render LABELS console TIMEOUT 60)
+  add_executable(console_fake ${CMAKE_CURRENT_SOURCE_DIR}/console_fake_main.cpp)
+  target_link_libraries(console_fake PRIVATE tg_ui tg_warnings)
+  set_target_properties(console_fake PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  tg_test(console_tmux LABELS console integration TIMEOUT 240)
+  target_compile_definitions(console_tmux_test PRIVATE
+    TG_CONSOLE_FAKE="$<TARGET_FILE:console_fake>"
+    TG_TISSUEGUARD_BIN="${CMAKE_BINARY_DIR}/bin/tissueguard")
+  add_dependencies(console_tmux_test console_fake)
+endif()

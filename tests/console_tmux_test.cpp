@@ -1,0 +1,225 @@
+// The console on a real terminal: run it in a private tmux server, send keys, read the
+// screen back. Over the scripted FakeSession (the screen's own behaviour) and over the
+// real `tissueguard console` on the simulated backend.
+#include <doctest/doctest.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <thread>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string sh(const std::string& cmd) {
+  std::string out;
+  std::unique_ptr<FILE, int (*)(FILE*)> p(popen(cmd.c_str(), "r"), pclose);
+  if (!p) return out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p.get())) > 0) out.append(buf.data(), n);
+  return out;
+}
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// One tmux server per test (its own socket), so parallel tests and people do not meet.
+class Tmux {
+ public:
+  Tmux(const std::string& command, int cols, int rows, const std::string& env = "") {
+    static int counter = 0;
+    socket_ = "tg_console_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
+    // The pane outlives the program by a few seconds so its last words can be read.
+    const std::string inner = "env " + env + " " + command + "; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon -e -icanon -e echo -e -echo); sleep 20";
+    sh("tmux -L " + socket_ + " -f /dev/null new-session -d -s t -x " + std::to_string(cols) + " -y " +
+       std::to_string(rows) + " " + quote(inner) + " 2>&1");
+  }
+  ~Tmux() { sh("tmux -L " + socket_ + " kill-server 2>/dev/null"); }
+  std::string screen() const { return sh("tmux -L " + socket_ + " capture-pane -p -t t 2>/dev/null"); }
+  void keys(const std::string& k) const { sh("tmux -L " + socket_ + " send-keys -t t " + k); }
+  void resize(int cols, int rows) const {
+    sh("tmux -L " + socket_ + " resize-window -t t -x " + std::to_string(cols) + " -y " + std::to_string(rows));
+  }
+  std::string pane_pid() const { return sh("tmux -L " + socket_ + " display -p -t t '#{pane_pid}'"); }
+  /// Waits until the screen contains `text`; returns false after `timeout_s`.
+  bool wait_for(const std::string& text, double timeout_s) const {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      if (screen().find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+
+ private:
+  std::string socket_;
+};
+
+fs::path fresh_dir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+int count_files(const fs::path& dir, const std::string& suffix) {
+  int n = 0;
+  if (!fs::exists(dir)) return 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0 &&
+        fs::file_size(e.path()) > 0)
+      ++n;
+  }
+  return n;
+}
+
+bool ascii_only(const std::string& s) {
+  for (unsigned char c : s)
+    if (c > 0x7e) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("the console shows the request, takes over on SPACE, writes a snapshot and exits cleanly") {
+  const fs::path snaps = fresh_dir("tg_console_snap");
+  Tmux t(TG_CONSOLE_FAKE " 3", 100, 30, "LANG=C.UTF-8 TERM=tmux-256color TG_SNAPSHOT_DIR=" + snaps.string());
+  REQUIRE(t.wait_for("AUTONOMOUS", 10));
+  // The scripted session asks for the surgeon at step 3 (about 1 s in).
+  REQUIRE(t.wait_for("INTERVENTION REQUESTED", 10));
+  CHECK(t.screen().find("SPACE take over") != std::string::npos);
+  // The request stays until answered.
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  CHECK(t.screen().find("INTERVENTION REQUESTED") != std::string::npos);
+  t.keys("Space");
+  REQUIRE(t.wait_for("TELEOP for", 5));
+  CHECK(t.screen().find("INTERVENTION REQUESTED") == std::string::npos);
+  CHECK(t.screen().find("keyboard jog") != std::string::npos);
+  t.keys("x");
+  t.keys("z");
+  REQUIRE(t.wait_for("jog 0.000000 0.000000 2.000000 mm", 5));
+  t.keys("s");
+  REQUIRE(t.wait_for("snapshot written", 15));
+  CHECK(count_files(snaps, "-view.png") == 1);
+  CHECK(count_files(snaps, "-plots.png") == 1);
+  CHECK(count_files(snaps, "-state.json") == 1);
+  t.keys("'?'");
+  REQUIRE(t.wait_for("keys (? closes)", 5));
+  t.keys("'?'");
+  t.keys("q");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+  const std::string end = t.screen();
+  CHECK(end.find("console exited: 0, jogs 2, stopped 1") != std::string::npos);
+  // The terminal is back in cooked mode with echo.
+  CHECK(end.find("TTY=icanon echo") != std::string::npos);
+}
+
+TEST_CASE("quitting while the arm moves asks for y first") {
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  t.keys("q");
+  REQUIRE(t.wait_for("Quit and hold the arm?", 5));
+  t.keys("n");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  CHECK(t.screen().find("EXIT=") == std::string::npos);
+  t.keys("q");
+  REQUIRE(t.wait_for("Quit and hold the arm?", 5));
+  t.keys("y");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("in 80x24 with 8 colours and a non-UTF-8 locale the screen is plain ASCII") {
+  Tmux t(TG_CONSOLE_FAKE " 3", 80, 24, "LANG=C LC_ALL=C TERM=screen");
+  REQUIRE(t.wait_for("INTERVENTION REQUESTED", 10));
+  const std::string s = t.screen();
+  CHECK(ascii_only(s));
+  CHECK(s.find("u_p +0.200") != std::string::npos);
+  t.keys("Space");
+  REQUIRE(t.wait_for("TELEOP for", 5));
+  t.keys("q");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("the console redraws on resize") {
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  // The event-log rule spans the screen: about 80 columns now, about 120 after the resize.
+  auto rule_width = [&] {
+    const std::string s = t.screen();
+    const auto at = s.find(" events ");
+    if (at == std::string::npos) return 0;
+    const auto begin = s.rfind('\n', at) + 1, end = s.find('\n', at);
+    int n = 0;  // code points: count bytes that do not continue a UTF-8 sequence
+    for (auto i = begin; i < end; ++i) n += (static_cast<unsigned char>(s[i]) & 0xC0) != 0x80;
+    return n;
+  };
+  CHECK(rule_width() >= 78);
+  CHECK(rule_width() <= 80);
+  t.resize(120, 40);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (rule_width() < 118 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  CHECK(rule_width() >= 118);
+  t.keys("e");  // e-stop: HOLD
+  REQUIRE(t.wait_for("HOLD for", 5));
+  t.keys("q");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("SIGTERM ends the console and restores the terminal") {
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  const std::string pid = t.pane_pid();
+  // The pane's shell runs `env ... console_fake`; signal its child.
+  sh("kill -TERM $(pgrep -P " + pid.substr(0, pid.find('\n')) + ")");
+  REQUIRE(t.wait_for("EXIT=143", 10));
+  const std::string end = t.screen();
+  CHECK(end.find("console exited: 143") != std::string::npos);
+  CHECK(end.find("TTY=icanon echo") != std::string::npos);
+}
+
+TEST_CASE("tissueguard console runs on the simulated backend and hands over on the keys") {
+  if (!fs::exists(TG_TISSUEGUARD_BIN)) {
+    MESSAGE("skipped: " TG_TISSUEGUARD_BIN " is not built");
+    return;
+  }
+  const std::string help = sh(std::string(TG_TISSUEGUARD_BIN) + " console --help 2>&1");
+  if (help.find("--backend") == std::string::npos) {
+    MESSAGE("skipped: this tissueguard has no console command");
+    return;
+  }
+  const fs::path snaps = fresh_dir("tg_console_real_snap");
+  const fs::path runs = fresh_dir("tg_console_real_run");
+  // Thresholds so low that the first checked step always violates them: a request at t = 1.
+  Tmux t(std::string(TG_TISSUEGUARD_BIN) + " console --backend sim --position-threshold -1e9 --rotation-threshold -1e9 --mode either" +
+             " --snapshot-dir " + snaps.string() + " --record " + (runs / "run").string(),
+         100, 30, "LANG=C.UTF-8 TERM=tmux-256color");
+  const bool requested = t.wait_for("INTERVENTION REQUESTED", 120);
+  if (!requested) {
+    MESSAGE("screen:\n" << t.screen());
+    FAIL("no intervention request on screen within 120 s");
+  }
+  t.keys("Space");
+  REQUIRE(t.wait_for("TELEOP for", 20));
+  t.keys("s");
+  REQUIRE(t.wait_for("snapshot written", 30));
+  CHECK(count_files(snaps, "-view.png") == 1);
+  CHECK(count_files(snaps, "-plots.png") == 1);
+  CHECK(count_files(snaps, "-state.json") == 1);
+  t.keys("q");
+  if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
+  REQUIRE(t.wait_for("EXIT=0", 30));
+  CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
+}
