@@ -13,6 +13,7 @@ add_library(tg_policy
   src/network.cpp
   src/policy.cpp
   src/trainer.cpp
+  src/state_dict.cpp
 )
 target_include_directories(tg_policy PUBLIC include PRIVATE src)
 # Torch's headers warn under -Wpedantic/-Wshadow: include them as system headers.

@@ -159,9 +159,14 @@ std::uint32_t crc32(const void* data, std::size_t n, std::uint32_t crc) {
   return ~crc;
 }
 
-std::uint32_t file_crc32(const std::string& path) {
+std::uint32_t member_file_crc32(const std::string& path) {
   const auto b = read_all(path);
-  return crc32(b.data(), b.size());
+  if (b.size() < 4) throw ModelError(path + ": truncated");
+  const std::uint32_t c = crc32(b.data(), b.size() - 4);
+  std::uint32_t stored;
+  std::memcpy(&stored, b.data() + b.size() - 4, 4);
+  if (c != stored) throw ModelError(path + ": corrupt (CRC mismatch)");
+  return c;
 }
 
 std::string utc_now_iso8601() {

@@ -90,10 +90,12 @@ Tensor channels_last(const float* data, int channels, int points) {
 }
 
 BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
-                             const std::vector<const TowerGeometry*>& goal,
+                             const std::vector<const TowerGeometry*>& goal, int groups,
                              const torch::Device& device) {
   BatchGeometry g;
-  g.batch = static_cast<int>(current.size());
+  g.groups = groups;
+  g.batch = static_cast<int>(current.size()) / groups;
+  const long G = groups, B = g.batch;
   auto tower = [&](const std::vector<const TowerGeometry*>& clouds, std::vector<LevelTensors>& out) {
     const std::size_t levels = clouds.front()->levels.size();
     for (std::size_t l = 0; l < levels; ++l) {
@@ -103,18 +105,18 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
       t.neighbours = first.neighbours;
       t.inputs = first.inputs;
       const long sk = static_cast<long>(first.centres) * first.neighbours;
-      const long B = static_cast<long>(clouds.size());
-      t.index = torch::empty({B * sk}, torch::kInt64);
-      t.offsets = torch::empty({1, B * sk, 3}, torch::kFloat32);
-      t.density_scale = torch::empty({1, B * sk, 1}, torch::kFloat32);
+      t.index = torch::empty({G, B * sk}, torch::kInt64);
+      t.offsets = torch::empty({G, B * sk, 3}, torch::kFloat32);
+      t.density_scale = torch::empty({G, B * sk, 1}, torch::kFloat32);
       auto* idx = t.index.data_ptr<std::int64_t>();
       auto* off = t.offsets.data_ptr<float>();
       auto* ds = t.density_scale.data_ptr<float>();
-      for (long b = 0; b < B; ++b) {
-        const LevelGeometry& lg = clouds[static_cast<std::size_t>(b)]->levels[l];
-        for (long i = 0; i < sk; ++i) idx[b * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
-        std::copy(lg.offsets.begin(), lg.offsets.end(), off + b * sk * 3);
-        std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + b * sk);
+      for (long gb = 0; gb < G * B; ++gb) {
+        const long b = gb % B;
+        const LevelGeometry& lg = clouds[static_cast<std::size_t>(gb)]->levels[l];
+        for (long i = 0; i < sk; ++i) idx[gb * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
+        std::copy(lg.offsets.begin(), lg.offsets.end(), off + gb * sk * 3);
+        std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + gb * sk);
       }
       if (device != torch::kCPU) {
         t.index = t.index.to(device);
@@ -178,11 +180,20 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   Tensor w = p.at(pre + "mlp_convs.0.weight").flatten(2);  // [M, C0, 3 + cin]
   Tensor w_off = w.narrow(2, 0, 3).transpose(1, 2);        // [M, 3, C0]
   Tensor w_pts = w.narrow(2, 3, cin).transpose(1, 2);      // [M, cin, C0]
-  Tensor per_point = x.size(0) == M ? torch::bmm(x, w_pts) : torch::matmul(x, w_pts);
+  // The bias rides along with the per-point part (gathering copies it unchanged).
+  const Tensor bias0 = p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
+  Tensor per_point = x.size(0) == M ? torch::baddbmm(bias0, x, w_pts) : torch::matmul(x, w_pts) + bias0;
   const long c0 = w.size(1);
-  Tensor grouped = per_point.index_select(1, g.index);  // [M, B*S*K, C0]
-  grouped = torch::baddbmm(grouped, g.offsets.expand({M, -1, 3}), w_off) +
-            p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
+  Tensor grouped;  // [M, B*S*K, C0]
+  if (g.index.size(0) == 1) {
+    grouped = per_point.index_select(1, g.index[0]);
+  } else {
+    // Member m gathers from its own clouds: offset each group's indices into the flat rows.
+    Tensor base = torch::arange(M, g.index.options()).mul_(per_point.size(1)).unsqueeze(1);
+    grouped = per_point.reshape({M * per_point.size(1), c0}).index_select(0, (g.index + base).flatten())
+                  .view({M, -1, c0});
+  }
+  grouped = torch::baddbmm(grouped, g.offsets.expand({M, -1, 3}), w_off);
   grouped = group_norm_relu(grouped.view({M, B, S * K, c0}), p.at(pre + "mlp_bns.0.weight"),
                             p.at(pre + "mlp_bns.0.bias"));
   Tensor f = grouped.view({M, B * S * K, c0});

@@ -37,19 +37,23 @@ TensorMap unstack_params(const StackedParams& p, int i);
 /// One layer's grouping for a batch of B clouds as tensors.
 struct LevelTensors {
   int centres{0}, neighbours{0}, inputs{0};
-  torch::Tensor index;          ///< [B*S*K] int64 into the flattened [B*N] layer input
-  torch::Tensor offsets;        ///< [1, B*S*K, 3]
-  torch::Tensor density_scale;  ///< [1, B*S*K, 1]
+  torch::Tensor index;          ///< [G, B*S*K] int64 into each group's flattened [B*N] input
+  torch::Tensor offsets;        ///< [G, B*S*K, 3]
+  torch::Tensor density_scale;  ///< [G, B*S*K, 1]
 };
+/// G = 1: every member sees the same B clouds (inference); G = M: member m sees its own B
+/// clouds (training with per-member data order).
 struct BatchGeometry {
   int batch{0};
+  int groups{1};
   std::vector<LevelTensors> current, goal;
 };
+/// `current`/`goal` hold groups * B clouds, group-major.
 BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
-                             const std::vector<const TowerGeometry*>& goal,
+                             const std::vector<const TowerGeometry*>& goal, int groups,
                              const torch::Device& device);
 
-/// Encoders of both towers: current features [1, B*P, C], goal [1, B*P, 3] (channels last)
+/// Encoders of both towers: current features [G, B*P, C], goal [G, B*P, 3] (channels last)
 /// -> [M, B, 2F].
 torch::Tensor encode(const StackedParams& p, const BatchGeometry& g, const torch::Tensor& current,
                      const torch::Tensor& goal);

@@ -73,9 +73,12 @@ struct Manifest {
 void write_manifest(const std::string& dir, const Manifest& m);
 Manifest read_manifest(const std::string& dir);
 
-/// CRC-32 (IEEE) of a byte range, and of a whole file (throws ModelError if unreadable).
+/// CRC-32 (IEEE) of a byte range.
 std::uint32_t crc32(const void* data, std::size_t n, std::uint32_t crc = 0);
-std::uint32_t file_crc32(const std::string& path);
+/// The CRC-32 of a member file's content (what its trailer stores, checked against the
+/// bytes): the identity a manifest records for each member. (The CRC of a whole file that
+/// ends in its own CRC is a constant, so it cannot serve.) Throws ModelError.
+std::uint32_t member_file_crc32(const std::string& path);
 
 /// Current UTC time as ISO 8601.
 std::string utc_now_iso8601();

@@ -1,0 +1,143 @@
+// tissueguard bench: DeformerNet inference timings (one JSON object on stdout).
+#ifdef HAVE_TG_POLICY
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "command.h"
+#include "tissueguard/policy/ensemble.h"
+#include "tissueguard/policy/runtime.h"
+
+namespace tissueguard::cli {
+namespace {
+
+// A slab-like cloud (12 x 8 x 2 cm, object near the origin) with the manipulation channel on
+// the 50 points nearest to a top-surface grasp point.
+NetworkInput synthetic_input(int points, int channels, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> ux(-0.06f, 0.06f), uy(-0.04f, 0.04f), uz(0.0f, 0.02f);
+  NetworkInput in;
+  in.current.setZero(channels, points);
+  in.goal.setZero(3, points);
+  for (int j = 0; j < points; ++j) {
+    in.current(0, j) = ux(rng);
+    in.current(1, j) = uy(rng);
+    in.current(2, j) = uz(rng);
+    in.goal(0, j) = in.current(0, j) + 0.01f;
+    in.goal(1, j) = in.current(1, j);
+    in.goal(2, j) = in.current(2, j) + 0.02f * std::abs(in.current(0, j)) / 0.06f;
+  }
+  std::vector<std::pair<float, int>> d;
+  for (int j = 0; j < points; ++j) {
+    const float dx = in.current(0, j) - 0.03f, dy = in.current(1, j), dz = in.current(2, j) - 0.02f;
+    d.emplace_back(dx * dx + dy * dy + dz * dz, j);
+  }
+  const int k = std::min(points, 50 * points / 1024 + 1);
+  std::partial_sort(d.begin(), d.begin() + k, d.end());
+  for (int i = 0; i < k; ++i) in.current(3, d[static_cast<std::size_t>(i)].second) = 1.0f;
+  return in;
+}
+
+struct Timing {
+  double median_ms{0}, min_ms{0};
+  PredictionTimings stages;  // of the median run
+};
+
+Timing time_policy(Policy& p, const NetworkInput& in, int repeat) {
+  for (int i = 0; i < 2; ++i) p.predict(in);  // warm-up: allocator, BLAS buffers
+  std::vector<PolicyOutput> runs;
+  for (int i = 0; i < repeat; ++i) runs.push_back(p.predict(in));
+  std::sort(runs.begin(), runs.end(),
+            [](const PolicyOutput& a, const PolicyOutput& b) { return a.timings.total_ms < b.timings.total_ms; });
+  Timing t;
+  t.stages = runs[runs.size() / 2].timings;
+  t.median_ms = t.stages.total_ms;
+  t.min_ms = runs.front().timings.total_ms;
+  return t;
+}
+
+nlohmann::json stages_json(const Timing& t) {
+  return {{"median_ms", t.median_ms}, {"min_ms", t.min_ms}, {"geometry_ms", t.stages.geometry_ms},
+          {"encoder_ms", t.stages.encoder_ms}, {"head_ms", t.stages.head_ms}};
+}
+
+int run(Args& args) {
+  const int members = static_cast<int>(args.get_int("members", 5));
+  const int points_flag = static_cast<int>(args.get_int("points", 0));
+  const int threads = static_cast<int>(args.get_int("threads", 2));
+  const int repeat = static_cast<int>(args.get_int("repeat", 10));
+  const int samples = static_cast<int>(args.get_int("samples", 100));
+  const double rate = args.get_double("rate", 0.5);
+  const std::string arch_flag = args.get_or("arch", "lite,reference");
+  const bool stock_malloc = args.flag("stock-malloc");
+  const std::string device = args.get_or("device", "cpu");
+  args.finish();
+  if (members < 1 || repeat < 1 || samples < 1) throw UsageError("--members, --repeat, --samples must be >= 1");
+
+  policy::configure_runtime({threads, !stock_malloc});
+  policy::EnsembleOptions o;
+  o.threads = threads;
+  o.device = device;
+  nlohmann::json out;
+  out["threads"] = policy::runtime_threads();
+  out["members"] = members;
+  out["mc_samples"] = samples;
+  out["mc_rate"] = rate;
+  out["repeat"] = repeat;
+  out["malloc"] = stock_malloc ? "stock" : "tuned (M_MMAP_MAX 0, M_TRIM_THRESHOLD -1)";
+  out["blas"] = policy::blas_library();
+  out["device"] = device;
+  std::stringstream names(arch_flag);
+  for (std::string name; std::getline(names, name, ',');) {
+    policy::Architecture a = policy::architecture_by_name(name);
+    if (points_flag > 0) a.points = points_flag;
+    a.validate();
+    // The measured policies must not re-apply the tuned heap when --stock-malloc is asked.
+    const NetworkInput in = synthetic_input(a.points, a.current_channels, 7);
+    o.batched = true;
+    auto single = policy::random_ensemble(a, 1, 2022, o);
+    auto batched = policy::random_ensemble(a, members, 2022, o);
+    auto mc = policy::random_mc_dropout(a, rate, samples, 2022, o);
+    o.batched = false;
+    auto sequential = policy::random_ensemble(a, members, 2022, o);
+    policy::configure_runtime({threads, !stock_malloc});
+    const Timing ts = time_policy(*single, in, repeat);
+    const Timing tq = time_policy(*sequential, in, repeat);
+    const Timing tb = time_policy(*batched, in, repeat);
+    const Timing tm = time_policy(*mc, in, repeat);
+    nlohmann::json j;
+    j["points"] = a.points;
+    j["parameters_per_member"] = policy::parameter_count(a);
+    j["single_ms"] = ts.median_ms;
+    j["sequential_ms"] = tq.median_ms;
+    j["batched_ms"] = tb.median_ms;
+    j["mc_dropout_ms"] = tm.median_ms;
+    j["batched_over_sequential"] = tb.median_ms / tq.median_ms;
+    j["mc100_over_single"] = tm.median_ms / ts.median_ms;
+    j["stages"] = {{"single", stages_json(ts)}, {"sequential", stages_json(tq)},
+                   {"batched", stages_json(tb)}, {"mc_dropout", stages_json(tm)}};
+    out["configurations"][name] = j;
+  }
+  std::cout << out.dump(2) << "\n";
+  return kExitOk;
+}
+
+const Registration reg{
+    "bench", "DeformerNet inference timings as JSON",
+    "[--members 5] [--points P] [--threads 2] [--arch lite,reference] [--repeat 10]\n"
+    "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n\n"
+    "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
+    "  one member, N members one after another, N members batched, MC dropout with K\n"
+    "  samples; medians over --repeat runs after 2 warm-up runs [ms], per-stage times\n"
+    "  (geometry, encoders, head), and the ratios batched_over_sequential and\n"
+    "  mc100_over_single.\n"
+    "  --points P       override the configuration's point count (default: its own)\n"
+    "  --stock-malloc   keep glibc's heap trimming (to measure what the tuning buys)",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli
+#endif

@@ -1,0 +1,125 @@
+// tissueguard train: trains a DeformerNet ensemble from a datagen dataset.
+#ifdef HAVE_TG_POLICY
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "command.h"
+#include "tissueguard/policy/trainer.h"
+
+namespace tissueguard::cli {
+namespace {
+
+std::string clock_text(double s) {
+  if (!std::isfinite(s) || s < 0) return "--:--";
+  const long t = std::lround(s);
+  char buf[32];
+  if (t >= 3600)
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%02ld:%02ld", t / 60, t % 60);
+  return buf;
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / static_cast<double>(v.size());
+}
+
+int run(Args& args) {
+  policy::TrainOptions o;
+  o.data = args.require("data");
+  o.out = args.require("out");
+  o.members = static_cast<int>(args.get_int("members", 5));
+  o.arch = policy::architecture_by_name(args.get_or("arch", "lite"));
+  o.hp.epochs = static_cast<int>(args.get_int("epochs", o.hp.epochs));
+  o.hp.batch = static_cast<int>(args.get_int("batch", o.hp.batch));
+  o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate);
+  o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs));
+  o.hp.dropout_rate = args.get_double("dropout", 0.0);
+  o.resume = args.flag("resume");
+  o.threads = static_cast<int>(args.get_int("threads", 0));
+  o.seed = args.get_int("seed", o.seed);
+  o.device = args.get_or("device", "cpu");
+  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
+  const bool quiet = args.flag("quiet");
+  args.finish();
+  if (o.members < 1 || o.members > 64) throw UsageError("--members must be in 1..64");
+  if (o.hp.epochs < 1) throw UsageError("--epochs must be at least 1");
+  if (o.hp.batch < 1) throw UsageError("--batch must be at least 1");
+  if (!(o.hp.dropout_rate >= 0 && o.hp.dropout_rate < 1)) throw UsageError("--dropout must be in [0, 1)");
+
+  const bool tty = isatty(STDERR_FILENO);
+  o.progress = [&](const policy::TrainProgress& p) {
+    if (quiet) return;
+    if (!p.epoch_done && !tty && p.step != p.steps) return;  // logs: one line per epoch
+    const int width = 24;
+    const int filled = static_cast<int>(width * static_cast<double>(p.step) / static_cast<double>(p.steps));
+    std::ostringstream line;
+    line << "epoch " << p.epoch << "/" << p.epochs << " [" << std::string(static_cast<std::size_t>(filled), '#')
+         << std::string(static_cast<std::size_t>(width - filled), '.') << "] loss ";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%.3f", p.loss);
+    line << buf;
+    if (!p.val_position_mm.empty()) {
+      std::snprintf(buf, sizeof buf, "  val %.2f mm %.2f deg", mean(p.val_position_mm), mean(p.val_rotation_deg));
+      line << buf;
+    }
+    line << "  elapsed " << clock_text(p.elapsed_s) << "  ETA " << clock_text(p.eta_s);
+    if (p.epoch_done) {
+      std::cerr << (tty ? "\r\x1b[K" : "") << line.str() << "\n";
+      if (!p.val_position_mm.empty()) {
+        std::cerr << "  per member:";
+        for (std::size_t m = 0; m < p.val_position_mm.size(); ++m) {
+          std::snprintf(buf, sizeof buf, " [%zu] %.2f mm %.2f deg", m, p.val_position_mm[m], p.val_rotation_deg[m]);
+          std::cerr << buf;
+        }
+        std::cerr << "\n";
+      }
+    } else if (tty) {
+      std::cerr << "\r\x1b[K" << line.str() << std::flush;
+    }
+  };
+  const auto r = policy::train_ensemble(o);
+  std::cout << "trained " << o.members << " " << o.arch.name << " members on " << r.train_samples
+            << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds) << " -> " << o.out
+            << "\n";
+  char buf[96];
+  for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
+    std::snprintf(buf, sizeof buf, "  member %zu: %.3f mm, %.3f deg\n", m, r.val_position_mm[m], r.val_rotation_deg[m]);
+    std::cout << buf;
+  }
+  return kExitOk;
+}
+
+const Registration reg{
+    "train", "train a DeformerNet ensemble on a datagen dataset",
+    "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
+    "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume]\n"
+    "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n\n"
+    "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
+    "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm;\n"
+    "                   DIR/checkpoint holds the state after every epoch\n"
+    "  --members N      ensemble size (default 5); member i is seeded with S + i\n"
+    "  --arch A         network configuration (default lite; see docs/policy.md)\n"
+    "  --epochs E       epochs (default 200, the reference's)\n"
+    "  --batch B        samples per step and member (default 150)\n"
+    "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"
+    "  --dropout P      dropout on the last hidden layer (for MC-dropout models; default 0)\n"
+    "  --resume         continue from DIR/checkpoint\n"
+    "  --threads T      torch threads (default: all cores)\n"
+    "  --seed S         base seed (default 2022)\n"
+    "  --device D       torch device (default cpu)\n"
+    "  --max-samples N  use only the first N samples (0 = all)\n"
+    "  --quiet          no progress bar\n"
+    "  The loss is MSE(translation [mm]) + 54.65 x mean geodesic angle [rad]; validation\n"
+    "  (5 %) reports the mean translation error [mm] and rotation error [deg] per member.",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli
+#endif

@@ -1,0 +1,60 @@
+#pragma once
+// Training a DeformerNet ensemble from a `tissueguard datagen` dataset (torch-free interface).
+// All members train together as one batched computation (stacked weights), each with its
+// own initialisation seed and its own data order, which is what makes them an ensemble.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tissueguard/policy/architecture.h"
+
+namespace tissueguard::policy {
+
+/// The training numbers, in one place. Defaults are the reference's (deformernet_core).
+struct Hyperparameters {
+  double learning_rate{1e-3};     ///< Adam step size
+  double lr_decay{0.1};           ///< multiplied into the rate every lr_step_epochs
+  int lr_step_epochs{100};        ///< [epochs]
+  int epochs{200};
+  int batch{150};                 ///< samples per step and member
+  double rotation_weight{54.65};  ///< loss = MSE(p [mm]) + w * mean geodesic angle [rad]
+  double validation_fraction{0.05};
+  double dropout_rate{0.0};       ///< dropout on the last hidden layer (MC-dropout models)
+};
+
+struct TrainProgress {
+  int epoch{0};                  ///< 1-based
+  int epochs{0};
+  std::size_t step{0}, steps{0}; ///< within the epoch
+  double loss{0};                ///< mean over members of the running training loss
+  bool epoch_done{false};
+  std::vector<double> val_position_mm;   ///< per member, after each epoch
+  std::vector<double> val_rotation_deg;  ///< per member, after each epoch
+  double elapsed_s{0}, eta_s{0};
+};
+
+struct TrainOptions {
+  std::string data;              ///< dataset directory or shard file
+  std::string out;               ///< ensemble directory to write
+  int members{5};
+  Architecture arch;
+  Hyperparameters hp;
+  long seed{2022};               ///< member i uses seed + i
+  bool resume{false};            ///< continue from out/checkpoint
+  int threads{0};                ///< torch threads, 0 = all cores
+  std::string device{"cpu"};
+  std::size_t max_samples{0};    ///< 0 = all
+  std::function<void(const TrainProgress&)> progress;  ///< called per step and per epoch
+};
+
+struct TrainReport {
+  std::vector<double> val_position_mm, val_rotation_deg;  ///< per member, final
+  int epochs{0};
+  std::size_t train_samples{0}, val_samples{0};
+  double seconds{0};
+};
+
+/// Throws FormatError for a bad dataset, ModelError for a bad checkpoint or output.
+TrainReport train_ensemble(const TrainOptions& o);
+
+}  // namespace tissueguard::policy

@@ -1,0 +1,386 @@
+// The ensemble and MC-dropout policies over the batched network (network.cpp), TorchScript
+// members, and reference state-dict import.
+#include <torch/script.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <filesystem>
+#include <future>
+#include <sstream>
+
+#include "network.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/policy/ensemble.h"
+#include "tissueguard/policy/runtime.h"
+#include "state_dict.h"
+
+namespace tissueguard::policy {
+
+namespace fs = std::filesystem;
+using detail::StackedParams;
+using torch::Tensor;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+torch::Device parse_device(const std::string& s) {
+  try {
+    torch::Device d(s);
+    if (d.is_cuda() && !torch::cuda::is_available())
+      throw ModelError("device '" + s + "' requested but CUDA is not available in this build");
+    return d;
+  } catch (const c10::Error& e) {
+    throw ModelError("bad torch device '" + s + "'");
+  }
+}
+
+void check_input(const NetworkInput& in, int points, int channels) {
+  if (in.current.rows() != channels || in.current.cols() != points)
+    throw CloudError("network input: current is " + std::to_string(in.current.rows()) + "x" +
+                     std::to_string(in.current.cols()) + ", expected " + std::to_string(channels) + "x" +
+                     std::to_string(points));
+  if (in.goal.rows() != 3 || in.goal.cols() != points)
+    throw CloudError("network input: goal is " + std::to_string(in.goal.rows()) + "x" +
+                     std::to_string(in.goal.cols()) + ", expected 3x" + std::to_string(points));
+  if (!in.current.allFinite() || !in.goal.allFinite()) throw CloudError("network input is not finite");
+}
+
+// Output rows [R, 9*arms] -> member predictions of the first arm.
+MemberPredictions to_predictions(const Tensor& out_in) {
+  Tensor out = out_in.to(torch::kCPU).to(torch::kFloat64).contiguous();
+  Tensor rot = detail::gram_schmidt(out.narrow(1, 3, 6)).contiguous();
+  const long n = out.size(0);
+  MemberPredictions preds(static_cast<std::size_t>(n));
+  const double* o = out.data_ptr<double>();
+  const double* r = rot.data_ptr<double>();
+  const long stride = out.size(1);
+  for (long i = 0; i < n; ++i) {
+    auto& p = preds[static_cast<std::size_t>(i)];
+    p.translation_mm = Eigen::Vector3d(o[i * stride], o[i * stride + 1], o[i * stride + 2]);
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) p.rotation(a, b) = r[i * 9 + a * 3 + b];
+    if (!p.translation_mm.allFinite() || !p.rotation.allFinite())
+      throw ModelError("member " + std::to_string(i) + " produced a non-finite prediction");
+  }
+  return preds;
+}
+
+class NativePolicy : public Policy {
+ public:
+  NativePolicy(StackedParams params, const EnsembleOptions& o, std::string source, int mc_samples = 0,
+               double mc_rate = 0.0)
+      : params_(std::move(params)),
+        device_(parse_device(o.device)),
+        batched_(o.batched),
+        source_(std::move(source)),
+        mc_samples_(mc_samples),
+        mc_rate_(mc_rate),
+        gen_(at::detail::createCPUGenerator(static_cast<std::uint64_t>(o.seed))) {
+    configure_runtime({o.threads, true});
+    for (auto& kv : params_.p) kv.second = kv.second.to(device_);
+    for (int i = 0; i < params_.members; ++i) singles_.push_back(params_.member(i));
+  }
+
+  int points() const override { return params_.arch.points; }
+  int current_channels() const override { return params_.arch.current_channels; }
+  int members() const override { return mc_samples_ > 0 ? mc_samples_ : params_.members; }
+  std::string describe() const override {
+    std::ostringstream s;
+    if (mc_samples_ > 0)
+      s << "DeformerNet MC dropout (rate " << mc_rate_ << ", " << mc_samples_ << " samples)";
+    else
+      s << "DeformerNet ensemble of " << params_.members << (batched_ ? " (batched)" : " (sequential)");
+    s << ", " << params_.arch.summary() << ", from " << source_;
+    return s.str();
+  }
+
+  PolicyOutput predict(const NetworkInput& in) override {
+    const Architecture& a = params_.arch;
+    check_input(in, a.points, a.current_channels);
+    PolicyOutput out;
+    const auto t0 = Clock::now();
+    // Geometry depends on the clouds only: once per input, both towers concurrently.
+    using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const RowMajor cur_rows = in.current.topRows(3);
+    const RowMajor goal_rows = in.goal;
+    auto goal_future = std::async(std::launch::async, [&] { return tower_geometry(goal_rows.data(), a.points, a); });
+    const TowerGeometry cur_geo = tower_geometry(cur_rows.data(), a.points, a);
+    const TowerGeometry goal_geo = goal_future.get();
+    const auto bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
+    // Eigen is column-major: C x P data is already point-major, i.e. channels last.
+    Tensor cur = torch::from_blob(const_cast<float*>(in.current.data()), {1, a.points, a.current_channels},
+                                  torch::kFloat32).to(device_, false, true);
+    Tensor goal = torch::from_blob(const_cast<float*>(in.goal.data()), {1, a.points, 3}, torch::kFloat32)
+                      .to(device_, false, true);
+    out.timings.geometry_ms = ms_since(t0);
+
+    torch::InferenceMode guard;
+    Tensor result;
+    if (batched_ || mc_samples_ > 0) {
+      const auto t1 = Clock::now();
+      Tensor enc = detail::encode(params_, bg, cur, goal);
+      sync();
+      out.timings.encoder_ms = ms_since(t1);
+      const auto t2 = Clock::now();
+      Tensor h = detail::head_hidden(params_, enc);  // [M, 1, H]
+      if (mc_samples_ > 0) {
+        // Dropout on the last hidden layer; fc1..fc4 are deterministic, so only fc5 sees
+        // the K masks, as one batch.
+        const long H = h.size(2);
+        Tensor keep = torch::full({mc_samples_, H}, 1.0 - mc_rate_);
+        Tensor mask = at::bernoulli(keep, gen_).div_(mc_rate_ < 1.0 ? 1.0 - mc_rate_ : 1.0).to(device_);
+        Tensor hk = (h[0] * mask).unsqueeze(0);  // [1, K, H]
+        result = detail::head_output(params_, hk)[0];
+      } else {
+        result = detail::head_output(params_, h).squeeze(1);  // [M, outputs]
+      }
+      sync();
+      out.timings.head_ms = ms_since(t2);
+    } else {
+      std::vector<Tensor> rows;
+      for (const auto& m : singles_) {
+        const auto t1 = Clock::now();
+        Tensor enc = detail::encode(m, bg, cur, goal);
+        sync();
+        out.timings.encoder_ms += ms_since(t1);
+        const auto t2 = Clock::now();
+        rows.push_back(detail::head_output(m, detail::head_hidden(m, enc)).squeeze(1));
+        sync();
+        out.timings.head_ms += ms_since(t2);
+      }
+      result = torch::cat(rows, 0);
+    }
+    out.members = to_predictions(result);
+    out.timings.total_ms = ms_since(t0);
+    return out;
+  }
+
+  void reseed(long seed) { gen_ = at::detail::createCPUGenerator(static_cast<std::uint64_t>(seed)); }
+
+ private:
+  void sync() const {
+    if (device_.is_cuda()) torch::cuda::synchronize();
+  }
+  StackedParams params_;
+  torch::Device device_;
+  bool batched_;
+  std::string source_;
+  int mc_samples_;
+  double mc_rate_;
+  at::Generator gen_;
+  std::vector<StackedParams> singles_;
+};
+
+struct LoadedMember {
+  ModelMetadata meta;
+  TensorMap tensors;
+};
+
+// Loads and cross-checks every member before anything is built (no half-loaded ensemble).
+std::vector<LoadedMember> load_members(const std::string& dir, Manifest& manifest) {
+  manifest = read_manifest(dir);
+  std::vector<LoadedMember> out;
+  for (std::size_t i = 0; i < manifest.members.size(); ++i) {
+    const auto& mm = manifest.members[i];
+    const std::string path = (fs::path(dir) / mm.file).string();
+    LoadedMember m;
+    read_member_file(path, m.meta, m.tensors);
+    const std::uint32_t crc = member_file_crc32(path);
+    if (crc != mm.crc32)
+      throw ModelError(path + ": CRC " + std::to_string(crc) + " differs from the manifest's " +
+                       std::to_string(mm.crc32) + " (file replaced or corrupt)");
+    if (m.meta.architecture != manifest.architecture)
+      throw ModelError(path + ": architecture (" + m.meta.architecture.summary() +
+                       ") disagrees with the manifest (" + manifest.architecture.summary() + ")");
+    if (m.meta.seed != mm.seed)
+      throw ModelError(path + ": seed " + std::to_string(m.meta.seed) + " disagrees with the manifest's " +
+                       std::to_string(mm.seed));
+    if (m.meta.data_identity != manifest.data_identity)
+      throw ModelError(path + ": data identity disagrees with the manifest");
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+StackedParams stack_loaded(const std::vector<LoadedMember>& members, const Architecture& arch) {
+  std::vector<const TensorMap*> maps;
+  for (const auto& m : members) maps.push_back(&m.tensors);
+  return detail::stack_params(arch, maps, torch::kCPU);
+}
+
+class ScriptedPolicy : public Policy {
+ public:
+  ScriptedPolicy(const std::vector<std::string>& files, int points, int channels, const EnsembleOptions& o)
+      : points_(points), channels_(channels), device_(parse_device(o.device)) {
+    configure_runtime({o.threads, true});
+    for (const auto& f : files) {
+      if (!fs::exists(f)) throw ModelError(f + ": file not found");
+      try {
+        auto m = torch::jit::load(f, device_);
+        m.eval();
+        if (!m.find_method("forward")) throw ModelError(f + ": TorchScript module has no forward()");
+        modules_.push_back(std::move(m));
+      } catch (const c10::Error& e) {
+        throw ModelError(f + ": not a loadable TorchScript module: " + std::string(e.what_without_backtrace()));
+      }
+      files_.push_back(f);
+    }
+    if (modules_.empty()) throw ModelError("TorchScript ensemble: no member files");
+  }
+  int points() const override { return points_; }
+  int current_channels() const override { return channels_; }
+  int members() const override { return static_cast<int>(modules_.size()); }
+  std::string describe() const override {
+    return "TorchScript ensemble of " + std::to_string(modules_.size()) + " (" + files_.front() + ", ...)";
+  }
+  PolicyOutput predict(const NetworkInput& in) override {
+    check_input(in, points_, channels_);
+    PolicyOutput out;
+    const auto t0 = Clock::now();
+    torch::InferenceMode guard;
+    using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const RowMajor cur_rows = in.current, goal_rows = in.goal;
+    Tensor cur = torch::from_blob(const_cast<float*>(cur_rows.data()), {1, channels_, points_}, torch::kFloat32)
+                     .to(device_, false, true);
+    Tensor goal = torch::from_blob(const_cast<float*>(goal_rows.data()), {1, 3, points_}, torch::kFloat32)
+                      .to(device_, false, true);
+    std::vector<Tensor> rows;
+    for (std::size_t i = 0; i < modules_.size(); ++i) {
+      c10::IValue v;
+      try {
+        v = modules_[i].forward({cur, goal});
+      } catch (const c10::Error& e) {
+        throw ModelError(files_[i] + ": forward failed: " + std::string(e.what_without_backtrace()));
+      }
+      if (!v.isTensor()) throw ModelError(files_[i] + ": forward must return a tensor [B, 9]");
+      Tensor t = v.toTensor();
+      if (t.dim() != 2 || t.size(0) != 1 || t.size(1) < 9)
+        throw ModelError(files_[i] + ": forward returned shape " + c10::str(t.sizes()) + ", expected [1, 9]");
+      rows.push_back(t.to(torch::kFloat32));
+    }
+    out.timings.encoder_ms = ms_since(t0);
+    out.members = to_predictions(torch::cat(rows, 0));
+    out.timings.total_ms = ms_since(t0);
+    return out;
+  }
+
+ private:
+  int points_, channels_;
+  torch::Device device_;
+  std::vector<torch::jit::Module> modules_;
+  std::vector<std::string> files_;
+};
+
+std::vector<long> seeds_from(long seed, int n) {
+  std::vector<long> s;
+  for (int i = 0; i < n; ++i) s.push_back(seed + i);
+  return s;
+}
+
+}  // namespace
+
+std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOptions& o) {
+  Manifest manifest;
+  const auto members = load_members(dir, manifest);
+  return std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o, dir);
+}
+
+std::unique_ptr<Policy> load_mc_dropout(const std::string& dir_or_file, double rate, int samples, long seed,
+                                        const EnsembleOptions& o_in) {
+  if (!(rate >= 0.0 && rate < 1.0)) throw ModelError("MC dropout rate must be in [0, 1)");
+  if (samples < 1) throw ModelError("MC dropout needs at least one sample");
+  EnsembleOptions o = o_in;
+  o.seed = seed;
+  std::vector<LoadedMember> members;
+  Architecture arch;
+  std::error_code ec;
+  if (fs::is_directory(dir_or_file, ec)) {
+    Manifest manifest;
+    members = load_members(dir_or_file, manifest);
+    members.resize(1);
+    arch = manifest.architecture;
+  } else {
+    LoadedMember m;
+    read_member_file(dir_or_file, m.meta, m.tensors);
+    arch = m.meta.architecture;
+    members.push_back(std::move(m));
+  }
+  return std::make_unique<NativePolicy>(stack_loaded(members, arch), o, dir_or_file, samples, rate);
+}
+
+std::unique_ptr<Policy> random_ensemble(const Architecture& arch, int members, long seed, const EnsembleOptions& o) {
+  arch.validate();
+  return std::make_unique<NativePolicy>(detail::init_params(arch, seeds_from(seed, members), torch::kCPU), o,
+                                        "random initialisation");
+}
+
+std::unique_ptr<Policy> random_mc_dropout(const Architecture& arch, double rate, int samples, long seed,
+                                          const EnsembleOptions& o_in) {
+  EnsembleOptions o = o_in;
+  o.seed = seed;
+  return std::make_unique<NativePolicy>(detail::init_params(arch, {seed}, torch::kCPU), o,
+                                        "random initialisation", samples, rate);
+}
+
+void write_random_ensemble(const std::string& dir, const Architecture& arch, int members, long seed) {
+  fs::create_directories(dir);
+  const auto params = detail::init_params(arch, seeds_from(seed, members), torch::kCPU);
+  Manifest man;
+  man.architecture = arch;
+  man.data_identity = "none (random initialisation)";
+  man.created = utc_now_iso8601();
+  for (int i = 0; i < members; ++i) {
+    ModelMetadata meta;
+    meta.architecture = arch;
+    meta.seed = seed + i;
+    meta.member_index = i;
+    meta.data_identity = man.data_identity;
+    meta.created = man.created;
+    meta.source = "random initialisation";
+    const std::string file = "member-" + std::to_string(i) + ".tgm";
+    const std::string path = (fs::path(dir) / file).string();
+    write_member_file(path, meta, detail::unstack_params(params, i));
+    man.members.push_back({file, meta.seed, member_file_crc32(path), -1, -1});
+  }
+  write_manifest(dir, man);
+}
+
+std::unique_ptr<Policy> load_torchscript(const std::vector<std::string>& files, int points, int channels,
+                                         const EnsembleOptions& o) {
+  return std::make_unique<ScriptedPolicy>(files, points, channels, o);
+}
+
+TensorMap read_reference_state_dict(const std::string& pth, const Architecture& arch) {
+  const TensorMap loaded = detail::read_state_dict_file(pth);
+  TensorMap out;
+  for (const auto& spec : parameter_specs(arch)) {
+    auto it = loaded.find(spec.name);
+    if (it == loaded.end()) throw ModelError(pth + ": missing tensor '" + spec.name + "'");
+    if (it->second.shape != spec.shape) {
+      std::ostringstream s;
+      s << pth << ": tensor '" << spec.name << "' has shape (";
+      for (long d : it->second.shape) s << d << ",";
+      s << ") but architecture " << arch.name << " needs (";
+      for (long d : spec.shape) s << d << ",";
+      s << ")";
+      throw ModelError(s.str());
+    }
+    out[spec.name] = it->second;
+  }
+  for (const auto& [name, t] : loaded)
+    if (!out.count(name)) throw ModelError(pth + ": unexpected tensor '" + name + "' for architecture " + arch.name);
+  return out;
+}
+
+void import_reference_state_dict(const std::string& pth, const std::string& out_file, ModelMetadata meta) {
+  const TensorMap t = read_reference_state_dict(pth, meta.architecture);
+  if (meta.created.empty()) meta.created = utc_now_iso8601();
+  meta.source = "state-dict import: " + pth;
+  write_member_file(out_file, meta, t);
+}
+
+}  // namespace tissueguard::policy

@@ -1,0 +1,344 @@
+// The ensemble trainer: streams a datagen dataset into memory once (down-sampled to the
+// architecture's point count by FPS), computes every sample's geometry once, then trains
+// all members as one batched graph with per-member data order.
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "network.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/io/dataset.h"
+#include "tissueguard/policy/model_file.h"
+#include "tissueguard/policy/runtime.h"
+#include "tissueguard/policy/trainer.h"
+
+namespace tissueguard::policy {
+
+namespace fs = std::filesystem;
+using torch::Tensor;
+
+namespace {
+
+constexpr double kRadToDeg = 57.29577951308232;
+
+struct Example {
+  std::vector<float> current;  // P x C, channels last
+  std::vector<float> goal;     // P x 3
+  float translation_mm[3];
+  float rotation[9];           // row-major
+  TowerGeometry geo_current, geo_goal;
+};
+
+// Farthest-point subsample of a channel-major C x P cloud to `points` columns (all channels
+// follow the xyz choice), returned channels last.
+std::vector<float> subsample(const Eigen::MatrixXf& cloud, int points) {
+  const int P = static_cast<int>(cloud.cols()), C = static_cast<int>(cloud.rows());
+  std::vector<float> xyz(static_cast<std::size_t>(3 * P));
+  for (int j = 0; j < P; ++j)
+    for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(3 * j + c)] = cloud(c, j);
+  std::vector<int> keep(static_cast<std::size_t>(points));
+  if (P == points)
+    std::iota(keep.begin(), keep.end(), 0);
+  else
+    keep = farthest_point_sample(xyz.data(), P, points, 0);
+  std::vector<float> out(static_cast<std::size_t>(points * C));
+  for (int j = 0; j < points; ++j)
+    for (int c = 0; c < C; ++c) out[static_cast<std::size_t>(j * C + c)] = cloud(c, keep[static_cast<std::size_t>(j)]);
+  return out;
+}
+
+std::string dataset_identity(const std::string& data, std::size_t count) {
+  std::string id = fs::absolute(data).lexically_normal().string() + ", " + std::to_string(count) + " samples";
+  const fs::path yaml = fs::is_directory(data) ? fs::path(data) / "dataset.yaml" : fs::path();
+  std::error_code ec;
+  if (!yaml.empty() && fs::exists(yaml, ec)) {
+    std::ifstream in(yaml, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%08x", crc32(text.data(), text.size()));
+    id += ", dataset.yaml crc32 " + std::string(buf);
+  }
+  return id;
+}
+
+std::vector<Example> load_examples(const TrainOptions& o, std::string& identity) {
+  io::DatasetReader reader(o.data);
+  const Architecture& a = o.arch;
+  if (reader.channels() != a.current_channels)
+    throw FormatError(o.data + ": dataset has " + std::to_string(reader.channels()) + " channels, architecture " +
+                      a.name + " needs " + std::to_string(a.current_channels));
+  if (reader.points() < a.points)
+    throw FormatError(o.data + ": dataset has " + std::to_string(reader.points()) + " points, architecture " +
+                      a.name + " needs at least " + std::to_string(a.points));
+  std::vector<Example> ex;
+  io::Sample s;
+  while (reader.next(s)) {
+    Example e;
+    e.current = subsample(s.current, a.points);
+    e.goal = subsample(s.goal, a.points);
+    for (int c = 0; c < 3; ++c) e.translation_mm[c] = s.translation_m.at(0)[c] * 1000.0f;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) e.rotation[r * 3 + c] = s.rotation.at(0)(r, c);
+    ex.push_back(std::move(e));
+    if (o.max_samples && ex.size() >= o.max_samples) break;
+  }
+  if (ex.size() < 2) throw FormatError(o.data + ": need at least 2 samples, found " + std::to_string(ex.size()));
+  identity = dataset_identity(o.data, ex.size());
+  // Geometry once per sample, on every core.
+  const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (unsigned w = 0; w < workers; ++w)
+    pool.emplace_back([&, w] {
+      std::vector<float> cm(static_cast<std::size_t>(3 * a.points));
+      for (std::size_t i = w; i < ex.size(); i += workers) {
+        for (int side = 0; side < 2; ++side) {
+          const auto& src = side == 0 ? ex[i].current : ex[i].goal;
+          const int C = side == 0 ? a.current_channels : 3;
+          for (int j = 0; j < a.points; ++j)
+            for (int c = 0; c < 3; ++c)
+              cm[static_cast<std::size_t>(c * a.points + j)] = src[static_cast<std::size_t>(j * C + c)];
+          (side == 0 ? ex[i].geo_current : ex[i].geo_goal) = tower_geometry(cm.data(), a.points, a);
+        }
+      }
+    });
+  for (auto& t : pool) t.join();
+  return ex;
+}
+
+struct Batch {
+  detail::BatchGeometry geo;
+  Tensor current, goal;      // [G, B*P, C], [G, B*P, 3]
+  Tensor translation_mm;     // [G, B, 3]
+  Tensor rotation;           // [G, B, 3, 3]
+};
+
+// groups x B examples (group-major) into tensors.
+Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>& idx, int groups,
+                 const Architecture& a, const torch::Device& dev) {
+  const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points, C = a.current_channels;
+  Batch b;
+  std::vector<const TowerGeometry*> gc, gg;
+  b.current = torch::empty({groups, B * P, C});
+  b.goal = torch::empty({groups, B * P, 3});
+  b.translation_mm = torch::empty({groups, B, 3});
+  b.rotation = torch::empty({groups, B, 3, 3});
+  float* pc = b.current.data_ptr<float>();
+  float* pg = b.goal.data_ptr<float>();
+  float* pt = b.translation_mm.data_ptr<float>();
+  float* pr = b.rotation.data_ptr<float>();
+  for (long i = 0; i < n; ++i) {
+    const Example& e = ex[idx[static_cast<std::size_t>(i)]];
+    std::copy(e.current.begin(), e.current.end(), pc + i * P * C);
+    std::copy(e.goal.begin(), e.goal.end(), pg + i * P * 3);
+    std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
+    std::copy(e.rotation, e.rotation + 9, pr + i * 9);
+    gc.push_back(&e.geo_current);
+    gg.push_back(&e.geo_goal);
+  }
+  b.geo = detail::batch_geometry(gc, gg, groups, dev);
+  if (dev != torch::kCPU) {
+    b.current = b.current.to(dev);
+    b.goal = b.goal.to(dev);
+    b.translation_mm = b.translation_mm.to(dev);
+    b.rotation = b.rotation.to(dev);
+  }
+  return b;
+}
+
+// Forward with optional dropout on the last hidden layer: [M, B, outputs].
+Tensor forward(const detail::StackedParams& p, const Batch& b, double dropout, bool train) {
+  Tensor h = detail::head_hidden(p, detail::encode(p, b.geo, b.current, b.goal));
+  if (dropout > 0) h = torch::dropout(h, dropout, train);
+  return detail::head_output(p, h);
+}
+
+// Per-member mean position error [mm] and rotation error [deg] over `val`.
+void validate(const detail::StackedParams& p, const std::vector<Example>& ex, const std::vector<std::size_t>& val,
+              int batch, const torch::Device& dev, std::vector<double>& pos, std::vector<double>& rot) {
+  torch::NoGradGuard ng;
+  const int M = p.members;
+  std::vector<double> sp(static_cast<std::size_t>(M), 0.0), sr(static_cast<std::size_t>(M), 0.0);
+  for (std::size_t s = 0; s < val.size(); s += static_cast<std::size_t>(batch)) {
+    std::vector<std::size_t> idx(val.begin() + static_cast<long>(s),
+                                 val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
+    Batch b = make_batch(ex, idx, 1, p.arch, dev);
+    Tensor out = forward(p, b, 0.0, false);  // [M, B, 9]
+    Tensor perr = (out.narrow(2, 0, 3) - b.translation_mm).norm(2, 2).sum(1).to(torch::kCPU);
+    Tensor R = detail::gram_schmidt(out.narrow(2, 3, 6));
+    Tensor rerr = detail::geodesic(R, b.rotation.expand_as(R)).sum(1).to(torch::kCPU);
+    for (int m = 0; m < M; ++m) {
+      sp[static_cast<std::size_t>(m)] += perr[m].item<double>();
+      sr[static_cast<std::size_t>(m)] += rerr[m].item<double>() * kRadToDeg;
+    }
+  }
+  pos.resize(static_cast<std::size_t>(M));
+  rot.resize(static_cast<std::size_t>(M));
+  for (int m = 0; m < M; ++m) {
+    pos[static_cast<std::size_t>(m)] = sp[static_cast<std::size_t>(m)] / static_cast<double>(val.size());
+    rot[static_cast<std::size_t>(m)] = sr[static_cast<std::size_t>(m)] / static_cast<double>(val.size());
+  }
+}
+
+ModelMetadata member_meta(const TrainOptions& o, int m, const std::string& identity, int epochs,
+                          const std::vector<double>& pos, const std::vector<double>& rot) {
+  ModelMetadata meta;
+  meta.architecture = o.arch;
+  meta.seed = o.seed + m;
+  meta.member_index = m;
+  meta.dropout_rate = o.hp.dropout_rate;
+  meta.data_identity = identity;
+  meta.epochs = epochs;
+  meta.val_position_mm = pos.empty() ? -1 : pos[static_cast<std::size_t>(m)];
+  meta.val_rotation_deg = rot.empty() ? -1 : rot[static_cast<std::size_t>(m)];
+  meta.created = utc_now_iso8601();
+  return meta;
+}
+
+void write_members(const std::string& dir, const TrainOptions& o, const detail::StackedParams& p,
+                   const std::string& identity, int epochs, const std::vector<double>& pos,
+                   const std::vector<double>& rot) {
+  fs::create_directories(dir);
+  Manifest man;
+  man.architecture = o.arch;
+  man.data_identity = identity;
+  man.created = utc_now_iso8601();
+  man.dropout_rate = o.hp.dropout_rate;
+  for (int m = 0; m < p.members; ++m) {
+    const std::string file = "member-" + std::to_string(m) + ".tgm";
+    const std::string path = (fs::path(dir) / file).string();
+    write_member_file(path, member_meta(o, m, identity, epochs, pos, rot), detail::unstack_params(p, m));
+    man.members.push_back({file, o.seed + m, member_file_crc32(path), pos.empty() ? -1 : pos[static_cast<std::size_t>(m)],
+                           rot.empty() ? -1 : rot[static_cast<std::size_t>(m)]});
+  }
+  write_manifest(dir, man);
+}
+
+}  // namespace
+
+TrainReport train_ensemble(const TrainOptions& o) {
+  const auto t_start = std::chrono::steady_clock::now();
+  o.arch.validate();
+  if (o.members < 1) throw ModelError("train: members must be at least 1");
+  const Hyperparameters& hp = o.hp;
+  configure_runtime({o.threads, true});
+  torch::Device dev(o.device);
+
+  std::string identity;
+  const std::vector<Example> ex = load_examples(o, identity);
+  // A fixed 95/5 split (seeded), the same for every member so their errors compare.
+  std::vector<std::size_t> order(ex.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(static_cast<std::uint64_t>(o.seed)));
+  std::size_t n_val = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(hp.validation_fraction * ex.size())));
+  n_val = std::min(n_val, ex.size() - 1);
+  const std::vector<std::size_t> val(order.begin(), order.begin() + static_cast<long>(n_val));
+  const std::vector<std::size_t> train(order.begin() + static_cast<long>(n_val), order.end());
+
+  std::vector<long> seeds;
+  for (int m = 0; m < o.members; ++m) seeds.push_back(o.seed + m);
+  detail::StackedParams p = detail::init_params(o.arch, seeds, dev);
+  const fs::path ckpt = fs::path(o.out) / "checkpoint";
+  int start_epoch = 0;
+  if (o.resume) {
+    Manifest man = read_manifest(ckpt.string());
+    if (man.architecture != o.arch)
+      throw ModelError((ckpt / "manifest.yaml").string() + ": checkpoint architecture differs from --arch");
+    if (static_cast<int>(man.members.size()) != o.members)
+      throw ModelError((ckpt / "manifest.yaml").string() + ": checkpoint has " + std::to_string(man.members.size()) +
+                       " members, asked for " + std::to_string(o.members));
+    std::vector<TensorMap> maps(man.members.size());
+    std::vector<const TensorMap*> ptrs;
+    for (std::size_t m = 0; m < man.members.size(); ++m) {
+      ModelMetadata meta;
+      read_member_file((ckpt / man.members[m].file).string(), meta, maps[m]);
+      start_epoch = meta.epochs;
+      ptrs.push_back(&maps[m]);
+    }
+    p = detail::stack_params(o.arch, ptrs, dev);
+  }
+  for (auto& kv : p.p) kv.second.set_requires_grad(true);
+  torch::optim::Adam opt(p.list(), torch::optim::AdamOptions(hp.learning_rate));
+  if (o.resume && fs::exists(ckpt / "optimizer.pt")) torch::load(opt, (ckpt / "optimizer.pt").string());
+
+  const int B = std::max(1, std::min<int>(hp.batch, static_cast<int>(train.size())));
+  const std::size_t steps = (train.size() + static_cast<std::size_t>(B) - 1) / static_cast<std::size_t>(B);
+  TrainReport report;
+  report.train_samples = train.size();
+  report.val_samples = val.size();
+  std::vector<double> pos, rot;
+  for (int epoch = start_epoch; epoch < hp.epochs; ++epoch) {
+    const double lr = hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
+    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    torch::manual_seed(static_cast<std::uint64_t>(o.seed * 1000 + epoch));  // dropout masks
+    // Each member its own order; the last short batch wraps around so all members step
+    // together with equal batch sizes.
+    std::vector<std::vector<std::size_t>> perm(static_cast<std::size_t>(o.members), train);
+    for (int m = 0; m < o.members; ++m)
+      std::shuffle(perm[static_cast<std::size_t>(m)].begin(), perm[static_cast<std::size_t>(m)].end(),
+                   std::mt19937_64(static_cast<std::uint64_t>((o.seed + m) * 7919 + epoch)));
+    double running = 0;
+    for (std::size_t s = 0; s < steps; ++s) {
+      std::vector<std::size_t> idx;
+      for (int m = 0; m < o.members; ++m)
+        for (int k = 0; k < B; ++k)
+          idx.push_back(perm[static_cast<std::size_t>(m)][(s * static_cast<std::size_t>(B) + static_cast<std::size_t>(k)) % train.size()]);
+      Batch b = make_batch(ex, idx, o.members, o.arch, dev);
+      Tensor out = forward(p, b, hp.dropout_rate, true);  // [M, B, 9]
+      Tensor mse = (out.narrow(2, 0, 3) - b.translation_mm).pow(2).mean({1, 2});
+      Tensor geo = detail::geodesic(detail::gram_schmidt(out.narrow(2, 3, 6)), b.rotation).mean(1);
+      Tensor loss = mse + hp.rotation_weight * geo;  // [M]
+      opt.zero_grad();
+      loss.sum().backward();
+      opt.step();
+      running += loss.mean().item<double>();
+      if (o.progress) {
+        TrainProgress pr;
+        pr.epoch = epoch + 1;
+        pr.epochs = hp.epochs;
+        pr.step = s + 1;
+        pr.steps = steps;
+        pr.loss = running / static_cast<double>(s + 1);
+        pr.val_position_mm = pos;
+        pr.val_rotation_deg = rot;
+        pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+        const double done = (epoch - start_epoch) + static_cast<double>(s + 1) / static_cast<double>(steps);
+        pr.eta_s = pr.elapsed_s / done * (hp.epochs - start_epoch - done);
+        o.progress(pr);
+      }
+    }
+    validate(p, ex, val, B, dev, pos, rot);
+    write_members(ckpt.string(), o, p, identity, epoch + 1, pos, rot);
+    torch::save(opt, (ckpt / "optimizer.pt").string());
+    if (o.progress) {
+      TrainProgress pr;
+      pr.epoch = epoch + 1;
+      pr.epochs = hp.epochs;
+      pr.step = pr.steps = steps;
+      pr.loss = running / static_cast<double>(steps);
+      pr.epoch_done = true;
+      pr.val_position_mm = pos;
+      pr.val_rotation_deg = rot;
+      pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+      const double done = epoch + 1 - start_epoch;
+      pr.eta_s = pr.elapsed_s / done * (hp.epochs - epoch - 1);
+      o.progress(pr);
+    }
+  }
+  if (pos.empty()) validate(p, ex, val, B, dev, pos, rot);
+  write_members(o.out, o, p, identity, hp.epochs, pos, rot);
+  report.val_position_mm = pos;
+  report.val_rotation_deg = rot;
+  report.epochs = hp.epochs;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return report;
+}
+
+}  // namespace tissueguard::policy

@@ -1,0 +1,174 @@
+// DeformerNet network, geometry, ensemble batching and MC dropout.
+#include <doctest/doctest.h>
+
+#include <Eigen/Dense>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "policy_test_support.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/ensemble.h"
+#include "tissueguard/policy/geometry.h"
+
+using namespace tissueguard;
+using namespace tissueguard::policy;
+
+namespace {
+
+double max_diff(const MemberPredictions& a, const MemberPredictions& b) {
+  double d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    d = std::max(d, (a[i].translation_mm - b[i].translation_mm).cwiseAbs().maxCoeff());
+    d = std::max(d, (a[i].rotation - b[i].rotation).cwiseAbs().maxCoeff());
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("the reference configuration has exactly the reference state dict's names and shapes") {
+  // shared/notes/deformernet-state-dict.txt lists "name (d0, d1, ...)" per line, read from
+  // the reference's DeformerNetSingle().state_dict().
+  std::ifstream in(std::string(TG_SHARED_DIR) + "/notes/deformernet-state-dict.txt");
+  REQUIRE(in.good());
+  std::vector<std::pair<std::string, std::vector<long>>> listed;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty()) continue;
+    const auto sp = line.find(' ');
+    std::vector<long> shape;
+    std::string dims = line.substr(sp + 1);
+    for (char& c : dims)
+      if (c == '(' || c == ')' || c == ',') c = ' ';
+    std::istringstream ds(dims);
+    for (long d; ds >> d;) shape.push_back(d);
+    listed.emplace_back(line.substr(0, sp), shape);
+  }
+  const auto specs = parameter_specs(reference_architecture());
+  REQUIRE(specs.size() == listed.size());
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    CHECK(specs[i].name == listed[i].first);
+    CHECK(specs[i].shape == listed[i].second);
+  }
+  // The design notes give 3.02 M parameters for the reference network.
+  CHECK(parameter_count(reference_architecture()) / 10000 == 302);
+}
+
+TEST_CASE("the bimanual variant takes 5 channels and predicts 18 numbers") {
+  const auto specs = parameter_specs(reference_bimanual_architecture());
+  bool saw_sa1 = false, saw_fc5 = false;
+  for (const auto& s : specs) {
+    // sa1's first conv sees 3 offsets + 5 point channels.
+    if (s.name == "sa1.mlp_convs.0.weight") saw_sa1 = s.shape == std::vector<long>{64, 8, 1, 1};
+    if (s.name == "fc5.weight") saw_fc5 = s.shape == std::vector<long>{18, 64};
+  }
+  CHECK(saw_sa1);
+  CHECK(saw_fc5);
+}
+
+TEST_CASE("farthest point sampling starts at index 0 and picks the farthest point next") {
+  // Points on a line at x = 0, 1, 2, 10: from 0 the farthest is 10 (index 3); then the
+  // distances to the nearer chosen point are 1 for x = 1 and 2 for x = 2, so x = 2 (index 2).
+  const float xyz[] = {0, 0, 0, 1, 0, 0, 2, 0, 0, 10, 0, 0};
+  const auto idx = farthest_point_sample(xyz, 4, 3, 0);
+  CHECK(idx == std::vector<int>{0, 3, 2});
+}
+
+TEST_CASE("kNN returns the k closest points and density is highest in a cluster") {
+  // Five points: a cluster at the origin (0, 1, 2) and two far points (3, 4).
+  const float xyz[] = {0, 0, 0, 0.01f, 0, 0, 0, 0.01f, 0, 1, 1, 1, -1, -1, -1};
+  std::int64_t out[3];
+  float scratch[5];
+  const float q[] = {0, 0, 0};
+  nearest_neighbours(xyz, 5, q, 3, out, scratch);
+  std::set<std::int64_t> got(out, out + 3);
+  CHECK(got == std::set<std::int64_t>{0, 1, 2});
+  // Inverse density: a point alone sees only itself, exp(0) = 1, of 5 -> density 1/5/(2.5h);
+  // clustered points see three near-1 terms, so their inverse density is about 3x smaller.
+  const auto inv = inverse_density(xyz, 5, 0.1);
+  const double lonely = 1.0 / (1.0 / 5.0 / (2.5 * 0.1));
+  CHECK(inv[3] == doctest::Approx(lonely).epsilon(1e-3));
+  CHECK(inv[0] < inv[3] / 2.5);
+}
+
+TEST_CASE("an ensemble predicts one millimetre translation and one rotation per member") {
+  const Architecture a = lite_architecture();
+  auto p = random_ensemble(a, 3, 11);
+  CHECK(p->points() == a.points);
+  CHECK(p->current_channels() == 4);
+  CHECK(p->members() == 3);
+  const auto out = p->predict(test::slab_input(a.points, 4, 1));
+  REQUIRE(out.members.size() == 3);
+  for (const auto& m : out.members) {
+    CHECK(m.translation_mm.allFinite());
+    // Gram-Schmidt output: orthonormal columns with det +1.
+    CHECK((m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-5);
+    CHECK(m.rotation.determinant() == doctest::Approx(1.0).epsilon(1e-5));
+  }
+  // Different seeds give different members.
+  CHECK(max_diff({out.members[0]}, {out.members[1]}) > 1e-4);
+  CHECK(out.timings.total_ms >= out.timings.geometry_ms);
+}
+
+TEST_CASE("Gram-Schmidt turns random network outputs into rotations with det +1") {
+  // 8 random members x 5 random clouds: each output's last 6 numbers are unconstrained, the
+  // returned matrix must still be in SO(3).
+  auto p = random_ensemble(lite_architecture(), 8, 100);
+  for (unsigned s = 0; s < 5; ++s)
+    for (const auto& m : p->predict(test::slab_input(256, 4, 50 + s)).members) {
+      CHECK((m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-5);
+      CHECK(m.rotation.determinant() == doctest::Approx(1.0).epsilon(1e-5));
+    }
+}
+
+TEST_CASE("batched members give the same predictions as members run one by one") {
+  for (const Architecture& a : {lite_architecture(), reference_architecture()}) {
+    EnsembleOptions seq;
+    seq.batched = false;
+    auto batched = random_ensemble(a, 5, 7);
+    auto sequential = random_ensemble(a, 5, 7, seq);
+    const auto in = test::slab_input(a.points, 4, 3);
+    const auto b = batched->predict(in).members;
+    const auto s = sequential->predict(in).members;
+    REQUIRE(b.size() == 5);
+    REQUIRE(s.size() == 5);
+    CHECK(max_diff(b, s) < 1e-5);
+    // And a one-member ensemble with member 2's seed is member 2.
+    auto alone = random_ensemble(a, 1, 9);
+    CHECK(max_diff(alone->predict(in).members, {b[2]}) < 1e-5);
+  }
+}
+
+TEST_CASE("MC dropout off gives K identical samples, on gives spread, and a seed repeats it") {
+  const Architecture a = lite_architecture();
+  const auto in = test::slab_input(a.points, 4, 5);
+  auto off = random_mc_dropout(a, 0.0, 10, 1);
+  const auto o = off->predict(in).members;
+  REQUIRE(o.size() == 10);
+  // Identical up to float summation order (the K rows go through one matrix product).
+  for (const auto& m : o) CHECK(max_diff({m}, {o[0]}) < 1e-6);
+  // Rate 0 MC dropout is the deterministic member itself.
+  auto member = random_ensemble(a, 1, 1);
+  CHECK(max_diff({member->predict(in).members[0]}, {o[0]}) < 1e-5);
+
+  auto on1 = random_mc_dropout(a, 0.5, 10, 1);
+  auto on2 = random_mc_dropout(a, 0.5, 10, 1);
+  const auto x = on1->predict(in).members;
+  const auto y = on2->predict(in).members;
+  CHECK(max_diff(x, y) == 0.0);           // same seed, same masks
+  CHECK(max_diff({x[0]}, {x[1]}) > 1e-6);  // different masks per sample
+  CHECK(max_diff(x, on1->predict(in).members) > 1e-6);  // the generator moves on
+}
+
+TEST_CASE("inputs of the wrong size or with NaN are refused with a CloudError") {
+  auto p = random_ensemble(lite_architecture(), 2, 1);
+  auto in = test::slab_input(255, 4, 1);
+  CHECK_THROWS_AS(p->predict(in), CloudError);
+  in = test::slab_input(256, 4, 1);
+  in.goal(1, 7) = NAN;
+  CHECK_THROWS_AS(p->predict(in), CloudError);
+}
