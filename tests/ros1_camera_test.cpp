@@ -84,6 +84,9 @@ TEST_CASE("a stale camera holds the arm: no servo_cp is sent and hold is") {
   CHECK(arm.state().error.find("camera frame") != std::string::npos);
   CHECK(arm.state().error.find("ros.max_frame_age_s") != std::string::npos);
   REQUIRE(wait_until([&] { return holds.load() > holds_before; }, 2));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // One hold for the whole refused stretch (~20 ticks), not one per tick.
+  CHECK(holds.load() - holds_before == 1);
 
   pause.set(false);
   REQUIRE(wait_until([&] { return !backend->camera().stale(backend->now_s()); }, 3));

@@ -484,8 +484,14 @@ void CrtkArm::write() {
     if (auto why = refusal(cmd, now)) {
       refusal_ = std::string("refused ") + (cmd.kind == CommandKind::kServo ? "servo" : "move") +
                  ": " + *why;
-      if (ours) publish_hold();  // the arm stops where it is rather than coasting
+      // The arm stops where it is rather than coasting; once per refused stretch, since
+      // every hold resets the setpoint to the measured pose.
+      if (ours && !refusal_held_) {
+        publish_hold();
+        refusal_held_ = true;
+      }
     } else {
+      refusal_held_ = false;
       // The configured topic carries both: servo goals are one-tick steps, move goals plan.
       publish_pose(pub_command_, topic(options_.use_move_cp ? "move_cp" : "servo_cp"), cmd.goal);
       ++commands_sent_;

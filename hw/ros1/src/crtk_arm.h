@@ -117,6 +117,7 @@ class CrtkArm final : public DvrkArm {
   double phase_start_s_{0.0};
   std::string hold_reason_;
   std::string refusal_;
+  bool refusal_held_{false};  ///< hold already sent for the current run of refusals
   long commands_sent_{0};
 };
 
