@@ -1,0 +1,1 @@
+tg_test(session LIBS tg_ui)

@@ -1,0 +1,328 @@
+// The session's safety invariants, driven through its real loop with a scripted policy
+// and an in-memory arm and camera (the unit-test seam; the simulated backend is tested
+// end to end by the headless tests).
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/io/episode_record.h"
+#include "tissueguard/ui/session.h"
+
+using namespace tissueguard;
+
+namespace {
+
+struct Clock {
+  double t{1.0};
+};
+
+class FakeArm : public hw::Arm {
+ public:
+  explicit FakeArm(Clock& c) : clock_(c) {
+    state_.measured.position_m = {0, 0, 0.05};
+    state_.operating = hw::OperatingState::kEnabled;
+    state_.homed = true;
+    state_.connected = true;
+  }
+  void configure() override {}
+  void activate() override {}
+  void read() override {
+    if (!frozen) state_.stamp_s = clock_.t;
+    if (fault) state_.operating = hw::OperatingState::kFault;
+  }
+  void write() override {
+    if (pending_.kind == hw::CommandKind::kServo || pending_.kind == hw::CommandKind::kMove) {
+      motions.push_back(pending_);
+      state_.measured = pending_.goal;
+    } else if (pending_.kind == hw::CommandKind::kHold) {
+      ++holds;
+    }
+    pending_ = {};
+  }
+  void deactivate() override {}
+  std::string name() const override { return "FAKE"; }
+  hw::ArmState state() const override { return state_; }
+  hw::ArmLimits limits() const override { return {}; }
+  void command(const hw::ArmCommand& c) override { pending_ = c; }
+  bool set_teleop(bool enabled) override {
+    teleop = enabled;
+    return true;
+  }
+  std::vector<hw::ArmCommand> motions;
+  int holds{0};
+  bool teleop{false};
+  bool fault{false};
+  bool frozen{false};
+
+ private:
+  Clock& clock_;
+  hw::ArmState state_;
+  hw::ArmCommand pending_;
+};
+
+// A 6 x 6 cm grid of points at z = 2 cm: plenty of valid points after pre-processing.
+CameraFrame grid_frame(double stamp, long seq) {
+  CameraFrame f;
+  f.points_m.resize(3, 40 * 40);
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j)
+      f.points_m.col(i * 40 + j) = Eigen::Vector3f(-0.03f + 0.0015f * i, -0.03f + 0.0015f * j, 0.02f);
+  f.stamp_s = stamp;
+  f.sequence = seq;
+  return f;
+}
+
+class FakeCamera : public hw::DepthCamera {
+ public:
+  explicit FakeCamera(Clock& c) : clock_(c) {}
+  void configure() override {}
+  void activate() override {}
+  void read() override {}
+  void deactivate() override {}
+  void trigger() override {
+    if (silent) return;
+    if (frozen && frame_) return;
+    frame_ = grid_frame(clock_.t - lag, ++seq_);
+    if (nan_cloud) frame_->points_m.setConstant(NAN);
+  }
+  std::optional<CameraFrame> latest() const override { return frame_; }
+  bool silent{false};
+  bool frozen{false};
+  bool nan_cloud{false};
+  double lag{0.0};
+
+ private:
+  Clock& clock_;
+  std::optional<CameraFrame> frame_;
+  long seq_{0};
+};
+
+/// Members spread by `spread(call)` mm around a fixed action of `action_mm`.
+class ScriptedPolicy : public Policy {
+ public:
+  std::function<double(int)> spread = [](int call) { return 4.0 / (1 + call); };
+  Eigen::Vector3d action_mm{3, 0, 0};
+  bool nan_member{false};
+  int calls{0};
+  int points() const override { return 256; }
+  int current_channels() const override { return 4; }
+  int members() const override { return 3; }
+  PolicyOutput predict(const NetworkInput& in) override {
+    REQUIRE(in.current.rows() == 4);
+    REQUIRE(in.current.cols() == 256);
+    const double s = spread(calls++);
+    PolicyOutput out;
+    for (int i = -1; i <= 1; ++i)
+      out.members.push_back({action_mm + Eigen::Vector3d(s * i, 0, 0), Eigen::Matrix3d::Identity()});
+    if (nan_member) out.members[1].translation_mm.x() = NAN;
+    return out;
+  }
+  std::string describe() const override { return "scripted"; }
+};
+
+struct Rig {
+  Clock clock;
+  FakeArm arm{clock};
+  FakeCamera camera{clock};
+  ScriptedPolicy* policy{nullptr};
+  std::unique_ptr<ui::Session> session;
+  std::string dir;
+
+  explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
+               std::function<void(config::AppConfig&)> tune = {}) {
+    config::AppConfig cfg;
+    cfg.servo.cloud.remove_table_plane = false;
+    cfg.servo.cloud.min_valid_points = 100;
+    cfg.servo.max_steps = 6;
+    cfg.servo.termination_mm = 0.5;
+    if (tune) tune(cfg);
+    ui::Backend be;
+    be.kind = "fake";
+    be.fast = true;
+    be.simulated = true;
+    be.arm = &arm;
+    be.camera = &camera;
+    be.now_s = [this] { return clock.t; };
+    be.advance = [this](double dt) { clock.t += dt; };
+    be.settle = [this](double) { clock.t += 0.2; };
+    be.goal = grid_frame(0.5, 0);
+    be.grasps_m = {Eigen::Vector3d(0, 0, 0.02)};
+    auto p = std::make_unique<ScriptedPolicy>();
+    policy = p.get();
+    if (setup) setup(*p);
+    dir = "/tmp/tg_session_test_" + name;
+    std::filesystem::remove_all(dir);
+    ui::SessionOptions so;
+    so.run_dir = dir;
+    so.scenario_name = name;
+    session = std::make_unique<ui::Session>(cfg, std::move(be), std::move(p), so);
+  }
+  void run(int ticks) {
+    for (int i = 0; i < ticks && session->tick(); ++i) {
+    }
+  }
+};
+
+}  // namespace
+
+TEST_CASE("a falling variance lets the robot servo until the step limit") {
+  Rig r("healthy");
+  r.run(20);
+  CHECK(r.session->state() == SupervisorState::kDone);
+  CHECK(r.arm.motions.size() == 6);  // max_steps
+  // Each command is the measured pose plus the ensemble mean (3 mm along x).
+  CHECK(r.arm.motions.back().goal.position_m.x() == doctest::Approx(0.018));
+}
+
+TEST_CASE("a rising variance at t = 1 requests the surgeon and nothing moves afterwards") {
+  Rig r("request", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  r.run(10);
+  CHECK(r.session->state() == SupervisorState::kRequested);
+  // t = 0 commanded one step; the decision at t = 1 requested: no further motion.
+  CHECK(r.arm.motions.size() == 1);
+  CHECK(r.arm.holds > 0);
+  CHECK_FALSE(r.arm.teleop);
+}
+
+TEST_CASE("teleoperation starts only after the surgeon acknowledges") {
+  Rig r("ack", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  r.run(5);
+  REQUIRE(r.session->state() == SupervisorState::kRequested);
+  CHECK_FALSE(r.arm.teleop);
+  r.session->acknowledge();
+  r.run(1);
+  CHECK(r.session->state() == SupervisorState::kTeleop);
+  CHECK(r.arm.teleop);
+  const auto before = r.arm.motions.size();
+  r.session->jog(Eigen::Vector3d(0, 0, 0.002), Eigen::Vector3d::Zero());
+  r.run(1);
+  CHECK(r.arm.motions.size() == before + 1);  // the surgeon's jog, not the policy
+}
+
+TEST_CASE("hand-back returns to autonomy and restarts u(t) at t = 0") {
+  Rig r("handback", [](ScriptedPolicy& p) {
+    p.spread = [](int call) { return call < 3 ? 1.0 + call : 4.0 / call; };
+  });
+  r.run(5);
+  REQUIRE(r.session->state() == SupervisorState::kRequested);
+  r.session->acknowledge();
+  r.run(1);
+  r.session->hand_back();
+  r.run(1);
+  CHECK(r.session->state() == SupervisorState::kAutonomous);
+  auto snap = r.session->snapshot();
+  CHECK(snap.var_position_mm2.size() == 1);  // a fresh series: only the new t = 0
+  CHECK(snap.slope_position_mm2.empty());
+}
+
+TEST_CASE("a silent camera holds the arm with the reason") {
+  Rig r("silent");
+  r.run(2);
+  r.camera.silent = true;
+  r.clock.t += 1.0;
+  const auto before = r.arm.motions.size();
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  CHECK(r.session->snapshot().state_reason.find("camera stale") != std::string::npos);
+  CHECK(r.arm.motions.size() == before);
+}
+
+TEST_CASE("a frozen frame is never decided on twice") {
+  Rig r("frozen");
+  r.run(2);
+  r.camera.frozen = true;
+  const auto before = r.arm.motions.size();
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  CHECK(r.session->snapshot().state_reason.find("frozen") != std::string::npos);
+  CHECK(r.arm.motions.size() == before);
+}
+
+TEST_CASE("a late frame beyond the age limit is stale") {
+  Rig r("late");
+  r.camera.lag = 2.0;
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  CHECK(r.arm.motions.empty());
+}
+
+TEST_CASE("a member returning NaN holds the arm") {
+  Rig r("nan", [](ScriptedPolicy& p) { p.nan_member = true; });
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  CHECK(r.session->snapshot().state_reason.find("policy output rejected") != std::string::npos);
+  CHECK(r.arm.motions.empty());
+}
+
+TEST_CASE("a cloud of NaN points holds the arm instead of guessing") {
+  Rig r("nancloud");
+  r.camera.nan_cloud = true;
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  CHECK(r.session->snapshot().state_reason.find("bad camera cloud") != std::string::npos);
+  CHECK(r.arm.motions.empty());
+}
+
+TEST_CASE("an arm fault and a lost heartbeat hold the arm") {
+  Rig a("armfault");
+  a.run(1);
+  a.arm.fault = true;
+  a.run(2);
+  CHECK(a.session->state() == SupervisorState::kHold);
+  CHECK(a.session->snapshot().state_reason.find("FAULT") != std::string::npos);
+  Rig b("heartbeat");
+  b.run(1);
+  b.arm.frozen = true;
+  b.clock.t += 2.0;
+  const auto before = b.arm.motions.size();
+  b.run(2);
+  CHECK(b.session->state() == SupervisorState::kHold);
+  CHECK(b.session->snapshot().state_reason.find("heartbeat") != std::string::npos);
+  CHECK(b.arm.motions.size() == before);
+}
+
+TEST_CASE("the e-stop holds and resume needs the surgeon") {
+  Rig r("estop");
+  r.run(1);
+  r.session->estop();
+  r.run(3);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  const auto before = r.arm.motions.size();
+  r.run(3);
+  CHECK(r.arm.motions.size() == before);
+  r.session->resume();
+  r.run(1);
+  CHECK(r.session->state() == SupervisorState::kAutonomous);
+}
+
+TEST_CASE("convergence ends the episode with a summary line in the record") {
+  Rig r("converge", [](ScriptedPolicy& p) { p.action_mm = {0.1, 0, 0}; });
+  r.run(5);
+  CHECK(r.session->state() == SupervisorState::kDone);
+  CHECK(r.arm.motions.empty());
+  auto lines = io::read_episode_record(r.session->record_path());
+  REQUIRE(lines.size() >= 3);
+  CHECK(lines.front()["kind"] == "header");
+  CHECK(lines.back()["kind"] == "summary");
+  CHECK(lines.back()["summary"]["final_state"] == "DONE");
+}
+
+TEST_CASE("every step line records members, aggregates, slopes, decision and command") {
+  Rig r("record");
+  r.run(3);
+  auto lines = io::read_episode_record(r.session->record_path());
+  int steps = 0;
+  for (const auto& l : lines) {
+    if (l["kind"] != "step") continue;
+    ++steps;
+    CHECK(l["members"].size() == 3);
+    CHECK(l.contains("var_p_mm2"));
+    CHECK(l.contains("u_p_mm2"));
+    CHECK(l["decision"].contains("reason"));
+    CHECK(l["command"]["kind"] == "servo");
+  }
+  CHECK(steps == 3);
+}
