@@ -5,7 +5,13 @@
 #include <fstream>
 #include <thread>
 
+#include <crtk_msgs/OperatingState.h>
+#include <crtk_msgs/StringStamped.h>
+
+#include <algorithm>
+
 #include "test_support.h"
+#include "tissueguard/config/schema.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
@@ -263,4 +269,69 @@ TEST_CASE("record_bag writes what was commanded and measured") {
   CHECK(info.find("/PSM1/measured_cp=") != std::string::npos);
   CHECK(info.find("/PSM1/operating_state=") != std::string::npos);
   CHECK(info.find("/console/teleop/enable=1") != std::string::npos);
+}
+
+TEST_CASE("the generated crtk_msgs carry the upstream md5 sums") {
+  // Computed with gencpp from collaborative-robotics/crtk_msgs' own OperatingState.msg and
+  // StringStamped.msg (release 1.3.0); a changed field would change them and the dVRK's
+  // publishers would drop our connections.
+  CHECK(std::string(ros::message_traits::MD5Sum<crtk_msgs::OperatingState>::value()) ==
+        "b1bd4021639d9d9c5fbfff78d6ff3158");
+  CHECK(std::string(ros::message_traits::MD5Sum<crtk_msgs::StringStamped>::value()) ==
+        "5e3e46086181199270f1ac3a28a5977f");
+  CHECK(std::string(ros::message_traits::DataType<crtk_msgs::OperatingState>::value()) ==
+        "crtk_msgs/OperatingState");
+}
+
+TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with the key path") {
+  auto parse = [](const std::string& yaml) {
+    config::RosSettings s;
+    config::Section sec(YAML::Load(yaml), "test.yaml", "ros");
+    config::bind(sec, s);
+    return s;
+  };
+  const auto ok = parse("arm: PSM2\nbase_from_camera: [0.1, 0, 0.4, 0, 0, 0, 1]\n"
+                        "teleop_select: select\nmax_frame_age_s: 0.2\n");
+  CHECK(ok.arm == "PSM2");
+  CHECK(ok.base_from_camera[0] == doctest::Approx(0.1));
+  CHECK(ok.teleop_select == "select");
+  CHECK(ok.max_frame_age_s == doctest::Approx(0.2));
+  // |(0, 0, 0.5, 0.5)| = 0.707: not a rotation.
+  CHECK_THROWS_WITH_AS(parse("base_from_camera: [0, 0, 0.4, 0, 0, 0.5, 0.5]\n"),
+                       doctest::Contains("base_from_camera"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("arm: 'PSM 1'\n"), doctest::Contains("not a valid ROS name"),
+                       ConfigError);
+  CHECK_THROWS_WITH_AS(parse("second_arm: PSM1\n"), doctest::Contains("must differ"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("master_uri: 127.0.0.1:11311\n"), doctest::Contains("http://"),
+                       ConfigError);
+  CHECK_THROWS_WITH_AS(parse("workspace_min_m: [0, 0, 0]\nworkspace_max_m: [0.1, 0.1, 0]\n"),
+                       doctest::Contains("workspace_max_m"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("camera_topc: /x\n"), doctest::Contains("camera_topc"), ConfigError);
+}
+
+TEST_CASE("a servo_cp reaches the robot's setpoint within a few servo periods") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  Pose goal = arm.state().measured;
+  std::vector<double> delays_ms;
+  for (int i = 1; i <= 20; ++i) {
+    goal.position_m.x() = 0.0002 * i;  // 0.2 mm steps
+    arm.command(servo_to(goal));
+    const auto t0 = std::chrono::steady_clock::now();
+    arm.write();
+    // The fake publishes setpoint_cp at 200 Hz, so the echo resolution is 5 ms.
+    REQUIRE(wait_until([&] {
+      return std::abs(arm.setpoint().position_m.x() - goal.position_m.x()) < 1e-9;
+    }, 1.0));
+    delays_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(delays_ms.begin(), delays_ms.end());
+  MESSAGE("servo_cp -> setpoint_cp echo over loopback: median " << delays_ms[10] << " ms, max "
+                                                                << delays_ms.back() << " ms");
+  CHECK(delays_ms[10] < 50.0);
 }

@@ -1,5 +1,6 @@
 #include "point_cloud2_camera.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <limits>
@@ -135,6 +136,7 @@ void PointCloud2Camera::on_cloud(const sensor_msgs::PointCloud2::ConstPtr& msg) 
   }
   std::lock_guard<std::mutex> lock(mutex_);
   frame.sequence = ++frames_;
+  received_s_ = node_->now_s();
   latest_ = std::move(frame);
 }
 
@@ -146,7 +148,9 @@ std::optional<CameraFrame> PointCloud2Camera::latest() const {
 double PointCloud2Camera::frame_age_s(double now_s) const {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!latest_) return std::numeric_limits<double>::infinity();
-  return now_s - latest_->stamp_s;
+  // The older of stamp age and arrival age: a camera PC whose clock runs ahead would
+  // otherwise make a frozen stream look fresh.
+  return std::max(now_s - latest_->stamp_s, now_s - received_s_);
 }
 
 bool PointCloud2Camera::stale(double now_s) const { return !(frame_age_s(now_s) <= max_frame_age_s_); }

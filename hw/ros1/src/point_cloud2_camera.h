@@ -50,6 +50,7 @@ class PointCloud2Camera final : public DvrkCamera {
   std::optional<CameraFrame> latest_;
   long zero_stamps_{0};
   long frames_{0};
+  double received_s_{0.0};  ///< session time the newest frame arrived [s]
   std::string last_error_;
 };
 

@@ -9,7 +9,8 @@ namespace tissueguard::hw::ros1 {
 
 class DvrkCamera : public DepthCamera {
  public:
-  /// Age of the newest frame at `now_s` [s] (infinity before the first frame).
+  /// Age of the newest frame at `now_s` [s]: the larger of its stamp's age and the time
+  /// since it arrived (infinity before the first frame).
   virtual double frame_age_s(double now_s) const = 0;
   /// True when no frame is younger than ros.max_frame_age_s.
   virtual bool stale(double now_s) const = 0;
