@@ -270,12 +270,13 @@ TEST_CASE("bimanual: the second arm is only observed while the surgeon drives it
   arm.activate();  // bimanual: releases PSM1 by unselecting its pair, teleop stays on
   CHECK(arm.handover() == ros1::Handover::kAutonomous);
   REQUIRE(wait_until([&] { psm2.read(); return psm2.state().teleop_following; }, 3));
-  // The surgeon's 2 mm circle moves PSM2 while PSM1 is autonomous.
-  psm2.read();
+  // The surgeon's 2 mm-radius circle at pi rad/s moves PSM2 while PSM1 is autonomous: in
+  // 0.4 s the tip moves along a chord of 2 * 2 mm * sin(0.2 pi) = 2.35 mm. An observed arm's
+  // state() is current without read(): nobody ticks it.
   const Eigen::Vector3d p0 = psm2.state().measured.position_m;
   std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  psm2.read();
-  CHECK((psm2.state().measured.position_m - p0).norm() > 0.0005);
+  CHECK((psm2.state().measured.position_m - p0).norm() > 0.001);
+  CHECK(psm2.state().connected);
   arm.read();
   Pose goal = arm.state().measured;
   goal.position_m.y() += 0.001;

@@ -293,28 +293,35 @@ void CrtkArm::deactivate() {
   }
 }
 
+ArmState CrtkArm::snapshot(double now) const {
+  ArmState st;
+  st.measured = shared_->measured;
+  st.stamp_s = shared_->measured_stamp_s;
+  st.operating = shared_->operating;
+  st.homed = shared_->homed;
+  st.busy = shared_->busy;
+  st.connected = shared_->measured_received_s >= 0.0 &&
+                 now - shared_->measured_received_s <= options_.arm_timeout_s;
+  st.teleop_following = shared_->following.value_or(false);
+  if (phase_ == Handover::kHold) {
+    st.error = "HOLD: " + hold_reason_;
+  } else if (!shared_->device_error.empty() && shared_->operating == OperatingState::kFault) {
+    st.error = shared_->device_error;
+  } else {
+    st.error = refusal_;
+  }
+  return st;
+}
+
 void CrtkArm::read() {
   std::lock_guard<std::mutex> lock(mutex_);
-  const double now = node_->now_s();
-  state_.measured = shared_->measured;
-  state_.stamp_s = shared_->measured_stamp_s;
-  state_.operating = shared_->operating;
-  state_.homed = shared_->homed;
-  state_.busy = shared_->busy;
-  state_.connected = shared_->measured_received_s >= 0.0 &&
-                     now - shared_->measured_received_s <= options_.arm_timeout_s;
-  state_.teleop_following = shared_->following.value_or(false);
-  if (phase_ == Handover::kHold) {
-    state_.error = "HOLD: " + hold_reason_;
-  } else if (!shared_->device_error.empty() && shared_->operating == OperatingState::kFault) {
-    state_.error = shared_->device_error;
-  } else {
-    state_.error = refusal_;
-  }
+  state_ = snapshot(node_->now_s());
 }
 
 ArmState CrtkArm::state() const {
   std::lock_guard<std::mutex> lock(mutex_);
+  // The surgeon's arm is only looked at, never part of a control tick: always current.
+  if (options_.observe_only) return snapshot(node_->now_s());
   return state_;
 }
 

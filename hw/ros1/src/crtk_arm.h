@@ -92,6 +92,7 @@ class CrtkArm final : public DvrkArm {
   /// Why an autonomous command must not be sent now, or nothing.
   std::optional<std::string> refusal(const ArmCommand& cmd, double now_s) const;
   bool poll_handover(bool to_teleop, double now_s);
+  ArmState snapshot(double now_s) const;  ///< under mutex_
 
   std::shared_ptr<RosNode> node_;
   CrtkArmOptions options_;
