@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: run test deps build test-asan clean format tidy
+.PHONY: run test deps build test-asan fuzz soak clean format tidy
 
 deps:
 	@if [ "$$(id -u)" -eq 0 ]; then scripts/install-deps; else sudo scripts/install-deps; fi
@@ -25,6 +25,28 @@ test-asan: deps
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && ctest --output-on-failure -j $(JOBS) -LE torch
 
+# libFuzzer on the file parsers (clang-14): FUZZ_SECONDS per target, seeds in tests/fuzz/corpus,
+# new inputs and crashes under build-fuzz/ (docs/reliability.md).
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?= config scenario headless_script cloud_file
+fuzz:
+	@if [ "$$(id -u)" -eq 0 ]; then scripts/install-deps --fuzz; else sudo scripts/install-deps --fuzz; fi
+	CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTG_FUZZ=ON $(CMAKE_FLAGS)
+	cmake --build build-fuzz --target tg_fuzz_all -j $(JOBS)
+	@for t in $(FUZZ_TARGETS); do \
+	  mkdir -p build-fuzz/corpus/$$t build-fuzz/artifacts/$$t; \
+	  echo "fuzz_$$t: $(FUZZ_SECONDS) s"; \
+	  build-fuzz/fuzz/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=2048 \
+	    -artifact_prefix=build-fuzz/artifacts/$$t/ -print_final_stats=1 \
+	    build-fuzz/corpus/$$t tests/fuzz/corpus/$$t || exit 1; \
+	done
+
+# Back-to-back simulated episodes with RSS sampling (SOAK_EPISODES, SOAK_CONFIG).
+SOAK_EPISODES ?= 1000
+SOAK_CONFIG ?= config/default.yaml
+soak: build
+	$(BUILD)/bin/tissueguard soak --episodes $(SOAK_EPISODES) --config $(SOAK_CONFIG) --out $(BUILD)/soak
+
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
 
@@ -32,4 +54,4 @@ tidy:
 	clang-tidy -p $(BUILD) $$(git ls-files 'core/*.cpp' 'app/*.cpp')
 
 clean:
-	rm -rf $(BUILD) build-asan
+	rm -rf $(BUILD) build-asan build-fuzz

@@ -1,0 +1,81 @@
+# tissueguard default configuration. Every setting, with its unit in brackets.
+# Loading is strict: an unknown key, a wrong type or an out-of-range value stops the
+# program with file:line: key.path: message. Units: positions in metres for poses,
+# millimetres for network actions and variances (mm^2), radians for rotations.
+
+backend: sim                         # hardware backend: sim | dvrk | replay
+scenario: config/scenarios/default.yaml  # trial description for the sim backend (relative to the source tree)
+
+servo:
+  meta_policy:
+    mode: position                   # which slope components are thresholded: position | rotation | both (request when both violate) | either (request when any violates; the paper's "Both" column)
+    steps: first                     # which steps are checked: first (t = 1, the paper) | every | list
+    step_list: []                    # steps checked when steps = list [step numbers >= 1]
+    position_threshold_mm2: -0.310   # request when u_p(t) is above this [mm^2/step] (the paper's value)
+    rotation_threshold_rad: -0.487   # request when u_R(t) is above this [rad/step] (the paper's value)
+  limits:
+    max_translation_m: 0.005         # largest autonomous translation per step [m]
+    max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)
+    workspace_min_m: [-0.15, -0.15, -0.01]  # tool workspace box, base frame, lower corner [m]
+    workspace_max_m: [0.15, 0.15, 0.20]     # tool workspace box, base frame, upper corner [m]
+  cloud:
+    crop_min_m: [-0.15, -0.15, -0.005]  # crop box in the base frame, lower corner [m]
+    crop_max_m: [0.15, 0.15, 0.15]      # crop box in the base frame, upper corner [m]
+    remove_table_plane: true         # remove the dominant plane (RANSAC) when it is the table [-]
+    table_distance_m: 0.003          # plane inlier distance [m]
+    remove_outliers: true            # statistical outlier removal [-]
+    outlier_neighbours: 16           # neighbours for outlier statistics [points]
+    outlier_stddev: 2.0              # outlier cut in standard deviations [-]
+    min_valid_points: 300            # fewer valid points is an error, never a guess [points]
+    manipulation_neighbours: 50      # points flagged in the manipulation channel [points]
+  termination_mm: 1.0                # stop when |p-hat| is below this [mm] (the paper)
+  max_steps: 12                      # step limit per episode [steps]
+  success_chamfer_mm: 4.0            # success when the mean symmetric Chamfer distance is below this [mm]
+  max_frame_age_s: 0.5               # older camera frames are stale [s]
+  max_decision_age_s: 1.0            # a decision older than this is never acted on [s]
+  arm_heartbeat_s: 0.5               # arm state older than this is a fault [s]
+  rate_hz: 2.0                       # servo steps per second in real-time mode [Hz]
+  real_time: false                   # false: fast mode, each step moves, settles and senses at once
+  handover_timeout_s: 5.0            # each hand-over wait goes to HOLD after this [s]
+  record_dir: runs                   # episode records are written under this folder
+
+policy:
+  ensemble_dir: assets/ensemble      # ensemble directory with manifest.yaml (relative to the source tree)
+  kind: ensemble                     # ensemble | mc_dropout
+  mc_dropout_rate: 0.5               # dropout rate on the last hidden layer for mc_dropout [-]
+  mc_samples: 100                    # MC dropout samples K [-]
+  threads: 0                         # inference threads, 0 = all cores [-]
+  device: cpu                        # torch device: cpu | cuda
+  seed: 2022                         # seed for MC dropout and farthest-point sampling [-]
+
+sim:
+  camera_rate_hz: 30.0               # simulated camera frame rate in real-time mode [Hz]
+  depth_noise_m: 0.0005              # depth noise standard deviation (D405-like) [m]
+  dropout_fraction: 0.01             # fraction of pixels without depth [-]
+  seed: 1                            # world seed (noise) [-]
+
+console:
+  render_width: 640                  # off-screen view width [px]
+  render_height: 480                 # off-screen view height [px]
+  point_size_px: 3.0                 # cloud point size [px]
+  grasp_size_px: 9.0                 # grasp point size [px]
+  current_colour: [0.85, 0.85, 0.85] # current cloud colour, RGB [0..1]
+  goal_colour: [0.9, 0.15, 0.1]      # goal cloud colour, RGB [0..1]
+  grasp_colour: [0.15, 0.35, 1.0]    # grasp point colour, RGB [0..1]
+  snapshot_dir: snapshots            # snapshot folder (relative to the working directory)
+  bell: true                         # ring the terminal bell on an intervention request
+  refresh_hz: 15.0                   # screen refresh rate [Hz]
+  jog_step_mm: 2.0                   # keyboard jog step in TELEOP [mm]
+  jog_step_deg: 5.0                  # keyboard jog rotation step in TELEOP [deg]
+
+ros:
+  master_uri: ""                     # ROS master; empty: $ROS_MASTER_URI
+  arm: PSM1                          # autonomous arm namespace
+  second_arm: ""                     # bimanual: the teleoperated arm namespace (e.g. PSM2), empty: none
+  teleop_pair: MTMR_PSM1             # console teleop pair handed the arm
+  command_topic: servo_cp            # servo_cp | move_cp
+  dvrk_version: "2.2"                # 2.0 | 2.1 (TransformStamped, legacy types) | 2.2 | 2.3 | 2.4
+  camera_topic: /camera/depth/color/points   # sensor_msgs/PointCloud2 topic
+  base_from_camera: [0, 0, 0.4, 1, 0, 0, 0]  # camera pose in the arm base frame: x y z [m], qx qy qz qw
+  connect_timeout_s: 5.0             # waits for topics and hand-over steps [s]
+  record_bag: false                  # also record commanded and measured topics to a rosbag

@@ -1,0 +1,54 @@
+# libFuzzer targets for the parsers that read files from outside: the config loader, the
+# scenario parser, the headless-script parser and the PCD/PLY reading path. Only in a clang
+# build with -DTG_FUZZ=ON (`make fuzz` configures build-fuzz that way); the parsers'
+# sources are compiled again here with coverage instrumentation, AddressSanitizer and
+# UndefinedBehaviorSanitizer, so that the normal libraries stay as they are.
+if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(TG_FUZZ_DIR ${CMAKE_CURRENT_LIST_DIR})
+  set(TG_FUZZ_SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  file(GLOB TG_FUZZ_CONFIG_SOURCES ${PROJECT_SOURCE_DIR}/app/config/src/*.cpp)
+
+  add_library(tg_fuzz_config STATIC ${TG_FUZZ_CONFIG_SOURCES})
+  target_include_directories(tg_fuzz_config PUBLIC ${PROJECT_SOURCE_DIR}/app/config/include)
+  target_link_libraries(tg_fuzz_config PUBLIC tg_core tg_hw yaml-cpp)
+  target_compile_definitions(tg_fuzz_config PRIVATE TG_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
+  target_compile_options(tg_fuzz_config PRIVATE -fsanitize=fuzzer-no-link ${TG_FUZZ_SAN})
+
+  # One executable per parser: <name> <sources> <libs>.
+  function(tg_fuzz_target name)
+    cmake_parse_arguments(F "" "" "SOURCES;LIBS;INCLUDES" ${ARGN})
+    add_executable(${name} ${TG_FUZZ_DIR}/${name}.cpp ${F_SOURCES})
+    target_include_directories(${name} PRIVATE ${TG_FUZZ_DIR} ${F_INCLUDES})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer ${TG_FUZZ_SAN})
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer ${TG_FUZZ_SAN})
+    target_link_libraries(${name} PRIVATE ${F_LIBS})
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+    set(TG_FUZZ_TARGETS ${TG_FUZZ_TARGETS} ${name} PARENT_SCOPE)
+  endfunction()
+
+  tg_fuzz_target(fuzz_config LIBS tg_fuzz_config)
+  tg_fuzz_target(fuzz_scenario LIBS tg_fuzz_config)
+
+  # The script loader lives in ui/src/headless.cpp beside the runner, which needs the whole
+  # session; only the loader is reached from the fuzzer, so unused sections are dropped at
+  # link time and the runner's references to the session go with them.
+  find_package(nlohmann_json 3 REQUIRED)
+  tg_fuzz_target(fuzz_headless_script
+    SOURCES ${PROJECT_SOURCE_DIR}/ui/src/headless.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/app/io/include
+    LIBS tg_fuzz_config nlohmann_json::nlohmann_json)
+  target_compile_options(fuzz_headless_script PRIVATE -ffunction-sections -fdata-sections)
+  target_link_options(fuzz_headless_script PRIVATE -Wl,--gc-sections)
+
+  if(TARGET tg_cloud)
+    find_package(PCL 1.10 REQUIRED COMPONENTS common io)
+    tg_fuzz_target(fuzz_cloud_file
+      SOURCES ${PROJECT_SOURCE_DIR}/core/cloud/src/cloud_file.cpp
+      INCLUDES ${PROJECT_SOURCE_DIR}/core/cloud/include
+      LIBS tg_core ${PCL_LIBRARIES})
+    target_include_directories(fuzz_cloud_file SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    target_compile_definitions(fuzz_cloud_file PRIVATE ${PCL_DEFINITIONS})
+  endif()
+
+  add_custom_target(tg_fuzz_all DEPENDS ${TG_FUZZ_TARGETS})
+endif()

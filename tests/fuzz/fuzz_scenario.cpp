@@ -1,0 +1,17 @@
+// libFuzzer target: the scenario parser (config::load_scenario). Bad input must end in
+// tissueguard::Error; anything else is a finding.
+#include <cstdint>
+
+#include "fuzz_input_file.h"
+#include "tissueguard/config/scenario.h"
+#include "tissueguard/core/error.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static const std::string path = tg_fuzz::scratch_path(".yaml");
+  tg_fuzz::write_input(path, data, size);
+  try {
+    (void)tissueguard::config::load_scenario(path);
+  } catch (const tissueguard::Error&) {
+  }
+  return 0;
+}
