@@ -288,3 +288,23 @@ TEST_CASE("bimanual: the second arm is only observed while the surgeon drives it
   const std::string enabled = run_capture("/usr/bin/rostopic echo -n 1 /console/teleop/enabled", 20);
   CHECK(enabled.find("data: True") != std::string::npos);
 }
+
+TEST_CASE("ros_namespace prefixes the arm, the pair and the console topics") {
+  graph().start_fake({"--start-enabled", "--ns", "/dvrk"});
+  auto settings = tg_test::fake_settings();
+  settings.ros_namespace = "dvrk";
+  auto backend = ros1::make_ros1_backend(settings);
+  ServoTap servo("dvrk/PSM1");
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  CHECK(arm.handover() == ros1::Handover::kAutonomous);
+  REQUIRE(hand(arm, true, 3));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().teleop_following; }, 3));
+  CHECK(backend->teleop().following());
+  REQUIRE(wait_until([&] { return servo.from("/fake_dvrk") > 0; }, 3));
+  REQUIRE(hand(arm, false, 3));
+  const std::string state =
+      run_capture("/usr/bin/rostopic echo -n 1 /dvrk/PSM1/operating_state", 20);
+  CHECK(state.find("ENABLED") != std::string::npos);
+}

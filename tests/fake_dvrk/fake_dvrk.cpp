@@ -12,7 +12,7 @@
 //
 // usage: fake_dvrk [--arms PSM1,PSM2] [--pairs MTMR_PSM1,MTML_PSM2] [--console console]
 //                  [--legacy] [--start-enabled] [--rate HZ] [--follow-delay S]
-//                  [--camera-topic T] [--camera-rate HZ] [--preselect PAIR]
+//                  [--camera-topic T] [--camera-rate HZ] [--preselect PAIR] [--ns /dvrk]
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
 #include <diagnostic_msgs/KeyValue.h>
@@ -52,6 +52,7 @@ std::vector<std::string> split(const std::string& s) {
 }
 
 struct Options {
+  std::string ns;  ///< prefix of the dVRK's topics, e.g. "/dvrk" (empty: none)
   std::vector<std::string> arms{"PSM1"};
   std::vector<std::string> pairs{"MTMR_PSM1"};
   std::string console{"console"};
@@ -69,7 +70,7 @@ std::mutex g_mutex;  // one lock for the whole fake: callbacks and the tick shar
 class FakeArm {
  public:
   FakeArm(ros::NodeHandle& nh, const std::string& name, const Options& o) : name_(name), o_(o) {
-    const std::string ns = "/" + name + "/";
+    const std::string ns = o.ns + "/" + name + "/";
     // Start at a pose typical for a PSM in its base frame: 12 cm down the -z axis.
     measured_.translation() = Eigen::Vector3d(0.0, 0.0, -0.12);
     setpoint_ = goal_ = measured_;
@@ -323,7 +324,7 @@ class FakeArm {
 class FakeConsole {
  public:
   FakeConsole(ros::NodeHandle& nh, const Options& o) : o_(o) {
-    const std::string ns = "/" + o.console + "/teleop/";
+    const std::string ns = o.ns + "/" + o.console + "/teleop/";
     pub_enabled_ = nh.advertise<std_msgs::Bool>(ns + "enabled", 10, true);
     pub_selected_ = nh.advertise<std_msgs::String>(ns + "selected", 10, true);
     for (const auto& p : o.pairs) {
@@ -331,10 +332,10 @@ class FakeConsole {
       pair.name = p;
       pair.psm = p.substr(p.find('_') + 1);
       pair.mtm = p.substr(0, p.find('_'));
-      pair.pub_following = nh.advertise<std_msgs::Bool>("/" + p + "/following", 10, true);
+      pair.pub_following = nh.advertise<std_msgs::Bool>(o.ns + "/" + p + "/following", 10, true);
       pair.pub_servo = o.legacy
-                           ? nh.advertise<geometry_msgs::TransformStamped>("/" + pair.psm + "/servo_cp", 10)
-                           : nh.advertise<geometry_msgs::PoseStamped>("/" + pair.psm + "/servo_cp", 10);
+                           ? nh.advertise<geometry_msgs::TransformStamped>(o.ns + "/" + pair.psm + "/servo_cp", 10)
+                           : nh.advertise<geometry_msgs::PoseStamped>(o.ns + "/" + pair.psm + "/servo_cp", 10);
       pairs_.push_back(std::move(pair));
     }
     for (const auto& p : o.preselect) selected_.insert(p);
@@ -528,6 +529,7 @@ int main(int argc, char** argv) {
     if (a == "--arms") o.arms = split(next());
     else if (a == "--pairs") o.pairs = split(next());
     else if (a == "--console") o.console = next();
+    else if (a == "--ns") o.ns = next();
     else if (a == "--legacy") o.legacy = true;
     else if (a == "--start-enabled") o.start_enabled = true;
     else if (a == "--rate") o.rate_hz = std::stod(next());

@@ -29,6 +29,8 @@ void bind(Section& s, RosSettings& v) {
   }
   s.field("node_name", v.node_name);
   check_name(s, "node_name", v.node_name, false);
+  s.field("ros_namespace", v.ros_namespace);
+  check_name(s, "ros_namespace", v.ros_namespace, true);
   s.field("arm", v.arm);
   check_name(s, "arm", v.arm, false);
   s.field("second_arm", v.second_arm);

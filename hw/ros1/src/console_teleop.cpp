@@ -2,18 +2,18 @@
 
 namespace tissueguard::hw::ros1 {
 
-ConsoleTeleopImpl::ConsoleTeleopImpl(std::shared_ptr<RosNode> node, std::string console_namespace,
-                                     std::string teleop_pair)
+ConsoleTeleopImpl::ConsoleTeleopImpl(std::shared_ptr<RosNode> node, const std::string& prefix,
+                                     std::string console_namespace, std::string teleop_pair)
     : node_(std::move(node)), console_namespace_(std::move(console_namespace)),
       pair_(std::move(teleop_pair)) {
   ros::NodeHandle& nh = node_->handle();
   sub_following_ = nh.subscribe<std_msgs::Bool>(
-      "/" + pair_ + "/following", 10, [this](const std_msgs::Bool::ConstPtr& m) {
+      prefix + "/" + pair_ + "/following", 10, [this](const std_msgs::Bool::ConstPtr& m) {
         std::lock_guard<std::mutex> lock(mutex_);
         following_ = m->data;
       });
   sub_enabled_ = nh.subscribe<std_msgs::Bool>(
-      "/" + console_namespace_ + "/teleop/enabled", 10, [this](const std_msgs::Bool::ConstPtr& m) {
+      prefix + "/" + console_namespace_ + "/teleop/enabled", 10, [this](const std_msgs::Bool::ConstPtr& m) {
         std::lock_guard<std::mutex> lock(mutex_);
         enabled_ = m->data;
       });

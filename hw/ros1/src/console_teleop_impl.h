@@ -14,8 +14,8 @@ namespace tissueguard::hw::ros1 {
 
 class ConsoleTeleopImpl final : public ConsoleTeleop {
  public:
-  ConsoleTeleopImpl(std::shared_ptr<RosNode> node, std::string console_namespace,
-                    std::string teleop_pair);
+  ConsoleTeleopImpl(std::shared_ptr<RosNode> node, const std::string& prefix,
+                    std::string console_namespace, std::string teleop_pair);
   ~ConsoleTeleopImpl() override;
   std::optional<Pose> next_goal(const Pose& measured, double now_s) override;
   bool finished() const override { return false; }  // the surgeon hands back at the console

@@ -98,7 +98,7 @@ CrtkArm::~CrtkArm() {
   sub_enabled_.shutdown();
 }
 
-std::string CrtkArm::topic(const std::string& leaf) const { return "/" + options_.arm + "/" + leaf; }
+std::string CrtkArm::topic(const std::string& leaf) const { return options_.prefix + "/" + options_.arm + "/" + leaf; }
 
 void CrtkArm::configure() {
   if (configured_) return;
@@ -137,7 +137,7 @@ void CrtkArm::configure() {
   sub_jaw_ = nh.subscribe(topic("jaw/measured_js"), 10, &CrtkArm::on_jaw, this);
   if (!options_.teleop_pair.empty()) {
     sub_following_ =
-        nh.subscribe("/" + options_.teleop_pair + "/following", 10, &CrtkArm::on_following, this);
+        nh.subscribe(options_.prefix + "/" + options_.teleop_pair + "/following", 10, &CrtkArm::on_following, this);
   }
   if (!options_.observe_only) {
     const std::string cmd = options_.use_move_cp ? "move_cp" : "servo_cp";
@@ -151,7 +151,7 @@ void CrtkArm::configure() {
     pub_jaw_ = nh.advertise<sensor_msgs::JointState>(
         topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"), 10);
     if (!options_.teleop_pair.empty()) {
-      const std::string ns = "/" + options_.console_namespace + "/teleop/";
+      const std::string ns = options_.prefix + "/" + options_.console_namespace + "/teleop/";
       sub_enabled_ = nh.subscribe(ns + "enabled", 10, &CrtkArm::on_teleop_enabled, this);
       // Latched: a console that connects late still gets the last enable/select.
       pub_teleop_enable_ = nh.advertise<std_msgs::Bool>(ns + "enable", 10, true);
@@ -224,7 +224,7 @@ void CrtkArm::on_jaw(const sensor_msgs::JointState::ConstPtr& m) {
 void CrtkArm::on_following(const std_msgs::Bool::ConstPtr& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   shared_->following = m->data;
-  if (bag_) bag_->write("/" + options_.teleop_pair + "/following", ros::Time::now(), *m);
+  if (bag_) bag_->write(options_.prefix + "/" + options_.teleop_pair + "/following", ros::Time::now(), *m);
 }
 
 void CrtkArm::on_teleop_enabled(const std_msgs::Bool::ConstPtr& m) {
@@ -431,11 +431,11 @@ void CrtkArm::publish_teleop_enable(bool enable) {
   std_msgs::Bool m;
   m.data = enable;
   pub_teleop_enable_.publish(m);
-  if (bag_) bag_->write("/" + options_.console_namespace + "/teleop/enable", ros::Time::now(), m);
+  if (bag_) bag_->write(options_.prefix + "/" + options_.console_namespace + "/teleop/enable", ros::Time::now(), m);
 }
 
 void CrtkArm::publish_select() {
-  const std::string ns = "/" + options_.console_namespace + "/teleop/";
+  const std::string ns = options_.prefix + "/" + options_.console_namespace + "/teleop/";
   if (options_.select_key_value) {
     // dVRK 2.0-2.3: key = MTM, value = PSM (the pair name is MTM_PSM).
     const auto cut = options_.teleop_pair.find('_');
@@ -453,7 +453,7 @@ void CrtkArm::publish_select() {
 }
 
 void CrtkArm::publish_unselect() {
-  const std::string ns = "/" + options_.console_namespace + "/teleop/";
+  const std::string ns = options_.prefix + "/" + options_.console_namespace + "/teleop/";
   if (options_.select_key_value) {
     // dVRK 2.0-2.3: an empty PSM frees the MTM.
     diagnostic_msgs::KeyValue m;
@@ -602,7 +602,7 @@ bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
                                                     : std::string("enabled")) +
                  " " + fmt(options_.handover_timeout_s, 1) + " s after " +
                  (options_.release_by_unselect ? std::string("unselecting it")
-                                               : "/" + options_.console_namespace +
+                                               : options_.prefix + "/" + options_.console_namespace +
                                                      "/teleop/enable false"));
     }
   }

@@ -21,6 +21,7 @@
 namespace tissueguard::hw::ros1 {
 
 struct CrtkArmOptions {
+  std::string prefix;                    ///< namespace in front of every topic ("" or "/dvrk")
   std::string arm{"PSM1"};               ///< arm namespace
   std::string console_namespace{"console"};
   std::string teleop_pair{"MTMR_PSM1"};  ///< empty: no teleop hand-over (observe-only arms)

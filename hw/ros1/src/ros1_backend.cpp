@@ -13,6 +13,13 @@ namespace tissueguard::hw::ros1 {
 
 namespace {
 
+// "" -> "", "dvrk" or "/dvrk/" -> "/dvrk": prepended to absolute topic names.
+std::string prefix(std::string ns) {
+  while (!ns.empty() && ns.back() == '/') ns.pop_back();
+  if (!ns.empty() && ns.front() != '/') ns.insert(ns.begin(), '/');
+  return ns;
+}
+
 class Backend final : public Ros1Backend {
  public:
   explicit Backend(const config::RosSettings& s) {
@@ -33,6 +40,7 @@ class Backend final : public Ros1Backend {
                                                   s.max_frame_age_s, s.connect_timeout_s);
 
     CrtkArmOptions o;
+    o.prefix = prefix(s.ros_namespace);
     o.arm = s.arm;
     o.console_namespace = s.console_namespace;
     o.teleop_pair = s.teleop_pair;
@@ -82,7 +90,8 @@ class Backend final : public Ros1Backend {
       o2.release_by_unselect = false;
       second_ = std::make_unique<CrtkArm>(node_, o2, MotionInterlock{}, bag_);
     }
-    teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, s.console_namespace, s.teleop_pair);
+    teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, o.prefix, s.console_namespace,
+                                                  s.teleop_pair);
   }
 
   ~Backend() override {

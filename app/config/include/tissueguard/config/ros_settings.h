@@ -9,6 +9,9 @@ namespace tissueguard::config {
 struct RosSettings {
   std::string master_uri;                  ///< empty: $ROS_MASTER_URI
   std::string node_name{"tissueguard"};    ///< ROS node name (made unique per process)
+  /// Namespace in front of the dVRK's topics (empty: none; "dvrk" for a system started
+  /// with __ns:=dvrk, or dVRK 1.x). The camera topic is used as written.
+  std::string ros_namespace;
   std::string arm{"PSM1"};                 ///< autonomous arm namespace
   std::string second_arm;                  ///< bimanual: the teleoperated arm (e.g. PSM2)
   std::string teleop_pair{"MTMR_PSM1"};    ///< console teleop pair for hand-over
