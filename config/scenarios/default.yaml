@@ -29,8 +29,9 @@ material:
 
 solver:
   dt_s: 0.05                     # FEM time step [s]
-  cg_iterations: 10              # conjugate-gradient iterations per step (cap) [-]
+  cg_iterations: 30              # CG iterations per step (cap; 10 leaves mm/s jitter) [-]
   cg_tolerance: 1.0e-6           # relative CG tolerance [-]
+  line_search: true              # Newton with line search (without it Bullet can blow up) [-]
   table_stiffness_1_s2: 20000    # table penalty stiffness per unit node mass [1/s^2]
   table_friction_1_s: 40         # viscous friction of nodes on the table [1/s]
   settle_speed_m_s: 0.001        # settled when every free node is slower than this [m/s]

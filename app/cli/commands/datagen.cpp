@@ -1,6 +1,7 @@
 // tissueguard datagen: self-supervised DeformerNet samples from the simulated world.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -102,7 +103,8 @@ int run(Args& args) {
     if (p.elapsed_s > 0 && p.written_this_run > 0)
       std::cerr << "time: fem " << p.fem_s << " s (" << p.fem_steps << " steps), render "
                 << p.render_s << " s, sampling " << p.sample_s << " s, total " << p.elapsed_s
-                << " s\n";
+                << " s wall, " << p.cpu_s << " s CPU = " << p.written_this_run / std::max(p.cpu_s, 1e-9)
+                << " samples per CPU-second\n";
   }
   return kExitOk;
 }

@@ -64,6 +64,7 @@ void bind_solver(Section& s, SolverScenario& v) {
   s.field("dt_s", v.dt_s, {0.001, 0.2});
   s.field("cg_iterations", v.cg_iterations, {1, 300});
   s.field("cg_tolerance", v.cg_tolerance, {1e-12, 1e-2});
+  s.field("line_search", v.line_search);
   s.field("table_stiffness_1_s2", v.table_stiffness_1_s2, {0, 1e7});
   s.field("table_friction_1_s", v.table_friction_1_s, {0, 1e4});
   s.field("settle_speed_m_s", v.settle_speed_m_s, {1e-6, 0.1});

@@ -7,6 +7,7 @@ void bind(Section& s, SimSettings& v) {
   s.field("depth_noise_m", v.depth_noise_m, {0, 0.01});
   s.field("dropout_fraction", v.dropout_fraction, {0, 0.9});
   s.field("seed", v.seed, {0, 4294967295.0});
+  s.field("real_time", v.real_time);
   s.finish();
 }
 

@@ -48,6 +48,7 @@ void write_atomically(const fs::path& p, const std::string& text) {
 struct ProgressFile {
   std::uint64_t next_j{0};
   std::size_t written{0};
+  std::size_t partial{0};  ///< samples of group next_j already written (a quota cut it)
   std::map<std::string, std::size_t> rejects;
 };
 
@@ -63,6 +64,7 @@ ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const c
                         "scenario or point count; use another --out or the same flags");
     pf.next_j = n["next_group"].as<std::uint64_t>();
     pf.written = n["written"].as<std::size_t>();
+    if (n["partial"]) pf.partial = n["partial"].as<std::size_t>();
     if (n["rejects"])
       for (auto it = n["rejects"].begin(); it != n["rejects"].end(); ++it)
         pf.rejects[it->first.as<std::string>()] = it->second.as<std::size_t>();
@@ -84,6 +86,7 @@ void write_progress(const fs::path& p, const DatagenOptions& opt, const config::
   e << YAML::Key << "target" << YAML::Value << target;
   e << YAML::Key << "written" << YAML::Value << pf.written;
   e << YAML::Key << "next_group" << YAML::Value << pf.next_j;
+  e << YAML::Key << "partial" << YAML::Value << pf.partial;
   e << YAML::Key << "rejects" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : pf.rejects) e << YAML::Key << k << YAML::Value << v;
   e << YAML::EndMap;
@@ -126,6 +129,7 @@ DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSetting
                       std::to_string(opt.shards) + " is not in 0.." +
                       std::to_string(opt.shards - 1));
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
   const fs::path dir(opt.out_dir);
   fs::create_directories(dir);
   SampleGenerator gen(sc, sim, opt.generator);
@@ -162,10 +166,18 @@ DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSetting
     pr.render_s += st.render_s;
     pr.sample_s += st.sample_s;
     pr.fem_steps += st.fem_steps;
+    bool whole = true;
     if (ok) {
-      for (const auto& s : samples) {
-        if (pr.written >= pr.target) break;
-        writer.write(s);
+      // A resumed run skips what an earlier run with a smaller --count already wrote of
+      // this group; a group cut by the quota stays current, so a later, larger --count
+      // continues it: any sequence of runs gives the same file as one run.
+      for (std::size_t k = pf.partial; k < samples.size(); ++k) {
+        if (pr.written >= pr.target) {
+          whole = false;
+          pf.partial = k;
+          break;
+        }
+        writer.write(samples[k]);
         ++pr.written;
         ++pr.written_this_run;
       }
@@ -173,18 +185,23 @@ DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSetting
       ++pf.rejects[reason];
       pr.rejects = pf.rejects;
     }
-    ++pf.next_j;
+    if (whole) {
+      pf.partial = 0;
+      ++pf.next_j;
+    }
     pr.groups = pf.next_j;
     writer.flush();
     pf.written = pr.written;
     write_progress(progress_path, opt, sc, pf, pr.target);
     pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    pr.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     if (on_progress) on_progress(pr);
     if (pf.next_j > 1000 + 100 * pr.target)
       throw HardwareError("datagen: " + std::to_string(pr.rejected()) +
                           " groups rejected; the scenario does not produce valid samples");
   }
   pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  pr.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   return pr;
 }
 

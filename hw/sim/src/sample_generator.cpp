@@ -17,7 +17,17 @@ double seconds_since(Clock::time_point t0) {
 }
 }  // namespace
 
-Eigen::Matrix3Xf farthest_point_sample(const std::vector<Eigen::Vector3f>& pts, int n) {
+Eigen::Matrix3Xf farthest_point_sample(const std::vector<Eigen::Vector3f>& all, int n) {
+  // FPS costs N*n; a dense depth image gives N >> n. Thin it to about 4n with a fixed stride
+  // first (a coarser image, in effect): the n farthest points barely change.
+  std::vector<Eigen::Vector3f> thinned;
+  const std::vector<Eigen::Vector3f>* src = &all;
+  if (static_cast<int>(all.size()) > 4 * n) {
+    const std::size_t stride = (all.size() + 4 * static_cast<std::size_t>(n) - 1) / (4 * static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < all.size(); i += stride) thinned.push_back(all[i]);
+    src = &thinned;
+  }
+  const std::vector<Eigen::Vector3f>& pts = *src;
   const int N = static_cast<int>(pts.size());
   if (N < n)
     throw CloudError("farthest point sampling: " + std::to_string(N) + " points, need " +
@@ -181,8 +191,8 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
       for (int a = 0; a < arms; ++a) t.set_gripper(a, mv[a].at(double(k) / n));
       t.step();
       ++step_count;
-      if (!t.finite()) {
-        reason = "non_finite";
+      if (!t.healthy()) {
+        reason = t.finite() ? "blew_up" : "non_finite";
         return false;
       }
       const bool last = leg == legs - 1 && k == n;
@@ -196,8 +206,8 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
     stats->fem_steps = static_cast<int>(t.steps_taken() - steps0);
     stats->fem_s = fem_s;
   }
-  if (!t.finite()) {
-    reason = "non_finite";
+  if (!t.healthy()) {
+    reason = t.finite() ? "blew_up" : "non_finite";
     return false;
   }
   if (!settled) {

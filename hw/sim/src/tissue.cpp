@@ -235,7 +235,7 @@ Tissue::Tissue(TetMesh mesh, Material material, Attachment attachment, SolverSet
   w.addForce(psb, bt_->elastic.get());
   w.addForce(psb, bt_->table.get());
   w.setImplicit(true);
-  w.setLineSearch(false);
+  w.setLineSearch(solver_.line_search);
   w.setUseProjection(true);
   reset();
 }
@@ -264,6 +264,7 @@ void Tissue::reset() {
   local_ = {};
   apply_fixed_masses();
   max_speed_ = 0;
+  failed_since_reset_ = 0;
   pull();
 }
 
@@ -300,21 +301,71 @@ const std::vector<int>& Tissue::grasped_nodes(int slot) const { return grasped_[
 void Tissue::set_gripper(int slot, const Eigen::Isometry3d& pose) { target_[slot] = pose; }
 Eigen::Isometry3d Tissue::gripper(int slot) const { return gripper_[slot]; }
 
-void Tissue::step() {
+namespace {
+Eigen::Isometry3d blend(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double s) {
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.linear() = Eigen::Quaterniond(a.rotation()).slerp(s, Eigen::Quaterniond(b.rotation()))
+                   .normalized().toRotationMatrix();
+  p.translation() = (1 - s) * a.translation() + s * b.translation();
+  return p;
+}
+}  // namespace
+
+// One Bullet step of dt that takes the grippers from blend(from, target, s0) to s1.
+bool Tissue::step_once(double dt, const std::array<Eigen::Isometry3d, 2>& from, double s0,
+                       double s1) {
   btSoftBody* psb = bt_->body;
-  const double dt = solver_.dt_s;
   // Kinematic nodes: zero inverse mass (Bullet projects them out of the solve) and the
   // velocity that brings them to the gripper's target by the end of the step; the implicit
   // solver keeps v_n for such nodes, so set both.
-  for (int s = 0; s < 2; ++s)
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::Isometry3d a = blend(from[s], target_[s], s0), b = blend(from[s], target_[s], s1);
     for (std::size_t k = 0; k < grasped_[s].size(); ++k) {
       auto& nd = psb->m_nodes[grasped_[s][k]];
-      const btVector3 v = (bt(target_[s] * local_[s][k]) - nd.m_x) / dt;
+      nd.m_x = nd.m_q = bt(a * local_[s][k]);
+      const btVector3 v = (bt(b * local_[s][k]) - nd.m_x) / dt;
       nd.m_v = nd.m_vn = v;
     }
+  }
   for (int i = 0; i < psb->m_nodes.size(); ++i)
     if (fixed_[i]) psb->m_nodes[i].m_v = psb->m_nodes[i].m_vn = btVector3(0, 0, 0);
   bt_->world->stepSimulation(dt, 0, dt);
+  double vmax = 0;
+  for (int i = 0; i < psb->m_nodes.size(); ++i) {
+    const auto& nd = psb->m_nodes[i];
+    if (nd.m_im > 0) vmax = std::max(vmax, static_cast<double>(nd.m_v.length()));
+    if (!std::isfinite(nd.m_x.x() + nd.m_x.y() + nd.m_x.z())) return false;
+  }
+  return vmax < solver_.blowup_speed_m_s;
+}
+
+void Tissue::step() {
+  btSoftBody* psb = bt_->body;
+  const double dt = solver_.dt_s;
+  const std::array<Eigen::Isometry3d, 2> from = gripper_;
+  // Bullet's Newton step can blow up (an indefinite Neo-Hookean Hessian under strong
+  // compression makes its CG bail out). A quasi-static tissue never moves at metres per
+  // second, so such a step is undone and redone in 4, then 16 substeps.
+  std::vector<btVector3> x0(static_cast<std::size_t>(psb->m_nodes.size())), v0(x0.size());
+  for (int i = 0; i < psb->m_nodes.size(); ++i) {
+    x0[i] = psb->m_nodes[i].m_x;
+    v0[i] = psb->m_nodes[i].m_v;
+  }
+  bool ok = step_once(dt, from, 0.0, 1.0);
+  for (int n : {4, 16}) {
+    if (ok) break;
+    ++retried_;
+    for (int i = 0; i < psb->m_nodes.size(); ++i) {
+      psb->m_nodes[i].m_x = psb->m_nodes[i].m_q = x0[i];
+      psb->m_nodes[i].m_v = psb->m_nodes[i].m_vn = v0[i];
+    }
+    ok = true;
+    for (int k = 0; k < n && ok; ++k) ok = step_once(dt / n, from, double(k) / n, double(k + 1) / n);
+  }
+  if (!ok) {
+    ++failed_;
+    ++failed_since_reset_;
+  }
   // Snap the kinematic nodes exactly onto their targets (no drift from rounding).
   for (int s = 0; s < 2; ++s) {
     for (std::size_t k = 0; k < grasped_[s].size(); ++k) {
@@ -387,6 +438,7 @@ void Tissue::restore(const State& s) {
   grasped_ = s.grasped;
   local_ = s.local;
   time_s_ = s.time_s;
+  failed_since_reset_ = 0;
   apply_fixed_masses();
   pull();
 }

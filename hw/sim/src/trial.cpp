@@ -74,6 +74,7 @@ TissueInstance draw_tissue(const config::Scenario& sc, std::uint64_t seed) {
   t.solver.dt_s = so.dt_s;
   t.solver.cg_iterations = so.cg_iterations;
   t.solver.cg_tolerance = so.cg_tolerance;
+  t.solver.line_search = so.line_search;
   t.solver.table_stiffness_1_s2 = so.table_stiffness_1_s2;
   t.solver.table_friction_1_s = so.table_friction_1_s;
   return t;

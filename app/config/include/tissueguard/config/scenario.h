@@ -43,7 +43,8 @@ struct MaterialScenario {
 /// The FEM solver and the settling rule.
 struct SolverScenario {
   double dt_s{0.05};
-  int cg_iterations{10};
+  int cg_iterations{30};
+  bool line_search{true};          ///< Newton with line search (Bullet blows up without it)
   double cg_tolerance{1e-6};
   double table_stiffness_1_s2{2e4};
   double table_friction_1_s{40};

@@ -32,7 +32,8 @@ struct DatagenProgress {
   std::size_t resumed_from{0};
   std::uint64_t groups{0};   ///< groups run in this shard (all runs)
   std::map<std::string, std::size_t> rejects;  ///< rejected groups by reason
-  double elapsed_s{0};       ///< this run
+  double elapsed_s{0};       ///< this run, wall clock [s]
+  double cpu_s{0};           ///< this run, CPU time of this process [s]
   std::size_t written_this_run{0};
   double fem_s{0}, render_s{0}, sample_s{0};
   long fem_steps{0};

@@ -37,6 +37,8 @@ struct SolverSettings {
   double table_friction_1_s{40.0};   ///< viscous friction of nodes on the table [1/s]
   double table_z_m{0.0};             ///< table height [m]
   double gravity_m_s2{9.81};
+  bool line_search{true};            ///< Newton with line search (no blow-ups; about as fast)
+  double blowup_speed_m_s{2.0};      ///< a free node faster than this: redo the step in substeps
 };
 
 /// "bottom": every bottom node fixed (glued to the table); "edge": the end face x = +L/2 fixed;
@@ -95,11 +97,17 @@ class Tissue {
   void restore(const State& s);
 
   std::uint64_t steps_taken() const { return steps_; }
+  /// Steps that had to be redone in substeps, and steps that blew up even so.
+  std::uint64_t retried_steps() const { return retried_; }
+  std::uint64_t failed_steps() const { return failed_; }
+  /// No step blew up since the last reset() / restore().
+  bool healthy() const { return failed_since_reset_ == 0 && finite(); }
 
  private:
   struct Bullet;
   void apply_fixed_masses();
   void pull();
+  bool step_once(double dt, const std::array<Eigen::Isometry3d, 2>& from, double s0, double s1);
   TetMesh mesh_;
   Material material_;
   Attachment attachment_;
@@ -117,6 +125,9 @@ class Tissue {
   double time_s_{0};
   double max_speed_{0};
   std::uint64_t steps_{0};
+  std::uint64_t retried_{0};
+  std::uint64_t failed_{0};
+  std::uint64_t failed_since_reset_{0};
 };
 
 }  // namespace tissueguard::hw::sim

@@ -1,0 +1,67 @@
+#pragma once
+// The simulated PSM: a kinematic gripper that moves towards its commanded pose within the
+// arm's limits and speed, one FEM step at a time (the backend calls tick()). Faults can be
+// injected: FAULT state, a disconnect (its state stops updating), and lag (commands take
+// effect late).
+#include <deque>
+#include <string>
+
+#include "tissueguard/hw/arm.h"
+
+namespace tissueguard::hw::sim {
+
+class SimArm : public Arm {
+ public:
+  SimArm(std::string name, ArmLimits limits, double max_rate_rad_s, const double* clock_s);
+
+  // hw::Arm
+  std::string name() const override { return name_; }
+  ArmState state() const override { return state_; }
+  ArmLimits limits() const override { return limits_; }
+  /// servo: a goal within the step limits and the workspace; move: any goal in the
+  /// workspace; hold: stay. Throws HardwareError for a non-finite pose, a goal outside the
+  /// workspace, a servo step over the limits, or a command while not enabled.
+  void command(const ArmCommand& cmd) override;
+  bool set_teleop(bool enabled) override;
+  void configure() override;
+  void activate() override;
+  void read() override;
+  void write() override;
+  void deactivate() override;
+
+  // The simulation side.
+  /// Moves the gripper one step of dt towards the active goal (speed-limited); returns it.
+  const Eigen::Isometry3d& tick(double dt);
+  /// Places the gripper (no motion), e.g. at the grasp; clears any goal.
+  void place(const Eigen::Isometry3d& pose);
+  /// Sets the goal directly (goal-making and tests; bypasses lifecycle and lag).
+  void drive_to(const Eigen::Isometry3d& goal);
+  bool moving() const;
+  const Eigen::Isometry3d& pose() const { return pose_; }
+
+  void inject_fault(double until_s);
+  void inject_disconnect(double until_s);
+  void inject_lag(double lag_s, double until_s);
+  void clear_faults();
+
+ private:
+  double now() const { return clock_ ? *clock_ : 0.0; }
+  std::string name_;
+  ArmLimits limits_;
+  double max_rate_rad_s_;
+  const double* clock_;
+  ArmState state_;
+  ArmCommand pending_;
+  struct Queued {
+    double apply_at_s;
+    Eigen::Isometry3d goal;
+  };
+  std::deque<Queued> queue_;  ///< accepted goals waiting out the lag
+  Eigen::Isometry3d pose_{Eigen::Isometry3d::Identity()};
+  Eigen::Isometry3d goal_{Eigen::Isometry3d::Identity()};
+  bool configured_{false};
+  bool active_{false};
+  double fault_until_{-1}, disconnect_until_{-1}, lag_until_{-1}, lag_s_{0};
+};
+
+}  // namespace tissueguard::hw::sim

@@ -1,0 +1,147 @@
+#include "tissueguard/hw/sim/sim_arm.h"
+
+#include <sstream>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/hw/sim/gripper_motion.h"
+
+namespace tissueguard::hw::sim {
+
+SimArm::SimArm(std::string name, ArmLimits limits, double max_rate_rad_s, const double* clock_s)
+    : name_(std::move(name)), limits_(limits), max_rate_rad_s_(max_rate_rad_s), clock_(clock_s) {
+  state_.operating = OperatingState::kDisabled;
+}
+
+void SimArm::configure() {
+  configured_ = true;
+  state_.connected = true;
+  state_.operating = OperatingState::kDisabled;
+  read();
+}
+
+void SimArm::activate() {
+  if (!configured_) configure();
+  active_ = true;
+  state_.operating = OperatingState::kEnabled;
+  state_.homed = true;
+  state_.error.clear();
+  read();
+}
+
+void SimArm::deactivate() {
+  goal_ = pose_;
+  queue_.clear();
+  pending_ = {};
+  active_ = false;
+  state_.operating = OperatingState::kDisabled;
+  state_.teleop_following = false;
+}
+
+void SimArm::read() {
+  const double t = now();
+  if (t < disconnect_until_) {
+    state_.connected = false;  // no update: the stamp stops
+    return;
+  }
+  state_.connected = configured_;
+  if (t < fault_until_) {
+    state_.operating = OperatingState::kFault;
+    state_.error = "injected fault";
+  } else if (state_.operating == OperatingState::kFault) {
+    state_.operating = active_ ? OperatingState::kEnabled : OperatingState::kDisabled;
+    state_.error.clear();
+  }
+  state_.measured = Pose::from_isometry(pose_);
+  state_.stamp_s = t > 0 ? t : 1e-9;  // 0 means invalid
+  state_.busy = moving();
+}
+
+void SimArm::command(const ArmCommand& cmd) {
+  if (cmd.kind == CommandKind::kNone) return;
+  if (cmd.kind != CommandKind::kHold && !cmd.goal.finite())
+    throw HardwareError(name_ + ": command with a non-finite pose");
+  if (state_.operating != OperatingState::kEnabled)
+    throw HardwareError(name_ + ": command refused: arm is " + to_string(state_.operating));
+  if (cmd.kind != CommandKind::kHold) {
+    const Eigen::Vector3d p = cmd.goal.position_m;
+    for (int i = 0; i < 3; ++i)
+      if (p[i] < limits_.workspace_min_m[i] - 1e-9 || p[i] > limits_.workspace_max_m[i] + 1e-9) {
+        std::ostringstream m;
+        m << name_ << ": goal (" << p.transpose() << ") m is outside the workspace";
+        throw HardwareError(m.str());
+      }
+    if (cmd.kind == CommandKind::kServo) {
+      const double d = (p - pose_.translation()).norm();
+      const double a = rotation_angle(pose_.rotation(), cmd.goal.isometry().rotation());
+      if (d > limits_.max_step_translation_m + 1e-9 || a > limits_.max_step_rotation_rad + 1e-9) {
+        std::ostringstream m;
+        m << name_ << ": servo step of " << d * 1000 << " mm / " << a
+          << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000
+          << " mm / " << limits_.max_step_rotation_rad << " rad)";
+        throw HardwareError(m.str());
+      }
+    }
+  }
+  pending_ = cmd;
+}
+
+void SimArm::write() {
+  if (pending_.kind == CommandKind::kNone) return;
+  const ArmCommand cmd = pending_;
+  pending_ = {};
+  if (state_.operating != OperatingState::kEnabled) return;
+  const Eigen::Isometry3d goal = cmd.kind == CommandKind::kHold ? pose_ : cmd.goal.isometry();
+  if (cmd.kind == CommandKind::kHold) queue_.clear();
+  const double lag = now() < lag_until_ ? lag_s_ : 0.0;
+  queue_.push_back({now() + lag, goal});
+}
+
+bool SimArm::set_teleop(bool enabled) {
+  state_.teleop_following = enabled;
+  return true;
+}
+
+const Eigen::Isometry3d& SimArm::tick(double dt) {
+  while (!queue_.empty() && queue_.front().apply_at_s <= now() + 1e-12) {
+    goal_ = queue_.front().goal;
+    queue_.pop_front();
+  }
+  if (state_.operating == OperatingState::kFault || now() < fault_until_) {
+    goal_ = pose_;  // a faulted arm stops where it is
+    queue_.clear();
+    return pose_;
+  }
+  pose_ = step_towards(pose_, goal_, limits_.max_speed_m_s * dt, max_rate_rad_s_ * dt);
+  return pose_;
+}
+
+void SimArm::place(const Eigen::Isometry3d& pose) {
+  pose_ = goal_ = pose;
+  queue_.clear();
+  pending_ = {};
+  state_.measured = Pose::from_isometry(pose_);
+}
+
+void SimArm::drive_to(const Eigen::Isometry3d& goal) {
+  goal_ = goal;
+  queue_.clear();
+}
+
+bool SimArm::moving() const {
+  if (!queue_.empty()) return true;
+  return (goal_.translation() - pose_.translation()).norm() > 1e-9 ||
+         rotation_angle(goal_.rotation(), pose_.rotation()) > 1e-9;
+}
+
+void SimArm::inject_fault(double until_s) { fault_until_ = until_s; }
+void SimArm::inject_disconnect(double until_s) { disconnect_until_ = until_s; }
+void SimArm::inject_lag(double lag_s, double until_s) {
+  lag_s_ = lag_s;
+  lag_until_ = until_s;
+}
+void SimArm::clear_faults() {
+  fault_until_ = disconnect_until_ = lag_until_ = -1;
+  lag_s_ = 0;
+}
+
+}  // namespace tissueguard::hw::sim

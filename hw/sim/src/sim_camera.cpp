@@ -1,0 +1,45 @@
+#include "tissueguard/hw/sim/sim_camera.h"
+
+#include <chrono>
+
+namespace tissueguard::hw::sim {
+
+SimCamera::SimCamera(const Tissue* tissue, CameraModel model, SensorNoise noise,
+                     RenderMethod method, const double* clock_s)
+    : tissue_(tissue), model_(model), noise_(noise), method_(method), clock_(clock_s) {}
+
+CameraFrame SimCamera::render_now(bool with_noise) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto depth = render_depth(method_, model_, tissue_->positions(), tissue_->mesh().surface);
+  SensorNoise n = noise_;
+  if (!with_noise) n.noise_m = n.dropout_fraction = 0;
+  CameraFrame f = depth_to_frame(model_, depth, n, now() > 0 ? now() : 1e-9, sequence_ + 1);
+  render_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return f;
+}
+
+void SimCamera::trigger() {
+  if (!active_) return;
+  if (now() < dropout_until_ || now() < freeze_until_) return;  // nothing new comes out
+  CameraFrame f = render_now(true);
+  ++sequence_;
+  in_flight_.push_back(std::move(f));
+}
+
+std::optional<CameraFrame> SimCamera::latest() const {
+  if (now() < dropout_until_) return std::nullopt;
+  // Deliver what has waited out the latency (delivery state only, hence mutable).
+  auto& q = in_flight_;
+  while (!q.empty() && q.front().stamp_s + latency_s_ <= now() + 1e-12) {
+    last_ = std::move(q.front());
+    q.pop_front();
+  }
+  return last_;
+}
+
+void SimCamera::clear_faults() {
+  dropout_until_ = freeze_until_ = -1;
+  latency_s_ = 0;
+}
+
+}  // namespace tissueguard::hw::sim

@@ -1,0 +1,144 @@
+// The dataset generator: same seed -> same samples, valid samples, sharding, resume.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <unistd.h>
+
+#include "tissueguard/config/scenario.h"
+#include "tissueguard/hw/sim/datagen.h"
+#include "tissueguard/hw/sim/sample_generator.h"
+#include "tissueguard/io/dataset.h"
+
+namespace fs = std::filesystem;
+using namespace tissueguard;
+using namespace tissueguard::hw::sim;
+
+namespace {
+config::Scenario scenario() {
+  return config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/default.yaml");
+}
+GeneratorOptions small() {
+  GeneratorOptions o;
+  o.points = 256;  // keeps the test fast; the network uses 1024
+  return o;
+}
+std::string bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+fs::path fresh(const std::string& n) {
+  fs::path d = fs::temp_directory_path() / ("tg_datagen_" + n + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+}  // namespace
+
+TEST_CASE("the same seed gives bit-identical samples; another seed gives others") {
+  const auto sc = scenario();
+  config::SimSettings sim;
+  SampleGenerator a(sc, sim, small()), b(sc, sim, small());
+  std::vector<io::Sample> sa, sb;
+  std::string ra, rb;
+  int compared = 0;
+  for (std::uint64_t g = 0; g < 3; ++g) {
+    const bool oka = a.group(11, g, sa, ra), okb = b.group(11, g, sb, rb);
+    REQUIRE(oka == okb);
+    if (!oka) continue;
+    REQUIRE(sa.size() == sb.size());
+    for (std::size_t i = 0; i < sa.size(); ++i) {
+      CHECK(sa[i].seed == sb[i].seed);
+      CHECK((sa[i].current - sb[i].current).cwiseAbs().maxCoeff() == 0.0f);
+      CHECK((sa[i].goal - sb[i].goal).cwiseAbs().maxCoeff() == 0.0f);
+      CHECK(sa[i].translation_m[0] == sb[i].translation_m[0]);
+      ++compared;
+    }
+  }
+  CHECK(compared > 0);
+  std::vector<io::Sample> sc2;
+  std::string rc;
+  REQUIRE(a.group(12, 0, sc2, rc));
+  REQUIRE(b.group(11, 0, sb, rb));
+  CHECK((sc2[0].goal - sb[0].goal).cwiseAbs().maxCoeff() > 1e-4f);
+}
+
+TEST_CASE("samples are well-formed: finite, the manipulation channel marks the grasp, a rotation") {
+  const auto sc = scenario();
+  SampleGenerator gen(sc, config::SimSettings{}, small());
+  std::vector<io::Sample> s;
+  std::string reason;
+  int groups = 0;
+  for (std::uint64_t g = 0; g < 6 && s.empty(); ++g, ++groups) gen.group(3, g, s, reason);
+  REQUIRE_FALSE(s.empty());
+  for (const auto& x : s) {
+    CHECK(x.current.rows() == 4);
+    CHECK(x.current.cols() == 256);
+    CHECK(x.current.allFinite());
+    CHECK(x.goal.allFinite());
+    // 50 per 1024 points: round(50 / 4) = 13 of 256 flagged, and they are the nearest to the
+    // grasp point: every flagged point is closer than every unflagged one.
+    CHECK(x.current.row(3).sum() == 13.0f);
+    float flagged_max = 0, other_min = 1e9f;
+    for (int i = 0; i < 256; ++i) {
+      const float d = (x.current.col(i).head<3>() - x.grasp_m[0]).norm();
+      if (x.current(3, i) == 1.0f) flagged_max = std::max(flagged_max, d);
+      else other_min = std::min(other_min, d);
+    }
+    CHECK(flagged_max <= other_min);
+    CHECK(flagged_max < 0.04f);
+    CHECK((x.rotation[0] * x.rotation[0].transpose() - Eigen::Matrix3f::Identity()).norm() < 1e-5f);
+    CHECK(x.rotation[0].determinant() == doctest::Approx(1.0).epsilon(1e-5));
+  }
+  // Along one motion the remaining translation shrinks towards the final state.
+  CHECK(s.front().translation_m[0].norm() >= s.back().translation_m[0].norm());
+}
+
+TEST_CASE("two shards together and an interrupted, resumed run give the same files") {
+  const auto sc = scenario();
+  config::SimSettings sim;
+  DatagenOptions o;
+  o.count = 40;
+  o.seed = 5;
+  o.shards = 2;
+  o.generator = small();
+  o.scenario_arg = "default";
+
+  const fs::path a = fresh("a"), b = fresh("b");
+  for (int s = 0; s < 2; ++s) {
+    o.out_dir = a.string();
+    o.shard = s;
+    const auto p = run_datagen(sc, sim, o);
+    CHECK(p.written == 20);  // 40 over 2 shards
+  }
+  CHECK(io::DatasetReader(a.string()).count() == 40);
+  CHECK(fs::exists(a / "dataset.yaml"));
+
+  // Shard 0 again, interrupted after its first group, with a torn record appended.
+  o.out_dir = b.string();
+  o.shard = 0;
+  struct Stop {};
+  std::size_t w = 0;
+  try {
+    run_datagen(sc, sim, o, [&w](const DatagenProgress& p) {
+      w = p.written;
+      if (p.written > 0) throw Stop{};
+    });
+  } catch (const Stop&) {
+  }
+  REQUIRE(w > 0);
+  REQUIRE(w + 2 < 20);
+  const fs::path shard = b / io::shard_file_name(0, 2);
+  REQUIRE(fs::exists(shard));
+  { std::ofstream(shard, std::ios::binary | std::ios::app) << std::string(100, 'x'); }
+  // Resumed in two runs: first to a count that cuts a motion short, then to the full one.
+  o.count = 2 * (w + 2);
+  CHECK(run_datagen(sc, sim, o).written == w + 2);
+  o.count = 40;
+  const auto p = run_datagen(sc, sim, o);
+  CHECK(p.written == 20);
+  CHECK(p.resumed_from == w + 2);
+  CHECK(bytes(shard) == bytes(a / io::shard_file_name(0, 2)));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
