@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "tissueguard/config/scenario.h"
 #include "tissueguard/core/error.h"
@@ -176,4 +177,23 @@ TEST_CASE("the goal frame shows the tissue moved by the goal motion") {
   // Same gripper path end, same tissue: close to the goal (history only through friction).
   CHECK(be->node_distance_to_goal_mm() < 1.0);
   CHECK(be->chamfer_to_goal_mm() < 0.5 * before);
+}
+
+TEST_CASE("every shipped scenario builds a trial whose goal differs from its start") {
+  namespace fs = std::filesystem;
+  for (const auto& e : fs::directory_iterator(std::string(TG_SOURCE_DIR) + "/config/scenarios")) {
+    if (e.path().extension() != ".yaml") continue;
+    CAPTURE(e.path().string());
+    const auto sc = tissueguard::config::load_scenario(e.path().string());
+    tissueguard::config::SimSettings sim;
+    auto be = make_sim_backend(sc, sim, 1);
+    CHECK(be->arm_count() == (sc.bimanual() ? 2 : 1));
+    CHECK((be->second_arm() != nullptr) == sc.bimanual());
+    CHECK((be->left_surgeon() != nullptr) == sc.bimanual());
+    CHECK(frame_points_base(be->goal_frame()).size() > 1024);
+    // The goal is some way from the start (every goal moves the grasp by centimetres).
+    CHECK(be->node_distance_to_goal_mm() > 0.5);
+    CHECK(be->time_s() == 0.0);
+    CHECK(be->tissue().healthy());
+  }
 }

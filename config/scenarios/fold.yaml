@@ -11,6 +11,7 @@ tissue:
   length_m: [0.14, 0.20]         # [m]
   width_m: [0.075, 0.13]         # [m]
   thickness_m: [0.02, 0.025]     # [m]
+  grid: [14, 8, 4]               # finer than the default: the hinge bends sharply [-]
   attachment: edge               # the x=+L/2 end fixed
 
 material:
@@ -22,10 +23,10 @@ grasp:
   region_y: [-0.3, 0.3]          # near the midline, fraction of W/2 [-]
 
 goal:
-  kind: fold                     # lift -> carry (turning the gripper 90 deg about y) -> lay down
+  kind: fold                     # lift -> carry (turning the gripper 60 deg about y) -> lay down
   fold_lift_m: [0.04, 0.06]      # lift above the grasp's start height [m]
-  fold_carry_x_m: [0.05, 0.08]   # carried this far towards the fixed end (+x) [m]
-  fold_place_z_m: [0.03, 0.045]  # laid down at this height above the start [m]
+  fold_carry_x_m: [0.03, 0.06]   # carried this far towards the fixed end (+x) [m]
+  fold_place_z_m: [0.035, 0.05]  # laid down at this height above the start [m]
 
 solver:
   max_settle_s: 8.0              # a folded flap takes longer to come to rest [s]

@@ -29,3 +29,7 @@ goal:
     translation_y_m: [0.0, 0.04]    # [m]
     translation_z_m: [0.0, 0.04]    # [m]
     rotation_rad: [0.0, 0.3]        # [rad]
+
+camera:
+  width_px: 320                  # a finer image: the dome is smaller than the boxes [px]
+  height_px: 240                 # [px]

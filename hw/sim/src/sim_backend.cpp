@@ -38,24 +38,10 @@ SimBackend::SimBackend(const config::Scenario& sc, const config::SimSettings& si
 
   const int arms = sc.bimanual() ? 2 : 1;
   const ArmLimits lim = limits_of(sc.arm);
-  std::mt19937_64 rng(mix_seed(seed, 2));
-  std::vector<std::vector<Eigen::Isometry3d>> way(static_cast<std::size_t>(arms));
-  for (int a = 0; a < arms; ++a) {
-    const auto& gs = a == 0 ? sc.grasp : sc.goal.left_grasp;
-    const Eigen::Vector3d gp =
-        draw_grasp_point(gs, instance_, tissue_->mesh(), tissue_->positions(), rng);
-    Eigen::Isometry3d g = Eigen::Isometry3d::Identity();
-    g.linear() = grasp_orientation();
-    g.translation() = gp;
-    tissue_->grasp(a, gp, g, gs.radius_m, gs.min_nodes);
+  for (int a = 0; a < arms; ++a)
     arms_.push_back(std::make_unique<SimArm>(a == 0 ? "PSM1" : "PSM2", lim,
                                              sc.arm.max_rate_rad_s, &clock_s_));
-    arms_.back()->place(g);
-    way[static_cast<std::size_t>(a)] =
-        goal_waypoints(sc.goal, a == 1, g, instance_.shape.length_m, rng);
-  }
-  const Tissue::State initial = tissue_->save();
-
+  const Tissue::State rest = tissue_->save();
   const auto& c = sc.camera;
   const CameraModel cam = CameraModel::look_at(
       {c.position_m[0], c.position_m[1], c.position_m[2]}, {c.target_m[0], c.target_m[1], c.target_m[2]},
@@ -65,24 +51,52 @@ SimBackend::SimBackend(const config::Scenario& sc, const config::SimSettings& si
       SensorNoise{sim.depth_noise_m, sim.dropout_fraction, mix_seed(static_cast<std::uint64_t>(sim.seed), seed)},
       parse_render_method(c.method), &clock_s_);
 
-  // Goal: the same arms, the same motion code, leg by leg, then settle.
-  const std::size_t legs = way[0].size();
-  for (std::size_t leg = 0; leg < legs; ++leg) {
+  // Grasp and goal. A drawn goal that breaks the simulation (inverted elements: too coarse a
+  // mesh for that fold) is drawn again from the next sub-seed, so a trial seed always gives
+  // the same, valid trial.
+  std::vector<std::vector<Eigen::Isometry3d>> way(static_cast<std::size_t>(arms));
+  Tissue::State initial;
+  bool valid = false;
+  constexpr int kAttempts = 8;
+  for (int attempt = 0; attempt < kAttempts && !valid; ++attempt) {
+    tissue_->restore(rest);
+    tissue_->release(0);
+    tissue_->release(1);
+    clock_s_ = 0;
+    std::mt19937_64 rng(mix_seed(seed, 2 + static_cast<std::uint64_t>(attempt)));
     for (int a = 0; a < arms; ++a) {
-      const auto& w = way[static_cast<std::size_t>(a)];
-      arms_[static_cast<std::size_t>(a)]->drive_to(w[std::min(leg, w.size() - 1)]);
+      const auto& gs = a == 0 ? sc.grasp : sc.goal.left_grasp;
+      const Eigen::Vector3d gp =
+          draw_grasp_point(gs, instance_, tissue_->mesh(), tissue_->positions(), rng);
+      Eigen::Isometry3d g = Eigen::Isometry3d::Identity();
+      g.linear() = grasp_orientation();
+      g.translation() = gp;
+      tissue_->grasp(a, gp, g, gs.radius_m, gs.min_nodes);
+      arms_[static_cast<std::size_t>(a)]->place(g);
+      way[static_cast<std::size_t>(a)] =
+          goal_waypoints(sc.goal, a == 1, g, instance_.shape.length_m, rng);
     }
-    const double budget = 120.0;
-    const double t0 = clock_s_;
-    while (std::any_of(arms_.begin(), arms_.end(), [](const auto& p) { return p->moving(); }) &&
-           clock_s_ - t0 < budget)
-      fem_step();
+    initial = tissue_->save();
+    // Goal: the same arms, the same motion code, leg by leg, then settle.
+    const std::size_t legs = way[0].size();
+    for (std::size_t leg = 0; leg < legs; ++leg) {
+      for (int a = 0; a < arms; ++a) {
+        const auto& w = way[static_cast<std::size_t>(a)];
+        arms_[static_cast<std::size_t>(a)]->drive_to(w[std::min(leg, w.size() - 1)]);
+      }
+      const double t0 = clock_s_;
+      while (std::any_of(arms_.begin(), arms_.end(), [](const auto& p) { return p->moving(); }) &&
+             clock_s_ - t0 < 120.0)
+        fem_step();
+    }
+    settle(sc.solver.max_settle_s);
+    valid = tissue_->healthy() && tissue_->inverted_count() == 0;
   }
-  settle(sc.solver.max_settle_s);
-  if (!tissue_->healthy() || tissue_->inverted_count() > 0)
-    throw HardwareError(sc.source_file + ": trial " + std::to_string(seed) +
-                        ": the goal motion breaks the simulation (non-finite or inverted "
-                        "elements); narrow the goal ranges");
+  if (!valid)
+    throw HardwareError(sc.source_file + ": trial " + std::to_string(seed) + ": " +
+                        std::to_string(kAttempts) +
+                        " drawn goals all break the simulation (non-finite or inverted "
+                        "elements); narrow the goal ranges or refine the grid");
   goal_state_ = tissue_->save();
   goal_frame_ = camera_->render_now(true);
   goal_frame_.sequence = 0;
