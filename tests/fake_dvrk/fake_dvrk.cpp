@@ -12,7 +12,7 @@
 //
 // usage: fake_dvrk [--arms PSM1,PSM2] [--pairs MTMR_PSM1,MTML_PSM2] [--console console]
 //                  [--legacy] [--start-enabled] [--rate HZ] [--follow-delay S]
-//                  [--camera-topic T] [--camera-rate HZ] [--preselect PAIR] [--ns /dvrk]
+//                  [--camera-topic T] [--camera-rate HZ] [--camera-size WxH] [--preselect PAIR] [--ns /dvrk]
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
 #include <diagnostic_msgs/KeyValue.h>
@@ -62,6 +62,8 @@ struct Options {
   double follow_delay_s{0.2};
   std::string camera_topic{"/camera/depth/color/points"};
   double camera_rate_hz{15.0};
+  std::uint32_t camera_width{64};
+  std::uint32_t camera_height{48};
   std::vector<std::string> preselect;
 };
 
@@ -469,12 +471,13 @@ class FakeConsole {
 };
 
 /// A RealSense-like organised cloud: a 64 x 48 view of a table with a slab on it.
-sensor_msgs::PointCloud2 make_cloud(const ros::Time& stamp) {
+sensor_msgs::PointCloud2 make_cloud(const ros::Time& stamp, std::uint32_t width,
+                                    std::uint32_t height) {
   sensor_msgs::PointCloud2 c;
   c.header.stamp = stamp;
   c.header.frame_id = "camera_depth_optical_frame";
-  c.width = 64;
-  c.height = 48;
+  c.width = width;
+  c.height = height;
   c.is_bigendian = false;
   c.is_dense = false;
   const char* names[] = {"x", "y", "z"};
@@ -498,8 +501,10 @@ sensor_msgs::PointCloud2 make_cloud(const ros::Time& stamp) {
   for (std::uint32_t r = 0; r < c.height; ++r) {
     for (std::uint32_t col = 0; col < c.width; ++col) {
       float xyz[3];
-      xyz[0] = (static_cast<float>(col) - 32.0f) * 0.003f;
-      xyz[1] = (static_cast<float>(r) - 24.0f) * 0.003f;
+      // 3 mm pitch at 64 x 48; finer for larger clouds so the view stays the same.
+      const float pitch = 0.003f * 64.0f / static_cast<float>(width);
+      xyz[0] = (static_cast<float>(col) - static_cast<float>(width / 2)) * pitch;
+      xyz[1] = (static_cast<float>(r) - static_cast<float>(height / 2)) * pitch;
       const bool slab = std::abs(xyz[0]) < 0.04f && std::abs(xyz[1]) < 0.03f;
       xyz[2] = slab ? 0.38f : 0.40f;  // 2 cm slab on a table 40 cm away
       if (r == 0 && col == 0) xyz[2] = std::nanf("");  // a hole, as real sensors have
@@ -536,6 +541,11 @@ int main(int argc, char** argv) {
     else if (a == "--follow-delay") o.follow_delay_s = std::stod(next());
     else if (a == "--camera-topic") o.camera_topic = next();
     else if (a == "--camera-rate") o.camera_rate_hz = std::stod(next());
+    else if (a == "--camera-size") {
+      const std::string v = next();
+      o.camera_width = static_cast<std::uint32_t>(std::stoul(v.substr(0, v.find('x'))));
+      o.camera_height = static_cast<std::uint32_t>(std::stoul(v.substr(v.find('x') + 1)));
+    }
     else if (a == "--preselect") o.preselect = split(next());
     else if (a == "--ready-file") ready_file = next();
     else {
@@ -584,7 +594,8 @@ int main(int argc, char** argv) {
       for (auto& a : arms) a->tick(dt, now);
       console.tick(now, by_name);
       if (!camera_pause && (now - last_cloud).toSec() >= 1.0 / o.camera_rate_hz) {
-        pub_cloud.publish(make_cloud(camera_zero ? ros::Time(0) : now));
+        pub_cloud.publish(make_cloud(camera_zero ? ros::Time(0) : now, o.camera_width,
+                                     o.camera_height));
         last_cloud = now;
       }
     }

@@ -470,8 +470,9 @@ void CrtkArm::publish_unselect() {
 
 void CrtkArm::enter_hold(const std::string& reason) {
   phase_ = Handover::kHold;
+  // Reported through state().error ("HOLD: ..."), which the console logs; nothing is
+  // printed here because stderr is the console's terminal.
   hold_reason_ = reason;
-  ROS_WARN_STREAM("tissueguard " << options_.arm << " HOLD: " << reason);
 }
 
 void CrtkArm::write() {
