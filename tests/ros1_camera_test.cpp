@@ -150,3 +150,4 @@ TEST_CASE("full-resolution RealSense clouds (640 x 480 at 30 Hz) keep arriving w
   // about 1 ms (xyz extraction 0.4 ms, frame copy 0.7 ms, measured separately), so this
   // only checks that full-size clouds keep arriving whole.
   CHECK(rate > 1.0);
+}
