@@ -1,6 +1,11 @@
 // The console over the scripted FakeSession, for the tmux test of the screen itself
-// (independent of the simulator and the policy): console_fake [request_step].
+// (independent of the simulator and the policy): console_fake [request_step] [crash].
+// "crash" raises SIGSEGV two seconds in, to check that a fatal signal restores the tty.
+#include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
+#include <thread>
 #include <cstdlib>
 #include <exception>
 
@@ -10,6 +15,11 @@
 int main(int argc, char** argv) {
   const int request_at = argc > 1 ? std::atoi(argv[1]) : 3;
   tissueguard::ui::testing::FakeSession session(request_at);
+  if (argc > 2 && std::strcmp(argv[2], "crash") == 0)
+    std::thread([] {
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      std::raise(SIGSEGV);
+    }).detach();
   tissueguard::ui::ConsoleOptions opt;
   if (const char* d = std::getenv("TG_SNAPSHOT_DIR")) opt.settings.snapshot_dir = d;
   try {

@@ -190,6 +190,14 @@ TEST_CASE("SIGTERM ends the console and restores the terminal") {
   CHECK(end.find("TTY=icanon echo") != std::string::npos);
 }
 
+TEST_CASE("a fatal signal still restores the terminal") {
+  Tmux t(TG_CONSOLE_FAKE " 1000 crash", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  // 128 + SIGSEGV (11): the handler restores the tty, then dies of the signal as before.
+  REQUIRE(t.wait_for("EXIT=139", 10));
+  CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
+}
+
 TEST_CASE("tissueguard console runs on the simulated backend and hands over on the keys") {
   if (!fs::exists(TG_TISSUEGUARD_BIN)) {
     MESSAGE("skipped: " TG_TISSUEGUARD_BIN " is not built");
