@@ -216,7 +216,7 @@ TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT 
   CHECK(arm.commands_sent() == sent);
 }
 
-TEST_CASE("the legacy dVRK 2.1 option talks TransformStamped") {
+TEST_CASE("the legacy dVRK 2.1 option talks TransformStamped and lower-case states") {
   graph().start_fake({"--start-enabled", "--legacy"});
   auto settings = tg_test::fake_settings();
   settings.dvrk_version = "2.1";
@@ -226,6 +226,9 @@ TEST_CASE("the legacy dVRK 2.1 option talks TransformStamped") {
   arm.activate();
   arm.read();
   CHECK(arm.state().connected);
+  CHECK(arm.state().operating == OperatingState::kEnabled);  // sent as "enabled"
+  const std::string echoed = run_capture("/usr/bin/rostopic echo -n 1 /PSM1/operating_state", 20);
+  CHECK(echoed.find("state: \"enabled\"") != std::string::npos);
   Pose goal = arm.state().measured;
   goal.position_m.z() = -0.115;  // 5 mm up
   drive(arm, 0.5, [&] { arm.command(servo_to(goal)); });

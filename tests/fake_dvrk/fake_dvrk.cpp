@@ -26,6 +26,7 @@
 #include <std_msgs/String.h>
 
 #include <Eigen/Geometry>
+#include <cctype>
 #include <cmath>
 #include <csignal>
 #include <cstring>
@@ -230,6 +231,10 @@ class FakeArm {
     crtk_msgs::OperatingState m;
     m.header.stamp = ros::Time::now();
     m.state = state_;
+    if (o_.legacy) {
+      // Early 2.x consoles were seen sending the CRTK states in lower case.
+      for (auto& ch : m.state) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    }
     m.is_homed = homed_;
     m.is_busy = busy_;
     pub_state_.publish(m);
