@@ -74,6 +74,29 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
 }
 #endif
 
+#ifdef TG_REPLAY_BACKEND
+Backend make_replay(const config::AppConfig& cfg, const BackendOptions& o) {
+  if (o.replay_file.empty())
+    throw ConfigError("the replay backend needs a recorded episode (--replay DIR/episode.jsonl)");
+  (void)cfg;
+  std::shared_ptr<hw::replay::ReplayBackend> rp = std::make_shared<hw::replay::ReplayBackend>(o.replay_file);
+  Backend b;
+  b.kind = "replay";
+  b.description = "replay of " + o.replay_file;
+  b.fast = true;
+  b.arm = &rp->arm();
+  b.camera = &rp->camera();
+  hw::replay::ReplayBackend* raw = rp.get();
+  b.now_s = [raw] { return raw->now_s(); };
+  b.advance = [raw](double dt) { raw->advance(dt); };
+  b.goal = rp->goal_frame();
+  b.grasps_m = rp->steps().front().grasps_m;
+  b.live_grasps_m = [raw] { return raw->grasps_m(); };
+  b.owner = rp;
+  return b;
+}
+#endif
+
 }  // namespace
 
 Backend make_backend(const config::AppConfig& cfg, const BackendOptions& o) {
@@ -93,7 +116,7 @@ Backend make_backend(const config::AppConfig& cfg, const BackendOptions& o) {
   }
   if (cfg.backend == "replay") {
 #ifdef TG_REPLAY_BACKEND
-    return make_replay_backend(cfg, o);
+    return make_replay(cfg, o);
 #else
     throw HardwareError("this build has no replay backend");
 #endif

@@ -119,8 +119,13 @@ HeadlessResult run_headless(const HeadlessScript& script, const std::string& out
   const std::string config_path =
       script.config.empty() ? config::default_config_path() : relative_to(script.file, script.config);
   config::AppConfig cfg = config::load_app_config(config_path);
-  cfg.backend = script.backend;
   if (!script.scenario.empty()) cfg.scenario = relative_to(script.file, script.scenario);
+  return run_headless(script, cfg, out_dir);
+}
+
+HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
+                            const std::string& out_dir) {
+  cfg.backend = script.backend;
   if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
   if (script.position_threshold_mm2) cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
   if (script.rotation_threshold_rad) cfg.servo.meta.rotation_threshold_rad = *script.rotation_threshold_rad;

@@ -15,6 +15,7 @@
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/frame_log.h"
 #ifdef HAVE_TG_POLICY
 #include "tissueguard/policy/ensemble.h"
 #endif
@@ -129,6 +130,7 @@ struct Session::Impl {
   KeyboardTeleop keyboard;
   hw::Teleop* teleop{nullptr};  // the active source in TELEOP
   std::unique_ptr<io::EpisodeRecordWriter> record;
+  std::unique_ptr<io::FrameLogWriter> frames;  // the frames decided on, for replay
   std::string record_path;
   cloud::PreprocessOptions pre;
 
@@ -349,12 +351,27 @@ struct Session::Impl {
       transition(E::kFault, "camera frozen: no new frame since the last decision");
       return;
     }
+    long frame_index = -1;
+    if (frames) {
+      try {
+        frame_index = frames->append(*frame);
+      } catch (const FormatError& e) {
+        frames.reset();
+        transition(E::kFault, std::string("frame log failed: ") + e.what());
+        return;
+      }
+    }
     NetworkInput input;
+    std::vector<Eigen::Vector3d> grasps;
     cloud::PreprocessReport rep;
     try {
       auto filtered = cloud::filter_frame(*frame, pre, &rep);
       last_cloud = cloud::farthest_point_sample(filtered, policy->points());
-      auto grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
+      grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
+      // One manipulation channel per autonomous grasp the network takes (bimanual: the
+      // teleoperated left arm is not an input of the single-arm network).
+      const auto wanted = static_cast<std::size_t>(std::max(1, policy->current_channels() - 3));
+      if (grasps.size() > wanted) grasps.resize(wanted);
       input = cloud::make_network_input(last_cloud, goal_cloud, grasps, pre.manipulation_neighbours);
     } catch (const CloudError& e) {
       transition(E::kFault, std::string("bad camera cloud: ") + e.what());
@@ -384,7 +401,7 @@ struct Session::Impl {
                          {"R", matrix_json(m.rotation)}});
     json line = {{"kind", "step"}, {"time_s", t_now}, {"step", step}, {"t", t},
                  {"state", to_string(sup.state())}, {"frame_age_s", age},
-                 {"frame_sequence", frame->sequence}, {"frame_stamp_s", frame->stamp_s},
+                 {"frame_sequence", frame->sequence}, {"frame_index", frame_index}, {"frame_stamp_s", frame->stamp_s},
                  {"points", {{"input", rep.input_points}, {"finite", rep.finite_points},
                              {"cropped", rep.cropped_points}, {"table_removed", rep.table_points_removed},
                              {"outliers_removed", rep.outliers_removed}, {"kept", rep.kept_points}}},
@@ -399,6 +416,9 @@ struct Session::Impl {
                                  {"encoder", out.timings.encoder_ms}, {"head", out.timings.head_ms},
                                  {"policy_total", out.timings.total_ms}, {"decision", latency_ms}}},
                  {"measured", pose_json(arm_state.measured)}};
+    json grasp_list = json::array();
+    for (const auto& g : grasps) grasp_list.push_back({g.x(), g.y(), g.z()});
+    line["grasps_m"] = grasp_list;
     {
       std::lock_guard<std::mutex> lock(mutex);
       snap.frame_age_s = age;
@@ -611,6 +631,9 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
                  {"max_steps", m.cfg.servo.max_steps}, {"termination_mm", m.cfg.servo.termination_mm},
                  {"success_chamfer_mm", m.cfg.servo.success_chamfer_mm}};
   m.record->write(header);
+  m.frames = std::make_unique<io::FrameLogWriter>(
+      (std::filesystem::path(m.opt.run_dir) / "frames.bin").string());
+  m.frames->append(m.be.goal);  // index 0: the goal
 
   m.be.arm->configure();
   m.be.camera->configure();

@@ -58,5 +58,14 @@ struct HeadlessResult {
 /// Runs the script, writing DIR/episode.jsonl, DIR/summary.json (and DIR/final.png when the
 /// renderer is built). Throws ConfigError / ModelError / HardwareError on bad input.
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir);
+}  // namespace tissueguard::ui
+namespace tissueguard::config {
+struct AppConfig;
+}
+namespace tissueguard::ui {
+/// The same with the configuration already loaded (the script's config and scenario keys
+/// are then ignored; cfg.scenario is used).
+HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
+                            const std::string& out_dir);
 
 }  // namespace tissueguard::ui

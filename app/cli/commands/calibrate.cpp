@@ -1,0 +1,90 @@
+// tissueguard calibrate: thresholds for the meta-policy from recorded trials.
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "tissueguard/core/calibration.h"
+#include "tissueguard/ui/evaluation.h"
+
+namespace tissueguard::cli {
+namespace {
+
+int run(Args& args) {
+  const std::string trials_dir = args.require("trials");
+  const std::string out = args.require("out");
+  const std::string mode = args.get_or("mode", "position");
+  auto p_fail = args.get_double_opt("p-fail-fp");
+  auto budget = args.get_double_opt("budget");
+  auto alpha = args.get_double_opt("alpha");
+  const bool all = args.flag("all-trials");
+  args.finish();
+  if ((p_fail ? 1 : 0) + (budget ? 1 : 0) + (alpha ? 1 : 0) > 1)
+    throw UsageError("give one of --p-fail-fp, --budget, --alpha");
+  if (mode != "position" && mode != "rotation" && mode != "both" && mode != "either")
+    throw UsageError("--mode must be position, rotation, both or either");
+  const double p = p_fail.value_or(0.5);
+  auto trials = ui::read_trials(trials_dir);
+  std::vector<ui::TrialResult> used;
+  for (const auto& t : trials)
+    if ((all || t.calibration) && t.group.find("MC dropout") == std::string::npos) used.push_back(t);
+  if (used.empty()) used = trials;  // no calibration group marked: use every trial
+  nlohmann::json report = {{"trials", used.size()}, {"source", trials_dir}};
+  double th[2] = {-0.310, -0.487};
+  for (int c = 0; c < 2; ++c) {
+    std::vector<ScoredTrial> s;
+    for (const auto& t : used) {
+      auto v = c == 0 ? t.u1_position_mm2 : t.u1_rotation_rad;
+      if (v) s.push_back({*v, !t.alone_success});
+    }
+    if (s.empty()) throw UsageError(trials_dir + ": no trial reached t = 1 (no slope to calibrate)");
+    const char* comp = c == 0 ? "position" : "rotation";
+    if (alpha) {
+      auto q = conformal_threshold(s, *alpha);
+      if (!q) {
+        std::cerr << "calibrate: too few failure trials for a guarantee at alpha = " << *alpha
+                  << " (" << comp << "); every trial would have to be requested\n";
+        return kExitFailed;
+      }
+      th[c] = *q;
+    } else if (budget) {
+      th[c] = calibrate_budget(s, *budget).threshold;
+    } else {
+      th[c] = calibrate_cost(s, p).threshold;
+    }
+    const Confusion cf = confusion_at(s, th[c]);
+    const Metrics m = compute_metrics(cf);
+    report[comp] = {{"threshold", th[c]}, {"tp", cf.tp}, {"fp", cf.fp}, {"fn", cf.fn}, {"tn", cf.tn},
+                    {"fpr", std::isfinite(m.fpr) ? nlohmann::json(m.fpr) : nlohmann::json(nullptr)},
+                    {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
+                    {"auroc", roc_auc(s)}};
+  }
+  std::ofstream f(out);
+  if (!f) throw UsageError(out + ": cannot write");
+  f << "# Thresholds calibrated by `tissueguard calibrate` on " << used.size() << " trials of "
+    << trials_dir << "\n# method: "
+    << (alpha ? "conformal alpha " + std::to_string(*alpha)
+              : budget ? "budget " + std::to_string(*budget) : "cost, P(failure|FP) = " + std::to_string(p))
+    << "\nmeta_policy:\n  mode: " << mode << "                 # position | rotation | both | either\n"
+    << "  position_threshold_mm2: " << th[0] << "   # request when u_p(1) is above [mm^2/step]\n"
+    << "  rotation_threshold_rad: " << th[1] << "   # request when u_R(1) is above [rad/step]\n"
+    << "calibration:\n  report: '" << report.dump() << "'\n";
+  std::cout << report.dump(2) << "\n";
+  return kExitOk;
+}
+
+const Registration reg{
+    "calibrate", "fit the meta-policy thresholds on recorded trials",
+    "--trials DIR --out F.yaml [--mode position|rotation|both|either]\n"
+    "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials]\n\n"
+    "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
+    "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
+    "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
+    "  --budget: intervention rate at most R with the fewest FN; --alpha: conformal,\n"
+    "  missed-failure rate <= alpha (docs/calibration.md). Writes a thresholds YAML that\n"
+    "  suites (thresholds:) and the console load.",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli

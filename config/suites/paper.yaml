@@ -1,0 +1,21 @@
+# The paper's experiments in simulation (docs/evaluation.md). Each trial runs with the policy
+# alone and, when the meta-policy requests, with the simulated surgeon. Calibration groups
+# are marked; `tissueguard calibrate --trials RUN` fits thresholds on them, and a second
+# run with `thresholds:` set evaluates the held-out groups with those thresholds, never
+# re-fitted (chicken and bovine included).
+name: paper                      # suite name [-]
+config: ""                       # config file, empty: config/default.yaml
+thresholds: ""                   # thresholds YAML from calibrate, empty: the config's
+workers: 0                       # parallel trials, 0: all cores [-]
+mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups [-]
+mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
+groups:
+  - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 15, first_seed: 1001, calibration: true}
+  - {name: calibration-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 15, first_seed: 1101, calibration: true}
+  - {name: in-distribution, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
+  - {name: ood-grasp, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 5, first_seed: 3001}
+  - {name: ood-fold, scenario: ../scenarios/fold.yaml, trials: 5, first_seed: 3101}
+  - {name: ood-geometry, scenario: ../scenarios/thick_slab.yaml, trials: 5, first_seed: 3201}
+  - {name: chicken, scenario: ../scenarios/chicken.yaml, trials: 20, first_seed: 4001}
+  - {name: bovine, scenario: ../scenarios/bovine.yaml, trials: 20, first_seed: 5001}
+  - {name: bimanual, scenario: ../scenarios/bimanual.yaml, trials: 10, first_seed: 6001}

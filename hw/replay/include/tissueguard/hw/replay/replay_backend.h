@@ -1,0 +1,50 @@
+#pragma once
+// Replay of a recorded episode. The camera gives, at each trigger, the next frame the
+// recorded session decided on (bit-identical, from frames.bin); the clock jumps to the
+// time that frame was decided at, so frame ages are as recorded; the arm reports the pose
+// measured at that step. Commands are accepted and checked against the record (a replay
+// whose commands differ from the recorded ones counts them as divergences).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tissueguard/hw/arm.h"
+#include "tissueguard/hw/depth_camera.h"
+
+namespace tissueguard::hw::replay {
+
+struct RecordedStep {
+  double time_s{0};
+  long frame_index{-1};
+  Pose measured;
+  std::vector<Eigen::Vector3d> grasps_m;
+  std::string command;  ///< servo | move | hold | none
+  Pose goal;
+  bool request{false};
+};
+
+class ReplayBackend {
+ public:
+  /// Opens DIR/episode.jsonl (or the given .jsonl) and its frames.bin. Throws FormatError.
+  explicit ReplayBackend(const std::string& record);
+  ~ReplayBackend();
+  ReplayBackend(const ReplayBackend&) = delete;
+  ReplayBackend& operator=(const ReplayBackend&) = delete;
+
+  Arm& arm();
+  DepthCamera& camera();
+  CameraFrame goal_frame() const;
+  std::vector<Eigen::Vector3d> grasps_m() const;  ///< of the step being replayed
+  double now_s() const;
+  void advance(double dt_s);
+  const std::vector<RecordedStep>& steps() const;
+  std::size_t divergences() const;  ///< commands that differ from the record
+  std::string scenario() const;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tissueguard::hw::replay

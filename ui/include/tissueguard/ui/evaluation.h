@@ -1,0 +1,69 @@
+#pragma once
+// Evaluation suites: many simulated trials, each run with the policy alone (to know whether
+// an intervention was needed) and, when the meta-policy requests, again with the simulated
+// surgeon (the system outcome). Writes trials.jsonl, summary.json, Table I in markdown and
+// the figures. See docs/evaluation.md.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/calibration.h"
+#include "tissueguard/core/meta_policy.h"
+
+namespace tissueguard::ui {
+
+struct SuiteGroup {
+  std::string name;      ///< e.g. "in-distribution", "chicken"
+  std::string scenario;  ///< scenario file
+  int trials{1};
+  long first_seed{1};
+  bool calibration{false};  ///< part of the calibration set
+};
+
+struct Suite {
+  std::string file;
+  std::string name;
+  std::string config;  ///< config file (default config when empty)
+  std::string thresholds;  ///< thresholds YAML written by calibrate (optional)
+  std::vector<SuiteGroup> groups;
+  std::vector<double> mc_dropout_rates;  ///< MC-dropout comparison on groups marked mc
+  std::vector<std::string> mc_groups;
+  int workers{0};  ///< parallel trials, 0 = all cores
+};
+
+Suite load_suite(const std::string& path);
+
+/// One trial's outcome.
+struct TrialResult {
+  std::string group;
+  bool calibration{false};         ///< belongs to the calibration set
+  std::string scenario;
+  long seed{0};
+  bool alone_success{false};       ///< the policy alone succeeded
+  double alone_distance_mm{0};
+  int alone_steps{0};
+  std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
+  std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
+  bool system_success{false};      ///< with the meta-policy and the simulated surgeon
+  bool requested{false};           ///< for the configured mode
+  double system_distance_mm{0};
+  std::string run_dir;
+};
+
+struct EvalOptions {
+  std::string out_dir;
+  int soak_episodes{0};
+  std::function<void(int done, int total, const std::string& what)> progress;
+};
+
+/// Runs the suite; returns the results (also written under out_dir).
+std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);
+
+/// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
+Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
+
+/// Reads trials.jsonl from an eval run directory.
+std::vector<TrialResult> read_trials(const std::string& run_dir);
+
+}  // namespace tissueguard::ui
