@@ -11,7 +11,8 @@ if(TARGET tg_hw_ros1)
     tg_test(${unit} LIBS tg_hw_ros1 tg_crtk_msgs LABELS ros1 TIMEOUT 180)
     target_compile_definitions(${unit}_test PRIVATE
       TG_FAKE_DVRK="$<TARGET_FILE:fake_dvrk>" TG_CRTK_PYTHONPATH="${TG_CRTK_PYTHONPATH}")
-    target_include_directories(${unit}_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fake_dvrk)
+    target_include_directories(${unit}_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fake_dvrk
+                                                     ${PROJECT_SOURCE_DIR}/hw/ros1/src)
     add_dependencies(${unit}_test fake_dvrk)
   endforeach()
 endif()

@@ -4,8 +4,11 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
+#include <utility>
 #include <thread>
 
+#include "point_cloud2_camera.h"
 #include "test_support.h"
 #include "tissueguard/core/error.h"
 
@@ -150,4 +153,64 @@ TEST_CASE("full-resolution RealSense clouds (640 x 480 at 30 Hz) keep arriving w
   // about 1 ms (xyz extraction 0.4 ms, frame copy 0.7 ms, measured separately), so this
   // only checks that full-size clouds keep arriving whole.
   CHECK(rate > 1.0);
+}
+
+namespace {
+
+// A 2 x 1 cloud with x, y, z of `type` at offsets 0, size, 2*size and some padding.
+sensor_msgs::PointCloud2 tiny_cloud(std::uint8_t type, std::uint32_t size) {
+  sensor_msgs::PointCloud2 c;
+  c.width = 2;
+  c.height = 1;
+  const char* names[] = {"z", "x", "y"};  // field order need not be x, y, z
+  const std::uint32_t offsets[] = {2 * size, 0, size};
+  for (int i = 0; i < 3; ++i) {
+    sensor_msgs::PointField f;
+    f.name = names[i];
+    f.offset = offsets[i];
+    f.datatype = type;
+    f.count = 1;
+    c.fields.push_back(f);
+  }
+  c.point_step = 3 * size + 4;
+  c.row_step = c.point_step * 2;
+  c.data.assign(c.row_step, 0);
+  for (int p = 0; p < 2; ++p) {
+    for (int k = 0; k < 3; ++k) {
+      const double v = 0.1 * (p + 1) + 0.01 * k;  // point p: (0.1(p+1), +0.01, +0.02)
+      std::uint8_t* dst = &c.data[static_cast<std::size_t>(p) * c.point_step + k * size];
+      if (size == 4) {
+        const float f = static_cast<float>(v);
+        std::memcpy(dst, &f, 4);
+      } else {
+        std::memcpy(dst, &v, 8);
+      }
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("xyz extraction reads FLOAT32 and FLOAT64 fields by name and refuses bad clouds") {
+  using tissueguard::hw::ros1::xyz_from_cloud;
+  for (auto [type, size] : {std::pair<std::uint8_t, std::uint32_t>{sensor_msgs::PointField::FLOAT32, 4},
+                            {sensor_msgs::PointField::FLOAT64, 8}}) {
+    const Eigen::Matrix3Xf m = xyz_from_cloud(tiny_cloud(type, size));
+    REQUIRE(m.cols() == 2);
+    CHECK(m(0, 1) == doctest::Approx(0.2));
+    CHECK(m(1, 1) == doctest::Approx(0.21));
+    CHECK(m(2, 1) == doctest::Approx(0.22));
+  }
+  auto no_z = tiny_cloud(sensor_msgs::PointField::FLOAT32, 4);
+  no_z.fields.erase(no_z.fields.begin());
+  CHECK_THROWS_AS(xyz_from_cloud(no_z), CloudError);
+  auto ints = tiny_cloud(sensor_msgs::PointField::INT32, 4);
+  CHECK_THROWS_AS(xyz_from_cloud(ints), CloudError);
+  auto short_data = tiny_cloud(sensor_msgs::PointField::FLOAT32, 4);
+  short_data.data.resize(short_data.data.size() - 1);
+  CHECK_THROWS_AS(xyz_from_cloud(short_data), CloudError);
+  auto big = tiny_cloud(sensor_msgs::PointField::FLOAT32, 4);
+  big.is_bigendian = true;
+  CHECK_THROWS_AS(xyz_from_cloud(big), CloudError);
 }
