@@ -37,7 +37,7 @@ class DvrkArm : public Arm {
   virtual void clear_hold() = 0;
   /// measured_cp / setpoint_cp messages dropped because their header stamp was zero.
   virtual long zero_stamps_ignored() const = 0;
-  /// The last commanded-and-sent autonomous goals, counted (for logs and tests).
+  /// How many autonomous goals were actually sent on servo_cp/move_cp (logs and tests).
   virtual long commands_sent() const = 0;
   virtual Pose setpoint() const = 0;            ///< setpoint_cp [m, base frame]
   virtual std::optional<double> jaw_rad() const = 0;  ///< jaw/measured_js position [rad]
