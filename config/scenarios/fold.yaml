@@ -23,10 +23,11 @@ grasp:
   region_y: [-0.3, 0.3]          # near the midline, fraction of W/2 [-]
 
 goal:
-  kind: fold                     # lift -> carry (turning the gripper 60 deg about y) -> lay down
+  kind: fold                     # lift -> carry (turning the gripper about -y) -> lay down
   fold_lift_m: [0.04, 0.06]      # lift above the grasp's start height [m]
   fold_carry_x_m: [0.03, 0.06]   # carried this far towards the fixed end (+x) [m]
   fold_place_z_m: [0.035, 0.05]  # laid down at this height above the start [m]
+  fold_turn_rad: [0.5, 1.0]      # the gripper turns this much while carrying [rad]
 
 solver:
   max_settle_s: 8.0              # a folded flap takes longer to come to rest [s]

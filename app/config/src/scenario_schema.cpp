@@ -109,6 +109,7 @@ void bind_goal(Section& s, GoalScenario& g) {
   interval(s, "fold_lift_m", g.fold_lift_m, {0.0, 0.15});
   interval(s, "fold_carry_x_m", g.fold_carry_x_m, {-0.2, 0.2});
   interval(s, "fold_place_z_m", g.fold_place_z_m, {0.0, 0.15});
+  interval(s, "fold_turn_rad", g.fold_turn_rad, {0.0, 3.14159});
   s.finish();
 }
 

@@ -281,6 +281,12 @@ std::vector<int> Tissue::grasp(int slot, const Eigen::Vector3d& point_m,
   std::vector<int> nodes;
   for (std::size_t k = 0; k < d.size(); ++k)
     if (d[k].first <= radius_m || static_cast<int>(k) < min_nodes) nodes.push_back(d[k].second);
+  // The jaws pinch the tissue: the node under each held top node is held too, so that a
+  // rotation of the gripper turns a block instead of shearing one layer of elements inside out.
+  const int layer = mesh_.nx * mesh_.ny;
+  const std::size_t top_count = nodes.size();
+  for (std::size_t k = 0; k < top_count && mesh_.nz > 2; ++k)
+    if (!fixed_[nodes[k] - layer]) nodes.push_back(nodes[k] - layer);
   grasped_[slot] = nodes;
   local_[slot].clear();
   const Eigen::Isometry3d inv = gripper_pose.inverse();

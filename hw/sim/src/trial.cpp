@@ -148,11 +148,11 @@ std::vector<Eigen::Isometry3d> goal_waypoints(const config::GoalScenario& g, boo
     Eigen::Isometry3d p = start;
     p.translation().z() += lift;
     w.push_back(p);
-    // Carry over the tissue and turn the gripper with the flap (a fold turns the grasped
-    // end over about the y axis; 60 degrees keeps the hinge's elements from inverting on the
-    // 3-layer mesh).
+    // Carry over the tissue, turning the gripper with the flap (a fold turns the grasped
+    // end over about the y axis).
+    const double turn = draw(g.fold_turn_rad, rng);
     p.translation().x() += carry;
-    p.linear() = Eigen::AngleAxisd(-M_PI / 3, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+    p.linear() = Eigen::AngleAxisd(-turn, Eigen::Vector3d::UnitY()).toRotationMatrix() *
                  start.rotation();
     w.push_back(p);
     p.translation().z() = start.translation().z() + place;

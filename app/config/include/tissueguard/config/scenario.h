@@ -82,7 +82,8 @@ struct GoalScenario {
   // fold: lift the grasp, carry it towards +x, and lay it down.
   Interval fold_lift_m{0.04, 0.06};    ///< lift height above the start [m]
   Interval fold_carry_x_m{0.05, 0.08}; ///< carried this far towards +x [m]
-  Interval fold_place_z_m{0.03, 0.045};///< laid down at this height above the table [m]
+  Interval fold_place_z_m{0.03, 0.045};///< laid down at this height above the start [m]
+  Interval fold_turn_rad{0.0, 0.5};    ///< the gripper turns this much about -y while carrying [rad]
 };
 
 struct ArmScenario {

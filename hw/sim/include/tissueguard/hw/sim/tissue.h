@@ -61,8 +61,9 @@ class Tissue {
   void reset();
 
   /// Anchors the top-face nodes within radius_m of `point_m` (at least `min_nodes`, the
-  /// nearest ones) to gripper `slot` (0 right, 1 left) whose pose is `gripper_pose`; the
-  /// nodes then follow the gripper rigidly. Returns the anchored node indices.
+  /// nearest ones) to gripper `slot` (0 right, 1 left) whose pose is `gripper_pose`, and the
+  /// node below each of them (the jaws pinch; meshes with more than 2 layers); the nodes then
+  /// follow the gripper rigidly. Returns the anchored node indices (top nodes first).
   std::vector<int> grasp(int slot, const Eigen::Vector3d& point_m,
                          const Eigen::Isometry3d& gripper_pose, double radius_m = 0.01,
                          int min_nodes = 4);
