@@ -4,7 +4,10 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include "tissueguard/config/scenario.h"
 #include "tissueguard/hw/sim/datagen.h"
@@ -141,4 +144,25 @@ TEST_CASE("two shards together and an interrupted, resumed run give the same fil
   CHECK(bytes(shard) == bytes(a / io::shard_file_name(0, 2)));
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+TEST_CASE("the datagen command rejects bad usage with exit status 2 and documents its flags") {
+  const char* bin = std::getenv("TG_BIN");
+  if (!bin || !fs::exists(bin)) return;  // run through ctest, which sets TG_BIN
+  const std::string b = bin;
+  const fs::path out = fresh("cli");
+  auto status = [](const std::string& cmd) {
+    const int rc = std::system((cmd + " >/dev/null 2>&1").c_str());
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  };
+  CHECK(status(b + " datagen --help") == 0);
+  CHECK(status(b + " datagen --scenario default --count 5 --out " + out.string() + " --shard 2/2") == 2);
+  CHECK(status(b + " datagen --scenario default --count 0 --out " + out.string()) == 2);
+  CHECK(status(b + " datagen --scenario no_such_scenario --count 5 --out " + out.string()) == 2);
+  CHECK(status(b + " datagen --scenario default --count 5 --out " + out.string() + " --bogus 1") == 2);
+  // A real (tiny) run: writes the shard, its progress and the identity.
+  CHECK(status(b + " datagen --scenario default --count 5 --points 128 --quiet --out " + out.string()) == 0);
+  CHECK(fs::exists(out / "dataset.yaml"));
+  CHECK(io::DatasetReader(out.string()).count() == 5);
+  fs::remove_all(out);
 }
