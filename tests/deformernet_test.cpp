@@ -3,17 +3,23 @@
 
 #include <Eigen/Dense>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
 
 #include "policy_test_support.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/architecture.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/geometry.h"
+#include "tissueguard/policy/trainer.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;
@@ -171,4 +177,82 @@ TEST_CASE("inputs of the wrong size or with NaN are refused with a CloudError") 
   in = test::slab_input(256, 4, 1);
   in.goal(1, 7) = NAN;
   CHECK_THROWS_AS(p->predict(in), CloudError);
+}
+
+// ---- trainer ---------------------------------------------------------------------------
+
+namespace {
+
+// A learnable toy set: goal = R * current + t with t within +-1 cm and R about z within
+// +-0.2 rad; labels are exactly (t, R). 300 points, so the trainer must FPS to 256.
+std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
+  std::filesystem::create_directories(dir);
+  const std::string shard = (dir / "shard-0000-of-0001.tgds").string();
+  io::DatasetWriter w(shard, 300, 4);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> ut(-0.01f, 0.01f), ua(-0.2f, 0.2f);
+  for (int i = 0; i < count; ++i) {
+    const NetworkInput in = test::slab_input(300, 4, 1000u + static_cast<unsigned>(i));
+    io::Sample s;
+    s.seed = static_cast<std::uint64_t>(i);
+    s.current = in.current;
+    const Eigen::Vector3f t(ut(rng), ut(rng), ut(rng));
+    const Eigen::Matrix3f r = Eigen::AngleAxisf(ua(rng), Eigen::Vector3f::UnitZ()).toRotationMatrix();
+    s.goal = (r * in.current.topRows(3)).colwise() + t;
+    s.grasp_m = {Eigen::Vector3f(0.03f, 0.0f, 0.02f)};
+    s.translation_m = {t};
+    s.rotation = {r};
+    w.write(s);
+  }
+  w.flush();
+  return shard;
+}
+
+}  // namespace
+
+TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and resumes") {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("tg_trainer_test_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  TrainOptions o;
+  o.data = write_toy_dataset(root / "data", 60);
+  o.out = (root / "ensemble").string();
+  o.members = 2;
+  o.arch = lite_architecture();
+  o.hp.epochs = 4;
+  o.hp.batch = 16;
+  o.hp.validation_fraction = 0.2;  // 12 validation samples
+  std::vector<double> epoch_loss;
+  std::vector<int> epochs_seen;
+  o.progress = [&](const TrainProgress& p) {
+    if (p.epoch_done) {
+      epoch_loss.push_back(p.loss);
+      epochs_seen.push_back(p.epoch);
+      CHECK(p.val_position_mm.size() == 2);
+    }
+  };
+  const TrainReport r = train_ensemble(o);
+  CHECK(r.train_samples == 48);
+  CHECK(r.val_samples == 12);
+  REQUIRE(r.val_position_mm.size() == 2);
+  CHECK(std::isfinite(r.val_position_mm[0]));
+  CHECK(r.val_rotation_deg[1] >= 0.0);
+  CHECK(epochs_seen == std::vector<int>{1, 2, 3, 4});
+  // Adam at 1e-3 on a learnable task: the loss falls from the first to the last epoch.
+  CHECK(epoch_loss.back() < epoch_loss.front());
+  const Manifest m = read_manifest(o.out);
+  CHECK(m.members.size() == 2);
+  CHECK(m.members[1].seed == o.seed + 1);
+  CHECK(m.members[0].val_position_mm == doctest::Approx(r.val_position_mm[0]));
+  CHECK(m.data_identity.find("60 samples") != std::string::npos);
+  auto p = load_ensemble(o.out);
+  CHECK(p->predict(test::slab_input(256, 4, 9)).members.size() == 2);
+
+  // Resume to 5 epochs: only epoch 5 runs.
+  epochs_seen.clear();
+  o.hp.epochs = 5;
+  o.resume = true;
+  train_ensemble(o);
+  CHECK(epochs_seen == std::vector<int>{5});
+  fs::remove_all(root);
 }

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/policy/trainer.h"
 
 namespace tissueguard::cli {
@@ -31,20 +32,32 @@ double mean(const std::vector<double>& v) {
 }
 
 int run(Args& args) {
+  // Defaults: the config's policy.train section when --config is given, else the
+  // reference's numbers (the same values config/default.yaml documents).
+  config::PolicySettings ps;
+  if (auto cfg = args.get("config")) ps = config::load_app_config(*cfg).policy;
   policy::TrainOptions o;
+  o.hp.epochs = ps.train.epochs;
+  o.hp.batch = ps.train.batch;
+  o.hp.learning_rate = ps.train.learning_rate;
+  o.hp.lr_decay = ps.train.lr_decay;
+  o.hp.lr_step_epochs = ps.train.lr_step_epochs;
+  o.hp.rotation_weight = ps.train.rotation_weight;
+  o.hp.validation_fraction = ps.train.validation_fraction;
+  o.hp.dropout_rate = ps.train.dropout_rate;
   o.data = args.require("data");
   o.out = args.require("out");
-  o.members = static_cast<int>(args.get_int("members", 5));
-  o.arch = policy::architecture_by_name(args.get_or("arch", "lite"));
+  o.members = static_cast<int>(args.get_int("members", ps.train.members));
+  o.arch = policy::architecture_by_name(args.get_or("arch", ps.train.arch));
   o.hp.epochs = static_cast<int>(args.get_int("epochs", o.hp.epochs));
   o.hp.batch = static_cast<int>(args.get_int("batch", o.hp.batch));
   o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate);
   o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs));
-  o.hp.dropout_rate = args.get_double("dropout", 0.0);
+  o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate);
   o.resume = args.flag("resume");
-  o.threads = static_cast<int>(args.get_int("threads", 0));
-  o.seed = args.get_int("seed", o.seed);
-  o.device = args.get_or("device", "cpu");
+  o.threads = static_cast<int>(args.get_int("threads", ps.threads));
+  o.seed = args.get_int("seed", ps.seed);
+  o.device = args.get_or("device", ps.device);
   o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
   const bool quiet = args.flag("quiet");
   args.finish();
@@ -100,7 +113,8 @@ const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
     "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume]\n"
-    "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n\n"
+    "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
+    "       [--config F]\n\n"
     "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
     "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm;\n"
     "                   DIR/checkpoint holds the state after every epoch\n"
@@ -116,6 +130,7 @@ const Registration reg{
     "  --device D       torch device (default cpu)\n"
     "  --max-samples N  use only the first N samples (0 = all)\n"
     "  --quiet          no progress bar\n"
+    "  --config F       take the defaults from F's policy.train section (flags override)\n"
     "  The loss is MSE(translation [mm]) + 54.65 x mean geodesic angle [rad]; validation\n"
     "  (5 %) reports the mean translation error [mm] and rotation error [deg] per member.",
     run};

@@ -9,7 +9,24 @@ void bind(Section& s, PolicySettings& v) {
   s.field("mc_samples", v.mc_samples, {1, 10000});
   s.field("threads", v.threads, {0, 256});
   s.field("device", v.device);
+  if (v.device != "cpu" && v.device.rfind("cuda", 0) != 0) s.fail("device", "must be cpu, cuda or cuda:N");
   s.field("seed", v.seed, {0, 4294967295.0});
+  s.field("batched", v.batched);
+  s.field("keep_heap", v.keep_heap);
+  {
+    auto t = s.child("train");
+    t.choice("arch", v.train.arch, {"lite", "reference", "reference_bimanual"});
+    t.field("members", v.train.members, {1, 64});
+    t.field("epochs", v.train.epochs, {1, 100000});
+    t.field("batch", v.train.batch, {1, 100000});
+    t.field("learning_rate", v.train.learning_rate, {1e-8, 1.0});
+    t.field("lr_decay", v.train.lr_decay, {1e-6, 1.0});
+    t.field("lr_step_epochs", v.train.lr_step_epochs, {1, 100000});
+    t.field("rotation_weight", v.train.rotation_weight, {0.0, 1e6});
+    t.field("validation_fraction", v.train.validation_fraction, {0.001, 0.5});
+    t.field("dropout_rate", v.train.dropout_rate, {0.0, 0.95});
+    t.finish();
+  }
   s.finish();
 }
 

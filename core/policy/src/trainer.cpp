@@ -1,11 +1,14 @@
 // The ensemble trainer: streams a datagen dataset into memory once (down-sampled to the
 // architecture's point count by FPS), computes every sample's geometry once, then trains
 // all members as one batched graph with per-member data order.
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -285,6 +288,10 @@ TrainReport train_ensemble(const TrainOptions& o) {
       std::shuffle(perm[static_cast<std::size_t>(m)].begin(), perm[static_cast<std::size_t>(m)].end(),
                    std::mt19937_64(static_cast<std::uint64_t>((o.seed + m) * 7919 + epoch)));
     double running = 0;
+    // TG_TORCH_PROFILE=FILE: a Chrome trace of the first epoch's operators (speed work).
+    std::unique_ptr<torch::autograd::profiler::RecordProfile> profile;
+    if (const char* prof = std::getenv("TG_TORCH_PROFILE"); prof && epoch == start_epoch)
+      profile = std::make_unique<torch::autograd::profiler::RecordProfile>(std::string(prof));
     for (std::size_t s = 0; s < steps; ++s) {
       std::vector<std::size_t> idx;
       for (int m = 0; m < o.members; ++m)
@@ -314,6 +321,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
         o.progress(pr);
       }
     }
+    profile.reset();
     validate(p, ex, val, B, dev, pos, rot);
     write_members(ckpt.string(), o, p, identity, epoch + 1, pos, rot);
     torch::save(opt, (ckpt / "optimizer.pt").string());

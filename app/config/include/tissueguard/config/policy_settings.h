@@ -3,6 +3,21 @@
 
 namespace tissueguard::config {
 
+/// `policy.train`: the training numbers (the reference's defaults; see core/policy
+/// Hyperparameters, which these fill).
+struct PolicyTrainSettings {
+  std::string arch{"lite"};          ///< lite | reference | reference_bimanual
+  int members{5};                    ///< ensemble size
+  int epochs{200};                   ///< [epochs]
+  int batch{150};                    ///< samples per step and member
+  double learning_rate{1e-3};        ///< Adam step size
+  double lr_decay{0.1};              ///< factor applied every lr_step_epochs
+  int lr_step_epochs{100};           ///< [epochs]
+  double rotation_weight{54.65};     ///< loss = MSE(p [mm]) + w * mean geodesic [rad]
+  double validation_fraction{0.05};  ///< held-out share of the samples
+  double dropout_rate{0.0};          ///< last-hidden-layer dropout while training (MC models)
+};
+
 /// The ensemble the servo loop runs.
 struct PolicySettings {
   std::string ensemble_dir{"assets/ensemble"};  ///< directory with manifest.yaml
@@ -12,6 +27,9 @@ struct PolicySettings {
   int threads{0};                               ///< torch threads, 0 = all cores
   std::string device{"cpu"};                    ///< torch device (cpu, cuda)
   long seed{2022};                              ///< MC dropout and FPS seed
+  bool batched{true};                           ///< members in one batched forward
+  bool keep_heap{true};                         ///< mallopt: never trim/mmap (3-8x faster)
+  PolicyTrainSettings train;
 };
 
 }  // namespace tissueguard::config
