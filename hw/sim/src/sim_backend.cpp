@@ -100,6 +100,7 @@ SimBackend::SimBackend(const config::Scenario& sc, const config::SimSettings& si
   goal_state_ = tissue_->save();
   goal_frame_ = camera_->render_now(true);
   goal_frame_.sequence = 0;
+  goal_clean_ = camera_->render_now(false);
 
   // Back to the initial state and clock.
   tissue_->restore(initial);
@@ -200,13 +201,23 @@ void SimBackend::inject(const std::string& fault, double value) {
 double SimBackend::chamfer_to_goal_mm(int points) {
   CameraFrame now_frame = camera_->render_now(false);
   auto a = frame_points_base(now_frame);
-  auto b = frame_points_base(goal_frame_);
+  auto b = frame_points_base(goal_clean_);
   if (a.empty() || b.empty()) return std::numeric_limits<double>::infinity();
-  const int n = std::min<int>(points, static_cast<int>(std::min(a.size(), b.size())));
-  const Eigen::Matrix3Xf pa = farthest_point_sample(a, n), pb = farthest_point_sample(b, n);
+  // On the dense views themselves (thinned by a stride only beyond 16 x `points`): sampling
+  // or thinning both views first adds a floor of about a pixel's footprint (1-2 mm) even
+  // between two views of the same shape.
+  auto dense = [points](const std::vector<Eigen::Vector3f>& v) {
+    const std::size_t cap = 16 * static_cast<std::size_t>(std::max(points, 1));
+    const std::size_t stride = std::max<std::size_t>(1, (v.size() + cap - 1) / cap);
+    Eigen::Matrix3Xf m(3, static_cast<Eigen::Index>((v.size() + stride - 1) / stride));
+    for (std::size_t i = 0, k = 0; i < v.size(); i += stride, ++k) m.col(static_cast<Eigen::Index>(k)) = v[i];
+    return m;
+  };
+  const Eigen::Matrix3Xf pa = dense(a), pb = dense(b);
   auto one_way = [](const Eigen::Matrix3Xf& x, const Eigen::Matrix3Xf& y) {
     double s = 0;
-    for (Eigen::Index i = 0; i < x.cols(); ++i) s += std::sqrt((y.colwise() - x.col(i)).colwise().squaredNorm().minCoeff());
+    for (Eigen::Index i = 0; i < x.cols(); ++i)
+      s += std::sqrt((y.colwise() - x.col(i)).colwise().squaredNorm().minCoeff());
     return s / static_cast<double>(x.cols());
   };
   return 500.0 * (one_way(pa, pb) + one_way(pb, pa));  // mean of both directions, in mm

@@ -64,7 +64,7 @@ struct SimBackend {
   void inject(const std::string& fault, double value);
 
   /// Ground truth: mean symmetric Chamfer distance [mm] between the current and the goal
-  /// views (noise-free renders, both farthest-point sampled to `points`).
+  /// views (noise-free renders, on the dense views thinned to at most 16 x `points`).
   double chamfer_to_goal_mm(int points = 1024);
   /// Mean distance of the mesh nodes to their goal positions [mm].
   double node_distance_to_goal_mm() const;
@@ -89,6 +89,7 @@ struct SimBackend {
   std::unique_ptr<SimCamera> camera_;
   std::vector<std::unique_ptr<SimSurgeon>> surgeons_;
   CameraFrame goal_frame_;
+  CameraFrame goal_clean_;  ///< the goal view without sensor noise (ground truth)
   Tissue::State goal_state_;
   double clock_s_{0};
   double pending_s_{0};
