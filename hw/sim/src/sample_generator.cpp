@@ -178,13 +178,13 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
   const int legs = static_cast<int>(way[0].size());
   int step_count = 0;
   const auto t_fem = Clock::now();
-  double render_before = 0;
   record();
   for (int leg = 0; leg < legs; ++leg) {
     std::array<GripperMotion, 2> mv;
     int n = 0;
     for (int a = 0; a < arms; ++a) {
-      mv[a] = GripperMotion(t.gripper(a), way[a][static_cast<std::size_t>(std::min<int>(leg, static_cast<int>(way[a].size()) - 1))], lim);
+      const auto& w = way[a];
+      mv[a] = GripperMotion(t.gripper(a), w[std::min(static_cast<std::size_t>(leg), w.size() - 1)], lim);
       n = std::max(n, mv[a].steps());
     }
     for (int k = 1; k <= n; ++k) {
@@ -199,9 +199,8 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
       if (!last && step_count % std::max(1, opt_.record_every) == 0) record();
     }
   }
-  render_before = render_s;
   const bool settled = settle(t, sc.solver.settle_speed_m_s, sc.solver.max_settle_s);
-  fem_s = seconds_since(t_fem) - render_before;
+  fem_s = seconds_since(t_fem) - render_s;  // the renders along the motion are not FEM
   if (stats) {
     stats->fem_steps = static_cast<int>(t.steps_taken() - steps0);
     stats->fem_s = fem_s;
