@@ -120,6 +120,7 @@ TEST_CASE("the console shows the request, takes over on SPACE, writes a snapshot
   t.keys("'?'");
   t.keys("q");
   REQUIRE(t.wait_for("EXIT=0", 10));
+  t.wait_for("TTY=", 5);
   const std::string end = t.screen();
   CHECK(end.find("console exited: 0, jogs 2, stopped 1") != std::string::npos);
   // The terminal is back in cooked mode with echo.
@@ -138,6 +139,7 @@ TEST_CASE("quitting while the arm moves asks for y first") {
   REQUIRE(t.wait_for("Quit and hold the arm?", 5));
   t.keys("y");
   REQUIRE(t.wait_for("EXIT=0", 10));
+  t.wait_for("TTY=", 5);
 }
 
 TEST_CASE("in 80x24 with 8 colours and a non-UTF-8 locale the screen is plain ASCII") {
@@ -150,6 +152,7 @@ TEST_CASE("in 80x24 with 8 colours and a non-UTF-8 locale the screen is plain AS
   REQUIRE(t.wait_for("TELEOP for", 5));
   t.keys("q");
   REQUIRE(t.wait_for("EXIT=0", 10));
+  t.wait_for("TTY=", 5);
 }
 
 TEST_CASE("the console redraws on resize") {
@@ -176,6 +179,7 @@ TEST_CASE("the console redraws on resize") {
   REQUIRE(t.wait_for("HOLD for", 5));
   t.keys("q");
   REQUIRE(t.wait_for("EXIT=0", 10));
+  t.wait_for("TTY=", 5);
 }
 
 TEST_CASE("SIGTERM ends the console and restores the terminal") {
@@ -185,6 +189,7 @@ TEST_CASE("SIGTERM ends the console and restores the terminal") {
   // The pane's shell runs `env ... console_fake`; signal its child.
   sh("kill -TERM $(pgrep -P " + pid.substr(0, pid.find('\n')) + ")");
   REQUIRE(t.wait_for("EXIT=143", 10));
+  t.wait_for("TTY=", 5);
   const std::string end = t.screen();
   CHECK(end.find("console exited: 143") != std::string::npos);
   CHECK(end.find("TTY=icanon echo") != std::string::npos);
@@ -195,6 +200,7 @@ TEST_CASE("a fatal signal still restores the terminal") {
   REQUIRE(t.wait_for("arm moving", 10));
   // 128 + SIGSEGV (11): the handler restores the tty, then dies of the signal as before.
   REQUIRE(t.wait_for("EXIT=139", 10));
+  t.wait_for("TTY=", 5);
   CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
 }
 
@@ -229,5 +235,6 @@ TEST_CASE("tissueguard console runs on the simulated backend and hands over on t
   t.keys("q");
   if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
   REQUIRE(t.wait_for("EXIT=0", 30));
+  t.wait_for("TTY=", 5);
   CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
 }

@@ -1,0 +1,115 @@
+// tissueguard console: the surgeon's ncurses screen over a live session (the default
+// subcommand).
+#if defined(HAVE_TG_UI)  // built only when the libraries it needs are in the tree
+#include <ctime>
+#include <iostream>
+#include <sstream>
+
+#include "command.h"
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/ui/console.h"
+#include "tissueguard/ui/session.h"
+
+namespace tissueguard::cli {
+namespace {
+
+std::vector<Eigen::Vector3d> parse_points(const std::string& flag, const std::string& text) {
+  // "x,y,z" or "x,y,z;x,y,z" [m]
+  std::vector<Eigen::Vector3d> out;
+  std::stringstream all(text);
+  std::string one;
+  while (std::getline(all, one, ';')) {
+    std::stringstream ss(one);
+    std::string part;
+    std::vector<double> v;
+    while (std::getline(ss, part, ',')) {
+      char* end = nullptr;
+      const double x = std::strtod(part.c_str(), &end);
+      if (end == part.c_str() || *end != '\0') throw UsageError("--" + flag + ": '" + text + "' is not x,y,z");
+      v.push_back(x);
+    }
+    if (v.size() != 3) throw UsageError("--" + flag + ": '" + text + "' needs three numbers x,y,z");
+    out.emplace_back(v[0], v[1], v[2]);
+  }
+  return out;
+}
+
+int run(Args& args) {
+  const std::string config_path = args.get_or("config", config::default_config_path());
+  config::AppConfig cfg = config::load_app_config(config_path);
+  if (auto b = args.get("backend")) {
+    if (*b != "sim" && *b != "dvrk" && *b != "replay")
+      throw UsageError("--backend: '" + *b + "' is not one of sim, dvrk, replay");
+    cfg.backend = *b;
+  }
+  if (auto s = args.get("scenario")) cfg.scenario = *s;
+  if (auto m = args.get("mode")) cfg.servo.meta.mode = threshold_mode_from_string(*m);
+  if (auto t = args.get_double_opt("position-threshold")) cfg.servo.meta.position_threshold_mm2 = *t;
+  if (auto t = args.get_double_opt("rotation-threshold")) cfg.servo.meta.rotation_threshold_rad = *t;
+
+  ui::SessionOptions so;
+  char stamp[32];
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  localtime_r(&now, &tm);
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
+  so.run_dir = args.get_or("record", std::string("runs/console-") + stamp);
+  so.scenario_name = cfg.scenario;
+  so.keyboard_teleop = true;
+  so.backend.trial_seed = static_cast<std::uint64_t>(args.get_int("seed", 1));
+  so.backend.replay_file = args.get_or("replay", "");
+  so.backend.goal_file = args.get_or("goal", "");
+  if (auto g = args.get("grasp")) so.backend.grasps_m = parse_points("grasp", *g);
+  if (cfg.backend == "replay" && so.backend.replay_file.empty())
+    throw UsageError("--backend replay needs --replay F.jsonl (a recorded episode)");
+
+  ui::ConsoleOptions opt;
+  opt.settings = cfg.console;
+  if (auto c = args.get("colours")) {
+    if (*c == "240") opt.colours = ui::CellColours::k240;
+    else if (*c == "8") opt.colours = ui::CellColours::k8;
+    else if (*c == "none") opt.colours = ui::CellColours::kNone;
+    else if (*c != "auto") throw UsageError("--colours: '" + *c + "' is not one of auto, 240, 8, none");
+  }
+  if (args.flag("ascii")) opt.unicode = false;
+  if (auto d = args.get("snapshot-dir")) opt.settings.snapshot_dir = *d;
+  args.finish();
+
+  ui::Backend backend = ui::make_backend(cfg, so.backend);
+  auto policy = ui::load_configured_policy(cfg);
+  ui::Session session(cfg, std::move(backend), std::move(policy), so);
+  session.start();
+  ui::SessionPort<ui::Session> port(session);
+  const int rc = ui::run_console(port, opt);
+  session.stop();
+  std::cout << "episode record: " << session.record_path() << "\n";
+  if (rc > 128) std::cerr << "tissueguard console: stopped by signal " << (rc - 128) << "\n";
+  return rc;
+}
+
+const Registration reg{
+    "console", "the surgeon's console: live supervision on sim, dvrk or replay (default)",
+    "[--config F] [--backend sim|dvrk|replay] [--scenario F] [--record DIR] [flags]\n\n"
+    "  The interactive screen (docs/console.md): the rendered current/goal clouds, the\n"
+    "  variance slopes against their thresholds, the hand-over state, the event log.\n"
+    "  Press ? on the screen for every key.\n\n"
+    "  --config F              configuration (default config/default.yaml)\n"
+    "  --backend B             sim (default), dvrk (ROS1 + dVRK) or replay\n"
+    "  --scenario F            scenario file for the sim backend\n"
+    "  --record DIR            where the episode record goes (default runs/console-<time>)\n"
+    "  --replay F              recorded episode for --backend replay\n"
+    "  --goal F                dvrk: goal cloud (PCD/PLY, base frame)\n"
+    "  --grasp X,Y,Z           dvrk: grasp point [m] (';' between arms)\n"
+    "  --seed S                sim trial seed (default 1)\n"
+    "  --mode M                meta-policy mode: position|rotation|both|either\n"
+    "  --position-threshold T  on u_p [mm^2/step]\n"
+    "  --rotation-threshold T  on u_R [rad/step]\n"
+    "  --snapshot-dir DIR      where the s key writes (default console.snapshot_dir)\n"
+    "  --colours C             auto (default), 240, 8 or none\n"
+    "  --ascii                 no Unicode symbols (as in a non-UTF-8 locale)",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli
+
+#endif
