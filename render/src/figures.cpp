@@ -24,7 +24,7 @@ std::vector<double> steps_from(std::size_t n, int first) {
 void add_marks(Panel& p, const EpisodeSeries& e) {
   bool first = true;
   for (int s : e.request_steps) {
-    p.vlines.push_back({static_cast<double>(s), first ? "request" : "", kRed, true});
+    p.vlines.push_back({static_cast<double>(s), first ? "request" : "", kRed, false});
     first = false;
   }
   first = true;
@@ -79,7 +79,8 @@ Figure episode_figure(const EpisodeSeries& e) {
   for (int s : e.handover_steps) xmax = std::max(xmax, static_cast<double>(s));
   for (Panel* p : {&vp, &vr, &up, &ur}) {
     add_marks(*p, e);
-    p->x_range = std::make_pair(0.0, std::max(1.0, xmax));
+    // Half a step of margin so that a mark on the last step is not hidden by the frame.
+    p->x_range = std::make_pair(-0.25, std::max(1.0, xmax) + 0.5);
   }
   f.panels = {vp, vr, up, ur};
   return f;
