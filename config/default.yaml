@@ -69,13 +69,27 @@ console:
   jog_step_deg: 5.0                  # keyboard jog rotation step in TELEOP [deg]
 
 ros:
-  master_uri: ""                     # ROS master; empty: $ROS_MASTER_URI
+  master_uri: ""                     # ROS master; empty: $ROS_MASTER_URI (set ROS_IP too)
+  node_name: tissueguard             # ROS node name (made unique per process)
+  ros_namespace: ""                  # prefix of the dVRK's topics (e.g. dvrk), empty: none
   arm: PSM1                          # autonomous arm namespace
   second_arm: ""                     # bimanual: the teleoperated arm namespace (e.g. PSM2), empty: none
-  teleop_pair: MTMR_PSM1             # console teleop pair handed the arm
-  command_topic: servo_cp            # servo_cp | move_cp
+  teleop_pair: MTMR_PSM1             # console teleop pair handed the autonomous arm
+  second_teleop_pair: ""             # bimanual: the pair driving second_arm (e.g. MTML_PSM2)
+  console_namespace: console         # the dVRK console component
+  command_topic: servo_cp            # servo_cp (one step per tick) | move_cp (the dVRK plans a trajectory)
   dvrk_version: "2.2"                # 2.0 | 2.1 (TransformStamped, legacy types) | 2.2 | 2.3 | 2.4
+  teleop_select: auto                # select (2.4+) | select_teleop_psm (2.0-2.3) | auto: by dvrk_version
+  base_frame: PSM1_base              # frame_id written into commands
   camera_topic: /camera/depth/color/points   # sensor_msgs/PointCloud2 topic
   base_from_camera: [0, 0, 0.4, 1, 0, 0, 0]  # camera pose in the arm base frame: x y z [m], qx qy qz qw
-  connect_timeout_s: 5.0             # waits for topics and hand-over steps [s]
+  workspace_min_m: [-0.15, -0.15, -0.25]     # box autonomous goals must stay in, base frame, lower corner [m]
+  workspace_max_m: [0.15, 0.15, 0.05]        # ... upper corner [m]
+  max_step_m: 0.01                   # largest servo_cp step from measured_cp [m]
+  max_step_rad: 0.5236               # largest servo_cp rotation step [rad]
+  max_frame_age_s: 0.5               # older camera frames are stale: no autonomous motion [s]
+  arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
+  connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]
+  handover_timeout_s: 3.0            # each hand-over wait; past it the arm goes to HOLD [s]
   record_bag: false                  # also record commanded and measured topics to a rosbag
+  bag_path: tissueguard.bag          # rosbag file when record_bag is on
