@@ -92,8 +92,9 @@ TEST_CASE("the other outlines give valid meshes: tapered, irregular and dome") {
 TEST_CASE("a slab at rest under gravity stays on the table and comes to rest") {
   Tissue t(make_tet_mesh(slab()), material(5000), Attachment::kNone, solver());
   CHECK(settle(t, 1e-3, 5.0));
-  // Penalty table, per unit node mass: a bottom node carries its column, about 4x its own
-  // lumped mass with 3 layers, so it sinks about 4 g / k = 4 * 9.81 / 2e4 ~ 2 mm; never above.
+  // Penalty table, per unit node mass k = 2e4 * 1000 / rho = 2e5 at 100 kg/m^3: a bottom node
+  // carries its column, about 4x its own lumped mass with 3 layers, so it sinks about
+  // 4 g / k = 4 * 9.81 / 2e5 ~ 0.2 mm; never above the table, never 3 mm below.
   for (int i : t.mesh().bottom_nodes) {
     CHECK(t.positions()[i].z() < 0.0);
     CHECK(t.positions()[i].z() > -3e-3);

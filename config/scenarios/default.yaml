@@ -32,7 +32,7 @@ solver:
   cg_iterations: 30              # CG iterations per step (cap; 10 leaves mm/s jitter) [-]
   cg_tolerance: 1.0e-6           # relative CG tolerance [-]
   line_search: true              # Newton with line search (without it Bullet can blow up) [-]
-  table_stiffness_1_s2: 20000    # table penalty stiffness per unit node mass [1/s^2]
+  table_stiffness_1_s2: 20000    # table penalty per unit node mass at 1000 kg/m^3, scaled by 1000/density [1/s^2]
   table_friction_1_s: 40         # viscous friction of nodes on the table [1/s]
   settle_speed_m_s: 0.001        # settled when every free node is slower than this [m/s]
   max_settle_s: 5.0              # give up settling after this much sim time [s]

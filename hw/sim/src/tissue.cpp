@@ -228,7 +228,11 @@ Tissue::Tissue(TetMesh mesh, Material material, Attachment attachment, SolverSet
   bt_->elastic = std::make_unique<btDeformableNeoHookeanForce>(4.0 / 3.0 * mu, lambda + 5.0 / 6.0 * mu,
                                                                material_.stiffness_damping);
   bt_->gravity = std::make_unique<btDeformableGravityForce>(g);
-  bt_->table = std::make_unique<TableAndDampingForce>(solver_.table_z_m, solver_.table_stiffness_1_s2,
+  // The penalty is set per unit mass at 1000 kg/m^3 and scaled by 1000 / rho, i.e. it is a
+  // stiffness per unit volume: light tissue (the reference's 100 kg/m^3) pressed down by its
+  // elastic forces would otherwise sink centimetres into the table.
+  const double table_k = solver_.table_stiffness_1_s2 * 1000.0 / material_.density_kg_m3;
+  bt_->table = std::make_unique<TableAndDampingForce>(solver_.table_z_m, table_k,
                                                       solver_.table_friction_1_s,
                                                       material_.mass_damping_1_s);
   w.addForce(psb, bt_->gravity.get());

@@ -33,7 +33,7 @@ struct SolverSettings {
   double dt_s{0.05};                 ///< FEM time step [s]
   int cg_iterations{15};             ///< conjugate-gradient cap per step
   double cg_tolerance{1e-6};         ///< relative CG tolerance
-  double table_stiffness_1_s2{2e4};  ///< penalty: force per unit node mass and depth [1/s^2]
+  double table_stiffness_1_s2{2e4};  ///< penalty per unit node mass and depth at 1000 kg/m^3 (scaled by 1000/rho) [1/s^2]
   double table_friction_1_s{40.0};   ///< viscous friction of nodes on the table [1/s]
   double table_z_m{0.0};             ///< table height [m]
   double gravity_m_s2{9.81};
