@@ -212,3 +212,20 @@ TEST_CASE("a stiffer tissue deforms less under the same lift") {
   };
   CHECK(sag(10000) > sag(1000) + 0.001);
 }
+
+TEST_CASE("light tissue pushed together does not sink into the table") {
+  // The training density (100 kg/m^3): compressing the slab towards its fixed end presses it
+  // down with its elastic forces, far more than its weight. With a penalty per unit mass only
+  // (k = 2e4 /s^2 at 100 kg/m^3) this case sank 14 mm; per unit volume it stays within 3 mm.
+  Tissue t(make_tet_mesh(slab()), material(5000), Attachment::kEdge, solver());
+  settle(t, 1e-3, 5.0);
+  const Eigen::Vector3d gp(-0.05, 0.0, 0.025);
+  t.grasp(0, gp, gripper_at(gp));
+  Eigen::Isometry3d to = gripper_at(gp + Eigen::Vector3d(0.04, 0.0, 0.0));
+  to.linear() = Eigen::AngleAxisd(0.35, Eigen::Vector3d::UnitY()).toRotationMatrix() * to.linear();
+  move_and_settle(t, to);
+  double zmin = 1;
+  for (const auto& p : t.positions()) zmin = std::min(zmin, p.z());
+  CHECK(zmin > -0.004);
+  CHECK(t.healthy());
+}
