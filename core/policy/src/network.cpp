@@ -133,6 +133,77 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
 
 namespace {
 
+// The PointConv aggregation out[n, c, w] = sum_k f[n, k, c] * wt[n, k, w] over many tiny
+// matrices (n = members x clouds x centres). LibTorch 1.13's CPU bmm without MKL loops over
+// the batch with a select() per matrix, which dominated training (profiled); these loops
+// run the whole batch at once, and give the gradients for training.
+Tensor aggregate_cpu(const Tensor& f, const Tensor& wt) {
+  const long N = f.size(0), K = f.size(1), C = f.size(2), W = wt.size(2);
+  Tensor out = torch::zeros({N, C, W}, f.options());
+  const float* pf = f.data_ptr<float>();
+  const float* pw = wt.data_ptr<float>();
+  float* po = out.data_ptr<float>();
+  at::parallel_for(0, N, 16, [&](long b, long e) {
+    for (long n = b; n < e; ++n)
+      for (long k = 0; k < K; ++k) {
+        const float* fr = pf + (n * K + k) * C;
+        const float* wr = pw + (n * K + k) * W;
+        float* o = po + n * C * W;
+        for (long c = 0; c < C; ++c) {
+          const float fv = fr[c];
+          for (long w = 0; w < W; ++w) o[c * W + w] += fv * wr[w];
+        }
+      }
+  });
+  return out;
+}
+
+class Aggregate : public torch::autograd::Function<Aggregate> {
+ public:
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& f_in, const Tensor& wt_in) {
+    Tensor f = f_in.contiguous(), wt = wt_in.contiguous();
+    ctx->save_for_backward({f, wt});
+    return aggregate_cpu(f, wt);
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const Tensor& f = saved[0];
+    const Tensor& wt = saved[1];
+    Tensor g = grads[0].contiguous();
+    const long N = f.size(0), K = f.size(1), C = f.size(2), W = wt.size(2);
+    Tensor gf = torch::empty_like(f), gw = torch::zeros_like(wt);
+    const float *pf = f.data_ptr<float>(), *pw = wt.data_ptr<float>(), *pg = g.data_ptr<float>();
+    float *pgf = gf.data_ptr<float>(), *pgw = gw.data_ptr<float>();
+    at::parallel_for(0, N, 16, [&](long b, long e) {
+      for (long n = b; n < e; ++n)
+        for (long k = 0; k < K; ++k) {
+          const float* wr = pw + (n * K + k) * W;
+          const float* fr = pf + (n * K + k) * C;
+          float* gfr = pgf + (n * K + k) * C;
+          float* gwr = pgw + (n * K + k) * W;
+          const float* gn = pg + n * C * W;
+          for (long c = 0; c < C; ++c) {
+            float acc = 0.0f;
+            const float fv = fr[c];
+            for (long w = 0; w < W; ++w) {
+              acc += gn[c * W + w] * wr[w];
+              gwr[w] += fv * gn[c * W + w];
+            }
+            gfr[c] = acc;
+          }
+        }
+    });
+    return {gf, gw};
+  }
+};
+
+// [N, K, C] x [N, K, W] -> [N, C, W].
+Tensor aggregate(const Tensor& f, const Tensor& wt) {
+  if (f.device().is_cpu() && f.scalar_type() == torch::kFloat32) return Aggregate::apply(f, wt);
+  return torch::bmm(f.transpose(1, 2), wt);
+}
+
 // GroupNorm(1, C) per (member, cloud) over everything it holds, then the per-channel affine
 // of each member, then ReLU. x: [M, B, L, C].
 Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta, bool relu = true) {
@@ -212,7 +283,7 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   const long W = weights.size(2);
   // Per centre: features^T [C, K] x weights [K, W] -> [C, W], flattened c-major as the
   // reference's view(B, npoint, -1).
-  Tensor agg = torch::bmm(f.view({M * B * S, K, C}).transpose(1, 2), weights.view({M * B * S, K, W}));
+  Tensor agg = aggregate(f.view({M * B * S, K, C}), weights.view({M * B * S, K, W}));
   agg = agg.view({M, B * S, C * W});
   Tensor y = linear(agg, p.at(pre + "linear.weight"), p.at(pre + "linear.bias"));
   y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"), p.at(pre + "bn_linear.bias"));
