@@ -12,4 +12,9 @@ if(TARGET tg_ui)
     TG_CONSOLE_FAKE="$<TARGET_FILE:console_fake>"
     TG_TISSUEGUARD_BIN="${CMAKE_BINARY_DIR}/bin/tissueguard")
   add_dependencies(console_tmux_test console_fake)
+  if(TARGET tg_policy)
+    # The real-console case writes a random-weight ensemble as its fixture.
+    target_link_libraries(console_tmux_test PRIVATE tg_policy)
+    target_compile_definitions(console_tmux_test PRIVATE TG_CONSOLE_HAVE_POLICY=1)
+  endif()
 endif()

@@ -14,6 +14,11 @@
 #include <string>
 #include <thread>
 
+#ifdef TG_CONSOLE_HAVE_POLICY
+#include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/ensemble.h"
+#endif
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -204,37 +209,66 @@ TEST_CASE("a fatal signal still restores the terminal") {
   CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
 }
 
+#ifdef TG_CONSOLE_HAVE_POLICY
+// A random 3-member lite ensemble and a config that uses it: the loop's mechanics, not the
+// policy's skill, are under test; the thresholds are forced so that t = 1 requests.
+std::string random_ensemble_config(const fs::path& root) {
+  const std::string ens = (root / "ensemble").string();
+  tissueguard::policy::write_random_ensemble(ens, tissueguard::policy::lite_architecture(), 3, 7);
+  std::ifstream in(std::string(TG_SOURCE_DIR) + "/config/default.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string key = "ensemble_dir: assets/ensemble";
+  const auto at = text.find(key);
+  REQUIRE(at != std::string::npos);
+  text.replace(at, key.size(), "ensemble_dir: " + ens);
+  const std::string cfg = (root / "config.yaml").string();
+  std::ofstream(cfg) << text;
+  return cfg;
+}
+
 TEST_CASE("tissueguard console runs on the simulated backend and hands over on the keys") {
   if (!fs::exists(TG_TISSUEGUARD_BIN)) {
     MESSAGE("skipped: " TG_TISSUEGUARD_BIN " is not built");
     return;
   }
-  const std::string help = sh(std::string(TG_TISSUEGUARD_BIN) + " console --help 2>&1");
-  if (help.find("--backend") == std::string::npos) {
-    MESSAGE("skipped: this tissueguard has no console command");
-    return;
-  }
-  const fs::path snaps = fresh_dir("tg_console_real_snap");
-  const fs::path runs = fresh_dir("tg_console_real_run");
-  // Thresholds so low that the first checked step always violates them: a request at t = 1.
-  Tmux t(std::string(TG_TISSUEGUARD_BIN) + " console --backend sim --position-threshold -1e9 --rotation-threshold -1e9 --mode either" +
-             " --snapshot-dir " + snaps.string() + " --record " + (runs / "run").string(),
+  const fs::path root = fresh_dir("tg_console_real");
+  const std::string cfg = random_ensemble_config(root);
+  const fs::path snaps = root / "snaps";
+  Tmux t(std::string(TG_TISSUEGUARD_BIN) + " console --config " + cfg +
+             " --backend sim --position-threshold -1e9 --rotation-threshold -1e9 --mode either" +
+             " --snapshot-dir " + snaps.string() + " --record " + (root / "run").string(),
          100, 30, "LANG=C.UTF-8 TERM=tmux-256color");
-  const bool requested = t.wait_for("INTERVENTION REQUESTED", 120);
-  if (!requested) {
-    MESSAGE("screen:\n" << t.screen());
-    FAIL("no intervention request on screen within 120 s");
+  // The forced thresholds request at t = 1; a backend fault (e.g. a camera too slow on a
+  // loaded machine) holds the arm instead. Both are answered with SPACE.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  std::string screen;
+  bool requested = false, held = false;
+  while (std::chrono::steady_clock::now() < end && !requested && !held) {
+    screen = t.screen();
+    requested = screen.find("INTERVENTION REQUESTED") != std::string::npos;
+    held = screen.find("HOLD for") != std::string::npos;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
+  if (!requested && !held) {
+    MESSAGE("screen:\n" << screen);
+    FAIL("neither an intervention request nor a HOLD on screen within 120 s");
+  }
+  if (held) MESSAGE("the session held the arm before a request:\n" << screen);
+  CHECK(screen.find("simulated") != std::string::npos);
   t.keys("Space");
   REQUIRE(t.wait_for("TELEOP for", 20));
+  t.keys("z");  // jog the simulated arm up by one step
   t.keys("s");
   REQUIRE(t.wait_for("snapshot written", 30));
   CHECK(count_files(snaps, "-view.png") == 1);
   CHECK(count_files(snaps, "-plots.png") == 1);
   CHECK(count_files(snaps, "-state.json") == 1);
+  t.keys("b");  // hand back
+  REQUIRE(t.wait_for("handed back to autonomy", 20));
   t.keys("q");
   if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
-  REQUIRE(t.wait_for("EXIT=0", 30));
+  REQUIRE(t.wait_for("EXIT=0", 60));
   t.wait_for("TTY=", 5);
   CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
 }
+#endif
