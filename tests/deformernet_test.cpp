@@ -215,13 +215,13 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   const fs::path root = fs::temp_directory_path() / ("tg_trainer_test_" + std::to_string(::getpid()));
   fs::remove_all(root);
   TrainOptions o;
-  o.data = write_toy_dataset(root / "data", 60);
+  o.data = write_toy_dataset(root / "data", 40);
   o.out = (root / "ensemble").string();
   o.members = 2;
   o.arch = lite_architecture();
   o.hp.epochs = 4;
   o.hp.batch = 16;
-  o.hp.validation_fraction = 0.2;  // 12 validation samples
+  o.hp.validation_fraction = 0.2;  // 8 of 40 samples
   std::vector<double> epoch_loss;
   std::vector<int> epochs_seen;
   o.progress = [&](const TrainProgress& p) {
@@ -232,8 +232,8 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
     }
   };
   const TrainReport r = train_ensemble(o);
-  CHECK(r.train_samples == 48);
-  CHECK(r.val_samples == 12);
+  CHECK(r.train_samples == 32);
+  CHECK(r.val_samples == 8);
   REQUIRE(r.val_position_mm.size() == 2);
   CHECK(std::isfinite(r.val_position_mm[0]));
   CHECK(r.val_rotation_deg[1] >= 0.0);
@@ -244,7 +244,7 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   CHECK(m.members.size() == 2);
   CHECK(m.members[1].seed == o.seed + 1);
   CHECK(m.members[0].val_position_mm == doctest::Approx(r.val_position_mm[0]));
-  CHECK(m.data_identity.find("60 samples") != std::string::npos);
+  CHECK(m.data_identity.find("40 samples") != std::string::npos);
   auto p = load_ensemble(o.out);
   CHECK(p->predict(test::slab_input(256, 4, 9)).members.size() == 2);
 
