@@ -537,8 +537,8 @@ void Console::draw_plot(int y, int x, int w, int h, const std::string& label,
   in.threshold = threshold;
   in.marks = marks;
   const TextPlot p = draw_text_plot(in, std::max(4, w - axis_w), h - 1, g_unicode);
-  put_text(y + 1, x, fmt("%6.2f", p.y_hi), axis_w - 1, A_DIM);
-  put_text(y + h - 1, x, fmt("%6.2f", p.y_lo), axis_w - 1, A_DIM);
+  put_text(y + 1, x, fmt("%6.3g", p.y_hi), axis_w - 1, A_DIM);
+  put_text(y + h - 1, x, fmt("%6.3g", p.y_lo), axis_w - 1, A_DIM);
   for (int r = 0; r < p.rows; ++r)
     for (int c = 0; c < p.cols; ++c) {
       const CellInk ink = p.ink[r][c];
