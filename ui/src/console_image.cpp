@@ -62,7 +62,10 @@ CellGrid ImageToCells::convert(const render::Image& image, int cols, int rows) {
         break;
     }
     chafa_canvas_config_set_symbol_map(impl_->config, impl_->symbols);
-    chafa_canvas_config_set_work_factor(impl_->config, static_cast<gfloat>(style_.work_factor));
+    // Large views cost chafa most: above ~2500 cells a lower effort keeps the frame
+    // within its budget, and the cells are small enough that the loss does not show.
+    const double wf = grid.cols * grid.rows > 2500 ? std::min(style_.work_factor, 0.2) : style_.work_factor;
+    chafa_canvas_config_set_work_factor(impl_->config, static_cast<gfloat>(wf));
     impl_->canvas = chafa_canvas_new(impl_->config);
     impl_->cols = grid.cols;
     impl_->rows = grid.rows;
