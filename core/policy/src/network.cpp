@@ -255,15 +255,12 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   const Tensor bias0 = p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
   Tensor per_point = x.size(0) == M ? torch::baddbmm(bias0, x, w_pts) : torch::matmul(x, w_pts) + bias0;
   const long c0 = w.size(1);
-  Tensor grouped;  // [M, B*S*K, C0]
-  if (g.index.size(0) == 1) {
-    grouped = per_point.index_select(1, g.index[0]);
-  } else {
-    // Member m gathers from its own clouds: offset each group's indices into the flat rows.
-    Tensor base = torch::arange(M, g.index.options()).mul_(per_point.size(1)).unsqueeze(1);
-    grouped = per_point.reshape({M * per_point.size(1), c0}).index_select(0, (g.index + base).flatten())
-                  .view({M, -1, c0});
-  }
+  // Member m gathers from its clouds (its own group, or the shared one): offset the indices
+  // into the flat rows and gather along dim 0, LibTorch's fast index_select path.
+  Tensor base = torch::arange(M, g.index.options()).mul_(per_point.size(1)).unsqueeze(1);
+  Tensor grouped = per_point.reshape({M * per_point.size(1), c0})
+                       .index_select(0, (g.index + base).flatten())
+                       .view({M, -1, c0});  // [M, B*S*K, C0]
   grouped = torch::baddbmm(grouped, g.offsets.expand({M, -1, 3}), w_off);
   grouped = group_norm_relu(grouped.view({M, B, S * K, c0}), p.at(pre + "mlp_bns.0.weight"),
                             p.at(pre + "mlp_bns.0.bias"));
