@@ -113,6 +113,10 @@ TEST_CASE("after a fault clears the surgeon resumes and autonomy carries on") {
 
 TEST_CASE("a full disk under the episode record holds the arm and commands nothing unrecorded") {
   TempDir d("diskfull");
+  // Only the record is under test: the frame log (megabytes of frames) goes to /dev/null,
+  // which the file-size limit does not apply to.
+  fs::create_directories(d.path / "out");
+  fs::create_symlink("/dev/null", d.path / "out/frames.bin");
   // A file-size limit makes every write past it fail with EFBIG, as a full disk fails with
   // ENOSPC (SIGXFSZ ignored so that the write returns the error). 24 KiB holds the header and
   // a few step lines of the 3-member ensemble (about 2.5 KiB each) but not six steps.

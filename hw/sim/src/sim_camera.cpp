@@ -30,7 +30,10 @@ std::optional<CameraFrame> SimCamera::latest() const {
   if (now() < dropout_until_) return std::nullopt;
   // Deliver what has waited out the latency (delivery state only, hence mutable).
   auto& q = in_flight_;
-  while (!q.empty() && q.front().stamp_s + latency_s_ <= now() + 1e-12) {
+  // Frames rendered at t = 0 carry the stamp 1e-9 (a zero stamp is invalid): compare
+  // against the same clamped time, or the first frame of an episode is never delivered.
+  const double t = now() > 0 ? now() : 1e-9;
+  while (!q.empty() && q.front().stamp_s + latency_s_ <= t + 1e-12) {
     last_ = std::move(q.front());
     q.pop_front();
   }
