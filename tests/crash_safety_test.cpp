@@ -106,7 +106,10 @@ struct TmuxConsole {
     const std::string inner = std::string("env LANG=C.UTF-8 TERM=tmux-256color ") + TG_CONSOLE_FAKE +
                               " 1000; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon "
                               "-e -icanon -e echo -e -echo); sleep 20";
-    sh("tmux -L " + socket + " -f /dev/null new-session -d -s t -x 80 -y 24 '" + inner + "' 2>&1");
+    std::string quoted = "'";
+    for (char c : inner) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    quoted += "'";
+    sh("tmux -L " + socket + " -f /dev/null new-session -d -s t -x 80 -y 24 " + quoted + " 2>&1");
   }
   ~TmuxConsole() { sh("tmux -L " + socket + " kill-server 2>/dev/null"); }
   std::string screen() const { return sh("tmux -L " + socket + " capture-pane -p -t t 2>/dev/null"); }
@@ -141,6 +144,6 @@ TEST_CASE("the console restores the terminal after SIGINT and after a crash") {
     REQUIRE(t.wait_for("arm moving", 10));
     t.signal_console(sig);
     REQUIRE_MESSAGE(t.wait_for(exit_text, 10), t.screen());
-    CHECK_MESSAGE(t.screen().find("TTY=icanon echo") != std::string::npos, t.screen());
+    CHECK_MESSAGE(t.wait_for("TTY=icanon echo", 10), t.screen());
   }
 }
