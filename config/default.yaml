@@ -47,12 +47,26 @@ policy:
   threads: 0                         # inference threads, 0 = all cores [-]
   device: cpu                        # torch device: cpu | cuda
   seed: 2022                         # seed for MC dropout and farthest-point sampling [-]
+  batched: false                     # one batched forward for all members; measured slower than one by one for lite (113 vs 60 ms, 5 members, 2 threads), faster for reference (2.5 vs 5.7 s)
+  keep_heap: true                    # mallopt M_MMAP_MAX 0 + M_TRIM_THRESHOLD -1: glibc never trims the heap
+  train:
+    arch: lite                       # lite | reference | reference_bimanual
+    members: 5                       # ensemble size [-]
+    epochs: 200                      # training epochs (the reference's) [-]
+    batch: 150                       # samples per step and member [-]
+    learning_rate: 0.001             # Adam step size [-]
+    lr_decay: 0.1                    # learning-rate factor every lr_step_epochs [-]
+    lr_step_epochs: 100              # learning-rate step period [epochs]
+    rotation_weight: 54.65           # loss = MSE(translation [mm]) + w * mean geodesic angle [rad]
+    validation_fraction: 0.05        # held-out share of the samples [-]
+    dropout_rate: 0.0                # last-hidden-layer dropout while training (for MC-dropout models) [-]
 
 sim:
   camera_rate_hz: 30.0               # simulated camera frame rate in real-time mode [Hz]
   depth_noise_m: 0.0005              # depth noise standard deviation (D405-like) [m]
   dropout_fraction: 0.01             # fraction of pixels without depth [-]
   seed: 1                            # world seed (noise) [-]
+  real_time: false                   # camera streams at camera_rate_hz during advance(); the session also turns this on when servo.real_time is on
 
 console:
   render_width: 640                  # off-screen view width [px]

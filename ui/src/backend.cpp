@@ -26,7 +26,9 @@ namespace {
 Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
   if (cfg.scenario.empty()) throw ConfigError(cfg.source_file + ": scenario: the sim backend needs a scenario file");
   auto scenario = config::load_scenario(resolve_path(cfg.scenario));
-  std::shared_ptr<hw::sim::SimBackend> sim = hw::sim::make_sim_backend(scenario, cfg.sim, o.trial_seed);
+  config::SimSettings settings = cfg.sim;
+  settings.real_time = settings.real_time || cfg.servo.real_time;  // one clock for camera and loop
+  std::shared_ptr<hw::sim::SimBackend> sim = hw::sim::make_sim_backend(scenario, settings, o.trial_seed);
   Backend b;
   b.kind = "sim";
   b.description = "simulated PSM + depth camera, Bullet FEM (" + cfg.scenario + ", trial " +

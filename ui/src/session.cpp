@@ -110,6 +110,7 @@ std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config) 
   o.threads = config.policy.threads;
   o.device = config.policy.device;
   o.seed = config.policy.seed;
+  o.batched = config.policy.batched;
   if (config.policy.kind == "mc_dropout")
     return policy::load_mc_dropout(dir, config.policy.mc_dropout_rate, config.policy.mc_samples,
                                    config.policy.seed, o);
@@ -546,6 +547,9 @@ struct Session::Impl {
 
   bool tick() {
     if (finished) return false;
+    // Real-time simulation: the world runs one control period per tick (the camera streams
+    // at its own rate inside); fast mode advances only through settle() and idle ticks.
+    if (!be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
     apply_inputs();
     bool is_paused;
     {
@@ -686,14 +690,11 @@ void Session::start() {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         continue;
       }
+      // Paced at servo.rate_hz even in fast mode, so that a surgeon can follow the steps;
+      // the simulated world's clock advances by one period per idle tick as well.
       const auto spent = std::chrono::steady_clock::now() - t0;
-      const bool idle = m.sup.state() != S::kAutonomous;
-      if (!m.be.fast || idle) {
-        const std::chrono::duration<double> wait =
-            m.be.fast ? std::chrono::duration<double>(0.05)
-                      : std::chrono::duration<double>(period - spent);
-        if (wait.count() > 0) std::this_thread::sleep_for(wait);
-      }
+      const std::chrono::duration<double> wait = std::chrono::duration<double>(period - spent);
+      if (wait.count() > 0) std::this_thread::sleep_for(wait);
     }
   });
 }

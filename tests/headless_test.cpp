@@ -1,0 +1,137 @@
+// End-to-end runs of `tissueguard headless` on the simulated backend (real Bullet FEM,
+// real camera rendering, real LibTorch ensemble). The ensemble here has random weights:
+// these tests check the loop's mechanics and safety, not the policy's skill; thresholds
+// are forced in the scripts where a request is needed.
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "random_ensemble_config.h"
+#include "tissueguard/io/episode_record.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::string kRoot = "/tmp/tg_headless_test";
+
+std::string test_config() {
+  static const std::string path = tg_test_support::random_ensemble_config(kRoot);
+  return path;
+}
+
+struct Run {
+  int status;
+  std::string out;
+  json summary;
+  std::vector<json> record;
+};
+
+Run headless(const std::string& name, const std::string& script_body) {
+  const std::string dir = kRoot + "/" + name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string script = dir + ".yaml";
+  std::ofstream(script) << "config: " << test_config() << "\n" << script_body;
+  const std::string cmd = std::string(std::getenv("TG_BIN")) + " headless --script " + script +
+                          " --out " + dir + " 2>&1";
+  Run r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.out += buf.data();
+  r.status = WEXITSTATUS(pclose(p));
+  if (fs::exists(dir + "/summary.json")) r.summary = json::parse(std::ifstream(dir + "/summary.json"));
+  if (fs::exists(dir + "/episode.jsonl")) r.record = tissueguard::io::read_episode_record(dir + "/episode.jsonl");
+  return r;
+}
+
+int commands_after_first_request(const std::vector<json>& record) {
+  bool requested = false;
+  int commands = 0;
+  for (const auto& l : record) {
+    if (l["kind"] == "transition" && l["to"] == "REQUESTED") requested = true;
+    if (requested && l["kind"] == "step" && l["command"]["kind"] == "servo") ++commands;
+  }
+  return commands;
+}
+
+}  // namespace
+
+TEST_CASE("a request that is never acknowledged keeps the arm held and commands nothing") {
+  auto r = headless("never_ack",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                    "max_ticks: 30\nmeta_policy: {mode: either, position_threshold_mm2: -1000000, "
+                    "rotation_threshold_rad: -10}\n"
+                    "expect: {request: true, request_by_step: 1, final_state: REQUESTED, max_steps_after_request: 0}\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  CHECK(r.summary["requested_at_step"] == 1);
+  CHECK(r.summary["final_state"] == "REQUESTED");
+  CHECK(commands_after_first_request(r.record) == 0);
+}
+
+TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who finishes") {
+  auto r = headless("ack_surgeon",
+                    "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\n"
+                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
+                    "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n"
+                    "expect: {request: true, final_state: DONE}\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  bool teleop = false;
+  for (const auto& h : r.summary["handover"]) teleop = teleop || h["to"] == "TELEOP";
+  CHECK(teleop);
+  CHECK(commands_after_first_request(r.record) == 0);
+}
+
+TEST_CASE("a camera drop-out goes to HOLD within one step with the reason recorded") {
+  auto r = headless("dropout",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2002\nsurgeon: none\n"
+                    "max_ticks: 20\nmeta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n"
+                    "events:\n  - {at_step: 2, action: fault, fault: camera_dropout, value: 100}\n"
+                    "expect: {final_state: HOLD, hold_reason_contains: camera}\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  CHECK(r.summary["steps"] == 2);  // nothing commanded after the drop-out
+}
+
+TEST_CASE("a failed expectation exits with status 1 and a bad script with status 2") {
+  auto fail = headless("expect_fail",
+                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\nmax_ticks: 4\n"
+                       "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n"
+                       "expect: {request: true}\n");
+  CHECK(fail.status == 1);
+  CHECK(fail.out.find("expectation failed: expected a request") != std::string::npos);
+  auto bad = headless("bad_script", "scenario: config/scenarios/default.yaml\nsurgeon: maybe\n");
+  CHECK(bad.status == 2);
+  CHECK(bad.out.find("surgeon: 'maybe' is not one of") != std::string::npos);
+}
+
+TEST_CASE("replaying a recorded episode reproduces its decisions exactly") {
+  auto rec = headless("to_replay",
+                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 6\n"
+                      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n");
+  REQUIRE(rec.record.size() > 3);
+  auto rep = headless("replayed", "backend: replay\nreplay: " + kRoot + "/to_replay\nsurgeon: none\nmax_ticks: 12\n"
+                      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n");
+  INFO(rep.out);
+  std::vector<json> a, b;
+  for (const auto& l : rec.record)
+    if (l["kind"] == "step") a.push_back(l);
+  for (const auto& l : rep.record)
+    if (l["kind"] == "step") b.push_back(l);
+  REQUIRE(a.size() >= 2);
+  REQUIRE(b.size() >= a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i]["members"] == b[i]["members"]);
+    CHECK(a[i]["var_p_mm2"] == b[i]["var_p_mm2"]);
+    CHECK(a[i]["decision"] == b[i]["decision"]);
+    CHECK(a[i]["command"] == b[i]["command"]);
+  }
+}
