@@ -31,7 +31,8 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   fs::remove_all(kRoot);
   fs::create_directories(kRoot);
   const std::string config =
-      tg_test_support::random_ensemble_config(kRoot, 3, 11, {{"max_steps: 12", "max_steps: 3"}});
+      tg_test_support::random_ensemble_config(
+          kRoot, 3, 11, {{"max_steps: 12", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(kRoot + "/suite.yaml")
       << "name: tiny\nconfig: " << config << "\nworkers: 2\nmc_dropout_rates: [0.5]\n"

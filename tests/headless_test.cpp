@@ -22,7 +22,9 @@ namespace {
 const std::string kRoot = "/tmp/tg_headless_test";
 
 std::string test_config() {
-  static const std::string path = tg_test_support::random_ensemble_config(kRoot);
+  // Random members barely move: without this the episode "converges" at t = 0.
+  static const std::string path =
+      tg_test_support::random_ensemble_config(kRoot, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}});
   return path;
 }
 

@@ -442,11 +442,14 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   const std::string md = table_markdown(main_results, base.servo.meta, names, tables);
   summary["tables"] = tables;
   // MC dropout comparison: success of the policy alone per group and rate.
-  json mc;
+  json mc = json::object();
   for (const auto& r : results) {
-    mc[r.group]["trials"] = mc[r.group].value("trials", 0) + 1;
-    mc[r.group]["alone_successes"] = mc[r.group].value("alone_successes", 0) + (r.alone_success ? 1 : 0);
+    if (!mc.contains(r.group)) mc[r.group] = {{"trials", 0}, {"alone_successes", 0}};
+    mc[r.group]["trials"] = mc[r.group]["trials"].get<int>() + 1;
+    mc[r.group]["alone_successes"] = mc[r.group]["alone_successes"].get<int>() + (r.alone_success ? 1 : 0);
   }
+  for (auto& [name, g] : mc.items())
+    g["alone_success_rate"] = static_cast<double>(g["alone_successes"].get<int>()) / g["trials"].get<int>();
   summary["alone_success_by_group"] = mc;
   write_figures(main_results, base.servo.meta, options.out_dir, summary);
   std::ofstream((fs::path(options.out_dir) / "table.md").string()) << md;

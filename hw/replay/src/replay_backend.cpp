@@ -36,7 +36,9 @@ struct ReplayBackend::Impl {
     void read() override {
       const std::size_t i = std::min(m_.cursor, m_.steps.empty() ? 0 : m_.steps.size() - 1);
       if (!m_.steps.empty()) state_.measured = m_.steps[i].measured;
-      state_.stamp_s = m_.clock;
+      // A recorded episode starts at t = 0; a zero stamp means "invalid", so clamp as the
+      // simulated arm does.
+      state_.stamp_s = m_.clock > 0 ? m_.clock : 1e-9;
       state_.connected = true;
       state_.operating = OperatingState::kEnabled;
       state_.homed = true;
