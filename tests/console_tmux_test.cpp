@@ -15,8 +15,7 @@
 #include <thread>
 
 #ifdef TG_CONSOLE_HAVE_POLICY
-#include "tissueguard/policy/architecture.h"
-#include "tissueguard/policy/ensemble.h"
+#include "random_ensemble_config.h"
 #endif
 
 namespace fs = std::filesystem;
@@ -211,19 +210,10 @@ TEST_CASE("a fatal signal still restores the terminal") {
 
 #ifdef TG_CONSOLE_HAVE_POLICY
 // A random 3-member lite ensemble and a config that uses it: the loop's mechanics, not the
-// policy's skill, are under test; the thresholds are forced so that t = 1 requests.
+// policy's skill, are under test; the thresholds are forced so that t = 1 requests, and
+// termination is off so that barely-moving random members do not "converge" at t = 0.
 std::string random_ensemble_config(const fs::path& root) {
-  const std::string ens = (root / "ensemble").string();
-  tissueguard::policy::write_random_ensemble(ens, tissueguard::policy::lite_architecture(), 3, 7);
-  std::ifstream in(std::string(TG_SOURCE_DIR) + "/config/default.yaml");
-  std::string text((std::istreambuf_iterator<char>(in)), {});
-  const std::string key = "ensemble_dir: assets/ensemble";
-  const auto at = text.find(key);
-  REQUIRE(at != std::string::npos);
-  text.replace(at, key.size(), "ensemble_dir: " + ens);
-  const std::string cfg = (root / "config.yaml").string();
-  std::ofstream(cfg) << text;
-  return cfg;
+  return tg_test_support::random_ensemble_config(root, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}});
 }
 
 TEST_CASE("tissueguard console runs on the simulated backend and hands over on the keys") {

@@ -1,5 +1,6 @@
 #include "tissueguard/ui/headless.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -63,7 +64,18 @@ HeadlessScript load_headless_script(const std::string& path) {
     e.choice("action", ev.action, {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault"});
     e.field("fault", ev.fault);
     e.field("value", ev.value, {0, 1e6});
-    if (ev.action == "fault" && ev.fault.empty()) e.fail("fault", "action fault needs a fault name");
+    if (ev.action == "fault") {
+      // The simulated backend's fault names (hw/sim/include/tissueguard/hw/sim/sim_backend.h).
+      const std::vector<std::string> known = {"camera_dropout", "camera_freeze", "camera_latency",
+                                              "arm_fault", "arm_disconnect", "arm_lag",
+                                              "left_arm_fault", "left_arm_disconnect",
+                                              "left_arm_lag", "clear"};
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      if (ev.fault.empty()) e.fail("fault", "action fault needs a fault name (" + list + ")");
+      if (std::find(known.begin(), known.end(), ev.fault) == known.end())
+        e.fail("fault", "'" + ev.fault + "' is not one of: " + list);
+    }
     e.finish();
     h.events.push_back(ev);
   }

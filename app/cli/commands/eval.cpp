@@ -4,12 +4,29 @@
 #include <iostream>
 
 #include "command.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/ui/evaluation.h"
+#include "tissueguard/ui/soak.h"
 
 namespace tissueguard::cli {
 namespace {
 
 int run(Args& args) {
+  const long soak = args.get_int("soak", 0);
+  if (soak > 0) {
+    // Soak: N simulated episodes back to back, memory over time, stuck states.
+    const std::string out = args.require("out");
+    const std::string config_path = args.get_or("config", config::default_config_path());
+    args.finish();
+    auto cfg = config::load_app_config(config_path);
+    auto report = ui::run_soak(cfg, static_cast<int>(soak), out, [](const ui::SoakReport& r) {
+      std::fprintf(stderr, "\r[%d] finished %d stuck %d RSS %ld KiB", r.episodes, r.finished, r.stuck,
+                   r.rss_last_kb);
+    });
+    std::fprintf(stderr, "\n");
+    std::cout << report.to_json() << "\n";
+    return report.stuck == 0 ? kExitOk : kExitFailed;
+  }
   const std::string suite_path = args.require("suite");
   const std::string out = args.require("out");
   const long workers = args.get_int("workers", -1);
@@ -32,12 +49,15 @@ int run(Args& args) {
 
 const Registration reg{
     "eval", "run an evaluation suite in simulation: Table I, metrics, figures",
-    "--suite F.yaml --out DIR [--workers N]\n\n"
+    "--suite F.yaml --out DIR [--workers N]\n"
+    "       tissueguard eval --soak N --out DIR [--config F]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
     "  meta-policy requests, again with the simulated surgeon (the system outcome).\n"
     "  Writes DIR/trials.jsonl, DIR/summary.json, DIR/table.md and the figures\n"
     "  (threshold sweep, distributions with KL, ROC). --workers: parallel trials\n"
-    "  (default: the suite's, else all cores). Suites: config/suites/.",
+    "  (default: the suite's, else all cores). Suites: config/suites/.\n"
+    "  --soak N: N simulated episodes back to back; reports RSS after each and any stuck\n"
+    "  state (DIR/soak.json); exit 1 if an episode got stuck.",
     run};
 
 }  // namespace
