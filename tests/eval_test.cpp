@@ -69,4 +69,14 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   std::ifstream th(kRoot + "/th.yaml");
   std::string y((std::istreambuf_iterator<char>(th)), {});
   CHECK(y.find("position_threshold_mm2:") != std::string::npos);
+  // The results page is generated from the run, figures copied beside it.
+  const int rrc = sh(bin + " eval --report " + kRoot + "/run --docs " + kRoot + "/docs", &out);
+  INFO(out);
+  CHECK(rrc == 0);
+  std::ifstream page(kRoot + "/docs/RESULTS.md");
+  std::string results((std::istreambuf_iterator<char>(page)), {});
+  CHECK(results.find("## Table I") != std::string::npos);
+  CHECK(results.find("| in-distribution | Positional |") != std::string::npos);
+  CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
+  CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
 }
