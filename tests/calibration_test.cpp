@@ -57,8 +57,6 @@ TEST_CASE("a costly false negative pushes the threshold down, a free one up") {
 }
 
 TEST_CASE("the sweep covers request-all and request-none and its rates are monotone") {
-  auto sweep = calibrate_cost(separable(), 0.5);
-  (void)sweep;
   auto pts = sweep_thresholds(separable(), 0.5);
   REQUIRE(pts.size() == 7);  // 6 distinct scores: 5 midpoints + 2 ends
   CHECK(pts.front().fpr == doctest::Approx(1.0));

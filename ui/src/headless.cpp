@@ -157,8 +157,6 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   double teleop_at = -1;
   bool any_request = false;
   int steps_at_request = -1;
-  std::vector<std::string> hold_reasons;
-  std::size_t seen_transitions = 0;
   for (int i = 0; i < script.max_ticks; ++i) {
     const double now = session.now_s();
     for (auto& e : events) {
@@ -190,9 +188,6 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
       teleop_at = -1;
     }
     if (!session.tick()) break;
-    auto snap = session.snapshot();
-    (void)seen_transitions;
-    if (snap.state == SupervisorState::kHold) hold_reasons.push_back(snap.state_reason);
   }
 
   HeadlessResult r;
