@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/render/cloud_renderer.h"
@@ -26,6 +27,7 @@ Eigen::Matrix3Xf base_frame_points(const std::string& path) {
       out.col(n++) = (f.base_from_camera * f.points_m.col(i).cast<double>()).cast<float>();
     }
   out.conservativeResize(3, n);
+  if (n == 0) throw FormatError(path + ": the cloud has no finite point to render");
   return out;
 }
 
