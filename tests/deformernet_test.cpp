@@ -252,7 +252,29 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   epochs_seen.clear();
   o.hp.epochs = 5;
   o.resume = true;
-  train_ensemble(o);
+  const TrainReport r5 = train_ensemble(o);
   CHECK(epochs_seen == std::vector<int>{5});
+
+  // The manifest carries the ensemble and the zero-motion predictor on the same samples,
+  // and validate_ensemble finds the training's held-out split again.
+  const Manifest m5 = read_manifest(o.out);
+  REQUIRE(m5.validation.present);
+  CHECK(m5.validation.samples == 8);
+  CHECK(m5.validation.trivial_position_mm > 1.0);  // labels are up to 1 cm per axis
+  CHECK(m5.validation.trivial_rotation_deg > 0.5);
+  CHECK(std::isfinite(m5.validation.ensemble_position_mm));
+  ValidateOptions vo;
+  vo.data = o.data;
+  vo.ensemble = o.out;
+  vo.seed = o.seed;
+  vo.validation_fraction = 0.2;
+  const ValidateReport vr = validate_ensemble(vo);
+  REQUIRE(vr.val_position_mm.size() == 2);
+  CHECK(vr.val_position_mm[1] == doctest::Approx(r5.val_position_mm[1]).epsilon(1e-4));
+  CHECK(vr.validation.trivial_position_mm == doctest::Approx(m5.validation.trivial_position_mm));
+  CHECK(vr.validation.ensemble_rotation_deg == doctest::Approx(r5.validation.ensemble_rotation_deg).epsilon(1e-4));
+  // Another seed is another split: refused, not silently measured on training samples.
+  vo.seed = o.seed + 7;
+  CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
   fs::remove_all(root);
 }

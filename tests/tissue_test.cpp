@@ -229,3 +229,31 @@ TEST_CASE("light tissue pushed together does not sink into the table") {
   CHECK(zmin > -0.004);
   CHECK(t.healthy());
 }
+
+TEST_CASE("a mesh that keeps blowing up is declared torn, then costs nothing and stays put") {
+  Tissue t(make_tet_mesh(slab()), material(1000), Attachment::kEdge, solver());
+  settle(t, 1e-3, 5.0);
+  const Eigen::Vector3d gp(-0.05, 0.0, 0.025);
+  t.grasp(0, gp, gripper_at(gp));
+  // Violent twists and throws, far beyond any servo step: the mesh inverts and Bullet's
+  // Newton steps blow up even in 16 substeps.
+  for (int k = 0; k < 60 && !t.torn(); ++k) {
+    Eigen::Isometry3d g = gripper_at(gp + Eigen::Vector3d(0.0, 0.0, (k % 2) ? 0.15 : -0.02));
+    g.linear() = Eigen::AngleAxisd(2.8 * (k + 1), Eigen::Vector3d::UnitX()).toRotationMatrix() * g.linear();
+    t.set_gripper(0, g);
+    t.step();
+  }
+  REQUIRE(t.torn());
+  CHECK(t.failed_steps() >= static_cast<std::uint64_t>(Tissue::kTearAfterFailedSteps));
+  CHECK_FALSE(t.healthy());
+  const auto frozen = t.positions();
+  const auto steps = t.steps_taken();
+  t.set_gripper(0, gripper_at(gp));
+  for (int k = 0; k < 100; ++k) t.step();
+  CHECK(t.steps_taken() == steps + 100);
+  CHECK(t.max_speed_m_s() == 0.0);
+  for (std::size_t i = 0; i < frozen.size(); ++i) CHECK((t.positions()[i] - frozen[i]).norm() == 0.0);
+  t.reset();
+  CHECK_FALSE(t.torn());
+  CHECK(t.healthy());
+}

@@ -48,6 +48,7 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
   b.goal = sim->goal_frame();
   b.grasps_m = sim->grasp_points_m();
   b.live_grasps_m = [raw] { return raw->grasp_points_m(); };
+  b.tissue_torn = [raw] { return raw->tissue().torn(); };
   b.owner = sim;
   return b;
 }

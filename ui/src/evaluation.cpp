@@ -43,7 +43,7 @@ std::optional<double> opt_from(const json& j) {
 json to_json(const TrialResult& r) {
   return {{"group", r.group}, {"calibration", r.calibration}, {"scenario", r.scenario}, {"seed", r.seed},
           {"alone_success", r.alone_success}, {"alone_distance_mm", r.alone_distance_mm},
-          {"alone_steps", r.alone_steps}, {"u1_position_mm2", opt(r.u1_position_mm2)},
+          {"alone_steps", r.alone_steps}, {"alone_torn", r.alone_torn}, {"u1_position_mm2", opt(r.u1_position_mm2)},
           {"u1_rotation_rad", opt(r.u1_rotation_rad)}, {"var0_position_mm2", opt(r.var0_position_mm2)},
           {"var0_rotation_rad", opt(r.var0_rotation_rad)}, {"requested", r.requested},
           {"system_success", r.system_success}, {"system_distance_mm", r.system_distance_mm},
@@ -59,6 +59,7 @@ TrialResult from_json(const json& j) {
   r.alone_success = j.at("alone_success");
   r.alone_distance_mm = j.value("alone_distance_mm", 0.0);
   r.alone_steps = j.value("alone_steps", 0);
+  r.alone_torn = j.value("alone_torn", false);
   r.u1_position_mm2 = opt_from(j.at("u1_position_mm2"));
   r.u1_rotation_rad = opt_from(j.at("u1_rotation_rad"));
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
@@ -79,6 +80,7 @@ struct EpisodeFacts {
   bool success{false};
   double distance_mm{0};
   int steps{0};
+  bool torn{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r;
 };
 
@@ -89,6 +91,7 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.success = s["success"].is_boolean() && s["success"].get<bool>();
   f.distance_mm = s["final_distance_mm"].is_number() ? s["final_distance_mm"].get<double>() : NAN;
   f.steps = s.value("steps", 0);
+  f.torn = s.value("tissue_torn", false);
   for (const auto& l : io::read_episode_record(h.record_path)) {
     if (l.value("kind", "") != "step") continue;
     const int t = l.value("t", -1);
@@ -150,6 +153,16 @@ Suite load_suite(const std::string& path) {
   s.field("thresholds", suite.thresholds);
   s.field("workers", suite.workers, {0, 64});
   s.list("mc_dropout_rates", suite.mc_dropout_rates, 0, 10, {0.0, 0.95});
+  s.string_list("mc_dropout_models", suite.mc_dropout_models);
+  if (!suite.mc_dropout_models.empty() && suite.mc_dropout_models.size() != suite.mc_dropout_rates.size())
+    s.fail("mc_dropout_models", "needs one model per entry of mc_dropout_rates (" +
+                                    std::to_string(suite.mc_dropout_rates.size()) + "), has " +
+                                    std::to_string(suite.mc_dropout_models.size()));
+  for (auto& m : suite.mc_dropout_models) {
+    m = beside(path, m);
+    if (!fs::exists(fs::path(m) / "manifest.yaml"))
+      s.fail("mc_dropout_models", m + ": no model directory (manifest.yaml) here");
+  }
   s.string_list("mc_groups", suite.mc_groups);
   for (auto& g : s.children("groups")) {
     SuiteGroup grp;
@@ -337,14 +350,17 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     SuiteGroup group;
     long seed;
     std::optional<double> mc_rate;  // MC-dropout comparison run (alone only)
+    std::string mc_model;           // its model directory; empty: the ensemble's member 0
   };
   std::vector<Job> jobs;
   for (const auto& g : suite.groups)
-    for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt});
-  for (double rate : suite.mc_dropout_rates)
+    for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}});
+  for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)
       if (std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
-        for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, rate});
+        for (int i = 0; i < g.trials; ++i)
+          jobs.push_back({g, g.first_seed + i, suite.mc_dropout_rates[k],
+                          suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k]});
 
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int workers = std::max(1, std::min(suite.workers > 0 ? suite.workers : cores, static_cast<int>(jobs.size())));
@@ -372,12 +388,14 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         if (job.mc_rate) {
           cfg.policy.kind = "mc_dropout";
           cfg.policy.mc_dropout_rate = *job.mc_rate;
+          if (!job.mc_model.empty()) cfg.policy.ensemble_dir = job.mc_model;
         }
         auto alone = run_headless(trial_script(job.seed, false), alone_config(cfg), r.run_dir + "/alone");
         auto fa = read_facts(alone);
         r.alone_success = fa.success;
         r.alone_distance_mm = fa.distance_mm;
         r.alone_steps = fa.steps;
+        r.alone_torn = fa.torn;
         r.u1_position_mm2 = fa.u1_p;
         r.u1_rotation_rad = fa.u1_r;
         r.var0_position_mm2 = fa.var0_p;
@@ -451,6 +469,13 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   for (auto& [name, g] : mc.items())
     g["alone_success_rate"] = static_cast<double>(g["alone_successes"].get<int>()) / g["trials"].get<int>();
   summary["alone_success_by_group"] = mc;
+  json mc_models = json::array();
+  for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
+    mc_models.push_back({{"rate", suite.mc_dropout_rates[k]},
+                         {"model", suite.mc_dropout_models.empty()
+                                       ? base.policy.ensemble_dir + " member 0, dropout at test time only"
+                                       : suite.mc_dropout_models[k]}});
+  summary["mc_dropout_models"] = mc_models;
   write_figures(main_results, base.servo.meta, options.out_dir, summary);
   std::ofstream((fs::path(options.out_dir) / "table.md").string()) << md;
   std::ofstream((fs::path(options.out_dir) / "summary.json").string()) << summary.dump(2) << "\n";

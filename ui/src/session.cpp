@@ -152,6 +152,7 @@ struct Session::Impl {
   double teleop_requested_at{0};
   std::optional<bool> success;
   double final_distance_mm{std::nan("")};
+  bool tissue_torn{false};  // sim ground truth, reported in the summary
   double final_reference_m{std::nan("")};
   std::optional<int> requested_at_step;
   json handovers = json::array();
@@ -294,6 +295,12 @@ struct Session::Impl {
     } catch (const std::exception& e) {
       event(std::string("final distance unavailable: ") + e.what());
     }
+    if (be.tissue_torn && be.tissue_torn()) {
+      // A torn tissue is a failed task whatever the view shows.
+      tissue_torn = true;
+      success = false;
+      event("the simulated tissue tore (the FEM mesh broke down); the trial is a failure");
+    }
     char buf[160];
     std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm", why.c_str(),
                   success ? (*success ? "success" : "failure") : "unknown", final_distance_mm);
@@ -316,6 +323,7 @@ struct Session::Impl {
               {"final_reference_distance_m",
                std::isfinite(final_reference_m) ? json(final_reference_m) : json(nullptr)},
               {"final_state", to_string(sup.state())},
+              {"tissue_torn", tissue_torn},
               {"record", record_path}};
     return s;
   }

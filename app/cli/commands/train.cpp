@@ -106,6 +106,10 @@ int run(Args& args) {
     std::snprintf(buf, sizeof buf, "  member %zu: %.3f mm, %.3f deg\n", m, r.val_position_mm[m], r.val_rotation_deg[m]);
     std::cout << buf;
   }
+  const auto& v = r.validation;
+  std::snprintf(buf, sizeof buf, "  ensemble: %.3f mm, %.3f deg; zero motion: %.3f mm, %.3f deg\n",
+                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
+  std::cout << buf;
   return kExitOk;
 }
 

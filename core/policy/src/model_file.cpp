@@ -355,7 +355,18 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     e << YAML::Key << "val_rotation_deg" << YAML::Value << mm.val_rotation_deg;
     e << YAML::EndMap;
   }
-  e << YAML::EndSeq << YAML::EndMap;
+  e << YAML::EndSeq;
+  if (m.validation.present) {
+    const ManifestValidation& v = m.validation;
+    e << YAML::Key << "validation" << YAML::Value << YAML::BeginMap;
+    e << YAML::Key << "samples" << YAML::Value << v.samples;
+    e << YAML::Key << "ensemble_position_mm" << YAML::Value << v.ensemble_position_mm;
+    e << YAML::Key << "ensemble_rotation_deg" << YAML::Value << v.ensemble_rotation_deg;
+    e << YAML::Key << "trivial_position_mm" << YAML::Value << v.trivial_position_mm;
+    e << YAML::Key << "trivial_rotation_deg" << YAML::Value << v.trivial_rotation_deg;
+    e << YAML::EndMap;
+  }
+  e << YAML::EndMap;
   const std::string path = (fs::path(dir) / "manifest.yaml").string();
   std::ofstream out(path + ".tmp");
   out << e.c_str() << "\n";
@@ -397,6 +408,16 @@ Manifest read_manifest(const std::string& dir) {
     mm.val_position_mm = need<double>(members[i], "val_position_mm", w);
     mm.val_rotation_deg = need<double>(members[i], "val_rotation_deg", w);
     m.members.push_back(mm);
+  }
+  if (const YAML::Node v = n["validation"]) {
+    const std::string w = path + ": validation";
+    if (!v.IsMap()) throw ModelError(w + " must be a map");
+    m.validation.present = true;
+    m.validation.samples = need<long>(v, "samples", w);
+    m.validation.ensemble_position_mm = need<double>(v, "ensemble_position_mm", w);
+    m.validation.ensemble_rotation_deg = need<double>(v, "ensemble_rotation_deg", w);
+    m.validation.trivial_position_mm = need<double>(v, "trivial_position_mm", w);
+    m.validation.trivial_rotation_deg = need<double>(v, "trivial_rotation_deg", w);
   }
   return m;
 }

@@ -163,31 +163,58 @@ Tensor forward(const detail::StackedParams& p, const Batch& b, double dropout, b
   return detail::head_output(p, h);
 }
 
-// Per-member mean position error [mm] and rotation error [deg] over `val`.
-void validate(const detail::StackedParams& p, const std::vector<Example>& ex, const std::vector<std::size_t>& val,
-              int batch, const torch::Device& dev, std::vector<double>& pos, std::vector<double>& rot) {
+// Mean errors over `val`: per member, of the ensemble (mean translation, SVD-mean rotation
+// as the loop aggregates them) and of the trivial predictor (zero motion).
+struct Validation {
+  std::vector<double> pos, rot;  // per member [mm], [deg]
+  ManifestValidation whole;
+};
+
+Validation validate(const detail::StackedParams& p, const std::vector<Example>& ex, const std::vector<std::size_t>& val,
+                    int batch, const torch::Device& dev) {
   torch::NoGradGuard ng;
   const int M = p.members;
   std::vector<double> sp(static_cast<std::size_t>(M), 0.0), sr(static_cast<std::size_t>(M), 0.0);
+  double ep = 0, er = 0, tp = 0, tr = 0;
   for (std::size_t s = 0; s < val.size(); s += static_cast<std::size_t>(batch)) {
     std::vector<std::size_t> idx(val.begin() + static_cast<long>(s),
                                  val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
     Batch b = make_batch(ex, idx, 1, p.arch, dev);
     Tensor out = forward(p, b, 0.0, false);  // [M, B, 9]
-    Tensor perr = (out.narrow(2, 0, 3) - b.translation_mm).norm(2, 2).sum(1).to(torch::kCPU);
-    Tensor R = detail::gram_schmidt(out.narrow(2, 3, 6));
+    Tensor t = out.narrow(2, 0, 3);
+    Tensor perr = (t - b.translation_mm).norm(2, 2).sum(1).to(torch::kCPU);
+    Tensor R = detail::gram_schmidt(out.narrow(2, 3, 6));  // [M, B, 3, 3]
     Tensor rerr = detail::geodesic(R, b.rotation.expand_as(R)).sum(1).to(torch::kCPU);
     for (int m = 0; m < M; ++m) {
       sp[static_cast<std::size_t>(m)] += perr[m].item<double>();
       sr[static_cast<std::size_t>(m)] += rerr[m].item<double>() * kRadToDeg;
     }
+    // Ensemble: the mean translation and the projection of the mean rotation onto SO(3).
+    Tensor label_t = b.translation_mm[0], label_R = b.rotation[0];  // [B, 3], [B, 3, 3]
+    ep += (t.mean(0) - label_t).norm(2, 1).sum().item<double>();
+    auto [U, S, Vh] = torch::linalg::svd(R.to(torch::kDouble).mean(0), false, c10::nullopt);
+    Tensor d = torch::det(torch::matmul(U, Vh));
+    Tensor D = torch::ones({d.size(0), 3}, torch::kDouble);
+    D.select(1, 2).copy_(d.sign());
+    Tensor Rm = torch::matmul(U * D.unsqueeze(1), Vh).to(torch::kFloat);
+    er += detail::geodesic(Rm, label_R).sum().item<double>() * kRadToDeg;
+    tp += label_t.norm(2, 1).sum().item<double>();
+    tr += detail::geodesic(torch::eye(3).expand_as(label_R).to(label_R.device()), label_R).sum().item<double>() *
+          kRadToDeg;
   }
-  pos.resize(static_cast<std::size_t>(M));
-  rot.resize(static_cast<std::size_t>(M));
+  Validation v;
+  const double n = static_cast<double>(val.size());
   for (int m = 0; m < M; ++m) {
-    pos[static_cast<std::size_t>(m)] = sp[static_cast<std::size_t>(m)] / static_cast<double>(val.size());
-    rot[static_cast<std::size_t>(m)] = sr[static_cast<std::size_t>(m)] / static_cast<double>(val.size());
+    v.pos.push_back(sp[static_cast<std::size_t>(m)] / n);
+    v.rot.push_back(sr[static_cast<std::size_t>(m)] / n);
   }
+  v.whole.present = true;
+  v.whole.samples = static_cast<long>(val.size());
+  v.whole.ensemble_position_mm = ep / n;
+  v.whole.ensemble_rotation_deg = er / n;
+  v.whole.trivial_position_mm = tp / n;
+  v.whole.trivial_rotation_deg = tr / n;
+  return v;
 }
 
 ModelMetadata member_meta(const TrainOptions& o, int m, const std::string& identity, int epochs,
@@ -206,14 +233,16 @@ ModelMetadata member_meta(const TrainOptions& o, int m, const std::string& ident
 }
 
 void write_members(const std::string& dir, const TrainOptions& o, const detail::StackedParams& p,
-                   const std::string& identity, int epochs, const std::vector<double>& pos,
-                   const std::vector<double>& rot) {
+                   const std::string& identity, int epochs, const Validation& v) {
+  const std::vector<double>& pos = v.pos;
+  const std::vector<double>& rot = v.rot;
   fs::create_directories(dir);
   Manifest man;
   man.architecture = o.arch;
   man.data_identity = identity;
   man.created = utc_now_iso8601();
   man.dropout_rate = o.hp.dropout_rate;
+  man.validation = v.whole;
   for (int m = 0; m < p.members; ++m) {
     const std::string file = "member-" + std::to_string(m) + ".tgm";
     const std::string path = (fs::path(dir) / file).string();
@@ -224,7 +253,61 @@ void write_members(const std::string& dir, const TrainOptions& o, const detail::
   write_manifest(dir, man);
 }
 
+struct Split {
+  std::vector<std::size_t> train, val;
+};
+
+// A fixed 95/5 split (seeded), the same for every member so their errors compare.
+Split split_examples(std::size_t n, long seed, double validation_fraction) {
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(static_cast<std::uint64_t>(seed)));
+  std::size_t n_val = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(validation_fraction * n)));
+  n_val = std::min(n_val, n - 1);
+  Split s;
+  s.val.assign(order.begin(), order.begin() + static_cast<long>(n_val));
+  s.train.assign(order.begin() + static_cast<long>(n_val), order.end());
+  return s;
+}
+
 }  // namespace
+
+ValidateReport validate_ensemble(const ValidateOptions& o) {
+  configure_runtime({o.threads, true});
+  torch::Device dev(o.device);
+  Manifest man = read_manifest(o.ensemble);
+  TrainOptions t;
+  t.data = o.data;
+  t.arch = man.architecture;
+  t.max_samples = o.max_samples;
+  std::string identity;
+  const std::vector<Example> ex = load_examples(t, identity);
+  if (identity != man.data_identity)
+    throw ModelError(o.ensemble + "/manifest.yaml: trained on '" + man.data_identity + "', not on '" + identity +
+                     "': the held-out split would not be the training's");
+  const Split split = split_examples(ex.size(), o.seed, o.validation_fraction);
+  std::vector<TensorMap> maps(man.members.size());
+  std::vector<const TensorMap*> ptrs;
+  for (std::size_t m = 0; m < man.members.size(); ++m) {
+    ModelMetadata meta;
+    read_member_file((fs::path(o.ensemble) / man.members[m].file).string(), meta, maps[m]);
+    if (m == 0 && meta.seed != o.seed)
+      throw ModelError(o.ensemble + ": member 0 was seeded " + std::to_string(meta.seed) + ", not --seed " +
+                       std::to_string(o.seed) + ": the held-out split would not be the training's");
+    ptrs.push_back(&maps[m]);
+  }
+  const detail::StackedParams p = detail::stack_params(man.architecture, ptrs, dev);
+  const Validation v = validate(p, ex, split.val, 32, dev);
+  if (o.write) {
+    man.validation = v.whole;
+    write_manifest(o.ensemble, man);
+  }
+  ValidateReport r;
+  r.val_position_mm = v.pos;
+  r.val_rotation_deg = v.rot;
+  r.validation = v.whole;
+  return r;
+}
 
 TrainReport train_ensemble(const TrainOptions& o) {
   const auto t_start = std::chrono::steady_clock::now();
@@ -236,14 +319,9 @@ TrainReport train_ensemble(const TrainOptions& o) {
 
   std::string identity;
   const std::vector<Example> ex = load_examples(o, identity);
-  // A fixed 95/5 split (seeded), the same for every member so their errors compare.
-  std::vector<std::size_t> order(ex.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::shuffle(order.begin(), order.end(), std::mt19937_64(static_cast<std::uint64_t>(o.seed)));
-  std::size_t n_val = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(hp.validation_fraction * ex.size())));
-  n_val = std::min(n_val, ex.size() - 1);
-  const std::vector<std::size_t> val(order.begin(), order.begin() + static_cast<long>(n_val));
-  const std::vector<std::size_t> train(order.begin() + static_cast<long>(n_val), order.end());
+  const Split split = split_examples(ex.size(), o.seed, hp.validation_fraction);
+  const std::vector<std::size_t>& val = split.val;
+  const std::vector<std::size_t>& train = split.train;
 
   std::vector<long> seeds;
   for (int m = 0; m < o.members; ++m) seeds.push_back(o.seed + m);
@@ -276,7 +354,9 @@ TrainReport train_ensemble(const TrainOptions& o) {
   TrainReport report;
   report.train_samples = train.size();
   report.val_samples = val.size();
-  std::vector<double> pos, rot;
+  Validation v;
+  std::vector<double>& pos = v.pos;
+  std::vector<double>& rot = v.rot;
   for (int epoch = start_epoch; epoch < hp.epochs; ++epoch) {
     const double lr = hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
@@ -322,8 +402,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
       }
     }
     profile.reset();
-    validate(p, ex, val, B, dev, pos, rot);
-    write_members(ckpt.string(), o, p, identity, epoch + 1, pos, rot);
+    v = validate(p, ex, val, B, dev);
+    write_members(ckpt.string(), o, p, identity, epoch + 1, v);
     torch::save(opt, (ckpt / "optimizer.pt").string());
     if (o.progress) {
       TrainProgress pr;
@@ -340,8 +420,9 @@ TrainReport train_ensemble(const TrainOptions& o) {
       o.progress(pr);
     }
   }
-  if (pos.empty()) validate(p, ex, val, B, dev, pos, rot);
-  write_members(o.out, o, p, identity, hp.epochs, pos, rot);
+  if (pos.empty()) v = validate(p, ex, val, B, dev);
+  write_members(o.out, o, p, identity, hp.epochs, v);
+  report.validation = v.whole;
   report.val_position_mm = pos;
   report.val_rotation_deg = rot;
   report.epochs = hp.epochs;

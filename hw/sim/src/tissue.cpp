@@ -269,6 +269,8 @@ void Tissue::reset() {
   apply_fixed_masses();
   max_speed_ = 0;
   failed_since_reset_ = 0;
+  failed_in_a_row_ = 0;
+  torn_ = false;
   pull();
 }
 
@@ -353,6 +355,13 @@ void Tissue::step() {
   btSoftBody* psb = bt_->body;
   const double dt = solver_.dt_s;
   const std::array<Eigen::Isometry3d, 2> from = gripper_;
+  if (torn_) {
+    gripper_ = target_;
+    max_speed_ = 0;
+    time_s_ += dt;
+    ++steps_;
+    return;
+  }
   // Bullet's Newton step can blow up (an indefinite Neo-Hookean Hessian under strong
   // compression makes its CG bail out). A quasi-static tissue never moves at metres per
   // second, so such a step is undone and redone in 4, then 16 substeps.
@@ -375,6 +384,9 @@ void Tissue::step() {
   if (!ok) {
     ++failed_;
     ++failed_since_reset_;
+    if (++failed_in_a_row_ >= kTearAfterFailedSteps) torn_ = true;
+  } else {
+    failed_in_a_row_ = 0;
   }
   // Snap the kinematic nodes exactly onto their targets (no drift from rounding).
   for (int s = 0; s < 2; ++s) {
@@ -449,6 +461,8 @@ void Tissue::restore(const State& s) {
   local_ = s.local;
   time_s_ = s.time_s;
   failed_since_reset_ = 0;
+  failed_in_a_row_ = 0;
+  torn_ = false;
   apply_fixed_masses();
   pull();
 }

@@ -32,7 +32,7 @@ struct Backend {
   CameraFrame goal;                              ///< the goal as a camera frame
   std::vector<Eigen::Vector3d> grasps_m;         ///< grasp point per autonomous arm, base frame [m]
   std::function<std::vector<Eigen::Vector3d>()> live_grasps_m;  ///< grasps as they move (sim)
-  std::function<double()> ground_truth_chamfer_mm;  ///< sim: full-surface distance to the goal
+  std::function<bool()> tissue_torn;             ///< sim: the FEM broke down (ground truth, never used to act)
   std::shared_ptr<void> owner;                   ///< keeps the backend objects alive
 };
 

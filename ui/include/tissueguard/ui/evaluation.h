@@ -28,6 +28,9 @@ struct Suite {
   std::string thresholds;  ///< thresholds YAML written by calibrate (optional)
   std::vector<SuiteGroup> groups;
   std::vector<double> mc_dropout_rates;  ///< MC-dropout comparison on groups marked mc
+  /// One model directory per rate, trained with that dropout rate (tissueguard train
+  /// --dropout); empty: member 0 of the ensemble with dropout switched on at test time only.
+  std::vector<std::string> mc_dropout_models;
   std::vector<std::string> mc_groups;
   int workers{0};  ///< parallel trials, 0 = all cores
 };
@@ -43,6 +46,7 @@ struct TrialResult {
   bool alone_success{false};       ///< the policy alone succeeded
   double alone_distance_mm{0};
   int alone_steps{0};
+  bool alone_torn{false};          ///< the simulated tissue tore in the policy-alone run
   std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon

@@ -60,6 +60,18 @@ struct ManifestMember {
   double val_rotation_deg{-1};
 };
 
+/// Held-out accuracy of the whole ensemble beside the trivial predictor (zero translation,
+/// identity rotation) on the same samples: what tells a user whether the members learnt
+/// anything. Written by `tissueguard train` and `tissueguard validate`.
+struct ManifestValidation {
+  bool present{false};
+  long samples{0};                    ///< held-out samples
+  double ensemble_position_mm{-1};    ///< mean |mean of member translations - label| [mm]
+  double ensemble_rotation_deg{-1};   ///< mean geodesic angle of the SVD-mean rotation [deg]
+  double trivial_position_mm{-1};     ///< mean |label translation| [mm]
+  double trivial_rotation_deg{-1};    ///< mean angle of the label rotation [deg]
+};
+
 struct Manifest {
   Architecture architecture;
   std::string translation_unit{"mm"};
@@ -68,6 +80,7 @@ struct Manifest {
   std::string created;
   double dropout_rate{0.0};
   std::vector<ManifestMember> members;
+  ManifestValidation validation;  ///< optional in the file
 };
 
 void write_manifest(const std::string& dir, const Manifest& m);

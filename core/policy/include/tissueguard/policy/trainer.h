@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/model_file.h"
 
 namespace tissueguard::policy {
 
@@ -52,7 +53,29 @@ struct TrainReport {
   int epochs{0};
   std::size_t train_samples{0}, val_samples{0};
   double seconds{0};
+  ManifestValidation validation;  ///< the ensemble and the trivial predictor, same samples
 };
+
+struct ValidateOptions {
+  std::string data;        ///< the dataset the ensemble was trained on
+  std::string ensemble;    ///< ensemble directory (manifest.yaml)
+  long seed{2022};         ///< the training base seed: it fixes the 95/5 split
+  double validation_fraction{Hyperparameters{}.validation_fraction};  ///< the training's
+  std::size_t max_samples{0};
+  int threads{0};
+  std::string device{"cpu"};
+  bool write{true};        ///< store the result as the manifest's `validation` block
+};
+
+struct ValidateReport {
+  std::vector<double> val_position_mm, val_rotation_deg;  ///< per member
+  ManifestValidation validation;
+};
+
+/// Re-measures an ensemble on the held-out split its training used (same data, same seed:
+/// the same samples), with the ensemble aggregate and the trivial predictor beside it.
+/// Throws FormatError / ModelError.
+ValidateReport validate_ensemble(const ValidateOptions& o);
 
 /// Throws FormatError for a bad dataset, ModelError for a bad checkpoint or output.
 TrainReport train_ensemble(const TrainOptions& o);

@@ -103,6 +103,12 @@ class Tissue {
   std::uint64_t failed_steps() const { return failed_; }
   /// No step blew up since the last reset() / restore().
   bool healthy() const { return failed_since_reset_ == 0 && finite(); }
+  /// The mesh broke down (kTearAfterFailedSteps steps in a row blew up even in substeps):
+  /// the tissue is treated as torn and no longer integrated, so the grippers move alone.
+  /// A broken mesh costs Bullet seconds per step and never recovers; a real tissue
+  /// twisted that far has torn. Cleared by reset() / restore().
+  bool torn() const { return torn_; }
+  static constexpr int kTearAfterFailedSteps = 3;
 
  private:
   struct Bullet;
@@ -129,6 +135,8 @@ class Tissue {
   std::uint64_t retried_{0};
   std::uint64_t failed_{0};
   std::uint64_t failed_since_reset_{0};
+  int failed_in_a_row_{0};
+  bool torn_{false};
 };
 
 }  // namespace tissueguard::hw::sim

@@ -1,0 +1,52 @@
+// tissueguard validate: re-measures an ensemble on its training's held-out split.
+#ifdef HAVE_TG_POLICY
+#include <cstdio>
+#include <iostream>
+
+#include "command.h"
+#include "tissueguard/policy/trainer.h"
+
+namespace tissueguard::cli {
+namespace {
+
+int run(Args& args) {
+  policy::ValidateOptions o;
+  o.data = args.require("data");
+  o.ensemble = args.require("ensemble");
+  o.seed = args.get_int("seed", o.seed);
+  o.threads = static_cast<int>(args.get_int("threads", 0));
+  o.device = args.get_or("device", o.device);
+  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
+  o.write = !args.flag("dry-run");
+  args.finish();
+  const auto r = policy::validate_ensemble(o);
+  const auto& v = r.validation;
+  char buf[160];
+  std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());
+  std::printf("| | translation error [mm] | rotation error [deg] |\n|---|---|---|\n");
+  for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
+    std::snprintf(buf, sizeof buf, "| member %zu | %.2f | %.2f |\n", m, r.val_position_mm[m], r.val_rotation_deg[m]);
+    std::cout << buf;
+  }
+  std::snprintf(buf, sizeof buf, "| ensemble (mean, SVD mean) | %.2f | %.2f |\n| zero motion | %.2f | %.2f |\n",
+                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
+  std::cout << buf;
+  if (o.write) std::cout << "written to " << o.ensemble << "/manifest.yaml (validation)\n";
+  return kExitOk;
+}
+
+const Registration reg{
+    "validate", "measure an ensemble on its training's held-out samples",
+    "--data DIR --ensemble DIR [--seed S] [--threads T] [--device D] [--max-samples N]\n"
+    "       [--dry-run]\n\n"
+    "  --data DIR       the dataset the ensemble was trained on (its identity is checked)\n"
+    "  --ensemble DIR   ensemble directory (manifest.yaml)\n"
+    "  --seed S         the training's base seed (default 2022): it fixes the 5 % split\n"
+    "  --dry-run        print only; without it the manifest's validation block is rewritten\n"
+    "  Prints per member, for the ensemble and for the zero-motion predictor the mean\n"
+    "  translation error [mm] and rotation error [deg].",
+    run};
+
+}  // namespace
+}  // namespace tissueguard::cli
+#endif
