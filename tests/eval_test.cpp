@@ -35,7 +35,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
           kRoot, 3, 11, {{"max_steps: 12", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(kRoot + "/suite.yaml")
-      << "name: tiny\nconfig: " << config << "\nworkers: 2\nmc_dropout_rates: [0.5]\n"
+      << "name: tiny\nconfig: " << config << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
       << "mc_groups: [in-distribution]\ngroups:\n"
       << "  - {name: calibration-in, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 11, calibration: true}\n"
       << "  - {name: in-distribution, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 21}\n"
@@ -79,4 +79,62 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(results.find("| in-distribution | Positional |") != std::string::npos);
   CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
   CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
+}
+
+namespace {
+std::vector<json> trial_lines(const std::string& run) {
+  std::vector<json> v;
+  std::ifstream in(run + "/trials.jsonl");
+  for (std::string l; std::getline(in, l);)
+    if (!l.empty()) v.push_back(json::parse(l));
+  return v;
+}
+void write_thresholds(const std::string& path, const std::string& mode, double p, double r) {
+  std::ofstream(path) << "meta_policy:\n  mode: " << mode << "\n  position_threshold_mm2: " << p
+                      << "\n  rotation_threshold_rad: " << r << "\n";
+}
+}  // namespace
+
+TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial without its surgeon run") {
+  // Needs the run of the test above (same process order: doctest runs them in file order).
+  REQUIRE(fs::exists(kRoot + "/run/trials.jsonl"));
+  const std::string bin = std::getenv("TG_BIN");
+  std::string out;
+  write_thresholds(kRoot + "/all.yaml", "either", -1e6, -10);
+  write_thresholds(kRoot + "/none.yaml", "both", 1e6, 10);
+  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/all", &out) == 0);
+  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/none.yaml --out " + kRoot + "/none", &out) == 0);
+  const auto all = trial_lines(kRoot + "/all"), none = trial_lines(kRoot + "/none");
+  REQUIRE(all.size() == none.size());
+  int main_trials = 0;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i]["group"].get<std::string>().find("MC dropout") != std::string::npos) continue;
+    ++main_trials;
+    CAPTURE(all[i].dump());
+    REQUIRE(all[i]["surgeon_success"].is_boolean());
+    CHECK(all[i]["requested"] == true);
+    CHECK(all[i]["system_success"] == all[i]["surgeon_success"]);
+    CHECK(none[i]["requested"] == false);
+    CHECK(none[i]["system_success"] == none[i]["alone_success"]);
+  }
+  CHECK(main_trials == 4);
+  const json s = json::parse(std::ifstream(kRoot + "/all/summary.json"));
+  CHECK(s["rescored_from"] == kRoot + "/run");
+  CHECK(s["meta_policy"]["position_threshold_mm2"] == doctest::Approx(-1e6));
+  CHECK(s["confusion"]["fn"] == 0);
+  CHECK(fs::exists(kRoot + "/all/table.md"));
+
+  // A run whose trials lack the surgeon run cannot be rescored to request them.
+  fs::create_directories(kRoot + "/stripped");
+  fs::copy_file(kRoot + "/run/summary.json", kRoot + "/stripped/summary.json", fs::copy_options::overwrite_existing);
+  {
+    std::ofstream o(kRoot + "/stripped/trials.jsonl");
+    for (auto t : trial_lines(kRoot + "/run")) {
+      t["surgeon_success"] = nullptr;
+      o << t.dump() << "\n";
+    }
+  }
+  const int rc = sh(bin + " eval --rescore " + kRoot + "/stripped --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/x", &out);
+  CHECK(rc == 2);
+  CHECK(out.find("system_runs: all") != std::string::npos);
 }

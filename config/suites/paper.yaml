@@ -1,12 +1,14 @@
 # The paper's experiments in simulation (docs/evaluation.md). Each trial runs with the policy
 # alone and, when the meta-policy requests, with the simulated surgeon. Calibration groups
-# are marked; `tissueguard calibrate --trials RUN` fits thresholds on them, and a second
-# run with `thresholds:` set evaluates the held-out groups with those thresholds, never
-# re-fitted (chicken and bovine included).
+# are marked; `tissueguard calibrate --trials RUN` fits thresholds on them, and
+# `tissueguard eval --rescore RUN --thresholds T.yaml --out RUN2` evaluates the held-out
+# groups with those thresholds, never re-fitted (chicken and bovine included), from the
+# same simulations (every trial has its surgeon run: system_runs: all).
 name: paper                      # suite name [-]
 config: ""                       # config file, empty: config/default.yaml
 thresholds: ""                   # thresholds YAML from calibrate, empty: the config's
 workers: 0                       # parallel trials, 0: all cores [-]
+system_runs: all                 # surgeon run for every trial, so `eval --rescore` can apply calibrated thresholds exactly
 mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups [-]
 mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
 groups:

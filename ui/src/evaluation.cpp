@@ -47,7 +47,8 @@ json to_json(const TrialResult& r) {
           {"u1_rotation_rad", opt(r.u1_rotation_rad)}, {"var0_position_mm2", opt(r.var0_position_mm2)},
           {"var0_rotation_rad", opt(r.var0_rotation_rad)}, {"requested", r.requested},
           {"system_success", r.system_success}, {"system_distance_mm", r.system_distance_mm},
-          {"run_dir", r.run_dir}};
+          {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
+          {"surgeon_distance_mm", opt(r.surgeon_distance_mm)}, {"run_dir", r.run_dir}};
 }
 
 TrialResult from_json(const json& j) {
@@ -67,6 +68,8 @@ TrialResult from_json(const json& j) {
   r.requested = j.at("requested");
   r.system_success = j.at("system_success");
   r.system_distance_mm = j.value("system_distance_mm", 0.0);
+  if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean()) r.surgeon_success = j["surgeon_success"].get<bool>();
+  if (j.contains("surgeon_distance_mm")) r.surgeon_distance_mm = opt_from(j["surgeon_distance_mm"]);
   r.run_dir = j.value("run_dir", "");
   return r;
 }
@@ -74,6 +77,13 @@ TrialResult from_json(const json& j) {
 bool request_for(const TrialResult& r, const MetaPolicyConfig& meta) {
   if (!r.u1_position_mm2 || !r.u1_rotation_rad) return false;  // ended before t = 1
   return decide(meta, 1, VarianceSlope{*r.u1_position_mm2, *r.u1_rotation_rad}).request;
+}
+
+// The system outcome: the surgeon run's when requested, the policy alone's otherwise.
+void set_system_outcome(TrialResult& r) {
+  const bool surgeon = r.requested && r.surgeon_success;
+  r.system_success = surgeon ? *r.surgeon_success : r.alone_success;
+  r.system_distance_mm = surgeon && r.surgeon_distance_mm ? *r.surgeon_distance_mm : r.alone_distance_mm;
 }
 
 struct EpisodeFacts {
@@ -152,6 +162,7 @@ Suite load_suite(const std::string& path) {
   s.field("config", suite.config);
   s.field("thresholds", suite.thresholds);
   s.field("workers", suite.workers, {0, 64});
+  s.choice("system_runs", suite.system_runs, {"requested", "all"});
   s.list("mc_dropout_rates", suite.mc_dropout_rates, 0, 10, {0.0, 0.95});
   s.string_list("mc_dropout_models", suite.mc_dropout_models);
   if (!suite.mc_dropout_models.empty() && suite.mc_dropout_models.size() != suite.mc_dropout_rates.size())
@@ -339,7 +350,101 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
   return md.str();
 }
 
+// What the outputs of a run say about where it came from.
+struct RunInfo {
+  std::string suite, suite_file, thresholds_file, rescored_from;
+  MetaPolicyConfig meta;
+  std::vector<std::string> groups;
+  json mc_dropout_models = json::array();
+};
+
+void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info, const std::string& out_dir) {
+  fs::create_directories(out_dir);
+  std::ofstream trials((fs::path(out_dir) / "trials.jsonl").string());
+  std::vector<TrialResult> main_results;
+  for (const auto& r : results) {
+    trials << to_json(r).dump() << "\n";
+    if (r.group.find("MC dropout") == std::string::npos) main_results.push_back(r);
+  }
+  json summary = {{"suite", info.suite}, {"suite_file", info.suite_file}, {"trials", main_results.size()},
+                  {"meta_policy", {{"mode", to_string(info.meta.mode)},
+                                   {"position_threshold_mm2", info.meta.position_threshold_mm2},
+                                   {"rotation_threshold_rad", info.meta.rotation_threshold_rad}}},
+                  {"thresholds_file", info.thresholds_file}};
+  if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
+  json episodes = json::array();
+  for (const auto& r : main_results) {
+    json e = to_json(r);
+    e["success"] = r.system_success;
+    e["final_distance_mm"] = r.system_distance_mm;
+    e["requested_at_step"] = r.requested ? json(1) : json(nullptr);
+    episodes.push_back(e);
+  }
+  summary["episodes"] = episodes;
+  std::vector<TrialResult> held_out;
+  for (const auto& r : main_results)
+    if (!r.calibration) held_out.push_back(r);
+  const std::vector<TrialResult>& scored_set = held_out.empty() ? main_results : held_out;
+  const Confusion c = confusion_for(scored_set, info.meta);
+  summary["confusion"] = metrics_json(c);
+  // Measured, not assumed: the system success counts the simulated surgeon's own outcome
+  // on requested trials (the paper's metric assumes every hand-over succeeds).
+  int measured = 0;
+  for (const auto& r : scored_set) measured += r.system_success ? 1 : 0;
+  summary["measured_system_success"] =
+      scored_set.empty() ? json(nullptr) : json(static_cast<double>(measured) / static_cast<double>(scored_set.size()));
+  json tables;
+  const std::string md = table_markdown(main_results, info.meta, info.groups, tables);
+  summary["tables"] = tables;
+  // MC dropout comparison: success of the policy alone per group and rate.
+  json mc = json::object();
+  for (const auto& r : results) {
+    if (!mc.contains(r.group)) mc[r.group] = {{"trials", 0}, {"alone_successes", 0}, {"torn", 0}};
+    mc[r.group]["trials"] = mc[r.group]["trials"].get<int>() + 1;
+    mc[r.group]["alone_successes"] = mc[r.group]["alone_successes"].get<int>() + (r.alone_success ? 1 : 0);
+    mc[r.group]["torn"] = mc[r.group]["torn"].get<int>() + (r.alone_torn ? 1 : 0);
+  }
+  for (auto& [name, g] : mc.items())
+    g["alone_success_rate"] = static_cast<double>(g["alone_successes"].get<int>()) / g["trials"].get<int>();
+  summary["alone_success_by_group"] = mc;
+  summary["mc_dropout_models"] = info.mc_dropout_models;
+  write_figures(main_results, info.meta, out_dir, summary);
+  std::ofstream((fs::path(out_dir) / "table.md").string()) << md;
+  std::ofstream((fs::path(out_dir) / "summary.json").string()) << summary.dump(2) << "\n";
+}
+
 }  // namespace
+
+std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
+                                     const std::string& out_dir) {
+  std::ifstream in(fs::path(run_dir) / "summary.json");
+  if (!in) throw FormatError(run_dir + "/summary.json: not an eval run directory");
+  const json old = json::parse(in);
+  std::vector<TrialResult> results = read_trials(run_dir);
+  RunInfo info;
+  info.suite = old.value("suite", "");
+  info.suite_file = old.value("suite_file", "");
+  info.thresholds_file = thresholds_file;
+  info.rescored_from = run_dir;
+  info.meta = config::load_app_config(config::default_config_path()).servo.meta;
+  load_thresholds(thresholds_file, info.meta);
+  if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
+  for (const auto& r : results)
+    if (r.group.find("MC dropout") == std::string::npos &&
+        std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
+      info.groups.push_back(r.group);
+  for (auto& r : results) {
+    if (r.group.find("MC dropout") != std::string::npos) continue;
+    r.requested = request_for(r, info.meta);
+    if (r.requested && !r.surgeon_success)
+      throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " + std::to_string(r.seed) +
+                        " is requested with " + thresholds_file +
+                        " but has no surgeon run: run the suite with `system_runs: all` to rescore it");
+    set_system_outcome(r);
+  }
+  write_outputs(results, info, out_dir);
+  return results;
+}
 
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options) {
   fs::create_directories(options.out_dir);
@@ -401,16 +506,22 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.var0_position_mm2 = fa.var0_p;
         r.var0_rotation_rad = fa.var0_r;
         r.requested = request_for(r, cfg.servo.meta);
-        r.system_success = r.alone_success;
-        r.system_distance_mm = r.alone_distance_mm;
-        if (r.requested && !job.mc_rate) {
+        if ((r.requested || suite.system_runs == "all") && !job.mc_rate) {
           // The simulation is deterministic: up to t = 1 this run is the one above; from the
-          // request on the simulated surgeon finishes the task.
-          auto sys = run_headless(trial_script(job.seed, true), cfg, r.run_dir + "/system");
+          // request on the simulated surgeon finishes the task. The meta-policy requests at
+          // t = 1 whatever the thresholds (a request-everything meta-policy makes the run).
+          config::AppConfig sys_cfg = cfg;
+          if (!r.requested) {
+            sys_cfg.servo.meta.mode = ThresholdMode::kEither;
+            sys_cfg.servo.meta.position_threshold_mm2 = -1e6;
+            sys_cfg.servo.meta.rotation_threshold_rad = -10;
+          }
+          auto sys = run_headless(trial_script(job.seed, true), sys_cfg, r.run_dir + "/system");
           auto fs_ = read_facts(sys);
-          r.system_success = fs_.success;
-          r.system_distance_mm = fs_.distance_mm;
+          r.surgeon_success = fs_.success;
+          r.surgeon_distance_mm = fs_.distance_mm;
         }
+        set_system_outcome(r);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -428,57 +539,18 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   for (std::size_t i = 0; i < errors.size(); ++i)
     if (!errors[i].empty()) throw Error("trial " + results[i].run_dir + " failed: " + errors[i]);
 
-  // Outputs.
-  std::ofstream trials((fs::path(options.out_dir) / "trials.jsonl").string());
-  std::vector<TrialResult> main_results;
-  for (const auto& r : results) {
-    trials << to_json(r).dump() << "\n";
-    if (r.group.find("MC dropout") == std::string::npos) main_results.push_back(r);
-  }
-  json summary = {{"suite", suite.name}, {"suite_file", suite.file}, {"trials", main_results.size()},
-                  {"meta_policy", {{"mode", to_string(base.servo.meta.mode)},
-                                   {"position_threshold_mm2", base.servo.meta.position_threshold_mm2},
-                                   {"rotation_threshold_rad", base.servo.meta.rotation_threshold_rad}}},
-                  {"thresholds_file", suite.thresholds}};
-  json episodes = json::array();
-  for (const auto& r : main_results) {
-    json e = to_json(r);
-    e["success"] = r.system_success;
-    e["final_distance_mm"] = r.system_distance_mm;
-    e["requested_at_step"] = r.requested ? json(1) : json(nullptr);
-    episodes.push_back(e);
-  }
-  summary["episodes"] = episodes;
-  std::vector<TrialResult> held_out;
-  for (const auto& r : main_results)
-    if (!r.calibration) held_out.push_back(r);
-  const Confusion c = confusion_for(held_out.empty() ? main_results : held_out, base.servo.meta);
-  summary["confusion"] = metrics_json(c);
-  json tables;
-  std::vector<std::string> names;
-  for (const auto& g : suite.groups) names.push_back(g.name);
-  const std::string md = table_markdown(main_results, base.servo.meta, names, tables);
-  summary["tables"] = tables;
-  // MC dropout comparison: success of the policy alone per group and rate.
-  json mc = json::object();
-  for (const auto& r : results) {
-    if (!mc.contains(r.group)) mc[r.group] = {{"trials", 0}, {"alone_successes", 0}};
-    mc[r.group]["trials"] = mc[r.group]["trials"].get<int>() + 1;
-    mc[r.group]["alone_successes"] = mc[r.group]["alone_successes"].get<int>() + (r.alone_success ? 1 : 0);
-  }
-  for (auto& [name, g] : mc.items())
-    g["alone_success_rate"] = static_cast<double>(g["alone_successes"].get<int>()) / g["trials"].get<int>();
-  summary["alone_success_by_group"] = mc;
-  json mc_models = json::array();
+  RunInfo info;
+  info.suite = suite.name;
+  info.suite_file = suite.file;
+  info.thresholds_file = suite.thresholds;
+  info.meta = base.servo.meta;
+  for (const auto& g : suite.groups) info.groups.push_back(g.name);
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
-    mc_models.push_back({{"rate", suite.mc_dropout_rates[k]},
-                         {"model", suite.mc_dropout_models.empty()
-                                       ? base.policy.ensemble_dir + " member 0, dropout at test time only"
-                                       : suite.mc_dropout_models[k]}});
-  summary["mc_dropout_models"] = mc_models;
-  write_figures(main_results, base.servo.meta, options.out_dir, summary);
-  std::ofstream((fs::path(options.out_dir) / "table.md").string()) << md;
-  std::ofstream((fs::path(options.out_dir) / "summary.json").string()) << summary.dump(2) << "\n";
+    info.mc_dropout_models.push_back({{"rate", suite.mc_dropout_rates[k]},
+                                      {"model", suite.mc_dropout_models.empty()
+                                                    ? base.policy.ensemble_dir + " member 0, dropout at test time only"
+                                                    : suite.mc_dropout_models[k]}});
+  write_outputs(results, info, options.out_dir);
   return results;
 }
 

@@ -64,6 +64,15 @@ int run(Args& args) {
     args.finish();
     return write_report(*report, docs);
   }
+  if (auto rescore = args.get("rescore")) {
+    const std::string thresholds = args.require("thresholds");
+    const std::string out = args.require("out");
+    args.finish();
+    auto results = ui::rescore_run(*rescore, thresholds, out);
+    std::cout << "trials: " << results.size() << " rescored with " << thresholds << "\nresults: " << out
+              << "/summary.json, " << out << "/table.md, " << out << "/trials.jsonl\n";
+    return kExitOk;
+  }
   const long soak = args.get_int("soak", 0);
   if (soak > 0) {
     // Soak: N simulated episodes back to back, memory over time, stuck states.
@@ -103,6 +112,7 @@ const Registration reg{
     "eval", "run an evaluation suite in simulation: Table I, metrics, figures",
     "--suite F.yaml --out DIR [--workers N]\n"
     "       tissueguard eval --soak N --out DIR [--config F]\n"
+    "       tissueguard eval --rescore RUN --thresholds T.yaml --out DIR\n"
     "       tissueguard eval --report RUN [--docs DIR]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
     "  meta-policy requests, again with the simulated surgeon (the system outcome).\n"
@@ -111,6 +121,8 @@ const Registration reg{
     "  (default: the suite's, else all cores). Suites: config/suites/.\n"
     "  --soak N: N simulated episodes back to back; reports RSS after each and any stuck\n"
     "  state (DIR/soak.json); exit 1 if an episode got stuck.\n"
+    "  --rescore RUN: the same outputs for other thresholds (from tissueguard calibrate),\n"
+    "  without simulating again; RUN must come from a suite with `system_runs: all`.\n"
     "  --report RUN: write DIR/RESULTS.md (default docs/) from an eval run directory and\n"
     "  copy its summary.json and figures into DIR/results/.",
     run};

@@ -27,6 +27,9 @@ struct Suite {
   std::string config;  ///< config file (default config when empty)
   std::string thresholds;  ///< thresholds YAML written by calibrate (optional)
   std::vector<SuiteGroup> groups;
+  /// requested: the surgeon run only for requested trials; all: for every trial, so that
+  /// `rescore` can evaluate other thresholds exactly without simulating again.
+  std::string system_runs{"requested"};
   std::vector<double> mc_dropout_rates;  ///< MC-dropout comparison on groups marked mc
   /// One model directory per rate, trained with that dropout rate (tissueguard train
   /// --dropout); empty: member 0 of the ensemble with dropout switched on at test time only.
@@ -52,6 +55,10 @@ struct TrialResult {
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon
   bool requested{false};           ///< for the configured mode
   double system_distance_mm{0};
+  /// The run with the meta-policy requesting at t = 1 and the simulated surgeon finishing
+  /// (made when requested, or for every trial with `system_runs: all`).
+  std::optional<bool> surgeon_success;
+  std::optional<double> surgeon_distance_mm;
   std::string run_dir;
 };
 
@@ -66,6 +73,12 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
+
+/// Re-evaluates an eval run (made with `system_runs: all`) with other thresholds: requests,
+/// system outcomes, Table I, metrics and figures, without simulating again. Writes out_dir
+/// like run_suite does. Throws FormatError when a newly requested trial has no surgeon run.
+std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
+                                     const std::string& out_dir);
 
 /// Reads trials.jsonl from an eval run directory.
 std::vector<TrialResult> read_trials(const std::string& run_dir);
