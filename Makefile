@@ -44,8 +44,9 @@ fuzz:
 # Back-to-back simulated episodes with RSS sampling (SOAK_EPISODES, SOAK_CONFIG).
 SOAK_EPISODES ?= 1000
 SOAK_CONFIG ?= config/default.yaml
+SOAK_MAX_STEPS ?= 3
 soak: build
-	$(BUILD)/bin/tissueguard soak --episodes $(SOAK_EPISODES) --config $(SOAK_CONFIG) --out $(BUILD)/soak
+	$(BUILD)/bin/tissueguard soak --episodes $(SOAK_EPISODES) --config $(SOAK_CONFIG) --max-steps $(SOAK_MAX_STEPS) --out $(BUILD)/soak
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

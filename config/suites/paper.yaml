@@ -10,6 +10,7 @@ thresholds: ""                   # thresholds YAML from calibrate, empty: the co
 workers: 0                       # parallel trials, 0: all cores [-]
 system_runs: all                 # surgeon run for every trial, so `eval --rescore` can apply calibrated thresholds exactly
 mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups [-]
+mc_dropout_models: [../../assets/mc_dropout/p25, ../../assets/mc_dropout/p50, ../../assets/mc_dropout/p75]   # one network trained with each rate
 mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
 groups:
   - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 15, first_seed: 1001, calibration: true}
