@@ -13,6 +13,7 @@ servo:
     step_list: []                    # steps checked when steps = list [step numbers >= 1]
     position_threshold_mm2: -0.310   # request when u_p(t) is above this [mm^2/step] (the paper's value)
     rotation_threshold_rad: -0.487   # request when u_R(t) is above this [rad/step] (the paper's value)
+    thresholds_file: ""              # thresholds YAML from `tissueguard calibrate`; when set, its mode and two thresholds replace the three above (relative to the source tree)
   limits:
     max_translation_m: 0.005         # largest autonomous translation per step [m]
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)

@@ -73,3 +73,32 @@ TEST_CASE("an integer field rejects fractions and a vector field checks its leng
             .find("expected 3 numbers, got 2") != std::string::npos);
   CHECK(error_of(write_temp("section", "servo: 3\n")).find("expected a map") != std::string::npos);
 }
+
+TEST_CASE("a thresholds file from calibrate replaces the meta-policy's mode and thresholds") {
+  const std::string th = write_temp("thresholds",
+                                    "# from tissueguard calibrate\nmeta_policy:\n  mode: rotation\n"
+                                    "  position_threshold_mm2: 2.5\n  rotation_threshold_rad: -0.125\n"
+                                    "calibration:\n  report: '{}'\n");
+  auto p = write_temp("with_thresholds", "servo:\n  meta_policy:\n    mode: either\n    thresholds_file: " + th + "\n");
+  auto c = config::load_app_config(p);
+  CHECK(c.servo.meta.mode == ThresholdMode::kRotation);
+  CHECK(c.servo.meta.position_threshold_mm2 == doctest::Approx(2.5));
+  CHECK(c.servo.meta.rotation_threshold_rad == doctest::Approx(-0.125));
+  CHECK(c.servo.thresholds_file == th);
+}
+
+TEST_CASE("a missing or bad thresholds file is an error naming the file and key") {
+  auto missing = write_temp("missing_thresholds", "servo:\n  meta_policy:\n    thresholds_file: /nonexistent/t.yaml\n");
+  const std::string e1 = error_of(missing);
+  CHECK(e1.find("thresholds_file") != std::string::npos);
+  CHECK(e1.find("file not found") != std::string::npos);
+  const std::string bad = write_temp("bad_thresholds", "meta_policy:\n  mode: position\n  position_threshold_mm2: lots\n"
+                                                       "  rotation_threshold_rad: 0.1\n");
+  auto p = write_temp("with_bad_thresholds", "servo:\n  meta_policy:\n    thresholds_file: " + bad + "\n");
+  const std::string e2 = error_of(p);
+  CHECK(e2.find(bad) != std::string::npos);
+  CHECK(e2.find("position_threshold_mm2") != std::string::npos);
+  const std::string partial = write_temp("partial_thresholds", "meta_policy:\n  mode: position\n");
+  auto q = write_temp("with_partial_thresholds", "servo:\n  meta_policy:\n    thresholds_file: " + partial + "\n");
+  CHECK(error_of(q).find("required setting is missing") != std::string::npos);
+}

@@ -137,17 +137,7 @@ config::AppConfig alone_config(config::AppConfig cfg) {
 }
 
 void load_thresholds(const std::string& path, MetaPolicyConfig& meta) {
-  YAML::Node root = config::load_yaml_file(path);
-  config::Section s(root, path, "");
-  auto m = s.child("meta_policy");
-  std::string mode = to_string(meta.mode);
-  m.choice("mode", mode, {"position", "rotation", "both", "either"});
-  meta.mode = threshold_mode_from_string(mode);
-  m.field("position_threshold_mm2", meta.position_threshold_mm2, {-1e6, 1e6});
-  m.field("rotation_threshold_rad", meta.rotation_threshold_rad, {-10, 10});
-  m.finish();
-  if (s.has("calibration")) s.child("calibration");  // provenance, not read back
-  s.finish();
+  config::apply_thresholds_file(path, meta);
 }
 
 }  // namespace

@@ -27,7 +27,39 @@ AppConfig load_app_config(const std::string& path) {
   auto ros = top.child("ros");
   bind(ros, c.ros);
   top.finish();
+  if (!c.servo.thresholds_file.empty()) {
+    const std::string th = resolve_in_source_tree(c.servo.thresholds_file);
+    if (!std::ifstream(th))
+      servo.child("meta_policy").fail("thresholds_file", "file not found: " + c.servo.thresholds_file);
+    apply_thresholds_file(th, c.servo.meta);
+    c.servo.thresholds_file = th;
+  }
   return c;
+}
+
+void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
+  YAML::Node root = load_yaml_file(path);
+  Section s(root, path, "");
+  s.require("meta_policy");
+  auto m = s.child("meta_policy");
+  std::string mode = to_string(meta.mode);
+  m.require("mode");
+  m.require("position_threshold_mm2");
+  m.require("rotation_threshold_rad");
+  m.choice("mode", mode, {"position", "rotation", "both", "either"});
+  meta.mode = threshold_mode_from_string(mode);
+  m.field("position_threshold_mm2", meta.position_threshold_mm2, {-1e6, 1e6});
+  m.field("rotation_threshold_rad", meta.rotation_threshold_rad, {-10, 10});
+  m.finish();
+  if (s.has("calibration")) s.child("calibration");  // provenance, not read back
+  s.finish();
+}
+
+std::string resolve_in_source_tree(const std::string& path) {
+  if (path.empty() || path.front() == '/' || std::ifstream(path)) return path;
+  const std::string in_tree = std::string(TG_SOURCE_DIR_DEFAULT) + "/" + path;
+  if (std::ifstream(in_tree)) return in_tree;
+  return path;
 }
 
 std::string default_config_path() {

@@ -26,6 +26,14 @@ struct AppConfig {
 /// Reads and validates a config file; throws ConfigError (file:line: key.path: message).
 AppConfig load_app_config(const std::string& path);
 
+/// Applies a thresholds file written by `tissueguard calibrate` (meta_policy: mode and the
+/// two thresholds; calibration: provenance) to `meta`; throws ConfigError naming the file,
+/// line and key.
+void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta);
+
+/// A relative path as given, else under the source tree the binary was built from.
+std::string resolve_in_source_tree(const std::string& path);
+
 /// The default config path: $TG_CONFIG, else config/default.yaml under the source tree
 /// the binary was built from, else ./config/default.yaml.
 std::string default_config_path();

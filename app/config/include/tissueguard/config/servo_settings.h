@@ -23,6 +23,9 @@ struct CloudSettings {
 /// The servo loop, the supervisor and the episode record.
 struct ServoSettings {
   MetaPolicyConfig meta;
+  /// A thresholds file from `tissueguard calibrate`; when set, its mode and thresholds
+  /// replace meta_policy's (resolved against the source tree like scenario).
+  std::string thresholds_file;
   StepLimits limits;
   CloudSettings cloud;
   double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
