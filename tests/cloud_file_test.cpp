@@ -47,3 +47,21 @@ TEST_CASE("truncated, headerless, missing and unknown files are format errors na
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(shared("README.md")), doctest::Contains("unknown point-cloud format"),
                        FormatError);
 }
+
+TEST_CASE("a PCD header pairing a TYPE with a size PCL cannot read is refused before PCL reads it") {
+  // The fuzzer's finding: SIZE 3 for float fields made PCL allocate terabytes.
+  const std::string path = "/tmp/tg_bad_size.pcd";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "# junk comment\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 12\n"
+           "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 12\nDATA binary\n"
+        << std::string(12 * 11, '\x01');
+  }
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("TYPE F with SIZE 3"), FormatError);
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n"
+           "0 0 0\n";
+  }
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(path.c_str()), FormatError);
+}

@@ -16,31 +16,37 @@ architecture:
 translation_unit: mm
 input_unit: m
 data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T17:47:51Z
+created: 2026-12-13T19:11:50Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 2241837503
-    val_position_mm: 23.348914116753473
-    val_rotation_deg: 5.9832118560629102
+    crc32: 2963167357
+    val_position_mm: 6.4951499176025393
+    val_rotation_deg: 5.755213931787563
   - file: member-1.tgm
     seed: 2023
-    crc32: 2587574989
-    val_position_mm: 23.369840630425347
-    val_rotation_deg: 6.7123705621341703
+    crc32: 118290033
+    val_position_mm: 6.5682325066460505
+    val_rotation_deg: 5.8428396391109594
   - file: member-2.tgm
     seed: 2024
-    crc32: 3981263682
-    val_position_mm: 24.182956848144531
-    val_rotation_deg: 6.3818742353577687
+    crc32: 1814741543
+    val_position_mm: 7.013329518636068
+    val_rotation_deg: 5.8467008493988804
   - file: member-3.tgm
     seed: 2025
-    crc32: 3721345901
-    val_position_mm: 23.078968065049914
-    val_rotation_deg: 6.5959142961983384
+    crc32: 1567101825
+    val_position_mm: 6.8651718054877389
+    val_rotation_deg: 5.8015028713189984
   - file: member-4.tgm
     seed: 2026
-    crc32: 2011242175
-    val_position_mm: 22.973017340766059
-    val_rotation_deg: 6.46089715435863
+    crc32: 1560127320
+    val_position_mm: 7.779587190416124
+    val_rotation_deg: 5.7665884924581041
+validation:
+  samples: 225
+  ensemble_position_mm: 6.0976925150553383
+  ensemble_rotation_deg: 5.7633029513834559
+  trivial_position_mm: 29.849970126681857
+  trivial_rotation_deg: 5.790960734261728

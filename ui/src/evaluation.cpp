@@ -383,6 +383,20 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   for (const auto& r : scored_set) measured += r.system_success ? 1 : 0;
   summary["measured_system_success"] =
       scored_set.empty() ? json(nullptr) : json(static_cast<double>(measured) / static_cast<double>(scored_set.size()));
+  // How the policy-alone success depends on the success threshold (a property of the
+  // policy, not of the meta-policy): the fraction of trials ending below each distance.
+  json sensitivity = json::array();
+  for (double mm : {2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0}) {
+    json row = {{"chamfer_mm", mm}};
+    for (const auto& g : info.groups) {
+      int n = 0, ok = 0;
+      for (const auto& r : main_results)
+        if (r.group == g) ++n, ok += (std::isfinite(r.alone_distance_mm) && r.alone_distance_mm < mm) ? 1 : 0;
+      if (n > 0) row[g] = static_cast<double>(ok) / n;
+    }
+    sensitivity.push_back(row);
+  }
+  summary["alone_success_vs_chamfer_mm"] = sensitivity;
   json tables;
   const std::string md = table_markdown(main_results, info.meta, info.groups, tables);
   summary["tables"] = tables;

@@ -99,6 +99,25 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
          << num(v.value("alone_success_rate", json())) << " | " << v.value("torn", 0) << " |\n";
     md << "\n";
   }
+  if (s.contains("alone_success_vs_chamfer_mm") && !s["alone_success_vs_chamfer_mm"].empty()) {
+    // The success threshold is a choice (config servo.success_chamfer_mm); show what others give.
+    const json& rows = s["alone_success_vs_chamfer_mm"];
+    std::vector<std::string> groups;
+    for (const auto& [k, v] : rows[0].items())
+      if (k != "chamfer_mm") groups.push_back(k);
+    md << "## The policy alone against the success threshold\n\nFraction of trials whose final "
+          "Chamfer distance is below each threshold (the runs use the configured one).\n\n| Chamfer below [mm] |";
+    for (const auto& g : groups) md << " " << g << " |";
+    md << "\n|---|";
+    for (std::size_t i = 0; i < groups.size(); ++i) md << "---|";
+    md << "\n";
+    for (const auto& r : rows) {
+      md << "| " << num(r["chamfer_mm"], "%.0f") << " |";
+      for (const auto& g : groups) md << " " << num(r.value(g, json()), "%.2f") << " |";
+      md << "\n";
+    }
+    md << "\n";
+  }
   if (s.contains("figures")) {
     md << "## Figures\n\n";
     for (const auto& f : s["figures"]) {

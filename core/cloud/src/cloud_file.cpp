@@ -54,6 +54,13 @@ void check_pcd_header(const std::string& path) {
       long size = std::stol(h["SIZE"][i]);
       if (size <= 0 || size > 8 || count <= 0 || count > 1 << 20)
         throw FormatError(path + ": PCD header has a bad SIZE or COUNT for field " + fields[i]);
+      // PCL switches on (TYPE, SIZE) and reads garbage for any other pair (found by fuzzing:
+      // SIZE 3 with TYPE F made it allocate terabytes).
+      const std::string& type = h["TYPE"][i];
+      const bool int_size = size == 1 || size == 2 || size == 4 || size == 8;
+      if (!((type == "F" && (size == 4 || size == 8)) || ((type == "I" || type == "U") && int_size)))
+        throw FormatError(path + ": PCD header field " + fields[i] + " has TYPE " + type + " with SIZE " +
+                          std::to_string(size) + " (F: 4 or 8; I, U: 1, 2, 4 or 8)");
       point_bytes += size * count;
     }
     const long width = std::stol(h["WIDTH"][0]);
