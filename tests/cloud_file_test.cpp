@@ -65,3 +65,25 @@ TEST_CASE("a PCD header pairing a TYPE with a size PCL cannot read is refused be
   }
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(path.c_str()), FormatError);
 }
+
+TEST_CASE("a PLY with zero vertices is a format error naming the file, not undefined behaviour in PCL") {
+  const std::string path = "/tmp/tg_empty.ply";
+  std::ofstream(path, std::ios::binary) << "ply\nformat binary_little_endian 1.0\nelement vertex 0\n"
+                                           "property float x\nproperty float y\nproperty float z\nend_header\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("has no points"), FormatError);
+}
+
+TEST_CASE("PLY headers with a negative count, an unknown type or short data are refused naming the file") {
+  const std::string path = "/tmp/tg_bad_header.ply";
+  auto write = [&](const std::string& text) { std::ofstream(path, std::ios::binary) << text; };
+  const std::string props = "property float x\nproperty float y\nproperty float z\nend_header\n";
+  // The fuzzer's finding: PCL sized a buffer from 'element vertex -03'.
+  write("ply\nformat binary_little_endian 1.0\nelement vertex -03\n" + props);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("bad count"), FormatError);
+  write("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty quad x\n" + props);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("tg_bad_header.ply:4"), FormatError);
+  write("ply\nformat binary_little_endian 1.0\nelement vertex 1000\n" + props + std::string(24, '\0'));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("truncated"), FormatError);
+  write("ply\nformat ascii 1.0\nelement vertex 1\n" + props.substr(0, props.size() - 11));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("end_header"), FormatError);
+}

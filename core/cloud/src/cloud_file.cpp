@@ -4,6 +4,7 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <fstream>
 #include <map>
@@ -91,6 +92,90 @@ void check_pcd_header(const std::string& path) {
     throw FormatError(path + ": PCD header has a non-numeric SIZE, COUNT, WIDTH, HEIGHT or POINTS");
   }
 }
+
+// The same for PLY: PCL's PLY reader sizes its buffers from the header's element counts
+// (found by fuzzing: 'element vertex -03' made it allocate 64 GiB).
+void check_ply_header(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  auto fail = [&](int n, const std::string& what) {
+    throw FormatError(path + ":" + std::to_string(n) + ": " + what);
+  };
+  if (!std::getline(in, line) || (line != "ply" && line != "ply\r")) fail(1, "not a PLY file (no 'ply' line)");
+  static const std::map<std::string, int> kTypeBytes = {
+      {"char", 1},  {"uchar", 1},  {"int8", 1},  {"uint8", 1},  {"short", 2},   {"ushort", 2},  {"int16", 2},
+      {"uint16", 2}, {"int", 4},   {"uint", 4},  {"int32", 4},  {"uint32", 4},  {"float", 4},   {"float32", 4},
+      {"double", 8}, {"float64", 8}};
+  struct Element {
+    std::string name;
+    long count{0};
+    long bytes{0};
+    bool has_list{false};
+  };
+  std::vector<Element> elements;
+  std::string format;
+  bool ended = false;
+  for (int n = 2; n < 256 && std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "end_header") {
+      ended = true;
+      break;
+    }
+    if (key == "comment" || key == "obj_info" || key.empty()) continue;
+    if (key == "format") {
+      std::string version;
+      ls >> format >> version;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        fail(n, "PLY format '" + format + "' is unknown");
+    } else if (key == "element") {
+      Element e;
+      std::string count;
+      ls >> e.name >> count;
+      if (e.name.empty() || count.empty() || count.size() > 9 ||
+          count.find_first_not_of("0123456789") != std::string::npos)
+        fail(n, "PLY element '" + e.name + "' has a bad count '" + count.substr(0, 20) + "'");
+      e.count = std::stol(count);
+      elements.push_back(e);
+    } else if (key == "property") {
+      if (elements.empty()) fail(n, "PLY property before any element");
+      std::string type;
+      ls >> type;
+      if (type == "list") {
+        std::string count_type, item_type;
+        ls >> count_type >> item_type;
+        if (!kTypeBytes.count(count_type) || !kTypeBytes.count(item_type)) fail(n, "PLY list property has an unknown type");
+        elements.back().has_list = true;
+      } else {
+        auto it = kTypeBytes.find(type);
+        if (it == kTypeBytes.end()) fail(n, "PLY property type '" + type.substr(0, 20) + "' is unknown");
+        elements.back().bytes += it->second;
+      }
+    } else {
+      fail(n, "not a PLY header line: '" + line.substr(0, 40) + "'");
+    }
+  }
+  if (!ended) throw FormatError(path + ": PLY header has no end_header line");
+  if (format.empty()) throw FormatError(path + ": PLY header has no format line");
+  if (std::none_of(elements.begin(), elements.end(), [](const Element& e) { return e.name == "vertex"; }))
+    throw FormatError(path + ": PLY header has no vertex element");
+  if (format != "ascii") {
+    // The fixed-size elements before the first list must fit in the bytes that follow.
+    const std::streamoff data_at = in.tellg();
+    in.seekg(0, std::ios::end);
+    const long rest = static_cast<long>(in.tellg() - data_at);
+    long need = 0;
+    for (const auto& e : elements) {
+      if (e.has_list) break;
+      need += e.count * e.bytes;
+    }
+    if (need > rest)
+      throw FormatError(path + ": PLY binary data is truncated (" + std::to_string(rest) + " of " +
+                        std::to_string(need) + " bytes)");
+  }
+}
 }  // namespace
 
 CameraFrame load_cloud_file(const std::string& path) {
@@ -103,6 +188,7 @@ CameraFrame load_cloud_file(const std::string& path) {
     pcl::PCDReader reader;
     rc = reader.read(path, blob);
   } else if (ends_with(path, ".ply")) {
+    check_ply_header(path);
     pcl::PLYReader reader;
     rc = reader.read(path, blob);
   } else {
@@ -116,6 +202,9 @@ CameraFrame load_cloud_file(const std::string& path) {
     has_z = has_z || f.name == "z";
   }
   if (!has_x || !has_y || !has_z) throw FormatError(path + ": point cloud has no x, y, z fields");
+  // PCL's conversion indexes point 0 of an empty cloud (found by fuzzing a PLY with
+  // 'element vertex 0'); no use of a cloud file wants zero points anyway.
+  if (static_cast<std::size_t>(blob.width) * blob.height == 0) throw FormatError(path + ": point cloud has no points");
   const std::size_t expected = static_cast<std::size_t>(blob.width) * blob.height * blob.point_step;
   if (blob.data.size() < expected)
     throw FormatError(path + ": point data is truncated (" + std::to_string(blob.data.size()) +
