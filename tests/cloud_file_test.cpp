@@ -87,3 +87,20 @@ TEST_CASE("PLY headers with a negative count, an unknown type or short data are 
   write("ply\nformat ascii 1.0\nelement vertex 1\n" + props.substr(0, props.size() - 11));
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("end_header"), FormatError);
 }
+
+TEST_CASE("PCD header counts must be plain non-negative integers and COUNT must match FIELDS") {
+  const std::string path = "/tmp/tg_bad_count.pcd";
+  auto write = [&](const std::string& count_line, const std::string& points) {
+    std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n" << count_line
+                                          << "WIDTH 1\nHEIGHT 1\nPOINTS " << points << "\nDATA ascii\n0 0 0\n";
+  };
+  // The fuzzer's finding: 'POINTS 12\xbd' read as 12 by us and otherwise by PCL (a SEGV).
+  write("COUNT 1 1 1\n", "1\xbd");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("POINTS"), FormatError);
+  write("COUNT 1 1 1\n", "-1");
+  CHECK_THROWS_AS(cloud::load_cloud_file(path), FormatError);
+  write("COUNT 1 9\n", "1");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("disagree"), FormatError);
+  write("COUNT 1 1 1\n", "1");
+  CHECK(cloud::load_cloud_file(path).points_m.cols() == 1);
+}

@@ -20,6 +20,14 @@ bool ends_with(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// A header count: digits only (std::stol would take '12\xbd' as 12 where PCL reads another
+// number: a fuzzer finding that ended in a SEGV inside PCL).
+long header_count(const std::string& path, const std::string& key, const std::string& text) {
+  if (text.empty() || text.size() > 9 || text.find_first_not_of("0123456789") != std::string::npos)
+    throw FormatError(path + ": PCD header " + key + " '" + text.substr(0, 20) + "' is not a non-negative integer");
+  return std::stol(text);
+}
+
 // PCL's PCD reader trusts its header and can crash on junk; check the header and the size
 // of the data ourselves first, so a bad file is an error naming it, never a crash.
 void check_pcd_header(const std::string& path) {
@@ -46,13 +54,14 @@ void check_pcd_header(const std::string& path) {
   for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH", "POINTS", "DATA"})
     if (h[k].empty()) throw FormatError(path + ": PCD header has no " + std::string(k) + " line");
   const auto& fields = h["FIELDS"];
-  if (h["SIZE"].size() != fields.size() || h["TYPE"].size() != fields.size())
-    throw FormatError(path + ": PCD header FIELDS, SIZE and TYPE disagree in length");
+  if (h["SIZE"].size() != fields.size() || h["TYPE"].size() != fields.size() ||
+      (!h["COUNT"].empty() && h["COUNT"].size() != fields.size()))
+    throw FormatError(path + ": PCD header FIELDS, SIZE, TYPE and COUNT disagree in length");
   long point_bytes = 0;
   try {
     for (std::size_t i = 0; i < fields.size(); ++i) {
-      long count = h["COUNT"].size() == fields.size() ? std::stol(h["COUNT"][i]) : 1;
-      long size = std::stol(h["SIZE"][i]);
+      long count = h["COUNT"].size() == fields.size() ? header_count(path, "COUNT", h["COUNT"][i]) : 1;
+      long size = header_count(path, "SIZE", h["SIZE"][i]);
       if (size <= 0 || size > 8 || count <= 0 || count > 1 << 20)
         throw FormatError(path + ": PCD header has a bad SIZE or COUNT for field " + fields[i]);
       // PCL switches on (TYPE, SIZE) and reads garbage for any other pair (found by fuzzing:
@@ -64,9 +73,9 @@ void check_pcd_header(const std::string& path) {
                           std::to_string(size) + " (F: 4 or 8; I, U: 1, 2, 4 or 8)");
       point_bytes += size * count;
     }
-    const long width = std::stol(h["WIDTH"][0]);
-    const long height = h["HEIGHT"].empty() ? 1 : std::stol(h["HEIGHT"][0]);
-    const long points = std::stol(h["POINTS"][0]);
+    const long width = header_count(path, "WIDTH", h["WIDTH"][0]);
+    const long height = h["HEIGHT"].empty() ? 1 : header_count(path, "HEIGHT", h["HEIGHT"][0]);
+    const long points = header_count(path, "POINTS", h["POINTS"][0]);
     if (width < 0 || height < 0 || points != width * height)
       throw FormatError(path + ": PCD header POINTS is not WIDTH x HEIGHT");
     in.seekg(0, std::ios::end);
