@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "tissueguard/cloud/cloud_file.h"
@@ -103,4 +104,23 @@ TEST_CASE("PCD header counts must be plain non-negative integers and COUNT must 
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("disagree"), FormatError);
   write("COUNT 1 1 1\n", "1");
   CHECK(cloud::load_cloud_file(path).points_m.cols() == 1);
+}
+
+TEST_CASE("every input the fuzzer found is a format error naming the file, never a crash") {
+  // tests/fuzz/corpus/cloud_file/regression-*: the first byte picks .pcd (even) or .ply (odd),
+  // the rest is the file, as in fuzz_cloud_file.
+  namespace fs = std::filesystem;
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(std::string(TG_SOURCE_DIR) + "/tests/fuzz/corpus/cloud_file")) {
+    if (e.path().filename().string().rfind("regression-", 0) != 0) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    REQUIRE(!bytes.empty());
+    const std::string path = std::string("/tmp/tg_regression") + ((bytes[0] & 1) ? ".ply" : ".pcd");
+    std::ofstream(path, std::ios::binary) << bytes.substr(1);
+    CAPTURE(e.path().string());
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(path.c_str()), FormatError);
+    ++n;
+  }
+  CHECK(n >= 5);
 }

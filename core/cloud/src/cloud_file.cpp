@@ -192,16 +192,24 @@ CameraFrame load_cloud_file(const std::string& path) {
   pcl::PCLPointCloud2 blob;
   int rc = -1;
   // PCL prints its own diagnostics to stderr; the FormatError below is the message that counts.
-  if (ends_with(path, ".pcd")) {
-    check_pcd_header(path);
-    pcl::PCDReader reader;
-    rc = reader.read(path, blob);
-  } else if (ends_with(path, ".ply")) {
-    check_ply_header(path);
-    pcl::PLYReader reader;
-    rc = reader.read(path, blob);
-  } else {
+  if (!ends_with(path, ".pcd") && !ends_with(path, ".ply"))
     throw FormatError(path + ": unknown point-cloud format (expected .pcd or .ply)");
+  try {
+    if (ends_with(path, ".pcd")) {
+      check_pcd_header(path);
+      pcl::PCDReader reader;
+      rc = reader.read(path, blob);
+    } else {
+      check_ply_header(path);
+      pcl::PLYReader reader;
+      rc = reader.read(path, blob);
+    }
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    // PCL's header parsing throws standard exceptions (stoi and friends) on junk that our
+    // own checks let through (a fuzzer finding): the message still names the file.
+    throw FormatError(path + ": cannot read point cloud (" + e.what() + ")");
   }
   if (rc < 0) throw FormatError(path + ": cannot read point cloud (truncated or bad header)");
   bool has_x = false, has_y = false, has_z = false;
