@@ -124,3 +124,14 @@ TEST_CASE("every input the fuzzer found is a format error naming the file, never
   }
   CHECK(n >= 5);
 }
+
+TEST_CASE("x, y and z must be single floats in a PCD header") {
+  const std::string path = "/tmp/tg_xyz_count.pcd";
+  std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 9 1\nWIDTH 1\n"
+                                           "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 1 2 3 4 5 6 7 8 9 0\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("field y must be TYPE F with COUNT 1"),
+                       FormatError);
+  std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F I F\nCOUNT 1 1 1\nWIDTH 1\n"
+                                           "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 1 2\n";
+  CHECK_THROWS_AS(cloud::load_cloud_file(path), FormatError);
+}

@@ -71,6 +71,11 @@ void check_pcd_header(const std::string& path) {
       if (!((type == "F" && (size == 4 || size == 8)) || ((type == "I" || type == "U") && int_size)))
         throw FormatError(path + ": PCD header field " + fields[i] + " has TYPE " + type + " with SIZE " +
                           std::to_string(size) + " (F: 4 or 8; I, U: 1, 2, 4 or 8)");
+      // x, y and z must be plain floats: PCL's readers misbehave on anything else (a
+      // fuzzer finding: COUNT 9 on y made PCL's ASCII reader allocate terabytes).
+      if ((fields[i] == "x" || fields[i] == "y" || fields[i] == "z") && (type != "F" || count != 1))
+        throw FormatError(path + ": PCD field " + fields[i] + " must be TYPE F with COUNT 1 (has TYPE " + type +
+                          ", COUNT " + std::to_string(count) + ")");
       point_bytes += size * count;
     }
     const long width = header_count(path, "WIDTH", h["WIDTH"][0]);
