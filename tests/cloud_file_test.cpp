@@ -1,5 +1,6 @@
 #include <doctest/doctest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -134,4 +135,21 @@ TEST_CASE("x, y and z must be single floats in a PCD header") {
   std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F I F\nCOUNT 1 1 1\nWIDTH 1\n"
                                            "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 1 2\n";
   CHECK_THROWS_AS(cloud::load_cloud_file(path), FormatError);
+}
+
+TEST_CASE("ASCII PCD data is read point by point and a malformed line names the point") {
+  const std::string path = "/tmp/tg_ascii.pcd";
+  const std::string head = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 2\n"
+                           "HEIGHT 1\nPOINTS 2\nDATA ascii\n";
+  std::ofstream(path, std::ios::binary) << head << "0.1 0.2 0.3 7\nnan nan nan 0\n";
+  const CameraFrame f = cloud::load_cloud_file(path);
+  REQUIRE(f.points_m.cols() == 2);
+  CHECK(f.points_m(2, 0) == doctest::Approx(0.3f));
+  CHECK(std::isnan(f.points_m(0, 1)));
+  std::ofstream(path, std::ios::binary) << head << "0.1 0.2 0.3 7\n0.1 zz 0.3 7\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("point 2"), FormatError);
+  std::ofstream(path, std::ios::binary) << head << "0.1 0.2 0.3\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("wrong number of values"), FormatError);
+  std::ofstream(path, std::ios::binary) << head << "0.1 0.2 0.3 7\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("1 of 2 points"), FormatError);
 }

@@ -16,37 +16,37 @@ architecture:
 translation_unit: mm
 input_unit: m
 data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T19:11:50Z
+created: 2026-12-13T19:58:49Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 2963167357
-    val_position_mm: 6.4951499176025393
-    val_rotation_deg: 5.755213931787563
+    crc32: 2252206360
+    val_position_mm: 4.2666915893554691
+    val_rotation_deg: 5.7597017834727113
   - file: member-1.tgm
     seed: 2023
-    crc32: 118290033
-    val_position_mm: 6.5682325066460505
-    val_rotation_deg: 5.8428396391109594
+    crc32: 1694255168
+    val_position_mm: 4.1333239067925351
+    val_rotation_deg: 5.7975814396326202
   - file: member-2.tgm
     seed: 2024
-    crc32: 1814741543
-    val_position_mm: 7.013329518636068
-    val_rotation_deg: 5.8467008493988804
+    crc32: 3187910768
+    val_position_mm: 4.2438236490885419
+    val_rotation_deg: 5.7998960920840501
   - file: member-3.tgm
     seed: 2025
-    crc32: 1567101825
-    val_position_mm: 6.8651718054877389
-    val_rotation_deg: 5.8015028713189984
+    crc32: 160824712
+    val_position_mm: 4.2108559460110131
+    val_rotation_deg: 5.785135047732024
   - file: member-4.tgm
     seed: 2026
-    crc32: 1560127320
-    val_position_mm: 7.779587190416124
-    val_rotation_deg: 5.7665884924581041
+    crc32: 261889045
+    val_position_mm: 4.5165375688340932
+    val_rotation_deg: 5.7656717786186515
 validation:
   samples: 225
-  ensemble_position_mm: 6.0976925150553383
-  ensemble_rotation_deg: 5.7633029513834559
+  ensemble_position_mm: 3.5489957767062719
+  ensemble_rotation_deg: 5.7610769889383988
   trivial_position_mm: 29.849970126681857
   trivial_rotation_deg: 5.790960734261728

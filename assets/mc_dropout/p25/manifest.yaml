@@ -16,17 +16,17 @@ architecture:
 translation_unit: mm
 input_unit: m
 data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T19:14:09Z
+created: 2026-12-13T20:00:42Z
 dropout_rate: 0.25
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 1477337612
-    val_position_mm: 6.9483352152506512
-    val_rotation_deg: 5.7988162771217668
+    crc32: 1785492942
+    val_position_mm: 5.2713477918836809
+    val_rotation_deg: 5.8086451811613333
 validation:
   samples: 225
-  ensemble_position_mm: 6.9483352152506512
-  ensemble_rotation_deg: 5.7988196770381526
+  ensemble_position_mm: 5.2713477918836809
+  ensemble_rotation_deg: 5.8086332852485274
   trivial_position_mm: 29.849970126681857
   trivial_rotation_deg: 5.790960734261728

@@ -16,17 +16,17 @@ architecture:
 translation_unit: mm
 input_unit: m
 data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T19:16:08Z
+created: 2026-12-13T20:02:23Z
 dropout_rate: 0.5
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 2891127593
-    val_position_mm: 8.8284162224663625
-    val_rotation_deg: 5.9377331875645369
+    crc32: 1322161425
+    val_position_mm: 8.7412429894341361
+    val_rotation_deg: 5.8592441123546548
 validation:
   samples: 225
-  ensemble_position_mm: 8.8284162224663625
-  ensemble_rotation_deg: 5.9377404123868587
+  ensemble_position_mm: 8.7412429894341361
+  ensemble_rotation_deg: 5.8592792043487902
   trivial_position_mm: 29.849970126681857
   trivial_rotation_deg: 5.790960734261728

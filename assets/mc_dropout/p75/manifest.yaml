@@ -16,17 +16,17 @@ architecture:
 translation_unit: mm
 input_unit: m
 data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T19:17:49Z
+created: 2026-12-13T20:04:06Z
 dropout_rate: 0.75
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 443549053
-    val_position_mm: 12.669547559950086
-    val_rotation_deg: 6.1730463298183311
+    crc32: 2740822560
+    val_position_mm: 11.791575554741753
+    val_rotation_deg: 6.0769491919910603
 validation:
   samples: 225
-  ensemble_position_mm: 12.669547559950086
-  ensemble_rotation_deg: 6.1730435711808163
+  ensemble_position_mm: 11.791575554741753
+  ensemble_rotation_deg: 6.0769491312782682
   trivial_position_mm: 29.849970126681857
   trivial_rotation_deg: 5.790960734261728

@@ -5,6 +5,8 @@
 #include <pcl/point_types.h>
 
 #include <algorithm>
+#include <array>
+#include <cstdlib>
 #include <cstdint>
 #include <fstream>
 #include <map>
@@ -30,7 +32,16 @@ long header_count(const std::string& path, const std::string& key, const std::st
 
 // PCL's PCD reader trusts its header and can crash on junk; check the header and the size
 // of the data ourselves first, so a bad file is an error naming it, never a crash.
-void check_pcd_header(const std::string& path) {
+struct PcdHeader {
+  std::vector<std::string> fields;
+  std::vector<long> counts;
+  long width{0}, height{1}, points{0};
+  std::string kind;
+  std::streamoff data_at{-1};
+};
+
+PcdHeader check_pcd_header(const std::string& path) {
+  PcdHeader out;
   std::ifstream in(path, std::ios::binary);
   std::string line;
   std::map<std::string, std::vector<std::string>> h;
@@ -77,6 +88,7 @@ void check_pcd_header(const std::string& path) {
         throw FormatError(path + ": PCD field " + fields[i] + " must be TYPE F with COUNT 1 (has TYPE " + type +
                           ", COUNT " + std::to_string(count) + ")");
       point_bytes += size * count;
+      out.counts.push_back(count);
     }
     const long width = header_count(path, "WIDTH", h["WIDTH"][0]);
     const long height = h["HEIGHT"].empty() ? 1 : header_count(path, "HEIGHT", h["HEIGHT"][0]);
@@ -102,9 +114,63 @@ void check_pcd_header(const std::string& path) {
     }
     if (kind != "ascii" && kind != "binary" && kind != "binary_compressed")
       throw FormatError(path + ": PCD DATA kind '" + kind + "' is unknown");
+    out.fields = fields;
+    out.width = width;
+    out.height = height;
+    out.points = points;
+    out.kind = kind;
+    out.data_at = data_at;
   } catch (const std::logic_error&) {
     throw FormatError(path + ": PCD header has a non-numeric SIZE, COUNT, WIDTH, HEIGHT or POINTS");
   }
+  return out;
+}
+
+// ASCII PCD data read by us: PCL's ASCII reader crashes on malformed lines (a fuzzer
+// finding, SEGV). One line per point, one number per field entry ("nan" allowed).
+CameraFrame read_pcd_ascii(const std::string& path, const PcdHeader& h) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(h.data_at);
+  long per_point = 0;
+  std::array<long, 3> at{-1, -1, -1};
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
+    for (int c = 0; c < 3; ++c)
+      if (h.fields[i] == std::string(1, static_cast<char>('x' + c))) at[static_cast<std::size_t>(c)] = per_point;
+    per_point += h.counts[i];
+  }
+  if (at[0] < 0 || at[1] < 0 || at[2] < 0) throw FormatError(path + ": point cloud has no x, y, z fields");
+  if (h.points == 0) throw FormatError(path + ": point cloud has no points");
+  CameraFrame f;
+  f.points_m.resize(3, static_cast<Eigen::Index>(h.points));
+  std::string line, token;
+  std::vector<double> values(static_cast<std::size_t>(per_point));
+  for (long p = 0; p < h.points; ++p) {
+    if (!std::getline(in, line))
+      throw FormatError(path + ": PCD ASCII data has " + std::to_string(p) + " of " + std::to_string(h.points) +
+                        " points");
+    std::istringstream ls(line);
+    long k = 0;
+    while (ls >> token) {
+      if (k >= per_point) break;
+      char* end = nullptr;
+      const double v = std::strtod(token.c_str(), &end);
+      if (end == token.c_str() || *end != '\0')
+        throw FormatError(path + ": PCD ASCII point " + std::to_string(p + 1) + ": '" + token.substr(0, 20) +
+                          "' is not a number");
+      values[static_cast<std::size_t>(k++)] = v;
+    }
+    if (k != per_point || (ls >> token))
+      throw FormatError(path + ": PCD ASCII point " + std::to_string(p + 1) + " has the wrong number of values (" +
+                        std::to_string(per_point) + " expected)");
+    for (int c = 0; c < 3; ++c)
+      f.points_m(c, static_cast<Eigen::Index>(p)) = static_cast<float>(values[static_cast<std::size_t>(at[static_cast<std::size_t>(c)])]);
+  }
+  f.frame_id = path;
+  if (h.height > 1) {
+    f.width = static_cast<int>(h.width);
+    f.height = static_cast<int>(h.height);
+  }
+  return f;
 }
 
 // The same for PLY: PCL's PLY reader sizes its buffers from the header's element counts
@@ -201,7 +267,8 @@ CameraFrame load_cloud_file(const std::string& path) {
     throw FormatError(path + ": unknown point-cloud format (expected .pcd or .ply)");
   try {
     if (ends_with(path, ".pcd")) {
-      check_pcd_header(path);
+      const PcdHeader header = check_pcd_header(path);
+      if (header.kind == "ascii") return read_pcd_ascii(path, header);
       pcl::PCDReader reader;
       rc = reader.read(path, blob);
     } else {
