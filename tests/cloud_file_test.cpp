@@ -1,6 +1,7 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -152,4 +153,31 @@ TEST_CASE("ASCII PCD data is read point by point and a malformed line names the 
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("wrong number of values"), FormatError);
   std::ofstream(path, std::ios::binary) << head << "0.1 0.2 0.3 7\n";
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("1 of 2 points"), FormatError);
+}
+
+TEST_CASE("binary PCD data with float and double coordinates reads back, and extra header values are refused") {
+  const std::string path = "/tmp/tg_binary.pcd";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << "VERSION 0.7\nFIELDS x y z rgb\nSIZE 8 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+           "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA binary\n";
+    for (int p = 0; p < 2; ++p) {
+      const double x = 0.5 + p;
+      const float y = 1.5f + static_cast<float>(p), z = -2.0f;
+      const std::uint32_t rgb = 0xffffffu;
+      out.write(reinterpret_cast<const char*>(&x), 8);
+      out.write(reinterpret_cast<const char*>(&y), 4);
+      out.write(reinterpret_cast<const char*>(&z), 4);
+      out.write(reinterpret_cast<const char*>(&rgb), 4);
+    }
+  }
+  const CameraFrame f = cloud::load_cloud_file(path);
+  REQUIRE(f.points_m.cols() == 2);
+  CHECK(f.points_m(0, 1) == doctest::Approx(1.5f));
+  CHECK(f.points_m(1, 1) == doctest::Approx(2.5f));
+  CHECK(f.points_m(2, 0) == doctest::Approx(-2.0f));
+  // The fuzzer's last finding had 'HEIGHT 1 0'.
+  std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+                                           "HEIGHT 1 0\nPOINTS 1\nDATA ascii\n0 0 0\n";
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("HEIGHT has 2 values"), FormatError);
 }

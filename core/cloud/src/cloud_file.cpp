@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdlib>
+#include <cstring>
 #include <cstdint>
 #include <fstream>
 #include <map>
@@ -34,7 +35,7 @@ long header_count(const std::string& path, const std::string& key, const std::st
 // of the data ourselves first, so a bad file is an error naming it, never a crash.
 struct PcdHeader {
   std::vector<std::string> fields;
-  std::vector<long> counts;
+  std::vector<long> counts, sizes;
   long width{0}, height{1}, points{0};
   std::string kind;
   std::streamoff data_at{-1};
@@ -64,6 +65,13 @@ PcdHeader check_pcd_header(const std::string& path) {
   }
   for (const char* k : {"FIELDS", "SIZE", "TYPE", "WIDTH", "POINTS", "DATA"})
     if (h[k].empty()) throw FormatError(path + ": PCD header has no " + std::string(k) + " line");
+  // Exactly one value where PCL reads one (it and we could otherwise read different ones).
+  for (const char* k : {"VERSION", "WIDTH", "HEIGHT", "POINTS", "DATA"})
+    if (h.count(k) && h[k].size() > 1)
+      throw FormatError(path + ": PCD header " + std::string(k) + " has " + std::to_string(h[k].size()) +
+                        " values, expected one");
+  if (h.count("VIEWPOINT") && h["VIEWPOINT"].size() != 7)
+    throw FormatError(path + ": PCD header VIEWPOINT needs 7 values");
   const auto& fields = h["FIELDS"];
   if (h["SIZE"].size() != fields.size() || h["TYPE"].size() != fields.size() ||
       (!h["COUNT"].empty() && h["COUNT"].size() != fields.size()))
@@ -89,6 +97,7 @@ PcdHeader check_pcd_header(const std::string& path) {
                           ", COUNT " + std::to_string(count) + ")");
       point_bytes += size * count;
       out.counts.push_back(count);
+      out.sizes.push_back(size);
     }
     const long width = header_count(path, "WIDTH", h["WIDTH"][0]);
     const long height = h["HEIGHT"].empty() ? 1 : header_count(path, "HEIGHT", h["HEIGHT"][0]);
@@ -256,6 +265,51 @@ void check_ply_header(const std::string& path) {
                         std::to_string(need) + " bytes)");
   }
 }
+
+// Uncompressed binary PCD data read by us as well (PCL's binary reader allocated terabytes
+// on a header it parsed otherwise than we do: a fuzzer finding). Points are packed records
+// of the fields in header order; x, y and z are 4- or 8-byte floats (checked above).
+CameraFrame read_pcd_binary(const std::string& path, const PcdHeader& h) {
+  if (h.points == 0) throw FormatError(path + ": point cloud has no points");
+  long record = 0;
+  std::array<long, 3> at{-1, -1, -1}, size{0, 0, 0};
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
+    for (int c = 0; c < 3; ++c)
+      if (h.fields[i] == std::string(1, static_cast<char>('x' + c))) {
+        at[static_cast<std::size_t>(c)] = record;
+        size[static_cast<std::size_t>(c)] = h.sizes[i];
+      }
+    record += h.sizes[i] * h.counts[i];
+  }
+  if (at[0] < 0 || at[1] < 0 || at[2] < 0) throw FormatError(path + ": point cloud has no x, y, z fields");
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(h.data_at);
+  std::vector<char> data(static_cast<std::size_t>(h.points * record));
+  in.read(data.data(), static_cast<std::streamsize>(data.size()));
+  if (in.gcount() != static_cast<std::streamsize>(data.size()))
+    throw FormatError(path + ": PCD binary data is truncated");
+  CameraFrame f;
+  f.points_m.resize(3, static_cast<Eigen::Index>(h.points));
+  for (long p = 0; p < h.points; ++p)
+    for (int c = 0; c < 3; ++c) {
+      const char* src = data.data() + p * record + at[static_cast<std::size_t>(c)];
+      float v;
+      if (size[static_cast<std::size_t>(c)] == 8) {
+        double d;
+        std::memcpy(&d, src, 8);
+        v = static_cast<float>(d);
+      } else {
+        std::memcpy(&v, src, 4);
+      }
+      f.points_m(c, static_cast<Eigen::Index>(p)) = v;
+    }
+  f.frame_id = path;
+  if (h.height > 1) {
+    f.width = static_cast<int>(h.width);
+    f.height = static_cast<int>(h.height);
+  }
+  return f;
+}
 }  // namespace
 
 CameraFrame load_cloud_file(const std::string& path) {
@@ -269,6 +323,7 @@ CameraFrame load_cloud_file(const std::string& path) {
     if (ends_with(path, ".pcd")) {
       const PcdHeader header = check_pcd_header(path);
       if (header.kind == "ascii") return read_pcd_ascii(path, header);
+      if (header.kind == "binary") return read_pcd_binary(path, header);
       pcl::PCDReader reader;
       rc = reader.read(path, blob);
     } else {
