@@ -25,6 +25,11 @@ endif()
 if(TG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Under ASan, Eigen stops trusting malloc's 16-byte alignment and over-allocates by hand;
+  # the uninstrumented PCL then frees such blocks with plain free() (our non-inlined copy of
+  # Eigen's allocator wins at link time): ASan reports a bad free in PCL's RANSAC. glibc's
+  # and ASan's malloc both return 16-byte-aligned memory, which is all Eigen needs here.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
