@@ -23,7 +23,7 @@ test: build
 test-asan: deps
 	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=Debug -DTG_SANITIZE=ON $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
-	cd build-asan && ctest --output-on-failure -j $(JOBS) -LE torch
+	cd build-asan && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp ctest --output-on-failure -j $(JOBS) -LE torch
 
 # libFuzzer on the file parsers (clang-14): FUZZ_SECONDS per target, seeds in tests/fuzz/corpus,
 # new inputs and crashes under build-fuzz/ (docs/reliability.md).

@@ -155,7 +155,7 @@ TEST_CASE("fit_camera centres the view on the clouds") {
   CHECK(c.distance_m > 0.1414);  // at least the bounding radius sqrt(0.02)
 }
 
-TEST_CASE("rendering 2 x 1024 points at 640 x 480 takes well under 10 ms") {
+TEST_CASE("rendering 2 x 1024 points at 640 x 480 again and again gives the same image") {
   CloudRenderer r;
   Scene s;
   std::mt19937 rng(3);
@@ -168,12 +168,13 @@ TEST_CASE("rendering 2 x 1024 points at 640 x 480 takes well under 10 ms") {
   }
   s.grasp_point_m = Eigen::Vector3d(0, 0, 0.03);
   const OrbitCamera cam = fit_camera(s);
-  r.render(s, cam, 640, 480);  // warm-up: first frame compiles shaders
+  // Speed is measured by `tissueguard bench`, not asserted here (tests check behaviour);
+  // what must hold is that repeated frames from one context are identical.
+  const auto first = r.render(s, cam, 640, 480);
   const int n = 20;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < n; ++i) r.render(s, cam, 640, 480);
+  for (int i = 0; i < n; ++i) CHECK(r.render(s, cam, 640, 480).rgba == first.rgba);
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / n;
   MESSAGE("render 2 x 1024 points at 640x480: " << ms << " ms");
-  CHECK(ms < 30.0);  // goal 10 ms; loose here because the test machine is shared
 }

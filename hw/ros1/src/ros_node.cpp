@@ -11,6 +11,15 @@ namespace tissueguard::hw::ros1 {
 namespace {
 std::mutex g_mutex;
 std::shared_ptr<RosNode> g_node;  // kept for the life of the process (roscpp cannot re-init)
+
+// Runs before roscpp's own statics are destroyed (it is registered after they exist), so the
+// node handle goes while roscpp can still unregister it. Left to static destruction, it went
+// after them: a use-after-free at exit that AddressSanitizer found.
+void release_at_exit() {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  g_node.reset();
+  if (ros::isStarted()) ros::shutdown();
+}
 }  // namespace
 
 std::shared_ptr<RosNode> RosNode::acquire(const std::string& master_uri,
@@ -60,6 +69,8 @@ std::shared_ptr<RosNode> RosNode::acquire(const std::string& master_uri,
   node->spinner_ = std::make_unique<ros::AsyncSpinner>(2);
   node->spinner_->start();
   g_node = node;
+  static const bool registered = std::atexit(release_at_exit) == 0;
+  (void)registered;
   return node;
 }
 
