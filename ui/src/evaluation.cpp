@@ -136,10 +136,6 @@ config::AppConfig alone_config(config::AppConfig cfg) {
   return cfg;
 }
 
-void load_thresholds(const std::string& path, MetaPolicyConfig& meta) {
-  config::apply_thresholds_file(path, meta);
-}
-
 }  // namespace
 
 Suite load_suite(const std::string& path) {
@@ -431,7 +427,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   info.thresholds_file = thresholds_file;
   info.rescored_from = run_dir;
   info.meta = config::load_app_config(config::default_config_path()).servo.meta;
-  load_thresholds(thresholds_file, info.meta);
+  config::apply_thresholds_file(thresholds_file, info.meta);
   if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
   for (const auto& r : results)
     if (r.group.find("MC dropout") == std::string::npos &&
@@ -453,7 +449,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options) {
   fs::create_directories(options.out_dir);
   config::AppConfig base = config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
-  if (!suite.thresholds.empty()) load_thresholds(suite.thresholds, base.servo.meta);
+  if (!suite.thresholds.empty()) config::apply_thresholds_file(suite.thresholds, base.servo.meta);
 
   struct Job {
     SuiteGroup group;
