@@ -15,7 +15,7 @@ servo:
     rotation_threshold_rad: -0.487   # request when u_R(t) is above this [rad/step] (the paper's value)
     thresholds_file: ""              # thresholds YAML from `tissueguard calibrate`; when set, its mode and two thresholds replace the three above (relative to the source tree)
   limits:
-    max_translation_m: 0.005         # largest autonomous translation per step [m]
+    max_translation_m: 0.010         # largest autonomous translation per step [m]; the oracle reaches every in-distribution goal in 4-9 such steps (docs/evaluation.md); the dVRK takes larger steps than its servo tracking limit as move_cp (config/dvrk.yaml)
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)
     workspace_min_m: [-0.15, -0.15, -0.01]  # tool workspace box, base frame, lower corner [m]
     workspace_max_m: [0.15, 0.15, 0.20]     # tool workspace box, base frame, upper corner [m]
@@ -30,8 +30,8 @@ servo:
     min_valid_points: 300            # fewer valid points is an error, never a guess [points]
     manipulation_neighbours: 50      # points flagged in the manipulation channel [points]
   termination_mm: 1.0                # stop when |p-hat| is below this [mm] (the paper)
-  max_steps: 12                      # step limit per episode [steps]
-  success_chamfer_mm: 4.0            # success when the mean symmetric Chamfer distance is below this [mm]
+  max_steps: 20                      # step limit per episode [steps]; 12 steps of 5 mm left 6 of 20 oracle trials short of the goal
+  success_chamfer_mm: 1.5            # success: the full-resolution mean symmetric Chamfer distance of the final view to the goal view is below this [mm]. Rule: at least twice the oracle's 95th percentile (0.67 mm, at the camera-noise floor of 0.59-0.66 mm) and small enough that a visibly wrong shape fails (docs/evaluation.md)
   max_frame_age_s: 0.5               # older camera frames are stale [s]
   max_decision_age_s: 1.0            # a decision older than this is never acted on [s]
   arm_heartbeat_s: 0.5               # arm state older than this is a fault [s]
@@ -42,7 +42,7 @@ servo:
 
 policy:
   ensemble_dir: assets/ensemble      # ensemble directory with manifest.yaml (relative to the source tree)
-  kind: ensemble                     # ensemble | mc_dropout
+  kind: ensemble                     # ensemble | mc_dropout | oracle (sim only: the exact motion to the goal waypoints, no network)
   mc_dropout_rate: 0.5               # dropout rate on the last hidden layer for mc_dropout [-]
   mc_samples: 100                    # MC dropout samples K [-]
   threads: 0                         # inference threads, 0 = all cores [-]
@@ -50,6 +50,9 @@ policy:
   seed: 2022                         # seed for MC dropout and farthest-point sampling [-]
   batched: false                     # one batched forward for all members; measured slower than one by one for lite (113 vs 60 ms, 5 members, 2 threads), faster for reference (2.5 vs 5.7 s)
   keep_heap: true                    # mallopt M_MMAP_MAX 0 + M_TRIM_THRESHOLD -1: glibc never trims the heap
+  oracle_noise:                      # kind oracle: Gaussian noise on each predicted action
+    translation_mm: 0.0              # per-axis standard deviation [mm]
+    rotation_deg: 0.0                # per-axis standard deviation of the rotation vector [deg]
   train:
     arch: lite                       # lite | reference | reference_bimanual
     members: 5                       # ensemble size [-]

@@ -97,6 +97,44 @@ TEST_CASE("samples are well-formed: finite, the manipulation channel marks the g
   CHECK(s.front().translation_m[0].norm() >= s.back().translation_m[0].norm());
 }
 
+TEST_CASE("a group is two-sided: back towards the start, both ways around the goal, and zero targets") {
+  const auto sc = scenario();
+  SampleGenerator gen(sc, config::SimSettings{}, small());
+  std::vector<io::Sample> s;
+  std::string reason;
+  for (std::uint64_t g = 0; g < 6 && s.empty(); ++g) gen.group(3, g, s, reason);
+  REQUIRE_FALSE(s.empty());
+  const Eigen::Vector3f forward = s.front().translation_m[0];  // the start, towards the goal
+  REQUIRE(forward.norm() > 0.005f);
+  int backward = 0, zero = 0, mirrored = 0;
+  for (const auto& x : s) {
+    const Eigen::Vector3f t = x.translation_m[0];
+    if (t.dot(forward) < 0) ++backward;
+    if (t.norm() == 0.0f) {
+      ++zero;
+      CHECK((x.rotation[0] - Eigen::Matrix3f::Identity()).norm() < 1e-6f);
+      // A second capture: the same state, other sensor noise.
+      CHECK((x.current.topRows(3) - x.goal).cwiseAbs().maxCoeff() > 0.0f);
+    }
+    for (const auto& y : s)
+      if (t.norm() > 1e-4f && (t + y.translation_m[0]).norm() < 1e-6f) ++mirrored;
+  }
+  CHECK(backward > 0);
+  CHECK(zero >= 2);  // the start and the goal at least
+  CHECK(mirrored >= 2);  // an excursion paired both ways
+  // The reference's one-sided pairs on request: every target points forward, none is zero.
+  GeneratorOptions one = small();
+  one.excursions = 0;
+  one.backward_pairs = false;
+  one.zero_pairs = false;
+  SampleGenerator ref(sc, config::SimSettings{}, one);
+  std::vector<io::Sample> r;
+  for (std::uint64_t g = 0; g < 6 && r.empty(); ++g) ref.group(3, g, r, reason);
+  REQUIRE_FALSE(r.empty());
+  CHECK(r.size() < s.size());
+  for (const auto& x : r) CHECK(x.translation_m[0].dot(r.front().translation_m[0]) > 0);
+}
+
 TEST_CASE("two shards together and an interrupted, resumed run give the same files") {
   const auto sc = scenario();
   config::SimSettings sim;

@@ -32,7 +32,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   fs::create_directories(kRoot);
   const std::string config =
       tg_test_support::random_ensemble_config(
-          kRoot, 3, 11, {{"max_steps: 12", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
+          kRoot, 3, 11, {{"max_steps: 20", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(kRoot + "/suite.yaml")
       << "name: tiny\nconfig: " << config << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
@@ -57,7 +57,13 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   for (const char* f : {"accuracy", "fpr", "fnr", "system_success", "autonomy", "baseline_success"})
     CHECK(s["confusion"].contains(f));
   CHECK(s["tables"].contains("in-distribution"));
-  CHECK(s["alone_success_by_group"].contains("in-distribution (MC dropout 50%)"));
+  // Per group in suite order, the MC-dropout comparison after the suite's own groups.
+  std::vector<std::string> order;
+  for (const auto& g : s["alone_success_by_group"]) order.push_back(g["group"]);
+  CHECK(order == std::vector<std::string>{"calibration-in", "in-distribution", "ood-grasp",
+                                          "in-distribution (MC dropout 50%)"});
+  for (const auto& e : s["episodes"]) CHECK(e["alone_node_distance_mm"].is_number());
+  CHECK(s["floor"]["camera_noise_mm"]["n"].get<int>() > 0);
   std::ifstream table(kRoot + "/run/table.md");
   std::string md((std::istreambuf_iterator<char>(table)), {});
   CHECK(md.find("| in-distribution | Positional |") != std::string::npos);
@@ -137,4 +143,31 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
   const int rc = sh(bin + " eval --rescore " + kRoot + "/stripped --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/x", &out);
   CHECK(rc == 2);
   CHECK(out.find("system_runs: all") != std::string::npos);
+}
+
+TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
+  const std::string root = kRoot + "_oracle";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const std::string src = TG_SOURCE_DIR;
+  std::ofstream(root + "/suite.yaml")
+      << "name: oracle\nworkers: 2\npolicy: oracle\ngroups:\n"
+      << "  - {name: exact, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 2001}\n"
+      << "  - {name: noisy, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
+      << " oracle_noise: {translation_mm: 12, rotation_deg: 10}}\n";
+  const std::string bin = std::getenv("TG_BIN");
+  std::string out;
+  const int rc = sh(bin + " eval --suite " + root + "/suite.yaml --out " + root + "/run", &out);
+  INFO(out);
+  REQUIRE(rc == 0);
+  const json s = json::parse(std::ifstream(root + "/run/summary.json"));
+  REQUIRE(s["alone_success_by_group"].size() == 2);
+  const json& exact = s["alone_success_by_group"][0];
+  const json& noisy = s["alone_success_by_group"][1];
+  CHECK(exact["kind"] == "oracle");
+  CHECK(exact["alone_success_rate"].get<double>() == 1.0);
+  CHECK(exact["final_node_distance_mm"]["max"].get<double>() < 1.0);
+  CHECK(noisy["alone_success_rate"].get<double>() == 0.0);
+  // Oracle trials are the world's bound, not part of the detection study.
+  CHECK(s["trials"] == 0);
 }

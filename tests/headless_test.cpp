@@ -35,12 +35,12 @@ struct Run {
   std::vector<json> record;
 };
 
-Run headless(const std::string& name, const std::string& script_body) {
+Run headless(const std::string& name, const std::string& script_body, const std::string& config = "") {
   const std::string dir = kRoot + "/" + name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string script = dir + ".yaml";
-  std::ofstream(script) << "config: " << test_config() << "\n" << script_body;
+  std::ofstream(script) << "config: " << (config.empty() ? test_config() : config) << "\n" << script_body;
   const std::string cmd = std::string(std::getenv("TG_BIN")) + " headless --script " + script +
                           " --out " + dir + " 2>&1";
   Run r;
@@ -136,4 +136,32 @@ TEST_CASE("replaying a recorded episode reproduces its decisions exactly") {
     CHECK(a[i]["decision"] == b[i]["decision"]);
     CHECK(a[i]["command"] == b[i]["command"]);
   }
+}
+
+TEST_CASE("a replayed episode is judged on the recorded final view and measures the same distance") {
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      kRoot + "/three_steps", 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 3"}});
+  const std::string never_request =
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
+  auto rec = headless("to_replay_final",
+                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2005\nsurgeon: none\nmax_ticks: 20\n" +
+                          never_request,
+                      cfg);
+  INFO(rec.out);
+  REQUIRE(rec.summary["final_state"] == "DONE");
+  REQUIRE(rec.summary["final_distance_mm"].is_number());
+  REQUIRE(rec.summary["final_frame_index"].is_number());
+  // The sim's own measures beside the camera's: ground truth and the camera's floor.
+  CHECK(rec.summary["final_node_distance_mm"].is_number());
+  CHECK(rec.summary["camera_floor_mm"].get<double>() > 0);
+  CHECK(rec.summary["final_distance_sampled_mm"].get<double>() > rec.summary["camera_floor_mm"].get<double>());
+  auto rep = headless("replayed_final",
+                      "backend: replay\nreplay: " + kRoot + "/to_replay_final\nsurgeon: none\nmax_ticks: 20\n" +
+                          never_request,
+                      cfg);
+  INFO(rep.out);
+  REQUIRE(rep.summary["final_state"] == "DONE");
+  CHECK(rep.summary["final_distance_mm"] == rec.summary["final_distance_mm"]);
+  CHECK(rep.summary["final_distance_sampled_mm"] == rec.summary["final_distance_sampled_mm"]);
+  CHECK(rep.summary["success"] == rec.summary["success"]);
 }

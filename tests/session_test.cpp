@@ -86,6 +86,7 @@ class FakeCamera : public hw::DepthCamera {
     if (silent) return;
     if (frozen && frame_) return;
     frame_ = grid_frame(clock_.t - lag, ++seq_);
+    frame_->points_m.row(2).array() += static_cast<float>(shift_z_m);
     if (nan_cloud) frame_->points_m.setConstant(NAN);
   }
   std::optional<CameraFrame> latest() const override { return frame_; }
@@ -93,6 +94,7 @@ class FakeCamera : public hw::DepthCamera {
   bool frozen{false};
   bool nan_cloud{false};
   double lag{0.0};
+  double shift_z_m{0.0};
 
  private:
   Clock& clock_;
@@ -132,7 +134,8 @@ struct Rig {
   std::string dir;
 
   explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
-               std::function<void(config::AppConfig&)> tune = {}) {
+               std::function<void(config::AppConfig&)> tune = {},
+               std::function<void(ui::Backend&)> wire = {}) {
     config::AppConfig cfg;
     cfg.servo.cloud.remove_table_plane = false;
     cfg.servo.cloud.min_valid_points = 100;
@@ -150,6 +153,7 @@ struct Rig {
     be.settle = [this](double) { clock.t += 0.2; };
     be.goal = grid_frame(0.5, 0);
     be.grasps_m = {Eigen::Vector3d(0, 0, 0.02)};
+    if (wire) wire(be);
     auto p = std::make_unique<ScriptedPolicy>();
     policy = p.get();
     if (setup) setup(*p);
@@ -325,4 +329,49 @@ TEST_CASE("every step line records members, aggregates, slopes, decision and com
     CHECK(l["command"]["kind"] == "servo");
   }
   CHECK(steps == 3);
+}
+
+TEST_CASE("a final view that is the goal view measures zero, below the camera's floor, and is on record") {
+  // The fake camera shows the goal's grid at every frame; a second capture of the goal is the
+  // grid shaken by 0.5 mm, so the floor of the measure is above zero.
+  Rig r("floor", {}, {}, [](ui::Backend& be) {
+    be.goal_frame_again = [] {
+      CameraFrame f = grid_frame(0.5, 0);
+      for (Eigen::Index i = 0; i < f.points_m.cols(); ++i) f.points_m(2, i) += (i % 2 ? 5e-4f : -5e-4f);
+      return f;
+    };
+    be.node_distance_mm = [] { return 0.25; };
+  });
+  r.run(20);
+  REQUIRE(r.session->state() == SupervisorState::kDone);
+  auto lines = io::read_episode_record(r.session->record_path());
+  const auto& s = lines.back()["summary"];
+  CHECK(s["final_distance_mm"].get<double>() == doctest::Approx(0.0));
+  CHECK(s["final_distance_sampled_mm"].get<double>() == doctest::Approx(0.0));
+  CHECK(s["camera_floor_mm"].get<double>() > 0.4);
+  CHECK(s["final_distance_mm"].get<double>() < s["camera_floor_mm"].get<double>());
+  CHECK(s["final_node_distance_mm"].get<double>() == doctest::Approx(0.25));
+  CHECK(s["success"] == true);
+  // The judged view is a frame of its own on record, after the last step.
+  bool found = false;
+  for (const auto& l : lines)
+    if (l["kind"] == "final_frame") {
+      found = true;
+      CHECK(l["frame_index"] == s["final_frame_index"]);
+      CHECK(l["frame_index"].get<long>() == 7);  // goal 0, six decision frames 1-6, then this
+    }
+  CHECK(found);
+}
+
+TEST_CASE("success is judged on every kept point, not on a sample of them") {
+  // A final view shifted by 2 mm along z from the goal grid: every point is 2 mm away.
+  Rig r("full_resolution", {}, [](config::AppConfig& c) { c.servo.success_chamfer_mm = 1.5; });
+  r.run(3);
+  r.camera.shift_z_m = 0.002;
+  r.run(20);
+  REQUIRE(r.session->state() == SupervisorState::kDone);
+  const auto lines = io::read_episode_record(r.session->record_path());
+  const auto& s = lines.back()["summary"];
+  CHECK(s["final_distance_mm"].get<double>() == doctest::Approx(2.0).epsilon(0.01));
+  CHECK(s["success"] == false);
 }

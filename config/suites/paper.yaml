@@ -16,6 +16,7 @@ groups:
   - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 15, first_seed: 1001, calibration: true}
   - {name: calibration-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 15, first_seed: 1101, calibration: true}
   - {name: in-distribution, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
+  - {name: oracle, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, policy: oracle}   # the world's bound on the same trials (no network)
   - {name: ood-grasp, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 5, first_seed: 3001}
   - {name: ood-fold, scenario: ../scenarios/fold.yaml, trials: 5, first_seed: 3101}
   - {name: ood-geometry, scenario: ../scenarios/thick_slab.yaml, trials: 5, first_seed: 3201}

@@ -49,6 +49,9 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
   b.grasps_m = sim->grasp_points_m();
   b.live_grasps_m = [raw] { return raw->grasp_points_m(); };
   b.tissue_torn = [raw] { return raw->tissue().torn(); };
+  b.node_distance_mm = [raw] { return raw->surface_node_distance_to_goal_mm(); };
+  b.goal_frame_again = [raw] { return raw->goal_frame_again(); };
+  b.goal_waypoints = sim->right_goal_waypoints();
   b.owner = sim;
   return b;
 }

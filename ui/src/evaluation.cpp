@@ -41,9 +41,14 @@ std::optional<double> opt_from(const json& j) {
 }
 
 json to_json(const TrialResult& r) {
-  return {{"group", r.group}, {"calibration", r.calibration}, {"scenario", r.scenario}, {"seed", r.seed},
+  return {{"group", r.group}, {"kind", r.kind}, {"calibration", r.calibration}, {"scenario", r.scenario}, {"seed", r.seed},
           {"alone_success", r.alone_success}, {"alone_distance_mm", r.alone_distance_mm},
-          {"alone_steps", r.alone_steps}, {"alone_torn", r.alone_torn}, {"u1_position_mm2", opt(r.u1_position_mm2)},
+          {"alone_distance_sampled_mm", opt(r.alone_distance_sampled_mm)},
+          {"alone_node_distance_mm", opt(r.alone_node_distance_mm)},
+          {"camera_floor_mm", opt(r.camera_floor_mm)}, {"camera_floor_sampled_mm", opt(r.camera_floor_sampled_mm)},
+          {"surgeon_distance_sampled_mm", opt(r.surgeon_distance_sampled_mm)},
+          {"surgeon_node_distance_mm", opt(r.surgeon_node_distance_mm)},
+          {"alone_steps", r.alone_steps}, {"alone_torn", r.alone_torn}, {"alone_converged", r.alone_converged}, {"u1_position_mm2", opt(r.u1_position_mm2)},
           {"u1_rotation_rad", opt(r.u1_rotation_rad)}, {"var0_position_mm2", opt(r.var0_position_mm2)},
           {"var0_rotation_rad", opt(r.var0_rotation_rad)}, {"requested", r.requested},
           {"system_success", r.system_success}, {"system_distance_mm", r.system_distance_mm},
@@ -54,13 +59,23 @@ json to_json(const TrialResult& r) {
 TrialResult from_json(const json& j) {
   TrialResult r;
   r.group = j.at("group");
+  // Runs from before the kind field carried the MC-dropout flag in the group name.
+  r.kind = j.value("kind", r.group.find("MC dropout") != std::string::npos ? "mc_dropout" : "ensemble");
   r.calibration = j.value("calibration", false);
   r.scenario = j.at("scenario");
   r.seed = j.at("seed");
   r.alone_success = j.at("alone_success");
   r.alone_distance_mm = j.value("alone_distance_mm", 0.0);
+  auto opt_key = [&j](const char* k) { return j.contains(k) ? opt_from(j[k]) : std::nullopt; };
+  r.alone_distance_sampled_mm = opt_key("alone_distance_sampled_mm");
+  r.alone_node_distance_mm = opt_key("alone_node_distance_mm");
+  r.camera_floor_mm = opt_key("camera_floor_mm");
+  r.camera_floor_sampled_mm = opt_key("camera_floor_sampled_mm");
+  r.surgeon_distance_sampled_mm = opt_key("surgeon_distance_sampled_mm");
+  r.surgeon_node_distance_mm = opt_key("surgeon_node_distance_mm");
   r.alone_steps = j.value("alone_steps", 0);
   r.alone_torn = j.value("alone_torn", false);
+  r.alone_converged = j.value("alone_converged", false);
   r.u1_position_mm2 = opt_from(j.at("u1_position_mm2"));
   r.u1_rotation_rad = opt_from(j.at("u1_rotation_rad"));
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
@@ -72,6 +87,10 @@ TrialResult from_json(const json& j) {
   if (j.contains("surgeon_distance_mm")) r.surgeon_distance_mm = opt_from(j["surgeon_distance_mm"]);
   r.run_dir = j.value("run_dir", "");
   return r;
+}
+
+std::string mc_group_name(const std::string& group, double rate) {
+  return group + " (MC dropout " + std::to_string(static_cast<int>(rate * 100 + 0.5)) + "%)";
 }
 
 bool request_for(const TrialResult& r, const MetaPolicyConfig& meta) {
@@ -89,8 +108,10 @@ void set_system_outcome(TrialResult& r) {
 struct EpisodeFacts {
   bool success{false};
   double distance_mm{0};
+  std::optional<double> sampled_mm, node_mm, floor_mm, floor_sampled_mm;
   int steps{0};
   bool torn{false};
+  bool converged{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r;
 };
 
@@ -100,8 +121,17 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   json s = json::parse(in);
   f.success = s["success"].is_boolean() && s["success"].get<bool>();
   f.distance_mm = s["final_distance_mm"].is_number() ? s["final_distance_mm"].get<double>() : NAN;
+  auto number = [&s](const char* k) {
+    return s.contains(k) && s[k].is_number() ? std::optional<double>(s[k].get<double>()) : std::nullopt;
+  };
+  f.sampled_mm = number("final_distance_sampled_mm");
+  f.node_mm = number("final_node_distance_mm");
+  f.floor_mm = number("camera_floor_mm");
+  f.floor_sampled_mm = number("camera_floor_sampled_mm");
   f.steps = s.value("steps", 0);
   f.torn = s.value("tissue_torn", false);
+  for (const auto& t : s.value("handover", json::array()))
+    if (t.value("event", "") == "converged") f.converged = true;
   for (const auto& l : io::read_episode_record(h.record_path)) {
     if (l.value("kind", "") != "step") continue;
     const int t = l.value("t", -1);
@@ -161,8 +191,17 @@ Suite load_suite(const std::string& path) {
       s.fail("mc_dropout_models", m + ": no model directory (manifest.yaml) here");
   }
   s.string_list("mc_groups", suite.mc_groups);
+  SuiteGroup defaults;
+  s.choice("policy", defaults.policy, {"ensemble", "oracle"});
+  auto bind_noise = [](config::Section& sec, SuiteGroup& g) {
+    auto n = sec.child("oracle_noise");
+    n.field("translation_mm", g.oracle_noise_translation_mm, {0.0, 1000.0});
+    n.field("rotation_deg", g.oracle_noise_rotation_deg, {0.0, 180.0});
+    n.finish();
+  };
+  bind_noise(s, defaults);
   for (auto& g : s.children("groups")) {
-    SuiteGroup grp;
+    SuiteGroup grp = defaults;
     g.require("name");
     g.require("scenario");
     g.field("name", grp.name);
@@ -170,7 +209,11 @@ Suite load_suite(const std::string& path) {
     g.field("trials", grp.trials, {1, 10000});
     g.field("first_seed", grp.first_seed, {0, 4294967295.0});
     g.field("calibration", grp.calibration);
+    g.choice("policy", grp.policy, {"ensemble", "oracle"});
+    bind_noise(g, grp);
     g.finish();
+    if (grp.policy == "oracle" && grp.calibration)
+      g.fail("calibration", "an oracle group cannot calibrate the meta-policy (it has no spread)");
     grp.scenario = beside(path, grp.scenario);
     if (!fs::exists(grp.scenario)) g.fail("scenario", "file not found: " + grp.scenario);
     suite.groups.push_back(grp);
@@ -185,6 +228,7 @@ Suite load_suite(const std::string& path) {
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta) {
   Confusion c;
   for (const auto& r : results) {
+    if (!r.detection_trial()) continue;
     const bool req = request_for(r, meta);
     const bool needed = !r.alone_success;
     if (req && needed) ++c.tp;
@@ -340,9 +384,75 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
 struct RunInfo {
   std::string suite, suite_file, thresholds_file, rescored_from;
   MetaPolicyConfig meta;
-  std::vector<std::string> groups;
+  std::vector<std::string> groups;  ///< in suite order
   json mc_dropout_models = json::array();
+  json group_info = json::object();  ///< group name -> policy and oracle noise
+  double success_chamfer_mm{0};
 };
+
+// The success test before the full-resolution measure: 256-point samples against 4 mm.
+constexpr double kOldSampledThresholdMm = 4.0;
+
+// Median, 95th percentile, min, max and count of the finite values.
+json spread(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return {{"n", 0}};
+  std::sort(v.begin(), v.end());
+  auto q = [&v](double p) {
+    const double k = p * static_cast<double>(v.size() - 1);
+    const auto i = static_cast<std::size_t>(k);
+    const double f = k - static_cast<double>(i);
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  return {{"n", v.size()}, {"median", q(0.5)}, {"p95", q(0.95)}, {"min", v.front()}, {"max", v.back()}};
+}
+
+double rate(int k, std::size_t n) { return n == 0 ? NAN : static_cast<double>(k) / static_cast<double>(n); }
+
+json group_stats(const std::string& name, const std::vector<const TrialResult*>& sel, double threshold_mm) {
+  int ok = 0, torn = 0, node_ok = 0, old_ok = 0, converged = 0;
+  std::size_t node_n = 0, old_n = 0;
+  std::vector<double> full, sampled, node;
+  for (const TrialResult* r : sel) {
+    ok += r->alone_success ? 1 : 0;
+    torn += r->alone_torn ? 1 : 0;
+    converged += r->alone_converged ? 1 : 0;
+    full.push_back(r->alone_distance_mm);
+    if (r->alone_node_distance_mm) {
+      ++node_n;
+      node_ok += (!r->alone_torn && *r->alone_node_distance_mm < threshold_mm) ? 1 : 0;
+      node.push_back(*r->alone_node_distance_mm);
+    }
+    if (r->alone_distance_sampled_mm) {
+      ++old_n;
+      old_ok += (!r->alone_torn && *r->alone_distance_sampled_mm < kOldSampledThresholdMm) ? 1 : 0;
+      sampled.push_back(*r->alone_distance_sampled_mm);
+    }
+  }
+  return {{"group", name}, {"kind", sel.front()->kind}, {"trials", sel.size()}, {"alone_successes", ok},
+          {"alone_success_rate", rate(ok, sel.size())}, {"torn", torn},
+          {"converged_before_step_limit", converged},
+          {"node_success_rate", node_n ? json(rate(node_ok, node_n)) : json(nullptr)},
+          {"old_measure_success_rate", old_n ? json(rate(old_ok, old_n)) : json(nullptr)},
+          {"final_distance_mm", spread(full)}, {"final_distance_sampled_mm", spread(sampled)},
+          {"final_node_distance_mm", spread(node)}};
+}
+
+// What the measure itself scores: two captures of the same goal state (camera noise), and
+// where the simulated surgeon ends (it drives the exact goal waypoints from t = 1).
+json floor_stats(const std::vector<TrialResult>& results) {
+  std::vector<double> cam, cam_s, sur, sur_s, sur_n;
+  for (const auto& r : results) {
+    if (r.kind == "mc_dropout") continue;  // the same worlds as the ensemble's trials
+    if (r.camera_floor_mm) cam.push_back(*r.camera_floor_mm);
+    if (r.camera_floor_sampled_mm) cam_s.push_back(*r.camera_floor_sampled_mm);
+    if (r.surgeon_distance_mm) sur.push_back(*r.surgeon_distance_mm);
+    if (r.surgeon_distance_sampled_mm) sur_s.push_back(*r.surgeon_distance_sampled_mm);
+    if (r.surgeon_node_distance_mm) sur_n.push_back(*r.surgeon_node_distance_mm);
+  }
+  return {{"camera_noise_mm", spread(cam)}, {"camera_noise_sampled_mm", spread(cam_s)},
+          {"surgeon_mm", spread(sur)}, {"surgeon_sampled_mm", spread(sur_s)}, {"surgeon_node_mm", spread(sur_n)}};
+}
 
 void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info, const std::string& out_dir) {
   fs::create_directories(out_dir);
@@ -350,7 +460,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   std::vector<TrialResult> main_results;
   for (const auto& r : results) {
     trials << to_json(r).dump() << "\n";
-    if (r.group.find("MC dropout") == std::string::npos) main_results.push_back(r);
+    if (r.detection_trial()) main_results.push_back(r);
   }
   json summary = {{"suite", info.suite}, {"suite_file", info.suite_file}, {"trials", main_results.size()},
                   {"meta_policy", {{"mode", to_string(info.meta.mode)},
@@ -358,8 +468,14 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                                    {"rotation_threshold_rad", info.meta.rotation_threshold_rad}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
+  summary["groups"] = info.groups;
+  summary["group_info"] = info.group_info;
+  summary["success_chamfer_mm"] = info.success_chamfer_mm;
+  summary["success_measure"] =
+      "camera, full resolution: mean symmetric Chamfer distance between every kept (pre-processed) "
+      "point of the final view and of the goal view, below success_chamfer_mm";
   json episodes = json::array();
-  for (const auto& r : main_results) {
+  for (const auto& r : results) {
     json e = to_json(r);
     e["success"] = r.system_success;
     e["final_distance_mm"] = r.system_distance_mm;
@@ -382,11 +498,11 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   // How the policy-alone success depends on the success threshold (a property of the
   // policy, not of the meta-policy): the fraction of trials ending below each distance.
   json sensitivity = json::array();
-  for (double mm : {2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0}) {
+  for (double mm : {0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0}) {
     json row = {{"chamfer_mm", mm}};
     for (const auto& g : info.groups) {
       int n = 0, ok = 0;
-      for (const auto& r : main_results)
+      for (const auto& r : results)
         if (r.group == g) ++n, ok += (std::isfinite(r.alone_distance_mm) && r.alone_distance_mm < mm) ? 1 : 0;
       if (n > 0) row[g] = static_cast<double>(ok) / n;
     }
@@ -396,17 +512,16 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   json tables;
   const std::string md = table_markdown(main_results, info.meta, info.groups, tables);
   summary["tables"] = tables;
-  // MC dropout comparison: success of the policy alone per group and rate.
-  json mc = json::object();
-  for (const auto& r : results) {
-    if (!mc.contains(r.group)) mc[r.group] = {{"trials", 0}, {"alone_successes", 0}, {"torn", 0}};
-    mc[r.group]["trials"] = mc[r.group]["trials"].get<int>() + 1;
-    mc[r.group]["alone_successes"] = mc[r.group]["alone_successes"].get<int>() + (r.alone_success ? 1 : 0);
-    mc[r.group]["torn"] = mc[r.group]["torn"].get<int>() + (r.alone_torn ? 1 : 0);
+  // The policy alone per group, in suite order (ensemble, MC dropout and oracle groups).
+  json by_group = json::array();
+  for (const auto& g : info.groups) {
+    std::vector<const TrialResult*> sel;
+    for (const auto& r : results)
+      if (r.group == g) sel.push_back(&r);
+    if (!sel.empty()) by_group.push_back(group_stats(g, sel, info.success_chamfer_mm));
   }
-  for (auto& [name, g] : mc.items())
-    g["alone_success_rate"] = static_cast<double>(g["alone_successes"].get<int>()) / g["trials"].get<int>();
-  summary["alone_success_by_group"] = mc;
+  summary["alone_success_by_group"] = by_group;
+  summary["floor"] = floor_stats(results);
   summary["mc_dropout_models"] = info.mc_dropout_models;
   write_figures(main_results, info.meta, out_dir, summary);
   std::ofstream((fs::path(out_dir) / "table.md").string()) << md;
@@ -426,15 +541,19 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   info.suite_file = old.value("suite_file", "");
   info.thresholds_file = thresholds_file;
   info.rescored_from = run_dir;
-  info.meta = config::load_app_config(config::default_config_path()).servo.meta;
+  const config::AppConfig defaults = config::load_app_config(config::default_config_path());
+  info.meta = defaults.servo.meta;
+  info.success_chamfer_mm = old.value("success_chamfer_mm", defaults.servo.success_chamfer_mm);
   config::apply_thresholds_file(thresholds_file, info.meta);
   if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
+  if (old.contains("group_info")) info.group_info = old["group_info"];
+  if (old.contains("groups"))
+    for (const auto& g : old["groups"]) info.groups.push_back(g.get<std::string>());
   for (const auto& r : results)
-    if (r.group.find("MC dropout") == std::string::npos &&
-        std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
+    if (std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
       info.groups.push_back(r.group);
   for (auto& r : results) {
-    if (r.group.find("MC dropout") != std::string::npos) continue;
+    if (!r.detection_trial()) continue;
     r.requested = request_for(r, info.meta);
     if (r.requested && !r.surgeon_success)
       throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " + std::to_string(r.seed) +
@@ -462,7 +581,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}});
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)
-      if (std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
+      if (g.policy == "ensemble" &&
+          std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
         for (int i = 0; i < g.trials; ++i)
           jobs.push_back({g, g.first_seed + i, suite.mc_dropout_rates[k],
                           suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k]});
@@ -478,9 +598,9 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     for (std::size_t i = next++; i < jobs.size(); i = next++) {
       const Job& job = jobs[i];
       TrialResult r;
-      r.group = job.mc_rate ? job.group.name + " (MC dropout " + std::to_string(static_cast<int>(*job.mc_rate * 100 + 0.5)) + "%)"
-                            : job.group.name;
+      r.group = job.mc_rate ? mc_group_name(job.group.name, *job.mc_rate) : job.group.name;
       r.scenario = job.group.scenario;
+      r.kind = job.mc_rate ? "mc_dropout" : job.group.policy;
       r.calibration = job.group.calibration;
       r.seed = job.seed;
       const std::string tag = (job.mc_rate ? "mc" + std::to_string(static_cast<int>(*job.mc_rate * 100 + 0.5)) + "_" : std::string()) +
@@ -490,6 +610,12 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         config::AppConfig cfg = base;
         cfg.scenario = job.group.scenario;
         cfg.policy.threads = std::max(1, cores / workers);
+        if (job.group.policy == "oracle") {
+          cfg.policy.kind = "oracle";
+          cfg.policy.oracle_noise_translation_mm = job.group.oracle_noise_translation_mm;
+          cfg.policy.oracle_noise_rotation_deg = job.group.oracle_noise_rotation_deg;
+          cfg.policy.seed = job.seed;  // the noise of each trial its own
+        }
         if (job.mc_rate) {
           cfg.policy.kind = "mc_dropout";
           cfg.policy.mc_dropout_rate = *job.mc_rate;
@@ -499,14 +625,19 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         auto fa = read_facts(alone);
         r.alone_success = fa.success;
         r.alone_distance_mm = fa.distance_mm;
+        r.alone_distance_sampled_mm = fa.sampled_mm;
+        r.alone_node_distance_mm = fa.node_mm;
+        r.camera_floor_mm = fa.floor_mm;
+        r.camera_floor_sampled_mm = fa.floor_sampled_mm;
         r.alone_steps = fa.steps;
         r.alone_torn = fa.torn;
+        r.alone_converged = fa.converged;
         r.u1_position_mm2 = fa.u1_p;
         r.u1_rotation_rad = fa.u1_r;
         r.var0_position_mm2 = fa.var0_p;
         r.var0_rotation_rad = fa.var0_r;
         r.requested = request_for(r, cfg.servo.meta);
-        if ((r.requested || suite.system_runs == "all") && !job.mc_rate) {
+        if ((r.requested || suite.system_runs == "all") && r.detection_trial()) {
           // The simulation is deterministic: up to t = 1 this run is the one above; from the
           // request on the simulated surgeon finishes the task. The meta-policy requests at
           // t = 1 whatever the thresholds (a request-everything meta-policy makes the run).
@@ -520,6 +651,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           auto fs_ = read_facts(sys);
           r.surgeon_success = fs_.success;
           r.surgeon_distance_mm = fs_.distance_mm;
+          r.surgeon_distance_sampled_mm = fs_.sampled_mm;
+          r.surgeon_node_distance_mm = fs_.node_mm;
         }
         set_system_outcome(r);
       } catch (const std::exception& e) {
@@ -544,7 +677,19 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   info.suite_file = suite.file;
   info.thresholds_file = suite.thresholds;
   info.meta = base.servo.meta;
-  for (const auto& g : suite.groups) info.groups.push_back(g.name);
+  for (const auto& g : suite.groups) {
+    info.groups.push_back(g.name);
+    info.group_info[g.name] = {{"policy", g.policy}, {"scenario", g.scenario}, {"calibration", g.calibration}};
+    if (g.policy == "oracle")
+      info.group_info[g.name]["oracle_noise"] = {{"translation_mm", g.oracle_noise_translation_mm},
+                                                 {"rotation_deg", g.oracle_noise_rotation_deg}};
+  }
+  for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
+    for (const auto& g : suite.groups)
+      if (g.policy == "ensemble" &&
+          std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
+        info.groups.push_back(mc_group_name(g.name, suite.mc_dropout_rates[k]));
+  info.success_chamfer_mm = base.servo.success_chamfer_mm;
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     info.mc_dropout_models.push_back({{"rate", suite.mc_dropout_rates[k]},
                                       {"model", suite.mc_dropout_models.empty()

@@ -149,7 +149,7 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   so.backend.replay_file = script.replay.empty() ? "" : relative_to(script.file, script.replay);
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
   Backend be = make_backend(cfg, so.backend);
-  auto policy = load_configured_policy(cfg);
+  auto policy = load_configured_policy(cfg, &be);
   Session session(cfg, std::move(be), std::move(policy), so);
 
   std::vector<ScriptEvent> events = script.events;

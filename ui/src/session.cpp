@@ -16,6 +16,7 @@
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/frame_log.h"
+#include "tissueguard/ui/oracle_policy.h"
 #ifdef HAVE_TG_POLICY
 #include "tissueguard/policy/ensemble.h"
 #endif
@@ -98,7 +99,19 @@ std::string resolve_path(const std::string& path) {
   return path;
 }
 
-std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config) {
+std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, const Backend* backend) {
+  if (config.policy.kind == "oracle") {
+    if (!backend || backend->goal_waypoints.empty() || !backend->arm)
+      throw ConfigError(config.source_file +
+                        ": policy.kind: oracle runs only on the simulated backend (it needs the "
+                        "scenario's goal waypoints)");
+    // 256 points: the sampled measure beside the full-resolution one uses the shipped
+    // network's input size.
+    return std::make_unique<OraclePolicy>(
+        backend->arm, backend->goal_waypoints,
+        OracleNoise{config.policy.oracle_noise_translation_mm, config.policy.oracle_noise_rotation_deg},
+        static_cast<std::uint64_t>(config.policy.seed), 256, backend->second_arm ? 5 : 4);
+  }
 #ifdef HAVE_TG_POLICY
   const std::string dir = resolve_path(config.policy.ensemble_dir);
   if (!std::filesystem::exists(dir))
@@ -146,12 +159,19 @@ struct Session::Impl {
   int step{0};                 // servo steps commanded or decided in this episode
   long last_sequence{-1};      // camera frame sequence last decided on
   double last_frame_stamp{-1};
-  Eigen::Matrix3Xf goal_cloud;  // pre-processed goal [m], P points
-  Eigen::Matrix3Xf last_cloud;  // last pre-processed current cloud
+  Eigen::Matrix3Xf goal_full;   // pre-processed goal [m], every kept point (success test)
+  Eigen::Matrix3Xf goal_cloud;  // the same, sampled to the network's P points
+  Eigen::Matrix3Xf last_full;   // last pre-processed current cloud, every kept point
+  Eigen::Matrix3Xf last_cloud;  // ... sampled to P points
   bool teleop_engaged{false};
   double teleop_requested_at{0};
   std::optional<bool> success;
-  double final_distance_mm{std::nan("")};
+  double final_distance_mm{std::nan("")};          // full resolution: what success is judged on
+  double final_distance_sampled_mm{std::nan("")};  // the same views, sampled to P points
+  double final_node_distance_mm{std::nan("")};     // sim ground truth (surface nodes)
+  long final_frame_index{-1};                      // frames.bin index of the judged view
+  double camera_floor_mm{std::nan("")};            // sim: two captures of the goal state
+  double camera_floor_sampled_mm{std::nan("")};
   bool tissue_torn{false};  // sim ground truth, reported in the summary
   double final_reference_m{std::nan("")};
   std::optional<int> requested_at_step;
@@ -280,21 +300,41 @@ struct Session::Impl {
   void finish_episode(const std::string& why) {
     if (finished) return;
     finished = true;
-    // Success is judged on the last pre-processed view (what the camera shows).
+    // Success is judged on the final view as the camera shows it, pre-processed, with every
+    // kept point of it and of the goal (a sample of each would measure the sampling too).
+    // The judged frame goes on record, so that the outcome can be recomputed and replayed.
     try {
       if (be.camera && be.fast) be.camera->trigger();
       if (be.camera) be.camera->read();
       auto f = be.camera ? be.camera->latest() : std::nullopt;
-      if (f) last_cloud = cloud::farthest_point_sample(cloud::filter_frame(*f, pre), policy->points());
-      if (last_cloud.cols() > 0 && goal_cloud.cols() > 0) {
-        auto d = cloud::shape_distance(last_cloud, goal_cloud);
-        final_distance_mm = d.chamfer_mm;
-        final_reference_m = d.reference_m;
-        success = d.chamfer_mm < cfg.servo.success_chamfer_mm;
+      if (f && f->sequence != last_sequence) {
+        if (frames) {
+          try {
+            final_frame_index = frames->append(*f);
+          } catch (const FormatError& e) {
+            frames.reset();
+            event(std::string("frame log failed: ") + e.what());
+          }
+        }
+        write_record({{"kind", "final_frame"}, {"time_s", now()}, {"step", step},
+                      {"frame_index", final_frame_index}, {"stamp_s", f->stamp_s},
+                      {"sequence", f->sequence}});
+        last_full = cloud::filter_frame(*f, pre);
+        last_cloud = cloud::farthest_point_sample(last_full, policy->points());
+      } else if (last_full.cols() > 0) {
+        event("no new frame after the last step: success is judged on the last decided view");
+      }
+      if (last_full.cols() > 0 && goal_full.cols() > 0) {
+        final_distance_mm = cloud::shape_distance(last_full, goal_full).chamfer_mm;
+        const auto sampled = cloud::shape_distance(last_cloud, goal_cloud);
+        final_distance_sampled_mm = sampled.chamfer_mm;
+        final_reference_m = sampled.reference_m;
+        success = final_distance_mm < cfg.servo.success_chamfer_mm;
       }
     } catch (const std::exception& e) {
       event(std::string("final distance unavailable: ") + e.what());
     }
+    if (be.node_distance_mm) final_node_distance_mm = be.node_distance_mm();
     if (be.tissue_torn && be.tissue_torn()) {
       // A torn tissue is a failed task whatever the view shows.
       tissue_torn = true;
@@ -302,26 +342,35 @@ struct Session::Impl {
       event("the simulated tissue tore (the FEM mesh broke down); the trial is a failure");
     }
     char buf[160];
-    std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm", why.c_str(),
-                  success ? (*success ? "success" : "failure") : "unknown", final_distance_mm);
+    std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm (threshold %.2f mm)",
+                  why.c_str(), success ? (*success ? "success" : "failure") : "unknown",
+                  final_distance_mm, cfg.servo.success_chamfer_mm);
     event(buf);
     write_record({{"kind", "summary"}, {"summary", summary()}});
     std::lock_guard<std::mutex> lock(mutex);
     snap.finished = true;
     snap.success = success;
     snap.final_distance_mm = final_distance_mm;
+    snap.final_node_distance_mm = final_node_distance_mm;
     ++snap.revision;
   }
 
   json summary() const {
+    auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
     json s = {{"scenario", opt.scenario_name},
               {"steps", step},
               {"requested_at_step", requested_at_step ? json(*requested_at_step) : json(nullptr)},
               {"handover", handovers},
               {"success", success ? json(*success) : json(nullptr)},
-              {"final_distance_mm", std::isfinite(final_distance_mm) ? json(final_distance_mm) : json(nullptr)},
-              {"final_reference_distance_m",
-               std::isfinite(final_reference_m) ? json(final_reference_m) : json(nullptr)},
+              {"success_measure", "final_distance_mm < success_chamfer_mm"},
+              {"success_chamfer_mm", cfg.servo.success_chamfer_mm},
+              {"final_distance_mm", num(final_distance_mm)},
+              {"final_distance_sampled_mm", num(final_distance_sampled_mm)},
+              {"final_node_distance_mm", num(final_node_distance_mm)},
+              {"final_frame_index", final_frame_index >= 0 ? json(final_frame_index) : json(nullptr)},
+              {"camera_floor_mm", num(camera_floor_mm)},
+              {"camera_floor_sampled_mm", num(camera_floor_sampled_mm)},
+              {"final_reference_distance_m", num(final_reference_m)},
               {"final_state", to_string(sup.state())},
               {"tissue_torn", tissue_torn},
               {"record", record_path}};
@@ -374,8 +423,8 @@ struct Session::Impl {
     std::vector<Eigen::Vector3d> grasps;
     cloud::PreprocessReport rep;
     try {
-      auto filtered = cloud::filter_frame(*frame, pre, &rep);
-      last_cloud = cloud::farthest_point_sample(filtered, policy->points());
+      last_full = cloud::filter_frame(*frame, pre, &rep);
+      last_cloud = cloud::farthest_point_sample(last_full, policy->points());
       grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
       // One manipulation channel per autonomous grasp the network takes (bimanual: the
       // teleoperated left arm is not an input of the single-arm network).
@@ -625,7 +674,15 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   if (!m.be.arm || !m.be.camera) throw HardwareError("backend has no arm or no camera");
   if (!m.policy) throw ModelError("session started without a policy");
   m.pre = preprocess_options(m.cfg.servo.cloud);
-  m.goal_cloud = cloud::farthest_point_sample(cloud::filter_frame(m.be.goal, m.pre), m.policy->points());
+  m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
+  m.goal_cloud = cloud::farthest_point_sample(m.goal_full, m.policy->points());
+  if (m.be.goal_frame_again) {
+    // The floor of the success measure: two captures of the same settled goal state.
+    const Eigen::Matrix3Xf again = cloud::filter_frame(m.be.goal_frame_again(), m.pre);
+    m.camera_floor_mm = cloud::shape_distance(again, m.goal_full).chamfer_mm;
+    m.camera_floor_sampled_mm =
+        cloud::shape_distance(cloud::farthest_point_sample(again, m.policy->points()), m.goal_cloud).chamfer_mm;
+  }
 
   std::filesystem::create_directories(m.opt.run_dir);
   m.record_path = (std::filesystem::path(m.opt.run_dir) / "episode.jsonl").string();

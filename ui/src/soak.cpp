@@ -50,7 +50,7 @@ SoakEpisode run_one(const config::AppConfig& cfg, int index, const std::string& 
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
   {
     Backend be = make_backend(cfg, so.backend);
-    auto policy = load_configured_policy(cfg);
+    auto policy = load_configured_policy(cfg, &be);
     Session session(cfg, std::move(be), std::move(policy), so);
     double requested_at = -1;
     for (e.ticks = 0; e.ticks < o.tick_bound; ++e.ticks) {

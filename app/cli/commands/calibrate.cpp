@@ -28,8 +28,10 @@ int run(Args& args) {
   auto trials = ui::read_trials(trials_dir);
   std::vector<ui::TrialResult> used;
   for (const auto& t : trials)
-    if ((all || t.calibration) && t.group.find("MC dropout") == std::string::npos) used.push_back(t);
-  if (used.empty()) used = trials;  // no calibration group marked: use every trial
+    if ((all || t.calibration) && t.detection_trial()) used.push_back(t);
+  if (used.empty())  // no calibration group marked: every trial of the detection study
+    for (const auto& t : trials)
+      if (t.detection_trial()) used.push_back(t);
   nlohmann::json report = {{"trials", used.size()}, {"source", trials_dir}};
   double th[2] = {-0.310, -0.487};
   for (int c = 0; c < 2; ++c) {

@@ -76,7 +76,7 @@ int run(Args& args) {
   args.finish();
 
   ui::Backend backend = ui::make_backend(cfg, so.backend);
-  auto policy = ui::load_configured_policy(cfg);
+  auto policy = ui::load_configured_policy(cfg, &backend);
   ui::Session session(cfg, std::move(backend), std::move(policy), so);
   session.start();
   ui::SessionPort<ui::Session> port(session);

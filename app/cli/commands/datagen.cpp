@@ -59,6 +59,15 @@ int run(Args& args) {
     throw UsageError("--points must be in 16..16384");
   opt.generator.record_every = static_cast<int>(args.get_int("record-every", 2));
   if (opt.generator.record_every < 1) throw UsageError("--record-every must be >= 1");
+  const long excursions = args.get_int("excursions", opt.generator.excursions);
+  if (excursions < 0 || excursions > 64) throw UsageError("--excursions must be in 0..64");
+  opt.generator.excursions = static_cast<int>(excursions);
+  if (args.flag("forward-only")) {
+    // The reference's one-sided pairing (every target points towards the goal).
+    opt.generator.excursions = 0;
+    opt.generator.backward_pairs = false;
+    opt.generator.zero_pairs = false;
+  }
   const bool quiet = args.flag("quiet");
   auto config_path = args.get("config");
   args.finish();
@@ -118,7 +127,8 @@ int run(Args&) {
 const Registration reg{
     "datagen", "generate self-supervised training samples in the simulated world",
     "--scenario F --count N --out DIR [--shard I/N] [--seed S] [--points P]\n"
-    "                  [--record-every K] [--config F] [--quiet]\n\n"
+    "                  [--record-every K] [--excursions E] [--forward-only] [--config F]\n"
+    "                  [--quiet]\n\n"
     "  --scenario F      scenario file, or a name under config/scenarios/ (e.g. default)\n"
     "  --count N         samples over all shards\n"
     "  --out DIR         dataset directory: shard-IIII-of-NNNN.tgds, its .progress.yaml, and\n"
@@ -128,6 +138,9 @@ const Registration reg{
     "  --seed S          base seed (default 1); same flags and seed -> identical files\n"
     "  --points P        points per cloud (default 1024)\n"
     "  --record-every K  record the state every K FEM steps along a motion (default 2)\n"
+    "  --excursions E    settled perturbations around each goal, paired both ways (default 4)\n"
+    "  --forward-only    the reference's one-sided pairs only: no excursions, no pairs back\n"
+    "                    towards the start, no zero-target pairs\n"
     "  --config F        application config for the sim: section (camera noise); default\n"
     "                    config/default.yaml\n"
     "  --quiet           no progress bar\n\n"

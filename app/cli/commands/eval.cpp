@@ -91,28 +91,70 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
          << " |\n";
     md << "\n";
   }
-  if (s.contains("alone_success_by_group")) {
-    md << "## The policy alone per group (MC-dropout comparison included)\n\n"
-          "| group | trials | successes | success rate | tissue torn |\n|---|---|---|---|---|\n";
-    for (const auto& [g, v] : s["alone_success_by_group"].items())
-      md << "| " << g << " | " << v.value("trials", 0) << " | " << v.value("alone_successes", 0) << " | "
-         << num(v.value("alone_success_rate", json())) << " | " << v.value("torn", 0) << " |\n";
+  md << "## The success measure and its floor\n\n"
+     << "Success: " << s.value("success_measure", std::string("final distance below the threshold")) << " ("
+     << num(s.value("success_chamfer_mm", json()), "%.2f")
+     << " mm; config `servo.success_chamfer_mm`). The sampled distance (both views sampled to the "
+        "network's point count) and the simulator's ground truth, the mean distance between "
+        "corresponding surface nodes of the reached and the goal state, are reported beside it.\n\n";
+  if (s.contains("floor")) {
+    const json& f = s["floor"];
+    auto row = [&md](const std::string& what, const json& v) {
+      md << "| " << what << " | " << v.value("n", 0) << " | " << num(v.value("median", json())) << " | "
+         << num(v.value("p95", json())) << " | " << num(v.value("max", json())) << " |\n";
+    };
+    md << "| floor | n | median [mm] | 95th percentile [mm] | max [mm] |\n|---|---|---|---|---|\n";
+    row("camera noise: two captures of the settled goal, full resolution", f.value("camera_noise_mm", json::object()));
+    row("camera noise, sampled", f.value("camera_noise_sampled_mm", json::object()));
+    row("simulated surgeon (exact waypoints from t = 1), full resolution", f.value("surgeon_mm", json::object()));
+    row("simulated surgeon, sampled", f.value("surgeon_sampled_mm", json::object()));
+    row("simulated surgeon, surface-node distance", f.value("surgeon_node_mm", json::object()));
+    md << "\n";
+  }
+  if (s.contains("alone_success_by_group") && s["alone_success_by_group"].is_array()) {
+    md << "## The policy alone per group (oracle and MC-dropout groups included)\n\n"
+          "Success on the measure above; beside it the success rate on the surface-node distance "
+          "(same threshold) and on the old measure (256-point samples below 4 mm), the final "
+          "distances (median / 95th percentile) and how many trials stopped on the stopping rule "
+          "before the step limit.\n\n"
+          "| group | policy | trials | success | node success | old measure | final [mm] | sampled [mm] | "
+          "node [mm] | stopped by rule | torn |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    auto mp = [](const json& v) {
+      return num(v.value("median", json()), "%.2f") + " / " + num(v.value("p95", json()), "%.2f");
+    };
+    const json info = s.value("group_info", json::object());
+    for (const auto& g : s["alone_success_by_group"]) {
+      const std::string name = g.value("group", "");
+      std::string policy = g.value("kind", "ensemble");
+      if (info.contains(name) && info[name].contains("oracle_noise"))
+        policy += " σ " + num(info[name]["oracle_noise"]["translation_mm"], "%.1f") + " mm, " +
+                  num(info[name]["oracle_noise"]["rotation_deg"], "%.1f") + "°";
+      md << "| " << name << " | " << policy << " | " << g.value("trials", 0) << " | "
+         << num(g.value("alone_success_rate", json()), "%.2f") << " | "
+         << num(g.value("node_success_rate", json()), "%.2f") << " | "
+         << num(g.value("old_measure_success_rate", json()), "%.2f") << " | "
+         << mp(g.value("final_distance_mm", json::object())) << " | "
+         << mp(g.value("final_distance_sampled_mm", json::object())) << " | "
+         << mp(g.value("final_node_distance_mm", json::object())) << " | "
+         << g.value("converged_before_step_limit", 0) << " | " << g.value("torn", 0) << " |\n";
+    }
     md << "\n";
   }
   if (s.contains("alone_success_vs_chamfer_mm") && !s["alone_success_vs_chamfer_mm"].empty()) {
     // The success threshold is a choice (config servo.success_chamfer_mm); show what others give.
     const json& rows = s["alone_success_vs_chamfer_mm"];
     std::vector<std::string> groups;
-    for (const auto& [k, v] : rows[0].items())
-      if (k != "chamfer_mm") groups.push_back(k);
+    for (const auto& g : s.value("groups", json::array()))
+      if (rows[0].contains(g.get<std::string>())) groups.push_back(g.get<std::string>());
     md << "## The policy alone against the success threshold\n\nFraction of trials whose final "
-          "Chamfer distance is below each threshold (the runs use the configured one).\n\n| Chamfer below [mm] |";
+          "full-resolution Chamfer distance is below each threshold (the runs use the configured one).\n\n"
+          "| Chamfer below [mm] |";
     for (const auto& g : groups) md << " " << g << " |";
     md << "\n|---|";
     for (std::size_t i = 0; i < groups.size(); ++i) md << "---|";
     md << "\n";
     for (const auto& r : rows) {
-      md << "| " << num(r["chamfer_mm"], "%.0f") << " |";
+      md << "| " << num(r["chamfer_mm"], "%.2f") << " |";
       for (const auto& g : groups) md << " " << num(r.value(g, json()), "%.2f") << " |";
       md << "\n";
     }

@@ -54,6 +54,7 @@ int run(Args& args) {
   o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate);
   o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs));
   o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate);
+  o.hp.rotation_weight = args.get_double("rotation-weight", o.hp.rotation_weight);
   o.resume = args.flag("resume");
   o.threads = static_cast<int>(args.get_int("threads", ps.threads));
   o.seed = args.get_int("seed", ps.seed);
@@ -65,6 +66,8 @@ int run(Args& args) {
   if (o.hp.epochs < 1) throw UsageError("--epochs must be at least 1");
   if (o.hp.batch < 1) throw UsageError("--batch must be at least 1");
   if (!(o.hp.dropout_rate >= 0 && o.hp.dropout_rate < 1)) throw UsageError("--dropout must be in [0, 1)");
+  if (!(o.hp.rotation_weight >= 0 && o.hp.rotation_weight <= 1e6))
+    throw UsageError("--rotation-weight must be in [0, 1e6]");
 
   const bool tty = isatty(STDERR_FILENO);
   o.progress = [&](const policy::TrainProgress& p) {
@@ -128,6 +131,7 @@ const Registration reg{
     "  --batch B        samples per step and member (default 150)\n"
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"
     "  --dropout P      dropout on the last hidden layer (for MC-dropout models; default 0)\n"
+    "  --rotation-weight W  loss = MSE(p [mm]) + W * mean geodesic angle [rad] (default 54.65)\n"
     "  --resume         continue from DIR/checkpoint\n"
     "  --threads T      torch threads (default: all cores)\n"
     "  --seed S         base seed (default 2022)\n"

@@ -4,7 +4,7 @@ namespace tissueguard::config {
 
 void bind(Section& s, PolicySettings& v) {
   s.field("ensemble_dir", v.ensemble_dir);
-  s.choice("kind", v.kind, {"ensemble", "mc_dropout"});
+  s.choice("kind", v.kind, {"ensemble", "mc_dropout", "oracle"});
   s.field("mc_dropout_rate", v.mc_dropout_rate, {0.0, 0.95});
   s.field("mc_samples", v.mc_samples, {1, 10000});
   s.field("threads", v.threads, {0, 256});
@@ -13,6 +13,12 @@ void bind(Section& s, PolicySettings& v) {
   s.field("seed", v.seed, {0, 4294967295.0});
   s.field("batched", v.batched);
   s.field("keep_heap", v.keep_heap);
+  {
+    auto n = s.child("oracle_noise");
+    n.field("translation_mm", v.oracle_noise_translation_mm, {0.0, 1000.0});
+    n.field("rotation_deg", v.oracle_noise_rotation_deg, {0.0, 180.0});
+    n.finish();
+  }
   {
     auto t = s.child("train");
     t.choice("arch", v.train.arch, {"lite", "reference", "reference_bimanual"});

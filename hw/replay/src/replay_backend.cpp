@@ -1,5 +1,6 @@
 #include "tissueguard/hw/replay/replay_backend.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "tissueguard/core/error.h"
@@ -27,6 +28,9 @@ struct ReplayBackend::Impl {
   std::size_t cursor{0};  // next recorded step to replay
   double clock{0};
   std::size_t divergences{0};
+  long final_frame{-1};  // frames.bin index of the view the original's success was judged on
+  double final_time_s{0};
+  bool final_delivered{false};
 
   class Arm_ : public Arm {
    public:
@@ -77,7 +81,17 @@ struct ReplayBackend::Impl {
     void read() override {}
     void deactivate() override {}
     void trigger() override {
-      if (m_.cursor >= m_.steps.size()) return;  // the recording is over: the camera goes silent
+      if (m_.cursor >= m_.steps.size()) {
+        // After the last step the camera shows, once, the view the original was judged on;
+        // then the recording is over and the camera goes silent.
+        if (m_.final_frame >= 0 && !m_.final_delivered &&
+            m_.final_frame < static_cast<long>(m_.frames.size())) {
+          latest_ = m_.frames[static_cast<std::size_t>(m_.final_frame)];
+          m_.clock = std::max(m_.clock, m_.final_time_s);
+          m_.final_delivered = true;
+        }
+        return;
+      }
       const auto& s = m_.steps[m_.cursor];
       if (s.frame_index < 0 || s.frame_index >= static_cast<long>(m_.frames.size())) {
         ++m_.cursor;
@@ -111,6 +125,11 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
   long number = 0;
   for (const auto& l : lines) {
     ++number;
+    if (l.value("kind", "") == "final_frame") {
+      impl_->final_frame = l.value("frame_index", -1L);
+      impl_->final_time_s = l.value("time_s", 0.0);
+      continue;
+    }
     if (l.value("kind", "") != "step") continue;
     try {
       RecordedStep s;

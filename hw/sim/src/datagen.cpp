@@ -59,9 +59,10 @@ ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const c
   try {
     n = YAML::LoadFile(p.string());
     if (n["seed"].as<std::uint64_t>() != opt.seed || n["shards"].as<int>() != opt.shards ||
-        n["scenario"].as<std::string>() != sc.name || n["points"].as<int>() != opt.generator.points)
+        n["scenario"].as<std::string>() != sc.name || n["points"].as<int>() != opt.generator.points ||
+        (n["excursions"] ? n["excursions"].as<int>() : 0) != opt.generator.excursions)
       throw FormatError(p.string() + ": was written by a run with another seed, shard count, "
-                        "scenario or point count; use another --out or the same flags");
+                        "scenario, point count or pairing; use another --out or the same flags");
     pf.next_j = n["next_group"].as<std::uint64_t>();
     pf.written = n["written"].as<std::size_t>();
     if (n["partial"]) pf.partial = n["partial"].as<std::size_t>();
@@ -83,6 +84,7 @@ void write_progress(const fs::path& p, const DatagenOptions& opt, const config::
   e << YAML::Key << "shard" << YAML::Value << opt.shard;
   e << YAML::Key << "shards" << YAML::Value << opt.shards;
   e << YAML::Key << "points" << YAML::Value << opt.generator.points;
+  e << YAML::Key << "excursions" << YAML::Value << opt.generator.excursions;
   e << YAML::Key << "target" << YAML::Value << target;
   e << YAML::Key << "written" << YAML::Value << pf.written;
   e << YAML::Key << "next_group" << YAML::Value << pf.next_j;
@@ -112,6 +114,13 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const config
   e << YAML::Key << "channels" << YAML::Value << channels;
   e << YAML::Key << "record_every" << YAML::Value << opt.generator.record_every;
   e << YAML::Key << "groups_per_instance" << YAML::Value << opt.generator.groups_per_instance;
+  e << YAML::Key << "pairs" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "excursions" << YAML::Value << opt.generator.excursions;
+  e << YAML::Key << "excursion_translation_m" << YAML::Value << opt.generator.excursion_translation_m;
+  e << YAML::Key << "excursion_rotation_rad" << YAML::Value << opt.generator.excursion_rotation_rad;
+  e << YAML::Key << "backward" << YAML::Value << opt.generator.backward_pairs;
+  e << YAML::Key << "zero_target" << YAML::Value << opt.generator.zero_pairs;
+  e << YAML::EndMap;
   e << YAML::Key << "units" << YAML::Value << "positions and translations in metres; rotation matrices";
   e << YAML::Key << "generator" << YAML::Value << "tissueguard 0.1.0 datagen";
   e << YAML::Key << "created" << YAML::Value << utc_now();

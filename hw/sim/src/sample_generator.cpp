@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <random>
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
@@ -178,7 +180,8 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
   const int legs = static_cast<int>(way[0].size());
   int step_count = 0;
   const auto t_fem = Clock::now();
-  record();
+  record();                        // the start, at rest with the grasp
+  if (opt_.zero_pairs) record();   // and a second capture of it (a zero-target pair below)
   for (int leg = 0; leg < legs; ++leg) {
     std::array<GripperMotion, 2> mv;
     int n = 0;
@@ -239,35 +242,111 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
       return false;
     }
   }
-  record();  // the goal
+  // The settled states of this group, each a possible goal: the start (rec[0], at rest
+  // with the grasp), the goal G, and excursions around G. A second capture of each (new
+  // sensor noise) is the current of its zero-target pair.
+  const std::size_t motion_end = rec.size();  // rec[0..motion_end): start and the motion
+  record();                                    // G
+  const std::size_t goal_index = rec.size() - 1;
+  std::vector<std::size_t> again;  // second captures, parallel to `settled`
+  if (opt_.zero_pairs) {
+    record();
+    again.push_back(rec.size() - 1);  // G again (the start's second capture is below)
+  }
+  // Excursions: settled states around G on every side, so that the network sees targets
+  // that point back, sideways and nowhere (the loop must learn to stop and to come back).
+  std::mt19937_64 ex_rng(mix_seed(group_seed, 11));
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  auto random_axis = [&] {
+    Eigen::Vector3d v(gauss(ex_rng), gauss(ex_rng), gauss(ex_rng));
+    return v.norm() > 1e-9 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+  };
+  const std::array<Eigen::Isometry3d, 2> goal_grip = rec[goal_index].grip;
+  std::vector<std::size_t> excursion;
+  for (int k = 0; k < opt_.excursions; ++k) {
+    std::array<GripperMotion, 2> mv;
+    int n = 0;
+    for (int a = 0; a < arms; ++a) {
+      Eigen::Isometry3d target = goal_grip[static_cast<std::size_t>(a)];
+      target.translation() += random_axis() * (opt_.excursion_translation_m * unit(ex_rng));
+      target.linear() = Eigen::AngleAxisd(opt_.excursion_rotation_rad * unit(ex_rng), random_axis())
+                            .toRotationMatrix() *
+                        target.rotation();
+      mv[a] = GripperMotion(t.gripper(a), target, lim);
+      n = std::max(n, mv[a].steps());
+    }
+    for (int s = 1; s <= n; ++s) {
+      for (int a = 0; a < arms; ++a) t.set_gripper(a, mv[a].at(double(s) / n));
+      t.step();
+    }
+    // An excursion that breaks or will not settle ends the excursions; what came before stays.
+    if (!t.healthy() || !settle(t, sc.solver.settle_speed_m_s, sc.solver.max_settle_s) ||
+        t.inverted_count() > 0 || max_edge_stretch(t, rest_edge_) > opt_.max_edge_stretch)
+      break;
+    record();
+    excursion.push_back(rec.size() - 1);
+    if (opt_.zero_pairs) {
+      record();
+      again.push_back(rec.size() - 1);
+    }
+  }
   const auto t_sample = Clock::now();
   const int P = opt_.points;
-  const auto& goal_cloud = rec.back().cloud;
-  if (static_cast<int>(goal_cloud.size()) < P) {
+  if (static_cast<int>(rec[goal_index].cloud.size()) < P) {
     reason = "too_few_points";
     return false;
   }
-  const Eigen::Matrix3Xf goal = farthest_point_sample(goal_cloud, P);
-  const Eigen::Isometry3d* fin = rec.back().grip.data();
   const int k_manip = std::max(1, static_cast<int>(std::lround(opt_.manipulation_neighbours * P / 1024.0)));
-  for (std::size_t r = 0; r + 1 < rec.size(); ++r) {
-    if (static_cast<int>(rec[r].cloud.size()) < P) continue;  // counted by the caller as fewer samples
+  std::map<std::size_t, Eigen::Matrix3Xf> sampled;  // FPS once per recorded state
+  auto fps = [&](std::size_t r) -> const Eigen::Matrix3Xf* {
+    if (static_cast<int>(rec[r].cloud.size()) < P) return nullptr;  // fewer samples, counted by the caller
+    auto it = sampled.find(r);
+    if (it == sampled.end()) it = sampled.emplace(r, farthest_point_sample(rec[r].cloud, P)).first;
+    return &it->second;
+  };
+  // One sample: the view of state `cur` and the goal view of state `goal`; the label is the
+  // gripper motion that takes cur's grip to goal's.
+  auto pair = [&](std::size_t cur, std::size_t goal, const std::array<Eigen::Isometry3d, 2>& goal_pose) {
+    const Eigen::Matrix3Xf* c = fps(cur);
+    const Eigen::Matrix3Xf* gc = fps(goal);
+    if (!c || !gc) return;
     io::Sample s;
     s.seed = group_seed;
     s.scenario_id = static_cast<std::uint32_t>(sc.id);
-    const Eigen::Matrix3Xf cur = farthest_point_sample(rec[r].cloud, P);
     s.current = Eigen::MatrixXf::Zero(channels(), P);
-    s.current.topRows(3) = cur;
+    s.current.topRows(3) = *c;
     for (int a = 0; a < arms; ++a) {
-      const Eigen::Isometry3d& gk = rec[r].grip[static_cast<std::size_t>(a)];
+      const Eigen::Isometry3d& gk = rec[cur].grip[static_cast<std::size_t>(a)];
+      const Eigen::Isometry3d& fin = goal_pose[static_cast<std::size_t>(a)];
       const Eigen::Vector3f gpf = gk.translation().cast<float>();
-      for (int i : nearest_indices(cur, gpf, k_manip)) s.current(3 + a, i) = 1.0f;
+      for (int i : nearest_indices(*c, gpf, k_manip)) s.current(3 + a, i) = 1.0f;
       s.grasp_m.push_back(gpf);
-      s.translation_m.push_back((fin[a].translation() - gk.translation()).cast<float>());
-      s.rotation.push_back((fin[a].rotation() * gk.rotation().transpose()).cast<float>());
+      s.translation_m.push_back((fin.translation() - gk.translation()).cast<float>());
+      s.rotation.push_back((fin.rotation() * gk.rotation().transpose()).cast<float>());
     }
-    s.goal = goal;
+    s.goal = *gc;
     out.push_back(std::move(s));
+  };
+  // Forward along the motion: every state before G, towards G (as the reference collects).
+  for (std::size_t r = 0; r < motion_end; ++r) pair(r, goal_index, goal_grip);
+  if (opt_.backward_pairs) {
+    // Backward: G and the states along the motion, towards the start.
+    pair(goal_index, 0, rec[0].grip);
+    for (std::size_t r = 1; r < motion_end; r += 2) pair(r, 0, rec[0].grip);
+  }
+  // Around the goal, both ways.
+  for (std::size_t e : excursion) {
+    pair(e, goal_index, goal_grip);
+    pair(goal_index, e, rec[e].grip);
+  }
+  // Zero targets: a second capture of a settled state, with that state as the goal.
+  if (opt_.zero_pairs) {
+    for (std::size_t i = 0; i < again.size(); ++i) {
+      const std::size_t s_index = i == 0 ? goal_index : excursion[i - 1];
+      pair(again[i], s_index, rec[s_index].grip);
+    }
+    pair(1, 0, rec[0].grip);  // the start's second capture
   }
   if (stats) {
     stats->render_s = render_s;

@@ -230,4 +230,31 @@ double SimBackend::node_distance_to_goal_mm() const {
   return 1000.0 * s / static_cast<double>(x.size());
 }
 
+double SimBackend::surface_node_distance_to_goal_mm() const {
+  const auto& x = tissue_->positions();
+  std::vector<char> on_surface(x.size(), 0);
+  for (const auto& tri : tissue_->mesh().surface)
+    for (int i : tri) on_surface[static_cast<std::size_t>(i)] = 1;
+  double s = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (on_surface[i]) s += (x[i] - goal_state_.x[i]).norm(), ++n;
+  return n == 0 ? std::numeric_limits<double>::quiet_NaN() : 1000.0 * s / static_cast<double>(n);
+}
+
+CameraFrame SimBackend::goal_frame_again() {
+  // Render the goal state with fresh noise, then put the world back as it was.
+  const Tissue::State now_state = tissue_->save();
+  tissue_->restore(goal_state_);
+  // A noise stream no episode frame reaches (their sequences count from 1).
+  CameraFrame f = camera_->render_now(true, 1000000007L);
+  tissue_->restore(now_state);
+  f.sequence = 0;
+  return f;
+}
+
+const std::vector<Eigen::Isometry3d>& SimBackend::right_goal_waypoints() const {
+  return surgeons_.front()->waypoints();
+}
+
 }  // namespace tissueguard::hw::sim

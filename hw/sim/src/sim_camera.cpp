@@ -8,12 +8,13 @@ SimCamera::SimCamera(const Tissue* tissue, CameraModel model, SensorNoise noise,
                      RenderMethod method, const double* clock_s)
     : tissue_(tissue), model_(model), noise_(noise), method_(method), clock_(clock_s) {}
 
-CameraFrame SimCamera::render_now(bool with_noise) {
+CameraFrame SimCamera::render_now(bool with_noise, long noise_stream) {
   const auto t0 = std::chrono::steady_clock::now();
   auto depth = render_depth(method_, model_, tissue_->positions(), tissue_->mesh().surface);
   SensorNoise n = noise_;
   if (!with_noise) n.noise_m = n.dropout_fraction = 0;
-  CameraFrame f = depth_to_frame(model_, depth, n, now() > 0 ? now() : 1e-9, sequence_ + 1);
+  CameraFrame f = depth_to_frame(model_, depth, n, now() > 0 ? now() : 1e-9,
+                                 noise_stream > 0 ? noise_stream : sequence_ + 1);
   render_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return f;
 }

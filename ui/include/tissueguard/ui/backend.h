@@ -2,6 +2,7 @@
 // What a session runs on: the arms, the camera, the human's teleoperation source, the
 // clock, and (simulation only) the goal, grasp points and fault injection. Every backend
 // (sim, dvrk, replay) is wired into this one bundle by make_backend().
+#include <Eigen/Geometry>
 #include <functional>
 #include <memory>
 #include <string>
@@ -33,6 +34,13 @@ struct Backend {
   std::vector<Eigen::Vector3d> grasps_m;         ///< grasp point per autonomous arm, base frame [m]
   std::function<std::vector<Eigen::Vector3d>()> live_grasps_m;  ///< grasps as they move (sim)
   std::function<bool()> tissue_torn;             ///< sim: the FEM broke down (ground truth, never used to act)
+  /// Sim ground truth, never used to act: the mean distance between corresponding surface
+  /// nodes of the tissue now and of the goal state [mm].
+  std::function<double()> node_distance_mm;
+  /// Sim: a second capture of the settled goal state (the camera's noise floor).
+  std::function<CameraFrame()> goal_frame_again;
+  /// Sim: the right arm's goal waypoints [base]; only the oracle policy reads them.
+  std::vector<Eigen::Isometry3d> goal_waypoints;
   std::shared_ptr<void> owner;                   ///< keeps the backend objects alive
 };
 

@@ -19,6 +19,11 @@ struct SuiteGroup {
   int trials{1};
   long first_seed{1};
   bool calibration{false};  ///< part of the calibration set
+  /// ensemble: the shipped networks (the detection study); oracle: the exact motion to the
+  /// goal waypoints with optional action noise (the world's upper bound, sim only).
+  std::string policy{"ensemble"};
+  double oracle_noise_translation_mm{0};  ///< oracle: per-axis action noise sigma [mm]
+  double oracle_noise_rotation_deg{0};    ///< oracle: per-axis rotation noise sigma [deg]
 };
 
 struct Suite {
@@ -43,13 +48,20 @@ Suite load_suite(const std::string& path);
 /// One trial's outcome.
 struct TrialResult {
   std::string group;
+  /// ensemble (the detection study), mc_dropout (the comparison) or oracle (the bound).
+  std::string kind{"ensemble"};
   bool calibration{false};         ///< belongs to the calibration set
   std::string scenario;
   long seed{0};
   bool alone_success{false};       ///< the policy alone succeeded
-  double alone_distance_mm{0};
+  double alone_distance_mm{0};     ///< full resolution: what success is judged on
+  std::optional<double> alone_distance_sampled_mm;  ///< the same views, sampled to P points
+  std::optional<double> alone_node_distance_mm;     ///< sim ground truth (surface nodes)
+  std::optional<double> camera_floor_mm;            ///< two captures of the goal state
+  std::optional<double> camera_floor_sampled_mm;
   int alone_steps{0};
   bool alone_torn{false};          ///< the simulated tissue tore in the policy-alone run
+  bool alone_converged{false};     ///< stopped on the stopping rule (|p-hat| small), not the step limit
   std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon
@@ -59,7 +71,11 @@ struct TrialResult {
   /// (made when requested, or for every trial with `system_runs: all`).
   std::optional<bool> surgeon_success;
   std::optional<double> surgeon_distance_mm;
+  std::optional<double> surgeon_distance_sampled_mm;
+  std::optional<double> surgeon_node_distance_mm;
   std::string run_dir;
+  /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
+  bool detection_trial() const { return kind == "ensemble"; }
 };
 
 struct EvalOptions {

@@ -48,7 +48,8 @@ struct SessionSnapshot {
   std::string backend, scenario, policy;
   bool finished{false};
   std::optional<bool> success;
-  double final_distance_mm{0};
+  double final_distance_mm{0};       ///< full-resolution Chamfer of the judged view [mm]
+  double final_node_distance_mm{0};  ///< sim ground truth (surface nodes) [mm]; NaN elsewhere
   std::string record_path;
 };
 
@@ -104,7 +105,8 @@ class Session {
 
 /// Loads the configured policy (ensemble or MC dropout); throws ModelError with a clear
 /// message when the shipped ensemble is missing.
-std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config);
+std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
+                                               const Backend* backend = nullptr);
 
 /// Resolves a path from the config relative to the source tree when it is not absolute
 /// and does not exist relative to the working directory.

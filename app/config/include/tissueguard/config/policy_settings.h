@@ -21,7 +21,7 @@ struct PolicyTrainSettings {
 /// The ensemble the servo loop runs.
 struct PolicySettings {
   std::string ensemble_dir{"assets/ensemble"};  ///< directory with manifest.yaml
-  std::string kind{"ensemble"};                 ///< ensemble | mc_dropout
+  std::string kind{"ensemble"};                 ///< ensemble | mc_dropout | oracle (sim only)
   double mc_dropout_rate{0.5};                  ///< MC dropout rate (0.25, 0.5, 0.75)
   int mc_samples{100};                          ///< MC dropout samples K
   int threads{0};                               ///< torch threads, 0 = all cores
@@ -29,6 +29,8 @@ struct PolicySettings {
   long seed{2022};                              ///< MC dropout and FPS seed
   bool batched{true};                           ///< members in one batched forward
   bool keep_heap{true};                         ///< mallopt: never trim/mmap (3-8x faster)
+  double oracle_noise_translation_mm{0};        ///< oracle: per-axis action noise sigma [mm]
+  double oracle_noise_rotation_deg{0};          ///< oracle: per-axis rotation-vector noise sigma [deg]
   PolicyTrainSettings train;
 };
 

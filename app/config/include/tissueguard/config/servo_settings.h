@@ -29,8 +29,8 @@ struct ServoSettings {
   StepLimits limits;
   CloudSettings cloud;
   double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
-  int max_steps{12};               ///< step limit per episode
-  double success_chamfer_mm{4.0};  ///< success: mean symmetric Chamfer below this [mm]
+  int max_steps{20};               ///< step limit per episode
+  double success_chamfer_mm{1.5};  ///< success: full-resolution mean symmetric Chamfer below this [mm]
   double max_frame_age_s{0.5};     ///< older frames are stale [s]
   double max_decision_age_s{1.0};  ///< a decision older than this may not be acted on [s]
   double arm_heartbeat_s{0.5};     ///< arm state older than this is a fault [s]

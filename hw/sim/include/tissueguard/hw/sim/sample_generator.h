@@ -1,8 +1,10 @@
 #pragma once
-// Self-supervised DeformerNet samples (P_c, P_g, m, A) from the simulated world, as the
-// reference collects them: grasp the tissue, move the gripper by a random transform A,
-// record the partial-view cloud at intermediate states along the motion, settle, and pair each
-// recorded state with the settled final state as its goal. One such motion is a "group";
+// Self-supervised DeformerNet samples (P_c, P_g, m, A) from the simulated world: grasp the
+// tissue, move the gripper by a random transform A, record the partial-view cloud at
+// intermediate states along the motion, settle, and pair each recorded state with the settled
+// final state G as its goal (as the reference collects). Because a servo loop must also learn
+// to stop and to come back, a group adds two-sided pairs: settled excursions around G paired
+// both ways, states paired back towards the start, and zero-target pairs. One such motion is a "group";
 // group g of base seed S is fully determined by (scenario, S, g).
 #include <Eigen/Core>
 #include <cstdint>
@@ -33,6 +35,13 @@ struct GeneratorOptions {
   int groups_per_instance{20};   ///< motions on one drawn tissue before drawing another
   double max_edge_stretch{3.0};  ///< reject when an element edge exceeds this times its rest length
   int manipulation_neighbours{50};  ///< manipulation channel: this many points per 1024
+  /// Two-sided data: settled excursions around the goal (both directions paired), pairs
+  /// back towards the start, and zero-target pairs (a second capture of a settled state).
+  int excursions{4};                       ///< settled perturbations around the goal per group
+  double excursion_translation_m{0.012};   ///< largest excursion from the goal [m]
+  double excursion_rotation_rad{0.12};     ///< largest excursion rotation [rad]
+  bool backward_pairs{true};               ///< G and every other motion state towards the start
+  bool zero_pairs{true};                   ///< current = a second capture of the goal, target zero
 };
 
 struct GroupStats {

@@ -68,6 +68,14 @@ struct SimBackend {
   double chamfer_to_goal_mm(int points = 1024);
   /// Mean distance of the mesh nodes to their goal positions [mm].
   double node_distance_to_goal_mm() const;
+  /// Ground truth for the success test: the mean distance between corresponding surface
+  /// nodes of the current and the goal state [mm]. Noise-free and independent of the camera.
+  double surface_node_distance_to_goal_mm() const;
+  /// A second capture of the settled goal state (new sensor noise): the camera's floor is
+  /// the distance between it and goal_frame().
+  CameraFrame goal_frame_again();
+  /// The right arm's goal waypoints (what the simulated surgeon drives through) [base].
+  const std::vector<Eigen::Isometry3d>& right_goal_waypoints() const;
 
   // For tests and tools.
   SimArm& sim_arm(int i) { return *arms_[static_cast<std::size_t>(i)]; }

@@ -26,7 +26,9 @@ class SimCamera : public DepthCamera {
   void deactivate() override { active_ = false; }
 
   /// A frame of the current tissue, not delivered (goal-making, evaluation).
-  CameraFrame render_now(bool with_noise = true);
+  /// noise_stream > 0 draws the sensor noise from that stream instead of the next frame's
+  /// (a second, independent capture of the same state).
+  CameraFrame render_now(bool with_noise = true, long noise_stream = 0);
   const CameraModel& model() const { return model_; }
 
   void inject_dropout(double until_s) { dropout_until_ = until_s; }
