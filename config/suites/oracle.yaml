@@ -6,11 +6,11 @@ config: ""                       # config file, empty: config/default.yaml
 workers: 0                       # parallel trials, 0: all cores [-]
 policy: oracle                   # every group: the oracle (ensemble | oracle)
 groups:
-  - {name: "oracle σ 0", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
-  - {name: "oracle σ 0.5 mm", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 0.5}}
-  - {name: "oracle σ 1 mm", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 1}}
-  - {name: "oracle σ 2 mm", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 2}}
-  - {name: "oracle σ 4 mm", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 4}}
-  - {name: "oracle σ 1°", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 1}}
-  - {name: "oracle σ 2°", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 2}}
-  - {name: "oracle σ 4°", scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 4}}
+  - {name: oracle-exact, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
+  - {name: oracle-0.5mm, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 0.5}}
+  - {name: oracle-1mm, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 1}}
+  - {name: oracle-2mm, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 2}}
+  - {name: oracle-4mm, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_mm: 4}}
+  - {name: oracle-1deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 1}}
+  - {name: oracle-2deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 2}}
+  - {name: oracle-4deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 4}}

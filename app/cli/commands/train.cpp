@@ -113,6 +113,12 @@ int run(Args& args) {
   std::snprintf(buf, sizeof buf, "  ensemble: %.3f mm, %.3f deg; zero motion: %.3f mm, %.3f deg\n",
                 v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
   std::cout << buf;
+  for (const auto& b : v.bins) {
+    if (b.samples == 0) continue;
+    std::printf("  true translation %g-%g mm (%ld samples): %.3f mm (zero motion %.3f), %.3f deg (zero motion %.3f)\n",
+                b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm, b.ensemble_rotation_deg,
+                b.trivial_rotation_deg);
+  }
   return kExitOk;
 }
 

@@ -364,6 +364,17 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     e << YAML::Key << "ensemble_rotation_deg" << YAML::Value << v.ensemble_rotation_deg;
     e << YAML::Key << "trivial_position_mm" << YAML::Value << v.trivial_position_mm;
     e << YAML::Key << "trivial_rotation_deg" << YAML::Value << v.trivial_rotation_deg;
+    if (!v.bins.empty()) {
+      e << YAML::Key << "by_true_translation_mm" << YAML::Value << YAML::BeginSeq;
+      for (const auto& b : v.bins)
+        e << YAML::Flow << YAML::BeginMap << YAML::Key << "lo" << YAML::Value << b.lo_mm << YAML::Key << "hi"
+          << YAML::Value << b.hi_mm << YAML::Key << "samples" << YAML::Value << b.samples << YAML::Key
+          << "ensemble_position_mm" << YAML::Value << b.ensemble_position_mm << YAML::Key
+          << "ensemble_rotation_deg" << YAML::Value << b.ensemble_rotation_deg << YAML::Key
+          << "trivial_position_mm" << YAML::Value << b.trivial_position_mm << YAML::Key
+          << "trivial_rotation_deg" << YAML::Value << b.trivial_rotation_deg << YAML::EndMap;
+      e << YAML::EndSeq;
+    }
     e << YAML::EndMap;
   }
   e << YAML::EndMap;
@@ -418,6 +429,21 @@ Manifest read_manifest(const std::string& dir) {
     m.validation.ensemble_rotation_deg = need<double>(v, "ensemble_rotation_deg", w);
     m.validation.trivial_position_mm = need<double>(v, "trivial_position_mm", w);
     m.validation.trivial_rotation_deg = need<double>(v, "trivial_rotation_deg", w);
+    if (const YAML::Node bins = v["by_true_translation_mm"]) {
+      if (!bins.IsSequence()) throw ModelError(w + ".by_true_translation_mm must be a list");
+      for (std::size_t i = 0; i < bins.size(); ++i) {
+        const std::string wb = w + ".by_true_translation_mm[" + std::to_string(i) + "]";
+        ValidationBin b;
+        b.lo_mm = need<double>(bins[i], "lo", wb);
+        b.hi_mm = need<double>(bins[i], "hi", wb);
+        b.samples = need<long>(bins[i], "samples", wb);
+        b.ensemble_position_mm = need<double>(bins[i], "ensemble_position_mm", wb);
+        b.ensemble_rotation_deg = need<double>(bins[i], "ensemble_rotation_deg", wb);
+        b.trivial_position_mm = need<double>(bins[i], "trivial_position_mm", wb);
+        b.trivial_rotation_deg = need<double>(bins[i], "trivial_rotation_deg", wb);
+        m.validation.bins.push_back(b);
+      }
+    }
   }
   return m;
 }

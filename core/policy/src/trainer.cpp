@@ -5,6 +5,8 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -176,6 +178,11 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
   const int M = p.members;
   std::vector<double> sp(static_cast<std::size_t>(M), 0.0), sr(static_cast<std::size_t>(M), 0.0);
   double ep = 0, er = 0, tp = 0, tr = 0;
+  // Bins of the true translation [mm]: at the goal, near it, on the way, far.
+  const std::vector<double> edges = {0.0, 1.0, 3.0, 10.0, 30.0, std::numeric_limits<double>::infinity()};
+  std::vector<ValidationBin> bins(edges.size() - 1);
+  for (std::size_t k = 0; k + 1 < edges.size(); ++k) bins[k].lo_mm = edges[k], bins[k].hi_mm = edges[k + 1];
+  std::vector<std::array<double, 4>> bin_sum(bins.size(), {0, 0, 0, 0});
   for (std::size_t s = 0; s < val.size(); s += static_cast<std::size_t>(batch)) {
     std::vector<std::size_t> idx(val.begin() + static_cast<long>(s),
                                  val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
@@ -191,16 +198,39 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
     }
     // Ensemble: the mean translation and the projection of the mean rotation onto SO(3).
     Tensor label_t = b.translation_mm[0], label_R = b.rotation[0];  // [B, 3], [B, 3, 3]
-    ep += (t.mean(0) - label_t).norm(2, 1).sum().item<double>();
+    const Tensor e_pos = (t.mean(0) - label_t).norm(2, 1).to(torch::kCPU);  // [B]
+    ep += e_pos.sum().item<double>();
     auto [U, S, Vh] = torch::linalg::svd(R.to(torch::kDouble).mean(0), false, c10::nullopt);
     Tensor d = torch::det(torch::matmul(U, Vh));
     Tensor D = torch::ones({d.size(0), 3}, torch::kDouble);
     D.select(1, 2).copy_(d.sign());
     Tensor Rm = torch::matmul(U * D.unsqueeze(1), Vh).to(torch::kFloat);
-    er += detail::geodesic(Rm, label_R).sum().item<double>() * kRadToDeg;
-    tp += label_t.norm(2, 1).sum().item<double>();
-    tr += detail::geodesic(torch::eye(3).expand_as(label_R).to(label_R.device()), label_R).sum().item<double>() *
-          kRadToDeg;
+    const Tensor e_rot = detail::geodesic(Rm, label_R).to(torch::kCPU) * kRadToDeg;  // [B]
+    const Tensor t_pos = label_t.norm(2, 1).to(torch::kCPU);
+    const Tensor t_rot =
+        detail::geodesic(torch::eye(3).expand_as(label_R).to(label_R.device()), label_R).to(torch::kCPU) * kRadToDeg;
+    er += e_rot.sum().item<double>();
+    tp += t_pos.sum().item<double>();
+    tr += t_rot.sum().item<double>();
+    for (int64_t i = 0; i < t_pos.size(0); ++i) {
+      const double mag = t_pos[i].item<double>();
+      for (std::size_t k = 0; k < bins.size(); ++k)
+        if (mag >= bins[k].lo_mm && mag < bins[k].hi_mm) {
+          ++bins[k].samples;
+          bin_sum[k][0] += e_pos[i].item<double>();
+          bin_sum[k][1] += e_rot[i].item<double>();
+          bin_sum[k][2] += mag;
+          bin_sum[k][3] += t_rot[i].item<double>();
+        }
+    }
+  }
+  for (std::size_t k = 0; k < bins.size(); ++k) {
+    if (bins[k].samples == 0) continue;
+    const double c = static_cast<double>(bins[k].samples);
+    bins[k].ensemble_position_mm = bin_sum[k][0] / c;
+    bins[k].ensemble_rotation_deg = bin_sum[k][1] / c;
+    bins[k].trivial_position_mm = bin_sum[k][2] / c;
+    bins[k].trivial_rotation_deg = bin_sum[k][3] / c;
   }
   Validation v;
   const double n = static_cast<double>(val.size());
@@ -214,6 +244,7 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
   v.whole.ensemble_rotation_deg = er / n;
   v.whole.trivial_position_mm = tp / n;
   v.whole.trivial_rotation_deg = tr / n;
+  v.whole.bins = bins;
   return v;
 }
 

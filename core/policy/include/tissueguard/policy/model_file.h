@@ -63,6 +63,15 @@ struct ManifestMember {
 /// Held-out accuracy of the whole ensemble beside the trivial predictor (zero translation,
 /// identity rotation) on the same samples: what tells a user whether the members learnt
 /// anything. Written by `tissueguard train` and `tissueguard validate`.
+/// Held-out errors of the samples whose true translation lies in [lo, hi) mm: near-goal
+/// accuracy is what closes the loop.
+struct ValidationBin {
+  double lo_mm{0}, hi_mm{0};
+  long samples{0};
+  double ensemble_position_mm{-1}, ensemble_rotation_deg{-1};
+  double trivial_position_mm{-1}, trivial_rotation_deg{-1};
+};
+
 struct ManifestValidation {
   bool present{false};
   long samples{0};                    ///< held-out samples
@@ -70,6 +79,7 @@ struct ManifestValidation {
   double ensemble_rotation_deg{-1};   ///< mean geodesic angle of the SVD-mean rotation [deg]
   double trivial_position_mm{-1};     ///< mean |label translation| [mm]
   double trivial_rotation_deg{-1};    ///< mean angle of the label rotation [deg]
+  std::vector<ValidationBin> bins;    ///< by the magnitude of the true translation
 };
 
 struct Manifest {
