@@ -46,6 +46,7 @@ SOAK_EPISODES ?= 1000
 SOAK_CONFIG ?= config/default.yaml
 SOAK_MAX_STEPS ?= 3
 soak: build
+	rm -rf $(BUILD)/soak
 	$(BUILD)/bin/tissueguard soak --episodes $(SOAK_EPISODES) --config $(SOAK_CONFIG) --max-steps $(SOAK_MAX_STEPS) --out $(BUILD)/soak
 
 format:

@@ -2,11 +2,17 @@
 // that names the file (and line, key or member) and the problem; nothing is commanded and no
 // episode record claims steps that never happened. Table-driven: each row writes its files
 // into a fresh temporary directory, runs one command there and checks status and message.
+#include <cstring>
 #include <functional>
+#include <limits>
 #include <map>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "reliability_support.h"
 #include "tissueguard/cloud/cloud_file.h"
+#include "tissueguard/io/dataset.h"
 
 using namespace tg_rel;
 
@@ -51,6 +57,43 @@ std::string pcd_points(int n) {
   std::ostringstream s;
   for (int i = 0; i < n; ++i) s << 0.001 * (i % 50) << " " << 0.001 * (i / 50) << " 0.02\n";
   return s.str();
+}
+
+/// D/data: a 256-point dataset of 3 samples whose record 1 has float `index` of its payload
+/// set to `value`, with a valid CRC (the writer itself refuses such values).
+constexpr std::size_t kDatasetPoints = 256;
+constexpr std::size_t kDatasetTranslation =
+    7 * kDatasetPoints + 3;  // after current (4P), goal (3P), grasp
+void bad_dataset(const TempDir& d, std::size_t index, float value) {
+  namespace io = tissueguard::io;
+  const int p = static_cast<int>(kDatasetPoints);
+  const std::string path = d / "data/shard-0000-of-0001.tgds";
+  fs::create_directories(d / "data");
+  {
+    io::DatasetWriter w(path, p, 4);
+    for (int k = 0; k < 3; ++k) {
+      io::Sample s;
+      s.seed = static_cast<std::uint64_t>(k);
+      s.current = Eigen::MatrixXf::Zero(4, p);
+      s.current.topRows(3) = Eigen::MatrixXf::Random(3, p) * 0.05f;
+      s.goal = s.current.topRows(3).array() + 0.01f;
+      s.grasp_m = {Eigen::Vector3f(0.01f, 0.0f, 0.02f)};
+      s.translation_m = {Eigen::Vector3f(0.01f, 0.0f, 0.0f)};
+      s.rotation = {Eigen::Matrix3f::Identity()};
+      w.write(s);
+    }
+  }
+  const std::size_t body = 8 + 4 + 4 * (7 * kDatasetPoints + 15) + 4;
+  std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+  const auto at = static_cast<std::streamoff>(16 + (4 + body) + 4);  // record 1's body
+  std::vector<unsigned char> b(body);
+  f.seekg(at);
+  f.read(reinterpret_cast<char*>(b.data()), static_cast<std::streamsize>(body));
+  std::memcpy(b.data() + 12 + 4 * index, &value, 4);
+  const std::uint32_t crc = io::record_crc32(b.data(), body - 4);
+  std::memcpy(b.data() + body - 4, &crc, 4);
+  f.seekp(at);
+  f.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(body));
 }
 
 const std::string kSnap = "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out {D}/out.png --config {D}/config.yaml";
@@ -207,6 +250,198 @@ std::vector<Case> cases() {
   c.push_back({"a cloud file that does not exist is named",
                {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}}, nullptr, kSnap, 2,
                {"current.pcd"}});
+  // --- numeric flags: overflow, out of range, a device this build has not --------------
+  // Each is refused by the shared argument parser before anything runs, naming the flag.
+  const std::string train = "train --data {D}/data --out {D}/ens-new ";
+  for (const auto& [args, flag] : std::vector<std::pair<std::string, std::string>>{
+           {train + "--lr -1", "--lr"},
+           {train + "--lr 1e308", "--lr"},
+           {train + "--lr nan", "--lr"},
+           {train + "--epochs 99999999999999999999", "--epochs"},
+           {train + "--seed 12345678901234567890123", "--seed"},
+           {train + "--device cuda", "--device"},
+           {train + "--device tpu", "--device"},
+           {"bench --rate 1.5", "--rate"},
+           {"bench --points 1000000000", "--points"},
+           {"bench --threads -1", "--threads"},
+           {"bench --members 0", "--members"},
+           {"validate --data {D}/data --ensemble {D}/ens --threads 99999999999", "--threads"},
+           {"eval --suite {D}/suite.yaml --out {D}/run --workers -3", "--workers"},
+           {"calibrate --trials {D} --out {D}/t.yaml --alpha 2", "--alpha"},
+           {"calibrate --trials {D} --out {D}/t.yaml --budget -0.5", "--budget"},
+           {"datagen --scenario default --out {D}/data --count 99999999999999999999", "--count"},
+           {"datagen --scenario default --out {D}/data --count 5 --seed 12345678901234567890123",
+            "--seed"},
+           {"datagen --scenario default --out {D}/data --count 5 --shard 0/99999999999", "--shard"},
+           {"metrics --tp 99999999999999999999 --fp 1 --fn 1 --tn 1", "--tp"},
+           {"metrics --tp 1 --fp 4294967296 --fn 1 --tn 1", "--fp"},
+           {"console --seed -1", "--seed"},
+           {"console --position-threshold 1e400", "--position-threshold"},
+           {"soak --out {D}/soak --tick-bound 0", "--tick-bound"},
+           {"soak --out {D}/soak --first-seed -4", "--first-seed"},
+           {"snapshot --current a.pcd --goal b.pcd --out x.png --width 99999999999999999999",
+            "--width"},
+       })
+    c.push_back({"a numeric flag out of range is refused naming it: " + args,
+                 {},
+                 nullptr,
+                 args,
+                 2,
+                 {flag}});
+  // --- outputs: never over an earlier result or an input -------------------------------
+  c.push_back(
+      {"headless --out naming an existing file is refused",
+       {{"s.yaml", "config: config.yaml\n"}, {"config.yaml", "@CONFIG"}, {"out", "a file\n"}},
+       copy_ensemble,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"{D}/out", "names a file"}});
+  c.push_back({"headless --out into an earlier run directory is refused",
+               {{"s.yaml", "config: config.yaml\n"},
+                {"config.yaml", "@CONFIG"},
+                {"out/episode.jsonl", "{}\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"{D}/out", "not empty"}});
+  c.push_back({"a replay whose source lies in the --out directory is refused",
+               {{"s.yaml", "config: config.yaml\nbackend: replay\nreplay: {D}/out/episode.jsonl\n"},
+                {"config.yaml", "@CONFIG"},
+                {"out/episode.jsonl", "{}\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"input", "episode.jsonl"}});
+  c.push_back({"a headless script that is a directory is named",
+               {},
+               nullptr,
+               "headless --script {D} --out {D}/out",
+               2,
+               {"{D}: is a directory"}});
+  c.push_back({"snapshot --out equal to --current is refused",
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
+               nullptr,
+               "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out {D}/./current.pcd "
+               "--config {D}/config.yaml",
+               2,
+               {"current.pcd", "input"}});
+  c.push_back({"snapshot on a full disk fails naming the file",
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
+               nullptr,
+               "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out /dev/full --config "
+               "{D}/config.yaml",
+               1,
+               {"/dev/full", "No space left on device"}});
+  c.push_back({"train --out over an existing ensemble is refused",
+               {},
+               copy_ensemble,
+               "train --data {D}/data --out {D}/ens --members 1",
+               2,
+               {"{D}/ens", "not empty"}});
+  c.push_back({"train --out over its own dataset is refused",
+               {},
+               copy_ensemble,
+               "train --data {D}/ens --out {D}/ens --force",
+               2,
+               {"{D}/ens", "dataset"}});
+  c.push_back({"train --out into a non-empty directory is refused without --force",
+               {{"ens2/member-4.tgm", "old"}},
+               nullptr,
+               "train --data {D}/data --out {D}/ens2 --members 1",
+               2,
+               {"{D}/ens2", "not empty"}});
+  c.push_back({"eval --rescore into its own run is refused",
+               {{"run/summary.json", "{}\n"}, {"t.yaml", "{}\n"}},
+               nullptr,
+               "eval --rescore {D}/run --thresholds {D}/t.yaml --out {D}/run",
+               2,
+               {"input"}});
+  c.push_back({"eval --rescore over an earlier run is refused",
+               {{"run/summary.json", "{}\n"}, {"t.yaml", "{}\n"}, {"old/summary.json", "{}\n"}},
+               nullptr,
+               "eval --rescore {D}/run --thresholds {D}/t.yaml --out {D}/old",
+               2,
+               {"{D}/old", "not empty"}});
+  c.push_back({"eval --soak over an earlier run is refused",
+               {{"old/soak.json", "{}\n"}},
+               nullptr,
+               "eval --soak 1 --out {D}/old",
+               2,
+               {"{D}/old", "not empty"}});
+  c.push_back({"soak over an earlier run is refused",
+               {{"old/soak.json", "{}\n"}},
+               nullptr,
+               "soak --episodes 1 --out {D}/old",
+               2,
+               {"{D}/old", "not empty"}});
+  // --- strict YAML: duplicate keys, a second document, an empty file --------------------
+  c.push_back({"a config with a key given twice names both lines",
+               {{"config.yaml", "servo:\n  max_steps: 3\n  max_steps: 4\n"},
+                {"s.yaml", "config: config.yaml\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"config.yaml:3", "servo.max_steps: duplicate key (first given at line 2)"}});
+  c.push_back({"a headless script with a second document is refused",
+               {{"s.yaml", "max_ticks: 5\n---\nmax_ticks: 9\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml:", "second YAML document"}});
+  c.push_back({"an empty headless script is refused",
+               {{"s.yaml", ""}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml", "empty"}});
+  c.push_back({"a scenario with a key given twice is refused",
+               {{"sc.yaml", "name: x\nname: y\n"},
+                {"config.yaml", "@CONFIG"},
+                {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"sc.yaml:2", "name: duplicate key"}});
+  c.push_back({"a suite with a key given twice is refused",
+               {{"suite.yaml", "name: a\nname: b\n"}},
+               nullptr,
+               "eval --suite {D}/suite.yaml --out {D}/run",
+               2,
+               {"suite.yaml:2", "duplicate key"}});
+  c.push_back({"an empty thresholds file is refused",
+               {{"th.yaml", "\n"},
+                {"config.yaml", "servo:\n  meta_policy:\n    thresholds_file: {D}/th.yaml\n"},
+                {"s.yaml", "config: config.yaml\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"th.yaml", "empty"}});
+  // --- datasets: values no CRC catches --------------------------------------------------
+  for (const auto& [what, index, value] : std::vector<std::tuple<std::string, std::size_t, float>>{
+           {"a NaN cloud point", 7, std::numeric_limits<float>::quiet_NaN()},
+           {"a translation of 3e38 m", kDatasetTranslation, 3e38f},
+       }) {
+    auto make = [index = index, value = value](const TempDir& d) { bad_dataset(d, index, value); };
+    c.push_back({"train refuses a dataset with " + what,
+                 {},
+                 make,
+                 "train --data {D}/data --out {D}/ens-new --quiet",
+                 2,
+                 {"shard-0000-of-0001.tgds: record 1"}});
+    c.push_back({"validate refuses a dataset with " + what,
+                 {},
+                 [make](const TempDir& d) {
+                   make(d);
+                   copy_ensemble(d);
+                 },
+                 "validate --data {D}/data --ensemble {D}/ens --dry-run",
+                 2,
+                 {"shard-0000-of-0001.tgds: record 1"}});
+  }
   // An organised cloud with NaN holes (what depth sensors and PCL's sample files hold) is
   // valid input: the holes are dropped and the rest is drawn.
   c.push_back({"an organised cloud with NaN holes is read and drawn",

@@ -1,11 +1,17 @@
+#include "tissueguard/cloud/cloud_file.h"
+
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <type_traits>
+#include <vector>
 
-#include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
@@ -180,4 +186,67 @@ TEST_CASE("binary PCD data with float and double coordinates reads back, and ext
   std::ofstream(path, std::ios::binary) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
                                            "HEIGHT 1 0\nPOINTS 1\nDATA ascii\n0 0 0\n";
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("HEIGHT has 2 values"), FormatError);
+}
+
+namespace {
+// Packs one value of a PLY scalar type, little- or big-endian.
+template <typename T>
+void pack(std::string& out, double v, bool big) {
+  T x = static_cast<T>(std::is_integral<T>::value ? std::round(v) : v);
+  char b[sizeof(T)];
+  std::memcpy(b, &x, sizeof(T));
+  if (big) std::reverse(b, b + sizeof(T));
+  out.append(b, sizeof(T));
+}
+}  // namespace
+
+TEST_CASE(
+    "PLY coordinates of every scalar type are read as written, ASCII and binary of both byte "
+    "orders") {
+  // Points on a 1 mm grid; integer types hold the grid index (what such a file says is what
+  // is read: the loader never rescales).
+  const int n = 12;
+  struct Type {
+    std::string name;
+    double scale;  // file value = grid metres * scale
+    void (*put)(std::string&, double, bool);
+  };
+  const std::vector<Type> types = {{"double", 1.0, pack<double>},
+                                   {"float64", 1.0, pack<double>},
+                                   {"float", 1.0, pack<float>},
+                                   {"float32", 1.0, pack<float>},
+                                   {"int", 1000.0, pack<std::int32_t>},
+                                   {"int32", 1000.0, pack<std::int32_t>},
+                                   {"uint", 1000.0, pack<std::uint32_t>},
+                                   {"short", 1000.0, pack<std::int16_t>},
+                                   {"ushort", 1000.0, pack<std::uint16_t>},
+                                   {"char", 1000.0, pack<std::int8_t>},
+                                   {"uchar", 1000.0, pack<std::uint8_t>},
+                                   {"uint8", 1000.0, pack<std::uint8_t>}};
+  for (const auto& t : types)
+    for (const std::string format : {"ascii", "binary_little_endian", "binary_big_endian"}) {
+      INFO(t.name << " " << format);
+      std::string text = "ply\nformat " + format + " 1.0\nelement vertex " + std::to_string(n) +
+                         "\nproperty " + t.name + " x\nproperty " + t.name + " y\nproperty " +
+                         t.name + " z\nend_header\n";
+      Eigen::Matrix3Xf expected(3, n);
+      for (int i = 0; i < n; ++i) {
+        const int grid[3] = {i + 1, 2 * (i % 5), 7 + i % 3};  // [mm]
+        for (int c = 0; c < 3; ++c) {
+          const double v = grid[c] / 1000.0 * t.scale;
+          expected(c, i) = static_cast<float>(v);
+          if (format == "ascii")
+            text += (t.scale == 1.0 ? std::to_string(v) : std::to_string(std::lround(v))) +
+                    (c < 2 ? " " : "\n");
+          else
+            t.put(text, v, format == "binary_big_endian");
+        }
+      }
+      const std::string path = "/tmp/tg_cloud_type_" + t.name + "_" + format + ".ply";
+      std::ofstream(path, std::ios::binary) << text;
+      const auto f = cloud::load_cloud_file(path);
+      REQUIRE(f.points_m.cols() == n);
+      CHECK((f.points_m - expected).cwiseAbs().maxCoeff() < 1e-6f);
+      CHECK(f.points_m.row(2).minCoeff() > 0.0f);  // never the origin
+    }
 }

@@ -3,8 +3,11 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
@@ -101,4 +104,64 @@ TEST_CASE("a missing or bad thresholds file is an error naming the file and key"
   const std::string partial = write_temp("partial_thresholds", "meta_policy:\n  mode: position\n");
   auto q = write_temp("with_partial_thresholds", "servo:\n  meta_policy:\n    thresholds_file: " + partial + "\n");
   CHECK(error_of(q).find("required setting is missing") != std::string::npos);
+}
+
+TEST_CASE(
+    "the built-in defaults are the values config/default.yaml gives, and it gives every setting") {
+  // One source of defaults: a setting left out of a config file must mean what the shipped
+  // file says it means.
+  config::SettingsRecord shipped, builtin;
+  config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/default.yaml", &shipped);
+  config::load_app_config(write_temp("all_defaults", "{}\n"), &builtin);
+  REQUIRE(builtin.size() > 80);
+  CHECK(builtin.count("policy.batched") == 1);
+  for (const auto& [key, v] : builtin) {
+    INFO("setting: " << key);
+    REQUIRE(shipped.count(key) == 1);
+    CHECK_MESSAGE(shipped.at(key).given, "config/default.yaml does not list it");
+    CHECK(shipped.at(key).value == v.value);
+  }
+  CHECK(shipped.size() == builtin.size());
+}
+
+TEST_CASE("a key given twice in one map is refused with both lines, at any depth") {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"backend: sim\nbackend: dvrk\n", ":2: backend: duplicate key (first given at line 1)"},
+      {"servo:\n  max_steps: 3\n  termination_mm: 1\n  max_steps: 4\n",
+       ":4: servo.max_steps: duplicate key (first given at line 2)"},
+      {"servo:\n  meta_policy:\n    mode: position\n    mode: either\n",
+       ":4: servo.meta_policy.mode: duplicate key"},
+      {"servo: {max_steps: 3, max_steps: 4}\n", ":1: servo.max_steps: duplicate key"},
+      {"servo:\n  max_steps: 3\nservo:\n  termination_mm: 1\n", ":3: servo: duplicate key"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto p = write_temp("dup" + std::to_string(i), cases[i].first);
+    INFO(cases[i].first);
+    CHECK(error_of(p).rfind(p + cases[i].second, 0) == 0);
+  }
+  // The same key in two different maps is fine.
+  CHECK(error_of(
+            write_temp("dup_ok",
+                       "servo:\n  limits:\n    max_translation_m: 0.004\nros:\n  max_step_m: 0.01\n"
+                       "sim:\n  seed: 2\nconsole:\n  render_width: 320\n")) == "");
+}
+
+TEST_CASE("an empty file, a null document and a second document are refused") {
+  for (const std::string text : {"", "\n\n", "# only a comment\n", "~\n", "---\n"}) {
+    const auto p = write_temp("empty", text);
+    INFO("'" << text << "'");
+    CHECK(error_of(p) == p + ": the file is empty (write {} for all defaults)");
+  }
+  for (const std::string text : {"servo:\n  max_steps: 3\n---\nservo:\n  max_steps: 9\n",
+                                 "{}\n---\n{}\n", "---\nbackend: sim\n...\n---\nbackend: dvrk\n"}) {
+    const auto p = write_temp("two_docs", text);
+    INFO(text);
+    CHECK(error_of(p).find("a second YAML document") != std::string::npos);
+  }
+  CHECK(error_of(write_temp("explicit_defaults", "{}\n")) == "");
+  CHECK(error_of(write_temp("one_doc_marked", "---\nbackend: sim\n...\n")) == "");
+}
+
+TEST_CASE("a directory given as a YAML file is named") {
+  CHECK(error_of("/tmp") == "/tmp: is a directory, not a YAML file");
 }

@@ -1,16 +1,19 @@
 // The dataset generator: same seed -> same samples, valid samples, sharding, resume.
-#include <doctest/doctest.h>
+#include "tissueguard/hw/sim/datagen.h"
 
-#include <filesystem>
-#include <fstream>
-#include <iterator>
+#include <doctest/doctest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
 
 #include "tissueguard/config/scenario.h"
-#include "tissueguard/hw/sim/datagen.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/hw/sim/sample_generator.h"
 #include "tissueguard/io/dataset.h"
 
@@ -165,4 +168,74 @@ TEST_CASE("the datagen command rejects bad usage with exit status 2 and document
   CHECK(fs::exists(out / "dataset.yaml"));
   CHECK(io::DatasetReader(out.string()).count() == 5);
   fs::remove_all(out);
+}
+
+TEST_CASE("a run that disagrees with the directory's dataset.yaml is refused naming the conflict") {
+  const auto sc = scenario();
+  config::SimSettings sim;
+  DatagenOptions o;
+  o.count = 12;
+  o.seed = 3;
+  o.generator = small();
+  o.scenario_arg = "default";
+  const fs::path d = fresh("identity");
+  o.out_dir = d.string();
+  REQUIRE(run_datagen(sc, sim, o).written == 12);
+  const std::string identity = bytes(d / "dataset.yaml");
+  auto refused = [&](DatagenOptions x) -> std::string {
+    try {
+      run_datagen(sc, sim, x);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  DatagenOptions x = o;
+  x.shard = 0;
+  x.shards = 2;  // --shard 0/2 into a finished 0/1 dataset
+  CHECK(refused(x).find("another sharding") != std::string::npos);
+  x = o;
+  x.count = 5;  // fewer than the 12 already there: dataset.yaml would lie
+  CHECK(refused(x).find("holds 12 samples already, more than --count 5") != std::string::npos);
+  x = o;
+  x.seed = 4;
+  CHECK(refused(x).find("seed 3, this run has 4") != std::string::npos);
+  x = o;
+  x.generator.record_every = 3;
+  CHECK(refused(x).find("record_every") != std::string::npos);
+  // Nothing was changed by the refused runs.
+  CHECK(bytes(d / "dataset.yaml") == identity);
+  CHECK(io::DatasetReader(d.string(), nullptr).count() == 12);
+  // The same flags again: nothing to do, the identity is kept as it was.
+  CHECK(run_datagen(sc, sim, o).written == 12);
+  CHECK(bytes(d / "dataset.yaml") == identity);
+  fs::remove_all(d);
+}
+
+TEST_CASE("shards of different scenarios join one dataset and every scenario id is declared") {
+  config::SimSettings sim;
+  DatagenOptions o;
+  o.count = 8;
+  o.seed = 2;
+  o.shards = 2;
+  o.generator = small();
+  const fs::path d = fresh("families");
+  o.out_dir = d.string();
+  o.shard = 0;
+  o.scenario_arg = "default";
+  run_datagen(scenario(), sim, o);
+  o.shard = 1;
+  o.scenario_arg = "train_10kpa";
+  const auto other =
+      config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/train_10kpa.yaml");
+  run_datagen(other, sim, o);
+  const std::string identity = bytes(d / "dataset.yaml");
+  CHECK(identity.find("scenario_ids: [" + std::to_string(other.id) + "]") != std::string::npos);
+  io::DatasetReader r(d.string(), nullptr);
+  io::Sample s;
+  std::set<std::uint32_t> ids;
+  while (r.next(s)) ids.insert(s.scenario_id);
+  CHECK(ids == std::set<std::uint32_t>{static_cast<std::uint32_t>(scenario().id),
+                                       static_cast<std::uint32_t>(other.id)});
+  fs::remove_all(d);
 }

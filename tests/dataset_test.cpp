@@ -1,15 +1,20 @@
 // The dataset shard format: round trip, torn tails, resume, corruption.
-#include <doctest/doctest.h>
+#include "tissueguard/io/dataset.h"
 
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <Eigen/Geometry>
-#include <random>
+#include <doctest/doctest.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <tuple>
+#include <vector>
+
 #include "tissueguard/core/error.h"
-#include "tissueguard/io/dataset.h"
 
 namespace fs = std::filesystem;
 using tissueguard::FormatError;
@@ -233,5 +238,152 @@ TEST_CASE("a file that is not a shard is rejected with its name") {
   }
   CHECK(message.find("junk.tgds") != std::string::npos);
   CHECK(message.find("magic") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+namespace {
+
+// Sets float `index` of the payload of record `record` (P = 16, C = 4) and fixes the
+// record's CRC: a bad value that no CRC check can catch.
+void patch_float(const std::string& path, std::size_t record, std::size_t index, float value) {
+  std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+  const std::streamoff body_at = static_cast<std::streamoff>(kHeader + record * kRecord16x4 + 4);
+  std::vector<unsigned char> body(kRecord16x4 - 4);
+  f.seekg(body_at);
+  f.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
+  std::memcpy(body.data() + 12 + 4 * index, &value, 4);
+  const std::uint32_t crc = tissueguard::io::record_crc32(body.data(), body.size() - 4);
+  std::memcpy(body.data() + body.size() - 4, &crc, 4);
+  f.seekp(body_at);
+  f.write(reinterpret_cast<const char*>(body.data()), static_cast<std::streamsize>(body.size()));
+}
+
+// Float indices in a P = 16, C = 4 payload.
+constexpr std::size_t kCurrent = 0, kChannel = 3 * 16, kGoal = 4 * 16, kGrasp = 7 * 16,
+                      kTranslation = kGrasp + 3, kRotation = kTranslation + 3;
+
+std::string read_error(const std::string& path) {
+  try {
+    DatasetReader r(path, nullptr);
+    Sample s;
+    while (r.next(s)) {
+    }
+  } catch (const FormatError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE(
+    "values no CRC can catch are refused when read, naming the file, the record and the value") {
+  const float nan = std::numeric_limits<float>::quiet_NaN(),
+              inf = std::numeric_limits<float>::infinity();
+  const std::vector<std::tuple<std::size_t, float, std::string>> cases = {
+      {kCurrent + 5, nan, "current cloud point 5 is not finite"},
+      {kCurrent + 16 + 2, inf, "current cloud point 2 is not finite"},
+      {kGoal + 32 + 7, nan, "goal cloud point 7 is not finite"},
+      {kGoal + 1, 1e6f, "goal cloud point 1 is 1e+06 m from the base"},
+      {kChannel + 4, 0.5f, "current cloud manipulation channel 0 of point 4 is 0.5"},
+      {kGrasp + 1, nan, "grasp point 0 is not finite or absurd"},
+      {kTranslation, 3e38f, "translation 0 is 3e+38 m"},
+      {kTranslation + 2, -2.0f, "translation 0 is 2"},
+      {kTranslation + 1, nan, "translation 0 is not finite"},
+      {kRotation + 4, 2.0f, "rotation 0 is not a rotation matrix"},
+      {kRotation + 8, nan, "rotation 0 is not finite"},
+  };
+  for (const auto& [index, value, message] : cases) {
+    auto dir = fresh_dir("values");
+    const auto path = (dir / "shard-0000-of-0001.tgds").string();
+    {
+      DatasetWriter w(path, 16, 4);
+      for (int i = 0; i < 3; ++i) w.write(make_sample(i, 16, 4));
+    }
+    patch_float(path, 2, index, value);
+    const std::string e = read_error(path);
+    INFO(message << " -> " << e);
+    CHECK(e.find(path + ": record 2: " + message) == 0);
+    fs::remove_all(dir);
+  }
+  // The writer refuses the same values.
+  auto dir = fresh_dir("values_w");
+  DatasetWriter w((dir / "s.tgds").string(), 16, 4);
+  Sample s = make_sample(0, 16, 4);
+  s.translation_m[0].x() = 3e38f;
+  CHECK_THROWS_AS(w.write(s), FormatError);
+  s = make_sample(0, 16, 4);
+  s.rotation[0] *= 2.0f;
+  CHECK_THROWS_AS(w.write(s), FormatError);
+  fs::remove_all(dir);
+}
+
+TEST_CASE(
+    "a torn tail is reported with the counts, and so is a dataset short of its dataset.yaml "
+    "count") {
+  auto dir = fresh_dir("torn_warn");
+  const auto path = (dir / "shard-0000-of-0001.tgds").string();
+  {
+    DatasetWriter w(path, 16, 4);
+    for (int i = 0; i < 5; ++i) w.write(make_sample(3 * i, 16, 4));  // scenario id 0
+  }
+  fs::resize_file(path, kHeader + 4 * kRecord16x4 + 77);
+  std::ostringstream warn;
+  DatasetReader r(dir.string(), &warn);
+  CHECK(r.records() == 4);
+  CHECK(r.torn_bytes() == 77);
+  CHECK(warn.str().find(path + ": torn tail: 77 bytes after record 4") != std::string::npos);
+  CHECK(warn.str().find("4 whole records used") != std::string::npos);
+  std::ofstream(dir / "dataset.yaml")
+      << "format: tgds-1\nscenario_id: 0\ncount: 600\npoints: 16\nchannels: 4\n";
+  std::ostringstream warn2;
+  DatasetReader r2(dir.string(), &warn2);
+  CHECK(warn2.str().find("4 whole samples in the shards, dataset.yaml asks for 600") !=
+        std::string::npos);
+  std::ostringstream quiet;
+  fs::resize_file(path, kHeader + 4 * kRecord16x4);
+  std::ofstream(dir / "dataset.yaml")
+      << "format: tgds-1\nscenario_id: 0\ncount: 4\npoints: 16\nchannels: 4\n";
+  DatasetReader r3(dir.string(), &quiet);
+  CHECK(quiet.str().empty());
+  fs::remove_all(dir);
+}
+
+TEST_CASE(
+    "a garbage dataset.yaml and a record of a scenario it does not declare are refused by name") {
+  auto dir = fresh_dir("identity");
+  {
+    DatasetWriter w((dir / "shard-0000-of-0001.tgds").string(), 16, 4);
+    for (int i = 0; i < 3; ++i) w.write(make_sample(i, 16, 4));  // scenario ids 0, 1, 2
+  }
+  const std::string yaml = (dir / "dataset.yaml").string();
+  auto error_with = [&](const std::string& text) {
+    std::ofstream(yaml) << text;
+    return read_error(dir.string());
+  };
+  const std::string good = "format: tgds-1\ncount: 3\npoints: 16\nchannels: 4\n";
+  CHECK(error_with(good + "scenario_id: 0\nscenario_ids: [1, 2]\n") == "");
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"count: [3\n", "YAML syntax error"},
+      {"", "the file is empty"},
+      {"- just\n- a list\n", "expected a map"},
+      {"this is not yaml: [\n", "YAML syntax error"},
+      {"format: tgds-2\ncount: 3\npoints: 16\nchannels: 4\nscenario_id: 0\n",
+       "'format' is not tgds-1"},
+      {good + "scenario_id: zero\n", "'scenario_id' is not an integer"},
+      {good, "'scenario_id' is missing"},
+      {"format: tgds-1\ncount: 3\npoints: 1024\nchannels: 4\nscenario_id: 0\n",
+       "says 1024 points x 4 channels"},
+      {good + "scenario_id: 0\nscenario_id: 1\n", "duplicate key"},
+      {good + "scenario_id: 0\n", "record 1: scenario id 1 is not one of " + yaml + "'s scenarios"},
+      {good + "scenario_id: 0\nscenario_ids: [2]\n", "record 1: scenario id 1"},
+      {good + "scenario_id: 0\nscenario_ids: 1\n", "'scenario_ids' is not a list"},
+  };
+  for (const auto& [text, message] : bad) {
+    const std::string e = error_with(text);
+    INFO(text << " -> " << e);
+    CHECK(e.find(message) != std::string::npos);
+    CHECK(e.find("dataset.yaml") != std::string::npos);
+  }
   fs::remove_all(dir);
 }

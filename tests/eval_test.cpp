@@ -69,6 +69,13 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   std::ifstream th(kRoot + "/th.yaml");
   std::string y((std::istreambuf_iterator<char>(th)), {});
   CHECK(y.find("position_threshold_mm2:") != std::string::npos);
+  // A full disk under the thresholds file fails naming it; the trials are never an output.
+  std::string full;
+  CHECK(sh(bin + " calibrate --trials " + kRoot + "/run --out /dev/full", &full) == 1);
+  CHECK(full.find("/dev/full") != std::string::npos);
+  CHECK(sh(bin + " calibrate --trials " + kRoot + "/run --out " + kRoot + "/run/trials.jsonl",
+           &full) == 2);
+  CHECK(full.find("input") != std::string::npos);
   // The results page is generated from the run, figures copied beside it.
   const int rrc = sh(bin + " eval --report " + kRoot + "/run --docs " + kRoot + "/docs", &out);
   INFO(out);

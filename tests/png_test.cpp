@@ -1,12 +1,14 @@
 // PNG round trips through libpng: pixels, size, orientation and the caption.
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
-#include <unistd.h>
 #include <fstream>
+#include <iterator>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/render/png_file.h"
 
 using namespace tissueguard::render;
@@ -80,6 +82,24 @@ TEST_CASE("reading a file that is not a PNG throws a FormatError naming it") {
   CHECK_THROWS_AS(read_png((temp_dir() / "missing.png").string()), tissueguard::FormatError);
 }
 
-TEST_CASE("writing into a folder that does not exist throws a FormatError") {
-  CHECK_THROWS_AS(write_png("/nonexistent-dir-tg/x.png", pattern(4, 4)), tissueguard::FormatError);
+TEST_CASE("a write that fails throws an OutputError naming the file and leaves no half file") {
+  CHECK_THROWS_AS(write_png("/nonexistent-dir-tg/x.png", pattern(4, 4)),
+                  tissueguard::io::OutputError);
+  // A full disk: /dev/full takes the open and fails every write.
+  try {
+    write_png("/dev/full", pattern(64, 64), "caption");
+    FAIL("no error on a full disk");
+  } catch (const tissueguard::io::OutputError& e) {
+    CHECK(std::string(e.what()).find("/dev/full") != std::string::npos);
+  }
+  // An earlier picture survives a write that fails (the new one goes to a temporary first),
+  // and no temporary is left behind.
+  const auto dir = temp_dir() / "kept";
+  fs::create_directories(dir);
+  const std::string path = (dir / "kept.png").string();
+  write_png(path, pattern(8, 8));
+  const auto before = read_png(path).image.rgba;
+  CHECK_THROWS_AS(write_png(path, Image()), tissueguard::FormatError);  // refused, nothing written
+  CHECK(read_png(path).image.rgba == before);
+  CHECK(std::distance(fs::directory_iterator(dir), fs::directory_iterator()) == 1);
 }

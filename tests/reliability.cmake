@@ -2,7 +2,7 @@
 # simulated backend, crash safety (SIGKILL mid-episode, terminal restore). They run the
 # tissueguard binary (TG_BIN) and write a small random ensemble, hence tg_policy.
 if(TARGET tg_ui AND TARGET tg_policy AND TARGET tg_cloud)
-  foreach(unit bad_input fault_injection crash_safety)
+  foreach(unit bad_input fault_injection crash_safety soak)
     tg_test(${unit} LIBS tg_policy tg_cloud tg_io LABELS reliability integration torch TIMEOUT 300)
     if(TARGET ${unit}_test)
       add_dependencies(${unit}_test tissueguard)

@@ -1,7 +1,10 @@
 #include "command.h"
 
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <sstream>
 
 namespace tissueguard::cli {
 
@@ -61,29 +64,91 @@ std::string Args::get_or(const std::string& flag, const std::string& fallback) {
   return v ? *v : fallback;
 }
 
-long Args::get_int(const std::string& flag, long fallback) {
-  auto v = get(flag);
-  if (!v) return fallback;
+namespace {
+
+std::string number_text(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+std::string range_text(IntRange r) {
+  return std::to_string(r.min) + " .. " + std::to_string(r.max);
+}
+
+std::string range_text(RealRange r) {
+  return std::string(r.open_min ? "(" : "[") + number_text(r.min) + ", " + number_text(r.max) +
+         (r.open_max ? ")" : "]");
+}
+
+}  // namespace
+
+long parse_int(const std::string& flag, const std::string& text, IntRange range) {
+  const std::string what = "flag --" + flag + ": '" + text + "'";
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text.front())))
+    throw UsageError(what + " is not an integer");
+  errno = 0;
   char* end = nullptr;
-  long x = std::strtol(v->c_str(), &end, 10);
-  if (end == v->c_str() || *end != '\0')
-    throw UsageError("flag --" + flag + ": '" + *v + "' is not an integer");
+  const long x = std::strtol(text.c_str(), &end, 10);
+  if (end == text.c_str() || *end != '\0') throw UsageError(what + " is not an integer");
+  if (errno == ERANGE || x < range.min || x > range.max)
+    throw UsageError(what + " is out of range (" + range_text(range) + ")");
   return x;
 }
 
-std::optional<double> Args::get_double_opt(const std::string& flag) {
+double parse_real(const std::string& flag, const std::string& text, RealRange range) {
+  const std::string what = "flag --" + flag + ": '" + text + "'";
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text.front())))
+    throw UsageError(what + " is not a number");
+  errno = 0;
+  char* end = nullptr;
+  const double x = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0') throw UsageError(what + " is not a number");
+  if (errno == ERANGE || !std::isfinite(x)) throw UsageError(what + " is not a finite number");
+  const bool below = range.open_min ? !(x > range.min) : !(x >= range.min);
+  const bool above = range.open_max ? !(x < range.max) : !(x <= range.max);
+  if (below || above) throw UsageError(what + " is out of range " + range_text(range));
+  return x;
+}
+
+std::vector<std::array<double, 3>> parse_points(const std::string& flag, const std::string& text,
+                                                RealRange range, bool several) {
+  std::vector<std::array<double, 3>> out;
+  std::stringstream all(text);
+  std::string one;
+  while (std::getline(all, one, ';')) {
+    std::stringstream ss(one);
+    std::string part;
+    std::vector<double> v;
+    while (std::getline(ss, part, ',')) v.push_back(parse_real(flag, part, range));
+    if (v.size() != 3)
+      throw UsageError("flag --" + flag + ": '" + text + "' needs three numbers x,y,z");
+    out.push_back({v[0], v[1], v[2]});
+  }
+  if (out.empty() || (!several && out.size() != 1))
+    throw UsageError("flag --" + flag + ": '" + text + "' is not " +
+                     (several ? "x,y,z[;x,y,z]" : "x,y,z"));
+  return out;
+}
+
+long Args::get_int(const std::string& flag, long fallback, IntRange range) {
+  return get_int_opt(flag, range).value_or(fallback);
+}
+
+std::optional<long> Args::get_int_opt(const std::string& flag, IntRange range) {
   auto v = get(flag);
   if (!v) return std::nullopt;
-  char* end = nullptr;
-  double x = std::strtod(v->c_str(), &end);
-  if (end == v->c_str() || *end != '\0' || !std::isfinite(x))
-    throw UsageError("flag --" + flag + ": '" + *v + "' is not a finite number");
-  return x;
+  return parse_int(flag, *v, range);
 }
 
-double Args::get_double(const std::string& flag, double fallback) {
-  auto v = get_double_opt(flag);
-  return v ? *v : fallback;
+std::optional<double> Args::get_double_opt(const std::string& flag, RealRange range) {
+  auto v = get(flag);
+  if (!v) return std::nullopt;
+  return parse_real(flag, *v, range);
+}
+
+double Args::get_double(const std::string& flag, double fallback, RealRange range) {
+  return get_double_opt(flag, range).value_or(fallback);
 }
 
 bool Args::flag(const std::string& name) {

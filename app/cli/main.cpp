@@ -2,9 +2,11 @@
 #include <malloc.h>
 
 #include <iostream>
+#include <new>
 
 #include "command.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 
 namespace {
 
@@ -65,6 +67,15 @@ int main(int argc, char** argv) {
   } catch (const tissueguard::CloudError& e) {
     std::cerr << "tissueguard " << name << ": " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const tissueguard::io::OutputConflict& e) {
+    std::cerr << "tissueguard " << name << ": " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const tissueguard::io::OutputError& e) {
+    std::cerr << "tissueguard " << name << ": " << e.what() << "\n";
+    return kExitFailed;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "tissueguard " << name << ": error: out of memory\n";
+    return kExitFailed;
   } catch (const std::exception& e) {
     std::cerr << "tissueguard " << name << ": error: " << e.what() << "\n";
     return kExitFailed;

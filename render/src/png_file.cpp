@@ -11,6 +11,7 @@
 
 #include "cairo_image.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 
 namespace tissueguard::render {
 
@@ -99,12 +100,11 @@ Image with_caption(const Image& image, const std::string& caption) {
 void write_png(const std::string& path, const Image& image, const std::string& caption) {
   if (image.empty()) throw FormatError(path + ": refusing to write an empty image");
   const Image img = with_caption(image, caption);
-  File f(std::fopen(path.c_str(), "wb"));
-  if (!f) throw FormatError(path + ": cannot open for writing: " + std::strerror(errno));
+  io::OutputFile f(path);  // a temporary renamed into place once every byte is on disk
   ErrorSink sink;
-  if (!write_rows(f.get(), img, caption.c_str(), &sink))
-    throw FormatError(path + ": PNG write failed: " + sink.message);
-  if (std::fflush(f.get()) != 0) throw FormatError(path + ": write failed: " + std::strerror(errno));
+  if (!write_rows(f.handle(), img, caption.c_str(), &sink))
+    throw io::OutputError(path + ": PNG write failed: " + sink.message);
+  f.commit();
 }
 
 namespace {

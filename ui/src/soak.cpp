@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/session.h"
 
 namespace tissueguard::ui {
@@ -120,9 +121,7 @@ SoakReport run_soak(const config::AppConfig& cfg, int episodes, const std::strin
     if (progress) progress(r);
   }
   const std::string report = (fs::path(out_dir) / "soak.json").string();
-  std::ofstream out(report);
-  if (!out) throw FormatError(report + ": cannot write the soak report");
-  out << r.to_json() << "\n";
+  io::write_file(report, r.to_json() + "\n");
   return r;
 }
 

@@ -65,17 +65,18 @@ nlohmann::json stages_json(const Timing& t) {
 }
 
 int run(Args& args) {
-  const int members = static_cast<int>(args.get_int("members", 5));
-  const int points_flag = static_cast<int>(args.get_int("points", 0));
-  const int threads = static_cast<int>(args.get_int("threads", 2));
-  const int repeat = static_cast<int>(args.get_int("repeat", 10));
-  const int samples = static_cast<int>(args.get_int("samples", 100));
-  const double rate = args.get_double("rate", 0.5);
+  const int members = static_cast<int>(args.get_int("members", 5, {1, 64}));
+  const int points_flag = static_cast<int>(args.get_int_opt("points", {16, 16384}).value_or(0));
+  const int threads = static_cast<int>(args.get_int("threads", 2, {0, 256}));
+  const int repeat = static_cast<int>(args.get_int("repeat", 10, {1, 100000}));
+  const int samples = static_cast<int>(args.get_int("samples", 100, {1, 10000}));
+  const double rate = args.get_double("rate", 0.5, {0.0, 1.0, false, true});
   const std::string arch_flag = args.get_or("arch", "lite,reference");
   const bool stock_malloc = args.flag("stock-malloc");
   const std::string device = args.get_or("device", "cpu");
   args.finish();
-  if (members < 1 || repeat < 1 || samples < 1) throw UsageError("--members, --repeat, --samples must be >= 1");
+  if (const std::string why = policy::device_problem(device); !why.empty())
+    throw UsageError("flag --device: " + why);
 
   policy::configure_runtime({threads, !stock_malloc});
   policy::EnsembleOptions o;

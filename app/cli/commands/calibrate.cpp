@@ -1,11 +1,12 @@
 // tissueguard calibrate: thresholds for the meta-policy from recorded trials.
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "command.h"
 #include "tissueguard/core/calibration.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/evaluation.h"
 
 namespace tissueguard::cli {
@@ -15,11 +16,14 @@ int run(Args& args) {
   const std::string trials_dir = args.require("trials");
   const std::string out = args.require("out");
   const std::string mode = args.get_or("mode", "position");
-  auto p_fail = args.get_double_opt("p-fail-fp");
-  auto budget = args.get_double_opt("budget");
-  auto alpha = args.get_double_opt("alpha");
+  auto p_fail = args.get_double_opt("p-fail-fp", {0.0, 1.0});
+  auto budget = args.get_double_opt("budget", {0.0, 1.0});
+  auto alpha = args.get_double_opt("alpha", {0.0, 1.0, true, true});
   const bool all = args.flag("all-trials");
   args.finish();
+  const std::string trials_file = trials_dir + "/trials.jsonl",
+                    summary_file = trials_dir + "/summary.json";
+  io::check_output_file(out, "--out", {trials_file, summary_file});
   if ((p_fail ? 1 : 0) + (budget ? 1 : 0) + (alpha ? 1 : 0) > 1)
     throw UsageError("give one of --p-fail-fp, --budget, --alpha");
   if (mode != "position" && mode != "rotation" && mode != "both" && mode != "either")
@@ -60,8 +64,7 @@ int run(Args& args) {
                     {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
                     {"auroc", roc_auc(s)}};
   }
-  std::ofstream f(out);
-  if (!f) throw UsageError(out + ": cannot write");
+  std::ostringstream f;
   f << "# Thresholds calibrated by `tissueguard calibrate` on " << used.size() << " trials of "
     << trials_dir << "\n# method: "
     << (alpha ? "conformal alpha " + std::to_string(*alpha)
@@ -70,6 +73,7 @@ int run(Args& args) {
     << "  position_threshold_mm2: " << th[0] << "   # request when u_p(1) is above [mm^2/step]\n"
     << "  rotation_threshold_rad: " << th[1] << "   # request when u_R(1) is above [rad/step]\n"
     << "calibration:\n  report: '" << report.dump() << "'\n";
+  io::write_file(out, f.str());
   std::cout << report.dump(2) << "\n";
   return kExitOk;
 }

@@ -3,36 +3,17 @@
 #if defined(HAVE_TG_UI)  // built only when the libraries it needs are in the tree
 #include <ctime>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/console.h"
 #include "tissueguard/ui/session.h"
 
 namespace tissueguard::cli {
 namespace {
-
-std::vector<Eigen::Vector3d> parse_points(const std::string& flag, const std::string& text) {
-  // "x,y,z" or "x,y,z;x,y,z" [m]
-  std::vector<Eigen::Vector3d> out;
-  std::stringstream all(text);
-  std::string one;
-  while (std::getline(all, one, ';')) {
-    std::stringstream ss(one);
-    std::string part;
-    std::vector<double> v;
-    while (std::getline(ss, part, ',')) {
-      char* end = nullptr;
-      const double x = std::strtod(part.c_str(), &end);
-      if (end == part.c_str() || *end != '\0') throw UsageError("--" + flag + ": '" + text + "' is not x,y,z");
-      v.push_back(x);
-    }
-    if (v.size() != 3) throw UsageError("--" + flag + ": '" + text + "' needs three numbers x,y,z");
-    out.emplace_back(v[0], v[1], v[2]);
-  }
-  return out;
-}
 
 int run(Args& args) {
   const std::string config_path = args.get_or("config", config::default_config_path());
@@ -44,8 +25,10 @@ int run(Args& args) {
   }
   if (auto s = args.get("scenario")) cfg.scenario = *s;
   if (auto m = args.get("mode")) cfg.servo.meta.mode = threshold_mode_from_string(*m);
-  if (auto t = args.get_double_opt("position-threshold")) cfg.servo.meta.position_threshold_mm2 = *t;
-  if (auto t = args.get_double_opt("rotation-threshold")) cfg.servo.meta.rotation_threshold_rad = *t;
+  if (auto t = args.get_double_opt("position-threshold", {-1e6, 1e6}))
+    cfg.servo.meta.position_threshold_mm2 = *t;
+  if (auto t = args.get_double_opt("rotation-threshold", {-10.0, 10.0}))
+    cfg.servo.meta.rotation_threshold_rad = *t;
 
   ui::SessionOptions so;
   char stamp[32];
@@ -56,10 +39,13 @@ int run(Args& args) {
   so.run_dir = args.get_or("record", std::string("runs/console-") + stamp);
   so.scenario_name = cfg.scenario;
   so.keyboard_teleop = true;
-  so.backend.trial_seed = static_cast<std::uint64_t>(args.get_int("seed", 1));
+  so.backend.trial_seed =
+      static_cast<std::uint64_t>(args.get_int("seed", 1, {0, std::numeric_limits<long>::max()}));
   so.backend.replay_file = args.get_or("replay", "");
   so.backend.goal_file = args.get_or("goal", "");
-  if (auto g = args.get("grasp")) so.backend.grasps_m = parse_points("grasp", *g);
+  if (auto g = args.get("grasp"))
+    for (const auto& p : parse_points("grasp", *g, {-10.0, 10.0}, true))
+      so.backend.grasps_m.emplace_back(p[0], p[1], p[2]);
   if (cfg.backend == "replay" && so.backend.replay_file.empty())
     throw UsageError("--backend replay needs --replay F.jsonl (a recorded episode)");
 
@@ -74,6 +60,8 @@ int run(Args& args) {
   if (args.flag("ascii")) opt.unicode = false;
   if (auto d = args.get("snapshot-dir")) opt.settings.snapshot_dir = *d;
   args.finish();
+  io::check_output_dir(so.run_dir, "--record",
+                       {config_path, so.backend.replay_file, so.backend.goal_file});
 
   ui::Backend backend = ui::make_backend(cfg, so.backend);
   auto policy = ui::load_configured_policy(cfg);
@@ -96,7 +84,8 @@ const Registration reg{
     "  --config F              configuration (default config/default.yaml)\n"
     "  --backend B             sim (default), dvrk (ROS1 + dVRK) or replay\n"
     "  --scenario F            scenario file for the sim backend\n"
-    "  --record DIR            where the episode record goes (default runs/console-<time>)\n"
+    "  --record DIR            where the episode record goes, new or empty (default\n"
+    "                          runs/console-<time>)\n"
     "  --replay F              recorded episode for --backend replay\n"
     "  --goal F                dvrk: goal cloud (PCD/PLY, base frame)\n"
     "  --grasp X,Y,Z           dvrk: grasp point [m] (';' between arms)\n"

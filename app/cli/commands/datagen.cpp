@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
@@ -32,33 +33,24 @@ std::string clock_text(double s) {
 
 void parse_shard(const std::string& text, int& index, int& count) {
   const auto slash = text.find('/');
-  char* end = nullptr;
   if (slash == std::string::npos) throw UsageError("--shard: expected I/N, got '" + text + "'");
-  const std::string a = text.substr(0, slash), b = text.substr(slash + 1);
-  index = static_cast<int>(std::strtol(a.c_str(), &end, 10));
-  if (a.empty() || *end) throw UsageError("--shard: '" + a + "' is not an integer");
-  count = static_cast<int>(std::strtol(b.c_str(), &end, 10));
-  if (b.empty() || *end) throw UsageError("--shard: '" + b + "' is not an integer");
-  if (count < 1 || index < 0 || index >= count)
-    throw UsageError("--shard " + text + ": need 0 <= I < N");
+  count = static_cast<int>(parse_int("shard", text.substr(slash + 1), {1, 9999}));
+  index = static_cast<int>(parse_int("shard", text.substr(0, slash), {0, 9998}));
+  if (index >= count) throw UsageError("--shard " + text + ": need 0 <= I < N");
 }
 
 int run(Args& args) {
   hw::sim::DatagenOptions opt;
   opt.scenario_arg = args.require("scenario");
-  const long count = args.get_int("count", -1);
-  if (count < 1) throw UsageError("--count N is required and must be >= 1");
-  opt.count = static_cast<std::size_t>(count);
+  const auto count = args.get_int_opt("count", {1, 100000000});
+  if (!count) throw UsageError("missing required flag --count N (samples, >= 1)");
+  opt.count = static_cast<std::size_t>(*count);
   opt.out_dir = args.require("out");
   parse_shard(args.get_or("shard", "0/1"), opt.shard, opt.shards);
-  const long seed = args.get_int("seed", 1);
-  if (seed < 0) throw UsageError("--seed must be >= 0");
-  opt.seed = static_cast<std::uint64_t>(seed);
-  opt.generator.points = static_cast<int>(args.get_int("points", 1024));
-  if (opt.generator.points < 16 || opt.generator.points > 16384)
-    throw UsageError("--points must be in 16..16384");
-  opt.generator.record_every = static_cast<int>(args.get_int("record-every", 2));
-  if (opt.generator.record_every < 1) throw UsageError("--record-every must be >= 1");
+  opt.seed =
+      static_cast<std::uint64_t>(args.get_int("seed", 1, {0, std::numeric_limits<long>::max()}));
+  opt.generator.points = static_cast<int>(args.get_int("points", 1024, {16, 16384}));
+  opt.generator.record_every = static_cast<int>(args.get_int("record-every", 2, {1, 1000000}));
   const bool quiet = args.flag("quiet");
   auto config_path = args.get("config");
   args.finish();

@@ -10,6 +10,7 @@
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/evaluation.h"
 #include "tissueguard/ui/soak.h"
 
@@ -38,6 +39,10 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   const json s = json::parse(in);
   const std::string table = text_of(fs::path(run_dir) / "table.md");
   const fs::path results = fs::path(docs_dir) / "results";
+  if (io::same_or_inside(results.string(), run_dir) ||
+      io::same_or_inside(run_dir, results.string()))
+    throw io::OutputConflict(results.string() + ": --docs would copy the run " + run_dir +
+                             " onto itself");
   fs::create_directories(results);
   fs::copy_file(fs::path(run_dir) / "summary.json", results / "summary.json",
                 fs::copy_options::overwrite_existing);
@@ -134,7 +139,7 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   else
     md << "tissueguard eval --report RUN --docs docs\n";
   md << "```\n";
-  std::ofstream(fs::path(docs_dir) / "RESULTS.md") << md.str();
+  io::write_file((fs::path(docs_dir) / "RESULTS.md").string(), md.str());
   std::cout << (fs::path(docs_dir) / "RESULTS.md").string() << "\n";
   return kExitOk;
 }
@@ -149,18 +154,20 @@ int run(Args& args) {
     const std::string thresholds = args.require("thresholds");
     const std::string out = args.require("out");
     args.finish();
+    io::claim_output_dir(out, "--out", {*rescore, thresholds});
     auto results = ui::rescore_run(*rescore, thresholds, out);
     std::cout << "trials: " << results.size() << " rescored with " << thresholds << "\nresults: " << out
               << "/summary.json, " << out << "/table.md, " << out << "/trials.jsonl\n";
     return kExitOk;
   }
-  const long soak = args.get_int("soak", 0);
+  const long soak = args.get_int("soak", 0, {0, 10000000});
   if (soak > 0) {
     // Soak: N simulated episodes back to back, memory over time, stuck states.
     const std::string out = args.require("out");
     const std::string config_path = args.get_or("config", config::default_config_path());
     args.finish();
     auto cfg = config::load_app_config(config_path);
+    io::claim_output_dir(out, "--out", {config_path});
     auto report = ui::run_soak(cfg, static_cast<int>(soak), out, [](const ui::SoakReport& r) {
       std::fprintf(stderr, "\r[%d] finished %d stuck %d RSS %ld KiB", r.episodes, r.finished, r.stuck,
                    r.rss_last_kb);
@@ -171,10 +178,11 @@ int run(Args& args) {
   }
   const std::string suite_path = args.require("suite");
   const std::string out = args.require("out");
-  const long workers = args.get_int("workers", -1);
+  const auto workers = args.get_int_opt("workers", {0, 256});
   args.finish();
   ui::Suite suite = ui::load_suite(suite_path);
-  if (workers >= 0) suite.workers = static_cast<int>(workers);
+  io::claim_output_dir(out, "--out", {suite_path});
+  if (workers) suite.workers = static_cast<int>(*workers);
   ui::EvalOptions o;
   o.out_dir = out;
   const auto t0 = std::chrono::steady_clock::now();
@@ -197,7 +205,8 @@ const Registration reg{
     "       tissueguard eval --report RUN [--docs DIR]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
     "  meta-policy requests, again with the simulated surgeon (the system outcome).\n"
-    "  Writes DIR/trials.jsonl, DIR/summary.json, DIR/table.md and the figures\n"
+    "  Writes DIR/trials.jsonl, DIR/summary.json, DIR/table.md and the figures (DIR must be\n"
+    "  new or empty: an earlier run is never mixed into a new one)\n"
     "  (threshold sweep, distributions with KL, ROC). --workers: parallel trials\n"
     "  (default: the suite's, else all cores). Suites: config/suites/.\n"
     "  --soak N: N simulated episodes back to back; reports RSS after each and any stuck\n"
@@ -205,7 +214,8 @@ const Registration reg{
     "  --rescore RUN: the same outputs for other thresholds (from tissueguard calibrate),\n"
     "  without simulating again; RUN must come from a suite with `system_runs: all`.\n"
     "  --report RUN: write DIR/RESULTS.md (default docs/) from an eval run directory and\n"
-    "  copy its summary.json and figures into DIR/results/.",
+    "  copy its summary.json and figures into DIR/results/ (these generated files are\n"
+    "  replaced).",
     run};
 
 }  // namespace

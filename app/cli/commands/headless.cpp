@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/headless.h"
 
 namespace tissueguard::cli {
@@ -12,6 +13,7 @@ int run(Args& args) {
   const std::string out = args.require("out");
   args.finish();
   auto script = ui::load_headless_script(script_path);
+  io::claim_output_dir(out, "--out", {script_path, script.config, script.scenario, script.replay});
   auto result = ui::run_headless(script, out);
   std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
   for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";
@@ -23,8 +25,8 @@ const Registration reg{
     "--script F.yaml --out DIR\n\n"
     "  Runs the supervised loop as the console would, with surgeon actions, fault\n"
     "  injections and expectations from the script (docs/headless.md). Writes\n"
-    "  DIR/episode.jsonl, DIR/summary.json and DIR/final.png. Exit 1 when an expectation\n"
-    "  fails, 2 on bad input.",
+    "  DIR/episode.jsonl, DIR/summary.json and DIR/final.png; DIR must be new or empty.\n"
+    "  Exit 1 when an expectation fails, 2 on bad input.",
     run};
 
 }  // namespace

@@ -1,6 +1,7 @@
 // tissueguard metrics: the paper's figures from a confusion table.
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "command.h"
@@ -16,9 +17,9 @@ nlohmann::json number_or_null(double v) {
 int run(Args& args) {
   Confusion c;
   auto count = [&](const char* name) {
-    long v = args.get_int(name, -1);
-    if (v < 0) throw UsageError(std::string("--") + name + " is required and must be >= 0");
-    return static_cast<int>(v);
+    const auto v = args.get_int_opt(name, {0, std::numeric_limits<int>::max()});
+    if (!v) throw UsageError(std::string("missing required flag --") + name + " (a count >= 0)");
+    return static_cast<int>(*v);
   };
   c.tp = count("tp");
   c.fp = count("fp");

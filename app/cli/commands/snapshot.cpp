@@ -6,9 +6,10 @@
 #include <sstream>
 
 #include "command.h"
-#include "tissueguard/core/error.h"
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/render/cloud_renderer.h"
 #include "tissueguard/render/png_file.h"
 
@@ -31,21 +32,6 @@ Eigen::Matrix3Xf base_frame_points(const std::string& path) {
   return out;
 }
 
-Eigen::Vector3d parse_xyz(const std::string& text) {
-  std::stringstream ss(text);
-  std::string part;
-  std::vector<double> v;
-  while (std::getline(ss, part, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(part.c_str(), &end);
-    if (end == part.c_str() || *end != '\0' || !std::isfinite(x))
-      throw UsageError("--grasp: '" + text + "' is not X,Y,Z");
-    v.push_back(x);
-  }
-  if (v.size() != 3) throw UsageError("--grasp: '" + text + "' needs three numbers X,Y,Z");
-  return {v[0], v[1], v[2]};
-}
-
 int run(Args& args) {
   const std::string current = args.require("current");
   const std::string goal = args.require("goal");
@@ -53,23 +39,24 @@ int run(Args& args) {
   const auto grasp = args.get("grasp");
   const std::string config_path = args.get_or("config", config::default_config_path());
   const config::AppConfig cfg = config::load_app_config(config_path);
-  const int width = static_cast<int>(args.get_int("width", cfg.console.render_width));
-  const int height = static_cast<int>(args.get_int("height", cfg.console.render_height));
-  const double azimuth_deg = args.get_double("azimuth", -90.0);
-  const double elevation_deg = args.get_double("elevation", 50.0);
-  const double zoom = args.get_double("zoom", 1.0);
+  const int width = static_cast<int>(args.get_int("width", cfg.console.render_width, {16, 8192}));
+  const int height =
+      static_cast<int>(args.get_int("height", cfg.console.render_height, {16, 8192}));
+  const double azimuth_deg = args.get_double("azimuth", -90.0, {-360.0, 360.0});
+  const double elevation_deg = args.get_double("elevation", 50.0, {-90.0, 90.0});
+  const double zoom = args.get_double("zoom", 1.0, {0.0, 1000.0, true, false});
   std::string caption = args.get_or("caption", "");
   const bool no_caption = args.flag("no-caption");
   args.finish();
-  if (width < 16 || height < 16 || width > 8192 || height > 8192)
-    throw UsageError("--width/--height: " + std::to_string(width) + "x" + std::to_string(height) +
-                     " is outside 16..8192");
-  if (!(zoom > 0)) throw UsageError("--zoom must be positive");
+  io::check_output_file(out, "--out", {current, goal, config_path});
 
   render::Scene scene;
   scene.current_m = base_frame_points(current);
   scene.goal_m = base_frame_points(goal);
-  if (grasp) scene.grasp_point_m = parse_xyz(*grasp);
+  if (grasp) {
+    const auto g = parse_points("grasp", *grasp, {-10.0, 10.0}, false).front();
+    scene.grasp_point_m = Eigen::Vector3d(g[0], g[1], g[2]);
+  }
   scene.style.current = render::rgb_from(cfg.console.current_colour);
   scene.style.goal = render::rgb_from(cfg.console.goal_colour);
   scene.style.grasp = render::rgb_from(cfg.console.grasp_colour);

@@ -4,11 +4,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <sstream>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/io/output.h"
+#include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/trainer.h"
 
 namespace tissueguard::cli {
@@ -31,6 +34,19 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : s / static_cast<double>(v.size());
 }
 
+// --force: the files of an earlier ensemble in DIR go first, so that no member of it is
+// left beside the new ones; anything else in DIR (a README) stays.
+void remove_ensemble(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    const bool member = name.rfind("member-", 0) == 0 && e.path().extension() == ".tgm";
+    if (name == "manifest.yaml" || name == "checkpoint" || member) fs::remove_all(e.path());
+  }
+}
+
 int run(Args& args) {
   // Defaults: the config's policy.train section when --config is given, else the
   // reference's numbers (the same values config/default.yaml documents).
@@ -47,24 +63,29 @@ int run(Args& args) {
   o.hp.dropout_rate = ps.train.dropout_rate;
   o.data = args.require("data");
   o.out = args.require("out");
-  o.members = static_cast<int>(args.get_int("members", ps.train.members));
+  o.members = static_cast<int>(args.get_int("members", ps.train.members, {1, 64}));
   o.arch = policy::architecture_by_name(args.get_or("arch", ps.train.arch));
-  o.hp.epochs = static_cast<int>(args.get_int("epochs", o.hp.epochs));
-  o.hp.batch = static_cast<int>(args.get_int("batch", o.hp.batch));
-  o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate);
-  o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs));
-  o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate);
+  o.hp.epochs = static_cast<int>(args.get_int("epochs", o.hp.epochs, {1, 100000}));
+  o.hp.batch = static_cast<int>(args.get_int("batch", o.hp.batch, {1, 100000}));
+  o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate, {1e-8, 1.0});
+  o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs, {1, 100000}));
+  o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate, {0.0, 0.95});
   o.resume = args.flag("resume");
-  o.threads = static_cast<int>(args.get_int("threads", ps.threads));
-  o.seed = args.get_int("seed", ps.seed);
+  const bool force = args.flag("force");
+  o.threads = static_cast<int>(args.get_int("threads", ps.threads, {0, 256}));
+  o.seed = args.get_int("seed", ps.seed, {0, 4294967295L});
   o.device = args.get_or("device", ps.device);
-  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
+  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0, {0, 1000000000000L}));
   const bool quiet = args.flag("quiet");
   args.finish();
-  if (o.members < 1 || o.members > 64) throw UsageError("--members must be in 1..64");
-  if (o.hp.epochs < 1) throw UsageError("--epochs must be at least 1");
-  if (o.hp.batch < 1) throw UsageError("--batch must be at least 1");
-  if (!(o.hp.dropout_rate >= 0 && o.hp.dropout_rate < 1)) throw UsageError("--dropout must be in [0, 1)");
+  if (const std::string why = policy::device_problem(o.device); !why.empty())
+    throw UsageError("flag --device: " + why);
+  if (o.resume && force)
+    throw UsageError("--resume continues the ensemble in --out, --force replaces it: give one");
+  if (io::same_or_inside(o.data, o.out))
+    throw io::OutputConflict(o.out + ": --out would write over the dataset " + o.data);
+  if (force) remove_ensemble(o.out);
+  if (!o.resume && !force) io::claim_output_dir(o.out, "--out", {o.data});
 
   const bool tty = isatty(STDERR_FILENO);
   o.progress = [&](const policy::TrainProgress& p) {
@@ -116,12 +137,13 @@ int run(Args& args) {
 const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
-    "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume]\n"
+    "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
     "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
     "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm;\n"
-    "                   DIR/checkpoint holds the state after every epoch\n"
+    "                   DIR/checkpoint holds the state after every epoch. DIR must be new\n"
+    "                   or empty unless --resume or --force\n"
     "  --members N      ensemble size (default 5); member i is seeded with S + i\n"
     "  --arch A         network configuration (default lite; see docs/policy.md)\n"
     "  --epochs E       epochs (default 200, the reference's)\n"
@@ -129,6 +151,8 @@ const Registration reg{
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"
     "  --dropout P      dropout on the last hidden layer (for MC-dropout models; default 0)\n"
     "  --resume         continue from DIR/checkpoint\n"
+    "  --force          replace the ensemble in DIR (its manifest, members and checkpoint\n"
+    "                   are removed first; other files stay)\n"
     "  --threads T      torch threads (default: all cores)\n"
     "  --seed S         base seed (default 2022)\n"
     "  --device D       torch device (default cpu)\n"

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/trainer.h"
 
 namespace tissueguard::cli {
@@ -13,12 +14,14 @@ int run(Args& args) {
   policy::ValidateOptions o;
   o.data = args.require("data");
   o.ensemble = args.require("ensemble");
-  o.seed = args.get_int("seed", o.seed);
-  o.threads = static_cast<int>(args.get_int("threads", 0));
+  o.seed = args.get_int("seed", o.seed, {0, 4294967295L});
+  o.threads = static_cast<int>(args.get_int("threads", 0, {0, 256}));
   o.device = args.get_or("device", o.device);
-  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
+  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0, {0, 1000000000000L}));
   o.write = !args.flag("dry-run");
   args.finish();
+  if (const std::string why = policy::device_problem(o.device); !why.empty())
+    throw UsageError("flag --device: " + why);
   const auto r = policy::validate_ensemble(o);
   const auto& v = r.validation;
   char buf[160];

@@ -9,9 +9,12 @@
 
 namespace tissueguard::config {
 
-AppConfig load_app_config(const std::string& path) {
+AppConfig load_app_config(const std::string& path) { return load_app_config(path, nullptr); }
+
+AppConfig load_app_config(const std::string& path, SettingsRecord* settings) {
   YAML::Node root = load_yaml_file(path);
   Section top(root, path, "");
+  top.record_into(settings);
   AppConfig c;
   c.source_file = path;
   top.choice("backend", c.backend, {"sim", "dvrk", "replay"});

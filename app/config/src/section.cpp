@@ -1,7 +1,12 @@
 #include "tissueguard/config/section.h"
 
+#include <yaml-cpp/anchor.h>
+#include <yaml-cpp/eventhandler.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 namespace tissueguard::config {
@@ -14,6 +19,11 @@ std::string fmt(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
+}
+std::string list_text(const std::vector<double>& v) {
+  std::string out;
+  for (double x : v) out += (out.empty() ? "" : ", ") + fmt(x);
+  return "[" + out + "]";
 }
 }  // namespace
 
@@ -64,13 +74,19 @@ double Section::number(const std::string& key, const YAML::Node& n, Range range)
   return v;
 }
 
+void Section::note(const std::string& key, const std::string& value) {
+  if (record_) (*record_)[join(path_, key)] = SettingValue{value, has(key)};
+}
+
 void Section::field(const std::string& key, double& target, Range range) {
   auto n = get(key);
   if (n.IsDefined()) target = number(key, n, range);
+  note(key, fmt(target));
 }
 void Section::field(const std::string& key, float& target, Range range) {
   auto n = get(key);
   if (n.IsDefined()) target = static_cast<float>(number(key, n, range));
+  note(key, fmt(target));
 }
 void Section::field(const std::string& key, int& target, Range range) {
   long v = target;
@@ -79,13 +95,16 @@ void Section::field(const std::string& key, int& target, Range range) {
 }
 void Section::field(const std::string& key, long& target, Range range) {
   auto n = get(key);
-  if (!n.IsDefined()) return;
-  double v = number(key, n, range);
-  if (std::floor(v) != v) fail(key, "expected an integer, got " + fmt(v));
-  target = static_cast<long>(v);
+  if (n.IsDefined()) {
+    double v = number(key, n, range);
+    if (std::floor(v) != v) fail(key, "expected an integer, got " + fmt(v));
+    target = static_cast<long>(v);
+  }
+  note(key, std::to_string(target));
 }
 void Section::field(const std::string& key, bool& target) {
   auto n = get(key);
+  note(key, target ? "true" : "false");
   if (!n.IsDefined()) return;
   if (!n.IsScalar()) fail(key, "expected true or false");
   const std::string& s = n.Scalar();
@@ -96,12 +115,15 @@ void Section::field(const std::string& key, bool& target) {
   } else {
     fail(key, "expected true or false, got '" + s + "'");
   }
+  note(key, target ? "true" : "false");
 }
 void Section::field(const std::string& key, std::string& target) {
   auto n = get(key);
-  if (!n.IsDefined()) return;
-  if (!n.IsScalar()) fail(key, "expected a string");
-  target = n.Scalar();
+  if (n.IsDefined()) {
+    if (!n.IsScalar()) fail(key, "expected a string");
+    target = n.Scalar();
+  }
+  note(key, target);
 }
 void Section::choice(const std::string& key, std::string& target,
                      const std::vector<std::string>& allowed) {
@@ -123,7 +145,10 @@ void Section::vector(const std::string& key, std::vector<double>& target, std::s
 void Section::list(const std::string& key, std::vector<double>& target, std::size_t min_size,
                    std::size_t max_size, Range range) {
   auto n = get(key);
-  if (!n.IsDefined()) return;
+  if (!n.IsDefined()) {
+    note(key, list_text(target));
+    return;
+  }
   if (!n.IsSequence()) fail(key, "expected a list of numbers");
   if (n.size() < min_size || n.size() > max_size) {
     if (min_size == max_size)
@@ -136,17 +161,22 @@ void Section::list(const std::string& key, std::vector<double>& target, std::siz
   for (std::size_t i = 0; i < n.size(); ++i)
     out.push_back(number(key + "[" + std::to_string(i) + "]", n[i], range));
   target = out;
+  note(key, list_text(target));
 }
 void Section::string_list(const std::string& key, std::vector<std::string>& target) {
   auto n = get(key);
-  if (!n.IsDefined()) return;
-  if (!n.IsSequence()) fail(key, "expected a list of strings");
-  std::vector<std::string> out;
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    if (!n[i].IsScalar()) fail(key + "[" + std::to_string(i) + "]", "expected a string");
-    out.push_back(n[i].Scalar());
+  if (n.IsDefined()) {
+    if (!n.IsSequence()) fail(key, "expected a list of strings");
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      if (!n[i].IsScalar()) fail(key + "[" + std::to_string(i) + "]", "expected a string");
+      out.push_back(n[i].Scalar());
+    }
+    target = out;
   }
-  target = out;
+  std::string text;
+  for (const auto& v : target) text += (text.empty() ? "" : ", ") + v;
+  note(key, "[" + text + "]");
 }
 void Section::require(const std::string& key) {
   if (!has(key)) fail(key, "required setting is missing");
@@ -154,9 +184,12 @@ void Section::require(const std::string& key) {
 
 Section Section::child(const std::string& key) {
   auto n = get(key);
-  if (!n.IsDefined()) return Section(YAML::Node(), file_, join(path_, key));
-  if (!n.IsMap() && !n.IsNull()) fail(key, "expected a map of settings");
-  return Section(n, file_, join(path_, key));
+  if (!n.IsDefined() || n.IsMap() || n.IsNull()) {
+    Section out(n.IsDefined() ? n : YAML::Node(), file_, join(path_, key));
+    out.record_ = record_;
+    return out;
+  }
+  fail(key, "expected a map of settings");
 }
 
 std::vector<Section> Section::children(const std::string& key) {
@@ -164,8 +197,10 @@ std::vector<Section> Section::children(const std::string& key) {
   std::vector<Section> out;
   if (!n.IsDefined() || n.IsNull()) return out;
   if (!n.IsSequence()) fail(key, "expected a list");
-  for (std::size_t i = 0; i < n.size(); ++i)
+  for (std::size_t i = 0; i < n.size(); ++i) {
     out.emplace_back(n[i], file_, join(path_, key) + "[" + std::to_string(i) + "]");
+    out.back().record_ = record_;
+  }
   return out;
 }
 
@@ -182,16 +217,110 @@ void Section::finish() const {
   }
 }
 
+namespace {
+
+// Walks the parser's events of one file and refuses what YAML::LoadFile would accept
+// silently: a key given twice in one map (the loader keeps one of them), a second document
+// (ignored), and a file without content (every setting would keep its default).
+class StrictChecker : public YAML::EventHandler {
+ public:
+  explicit StrictChecker(std::string file) : file_(std::move(file)) {}
+
+  void OnDocumentStart(const YAML::Mark& mark) override {
+    if (++documents_ > 1) fail(mark, "a second YAML document ('---'); a file holds one document");
+  }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t) override { node(mark, "~", true); }
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { node(mark, "", false); }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                const std::string& value) override {
+    node(mark, value, true);
+  }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    node(mark, "", false);
+    frames_.push_back(Frame{false, true, {}, {}});
+  }
+  void OnSequenceEnd() override { frames_.pop_back(); }
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    node(mark, "", false);
+    frames_.push_back(Frame{true, true, {}, {}});
+  }
+  void OnMapEnd() override { frames_.pop_back(); }
+
+  int documents() const { return documents_; }
+  bool top_is_null() const { return top_null_; }
+
+ private:
+  struct Frame {
+    bool map;
+    bool expect_key;
+    std::map<std::string, int> keys;  ///< key -> line (1-based)
+    std::string current;              ///< the key whose value is being read
+  };
+
+  [[noreturn]] void fail(const YAML::Mark& mark, const std::string& what) const {
+    throw ConfigError(file_ + ":" + std::to_string(mark.line + 1) + ": " + what);
+  }
+
+  std::string path(const std::string& key) const {
+    std::string out;
+    for (const auto& f : frames_)
+      if (f.map && &f != &frames_.back()) out += f.current + ".";
+    return out + key;
+  }
+
+  void node(const YAML::Mark& mark, const std::string& scalar, bool is_scalar) {
+    if (frames_.empty()) {
+      top_null_ = is_scalar && scalar == "~";
+      return;
+    }
+    Frame& f = frames_.back();
+    if (!f.map) return;
+    if (f.expect_key) {
+      f.current = is_scalar ? scalar : "?";
+      if (is_scalar) {
+        const auto [it, fresh] = f.keys.emplace(scalar, mark.line + 1);
+        if (!fresh)
+          fail(mark, path(scalar) + ": duplicate key (first given at line " +
+                         std::to_string(it->second) + ")");
+      }
+    }
+    f.expect_key = !f.expect_key;
+  }
+
+  std::string file_;
+  int documents_{0};
+  bool top_null_{false};
+  std::vector<Frame> frames_;
+};
+
+[[noreturn]] void syntax_error(const std::string& path, const YAML::ParserException& e) {
+  std::ostringstream m;
+  m << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1
+    << ": YAML syntax error: " << e.msg;
+  throw ConfigError(m.str());
+}
+
+}  // namespace
+
 YAML::Node load_yaml_file(const std::string& path) {
-  std::ifstream in(path);
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path + ": is a directory, not a YAML file");
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open file");
   try {
+    StrictChecker check(path);
+    YAML::Parser parser(in);
+    while (parser.HandleNextDocument(check)) {
+    }
+    if (check.documents() == 0 || check.top_is_null())
+      throw ConfigError(path + ": the file is empty (write {} for all defaults)");
     return YAML::LoadFile(path);
   } catch (const YAML::ParserException& e) {
-    std::ostringstream m;
-    m << path << ":" << e.mark.line + 1 << ":" << e.mark.column + 1 << ": YAML syntax error: "
-      << e.msg;
-    throw ConfigError(m.str());
+    syntax_error(path, e);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": " + e.what());
   }

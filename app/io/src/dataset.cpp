@@ -1,5 +1,6 @@
 #include "tissueguard/io/dataset.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::io {
@@ -100,6 +102,12 @@ std::string record_where(const std::string& path, std::size_t index) {
   return path + ": record " + std::to_string(index);
 }
 
+std::string number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
 /// Decodes one record body (seed .. CRC) into a sample; verifies the CRC.
 void decode(const std::vector<unsigned char>& body, int points, int channels,
             const std::string& path, std::size_t index, Sample& s) {
@@ -149,6 +157,8 @@ void decode(const std::vector<unsigned char>& body, int points, int channels,
         read_floats(&v, 1);
         s.rotation[a](r, c) = v;
       }
+  const std::string problem = sample_problem(s);
+  if (!problem.empty()) throw FormatError(record_where(path, index) + ": " + problem);
 }
 
 /// Result of scanning a shard: how many whole, CRC-valid records, and where they end.
@@ -213,6 +223,48 @@ Scan scan(std::istream& in, std::uintmax_t file_size, int points, int channels,
 
 }  // namespace
 
+std::string sample_problem(const Sample& s) {
+  auto points = [](const Eigen::MatrixXf& m, const char* what) -> std::string {
+    for (Eigen::Index i = 0; i < m.cols(); ++i)
+      for (Eigen::Index c = 0; c < std::min<Eigen::Index>(3, m.rows()); ++c) {
+        const float v = m(c, i);
+        if (!std::isfinite(v))
+          return std::string(what) + " point " + std::to_string(i) + " is not finite";
+        if (std::abs(v) > kMaxCoordinate_m)
+          return std::string(what) + " point " + std::to_string(i) + " is " + number(v) +
+                 " m from the base (limit " + number(kMaxCoordinate_m) + " m)";
+      }
+    for (Eigen::Index c = 3; c < m.rows(); ++c)
+      for (Eigen::Index i = 0; i < m.cols(); ++i)
+        if (m(c, i) != 0.0f && m(c, i) != 1.0f)
+          return std::string(what) + " manipulation channel " + std::to_string(c - 3) +
+                 " of point " + std::to_string(i) + " is " + number(m(c, i)) + " (0 or 1)";
+    return "";
+  };
+  if (auto p = points(s.current, "current cloud"); !p.empty()) return p;
+  if (auto p = points(s.goal, "goal cloud"); !p.empty()) return p;
+  for (std::size_t a = 0; a < s.grasp_m.size(); ++a)
+    if (!s.grasp_m[a].allFinite() || s.grasp_m[a].cwiseAbs().maxCoeff() > kMaxCoordinate_m)
+      return "grasp point " + std::to_string(a) + " is not finite or absurd";
+  for (std::size_t a = 0; a < s.translation_m.size(); ++a) {
+    const Eigen::Vector3f& t = s.translation_m[a];
+    if (!t.allFinite()) return "translation " + std::to_string(a) + " is not finite";
+    const double length = t.cast<double>().norm();  // in double: 3e38 f32 squared overflows
+    if (length > kMaxTranslation_m)
+      return "translation " + std::to_string(a) + " is " + number(length) + " m (limit " +
+             number(kMaxTranslation_m) + " m)";
+  }
+  for (std::size_t a = 0; a < s.rotation.size(); ++a) {
+    const Eigen::Matrix3f& r = s.rotation[a];
+    if (!r.allFinite()) return "rotation " + std::to_string(a) + " is not finite";
+    const float off = (r * r.transpose() - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff();
+    if (off > 1e-3f || r.determinant() < 0.0f)
+      return "rotation " + std::to_string(a) +
+             " is not a rotation matrix (|R R^T - I| = " + number(off) + ")";
+  }
+  return "";
+}
+
 // ---------------------------------------------------------------------------------------
 // Writer
 
@@ -269,13 +321,8 @@ void DatasetWriter::write(const Sample& s) {
   if (static_cast<int>(s.grasp_m.size()) != k || static_cast<int>(s.translation_m.size()) != k ||
       static_cast<int>(s.rotation.size()) != k)
     bad("expected " + std::to_string(k) + " grasp point(s), translation(s) and rotation(s)");
-  if (!s.current.allFinite()) bad("current cloud has non-finite values");
-  if (!s.goal.allFinite()) bad("goal cloud has non-finite values");
-  for (int a = 0; a < k; ++a) {
-    if (!s.grasp_m[a].allFinite()) bad("grasp point has non-finite values");
-    if (!s.translation_m[a].allFinite()) bad("translation has non-finite values");
-    if (!s.rotation[a].allFinite()) bad("rotation has non-finite values");
-  }
+  const std::string problem = sample_problem(s);
+  if (!problem.empty()) bad(problem);
 
   const std::size_t body = record_body_bytes(points_, channels_);
   std::vector<unsigned char> buf;
@@ -308,7 +355,7 @@ void DatasetWriter::flush() {
 // ---------------------------------------------------------------------------------------
 // Reader
 
-DatasetReader::DatasetReader(const std::string& path) {
+DatasetReader::DatasetReader(const std::string& path, std::ostream* warnings) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) {
     for (const auto& e : fs::directory_iterator(path)) {
@@ -336,8 +383,74 @@ DatasetReader::DatasetReader(const std::string& path) {
                         std::to_string(h.channels) + " channels, but " + files_[0] + " holds " +
                         std::to_string(points_) + " x " + std::to_string(channels_));
     }
+    // A torn tail (an interrupted writer) is skipped by next(); say so, with the counts,
+    // so that a run never trains on less data than it thinks without a word.
+    const auto size = fs::file_size(files_[i]);
+    const Scan sc = scan(in, size, points_, channels_, files_[i], /*check_crc=*/false);
+    records_ += sc.records;
+    if (sc.torn_tail) {
+      torn_bytes_ += size - sc.valid_end;
+      if (warnings)
+        *warnings << "warning: " << files_[i] << ": torn tail: " << (size - sc.valid_end)
+                  << " bytes after record " << sc.records
+                  << " are an incomplete record and are ignored (" << sc.records
+                  << " whole records used; an interrupted datagen? run it again to finish)\n";
+    }
   }
+  if (fs::is_directory(path, ec)) read_identity(path, warnings);
   rewind();
+}
+
+void DatasetReader::read_identity(const std::string& dir, std::ostream* warnings) {
+  const fs::path file = fs::path(dir) / "dataset.yaml";
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return;
+  identity_ = file.string();
+  YAML::Node y;
+  try {
+    y = config::load_yaml_file(identity_);
+  } catch (const ConfigError& e) {
+    throw FormatError(std::string(e.what()) + " (the dataset's identity)");
+  }
+  auto bad = [&](const std::string& what) -> FormatError {
+    return FormatError(identity_ + ": " + what + " (not a tissueguard dataset identity?)");
+  };
+  if (!y.IsMap()) throw bad("expected a map");
+  auto integer = [&](const char* key) -> long {
+    const YAML::Node n = y[key];
+    long v = -1;
+    if (!n || !n.IsScalar()) throw bad(std::string("'") + key + "' is missing");
+    try {
+      v = n.as<long>();
+    } catch (const YAML::Exception&) {
+      throw bad(std::string("'") + key + "' is not an integer: '" + n.Scalar() + "'");
+    }
+    if (v < 0) throw bad(std::string("'") + key + "' is negative");
+    return v;
+  };
+  if (!y["format"] || !y["format"].IsScalar() || y["format"].Scalar() != "tgds-1")
+    throw bad("'format' is not tgds-1");
+  if (integer("points") != points_ || integer("channels") != channels_)
+    throw FormatError(identity_ + ": says " + std::to_string(integer("points")) + " points x " +
+                      std::to_string(integer("channels")) + " channels, the shards hold " +
+                      std::to_string(points_) + " x " + std::to_string(channels_));
+  scenario_ids_.insert(static_cast<std::uint32_t>(integer("scenario_id")));
+  if (const YAML::Node ids = y["scenario_ids"]) {
+    if (!ids.IsSequence()) throw bad("'scenario_ids' is not a list");
+    for (const auto& n : ids) {
+      try {
+        scenario_ids_.insert(n.as<std::uint32_t>());
+      } catch (const YAML::Exception&) {
+        throw bad("'scenario_ids' holds '" +
+                  (n.IsScalar() ? n.Scalar() : std::string("a non-number")) + "'");
+      }
+    }
+  }
+  const long count = integer("count");
+  if (warnings && static_cast<long>(records_) < count)
+    *warnings << "warning: " << dir << ": " << records_
+              << " whole samples in the shards, dataset.yaml asks for " << count
+              << " (unfinished shards?)\n";
 }
 
 bool DatasetReader::open_next() {
@@ -378,6 +491,10 @@ bool DatasetReader::next(Sample& out) {
                           std::to_string(len) + " bytes, expected " + std::to_string(body));
       if (whole) {
         decode(buf, points_, channels_, path, record_index_, out);
+        if (!scenario_ids_.empty() && !scenario_ids_.count(out.scenario_id))
+          throw FormatError(record_where(path, record_index_) + ": scenario id " +
+                            std::to_string(out.scenario_id) + " is not one of " + identity_ +
+                            "'s scenarios");
         ++record_index_;
         return true;
       }
@@ -399,6 +516,8 @@ std::size_t DatasetReader::count() {
   }
   return total;
 }
+
+std::uint32_t record_crc32(const unsigned char* data, std::size_t n) { return crc32(data, n); }
 
 std::uintmax_t shard_bytes(int points, int channels, std::size_t records) {
   return kHeaderBytes + records * (4 + record_body_bytes(points, channels));

@@ -310,6 +310,58 @@ CameraFrame read_pcd_binary(const std::string& path, const PcdHeader& h) {
   }
   return f;
 }
+// Bytes of one value of a PCLPointField datatype, 0 for an unknown one.
+std::size_t value_bytes(std::uint8_t type) {
+  switch (type) {
+    case pcl::PCLPointField::INT8:
+    case pcl::PCLPointField::UINT8:
+      return 1;
+    case pcl::PCLPointField::INT16:
+    case pcl::PCLPointField::UINT16:
+      return 2;
+    case pcl::PCLPointField::INT32:
+    case pcl::PCLPointField::UINT32:
+    case pcl::PCLPointField::FLOAT32:
+      return 4;
+    case pcl::PCLPointField::FLOAT64:
+      return 8;
+    default:
+      return 0;
+  }
+}
+
+template <typename T>
+T load_value(const std::uint8_t* p, bool swap) {
+  std::uint8_t b[sizeof(T)];
+  std::memcpy(b, p, sizeof(T));
+  if (swap) std::reverse(b, b + sizeof(T));
+  T v;
+  std::memcpy(&v, b, sizeof(T));
+  return v;
+}
+
+// One value of any PLY/PCD scalar type as a double (data in the blob's byte order).
+double value_at(const std::uint8_t* p, std::uint8_t type, std::uint8_t big_endian) {
+  const bool swap = big_endian != 0;  // x86-64 and aarch64 Linux are little-endian
+  switch (type) {
+    case pcl::PCLPointField::INT8:
+      return load_value<std::int8_t>(p, swap);
+    case pcl::PCLPointField::UINT8:
+      return load_value<std::uint8_t>(p, swap);
+    case pcl::PCLPointField::INT16:
+      return load_value<std::int16_t>(p, swap);
+    case pcl::PCLPointField::UINT16:
+      return load_value<std::uint16_t>(p, swap);
+    case pcl::PCLPointField::INT32:
+      return load_value<std::int32_t>(p, swap);
+    case pcl::PCLPointField::UINT32:
+      return load_value<std::uint32_t>(p, swap);
+    case pcl::PCLPointField::FLOAT32:
+      return load_value<float>(p, swap);
+    default:
+      return load_value<double>(p, swap);
+  }
+}
 }  // namespace
 
 CameraFrame load_cloud_file(const std::string& path) {
@@ -339,13 +391,13 @@ CameraFrame load_cloud_file(const std::string& path) {
     throw FormatError(path + ": cannot read point cloud (" + e.what() + ")");
   }
   if (rc < 0) throw FormatError(path + ": cannot read point cloud (truncated or bad header)");
-  bool has_x = false, has_y = false, has_z = false;
-  for (const auto& f : blob.fields) {
-    has_x = has_x || f.name == "x";
-    has_y = has_y || f.name == "y";
-    has_z = has_z || f.name == "z";
-  }
-  if (!has_x || !has_y || !has_z) throw FormatError(path + ": point cloud has no x, y, z fields");
+  std::array<const pcl::PCLPointField*, 3> xyz{nullptr, nullptr, nullptr};
+  for (const auto& f : blob.fields)
+    for (int c = 0; c < 3; ++c)
+      if (f.name == std::string(1, static_cast<char>('x' + c)))
+        xyz[static_cast<std::size_t>(c)] = &f;
+  if (!xyz[0] || !xyz[1] || !xyz[2])
+    throw FormatError(path + ": point cloud has no x, y, z fields");
   // PCL's conversion indexes point 0 of an empty cloud (found by fuzzing a PLY with
   // 'element vertex 0'); no use of a cloud file wants zero points anyway.
   if (static_cast<std::size_t>(blob.width) * blob.height == 0) throw FormatError(path + ": point cloud has no points");
@@ -353,16 +405,27 @@ CameraFrame load_cloud_file(const std::string& path) {
   if (blob.data.size() < expected)
     throw FormatError(path + ": point data is truncated (" + std::to_string(blob.data.size()) +
                       " of " + std::to_string(expected) + " bytes)");
-  pcl::PointCloud<pcl::PointXYZ> cloud;
-  pcl::fromPCLPointCloud2(blob, cloud);
+  // x, y and z of whatever scalar type the file declares (PCL's conversion to PointXYZ
+  // silently leaves fields of another type than float at zero: a PLY with 'property double x'
+  // read as the origin).
+  for (const auto* field : xyz)
+    if (value_bytes(field->datatype) == 0 ||
+        field->offset + value_bytes(field->datatype) > blob.point_step)
+      throw FormatError(path + ": field " + field->name + " has an unsupported type or layout");
+  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
   CameraFrame f;
-  f.points_m.resize(3, static_cast<Eigen::Index>(cloud.size()));
-  for (std::size_t i = 0; i < cloud.size(); ++i)
-    f.points_m.col(static_cast<Eigen::Index>(i)) = cloud[i].getVector3fMap();
+  f.points_m.resize(3, static_cast<Eigen::Index>(n));
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      const pcl::PCLPointField& field = *xyz[static_cast<std::size_t>(c)];
+      f.points_m(c, static_cast<Eigen::Index>(i)) =
+          static_cast<float>(value_at(blob.data.data() + i * blob.point_step + field.offset,
+                                      field.datatype, blob.is_bigendian));
+    }
   f.frame_id = path;
-  if (cloud.height > 1) {
-    f.width = static_cast<int>(cloud.width);
-    f.height = static_cast<int>(cloud.height);
+  if (blob.height > 1) {
+    f.width = static_cast<int>(blob.width);
+    f.height = static_cast<int>(blob.height);
   }
   return f;
 }

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 
 namespace tissueguard::policy {
 
@@ -260,18 +261,9 @@ void write_member_file(const std::string& path, const ModelMetadata& meta, const
   std::memcpy(b.data() + 12, &total, 8);
   const std::uint32_t c = crc32(b.data(), b.size());
   put32(c);
-  // Write to a temporary and rename, so that an interrupted write never leaves a half file
-  // under the real name.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw ModelError(path + ": cannot write");
-    out.write(b.data(), static_cast<std::streamsize>(b.size()));
-    if (!out) throw ModelError(path + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw ModelError(path + ": cannot rename the temporary file: " + ec.message());
+  // A temporary renamed into place once written, flushed and synced: an interrupted or
+  // failed write never leaves a half file under the real name.
+  io::write_file(path, std::string(b.data(), b.size()));
 }
 
 void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors) {
@@ -367,12 +359,8 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     e << YAML::EndMap;
   }
   e << YAML::EndMap;
-  const std::string path = (fs::path(dir) / "manifest.yaml").string();
-  std::ofstream out(path + ".tmp");
-  out << e.c_str() << "\n";
-  out.close();
-  if (!out) throw ModelError(path + ": cannot write");
-  fs::rename(path + ".tmp", path);
+  if (!e.good()) throw ModelError(dir + "/manifest.yaml: cannot emit the manifest: " + e.GetLastError());
+  io::write_file((fs::path(dir) / "manifest.yaml").string(), std::string(e.c_str()) + "\n");
 }
 
 Manifest read_manifest(const std::string& dir) {

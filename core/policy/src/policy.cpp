@@ -28,14 +28,8 @@ double ms_since(Clock::time_point t) {
 }
 
 torch::Device parse_device(const std::string& s) {
-  try {
-    torch::Device d(s);
-    if (d.is_cuda() && !torch::cuda::is_available())
-      throw ModelError("device '" + s + "' requested but CUDA is not available in this build");
-    return d;
-  } catch (const c10::Error& e) {
-    throw ModelError("bad torch device '" + s + "'");
-  }
+  if (const std::string why = device_problem(s); !why.empty()) throw ModelError(why);
+  return torch::Device(s);
 }
 
 void check_input(const NetworkInput& in, int points, int channels) {

@@ -1,6 +1,9 @@
 #include "tissueguard/policy/runtime.h"
 
 #include <ATen/Parallel.h>
+#include <c10/core/Device.h>
+#include <c10/util/Exception.h>
+#include <torch/cuda.h>
 #include <dlfcn.h>
 #include <link.h>
 #include <malloc.h>
@@ -27,6 +30,22 @@ void configure_runtime(const RuntimeOptions& o) {
 }
 
 int runtime_threads() { return at::get_num_threads(); }
+
+std::string device_problem(const std::string& device) {
+  try {
+    const c10::Device d(device);
+    if (d.is_cpu()) return "";
+    if (!d.is_cuda()) return "device '" + device + "' is not supported (cpu, cuda or cuda:N)";
+    if (!torch::cuda::is_available())
+      return "device '" + device + "' requested but CUDA is not available in this build or on this machine";
+    if (d.has_index() && d.index() >= static_cast<int>(torch::cuda::device_count()))
+      return "device '" + device + "': this machine has " + std::to_string(torch::cuda::device_count()) +
+             " CUDA device(s)";
+    return "";
+  } catch (const c10::Error&) {
+    return "'" + device + "' is not a torch device (cpu, cuda or cuda:N)";
+  }
+}
 
 const char* blas_library() {
   static std::string name = [] {

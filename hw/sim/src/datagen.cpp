@@ -1,11 +1,17 @@
 #include "tissueguard/hw/sim/datagen.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <utility>
+#include <vector>
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
@@ -95,8 +101,95 @@ void write_progress(const fs::path& p, const DatagenOptions& opt, const config::
   write_atomically(p, std::string(e.c_str()) + "\n");
 }
 
+// Whole records in the shards of this run's sharding (what the directory already holds).
+std::size_t records_of_sharding(const fs::path& dir, int shards) {
+  std::size_t n = 0;
+  for (int i = 0; i < shards; ++i) {
+    const fs::path f = dir / io::shard_file_name(i, shards);
+    if (fs::exists(f)) n += io::DatasetReader(f.string(), nullptr).records();
+  }
+  return n;
+}
+
+// dataset.yaml is the identity every shard of the directory shares: a run that disagrees
+// with it (another sharding, seed, point count, or a --count below what the shards already
+// hold) is refused, naming the conflict, before anything is written. A run of another
+// scenario on its own shard joins the dataset: its id is added to scenario_ids (readers
+// refuse records of undeclared ids). Runs of several shards at once take a lock.
 void write_identity(const fs::path& dir, const DatagenOptions& opt, const config::Scenario& sc,
                     int channels) {
+  const fs::path path = dir / "dataset.yaml";
+  const int lock = ::open((dir / ".dataset.yaml.lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock < 0 || ::flock(lock, LOCK_EX) != 0) {
+    if (lock >= 0) ::close(lock);
+    throw FormatError((dir / ".dataset.yaml.lock").string() + ": cannot lock the dataset identity");
+  }
+  struct Unlock {
+    int fd;
+    ~Unlock() { ::close(fd); }
+  } unlock{lock};
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    char suffix[32];
+    std::snprintf(suffix, sizeof suffix, "-of-%04d.tgds", opt.shards);
+    if (e.path().extension() == ".tgds" && name.find(suffix) == std::string::npos)
+      throw ConfigError(e.path().string() +
+                        ": the directory holds a shard of another sharding; --shard " +
+                        std::to_string(opt.shard) + "/" + std::to_string(opt.shards) +
+                        " cannot join it (use another --out)");
+  }
+  const std::size_t held = records_of_sharding(dir, opt.shards);
+  if (held > opt.count)
+    throw ConfigError(dir.string() + ": holds " + std::to_string(held) +
+                      " samples already, more than --count " + std::to_string(opt.count) +
+                      "; use the dataset's count or another --out");
+  if (fs::exists(path)) {
+    YAML::Node y;
+    try {
+      y = YAML::LoadFile(path.string());
+    } catch (const YAML::Exception& e) {
+      throw FormatError(path.string() + ": unreadable dataset identity: " + e.what());
+    }
+    auto field = [&](const char* key) -> std::string {
+      return y.IsMap() && y[key] && y[key].IsScalar() ? y[key].Scalar() : std::string("(none)");
+    };
+    const std::vector<std::pair<const char*, std::string>> same = {
+        {"format", "tgds-1"},
+        {"seed", std::to_string(opt.seed)},
+        {"shards", std::to_string(opt.shards)},
+        {"points", std::to_string(opt.generator.points)},
+        {"channels", std::to_string(channels)},
+        {"record_every", std::to_string(opt.generator.record_every)}};
+    for (const auto& [key, want] : same)
+      if (field(key) != want)
+        throw ConfigError(path.string() + ": the dataset was made with " + key + " " + field(key) +
+                          ", this run has " + want + " (--shard " + std::to_string(opt.shard) +
+                          "/" + std::to_string(opt.shards) +
+                          "); use another --out or the dataset's flags");
+    bool changed = false;
+    if (field("count") != std::to_string(opt.count)) {
+      y["count"] = opt.count;  // a resumed run with a larger --count: the identity says so
+      changed = true;
+    }
+    bool known = field("scenario_id") == std::to_string(sc.id);
+    if (y["scenario_ids"] && y["scenario_ids"].IsSequence())
+      for (const auto& n : y["scenario_ids"])
+        known = known || (n.IsScalar() && n.Scalar() == std::to_string(sc.id));
+    if (!known) {
+      if (!y["scenario_ids"]) y["scenario_ids"] = YAML::Node(YAML::NodeType::Sequence);
+      y["scenario_ids"].push_back(sc.id);
+      y["scenarios"].push_back(sc.name);
+      y["scenario_ids"].SetStyle(YAML::EmitterStyle::Flow);
+      changed = true;
+    }
+    if (changed) {
+      y["updated"] = utc_now();
+      YAML::Emitter e;
+      e << y;
+      write_atomically(path, std::string(e.c_str()) + "\n");
+    }
+    return;
+  }
   YAML::Emitter e;
   e << YAML::BeginMap;
   e << YAML::Key << "format" << YAML::Value << "tgds-1";
@@ -137,8 +230,7 @@ DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSetting
   const fs::path shard = dir / io::shard_file_name(opt.shard, opt.shards);
   const fs::path progress_path =
       dir / (shard.stem().string() + ".progress.yaml");
-  const fs::path identity = dir / "dataset.yaml";
-  if (opt.shard == 0 || !fs::exists(identity)) write_identity(dir, opt, sc, C);
+  write_identity(dir, opt, sc, C);  // checks an existing identity; refuses a conflicting run
 
   ProgressFile pf = read_progress(progress_path, opt, sc);
   // Records after the last complete group (a run killed mid-group) are cut away, so the

@@ -9,7 +9,8 @@ namespace tissueguard::render {
 
 /// Writes `image` to `path`. A non-empty caption is drawn in a strip under the picture
 /// (so no pixel of the picture is covered) and stored as the PNG text "Description".
-/// Throws FormatError naming the path when the file cannot be written.
+/// The file is written to a temporary and renamed into place when whole; throws
+/// io::OutputError naming the path when it cannot be written.
 void write_png(const std::string& path, const Image& image, const std::string& caption = {});
 
 struct PngFile {

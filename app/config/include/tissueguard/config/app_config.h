@@ -2,6 +2,7 @@
 // The whole configuration of one run, read from config/default.yaml (or --config F).
 // Each area owns its settings struct and its bind function (schema.h); this file only
 // gathers them.
+#include <map>
 #include <string>
 
 #include "tissueguard/config/console_settings.h"
@@ -15,7 +16,7 @@ namespace tissueguard::config {
 struct AppConfig {
   std::string source_file;  ///< where it was read from
   std::string backend{"sim"};  ///< sim | dvrk | replay
-  std::string scenario;        ///< scenario file for the sim backend
+  std::string scenario{"config/scenarios/default.yaml"};  ///< scenario file for the sim backend
   ServoSettings servo;
   PolicySettings policy;
   SimSettings sim;
@@ -25,6 +26,11 @@ struct AppConfig {
 
 /// Reads and validates a config file; throws ConfigError (file:line: key.path: message).
 AppConfig load_app_config(const std::string& path);
+
+struct SettingValue;  // section.h
+/// The same, recording every setting (key path -> value after the load, whether the file gave
+/// it) into `settings`: loading `{}` records the built-in defaults.
+AppConfig load_app_config(const std::string& path, std::map<std::string, SettingValue>* settings);
 
 /// Applies a thresholds file written by `tissueguard calibrate` (meta_policy: mode and the
 /// two thresholds; calibration: provenance) to `meta`; throws ConfigError naming the file,

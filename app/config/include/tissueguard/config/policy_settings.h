@@ -27,7 +27,7 @@ struct PolicySettings {
   int threads{0};                               ///< torch threads, 0 = all cores
   std::string device{"cpu"};                    ///< torch device (cpu, cuda)
   long seed{2022};                              ///< MC dropout and FPS seed
-  bool batched{true};                           ///< members in one batched forward
+  bool batched{false};                          ///< members in one batched forward
   bool keep_heap{true};                         ///< mallopt: never trim/mmap (3-8x faster)
   PolicyTrainSettings train;
 };

@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <limits>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -19,6 +20,14 @@ struct Range {
   double min{-std::numeric_limits<double>::infinity()};
   double max{std::numeric_limits<double>::infinity()};
 };
+
+/// Every setting a load read, by key path: its value after the load (as text) and whether
+/// the file gave it. Lets a test hold the built-in defaults against config/default.yaml.
+struct SettingValue {
+  std::string value;
+  bool given{false};
+};
+using SettingsRecord = std::map<std::string, SettingValue>;
 
 class Section {
  public:
@@ -53,6 +62,9 @@ class Section {
   /// Throws ConfigError for every key present but never read.
   void finish() const;
 
+  /// Records every field read from now on (and in children made from now on) into `r`.
+  void record_into(SettingsRecord* r) { record_ = r; }
+
   /// "file:line: path.key" for messages.
   std::string where(const std::string& key) const;
   [[noreturn]] void fail(const std::string& key, const std::string& message) const;
@@ -63,10 +75,12 @@ class Section {
  private:
   YAML::Node get(const std::string& key);
   double number(const std::string& key, const YAML::Node& n, Range range) const;
+  void note(const std::string& key, const std::string& value);
   YAML::Node node_;
   std::string file_;
   std::string path_;
   std::set<std::string> used_;
+  SettingsRecord* record_{nullptr};
 };
 
 /// Loads a YAML file; a syntax error becomes a ConfigError with file and line; a missing

@@ -16,9 +16,14 @@
 //   a writer killed mid-record can leave zeros). A CRC mismatch anywhere else is corruption:
 //   FormatError naming the file and the record index (0-based).
 //   Shard indices are 0-based: `--shard 2/4` writes shard-0002-of-0004.tgds.
+//   Readers and the writer refuse a sample that is not finite or absurd (sample_problem), and
+//   a reader of a directory checks its dataset.yaml (format, shape, the scenario ids records
+//   may carry) and warns on stderr, with counts, about torn tails and missing samples.
 #include <Eigen/Core>
 #include <cstdint>
 #include <fstream>
+#include <iostream>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -33,6 +38,16 @@ struct Sample {
   std::vector<Eigen::Vector3f> translation_m;  ///< per arm: p_final - p_current [m]
   std::vector<Eigen::Matrix3f> rotation;       ///< per arm: R_final * R_current^T
 };
+
+/// Bounds beyond which a value is absurd, not data: cloud and grasp coordinates in the base
+/// frame [m] and the translation of one motion [m].
+inline constexpr float kMaxCoordinate_m = 10.0f;
+inline constexpr float kMaxTranslation_m = 1.0f;
+
+/// What is wrong with a sample's values (non-finite or absurd coordinates, a manipulation
+/// channel other than 0/1, a translation over kMaxTranslation_m, a matrix that is not a
+/// rotation), or empty when nothing is.
+std::string sample_problem(const Sample& s);
 
 class DatasetWriter {
  public:
@@ -50,6 +65,10 @@ class DatasetWriter {
   std::ofstream out_;
 };
 
+/// The CRC-32 of a record body (IEEE 802.3, as zlib's crc32), for tools and tests that
+/// build records by hand.
+std::uint32_t record_crc32(const unsigned char* data, std::size_t n);
+
 /// Size of a shard file holding `records` whole records [bytes] (to cut one back to a count).
 std::uintmax_t shard_bytes(int points, int channels, std::size_t records);
 
@@ -58,8 +77,11 @@ std::string shard_file_name(int index, int count);
 
 class DatasetReader {
  public:
-  /// Opens a shard file or a dataset directory (all shards in name order).
-  explicit DatasetReader(const std::string& path);
+  /// Opens a shard file or a dataset directory (all shards in name order). A directory's
+  /// dataset.yaml, when present, must be a tgds-1 identity that agrees with the shards
+  /// (FormatError naming it otherwise). Torn tails and fewer samples than dataset.yaml's
+  /// count are reported to `warnings` (nullptr: silent), one line each with the counts.
+  explicit DatasetReader(const std::string& path, std::ostream* warnings = &std::cerr);
   int points() const { return points_; }
   int channels() const { return channels_; }
   /// Next sample; false at the end. Throws FormatError (file, record index) on corruption.
@@ -67,6 +89,9 @@ class DatasetReader {
   void rewind();
   /// Counts records without decoding them.
   std::size_t count();
+  /// Whole records in the shards and bytes of torn tails (ignored), found when opened.
+  std::size_t records() const { return records_; }
+  std::uintmax_t torn_bytes() const { return torn_bytes_; }
 
  private:
   std::vector<std::string> files_;
@@ -75,7 +100,12 @@ class DatasetReader {
   int points_{0};
   int channels_{0};
   std::ifstream in_;
+  std::string identity_;                 ///< dataset.yaml, when the directory has one
+  std::set<std::uint32_t> scenario_ids_;  ///< ids records may carry (empty: unchecked)
+  std::size_t records_{0};
+  std::uintmax_t torn_bytes_{0};
   bool open_next();
+  void read_identity(const std::string& path, std::ostream* warnings);
 };
 
 }  // namespace tissueguard::io

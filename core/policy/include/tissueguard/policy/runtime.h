@@ -1,5 +1,7 @@
 #pragma once
 // Process set-up that LibTorch inference needs on these machines (measured, docs/policy.md).
+#include <string>
+
 namespace tissueguard::policy {
 
 struct RuntimeOptions {
@@ -12,6 +14,9 @@ struct RuntimeOptions {
 void configure_runtime(const RuntimeOptions& o);
 /// Threads torch uses now.
 int runtime_threads();
+/// Why torch cannot run on `device` in this build ("cpu", "cuda", "cuda:N"), or empty when
+/// it can: checked where a device is chosen, before any tensor is made on it.
+std::string device_problem(const std::string& device);
 /// Name of the BLAS library libtorch resolved at run time (e.g. openblas-pthread).
 const char* blas_library();
 

@@ -1,0 +1,71 @@
+#pragma once
+// The output rule of every subcommand (docs/reliability.md, "Outputs"):
+//  - a run's output directory must be absent or empty: it is never mixed with an older run;
+//  - an output file is written to a temporary beside it and renamed into place only when
+//    every byte is written, flushed and synced, so a failed write leaves the old file (or
+//    none) and never a half one; devices (/dev/null, /dev/full) are written directly;
+//  - no output is ever one of the command's inputs, or a directory holding one;
+//  - every write is checked: a failure is an OutputError naming the file and the cause.
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/error.h"
+
+namespace tissueguard::io {
+
+/// A write failed (full disk, permissions, a file where a directory should be). Names the file.
+class OutputError : public Error {
+ public:
+  using Error::Error;
+};
+
+/// An output was refused before anything was written: it would overwrite an earlier result
+/// or one of the command's inputs. Names the output, the flag and the conflict.
+class OutputConflict : public Error {
+ public:
+  using Error::Error;
+};
+
+/// Refuses `dir` (given with `flag`, e.g. "--out") unless it is absent or an empty
+/// directory, or when it is, or holds, one of `inputs`. Creates nothing.
+void check_output_dir(const std::string& dir, const std::string& flag,
+                      const std::vector<std::string>& inputs = {});
+
+/// check_output_dir, then creates the directory.
+void claim_output_dir(const std::string& dir, const std::string& flag,
+                      const std::vector<std::string>& inputs = {});
+
+/// Refuses an output file that is a directory or one of `inputs` (the same file, however
+/// named). An existing regular file is replaced (atomically, by OutputFile).
+void check_output_file(const std::string& path, const std::string& flag,
+                       const std::vector<std::string>& inputs = {});
+
+/// True when `a` and `b` name the same file or directory, or `a` lies inside directory `b`.
+bool same_or_inside(const std::string& a, const std::string& b);
+
+/// One output file, written whole or not at all (see above).
+class OutputFile {
+ public:
+  explicit OutputFile(std::string path);
+  ~OutputFile();  ///< removes the temporary of an uncommitted file
+  OutputFile(const OutputFile&) = delete;
+  OutputFile& operator=(const OutputFile&) = delete;
+
+  std::FILE* handle() { return file_; }  ///< for writers that take a FILE* (libpng)
+  void write(const std::string& bytes);  ///< checked
+  /// Flushes, syncs, closes and renames into place; throws OutputError naming the path.
+  void commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  [[noreturn]] void fail(const std::string& what);
+  std::string path_;
+  std::string temp_;  ///< empty when writing a device directly
+  std::FILE* file_{nullptr};
+};
+
+/// `bytes` into `path` through OutputFile.
+void write_file(const std::string& path, const std::string& bytes);
+
+}  // namespace tissueguard::io

@@ -1,0 +1,136 @@
+#include "tissueguard/io/output.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <iterator>
+
+namespace tissueguard::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path canonical_or_lexical(const std::string& p) {
+  std::error_code ec;
+  fs::path c = fs::weakly_canonical(fs::absolute(p, ec), ec);
+  return ec ? fs::absolute(p).lexically_normal() : c;
+}
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+bool same_or_inside(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return false;
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec)) return true;
+  const fs::path pa = canonical_or_lexical(a), pb = canonical_or_lexical(b);
+  auto ia = pa.begin();
+  for (auto ib = pb.begin(); ib != pb.end(); ++ib, ++ia) {
+    if (ib->empty() && std::next(ib) == pb.end()) break;  // a trailing '/'
+    if (ia == pa.end() || *ia != *ib) return false;
+  }
+  return true;
+}
+
+void check_output_dir(const std::string& dir, const std::string& flag,
+                      const std::vector<std::string>& inputs) {
+  if (dir.empty()) throw OutputConflict(flag + ": empty directory name");
+  for (const auto& in : inputs)
+    if (same_or_inside(in, dir))
+      throw OutputConflict(dir + ": " + flag + " would write over an input of this command (" + in +
+                           "); choose another directory");
+  std::error_code ec;
+  const auto st = fs::status(dir, ec);
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st))
+      throw OutputConflict(dir + ": " + flag + " names a file, not a directory");
+    if (!fs::is_empty(dir, ec))
+      throw OutputConflict(dir + ": " + flag +
+                           " is not empty (an earlier run?); choose a new directory or remove it");
+    if (ec) throw OutputError(dir + ": cannot read the directory: " + ec.message());
+  }
+}
+
+void claim_output_dir(const std::string& dir, const std::string& flag,
+                      const std::vector<std::string>& inputs) {
+  check_output_dir(dir, flag, inputs);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw OutputError(dir + ": cannot create the directory: " + ec.message());
+}
+
+void check_output_file(const std::string& path, const std::string& flag,
+                       const std::vector<std::string>& inputs) {
+  if (path.empty()) throw OutputConflict(flag + ": empty file name");
+  std::error_code ec;
+  if (fs::is_directory(path, ec))
+    throw OutputConflict(path + ": " + flag + " names a directory, not a file");
+  for (const auto& in : inputs)
+    if (same_or_inside(path, in))
+      throw OutputConflict(path + ": " + flag + " would write over an input of this command (" +
+                           in + ")");
+}
+
+OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
+  std::error_code ec;
+  const auto st = fs::status(path_, ec);
+  if (fs::exists(st) && fs::is_directory(st))
+    throw OutputError(path_ + ": is a directory, not a file");
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    file_ = std::fopen(path_.c_str(), "wb");  // a device or a pipe: no rename possible
+  } else {
+    const fs::path p(path_);
+    temp_ = (p.parent_path() / ("." + p.filename().string() + ".tmp-" + std::to_string(::getpid())))
+                .string();
+    file_ = std::fopen(temp_.c_str(), "wb");
+  }
+  if (!file_) {
+    const std::string why = errno_text();
+    temp_.clear();
+    throw OutputError(path_ + ": cannot open for writing: " + why);
+  }
+}
+
+OutputFile::~OutputFile() {
+  if (file_) std::fclose(file_);
+  if (!temp_.empty()) std::remove(temp_.c_str());
+}
+
+void OutputFile::fail(const std::string& what) {
+  const std::string why = errno_text();
+  if (file_) std::fclose(file_);
+  file_ = nullptr;
+  if (!temp_.empty()) std::remove(temp_.c_str());
+  temp_.clear();
+  throw OutputError(path_ + ": " + what + ": " + why);
+}
+
+void OutputFile::write(const std::string& bytes) {
+  if (!file_) throw OutputError(path_ + ": write after commit");
+  if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size()) fail("write failed");
+}
+
+void OutputFile::commit() {
+  if (!file_) throw OutputError(path_ + ": committed twice");
+  if (std::fflush(file_) != 0 || std::ferror(file_)) fail("write failed");
+  if (!temp_.empty() && ::fsync(fileno(file_)) != 0) fail("sync failed");
+  const int rc = std::fclose(file_);
+  file_ = nullptr;
+  if (rc != 0) fail("write failed");
+  if (temp_.empty()) return;
+  if (std::rename(temp_.c_str(), path_.c_str()) != 0)
+    fail("cannot rename the temporary into place");
+  temp_.clear();
+}
+
+void write_file(const std::string& path, const std::string& bytes) {
+  OutputFile f(path);
+  f.write(bytes);
+  f.commit();
+}
+
+}  // namespace tissueguard::io
