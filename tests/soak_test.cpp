@@ -13,7 +13,8 @@ EnsembleCleanup cleanup_ensemble;
 TEST_CASE(
     "soak runs trial seeds from --first-seed on, and --tick-bound makes a long episode stuck") {
   TempDir d("soak");
-  const std::string config = write_config(d, random_ensemble_dir(), 2);
+  // Never converged (termination 0 mm), never requested: an episode runs to its step limit.
+  const std::string config = write_config(d, random_ensemble_dir(), 20, "  termination_mm: 0.0\n");
   for (long first : {40L, 7L}) {
     const std::string out = d / ("seeds-" + std::to_string(first));
     const Result r = run_tg("soak --episodes 2 --quiet --config " + config + " --first-seed " +
@@ -25,7 +26,7 @@ TEST_CASE(
     CHECK(j["runs"][0]["trial_seed"] == first);
     CHECK(j["runs"][1]["trial_seed"] == first + 1);
   }
-  for (int bound : {1, 2}) {
+  for (int bound : {1, 3}) {
     const std::string out = d / ("bound-" + std::to_string(bound));
     const Result r = run_tg("soak --episodes 1 --quiet --config " + config + " --tick-bound " +
                             std::to_string(bound) + " --out " + out);

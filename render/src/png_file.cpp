@@ -102,8 +102,12 @@ void write_png(const std::string& path, const Image& image, const std::string& c
   const Image img = with_caption(image, caption);
   io::OutputFile f(path);  // a temporary renamed into place once every byte is on disk
   ErrorSink sink;
-  if (!write_rows(f.handle(), img, caption.c_str(), &sink))
-    throw io::OutputError(path + ": PNG write failed: " + sink.message);
+  errno = 0;
+  if (!write_rows(f.handle(), img, caption.c_str(), &sink)) {
+    const int err = errno;  // libpng's "Write Error" says nothing of why
+    throw io::OutputError(path + ": PNG write failed: " + sink.message +
+                          (err ? std::string(": ") + std::strerror(err) : std::string()));
+  }
   f.commit();
 }
 
