@@ -48,9 +48,12 @@ void check_output_dir(const std::string& dir, const std::string& flag,
   if (fs::exists(st)) {
     if (!fs::is_directory(st))
       throw OutputConflict(dir + ": " + flag + " names a file, not a directory");
-    if (!fs::is_empty(dir, ec))
-      throw OutputConflict(dir + ": " + flag +
-                           " is not empty (an earlier run?); choose a new directory or remove it");
+    // Links to devices (an output sent to /dev/null or /dev/full on purpose) hold no result.
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+      if (!(it->is_symlink(ec) && fs::is_character_file(it->path(), ec)))
+        throw OutputConflict(
+            dir + ": " + flag +
+            " is not empty (an earlier run?); choose a new directory or remove it");
     if (ec) throw OutputError(dir + ": cannot read the directory: " + ec.message());
   }
 }

@@ -1,6 +1,7 @@
 #pragma once
 // The output rule of every subcommand (docs/reliability.md, "Outputs"):
-//  - a run's output directory must be absent or empty: it is never mixed with an older run;
+//  - a run's output directory must be absent or empty (but for links to devices): it is
+//    never mixed with an older run;
 //  - an output file is written to a temporary beside it and renamed into place only when
 //    every byte is written, flushed and synced, so a failed write leaves the old file (or
 //    none) and never a half one; devices (/dev/null, /dev/full) are written directly;
@@ -28,7 +29,8 @@ class OutputConflict : public Error {
 };
 
 /// Refuses `dir` (given with `flag`, e.g. "--out") unless it is absent or an empty
-/// directory, or when it is, or holds, one of `inputs`. Creates nothing.
+/// directory (links to devices, an output sent to /dev/null or /dev/full on purpose, do not
+/// count), or when it is, or holds, one of `inputs`. Creates nothing.
 void check_output_dir(const std::string& dir, const std::string& flag,
                       const std::vector<std::string>& inputs = {});
 
