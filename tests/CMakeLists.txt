@@ -1,8 +1,7 @@
 # One doctest executable per unit (tests/<unit>_test.cpp), registered with ctest.
 # Each area keeps its test list in a fragment tests/<area>.cmake.
 add_library(tg_doctest_main STATIC doctest_main.cpp)
-target_compile_definitions(tg_doctest_main PUBLIC TG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                           TG_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+target_compile_definitions(tg_doctest_main PUBLIC TG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(tg_doctest_main PUBLIC /usr/include/doctest ${CMAKE_CURRENT_SOURCE_DIR})
 
 # tg_test(<unit> [LABELS l...] LIBS lib...) -> tests/<unit>_test.cpp

@@ -5,22 +5,18 @@
 #include <filesystem>
 #include <fstream>
 
+#include "test_data.h"
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
-
-namespace {
-std::string shared(const std::string& name) {
-  return std::string(TG_SHARED_DIR) + "/data/real-clouds/" + name;
-}
-}  // namespace
+using tissueguard::test::test_data;
 
 TEST_CASE("binary_compressed real captures load with their documented sizes") {
-  auto milk = cloud::load_cloud_file(shared("milk.pcd"));
+  auto milk = cloud::load_cloud_file(test_data("milk.pcd"));
   CHECK(milk.points_m.cols() == 13704);
   CHECK(milk.width == 0);  // unorganised
-  auto table = cloud::load_cloud_file(shared("ros_industrial_table.pcd"));
+  auto table = cloud::load_cloud_file(test_data("ros_industrial_table.pcd"));
   CHECK(table.points_m.cols() == 23239);
   CHECK(table.points_m.row(2).minCoeff() == doctest::Approx(-0.005).epsilon(0.2));
 }
@@ -38,7 +34,7 @@ TEST_CASE("PCD and PLY written by us read back identically") {
 
 TEST_CASE("truncated, headerless, missing and unknown files are format errors naming the file") {
   // Truncate a real file in the middle of its data.
-  std::ifstream in(shared("milk.pcd"), std::ios::binary);
+  std::ifstream in(test_data("milk.pcd"), std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), {});
   const std::string cut = "/tmp/tg_truncated.pcd";
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
@@ -47,7 +43,7 @@ TEST_CASE("truncated, headerless, missing and unknown files are format errors na
   std::ofstream(junk) << "this is not a point cloud\n";
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(junk), doctest::Contains(junk.c_str()), FormatError);
   CHECK_THROWS_AS(cloud::load_cloud_file("/tmp/does_not_exist.pcd"), FormatError);
-  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(shared("README.md")), doctest::Contains("unknown point-cloud format"),
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(test_data("README.md")), doctest::Contains("unknown point-cloud format"),
                        FormatError);
 }
 

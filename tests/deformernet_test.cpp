@@ -38,9 +38,9 @@ double max_diff(const MemberPredictions& a, const MemberPredictions& b) {
 }  // namespace
 
 TEST_CASE("the reference configuration has exactly the reference state dict's names and shapes") {
-  // shared/notes/deformernet-state-dict.txt lists "name (d0, d1, ...)" per line, read from
+  // tests/data/deformernet-state-dict.txt lists "name (d0, d1, ...)" per line, read from
   // the reference's DeformerNetSingle().state_dict().
-  std::ifstream in(std::string(TG_SHARED_DIR) + "/notes/deformernet-state-dict.txt");
+  std::ifstream in(std::string(TG_SOURCE_DIR) + "/tests/data/deformernet-state-dict.txt");
   REQUIRE(in.good());
   std::vector<std::pair<std::string, std::vector<long>>> listed;
   for (std::string line; std::getline(in, line);) {

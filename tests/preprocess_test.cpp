@@ -4,16 +4,15 @@
 #include <cmath>
 #include <random>
 
+#include "test_data.h"
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
+using tissueguard::test::test_data;
 
 namespace {
-std::string shared(const std::string& name) {
-  return std::string(TG_SHARED_DIR) + "/data/real-clouds/" + name;
-}
 // A 10 x 6 cm slab top at z = 2 cm on a 30 x 30 cm table at z = 0, points every 2.5 mm.
 CameraFrame slab_on_table() {
   std::vector<Eigen::Vector3f> pts;
@@ -59,7 +58,7 @@ TEST_CASE("points are moved into the base frame by the extrinsics before croppin
 TEST_CASE("an organised real capture with NaN holes keeps exactly its valid points") {
   // table_scene_mug_stereo_textured.pcd: 307200 points, 209280 valid (README), camera frame
   // with z forward from 0.69 to 2.59 m. A crop that holds everything keeps all valid ones.
-  auto f = cloud::load_cloud_file(shared("table_scene_mug_stereo_textured.pcd"));
+  auto f = cloud::load_cloud_file(test_data("table_scene_mug_stereo_textured.pcd"));
   CHECK(f.points_m.cols() == 307200);
   CHECK(f.width == 640);
   CHECK(f.height == 480);

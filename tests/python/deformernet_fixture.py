@@ -3,7 +3,7 @@
 
 Writes into OUT_DIR:
   reference.pth    state dict of a PyTorch DeformerNet (single arm, reference sizes) written
-                   here from the architecture description in shared/DESIGN.md, seeded
+                   here from the architecture description in docs/policy.md, seeded
   reference.bin    float32: current [4*1024] (channel-major), goal [3*1024], its output [9]
                    (translation mm + raw 6D) and its rotation matrix [9] (row-major)
   tiny.pt          a TorchScript module forward(current, goal) -> [B, 9]
