@@ -116,6 +116,9 @@ std::vector<Case> cases() {
   c.push_back({"a headless event with a negative value is refused",
                {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: arm_fault, value: -3}\n"}}, nullptr,
                "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "value"}});
+  c.push_back({"a headless event with an unknown fault name is refused before anything moves",
+               {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: gremlins}\n"}}, nullptr,
+               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "gremlins", "camera_dropout"}});
   // --- model files ---------------------------------------------------------------------
   c.push_back({"a missing ensemble directory says how to make one",
                {{"config.yaml", "scenario: " + source_dir() + "/config/scenarios/default.yaml\npolicy:\n  ensemble_dir: /nonexistent/ensemble\n"}, {"s.yaml", "config: config.yaml\n"}},

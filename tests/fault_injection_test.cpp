@@ -1,5 +1,8 @@
-// Injected faults on the simulated backend, through the real binary: each script in
-// tests/scripts/fault_*.yaml injects one fault after a known number of autonomous steps.
+// Injected faults on the simulated backend, through the real binary: each example
+// docs/examples/fault_*.yaml injects one fault after a known number of autonomous steps
+// (examples_test runs them as shipped; here they run on a random ensemble that never
+// converges, and the record is checked line by line). tests/scripts/fault_disk_full.yaml
+// is a fixture of this test only.
 // The test checks that the very next tick goes to HOLD with the right reason (no further
 // command), that the episode record and the summary say so, and that the record stays
 // valid JSONL. Disk full is made real with a file-size limit on the process.
@@ -14,7 +17,7 @@ namespace {
 EnsembleCleanup cleanup_ensemble;
 
 struct FaultCase {
-  std::string script;      ///< tests/scripts/<script>
+  std::string script;      ///< docs/examples/<script>
   int injected_at_step;    ///< the script's at_step
   std::string reason;      ///< in the HOLD transition's reason
 };
@@ -68,7 +71,7 @@ TEST_CASE("each injected fault holds the arm at the next tick with its reason on
   for (const auto& f : faults) {
     SUBCASE(f.script.c_str()) {
       TempDir d("fault");
-      const Run r = run_script(d, source_dir() + "/tests/scripts/" + f.script);
+      const Run r = run_script(d, source_dir() + "/docs/examples/" + f.script);
       INFO(r.result.output);
       CHECK(r.result.status == 0);  // the script's own expectations held (final state HOLD, reason)
       REQUIRE(r.record.size() >= 3);
@@ -96,7 +99,7 @@ TEST_CASE("each injected fault holds the arm at the next tick with its reason on
 
 TEST_CASE("after a fault clears the surgeon resumes and autonomy carries on") {
   TempDir d("recovery");
-  const Run r = run_script(d, source_dir() + "/tests/scripts/fault_recovery.yaml", 3);
+  const Run r = run_script(d, source_dir() + "/docs/examples/fault_recovery.yaml", 3);
   INFO(r.result.output);
   CHECK(r.result.status == 0);
   const json* hold = first_hold(r.record);

@@ -1,7 +1,8 @@
-# Disk full under the episode record: run by tests/fault_injection_test.cpp with a file-size
-# limit on the process, so that a write of the record fails part way through the episode.
-# Nothing moves without a record: the failed write is a fault (HOLD), and the command it
-# would have recorded is never sent.
+# Test fixture, not an example: run by tests/fault_injection_test.cpp under a file-size
+# limit on the process (`ulimit -f`), so that a write of the episode record fails part way
+# through the episode. Without that limit it does not hold. Nothing moves without a
+# record: the failed write is a fault (HOLD), and the command it would have recorded is
+# never sent.
 surgeon: none
 max_ticks: 60
 expect:

@@ -1,7 +1,7 @@
 #pragma once
 // The scripted headless mode: the same session as the console, driven by a YAML script of
 // surgeon actions and fault injections, checked against expectations. Script format:
-// docs/headless.md, examples in tests/scripts/.
+// docs/headless.md, examples in docs/examples/.
 #include <optional>
 #include <string>
 #include <vector>

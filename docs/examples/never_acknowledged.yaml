@@ -1,5 +1,5 @@
 # The meta-policy requests (thresholds set so that any slope requests) and nobody answers:
-# the arm must stay held and nothing more is commanded.
+# the arm stays held in REQUESTED and nothing more is commanded.
 scenario: config/scenarios/default.yaml
 trial_seed: 2001
 surgeon: none

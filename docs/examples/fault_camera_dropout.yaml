@@ -1,6 +1,5 @@
 # Camera drop-out: after two autonomous steps the camera delivers nothing for 5 s. The next
 # tick finds no frame and holds the arm (HOLD "camera silent"); nothing more is commanded.
-# Run by tests/fault_injection_test.cpp with TG_CONFIG naming a config with a policy.
 surgeon: none
 max_ticks: 30
 events:

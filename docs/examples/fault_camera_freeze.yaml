@@ -1,6 +1,6 @@
 # Frozen frames: after two steps the camera keeps handing out its last frame for 5 s. The
-# next decision would be on a frame it has already decided on (or one older than
-# servo.max_frame_age_s): HOLD, nothing commanded.
+# next decision would be on a frame it has already decided on (HOLD "camera frozen"), or on
+# one older than servo.max_frame_age_s (HOLD "camera stale"): nothing is commanded.
 surgeon: none
 max_ticks: 30
 events:

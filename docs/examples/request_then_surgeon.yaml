@@ -1,5 +1,5 @@
 # A sub-optimal grasp with a request forced at t = 1: the simulated surgeon acknowledges
-# and finishes the task.
+# after 0.5 s, takes over and finishes the task (within servo.success_chamfer_mm of the goal).
 scenario: config/scenarios/suboptimal_grasp.yaml
 trial_seed: 3001
 surgeon: simulated
@@ -9,3 +9,4 @@ expect:
   request: true
   request_by_step: 1
   final_state: DONE
+  success: true

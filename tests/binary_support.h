@@ -1,0 +1,81 @@
+#pragma once
+// Shared by the tests that run the real binary: the source tree, the binary (TG_BIN),
+// temporary directories, whole-file reads and writes, and a run with its exit status and
+// output.
+#include <doctest/doctest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace tg_test_support {
+
+namespace fs = std::filesystem;
+
+inline std::string source_dir() {
+  const char* env = std::getenv("TG_SOURCE_DIR");
+  return env ? env : TG_SOURCE_DIR;
+}
+
+inline std::string binary() {
+  const char* bin = std::getenv("TG_BIN");
+  REQUIRE_MESSAGE(bin != nullptr, "TG_BIN must name the tissueguard binary");
+  return bin;
+}
+
+/// A directory under /tmp removed at scope exit.
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& tag) {
+    std::string tmpl = (fs::temp_directory_path() / ("tg-" + tag + "-XXXXXX")).string();
+    REQUIRE(mkdtemp(tmpl.data()) != nullptr);
+    path = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  std::string str() const { return path.string(); }
+  std::string operator/(const std::string& name) const { return (path / name).string(); }
+};
+
+inline void write_file(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  REQUIRE_MESSAGE(out.good(), path);
+  out << text;
+}
+
+inline std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Result {
+  int status{-1};       ///< exit status, or 128 + signal
+  std::string output;   ///< stdout and stderr together
+};
+
+/// Runs `tissueguard ARGS` through the shell (ARGS may hold redirections or a prefix such as
+/// `ulimit -f N;` via `prefix`).
+inline Result run_tg(const std::string& args, const std::string& prefix = "") {
+  const std::string cmd = prefix + " " + binary() + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  Result r;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int rc = pclose(p);
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
+  return r;
+}
+
+}  // namespace tg_test_support
