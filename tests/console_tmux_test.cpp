@@ -10,9 +10,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #ifdef TG_CONSOLE_HAVE_POLICY
 #include "random_ensemble_config.h"
@@ -51,6 +53,10 @@ class Tmux {
   }
   ~Tmux() { sh("tmux -L " + socket_ + " kill-server 2>/dev/null"); }
   std::string screen() const { return sh("tmux -L " + socket_ + " capture-pane -p -t t 2>/dev/null"); }
+  /// The screen with its colours as SGR escape sequences.
+  std::string screen_with_colours() const {
+    return sh("tmux -L " + socket_ + " capture-pane -p -e -t t 2>/dev/null");
+  }
   void keys(const std::string& k) const { sh("tmux -L " + socket_ + " send-keys -t t " + k); }
   void resize(int cols, int rows) const {
     sh("tmux -L " + socket_ + " resize-window -t t -x " + std::to_string(cols) + " -y " + std::to_string(rows));
@@ -95,6 +101,88 @@ bool ascii_only(const std::string& s) {
   return true;
 }
 
+std::vector<std::string> lines_of(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (std::size_t nl; (nl = s.find('\n', start)) != std::string::npos; start = nl + 1)
+    out.push_back(s.substr(start, nl - start));
+  if (start < s.size()) out.push_back(s.substr(start));
+  return out;
+}
+
+// UTF-8 to code points (one per terminal cell for what the console draws).
+std::u32string cells_of(const std::string& s) {
+  std::u32string out;
+  for (std::size_t i = 0; i < s.size();) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    const int n = c < 0x80 ? 1 : (c >> 5) == 6 ? 2 : (c >> 4) == 14 ? 3 : 4;
+    char32_t cp = n == 1 ? c : c & (0x7f >> n);
+    for (int k = 1; k < n && i + k < s.size(); ++k) cp = (cp << 6) | (s[i + k] & 0x3f);
+    out.push_back(cp);
+    i += static_cast<std::size_t>(n);
+  }
+  return out;
+}
+
+// The colours of the cells of a `capture-pane -e` screen: for each row, each cell's palette
+// index of foreground and background (-1 for the default), read from the SGR sequences.
+struct CellColour {
+  int fg{-1}, bg{-1};
+  char32_t ch{U' '};
+};
+std::vector<std::vector<CellColour>> colour_cells(const std::string& escaped) {
+  std::vector<std::vector<CellColour>> rows;
+  for (const std::string& line : lines_of(escaped)) {
+    std::vector<CellColour> row;
+    CellColour cur;
+    const std::u32string cps = cells_of(line);
+    for (std::size_t i = 0; i < cps.size(); ++i) {
+      if (cps[i] == U'\x1b' && i + 1 < cps.size() && cps[i + 1] == U'[') {
+        std::size_t j = i + 2;
+        std::vector<int> ps{0};
+        for (; j < cps.size() && cps[j] != U'm'; ++j) {
+          if (cps[j] == U';') ps.push_back(0);
+          else ps.back() = ps.back() * 10 + static_cast<int>(cps[j] - U'0');
+        }
+        for (std::size_t k = 0; k < ps.size(); ++k) {
+          const int p = ps[k];
+          if (p == 0) cur.fg = cur.bg = -1;
+          else if (p >= 30 && p <= 37) cur.fg = p - 30;
+          else if (p >= 40 && p <= 47) cur.bg = p - 40;
+          else if (p >= 90 && p <= 97) cur.fg = p - 90 + 8;
+          else if (p >= 100 && p <= 107) cur.bg = p - 100 + 8;
+          else if (p == 39) cur.fg = -1;
+          else if (p == 49) cur.bg = -1;
+          else if ((p == 38 || p == 48) && k + 2 < ps.size() && ps[k + 1] == 5) {
+            (p == 38 ? cur.fg : cur.bg) = ps[k + 2];
+            k += 2;
+          }
+        }
+        i = j;
+        continue;
+      }
+      cur.ch = cps[i];
+      row.push_back(cur);
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// How many cells of the 80x24 view area (columns 0-39, rows 2-17) show each colour: a
+// background colour, or the foreground of a drawn block symbol.
+std::map<int, int> view_colours(const std::string& escaped) {
+  std::map<int, int> n;
+  const auto rows = colour_cells(escaped);
+  for (std::size_t r = 2; r < 18 && r < rows.size(); ++r)
+    for (std::size_t c = 0; c < 40 && c < rows[r].size(); ++c) {
+      const CellColour& cell = rows[r][c];
+      if (cell.bg >= 0) ++n[cell.bg];
+      if (cell.ch != U' ' && cell.fg >= 0) ++n[cell.fg];
+    }
+  return n;
+}
+
 }  // namespace
 
 TEST_CASE("the console shows the request, takes over on SPACE, writes a snapshot and exits cleanly") {
@@ -120,7 +208,7 @@ TEST_CASE("the console shows the request, takes over on SPACE, writes a snapshot
   CHECK(count_files(snaps, "-plots.png") == 1);
   CHECK(count_files(snaps, "-state.json") == 1);
   t.keys("'?'");
-  REQUIRE(t.wait_for("keys (? closes)", 5));
+  REQUIRE(t.wait_for("keys (? closes", 5));
   t.keys("'?'");
   t.keys("q");
   REQUIRE(t.wait_for("EXIT=0", 10));
@@ -157,6 +245,113 @@ TEST_CASE("in 80x24 with 8 colours and a non-UTF-8 locale the screen is plain AS
   t.keys("q");
   REQUIRE(t.wait_for("EXIT=0", 10));
   t.wait_for("TTY=", 5);
+}
+
+TEST_CASE("at 80 columns the header leads with the state, step, session time and frame age") {
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  const std::string header = lines_of(t.screen()).at(0);
+  INFO(header);
+  CHECK(header.rfind(" AUTONOMOUS  step ", 0) == 0);
+  const auto time = header.find("  sim t "), age = header.find("  frame age ");
+  CHECK(time != std::string::npos);
+  CHECK(age != std::string::npos);
+  CHECK(time < age);
+  CHECK(cells_of(header).size() <= 80);
+  // Wider, the descriptions follow the numbers, and the scenario is named once.
+  t.resize(160, 24);
+  REQUIRE(t.wait_for("scenario fake", 5));
+  const std::string wide = lines_of(t.screen()).at(0);
+  INFO(wide);
+  CHECK(wide.find("tissueguard: sim, scenario fake") > wide.find("frame age"));
+  CHECK(wide.find("fake") == wide.rfind("fake"));
+  t.keys("q");
+  if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("at 80x24 the help covers what is under it and scrolls to its last line") {
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("arm moving", 10));
+  t.keys("'?'");
+  REQUIRE(t.wait_for("keys (? closes", 5));
+  // The list is longer than the screen: a mark says there is more.
+  REQUIRE(t.wait_for("DOWN: more below", 5));
+  const auto rows = lines_of(t.screen());
+  int top = -1, bottom = -1;
+  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+    if (rows[static_cast<std::size_t>(r)].find("keys (? closes") != std::string::npos) top = r;
+    if (rows[static_cast<std::size_t>(r)].find("more below") != std::string::npos) bottom = r;
+  }
+  REQUIRE(top >= 0);
+  REQUIRE(bottom > top);
+  // Inside the box (from two columns left of its title to the right edge of its longest
+  // line) nothing of the screen below shows: no view blocks, no plot dots, no separator.
+  const std::u32string title = cells_of(rows[static_cast<std::size_t>(top)]);
+  const std::size_t x0 = title.find(U"keys (? closes") - 2;
+  for (int r = top; r <= bottom; ++r) {
+    const std::u32string row = cells_of(rows[static_cast<std::size_t>(r)]);
+    CAPTURE(rows[static_cast<std::size_t>(r)]);
+    for (std::size_t c = x0; c < std::min<std::size_t>(row.size(), x0 + 60); ++c)
+      CHECK((row[c] >= 0x20 && row[c] < 0x7f));
+  }
+  // DOWN scrolls until the last line of the help, the answers to a question, shows.
+  bool last_shown = false;
+  for (int i = 0; i < 8 && !last_shown; ++i) {
+    t.keys("Down");
+    last_shown = t.wait_for("no (answer a question)", 1);
+  }
+  CHECK(last_shown);
+  CHECK(t.screen().find("UP: more above") != std::string::npos);
+  t.keys("'?'");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  CHECK(t.screen().find("keys (? closes") == std::string::npos);
+  t.keys("q");
+  if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("e in DONE says the episode is over instead of claiming an e-stop") {
+  // Without a request the scripted session converges after 13 steps (about 3.5 s).
+  Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(t.wait_for("DONE for", 15));
+  t.keys("e");
+  REQUIRE(t.wait_for("episode finished; nothing to stop", 5));
+  CHECK(t.screen().find("E-STOP") == std::string::npos);
+  CHECK(t.screen().find("DONE for") != std::string::npos);
+  t.keys("q");
+  REQUIRE(t.wait_for("EXIT=0", 10));
+}
+
+TEST_CASE("at 80x24 the view shows the current and goal clouds in 256 and in 8 colours") {
+  struct Mode {
+    const char* env;
+    bool eight;
+  };
+  for (const Mode m : {Mode{"LANG=C.UTF-8 TERM=tmux-256color", false}, Mode{"LANG=C LC_ALL=C TERM=screen", true}}) {
+    const std::string env = m.env;
+    CAPTURE(env);
+    // No request: the slab rises towards the goal, step by step (0.25 s each, from 0.5 s).
+    Tmux t(TG_CONSOLE_FAKE " 1000", 80, 24, env);
+    REQUIRE(t.wait_for("step 4 ", 10));
+    const auto colours = view_colours(t.screen_with_colours());
+    int coloured = 0;
+    for (const auto& [index, count] : colours) coloured += count;
+    CAPTURE(coloured);
+    CHECK(coloured >= 100);  // a picture, not an empty pane
+    if (m.eight) {
+      // 8 colours: the grey current cloud is white (7), the goal red (1).
+      CHECK(colours.count(7) == 1);
+      CHECK(colours.count(1) == 1);
+      if (colours.count(7)) CHECK(colours.at(7) >= 20);
+      if (colours.count(1)) CHECK(colours.at(1) >= 20);
+    } else {
+      CHECK(colours.size() >= 3);  // background, current, goal at least
+    }
+    t.keys("q");
+    if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
+    REQUIRE(t.wait_for("EXIT=0", 10));
+  }
 }
 
 TEST_CASE("the console redraws on resize") {
@@ -244,7 +439,11 @@ TEST_CASE("tissueguard console runs on the simulated backend and hands over on t
     FAIL("neither an intervention request nor a HOLD on screen within 120 s");
   }
   if (held) MESSAGE("the session held the arm before a request:\n" << screen);
-  CHECK(screen.find("simulated") != std::string::npos);
+  // The header says the clock is the simulator's and names the scenario at most once.
+  const std::string header = screen.substr(0, screen.find('\n'));
+  CHECK(header.find("sim t ") != std::string::npos);
+  const auto scenario = header.find("default.yaml");
+  CHECK((scenario == std::string::npos || scenario == header.rfind("default.yaml")));
   t.keys("Space");
   REQUIRE(t.wait_for("TELEOP for", 20));
   t.keys("z");  // jog the simulated arm up by one step

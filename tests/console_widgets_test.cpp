@@ -122,3 +122,37 @@ TEST_CASE("the render size follows the cell area's shape") {
   CHECK(w == 640);
   CHECK(h == 384);
 }
+
+TEST_CASE("a view drawn two pixels a cell shows each pixel pair exactly") {
+  // 4 x 4 cells from a 4 x 8 picture: top pixel of every cell red, bottom pixel blue.
+  tissueguard::render::Image img(4, 8);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 4; ++x)
+      img.set(x, y, y % 2 == 0 ? tissueguard::render::Rgba{255, 0, 0, 255} : tissueguard::render::Rgba{0, 0, 255, 255});
+  CellStyle style{CellColours::k240, true, 0.4};
+  style.pixel_cells = true;
+  ImageToCells conv(style);
+  const CellGrid g = conv.convert(img, 4, 4);
+  for (const Cell& c : g.cells) {
+    // An upper half block, red (xterm 196) on blue (21).
+    CHECK(c.ch == U'\u2580');
+    CHECK(c.fg == 196);
+    CHECK(c.bg == 21);
+  }
+  // Without Unicode one colour a cell: the nearest of the eight to the pair's mean.
+  tissueguard::render::Image green(4, 8, tissueguard::render::Rgba{0, 200, 0, 255});
+  CellStyle plain{CellColours::k8, false, 0.4};
+  plain.pixel_cells = true;
+  for (const Cell& c : ImageToCells(plain).convert(green, 4, 4).cells) {
+    CHECK(c.ch == U' ');
+    CHECK(c.bg == 2);
+  }
+}
+
+TEST_CASE("small views and views without Unicode are drawn two pixels a cell, colourless ones never") {
+  const CellStyle unicode{CellColours::k240, true, 0.4};
+  CHECK(use_pixel_cells(40, 18, unicode));     // an 80x24 terminal's view
+  CHECK(!use_pixel_cells(115, 58, unicode));   // a 230x60 terminal's view
+  CHECK(use_pixel_cells(115, 58, CellStyle{CellColours::k8, false, 0.4}));
+  CHECK(!use_pixel_cells(40, 18, CellStyle{CellColours::kNone, false, 0.4}));
+}

@@ -18,6 +18,7 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/ui/console_banner.h"
+#include "tissueguard/ui/console_header.h"
 #include "tissueguard/ui/console_plot.h"
 #include "tissueguard/ui/console_view.h"
 #include "tissueguard/ui/keymap.h"
@@ -247,6 +248,10 @@ class Console {
   void handle(Action a, const SessionSnapshot& s);
   void draw(const SessionSnapshot& s);
   void draw_header(const SessionSnapshot& s);
+  // How long the current state has lasted, on the wall clock: the session's own clock is
+  // the simulator's on the sim backend (faster or slower than real time).
+  void note_state(const SessionSnapshot& s);
+  double state_wall_s() const;
   void draw_status(const SessionSnapshot& s);
   void draw_view(const Layout& l);
   void draw_right(const Layout& l, const SessionSnapshot& s);
@@ -265,6 +270,7 @@ class Console {
   PairCache pairs_;
   CellStyle style_;
   bool help_open_{false};
+  int help_scroll_{0};  ///< first help line shown
   bool question_open_{false};
   bool quit_{false};
   render::OrbitCamera camera_;
@@ -285,6 +291,10 @@ class Console {
   std::chrono::steady_clock::time_point last_bell_{};
   double ui_draw_ms_{0};
   std::string status_message_;
+  bool state_seen_valid_{false};
+  SupervisorState state_seen_{SupervisorState::kAutonomous};
+  double state_seen_since_s_{0};
+  std::chrono::steady_clock::time_point state_seen_at_{};
 };
 
 void Console::message(const std::string& m, bool warn) {
@@ -339,8 +349,11 @@ void Console::handle(Action a, const SessionSnapshot& s) {
       }
       break;
     case Action::kEstop:
-      port_.estop();
-      message("E-STOP: arm held");
+      port_.estop();  // always passed on; the supervisor ignores it once the episode is over
+      if (s.state == SupervisorState::kDone)
+        message("episode finished; nothing to stop");
+      else
+        message("E-STOP: arm held");
       break;
     case Action::kResume:
       if (s.state == SupervisorState::kHold) {
@@ -371,11 +384,22 @@ void Console::handle(Action a, const SessionSnapshot& s) {
       question_open_ = false;
       message("quit cancelled");
       break;
-    case Action::kHelp: help_open_ = !help_open_; break;
+    case Action::kHelp:
+      help_open_ = !help_open_;
+      help_scroll_ = 0;
+      break;
+    case Action::kOrbitUp:
+    case Action::kOrbitDown:
+      if (help_open_) {  // the open help takes UP/DOWN to scroll (clamped when drawn)
+        help_scroll_ += (a == Action::kOrbitDown ? 1 : -1) * std::max(1, (LINES - 4) / 2);
+        help_scroll_ = std::max(0, help_scroll_);
+      } else {
+        camera_.orbit(0, (a == Action::kOrbitUp ? 8 : -8) * kPi / 180);
+        ++camera_version_;
+      }
+      break;
     case Action::kOrbitLeft: camera_.orbit(-10 * kPi / 180, 0); ++camera_version_; break;
     case Action::kOrbitRight: camera_.orbit(10 * kPi / 180, 0); ++camera_version_; break;
-    case Action::kOrbitUp: camera_.orbit(0, 8 * kPi / 180); ++camera_version_; break;
-    case Action::kOrbitDown: camera_.orbit(0, -8 * kPi / 180); ++camera_version_; break;
     case Action::kZoomIn: camera_.zoom(1 / 1.2); ++camera_version_; break;
     case Action::kZoomOut: camera_.zoom(1.2); ++camera_version_; break;
     case Action::kViewReset: camera_fitted_ = false; ++camera_version_; break;
@@ -455,27 +479,58 @@ void Console::request_view(const SessionSnapshot& s, const Layout& l) {
   r.camera = camera_;
   r.cols = cols;
   r.rows = rows;
-  pixels_for_cells(cols, rows, opt_.settings.render_width, opt_.settings.render_height, r.width_px,
-                   r.height_px);
+  if (use_pixel_cells(cols, rows, style_)) {
+    // One pixel a half cell: points about one pixel wide per 40 columns cover the tissue
+    // without gaps, the grasp point stays a visible blob, and the table grid is left out
+    // where it would be a line every few pixels (views under 64 columns).
+    r.pixel_cells = true;
+    r.width_px = cols;
+    r.height_px = 2 * rows;
+    r.scene.show_grid = cols >= 64;
+    r.scene.style.point_size_px = std::max(1.0, std::round(cols / 40.0));
+    r.scene.style.grasp_size_px = 2.0 + r.scene.style.point_size_px;
+  } else {
+    pixels_for_cells(cols, rows, opt_.settings.render_width, opt_.settings.render_height,
+                     r.width_px, r.height_px);
+  }
   worker_->request(std::move(r));
 }
 
 void Console::draw_header(const SessionSnapshot& s) {
   fill_row(0, 0, COLS, kPairHeader);
-  std::string h = " " + opt_.title + "  " + s.backend + (s.scenario.empty() ? "" : "/" + s.scenario) +
-                  "  step " + std::to_string(s.step) + "  t " + fmt("%.1f", s.now_s) + " s  frame age " +
-                  fmt("%.2f", s.frame_age_s) + " s  decision " + fmt("%.0f", s.decision_latency_ms) +
-                  " ms";
-  if (!s.policy.empty()) h += "  policy " + s.policy;
-  if (auto f = worker_->frame())
-    h += "  view " + fmt("%.0f", f->render_ms) + "+" + fmt("%.0f", f->convert_ms) + " ms  draw " +
-         fmt("%.0f", ui_draw_ms_) + " ms";
-  if (s.paused) h += "  [PAUSED]";
-  put_text(0, 0, h, COLS, A_NORMAL, kPairHeader);
+  HeaderFields h;
+  h.state = to_string(s.state);
+  h.paused = s.paused;
+  h.step = s.step;
+  h.time_s = s.now_s;
+  h.simulated_time = s.simulated_backend;
+  h.frame_age_s = s.frame_age_s;
+  h.decision_ms = s.decision_latency_ms;
+  h.policy = s.policy;
+  if (auto f = worker_->frame()) {
+    h.render_ms = f->render_ms;
+    h.convert_ms = f->convert_ms;
+  }
+  h.draw_ms = ui_draw_ms_;
+  h.title = opt_.title;
+  h.source = source_description(s.backend, s.scenario, s.simulated_backend);
+  put_text(0, 0, header_text(h, COLS), COLS, A_NORMAL, kPairHeader);
+}
+
+double Console::state_wall_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - state_seen_at_).count();
+}
+
+void Console::note_state(const SessionSnapshot& s) {
+  if (state_seen_valid_ && s.state == state_seen_ && s.state_since_s == state_seen_since_s_) return;
+  state_seen_valid_ = true;
+  state_seen_ = s.state;
+  state_seen_since_s_ = s.state_since_s;
+  state_seen_at_ = std::chrono::steady_clock::now();
 }
 
 void Console::draw_status(const SessionSnapshot& s) {
-  const double since = std::max(0.0, s.now_s - s.state_since_s);
+  const double since = state_wall_s();
   if (question_open_) {
     fill_row(1, 0, COLS, kPairRequest, A_BOLD);
     put_text(1, 0, " The arm is moving. Quit and hold the arm?  y = quit   n = stay", COLS, A_BOLD,
@@ -571,7 +626,7 @@ void Console::draw_right(const Layout& l, const SessionSnapshot& s) {
   } else {
     put_text(y++, x, word, w, A_BOLD | A_REVERSE, state_pair(s.state, false));
   }
-  const double since = std::max(0.0, s.now_s - s.state_since_s);
+  const double since = state_wall_s();
   put_text(y++, x,
            (s.state == SupervisorState::kRequested ? "pending " : "since ") + fmt("%.1f", since) + " s  " +
                s.state_reason,
@@ -627,21 +682,43 @@ void Console::draw_log(const Layout& l) {
 }
 
 void Console::draw_help() {
+  // A box over the middle of the screen, cleared first. One column when everything fits,
+  // two when the screen is wide enough, otherwise one column that UP/DOWN scroll, with a
+  // "more" mark at the edge that has more.
   const auto lines = help_lines();
-  int w = 0;
-  for (const auto& s : lines) w = std::max(w, static_cast<int>(s.size()));
-  w = std::min(w + 4, COLS - 2);
-  const int h = std::min(static_cast<int>(lines.size()) + 2, LINES - 2);
+  const int n = static_cast<int>(lines.size());
+  int text_w = 0;
+  for (const auto& l : lines) text_w = std::max(text_w, static_cast<int>(l.size()));
+  const int max_h = std::max(3, LINES - 2), max_w = std::max(10, COLS - 2);
+  const int rows_one = std::min(n, max_h - 2);
+  const int rows_two = (n + 1) / 2;
+  int cols = 1, rows = rows_one;
+  if (n > rows_one && rows_two <= max_h - 2 && 2 * (text_w + 2) + 2 <= max_w) {
+    cols = 2;
+    rows = rows_two;
+  }
+  const int col_w = text_w + 2;
+  const int w = std::min(max_w, cols * col_w + 2), h = rows + 2;
   const int y0 = (LINES - h) / 2, x0 = (COLS - w) / 2;
+  const int per_page = rows * cols;
+  const int max_scroll = std::max(0, n - per_page);
+  help_scroll_ = std::clamp(help_scroll_, 0, max_scroll);
   for (int r = 0; r < h; ++r) fill_row(y0 + r, x0, w, kPairKeys);
-  put_text(y0, x0 + 2, "keys (? closes)", w - 4, A_BOLD, kPairKeys);
-  // Two columns when the list is longer than the screen.
-  const int per_col = h - 2;
-  for (int i = 0; i < static_cast<int>(lines.size()); ++i) {
-    const int col = i / per_col, row = i % per_col;
-    if (col > 0 && w < 2 * 40) break;
-    put_text(y0 + 1 + row, x0 + 2 + col * (w / 2), lines[static_cast<std::size_t>(i)], w / (col + 1) - 3,
-             lines[static_cast<std::size_t>(i)].back() == ':' ? A_BOLD : A_NORMAL, kPairKeys);
+  put_text(y0, x0 + 2, max_scroll > 0 ? "keys (? closes, UP/DOWN scroll)" : "keys (? closes)", w - 4,
+           A_BOLD, kPairKeys);
+  for (int i = 0; i < per_page && help_scroll_ + i < n; ++i) {
+    const std::string& line = lines[static_cast<std::size_t>(help_scroll_ + i)];
+    const int col = i / rows, row = i % rows;
+    put_text(y0 + 1 + row, x0 + 2 + col * col_w, line, std::min(col_w - 1, w - 3 - col * col_w),
+             line.back() == ':' ? A_BOLD : A_NORMAL, kPairKeys);
+  }
+  if (max_scroll > 0) {
+    std::string mark;
+    if (help_scroll_ > 0) mark += "UP: more above";
+    if (help_scroll_ < max_scroll)
+      mark += std::string(mark.empty() ? "" : "   ") + "DOWN: more below (" +
+              std::to_string(max_scroll - help_scroll_) + " lines)";
+    put_text(y0 + h - 1, x0 + 2, "-- " + mark + " --", w - 4, A_BOLD, kPairKeys);
   }
 }
 
@@ -723,6 +800,7 @@ int Console::run() {
     if (quit_) break;
     // 2. update.
     s = port_.snapshot();
+    note_state(s);
     absorb_events(s);
     for (const auto& r : worker_->take_snapshot_results()) message(r.message, !r.ok);
     if (have_state_ && s.state != last_state_ && s.state == SupervisorState::kRequested) {

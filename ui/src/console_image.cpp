@@ -4,8 +4,88 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 
 namespace tissueguard::ui {
+
+namespace {
+
+struct Rgb8 {
+  int r, g, b;
+};
+
+int distance2(const Rgb8& a, const Rgb8& b) {
+  const int dr = a.r - b.r, dg = a.g - b.g, db = a.b - b.b;
+  return dr * dr + dg * dg + db * db;
+}
+
+// The nearest palette entry: xterm's 6x6x6 cube and grey ramp (16..255) or the eight ANSI
+// colours as xterm shows them (0..7).
+int nearest_index(const Rgb8& c, CellColours colours) {
+  if (colours == CellColours::k8) {
+    static const Rgb8 ansi[8] = {{0, 0, 0},     {205, 0, 0},   {0, 205, 0},   {205, 205, 0},
+                                 {0, 0, 238},   {205, 0, 205}, {0, 205, 205}, {229, 229, 229}};
+    int best = 0;
+    for (int i = 1; i < 8; ++i)
+      if (distance2(c, ansi[i]) < distance2(c, ansi[best])) best = i;
+    return best;
+  }
+  static const int level[6] = {0, 95, 135, 175, 215, 255};
+  auto step = [](int v) {
+    int best = 0;
+    for (int i = 1; i < 6; ++i)
+      if (std::abs(v - level[i]) < std::abs(v - level[best])) best = i;
+    return best;
+  };
+  const int ri = step(c.r), gi = step(c.g), bi = step(c.b);
+  const int cube = 16 + 36 * ri + 6 * gi + bi;
+  const int grey_step = std::clamp((((c.r + c.g + c.b) / 3) - 8 + 5) / 10, 0, 23);
+  const int grey = 8 + 10 * grey_step;
+  return distance2(c, {level[ri], level[gi], level[bi]}) <= distance2(c, {grey, grey, grey})
+             ? cube
+             : 232 + grey_step;
+}
+
+// The mean colour of the source pixels that fall into target pixel (x, y) of a w x h grid.
+Rgb8 box_mean(const render::Image& img, int x, int y, int w, int h) {
+  const int x0 = x * img.width / w, x1 = std::max(x0 + 1, (x + 1) * img.width / w);
+  const int y0 = y * img.height / h, y1 = std::max(y0 + 1, (y + 1) * img.height / h);
+  long r = 0, g = 0, b = 0, n = 0;
+  for (int yy = y0; yy < y1 && yy < img.height; ++yy)
+    for (int xx = x0; xx < x1 && xx < img.width; ++xx) {
+      const std::uint8_t* p = &img.rgba[(static_cast<std::size_t>(yy) * img.width + xx) * 4];
+      r += p[0];
+      g += p[1];
+      b += p[2];
+      ++n;
+    }
+  if (n == 0) return {0, 0, 0};
+  return {static_cast<int>(r / n), static_cast<int>(g / n), static_cast<int>(b / n)};
+}
+
+// Two pixels a cell, without chafa (whose scaling would blend neighbouring pixels): an
+// upper half block in the top pixel's colour over the bottom pixel's, or without Unicode a
+// space in the colour of their mean.
+void pixel_cells(const render::Image& img, const CellStyle& style, CellGrid& grid) {
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.cols; ++c) {
+      Cell& cell = grid.cells[static_cast<std::size_t>(r) * grid.cols + c];
+      const Rgb8 top = box_mean(img, c, 2 * r, grid.cols, 2 * grid.rows);
+      const Rgb8 bottom = box_mean(img, c, 2 * r + 1, grid.cols, 2 * grid.rows);
+      if (style.unicode) {
+        cell.ch = U'\u2580';
+        cell.fg = nearest_index(top, style.colours);
+        cell.bg = nearest_index(bottom, style.colours);
+      } else {
+        cell.ch = U' ';
+        cell.bg = nearest_index({(top.r + bottom.r) / 2, (top.g + bottom.g) / 2, (top.b + bottom.b) / 2},
+                                style.colours);
+      }
+    }
+}
+
+}  // namespace
 
 struct ImageToCells::Impl {
   ChafaSymbolMap* symbols{nullptr};
@@ -45,6 +125,10 @@ CellGrid ImageToCells::convert(const render::Image& image, int cols, int rows) {
   grid.rows = std::max(1, rows);
   grid.cells.assign(static_cast<std::size_t>(grid.cols) * grid.rows, Cell{});
   if (image.empty()) return grid;
+  if (style_.pixel_cells && style_.colours != CellColours::kNone) {
+    pixel_cells(image, style_, grid);
+    return grid;
+  }
   if (!impl_->canvas || impl_->cols != grid.cols || impl_->rows != grid.rows) {
     if (impl_->canvas) chafa_canvas_unref(impl_->canvas);
     if (impl_->config) chafa_canvas_config_unref(impl_->config);
@@ -87,6 +171,11 @@ CellGrid ImageToCells::convert(const render::Image& image, int cols, int rows) {
       }
     }
   return grid;
+}
+
+bool use_pixel_cells(int cols, int rows, const CellStyle& style) {
+  if (style.colours == CellColours::kNone) return false;
+  return !style.unicode || cols * rows < 6000;
 }
 
 void pixels_for_cells(int cols, int rows, int max_width, int max_height, int& width, int& height) {

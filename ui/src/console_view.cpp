@@ -72,6 +72,9 @@ void ConsoleViewWorker::loop() {
     renderer_error = e.what();
   }
   ImageToCells cells(style_);
+  CellStyle pixel_style = style_;
+  pixel_style.pixel_cells = true;
+  ImageToCells pixel_cells(pixel_style);
   for (;;) {
     std::optional<ViewRequest> view;
     std::optional<SnapshotRequest> snap;
@@ -104,7 +107,7 @@ void ConsoleViewWorker::loop() {
           const render::Image img = renderer->render(view->scene, view->camera, view->width_px, view->height_px);
           f->render_ms = ms_since(t0);
           const auto t1 = std::chrono::steady_clock::now();
-          f->cells = cells.convert(img, view->cols, view->rows);
+          f->cells = (view->pixel_cells ? pixel_cells : cells).convert(img, view->cols, view->rows);
           f->convert_ms = ms_since(t1);
         } catch (const std::exception& e) {
           f->error = std::string("view failed: ") + e.what();

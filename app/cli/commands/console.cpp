@@ -54,7 +54,8 @@ int run(Args& args) {
   localtime_r(&now, &tm);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
   so.run_dir = args.get_or("record", std::string("runs/console-") + stamp);
-  so.scenario_name = cfg.scenario;
+  // The scenario describes a simulated trial; on the dVRK or a replay it names nothing.
+  so.scenario_name = cfg.backend == "sim" ? cfg.scenario : "";
   so.keyboard_teleop = true;
   so.backend.trial_seed = static_cast<std::uint64_t>(args.get_int("seed", 1));
   so.backend.replay_file = args.get_or("replay", "");

@@ -16,6 +16,12 @@ struct CellStyle {
   CellColours colours{CellColours::k240};
   bool unicode{true};       ///< false: background-colour cells (spaces) only
   double work_factor{0.4};  ///< chafa's effort, 0..1 (measured: 0.3-0.5 is enough)
+  /// Two pixels a cell, converted here rather than by chafa (whose scaling blends
+  /// neighbours): an upper half block, foreground the top pixel and background the bottom
+  /// one, or without Unicode a space in the colour of their mean. The console renders such
+  /// views at exactly cols x 2 rows pixels, so every pixel shows as it is; small views read
+  /// far better this way than as chafa's sub-cell shapes of a larger picture.
+  bool pixel_cells{false};
 };
 
 struct Cell {
@@ -49,5 +55,11 @@ class ImageToCells {
 /// The pixel size to render for a cols x rows cell area (cells are about twice as tall as
 /// wide), no larger than max_width x max_height.
 void pixels_for_cells(int cols, int rows, int max_width, int max_height, int& width, int& height);
+
+/// Whether a cols x rows view in `style` is drawn two pixels a cell (CellStyle::pixel_cells):
+/// views under 6000 cells (an 80x24 terminal's is 40 x 18, a 160x48 one's 80 x 37) and
+/// every view without Unicode, where a cell can only be one colour; never without colours
+/// (ASCII shapes then).
+bool use_pixel_cells(int cols, int rows, const CellStyle& style);
 
 }  // namespace tissueguard::ui

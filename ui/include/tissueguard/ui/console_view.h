@@ -27,6 +27,7 @@ struct ViewRequest {
   render::OrbitCamera camera;
   int cols{0}, rows{0};        ///< cell area
   int width_px{0}, height_px{0};  ///< render size
+  bool pixel_cells{false};        ///< two pixels a cell (CellStyle::pixel_cells)
 };
 
 struct ViewFrame {
