@@ -139,8 +139,11 @@ TEST_CASE("a view drawn two pixels a cell shows each pixel pair exactly") {
     CHECK(c.fg == 196);
     CHECK(c.bg == 21);
   }
-  // Without Unicode one colour a cell: the nearest of the eight to the pair's mean.
-  tissueguard::render::Image green(4, 8, tissueguard::render::Rgba{0, 200, 0, 255});
+  // Without Unicode one colour a cell: the brighter pixel of the pair, not a mix (green over
+  // a dark background stays green).
+  tissueguard::render::Image green(4, 8, tissueguard::render::Rgba{15, 15, 20, 255});
+  for (int x = 0; x < 4; ++x)
+    for (int y = 0; y < 8; y += 2) green.set(x, y, tissueguard::render::Rgba{0, 200, 0, 255});
   CellStyle plain{CellColours::k8, false, 0.4};
   plain.pixel_cells = true;
   for (const Cell& c : ImageToCells(plain).convert(green, 4, 4).cells) {

@@ -66,7 +66,7 @@ Rgb8 box_mean(const render::Image& img, int x, int y, int w, int h) {
 
 // Two pixels a cell, without chafa (whose scaling would blend neighbouring pixels): an
 // upper half block in the top pixel's colour over the bottom pixel's, or without Unicode a
-// space in the colour of their mean.
+// space in the colour of the brighter of the two.
 void pixel_cells(const render::Image& img, const CellStyle& style, CellGrid& grid) {
   for (int r = 0; r < grid.rows; ++r)
     for (int c = 0; c < grid.cols; ++c) {
@@ -74,13 +74,15 @@ void pixel_cells(const render::Image& img, const CellStyle& style, CellGrid& gri
       const Rgb8 top = box_mean(img, c, 2 * r, grid.cols, 2 * grid.rows);
       const Rgb8 bottom = box_mean(img, c, 2 * r + 1, grid.cols, 2 * grid.rows);
       if (style.unicode) {
-        cell.ch = U'\u2580';
         cell.fg = nearest_index(top, style.colours);
         cell.bg = nearest_index(bottom, style.colours);
+        cell.ch = cell.fg == cell.bg ? U' ' : U'\u2580';  // one colour: a plain space
       } else {
+        // One colour for both: the pixel that stands out more from a dark background, so
+        // that an edge shows the object's colour rather than a mix that is neither's.
         cell.ch = U' ';
-        cell.bg = nearest_index({(top.r + bottom.r) / 2, (top.g + bottom.g) / 2, (top.b + bottom.b) / 2},
-                                style.colours);
+        const Rgb8 dark{0, 0, 0};
+        cell.bg = nearest_index(distance2(top, dark) >= distance2(bottom, dark) ? top : bottom, style.colours);
       }
     }
 }

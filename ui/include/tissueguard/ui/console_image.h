@@ -18,9 +18,10 @@ struct CellStyle {
   double work_factor{0.4};  ///< chafa's effort, 0..1 (measured: 0.3-0.5 is enough)
   /// Two pixels a cell, converted here rather than by chafa (whose scaling blends
   /// neighbours): an upper half block, foreground the top pixel and background the bottom
-  /// one, or without Unicode a space in the colour of their mean. The console renders such
-  /// views at exactly cols x 2 rows pixels, so every pixel shows as it is; small views read
-  /// far better this way than as chafa's sub-cell shapes of a larger picture.
+  /// one, or without Unicode a space in the colour of the brighter of the two. The console
+  /// renders such views at exactly cols x 2 rows pixels, so every pixel shows as it is;
+  /// small views read far better this way than as chafa's sub-cell shapes of a larger
+  /// picture.
   bool pixel_cells{false};
 };
 
