@@ -62,6 +62,12 @@ class Tmux {
     sh("tmux -L " + socket_ + " resize-window -t t -x " + std::to_string(cols) + " -y " + std::to_string(rows));
   }
   std::string pane_pid() const { return sh("tmux -L " + socket_ + " display -p -t t '#{pane_pid}'"); }
+  /// Quits with q (answering y when the arm is moving); true once the program has exited 0.
+  bool quit() const {
+    keys("q");
+    if (wait_for("Quit and hold the arm?", 2)) keys("y");
+    return wait_for("EXIT=0", 10);
+  }
   /// Waits until the screen contains `text`; returns false after `timeout_s`.
   bool wait_for(const std::string& text, double timeout_s) const {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
@@ -265,9 +271,7 @@ TEST_CASE("at 80 columns the header leads with the state, step, session time and
   INFO(wide);
   CHECK(wide.find("tissueguard: sim, scenario fake") > wide.find("frame age"));
   CHECK(wide.find("fake") == wide.rfind("fake"));
-  t.keys("q");
-  if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
-  REQUIRE(t.wait_for("EXIT=0", 10));
+  REQUIRE(t.quit());
 }
 
 TEST_CASE("at 80x24 the help covers what is under it and scrolls to its last line") {
@@ -306,9 +310,7 @@ TEST_CASE("at 80x24 the help covers what is under it and scrolls to its last lin
   t.keys("'?'");
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   CHECK(t.screen().find("keys (? closes") == std::string::npos);
-  t.keys("q");
-  if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
-  REQUIRE(t.wait_for("EXIT=0", 10));
+  REQUIRE(t.quit());
 }
 
 TEST_CASE("e in DONE says the episode is over instead of claiming an e-stop") {
@@ -348,9 +350,7 @@ TEST_CASE("at 80x24 the view shows the current and goal clouds in 256 and in 8 c
     } else {
       CHECK(colours.size() >= 3);  // background, current, goal at least
     }
-    t.keys("q");
-    if (t.wait_for("Quit and hold the arm?", 2)) t.keys("y");
-    REQUIRE(t.wait_for("EXIT=0", 10));
+    REQUIRE(t.quit());
   }
 }
 
