@@ -14,6 +14,7 @@
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/headless.h"
 #include "tissueguard/ui/session.h"
 #ifdef HAVE_TG_RENDER
@@ -456,12 +457,13 @@ json floor_stats(const std::vector<TrialResult>& results) {
 
 void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info, const std::string& out_dir) {
   fs::create_directories(out_dir);
-  std::ofstream trials((fs::path(out_dir) / "trials.jsonl").string());
+  std::string trials;
   std::vector<TrialResult> main_results;
   for (const auto& r : results) {
-    trials << to_json(r).dump() << "\n";
+    trials += to_json(r).dump() + "\n";
     if (r.detection_trial()) main_results.push_back(r);
   }
+  io::write_file((fs::path(out_dir) / "trials.jsonl").string(), trials);
   json summary = {{"suite", info.suite}, {"suite_file", info.suite_file}, {"trials", main_results.size()},
                   {"meta_policy", {{"mode", to_string(info.meta.mode)},
                                    {"position_threshold_mm2", info.meta.position_threshold_mm2},
@@ -524,8 +526,8 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   summary["floor"] = floor_stats(results);
   summary["mc_dropout_models"] = info.mc_dropout_models;
   write_figures(main_results, info.meta, out_dir, summary);
-  std::ofstream((fs::path(out_dir) / "table.md").string()) << md;
-  std::ofstream((fs::path(out_dir) / "summary.json").string()) << summary.dump(2) << "\n";
+  io::write_file((fs::path(out_dir) / "table.md").string(), md);
+  io::write_file((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/ui/session.h"
 #if defined(HAVE_TG_RENDER) && __has_include("tissueguard/ui/snapshot_writer.h")
 #define TG_SNAPSHOTS 1
@@ -199,6 +200,8 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
 #ifdef TG_SNAPSHOTS
   try {
     summary["snapshot"] = write_final_snapshot(session, cfg, out_dir);
+  } catch (const io::OutputError&) {
+    throw;  // a picture that could not be written is a failed run, not a note
   } catch (const std::exception& e) {
     summary["snapshot_error"] = e.what();
   }
@@ -234,7 +237,7 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
     fail("autonomous steps after the request: " + std::to_string(session.step() - steps_at_request));
   summary["expectations_met"] = r.expectations_met;
   summary["expectation_failures"] = r.failures;
-  std::ofstream(r.summary_path) << summary.dump(2) << "\n";
+  io::write_file(r.summary_path, summary.dump(2) + "\n");
   return r;
 }
 

@@ -15,6 +15,7 @@
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/io/frame_log.h"
 #include "tissueguard/ui/oracle_policy.h"
 #ifdef HAVE_TG_POLICY
@@ -811,9 +812,7 @@ std::string Session::write_state_json(const std::string& path) const {
                             {"mode", to_string(s.meta.mode)}}},
             {"events", s.events}, {"backend", s.backend}, {"scenario", s.scenario},
             {"policy", s.policy}, {"record", s.record_path}};
-  std::ofstream out(path);
-  if (!out) throw FormatError(path + ": cannot write state JSON");
-  out << j.dump(2) << "\n";
+  io::write_file(path, j.dump(2) + "\n");
   return path;
 }
 
