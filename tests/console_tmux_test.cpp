@@ -420,7 +420,7 @@ TEST_CASE("tissueguard console runs on the simulated backend and hands over on t
   const std::string cfg = random_ensemble_config(root);
   const fs::path snaps = root / "snaps";
   Tmux t(std::string(TG_TISSUEGUARD_BIN) + " console --config " + cfg +
-             " --backend sim --position-threshold -1e9 --rotation-threshold -1e9 --mode either" +
+             " --backend sim --position-threshold -1e6 --rotation-threshold -10 --mode either" +
              " --snapshot-dir " + snaps.string() + " --record " + (root / "run").string(),
          100, 30, "LANG=C.UTF-8 TERM=tmux-256color");
   // The forced thresholds request at t = 1; a backend fault (e.g. a camera too slow on a

@@ -142,7 +142,7 @@ TEST_CASE("two shards together and an interrupted, resumed run give the same fil
   const auto sc = scenario();
   config::SimSettings sim;
   DatagenOptions o;
-  o.count = 40;
+  o.count = 120;  // a two-sided group holds about 25 samples: several groups per shard
   o.seed = 5;
   o.shards = 2;
   o.generator = small();
@@ -153,9 +153,9 @@ TEST_CASE("two shards together and an interrupted, resumed run give the same fil
     o.out_dir = a.string();
     o.shard = s;
     const auto p = run_datagen(sc, sim, o);
-    CHECK(p.written == 20);  // 40 over 2 shards
+    CHECK(p.written == 60);  // 120 over 2 shards
   }
-  CHECK(io::DatasetReader(a.string()).count() == 40);
+  CHECK(io::DatasetReader(a.string()).count() == 120);
   CHECK(fs::exists(a / "dataset.yaml"));
 
   // Shard 0 again, interrupted after its first group, with a torn record appended.
@@ -171,16 +171,16 @@ TEST_CASE("two shards together and an interrupted, resumed run give the same fil
   } catch (const Stop&) {
   }
   REQUIRE(w > 0);
-  REQUIRE(w + 2 < 20);
+  REQUIRE(w + 2 < 60);
   const fs::path shard = b / io::shard_file_name(0, 2);
   REQUIRE(fs::exists(shard));
   { std::ofstream(shard, std::ios::binary | std::ios::app) << std::string(100, 'x'); }
   // Resumed in two runs: first to a count that cuts a motion short, then to the full one.
   o.count = 2 * (w + 2);
   CHECK(run_datagen(sc, sim, o).written == w + 2);
-  o.count = 40;
+  o.count = 120;
   const auto p = run_datagen(sc, sim, o);
-  CHECK(p.written == 20);
+  CHECK(p.written == 60);
   CHECK(p.resumed_from == w + 2);
   CHECK(bytes(shard) == bytes(a / io::shard_file_name(0, 2)));
   fs::remove_all(a);

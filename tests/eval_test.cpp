@@ -47,7 +47,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   REQUIRE(rc == 0);
   const json s = json::parse(std::ifstream(kRoot + "/run/summary.json"));
   CHECK(s["trials"] == 4);
-  CHECK(s["episodes"].size() == 4);
+  CHECK(s["episodes"].size() == 5);  // the four trials and the MC-dropout run, each with its kind
   for (const auto& e : s["episodes"]) {
     CHECK(e.contains("scenario"));
     CHECK(e.contains("success"));

@@ -126,7 +126,10 @@ TEST_CASE("a full disk under the episode record holds the arm and commands nothi
   const Run r = run_script(d, source_dir() + "/tests/scripts/fault_disk_full.yaml", 40,
                            "trap '' XFSZ; ulimit -f 24;");
   INFO(r.result.output);
-  CHECK(r.result.status == 0);
+  // The run fails (its final picture could not be written either) and says which file, but
+  // its summary, written first, still tells what happened.
+  CHECK(r.result.status == 1);
+  CHECK(r.result.output.find("final.png") != std::string::npos);
   REQUIRE(!r.record.empty());
   CHECK(r.record.front()["kind"] == "header");
   // Every command is recorded before it is sent: the commands on record are all there were,

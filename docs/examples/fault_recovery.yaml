@@ -1,7 +1,8 @@
 # A fault, then the surgeon: the camera drops out after one step (HOLD "camera silent"), the
 # fault clears after 1 s, the surgeon resumes at t = 10 s and autonomy carries on until the
-# episode ends (DONE).
-surgeon: none
+# episode ends (DONE): by the step limit, or by the simulated surgeon finishing the task if
+# the meta-policy asks for it after the resume.
+surgeon: simulated
 max_ticks: 60
 events:
   - {at_step: 1, action: fault, fault: camera_dropout, value: 1}

@@ -1,13 +1,13 @@
-# An in-distribution trial that the shipped ensemble finishes on its own: it never asks for
-# the surgeon, and after the step limit the camera's view of the tissue is within
-# servo.success_chamfer_mm (4 mm) of the goal. Few trials go this way: on most
-# in-distribution trials the shipped ensemble is uncertain at t = 1 and asks (trial 2003,
-# for one), and some end without asking and without success (trial 2001); docs/RESULTS.md
-# has the rates.
+# An in-distribution trial under supervision: the shipped ensemble's spread rises after its
+# first step, the meta-policy asks for the surgeon at t = 1, and the simulated surgeon
+# acknowledges, takes over and finishes the task, within servo.success_chamfer_mm of the
+# goal. The shipped ensemble alone does not converge on most in-distribution trials (it was
+# trained on targets that only point forward); docs/RESULTS.md has the rates.
 scenario: config/scenarios/default.yaml
-trial_seed: 2002
+trial_seed: 2003
 surgeon: simulated
 expect:
-  request: false
+  request: true
+  request_by_step: 1
   final_state: DONE
   success: true

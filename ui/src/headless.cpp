@@ -197,11 +197,13 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   nlohmann::json summary = nlohmann::json::parse(session.summary_json());
   summary["script"] = script.file;
   summary["ticks_bounded"] = !session.finished();
+  std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {
     summary["snapshot"] = write_final_snapshot(session, cfg, out_dir);
-  } catch (const io::OutputError&) {
-    throw;  // a picture that could not be written is a failed run, not a note
+  } catch (const io::OutputError& e) {
+    summary["snapshot_error"] = e.what();
+    output_failure = e.what();
   } catch (const std::exception& e) {
     summary["snapshot_error"] = e.what();
   }
@@ -238,6 +240,8 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   summary["expectations_met"] = r.expectations_met;
   summary["expectation_failures"] = r.failures;
   io::write_file(r.summary_path, summary.dump(2) + "\n");
+  // The summary is written first, so that it says what happened; the run still fails.
+  if (!output_failure.empty()) throw io::OutputError(output_failure);
   return r;
 }
 
