@@ -22,9 +22,10 @@ struct MetaPolicyConfig {
   ThresholdMode mode{ThresholdMode::kPosition};
   CheckSteps steps{CheckSteps::kFirst};
   std::vector<int> step_list;  ///< used when steps == kList; step numbers t >= 1
-  /// A request is raised when the slope is *below* the threshold for the component: in the
-  /// paper, failing trials show a variance that does not fall (a large negative slope is
-  /// the healthy sign), thresholds -0.310 and -0.487. See docs/meta-policy.md.
+  /// A component is violated when its slope u(t) is *above* its threshold (strictly): in the
+  /// paper, failing trials show a variance that does not fall fast enough (a large negative
+  /// slope is the healthy sign), thresholds -0.310 and -0.487. `mode` combines the two
+  /// components into the request. See docs/meta-policy.md.
   double position_threshold_mm2{-0.310};  ///< on u_p(t) [mm^2/step]
   double rotation_threshold_rad{-0.487};  ///< on u_R(t) [rad/step]
 };
