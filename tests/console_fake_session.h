@@ -59,6 +59,11 @@ class FakeSession final : public ConsolePort {
   }
   void estop() override { transition_if({SupervisorState::kAutonomous, SupervisorState::kRequested, SupervisorState::kTeleop}, SupervisorState::kHold, "e-stop (surgeon)"); }
   void resume() override { transition_if({SupervisorState::kHold}, SupervisorState::kAutonomous, "surgeon resumed"); }
+  void set_screen_hold(bool h) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    s_.screen_hold = h;
+    ++s_.revision;
+  }
   void set_paused(bool p) override {
     std::lock_guard<std::mutex> lock(mu_);
     s_.paused = p;
@@ -131,7 +136,7 @@ class FakeSession final : public ConsolePort {
   void advance() {
     s_.now_s = now();
     s_.frame_age_s = 0.03;
-    if (s_.state != SupervisorState::kAutonomous || s_.paused) return;
+    if (s_.state != SupervisorState::kAutonomous || s_.paused || s_.screen_hold) return;
     s_.arm_moving = true;
     while (s_.now_s >= next_step_s_) {
       next_step_s_ += period_s_;

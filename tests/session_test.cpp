@@ -375,3 +375,15 @@ TEST_CASE("success is judged on every kept point, not on a sample of them") {
   CHECK(s["final_distance_mm"].get<double>() == doctest::Approx(2.0).epsilon(0.01));
   CHECK(s["success"] == false);
 }
+
+TEST_CASE("while the screen cannot show the state, autonomy commands nothing") {
+  Rig r("screen_hold");
+  r.session->set_screen_hold(true);
+  r.run(10);
+  CHECK(r.arm.motions.empty());
+  CHECK(r.session->state() == SupervisorState::kAutonomous);
+  CHECK(r.session->snapshot().screen_hold);
+  r.session->set_screen_hold(false);
+  r.run(2);
+  CHECK(r.arm.motions.size() == 2);
+}

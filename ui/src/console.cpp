@@ -223,9 +223,13 @@ struct Layout {
   bool too_small{false};
 };
 
+// The smallest screen that shows the whole state; below it autonomy is held.
+constexpr int kMinCols = 80;
+constexpr int kMinLines = 24;
+
 Layout compute_layout() {
   Layout l;
-  l.too_small = COLS < 60 || LINES < 16;
+  l.too_small = COLS < kMinCols || LINES < kMinLines;
   l.log_h = std::clamp((LINES - 24) / 4 + 4, 3, 10);
   l.main_y = 2;
   l.main_h = LINES - 3 - l.log_h;
@@ -272,6 +276,7 @@ class Console {
   bool help_open_{false};
   int help_scroll_{0};  ///< first help line shown
   bool question_open_{false};
+  bool screen_hold_sent_{true};  // what the session was last told (it starts held)
   bool quit_{false};
   render::OrbitCamera camera_;
   bool camera_fitted_{false};
@@ -727,7 +732,8 @@ void Console::draw(const SessionSnapshot& s) {
   const Layout l = compute_layout();
   if (l.too_small) {
     put_text(0, 0, "terminal too small: " + std::to_string(COLS) + "x" + std::to_string(LINES) +
-                       " (need 80x24); state " + to_string(s.state),
+                       " (need " + std::to_string(kMinCols) + "x" + std::to_string(kMinLines) +
+                       "; autonomy held); state " + to_string(s.state),
              COLS, A_BOLD, s.state == SupervisorState::kRequested ? kPairRequest : kPairText);
     if (s.state == SupervisorState::kRequested)
       put_text(1, 0, "INTERVENTION REQUESTED - SPACE takes over", COLS, A_BOLD | A_BLINK, kPairRequest);
@@ -817,6 +823,12 @@ int Console::run() {
     }
     last_state_ = s.state;
     have_state_ = true;
+    // The arm moves autonomously only while this screen can show its state.
+    const bool hold = compute_layout().too_small || question_open_;
+    if (hold != screen_hold_sent_) {
+      port_.set_screen_hold(hold);
+      screen_hold_sent_ = hold;
+    }
     // 3. draw.
     const auto t0 = std::chrono::steady_clock::now();
     draw(s);

@@ -153,6 +153,7 @@ struct Session::Impl {
   SessionSnapshot snap;
   std::deque<Input> inputs;
   bool paused{false};
+  bool screen_hold{false};  // the console cannot show the state: no autonomous command
 
   std::thread thread;
   std::atomic<bool> running{false};
@@ -612,7 +613,7 @@ struct Session::Impl {
     bool is_paused;
     {
       std::lock_guard<std::mutex> lock(mutex);
-      is_paused = paused;
+      is_paused = paused || screen_hold;
     }
     be.arm->read();
     const hw::ArmState a = be.arm->state();
@@ -790,6 +791,19 @@ void Session::delegate_to_simulated_surgeon() { push(*impl_, Input::kDelegate); 
 void Session::set_paused(bool paused) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->paused = paused;
+}
+void Session::set_screen_hold(bool held) {
+  bool changed;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    changed = impl_->screen_hold != held;
+    impl_->screen_hold = held;
+    impl_->snap.screen_hold = held;
+    ++impl_->snap.revision;
+  }
+  if (changed)
+    impl_->event(held ? "autonomy held: the screen cannot show the state"
+                      : "the screen shows the state: autonomy may continue");
 }
 void Session::jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad) {
   impl_->keyboard.jog(dpos_m, drot_rad);

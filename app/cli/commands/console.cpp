@@ -1,6 +1,7 @@
 // tissueguard console: the surgeon's ncurses screen over a live session (the default
 // subcommand).
 #if defined(HAVE_TG_UI)  // built only when the libraries it needs are in the tree
+#include <unistd.h>
 #include <ctime>
 #include <iostream>
 #include <limits>
@@ -61,12 +62,17 @@ int run(Args& args) {
   if (args.flag("ascii")) opt.unicode = false;
   if (auto d = args.get("snapshot-dir")) opt.settings.snapshot_dir = *d;
   args.finish();
+  // Every precondition before anything is opened or written: no backend, no record and no
+  // arm motion without a screen that shows them.
+  if (!::isatty(STDIN_FILENO) || !::isatty(STDOUT_FILENO))
+    throw UsageError("stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
   io::check_output_dir(so.run_dir, "--record",
                        {config_path, so.backend.replay_file, so.backend.goal_file});
 
   ui::Backend backend = ui::make_backend(cfg, so.backend);
   auto policy = ui::load_configured_policy(cfg, &backend);
   ui::Session session(cfg, std::move(backend), std::move(policy), so);
+  session.set_screen_hold(true);  // until the console has drawn the state once
   session.start();
   ui::SessionPort<ui::Session> port(session);
   const int rc = ui::run_console(port, opt);

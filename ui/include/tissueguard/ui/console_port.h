@@ -18,6 +18,9 @@ class ConsolePort {
   virtual void estop() = 0;
   virtual void resume() = 0;
   virtual void set_paused(bool paused) = 0;
+  /// While held, autonomy commands nothing: the screen cannot show the state (too small,
+  /// or a question covers it).
+  virtual void set_screen_hold(bool held) = 0;
   virtual void jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad) = 0;
   virtual void delegate_to_simulated_surgeon() = 0;
   virtual void stop() = 0;
@@ -35,6 +38,7 @@ class SessionPort final : public ConsolePort {
   void estop() override { s_.estop(); }
   void resume() override { s_.resume(); }
   void set_paused(bool p) override { s_.set_paused(p); }
+  void set_screen_hold(bool h) override { s_.set_screen_hold(h); }
   void jog(const Eigen::Vector3d& dp, const Eigen::Vector3d& dr) override { s_.jog(dp, dr); }
   void delegate_to_simulated_surgeon() override { s_.delegate_to_simulated_surgeon(); }
   void stop() override { s_.stop(); }

@@ -42,6 +42,7 @@ struct SessionSnapshot {
   std::vector<std::string> events;  ///< newest last
   bool arm_moving{false};
   bool paused{false};
+  bool screen_hold{false};          ///< the console holds autonomy (screen too small, question open)
   bool teleop_following{false};
   bool simulated_backend{false};
   std::string teleop_source;        ///< keyboard | simulated surgeon | master console
@@ -82,6 +83,9 @@ class Session {
   void estop();
   void resume();
   void set_paused(bool paused);
+  /// The console holds autonomy while its screen cannot show the state (too small, a
+  /// question open); no autonomous step is taken until it releases. Thread-safe.
+  void set_screen_hold(bool held);
   void jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad);
   void delegate_to_simulated_surgeon();
   void inject_fault(const std::string& fault, double value);
