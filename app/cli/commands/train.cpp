@@ -104,7 +104,8 @@ int run(Args& args) {
       std::snprintf(buf, sizeof buf, "  val %.2f mm %.2f deg", mean(p.val_position_mm), mean(p.val_rotation_deg));
       line << buf;
     }
-    line << "  elapsed " << clock_text(p.elapsed_s) << "  ETA " << clock_text(p.eta_s);
+    std::snprintf(buf, sizeof buf, "  %.0f member-samples/s", p.member_samples_per_s);
+    line << buf << "  elapsed " << clock_text(p.elapsed_s) << "  ETA " << clock_text(p.eta_s);
     if (p.epoch_done) {
       std::cerr << (tty ? "\r\x1b[K" : "") << line.str() << "\n";
       if (!p.val_position_mm.empty()) {

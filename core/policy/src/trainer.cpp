@@ -388,6 +388,11 @@ TrainReport train_ensemble(const TrainOptions& o) {
   Validation v;
   std::vector<double>& pos = v.pos;
   std::vector<double>& rot = v.rot;
+  const auto t_train = std::chrono::steady_clock::now();
+  auto throughput = [&](double steps_done) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count();
+    return s > 0 ? steps_done * B * o.members / s : 0.0;
+  };
   for (int epoch = start_epoch; epoch < hp.epochs; ++epoch) {
     const double lr = hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
@@ -429,6 +434,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
         pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
         const double done = (epoch - start_epoch) + static_cast<double>(s + 1) / static_cast<double>(steps);
         pr.eta_s = pr.elapsed_s / done * (hp.epochs - start_epoch - done);
+        pr.member_samples_per_s = throughput(done * static_cast<double>(steps));
         o.progress(pr);
       }
     }
@@ -448,6 +454,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
       pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
       const double done = epoch + 1 - start_epoch;
       pr.eta_s = pr.elapsed_s / done * (hp.epochs - epoch - 1);
+      pr.member_samples_per_s = throughput(done * static_cast<double>(steps));
       o.progress(pr);
     }
   }

@@ -32,6 +32,9 @@ struct TrainProgress {
   std::vector<double> val_position_mm;   ///< per member, after each epoch
   std::vector<double> val_rotation_deg;  ///< per member, after each epoch
   double elapsed_s{0}, eta_s{0};
+  /// Training throughput since the first step of this run: samples times members per
+  /// second of wall time (data loading not counted).
+  double member_samples_per_s{0};
 };
 
 struct TrainOptions {
