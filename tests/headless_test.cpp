@@ -165,3 +165,35 @@ TEST_CASE("a replayed episode is judged on the recorded final view and measures 
   CHECK(rep.summary["final_distance_sampled_mm"] == rec.summary["final_distance_sampled_mm"]);
   CHECK(rep.summary["success"] == rec.summary["success"]);
 }
+
+TEST_CASE("SIGTERM during a headless run holds the arm and ends with an interrupted summary") {
+  const std::string dir = kRoot + "/interrupted";
+  fs::remove_all(dir);
+  const std::string script = kRoot + "/interrupted.yaml";
+  // Asks at t = 1 and nobody answers: the run would wait in REQUESTED for a long time.
+  std::ofstream(script) << "config: " << test_config()
+                        << "\nscenario: config/scenarios/default.yaml\nsurgeon: none\nmax_ticks: 1000000\n"
+                           "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n";
+  const std::string cmd = "( " + std::string(std::getenv("TG_BIN")) + " headless --script " + script + " --out " +
+                          dir + " >/dev/null 2>&1 & pid=$!; sleep 8; kill -TERM $pid; wait $pid; echo rc=$? )";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 256> buf{};
+  std::string out;
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  pclose(p);
+  INFO(out);
+  CHECK(out.find("rc=143") != std::string::npos);  // 128 + SIGTERM, as a shell reports it
+  REQUIRE(fs::exists(dir + "/summary.json"));
+  const json s = json::parse(std::ifstream(dir + "/summary.json"));
+  CHECK(s["interrupted"] == "SIGTERM");
+  CHECK(s["final_state"] == "HOLD");
+  CHECK(s["ticks_bounded"] == false);
+  const auto record = tissueguard::io::read_episode_record(dir + "/episode.jsonl");
+  REQUIRE(!record.empty());
+  CHECK(record.back()["kind"] == "summary");
+  CHECK(record.back()["summary"]["interrupted"] == "SIGTERM");
+  bool held = false;
+  for (const auto& l : record)
+    if (l["kind"] == "transition" && l["to"] == "HOLD" && l["reason"] == "interrupted: SIGTERM") held = true;
+  CHECK(held);
+}

@@ -1,5 +1,6 @@
 #include "tissueguard/ui/headless.h"
 
+#include <csignal>
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -119,6 +120,9 @@ HeadlessScript load_headless_script(const std::string& path) {
 }
 
 namespace {
+volatile std::sig_atomic_t g_interrupt = 0;
+void on_interrupt(int sig) { g_interrupt = sig; }
+
 std::string relative_to(const std::string& base_file, const std::string& path) {
   namespace fs = std::filesystem;
   if (path.empty() || fs::path(path).is_absolute()) return path;
@@ -133,11 +137,23 @@ HeadlessResult run_headless(const HeadlessScript& script, const std::string& out
       script.config.empty() ? config::default_config_path() : relative_to(script.file, script.config);
   config::AppConfig cfg = config::load_app_config(config_path);
   if (!script.scenario.empty()) cfg.scenario = relative_to(script.file, script.scenario);
-  return run_headless(script, cfg, out_dir);
+  g_interrupt = 0;
+  auto old_int = std::signal(SIGINT, on_interrupt);
+  auto old_term = std::signal(SIGTERM, on_interrupt);
+  try {
+    HeadlessResult r = run_headless(script, cfg, out_dir, &g_interrupt);
+    std::signal(SIGINT, old_int);
+    std::signal(SIGTERM, old_term);
+    return r;
+  } catch (...) {
+    std::signal(SIGINT, old_int);
+    std::signal(SIGTERM, old_term);
+    throw;
+  }
 }
 
 HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
-                            const std::string& out_dir) {
+                            const std::string& out_dir, const volatile std::sig_atomic_t* interrupt) {
   cfg.backend = script.backend;
   if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
   if (script.position_threshold_mm2) cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
@@ -158,7 +174,9 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   double teleop_at = -1;
   bool any_request = false;
   int steps_at_request = -1;
-  for (int i = 0; i < script.max_ticks; ++i) {
+  // An interrupt ends the run between ticks, with the arm held and a summary that says so.
+  auto interrupted = [interrupt] { return interrupt ? static_cast<int>(*interrupt) : 0; };
+  for (int i = 0; i < script.max_ticks && !interrupted(); ++i) {
     const double now = session.now_s();
     for (auto& e : events) {
       if (e.done) continue;
@@ -192,11 +210,14 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   }
 
   HeadlessResult r;
+  r.interrupted_by = interrupted();
+  if (r.interrupted_by) session.interrupt(r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM");
   r.record_path = session.record_path();
   r.summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
   nlohmann::json summary = nlohmann::json::parse(session.summary_json());
   summary["script"] = script.file;
-  summary["ticks_bounded"] = !session.finished();
+  summary["ticks_bounded"] = !session.finished() && !r.interrupted_by;
+  if (r.interrupted_by) summary["interrupted"] = r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM";
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {

@@ -792,6 +792,15 @@ void Session::set_paused(bool paused) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->paused = paused;
 }
+void Session::interrupt(const std::string& reason) {
+  Impl& m = *impl_;
+  if (m.finished) return;
+  m.transition(E::kFault, "interrupted: " + reason);
+  json s = m.summary();
+  s["interrupted"] = reason;
+  m.write_record({{"kind", "summary"}, {"summary", s}});
+}
+
 void Session::set_screen_hold(bool held) {
   bool changed;
   {

@@ -17,6 +17,11 @@ int run(Args& args) {
   auto result = ui::run_headless(script, out);
   std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
   for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";
+  if (result.interrupted_by) {
+    std::cerr << "tissueguard headless: interrupted (signal " << result.interrupted_by
+              << "); the arm is held and the summary says so\n";
+    return 128 + result.interrupted_by;
+  }
   return result.expectations_met ? kExitOk : kExitFailed;
 }
 

@@ -2,6 +2,7 @@
 // The scripted headless mode: the same session as the console, driven by a YAML script of
 // surgeon actions and fault injections, checked against expectations. Script format:
 // docs/headless.md, examples in docs/examples/.
+#include <csignal>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,10 +54,13 @@ struct HeadlessResult {
   std::vector<std::string> failures;  ///< each failed expectation, in words
   std::string summary_path;
   std::string record_path;
+  int interrupted_by{0};  ///< the signal (SIGINT, SIGTERM) that ended the run early, or 0
 };
 
 /// Runs the script, writing DIR/episode.jsonl, DIR/summary.json (and DIR/final.png when the
-/// renderer is built). Throws ConfigError / ModelError / HardwareError on bad input.
+/// renderer is built). SIGINT and SIGTERM end it between ticks with the arm held and an
+/// `interrupted` summary (HeadlessResult::interrupted_by). Throws ConfigError / ModelError /
+/// HardwareError on bad input.
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir);
 }  // namespace tissueguard::ui
 namespace tissueguard::config {
@@ -64,8 +68,10 @@ struct AppConfig;
 }
 namespace tissueguard::ui {
 /// The same with the configuration already loaded (the script's config and scenario keys
-/// are then ignored; cfg.scenario is used).
+/// are then ignored; cfg.scenario is used). Installs no signal handler: a non-zero
+/// `*interrupt` (the signal's number) ends the run as above.
 HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
-                            const std::string& out_dir);
+                            const std::string& out_dir,
+                            const volatile std::sig_atomic_t* interrupt = nullptr);
 
 }  // namespace tissueguard::ui

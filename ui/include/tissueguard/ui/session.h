@@ -86,6 +86,10 @@ class Session {
   /// The console holds autonomy while its screen cannot show the state (too small, a
   /// question open); no autonomous step is taken until it releases. Thread-safe.
   void set_screen_hold(bool held);
+  /// Ends an unfinished episode that the user interrupted: the arm is held (a recorded
+  /// transition to HOLD with `reason`) and the record ends with a summary line that says
+  /// `interrupted`. Call from the thread that ticks. No effect on a finished episode.
+  void interrupt(const std::string& reason);
   void jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad);
   void delegate_to_simulated_surgeon();
   void inject_fault(const std::string& fault, double value);
