@@ -7,6 +7,7 @@
 
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
+#include <geometry_msgs/PoseStamped.h>
 
 #include <algorithm>
 
@@ -69,7 +70,7 @@ TEST_CASE("the arm reads measured_cp and operating_state and servo_cp moves meas
   arm.deactivate();
 }
 
-TEST_CASE("a servo step beyond the step limit is refused and never reaches the robot") {
+TEST_CASE("a step beyond ros.max_move_m is refused and never reaches the robot") {
   graph().start_fake({"--start-enabled"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
   backend->camera().activate();
@@ -77,12 +78,13 @@ TEST_CASE("a servo step beyond the step limit is refused and never reaches the r
   arm.activate();
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() += 0.02;  // 20 mm > max_step_m 10 mm
+  goal.position_m.x() += 0.02;  // 20 mm > max_move_m 10 mm
   arm.command(servo_to(goal));
   arm.write();
   drive(arm, 0.3, [] {});
   CHECK(arm.commands_sent() == 0);
-  CHECK(arm.state().error.find("servo_cp step 20.0 mm > 10.0 mm") != std::string::npos);
+  CHECK(arm.state().error.find("step 20.0 mm from measured_cp > 10.0 mm (ros.max_move_m)") !=
+        std::string::npos);
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(arm.state().operating == OperatingState::kEnabled);
 
@@ -186,6 +188,7 @@ TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT 
   settings.command_topic = "move_cp";
   settings.workspace_min_m = {-1.0, -1.0, -1.0};  // our own box lets it through on purpose
   settings.workspace_max_m = {1.0, 1.0, 1.0};
+  settings.max_move_m = 1.0;
   auto backend = ros1::make_ros1_backend(settings);
   backend->camera().activate();
   ros1::DvrkArm& arm = backend->arm();
@@ -337,4 +340,75 @@ TEST_CASE("a servo_cp reaches the robot's setpoint within a few servo periods") 
   MESSAGE("servo_cp -> setpoint_cp echo over loopback: median " << delays_ms[10] << " ms, max "
                                                                 << delays_ms.back() << " ms");
   CHECK(delays_ms[10] < 50.0);
+}
+
+namespace {
+
+/// Publishes servo_cp goals to the fake directly, as a client without our step limits would.
+void raw_servo(const Pose& goal) {
+  ros::NodeHandle nh;
+  static ros::Publisher pub = nh.advertise<geometry_msgs::PoseStamped>("/PSM1/servo_cp", 10);
+  REQUIRE(wait_until([] { return pub.getNumSubscribers() > 0; }, 5));
+  geometry_msgs::PoseStamped m;
+  m.header.stamp = ros::Time::now();
+  m.pose.position.x = goal.position_m.x();
+  m.pose.position.y = goal.position_m.y();
+  m.pose.position.z = goal.position_m.z();
+  m.pose.orientation.w = 1.0;
+  pub.publish(m);
+}
+
+}  // namespace
+
+TEST_CASE("the fake faults a servo_cp jump beyond its tracking limit, like a PSM") {
+  graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  Pose goal = arm.state().measured;
+  goal.position_m.x() += 0.006;
+  raw_servo(goal);
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
+  CHECK(arm.state().error.find("tracking error (servo_cp jump 6.00 mm > 5.0 mm)") != std::string::npos);
+}
+
+TEST_CASE("steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the tracking limit") {
+  graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 10 mm
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  arm.read();
+  const Pose start = arm.state().measured;
+  // The loop's 10 mm clamp, and a step clamped to exactly the old 5 mm limit.
+  for (double step_m : {0.010, 0.005, 0.0039, 0.010}) {
+    Pose goal = arm.state().measured;
+    goal.position_m.x() += step_m;
+    arm.command(servo_to(goal));
+    arm.write();
+    REQUIRE(wait_until([&] {
+      arm.read();
+      return (arm.state().measured.position_m - goal.position_m).norm() < 1e-4 && !arm.state().busy;
+    }, 3));
+  }
+  CHECK(arm.commands_sent() == 4);
+  CHECK(arm.moves_sent() == 3);  // 10, 5 and 10 mm went on move_cp; 3.9 mm on servo_cp
+  CHECK(arm.state().operating == OperatingState::kEnabled);
+  CHECK(arm.state().error.empty());
+  CHECK(arm.state().measured.position_m.x() - start.position_m.x() == doctest::Approx(0.0289).epsilon(0.01));
+}
+
+TEST_CASE("ros settings whose servo step is not a margin below the tracking limit are refused") {
+  auto settings = tg_test::fake_settings();
+  settings.max_step_m = 0.005;  // the old clamp, exactly at a 5 mm tracking limit
+  CHECK(ros1::step_settings_problem(settings).has_value());
+  CHECK_THROWS_WITH_AS(ros1::make_ros1_backend(settings),
+                       doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the arm's tracking limit"),
+                       ConfigError);
+  settings.max_step_m = 0.004;
+  CHECK_FALSE(ros1::step_settings_problem(settings).has_value());
+  settings.max_move_m = 0.003;
+  CHECK(ros1::step_settings_problem(settings).has_value());
 }

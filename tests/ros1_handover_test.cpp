@@ -6,6 +6,7 @@
 #include <std_msgs/Empty.h>
 #include <std_msgs/String.h>
 
+#include <algorithm>
 #include <atomic>
 #include <map>
 #include <mutex>
@@ -130,8 +131,9 @@ TEST_CASE("hand-over to the surgeon and back: hold, select, enable; disable, wai
   {
     std::lock_guard<std::mutex> lock(console.mutex);
     CHECK(console.holds >= 1);
-    REQUIRE(!console.selected.empty());
-    CHECK(console.selected.back() == "MTMR->PSM1");  // dVRK 2.2: select_teleop_psm KeyValue
+    // teleop_select auto: both topics, so that any console release selects the pair.
+    CHECK(std::count(console.selected.begin(), console.selected.end(), "MTMR->PSM1") == 1);
+    CHECK(std::count(console.selected.begin(), console.selected.end(), "MTMR_PSM1") == 1);
     CHECK(console.enables.back() == true);
   }
   // The fake's MTM starts following 0.2 s after enable and streams its own servo_cp.
@@ -182,11 +184,9 @@ TEST_CASE("activation takes the arm from a console that is teleoperating it") {
   CHECK(after.find("data: False") != std::string::npos);
 }
 
-TEST_CASE("dVRK 2.4 selects the pair by name on /console/teleop/select") {
-  graph().start_fake({"--start-enabled"});
-  auto settings = tg_test::fake_settings();
-  settings.dvrk_version = "2.4";  // teleop_select auto -> select (std_msgs/String)
-  auto backend = ros1::make_ros1_backend(settings);
+TEST_CASE("the default settings select the pair on a 2.4 console that reads only /console/teleop/select") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // dvrk_version 2.2, auto
   ConsoleTap console;
   backend->camera().activate();
   ros1::DvrkArm& arm = backend->arm();
@@ -194,8 +194,31 @@ TEST_CASE("dVRK 2.4 selects the pair by name on /console/teleop/select") {
   REQUIRE(hand(arm, true, 3));
   REQUIRE(wait_until([&] { arm.read(); return arm.state().teleop_following; }, 3));
   std::lock_guard<std::mutex> lock(console.mutex);
-  REQUIRE(!console.selected.empty());
-  CHECK(console.selected.back() == "MTMR_PSM1");
+  CHECK(std::count(console.selected.begin(), console.selected.end(), "MTMR_PSM1") == 1);
+}
+
+TEST_CASE("the default settings select the pair on a 2.0-2.3 console that reads only select_teleop_psm") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select_teleop_psm"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  REQUIRE(hand(arm, true, 3));
+  CHECK(wait_until([&] { arm.read(); return arm.state().teleop_following; }, 3));
+}
+
+TEST_CASE("teleop_select pinned to the other release's topic never selects: following stays false") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  auto settings = tg_test::fake_settings();
+  settings.teleop_select = "select_teleop_psm";  // wrong for a 2.4 console
+  auto backend = ros1::make_ros1_backend(settings);
+  backend->camera().activate();
+  ros1::DvrkArm& arm = backend->arm();
+  arm.activate();
+  REQUIRE(hand(arm, true, 3));  // the console confirms teleop enabled...
+  drive(arm, 1.0, [] {});
+  CHECK_FALSE(arm.state().teleop_following);  // ...but the pair was never selected
+  CHECK_FALSE(backend->teleop().following());
 }
 
 TEST_CASE("a console that never confirms teleop enable holds the arm with the reason") {

@@ -10,8 +10,15 @@
 // arm_zero_stamp (measured_cp with zero stamps and a bogus pose), stuck_following (the
 // console ignores teleop/enable false), teleop_ack (false: never publish teleop/enabled).
 //
+// Like a real PSM, an arm starts DISABLED and not homed (--start-enabled: ENABLED and
+// homed), ignores motion until it is both, and faults on a servo_cp goal farther than the
+// tracking limit from its measured pose (--tracking-limit M, default 5 mm). The console
+// reads both selection topics, or only the one of a release: --teleop-select select (2.4:
+// std_msgs/String on teleop/select, unselect) or select_teleop_psm (2.0-2.3: KeyValue).
+//
 // usage: fake_dvrk [--arms PSM1,PSM2] [--pairs MTMR_PSM1,MTML_PSM2] [--console console]
 //                  [--legacy] [--start-enabled] [--rate HZ] [--follow-delay S]
+//                  [--tracking-limit M] [--teleop-select both|select|select_teleop_psm]
 //                  [--camera-topic T] [--camera-rate HZ] [--camera-size WxH] [--preselect PAIR] [--ns /dvrk]
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
@@ -28,6 +35,7 @@
 #include <Eigen/Geometry>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <csignal>
 #include <cstring>
 #include <fstream>
@@ -61,6 +69,8 @@ struct Options {
   bool start_enabled{false};
   double rate_hz{200.0};
   double follow_delay_s{0.2};
+  double tracking_limit_m{0.005};   ///< servo_cp jump from measured_cp that faults the arm [m]
+  std::string teleop_select{"both"};  ///< both | select | select_teleop_psm
   std::string camera_topic{"/camera/depth/color/points"};
   double camera_rate_hz{15.0};
   std::uint32_t camera_width{64};
@@ -279,6 +289,15 @@ class FakeArm {
             " mm from the setpoint: not reachable in one servo period");
       return;
     }
+    // The PSM's tracking check: a servo goal too far from where the arm is faults it.
+    const double track = (goal.translation() - measured_.translation()).norm();
+    if (track > o_.tracking_limit_m) {
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "tracking error (servo_cp jump %.2f mm > %.1f mm)",
+                    track * 1000.0, o_.tracking_limit_m * 1000.0);
+      fault(buf);
+      return;
+    }
     moving_ = false;
     goal_ = goal;
   }
@@ -352,27 +371,31 @@ class FakeConsole {
       enabled_at_ = ros::Time::now();
       if (teleop_ack) publish_enabled();
     });
-    sub_select_ = nh.subscribe<std_msgs::String>(ns + "select", 10, [this](const std_msgs::String::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(g_mutex);
-      select(m->data);
-    });
-    sub_unselect_ = nh.subscribe<std_msgs::String>(ns + "unselect", 10, [this](const std_msgs::String::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(g_mutex);
-      selected_.erase(m->data);
-    });
-    sub_select_kv_ = nh.subscribe<diagnostic_msgs::KeyValue>(
-        ns + "select_teleop_psm", 10, [this](const diagnostic_msgs::KeyValue::ConstPtr& m) {
-          std::lock_guard<std::mutex> lock(g_mutex);
-          // An MTM drives one PSM at a time: drop its other pairs first.
-          for (auto it = selected_.begin(); it != selected_.end();) {
-            if (it->rfind(m->key + "_", 0) == 0) {
-              it = selected_.erase(it);
-            } else {
-              ++it;
+    if (o.teleop_select != "select_teleop_psm") {
+      sub_select_ = nh.subscribe<std_msgs::String>(ns + "select", 10, [this](const std_msgs::String::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(g_mutex);
+        select(m->data);
+      });
+      sub_unselect_ = nh.subscribe<std_msgs::String>(ns + "unselect", 10, [this](const std_msgs::String::ConstPtr& m) {
+        std::lock_guard<std::mutex> lock(g_mutex);
+        selected_.erase(m->data);
+      });
+    }
+    if (o.teleop_select != "select") {
+      sub_select_kv_ = nh.subscribe<diagnostic_msgs::KeyValue>(
+          ns + "select_teleop_psm", 10, [this](const diagnostic_msgs::KeyValue::ConstPtr& m) {
+            std::lock_guard<std::mutex> lock(g_mutex);
+            // An MTM drives one PSM at a time: drop its other pairs first.
+            for (auto it = selected_.begin(); it != selected_.end();) {
+              if (it->rfind(m->key + "_", 0) == 0) {
+                it = selected_.erase(it);
+              } else {
+                ++it;
+              }
             }
-          }
-          if (!m->value.empty()) select(m->key + "_" + m->value);
-        });
+            if (!m->value.empty()) select(m->key + "_" + m->value);
+          });
+    }
     publish_enabled();
     for (auto& p : pairs_) publish_following(p);
   }
@@ -544,6 +567,14 @@ int main(int argc, char** argv) {
     else if (a == "--start-enabled") o.start_enabled = true;
     else if (a == "--rate") o.rate_hz = std::stod(next());
     else if (a == "--follow-delay") o.follow_delay_s = std::stod(next());
+    else if (a == "--tracking-limit") o.tracking_limit_m = std::stod(next());
+    else if (a == "--teleop-select") {
+      o.teleop_select = next();
+      if (o.teleop_select != "both" && o.teleop_select != "select" && o.teleop_select != "select_teleop_psm") {
+        std::cerr << "fake_dvrk: --teleop-select: both, select or select_teleop_psm\n";
+        return 2;
+      }
+    }
     else if (a == "--camera-topic") o.camera_topic = next();
     else if (a == "--camera-rate") o.camera_rate_hz = std::stod(next());
     else if (a == "--camera-size") {

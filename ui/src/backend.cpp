@@ -1,5 +1,7 @@
 #include "tissueguard/ui/backend.h"
 
+#include <cstdio>
+
 #include "tissueguard/core/error.h"
 #include "tissueguard/ui/session.h"
 #ifdef HAVE_TG_CLOUD
@@ -58,11 +60,38 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
 #endif
 
 #ifdef HAVE_TG_HW_ROS1
+// The servo loop's clamp (servo.limits) and what the dVRK backend sends (ros.*) must agree:
+// a step the loop plans but the backend refuses would hold the arm on every step.
+void check_dvrk_limits(const config::AppConfig& cfg) {
+  const std::string f = cfg.source_file + ": ";
+  if (auto why = hw::ros1::step_settings_problem(cfg.ros)) throw ConfigError(f + *why);
+  const auto& l = cfg.servo.limits;
+  auto mm = [](double m) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f", m * 1000.0);
+    return std::string(buf);
+  };
+  if (l.max_translation_m > cfg.ros.max_move_m + 1e-12)
+    throw ConfigError(f + "servo.limits.max_translation_m " + mm(l.max_translation_m) +
+                      " mm exceeds ros.max_move_m " + mm(cfg.ros.max_move_m) +
+                      " mm, the largest step the dvrk backend sends (lower the first or raise the second)");
+  if (l.max_rotation_rad > cfg.ros.max_step_rad + 1e-12)
+    throw ConfigError(f + "servo.limits.max_rotation_rad exceeds ros.max_step_rad, the largest rotation "
+                      "the dvrk backend sends");
+  for (int i = 0; i < 3; ++i) {
+    if (l.workspace_min_m[i] < cfg.ros.workspace_min_m[i] - 1e-12 ||
+        l.workspace_max_m[i] > cfg.ros.workspace_max_m[i] + 1e-12)
+      throw ConfigError(f + "servo.limits.workspace_min_m/max_m must lie inside ros.workspace_min_m/max_m "
+                        "(the dvrk backend refuses goals outside its box; see config/dvrk.yaml)");
+  }
+}
+
 Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   if (o.goal_file.empty())
     throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame)");
   if (o.grasps_m.empty())
     throw ConfigError("the dvrk backend needs the grasp point (--grasp X,Y,Z in metres, base frame)");
+  check_dvrk_limits(cfg);
   std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
   Backend b;
   b.kind = "dvrk";

@@ -26,6 +26,18 @@ HeadlessScript load_headless_script(const std::string& path) {
   s.field("scenario", h.scenario);
   s.choice("backend", h.backend, {"sim", "replay", "dvrk"});
   s.field("replay", h.replay);
+  s.field("goal", h.goal);
+  if (s.has("grasp")) {
+    // One x, y, z per autonomous arm [m, base frame].
+    std::vector<double> g;
+    s.list("grasp", g, 3, 6, {-2, 2});
+    if (g.size() % 3 != 0) s.fail("grasp", "expected x, y, z [m] per arm (3 or 6 numbers)");
+    for (std::size_t i = 0; i + 2 < g.size(); i += 3) h.grasps_m.emplace_back(g[i], g[i + 1], g[i + 2]);
+  }
+  if (h.backend == "dvrk") {
+    if (h.goal.empty()) s.fail("goal", "backend dvrk needs goal: F.pcd (the goal cloud, base frame)");
+    if (h.grasps_m.empty()) s.fail("grasp", "backend dvrk needs grasp: [x, y, z] (metres, base frame)");
+  }
   s.field("trial_seed", h.trial_seed, {0, 4294967295.0});
   s.choice("surgeon", h.surgeon, {"simulated", "none", "scripted"});
   s.field("acknowledge_after_s", h.acknowledge_after_s, {0, 3600});
@@ -147,6 +159,8 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   so.scenario_name = cfg.scenario;
   so.backend.trial_seed = static_cast<std::uint64_t>(script.trial_seed);
   so.backend.replay_file = script.replay.empty() ? "" : relative_to(script.file, script.replay);
+  so.backend.goal_file = script.goal.empty() ? "" : relative_to(script.file, script.goal);
+  so.backend.grasps_m = script.grasps_m;
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
   Backend be = make_backend(cfg, so.backend);
   auto policy = load_configured_policy(cfg, &be);

@@ -236,11 +236,24 @@ struct Session::Impl {
     }
   }
 
-  /// Arm health: returns a reason when the arm may not be used.
+  /// Arm health: returns a reason when the arm may not be used, in words that say what the
+  /// surgeon can do about it.
   std::optional<std::string> arm_fault(const hw::ArmState& a) const {
-    if (!a.connected) return std::string("arm ") + be.arm->name() + " disconnected";
+    const std::string arm = be.arm->name();
+    if (!a.connected)
+      return "arm " + arm + " disconnected: no arm state within the timeout (check that the " +
+             (be.kind == "dvrk" ? std::string("dVRK console is running and this PC reaches its ROS master")
+                                : std::string("arm backend is running")) +
+             ", then press r to resume)";
     if (a.operating == hw::OperatingState::kFault)
-      return std::string("arm ") + be.arm->name() + " in FAULT" + (a.error.empty() ? "" : ": " + a.error);
+      return "arm " + arm + " in FAULT" + (a.error.empty() ? "" : ": " + a.error);
+    // A not-ready arm ignores every motion command: hold and say so, rather than count
+    // steps that never move it.
+    if (a.operating == hw::OperatingState::kDisabled)
+      return "arm not ready: DISABLED (enable it on the dVRK console); press r to resume once it is";
+    if (a.operating == hw::OperatingState::kPaused)
+      return "arm not ready: PAUSED (resume it on the dVRK console); press r to resume once it is";
+    if (!a.homed) return std::string("arm not ready: not homed (home it on the dVRK console); press r to resume once it is");
     if (!(a.stamp_s > 0)) return std::string("arm state has a zero stamp (invalid)");
     if (now() - a.stamp_s > cfg.servo.arm_heartbeat_s) {
       char buf[128];
@@ -249,6 +262,15 @@ struct Session::Impl {
       return std::string(buf);
     }
     if (!a.measured.finite()) return std::string("arm pose is not finite");
+    if (sup.state() == S::kAutonomous) {
+      if (a.teleop_following)
+        return "the console's teleop is following " + arm +
+               " (the surgeon drives it): autonomy sends nothing; disable teleop on the dVRK "
+               "console, then press r to resume";
+      // The backend refused the last goal (it was never sent): stop rather than keep
+      // recording goals that do not leave the process.
+      if (a.error.rfind("refused ", 0) == 0) return "arm " + arm + " " + a.error + " (nothing was sent)";
+    }
     return std::nullopt;
   }
 
@@ -657,7 +679,7 @@ struct Session::Impl {
     if (!grasps.empty()) snap.grasp_point_m = grasps.front();
     snap.arm_moving = autonomous_motion || a.busy || sup.state() == S::kAutonomous;
     snap.paused = paused;
-    snap.teleop_following = a.teleop_following || (sup.state() == S::kTeleop && teleop_engaged);
+    snap.teleop_following = a.teleop_following;  // the console's own flag, nothing inferred
     snap.teleop_source = sup.state() == S::kTeleop && teleop ? teleop->describe() : "";
     ++snap.revision;
   }

@@ -140,11 +140,18 @@ void CrtkArm::configure() {
         nh.subscribe(options_.prefix + "/" + options_.teleop_pair + "/following", 10, &CrtkArm::on_following, this);
   }
   if (!options_.observe_only) {
-    const std::string cmd = options_.use_move_cp ? "move_cp" : "servo_cp";
+    // move_cp always (large steps and command_topic move_cp); servo_cp unless every goal
+    // goes on move_cp.
     if (options_.legacy_transform) {
-      pub_command_ = nh.advertise<geometry_msgs::TransformStamped>(topic(cmd), 10);
+      pub_move_ = nh.advertise<geometry_msgs::TransformStamped>(topic("move_cp"), 10);
+      if (!options_.use_move_cp) {
+        pub_servo_ = nh.advertise<geometry_msgs::TransformStamped>(topic("servo_cp"), 10);
+      }
     } else {
-      pub_command_ = nh.advertise<geometry_msgs::PoseStamped>(topic(cmd), 10);
+      pub_move_ = nh.advertise<geometry_msgs::PoseStamped>(topic("move_cp"), 10);
+      if (!options_.use_move_cp) {
+        pub_servo_ = nh.advertise<geometry_msgs::PoseStamped>(topic("servo_cp"), 10);
+      }
     }
     pub_hold_ = nh.advertise<std_msgs::Empty>(topic("hold"), 10);
     pub_state_command_ = nh.advertise<crtk_msgs::StringStamped>(topic("state_command"), 10);
@@ -156,9 +163,10 @@ void CrtkArm::configure() {
       // Latched: a console that connects late still gets the last enable/select.
       pub_teleop_enable_ = nh.advertise<std_msgs::Bool>(ns + "enable", 10, true);
       if (options_.select_key_value) {
-        pub_teleop_select_ =
+        pub_teleop_select_kv_ =
             nh.advertise<diagnostic_msgs::KeyValue>(ns + "select_teleop_psm", 10, true);
-      } else {
+      }
+      if (options_.select_by_name) {
         pub_teleop_select_ = nh.advertise<std_msgs::String>(ns + "select", 10, true);
         pub_teleop_unselect_ = nh.advertise<std_msgs::String>(ns + "unselect", 10, true);
       }
@@ -257,8 +265,10 @@ void CrtkArm::activate() {
   }, topic("operating_state"));
   if (!options_.observe_only) {
     // Every one-off command must reach the controller: wait until it has subscribed.
-    wait_for([&] { return pub_command_.getNumSubscribers() > 0 && pub_hold_.getNumSubscribers() > 0; },
-             "subscriber on " + topic(options_.use_move_cp ? "move_cp" : "servo_cp") + "/hold");
+    wait_for([&] {
+      return pub_move_.getNumSubscribers() > 0 && pub_hold_.getNumSubscribers() > 0 &&
+             (options_.use_move_cp || pub_servo_.getNumSubscribers() > 0);
+    }, "subscriber on " + topic(options_.use_move_cp ? "move_cp" : "servo_cp, move_cp") + ", hold");
     if (!options_.teleop_pair.empty()) {
       wait_for([&] { return pub_teleop_enable_.getNumSubscribers() > 0; },
                "console subscribed to /" + options_.console_namespace + "/teleop/enable");
@@ -345,7 +355,7 @@ void CrtkArm::command_jaw(double angle_rad) {
   pending_jaw_rad_ = angle_rad;
 }
 
-std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s) const {
+std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s, bool* as_move) const {
   if (phase_ != Handover::kAutonomous) {
     return std::string("hand-over phase is ") + to_string(phase_);
   }
@@ -367,19 +377,24 @@ std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s)
         (p.array() > l.workspace_max_m.array()).any()) {
       return "goal outside the workspace box";
     }
-    if (cmd.kind == CommandKind::kServo) {
-      // servo_cp must be reachable in one tick: the same step limits core clamps to.
-      const double step = (p - shared_->measured.position_m).norm();
-      if (step > l.max_step_translation_m + 1e-9) {
-        return "servo_cp step " + fmt(step * 1000.0, 1) + " mm > " +
-               fmt(l.max_step_translation_m * 1000.0, 1) + " mm";
-      }
-      const double angle = cmd.goal.orientation.normalized().angularDistance(
-          shared_->measured.orientation.normalized());
-      if (angle > l.max_step_rotation_rad + 1e-9) {
-        return "servo_cp rotation " + fmt(angle, 3) + " rad > " + fmt(l.max_step_rotation_rad, 3) +
-               " rad";
-      }
+    // Measured from the newest measured_cp, not the one the goal was planned from: the
+    // arm may have moved since (e.g. the surgeon's last teleop motion).
+    const double step = (p - shared_->measured.position_m).norm();
+    if (step > options_.max_move_m + 1e-9) {
+      return "step " + fmt(step * 1000.0, 1) + " mm from measured_cp > " +
+             fmt(options_.max_move_m * 1000.0, 1) + " mm (ros.max_move_m)";
+    }
+    const double angle = cmd.goal.orientation.normalized().angularDistance(
+        shared_->measured.orientation.normalized());
+    if (angle > l.max_step_rotation_rad + 1e-9) {
+      return "rotation " + fmt(angle, 3) + " rad from measured_cp > " +
+             fmt(l.max_step_rotation_rad, 3) + " rad (ros.max_step_rad)";
+    }
+    // servo_cp must be tracked within one servo period: a jump near the arm's tracking
+    // limit faults it, so anything beyond max_step_m is left to the dVRK's planner.
+    if (as_move) {
+      *as_move = options_.use_move_cp || cmd.kind == CommandKind::kMove ||
+                 step > l.max_step_translation_m;
     }
   }
   if (interlock_) {
@@ -442,9 +457,10 @@ void CrtkArm::publish_select() {
     diagnostic_msgs::KeyValue m;
     m.key = options_.teleop_pair.substr(0, cut);
     m.value = cut == std::string::npos ? options_.arm : options_.teleop_pair.substr(cut + 1);
-    pub_teleop_select_.publish(m);
+    pub_teleop_select_kv_.publish(m);
     if (bag_) bag_->write(ns + "select_teleop_psm", ros::Time::now(), m);
-  } else {
+  }
+  if (options_.select_by_name) {
     std_msgs::String m;
     m.data = options_.teleop_pair;
     pub_teleop_select_.publish(m);
@@ -458,9 +474,10 @@ void CrtkArm::publish_unselect() {
     // dVRK 2.0-2.3: an empty PSM frees the MTM.
     diagnostic_msgs::KeyValue m;
     m.key = options_.teleop_pair.substr(0, options_.teleop_pair.find('_'));
-    pub_teleop_select_.publish(m);
+    pub_teleop_select_kv_.publish(m);
     if (bag_) bag_->write(ns + "select_teleop_psm", ros::Time::now(), m);
-  } else {
+  }
+  if (options_.select_by_name) {
     std_msgs::String m;
     m.data = options_.teleop_pair;
     pub_teleop_unselect_.publish(m);
@@ -488,8 +505,12 @@ void CrtkArm::write() {
   if (cmd.kind == CommandKind::kHold) {
     // Never send hold into the surgeon's teleoperation: it would fight the MTM.
     if (ours) publish_hold();
+    // A refused motion is settled once the loop holds: the next refusal reports afresh.
+    refusal_.clear();
+    refusal_held_ = false;
   } else if (cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) {
-    if (auto why = refusal(cmd, now)) {
+    bool as_move = false;
+    if (auto why = refusal(cmd, now, &as_move)) {
       refusal_ = std::string("refused ") + (cmd.kind == CommandKind::kServo ? "servo" : "move") +
                  ": " + *why;
       // The arm stops where it is rather than coasting; once per refused stretch, since
@@ -500,8 +521,12 @@ void CrtkArm::write() {
       }
     } else {
       refusal_held_ = false;
-      // The configured topic carries both: servo goals are one-tick steps, move goals plan.
-      publish_pose(pub_command_, topic(options_.use_move_cp ? "move_cp" : "servo_cp"), cmd.goal);
+      if (as_move) {
+        publish_pose(pub_move_, topic("move_cp"), cmd.goal);
+        ++moves_sent_;
+      } else {
+        publish_pose(pub_servo_, topic("servo_cp"), cmd.goal);
+      }
       ++commands_sent_;
       refusal_.clear();
     }
@@ -637,6 +662,11 @@ long CrtkArm::zero_stamps_ignored() const {
 long CrtkArm::commands_sent() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return commands_sent_;
+}
+
+long CrtkArm::moves_sent() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return moves_sent_;
 }
 
 Pose CrtkArm::setpoint() const {

@@ -25,9 +25,16 @@ struct CrtkArmOptions {
   std::string arm{"PSM1"};               ///< arm namespace
   std::string console_namespace{"console"};
   std::string teleop_pair{"MTMR_PSM1"};  ///< empty: no teleop hand-over (observe-only arms)
-  bool select_key_value{false};          ///< select_teleop_psm KeyValue (dVRK 2.0-2.3)
+  /// How the pair is selected: by name on teleop/select (String, dVRK 2.4+) and/or by
+  /// MTM -> PSM on teleop/select_teleop_psm (KeyValue, dVRK 2.0-2.3). Both on: each console
+  /// reads the topic it has.
+  bool select_by_name{true};
+  bool select_key_value{true};
   bool legacy_transform{false};          ///< TransformStamped _cp topics (dVRK 2.0/2.1)
-  bool use_move_cp{false};               ///< move_cp instead of servo_cp
+  /// Every autonomous goal on move_cp. Off: goals within limits.max_step_translation_m of
+  /// measured_cp go on servo_cp, larger ones (up to max_move_m) on move_cp.
+  bool use_move_cp{false};
+  double max_move_m{0.01};               ///< largest autonomous step on any topic [m]
   bool observe_only{false};              ///< the surgeon's arm: never commanded
   /// Bimanual: take the arm back by unselecting its pair only, so that the console keeps
   /// teleoperating the other arm (teleop/enable false would stop both).
@@ -69,6 +76,7 @@ class CrtkArm final : public DvrkArm {
   void clear_hold() override;
   long zero_stamps_ignored() const override;
   long commands_sent() const override;
+  long moves_sent() const override;
   Pose setpoint() const override;
   std::optional<double> jaw_rad() const override;
   void command_jaw(double angle_rad) override;
@@ -91,7 +99,8 @@ class CrtkArm final : public DvrkArm {
   void publish_unselect();
   void enter_hold(const std::string& reason);
   /// Why an autonomous command must not be sent now, or nothing.
-  std::optional<std::string> refusal(const ArmCommand& cmd, double now_s) const;
+  /// `as_move` says on which topic an accepted goal goes.
+  std::optional<std::string> refusal(const ArmCommand& cmd, double now_s, bool* as_move = nullptr) const;
   bool poll_handover(bool to_teleop, double now_s);
   ArmState snapshot(double now_s) const;  ///< under mutex_
 
@@ -104,8 +113,8 @@ class CrtkArm final : public DvrkArm {
 
   ros::Subscriber sub_measured_, sub_setpoint_, sub_state_, sub_error_, sub_jaw_;
   ros::Subscriber sub_following_, sub_enabled_;
-  ros::Publisher pub_command_, pub_hold_, pub_state_command_, pub_jaw_;
-  ros::Publisher pub_teleop_enable_, pub_teleop_select_, pub_teleop_unselect_;
+  ros::Publisher pub_servo_, pub_move_, pub_hold_, pub_state_command_, pub_jaw_;
+  ros::Publisher pub_teleop_enable_, pub_teleop_select_, pub_teleop_select_kv_, pub_teleop_unselect_;
 
   mutable std::mutex mutex_;
   std::unique_ptr<Shared> shared_;
@@ -121,6 +130,7 @@ class CrtkArm final : public DvrkArm {
   std::string refusal_;
   bool refusal_held_{false};  ///< hold already sent for the current run of refusals
   long commands_sent_{0};
+  long moves_sent_{0};
 };
 
 }  // namespace tissueguard::hw::ros1

@@ -23,6 +23,7 @@ std::string prefix(std::string ns) {
 class Backend final : public Ros1Backend {
  public:
   explicit Backend(const config::RosSettings& s) {
+    if (auto why = step_settings_problem(s)) throw ConfigError(*why);
     if (s.base_from_camera.size() != 7) {
       throw ConfigError("ros.base_from_camera: needs 7 numbers (x y z [m], qx qy qz qw)");
     }
@@ -44,12 +45,13 @@ class Backend final : public Ros1Backend {
     o.arm = s.arm;
     o.console_namespace = s.console_namespace;
     o.teleop_pair = s.teleop_pair;
-    const bool old_console = s.dvrk_version == "2.0" || s.dvrk_version == "2.1" ||
-                             s.dvrk_version == "2.2" || s.dvrk_version == "2.3";
-    o.select_key_value = s.teleop_select == "select_teleop_psm" ||
-                         (s.teleop_select == "auto" && old_console);
+    // auto: both selection topics, since a console reads only the one of its release
+    // (2.4: select by name; 2.0-2.3: select_teleop_psm) and a wrong guess never selects.
+    o.select_by_name = s.teleop_select != "select_teleop_psm";
+    o.select_key_value = s.teleop_select != "select";
     o.legacy_transform = s.dvrk_version == "2.0" || s.dvrk_version == "2.1";
     o.use_move_cp = s.command_topic == "move_cp";
+    o.max_move_m = s.max_move_m;
     o.base_frame = s.base_frame;
     o.arm_timeout_s = s.arm_timeout_s;
     o.connect_timeout_s = s.connect_timeout_s;
@@ -116,6 +118,26 @@ class Backend final : public Ros1Backend {
 };
 
 }  // namespace
+
+std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
+  std::ostringstream m;
+  m.setf(std::ios::fixed);
+  m.precision(1);
+  if (s.max_step_m > kServoShareOfTrackingLimit * s.tracking_limit_m + 1e-12) {
+    m << "ros.max_step_m " << s.max_step_m * 1000.0 << " mm is above "
+      << kServoShareOfTrackingLimit * 100.0 << " % of the arm's tracking limit ros.tracking_limit_m "
+      << s.tracking_limit_m * 1000.0 << " mm: a servo_cp step that large faults a real PSM "
+      << "(set ros.max_step_m to at most " << kServoShareOfTrackingLimit * s.tracking_limit_m * 1000.0
+      << " mm; larger steps go on move_cp up to ros.max_move_m)";
+    return m.str();
+  }
+  if (s.max_move_m + 1e-12 < s.max_step_m) {
+    m << "ros.max_move_m " << s.max_move_m * 1000.0 << " mm is below ros.max_step_m "
+      << s.max_step_m * 1000.0 << " mm";
+    return m.str();
+  }
+  return std::nullopt;
+}
 
 std::unique_ptr<Ros1Backend> make_ros1_backend(const config::RosSettings& settings) {
   return std::make_unique<Backend>(settings);

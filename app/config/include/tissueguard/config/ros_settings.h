@@ -21,7 +21,8 @@ struct RosSettings {
   std::string dvrk_version{"2.2"};         ///< 2.0 | 2.1 (legacy TransformStamped) | 2.2 | 2.3 | 2.4
   /// How the teleop pair is selected: `select` (std_msgs/String "MTMR_PSM1" on
   /// /console/teleop/select, dVRK 2.4+), `select_teleop_psm` (diagnostic_msgs/KeyValue
-  /// MTM->PSM on /console/teleop/select_teleop_psm, dVRK 2.0-2.3) or `auto` (by dvrk_version).
+  /// MTM->PSM on /console/teleop/select_teleop_psm, dVRK 2.0-2.3) or `auto` (both: each
+  /// console reads the one it has, so the pair is selected whatever the console's release).
   std::string teleop_select{"auto"};
   std::string base_frame{"PSM1_base"};     ///< frame_id written into commands
   std::string camera_topic{"/camera/depth/color/points"};  ///< sensor_msgs/PointCloud2
@@ -31,8 +32,16 @@ struct RosSettings {
   /// sits at negative z; check with `rostopic echo -n 1 /PSM1/measured_cp`.
   std::vector<double> workspace_min_m{-0.15, -0.15, -0.25};
   std::vector<double> workspace_max_m{0.15, 0.15, 0.05};
-  double max_step_m{0.01};          ///< largest servo_cp step from measured_cp [m]
-  double max_step_rad{0.5236};      ///< largest servo_cp rotation from measured_cp [rad]
+  /// The arm's servo tracking limit: a servo_cp goal farther than this from the measured
+  /// pose faults the PSM (tracking error) [m]. Only checked against, never sent.
+  double tracking_limit_m{0.005};
+  /// Largest servo_cp step from measured_cp [m]; at most 80 % of tracking_limit_m (checked
+  /// when the backend starts). Larger autonomous steps go out as move_cp.
+  double max_step_m{0.004};
+  double max_step_rad{0.5236};      ///< largest servo_cp (and move_cp) rotation from measured_cp [rad]
+  /// Largest autonomous step at all [m]: steps above max_step_m and up to this are sent as
+  /// move_cp (the dVRK plans the trajectory); servo.limits.max_translation_m must not exceed it.
+  double max_move_m{0.01};
   double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]

@@ -3,9 +3,12 @@
 //   subscribes  /<arm>/measured_cp, /<arm>/setpoint_cp, /<arm>/operating_state (latched),
 //               /<arm>/error, /<arm>/jaw/measured_js, /<pair>/following,
 //               /<console>/teleop/enabled
-//   publishes   /<arm>/servo_cp or /<arm>/move_cp, /<arm>/hold, /<arm>/state_command,
+//   publishes   /<arm>/servo_cp and /<arm>/move_cp, /<arm>/hold, /<arm>/state_command,
 //               /<arm>/jaw/servo_jp or jaw/move_jp, /<console>/teleop/enable,
-//               /<console>/teleop/select or select_teleop_psm
+//               /<console>/teleop/select and/or select_teleop_psm
+// A servo goal goes on servo_cp only when it is within ros.max_step_m of measured_cp (a
+// margin below the PSM's tracking limit); a larger step, up to ros.max_move_m, goes on
+// move_cp so that the dVRK plans the trajectory.
 // Autonomous commands go out only while the hand-over phase is kAutonomous, the console's
 // teleop pair is not following, operating_state is ENABLED and homed, measured_cp is fresh,
 // the camera interlock passes and the goal is inside the limits; anything else is refused
@@ -39,6 +42,9 @@ class DvrkArm : public Arm {
   virtual long zero_stamps_ignored() const = 0;
   /// How many autonomous goals were actually sent on servo_cp/move_cp (logs and tests).
   virtual long commands_sent() const = 0;
+  /// Of those, how many went on move_cp (every one with command_topic move_cp; with
+  /// servo_cp, the steps larger than ros.max_step_m).
+  virtual long moves_sent() const = 0;
   virtual Pose setpoint() const = 0;            ///< setpoint_cp [m, base frame]
   virtual std::optional<double> jaw_rad() const = 0;  ///< jaw/measured_js position [rad]
   /// Jaw opening [rad] on jaw/servo_jp (or jaw/move_jp with move_cp), same gating as poses.

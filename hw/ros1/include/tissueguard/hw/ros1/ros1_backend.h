@@ -8,6 +8,8 @@
 // time at which the node started. Compare stamps only with now_s() of this backend, never
 // with another clock; a stamp of 0 means invalid (zero header stamps are dropped).
 #include <memory>
+#include <optional>
+#include <string>
 
 #include "tissueguard/config/ros_settings.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
@@ -31,6 +33,16 @@ class Ros1Backend {
   /// The session clock [s] (see above).
   virtual double now_s() const = 0;
 };
+
+/// A servo_cp step may use at most this share of the arm's tracking limit: the margin
+/// covers the arm moving between the loop's read and the command, and rounding (a step
+/// clamped to exactly the limit lands a hair beyond it).
+constexpr double kServoShareOfTrackingLimit = 0.8;
+
+/// Why the ros: step settings could fault a real PSM (ros.max_step_m above
+/// kServoShareOfTrackingLimit x ros.tracking_limit_m, ros.max_move_m below max_step_m), or
+/// nothing. make_ros1_backend() refuses such settings with this text.
+std::optional<std::string> step_settings_problem(const config::RosSettings& settings);
 
 /// Connects to the ROS master (bounded by ros.connect_timeout_s) and builds the backend;
 /// the devices still need configure() and activate(). Throws HardwareError when the master
