@@ -113,8 +113,9 @@ ros:
   workspace_max_m: [0.10, 0.10, -0.03]       # SETUP ... upper corner [m]
   tracking_limit_m: 0.005            # the PSM's servo tracking limit: a servo_cp jump beyond it faults the arm [m]
   max_step_m: 0.004                  # largest servo_cp step from measured_cp [m]; at most 80 % of tracking_limit_m (checked at start)
-  max_step_rad: 0.5236               # largest servo_cp / move_cp rotation step [rad]
-  max_move_m: 0.010                  # largest autonomous step [m]: steps above max_step_m go on move_cp (the dVRK plans them)
+  max_step_rad: 0.05                 # largest servo_cp rotation from measured_cp [rad] (about 3 deg); larger rotations go on move_cp
+  max_move_m: 0.012                  # largest autonomous step [m]: steps above max_step_m go on move_cp (the dVRK plans them); servo.limits.max_translation_m stays 1 mm below (checked at start)
+  max_move_rad: 0.6                  # largest autonomous rotation [rad]; servo.limits.max_rotation_rad stays 0.05 rad below (checked at start)
   max_frame_age_s: 0.5               # older camera frames are stale: no autonomous motion [s]
   arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
   connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]

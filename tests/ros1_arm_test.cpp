@@ -78,12 +78,12 @@ TEST_CASE("a step beyond ros.max_move_m is refused and never reaches the robot")
   arm.activate();
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() += 0.02;  // 20 mm > max_move_m 10 mm
+  goal.position_m.x() += 0.02;  // 20 mm > max_move_m 12 mm
   arm.command(servo_to(goal));
   arm.write();
   drive(arm, 0.3, [] {});
   CHECK(arm.commands_sent() == 0);
-  CHECK(arm.state().error.find("step 20.0 mm from measured_cp > 10.0 mm (ros.max_move_m)") !=
+  CHECK(arm.state().error.find("step 20.0 mm from measured_cp > 12.0 mm (ros.max_move_m)") !=
         std::string::npos);
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(arm.state().operating == OperatingState::kEnabled);
@@ -376,7 +376,7 @@ TEST_CASE("the fake faults a servo_cp jump beyond its tracking limit, like a PSM
 
 TEST_CASE("steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the tracking limit") {
   graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
-  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 10 mm
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 12 mm
   backend->camera().activate();
   ros1::DvrkArm& arm = backend->arm();
   arm.activate();

@@ -71,13 +71,16 @@ void check_dvrk_limits(const config::AppConfig& cfg) {
     std::snprintf(buf, sizeof buf, "%.1f", m * 1000.0);
     return std::string(buf);
   };
-  if (l.max_translation_m > cfg.ros.max_move_m + 1e-12)
-    throw ConfigError(f + "servo.limits.max_translation_m " + mm(l.max_translation_m) +
-                      " mm exceeds ros.max_move_m " + mm(cfg.ros.max_move_m) +
+  // The loop plans from the pose it read; the backend checks against the newest one, which
+  // may have moved a little since: the clamp stays a margin below what the backend sends.
+  const double slack_m = 0.001, slack_rad = 0.05;
+  if (l.max_translation_m > cfg.ros.max_move_m - slack_m + 1e-12)
+    throw ConfigError(f + "servo.limits.max_translation_m " + mm(l.max_translation_m) + " mm is not " +
+                      mm(slack_m) + " mm below ros.max_move_m " + mm(cfg.ros.max_move_m) +
                       " mm, the largest step the dvrk backend sends (lower the first or raise the second)");
-  if (l.max_rotation_rad > cfg.ros.max_step_rad + 1e-12)
-    throw ConfigError(f + "servo.limits.max_rotation_rad exceeds ros.max_step_rad, the largest rotation "
-                      "the dvrk backend sends");
+  if (l.max_rotation_rad > cfg.ros.max_move_rad - slack_rad + 1e-12)
+    throw ConfigError(f + "servo.limits.max_rotation_rad is not 0.05 rad below ros.max_move_rad, the "
+                      "largest rotation the dvrk backend sends");
   for (int i = 0; i < 3; ++i) {
     if (l.workspace_min_m[i] < cfg.ros.workspace_min_m[i] - 1e-12 ||
         l.workspace_max_m[i] > cfg.ros.workspace_max_m[i] + 1e-12)

@@ -73,6 +73,7 @@ void bind(Section& s, RosSettings& v) {
   s.field("max_step_m", v.max_step_m, {0.0001, 0.05});
   s.field("max_step_rad", v.max_step_rad, {0.001, 1.6});
   s.field("max_move_m", v.max_move_m, {0.0001, 0.05});
+  s.field("max_move_rad", v.max_move_rad, {0.001, 1.6});
   if (s.has("max_move_m") && v.max_move_m < v.max_step_m) {
     s.fail("max_move_m", "must not be below max_step_m (" + std::to_string(v.max_step_m) + " m)");
   }

@@ -386,15 +386,15 @@ std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s,
     }
     const double angle = cmd.goal.orientation.normalized().angularDistance(
         shared_->measured.orientation.normalized());
-    if (angle > l.max_step_rotation_rad + 1e-9) {
+    if (angle > options_.max_move_rad + 1e-9) {
       return "rotation " + fmt(angle, 3) + " rad from measured_cp > " +
-             fmt(l.max_step_rotation_rad, 3) + " rad (ros.max_step_rad)";
+             fmt(options_.max_move_rad, 3) + " rad (ros.max_move_rad)";
     }
     // servo_cp must be tracked within one servo period: a jump near the arm's tracking
     // limit faults it, so anything beyond max_step_m is left to the dVRK's planner.
     if (as_move) {
       *as_move = options_.use_move_cp || cmd.kind == CommandKind::kMove ||
-                 step > l.max_step_translation_m;
+                 step > l.max_step_translation_m || angle > l.max_step_rotation_rad;
     }
   }
   if (interlock_) {

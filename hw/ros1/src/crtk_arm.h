@@ -34,7 +34,8 @@ struct CrtkArmOptions {
   /// Every autonomous goal on move_cp. Off: goals within limits.max_step_translation_m of
   /// measured_cp go on servo_cp, larger ones (up to max_move_m) on move_cp.
   bool use_move_cp{false};
-  double max_move_m{0.01};               ///< largest autonomous step on any topic [m]
+  double max_move_m{0.012};              ///< largest autonomous step on any topic [m]
+  double max_move_rad{0.6};              ///< largest autonomous rotation on any topic [rad]
   bool observe_only{false};              ///< the surgeon's arm: never commanded
   /// Bimanual: take the arm back by unselecting its pair only, so that the console keeps
   /// teleoperating the other arm (teleop/enable false would stop both).

@@ -52,6 +52,7 @@ class Backend final : public Ros1Backend {
     o.legacy_transform = s.dvrk_version == "2.0" || s.dvrk_version == "2.1";
     o.use_move_cp = s.command_topic == "move_cp";
     o.max_move_m = s.max_move_m;
+    o.max_move_rad = s.max_move_rad;
     o.base_frame = s.base_frame;
     o.arm_timeout_s = s.arm_timeout_s;
     o.connect_timeout_s = s.connect_timeout_s;
@@ -134,6 +135,11 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   if (s.max_move_m + 1e-12 < s.max_step_m) {
     m << "ros.max_move_m " << s.max_move_m * 1000.0 << " mm is below ros.max_step_m "
       << s.max_step_m * 1000.0 << " mm";
+    return m.str();
+  }
+  if (s.max_move_rad + 1e-12 < s.max_step_rad) {
+    m.precision(3);
+    m << "ros.max_move_rad " << s.max_move_rad << " rad is below ros.max_step_rad " << s.max_step_rad << " rad";
     return m.str();
   }
   return std::nullopt;

@@ -1,0 +1,263 @@
+// The whole session (supervisor, record, screen snapshot) on the dVRK backend with the
+// settings of config/dvrk.yaml, against the fake dVRK on a real ROS graph: a not-ready arm
+// holds with the reason and nothing unsent is recorded; the screen's FOLLOWING is the
+// console's own flag; the defaults run, hand over and hand back without a tracking fault.
+#include <crtk_msgs/StringStamped.h>
+#include <doctest/doctest.h>
+#include <ros/ros.h>
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "ros_graph.h"
+#include "tissueguard/cloud/cloud_file.h"
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/hw/ros1/dvrk_arm.h"
+#include "tissueguard/ui/backend.h"
+#include "tissueguard/ui/headless.h"
+#include "tissueguard/ui/session.h"
+
+using namespace tissueguard;
+using tg_test::graph;
+using tg_test::wait_until;
+using S = SupervisorState;
+
+namespace {
+
+/// Members spread by `spread(call)` mm around `action(call)` mm (base frame).
+class ScriptedPolicy : public Policy {
+ public:
+  std::function<double(int)> spread = [](int call) { return 4.0 / (1 + call); };
+  std::function<Eigen::Vector3d(int)> action = [](int) { return Eigen::Vector3d(3, 0, 0); };
+  int calls{0};
+  int points() const override { return 256; }
+  int current_channels() const override { return 4; }
+  int members() const override { return 3; }
+  PolicyOutput predict(const NetworkInput&) override {
+    const int call = calls++;
+    const double s = spread(call);
+    PolicyOutput out;
+    for (int i = -1; i <= 1; ++i)
+      out.members.push_back(
+          {action(call) + Eigen::Vector3d(s * i, 0, 0), Eigen::Matrix3d::Identity()});
+    return out;
+  }
+  std::string describe() const override { return "scripted"; }
+};
+
+/// The fake dVRK's scene in PSM1_base with config/dvrk.yaml's camera pose (25 cm above the
+/// RCM, looking down): a table at z = -0.15 m and a 8 x 6 cm slab on it at z = -0.13 m.
+std::string write_goal_cloud() {
+  Eigen::Matrix3Xf pts(3, 64 * 48);
+  int k = 0;
+  for (int r = 0; r < 48; ++r) {
+    for (int c = 0; c < 64; ++c) {
+      const float x = 0.003f * static_cast<float>(c - 32), y = 0.003f * static_cast<float>(r - 24);
+      const bool slab = std::abs(x) < 0.04f && std::abs(y) < 0.03f;
+      pts.col(k++) = Eigen::Vector3f(x, -y, 0.25f - (slab ? 0.38f : 0.40f));
+    }
+  }
+  const std::string path = "/tmp/tg_dvrk_session_test_goal.pcd";
+  cloud::save_cloud_file(path, pts);
+  return path;
+}
+
+struct Rig {
+  ScriptedPolicy* policy{nullptr};
+  hw::ros1::DvrkArm* arm{nullptr};
+  std::unique_ptr<ui::Session> session;
+
+  /// config/dvrk.yaml as shipped, pointed at the test's ROS master.
+  explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
+               std::function<void(config::AppConfig&)> tune = {}) {
+    config::AppConfig cfg =
+        config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+    cfg.ros.master_uri = graph().uri();
+    cfg.ros.node_name = "tissueguard_session_test";
+    cfg.ros.connect_timeout_s = 10.0;
+    if (tune) tune(cfg);
+    ui::BackendOptions bo;
+    bo.goal_file = write_goal_cloud();
+    bo.grasps_m = {Eigen::Vector3d(0, 0, -0.13)};
+    ui::Backend be = ui::make_backend(cfg, bo);
+    arm = dynamic_cast<hw::ros1::DvrkArm*>(be.arm);
+    REQUIRE(arm != nullptr);
+    auto p = std::make_unique<ScriptedPolicy>();
+    policy = p.get();
+    if (setup) setup(*p);
+    ui::SessionOptions so;
+    so.run_dir = "/tmp/tg_dvrk_session_test_" + name;
+    std::filesystem::remove_all(so.run_dir);
+    so.backend = bo;
+    so.keyboard_teleop = true;
+    session = std::make_unique<ui::Session>(cfg, std::move(be), std::move(p), so);
+  }
+  /// Ticks every `period_s` until `done` or `timeout_s`.
+  bool tick_until(const std::function<bool()>& done, double timeout_s, double period_s = 0.1) {
+    return wait_until(
+        [&] {
+          session->tick();
+          if (done()) return true;
+          std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
+          return false;
+        },
+        timeout_s);
+  }
+  void tick_for(double seconds) {
+    tick_until([] { return false; }, seconds);
+  }
+  std::vector<nlohmann::json> record() const {
+    std::vector<nlohmann::json> out;
+    std::ifstream in(session->record_path());
+    for (std::string line; std::getline(in, line);)
+      if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+    return out;
+  }
+  /// Step lines whose command is a motion (servo or move).
+  long motion_lines() const {
+    long n = 0;
+    for (const auto& j : record())
+      if (j.contains("command") &&
+          (j["command"]["kind"] == "servo" || j["command"]["kind"] == "move"))
+        ++n;
+    return n;
+  }
+  bool ever_held() const {
+    for (const auto& j : record())
+      if (j.value("kind", "") == "transition" && j.value("to", "") == "HOLD") return true;
+    return false;
+  }
+};
+
+void state_command(const std::string& cmd) {
+  ros::NodeHandle nh;
+  static ros::Publisher pub = nh.advertise<crtk_msgs::StringStamped>("/PSM1/state_command", 10);
+  REQUIRE(wait_until([] { return pub.getNumSubscribers() > 0; }, 5));
+  crtk_msgs::StringStamped m;
+  m.header.stamp = ros::Time::now();
+  m.string = cmd;
+  pub.publish(m);
+}
+
+}  // namespace
+
+TEST_CASE("a DISABLED, then unhomed arm holds with the reason and no unsent command is recorded") {
+  graph().start_fake({});  // DISABLED and not homed, like a dVRK just started
+  Rig r("not_ready");
+  r.tick_for(1.0);
+  CHECK(r.session->state() == S::kHold);
+  CHECK(r.session->snapshot().state_reason.find(
+            "arm not ready: DISABLED (enable it on the dVRK console)") != std::string::npos);
+  CHECK(r.session->step() == 0);
+  CHECK(r.motion_lines() == 0);
+  CHECK(r.arm->commands_sent() == 0);
+  CHECK_FALSE(r.session->snapshot().arm_moving);
+
+  state_command("enable");
+  REQUIRE(wait_until(
+      [&] {
+        r.arm->read();
+        return r.arm->state().operating == hw::OperatingState::kEnabled;
+      },
+      5));
+  r.session->resume();
+  r.tick_for(0.5);
+  CHECK(r.session->state() == S::kHold);
+  CHECK(r.session->snapshot().state_reason.find("arm not ready: not homed") != std::string::npos);
+  CHECK(r.motion_lines() == 0);
+
+  state_command("home");
+  REQUIRE(wait_until(
+      [&] {
+        r.arm->read();
+        return r.arm->state().homed;
+      },
+      5));
+  r.session->resume();
+  REQUIRE(r.tick_until([&] { return r.session->step() >= 3; }, 10, 0.3));
+  CHECK(r.session->state() == S::kAutonomous);
+  // The record holds exactly the goals that went out.
+  CHECK(r.motion_lines() == r.arm->commands_sent());
+}
+
+TEST_CASE("the screen's FOLLOWING is the console's following flag, not the hand-over phase") {
+  // A 2.4 console that reads only teleop/select, with selection pinned to the 2.0-2.3 topic:
+  // teleop is enabled but the pair is never selected, so the MTM never follows.
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  {
+    Rig r(
+        "not_following", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; },
+        [](config::AppConfig& c) { c.ros.teleop_select = "select_teleop_psm"; });
+    REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+    r.session->acknowledge();
+    REQUIRE(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
+    r.tick_for(1.0);
+    CHECK(r.session->state() == S::kTeleop);
+    CHECK_FALSE(r.arm->state().teleop_following);
+    CHECK_FALSE(r.session->snapshot().teleop_following);
+  }
+  // The shipped teleop_select (auto) selects the pair on the same console: FOLLOWING shows.
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  Rig r("following", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+  r.session->acknowledge();
+  CHECK(r.tick_until([&] { return r.session->snapshot().teleop_following; }, 5));
+}
+
+TEST_CASE(
+    "config/dvrk.yaml runs 10 steps, a hand-over and a hand-back on a PSM with a 5 mm tracking "
+    "limit, no fault") {
+  graph().start_fake({"--start-enabled", "--tracking-limit", "0.005", "--teleop-select", "select"});
+  Rig r("defaults", [](ScriptedPolicy& p) {
+    // Rising spread at t = 1 (a request), falling after the hand-back (no request).
+    p.spread = [](int call) { return call < 2 ? 1.0 + call : 4.0 / call; };
+    // 10 mm steps (the loop's clamp) back and forth; 3 mm right after the hand-back.
+    p.action = [](int call) {
+      if (call == 2) return Eigen::Vector3d(3, 0, 0);
+      return Eigen::Vector3d(call % 2 ? -10 : 10, 0, -1);
+    };
+  });
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.3));
+  CHECK(r.session->step() == 1);
+  r.session->acknowledge();
+  REQUIRE(r.tick_until([&] { return r.session->snapshot().teleop_following; }, 5));
+  r.tick_for(0.5);  // the surgeon moves the arm a little
+  r.session->hand_back();
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kAutonomous; }, 5));
+  REQUIRE(r.tick_until(
+      [&] { return r.session->step() >= 11 || r.session->state() != S::kAutonomous; }, 20, 0.3));
+  r.tick_for(0.3);
+  CHECK(r.session->step() == 11);
+  CHECK(r.session->state() == S::kAutonomous);
+  CHECK_FALSE(r.ever_held());
+  r.arm->read();
+  CHECK(r.arm->state().operating == hw::OperatingState::kEnabled);
+  CHECK(r.arm->state().error.empty());
+  // The 10 mm steps went on move_cp, the 3 mm one after the hand-back on servo_cp.
+  CHECK(r.arm->moves_sent() == 10);
+  CHECK(r.arm->commands_sent() == 11);
+  CHECK(r.motion_lines() == 11);
+}
+
+TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the robot") {
+  graph().start_fake({"--start-enabled"});
+  const std::string dir = "/tmp/tg_dvrk_session_test_headless";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(write_goal_cloud(), dir + "/goal.pcd");
+  std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+                                      << "backend: dvrk\ngoal: goal.pcd\ngrasp: [0, 0, -0.13]\n"
+                                      << "surgeon: none\nmax_ticks: 1\n";
+  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  std::ifstream in(res.record_path);
+  std::string first;
+  REQUIRE(std::getline(in, first));
+  CHECK(nlohmann::json::parse(first)["backend"] == "dvrk");
+}
