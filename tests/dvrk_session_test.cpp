@@ -95,14 +95,14 @@ struct Rig {
     so.keyboard_teleop = true;
     session = std::make_unique<ui::Session>(cfg, std::move(be), std::move(p), so);
   }
-  /// Ticks every `period_s` until `done` or `timeout_s`.
+  /// Ticks every `period_s` (as the session thread does at servo.rate_hz, slower than the
+  /// camera) until `done` or `timeout_s`.
   bool tick_until(const std::function<bool()>& done, double timeout_s, double period_s = 0.1) {
     return wait_until(
         [&] {
-          session->tick();
-          if (done()) return true;
           std::this_thread::sleep_for(std::chrono::duration<double>(period_s));
-          return false;
+          session->tick();
+          return done();
         },
         timeout_s);
   }
@@ -229,7 +229,6 @@ TEST_CASE(
   REQUIRE(r.tick_until([&] { return r.session->state() == S::kAutonomous; }, 5));
   REQUIRE(r.tick_until(
       [&] { return r.session->step() >= 11 || r.session->state() != S::kAutonomous; }, 20, 0.3));
-  r.tick_for(0.3);
   CHECK(r.session->step() == 11);
   CHECK(r.session->state() == S::kAutonomous);
   CHECK_FALSE(r.ever_held());

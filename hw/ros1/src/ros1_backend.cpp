@@ -126,7 +126,7 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   m.precision(1);
   if (s.max_step_m > kServoShareOfTrackingLimit * s.tracking_limit_m + 1e-12) {
     m << "ros.max_step_m " << s.max_step_m * 1000.0 << " mm is above "
-      << kServoShareOfTrackingLimit * 100.0 << " % of the arm's tracking limit ros.tracking_limit_m "
+      << static_cast<int>(kServoShareOfTrackingLimit * 100.0 + 0.5) << " % of the arm's tracking limit ros.tracking_limit_m "
       << s.tracking_limit_m * 1000.0 << " mm: a servo_cp step that large faults a real PSM "
       << "(set ros.max_step_m to at most " << kServoShareOfTrackingLimit * s.tracking_limit_m * 1000.0
       << " mm; larger steps go on move_cp up to ros.max_move_m)";
