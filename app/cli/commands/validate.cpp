@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/trainer.h"
 
 namespace tissueguard::cli {
@@ -13,15 +14,17 @@ int run(Args& args) {
   policy::ValidateOptions o;
   o.data = args.require("data");
   o.ensemble = args.require("ensemble");
-  o.seed = args.get_int("seed", o.seed);
-  o.threads = static_cast<int>(args.get_int("threads", 0));
+  o.seed = args.get_int("seed", o.seed, {0, 4294967295L});
+  o.threads = static_cast<int>(args.get_int("threads", 0, {0, 256}));
   o.device = args.get_or("device", o.device);
-  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0));
+  o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0, {0, 1000000000000L}));
   o.write = !args.flag("dry-run");
   args.finish();
+  if (const std::string why = policy::device_problem(o.device); !why.empty())
+    throw UsageError("flag --device: " + why);
   const auto r = policy::validate_ensemble(o);
   const auto& v = r.validation;
-  char buf[160];
+  char buf[256];
   std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());
   std::printf("| | translation error [mm] | rotation error [deg] |\n|---|---|---|\n");
   for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
@@ -31,6 +34,13 @@ int run(Args& args) {
   std::snprintf(buf, sizeof buf, "| ensemble (mean, SVD mean) | %.2f | %.2f |\n| zero motion | %.2f | %.2f |\n",
                 v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
   std::cout << buf;
+  for (const auto& b : v.bins) {
+    if (b.samples == 0) continue;
+    std::snprintf(buf, sizeof buf, "| true translation %g-%g mm (%ld) | %.2f (zero motion %.2f) | %.2f (zero motion %.2f) |\n",
+                  b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm, b.ensemble_rotation_deg,
+                  b.trivial_rotation_deg);
+    std::cout << buf;
+  }
   if (o.write) std::cout << "written to " << o.ensemble << "/manifest.yaml (validation)\n";
   return kExitOk;
 }

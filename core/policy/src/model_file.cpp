@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 
 namespace tissueguard::policy {
 
@@ -260,18 +261,9 @@ void write_member_file(const std::string& path, const ModelMetadata& meta, const
   std::memcpy(b.data() + 12, &total, 8);
   const std::uint32_t c = crc32(b.data(), b.size());
   put32(c);
-  // Write to a temporary and rename, so that an interrupted write never leaves a half file
-  // under the real name.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw ModelError(path + ": cannot write");
-    out.write(b.data(), static_cast<std::streamsize>(b.size()));
-    if (!out) throw ModelError(path + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw ModelError(path + ": cannot rename the temporary file: " + ec.message());
+  // A temporary renamed into place once written, flushed and synced: an interrupted or
+  // failed write never leaves a half file under the real name.
+  io::write_file(path, std::string(b.data(), b.size()));
 }
 
 void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors) {
@@ -364,15 +356,22 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     e << YAML::Key << "ensemble_rotation_deg" << YAML::Value << v.ensemble_rotation_deg;
     e << YAML::Key << "trivial_position_mm" << YAML::Value << v.trivial_position_mm;
     e << YAML::Key << "trivial_rotation_deg" << YAML::Value << v.trivial_rotation_deg;
+    if (!v.bins.empty()) {
+      e << YAML::Key << "by_true_translation_mm" << YAML::Value << YAML::BeginSeq;
+      for (const auto& b : v.bins)
+        e << YAML::Flow << YAML::BeginMap << YAML::Key << "lo" << YAML::Value << b.lo_mm << YAML::Key << "hi"
+          << YAML::Value << b.hi_mm << YAML::Key << "samples" << YAML::Value << b.samples << YAML::Key
+          << "ensemble_position_mm" << YAML::Value << b.ensemble_position_mm << YAML::Key
+          << "ensemble_rotation_deg" << YAML::Value << b.ensemble_rotation_deg << YAML::Key
+          << "trivial_position_mm" << YAML::Value << b.trivial_position_mm << YAML::Key
+          << "trivial_rotation_deg" << YAML::Value << b.trivial_rotation_deg << YAML::EndMap;
+      e << YAML::EndSeq;
+    }
     e << YAML::EndMap;
   }
   e << YAML::EndMap;
-  const std::string path = (fs::path(dir) / "manifest.yaml").string();
-  std::ofstream out(path + ".tmp");
-  out << e.c_str() << "\n";
-  out.close();
-  if (!out) throw ModelError(path + ": cannot write");
-  fs::rename(path + ".tmp", path);
+  if (!e.good()) throw ModelError(dir + "/manifest.yaml: cannot emit the manifest: " + e.GetLastError());
+  io::write_file((fs::path(dir) / "manifest.yaml").string(), std::string(e.c_str()) + "\n");
 }
 
 Manifest read_manifest(const std::string& dir) {
@@ -418,6 +417,21 @@ Manifest read_manifest(const std::string& dir) {
     m.validation.ensemble_rotation_deg = need<double>(v, "ensemble_rotation_deg", w);
     m.validation.trivial_position_mm = need<double>(v, "trivial_position_mm", w);
     m.validation.trivial_rotation_deg = need<double>(v, "trivial_rotation_deg", w);
+    if (const YAML::Node bins = v["by_true_translation_mm"]) {
+      if (!bins.IsSequence()) throw ModelError(w + ".by_true_translation_mm must be a list");
+      for (std::size_t i = 0; i < bins.size(); ++i) {
+        const std::string wb = w + ".by_true_translation_mm[" + std::to_string(i) + "]";
+        ValidationBin b;
+        b.lo_mm = need<double>(bins[i], "lo", wb);
+        b.hi_mm = need<double>(bins[i], "hi", wb);
+        b.samples = need<long>(bins[i], "samples", wb);
+        b.ensemble_position_mm = need<double>(bins[i], "ensemble_position_mm", wb);
+        b.ensemble_rotation_deg = need<double>(bins[i], "ensemble_rotation_deg", wb);
+        b.trivial_position_mm = need<double>(bins[i], "trivial_position_mm", wb);
+        b.trivial_rotation_deg = need<double>(bins[i], "trivial_rotation_deg", wb);
+        m.validation.bins.push_back(b);
+      }
+    }
   }
   return m;
 }
