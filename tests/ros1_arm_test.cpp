@@ -1,15 +1,13 @@
 // The dVRK arm over CRTK topics against the fake dVRK on a real ROS graph (own rosmaster).
-#include <doctest/doctest.h>
-
-#include <cstdio>
-#include <fstream>
-#include <thread>
-
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
+#include <doctest/doctest.h>
 #include <geometry_msgs/PoseStamped.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <thread>
 
 #include "test_support.h"
 #include "tissueguard/config/schema.h"
@@ -363,24 +361,27 @@ void raw_servo(const Pose& goal) {
 TEST_CASE("the fake faults a servo_cp jump beyond its tracking limit, like a PSM") {
   graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
-  backend->camera().activate();
-  ros1::DvrkArm& arm = backend->arm();
-  arm.activate();
-  arm.read();
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
   Pose goal = arm.state().measured;
   goal.position_m.x() += 0.006;
   raw_servo(goal);
-  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
-  CHECK(arm.state().error.find("tracking error (servo_cp jump 6.00 mm > 5.0 mm)") != std::string::npos);
+  REQUIRE(wait_until(
+      [&] {
+        arm.read();
+        return arm.state().operating == OperatingState::kFault;
+      },
+      3));
+  CHECK(arm.state().error.find("tracking error (servo_cp jump 6.00 mm > 5.0 mm)") !=
+        std::string::npos);
 }
 
-TEST_CASE("steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the tracking limit") {
+TEST_CASE(
+    "steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the "
+    "tracking limit") {
   graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
-  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 12 mm
-  backend->camera().activate();
-  ros1::DvrkArm& arm = backend->arm();
-  arm.activate();
-  arm.read();
+  auto backend =
+      ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 12 mm
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
   const Pose start = arm.state().measured;
   // The loop's 10 mm clamp, and a step clamped to exactly the old 5 mm limit.
   for (double step_m : {0.010, 0.005, 0.0039, 0.010}) {
@@ -388,25 +389,30 @@ TEST_CASE("steps within ros.max_step_m go on servo_cp and larger ones on move_cp
     goal.position_m.x() += step_m;
     arm.command(servo_to(goal));
     arm.write();
-    REQUIRE(wait_until([&] {
-      arm.read();
-      return (arm.state().measured.position_m - goal.position_m).norm() < 1e-4 && !arm.state().busy;
-    }, 3));
+    REQUIRE(wait_until(
+        [&] {
+          arm.read();
+          return (arm.state().measured.position_m - goal.position_m).norm() < 1e-4 &&
+                 !arm.state().busy;
+        },
+        3));
   }
   CHECK(arm.commands_sent() == 4);
   CHECK(arm.moves_sent() == 3);  // 10, 5 and 10 mm went on move_cp; 3.9 mm on servo_cp
   CHECK(arm.state().operating == OperatingState::kEnabled);
   CHECK(arm.state().error.empty());
-  CHECK(arm.state().measured.position_m.x() - start.position_m.x() == doctest::Approx(0.0289).epsilon(0.01));
+  CHECK(arm.state().measured.position_m.x() - start.position_m.x() ==
+        doctest::Approx(0.0289).epsilon(0.01));
 }
 
 TEST_CASE("ros settings whose servo step is not a margin below the tracking limit are refused") {
   auto settings = tg_test::fake_settings();
   settings.max_step_m = 0.005;  // the old clamp, exactly at a 5 mm tracking limit
   CHECK(ros1::step_settings_problem(settings).has_value());
-  CHECK_THROWS_WITH_AS(ros1::make_ros1_backend(settings),
-                       doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the arm's tracking limit"),
-                       ConfigError);
+  CHECK_THROWS_WITH_AS(
+      ros1::make_ros1_backend(settings),
+      doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the arm's tracking limit"),
+      ConfigError);
   settings.max_step_m = 0.004;
   CHECK_FALSE(ros1::step_settings_problem(settings).has_value());
   settings.max_move_m = 0.003;

@@ -184,7 +184,9 @@ TEST_CASE("activation takes the arm from a console that is teleoperating it") {
   CHECK(after.find("data: False") != std::string::npos);
 }
 
-TEST_CASE("the default settings select the pair on a 2.4 console that reads only /console/teleop/select") {
+TEST_CASE(
+    "the default settings select the pair on a 2.4 console that reads only "
+    "/console/teleop/select") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // dvrk_version 2.2, auto
   ConsoleTap console;
@@ -197,24 +199,27 @@ TEST_CASE("the default settings select the pair on a 2.4 console that reads only
   CHECK(std::count(console.selected.begin(), console.selected.end(), "MTMR_PSM1") == 1);
 }
 
-TEST_CASE("the default settings select the pair on a 2.0-2.3 console that reads only select_teleop_psm") {
+TEST_CASE(
+    "the default settings select the pair on a 2.0-2.3 console that reads only select_teleop_psm") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select_teleop_psm"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
-  backend->camera().activate();
-  ros1::DvrkArm& arm = backend->arm();
-  arm.activate();
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
   REQUIRE(hand(arm, true, 3));
-  CHECK(wait_until([&] { arm.read(); return arm.state().teleop_following; }, 3));
+  CHECK(wait_until(
+      [&] {
+        arm.read();
+        return arm.state().teleop_following;
+      },
+      3));
 }
 
-TEST_CASE("teleop_select pinned to the other release's topic never selects: following stays false") {
+TEST_CASE(
+    "teleop_select pinned to the other release's topic never selects: following stays false") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   auto settings = tg_test::fake_settings();
   settings.teleop_select = "select_teleop_psm";  // wrong for a 2.4 console
   auto backend = ros1::make_ros1_backend(settings);
-  backend->camera().activate();
-  ros1::DvrkArm& arm = backend->arm();
-  arm.activate();
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
   REQUIRE(hand(arm, true, 3));  // the console confirms teleop enabled...
   drive(arm, 1.0, [] {});
   CHECK_FALSE(arm.state().teleop_following);  // ...but the pair was never selected

@@ -19,7 +19,8 @@
 // usage: fake_dvrk [--arms PSM1,PSM2] [--pairs MTMR_PSM1,MTML_PSM2] [--console console]
 //                  [--legacy] [--start-enabled] [--rate HZ] [--follow-delay S]
 //                  [--tracking-limit M] [--teleop-select both|select|select_teleop_psm]
-//                  [--camera-topic T] [--camera-rate HZ] [--camera-size WxH] [--preselect PAIR] [--ns /dvrk]
+//                  [--camera-topic T] [--camera-rate HZ] [--camera-size WxH] [--preselect PAIR]
+//                  [--ns /dvrk]
 #include <crtk_msgs/OperatingState.h>
 #include <crtk_msgs/StringStamped.h>
 #include <diagnostic_msgs/KeyValue.h>
@@ -35,8 +36,8 @@
 #include <Eigen/Geometry>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -69,7 +70,7 @@ struct Options {
   bool start_enabled{false};
   double rate_hz{200.0};
   double follow_delay_s{0.2};
-  double tracking_limit_m{0.005};   ///< servo_cp jump from measured_cp that faults the arm [m]
+  double tracking_limit_m{0.005};     ///< servo_cp jump from measured_cp that faults the arm [m]
   std::string teleop_select{"both"};  ///< both | select | select_teleop_psm
   std::string camera_topic{"/camera/depth/color/points"};
   double camera_rate_hz{15.0};
@@ -372,14 +373,16 @@ class FakeConsole {
       if (teleop_ack) publish_enabled();
     });
     if (o.teleop_select != "select_teleop_psm") {
-      sub_select_ = nh.subscribe<std_msgs::String>(ns + "select", 10, [this](const std_msgs::String::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(g_mutex);
-        select(m->data);
-      });
-      sub_unselect_ = nh.subscribe<std_msgs::String>(ns + "unselect", 10, [this](const std_msgs::String::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(g_mutex);
-        selected_.erase(m->data);
-      });
+      sub_select_ = nh.subscribe<std_msgs::String>(ns + "select", 10,
+                                                   [this](const std_msgs::String::ConstPtr& m) {
+                                                     std::lock_guard<std::mutex> lock(g_mutex);
+                                                     select(m->data);
+                                                   });
+      sub_unselect_ = nh.subscribe<std_msgs::String>(ns + "unselect", 10,
+                                                     [this](const std_msgs::String::ConstPtr& m) {
+                                                       std::lock_guard<std::mutex> lock(g_mutex);
+                                                       selected_.erase(m->data);
+                                                     });
     }
     if (o.teleop_select != "select") {
       sub_select_kv_ = nh.subscribe<diagnostic_msgs::KeyValue>(
@@ -567,15 +570,17 @@ int main(int argc, char** argv) {
     else if (a == "--start-enabled") o.start_enabled = true;
     else if (a == "--rate") o.rate_hz = std::stod(next());
     else if (a == "--follow-delay") o.follow_delay_s = std::stod(next());
-    else if (a == "--tracking-limit") o.tracking_limit_m = std::stod(next());
+    else if (a == "--tracking-limit")
+      o.tracking_limit_m = std::stod(next());
     else if (a == "--teleop-select") {
       o.teleop_select = next();
-      if (o.teleop_select != "both" && o.teleop_select != "select" && o.teleop_select != "select_teleop_psm") {
+      if (o.teleop_select != "both" && o.teleop_select != "select" &&
+          o.teleop_select != "select_teleop_psm") {
         std::cerr << "fake_dvrk: --teleop-select: both, select or select_teleop_psm\n";
         return 2;
       }
-    }
-    else if (a == "--camera-topic") o.camera_topic = next();
+    } else if (a == "--camera-topic")
+      o.camera_topic = next();
     else if (a == "--camera-rate") o.camera_rate_hz = std::stod(next());
     else if (a == "--camera-size") {
       const std::string v = next();

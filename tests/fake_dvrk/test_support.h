@@ -26,6 +26,15 @@ inline tissueguard::config::RosSettings fake_settings() {
   return s;
 }
 
+/// Activates the backend's camera (the arm's motion interlock needs its frames) and arm, as
+/// the session does, and returns the arm.
+inline tissueguard::hw::ros1::DvrkArm& activate(tissueguard::hw::ros1::Ros1Backend& backend) {
+  backend.camera().activate();
+  backend.arm().activate();
+  backend.arm().read();
+  return backend.arm();
+}
+
 /// Calls read(), then `body`, then write() at ~100 Hz for `seconds`.
 template <class Body>
 void drive(tissueguard::hw::Arm& arm, double seconds, Body body) {

@@ -75,17 +75,21 @@ void check_dvrk_limits(const config::AppConfig& cfg) {
   // may have moved a little since: the clamp stays a margin below what the backend sends.
   const double slack_m = 0.001, slack_rad = 0.05;
   if (l.max_translation_m > cfg.ros.max_move_m - slack_m + 1e-12)
-    throw ConfigError(f + "servo.limits.max_translation_m " + mm(l.max_translation_m) + " mm is not " +
-                      mm(slack_m) + " mm below ros.max_move_m " + mm(cfg.ros.max_move_m) +
-                      " mm, the largest step the dvrk backend sends (lower the first or raise the second)");
+    throw ConfigError(
+        f + "servo.limits.max_translation_m " + mm(l.max_translation_m) + " mm is not " +
+        mm(slack_m) + " mm below ros.max_move_m " + mm(cfg.ros.max_move_m) +
+        " mm, the largest step the dvrk backend sends (lower the first or raise the second)");
   if (l.max_rotation_rad > cfg.ros.max_move_rad - slack_rad + 1e-12)
-    throw ConfigError(f + "servo.limits.max_rotation_rad is not 0.05 rad below ros.max_move_rad, the "
+    throw ConfigError(f +
+                      "servo.limits.max_rotation_rad is not 0.05 rad below ros.max_move_rad, the "
                       "largest rotation the dvrk backend sends");
   for (int i = 0; i < 3; ++i) {
     if (l.workspace_min_m[i] < cfg.ros.workspace_min_m[i] - 1e-12 ||
         l.workspace_max_m[i] > cfg.ros.workspace_max_m[i] + 1e-12)
-      throw ConfigError(f + "servo.limits.workspace_min_m/max_m must lie inside ros.workspace_min_m/max_m "
-                        "(the dvrk backend refuses goals outside its box; see config/dvrk.yaml)");
+      throw ConfigError(
+          f +
+          "servo.limits.workspace_min_m/max_m must lie inside ros.workspace_min_m/max_m "
+          "(the dvrk backend refuses goals outside its box; see config/dvrk.yaml)");
   }
 }
 

@@ -33,11 +33,14 @@ HeadlessScript load_headless_script(const std::string& path) {
     std::vector<double> g;
     s.list("grasp", g, 3, 6, {-2, 2});
     if (g.size() % 3 != 0) s.fail("grasp", "expected x, y, z [m] per arm (3 or 6 numbers)");
-    for (std::size_t i = 0; i + 2 < g.size(); i += 3) h.grasps_m.emplace_back(g[i], g[i + 1], g[i + 2]);
+    for (std::size_t i = 0; i + 2 < g.size(); i += 3)
+      h.grasps_m.emplace_back(g[i], g[i + 1], g[i + 2]);
   }
   if (h.backend == "dvrk") {
-    if (h.goal.empty()) s.fail("goal", "backend dvrk needs goal: F.pcd (the goal cloud, base frame)");
-    if (h.grasps_m.empty()) s.fail("grasp", "backend dvrk needs grasp: [x, y, z] (metres, base frame)");
+    if (h.goal.empty())
+      s.fail("goal", "backend dvrk needs goal: F.pcd (the goal cloud, base frame)");
+    if (h.grasps_m.empty())
+      s.fail("grasp", "backend dvrk needs grasp: [x, y, z] (metres, base frame)");
   }
   s.field("trial_seed", h.trial_seed, {0, 4294967295.0});
   s.choice("surgeon", h.surgeon, {"simulated", "none", "scripted"});

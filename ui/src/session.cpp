@@ -243,18 +243,20 @@ struct Session::Impl {
     const std::string arm = be.arm->name();
     if (!a.connected)
       return "arm " + arm + " disconnected: no arm state within the timeout (check that the " +
-             (be.kind == "dvrk" ? std::string("dVRK console is running and this PC reaches its ROS master")
-                                : std::string("arm backend is running")) +
+             (be.kind == "dvrk"
+                  ? std::string("dVRK console is running and this PC reaches its ROS master")
+                  : std::string("arm backend is running")) +
              ", then press r to resume)";
     if (a.operating == hw::OperatingState::kFault)
       return "arm " + arm + " in FAULT" + (a.error.empty() ? "" : ": " + a.error);
     // A not-ready arm ignores every motion command: hold and say so, rather than count
     // steps that never move it.
     if (a.operating == hw::OperatingState::kDisabled)
-      return "arm not ready: DISABLED (enable it on the dVRK console); press r to resume once it is";
+      return std::string("arm not ready: DISABLED (enable it on the dVRK console); then press r");
     if (a.operating == hw::OperatingState::kPaused)
-      return "arm not ready: PAUSED (resume it on the dVRK console); press r to resume once it is";
-    if (!a.homed) return std::string("arm not ready: not homed (home it on the dVRK console); press r to resume once it is");
+      return std::string("arm not ready: PAUSED (resume it on the dVRK console); then press r");
+    if (!a.homed)
+      return std::string("arm not ready: not homed (home it on the dVRK console); then press r");
     if (!(a.stamp_s > 0)) return std::string("arm state has a zero stamp (invalid)");
     if (now() - a.stamp_s > cfg.servo.arm_heartbeat_s) {
       char buf[128];
@@ -270,7 +272,8 @@ struct Session::Impl {
                "console, then press r to resume";
       // The backend refused the last goal (it was never sent): stop rather than keep
       // recording goals that do not leave the process.
-      if (a.error.rfind("refused ", 0) == 0) return "arm " + arm + " " + a.error + " (nothing was sent)";
+      if (a.error.rfind("refused ", 0) == 0)
+        return "arm " + arm + " " + a.error + " (nothing was sent)";
     }
     return std::nullopt;
   }

@@ -265,10 +265,13 @@ void CrtkArm::activate() {
   }, topic("operating_state"));
   if (!options_.observe_only) {
     // Every one-off command must reach the controller: wait until it has subscribed.
-    wait_for([&] {
-      return pub_move_.getNumSubscribers() > 0 && pub_hold_.getNumSubscribers() > 0 &&
-             (options_.use_move_cp || pub_servo_.getNumSubscribers() > 0);
-    }, "subscriber on " + topic(options_.use_move_cp ? "move_cp" : "servo_cp, move_cp") + ", hold");
+    wait_for(
+        [&] {
+          return pub_move_.getNumSubscribers() > 0 && pub_hold_.getNumSubscribers() > 0 &&
+                 (options_.use_move_cp || pub_servo_.getNumSubscribers() > 0);
+        },
+        "subscriber on " + topic(options_.use_move_cp ? "move_cp" : "servo_cp, move_cp") +
+            ", hold");
     if (!options_.teleop_pair.empty()) {
       wait_for([&] { return pub_teleop_enable_.getNumSubscribers() > 0; },
                "console subscribed to /" + options_.console_namespace + "/teleop/enable");
@@ -355,7 +358,8 @@ void CrtkArm::command_jaw(double angle_rad) {
   pending_jaw_rad_ = angle_rad;
 }
 
-std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s, bool* as_move) const {
+std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s,
+                                            bool* as_move) const {
   if (phase_ != Handover::kAutonomous) {
     return std::string("hand-over phase is ") + to_string(phase_);
   }

@@ -101,7 +101,8 @@ class CrtkArm final : public DvrkArm {
   void enter_hold(const std::string& reason);
   /// Why an autonomous command must not be sent now, or nothing.
   /// `as_move` says on which topic an accepted goal goes.
-  std::optional<std::string> refusal(const ArmCommand& cmd, double now_s, bool* as_move = nullptr) const;
+  std::optional<std::string> refusal(const ArmCommand& cmd, double now_s,
+                                     bool* as_move = nullptr) const;
   bool poll_handover(bool to_teleop, double now_s);
   ArmState snapshot(double now_s) const;  ///< under mutex_
 
@@ -115,7 +116,8 @@ class CrtkArm final : public DvrkArm {
   ros::Subscriber sub_measured_, sub_setpoint_, sub_state_, sub_error_, sub_jaw_;
   ros::Subscriber sub_following_, sub_enabled_;
   ros::Publisher pub_servo_, pub_move_, pub_hold_, pub_state_command_, pub_jaw_;
-  ros::Publisher pub_teleop_enable_, pub_teleop_select_, pub_teleop_select_kv_, pub_teleop_unselect_;
+  ros::Publisher pub_teleop_enable_, pub_teleop_select_, pub_teleop_select_kv_,
+      pub_teleop_unselect_;
 
   mutable std::mutex mutex_;
   std::unique_ptr<Shared> shared_;

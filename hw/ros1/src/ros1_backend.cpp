@@ -126,9 +126,11 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   m.precision(1);
   if (s.max_step_m > kServoShareOfTrackingLimit * s.tracking_limit_m + 1e-12) {
     m << "ros.max_step_m " << s.max_step_m * 1000.0 << " mm is above "
-      << static_cast<int>(kServoShareOfTrackingLimit * 100.0 + 0.5) << " % of the arm's tracking limit ros.tracking_limit_m "
-      << s.tracking_limit_m * 1000.0 << " mm: a servo_cp step that large faults a real PSM "
-      << "(set ros.max_step_m to at most " << kServoShareOfTrackingLimit * s.tracking_limit_m * 1000.0
+      << static_cast<int>(kServoShareOfTrackingLimit * 100.0 + 0.5)
+      << " % of the arm's tracking limit ros.tracking_limit_m " << s.tracking_limit_m * 1000.0
+      << " mm: a servo_cp step that large faults a real PSM "
+      << "(set ros.max_step_m to at most "
+      << kServoShareOfTrackingLimit * s.tracking_limit_m * 1000.0
       << " mm; larger steps go on move_cp up to ros.max_move_m)";
     return m.str();
   }
@@ -139,7 +141,8 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   }
   if (s.max_move_rad + 1e-12 < s.max_step_rad) {
     m.precision(3);
-    m << "ros.max_move_rad " << s.max_move_rad << " rad is below ros.max_step_rad " << s.max_step_rad << " rad";
+    m << "ros.max_move_rad " << s.max_move_rad << " rad is below ros.max_step_rad "
+      << s.max_step_rad << " rad";
     return m.str();
   }
   return std::nullopt;

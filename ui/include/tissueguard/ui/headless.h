@@ -33,8 +33,9 @@ struct HeadlessScript {
   std::string scenario;    ///< scenario file (overrides the config's)
   std::string backend{"sim"};
   std::string replay;      ///< backend replay: the episode record to feed back
-  std::string goal;        ///< backend dvrk: the goal cloud (PCD/PLY, base frame; relative to the script)
-  std::vector<Eigen::Vector3d> grasps_m;  ///< backend dvrk: grasp point per autonomous arm [m, base frame]
+  std::string goal;  ///< backend dvrk: the goal cloud (PCD/PLY, base frame; relative to the script)
+  std::vector<Eigen::Vector3d>
+      grasps_m;  ///< backend dvrk: grasp point per autonomous arm [m, base frame]
   long trial_seed{1};
   std::string surgeon{"simulated"};  ///< simulated | none | scripted
   double acknowledge_after_s{1.0};   ///< simulated surgeon: answers a request after this [s]
