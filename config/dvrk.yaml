@@ -23,7 +23,7 @@ servo:
     rotation_threshold_rad: -0.487   # request when u_R(t) is above this [rad/step] (the paper's value)
     thresholds_file: ""              # thresholds YAML from `tissueguard calibrate`; when set, its mode and two thresholds replace the three above (relative to the source tree)
   limits:
-    max_translation_m: 0.010         # largest autonomous translation per step [m]; at most ros.max_move_m (checked at start). Steps up to ros.max_step_m go on servo_cp, larger ones on move_cp
+    max_translation_m: 0.010         # largest autonomous translation per step [m]; on the dVRK steps up to ros.max_step_m go on servo_cp, larger ones on move_cp
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)
     workspace_min_m: [-0.10, -0.10, -0.16]  # SETUP tool workspace box, PSM base frame, lower corner [m]: 1 cm below the table
     workspace_max_m: [0.10, 0.10, -0.03]    # SETUP upper corner [m]: 3 cm below the RCM; the PSM starts near z = -0.10
@@ -111,11 +111,8 @@ ros:
   base_from_camera: [0, 0, 0.25, 1, 0, 0, 0]  # SETUP camera pose in PSM1_base: x y z [m], qx qy qz qw (here 25 cm above the RCM looking down; measure it by hand-eye calibration)
   workspace_min_m: [-0.10, -0.10, -0.16]     # SETUP box autonomous goals must stay in, PSM base frame, lower corner [m]; must contain servo.limits' box
   workspace_max_m: [0.10, 0.10, -0.03]       # SETUP ... upper corner [m]
-  tracking_limit_m: 0.005            # the PSM's servo tracking limit: a servo_cp jump beyond it faults the arm [m]
-  max_step_m: 0.004                  # largest servo_cp step from measured_cp [m]; at most 80 % of tracking_limit_m (checked at start)
+  max_step_m: 0.004                  # largest servo_cp step from measured_cp [m]: at most 80 % of the PSM's 5 mm tracking limit (checked at start); larger steps go on move_cp (the dVRK plans them)
   max_step_rad: 0.05                 # largest servo_cp rotation from measured_cp [rad] (about 3 deg); larger rotations go on move_cp
-  max_move_m: 0.012                  # largest autonomous step [m]: steps above max_step_m go on move_cp (the dVRK plans them); servo.limits.max_translation_m stays 1 mm below (checked at start)
-  max_move_rad: 0.6                  # largest autonomous rotation [rad]; servo.limits.max_rotation_rad stays 0.05 rad below (checked at start)
   max_frame_age_s: 0.5               # older camera frames are stale: no autonomous motion [s]
   arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
   connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]

@@ -106,13 +106,12 @@ TEST_CASE("the camera pose and crop box put a tissue 13-15 cm below the RCM insi
 
 TEST_CASE("config/dvrk.yaml's servo steps stay a margin below the PSM's 5 mm tracking limit") {
   const config::AppConfig c = config::load_app_config(kDvrk);
-  CHECK(c.ros.tracking_limit_m == doctest::Approx(0.005));
-  CHECK(c.ros.max_step_m <= 0.8 * c.ros.tracking_limit_m);
+  CHECK(c.ros.max_step_m <= 0.8 * 0.005);
   CHECK_FALSE(hw::ros1::step_settings_problem(c.ros).has_value());
-  // Steps the loop plans beyond the servo step go on move_cp, up to max_move_m.
-  CHECK(c.servo.limits.max_translation_m <= c.ros.max_move_m - 0.001);
-  CHECK(c.servo.limits.max_rotation_rad <= c.ros.max_move_rad - 0.05);
-  CHECK(c.ros.max_step_rad < c.servo.limits.max_rotation_rad);  // large rotations go on move_cp
+  // The loop's steps beyond the servo step (translation or rotation) go on move_cp.
+  CHECK(c.ros.command_topic == "servo_cp");
+  CHECK(c.ros.max_step_m < c.servo.limits.max_translation_m);
+  CHECK(c.ros.max_step_rad < c.servo.limits.max_rotation_rad);
 }
 
 TEST_CASE(
@@ -132,10 +131,7 @@ TEST_CASE(
                                      "ros.workspace_min_m",
                                      "ros.workspace_max_m",
                                      "ros.max_step_m",
-                                     "ros.tracking_limit_m",
-                                     "ros.max_move_m",
-                                     "ros.max_step_rad",
-                                     "ros.max_move_rad"};
+                                     "ros.max_step_rad"};
   for (const auto& [key, value] : def) {
     INFO(key);
     REQUIRE(dvrk.count(key) == 1);
@@ -147,17 +143,15 @@ TEST_CASE(
   }
 }
 
-TEST_CASE("the dvrk backend refuses a servo clamp it would not send, before it connects") {
-  config::AppConfig c = config::load_app_config(kDvrk);
+TEST_CASE(
+    "the dvrk backend refuses limits that would fault the arm or refuse goals, before it "
+    "connects") {
   ui::BackendOptions o;
   o.goal_file = "/nonexistent/goal.pcd";
   o.grasps_m = {Eigen::Vector3d(0, 0, -0.13)};
-  c.servo.limits.max_translation_m = 0.0115;  // within 1 mm of ros.max_move_m 12 mm
-  CHECK_THROWS_WITH_AS(ui::make_backend(c, o),
-                       doctest::Contains("is not 1.0 mm below ros.max_move_m 12.0 mm"),
-                       ConfigError);
-  c = config::load_app_config(kDvrk);
-  c.ros.max_step_m = 0.005;  // at the tracking limit: no margin
+  // config/default.yaml's ros.max_step_m (10 mm) would fault a real PSM.
+  config::AppConfig c = config::load_app_config(kDefault);
+  c.backend = "dvrk";
   CHECK_THROWS_WITH_AS(ui::make_backend(c, o), doctest::Contains("tracking limit"), ConfigError);
   c = config::load_app_config(kDvrk);
   c.servo.limits.workspace_max_m.z() = 0.05;  // above the backend's box

@@ -68,7 +68,7 @@ TEST_CASE("the arm reads measured_cp and operating_state and servo_cp moves meas
   arm.deactivate();
 }
 
-TEST_CASE("a step beyond ros.max_move_m is refused and never reaches the robot") {
+TEST_CASE("a goal outside the workspace box is refused and never reaches the robot") {
   graph().start_fake({"--start-enabled"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
   backend->camera().activate();
@@ -76,12 +76,12 @@ TEST_CASE("a step beyond ros.max_move_m is refused and never reaches the robot")
   arm.activate();
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() += 0.02;  // 20 mm > max_move_m 12 mm
+  goal.position_m.x() += 0.2;  // 20 cm: outside the box (x within +-0.15 m)
   arm.command(servo_to(goal));
   arm.write();
   drive(arm, 0.3, [] {});
   CHECK(arm.commands_sent() == 0);
-  CHECK(arm.state().error.find("step 20.0 mm from measured_cp > 12.0 mm (ros.max_move_m)") !=
+  CHECK(arm.state().error.find("refused servo: goal outside the workspace box") !=
         std::string::npos);
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(arm.state().operating == OperatingState::kEnabled);
@@ -142,13 +142,13 @@ TEST_CASE("rostopic echo sees operating_state and our servo_cp as documented") {
   std::thread echo([&] { echoed = run_capture("/usr/bin/rostopic echo -n 1 /PSM1/servo_cp", 20); });
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() = 0.004;  // 4 mm: one step within max_step_m
+  goal.position_m.x() = 0.003;  // 3 mm: one step within max_step_m (4 mm)
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (echoed.empty() && std::chrono::steady_clock::now() < end) {
     drive(arm, 0.1, [&] { arm.command(servo_to(goal)); });
   }
   echo.join();
-  CHECK(echoed.find("x: 0.004") != std::string::npos);
+  CHECK(echoed.find("x: 0.003") != std::string::npos);
   CHECK(echoed.find("z: -0.12") != std::string::npos);
   CHECK(echoed.find("frame_id: \"PSM1_base\"") != std::string::npos);
 }
@@ -186,7 +186,6 @@ TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT 
   settings.command_topic = "move_cp";
   settings.workspace_min_m = {-1.0, -1.0, -1.0};  // our own box lets it through on purpose
   settings.workspace_max_m = {1.0, 1.0, 1.0};
-  settings.max_move_m = 1.0;
   auto backend = ros1::make_ros1_backend(settings);
   backend->camera().activate();
   ros1::DvrkArm& arm = backend->arm();
@@ -380,7 +379,7 @@ TEST_CASE(
     "tracking limit") {
   graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
   auto backend =
-      ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm, max_move_m 12 mm
+      ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm
   ros1::DvrkArm& arm = tg_test::activate(*backend);
   const Pose start = arm.state().measured;
   // The loop's 10 mm clamp, and a step clamped to exactly the old 5 mm limit.
@@ -407,14 +406,12 @@ TEST_CASE(
 
 TEST_CASE("ros settings whose servo step is not a margin below the tracking limit are refused") {
   auto settings = tg_test::fake_settings();
-  settings.max_step_m = 0.005;  // the old clamp, exactly at a 5 mm tracking limit
+  settings.max_step_m = 0.005;  // the old clamp, exactly at the PSM's 5 mm tracking limit
   CHECK(ros1::step_settings_problem(settings).has_value());
   CHECK_THROWS_WITH_AS(
       ros1::make_ros1_backend(settings),
-      doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the arm's tracking limit"),
+      doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the PSM's 5.0 mm tracking limit"),
       ConfigError);
   settings.max_step_m = 0.004;
   CHECK_FALSE(ros1::step_settings_problem(settings).has_value());
-  settings.max_move_m = 0.003;
-  CHECK(ros1::step_settings_problem(settings).has_value());
 }

@@ -23,6 +23,7 @@ inline tissueguard::config::RosSettings fake_settings() {
   s.handover_timeout_s = 1.0;
   s.max_frame_age_s = 0.5;
   s.arm_timeout_s = 0.3;
+  s.max_step_m = 0.004;  // config/dvrk.yaml's: 80 % of the PSM's 5 mm tracking limit
   return s;
 }
 

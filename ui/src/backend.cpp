@@ -1,7 +1,5 @@
 #include "tissueguard/ui/backend.h"
 
-#include <cstdio>
-
 #include "tissueguard/core/error.h"
 #include "tissueguard/ui/session.h"
 #ifdef HAVE_TG_CLOUD
@@ -60,29 +58,14 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
 #endif
 
 #ifdef HAVE_TG_HW_ROS1
-// The servo loop's clamp (servo.limits) and what the dVRK backend sends (ros.*) must agree:
-// a step the loop plans but the backend refuses would hold the arm on every step.
+// The dVRK's limits against the servo loop's: ros.max_step_m (the largest servo_cp step) a
+// margin below the PSM's tracking limit, the loop's larger steps (servo.limits) going on
+// move_cp; and the loop's workspace inside the backend's, or every goal near its edge would
+// be planned and then refused.
 void check_dvrk_limits(const config::AppConfig& cfg) {
   const std::string f = cfg.source_file + ": ";
   if (auto why = hw::ros1::step_settings_problem(cfg.ros)) throw ConfigError(f + *why);
   const auto& l = cfg.servo.limits;
-  auto mm = [](double m) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.1f", m * 1000.0);
-    return std::string(buf);
-  };
-  // The loop plans from the pose it read; the backend checks against the newest one, which
-  // may have moved a little since: the clamp stays a margin below what the backend sends.
-  const double slack_m = 0.001, slack_rad = 0.05;
-  if (l.max_translation_m > cfg.ros.max_move_m - slack_m + 1e-12)
-    throw ConfigError(
-        f + "servo.limits.max_translation_m " + mm(l.max_translation_m) + " mm is not " +
-        mm(slack_m) + " mm below ros.max_move_m " + mm(cfg.ros.max_move_m) +
-        " mm, the largest step the dvrk backend sends (lower the first or raise the second)");
-  if (l.max_rotation_rad > cfg.ros.max_move_rad - slack_rad + 1e-12)
-    throw ConfigError(f +
-                      "servo.limits.max_rotation_rad is not 0.05 rad below ros.max_move_rad, the "
-                      "largest rotation the dvrk backend sends");
   for (int i = 0; i < 3; ++i) {
     if (l.workspace_min_m[i] < cfg.ros.workspace_min_m[i] - 1e-12 ||
         l.workspace_max_m[i] > cfg.ros.workspace_max_m[i] + 1e-12)

@@ -69,14 +69,8 @@ void bind(Section& s, RosSettings& v) {
       s.fail("workspace_max_m", "each component must exceed workspace_min_m's");
     }
   }
-  s.field("tracking_limit_m", v.tracking_limit_m, {0.0005, 0.05});
   s.field("max_step_m", v.max_step_m, {0.0001, 0.05});
   s.field("max_step_rad", v.max_step_rad, {0.001, 1.6});
-  s.field("max_move_m", v.max_move_m, {0.0001, 0.05});
-  s.field("max_move_rad", v.max_move_rad, {0.001, 1.6});
-  if (s.has("max_move_m") && v.max_move_m < v.max_step_m) {
-    s.fail("max_move_m", "must not be below max_step_m (" + std::to_string(v.max_step_m) + " m)");
-  }
   s.field("max_frame_age_s", v.max_frame_age_s, {0.01, 60});
   s.field("arm_timeout_s", v.arm_timeout_s, {0.01, 60});
   s.field("connect_timeout_s", v.connect_timeout_s, {0.1, 600});

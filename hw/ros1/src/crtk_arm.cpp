@@ -381,21 +381,13 @@ std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s,
         (p.array() > l.workspace_max_m.array()).any()) {
       return "goal outside the workspace box";
     }
-    // Measured from the newest measured_cp, not the one the goal was planned from: the
-    // arm may have moved since (e.g. the surgeon's last teleop motion).
+    // servo_cp must be tracked within one servo period: a jump near the arm's tracking
+    // limit faults it, so anything beyond max_step_m is left to the dVRK's planner. Measured
+    // from the newest measured_cp, not the one the goal was planned from: the arm may have
+    // moved since (e.g. the surgeon's last teleop motion).
     const double step = (p - shared_->measured.position_m).norm();
-    if (step > options_.max_move_m + 1e-9) {
-      return "step " + fmt(step * 1000.0, 1) + " mm from measured_cp > " +
-             fmt(options_.max_move_m * 1000.0, 1) + " mm (ros.max_move_m)";
-    }
     const double angle = cmd.goal.orientation.normalized().angularDistance(
         shared_->measured.orientation.normalized());
-    if (angle > options_.max_move_rad + 1e-9) {
-      return "rotation " + fmt(angle, 3) + " rad from measured_cp > " +
-             fmt(options_.max_move_rad, 3) + " rad (ros.max_move_rad)";
-    }
-    // servo_cp must be tracked within one servo period: a jump near the arm's tracking
-    // limit faults it, so anything beyond max_step_m is left to the dVRK's planner.
     if (as_move) {
       *as_move = options_.use_move_cp || cmd.kind == CommandKind::kMove ||
                  step > l.max_step_translation_m || angle > l.max_step_rotation_rad;

@@ -31,11 +31,9 @@ struct CrtkArmOptions {
   bool select_by_name{true};
   bool select_key_value{true};
   bool legacy_transform{false};          ///< TransformStamped _cp topics (dVRK 2.0/2.1)
-  /// Every autonomous goal on move_cp. Off: goals within limits.max_step_translation_m of
-  /// measured_cp go on servo_cp, larger ones (up to max_move_m) on move_cp.
+  /// Every autonomous goal on move_cp. Off: goals within limits.max_step_translation_m and
+  /// max_step_rotation_rad of measured_cp go on servo_cp, larger ones on move_cp.
   bool use_move_cp{false};
-  double max_move_m{0.012};              ///< largest autonomous step on any topic [m]
-  double max_move_rad{0.6};              ///< largest autonomous rotation on any topic [rad]
   bool observe_only{false};              ///< the surgeon's arm: never commanded
   /// Bimanual: take the arm back by unselecting its pair only, so that the console keeps
   /// teleoperating the other arm (teleop/enable false would stop both).

@@ -51,8 +51,6 @@ class Backend final : public Ros1Backend {
     o.select_key_value = s.teleop_select != "select";
     o.legacy_transform = s.dvrk_version == "2.0" || s.dvrk_version == "2.1";
     o.use_move_cp = s.command_topic == "move_cp";
-    o.max_move_m = s.max_move_m;
-    o.max_move_rad = s.max_move_rad;
     o.base_frame = s.base_frame;
     o.arm_timeout_s = s.arm_timeout_s;
     o.connect_timeout_s = s.connect_timeout_s;
@@ -124,25 +122,13 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   std::ostringstream m;
   m.setf(std::ios::fixed);
   m.precision(1);
-  if (s.max_step_m > kServoShareOfTrackingLimit * s.tracking_limit_m + 1e-12) {
+  const double most = kServoShareOfTrackingLimit * kPsmTrackingLimitM;
+  if (s.max_step_m > most + 1e-12) {
     m << "ros.max_step_m " << s.max_step_m * 1000.0 << " mm is above "
-      << static_cast<int>(kServoShareOfTrackingLimit * 100.0 + 0.5)
-      << " % of the arm's tracking limit ros.tracking_limit_m " << s.tracking_limit_m * 1000.0
-      << " mm: a servo_cp step that large faults a real PSM "
-      << "(set ros.max_step_m to at most "
-      << kServoShareOfTrackingLimit * s.tracking_limit_m * 1000.0
-      << " mm; larger steps go on move_cp up to ros.max_move_m)";
-    return m.str();
-  }
-  if (s.max_move_m + 1e-12 < s.max_step_m) {
-    m << "ros.max_move_m " << s.max_move_m * 1000.0 << " mm is below ros.max_step_m "
-      << s.max_step_m * 1000.0 << " mm";
-    return m.str();
-  }
-  if (s.max_move_rad + 1e-12 < s.max_step_rad) {
-    m.precision(3);
-    m << "ros.max_move_rad " << s.max_move_rad << " rad is below ros.max_step_rad "
-      << s.max_step_rad << " rad";
+      << static_cast<int>(kServoShareOfTrackingLimit * 100.0 + 0.5) << " % of the PSM's "
+      << kPsmTrackingLimitM * 1000.0 << " mm tracking limit: a servo_cp step that large faults "
+      << "a real PSM (set ros.max_step_m to at most " << most * 1000.0
+      << " mm, as config/dvrk.yaml does; larger steps go on move_cp)";
     return m.str();
   }
   return std::nullopt;

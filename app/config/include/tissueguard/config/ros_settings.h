@@ -32,20 +32,12 @@ struct RosSettings {
   /// sits at negative z; check with `rostopic echo -n 1 /PSM1/measured_cp`.
   std::vector<double> workspace_min_m{-0.15, -0.15, -0.25};
   std::vector<double> workspace_max_m{0.15, 0.15, 0.05};
-  /// The arm's servo tracking limit: a servo_cp goal farther than this from the measured
-  /// pose faults the PSM (tracking error) [m]. Only checked against, never sent.
-  double tracking_limit_m{0.005};
-  /// Largest servo_cp step from measured_cp [m]; at most 80 % of tracking_limit_m (checked
-  /// when the backend starts). Larger autonomous steps go out as move_cp.
-  double max_step_m{0.004};
-  double max_step_rad{
-      0.5236};  ///< largest servo_cp rotation from measured_cp [rad]; larger go on move_cp
-  /// Largest autonomous step at all [m]: steps above max_step_m and up to this are sent as
-  /// move_cp (the dVRK plans the trajectory). servo.limits.max_translation_m must stay 1 mm
-  /// below it (the arm may move between the loop's read and the send).
-  double max_move_m{0.012};
-  double max_move_rad{
-      0.6};  ///< largest autonomous rotation at all [rad]; servo.limits.max_rotation_rad below it
+  /// Largest servo_cp step from measured_cp [m]: the dvrk backend refuses to start when it
+  /// is above 80 % of the PSM's 5 mm tracking limit (config/dvrk.yaml: 4 mm). Larger
+  /// autonomous steps go out on move_cp, where the dVRK plans the trajectory.
+  double max_step_m{0.01};
+  /// Largest servo_cp rotation from measured_cp [rad]; larger rotations go on move_cp.
+  double max_step_rad{0.5236};
   double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]

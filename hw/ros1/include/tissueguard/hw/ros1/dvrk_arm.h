@@ -6,9 +6,9 @@
 //   publishes   /<arm>/servo_cp and /<arm>/move_cp, /<arm>/hold, /<arm>/state_command,
 //               /<arm>/jaw/servo_jp or jaw/move_jp, /<console>/teleop/enable,
 //               /<console>/teleop/select and/or select_teleop_psm
-// A servo goal goes on servo_cp only when it is within ros.max_step_m of measured_cp (a
-// margin below the PSM's tracking limit); a larger step, up to ros.max_move_m, goes on
-// move_cp so that the dVRK plans the trajectory.
+// A servo goal goes on servo_cp only when it is within ros.max_step_m and ros.max_step_rad
+// of the newest measured_cp (a margin below the PSM's tracking limit); a larger step goes
+// on move_cp so that the dVRK plans the trajectory.
 // Autonomous commands go out only while the hand-over phase is kAutonomous, the console's
 // teleop pair is not following, operating_state is ENABLED and homed, measured_cp is fresh,
 // the camera interlock passes and the goal is inside the limits; anything else is refused

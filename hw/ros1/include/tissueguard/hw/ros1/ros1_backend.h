@@ -34,14 +34,17 @@ class Ros1Backend {
   virtual double now_s() const = 0;
 };
 
-/// A servo_cp step may use at most this share of the arm's tracking limit: the margin
-/// covers the arm moving between the loop's read and the command, and rounding (a step
-/// clamped to exactly the limit lands a hair beyond it).
+/// The dVRK PSM's servo tracking limit: a servo_cp goal farther than this from the measured
+/// pose faults the arm (tracking error) [m].
+constexpr double kPsmTrackingLimitM = 0.005;
+/// A servo_cp step may use at most this share of the tracking limit: the margin covers the
+/// arm moving between the loop's read and the command, and rounding (a step clamped to
+/// exactly the limit lands a hair beyond it).
 constexpr double kServoShareOfTrackingLimit = 0.8;
 
 /// Why the ros: step settings could fault a real PSM (ros.max_step_m above
-/// kServoShareOfTrackingLimit x ros.tracking_limit_m, ros.max_move_m below max_step_m), or
-/// nothing. make_ros1_backend() refuses such settings with this text.
+/// kServoShareOfTrackingLimit x kPsmTrackingLimitM), or nothing. make_ros1_backend()
+/// refuses such settings with this text.
 std::optional<std::string> step_settings_problem(const config::RosSettings& settings);
 
 /// Connects to the ROS master (bounded by ros.connect_timeout_s) and builds the backend;
