@@ -1,14 +1,13 @@
 // The dVRK arm over CRTK topics against the fake dVRK on a real ROS graph (own rosmaster).
+#include <crtk_msgs/OperatingState.h>
+#include <crtk_msgs/StringStamped.h>
 #include <doctest/doctest.h>
+#include <geometry_msgs/PoseStamped.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <thread>
-
-#include <crtk_msgs/OperatingState.h>
-#include <crtk_msgs/StringStamped.h>
-
-#include <algorithm>
 
 #include "test_support.h"
 #include "tissueguard/config/schema.h"
@@ -69,7 +68,7 @@ TEST_CASE("the arm reads measured_cp and operating_state and servo_cp moves meas
   arm.deactivate();
 }
 
-TEST_CASE("a servo step beyond the step limit is refused and never reaches the robot") {
+TEST_CASE("a goal outside the workspace box is refused and never reaches the robot") {
   graph().start_fake({"--start-enabled"});
   auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
   backend->camera().activate();
@@ -77,12 +76,13 @@ TEST_CASE("a servo step beyond the step limit is refused and never reaches the r
   arm.activate();
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() += 0.02;  // 20 mm > max_step_m 10 mm
+  goal.position_m.x() += 0.2;  // 20 cm: outside the box (x within +-0.15 m)
   arm.command(servo_to(goal));
   arm.write();
   drive(arm, 0.3, [] {});
   CHECK(arm.commands_sent() == 0);
-  CHECK(arm.state().error.find("servo_cp step 20.0 mm > 10.0 mm") != std::string::npos);
+  CHECK(arm.state().error.find("refused servo: goal outside the workspace box") !=
+        std::string::npos);
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(arm.state().operating == OperatingState::kEnabled);
 
@@ -142,13 +142,13 @@ TEST_CASE("rostopic echo sees operating_state and our servo_cp as documented") {
   std::thread echo([&] { echoed = run_capture("/usr/bin/rostopic echo -n 1 /PSM1/servo_cp", 20); });
   arm.read();
   Pose goal = arm.state().measured;
-  goal.position_m.x() = 0.004;  // 4 mm: one step within max_step_m
+  goal.position_m.x() = 0.003;  // 3 mm: one step within max_step_m (4 mm)
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(15);
   while (echoed.empty() && std::chrono::steady_clock::now() < end) {
     drive(arm, 0.1, [&] { arm.command(servo_to(goal)); });
   }
   echo.join();
-  CHECK(echoed.find("x: 0.004") != std::string::npos);
+  CHECK(echoed.find("x: 0.003") != std::string::npos);
   CHECK(echoed.find("z: -0.12") != std::string::npos);
   CHECK(echoed.find("frame_id: \"PSM1_base\"") != std::string::npos);
 }
@@ -337,4 +337,81 @@ TEST_CASE("a servo_cp reaches the robot's setpoint within a few servo periods") 
   MESSAGE("servo_cp -> setpoint_cp echo over loopback: median " << delays_ms[10] << " ms, max "
                                                                 << delays_ms.back() << " ms");
   CHECK(delays_ms[10] < 50.0);
+}
+
+namespace {
+
+/// Publishes servo_cp goals to the fake directly, as a client without our step limits would.
+void raw_servo(const Pose& goal) {
+  ros::NodeHandle nh;
+  static ros::Publisher pub = nh.advertise<geometry_msgs::PoseStamped>("/PSM1/servo_cp", 10);
+  REQUIRE(wait_until([] { return pub.getNumSubscribers() > 0; }, 5));
+  geometry_msgs::PoseStamped m;
+  m.header.stamp = ros::Time::now();
+  m.pose.position.x = goal.position_m.x();
+  m.pose.position.y = goal.position_m.y();
+  m.pose.position.z = goal.position_m.z();
+  m.pose.orientation.w = 1.0;
+  pub.publish(m);
+}
+
+}  // namespace
+
+TEST_CASE("the fake faults a servo_cp jump beyond its tracking limit, like a PSM") {
+  graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
+  Pose goal = arm.state().measured;
+  goal.position_m.x() += 0.006;
+  raw_servo(goal);
+  REQUIRE(wait_until(
+      [&] {
+        arm.read();
+        return arm.state().operating == OperatingState::kFault;
+      },
+      3));
+  CHECK(arm.state().error.find("tracking error (servo_cp jump 6.00 mm > 5.0 mm)") !=
+        std::string::npos);
+}
+
+TEST_CASE(
+    "steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the "
+    "tracking limit") {
+  graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
+  auto backend =
+      ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
+  const Pose start = arm.state().measured;
+  // The loop's 10 mm clamp, and a step clamped to exactly the old 5 mm limit.
+  for (double step_m : {0.010, 0.005, 0.0039, 0.010}) {
+    Pose goal = arm.state().measured;
+    goal.position_m.x() += step_m;
+    arm.command(servo_to(goal));
+    arm.write();
+    REQUIRE(wait_until(
+        [&] {
+          arm.read();
+          return (arm.state().measured.position_m - goal.position_m).norm() < 1e-4 &&
+                 !arm.state().busy;
+        },
+        3));
+  }
+  CHECK(arm.commands_sent() == 4);
+  CHECK(arm.moves_sent() == 3);  // 10, 5 and 10 mm went on move_cp; 3.9 mm on servo_cp
+  CHECK(arm.state().operating == OperatingState::kEnabled);
+  CHECK(arm.state().error.empty());
+  CHECK(arm.state().measured.position_m.x() - start.position_m.x() ==
+        doctest::Approx(0.0289).epsilon(0.01));
+}
+
+TEST_CASE("ros settings whose servo step is not a margin below the tracking limit are refused") {
+  auto settings = tg_test::fake_settings();
+  settings.max_step_m = 0.005;  // the old clamp, exactly at the PSM's 5 mm tracking limit
+  CHECK(ros1::step_settings_problem(settings).has_value());
+  CHECK_THROWS_WITH_AS(
+      ros1::make_ros1_backend(settings),
+      doctest::Contains("ros.max_step_m 5.0 mm is above 80 % of the PSM's 5.0 mm tracking limit"),
+      ConfigError);
+  settings.max_step_m = 0.004;
+  CHECK_FALSE(ros1::step_settings_problem(settings).has_value());
 }

@@ -23,7 +23,17 @@ inline tissueguard::config::RosSettings fake_settings() {
   s.handover_timeout_s = 1.0;
   s.max_frame_age_s = 0.5;
   s.arm_timeout_s = 0.3;
+  s.max_step_m = 0.004;  // config/dvrk.yaml's: 80 % of the PSM's 5 mm tracking limit
   return s;
+}
+
+/// Activates the backend's camera (the arm's motion interlock needs its frames) and arm, as
+/// the session does, and returns the arm.
+inline tissueguard::hw::ros1::DvrkArm& activate(tissueguard::hw::ros1::Ros1Backend& backend) {
+  backend.camera().activate();
+  backend.arm().activate();
+  backend.arm().read();
+  return backend.arm();
 }
 
 /// Calls read(), then `body`, then write() at ~100 Hz for `seconds`.

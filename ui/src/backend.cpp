@@ -58,11 +58,30 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
 #endif
 
 #ifdef HAVE_TG_HW_ROS1
+// The dVRK's limits against the servo loop's: ros.max_step_m (the largest servo_cp step) a
+// margin below the PSM's tracking limit, the loop's larger steps (servo.limits) going on
+// move_cp; and the loop's workspace inside the backend's, or every goal near its edge would
+// be planned and then refused.
+void check_dvrk_limits(const config::AppConfig& cfg) {
+  const std::string f = cfg.source_file + ": ";
+  if (auto why = hw::ros1::step_settings_problem(cfg.ros)) throw ConfigError(f + *why);
+  const auto& l = cfg.servo.limits;
+  for (int i = 0; i < 3; ++i) {
+    if (l.workspace_min_m[i] < cfg.ros.workspace_min_m[i] - 1e-12 ||
+        l.workspace_max_m[i] > cfg.ros.workspace_max_m[i] + 1e-12)
+      throw ConfigError(
+          f +
+          "servo.limits.workspace_min_m/max_m must lie inside ros.workspace_min_m/max_m "
+          "(the dvrk backend refuses goals outside its box; see config/dvrk.yaml)");
+  }
+}
+
 Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   if (o.goal_file.empty())
     throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame)");
   if (o.grasps_m.empty())
     throw ConfigError("the dvrk backend needs the grasp point (--grasp X,Y,Z in metres, base frame)");
+  check_dvrk_limits(cfg);
   std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
   Backend b;
   b.kind = "dvrk";

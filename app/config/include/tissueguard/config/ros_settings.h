@@ -21,7 +21,8 @@ struct RosSettings {
   std::string dvrk_version{"2.2"};         ///< 2.0 | 2.1 (legacy TransformStamped) | 2.2 | 2.3 | 2.4
   /// How the teleop pair is selected: `select` (std_msgs/String "MTMR_PSM1" on
   /// /console/teleop/select, dVRK 2.4+), `select_teleop_psm` (diagnostic_msgs/KeyValue
-  /// MTM->PSM on /console/teleop/select_teleop_psm, dVRK 2.0-2.3) or `auto` (by dvrk_version).
+  /// MTM->PSM on /console/teleop/select_teleop_psm, dVRK 2.0-2.3) or `auto` (both: each
+  /// console reads the one it has, so the pair is selected whatever the console's release).
   std::string teleop_select{"auto"};
   std::string base_frame{"PSM1_base"};     ///< frame_id written into commands
   std::string camera_topic{"/camera/depth/color/points"};  ///< sensor_msgs/PointCloud2
@@ -31,8 +32,12 @@ struct RosSettings {
   /// sits at negative z; check with `rostopic echo -n 1 /PSM1/measured_cp`.
   std::vector<double> workspace_min_m{-0.15, -0.15, -0.25};
   std::vector<double> workspace_max_m{0.15, 0.15, 0.05};
-  double max_step_m{0.01};          ///< largest servo_cp step from measured_cp [m]
-  double max_step_rad{0.5236};      ///< largest servo_cp rotation from measured_cp [rad]
+  /// Largest servo_cp step from measured_cp [m]: the dvrk backend refuses to start when it
+  /// is above 80 % of the PSM's 5 mm tracking limit (config/dvrk.yaml: 4 mm). Larger
+  /// autonomous steps go out on move_cp, where the dVRK plans the trajectory.
+  double max_step_m{0.01};
+  /// Largest servo_cp rotation from measured_cp [rad]; larger rotations go on move_cp.
+  double max_step_rad{0.5236};
   double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]
