@@ -97,14 +97,14 @@ ros:
   console_namespace: console         # the dVRK console component
   command_topic: servo_cp            # servo_cp (one step per tick) | move_cp (the dVRK plans a trajectory)
   dvrk_version: "2.2"                # 2.0 | 2.1 (TransformStamped, legacy types) | 2.2 | 2.3 | 2.4
-  teleop_select: auto                # select (2.4+) | select_teleop_psm (2.0-2.3) | auto: by dvrk_version
+  teleop_select: auto                # auto: both selection topics (works on any console) | select (2.4+ only) | select_teleop_psm (2.0-2.3 only)
   base_frame: PSM1_base              # frame_id written into commands
   camera_topic: /camera/depth/color/points   # sensor_msgs/PointCloud2 topic
   base_from_camera: [0, 0, 0.4, 1, 0, 0, 0]  # camera pose in the arm base frame: x y z [m], qx qy qz qw
   workspace_min_m: [-0.15, -0.15, -0.25]     # box autonomous goals must stay in, base frame, lower corner [m]
   workspace_max_m: [0.15, 0.15, 0.05]        # ... upper corner [m]
-  max_step_m: 0.01                   # largest servo_cp step from measured_cp [m]
-  max_step_rad: 0.5236               # largest servo_cp rotation step [rad]
+  max_step_m: 0.004                  # largest servo_cp step from measured_cp [m]: at most 80 % of the PSM's 5 mm tracking limit (checked at start); larger steps go on move_cp (the dVRK plans them)
+  max_step_rad: 0.05                 # largest servo_cp rotation from measured_cp [rad] (about 3 deg); larger rotations go on move_cp
   max_frame_age_s: 0.5               # older camera frames are stale: no autonomous motion [s]
   arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
   connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]

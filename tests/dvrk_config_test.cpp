@@ -149,9 +149,10 @@ TEST_CASE(
   ui::BackendOptions o;
   o.goal_file = "/nonexistent/goal.pcd";
   o.grasps_m = {Eigen::Vector3d(0, 0, -0.13)};
-  // config/default.yaml's ros.max_step_m (10 mm) would fault a real PSM.
+  // A servo_cp step of 10 mm would fault a real PSM.
   config::AppConfig c = config::load_app_config(kDefault);
   c.backend = "dvrk";
+  c.ros.max_step_m = 0.01;
   CHECK_THROWS_WITH_AS(ui::make_backend(c, o), doctest::Contains("tracking limit"), ConfigError);
   c = config::load_app_config(kDvrk);
   c.servo.limits.workspace_max_m.z() = 0.05;  // above the backend's box

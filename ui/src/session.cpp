@@ -571,6 +571,14 @@ struct Session::Impl {
       transition(E::kFault, std::string("arm refused the command: ") + e.what());
       return;
     }
+    // A backend that refused the goal without throwing (the dVRK backend's bounds) says so in
+    // its state: the record then says that nothing was sent.
+    be.arm->read();
+    if (const std::string err = be.arm->state().error; err.rfind("refused ", 0) == 0) {
+      write_record({{"kind", "not_sent"}, {"time_s", now()}, {"step", step}, {"reason", err}});
+      transition(E::kFault, "arm " + be.arm->name() + " " + err + " (nothing was sent)");
+      return;
+    }
     autonomous_motion = true;
     ++step;
     if (be.fast && be.settle) be.settle(10.0);
@@ -670,8 +678,11 @@ struct Session::Impl {
   }
 
   void update_snapshot(const hw::ArmState& a) {
+    std::optional<CameraFrame> newest = be.camera ? be.camera->latest() : std::nullopt;
     std::lock_guard<std::mutex> lock(mutex);
     snap.now_s = now();
+    // The true age of the newest frame, also when the camera has stopped sending.
+    if (newest && newest->stamp_s > 0) snap.frame_age_s = snap.now_s - newest->stamp_s;
     snap.state = sup.state();
     snap.state_reason = sup.reason();
     snap.state_since_s = sup.entered_at_s();

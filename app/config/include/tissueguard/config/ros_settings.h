@@ -35,9 +35,9 @@ struct RosSettings {
   /// Largest servo_cp step from measured_cp [m]: the dvrk backend refuses to start when it
   /// is above 80 % of the PSM's 5 mm tracking limit (config/dvrk.yaml: 4 mm). Larger
   /// autonomous steps go out on move_cp, where the dVRK plans the trajectory.
-  double max_step_m{0.01};
+  double max_step_m{0.004};
   /// Largest servo_cp rotation from measured_cp [rad]; larger rotations go on move_cp.
-  double max_step_rad{0.5236};
+  double max_step_rad{0.05};
   double max_frame_age_s{0.5};       ///< older camera frames are stale: no autonomous motion [s]
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]
