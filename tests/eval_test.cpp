@@ -62,7 +62,10 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   for (const auto& g : s["alone_success_by_group"]) order.push_back(g["group"]);
   CHECK(order == std::vector<std::string>{"calibration-in", "in-distribution", "ood-grasp",
                                           "in-distribution (MC dropout 50%)"});
-  for (const auto& e : s["episodes"]) CHECK(e["alone_node_distance_mm"].is_number());
+  for (const auto& e : s["episodes"]) {
+    CHECK(e["alone_node_distance_mm"].is_number());
+    CHECK(e["final_node_distance_mm"].is_number());
+  }
   CHECK(s["floor"]["camera_noise_mm"]["n"].get<int>() > 0);
   std::ifstream table(kRoot + "/run/table.md");
   std::string md((std::istreambuf_iterator<char>(table)), {});

@@ -481,6 +481,9 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     json e = to_json(r);
     e["success"] = r.system_success;
     e["final_distance_mm"] = r.system_distance_mm;
+    // The ground truth of the same outcome (the surgeon's run when it was requested).
+    const bool by_surgeon = r.requested && r.surgeon_success.has_value();
+    e["final_node_distance_mm"] = opt(by_surgeon ? r.surgeon_node_distance_mm : r.alone_node_distance_mm);
     e["requested_at_step"] = r.requested ? json(1) : json(nullptr);
     episodes.push_back(e);
   }
