@@ -678,11 +678,10 @@ struct Session::Impl {
   }
 
   void update_snapshot(const hw::ArmState& a) {
-    std::optional<CameraFrame> newest = be.camera ? be.camera->latest() : std::nullopt;
     std::lock_guard<std::mutex> lock(mutex);
     snap.now_s = now();
-    // The true age of the newest frame, also when the camera has stopped sending.
-    if (newest && newest->stamp_s > 0) snap.frame_age_s = snap.now_s - newest->stamp_s;
+    // The true age of the last frame decided on: it keeps growing when the camera stops.
+    if (last_frame_stamp > 0) snap.frame_age_s = snap.now_s - last_frame_stamp;
     snap.state = sup.state();
     snap.state_reason = sup.reason();
     snap.state_since_s = sup.entered_at_s();
