@@ -113,6 +113,48 @@ TEST_CASE("the evaluation figures carry their numbers") {
   CHECK(read_png(path.string()).image.width == 500);
 }
 
+TEST_CASE("a title wider than the figure is fitted inside it") {
+  Figure f;
+  f.title = std::string(400, 'W');
+  f.panels.push_back(Panel{});
+  const Image img = draw_figure(f, 600, 400);
+  // The title row: ink somewhere, none in the outermost columns.
+  int ink = 0, edge = 0;
+  for (int y = 0; y < 22; ++y)
+    for (int x = 0; x < 600; ++x) {
+      const bool dark = img.at(x, y).r < 128;
+      ink += dark;
+      if (dark && (x < 3 || x >= 597)) ++edge;
+    }
+  CHECK(ink > 100);
+  CHECK(edge == 0);
+}
+
+TEST_CASE("the legend goes to the corner where it covers no data") {
+  // Data along the top edge on both sides: the legend must go to the bottom.
+  Panel p;
+  p.series.push_back({"a legend label of some width", {0, 1, 2, 3, 4}, {9.8, 9.8, 0, 9.8, 9.8}, {0.1, 0.3, 0.8}, 2.0, false, false});
+  p.y_range = std::make_pair(0.0, 10.0);
+  p.legend = true;
+  Figure f;
+  f.panels.push_back(p);
+  const int w = 500, h = 400;
+  const Image img = draw_figure(f, w, h);
+  const PlotArea a = layout_figure(f, w, h).at(0);
+  // The legend's label is the only dark neutral ink inside the plotting area.
+  auto text_in = [&](int y0, int y1) {
+    int n = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = static_cast<int>(a.x0) + 2; x < static_cast<int>(a.x1) - 2; ++x) {
+        const Rgba c = img.at(x, y);
+        n += c.r < 90 && c.g < 90 && c.b < 90;
+      }
+    return n;
+  };
+  CHECK(text_in(static_cast<int>(a.y1) - 30, static_cast<int>(a.y1) - 2) > 40);
+  CHECK(text_in(static_cast<int>(a.y0) + 2, static_cast<int>(a.y0) + 30) == 0);
+}
+
 TEST_CASE("a figure of impossible size is refused") {
   CHECK_THROWS(draw_figure(Figure{}, 0, 100));
 }

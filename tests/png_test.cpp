@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
@@ -68,6 +70,55 @@ TEST_CASE("a caption adds a strip under the picture and is stored as text") {
     for (int x = 0; x < back.image.width; ++x)
       if (back.image.at(x, y).r > 150) ++light;
   CHECK(light > 50);
+}
+
+TEST_CASE("a long caption wraps to the picture's width at its field breaks and keeps every word") {
+  const std::string caption =
+      "t 32.7 s  step 1  DONE  backend simulated PSM + depth camera, Bullet FEM "
+      "(config/scenarios/suboptimal_grasp.yaml, trial 3001)  scenario "
+      "/a/very/long/path/without/any/space/in/it/that/is/wider/than/the/picture/scenario.yaml";
+  const double font = 22 * 0.62, width = 640 - 2 * 22 * 0.35;
+  const std::vector<std::string> lines = wrap_caption(caption, font, width);
+  REQUIRE(lines.size() >= 3);
+  CHECK(lines.front() == "t 32.7 s  step 1  DONE");  // the next field does not fit beside it
+  std::string words, joined;
+  for (char c : caption)
+    if (c != ' ') words += c;
+  for (const auto& l : lines) {
+    CHECK(wrap_caption(l, font, width).size() == 1);  // each line fits on its own
+    for (char c : l)
+      if (c != ' ') joined += c;
+  }
+  CHECK(joined == words);
+
+  const fs::path path = temp_dir() / "long-caption.png";
+  write_png(path.string(), pattern(640, 40), caption);
+  const PngFile back = read_png(path.string());
+  CHECK(back.image.height == 40 + 22 * static_cast<int>(lines.size()));
+  CHECK(back.text.at("Description") == caption);  // stored whole
+  // Nothing is drawn past the right margin.
+  int light = 0;
+  for (int y = 40; y < back.image.height; ++y)
+    for (int x = 640 - 5; x < 640; ++x)
+      if (back.image.at(x, y).r > 150) ++light;
+  CHECK(light == 0);
+}
+
+TEST_CASE("a colour key adds a line of swatches in the key's colours") {
+  const fs::path path = temp_dir() / "key.png";
+  write_png(path.string(), pattern(640, 40), "caption", {{"goal", {0.9, 0.15, 0.1}}, {"grasp point", {0.15, 0.35, 1.0}}});
+  const PngFile back = read_png(path.string());
+  REQUIRE(back.image.height == 40 + 2 * 22);
+  int red = 0, blue = 0;
+  for (int y = 40; y < 40 + 22; ++y)
+    for (int x = 0; x < 640; ++x) {
+      const Rgba c = back.image.at(x, y);
+      red += c.r > 200 && c.g < 60 && c.b < 60;
+      blue += c.b > 200 && c.r < 60;
+    }
+  CHECK(red > 20);
+  CHECK(blue > 20);
+  CHECK(back.text.at("Description") == "caption");
 }
 
 TEST_CASE("reading a file that is not a PNG throws a FormatError naming it") {

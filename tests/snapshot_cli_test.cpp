@@ -62,10 +62,14 @@ TEST_CASE("tissueguard snapshot renders two PCD clouds and a grasp point to a PN
   INFO(r.text);
   REQUIRE(r.status == 0);
   const PngFile png = read_png(out.string());
-  // 320 x 240 plus the caption strip (max(18, 320 / 28) = 18 px).
+  // 320 x 240 plus the strip: lines of max(18, 320 / 28) = 18 px, the colour key and the
+  // caption wrapped to the width.
   CHECK(png.image.width == 320);
-  CHECK(png.image.height == 240 + 18);
-  CHECK(png.text.at("Description").find("goal.pcd") != std::string::npos);
+  const std::string caption = png.text.at("Description");
+  CHECK(caption.find("goal.pcd") != std::string::npos);
+  const auto lines = wrap_caption(caption, 18 * 0.62, 320 - 2 * 18 * 0.35);
+  CHECK(lines.size() >= 2);  // the temporary paths do not fit on one line
+  CHECK(png.image.height == 240 + 18 * (1 + static_cast<int>(lines.size())));
   int red = 0, blue = 0;
   for (int y = 0; y < 240; ++y)
     for (int x = 0; x < 320; ++x) {

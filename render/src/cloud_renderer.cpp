@@ -138,7 +138,7 @@ Image CloudRenderer::render(const Scene& scene, const OrbitCamera& camera, int w
   for (std::size_t k = 0; k < scene.tool_tips_m.size(); ++k) {
     const Eigen::Vector3d& p = scene.tool_tips_m[k];
     if (!p.allFinite()) continue;
-    const Rgb c = st.tool_tips.empty() ? Rgb{0.2, 0.85, 0.3} : st.tool_tips[k % st.tool_tips.size()];
+    const Rgb c = tool_colour(st, k);
     colour(c);
     glLineWidth(2.0f);
     glBegin(GL_LINES);  // the instrument shaft, drawn upwards from the tip

@@ -62,14 +62,14 @@ Figure episode_figure(const EpisodeSeries& e) {
   up.y_label = "mm^2 / step";
   up.series.push_back({"u_p", steps_from(e.slope_position_mm2.size(), 1), e.slope_position_mm2, kBlue, 1.8, false, true});
   if (e.position_threshold_mm2)
-    up.hlines.push_back({*e.position_threshold_mm2, "threshold " + fmt("%.3f", *e.position_threshold_mm2), kRed, true});
+    up.hlines.push_back({*e.position_threshold_mm2, "threshold " + fmt("%.4g", *e.position_threshold_mm2), kRed, true});
   Panel ur;
   ur.title = "rotational slope u_R(t)";
   ur.x_label = "step t";
   ur.y_label = "rad / step";
   ur.series.push_back({"u_R", steps_from(e.slope_rotation_rad.size(), 1), e.slope_rotation_rad, kOrange, 1.8, false, true});
   if (e.rotation_threshold_rad)
-    ur.hlines.push_back({*e.rotation_threshold_rad, "threshold " + fmt("%.3f", *e.rotation_threshold_rad), kRed, true});
+    ur.hlines.push_back({*e.rotation_threshold_rad, "threshold " + fmt("%.4g", *e.rotation_threshold_rad), kRed, true});
   // One shared step axis so the marks line up across panels.
   const std::size_t n = std::max({e.var_position_mm2.size(), e.var_rotation_rad.size(),
                                   e.slope_position_mm2.size() + 1, e.slope_rotation_rad.size() + 1,

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <iterator>
 #include <tuple>
 
 #include "cairo_image.h"
@@ -112,6 +113,84 @@ double text_width(cairo_t* cr, const std::string& s) {
   return e.x_advance;
 }
 
+// `s` at the current font size, or smaller (down to 80 %), or elided in the middle, so that
+// it fits in max_w; sets the font size it chose.
+std::string fit_text(cairo_t* cr, const std::string& s, double font_px, double max_w) {
+  for (double f : {font_px, font_px * 0.9, font_px * 0.8}) {
+    cairo_set_font_size(cr, f);
+    if (text_width(cr, s) <= max_w) return s;
+  }
+  // Keep both ends (the beginning says what, the end often which trial); drop whole UTF-8
+  // characters from the middle.
+  auto is_cont = [](char c) { return (static_cast<unsigned char>(c) & 0xC0) == 0x80; };
+  std::size_t cut = s.size() / 2;
+  while (cut > 0 && is_cont(s[cut])) --cut;
+  std::string head = s.substr(0, cut), tail = s.substr(cut);
+  while (!head.empty() || !tail.empty()) {
+    const std::string t = head + "\u2026" + tail;
+    if (text_width(cr, t) <= max_w) return t;
+    if (head.size() >= tail.size()) {
+      while (!head.empty() && is_cont(head.back())) head.pop_back();
+      if (!head.empty()) head.pop_back();
+    } else {
+      tail.erase(0, 1);
+      while (!tail.empty() && is_cont(tail.front())) tail.erase(0, 1);
+    }
+  }
+  return "\u2026";
+}
+
+// Where a legend box of bw x bh goes in the plotting area: the corner that covers the
+// fewest drawn data points (lines sampled every few pixels; threshold and event lines
+// count too), top right on a tie.
+std::pair<double, double> legend_corner(const Panel& p, const PlotArea& a, double bw, double bh) {
+  const double pad = 4;
+  const std::pair<double, double> corners[] = {{a.x1 - bw - pad, a.y0 + pad},
+                                               {a.x0 + pad, a.y0 + pad},
+                                               {a.x1 - bw - pad, a.y1 - bh - pad},
+                                               {a.x0 + pad, a.y1 - bh - pad}};
+  std::vector<std::pair<double, double>> pts;
+  auto sample = [&](double xa, double ya, double xb, double yb) {
+    const int n = std::max(1, static_cast<int>(std::hypot(xb - xa, yb - ya) / 3.0));
+    for (int k = 0; k <= n; ++k) pts.emplace_back(xa + (xb - xa) * k / n, ya + (yb - ya) * k / n);
+  };
+  for (const auto& s : p.series) {
+    bool prev = false;
+    double px = 0, py = 0;
+    for (std::size_t k = 0; k < s.x.size() && k < s.y.size(); ++k) {
+      if (!std::isfinite(s.x[k]) || !std::isfinite(s.y[k])) {
+        prev = false;
+        continue;
+      }
+      const double x = a.px(s.x[k]), y = a.py(s.y[k]);
+      if (prev)
+        sample(px, py, x, y);
+      else
+        pts.emplace_back(x, y);
+      prev = true;
+      px = x;
+      py = y;
+    }
+  }
+  for (const auto& b : p.bars)
+    for (std::size_t k = 0; k + 1 < b.edges.size() && k < b.heights.size(); ++k)
+      if (std::isfinite(b.heights[k])) sample(a.px(b.edges[k]), a.py(b.heights[k]), a.px(b.edges[k + 1]), a.py(b.heights[k]));
+  for (const auto& h : p.hlines) sample(a.x0, a.py(h.y), a.x1, a.py(h.y));
+  for (const auto& v : p.vlines) sample(a.px(v.x), a.y0, a.px(v.x), a.y1);
+  std::size_t best = 0, best_count = std::numeric_limits<std::size_t>::max();
+  for (std::size_t c = 0; c < std::size(corners); ++c) {
+    const auto [bx, by] = corners[c];
+    std::size_t count = 0;
+    for (const auto& [x, y] : pts)
+      if (x >= bx - 2 && x <= bx + bw + 2 && y >= by - 2 && y <= by + bh + 2) ++count;
+    if (count < best_count) {
+      best_count = count;
+      best = c;
+    }
+  }
+  return corners[best];
+}
+
 struct Layout {
   double font_px;
   double title_h;
@@ -139,7 +218,7 @@ std::vector<PlotArea> layout_figure(const Figure& f, int width, int height) {
     const Panel& p = f.panels[i];
     const int r = i / cols, c = i % cols;
     PlotArea a;
-    const double left = l.font_px * (p.y_label.empty() ? 4.5 : 6.0);
+    const double left = l.font_px * (p.y_label.empty() ? 4.5 : 6.8);
     const double right = l.font_px * 1.0;
     const double top = l.font_px * (p.title.empty() ? 0.8 : 2.0);
     const double bottom = l.font_px * (p.x_label.empty() ? 2.0 : 3.4);
@@ -166,10 +245,10 @@ Image draw_figure(const Figure& f, int width, int height) {
   cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
 
   if (!f.title.empty()) {
-    cairo_set_font_size(cr, l.font_px * 1.2);
+    const std::string title = fit_text(cr, f.title, l.font_px * 1.2, width - l.font_px * 1.0);
     cairo_set_source_rgb(cr, 0, 0, 0);
-    cairo_move_to(cr, (width - text_width(cr, f.title)) / 2, l.title_h * 0.7);
-    cairo_show_text(cr, f.title.c_str());
+    cairo_move_to(cr, (width - text_width(cr, title)) / 2, l.title_h * 0.7);
+    cairo_show_text(cr, title.c_str());
   }
 
   const std::vector<PlotArea> areas = layout_figure(f, width, height);
@@ -198,6 +277,7 @@ Image draw_figure(const Figure& f, int width, int height) {
       cairo_move_to(cr, x - text_width(cr, s) / 2, a.y1 + l.font_px * 1.3);
       cairo_show_text(cr, s.c_str());
     }
+    double ytick_w = 0;
     for (double t : yt) {
       const double y = std::round(a.py(t)) + 0.5;
       if (p.grid) {
@@ -208,6 +288,7 @@ Image draw_figure(const Figure& f, int width, int height) {
       }
       cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
       const std::string s = tick_label(t, ystep);
+      ytick_w = std::max(ytick_w, text_width(cr, s));
       cairo_move_to(cr, a.x0 - text_width(cr, s) - l.font_px * 0.4, y + l.font_px * 0.35);
       cairo_show_text(cr, s.c_str());
     }
@@ -282,9 +363,9 @@ Image draw_figure(const Figure& f, int width, int height) {
                     std::round(a.y1 - a.y0));
     cairo_stroke(cr);
     if (!p.title.empty()) {
-      cairo_set_font_size(cr, l.font_px * 1.05);
-      cairo_move_to(cr, (a.x0 + a.x1 - text_width(cr, p.title)) / 2, a.y0 - l.font_px * 0.6);
-      cairo_show_text(cr, p.title.c_str());
+      const std::string title = fit_text(cr, p.title, l.font_px * 1.05, a.x1 - a.x0);
+      cairo_move_to(cr, (a.x0 + a.x1 - text_width(cr, title)) / 2, a.y0 - l.font_px * 0.6);
+      cairo_show_text(cr, title.c_str());
       cairo_set_font_size(cr, l.font_px);
     }
     if (!p.x_label.empty()) {
@@ -293,13 +374,17 @@ Image draw_figure(const Figure& f, int width, int height) {
     }
     if (!p.y_label.empty()) {
       cairo_save(cr);
-      cairo_move_to(cr, a.x0 - l.font_px * 4.6, (a.y0 + a.y1 + text_width(cr, p.y_label)) / 2);
+      // Left of the widest tick label (the rotated text's glyphs lie left of this line),
+      // never out of the panel's cell.
+      const double cell_left = a.x0 - l.font_px * 6.8;
+      const double x = std::max(cell_left + l.font_px * 1.0, a.x0 - ytick_w - l.font_px * 0.9);
+      cairo_move_to(cr, x, (a.y0 + a.y1 + text_width(cr, p.y_label)) / 2);
       cairo_rotate(cr, -kPi / 2);
       cairo_show_text(cr, p.y_label.c_str());
       cairo_restore(cr);
     }
 
-    // Legend: every labelled element, top right inside the plot.
+    // Legend: every labelled element, inside the plot in the corner that hides least.
     if (p.legend) {
       struct Entry {
         std::string label;
@@ -321,7 +406,7 @@ Image draw_figure(const Figure& f, int width, int height) {
         for (const auto& e : entries) wmax = std::max(wmax, text_width(cr, e.label));
         const double lh = l.font_px * 1.3, sw = l.font_px * 2.0;
         const double bw = wmax + sw + l.font_px * 1.2, bh = lh * entries.size() + l.font_px * 0.4;
-        const double bx = a.x1 - bw - 4, by = a.y0 + 4;
+        const auto [bx, by] = legend_corner(p, a, bw, bh);
         cairo_set_source_rgba(cr, 1, 1, 1, 0.85);
         cairo_rectangle(cr, bx, by, bw, bh);
         cairo_fill_preserve(cr);

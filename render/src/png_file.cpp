@@ -7,7 +7,10 @@
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "cairo_image.h"
 #include "tissueguard/core/error.h"
@@ -77,18 +80,116 @@ bool write_rows(std::FILE* f, const Image& img, const char* caption, ErrorSink* 
 
 }  // namespace
 
-Image with_caption(const Image& image, const std::string& caption) {
-  if (caption.empty()) return image;
-  const int strip = std::max(18, image.width / 28);
-  Image out(image.width, image.height + strip, Rgba{20, 20, 24, 255});
+namespace {
+
+constexpr const char* kCaptionFont = "monospace";
+
+double advance(cairo_t* cr, const std::string& s) {
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, s.c_str(), &e);
+  return e.x_advance;
+}
+
+std::vector<std::string> split(const std::string& s, const std::string& sep) {
+  std::vector<std::string> out;
+  std::size_t from = 0;
+  for (std::size_t at; (at = s.find(sep, from)) != std::string::npos; from = at + sep.size())
+    out.push_back(s.substr(from, at - from));
+  out.push_back(s.substr(from));
+  return out;
+}
+
+// Greedy line filling: tokens joined by separators[0]; a token that fits no line on its own
+// is broken at the next separator, and at the last level between UTF-8 characters.
+void fill_lines(cairo_t* cr, const std::vector<std::string>& tokens, std::size_t level, double max_w,
+                std::vector<std::string>& lines, std::string& line) {
+  static const char* const kSeparators[] = {"  ", " "};
+  const std::string sep = kSeparators[level];
+  for (const std::string& t : tokens) {
+    if (t.empty()) continue;
+    const std::string joined = line.empty() ? t : line + sep + t;
+    if (advance(cr, joined) <= max_w) {
+      line = joined;
+      continue;
+    }
+    if (!line.empty()) lines.push_back(line);
+    line.clear();
+    if (advance(cr, t) <= max_w) {
+      line = t;
+    } else if (level + 1 < std::size(kSeparators)) {
+      fill_lines(cr, split(t, kSeparators[level + 1]), level + 1, max_w, lines, line);
+    } else {
+      for (std::size_t i = 0; i < t.size();) {
+        std::size_t n = 1;  // one UTF-8 character: a lead byte and its continuation bytes
+        while (i + n < t.size() && (static_cast<unsigned char>(t[i + n]) & 0xC0) == 0x80) ++n;
+        const std::string next = line + t.substr(i, n);
+        if (!line.empty() && advance(cr, next) > max_w) {
+          lines.push_back(line);
+          line = t.substr(i, n);
+        } else {
+          line = next;
+        }
+        i += n;
+      }
+    }
+  }
+}
+
+std::vector<std::string> wrap_with(cairo_t* cr, const std::string& text, double max_w) {
+  std::vector<std::string> lines;
+  std::string line;
+  fill_lines(cr, split(text, "  "), 0, max_w, lines, line);
+  if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
+}  // namespace
+
+std::vector<std::string> wrap_caption(const std::string& text, double font_px, double max_width_px) {
+  cairo_surface_t* s = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, 1, 1);
+  cairo_t* cr = cairo_create(s);
+  cairo_select_font_face(cr, kCaptionFont, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, font_px);
+  std::vector<std::string> lines = wrap_with(cr, text, max_width_px);
+  cairo_destroy(cr);
+  cairo_surface_destroy(s);
+  return lines;
+}
+
+Image with_caption(const Image& image, const std::string& caption, const std::vector<KeyEntry>& key) {
+  if (caption.empty() && key.empty()) return image;
+  const int line_h = std::max(18, image.width / 28);
+  const double font_px = line_h * 0.62, margin = line_h * 0.35;
+  const std::vector<std::string> lines =
+      caption.empty() ? std::vector<std::string>{} : wrap_caption(caption, font_px, image.width - 2 * margin);
+  const int rows = static_cast<int>(lines.size()) + (key.empty() ? 0 : 1);
+  Image out(image.width, image.height + rows * line_h, Rgba{20, 20, 24, 255});
   std::memcpy(out.rgba.data(), image.rgba.data(), image.rgba.size());
   cairo_surface_t* s = detail::surface_from_image(out);
   cairo_t* cr = cairo_create(s);
-  cairo_select_font_face(cr, "monospace", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, strip * 0.62);
+  cairo_select_font_face(cr, kCaptionFont, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, font_px);
+  double baseline = image.height + line_h * 0.72;
+  if (!key.empty()) {
+    double x = margin;
+    for (const KeyEntry& k : key) {
+      cairo_set_source_rgb(cr, k.colour.r, k.colour.g, k.colour.b);
+      cairo_rectangle(cr, x, baseline - font_px * 0.75, font_px * 0.8, font_px * 0.8);
+      cairo_fill(cr);
+      x += font_px * 1.2;
+      cairo_set_source_rgb(cr, 0.92, 0.92, 0.92);
+      cairo_move_to(cr, x, baseline);
+      cairo_show_text(cr, k.label.c_str());
+      x += advance(cr, k.label) + font_px * 1.5;
+    }
+    baseline += line_h;
+  }
   cairo_set_source_rgb(cr, 0.92, 0.92, 0.92);
-  cairo_move_to(cr, strip * 0.35, image.height + strip * 0.72);
-  cairo_show_text(cr, caption.c_str());
+  for (const std::string& l : lines) {
+    cairo_move_to(cr, margin, baseline);
+    cairo_show_text(cr, l.c_str());
+    baseline += line_h;
+  }
   cairo_destroy(cr);
   Image result = detail::image_from_surface(s);
   cairo_surface_destroy(s);
@@ -97,9 +198,10 @@ Image with_caption(const Image& image, const std::string& caption) {
   return result;
 }
 
-void write_png(const std::string& path, const Image& image, const std::string& caption) {
+void write_png(const std::string& path, const Image& image, const std::string& caption,
+               const std::vector<KeyEntry>& key) {
   if (image.empty()) throw FormatError(path + ": refusing to write an empty image");
-  const Image img = with_caption(image, caption);
+  const Image img = with_caption(image, caption, key);
   io::OutputFile f(path);  // a temporary renamed into place once every byte is on disk
   ErrorSink sink;
   errno = 0;

@@ -2,8 +2,26 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace tissueguard::render {
+
+Rgb tool_colour(const SceneStyle& style, std::size_t k) {
+  return style.tool_tips.empty() ? Rgb{0.2, 0.85, 0.3} : style.tool_tips[k % style.tool_tips.size()];
+}
+
+std::vector<KeyEntry> scene_key(const Scene& scene) {
+  const SceneStyle& st = scene.style;
+  std::vector<KeyEntry> key;
+  if (scene.current_m.cols() > 0) key.push_back({"current view", st.current});
+  if (scene.goal_m.cols() > 0) key.push_back({"goal", st.goal});
+  if (scene.grasp_point_m) key.push_back({"grasp point", st.grasp});
+  const std::size_t tools = scene.tool_tips_m.size();
+  for (std::size_t k = 0; k < tools; ++k) {
+    key.push_back({tools == 1 ? std::string("tool") : "tool " + std::to_string(k + 1), tool_colour(st, k)});
+  }
+  return key;
+}
 
 OrbitCamera fit_camera(const Scene& scene, const OrbitCamera& direction) {
   OrbitCamera cam = direction;

@@ -124,7 +124,7 @@ void ConsoleViewWorker::loop() {
         const std::string base = (fs::path(snap->dir) / snap->stem).string();
         if (!renderer) throw std::runtime_error(renderer_error);
         const render::Image img = renderer->render(snap->scene, snap->camera, snap->width_px, snap->height_px);
-        render::write_png(base + "-view.png", img, snap->caption);
+        render::write_png(base + "-view.png", img, snap->caption, render::scene_key(snap->scene));
         res.paths.push_back(base + "-view.png");
         render::Figure fig = render::episode_figure(snap->plots);
         render::write_figure_png(fig, 1200, 800, base + "-plots.png");

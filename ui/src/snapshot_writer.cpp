@@ -20,7 +20,7 @@ std::string write_final_snapshot(const Session& session, const config::AppConfig
   const render::Image view =
       renderer.render(scene, render::fit_camera(scene), cfg.console.render_width, cfg.console.render_height);
   const std::string path = (std::filesystem::path(dir) / "final.png").string();
-  render::write_png(path, view, caption_from(s));
+  render::write_png(path, view, caption_from(s), render::scene_key(scene));
   render::write_figure_png(render::episode_figure(series_from(s)), 1000, 700,
                            (std::filesystem::path(dir) / "plots.png").string());
   return path;

@@ -73,7 +73,8 @@ int run(Args& args) {
   if (caption.empty() && !no_caption)
     caption = "current " + current + " (" + std::to_string(scene.current_m.cols()) + " pts)  goal " + goal +
               " (" + std::to_string(scene.goal_m.cols()) + " pts)";
-  render::write_png(out, img, no_caption ? std::string() : caption);
+  render::write_png(out, img, no_caption ? std::string() : caption,
+                    no_caption ? std::vector<render::KeyEntry>{} : render::scene_key(scene));
   std::cout << out << "\n";
   return kExitOk;
 }

@@ -34,6 +34,13 @@ struct Scene {
   SceneStyle style;
 };
 
+/// The colour of arm k's tool (the style's list, cycled).
+Rgb tool_colour(const SceneStyle& style, std::size_t k);
+
+/// The colour key of what the scene shows (current, goal, grasp point, each tool), in the
+/// scene's colours, for the strip under a written picture.
+std::vector<KeyEntry> scene_key(const Scene& scene);
+
 /// A camera that frames both clouds from the default viewing direction.
 OrbitCamera fit_camera(const Scene& scene, const OrbitCamera& direction = {});
 
