@@ -17,6 +17,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/geometry.h"
 #include "tissueguard/policy/trainer.h"
@@ -74,6 +75,34 @@ TEST_CASE("the bimanual variant takes 5 channels and predicts 18 numbers") {
   }
   CHECK(saw_sa1);
   CHECK(saw_fc5);
+}
+
+TEST_CASE("the roofline counts the reference's first set-abstraction level by hand") {
+  const auto costs = forward_costs(reference_architecture());
+  REQUIRE(costs.size() == 5);
+  CHECK(costs[0].name == "geometry");
+  CHECK(costs[1].name == "sa1");
+  CHECK(costs[4].name == "head");
+  // sa1, N = 1024 points, S = 512 centres, K = 32 neighbours, 64 channels, 16 weights,
+  // 2 FLOPs per multiply-add. Current tower (4 input channels):
+  //   feature part of conv 0, per point   2 * 1024 * 4 * 64            =    524,288
+  //   offset part, per grouped point      2 * 16384 * 3 * 64           =  6,291,456
+  //   DensityNet 1 -> 16 -> 8 -> 1        2 * 16384 * (16 + 128 + 8)   =  4,980,736
+  //   WeightNet 3 -> 8 -> 8 -> 16         2 * 16384 * (24 + 64 + 128)  =  7,077,888
+  //   aggregation                         2 * 16384 * 64 * 16          = 33,554,432
+  //   linear 1024 -> 64 per centre        2 * 512 * 1024 * 64          = 67,108,864
+  // The goal tower has 3 input channels: 393,216 instead of 524,288 in the first line.
+  const double current = 524288.0 + 6291456 + 4980736 + 7077888 + 33554432 + 67108864;
+  CHECK(costs[1].flops == doctest::Approx(current + current - 524288 + 393216));
+  // Head: 512 -> 256 -> 128 -> 64 -> 9.
+  CHECK(costs[4].flops == doctest::Approx(2.0 * (512 * 256 + 256 * 128 + 128 * 64 + 64 * 9)));
+  // An ensemble shares the geometry and multiplies the rest.
+  double per_member = 0;
+  for (std::size_t i = 1; i < costs.size(); ++i) per_member += costs[i].flops;
+  CHECK(ensemble_flops(reference_architecture(), 5) == doctest::Approx(costs[0].flops + 5 * per_member));
+  // A few hundred MFLOP a member: the "few GFLOP" of a 5-member decision.
+  CHECK(per_member > 4e8);
+  CHECK(per_member < 6e8);
 }
 
 TEST_CASE("farthest point sampling starts at index 0 and picks the farthest point next") {

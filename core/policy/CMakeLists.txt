@@ -7,6 +7,7 @@ find_package(yaml-cpp REQUIRED)
 
 add_library(tg_policy
   src/architecture.cpp
+  src/cost.cpp
   src/geometry.cpp
   src/model_file.cpp
   src/runtime.cpp

@@ -7,7 +7,13 @@
 #include <random>
 #include <sstream>
 
+#include <cstdio>
+#include <memory>
+
 #include "command.h"
+#include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"
 
@@ -61,7 +67,91 @@ Timing time_policy(Policy& p, const NetworkInput& in, int repeat) {
 
 nlohmann::json stages_json(const Timing& t) {
   return {{"median_ms", t.median_ms}, {"min_ms", t.min_ms}, {"geometry_ms", t.stages.geometry_ms},
-          {"encoder_ms", t.stages.encoder_ms}, {"head_ms", t.stages.head_ms}};
+          {"encoder_ms", t.stages.encoder_ms}, {"level_ms", t.stages.level_ms}, {"head_ms", t.stages.head_ms}};
+}
+
+// Per stage of one timed policy: the FLOPs the architecture says it does (members x the
+// per-member count; geometry once), the time it took and the rate against the GEMM peak.
+nlohmann::json roofline_json(const policy::Architecture& a, int members, const Timing& t, double peak_gflops) {
+  nlohmann::json rows = nlohmann::json::array();
+  double total_flops = 0;
+  std::size_t level = 0;
+  for (const policy::StageCost& c : policy::forward_costs(a)) {
+    double ms = 0;
+    double flops = c.flops * members;
+    if (c.name == "geometry") {
+      ms = t.stages.geometry_ms;
+      flops = c.flops;
+    } else if (c.name == "head") {
+      ms = t.stages.head_ms;
+    } else {
+      ms = level < t.stages.level_ms.size() ? t.stages.level_ms[level] : 0.0;
+      ++level;
+    }
+    total_flops += flops;
+    const double gflops = ms > 0 ? flops / (ms * 1e6) : 0.0;
+    rows.push_back({{"stage", c.name}, {"gflop", flops / 1e9}, {"ms", ms}, {"gflops", gflops},
+                    {"of_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0}});
+  }
+  const double gflops = t.median_ms > 0 ? total_flops / (t.median_ms * 1e6) : 0.0;
+  return {{"stages", rows},
+          {"total", {{"gflop", total_flops / 1e9}, {"ms", t.median_ms}, {"gflops", gflops},
+                     {"of_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0},
+                     {"bound_ms", peak_gflops > 0 ? total_flops / (peak_gflops * 1e6) : 0.0}}}};
+}
+
+// The PyTorch DeformerNet of tests/python timed in a child process of this run.
+nlohmann::json python_reference(int threads, int members, int repeat) {
+  const std::string script = config::resolve_in_source_tree("bench/python_deformernet.py");
+  const std::string cmd = "/usr/bin/python3 '" + script + "' --threads " + std::to_string(threads) +
+                          " --members " + std::to_string(members) + " --repeat " + std::to_string(repeat) +
+                          " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  if (!pipe) throw tissueguard::Error("bench --compare-python: cannot start /usr/bin/python3");
+  std::string text;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe.get())) text += buf;
+  const int status = pclose(pipe.release());
+  const std::size_t brace = text.rfind('{');
+  if (status != 0 || brace == std::string::npos)
+    throw tissueguard::Error("bench --compare-python: " + script + " failed (it needs Debian's python3-torch): " + text);
+  return nlohmann::json::parse(text.substr(brace));
+}
+
+std::string fixed(double v, int decimals) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, v);
+  return b;
+}
+
+// The same numbers as the JSON, as Markdown tables for a person.
+void print_table(const nlohmann::json& out) {
+  std::cout << "threads " << out["threads"] << ", BLAS " << out["blas"].get<std::string>() << ", GEMM peak "
+            << fixed(out["gemm_peak_gflops"], 1) << " GFLOP/s (" << out["gemm_n"] << "^2 sgemm, same run)\n\n";
+  for (const auto& [name, c] : out["configurations"].items()) {
+    std::cout << "## " << name << " (" << c["points"] << " points, " << c["parameters_per_member"]
+              << " parameters per member)\n\n| | median [ms] |\n|---|---|\n";
+    std::cout << "| one member | " << fixed(c["single_ms"], 2) << " |\n| " << out["members"] << " sequential | "
+              << fixed(c["sequential_ms"], 2) << " |\n| " << out["members"] << " batched | " << fixed(c["batched_ms"], 2)
+              << " |\n| MC dropout, " << out["mc_samples"] << " samples | " << fixed(c["mc_dropout_ms"], 2) << " |\n";
+    if (c.contains("python")) {
+      std::cout << "| PyTorch, one member | " << fixed(c["python"]["single_ms"], 2) << " |\n| PyTorch, "
+                << out["members"] << " sequential | " << fixed(c["python"]["sequential_ms"], 2) << " |\n";
+    }
+    std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3) << ", MC dropout / one member "
+              << fixed(c["mc100_over_single"], 3);
+    if (c.contains("python_sequential_over_batched"))
+      std::cout << ", PyTorch sequential / ours batched " << fixed(c["python_sequential_over_batched"], 2);
+    std::cout << "\n\n| stage (" << out["members"] << " batched) | GFLOP | ms | GFLOP/s | of peak |\n|---|---|---|---|---|\n";
+    const auto& r = c["roofline"]["batched"];
+    for (const auto& st : r["stages"])
+      std::cout << "| " << st["stage"].get<std::string>() << " | " << fixed(st["gflop"], 4) << " | "
+                << fixed(st["ms"], 2) << " | " << fixed(st["gflops"], 1) << " | " << fixed(100 * st["of_peak"].get<double>(), 1)
+                << " % |\n";
+    std::cout << "| total | " << fixed(r["total"]["gflop"], 4) << " | " << fixed(r["total"]["ms"], 2) << " | "
+              << fixed(r["total"]["gflops"], 1) << " | " << fixed(100 * r["total"]["of_peak"].get<double>(), 1)
+              << " % |\n\nat the GEMM peak: " << fixed(r["total"]["bound_ms"], 2) << " ms\n\n";
+  }
 }
 
 int run(Args& args) {
@@ -74,6 +164,9 @@ int run(Args& args) {
   const std::string arch_flag = args.get_or("arch", "lite,reference");
   const bool stock_malloc = args.flag("stock-malloc");
   const std::string device = args.get_or("device", "cpu");
+  const bool compare_python = args.flag("compare-python");
+  const bool table = args.flag("table");
+  const int gemm_n = static_cast<int>(args.get_int("gemm", 1024, {64, 8192}));
   args.finish();
   if (const std::string why = policy::device_problem(device); !why.empty())
     throw UsageError("flag --device: " + why);
@@ -91,6 +184,9 @@ int run(Args& args) {
   out["malloc"] = stock_malloc ? "stock" : "tuned (M_MMAP_MAX 0, M_TRIM_THRESHOLD -1)";
   out["blas"] = policy::blas_library();
   out["device"] = device;
+  out["gemm_n"] = gemm_n;
+  const double peak = policy::measure_gemm_gflops(gemm_n, 10);
+  out["gemm_peak_gflops"] = peak;
   std::stringstream names(arch_flag);
   for (std::string name; std::getline(names, name, ',');) {
     policy::Architecture a = policy::architecture_by_name(name);
@@ -120,23 +216,41 @@ int run(Args& args) {
     j["mc100_over_single"] = tm.median_ms / ts.median_ms;
     j["stages"] = {{"single", stages_json(ts)}, {"sequential", stages_json(tq)},
                    {"batched", stages_json(tb)}, {"mc_dropout", stages_json(tm)}};
+    j["roofline"] = {{"single", roofline_json(a, 1, ts, peak)}, {"sequential", roofline_json(a, members, tq, peak)},
+                     {"batched", roofline_json(a, members, tb, peak)}};
+    // The Python network has the reference's sizes: compared only where ours has them too.
+    if (compare_python && name == "reference" && points_flag == 0) {
+      j["python"] = python_reference(policy::runtime_threads(), members, repeat);
+      j["python_sequential_over_batched"] = j["python"]["sequential_ms"].get<double>() / tb.median_ms;
+      j["python_single_over_single"] = j["python"]["single_ms"].get<double>() / ts.median_ms;
+    }
     out["configurations"][name] = j;
   }
-  std::cout << out.dump(2) << "\n";
+  if (table)
+    print_table(out);
+  else
+    std::cout << out.dump(2) << "\n";
   return kExitOk;
 }
 
 const Registration reg{
     "bench", "DeformerNet inference timings as JSON",
     "[--members 5] [--points P] [--threads 2] [--arch lite,reference] [--repeat 10]\n"
-    "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n\n"
+    "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n"
+    "       [--compare-python] [--table] [--gemm 1024]\n\n"
     "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
     "  one member, N members one after another, N members batched, MC dropout with K\n"
     "  samples; medians over --repeat runs after 2 warm-up runs [ms], per-stage times\n"
     "  (geometry, encoders, head), and the ratios batched_over_sequential and\n"
     "  mc100_over_single.\n"
     "  --points P       override the configuration's point count (default: its own)\n"
-    "  --stock-malloc   keep glibc's heap trimming (to measure what the tuning buys)",
+    "  --stock-malloc   keep glibc's heap trimming (to measure what the tuning buys)\n"
+    "  Roofline: the FLOPs of each stage counted from the architecture (geometry, each\n"
+    "  set-abstraction level of both towers, head), the rate achieved, and its fraction of\n"
+    "  an N x N sgemm through the same BLAS measured in this run (--gemm N).\n"
+    "  --compare-python time the PyTorch DeformerNet (bench/python_deformernet.py, Debian's\n"
+    "                   python3-torch) in the same run and give the ratios (reference only)\n"
+    "  --table          Markdown tables instead of JSON",
     run};
 
 }  // namespace

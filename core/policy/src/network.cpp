@@ -1,5 +1,6 @@
 #include "network.h"
 
+#include <chrono>
 #include <cmath>
 
 #include "tissueguard/core/error.h"
@@ -288,18 +289,25 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
 }
 
 Tensor tower(const StackedParams& p, const std::string& suffix, const std::vector<LevelTensors>& g,
-             Tensor x, long B) {
-  for (std::size_t l = 0; l < p.arch.levels.size(); ++l)
+             Tensor x, long B, std::vector<double>* level_ms) {
+  for (std::size_t l = 0; l < p.arch.levels.size(); ++l) {
+    const auto t0 = std::chrono::steady_clock::now();
     x = set_abstraction(p, "sa" + std::to_string(l + 1) + suffix + ".", p.arch.levels[l], g[l], x, B);
+    if (level_ms) {
+      level_ms->resize(p.arch.levels.size(), 0.0);
+      (*level_ms)[l] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+  }
   return x.view({p.members, B, -1});  // group-all: one centre per cloud
 }
 
 }  // namespace
 
-Tensor encode(const StackedParams& p, const BatchGeometry& g, const Tensor& current, const Tensor& goal) {
+Tensor encode(const StackedParams& p, const BatchGeometry& g, const Tensor& current, const Tensor& goal,
+              std::vector<double>* level_ms) {
   const long B = g.batch;
-  Tensor xc = tower(p, "", g.current, current, B);
-  Tensor xg = tower(p, "_g", g.goal, goal, B);
+  Tensor xc = tower(p, "", g.current, current, B, level_ms);
+  Tensor xg = tower(p, "_g", g.goal, goal, B, level_ms);
   return torch::cat({xc, xg}, 2);
 }
 

@@ -54,9 +54,10 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
                              const torch::Device& device);
 
 /// Encoders of both towers: current features [G, B*P, C], goal [G, B*P, 3] (channels last)
-/// -> [M, B, 2F].
+/// -> [M, B, 2F]. With `level_ms`, adds each set-abstraction level's time (both towers)
+/// to its entry (resized to the levels); CPU only, as nothing waits for a device.
 torch::Tensor encode(const StackedParams& p, const BatchGeometry& g, const torch::Tensor& current,
-                     const torch::Tensor& goal);
+                     const torch::Tensor& goal, std::vector<double>* level_ms = nullptr);
 /// fc1, fc3, fc4 with GroupNorm + ReLU: [M, B, 2F] -> [M, B, H].
 torch::Tensor head_hidden(const StackedParams& p, const torch::Tensor& x);
 /// fc5: [M, B, H] -> [M, B, outputs].

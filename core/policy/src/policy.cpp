@@ -116,7 +116,7 @@ class NativePolicy : public Policy {
     Tensor result;
     if (batched_ || mc_samples_ > 0) {
       const auto t1 = Clock::now();
-      Tensor enc = detail::encode(params_, bg, cur, goal);
+      Tensor enc = detail::encode(params_, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
       sync();
       out.timings.encoder_ms = ms_since(t1);
       const auto t2 = Clock::now();
@@ -138,7 +138,7 @@ class NativePolicy : public Policy {
       std::vector<Tensor> rows;
       for (const auto& m : singles_) {
         const auto t1 = Clock::now();
-        Tensor enc = detail::encode(m, bg, cur, goal);
+        Tensor enc = detail::encode(m, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
         sync();
         out.timings.encoder_ms += ms_since(t1);
         const auto t2 = Clock::now();

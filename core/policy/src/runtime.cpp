@@ -4,11 +4,15 @@
 #include <c10/core/Device.h>
 #include <c10/util/Exception.h>
 #include <torch/cuda.h>
+#include <torch/torch.h>
 #include <dlfcn.h>
 #include <link.h>
 #include <malloc.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstring>
+#include <vector>
 #include <string>
 #include <thread>
 
@@ -63,6 +67,21 @@ const char* blas_library() {
     return found;
   }();
   return name.c_str();
+}
+
+double measure_gemm_gflops(int n, int repeat) {
+  torch::InferenceMode guard;
+  const torch::Tensor a = torch::rand({n, n}), b = torch::rand({n, n});
+  torch::Tensor c = torch::empty({n, n});
+  torch::mm_out(c, a, b);  // warm-up: BLAS buffers and threads
+  std::vector<double> s;
+  for (int i = 0; i < std::max(1, repeat); ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::mm_out(c, a, b);
+    s.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(s.begin(), s.end());
+  return 2.0 * n * n * static_cast<double>(n) / s[s.size() / 2] / 1e9;
 }
 
 }  // namespace tissueguard::policy

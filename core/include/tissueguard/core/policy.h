@@ -1,4 +1,5 @@
 #pragma once
+#include <vector>
 // The seam between the servo loop and whatever predicts member outputs: the LibTorch
 // ensemble in production, MC dropout for the comparison, or a scripted fake in unit tests.
 #include <string>
@@ -12,6 +13,7 @@ namespace tissueguard {
 struct PredictionTimings {
   double geometry_ms{0};  ///< FPS, kNN grouping, density (shared by all members)
   double encoder_ms{0};
+  std::vector<double> level_ms;  ///< encoder_ms by set-abstraction level, both towers [ms]
   double head_ms{0};
   double total_ms{0};
 };

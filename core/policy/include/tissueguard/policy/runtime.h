@@ -19,5 +19,9 @@ int runtime_threads();
 std::string device_problem(const std::string& device);
 /// Name of the BLAS library libtorch resolved at run time (e.g. openblas-pthread).
 const char* blas_library();
+/// The GEMM peak the network's products can reach here: median GFLOP/s of an n x n float
+/// matrix product through LibTorch (the same BLAS and threads), over `repeat` runs after a
+/// warm-up. The roofline's reference in `tissueguard bench`.
+double measure_gemm_gflops(int n = 1024, int repeat = 10);
 
 }  // namespace tissueguard::policy
