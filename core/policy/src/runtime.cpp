@@ -11,12 +11,23 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <vector>
 #include <string>
 #include <thread>
 
 namespace tissueguard::policy {
+
+namespace {
+
+// OpenBLAS's own pool size, where the BLAS is OpenBLAS (a no-op for others).
+void set_blas_threads(int n) {
+  using SetThreads = void (*)(int);
+  if (auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(n);
+}
+
+}  // namespace
 
 void configure_runtime(const RuntimeOptions& o) {
   if (o.keep_heap) {
@@ -31,6 +42,12 @@ void configure_runtime(const RuntimeOptions& o) {
   if (t <= 0) t = static_cast<int>(std::thread::hardware_concurrency());
   if (t <= 0) t = 1;
   at::set_num_threads(t);
+  // One thread pool owns the cores. OpenBLAS starts its own pool of one thread per core
+  // beside torch's OpenMP pool; on 2 cores the two pools spin and yield against each other
+  // (measured: 60 % of a reference forward in sched_yield and libgomp, and 2.7x slower).
+  // Torch parallelises around the products; the products run on the calling thread.
+  // OPENBLAS_NUM_THREADS, when set, is the user's choice and is left alone.
+  if (!std::getenv("OPENBLAS_NUM_THREADS")) set_blas_threads(1);
 }
 
 int runtime_threads() { return at::get_num_threads(); }
@@ -71,6 +88,8 @@ const char* blas_library() {
 
 double measure_gemm_gflops(int n, int repeat) {
   torch::InferenceMode guard;
+  // The machine's peak: the BLAS on all of torch's threads for this one product.
+  if (!std::getenv("OPENBLAS_NUM_THREADS")) set_blas_threads(at::get_num_threads());
   const torch::Tensor a = torch::rand({n, n}), b = torch::rand({n, n});
   torch::Tensor c = torch::empty({n, n});
   torch::mm_out(c, a, b);  // warm-up: BLAS buffers and threads
@@ -80,6 +99,7 @@ double measure_gemm_gflops(int n, int repeat) {
     torch::mm_out(c, a, b);
     s.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
+  if (!std::getenv("OPENBLAS_NUM_THREADS")) set_blas_threads(1);
   std::sort(s.begin(), s.end());
   return 2.0 * n * n * static_cast<double>(n) / s[s.size() / 2] / 1e9;
 }
