@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "command.h"
@@ -103,7 +104,9 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
 nlohmann::json python_reference(int threads, int members, int repeat) {
   const std::string script = config::resolve_in_source_tree("bench/python_deformernet.py");
-  const std::string cmd = "/usr/bin/python3 '" + script + "' --threads " + std::to_string(threads) +
+  // Its best setting, as ours (runtime.cpp): one BLAS thread under torch's pool, unless set.
+  const std::string blas = std::getenv("OPENBLAS_NUM_THREADS") ? "" : "OPENBLAS_NUM_THREADS=1 ";
+  const std::string cmd = blas + "/usr/bin/python3 '" + script + "' --threads " + std::to_string(threads) +
                           " --members " + std::to_string(members) + " --repeat " + std::to_string(repeat) +
                           " 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
@@ -115,7 +118,9 @@ nlohmann::json python_reference(int threads, int members, int repeat) {
   const std::size_t brace = text.rfind('{');
   if (status != 0 || brace == std::string::npos)
     throw tissueguard::Error("bench --compare-python: " + script + " failed (it needs Debian's python3-torch): " + text);
-  return nlohmann::json::parse(text.substr(brace));
+  nlohmann::json j = nlohmann::json::parse(text.substr(brace));
+  j["openblas_threads"] = blas.empty() ? std::string(std::getenv("OPENBLAS_NUM_THREADS")) : "1";
+  return j;
 }
 
 std::string fixed(double v, int decimals) {
