@@ -53,6 +53,7 @@ policy:
   oracle_noise:                      # kind oracle: Gaussian noise on each predicted action
     translation_mm: 0.0              # per-axis standard deviation [mm]
     rotation_deg: 0.0                # per-axis standard deviation of the rotation vector [deg]
+    translation_only: false          # true: the oracle never rotates (what a policy without learnt rotation can reach)
   train:
     arch: lite                       # lite | reference | reference_bimanual
     members: 5                       # ensemble size [-]

@@ -164,16 +164,31 @@ TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
       << "name: oracle\nworkers: 2\npolicy: oracle\ngroups:\n"
       << "  - {name: exact, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 2001}\n"
       << "  - {name: noisy, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
-      << " oracle_noise: {translation_mm: 12, rotation_deg: 10}}\n";
+      << " oracle_noise: {translation_mm: 12, rotation_deg: 10}}\n"
+      << "  - {name: still, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
+      << " oracle_noise: {translation_only: true, rotation_deg: 10}}\n";
   const std::string bin = std::getenv("TG_BIN");
   std::string out;
   const int rc = sh(bin + " eval --suite " + root + "/suite.yaml --out " + root + "/run", &out);
   INFO(out);
   REQUIRE(rc == 0);
   const json s = json::parse(std::ifstream(root + "/run/summary.json"));
-  REQUIRE(s["alone_success_by_group"].size() == 2);
+  REQUIRE(s["alone_success_by_group"].size() == 3);
   const json& exact = s["alone_success_by_group"][0];
   const json& noisy = s["alone_success_by_group"][1];
+  // Translation only: every predicted rotation is the identity (rotation noise included).
+  CHECK(s["group_info"]["still"]["oracle_noise"]["translation_only"] == true);
+  int steps = 0;
+  std::ifstream rec(root + "/run/trials/still_2001/alone/episode.jsonl");
+  for (std::string line; std::getline(rec, line);) {
+    const json r = json::parse(line);
+    if (r.value("kind", "") != "step") continue;
+    ++steps;
+    for (const auto& m : r["members"])
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) CHECK(m["R"][i][j].get<double>() == doctest::Approx(i == j ? 1.0 : 0.0));
+  }
+  CHECK(steps > 0);
   CHECK(exact["kind"] == "oracle");
   CHECK(exact["alone_success_rate"].get<double>() == 1.0);
   CHECK(exact["final_node_distance_mm"]["max"].get<double>() < 1.0);

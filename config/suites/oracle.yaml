@@ -14,3 +14,7 @@ groups:
   - {name: oracle-1deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 1}}
   - {name: oracle-2deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 2}}
   - {name: oracle-4deg, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {rotation_deg: 4}}
+  # Rotation's share of the shape: the exact translation, never a rotation.
+  - {name: oracle-no-rotation, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, oracle_noise: {translation_only: true}}
+  - {name: oracle-no-rotation-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 20, first_seed: 3001, oracle_noise: {translation_only: true}}
+  - {name: oracle-exact-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 20, first_seed: 3001}

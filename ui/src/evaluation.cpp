@@ -198,6 +198,7 @@ Suite load_suite(const std::string& path) {
     auto n = sec.child("oracle_noise");
     n.field("translation_mm", g.oracle_noise_translation_mm, {0.0, 1000.0});
     n.field("rotation_deg", g.oracle_noise_rotation_deg, {0.0, 180.0});
+    n.field("translation_only", g.oracle_translation_only);
     n.finish();
   };
   bind_noise(s, defaults);
@@ -619,6 +620,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           cfg.policy.kind = "oracle";
           cfg.policy.oracle_noise_translation_mm = job.group.oracle_noise_translation_mm;
           cfg.policy.oracle_noise_rotation_deg = job.group.oracle_noise_rotation_deg;
+          cfg.policy.oracle_translation_only = job.group.oracle_translation_only;
           cfg.policy.seed = job.seed;  // the noise of each trial its own
         }
         if (job.mc_rate) {
@@ -687,7 +689,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     info.group_info[g.name] = {{"policy", g.policy}, {"scenario", g.scenario}, {"calibration", g.calibration}};
     if (g.policy == "oracle")
       info.group_info[g.name]["oracle_noise"] = {{"translation_mm", g.oracle_noise_translation_mm},
-                                                 {"rotation_deg", g.oracle_noise_rotation_deg}};
+                                                 {"rotation_deg", g.oracle_noise_rotation_deg},
+                                                 {"translation_only", g.oracle_translation_only}};
   }
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)

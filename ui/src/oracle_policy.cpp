@@ -43,11 +43,11 @@ PolicyOutput OraclePolicy::predict(const NetworkInput&) {
   const Eigen::Isometry3d& w = waypoints_[index_];
   MemberPrediction p;
   p.translation_mm = 1000.0 * (w.translation() - now.translation());
-  p.rotation = w.rotation() * now.rotation().transpose();
+  p.rotation = noise_.translation_only ? Eigen::Matrix3d::Identity() : Eigen::Matrix3d(w.rotation() * now.rotation().transpose());
   std::normal_distribution<double> gauss(0.0, 1.0);
   if (noise_.translation_mm > 0)
     p.translation_mm += noise_.translation_mm * Eigen::Vector3d(gauss(rng_), gauss(rng_), gauss(rng_));
-  if (noise_.rotation_deg > 0) {
+  if (noise_.rotation_deg > 0 && !noise_.translation_only) {
     const Eigen::Vector3d v =
         noise_.rotation_deg * kPi / 180.0 * Eigen::Vector3d(gauss(rng_), gauss(rng_), gauss(rng_));
     if (v.norm() > 0) p.rotation = Eigen::AngleAxisd(v.norm(), v.normalized()).toRotationMatrix() * p.rotation;
@@ -59,9 +59,10 @@ PolicyOutput OraclePolicy::predict(const NetworkInput&) {
 }
 
 std::string OraclePolicy::describe() const {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "oracle (goal waypoints, %zu), action noise %.2f mm / %.2f deg per axis",
-                waypoints_.size(), noise_.translation_mm, noise_.rotation_deg);
+  char buf[192];
+  std::snprintf(buf, sizeof buf, "oracle (goal waypoints, %zu), action noise %.2f mm / %.2f deg per axis%s",
+                waypoints_.size(), noise_.translation_mm, noise_.rotation_deg,
+                noise_.translation_only ? ", translation only" : "");
   return buf;
 }
 

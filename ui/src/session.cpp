@@ -110,7 +110,8 @@ std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, 
     // network's input size.
     return std::make_unique<OraclePolicy>(
         backend->arm, backend->goal_waypoints,
-        OracleNoise{config.policy.oracle_noise_translation_mm, config.policy.oracle_noise_rotation_deg},
+        OracleNoise{config.policy.oracle_noise_translation_mm, config.policy.oracle_noise_rotation_deg,
+                    config.policy.oracle_translation_only},
         static_cast<std::uint64_t>(config.policy.seed), 256, backend->second_arm ? 5 : 4);
   }
 #ifdef HAVE_TG_POLICY

@@ -133,7 +133,8 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
       std::string policy = g.value("kind", "ensemble");
       if (info.contains(name) && info[name].contains("oracle_noise"))
         policy += " σ " + num(info[name]["oracle_noise"]["translation_mm"], "%.1f") + " mm, " +
-                  num(info[name]["oracle_noise"]["rotation_deg"], "%.1f") + "°";
+                  num(info[name]["oracle_noise"]["rotation_deg"], "%.1f") + "°" +
+                  (info[name]["oracle_noise"].value("translation_only", false) ? ", no rotation" : "");
       md << "| " << name << " | " << policy << " | " << g.value("trials", 0) << " | "
          << num(g.value("alone_success_rate", json()), "%.2f") << " | "
          << num(g.value("node_success_rate", json()), "%.2f") << " | "

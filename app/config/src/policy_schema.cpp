@@ -17,6 +17,7 @@ void bind(Section& s, PolicySettings& v) {
     auto n = s.child("oracle_noise");
     n.field("translation_mm", v.oracle_noise_translation_mm, {0.0, 1000.0});
     n.field("rotation_deg", v.oracle_noise_rotation_deg, {0.0, 180.0});
+    n.field("translation_only", v.oracle_translation_only);
     n.finish();
   }
   {

@@ -24,6 +24,7 @@ struct SuiteGroup {
   std::string policy{"ensemble"};
   double oracle_noise_translation_mm{0};  ///< oracle: per-axis action noise sigma [mm]
   double oracle_noise_rotation_deg{0};    ///< oracle: per-axis rotation noise sigma [deg]
+  bool oracle_translation_only{false};    ///< oracle: never rotate
 };
 
 struct Suite {

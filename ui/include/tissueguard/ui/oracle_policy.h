@@ -18,6 +18,8 @@ namespace tissueguard::ui {
 struct OracleNoise {
   double translation_mm{0};  ///< per-axis standard deviation of the translation [mm]
   double rotation_deg{0};    ///< per-axis standard deviation of the rotation vector [deg]
+  /// Never rotate: what a policy that learnt no rotation at all can reach.
+  bool translation_only{false};
 };
 
 class OraclePolicy : public Policy {
