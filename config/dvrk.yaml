@@ -37,6 +37,11 @@ servo:
     outlier_stddev: 2.0              # outlier cut in standard deviations [-]
     min_valid_points: 300            # fewer valid points is an error, never a guess [points]
     manipulation_neighbours: 50      # points flagged in the manipulation channel [points]
+  surgeon:                           # how the surgeon answers at the robot (docs/dvrk.md)
+    pedal_gesture: tap               # tap | hold: what a foot pedal must do to count; only a press that starts after the question counts
+    pedal_tap_max_s: 0.6             # tap: released within this long after the press [s]
+    pedal_hold_s: 0.5                # hold: pressed this long [s]
+    presence_required: false         # true: an acknowledgement counts only while the operator is present (dVRK head sensor, ros.operator_present_topic)
   termination_mm: 1.0                # stop when |p-hat| is below this [mm] (the paper)
   max_steps: 20                      # step limit per episode [steps]; 12 steps of 5 mm left 6 of 20 oracle trials short of the goal
   success_chamfer_mm: 1.5            # success: the full-resolution mean symmetric Chamfer distance of the final view to the goal view is below this [mm]. Rule: at least twice the oracle's 95th percentile (0.67 mm, at the camera-noise floor of 0.59-0.66 mm) and small enough that a visibly wrong shape fails (docs/evaluation.md)

@@ -92,6 +92,98 @@ TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who f
   CHECK(commands_after_first_request(r.record) == 0);
 }
 
+namespace {
+// A request forced at t = 1, nobody answering but the script's own events.
+const std::string kForcedRequest =
+    "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\nsurgeon: scripted\nmax_ticks: 300\n"
+    "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n";
+
+bool went_to_teleop(const std::vector<json>& record) {
+  for (const auto& l : record)
+    if (l["kind"] == "transition" && l["to"] == "TELEOP") return true;
+  return false;
+}
+
+std::vector<json> lines_of(const std::vector<json>& record, const std::string& kind) {
+  std::vector<json> out;
+  for (const auto& l : record)
+    if (l["kind"] == kind) out.push_back(l);
+  return out;
+}
+}  // namespace
+
+TEST_CASE("a pedal tap after the request acknowledges it and hands the arm over") {
+  auto r = headless("pedal_tap", kForcedRequest +
+                                     "events:\n"
+                                     "  - {at_state: REQUESTED, after_s: 0.1, action: pedal, pedal: acknowledge, pressed: true}\n"
+                                     "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
+                                     "expect: {request: true}\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  REQUIRE(went_to_teleop(r.record));
+  bool by_pedal = false;
+  for (const auto& l : lines_of(r.record, "transition"))
+    by_pedal = by_pedal || (l["to"] == "TELEOP" && l["reason"].get<std::string>().find("(pedal)") != std::string::npos);
+  CHECK(by_pedal);
+  const auto inputs = lines_of(r.record, "surgeon_input");
+  REQUIRE(inputs.size() == 1);
+  CHECK(inputs[0]["source"] == "pedal");
+  CHECK(inputs[0]["accepted"] == true);
+  CHECK(commands_after_first_request(r.record) == 0);
+}
+
+TEST_CASE("a pedal held down from before the request does not acknowledge it") {
+  auto r = headless("pedal_held", kForcedRequest +
+                                      "events:\n"
+                                      "  - {at_step: 0, action: pedal, pedal: acknowledge, pressed: true}\n"
+                                      "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
+                                      "expect: {request: true}\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  CHECK_FALSE(went_to_teleop(r.record));
+  const auto inputs = lines_of(r.record, "surgeon_input");
+  REQUIRE(inputs.size() == 1);
+  CHECK(inputs[0]["accepted"] == false);
+  CHECK(inputs[0]["reason"].get<std::string>().find("already down") != std::string::npos);
+  CHECK(commands_after_first_request(r.record) == 0);
+}
+
+TEST_CASE("with presence required and the operator away, an acknowledgement hands nothing over") {
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      kRoot + "_presence", 3, 7,
+      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"presence_required: false", "presence_required: true"}});
+  auto away = headless("presence_away", kForcedRequest +
+                                            "events:\n"
+                                            "  - {at_step: 0, action: presence, present: false}\n"
+                                            "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
+                                            "  - {at_state: REQUESTED, after_s: 0.2, action: pedal, pedal: acknowledge, pressed: true}\n"
+                                            "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
+                                            "expect: {request: true}\n",
+                       cfg);
+  INFO(away.out);
+  CHECK(away.status == 0);
+  CHECK_FALSE(went_to_teleop(away.record));
+  const auto refused = lines_of(away.record, "surgeon_input");
+  REQUIRE(refused.size() == 2);  // the key and the pedal, each refused with the reason
+  for (const auto& l : refused) {
+    CHECK(l["accepted"] == false);
+    CHECK(l["reason"].get<std::string>().find("not at the console") != std::string::npos);
+  }
+  const auto presence = lines_of(away.record, "presence");
+  REQUIRE(presence.size() == 1);
+  CHECK(presence[0]["present"] == false);
+  CHECK(commands_after_first_request(away.record) == 0);
+  // The same with the operator present: the acknowledgement counts.
+  auto present = headless("presence_here", kForcedRequest +
+                                               "events:\n"
+                                               "  - {at_step: 0, action: presence, present: true}\n"
+                                               "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
+                                               "expect: {request: true}\n",
+                          cfg);
+  INFO(present.out);
+  CHECK(went_to_teleop(present.record));
+}
+
 TEST_CASE("a camera drop-out goes to HOLD within one step with the reason recorded") {
   auto r = headless("dropout",
                     "scenario: config/scenarios/default.yaml\ntrial_seed: 2002\nsurgeon: none\n"

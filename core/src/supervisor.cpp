@@ -1,5 +1,7 @@
 #include "tissueguard/core/supervisor.h"
 
+#include "tissueguard/core/error.h"
+
 namespace tissueguard {
 
 const char* to_string(SupervisorState s) {
@@ -11,6 +13,13 @@ const char* to_string(SupervisorState s) {
     case SupervisorState::kDone: return "DONE";
   }
   return "UNKNOWN";
+}
+
+SupervisorState supervisor_state_from_string(const std::string& s) {
+  for (SupervisorState st : {SupervisorState::kAutonomous, SupervisorState::kRequested, SupervisorState::kTeleop,
+                             SupervisorState::kHold, SupervisorState::kDone})
+    if (s == to_string(st)) return st;
+  throw ConfigError("'" + s + "' is not a supervisor state (AUTONOMOUS, REQUESTED, TELEOP, HOLD, DONE)");
 }
 
 const char* to_string(SupervisorEvent e) {

@@ -76,9 +76,26 @@ HeadlessScript load_headless_script(const std::string& path) {
       e.field("at_time_s", v, {0, 1e6});
       ev.at_time_s = v;
     }
-    if (!ev.at_step && !ev.at_time_s) e.fail("at_step", "an event needs at_step or at_time_s");
+    if (e.has("at_state")) {
+      std::string st;
+      e.choice("at_state", st, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
+      ev.at_state = supervisor_state_from_string(st);
+      e.field("after_s", ev.after_s, {0, 1e6});
+    }
+    if (!ev.at_step && !ev.at_time_s && !ev.at_state)
+      e.fail("at_step", "an event needs at_step, at_time_s or at_state");
     e.require("action");
-    e.choice("action", ev.action, {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault"});
+    e.choice("action", ev.action,
+             {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault", "pedal", "presence"});
+    if (ev.action == "pedal") {
+      e.require("pedal");
+      e.choice("pedal", ev.pedal, {"acknowledge", "hand_back"});
+      e.field("pressed", ev.pressed);
+    }
+    if (ev.action == "presence") {
+      e.require("present");
+      e.field("present", ev.present);
+    }
     e.field("fault", ev.fault);
     e.field("value", ev.value, {0, 1e6});
     if (ev.action == "fault") {
@@ -197,7 +214,11 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
     const double now = session.now_s();
     for (auto& e : events) {
       if (e.done) continue;
-      const bool due = (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
+      bool due = (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
+      if (e.at_state && session.state() == *e.at_state) {
+        const SessionSnapshot snap = session.snapshot();
+        due = due || (snap.state == *e.at_state && now - snap.state_since_s >= e.after_s);
+      }
       if (!due) continue;
       e.done = true;
       if (e.action == "acknowledge") session.acknowledge();
@@ -206,6 +227,9 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
       else if (e.action == "resume") session.resume();
       else if (e.action == "delegate") session.delegate_to_simulated_surgeon();
       else if (e.action == "fault") session.inject_fault(e.fault, e.value);
+      else if (e.action == "pedal")
+        session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack, e.pressed);
+      else if (e.action == "presence") session.set_operator_present(e.present);
     }
     const SupervisorState st = session.state();
     if (st == SupervisorState::kRequested) {

@@ -12,6 +12,7 @@
 #include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/cloud/shape_distance.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/pedal.h"
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
@@ -88,6 +89,11 @@ class KeyboardTeleop : public hw::Teleop {
 
 enum class Input { kAcknowledge, kHandBack, kEstop, kResume, kDelegate };
 
+struct PedalSample {
+  PedalAction action;
+  bool pressed;
+};
+
 }  // namespace
 
 std::string resolve_path(const std::string& path) {
@@ -153,6 +159,10 @@ struct Session::Impl {
   mutable std::mutex mutex;  // guards snap, inputs
   SessionSnapshot snap;
   std::deque<Input> inputs;
+  std::deque<PedalSample> pedal_samples;
+  std::optional<bool> presence_sample;  // the newest operator-present sample not yet applied
+  std::optional<bool> operator_present;  // unknown until the first sample
+  PedalGesture acknowledge_pedal, hand_back_pedal;  // set from cfg in the constructor
   bool paused{false};
   bool screen_hold{false};  // the console cannot show the state: no autonomous command
 
@@ -222,7 +232,71 @@ struct Session::Impl {
     }
     if (to == S::kRequested && !requested_at_step) requested_at_step = step;
     if (to == S::kRequested || to == S::kHold || to == S::kDone) hold_arm();
+    arm_pedals();
     return true;
+  }
+
+  // The pedals answer the question the state asks, and only a press after it was asked.
+  void arm_pedals() {
+    const S s = sup.state();
+    if (s == S::kRequested || s == S::kHold)
+      acknowledge_pedal.arm(now());
+    else
+      acknowledge_pedal.disarm();
+    if (s == S::kTeleop)
+      hand_back_pedal.arm(now());
+    else
+      hand_back_pedal.disarm();
+  }
+
+  void record_input(const std::string& source, const std::string& action, bool accepted,
+                    const std::string& reason) {
+    write_record({{"kind", "surgeon_input"}, {"time_s", now()}, {"step", step}, {"source", source},
+                  {"action", action}, {"accepted", accepted}, {"reason", reason}});
+  }
+
+  // Pedal samples and the operator-present signal, before the queued inputs.
+  void apply_pedals_and_presence() {
+    std::deque<PedalSample> samples;
+    std::optional<bool> presence;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      samples.swap(pedal_samples);
+      presence.swap(presence_sample);
+    }
+    if (presence && presence != operator_present) {
+      const bool was_teleop = sup.state() == S::kTeleop;
+      operator_present = presence;
+      const std::string text = *presence ? "operator present at the console"
+                                         : std::string("operator left the console") +
+                                               (was_teleop ? " during TELEOP (the dVRK console decides what its teleoperation does)" : "");
+      event(text);
+      write_record({{"kind", "presence"}, {"time_s", now()}, {"step", step}, {"present", *presence},
+                    {"state", to_string(sup.state())}});
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        snap.operator_present = presence;
+      }
+    }
+    auto fired = [&](PedalAction a, bool pressed) {
+      PedalGesture& g = a == PedalAction::kAcknowledge ? acknowledge_pedal : hand_back_pedal;
+      const bool was_armed = g.armed();
+      const std::string before = g.last_refusal();
+      if (g.update(pressed, now())) return true;
+      if (was_armed && g.last_refusal() != before && !g.last_refusal().empty()) {
+        const char* name = a == PedalAction::kAcknowledge ? "acknowledge" : "hand_back";
+        event(std::string("pedal ") + name + " not counted: " + g.last_refusal());
+        record_input("pedal", name, false, g.last_refusal());
+      }
+      return false;
+    };
+    std::vector<Input> gestures;
+    for (const PedalSample& p : samples)
+      if (fired(p.action, p.pressed))
+        gestures.push_back(p.action == PedalAction::kAcknowledge ? Input::kAcknowledge : Input::kHandBack);
+    if (acknowledge_pedal.poll(now())) gestures.push_back(Input::kAcknowledge);
+    if (hand_back_pedal.poll(now())) gestures.push_back(Input::kHandBack);
+    for (Input in : gestures) apply_input(in, "pedal");
   }
 
   void hold_arm() {
@@ -286,11 +360,28 @@ struct Session::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       todo.swap(inputs);
     }
-    for (Input in : todo) {
+    for (Input in : todo) apply_input(in, "console");
+  }
+
+  // One surgeon input from `source` (console: keys and scripts; pedal).
+  void apply_input(Input in, const std::string& source) {
+    {
       switch (in) {
-        case Input::kAcknowledge:
-          if (transition(E::kAcknowledge, "surgeon took over")) engage_teleop();
+        case Input::kAcknowledge: {
+          const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
+          if (open && cfg.servo.surgeon.presence_required && operator_present != true) {
+            const std::string why = operator_present ? "the operator is not at the console (head sensor)"
+                                                     : "no operator-present signal yet (head sensor)";
+            event("acknowledge not counted: " + why + "; the arm stays held");
+            record_input(source, "acknowledge", false, why);
+            break;
+          }
+          if (transition(E::kAcknowledge, source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
+            if (source == "pedal") record_input(source, "acknowledge", true, "");
+            engage_teleop();
+          }
           break;
+        }
         case Input::kHandBack:
           if (sup.state() == S::kTeleop) {
             if (be.arm && !be.arm->set_teleop(false)) {
@@ -301,7 +392,10 @@ struct Session::Impl {
               break;
             }
             teleop_engaged = false;
-            transition(E::kHandBack, "surgeon handed the arm back to autonomy");
+            if (transition(E::kHandBack, source == "pedal" ? "surgeon handed the arm back to autonomy (pedal)"
+                                                           : "surgeon handed the arm back to autonomy") &&
+                source == "pedal")
+              record_input(source, "hand_back", true, "");
           }
           break;
         case Input::kEstop: transition(E::kEstop, "surgeon e-stop"); break;
@@ -643,6 +737,7 @@ struct Session::Impl {
     // Real-time simulation: the world runs one control period per tick (the camera streams
     // at its own rate inside); fast mode advances only through settle() and idle ticks.
     if (!be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+    apply_pedals_and_presence();
     apply_inputs();
     bool is_paused;
     {
@@ -712,6 +807,8 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   if (!m.be.arm || !m.be.camera) throw HardwareError("backend has no arm or no camera");
   if (!m.policy) throw ModelError("session started without a policy");
   m.pre = preprocess_options(m.cfg.servo.cloud);
+  m.acknowledge_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
+  m.hand_back_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
   m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
   m.goal_cloud = cloud::farthest_point_sample(m.goal_full, m.policy->points());
   if (m.be.goal_frame_again) {
@@ -757,6 +854,7 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   m.snap.scenario = m.opt.scenario_name;
   m.snap.policy = m.policy->describe();
   m.snap.simulated_backend = m.be.simulated;
+  m.snap.presence_required = m.cfg.servo.surgeon.presence_required;
   m.snap.meta = m.cfg.servo.meta;
   m.snap.record_path = m.record_path;
 }
@@ -824,6 +922,14 @@ void Session::hand_back() { push(*impl_, Input::kHandBack); }
 void Session::estop() { push(*impl_, Input::kEstop); }
 void Session::resume() { push(*impl_, Input::kResume); }
 void Session::delegate_to_simulated_surgeon() { push(*impl_, Input::kDelegate); }
+void Session::pedal(PedalAction action, bool pressed) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->pedal_samples.push_back({action, pressed});
+}
+void Session::set_operator_present(bool present) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->presence_sample = present;
+}
 void Session::set_paused(bool paused) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->paused = paused;

@@ -57,6 +57,16 @@ void bind(Section& s, ServoSettings& v) {
     c.field("manipulation_neighbours", v.cloud.manipulation_neighbours, {1, 1024});
     c.finish();
   }
+  {
+    auto u = s.child("surgeon");
+    std::string gesture = to_string(v.surgeon.pedal.kind);
+    u.choice("pedal_gesture", gesture, {"tap", "hold"});
+    v.surgeon.pedal.kind = parse_pedal_gesture(gesture);
+    u.field("pedal_tap_max_s", v.surgeon.pedal.tap_max_s, {0.05, 10.0});
+    u.field("pedal_hold_s", v.surgeon.pedal.hold_s, {0.05, 10.0});
+    u.field("presence_required", v.surgeon.presence_required);
+    u.finish();
+  }
   s.field("termination_mm", v.termination_mm, {0, 100});
   s.field("max_steps", v.max_steps, {1, 10000});
   s.field("success_chamfer_mm", v.success_chamfer_mm, {0, 1000});

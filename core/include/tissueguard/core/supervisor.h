@@ -20,6 +20,8 @@ namespace tissueguard {
 
 enum class SupervisorState { kAutonomous, kRequested, kTeleop, kHold, kDone };
 const char* to_string(SupervisorState s);
+/// The inverse of to_string; throws ConfigError on an unknown name.
+SupervisorState supervisor_state_from_string(const std::string& s);
 
 enum class SupervisorEvent {
   kRequest,      ///< the meta-policy asks for the surgeon

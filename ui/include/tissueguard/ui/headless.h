@@ -8,14 +8,21 @@
 #include <string>
 #include <vector>
 
+#include "tissueguard/core/supervisor.h"
+
 namespace tissueguard::ui {
 
 struct ScriptEvent {
   std::optional<int> at_step;     ///< when the servo step count reaches this
   std::optional<double> at_time_s;  ///< or when the session clock passes this [s]
-  std::string action;             ///< acknowledge | hand_back | estop | resume | delegate | fault
+  std::optional<SupervisorState> at_state;  ///< or once the supervisor has been in this state
+  double after_s{0};                        ///< ... for this long [s]
+  std::string action;  ///< acknowledge | hand_back | estop | resume | delegate | fault | pedal | presence
   std::string fault;              ///< fault name for action = fault
   double value{0};                ///< fault duration or size
+  std::string pedal;              ///< action pedal: acknowledge | hand_back
+  bool pressed{true};             ///< action pedal: the pedal's state from now on
+  bool present{true};             ///< action presence: the operator-present signal
   bool done{false};
 };
 

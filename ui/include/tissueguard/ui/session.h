@@ -44,6 +44,8 @@ struct SessionSnapshot {
   bool paused{false};
   bool screen_hold{false};          ///< the console holds autonomy (screen too small, question open)
   bool teleop_following{false};
+  std::optional<bool> operator_present;  ///< head sensor; unknown until its first sample
+  bool presence_required{false};         ///< servo.surgeon.presence_required
   bool simulated_backend{false};
   std::string teleop_source;        ///< keyboard | simulated surgeon | master console
   std::string backend, scenario, policy;
@@ -60,6 +62,9 @@ struct SessionOptions {
   BackendOptions backend;
   bool keyboard_teleop{true};        ///< console: the surgeon jogs; headless: the simulated surgeon drives
 };
+
+/// What a foot pedal is for (config: servo.surgeon, ros.pedal_*_topic).
+enum class PedalAction { kAcknowledge, kHandBack };
 
 class Session {
  public:
@@ -83,6 +88,15 @@ class Session {
   void estop();
   void resume();
   void set_paused(bool paused);
+  /// One foot-pedal sample (its state now). Only the configured deliberate gesture that
+  /// starts after the question counts (PedalGesture): acknowledge while REQUESTED or HOLD,
+  /// hand back while TELEOP. Queued, applied at the next tick with the session's clock;
+  /// thread-safe.
+  void pedal(PedalAction action, bool pressed);
+  /// The console's operator-present signal (dVRK head sensor). With
+  /// servo.surgeon.presence_required, an acknowledgement counts only while it is true;
+  /// every change is recorded. Thread-safe.
+  void set_operator_present(bool present);
   /// The console holds autonomy while its screen cannot show the state (too small, a
   /// question open); no autonomous step is taken until it releases. Thread-safe.
   void set_screen_hold(bool held);

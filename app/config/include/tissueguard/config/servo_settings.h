@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "tissueguard/core/meta_policy.h"
+#include "tissueguard/core/pedal.h"
 #include "tissueguard/core/servo_step.h"
 
 namespace tissueguard::config {
@@ -20,6 +21,12 @@ struct CloudSettings {
   int manipulation_neighbours{50};    ///< points flagged 1 near the grasp point
 };
 
+/// How the surgeon answers at the robot: foot pedals and the operator-present signal.
+struct SurgeonInputSettings {
+  PedalGestureOptions pedal;       ///< the deliberate gesture a pedal must make to count
+  bool presence_required{false};   ///< acknowledge only while the operator is present
+};
+
 /// The servo loop, the supervisor and the episode record.
 struct ServoSettings {
   MetaPolicyConfig meta;
@@ -28,6 +35,7 @@ struct ServoSettings {
   std::string thresholds_file;
   StepLimits limits;
   CloudSettings cloud;
+  SurgeonInputSettings surgeon;
   double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
   int max_steps{20};               ///< step limit per episode
   double success_chamfer_mm{1.5};  ///< success: full-resolution mean symmetric Chamfer below this [mm]
