@@ -123,5 +123,8 @@ ros:
   arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
   connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]
   handover_timeout_s: 3.0            # each hand-over wait; past it the arm goes to HOLD [s]
+  pedal_acknowledge_topic: /footpedals/bicoag    # foot pedal that answers "take over?" (sensor_msgs/Joy); empty: none. COAG and CLUTCH belong to the dVRK's teleop
+  pedal_hand_back_topic: /footpedals/cam_minus   # foot pedal that hands the arm back to autonomy; empty: none
+  operator_present_topic: /console/operator_present  # head sensor (sensor_msgs/Joy, 1 = present); empty: none
   record_bag: false                  # also record commanded and measured topics to a rosbag
   bag_path: tissueguard.bag          # rosbag file when record_bag is on

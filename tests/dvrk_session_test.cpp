@@ -3,6 +3,7 @@
 // holds with the reason and nothing unsent is recorded; the screen's FOLLOWING is the
 // console's own flag; the defaults run, hand over and hand back without a tracking fault.
 #include <crtk_msgs/StringStamped.h>
+#include <sensor_msgs/Joy.h>
 #include <doctest/doctest.h>
 #include <ros/ros.h>
 
@@ -239,6 +240,70 @@ TEST_CASE(
   CHECK(r.arm->moves_sent() == 10);
   CHECK(r.arm->commands_sent() == 11);
   CHECK(r.motion_lines() == 11);
+}
+
+namespace {
+void send_joy(ros::Publisher& p, int value) {
+  sensor_msgs::Joy j;
+  j.header.stamp = ros::Time::now();
+  j.buttons = {value};
+  p.publish(j);
+}
+bool connected(ros::Publisher& p) {
+  return wait_until([&] { return p.getNumSubscribers() > 0; }, 5);
+}
+}  // namespace
+
+TEST_CASE("the dVRK foot pedal acknowledges a request; a pedal held from before does not") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  ros::NodeHandle nh;
+  ros::Publisher pedal = nh.advertise<sensor_msgs::Joy>("/footpedals/bicoag", 10);
+  Rig r("pedal", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  REQUIRE(connected(pedal));
+  send_joy(pedal, 1);  // the foot rests on the pedal before the question
+  r.tick_for(0.3);
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+  send_joy(pedal, 0);
+  r.tick_for(0.5);
+  CHECK(r.session->state() == S::kRequested);  // that press was not an answer
+  send_joy(pedal, 1);  // a deliberate tap
+  r.tick_for(0.2);
+  send_joy(pedal, 0);
+  CHECK(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
+  int refused = 0, accepted = 0;
+  for (const auto& j : r.record())
+    if (j["kind"] == "surgeon_input") ++(j["accepted"].get<bool>() ? accepted : refused);
+  CHECK(refused == 1);
+  CHECK(accepted == 1);
+}
+
+TEST_CASE("with presence required, an absent operator's pedal hands nothing over") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  ros::NodeHandle nh;
+  ros::Publisher pedal = nh.advertise<sensor_msgs::Joy>("/footpedals/bicoag", 10);
+  ros::Publisher present = nh.advertise<sensor_msgs::Joy>("/console/operator_present", 10, true);
+  Rig r(
+      "presence", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; },
+      [](config::AppConfig& c) { c.servo.surgeon.presence_required = true; });
+  REQUIRE(connected(pedal));
+  REQUIRE(connected(present));
+  send_joy(present, 0);
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+  send_joy(pedal, 1);
+  r.tick_for(0.2);
+  send_joy(pedal, 0);
+  r.tick_for(0.6);
+  CHECK(r.session->state() == S::kRequested);
+  CHECK(r.session->snapshot().operator_present == false);
+  send_joy(present, 1);
+  r.tick_for(0.3);
+  send_joy(pedal, 1);
+  r.tick_for(0.2);
+  send_joy(pedal, 0);
+  CHECK(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
+  bool presence_recorded = false;
+  for (const auto& j : r.record()) presence_recorded = presence_recorded || j["kind"] == "presence";
+  CHECK(presence_recorded);
 }
 
 TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the robot") {

@@ -90,6 +90,7 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   b.second_arm = ros->second_arm();
   b.camera = &ros->camera();
   b.surgeon = &ros->teleop();
+  b.console_inputs = &ros->console_inputs();
   hw::ros1::Ros1Backend* raw = ros.get();
   b.now_s = [raw] { return raw->now_s(); };
   b.goal = cloud::load_cloud_file(o.goal_file);  // already in the base frame

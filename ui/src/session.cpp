@@ -92,6 +92,7 @@ enum class Input { kAcknowledge, kHandBack, kEstop, kResume, kDelegate };
 struct PedalSample {
   PedalAction action;
   bool pressed;
+  double stamp_s{-1};  // on the session clock; < 0: when applied
 };
 
 }  // namespace
@@ -264,6 +265,17 @@ struct Session::Impl {
       samples.swap(pedal_samples);
       presence.swap(presence_sample);
     }
+    // The backend's console (dVRK: the foot-pedal and head-sensor topics), after the
+    // scripted ones: both go through the same gates.
+    if (be.console_inputs)
+      for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
+        using K = hw::ConsoleInput::Kind;
+        if (c.kind == K::kOperatorPresent)
+          presence = c.value;
+        else
+          samples.push_back({c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
+                             c.value, c.stamp_s});
+      }
     if (presence && presence != operator_present) {
       const bool was_teleop = sup.state() == S::kTeleop;
       operator_present = presence;
@@ -278,11 +290,11 @@ struct Session::Impl {
         snap.operator_present = presence;
       }
     }
-    auto fired = [&](PedalAction a, bool pressed) {
+    auto fired = [&](PedalAction a, bool pressed, double stamp_s) {
       PedalGesture& g = a == PedalAction::kAcknowledge ? acknowledge_pedal : hand_back_pedal;
       const bool was_armed = g.armed();
       const std::string before = g.last_refusal();
-      if (g.update(pressed, now())) return true;
+      if (g.update(pressed, stamp_s >= 0 ? stamp_s : now())) return true;
       if (was_armed && g.last_refusal() != before && !g.last_refusal().empty()) {
         const char* name = a == PedalAction::kAcknowledge ? "acknowledge" : "hand_back";
         event(std::string("pedal ") + name + " not counted: " + g.last_refusal());
@@ -292,7 +304,7 @@ struct Session::Impl {
     };
     std::vector<Input> gestures;
     for (const PedalSample& p : samples)
-      if (fired(p.action, p.pressed))
+      if (fired(p.action, p.pressed, p.stamp_s))
         gestures.push_back(p.action == PedalAction::kAcknowledge ? Input::kAcknowledge : Input::kHandBack);
     if (acknowledge_pedal.poll(now())) gestures.push_back(Input::kAcknowledge);
     if (hand_back_pedal.poll(now())) gestures.push_back(Input::kHandBack);
@@ -374,6 +386,7 @@ struct Session::Impl {
                                                      : "no operator-present signal yet (head sensor)";
             event("acknowledge not counted: " + why + "; the arm stays held");
             record_input(source, "acknowledge", false, why);
+            acknowledge_pedal.arm(now());  // the question is still open
             break;
           }
           if (transition(E::kAcknowledge, source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {

@@ -1,6 +1,10 @@
 #include "tissueguard/hw/ros1/ros1_backend.h"
 
+#include <sensor_msgs/Joy.h>
+
+#include <mutex>
 #include <sstream>
+#include <vector>
 
 #include "bag_recorder.h"
 #include "console_teleop_impl.h"
@@ -19,6 +23,38 @@ std::string prefix(std::string ns) {
   if (!ns.empty() && ns.front() != '/') ns.insert(ns.begin(), '/');
   return ns;
 }
+
+// sensor_msgs/Joy topics of the dVRK console: buttons[0] is the pedal (1 pressed) or the
+// head sensor (1 present).
+class JoyInputs final : public ConsoleInputs {
+ public:
+  JoyInputs(std::shared_ptr<RosNode> node, const config::RosSettings& s) : node_(std::move(node)) {
+    auto sub = [&](const std::string& topic, ConsoleInput::Kind kind) {
+      if (topic.empty()) return;
+      subs_.push_back(node_->handle().subscribe<sensor_msgs::Joy>(
+          topic, 20, [this, kind](const sensor_msgs::Joy::ConstPtr& m) {
+            if (m->buttons.empty()) return;  // not a pedal sample
+            std::lock_guard<std::mutex> lock(mutex_);
+            queue_.push_back({kind, m->buttons[0] != 0, node_->now_s()});
+          }));
+    };
+    sub(s.pedal_acknowledge_topic, ConsoleInput::Kind::kAcknowledgePedal);
+    sub(s.pedal_hand_back_topic, ConsoleInput::Kind::kHandBackPedal);
+    sub(s.operator_present_topic, ConsoleInput::Kind::kOperatorPresent);
+  }
+  std::vector<ConsoleInput> drain() override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<ConsoleInput> out;
+    out.swap(queue_);
+    return out;
+  }
+
+ private:
+  std::shared_ptr<RosNode> node_;
+  std::vector<ros::Subscriber> subs_;
+  std::mutex mutex_;
+  std::vector<ConsoleInput> queue_;
+};
 
 class Backend final : public Ros1Backend {
  public:
@@ -93,9 +129,11 @@ class Backend final : public Ros1Backend {
     }
     teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, o.prefix, s.console_namespace,
                                                   s.teleop_pair);
+    inputs_ = std::make_unique<JoyInputs>(node_, s);
   }
 
   ~Backend() override {
+    inputs_.reset();
     arm_.reset();
     second_.reset();
     if (bag_) bag_->close();
@@ -105,6 +143,7 @@ class Backend final : public Ros1Backend {
   DvrkArm* second_arm() override { return second_.get(); }
   DvrkCamera& camera() override { return *camera_; }
   ConsoleTeleop& teleop() override { return *teleop_; }
+  ConsoleInputs& console_inputs() override { return *inputs_; }
   double now_s() const override { return node_->now_s(); }
 
  private:
@@ -114,6 +153,7 @@ class Backend final : public Ros1Backend {
   std::unique_ptr<CrtkArm> arm_;
   std::unique_ptr<CrtkArm> second_;
   std::unique_ptr<ConsoleTeleopImpl> teleop_;
+  std::unique_ptr<JoyInputs> inputs_;
 };
 
 }  // namespace

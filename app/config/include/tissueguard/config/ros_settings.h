@@ -42,6 +42,14 @@ struct RosSettings {
   double arm_timeout_s{0.5};         ///< no measured_cp for this long: arm disconnected [s]
   double connect_timeout_s{5.0};     ///< master and first arm/camera messages [s]
   double handover_timeout_s{3.0};    ///< each hand-over wait (following false, enabled ack) [s]
+  /// Foot pedals (sensor_msgs/Joy, buttons[0] 1 = pressed) for the supervisor's questions;
+  /// empty: not read. The gesture is servo.surgeon's. COAG and CLUTCH are left alone: the
+  /// dVRK's own teleoperation uses them.
+  std::string pedal_acknowledge_topic{"/footpedals/bicoag"};
+  std::string pedal_hand_back_topic{"/footpedals/cam_minus"};
+  /// The console's operator-present signal (sensor_msgs/Joy, buttons[0] 1 = present; dVRK
+  /// 2.x: /console/operator_present); empty: not read.
+  std::string operator_present_topic{"/console/operator_present"};
   bool record_bag{false};            ///< write a rosbag of commanded and measured topics
   std::string bag_path{"tissueguard.bag"};  ///< where the bag goes (the app puts it beside the episode record)
 };

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "tissueguard/config/ros_settings.h"
+#include "tissueguard/hw/console_inputs.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/hw/ros1/dvrk_camera.h"
@@ -30,6 +31,9 @@ class Ros1Backend {
   virtual DvrkArm* second_arm() = 0;
   virtual DvrkCamera& camera() = 0;
   virtual ConsoleTeleop& teleop() = 0;
+  /// The foot pedals and the operator-present signal of ros.pedal_*_topic and
+  /// ros.operator_present_topic (those that are set).
+  virtual ConsoleInputs& console_inputs() = 0;
   /// The session clock [s] (see above).
   virtual double now_s() const = 0;
 };

@@ -1,0 +1,25 @@
+#pragma once
+// The surgeon console's inputs besides the master arms: the foot pedals mapped to the
+// supervisor's questions and the operator-present signal (head sensor). A backend that has
+// them (dvrk: sensor_msgs/Joy topics) hands out what arrived; the session applies it at its
+// tick through the same gates as a key (PedalGesture, presence).
+#include <vector>
+
+namespace tissueguard::hw {
+
+struct ConsoleInput {
+  enum class Kind { kAcknowledgePedal, kHandBackPedal, kOperatorPresent };
+  Kind kind{Kind::kAcknowledgePedal};
+  bool value{false};  ///< pedal pressed / operator present
+  double stamp_s{0};  ///< when it arrived, on the backend's session clock [s]
+};
+
+class ConsoleInputs {
+ public:
+  virtual ~ConsoleInputs() = default;
+  /// Everything received since the last call, oldest first. Thread-safe (filled from the
+  /// backend's callback thread, drained from the session's tick).
+  virtual std::vector<ConsoleInput> drain() = 0;
+};
+
+}  // namespace tissueguard::hw
