@@ -64,6 +64,26 @@ TEST_CASE("the help lists every binding under its situation") {
   CHECK(lines.size() == key_table().size() + 7);
 }
 
+TEST_CASE("the help lists each foot pedal next to the key of its action") {
+  const auto lines = help_lines({"/footpedals/bicoag", "/footpedals/cam_minus", "hold"});
+  CHECK(lines.size() == key_table().size() + 7 + 2);
+  auto index_of = [&](const std::string& text) {
+    for (std::size_t i = 0; i < lines.size(); ++i)
+      if (lines[i].find(text) != std::string::npos) return static_cast<long>(i);
+    return -1L;
+  };
+  const long ack_key = index_of("take over: acknowledge"), ack_pedal = index_of("/footpedals/bicoag");
+  const long back_key = index_of("hand the arm back"), back_pedal = index_of("/footpedals/cam_minus");
+  REQUIRE(ack_pedal > 0);
+  REQUIRE(back_pedal > 0);
+  CHECK(ack_pedal > ack_key);
+  CHECK(ack_pedal < index_of("teleoperation:"));  // in the request group
+  CHECK(back_pedal > back_key);
+  CHECK(lines[static_cast<std::size_t>(ack_pedal)].find("hold") != std::string::npos);
+  // Without pedals (sim), none is listed.
+  for (const auto& l : help_lines()) CHECK(l.find("pedal ") == std::string::npos);
+}
+
 TEST_CASE("the key line shows what applies now and fits the width") {
   KeyLineState idle;
   const std::string a = key_line(idle, 200);

@@ -690,7 +690,7 @@ void Console::draw_help() {
   // A box over the middle of the screen, cleared first. One column when everything fits,
   // two when the screen is wide enough, otherwise one column that UP/DOWN scroll, with a
   // "more" mark at the edge that has more.
-  const auto lines = help_lines();
+  const auto lines = help_lines(opt_.pedals);
   const int n = static_cast<int>(lines.size());
   int text_w = 0;
   for (const auto& l : lines) text_w = std::max(text_w, static_cast<int>(l.size()));

@@ -72,7 +72,7 @@ const char* to_string(KeyContext c) {
   return "?";
 }
 
-std::vector<std::string> help_lines() {
+std::vector<std::string> help_lines(const PedalBindings& pedals) {
   static const KeyContext order[] = {KeyContext::kAlways, KeyContext::kRequest, KeyContext::kTeleop,
                                      KeyContext::kHold, KeyContext::kTeleopSim, KeyContext::kView,
                                      KeyContext::kQuestion};
@@ -85,6 +85,12 @@ std::vector<std::string> help_lines() {
       name.resize(std::max<std::size_t>(name.size(), 7), ' ');
       out.push_back("  " + name + " " + b.help);
     }
+    const std::string& topic = c == KeyContext::kRequest  ? pedals.acknowledge_topic
+                               : c == KeyContext::kTeleop ? pedals.hand_back_topic
+                                                          : std::string();
+    if (!topic.empty())
+      out.push_back("  pedal   " + topic + ": same as " + (c == KeyContext::kRequest ? "SPACE" : "b") + " (a " +
+                    pedals.gesture + " begun after the question)");
   }
   return out;
 }

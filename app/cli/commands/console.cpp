@@ -53,6 +53,9 @@ int run(Args& args) {
 
   ui::ConsoleOptions opt;
   opt.settings = cfg.console;
+  if (cfg.backend == "dvrk")
+    opt.pedals = {cfg.ros.pedal_acknowledge_topic, cfg.ros.pedal_hand_back_topic,
+                  to_string(cfg.servo.surgeon.pedal.kind)};
   if (auto c = args.get("colours")) {
     if (*c == "240") opt.colours = ui::CellColours::k240;
     else if (*c == "8") opt.colours = ui::CellColours::k8;

@@ -10,6 +10,7 @@
 #include "tissueguard/config/console_settings.h"
 #include "tissueguard/ui/console_image.h"
 #include "tissueguard/ui/console_port.h"
+#include "tissueguard/ui/keymap.h"
 
 namespace tissueguard::ui {
 
@@ -18,6 +19,8 @@ struct ConsoleOptions {
   std::optional<bool> unicode;            ///< default: from the locale's codeset
   std::optional<CellColours> colours;     ///< default: from the terminal (COLORS, COLOR_PAIRS)
   std::string title{"tissueguard"};
+  PedalBindings pedals;                   ///< dvrk: the foot pedals the help lists
+
   bool stop_session_on_exit{true};        ///< call port.stop() when the console ends
 };
 

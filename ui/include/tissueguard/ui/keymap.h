@@ -45,8 +45,16 @@ const std::vector<KeyBinding>& key_table();
 /// question is on screen (then only kConfirm / kDecline / kHelp apply).
 std::optional<Action> action_for_key(int key, bool question_open = false);
 
-/// The help screen: one line per binding, grouped by context with headings.
-std::vector<std::string> help_lines();
+/// The foot pedals bound to the same actions (dvrk backend: ros.pedal_*_topic, the gesture
+/// of servo.surgeon); an empty topic is not bound.
+struct PedalBindings {
+  std::string acknowledge_topic, hand_back_topic;
+  std::string gesture{"tap"};
+};
+
+/// The help screen: one line per binding, grouped by context with headings; each pedal
+/// next to the key of its action.
+std::vector<std::string> help_lines(const PedalBindings& pedals = {});
 
 /// What the key line shows for the given situation, fitted to `width` columns.
 struct KeyLineState {
