@@ -126,5 +126,6 @@ ros:
   pedal_acknowledge_topic: /footpedals/bicoag    # foot pedal that answers "take over?" (sensor_msgs/Joy); empty: none. COAG and CLUTCH belong to the dVRK's teleop
   pedal_hand_back_topic: /footpedals/cam_minus   # foot pedal that hands the arm back to autonomy; empty: none
   operator_present_topic: /console/operator_present  # head sensor (sensor_msgs/Joy, 1 = present); empty: none
+  supervision_namespace: /tissueguard  # state, uncertainty and events topics, and the acknowledge / hand_back script inputs (docs/dvrk.md); empty: none
   record_bag: false                  # also record commanded and measured topics to a rosbag
   bag_path: tissueguard.bag          # rosbag file when record_bag is on

@@ -3,13 +3,18 @@
 // holds with the reason and nothing unsent is recorded; the screen's FOLLOWING is the
 // console's own flag; the defaults run, hand over and hand back without a tracking fault.
 #include <crtk_msgs/StringStamped.h>
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <sensor_msgs/Joy.h>
+#include <std_msgs/Float64MultiArray.h>
 #include <doctest/doctest.h>
 #include <ros/ros.h>
 
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
+#include <cmath>
 #include <functional>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -304,6 +309,63 @@ TEST_CASE("with presence required, an absent operator's pedal hands nothing over
   bool presence_recorded = false;
   for (const auto& j : r.record()) presence_recorded = presence_recorded || j["kind"] == "presence";
   CHECK(presence_recorded);
+}
+
+TEST_CASE("the supervision topics carry the record's values; a script acknowledges on its topic") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  ros::NodeHandle nh;
+  std::mutex mu;
+  std::vector<std::vector<double>> steps;
+  std::vector<std::string> states;
+  std::string layout;
+  auto on_step = [&](const std_msgs::Float64MultiArray::ConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mu);
+    steps.push_back(m->data);
+    if (!m->layout.dim.empty()) layout = m->layout.dim[0].label;
+  };
+  auto on_state = [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mu);
+    for (const auto& st : m->status) states.push_back(st.message);
+  };
+  ros::Subscriber su = nh.subscribe<std_msgs::Float64MultiArray>("/tissueguard/uncertainty", 100, on_step);
+  ros::Subscriber ss = nh.subscribe<diagnostic_msgs::DiagnosticArray>("/tissueguard/state", 10, on_state);
+  ros::Publisher ack = nh.advertise<sensor_msgs::Joy>("/tissueguard/acknowledge", 10);
+  Rig r("supervision", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  REQUIRE(connected(ack));
+  REQUIRE(wait_until([&] { return su.getNumPublishers() > 0 && ss.getNumPublishers() > 0; }, 5));
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+  send_joy(ack, 1);
+  r.tick_for(0.2);
+  send_joy(ack, 0);
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
+  r.tick_for(0.3);
+  std::vector<nlohmann::json> record_steps;
+  for (const auto& j : r.record())
+    if (j["kind"] == "step") record_steps.push_back(j);
+  std::lock_guard<std::mutex> lock(mu);
+  CHECK(layout.find("var_p_mm2") != std::string::npos);
+  REQUIRE(steps.size() == record_steps.size());
+  REQUIRE(!steps.empty());
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const auto& d = steps[i];
+    const auto& j = record_steps[i];
+    REQUIRE(d.size() == 12);
+    CHECK(d[2] == j["step"].get<double>());
+    CHECK(d[3] == j["t"].get<double>());
+    CHECK(d[4] == doctest::Approx(j["var_p_mm2"].get<double>()));
+    CHECK(d[5] == doctest::Approx(j["var_r_rad"].get<double>()));
+    if (j["u_p_mm2"].is_number()) {
+      CHECK(d[6] == doctest::Approx(j["u_p_mm2"].get<double>()));
+    } else {
+      CHECK(std::isnan(d[6]));
+    }
+    CHECK((d[11] == 1.0) == j["decision"]["request"].get<bool>());
+  }
+  // The state topic followed the supervisor: started, asked, handed over.
+  REQUIRE(states.size() >= 3);
+  CHECK(states.front() == "AUTONOMOUS");
+  CHECK(std::find(states.begin(), states.end(), "REQUESTED") != states.end());
+  CHECK(states.back() == "TELEOP");
 }
 
 TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the robot") {

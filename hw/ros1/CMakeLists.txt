@@ -78,6 +78,7 @@ add_library(tg_hw_ros1
   src/point_cloud2_camera.cpp
   src/console_teleop.cpp
   src/bag_recorder.cpp
+  src/supervision_publisher.cpp
   src/ros1_backend.cpp)
 target_include_directories(tg_hw_ros1 PUBLIC include PRIVATE src)
 target_link_libraries(tg_hw_ros1 PUBLIC tg_hw tg_config PRIVATE tg_crtk_msgs Threads::Threads tg_warnings)

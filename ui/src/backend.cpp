@@ -91,6 +91,7 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   b.camera = &ros->camera();
   b.surgeon = &ros->teleop();
   b.console_inputs = &ros->console_inputs();
+  b.supervision = ros->supervision();
   hw::ros1::Ros1Backend* raw = ros.get();
   b.now_s = [raw] { return raw->now_s(); };
   b.goal = cloud::load_cloud_file(o.goal_file);  // already in the base frame

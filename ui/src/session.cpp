@@ -203,7 +203,47 @@ struct Session::Impl {
     ++snap.revision;
   }
 
+  // The supervision topics (dVRK) carry what the record says, taken from the record's own
+  // lines so that the two can never differ.
+  void mirror(const json& line) {
+    if (!be.supervision) return;
+    const std::string kind = line.value("kind", "");
+    const double t = line.value("time_s", now());
+    const int st = line.value("step", step);
+    auto num = [](const json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
+    if (kind == "header") {
+      be.supervision->state(to_string(sup.state()), "episode started", step, now());
+    } else if (kind == "step") {
+      hw::SupervisionStep s;
+      s.time_s = t;
+      s.step = st;
+      s.t = line.value("t", 0);
+      s.var_p_mm2 = num(line["var_p_mm2"]);
+      s.var_r_rad = num(line["var_r_rad"]);
+      s.u_p_mm2 = num(line["u_p_mm2"]);
+      s.u_r_rad = num(line["u_r_rad"]);
+      s.threshold_p_mm2 = cfg.servo.meta.position_threshold_mm2;
+      s.threshold_r_rad = cfg.servo.meta.rotation_threshold_rad;
+      s.checked = line["decision"].value("checked", false);
+      s.request = line["decision"].value("request", false);
+      be.supervision->step(s);
+    } else if (kind == "transition") {
+      const std::string to = line.value("to", "");
+      be.supervision->state(to, line.value("reason", ""), st, t);
+      be.supervision->event(line.value("event", "transition"),
+                            line.value("from", "") + " -> " + to + ": " + line.value("reason", ""), st, t);
+    } else if (kind == "surgeon_input") {
+      be.supervision->event("surgeon_input",
+                            line.value("source", "") + " " + line.value("action", "") +
+                                (line.value("accepted", false) ? " accepted" : " not counted: " + line.value("reason", "")),
+                            st, t);
+    } else if (kind == "presence") {
+      be.supervision->event("presence", line.value("present", false) ? "operator present" : "operator away", st, t);
+    }
+  }
+
   void write_record(const json& line) {
+    mirror(line);
     if (!record) return;
     try {
       record->write(line);
@@ -848,6 +888,7 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
                  {"max_steps", m.cfg.servo.max_steps}, {"termination_mm", m.cfg.servo.termination_mm},
                  {"success_chamfer_mm", m.cfg.servo.success_chamfer_mm}};
   m.record->write(header);
+  m.mirror(header);
   m.frames = std::make_unique<io::FrameLogWriter>(
       (std::filesystem::path(m.opt.run_dir) / "frames.bin").string());
   m.frames->append(m.be.goal);  // index 0: the goal

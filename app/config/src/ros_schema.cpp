@@ -78,6 +78,7 @@ void bind(Section& s, RosSettings& v) {
   s.field("pedal_acknowledge_topic", v.pedal_acknowledge_topic);
   s.field("pedal_hand_back_topic", v.pedal_hand_back_topic);
   s.field("operator_present_topic", v.operator_present_topic);
+  s.field("supervision_namespace", v.supervision_namespace);
   s.field("record_bag", v.record_bag);
   s.field("bag_path", v.bag_path);
   if (v.record_bag && v.bag_path.empty()) s.fail("bag_path", "must be set when record_bag is on");

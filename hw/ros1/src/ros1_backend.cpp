@@ -11,6 +11,7 @@
 #include "crtk_arm.h"
 #include "point_cloud2_camera.h"
 #include "ros_node.h"
+#include "supervision_publisher.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::hw::ros1 {
@@ -41,6 +42,14 @@ class JoyInputs final : public ConsoleInputs {
     sub(s.pedal_acknowledge_topic, ConsoleInput::Kind::kAcknowledgePedal);
     sub(s.pedal_hand_back_topic, ConsoleInput::Kind::kHandBackPedal);
     sub(s.operator_present_topic, ConsoleInput::Kind::kOperatorPresent);
+    // Experiment scripts answer like a pedal, through the same gesture gate.
+    if (!s.supervision_namespace.empty()) {
+      std::string ns = s.supervision_namespace;
+      while (!ns.empty() && ns.back() == '/') ns.pop_back();
+      if (ns.empty() || ns.front() != '/') ns.insert(ns.begin(), '/');
+      sub(ns + "/acknowledge", ConsoleInput::Kind::kAcknowledgePedal);
+      sub(ns + "/hand_back", ConsoleInput::Kind::kHandBackPedal);
+    }
   }
   std::vector<ConsoleInput> drain() override {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -130,6 +139,8 @@ class Backend final : public Ros1Backend {
     teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, o.prefix, s.console_namespace,
                                                   s.teleop_pair);
     inputs_ = std::make_unique<JoyInputs>(node_, s);
+    if (!s.supervision_namespace.empty())
+      supervision_ = std::make_unique<SupervisionPublisher>(node_, s.supervision_namespace);
   }
 
   ~Backend() override {
@@ -144,6 +155,7 @@ class Backend final : public Ros1Backend {
   DvrkCamera& camera() override { return *camera_; }
   ConsoleTeleop& teleop() override { return *teleop_; }
   ConsoleInputs& console_inputs() override { return *inputs_; }
+  SupervisionSink* supervision() override { return supervision_.get(); }
   double now_s() const override { return node_->now_s(); }
 
  private:
@@ -154,6 +166,7 @@ class Backend final : public Ros1Backend {
   std::unique_ptr<CrtkArm> second_;
   std::unique_ptr<ConsoleTeleopImpl> teleop_;
   std::unique_ptr<JoyInputs> inputs_;
+  std::unique_ptr<SupervisionPublisher> supervision_;
 };
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "tissueguard/core/point_cloud.h"
 #include "tissueguard/hw/arm.h"
 #include "tissueguard/hw/console_inputs.h"
+#include "tissueguard/hw/supervision_sink.h"
 #include "tissueguard/hw/depth_camera.h"
 #include "tissueguard/hw/teleop.h"
 
@@ -28,6 +29,7 @@ struct Backend {
   hw::Teleop* surgeon{nullptr};       ///< the human (or simulated surgeon) for the right arm
   hw::Teleop* left_surgeon{nullptr};  ///< bimanual: drives the left arm throughout
   hw::ConsoleInputs* console_inputs{nullptr};  ///< dvrk: foot pedals and head sensor
+  hw::SupervisionSink* supervision{nullptr};   ///< dvrk: the supervision topics
   std::function<double()> now_s;                 ///< the session clock [s]
   std::function<void(double)> advance;           ///< fast mode: run the world for dt [s]
   std::function<void(double)> settle;            ///< fast mode: after a command, run until the tissue rests (max [s])

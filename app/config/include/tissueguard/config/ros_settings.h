@@ -50,6 +50,9 @@ struct RosSettings {
   /// The console's operator-present signal (sensor_msgs/Joy, buttons[0] 1 = present; dVRK
   /// 2.x: /console/operator_present); empty: not read.
   std::string operator_present_topic{"/console/operator_present"};
+  /// Namespace of the supervision topics (state, uncertainty, events) and of the script
+  /// inputs acknowledge / hand_back (sensor_msgs/Joy, gated like the pedals); empty: none.
+  std::string supervision_namespace{"/tissueguard"};
   bool record_bag{false};            ///< write a rosbag of commanded and measured topics
   std::string bag_path{"tissueguard.bag"};  ///< where the bag goes (the app puts it beside the episode record)
 };

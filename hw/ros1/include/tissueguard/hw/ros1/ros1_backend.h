@@ -13,6 +13,7 @@
 
 #include "tissueguard/config/ros_settings.h"
 #include "tissueguard/hw/console_inputs.h"
+#include "tissueguard/hw/supervision_sink.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/hw/ros1/dvrk_camera.h"
@@ -34,6 +35,8 @@ class Ros1Backend {
   /// The foot pedals and the operator-present signal of ros.pedal_*_topic and
   /// ros.operator_present_topic (those that are set).
   virtual ConsoleInputs& console_inputs() = 0;
+  /// The supervision topics under ros.supervision_namespace; nullptr when it is empty.
+  virtual SupervisionSink* supervision() = 0;
   /// The session clock [s] (see above).
   virtual double now_s() const = 0;
 };
