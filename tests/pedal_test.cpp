@@ -1,8 +1,9 @@
 // The foot-pedal gesture: only a deliberate press that starts after the question counts.
+#include "tissueguard/core/pedal.h"
+
 #include <doctest/doctest.h>
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/core/pedal.h"
 
 using namespace tissueguard;
 

@@ -56,7 +56,8 @@ bool PedalGesture::update(bool pressed, double t_s) {
         return true;
       }
       char b[96];
-      std::snprintf(b, sizeof b, "pedal held %.2f s: a tap is released within %.2f s", held, o_.tap_max_s);
+      std::snprintf(b, sizeof b, "pedal held %.2f s: a tap is released within %.2f s", held,
+                    o_.tap_max_s);
       refusal_ = b;
       return false;
     }
@@ -69,7 +70,8 @@ bool PedalGesture::update(bool pressed, double t_s) {
 }
 
 bool PedalGesture::poll(double t_s) {
-  if (!armed_ || !down_ || !down_counts_ || o_.kind != PedalGestureOptions::Kind::kHold) return false;
+  if (!armed_ || !down_ || !down_counts_ || o_.kind != PedalGestureOptions::Kind::kHold)
+    return false;
   if (t_s - down_at_s_ < o_.hold_s) return false;
   disarm();
   return true;

@@ -1,5 +1,9 @@
 # Camera drop-out: after two autonomous steps the camera delivers nothing for 5 s. The next
 # tick finds no frame and holds the arm (HOLD "camera silent"); nothing more is commanded.
+# An in-distribution trial that the shipped ensemble drives without asking for the surgeon,
+# so that the fault meets an arm under autonomy.
+scenario: config/scenarios/default.yaml
+trial_seed: 2019
 surgeon: none
 max_ticks: 30
 events:

@@ -3,6 +3,10 @@
 # the watchdogs hold the arm, with "camera frozen" while that frame is younger than
 # servo.max_frame_age_s (the default config: a step takes less than 0.5 s of simulated
 # time) and "camera stale" once it is older. Either way nothing more is commanded.
+# An in-distribution trial that the shipped ensemble drives without asking for the surgeon,
+# so that the fault meets an arm under autonomy.
+scenario: config/scenarios/default.yaml
+trial_seed: 2019
 surgeon: none
 max_ticks: 30
 events:

@@ -2,6 +2,10 @@
 # fault clears after 1 s, the surgeon resumes at t = 10 s and autonomy carries on until the
 # episode ends (DONE): by the step limit, or by the simulated surgeon finishing the task if
 # the meta-policy asks for it after the resume.
+# An in-distribution trial that the shipped ensemble drives without asking for the surgeon,
+# so that the fault meets an arm under autonomy.
+scenario: config/scenarios/default.yaml
+trial_seed: 2019
 surgeon: simulated
 max_ticks: 60
 events:

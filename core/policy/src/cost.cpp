@@ -31,7 +31,7 @@ std::vector<StageCost> forward_costs(const Architecture& a) {
       const double centres = s.group_all ? 1.0 : s.centres;
       const double k = s.group_all ? n : s.neighbours;
       const double grouped = centres * k;
-      geo.flops += 10.0 * n * n;                          // inverse density: all pairs
+      geo.flops += 10.0 * n * n;                             // inverse density: all pairs
       if (!s.group_all) geo.flops += 2 * 8.0 * centres * n;  // FPS, then kNN per centre
       double f = 0;
       const int c0 = s.mlp.front();
@@ -41,7 +41,7 @@ std::vector<StageCost> forward_costs(const Architecture& a) {
       f += conv_stack_flops(grouped, 1, a.densitynet_hidden, 1);
       f += conv_stack_flops(grouped, 3, a.weightnet_hidden, a.weight_channels);
       const int c = s.mlp.back();
-      f += 2.0 * grouped * c * a.weight_channels;                      // PointConv aggregation
+      f += 2.0 * grouped * c * a.weight_channels;  // PointConv aggregation
       f += 2.0 * centres * (static_cast<double>(c) * a.weight_channels) * c;  // linear
       if (levels.size() <= l) levels.push_back({"sa" + std::to_string(l + 1), 0});
       levels[l].flops += f;
@@ -58,7 +58,8 @@ std::vector<StageCost> forward_costs(const Architecture& a) {
 
 double ensemble_flops(const Architecture& a, int members) {
   double f = 0;
-  for (const StageCost& s : forward_costs(a)) f += s.name == "geometry" ? s.flops : s.flops * members;
+  for (const StageCost& s : forward_costs(a))
+    f += s.name == "geometry" ? s.flops : s.flops * members;
   return f;
 }
 

@@ -40,7 +40,8 @@ SupervisionPublisher::SupervisionPublisher(std::shared_ptr<RosNode> node, const 
   events_ = nh.advertise<diagnostic_msgs::DiagnosticArray>(topic(ns, "events"), 100);
 }
 
-void SupervisionPublisher::state(const std::string& state, const std::string& reason, int step, double time_s) {
+void SupervisionPublisher::state(const std::string& state, const std::string& reason, int step,
+                                 double time_s) {
   diagnostic_msgs::DiagnosticArray a;
   a.header.stamp = ros::Time::now();
   diagnostic_msgs::DiagnosticStatus s;
@@ -48,7 +49,8 @@ void SupervisionPublisher::state(const std::string& state, const std::string& re
   s.hardware_id = "tissueguard";
   s.level = level_of(state);
   s.message = state;
-  s.values = {kv("reason", reason), kv("step", std::to_string(step)), kv("time_s", std::to_string(time_s))};
+  s.values = {kv("reason", reason), kv("step", std::to_string(step)),
+              kv("time_s", std::to_string(time_s))};
   a.status.push_back(s);
   state_.publish(a);
 }
@@ -60,13 +62,23 @@ void SupervisionPublisher::step(const SupervisionStep& s) {
   d.size = 12;
   d.stride = 12;
   m.layout.dim.push_back(d);
-  m.data = {ros::Time::now().toSec(), s.time_s, static_cast<double>(s.step), static_cast<double>(s.t),
-            s.var_p_mm2, s.var_r_rad, s.u_p_mm2, s.u_r_rad, s.threshold_p_mm2, s.threshold_r_rad,
-            s.checked ? 1.0 : 0.0, s.request ? 1.0 : 0.0};
+  m.data = {ros::Time::now().toSec(),
+            s.time_s,
+            static_cast<double>(s.step),
+            static_cast<double>(s.t),
+            s.var_p_mm2,
+            s.var_r_rad,
+            s.u_p_mm2,
+            s.u_r_rad,
+            s.threshold_p_mm2,
+            s.threshold_r_rad,
+            s.checked ? 1.0 : 0.0,
+            s.request ? 1.0 : 0.0};
   uncertainty_.publish(m);
 }
 
-void SupervisionPublisher::event(const std::string& kind, const std::string& text, int step, double time_s) {
+void SupervisionPublisher::event(const std::string& kind, const std::string& text, int step,
+                                 double time_s) {
   diagnostic_msgs::DiagnosticArray a;
   a.header.stamp = ros::Time::now();
   diagnostic_msgs::DiagnosticStatus s;

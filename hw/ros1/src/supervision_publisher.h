@@ -15,7 +15,8 @@ namespace tissueguard::hw::ros1 {
 
 /// The order of the uncertainty array (also written into layout.dim[0].label).
 inline constexpr const char* kUncertaintyLayout =
-    "ros_time_s,time_s,step,t,var_p_mm2,var_r_rad,u_p_mm2,u_r_rad,threshold_p_mm2,threshold_r_rad,checked,request";
+    "ros_time_s,time_s,step,t,var_p_mm2,var_r_rad,u_p_mm2,u_r_rad,threshold_p_mm2,threshold_r_rad,"
+    "checked,request";
 
 class SupervisionPublisher final : public SupervisionSink {
  public:

@@ -24,7 +24,8 @@ class SupervisionSink {
  public:
   virtual ~SupervisionSink() = default;
   /// The supervisor entered `state` (AUTONOMOUS, REQUESTED, ...) for `reason`.
-  virtual void state(const std::string& state, const std::string& reason, int step, double time_s) = 0;
+  virtual void state(const std::string& state, const std::string& reason, int step,
+                     double time_s) = 0;
   virtual void step(const SupervisionStep& s) = 0;
   /// A request, a hand-over or a surgeon input: `kind` names it (the record's kind or event).
   virtual void event(const std::string& kind, const std::string& text, int step, double time_s) = 0;
