@@ -15,18 +15,24 @@ architecture:
   head_hidden: [128, 64, 32]
 translation_unit: mm
 input_unit: m
-data_identity: /work/main/build/data/default-ensemble, 4500 samples, dataset.yaml crc32 4941c7bc
-created: 2026-12-13T20:02:23Z
+data_identity: /work/main/runs/data30k, 30000 samples, dataset.yaml crc32 0197ba78
+created: 2026-12-15T08:10:40Z
 dropout_rate: 0.5
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 1322161425
-    val_position_mm: 8.7412429894341361
-    val_rotation_deg: 5.8592441123546548
+    crc32: 276952176
+    val_position_mm: 6.4269062296549482
+    val_rotation_deg: 3.9602960622937764
 validation:
-  samples: 225
-  ensemble_position_mm: 8.7412429894341361
-  ensemble_rotation_deg: 5.8592792043487902
-  trivial_position_mm: 29.849970126681857
-  trivial_rotation_deg: 5.790960734261728
+  samples: 1500
+  ensemble_position_mm: 6.4269062296549482
+  ensemble_rotation_deg: 3.9602937571207684
+  trivial_position_mm: 17.657781555175781
+  trivial_rotation_deg: 3.9203155161539716
+  by_true_translation_mm:
+    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 1.4278219818367677, ensemble_rotation_deg: 0.43943076608812109, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
+    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 2.2915881321980405, ensemble_rotation_deg: 3.4222997136605091, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
+    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 5.0497500605270513, ensemble_rotation_deg: 3.0268078758579784, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
+    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 6.9584624061567917, ensemble_rotation_deg: 4.1263983337881252, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
+    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 13.145000500254111, ensemble_rotation_deg: 8.3543665284420001, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
