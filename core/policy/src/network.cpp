@@ -218,19 +218,12 @@ Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta,
   return y.requires_grad() ? torch::relu(y) : y.relu_();
 }
 
-// base + x wt for every member: base [M, R or 1, Cout], x [M or 1, R, Cin], wt [M, Cin, Cout]
-// -> [M, R, Cout]. (Splitting the products into (member, row block) tasks over torch's
-// threads measured no faster than bmm with the single-threaded BLAS: the time is elsewhere.)
-Tensor member_addmm(const Tensor& base, const Tensor& x, const Tensor& wt) {
-  const long M = wt.size(0), R = x.size(1), Cout = wt.size(2);
-  if (x.size(0) == M) return torch::baddbmm(base.expand({M, R, Cout}), x, wt);
-  return torch::matmul(x, wt) + base;
-}
-
 // y = x W^T + b for every member: x [M or 1, R, Cin], W [M, Cout, Cin, ...] -> [M, R, Cout].
 Tensor linear(const Tensor& x, const Tensor& w, const Tensor& b) {
+  const long M = w.size(0);
   Tensor wt = w.flatten(2).transpose(1, 2);  // [M, Cin, Cout]
-  return member_addmm(b.unsqueeze(1), x, wt);
+  if (x.size(0) == M) return torch::baddbmm(b.unsqueeze(1), x, wt);
+  return torch::matmul(x, wt) + b.unsqueeze(1);
 }
 
 // A reference conv stack (1x1 conv, GroupNorm(1), ReLU per layer) over x [1|M, B*L, Cin].
@@ -261,7 +254,7 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   Tensor w_pts = w.narrow(2, 3, cin).transpose(1, 2);      // [M, cin, C0]
   // The bias rides along with the per-point part (gathering copies it unchanged).
   const Tensor bias0 = p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
-  Tensor per_point = member_addmm(bias0, x, w_pts);
+  Tensor per_point = x.size(0) == M ? torch::baddbmm(bias0, x, w_pts) : torch::matmul(x, w_pts) + bias0;
   const long c0 = w.size(1);
   // Member m gathers from its clouds (its own group, or the shared one): offset the indices
   // into the flat rows and gather along dim 0, LibTorch's fast index_select path.
@@ -269,7 +262,7 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   Tensor grouped = per_point.reshape({M * per_point.size(1), c0})
                        .index_select(0, (g.index + base).flatten())
                        .view({M, -1, c0});  // [M, B*S*K, C0]
-  grouped = member_addmm(grouped, g.offsets, w_off);
+  grouped = torch::baddbmm(grouped, g.offsets.expand({M, -1, 3}), w_off);
   grouped = group_norm_relu(grouped.view({M, B, S * K, c0}), p.at(pre + "mlp_bns.0.weight"),
                             p.at(pre + "mlp_bns.0.bias"));
   Tensor f = grouped.view({M, B * S * K, c0});
