@@ -30,8 +30,10 @@ TEST_CASE("a pedal held down from before the question does not answer it") {
   CHECK_FALSE(g.update(true, 10.1));
   CHECK_FALSE(g.update(false, 10.2));  // released: still not an answer
   CHECK(g.last_refusal().find("already down") != std::string::npos);
+  CHECK(g.refused());
   CHECK(g.armed());
   CHECK_FALSE(g.update(true, 10.4));  // pressed again, deliberately
+  CHECK_FALSE(g.refused());
   CHECK(g.update(false, 10.6));
 }
 
@@ -48,6 +50,7 @@ TEST_CASE("a tap held too long is refused with the reason") {
   CHECK_FALSE(g.update(true, 1.0));
   CHECK_FALSE(g.update(false, 2.0));
   CHECK(g.last_refusal().find("tap") != std::string::npos);
+  CHECK(g.refused());
   CHECK(g.armed());
 }
 

@@ -305,6 +305,12 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
   CHECK_THROWS_WITH_AS(parse("arm: 'PSM 1'\n"), doctest::Contains("not a valid ROS name"),
                        ConfigError);
   CHECK_THROWS_WITH_AS(parse("second_arm: PSM1\n"), doctest::Contains("must differ"), ConfigError);
+  for (const char* key : {"pedal_acknowledge_topic", "pedal_hand_back_topic", "operator_present_topic",
+                          "supervision_namespace"}) {
+    INFO(key);
+    CHECK_THROWS_WITH_AS(parse(std::string(key) + ": '/foot pedal'\n"), doctest::Contains(key), ConfigError);
+    CHECK(parse(std::string(key) + ": ''\n").arm == "PSM1");  // empty: not used
+  }
   CHECK_THROWS_WITH_AS(parse("master_uri: 127.0.0.1:11311\n"), doctest::Contains("http://"),
                        ConfigError);
   CHECK_THROWS_WITH_AS(parse("workspace_min_m: [0, 0, 0]\nworkspace_max_m: [0.1, 0.1, 0]\n"),

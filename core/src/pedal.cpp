@@ -35,6 +35,7 @@ void PedalGesture::disarm() {
 }
 
 bool PedalGesture::update(bool pressed, double t_s) {
+  refused_ = false;
   if (pressed && !down_) {
     down_ = true;
     down_at_s_ = t_s;
@@ -47,6 +48,7 @@ bool PedalGesture::update(bool pressed, double t_s) {
     if (!armed_) return false;
     if (!down_counts_) {
       refusal_ = "pedal was already down when the question was asked: release and press again";
+      refused_ = true;
       return false;
     }
     down_counts_ = false;
@@ -59,11 +61,13 @@ bool PedalGesture::update(bool pressed, double t_s) {
       std::snprintf(b, sizeof b, "pedal held %.2f s: a tap is released within %.2f s", held,
                     o_.tap_max_s);
       refusal_ = b;
+      refused_ = true;
       return false;
     }
     char b[96];
     std::snprintf(b, sizeof b, "pedal released after %.2f s: hold it %.2f s", held, o_.hold_s);
     refusal_ = b;
+    refused_ = true;
     return false;
   }
   return poll(t_s);

@@ -89,6 +89,13 @@ class KeyboardTeleop : public hw::Teleop {
 
 enum class Input { kAcknowledge, kHandBack, kEstop, kResume, kDelegate };
 
+// An input waiting for the next tick, with where it came from (console: keys and scripts;
+// pedal: a completed gesture whose hand-back the backend asked to retry).
+struct QueuedInput {
+  Input input;
+  const char* source;
+};
+
 struct PedalSample {
   PedalAction action;
   bool pressed;
@@ -159,9 +166,9 @@ struct Session::Impl {
 
   mutable std::mutex mutex;  // guards snap, inputs
   SessionSnapshot snap;
-  std::deque<Input> inputs;
+  std::deque<QueuedInput> inputs;
   std::deque<PedalSample> pedal_samples;
-  std::optional<bool> presence_sample;  // the newest operator-present sample not yet applied
+  std::deque<bool> presence_samples;     // operator-present samples not yet applied, oldest first
   std::optional<bool> operator_present;  // unknown until the first sample
   PedalGesture acknowledge_pedal, hand_back_pedal;  // set from cfg in the constructor
   bool paused{false};
@@ -299,11 +306,11 @@ struct Session::Impl {
   // Pedal samples and the operator-present signal, before the queued inputs.
   void apply_pedals_and_presence() {
     std::deque<PedalSample> samples;
-    std::optional<bool> presence;
+    std::deque<bool> presence;
     {
       std::lock_guard<std::mutex> lock(mutex);
       samples.swap(pedal_samples);
-      presence.swap(presence_sample);
+      presence.swap(presence_samples);
     }
     // The backend's console (dVRK: the foot-pedal and head-sensor topics), after the
     // scripted ones: both go through the same gates.
@@ -311,31 +318,29 @@ struct Session::Impl {
       for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
         using K = hw::ConsoleInput::Kind;
         if (c.kind == K::kOperatorPresent)
-          presence = c.value;
+          presence.push_back(c.value);
         else
           samples.push_back({c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
                              c.value, c.stamp_s});
       }
-    if (presence && presence != operator_present) {
-      const bool was_teleop = sup.state() == S::kTeleop;
-      operator_present = presence;
-      const std::string text = *presence ? "operator present at the console"
-                                         : std::string("operator left the console") +
-                                               (was_teleop ? " during TELEOP (the dVRK console decides what its teleoperation does)" : "");
+    for (bool present : presence) {
+      if (operator_present == present) continue;  // every change, not every sample
+      operator_present = present;
+      const std::string text = present ? "operator present at the console"
+                                       : std::string("operator left the console") +
+                                             (sup.state() == S::kTeleop
+                                                  ? " during TELEOP (the dVRK console decides what its teleoperation does)"
+                                                  : "");
       event(text);
-      write_record({{"kind", "presence"}, {"time_s", now()}, {"step", step}, {"present", *presence},
+      write_record({{"kind", "presence"}, {"time_s", now()}, {"step", step}, {"present", present},
                     {"state", to_string(sup.state())}});
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        snap.operator_present = presence;
-      }
+      std::lock_guard<std::mutex> lock(mutex);
+      snap.operator_present = present;
     }
     auto fired = [&](PedalAction a, bool pressed, double stamp_s) {
       PedalGesture& g = a == PedalAction::kAcknowledge ? acknowledge_pedal : hand_back_pedal;
-      const bool was_armed = g.armed();
-      const std::string before = g.last_refusal();
       if (g.update(pressed, stamp_s >= 0 ? stamp_s : now())) return true;
-      if (was_armed && g.last_refusal() != before && !g.last_refusal().empty()) {
+      if (g.refused()) {
         const char* name = a == PedalAction::kAcknowledge ? "acknowledge" : "hand_back";
         event(std::string("pedal ") + name + " not counted: " + g.last_refusal());
         record_input("pedal", name, false, g.last_refusal());
@@ -407,61 +412,59 @@ struct Session::Impl {
   }
 
   void apply_inputs() {
-    std::deque<Input> todo;
+    std::deque<QueuedInput> todo;
     {
       std::lock_guard<std::mutex> lock(mutex);
       todo.swap(inputs);
     }
-    for (Input in : todo) apply_input(in, "console");
+    for (const QueuedInput& q : todo) apply_input(q.input, q.source);
   }
 
   // One surgeon input from `source` (console: keys and scripts; pedal).
   void apply_input(Input in, const std::string& source) {
-    {
-      switch (in) {
-        case Input::kAcknowledge: {
-          const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
-          if (open && cfg.servo.surgeon.presence_required && operator_present != true) {
-            const std::string why = operator_present ? "the operator is not at the console (head sensor)"
-                                                     : "no operator-present signal yet (head sensor)";
-            event("acknowledge not counted: " + why + "; the arm stays held");
-            record_input(source, "acknowledge", false, why);
-            acknowledge_pedal.arm(now());  // the question is still open
-            break;
-          }
-          if (transition(E::kAcknowledge, source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
-            if (source == "pedal") record_input(source, "acknowledge", true, "");
-            engage_teleop();
-          }
+    switch (in) {
+      case Input::kAcknowledge: {
+        const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
+        if (open && cfg.servo.surgeon.presence_required && operator_present != true) {
+          const std::string why = operator_present ? "the operator is not at the console (head sensor)"
+                                                   : "no operator-present signal yet (head sensor)";
+          event("acknowledge not counted: " + why + "; the arm stays held");
+          record_input(source, "acknowledge", false, why);
+          acknowledge_pedal.arm(now());  // the question is still open
           break;
         }
-        case Input::kHandBack:
-          if (sup.state() == S::kTeleop) {
-            if (be.arm && !be.arm->set_teleop(false)) {
-              // The backend is still taking the arm back (dVRK: waiting for the teleop to
-              // stop following); retry at the next tick.
-              std::lock_guard<std::mutex> lock(mutex);
-              inputs.push_back(Input::kHandBack);
-              break;
-            }
-            teleop_engaged = false;
-            if (transition(E::kHandBack, source == "pedal" ? "surgeon handed the arm back to autonomy (pedal)"
-                                                           : "surgeon handed the arm back to autonomy") &&
-                source == "pedal")
-              record_input(source, "hand_back", true, "");
-          }
-          break;
-        case Input::kEstop: transition(E::kEstop, "surgeon e-stop"); break;
-        case Input::kResume:
-          transition(E::kResume, "surgeon resumed autonomy");
-          break;
-        case Input::kDelegate:
-          if (be.surgeon) {
-            teleop = be.surgeon;
-            event("the simulated surgeon finishes the task");
-          }
-          break;
+        if (transition(E::kAcknowledge, source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
+          if (source == "pedal") record_input(source, "acknowledge", true, "");
+          engage_teleop();
+        }
+        break;
       }
+      case Input::kHandBack:
+        if (sup.state() == S::kTeleop) {
+          if (be.arm && !be.arm->set_teleop(false)) {
+            // The backend is still taking the arm back (dVRK: waiting for the teleop to
+            // stop following); retry at the next tick.
+            std::lock_guard<std::mutex> lock(mutex);
+            inputs.push_back({Input::kHandBack, source == "pedal" ? "pedal" : "console"});
+            break;
+          }
+          teleop_engaged = false;
+          if (transition(E::kHandBack, source == "pedal" ? "surgeon handed the arm back to autonomy (pedal)"
+                                                         : "surgeon handed the arm back to autonomy") &&
+              source == "pedal")
+            record_input(source, "hand_back", true, "");
+        }
+        break;
+      case Input::kEstop: transition(E::kEstop, "surgeon e-stop"); break;
+      case Input::kResume:
+        transition(E::kResume, "surgeon resumed autonomy");
+        break;
+      case Input::kDelegate:
+        if (be.surgeon) {
+          teleop = be.surgeon;
+          event("the simulated surgeon finishes the task");
+        }
+        break;
     }
   }
 
@@ -967,7 +970,7 @@ SessionSnapshot Session::snapshot() const {
 namespace {
 void push(Session::Impl& m, Input in) {
   std::lock_guard<std::mutex> lock(m.mutex);
-  m.inputs.push_back(in);
+  m.inputs.push_back({in, "console"});
 }
 }  // namespace
 
@@ -982,7 +985,7 @@ void Session::pedal(PedalAction action, bool pressed) {
 }
 void Session::set_operator_present(bool present) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  impl_->presence_sample = present;
+  impl_->presence_samples.push_back(present);
 }
 void Session::set_paused(bool paused) {
   std::lock_guard<std::mutex> lock(impl_->mutex);

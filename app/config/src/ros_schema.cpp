@@ -76,9 +76,13 @@ void bind(Section& s, RosSettings& v) {
   s.field("connect_timeout_s", v.connect_timeout_s, {0.1, 600});
   s.field("handover_timeout_s", v.handover_timeout_s, {0.1, 600});
   s.field("pedal_acknowledge_topic", v.pedal_acknowledge_topic);
+  check_name(s, "pedal_acknowledge_topic", v.pedal_acknowledge_topic, true);
   s.field("pedal_hand_back_topic", v.pedal_hand_back_topic);
+  check_name(s, "pedal_hand_back_topic", v.pedal_hand_back_topic, true);
   s.field("operator_present_topic", v.operator_present_topic);
+  check_name(s, "operator_present_topic", v.operator_present_topic, true);
   s.field("supervision_namespace", v.supervision_namespace);
+  check_name(s, "supervision_namespace", v.supervision_namespace, true);
   s.field("record_bag", v.record_bag);
   s.field("bag_path", v.bag_path);
   if (v.record_bag && v.bag_path.empty()) s.fail("bag_path", "must be set when record_bag is on");

@@ -40,6 +40,8 @@ class PedalGesture {
 
   /// Why the last press did not count, for the screen and the record (empty when none).
   const std::string& last_refusal() const { return refusal_; }
+  /// True when the last update() ended, while armed, a press that did not count.
+  bool refused() const { return refused_; }
 
  private:
   PedalGestureOptions o_;
@@ -49,6 +51,7 @@ class PedalGesture {
   bool down_counts_{false};  ///< the current press began while armed
   double down_at_s_{0};
   std::string refusal_;
+  bool refused_{false};
 };
 
 }  // namespace tissueguard
