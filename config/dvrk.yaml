@@ -42,6 +42,11 @@ servo:
     pedal_tap_max_s: 0.6             # tap: released within this long after the press [s]
     pedal_hold_s: 0.5                # hold: pressed this long [s]
     presence_required: false         # true: an acknowledgement counts only while the operator is present (dVRK head sensor, ros.operator_present_topic)
+  capture:                           # goal capture at the robot: the setup state before autonomy (docs/dvrk.md)
+    directory: goals                 # captured goals are written here as goal-NNN.pcd (never replaced)
+    max_return_m: 0.06               # the largest return to the start pose the console makes on move_cp; farther, the surgeon brings it back [m]
+    return_tolerance_m: 0.002        # the tool is back at the start within this [m]
+    return_timeout_s: 30.0           # a return still running after this is held [s]
   termination_mm: 1.0                # stop when |p-hat| is below this [mm] (the paper)
   max_steps: 20                      # step limit per episode [steps]; 12 steps of 5 mm left 6 of 20 oracle trials short of the goal
   success_chamfer_mm: 1.5            # success: the full-resolution mean symmetric Chamfer distance of the final view to the goal view is below this [mm]. Rule: at least twice the oracle's 95th percentile (0.67 mm, at the camera-noise floor of 0.59-0.66 mm) and small enough that a visibly wrong shape fails (docs/evaluation.md)

@@ -20,9 +20,11 @@
 
 #include "ros_graph.h"
 #include "tissueguard/cloud/cloud_file.h"
+#include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/ui/backend.h"
+#include "tissueguard/ui/goal_capture.h"
 #include "tissueguard/ui/headless.h"
 #include "tissueguard/ui/session.h"
 
@@ -386,4 +388,133 @@ TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the rob
   std::string first;
   REQUIRE(std::getline(in, first));
   CHECK(nlohmann::json::parse(first)["backend"] == "dvrk");
+}
+
+TEST_CASE("a goal captured on the fake dVRK is written, reloaded and starts an episode whose record names it") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  const std::string dir = "/tmp/tg_dvrk_session_test_capture";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+                                      << "backend: dvrk\ncapture: {teleop_s: 1.0, return: move}\n"
+                                      << "surgeon: none\nmax_ticks: 3\n";
+  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  REQUIRE(res.captured_goal == dir + "/out/goals/goal-001.pcd");
+  const cloud::GoalFile g = cloud::load_goal_file(res.captured_goal);
+  CHECK(g.has_metadata);
+  CHECK(g.preprocessed);
+  CHECK(g.frame == "PSM1_base");
+  CHECK(g.camera == cfg.ros.camera_topic);
+  REQUIRE(g.start_pose.has_value());
+  REQUIRE(g.grasps_m.size() == 1);
+  // The surgeon's hand moved the tool (the fake console's 2 mm circle): the grasp is where
+  // the tool was at the capture, not the start.
+  CHECK((g.grasps_m[0] - g.start_pose->position_m).norm() > 0.0005);
+  CHECK(g.points_m.cols() >= cfg.servo.cloud.min_valid_points);
+  std::ifstream in(res.record_path);
+  std::string first;
+  REQUIRE(std::getline(in, first));
+  const auto header = nlohmann::json::parse(first);
+  CHECK(header["goal_file"] == res.captured_goal);
+  CHECK_FALSE(header["goal_captured_at"].get<std::string>().empty());
+  // The episode started at the start pose: its first step's grasp is the start's tool.
+  bool stepped = false;
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j["kind"] != "step" || stepped) continue;
+    stepped = true;
+    const auto& gr = j["grasps_m"][0];
+    const Eigen::Vector3d grasp(gr[0].get<double>(), gr[1].get<double>(), gr[2].get<double>());
+    CHECK((grasp - g.start_pose->position_m).norm() < cfg.servo.capture.return_tolerance_m + 1e-6);
+  }
+  CHECK(stepped);
+}
+
+TEST_CASE("a return to the start farther than servo.capture.max_return_m is refused and the arm stays the surgeon's") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  cfg.servo.capture.max_return_m = 0.0005;
+  ui::BackendOptions bo;
+  bo.capture_goal = true;
+  ui::Backend be = ui::make_backend(cfg, bo);
+  const std::string dir = "/tmp/tg_dvrk_session_test_refused";
+  std::filesystem::remove_all(dir);
+  ui::GoalCapture cap(cfg, be, dir, cfg.ros.camera_topic);
+  cap.begin();
+  REQUIRE(wait_until(
+      [&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        cap.poll();
+        return cap.snapshot().distance_to_start_m > 0.001;
+      },
+      5));
+  CHECK_FALSE(cap.request_return());
+  CHECK(cap.phase() == ui::SetupPhase::kSurgeon);
+  CHECK(cap.snapshot().message.find("bring it back by teleoperation") != std::string::npos);
+  auto* arm = dynamic_cast<hw::ros1::DvrkArm*>(be.arm);
+  REQUIRE(arm != nullptr);
+  CHECK(arm->moves_sent() == 0);
+  // A capture still works, and a second one never replaces the first.
+  const std::string a = cap.capture();
+  const std::string b = cap.capture();
+  CHECK(a != b);
+  CHECK(std::filesystem::exists(a));
+  CHECK(std::filesystem::exists(b));
+}
+
+TEST_CASE("captured goals replay as a trial list: each trial starts at its goal's start pose and names its goal") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  const std::string dir = "/tmp/tg_dvrk_session_test_trials";
+  std::filesystem::remove_all(dir);
+  {
+    ui::BackendOptions bo;
+    bo.capture_goal = true;
+    ui::Backend be = ui::make_backend(cfg, bo);
+    ui::GoalCapture cap(cfg, be, dir + "/goals", cfg.ros.camera_topic);
+    cap.begin();
+    for (int k = 0; k < 2; ++k) {
+      REQUIRE(wait_until(
+          [&] {
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            cap.poll();
+            return cap.snapshot().distance_to_start_m > 0.001 && cap.snapshot().view_problem.empty();
+          },
+          5));
+      cap.capture();
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  }
+  std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+                                      << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n";
+  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
+  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  REQUIRE(res.trial_records.size() == 2);
+  const auto trials = nlohmann::json::parse(std::ifstream(dir + "/out/trials.json"));
+  REQUIRE(trials["trials"].size() == 2);
+  for (int k = 0; k < 2; ++k) {
+    const std::string goal = dir + "/goals/goal-00" + std::to_string(k + 1) + ".pcd";
+    CHECK(trials["trials"][k]["goal"] == goal);
+    std::ifstream in(res.trial_records[static_cast<std::size_t>(k)]);
+    std::string first;
+    REQUIRE(std::getline(in, first));
+    CHECK(nlohmann::json::parse(first)["goal_file"] == goal);
+    const cloud::GoalFile g = cloud::load_goal_file(goal);
+    for (std::string line; std::getline(in, line);) {
+      const auto j = nlohmann::json::parse(line);
+      if (j["kind"] != "step") continue;
+      const auto& gr = j["grasps_m"][0];
+      const Eigen::Vector3d grasp(gr[0].get<double>(), gr[1].get<double>(), gr[2].get<double>());
+      CHECK((grasp - g.start_pose->position_m).norm() < cfg.servo.capture.return_tolerance_m + 1e-6);
+      break;
+    }
+  }
 }

@@ -289,3 +289,26 @@ TEST_CASE("SIGTERM during a headless run holds the arm and ends with an interrup
     if (l["kind"] == "transition" && l["to"] == "HOLD" && l["reason"] == "interrupted: SIGTERM") held = true;
   CHECK(held);
 }
+
+TEST_CASE("capture: on the simulated backend writes the goal, returns the arm and runs the episode on the file") {
+  auto r = headless("capture",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                    "capture: {teleop_s: 1, return: move}\nmax_ticks: 3\n");
+  INFO(r.out);
+  CHECK(r.status == 0);
+  const std::string goal = kRoot + "/capture/goals/goal-001.pcd";
+  CHECK(r.summary["captured_goal"] == goal);
+  CHECK(fs::exists(goal));
+  REQUIRE(!r.record.empty());
+  CHECK(r.record.front()["goal_file"] == goal);
+  // The simulated surgeon drove towards the scenario's goal: the captured grasp (the tool at
+  // the capture) is away from the start, where the episode's first grasp is.
+  std::ifstream in(goal, std::ios::binary);
+  std::string grasp_line, start_line;
+  for (std::string l; std::getline(in, l) && l.rfind("DATA", 0) != 0;) {
+    if (l.rfind("# grasp_m:", 0) == 0) grasp_line = l;
+    if (l.rfind("# start_pose:", 0) == 0) start_line = l;
+  }
+  CHECK(!grasp_line.empty());
+  CHECK(!start_line.empty());
+}

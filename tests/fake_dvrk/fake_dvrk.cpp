@@ -143,7 +143,12 @@ class FakeArm {
     sub_hold_ = nh.subscribe<std_msgs::Empty>(ns + "hold", 10, [this](const std_msgs::Empty::ConstPtr&) {
       std::lock_guard<std::mutex> lock(g_mutex);
       setpoint_ = goal_ = measured_;
-      moving_ = false;
+      // A hold ends a move_cp trajectory, and with it is_busy (as the dVRK's arm does).
+      if (moving_) {
+        moving_ = false;
+        busy_ = false;
+        publish_state();
+      }
       ++holds_;
     });
     sub_jaw_ = nh.subscribe<sensor_msgs::JointState>(

@@ -1,6 +1,7 @@
 #include "tissueguard/ui/backend.h"
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/ui/goal_capture.h"
 #include "tissueguard/ui/session.h"
 #ifdef HAVE_TG_CLOUD
 #include "tissueguard/cloud/cloud_file.h"
@@ -77,10 +78,8 @@ void check_dvrk_limits(const config::AppConfig& cfg) {
 }
 
 Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
-  if (o.goal_file.empty())
-    throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame)");
-  if (o.grasps_m.empty())
-    throw ConfigError("the dvrk backend needs the grasp point (--grasp X,Y,Z in metres, base frame)");
+  if (o.goal_file.empty() && !o.capture_goal)
+    throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame) or --capture-goal");
   check_dvrk_limits(cfg);
   std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
   Backend b;
@@ -94,9 +93,8 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   b.supervision = ros->supervision();
   hw::ros1::Ros1Backend* raw = ros.get();
   b.now_s = [raw] { return raw->now_s(); };
-  b.goal = cloud::load_cloud_file(o.goal_file);  // already in the base frame
-  b.grasps_m = o.grasps_m;
   b.owner = ros;
+  if (!o.goal_file.empty()) apply_goal_file(b, o.goal_file, o.grasps_m);  // already in the base frame
   return b;
 }
 #endif

@@ -22,76 +22,13 @@
 #include "tissueguard/ui/console_plot.h"
 #include "tissueguard/ui/console_view.h"
 #include "tissueguard/ui/keymap.h"
+#include "tissueguard/ui/terminal.h"
 
 namespace tissueguard::ui {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// ---- terminal restoration -------------------------------------------------------------
-
-std::atomic<bool> g_curses_active{false};
-volatile std::sig_atomic_t g_quit_signal = 0;
-std::terminate_handler g_previous_terminate = nullptr;
-
-// Best effort for a crashing process: leave the alternate screen, show the cursor, reset
-// attributes, bring the tty back to cooked mode. endwin() does all of it; the raw sequence
-// covers the case where endwin itself cannot run.
-void emergency_restore() {
-  if (!g_curses_active.exchange(false)) return;
-  endwin();
-  static const char reset[] = "\033[0m\033[?25h\033[?1049l\r\n";
-  ssize_t ignored = ::write(STDOUT_FILENO, reset, sizeof reset - 1);
-  (void)ignored;
-}
-
-void on_fatal_signal(int sig) {
-  emergency_restore();
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
-}
-
-void on_quit_signal(int sig) { g_quit_signal = sig; }
-
-void on_terminate() {
-  emergency_restore();
-  if (g_previous_terminate) g_previous_terminate();
-  std::abort();
-}
-
-class Terminal {
- public:
-  Terminal() {
-    if (!::isatty(STDIN_FILENO) || !::isatty(STDOUT_FILENO))
-      throw Error("console: stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
-    setlocale(LC_ALL, "");
-    // ESC-prefixed keys are not used; keep the wait for them short.
-    setenv("ESCDELAY", "25", 0);
-    if (!initscr()) throw Error("console: cannot initialise the terminal (TERM=" +
-                                std::string(getenv("TERM") ? getenv("TERM") : "") + ")");
-    g_curses_active = true;
-    g_quit_signal = 0;
-    g_previous_terminate = std::set_terminate(on_terminate);
-    for (int s : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) std::signal(s, on_fatal_signal);
-    for (int s : {SIGINT, SIGTERM, SIGHUP}) std::signal(s, on_quit_signal);
-    cbreak();
-    noecho();
-    nonl();
-    keypad(stdscr, TRUE);
-    curs_set(0);
-    if (has_colors()) {
-      start_color();
-      use_default_colors();
-    }
-  }
-  ~Terminal() {
-    for (int s : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT, SIGINT, SIGTERM, SIGHUP})
-      std::signal(s, SIG_DFL);
-    std::set_terminate(g_previous_terminate);
-    if (g_curses_active.exchange(false)) endwin();
-  }
-};
 
 // ---- colours -------------------------------------------------------------------------
 
@@ -760,7 +697,7 @@ void Console::draw(const SessionSnapshot& s) {
 }
 
 int Console::run() {
-  Terminal term;
+  Terminal term;  // the terminal is restored on every way out (terminal.h)
   g_unicode = opt_.unicode.value_or(std::strcmp(nl_langinfo(CODESET), "UTF-8") == 0);
   if (opt_.colours) {
     style_.colours = *opt_.colours;
@@ -785,8 +722,8 @@ int Console::run() {
 
   int exit_code = 0;
   while (!quit_) {
-    if (g_quit_signal) {
-      exit_code = 128 + static_cast<int>(g_quit_signal);
+    if (const int sig = Terminal::quit_signal()) {
+      exit_code = 128 + sig;
       break;
     }
     // 1. input: the first key waits up to one frame, the rest are drained without waiting.

@@ -2,15 +2,20 @@
 
 #include <csignal>
 #include <algorithm>
+#include <chrono>
+#include <functional>
+#include <thread>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/ui/goal_capture.h"
 #include "tissueguard/ui/session.h"
 #if defined(HAVE_TG_RENDER) && __has_include("tissueguard/ui/snapshot_writer.h")
 #define TG_SNAPSHOTS 1
@@ -37,11 +42,22 @@ HeadlessScript load_headless_script(const std::string& path) {
     for (std::size_t i = 0; i + 2 < g.size(); i += 3)
       h.grasps_m.emplace_back(g[i], g[i + 1], g[i + 2]);
   }
-  if (h.backend == "dvrk") {
+  if (s.has("capture")) {
+    auto c = s.child("capture");
+    CaptureStep cs;
+    c.field("teleop_s", cs.teleop_s, {0, 3600});
+    c.choice("return", cs.return_mode, {"move", "surgeon", "none"});
+    c.field("directory", cs.directory);
+    c.finish();
+    if (!h.goal.empty()) s.fail("goal", "goal: and capture: exclude each other (the capture makes the goal)");
+    h.capture = cs;
+  }
+  s.string_list("goals", h.goals);
+  if (!h.goals.empty() && (h.capture || !h.goal.empty()))
+    s.fail("goals", "a trial list (goals:) excludes goal: and capture:");
+  if (h.backend == "dvrk" && !h.capture && h.goals.empty()) {
     if (h.goal.empty())
-      s.fail("goal", "backend dvrk needs goal: F.pcd (the goal cloud, base frame)");
-    if (h.grasps_m.empty())
-      s.fail("grasp", "backend dvrk needs grasp: [x, y, z] (metres, base frame)");
+      s.fail("goal", "backend dvrk needs goal: F.pcd (the goal cloud, base frame) or capture:");
   }
   s.field("trial_seed", h.trial_seed, {0, 4294967295.0});
   s.choice("surgeon", h.surgeon, {"simulated", "none", "scripted"});
@@ -162,6 +178,46 @@ std::string relative_to(const std::string& base_file, const std::string& path) {
   if (fs::exists(beside)) return beside.string();
   return resolve_path(path);
 }
+// The setup state, scripted: begin, let the surgeon drive, capture, return, reload the
+// written file as the episode's goal. Returns the file.
+std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg, Backend& be,
+                             const std::string& out_dir, const std::vector<Eigen::Vector3d>& grasps) {
+  namespace fs = std::filesystem;
+  std::string dir = c.directory.empty() ? (fs::path(out_dir) / "goals").string() : c.directory;
+  if (fs::path(dir).is_relative() && !c.directory.empty()) dir = (fs::path(out_dir) / dir).string();
+  GoalCapture cap(cfg, be, dir, be.kind == "dvrk" ? cfg.ros.camera_topic : be.description);
+  cap.begin();
+  const double period = be.fast ? 1.0 / cfg.servo.rate_hz : std::min(0.05, 1.0 / cfg.servo.rate_hz);
+  auto wait_s = [&](double seconds, const std::function<bool()>& done) {
+    const auto wall0 = std::chrono::steady_clock::now();
+    const double t0 = be.now_s();
+    for (;;) {
+      cap.poll();
+      if (done && done()) return true;
+      const double waited = be.fast ? be.now_s() - t0
+                                    : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+      if (waited >= seconds) return false;
+      if (!be.fast) std::this_thread::sleep_for(std::chrono::duration<double>(period));
+    }
+  };
+  wait_s(c.teleop_s, {});
+  const std::string path = cap.capture();
+  if (c.return_mode == "move") {
+    if (!cap.request_return()) throw HardwareError("capture: " + cap.snapshot().message);
+    wait_s(cfg.servo.capture.return_timeout_s + 1.0,
+           [&] { return cap.at_start() || cap.phase() == SetupPhase::kHeld; });
+    if (!cap.at_start()) throw HardwareError("capture: " + cap.snapshot().message);
+  } else if (c.return_mode == "surgeon") {
+    // The script's surgeon brings the tissue back: wait until the tool is at the start.
+    const bool back = wait_s(cfg.servo.capture.return_timeout_s, [&] {
+      return cap.snapshot().distance_to_start_m <= cfg.servo.capture.return_tolerance_m;
+    });
+    if (!back) throw HardwareError("capture: the surgeon did not bring the arm back to the start pose");
+  }
+  apply_goal_file(be, path, grasps);  // reloaded from the file, as a later session would
+  return path;
+}
+
 }  // namespace
 
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir) {
@@ -184,6 +240,15 @@ HeadlessResult run_headless(const HeadlessScript& script, const std::string& out
   }
 }
 
+namespace {
+HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig& cfg, Backend be,
+                           const SessionOptions& so, const std::string& captured,
+                           const volatile std::sig_atomic_t* interrupt);
+HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg, Backend& be,
+                              const SessionOptions& so, const std::string& out_dir,
+                              const volatile std::sig_atomic_t* interrupt);
+}  // namespace
+
 HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
                             const std::string& out_dir, const volatile std::sig_atomic_t* interrupt) {
   cfg.backend = script.backend;
@@ -198,8 +263,23 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   so.backend.replay_file = script.replay.empty() ? "" : relative_to(script.file, script.replay);
   so.backend.goal_file = script.goal.empty() ? "" : relative_to(script.file, script.goal);
   so.backend.grasps_m = script.grasps_m;
+  so.backend.capture_goal = script.capture.has_value() || !script.goals.empty();
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
   Backend be = make_backend(cfg, so.backend);
+  if (!script.goals.empty()) return run_trial_list(script, cfg, be, so, out_dir, interrupt);
+  std::string captured;
+  if (script.capture) captured = run_capture_step(*script.capture, cfg, be, out_dir, script.grasps_m);
+  HeadlessResult r = run_episode(script, cfg, std::move(be), so, captured, interrupt);
+  r.captured_goal = captured;
+  return r;
+}
+
+namespace {
+
+HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig& cfg, Backend be,
+                           const SessionOptions& so, const std::string& captured,
+                           const volatile std::sig_atomic_t* interrupt) {
+  const std::string& out_dir = so.run_dir;
   auto policy = load_configured_policy(cfg, &be);
   Session session(cfg, std::move(be), std::move(policy), so);
 
@@ -257,6 +337,7 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   r.summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
   nlohmann::json summary = nlohmann::json::parse(session.summary_json());
   summary["script"] = script.file;
+  if (!captured.empty()) summary["captured_goal"] = captured;
   summary["ticks_bounded"] = !session.finished() && !r.interrupted_by;
   if (r.interrupted_by) summary["interrupted"] = r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM";
   std::string output_failure;  // a file of the run that could not be written
@@ -306,5 +387,58 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   if (!output_failure.empty()) throw io::OutputError(output_failure);
   return r;
 }
+
+HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg, Backend& be,
+                              const SessionOptions& so, const std::string& out_dir,
+                              const volatile std::sig_atomic_t* interrupt) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  for (const auto& entry : script.goals) {
+    const std::string p = relative_to(script.file, entry);
+    if (fs::is_directory(p)) {
+      std::vector<std::string> found;
+      for (const auto& f : fs::directory_iterator(p)) {
+        const std::string name = f.path().filename().string();
+        if (name.rfind("goal-", 0) == 0 && f.path().extension() == ".pcd") found.push_back(f.path().string());
+      }
+      std::sort(found.begin(), found.end());
+      if (found.empty()) throw ConfigError(script.file + ": goals: " + p + " holds no goal-*.pcd");
+      files.insert(files.end(), found.begin(), found.end());
+    } else {
+      files.push_back(p);
+    }
+  }
+  HeadlessResult all;
+  nlohmann::json trials = nlohmann::json::array();
+  for (const auto& f : files) {
+    if (interrupt && *interrupt) break;
+    const cloud::GoalFile g = cloud::load_goal_file(f);
+    if (!g.start_pose)
+      throw ConfigError(f + ": a trial list needs captured goals (this file has no start_pose)");
+    move_arm_to(cfg, be, *g.start_pose, f);
+    Backend trial = be;  // the same devices; this trial's goal
+    apply_goal_file(trial, f, script.grasps_m);
+    SessionOptions tso = so;
+    tso.run_dir = (fs::path(out_dir) / fs::path(f).stem()).string();
+    HeadlessResult r = run_episode(script, cfg, trial, tso, "", interrupt);
+    const nlohmann::json summary = nlohmann::json::parse(std::ifstream(r.summary_path));
+    trials.push_back({{"goal", f},
+                      {"record", r.record_path},
+                      {"success", summary.value("success", nlohmann::json())},
+                      {"final_distance_mm", summary.value("final_distance_mm", nlohmann::json())},
+                      {"requested_at_step", summary.value("requested_at_step", nlohmann::json())},
+                      {"expectations_met", r.expectations_met}});
+    all.trial_records.push_back(r.record_path);
+    all.record_path = r.record_path;
+    for (const auto& failure : r.failures) all.failures.push_back(f + ": " + failure);
+    all.expectations_met = all.expectations_met && r.expectations_met;
+    all.interrupted_by = r.interrupted_by;
+  }
+  all.summary_path = (fs::path(out_dir) / "trials.json").string();
+  io::write_file(all.summary_path, nlohmann::json{{"script", script.file}, {"trials", trials}}.dump(2) + "\n");
+  return all;
+}
+
+}  // namespace
 
 }  // namespace tissueguard::ui

@@ -43,20 +43,6 @@ json matrix_json(const Eigen::Matrix3d& m) {
   return rows;
 }
 
-cloud::PreprocessOptions preprocess_options(const config::CloudSettings& c) {
-  cloud::PreprocessOptions o;
-  o.crop_min_m = {c.crop_min_m[0], c.crop_min_m[1], c.crop_min_m[2]};
-  o.crop_max_m = {c.crop_max_m[0], c.crop_max_m[1], c.crop_max_m[2]};
-  o.remove_table_plane = c.remove_table_plane;
-  o.table_distance_m = c.table_distance_m;
-  o.remove_outliers = c.remove_outliers;
-  o.outlier_neighbours = c.outlier_neighbours;
-  o.outlier_stddev = c.outlier_stddev;
-  o.min_valid_points = c.min_valid_points;
-  o.manipulation_neighbours = c.manipulation_neighbours;
-  return o;
-}
-
 /// Keyboard jogging in TELEOP: each jog moves the goal once by the given delta.
 class KeyboardTeleop : public hw::Teleop {
  public:
@@ -103,6 +89,21 @@ struct PedalSample {
 };
 
 }  // namespace
+
+cloud::PreprocessOptions preprocess_options(const config::CloudSettings& c) {
+  cloud::PreprocessOptions o;
+  o.crop_min_m = {c.crop_min_m[0], c.crop_min_m[1], c.crop_min_m[2]};
+  o.crop_max_m = {c.crop_max_m[0], c.crop_max_m[1], c.crop_max_m[2]};
+  o.remove_table_plane = c.remove_table_plane;
+  o.table_distance_m = c.table_distance_m;
+  o.remove_outliers = c.remove_outliers;
+  o.outlier_neighbours = c.outlier_neighbours;
+  o.outlier_stddev = c.outlier_stddev;
+  o.min_valid_points = c.min_valid_points;
+  o.manipulation_neighbours = c.manipulation_neighbours;
+  return o;
+}
+
 
 std::string resolve_path(const std::string& path) {
   namespace fs = std::filesystem;
@@ -865,7 +866,17 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   m.pre = preprocess_options(m.cfg.servo.cloud);
   m.acknowledge_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
   m.hand_back_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
-  m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
+  if (m.be.goal_preprocessed) {
+    // A captured goal is the pre-processed view already: a second table fit would take the
+    // tissue's own top for the table.
+    m.goal_full = m.be.goal.points_m;
+    if (m.goal_full.cols() < m.pre.min_valid_points)
+      throw CloudError(m.be.goal_file + ": the captured goal has " + std::to_string(m.goal_full.cols()) +
+                       " points, fewer than servo.cloud.min_valid_points (" +
+                       std::to_string(m.pre.min_valid_points) + ")");
+  } else {
+    m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
+  }
   m.goal_cloud = cloud::farthest_point_sample(m.goal_full, m.policy->points());
   if (m.be.goal_frame_again) {
     // The floor of the success measure: two captures of the same settled goal state.
@@ -882,6 +893,7 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
                  {"config_file", m.cfg.source_file}, {"backend", m.be.kind},
                  {"backend_description", m.be.description}, {"scenario", m.opt.scenario_name},
                  {"trial_seed", m.opt.backend.trial_seed}, {"policy", m.policy->describe()},
+                 {"goal_file", m.be.goal_file}, {"goal_captured_at", m.be.goal_captured_at},
                  {"points", m.policy->points()}, {"members", m.policy->members()},
                  {"meta_policy", {{"mode", to_string(m.cfg.servo.meta.mode)},
                                   {"position_threshold_mm2", m.cfg.servo.meta.position_threshold_mm2},

@@ -11,7 +11,9 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/ui/console.h"
+#include "tissueguard/ui/goal_capture.h"
 #include "tissueguard/ui/session.h"
+#include "tissueguard/ui/setup_screen.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -48,6 +50,12 @@ int run(Args& args) {
   if (auto g = args.get("grasp"))
     for (const auto& p : parse_points("grasp", *g, {-10.0, 10.0}, true))
       so.backend.grasps_m.emplace_back(p[0], p[1], p[2]);
+  so.backend.capture_goal = args.flag("capture-goal");
+  const std::string capture_dir = args.get_or("capture-dir", cfg.servo.capture.directory);
+  if (so.backend.capture_goal && cfg.backend == "replay")
+    throw UsageError("--capture-goal: a replay has no arm to shape the tissue with (sim or dvrk)");
+  if (so.backend.capture_goal && !so.backend.goal_file.empty())
+    throw UsageError("--capture-goal and --goal exclude each other (the capture makes the goal)");
   if (cfg.backend == "replay" && so.backend.replay_file.empty())
     throw UsageError("--backend replay needs --replay F.jsonl (a recorded episode)");
 
@@ -73,6 +81,18 @@ int run(Args& args) {
                        {config_path, so.backend.replay_file, so.backend.goal_file});
 
   ui::Backend backend = ui::make_backend(cfg, so.backend);
+  if (so.backend.capture_goal) {
+    // The setup state: the surgeon shapes the tissue, the view is captured, the arm
+    // returns; autonomy then starts on the captured goal, reloaded from its file.
+    ui::GoalCapture capture(cfg, backend, capture_dir,
+                            cfg.backend == "dvrk" ? cfg.ros.camera_topic : backend.description);
+    capture.begin();
+    const ui::SetupResult setup =
+        ui::run_setup_screen(capture, cfg.servo.capture.return_tolerance_m, "tissueguard");
+    for (const auto& f : capture.snapshot().captured) std::cout << "captured goal: " << f << "\n";
+    if (!setup.start) return setup.signal ? 128 + setup.signal : 0;
+    ui::apply_goal_file(backend, setup.goal_file, so.backend.grasps_m);
+  }
   auto policy = ui::load_configured_policy(cfg, &backend);
   ui::Session session(cfg, std::move(backend), std::move(policy), so);
   session.set_screen_hold(true);  // until the console has drawn the state once
@@ -97,8 +117,12 @@ const Registration reg{
     "  --record DIR            where the episode record goes, new or empty (default\n"
     "                          runs/console-<time>)\n"
     "  --replay F              recorded episode for --backend replay\n"
-    "  --goal F                dvrk: goal cloud (PCD/PLY, base frame)\n"
-    "  --grasp X,Y,Z           dvrk: grasp point [m] (';' between arms)\n"
+    "  --goal F                dvrk: goal cloud (PCD/PLY, base frame; a captured goal)\n"
+    "  --grasp X,Y,Z           dvrk: grasp point [m] (';' between arms; default: the\n"
+    "                          captured goal's)\n"
+    "  --capture-goal          start in the setup state: the surgeon shapes the tissue,\n"
+    "                          c captures the goal, r returns the arm, Enter starts\n"
+    "  --capture-dir DIR       where captured goals go (default servo.capture.directory)\n"
     "  --seed S                sim trial seed (default 1)\n"
     "  --mode M                meta-policy mode: position|rotation|both|either\n"
     "  --position-threshold T  on u_p [mm^2/step]\n"

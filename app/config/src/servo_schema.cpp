@@ -67,6 +67,15 @@ void bind(Section& s, ServoSettings& v) {
     u.field("presence_required", v.surgeon.presence_required);
     u.finish();
   }
+  {
+    auto c = s.child("capture");
+    c.field("directory", v.capture.directory);
+    if (v.capture.directory.empty()) c.fail("directory", "must name a directory");
+    c.field("max_return_m", v.capture.max_return_m, {0, 0.2});
+    c.field("return_tolerance_m", v.capture.return_tolerance_m, {0.0001, 0.02});
+    c.field("return_timeout_s", v.capture.return_timeout_s, {0.1, 600});
+    c.finish();
+  }
   s.field("termination_mm", v.termination_mm, {0, 100});
   s.field("max_steps", v.max_steps, {1, 10000});
   s.field("success_chamfer_mm", v.success_chamfer_mm, {0, 1000});

@@ -35,6 +35,9 @@ struct Backend {
   std::function<void(double)> settle;            ///< fast mode: after a command, run until the tissue rests (max [s])
   std::function<void(const std::string&, double)> inject;  ///< fault injection (sim)
   CameraFrame goal;                              ///< the goal as a camera frame
+  bool goal_preprocessed{false};                 ///< goal holds the pre-processed view (a captured goal)
+  std::string goal_file;                         ///< where the goal came from (dvrk, captured goals)
+  std::string goal_captured_at;                  ///< a captured goal: when [UTC]
   std::vector<Eigen::Vector3d> grasps_m;         ///< grasp point per autonomous arm, base frame [m]
   std::function<std::vector<Eigen::Vector3d>()> live_grasps_m;  ///< grasps as they move (sim)
   std::function<bool()> tissue_torn;             ///< sim: the FEM broke down (ground truth, never used to act)
@@ -51,8 +54,9 @@ struct Backend {
 struct BackendOptions {
   std::uint64_t trial_seed{1};
   std::string replay_file;  ///< replay backend: the episode record to feed back
-  std::string goal_file;    ///< dvrk: the goal cloud (PCD/PLY, base frame)
-  std::vector<Eigen::Vector3d> grasps_m;  ///< dvrk: grasp point(s), base frame [m]
+  std::string goal_file;    ///< dvrk: the goal cloud (PCD/PLY, base frame; a captured goal)
+  bool capture_goal{false}; ///< dvrk: no goal yet; the setup state captures one (GoalCapture)
+  std::vector<Eigen::Vector3d> grasps_m;  ///< dvrk: grasp point(s), base frame [m]; default: the goal file's
 };
 
 /// Builds the backend named in the config (throws ConfigError / HardwareError).

@@ -35,6 +35,14 @@ struct Expectations {
   std::optional<int> max_steps_after_request;  ///< autonomous steps after the first request
 };
 
+/// The setup state before autonomy (GoalCapture): the surgeon shapes the tissue, the
+/// view is captured as the goal, the arm returns to its start, autonomy starts on it.
+struct CaptureStep {
+  double teleop_s{1.0};          ///< the surgeon drives this long before the capture [s]
+  std::string return_mode{"move"};  ///< move: on move_cp; surgeon: the script waits for it; none
+  std::string directory;         ///< where goal-NNN.pcd go (default OUT/goals; relative to OUT)
+};
+
 struct HeadlessScript {
   std::string file;
   std::string config;      ///< config file (default: the default config)
@@ -44,6 +52,11 @@ struct HeadlessScript {
   std::string goal;  ///< backend dvrk: the goal cloud (PCD/PLY, base frame; relative to the script)
   std::vector<Eigen::Vector3d>
       grasps_m;  ///< backend dvrk: grasp point per autonomous arm [m, base frame]
+  std::optional<CaptureStep> capture;  ///< capture the goal at the robot first
+  /// A trial list of captured goals (files, or directories of goal-*.pcd, relative to the
+  /// script): for each, the arm returns to the goal's start pose and an episode runs on it
+  /// in OUT/<goal name>/; OUT/trials.json sums them up.
+  std::vector<std::string> goals;
   long trial_seed{1};
   std::string surgeon{"simulated"};  ///< simulated | none | scripted
   double acknowledge_after_s{1.0};   ///< simulated surgeon: answers a request after this [s]
@@ -65,6 +78,8 @@ struct HeadlessResult {
   std::vector<std::string> failures;  ///< each failed expectation, in words
   std::string summary_path;
   std::string record_path;
+  std::string captured_goal;  ///< the goal file written by the capture step, if any
+  std::vector<std::string> trial_records;  ///< a trial list: each goal's episode record
   int interrupted_by{0};  ///< the signal (SIGINT, SIGTERM) that ended the run early, or 0
 };
 

@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/meta_policy.h"
 #include "tissueguard/core/policy.h"
@@ -129,6 +130,9 @@ class Session {
 /// message when the shipped ensemble is missing.
 std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
                                                const Backend* backend = nullptr);
+
+/// The pre-processing of the servo loop, from its settings (goal capture uses the same).
+cloud::PreprocessOptions preprocess_options(const config::CloudSettings& settings);
 
 /// Resolves a path from the config relative to the source tree when it is not absolute
 /// and does not exist relative to the working directory.

@@ -27,6 +27,14 @@ struct SurgeonInputSettings {
   bool presence_required{false};   ///< acknowledge only while the operator is present
 };
 
+/// Goal capture at the robot (docs/dvrk.md): the setup state before autonomy.
+struct CaptureSettings {
+  std::string directory{"goals"};    ///< where captured goals are written (goal-NNN.pcd)
+  double max_return_m{0.15};         ///< the largest return to the start pose done on move_cp [m] (dvrk.yaml: 0.06)
+  double return_tolerance_m{0.002};  ///< back at the start when the tool is this close [m]
+  double return_timeout_s{30.0};     ///< a return that takes longer is stopped and held [s]
+};
+
 /// The servo loop, the supervisor and the episode record.
 struct ServoSettings {
   MetaPolicyConfig meta;
@@ -36,6 +44,7 @@ struct ServoSettings {
   StepLimits limits;
   CloudSettings cloud;
   SurgeonInputSettings surgeon;
+  CaptureSettings capture;
   double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
   int max_steps{20};               ///< step limit per episode
   double success_chamfer_mm{1.5};  ///< success: full-resolution mean symmetric Chamfer below this [mm]
