@@ -8,6 +8,7 @@ scenario: config/scenarios/default.yaml  # trial description for the sim backend
 
 servo:
   meta_policy:
+    requests: thresholds             # thresholds: request on a violation | never: the policy alone | always: request at every checked step (u(t) is checked and recorded either way)
     mode: position                   # which slope components are thresholded: position | rotation | both (request when both violate) | either (request when any violates; the paper's "Both" column)
     steps: first                     # which steps are checked: first (t = 1, the paper) | every | list
     step_list: []                    # steps checked when steps = list [step numbers >= 1]

@@ -1,5 +1,5 @@
 # hw: the Arm / DepthCamera / Teleop interfaces and their backends.
-add_library(tg_hw src/arm.cpp)
+add_library(tg_hw src/arm.cpp src/command_gate.cpp src/handover.cpp)
 target_include_directories(tg_hw PUBLIC include)
 target_link_libraries(tg_hw PUBLIC tg_core PRIVATE tg_warnings)
 

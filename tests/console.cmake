@@ -7,7 +7,7 @@ if(TARGET tg_ui)
   tg_test(console_widgets LIBS tg_ui tg_render LABELS console TIMEOUT 60)
   tg_test(console_header LIBS tg_ui LABELS console TIMEOUT 60)
   add_executable(console_fake ${CMAKE_CURRENT_SOURCE_DIR}/console_fake_main.cpp)
-  target_link_libraries(console_fake PRIVATE tg_ui tg_warnings)
+  target_link_libraries(console_fake PRIVATE tg_ui tg_render tg_warnings)
   set_target_properties(console_fake PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   tg_test(console_tmux LABELS console integration TIMEOUT 240)
   target_compile_definitions(console_tmux_test PRIVATE

@@ -43,7 +43,7 @@ fs::path fresh(const std::string& n) {
 
 TEST_CASE("the same seed gives bit-identical samples; another seed gives others") {
   const auto sc = scenario();
-  config::SimSettings sim;
+  hw::SimSettings sim;
   SampleGenerator a(sc, sim, small()), b(sc, sim, small());
   std::vector<io::Sample> sa, sb;
   std::string ra, rb;
@@ -71,7 +71,7 @@ TEST_CASE("the same seed gives bit-identical samples; another seed gives others"
 
 TEST_CASE("samples are well-formed: finite, the manipulation channel marks the grasp, a rotation") {
   const auto sc = scenario();
-  SampleGenerator gen(sc, config::SimSettings{}, small());
+  SampleGenerator gen(sc, hw::SimSettings{}, small());
   std::vector<io::Sample> s;
   std::string reason;
   int groups = 0;
@@ -102,7 +102,7 @@ TEST_CASE("samples are well-formed: finite, the manipulation channel marks the g
 
 TEST_CASE("a group is two-sided: back towards the start, both ways around the goal, and zero targets") {
   const auto sc = scenario();
-  SampleGenerator gen(sc, config::SimSettings{}, small());
+  SampleGenerator gen(sc, hw::SimSettings{}, small());
   std::vector<io::Sample> s;
   std::string reason;
   for (std::uint64_t g = 0; g < 6 && s.empty(); ++g) gen.group(3, g, s, reason);
@@ -130,7 +130,7 @@ TEST_CASE("a group is two-sided: back towards the start, both ways around the go
   one.excursions = 0;
   one.backward_pairs = false;
   one.zero_pairs = false;
-  SampleGenerator ref(sc, config::SimSettings{}, one);
+  SampleGenerator ref(sc, hw::SimSettings{}, one);
   std::vector<io::Sample> r;
   for (std::uint64_t g = 0; g < 6 && r.empty(); ++g) ref.group(3, g, r, reason);
   REQUIRE_FALSE(r.empty());
@@ -140,7 +140,7 @@ TEST_CASE("a group is two-sided: back towards the start, both ways around the go
 
 TEST_CASE("two shards together and an interrupted, resumed run give the same files") {
   const auto sc = scenario();
-  config::SimSettings sim;
+  hw::SimSettings sim;
   DatagenOptions o;
   o.count = 120;  // a two-sided group holds about 25 samples: several groups per shard
   o.seed = 5;
@@ -210,7 +210,7 @@ TEST_CASE("the datagen command rejects bad usage with exit status 2 and document
 
 TEST_CASE("a run that disagrees with the directory's dataset.yaml is refused naming the conflict") {
   const auto sc = scenario();
-  config::SimSettings sim;
+  hw::SimSettings sim;
   DatagenOptions o;
   o.count = 12;
   o.seed = 3;
@@ -251,7 +251,7 @@ TEST_CASE("a run that disagrees with the directory's dataset.yaml is refused nam
 }
 
 TEST_CASE("shards of different scenarios join one dataset and every scenario id is declared") {
-  config::SimSettings sim;
+  hw::SimSettings sim;
   DatagenOptions o;
   o.count = 8;
   o.seed = 2;

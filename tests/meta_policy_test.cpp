@@ -60,3 +60,22 @@ TEST_CASE("mode names round-trip and unknown names are a config error") {
     CHECK(threshold_mode_from_string(to_string(m)) == m);
   CHECK_THROWS_AS(threshold_mode_from_string("positional"), ConfigError);
 }
+
+TEST_CASE("requests: never is the policy alone and always requests at every checked step, both recorded") {
+  MetaPolicyConfig never = paper(ThresholdMode::kPosition);
+  never.requests = RequestRule::kNever;
+  auto d = decide(never, 1, VarianceSlope{5.0, 5.0});  // the thresholds would request
+  CHECK(d.checked);
+  CHECK(d.position_violated);
+  CHECK_FALSE(d.request);
+  CHECK(d.reason.find("would request; requests: never") != std::string::npos);
+  MetaPolicyConfig always = paper(ThresholdMode::kPosition);
+  always.requests = RequestRule::kAlways;
+  d = decide(always, 1, VarianceSlope{-5.0, -5.0});  // the thresholds would continue
+  CHECK(d.request);
+  CHECK_FALSE(d.position_violated);
+  d = decide(always, 2, VarianceSlope{-5.0, -5.0});  // not a checked step (steps: first)
+  CHECK_FALSE(d.request);
+  CHECK(request_rule_from_string("never") == RequestRule::kNever);
+  CHECK_THROWS_AS(request_rule_from_string("sometimes"), ConfigError);
+}

@@ -8,7 +8,7 @@ if(TARGET tg_hw_ros1)
     if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${unit}_test.cpp)
       continue()
     endif()
-    tg_test(${unit} LIBS tg_hw_ros1 tg_crtk_msgs LABELS ros1 TIMEOUT 180)
+    tg_test(${unit} LIBS tg_hw_ros1 tg_crtk_msgs tg_config LABELS ros1 TIMEOUT 180)
     target_compile_definitions(${unit}_test PRIVATE
       TG_FAKE_DVRK="$<TARGET_FILE:fake_dvrk>" TG_CRTK_PYTHONPATH="${TG_CRTK_PYTHONPATH}")
     target_include_directories(${unit}_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fake_dvrk

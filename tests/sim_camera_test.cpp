@@ -116,7 +116,7 @@ TEST_CASE("depth noise and drop-outs follow the sensor model") {
 TEST_CASE("camera faults: drop-out empties, freeze repeats, latency delays") {
   auto sc = tissueguard::config::load_scenario(std::string(TG_SOURCE_DIR) +
                                                "/config/scenarios/default.yaml");
-  tissueguard::config::SimSettings sim;
+  tissueguard::hw::SimSettings sim;
   auto be = make_sim_backend(sc, sim, 3);
   auto& cam = be->camera();
   CHECK_FALSE(cam.latest().has_value());  // nothing before the first trigger
@@ -151,7 +151,7 @@ TEST_CASE("camera faults: drop-out empties, freeze repeats, latency delays") {
 TEST_CASE("the goal frame shows the tissue moved by the goal motion") {
   auto sc = tissueguard::config::load_scenario(std::string(TG_SOURCE_DIR) +
                                                "/config/scenarios/default.yaml");
-  tissueguard::config::SimSettings sim;
+  tissueguard::hw::SimSettings sim;
   sim.depth_noise_m = 0;
   sim.dropout_fraction = 0;
   auto be = make_sim_backend(sc, sim, 5);
@@ -185,7 +185,7 @@ TEST_CASE("every shipped scenario builds a trial whose goal differs from its sta
     if (e.path().extension() != ".yaml") continue;
     CAPTURE(e.path().string());
     const auto sc = tissueguard::config::load_scenario(e.path().string());
-    tissueguard::config::SimSettings sim;
+    tissueguard::hw::SimSettings sim;
     auto be = make_sim_backend(sc, sim, 1);
     CHECK(be->arm_count() == (sc.bimanual() ? 2 : 1));
     CHECK((be->second_arm() != nullptr) == sc.bimanual());

@@ -37,6 +37,22 @@ bool is_checked_step(const MetaPolicyConfig& config, int step) {
   return false;
 }
 
+const char* to_string(RequestRule rule) {
+  switch (rule) {
+    case RequestRule::kThresholds: return "thresholds";
+    case RequestRule::kNever: return "never";
+    case RequestRule::kAlways: return "always";
+  }
+  return "?";
+}
+
+RequestRule request_rule_from_string(const std::string& text) {
+  if (text == "thresholds") return RequestRule::kThresholds;
+  if (text == "never") return RequestRule::kNever;
+  if (text == "always") return RequestRule::kAlways;
+  throw ConfigError("requests: '" + text + "' is not one of thresholds, never, always");
+}
+
 Decision decide(const MetaPolicyConfig& config, int step, const std::optional<VarianceSlope>& u) {
   Decision d;
   d.step = step;
@@ -53,12 +69,20 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
     case ThresholdMode::kBoth: d.request = d.position_violated && d.rotation_violated; break;
     case ThresholdMode::kEither: d.request = d.position_violated || d.rotation_violated; break;
   }
+  const bool by_thresholds = d.request;
+  if (config.requests == RequestRule::kNever) d.request = false;
+  if (config.requests == RequestRule::kAlways) d.request = true;
   char buf[256];
   std::snprintf(buf, sizeof buf, "u_p(%d)=%+.4f mm^2 %s %.4f, u_R(%d)=%+.4f rad %s %.4f [%s]: %s",
                 step, u->position_mm2, d.position_violated ? ">" : "<=",
                 config.position_threshold_mm2, step, u->rotation_rad,
                 d.rotation_violated ? ">" : "<=", config.rotation_threshold_rad,
-                to_string(config.mode), d.request ? "request intervention" : "continue");
+                to_string(config.mode),
+                config.requests == RequestRule::kNever
+                    ? (by_thresholds ? "would request; requests: never, continue" : "continue (requests: never)")
+                : config.requests == RequestRule::kAlways ? "request intervention (requests: always)"
+                : d.request                               ? "request intervention"
+                                                          : "continue");
   d.reason = buf;
   return d;
 }

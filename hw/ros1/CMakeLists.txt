@@ -81,7 +81,7 @@ add_library(tg_hw_ros1
   src/supervision_publisher.cpp
   src/ros1_backend.cpp)
 target_include_directories(tg_hw_ros1 PUBLIC include PRIVATE src)
-target_link_libraries(tg_hw_ros1 PUBLIC tg_hw tg_config PRIVATE tg_crtk_msgs Threads::Threads tg_warnings)
+target_link_libraries(tg_hw_ros1 PUBLIC tg_hw PRIVATE tg_crtk_msgs Threads::Threads tg_warnings)
 if(TG_ROSBAG_INCLUDE AND TG_ROSBAG_LIB AND TG_ROSBAG_STORAGE_LIB AND TG_CONSOLE_BRIDGE_LIB
    AND TG_PLUGINLIB_INCLUDE AND TG_CLASS_LOADER_INCLUDE AND TG_RCPPUTILS_INCLUDE
    AND TG_RCUTILS_INCLUDE AND TG_AMENT_INDEX_INCLUDE)

@@ -15,8 +15,8 @@
 
 namespace tg_test {
 
-inline tissueguard::config::RosSettings fake_settings() {
-  tissueguard::config::RosSettings s;
+inline tissueguard::hw::RosSettings fake_settings() {
+  tissueguard::hw::RosSettings s;
   s.master_uri = graph().uri();
   s.node_name = "tissueguard_test";
   s.connect_timeout_s = 10.0;

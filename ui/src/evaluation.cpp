@@ -117,34 +117,22 @@ struct EpisodeFacts {
 };
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
+  const io::EpisodeSummary& s = h.summary;
+  auto opt = [](double v) { return std::isfinite(v) ? std::optional<double>(v) : std::nullopt; };
   EpisodeFacts f;
-  std::ifstream in(h.summary_path);
-  json s = json::parse(in);
-  f.success = s["success"].is_boolean() && s["success"].get<bool>();
-  f.distance_mm = s["final_distance_mm"].is_number() ? s["final_distance_mm"].get<double>() : NAN;
-  auto number = [&s](const char* k) {
-    return s.contains(k) && s[k].is_number() ? std::optional<double>(s[k].get<double>()) : std::nullopt;
-  };
-  f.sampled_mm = number("final_distance_sampled_mm");
-  f.node_mm = number("final_node_distance_mm");
-  f.floor_mm = number("camera_floor_mm");
-  f.floor_sampled_mm = number("camera_floor_sampled_mm");
-  f.steps = s.value("steps", 0);
-  f.torn = s.value("tissue_torn", false);
-  for (const auto& t : s.value("handover", json::array()))
-    if (t.value("event", "") == "converged") f.converged = true;
-  for (const auto& l : io::read_episode_record(h.record_path)) {
-    if (l.value("kind", "") != "step") continue;
-    const int t = l.value("t", -1);
-    if (t == 0 && !f.var0_p) {
-      f.var0_p = l["var_p_mm2"].get<double>();
-      f.var0_r = l["var_r_rad"].get<double>();
-    }
-    if (t == 1 && !f.u1_p && l["u_p_mm2"].is_number()) {
-      f.u1_p = l["u_p_mm2"].get<double>();
-      f.u1_r = l["u_r_rad"].get<double>();
-    }
-  }
+  f.success = s.success.value_or(false);
+  f.distance_mm = s.final_distance_mm;
+  f.sampled_mm = opt(s.final_distance_sampled_mm);
+  f.node_mm = opt(s.final_node_distance_mm);
+  f.floor_mm = opt(s.camera_floor_mm);
+  f.floor_sampled_mm = opt(s.camera_floor_sampled_mm);
+  f.steps = s.steps;
+  f.torn = s.tissue_torn;
+  f.converged = s.converged();
+  f.var0_p = opt(s.var0_p_mm2);
+  f.var0_r = opt(s.var0_r_rad);
+  f.u1_p = opt(s.u1_p_mm2);
+  f.u1_r = opt(s.u1_r_rad);
   return f;
 }
 
@@ -160,10 +148,8 @@ HeadlessScript trial_script(long seed, bool with_meta) {
 }
 
 config::AppConfig alone_config(config::AppConfig cfg) {
-  // The policy alone: a meta-policy that can never request (thresholds above any slope).
-  cfg.servo.meta.mode = ThresholdMode::kBoth;
-  cfg.servo.meta.position_threshold_mm2 = 1e6;
-  cfg.servo.meta.rotation_threshold_rad = 10;
+  // The policy alone: the meta-policy checks and records, and never requests.
+  cfg.servo.meta.requests = RequestRule::kNever;
   return cfg;
 }
 
@@ -649,11 +635,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           // request on the simulated surgeon finishes the task. The meta-policy requests at
           // t = 1 whatever the thresholds (a request-everything meta-policy makes the run).
           config::AppConfig sys_cfg = cfg;
-          if (!r.requested) {
-            sys_cfg.servo.meta.mode = ThresholdMode::kEither;
-            sys_cfg.servo.meta.position_threshold_mm2 = -1e6;
-            sys_cfg.servo.meta.rotation_threshold_rad = -10;
-          }
+          if (!r.requested) sys_cfg.servo.meta.requests = RequestRule::kAlways;
           auto sys = run_headless(trial_script(job.seed, true), sys_cfg, r.run_dir + "/system");
           auto fs_ = read_facts(sys);
           r.surgeon_success = fs_.success;

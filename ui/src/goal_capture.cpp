@@ -331,12 +331,26 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose, co
   be.arm->command({hw::CommandKind::kMove, pose});
   be.arm->write();
   const double tol = cfg.servo.capture.return_tolerance_m;
+  int resent = 0;
+  double idle_since = -1;
   for (;;) {
     pause();
     const hw::ArmState st = be.arm->state();
     if (!st.error.empty()) throw HardwareError(why + ": " + st.error);
     const double left = (st.measured.position_m - pose.position_m).norm();
     if (!st.busy && left <= tol) return;
+    // A trajectory that ended short: a hold sent just before (the last episode's, on
+    // another topic, so it may arrive after the move) cancelled it. Send it again, twice at most.
+    if (st.busy) {
+      idle_since = -1;
+    } else if (idle_since < 0) {
+      idle_since = waited();
+    } else if (waited() - idle_since > 0.5 && resent < 2) {
+      ++resent;
+      idle_since = -1;
+      be.arm->command({hw::CommandKind::kMove, pose});
+      be.arm->write();
+    }
     if (waited() > cfg.servo.capture.return_timeout_s) {
       be.arm->command({hw::CommandKind::kHold, st.measured});
       be.arm->write();

@@ -280,14 +280,12 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
                            const SessionOptions& so, const std::string& captured,
                            const volatile std::sig_atomic_t* interrupt) {
   const std::string& out_dir = so.run_dir;
-  auto policy = load_configured_policy(cfg, &be);
-  Session session(cfg, std::move(be), std::move(policy), so);
+  auto opened = open_session(cfg, std::move(be), so);
+  Session& session = *opened;
+  SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s, script.hand_back_after_teleop,
+                         script.teleop_for_s});
 
   std::vector<ScriptEvent> events = script.events;
-  double requested_at = -1;
-  double teleop_at = -1;
-  bool any_request = false;
-  int steps_at_request = -1;
   // An interrupt ends the run between ticks, with the arm held and a summary that says so.
   auto interrupted = [interrupt] { return interrupt ? static_cast<int>(*interrupt) : 0; };
   for (int i = 0; i < script.max_ticks && !interrupted(); ++i) {
@@ -311,22 +309,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
         session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack, e.pressed);
       else if (e.action == "presence") session.set_operator_present(e.present);
     }
-    const SupervisorState st = session.state();
-    if (st == SupervisorState::kRequested) {
-      if (requested_at < 0) requested_at = now;
-      if (!any_request) steps_at_request = session.step();
-      any_request = true;
-      if (script.surgeon == "simulated" && now - requested_at >= script.acknowledge_after_s)
-        session.acknowledge();
-    } else {
-      requested_at = -1;
-    }
-    if (st == SupervisorState::kTeleop) {
-      if (teleop_at < 0) teleop_at = now;
-      if (script.hand_back_after_teleop && now - teleop_at >= script.teleop_for_s) session.hand_back();
-    } else {
-      teleop_at = -1;
-    }
+    surgeon.before_tick(session);
     if (!session.tick()) break;
   }
 
@@ -335,11 +318,12 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   if (r.interrupted_by) session.interrupt(r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM");
   r.record_path = session.record_path();
   r.summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
-  nlohmann::json summary = nlohmann::json::parse(session.summary_json());
+  r.summary = session.summary();
+  if (r.interrupted_by) r.summary.interrupted = r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM";
+  nlohmann::json summary = io::to_json(r.summary);
   summary["script"] = script.file;
   if (!captured.empty()) summary["captured_goal"] = captured;
   summary["ticks_bounded"] = !session.finished() && !r.interrupted_by;
-  if (r.interrupted_by) summary["interrupted"] = r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM";
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {
@@ -357,29 +341,28 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
     r.failures.push_back(what);
   };
   const auto& x = script.expect;
-  const bool requested = !summary["requested_at_step"].is_null();
+  const bool requested = r.summary.requested_at_step.has_value();
   if (x.request && *x.request != requested)
     fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " + (requested ? "one" : "none"));
-  if (x.request_by_step && (!requested || summary["requested_at_step"].get<int>() > *x.request_by_step))
+  if (x.request_by_step && (!requested || *r.summary.requested_at_step > *x.request_by_step))
     fail("expected a request by step " + std::to_string(*x.request_by_step));
   const std::string final_state = to_string(session.state());
   if (x.final_state && *x.final_state != final_state)
     fail("expected final state " + *x.final_state + ", got " + final_state);
   if (x.success) {
-    if (summary["success"].is_null()) fail("expected success to be known");
-    else if (summary["success"].get<bool>() != *x.success)
+    if (!r.summary.success) fail("expected success to be known");
+    else if (*r.summary.success != *x.success)
       fail(std::string("expected ") + (*x.success ? "success" : "failure"));
   }
   if (x.hold_reason_contains) {
     bool found = false;
-    for (const auto& h : summary["handover"])
-      if (h["to"] == "HOLD" && h["reason"].get<std::string>().find(*x.hold_reason_contains) != std::string::npos)
-        found = true;
+    for (const auto& h : r.summary.handover)
+      if (h.to == "HOLD" && h.reason.find(*x.hold_reason_contains) != std::string::npos) found = true;
     if (!found) fail("expected a HOLD whose reason contains '" + *x.hold_reason_contains + "'");
   }
-  if (x.max_steps_after_request && any_request &&
-      session.step() - steps_at_request > *x.max_steps_after_request)
-    fail("autonomous steps after the request: " + std::to_string(session.step() - steps_at_request));
+  if (x.max_steps_after_request && surgeon.requested() &&
+      session.step() - surgeon.steps_at_first_request() > *x.max_steps_after_request)
+    fail("autonomous steps after the request: " + std::to_string(session.step() - surgeon.steps_at_first_request()));
   summary["expectations_met"] = r.expectations_met;
   summary["expectation_failures"] = r.failures;
   io::write_file(r.summary_path, summary.dump(2) + "\n");
@@ -421,12 +404,12 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
     SessionOptions tso = so;
     tso.run_dir = (fs::path(out_dir) / fs::path(f).stem()).string();
     HeadlessResult r = run_episode(script, cfg, trial, tso, "", interrupt);
-    const nlohmann::json summary = nlohmann::json::parse(std::ifstream(r.summary_path));
+    const nlohmann::json summary = io::to_json(r.summary);
     trials.push_back({{"goal", f},
                       {"record", r.record_path},
-                      {"success", summary.value("success", nlohmann::json())},
-                      {"final_distance_mm", summary.value("final_distance_mm", nlohmann::json())},
-                      {"requested_at_step", summary.value("requested_at_step", nlohmann::json())},
+                      {"success", summary["success"]},
+                      {"final_distance_mm", summary["final_distance_mm"]},
+                      {"requested_at_step", summary["requested_at_step"]},
                       {"expectations_met", r.expectations_met}});
     all.trial_records.push_back(r.record_path);
     all.record_path = r.record_path;

@@ -16,6 +16,7 @@
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/episode_schema.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/io/frame_log.h"
 #include "tissueguard/ui/oracle_policy.h"
@@ -197,7 +198,10 @@ struct Session::Impl {
   bool tissue_torn{false};  // sim ground truth, reported in the summary
   double final_reference_m{std::nan("")};
   std::optional<int> requested_at_step;
-  json handovers = json::array();
+  std::vector<io::HandoverRecord> handovers;
+  // Detection's inputs: the first autonomous segment's Var(0) and u(1).
+  double var0_p_mm2{std::nan("")}, var0_r_rad{std::nan("")};
+  double u1_p_mm2{std::nan("")}, u1_r_rad{std::nan("")};
   bool autonomous_motion{false};
 
   double now() const { return be.now_s ? be.now_s() : 0.0; }
@@ -268,8 +272,7 @@ struct Session::Impl {
     const S to = sup.state();
     const std::string text = std::string(to_string(from)) + " -> " + to_string(to) + ": " + reason;
     event(text);
-    handovers.push_back({{"step", step}, {"from", to_string(from)}, {"to", to_string(to)},
-                         {"event", to_string(ev)}, {"reason", reason}, {"time_s", now()}});
+    handovers.push_back({step, to_string(from), to_string(to), to_string(ev), reason, now()});
     write_record({{"kind", "transition"}, {"time_s", now()}, {"step", step},
                   {"from", to_string(from)}, {"to", to_string(to)}, {"event", to_string(ev)},
                   {"reason", reason}});
@@ -525,7 +528,7 @@ struct Session::Impl {
                   why.c_str(), success ? (*success ? "success" : "failure") : "unknown",
                   final_distance_mm, cfg.servo.success_chamfer_mm);
     event(buf);
-    write_record({{"kind", "summary"}, {"summary", summary()}});
+    write_record({{"kind", "summary"}, {"summary", io::to_json(summary())}});
     std::lock_guard<std::mutex> lock(mutex);
     snap.finished = true;
     snap.success = success;
@@ -534,25 +537,28 @@ struct Session::Impl {
     ++snap.revision;
   }
 
-  json summary() const {
-    auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-    json s = {{"scenario", opt.scenario_name},
-              {"steps", step},
-              {"requested_at_step", requested_at_step ? json(*requested_at_step) : json(nullptr)},
-              {"handover", handovers},
-              {"success", success ? json(*success) : json(nullptr)},
-              {"success_measure", "final_distance_mm < success_chamfer_mm"},
-              {"success_chamfer_mm", cfg.servo.success_chamfer_mm},
-              {"final_distance_mm", num(final_distance_mm)},
-              {"final_distance_sampled_mm", num(final_distance_sampled_mm)},
-              {"final_node_distance_mm", num(final_node_distance_mm)},
-              {"final_frame_index", final_frame_index >= 0 ? json(final_frame_index) : json(nullptr)},
-              {"camera_floor_mm", num(camera_floor_mm)},
-              {"camera_floor_sampled_mm", num(camera_floor_sampled_mm)},
-              {"final_reference_distance_m", num(final_reference_m)},
-              {"final_state", to_string(sup.state())},
-              {"tissue_torn", tissue_torn},
-              {"record", record_path}};
+  io::EpisodeSummary summary() const {
+    io::EpisodeSummary s;
+    s.scenario = opt.scenario_name;
+    s.steps = step;
+    s.requested_at_step = requested_at_step;
+    s.handover = handovers;
+    s.success = success;
+    s.success_chamfer_mm = cfg.servo.success_chamfer_mm;
+    s.final_distance_mm = final_distance_mm;
+    s.final_distance_sampled_mm = final_distance_sampled_mm;
+    s.final_node_distance_mm = final_node_distance_mm;
+    s.final_frame_index = final_frame_index;
+    s.camera_floor_mm = camera_floor_mm;
+    s.camera_floor_sampled_mm = camera_floor_sampled_mm;
+    s.final_reference_distance_m = final_reference_m;
+    s.final_state = to_string(sup.state());
+    s.tissue_torn = tissue_torn;
+    s.record = record_path;
+    s.var0_p_mm2 = var0_p_mm2;
+    s.var0_r_rad = var0_r_rad;
+    s.u1_p_mm2 = u1_p_mm2;
+    s.u1_r_rad = u1_r_rad;
     return s;
   }
 
@@ -656,6 +662,14 @@ struct Session::Impl {
     json grasp_list = json::array();
     for (const auto& g : grasps) grasp_list.push_back({g.x(), g.y(), g.z()});
     line["grasps_m"] = grasp_list;
+    if (t == 0 && std::isnan(var0_p_mm2)) {
+      var0_p_mm2 = est.var_position_mm2;
+      var0_r_rad = est.var_rotation_rad;
+    }
+    if (t == 1 && u && std::isnan(u1_p_mm2)) {
+      u1_p_mm2 = u->position_mm2;
+      u1_r_rad = u->rotation_rad;
+    }
     {
       std::lock_guard<std::mutex> lock(mutex);
       snap.frame_age_s = age;
@@ -889,19 +903,27 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   std::filesystem::create_directories(m.opt.run_dir);
   m.record_path = (std::filesystem::path(m.opt.run_dir) / "episode.jsonl").string();
   m.record = std::make_unique<io::EpisodeRecordWriter>(m.record_path);
-  json header = {{"kind", "header"}, {"format", "tissueguard-episode/1"},
-                 {"config_file", m.cfg.source_file}, {"backend", m.be.kind},
-                 {"backend_description", m.be.description}, {"scenario", m.opt.scenario_name},
-                 {"trial_seed", m.opt.backend.trial_seed}, {"policy", m.policy->describe()},
-                 {"goal_file", m.be.goal_file}, {"goal_captured_at", m.be.goal_captured_at},
-                 {"points", m.policy->points()}, {"members", m.policy->members()},
-                 {"meta_policy", {{"mode", to_string(m.cfg.servo.meta.mode)},
-                                  {"position_threshold_mm2", m.cfg.servo.meta.position_threshold_mm2},
-                                  {"rotation_threshold_rad", m.cfg.servo.meta.rotation_threshold_rad}}},
-                 {"limits", {{"max_translation_m", m.cfg.servo.limits.max_translation_m},
-                             {"max_rotation_rad", m.cfg.servo.limits.max_rotation_rad}}},
-                 {"max_steps", m.cfg.servo.max_steps}, {"termination_mm", m.cfg.servo.termination_mm},
-                 {"success_chamfer_mm", m.cfg.servo.success_chamfer_mm}};
+  io::EpisodeHeader h;
+  h.config_file = m.cfg.source_file;
+  h.backend = m.be.kind;
+  h.backend_description = m.be.description;
+  h.scenario = m.opt.scenario_name;
+  h.trial_seed = m.opt.backend.trial_seed;
+  h.policy = m.policy->describe();
+  h.points = m.policy->points();
+  h.members = m.policy->members();
+  h.meta_requests = to_string(m.cfg.servo.meta.requests);
+  h.meta_mode = to_string(m.cfg.servo.meta.mode);
+  h.position_threshold_mm2 = m.cfg.servo.meta.position_threshold_mm2;
+  h.rotation_threshold_rad = m.cfg.servo.meta.rotation_threshold_rad;
+  h.max_translation_m = m.cfg.servo.limits.max_translation_m;
+  h.max_rotation_rad = m.cfg.servo.limits.max_rotation_rad;
+  h.max_steps = m.cfg.servo.max_steps;
+  h.termination_mm = m.cfg.servo.termination_mm;
+  h.success_chamfer_mm = m.cfg.servo.success_chamfer_mm;
+  h.goal_file = m.be.goal_file;
+  h.goal_captured_at = m.be.goal_captured_at;
+  const json header = io::to_json(h);
   m.record->write(header);
   m.mirror(header);
   m.frames = std::make_unique<io::FrameLogWriter>(
@@ -1007,9 +1029,9 @@ void Session::interrupt(const std::string& reason) {
   Impl& m = *impl_;
   if (m.finished) return;
   m.transition(E::kFault, "interrupted: " + reason);
-  json s = m.summary();
-  s["interrupted"] = reason;
-  m.write_record({{"kind", "summary"}, {"summary", s}});
+  io::EpisodeSummary s = m.summary();
+  s.interrupted = reason;
+  m.write_record({{"kind", "summary"}, {"summary", io::to_json(s)}});
 }
 
 void Session::set_screen_hold(bool held) {
@@ -1050,11 +1072,38 @@ std::string Session::write_state_json(const std::string& path) const {
   return path;
 }
 
-std::string Session::summary_json() const { return impl_->summary().dump(2); }
+io::EpisodeSummary Session::summary() const { return impl_->summary(); }
 SupervisorState Session::state() const { return impl_->sup.state(); }
 int Session::step() const { return impl_->step; }
 bool Session::finished() const { return impl_->finished; }
 const std::string& Session::record_path() const { return impl_->record_path; }
 double Session::now_s() const { return impl_->now(); }
+
+std::unique_ptr<Session> open_session(const config::AppConfig& cfg, Backend be, const SessionOptions& so) {
+  auto policy = load_configured_policy(cfg, &be);
+  return std::make_unique<Session>(cfg, std::move(be), std::move(policy), so);
+}
+
+std::unique_ptr<Session> open_session(const config::AppConfig& cfg, const SessionOptions& so) {
+  return open_session(cfg, make_backend(cfg, so.backend), so);
+}
+
+void SurgeonDriver::before_tick(Session& session) {
+  const double now = session.now_s();
+  const SupervisorState st = session.state();
+  if (st == SupervisorState::kRequested) {
+    if (requested_at_ < 0) requested_at_ = now;
+    if (steps_at_first_request_ < 0) steps_at_first_request_ = session.step();
+    if (o_.answers && now - requested_at_ >= o_.acknowledge_after_s) session.acknowledge();
+  } else {
+    requested_at_ = -1;
+  }
+  if (st == SupervisorState::kTeleop) {
+    if (teleop_at_ < 0) teleop_at_ = now;
+    if (o_.hand_back && now - teleop_at_ >= o_.teleop_for_s) session.hand_back();
+  } else {
+    teleop_at_ = -1;
+  }
+}
 
 }  // namespace tissueguard::ui

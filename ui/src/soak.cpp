@@ -50,22 +50,15 @@ SoakEpisode run_one(const config::AppConfig& cfg, int index, const std::string& 
   so.backend.trial_seed = static_cast<std::uint64_t>(e.trial_seed);
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP
   {
-    Backend be = make_backend(cfg, so.backend);
-    auto policy = load_configured_policy(cfg, &be);
-    Session session(cfg, std::move(be), std::move(policy), so);
-    double requested_at = -1;
+    auto opened = open_session(cfg, so);
+    Session& session = *opened;
+    SurgeonDriver surgeon({true, o.acknowledge_after_s, false, 0});
     for (e.ticks = 0; e.ticks < o.tick_bound; ++e.ticks) {
-      const SupervisorState st = session.state();
-      if (st == SupervisorState::kRequested) {
-        e.requested = true;
-        if (requested_at < 0) requested_at = session.now_s();
-        if (session.now_s() - requested_at >= o.acknowledge_after_s) session.acknowledge();
-      } else {
-        requested_at = -1;
-      }
-      if (st == SupervisorState::kHold) e.held = true;
+      surgeon.before_tick(session);
+      if (session.state() == SupervisorState::kHold) e.held = true;
       if (!session.tick()) break;
     }
+    e.requested = surgeon.requested();
     const SessionSnapshot snap = session.snapshot();
     e.steps = session.step();
     e.final_state = to_string(session.state());

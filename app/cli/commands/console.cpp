@@ -93,8 +93,8 @@ int run(Args& args) {
     if (!setup.start) return setup.signal ? 128 + setup.signal : 0;
     ui::apply_goal_file(backend, setup.goal_file, so.backend.grasps_m);
   }
-  auto policy = ui::load_configured_policy(cfg, &backend);
-  ui::Session session(cfg, std::move(backend), std::move(policy), so);
+  auto opened = ui::open_session(cfg, std::move(backend), so);
+  ui::Session& session = *opened;
   session.set_screen_hold(true);  // until the console has drawn the state once
   session.start();
   ui::SessionPort<ui::Session> port(session);

@@ -13,6 +13,9 @@ void bind(Section& s, ServoSettings& v) {
     std::string mode = to_string(v.meta.mode);
     m.choice("mode", mode, {"position", "rotation", "both", "either"});
     v.meta.mode = threshold_mode_from_string(mode);
+    std::string requests = to_string(v.meta.requests);
+    m.choice("requests", requests, {"thresholds", "never", "always"});
+    v.meta.requests = request_rule_from_string(requests);
     std::string steps = "first";
     m.choice("steps", steps, {"first", "every", "list"});
     v.meta.steps = steps == "first" ? CheckSteps::kFirst

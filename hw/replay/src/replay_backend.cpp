@@ -5,6 +5,7 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/episode_schema.h"
 #include "tissueguard/io/frame_log.h"
 
 namespace tissueguard::hw::replay {
@@ -119,7 +120,7 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
   auto lines = io::read_episode_record(jsonl.string());
   if (lines.empty() || lines.front().value("kind", "") != "header")
     throw FormatError(jsonl.string() + ":1: not an episode record (no header line)");
-  impl_->scenario = lines.front().value("scenario", "");
+  impl_->scenario = io::header_from_json(lines.front(), jsonl.string() + ":1").scenario;
   impl_->frames = io::read_frame_log(frames.string());
   if (impl_->frames.empty()) throw FormatError(frames.string() + ": no goal frame");
   long number = 0;

@@ -12,19 +12,9 @@
 #include <thread>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/hw/command_gate.h"
 
 namespace tissueguard::hw::ros1 {
-
-const char* to_string(Handover h) {
-  switch (h) {
-    case Handover::kAutonomous: return "AUTONOMOUS";
-    case Handover::kReleasing: return "RELEASING";
-    case Handover::kHanding: return "HANDING";
-    case Handover::kTeleop: return "TELEOP";
-    case Handover::kHold: return "HOLD";
-  }
-  return "UNKNOWN";
-}
 
 namespace {
 
@@ -86,7 +76,17 @@ CrtkArm::CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options,
       options_(std::move(options)),
       interlock_(std::move(interlock)),
       bag_(std::move(bag)),
-      shared_(std::make_unique<Shared>()) {}
+      shared_(std::make_unique<Shared>()) {
+  HandoverSettings h;
+  h.release_by_unselect = options_.release_by_unselect;
+  h.timeout_s = options_.handover_timeout_s;
+  h.pair = options_.teleop_pair;
+  h.enabled_topic = "/" + options_.console_namespace + "/teleop/enabled";
+  h.enable_topic = options_.prefix + "/" + options_.console_namespace + "/teleop/enable";
+  handover_ = HandoverMachine(h);
+}
+
+HandoverSignals CrtkArm::signals() const { return {shared_->teleop_enabled, shared_->following}; }
 
 CrtkArm::~CrtkArm() {
   sub_measured_.shutdown();
@@ -283,7 +283,7 @@ void CrtkArm::activate() {
   // Autonomy starts with the console's teleop off and the pair not following.
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    phase_ = Handover::kTeleop;  // unknown: treat as the surgeon's until released
+    handover_.assume_teleop();  // unknown: treat as the surgeon's until released
   }
   while (!set_teleop(false)) {
     if (handover() == Handover::kHold) {
@@ -300,7 +300,7 @@ void CrtkArm::deactivate() {
   std::lock_guard<std::mutex> lock(mutex_);
   pending_ = ArmCommand{};
   pending_jaw_rad_.reset();
-  if (!options_.observe_only && phase_ == Handover::kAutonomous &&
+  if (!options_.observe_only && handover_.phase() == Handover::kAutonomous &&
       !shared_->following.value_or(false)) {
     publish_hold();
   }
@@ -316,8 +316,8 @@ ArmState CrtkArm::snapshot(double now) const {
   st.connected = shared_->measured_received_s >= 0.0 &&
                  now - shared_->measured_received_s <= options_.arm_timeout_s;
   st.teleop_following = shared_->following.value_or(false);
-  if (phase_ == Handover::kHold) {
-    st.error = "HOLD: " + hold_reason_;
+  if (handover_.phase() == Handover::kHold) {
+    st.error = "HOLD: " + handover_.hold_reason();
   } else if (!shared_->device_error.empty() && shared_->operating == OperatingState::kFault) {
     st.error = shared_->device_error;
   } else {
@@ -360,39 +360,26 @@ void CrtkArm::command_jaw(double angle_rad) {
 
 std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s,
                                             bool* as_move) const {
-  if (phase_ != Handover::kAutonomous) {
-    return std::string("hand-over phase is ") + to_string(phase_);
+  GateInputs in;
+  if (handover_.phase() != Handover::kAutonomous) {
+    in.not_ours = std::string("hand-over phase is ") + to_string(handover_.phase());
+  } else if (shared_->following.value_or(false)) {
+    in.not_ours = "teleop " + options_.teleop_pair + " is following";
   }
-  if (shared_->following.value_or(false)) {
-    return "teleop " + options_.teleop_pair + " is following";
-  }
-  if (!shared_->have_state || shared_->operating != OperatingState::kEnabled) {
-    return std::string("operating_state is ") + hw::to_string(shared_->operating);
-  }
-  if (!shared_->homed) return "arm is not homed";
-  if (shared_->measured_received_s < 0.0 ||
-      now_s - shared_->measured_received_s > options_.arm_timeout_s) {
-    return "measured_cp older than " + fmt(options_.arm_timeout_s, 2) + " s";
-  }
-  if (cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) {
-    const ArmLimits& l = options_.limits;
-    const Eigen::Vector3d& p = cmd.goal.position_m;
-    if ((p.array() < l.workspace_min_m.array()).any() ||
-        (p.array() > l.workspace_max_m.array()).any()) {
-      return "goal outside the workspace box";
-    }
-    // servo_cp must be tracked within one servo period: a jump near the arm's tracking
-    // limit faults it, so anything beyond max_step_m is left to the dVRK's planner. Measured
-    // from the newest measured_cp, not the one the goal was planned from: the arm may have
-    // moved since (e.g. the surgeon's last teleop motion).
-    const double step = (p - shared_->measured.position_m).norm();
-    const double angle = cmd.goal.orientation.normalized().angularDistance(
-        shared_->measured.orientation.normalized());
-    if (as_move) {
-      *as_move = options_.use_move_cp || cmd.kind == CommandKind::kMove ||
-                 step > l.max_step_translation_m || angle > l.max_step_rotation_rad;
-    }
-  }
+  in.have_state = shared_->have_state;
+  in.operating = shared_->operating;
+  in.homed = shared_->homed;
+  in.measured_age_s = shared_->measured_received_s < 0.0 ? -1.0 : now_s - shared_->measured_received_s;
+  in.measured = shared_->measured;
+  GateSettings gs;
+  gs.limits = options_.limits;
+  gs.max_measured_age_s = options_.arm_timeout_s;
+  // servo_cp must be tracked within one servo period: a jump near the arm's tracking limit
+  // faults it, so anything beyond max_step_m is left to the dVRK's planner (move_cp).
+  gs.always_move = options_.use_move_cp;
+  const GateVerdict v = gate_command(cmd, in, gs);
+  if (v.refusal) return v.refusal;
+  if (as_move) *as_move = v.as_move;
   if (interlock_) {
     if (auto why = interlock_(now_s)) return why;
   }
@@ -481,13 +468,6 @@ void CrtkArm::publish_unselect() {
   }
 }
 
-void CrtkArm::enter_hold(const std::string& reason) {
-  phase_ = Handover::kHold;
-  // Reported through state().error ("HOLD: ..."), which the console logs; nothing is
-  // printed here because stderr is the console's terminal.
-  hold_reason_ = reason;
-}
-
 void CrtkArm::write() {
   if (options_.observe_only || !active_) return;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -496,7 +476,7 @@ void CrtkArm::write() {
   const std::optional<double> jaw = pending_jaw_rad_;
   pending_jaw_rad_.reset();
   const double now = node_->now_s();
-  const bool ours = phase_ == Handover::kAutonomous && !shared_->following.value_or(false);
+  const bool ours = handover_.phase() == Handover::kAutonomous && !shared_->following.value_or(false);
 
   if (cmd.kind == CommandKind::kHold) {
     // Never send hold into the surgeon's teleoperation: it would fight the MTM.
@@ -575,79 +555,34 @@ bool CrtkArm::set_teleop(bool enabled) {
 }
 
 bool CrtkArm::poll_handover(bool to_teleop, double now_s) {
-  const Handover target = to_teleop ? Handover::kTeleop : Handover::kAutonomous;
-  const Handover moving = to_teleop ? Handover::kHanding : Handover::kReleasing;
-  if (phase_ == target) return true;
-  if (phase_ == Handover::kHold && hold_after_teleop_ == to_teleop) {
-    return false;  // this direction timed out: the operator resolves it (clear_hold)
-  }
-  if (phase_ != moving) {
-    // Start the sequence.
+  HandoverActions act;
+  const bool done = handover_.poll(to_teleop, signals(), now_s, act);
+  if (act.hold || act.select || act.enable_teleop || act.disable_teleop || act.unselect) {
+    // A new hand-over: nothing queued before it may go out after it.
     pending_ = ArmCommand{};
     pending_jaw_rad_.reset();
-    if (to_teleop) {
-      // Stop commanding, freeze the arm, select the pair and let the console drive it.
-      publish_hold();
-      publish_select();
-      publish_teleop_enable(true);
-    } else if (options_.release_by_unselect) {
-      publish_unselect();
-    } else {
-      publish_teleop_enable(false);
-    }
-    phase_ = moving;
-    phase_start_s_ = now_s;
-    hold_reason_.clear();
   }
-  bool done = false;
-  if (to_teleop) {
-    done = shared_->teleop_enabled.value_or(false);
-  } else {
-    // Released when the pair no longer streams servo_cp; a pair that never reported
-    // following has never streamed.
-    done = !shared_->following.value_or(false) &&
-           (options_.release_by_unselect || !shared_->teleop_enabled.value_or(false));
-  }
-  if (done) {
-    phase_ = target;
-    return true;
-  }
-  if (now_s - phase_start_s_ > options_.handover_timeout_s) {
-    hold_after_teleop_ = to_teleop;
-    if (to_teleop) {
-      enter_hold("console did not confirm /" + options_.console_namespace +
-                 "/teleop/enabled true within " + fmt(options_.handover_timeout_s, 1) +
-                 " s of selecting " + options_.teleop_pair);
-    } else {
-      enter_hold("teleop " + options_.teleop_pair + " still " +
-                 (shared_->following.value_or(false) ? std::string("following")
-                                                    : std::string("enabled")) +
-                 " " + fmt(options_.handover_timeout_s, 1) + " s after " +
-                 (options_.release_by_unselect ? std::string("unselecting it")
-                                               : options_.prefix + "/" + options_.console_namespace +
-                                                     "/teleop/enable false"));
-    }
-  }
-  return false;
+  if (act.hold) publish_hold();
+  if (act.select) publish_select();
+  if (act.enable_teleop) publish_teleop_enable(true);
+  if (act.unselect) publish_unselect();
+  if (act.disable_teleop) publish_teleop_enable(false);
+  return done;
 }
 
 Handover CrtkArm::handover() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return phase_;
+  return handover_.phase();
 }
 
 std::string CrtkArm::hold_reason() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return hold_reason_;
+  return handover_.hold_reason();
 }
 
 void CrtkArm::clear_hold() {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (phase_ != Handover::kHold) return;
-  hold_reason_.clear();
-  phase_ = shared_->teleop_enabled.value_or(false) || shared_->following.value_or(false)
-               ? Handover::kTeleop
-               : Handover::kAutonomous;
+  handover_.clear_hold(signals());
 }
 
 long CrtkArm::zero_stamps_ignored() const {

@@ -96,13 +96,13 @@ class CrtkArm final : public DvrkArm {
   void publish_teleop_enable(bool enable);
   void publish_select();
   void publish_unselect();
-  void enter_hold(const std::string& reason);
   /// Why an autonomous command must not be sent now, or nothing.
   /// `as_move` says on which topic an accepted goal goes.
   std::optional<std::string> refusal(const ArmCommand& cmd, double now_s,
                                      bool* as_move = nullptr) const;
   bool poll_handover(bool to_teleop, double now_s);
   ArmState snapshot(double now_s) const;  ///< under mutex_
+  HandoverSignals signals() const;        ///< under mutex_
 
   std::shared_ptr<RosNode> node_;
   CrtkArmOptions options_;
@@ -124,10 +124,7 @@ class CrtkArm final : public DvrkArm {
   ArmState state_;
   ArmCommand pending_;
   std::optional<double> pending_jaw_rad_;
-  Handover phase_{Handover::kAutonomous};
-  bool hold_after_teleop_{false};  ///< the direction that timed out (true: handing over)
-  double phase_start_s_{0.0};
-  std::string hold_reason_;
+  HandoverMachine handover_;
   std::string refusal_;
   bool refusal_held_{false};  ///< hold already sent for the current run of refusals
   long commands_sent_{0};

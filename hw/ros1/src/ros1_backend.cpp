@@ -29,7 +29,7 @@ std::string prefix(std::string ns) {
 // head sensor (1 present).
 class JoyInputs final : public ConsoleInputs {
  public:
-  JoyInputs(std::shared_ptr<RosNode> node, const config::RosSettings& s) : node_(std::move(node)) {
+  JoyInputs(std::shared_ptr<RosNode> node, const hw::RosSettings& s) : node_(std::move(node)) {
     auto sub = [&](const std::string& topic, ConsoleInput::Kind kind) {
       if (topic.empty()) return;
       subs_.push_back(node_->handle().subscribe<sensor_msgs::Joy>(
@@ -67,7 +67,7 @@ class JoyInputs final : public ConsoleInputs {
 
 class Backend final : public Ros1Backend {
  public:
-  explicit Backend(const config::RosSettings& s) {
+  explicit Backend(const hw::RosSettings& s) {
     if (auto why = step_settings_problem(s)) throw ConfigError(*why);
     if (s.base_from_camera.size() != 7) {
       throw ConfigError("ros.base_from_camera: needs 7 numbers (x y z [m], qx qy qz qw)");
@@ -171,7 +171,7 @@ class Backend final : public Ros1Backend {
 
 }  // namespace
 
-std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
+std::optional<std::string> step_settings_problem(const hw::RosSettings& s) {
   std::ostringstream m;
   m.setf(std::ios::fixed);
   m.precision(1);
@@ -187,7 +187,7 @@ std::optional<std::string> step_settings_problem(const config::RosSettings& s) {
   return std::nullopt;
 }
 
-std::unique_ptr<Ros1Backend> make_ros1_backend(const config::RosSettings& settings) {
+std::unique_ptr<Ros1Backend> make_ros1_backend(const hw::RosSettings& settings) {
   return std::make_unique<Backend>(settings);
 }
 

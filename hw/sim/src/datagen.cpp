@@ -58,7 +58,7 @@ struct ProgressFile {
   std::map<std::string, std::size_t> rejects;
 };
 
-ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const config::Scenario& sc) {
+ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const hw::Scenario& sc) {
   ProgressFile pf;
   if (!fs::exists(p)) return pf;
   YAML::Node n;
@@ -81,7 +81,7 @@ ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const c
   return pf;
 }
 
-void write_progress(const fs::path& p, const DatagenOptions& opt, const config::Scenario& sc,
+void write_progress(const fs::path& p, const DatagenOptions& opt, const hw::Scenario& sc,
                     const ProgressFile& pf, std::size_t target) {
   YAML::Emitter e;
   e << YAML::BeginMap;
@@ -118,7 +118,7 @@ std::size_t records_of_sharding(const fs::path& dir, int shards) {
 // hold) is refused, naming the conflict, before anything is written. A run of another
 // scenario on its own shard joins the dataset: its id is added to scenario_ids (readers
 // refuse records of undeclared ids). Runs of several shards at once take a lock.
-void write_identity(const fs::path& dir, const DatagenOptions& opt, const config::Scenario& sc,
+void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Scenario& sc,
                     int channels) {
   const fs::path path = dir / "dataset.yaml";
   const int lock = ::open((dir / ".dataset.yaml.lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
@@ -223,7 +223,7 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const config
 
 }  // namespace
 
-DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSettings& sim,
+DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
                             const DatagenOptions& opt,
                             const std::function<void(const DatagenProgress&)>& on_progress) {
   if (opt.shards < 1 || opt.shard < 0 || opt.shard >= opt.shards)

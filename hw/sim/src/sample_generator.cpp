@@ -104,7 +104,7 @@ double max_edge_stretch(const Tissue& t, const std::vector<double>& rest) {
   return worst;
 }
 
-SampleGenerator::SampleGenerator(const config::Scenario& sc, const config::SimSettings& sim,
+SampleGenerator::SampleGenerator(const hw::Scenario& sc, const hw::SimSettings& sim,
                                  GeneratorOptions opt)
     : scenario_(sc), sim_(sim), opt_(opt) {
   const auto& c = sc.camera;

@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/hw/command_gate.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
 
 namespace tissueguard::hw::sim {
@@ -63,19 +64,18 @@ void SimArm::command(const ArmCommand& cmd) {
   if (state_.operating != OperatingState::kEnabled)
     throw HardwareError(name_ + ": command refused: arm is " + to_string(state_.operating));
   if (cmd.kind != CommandKind::kHold) {
+    // The same workspace and step rules as the dVRK backend's gate (command_gate.h).
     const Eigen::Vector3d p = cmd.goal.position_m;
-    for (int i = 0; i < 3; ++i)
-      if (p[i] < limits_.workspace_min_m[i] - 1e-9 || p[i] > limits_.workspace_max_m[i] + 1e-9) {
-        std::ostringstream m;
-        m << name_ << ": goal (" << p.transpose() << ") m is outside the workspace";
-        throw HardwareError(m.str());
-      }
+    if (!inside_workspace(p, limits_)) {
+      std::ostringstream m;
+      m << name_ << ": goal (" << p.transpose() << ") m is outside the workspace";
+      throw HardwareError(m.str());
+    }
     if (cmd.kind == CommandKind::kServo) {
-      const double d = (p - pose_.translation()).norm();
-      const double a = rotation_angle(pose_.rotation(), cmd.goal.isometry().rotation());
-      if (d > limits_.max_step_translation_m + 1e-9 || a > limits_.max_step_rotation_rad + 1e-9) {
+      const StepSize st = step_size(Pose::from_isometry(pose_), cmd.goal);
+      if (!within_step(st, limits_)) {
         std::ostringstream m;
-        m << name_ << ": servo step of " << d * 1000 << " mm / " << a
+        m << name_ << ": servo step of " << st.translation_m * 1000 << " mm / " << st.rotation_rad
           << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000
           << " mm / " << limits_.max_step_rotation_rad << " rad)";
         throw HardwareError(m.str());

@@ -9,14 +9,14 @@
 
 namespace tissueguard::hw::sim {
 
-std::unique_ptr<SimBackend> make_sim_backend(const config::Scenario& sc,
-                                             const config::SimSettings& sim,
+std::unique_ptr<SimBackend> make_sim_backend(const hw::Scenario& sc,
+                                             const hw::SimSettings& sim,
                                              std::uint64_t trial_seed) {
   return std::make_unique<SimBackend>(sc, sim, trial_seed);
 }
 
 namespace {
-ArmLimits limits_of(const config::ArmScenario& a) {
+ArmLimits limits_of(const hw::ArmScenario& a) {
   ArmLimits l;
   l.workspace_min_m = {a.workspace_min_m[0], a.workspace_min_m[1], a.workspace_min_m[2]};
   l.workspace_max_m = {a.workspace_max_m[0], a.workspace_max_m[1], a.workspace_max_m[2]};
@@ -27,7 +27,7 @@ ArmLimits limits_of(const config::ArmScenario& a) {
 }
 }  // namespace
 
-SimBackend::SimBackend(const config::Scenario& sc, const config::SimSettings& sim,
+SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
                        std::uint64_t seed)
     : scenario_(sc), sim_(sim) {
   instance_ = draw_tissue(sc, seed);

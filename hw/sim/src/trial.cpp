@@ -33,7 +33,7 @@ std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b) {
   return z ^ (z >> 31);
 }
 
-double draw(const config::Interval& r, std::mt19937_64& rng) {
+double draw(const hw::Interval& r, std::mt19937_64& rng) {
   if (r.max <= r.min) return r.min;
   // Not std::uniform_real_distribution: its algorithm is unspecified across standard
   // libraries, and datasets must be reproducible.
@@ -41,7 +41,7 @@ double draw(const config::Interval& r, std::mt19937_64& rng) {
   return r.min + u * (r.max - r.min);
 }
 
-TissueInstance draw_tissue(const config::Scenario& sc, std::uint64_t seed) {
+TissueInstance draw_tissue(const hw::Scenario& sc, std::uint64_t seed) {
   std::mt19937_64 rng(mix_seed(seed, 1));
   TissueInstance t;
   const auto& ts = sc.tissue;
@@ -59,7 +59,7 @@ TissueInstance draw_tissue(const config::Scenario& sc, std::uint64_t seed) {
   t.attachment = parse_attachment(ts.attachment);
 
   const MaterialPreset p = material_preset(sc.material.preset);
-  auto pick = [&rng](const config::Interval& over, const config::Interval& preset) {
+  auto pick = [&rng](const hw::Interval& over, const hw::Interval& preset) {
     return draw(over.min >= 0 ? over : preset, rng);
   };
   t.material.youngs_modulus_pa = pick(sc.material.youngs_modulus_pa, p.youngs_modulus_pa);
@@ -87,7 +87,7 @@ Eigen::Matrix3d grasp_orientation() {
   return r;
 }
 
-Eigen::Vector3d draw_grasp_point(const config::GraspScenario& g, const TissueInstance& t,
+Eigen::Vector3d draw_grasp_point(const hw::GraspScenario& g, const TissueInstance& t,
                                  const TetMesh& mesh, const std::vector<Eigen::Vector3d>& x,
                                  std::mt19937_64& rng) {
   const double hl = t.shape.length_m / 2, hw = t.shape.width_m / 2;
@@ -96,9 +96,9 @@ Eigen::Vector3d draw_grasp_point(const config::GraspScenario& g, const TissueIns
     // Poor grasps: close to the fixed end (little leverage over the free part) or on the
     // very side edge (the tissue twists away from the gripper).
     if ((rng() & 1u) == 0u) {
-      fx = 0.55 + 0.3 * draw(config::Interval(0, 1), rng);
+      fx = 0.55 + 0.3 * draw(hw::Interval(0, 1), rng);
     } else {
-      fy = ((rng() & 1u) ? 1.0 : -1.0) * (0.9 + 0.1 * draw(config::Interval(0, 1), rng));
+      fy = ((rng() & 1u) ? 1.0 : -1.0) * (0.9 + 0.1 * draw(hw::Interval(0, 1), rng));
     }
   }
   const Eigen::Vector2d want(fx * hl, fy * hw);
@@ -114,7 +114,7 @@ Eigen::Vector3d draw_grasp_point(const config::GraspScenario& g, const TissueIns
   return out;
 }
 
-GoalTransform draw_goal_transform(const config::MotionScenario& m, double length_m,
+GoalTransform draw_goal_transform(const hw::MotionScenario& m, double length_m,
                                   std::mt19937_64& rng) {
   GoalTransform a;
   const double s = m.relative_to_length ? std::min(length_m, 0.3) / 0.15 : 1.0;
@@ -122,8 +122,8 @@ GoalTransform draw_goal_transform(const config::MotionScenario& m, double length
                                     draw(m.translation_z_m, rng)) * s;
   const double angle = draw(m.rotation_rad, rng);
   // Uniform axis on the sphere from two uniform numbers.
-  const double z = 2 * draw(config::Interval(0, 1), rng) - 1;
-  const double phi = 2 * M_PI * draw(config::Interval(0, 1), rng);
+  const double z = 2 * draw(hw::Interval(0, 1), rng) - 1;
+  const double phi = 2 * M_PI * draw(hw::Interval(0, 1), rng);
   const double r = std::sqrt(std::max(0.0, 1 - z * z));
   const Eigen::Vector3d axis(r * std::cos(phi), r * std::sin(phi), z);
   a.rotation = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
@@ -137,7 +137,7 @@ Eigen::Isometry3d apply(const GoalTransform& a, const Eigen::Isometry3d& gripper
   return out;
 }
 
-std::vector<Eigen::Isometry3d> goal_waypoints(const config::GoalScenario& g, bool left,
+std::vector<Eigen::Isometry3d> goal_waypoints(const hw::GoalScenario& g, bool left,
                                               const Eigen::Isometry3d& start, double length_m,
                                               std::mt19937_64& rng) {
   std::vector<Eigen::Isometry3d> w;

@@ -12,6 +12,11 @@ namespace tissueguard {
 /// Which components of u(t) are compared with their thresholds.
 enum class ThresholdMode { kPosition, kRotation, kBoth, kEither };
 
+/// Whether the thresholds decide a request, or none / every checked step requests.
+enum class RequestRule { kThresholds, kNever, kAlways };
+const char* to_string(RequestRule rule);
+RequestRule request_rule_from_string(const std::string& text);  // throws ConfigError
+
 /// Which steps are checked: only t = 1 (the paper), every step, or a given list.
 enum class CheckSteps { kFirst, kEvery, kList };
 
@@ -19,6 +24,10 @@ const char* to_string(ThresholdMode mode);
 ThresholdMode threshold_mode_from_string(const std::string& text);  // throws ConfigError
 
 struct MetaPolicyConfig {
+  /// kThresholds: request on a violation (the meta-policy). kNever: the policy alone;
+  /// kAlways: a request at every checked step. The checks are made and recorded either way:
+  /// the evaluation's runs say what they are instead of setting thresholds out of reach.
+  RequestRule requests{RequestRule::kThresholds};
   ThresholdMode mode{ThresholdMode::kPosition};
   CheckSteps steps{CheckSteps::kFirst};
   std::vector<int> step_list;  ///< used when steps == kList; step numbers t >= 1

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tissueguard/core/supervisor.h"
+#include "tissueguard/io/episode_schema.h"
 
 namespace tissueguard::ui {
 
@@ -78,6 +79,7 @@ struct HeadlessResult {
   std::vector<std::string> failures;  ///< each failed expectation, in words
   std::string summary_path;
   std::string record_path;
+  io::EpisodeSummary summary;  ///< the episode's summary (a trial list: the last trial's)
   std::string captured_goal;  ///< the goal file written by the capture step, if any
   std::vector<std::string> trial_records;  ///< a trial list: each goal's episode record
   int interrupted_by{0};  ///< the signal (SIGINT, SIGTERM) that ended the run early, or 0

@@ -14,12 +14,16 @@
 #include <thread>
 #include <vector>
 
-#include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/meta_policy.h"
 #include "tissueguard/core/policy.h"
 #include "tissueguard/core/supervisor.h"
+#include "tissueguard/io/episode_schema.h"
 #include "tissueguard/ui/backend.h"
+
+namespace tissueguard::cloud {
+struct PreprocessOptions;  // cloud/preprocess.h (tg_cloud, a private dependency of tg_ui)
+}
 
 namespace tissueguard::ui {
 
@@ -111,8 +115,8 @@ class Session {
 
   /// Writes the state as JSON (snapshot key of the console); returns the path.
   std::string write_state_json(const std::string& path) const;
-  /// The summary.json object for this episode.
-  std::string summary_json() const;
+  /// This episode's summary as it stands (the record's last line, summary.json).
+  io::EpisodeSummary summary() const;
 
   SupervisorState state() const;
   int step() const;
@@ -124,6 +128,37 @@ class Session {
 
  private:
   std::unique_ptr<Impl> impl_;
+};
+
+/// The one way to start a session: the configured policy on `backend` (or on the backend
+/// the config names, made from options.backend). The console, headless, soak and eval use it.
+/// @throw ConfigError, ModelError, HardwareError as make_backend, load_configured_policy and
+/// the Session constructor do.
+std::unique_ptr<Session> open_session(const config::AppConfig& config, Backend backend,
+                                      const SessionOptions& options);
+std::unique_ptr<Session> open_session(const config::AppConfig& config, const SessionOptions& options);
+
+/// The simulated surgeon at the console, for the runs without a person (headless, soak,
+/// eval): answers a request after a reaction time and, when asked to, hands the arm back
+/// after driving it for a while. Call before_tick() before every Session::tick().
+class SurgeonDriver {
+ public:
+  struct Options {
+    bool answers{true};               ///< false: never answers (the arm stays held)
+    double acknowledge_after_s{1.0};  ///< reaction time [s, session clock]
+    bool hand_back{false};            ///< hand back after teleop_for_s of TELEOP (also when not answering)
+    double teleop_for_s{0};           ///< [s]
+  };
+  explicit SurgeonDriver(Options o) : o_(o) {}
+  void before_tick(Session& session);
+  bool requested() const { return steps_at_first_request_ >= 0; }
+  /// The step count when the first request was seen (-1: none).
+  int steps_at_first_request() const { return steps_at_first_request_; }
+
+ private:
+  Options o_;
+  double requested_at_{-1}, teleop_at_{-1};
+  int steps_at_first_request_{-1};
 };
 
 /// Loads the configured policy (ensemble or MC dropout); throws ModelError with a clear

@@ -1,17 +1,7 @@
 #pragma once
-#include <string>
+// The `sim:` section: its settings are the simulated backend's own options (hw tier).
+#include "tissueguard/hw/sim_settings.h"
 
 namespace tissueguard::config {
-
-/// The simulated world's global settings (the scenario file describes the trial).
-struct SimSettings {
-  double camera_rate_hz{30.0};  ///< frame rate in real-time mode [Hz]
-  double depth_noise_m{0.0005}; ///< D405-like depth noise stddev at 0.3 m (grows with z^2) [m]
-  double dropout_fraction{0.01};///< fraction of pixels without depth [-]
-  long seed{1};                 ///< world seed (noise, grasp jitter)
-  /// true: advance() renders camera frames at camera_rate_hz of sim time (the caller runs the
-  /// world at wall rate); false (fast mode): frames only on DepthCamera::trigger().
-  bool real_time{false};
-};
-
+using hw::SimSettings;
 }  // namespace tissueguard::config

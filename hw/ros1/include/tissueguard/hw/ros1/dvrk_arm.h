@@ -17,18 +17,13 @@
 #include <string>
 
 #include "tissueguard/hw/arm.h"
+#include "tissueguard/hw/handover.h"
 
 namespace tissueguard::hw::ros1 {
 
-/// Where the hand-over with the console's teleoperation stands.
-enum class Handover {
-  kAutonomous,  ///< teleop disabled and not following: autonomy may command
-  kReleasing,   ///< teleop/enable false sent, waiting for following false
-  kHanding,     ///< hold sent, pair selected, teleop/enable true sent, waiting for enabled
-  kTeleop,      ///< the console drives the arm; autonomy sends nothing
-  kHold,        ///< a wait timed out or the device faulted: nothing is sent until resolved
-};
-const char* to_string(Handover h);
+// The hand-over's phases are the pure machine's (hw/handover.h).
+using hw::Handover;
+using hw::to_string;
 
 class DvrkArm : public Arm {
  public:

@@ -11,7 +11,7 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/config/ros_settings.h"
+#include "tissueguard/hw/ros_settings.h"
 #include "tissueguard/hw/console_inputs.h"
 #include "tissueguard/hw/supervision_sink.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
@@ -52,11 +52,11 @@ constexpr double kServoShareOfTrackingLimit = 0.8;
 /// Why the ros: step settings could fault a real PSM (ros.max_step_m above
 /// kServoShareOfTrackingLimit x kPsmTrackingLimitM), or nothing. make_ros1_backend()
 /// refuses such settings with this text.
-std::optional<std::string> step_settings_problem(const config::RosSettings& settings);
+std::optional<std::string> step_settings_problem(const hw::RosSettings& settings);
 
 /// Connects to the ROS master (bounded by ros.connect_timeout_s) and builds the backend;
 /// the devices still need configure() and activate(). Throws HardwareError when the master
 /// is unreachable, ConfigError for inconsistent settings.
-std::unique_ptr<Ros1Backend> make_ros1_backend(const config::RosSettings& settings);
+std::unique_ptr<Ros1Backend> make_ros1_backend(const hw::RosSettings& settings);
 
 }  // namespace tissueguard::hw::ros1

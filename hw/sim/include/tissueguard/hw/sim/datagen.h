@@ -10,8 +10,8 @@
 #include <map>
 #include <string>
 
-#include "tissueguard/config/scenario.h"
-#include "tissueguard/config/sim_settings.h"
+#include "tissueguard/hw/scenario.h"
+#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/hw/sim/sample_generator.h"
 
 namespace tissueguard::hw::sim {
@@ -44,7 +44,7 @@ struct DatagenProgress {
 std::size_t shard_quota(std::size_t count, int shard, int shards);
 
 /// Runs (or resumes) the shard; `on_progress` is called after every group.
-DatagenProgress run_datagen(const config::Scenario& sc, const config::SimSettings& sim,
+DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
                             const DatagenOptions& opt,
                             const std::function<void(const DatagenProgress&)>& on_progress = {});
 

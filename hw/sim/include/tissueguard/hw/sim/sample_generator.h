@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/config/scenario.h"
-#include "tissueguard/config/sim_settings.h"
+#include "tissueguard/hw/scenario.h"
+#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/hw/sim/depth_renderer.h"
 #include "tissueguard/hw/sim/tissue.h"
 #include "tissueguard/hw/sim/trial.h"
@@ -51,19 +51,19 @@ struct GroupStats {
 
 class SampleGenerator {
  public:
-  SampleGenerator(const config::Scenario& sc, const config::SimSettings& sim,
+  SampleGenerator(const hw::Scenario& sc, const hw::SimSettings& sim,
                   GeneratorOptions opt = {});
   ~SampleGenerator();
   int channels() const { return scenario_.bimanual() ? 5 : 4; }
   /// The samples of group g; false (and `reject_reason`) when the group failed validation.
   bool group(std::uint64_t base_seed, std::uint64_t g, std::vector<io::Sample>& out,
              std::string& reject_reason, GroupStats* stats = nullptr);
-  const config::Scenario& scenario() const { return scenario_; }
+  const hw::Scenario& scenario() const { return scenario_; }
 
  private:
   void ensure_instance(std::uint64_t base_seed, std::uint64_t instance);
-  config::Scenario scenario_;
-  config::SimSettings sim_;
+  hw::Scenario scenario_;
+  hw::SimSettings sim_;
   GeneratorOptions opt_;
   CameraModel camera_;
   RenderMethod method_;

@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/config/scenario.h"
-#include "tissueguard/config/sim_settings.h"
+#include "tissueguard/hw/scenario.h"
+#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/core/point_cloud.h"
 #include "tissueguard/hw/arm.h"
 #include "tissueguard/hw/depth_camera.h"
@@ -35,12 +35,12 @@ struct SimBackend;
 /// the tissue, and makes the goal: drives the arm(s) through the scenario's goal motion from
 /// the initial state with the same arm motion code, settles, records the goal cloud as the
 /// camera sees it, then resets the tissue, arms and clock to the initial state.
-std::unique_ptr<SimBackend> make_sim_backend(const config::Scenario& sc,
-                                             const config::SimSettings& sim,
+std::unique_ptr<SimBackend> make_sim_backend(const hw::Scenario& sc,
+                                             const hw::SimSettings& sim,
                                              std::uint64_t trial_seed);
 
 struct SimBackend {
-  SimBackend(const config::Scenario& sc, const config::SimSettings& sim, std::uint64_t seed);
+  SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim, std::uint64_t seed);
   SimBackend(const SimBackend&) = delete;
   SimBackend& operator=(const SimBackend&) = delete;
   ~SimBackend();
@@ -83,14 +83,14 @@ struct SimBackend {
   SimSurgeon& sim_surgeon(int i) { return *surgeons_[static_cast<std::size_t>(i)]; }
   Tissue& tissue() { return *tissue_; }
   const TissueInstance& instance() const { return instance_; }
-  const config::Scenario& scenario() const { return scenario_; }
+  const hw::Scenario& scenario() const { return scenario_; }
   const std::vector<Eigen::Vector3d>& goal_nodes() const { return goal_state_.x; }
   int arm_count() const { return static_cast<int>(arms_.size()); }
 
  private:
   void fem_step();
-  config::Scenario scenario_;
-  config::SimSettings sim_;
+  hw::Scenario scenario_;
+  hw::SimSettings sim_;
   TissueInstance instance_;
   std::unique_ptr<Tissue> tissue_;
   std::vector<std::unique_ptr<SimArm>> arms_;

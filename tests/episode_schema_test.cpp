@@ -1,0 +1,68 @@
+#include "tissueguard/io/episode_schema.h"
+
+#include <doctest/doctest.h>
+
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+
+TEST_CASE("the header reads back what was written, and a record of another format is refused") {
+  io::EpisodeHeader h;
+  h.config_file = "config/dvrk.yaml";
+  h.backend = "dvrk";
+  h.trial_seed = 4294967295ULL;
+  h.meta_mode = "either";
+  h.position_threshold_mm2 = -0.31;
+  h.goal_file = "goals/goal-001.pcd";
+  h.goal_captured_at = "2026-12-15T09:30:00Z";
+  h.max_steps = 20;
+  const nlohmann::json j = io::to_json(h);
+  CHECK(j["kind"] == "header");
+  CHECK(j["format"] == io::kEpisodeFormat);
+  const io::EpisodeHeader r = io::header_from_json(j, "rec:1");
+  CHECK(r.backend == "dvrk");
+  CHECK(r.trial_seed == 4294967295ULL);
+  CHECK(r.meta_mode == "either");
+  CHECK(r.position_threshold_mm2 == doctest::Approx(-0.31));
+  CHECK(r.goal_file == "goals/goal-001.pcd");
+  CHECK(r.max_steps == 20);
+  nlohmann::json other = j;
+  other["format"] = "tissueguard-episode/0";
+  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("rec:1: format"), FormatError);
+  other = j;
+  other.erase("backend");
+  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("'backend'"), FormatError);
+}
+
+TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back as such") {
+  io::EpisodeSummary s;
+  s.steps = 7;
+  s.requested_at_step = 1;
+  s.success = false;
+  s.final_distance_mm = 2.5;
+  s.u1_p_mm2 = -0.2;
+  s.var0_p_mm2 = 12.0;
+  s.handover.push_back({3, "AUTONOMOUS", "DONE", "converged", "|p-hat| below 1 mm", 4.5});
+  s.interrupted = "SIGINT";
+  const nlohmann::json j = io::to_json(s);
+  CHECK(j["final_node_distance_mm"].is_null());  // NaN is written as null, never as a number
+  CHECK(j["u1_r_rad"].is_null());
+  const io::EpisodeSummary r = io::summary_from_json(j, "summary.json");
+  CHECK(r.steps == 7);
+  CHECK(r.requested_at_step == 1);
+  REQUIRE(r.success.has_value());
+  CHECK_FALSE(*r.success);
+  CHECK(r.final_distance_mm == doctest::Approx(2.5));
+  CHECK(std::isnan(r.final_node_distance_mm));
+  CHECK(r.u1_p_mm2 == doctest::Approx(-0.2));
+  CHECK(std::isnan(r.u1_r_rad));
+  CHECK(r.converged());
+  CHECK(r.interrupted == "SIGINT");
+  nlohmann::json unknown = j;
+  unknown["success"] = nullptr;
+  unknown["requested_at_step"] = nullptr;
+  const io::EpisodeSummary u = io::summary_from_json(unknown, "summary.json");
+  CHECK_FALSE(u.success.has_value());
+  CHECK_FALSE(u.requested_at_step.has_value());
+  CHECK_THROWS_AS(io::summary_from_json(nlohmann::json::array(), "summary.json"), FormatError);
+}
