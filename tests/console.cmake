@@ -4,6 +4,7 @@
 if(TARGET tg_ui)
   tg_test(keymap LIBS tg_ui LABELS console TIMEOUT 60)
   tg_test(setup_screen LIBS tg_ui LABELS console TIMEOUT 60)
+  tg_test(console_actions LIBS tg_ui LABELS console TIMEOUT 60)
   tg_test(console_widgets LIBS tg_ui tg_render LABELS console TIMEOUT 60)
   tg_test(console_header LIBS tg_ui LABELS console TIMEOUT 60)
   add_executable(console_fake ${CMAKE_CURRENT_SOURCE_DIR}/console_fake_main.cpp)

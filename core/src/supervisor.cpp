@@ -95,6 +95,11 @@ bool Supervisor::handle(SupervisorEvent event, double time_s, int step, const st
   return true;
 }
 
+bool Supervisor::would_apply(SupervisorState state, SupervisorEvent event) {
+  SupervisorState to = state;
+  return next_state(state, event, to);
+}
+
 bool Supervisor::may_command_autonomously(double now_s, double frame_stamp_s,
                                           double decision_frame_stamp_s,
                                           double max_frame_age_s) const {

@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/ui/console_actions.h"
 #include "tissueguard/ui/console_banner.h"
 #include "tissueguard/ui/console_header.h"
 #include "tissueguard/ui/console_plot.h"
@@ -271,44 +272,22 @@ void Console::handle(Action a, const SessionSnapshot& s) {
     }
     port_.jog(dp * jog_mm_ / 1000.0, dr * jog_deg_ * kPi / 180.0);
   };
+  if (auto r = supervision_reaction(a, s)) {
+    switch (r->command) {
+      case SessionCommand::kAcknowledge: port_.acknowledge(); break;
+      case SessionCommand::kHandBack: port_.hand_back(); break;
+      case SessionCommand::kEstop: port_.estop(); break;
+      case SessionCommand::kResume: port_.resume(); break;
+      case SessionCommand::kTogglePause: port_.set_paused(!s.paused); break;
+      case SessionCommand::kDelegate: port_.delegate_to_simulated_surgeon(); break;
+      case SessionCommand::kNone: break;
+    }
+    message(r->message, r->warning);
+    return;
+  }
   const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
                         Z = Eigen::Vector3d::UnitZ(), O = Eigen::Vector3d::Zero();
   switch (a) {
-    case Action::kAcknowledge:
-      if (s.state == SupervisorState::kRequested || s.state == SupervisorState::kHold) {
-        port_.acknowledge();
-        message("take over: acknowledged");
-      } else {
-        message("nothing to acknowledge (no request pending)", true);
-      }
-      break;
-    case Action::kHandBack:
-      if (teleop) {
-        port_.hand_back();
-        message("handed back to autonomy");
-      } else {
-        message("hand back works in TELEOP", true);
-      }
-      break;
-    case Action::kEstop:
-      port_.estop();  // always passed on; the supervisor ignores it once the episode is over
-      if (s.state == SupervisorState::kDone)
-        message("episode finished; nothing to stop");
-      else
-        message("E-STOP: arm held");
-      break;
-    case Action::kResume:
-      if (s.state == SupervisorState::kHold) {
-        port_.resume();
-        message("resume autonomy");
-      } else {
-        message("resume works in HOLD", true);
-      }
-      break;
-    case Action::kPause:
-      port_.set_paused(!s.paused);
-      message(s.paused ? "continue" : "paused");
-      break;
     case Action::kSnapshot: take_snapshot(s); break;
     case Action::kQuit:
       if (s.arm_moving) {
@@ -367,15 +346,8 @@ void Console::handle(Action a, const SessionSnapshot& s) {
       jog_deg_ = std::min(45.0, jog_deg_ * 2);
       message("jog step " + fmt("%.2f", jog_mm_) + " mm / " + fmt("%.2f", jog_deg_) + " deg");
       break;
-    case Action::kDelegate:
-      if (jog_ok) {
-        port_.delegate_to_simulated_surgeon();
-        message("the simulated surgeon finishes the task");
-      } else {
-        message("the simulated surgeon takes over in TELEOP on the simulated backend", true);
-      }
-      break;
     case Action::kRedraw: clearok(curscr, TRUE); break;
+    default: break;  // the supervision actions: supervision_reaction above
   }
 }
 

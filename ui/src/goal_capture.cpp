@@ -59,6 +59,20 @@ void GoalCapture::note(const std::string& m, bool warning) {
   warning_ = warning;
 }
 
+bool GoalCapture::hand_over_to_surgeon() {
+  const double t0 = now();
+  const auto wall0 = std::chrono::steady_clock::now();
+  while (!be_.arm->set_teleop(true)) {
+    const double waited = be_.fast ? now() - t0
+                                   : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    if (waited > cfg_.servo.handover_timeout_s) return false;
+    if (be_.fast && be_.advance) be_.advance(0.01);
+    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    be_.arm->read();
+  }
+  return true;
+}
+
 void GoalCapture::begin() {
   be_.arm->configure();
   be_.camera->configure();
@@ -70,18 +84,9 @@ void GoalCapture::begin() {
     throw HardwareError("goal capture: " + be_.arm->name() + " reports no valid pose: no start pose to record");
   start_ = st.measured;
   // The surgeon shapes the tissue: the same hand-over to teleoperation as in TELEOP.
-  const double t0 = now();
-  const auto wall0 = std::chrono::steady_clock::now();
-  while (!be_.arm->set_teleop(true)) {
-    const double waited = be_.fast ? now() - t0
-                                   : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    if (waited > cfg_.servo.handover_timeout_s)
-      throw HardwareError("goal capture: the console did not take " + be_.arm->name() + " within " +
-                          std::to_string(cfg_.servo.handover_timeout_s) + " s (servo.handover_timeout_s)");
-    if (be_.fast && be_.advance) be_.advance(0.01);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    be_.arm->read();
-  }
+  if (!hand_over_to_surgeon())
+    throw HardwareError("goal capture: the console did not take " + be_.arm->name() + " within " +
+                        std::to_string(cfg_.servo.handover_timeout_s) + " s (servo.handover_timeout_s)");
   phase_ = SetupPhase::kSurgeon;
   phase_since_s_ = now();
   note("start pose recorded; the arm is the surgeon's: shape the tissue, then capture", false);
@@ -236,19 +241,10 @@ void GoalCapture::give_to_surgeon() {
     be_.arm->command({hw::CommandKind::kHold, be_.arm->state().measured});
     be_.arm->write();
   }
-  const double t0 = now();
-  const auto wall0 = std::chrono::steady_clock::now();
-  while (!be_.arm->set_teleop(true)) {
-    const double waited = be_.fast ? now() - t0
-                                   : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    if (waited > cfg_.servo.handover_timeout_s) {
-      phase_ = SetupPhase::kHeld;
-      note("the console did not take the arm (servo.handover_timeout_s)", true);
-      return;
-    }
-    if (be_.fast && be_.advance) be_.advance(0.01);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    be_.arm->read();
+  if (!hand_over_to_surgeon()) {
+    phase_ = SetupPhase::kHeld;
+    note("the console did not take the arm (servo.handover_timeout_s)", true);
+    return;
   }
   phase_ = SetupPhase::kSurgeon;
   phase_since_s_ = now();

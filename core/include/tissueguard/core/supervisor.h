@@ -53,6 +53,9 @@ class Supervisor {
   /// Applies an event. Returns true if it caused a transition; an event that does not
   /// apply in the current state is ignored (and returns false), never an error.
   bool handle(SupervisorEvent event, double time_s, int step, const std::string& reason);
+  /// Whether `event` would cause a transition from `state`: the one rule that the
+  /// supervisor applies and that a screen asks before it offers or sends an action.
+  static bool would_apply(SupervisorState state, SupervisorEvent event);
 
   /// True when the meta-policy has to start a fresh slope series (after a hand-back or a
   /// resume); cleared by the caller with rearmed().

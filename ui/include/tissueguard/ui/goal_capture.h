@@ -82,6 +82,8 @@ class GoalCapture {
  private:
   double now() const;
   void note(const std::string& m, bool warning);
+  /// Hands the arm to the console's teleoperation, waiting up to servo.handover_timeout_s.
+  bool hand_over_to_surgeon();
   const config::AppConfig& cfg_;
   Backend& be_;
   std::string dir_, camera_;
