@@ -70,7 +70,8 @@ TEST_CASE("every state that must not move the arm refuses, each with its reason"
   in.measured_age_s = -1;  // never received
   CHECK(gate_command(c, in, settings()).refusal.has_value());
   in = ready_at({0, 0, 0.05});
-  CHECK(gate_command(servo_to({0.5, 0, 0.05}), in, settings()).refusal == "goal outside the workspace box");
+  CHECK(gate_command(servo_to({0.5, 0, 0.05}), in, settings()).refusal ==
+        "goal outside the workspace box");
 }
 
 TEST_CASE("the step and workspace checks that the simulated arm shares") {

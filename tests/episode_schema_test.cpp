@@ -28,10 +28,12 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.max_steps == 20);
   nlohmann::json other = j;
   other["format"] = "tissueguard-episode/0";
-  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("rec:1: format"), FormatError);
+  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("rec:1: format"),
+                       FormatError);
   other = j;
   other.erase("backend");
-  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("'backend'"), FormatError);
+  CHECK_THROWS_WITH_AS(io::header_from_json(other, "rec:1"), doctest::Contains("'backend'"),
+                       FormatError);
 }
 
 TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back as such") {

@@ -18,7 +18,8 @@ cloud::GoalFile sample_goal() {
   cloud::GoalFile g;
   g.points_m.resize(3, 400);
   for (int i = 0; i < 400; ++i)
-    g.points_m.col(i) = Eigen::Vector3f(0.001f * static_cast<float>(i % 20), 0.001f * static_cast<float>(i / 20), -0.13f);
+    g.points_m.col(i) = Eigen::Vector3f(0.001f * static_cast<float>(i % 20),
+                                        0.001f * static_cast<float>(i / 20), -0.13f);
   g.grasps_m = {Eigen::Vector3d(0.01, -0.02, -0.125)};
   Pose start;
   start.position_m = Eigen::Vector3d(0.0, 0.0, -0.12);
@@ -71,7 +72,8 @@ TEST_CASE("a captured goal never replaces an existing file and leaves no tempora
   CHECK_THROWS_AS(cloud::save_goal_file(p, other), FormatError);
   CHECK(std::filesystem::file_size(p) == size);
   for (const auto& e : std::filesystem::directory_iterator("/tmp"))
-    CHECK(e.path().filename().string().find("tg_goal_file_test_exists.pcd.tmp") == std::string::npos);
+    CHECK(e.path().filename().string().find("tg_goal_file_test_exists.pcd.tmp") ==
+          std::string::npos);
   CHECK_THROWS_AS(cloud::save_goal_file(fresh("no_points.pcd"), cloud::GoalFile{}), FormatError);
   CHECK_THROWS_AS(cloud::save_goal_file(fresh("wrong.ply"), sample_goal()), FormatError);
 }

@@ -18,7 +18,9 @@ HandoverSettings settings(bool unselect = false) {
 }
 }  // namespace
 
-TEST_CASE("handing over holds the arm, selects the pair and enables teleop once, then waits for enabled") {
+TEST_CASE(
+    "handing over holds the arm, selects the pair and enables teleop once, then waits for "
+    "enabled") {
   HandoverMachine m(settings());
   HandoverActions a;
   CHECK_FALSE(m.poll(true, {false, false}, 0.0, a));
@@ -34,7 +36,8 @@ TEST_CASE("handing over holds the arm, selects the pair and enables teleop once,
   CHECK(m.phase() == Handover::kTeleop);
 }
 
-TEST_CASE("releasing waits until the pair stops following and teleop is off, or unselects instead") {
+TEST_CASE(
+    "releasing waits until the pair stops following and teleop is off, or unselects instead") {
   HandoverMachine m(settings());
   m.assume_teleop();
   HandoverActions a;
@@ -73,7 +76,8 @@ TEST_CASE("a wait past the timeout holds with the reason, refuses that direction
   r.assume_teleop();
   r.poll(false, {true, true}, 0.0, a);
   r.poll(false, {false, true}, 2.1, a);
-  CHECK(r.hold_reason() == "teleop MTMR_PSM1 still following 2.0 s after /console/teleop/enable false");
+  CHECK(r.hold_reason() ==
+        "teleop MTMR_PSM1 still following 2.0 s after /console/teleop/enable false");
   r.clear_hold({true, true});
   CHECK(r.phase() == Handover::kTeleop);
 }

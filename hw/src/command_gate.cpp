@@ -12,7 +12,8 @@ StepSize step_size(const Pose& from, const Pose& to) {
 }
 
 bool within_step(const StepSize& s, const ArmLimits& l) {
-  return s.translation_m <= l.max_step_translation_m + 1e-9 && s.rotation_rad <= l.max_step_rotation_rad + 1e-9;
+  return s.translation_m <= l.max_step_translation_m + 1e-9 &&
+         s.rotation_rad <= l.max_step_rotation_rad + 1e-9;
 }
 
 bool inside_workspace(const Eigen::Vector3d& p, const ArmLimits& l) {

@@ -6,16 +6,22 @@ namespace tissueguard::hw {
 
 const char* to_string(Handover h) {
   switch (h) {
-    case Handover::kAutonomous: return "AUTONOMOUS";
-    case Handover::kReleasing: return "RELEASING";
-    case Handover::kHanding: return "HANDING";
-    case Handover::kTeleop: return "TELEOP";
-    case Handover::kHold: return "HOLD";
+    case Handover::kAutonomous:
+      return "AUTONOMOUS";
+    case Handover::kReleasing:
+      return "RELEASING";
+    case Handover::kHanding:
+      return "HANDING";
+    case Handover::kTeleop:
+      return "TELEOP";
+    case Handover::kHold:
+      return "HOLD";
   }
   return "UNKNOWN";
 }
 
-bool HandoverMachine::poll(bool to_teleop, const HandoverSignals& sig, double now_s, HandoverActions& out) {
+bool HandoverMachine::poll(bool to_teleop, const HandoverSignals& sig, double now_s,
+                           HandoverActions& out) {
   const Handover target = to_teleop ? Handover::kTeleop : Handover::kAutonomous;
   const Handover moving = to_teleop ? Handover::kHanding : Handover::kReleasing;
   if (phase_ == target) return true;
@@ -41,7 +47,8 @@ bool HandoverMachine::poll(bool to_teleop, const HandoverSignals& sig, double no
   } else {
     // Released when the pair no longer streams servo_cp; a pair that never reported
     // following has never streamed.
-    done = !sig.following.value_or(false) && (s_.release_by_unselect || !sig.teleop_enabled.value_or(false));
+    done = !sig.following.value_or(false) &&
+           (s_.release_by_unselect || !sig.teleop_enabled.value_or(false));
   }
   if (done) {
     phase_ = target;
@@ -53,11 +60,14 @@ bool HandoverMachine::poll(bool to_teleop, const HandoverSignals& sig, double no
     hold_after_teleop_ = to_teleop;
     phase_ = Handover::kHold;
     if (to_teleop) {
-      hold_reason_ = "console did not confirm " + s_.enabled_topic + " true within " + t + " s of selecting " + s_.pair;
+      hold_reason_ = "console did not confirm " + s_.enabled_topic + " true within " + t +
+                     " s of selecting " + s_.pair;
     } else {
-      hold_reason_ = "teleop " + s_.pair + " still " +
-                     (sig.following.value_or(false) ? std::string("following") : std::string("enabled")) + " " +
-                     t + " s after " + (s_.release_by_unselect ? std::string("unselecting it") : s_.enable_topic + " false");
+      hold_reason_ =
+          "teleop " + s_.pair + " still " +
+          (sig.following.value_or(false) ? std::string("following") : std::string("enabled")) +
+          " " + t + " s after " +
+          (s_.release_by_unselect ? std::string("unselecting it") : s_.enable_topic + " false");
     }
   }
   return false;
@@ -66,8 +76,9 @@ bool HandoverMachine::poll(bool to_teleop, const HandoverSignals& sig, double no
 void HandoverMachine::clear_hold(const HandoverSignals& sig) {
   if (phase_ != Handover::kHold) return;
   hold_reason_.clear();
-  phase_ = sig.teleop_enabled.value_or(false) || sig.following.value_or(false) ? Handover::kTeleop
-                                                                                : Handover::kAutonomous;
+  phase_ = sig.teleop_enabled.value_or(false) || sig.following.value_or(false)
+               ? Handover::kTeleop
+               : Handover::kAutonomous;
 }
 
 }  // namespace tissueguard::hw

@@ -17,12 +17,18 @@ namespace tissueguard::ui {
 
 const char* to_string(SetupPhase p) {
   switch (p) {
-    case SetupPhase::kStarting: return "STARTING";
-    case SetupPhase::kSurgeon: return "SURGEON";
-    case SetupPhase::kReleasing: return "RELEASING";
-    case SetupPhase::kReturning: return "RETURNING";
-    case SetupPhase::kAtStart: return "AT START";
-    case SetupPhase::kHeld: return "HELD";
+    case SetupPhase::kStarting:
+      return "STARTING";
+    case SetupPhase::kSurgeon:
+      return "SURGEON";
+    case SetupPhase::kReleasing:
+      return "RELEASING";
+    case SetupPhase::kReturning:
+      return "RETURNING";
+    case SetupPhase::kAtStart:
+      return "AT START";
+    case SetupPhase::kHeld:
+      return "HELD";
   }
   return "?";
 }
@@ -49,7 +55,8 @@ std::string mm(double m) {
 GoalCapture::GoalCapture(const config::AppConfig& config, Backend& backend, std::string directory,
                          std::string camera_name)
     : cfg_(config), be_(backend), dir_(std::move(directory)), camera_(std::move(camera_name)) {
-  if (!be_.arm || !be_.camera) throw HardwareError("goal capture: the backend has no arm or no camera");
+  if (!be_.arm || !be_.camera)
+    throw HardwareError("goal capture: the backend has no arm or no camera");
 }
 
 double GoalCapture::now() const { return be_.now_s ? be_.now_s() : 0.0; }
@@ -63,11 +70,14 @@ bool GoalCapture::hand_over_to_surgeon() {
   const double t0 = now();
   const auto wall0 = std::chrono::steady_clock::now();
   while (!be_.arm->set_teleop(true)) {
-    const double waited = be_.fast ? now() - t0
-                                   : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    const double waited =
+        be_.fast ? now() - t0
+                 : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     if (waited > cfg_.servo.handover_timeout_s) return false;
-    if (be_.fast && be_.advance) be_.advance(0.01);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (be_.fast && be_.advance)
+      be_.advance(0.01);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     be_.arm->read();
   }
   return true;
@@ -81,12 +91,14 @@ void GoalCapture::begin() {
   be_.arm->read();
   const hw::ArmState st = be_.arm->state();
   if (st.stamp_s <= 0 || !st.measured.finite())
-    throw HardwareError("goal capture: " + be_.arm->name() + " reports no valid pose: no start pose to record");
+    throw HardwareError("goal capture: " + be_.arm->name() +
+                        " reports no valid pose: no start pose to record");
   start_ = st.measured;
   // The surgeon shapes the tissue: the same hand-over to teleoperation as in TELEOP.
   if (!hand_over_to_surgeon())
     throw HardwareError("goal capture: the console did not take " + be_.arm->name() + " within " +
-                        std::to_string(cfg_.servo.handover_timeout_s) + " s (servo.handover_timeout_s)");
+                        std::to_string(cfg_.servo.handover_timeout_s) +
+                        " s (servo.handover_timeout_s)");
   phase_ = SetupPhase::kSurgeon;
   phase_since_s_ = now();
   note("start pose recorded; the arm is the surgeon's: shape the tissue, then capture", false);
@@ -147,7 +159,8 @@ void GoalCapture::poll(double dt_s) {
       be_.arm->command({hw::CommandKind::kHold, st.measured});
       be_.arm->write();
       phase_ = SetupPhase::kHeld;
-      note("the return did not arrive within servo.capture.return_timeout_s (" + mm(d) + " from the start): held",
+      note("the return did not arrive within servo.capture.return_timeout_s (" + mm(d) +
+               " from the start): held",
            true);
     } else if (!st.busy && now() - phase_since_s_ > 1.0) {
       // The trajectory ended short of the start (a sim arm converges by servo steps).
@@ -177,11 +190,13 @@ std::string GoalCapture::capture() {
   if (!last_frame_ || last_frame_->stamp_s <= 0)
     throw HardwareError("goal capture: no camera frame yet");
   if (t - last_frame_->stamp_s > cfg_.servo.max_frame_age_s)
-    throw HardwareError("goal capture: the newest camera frame is " + std::to_string(t - last_frame_->stamp_s) +
+    throw HardwareError("goal capture: the newest camera frame is " +
+                        std::to_string(t - last_frame_->stamp_s) +
                         " s old (servo.max_frame_age_s): nothing captured");
   if (st.stamp_s <= 0 || t - st.stamp_s > cfg_.servo.arm_heartbeat_s || !st.measured.finite())
     throw HardwareError("goal capture: the arm's pose is stale: nothing captured");
-  if (!view_problem_.empty()) throw CloudError("goal capture: the view cannot be used: " + view_problem_);
+  if (!view_problem_.empty())
+    throw CloudError("goal capture: the view cannot be used: " + view_problem_);
   cloud::GoalFile g;
   g.points_m = view_;
   g.grasps_m = {st.measured.position_m};
@@ -204,7 +219,8 @@ std::string GoalCapture::capture() {
   }
   cloud::save_goal_file(path, g);
   captured_.push_back(path);
-  note("captured " + path + " (" + std::to_string(view_.cols()) + " points, grasp at the tool)", false);
+  note("captured " + path + " (" + std::to_string(view_.cols()) + " points, grasp at the tool)",
+       false);
   return path;
 }
 
@@ -224,8 +240,10 @@ bool GoalCapture::request_return() {
   }
   for (int i = 0; i < 3; ++i) {
     const auto& l = cfg_.servo.limits;
-    if (start_.position_m[i] < l.workspace_min_m[i] || start_.position_m[i] > l.workspace_max_m[i]) {
-      note("the start pose is outside servo.limits' workspace: bring it back by teleoperation", true);
+    if (start_.position_m[i] < l.workspace_min_m[i] ||
+        start_.position_m[i] > l.workspace_max_m[i]) {
+      note("the start pose is outside servo.limits' workspace: bring it back by teleoperation",
+           true);
       return false;
     }
   }
@@ -269,7 +287,8 @@ SetupSnapshot GoalCapture::snapshot() const {
   return s;
 }
 
-void apply_goal_file(Backend& be, const std::string& path, const std::vector<Eigen::Vector3d>& grasps_m) {
+void apply_goal_file(Backend& be, const std::string& path,
+                     const std::vector<Eigen::Vector3d>& grasps_m) {
   const cloud::GoalFile g = cloud::load_goal_file(path);
   CameraFrame f;
   f.points_m = g.points_m;
@@ -283,10 +302,12 @@ void apply_goal_file(Backend& be, const std::string& path, const std::vector<Eig
   // goal's grasp is the tool in the goal shape; the jaw holds the same tissue point at the
   // start pose, so the episode starts with the grasp at the start pose's tool position.
   be.grasps_m = grasps_m;
-  if (be.grasps_m.empty() && g.start_pose && !g.grasps_m.empty()) be.grasps_m = {g.start_pose->position_m};
+  if (be.grasps_m.empty() && g.start_pose && !g.grasps_m.empty())
+    be.grasps_m = {g.start_pose->position_m};
   if (be.grasps_m.empty()) be.grasps_m = g.grasps_m;
   if (be.grasps_m.empty())
-    throw ConfigError(path + ": the goal names no grasp point: give --grasp X,Y,Z (metres, base frame)");
+    throw ConfigError(path +
+                      ": the goal names no grasp point: give --grasp X,Y,Z (metres, base frame)");
   // The scenario's ground truth belongs to its own goal, not to this one.
   be.goal_frame_again = nullptr;
   be.node_distance_mm = nullptr;
@@ -294,7 +315,8 @@ void apply_goal_file(Backend& be, const std::string& path, const std::vector<Eig
   if (be.kind == "dvrk") be.live_grasps_m = grasps_following_tool(be.arm, be.grasps_m);
 }
 
-void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose, const std::string& why) {
+void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose,
+                 const std::string& why) {
   be.arm->configure();
   be.arm->activate();
   be.camera->configure();
@@ -302,23 +324,28 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose, co
   const auto wall0 = std::chrono::steady_clock::now();
   const double t0 = be.now_s ? be.now_s() : 0.0;
   auto waited = [&] {
-    return be.fast ? (be.now_s ? be.now_s() : 0.0) - t0
-                   : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    return be.fast
+               ? (be.now_s ? be.now_s() : 0.0) - t0
+               : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   };
   auto pause = [&] {
-    if (be.fast && be.advance) be.advance(0.05);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (be.fast && be.advance)
+      be.advance(0.05);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     be.arm->read();
   };
   while (!be.arm->set_teleop(false)) {
     if (waited() > cfg.servo.handover_timeout_s)
-      throw HardwareError(why + ": the console kept " + be.arm->name() + " (servo.handover_timeout_s)");
+      throw HardwareError(why + ": the console kept " + be.arm->name() +
+                          " (servo.handover_timeout_s)");
     pause();
   }
   be.arm->read();
   const double d = (be.arm->state().measured.position_m - pose.position_m).norm();
   if (d > cfg.servo.capture.max_return_m)
-    throw HardwareError(why + ": the tool is " + mm(d) + " from the start pose, beyond servo.capture.max_return_m (" +
+    throw HardwareError(why + ": the tool is " + mm(d) +
+                        " from the start pose, beyond servo.capture.max_return_m (" +
                         mm(cfg.servo.capture.max_return_m) + "): bring it there by teleoperation");
   const auto& l = cfg.servo.limits;
   for (int i = 0; i < 3; ++i)
@@ -350,14 +377,14 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose, co
     if (waited() > cfg.servo.capture.return_timeout_s) {
       be.arm->command({hw::CommandKind::kHold, st.measured});
       be.arm->write();
-      throw HardwareError(why + ": not at the start pose after servo.capture.return_timeout_s (" + mm(left) +
-                          " away): held");
+      throw HardwareError(why + ": not at the start pose after servo.capture.return_timeout_s (" +
+                          mm(left) + " away): held");
     }
   }
 }
 
-std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(hw::Arm* arm,
-                                                                     std::vector<Eigen::Vector3d> grasps_m) {
+std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(
+    hw::Arm* arm, std::vector<Eigen::Vector3d> grasps_m) {
   // The jaw holds the tissue: the grasped point moves with the tool. Its offset from the
   // tool is fixed at the first call (the episode's start), from the given grasp point.
   auto offset = std::make_shared<std::optional<Eigen::Vector3d>>();

@@ -59,14 +59,16 @@ SetupReaction setup_reaction(SetupAction a, const SetupSnapshot& s, double toler
       if (moving) return refuse("the arm is still returning");
       if (s.distance_to_start_m > tolerance_m) {
         char buf[160];
-        std::snprintf(buf, sizeof buf,
-                      "the tool is %.1f mm from the start pose: return it first (r, or by teleoperation)",
-                      s.distance_to_start_m * 1000.0);
+        std::snprintf(
+            buf, sizeof buf,
+            "the tool is %.1f mm from the start pose: return it first (r, or by teleoperation)",
+            s.distance_to_start_m * 1000.0);
         return refuse(buf);
       }
       return {true, ""};
     }
-    case SetupAction::kQuit: return {true, ""};
+    case SetupAction::kQuit:
+      return {true, ""};
   }
   return refuse("unknown action");
 }
@@ -117,9 +119,12 @@ SetupResult run_setup_screen(GoalCapture& cap, double tolerance_m, const std::st
         return result;
       } else {
         try {
-          if (*a == SetupAction::kCapture) cap.capture();
-          else if (*a == SetupAction::kReturn) cap.request_return();
-          else if (*a == SetupAction::kTeleop) cap.give_to_surgeon();
+          if (*a == SetupAction::kCapture)
+            cap.capture();
+          else if (*a == SetupAction::kReturn)
+            cap.request_return();
+          else if (*a == SetupAction::kTeleop)
+            cap.give_to_surgeon();
         } catch (const Error& e) {
           local = e.what();
         }
@@ -127,21 +132,23 @@ SetupResult run_setup_screen(GoalCapture& cap, double tolerance_m, const std::st
     }
     erase();
     line(0, title + "  SETUP: goal capture", A_BOLD | A_REVERSE);
-    line(2, std::string("phase       ") + to_string(s.phase) + (s.teleop_following ? "  (console FOLLOWING)" : ""),
+    line(2,
+         std::string("phase       ") + to_string(s.phase) +
+             (s.teleop_following ? "  (console FOLLOWING)" : ""),
          A_BOLD);
     line(3, "start pose  " + pose_text(s.start));
     line(4, "tool now    " + pose_text(s.measured));
     char buf[160];
-    std::snprintf(buf, sizeof buf, "from start  %.1f mm (back within %.1f mm)", s.distance_to_start_m * 1000,
-                  tolerance_m * 1000);
+    std::snprintf(buf, sizeof buf, "from start  %.1f mm (back within %.1f mm)",
+                  s.distance_to_start_m * 1000, tolerance_m * 1000);
     line(5, buf);
     if (s.frame_age_s < 0) {
       line(6, "view        no camera frame yet", A_BOLD);
     } else if (!s.view_problem.empty()) {
       line(6, "view        cannot be captured: " + s.view_problem, A_BOLD);
     } else {
-      std::snprintf(buf, sizeof buf, "view        %d points after pre-processing, frame %.2f s old", s.view_points,
-                    s.frame_age_s);
+      std::snprintf(buf, sizeof buf, "view        %d points after pre-processing, frame %.2f s old",
+                    s.view_points, s.frame_age_s);
       line(6, buf);
     }
     line(8, "captured goals:", A_UNDERLINE);

@@ -64,12 +64,14 @@ void on_terminate() {
 
 Terminal::Terminal() {
   if (!::isatty(STDIN_FILENO) || !::isatty(STDOUT_FILENO))
-    throw Error("console: stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
+    throw Error(
+        "console: stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
   setlocale(LC_ALL, "");
   // ESC-prefixed keys are not used; keep the wait for them short.
   setenv("ESCDELAY", "25", 0);
-  if (!initscr()) throw Error("console: cannot initialise the terminal (TERM=" +
-                              std::string(getenv("TERM") ? getenv("TERM") : "") + ")");
+  if (!initscr())
+    throw Error("console: cannot initialise the terminal (TERM=" +
+                std::string(getenv("TERM") ? getenv("TERM") : "") + ")");
   g_curses_active = true;
   g_quit_signal = 0;
   std::fflush(stderr);
@@ -108,7 +110,8 @@ Terminal::~Terminal() {
       char buf[4096];
       std::size_t n = 0;
       if (from > 0) std::fputs("[... earlier stderr output of the screen's run dropped]\n", stderr);
-      while ((n = std::fread(buf, 1, sizeof buf, g_stderr_capture)) > 0) std::fwrite(buf, 1, n, stderr);
+      while ((n = std::fread(buf, 1, sizeof buf, g_stderr_capture)) > 0)
+        std::fwrite(buf, 1, n, stderr);
     }
     std::fclose(g_stderr_capture);
     g_stderr_capture = nullptr;

@@ -50,14 +50,16 @@ json to_json(const EpisodeHeader& h) {
             {"mode", h.meta_mode},
             {"position_threshold_mm2", h.position_threshold_mm2},
             {"rotation_threshold_rad", h.rotation_threshold_rad}}},
-          {"limits", {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
+          {"limits",
+           {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
           {"max_steps", h.max_steps},
           {"termination_mm", h.termination_mm},
           {"success_chamfer_mm", h.success_chamfer_mm}};
 }
 
 EpisodeHeader header_from_json(const json& j, const std::string& where) {
-  if (j.value("kind", "") != "header") throw FormatError(where + ": the first line is not the header");
+  if (j.value("kind", "") != "header")
+    throw FormatError(where + ": the first line is not the header");
   const std::string format = required<std::string>(j, "format", where);
   if (format != kEpisodeFormat)
     throw FormatError(where + ": format '" + format + "', this build reads " + kEpisodeFormat);
@@ -92,29 +94,34 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
 json to_json(const EpisodeSummary& s) {
   json handover = json::array();
   for (const auto& h : s.handover)
-    handover.push_back({{"step", h.step}, {"from", h.from}, {"to", h.to}, {"event", h.event},
-                        {"reason", h.reason}, {"time_s", h.time_s}});
-  json j = {{"scenario", s.scenario},
-            {"steps", s.steps},
-            {"requested_at_step", s.requested_at_step ? json(*s.requested_at_step) : json(nullptr)},
-            {"handover", handover},
-            {"success", s.success ? json(*s.success) : json(nullptr)},
-            {"success_measure", "final_distance_mm < success_chamfer_mm"},
-            {"success_chamfer_mm", s.success_chamfer_mm},
-            {"final_distance_mm", num(s.final_distance_mm)},
-            {"final_distance_sampled_mm", num(s.final_distance_sampled_mm)},
-            {"final_node_distance_mm", num(s.final_node_distance_mm)},
-            {"final_frame_index", s.final_frame_index >= 0 ? json(s.final_frame_index) : json(nullptr)},
-            {"camera_floor_mm", num(s.camera_floor_mm)},
-            {"camera_floor_sampled_mm", num(s.camera_floor_sampled_mm)},
-            {"final_reference_distance_m", num(s.final_reference_distance_m)},
-            {"final_state", s.final_state},
-            {"tissue_torn", s.tissue_torn},
-            {"var0_p_mm2", num(s.var0_p_mm2)},
-            {"var0_r_rad", num(s.var0_r_rad)},
-            {"u1_p_mm2", num(s.u1_p_mm2)},
-            {"u1_r_rad", num(s.u1_r_rad)},
-            {"record", s.record}};
+    handover.push_back({{"step", h.step},
+                        {"from", h.from},
+                        {"to", h.to},
+                        {"event", h.event},
+                        {"reason", h.reason},
+                        {"time_s", h.time_s}});
+  json j = {
+      {"scenario", s.scenario},
+      {"steps", s.steps},
+      {"requested_at_step", s.requested_at_step ? json(*s.requested_at_step) : json(nullptr)},
+      {"handover", handover},
+      {"success", s.success ? json(*s.success) : json(nullptr)},
+      {"success_measure", "final_distance_mm < success_chamfer_mm"},
+      {"success_chamfer_mm", s.success_chamfer_mm},
+      {"final_distance_mm", num(s.final_distance_mm)},
+      {"final_distance_sampled_mm", num(s.final_distance_sampled_mm)},
+      {"final_node_distance_mm", num(s.final_node_distance_mm)},
+      {"final_frame_index", s.final_frame_index >= 0 ? json(s.final_frame_index) : json(nullptr)},
+      {"camera_floor_mm", num(s.camera_floor_mm)},
+      {"camera_floor_sampled_mm", num(s.camera_floor_sampled_mm)},
+      {"final_reference_distance_m", num(s.final_reference_distance_m)},
+      {"final_state", s.final_state},
+      {"tissue_torn", s.tissue_torn},
+      {"var0_p_mm2", num(s.var0_p_mm2)},
+      {"var0_r_rad", num(s.var0_r_rad)},
+      {"u1_p_mm2", num(s.u1_p_mm2)},
+      {"u1_r_rad", num(s.u1_r_rad)},
+      {"record", s.record}};
   if (s.interrupted) j["interrupted"] = *s.interrupted;
   return j;
 }
@@ -128,16 +135,17 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
     s.requested_at_step = j["requested_at_step"].get<int>();
   if (j.contains("handover") && j["handover"].is_array())
     for (const auto& h : j["handover"])
-      s.handover.push_back({h.value("step", 0), h.value("from", ""), h.value("to", ""), h.value("event", ""),
-                            h.value("reason", ""), h.value("time_s", 0.0)});
+      s.handover.push_back({h.value("step", 0), h.value("from", ""), h.value("to", ""),
+                            h.value("event", ""), h.value("reason", ""), h.value("time_s", 0.0)});
   if (j.contains("success") && j["success"].is_boolean()) s.success = j["success"].get<bool>();
   s.success_chamfer_mm = num_from(j, "success_chamfer_mm");
   s.final_distance_mm = num_from(j, "final_distance_mm");
   s.final_distance_sampled_mm = num_from(j, "final_distance_sampled_mm");
   s.final_node_distance_mm = num_from(j, "final_node_distance_mm");
-  s.final_frame_index = j.contains("final_frame_index") && j["final_frame_index"].is_number_integer()
-                            ? j["final_frame_index"].get<long>()
-                            : -1;
+  s.final_frame_index =
+      j.contains("final_frame_index") && j["final_frame_index"].is_number_integer()
+          ? j["final_frame_index"].get<long>()
+          : -1;
   s.camera_floor_mm = num_from(j, "camera_floor_mm");
   s.camera_floor_sampled_mm = num_from(j, "camera_floor_sampled_mm");
   s.final_reference_distance_m = num_from(j, "final_reference_distance_m");
@@ -148,7 +156,8 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
   s.u1_p_mm2 = num_from(j, "u1_p_mm2");
   s.u1_r_rad = num_from(j, "u1_r_rad");
   s.record = j.value("record", "");
-  if (j.contains("interrupted") && j["interrupted"].is_string()) s.interrupted = j["interrupted"].get<std::string>();
+  if (j.contains("interrupted") && j["interrupted"].is_string())
+    s.interrupted = j["interrupted"].get<std::string>();
   return s;
 }
 

@@ -26,8 +26,8 @@ std::string number(double v) {
   return s.str();
 }
 
-std::vector<double> numbers(const std::string& path, int line, const std::string& key, const std::string& text,
-                            std::size_t count) {
+std::vector<double> numbers(const std::string& path, int line, const std::string& key,
+                            const std::string& text, std::size_t count) {
   std::istringstream in(text);
   std::vector<double> out;
   std::string tok;
@@ -40,8 +40,8 @@ std::vector<double> numbers(const std::string& path, int line, const std::string
     out.push_back(v);
   }
   if (out.size() != count)
-    throw FormatError(path + ":" + std::to_string(line) + ": " + key + ": expected " + std::to_string(count) +
-                      " numbers, got " + std::to_string(out.size()));
+    throw FormatError(path + ":" + std::to_string(line) + ": " + key + ": expected " +
+                      std::to_string(count) + " numbers, got " + std::to_string(out.size()));
   return out;
 }
 
@@ -56,12 +56,14 @@ void save_goal_file(const std::string& path, const GoalFile& g) {
   std::ostringstream h;
   h << "# .PCD v0.7 - Point Cloud Data file format\n# " << kMarker << "\n";
   if (!g.frame.empty()) h << "# frame: " << g.frame << "\n";
-  for (const auto& p : g.grasps_m) h << "# grasp_m: " << number(p.x()) << " " << number(p.y()) << " " << number(p.z()) << "\n";
+  for (const auto& p : g.grasps_m)
+    h << "# grasp_m: " << number(p.x()) << " " << number(p.y()) << " " << number(p.z()) << "\n";
   if (g.start_pose) {
     const Pose& s = *g.start_pose;
     h << "# start_pose: " << number(s.position_m.x()) << " " << number(s.position_m.y()) << " "
-      << number(s.position_m.z()) << " " << number(s.orientation.x()) << " " << number(s.orientation.y()) << " "
-      << number(s.orientation.z()) << " " << number(s.orientation.w()) << "\n";
+      << number(s.position_m.z()) << " " << number(s.orientation.x()) << " "
+      << number(s.orientation.y()) << " " << number(s.orientation.z()) << " "
+      << number(s.orientation.w()) << "\n";
   }
   if (!g.captured_at.empty()) h << "# captured_at: " << g.captured_at << "\n";
   if (!g.camera.empty()) h << "# camera: " << g.camera << "\n";
@@ -71,7 +73,8 @@ void save_goal_file(const std::string& path, const GoalFile& g) {
   h << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << n
     << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n << "\nDATA binary\n";
   for (const std::string& s : {g.frame, g.captured_at, g.camera})
-    if (s.find('\n') != std::string::npos) throw FormatError(path + ": goal metadata contains a line break");
+    if (s.find('\n') != std::string::npos)
+      throw FormatError(path + ": goal metadata contains a line break");
 
   const std::string tmp = path + ".tmp" + std::to_string(::getpid());
   {
@@ -104,7 +107,8 @@ GoalFile load_goal_file(const std::string& path) {
   GoalFile g;
   const CameraFrame frame = load_cloud_file(path);  // checks the file and reads the points
   long finite = 0;
-  for (Eigen::Index i = 0; i < frame.points_m.cols(); ++i) finite += frame.points_m.col(i).allFinite();
+  for (Eigen::Index i = 0; i < frame.points_m.cols(); ++i)
+    finite += frame.points_m.col(i).allFinite();
   g.points_m.resize(3, finite);
   long k = 0;
   for (Eigen::Index i = 0; i < frame.points_m.cols(); ++i)
@@ -117,8 +121,9 @@ GoalFile load_goal_file(const std::string& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.rfind("DATA", 0) == 0) break;
     if (line.size() < 2 || line[0] != '#') continue;
-    std::string body = line.substr(line.find_first_not_of("# ") == std::string::npos ? line.size()
-                                                                                        : line.find_first_not_of("# "));
+    std::string body = line.substr(line.find_first_not_of("# ") == std::string::npos
+                                       ? line.size()
+                                       : line.find_first_not_of("# "));
     if (body == kMarker) {
       g.has_metadata = true;
       continue;
@@ -140,7 +145,8 @@ GoalFile load_goal_file(const std::string& path) {
       p.position_m = Eigen::Vector3d(v[0], v[1], v[2]);
       p.orientation = Eigen::Quaterniond(v[6], v[3], v[4], v[5]);
       if (std::abs(p.orientation.norm() - 1.0) > 1e-3)
-        throw FormatError(path + ":" + std::to_string(n) + ": start_pose: the quaternion is not a unit one");
+        throw FormatError(path + ":" + std::to_string(n) +
+                          ": start_pose: the quaternion is not a unit one");
       p.orientation.normalize();
       g.start_pose = p;
     } else if (key == "captured_at") {
@@ -151,7 +157,8 @@ GoalFile load_goal_file(const std::string& path) {
       g.camera_stamp_s = numbers(path, n, key, value, 1)[0];
     } else if (key == "preprocessed") {
       if (value != "true" && value != "false")
-        throw FormatError(path + ":" + std::to_string(n) + ": preprocessed: expected true or false");
+        throw FormatError(path + ":" + std::to_string(n) +
+                          ": preprocessed: expected true or false");
       g.preprocessed = value == "true";
     }
   }

@@ -24,17 +24,17 @@ struct GateInputs {
   /// Why the arm is not autonomy's to command now (hand-over phase, teleop following);
   /// nullopt when it is.
   std::optional<std::string> not_ours;
-  bool have_state{false};           ///< an operating state was received
+  bool have_state{false};  ///< an operating state was received
   OperatingState operating{OperatingState::kDisabled};
   bool homed{false};
-  double measured_age_s{-1};        ///< age of the newest measured pose [s]; < 0: none yet
-  Pose measured;                    ///< the newest measured pose [m, base frame]
+  double measured_age_s{-1};  ///< age of the newest measured pose [s]; < 0: none yet
+  Pose measured;              ///< the newest measured pose [m, base frame]
 };
 
 struct GateSettings {
   ArmLimits limits;
-  double max_measured_age_s{0.1};   ///< a goal planned on an older pose is refused [s]
-  bool always_move{false};          ///< every goal on the planned trajectory (move_cp)
+  double max_measured_age_s{0.1};  ///< a goal planned on an older pose is refused [s]
+  bool always_move{false};         ///< every goal on the planned trajectory (move_cp)
 };
 
 struct GateVerdict {

@@ -11,7 +11,15 @@
 
 namespace tissueguard::ui {
 
-enum class SessionCommand { kNone, kAcknowledge, kHandBack, kEstop, kResume, kTogglePause, kDelegate };
+enum class SessionCommand {
+  kNone,
+  kAcknowledge,
+  kHandBack,
+  kEstop,
+  kResume,
+  kTogglePause,
+  kDelegate
+};
 
 struct Reaction {
   SessionCommand command{SessionCommand::kNone};

@@ -37,17 +37,17 @@ const char* to_string(SetupPhase p);
 
 struct SetupSnapshot {
   SetupPhase phase{SetupPhase::kStarting};
-  std::string message;               ///< the last action's outcome, in words
+  std::string message;  ///< the last action's outcome, in words
   bool message_is_warning{false};
-  Pose start;                        ///< the arm when setup began [m, base frame]
-  Pose measured;                     ///< the arm now [m, base frame]
+  Pose start;     ///< the arm when setup began [m, base frame]
+  Pose measured;  ///< the arm now [m, base frame]
   double distance_to_start_m{0};
-  bool teleop_following{false};      ///< the console's own flag (dVRK)
-  double frame_age_s{-1};            ///< age of the newest camera frame [s]; -1: none yet
-  int view_points{0};                ///< pre-processed points of the newest frame
-  std::string view_problem;          ///< why the newest frame cannot be captured (empty: it can)
-  Eigen::Matrix3Xf view_m;           ///< the pre-processed newest frame [m, base frame]
-  std::vector<std::string> captured; ///< files written, oldest first
+  bool teleop_following{false};       ///< the console's own flag (dVRK)
+  double frame_age_s{-1};             ///< age of the newest camera frame [s]; -1: none yet
+  int view_points{0};                 ///< pre-processed points of the newest frame
+  std::string view_problem;           ///< why the newest frame cannot be captured (empty: it can)
+  Eigen::Matrix3Xf view_m;            ///< the pre-processed newest frame [m, base frame]
+  std::vector<std::string> captured;  ///< files written, oldest first
 };
 
 class GoalCapture {
@@ -110,11 +110,12 @@ void apply_goal_file(Backend& backend, const std::string& path,
 /// a return: at most servo.capture.max_return_m away, inside servo.limits' workspace.
 /// @throw HardwareError when refused, when the arm does not arrive in
 /// servo.capture.return_timeout_s (it is then held), or on a device error.
-void move_arm_to(const config::AppConfig& config, Backend& backend, const Pose& pose, const std::string& why);
+void move_arm_to(const config::AppConfig& config, Backend& backend, const Pose& pose,
+                 const std::string& why);
 
 /// The grasp point as the arm moves it (dVRK): the first grasp keeps, from the first call
 /// on, its offset from the measured tool position; further grasps (other arms) stay fixed.
-std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(hw::Arm* arm,
-                                                                     std::vector<Eigen::Vector3d> grasps_m);
+std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(
+    hw::Arm* arm, std::vector<Eigen::Vector3d> grasps_m);
 
 }  // namespace tissueguard::ui

@@ -34,9 +34,9 @@ struct SetupReaction {
 SetupReaction setup_reaction(SetupAction action, const SetupSnapshot& snapshot, double tolerance_m);
 
 struct SetupResult {
-  bool start{false};          ///< start autonomy on `goal_file`
-  std::string goal_file;      ///< the newest capture
-  int signal{0};              ///< SIGINT/SIGTERM/SIGHUP that ended the screen, or 0
+  bool start{false};      ///< start autonomy on `goal_file`
+  std::string goal_file;  ///< the newest capture
+  int signal{0};          ///< SIGINT/SIGTERM/SIGHUP that ended the screen, or 0
 };
 
 /// Runs the setup screen until the surgeon starts autonomy or quits. begin() must have

@@ -22,15 +22,16 @@
 namespace tissueguard::cloud {
 
 struct GoalFile {
-  Eigen::Matrix3Xf points_m;              ///< base frame [m]
-  std::vector<Eigen::Vector3d> grasps_m;  ///< measured tool position per arm at capture [m, base frame]
-  std::optional<Pose> start_pose;         ///< the arm's pose before the surgeon shaped the tissue
-  std::string frame;                      ///< base frame name, e.g. PSM1_base
-  std::string captured_at;                ///< UTC, ISO 8601
-  std::string camera;                     ///< the camera topic or device
-  double camera_stamp_s{0};               ///< the captured frame's stamp on the session clock [s]
-  bool preprocessed{false};               ///< points are the pre-processed view (no table, cropped)
-  bool has_metadata{false};               ///< the file carried a tissueguard-goal header
+  Eigen::Matrix3Xf points_m;  ///< base frame [m]
+  std::vector<Eigen::Vector3d>
+      grasps_m;                    ///< measured tool position per arm at capture [m, base frame]
+  std::optional<Pose> start_pose;  ///< the arm's pose before the surgeon shaped the tissue
+  std::string frame;               ///< base frame name, e.g. PSM1_base
+  std::string captured_at;         ///< UTC, ISO 8601
+  std::string camera;              ///< the camera topic or device
+  double camera_stamp_s{0};        ///< the captured frame's stamp on the session clock [s]
+  bool preprocessed{false};        ///< points are the pre-processed view (no table, cropped)
+  bool has_metadata{false};        ///< the file carried a tissueguard-goal header
 };
 
 /// Writes a binary PCD with the metadata; refuses to replace an existing file (FormatError
