@@ -50,6 +50,24 @@ std::string mm(double m) {
   return buf;
 }
 
+// A move_cp that ended short of its goal: a hold sent just before it (the last episode's, on
+// another topic, so it may arrive after the move) cancelled it. Due again once the arm has
+// been idle for half a second, twice at most.
+bool move_resend_due(bool busy, double t_s, int& resent, double& idle_since_s) {
+  if (busy) {
+    idle_since_s = -1;
+    return false;
+  }
+  if (idle_since_s < 0) {
+    idle_since_s = t_s;
+    return false;
+  }
+  if (t_s - idle_since_s <= 0.5 || resent >= 2) return false;
+  ++resent;
+  idle_since_s = -1;
+  return true;
+}
+
 }  // namespace
 
 GoalCapture::GoalCapture(const config::AppConfig& config, Backend& backend, std::string directory,
@@ -143,6 +161,8 @@ void GoalCapture::poll(double dt_s) {
         note("return refused by the arm: " + refused, true);
       } else {
         phase_ = SetupPhase::kReturning;
+        move_resends_ = 0;
+        move_idle_since_s_ = -1;
         note("returning to the start pose on move_cp", false);
       }
       phase_since_s_ = now();
@@ -162,8 +182,7 @@ void GoalCapture::poll(double dt_s) {
       note("the return did not arrive within servo.capture.return_timeout_s (" + mm(d) +
                " from the start): held",
            true);
-    } else if (!st.busy && now() - phase_since_s_ > 1.0) {
-      // The trajectory ended short of the start (a sim arm converges by servo steps).
+    } else if (move_resend_due(st.busy, now(), move_resends_, move_idle_since_s_)) {
       be_.arm->command({hw::CommandKind::kMove, start_});
       be_.arm->write();
     }
@@ -355,22 +374,14 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose,
   be.arm->write();
   const double tol = cfg.servo.capture.return_tolerance_m;
   int resent = 0;
-  double idle_since = -1;
+  double idle_since_s = -1;
   for (;;) {
     pause();
     const hw::ArmState st = be.arm->state();
     if (!st.error.empty()) throw HardwareError(why + ": " + st.error);
     const double left = (st.measured.position_m - pose.position_m).norm();
     if (!st.busy && left <= tol) return;
-    // A trajectory that ended short: a hold sent just before (the last episode's, on
-    // another topic, so it may arrive after the move) cancelled it. Send it again, twice at most.
-    if (st.busy) {
-      idle_since = -1;
-    } else if (idle_since < 0) {
-      idle_since = waited();
-    } else if (waited() - idle_since > 0.5 && resent < 2) {
-      ++resent;
-      idle_since = -1;
+    if (move_resend_due(st.busy, waited(), resent, idle_since_s)) {
       be.arm->command({hw::CommandKind::kMove, pose});
       be.arm->write();
     }

@@ -90,6 +90,8 @@ class GoalCapture {
   SetupPhase phase_{SetupPhase::kStarting};
   Pose start_;
   double phase_since_s_{0};
+  int move_resends_{0};  ///< the return's move_cp sent again (see move_arm_to)
+  double move_idle_since_s_{-1};
   std::string message_;
   bool warning_{false};
   std::vector<std::string> captured_;
