@@ -393,12 +393,18 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
   }
   HeadlessResult all;
   nlohmann::json trials = nlohmann::json::array();
+  // Every goal is read and checked before the arm moves for the first one.
+  std::vector<Pose> starts;
   for (const auto& f : files) {
-    if (interrupt && *interrupt) break;
     const cloud::GoalFile g = cloud::load_goal_file(f);
     if (!g.start_pose)
       throw ConfigError(f + ": a trial list needs captured goals (this file has no start_pose)");
-    move_arm_to(cfg, be, *g.start_pose, f);
+    starts.push_back(*g.start_pose);
+  }
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    const std::string& f = files[k];
+    if (interrupt && *interrupt) break;
+    move_arm_to(cfg, be, starts[k], f);
     Backend trial = be;  // the same devices; this trial's goal
     apply_goal_file(trial, f, script.grasps_m);
     SessionOptions tso = so;
