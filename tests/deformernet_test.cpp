@@ -178,6 +178,36 @@ TEST_CASE("batched members give the same predictions as members run one by one")
   }
 }
 
+// Both paths are float32 summing in different orders; fused_encoders_test judges both
+// against float64. Here: the policy uses the kernel, and the predictions agree to what
+// random networks amplify float32 noise to (measured up to 3e-4).
+TEST_CASE("the fused CPU encoders give the LibTorch path's predictions") {
+  for (const Architecture& a : {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
+    CAPTURE(a.name);
+    EnsembleOptions torch_path;
+    torch_path.fused = false;
+    auto fused = random_ensemble(a, 3, 11);
+    auto reference = random_ensemble(a, 3, 11, torch_path);
+    REQUIRE(fused->describe().find("fused") != std::string::npos);
+    REQUIRE(reference->describe().find("LibTorch") != std::string::npos);
+    for (unsigned seed : {3u, 4u}) {
+      const auto in = test::slab_input(a.points, a.current_channels, seed);
+      const auto f = fused->predict(in).members;
+      const auto r = reference->predict(in).members;
+      REQUIRE(f.size() == 3);
+      CHECK(max_diff(f, r) < 2e-3);
+      // A second call reuses the kernel's buffers and gives the same numbers.
+      CHECK(max_diff(fused->predict(in).members, f) == 0.0);
+    }
+    EnsembleOptions seq;
+    seq.batched = false;
+    auto fused_seq = random_ensemble(a, 3, 11, seq);
+    const auto in = test::slab_input(a.points, a.current_channels, 5);
+    CHECK(max_diff(fused_seq->predict(in).members, fused->predict(in).members) == 0.0);
+    CHECK(max_diff(fused_seq->predict(in).members, reference->predict(in).members) < 2e-3);
+  }
+}
+
 TEST_CASE("MC dropout off gives K identical samples, on gives spread, and a seed repeats it") {
   const Architecture a = lite_architecture();
   const auto in = test::slab_input(a.points, 4, 5);

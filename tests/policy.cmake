@@ -1,7 +1,14 @@
-# DeformerNet (core/policy). Three executables only: each links LibTorch (slow to link),
-# none includes torch headers (fast to compile). Label `torch` for selecting them.
+# DeformerNet (core/policy). Each executable links LibTorch (slow to link); only
+# fused_encoders includes torch headers (it checks an internal kernel against the LibTorch
+# path at float64). Label `torch` for selecting them.
 if(TARGET tg_policy)
   tg_test(deformernet LIBS tg_policy tg_io LABELS torch TIMEOUT 300)
   tg_test(model_file LIBS tg_policy LABELS torch TIMEOUT 120)
   tg_test(torchscript_import LIBS tg_policy LABELS torch TIMEOUT 300)
+  find_package(Torch REQUIRED)
+  tg_test(fused_encoders LIBS tg_policy ${TORCH_LIBRARIES} LABELS torch TIMEOUT 300)
+  if(TARGET fused_encoders_test)
+    target_include_directories(fused_encoders_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
+    target_include_directories(fused_encoders_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  endif()
 endif()

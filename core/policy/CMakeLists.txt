@@ -12,6 +12,7 @@ add_library(tg_policy
   src/model_file.cpp
   src/runtime.cpp
   src/network.cpp
+  src/fused.cpp
   src/policy.cpp
   src/trainer.cpp
   src/state_dict.cpp
@@ -20,8 +21,10 @@ target_include_directories(tg_policy PUBLIC include PRIVATE src)
 # Torch's headers warn under -Wpedantic/-Wshadow: include them as system headers.
 target_include_directories(tg_policy SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(tg_policy PUBLIC tg_core Eigen3::Eigen
-                      PRIVATE ${TORCH_LIBRARIES} yaml-cpp tg_io Threads::Threads tg_warnings)
+                      PRIVATE ${TORCH_LIBRARIES} yaml-cpp tg_io Threads::Threads tg_warnings blas)
 # The density kernel (N^2 exponentials) must vectorise: let the compiler use the vector
 # math library for expf (no errno, no trapping).
 set_source_files_properties(src/geometry.cpp PROPERTIES COMPILE_OPTIONS
                             "-O3;-fno-math-errno;-fno-trapping-math")
+# The fused encoder kernel: its hot loops are multi-versioned for AVX-512/AVX2 (fused.cpp).
+set_source_files_properties(src/fused.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math")

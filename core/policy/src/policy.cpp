@@ -8,6 +8,7 @@
 #include <future>
 #include <sstream>
 
+#include "fused.h"
 #include "network.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/ensemble.h"
@@ -77,6 +78,11 @@ class NativePolicy : public Policy {
     configure_runtime({o.threads, true});
     for (auto& kv : params_.p) kv.second = kv.second.to(device_);
     for (int i = 0; i < params_.members; ++i) singles_.push_back(params_.member(i));
+    if (o.fused && device_.is_cpu() && detail::FusedEncoders::supports(params_.arch)) {
+      std::vector<TensorMap> members;
+      for (int i = 0; i < params_.members; ++i) members.push_back(detail::unstack_params(params_, i));
+      fused_ = std::make_unique<detail::FusedEncoders>(params_.arch, members);
+    }
   }
 
   int points() const override { return params_.arch.points; }
@@ -88,6 +94,7 @@ class NativePolicy : public Policy {
       s << "DeformerNet MC dropout (rate " << mc_rate_ << ", " << mc_samples_ << " samples)";
     else
       s << "DeformerNet ensemble of " << params_.members << (batched_ ? " (batched)" : " (sequential)");
+    s << (fused_ ? ", fused CPU encoders" : ", LibTorch encoders");
     s << ", " << params_.arch.summary() << ", from " << source_;
     return s.str();
   }
@@ -104,7 +111,8 @@ class NativePolicy : public Policy {
     auto goal_future = std::async(std::launch::async, [&] { return tower_geometry(goal_rows.data(), a.points, a); });
     const TowerGeometry cur_geo = tower_geometry(cur_rows.data(), a.points, a);
     const TowerGeometry goal_geo = goal_future.get();
-    const auto bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
+    detail::BatchGeometry bg;
+    if (!fused_) bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
     // Eigen is column-major: C x P data is already point-major, i.e. channels last.
     Tensor cur = torch::from_blob(const_cast<float*>(in.current.data()), {1, a.points, a.current_channels},
                                   torch::kFloat32).to(device_, false, true);
@@ -116,7 +124,8 @@ class NativePolicy : public Policy {
     Tensor result;
     if (batched_ || mc_samples_ > 0) {
       const auto t1 = Clock::now();
-      Tensor enc = detail::encode(params_, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
+      Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, in, 0, params_.members, &out.timings.level_ms)
+                          : detail::encode(params_, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
       sync();
       out.timings.encoder_ms = ms_since(t1);
       const auto t2 = Clock::now();
@@ -136,9 +145,11 @@ class NativePolicy : public Policy {
       out.timings.head_ms = ms_since(t2);
     } else {
       std::vector<Tensor> rows;
-      for (const auto& m : singles_) {
+      for (int i = 0; i < params_.members; ++i) {
+        const StackedParams& m = singles_[static_cast<std::size_t>(i)];
         const auto t1 = Clock::now();
-        Tensor enc = detail::encode(m, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
+        Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, in, i, 1, &out.timings.level_ms)
+                            : detail::encode(m, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
         sync();
         out.timings.encoder_ms += ms_since(t1);
         const auto t2 = Clock::now();
@@ -159,6 +170,15 @@ class NativePolicy : public Policy {
   void sync() const {
     if (device_.is_cuda()) torch::cuda::synchronize();
   }
+  // Members [first, first + count) through the fused kernel -> [count, 1, 2F].
+  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const NetworkInput& in, int first,
+                      int count, std::vector<double>* level_ms) {
+    Tensor enc = torch::empty({count, 1, 2L * fused_->features()}, torch::kFloat32);
+    fused_->encode(cur, goal, in.current.data(), in.goal.data(), first, count, enc.data_ptr<float>(),
+                   [](long n, const std::function<void(long, long)>& body) { at::parallel_for(0, n, 1, body); },
+                   level_ms);
+    return enc;
+  }
   StackedParams params_;
   torch::Device device_;
   bool batched_;
@@ -167,6 +187,7 @@ class NativePolicy : public Policy {
   double mc_rate_;
   at::Generator gen_;
   std::vector<StackedParams> singles_;
+  std::unique_ptr<detail::FusedEncoders> fused_;  ///< CPU inference; null: LibTorch encoders
 };
 
 struct LoadedMember {

@@ -21,6 +21,9 @@ struct EnsembleOptions {
   std::string device{"cpu"};   ///< torch device string (cpu, cuda, cuda:1)
   long seed{2022};             ///< MC-dropout mask seed
   bool batched{true};          ///< false: members one after another (for comparison)
+  /// CPU encoders through the fused inference kernel; false: LibTorch's operators (the
+  /// reference the kernel is tested against, and the path of a CUDA device).
+  bool fused{true};
 };
 
 /// Throws ModelError (naming the file and the problem) for a missing directory, manifest or

@@ -1,0 +1,507 @@
+#include "fused.h"
+
+#include <cblas.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "tissueguard/core/error.h"
+
+// The hot loops are compiled for AVX-512 and AVX2 beside the baseline, and the loader picks
+// the best the CPU has (GCC function multi-versioning; one binary for every x86-64 machine).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TG_VECTOR_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define TG_VECTOR_CLONES
+#endif
+
+namespace tissueguard::policy::detail {
+
+namespace {
+
+constexpr double kNormEpsilon = 1e-5;  // GroupNorm's eps, as torch's default
+
+const StoredTensor& tensor(const TensorMap& m, const std::string& name, std::size_t numel) {
+  auto it = m.find(name);
+  if (it == m.end()) throw ModelError("fused kernel: no parameter '" + name + "'");
+  if (it->second.data.size() != numel)
+    throw ModelError("fused kernel: parameter '" + name + "' has " +
+                     std::to_string(it->second.data.size()) + " values, expected " +
+                     std::to_string(numel));
+  return it->second;
+}
+
+std::vector<float> copy(const TensorMap& m, const std::string& name, std::size_t numel) {
+  return tensor(m, name, numel).data;
+}
+
+std::vector<FusedEncoders::Conv> conv_stack(const TensorMap& m, const std::string& prefix, int in,
+                                            std::vector<int> channels) {
+  std::vector<FusedEncoders::Conv> out;
+  int c = in;
+  for (std::size_t i = 0; i < channels.size(); ++i) {
+    FusedEncoders::Conv conv;
+    conv.in = c;
+    conv.out = channels[i];
+    const auto n = static_cast<std::size_t>(conv.out);
+    const std::string idx = std::to_string(i);
+    // Stored [out][in]; the kernel runs input-major [in][out] (one vector per input).
+    const StoredTensor& w =
+        tensor(m, prefix + "mlp_convs." + idx + ".weight", n * static_cast<std::size_t>(c));
+    conv.weight.resize(w.data.size());
+    for (std::size_t o = 0; o < n; ++o)
+      for (std::size_t j = 0; j < static_cast<std::size_t>(c); ++j)
+        conv.weight[j * n + o] = w.data[o * c + j];
+    conv.bias = copy(m, prefix + "mlp_convs." + idx + ".bias", n);
+    conv.gamma = copy(m, prefix + "mlp_bns." + idx + ".weight", n);
+    conv.beta = copy(m, prefix + "mlp_bns." + idx + ".bias", n);
+    out.push_back(std::move(conv));
+    c = channels[i];
+  }
+  return out;
+}
+
+// GroupNorm(1, C) statistics -> per-channel scale and shift that fold the normalisation and
+// the affine: y = x * scale + shift.
+void fold_norm(double mean, double var, const float* gamma, const float* beta, int channels,
+               float* scale, float* shift) {
+  const double rstd = 1.0 / std::sqrt(var + kNormEpsilon);
+  for (int c = 0; c < channels; ++c) {
+    scale[c] = static_cast<float>(gamma[c] * rstd);
+    shift[c] = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
+  }
+}
+
+// GCC vector types: the target clone decides the instructions (one zmm for 16 floats under
+// AVX-512, two ymm under AVX2, four xmm on the baseline).
+using v16 = float __attribute__((vector_size(64)));
+using v8 = float __attribute__((vector_size(32)));
+template <int N>
+struct VecOf;
+template <>
+struct VecOf<16> {
+  using type = v16;
+};
+template <>
+struct VecOf<8> {
+  using type = v8;
+};
+template <typename V>
+[[gnu::always_inline]] inline V load(const float* p) {
+  V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <typename V>
+[[gnu::always_inline]] inline void store(float* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+template <typename V>
+[[gnu::always_inline]] inline float hsum(V v) {
+  float s = 0;
+  for (std::size_t i = 0; i < sizeof v / sizeof(float); ++i) s += v[i];
+  return s;
+}
+template <typename V>
+[[gnu::always_inline]] inline V relu(V v) {
+  const V zero = {};
+  return v > zero ? v : zero;
+}
+
+// Rows are summed in float vectors and flushed to double every this many rows.
+constexpr long kFlushRows = 64;
+
+// In place: y = relu(y * scale + shift) over rows of C.
+TG_VECTOR_CLONES void scale_shift_relu(float* y, long rows, int channels, const float* scale,
+                                       const float* shift) {
+  for (long r = 0; r < rows; ++r) {
+    float* row = y + r * channels;
+    for (int c = 0; c < channels; ++c) row[c] = std::max(0.0f, row[c] * scale[c] + shift[c]);
+  }
+}
+
+// Mean and (population) variance of n floats in two passes: the second sums squares of the
+// centred values, so a mean large against the spread costs no precision (float vectors,
+// flushed to double every few rows).
+TG_VECTOR_CLONES void mean_var(const float* y, long n, double& mean, double& var) {
+  double s = 0;
+  long i = 0;
+  v16 vs = {};
+  long since_flush = 0;
+  for (; i + 16 <= n; i += 16) {
+    vs += load<v16>(y + i);
+    if (++since_flush == kFlushRows) {
+      s += hsum(vs);
+      vs = v16{};
+      since_flush = 0;
+    }
+  }
+  s += hsum(vs);
+  for (long j = i; j < n; ++j) s += y[j];
+  mean = n > 0 ? s / static_cast<double>(n) : 0.0;
+  const float m = static_cast<float>(mean);
+  double q = 0;
+  v16 vq = {};
+  since_flush = 0;
+  i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const v16 d = load<v16>(y + i) - m;
+    vq += d * d;
+    if (++since_flush == kFlushRows) {
+      q += hsum(vq);
+      vq = v16{};
+      since_flush = 0;
+    }
+  }
+  q += hsum(vq);
+  for (long j = i; j < n; ++j) q += static_cast<double>(y[j] - m) * (y[j] - m);
+  // The float mean's rounding adds (mean - m)^2, far below float resolution of the variance.
+  var = n > 0 ? q / static_cast<double>(n) : 0.0;
+}
+
+// y[r] = W x[r] + b for a 1x1 convolution with OUT (8 or 16) outputs, W input-major [in][OUT].
+template <int OUT>
+[[gnu::always_inline]] inline void small_conv_fixed(const float* x, long rows, int in,
+                                                    const float* wt, const float* b, float* y) {
+  using V = typename VecOf<OUT>::type;
+  const V bias = load<V>(b);
+  for (long r = 0; r < rows; ++r) {
+    const float* xr = x + r * in;
+    V acc = bias;
+    for (int i = 0; i < in; ++i) acc += xr[i] * load<V>(wt + i * OUT);
+    store(y + r * OUT, acc);
+  }
+}
+
+// Any width: W input-major [in][out].
+TG_VECTOR_CLONES void small_conv(const float* x, long rows, int in, int out, const float* wt,
+                                 const float* b, float* y) {
+  if (out == 16) return small_conv_fixed<16>(x, rows, in, wt, b, y);
+  if (out == 8) return small_conv_fixed<8>(x, rows, in, wt, b, y);
+  for (long r = 0; r < rows; ++r) {
+    const float* xr = x + r * in;
+    float* yr = y + r * out;
+    for (int o = 0; o < out; ++o) yr[o] = b[o];
+    for (int i = 0; i < in; ++i)
+      for (int o = 0; o < out; ++o) yr[o] += wt[i * out + o] * xr[i];
+  }
+}
+
+// A WeightNet/DensityNet stack over `rows` rows; returns the buffer holding the result.
+float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, long rows, float* a,
+                 float* b, std::vector<float>& scale, std::vector<float>& shift) {
+  float* y = a;
+  for (const auto& conv : stack) {
+    small_conv(x, rows, conv.in, conv.out, conv.weight.data(), conv.bias.data(), y);
+    double mean = 0, var = 0;
+    mean_var(y, rows * conv.out, mean, var);
+    scale.resize(static_cast<std::size_t>(conv.out));
+    shift.resize(static_cast<std::size_t>(conv.out));
+    fold_norm(mean, var, conv.gamma.data(), conv.beta.data(), conv.out, scale.data(), shift.data());
+    scale_shift_relu(y, rows, conv.out, scale.data(), shift.data());
+    x = y;
+    y = (y == a) ? b : a;
+  }
+  return const_cast<float*>(x);
+}
+
+// GroupNorm statistics of the grouped first-convolution rows z[r] = pp[idx[r]] + off[r] Wo,
+// without storing z. The mean is linear in z: from each input point's row sum and the
+// offset weights' column sums, in double. `pp` comes back centred (z - mean), and the
+// variance is summed over the centred rows, so a large mean costs no precision.
+TG_VECTOR_CLONES void grouped_mean_var(float* pp, int points, int channels, const std::int64_t* idx,
+                                       const float* off, const float* wo, long rows, double& mean,
+                                       double& var) {
+  const float* w0 = wo;
+  const float* w1 = wo + channels;
+  const float* w2 = wo + 2 * channels;
+  double wsum[3] = {0, 0, 0};
+  for (int c = 0; c < channels; ++c) {
+    wsum[0] += w0[c];
+    wsum[1] += w1[c];
+    wsum[2] += w2[c];
+  }
+  // Row sums of pp, reached through idx: count how often each input point is gathered.
+  double total = 0;
+  for (long r = 0; r < rows; ++r)
+    total += off[3 * r] * wsum[0] + off[3 * r + 1] * wsum[1] + off[3 * r + 2] * wsum[2];
+  thread_local std::vector<long> uses;
+  uses.assign(static_cast<std::size_t>(points), 0);
+  for (long r = 0; r < rows; ++r) ++uses[static_cast<std::size_t>(idx[r])];
+  for (int n = 0; n < points; ++n) {
+    if (!uses[static_cast<std::size_t>(n)]) continue;
+    const float* p = pp + static_cast<long>(n) * channels;
+    double rs = 0;
+    for (int c = 0; c < channels; ++c) rs += p[c];
+    total += rs * static_cast<double>(uses[static_cast<std::size_t>(n)]);
+  }
+  mean = total / (static_cast<double>(rows) * channels);
+  const float m = static_cast<float>(mean);
+  for (long i = 0; i < static_cast<long>(points) * channels; ++i) pp[i] -= m;
+  double q = 0;
+  v16 vq = {};
+  float tq = 0;
+  for (long r = 0; r < rows; ++r) {
+    const float* p = pp + idx[r] * channels;
+    const float o0 = off[3 * r], o1 = off[3 * r + 1], o2 = off[3 * r + 2];
+    int c = 0;
+    for (; c + 16 <= channels; c += 16) {
+      const v16 z = load<v16>(p + c) + o0 * load<v16>(w0 + c) + o1 * load<v16>(w1 + c) +
+                    o2 * load<v16>(w2 + c);
+      vq += z * z;
+    }
+    for (; c < channels; ++c) {
+      const float z = p[c] + o0 * w0[c] + o1 * w1[c] + o2 * w2[c];
+      tq += z * z;
+    }
+    if ((r + 1) % kFlushRows == 0) {
+      q += hsum(vq) + tq;
+      vq = v16{};
+      tq = 0;
+    }
+  }
+  q += hsum(vq) + tq;
+  var = q / (static_cast<double>(rows) * channels);
+}
+
+// One centre: out[c*W + w] = sum_k relu(pp[idx[k], c] + off[k] Wo[:, c]) * wt[k, w], with pp
+// and Wo already carrying the GroupNorm scale and shift, and wt the density scale. Blocks of
+// 16 channels keep a 16 x W accumulator in vector registers.
+template <int W>
+[[gnu::always_inline]] inline void aggregate_centre(const float* pp, int channels,
+                                                    const std::int64_t* idx, const float* off,
+                                                    const float* wo, const float* wt,
+                                                    int neighbours, float* out) {
+  using V = typename VecOf<W>::type;
+  constexpr int kBlock = 16;
+  const float* w0 = wo;
+  const float* w1 = wo + channels;
+  const float* w2 = wo + 2 * channels;
+  int cb = 0;
+  for (; cb + kBlock <= channels; cb += kBlock) {
+    V acc[kBlock] = {};
+    const v16 a0 = load<v16>(w0 + cb), a1 = load<v16>(w1 + cb), a2 = load<v16>(w2 + cb);
+    for (int k = 0; k < neighbours; ++k) {
+      const v16 f = relu(load<v16>(pp + idx[k] * channels + cb) + off[3 * k] * a0 +
+                         off[3 * k + 1] * a1 + off[3 * k + 2] * a2);
+      const V wr = load<V>(wt + static_cast<long>(k) * W);
+#pragma GCC unroll 16
+      for (int c = 0; c < kBlock; ++c) acc[c] += f[c] * wr;
+    }
+    for (int c = 0; c < kBlock; ++c) store(out + (cb + c) * W, acc[c]);
+  }
+  for (; cb < channels; ++cb) {
+    V acc = {};
+    for (int k = 0; k < neighbours; ++k) {
+      const float z = pp[idx[k] * channels + cb] + off[3 * k] * w0[cb] + off[3 * k + 1] * w1[cb] +
+                      off[3 * k + 2] * w2[cb];
+      acc += std::max(0.0f, z) * load<V>(wt + static_cast<long>(k) * W);
+    }
+    store(out + cb * W, acc);
+  }
+}
+
+// Any W (not a register-sized one): the same sums, plainly.
+void aggregate_centre_any(const float* pp, int channels, int weights, const std::int64_t* idx,
+                          const float* off, const float* wo, const float* wt, int neighbours,
+                          float* out) {
+  std::fill(out, out + static_cast<long>(channels) * weights, 0.0f);
+  for (int k = 0; k < neighbours; ++k)
+    for (int c = 0; c < channels; ++c) {
+      const float z = pp[idx[k] * channels + c] + off[3 * k] * wo[c] +
+                      off[3 * k + 1] * wo[channels + c] + off[3 * k + 2] * wo[2 * channels + c];
+      const float f = std::max(0.0f, z);
+      for (int w = 0; w < weights; ++w)
+        out[c * weights + w] += f * wt[static_cast<long>(k) * weights + w];
+    }
+}
+
+TG_VECTOR_CLONES void aggregate_level(const float* pp, int channels, int weights,
+                                      const std::int64_t* idx, const float* off, const float* wo,
+                                      const float* wt, int centres, int neighbours, float* agg) {
+  const long row = static_cast<long>(channels) * weights;
+  for (int s = 0; s < centres; ++s) {
+    const long base = static_cast<long>(s) * neighbours;
+    const std::int64_t* i = idx + base;
+    const float* o = off + 3 * base;
+    const float* w = wt + base * weights;
+    float* out = agg + s * row;
+    if (weights == 16)
+      aggregate_centre<16>(pp, channels, i, o, wo, w, neighbours, out);
+    else if (weights == 8)
+      aggregate_centre<8>(pp, channels, i, o, wo, w, neighbours, out);
+    else
+      aggregate_centre_any(pp, channels, weights, i, o, wo, w, neighbours, out);
+  }
+}
+
+// Buffers of one thread, grown once and reused by every later call.
+struct Scratch {
+  std::vector<float> points, stack_a, stack_b, density, weights, aggregated, scale, shift,
+      offsets_scaled;
+};
+
+template <typename T>
+T* sized(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+// One level of one tower for one member: x [N, cin] -> y [S, C].
+void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const float* x, float* y) {
+  thread_local Scratch sc;
+  const int N = g.inputs, S = g.centres, K = g.neighbours, C = L.channels, W = L.weight_channels;
+  const int cin = L.inputs_channels;
+  const long R = static_cast<long>(S) * K;
+  // The first convolution's feature part, once per input point (bias included).
+  float* pp = sized(sc.points, static_cast<std::size_t>(N) * C);
+  for (int n = 0; n < N; ++n)
+    std::copy(L.bias.begin(), L.bias.end(), pp + static_cast<long>(n) * C);
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, N, C, cin, 1.0f, x, cin, L.w_points.data(),
+              C, 1.0f, pp, C);
+  double mean = 0, var = 0;
+  grouped_mean_var(pp, N, C, g.group_idx.data(), g.offsets.data(), L.w_offsets.data(), R, mean,
+                   var);
+  float* scale = sized(sc.scale, static_cast<std::size_t>(C));
+  float* shift = sized(sc.shift, static_cast<std::size_t>(C));
+  // pp is centred now: normalise with the variance alone.
+  fold_norm(0.0, var, L.gamma.data(), L.beta.data(), C, scale, shift);
+  // Fold the normalisation into the per-point part and the offset weights.
+  for (int n = 0; n < N; ++n) {
+    float* row = pp + static_cast<long>(n) * C;
+    for (int c = 0; c < C; ++c) row[c] = row[c] * scale[c] + shift[c];
+  }
+  float* wo = sized(sc.offsets_scaled, static_cast<std::size_t>(3) * C);
+  for (int j = 0; j < 3; ++j)
+    for (int c = 0; c < C; ++c)
+      wo[j * C + c] = L.w_offsets[static_cast<std::size_t>(j * C + c)] * scale[c];
+
+  // DensityNet, then WeightNet; the density scale rides on the weights (it multiplies the
+  // features row by row, and the aggregation is linear in both).
+  std::size_t widest = 1;
+  for (const auto& c : L.density) widest = std::max(widest, static_cast<std::size_t>(c.out));
+  for (const auto& c : L.weight) widest = std::max(widest, static_cast<std::size_t>(c.out));
+  float* a = sized(sc.stack_a, static_cast<std::size_t>(R) * widest);
+  float* b = sized(sc.stack_b, static_cast<std::size_t>(R) * widest);
+  const float* dens = run_stack(L.density, g.density_scale.data(), R, a, b, sc.scale, sc.shift);
+  float* density = sized(sc.density, static_cast<std::size_t>(R));
+  std::copy(dens, dens + R, density);
+  float* wt = run_stack(L.weight, g.offsets.data(), R, a, b, sc.scale, sc.shift);
+  for (long r = 0; r < R; ++r)
+    for (int w = 0; w < W; ++w) wt[r * W + w] *= density[r];
+
+  // scale/shift were reused by the stacks: the folded values already live in pp and wo.
+  float* agg = sized(sc.aggregated, static_cast<std::size_t>(S) * C * W);
+  aggregate_level(pp, C, W, g.group_idx.data(), g.offsets.data(), wo, wt, S, K, agg);
+
+  for (int r = 0; r < S; ++r)
+    std::copy(L.b_linear.begin(), L.b_linear.end(), y + static_cast<long>(r) * C);
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, S, C, C * W, 1.0f, agg, C * W,
+              L.w_linear.data(), C * W, 1.0f, y, C);
+  mean_var(y, static_cast<long>(S) * C, mean, var);
+  float* ls = sized(sc.scale, static_cast<std::size_t>(C));
+  float* lh = sized(sc.shift, static_cast<std::size_t>(C));
+  fold_norm(mean, var, L.g_linear.data(), L.be_linear.data(), C, ls, lh);
+  scale_shift_relu(y, S, C, ls, lh);
+}
+
+}  // namespace
+
+bool FusedEncoders::supports(const Architecture& arch) {
+  for (const auto& l : arch.levels)
+    if (l.mlp.size() != 1) return false;
+  return !arch.levels.empty();
+}
+
+FusedEncoders::FusedEncoders(const Architecture& arch, const std::vector<TensorMap>& members)
+    : arch_(arch) {
+  if (!supports(arch))
+    throw ModelError("fused kernel: architecture " + arch.summary() +
+                     " has a level with several convolutions");
+  features_ = arch.feature_channels();
+  const auto W = static_cast<std::size_t>(arch.weight_channels);
+  std::vector<int> weightnet = arch.weightnet_hidden;
+  weightnet.push_back(arch.weight_channels);
+  std::vector<int> densitynet = arch.densitynet_hidden;
+  densitynet.push_back(1);
+  for (const TensorMap& m : members) {
+    Member mem;
+    for (int t = 0; t < 2; ++t) {
+      int features = t == 0 ? arch.current_channels : 3;
+      for (std::size_t l = 0; l < arch.levels.size(); ++l) {
+        const std::string pre = "sa" + std::to_string(l + 1) + (t == 0 ? "" : "_g") + ".";
+        Level L;
+        L.inputs_channels = features;
+        L.channels = arch.levels[l].mlp.front();
+        L.weight_channels = arch.weight_channels;
+        const auto C = static_cast<std::size_t>(L.channels);
+        const auto cin = static_cast<std::size_t>(features);
+        const StoredTensor& w0 = tensor(m, pre + "mlp_convs.0.weight", C * (3 + cin));
+        // Stored [C][3 + cin]: split into the offset part and the feature part, input-major.
+        L.w_offsets.resize(3 * C);
+        L.w_points.resize(cin * C);
+        for (std::size_t c = 0; c < C; ++c) {
+          for (std::size_t j = 0; j < 3; ++j) L.w_offsets[j * C + c] = w0.data[c * (3 + cin) + j];
+          for (std::size_t j = 0; j < cin; ++j)
+            L.w_points[j * C + c] = w0.data[c * (3 + cin) + 3 + j];
+        }
+        L.bias = copy(m, pre + "mlp_convs.0.bias", C);
+        L.gamma = copy(m, pre + "mlp_bns.0.weight", C);
+        L.beta = copy(m, pre + "mlp_bns.0.bias", C);
+        L.density = conv_stack(m, pre + "densitynet.", 1, densitynet);
+        L.weight = conv_stack(m, pre + "weightnet.", 3, weightnet);
+        L.w_linear = copy(m, pre + "linear.weight", C * C * W);
+        L.b_linear = copy(m, pre + "linear.bias", C);
+        L.g_linear = copy(m, pre + "bn_linear.weight", C);
+        L.be_linear = copy(m, pre + "bn_linear.bias", C);
+        mem.towers[t].push_back(std::move(L));
+        features = static_cast<int>(C);
+      }
+    }
+    members_.push_back(std::move(mem));
+  }
+}
+
+void FusedEncoders::encode(const TowerGeometry& current_geometry,
+                           const TowerGeometry& goal_geometry, const float* current,
+                           const float* goal, int first, int count, float* out,
+                           const ParallelFor& parallel, std::vector<double>* level_ms) {
+  if (first < 0 || count < 0 || first + count > members())
+    throw ModelError("fused kernel: members [" + std::to_string(first) + ", " +
+                     std::to_string(first + count) + ") of " + std::to_string(members()));
+  const long tasks = 2L * count;  // (member, tower)
+  outputs_.resize(static_cast<std::size_t>(2 * tasks));
+  const TowerGeometry* geo[2] = {&current_geometry, &goal_geometry};
+  const std::size_t levels = arch_.levels.size();
+  if (level_ms) level_ms->resize(levels, 0.0);
+  for (std::size_t l = 0; l < levels; ++l) {
+    const auto t0 = std::chrono::steady_clock::now();
+    parallel(tasks, [&](long begin, long end) {
+      for (long task = begin; task < end; ++task) {
+        const int t = static_cast<int>(task % 2);
+        const Level& L = members_[static_cast<std::size_t>(first + task / 2)].towers[t][l];
+        const LevelGeometry& g = geo[t]->levels[l];
+        const float* x = l == 0 ? (t == 0 ? current : goal)
+                                : outputs_[static_cast<std::size_t>(2 * task + (l - 1) % 2)].data();
+        std::vector<float>& y = outputs_[static_cast<std::size_t>(2 * task + l % 2)];
+        y.resize(static_cast<std::size_t>(g.centres) * L.channels);
+        run_level(L, g, x, y.data());
+      }
+    });
+    if (level_ms)
+      (*level_ms)[l] +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  const std::size_t last = (levels - 1) % 2;
+  for (long task = 0; task < tasks; ++task) {
+    const std::vector<float>& y = outputs_[static_cast<std::size_t>(2 * task) + last];
+    float* row = out + (task / 2) * 2 * features_ + (task % 2) * features_;
+    std::copy(y.begin(), y.begin() + features_, row);
+  }
+}
+
+}  // namespace tissueguard::policy::detail

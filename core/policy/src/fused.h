@@ -1,0 +1,72 @@
+#pragma once
+// The fused CPU inference kernel of the encoders (no torch here). One task is one member's
+// tower on one cloud; per set-abstraction level it runs the first convolution as one GEMM
+// over the input points, takes GroupNorm's statistics of the grouped rows in one pass
+// without storing them, and then, centre by centre, normalises, gathers and aggregates the
+// grouped features against WeightNet's weights in registers (the [S*K, C] tensor of the
+// LibTorch path is never written). The linear layer after the aggregation is one GEMM.
+// Inference only (no gradients); the LibTorch path in network.cpp is the reference it is
+// tested against (deformernet_test: equal to 1e-5).
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "tissueguard/policy/architecture.h"
+#include "tissueguard/policy/geometry.h"
+#include "tissueguard/policy/model_file.h"
+
+namespace tissueguard::policy::detail {
+
+/// Runs body(begin, end) over [0, n) on the caller's thread pool.
+using ParallelFor = std::function<void(long n, const std::function<void(long, long)>& body)>;
+
+class FusedEncoders {
+ public:
+  /// Whether the kernel covers `arch`: one convolution per set-abstraction level.
+  static bool supports(const Architecture& arch);
+
+  /// Lays out the members' encoder parameters for the kernel (copies them).
+  /// @throw ModelError when `arch` is not supported or a tensor is missing.
+  FusedEncoders(const Architecture& arch, const std::vector<TensorMap>& members);
+
+  int members() const { return static_cast<int>(members_.size()); }
+  /// Features per tower (the last level's channels).
+  int features() const { return features_; }
+
+  /// Members [first, first + count) on one input: `current` P x Cc and `goal` P x 3, both
+  /// point-major; writes count rows of [current features, goal features] (2F floats each)
+  /// to `out`. With `level_ms`, adds each level's wall time (both towers) to its entry.
+  /// Not thread-safe (the level outputs are reused between calls).
+  void encode(const TowerGeometry& current_geometry, const TowerGeometry& goal_geometry,
+              const float* current, const float* goal, int first, int count, float* out,
+              const ParallelFor& parallel, std::vector<double>* level_ms = nullptr);
+
+  /// One 1x1 convolution + GroupNorm(1, out) + ReLU of the small WeightNet/DensityNet stacks.
+  struct Conv {
+    int in{0}, out{0};
+    std::vector<float> weight;  ///< [in][out] (input-major)
+    std::vector<float> bias, gamma, beta;
+  };
+  struct Level {
+    int inputs_channels{0};        ///< feature channels entering (without the 3 offsets)
+    int channels{0};               ///< C: the convolution's and the level's output channels
+    int weight_channels{0};        ///< W
+    std::vector<float> w_points;   ///< [cin][C]: the feature part of the first convolution
+    std::vector<float> w_offsets;  ///< [3][C]: its offset part
+    std::vector<float> bias, gamma, beta;
+    std::vector<Conv> density, weight;
+    std::vector<float> w_linear;  ///< [C][C*W] as stored
+    std::vector<float> b_linear, g_linear, be_linear;
+  };
+
+ private:
+  struct Member {
+    std::vector<Level> towers[2];  ///< current, goal
+  };
+  Architecture arch_;
+  int features_{0};
+  std::vector<Member> members_;
+  std::vector<std::vector<float>> outputs_;  ///< per task: the previous level's output
+};
+
+}  // namespace tissueguard::policy::detail

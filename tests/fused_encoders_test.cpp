@@ -1,0 +1,174 @@
+// The fused CPU encoder kernel (core/policy/src/fused.h) against the LibTorch path it
+// replaces for inference, with a float64 evaluation of the LibTorch path as the judge: both
+// are float32, summing in different orders, so neither is exact; the kernel must be as close
+// to float64 as LibTorch's float32 path is.
+// Torch's headers bring glog's CHECK macros; doctest's must win in this file.
+#include <torch/torch.h>
+#undef CHECK
+#undef CHECK_EQ
+#undef CHECK_NE
+#undef CHECK_LT
+#undef CHECK_LE
+#undef CHECK_GT
+#undef CHECK_GE
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "fused.h"
+#include "network.h"
+#include "policy_test_support.h"
+#include "tissueguard/core/error.h"
+#include "tissueguard/policy/model_file.h"
+
+using namespace tissueguard;
+using namespace tissueguard::policy;
+using namespace tissueguard::policy::detail;
+
+namespace {
+
+using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct Case {
+  TowerGeometry current, goal;
+  NetworkInput in;
+};
+
+Case make_case(const Architecture& a, unsigned seed) {
+  Case c;
+  c.in = test::slab_input(a.points, a.current_channels, seed);
+  const RowMajor cur = c.in.current.topRows(3);
+  const RowMajor goal = c.in.goal;
+  c.current = tower_geometry(cur.data(), a.points, a);
+  c.goal = tower_geometry(goal.data(), a.points, a);
+  return c;
+}
+
+void serial(long n, const std::function<void(long, long)>& body) { body(0, n); }
+
+torch::Tensor fused_encode(FusedEncoders& f, const Case& c, int first, int count) {
+  torch::Tensor out = torch::empty({count, 1, 2L * f.features()});
+  f.encode(c.current, c.goal, c.in.current.data(), c.in.goal.data(), first, count,
+           out.data_ptr<float>(), serial);
+  return out;
+}
+
+// The LibTorch encoders at `type` (float32 as shipped, float64 as the judge).
+torch::Tensor torch_encode(const StackedParams& p32, const Case& c, torch::ScalarType type) {
+  const Architecture& a = p32.arch;
+  StackedParams p = p32;
+  for (auto& kv : p.p) kv.second = kv.second.to(type);
+  BatchGeometry g = batch_geometry({&c.current}, {&c.goal}, 1, torch::kCPU);
+  for (auto* tower : {&g.current, &g.goal})
+    for (auto& level : *tower) {
+      level.offsets = level.offsets.to(type);
+      level.density_scale = level.density_scale.to(type);
+    }
+  auto cur =
+      torch::from_blob(const_cast<float*>(c.in.current.data()), {1, a.points, a.current_channels})
+          .to(type);
+  auto goal = torch::from_blob(const_cast<float*>(c.in.goal.data()), {1, a.points, 3}).to(type);
+  return encode(p, g, cur, goal);
+}
+
+double max_abs(const torch::Tensor& t) { return t.abs().max().item<double>(); }
+
+std::vector<TensorMap> members_of(const StackedParams& p) {
+  std::vector<TensorMap> out;
+  for (int i = 0; i < p.members; ++i) out.push_back(unstack_params(p, i));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the fused encoders are as close to float64 as LibTorch's float32 encoders are") {
+  torch::InferenceMode guard;
+  for (const Architecture& a :
+       {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
+    CAPTURE(a.name);
+    const StackedParams p = init_params(a, {11, 12, 13}, torch::kCPU);
+    FusedEncoders fused(a, members_of(p));
+    REQUIRE(fused.features() == a.feature_channels());
+    for (unsigned seed : {3u, 4u, 5u}) {
+      CAPTURE(seed);
+      const Case c = make_case(a, seed);
+      const torch::Tensor judge = torch_encode(p, c, torch::kFloat64);
+      const torch::Tensor ours = fused_encode(fused, c, 0, 3).to(torch::kFloat64);
+      const torch::Tensor theirs = torch_encode(p, c, torch::kFloat32).to(torch::kFloat64);
+      const double scale = max_abs(judge);
+      const double our_error = max_abs(ours - judge) / scale;
+      const double their_error = max_abs(theirs - judge) / scale;
+      MESSAGE(a.name << " seed " << seed << ": fused " << our_error << ", LibTorch float32 "
+                     << their_error << " (relative to float64)");
+      // float32 summation noise, amplified by the GroupNorms of three levels (random `lite`
+      // members amplify most: up to 3e-4 of the features' scale for either path); an error
+      // in the kernel shows as O(0.1) and more.
+      CHECK(our_error < 1e-3);
+      CHECK(our_error < std::max(5.0 * their_error, 1e-6));
+    }
+  }
+}
+
+TEST_CASE("the shipped ensemble's fused encoders match float64 as closely as LibTorch's") {
+  torch::InferenceMode guard;
+  const std::string dir = std::string(TG_SOURCE_DIR) + "/assets/ensemble";
+  const Manifest manifest = read_manifest(dir);
+  std::vector<TensorMap> members(manifest.members.size());
+  std::vector<const TensorMap*> pointers;
+  for (std::size_t i = 0; i < members.size(); ++i) {
+    ModelMetadata meta;
+    read_member_file(dir + "/" + manifest.members[i].file, meta, members[i]);
+    pointers.push_back(&members[i]);
+  }
+  const Architecture& a = manifest.architecture;
+  const StackedParams p = stack_params(a, pointers, torch::kCPU);
+  FusedEncoders fused(a, members);
+  const int m = static_cast<int>(members.size());
+  for (unsigned seed : {1u, 2u}) {
+    const Case c = make_case(a, seed);
+    const torch::Tensor judge = torch_encode(p, c, torch::kFloat64);
+    const double scale = max_abs(judge);
+    const double ours = max_abs(fused_encode(fused, c, 0, m).to(torch::kFloat64) - judge) / scale;
+    const double theirs =
+        max_abs(torch_encode(p, c, torch::kFloat32).to(torch::kFloat64) - judge) / scale;
+    MESSAGE("shipped ensemble seed " << seed << ": fused " << ours << ", LibTorch float32 "
+                                     << theirs);
+    CHECK(ours < 1e-3);
+    CHECK(ours < std::max(5.0 * theirs, 1e-6));
+  }
+}
+
+TEST_CASE("members run through the fused kernel one at a time equal the members run together") {
+  const Architecture a = lite_architecture();
+  const StackedParams p = init_params(a, {1, 2, 3, 4}, torch::kCPU);
+  FusedEncoders fused(a, members_of(p));
+  const Case c = make_case(a, 9);
+  const torch::Tensor all = fused_encode(fused, c, 0, 4);
+  for (int i = 0; i < 4; ++i) CHECK(torch::equal(fused_encode(fused, c, i, 1)[0], all[i]));
+  // Two towers on two threads, as the policy runs them, give the same numbers as one thread.
+  torch::Tensor threaded = torch::empty_like(all);
+  fused.encode(
+      c.current, c.goal, c.in.current.data(), c.in.goal.data(), 0, 4, threaded.data_ptr<float>(),
+      [](long n, const std::function<void(long, long)>& body) { at::parallel_for(0, n, 1, body); });
+  CHECK(torch::equal(threaded, all));
+}
+
+TEST_CASE("the fused kernel refuses members outside the ensemble and levels it does not cover") {
+  const Architecture a = lite_architecture();
+  const StackedParams p = init_params(a, {1, 2}, torch::kCPU);
+  FusedEncoders fused(a, members_of(p));
+  const Case c = make_case(a, 1);
+  CHECK_THROWS_AS(fused_encode(fused, c, 1, 2), ModelError);
+  CHECK_THROWS_AS(fused_encode(fused, c, -1, 1), ModelError);
+  Architecture two = a;
+  two.levels[0].mlp = {32, 32};
+  CHECK_FALSE(FusedEncoders::supports(two));
+  CHECK_THROWS_AS(FusedEncoders(two, {}), ModelError);
+  // A member file without one of the level's tensors is named.
+  std::vector<TensorMap> broken = members_of(p);
+  broken[1].erase("sa2_g.linear.weight");
+  CHECK_THROWS_WITH_AS(FusedEncoders(a, broken), doctest::Contains("sa2_g.linear.weight"),
+                       ModelError);
+}
