@@ -4,6 +4,9 @@
 # include/tissueguard/policy/ are torch-free so that callers compile fast.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
+# at::parallel_for is inline (ATen/ParallelOpenMP.h): without -fopenmp here its
+# `#pragma omp parallel` is dropped and every "parallel" loop of ours runs on one thread.
+find_package(OpenMP REQUIRED)
 
 add_library(tg_policy
   src/architecture.cpp
@@ -21,10 +24,12 @@ target_include_directories(tg_policy PUBLIC include PRIVATE src)
 # Torch's headers warn under -Wpedantic/-Wshadow: include them as system headers.
 target_include_directories(tg_policy SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(tg_policy PUBLIC tg_core Eigen3::Eigen
-                      PRIVATE ${TORCH_LIBRARIES} yaml-cpp tg_io Threads::Threads tg_warnings blas)
-# The density kernel (N^2 exponentials) must vectorise: let the compiler use the vector
-# math library for expf (no errno, no trapping).
+                      PRIVATE ${TORCH_LIBRARIES} yaml-cpp tg_io Threads::Threads tg_warnings blas OpenMP::OpenMP_CXX)
+# Geometry's loops (the N^2 density kernel with its own vector exp, kNN distances, FPS)
+# are multi-versioned like the fused kernel (simd.h).
 set_source_files_properties(src/geometry.cpp PROPERTIES COMPILE_OPTIONS
-                            "-O3;-fno-math-errno;-fno-trapping-math")
+                            "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
 # The fused encoder kernel: its hot loops are multi-versioned for AVX-512/AVX2 (fused.cpp).
-set_source_files_properties(src/fused.cpp PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno;-fno-trapping-math")
+# -Wno-psabi: its vector helpers are always inlined, so no vector crosses a call boundary.
+set_source_files_properties(src/fused.cpp PROPERTIES COMPILE_OPTIONS
+                            "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")

@@ -7,16 +7,21 @@
 #include <random>
 #include <sstream>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"
+#include "tissueguard/policy/trainer.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -46,6 +51,61 @@ NetworkInput synthetic_input(int points, int channels, unsigned seed) {
   std::partial_sort(d.begin(), d.begin() + k, d.end());
   for (int i = 0; i < k; ++i) in.current(3, d[static_cast<std::size_t>(i)].second) = 1.0f;
   return in;
+}
+
+// Training throughput: one epoch of `members` members over `samples` synthetic samples (the
+// bench's slab, moved and turned about z) in a temporary directory that is removed after.
+nlohmann::json training_throughput(const policy::Architecture& a, int members, int samples, int batch, int threads) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("tissueguard-bench-train-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  struct Cleanup {
+    fs::path p;
+    ~Cleanup() {
+      std::error_code ec;
+      fs::remove_all(p, ec);
+    }
+  } cleanup{root};
+  fs::create_directories(root / "data");
+  {
+    io::DatasetWriter w((root / "data" / "shard-0000-of-0001.tgds").string(), a.points, a.current_channels);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> ut(-0.01f, 0.01f), ua(-0.2f, 0.2f);
+    for (int i = 0; i < samples; ++i) {
+      const NetworkInput in = synthetic_input(a.points, a.current_channels, 100u + static_cast<unsigned>(i));
+      io::Sample s;
+      s.seed = static_cast<std::uint64_t>(i);
+      s.current = in.current;
+      const Eigen::Vector3f t(ut(rng), ut(rng), ut(rng));
+      const Eigen::Matrix3f r = Eigen::AngleAxisf(ua(rng), Eigen::Vector3f::UnitZ()).toRotationMatrix();
+      s.goal = (r * in.current.topRows(3)).colwise() + t;
+      s.grasp_m = {Eigen::Vector3f(0.03f, 0.0f, 0.02f)};
+      s.translation_m = {t};
+      s.rotation = {r};
+      w.write(s);
+    }
+    w.flush();
+  }
+  policy::TrainOptions o;
+  o.data = (root / "data").string();
+  o.out = (root / "ensemble").string();
+  o.members = members;
+  o.arch = a;
+  o.threads = threads;
+  o.hp.epochs = 1;
+  o.hp.batch = batch;
+  o.hp.validation_fraction = 0.1;
+  double rate = 0;
+  std::size_t steps = 0;
+  o.progress = [&](const policy::TrainProgress& p) {
+    if (!p.epoch_done) {
+      rate = p.member_samples_per_s;
+      steps = p.step;
+    }
+  };
+  const policy::TrainReport r = policy::train_ensemble(o);
+  return {{"members", members}, {"train_samples", r.train_samples}, {"batch", batch}, {"steps", steps},
+          {"member_samples_per_s", rate}};
 }
 
 struct Timing {
@@ -143,6 +203,9 @@ void print_table(const nlohmann::json& out) {
       std::cout << "| PyTorch, one member | " << fixed(c["python"]["single_ms"], 2) << " |\n| PyTorch, "
                 << out["members"] << " sequential | " << fixed(c["python"]["sequential_ms"], 2) << " |\n";
     }
+    if (c.contains("training"))
+      std::cout << "| training, " << c["training"]["members"] << " members, batch " << c["training"]["batch"]
+                << " | " << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n";
     std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3) << ", MC dropout / one member "
               << fixed(c["mc100_over_single"], 3);
     if (c.contains("python_sequential_over_batched"))
@@ -172,6 +235,8 @@ int run(Args& args) {
   const bool compare_python = args.flag("compare-python");
   const bool table = args.flag("table");
   const int gemm_n = static_cast<int>(args.get_int("gemm", 1024, {64, 8192}));
+  const int train_samples = static_cast<int>(args.get_int("train-samples", 24, {0, 100000}));
+  const int train_members = static_cast<int>(args.get_int("train-members", 2, {1, 64}));
   args.finish();
   if (const std::string why = policy::device_problem(device); !why.empty())
     throw UsageError("flag --device: " + why);
@@ -229,6 +294,8 @@ int run(Args& args) {
       j["python_sequential_over_batched"] = j["python"]["sequential_ms"].get<double>() / tb.median_ms;
       j["python_single_over_single"] = j["python"]["single_ms"].get<double>() / ts.median_ms;
     }
+    if (train_samples > 0 && device == "cpu")
+      j["training"] = training_throughput(a, train_members, train_samples, 8, threads);
     out["configurations"][name] = j;
   }
   if (table)
@@ -242,7 +309,7 @@ const Registration reg{
     "bench", "DeformerNet inference timings as JSON",
     "[--members 5] [--points P] [--threads 2] [--arch lite,reference] [--repeat 10]\n"
     "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n"
-    "       [--compare-python] [--table] [--gemm 1024]\n\n"
+    "       [--compare-python] [--table] [--gemm 1024] [--train-samples 24] [--train-members 2]\n\n"
     "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
     "  one member, N members one after another, N members batched, MC dropout with K\n"
     "  samples; medians over --repeat runs after 2 warm-up runs [ms], per-stage times\n"
@@ -255,6 +322,9 @@ const Registration reg{
     "  an N x N sgemm through the same BLAS measured in this run (--gemm N).\n"
     "  --compare-python time the PyTorch DeformerNet (bench/python_deformernet.py, Debian's\n"
     "                   python3-torch) in the same run and give the ratios (reference only)\n"
+    "  --train-samples N  training throughput (LibTorch's autograd path): one epoch of\n"
+    "                   --train-members members over N synthetic samples (batch 8, in a\n"
+    "                   temporary directory), member-samples/s; 0: off\n"
     "  --table          Markdown tables instead of JSON",
     run};
 

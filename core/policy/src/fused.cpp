@@ -5,23 +5,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <string>
 
+#include "simd.h"
 #include "tissueguard/core/error.h"
-
-// The hot loops are compiled for AVX-512 and AVX2 beside the baseline, and the loader picks
-// the best the CPU has (GCC function multi-versioning; one binary for every x86-64 machine).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define TG_VECTOR_CLONES \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define TG_VECTOR_CLONES
-#endif
 
 namespace tissueguard::policy::detail {
 
 namespace {
+
+using namespace simd;
 
 constexpr double kNormEpsilon = 1e-5;  // GroupNorm's eps, as torch's default
 
@@ -74,42 +67,6 @@ void fold_norm(double mean, double var, const float* gamma, const float* beta, i
     scale[c] = static_cast<float>(gamma[c] * rstd);
     shift[c] = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
   }
-}
-
-// GCC vector types: the target clone decides the instructions (one zmm for 16 floats under
-// AVX-512, two ymm under AVX2, four xmm on the baseline).
-using v16 = float __attribute__((vector_size(64)));
-using v8 = float __attribute__((vector_size(32)));
-template <int N>
-struct VecOf;
-template <>
-struct VecOf<16> {
-  using type = v16;
-};
-template <>
-struct VecOf<8> {
-  using type = v8;
-};
-template <typename V>
-[[gnu::always_inline]] inline V load(const float* p) {
-  V v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-template <typename V>
-[[gnu::always_inline]] inline void store(float* p, V v) {
-  std::memcpy(p, &v, sizeof v);
-}
-template <typename V>
-[[gnu::always_inline]] inline float hsum(V v) {
-  float s = 0;
-  for (std::size_t i = 0; i < sizeof v / sizeof(float); ++i) s += v[i];
-  return s;
-}
-template <typename V>
-[[gnu::always_inline]] inline V relu(V v) {
-  const V zero = {};
-  return v > zero ? v : zero;
 }
 
 // Rows are summed in float vectors and flushed to double every this many rows.

@@ -5,6 +5,7 @@
 #include <limits>
 #include <numeric>
 
+#include "simd.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::policy {
@@ -33,6 +34,98 @@ std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int s
   return out;
 }
 
+namespace {
+
+using simd::v16;
+
+// Points as structure of arrays, padded with 16 far-away points so that vector loops may
+// read past the end (a padded point is 1e6 m away: its Gaussian weight is 0).
+struct Columns {
+  std::vector<float> x, y, z;
+  int n{0};
+  Columns(const float* xyz, int count) : n(count) {
+    const std::size_t padded = static_cast<std::size_t>(count) + 16;
+    x.assign(padded, 1e6f);
+    y.assign(padded, 1e6f);
+    z.assign(padded, 1e6f);
+    for (int j = 0; j < count; ++j) {
+      x[static_cast<std::size_t>(j)] = xyz[3 * j];
+      y[static_cast<std::size_t>(j)] = xyz[3 * j + 1];
+      z[static_cast<std::size_t>(j)] = xyz[3 * j + 2];
+    }
+  }
+};
+
+// Sum over j of exp(-|p_i - p_j|^2 / (2 h^2)) for every i, each pair evaluated once (the
+// kernel is symmetric): row i's vector loop covers j > i and adds each term to j's sum too.
+TG_VECTOR_CLONES void kernel_sums(const float* x, const float* y, const float* z, int n, float inv2h2,
+                                  float* sums) {
+  for (int j = 0; j < n + 16; ++j) sums[j] = 1.0f;  // exp(0): the point itself
+  for (int i = 0; i < n; ++i) {
+    const float xi = x[i], yi = y[i], zi = z[i];
+    v16 row = {};
+    for (int j = i + 1; j < n; j += 16) {
+      const v16 dx = simd::load<v16>(x + j) - xi, dy = simd::load<v16>(y + j) - yi,
+                dz = simd::load<v16>(z + j) - zi;
+      const v16 e = simd::exp_nonpositive(-(dx * dx + dy * dy + dz * dz) * inv2h2);
+      row += e;
+      simd::store(sums + j, simd::load<v16>(sums + j) + e);
+    }
+    sums[i] += simd::hsum(row);
+  }
+}
+
+// Squared distances of every point to q (vector loop; padded points are far away).
+TG_VECTOR_CLONES void squared_distances(const Columns& c, const float* q, float* out) {
+  const float* x = c.x.data();
+  const float* y = c.y.data();
+  const float* z = c.z.data();
+  for (int j = 0; j < c.n; j += 16) {
+    const v16 dx = simd::load<v16>(x + j) - q[0], dy = simd::load<v16>(y + j) - q[1],
+              dz = simd::load<v16>(z + j) - q[2];
+    simd::store(out + j, dx * dx + dy * dy + dz * dz);
+  }
+}
+
+// The k smallest of d[0..n): a k-element max-heap in one pass, O(n log k). Once the heap
+// is full, a block of 16 whose smallest is not below the heap's largest cannot change it
+// and is skipped whole; the others go through the same scalar steps, so the heap (and the
+// order of `out`) is what the plain loop gives.
+TG_VECTOR_CLONES void smallest_k(const float* d, int n, int k, std::vector<std::pair<float, int>>& heap,
+                                 std::int64_t* out) {
+  heap.clear();
+  auto step = [&](int j) {
+    if (static_cast<int>(heap.size()) < k) {
+      heap.emplace_back(d[j], j);
+      std::push_heap(heap.begin(), heap.end());
+    } else if (d[j] < heap.front().first) {
+      std::pop_heap(heap.begin(), heap.end());
+      heap.back() = {d[j], j};
+      std::push_heap(heap.begin(), heap.end());
+    }
+  };
+  int j = 0;
+  for (; j < n && (static_cast<int>(heap.size()) < k || j % 16 != 0); ++j) step(j);
+  for (; j + 16 <= n; j += 16)
+    if (simd::hmin(simd::load<v16>(d + j)) < heap.front().first)
+      for (int e = j; e < j + 16; ++e) step(e);
+  for (; j < n; ++j) step(j);
+  for (int i = 0; i < k; ++i) out[i] = heap[static_cast<std::size_t>(i)].second;
+}
+
+}  // namespace
+
+std::vector<float> inverse_density(const float* xyz, int n, double bandwidth_m) {
+  const float inv2h2 = static_cast<float>(1.0 / (2.0 * bandwidth_m * bandwidth_m));
+  const float norm = static_cast<float>(1.0 / (2.5 * bandwidth_m));
+  const Columns c(xyz, n);
+  std::vector<float> sums(static_cast<std::size_t>(n) + 32);
+  kernel_sums(c.x.data(), c.y.data(), c.z.data(), n, inv2h2, sums.data());
+  std::vector<float> out(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) out[static_cast<std::size_t>(i)] = 1.0f / (sums[static_cast<std::size_t>(i)] / static_cast<float>(n) * norm);
+  return out;
+}
+
 void nearest_neighbours(const float* xyz, int n, const float* query, int k, std::int64_t* out,
                         float* scratch) {
   for (int j = 0; j < n; ++j) {
@@ -40,44 +133,9 @@ void nearest_neighbours(const float* xyz, int n, const float* query, int k, std:
                 dz = xyz[3 * j + 2] - query[2];
     scratch[j] = dx * dx + dy * dy + dz * dz;
   }
-  // A k-element max-heap of (distance, index): one pass, O(n log k).
   std::vector<std::pair<float, int>> heap;
   heap.reserve(static_cast<std::size_t>(k));
-  for (int j = 0; j < n; ++j) {
-    if (static_cast<int>(heap.size()) < k) {
-      heap.emplace_back(scratch[j], j);
-      std::push_heap(heap.begin(), heap.end());
-    } else if (scratch[j] < heap.front().first) {
-      std::pop_heap(heap.begin(), heap.end());
-      heap.back() = {scratch[j], j};
-      std::push_heap(heap.begin(), heap.end());
-    }
-  }
-  for (int i = 0; i < k; ++i) out[i] = heap[static_cast<std::size_t>(i)].second;
-}
-
-std::vector<float> inverse_density(const float* xyz, int n, double bandwidth_m) {
-  const float inv2h2 = static_cast<float>(1.0 / (2.0 * bandwidth_m * bandwidth_m));
-  const float norm = static_cast<float>(1.0 / (2.5 * bandwidth_m));
-  std::vector<float> x(static_cast<std::size_t>(n)), y(x.size()), z(x.size()), row(x.size());
-  for (int j = 0; j < n; ++j) {
-    x[j] = xyz[3 * j];
-    y[j] = xyz[3 * j + 1];
-    z[j] = xyz[3 * j + 2];
-  }
-  std::vector<float> out(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    const float xi = x[i], yi = y[i], zi = z[i];
-    // Structure of arrays so that this loop and its expf vectorise.
-    for (int j = 0; j < n; ++j) {
-      const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
-      row[j] = std::exp(-(dx * dx + dy * dy + dz * dz) * inv2h2);
-    }
-    float sum = 0.0f;
-    for (int j = 0; j < n; ++j) sum += row[j];
-    out[i] = 1.0f / (sum / static_cast<float>(n) * norm);
-  }
-  return out;
+  smallest_k(scratch, n, k, heap, out);
 }
 
 namespace {
@@ -132,12 +190,16 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       g.centre_xyz.resize(static_cast<std::size_t>(3 * g.centres));
       g.group_idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
       g.offsets.resize(g.group_idx.size() * 3);
-      scratch.resize(static_cast<std::size_t>(n));
+      scratch.resize(static_cast<std::size_t>(n) + 16);
+      const Columns columns(pts.data(), n);
+      std::vector<std::pair<float, int>> heap;
+      heap.reserve(static_cast<std::size_t>(g.neighbours));
       for (int s = 0; s < g.centres; ++s) {
         const float* c = &pts[static_cast<std::size_t>(3 * fps[s])];
         std::copy(c, c + 3, &g.centre_xyz[static_cast<std::size_t>(3 * s)]);
         std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
-        nearest_neighbours(pts.data(), n, c, g.neighbours, idx, scratch.data());
+        squared_distances(columns, c, scratch.data());
+        smallest_k(scratch.data(), n, g.neighbours, heap, idx);
         for (int k = 0; k < g.neighbours; ++k)
           for (int d = 0; d < 3; ++d)
             g.offsets[(static_cast<std::size_t>(s) * g.neighbours + k) * 3 + d] =

@@ -5,7 +5,7 @@
 
 #include <chrono>
 #include <filesystem>
-#include <future>
+#include <exception>
 #include <sstream>
 
 #include "fused.h"
@@ -104,13 +104,24 @@ class NativePolicy : public Policy {
     check_input(in, a.points, a.current_channels);
     PolicyOutput out;
     const auto t0 = Clock::now();
-    // Geometry depends on the clouds only: once per input, both towers concurrently.
+    // Geometry depends on the clouds only: once per input, both towers concurrently on
+    // torch's own pool (a thread of our own would compete with the pool's spinning workers).
     using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const RowMajor cur_rows = in.current.topRows(3);
     const RowMajor goal_rows = in.goal;
-    auto goal_future = std::async(std::launch::async, [&] { return tower_geometry(goal_rows.data(), a.points, a); });
-    const TowerGeometry cur_geo = tower_geometry(cur_rows.data(), a.points, a);
-    const TowerGeometry goal_geo = goal_future.get();
+    TowerGeometry geo[2];
+    std::exception_ptr failed[2];
+    at::parallel_for(0, 2, 1, [&](long begin, long end) {
+      for (long t = begin; t < end; ++t) try {
+          geo[t] = tower_geometry(t == 0 ? cur_rows.data() : goal_rows.data(), a.points, a);
+        } catch (...) {
+          failed[t] = std::current_exception();
+        }
+    });
+    for (const auto& e : failed)
+      if (e) std::rethrow_exception(e);
+    const TowerGeometry& cur_geo = geo[0];
+    const TowerGeometry& goal_geo = geo[1];
     detail::BatchGeometry bg;
     if (!fused_) bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
     // Eigen is column-major: C x P data is already point-major, i.e. channels last.

@@ -1,0 +1,100 @@
+#pragma once
+// Vector helpers of the CPU kernels (fused.cpp, geometry.cpp): GCC vector types, whose
+// instructions the target clone decides (one zmm for 16 floats under AVX-512, two ymm under
+// AVX2, four xmm on the baseline). Internal to core/policy.
+#include <cstdint>
+#include <cstring>
+
+// The hot loops are compiled for AVX-512 and AVX2 beside the baseline, and the loader picks
+// the best the CPU has (GCC function multi-versioning; one binary for every x86-64 machine).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TG_VECTOR_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define TG_VECTOR_CLONES
+#endif
+
+namespace tissueguard::policy::simd {
+
+using v16 = float __attribute__((vector_size(64)));
+using v8 = float __attribute__((vector_size(32)));
+using v16i = std::int32_t __attribute__((vector_size(64)));
+
+template <int N>
+struct VecOf;
+template <>
+struct VecOf<16> {
+  using type = v16;
+};
+template <>
+struct VecOf<8> {
+  using type = v8;
+};
+
+template <typename V>
+[[gnu::always_inline]] inline V load(const float* p) {
+  V v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+template <typename V>
+[[gnu::always_inline]] inline void store(float* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+template <typename V>
+[[gnu::always_inline]] inline float hsum(V v) {
+  float s = 0;
+  for (std::size_t i = 0; i < sizeof v / sizeof(float); ++i) s += v[i];
+  return s;
+}
+/// The smallest of 16 lanes (a shuffle tree where the compiler has it).
+[[gnu::always_inline]] inline float hmin(v16 v) {
+#if defined(__GNUC__) && !defined(__clang__)
+  v16 m = v < __builtin_shuffle(v, v16i{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7})
+              ? v
+              : __builtin_shuffle(v, v16i{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7});
+  v16 s = __builtin_shuffle(m, v16i{4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11});
+  m = m < s ? m : s;
+  s = __builtin_shuffle(m, v16i{2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13});
+  m = m < s ? m : s;
+  s = __builtin_shuffle(m, v16i{1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14});
+  m = m < s ? m : s;
+  return m[0];
+#else
+  float m = v[0];
+  for (int i = 1; i < 16; ++i) m = v[i] < m ? v[i] : m;
+  return m;
+#endif
+}
+template <typename V>
+[[gnu::always_inline]] inline V relu(V v) {
+  const V zero = {};
+  return v > zero ? v : zero;
+}
+
+/// exp(x) for x <= 0, 16 lanes: 2^n * p(r) with r = x - n ln 2 in [-ln2/2, ln2/2] and a
+/// degree-6 polynomial (relative error ~2e-7, as glibc's expf to float resolution). Below
+/// -87.3 the result is 0 (exp underflows float there anyway).
+[[gnu::always_inline]] inline v16 exp_nonpositive(v16 x) {
+  const v16 lo = v16{} - 87.3f;
+  const v16i underflow = x < lo;
+  x = x < lo ? lo : x;
+  const v16 n =
+      __builtin_convertvector(__builtin_convertvector(x * 1.44269504088896341f - 0.5f, v16i), v16);
+  // Truncation of a negative value rounds up: n is round(x log2 e) within one.
+  const v16 r = x - n * 0.693359375f + n * 2.12194440e-4f;
+  v16 p = v16{} + 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const v16i bits = (__builtin_convertvector(n, v16i) + 127) << 23;
+  v16 scale;
+  std::memcpy(&scale, &bits, sizeof scale);
+  v16 out = p * scale;
+  return underflow ? v16{} : out;
+}
+
+}  // namespace tissueguard::policy::simd
