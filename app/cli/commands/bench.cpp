@@ -198,7 +198,8 @@ void print_table(const nlohmann::json& out) {
               << " parameters per member)\n\n| | median [ms] |\n|---|---|\n";
     std::cout << "| one member | " << fixed(c["single_ms"], 2) << " |\n| " << out["members"] << " sequential | "
               << fixed(c["sequential_ms"], 2) << " |\n| " << out["members"] << " batched | " << fixed(c["batched_ms"], 2)
-              << " |\n| MC dropout, " << out["mc_samples"] << " samples | " << fixed(c["mc_dropout_ms"], 2) << " |\n";
+              << " |\n| MC dropout, " << out["mc_samples"] << " samples | " << fixed(c["mc_dropout_ms"], 2) << " |\n| "
+              << out["members"] << " batched, LibTorch operators | " << fixed(c["libtorch_batched_ms"], 2) << " |\n";
     if (c.contains("python")) {
       std::cout << "| PyTorch, one member | " << fixed(c["python"]["single_ms"], 2) << " |\n| PyTorch, "
                 << out["members"] << " sequential | " << fixed(c["python"]["sequential_ms"], 2) << " |\n";
@@ -207,7 +208,7 @@ void print_table(const nlohmann::json& out) {
       std::cout << "| training, " << c["training"]["members"] << " members, batch " << c["training"]["batch"]
                 << " | " << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n";
     std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3) << ", MC dropout / one member "
-              << fixed(c["mc100_over_single"], 3);
+              << fixed(c["mc100_over_single"], 3) << ", LibTorch operators / fused " << fixed(c["libtorch_over_fused"], 2);
     if (c.contains("python_sequential_over_batched"))
       std::cout << ", PyTorch sequential / ours batched " << fixed(c["python_sequential_over_batched"], 2);
     std::cout << "\n\n| stage (" << out["members"] << " batched) | GFLOP | ms | GFLOP/s | of peak |\n|---|---|---|---|---|\n";
@@ -268,6 +269,9 @@ int run(Args& args) {
     auto single = policy::random_ensemble(a, 1, 2022, o);
     auto batched = policy::random_ensemble(a, members, 2022, o);
     auto mc = policy::random_mc_dropout(a, rate, samples, 2022, o);
+    o.fused = false;
+    auto libtorch = policy::random_ensemble(a, members, 2022, o);
+    o.fused = true;
     o.batched = false;
     auto sequential = policy::random_ensemble(a, members, 2022, o);
     policy::configure_runtime({threads, !stock_malloc});
@@ -275,6 +279,8 @@ int run(Args& args) {
     const Timing tq = time_policy(*sequential, in, repeat);
     const Timing tb = time_policy(*batched, in, repeat);
     const Timing tm = time_policy(*mc, in, repeat);
+    // The LibTorch operators the fused kernel replaces on the CPU (and is tested against).
+    const Timing tl = time_policy(*libtorch, in, repeat);
     nlohmann::json j;
     j["points"] = a.points;
     j["parameters_per_member"] = policy::parameter_count(a);
@@ -284,8 +290,11 @@ int run(Args& args) {
     j["mc_dropout_ms"] = tm.median_ms;
     j["batched_over_sequential"] = tb.median_ms / tq.median_ms;
     j["mc100_over_single"] = tm.median_ms / ts.median_ms;
+    j["libtorch_batched_ms"] = tl.median_ms;
+    j["libtorch_over_fused"] = tl.median_ms / tb.median_ms;
     j["stages"] = {{"single", stages_json(ts)}, {"sequential", stages_json(tq)},
-                   {"batched", stages_json(tb)}, {"mc_dropout", stages_json(tm)}};
+                   {"batched", stages_json(tb)}, {"mc_dropout", stages_json(tm)},
+                   {"libtorch_batched", stages_json(tl)}};
     j["roofline"] = {{"single", roofline_json(a, 1, ts, peak)}, {"sequential", roofline_json(a, members, tq, peak)},
                      {"batched", roofline_json(a, members, tb, peak)}};
     // The Python network has the reference's sizes: compared only where ours has them too.
@@ -312,7 +321,8 @@ const Registration reg{
     "       [--compare-python] [--table] [--gemm 1024] [--train-samples 24] [--train-members 2]\n\n"
     "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
     "  one member, N members one after another, N members batched, MC dropout with K\n"
-    "  samples; medians over --repeat runs after 2 warm-up runs [ms], per-stage times\n"
+    "  samples, and N batched through LibTorch's operators instead of the fused CPU\n"
+    "  kernel; medians over --repeat runs after 2 warm-up runs [ms], per-stage times\n"
     "  (geometry, encoders, head), and the ratios batched_over_sequential and\n"
     "  mc100_over_single.\n"
     "  --points P       override the configuration's point count (default: its own)\n"
