@@ -1,5 +1,6 @@
-# core: no I/O, no UI. tg_core is Eigen only; policy/ (LibTorch) and cloud/ (PCL) are
-# separate targets so that only they pay for those headers.
+# core: no UI. tg_core is Eigen only and does no I/O; io/ (tg_io: the file formats),
+# policy/ (LibTorch) and cloud/ (PCL) are separate targets so that only their users pay for
+# those headers.
 add_library(tg_core
   src/uncertainty.cpp
   src/meta_policy.cpp
@@ -11,7 +12,7 @@ add_library(tg_core
 target_include_directories(tg_core PUBLIC include)
 target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)
 
-foreach(part policy cloud loop)
+foreach(part io policy cloud loop)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt AND NOT part IN_LIST TG_DISABLE)
     add_subdirectory(${part})
   endif()

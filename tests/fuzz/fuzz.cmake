@@ -36,7 +36,7 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   find_package(nlohmann_json 3 REQUIRED)
   tg_fuzz_target(fuzz_headless_script
     SOURCES ${PROJECT_SOURCE_DIR}/ui/src/headless.cpp
-    INCLUDES ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/app/io/include
+    INCLUDES ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/core/io/include
     LIBS tg_fuzz_config nlohmann_json::nlohmann_json)
   target_compile_options(fuzz_headless_script PRIVATE -ffunction-sections -fdata-sections)
   target_link_options(fuzz_headless_script PRIVATE -fuse-ld=lld -Wl,--gc-sections)

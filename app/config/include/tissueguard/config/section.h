@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/yaml_file.h"
 
 namespace tissueguard::config {
 
@@ -83,8 +84,7 @@ class Section {
   SettingsRecord* record_{nullptr};
 };
 
-/// Loads a YAML file; a syntax error becomes a ConfigError with file and line; a missing
-/// file names the path.
-YAML::Node load_yaml_file(const std::string& path);
+/// The strict loader lives with the file formats (core/io); the configuration uses it here.
+using io::load_yaml_file;
 
 }  // namespace tissueguard::config

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "tissueguard/config/section.h"
+#include "tissueguard/io/yaml_file.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::io {
@@ -408,7 +408,7 @@ void DatasetReader::read_identity(const std::string& dir, std::ostream* warnings
   identity_ = file.string();
   YAML::Node y;
   try {
-    y = config::load_yaml_file(identity_);
+    y = load_yaml_file(identity_);
   } catch (const ConfigError& e) {
     throw FormatError(std::string(e.what()) + " (the dataset's identity)");
   }
