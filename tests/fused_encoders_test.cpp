@@ -172,3 +172,22 @@ TEST_CASE("the fused kernel refuses members outside the ensemble and levels it d
   CHECK_THROWS_WITH_AS(FusedEncoders(a, broken), doctest::Contains("sa2_g.linear.weight"),
                        ModelError);
 }
+
+TEST_CASE("the training path's aggregation and its gradients equal torch::bmm's") {
+  for (int w : {16, 8, 5}) {
+    CAPTURE(w);
+    torch::manual_seed(7);
+    const auto f = torch::randn({37, 12, 20}).requires_grad_(true);
+    const auto wt = torch::randn({37, 12, w}).requires_grad_(true);
+    const auto g = torch::randn({37, 20, w});
+    const auto ours = aggregate(f, wt);
+    const auto gradients = torch::autograd::grad({ours}, {f, wt}, {g});
+    const auto f2 = f.detach().clone().requires_grad_(true);
+    const auto wt2 = wt.detach().clone().requires_grad_(true);
+    const auto theirs = torch::bmm(f2.transpose(1, 2), wt2);
+    const auto reference = torch::autograd::grad({theirs}, {f2, wt2}, {g});
+    CHECK(max_abs(ours - theirs) < 1e-5);
+    CHECK(max_abs(gradients[0] - reference[0]) < 1e-5);
+    CHECK(max_abs(gradients[1] - reference[1]) < 1e-5);
+  }
+}

@@ -368,6 +368,80 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const floa
 
 }  // namespace
 
+TG_VECTOR_CLONES void aggregate_forward(const float* f, const float* wt, float* out, long begin,
+                                        long end, int K, int C, int W) {
+  for (long n = begin; n < end; ++n) {
+    const float* fn = f + n * K * C;
+    const float* wn = wt + n * K * W;
+    float* o = out + n * C * W;
+    if (W == 16 || W == 8) {
+      // One centre of the inference kernel, without the gather: the rows are given.
+      for (int c = 0; c < C * W; ++c) o[c] = 0.0f;
+      for (int k = 0; k < K; ++k) {
+        const float* fr = fn + static_cast<long>(k) * C;
+        const float* wr = wn + static_cast<long>(k) * W;
+        if (W == 16) {
+          const v16 w = load<v16>(wr);
+          for (int c = 0; c < C; ++c) store(o + c * 16, load<v16>(o + c * 16) + fr[c] * w);
+        } else {
+          const v8 w = load<v8>(wr);
+          for (int c = 0; c < C; ++c) store(o + c * 8, load<v8>(o + c * 8) + fr[c] * w);
+        }
+      }
+      continue;
+    }
+    std::fill(o, o + static_cast<long>(C) * W, 0.0f);
+    for (int k = 0; k < K; ++k)
+      for (int c = 0; c < C; ++c)
+        for (int w = 0; w < W; ++w) o[c * W + w] += fn[k * C + c] * wn[k * W + w];
+  }
+}
+
+TG_VECTOR_CLONES void aggregate_backward(const float* f, const float* wt, const float* g, float* gf,
+                                         float* gw, long begin, long end, int K, int C, int W) {
+  thread_local std::vector<float> gt;  // g[n] transposed: [W][C]
+  gt.resize(static_cast<std::size_t>(C) * W);
+  for (long n = begin; n < end; ++n) {
+    const float* fn = f + n * K * C;
+    const float* wn = wt + n * K * W;
+    const float* gn = g + n * C * W;
+    float* gfn = gf + n * K * C;
+    float* gwn = gw + n * K * W;
+    for (int c = 0; c < C; ++c)
+      for (int w = 0; w < W; ++w) gt[static_cast<std::size_t>(w) * C + c] = gn[c * W + w];
+    for (int k = 0; k < K; ++k) {
+      // gf[k, :] = sum_w wt[k, w] g[:, w]: W vector rows over the channels.
+      float* gfr = gfn + static_cast<long>(k) * C;
+      for (int c = 0; c < C; ++c) gfr[c] = 0.0f;
+      for (int w = 0; w < W; ++w) {
+        const float a = wn[k * W + w];
+        const float* row = gt.data() + static_cast<long>(w) * C;
+        int c = 0;
+        for (; c + 16 <= C; c += 16) store(gfr + c, load<v16>(gfr + c) + a * load<v16>(row + c));
+        for (; c < C; ++c) gfr[c] += a * row[c];
+      }
+      // gw[k, :] = sum_c f[k, c] g[c, :].
+      float* gwr = gwn + static_cast<long>(k) * W;
+      const float* fr = fn + static_cast<long>(k) * C;
+      if (W == 16) {
+        v16 acc = {};
+        for (int c = 0; c < C; ++c) acc += fr[c] * load<v16>(gn + c * 16);
+        store(gwr, acc);
+      } else if (W == 8) {
+        v8 acc = {};
+        for (int c = 0; c < C; ++c) acc += fr[c] * load<v8>(gn + c * 8);
+        store(gwr, acc);
+      } else {
+        for (int w = 0; w < W; ++w) {
+          float acc = 0.0f;
+          for (int c = 0; c < C; ++c) acc += fr[c] * gn[c * W + w];
+          gwr[w] = acc;
+        }
+      }
+    }
+  }
+}
+
 bool FusedEncoders::supports(const Architecture& arch) {
   for (const auto& l : arch.levels)
     if (l.mlp.size() != 1) return false;

@@ -20,6 +20,15 @@ namespace tissueguard::policy::detail {
 /// Runs body(begin, end) over [0, n) on the caller's thread pool.
 using ParallelFor = std::function<void(long n, const std::function<void(long, long)>& body)>;
 
+/// The PointConv aggregation of the training path over n matrices, rows [begin, end):
+/// out[n] = f[n]^T wt[n] with f [N, K, C], wt [N, K, W], out [N, C, W] (all contiguous).
+void aggregate_forward(const float* f, const float* wt, float* out, long begin, long end, int K,
+                       int C, int W);
+/// Its gradients for rows [begin, end): gf = wt g^T ([N, K, C]), gw = f g ([N, K, W]), given
+/// g = d loss / d out [N, C, W]; gf and gw are overwritten.
+void aggregate_backward(const float* f, const float* wt, const float* g, float* gf, float* gw,
+                        long begin, long end, int K, int C, int W);
+
 class FusedEncoders {
  public:
   /// Whether the kernel covers `arch`: one convolution per set-abstraction level.

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "fused.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::policy::detail {
@@ -67,7 +68,8 @@ StackedParams stack_params(const Architecture& arch, const std::vector<const Ten
     std::vector<Tensor> v;
     for (const TensorMap* m : members) {
       const StoredTensor& st = m->at(spec.name);
-      v.push_back(torch::from_blob(const_cast<float*>(st.data.data()), spec.shape, torch::kFloat32).clone());
+      v.push_back(torch::from_blob(const_cast<float*>(st.data.data()), spec.shape, torch::kFloat32)
+                      .clone());
     }
     s.p[spec.name] = torch::stack(v).to(device);
   }
@@ -87,7 +89,9 @@ TensorMap unstack_params(const StackedParams& p, int i) {
 }
 
 Tensor channels_last(const float* data, int channels, int points) {
-  return torch::from_blob(const_cast<float*>(data), {channels, points}, torch::kFloat32).t().contiguous();
+  return torch::from_blob(const_cast<float*>(data), {channels, points}, torch::kFloat32)
+      .t()
+      .contiguous();
 }
 
 BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
@@ -97,7 +101,8 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
   g.groups = groups;
   g.batch = static_cast<int>(current.size()) / groups;
   const long G = groups, B = g.batch;
-  auto tower = [&](const std::vector<const TowerGeometry*>& clouds, std::vector<LevelTensors>& out) {
+  auto tower = [&](const std::vector<const TowerGeometry*>& clouds,
+                   std::vector<LevelTensors>& out) {
     const std::size_t levels = clouds.front()->levels.size();
     for (std::size_t l = 0; l < levels; ++l) {
       const LevelGeometry& first = clouds.front()->levels[l];
@@ -115,7 +120,8 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
       for (long gb = 0; gb < G * B; ++gb) {
         const long b = gb % B;
         const LevelGeometry& lg = clouds[static_cast<std::size_t>(gb)]->levels[l];
-        for (long i = 0; i < sk; ++i) idx[gb * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
+        for (long i = 0; i < sk; ++i)
+          idx[gb * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
         std::copy(lg.offsets.begin(), lg.offsets.end(), off + gb * sk * 3);
         std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + gb * sk);
       }
@@ -136,35 +142,24 @@ namespace {
 
 // The PointConv aggregation out[n, c, w] = sum_k f[n, k, c] * wt[n, k, w] over many tiny
 // matrices (n = members x clouds x centres). LibTorch 1.13's CPU bmm without MKL loops over
-// the batch with a select() per matrix, which dominated training (profiled); these loops
-// run the whole batch at once, and give the gradients for training.
-Tensor aggregate_cpu(const Tensor& f, const Tensor& wt) {
-  const long N = f.size(0), K = f.size(1), C = f.size(2), W = wt.size(2);
-  Tensor out = torch::zeros({N, C, W}, f.options());
-  const float* pf = f.data_ptr<float>();
-  const float* pw = wt.data_ptr<float>();
-  float* po = out.data_ptr<float>();
-  at::parallel_for(0, N, 16, [&](long b, long e) {
-    for (long n = b; n < e; ++n)
-      for (long k = 0; k < K; ++k) {
-        const float* fr = pf + (n * K + k) * C;
-        const float* wr = pw + (n * K + k) * W;
-        float* o = po + n * C * W;
-        for (long c = 0; c < C; ++c) {
-          const float fv = fr[c];
-          for (long w = 0; w < W; ++w) o[c * W + w] += fv * wr[w];
-        }
-      }
-  });
-  return out;
-}
-
+// the batch with a select() per matrix, which dominated training (profiled); the vector
+// loops of fused.cpp run the whole batch at once, and give the gradients for training.
 class Aggregate : public torch::autograd::Function<Aggregate> {
  public:
-  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& f_in, const Tensor& wt_in) {
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& f_in,
+                        const Tensor& wt_in) {
     Tensor f = f_in.contiguous(), wt = wt_in.contiguous();
     ctx->save_for_backward({f, wt});
-    return aggregate_cpu(f, wt);
+    const long N = f.size(0), K = f.size(1), C = f.size(2), W = wt.size(2);
+    Tensor out = torch::empty({N, C, W}, f.options());
+    const float* pf = f.data_ptr<float>();
+    const float* pw = wt.data_ptr<float>();
+    float* po = out.data_ptr<float>();
+    at::parallel_for(0, N, 16, [&](long b, long e) {
+      aggregate_forward(pf, pw, po, b, e, static_cast<int>(K), static_cast<int>(C),
+                        static_cast<int>(W));
+    });
+    return out;
   }
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                torch::autograd::tensor_list grads) {
@@ -173,37 +168,25 @@ class Aggregate : public torch::autograd::Function<Aggregate> {
     const Tensor& wt = saved[1];
     Tensor g = grads[0].contiguous();
     const long N = f.size(0), K = f.size(1), C = f.size(2), W = wt.size(2);
-    Tensor gf = torch::empty_like(f), gw = torch::zeros_like(wt);
+    Tensor gf = torch::empty_like(f), gw = torch::empty_like(wt);
     const float *pf = f.data_ptr<float>(), *pw = wt.data_ptr<float>(), *pg = g.data_ptr<float>();
     float *pgf = gf.data_ptr<float>(), *pgw = gw.data_ptr<float>();
     at::parallel_for(0, N, 16, [&](long b, long e) {
-      for (long n = b; n < e; ++n)
-        for (long k = 0; k < K; ++k) {
-          const float* wr = pw + (n * K + k) * W;
-          const float* fr = pf + (n * K + k) * C;
-          float* gfr = pgf + (n * K + k) * C;
-          float* gwr = pgw + (n * K + k) * W;
-          const float* gn = pg + n * C * W;
-          for (long c = 0; c < C; ++c) {
-            float acc = 0.0f;
-            const float fv = fr[c];
-            for (long w = 0; w < W; ++w) {
-              acc += gn[c * W + w] * wr[w];
-              gwr[w] += fv * gn[c * W + w];
-            }
-            gfr[c] = acc;
-          }
-        }
+      aggregate_backward(pf, pw, pg, pgf, pgw, b, e, static_cast<int>(K), static_cast<int>(C),
+                         static_cast<int>(W));
     });
     return {gf, gw};
   }
 };
 
-// [N, K, C] x [N, K, W] -> [N, C, W].
+}  // namespace
+
 Tensor aggregate(const Tensor& f, const Tensor& wt) {
   if (f.device().is_cpu() && f.scalar_type() == torch::kFloat32) return Aggregate::apply(f, wt);
   return torch::bmm(f.transpose(1, 2), wt);
 }
+
+namespace {
 
 // GroupNorm(1, C) per (member, cloud) over everything it holds, then the per-channel affine
 // of each member, then ReLU. x: [M, B, L, C].
@@ -242,8 +225,9 @@ Tensor conv_stack(const StackedParams& p, const std::string& prefix, Tensor x, s
 
 // One PointConvDensitySetAbstraction layer. x: [1|M, B*N, Cin] channels-last features of the
 // layer's input points; returns [M, B*S, Cout].
-Tensor set_abstraction(const StackedParams& p, const std::string& pre, const SetAbstractionSpec& spec,
-                       const LevelTensors& g, const Tensor& x, long B) {
+Tensor set_abstraction(const StackedParams& p, const std::string& pre,
+                       const SetAbstractionSpec& spec, const LevelTensors& g, const Tensor& x,
+                       long B) {
   const Architecture& a = p.arch;
   const long M = p.members, S = g.centres, K = g.neighbours;
   const long cin = x.size(2);
@@ -254,7 +238,8 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   Tensor w_pts = w.narrow(2, 3, cin).transpose(1, 2);      // [M, cin, C0]
   // The bias rides along with the per-point part (gathering copies it unchanged).
   const Tensor bias0 = p.at(pre + "mlp_convs.0.bias").unsqueeze(1);
-  Tensor per_point = x.size(0) == M ? torch::baddbmm(bias0, x, w_pts) : torch::matmul(x, w_pts) + bias0;
+  Tensor per_point =
+      x.size(0) == M ? torch::baddbmm(bias0, x, w_pts) : torch::matmul(x, w_pts) + bias0;
   const long c0 = w.size(1);
   // Member m gathers from its clouds (its own group, or the shared one): offset the indices
   // into the flat rows and gather along dim 0, LibTorch's fast index_select path.
@@ -275,7 +260,8 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   }
   const long C = f.size(2);
   // Inverse-density scale through DensityNet, weights from the local offsets (WeightNet).
-  Tensor density = conv_stack(p, pre + "densitynet.", g.density_scale, a.densitynet_hidden.size() + 1, B);
+  Tensor density =
+      conv_stack(p, pre + "densitynet.", g.density_scale, a.densitynet_hidden.size() + 1, B);
   f = f * density;  // [M, B*S*K, C] * [M, B*S*K, 1]
   Tensor weights = conv_stack(p, pre + "weightnet.", g.offsets, a.weightnet_hidden.size() + 1, B);
   const long W = weights.size(2);
@@ -284,7 +270,8 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre, const Set
   Tensor agg = aggregate(f.view({M * B * S, K, C}), weights.view({M * B * S, K, W}));
   agg = agg.view({M, B * S, C * W});
   Tensor y = linear(agg, p.at(pre + "linear.weight"), p.at(pre + "linear.bias"));
-  y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"), p.at(pre + "bn_linear.bias"));
+  y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"),
+                      p.at(pre + "bn_linear.bias"));
   return y.view({M, B * S, C});
 }
 
@@ -292,10 +279,12 @@ Tensor tower(const StackedParams& p, const std::string& suffix, const std::vecto
              Tensor x, long B, std::vector<double>* level_ms) {
   for (std::size_t l = 0; l < p.arch.levels.size(); ++l) {
     const auto t0 = std::chrono::steady_clock::now();
-    x = set_abstraction(p, "sa" + std::to_string(l + 1) + suffix + ".", p.arch.levels[l], g[l], x, B);
+    x = set_abstraction(p, "sa" + std::to_string(l + 1) + suffix + ".", p.arch.levels[l], g[l], x,
+                        B);
     if (level_ms) {
       level_ms->resize(p.arch.levels.size(), 0.0);
-      (*level_ms)[l] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      (*level_ms)[l] +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
   }
   return x.view({p.members, B, -1});  // group-all: one centre per cloud
@@ -303,8 +292,8 @@ Tensor tower(const StackedParams& p, const std::string& suffix, const std::vecto
 
 }  // namespace
 
-Tensor encode(const StackedParams& p, const BatchGeometry& g, const Tensor& current, const Tensor& goal,
-              std::vector<double>* level_ms) {
+Tensor encode(const StackedParams& p, const BatchGeometry& g, const Tensor& current,
+              const Tensor& goal, std::vector<double>* level_ms) {
   const long B = g.batch;
   Tensor xc = tower(p, "", g.current, current, B, level_ms);
   Tensor xg = tower(p, "_g", g.goal, goal, B, level_ms);

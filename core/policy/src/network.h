@@ -62,6 +62,9 @@ torch::Tensor encode(const StackedParams& p, const BatchGeometry& g, const torch
 torch::Tensor head_hidden(const StackedParams& p, const torch::Tensor& x);
 /// fc5: [M, B, H] -> [M, B, outputs].
 torch::Tensor head_output(const StackedParams& p, const torch::Tensor& h);
+/// The PointConv aggregation [N, K, C] x [N, K, W] -> [N, C, W] (f^T wt per matrix), with
+/// gradients; CPU float32 through fused.cpp's vector loops, else torch::bmm.
+torch::Tensor aggregate(const torch::Tensor& f, const torch::Tensor& wt);
 /// 6D -> rotation matrix with the columns x, y, z: [..., 6] -> [..., 3, 3].
 torch::Tensor gram_schmidt(const torch::Tensor& six);
 /// Geodesic angle between rotation batches [..., 3, 3] -> [...] [rad], clamped for gradients.
