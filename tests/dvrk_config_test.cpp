@@ -16,7 +16,7 @@
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/ui/backend.h"
 #include "tissueguard/ui/goal_capture.h"
-#include "tissueguard/ui/headless.h"
+#include "tissueguard/run/headless.h"
 
 using namespace tissueguard;
 
@@ -164,7 +164,7 @@ TEST_CASE(
 }
 
 TEST_CASE("a headless script for the robot names its goal cloud, or captures one; the grasp comes from it or the script") {
-  const auto ok = ui::load_headless_script(write_file(
+  const auto ok = run::load_headless_script(write_file(
       "ok.yaml",
       "config: config/dvrk.yaml\nbackend: dvrk\ngoal: goal.pcd\ngrasp: [0.01, 0, -0.13]\n"));
   CHECK(ok.backend == "dvrk");
@@ -172,10 +172,10 @@ TEST_CASE("a headless script for the robot names its goal cloud, or captures one
   REQUIRE(ok.grasps_m.size() == 1);
   CHECK(ok.grasps_m[0].z() == doctest::Approx(-0.13));
   CHECK_THROWS_WITH_AS(
-      ui::load_headless_script(write_file("nogoal.yaml", "backend: dvrk\ngrasp: [0, 0, -0.13]\n")),
+      run::load_headless_script(write_file("nogoal.yaml", "backend: dvrk\ngrasp: [0, 0, -0.13]\n")),
       doctest::Contains("goal"), ConfigError);
   // A captured goal carries its grasp point; a plain cloud without --grasp is refused.
-  CHECK(ui::load_headless_script(write_file("nograsp.yaml", "backend: dvrk\ngoal: g.pcd\n")).grasps_m.empty());
+  CHECK(run::load_headless_script(write_file("nograsp.yaml", "backend: dvrk\ngoal: g.pcd\n")).grasps_m.empty());
   const std::string plain = "/tmp/tg_dvrk_config_test_plain.pcd";
   cloud::save_cloud_file(plain, Eigen::Matrix3Xf::Zero(3, 10));
   ui::Backend be;
@@ -183,18 +183,18 @@ TEST_CASE("a headless script for the robot names its goal cloud, or captures one
   ui::apply_goal_file(be, plain, {Eigen::Vector3d(0, 0, -0.13)});
   CHECK(be.goal_file == plain);
   CHECK_FALSE(be.goal_preprocessed);
-  const auto cap = ui::load_headless_script(
+  const auto cap = run::load_headless_script(
       write_file("capture.yaml", "backend: dvrk\ncapture: {teleop_s: 2, return: surgeon}\n"));
   REQUIRE(cap.capture.has_value());
   CHECK(cap.capture->teleop_s == 2.0);
   CHECK(cap.capture->return_mode == "surgeon");
-  CHECK_THROWS_WITH_AS(ui::load_headless_script(write_file(
+  CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
                            "both.yaml", "backend: dvrk\ngoal: g.pcd\ncapture: {}\n")),
                        doctest::Contains("exclude"), ConfigError);
-  CHECK_THROWS_WITH_AS(ui::load_headless_script(write_file(
+  CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
                            "badreturn.yaml", "backend: dvrk\ncapture: {return: fly}\n")),
                        doctest::Contains("return"), ConfigError);
-  CHECK_THROWS_WITH_AS(ui::load_headless_script(write_file(
+  CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
                            "badgrasp.yaml", "backend: dvrk\ngoal: g.pcd\ngrasp: [0, 0, 0, 1]\n")),
                        doctest::Contains("grasp"), ConfigError);
 }

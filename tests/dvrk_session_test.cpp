@@ -25,7 +25,7 @@
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/ui/backend.h"
 #include "tissueguard/ui/goal_capture.h"
-#include "tissueguard/ui/headless.h"
+#include "tissueguard/run/headless.h"
 #include "tissueguard/ui/session.h"
 
 using namespace tissueguard;
@@ -379,11 +379,11 @@ TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the rob
   std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
                                       << "backend: dvrk\ngoal: goal.pcd\ngrasp: [0, 0, -0.13]\n"
                                       << "surgeon: none\nmax_ticks: 1\n";
-  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
+  const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
   config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
   cfg.ros.master_uri = graph().uri();
   cfg.ros.connect_timeout_s = 10.0;
-  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
   std::ifstream in(res.record_path);
   std::string first;
   REQUIRE(std::getline(in, first));
@@ -398,11 +398,11 @@ TEST_CASE("a goal captured on the fake dVRK is written, reloaded and starts an e
   std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
                                       << "backend: dvrk\ncapture: {teleop_s: 1.0, return: move}\n"
                                       << "surgeon: none\nmax_ticks: 3\n";
-  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
+  const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
   config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
   cfg.ros.master_uri = graph().uri();
   cfg.ros.connect_timeout_s = 10.0;
-  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
   REQUIRE(res.captured_goal == dir + "/out/goals/goal-001.pcd");
   const cloud::GoalFile g = cloud::load_goal_file(res.captured_goal);
   CHECK(g.has_metadata);
@@ -495,8 +495,8 @@ TEST_CASE("captured goals replay as a trial list: each trial starts at its goal'
   }
   std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
                                       << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n";
-  const ui::HeadlessScript script = ui::load_headless_script(dir + "/script.yaml");
-  const ui::HeadlessResult res = ui::run_headless(script, cfg, dir + "/out");
+  const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
+  const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
   REQUIRE(res.trial_records.size() == 2);
   const auto trials = nlohmann::json::parse(std::ifstream(dir + "/out/trials.json"));
   REQUIRE(trials["trials"].size() == 2);

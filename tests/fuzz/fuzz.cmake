@@ -29,14 +29,14 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   tg_fuzz_target(fuzz_config LIBS tg_fuzz_config)
   tg_fuzz_target(fuzz_scenario LIBS tg_fuzz_config)
 
-  # The script loader lives in ui/src/headless.cpp beside the runner, which needs the whole
+  # The script loader lives in app/run/src/headless.cpp beside the runner, which needs the whole
   # session (LibTorch, Bullet, PCL). Only the loader is reached from the fuzzer: with
   # function sections, lld's --gc-sections drops the runner, and its references to the
   # session with it (lld reports undefined symbols only in sections that are kept).
   find_package(nlohmann_json 3 REQUIRED)
   tg_fuzz_target(fuzz_headless_script
-    SOURCES ${PROJECT_SOURCE_DIR}/ui/src/headless.cpp
-    INCLUDES ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/core/io/include
+    SOURCES ${PROJECT_SOURCE_DIR}/app/run/src/headless.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/app/run/include ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/core/io/include
     LIBS tg_fuzz_config nlohmann_json::nlohmann_json)
   target_compile_options(fuzz_headless_script PRIVATE -ffunction-sections -fdata-sections)
   target_link_options(fuzz_headless_script PRIVATE -fuse-ld=lld -Wl,--gc-sections)

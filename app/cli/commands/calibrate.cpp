@@ -7,7 +7,7 @@
 #include "command.h"
 #include "tissueguard/core/calibration.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/evaluation.h"
+#include "tissueguard/run/evaluation.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -29,8 +29,8 @@ int run(Args& args) {
   if (mode != "position" && mode != "rotation" && mode != "both" && mode != "either")
     throw UsageError("--mode must be position, rotation, both or either");
   const double p = p_fail.value_or(0.5);
-  auto trials = ui::read_trials(trials_dir);
-  std::vector<ui::TrialResult> used;
+  auto trials = run::read_trials(trials_dir);
+  std::vector<run::TrialResult> used;
   for (const auto& t : trials)
     if ((all || t.calibration) && t.detection_trial()) used.push_back(t);
   if (used.empty())  // no calibration group marked: every trial of the detection study

@@ -11,8 +11,8 @@
 #include "command.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/evaluation.h"
-#include "tissueguard/ui/soak.h"
+#include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/soak.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -198,7 +198,7 @@ int run(Args& args) {
     const std::string out = args.require("out");
     args.finish();
     io::claim_output_dir(out, "--out", {*rescore, thresholds});
-    auto results = ui::rescore_run(*rescore, thresholds, out);
+    auto results = run::rescore_run(*rescore, thresholds, out);
     std::cout << "trials: " << results.size() << " rescored with " << thresholds << "\nresults: " << out
               << "/summary.json, " << out << "/table.md, " << out << "/trials.jsonl\n";
     return kExitOk;
@@ -211,7 +211,7 @@ int run(Args& args) {
     args.finish();
     auto cfg = config::load_app_config(config_path);
     io::claim_output_dir(out, "--out", {config_path});
-    auto report = ui::run_soak(cfg, static_cast<int>(soak), out, [](const ui::SoakReport& r) {
+    auto report = run::run_soak(cfg, static_cast<int>(soak), out, [](const run::SoakReport& r) {
       std::fprintf(stderr, "\r[%d] finished %d stuck %d RSS %ld KiB", r.episodes, r.finished, r.stuck,
                    r.rss_last_kb);
     });
@@ -223,10 +223,10 @@ int run(Args& args) {
   const std::string out = args.require("out");
   const auto workers = args.get_int_opt("workers", {0, 256});
   args.finish();
-  ui::Suite suite = ui::load_suite(suite_path);
+  run::Suite suite = run::load_suite(suite_path);
   io::claim_output_dir(out, "--out", {suite_path});
   if (workers) suite.workers = static_cast<int>(*workers);
-  ui::EvalOptions o;
+  run::EvalOptions o;
   o.out_dir = out;
   const auto t0 = std::chrono::steady_clock::now();
   o.progress = [t0](int done, int total, const std::string& what) {
@@ -234,7 +234,7 @@ int run(Args& args) {
     const double eta = done > 0 ? el / done * (total - done) : 0;
     std::fprintf(stderr, "[%3d/%3d] %5.0f s elapsed, ETA %5.0f s  %s\n", done, total, el, eta, what.c_str());
   };
-  auto results = ui::run_suite(suite, o);
+  auto results = run::run_suite(suite, o);
   std::cout << "trials: " << results.size() << "\nresults: " << out << "/summary.json, " << out
             << "/table.md, " << out << "/trials.jsonl\n";
   return kExitOk;

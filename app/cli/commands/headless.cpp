@@ -3,7 +3,7 @@
 
 #include "command.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/headless.h"
+#include "tissueguard/run/headless.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -12,9 +12,9 @@ int run(Args& args) {
   const std::string script_path = args.require("script");
   const std::string out = args.require("out");
   args.finish();
-  auto script = ui::load_headless_script(script_path);
+  auto script = run::load_headless_script(script_path);
   io::claim_output_dir(out, "--out", {script_path, script.config, script.scenario, script.replay});
-  auto result = ui::run_headless(script, out);
+  auto result = run::run_headless(script, out);
   std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
   for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";
   if (result.interrupted_by) {

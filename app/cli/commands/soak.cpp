@@ -6,7 +6,7 @@
 #include "command.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/soak.h"
+#include "tissueguard/run/soak.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -16,7 +16,7 @@ int run(Args& args) {
   const std::string out = args.require("out");
   const std::string config_path = args.get_or("config", config::default_config_path());
   const long max_steps = args.get_int("max-steps", 0, {0, 10000});
-  ui::SoakOptions o;
+  run::SoakOptions o;
   o.tick_bound = static_cast<int>(args.get_int("tick-bound", o.tick_bound, {1, 1000000000}));
   o.first_trial_seed = args.get_int("first-seed", o.first_trial_seed, {0, 1000000000000L});
   const bool quiet = args.flag("quiet");
@@ -25,9 +25,9 @@ int run(Args& args) {
   io::claim_output_dir(out, "--out", {config_path});
   if (max_steps > 0) cfg.servo.max_steps = static_cast<int>(max_steps);
   const long every = episodes >= 20 ? episodes / 20 : 1;
-  auto report = ui::run_soak(
+  auto report = run::run_soak(
       cfg, static_cast<int>(episodes), out,
-      [&](const ui::SoakReport& r) {
+      [&](const run::SoakReport& r) {
         const auto& e = r.runs.back();
         if (e.stuck)
           std::cerr << "episode " << e.index << " (seed " << e.trial_seed << ") stuck in "

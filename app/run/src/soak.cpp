@@ -1,4 +1,4 @@
-#include "tissueguard/ui/soak.h"
+#include "tissueguard/run/soak.h"
 
 #include <unistd.h>
 
@@ -11,7 +11,10 @@
 #include "tissueguard/io/output.h"
 #include "tissueguard/ui/session.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
+
+// The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
+using namespace ui;
 
 long resident_set_kb() {
   std::ifstream statm("/proc/self/statm");
@@ -118,4 +121,4 @@ SoakReport run_soak(const config::AppConfig& cfg, int episodes, const std::strin
   return r;
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

@@ -1,4 +1,4 @@
-#include "tissueguard/ui/headless.h"
+#include "tissueguard/run/headless.h"
 
 #include <csignal>
 #include <algorithm>
@@ -17,12 +17,15 @@
 #include "tissueguard/io/output.h"
 #include "tissueguard/ui/goal_capture.h"
 #include "tissueguard/ui/session.h"
-#if defined(HAVE_TG_RENDER) && __has_include("tissueguard/ui/snapshot_writer.h")
+#if defined(HAVE_TG_RENDER) && __has_include("tissueguard/run/snapshot_writer.h")
 #define TG_SNAPSHOTS 1
-#include "tissueguard/ui/snapshot_writer.h"
+#include "tissueguard/run/snapshot_writer.h"
 #endif
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
+
+// The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
+using namespace ui;
 
 HeadlessScript load_headless_script(const std::string& path) {
   YAML::Node root = config::load_yaml_file(path);
@@ -430,4 +433,4 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
 
 }  // namespace
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

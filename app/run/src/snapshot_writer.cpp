@@ -1,4 +1,4 @@
-#include "tissueguard/ui/snapshot_writer.h"
+#include "tissueguard/run/snapshot_writer.h"
 
 #include <filesystem>
 
@@ -10,7 +10,10 @@
 #include "tissueguard/ui/console_view.h"
 #include "tissueguard/ui/session.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
+
+// The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
+using namespace ui;
 
 std::string write_final_snapshot(const Session& session, const config::AppConfig& cfg,
                                  const std::string& dir) {
@@ -26,4 +29,4 @@ std::string write_final_snapshot(const Session& session, const config::AppConfig
   return path;
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

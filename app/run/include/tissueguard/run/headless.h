@@ -11,7 +11,7 @@
 #include "tissueguard/core/supervisor.h"
 #include "tissueguard/io/episode_schema.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
 
 struct ScriptEvent {
   std::optional<int> at_step;     ///< when the servo step count reaches this
@@ -90,11 +90,11 @@ struct HeadlessResult {
 /// `interrupted` summary (HeadlessResult::interrupted_by). Throws ConfigError / ModelError /
 /// HardwareError on bad input.
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir);
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run
 namespace tissueguard::config {
 struct AppConfig;
 }
-namespace tissueguard::ui {
+namespace tissueguard::run {
 /// The same with the configuration already loaded (the script's config and scenario keys
 /// are then ignored; cfg.scenario is used). Installs no signal handler: a non-zero
 /// `*interrupt` (the signal's number) ends the run as above.
@@ -102,4 +102,4 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
                             const std::string& out_dir,
                             const volatile std::sig_atomic_t* interrupt = nullptr);
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

@@ -11,7 +11,7 @@
 #include "tissueguard/core/calibration.h"
 #include "tissueguard/core/meta_policy.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
 
 struct SuiteGroup {
   std::string name;      ///< e.g. "in-distribution", "chicken"
@@ -100,4 +100,4 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
 /// Reads trials.jsonl from an eval run directory.
 std::vector<TrialResult> read_trials(const std::string& run_dir);
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

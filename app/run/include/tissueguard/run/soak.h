@@ -10,7 +10,7 @@
 
 #include "tissueguard/config/app_config.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
 
 struct SoakOptions {
   int tick_bound{2000};          ///< an episode not finished after this many ticks is stuck
@@ -61,4 +61,4 @@ long resident_set_kb();
 SoakReport run_soak(const config::AppConfig& cfg, int episodes, const std::string& out_dir,
                     const SoakProgress& progress = {}, const SoakOptions& options = {});
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

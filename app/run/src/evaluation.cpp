@@ -1,4 +1,4 @@
-#include "tissueguard/ui/evaluation.h"
+#include "tissueguard/run/evaluation.h"
 
 #include <algorithm>
 #include <atomic>
@@ -15,14 +15,17 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/headless.h"
+#include "tissueguard/run/headless.h"
 #include "tissueguard/ui/session.h"
 #ifdef HAVE_TG_RENDER
 #include "tissueguard/render/figures.h"
 #include "tissueguard/render/plot.h"
 #endif
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
+
+// The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
+using namespace ui;
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -689,4 +692,4 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   return results;
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run
