@@ -8,6 +8,7 @@ add_library(tg_core
   src/supervisor.cpp
   src/servo_step.cpp
   src/pedal.cpp
+  src/frame_gate.cpp
 )
 target_include_directories(tg_core PUBLIC include)
 target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)

@@ -12,6 +12,7 @@
 #include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/cloud/shape_distance.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/frame_gate.h"
 #include "tissueguard/core/pedal.h"
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/core/uncertainty.h"
@@ -574,26 +575,13 @@ struct Session::Impl {
     if (be.camera) be.camera->read();
     auto frame = be.camera ? be.camera->latest() : std::nullopt;
     const double t_now = now();
-    if (!frame) {
-      transition(E::kFault, "camera silent: no frame received");
+    const FrameVerdict verdict =
+        check_frame(frame ? &*frame : nullptr, t_now, cfg.servo.max_frame_age_s, {last_sequence, last_frame_stamp});
+    if (!verdict.ok) {
+      transition(E::kFault, verdict.reason);
       return;
     }
-    if (!(frame->stamp_s > 0)) {
-      transition(E::kFault, "camera frame has a zero stamp (invalid)");
-      return;
-    }
-    const double age = t_now - frame->stamp_s;
-    if (age > cfg.servo.max_frame_age_s) {
-      char buf[128];
-      std::snprintf(buf, sizeof buf, "camera stale: newest frame %.2f s old (limit %.2f s)", age,
-                    cfg.servo.max_frame_age_s);
-      transition(E::kFault, buf);
-      return;
-    }
-    if (frame->sequence == last_sequence || frame->stamp_s == last_frame_stamp) {
-      transition(E::kFault, "camera frozen: no new frame since the last decision");
-      return;
-    }
+    const double age = verdict.age_s;
     long frame_index = -1;
     if (frames) {
       try {
