@@ -249,20 +249,9 @@ std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
   const std::string shard = (dir / "shard-0000-of-0001.tgds").string();
   io::DatasetWriter w(shard, 300, 4);
   std::mt19937 rng(3);
-  std::uniform_real_distribution<float> ut(-0.01f, 0.01f), ua(-0.2f, 0.2f);
-  for (int i = 0; i < count; ++i) {
-    const NetworkInput in = test::slab_input(300, 4, 1000u + static_cast<unsigned>(i));
-    io::Sample s;
-    s.seed = static_cast<std::uint64_t>(i);
-    s.current = in.current;
-    const Eigen::Vector3f t(ut(rng), ut(rng), ut(rng));
-    const Eigen::Matrix3f r = Eigen::AngleAxisf(ua(rng), Eigen::Vector3f::UnitZ()).toRotationMatrix();
-    s.goal = (r * in.current.topRows(3)).colwise() + t;
-    s.grasp_m = {Eigen::Vector3f(0.03f, 0.0f, 0.02f)};
-    s.translation_m = {t};
-    s.rotation = {r};
-    w.write(s);
-  }
+  for (int i = 0; i < count; ++i)
+    w.write(io::synthetic_rigid_sample(test::slab_input(300, 4, 1000u + static_cast<unsigned>(i)).current,
+                                       static_cast<std::uint64_t>(i), rng));
   w.flush();
   return shard;
 }

@@ -70,20 +70,10 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   {
     io::DatasetWriter w((root / "data" / "shard-0000-of-0001.tgds").string(), a.points, a.current_channels);
     std::mt19937 rng(5);
-    std::uniform_real_distribution<float> ut(-0.01f, 0.01f), ua(-0.2f, 0.2f);
-    for (int i = 0; i < samples; ++i) {
-      const NetworkInput in = synthetic_input(a.points, a.current_channels, 100u + static_cast<unsigned>(i));
-      io::Sample s;
-      s.seed = static_cast<std::uint64_t>(i);
-      s.current = in.current;
-      const Eigen::Vector3f t(ut(rng), ut(rng), ut(rng));
-      const Eigen::Matrix3f r = Eigen::AngleAxisf(ua(rng), Eigen::Vector3f::UnitZ()).toRotationMatrix();
-      s.goal = (r * in.current.topRows(3)).colwise() + t;
-      s.grasp_m = {Eigen::Vector3f(0.03f, 0.0f, 0.02f)};
-      s.translation_m = {t};
-      s.rotation = {r};
-      w.write(s);
-    }
+    for (int i = 0; i < samples; ++i)
+      w.write(io::synthetic_rigid_sample(
+          synthetic_input(a.points, a.current_channels, 100u + static_cast<unsigned>(i)).current,
+          static_cast<std::uint64_t>(i), rng));
     w.flush();
   }
   policy::TrainOptions o;

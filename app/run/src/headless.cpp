@@ -27,6 +27,19 @@ namespace tissueguard::run {
 // The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
 using namespace ui;
 
+namespace {
+
+// An optional setting: left unset when the key is absent, else read and checked.
+template <typename T, typename... Range>
+void optional_field(config::Section& x, const std::string& key, std::optional<T>& out, Range... range) {
+  if (!x.has(key)) return;
+  T v{};
+  x.field(key, v, range...);
+  out = v;
+}
+
+}  // namespace
+
 HeadlessScript load_headless_script(const std::string& path) {
   YAML::Node root = config::load_yaml_file(path);
   config::Section s(root, path, "");
@@ -134,36 +147,16 @@ HeadlessScript load_headless_script(const std::string& path) {
   }
   if (s.has("expect")) {
     auto x = s.child("expect");
-    if (x.has("request")) {
-      bool v = false;
-      x.field("request", v);
-      h.expect.request = v;
-    }
-    if (x.has("request_by_step")) {
-      int v = 0;
-      x.field("request_by_step", v, {0, 1000000});
-      h.expect.request_by_step = v;
-    }
+    optional_field(x, "request", h.expect.request);
+    optional_field(x, "request_by_step", h.expect.request_by_step, config::Range{0, 1000000});
     if (x.has("final_state")) {
       std::string v;
       x.choice("final_state", v, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
       h.expect.final_state = v;
     }
-    if (x.has("success")) {
-      bool v = false;
-      x.field("success", v);
-      h.expect.success = v;
-    }
-    if (x.has("hold_reason_contains")) {
-      std::string v;
-      x.field("hold_reason_contains", v);
-      h.expect.hold_reason_contains = v;
-    }
-    if (x.has("max_steps_after_request")) {
-      int v = 0;
-      x.field("max_steps_after_request", v, {0, 1000000});
-      h.expect.max_steps_after_request = v;
-    }
+    optional_field(x, "success", h.expect.success);
+    optional_field(x, "hold_reason_contains", h.expect.hold_reason_contains);
+    optional_field(x, "max_steps_after_request", h.expect.max_steps_after_request, config::Range{0, 1000000});
     x.finish();
   }
   s.finish();

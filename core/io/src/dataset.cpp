@@ -1,5 +1,7 @@
 #include "tissueguard/io/dataset.h"
 
+#include <Eigen/Geometry>
+
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
@@ -527,6 +529,21 @@ std::string shard_file_name(int index, int count) {
   char name[64];
   std::snprintf(name, sizeof(name), "shard-%04d-of-%04d.tgds", index, count);
   return name;
+}
+
+Sample synthetic_rigid_sample(const Eigen::MatrixXf& current, std::uint64_t seed, std::mt19937& rng) {
+  std::uniform_real_distribution<float> ut(-0.01f, 0.01f), ua(-0.2f, 0.2f);
+  Sample s;
+  s.seed = seed;
+  s.current = current;
+  const float tx = ut(rng), ty = ut(rng), tz = ut(rng);
+  const Eigen::Vector3f t(tx, ty, tz);
+  const Eigen::Matrix3f r = Eigen::AngleAxisf(ua(rng), Eigen::Vector3f::UnitZ()).toRotationMatrix();
+  s.goal = (r * current.topRows(3)).colwise() + t;
+  s.grasp_m = {Eigen::Vector3f(0.03f, 0.0f, 0.02f)};
+  s.translation_m = {t};
+  s.rotation = {r};
+  return s;
 }
 
 }  // namespace tissueguard::io

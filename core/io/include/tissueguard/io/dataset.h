@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -38,6 +39,11 @@ struct Sample {
   std::vector<Eigen::Vector3f> translation_m;  ///< per arm: p_final - p_current [m]
   std::vector<Eigen::Matrix3f> rotation;       ///< per arm: R_final * R_current^T
 };
+
+/// A synthetic sample for benchmarks and tests: the goal is `current`'s xyz moved by a
+/// uniform translation of up to 1 cm per axis and turned by up to 0.2 rad about z, both
+/// drawn from `rng` (the label is that motion); the grasp is at (3, 0, 2) cm.
+Sample synthetic_rigid_sample(const Eigen::MatrixXf& current, std::uint64_t seed, std::mt19937& rng);
 
 /// Bounds beyond which a value is absurd, not data: cloud and grasp coordinates in the base
 /// frame [m] and the translation of one motion [m].
