@@ -58,8 +58,8 @@ struct Columns {
 
 // Sum over j of exp(-|p_i - p_j|^2 / (2 h^2)) for every i, each pair evaluated once (the
 // kernel is symmetric): row i's vector loop covers j > i and adds each term to j's sum too.
-TG_VECTOR_CLONES void kernel_sums(const float* x, const float* y, const float* z, int n, float inv2h2,
-                                  float* sums) {
+TG_VECTOR_CLONES void kernel_sums(const float* x, const float* y, const float* z, int n,
+                                  float inv2h2, float* sums) {
   for (int j = 0; j < n + 16; ++j) sums[j] = 1.0f;  // exp(0): the point itself
   for (int i = 0; i < n; ++i) {
     const float xi = x[i], yi = y[i], zi = z[i];
@@ -87,14 +87,11 @@ TG_VECTOR_CLONES void squared_distances(const Columns& c, const float* q, float*
   }
 }
 
-// The k smallest of d[0..n): a k-element max-heap in one pass, O(n log k). Once the heap
-// is full, a block of 16 whose smallest is not below the heap's largest cannot change it
-// and is skipped whole; the others go through the same scalar steps, so the heap (and the
-// order of `out`) is what the plain loop gives.
-TG_VECTOR_CLONES void smallest_k(const float* d, int n, int k, std::vector<std::pair<float, int>>& heap,
-                                 std::int64_t* out) {
+// The k smallest of d[0..n): a k-element max-heap of (distance, index), one pass, O(n log k).
+void smallest_k(const float* d, int n, int k, std::vector<std::pair<float, int>>& heap,
+                std::int64_t* out) {
   heap.clear();
-  auto step = [&](int j) {
+  for (int j = 0; j < n; ++j) {
     if (static_cast<int>(heap.size()) < k) {
       heap.emplace_back(d[j], j);
       std::push_heap(heap.begin(), heap.end());
@@ -103,27 +100,28 @@ TG_VECTOR_CLONES void smallest_k(const float* d, int n, int k, std::vector<std::
       heap.back() = {d[j], j};
       std::push_heap(heap.begin(), heap.end());
     }
-  };
-  int j = 0;
-  for (; j < n && (static_cast<int>(heap.size()) < k || j % 16 != 0); ++j) step(j);
-  for (; j + 16 <= n; j += 16)
-    if (simd::hmin(simd::load<v16>(d + j)) < heap.front().first)
-      for (int e = j; e < j + 16; ++e) step(e);
-  for (; j < n; ++j) step(j);
+  }
   for (int i = 0; i < k; ++i) out[i] = heap[static_cast<std::size_t>(i)].second;
+}
+
+// Inverse density over points already in columns (tower_geometry shares them with kNN).
+std::vector<float> inverse_density(const Columns& c, double bandwidth_m) {
+  const int n = c.n;
+  const float inv2h2 = static_cast<float>(1.0 / (2.0 * bandwidth_m * bandwidth_m));
+  const float norm = static_cast<float>(1.0 / (2.5 * bandwidth_m));
+  std::vector<float> sums(static_cast<std::size_t>(n) + 32);
+  kernel_sums(c.x.data(), c.y.data(), c.z.data(), n, inv2h2, sums.data());
+  std::vector<float> out(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    out[static_cast<std::size_t>(i)] =
+        1.0f / (sums[static_cast<std::size_t>(i)] / static_cast<float>(n) * norm);
+  return out;
 }
 
 }  // namespace
 
 std::vector<float> inverse_density(const float* xyz, int n, double bandwidth_m) {
-  const float inv2h2 = static_cast<float>(1.0 / (2.0 * bandwidth_m * bandwidth_m));
-  const float norm = static_cast<float>(1.0 / (2.5 * bandwidth_m));
-  const Columns c(xyz, n);
-  std::vector<float> sums(static_cast<std::size_t>(n) + 32);
-  kernel_sums(c.x.data(), c.y.data(), c.z.data(), n, inv2h2, sums.data());
-  std::vector<float> out(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) out[static_cast<std::size_t>(i)] = 1.0f / (sums[static_cast<std::size_t>(i)] / static_cast<float>(n) * norm);
-  return out;
+  return inverse_density(Columns(xyz, n), bandwidth_m);
 }
 
 void nearest_neighbours(const float* xyz, int n, const float* query, int k, std::int64_t* out,
@@ -146,7 +144,8 @@ void fill_density_scale(LevelGeometry& g, const std::vector<float>& inv) {
     const std::size_t base = static_cast<std::size_t>(s) * g.neighbours;
     float mx = 0.0f;
     for (int k = 0; k < g.neighbours; ++k) mx = std::max(mx, inv[g.group_idx[base + k]]);
-    for (int k = 0; k < g.neighbours; ++k) g.density_scale[base + k] = inv[g.group_idx[base + k]] / mx;
+    for (int k = 0; k < g.neighbours; ++k)
+      g.density_scale[base + k] = inv[g.group_idx[base + k]] / mx;
   }
 }
 
@@ -160,7 +159,8 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
   for (int j = 0; j < n; ++j)
     for (int c = 0; c < 3; ++c) {
       const float v = xyz_cm[static_cast<std::size_t>(c) * n + j];
-      if (!std::isfinite(v)) throw CloudError("cloud point " + std::to_string(j) + " is not finite");
+      if (!std::isfinite(v))
+        throw CloudError("cloud point " + std::to_string(j) + " is not finite");
       pts[static_cast<std::size_t>(3 * j + c)] = v;
     }
   TowerGeometry t;
@@ -168,7 +168,8 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
   for (const auto& spec : arch.levels) {
     LevelGeometry g;
     g.inputs = n;
-    const auto inv = inverse_density(pts.data(), n, spec.bandwidth_m);
+    const Columns columns(pts.data(), n);
+    const auto inv = inverse_density(columns, spec.bandwidth_m);
     if (spec.group_all) {
       g.centres = 1;
       g.neighbours = n;
@@ -182,7 +183,8 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       g.offsets.resize(static_cast<std::size_t>(3 * n));
       for (int j = 0; j < n; ++j)
         for (int c = 0; c < 3; ++c)
-          g.offsets[static_cast<std::size_t>(3 * j + c)] = pts[static_cast<std::size_t>(3 * j + c)] - g.centre_xyz[c];
+          g.offsets[static_cast<std::size_t>(3 * j + c)] =
+              pts[static_cast<std::size_t>(3 * j + c)] - g.centre_xyz[c];
     } else {
       g.centres = spec.centres;
       g.neighbours = spec.neighbours;
@@ -191,7 +193,6 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       g.group_idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
       g.offsets.resize(g.group_idx.size() * 3);
       scratch.resize(static_cast<std::size_t>(n) + 16);
-      const Columns columns(pts.data(), n);
       std::vector<std::pair<float, int>> heap;
       heap.reserve(static_cast<std::size_t>(g.neighbours));
       for (int s = 0; s < g.centres; ++s) {

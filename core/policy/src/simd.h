@@ -47,25 +47,6 @@ template <typename V>
   for (std::size_t i = 0; i < sizeof v / sizeof(float); ++i) s += v[i];
   return s;
 }
-/// The smallest of 16 lanes (a shuffle tree where the compiler has it).
-[[gnu::always_inline]] inline float hmin(v16 v) {
-#if defined(__GNUC__) && !defined(__clang__)
-  v16 m = v < __builtin_shuffle(v, v16i{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7})
-              ? v
-              : __builtin_shuffle(v, v16i{8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7});
-  v16 s = __builtin_shuffle(m, v16i{4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11});
-  m = m < s ? m : s;
-  s = __builtin_shuffle(m, v16i{2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13});
-  m = m < s ? m : s;
-  s = __builtin_shuffle(m, v16i{1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14});
-  m = m < s ? m : s;
-  return m[0];
-#else
-  float m = v[0];
-  for (int i = 1; i < 16; ++i) m = v[i] < m ? v[i] : m;
-  return m;
-#endif
-}
 template <typename V>
 [[gnu::always_inline]] inline V relu(V v) {
   const V zero = {};
