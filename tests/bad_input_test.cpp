@@ -268,6 +268,7 @@ std::vector<Case> cases() {
            {"bench --points 1000000000", "--points"},
            {"bench --threads -1", "--threads"},
            {"bench --members 0", "--members"},
+           {"bench --train-samples 2", "--train-samples"},
            {"validate --data {D}/data --ensemble {D}/ens --threads 99999999999", "--threads"},
            {"eval --suite {D}/suite.yaml --out {D}/run --workers -3", "--workers"},
            {"calibrate --trials {D} --out {D}/t.yaml --alpha 2", "--alpha"},

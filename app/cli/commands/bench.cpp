@@ -229,6 +229,9 @@ int run(Args& args) {
   const int train_samples = static_cast<int>(args.get_int("train-samples", 24, {0, 100000}));
   const int train_members = static_cast<int>(args.get_int("train-members", 2, {1, 64}));
   args.finish();
+  // One epoch needs a training and a held-out part.
+  if (train_samples != 0 && train_samples < 4)
+    throw UsageError("flag --train-samples: " + std::to_string(train_samples) + " (0 turns training off; at least 4)");
   if (const std::string why = policy::device_problem(device); !why.empty())
     throw UsageError("flag --device: " + why);
 
