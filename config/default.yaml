@@ -30,6 +30,7 @@ servo:
     outlier_stddev: 2.0              # outlier cut in standard deviations [-]
     min_valid_points: 300            # fewer valid points is an error, never a guess [points]
     manipulation_neighbours: 50      # points flagged in the manipulation channel [points]
+    input_draws: 1                   # farthest-point samples of the view (and of the goal) per step, each member's predictions averaged over them [-] (docs/evaluation.md)
   surgeon:                           # how the surgeon answers at the robot (docs/dvrk.md)
     pedal_gesture: tap               # tap | hold: what a foot pedal must do to count; only a press that starts after the question counts
     pedal_tap_max_s: 0.6             # tap: released within this long after the press [s]
@@ -41,6 +42,7 @@ servo:
     return_tolerance_m: 0.002        # the tool is back at the start within this [m]
     return_timeout_s: 30.0           # a return still running after this is held [s]
   termination_mm: 1.0                # stop when |p-hat| is below this [mm] (the paper)
+  step_gain: 1.0                     # share of p-hat (and of R-hat's angle) commanded per step, before the limits [-] (docs/evaluation.md)
   max_steps: 20                      # step limit per episode [steps]; 12 steps of 5 mm left 6 of 20 oracle trials short of the goal
   success_chamfer_mm: 1.5            # success: the full-resolution mean symmetric Chamfer distance of the final view to the goal view is below this [mm]. Rule: at least twice the oracle's 95th percentile (0.67 mm, at the camera-noise floor of 0.59-0.66 mm) and small enough that a visibly wrong shape fails (docs/evaluation.md)
   max_frame_age_s: 0.5               # older camera frames are stale [s]

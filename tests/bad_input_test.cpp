@@ -110,6 +110,12 @@ std::vector<Case> cases() {
   c.push_back({"config with a wrong type names the key",
                {{"config.yaml", "servo:\n  max_steps: many\n"}, {"s.yaml", "config: config.yaml\n"}},
                nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.max_steps"}});
+  c.push_back({"config with a step gain of zero names the key",
+               {{"config.yaml", "servo:\n  step_gain: 0\n"}, {"s.yaml", "config: config.yaml\n"}},
+               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.step_gain"}});
+  c.push_back({"config with no input draws names the key",
+               {{"config.yaml", "servo:\n  cloud:\n    input_draws: 0\n"}, {"s.yaml", "config: config.yaml\n"}},
+               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:3", "servo.cloud.input_draws"}});
   c.push_back({"config with an out-of-range value names the key and the range",
                {{"config.yaml", "servo:\n  max_frame_age_s: -1\n"}, {"s.yaml", "config: config.yaml\n"}},
                nullptr, "headless --script {D}/s.yaml --out {D}/out", 2,

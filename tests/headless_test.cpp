@@ -4,6 +4,7 @@
 // are forced in the scripts where a request is needed.
 #include <doctest/doctest.h>
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -205,6 +206,34 @@ TEST_CASE("a failed expectation exits with status 1 and a bad script with status
   auto bad = headless("bad_script", "scenario: config/scenarios/default.yaml\nsurgeon: maybe\n");
   CHECK(bad.status == 2);
   CHECK(bad.out.find("surgeon: 'maybe' is not one of") != std::string::npos);
+}
+
+TEST_CASE("averaged input draws and a step gain are on record and the arm moves the gain's share of p-hat") {
+  const std::string config = tg_test_support::random_ensemble_config(
+      kRoot + "/draws", 3, 7,
+      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"input_draws: 1 ", "input_draws: 3 "}, {"step_gain: 1.0", "step_gain: 0.5"}});
+  auto r = headless("draws_gain",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 4\n"
+                    "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n",
+                    config);
+  INFO(r.out);
+  REQUIRE(!r.record.empty());
+  CHECK(r.record[0]["input_draws"] == 3);
+  CHECK(r.record[0]["step_gain"] == 0.5);
+  int moved = 0;
+  for (const auto& l : r.record) {
+    if (l["kind"] != "step" || l["command"]["kind"] != "servo") continue;
+    const std::string note = l["command"]["note"];  // random members' rotations are clamped: that is fine
+    if (note.find("translation") != std::string::npos || note.find("workspace") != std::string::npos) continue;
+    Eigen::Vector3d p_hat(l["p_hat_mm"][0].get<double>(), l["p_hat_mm"][1].get<double>(), l["p_hat_mm"][2].get<double>());
+    Eigen::Vector3d from(l["measured"]["position_m"][0].get<double>(), l["measured"]["position_m"][1].get<double>(),
+                         l["measured"]["position_m"][2].get<double>());
+    Eigen::Vector3d to(l["command"]["goal"]["position_m"][0].get<double>(), l["command"]["goal"]["position_m"][1].get<double>(),
+                       l["command"]["goal"]["position_m"][2].get<double>());
+    CHECK(((to - from) * 1e3 - 0.5 * p_hat).norm() < 1e-6);
+    ++moved;
+  }
+  CHECK(moved >= 1);
 }
 
 TEST_CASE("replaying a recorded episode reproduces its decisions exactly") {

@@ -99,6 +99,21 @@ TEST_CASE("farthest-point sampling returns spread-out distinct points") {
   CHECK(cloud::farthest_point_sample(line, 20).cols() == 20);
 }
 
+TEST_CASE("another start point gives another even sample, and draws start spread over the cloud") {
+  Eigen::Matrix3Xf line = Eigen::Matrix3Xf::Zero(3, 11);
+  for (int i = 0; i < 11; ++i) line(0, i) = static_cast<float>(i);
+  // From point 5: 5, then an end (0, the first of the two farthest), then 10.
+  auto s = cloud::farthest_point_sample(line, 3, 5);
+  CHECK(s(0, 0) == 5.0f);
+  CHECK(s(0, 1) == 0.0f);
+  CHECK(s(0, 2) == 10.0f);
+  CHECK(cloud::draw_start(11, 0, 4) == 0);
+  CHECK(cloud::draw_start(100, 1, 4) == 25);
+  CHECK(cloud::draw_start(100, 3, 4) == 75);
+  CHECK_THROWS_AS(cloud::farthest_point_sample(line, 3, 11), CloudError);
+  CHECK_THROWS_AS(cloud::farthest_point_sample(line, 3, -1), CloudError);
+}
+
 TEST_CASE("the manipulation channel flags the k nearest points to the grasp") {
   Eigen::Matrix3Xf line = Eigen::Matrix3Xf::Zero(3, 100);
   for (int i = 0; i < 100; ++i) line(0, i) = static_cast<float>(i) * 0.001f;

@@ -66,3 +66,23 @@ TEST_CASE("non-finite actions and a tool far outside the workspace are impossibl
   CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({NAN, 0, 0}), lim), EnsembleError);
   CHECK_THROWS_AS(plan_step(at({1.0, 0, 0.05}), action({0, 0, 0}), lim), EnsembleError);
 }
+
+TEST_CASE("a step gain commands that share of the translation and of the rotation angle") {
+  StepLimits lim;
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  auto plan = plan_step(at({0, 0, 0.05}), action({4, -2, 0}, r), lim, 0.5);
+  CHECK((plan.applied_translation_m - Eigen::Vector3d(0.002, -0.001, 0)).norm() < 1e-12);
+  CHECK(plan.applied_rotation_rad == doctest::Approx(0.1));
+  CHECK_FALSE(plan.clamped_translation);
+  // The limits apply to the commanded share: 0.5 x 30 mm is still clamped to 10 mm.
+  auto far = plan_step(at({0, 0, 0.05}), action({30, 0, 0}), lim, 0.5);
+  CHECK(far.clamped_translation);
+  CHECK(far.applied_translation_m.norm() == doctest::Approx(0.010));
+}
+
+TEST_CASE("a step gain outside zero to one is an impossible step") {
+  StepLimits lim;
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}), lim, 0.0), EnsembleError);
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}), lim, 1.5), EnsembleError);
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}), lim, NAN), EnsembleError);
+}

@@ -74,6 +74,28 @@ TEST_CASE("aggregation rejects fewer than two members, NaN and non-rotations") {
   CHECK_THROWS_AS(aggregate(refl), EnsembleError);
 }
 
+TEST_CASE("averaging over draws takes each member's mean translation and projected mean rotation") {
+  const Eigen::Vector3d axis(0, 0, 1);
+  std::vector<MemberPredictions> draws = {
+      {member({1, 0, 0}, rot(0.2, axis)), member({0, 4, 0}, rot(0.1, axis))},
+      {member({3, 0, 0}, rot(0.4, axis)), member({0, 2, 0}, rot(0.1, axis))}};
+  const MemberPredictions m = average_over_draws(draws);
+  REQUIRE(m.size() == 2);
+  CHECK((m[0].translation_mm - Eigen::Vector3d(2, 0, 0)).norm() < 1e-12);
+  CHECK((m[1].translation_mm - Eigen::Vector3d(0, 3, 0)).norm() < 1e-12);
+  CHECK(geodesic_angle_rad(m[0].rotation, rot(0.3, axis)) < 1e-6);  // the mean of 0.2 and 0.4 about z
+  CHECK(is_rotation(m[0].rotation));
+  CHECK(geodesic_angle_rad(m[1].rotation, rot(0.1, axis)) < 1e-6);
+  // One draw is returned as it is.
+  CHECK(average_over_draws({draws[0]})[1].translation_mm == draws[0][1].translation_mm);
+}
+
+TEST_CASE("averaging over draws rejects no draws, unequal member counts and NaN") {
+  CHECK_THROWS_AS(average_over_draws({}), EnsembleError);
+  CHECK_THROWS_AS(average_over_draws({{member({0, 0, 0})}, {member({0, 0, 0}), member({1, 0, 0})}}), EnsembleError);
+  CHECK_THROWS_AS(average_over_draws({{member({0, 0, 0})}, {member({NAN, 0, 0})}}), EnsembleError);
+}
+
 TEST_CASE("the slope tracker gives no slope at t = 0 and signed differences afterwards") {
   SlopeTracker s;
   EnsembleEstimate e;

@@ -3,13 +3,16 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <sstream>
+#include <string>
 
 #include "tissueguard/core/error.h"
 
 namespace tissueguard {
 
-StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits) {
+StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits,
+                   double gain) {
   if (!measured.finite()) throw EnsembleError("measured pose is not finite");
+  if (!(gain > 0.0 && gain <= 1.0)) throw EnsembleError("step gain " + std::to_string(gain) + " is outside (0, 1]");
   if (!action.translation_mm.allFinite() || !action.rotation.allFinite())
     throw EnsembleError("ensemble action is not finite");
   const Eigen::Vector3d& p = measured.position_m;
@@ -22,7 +25,7 @@ StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const S
   }
   StepPlan plan;
   std::ostringstream note;
-  Eigen::Vector3d dp = action.translation_mm * 1e-3;
+  Eigen::Vector3d dp = action.translation_mm * (gain * 1e-3);
   const double len = dp.norm();
   if (len > limits.max_translation_m) {
     dp *= limits.max_translation_m / len;
@@ -31,11 +34,11 @@ StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const S
          << " mm; ";
   }
   Eigen::AngleAxisd aa(action.rotation);
-  double angle = aa.angle();
+  double angle = aa.angle() * gain;
   if (angle > limits.max_rotation_rad) {
     angle = limits.max_rotation_rad;
     plan.clamped_rotation = true;
-    note << "rotation " << aa.angle() << " rad clamped to " << angle << " rad; ";
+    note << "rotation " << aa.angle() * gain << " rad clamped to " << angle << " rad; ";
   }
   Eigen::Vector3d target = p + dp;
   Eigen::Vector3d bounded = target.cwiseMax(limits.workspace_min_m).cwiseMin(limits.workspace_max_m);

@@ -34,6 +34,33 @@ bool is_rotation(const Eigen::Matrix3d& r, double tolerance) {
   return ortho <= tolerance && std::abs(r.determinant() - 1.0) <= tolerance;
 }
 
+MemberPredictions average_over_draws(const std::vector<MemberPredictions>& draws) {
+  if (draws.empty()) throw EnsembleError("averaging over draws needs at least one draw");
+  if (draws.size() == 1) return draws.front();
+  const std::size_t members = draws.front().size();
+  MemberPredictions out(members);
+  for (std::size_t i = 0; i < members; ++i) {
+    Eigen::Vector3d p_sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d r_sum = Eigen::Matrix3d::Zero();
+    for (std::size_t k = 0; k < draws.size(); ++k) {
+      if (draws[k].size() != members)
+        throw EnsembleError("draw " + std::to_string(k) + " has " + std::to_string(draws[k].size()) +
+                            " members, draw 0 has " + std::to_string(members));
+      const auto& m = draws[k][i];
+      if (!m.translation_mm.allFinite() || !m.rotation.allFinite())
+        throw EnsembleError("member " + std::to_string(i) + ", draw " + std::to_string(k) +
+                            ": non-finite prediction");
+      p_sum += m.translation_mm;
+      r_sum += m.rotation;
+    }
+    const double n = static_cast<double>(draws.size());
+    out[i] = draws.front()[i];
+    out[i].translation_mm = p_sum / n;
+    out[i].rotation = project_to_rotation(r_sum / n);
+  }
+  return out;
+}
+
 EnsembleEstimate aggregate(const MemberPredictions& members) {
   if (members.size() < 2)
     throw EnsembleError("ensemble aggregation needs at least 2 members, got " +

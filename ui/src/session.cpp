@@ -185,6 +185,8 @@ struct Session::Impl {
   double last_frame_stamp{-1};
   Eigen::Matrix3Xf goal_full;   // pre-processed goal [m], every kept point (success test)
   Eigen::Matrix3Xf goal_cloud;  // the same, sampled to the network's P points
+  std::vector<Eigen::Matrix3Xf> goal_draws;  // goal_cloud, then the goal's other draws
+  int input_draws() const { return cfg.servo.cloud.input_draws; }
   Eigen::Matrix3Xf last_full;   // last pre-processed current cloud, every kept point
   Eigen::Matrix3Xf last_cloud;  // ... sampled to P points
   bool teleop_engaged{false};
@@ -592,7 +594,7 @@ struct Session::Impl {
         return;
       }
     }
-    NetworkInput input;
+    std::vector<NetworkInput> inputs;  // one per draw of the view; draw 0 is the trained-on sample
     std::vector<Eigen::Vector3d> grasps;
     cloud::PreprocessReport rep;
     try {
@@ -603,7 +605,12 @@ struct Session::Impl {
       // teleoperated left arm is not an input of the single-arm network).
       const auto wanted = static_cast<std::size_t>(std::max(1, policy->current_channels() - 3));
       if (grasps.size() > wanted) grasps.resize(wanted);
-      input = cloud::make_network_input(last_cloud, goal_cloud, grasps, pre.manipulation_neighbours);
+      inputs.push_back(cloud::make_network_input(last_cloud, goal_cloud, grasps, pre.manipulation_neighbours));
+      const int n = static_cast<int>(last_full.cols());
+      for (int k = 1; k < input_draws(); ++k)
+        inputs.push_back(cloud::make_network_input(
+            cloud::farthest_point_sample(last_full, policy->points(), cloud::draw_start(n, k, input_draws())),
+            goal_draws[static_cast<std::size_t>(k)], grasps, pre.manipulation_neighbours));
     } catch (const CloudError& e) {
       transition(E::kFault, std::string("bad camera cloud: ") + e.what());
       return;
@@ -611,7 +618,20 @@ struct Session::Impl {
     PolicyOutput out;
     EnsembleEstimate est;
     try {
-      out = policy->predict(input);
+      std::vector<MemberPredictions> draws;
+      for (const auto& input : inputs) {
+        PolicyOutput o = policy->predict(input);
+        draws.push_back(std::move(o.members));
+        if (draws.size() == 1) {
+          out.timings = o.timings;
+        } else {
+          out.timings.geometry_ms += o.timings.geometry_ms;
+          out.timings.encoder_ms += o.timings.encoder_ms;
+          out.timings.head_ms += o.timings.head_ms;
+          out.timings.total_ms += o.timings.total_ms;
+        }
+      }
+      out.members = average_over_draws(draws);
       est = aggregate(out.members);
     } catch (const Error& e) {
       transition(E::kFault, std::string("policy output rejected: ") + e.what());
@@ -692,7 +712,7 @@ struct Session::Impl {
     }
     StepPlan plan;
     try {
-      plan = plan_step(arm_state.measured, est, cfg.servo.limits);
+      plan = plan_step(arm_state.measured, est, cfg.servo.limits, cfg.servo.step_gain);
     } catch (const EnsembleError& e) {
       line["command"] = {{"kind", "hold"}};
       write_record(line);
@@ -880,6 +900,11 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
     m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
   }
   m.goal_cloud = cloud::farthest_point_sample(m.goal_full, m.policy->points());
+  m.goal_draws = {m.goal_cloud};
+  for (int k = 1; k < m.input_draws(); ++k)
+    m.goal_draws.push_back(cloud::farthest_point_sample(
+        m.goal_full, m.policy->points(),
+        cloud::draw_start(static_cast<int>(m.goal_full.cols()), k, m.input_draws())));
   if (m.be.goal_frame_again) {
     // The floor of the success measure: two captures of the same settled goal state.
     const Eigen::Matrix3Xf again = cloud::filter_frame(m.be.goal_frame_again(), m.pre);
@@ -908,6 +933,8 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   h.max_rotation_rad = m.cfg.servo.limits.max_rotation_rad;
   h.max_steps = m.cfg.servo.max_steps;
   h.termination_mm = m.cfg.servo.termination_mm;
+  h.step_gain = m.cfg.servo.step_gain;
+  h.input_draws = m.cfg.servo.cloud.input_draws;
   h.success_chamfer_mm = m.cfg.servo.success_chamfer_mm;
   h.goal_file = m.be.goal_file;
   h.goal_captured_at = m.be.goal_captured_at;

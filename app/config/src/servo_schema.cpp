@@ -58,6 +58,7 @@ void bind(Section& s, ServoSettings& v) {
     c.field("outlier_stddev", v.cloud.outlier_stddev, {0.1, 100});
     c.field("min_valid_points", v.cloud.min_valid_points, {16, 1000000});
     c.field("manipulation_neighbours", v.cloud.manipulation_neighbours, {1, 1024});
+    c.field("input_draws", v.cloud.input_draws, {1, 32});
     c.finish();
   }
   {
@@ -80,6 +81,7 @@ void bind(Section& s, ServoSettings& v) {
     c.finish();
   }
   s.field("termination_mm", v.termination_mm, {0, 100});
+  s.field("step_gain", v.step_gain, {0.01, 1.0});
   s.field("max_steps", v.max_steps, {1, 10000});
   s.field("success_chamfer_mm", v.success_chamfer_mm, {0, 1000});
   s.field("max_frame_age_s", v.max_frame_age_s, {0.001, 60});

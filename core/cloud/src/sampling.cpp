@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <limits>
 #include <numeric>
+#include <string>
 #include <vector>
 
 #include "tissueguard/cloud/preprocess.h"
@@ -8,10 +9,18 @@
 
 namespace tissueguard::cloud {
 
-Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count) {
+int draw_start(int n, int draw, int draws) {
+  if (n <= 0 || draws <= 0 || draw < 0 || draw >= draws) return 0;
+  return static_cast<int>((static_cast<long long>(draw) * n) / draws);
+}
+
+Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count, int start) {
   const int n = static_cast<int>(points.cols());
   if (n == 0) throw CloudError("farthest-point sampling of an empty cloud");
   if (count <= 0) throw CloudError("farthest-point sampling to a non-positive count");
+  if (start < 0 || start >= n)
+    throw CloudError("farthest-point sampling from point " + std::to_string(start) + " of a " +
+                     std::to_string(n) + "-point cloud");
   Eigen::Matrix3Xf out(3, count);
   if (n <= count) {
     // Too few points: keep all, then repeat from the start (filter_frame rejects such
@@ -20,7 +29,7 @@ Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count
     return out;
   }
   std::vector<float> dist(n, std::numeric_limits<float>::infinity());
-  int current = 0;
+  int current = start;
   for (int i = 0; i < count; ++i) {
     out.col(i) = points.col(current);
     const Eigen::Vector3f c = points.col(current);

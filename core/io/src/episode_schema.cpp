@@ -54,6 +54,8 @@ json to_json(const EpisodeHeader& h) {
            {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
           {"max_steps", h.max_steps},
           {"termination_mm", h.termination_mm},
+          {"step_gain", h.step_gain},
+          {"input_draws", h.input_draws},
           {"success_chamfer_mm", h.success_chamfer_mm}};
 }
 
@@ -87,6 +89,8 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
   }
   h.max_steps = j.value("max_steps", 0);
   h.termination_mm = j.value("termination_mm", 0.0);
+  h.step_gain = j.value("step_gain", 1.0);
+  h.input_draws = j.value("input_draws", 1);
   h.success_chamfer_mm = j.value("success_chamfer_mm", 0.0);
   return h;
 }

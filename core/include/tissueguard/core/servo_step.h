@@ -27,8 +27,12 @@ struct StepPlan {
   std::string note;  ///< what was clamped, for the record
 };
 
-/// Plans the next goal. Throws EnsembleError when the action is non-finite or the measured
-/// pose is outside the workspace by more than 1 cm (an impossible step: go to HOLD).
-StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits);
+/// Plans the next goal: `gain` (0 < gain <= 1) of the action's translation and rotation
+/// angle, then clamped. A gain below 1 averages the prediction's frame-to-frame noise over
+/// steps near the goal. Throws EnsembleError when the action is non-finite, the gain is
+/// outside (0, 1], or the measured pose is outside the workspace by more than 1 cm (an
+/// impossible step: go to HOLD).
+StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits,
+                   double gain = 1.0);
 
 }  // namespace tissueguard

@@ -33,6 +33,12 @@ Eigen::Matrix3d project_to_rotation(const Eigen::Matrix3d& m);
 /// True when `r` is orthonormal with det +1 within kRotationTolerance.
 bool is_rotation(const Eigen::Matrix3d& r, double tolerance = kRotationTolerance);
 
+/// Each member's prediction averaged over several samples (draws) of the same view:
+/// translation by its mean, rotation by the SVD projection of the mean matrix. `draws[k]`
+/// holds every member's prediction on draw k. Throws EnsembleError when there are no
+/// draws, when the draws disagree on the member count, or on non-finite values.
+MemberPredictions average_over_draws(const std::vector<MemberPredictions>& draws);
+
 /// Aggregates member predictions. Throws EnsembleError on fewer than 2 members,
 /// non-finite values or a member rotation that is not a rotation.
 EnsembleEstimate aggregate(const MemberPredictions& members);

@@ -19,6 +19,7 @@ struct CloudSettings {
   double outlier_stddev{2.0};
   int min_valid_points{300};          ///< fewer is a CloudError
   int manipulation_neighbours{50};    ///< points flagged 1 near the grasp point
+  int input_draws{1};                 ///< farthest-point samples of each view averaged per member
 };
 
 /// How the surgeon answers at the robot: foot pedals and the operator-present signal.
@@ -46,6 +47,7 @@ struct ServoSettings {
   SurgeonInputSettings surgeon;
   CaptureSettings capture;
   double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
+  double step_gain{1.0};           ///< share of p-hat (and of R-hat's angle) commanded per step, before the limits [-]
   int max_steps{20};               ///< step limit per episode
   double success_chamfer_mm{1.5};  ///< success: full-resolution mean symmetric Chamfer below this [mm]
   double max_frame_age_s{0.5};     ///< older frames are stale [s]

@@ -47,8 +47,14 @@ Eigen::Matrix3Xf filter_frame(const CameraFrame& frame, const PreprocessOptions&
                               PreprocessReport* report = nullptr);
 
 /// Deterministic farthest-point sampling to exactly `count` points (repeats points when
-/// the cloud is smaller, which filter_frame prevents for real use). Starts at index 0.
-Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count);
+/// the cloud is smaller, which filter_frame prevents for real use). Starts at point
+/// `start` (0, as the training data were sampled); another start gives another, equally
+/// even, sample of the same surface. Throws CloudError when `start` is not a point index.
+Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count, int start = 0);
+
+/// The start point of draw `draw` of `draws` samples of an n-point cloud: spread evenly
+/// over the cloud's point order (draw 0 starts at 0).
+int draw_start(int n, int draw, int draws);
 
 /// Row of 0/1: 1 on the `k` nearest points to `grasp_m`.
 Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points, const Eigen::Vector3d& grasp_m,

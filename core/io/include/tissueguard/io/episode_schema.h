@@ -27,6 +27,8 @@ struct EpisodeHeader {
   double max_translation_m{0}, max_rotation_rad{0};
   int max_steps{0};
   double termination_mm{0}, success_chamfer_mm{0};
+  double step_gain{1};  ///< share of p-hat commanded per step (older records: 1)
+  int input_draws{1};   ///< samples of each view averaged per member (older records: 1)
   std::string goal_file;         ///< the goal cloud given or captured (empty in simulation)
   std::string goal_captured_at;  ///< a captured goal: when [UTC]
 };
