@@ -84,6 +84,7 @@ policy:
     lr_decay: 0.1                    # learning-rate factor every lr_step_epochs [-]
     lr_step_epochs: 100              # learning-rate step period [epochs]
     rotation_weight: 54.65           # loss = MSE(translation [mm]) + w * mean geodesic angle [rad]
+    near_goal_scale_mm: 0.0          # 0: plain MSE (the reference); S: each sample's squared error weighted S^2 / (S^2 + |p|^2), so near-goal samples count (docs/training.md) [mm]
     validation_fraction: 0.05        # held-out share of the samples [-]
     dropout_rate: 0.0                # last-hidden-layer dropout while training (for MC-dropout models) [-]
 

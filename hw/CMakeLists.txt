@@ -1,7 +1,8 @@
-# hw: the Arm / DepthCamera / Teleop interfaces and their backends.
-add_library(tg_hw src/arm.cpp src/command_gate.cpp src/handover.cpp)
-target_include_directories(tg_hw PUBLIC include)
-target_link_libraries(tg_hw PUBLIC tg_core PRIVATE tg_warnings)
+# hw: the backends that implement core's hardware interfaces (core/arm.h, depth_camera.h,
+# teleop.h), and their typed options (tg_hw: headers only).
+add_library(tg_hw INTERFACE)
+target_include_directories(tg_hw INTERFACE include)
+target_link_libraries(tg_hw INTERFACE tg_core)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt AND NOT "sim" IN_LIST TG_DISABLE)
   add_subdirectory(sim)

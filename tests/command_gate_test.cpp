@@ -1,6 +1,6 @@
 // The arm backends' shared gate, without a device: what is refused, and what goes on the
 // planner instead of servo.
-#include "tissueguard/hw/command_gate.h"
+#include "tissueguard/core/command_gate.h"
 
 #include <doctest/doctest.h>
 

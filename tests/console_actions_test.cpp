@@ -9,8 +9,8 @@ using ui::Action;
 using ui::SessionCommand;
 
 namespace {
-ui::SessionSnapshot in(SupervisorState st, bool simulated = true) {
-  ui::SessionSnapshot s;
+loop::SessionSnapshot in(SupervisorState st, bool simulated = true) {
+  loop::SessionSnapshot s;
   s.state = st;
   s.simulated_backend = simulated;
   return s;

@@ -37,10 +37,10 @@ class FakeSession final : public ConsolePort {
     push_event("start: AUTONOMOUS");
   }
 
-  SessionSnapshot snapshot() const override {
+  loop::SessionSnapshot snapshot() const override {
     std::lock_guard<std::mutex> lock(mu_);
     const_cast<FakeSession*>(this)->advance();
-    SessionSnapshot out = s_;
+    loop::SessionSnapshot out = s_;
     const float lift = static_cast<float>(std::min(1.0, progress_));
     out.current_cloud_m = slab_ + lift * (goal_ - slab_);
     out.current_cloud_m.colwise() += offset_.cast<float>();
@@ -169,7 +169,7 @@ class FakeSession final : public ConsolePort {
   double period_s_;
   std::chrono::steady_clock::time_point t0_;
   mutable std::mutex mu_;
-  SessionSnapshot s_;
+  loop::SessionSnapshot s_;
   Eigen::Matrix3Xf slab_, goal_;
   Eigen::Vector3d grasp_;
   Eigen::Vector3d offset_{0, 0, 0};

@@ -14,9 +14,10 @@
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/hw/ros1/ros1_backend.h"
 #include "tissueguard/cloud/cloud_file.h"
-#include "tissueguard/ui/backend.h"
-#include "tissueguard/ui/goal_capture.h"
+#include "tissueguard/loop/backend.h"
+#include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/run/headless.h"
+#include "tissueguard/run/open_session.h"
 
 using namespace tissueguard;
 
@@ -149,17 +150,17 @@ TEST_CASE(
 TEST_CASE(
     "the dvrk backend refuses limits that would fault the arm or refuse goals, before it "
     "connects") {
-  ui::BackendOptions o;
+  loop::BackendOptions o;
   o.goal_file = "/nonexistent/goal.pcd";
   o.grasps_m = {Eigen::Vector3d(0, 0, -0.13)};
   // A servo_cp step of 10 mm would fault a real PSM.
   config::AppConfig c = config::load_app_config(kDefault);
   c.backend = "dvrk";
   c.ros.max_step_m = 0.01;
-  CHECK_THROWS_WITH_AS(ui::make_backend(c, o), doctest::Contains("tracking limit"), ConfigError);
+  CHECK_THROWS_WITH_AS(run::make_backend(c, o), doctest::Contains("tracking limit"), ConfigError);
   c = config::load_app_config(kDvrk);
   c.servo.limits.workspace_max_m.z() = 0.05;  // above the backend's box
-  CHECK_THROWS_WITH_AS(ui::make_backend(c, o), doctest::Contains("inside ros.workspace"),
+  CHECK_THROWS_WITH_AS(run::make_backend(c, o), doctest::Contains("inside ros.workspace"),
                        ConfigError);
 }
 
@@ -178,9 +179,9 @@ TEST_CASE("a headless script for the robot names its goal cloud, or captures one
   CHECK(run::load_headless_script(write_file("nograsp.yaml", "backend: dvrk\ngoal: g.pcd\n")).grasps_m.empty());
   const std::string plain = "/tmp/tg_dvrk_config_test_plain.pcd";
   cloud::save_cloud_file(plain, Eigen::Matrix3Xf::Zero(3, 10));
-  ui::Backend be;
-  CHECK_THROWS_WITH_AS(ui::apply_goal_file(be, plain), doctest::Contains("--grasp"), ConfigError);
-  ui::apply_goal_file(be, plain, {Eigen::Vector3d(0, 0, -0.13)});
+  loop::Backend be;
+  CHECK_THROWS_WITH_AS(loop::apply_goal_file(be, plain), doctest::Contains("--grasp"), ConfigError);
+  loop::apply_goal_file(be, plain, {Eigen::Vector3d(0, 0, -0.13)});
   CHECK(be.goal_file == plain);
   CHECK_FALSE(be.goal_preprocessed);
   const auto cap = run::load_headless_script(

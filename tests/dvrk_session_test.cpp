@@ -23,10 +23,11 @@
 #include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
-#include "tissueguard/ui/backend.h"
-#include "tissueguard/ui/goal_capture.h"
+#include "tissueguard/loop/backend.h"
+#include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/run/headless.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/run/open_session.h"
+#include "tissueguard/loop/session.h"
 
 using namespace tissueguard;
 using tg_test::graph;
@@ -76,7 +77,7 @@ std::string write_goal_cloud() {
 struct Rig {
   ScriptedPolicy* policy{nullptr};
   hw::ros1::DvrkArm* arm{nullptr};
-  std::unique_ptr<ui::Session> session;
+  std::unique_ptr<loop::Session> session;
 
   /// config/dvrk.yaml as shipped, pointed at the test's ROS master.
   explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
@@ -87,21 +88,21 @@ struct Rig {
     cfg.ros.node_name = "tissueguard_session_test";
     cfg.ros.connect_timeout_s = 10.0;
     if (tune) tune(cfg);
-    ui::BackendOptions bo;
+    loop::BackendOptions bo;
     bo.goal_file = write_goal_cloud();
     bo.grasps_m = {Eigen::Vector3d(0, 0, -0.13)};
-    ui::Backend be = ui::make_backend(cfg, bo);
+    loop::Backend be = run::make_backend(cfg, bo);
     arm = dynamic_cast<hw::ros1::DvrkArm*>(be.arm);
     REQUIRE(arm != nullptr);
     auto p = std::make_unique<ScriptedPolicy>();
     policy = p.get();
     if (setup) setup(*p);
-    ui::SessionOptions so;
+    loop::SessionOptions so;
     so.run_dir = "/tmp/tg_dvrk_session_test_" + name;
     std::filesystem::remove_all(so.run_dir);
     so.backend = bo;
     so.keyboard_teleop = true;
-    session = std::make_unique<ui::Session>(cfg, std::move(be), std::move(p), so);
+    session = std::make_unique<loop::Session>(cfg.servo, std::move(be), std::move(p), so);
   }
   /// Ticks every `period_s` (as the session thread does at servo.rate_hz, slower than the
   /// camera) until `done` or `timeout_s`.
@@ -440,12 +441,12 @@ TEST_CASE("a return to the start farther than servo.capture.max_return_m is refu
   cfg.ros.master_uri = graph().uri();
   cfg.ros.connect_timeout_s = 10.0;
   cfg.servo.capture.max_return_m = 0.0005;
-  ui::BackendOptions bo;
+  loop::BackendOptions bo;
   bo.capture_goal = true;
-  ui::Backend be = ui::make_backend(cfg, bo);
+  loop::Backend be = run::make_backend(cfg, bo);
   const std::string dir = "/tmp/tg_dvrk_session_test_refused";
   std::filesystem::remove_all(dir);
-  ui::GoalCapture cap(cfg, be, dir, cfg.ros.camera_topic);
+  loop::GoalCapture cap(cfg.servo, be, dir, cfg.ros.camera_topic);
   cap.begin();
   REQUIRE(wait_until(
       [&] {
@@ -455,7 +456,7 @@ TEST_CASE("a return to the start farther than servo.capture.max_return_m is refu
       },
       5));
   CHECK_FALSE(cap.request_return());
-  CHECK(cap.phase() == ui::SetupPhase::kSurgeon);
+  CHECK(cap.phase() == loop::SetupPhase::kSurgeon);
   CHECK(cap.snapshot().message.find("bring it back by teleoperation") != std::string::npos);
   auto* arm = dynamic_cast<hw::ros1::DvrkArm*>(be.arm);
   REQUIRE(arm != nullptr);
@@ -476,10 +477,10 @@ TEST_CASE("captured goals replay as a trial list: each trial starts at its goal'
   const std::string dir = "/tmp/tg_dvrk_session_test_trials";
   std::filesystem::remove_all(dir);
   {
-    ui::BackendOptions bo;
+    loop::BackendOptions bo;
     bo.capture_goal = true;
-    ui::Backend be = ui::make_backend(cfg, bo);
-    ui::GoalCapture cap(cfg, be, dir + "/goals", cfg.ros.camera_topic);
+    loop::Backend be = run::make_backend(cfg, bo);
+    loop::GoalCapture cap(cfg.servo, be, dir + "/goals", cfg.ros.camera_topic);
     cap.begin();
     for (int k = 0; k < 2; ++k) {
       REQUIRE(wait_until(

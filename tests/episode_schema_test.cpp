@@ -68,3 +68,58 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK_FALSE(u.requested_at_step.has_value());
   CHECK_THROWS_AS(io::summary_from_json(nlohmann::json::array(), "summary.json"), FormatError);
 }
+
+TEST_CASE("a step line reads back what was written, with u(t) unknown at t = 0") {
+  io::StepRecord s;
+  s.time_s = 12.5;
+  s.step = 3;
+  s.t = 0;
+  s.state = "AUTONOMOUS";
+  s.frame_index = 7;
+  s.frame_sequence = 42;
+  s.points.kept = 5000;
+  s.members = {{Eigen::Vector3d(1, 2, 3), Eigen::Matrix3d::Identity()},
+               {Eigen::Vector3d(-1, 0, 0.5), Eigen::Matrix3d::Identity()}};
+  s.p_hat_mm = {0, 1, 1.75};
+  s.var_p_mm2 = 4.25;
+  s.checked = true;
+  s.reason = "t = 0";
+  s.timings_ms.decision = 3.5;
+  s.measured.position_m = {0.01, -0.02, 0.05};
+  s.grasps_m = {Eigen::Vector3d(0, 0, 0.02)};
+  s.command.kind = "servo";
+  Pose goal;
+  goal.position_m = {0.011, -0.02, 0.05};
+  s.command.goal = goal;
+  s.command.note = "translation clamped";
+  const nlohmann::json j = io::to_json(s);
+  CHECK(j["kind"] == "step");
+  CHECK(j["u_p_mm2"].is_null());
+  const io::StepRecord r = io::step_from_json(j, "rec:5");
+  CHECK(r.step == 3);
+  CHECK(r.frame_index == 7);
+  CHECK(r.points.kept == 5000);
+  REQUIRE(r.members.size() == 2);
+  CHECK(r.members[1].translation_mm == Eigen::Vector3d(-1, 0, 0.5));
+  CHECK(r.p_hat_mm == Eigen::Vector3d(0, 1, 1.75));
+  CHECK(r.var_p_mm2 == 4.25);
+  CHECK_FALSE(r.u_p_mm2.has_value());
+  CHECK(r.checked);
+  CHECK(r.timings_ms.decision == 3.5);
+  CHECK(r.measured.position_m == s.measured.position_m);
+  REQUIRE(r.command.goal.has_value());
+  CHECK(r.command.goal->position_m == goal.position_m);
+  CHECK(r.command.note == "translation clamped");
+  CHECK(io::to_json(r) == j);
+}
+
+TEST_CASE("a step line without its decision or with a bad pose is refused with the place named") {
+  io::StepRecord s;
+  s.command.kind = "hold";
+  nlohmann::json j = io::to_json(s);
+  j.erase("decision");
+  CHECK_THROWS_WITH_AS(io::step_from_json(j, "rec:9"), doctest::Contains("rec:9"), FormatError);
+  j = io::to_json(s);
+  j["measured"]["position_m"] = {1, 2};
+  CHECK_THROWS_WITH_AS(io::step_from_json(j, "rec:9"), doctest::Contains("measured"), FormatError);
+}

@@ -1,6 +1,6 @@
 // The hand-over state machine without ROS: what it publishes, when it is done, and the
 // holds its timeouts enter.
-#include "tissueguard/hw/handover.h"
+#include "tissueguard/core/handover.h"
 
 #include <doctest/doctest.h>
 

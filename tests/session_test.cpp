@@ -9,7 +9,7 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
 using namespace tissueguard;
 
@@ -130,19 +130,19 @@ struct Rig {
   FakeArm arm{clock};
   FakeCamera camera{clock};
   ScriptedPolicy* policy{nullptr};
-  std::unique_ptr<ui::Session> session;
+  std::unique_ptr<loop::Session> session;
   std::string dir;
 
   explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
-               std::function<void(config::AppConfig&)> tune = {},
-               std::function<void(ui::Backend&)> wire = {}) {
-    config::AppConfig cfg;
-    cfg.servo.cloud.remove_table_plane = false;
-    cfg.servo.cloud.min_valid_points = 100;
-    cfg.servo.max_steps = 6;
-    cfg.servo.termination_mm = 0.5;
+               std::function<void(loop::ServoSettings&)> tune = {},
+               std::function<void(loop::Backend&)> wire = {}) {
+    loop::ServoSettings cfg;
+    cfg.cloud.remove_table_plane = false;
+    cfg.cloud.min_valid_points = 100;
+    cfg.max_steps = 6;
+    cfg.termination_mm = 0.5;
     if (tune) tune(cfg);
-    ui::Backend be;
+    loop::Backend be;
     be.kind = "fake";
     be.fast = true;
     be.simulated = true;
@@ -159,10 +159,10 @@ struct Rig {
     if (setup) setup(*p);
     dir = "/tmp/tg_session_test_" + name;
     std::filesystem::remove_all(dir);
-    ui::SessionOptions so;
+    loop::SessionOptions so;
     so.run_dir = dir;
     so.scenario_name = name;
-    session = std::make_unique<ui::Session>(cfg, std::move(be), std::move(p), so);
+    session = std::make_unique<loop::Session>(cfg, std::move(be), std::move(p), so);
   }
   void run(int ticks) {
     for (int i = 0; i < ticks && session->tick(); ++i) {
@@ -334,7 +334,7 @@ TEST_CASE("every step line records members, aggregates, slopes, decision and com
 TEST_CASE("a final view that is the goal view measures zero, below the camera's floor, and is on record") {
   // The fake camera shows the goal's grid at every frame; a second capture of the goal is the
   // grid shaken by 0.5 mm, so the floor of the measure is above zero.
-  Rig r("floor", {}, {}, [](ui::Backend& be) {
+  Rig r("floor", {}, {}, [](loop::Backend& be) {
     be.goal_frame_again = [] {
       CameraFrame f = grid_frame(0.5, 0);
       for (Eigen::Index i = 0; i < f.points_m.cols(); ++i) f.points_m(2, i) += (i % 2 ? 5e-4f : -5e-4f);
@@ -365,7 +365,7 @@ TEST_CASE("a final view that is the goal view measures zero, below the camera's 
 
 TEST_CASE("success is judged on every kept point, not on a sample of them") {
   // A final view shifted by 2 mm along z from the goal grid: every point is 2 mm away.
-  Rig r("full_resolution", {}, [](config::AppConfig& c) { c.servo.success_chamfer_mm = 1.5; });
+  Rig r("full_resolution", {}, [](loop::ServoSettings& c) { c.success_chamfer_mm = 1.5; });
   r.run(3);
   r.camera.shift_z_m = 0.002;
   r.run(20);

@@ -5,11 +5,11 @@
 
 using namespace tissueguard;
 using ui::SetupAction;
-using ui::SetupPhase;
+using loop::SetupPhase;
 
 namespace {
-ui::SetupSnapshot surgeon_with_goal(double from_start_m) {
-  ui::SetupSnapshot s;
+loop::SetupSnapshot surgeon_with_goal(double from_start_m) {
+  loop::SetupSnapshot s;
   s.phase = SetupPhase::kSurgeon;
   s.captured = {"goals/goal-001.pcd"};
   s.distance_to_start_m = from_start_m;
@@ -30,7 +30,7 @@ TEST_CASE("every setup key is in one table and the key line is made from it") {
 }
 
 TEST_CASE("autonomy starts only on a captured goal with the tool back at the start") {
-  ui::SetupSnapshot none;
+  loop::SetupSnapshot none;
   none.phase = SetupPhase::kSurgeon;
   auto r = ui::setup_reaction(SetupAction::kStart, none, 0.002);
   CHECK_FALSE(r.run);
@@ -40,14 +40,14 @@ TEST_CASE("autonomy starts only on a captured goal with the tool back at the sta
   CHECK(r.refusal.find("10.0 mm from the start") != std::string::npos);
   // Brought back by the surgeon or by the console: either way it may start.
   CHECK(ui::setup_reaction(SetupAction::kStart, surgeon_with_goal(0.001), 0.002).run);
-  ui::SetupSnapshot returning = surgeon_with_goal(0.0);
+  loop::SetupSnapshot returning = surgeon_with_goal(0.0);
   returning.phase = SetupPhase::kReturning;
   CHECK_FALSE(ui::setup_reaction(SetupAction::kStart, returning, 0.002).run);
   CHECK_FALSE(ui::setup_reaction(SetupAction::kCapture, returning, 0.002).run);
 }
 
 TEST_CASE("a return needs a capture first, and a view the pre-processing rejects is not captured") {
-  ui::SetupSnapshot s;
+  loop::SetupSnapshot s;
   s.phase = SetupPhase::kSurgeon;
   CHECK_FALSE(ui::setup_reaction(SetupAction::kReturn, s, 0.002).run);
   CHECK(ui::setup_reaction(SetupAction::kReturn, surgeon_with_goal(0.02), 0.002).run);

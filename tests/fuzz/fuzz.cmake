@@ -9,7 +9,7 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   file(GLOB TG_FUZZ_CONFIG_SOURCES ${PROJECT_SOURCE_DIR}/app/config/src/*.cpp)
 
   add_library(tg_fuzz_config STATIC ${TG_FUZZ_CONFIG_SOURCES})
-  target_include_directories(tg_fuzz_config PUBLIC ${PROJECT_SOURCE_DIR}/app/config/include)
+  target_include_directories(tg_fuzz_config PUBLIC ${PROJECT_SOURCE_DIR}/app/config/include ${PROJECT_SOURCE_DIR}/core/loop/include)
   target_link_libraries(tg_fuzz_config PUBLIC tg_core tg_hw yaml-cpp)
   target_compile_definitions(tg_fuzz_config PRIVATE TG_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
   target_compile_options(tg_fuzz_config PRIVATE -fsanitize=fuzzer-no-link ${TG_FUZZ_SAN})

@@ -187,24 +187,24 @@ class Console {
   int run();
 
  private:
-  void handle(Action a, const SessionSnapshot& s);
-  void draw(const SessionSnapshot& s);
-  void draw_header(const SessionSnapshot& s);
+  void handle(Action a, const loop::SessionSnapshot& s);
+  void draw(const loop::SessionSnapshot& s);
+  void draw_header(const loop::SessionSnapshot& s);
   // How long the current state has lasted, on the wall clock: the session's own clock is
   // the simulator's on the sim backend (faster or slower than real time).
-  void note_state(const SessionSnapshot& s);
+  void note_state(const loop::SessionSnapshot& s);
   double state_wall_s() const;
-  void draw_status(const SessionSnapshot& s);
+  void draw_status(const loop::SessionSnapshot& s);
   void draw_view(const Layout& l);
-  void draw_right(const Layout& l, const SessionSnapshot& s);
+  void draw_right(const Layout& l, const loop::SessionSnapshot& s);
   void draw_plot(int y, int x, int w, int h, const std::string& label, const std::vector<double>& values,
                  double threshold, const std::vector<int>& marks);
   void draw_log(const Layout& l);
   void draw_help();
   void message(const std::string& m, bool warn = false);
-  void absorb_events(const SessionSnapshot& s);
-  void request_view(const SessionSnapshot& s, const Layout& l);
-  void take_snapshot(const SessionSnapshot& s);
+  void absorb_events(const loop::SessionSnapshot& s);
+  void request_view(const loop::SessionSnapshot& s, const Layout& l);
+  void take_snapshot(const loop::SessionSnapshot& s);
 
   ConsolePort& port_;
   ConsoleOptions opt_;
@@ -246,7 +246,7 @@ void Console::message(const std::string& m, bool warn) {
   status_message_ = m;
 }
 
-void Console::absorb_events(const SessionSnapshot& s) {
+void Console::absorb_events(const loop::SessionSnapshot& s) {
   // Session events arrive newest last; append the ones after the last one seen.
   std::size_t start = 0;
   if (!last_event_.empty()) {
@@ -261,7 +261,7 @@ void Console::absorb_events(const SessionSnapshot& s) {
   while (log_.size() > 200) log_.pop_front();
 }
 
-void Console::handle(Action a, const SessionSnapshot& s) {
+void Console::handle(Action a, const loop::SessionSnapshot& s) {
   const bool teleop = s.state == SupervisorState::kTeleop;
   const bool jog_ok = teleop && s.simulated_backend;
   auto jog = [&](Eigen::Vector3d dp, Eigen::Vector3d dr) {
@@ -351,7 +351,7 @@ void Console::handle(Action a, const SessionSnapshot& s) {
   }
 }
 
-void Console::take_snapshot(const SessionSnapshot& s) {
+void Console::take_snapshot(const loop::SessionSnapshot& s) {
   char stamp[32];
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
@@ -373,7 +373,7 @@ void Console::take_snapshot(const SessionSnapshot& s) {
           std::to_string(s.step) + "-*");
 }
 
-void Console::request_view(const SessionSnapshot& s, const Layout& l) {
+void Console::request_view(const loop::SessionSnapshot& s, const Layout& l) {
   if (!camera_fitted_ && (s.current_cloud_m.cols() > 0 || s.goal_cloud_m.cols() > 0)) {
     render::OrbitCamera direction;
     direction.azimuth_rad = camera_.azimuth_rad;
@@ -410,7 +410,7 @@ void Console::request_view(const SessionSnapshot& s, const Layout& l) {
   worker_->request(std::move(r));
 }
 
-void Console::draw_header(const SessionSnapshot& s) {
+void Console::draw_header(const loop::SessionSnapshot& s) {
   fill_row(0, 0, COLS, kPairHeader);
   HeaderFields h;
   h.state = to_string(s.state);
@@ -435,7 +435,7 @@ double Console::state_wall_s() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - state_seen_at_).count();
 }
 
-void Console::note_state(const SessionSnapshot& s) {
+void Console::note_state(const loop::SessionSnapshot& s) {
   if (state_seen_valid_ && s.state == state_seen_ && s.state_since_s == state_seen_since_s_) return;
   state_seen_valid_ = true;
   state_seen_ = s.state;
@@ -443,7 +443,7 @@ void Console::note_state(const SessionSnapshot& s) {
   state_seen_at_ = std::chrono::steady_clock::now();
 }
 
-void Console::draw_status(const SessionSnapshot& s) {
+void Console::draw_status(const loop::SessionSnapshot& s) {
   const double since = state_wall_s();
   if (question_open_) {
     fill_row(1, 0, COLS, kPairRequest, A_BOLD);
@@ -517,7 +517,7 @@ void Console::draw_plot(int y, int x, int w, int h, const std::string& label,
     }
 }
 
-void Console::draw_right(const Layout& l, const SessionSnapshot& s) {
+void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
   const int x = l.right_x + 1, w = l.right_w - 1;
   int y = l.main_y;
   // The big state banner.
@@ -636,7 +636,7 @@ void Console::draw_help() {
   }
 }
 
-void Console::draw(const SessionSnapshot& s) {
+void Console::draw(const loop::SessionSnapshot& s) {
   erase();
   const Layout l = compute_layout();
   if (l.too_small) {
@@ -699,7 +699,7 @@ int Console::run() {
       break;
     }
     // 1. input: the first key waits up to one frame, the rest are drained without waiting.
-    SessionSnapshot s = port_.snapshot();
+    loop::SessionSnapshot s = port_.snapshot();
     int ch = getch();
     while (ch != ERR && !quit_) {
       if (ch == KEY_RESIZE) {

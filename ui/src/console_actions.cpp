@@ -4,7 +4,7 @@
 
 namespace tissueguard::ui {
 
-std::optional<Reaction> supervision_reaction(Action a, const SessionSnapshot& s) {
+std::optional<Reaction> supervision_reaction(Action a, const loop::SessionSnapshot& s) {
   using E = SupervisorEvent;
   auto applies = [&](E e) { return Supervisor::would_apply(s.state, e); };
   switch (a) {

@@ -145,7 +145,7 @@ void ConsoleViewWorker::loop() {
   }
 }
 
-render::Scene scene_from(const SessionSnapshot& s, const config::ConsoleSettings& c) {
+render::Scene scene_from(const loop::SessionSnapshot& s, const config::ConsoleSettings& c) {
   render::Scene scene;
   scene.current_m = s.current_cloud_m;
   scene.goal_m = s.goal_cloud_m;
@@ -159,7 +159,7 @@ render::Scene scene_from(const SessionSnapshot& s, const config::ConsoleSettings
   return scene;
 }
 
-render::EpisodeSeries series_from(const SessionSnapshot& s) {
+render::EpisodeSeries series_from(const loop::SessionSnapshot& s) {
   render::EpisodeSeries e;
   e.title = caption_from(s);
   e.var_position_mm2 = s.var_position_mm2;
@@ -173,7 +173,7 @@ render::EpisodeSeries series_from(const SessionSnapshot& s) {
   return e;
 }
 
-std::string caption_from(const SessionSnapshot& s) {
+std::string caption_from(const loop::SessionSnapshot& s) {
   char buf[256];
   std::snprintf(buf, sizeof buf, "t %.1f s  step %d  %s", s.now_s, s.step, to_string(s.state));
   std::string out = buf;

@@ -39,9 +39,9 @@ std::string setup_key_line(int width) {
   return line;
 }
 
-SetupReaction setup_reaction(SetupAction a, const SetupSnapshot& s, double tolerance_m) {
+SetupReaction setup_reaction(SetupAction a, const loop::SetupSnapshot& s, double tolerance_m) {
   auto refuse = [](std::string why) { return SetupReaction{false, std::move(why)}; };
-  const bool moving = s.phase == SetupPhase::kReleasing || s.phase == SetupPhase::kReturning;
+  const bool moving = s.phase == loop::SetupPhase::kReleasing || s.phase == loop::SetupPhase::kReturning;
   switch (a) {
     case SetupAction::kCapture:
       if (!s.view_problem.empty()) return refuse("no capture: " + s.view_problem);
@@ -52,7 +52,7 @@ SetupReaction setup_reaction(SetupAction a, const SetupSnapshot& s, double toler
       if (moving) return refuse("the return is under way");
       return {true, ""};
     case SetupAction::kTeleop:
-      if (s.phase == SetupPhase::kSurgeon) return refuse("the arm is already the surgeon's");
+      if (s.phase == loop::SetupPhase::kSurgeon) return refuse("the arm is already the surgeon's");
       return {true, ""};
     case SetupAction::kStart: {
       if (s.captured.empty()) return refuse("no goal captured yet (c)");
@@ -93,7 +93,7 @@ std::string pose_text(const Pose& p) {
 
 }  // namespace
 
-SetupResult run_setup_screen(GoalCapture& cap, double tolerance_m, const std::string& title) {
+SetupResult run_setup_screen(loop::GoalCapture& cap, double tolerance_m, const std::string& title) {
   Terminal term;
   timeout(100);
   SetupResult result;
@@ -104,7 +104,7 @@ SetupResult run_setup_screen(GoalCapture& cap, double tolerance_m, const std::st
       return result;
     }
     cap.poll(0.1);  // the screen's frame: a simulated world runs in real time here
-    const SetupSnapshot s = cap.snapshot();
+    const loop::SetupSnapshot s = cap.snapshot();
     const int ch = getch();
     if (auto a = ch == ERR ? std::nullopt : setup_action_for_key(ch)) {
       local.clear();

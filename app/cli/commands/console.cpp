@@ -11,8 +11,9 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/ui/console.h"
-#include "tissueguard/ui/goal_capture.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/goal_capture.h"
+#include "tissueguard/loop/session.h"
+#include "tissueguard/run/open_session.h"
 #include "tissueguard/ui/setup_screen.h"
 
 namespace tissueguard::cli {
@@ -33,7 +34,7 @@ int run(Args& args) {
   if (auto t = args.get_double_opt("rotation-threshold", {-10.0, 10.0}))
     cfg.servo.meta.rotation_threshold_rad = *t;
 
-  ui::SessionOptions so;
+  loop::SessionOptions so;
   char stamp[32];
   const std::time_t now = std::time(nullptr);
   std::tm tm{};
@@ -80,24 +81,24 @@ int run(Args& args) {
   io::check_output_dir(so.run_dir, "--record",
                        {config_path, so.backend.replay_file, so.backend.goal_file});
 
-  ui::Backend backend = ui::make_backend(cfg, so.backend);
+  loop::Backend backend = run::make_backend(cfg, so.backend);
   if (so.backend.capture_goal) {
     // The setup state: the surgeon shapes the tissue, the view is captured, the arm
     // returns; autonomy then starts on the captured goal, reloaded from its file.
-    ui::GoalCapture capture(cfg, backend, capture_dir,
+    loop::GoalCapture capture(cfg.servo, backend, capture_dir,
                             cfg.backend == "dvrk" ? cfg.ros.camera_topic : backend.description);
     capture.begin();
     const ui::SetupResult setup =
         ui::run_setup_screen(capture, cfg.servo.capture.return_tolerance_m, "tissueguard");
     for (const auto& f : capture.snapshot().captured) std::cout << "captured goal: " << f << "\n";
     if (!setup.start) return setup.signal ? 128 + setup.signal : 0;
-    ui::apply_goal_file(backend, setup.goal_file, so.backend.grasps_m);
+    loop::apply_goal_file(backend, setup.goal_file, so.backend.grasps_m);
   }
-  auto opened = ui::open_session(cfg, std::move(backend), so);
-  ui::Session& session = *opened;
+  auto opened = run::open_session(cfg, std::move(backend), so);
+  loop::Session& session = *opened;
   session.set_screen_hold(true);  // until the console has drawn the state once
   session.start();
-  ui::SessionPort<ui::Session> port(session);
+  ui::SessionPort<loop::Session> port(session);
   const int rc = ui::run_console(port, opt);
   session.stop();
   std::cout << "episode record: " << session.record_path() << "\n";

@@ -59,6 +59,7 @@ int run(Args& args) {
   o.hp.lr_decay = ps.train.lr_decay;
   o.hp.lr_step_epochs = ps.train.lr_step_epochs;
   o.hp.rotation_weight = ps.train.rotation_weight;
+  o.hp.near_goal_scale_mm = ps.train.near_goal_scale_mm;
   o.hp.validation_fraction = ps.train.validation_fraction;
   o.hp.dropout_rate = ps.train.dropout_rate;
   o.data = args.require("data");
@@ -71,6 +72,7 @@ int run(Args& args) {
   o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs, {1, 100000}));
   o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate, {0.0, 0.95});
   o.hp.rotation_weight = args.get_double("rotation-weight", o.hp.rotation_weight, {0.0, 1e6});
+  o.hp.near_goal_scale_mm = args.get_double("near-goal-scale", o.hp.near_goal_scale_mm, {0.0, 1000.0});
   o.resume = args.flag("resume");
   const bool force = args.flag("force");
   o.threads = static_cast<int>(args.get_int("threads", ps.threads, {0, 256}));
@@ -159,6 +161,8 @@ const Registration reg{
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"
     "  --dropout P      dropout on the last hidden layer (for MC-dropout models; default 0)\n"
     "  --rotation-weight W  loss = MSE(p [mm]) + W * mean geodesic angle [rad] (default 54.65)\n"
+    "  --near-goal-scale S  weight each sample's squared translation error by\n"
+    "                   S^2 / (S^2 + |p|^2), normalised over the batch [mm] (default 0: plain MSE)\n"
     "  --resume         continue from DIR/checkpoint\n"
     "  --force          replace the ensemble in DIR (its manifest, members and checkpoint\n"
     "                   are removed first; other files stay)\n"

@@ -30,6 +30,7 @@ void bind(Section& s, PolicySettings& v) {
     t.field("lr_decay", v.train.lr_decay, {1e-6, 1.0});
     t.field("lr_step_epochs", v.train.lr_step_epochs, {1, 100000});
     t.field("rotation_weight", v.train.rotation_weight, {0.0, 1e6});
+    t.field("near_goal_scale_mm", v.train.near_goal_scale_mm, {0.0, 1000.0});
     t.field("validation_fraction", v.train.validation_fraction, {0.001, 0.5});
     t.field("dropout_rate", v.train.dropout_rate, {0.0, 0.95});
     t.finish();

@@ -7,7 +7,7 @@ Eigen::Vector3d to_vec3(const std::vector<double>& v) { return {v[0], v[1], v[2]
 std::vector<double> from_vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 }  // namespace
 
-void bind(Section& s, ServoSettings& v) {
+void bind(Section& s, loop::ServoSettings& v) {
   {
     auto m = s.child("meta_policy");
     std::string mode = to_string(v.meta.mode);

@@ -16,7 +16,8 @@
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/headless.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
+#include "tissueguard/run/open_session.h"
 #ifdef HAVE_TG_RENDER
 #include "tissueguard/render/figures.h"
 #include "tissueguard/render/plot.h"
@@ -25,7 +26,7 @@
 namespace tissueguard::run {
 
 // The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
-using namespace ui;
+using namespace loop;
 
 using nlohmann::json;
 namespace fs = std::filesystem;

@@ -15,8 +15,9 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/goal_capture.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/goal_capture.h"
+#include "tissueguard/loop/session.h"
+#include "tissueguard/run/open_session.h"
 #if defined(HAVE_TG_RENDER) && __has_include("tissueguard/run/snapshot_writer.h")
 #define TG_SNAPSHOTS 1
 #include "tissueguard/run/snapshot_writer.h"
@@ -25,7 +26,7 @@
 namespace tissueguard::run {
 
 // The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
-using namespace ui;
+using namespace loop;
 
 namespace {
 
@@ -181,7 +182,7 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
   namespace fs = std::filesystem;
   std::string dir = c.directory.empty() ? (fs::path(out_dir) / "goals").string() : c.directory;
   if (fs::path(dir).is_relative() && !c.directory.empty()) dir = (fs::path(out_dir) / dir).string();
-  GoalCapture cap(cfg, be, dir, be.kind == "dvrk" ? cfg.ros.camera_topic : be.description);
+  GoalCapture cap(cfg.servo, be, dir, be.kind == "dvrk" ? cfg.ros.camera_topic : be.description);
   cap.begin();
   const double period = be.fast ? 1.0 / cfg.servo.rate_hz : std::min(0.05, 1.0 / cfg.servo.rate_hz);
   auto wait_s = [&](double seconds, const std::function<bool()>& done) {
@@ -400,7 +401,7 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
   for (std::size_t k = 0; k < files.size(); ++k) {
     const std::string& f = files[k];
     if (interrupt && *interrupt) break;
-    move_arm_to(cfg, be, starts[k], f);
+    move_arm_to(cfg.servo, be, starts[k], f);
     Backend trial = be;  // the same devices; this trial's goal
     apply_goal_file(trial, f, script.grasps_m);
     SessionOptions tso = so;

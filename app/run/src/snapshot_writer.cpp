@@ -8,11 +8,12 @@
 #include "tissueguard/render/png_file.h"
 #include "tissueguard/render/scene.h"
 #include "tissueguard/ui/console_view.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
 namespace tissueguard::run {
 
 // The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
+using namespace loop;
 using namespace ui;
 
 std::string write_final_snapshot(const Session& session, const config::AppConfig& cfg,

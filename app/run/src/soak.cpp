@@ -9,12 +9,13 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
+#include "tissueguard/run/open_session.h"
 
 namespace tissueguard::run {
 
 // The session, its backends and goal capture are the loop's (tg_ui); run modes drive them.
-using namespace ui;
+using namespace loop;
 
 long resident_set_kb() {
   std::ifstream statm("/proc/self/statm");

@@ -24,7 +24,145 @@ T required(const json& j, const char* key, const std::string& where) {
   }
 }
 
+json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+Eigen::Vector3d vec_from(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
+    throw FormatError(where + ": not a vector of 3 numbers");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+json matrix_json(const Eigen::Matrix3d& m) {
+  json rows = json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2)});
+  return rows;
+}
+
+Eigen::Matrix3d matrix_from(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3) throw FormatError(where + ": not a 3 x 3 matrix");
+  Eigen::Matrix3d m;
+  for (int r = 0; r < 3; ++r) m.row(r) = vec_from(j[static_cast<std::size_t>(r)], where).transpose();
+  return m;
+}
+
+std::optional<double> optional_num(const json& j, const char* key) {
+  if (j.contains(key) && j[key].is_number()) return j[key].get<double>();
+  return std::nullopt;
+}
+
+const json& child(const json& j, const char* key, const std::string& where) {
+  if (!j.contains(key) || !j[key].is_object()) throw FormatError(where + ": missing object '" + key + "'");
+  return j[key];
+}
+
 }  // namespace
+
+json to_json(const Pose& p) {
+  return {{"position_m", vec_json(p.position_m)},
+          {"orientation_xyzw", {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
+}
+
+Pose pose_from_json(const json& j, const std::string& where) {
+  if (!j.is_object() || !j.contains("position_m") || !j.contains("orientation_xyzw"))
+    throw FormatError(where + ": not a pose (position_m, orientation_xyzw)");
+  Pose p;
+  p.position_m = vec_from(j["position_m"], where + ": position_m");
+  const json& q = j["orientation_xyzw"];
+  if (!q.is_array() || q.size() != 4) throw FormatError(where + ": orientation_xyzw: not 4 numbers");
+  try {
+    p.orientation = Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(), q[2].get<double>());
+  } catch (const json::exception&) {
+    throw FormatError(where + ": orientation_xyzw: not 4 numbers");
+  }
+  return p;
+}
+
+json to_json(const StepRecord& s) {
+  json members = json::array();
+  for (const auto& m : s.members) members.push_back({{"p_mm", vec_json(m.translation_mm)}, {"R", matrix_json(m.rotation)}});
+  json grasps = json::array();
+  for (const auto& g : s.grasps_m) grasps.push_back(vec_json(g));
+  json command = {{"kind", s.command.kind}};
+  if (!s.command.why.empty()) command["why"] = s.command.why;
+  if (s.command.goal) {
+    command["goal"] = to_json(*s.command.goal);
+    command["note"] = s.command.note;
+  }
+  const auto& p = s.points;
+  const auto& t = s.timings_ms;
+  return {{"kind", "step"},
+          {"time_s", s.time_s},
+          {"step", s.step},
+          {"t", s.t},
+          {"state", s.state},
+          {"frame_age_s", s.frame_age_s},
+          {"frame_sequence", s.frame_sequence},
+          {"frame_index", s.frame_index},
+          {"frame_stamp_s", s.frame_stamp_s},
+          {"points",
+           {{"input", p.input}, {"finite", p.finite}, {"cropped", p.cropped}, {"table_removed", p.table_removed},
+            {"outliers_removed", p.outliers_removed}, {"kept", p.kept}}},
+          {"members", members},
+          {"p_hat_mm", vec_json(s.p_hat_mm)},
+          {"R_hat", matrix_json(s.r_hat)},
+          {"var_p_mm2", s.var_p_mm2},
+          {"var_r_rad", s.var_r_rad},
+          {"u_p_mm2", s.u_p_mm2 ? json(*s.u_p_mm2) : json(nullptr)},
+          {"u_r_rad", s.u_r_rad ? json(*s.u_r_rad) : json(nullptr)},
+          {"decision", {{"checked", s.checked}, {"request", s.request}, {"reason", s.reason}}},
+          {"timings_ms",
+           {{"preprocess", t.preprocess}, {"geometry", t.geometry}, {"encoder", t.encoder}, {"head", t.head},
+            {"policy_total", t.policy_total}, {"decision", t.decision}}},
+          {"measured", to_json(s.measured)},
+          {"grasps_m", grasps},
+          {"command", command}};
+}
+
+StepRecord step_from_json(const json& j, const std::string& where) {
+  if (j.value("kind", "") != "step") throw FormatError(where + ": not a step line");
+  StepRecord s;
+  s.time_s = required<double>(j, "time_s", where);
+  s.step = required<int>(j, "step", where);
+  s.t = j.value("t", 0);
+  s.state = j.value("state", "");
+  s.frame_age_s = j.value("frame_age_s", 0.0);
+  s.frame_sequence = j.value("frame_sequence", 0L);
+  s.frame_index = required<long>(j, "frame_index", where);
+  s.frame_stamp_s = j.value("frame_stamp_s", 0.0);
+  if (j.contains("points") && j["points"].is_object()) {
+    const json& p = j["points"];
+    s.points = {p.value("input", 0), p.value("finite", 0), p.value("cropped", 0),
+                p.value("table_removed", 0), p.value("outliers_removed", 0), p.value("kept", 0)};
+  }
+  if (j.contains("members") && j["members"].is_array())
+    for (const auto& m : j["members"])
+      s.members.push_back({vec_from(m.value("p_mm", json()), where + ": members.p_mm"),
+                           matrix_from(m.value("R", json()), where + ": members.R")});
+  if (j.contains("p_hat_mm")) s.p_hat_mm = vec_from(j["p_hat_mm"], where + ": p_hat_mm");
+  if (j.contains("R_hat")) s.r_hat = matrix_from(j["R_hat"], where + ": R_hat");
+  s.var_p_mm2 = num_from(j, "var_p_mm2");
+  s.var_r_rad = num_from(j, "var_r_rad");
+  s.u_p_mm2 = optional_num(j, "u_p_mm2");
+  s.u_r_rad = optional_num(j, "u_r_rad");
+  const json& d = child(j, "decision", where);
+  s.checked = d.value("checked", false);
+  s.request = required<bool>(d, "request", where + ": decision");
+  s.reason = d.value("reason", "");
+  if (j.contains("timings_ms") && j["timings_ms"].is_object()) {
+    const json& t = j["timings_ms"];
+    s.timings_ms = {t.value("preprocess", 0.0), t.value("geometry", 0.0), t.value("encoder", 0.0),
+                    t.value("head", 0.0), t.value("policy_total", 0.0), t.value("decision", 0.0)};
+  }
+  s.measured = pose_from_json(j.value("measured", json()), where + ": measured");
+  if (j.contains("grasps_m") && j["grasps_m"].is_array())
+    for (const auto& g : j["grasps_m"]) s.grasps_m.push_back(vec_from(g, where + ": grasps_m"));
+  const json& c = child(j, "command", where);
+  s.command.kind = required<std::string>(c, "kind", where + ": command");
+  s.command.why = c.value("why", "");
+  if (c.contains("goal")) s.command.goal = pose_from_json(c["goal"], where + ": command.goal");
+  s.command.note = c.value("note", "");
+  return s;
+}
 
 bool EpisodeSummary::converged() const {
   for (const auto& h : handover)

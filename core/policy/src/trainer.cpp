@@ -301,6 +301,16 @@ Split split_examples(std::size_t n, long seed, double validation_fraction) {
   return s;
 }
 
+/// Mean squared translation error per member [M], optionally weighted towards the goal
+/// (Hyperparameters::near_goal_scale_mm). pred and label are [M, B, 3] in mm.
+Tensor translation_loss(const Tensor& pred, const Tensor& label, double near_goal_scale_mm) {
+  Tensor se = (pred - label).pow(2).mean(2);  // [M, B]
+  if (near_goal_scale_mm <= 0) return se.mean(1);
+  const double s2 = near_goal_scale_mm * near_goal_scale_mm;
+  Tensor w = s2 / (label.pow(2).sum(2) + s2);  // [M, B], in (0, 1]
+  return (se * w).sum(1) / w.sum(1);
+}
+
 }  // namespace
 
 ValidateReport validate_ensemble(const ValidateOptions& o) {
@@ -415,7 +425,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
           idx.push_back(perm[static_cast<std::size_t>(m)][(s * static_cast<std::size_t>(B) + static_cast<std::size_t>(k)) % train.size()]);
       Batch b = make_batch(ex, idx, o.members, o.arch, dev);
       Tensor out = forward(p, b, hp.dropout_rate, true);  // [M, B, 9]
-      Tensor mse = (out.narrow(2, 0, 3) - b.translation_mm).pow(2).mean({1, 2});
+      Tensor mse = translation_loss(out.narrow(2, 0, 3), b.translation_mm, hp.near_goal_scale_mm);
       Tensor geo = detail::geodesic(detail::gram_schmidt(out.narrow(2, 3, 6)), b.rotation).mean(1);
       Tensor loss = mse + hp.rotation_weight * geo;  // [M]
       opt.zero_grad();

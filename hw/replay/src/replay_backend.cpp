@@ -10,17 +10,6 @@
 
 namespace tissueguard::hw::replay {
 
-namespace {
-Pose pose_from(const nlohmann::json& j) {
-  Pose p;
-  const auto& pos = j.at("position_m");
-  const auto& q = j.at("orientation_xyzw");
-  p.position_m = {pos[0].get<double>(), pos[1].get<double>(), pos[2].get<double>()};
-  p.orientation = Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(),
-                                     q[2].get<double>());
-  return p;
-}
-}  // namespace
 
 struct ReplayBackend::Impl {
   std::vector<RecordedStep> steps;
@@ -132,19 +121,16 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
       continue;
     }
     if (l.value("kind", "") != "step") continue;
-    try {
-      RecordedStep s;
-      s.time_s = l.at("time_s").get<double>();
-      s.frame_index = l.at("frame_index").get<long>();
-      s.measured = pose_from(l.at("measured"));
-      for (const auto& g : l.at("grasps_m")) s.grasps_m.emplace_back(g[0].get<double>(), g[1].get<double>(), g[2].get<double>());
-      s.command = l.at("command").at("kind").get<std::string>();
-      if (l.at("command").contains("goal")) s.goal = pose_from(l.at("command").at("goal"));
-      s.request = l.at("decision").at("request").get<bool>();
-      impl_->steps.push_back(s);
-    } catch (const nlohmann::json::exception& e) {
-      throw FormatError(jsonl.string() + ":" + std::to_string(number) + ": step line: " + e.what());
-    }
+    const io::StepRecord r = io::step_from_json(l, jsonl.string() + ":" + std::to_string(number) + ": step line");
+    RecordedStep s;
+    s.time_s = r.time_s;
+    s.frame_index = r.frame_index;
+    s.measured = r.measured;
+    s.grasps_m = r.grasps_m;
+    s.command = r.command.kind;
+    if (r.command.goal) s.goal = *r.command.goal;
+    s.request = r.request;
+    impl_->steps.push_back(s);
   }
   if (impl_->steps.empty()) throw FormatError(jsonl.string() + ": the record has no steps to replay");
   impl_->clock = impl_->steps.front().time_s - 1e-3;

@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/hw/command_gate.h"
+#include "tissueguard/core/command_gate.h"
 
 namespace tissueguard::hw::ros1 {
 

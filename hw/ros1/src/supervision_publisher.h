@@ -9,7 +9,7 @@
 #include <string>
 
 #include "ros_node.h"
-#include "tissueguard/hw/supervision_sink.h"
+#include "tissueguard/core/supervision_sink.h"
 
 namespace tissueguard::hw::ros1 {
 

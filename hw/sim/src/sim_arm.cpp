@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/hw/command_gate.h"
+#include "tissueguard/core/command_gate.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
 
 namespace tissueguard::hw::sim {

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "tissueguard/ui/keymap.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
 namespace tissueguard::ui {
 
@@ -29,6 +29,6 @@ struct Reaction {
 
 /// The reaction to a supervision action (acknowledge, hand back, e-stop, resume, pause,
 /// delegate); nullopt for the screen's own keys (view, help, jog, quit, snapshot).
-std::optional<Reaction> supervision_reaction(Action action, const SessionSnapshot& snapshot);
+std::optional<Reaction> supervision_reaction(Action action, const loop::SessionSnapshot& snapshot);
 
 }  // namespace tissueguard::ui

@@ -5,14 +5,14 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
 namespace tissueguard::ui {
 
 class ConsolePort {
  public:
   virtual ~ConsolePort() = default;
-  virtual SessionSnapshot snapshot() const = 0;  ///< cheap, never blocks on the policy
+  virtual loop::SessionSnapshot snapshot() const = 0;  ///< cheap, never blocks on the policy
   virtual void acknowledge() = 0;
   virtual void hand_back() = 0;
   virtual void estop() = 0;
@@ -32,7 +32,7 @@ template <class SessionLike>
 class SessionPort final : public ConsolePort {
  public:
   explicit SessionPort(SessionLike& s) : s_(s) {}
-  SessionSnapshot snapshot() const override { return s_.snapshot(); }
+  loop::SessionSnapshot snapshot() const override { return s_.snapshot(); }
   void acknowledge() override { s_.acknowledge(); }
   void hand_back() override { s_.hand_back(); }
   void estop() override { s_.estop(); }

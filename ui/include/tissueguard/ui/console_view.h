@@ -17,7 +17,7 @@
 #include "tissueguard/render/figures.h"
 #include "tissueguard/render/scene.h"
 #include "tissueguard/ui/console_image.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
 namespace tissueguard::ui {
 
@@ -84,10 +84,10 @@ class ConsoleViewWorker {
 };
 
 /// The scene the console shows for a snapshot of the session, in the configured colours.
-render::Scene scene_from(const SessionSnapshot& s, const config::ConsoleSettings& settings);
+render::Scene scene_from(const loop::SessionSnapshot& s, const config::ConsoleSettings& settings);
 /// The episode plots of a snapshot.
-render::EpisodeSeries series_from(const SessionSnapshot& s);
+render::EpisodeSeries series_from(const loop::SessionSnapshot& s);
 /// "t 12.3 s  step 4  REQUESTED  ..." for captions.
-std::string caption_from(const SessionSnapshot& s);
+std::string caption_from(const loop::SessionSnapshot& s);
 
 }  // namespace tissueguard::ui

@@ -8,7 +8,7 @@
 #include "tissueguard/config/console_settings.h"
 #include "tissueguard/config/policy_settings.h"
 #include "tissueguard/config/ros_settings.h"
-#include "tissueguard/config/servo_settings.h"
+#include "tissueguard/loop/servo_settings.h"
 #include "tissueguard/config/sim_settings.h"
 
 namespace tissueguard::config {
@@ -17,7 +17,7 @@ struct AppConfig {
   std::string source_file;  ///< where it was read from
   std::string backend{"sim"};  ///< sim | dvrk | replay
   std::string scenario{"config/scenarios/default.yaml"};  ///< scenario file for the sim backend
-  ServoSettings servo;
+  loop::ServoSettings servo;
   PolicySettings policy;
   SimSettings sim;
   ConsoleSettings console;

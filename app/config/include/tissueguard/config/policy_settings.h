@@ -14,6 +14,7 @@ struct PolicyTrainSettings {
   double lr_decay{0.1};              ///< factor applied every lr_step_epochs
   int lr_step_epochs{100};           ///< [epochs]
   double rotation_weight{54.65};     ///< loss = MSE(p [mm]) + w * mean geodesic [rad]
+  double near_goal_scale_mm{0.0};    ///< 0: plain MSE; S: errors weighted S^2 / (S^2 + |p|^2) [mm]
   double validation_fraction{0.05};  ///< held-out share of the samples
   double dropout_rate{0.0};          ///< last-hidden-layer dropout while training (MC models)
 };

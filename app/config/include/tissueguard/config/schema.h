@@ -6,7 +6,7 @@
 
 namespace tissueguard::config {
 
-void bind(Section& s, ServoSettings& v);
+void bind(Section& s, loop::ServoSettings& v);
 void bind(Section& s, PolicySettings& v);
 void bind(Section& s, SimSettings& v);
 void bind(Section& s, ConsoleSettings& v);

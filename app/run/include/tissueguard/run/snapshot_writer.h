@@ -5,13 +5,13 @@
 
 #include "tissueguard/config/app_config.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 class Session;
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop
 namespace tissueguard::run {
 
 /// Writes DIR/final.png (view with caption) and DIR/plots.png; returns the view's path.
-std::string write_final_snapshot(const ui::Session& session, const config::AppConfig& cfg,
+std::string write_final_snapshot(const loop::Session& session, const config::AppConfig& cfg,
                                  const std::string& dir);
 
 }  // namespace tissueguard::run

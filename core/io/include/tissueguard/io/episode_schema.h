@@ -1,13 +1,17 @@
 #pragma once
-// The episode record's schema in one place (docs/episode-record.md): the header line and
-// the summary (the record's last line and summary.json), typed, with the one to_json that
-// writes each and the one from_json that reads it. The session writes them; headless, eval,
-// replay and the tests read them back through these.
+// The episode record's schema in one place (docs/episode-record.md): the header line, the
+// step line and the summary (the record's last line and summary.json), typed, with the one
+// to_json that writes each and the one from_json that reads it. The session writes them;
+// headless, eval, replay, the supervision topics and the tests read them back through these.
+#include <Eigen/Core>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "tissueguard/core/member_prediction.h"
+#include "tissueguard/core/pose.h"
 
 namespace tissueguard::io {
 
@@ -64,7 +68,48 @@ struct EpisodeSummary {
   bool converged() const;
 };
 
+/// What the arm was told at one step.
+struct StepCommand {
+  std::string kind{"none"};  ///< none (converged) | hold | servo | move
+  std::string why;           ///< none: why nothing was sent (converged)
+  std::optional<Pose> goal;  ///< servo | move: the goal [m, base frame]
+  std::string note;          ///< servo | move: what the step limits clamped
+};
+
+/// One autonomous step: the "step" line, written before its command is sent.
+struct StepRecord {
+  double time_s{0};  ///< when the frame was read [s, session clock]
+  int step{0};       ///< servo steps taken before this one
+  int t{0};          ///< u(t)'s index within the autonomous segment
+  std::string state;
+  double frame_age_s{0};
+  long frame_sequence{0}, frame_index{-1};
+  double frame_stamp_s{0};
+  struct Points {
+    int input{0}, finite{0}, cropped{0}, table_removed{0}, outliers_removed{0}, kept{0};
+  } points;
+  MemberPredictions members;  ///< [mm], rotation matrices
+  Eigen::Vector3d p_hat_mm{Eigen::Vector3d::Zero()};
+  Eigen::Matrix3d r_hat{Eigen::Matrix3d::Identity()};
+  double var_p_mm2{0}, var_r_rad{0};
+  std::optional<double> u_p_mm2, u_r_rad;  ///< none at t = 0
+  bool checked{false}, request{false};
+  std::string reason;
+  struct Timings {
+    double preprocess{0}, geometry{0}, encoder{0}, head{0}, policy_total{0}, decision{0};
+  } timings_ms;
+  Pose measured;                        ///< the arm when the frame was decided on
+  std::vector<Eigen::Vector3d> grasps_m;  ///< grasp points the input was made with [m]
+  StepCommand command;
+};
+
 nlohmann::json to_json(const EpisodeHeader& h);
+nlohmann::json to_json(const StepRecord& s);
+/// @throw FormatError naming `where` and the field.
+StepRecord step_from_json(const nlohmann::json& j, const std::string& where);
+nlohmann::json to_json(const Pose& p);
+/// @throw FormatError naming `where` when the pose is missing or malformed.
+Pose pose_from_json(const nlohmann::json& j, const std::string& where);
 nlohmann::json to_json(const EpisodeSummary& s);
 /// @throw FormatError naming `where` and the field when a required field is missing or
 /// has the wrong type.

@@ -19,6 +19,10 @@ struct Hyperparameters {
   int epochs{200};
   int batch{150};                 ///< samples per step and member
   double rotation_weight{54.65};  ///< loss = MSE(p [mm]) + w * mean geodesic angle [rad]
+  /// 0: plain MSE (the reference). S > 0: each sample's squared error weighted by
+  /// S^2 / (S^2 + |p|^2), normalised over the batch, so that near-goal samples (what stops
+  /// the loop) are not drowned by the large errors of long motions [mm].
+  double near_goal_scale_mm{0.0};
   double validation_fraction{0.05};
   double dropout_rate{0.0};       ///< dropout on the last hidden layer (MC-dropout models)
 };

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/hw/arm.h"
-#include "tissueguard/hw/depth_camera.h"
+#include "tissueguard/core/arm.h"
+#include "tissueguard/core/depth_camera.h"
 
 namespace tissueguard::hw::replay {
 

@@ -2,7 +2,7 @@
 // Teleoperation on the dVRK: the surgeon's master console (MTM) drives the PSM directly over
 // its own servo_cp stream, so next_goal() never proposes a goal; this only reports whether
 // the console's teleop pair is following.
-#include "tissueguard/hw/teleop.h"
+#include "tissueguard/core/teleop.h"
 
 namespace tissueguard::hw::ros1 {
 

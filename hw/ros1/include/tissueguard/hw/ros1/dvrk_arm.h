@@ -16,8 +16,8 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/hw/arm.h"
-#include "tissueguard/hw/handover.h"
+#include "tissueguard/core/arm.h"
+#include "tissueguard/core/handover.h"
 
 namespace tissueguard::hw::ros1 {
 

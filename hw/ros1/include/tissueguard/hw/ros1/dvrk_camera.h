@@ -3,7 +3,7 @@
 // on ROS1 launches, /camera/camera/depth/color/points on ROS2-era ones). Frames carry the
 // camera->base extrinsics from the configuration; a zero header stamp means invalid data and
 // the frame is dropped.
-#include "tissueguard/hw/depth_camera.h"
+#include "tissueguard/core/depth_camera.h"
 
 namespace tissueguard::hw::ros1 {
 

@@ -6,7 +6,7 @@
 #include <deque>
 #include <string>
 
-#include "tissueguard/hw/arm.h"
+#include "tissueguard/core/arm.h"
 
 namespace tissueguard::hw::sim {
 

@@ -7,7 +7,7 @@
 #include <deque>
 #include <optional>
 
-#include "tissueguard/hw/depth_camera.h"
+#include "tissueguard/core/depth_camera.h"
 #include "tissueguard/hw/sim/depth_renderer.h"
 #include "tissueguard/hw/sim/tissue.h"
 

@@ -4,7 +4,7 @@
 // from whatever state it takes over in, in servo steps within the arm's limits.
 #include <vector>
 
-#include "tissueguard/hw/teleop.h"
+#include "tissueguard/core/teleop.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
 
 namespace tissueguard::hw::sim {

@@ -1,4 +1,4 @@
-#include "tissueguard/ui/oracle_policy.h"
+#include "tissueguard/run/oracle_policy.h"
 
 #include <chrono>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "tissueguard/core/error.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
@@ -66,4 +66,4 @@ std::string OraclePolicy::describe() const {
   return buf;
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

@@ -2,7 +2,7 @@
 #include <optional>
 
 #include "tissueguard/core/point_cloud.h"
-#include "tissueguard/hw/lifecycle.h"
+#include "tissueguard/core/lifecycle.h"
 
 namespace tissueguard::hw {
 

@@ -1,4 +1,4 @@
-#include "tissueguard/hw/command_gate.h"
+#include "tissueguard/core/command_gate.h"
 
 #include <cstdio>
 

@@ -1,8 +1,8 @@
-#include "tissueguard/ui/backend.h"
+#include "tissueguard/run/open_session.h"
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/ui/goal_capture.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/goal_capture.h"
+#include "tissueguard/loop/session.h"
 #ifdef HAVE_TG_CLOUD
 #include "tissueguard/cloud/cloud_file.h"
 #endif
@@ -19,7 +19,10 @@
 #include "tissueguard/hw/replay/replay_backend.h"
 #endif
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
+
+using loop::Backend;
+using loop::BackendOptions;
 
 namespace {
 
@@ -84,6 +87,7 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
   Backend b;
   b.kind = "dvrk";
+  b.steps_as_moves = cfg.ros.command_topic == "move_cp";
   b.description = "dVRK " + cfg.ros.arm + " over ROS1, camera " + cfg.ros.camera_topic;
   b.arm = &ros->arm();
   b.second_arm = ros->second_arm();
@@ -149,4 +153,4 @@ Backend make_backend(const config::AppConfig& cfg, const BackendOptions& o) {
   throw ConfigError(cfg.source_file + ": backend: unknown backend '" + cfg.backend + "'");
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

@@ -5,7 +5,7 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/hw/arm.h"
+#include "tissueguard/core/arm.h"
 
 namespace tissueguard::hw {
 

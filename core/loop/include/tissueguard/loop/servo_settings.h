@@ -6,7 +6,7 @@
 #include "tissueguard/core/pedal.h"
 #include "tissueguard/core/servo_step.h"
 
-namespace tissueguard::config {
+namespace tissueguard::loop {
 
 /// Pre-processing of camera frames into network inputs.
 struct CloudSettings {
@@ -59,4 +59,4 @@ struct ServoSettings {
   std::string record_dir{"runs"};  ///< episode records go here
 };
 
-}  // namespace tissueguard::config
+}  // namespace tissueguard::loop

@@ -1,4 +1,4 @@
-#include "tissueguard/hw/handover.h"
+#include "tissueguard/core/handover.h"
 
 #include <cstdio>
 

@@ -18,11 +18,11 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/config/app_config.h"
 #include "tissueguard/core/pose.h"
-#include "tissueguard/ui/backend.h"
+#include "tissueguard/loop/backend.h"
+#include "tissueguard/loop/servo_settings.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 
 /// Where the setup stands.
 enum class SetupPhase {
@@ -53,7 +53,7 @@ struct SetupSnapshot {
 class GoalCapture {
  public:
   /// `directory`: where goal-NNN.pcd go (created); `camera_name`: recorded in each file.
-  GoalCapture(const config::AppConfig& config, Backend& backend, std::string directory,
+  GoalCapture(const ServoSettings& settings, Backend& backend, std::string directory,
               std::string camera_name);
 
   /// Configures and activates the arm and camera, records the start pose and hands the
@@ -84,7 +84,7 @@ class GoalCapture {
   void note(const std::string& m, bool warning);
   /// Hands the arm to the console's teleoperation, waiting up to servo.handover_timeout_s.
   bool hand_over_to_surgeon();
-  const config::AppConfig& cfg_;
+  const ServoSettings& servo_;
   Backend& be_;
   std::string dir_, camera_;
   SetupPhase phase_{SetupPhase::kStarting};
@@ -112,7 +112,7 @@ void apply_goal_file(Backend& backend, const std::string& path,
 /// a return: at most servo.capture.max_return_m away, inside servo.limits' workspace.
 /// @throw HardwareError when refused, when the arm does not arrive in
 /// servo.capture.return_timeout_s (it is then held), or on a device error.
-void move_arm_to(const config::AppConfig& config, Backend& backend, const Pose& pose,
+void move_arm_to(const ServoSettings& settings, Backend& backend, const Pose& pose,
                  const std::string& why);
 
 /// The grasp point as the arm moves it (dVRK): the first grasp keeps, from the first call
@@ -120,4 +120,4 @@ void move_arm_to(const config::AppConfig& config, Backend& backend, const Pose& 
 std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(
     hw::Arm* arm, std::vector<Eigen::Vector3d> grasps_m);
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop

@@ -2,7 +2,7 @@
 #include <string>
 
 #include "tissueguard/core/pose.h"
-#include "tissueguard/hw/lifecycle.h"
+#include "tissueguard/core/lifecycle.h"
 
 namespace tissueguard::hw {
 

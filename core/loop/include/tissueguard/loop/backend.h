@@ -1,28 +1,29 @@
 #pragma once
 // What a session runs on: the arms, the camera, the human's teleoperation source, the
 // clock, and (simulation only) the goal, grasp points and fault injection. Every backend
-// (sim, dvrk, replay) is wired into this one bundle by make_backend().
+// (sim, dvrk, replay) is wired into this one bundle by run::make_backend(); the loop sees
+// only the interfaces.
 #include <Eigen/Geometry>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "tissueguard/config/app_config.h"
 #include "tissueguard/core/point_cloud.h"
-#include "tissueguard/hw/arm.h"
-#include "tissueguard/hw/console_inputs.h"
-#include "tissueguard/hw/supervision_sink.h"
-#include "tissueguard/hw/depth_camera.h"
-#include "tissueguard/hw/teleop.h"
+#include "tissueguard/core/arm.h"
+#include "tissueguard/core/console_inputs.h"
+#include "tissueguard/core/supervision_sink.h"
+#include "tissueguard/core/depth_camera.h"
+#include "tissueguard/core/teleop.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 
 struct Backend {
   std::string kind;          ///< sim | dvrk | replay
   std::string description;   ///< for the header line and the screen
   bool simulated{false};     ///< keyboard jog and the simulated surgeon exist
   bool fast{false};          ///< fast mode: the clock advances only through advance()
+  bool steps_as_moves{false};  ///< dvrk with ros.command_topic move_cp: autonomous steps go as move_cp
   hw::Arm* arm{nullptr};          ///< the autonomous (right) arm
   hw::Arm* second_arm{nullptr};   ///< bimanual: the always-teleoperated left arm
   hw::DepthCamera* camera{nullptr};
@@ -59,7 +60,4 @@ struct BackendOptions {
   std::vector<Eigen::Vector3d> grasps_m;  ///< dvrk: grasp point(s), base frame [m]; default: the goal file's
 };
 
-/// Builds the backend named in the config (throws ConfigError / HardwareError).
-Backend make_backend(const config::AppConfig& config, const BackendOptions& options);
-
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop

@@ -1,4 +1,4 @@
-#include "tissueguard/ui/goal_capture.h"
+#include "tissueguard/loop/goal_capture.h"
 
 #include <chrono>
 #include <cmath>
@@ -11,9 +11,9 @@
 #include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/core/error.h"
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 
 const char* to_string(SetupPhase p) {
   switch (p) {
@@ -70,9 +70,9 @@ bool move_resend_due(bool busy, double t_s, int& resent, double& idle_since_s) {
 
 }  // namespace
 
-GoalCapture::GoalCapture(const config::AppConfig& config, Backend& backend, std::string directory,
+GoalCapture::GoalCapture(const ServoSettings& settings, Backend& backend, std::string directory,
                          std::string camera_name)
-    : cfg_(config), be_(backend), dir_(std::move(directory)), camera_(std::move(camera_name)) {
+    : servo_(settings), be_(backend), dir_(std::move(directory)), camera_(std::move(camera_name)) {
   if (!be_.arm || !be_.camera)
     throw HardwareError("goal capture: the backend has no arm or no camera");
 }
@@ -91,7 +91,7 @@ bool GoalCapture::hand_over_to_surgeon() {
     const double waited =
         be_.fast ? now() - t0
                  : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    if (waited > cfg_.servo.handover_timeout_s) return false;
+    if (waited > servo_.handover_timeout_s) return false;
     if (be_.fast && be_.advance)
       be_.advance(0.01);
     else
@@ -115,7 +115,7 @@ void GoalCapture::begin() {
   // The surgeon shapes the tissue: the same hand-over to teleoperation as in TELEOP.
   if (!hand_over_to_surgeon())
     throw HardwareError("goal capture: the console did not take " + be_.arm->name() + " within " +
-                        std::to_string(cfg_.servo.handover_timeout_s) +
+                        std::to_string(servo_.handover_timeout_s) +
                         " s (servo.handover_timeout_s)");
   phase_ = SetupPhase::kSurgeon;
   phase_since_s_ = now();
@@ -125,7 +125,7 @@ void GoalCapture::begin() {
 void GoalCapture::poll(double dt_s) {
   if (be_.fast) {
     // Fast mode: the world runs (one servo period by default), then the camera captures it.
-    if (be_.advance) be_.advance(dt_s > 0 ? dt_s : 1.0 / cfg_.servo.rate_hz);
+    if (be_.advance) be_.advance(dt_s > 0 ? dt_s : 1.0 / servo_.rate_hz);
     be_.camera->trigger();
   }
   be_.arm->read();
@@ -166,16 +166,16 @@ void GoalCapture::poll(double dt_s) {
         note("returning to the start pose on move_cp", false);
       }
       phase_since_s_ = now();
-    } else if (now() - phase_since_s_ > cfg_.servo.handover_timeout_s) {
+    } else if (now() - phase_since_s_ > servo_.handover_timeout_s) {
       phase_ = SetupPhase::kHeld;
       note("the console kept the arm: no return (servo.handover_timeout_s)", true);
     }
   } else if (phase_ == SetupPhase::kReturning) {
     const double d = (st.measured.position_m - start_.position_m).norm();
-    if (!st.busy && d <= cfg_.servo.capture.return_tolerance_m) {
+    if (!st.busy && d <= servo_.capture.return_tolerance_m) {
       phase_ = SetupPhase::kAtStart;
       note("at the start pose (" + mm(d) + "): autonomy may start", false);
-    } else if (now() - phase_since_s_ > cfg_.servo.capture.return_timeout_s) {
+    } else if (now() - phase_since_s_ > servo_.capture.return_timeout_s) {
       be_.arm->command({hw::CommandKind::kHold, st.measured});
       be_.arm->write();
       phase_ = SetupPhase::kHeld;
@@ -192,7 +192,7 @@ void GoalCapture::poll(double dt_s) {
       processed_sequence_ = f->sequence;
       last_frame_ = *f;
       try {
-        view_ = cloud::filter_frame(*f, preprocess_options(cfg_.servo.cloud));
+        view_ = cloud::filter_frame(*f, preprocess_options(servo_.cloud));
         view_problem_.clear();
       } catch (const Error& e) {
         view_.resize(3, 0);
@@ -208,11 +208,11 @@ std::string GoalCapture::capture() {
   const double t = now();
   if (!last_frame_ || last_frame_->stamp_s <= 0)
     throw HardwareError("goal capture: no camera frame yet");
-  if (t - last_frame_->stamp_s > cfg_.servo.max_frame_age_s)
+  if (t - last_frame_->stamp_s > servo_.max_frame_age_s)
     throw HardwareError("goal capture: the newest camera frame is " +
                         std::to_string(t - last_frame_->stamp_s) +
                         " s old (servo.max_frame_age_s): nothing captured");
-  if (st.stamp_s <= 0 || t - st.stamp_s > cfg_.servo.arm_heartbeat_s || !st.measured.finite())
+  if (st.stamp_s <= 0 || t - st.stamp_s > servo_.arm_heartbeat_s || !st.measured.finite())
     throw HardwareError("goal capture: the arm's pose is stale: nothing captured");
   if (!view_problem_.empty())
     throw CloudError("goal capture: the view cannot be used: " + view_problem_);
@@ -251,14 +251,14 @@ bool GoalCapture::request_return() {
   }
   const hw::ArmState st = be_.arm->state();
   const double d = (st.measured.position_m - start_.position_m).norm();
-  if (d > cfg_.servo.capture.max_return_m) {
+  if (d > servo_.capture.max_return_m) {
     note("the tool is " + mm(d) + " from the start, beyond servo.capture.max_return_m (" +
-             mm(cfg_.servo.capture.max_return_m) + "): bring it back by teleoperation",
+             mm(servo_.capture.max_return_m) + "): bring it back by teleoperation",
          true);
     return false;
   }
   for (int i = 0; i < 3; ++i) {
-    const auto& l = cfg_.servo.limits;
+    const auto& l = servo_.limits;
     if (start_.position_m[i] < l.workspace_min_m[i] ||
         start_.position_m[i] > l.workspace_max_m[i]) {
       note("the start pose is outside servo.limits' workspace: bring it back by teleoperation",
@@ -334,7 +334,7 @@ void apply_goal_file(Backend& be, const std::string& path,
   if (be.kind == "dvrk") be.live_grasps_m = grasps_following_tool(be.arm, be.grasps_m);
 }
 
-void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose,
+void move_arm_to(const ServoSettings& servo, Backend& be, const Pose& pose,
                  const std::string& why) {
   be.arm->configure();
   be.arm->activate();
@@ -355,24 +355,24 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose,
     be.arm->read();
   };
   while (!be.arm->set_teleop(false)) {
-    if (waited() > cfg.servo.handover_timeout_s)
+    if (waited() > servo.handover_timeout_s)
       throw HardwareError(why + ": the console kept " + be.arm->name() +
                           " (servo.handover_timeout_s)");
     pause();
   }
   be.arm->read();
   const double d = (be.arm->state().measured.position_m - pose.position_m).norm();
-  if (d > cfg.servo.capture.max_return_m)
+  if (d > servo.capture.max_return_m)
     throw HardwareError(why + ": the tool is " + mm(d) +
                         " from the start pose, beyond servo.capture.max_return_m (" +
-                        mm(cfg.servo.capture.max_return_m) + "): bring it there by teleoperation");
-  const auto& l = cfg.servo.limits;
+                        mm(servo.capture.max_return_m) + "): bring it there by teleoperation");
+  const auto& l = servo.limits;
   for (int i = 0; i < 3; ++i)
     if (pose.position_m[i] < l.workspace_min_m[i] || pose.position_m[i] > l.workspace_max_m[i])
       throw HardwareError(why + ": the start pose is outside servo.limits' workspace");
   be.arm->command({hw::CommandKind::kMove, pose});
   be.arm->write();
-  const double tol = cfg.servo.capture.return_tolerance_m;
+  const double tol = servo.capture.return_tolerance_m;
   int resent = 0;
   double idle_since_s = -1;
   for (;;) {
@@ -385,7 +385,7 @@ void move_arm_to(const config::AppConfig& cfg, Backend& be, const Pose& pose,
       be.arm->command({hw::CommandKind::kMove, pose});
       be.arm->write();
     }
-    if (waited() > cfg.servo.capture.return_timeout_s) {
+    if (waited() > servo.capture.return_timeout_s) {
       be.arm->command({hw::CommandKind::kHold, st.measured});
       be.arm->write();
       throw HardwareError(why + ": not at the start pose after servo.capture.return_timeout_s (" +
@@ -408,4 +408,4 @@ std::function<std::vector<Eigen::Vector3d>()> grasps_following_tool(
   };
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop

@@ -1,4 +1,5 @@
-#include "tissueguard/ui/session.h"
+#include "tissueguard/loop/session.h"
+#include "tissueguard/loop/step_pipeline.h"
 
 #include <sys/stat.h>
 
@@ -20,30 +21,14 @@
 #include "tissueguard/io/episode_schema.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/io/frame_log.h"
-#include "tissueguard/ui/oracle_policy.h"
-#ifdef HAVE_TG_POLICY
-#include "tissueguard/policy/ensemble.h"
-#endif
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 
 using nlohmann::json;
 using S = SupervisorState;
 using E = SupervisorEvent;
 
 namespace {
-
-json pose_json(const Pose& p) {
-  return {{"position_m", {p.position_m.x(), p.position_m.y(), p.position_m.z()}},
-          {"orientation_xyzw",
-           {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
-}
-
-json matrix_json(const Eigen::Matrix3d& m) {
-  json rows = json::array();
-  for (int r = 0; r < 3; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2)});
-  return rows;
-}
 
 /// Keyboard jogging in TELEOP: each jog moves the goal once by the given delta.
 class KeyboardTeleop : public hw::Teleop {
@@ -92,7 +77,7 @@ struct PedalSample {
 
 }  // namespace
 
-cloud::PreprocessOptions preprocess_options(const config::CloudSettings& c) {
+cloud::PreprocessOptions preprocess_options(const CloudSettings& c) {
   cloud::PreprocessOptions o;
   o.crop_min_m = {c.crop_min_m[0], c.crop_min_m[1], c.crop_min_m[2]};
   o.crop_max_m = {c.crop_max_m[0], c.crop_max_m[1], c.crop_max_m[2]};
@@ -107,54 +92,8 @@ cloud::PreprocessOptions preprocess_options(const config::CloudSettings& c) {
 }
 
 
-std::string resolve_path(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
-#ifdef TG_SOURCE_DIR_DEFAULT
-  fs::path in_tree = fs::path(TG_SOURCE_DIR_DEFAULT) / path;
-  if (fs::exists(in_tree)) return in_tree.string();
-#endif
-  return path;
-}
-
-std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, const Backend* backend) {
-  if (config.policy.kind == "oracle") {
-    if (!backend || backend->goal_waypoints.empty() || !backend->arm)
-      throw ConfigError(config.source_file +
-                        ": policy.kind: oracle runs only on the simulated backend (it needs the "
-                        "scenario's goal waypoints)");
-    // 256 points: the sampled measure beside the full-resolution one uses the shipped
-    // network's input size.
-    return std::make_unique<OraclePolicy>(
-        backend->arm, backend->goal_waypoints,
-        OracleNoise{config.policy.oracle_noise_translation_mm, config.policy.oracle_noise_rotation_deg,
-                    config.policy.oracle_translation_only},
-        static_cast<std::uint64_t>(config.policy.seed), 256, backend->second_arm ? 5 : 4);
-  }
-#ifdef HAVE_TG_POLICY
-  const std::string dir = resolve_path(config.policy.ensemble_dir);
-  if (!std::filesystem::exists(dir))
-    throw ModelError(config.policy.ensemble_dir +
-                     ": no trained ensemble here (policy.ensemble_dir). Train one with "
-                     "`tissueguard datagen` and `tissueguard train` (see docs/training.md), or "
-                     "point policy.ensemble_dir at an existing ensemble directory.");
-  policy::EnsembleOptions o;
-  o.threads = config.policy.threads;
-  o.device = config.policy.device;
-  o.seed = config.policy.seed;
-  o.batched = config.policy.batched;
-  if (config.policy.kind == "mc_dropout")
-    return policy::load_mc_dropout(dir, config.policy.mc_dropout_rate, config.policy.mc_samples,
-                                   config.policy.seed, o);
-  return policy::load_ensemble(dir, o);
-#else
-  (void)config;
-  throw ModelError("this build has no policy library (LibTorch was not found)");
-#endif
-}
-
 struct Session::Impl {
-  config::AppConfig cfg;
+  ServoSettings servo;
   Backend be;
   std::unique_ptr<Policy> policy;
   SessionOptions opt;
@@ -173,7 +112,7 @@ struct Session::Impl {
   std::deque<PedalSample> pedal_samples;
   std::deque<bool> presence_samples;     // operator-present samples not yet applied, oldest first
   std::optional<bool> operator_present;  // unknown until the first sample
-  PedalGesture acknowledge_pedal, hand_back_pedal;  // set from cfg in the constructor
+  PedalGesture acknowledge_pedal, hand_back_pedal;  // set from servo.surgeon in the constructor
   bool paused{false};
   bool screen_hold{false};  // the console cannot show the state: no autonomous command
 
@@ -185,8 +124,7 @@ struct Session::Impl {
   double last_frame_stamp{-1};
   Eigen::Matrix3Xf goal_full;   // pre-processed goal [m], every kept point (success test)
   Eigen::Matrix3Xf goal_cloud;  // the same, sampled to the network's P points
-  std::vector<Eigen::Matrix3Xf> goal_draws;  // goal_cloud, then the goal's other draws
-  int input_draws() const { return cfg.servo.cloud.input_draws; }
+  std::unique_ptr<StepPipeline> pipeline;  // made once the goal view is known
   Eigen::Matrix3Xf last_full;   // last pre-processed current cloud, every kept point
   Eigen::Matrix3Xf last_cloud;  // ... sampled to P points
   bool teleop_engaged{false};
@@ -225,23 +163,8 @@ struct Session::Impl {
     const std::string kind = line.value("kind", "");
     const double t = line.value("time_s", now());
     const int st = line.value("step", step);
-    auto num = [](const json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
     if (kind == "header") {
       be.supervision->state(to_string(sup.state()), "episode started", step, now());
-    } else if (kind == "step") {
-      hw::SupervisionStep s;
-      s.time_s = t;
-      s.step = st;
-      s.t = line.value("t", 0);
-      s.var_p_mm2 = num(line["var_p_mm2"]);
-      s.var_r_rad = num(line["var_r_rad"]);
-      s.u_p_mm2 = num(line["u_p_mm2"]);
-      s.u_r_rad = num(line["u_r_rad"]);
-      s.threshold_p_mm2 = cfg.servo.meta.position_threshold_mm2;
-      s.threshold_r_rad = cfg.servo.meta.rotation_threshold_rad;
-      s.checked = line["decision"].value("checked", false);
-      s.request = line["decision"].value("request", false);
-      be.supervision->step(s);
     } else if (kind == "transition") {
       const std::string to = line.value("to", "");
       be.supervision->state(to, line.value("reason", ""), st, t);
@@ -257,8 +180,31 @@ struct Session::Impl {
     }
   }
 
+  void write_record(const io::StepRecord& line) {
+    if (be.supervision) {
+      hw::SupervisionStep s;
+      s.time_s = line.time_s;
+      s.step = line.step;
+      s.t = line.t;
+      s.var_p_mm2 = line.var_p_mm2;
+      s.var_r_rad = line.var_r_rad;
+      s.u_p_mm2 = line.u_p_mm2.value_or(std::nan(""));
+      s.u_r_rad = line.u_r_rad.value_or(std::nan(""));
+      s.threshold_p_mm2 = servo.meta.position_threshold_mm2;
+      s.threshold_r_rad = servo.meta.rotation_threshold_rad;
+      s.checked = line.checked;
+      s.request = line.request;
+      be.supervision->step(s);
+    }
+    write_line(io::to_json(line));
+  }
+
   void write_record(const json& line) {
     mirror(line);
+    write_line(line);
+  }
+
+  void write_line(const json& line) {
     if (!record) return;
     try {
       record->write(line);
@@ -398,10 +344,10 @@ struct Session::Impl {
     if (!a.homed)
       return std::string("arm not ready: not homed (home it on the dVRK console); then press r");
     if (!(a.stamp_s > 0)) return std::string("arm state has a zero stamp (invalid)");
-    if (now() - a.stamp_s > cfg.servo.arm_heartbeat_s) {
+    if (now() - a.stamp_s > servo.arm_heartbeat_s) {
       char buf[128];
       std::snprintf(buf, sizeof buf, "arm heartbeat lost: state %.2f s old (limit %.2f s)",
-                    now() - a.stamp_s, cfg.servo.arm_heartbeat_s);
+                    now() - a.stamp_s, servo.arm_heartbeat_s);
       return std::string(buf);
     }
     if (!a.measured.finite()) return std::string("arm pose is not finite");
@@ -432,7 +378,7 @@ struct Session::Impl {
     switch (in) {
       case Input::kAcknowledge: {
         const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
-        if (open && cfg.servo.surgeon.presence_required && operator_present != true) {
+        if (open && servo.surgeon.presence_required && operator_present != true) {
           const std::string why = operator_present ? "the operator is not at the console (head sensor)"
                                                    : "no operator-present signal yet (head sensor)";
           event("acknowledge not counted: " + why + "; the arm stays held");
@@ -514,7 +460,7 @@ struct Session::Impl {
         const auto sampled = cloud::shape_distance(last_cloud, goal_cloud);
         final_distance_sampled_mm = sampled.chamfer_mm;
         final_reference_m = sampled.reference_m;
-        success = final_distance_mm < cfg.servo.success_chamfer_mm;
+        success = final_distance_mm < servo.success_chamfer_mm;
       }
     } catch (const std::exception& e) {
       event(std::string("final distance unavailable: ") + e.what());
@@ -529,7 +475,7 @@ struct Session::Impl {
     char buf[160];
     std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm (threshold %.2f mm)",
                   why.c_str(), success ? (*success ? "success" : "failure") : "unknown",
-                  final_distance_mm, cfg.servo.success_chamfer_mm);
+                  final_distance_mm, servo.success_chamfer_mm);
     event(buf);
     write_record({{"kind", "summary"}, {"summary", io::to_json(summary())}});
     std::lock_guard<std::mutex> lock(mutex);
@@ -547,7 +493,7 @@ struct Session::Impl {
     s.requested_at_step = requested_at_step;
     s.handover = handovers;
     s.success = success;
-    s.success_chamfer_mm = cfg.servo.success_chamfer_mm;
+    s.success_chamfer_mm = servo.success_chamfer_mm;
     s.final_distance_mm = final_distance_mm;
     s.final_distance_sampled_mm = final_distance_sampled_mm;
     s.final_node_distance_mm = final_node_distance_mm;
@@ -565,6 +511,40 @@ struct Session::Impl {
     return s;
   }
 
+  /// The record's step line for a decided outcome (its command is filled in by the caller).
+  io::StepRecord step_record(const StepOutcome& o, const CameraFrame& frame, double read_at_s, double age_s,
+                             long frame_index, double latency_ms, const Pose& measured) const {
+    io::StepRecord r;
+    r.time_s = read_at_s;
+    r.step = step;
+    r.t = o.t;
+    r.state = to_string(sup.state());
+    r.frame_age_s = age_s;
+    r.frame_sequence = frame.sequence;
+    r.frame_index = frame_index;
+    r.frame_stamp_s = frame.stamp_s;
+    const auto& p = o.preprocess;
+    r.points = {p.input_points, p.finite_points, p.cropped_points, p.table_points_removed, p.outliers_removed,
+                p.kept_points};
+    r.members = o.policy.members;
+    r.p_hat_mm = o.estimate.translation_mm;
+    r.r_hat = o.estimate.rotation;
+    r.var_p_mm2 = o.estimate.var_position_mm2;
+    r.var_r_rad = o.estimate.var_rotation_rad;
+    if (o.slope) {
+      r.u_p_mm2 = o.slope->position_mm2;
+      r.u_r_rad = o.slope->rotation_rad;
+    }
+    r.checked = o.decision.checked;
+    r.request = o.decision.request;
+    r.reason = o.decision.reason;
+    const auto& t = o.policy.timings;
+    r.timings_ms = {p.elapsed_ms, t.geometry_ms, t.encoder_ms, t.head_ms, t.total_ms, latency_ms};
+    r.measured = measured;
+    r.grasps_m = o.grasps_m;
+    return r;
+  }
+
   /// Sense and decide on a fresh frame; returns false on a fault (already in HOLD).
   void autonomous_step(const hw::ArmState& arm_state) {
     if (sup.needs_rearm()) {
@@ -578,7 +558,7 @@ struct Session::Impl {
     auto frame = be.camera ? be.camera->latest() : std::nullopt;
     const double t_now = now();
     const FrameVerdict verdict =
-        check_frame(frame ? &*frame : nullptr, t_now, cfg.servo.max_frame_age_s, {last_sequence, last_frame_stamp});
+        check_frame(frame ? &*frame : nullptr, t_now, servo.max_frame_age_s, {last_sequence, last_frame_stamp});
     if (!verdict.ok) {
       transition(E::kFault, verdict.reason);
       return;
@@ -594,89 +574,28 @@ struct Session::Impl {
         return;
       }
     }
-    std::vector<NetworkInput> inputs;  // one per draw of the view; draw 0 is the trained-on sample
-    std::vector<Eigen::Vector3d> grasps;
-    cloud::PreprocessReport rep;
-    try {
-      last_full = cloud::filter_frame(*frame, pre, &rep);
-      last_cloud = cloud::farthest_point_sample(last_full, policy->points());
-      grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
-      // One manipulation channel per autonomous grasp the network takes (bimanual: the
-      // teleoperated left arm is not an input of the single-arm network).
-      const auto wanted = static_cast<std::size_t>(std::max(1, policy->current_channels() - 3));
-      if (grasps.size() > wanted) grasps.resize(wanted);
-      inputs.push_back(cloud::make_network_input(last_cloud, goal_cloud, grasps, pre.manipulation_neighbours));
-      const int n = static_cast<int>(last_full.cols());
-      for (int k = 1; k < input_draws(); ++k)
-        inputs.push_back(cloud::make_network_input(
-            cloud::farthest_point_sample(last_full, policy->points(), cloud::draw_start(n, k, input_draws())),
-            goal_draws[static_cast<std::size_t>(k)], grasps, pre.manipulation_neighbours));
-    } catch (const CloudError& e) {
-      transition(E::kFault, std::string("bad camera cloud: ") + e.what());
+    StepOutcome o = pipeline->run(*frame, be.live_grasps_m ? be.live_grasps_m() : be.grasps_m,
+                                  arm_state.measured, slopes);
+    if (o.view_m.cols() > 0) last_full = o.view_m;
+    if (o.sampled_m.cols() > 0) last_cloud = o.sampled_m;
+    if (!o.decided) {
+      transition(E::kFault, o.reason);
       return;
     }
-    PolicyOutput out;
-    EnsembleEstimate est;
-    try {
-      std::vector<MemberPredictions> draws;
-      for (const auto& input : inputs) {
-        PolicyOutput o = policy->predict(input);
-        draws.push_back(std::move(o.members));
-        if (draws.size() == 1) {
-          out.timings = o.timings;
-        } else {
-          out.timings.geometry_ms += o.timings.geometry_ms;
-          out.timings.encoder_ms += o.timings.encoder_ms;
-          out.timings.head_ms += o.timings.head_ms;
-          out.timings.total_ms += o.timings.total_ms;
-        }
-      }
-      out.members = average_over_draws(draws);
-      est = aggregate(out.members);
-    } catch (const Error& e) {
-      transition(E::kFault, std::string("policy output rejected: ") + e.what());
-      return;
-    }
-    const int t = slopes.steps();
-    auto u = slopes.push(est);
-    Decision d = decide(cfg.servo.meta, t, u);
     const double decided_at = now();
     const double latency_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     last_sequence = frame->sequence;
     last_frame_stamp = frame->stamp_s;
 
-    json members = json::array();
-    for (const auto& m : out.members)
-      members.push_back({{"p_mm", {m.translation_mm.x(), m.translation_mm.y(), m.translation_mm.z()}},
-                         {"R", matrix_json(m.rotation)}});
-    json line = {{"kind", "step"}, {"time_s", t_now}, {"step", step}, {"t", t},
-                 {"state", to_string(sup.state())}, {"frame_age_s", age},
-                 {"frame_sequence", frame->sequence}, {"frame_index", frame_index}, {"frame_stamp_s", frame->stamp_s},
-                 {"points", {{"input", rep.input_points}, {"finite", rep.finite_points},
-                             {"cropped", rep.cropped_points}, {"table_removed", rep.table_points_removed},
-                             {"outliers_removed", rep.outliers_removed}, {"kept", rep.kept_points}}},
-                 {"members", members},
-                 {"p_hat_mm", {est.translation_mm.x(), est.translation_mm.y(), est.translation_mm.z()}},
-                 {"R_hat", matrix_json(est.rotation)},
-                 {"var_p_mm2", est.var_position_mm2}, {"var_r_rad", est.var_rotation_rad},
-                 {"u_p_mm2", u ? json(u->position_mm2) : json(nullptr)},
-                 {"u_r_rad", u ? json(u->rotation_rad) : json(nullptr)},
-                 {"decision", {{"checked", d.checked}, {"request", d.request}, {"reason", d.reason}}},
-                 {"timings_ms", {{"preprocess", rep.elapsed_ms}, {"geometry", out.timings.geometry_ms},
-                                 {"encoder", out.timings.encoder_ms}, {"head", out.timings.head_ms},
-                                 {"policy_total", out.timings.total_ms}, {"decision", latency_ms}}},
-                 {"measured", pose_json(arm_state.measured)}};
-    json grasp_list = json::array();
-    for (const auto& g : grasps) grasp_list.push_back({g.x(), g.y(), g.z()});
-    line["grasps_m"] = grasp_list;
-    if (t == 0 && std::isnan(var0_p_mm2)) {
-      var0_p_mm2 = est.var_position_mm2;
-      var0_r_rad = est.var_rotation_rad;
+    io::StepRecord line = step_record(o, *frame, t_now, age, frame_index, latency_ms, arm_state.measured);
+    if (o.t == 0 && std::isnan(var0_p_mm2)) {
+      var0_p_mm2 = o.estimate.var_position_mm2;
+      var0_r_rad = o.estimate.var_rotation_rad;
     }
-    if (t == 1 && u && std::isnan(u1_p_mm2)) {
-      u1_p_mm2 = u->position_mm2;
-      u1_r_rad = u->rotation_rad;
+    if (o.t == 1 && o.slope && std::isnan(u1_p_mm2)) {
+      u1_p_mm2 = o.slope->position_mm2;
+      u1_r_rad = o.slope->rotation_rad;
     }
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -686,56 +605,52 @@ struct Session::Impl {
       snap.var_rotation_rad = slopes.var_rotation_rad();
       snap.slope_position_mm2.clear();
       snap.slope_rotation_rad.clear();
-      for (const auto& s : slopes.slopes()) {
-        snap.slope_position_mm2.push_back(s.position_mm2);
-        snap.slope_rotation_rad.push_back(s.rotation_rad);
+      for (const auto& u : slopes.slopes()) {
+        snap.slope_position_mm2.push_back(u.position_mm2);
+        snap.slope_rotation_rad.push_back(u.rotation_rad);
       }
       snap.current_cloud_m = last_cloud;
       ++snap.revision;
     }
-    if (d.checked) event(d.reason);
+    if (o.decision.checked) event(o.decision.reason);
 
-    if (d.request) {
-      line["command"] = {{"kind", "hold"}};
-      write_record(line);
-      transition(E::kRequest, "meta-policy: " + d.reason);
-      return;
+    switch (o.action) {
+      case StepAction::kRequest:
+        line.command.kind = "hold";
+        write_record(line);
+        transition(E::kRequest, o.reason);
+        return;
+      case StepAction::kConverged:
+        line.command.kind = "none";
+        line.command.why = "converged";
+        write_record(line);
+        transition(E::kConverged, o.reason);
+        return;
+      case StepAction::kFault:
+        line.command.kind = "hold";
+        write_record(line);
+        transition(E::kFault, o.reason);
+        return;
+      case StepAction::kCommand: break;
     }
-    if (est.translation_mm.norm() < cfg.servo.termination_mm) {
-      line["command"] = {{"kind", "none"}, {"why", "converged"}};
-      write_record(line);
-      char buf[96];
-      std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm",
-                    est.translation_mm.norm(), cfg.servo.termination_mm);
-      transition(E::kConverged, buf);
-      return;
-    }
-    StepPlan plan;
-    try {
-      plan = plan_step(arm_state.measured, est, cfg.servo.limits, cfg.servo.step_gain);
-    } catch (const EnsembleError& e) {
-      line["command"] = {{"kind", "hold"}};
-      write_record(line);
-      transition(E::kFault, std::string("impossible step: ") + e.what());
-      return;
-    }
+    const StepPlan& plan = *o.plan;
     // The gate: AUTONOMOUS, a fresh frame, a decision made on that very frame, and a
     // decision that is itself fresh.
     const double t_cmd = now();
     if (!sup.may_command_autonomously(t_cmd, frame->stamp_s, last_frame_stamp,
-                                      cfg.servo.max_frame_age_s) ||
-        t_cmd - decided_at > cfg.servo.max_decision_age_s) {
-      line["command"] = {{"kind", "hold"}};
+                                      servo.max_frame_age_s) ||
+        t_cmd - decided_at > servo.max_decision_age_s) {
+      line.command.kind = "hold";
       write_record(line);
       transition(E::kFault, "decision too old to act on (frame or decision age over limit)");
       return;
     }
     hw::ArmCommand c;
-    c.kind = cfg.ros.command_topic == "move_cp" && be.kind == "dvrk" ? hw::CommandKind::kMove
-                                                                       : hw::CommandKind::kServo;
+    c.kind = be.steps_as_moves ? hw::CommandKind::kMove : hw::CommandKind::kServo;
     c.goal = plan.goal;
-    line["command"] = {{"kind", c.kind == hw::CommandKind::kMove ? "move" : "servo"},
-                       {"goal", pose_json(plan.goal)}, {"note", plan.note}};
+    line.command.kind = c.kind == hw::CommandKind::kMove ? "move" : "servo";
+    line.command.goal = plan.goal;
+    line.command.note = plan.note;
     write_record(line);  // recorded before it is sent: a crash never hides a command
     if (sup.state() != S::kAutonomous) return;  // the record failed: now in HOLD
     try {
@@ -757,8 +672,8 @@ struct Session::Impl {
     ++step;
     if (be.fast && be.settle) be.settle(10.0);
     autonomous_motion = false;
-    if (step >= cfg.servo.max_steps)
-      transition(E::kStepLimit, "step limit " + std::to_string(cfg.servo.max_steps) + " reached");
+    if (step >= servo.max_steps)
+      transition(E::kStepLimit, "step limit " + std::to_string(servo.max_steps) + " reached");
   }
 
   void teleop_tick(const hw::ArmState& arm_state) {
@@ -766,7 +681,7 @@ struct Session::Impl {
       if (be.arm->set_teleop(true)) {
         teleop_engaged = true;
         event(std::string("teleoperation engaged: ") + (teleop ? teleop->describe() : "none"));
-      } else if (now() - teleop_requested_at > cfg.servo.handover_timeout_s) {
+      } else if (now() - teleop_requested_at > servo.handover_timeout_s) {
         transition(E::kFault, "hand-over to teleoperation timed out");
         return;
       } else {
@@ -787,10 +702,10 @@ struct Session::Impl {
         return;
       }
       write_record({{"kind", "teleop"}, {"time_s", now()}, {"step", step},
-                    {"source", teleop->describe()}, {"goal", pose_json(*goal)}});
+                    {"source", teleop->describe()}, {"goal", io::to_json(*goal)}});
       if (be.fast && be.settle) be.settle(10.0);
     } else if (be.fast && be.advance) {
-      be.advance(1.0 / cfg.servo.rate_hz);
+      be.advance(1.0 / servo.rate_hz);
     }
     if (teleop->finished()) transition(E::kFinished, teleop->describe() + " finished the task");
   }
@@ -815,7 +730,7 @@ struct Session::Impl {
     if (finished) return false;
     // Real-time simulation: the world runs one control period per tick (the camera streams
     // at its own rate inside); fast mode advances only through settle() and idle ticks.
-    if (!be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+    if (!be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
     apply_pedals_and_presence();
     apply_inputs();
     bool is_paused;
@@ -831,7 +746,7 @@ struct Session::Impl {
     switch (sup.state()) {
       case S::kAutonomous:
         if (is_paused) {
-          if (be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+          if (be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
           break;
         }
         autonomous_step(a);
@@ -840,7 +755,7 @@ struct Session::Impl {
       case S::kRequested:
       case S::kHold:
         hold_arm();
-        if (be.fast && be.advance) be.advance(1.0 / cfg.servo.rate_hz);
+        if (be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
         break;
       case S::kDone: break;
     }
@@ -861,7 +776,7 @@ struct Session::Impl {
     snap.state_reason = sup.reason();
     snap.state_since_s = sup.entered_at_s();
     snap.step = step;
-    snap.meta = cfg.servo.meta;
+    snap.meta = servo.meta;
     snap.tool_tips_m.clear();
     snap.tool_tips_m.push_back(a.measured.position_m);
     if (be.second_arm) snap.tool_tips_m.push_back(be.second_arm->state().measured.position_m);
@@ -875,19 +790,19 @@ struct Session::Impl {
   }
 };
 
-Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Policy> policy,
+Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy> policy,
                  SessionOptions options)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
-  m.cfg = std::move(config);
+  m.servo = std::move(settings);
   m.be = std::move(backend);
   m.policy = std::move(policy);
   m.opt = std::move(options);
   if (!m.be.arm || !m.be.camera) throw HardwareError("backend has no arm or no camera");
   if (!m.policy) throw ModelError("session started without a policy");
-  m.pre = preprocess_options(m.cfg.servo.cloud);
-  m.acknowledge_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
-  m.hand_back_pedal = PedalGesture(m.cfg.servo.surgeon.pedal);
+  m.pre = preprocess_options(m.servo.cloud);
+  m.acknowledge_pedal = PedalGesture(m.servo.surgeon.pedal);
+  m.hand_back_pedal = PedalGesture(m.servo.surgeon.pedal);
   if (m.be.goal_preprocessed) {
     // A captured goal is the pre-processed view already: a second table fit would take the
     // tissue's own top for the table.
@@ -899,12 +814,8 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   } else {
     m.goal_full = cloud::filter_frame(m.be.goal, m.pre);
   }
-  m.goal_cloud = cloud::farthest_point_sample(m.goal_full, m.policy->points());
-  m.goal_draws = {m.goal_cloud};
-  for (int k = 1; k < m.input_draws(); ++k)
-    m.goal_draws.push_back(cloud::farthest_point_sample(
-        m.goal_full, m.policy->points(),
-        cloud::draw_start(static_cast<int>(m.goal_full.cols()), k, m.input_draws())));
+  m.pipeline = std::make_unique<StepPipeline>(*m.policy, m.servo, m.goal_full);
+  m.goal_cloud = m.pipeline->goal_sample();
   if (m.be.goal_frame_again) {
     // The floor of the success measure: two captures of the same settled goal state.
     const Eigen::Matrix3Xf again = cloud::filter_frame(m.be.goal_frame_again(), m.pre);
@@ -917,7 +828,7 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   m.record_path = (std::filesystem::path(m.opt.run_dir) / "episode.jsonl").string();
   m.record = std::make_unique<io::EpisodeRecordWriter>(m.record_path);
   io::EpisodeHeader h;
-  h.config_file = m.cfg.source_file;
+  h.config_file = m.opt.config_file;
   h.backend = m.be.kind;
   h.backend_description = m.be.description;
   h.scenario = m.opt.scenario_name;
@@ -925,17 +836,17 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   h.policy = m.policy->describe();
   h.points = m.policy->points();
   h.members = m.policy->members();
-  h.meta_requests = to_string(m.cfg.servo.meta.requests);
-  h.meta_mode = to_string(m.cfg.servo.meta.mode);
-  h.position_threshold_mm2 = m.cfg.servo.meta.position_threshold_mm2;
-  h.rotation_threshold_rad = m.cfg.servo.meta.rotation_threshold_rad;
-  h.max_translation_m = m.cfg.servo.limits.max_translation_m;
-  h.max_rotation_rad = m.cfg.servo.limits.max_rotation_rad;
-  h.max_steps = m.cfg.servo.max_steps;
-  h.termination_mm = m.cfg.servo.termination_mm;
-  h.step_gain = m.cfg.servo.step_gain;
-  h.input_draws = m.cfg.servo.cloud.input_draws;
-  h.success_chamfer_mm = m.cfg.servo.success_chamfer_mm;
+  h.meta_requests = to_string(m.servo.meta.requests);
+  h.meta_mode = to_string(m.servo.meta.mode);
+  h.position_threshold_mm2 = m.servo.meta.position_threshold_mm2;
+  h.rotation_threshold_rad = m.servo.meta.rotation_threshold_rad;
+  h.max_translation_m = m.servo.limits.max_translation_m;
+  h.max_rotation_rad = m.servo.limits.max_rotation_rad;
+  h.max_steps = m.servo.max_steps;
+  h.termination_mm = m.servo.termination_mm;
+  h.step_gain = m.servo.step_gain;
+  h.input_draws = m.servo.cloud.input_draws;
+  h.success_chamfer_mm = m.servo.success_chamfer_mm;
   h.goal_file = m.be.goal_file;
   h.goal_captured_at = m.be.goal_captured_at;
   const json header = io::to_json(h);
@@ -960,8 +871,8 @@ Session::Session(config::AppConfig config, Backend backend, std::unique_ptr<Poli
   m.snap.scenario = m.opt.scenario_name;
   m.snap.policy = m.policy->describe();
   m.snap.simulated_backend = m.be.simulated;
-  m.snap.presence_required = m.cfg.servo.surgeon.presence_required;
-  m.snap.meta = m.cfg.servo.meta;
+  m.snap.presence_required = m.servo.surgeon.presence_required;
+  m.snap.meta = m.servo.meta;
   m.snap.record_path = m.record_path;
 }
 
@@ -983,7 +894,7 @@ void Session::start() {
   if (impl_->running.exchange(true)) return;
   impl_->thread = std::thread([this] {
     Impl& m = *impl_;
-    const auto period = std::chrono::duration<double>(1.0 / m.cfg.servo.rate_hz);
+    const auto period = std::chrono::duration<double>(1.0 / m.servo.rate_hz);
     while (m.running) {
       const auto t0 = std::chrono::steady_clock::now();
       bool more = true;
@@ -1094,15 +1005,6 @@ bool Session::finished() const { return impl_->finished; }
 const std::string& Session::record_path() const { return impl_->record_path; }
 double Session::now_s() const { return impl_->now(); }
 
-std::unique_ptr<Session> open_session(const config::AppConfig& cfg, Backend be, const SessionOptions& so) {
-  auto policy = load_configured_policy(cfg, &be);
-  return std::make_unique<Session>(cfg, std::move(be), std::move(policy), so);
-}
-
-std::unique_ptr<Session> open_session(const config::AppConfig& cfg, const SessionOptions& so) {
-  return open_session(cfg, make_backend(cfg, so.backend), so);
-}
-
 void SurgeonDriver::before_tick(Session& session) {
   const double now = session.now_s();
   const SupervisorState st = session.state();
@@ -1121,4 +1023,4 @@ void SurgeonDriver::before_tick(Session& session) {
   }
 }
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop

@@ -1,4 +1,4 @@
-#include "tissueguard/hw/arm.h"
+#include "tissueguard/core/arm.h"
 
 namespace tissueguard::hw {
 

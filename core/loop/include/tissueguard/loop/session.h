@@ -14,18 +14,18 @@
 #include <thread>
 #include <vector>
 
-#include "tissueguard/config/app_config.h"
 #include "tissueguard/core/meta_policy.h"
 #include "tissueguard/core/policy.h"
 #include "tissueguard/core/supervisor.h"
 #include "tissueguard/io/episode_schema.h"
-#include "tissueguard/ui/backend.h"
+#include "tissueguard/loop/backend.h"
+#include "tissueguard/loop/servo_settings.h"
 
 namespace tissueguard::cloud {
-struct PreprocessOptions;  // cloud/preprocess.h (tg_cloud, a private dependency of tg_ui)
+struct PreprocessOptions;  // cloud/preprocess.h
 }
 
-namespace tissueguard::ui {
+namespace tissueguard::loop {
 
 /// A consistent copy of everything the screen shows.
 struct SessionSnapshot {
@@ -63,6 +63,7 @@ struct SessionSnapshot {
 
 struct SessionOptions {
   std::string run_dir;               ///< where the episode record goes (created)
+  std::string config_file;           ///< the configuration the settings came from, for the record
   std::string scenario_name;
   BackendOptions backend;
   bool keyboard_teleop{true};        ///< console: the surgeon jogs; headless: the simulated surgeon drives
@@ -73,7 +74,9 @@ enum class PedalAction { kAcknowledge, kHandBack };
 
 class Session {
  public:
-  Session(config::AppConfig config, Backend backend, std::unique_ptr<Policy> policy,
+  /// @throw HardwareError without an arm or camera, ModelError without a policy, CloudError
+  /// on a goal view the pre-processing rejects, FormatError when the record cannot be opened.
+  Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy> policy,
           SessionOptions options);
   ~Session();
   Session(const Session&) = delete;
@@ -130,14 +133,6 @@ class Session {
   std::unique_ptr<Impl> impl_;
 };
 
-/// The one way to start a session: the configured policy on `backend` (or on the backend
-/// the config names, made from options.backend). The console, headless, soak and eval use it.
-/// @throw ConfigError, ModelError, HardwareError as make_backend, load_configured_policy and
-/// the Session constructor do.
-std::unique_ptr<Session> open_session(const config::AppConfig& config, Backend backend,
-                                      const SessionOptions& options);
-std::unique_ptr<Session> open_session(const config::AppConfig& config, const SessionOptions& options);
-
 /// The simulated surgeon at the console, for the runs without a person (headless, soak,
 /// eval): answers a request after a reaction time and, when asked to, hands the arm back
 /// after driving it for a while. Call before_tick() before every Session::tick().
@@ -161,16 +156,7 @@ class SurgeonDriver {
   int steps_at_first_request_{-1};
 };
 
-/// Loads the configured policy (ensemble or MC dropout); throws ModelError with a clear
-/// message when the shipped ensemble is missing.
-std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
-                                               const Backend* backend = nullptr);
-
 /// The pre-processing of the servo loop, from its settings (goal capture uses the same).
-cloud::PreprocessOptions preprocess_options(const config::CloudSettings& settings);
+cloud::PreprocessOptions preprocess_options(const CloudSettings& settings);
 
-/// Resolves a path from the config relative to the source tree when it is not absolute
-/// and does not exist relative to the working directory.
-std::string resolve_path(const std::string& path);
-
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::loop

@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "tissueguard/core/policy.h"
-#include "tissueguard/hw/arm.h"
+#include "tissueguard/core/arm.h"
 
-namespace tissueguard::ui {
+namespace tissueguard::run {
 
 struct OracleNoise {
   double translation_mm{0};  ///< per-axis standard deviation of the translation [mm]
@@ -44,4 +44,4 @@ class OraclePolicy : public Policy {
   std::size_t index_{0};  // the waypoint being driven to
 };
 
-}  // namespace tissueguard::ui
+}  // namespace tissueguard::run

@@ -1,0 +1,91 @@
+#include "tissueguard/loop/step_pipeline.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/loop/session.h"
+
+namespace tissueguard::loop {
+
+StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo, const Eigen::Matrix3Xf& goal_m)
+    : policy_(policy), servo_(servo), pre_(preprocess_options(servo.cloud)) {
+  const int draws = servo.cloud.input_draws;
+  const int n = static_cast<int>(goal_m.cols());
+  for (int k = 0; k < draws; ++k)
+    goal_draws_.push_back(cloud::farthest_point_sample(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
+}
+
+StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m, const Pose& measured,
+                              SlopeTracker& slopes) {
+  StepOutcome o;
+  const int draws = servo_.cloud.input_draws;
+  std::vector<NetworkInput> inputs;  // one per draw; draw 0 is the sample the network was trained on
+  try {
+    o.view_m = cloud::filter_frame(frame, pre_, &o.preprocess);
+    o.sampled_m = cloud::farthest_point_sample(o.view_m, policy_.points());
+    // One manipulation channel per autonomous grasp the network takes (bimanual: the
+    // teleoperated left arm is not an input of the single-arm network).
+    const auto wanted = static_cast<std::size_t>(std::max(1, policy_.current_channels() - 3));
+    if (grasps_m.size() > wanted) grasps_m.resize(wanted);
+    o.grasps_m = grasps_m;
+    const int k_neighbours = pre_.manipulation_neighbours;
+    inputs.push_back(cloud::make_network_input(o.sampled_m, goal_draws_.front(), grasps_m, k_neighbours));
+    const int n = static_cast<int>(o.view_m.cols());
+    for (int k = 1; k < draws; ++k)
+      inputs.push_back(cloud::make_network_input(
+          cloud::farthest_point_sample(o.view_m, policy_.points(), cloud::draw_start(n, k, draws)),
+          goal_draws_[static_cast<std::size_t>(k)], grasps_m, k_neighbours));
+  } catch (const CloudError& e) {
+    o.reason = std::string("bad camera cloud: ") + e.what();
+    return o;
+  }
+  try {
+    std::vector<MemberPredictions> per_draw;
+    for (const auto& input : inputs) {
+      PolicyOutput p = policy_.predict(input);
+      per_draw.push_back(std::move(p.members));
+      if (per_draw.size() == 1) {
+        o.policy.timings = p.timings;
+      } else {
+        o.policy.timings.geometry_ms += p.timings.geometry_ms;
+        o.policy.timings.encoder_ms += p.timings.encoder_ms;
+        o.policy.timings.head_ms += p.timings.head_ms;
+        o.policy.timings.total_ms += p.timings.total_ms;
+      }
+    }
+    o.policy.members = average_over_draws(per_draw);
+    o.estimate = aggregate(o.policy.members);
+  } catch (const Error& e) {
+    o.reason = std::string("policy output rejected: ") + e.what();
+    return o;
+  }
+  o.decided = true;
+  o.t = slopes.steps();
+  o.slope = slopes.push(o.estimate);
+  o.decision = decide(servo_.meta, o.t, o.slope);
+  if (o.decision.request) {
+    o.action = StepAction::kRequest;
+    o.reason = "meta-policy: " + o.decision.reason;
+    return o;
+  }
+  if (o.estimate.translation_mm.norm() < servo_.termination_mm) {
+    o.action = StepAction::kConverged;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm", o.estimate.translation_mm.norm(),
+                  servo_.termination_mm);
+    o.reason = buf;
+    return o;
+  }
+  try {
+    o.plan = plan_step(measured, o.estimate, servo_.limits, servo_.step_gain);
+  } catch (const EnsembleError& e) {
+    o.action = StepAction::kFault;
+    o.reason = std::string("impossible step: ") + e.what();
+    return o;
+  }
+  o.action = StepAction::kCommand;
+  return o;
+}
+
+}  // namespace tissueguard::loop

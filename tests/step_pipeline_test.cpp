@@ -1,0 +1,144 @@
+// The loop's sense-and-decide pipeline (loop/step_pipeline.h) on its own: a synthetic frame
+// and a scripted policy, no arm, no record, no supervisor.
+#include "tissueguard/loop/step_pipeline.h"
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <string>
+
+#include "tissueguard/core/error.h"
+
+using namespace tissueguard;
+
+namespace {
+
+// A 6 x 6 cm grid at z = 2 cm (the session test's frame).
+CameraFrame grid_frame() {
+  CameraFrame f;
+  f.points_m.resize(3, 40 * 40);
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j)
+      f.points_m.col(i * 40 + j) = Eigen::Vector3f(-0.03f + 0.0015f * i, -0.03f + 0.0015f * j, 0.02f);
+  f.stamp_s = 1.0;
+  f.sequence = 1;
+  return f;
+}
+
+/// Three members around `action_mm`, spread `spread` mm along x; counts its calls and
+/// remembers the first point of every input it saw.
+class ScriptedPolicy : public Policy {
+ public:
+  Eigen::Vector3d action_mm{3, 0, 0};
+  double spread{1.0};
+  bool nan_member{false};
+  int calls{0};
+  std::vector<Eigen::Vector3f> first_points;
+  int points() const override { return 64; }
+  int current_channels() const override { return 4; }
+  int members() const override { return 3; }
+  PolicyOutput predict(const NetworkInput& in) override {
+    ++calls;
+    first_points.emplace_back(in.current.col(0).head<3>());
+    PolicyOutput out;
+    for (int i = -1; i <= 1; ++i)
+      out.members.push_back({action_mm + Eigen::Vector3d(spread * i + calls, 0, 0), Eigen::Matrix3d::Identity()});
+    if (nan_member) out.members[1].translation_mm.y() = NAN;
+    return out;
+  }
+  std::string describe() const override { return "scripted"; }
+};
+
+struct Rig {
+  ScriptedPolicy policy;
+  loop::ServoSettings servo;
+  SlopeTracker slopes;
+  Pose measured;
+  Rig() {
+    servo.cloud.remove_table_plane = false;
+    servo.cloud.min_valid_points = 100;
+    measured.position_m = {0, 0, 0.05};
+  }
+  loop::StepOutcome run(const CameraFrame& f = grid_frame()) {
+    loop::StepPipeline p(policy, servo, grid_frame().points_m);
+    return p.run(f, {Eigen::Vector3d(0, 0, 0.02)}, measured, slopes);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("a frame far from the goal becomes a planned command with its record fields") {
+  Rig r;
+  const loop::StepOutcome o = r.run();
+  CHECK(o.action == loop::StepAction::kCommand);
+  CHECK(o.decided);
+  CHECK(o.t == 0);
+  CHECK_FALSE(o.slope.has_value());
+  CHECK(o.preprocess.kept_points == o.view_m.cols());
+  CHECK(o.preprocess.kept_points > 1000);
+  CHECK(o.sampled_m.cols() == 64);
+  REQUIRE(o.plan.has_value());
+  CHECK(o.estimate.translation_mm.x() == doctest::Approx(4.0));  // 3 + the first call's offset
+  CHECK(o.plan->applied_translation_m.x() == doctest::Approx(0.004));
+  CHECK(r.slopes.steps() == 1);
+}
+
+TEST_CASE("several draws average each member over its samples and the step gain scales the plan") {
+  Rig r;
+  r.servo.cloud.input_draws = 3;
+  r.servo.step_gain = 0.5;
+  const loop::StepOutcome o = r.run();
+  CHECK(r.policy.calls == 3);
+  REQUIRE(r.policy.first_points.size() == 3);
+  CHECK(r.policy.first_points[0] != r.policy.first_points[1]);  // other start points, other samples
+  // Calls 1, 2, 3 add 1, 2, 3 mm: the mean member 0 is 3 - 1 + 2 = 4 mm, the mean action 5 mm.
+  CHECK(o.policy.members[0].translation_mm.x() == doctest::Approx(4.0));
+  CHECK(o.estimate.translation_mm.x() == doctest::Approx(5.0));
+  REQUIRE(o.plan.has_value());
+  CHECK(o.plan->applied_translation_m.x() == doctest::Approx(0.0025));
+}
+
+TEST_CASE("a small action stops on the rule and a request outranks it") {
+  Rig r;
+  r.policy.action_mm = {-1.0, 0, 0};  // with the first call's +1 mm: zero
+  r.servo.termination_mm = 0.5;
+  const loop::StepOutcome stop = r.run();
+  CHECK(stop.action == loop::StepAction::kConverged);
+  CHECK(stop.reason.find("converged") == 0);
+  CHECK_FALSE(stop.plan.has_value());
+
+  Rig q;
+  q.policy.action_mm = {-1.0, 0, 0};
+  q.servo.termination_mm = 0.5;
+  q.servo.meta.steps = CheckSteps::kEvery;
+  q.servo.meta.requests = RequestRule::kAlways;
+  q.run();  // t = 0 has no slope to check
+  const loop::StepOutcome asked = q.run();
+  CHECK(asked.t == 1);
+  CHECK(asked.action == loop::StepAction::kRequest);
+  CHECK(asked.reason.find("meta-policy: ") == 0);
+}
+
+TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with their reasons") {
+  Rig r;
+  CameraFrame nan = grid_frame();
+  nan.points_m.setConstant(NAN);
+  const loop::StepOutcome cloud = r.run(nan);
+  CHECK(cloud.action == loop::StepAction::kFault);
+  CHECK_FALSE(cloud.decided);
+  CHECK(cloud.reason.find("bad camera cloud: ") == 0);
+  CHECK(r.slopes.steps() == 0);  // nothing was decided, so u(t) did not move
+
+  Rig p;
+  p.policy.nan_member = true;
+  const loop::StepOutcome rejected = p.run();
+  CHECK_FALSE(rejected.decided);
+  CHECK(rejected.reason.find("policy output rejected: ") == 0);
+
+  Rig far;
+  far.measured.position_m = {1.0, 0, 0.05};  // a metre outside the workspace
+  const loop::StepOutcome impossible = far.run();
+  CHECK(impossible.decided);
+  CHECK(impossible.action == loop::StepAction::kFault);
+  CHECK(impossible.reason.find("impossible step: ") == 0);
+}
