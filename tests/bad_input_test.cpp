@@ -364,6 +364,15 @@ std::vector<Case> cases() {
                "train --data {D}/data --out {D}/ens2 --members 1",
                2,
                {"{D}/ens2", "not empty"}});
+  c.push_back({"a trial row without its kind (ensemble or MC dropout) names the file and the trial",
+               {{"run/trials.jsonl",
+                 "{\"group\":\"calibration-in\",\"calibration\":true,\"scenario\":\"s.yaml\",\"seed\":1,"
+                 "\"alone_success\":true}\n"},
+                {"run/summary.json", "{}\n"}},
+               nullptr,
+               "calibrate --trials {D}/run --out {D}/t.yaml",
+               2,
+               {"{D}/run/trials.jsonl", "trial 1", "kind"}});
   c.push_back({"eval --rescore into its own run is refused",
                {{"run/summary.json", "{}\n"}, {"t.yaml", "{}\n"}},
                nullptr,

@@ -20,10 +20,11 @@
 #include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/geometry.h"
-#include "tissueguard/policy/trainer.h"
+#include "tissueguard/train/trainer.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;
+using namespace tissueguard::train;
 
 namespace {
 

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "fused.h"
-#include "network.h"
+#include "tissueguard/policy/torch_network.h"
 #include "policy_test_support.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/model_file.h"

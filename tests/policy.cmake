@@ -2,7 +2,7 @@
 # fused_encoders includes torch headers (it checks an internal kernel against the LibTorch
 # path at float64). Label `torch` for selecting them.
 if(TARGET tg_policy)
-  tg_test(deformernet LIBS tg_policy tg_io LABELS torch TIMEOUT 300)
+  tg_test(deformernet LIBS tg_policy tg_train tg_io LABELS torch TIMEOUT 300)
   tg_test(model_file LIBS tg_policy LABELS torch TIMEOUT 120)
   tg_test(torchscript_import LIBS tg_policy LABELS torch TIMEOUT 300)
   find_package(Torch REQUIRED)

@@ -1,7 +1,8 @@
-# tg_policy: DeformerNet (LibTorch), the batched ensemble, MC dropout, model files and the
-# trainer. Torch stays inside src/network.cpp, src/trainer.cpp and src/policy.cpp (each
+# tg_policy: DeformerNet (LibTorch), the batched ensemble, MC dropout and model files (the
+# trainer is app/train's). Torch stays inside src/network.cpp and src/policy.cpp (each
 # #include <torch/torch.h> costs ~15 s and ~1.2 GB to compile); the public headers in
-# include/tissueguard/policy/ are torch-free so that callers compile fast.
+# include/tissueguard/policy/ are torch-free (but torch_network.h, see tg_policy_torch) so that
+# callers compile fast.
 find_package(Torch REQUIRED)
 find_package(yaml-cpp REQUIRED)
 # at::parallel_for is inline (ATen/ParallelOpenMP.h): without -fopenmp here its
@@ -17,7 +18,6 @@ add_library(tg_policy
   src/network.cpp
   src/fused.cpp
   src/policy.cpp
-  src/trainer.cpp
   src/state_dict.cpp
 )
 target_include_directories(tg_policy PUBLIC include PRIVATE src)
@@ -33,3 +33,9 @@ set_source_files_properties(src/geometry.cpp PROPERTIES COMPILE_OPTIONS
 # -Wno-psabi: its vector helpers are always inlined, so no vector crosses a call boundary.
 set_source_files_properties(src/fused.cpp PROPERTIES COMPILE_OPTIONS
                             "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
+
+# The torch-level network (policy/torch_network.h) for code that trains it: torch's headers
+# as system headers and its libraries.
+add_library(tg_policy_torch INTERFACE)
+target_include_directories(tg_policy_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(tg_policy_torch INTERFACE tg_policy ${TORCH_LIBRARIES})

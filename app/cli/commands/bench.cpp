@@ -21,7 +21,7 @@
 #include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"
-#include "tissueguard/policy/trainer.h"
+#include "tissueguard/train/trainer.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -76,7 +76,7 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
           static_cast<std::uint64_t>(i), rng));
     w.flush();
   }
-  policy::TrainOptions o;
+  train::TrainOptions o;
   o.data = (root / "data").string();
   o.out = (root / "ensemble").string();
   o.members = members;
@@ -87,13 +87,13 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   o.hp.validation_fraction = 0.1;
   double rate = 0;
   std::size_t steps = 0;
-  o.progress = [&](const policy::TrainProgress& p) {
+  o.progress = [&](const train::TrainProgress& p) {
     if (!p.epoch_done) {
       rate = p.member_samples_per_s;
       steps = p.step;
     }
   };
-  const policy::TrainReport r = policy::train_ensemble(o);
+  const train::TrainReport r = train::train_ensemble(o);
   return {{"members", members}, {"train_samples", r.train_samples}, {"batch", batch}, {"steps", steps},
           {"member_samples_per_s", rate}};
 }

@@ -12,7 +12,7 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/policy/runtime.h"
-#include "tissueguard/policy/trainer.h"
+#include "tissueguard/train/trainer.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -52,7 +52,7 @@ int run(Args& args) {
   // reference's numbers (the same values config/default.yaml documents).
   config::PolicySettings ps;
   if (auto cfg = args.get("config")) ps = config::load_app_config(*cfg).policy;
-  policy::TrainOptions o;
+  train::TrainOptions o;
   o.hp.epochs = ps.train.epochs;
   o.hp.batch = ps.train.batch;
   o.hp.learning_rate = ps.train.learning_rate;
@@ -91,7 +91,7 @@ int run(Args& args) {
   if (!o.resume && !force) io::claim_output_dir(o.out, "--out", {o.data});
 
   const bool tty = isatty(STDERR_FILENO);
-  o.progress = [&](const policy::TrainProgress& p) {
+  o.progress = [&](const train::TrainProgress& p) {
     if (quiet) return;
     if (!p.epoch_done && !tty && p.step != p.steps) return;  // logs: one line per epoch
     const int width = 24;
@@ -122,7 +122,7 @@ int run(Args& args) {
       std::cerr << "\r\x1b[K" << line.str() << std::flush;
     }
   };
-  const auto r = policy::train_ensemble(o);
+  const auto r = train::train_ensemble(o);
   std::cout << "trained " << o.members << " " << o.arch.name << " members on " << r.train_samples
             << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds) << " -> " << o.out
             << "\n";

@@ -5,13 +5,13 @@
 
 #include "command.h"
 #include "tissueguard/policy/runtime.h"
-#include "tissueguard/policy/trainer.h"
+#include "tissueguard/train/trainer.h"
 
 namespace tissueguard::cli {
 namespace {
 
 int run(Args& args) {
-  policy::ValidateOptions o;
+  train::ValidateOptions o;
   o.data = args.require("data");
   o.ensemble = args.require("ensemble");
   o.seed = args.get_int("seed", o.seed, {0, 4294967295L});
@@ -22,7 +22,7 @@ int run(Args& args) {
   args.finish();
   if (const std::string why = policy::device_problem(o.device); !why.empty())
     throw UsageError("flag --device: " + why);
-  const auto r = policy::validate_ensemble(o);
+  const auto r = train::validate_ensemble(o);
   const auto& v = r.validation;
   char buf[256];
   std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());

@@ -64,8 +64,7 @@ json to_json(const TrialResult& r) {
 TrialResult from_json(const json& j) {
   TrialResult r;
   r.group = j.at("group");
-  // Runs from before the kind field carried the MC-dropout flag in the group name.
-  r.kind = j.value("kind", r.group.find("MC dropout") != std::string::npos ? "mc_dropout" : "ensemble");
+  r.kind = j.at("kind");  // ensemble | mc_dropout: an explicit field, never read from the group's name
   r.calibration = j.value("calibration", false);
   r.scenario = j.at("scenario");
   r.seed = j.at("seed");

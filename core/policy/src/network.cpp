@@ -1,4 +1,4 @@
-#include "network.h"
+#include "tissueguard/policy/torch_network.h"
 
 #include <chrono>
 #include <cmath>

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "fused.h"
-#include "network.h"
+#include "tissueguard/policy/torch_network.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"

@@ -9,7 +9,10 @@
 #include "tissueguard/policy/architecture.h"
 #include "tissueguard/policy/model_file.h"
 
-namespace tissueguard::policy {
+namespace tissueguard::train {
+
+using policy::Architecture;
+using policy::ManifestValidation;
 
 /// The training numbers, in one place. Defaults are the reference's (deformernet_core).
 struct Hyperparameters {
@@ -87,4 +90,4 @@ ValidateReport validate_ensemble(const ValidateOptions& o);
 /// Throws FormatError for a bad dataset, ModelError for a bad checkpoint or output.
 TrainReport train_ensemble(const TrainOptions& o);
 
-}  // namespace tissueguard::policy
+}  // namespace tissueguard::train

@@ -18,14 +18,16 @@
 #include <sstream>
 #include <thread>
 
-#include "network.h"
+#include "tissueguard/policy/torch_network.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/model_file.h"
 #include "tissueguard/policy/runtime.h"
-#include "tissueguard/policy/trainer.h"
+#include "tissueguard/train/trainer.h"
 
-namespace tissueguard::policy {
+namespace tissueguard::train {
+
+using namespace policy;
 
 namespace fs = std::filesystem;
 using torch::Tensor;
@@ -478,4 +480,4 @@ TrainReport train_ensemble(const TrainOptions& o) {
   return report;
 }
 
-}  // namespace tissueguard::policy
+}  // namespace tissueguard::train

@@ -1,7 +1,9 @@
 #pragma once
-// Internal (torch) side of DeformerNet: the network written as functions over the stacked
+// The LibTorch side of DeformerNet: the network written as functions over the stacked
 // parameters of M members, so that one call evaluates a whole ensemble as batched matrix
-// products. A single member is M = 1. Used by policy.cpp and trainer.cpp only.
+// products. A single member is M = 1. For code that trains or differentiates the network
+// (the inference policy and app/train's trainer); it includes <torch/torch.h>, so it is
+// reached only through the tg_policy_torch target. Every other header here is torch-free.
 #include <torch/torch.h>
 
 #include <map>
