@@ -147,6 +147,16 @@ struct Session::Impl {
 
   double now() const { return be.now_s ? be.now_s() : 0.0; }
 
+  // How the world advances. Fast mode: only through the loop (a frame is taken on demand,
+  // the tissue settles after each motion, an idle tick runs one period). Real time: the
+  // world runs one period per tick and the camera streams on its own.
+  double period_s() const { return 1.0 / servo.rate_hz; }
+  void world_tick_started() { if (!be.fast && be.advance) be.advance(period_s()); }
+  void world_before_sensing() { if (be.fast && be.camera) be.camera->trigger(); }
+  void world_after_motion() { if (be.fast && be.settle) be.settle(10.0); }
+  void world_idle() { if (be.fast && be.advance) be.advance(period_s()); }
+
+
   void event(const std::string& text) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "%8.2f s  step %2d  ", now(), step);
@@ -435,7 +445,7 @@ struct Session::Impl {
     // kept point of it and of the goal (a sample of each would measure the sampling too).
     // The judged frame goes on record, so that the outcome can be recomputed and replayed.
     try {
-      if (be.camera && be.fast) be.camera->trigger();
+      world_before_sensing();
       if (be.camera) be.camera->read();
       auto f = be.camera ? be.camera->latest() : std::nullopt;
       if (f && f->sequence != last_sequence) {
@@ -511,6 +521,23 @@ struct Session::Impl {
     return s;
   }
 
+  /// The screen's copy of a decision: the frame's age, the latency, Var and u(t) so far.
+  void publish_decision(double age_s, double latency_ms) {
+    std::lock_guard<std::mutex> lock(mutex);
+    snap.frame_age_s = age_s;
+    snap.decision_latency_ms = latency_ms;
+    snap.var_position_mm2 = slopes.var_position_mm2();
+    snap.var_rotation_rad = slopes.var_rotation_rad();
+    snap.slope_position_mm2.clear();
+    snap.slope_rotation_rad.clear();
+    for (const auto& u : slopes.slopes()) {
+      snap.slope_position_mm2.push_back(u.position_mm2);
+      snap.slope_rotation_rad.push_back(u.rotation_rad);
+    }
+    snap.current_cloud_m = last_cloud;
+    ++snap.revision;
+  }
+
   /// The record's step line for a decided outcome (its command is filled in by the caller).
   io::StepRecord step_record(const StepOutcome& o, const CameraFrame& frame, double read_at_s, double age_s,
                              long frame_index, double latency_ms, const Pose& measured) const {
@@ -553,7 +580,7 @@ struct Session::Impl {
       event("meta-policy re-armed: u(t) restarts at t = 0 on the next frame");
     }
     const auto t0 = std::chrono::steady_clock::now();
-    if (be.fast && be.camera) be.camera->trigger();
+    world_before_sensing();
     if (be.camera) be.camera->read();
     auto frame = be.camera ? be.camera->latest() : std::nullopt;
     const double t_now = now();
@@ -597,21 +624,7 @@ struct Session::Impl {
       u1_p_mm2 = o.slope->position_mm2;
       u1_r_rad = o.slope->rotation_rad;
     }
-    {
-      std::lock_guard<std::mutex> lock(mutex);
-      snap.frame_age_s = age;
-      snap.decision_latency_ms = latency_ms;
-      snap.var_position_mm2 = slopes.var_position_mm2();
-      snap.var_rotation_rad = slopes.var_rotation_rad();
-      snap.slope_position_mm2.clear();
-      snap.slope_rotation_rad.clear();
-      for (const auto& u : slopes.slopes()) {
-        snap.slope_position_mm2.push_back(u.position_mm2);
-        snap.slope_rotation_rad.push_back(u.rotation_rad);
-      }
-      snap.current_cloud_m = last_cloud;
-      ++snap.revision;
-    }
+    publish_decision(age, latency_ms);
     if (o.decision.checked) event(o.decision.reason);
 
     switch (o.action) {
@@ -670,7 +683,7 @@ struct Session::Impl {
     }
     autonomous_motion = true;
     ++step;
-    if (be.fast && be.settle) be.settle(10.0);
+    world_after_motion();
     autonomous_motion = false;
     if (step >= servo.max_steps)
       transition(E::kStepLimit, "step limit " + std::to_string(servo.max_steps) + " reached");
@@ -703,9 +716,9 @@ struct Session::Impl {
       }
       write_record({{"kind", "teleop"}, {"time_s", now()}, {"step", step},
                     {"source", teleop->describe()}, {"goal", io::to_json(*goal)}});
-      if (be.fast && be.settle) be.settle(10.0);
-    } else if (be.fast && be.advance) {
-      be.advance(1.0 / servo.rate_hz);
+      world_after_motion();
+    } else {
+      world_idle();
     }
     if (teleop->finished()) transition(E::kFinished, teleop->describe() + " finished the task");
   }
@@ -730,7 +743,7 @@ struct Session::Impl {
     if (finished) return false;
     // Real-time simulation: the world runs one control period per tick (the camera streams
     // at its own rate inside); fast mode advances only through settle() and idle ticks.
-    if (!be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
+    world_tick_started();
     apply_pedals_and_presence();
     apply_inputs();
     bool is_paused;
@@ -746,7 +759,7 @@ struct Session::Impl {
     switch (sup.state()) {
       case S::kAutonomous:
         if (is_paused) {
-          if (be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
+          world_idle();
           break;
         }
         autonomous_step(a);
@@ -755,7 +768,7 @@ struct Session::Impl {
       case S::kRequested:
       case S::kHold:
         hold_arm();
-        if (be.fast && be.advance) be.advance(1.0 / servo.rate_hz);
+        world_idle();
         break;
       case S::kDone: break;
     }
