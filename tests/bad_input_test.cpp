@@ -24,9 +24,9 @@ struct Case {
   std::string name;
   std::map<std::string, std::string> files;  ///< relative path -> content ("@CONFIG" = good config)
   std::function<void(const TempDir&)> prepare;  ///< extra set-up (copies, binary files)
-  std::string args;                          ///< after `tissueguard`; {D} = the temp dir
+  std::string args;                             ///< after `tissueguard`; {D} = the temp dir
   int status{2};
-  std::vector<std::string> message;          ///< every one must appear in the output
+  std::vector<std::string> message;  ///< every one must appear in the output
 };
 
 std::string expand(std::string s, const TempDir& d) {
@@ -49,7 +49,8 @@ std::string good_config(const TempDir& d) {
 std::string pcd_header(int width, int height, const std::string& data = "ascii") {
   return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
          std::to_string(width) + "\nHEIGHT " + std::to_string(height) +
-         "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(width * height) + "\nDATA " + data + "\n";
+         "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(width * height) + "\nDATA " + data +
+         "\n";
 }
 
 /// n points of a 5 x 5 cm patch at z = 2 cm, one per line.
@@ -96,83 +97,165 @@ void bad_dataset(const TempDir& d, std::size_t index, float value) {
   f.write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(body));
 }
 
-const std::string kSnap = "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out {D}/out.png --config {D}/config.yaml";
+const std::string kSnap =
+    "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out {D}/out.png --config "
+    "{D}/config.yaml";
 
 std::vector<Case> cases() {
   std::vector<Case> c;
   // --- configuration -------------------------------------------------------------------
-  c.push_back({"config with a YAML syntax error names the file and line",
-               {{"config.yaml", "servo:\n  max_steps: [1, 2\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:", "YAML syntax error"}});
+  c.push_back(
+      {"config with a YAML syntax error names the file and line",
+       {{"config.yaml", "servo:\n  max_steps: [1, 2\n"}, {"s.yaml", "config: config.yaml\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"config.yaml:", "YAML syntax error"}});
   c.push_back({"config with an unknown key names it with its path",
                {{"config.yaml", "servo:\n  max_stepz: 3\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.max_stepz"}});
-  c.push_back({"config with a wrong type names the key",
-               {{"config.yaml", "servo:\n  max_steps: many\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.max_steps"}});
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"config.yaml:2", "servo.max_stepz"}});
+  c.push_back(
+      {"config with a wrong type names the key",
+       {{"config.yaml", "servo:\n  max_steps: many\n"}, {"s.yaml", "config: config.yaml\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"config.yaml:2", "servo.max_steps"}});
   c.push_back({"config with a step gain of zero names the key",
                {{"config.yaml", "servo:\n  step_gain: 0\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.step_gain"}});
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"config.yaml:2", "servo.step_gain"}});
   c.push_back({"config with no input draws names the key",
-               {{"config.yaml", "servo:\n  cloud:\n    input_draws: 0\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:3", "servo.cloud.input_draws"}});
-  c.push_back({"config with an out-of-range value names the key and the range",
-               {{"config.yaml", "servo:\n  max_frame_age_s: -1\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2,
-               {"config.yaml:2", "servo.max_frame_age_s"}});
-  c.push_back({"config with a NaN value is refused",
-               {{"config.yaml", "servo:\n  max_frame_age_s: .nan\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2, {"config.yaml:2", "servo.max_frame_age_s"}});
+               {{"config.yaml", "servo:\n  cloud:\n    input_draws: 0\n"},
+                {"s.yaml", "config: config.yaml\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"config.yaml:3", "servo.cloud.input_draws"}});
+  c.push_back(
+      {"config with an out-of-range value names the key and the range",
+       {{"config.yaml", "servo:\n  max_frame_age_s: -1\n"}, {"s.yaml", "config: config.yaml\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"config.yaml:2", "servo.max_frame_age_s"}});
+  c.push_back(
+      {"config with a NaN value is refused",
+       {{"config.yaml", "servo:\n  max_frame_age_s: .nan\n"}, {"s.yaml", "config: config.yaml\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"config.yaml:2", "servo.max_frame_age_s"}});
   c.push_back({"a missing config file is named",
-               {{"s.yaml", "config: nowhere.yaml\n"}}, nullptr, "headless --script {D}/s.yaml --out {D}/out",
-               2, {"nowhere.yaml"}});
+               {{"s.yaml", "config: nowhere.yaml\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"nowhere.yaml"}});
   c.push_back({"the console refuses a bad config before it touches the terminal",
-               {{"config.yaml", "console:\n  refresh_hz: fast\n"}}, nullptr, "console --config {D}/config.yaml",
-               2, {"config.yaml:2", "console.refresh_hz"}});
-  c.push_back({"the console names a missing config file", {}, nullptr, "console --config {D}/absent.yaml", 2,
+               {{"config.yaml", "console:\n  refresh_hz: fast\n"}},
+               nullptr,
+               "console --config {D}/config.yaml",
+               2,
+               {"config.yaml:2", "console.refresh_hz"}});
+  c.push_back({"the console names a missing config file",
+               {},
+               nullptr,
+               "console --config {D}/absent.yaml",
+               2,
                {"absent.yaml"}});
   // --- scenario ------------------------------------------------------------------------
   c.push_back({"a scenario with an unknown key names it",
                {{"sc.yaml", "name: x\ntissue:\n  shape: box\n  lenght_m: 0.1\n"},
-                {"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
-               copy_ensemble, "headless --script {D}/s.yaml --out {D}/out", 2, {"sc.yaml:4", "tissue.lenght_m"}});
+                {"config.yaml", "@CONFIG"},
+                {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"sc.yaml:4", "tissue.lenght_m"}});
   c.push_back({"a scenario with an unknown shape lists the allowed ones",
                {{"sc.yaml", "name: x\ntissue:\n  shape: banana\n"},
-                {"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
-               copy_ensemble, "headless --script {D}/s.yaml --out {D}/out", 2, {"sc.yaml:3", "tissue.shape", "box"}});
+                {"config.yaml", "@CONFIG"},
+                {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"sc.yaml:3", "tissue.shape", "box"}});
   c.push_back({"a scenario with a reversed range is refused",
                {{"sc.yaml", "name: x\ntissue:\n  length_m: [0.2, 0.1]\n"},
-                {"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
-               copy_ensemble, "headless --script {D}/s.yaml --out {D}/out", 2, {"sc.yaml:3", "tissue.length_m"}});
-  c.push_back({"a missing scenario file is named",
-               {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\nscenario: gone.yaml\n"}},
-               copy_ensemble, "headless --script {D}/s.yaml --out {D}/out", 2, {"gone.yaml"}});
+                {"config.yaml", "@CONFIG"},
+                {"s.yaml", "config: config.yaml\nscenario: sc.yaml\n"}},
+               copy_ensemble,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"sc.yaml:3", "tissue.length_m"}});
+  c.push_back(
+      {"a missing scenario file is named",
+       {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\nscenario: gone.yaml\n"}},
+       copy_ensemble,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"gone.yaml"}});
   // --- headless script -----------------------------------------------------------------
-  c.push_back({"a missing headless script is named", {}, nullptr, "headless --script {D}/none.yaml --out {D}/out",
-               2, {"none.yaml"}});
+  c.push_back({"a missing headless script is named",
+               {},
+               nullptr,
+               "headless --script {D}/none.yaml --out {D}/out",
+               2,
+               {"none.yaml"}});
   c.push_back({"a headless script with a syntax error names file and line",
-               {{"s.yaml", "events:\n  - {at_step: 1, action: fault\n"}}, nullptr,
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:", "YAML syntax error"}});
+               {{"s.yaml", "events:\n  - {at_step: 1, action: fault\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml:", "YAML syntax error"}});
   c.push_back({"a headless script with an unknown key names it",
-               {{"s.yaml", "max_tick: 3\n"}}, nullptr, "headless --script {D}/s.yaml --out {D}/out", 2,
+               {{"s.yaml", "max_tick: 3\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
                {"s.yaml:1", "max_tick"}});
   c.push_back({"a headless event with an unknown action lists the actions",
-               {{"s.yaml", "events:\n  - {at_step: 1, action: dance}\n"}}, nullptr,
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "action", "acknowledge"}});
+               {{"s.yaml", "events:\n  - {at_step: 1, action: dance}\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml:2", "action", "acknowledge"}});
   c.push_back({"a headless event without a time is refused",
-               {{"s.yaml", "events:\n  - {action: estop}\n"}}, nullptr,
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "at_step"}});
-  c.push_back({"a headless event with a negative value is refused",
-               {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: arm_fault, value: -3}\n"}}, nullptr,
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "value"}});
+               {{"s.yaml", "events:\n  - {action: estop}\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml:2", "at_step"}});
+  c.push_back(
+      {"a headless event with a negative value is refused",
+       {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: arm_fault, value: -3}\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"s.yaml:2", "value"}});
   c.push_back({"a headless event with an unknown fault name is refused before anything moves",
-               {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: gremlins}\n"}}, nullptr,
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"s.yaml:2", "gremlins", "camera_dropout"}});
+               {{"s.yaml", "events:\n  - {at_step: 1, action: fault, fault: gremlins}\n"}},
+               nullptr,
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"s.yaml:2", "gremlins", "camera_dropout"}});
   // --- model files ---------------------------------------------------------------------
-  c.push_back({"a missing ensemble directory says how to make one",
-               {{"config.yaml", "scenario: " + source_dir() + "/config/scenarios/default.yaml\npolicy:\n  ensemble_dir: /nonexistent/ensemble\n"}, {"s.yaml", "config: config.yaml\n"}},
-               nullptr, "headless --script {D}/s.yaml --out {D}/out", 2,
-               {"/nonexistent/ensemble", "policy.ensemble_dir"}});
+  c.push_back(
+      {"a missing ensemble directory says how to make one",
+       {{"config.yaml",
+         "scenario: " + source_dir() +
+             "/config/scenarios/default.yaml\npolicy:\n  ensemble_dir: /nonexistent/ensemble\n"},
+        {"s.yaml", "config: config.yaml\n"}},
+       nullptr,
+       "headless --script {D}/s.yaml --out {D}/out",
+       2,
+       {"/nonexistent/ensemble", "policy.ensemble_dir"}});
   c.push_back({"a truncated member file is named",
                {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\n"}},
                [](const TempDir& d) {
@@ -180,21 +263,28 @@ std::vector<Case> cases() {
                  const std::string b = read_file(d / "ens/member-1.tgm");
                  write_file(d / "ens/member-1.tgm", b.substr(0, b.size() / 3));
                },
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"member-1.tgm", "truncated"}});
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"member-1.tgm", "truncated"}});
   c.push_back({"a missing member file is named",
                {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\n"}},
                [](const TempDir& d) {
                  copy_ensemble(d);
                  fs::remove(d / "ens/member-2.tgm");
                },
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"member-2.tgm", "not found"}});
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"member-2.tgm", "not found"}});
   c.push_back({"a manifest that lies about a member's checksum is caught",
                {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\n"}},
                [](const TempDir& d) {
                  copy_ensemble(d);
-                 fs::copy_file(d / "ens/member-1.tgm", d / "ens/member-0.tgm", fs::copy_options::overwrite_existing);
+                 fs::copy_file(d / "ens/member-1.tgm", d / "ens/member-0.tgm",
+                               fs::copy_options::overwrite_existing);
                },
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"member-0.tgm", "CRC"}});
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"member-0.tgm", "CRC"}});
   c.push_back({"a manifest with another point count than its members is caught",
                {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\n"}},
                [](const TempDir& d) {
@@ -205,22 +295,35 @@ std::vector<Case> cases() {
                  y.replace(at, 11, "points: 512");
                  write_file(d / "ens/manifest.yaml", y);
                },
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"member-0.tgm", "disagrees with the manifest", "points 512"}});
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"member-0.tgm", "disagrees with the manifest", "points 512"}});
   c.push_back({"a manifest that is not YAML is named",
                {{"config.yaml", "@CONFIG"}, {"s.yaml", "config: config.yaml\n"}},
                [](const TempDir& d) {
                  copy_ensemble(d);
                  write_file(d / "ens/manifest.yaml", "members: [\n");
                },
-               "headless --script {D}/s.yaml --out {D}/out", 2, {"manifest.yaml"}});
+               "headless --script {D}/s.yaml --out {D}/out",
+               2,
+               {"manifest.yaml"}});
   // --- cloud files (snapshot reads PCD/PLY) ---------------------------------------------
   c.push_back({"an empty PCD file is named",
-               {{"config.yaml", "{}\n"}, {"current.pcd", ""}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
-               nullptr, kSnap, 2, {"current.pcd"}});
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", ""},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
+               nullptr,
+               kSnap,
+               2,
+               {"current.pcd"}});
   c.push_back({"a PCD whose data stops before POINTS is named as truncated",
-               {{"config.yaml", "{}\n"}, {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
                 {"goal.pcd", pcd_header(100, 1) + pcd_points(40)}},
-               nullptr, kSnap, 2, {"goal.pcd"}});
+               nullptr,
+               kSnap,
+               2,
+               {"goal.pcd"}});
   c.push_back({"a binary PCD cut in the middle of its data is named",
                {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
                [](const TempDir& d) {
@@ -229,17 +332,29 @@ std::vector<Case> cases() {
                  const std::string b = read_file(d / "current.pcd");
                  write_file(d / "current.pcd", b.substr(0, b.size() - 3000));
                },
-               kSnap, 2, {"current.pcd"}});
+               kSnap,
+               2,
+               {"current.pcd"}});
   c.push_back({"a PCD with a wrong header is named",
-               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
-                {"current.pcd", "VERSION 0.7\nFIELDS x y\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\n"
-                                "HEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n"}},
-               nullptr, kSnap, 2, {"current.pcd"}});
+               {{"config.yaml", "{}\n"},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"current.pcd",
+                 "VERSION 0.7\nFIELDS x y\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\n"
+                 "HEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n"}},
+               nullptr,
+               kSnap,
+               2,
+               {"current.pcd"}});
   c.push_back({"a PCD without x, y, z fields is named",
-               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
-                {"current.pcd", "VERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\n"
-                                "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n"}},
-               nullptr, kSnap, 2, {"current.pcd"}});
+               {{"config.yaml", "{}\n"},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"current.pcd",
+                 "VERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\n"
+                 "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n"}},
+               nullptr,
+               kSnap,
+               2,
+               {"current.pcd"}});
   c.push_back({"a PLY cut short is named",
                {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
                [](const TempDir& d) {
@@ -248,16 +363,25 @@ std::vector<Case> cases() {
                  const std::string b = read_file(d / "current.ply");
                  write_file(d / "current.ply", b.substr(0, b.size() - 3000));
                },
-               "snapshot --current {D}/current.ply --goal {D}/goal.pcd --out {D}/out.png --config {D}/config.yaml",
-               2, {"current.ply"}});
+               "snapshot --current {D}/current.ply --goal {D}/goal.pcd --out {D}/out.png --config "
+               "{D}/config.yaml",
+               2,
+               {"current.ply"}});
   c.push_back({"a PLY with a broken header is named",
-               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
-                {"current.ply", "ply\nformat ascii 1.0\nelement vertex three\nproperty float x\nend_header\n1\n"}},
+               {{"config.yaml", "{}\n"},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"current.ply",
+                 "ply\nformat ascii 1.0\nelement vertex three\nproperty float x\nend_header\n1\n"}},
                nullptr,
-               "snapshot --current {D}/current.ply --goal {D}/goal.pcd --out {D}/out.png --config {D}/config.yaml",
-               2, {"current.ply"}});
+               "snapshot --current {D}/current.ply --goal {D}/goal.pcd --out {D}/out.png --config "
+               "{D}/config.yaml",
+               2,
+               {"current.ply"}});
   c.push_back({"a cloud file that does not exist is named",
-               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}}, nullptr, kSnap, 2,
+               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)}},
+               nullptr,
+               kSnap,
+               2,
                {"current.pcd"}});
   // --- numeric flags: overflow, out of range, a device this build has not --------------
   // Each is refused by the shared argument parser before anything runs, naming the flag.
@@ -364,15 +488,16 @@ std::vector<Case> cases() {
                "train --data {D}/data --out {D}/ens2 --members 1",
                2,
                {"{D}/ens2", "not empty"}});
-  c.push_back({"a trial row without its kind (ensemble or MC dropout) names the file and the trial",
-               {{"run/trials.jsonl",
-                 "{\"group\":\"calibration-in\",\"calibration\":true,\"scenario\":\"s.yaml\",\"seed\":1,"
-                 "\"alone_success\":true}\n"},
-                {"run/summary.json", "{}\n"}},
-               nullptr,
-               "calibrate --trials {D}/run --out {D}/t.yaml",
-               2,
-               {"{D}/run/trials.jsonl", "trial 1", "kind"}});
+  c.push_back(
+      {"a trial row without its kind (ensemble or MC dropout) names the file and the trial",
+       {{"run/trials.jsonl",
+         "{\"group\":\"calibration-in\",\"calibration\":true,\"scenario\":\"s.yaml\",\"seed\":1,"
+         "\"alone_success\":true}\n"},
+        {"run/summary.json", "{}\n"}},
+       nullptr,
+       "calibrate --trials {D}/run --out {D}/t.yaml",
+       2,
+       {"{D}/run/trials.jsonl", "trial 1", "kind"}});
   c.push_back({"eval --rescore into its own run is refused",
                {{"run/summary.json", "{}\n"}, {"t.yaml", "{}\n"}},
                nullptr,
@@ -464,15 +589,22 @@ std::vector<Case> cases() {
   // An organised cloud with NaN holes (what depth sensors and PCL's sample files hold) is
   // valid input: the holes are dropped and the rest is drawn.
   c.push_back({"an organised cloud with NaN holes is read and drawn",
-               {{"config.yaml", "{}\n"}, {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
-                {"current.pcd", pcd_header(10, 10) + [] {
-                   std::string s;
-                   for (int i = 0; i < 100; ++i)
-                     s += i % 7 == 0 ? "nan nan nan\n"
-                                     : std::to_string(0.001 * (i % 10)) + " " + std::to_string(0.001 * (i / 10)) + " 0.02\n";
-                   return s;
-                 }()}},
-               nullptr, kSnap, 0, {}});
+               {{"config.yaml", "{}\n"},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"current.pcd", pcd_header(10, 10) +
+                                    [] {
+                                      std::string s;
+                                      for (int i = 0; i < 100; ++i)
+                                        s += i % 7 == 0
+                                                 ? "nan nan nan\n"
+                                                 : std::to_string(0.001 * (i % 10)) + " " +
+                                                       std::to_string(0.001 * (i / 10)) + " 0.02\n";
+                                      return s;
+                                    }()}},
+               nullptr,
+               kSnap,
+               0,
+               {}});
   return c;
 }
 
@@ -491,7 +623,8 @@ TEST_CASE("every bad input exits with status 2 and a message naming the file and
       INFO("case: " << k.name);
       INFO("output: " << r.output);
       CHECK(r.status == k.status);
-      for (const auto& m : k.message) CHECK_MESSAGE(r.output.find(expand(m, d)) != std::string::npos, m);
+      for (const auto& m : k.message)
+        CHECK_MESSAGE(r.output.find(expand(m, d)) != std::string::npos, m);
       if (k.status == 2) {
         CHECK(r.output.find("tissueguard") != std::string::npos);  // says who is complaining
         // Nothing was commanded: no episode record with a step in it.

@@ -14,7 +14,9 @@ namespace tissueguard::ui::testing {
 class FakeSession final : public ConsolePort {
  public:
   explicit FakeSession(int request_at_step = 3, double step_period_s = 0.25)
-      : request_at_(request_at_step), period_s_(step_period_s), t0_(std::chrono::steady_clock::now()) {
+      : request_at_(request_at_step),
+        period_s_(step_period_s),
+        t0_(std::chrono::steady_clock::now()) {
     // A 32 x 32 slab 8 cm square at z = 2 cm; the goal is the same slab lifted on its +x side.
     slab_.resize(3, 1024);
     goal_.resize(3, 1024);
@@ -49,7 +51,10 @@ class FakeSession final : public ConsolePort {
     out.tool_tips_m = {grasp_ + offset_};
     return out;
   }
-  void acknowledge() override { transition_if({SupervisorState::kRequested, SupervisorState::kHold}, SupervisorState::kTeleop, "surgeon acknowledged"); }
+  void acknowledge() override {
+    transition_if({SupervisorState::kRequested, SupervisorState::kHold}, SupervisorState::kTeleop,
+                  "surgeon acknowledged");
+  }
   void hand_back() override {
     std::lock_guard<std::mutex> lock(mu_);
     if (s_.state != SupervisorState::kTeleop) return;
@@ -57,8 +62,14 @@ class FakeSession final : public ConsolePort {
     s_.handover_steps.push_back(s_.step);
     rearmed_ = true;
   }
-  void estop() override { transition_if({SupervisorState::kAutonomous, SupervisorState::kRequested, SupervisorState::kTeleop}, SupervisorState::kHold, "e-stop (surgeon)"); }
-  void resume() override { transition_if({SupervisorState::kHold}, SupervisorState::kAutonomous, "surgeon resumed"); }
+  void estop() override {
+    transition_if(
+        {SupervisorState::kAutonomous, SupervisorState::kRequested, SupervisorState::kTeleop},
+        SupervisorState::kHold, "e-stop (surgeon)");
+  }
+  void resume() override {
+    transition_if({SupervisorState::kHold}, SupervisorState::kAutonomous, "surgeon resumed");
+  }
   void set_screen_hold(bool h) override {
     std::lock_guard<std::mutex> lock(mu_);
     s_.screen_hold = h;
@@ -124,7 +135,8 @@ class FakeSession final : public ConsolePort {
     s_.arm_moving = false;
     ++s_.revision;
   }
-  void transition_if(std::initializer_list<SupervisorState> from, SupervisorState to, const std::string& why) {
+  void transition_if(std::initializer_list<SupervisorState> from, SupervisorState to,
+                     const std::string& why) {
     std::lock_guard<std::mutex> lock(mu_);
     for (auto f : from)
       if (s_.state == f) {
@@ -153,7 +165,8 @@ class FakeSession final : public ConsolePort {
       ++s_.revision;
       if (fail) {
         s_.request_steps.push_back(s_.step);
-        set_state(SupervisorState::kRequested, "u_p +0.200 > threshold -0.310 at step " + std::to_string(s_.step));
+        set_state(SupervisorState::kRequested,
+                  "u_p +0.200 > threshold -0.310 at step " + std::to_string(s_.step));
         return;
       }
       if (progress_ >= 1.0) {

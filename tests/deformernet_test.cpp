@@ -1,10 +1,8 @@
 // DeformerNet network, geometry, ensemble batching and MC dropout.
 #include <doctest/doctest.h>
-
-#include <Eigen/Dense>
-
 #include <unistd.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -100,7 +98,8 @@ TEST_CASE("the roofline counts the reference's first set-abstraction level by ha
   // An ensemble shares the geometry and multiplies the rest.
   double per_member = 0;
   for (std::size_t i = 1; i < costs.size(); ++i) per_member += costs[i].flops;
-  CHECK(ensemble_flops(reference_architecture(), 5) == doctest::Approx(costs[0].flops + 5 * per_member));
+  CHECK(ensemble_flops(reference_architecture(), 5) ==
+        doctest::Approx(costs[0].flops + 5 * per_member));
   // A few hundred MFLOP a member: the "few GFLOP" of a 5-member decision.
   CHECK(per_member > 4e8);
   CHECK(per_member < 6e8);
@@ -142,7 +141,9 @@ TEST_CASE("an ensemble predicts one millimetre translation and one rotation per 
   for (const auto& m : out.members) {
     CHECK(m.translation_mm.allFinite());
     // Gram-Schmidt output: orthonormal columns with det +1.
-    CHECK((m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-5);
+    CHECK(
+        (m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <
+        1e-5);
     CHECK(m.rotation.determinant() == doctest::Approx(1.0).epsilon(1e-5));
   }
   // Different seeds give different members.
@@ -156,7 +157,9 @@ TEST_CASE("Gram-Schmidt turns random network outputs into rotations with det +1"
   auto p = random_ensemble(lite_architecture(), 8, 100);
   for (unsigned s = 0; s < 5; ++s)
     for (const auto& m : p->predict(test::slab_input(256, 4, 50 + s)).members) {
-      CHECK((m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-5);
+      CHECK((m.rotation.transpose() * m.rotation - Eigen::Matrix3d::Identity())
+                .cwiseAbs()
+                .maxCoeff() < 1e-5);
       CHECK(m.rotation.determinant() == doctest::Approx(1.0).epsilon(1e-5));
     }
 }
@@ -183,7 +186,8 @@ TEST_CASE("batched members give the same predictions as members run one by one")
 // against float64. Here: the policy uses the kernel, and the predictions agree to what
 // random networks amplify float32 noise to (measured up to 3e-4).
 TEST_CASE("the fused CPU encoders give the LibTorch path's predictions") {
-  for (const Architecture& a : {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
+  for (const Architecture& a :
+       {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
     CAPTURE(a.name);
     EnsembleOptions torch_path;
     torch_path.fused = false;
@@ -225,8 +229,8 @@ TEST_CASE("MC dropout off gives K identical samples, on gives spread, and a seed
   auto on2 = random_mc_dropout(a, 0.5, 10, 1);
   const auto x = on1->predict(in).members;
   const auto y = on2->predict(in).members;
-  CHECK(max_diff(x, y) == 0.0);           // same seed, same masks
-  CHECK(max_diff({x[0]}, {x[1]}) > 1e-6);  // different masks per sample
+  CHECK(max_diff(x, y) == 0.0);                         // same seed, same masks
+  CHECK(max_diff({x[0]}, {x[1]}) > 1e-6);               // different masks per sample
   CHECK(max_diff(x, on1->predict(in).members) > 1e-6);  // the generator moves on
 }
 
@@ -251,8 +255,9 @@ std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
   io::DatasetWriter w(shard, 300, 4);
   std::mt19937 rng(3);
   for (int i = 0; i < count; ++i)
-    w.write(io::synthetic_rigid_sample(test::slab_input(300, 4, 1000u + static_cast<unsigned>(i)).current,
-                                       static_cast<std::uint64_t>(i), rng));
+    w.write(io::synthetic_rigid_sample(
+        test::slab_input(300, 4, 1000u + static_cast<unsigned>(i)).current,
+        static_cast<std::uint64_t>(i), rng));
   w.flush();
   return shard;
 }
@@ -261,7 +266,8 @@ std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
 
 TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and resumes") {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / ("tg_trainer_test_" + std::to_string(::getpid()));
+  const fs::path root =
+      fs::temp_directory_path() / ("tg_trainer_test_" + std::to_string(::getpid()));
   fs::remove_all(root);
   TrainOptions o;
   o.data = write_toy_dataset(root / "data", 40);
@@ -321,7 +327,8 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   REQUIRE(vr.val_position_mm.size() == 2);
   CHECK(vr.val_position_mm[1] == doctest::Approx(r5.val_position_mm[1]).epsilon(1e-4));
   CHECK(vr.validation.trivial_position_mm == doctest::Approx(m5.validation.trivial_position_mm));
-  CHECK(vr.validation.ensemble_rotation_deg == doctest::Approx(r5.validation.ensemble_rotation_deg).epsilon(1e-4));
+  CHECK(vr.validation.ensemble_rotation_deg ==
+        doctest::Approx(r5.validation.ensemble_rotation_deg).epsilon(1e-4));
   // Another seed is another split: refused, not silently measured on training samples.
   vo.seed = o.seed + 7;
   CHECK_THROWS_AS(validate_ensemble(vo), ModelError);

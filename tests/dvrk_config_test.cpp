@@ -8,12 +8,12 @@
 #include <map>
 #include <set>
 
+#include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/hw/ros1/ros1_backend.h"
-#include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/run/headless.h"
@@ -164,7 +164,9 @@ TEST_CASE(
                        ConfigError);
 }
 
-TEST_CASE("a headless script for the robot names its goal cloud, or captures one; the grasp comes from it or the script") {
+TEST_CASE(
+    "a headless script for the robot names its goal cloud, or captures one; the grasp comes from "
+    "it or the script") {
   const auto ok = run::load_headless_script(write_file(
       "ok.yaml",
       "config: config/dvrk.yaml\nbackend: dvrk\ngoal: goal.pcd\ngrasp: [0.01, 0, -0.13]\n"));
@@ -176,7 +178,8 @@ TEST_CASE("a headless script for the robot names its goal cloud, or captures one
       run::load_headless_script(write_file("nogoal.yaml", "backend: dvrk\ngrasp: [0, 0, -0.13]\n")),
       doctest::Contains("goal"), ConfigError);
   // A captured goal carries its grasp point; a plain cloud without --grasp is refused.
-  CHECK(run::load_headless_script(write_file("nograsp.yaml", "backend: dvrk\ngoal: g.pcd\n")).grasps_m.empty());
+  CHECK(run::load_headless_script(write_file("nograsp.yaml", "backend: dvrk\ngoal: g.pcd\n"))
+            .grasps_m.empty());
   const std::string plain = "/tmp/tg_dvrk_config_test_plain.pcd";
   cloud::save_cloud_file(plain, Eigen::Matrix3Xf::Zero(3, 10));
   loop::Backend be;
@@ -189,11 +192,11 @@ TEST_CASE("a headless script for the robot names its goal cloud, or captures one
   REQUIRE(cap.capture.has_value());
   CHECK(cap.capture->teleop_s == 2.0);
   CHECK(cap.capture->return_mode == "surgeon");
-  CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
-                           "both.yaml", "backend: dvrk\ngoal: g.pcd\ncapture: {}\n")),
+  CHECK_THROWS_WITH_AS(run::load_headless_script(
+                           write_file("both.yaml", "backend: dvrk\ngoal: g.pcd\ncapture: {}\n")),
                        doctest::Contains("exclude"), ConfigError);
-  CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
-                           "badreturn.yaml", "backend: dvrk\ncapture: {return: fly}\n")),
+  CHECK_THROWS_WITH_AS(run::load_headless_script(
+                           write_file("badreturn.yaml", "backend: dvrk\ncapture: {return: fly}\n")),
                        doctest::Contains("return"), ConfigError);
   CHECK_THROWS_WITH_AS(run::load_headless_script(write_file(
                            "badgrasp.yaml", "backend: dvrk\ngoal: g.pcd\ngrasp: [0, 0, 0, 1]\n")),

@@ -4,15 +4,15 @@
 // console's own flag; the defaults run, hand over and hand back without a tracking fault.
 #include <crtk_msgs/StringStamped.h>
 #include <diagnostic_msgs/DiagnosticArray.h>
-#include <sensor_msgs/Joy.h>
-#include <std_msgs/Float64MultiArray.h>
 #include <doctest/doctest.h>
 #include <ros/ros.h>
+#include <sensor_msgs/Joy.h>
+#include <std_msgs/Float64MultiArray.h>
 
-#include <filesystem>
-#include <fstream>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -25,9 +25,9 @@
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/goal_capture.h"
+#include "tissueguard/loop/session.h"
 #include "tissueguard/run/headless.h"
 #include "tissueguard/run/open_session.h"
-#include "tissueguard/loop/session.h"
 
 using namespace tissueguard;
 using tg_test::graph;
@@ -274,7 +274,7 @@ TEST_CASE("the dVRK foot pedal acknowledges a request; a pedal held from before 
   send_joy(pedal, 0);
   r.tick_for(0.5);
   CHECK(r.session->state() == S::kRequested);  // that press was not an answer
-  send_joy(pedal, 1);  // a deliberate tap
+  send_joy(pedal, 1);                          // a deliberate tap
   r.tick_for(0.2);
   send_joy(pedal, 0);
   CHECK(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
@@ -330,8 +330,10 @@ TEST_CASE("the supervision topics carry the record's values; a script acknowledg
     std::lock_guard<std::mutex> lock(mu);
     for (const auto& st : m->status) states.push_back(st.message);
   };
-  ros::Subscriber su = nh.subscribe<std_msgs::Float64MultiArray>("/tissueguard/uncertainty", 100, on_step);
-  ros::Subscriber ss = nh.subscribe<diagnostic_msgs::DiagnosticArray>("/tissueguard/state", 10, on_state);
+  ros::Subscriber su =
+      nh.subscribe<std_msgs::Float64MultiArray>("/tissueguard/uncertainty", 100, on_step);
+  ros::Subscriber ss =
+      nh.subscribe<diagnostic_msgs::DiagnosticArray>("/tissueguard/state", 10, on_state);
   ros::Publisher ack = nh.advertise<sensor_msgs::Joy>("/tissueguard/acknowledge", 10);
   Rig r("supervision", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
   REQUIRE(connected(ack));
@@ -391,7 +393,9 @@ TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the rob
   CHECK(nlohmann::json::parse(first)["backend"] == "dvrk");
 }
 
-TEST_CASE("a goal captured on the fake dVRK is written, reloaded and starts an episode whose record names it") {
+TEST_CASE(
+    "a goal captured on the fake dVRK is written, reloaded and starts an episode whose record "
+    "names it") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   const std::string dir = "/tmp/tg_dvrk_session_test_capture";
   std::filesystem::remove_all(dir);
@@ -435,7 +439,9 @@ TEST_CASE("a goal captured on the fake dVRK is written, reloaded and starts an e
   CHECK(stepped);
 }
 
-TEST_CASE("a return to the start farther than servo.capture.max_return_m is refused and the arm stays the surgeon's") {
+TEST_CASE(
+    "a return to the start farther than servo.capture.max_return_m is refused and the arm stays "
+    "the surgeon's") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
   cfg.ros.master_uri = graph().uri();
@@ -469,7 +475,9 @@ TEST_CASE("a return to the start farther than servo.capture.max_return_m is refu
   CHECK(std::filesystem::exists(b));
 }
 
-TEST_CASE("captured goals replay as a trial list: each trial starts at its goal's start pose and names its goal") {
+TEST_CASE(
+    "captured goals replay as a trial list: each trial starts at its goal's start pose and names "
+    "its goal") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
   cfg.ros.master_uri = graph().uri();
@@ -487,15 +495,17 @@ TEST_CASE("captured goals replay as a trial list: each trial starts at its goal'
           [&] {
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
             cap.poll();
-            return cap.snapshot().distance_to_start_m > 0.001 && cap.snapshot().view_problem.empty();
+            return cap.snapshot().distance_to_start_m > 0.001 &&
+                   cap.snapshot().view_problem.empty();
           },
           5));
       cap.capture();
       std::this_thread::sleep_for(std::chrono::milliseconds(300));
     }
   }
-  std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
-                                      << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n";
+  std::ofstream(dir + "/script.yaml")
+      << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+      << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n";
   const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
   const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
   REQUIRE(res.trial_records.size() == 2);
@@ -514,7 +524,8 @@ TEST_CASE("captured goals replay as a trial list: each trial starts at its goal'
       if (j["kind"] != "step") continue;
       const auto& gr = j["grasps_m"][0];
       const Eigen::Vector3d grasp(gr[0].get<double>(), gr[1].get<double>(), gr[2].get<double>());
-      CHECK((grasp - g.start_pose->position_m).norm() < cfg.servo.capture.return_tolerance_m + 1e-6);
+      CHECK((grasp - g.start_pose->position_m).norm() <
+            cfg.servo.capture.return_tolerance_m + 1e-6);
       break;
     }
   }

@@ -18,10 +18,10 @@
 #include <vector>
 
 #include "fused.h"
-#include "tissueguard/policy/torch_network.h"
 #include "policy_test_support.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/model_file.h"
+#include "tissueguard/policy/torch_network.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;

@@ -24,8 +24,8 @@ const std::string kRoot = "/tmp/tg_headless_test";
 
 std::string test_config() {
   // Random members barely move: without this the episode "converges" at t = 0.
-  static const std::string path =
-      tg_test_support::random_ensemble_config(kRoot, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}});
+  static const std::string path = tg_test_support::random_ensemble_config(
+      kRoot, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}});
   return path;
 }
 
@@ -36,12 +36,14 @@ struct Run {
   std::vector<json> record;
 };
 
-Run headless(const std::string& name, const std::string& script_body, const std::string& config = "") {
+Run headless(const std::string& name, const std::string& script_body,
+             const std::string& config = "") {
   const std::string dir = kRoot + "/" + name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string script = dir + ".yaml";
-  std::ofstream(script) << "config: " << (config.empty() ? test_config() : config) << "\n" << script_body;
+  std::ofstream(script) << "config: " << (config.empty() ? test_config() : config) << "\n"
+                        << script_body;
   const std::string cmd = std::string(std::getenv("TG_BIN")) + " headless --script " + script +
                           " --out " + dir + " 2>&1";
   Run r;
@@ -49,8 +51,10 @@ Run headless(const std::string& name, const std::string& script_body, const std:
   std::array<char, 4096> buf{};
   while (std::fgets(buf.data(), buf.size(), p)) r.out += buf.data();
   r.status = WEXITSTATUS(pclose(p));
-  if (fs::exists(dir + "/summary.json")) r.summary = json::parse(std::ifstream(dir + "/summary.json"));
-  if (fs::exists(dir + "/episode.jsonl")) r.record = tissueguard::io::read_episode_record(dir + "/episode.jsonl");
+  if (fs::exists(dir + "/summary.json"))
+    r.summary = json::parse(std::ifstream(dir + "/summary.json"));
+  if (fs::exists(dir + "/episode.jsonl"))
+    r.record = tissueguard::io::read_episode_record(dir + "/episode.jsonl");
   return r;
 }
 
@@ -71,7 +75,8 @@ TEST_CASE("a request that is never acknowledged keeps the arm held and commands 
                     "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
                     "max_ticks: 30\nmeta_policy: {mode: either, position_threshold_mm2: -1000000, "
                     "rotation_threshold_rad: -10}\n"
-                    "expect: {request: true, request_by_step: 1, final_state: REQUESTED, max_steps_after_request: 0}\n");
+                    "expect: {request: true, request_by_step: 1, final_state: REQUESTED, "
+                    "max_steps_after_request: 0}\n");
   INFO(r.out);
   CHECK(r.status == 0);
   CHECK(r.summary["requested_at_step"] == 1);
@@ -80,11 +85,12 @@ TEST_CASE("a request that is never acknowledged keeps the arm held and commands 
 }
 
 TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who finishes") {
-  auto r = headless("ack_surgeon",
-                    "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\n"
-                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
-                    "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n"
-                    "expect: {request: true, final_state: DONE}\n");
+  auto r = headless(
+      "ack_surgeon",
+      "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\n"
+      "surgeon: simulated\nacknowledge_after_s: 0.5\n"
+      "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n"
+      "expect: {request: true, final_state: DONE}\n");
   INFO(r.out);
   CHECK(r.status == 0);
   bool teleop = false;
@@ -96,7 +102,8 @@ TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who f
 namespace {
 // A request forced at t = 1, nobody answering but the script's own events.
 const std::string kForcedRequest =
-    "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\nsurgeon: scripted\nmax_ticks: 300\n"
+    "scenario: config/scenarios/suboptimal_grasp.yaml\ntrial_seed: 3001\nsurgeon: "
+    "scripted\nmax_ticks: 300\n"
     "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n";
 
 bool went_to_teleop(const std::vector<json>& record) {
@@ -116,15 +123,18 @@ std::vector<json> lines_of(const std::vector<json>& record, const std::string& k
 TEST_CASE("a pedal tap after the request acknowledges it and hands the arm over") {
   auto r = headless("pedal_tap", kForcedRequest +
                                      "events:\n"
-                                     "  - {at_state: REQUESTED, after_s: 0.1, action: pedal, pedal: acknowledge, pressed: true}\n"
-                                     "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
+                                     "  - {at_state: REQUESTED, after_s: 0.1, action: pedal, "
+                                     "pedal: acknowledge, pressed: true}\n"
+                                     "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, "
+                                     "pedal: acknowledge, pressed: false}\n"
                                      "expect: {request: true}\n");
   INFO(r.out);
   CHECK(r.status == 0);
   REQUIRE(went_to_teleop(r.record));
   bool by_pedal = false;
   for (const auto& l : lines_of(r.record, "transition"))
-    by_pedal = by_pedal || (l["to"] == "TELEOP" && l["reason"].get<std::string>().find("(pedal)") != std::string::npos);
+    by_pedal = by_pedal || (l["to"] == "TELEOP" &&
+                            l["reason"].get<std::string>().find("(pedal)") != std::string::npos);
   CHECK(by_pedal);
   const auto inputs = lines_of(r.record, "surgeon_input");
   REQUIRE(inputs.size() == 1);
@@ -134,11 +144,13 @@ TEST_CASE("a pedal tap after the request acknowledges it and hands the arm over"
 }
 
 TEST_CASE("a pedal held down from before the request does not acknowledge it") {
-  auto r = headless("pedal_held", kForcedRequest +
-                                      "events:\n"
-                                      "  - {at_step: 0, action: pedal, pedal: acknowledge, pressed: true}\n"
-                                      "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
-                                      "expect: {request: true}\n");
+  auto r = headless("pedal_held",
+                    kForcedRequest +
+                        "events:\n"
+                        "  - {at_step: 0, action: pedal, pedal: acknowledge, pressed: true}\n"
+                        "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: "
+                        "acknowledge, pressed: false}\n"
+                        "expect: {request: true}\n");
   INFO(r.out);
   CHECK(r.status == 0);
   CHECK_FALSE(went_to_teleop(r.record));
@@ -152,14 +164,18 @@ TEST_CASE("a pedal held down from before the request does not acknowledge it") {
 TEST_CASE("with presence required and the operator away, an acknowledgement hands nothing over") {
   const std::string cfg = tg_test_support::random_ensemble_config(
       kRoot + "_presence", 3, 7,
-      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"presence_required: false", "presence_required: true"}});
-  auto away = headless("presence_away", kForcedRequest +
-                                            "events:\n"
-                                            "  - {at_step: 0, action: presence, present: false}\n"
-                                            "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
-                                            "  - {at_state: REQUESTED, after_s: 0.2, action: pedal, pedal: acknowledge, pressed: true}\n"
-                                            "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: acknowledge, pressed: false}\n"
-                                            "expect: {request: true}\n",
+      {{"termination_mm: 1.0", "termination_mm: 0.0"},
+       {"presence_required: false", "presence_required: true"}});
+  auto away = headless("presence_away",
+                       kForcedRequest +
+                           "events:\n"
+                           "  - {at_step: 0, action: presence, present: false}\n"
+                           "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
+                           "  - {at_state: REQUESTED, after_s: 0.2, action: pedal, pedal: "
+                           "acknowledge, pressed: true}\n"
+                           "  - {at_state: REQUESTED, after_s: 0.3, action: pedal, pedal: "
+                           "acknowledge, pressed: false}\n"
+                           "expect: {request: true}\n",
                        cfg);
   INFO(away.out);
   CHECK(away.status == 0);
@@ -175,11 +191,12 @@ TEST_CASE("with presence required and the operator away, an acknowledgement hand
   CHECK(presence[0]["present"] == false);
   CHECK(commands_after_first_request(away.record) == 0);
   // The same with the operator present: the acknowledgement counts.
-  auto present = headless("presence_here", kForcedRequest +
-                                               "events:\n"
-                                               "  - {at_step: 0, action: presence, present: true}\n"
-                                               "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
-                                               "expect: {request: true}\n",
+  auto present = headless("presence_here",
+                          kForcedRequest +
+                              "events:\n"
+                              "  - {at_step: 0, action: presence, present: true}\n"
+                              "  - {at_state: REQUESTED, after_s: 0.1, action: acknowledge}\n"
+                              "expect: {request: true}\n",
                           cfg);
   INFO(present.out);
   CHECK(went_to_teleop(present.record));
@@ -188,7 +205,8 @@ TEST_CASE("with presence required and the operator away, an acknowledgement hand
 TEST_CASE("a camera drop-out goes to HOLD within one step with the reason recorded") {
   auto r = headless("dropout",
                     "scenario: config/scenarios/default.yaml\ntrial_seed: 2002\nsurgeon: none\n"
-                    "max_ticks: 20\nmeta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n"
+                    "max_ticks: 20\nmeta_policy: {mode: both, position_threshold_mm2: 1000000, "
+                    "rotation_threshold_rad: 10}\n"
                     "events:\n  - {at_step: 2, action: fault, fault: camera_dropout, value: 100}\n"
                     "expect: {final_state: HOLD, hold_reason_contains: camera}\n");
   INFO(r.out);
@@ -197,10 +215,11 @@ TEST_CASE("a camera drop-out goes to HOLD within one step with the reason record
 }
 
 TEST_CASE("a failed expectation exits with status 1 and a bad script with status 2") {
-  auto fail = headless("expect_fail",
-                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\nmax_ticks: 4\n"
-                       "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n"
-                       "expect: {request: true}\n");
+  auto fail = headless(
+      "expect_fail",
+      "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\nmax_ticks: 4\n"
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n"
+      "expect: {request: true}\n");
   CHECK(fail.status == 1);
   CHECK(fail.out.find("expectation failed: expected a request") != std::string::npos);
   auto bad = headless("bad_script", "scenario: config/scenarios/default.yaml\nsurgeon: maybe\n");
@@ -208,14 +227,19 @@ TEST_CASE("a failed expectation exits with status 1 and a bad script with status
   CHECK(bad.out.find("surgeon: 'maybe' is not one of") != std::string::npos);
 }
 
-TEST_CASE("averaged input draws and a step gain are on record and the arm moves the gain's share of p-hat") {
-  const std::string config = tg_test_support::random_ensemble_config(
-      kRoot + "/draws", 3, 7,
-      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"input_draws: 1 ", "input_draws: 3 "}, {"step_gain: 1.0", "step_gain: 0.5"}});
-  auto r = headless("draws_gain",
-                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 4\n"
-                    "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n",
-                    config);
+TEST_CASE(
+    "averaged input draws and a step gain are on record and the arm moves the gain's share of "
+    "p-hat") {
+  const std::string config =
+      tg_test_support::random_ensemble_config(kRoot + "/draws", 3, 7,
+                                              {{"termination_mm: 1.0", "termination_mm: 0.0"},
+                                               {"input_draws: 1 ", "input_draws: 3 "},
+                                               {"step_gain: 1.0", "step_gain: 0.5"}});
+  auto r = headless(
+      "draws_gain",
+      "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 4\n"
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n",
+      config);
   INFO(r.out);
   REQUIRE(!r.record.empty());
   CHECK(r.record[0]["input_draws"] == 3);
@@ -223,12 +247,18 @@ TEST_CASE("averaged input draws and a step gain are on record and the arm moves 
   int moved = 0;
   for (const auto& l : r.record) {
     if (l["kind"] != "step" || l["command"]["kind"] != "servo") continue;
-    const std::string note = l["command"]["note"];  // random members' rotations are clamped: that is fine
-    if (note.find("translation") != std::string::npos || note.find("workspace") != std::string::npos) continue;
-    Eigen::Vector3d p_hat(l["p_hat_mm"][0].get<double>(), l["p_hat_mm"][1].get<double>(), l["p_hat_mm"][2].get<double>());
-    Eigen::Vector3d from(l["measured"]["position_m"][0].get<double>(), l["measured"]["position_m"][1].get<double>(),
+    const std::string note =
+        l["command"]["note"];  // random members' rotations are clamped: that is fine
+    if (note.find("translation") != std::string::npos ||
+        note.find("workspace") != std::string::npos)
+      continue;
+    Eigen::Vector3d p_hat(l["p_hat_mm"][0].get<double>(), l["p_hat_mm"][1].get<double>(),
+                          l["p_hat_mm"][2].get<double>());
+    Eigen::Vector3d from(l["measured"]["position_m"][0].get<double>(),
+                         l["measured"]["position_m"][1].get<double>(),
                          l["measured"]["position_m"][2].get<double>());
-    Eigen::Vector3d to(l["command"]["goal"]["position_m"][0].get<double>(), l["command"]["goal"]["position_m"][1].get<double>(),
+    Eigen::Vector3d to(l["command"]["goal"]["position_m"][0].get<double>(),
+                       l["command"]["goal"]["position_m"][1].get<double>(),
                        l["command"]["goal"]["position_m"][2].get<double>());
     CHECK(((to - from) * 1e3 - 0.5 * p_hat).norm() < 1e-6);
     ++moved;
@@ -237,12 +267,15 @@ TEST_CASE("averaged input draws and a step gain are on record and the arm moves 
 }
 
 TEST_CASE("replaying a recorded episode reproduces its decisions exactly") {
-  auto rec = headless("to_replay",
-                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 6\n"
-                      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n");
+  auto rec = headless(
+      "to_replay",
+      "scenario: config/scenarios/default.yaml\ntrial_seed: 2003\nsurgeon: none\nmax_ticks: 6\n"
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n");
   REQUIRE(rec.record.size() > 3);
-  auto rep = headless("replayed", "backend: replay\nreplay: " + kRoot + "/to_replay\nsurgeon: none\nmax_ticks: 12\n"
-                      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n");
+  auto rep = headless("replayed", "backend: replay\nreplay: " + kRoot +
+                                      "/to_replay\nsurgeon: none\nmax_ticks: 12\n"
+                                      "meta_policy: {mode: both, position_threshold_mm2: 1000000, "
+                                      "rotation_threshold_rad: 10}\n");
   INFO(rep.out);
   std::vector<json> a, b;
   for (const auto& l : rec.record)
@@ -259,15 +292,18 @@ TEST_CASE("replaying a recorded episode reproduces its decisions exactly") {
   }
 }
 
-TEST_CASE("a replayed episode is judged on the recorded final view and measures the same distance") {
+TEST_CASE(
+    "a replayed episode is judged on the recorded final view and measures the same distance") {
   const std::string cfg = tg_test_support::random_ensemble_config(
-      kRoot + "/three_steps", 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 3"}});
+      kRoot + "/three_steps", 3, 7,
+      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 3"}});
   const std::string never_request =
       "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
-  auto rec = headless("to_replay_final",
-                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2005\nsurgeon: none\nmax_ticks: 20\n" +
-                          never_request,
-                      cfg);
+  auto rec = headless(
+      "to_replay_final",
+      "scenario: config/scenarios/default.yaml\ntrial_seed: 2005\nsurgeon: none\nmax_ticks: 20\n" +
+          never_request,
+      cfg);
   INFO(rec.out);
   REQUIRE(rec.summary["final_state"] == "DONE");
   REQUIRE(rec.summary["final_distance_mm"].is_number());
@@ -275,10 +311,11 @@ TEST_CASE("a replayed episode is judged on the recorded final view and measures 
   // The sim's own measures beside the camera's: ground truth and the camera's floor.
   CHECK(rec.summary["final_node_distance_mm"].is_number());
   CHECK(rec.summary["camera_floor_mm"].get<double>() > 0);
-  CHECK(rec.summary["final_distance_sampled_mm"].get<double>() > rec.summary["camera_floor_mm"].get<double>());
+  CHECK(rec.summary["final_distance_sampled_mm"].get<double>() >
+        rec.summary["camera_floor_mm"].get<double>());
   auto rep = headless("replayed_final",
-                      "backend: replay\nreplay: " + kRoot + "/to_replay_final\nsurgeon: none\nmax_ticks: 20\n" +
-                          never_request,
+                      "backend: replay\nreplay: " + kRoot +
+                          "/to_replay_final\nsurgeon: none\nmax_ticks: 20\n" + never_request,
                       cfg);
   INFO(rep.out);
   REQUIRE(rep.summary["final_state"] == "DONE");
@@ -292,11 +329,14 @@ TEST_CASE("SIGTERM during a headless run holds the arm and ends with an interrup
   fs::remove_all(dir);
   const std::string script = kRoot + "/interrupted.yaml";
   // Asks at t = 1 and nobody answers: the run would wait in REQUESTED for a long time.
-  std::ofstream(script) << "config: " << test_config()
-                        << "\nscenario: config/scenarios/default.yaml\nsurgeon: none\nmax_ticks: 1000000\n"
-                           "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}\n";
-  const std::string cmd = "( " + std::string(std::getenv("TG_BIN")) + " headless --script " + script + " --out " +
-                          dir + " >/dev/null 2>&1 & pid=$!; sleep 8; kill -TERM $pid; wait $pid; echo rc=$? )";
+  std::ofstream(script)
+      << "config: " << test_config()
+      << "\nscenario: config/scenarios/default.yaml\nsurgeon: none\nmax_ticks: 1000000\n"
+         "meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: "
+         "-10}\n";
+  const std::string cmd =
+      "( " + std::string(std::getenv("TG_BIN")) + " headless --script " + script + " --out " + dir +
+      " >/dev/null 2>&1 & pid=$!; sleep 8; kill -TERM $pid; wait $pid; echo rc=$? )";
   FILE* p = popen(cmd.c_str(), "r");
   std::array<char, 256> buf{};
   std::string out;
@@ -315,11 +355,14 @@ TEST_CASE("SIGTERM during a headless run holds the arm and ends with an interrup
   CHECK(record.back()["summary"]["interrupted"] == "SIGTERM");
   bool held = false;
   for (const auto& l : record)
-    if (l["kind"] == "transition" && l["to"] == "HOLD" && l["reason"] == "interrupted: SIGTERM") held = true;
+    if (l["kind"] == "transition" && l["to"] == "HOLD" && l["reason"] == "interrupted: SIGTERM")
+      held = true;
   CHECK(held);
 }
 
-TEST_CASE("capture: on the simulated backend writes the goal, returns the arm and runs the episode on the file") {
+TEST_CASE(
+    "capture: on the simulated backend writes the goal, returns the arm and runs the episode on "
+    "the file") {
   auto r = headless("capture",
                     "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
                     "capture: {teleop_s: 1, return: move}\nmax_ticks: 3\n");

@@ -1,3 +1,5 @@
+#include "tissueguard/cloud/preprocess.h"
+
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
@@ -6,7 +8,6 @@
 
 #include "test_data.h"
 #include "tissueguard/cloud/cloud_file.h"
-#include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
@@ -23,7 +24,8 @@ CameraFrame slab_on_table() {
     }
   CameraFrame f;
   f.points_m.resize(3, static_cast<Eigen::Index>(pts.size()));
-  for (std::size_t i = 0; i < pts.size(); ++i) f.points_m.col(static_cast<Eigen::Index>(i)) = pts[i];
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    f.points_m.col(static_cast<Eigen::Index>(i)) = pts[i];
   f.stamp_s = 1.0;
   return f;
 }
@@ -121,7 +123,8 @@ TEST_CASE("the manipulation channel flags the k nearest points to the grasp") {
   CHECK(ch.sum() == doctest::Approx(5.0));
   for (int i = 18; i <= 22; ++i) CHECK(ch[i] == 1.0f);  // 18..22 are nearest to 20.4 mm
   CHECK(ch[17] == 0.0f);
-  auto in = cloud::make_network_input(line, line, {Eigen::Vector3d::Zero(), Eigen::Vector3d(0.099, 0, 0)}, 50);
+  auto in = cloud::make_network_input(line, line,
+                                      {Eigen::Vector3d::Zero(), Eigen::Vector3d(0.099, 0, 0)}, 50);
   CHECK(in.current.rows() == 5);  // bimanual: xyz + 2 channels
   CHECK(in.current.row(3).sum() == doctest::Approx(50.0));
 }

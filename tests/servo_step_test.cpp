@@ -1,10 +1,11 @@
+#include "tissueguard/core/servo_step.h"
+
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/core/servo_step.h"
 
 using namespace tissueguard;
 

@@ -1,15 +1,17 @@
 // The session's safety invariants, driven through its real loop with a scripted policy
 // and an in-memory arm and camera (the unit-test seam; the simulated backend is tested
 // end to end by the headless tests).
+#include "tissueguard/loop/session.h"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <functional>
 
+#include "grid_frame.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
-#include "tissueguard/loop/session.h"
 
 using namespace tissueguard;
 
@@ -63,17 +65,7 @@ class FakeArm : public hw::Arm {
   hw::ArmCommand pending_;
 };
 
-// A 6 x 6 cm grid of points at z = 2 cm: plenty of valid points after pre-processing.
-CameraFrame grid_frame(double stamp, long seq) {
-  CameraFrame f;
-  f.points_m.resize(3, 40 * 40);
-  for (int i = 0; i < 40; ++i)
-    for (int j = 0; j < 40; ++j)
-      f.points_m.col(i * 40 + j) = Eigen::Vector3f(-0.03f + 0.0015f * i, -0.03f + 0.0015f * j, 0.02f);
-  f.stamp_s = stamp;
-  f.sequence = seq;
-  return f;
-}
+using tg_test_support::grid_frame;
 
 class FakeCamera : public hw::DepthCamera {
  public:
@@ -118,7 +110,8 @@ class ScriptedPolicy : public Policy {
     const double s = spread(calls++);
     PolicyOutput out;
     for (int i = -1; i <= 1; ++i)
-      out.members.push_back({action_mm + Eigen::Vector3d(s * i, 0, 0), Eigen::Matrix3d::Identity()});
+      out.members.push_back(
+          {action_mm + Eigen::Vector3d(s * i, 0, 0), Eigen::Matrix3d::Identity()});
     if (nan_member) out.members[1].translation_mm.x() = NAN;
     return out;
   }
@@ -331,13 +324,16 @@ TEST_CASE("every step line records members, aggregates, slopes, decision and com
   CHECK(steps == 3);
 }
 
-TEST_CASE("a final view that is the goal view measures zero, below the camera's floor, and is on record") {
+TEST_CASE(
+    "a final view that is the goal view measures zero, below the camera's floor, and is on "
+    "record") {
   // The fake camera shows the goal's grid at every frame; a second capture of the goal is the
   // grid shaken by 0.5 mm, so the floor of the measure is above zero.
   Rig r("floor", {}, {}, [](loop::Backend& be) {
     be.goal_frame_again = [] {
       CameraFrame f = grid_frame(0.5, 0);
-      for (Eigen::Index i = 0; i < f.points_m.cols(); ++i) f.points_m(2, i) += (i % 2 ? 5e-4f : -5e-4f);
+      for (Eigen::Index i = 0; i < f.points_m.cols(); ++i)
+        f.points_m(2, i) += (i % 2 ? 5e-4f : -5e-4f);
       return f;
     };
     be.node_distance_mm = [] { return 0.25; };

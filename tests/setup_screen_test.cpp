@@ -4,8 +4,8 @@
 #include <doctest/doctest.h>
 
 using namespace tissueguard;
-using ui::SetupAction;
 using loop::SetupPhase;
+using ui::SetupAction;
 
 namespace {
 loop::SetupSnapshot surgeon_with_goal(double from_start_m) {

@@ -7,23 +7,14 @@
 #include <cmath>
 #include <string>
 
+#include "grid_frame.h"
 #include "tissueguard/core/error.h"
 
 using namespace tissueguard;
 
 namespace {
 
-// A 6 x 6 cm grid at z = 2 cm (the session test's frame).
-CameraFrame grid_frame() {
-  CameraFrame f;
-  f.points_m.resize(3, 40 * 40);
-  for (int i = 0; i < 40; ++i)
-    for (int j = 0; j < 40; ++j)
-      f.points_m.col(i * 40 + j) = Eigen::Vector3f(-0.03f + 0.0015f * i, -0.03f + 0.0015f * j, 0.02f);
-  f.stamp_s = 1.0;
-  f.sequence = 1;
-  return f;
-}
+using tg_test_support::grid_frame;
 
 /// Three members around `action_mm`, spread `spread` mm along x; counts its calls and
 /// remembers the first point of every input it saw.
@@ -42,7 +33,8 @@ class ScriptedPolicy : public Policy {
     first_points.emplace_back(in.current.col(0).head<3>());
     PolicyOutput out;
     for (int i = -1; i <= 1; ++i)
-      out.members.push_back({action_mm + Eigen::Vector3d(spread * i + calls, 0, 0), Eigen::Matrix3d::Identity()});
+      out.members.push_back(
+          {action_mm + Eigen::Vector3d(spread * i + calls, 0, 0), Eigen::Matrix3d::Identity()});
     if (nan_member) out.members[1].translation_mm.y() = NAN;
     return out;
   }

@@ -1,10 +1,11 @@
+#include "tissueguard/core/uncertainty.h"
+
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 
 #include "tissueguard/core/error.h"
-#include "tissueguard/core/uncertainty.h"
 
 using namespace tissueguard;
 
@@ -83,7 +84,8 @@ TEST_CASE("averaging over draws takes each member's mean translation and project
   REQUIRE(m.size() == 2);
   CHECK((m[0].translation_mm - Eigen::Vector3d(2, 0, 0)).norm() < 1e-12);
   CHECK((m[1].translation_mm - Eigen::Vector3d(0, 3, 0)).norm() < 1e-12);
-  CHECK(geodesic_angle_rad(m[0].rotation, rot(0.3, axis)) < 1e-6);  // the mean of 0.2 and 0.4 about z
+  CHECK(geodesic_angle_rad(m[0].rotation, rot(0.3, axis)) <
+        1e-6);  // the mean of 0.2 and 0.4 about z
   CHECK(is_rotation(m[0].rotation));
   CHECK(geodesic_angle_rad(m[1].rotation, rot(0.1, axis)) < 1e-6);
   // One draw is returned as it is.
@@ -92,7 +94,8 @@ TEST_CASE("averaging over draws takes each member's mean translation and project
 
 TEST_CASE("averaging over draws rejects no draws, unequal member counts and NaN") {
   CHECK_THROWS_AS(average_over_draws({}), EnsembleError);
-  CHECK_THROWS_AS(average_over_draws({{member({0, 0, 0})}, {member({0, 0, 0}), member({1, 0, 0})}}), EnsembleError);
+  CHECK_THROWS_AS(average_over_draws({{member({0, 0, 0})}, {member({0, 0, 0}), member({1, 0, 0})}}),
+                  EnsembleError);
   CHECK_THROWS_AS(average_over_draws({{member({0, 0, 0})}, {member({NAN, 0, 0})}}), EnsembleError);
 }
 

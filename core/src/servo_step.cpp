@@ -12,7 +12,8 @@ namespace tissueguard {
 StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits,
                    double gain) {
   if (!measured.finite()) throw EnsembleError("measured pose is not finite");
-  if (!(gain > 0.0 && gain <= 1.0)) throw EnsembleError("step gain " + std::to_string(gain) + " is outside (0, 1]");
+  if (!(gain > 0.0 && gain <= 1.0))
+    throw EnsembleError("step gain " + std::to_string(gain) + " is outside (0, 1]");
   if (!action.translation_mm.allFinite() || !action.rotation.allFinite())
     throw EnsembleError("ensemble action is not finite");
   const Eigen::Vector3d& p = measured.position_m;
@@ -41,7 +42,8 @@ StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const S
     note << "rotation " << aa.angle() * gain << " rad clamped to " << angle << " rad; ";
   }
   Eigen::Vector3d target = p + dp;
-  Eigen::Vector3d bounded = target.cwiseMax(limits.workspace_min_m).cwiseMin(limits.workspace_max_m);
+  Eigen::Vector3d bounded =
+      target.cwiseMax(limits.workspace_min_m).cwiseMin(limits.workspace_max_m);
   if ((bounded - target).norm() > 0) {
     plan.clamped_workspace = true;
     note << "goal held inside the workspace box; ";

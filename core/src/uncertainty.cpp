@@ -44,8 +44,9 @@ MemberPredictions average_over_draws(const std::vector<MemberPredictions>& draws
     Eigen::Matrix3d r_sum = Eigen::Matrix3d::Zero();
     for (std::size_t k = 0; k < draws.size(); ++k) {
       if (draws[k].size() != members)
-        throw EnsembleError("draw " + std::to_string(k) + " has " + std::to_string(draws[k].size()) +
-                            " members, draw 0 has " + std::to_string(members));
+        throw EnsembleError("draw " + std::to_string(k) + " has " +
+                            std::to_string(draws[k].size()) + " members, draw 0 has " +
+                            std::to_string(members));
       const auto& m = draws[k][i];
       if (!m.translation_mm.allFinite() || !m.rotation.allFinite())
         throw EnsembleError("member " + std::to_string(i) + ", draw " + std::to_string(k) +

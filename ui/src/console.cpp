@@ -36,18 +36,22 @@ constexpr double kPi = 3.14159265358979323846;
 enum Pair : short {
   kPairText = 1,
   kPairHeader,
-  kPairRequest,   // white on red
-  kPairAuto,      // green
-  kPairTeleop,    // yellow
-  kPairHold,      // magenta
-  kPairDone,      // blue/cyan
-  kPairThreshold, // red
-  kPairSeries,    // cyan
-  kPairMark,      // yellow
-  kPairKeys,      // black on white
-  kPairWarn,      // red text
-  kPairDim,       // blue-ish for local messages
-  kPairBannerAuto, kPairBannerRequest, kPairBannerTeleop, kPairBannerHold, kPairBannerDone,
+  kPairRequest,    // white on red
+  kPairAuto,       // green
+  kPairTeleop,     // yellow
+  kPairHold,       // magenta
+  kPairDone,       // blue/cyan
+  kPairThreshold,  // red
+  kPairSeries,     // cyan
+  kPairMark,       // yellow
+  kPairKeys,       // black on white
+  kPairWarn,       // red text
+  kPairDim,        // blue-ish for local messages
+  kPairBannerAuto,
+  kPairBannerRequest,
+  kPairBannerTeleop,
+  kPairBannerHold,
+  kPairBannerDone,
   kPairCount
 };
 
@@ -142,11 +146,16 @@ std::string fmt(const char* f, double v) {
 
 short state_pair(SupervisorState s, bool banner) {
   switch (s) {
-    case SupervisorState::kAutonomous: return banner ? kPairBannerAuto : kPairAuto;
-    case SupervisorState::kRequested: return banner ? kPairBannerRequest : kPairWarn;
-    case SupervisorState::kTeleop: return banner ? kPairBannerTeleop : kPairTeleop;
-    case SupervisorState::kHold: return banner ? kPairBannerHold : kPairHold;
-    case SupervisorState::kDone: return banner ? kPairBannerDone : kPairDone;
+    case SupervisorState::kAutonomous:
+      return banner ? kPairBannerAuto : kPairAuto;
+    case SupervisorState::kRequested:
+      return banner ? kPairBannerRequest : kPairWarn;
+    case SupervisorState::kTeleop:
+      return banner ? kPairBannerTeleop : kPairTeleop;
+    case SupervisorState::kHold:
+      return banner ? kPairBannerHold : kPairHold;
+    case SupervisorState::kDone:
+      return banner ? kPairBannerDone : kPairDone;
   }
   return kPairText;
 }
@@ -197,8 +206,9 @@ class Console {
   void draw_status(const loop::SessionSnapshot& s);
   void draw_view(const Layout& l);
   void draw_right(const Layout& l, const loop::SessionSnapshot& s);
-  void draw_plot(int y, int x, int w, int h, const std::string& label, const std::vector<double>& values,
-                 double threshold, const std::vector<int>& marks);
+  void draw_plot(int y, int x, int w, int h, const std::string& label,
+                 const std::vector<double>& values, double threshold,
+                 const std::vector<int>& marks);
   void draw_log(const Layout& l);
   void draw_help();
   void message(const std::string& m, bool warn = false);
@@ -267,20 +277,34 @@ void Console::handle(Action a, const loop::SessionSnapshot& s) {
   auto jog = [&](Eigen::Vector3d dp, Eigen::Vector3d dr) {
     if (!jog_ok) {
       message(teleop ? "jog keys drive the simulated arm only (dVRK: use the master console)"
-                     : "jog keys work in TELEOP (take over first)", true);
+                     : "jog keys work in TELEOP (take over first)",
+              true);
       return;
     }
     port_.jog(dp * jog_mm_ / 1000.0, dr * jog_deg_ * kPi / 180.0);
   };
   if (auto r = supervision_reaction(a, s)) {
     switch (r->command) {
-      case SessionCommand::kAcknowledge: port_.acknowledge(); break;
-      case SessionCommand::kHandBack: port_.hand_back(); break;
-      case SessionCommand::kEstop: port_.estop(); break;
-      case SessionCommand::kResume: port_.resume(); break;
-      case SessionCommand::kTogglePause: port_.set_paused(!s.paused); break;
-      case SessionCommand::kDelegate: port_.delegate_to_simulated_surgeon(); break;
-      case SessionCommand::kNone: break;
+      case SessionCommand::kAcknowledge:
+        port_.acknowledge();
+        break;
+      case SessionCommand::kHandBack:
+        port_.hand_back();
+        break;
+      case SessionCommand::kEstop:
+        port_.estop();
+        break;
+      case SessionCommand::kResume:
+        port_.resume();
+        break;
+      case SessionCommand::kTogglePause:
+        port_.set_paused(!s.paused);
+        break;
+      case SessionCommand::kDelegate:
+        port_.delegate_to_simulated_surgeon();
+        break;
+      case SessionCommand::kNone:
+        break;
     }
     message(r->message, r->warning);
     return;
@@ -288,7 +312,9 @@ void Console::handle(Action a, const loop::SessionSnapshot& s) {
   const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
                         Z = Eigen::Vector3d::UnitZ(), O = Eigen::Vector3d::Zero();
   switch (a) {
-    case Action::kSnapshot: take_snapshot(s); break;
+    case Action::kSnapshot:
+      take_snapshot(s);
+      break;
     case Action::kQuit:
       if (s.arm_moving) {
         question_open_ = true;
@@ -319,23 +345,62 @@ void Console::handle(Action a, const loop::SessionSnapshot& s) {
         ++camera_version_;
       }
       break;
-    case Action::kOrbitLeft: camera_.orbit(-10 * kPi / 180, 0); ++camera_version_; break;
-    case Action::kOrbitRight: camera_.orbit(10 * kPi / 180, 0); ++camera_version_; break;
-    case Action::kZoomIn: camera_.zoom(1 / 1.2); ++camera_version_; break;
-    case Action::kZoomOut: camera_.zoom(1.2); ++camera_version_; break;
-    case Action::kViewReset: camera_fitted_ = false; ++camera_version_; break;
-    case Action::kJogXPlus: jog(X, O); break;
-    case Action::kJogXMinus: jog(-X, O); break;
-    case Action::kJogYPlus: jog(Y, O); break;
-    case Action::kJogYMinus: jog(-Y, O); break;
-    case Action::kJogZPlus: jog(Z, O); break;
-    case Action::kJogZMinus: jog(-Z, O); break;
-    case Action::kRotXPlus: jog(O, X); break;
-    case Action::kRotXMinus: jog(O, -X); break;
-    case Action::kRotYPlus: jog(O, Y); break;
-    case Action::kRotYMinus: jog(O, -Y); break;
-    case Action::kRotZPlus: jog(O, Z); break;
-    case Action::kRotZMinus: jog(O, -Z); break;
+    case Action::kOrbitLeft:
+      camera_.orbit(-10 * kPi / 180, 0);
+      ++camera_version_;
+      break;
+    case Action::kOrbitRight:
+      camera_.orbit(10 * kPi / 180, 0);
+      ++camera_version_;
+      break;
+    case Action::kZoomIn:
+      camera_.zoom(1 / 1.2);
+      ++camera_version_;
+      break;
+    case Action::kZoomOut:
+      camera_.zoom(1.2);
+      ++camera_version_;
+      break;
+    case Action::kViewReset:
+      camera_fitted_ = false;
+      ++camera_version_;
+      break;
+    case Action::kJogXPlus:
+      jog(X, O);
+      break;
+    case Action::kJogXMinus:
+      jog(-X, O);
+      break;
+    case Action::kJogYPlus:
+      jog(Y, O);
+      break;
+    case Action::kJogYMinus:
+      jog(-Y, O);
+      break;
+    case Action::kJogZPlus:
+      jog(Z, O);
+      break;
+    case Action::kJogZMinus:
+      jog(-Z, O);
+      break;
+    case Action::kRotXPlus:
+      jog(O, X);
+      break;
+    case Action::kRotXMinus:
+      jog(O, -X);
+      break;
+    case Action::kRotYPlus:
+      jog(O, Y);
+      break;
+    case Action::kRotYMinus:
+      jog(O, -Y);
+      break;
+    case Action::kRotZPlus:
+      jog(O, Z);
+      break;
+    case Action::kRotZMinus:
+      jog(O, -Z);
+      break;
     case Action::kJogFiner:
       jog_mm_ = std::max(0.1, jog_mm_ / 2);
       jog_deg_ = std::max(0.1, jog_deg_ / 2);
@@ -346,8 +411,11 @@ void Console::handle(Action a, const loop::SessionSnapshot& s) {
       jog_deg_ = std::min(45.0, jog_deg_ * 2);
       message("jog step " + fmt("%.2f", jog_mm_) + " mm / " + fmt("%.2f", jog_deg_) + " deg");
       break;
-    case Action::kRedraw: clearok(curscr, TRUE); break;
-    default: break;  // the supervision actions: supervision_reaction above
+    case Action::kRedraw:
+      clearok(curscr, TRUE);
+      break;
+    default:
+      break;  // the supervision actions: supervision_reaction above
   }
 }
 
@@ -459,7 +527,8 @@ void Console::draw_status(const loop::SessionSnapshot& s) {
     return;
   }
   fill_row(1, 0, COLS, kPairText);
-  std::string t = std::string(" ") + to_string(s.state) + " for " + fmt("%.1f", since) + " s: " + s.state_reason;
+  std::string t = std::string(" ") + to_string(s.state) + " for " + fmt("%.1f", since) +
+                  " s: " + s.state_reason;
   if (s.finished) {
     t += "  | finished";
     if (s.success) t += *s.success ? ": success" : ": failure";
@@ -479,7 +548,8 @@ void Console::draw_view(const Layout& l) {
   const int rows = std::min(g.rows, l.view_h), cols = std::min(g.cols, l.view_w);
   if (style_.colours == CellColours::kNone) {
     for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c) put_char(l.view_y + r, l.view_x + c, g.at(c, r).ch, A_NORMAL, kPairText);
+      for (int c = 0; c < cols; ++c)
+        put_char(l.view_y + r, l.view_x + c, g.at(c, r).ch, A_NORMAL, kPairText);
   } else {
     for (int r = 0; r < rows; ++r)
       for (int c = 0; c < cols; ++c) {
@@ -487,7 +557,8 @@ void Console::draw_view(const Layout& l) {
         put_char(l.view_y + r, l.view_x + c, cell.ch, A_NORMAL, pairs_.get(cell.fg, cell.bg));
       }
   }
-  if (!f->error.empty()) put_text(l.view_y + l.view_h / 2, l.view_x + 1, f->error, l.view_w - 2, A_BOLD, kPairWarn);
+  if (!f->error.empty())
+    put_text(l.view_y + l.view_h / 2, l.view_x + 1, f->error, l.view_w - 2, A_BOLD, kPairWarn);
   put_text(l.view_y + l.view_h - 1, l.view_x, " current  goal  grasp ", l.view_w);
   // Legend swatches in the cloud colours the renderer uses (approximate in 8 colours).
   put_text(l.view_y + l.view_h - 1, l.view_x + 1, "current", 7, A_BOLD, kPairText);
@@ -496,7 +567,8 @@ void Console::draw_view(const Layout& l) {
 }
 
 void Console::draw_plot(int y, int x, int w, int h, const std::string& label,
-                        const std::vector<double>& values, double threshold, const std::vector<int>& marks) {
+                        const std::vector<double>& values, double threshold,
+                        const std::vector<int>& marks) {
   put_text(y, x, label, w, A_BOLD);
   if (h < 2) return;
   const int axis_w = 7;
@@ -512,8 +584,11 @@ void Console::draw_plot(int y, int x, int w, int h, const std::string& label,
     for (int c = 0; c < p.cols; ++c) {
       const CellInk ink = p.ink[r][c];
       if (ink == CellInk::kEmpty) continue;
-      const int pair = ink == CellInk::kSeries ? kPairSeries : ink == CellInk::kThreshold ? kPairThreshold : kPairMark;
-      put_char(y + 1 + r, x + axis_w + c, p.text[r][c], ink == CellInk::kSeries ? A_BOLD : A_NORMAL, pair);
+      const int pair = ink == CellInk::kSeries      ? kPairSeries
+                       : ink == CellInk::kThreshold ? kPairThreshold
+                                                    : kPairMark;
+      put_char(y + 1 + r, x + axis_w + c, p.text[r][c], ink == CellInk::kSeries ? A_BOLD : A_NORMAL,
+               pair);
     }
 }
 
@@ -532,7 +607,8 @@ void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
         const char32_t ch = rows[r][c];
         if (ch == U' ') continue;
         if (g_unicode)
-          put_char(y + static_cast<int>(r), x + static_cast<int>(c), ch, A_BOLD, state_pair(s.state, false));
+          put_char(y + static_cast<int>(r), x + static_cast<int>(c), ch, A_BOLD,
+                   state_pair(s.state, false));
         else
           put_char(y + static_cast<int>(r), x + static_cast<int>(c), U' ', A_REVERSE, bpair);
       }
@@ -542,22 +618,25 @@ void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
   }
   const double since = state_wall_s();
   put_text(y++, x,
-           (s.state == SupervisorState::kRequested ? "pending " : "since ") + fmt("%.1f", since) + " s  " +
-               s.state_reason,
+           (s.state == SupervisorState::kRequested ? "pending " : "since ") + fmt("%.1f", since) +
+               " s  " + s.state_reason,
            w, A_NORMAL, state_pair(s.state, false));
   // What the surgeon can do now.
   std::string info;
   if (s.state == SupervisorState::kTeleop) {
     if (s.simulated_backend)
-      info = "keyboard jog: step " + fmt("%.1f", jog_mm_) + " mm / " + fmt("%.1f", jog_deg_) + " deg  (g: sim surgeon)";
+      info = "keyboard jog: step " + fmt("%.1f", jog_mm_) + " mm / " + fmt("%.1f", jog_deg_) +
+             " deg  (g: sim surgeon)";
     else
-      info = std::string("master console teleop: ") + (s.teleop_following ? "FOLLOWING" : "not following yet");
+      info = std::string("master console teleop: ") +
+             (s.teleop_following ? "FOLLOWING" : "not following yet");
   } else if (s.state == SupervisorState::kRequested) {
     info = "SPACE take over   e e-stop";
   } else if (s.state == SupervisorState::kHold) {
     info = "SPACE take over   r resume autonomy";
   } else {
-    info = std::string("meta-policy: ") + to_string(s.meta.mode) + (s.arm_moving ? "   arm moving" : "   arm still");
+    info = std::string("meta-policy: ") + to_string(s.meta.mode) +
+           (s.arm_moving ? "   arm moving" : "   arm still");
   }
   put_text(y++, x, info, w, A_NORMAL, state_pair(s.state, false));
 
@@ -567,14 +646,16 @@ void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
   auto last = [](const std::vector<double>& v) { return v.empty() ? std::nan("") : v.back(); };
   const double up = last(s.slope_position_mm2), ur = last(s.slope_rotation_rad);
   const double vp = last(s.var_position_mm2), vr = last(s.var_rotation_rad);
-  auto num = [](double v, const char* f) { return std::isfinite(v) ? fmt(f, v) : std::string("  -"); };
+  auto num = [](double v, const char* f) {
+    return std::isfinite(v) ? fmt(f, v) : std::string("  -");
+  };
   draw_plot(y, x, w, ph,
-            "u_p " + num(up, "%+.3f") + " mm2/step  thr " + fmt("%+.3f", s.meta.position_threshold_mm2) +
-                "  Var(p) " + num(vp, "%.2f"),
+            "u_p " + num(up, "%+.3f") + " mm2/step  thr " +
+                fmt("%+.3f", s.meta.position_threshold_mm2) + "  Var(p) " + num(vp, "%.2f"),
             s.slope_position_mm2, s.meta.position_threshold_mm2, s.request_steps);
   draw_plot(y + ph, x, w, remaining - ph,
-            "u_R " + num(ur, "%+.3f") + " rad/step  thr " + fmt("%+.3f", s.meta.rotation_threshold_rad) +
-                "  Var(R) " + num(vr, "%.3f"),
+            "u_R " + num(ur, "%+.3f") + " rad/step  thr " +
+                fmt("%+.3f", s.meta.rotation_threshold_rad) + "  Var(R) " + num(vr, "%.3f"),
             s.slope_rotation_rad, s.meta.rotation_threshold_rad, s.request_steps);
 }
 
@@ -591,7 +672,9 @@ void Console::draw_log(const Layout& l) {
   for (int i = 0; i < n && start + i < static_cast<int>(log_.size()); ++i) {
     const LogLine& ln = log_[static_cast<std::size_t>(start + i)];
     put_text(l.log_y + 1 + i, 1, (ln.local ? "console: " : "") + ln.text, COLS - 2, A_NORMAL,
-             ln.warn ? kPairWarn : ln.local ? kPairDim : kPairText);
+             ln.warn    ? kPairWarn
+             : ln.local ? kPairDim
+                        : kPairText);
   }
 }
 
@@ -618,8 +701,8 @@ void Console::draw_help() {
   const int max_scroll = std::max(0, n - per_page);
   help_scroll_ = std::clamp(help_scroll_, 0, max_scroll);
   for (int r = 0; r < h; ++r) fill_row(y0 + r, x0, w, kPairKeys);
-  put_text(y0, x0 + 2, max_scroll > 0 ? "keys (? closes, UP/DOWN scroll)" : "keys (? closes)", w - 4,
-           A_BOLD, kPairKeys);
+  put_text(y0, x0 + 2, max_scroll > 0 ? "keys (? closes, UP/DOWN scroll)" : "keys (? closes)",
+           w - 4, A_BOLD, kPairKeys);
   for (int i = 0; i < per_page && help_scroll_ + i < n; ++i) {
     const std::string& line = lines[static_cast<std::size_t>(help_scroll_ + i)];
     const int col = i / rows, row = i % rows;
@@ -640,12 +723,14 @@ void Console::draw(const loop::SessionSnapshot& s) {
   erase();
   const Layout l = compute_layout();
   if (l.too_small) {
-    put_text(0, 0, "terminal too small: " + std::to_string(COLS) + "x" + std::to_string(LINES) +
-                       " (need " + std::to_string(kMinCols) + "x" + std::to_string(kMinLines) +
-                       "; autonomy held); state " + to_string(s.state),
+    put_text(0, 0,
+             "terminal too small: " + std::to_string(COLS) + "x" + std::to_string(LINES) +
+                 " (need " + std::to_string(kMinCols) + "x" + std::to_string(kMinLines) +
+                 "; autonomy held); state " + to_string(s.state),
              COLS, A_BOLD, s.state == SupervisorState::kRequested ? kPairRequest : kPairText);
     if (s.state == SupervisorState::kRequested)
-      put_text(1, 0, "INTERVENTION REQUESTED - SPACE takes over", COLS, A_BOLD | A_BLINK, kPairRequest);
+      put_text(1, 0, "INTERVENTION REQUESTED - SPACE takes over", COLS, A_BOLD | A_BLINK,
+               kPairRequest);
     return;
   }
   request_view(s, l);
@@ -689,7 +774,8 @@ int Console::run() {
   worker_ = std::make_unique<ConsoleViewWorker>(style_);
   jog_mm_ = opt_.settings.jog_step_mm;
   jog_deg_ = opt_.settings.jog_step_deg;
-  const int frame_ms = std::max(5, static_cast<int>(1000.0 / std::max(1.0, opt_.settings.refresh_hz)));
+  const int frame_ms =
+      std::max(5, static_cast<int>(1000.0 / std::max(1.0, opt_.settings.refresh_hz)));
   timeout(frame_ms);
 
   int exit_code = 0;
@@ -742,7 +828,8 @@ int Console::run() {
     const auto t0 = std::chrono::steady_clock::now();
     draw(s);
     refresh();
-    ui_draw_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ui_draw_ms_ =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   if (opt_.stop_session_on_exit) port_.stop();
   worker_.reset();

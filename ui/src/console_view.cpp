@@ -59,7 +59,8 @@ std::vector<SnapshotResult> ConsoleViewWorker::take_snapshot_results() {
 
 void ConsoleViewWorker::wait_idle() {
   std::unique_lock<std::mutex> lock(mu_);
-  idle_cv_.wait(lock, [this] { return stop_ || (!busy_ && !pending_view_ && pending_snapshots_.empty()); });
+  idle_cv_.wait(
+      lock, [this] { return stop_ || (!busy_ && !pending_view_ && pending_snapshots_.empty()); });
 }
 
 void ConsoleViewWorker::loop() {
@@ -100,11 +101,13 @@ void ConsoleViewWorker::loop() {
         f->error = "view unavailable: " + renderer_error;
         f->cells.cols = view->cols;
         f->cells.rows = view->rows;
-        f->cells.cells.assign(static_cast<std::size_t>(std::max(0, view->cols * view->rows)), Cell{});
+        f->cells.cells.assign(static_cast<std::size_t>(std::max(0, view->cols * view->rows)),
+                              Cell{});
       } else {
         try {
           const auto t0 = std::chrono::steady_clock::now();
-          const render::Image img = renderer->render(view->scene, view->camera, view->width_px, view->height_px);
+          const render::Image img =
+              renderer->render(view->scene, view->camera, view->width_px, view->height_px);
           f->render_ms = ms_since(t0);
           const auto t1 = std::chrono::steady_clock::now();
           f->cells = (view->pixel_cells ? pixel_cells : cells).convert(img, view->cols, view->rows);
@@ -123,7 +126,8 @@ void ConsoleViewWorker::loop() {
         fs::create_directories(snap->dir);
         const std::string base = (fs::path(snap->dir) / snap->stem).string();
         if (!renderer) throw std::runtime_error(renderer_error);
-        const render::Image img = renderer->render(snap->scene, snap->camera, snap->width_px, snap->height_px);
+        const render::Image img =
+            renderer->render(snap->scene, snap->camera, snap->width_px, snap->height_px);
         render::write_png(base + "-view.png", img, snap->caption, render::scene_key(snap->scene));
         res.paths.push_back(base + "-view.png");
         render::Figure fig = render::episode_figure(snap->plots);

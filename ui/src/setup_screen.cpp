@@ -41,7 +41,8 @@ std::string setup_key_line(int width) {
 
 SetupReaction setup_reaction(SetupAction a, const loop::SetupSnapshot& s, double tolerance_m) {
   auto refuse = [](std::string why) { return SetupReaction{false, std::move(why)}; };
-  const bool moving = s.phase == loop::SetupPhase::kReleasing || s.phase == loop::SetupPhase::kReturning;
+  const bool moving =
+      s.phase == loop::SetupPhase::kReleasing || s.phase == loop::SetupPhase::kReturning;
   switch (a) {
     case SetupAction::kCapture:
       if (!s.view_problem.empty()) return refuse("no capture: " + s.view_problem);

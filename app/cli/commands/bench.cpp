@@ -1,18 +1,17 @@
 // tissueguard bench: DeformerNet inference timings (one JSON object on stdout).
 #ifdef HAVE_TG_POLICY
-#include <algorithm>
-#include <cmath>
-#include <iostream>
-#include <nlohmann/json.hpp>
-#include <random>
-#include <sstream>
-
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
@@ -55,9 +54,11 @@ NetworkInput synthetic_input(int points, int channels, unsigned seed) {
 
 // Training throughput: one epoch of `members` members over `samples` synthetic samples (the
 // bench's slab, moved and turned about z) in a temporary directory that is removed after.
-nlohmann::json training_throughput(const policy::Architecture& a, int members, int samples, int batch, int threads) {
+nlohmann::json training_throughput(const policy::Architecture& a, int members, int samples,
+                                   int batch, int threads) {
   namespace fs = std::filesystem;
-  const fs::path root = fs::temp_directory_path() / ("tissueguard-bench-train-" + std::to_string(::getpid()));
+  const fs::path root =
+      fs::temp_directory_path() / ("tissueguard-bench-train-" + std::to_string(::getpid()));
   fs::remove_all(root);
   struct Cleanup {
     fs::path p;
@@ -68,7 +69,8 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   } cleanup{root};
   fs::create_directories(root / "data");
   {
-    io::DatasetWriter w((root / "data" / "shard-0000-of-0001.tgds").string(), a.points, a.current_channels);
+    io::DatasetWriter w((root / "data" / "shard-0000-of-0001.tgds").string(), a.points,
+                        a.current_channels);
     std::mt19937 rng(5);
     for (int i = 0; i < samples; ++i)
       w.write(io::synthetic_rigid_sample(
@@ -94,7 +96,10 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
     }
   };
   const train::TrainReport r = train::train_ensemble(o);
-  return {{"members", members}, {"train_samples", r.train_samples}, {"batch", batch}, {"steps", steps},
+  return {{"members", members},
+          {"train_samples", r.train_samples},
+          {"batch", batch},
+          {"steps", steps},
           {"member_samples_per_s", rate}};
 }
 
@@ -107,8 +112,9 @@ Timing time_policy(Policy& p, const NetworkInput& in, int repeat) {
   for (int i = 0; i < 2; ++i) p.predict(in);  // warm-up: allocator, BLAS buffers
   std::vector<PolicyOutput> runs;
   for (int i = 0; i < repeat; ++i) runs.push_back(p.predict(in));
-  std::sort(runs.begin(), runs.end(),
-            [](const PolicyOutput& a, const PolicyOutput& b) { return a.timings.total_ms < b.timings.total_ms; });
+  std::sort(runs.begin(), runs.end(), [](const PolicyOutput& a, const PolicyOutput& b) {
+    return a.timings.total_ms < b.timings.total_ms;
+  });
   Timing t;
   t.stages = runs[runs.size() / 2].timings;
   t.median_ms = t.stages.total_ms;
@@ -117,13 +123,18 @@ Timing time_policy(Policy& p, const NetworkInput& in, int repeat) {
 }
 
 nlohmann::json stages_json(const Timing& t) {
-  return {{"median_ms", t.median_ms}, {"min_ms", t.min_ms}, {"geometry_ms", t.stages.geometry_ms},
-          {"encoder_ms", t.stages.encoder_ms}, {"level_ms", t.stages.level_ms}, {"head_ms", t.stages.head_ms}};
+  return {{"median_ms", t.median_ms},
+          {"min_ms", t.min_ms},
+          {"geometry_ms", t.stages.geometry_ms},
+          {"encoder_ms", t.stages.encoder_ms},
+          {"level_ms", t.stages.level_ms},
+          {"head_ms", t.stages.head_ms}};
 }
 
 // Per stage of one timed policy: the FLOPs the architecture says it does (members x the
 // per-member count; geometry once), the time it took and the rate against the GEMM peak.
-nlohmann::json roofline_json(const policy::Architecture& a, int members, const Timing& t, double peak_gflops) {
+nlohmann::json roofline_json(const policy::Architecture& a, int members, const Timing& t,
+                             double peak_gflops) {
   nlohmann::json rows = nlohmann::json::array();
   double total_flops = 0;
   std::size_t level = 0;
@@ -141,14 +152,20 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
     }
     total_flops += flops;
     const double gflops = ms > 0 ? flops / (ms * 1e6) : 0.0;
-    rows.push_back({{"stage", c.name}, {"gflop", flops / 1e9}, {"ms", ms}, {"gflops", gflops},
+    rows.push_back({{"stage", c.name},
+                    {"gflop", flops / 1e9},
+                    {"ms", ms},
+                    {"gflops", gflops},
                     {"of_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0}});
   }
   const double gflops = t.median_ms > 0 ? total_flops / (t.median_ms * 1e6) : 0.0;
   return {{"stages", rows},
-          {"total", {{"gflop", total_flops / 1e9}, {"ms", t.median_ms}, {"gflops", gflops},
-                     {"of_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0},
-                     {"bound_ms", peak_gflops > 0 ? total_flops / (peak_gflops * 1e6) : 0.0}}}};
+          {"total",
+           {{"gflop", total_flops / 1e9},
+            {"ms", t.median_ms},
+            {"gflops", gflops},
+            {"of_peak", peak_gflops > 0 ? gflops / peak_gflops : 0.0},
+            {"bound_ms", peak_gflops > 0 ? total_flops / (peak_gflops * 1e6) : 0.0}}}};
 }
 
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
@@ -156,9 +173,9 @@ nlohmann::json python_reference(int threads, int members, int repeat) {
   const std::string script = config::resolve_in_source_tree("bench/python_deformernet.py");
   // Its best setting, as ours (runtime.cpp): one BLAS thread under torch's pool, unless set.
   const std::string blas = std::getenv("OPENBLAS_NUM_THREADS") ? "" : "OPENBLAS_NUM_THREADS=1 ";
-  const std::string cmd = blas + "/usr/bin/python3 '" + script + "' --threads " + std::to_string(threads) +
-                          " --members " + std::to_string(members) + " --repeat " + std::to_string(repeat) +
-                          " 2>&1";
+  const std::string cmd = blas + "/usr/bin/python3 '" + script + "' --threads " +
+                          std::to_string(threads) + " --members " + std::to_string(members) +
+                          " --repeat " + std::to_string(repeat) + " 2>&1";
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
   if (!pipe) throw tissueguard::Error("bench --compare-python: cannot start /usr/bin/python3");
   std::string text;
@@ -167,7 +184,8 @@ nlohmann::json python_reference(int threads, int members, int repeat) {
   const int status = pclose(pipe.release());
   const std::size_t brace = text.rfind('{');
   if (status != 0 || brace == std::string::npos)
-    throw tissueguard::Error("bench --compare-python: " + script + " failed (it needs Debian's python3-torch): " + text);
+    throw tissueguard::Error("bench --compare-python: " + script +
+                             " failed (it needs Debian's python3-torch): " + text);
   nlohmann::json j = nlohmann::json::parse(text.substr(brace));
   j["openblas_threads"] = blas.empty() ? std::string(std::getenv("OPENBLAS_NUM_THREADS")) : "1";
   return j;
@@ -181,34 +199,43 @@ std::string fixed(double v, int decimals) {
 
 // The same numbers as the JSON, as Markdown tables for a person.
 void print_table(const nlohmann::json& out) {
-  std::cout << "threads " << out["threads"] << ", BLAS " << out["blas"].get<std::string>() << ", GEMM peak "
-            << fixed(out["gemm_peak_gflops"], 1) << " GFLOP/s (" << out["gemm_n"] << "^2 sgemm, same run)\n\n";
+  std::cout << "threads " << out["threads"] << ", BLAS " << out["blas"].get<std::string>()
+            << ", GEMM peak " << fixed(out["gemm_peak_gflops"], 1) << " GFLOP/s (" << out["gemm_n"]
+            << "^2 sgemm, same run)\n\n";
   for (const auto& [name, c] : out["configurations"].items()) {
     std::cout << "## " << name << " (" << c["points"] << " points, " << c["parameters_per_member"]
               << " parameters per member)\n\n| | median [ms] |\n|---|---|\n";
-    std::cout << "| one member | " << fixed(c["single_ms"], 2) << " |\n| " << out["members"] << " sequential | "
-              << fixed(c["sequential_ms"], 2) << " |\n| " << out["members"] << " batched | " << fixed(c["batched_ms"], 2)
-              << " |\n| MC dropout, " << out["mc_samples"] << " samples | " << fixed(c["mc_dropout_ms"], 2) << " |\n| "
-              << out["members"] << " batched, LibTorch operators | " << fixed(c["libtorch_batched_ms"], 2) << " |\n";
+    std::cout << "| one member | " << fixed(c["single_ms"], 2) << " |\n| " << out["members"]
+              << " sequential | " << fixed(c["sequential_ms"], 2) << " |\n| " << out["members"]
+              << " batched | " << fixed(c["batched_ms"], 2) << " |\n| MC dropout, "
+              << out["mc_samples"] << " samples | " << fixed(c["mc_dropout_ms"], 2) << " |\n| "
+              << out["members"] << " batched, LibTorch operators | "
+              << fixed(c["libtorch_batched_ms"], 2) << " |\n";
     if (c.contains("python")) {
-      std::cout << "| PyTorch, one member | " << fixed(c["python"]["single_ms"], 2) << " |\n| PyTorch, "
-                << out["members"] << " sequential | " << fixed(c["python"]["sequential_ms"], 2) << " |\n";
+      std::cout << "| PyTorch, one member | " << fixed(c["python"]["single_ms"], 2)
+                << " |\n| PyTorch, " << out["members"] << " sequential | "
+                << fixed(c["python"]["sequential_ms"], 2) << " |\n";
     }
     if (c.contains("training"))
-      std::cout << "| training, " << c["training"]["members"] << " members, batch " << c["training"]["batch"]
-                << " | " << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n";
-    std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3) << ", MC dropout / one member "
-              << fixed(c["mc100_over_single"], 3) << ", LibTorch operators / fused " << fixed(c["libtorch_over_fused"], 2);
+      std::cout << "| training, " << c["training"]["members"] << " members, batch "
+                << c["training"]["batch"] << " | "
+                << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n";
+    std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3)
+              << ", MC dropout / one member " << fixed(c["mc100_over_single"], 3)
+              << ", LibTorch operators / fused " << fixed(c["libtorch_over_fused"], 2);
     if (c.contains("python_sequential_over_batched"))
-      std::cout << ", PyTorch sequential / ours batched " << fixed(c["python_sequential_over_batched"], 2);
-    std::cout << "\n\n| stage (" << out["members"] << " batched) | GFLOP | ms | GFLOP/s | of peak |\n|---|---|---|---|---|\n";
+      std::cout << ", PyTorch sequential / ours batched "
+                << fixed(c["python_sequential_over_batched"], 2);
+    std::cout << "\n\n| stage (" << out["members"]
+              << " batched) | GFLOP | ms | GFLOP/s | of peak |\n|---|---|---|---|---|\n";
     const auto& r = c["roofline"]["batched"];
     for (const auto& st : r["stages"])
       std::cout << "| " << st["stage"].get<std::string>() << " | " << fixed(st["gflop"], 4) << " | "
-                << fixed(st["ms"], 2) << " | " << fixed(st["gflops"], 1) << " | " << fixed(100 * st["of_peak"].get<double>(), 1)
-                << " % |\n";
-    std::cout << "| total | " << fixed(r["total"]["gflop"], 4) << " | " << fixed(r["total"]["ms"], 2) << " | "
-              << fixed(r["total"]["gflops"], 1) << " | " << fixed(100 * r["total"]["of_peak"].get<double>(), 1)
+                << fixed(st["ms"], 2) << " | " << fixed(st["gflops"], 1) << " | "
+                << fixed(100 * st["of_peak"].get<double>(), 1) << " % |\n";
+    std::cout << "| total | " << fixed(r["total"]["gflop"], 4) << " | "
+              << fixed(r["total"]["ms"], 2) << " | " << fixed(r["total"]["gflops"], 1) << " | "
+              << fixed(100 * r["total"]["of_peak"].get<double>(), 1)
               << " % |\n\nat the GEMM peak: " << fixed(r["total"]["bound_ms"], 2) << " ms\n\n";
   }
 }
@@ -231,7 +258,8 @@ int run(Args& args) {
   args.finish();
   // One epoch needs a training and a held-out part.
   if (train_samples != 0 && train_samples < 4)
-    throw UsageError("flag --train-samples: " + std::to_string(train_samples) + " (0 turns training off; at least 4)");
+    throw UsageError("flag --train-samples: " + std::to_string(train_samples) +
+                     " (0 turns training off; at least 4)");
   if (const std::string why = policy::device_problem(device); !why.empty())
     throw UsageError("flag --device: " + why);
 
@@ -285,15 +313,19 @@ int run(Args& args) {
     j["mc100_over_single"] = tm.median_ms / ts.median_ms;
     j["libtorch_batched_ms"] = tl.median_ms;
     j["libtorch_over_fused"] = tl.median_ms / tb.median_ms;
-    j["stages"] = {{"single", stages_json(ts)}, {"sequential", stages_json(tq)},
-                   {"batched", stages_json(tb)}, {"mc_dropout", stages_json(tm)},
+    j["stages"] = {{"single", stages_json(ts)},
+                   {"sequential", stages_json(tq)},
+                   {"batched", stages_json(tb)},
+                   {"mc_dropout", stages_json(tm)},
                    {"libtorch_batched", stages_json(tl)}};
-    j["roofline"] = {{"single", roofline_json(a, 1, ts, peak)}, {"sequential", roofline_json(a, members, tq, peak)},
+    j["roofline"] = {{"single", roofline_json(a, 1, ts, peak)},
+                     {"sequential", roofline_json(a, members, tq, peak)},
                      {"batched", roofline_json(a, members, tb, peak)}};
     // The Python network has the reference's sizes: compared only where ours has them too.
     if (compare_python && name == "reference" && points_flag == 0) {
       j["python"] = python_reference(policy::runtime_threads(), members, repeat);
-      j["python_sequential_over_batched"] = j["python"]["sequential_ms"].get<double>() / tb.median_ms;
+      j["python_sequential_over_batched"] =
+          j["python"]["sequential_ms"].get<double>() / tb.median_ms;
       j["python_single_over_single"] = j["python"]["single_ms"].get<double>() / ts.median_ms;
     }
     if (train_samples > 0 && device == "cpu")

@@ -1,7 +1,10 @@
 // tissueguard console: the surgeon's ncurses screen over a live session (the default
 // subcommand).
 #if defined(HAVE_TG_UI)  // built only when the libraries it needs are in the tree
+#include "tissueguard/ui/console.h"
+
 #include <unistd.h>
+
 #include <ctime>
 #include <iostream>
 #include <limits>
@@ -10,7 +13,6 @@
 #include "command.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/ui/console.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
 #include "tissueguard/run/open_session.h"
@@ -66,10 +68,14 @@ int run(Args& args) {
     opt.pedals = {cfg.ros.pedal_acknowledge_topic, cfg.ros.pedal_hand_back_topic,
                   to_string(cfg.servo.surgeon.pedal.kind)};
   if (auto c = args.get("colours")) {
-    if (*c == "240") opt.colours = ui::CellColours::k240;
-    else if (*c == "8") opt.colours = ui::CellColours::k8;
-    else if (*c == "none") opt.colours = ui::CellColours::kNone;
-    else if (*c != "auto") throw UsageError("--colours: '" + *c + "' is not one of auto, 240, 8, none");
+    if (*c == "240")
+      opt.colours = ui::CellColours::k240;
+    else if (*c == "8")
+      opt.colours = ui::CellColours::k8;
+    else if (*c == "none")
+      opt.colours = ui::CellColours::kNone;
+    else if (*c != "auto")
+      throw UsageError("--colours: '" + *c + "' is not one of auto, 240, 8, none");
   }
   if (args.flag("ascii")) opt.unicode = false;
   if (auto d = args.get("snapshot-dir")) opt.settings.snapshot_dir = *d;
@@ -77,7 +83,8 @@ int run(Args& args) {
   // Every precondition before anything is opened or written: no backend, no record and no
   // arm motion without a screen that shows them.
   if (!::isatty(STDIN_FILENO) || !::isatty(STDOUT_FILENO))
-    throw UsageError("stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
+    throw UsageError(
+        "stdin and stdout must be a terminal (use `tissueguard headless` for scripts)");
   io::check_output_dir(so.run_dir, "--record",
                        {config_path, so.backend.replay_file, so.backend.goal_file});
 
@@ -86,7 +93,7 @@ int run(Args& args) {
     // The setup state: the surgeon shapes the tissue, the view is captured, the arm
     // returns; autonomy then starts on the captured goal, reloaded from its file.
     loop::GoalCapture capture(cfg.servo, backend, capture_dir,
-                            cfg.backend == "dvrk" ? cfg.ros.camera_topic : backend.description);
+                              cfg.backend == "dvrk" ? cfg.ros.camera_topic : backend.description);
     capture.begin();
     const ui::SetupResult setup =
         ui::run_setup_screen(capture, cfg.servo.capture.return_tolerance_m, "tissueguard");

@@ -72,7 +72,8 @@ int run(Args& args) {
   o.hp.lr_step_epochs = static_cast<int>(args.get_int("lr-step", o.hp.lr_step_epochs, {1, 100000}));
   o.hp.dropout_rate = args.get_double("dropout", o.hp.dropout_rate, {0.0, 0.95});
   o.hp.rotation_weight = args.get_double("rotation-weight", o.hp.rotation_weight, {0.0, 1e6});
-  o.hp.near_goal_scale_mm = args.get_double("near-goal-scale", o.hp.near_goal_scale_mm, {0.0, 1000.0});
+  o.hp.near_goal_scale_mm =
+      args.get_double("near-goal-scale", o.hp.near_goal_scale_mm, {0.0, 1000.0});
   o.resume = args.flag("resume");
   const bool force = args.flag("force");
   o.threads = static_cast<int>(args.get_int("threads", ps.threads, {0, 256}));
@@ -95,15 +96,18 @@ int run(Args& args) {
     if (quiet) return;
     if (!p.epoch_done && !tty && p.step != p.steps) return;  // logs: one line per epoch
     const int width = 24;
-    const int filled = static_cast<int>(width * static_cast<double>(p.step) / static_cast<double>(p.steps));
+    const int filled =
+        static_cast<int>(width * static_cast<double>(p.step) / static_cast<double>(p.steps));
     std::ostringstream line;
-    line << "epoch " << p.epoch << "/" << p.epochs << " [" << std::string(static_cast<std::size_t>(filled), '#')
+    line << "epoch " << p.epoch << "/" << p.epochs << " ["
+         << std::string(static_cast<std::size_t>(filled), '#')
          << std::string(static_cast<std::size_t>(width - filled), '.') << "] loss ";
     char buf[160];
     std::snprintf(buf, sizeof buf, "%.3f", p.loss);
     line << buf;
     if (!p.val_position_mm.empty()) {
-      std::snprintf(buf, sizeof buf, "  val %.2f mm %.2f deg", mean(p.val_position_mm), mean(p.val_rotation_deg));
+      std::snprintf(buf, sizeof buf, "  val %.2f mm %.2f deg", mean(p.val_position_mm),
+                    mean(p.val_rotation_deg));
       line << buf;
     }
     std::snprintf(buf, sizeof buf, "  %.0f member-samples/s", p.member_samples_per_s);
@@ -113,7 +117,8 @@ int run(Args& args) {
       if (!p.val_position_mm.empty()) {
         std::cerr << "  per member:";
         for (std::size_t m = 0; m < p.val_position_mm.size(); ++m) {
-          std::snprintf(buf, sizeof buf, " [%zu] %.2f mm %.2f deg", m, p.val_position_mm[m], p.val_rotation_deg[m]);
+          std::snprintf(buf, sizeof buf, " [%zu] %.2f mm %.2f deg", m, p.val_position_mm[m],
+                        p.val_rotation_deg[m]);
           std::cerr << buf;
         }
         std::cerr << "\n";
@@ -124,22 +129,26 @@ int run(Args& args) {
   };
   const auto r = train::train_ensemble(o);
   std::cout << "trained " << o.members << " " << o.arch.name << " members on " << r.train_samples
-            << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds) << " -> " << o.out
-            << "\n";
+            << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds)
+            << " -> " << o.out << "\n";
   char buf[96];
   for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
-    std::snprintf(buf, sizeof buf, "  member %zu: %.3f mm, %.3f deg\n", m, r.val_position_mm[m], r.val_rotation_deg[m]);
+    std::snprintf(buf, sizeof buf, "  member %zu: %.3f mm, %.3f deg\n", m, r.val_position_mm[m],
+                  r.val_rotation_deg[m]);
     std::cout << buf;
   }
   const auto& v = r.validation;
   std::snprintf(buf, sizeof buf, "  ensemble: %.3f mm, %.3f deg; zero motion: %.3f mm, %.3f deg\n",
-                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
+                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm,
+                v.trivial_rotation_deg);
   std::cout << buf;
   for (const auto& b : v.bins) {
     if (b.samples == 0) continue;
-    std::printf("  true translation %g-%g mm (%ld samples): %.3f mm (zero motion %.3f), %.3f deg (zero motion %.3f)\n",
-                b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm, b.ensemble_rotation_deg,
-                b.trivial_rotation_deg);
+    std::printf(
+        "  true translation %g-%g mm (%ld samples): %.3f mm (zero motion %.3f), %.3f deg (zero "
+        "motion %.3f)\n",
+        b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm,
+        b.ensemble_rotation_deg, b.trivial_rotation_deg);
   }
   return kExitOk;
 }
@@ -162,7 +171,8 @@ const Registration reg{
     "  --dropout P      dropout on the last hidden layer (for MC-dropout models; default 0)\n"
     "  --rotation-weight W  loss = MSE(p [mm]) + W * mean geodesic angle [rad] (default 54.65)\n"
     "  --near-goal-scale S  weight each sample's squared translation error by\n"
-    "                   S^2 / (S^2 + |p|^2), normalised over the batch [mm] (default 0: plain MSE)\n"
+    "                   S^2 / (S^2 + |p|^2), normalised over the batch [mm] (default 0: plain "
+    "MSE)\n"
     "  --resume         continue from DIR/checkpoint\n"
     "  --force          replace the ensemble in DIR (its manifest, members and checkpoint\n"
     "                   are removed first; other files stay)\n"

@@ -28,17 +28,22 @@ int run(Args& args) {
   std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());
   std::printf("| | translation error [mm] | rotation error [deg] |\n|---|---|---|\n");
   for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
-    std::snprintf(buf, sizeof buf, "| member %zu | %.2f | %.2f |\n", m, r.val_position_mm[m], r.val_rotation_deg[m]);
+    std::snprintf(buf, sizeof buf, "| member %zu | %.2f | %.2f |\n", m, r.val_position_mm[m],
+                  r.val_rotation_deg[m]);
     std::cout << buf;
   }
-  std::snprintf(buf, sizeof buf, "| ensemble (mean, SVD mean) | %.2f | %.2f |\n| zero motion | %.2f | %.2f |\n",
-                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm, v.trivial_rotation_deg);
+  std::snprintf(buf, sizeof buf,
+                "| ensemble (mean, SVD mean) | %.2f | %.2f |\n| zero motion | %.2f | %.2f |\n",
+                v.ensemble_position_mm, v.ensemble_rotation_deg, v.trivial_position_mm,
+                v.trivial_rotation_deg);
   std::cout << buf;
   for (const auto& b : v.bins) {
     if (b.samples == 0) continue;
-    std::snprintf(buf, sizeof buf, "| true translation %g-%g mm (%ld) | %.2f (zero motion %.2f) | %.2f (zero motion %.2f) |\n",
-                  b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm, b.ensemble_rotation_deg,
-                  b.trivial_rotation_deg);
+    std::snprintf(
+        buf, sizeof buf,
+        "| true translation %g-%g mm (%ld) | %.2f (zero motion %.2f) | %.2f (zero motion %.2f) |\n",
+        b.lo_mm, b.hi_mm, b.samples, b.ensemble_position_mm, b.trivial_position_mm,
+        b.ensemble_rotation_deg, b.trivial_rotation_deg);
     std::cout << buf;
   }
   if (o.write) std::cout << "written to " << o.ensemble << "/manifest.yaml (validation)\n";

@@ -9,7 +9,8 @@ void bind(Section& s, PolicySettings& v) {
   s.field("mc_samples", v.mc_samples, {1, 10000});
   s.field("threads", v.threads, {0, 256});
   s.field("device", v.device);
-  if (v.device != "cpu" && v.device.rfind("cuda", 0) != 0) s.fail("device", "must be cpu, cuda or cuda:N");
+  if (v.device != "cpu" && v.device.rfind("cuda", 0) != 0)
+    s.fail("device", "must be cpu, cuda or cuda:N");
   s.field("seed", v.seed, {0, 4294967295.0});
   s.field("batched", v.batched);
   s.field("keep_heap", v.keep_heap);

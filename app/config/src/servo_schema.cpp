@@ -18,7 +18,7 @@ void bind(Section& s, loop::ServoSettings& v) {
     v.meta.requests = request_rule_from_string(requests);
     std::string steps = "first";
     m.choice("steps", steps, {"first", "every", "list"});
-    v.meta.steps = steps == "first" ? CheckSteps::kFirst
+    v.meta.steps = steps == "first"   ? CheckSteps::kFirst
                    : steps == "every" ? CheckSteps::kEvery
                                       : CheckSteps::kList;
     std::vector<double> list;

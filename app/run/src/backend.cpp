@@ -1,8 +1,7 @@
-#include "tissueguard/run/open_session.h"
-
 #include "tissueguard/core/error.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/run/open_session.h"
 #ifdef HAVE_TG_CLOUD
 #include "tissueguard/cloud/cloud_file.h"
 #endif
@@ -28,11 +27,13 @@ namespace {
 
 #ifdef TG_SIM_BACKEND
 Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
-  if (cfg.scenario.empty()) throw ConfigError(cfg.source_file + ": scenario: the sim backend needs a scenario file");
+  if (cfg.scenario.empty())
+    throw ConfigError(cfg.source_file + ": scenario: the sim backend needs a scenario file");
   auto scenario = config::load_scenario(resolve_path(cfg.scenario));
   config::SimSettings settings = cfg.sim;
   settings.real_time = settings.real_time || cfg.servo.real_time;  // one clock for camera and loop
-  std::shared_ptr<hw::sim::SimBackend> sim = hw::sim::make_sim_backend(scenario, settings, o.trial_seed);
+  std::shared_ptr<hw::sim::SimBackend> sim =
+      hw::sim::make_sim_backend(scenario, settings, o.trial_seed);
   Backend b;
   b.kind = "sim";
   b.description = "simulated PSM + depth camera, Bullet FEM (" + cfg.scenario + ", trial " +
@@ -82,7 +83,8 @@ void check_dvrk_limits(const config::AppConfig& cfg) {
 
 Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   if (o.goal_file.empty() && !o.capture_goal)
-    throw ConfigError("the dvrk backend needs a goal cloud (--goal F.pcd, base frame) or --capture-goal");
+    throw ConfigError(
+        "the dvrk backend needs a goal cloud (--goal F.pcd, base frame) or --capture-goal");
   check_dvrk_limits(cfg);
   std::shared_ptr<hw::ros1::Ros1Backend> ros = hw::ros1::make_ros1_backend(cfg.ros);
   Backend b;
@@ -98,7 +100,8 @@ Backend make_dvrk(const config::AppConfig& cfg, const BackendOptions& o) {
   hw::ros1::Ros1Backend* raw = ros.get();
   b.now_s = [raw] { return raw->now_s(); };
   b.owner = ros;
-  if (!o.goal_file.empty()) apply_goal_file(b, o.goal_file, o.grasps_m);  // already in the base frame
+  if (!o.goal_file.empty())
+    apply_goal_file(b, o.goal_file, o.grasps_m);  // already in the base frame
   return b;
 }
 #endif
@@ -108,7 +111,8 @@ Backend make_replay(const config::AppConfig& cfg, const BackendOptions& o) {
   if (o.replay_file.empty())
     throw ConfigError("the replay backend needs a recorded episode (--replay DIR/episode.jsonl)");
   (void)cfg;
-  std::shared_ptr<hw::replay::ReplayBackend> rp = std::make_shared<hw::replay::ReplayBackend>(o.replay_file);
+  std::shared_ptr<hw::replay::ReplayBackend> rp =
+      std::make_shared<hw::replay::ReplayBackend>(o.replay_file);
   Backend b;
   b.kind = "replay";
   b.description = "replay of " + o.replay_file;

@@ -15,8 +15,8 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/run/headless.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/run/headless.h"
 #include "tissueguard/run/open_session.h"
 #ifdef HAVE_TG_RENDER
 #include "tissueguard/render/figures.h"
@@ -46,25 +46,39 @@ std::optional<double> opt_from(const json& j) {
 }
 
 json to_json(const TrialResult& r) {
-  return {{"group", r.group}, {"kind", r.kind}, {"calibration", r.calibration}, {"scenario", r.scenario}, {"seed", r.seed},
-          {"alone_success", r.alone_success}, {"alone_distance_mm", r.alone_distance_mm},
+  return {{"group", r.group},
+          {"kind", r.kind},
+          {"calibration", r.calibration},
+          {"scenario", r.scenario},
+          {"seed", r.seed},
+          {"alone_success", r.alone_success},
+          {"alone_distance_mm", r.alone_distance_mm},
           {"alone_distance_sampled_mm", opt(r.alone_distance_sampled_mm)},
           {"alone_node_distance_mm", opt(r.alone_node_distance_mm)},
-          {"camera_floor_mm", opt(r.camera_floor_mm)}, {"camera_floor_sampled_mm", opt(r.camera_floor_sampled_mm)},
+          {"camera_floor_mm", opt(r.camera_floor_mm)},
+          {"camera_floor_sampled_mm", opt(r.camera_floor_sampled_mm)},
           {"surgeon_distance_sampled_mm", opt(r.surgeon_distance_sampled_mm)},
           {"surgeon_node_distance_mm", opt(r.surgeon_node_distance_mm)},
-          {"alone_steps", r.alone_steps}, {"alone_torn", r.alone_torn}, {"alone_converged", r.alone_converged}, {"u1_position_mm2", opt(r.u1_position_mm2)},
-          {"u1_rotation_rad", opt(r.u1_rotation_rad)}, {"var0_position_mm2", opt(r.var0_position_mm2)},
-          {"var0_rotation_rad", opt(r.var0_rotation_rad)}, {"requested", r.requested},
-          {"system_success", r.system_success}, {"system_distance_mm", r.system_distance_mm},
+          {"alone_steps", r.alone_steps},
+          {"alone_torn", r.alone_torn},
+          {"alone_converged", r.alone_converged},
+          {"u1_position_mm2", opt(r.u1_position_mm2)},
+          {"u1_rotation_rad", opt(r.u1_rotation_rad)},
+          {"var0_position_mm2", opt(r.var0_position_mm2)},
+          {"var0_rotation_rad", opt(r.var0_rotation_rad)},
+          {"requested", r.requested},
+          {"system_success", r.system_success},
+          {"system_distance_mm", r.system_distance_mm},
           {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
-          {"surgeon_distance_mm", opt(r.surgeon_distance_mm)}, {"run_dir", r.run_dir}};
+          {"surgeon_distance_mm", opt(r.surgeon_distance_mm)},
+          {"run_dir", r.run_dir}};
 }
 
 TrialResult from_json(const json& j) {
   TrialResult r;
   r.group = j.at("group");
-  r.kind = j.at("kind");  // ensemble | mc_dropout: an explicit field, never read from the group's name
+  r.kind =
+      j.at("kind");  // ensemble | mc_dropout: an explicit field, never read from the group's name
   r.calibration = j.value("calibration", false);
   r.scenario = j.at("scenario");
   r.seed = j.at("seed");
@@ -87,7 +101,8 @@ TrialResult from_json(const json& j) {
   r.requested = j.at("requested");
   r.system_success = j.at("system_success");
   r.system_distance_mm = j.value("system_distance_mm", 0.0);
-  if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean()) r.surgeon_success = j["surgeon_success"].get<bool>();
+  if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean())
+    r.surgeon_success = j["surgeon_success"].get<bool>();
   if (j.contains("surgeon_distance_mm")) r.surgeon_distance_mm = opt_from(j["surgeon_distance_mm"]);
   r.run_dir = j.value("run_dir", "");
   return r;
@@ -106,7 +121,8 @@ bool request_for(const TrialResult& r, const MetaPolicyConfig& meta) {
 void set_system_outcome(TrialResult& r) {
   const bool surgeon = r.requested && r.surgeon_success;
   r.system_success = surgeon ? *r.surgeon_success : r.alone_success;
-  r.system_distance_mm = surgeon && r.surgeon_distance_mm ? *r.surgeon_distance_mm : r.alone_distance_mm;
+  r.system_distance_mm =
+      surgeon && r.surgeon_distance_mm ? *r.surgeon_distance_mm : r.alone_distance_mm;
 }
 
 struct EpisodeFacts {
@@ -171,7 +187,8 @@ Suite load_suite(const std::string& path) {
   s.choice("system_runs", suite.system_runs, {"requested", "all"});
   s.list("mc_dropout_rates", suite.mc_dropout_rates, 0, 10, {0.0, 0.95});
   s.string_list("mc_dropout_models", suite.mc_dropout_models);
-  if (!suite.mc_dropout_models.empty() && suite.mc_dropout_models.size() != suite.mc_dropout_rates.size())
+  if (!suite.mc_dropout_models.empty() &&
+      suite.mc_dropout_models.size() != suite.mc_dropout_rates.size())
     s.fail("mc_dropout_models", "needs one model per entry of mc_dropout_rates (" +
                                     std::to_string(suite.mc_dropout_rates.size()) + "), has " +
                                     std::to_string(suite.mc_dropout_models.size()));
@@ -222,10 +239,14 @@ Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolic
     if (!r.detection_trial()) continue;
     const bool req = request_for(r, meta);
     const bool needed = !r.alone_success;
-    if (req && needed) ++c.tp;
-    else if (req && !needed) ++c.fp;
-    else if (!req && needed) ++c.fn;
-    else ++c.tn;
+    if (req && needed)
+      ++c.tp;
+    else if (req && !needed)
+      ++c.fp;
+    else if (!req && needed)
+      ++c.fn;
+    else
+      ++c.tn;
   }
   return c;
 }
@@ -248,9 +269,16 @@ namespace {
 json metrics_json(const Confusion& c) {
   const Metrics m = compute_metrics(c);
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  return {{"tp", c.tp}, {"fp", c.fp}, {"fn", c.fn}, {"tn", c.tn}, {"accuracy", num(m.accuracy)},
-          {"fpr", num(m.fpr)}, {"fnr", num(m.fnr)}, {"system_success", num(m.system_success)},
-          {"autonomy", num(m.autonomy)}, {"baseline_success", num(m.baseline_success)}};
+  return {{"tp", c.tp},
+          {"fp", c.fp},
+          {"fn", c.fn},
+          {"tn", c.tn},
+          {"accuracy", num(m.accuracy)},
+          {"fpr", num(m.fpr)},
+          {"fnr", num(m.fnr)},
+          {"system_success", num(m.system_success)},
+          {"autonomy", num(m.autonomy)},
+          {"baseline_success", num(m.baseline_success)}};
 }
 
 std::vector<ScoredTrial> scored(const std::vector<TrialResult>& rs, bool position, bool slope) {
@@ -294,9 +322,12 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
       if (ok.empty() || bad.empty()) continue;
       const double kl = kl_divergence(ok, bad);
       summary["kl"][comp][is_slope ? "slope_u1" : "raw_var0"] = kl;
-      const std::string f2 = std::string("distribution_") + comp + (is_slope ? "_slope" : "_raw") + ".png";
+      const std::string f2 =
+          std::string("distribution_") + comp + (is_slope ? "_slope" : "_raw") + ".png";
       render::write_figure_png(
-          render::distribution_figure(ok, bad, kl, is_slope ? unit : (position ? "Var(p) at t=0 [mm^2]" : "Var(R) at t=0 [rad]")),
+          render::distribution_figure(
+              ok, bad, kl,
+              is_slope ? unit : (position ? "Var(p) at t=0 [mm^2]" : "Var(R) at t=0 [rad]")),
           900, 600, (fs::path(dir) / f2).string());
       figs.push_back(f2);
     }
@@ -311,11 +342,13 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
         c.tpr.push_back(std::isfinite(p.tpr) ? p.tpr : 0);
       }
       const double auc = roc_auc(sample);
-      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] = std::isfinite(auc) ? json(auc) : json(nullptr);
+      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] =
+          std::isfinite(auc) ? json(auc) : json(nullptr);
       curves.push_back(c);
     }
     const std::string f3 = "roc_" + comp + ".png";
-    render::write_figure_png(render::roc_figure(curves, "ROC, " + comp), 700, 700, (fs::path(dir) / f3).string());
+    render::write_figure_png(render::roc_figure(curves, "ROC, " + comp), 700, 700,
+                             (fs::path(dir) / f3).string());
     figs.push_back(f3);
   }
   summary["figures"] = figs;
@@ -328,7 +361,8 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
     for (bool is_slope : {true, false}) {
       auto sample = scored(rs, position, is_slope);
       const double auc = roc_auc(sample);
-      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] = std::isfinite(auc) ? json(auc) : json(nullptr);
+      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] =
+          std::isfinite(auc) ? json(auc) : json(nullptr);
     }
   }
 #endif
@@ -337,11 +371,13 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
 std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyConfig& base,
                            const std::vector<std::string>& groups, json& tables) {
   std::ostringstream md;
-  const std::pair<const char*, ThresholdMode> modes[] = {{"Positional", ThresholdMode::kPosition},
-                                                          {"Rotational", ThresholdMode::kRotation},
-                                                          {"Both (either violates)", ThresholdMode::kEither}};
+  const std::pair<const char*, ThresholdMode> modes[] = {
+      {"Positional", ThresholdMode::kPosition},
+      {"Rotational", ThresholdMode::kRotation},
+      {"Both (either violates)", ThresholdMode::kEither}};
   md << "| group | mode | needed & requested | needed & not requested | not needed & requested | "
-        "not needed & not requested | accuracy | FPR | FNR | system success | autonomy | baseline success |\n";
+        "not needed & not requested | accuracy | FPR | FNR | system success | autonomy | baseline "
+        "success |\n";
   md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   auto fmt = [](double v) {
     if (!std::isfinite(v)) return std::string("–");
@@ -354,8 +390,7 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
   for (const auto& g : all) {
     std::vector<TrialResult> sel;
     for (const auto& r : rs)
-      if ((g == "all held-out" && !r.calibration) || r.group == g)
-        sel.push_back(r);
+      if ((g == "all held-out" && !r.calibration) || r.group == g) sel.push_back(r);
     if (sel.empty()) continue;
     for (const auto& [label, mode] : modes) {
       MetaPolicyConfig m = base;
@@ -363,9 +398,10 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
       const Confusion c = confusion_for(sel, m);
       const Metrics x = compute_metrics(c);
       tables[g][label] = metrics_json(c);
-      md << "| " << g << " | " << label << " | **" << c.tp << "** | " << c.fn << " | " << c.fp << " | **"
-         << c.tn << "** | " << fmt(x.accuracy) << " | " << fmt(x.fpr) << " | " << fmt(x.fnr) << " | "
-         << fmt(x.system_success) << " | " << fmt(x.autonomy) << " | " << fmt(x.baseline_success) << " |\n";
+      md << "| " << g << " | " << label << " | **" << c.tp << "** | " << c.fn << " | " << c.fp
+         << " | **" << c.tn << "** | " << fmt(x.accuracy) << " | " << fmt(x.fpr) << " | "
+         << fmt(x.fnr) << " | " << fmt(x.system_success) << " | " << fmt(x.autonomy) << " | "
+         << fmt(x.baseline_success) << " |\n";
     }
   }
   return md.str();
@@ -395,12 +431,16 @@ json spread(std::vector<double> v) {
     const double f = k - static_cast<double>(i);
     return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
   };
-  return {{"n", v.size()}, {"median", q(0.5)}, {"p95", q(0.95)}, {"min", v.front()}, {"max", v.back()}};
+  return {
+      {"n", v.size()}, {"median", q(0.5)}, {"p95", q(0.95)}, {"min", v.front()}, {"max", v.back()}};
 }
 
-double rate(int k, std::size_t n) { return n == 0 ? NAN : static_cast<double>(k) / static_cast<double>(n); }
+double rate(int k, std::size_t n) {
+  return n == 0 ? NAN : static_cast<double>(k) / static_cast<double>(n);
+}
 
-json group_stats(const std::string& name, const std::vector<const TrialResult*>& sel, double threshold_mm) {
+json group_stats(const std::string& name, const std::vector<const TrialResult*>& sel,
+                 double threshold_mm) {
   int ok = 0, torn = 0, node_ok = 0, old_ok = 0, converged = 0;
   std::size_t node_n = 0, old_n = 0;
   std::vector<double> full, sampled, node;
@@ -420,12 +460,17 @@ json group_stats(const std::string& name, const std::vector<const TrialResult*>&
       sampled.push_back(*r->alone_distance_sampled_mm);
     }
   }
-  return {{"group", name}, {"kind", sel.front()->kind}, {"trials", sel.size()}, {"alone_successes", ok},
-          {"alone_success_rate", rate(ok, sel.size())}, {"torn", torn},
+  return {{"group", name},
+          {"kind", sel.front()->kind},
+          {"trials", sel.size()},
+          {"alone_successes", ok},
+          {"alone_success_rate", rate(ok, sel.size())},
+          {"torn", torn},
           {"converged_before_step_limit", converged},
           {"node_success_rate", node_n ? json(rate(node_ok, node_n)) : json(nullptr)},
           {"old_measure_success_rate", old_n ? json(rate(old_ok, old_n)) : json(nullptr)},
-          {"final_distance_mm", spread(full)}, {"final_distance_sampled_mm", spread(sampled)},
+          {"final_distance_mm", spread(full)},
+          {"final_distance_sampled_mm", spread(sampled)},
           {"final_node_distance_mm", spread(node)}};
 }
 
@@ -441,11 +486,15 @@ json floor_stats(const std::vector<TrialResult>& results) {
     if (r.surgeon_distance_sampled_mm) sur_s.push_back(*r.surgeon_distance_sampled_mm);
     if (r.surgeon_node_distance_mm) sur_n.push_back(*r.surgeon_node_distance_mm);
   }
-  return {{"camera_noise_mm", spread(cam)}, {"camera_noise_sampled_mm", spread(cam_s)},
-          {"surgeon_mm", spread(sur)}, {"surgeon_sampled_mm", spread(sur_s)}, {"surgeon_node_mm", spread(sur_n)}};
+  return {{"camera_noise_mm", spread(cam)},
+          {"camera_noise_sampled_mm", spread(cam_s)},
+          {"surgeon_mm", spread(sur)},
+          {"surgeon_sampled_mm", spread(sur_s)},
+          {"surgeon_node_mm", spread(sur_n)}};
 }
 
-void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info, const std::string& out_dir) {
+void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
+                   const std::string& out_dir) {
   fs::create_directories(out_dir);
   std::string trials;
   std::vector<TrialResult> main_results;
@@ -454,10 +503,13 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     if (r.detection_trial()) main_results.push_back(r);
   }
   io::write_file((fs::path(out_dir) / "trials.jsonl").string(), trials);
-  json summary = {{"suite", info.suite}, {"suite_file", info.suite_file}, {"trials", main_results.size()},
-                  {"meta_policy", {{"mode", to_string(info.meta.mode)},
-                                   {"position_threshold_mm2", info.meta.position_threshold_mm2},
-                                   {"rotation_threshold_rad", info.meta.rotation_threshold_rad}}},
+  json summary = {{"suite", info.suite},
+                  {"suite_file", info.suite_file},
+                  {"trials", main_results.size()},
+                  {"meta_policy",
+                   {{"mode", to_string(info.meta.mode)},
+                    {"position_threshold_mm2", info.meta.position_threshold_mm2},
+                    {"rotation_threshold_rad", info.meta.rotation_threshold_rad}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
   summary["groups"] = info.groups;
@@ -473,7 +525,8 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     e["final_distance_mm"] = r.system_distance_mm;
     // The ground truth of the same outcome (the surgeon's run when it was requested).
     const bool by_surgeon = r.requested && r.surgeon_success.has_value();
-    e["final_node_distance_mm"] = opt(by_surgeon ? r.surgeon_node_distance_mm : r.alone_node_distance_mm);
+    e["final_node_distance_mm"] =
+        opt(by_surgeon ? r.surgeon_node_distance_mm : r.alone_node_distance_mm);
     e["requested_at_step"] = r.requested ? json(1) : json(nullptr);
     episodes.push_back(e);
   }
@@ -489,7 +542,9 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   int measured = 0;
   for (const auto& r : scored_set) measured += r.system_success ? 1 : 0;
   summary["measured_system_success"] =
-      scored_set.empty() ? json(nullptr) : json(static_cast<double>(measured) / static_cast<double>(scored_set.size()));
+      scored_set.empty()
+          ? json(nullptr)
+          : json(static_cast<double>(measured) / static_cast<double>(scored_set.size()));
   // How the policy-alone success depends on the success threshold (a property of the
   // policy, not of the meta-policy): the fraction of trials ending below each distance.
   json sensitivity = json::array();
@@ -498,7 +553,8 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     for (const auto& g : info.groups) {
       int n = 0, ok = 0;
       for (const auto& r : results)
-        if (r.group == g) ++n, ok += (std::isfinite(r.alone_distance_mm) && r.alone_distance_mm < mm) ? 1 : 0;
+        if (r.group == g)
+          ++n, ok += (std::isfinite(r.alone_distance_mm) && r.alone_distance_mm < mm) ? 1 : 0;
       if (n > 0) row[g] = static_cast<double>(ok) / n;
     }
     sensitivity.push_back(row);
@@ -551,9 +607,10 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
     if (!r.detection_trial()) continue;
     r.requested = request_for(r, info.meta);
     if (r.requested && !r.surgeon_success)
-      throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " + std::to_string(r.seed) +
-                        " is requested with " + thresholds_file +
-                        " but has no surgeon run: run the suite with `system_runs: all` to rescore it");
+      throw FormatError(
+          run_dir + "/trials.jsonl: trial " + r.group + " seed " + std::to_string(r.seed) +
+          " is requested with " + thresholds_file +
+          " but has no surgeon run: run the suite with `system_runs: all` to rescore it");
     set_system_outcome(r);
   }
   write_outputs(results, info, out_dir);
@@ -562,7 +619,8 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
 
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options) {
   fs::create_directories(options.out_dir);
-  config::AppConfig base = config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
+  config::AppConfig base =
+      config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
   if (!suite.thresholds.empty()) config::apply_thresholds_file(suite.thresholds, base.servo.meta);
 
   struct Job {
@@ -576,14 +634,16 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}});
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)
-      if (g.policy == "ensemble" &&
-          std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
+      if (g.policy == "ensemble" && std::find(suite.mc_groups.begin(), suite.mc_groups.end(),
+                                              g.name) != suite.mc_groups.end())
         for (int i = 0; i < g.trials; ++i)
-          jobs.push_back({g, g.first_seed + i, suite.mc_dropout_rates[k],
-                          suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k]});
+          jobs.push_back(
+              {g, g.first_seed + i, suite.mc_dropout_rates[k],
+               suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k]});
 
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int workers = std::max(1, std::min(suite.workers > 0 ? suite.workers : cores, static_cast<int>(jobs.size())));
+  const int workers = std::max(
+      1, std::min(suite.workers > 0 ? suite.workers : cores, static_cast<int>(jobs.size())));
   std::vector<TrialResult> results(jobs.size());
   std::vector<std::string> errors(jobs.size());
   std::atomic<std::size_t> next{0};
@@ -598,8 +658,10 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
       r.kind = job.mc_rate ? "mc_dropout" : job.group.policy;
       r.calibration = job.group.calibration;
       r.seed = job.seed;
-      const std::string tag = (job.mc_rate ? "mc" + std::to_string(static_cast<int>(*job.mc_rate * 100 + 0.5)) + "_" : std::string()) +
-                              job.group.name + "_" + std::to_string(job.seed);
+      const std::string tag =
+          (job.mc_rate ? "mc" + std::to_string(static_cast<int>(*job.mc_rate * 100 + 0.5)) + "_"
+                       : std::string()) +
+          job.group.name + "_" + std::to_string(job.seed);
       r.run_dir = (fs::path(options.out_dir) / "trials" / tag).string();
       try {
         config::AppConfig cfg = base;
@@ -617,7 +679,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           cfg.policy.mc_dropout_rate = *job.mc_rate;
           if (!job.mc_model.empty()) cfg.policy.ensemble_dir = job.mc_model;
         }
-        auto alone = run_headless(trial_script(job.seed, false), alone_config(cfg), r.run_dir + "/alone");
+        auto alone =
+            run_headless(trial_script(job.seed, false), alone_config(cfg), r.run_dir + "/alone");
         auto fa = read_facts(alone);
         r.alone_success = fa.success;
         r.alone_distance_mm = fa.distance_mm;
@@ -654,7 +717,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
       const int d = ++done;
       if (options.progress) {
         std::lock_guard<std::mutex> lock(progress_mutex);
-        options.progress(d, static_cast<int>(jobs.size()), tag + (errors[i].empty() ? "" : " ERROR: " + errors[i]));
+        options.progress(d, static_cast<int>(jobs.size()),
+                         tag + (errors[i].empty() ? "" : " ERROR: " + errors[i]));
       }
     }
   };
@@ -671,7 +735,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   info.meta = base.servo.meta;
   for (const auto& g : suite.groups) {
     info.groups.push_back(g.name);
-    info.group_info[g.name] = {{"policy", g.policy}, {"scenario", g.scenario}, {"calibration", g.calibration}};
+    info.group_info[g.name] = {
+        {"policy", g.policy}, {"scenario", g.scenario}, {"calibration", g.calibration}};
     if (g.policy == "oracle")
       info.group_info[g.name]["oracle_noise"] = {{"translation_mm", g.oracle_noise_translation_mm},
                                                  {"rotation_deg", g.oracle_noise_rotation_deg},
@@ -679,15 +744,16 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   }
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)
-      if (g.policy == "ensemble" &&
-          std::find(suite.mc_groups.begin(), suite.mc_groups.end(), g.name) != suite.mc_groups.end())
+      if (g.policy == "ensemble" && std::find(suite.mc_groups.begin(), suite.mc_groups.end(),
+                                              g.name) != suite.mc_groups.end())
         info.groups.push_back(mc_group_name(g.name, suite.mc_dropout_rates[k]));
   info.success_chamfer_mm = base.servo.success_chamfer_mm;
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
-    info.mc_dropout_models.push_back({{"rate", suite.mc_dropout_rates[k]},
-                                      {"model", suite.mc_dropout_models.empty()
-                                                    ? base.policy.ensemble_dir + " member 0, dropout at test time only"
-                                                    : suite.mc_dropout_models[k]}});
+    info.mc_dropout_models.push_back(
+        {{"rate", suite.mc_dropout_rates[k]},
+         {"model", suite.mc_dropout_models.empty()
+                       ? base.policy.ensemble_dir + " member 0, dropout at test time only"
+                       : suite.mc_dropout_models[k]}});
   write_outputs(results, info, options.out_dir);
   return results;
 }

@@ -1,13 +1,13 @@
 #include "tissueguard/run/headless.h"
 
-#include <csignal>
 #include <algorithm>
 #include <chrono>
-#include <functional>
-#include <thread>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/config/app_config.h"
@@ -32,7 +32,8 @@ namespace {
 
 // An optional setting: left unset when the key is absent, else read and checked.
 template <typename T, typename... Range>
-void optional_field(config::Section& x, const std::string& key, std::optional<T>& out, Range... range) {
+void optional_field(config::Section& x, const std::string& key, std::optional<T>& out,
+                    Range... range) {
   if (!x.has(key)) return;
   T v{};
   x.field(key, v, range...);
@@ -66,7 +67,8 @@ HeadlessScript load_headless_script(const std::string& path) {
     c.choice("return", cs.return_mode, {"move", "surgeon", "none"});
     c.field("directory", cs.directory);
     c.finish();
-    if (!h.goal.empty()) s.fail("goal", "goal: and capture: exclude each other (the capture makes the goal)");
+    if (!h.goal.empty())
+      s.fail("goal", "goal: and capture: exclude each other (the capture makes the goal)");
     h.capture = cs;
   }
   s.string_list("goals", h.goals);
@@ -118,8 +120,9 @@ HeadlessScript load_headless_script(const std::string& path) {
     if (!ev.at_step && !ev.at_time_s && !ev.at_state)
       e.fail("at_step", "an event needs at_step, at_time_s or at_state");
     e.require("action");
-    e.choice("action", ev.action,
-             {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault", "pedal", "presence"});
+    e.choice(
+        "action", ev.action,
+        {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault", "pedal", "presence"});
     if (ev.action == "pedal") {
       e.require("pedal");
       e.choice("pedal", ev.pedal, {"acknowledge", "hand_back"});
@@ -133,10 +136,10 @@ HeadlessScript load_headless_script(const std::string& path) {
     e.field("value", ev.value, {0, 1e6});
     if (ev.action == "fault") {
       // The simulated backend's fault names (hw/sim/include/tissueguard/hw/sim/sim_backend.h).
-      const std::vector<std::string> known = {"camera_dropout", "camera_freeze", "camera_latency",
-                                              "arm_fault", "arm_disconnect", "arm_lag",
-                                              "left_arm_fault", "left_arm_disconnect",
-                                              "left_arm_lag", "clear"};
+      const std::vector<std::string> known = {
+          "camera_dropout", "camera_freeze", "camera_latency", "arm_fault",
+          "arm_disconnect", "arm_lag",       "left_arm_fault", "left_arm_disconnect",
+          "left_arm_lag",   "clear"};
       std::string list;
       for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
       if (ev.fault.empty()) e.fail("fault", "action fault needs a fault name (" + list + ")");
@@ -157,7 +160,8 @@ HeadlessScript load_headless_script(const std::string& path) {
     }
     optional_field(x, "success", h.expect.success);
     optional_field(x, "hold_reason_contains", h.expect.hold_reason_contains);
-    optional_field(x, "max_steps_after_request", h.expect.max_steps_after_request, config::Range{0, 1000000});
+    optional_field(x, "max_steps_after_request", h.expect.max_steps_after_request,
+                   config::Range{0, 1000000});
     x.finish();
   }
   s.finish();
@@ -178,7 +182,8 @@ std::string relative_to(const std::string& base_file, const std::string& path) {
 // The setup state, scripted: begin, let the surgeon drive, capture, return, reload the
 // written file as the episode's goal. Returns the file.
 std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg, Backend& be,
-                             const std::string& out_dir, const std::vector<Eigen::Vector3d>& grasps) {
+                             const std::string& out_dir,
+                             const std::vector<Eigen::Vector3d>& grasps) {
   namespace fs = std::filesystem;
   std::string dir = c.directory.empty() ? (fs::path(out_dir) / "goals").string() : c.directory;
   if (fs::path(dir).is_relative() && !c.directory.empty()) dir = (fs::path(out_dir) / dir).string();
@@ -191,8 +196,9 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
     for (;;) {
       cap.poll();
       if (done && done()) return true;
-      const double waited = be.fast ? be.now_s() - t0
-                                    : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+      const double waited =
+          be.fast ? be.now_s() - t0
+                  : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
       if (waited >= seconds) return false;
       if (!be.fast) std::this_thread::sleep_for(std::chrono::duration<double>(period));
     }
@@ -209,7 +215,8 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
     const bool back = wait_s(cfg.servo.capture.return_timeout_s, [&] {
       return cap.snapshot().distance_to_start_m <= cfg.servo.capture.return_tolerance_m;
     });
-    if (!back) throw HardwareError("capture: the surgeon did not bring the arm back to the start pose");
+    if (!back)
+      throw HardwareError("capture: the surgeon did not bring the arm back to the start pose");
   }
   apply_goal_file(be, path, grasps);  // reloaded from the file, as a later session would
   return path;
@@ -218,8 +225,8 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
 }  // namespace
 
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir) {
-  const std::string config_path =
-      script.config.empty() ? config::default_config_path() : relative_to(script.file, script.config);
+  const std::string config_path = script.config.empty() ? config::default_config_path()
+                                                        : relative_to(script.file, script.config);
   config::AppConfig cfg = config::load_app_config(config_path);
   if (!script.scenario.empty()) cfg.scenario = relative_to(script.file, script.scenario);
   g_interrupt = 0;
@@ -241,17 +248,20 @@ namespace {
 HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig& cfg, Backend be,
                            const SessionOptions& so, const std::string& captured,
                            const volatile std::sig_atomic_t* interrupt);
-HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg, Backend& be,
-                              const SessionOptions& so, const std::string& out_dir,
+HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg,
+                              Backend& be, const SessionOptions& so, const std::string& out_dir,
                               const volatile std::sig_atomic_t* interrupt);
 }  // namespace
 
 HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
-                            const std::string& out_dir, const volatile std::sig_atomic_t* interrupt) {
+                            const std::string& out_dir,
+                            const volatile std::sig_atomic_t* interrupt) {
   cfg.backend = script.backend;
   if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
-  if (script.position_threshold_mm2) cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
-  if (script.rotation_threshold_rad) cfg.servo.meta.rotation_threshold_rad = *script.rotation_threshold_rad;
+  if (script.position_threshold_mm2)
+    cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
+  if (script.rotation_threshold_rad)
+    cfg.servo.meta.rotation_threshold_rad = *script.rotation_threshold_rad;
 
   SessionOptions so;
   so.run_dir = out_dir;
@@ -265,7 +275,8 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   Backend be = make_backend(cfg, so.backend);
   if (!script.goals.empty()) return run_trial_list(script, cfg, be, so, out_dir, interrupt);
   std::string captured;
-  if (script.capture) captured = run_capture_step(*script.capture, cfg, be, out_dir, script.grasps_m);
+  if (script.capture)
+    captured = run_capture_step(*script.capture, cfg, be, out_dir, script.grasps_m);
   HeadlessResult r = run_episode(script, cfg, std::move(be), so, captured, interrupt);
   r.captured_goal = captured;
   return r;
@@ -279,8 +290,8 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   const std::string& out_dir = so.run_dir;
   auto opened = open_session(cfg, std::move(be), so);
   Session& session = *opened;
-  SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s, script.hand_back_after_teleop,
-                         script.teleop_for_s});
+  SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s,
+                         script.hand_back_after_teleop, script.teleop_for_s});
 
   std::vector<ScriptEvent> events = script.events;
   // An interrupt ends the run between ticks, with the arm held and a summary that says so.
@@ -289,22 +300,31 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
     const double now = session.now_s();
     for (auto& e : events) {
       if (e.done) continue;
-      bool due = (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
+      bool due =
+          (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
       if (e.at_state && session.state() == *e.at_state) {
         const SessionSnapshot snap = session.snapshot();
         due = due || (snap.state == *e.at_state && now - snap.state_since_s >= e.after_s);
       }
       if (!due) continue;
       e.done = true;
-      if (e.action == "acknowledge") session.acknowledge();
-      else if (e.action == "hand_back") session.hand_back();
-      else if (e.action == "estop") session.estop();
-      else if (e.action == "resume") session.resume();
-      else if (e.action == "delegate") session.delegate_to_simulated_surgeon();
-      else if (e.action == "fault") session.inject_fault(e.fault, e.value);
+      if (e.action == "acknowledge")
+        session.acknowledge();
+      else if (e.action == "hand_back")
+        session.hand_back();
+      else if (e.action == "estop")
+        session.estop();
+      else if (e.action == "resume")
+        session.resume();
+      else if (e.action == "delegate")
+        session.delegate_to_simulated_surgeon();
+      else if (e.action == "fault")
+        session.inject_fault(e.fault, e.value);
       else if (e.action == "pedal")
-        session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack, e.pressed);
-      else if (e.action == "presence") session.set_operator_present(e.present);
+        session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack,
+                      e.pressed);
+      else if (e.action == "presence")
+        session.set_operator_present(e.present);
     }
     surgeon.before_tick(session);
     if (!session.tick()) break;
@@ -340,26 +360,30 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   const auto& x = script.expect;
   const bool requested = r.summary.requested_at_step.has_value();
   if (x.request && *x.request != requested)
-    fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " + (requested ? "one" : "none"));
+    fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " +
+         (requested ? "one" : "none"));
   if (x.request_by_step && (!requested || *r.summary.requested_at_step > *x.request_by_step))
     fail("expected a request by step " + std::to_string(*x.request_by_step));
   const std::string final_state = to_string(session.state());
   if (x.final_state && *x.final_state != final_state)
     fail("expected final state " + *x.final_state + ", got " + final_state);
   if (x.success) {
-    if (!r.summary.success) fail("expected success to be known");
+    if (!r.summary.success)
+      fail("expected success to be known");
     else if (*r.summary.success != *x.success)
       fail(std::string("expected ") + (*x.success ? "success" : "failure"));
   }
   if (x.hold_reason_contains) {
     bool found = false;
     for (const auto& h : r.summary.handover)
-      if (h.to == "HOLD" && h.reason.find(*x.hold_reason_contains) != std::string::npos) found = true;
+      if (h.to == "HOLD" && h.reason.find(*x.hold_reason_contains) != std::string::npos)
+        found = true;
     if (!found) fail("expected a HOLD whose reason contains '" + *x.hold_reason_contains + "'");
   }
   if (x.max_steps_after_request && surgeon.requested() &&
       session.step() - surgeon.steps_at_first_request() > *x.max_steps_after_request)
-    fail("autonomous steps after the request: " + std::to_string(session.step() - surgeon.steps_at_first_request()));
+    fail("autonomous steps after the request: " +
+         std::to_string(session.step() - surgeon.steps_at_first_request()));
   summary["expectations_met"] = r.expectations_met;
   summary["expectation_failures"] = r.failures;
   io::write_file(r.summary_path, summary.dump(2) + "\n");
@@ -368,8 +392,8 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   return r;
 }
 
-HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg, Backend& be,
-                              const SessionOptions& so, const std::string& out_dir,
+HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg,
+                              Backend& be, const SessionOptions& so, const std::string& out_dir,
                               const volatile std::sig_atomic_t* interrupt) {
   namespace fs = std::filesystem;
   std::vector<std::string> files;
@@ -379,7 +403,8 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
       std::vector<std::string> found;
       for (const auto& f : fs::directory_iterator(p)) {
         const std::string name = f.path().filename().string();
-        if (name.rfind("goal-", 0) == 0 && f.path().extension() == ".pcd") found.push_back(f.path().string());
+        if (name.rfind("goal-", 0) == 0 && f.path().extension() == ".pcd")
+          found.push_back(f.path().string());
       }
       std::sort(found.begin(), found.end());
       if (found.empty()) throw ConfigError(script.file + ": goals: " + p + " holds no goal-*.pcd");
@@ -421,7 +446,8 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
     all.interrupted_by = r.interrupted_by;
   }
   all.summary_path = (fs::path(out_dir) / "trials.json").string();
-  io::write_file(all.summary_path, nlohmann::json{{"script", script.file}, {"trials", trials}}.dump(2) + "\n");
+  io::write_file(all.summary_path,
+                 nlohmann::json{{"script", script.file}, {"trials", trials}}.dump(2) + "\n");
   return all;
 }
 

@@ -24,7 +24,8 @@ std::string resolve_path(const std::string& path) {
   return path;
 }
 
-std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, const Backend* backend) {
+std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
+                                               const Backend* backend) {
   if (config.policy.kind == "oracle") {
     if (!backend || backend->goal_waypoints.empty() || !backend->arm)
       throw ConfigError(config.source_file +
@@ -34,8 +35,8 @@ std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, 
     // network's input size.
     return std::make_unique<OraclePolicy>(
         backend->arm, backend->goal_waypoints,
-        OracleNoise{config.policy.oracle_noise_translation_mm, config.policy.oracle_noise_rotation_deg,
-                    config.policy.oracle_translation_only},
+        OracleNoise{config.policy.oracle_noise_translation_mm,
+                    config.policy.oracle_noise_rotation_deg, config.policy.oracle_translation_only},
         static_cast<std::uint64_t>(config.policy.seed), 256, backend->second_arm ? 5 : 4);
   }
 #ifdef HAVE_TG_POLICY
@@ -60,7 +61,8 @@ std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config, 
 #endif
 }
 
-std::unique_ptr<Session> open_session(const config::AppConfig& cfg, Backend be, const SessionOptions& so) {
+std::unique_ptr<Session> open_session(const config::AppConfig& cfg, Backend be,
+                                      const SessionOptions& so) {
   auto policy = load_configured_policy(cfg, &be);
   loop::SessionOptions options = so;
   if (options.config_file.empty()) options.config_file = cfg.source_file;

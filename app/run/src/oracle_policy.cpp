@@ -18,12 +18,17 @@ constexpr double kReachedRad = 1.0 * kPi / 180.0;
 
 OraclePolicy::OraclePolicy(const hw::Arm* arm, std::vector<Eigen::Isometry3d> waypoints,
                            OracleNoise noise, std::uint64_t seed, int points, int channels)
-    : arm_(arm), waypoints_(std::move(waypoints)), noise_(noise), rng_(seed), points_(points),
+    : arm_(arm),
+      waypoints_(std::move(waypoints)),
+      noise_(noise),
+      rng_(seed),
+      points_(points),
       channels_(channels) {
   if (!arm_) throw ConfigError("policy.kind: oracle needs an arm");
   if (waypoints_.empty())
-    throw ConfigError("policy.kind: oracle needs the goal waypoints of a simulated scenario "
-                      "(backend: sim)");
+    throw ConfigError(
+        "policy.kind: oracle needs the goal waypoints of a simulated scenario "
+        "(backend: sim)");
   if (!(noise_.translation_mm >= 0) || !(noise_.rotation_deg >= 0))
     throw ConfigError("policy.oracle_noise: standard deviations must be >= 0");
 }
@@ -43,24 +48,29 @@ PolicyOutput OraclePolicy::predict(const NetworkInput&) {
   const Eigen::Isometry3d& w = waypoints_[index_];
   MemberPrediction p;
   p.translation_mm = 1000.0 * (w.translation() - now.translation());
-  p.rotation = noise_.translation_only ? Eigen::Matrix3d::Identity() : Eigen::Matrix3d(w.rotation() * now.rotation().transpose());
+  p.rotation = noise_.translation_only ? Eigen::Matrix3d::Identity()
+                                       : Eigen::Matrix3d(w.rotation() * now.rotation().transpose());
   std::normal_distribution<double> gauss(0.0, 1.0);
   if (noise_.translation_mm > 0)
-    p.translation_mm += noise_.translation_mm * Eigen::Vector3d(gauss(rng_), gauss(rng_), gauss(rng_));
+    p.translation_mm +=
+        noise_.translation_mm * Eigen::Vector3d(gauss(rng_), gauss(rng_), gauss(rng_));
   if (noise_.rotation_deg > 0 && !noise_.translation_only) {
     const Eigen::Vector3d v =
         noise_.rotation_deg * kPi / 180.0 * Eigen::Vector3d(gauss(rng_), gauss(rng_), gauss(rng_));
-    if (v.norm() > 0) p.rotation = Eigen::AngleAxisd(v.norm(), v.normalized()).toRotationMatrix() * p.rotation;
+    if (v.norm() > 0)
+      p.rotation = Eigen::AngleAxisd(v.norm(), v.normalized()).toRotationMatrix() * p.rotation;
   }
   PolicyOutput out;
   out.members = {p, p};
-  out.timings.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  out.timings.total_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
 std::string OraclePolicy::describe() const {
   char buf[192];
-  std::snprintf(buf, sizeof buf, "oracle (goal waypoints, %zu), action noise %.2f mm / %.2f deg per axis%s",
+  std::snprintf(buf, sizeof buf,
+                "oracle (goal waypoints, %zu), action noise %.2f mm / %.2f deg per axis%s",
                 waypoints_.size(), noise_.translation_mm, noise_.rotation_deg,
                 noise_.translation_only ? ", translation only" : "");
   return buf;

@@ -80,14 +80,27 @@ SoakEpisode run_one(const config::AppConfig& cfg, int index, const std::string& 
 std::string SoakReport::to_json() const {
   nlohmann::json runs_json = nlohmann::json::array();
   for (const auto& r : runs)
-    runs_json.push_back({{"index", r.index}, {"trial_seed", r.trial_seed}, {"ticks", r.ticks},
-                         {"steps", r.steps}, {"final_state", r.final_state}, {"reason", r.reason},
-                         {"stuck", r.stuck}, {"held", r.held}, {"requested", r.requested},
-                         {"wall_s", r.wall_s}, {"rss_kb", r.rss_kb}});
-  nlohmann::json j = {{"episodes", episodes}, {"finished", finished}, {"stuck", stuck},
-                      {"held", held}, {"requests", requests}, {"rss_first_kb", rss_first_kb},
-                      {"rss_last_kb", rss_last_kb}, {"rss_max_kb", rss_max_kb},
-                      {"rss_slope_kb_per_episode", rss_slope_kb_per_episode}, {"wall_s", wall_s},
+    runs_json.push_back({{"index", r.index},
+                         {"trial_seed", r.trial_seed},
+                         {"ticks", r.ticks},
+                         {"steps", r.steps},
+                         {"final_state", r.final_state},
+                         {"reason", r.reason},
+                         {"stuck", r.stuck},
+                         {"held", r.held},
+                         {"requested", r.requested},
+                         {"wall_s", r.wall_s},
+                         {"rss_kb", r.rss_kb}});
+  nlohmann::json j = {{"episodes", episodes},
+                      {"finished", finished},
+                      {"stuck", stuck},
+                      {"held", held},
+                      {"requests", requests},
+                      {"rss_first_kb", rss_first_kb},
+                      {"rss_last_kb", rss_last_kb},
+                      {"rss_max_kb", rss_max_kb},
+                      {"rss_slope_kb_per_episode", rss_slope_kb_per_episode},
+                      {"wall_s", wall_s},
                       {"runs", runs_json}};
   return j.dump(1);
 }
@@ -95,7 +108,9 @@ std::string SoakReport::to_json() const {
 SoakReport run_soak(const config::AppConfig& cfg, int episodes, const std::string& out_dir,
                     const SoakProgress& progress, const SoakOptions& options) {
   if (episodes < 1) throw ConfigError("soak: --episodes must be at least 1");
-  if (cfg.backend != "sim") throw ConfigError(cfg.source_file + ": backend: a soak runs on the sim backend, not '" + cfg.backend + "'");
+  if (cfg.backend != "sim")
+    throw ConfigError(cfg.source_file + ": backend: a soak runs on the sim backend, not '" +
+                      cfg.backend + "'");
   if (options.tick_bound < 1) throw ConfigError("soak: the tick bound must be at least 1");
   namespace fs = std::filesystem;
   fs::create_directories(out_dir);
@@ -105,8 +120,10 @@ SoakReport run_soak(const config::AppConfig& cfg, int episodes, const std::strin
   for (int i = 0; i < episodes; ++i) {
     SoakEpisode e = run_one(cfg, i, dir, options);
     ++r.episodes;
-    if (e.stuck) ++r.stuck;
-    else ++r.finished;
+    if (e.stuck)
+      ++r.stuck;
+    else
+      ++r.finished;
     if (e.held) ++r.held;
     if (e.requested) ++r.requests;
     if (i == 0) r.rss_first_kb = e.rss_kb;

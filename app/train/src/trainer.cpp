@@ -1,29 +1,30 @@
 // The ensemble trainer: streams a datagen dataset into memory once (down-sampled to the
 // architecture's point count by FPS), computes every sample's geometry once, then trains
 // all members as one batched graph with per-member data order.
+#include "tissueguard/train/trainer.h"
+
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <array>
-#include <limits>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <memory>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <memory>
 #include <numeric>
 #include <random>
 #include <sstream>
 #include <thread>
 
-#include "tissueguard/policy/torch_network.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/model_file.h"
 #include "tissueguard/policy/runtime.h"
-#include "tissueguard/train/trainer.h"
+#include "tissueguard/policy/torch_network.h"
 
 namespace tissueguard::train {
 
@@ -40,7 +41,7 @@ struct Example {
   std::vector<float> current;  // P x C, channels last
   std::vector<float> goal;     // P x 3
   float translation_mm[3];
-  float rotation[9];           // row-major
+  float rotation[9];  // row-major
   TowerGeometry geo_current, geo_goal;
 };
 
@@ -58,12 +59,14 @@ std::vector<float> subsample(const Eigen::MatrixXf& cloud, int points) {
     keep = farthest_point_sample(xyz.data(), P, points, 0);
   std::vector<float> out(static_cast<std::size_t>(points * C));
   for (int j = 0; j < points; ++j)
-    for (int c = 0; c < C; ++c) out[static_cast<std::size_t>(j * C + c)] = cloud(c, keep[static_cast<std::size_t>(j)]);
+    for (int c = 0; c < C; ++c)
+      out[static_cast<std::size_t>(j * C + c)] = cloud(c, keep[static_cast<std::size_t>(j)]);
   return out;
 }
 
 std::string dataset_identity(const std::string& data, std::size_t count) {
-  std::string id = fs::absolute(data).lexically_normal().string() + ", " + std::to_string(count) + " samples";
+  std::string id =
+      fs::absolute(data).lexically_normal().string() + ", " + std::to_string(count) + " samples";
   const fs::path yaml = fs::is_directory(data) ? fs::path(data) / "dataset.yaml" : fs::path();
   std::error_code ec;
   if (!yaml.empty() && fs::exists(yaml, ec)) {
@@ -80,11 +83,13 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
   io::DatasetReader reader(o.data);
   const Architecture& a = o.arch;
   if (reader.channels() != a.current_channels)
-    throw FormatError(o.data + ": dataset has " + std::to_string(reader.channels()) + " channels, architecture " +
-                      a.name + " needs " + std::to_string(a.current_channels));
+    throw FormatError(o.data + ": dataset has " + std::to_string(reader.channels()) +
+                      " channels, architecture " + a.name + " needs " +
+                      std::to_string(a.current_channels));
   if (reader.points() < a.points)
-    throw FormatError(o.data + ": dataset has " + std::to_string(reader.points()) + " points, architecture " +
-                      a.name + " needs at least " + std::to_string(a.points));
+    throw FormatError(o.data + ": dataset has " + std::to_string(reader.points()) +
+                      " points, architecture " + a.name + " needs at least " +
+                      std::to_string(a.points));
   std::vector<Example> ex;
   io::Sample s;
   while (reader.next(s)) {
@@ -97,7 +102,8 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
     ex.push_back(std::move(e));
     if (o.max_samples && ex.size() >= o.max_samples) break;
   }
-  if (ex.size() < 2) throw FormatError(o.data + ": need at least 2 samples, found " + std::to_string(ex.size()));
+  if (ex.size() < 2)
+    throw FormatError(o.data + ": need at least 2 samples, found " + std::to_string(ex.size()));
   identity = dataset_identity(o.data, ex.size());
   // Geometry once per sample, on every core.
   const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
@@ -111,7 +117,8 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
           const int C = side == 0 ? a.current_channels : 3;
           for (int j = 0; j < a.points; ++j)
             for (int c = 0; c < 3; ++c)
-              cm[static_cast<std::size_t>(c * a.points + j)] = src[static_cast<std::size_t>(j * C + c)];
+              cm[static_cast<std::size_t>(c * a.points + j)] =
+                  src[static_cast<std::size_t>(j * C + c)];
           (side == 0 ? ex[i].geo_current : ex[i].geo_goal) = tower_geometry(cm.data(), a.points, a);
         }
       }
@@ -122,15 +129,16 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
 
 struct Batch {
   detail::BatchGeometry geo;
-  Tensor current, goal;      // [G, B*P, C], [G, B*P, 3]
-  Tensor translation_mm;     // [G, B, 3]
-  Tensor rotation;           // [G, B, 3, 3]
+  Tensor current, goal;   // [G, B*P, C], [G, B*P, 3]
+  Tensor translation_mm;  // [G, B, 3]
+  Tensor rotation;        // [G, B, 3, 3]
 };
 
 // groups x B examples (group-major) into tensors.
 Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>& idx, int groups,
                  const Architecture& a, const torch::Device& dev) {
-  const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points, C = a.current_channels;
+  const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points,
+             C = a.current_channels;
   Batch b;
   std::vector<const TowerGeometry*> gc, gg;
   b.current = torch::empty({groups, B * P, C});
@@ -174,20 +182,23 @@ struct Validation {
   ManifestValidation whole;
 };
 
-Validation validate(const detail::StackedParams& p, const std::vector<Example>& ex, const std::vector<std::size_t>& val,
-                    int batch, const torch::Device& dev) {
+Validation validate(const detail::StackedParams& p, const std::vector<Example>& ex,
+                    const std::vector<std::size_t>& val, int batch, const torch::Device& dev) {
   torch::NoGradGuard ng;
   const int M = p.members;
   std::vector<double> sp(static_cast<std::size_t>(M), 0.0), sr(static_cast<std::size_t>(M), 0.0);
   double ep = 0, er = 0, tp = 0, tr = 0;
   // Bins of the true translation [mm]: at the goal, near it, on the way, far.
-  const std::vector<double> edges = {0.0, 1.0, 3.0, 10.0, 30.0, std::numeric_limits<double>::infinity()};
+  const std::vector<double> edges = {0.0,  1.0,  3.0,
+                                     10.0, 30.0, std::numeric_limits<double>::infinity()};
   std::vector<ValidationBin> bins(edges.size() - 1);
-  for (std::size_t k = 0; k + 1 < edges.size(); ++k) bins[k].lo_mm = edges[k], bins[k].hi_mm = edges[k + 1];
+  for (std::size_t k = 0; k + 1 < edges.size(); ++k)
+    bins[k].lo_mm = edges[k], bins[k].hi_mm = edges[k + 1];
   std::vector<std::array<double, 4>> bin_sum(bins.size(), {0, 0, 0, 0});
   for (std::size_t s = 0; s < val.size(); s += static_cast<std::size_t>(batch)) {
-    std::vector<std::size_t> idx(val.begin() + static_cast<long>(s),
-                                 val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
+    std::vector<std::size_t> idx(
+        val.begin() + static_cast<long>(s),
+        val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
     Batch b = make_batch(ex, idx, 1, p.arch, dev);
     Tensor out = forward(p, b, 0.0, false);  // [M, B, 9]
     Tensor t = out.narrow(2, 0, 3);
@@ -199,7 +210,7 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
       sr[static_cast<std::size_t>(m)] += rerr[m].item<double>() * kRadToDeg;
     }
     // Ensemble: the mean translation and the projection of the mean rotation onto SO(3).
-    Tensor label_t = b.translation_mm[0], label_R = b.rotation[0];  // [B, 3], [B, 3, 3]
+    Tensor label_t = b.translation_mm[0], label_R = b.rotation[0];          // [B, 3], [B, 3, 3]
     const Tensor e_pos = (t.mean(0) - label_t).norm(2, 1).to(torch::kCPU);  // [B]
     ep += e_pos.sum().item<double>();
     auto [U, S, Vh] = torch::linalg::svd(R.to(torch::kDouble).mean(0), false, c10::nullopt);
@@ -210,7 +221,9 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
     const Tensor e_rot = detail::geodesic(Rm, label_R).to(torch::kCPU) * kRadToDeg;  // [B]
     const Tensor t_pos = label_t.norm(2, 1).to(torch::kCPU);
     const Tensor t_rot =
-        detail::geodesic(torch::eye(3).expand_as(label_R).to(label_R.device()), label_R).to(torch::kCPU) * kRadToDeg;
+        detail::geodesic(torch::eye(3).expand_as(label_R).to(label_R.device()), label_R)
+            .to(torch::kCPU) *
+        kRadToDeg;
     er += e_rot.sum().item<double>();
     tp += t_pos.sum().item<double>();
     tr += t_rot.sum().item<double>();
@@ -279,8 +292,10 @@ void write_members(const std::string& dir, const TrainOptions& o, const detail::
   for (int m = 0; m < p.members; ++m) {
     const std::string file = "member-" + std::to_string(m) + ".tgm";
     const std::string path = (fs::path(dir) / file).string();
-    write_member_file(path, member_meta(o, m, identity, epochs, pos, rot), detail::unstack_params(p, m));
-    man.members.push_back({file, o.seed + m, member_file_crc32(path), pos.empty() ? -1 : pos[static_cast<std::size_t>(m)],
+    write_member_file(path, member_meta(o, m, identity, epochs, pos, rot),
+                      detail::unstack_params(p, m));
+    man.members.push_back({file, o.seed + m, member_file_crc32(path),
+                           pos.empty() ? -1 : pos[static_cast<std::size_t>(m)],
                            rot.empty() ? -1 : rot[static_cast<std::size_t>(m)]});
   }
   write_manifest(dir, man);
@@ -295,7 +310,8 @@ Split split_examples(std::size_t n, long seed, double validation_fraction) {
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), std::mt19937_64(static_cast<std::uint64_t>(seed)));
-  std::size_t n_val = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(validation_fraction * n)));
+  std::size_t n_val =
+      std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(validation_fraction * n)));
   n_val = std::min(n_val, n - 1);
   Split s;
   s.val.assign(order.begin(), order.begin() + static_cast<long>(n_val));
@@ -326,7 +342,8 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
   std::string identity;
   const std::vector<Example> ex = load_examples(t, identity);
   if (identity != man.data_identity)
-    throw ModelError(o.ensemble + "/manifest.yaml: trained on '" + man.data_identity + "', not on '" + identity +
+    throw ModelError(o.ensemble + "/manifest.yaml: trained on '" + man.data_identity +
+                     "', not on '" + identity +
                      "': the held-out split would not be the training's");
   const Split split = split_examples(ex.size(), o.seed, o.validation_fraction);
   std::vector<TensorMap> maps(man.members.size());
@@ -335,8 +352,9 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
     ModelMetadata meta;
     read_member_file((fs::path(o.ensemble) / man.members[m].file).string(), meta, maps[m]);
     if (m == 0 && meta.seed != o.seed)
-      throw ModelError(o.ensemble + ": member 0 was seeded " + std::to_string(meta.seed) + ", not --seed " +
-                       std::to_string(o.seed) + ": the held-out split would not be the training's");
+      throw ModelError(o.ensemble + ": member 0 was seeded " + std::to_string(meta.seed) +
+                       ", not --seed " + std::to_string(o.seed) +
+                       ": the held-out split would not be the training's");
     ptrs.push_back(&maps[m]);
   }
   const detail::StackedParams p = detail::stack_params(man.architecture, ptrs, dev);
@@ -374,10 +392,12 @@ TrainReport train_ensemble(const TrainOptions& o) {
   if (o.resume) {
     Manifest man = read_manifest(ckpt.string());
     if (man.architecture != o.arch)
-      throw ModelError((ckpt / "manifest.yaml").string() + ": checkpoint architecture differs from --arch");
+      throw ModelError((ckpt / "manifest.yaml").string() +
+                       ": checkpoint architecture differs from --arch");
     if (static_cast<int>(man.members.size()) != o.members)
-      throw ModelError((ckpt / "manifest.yaml").string() + ": checkpoint has " + std::to_string(man.members.size()) +
-                       " members, asked for " + std::to_string(o.members));
+      throw ModelError((ckpt / "manifest.yaml").string() + ": checkpoint has " +
+                       std::to_string(man.members.size()) + " members, asked for " +
+                       std::to_string(o.members));
     std::vector<TensorMap> maps(man.members.size());
     std::vector<const TensorMap*> ptrs;
     for (std::size_t m = 0; m < man.members.size(); ++m) {
@@ -390,10 +410,12 @@ TrainReport train_ensemble(const TrainOptions& o) {
   }
   for (auto& kv : p.p) kv.second.set_requires_grad(true);
   torch::optim::Adam opt(p.list(), torch::optim::AdamOptions(hp.learning_rate));
-  if (o.resume && fs::exists(ckpt / "optimizer.pt")) torch::load(opt, (ckpt / "optimizer.pt").string());
+  if (o.resume && fs::exists(ckpt / "optimizer.pt"))
+    torch::load(opt, (ckpt / "optimizer.pt").string());
 
   const int B = std::max(1, std::min<int>(hp.batch, static_cast<int>(train.size())));
-  const std::size_t steps = (train.size() + static_cast<std::size_t>(B) - 1) / static_cast<std::size_t>(B);
+  const std::size_t steps =
+      (train.size() + static_cast<std::size_t>(B) - 1) / static_cast<std::size_t>(B);
   TrainReport report;
   report.train_samples = train.size();
   report.val_samples = val.size();
@@ -402,18 +424,21 @@ TrainReport train_ensemble(const TrainOptions& o) {
   std::vector<double>& rot = v.rot;
   const auto t_train = std::chrono::steady_clock::now();
   auto throughput = [&](double steps_done) {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count();
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count();
     return s > 0 ? steps_done * B * o.members / s : 0.0;
   };
   for (int epoch = start_epoch; epoch < hp.epochs; ++epoch) {
-    const double lr = hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
+    const double lr =
+        hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     torch::manual_seed(static_cast<std::uint64_t>(o.seed * 1000 + epoch));  // dropout masks
     // Each member its own order; the last short batch wraps around so all members step
     // together with equal batch sizes.
     std::vector<std::vector<std::size_t>> perm(static_cast<std::size_t>(o.members), train);
     for (int m = 0; m < o.members; ++m)
-      std::shuffle(perm[static_cast<std::size_t>(m)].begin(), perm[static_cast<std::size_t>(m)].end(),
+      std::shuffle(perm[static_cast<std::size_t>(m)].begin(),
+                   perm[static_cast<std::size_t>(m)].end(),
                    std::mt19937_64(static_cast<std::uint64_t>((o.seed + m) * 7919 + epoch)));
     double running = 0;
     // TG_TORCH_PROFILE=FILE: a Chrome trace of the first epoch's operators (speed work).
@@ -424,7 +449,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
       std::vector<std::size_t> idx;
       for (int m = 0; m < o.members; ++m)
         for (int k = 0; k < B; ++k)
-          idx.push_back(perm[static_cast<std::size_t>(m)][(s * static_cast<std::size_t>(B) + static_cast<std::size_t>(k)) % train.size()]);
+          idx.push_back(perm[static_cast<std::size_t>(
+              m)][(s * static_cast<std::size_t>(B) + static_cast<std::size_t>(k)) % train.size()]);
       Batch b = make_batch(ex, idx, o.members, o.arch, dev);
       Tensor out = forward(p, b, hp.dropout_rate, true);  // [M, B, 9]
       Tensor mse = translation_loss(out.narrow(2, 0, 3), b.translation_mm, hp.near_goal_scale_mm);
@@ -443,8 +469,10 @@ TrainReport train_ensemble(const TrainOptions& o) {
         pr.loss = running / static_cast<double>(s + 1);
         pr.val_position_mm = pos;
         pr.val_rotation_deg = rot;
-        pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-        const double done = (epoch - start_epoch) + static_cast<double>(s + 1) / static_cast<double>(steps);
+        pr.elapsed_s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+        const double done =
+            (epoch - start_epoch) + static_cast<double>(s + 1) / static_cast<double>(steps);
         pr.eta_s = pr.elapsed_s / done * (hp.epochs - start_epoch - done);
         pr.member_samples_per_s = throughput(done * static_cast<double>(steps));
         o.progress(pr);
@@ -463,7 +491,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
       pr.epoch_done = true;
       pr.val_position_mm = pos;
       pr.val_rotation_deg = rot;
-      pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+      pr.elapsed_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
       const double done = epoch + 1 - start_epoch;
       pr.eta_s = pr.elapsed_s / done * (hp.epochs - epoch - 1);
       pr.member_samples_per_s = throughput(done * static_cast<double>(steps));
@@ -476,7 +505,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
   report.val_position_mm = pos;
   report.val_rotation_deg = rot;
   report.epochs = hp.epochs;
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  report.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return report;
 }
 

@@ -48,8 +48,8 @@ Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count
   return out;
 }
 
-Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points, const Eigen::Vector3d& grasp_m,
-                                        int k) {
+Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points,
+                                        const Eigen::Vector3d& grasp_m, int k) {
   const int n = static_cast<int>(points.cols());
   Eigen::RowVectorXf channel = Eigen::RowVectorXf::Zero(n);
   if (n == 0) return channel;

@@ -41,7 +41,8 @@ json matrix_json(const Eigen::Matrix3d& m) {
 Eigen::Matrix3d matrix_from(const json& j, const std::string& where) {
   if (!j.is_array() || j.size() != 3) throw FormatError(where + ": not a 3 x 3 matrix");
   Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r) m.row(r) = vec_from(j[static_cast<std::size_t>(r)], where).transpose();
+  for (int r = 0; r < 3; ++r)
+    m.row(r) = vec_from(j[static_cast<std::size_t>(r)], where).transpose();
   return m;
 }
 
@@ -51,7 +52,8 @@ std::optional<double> optional_num(const json& j, const char* key) {
 }
 
 const json& child(const json& j, const char* key, const std::string& where) {
-  if (!j.contains(key) || !j[key].is_object()) throw FormatError(where + ": missing object '" + key + "'");
+  if (!j.contains(key) || !j[key].is_object())
+    throw FormatError(where + ": missing object '" + key + "'");
   return j[key];
 }
 
@@ -59,7 +61,8 @@ const json& child(const json& j, const char* key, const std::string& where) {
 
 json to_json(const Pose& p) {
   return {{"position_m", vec_json(p.position_m)},
-          {"orientation_xyzw", {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
+          {"orientation_xyzw",
+           {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
 }
 
 Pose pose_from_json(const json& j, const std::string& where) {
@@ -68,9 +71,11 @@ Pose pose_from_json(const json& j, const std::string& where) {
   Pose p;
   p.position_m = vec_from(j["position_m"], where + ": position_m");
   const json& q = j["orientation_xyzw"];
-  if (!q.is_array() || q.size() != 4) throw FormatError(where + ": orientation_xyzw: not 4 numbers");
+  if (!q.is_array() || q.size() != 4)
+    throw FormatError(where + ": orientation_xyzw: not 4 numbers");
   try {
-    p.orientation = Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(), q[2].get<double>());
+    p.orientation = Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(),
+                                       q[2].get<double>());
   } catch (const json::exception&) {
     throw FormatError(where + ": orientation_xyzw: not 4 numbers");
   }
@@ -79,7 +84,8 @@ Pose pose_from_json(const json& j, const std::string& where) {
 
 json to_json(const StepRecord& s) {
   json members = json::array();
-  for (const auto& m : s.members) members.push_back({{"p_mm", vec_json(m.translation_mm)}, {"R", matrix_json(m.rotation)}});
+  for (const auto& m : s.members)
+    members.push_back({{"p_mm", vec_json(m.translation_mm)}, {"R", matrix_json(m.rotation)}});
   json grasps = json::array();
   for (const auto& g : s.grasps_m) grasps.push_back(vec_json(g));
   json command = {{"kind", s.command.kind}};
@@ -100,8 +106,12 @@ json to_json(const StepRecord& s) {
           {"frame_index", s.frame_index},
           {"frame_stamp_s", s.frame_stamp_s},
           {"points",
-           {{"input", p.input}, {"finite", p.finite}, {"cropped", p.cropped}, {"table_removed", p.table_removed},
-            {"outliers_removed", p.outliers_removed}, {"kept", p.kept}}},
+           {{"input", p.input},
+            {"finite", p.finite},
+            {"cropped", p.cropped},
+            {"table_removed", p.table_removed},
+            {"outliers_removed", p.outliers_removed},
+            {"kept", p.kept}}},
           {"members", members},
           {"p_hat_mm", vec_json(s.p_hat_mm)},
           {"R_hat", matrix_json(s.r_hat)},
@@ -111,8 +121,12 @@ json to_json(const StepRecord& s) {
           {"u_r_rad", s.u_r_rad ? json(*s.u_r_rad) : json(nullptr)},
           {"decision", {{"checked", s.checked}, {"request", s.request}, {"reason", s.reason}}},
           {"timings_ms",
-           {{"preprocess", t.preprocess}, {"geometry", t.geometry}, {"encoder", t.encoder}, {"head", t.head},
-            {"policy_total", t.policy_total}, {"decision", t.decision}}},
+           {{"preprocess", t.preprocess},
+            {"geometry", t.geometry},
+            {"encoder", t.encoder},
+            {"head", t.head},
+            {"policy_total", t.policy_total},
+            {"decision", t.decision}}},
           {"measured", to_json(s.measured)},
           {"grasps_m", grasps},
           {"command", command}};
@@ -131,7 +145,7 @@ StepRecord step_from_json(const json& j, const std::string& where) {
   s.frame_stamp_s = j.value("frame_stamp_s", 0.0);
   if (j.contains("points") && j["points"].is_object()) {
     const json& p = j["points"];
-    s.points = {p.value("input", 0), p.value("finite", 0), p.value("cropped", 0),
+    s.points = {p.value("input", 0),         p.value("finite", 0),           p.value("cropped", 0),
                 p.value("table_removed", 0), p.value("outliers_removed", 0), p.value("kept", 0)};
   }
   if (j.contains("members") && j["members"].is_array())
@@ -150,8 +164,9 @@ StepRecord step_from_json(const json& j, const std::string& where) {
   s.reason = d.value("reason", "");
   if (j.contains("timings_ms") && j["timings_ms"].is_object()) {
     const json& t = j["timings_ms"];
-    s.timings_ms = {t.value("preprocess", 0.0), t.value("geometry", 0.0), t.value("encoder", 0.0),
-                    t.value("head", 0.0), t.value("policy_total", 0.0), t.value("decision", 0.0)};
+    s.timings_ms = {t.value("preprocess", 0.0),   t.value("geometry", 0.0),
+                    t.value("encoder", 0.0),      t.value("head", 0.0),
+                    t.value("policy_total", 0.0), t.value("decision", 0.0)};
   }
   s.measured = pose_from_json(j.value("measured", json()), where + ": measured");
   if (j.contains("grasps_m") && j["grasps_m"].is_array())

@@ -1,5 +1,4 @@
 #include "tissueguard/loop/session.h"
-#include "tissueguard/loop/step_pipeline.h"
 
 #include <sys/stat.h>
 
@@ -19,8 +18,9 @@
 #include "tissueguard/core/uncertainty.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/episode_schema.h"
-#include "tissueguard/io/output.h"
 #include "tissueguard/io/frame_log.h"
+#include "tissueguard/io/output.h"
+#include "tissueguard/loop/step_pipeline.h"
 
 namespace tissueguard::loop {
 
@@ -91,7 +91,6 @@ cloud::PreprocessOptions preprocess_options(const CloudSettings& c) {
   return o;
 }
 
-
 struct Session::Impl {
   ServoSettings servo;
   Backend be;
@@ -119,14 +118,14 @@ struct Session::Impl {
   std::thread thread;
   std::atomic<bool> running{false};
   bool finished{false};
-  int step{0};                 // servo steps commanded or decided in this episode
-  long last_sequence{-1};      // camera frame sequence last decided on
+  int step{0};             // servo steps commanded or decided in this episode
+  long last_sequence{-1};  // camera frame sequence last decided on
   double last_frame_stamp{-1};
   Eigen::Matrix3Xf goal_full;   // pre-processed goal [m], every kept point (success test)
   Eigen::Matrix3Xf goal_cloud;  // the same, sampled to the network's P points
   std::unique_ptr<StepPipeline> pipeline;  // made once the goal view is known
-  Eigen::Matrix3Xf last_full;   // last pre-processed current cloud, every kept point
-  Eigen::Matrix3Xf last_cloud;  // ... sampled to P points
+  Eigen::Matrix3Xf last_full;              // last pre-processed current cloud, every kept point
+  Eigen::Matrix3Xf last_cloud;             // ... sampled to P points
   bool teleop_engaged{false};
   double teleop_requested_at{0};
   std::optional<bool> success;
@@ -151,11 +150,18 @@ struct Session::Impl {
   // the tissue settles after each motion, an idle tick runs one period). Real time: the
   // world runs one period per tick and the camera streams on its own.
   double period_s() const { return 1.0 / servo.rate_hz; }
-  void world_tick_started() { if (!be.fast && be.advance) be.advance(period_s()); }
-  void world_before_sensing() { if (be.fast && be.camera) be.camera->trigger(); }
-  void world_after_motion() { if (be.fast && be.settle) be.settle(10.0); }
-  void world_idle() { if (be.fast && be.advance) be.advance(period_s()); }
-
+  void world_tick_started() {
+    if (!be.fast && be.advance) be.advance(period_s());
+  }
+  void world_before_sensing() {
+    if (be.fast && be.camera) be.camera->trigger();
+  }
+  void world_after_motion() {
+    if (be.fast && be.settle) be.settle(10.0);
+  }
+  void world_idle() {
+    if (be.fast && be.advance) be.advance(period_s());
+  }
 
   void event(const std::string& text) {
     char buf[64];
@@ -179,14 +185,18 @@ struct Session::Impl {
       const std::string to = line.value("to", "");
       be.supervision->state(to, line.value("reason", ""), st, t);
       be.supervision->event(line.value("event", "transition"),
-                            line.value("from", "") + " -> " + to + ": " + line.value("reason", ""), st, t);
-    } else if (kind == "surgeon_input") {
-      be.supervision->event("surgeon_input",
-                            line.value("source", "") + " " + line.value("action", "") +
-                                (line.value("accepted", false) ? " accepted" : " not counted: " + line.value("reason", "")),
+                            line.value("from", "") + " -> " + to + ": " + line.value("reason", ""),
                             st, t);
+    } else if (kind == "surgeon_input") {
+      be.supervision->event(
+          "surgeon_input",
+          line.value("source", "") + " " + line.value("action", "") +
+              (line.value("accepted", false) ? " accepted"
+                                             : " not counted: " + line.value("reason", "")),
+          st, t);
     } else if (kind == "presence") {
-      be.supervision->event("presence", line.value("present", false) ? "operator present" : "operator away", st, t);
+      be.supervision->event(
+          "presence", line.value("present", false) ? "operator present" : "operator away", st, t);
     }
   }
 
@@ -232,8 +242,12 @@ struct Session::Impl {
     const std::string text = std::string(to_string(from)) + " -> " + to_string(to) + ": " + reason;
     event(text);
     handovers.push_back({step, to_string(from), to_string(to), to_string(ev), reason, now()});
-    write_record({{"kind", "transition"}, {"time_s", now()}, {"step", step},
-                  {"from", to_string(from)}, {"to", to_string(to)}, {"event", to_string(ev)},
+    write_record({{"kind", "transition"},
+                  {"time_s", now()},
+                  {"step", step},
+                  {"from", to_string(from)},
+                  {"to", to_string(to)},
+                  {"event", to_string(ev)},
                   {"reason", reason}});
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -262,8 +276,13 @@ struct Session::Impl {
 
   void record_input(const std::string& source, const std::string& action, bool accepted,
                     const std::string& reason) {
-    write_record({{"kind", "surgeon_input"}, {"time_s", now()}, {"step", step}, {"source", source},
-                  {"action", action}, {"accepted", accepted}, {"reason", reason}});
+    write_record({{"kind", "surgeon_input"},
+                  {"time_s", now()},
+                  {"step", step},
+                  {"source", source},
+                  {"action", action},
+                  {"accepted", accepted},
+                  {"reason", reason}});
   }
 
   // Pedal samples and the operator-present signal, before the queued inputs.
@@ -283,19 +302,25 @@ struct Session::Impl {
         if (c.kind == K::kOperatorPresent)
           presence.push_back(c.value);
         else
-          samples.push_back({c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
-                             c.value, c.stamp_s});
+          samples.push_back(
+              {c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
+               c.value, c.stamp_s});
       }
     for (bool present : presence) {
       if (operator_present == present) continue;  // every change, not every sample
       operator_present = present;
-      const std::string text = present ? "operator present at the console"
-                                       : std::string("operator left the console") +
-                                             (sup.state() == S::kTeleop
-                                                  ? " during TELEOP (the dVRK console decides what its teleoperation does)"
-                                                  : "");
+      const std::string text =
+          present
+              ? "operator present at the console"
+              : std::string("operator left the console") +
+                    (sup.state() == S::kTeleop
+                         ? " during TELEOP (the dVRK console decides what its teleoperation does)"
+                         : "");
       event(text);
-      write_record({{"kind", "presence"}, {"time_s", now()}, {"step", step}, {"present", present},
+      write_record({{"kind", "presence"},
+                    {"time_s", now()},
+                    {"step", step},
+                    {"present", present},
                     {"state", to_string(sup.state())}});
       std::lock_guard<std::mutex> lock(mutex);
       snap.operator_present = present;
@@ -313,7 +338,8 @@ struct Session::Impl {
     std::vector<Input> gestures;
     for (const PedalSample& p : samples)
       if (fired(p.action, p.pressed, p.stamp_s))
-        gestures.push_back(p.action == PedalAction::kAcknowledge ? Input::kAcknowledge : Input::kHandBack);
+        gestures.push_back(p.action == PedalAction::kAcknowledge ? Input::kAcknowledge
+                                                                 : Input::kHandBack);
     if (acknowledge_pedal.poll(now())) gestures.push_back(Input::kAcknowledge);
     if (hand_back_pedal.poll(now())) gestures.push_back(Input::kHandBack);
     for (Input in : gestures) apply_input(in, "pedal");
@@ -389,14 +415,16 @@ struct Session::Impl {
       case Input::kAcknowledge: {
         const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
         if (open && servo.surgeon.presence_required && operator_present != true) {
-          const std::string why = operator_present ? "the operator is not at the console (head sensor)"
-                                                   : "no operator-present signal yet (head sensor)";
+          const std::string why = operator_present
+                                      ? "the operator is not at the console (head sensor)"
+                                      : "no operator-present signal yet (head sensor)";
           event("acknowledge not counted: " + why + "; the arm stays held");
           record_input(source, "acknowledge", false, why);
           acknowledge_pedal.arm(now());  // the question is still open
           break;
         }
-        if (transition(E::kAcknowledge, source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
+        if (transition(E::kAcknowledge,
+                       source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
           if (source == "pedal") record_input(source, "acknowledge", true, "");
           engage_teleop();
         }
@@ -412,13 +440,16 @@ struct Session::Impl {
             break;
           }
           teleop_engaged = false;
-          if (transition(E::kHandBack, source == "pedal" ? "surgeon handed the arm back to autonomy (pedal)"
-                                                         : "surgeon handed the arm back to autonomy") &&
+          if (transition(E::kHandBack, source == "pedal"
+                                           ? "surgeon handed the arm back to autonomy (pedal)"
+                                           : "surgeon handed the arm back to autonomy") &&
               source == "pedal")
             record_input(source, "hand_back", true, "");
         }
         break;
-      case Input::kEstop: transition(E::kEstop, "surgeon e-stop"); break;
+      case Input::kEstop:
+        transition(E::kEstop, "surgeon e-stop");
+        break;
       case Input::kResume:
         transition(E::kResume, "surgeon resumed autonomy");
         break;
@@ -432,7 +463,8 @@ struct Session::Impl {
   }
 
   void engage_teleop() {
-    teleop = (opt.keyboard_teleop && be.simulated) ? static_cast<hw::Teleop*>(&keyboard) : be.surgeon;
+    teleop =
+        (opt.keyboard_teleop && be.simulated) ? static_cast<hw::Teleop*>(&keyboard) : be.surgeon;
     if (!teleop) teleop = &keyboard;
     teleop_engaged = false;
     teleop_requested_at = now();
@@ -457,8 +489,11 @@ struct Session::Impl {
             event(std::string("frame log failed: ") + e.what());
           }
         }
-        write_record({{"kind", "final_frame"}, {"time_s", now()}, {"step", step},
-                      {"frame_index", final_frame_index}, {"stamp_s", f->stamp_s},
+        write_record({{"kind", "final_frame"},
+                      {"time_s", now()},
+                      {"step", step},
+                      {"frame_index", final_frame_index},
+                      {"stamp_s", f->stamp_s},
                       {"sequence", f->sequence}});
         last_full = cloud::filter_frame(*f, pre);
         last_cloud = cloud::farthest_point_sample(last_full, policy->points());
@@ -539,8 +574,9 @@ struct Session::Impl {
   }
 
   /// The record's step line for a decided outcome (its command is filled in by the caller).
-  io::StepRecord step_record(const StepOutcome& o, const CameraFrame& frame, double read_at_s, double age_s,
-                             long frame_index, double latency_ms, const Pose& measured) const {
+  io::StepRecord step_record(const StepOutcome& o, const CameraFrame& frame, double read_at_s,
+                             double age_s, long frame_index, double latency_ms,
+                             const Pose& measured) const {
     io::StepRecord r;
     r.time_s = read_at_s;
     r.step = step;
@@ -551,8 +587,8 @@ struct Session::Impl {
     r.frame_index = frame_index;
     r.frame_stamp_s = frame.stamp_s;
     const auto& p = o.preprocess;
-    r.points = {p.input_points, p.finite_points, p.cropped_points, p.table_points_removed, p.outliers_removed,
-                p.kept_points};
+    r.points = {p.input_points,         p.finite_points,    p.cropped_points,
+                p.table_points_removed, p.outliers_removed, p.kept_points};
     r.members = o.policy.members;
     r.p_hat_mm = o.estimate.translation_mm;
     r.r_hat = o.estimate.rotation;
@@ -584,8 +620,8 @@ struct Session::Impl {
     if (be.camera) be.camera->read();
     auto frame = be.camera ? be.camera->latest() : std::nullopt;
     const double t_now = now();
-    const FrameVerdict verdict =
-        check_frame(frame ? &*frame : nullptr, t_now, servo.max_frame_age_s, {last_sequence, last_frame_stamp});
+    const FrameVerdict verdict = check_frame(
+        frame ? &*frame : nullptr, t_now, servo.max_frame_age_s, {last_sequence, last_frame_stamp});
     if (!verdict.ok) {
       transition(E::kFault, verdict.reason);
       return;
@@ -615,7 +651,8 @@ struct Session::Impl {
     last_sequence = frame->sequence;
     last_frame_stamp = frame->stamp_s;
 
-    io::StepRecord line = step_record(o, *frame, t_now, age, frame_index, latency_ms, arm_state.measured);
+    io::StepRecord line =
+        step_record(o, *frame, t_now, age, frame_index, latency_ms, arm_state.measured);
     if (o.t == 0 && std::isnan(var0_p_mm2)) {
       var0_p_mm2 = o.estimate.var_position_mm2;
       var0_r_rad = o.estimate.var_rotation_rad;
@@ -644,7 +681,8 @@ struct Session::Impl {
         write_record(line);
         transition(E::kFault, o.reason);
         return;
-      case StepAction::kCommand: break;
+      case StepAction::kCommand:
+        break;
     }
     const StepPlan& plan = *o.plan;
     // The gate: AUTONOMOUS, a fresh frame, a decision made on that very frame, and a
@@ -714,8 +752,11 @@ struct Session::Impl {
         transition(E::kFault, std::string("teleop command refused: ") + e.what());
         return;
       }
-      write_record({{"kind", "teleop"}, {"time_s", now()}, {"step", step},
-                    {"source", teleop->describe()}, {"goal", io::to_json(*goal)}});
+      write_record({{"kind", "teleop"},
+                    {"time_s", now()},
+                    {"step", step},
+                    {"source", teleop->describe()},
+                    {"goal", io::to_json(*goal)}});
       world_after_motion();
     } else {
       world_idle();
@@ -764,13 +805,16 @@ struct Session::Impl {
         }
         autonomous_step(a);
         break;
-      case S::kTeleop: teleop_tick(a); break;
+      case S::kTeleop:
+        teleop_tick(a);
+        break;
       case S::kRequested:
       case S::kHold:
         hold_arm();
         world_idle();
         break;
-      case S::kDone: break;
+      case S::kDone:
+        break;
     }
     update_snapshot(a);
     if (sup.state() == S::kDone) {
@@ -821,7 +865,8 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
     // tissue's own top for the table.
     m.goal_full = m.be.goal.points_m;
     if (m.goal_full.cols() < m.pre.min_valid_points)
-      throw CloudError(m.be.goal_file + ": the captured goal has " + std::to_string(m.goal_full.cols()) +
+      throw CloudError(m.be.goal_file + ": the captured goal has " +
+                       std::to_string(m.goal_full.cols()) +
                        " points, fewer than servo.cloud.min_valid_points (" +
                        std::to_string(m.pre.min_valid_points) + ")");
   } else {
@@ -834,7 +879,8 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
     const Eigen::Matrix3Xf again = cloud::filter_frame(m.be.goal_frame_again(), m.pre);
     m.camera_floor_mm = cloud::shape_distance(again, m.goal_full).chamfer_mm;
     m.camera_floor_sampled_mm =
-        cloud::shape_distance(cloud::farthest_point_sample(again, m.policy->points()), m.goal_cloud).chamfer_mm;
+        cloud::shape_distance(cloud::farthest_point_sample(again, m.policy->points()), m.goal_cloud)
+            .chamfer_mm;
   }
 
   std::filesystem::create_directories(m.opt.run_dir);
@@ -997,16 +1043,26 @@ void Session::inject_fault(const std::string& fault, double value) {
 
 std::string Session::write_state_json(const std::string& path) const {
   SessionSnapshot s = snapshot();
-  json j = {{"time_s", s.now_s}, {"state", to_string(s.state)}, {"reason", s.state_reason},
-            {"state_since_s", s.state_since_s}, {"step", s.step}, {"frame_age_s", s.frame_age_s},
-            {"decision_latency_ms", s.decision_latency_ms}, {"var_p_mm2", s.var_position_mm2},
-            {"var_r_rad", s.var_rotation_rad}, {"u_p_mm2", s.slope_position_mm2},
+  json j = {{"time_s", s.now_s},
+            {"state", to_string(s.state)},
+            {"reason", s.state_reason},
+            {"state_since_s", s.state_since_s},
+            {"step", s.step},
+            {"frame_age_s", s.frame_age_s},
+            {"decision_latency_ms", s.decision_latency_ms},
+            {"var_p_mm2", s.var_position_mm2},
+            {"var_r_rad", s.var_rotation_rad},
+            {"u_p_mm2", s.slope_position_mm2},
             {"u_r_rad", s.slope_rotation_rad},
-            {"thresholds", {{"position_mm2", s.meta.position_threshold_mm2},
-                            {"rotation_rad", s.meta.rotation_threshold_rad},
-                            {"mode", to_string(s.meta.mode)}}},
-            {"events", s.events}, {"backend", s.backend}, {"scenario", s.scenario},
-            {"policy", s.policy}, {"record", s.record_path}};
+            {"thresholds",
+             {{"position_mm2", s.meta.position_threshold_mm2},
+              {"rotation_rad", s.meta.rotation_threshold_rad},
+              {"mode", to_string(s.meta.mode)}}},
+            {"events", s.events},
+            {"backend", s.backend},
+            {"scenario", s.scenario},
+            {"policy", s.policy},
+            {"record", s.record_path}};
   io::write_file(path, j.dump(2) + "\n");
   return path;
 }

@@ -8,19 +8,22 @@
 
 namespace tissueguard::loop {
 
-StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo, const Eigen::Matrix3Xf& goal_m)
+StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo,
+                           const Eigen::Matrix3Xf& goal_m)
     : policy_(policy), servo_(servo), pre_(preprocess_options(servo.cloud)) {
   const int draws = servo.cloud.input_draws;
   const int n = static_cast<int>(goal_m.cols());
   for (int k = 0; k < draws; ++k)
-    goal_draws_.push_back(cloud::farthest_point_sample(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
+    goal_draws_.push_back(
+        cloud::farthest_point_sample(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
 }
 
-StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m, const Pose& measured,
-                              SlopeTracker& slopes) {
+StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
+                              const Pose& measured, SlopeTracker& slopes) {
   StepOutcome o;
   const int draws = servo_.cloud.input_draws;
-  std::vector<NetworkInput> inputs;  // one per draw; draw 0 is the sample the network was trained on
+  std::vector<NetworkInput>
+      inputs;  // one per draw; draw 0 is the sample the network was trained on
   try {
     o.view_m = cloud::filter_frame(frame, pre_, &o.preprocess);
     o.sampled_m = cloud::farthest_point_sample(o.view_m, policy_.points());
@@ -30,7 +33,8 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
     if (grasps_m.size() > wanted) grasps_m.resize(wanted);
     o.grasps_m = grasps_m;
     const int k_neighbours = pre_.manipulation_neighbours;
-    inputs.push_back(cloud::make_network_input(o.sampled_m, goal_draws_.front(), grasps_m, k_neighbours));
+    inputs.push_back(
+        cloud::make_network_input(o.sampled_m, goal_draws_.front(), grasps_m, k_neighbours));
     const int n = static_cast<int>(o.view_m.cols());
     for (int k = 1; k < draws; ++k)
       inputs.push_back(cloud::make_network_input(
@@ -72,8 +76,8 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
   if (o.estimate.translation_mm.norm() < servo_.termination_mm) {
     o.action = StepAction::kConverged;
     char buf[96];
-    std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm", o.estimate.translation_mm.norm(),
-                  servo_.termination_mm);
+    std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm",
+                  o.estimate.translation_mm.norm(), servo_.termination_mm);
     o.reason = buf;
     return o;
   }

@@ -1,10 +1,9 @@
-#include "tissueguard/policy/torch_network.h"
-
 #include <chrono>
 #include <cmath>
 
 #include "fused.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/policy/torch_network.h"
 
 namespace tissueguard::policy::detail {
 

@@ -4,16 +4,16 @@
 #include <torch/torch.h>
 
 #include <chrono>
-#include <filesystem>
 #include <exception>
+#include <filesystem>
 #include <sstream>
 
 #include "fused.h"
-#include "tissueguard/policy/torch_network.h"
+#include "state_dict.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"
-#include "state_dict.h"
+#include "tissueguard/policy/torch_network.h"
 
 namespace tissueguard::policy {
 
@@ -36,12 +36,13 @@ torch::Device parse_device(const std::string& s) {
 void check_input(const NetworkInput& in, int points, int channels) {
   if (in.current.rows() != channels || in.current.cols() != points)
     throw CloudError("network input: current is " + std::to_string(in.current.rows()) + "x" +
-                     std::to_string(in.current.cols()) + ", expected " + std::to_string(channels) + "x" +
-                     std::to_string(points));
+                     std::to_string(in.current.cols()) + ", expected " + std::to_string(channels) +
+                     "x" + std::to_string(points));
   if (in.goal.rows() != 3 || in.goal.cols() != points)
     throw CloudError("network input: goal is " + std::to_string(in.goal.rows()) + "x" +
                      std::to_string(in.goal.cols()) + ", expected 3x" + std::to_string(points));
-  if (!in.current.allFinite() || !in.goal.allFinite()) throw CloudError("network input is not finite");
+  if (!in.current.allFinite() || !in.goal.allFinite())
+    throw CloudError("network input is not finite");
 }
 
 // Output rows [R, 9*arms] -> member predictions of the first arm.
@@ -66,8 +67,8 @@ MemberPredictions to_predictions(const Tensor& out_in) {
 
 class NativePolicy : public Policy {
  public:
-  NativePolicy(StackedParams params, const EnsembleOptions& o, std::string source, int mc_samples = 0,
-               double mc_rate = 0.0)
+  NativePolicy(StackedParams params, const EnsembleOptions& o, std::string source,
+               int mc_samples = 0, double mc_rate = 0.0)
       : params_(std::move(params)),
         device_(parse_device(o.device)),
         batched_(o.batched),
@@ -80,7 +81,8 @@ class NativePolicy : public Policy {
     for (int i = 0; i < params_.members; ++i) singles_.push_back(params_.member(i));
     if (o.fused && device_.is_cpu() && detail::FusedEncoders::supports(params_.arch)) {
       std::vector<TensorMap> members;
-      for (int i = 0; i < params_.members; ++i) members.push_back(detail::unstack_params(params_, i));
+      for (int i = 0; i < params_.members; ++i)
+        members.push_back(detail::unstack_params(params_, i));
       fused_ = std::make_unique<detail::FusedEncoders>(params_.arch, members);
     }
   }
@@ -93,7 +95,8 @@ class NativePolicy : public Policy {
     if (mc_samples_ > 0)
       s << "DeformerNet MC dropout (rate " << mc_rate_ << ", " << mc_samples_ << " samples)";
     else
-      s << "DeformerNet ensemble of " << params_.members << (batched_ ? " (batched)" : " (sequential)");
+      s << "DeformerNet ensemble of " << params_.members
+        << (batched_ ? " (batched)" : " (sequential)");
     s << (fused_ ? ", fused CPU encoders" : ", LibTorch encoders");
     s << ", " << params_.arch.summary() << ", from " << source_;
     return s.str();
@@ -125,18 +128,22 @@ class NativePolicy : public Policy {
     detail::BatchGeometry bg;
     if (!fused_) bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
     // Eigen is column-major: C x P data is already point-major, i.e. channels last.
-    Tensor cur = torch::from_blob(const_cast<float*>(in.current.data()), {1, a.points, a.current_channels},
-                                  torch::kFloat32).to(device_, false, true);
-    Tensor goal = torch::from_blob(const_cast<float*>(in.goal.data()), {1, a.points, 3}, torch::kFloat32)
-                      .to(device_, false, true);
+    Tensor cur = torch::from_blob(const_cast<float*>(in.current.data()),
+                                  {1, a.points, a.current_channels}, torch::kFloat32)
+                     .to(device_, false, true);
+    Tensor goal =
+        torch::from_blob(const_cast<float*>(in.goal.data()), {1, a.points, 3}, torch::kFloat32)
+            .to(device_, false, true);
     out.timings.geometry_ms = ms_since(t0);
 
     torch::InferenceMode guard;
     Tensor result;
     if (batched_ || mc_samples_ > 0) {
       const auto t1 = Clock::now();
-      Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, in, 0, params_.members, &out.timings.level_ms)
-                          : detail::encode(params_, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
+      Tensor enc =
+          fused_ ? fused_encode(cur_geo, goal_geo, in, 0, params_.members, &out.timings.level_ms)
+                 : detail::encode(params_, bg, cur, goal,
+                                  device_.is_cpu() ? &out.timings.level_ms : nullptr);
       sync();
       out.timings.encoder_ms = ms_since(t1);
       const auto t2 = Clock::now();
@@ -146,7 +153,8 @@ class NativePolicy : public Policy {
         // the K masks, as one batch.
         const long H = h.size(2);
         Tensor keep = torch::full({mc_samples_, H}, 1.0 - mc_rate_);
-        Tensor mask = at::bernoulli(keep, gen_).div_(mc_rate_ < 1.0 ? 1.0 - mc_rate_ : 1.0).to(device_);
+        Tensor mask =
+            at::bernoulli(keep, gen_).div_(mc_rate_ < 1.0 ? 1.0 - mc_rate_ : 1.0).to(device_);
         Tensor hk = (h[0] * mask).unsqueeze(0);  // [1, K, H]
         result = detail::head_output(params_, hk)[0];
       } else {
@@ -160,7 +168,8 @@ class NativePolicy : public Policy {
         const StackedParams& m = singles_[static_cast<std::size_t>(i)];
         const auto t1 = Clock::now();
         Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, in, i, 1, &out.timings.level_ms)
-                            : detail::encode(m, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
+                            : detail::encode(m, bg, cur, goal,
+                                             device_.is_cpu() ? &out.timings.level_ms : nullptr);
         sync();
         out.timings.encoder_ms += ms_since(t1);
         const auto t2 = Clock::now();
@@ -175,19 +184,24 @@ class NativePolicy : public Policy {
     return out;
   }
 
-  void reseed(long seed) { gen_ = at::detail::createCPUGenerator(static_cast<std::uint64_t>(seed)); }
+  void reseed(long seed) {
+    gen_ = at::detail::createCPUGenerator(static_cast<std::uint64_t>(seed));
+  }
 
  private:
   void sync() const {
     if (device_.is_cuda()) torch::cuda::synchronize();
   }
   // Members [first, first + count) through the fused kernel -> [count, 1, 2F].
-  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const NetworkInput& in, int first,
-                      int count, std::vector<double>* level_ms) {
+  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const NetworkInput& in,
+                      int first, int count, std::vector<double>* level_ms) {
     Tensor enc = torch::empty({count, 1, 2L * fused_->features()}, torch::kFloat32);
-    fused_->encode(cur, goal, in.current.data(), in.goal.data(), first, count, enc.data_ptr<float>(),
-                   [](long n, const std::function<void(long, long)>& body) { at::parallel_for(0, n, 1, body); },
-                   level_ms);
+    fused_->encode(
+        cur, goal, in.current.data(), in.goal.data(), first, count, enc.data_ptr<float>(),
+        [](long n, const std::function<void(long, long)>& body) {
+          at::parallel_for(0, n, 1, body);
+        },
+        level_ms);
     return enc;
   }
   StackedParams params_;
@@ -223,8 +237,8 @@ std::vector<LoadedMember> load_members(const std::string& dir, Manifest& manifes
       throw ModelError(path + ": architecture (" + m.meta.architecture.summary() +
                        ") disagrees with the manifest (" + manifest.architecture.summary() + ")");
     if (m.meta.seed != mm.seed)
-      throw ModelError(path + ": seed " + std::to_string(m.meta.seed) + " disagrees with the manifest's " +
-                       std::to_string(mm.seed));
+      throw ModelError(path + ": seed " + std::to_string(m.meta.seed) +
+                       " disagrees with the manifest's " + std::to_string(mm.seed));
     if (m.meta.data_identity != manifest.data_identity)
       throw ModelError(path + ": data identity disagrees with the manifest");
     out.push_back(std::move(m));
@@ -240,7 +254,8 @@ StackedParams stack_loaded(const std::vector<LoadedMember>& members, const Archi
 
 class ScriptedPolicy : public Policy {
  public:
-  ScriptedPolicy(const std::vector<std::string>& files, int points, int channels, const EnsembleOptions& o)
+  ScriptedPolicy(const std::vector<std::string>& files, int points, int channels,
+                 const EnsembleOptions& o)
       : points_(points), channels_(channels), device_(parse_device(o.device)) {
     configure_runtime({o.threads, true});
     for (const auto& f : files) {
@@ -248,10 +263,12 @@ class ScriptedPolicy : public Policy {
       try {
         auto m = torch::jit::load(f, device_);
         m.eval();
-        if (!m.find_method("forward")) throw ModelError(f + ": TorchScript module has no forward()");
+        if (!m.find_method("forward"))
+          throw ModelError(f + ": TorchScript module has no forward()");
         modules_.push_back(std::move(m));
       } catch (const c10::Error& e) {
-        throw ModelError(f + ": not a loadable TorchScript module: " + std::string(e.what_without_backtrace()));
+        throw ModelError(
+            f + ": not a loadable TorchScript module: " + std::string(e.what_without_backtrace()));
       }
       files_.push_back(f);
     }
@@ -261,7 +278,8 @@ class ScriptedPolicy : public Policy {
   int current_channels() const override { return channels_; }
   int members() const override { return static_cast<int>(modules_.size()); }
   std::string describe() const override {
-    return "TorchScript ensemble of " + std::to_string(modules_.size()) + " (" + files_.front() + ", ...)";
+    return "TorchScript ensemble of " + std::to_string(modules_.size()) + " (" + files_.front() +
+           ", ...)";
   }
   PolicyOutput predict(const NetworkInput& in) override {
     check_input(in, points_, channels_);
@@ -270,22 +288,26 @@ class ScriptedPolicy : public Policy {
     torch::InferenceMode guard;
     using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const RowMajor cur_rows = in.current, goal_rows = in.goal;
-    Tensor cur = torch::from_blob(const_cast<float*>(cur_rows.data()), {1, channels_, points_}, torch::kFloat32)
+    Tensor cur = torch::from_blob(const_cast<float*>(cur_rows.data()), {1, channels_, points_},
+                                  torch::kFloat32)
                      .to(device_, false, true);
-    Tensor goal = torch::from_blob(const_cast<float*>(goal_rows.data()), {1, 3, points_}, torch::kFloat32)
-                      .to(device_, false, true);
+    Tensor goal =
+        torch::from_blob(const_cast<float*>(goal_rows.data()), {1, 3, points_}, torch::kFloat32)
+            .to(device_, false, true);
     std::vector<Tensor> rows;
     for (std::size_t i = 0; i < modules_.size(); ++i) {
       c10::IValue v;
       try {
         v = modules_[i].forward({cur, goal});
       } catch (const c10::Error& e) {
-        throw ModelError(files_[i] + ": forward failed: " + std::string(e.what_without_backtrace()));
+        throw ModelError(files_[i] +
+                         ": forward failed: " + std::string(e.what_without_backtrace()));
       }
       if (!v.isTensor()) throw ModelError(files_[i] + ": forward must return a tensor [B, 9]");
       Tensor t = v.toTensor();
       if (t.dim() != 2 || t.size(0) != 1 || t.size(1) < 9)
-        throw ModelError(files_[i] + ": forward returned shape " + c10::str(t.sizes()) + ", expected [1, 9]");
+        throw ModelError(files_[i] + ": forward returned shape " + c10::str(t.sizes()) +
+                         ", expected [1, 9]");
       rows.push_back(t.to(torch::kFloat32));
     }
     out.timings.encoder_ms = ms_since(t0);
@@ -315,8 +337,8 @@ std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOpti
   return std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o, dir);
 }
 
-std::unique_ptr<Policy> load_mc_dropout(const std::string& dir_or_file, double rate, int samples, long seed,
-                                        const EnsembleOptions& o_in) {
+std::unique_ptr<Policy> load_mc_dropout(const std::string& dir_or_file, double rate, int samples,
+                                        long seed, const EnsembleOptions& o_in) {
   if (!(rate >= 0.0 && rate < 1.0)) throw ModelError("MC dropout rate must be in [0, 1)");
   if (samples < 1) throw ModelError("MC dropout needs at least one sample");
   EnsembleOptions o = o_in;
@@ -338,21 +360,24 @@ std::unique_ptr<Policy> load_mc_dropout(const std::string& dir_or_file, double r
   return std::make_unique<NativePolicy>(stack_loaded(members, arch), o, dir_or_file, samples, rate);
 }
 
-std::unique_ptr<Policy> random_ensemble(const Architecture& arch, int members, long seed, const EnsembleOptions& o) {
+std::unique_ptr<Policy> random_ensemble(const Architecture& arch, int members, long seed,
+                                        const EnsembleOptions& o) {
   arch.validate();
-  return std::make_unique<NativePolicy>(detail::init_params(arch, seeds_from(seed, members), torch::kCPU), o,
-                                        "random initialisation");
+  return std::make_unique<NativePolicy>(
+      detail::init_params(arch, seeds_from(seed, members), torch::kCPU), o,
+      "random initialisation");
 }
 
-std::unique_ptr<Policy> random_mc_dropout(const Architecture& arch, double rate, int samples, long seed,
-                                          const EnsembleOptions& o_in) {
+std::unique_ptr<Policy> random_mc_dropout(const Architecture& arch, double rate, int samples,
+                                          long seed, const EnsembleOptions& o_in) {
   EnsembleOptions o = o_in;
   o.seed = seed;
   return std::make_unique<NativePolicy>(detail::init_params(arch, {seed}, torch::kCPU), o,
                                         "random initialisation", samples, rate);
 }
 
-void write_random_ensemble(const std::string& dir, const Architecture& arch, int members, long seed) {
+void write_random_ensemble(const std::string& dir, const Architecture& arch, int members,
+                           long seed) {
   fs::create_directories(dir);
   const auto params = detail::init_params(arch, seeds_from(seed, members), torch::kCPU);
   Manifest man;
@@ -375,8 +400,8 @@ void write_random_ensemble(const std::string& dir, const Architecture& arch, int
   write_manifest(dir, man);
 }
 
-std::unique_ptr<Policy> load_torchscript(const std::vector<std::string>& files, int points, int channels,
-                                         const EnsembleOptions& o) {
+std::unique_ptr<Policy> load_torchscript(const std::vector<std::string>& files, int points,
+                                         int channels, const EnsembleOptions& o) {
   return std::make_unique<ScriptedPolicy>(files, points, channels, o);
 }
 
@@ -398,11 +423,13 @@ TensorMap read_reference_state_dict(const std::string& pth, const Architecture& 
     out[spec.name] = it->second;
   }
   for (const auto& [name, t] : loaded)
-    if (!out.count(name)) throw ModelError(pth + ": unexpected tensor '" + name + "' for architecture " + arch.name);
+    if (!out.count(name))
+      throw ModelError(pth + ": unexpected tensor '" + name + "' for architecture " + arch.name);
   return out;
 }
 
-void import_reference_state_dict(const std::string& pth, const std::string& out_file, ModelMetadata meta) {
+void import_reference_state_dict(const std::string& pth, const std::string& out_file,
+                                 ModelMetadata meta) {
   const TensorMap t = read_reference_state_dict(pth, meta.architecture);
   if (meta.created.empty()) meta.created = utc_now_iso8601();
   meta.source = "state-dict import: " + pth;

@@ -10,7 +10,6 @@
 
 namespace tissueguard::hw::replay {
 
-
 struct ReplayBackend::Impl {
   std::vector<RecordedStep> steps;
   std::vector<CameraFrame> frames;
@@ -121,7 +120,8 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
       continue;
     }
     if (l.value("kind", "") != "step") continue;
-    const io::StepRecord r = io::step_from_json(l, jsonl.string() + ":" + std::to_string(number) + ": step line");
+    const io::StepRecord r =
+        io::step_from_json(l, jsonl.string() + ":" + std::to_string(number) + ": step line");
     RecordedStep s;
     s.time_s = r.time_s;
     s.frame_index = r.frame_index;
@@ -132,7 +132,8 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
     s.request = r.request;
     impl_->steps.push_back(s);
   }
-  if (impl_->steps.empty()) throw FormatError(jsonl.string() + ": the record has no steps to replay");
+  if (impl_->steps.empty())
+    throw FormatError(jsonl.string() + ": the record has no steps to replay");
   impl_->clock = impl_->steps.front().time_s - 1e-3;
   impl_->arm = std::make_unique<Impl::Arm_>(*impl_);
   impl_->camera = std::make_unique<Impl::Camera_>(*impl_);

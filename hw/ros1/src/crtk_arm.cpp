@@ -11,8 +11,8 @@
 #include <sstream>
 #include <thread>
 
-#include "tissueguard/core/error.h"
 #include "tissueguard/core/command_gate.h"
+#include "tissueguard/core/error.h"
 
 namespace tissueguard::hw::ros1 {
 
@@ -21,8 +21,8 @@ namespace {
 Pose pose_from(const geometry_msgs::Pose& p) {
   Pose out;
   out.position_m = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
-  out.orientation = Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y,
-                                       p.orientation.z);
+  out.orientation =
+      Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
   return out;
 }
 
@@ -70,8 +70,8 @@ struct CrtkArm::Shared {
   long zero_stamps{0};
 };
 
-CrtkArm::CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options,
-                 MotionInterlock interlock, std::shared_ptr<BagRecorder> bag)
+CrtkArm::CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options, MotionInterlock interlock,
+                 std::shared_ptr<BagRecorder> bag)
     : node_(std::move(node)),
       options_(std::move(options)),
       interlock_(std::move(interlock)),
@@ -98,7 +98,9 @@ CrtkArm::~CrtkArm() {
   sub_enabled_.shutdown();
 }
 
-std::string CrtkArm::topic(const std::string& leaf) const { return options_.prefix + "/" + options_.arm + "/" + leaf; }
+std::string CrtkArm::topic(const std::string& leaf) const {
+  return options_.prefix + "/" + options_.arm + "/" + leaf;
+}
 
 void CrtkArm::configure() {
   if (configured_) return;
@@ -136,8 +138,8 @@ void CrtkArm::configure() {
   sub_error_ = nh.subscribe(topic("error"), 10, &CrtkArm::on_error, this);
   sub_jaw_ = nh.subscribe(topic("jaw/measured_js"), 10, &CrtkArm::on_jaw, this);
   if (!options_.teleop_pair.empty()) {
-    sub_following_ =
-        nh.subscribe(options_.prefix + "/" + options_.teleop_pair + "/following", 10, &CrtkArm::on_following, this);
+    sub_following_ = nh.subscribe(options_.prefix + "/" + options_.teleop_pair + "/following", 10,
+                                  &CrtkArm::on_following, this);
   }
   if (!options_.observe_only) {
     // move_cp always (large steps and command_topic move_cp); servo_cp unless every goal
@@ -232,7 +234,8 @@ void CrtkArm::on_jaw(const sensor_msgs::JointState::ConstPtr& m) {
 void CrtkArm::on_following(const std_msgs::Bool::ConstPtr& m) {
   std::lock_guard<std::mutex> lock(mutex_);
   shared_->following = m->data;
-  if (bag_) bag_->write(options_.prefix + "/" + options_.teleop_pair + "/following", ros::Time::now(), *m);
+  if (bag_)
+    bag_->write(options_.prefix + "/" + options_.teleop_pair + "/following", ros::Time::now(), *m);
 }
 
 void CrtkArm::on_teleop_enabled(const std_msgs::Bool::ConstPtr& m) {
@@ -242,8 +245,8 @@ void CrtkArm::on_teleop_enabled(const std_msgs::Bool::ConstPtr& m) {
 
 void CrtkArm::activate() {
   if (!configured_) configure();
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration<double>(options_.connect_timeout_s);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(options_.connect_timeout_s);
   auto wait_for = [&](const std::function<bool()>& ready, const std::string& what) {
     while (!ready()) {
       if (std::chrono::steady_clock::now() > deadline) {
@@ -255,14 +258,18 @@ void CrtkArm::activate() {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   };
-  wait_for([&] {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return shared_->measured_received_s >= 0.0;
-  }, "valid " + topic("measured_cp"));
-  wait_for([&] {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return shared_->have_state;
-  }, topic("operating_state"));
+  wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex_);
+        return shared_->measured_received_s >= 0.0;
+      },
+      "valid " + topic("measured_cp"));
+  wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex_);
+        return shared_->have_state;
+      },
+      topic("operating_state"));
   if (!options_.observe_only) {
     // Every one-off command must reach the controller: wait until it has subscribed.
     wait_for(
@@ -369,7 +376,8 @@ std::optional<std::string> CrtkArm::refusal(const ArmCommand& cmd, double now_s,
   in.have_state = shared_->have_state;
   in.operating = shared_->operating;
   in.homed = shared_->homed;
-  in.measured_age_s = shared_->measured_received_s < 0.0 ? -1.0 : now_s - shared_->measured_received_s;
+  in.measured_age_s =
+      shared_->measured_received_s < 0.0 ? -1.0 : now_s - shared_->measured_received_s;
   in.measured = shared_->measured;
   GateSettings gs;
   gs.limits = options_.limits;
@@ -429,7 +437,9 @@ void CrtkArm::publish_teleop_enable(bool enable) {
   std_msgs::Bool m;
   m.data = enable;
   pub_teleop_enable_.publish(m);
-  if (bag_) bag_->write(options_.prefix + "/" + options_.console_namespace + "/teleop/enable", ros::Time::now(), m);
+  if (bag_)
+    bag_->write(options_.prefix + "/" + options_.console_namespace + "/teleop/enable",
+                ros::Time::now(), m);
 }
 
 void CrtkArm::publish_select() {
@@ -476,7 +486,8 @@ void CrtkArm::write() {
   const std::optional<double> jaw = pending_jaw_rad_;
   pending_jaw_rad_.reset();
   const double now = node_->now_s();
-  const bool ours = handover_.phase() == Handover::kAutonomous && !shared_->following.value_or(false);
+  const bool ours =
+      handover_.phase() == Handover::kAutonomous && !shared_->following.value_or(false);
 
   if (cmd.kind == CommandKind::kHold) {
     // Never send hold into the surgeon's teleoperation: it would fight the MTM.
@@ -517,8 +528,9 @@ void CrtkArm::write() {
       m.header.stamp = ros::Time::now();
       m.position.push_back(*jaw);
       pub_jaw_.publish(m);
-      if (bag_) bag_->write(topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"),
-                            m.header.stamp, m);
+      if (bag_)
+        bag_->write(topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"), m.header.stamp,
+                    m);
     }
   }
 }

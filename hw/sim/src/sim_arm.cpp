@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "tissueguard/core/error.h"
 #include "tissueguard/core/command_gate.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
 
 namespace tissueguard::hw::sim {
@@ -76,8 +76,8 @@ void SimArm::command(const ArmCommand& cmd) {
       if (!within_step(st, limits_)) {
         std::ostringstream m;
         m << name_ << ": servo step of " << st.translation_m * 1000 << " mm / " << st.rotation_rad
-          << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000
-          << " mm / " << limits_.max_step_rotation_rad << " rad)";
+          << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000 << " mm / "
+          << limits_.max_step_rotation_rad << " rad)";
         throw HardwareError(m.str());
       }
     }

@@ -1,8 +1,8 @@
 #pragma once
 #include <string>
 
-#include "tissueguard/core/pose.h"
 #include "tissueguard/core/lifecycle.h"
+#include "tissueguard/core/pose.h"
 
 namespace tissueguard::hw {
 
@@ -12,8 +12,8 @@ const char* to_string(OperatingState s);
 
 /// The arm's measured state at one tick. Poses are in the arm's base frame [m].
 struct ArmState {
-  Pose measured;                 ///< measured_cp [m, quaternion]
-  double stamp_s{0.0};           ///< time of measured_cp on the session clock [s]; 0 invalid
+  Pose measured;        ///< measured_cp [m, quaternion]
+  double stamp_s{0.0};  ///< time of measured_cp on the session clock [s]; 0 invalid
   OperatingState operating{OperatingState::kDisabled};
   bool homed{false};
   bool busy{false};              ///< a move_cp trajectory is running
@@ -27,7 +27,7 @@ struct ArmState {
 struct ArmLimits {
   Eigen::Vector3d workspace_min_m{-0.15, -0.15, -0.02};  ///< base frame box [m]
   Eigen::Vector3d workspace_max_m{0.15, 0.15, 0.20};
-  double max_step_translation_m{0.01};  ///< per autonomous step [m]
+  double max_step_translation_m{0.01};   ///< per autonomous step [m]
   double max_step_rotation_rad{0.5236};  ///< per autonomous step [rad] (pi/6)
   double max_speed_m_s{0.02};            ///< tool-tip speed [m/s]
 };
@@ -44,7 +44,7 @@ struct ArmCommand {
 class Arm : public Lifecycle {
  public:
   virtual std::string name() const = 0;
-  virtual ArmState state() const = 0;   ///< as of the last read()
+  virtual ArmState state() const = 0;  ///< as of the last read()
   virtual ArmLimits limits() const = 0;
   /// Queue a command for the next write(). Throws HardwareError on a non-finite pose.
   virtual void command(const ArmCommand& cmd) = 0;

@@ -1,8 +1,8 @@
 #pragma once
 #include <optional>
 
-#include "tissueguard/core/point_cloud.h"
 #include "tissueguard/core/lifecycle.h"
+#include "tissueguard/core/point_cloud.h"
 
 namespace tissueguard::hw {
 

@@ -11,14 +11,14 @@
 namespace tissueguard {
 
 struct StepLimits {
-  double max_translation_m{0.010};      ///< per step [m]
-  double max_rotation_rad{0.5236};      ///< per step [rad] (the reference clips at pi/6)
+  double max_translation_m{0.010};  ///< per step [m]
+  double max_rotation_rad{0.5236};  ///< per step [rad] (the reference clips at pi/6)
   Eigen::Vector3d workspace_min_m{-0.15, -0.15, -0.01};  ///< base frame [m]
   Eigen::Vector3d workspace_max_m{0.15, 0.15, 0.20};
 };
 
 struct StepPlan {
-  Pose goal;                       ///< base frame [m]
+  Pose goal;  ///< base frame [m]
   Eigen::Vector3d applied_translation_m{Eigen::Vector3d::Zero()};
   double applied_rotation_rad{0};
   bool clamped_translation{false};

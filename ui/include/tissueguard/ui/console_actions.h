@@ -6,8 +6,8 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/ui/keymap.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/ui/keymap.h"
 
 namespace tissueguard::ui {
 

@@ -14,10 +14,10 @@
 #include <vector>
 
 #include "tissueguard/config/console_settings.h"
+#include "tissueguard/loop/session.h"
 #include "tissueguard/render/figures.h"
 #include "tissueguard/render/scene.h"
 #include "tissueguard/ui/console_image.h"
-#include "tissueguard/loop/session.h"
 
 namespace tissueguard::ui {
 
@@ -25,7 +25,7 @@ struct ViewRequest {
   long key{0};  ///< identifies what was asked (data revision, camera, size)
   render::Scene scene;
   render::OrbitCamera camera;
-  int cols{0}, rows{0};        ///< cell area
+  int cols{0}, rows{0};           ///< cell area
   int width_px{0}, height_px{0};  ///< render size
   bool pixel_cells{false};        ///< two pixels a cell (CellStyle::pixel_cells)
 };

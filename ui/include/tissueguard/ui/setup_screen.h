@@ -31,7 +31,8 @@ struct SetupReaction {
 };
 /// kStart needs a captured goal and the tool back at the start (within `tolerance_m`),
 /// whether the console returned it or the surgeon did.
-SetupReaction setup_reaction(SetupAction action, const loop::SetupSnapshot& snapshot, double tolerance_m);
+SetupReaction setup_reaction(SetupAction action, const loop::SetupSnapshot& snapshot,
+                             double tolerance_m);
 
 struct SetupResult {
   bool start{false};      ///< start autonomy on `goal_file`
@@ -41,6 +42,7 @@ struct SetupResult {
 
 /// Runs the setup screen until the surgeon starts autonomy or quits. begin() must have
 /// been called. @throw Error when stdin/stdout is not a terminal.
-SetupResult run_setup_screen(loop::GoalCapture& capture, double tolerance_m, const std::string& title);
+SetupResult run_setup_screen(loop::GoalCapture& capture, double tolerance_m,
+                             const std::string& title);
 
 }  // namespace tissueguard::ui

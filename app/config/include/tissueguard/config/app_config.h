@@ -8,14 +8,14 @@
 #include "tissueguard/config/console_settings.h"
 #include "tissueguard/config/policy_settings.h"
 #include "tissueguard/config/ros_settings.h"
-#include "tissueguard/loop/servo_settings.h"
 #include "tissueguard/config/sim_settings.h"
+#include "tissueguard/loop/servo_settings.h"
 
 namespace tissueguard::config {
 
 struct AppConfig {
-  std::string source_file;  ///< where it was read from
-  std::string backend{"sim"};  ///< sim | dvrk | replay
+  std::string source_file;                                ///< where it was read from
+  std::string backend{"sim"};                             ///< sim | dvrk | replay
   std::string scenario{"config/scenarios/default.yaml"};  ///< scenario file for the sim backend
   loop::ServoSettings servo;
   PolicySettings policy;

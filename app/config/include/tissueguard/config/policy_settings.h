@@ -32,7 +32,7 @@ struct PolicySettings {
   bool keep_heap{true};                         ///< mallopt: never trim/mmap (3-8x faster)
   double oracle_noise_translation_mm{0};        ///< oracle: per-axis action noise sigma [mm]
   bool oracle_translation_only{false};          ///< oracle: never rotate
-  double oracle_noise_rotation_deg{0};          ///< oracle: per-axis rotation-vector noise sigma [deg]
+  double oracle_noise_rotation_deg{0};  ///< oracle: per-axis rotation-vector noise sigma [deg]
   PolicyTrainSettings train;
 };
 

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/core/policy.h"
 #include "tissueguard/core/arm.h"
+#include "tissueguard/core/policy.h"
 
 namespace tissueguard::run {
 

@@ -16,9 +16,9 @@ using policy::ManifestValidation;
 
 /// The training numbers, in one place. Defaults are the reference's (deformernet_core).
 struct Hyperparameters {
-  double learning_rate{1e-3};     ///< Adam step size
-  double lr_decay{0.1};           ///< multiplied into the rate every lr_step_epochs
-  int lr_step_epochs{100};        ///< [epochs]
+  double learning_rate{1e-3};  ///< Adam step size
+  double lr_decay{0.1};        ///< multiplied into the rate every lr_step_epochs
+  int lr_step_epochs{100};     ///< [epochs]
   int epochs{200};
   int batch{150};                 ///< samples per step and member
   double rotation_weight{54.65};  ///< loss = MSE(p [mm]) + w * mean geodesic angle [rad]
@@ -27,14 +27,14 @@ struct Hyperparameters {
   /// the loop) are not drowned by the large errors of long motions [mm].
   double near_goal_scale_mm{0.0};
   double validation_fraction{0.05};
-  double dropout_rate{0.0};       ///< dropout on the last hidden layer (MC-dropout models)
+  double dropout_rate{0.0};  ///< dropout on the last hidden layer (MC-dropout models)
 };
 
 struct TrainProgress {
-  int epoch{0};                  ///< 1-based
+  int epoch{0};  ///< 1-based
   int epochs{0};
-  std::size_t step{0}, steps{0}; ///< within the epoch
-  double loss{0};                ///< mean over members of the running training loss
+  std::size_t step{0}, steps{0};  ///< within the epoch
+  double loss{0};                 ///< mean over members of the running training loss
   bool epoch_done{false};
   std::vector<double> val_position_mm;   ///< per member, after each epoch
   std::vector<double> val_rotation_deg;  ///< per member, after each epoch
@@ -45,16 +45,16 @@ struct TrainProgress {
 };
 
 struct TrainOptions {
-  std::string data;              ///< dataset directory or shard file
-  std::string out;               ///< ensemble directory to write
+  std::string data;  ///< dataset directory or shard file
+  std::string out;   ///< ensemble directory to write
   int members{5};
   Architecture arch;
   Hyperparameters hp;
-  long seed{2022};               ///< member i uses seed + i
-  bool resume{false};            ///< continue from out/checkpoint
-  int threads{0};                ///< torch threads, 0 = all cores
+  long seed{2022};     ///< member i uses seed + i
+  bool resume{false};  ///< continue from out/checkpoint
+  int threads{0};      ///< torch threads, 0 = all cores
   std::string device{"cpu"};
-  std::size_t max_samples{0};    ///< 0 = all
+  std::size_t max_samples{0};                          ///< 0 = all
   std::function<void(const TrainProgress&)> progress;  ///< called per step and per epoch
 };
 
@@ -67,14 +67,14 @@ struct TrainReport {
 };
 
 struct ValidateOptions {
-  std::string data;        ///< the dataset the ensemble was trained on
-  std::string ensemble;    ///< ensemble directory (manifest.yaml)
-  long seed{2022};         ///< the training base seed: it fixes the 95/5 split
+  std::string data;      ///< the dataset the ensemble was trained on
+  std::string ensemble;  ///< ensemble directory (manifest.yaml)
+  long seed{2022};       ///< the training base seed: it fixes the 95/5 split
   double validation_fraction{Hyperparameters{}.validation_fraction};  ///< the training's
   std::size_t max_samples{0};
   int threads{0};
   std::string device{"cpu"};
-  bool write{true};        ///< store the result as the manifest's `validation` block
+  bool write{true};  ///< store the result as the manifest's `validation` block
 };
 
 struct ValidateReport {

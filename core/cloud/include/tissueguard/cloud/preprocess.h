@@ -57,8 +57,8 @@ Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count
 int draw_start(int n, int draw, int draws);
 
 /// Row of 0/1: 1 on the `k` nearest points to `grasp_m`.
-Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points, const Eigen::Vector3d& grasp_m,
-                                        int k);
+Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points,
+                                        const Eigen::Vector3d& grasp_m, int k);
 
 /// The network input: current = [xyz; one manipulation row per grasp point], goal = xyz.
 NetworkInput make_network_input(const Eigen::Matrix3Xf& current_m, const Eigen::Matrix3Xf& goal_m,

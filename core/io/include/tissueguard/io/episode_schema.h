@@ -31,8 +31,8 @@ struct EpisodeHeader {
   double max_translation_m{0}, max_rotation_rad{0};
   int max_steps{0};
   double termination_mm{0}, success_chamfer_mm{0};
-  double step_gain{1};  ///< share of p-hat commanded per step (older records: 1)
-  int input_draws{1};   ///< samples of each view averaged per member (older records: 1)
+  double step_gain{1};           ///< share of p-hat commanded per step (older records: 1)
+  int input_draws{1};            ///< samples of each view averaged per member (older records: 1)
   std::string goal_file;         ///< the goal cloud given or captured (empty in simulation)
   std::string goal_captured_at;  ///< a captured goal: when [UTC]
 };
@@ -98,7 +98,7 @@ struct StepRecord {
   struct Timings {
     double preprocess{0}, geometry{0}, encoder{0}, head{0}, policy_total{0}, decision{0};
   } timings_ms;
-  Pose measured;                        ///< the arm when the frame was decided on
+  Pose measured;                          ///< the arm when the frame was decided on
   std::vector<Eigen::Vector3d> grasps_m;  ///< grasp points the input was made with [m]
   StepCommand command;
 };

@@ -13,25 +13,26 @@ struct CloudSettings {
   std::vector<double> crop_min_m{-0.15, -0.15, -0.005};  ///< workspace crop, base frame [m]
   std::vector<double> crop_max_m{0.15, 0.15, 0.15};
   bool remove_table_plane{true};
-  double table_distance_m{0.003};     ///< RANSAC inlier distance [m]
+  double table_distance_m{0.003};  ///< RANSAC inlier distance [m]
   bool remove_outliers{true};
   int outlier_neighbours{16};
   double outlier_stddev{2.0};
-  int min_valid_points{300};          ///< fewer is a CloudError
-  int manipulation_neighbours{50};    ///< points flagged 1 near the grasp point
-  int input_draws{1};                 ///< farthest-point samples of each view averaged per member
+  int min_valid_points{300};        ///< fewer is a CloudError
+  int manipulation_neighbours{50};  ///< points flagged 1 near the grasp point
+  int input_draws{1};               ///< farthest-point samples of each view averaged per member
 };
 
 /// How the surgeon answers at the robot: foot pedals and the operator-present signal.
 struct SurgeonInputSettings {
-  PedalGestureOptions pedal;       ///< the deliberate gesture a pedal must make to count
-  bool presence_required{false};   ///< acknowledge only while the operator is present
+  PedalGestureOptions pedal;      ///< the deliberate gesture a pedal must make to count
+  bool presence_required{false};  ///< acknowledge only while the operator is present
 };
 
 /// Goal capture at the robot (docs/dvrk.md): the setup state before autonomy.
 struct CaptureSettings {
-  std::string directory{"goals"};    ///< where captured goals are written (goal-NNN.pcd)
-  double max_return_m{0.15};         ///< the largest return to the start pose done on move_cp [m] (dvrk.yaml: 0.06)
+  std::string directory{"goals"};  ///< where captured goals are written (goal-NNN.pcd)
+  double max_return_m{
+      0.15};  ///< the largest return to the start pose done on move_cp [m] (dvrk.yaml: 0.06)
   double return_tolerance_m{0.002};  ///< back at the start when the tool is this close [m]
   double return_timeout_s{30.0};     ///< a return that takes longer is stopped and held [s]
 };
@@ -46,11 +47,13 @@ struct ServoSettings {
   CloudSettings cloud;
   SurgeonInputSettings surgeon;
   CaptureSettings capture;
-  double termination_mm{1.0};      ///< stop when |p-hat| below this [mm]
-  double step_gain{1.0};           ///< share of p-hat (and of R-hat's angle) commanded per step, before the limits [-]
-  int max_steps{20};               ///< step limit per episode
-  double success_chamfer_mm{1.5};  ///< success: full-resolution mean symmetric Chamfer below this [mm]
-  double max_frame_age_s{0.5};     ///< older frames are stale [s]
+  double termination_mm{1.0};  ///< stop when |p-hat| below this [mm]
+  double step_gain{
+      1.0};  ///< share of p-hat (and of R-hat's angle) commanded per step, before the limits [-]
+  int max_steps{20};  ///< step limit per episode
+  double success_chamfer_mm{
+      1.5};                     ///< success: full-resolution mean symmetric Chamfer below this [mm]
+  double max_frame_age_s{0.5};  ///< older frames are stale [s]
   double max_decision_age_s{1.0};  ///< a decision older than this may not be acted on [s]
   double arm_heartbeat_s{0.5};     ///< arm state older than this is a fault [s]
   double rate_hz{2.0};             ///< servo steps per second in real-time mode [Hz]

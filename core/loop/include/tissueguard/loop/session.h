@@ -34,9 +34,9 @@ struct SessionSnapshot {
   SupervisorState state{SupervisorState::kAutonomous};
   std::string state_reason;
   double state_since_s{0};
-  int step{0};                      ///< servo steps taken in this episode
-  double frame_age_s{0};            ///< age of the frame the last decision used [s]
-  double decision_latency_ms{0};    ///< pre-processing + ensemble + decision [ms]
+  int step{0};                    ///< servo steps taken in this episode
+  double frame_age_s{0};          ///< age of the frame the last decision used [s]
+  double decision_latency_ms{0};  ///< pre-processing + ensemble + decision [ms]
   std::vector<double> var_position_mm2, var_rotation_rad;      ///< current autonomous segment
   std::vector<double> slope_position_mm2, slope_rotation_rad;  ///< u(t), t >= 1 (index 0 = u(1))
   MetaPolicyConfig meta;
@@ -47,12 +47,12 @@ struct SessionSnapshot {
   std::vector<std::string> events;  ///< newest last
   bool arm_moving{false};
   bool paused{false};
-  bool screen_hold{false};          ///< the console holds autonomy (screen too small, question open)
+  bool screen_hold{false};  ///< the console holds autonomy (screen too small, question open)
   bool teleop_following{false};
   std::optional<bool> operator_present;  ///< head sensor; unknown until its first sample
   bool presence_required{false};         ///< servo.surgeon.presence_required
   bool simulated_backend{false};
-  std::string teleop_source;        ///< keyboard | simulated surgeon | master console
+  std::string teleop_source;  ///< keyboard | simulated surgeon | master console
   std::string backend, scenario, policy;
   bool finished{false};
   std::optional<bool> success;
@@ -62,11 +62,12 @@ struct SessionSnapshot {
 };
 
 struct SessionOptions {
-  std::string run_dir;               ///< where the episode record goes (created)
-  std::string config_file;           ///< the configuration the settings came from, for the record
+  std::string run_dir;      ///< where the episode record goes (created)
+  std::string config_file;  ///< the configuration the settings came from, for the record
   std::string scenario_name;
   BackendOptions backend;
-  bool keyboard_teleop{true};        ///< console: the surgeon jogs; headless: the simulated surgeon drives
+  bool keyboard_teleop{
+      true};  ///< console: the surgeon jogs; headless: the simulated surgeon drives
 };
 
 /// What a foot pedal is for (config: servo.surgeon, ros.pedal_*_topic).
@@ -141,8 +142,8 @@ class SurgeonDriver {
   struct Options {
     bool answers{true};               ///< false: never answers (the arm stays held)
     double acknowledge_after_s{1.0};  ///< reaction time [s, session clock]
-    bool hand_back{false};            ///< hand back after teleop_for_s of TELEOP (also when not answering)
-    double teleop_for_s{0};           ///< [s]
+    bool hand_back{false};   ///< hand back after teleop_for_s of TELEOP (also when not answering)
+    double teleop_for_s{0};  ///< [s]
   };
   explicit SurgeonDriver(Options o) : o_(o) {}
   void before_tick(Session& session);

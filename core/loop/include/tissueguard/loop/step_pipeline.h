@@ -36,12 +36,12 @@ struct StepOutcome {
   /// A decision was made (the ensemble ran): false for a bad cloud or a rejected output.
   bool decided{false};
   cloud::PreprocessReport preprocess;
-  Eigen::Matrix3Xf view_m;     ///< the filtered view (empty when filtering failed) [m]
-  Eigen::Matrix3Xf sampled_m;  ///< its draw-0 sample, the network's input points [m]
+  Eigen::Matrix3Xf view_m;                ///< the filtered view (empty when filtering failed) [m]
+  Eigen::Matrix3Xf sampled_m;             ///< its draw-0 sample, the network's input points [m]
   std::vector<Eigen::Vector3d> grasps_m;  ///< the grasps the input was made with [m]
-  PolicyOutput policy;         ///< members averaged over the draws; timings summed
+  PolicyOutput policy;                    ///< members averaged over the draws; timings summed
   EnsembleEstimate estimate;
-  int t{0};                    ///< u(t)'s index
+  int t{0};  ///< u(t)'s index
   std::optional<VarianceSlope> slope;
   Decision decision;
   std::optional<StepPlan> plan;  ///< kCommand (and an impossible step: none)
@@ -55,8 +55,8 @@ class StepPipeline {
   /// Senses and decides on `frame` with the arm at `measured`; pushes the estimate into
   /// `slopes`. Bad data never throws: a rejected cloud, a rejected policy output or an
   /// impossible step is a kFault outcome with the reason.
-  StepOutcome run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m, const Pose& measured,
-                  SlopeTracker& slopes);
+  StepOutcome run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
+                  const Pose& measured, SlopeTracker& slopes);
   /// The goal's draw-0 sample (what the screen and the sampled distance use) [m].
   const Eigen::Matrix3Xf& goal_sample() const { return goal_draws_.front(); }
 

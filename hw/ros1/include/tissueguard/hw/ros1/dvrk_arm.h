@@ -40,7 +40,7 @@ class DvrkArm : public Arm {
   /// Of those, how many went on move_cp (every one with command_topic move_cp; with
   /// servo_cp, the steps larger than ros.max_step_m).
   virtual long moves_sent() const = 0;
-  virtual Pose setpoint() const = 0;            ///< setpoint_cp [m, base frame]
+  virtual Pose setpoint() const = 0;                  ///< setpoint_cp [m, base frame]
   virtual std::optional<double> jaw_rad() const = 0;  ///< jaw/measured_js position [rad]
   /// Jaw opening [rad] on jaw/servo_jp (or jaw/move_jp with move_cp), same gating as poses.
   virtual void command_jaw(double angle_rad) = 0;

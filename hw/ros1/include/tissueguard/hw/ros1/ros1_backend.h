@@ -11,12 +11,12 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/hw/ros_settings.h"
 #include "tissueguard/core/console_inputs.h"
 #include "tissueguard/core/supervision_sink.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/hw/ros1/dvrk_camera.h"
+#include "tissueguard/hw/ros_settings.h"
 
 namespace tissueguard::hw::ros1 {
 

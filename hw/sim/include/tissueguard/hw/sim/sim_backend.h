@@ -15,17 +15,17 @@
 #include <string>
 #include <vector>
 
-#include "tissueguard/hw/scenario.h"
-#include "tissueguard/hw/sim_settings.h"
-#include "tissueguard/core/point_cloud.h"
 #include "tissueguard/core/arm.h"
 #include "tissueguard/core/depth_camera.h"
+#include "tissueguard/core/point_cloud.h"
 #include "tissueguard/core/teleop.h"
+#include "tissueguard/hw/scenario.h"
 #include "tissueguard/hw/sim/sim_arm.h"
 #include "tissueguard/hw/sim/sim_camera.h"
 #include "tissueguard/hw/sim/sim_surgeon.h"
 #include "tissueguard/hw/sim/tissue.h"
 #include "tissueguard/hw/sim/trial.h"
+#include "tissueguard/hw/sim_settings.h"
 
 namespace tissueguard::hw::sim {
 
@@ -35,8 +35,7 @@ struct SimBackend;
 /// the tissue, and makes the goal: drives the arm(s) through the scenario's goal motion from
 /// the initial state with the same arm motion code, settles, records the goal cloud as the
 /// camera sees it, then resets the tissue, arms and clock to the initial state.
-std::unique_ptr<SimBackend> make_sim_backend(const hw::Scenario& sc,
-                                             const hw::SimSettings& sim,
+std::unique_ptr<SimBackend> make_sim_backend(const hw::Scenario& sc, const hw::SimSettings& sim,
                                              std::uint64_t trial_seed);
 
 struct SimBackend {
@@ -45,11 +44,11 @@ struct SimBackend {
   SimBackend& operator=(const SimBackend&) = delete;
   ~SimBackend();
 
-  Arm& arm();                  ///< the autonomous (right) PSM
-  Arm* second_arm();           ///< bimanual: the left PSM (nullptr single-arm)
-  DepthCamera& camera();       ///< fast mode: trigger() renders a frame now
-  Teleop& surgeon();           ///< drives the right arm from any state to the goal
-  Teleop* left_surgeon();      ///< bimanual: always drives the left arm
+  Arm& arm();              ///< the autonomous (right) PSM
+  Arm* second_arm();       ///< bimanual: the left PSM (nullptr single-arm)
+  DepthCamera& camera();   ///< fast mode: trigger() renders a frame now
+  Teleop& surgeon();       ///< drives the right arm from any state to the goal
+  Teleop* left_surgeon();  ///< bimanual: always drives the left arm
   CameraFrame goal_frame() const { return goal_frame_; }  ///< goal as the camera saw it
   Eigen::Vector3d grasp_point_m() const;                  ///< right gripper now, base [m]
   std::vector<Eigen::Vector3d> grasp_points_m() const;    ///< all grippers now, base [m]

@@ -47,7 +47,7 @@ class SimCamera : public DepthCamera {
   bool active_{true};
   long sequence_{0};
   mutable std::deque<CameraFrame> in_flight_;  ///< taken, waiting out the latency
-  mutable std::optional<CameraFrame> last_;  ///< newest delivered
+  mutable std::optional<CameraFrame> last_;    ///< newest delivered
   double dropout_until_{-1}, freeze_until_{-1}, latency_s_{0};
   double render_s_{0};
 };
