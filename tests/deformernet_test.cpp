@@ -264,6 +264,18 @@ std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
 
 }  // namespace
 
+TEST_CASE("the near-goal weighting counts a sample at the goal twice as much as one at the scale") {
+  const std::vector<Eigen::Vector3d> truth = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(10, 0, 0)};
+  const std::vector<Eigen::Vector3d> pred = {Eigen::Vector3d(3, 0, 0), Eigen::Vector3d(10, 6, 0)};
+  // Squared errors per axis: 9 / 3 = 3 at the goal, 36 / 3 = 12 at |p| = 10 mm.
+  CHECK(translation_loss_mm2(pred, truth, 0.0) == doctest::Approx((3.0 + 12.0) / 2));
+  // S = 10 mm: weights 1 and 1/2, normalised.
+  CHECK(translation_loss_mm2(pred, truth, 10.0) == doctest::Approx((1.0 * 3.0 + 0.5 * 12.0) / 1.5));
+  // Far samples fade out as S shrinks; the goal sample alone is left.
+  CHECK(translation_loss_mm2(pred, truth, 1e-3) == doctest::Approx(3.0).epsilon(1e-6));
+  CHECK_THROWS_AS(translation_loss_mm2(pred, {truth[0]}, 10.0), ModelError);
+}
+
 TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and resumes") {
   namespace fs = std::filesystem;
   const fs::path root =

@@ -370,6 +370,21 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
   return r;
 }
 
+double translation_loss_mm2(const std::vector<Eigen::Vector3d>& predicted_mm,
+                            const std::vector<Eigen::Vector3d>& true_mm, double near_goal_scale_mm) {
+  if (predicted_mm.empty() || predicted_mm.size() != true_mm.size())
+    throw ModelError("translation loss: " + std::to_string(predicted_mm.size()) + " predictions for " +
+                     std::to_string(true_mm.size()) + " labels");
+  const auto b = static_cast<long>(predicted_mm.size());
+  Tensor pred = torch::empty({1, b, 3}, torch::kFloat64), label = torch::empty({1, b, 3}, torch::kFloat64);
+  for (long i = 0; i < b; ++i)
+    for (long c = 0; c < 3; ++c) {
+      pred[0][i][c] = predicted_mm[static_cast<std::size_t>(i)][c];
+      label[0][i][c] = true_mm[static_cast<std::size_t>(i)][c];
+    }
+  return translation_loss(pred, label, near_goal_scale_mm).item<double>();
+}
+
 TrainReport train_ensemble(const TrainOptions& o) {
   const auto t_start = std::chrono::steady_clock::now();
   o.arch.validate();

@@ -1,4 +1,5 @@
 #pragma once
+#include <Eigen/Core>
 // Training a DeformerNet ensemble from a `tissueguard datagen` dataset (torch-free interface).
 // All members train together as one batched computation (stacked weights), each with its
 // own initialisation seed and its own data order, which is what makes them an ensemble.
@@ -89,5 +90,12 @@ ValidateReport validate_ensemble(const ValidateOptions& o);
 
 /// Throws FormatError for a bad dataset, ModelError for a bad checkpoint or output.
 TrainReport train_ensemble(const TrainOptions& o);
+
+/// The translation term of the training loss for one member's batch [mm^2]: the mean squared
+/// error per axis, each sample weighted S^2 / (S^2 + |p|^2) and normalised over the batch when
+/// near_goal_scale_mm S > 0 (Hyperparameters::near_goal_scale_mm). The trainer's own loss,
+/// exposed for its test. Throws ModelError when the two lists differ in length or are empty.
+double translation_loss_mm2(const std::vector<Eigen::Vector3d>& predicted_mm,
+                            const std::vector<Eigen::Vector3d>& true_mm, double near_goal_scale_mm);
 
 }  // namespace tissueguard::train
