@@ -122,4 +122,7 @@ TEST_CASE("a step line without its decision or with a bad pose is refused with t
   j = io::to_json(s);
   j["measured"]["position_m"] = {1, 2};
   CHECK_THROWS_WITH_AS(io::step_from_json(j, "rec:9"), doctest::Contains("measured"), FormatError);
+  j = io::to_json(s);
+  j.erase("grasps_m");
+  CHECK_THROWS_WITH_AS(io::step_from_json(j, "rec:9"), doctest::Contains("grasps_m"), FormatError);
 }

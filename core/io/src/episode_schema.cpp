@@ -169,8 +169,10 @@ StepRecord step_from_json(const json& j, const std::string& where) {
                     t.value("policy_total", 0.0), t.value("decision", 0.0)};
   }
   s.measured = pose_from_json(j.value("measured", json()), where + ": measured");
-  if (j.contains("grasps_m") && j["grasps_m"].is_array())
-    for (const auto& g : j["grasps_m"]) s.grasps_m.push_back(vec_from(g, where + ": grasps_m"));
+  // Required: a replay without the grasps would build another network input.
+  if (!j.contains("grasps_m") || !j["grasps_m"].is_array())
+    throw FormatError(where + ": missing list 'grasps_m'");
+  for (const auto& g : j["grasps_m"]) s.grasps_m.push_back(vec_from(g, where + ": grasps_m"));
   const json& c = child(j, "command", where);
   s.command.kind = required<std::string>(c, "kind", where + ": command");
   s.command.why = c.value("why", "");

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 #include <nlohmann/json.hpp>
 
 #include "tissueguard/cloud/preprocess.h"
@@ -639,8 +640,9 @@ struct Session::Impl {
     }
     StepOutcome o = pipeline->run(*frame, be.live_grasps_m ? be.live_grasps_m() : be.grasps_m,
                                   arm_state.measured, slopes);
-    if (o.view_m.cols() > 0) last_full = o.view_m;
-    if (o.sampled_m.cols() > 0) last_cloud = o.sampled_m;
+    // The clouds are taken, not copied: the outcome's own are not read again.
+    if (o.view_m.cols() > 0) last_full = std::move(o.view_m);
+    if (o.sampled_m.cols() > 0) last_cloud = std::move(o.sampled_m);
     if (!o.decided) {
       transition(E::kFault, o.reason);
       return;
