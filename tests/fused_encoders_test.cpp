@@ -191,3 +191,40 @@ TEST_CASE("the training path's aggregation and its gradients equal torch::bmm's"
     CHECK(max_abs(gradients[1] - reference[1]) < 1e-5);
   }
 }
+
+// The float32 kernel against LibTorch's operators in float64 (the other branch of
+// group_norm_relu), for the shapes the network uses: many rows of few channels, one row of
+// many (the head), a single channel (DensityNet's last layer), with and without the ReLU.
+TEST_CASE("the training path's GroupNorm-ReLU and its gradients equal LibTorch's in float64") {
+  struct Shape {
+    long M, B, L, C;
+  };
+  for (const Shape s :
+       {Shape{3, 4, 50, 8}, Shape{2, 5, 1, 32}, Shape{2, 3, 70, 1}, Shape{1, 2, 130, 20}}) {
+    for (bool relu : {true, false}) {
+      CAPTURE(s.L);
+      CAPTURE(s.C);
+      CAPTURE(relu);
+      torch::manual_seed(11);
+      // An offset mean, as the layers see, so that centring matters.
+      const auto x = (torch::randn({s.M, s.B, s.L, s.C}) * 3 + 2).requires_grad_(true);
+      const auto gamma = (torch::rand({s.M, s.C}) + 0.5).requires_grad_(true);
+      const auto beta = (torch::randn({s.M, s.C}) * 0.3).requires_grad_(true);
+      const auto g = torch::randn({s.M, s.B, s.L, s.C});
+      const auto ours = group_norm_relu(x, gamma, beta, relu);
+      const auto grads = torch::autograd::grad({ours}, {x, gamma, beta}, {g});
+      auto x64 = x.detach().to(torch::kDouble).requires_grad_(true);
+      auto gamma64 = gamma.detach().to(torch::kDouble).requires_grad_(true);
+      auto beta64 = beta.detach().to(torch::kDouble).requires_grad_(true);
+      const auto theirs = group_norm_relu(x64, gamma64, beta64, relu);
+      const auto ref =
+          torch::autograd::grad({theirs}, {x64, gamma64, beta64}, {g.to(torch::kDouble)});
+      CHECK(max_abs(ours.to(torch::kDouble) - theirs) < 1e-5);
+      CHECK(max_abs(grads[0].to(torch::kDouble) - ref[0]) < 1e-4);
+      CHECK(max_abs(grads[1].to(torch::kDouble) - ref[1]) < 1e-3);
+      CHECK(max_abs(grads[2].to(torch::kDouble) - ref[2]) < 1e-3);
+      // The ReLU's zeros are where the float64 path's are.
+      if (relu) CHECK(((ours > 0) != (theirs > 0)).sum().item<long>() <= 1);
+    }
+  }
+}

@@ -55,7 +55,7 @@ NetworkInput synthetic_input(int points, int channels, unsigned seed) {
 // Training throughput: one epoch of `members` members over `samples` synthetic samples (the
 // bench's slab, moved and turned about z) in a temporary directory that is removed after.
 nlohmann::json training_throughput(const policy::Architecture& a, int members, int samples,
-                                   int batch, int threads) {
+                                   int batch, int threads, bool fused) {
   namespace fs = std::filesystem;
   const fs::path root =
       fs::temp_directory_path() / ("tissueguard-bench-train-" + std::to_string(::getpid()));
@@ -84,6 +84,7 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   o.members = members;
   o.arch = a;
   o.threads = threads;
+  o.fused_kernels = fused;
   o.hp.epochs = 1;
   o.hp.batch = batch;
   o.hp.validation_fraction = 0.1;
@@ -219,10 +220,16 @@ void print_table(const nlohmann::json& out) {
     if (c.contains("training"))
       std::cout << "| training, " << c["training"]["members"] << " members, batch "
                 << c["training"]["batch"] << " | "
-                << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n";
+                << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n"
+                << "| training, LibTorch operators | "
+                << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
+                << " member-samples/s |\n";
     std::cout << "\nbatched / sequential " << fixed(c["batched_over_sequential"], 3)
               << ", MC dropout / one member " << fixed(c["mc100_over_single"], 3)
               << ", LibTorch operators / fused " << fixed(c["libtorch_over_fused"], 2);
+    if (c.contains("training_fused_over_libtorch"))
+      std::cout << ", training fused / LibTorch operators "
+                << fixed(c["training_fused_over_libtorch"], 2);
     if (c.contains("python_sequential_over_batched"))
       std::cout << ", PyTorch sequential / ours batched "
                 << fixed(c["python_sequential_over_batched"], 2);
@@ -328,8 +335,15 @@ int run(Args& args) {
           j["python"]["sequential_ms"].get<double>() / tb.median_ms;
       j["python_single_over_single"] = j["python"]["single_ms"].get<double>() / ts.median_ms;
     }
-    if (train_samples > 0 && device == "cpu")
-      j["training"] = training_throughput(a, train_members, train_samples, 8, threads);
+    if (train_samples > 0 && device == "cpu") {
+      // The same epoch through LibTorch's operators: what the fused kernels buy.
+      j["training"] = training_throughput(a, train_members, train_samples, 8, threads, true);
+      j["training_libtorch"] =
+          training_throughput(a, train_members, train_samples, 8, threads, false);
+      j["training_fused_over_libtorch"] =
+          j["training"]["member_samples_per_s"].get<double>() /
+          std::max(1e-9, j["training_libtorch"]["member_samples_per_s"].get<double>());
+    }
     out["configurations"][name] = j;
   }
   if (table)
@@ -357,7 +371,8 @@ const Registration reg{
     "  an N x N sgemm through the same BLAS measured in this run (--gemm N).\n"
     "  --compare-python time the PyTorch DeformerNet (bench/python_deformernet.py, Debian's\n"
     "                   python3-torch) in the same run and give the ratios (reference only)\n"
-    "  --train-samples N  training throughput (LibTorch's autograd path): one epoch of\n"
+    "  --train-samples N  training throughput (LibTorch's autograd path, with the fused\n"
+    "                   CPU kernels and with LibTorch's operators alone): one epoch of\n"
     "                   --train-members members over N synthetic samples (batch 8, in a\n"
     "                   temporary directory), member-samples/s; 0: off\n"
     "  --table          Markdown tables instead of JSON",

@@ -371,12 +371,14 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
 }
 
 double translation_loss_mm2(const std::vector<Eigen::Vector3d>& predicted_mm,
-                            const std::vector<Eigen::Vector3d>& true_mm, double near_goal_scale_mm) {
+                            const std::vector<Eigen::Vector3d>& true_mm,
+                            double near_goal_scale_mm) {
   if (predicted_mm.empty() || predicted_mm.size() != true_mm.size())
-    throw ModelError("translation loss: " + std::to_string(predicted_mm.size()) + " predictions for " +
-                     std::to_string(true_mm.size()) + " labels");
+    throw ModelError("translation loss: " + std::to_string(predicted_mm.size()) +
+                     " predictions for " + std::to_string(true_mm.size()) + " labels");
   const auto b = static_cast<long>(predicted_mm.size());
-  Tensor pred = torch::empty({1, b, 3}, torch::kFloat64), label = torch::empty({1, b, 3}, torch::kFloat64);
+  Tensor pred = torch::empty({1, b, 3}, torch::kFloat64),
+         label = torch::empty({1, b, 3}, torch::kFloat64);
   for (long i = 0; i < b; ++i)
     for (long c = 0; c < 3; ++c) {
       pred[0][i][c] = predicted_mm[static_cast<std::size_t>(i)][c];
@@ -392,6 +394,11 @@ TrainReport train_ensemble(const TrainOptions& o) {
   const Hyperparameters& hp = o.hp;
   configure_runtime({o.threads, true});
   torch::Device dev(o.device);
+  struct KernelChoice {
+    bool before = detail::fused_training_kernels();
+    explicit KernelChoice(bool fused) { detail::set_fused_training_kernels(fused); }
+    ~KernelChoice() { detail::set_fused_training_kernels(before); }
+  } kernel_choice(o.fused_kernels);
 
   std::string identity;
   const std::vector<Example> ex = load_examples(o, identity);

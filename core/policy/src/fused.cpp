@@ -442,6 +442,102 @@ TG_VECTOR_CLONES void aggregate_backward(const float* f, const float* wt, const 
   }
 }
 
+TG_VECTOR_CLONES void norm_relu_forward(const float* x, const float* gamma, const float* beta,
+                                        float* y, float* mean, float* rstd, long begin, long end,
+                                        long rows, int C, long groups_per_member, bool relu) {
+  thread_local std::vector<float> scale, shift;
+  scale.resize(static_cast<std::size_t>(C));
+  shift.resize(static_cast<std::size_t>(C));
+  const long n = rows * C;
+  for (long g = begin; g < end; ++g) {
+    const long m = g / groups_per_member;
+    double mu = 0, var = 0;
+    mean_var(x + g * n, n, mu, var);
+    fold_norm(mu, var, gamma + m * C, beta + m * C, C, scale.data(), shift.data());
+    mean[g] = static_cast<float>(mu);
+    rstd[g] = static_cast<float>(1.0 / std::sqrt(var + kNormEpsilon));
+    const float* xg = x + g * n;
+    float* yg = y + g * n;
+    if (relu) {
+      std::copy(xg, xg + n, yg);
+      scale_shift_relu(yg, rows, C, scale.data(), shift.data());
+    } else {
+      for (long r = 0; r < rows; ++r)
+        for (int c = 0; c < C; ++c) yg[r * C + c] = xg[r * C + c] * scale[c] + shift[c];
+    }
+  }
+}
+
+// With xh = (x - mean) rstd and gz the gradient past the ReLU, per group of n values:
+// dgamma = sum gz xh, dbeta = sum gz (per channel), and
+// gx = rstd (gamma gz - mean(gamma gz) - xh mean(gamma gz xh)), whose two means are
+// sum_c gamma dbeta / n and sum_c gamma dgamma / n: one pass for the sums, one for gx.
+TG_VECTOR_CLONES void norm_relu_backward(const float* x, const float* go, const float* gamma,
+                                         const float* beta, const float* mean, const float* rstd,
+                                         float* gx, float* dgamma, float* dbeta, long begin,
+                                         long end, long rows, int C, long groups_per_member,
+                                         bool relu) {
+  thread_local std::vector<double> sg, sb;
+  thread_local std::vector<float> fg, fb;
+  sg.resize(static_cast<std::size_t>(C));
+  sb.resize(static_cast<std::size_t>(C));
+  fg.resize(static_cast<std::size_t>(C));
+  fb.resize(static_cast<std::size_t>(C));
+  const long n = rows * C;
+  for (long g = begin; g < end; ++g) {
+    const long m = g / groups_per_member;
+    const float* ga = gamma + m * C;
+    const float* be = beta + m * C;
+    const float* xg = x + g * n;
+    const float* gog = go + g * n;
+    float* gxg = gx + g * n;
+    const float mu = mean[g], rs = rstd[g];
+    std::fill(sg.begin(), sg.end(), 0.0);
+    std::fill(sb.begin(), sb.end(), 0.0);
+    std::fill(fg.begin(), fg.end(), 0.0f);
+    std::fill(fb.begin(), fb.end(), 0.0f);
+    // Float sums per channel, flushed to double every kFlushRows rows.
+    for (long r = 0; r < rows; ++r) {
+      const float* xr = xg + r * C;
+      const float* gr = gog + r * C;
+      for (int c = 0; c < C; ++c) {
+        const float xh = (xr[c] - mu) * rs;
+        const float z = xh * ga[c] + be[c];
+        const float gz = (relu && z <= 0.0f) ? 0.0f : gr[c];
+        fg[c] += gz * xh;
+        fb[c] += gz;
+      }
+      if ((r + 1) % kFlushRows == 0 || r + 1 == rows)
+        for (int c = 0; c < C; ++c) {
+          sg[static_cast<std::size_t>(c)] += fg[c];
+          sb[static_cast<std::size_t>(c)] += fb[c];
+          fg[c] = 0.0f;
+          fb[c] = 0.0f;
+        }
+    }
+    double s1 = 0, s2 = 0;
+    for (int c = 0; c < C; ++c) {
+      dgamma[g * C + c] = static_cast<float>(sg[static_cast<std::size_t>(c)]);
+      dbeta[g * C + c] = static_cast<float>(sb[static_cast<std::size_t>(c)]);
+      s1 += ga[c] * sb[static_cast<std::size_t>(c)];
+      s2 += ga[c] * sg[static_cast<std::size_t>(c)];
+    }
+    const float a1 = static_cast<float>(s1 / static_cast<double>(n));
+    const float a2 = static_cast<float>(s2 / static_cast<double>(n));
+    for (long r = 0; r < rows; ++r) {
+      const float* xr = xg + r * C;
+      const float* gr = gog + r * C;
+      float* out = gxg + r * C;
+      for (int c = 0; c < C; ++c) {
+        const float xh = (xr[c] - mu) * rs;
+        const float z = xh * ga[c] + be[c];
+        const float gz = (relu && z <= 0.0f) ? 0.0f : gr[c];
+        out[c] = rs * (gz * ga[c] - a1 - xh * a2);
+      }
+    }
+  }
+}
+
 bool FusedEncoders::supports(const Architecture& arch) {
   for (const auto& l : arch.levels)
     if (l.mlp.size() != 1) return false;

@@ -29,6 +29,21 @@ void aggregate_forward(const float* f, const float* wt, float* out, long begin, 
 void aggregate_backward(const float* f, const float* wt, const float* g, float* gf, float* gw,
                         long begin, long end, int K, int C, int W);
 
+/// GroupNorm(1, C) with each member's affine and an optional ReLU, over groups [begin, end)
+/// of `rows` x C floats (group g belongs to member g / groups_per_member): the training
+/// path's normalisation in two passes instead of LibTorch's chain of element-wise operators.
+/// Writes y and each group's mean and 1 / sqrt(var + eps).
+void norm_relu_forward(const float* x, const float* gamma, const float* beta, float* y, float* mean,
+                       float* rstd, long begin, long end, long rows, int C, long groups_per_member,
+                       bool relu);
+/// Its gradients for groups [begin, end), given go = d loss / d y: gx (overwritten), and each
+/// group's share of the affine's gradients, dgamma and dbeta [group][C] (overwritten; the
+/// caller sums a member's groups).
+void norm_relu_backward(const float* x, const float* go, const float* gamma, const float* beta,
+                        const float* mean, const float* rstd, float* gx, float* dgamma,
+                        float* dbeta, long begin, long end, long rows, int C,
+                        long groups_per_member, bool relu);
+
 class FusedEncoders {
  public:
   /// Whether the kernel covers `arch`: one convolution per set-abstraction level.

@@ -1,3 +1,4 @@
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
@@ -138,6 +139,13 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
 }
 
 namespace {
+std::atomic<bool> g_fused_training_kernels{true};
+}  // namespace
+
+void set_fused_training_kernels(bool fused) { g_fused_training_kernels = fused; }
+bool fused_training_kernels() { return g_fused_training_kernels.load(); }
+
+namespace {
 
 // The PointConv aggregation out[n, c, w] = sum_k f[n, k, c] * wt[n, k, w] over many tiny
 // matrices (n = members x clouds x centres). LibTorch 1.13's CPU bmm without MKL loops over
@@ -181,16 +189,66 @@ class Aggregate : public torch::autograd::Function<Aggregate> {
 }  // namespace
 
 Tensor aggregate(const Tensor& f, const Tensor& wt) {
-  if (f.device().is_cpu() && f.scalar_type() == torch::kFloat32) return Aggregate::apply(f, wt);
+  if (f.device().is_cpu() && f.scalar_type() == torch::kFloat32 && g_fused_training_kernels.load())
+    return Aggregate::apply(f, wt);
   return torch::bmm(f.transpose(1, 2), wt);
 }
 
 namespace {
 
 // GroupNorm(1, C) per (member, cloud) over everything it holds, then the per-channel affine
-// of each member, then ReLU. x: [M, B, L, C].
-Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta, bool relu = true) {
+// of each member, then ReLU. x: [M, B, L, C]. Composed of LibTorch operators, this chain and
+// its backward were most of a training step (about ten element-wise passes over the largest
+// tensors, profiled); on CPU float32 it runs as fused.cpp's two-pass kernels.
+class NormRelu : public torch::autograd::Function<NormRelu> {
+ public:
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& x_in,
+                        const Tensor& gamma_in, const Tensor& beta_in, bool relu) {
+    Tensor x = x_in.contiguous(), gamma = gamma_in.contiguous(), beta = beta_in.contiguous();
+    const long M = x.size(0), B = x.size(1), L = x.size(2), C = x.size(3);
+    Tensor y = torch::empty_like(x);
+    Tensor mean = torch::empty({M * B}, x.options()), rstd = torch::empty({M * B}, x.options());
+    const float *px = x.data_ptr<float>(), *pg = gamma.data_ptr<float>(),
+                *pb = beta.data_ptr<float>();
+    float *py = y.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    at::parallel_for(0, M * B, 1, [&](long b, long e) {
+      norm_relu_forward(px, pg, pb, py, pm, pr, b, e, L, static_cast<int>(C), B, relu);
+    });
+    ctx->save_for_backward({x, gamma, beta, mean, rstd});
+    ctx->saved_data["relu"] = relu;
+    return y;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const Tensor &x = saved[0], &gamma = saved[1], &beta = saved[2], &mean = saved[3],
+                 &rstd = saved[4];
+    const bool relu = ctx->saved_data["relu"].toBool();
+    Tensor go = grads[0].contiguous();
+    const long M = x.size(0), B = x.size(1), L = x.size(2), C = x.size(3);
+    Tensor gx = torch::empty_like(x);
+    Tensor dg = torch::empty({M * B, C}, x.options()), db = torch::empty({M * B, C}, x.options());
+    const float *px = x.data_ptr<float>(), *pgo = go.data_ptr<float>(),
+                *pg = gamma.data_ptr<float>(), *pb = beta.data_ptr<float>(),
+                *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    float *pgx = gx.data_ptr<float>(), *pdg = dg.data_ptr<float>(), *pdb = db.data_ptr<float>();
+    at::parallel_for(0, M * B, 1, [&](long b, long e) {
+      norm_relu_backward(px, pgo, pg, pb, pm, pr, pgx, pdg, pdb, b, e, L, static_cast<int>(C), B,
+                         relu);
+    });
+    return {gx, dg.view({M, B, C}).sum(1), db.view({M, B, C}).sum(1), Tensor()};
+  }
+};
+
+}  // namespace
+
+Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta, bool relu) {
   const long M = x.size(0), C = x.size(3);
+  // Inference keeps LibTorch's operators: they are the reference the fused inference
+  // kernel is tested against.
+  if (x.device().is_cpu() && x.scalar_type() == torch::kFloat32 && x.requires_grad() &&
+      g_fused_training_kernels.load())
+    return NormRelu::apply(x, gamma.reshape({M, C}), beta.reshape({M, C}), relu);
   auto vm = torch::var_mean(x, {2, 3}, /*unbiased=*/false, /*keepdim=*/true);
   Tensor rstd = (std::get<0>(vm) + 1e-5).rsqrt();
   Tensor scale = rstd * gamma.view({M, 1, 1, C});
@@ -199,6 +257,8 @@ Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta,
   if (!relu) return y;
   return y.requires_grad() ? torch::relu(y) : y.relu_();
 }
+
+namespace {
 
 // y = x W^T + b for every member: x [M or 1, R, Cin], W [M, Cout, Cin, ...] -> [M, R, Cout].
 Tensor linear(const Tensor& x, const Tensor& w, const Tensor& b) {
@@ -261,8 +321,11 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre,
   // Inverse-density scale through DensityNet, weights from the local offsets (WeightNet).
   Tensor density =
       conv_stack(p, pre + "densitynet.", g.density_scale, a.densitynet_hidden.size() + 1, B);
-  f = f * density;  // [M, B*S*K, C] * [M, B*S*K, 1]
+  // The density scales each grouped point's features; the aggregation is linear in both
+  // factors, so it scales the point's W weights instead of its C features (C / W times fewer
+  // products, forward and backward).
   Tensor weights = conv_stack(p, pre + "weightnet.", g.offsets, a.weightnet_hidden.size() + 1, B);
+  weights = weights * density;  // [M, B*S*K, W] * [M, B*S*K, 1]
   const long W = weights.size(2);
   // Per centre: features^T [C, K] x weights [K, W] -> [C, W], flattened c-major as the
   // reference's view(B, npoint, -1).

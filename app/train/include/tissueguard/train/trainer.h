@@ -55,7 +55,10 @@ struct TrainOptions {
   bool resume{false};  ///< continue from out/checkpoint
   int threads{0};      ///< torch threads, 0 = all cores
   std::string device{"cpu"};
-  std::size_t max_samples{0};                          ///< 0 = all
+  std::size_t max_samples{0};  ///< 0 = all
+  /// false: LibTorch's operators instead of the fused CPU kernels (benchmarks only; the
+  /// same network, slower).
+  bool fused_kernels{true};
   std::function<void(const TrainProgress&)> progress;  ///< called per step and per epoch
 };
 

@@ -64,9 +64,20 @@ torch::Tensor encode(const StackedParams& p, const BatchGeometry& g, const torch
 torch::Tensor head_hidden(const StackedParams& p, const torch::Tensor& x);
 /// fc5: [M, B, H] -> [M, B, outputs].
 torch::Tensor head_output(const StackedParams& p, const torch::Tensor& h);
+/// Whether aggregate and (when gradients are recorded) group_norm_relu run as fused.cpp's CPU
+/// kernels (the default) or as LibTorch's operators, so that a benchmark can measure what
+/// the kernels buy side by side. Process-wide: set it only while no network runs.
+void set_fused_training_kernels(bool fused);
+bool fused_training_kernels();
 /// The PointConv aggregation [N, K, C] x [N, K, W] -> [N, C, W] (f^T wt per matrix), with
 /// gradients; CPU float32 through fused.cpp's vector loops, else torch::bmm.
 torch::Tensor aggregate(const torch::Tensor& f, const torch::Tensor& wt);
+/// GroupNorm(1, C) per (member, cloud), each member's affine (gamma, beta [M, C]), then ReLU
+/// when `relu`: x [M, B, L, C] -> [M, B, L, C], with gradients. Training on CPU float32 (x
+/// records gradients) runs fused.cpp's two-pass kernels; everything else runs LibTorch's
+/// operators, the reference the kernels are tested against.
+torch::Tensor group_norm_relu(const torch::Tensor& x, const torch::Tensor& gamma,
+                              const torch::Tensor& beta, bool relu = true);
 /// 6D -> rotation matrix with the columns x, y, z: [..., 6] -> [..., 3, 3].
 torch::Tensor gram_schmidt(const torch::Tensor& six);
 /// Geodesic angle between rotation batches [..., 3, 3] -> [...] [rad], clamped for gradients.
