@@ -76,6 +76,23 @@ TEST_CASE("the bimanual variant takes 5 channels and predicts 18 numbers") {
   CHECK(saw_fc5);
 }
 
+TEST_CASE("a resized lite network has the asked points and widths, predicts, and refuses nonsense") {
+  const Architecture a = resized(lite_architecture(), 512, 2.0);
+  CHECK(a.name == "lite");
+  CHECK(a.points == 512);
+  CHECK(a.levels[0].mlp == std::vector<int>{64});
+  CHECK(a.levels[2].mlp == std::vector<int>{256});
+  CHECK(a.head_hidden == std::vector<int>{256, 128, 64});
+  CHECK(a.weight_channels == lite_architecture().weight_channels);
+  CHECK(parameter_count(a) > 3 * parameter_count(lite_architecture()));
+  CHECK(resized(lite_architecture(), 256, 1.0) == lite_architecture());
+  auto e = random_ensemble(a, 2, 5);
+  CHECK(e->predict(test::slab_input(512, 4, 3)).members.size() == 2);
+  CHECK_THROWS_AS(resized(lite_architecture(), 256, 0.0), ModelError);
+  // Fewer points than the first level has centres makes no network.
+  CHECK_THROWS_AS(resized(lite_architecture(), 32, 1.0), ModelError);
+}
+
 TEST_CASE("the roofline counts the reference's first set-abstraction level by hand") {
   const auto costs = forward_costs(reference_architecture());
   REQUIRE(costs.size() == 5);
@@ -249,14 +266,15 @@ namespace {
 
 // A learnable toy set: goal = R * current + t with t within +-1 cm and R about z within
 // +-0.2 rad; labels are exactly (t, R). 300 points, so the trainer must FPS to 256.
-std::string write_toy_dataset(const std::filesystem::path& dir, int count) {
+std::string write_toy_dataset(const std::filesystem::path& dir, int count,
+                              unsigned first_cloud = 1000u) {
   std::filesystem::create_directories(dir);
   const std::string shard = (dir / "shard-0000-of-0001.tgds").string();
   io::DatasetWriter w(shard, 300, 4);
   std::mt19937 rng(3);
   for (int i = 0; i < count; ++i)
     w.write(io::synthetic_rigid_sample(
-        test::slab_input(300, 4, 1000u + static_cast<unsigned>(i)).current,
+        test::slab_input(300, 4, first_cloud + static_cast<unsigned>(i)).current,
         static_cast<std::uint64_t>(i), rng));
   w.flush();
   return shard;
@@ -343,6 +361,33 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
         doctest::Approx(r5.validation.ensemble_rotation_deg).epsilon(1e-4));
   // Another seed is another split: refused, not silently measured on training samples.
   vo.seed = o.seed + 7;
+  CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
+  vo.seed = o.seed;
+  vo.write = false;
+
+  // The data's identity is its content: the same shard elsewhere is the same data, other
+  // samples of the same count are not.
+  CHECK(m5.data_identity.find("content crc32") != std::string::npos);
+  CHECK(m5.data_identity.find(root.string()) == std::string::npos);
+  const fs::path moved = root / "elsewhere" / "shard-0000-of-0001.tgds";
+  fs::create_directories(moved.parent_path());
+  fs::copy_file(o.data, moved);
+  vo.data = moved.string();
+  CHECK(validate_ensemble(vo).identity_note.empty());
+  vo.data = write_toy_dataset(root / "other", 40, 5000u);
+  CHECK_THROWS_WITH_AS(validate_ensemble(vo), doctest::Contains("held-out split"), ModelError);
+
+  // A manifest from before the content identity (path, count, dataset.yaml CRC) is checked
+  // by its count only, and the report says so; another count is refused.
+  Manifest legacy = m5;
+  legacy.data_identity = "/old/place/data, 40 samples, dataset.yaml crc32 0197ba78";
+  write_manifest(o.out, legacy);
+  vo.data = o.data;
+  const ValidateReport lr = validate_ensemble(vo);
+  CHECK(lr.identity_note.find("only the sample count (40)") != std::string::npos);
+  CHECK(lr.val_position_mm[1] == doctest::Approx(vr.val_position_mm[1]));
+  legacy.data_identity = "/old/place/data, 41 samples, dataset.yaml crc32 0197ba78";
+  write_manifest(o.out, legacy);
   CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
   fs::remove_all(root);
 }

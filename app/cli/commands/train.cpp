@@ -66,6 +66,15 @@ int run(Args& args) {
   o.out = args.require("out");
   o.members = static_cast<int>(args.get_int("members", ps.train.members, {1, 64}));
   o.arch = policy::architecture_by_name(args.get_or("arch", ps.train.arch));
+  {
+    const int points = static_cast<int>(args.get_int("points", o.arch.points, {16, 8192}));
+    const double width = args.get_double("width", 1.0, {0.125, 8.0});
+    try {
+      o.arch = policy::resized(o.arch, points, width);
+    } catch (const ModelError& e) {
+      throw UsageError(std::string("flags --points/--width: ") + e.what());
+    }
+  }
   o.hp.epochs = static_cast<int>(args.get_int("epochs", o.hp.epochs, {1, 100000}));
   o.hp.batch = static_cast<int>(args.get_int("batch", o.hp.batch, {1, 100000}));
   o.hp.learning_rate = args.get_double("lr", o.hp.learning_rate, {1e-8, 1.0});
@@ -156,6 +165,7 @@ int run(Args& args) {
 const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
+    "       [--points P] [--width X]\n"
     "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
@@ -165,6 +175,9 @@ const Registration reg{
     "                   or empty unless --resume or --force\n"
     "  --members N      ensemble size (default 5); member i is seeded with S + i\n"
     "  --arch A         network configuration (default lite; see docs/policy.md)\n"
+    "  --points P       points per cloud instead of the configuration's (the dataset needs\n"
+    "                   at least P; each cloud is farthest-point sampled to P)\n"
+    "  --width X        every convolution and head layer X times as wide (default 1)\n"
     "  --epochs E       epochs (default 200, the reference's)\n"
     "  --batch B        samples per step and member (default 150)\n"
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"

@@ -24,6 +24,8 @@ int run(Args& args) {
     throw UsageError("flag --device: " + why);
   const auto r = train::validate_ensemble(o);
   const auto& v = r.validation;
+  if (!r.identity_note.empty())
+    std::cerr << "tissueguard validate: note: " << r.identity_note << "\n";
   char buf[256];
   std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());
   std::printf("| | translation error [mm] | rotation error [deg] |\n|---|---|---|\n");

@@ -64,19 +64,21 @@ std::vector<float> subsample(const Eigen::MatrixXf& cloud, int points) {
   return out;
 }
 
-std::string dataset_identity(const std::string& data, std::size_t count) {
-  std::string id =
-      fs::absolute(data).lexically_normal().string() + ", " + std::to_string(count) + " samples";
-  const fs::path yaml = fs::is_directory(data) ? fs::path(data) / "dataset.yaml" : fs::path();
-  std::error_code ec;
-  if (!yaml.empty() && fs::exists(yaml, ec)) {
-    std::ifstream in(yaml, std::ios::binary);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    char buf[16];
-    std::snprintf(buf, sizeof buf, "%08x", crc32(text.data(), text.size()));
-    id += ", dataset.yaml crc32 " + std::string(buf);
+// What the training saw, independent of where the dataset lies and of its dataset.yaml
+// (whose timestamps and shard order change when the same data is generated again): the
+// sample count, the point count and a CRC-32 over every example's floats as loaded.
+std::string content_identity(const std::vector<Example>& ex, int points) {
+  std::uint32_t crc = 0;
+  for (const Example& e : ex) {
+    crc = crc32(e.current.data(), e.current.size() * sizeof(float), crc);
+    crc = crc32(e.goal.data(), e.goal.size() * sizeof(float), crc);
+    crc = crc32(e.translation_mm, sizeof e.translation_mm, crc);
+    crc = crc32(e.rotation, sizeof e.rotation, crc);
   }
-  return id;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%zu samples of %d points, content crc32 %08x", ex.size(), points,
+                crc);
+  return buf;
 }
 
 std::vector<Example> load_examples(const TrainOptions& o, std::string& identity) {
@@ -104,7 +106,7 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
   }
   if (ex.size() < 2)
     throw FormatError(o.data + ": need at least 2 samples, found " + std::to_string(ex.size()));
-  identity = dataset_identity(o.data, ex.size());
+  identity = content_identity(ex, a.points);
   // Geometry once per sample, on every core.
   const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> pool;
@@ -341,10 +343,25 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
   t.max_samples = o.max_samples;
   std::string identity;
   const std::vector<Example> ex = load_examples(t, identity);
-  if (identity != man.data_identity)
-    throw ModelError(o.ensemble + "/manifest.yaml: trained on '" + man.data_identity +
-                     "', not on '" + identity +
-                     "': the held-out split would not be the training's");
+  ValidateReport r;
+  if (identity != man.data_identity) {
+    // Ensembles trained before the content identity name their data by path, count and a
+    // CRC of dataset.yaml, which a regenerated dataset never reproduces: for them only the
+    // count can be checked, and the report says so.
+    const std::string legacy_tail =
+        ", " + std::to_string(ex.size()) + " samples, dataset.yaml crc32 ";
+    const std::size_t at = man.data_identity.rfind(legacy_tail);
+    const bool legacy =
+        at != std::string::npos && man.data_identity.size() == at + legacy_tail.size() + 8;
+    if (!legacy)
+      throw ModelError(o.ensemble + "/manifest.yaml: trained on '" + man.data_identity +
+                       "', not on '" + identity +
+                       "': the held-out split would not be the training's");
+    r.identity_note = "the manifest names its data by path and dataset.yaml ('" +
+                      man.data_identity + "'): only the sample count (" +
+                      std::to_string(ex.size()) + ") was checked; this dataset is '" + identity +
+                      "'";
+  }
   const Split split = split_examples(ex.size(), o.seed, o.validation_fraction);
   std::vector<TensorMap> maps(man.members.size());
   std::vector<const TensorMap*> ptrs;
@@ -363,7 +380,6 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
     man.validation = v.whole;
     write_manifest(o.ensemble, man);
   }
-  ValidateReport r;
   r.val_position_mm = v.pos;
   r.val_rotation_deg = v.rot;
   r.validation = v.whole;

@@ -1,5 +1,7 @@
 #include "tissueguard/policy/architecture.h"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "tissueguard/core/error.h"
@@ -34,14 +36,17 @@ void Architecture::validate() const {
     for (int c : l.mlp)
       if (c < 1) bad(f + ".mlp", "channels must be positive");
     if (!(l.bandwidth_m > 0)) bad(f + ".bandwidth_m", "must be positive");
-    if (l.group_all != (i + 1 == levels.size())) bad(f + ".group_all", "only the last layer groups all");
+    if (l.group_all != (i + 1 == levels.size()))
+      bad(f + ".group_all", "only the last layer groups all");
     if (!l.group_all) {
       if (l.centres < 1 || l.centres > n) bad(f + ".centres", "must be in 1..points of its input");
-      if (l.neighbours < 1 || l.neighbours > n) bad(f + ".neighbours", "must be in 1..points of its input");
+      if (l.neighbours < 1 || l.neighbours > n)
+        bad(f + ".neighbours", "must be in 1..points of its input");
       n = l.centres;
     }
   }
-  if (weightnet_hidden.empty() || densitynet_hidden.empty()) bad("weightnet/densitynet", "need hidden layers");
+  if (weightnet_hidden.empty() || densitynet_hidden.empty())
+    bad("weightnet/densitynet", "need hidden layers");
   if (weight_channels < 1) bad("weight_channels", "must be positive");
   if (head_hidden.size() != 3) bad("head_hidden", "must have 3 layers (fc1, fc3, fc4)");
 }
@@ -104,6 +109,17 @@ Architecture architecture_by_name(const std::string& name) {
   if (name == "reference_bimanual") return reference_bimanual_architecture();
   if (name == "lite") return lite_architecture();
   throw ModelError("unknown architecture '" + name + "' (reference, reference_bimanual, lite)");
+}
+
+Architecture resized(Architecture a, int points, double width) {
+  if (!(width > 0)) throw ModelError("architecture width must be positive");
+  auto scale = [width](int c) { return std::max(1, static_cast<int>(std::lround(c * width))); };
+  a.points = points;
+  for (auto& level : a.levels)
+    for (int& c : level.mlp) c = scale(c);
+  for (int& c : a.head_hidden) c = scale(c);
+  a.validate();
+  return a;
 }
 
 long ParameterSpec::numel() const {

@@ -84,6 +84,9 @@ struct ValidateOptions {
 struct ValidateReport {
   std::vector<double> val_position_mm, val_rotation_deg;  ///< per member
   ManifestValidation validation;
+  /// Non-empty when the data could be checked only in part (an ensemble from before the
+  /// content identity): what was and was not checked.
+  std::string identity_note;
 };
 
 /// Re-measures an ensemble on the held-out split its training used (same data, same seed:

@@ -10,22 +10,22 @@ namespace tissueguard::policy {
 
 /// One PointConvDensitySetAbstraction layer.
 struct SetAbstractionSpec {
-  int centres{0};          ///< npoint: FPS centres (ignored when group_all)
-  int neighbours{0};       ///< nsample: kNN group size (group_all: all input points)
-  std::vector<int> mlp;    ///< output channels of the 1x1 convolutions, in order
-  double bandwidth_m{0};   ///< Gaussian kernel bandwidth of the density estimate [m]
-  bool group_all{false};   ///< one group of all points, centred on their mean
+  int centres{0};         ///< npoint: FPS centres (ignored when group_all)
+  int neighbours{0};      ///< nsample: kNN group size (group_all: all input points)
+  std::vector<int> mlp;   ///< output channels of the 1x1 convolutions, in order
+  double bandwidth_m{0};  ///< Gaussian kernel bandwidth of the density estimate [m]
+  bool group_all{false};  ///< one group of all points, centred on their mean
   bool operator==(const SetAbstractionSpec& o) const;
 };
 
 struct Architecture {
-  std::string name;                       ///< reference | reference_bimanual | lite
-  int points{1024};                       ///< points per cloud P
-  int current_channels{4};                ///< xyz + one manipulation channel per arm
-  int arms{1};                            ///< outputs: 9 per arm (3 mm + 6D rotation)
-  std::vector<SetAbstractionSpec> levels; ///< the three set-abstraction layers per tower
+  std::string name;                        ///< reference | reference_bimanual | lite
+  int points{1024};                        ///< points per cloud P
+  int current_channels{4};                 ///< xyz + one manipulation channel per arm
+  int arms{1};                             ///< outputs: 9 per arm (3 mm + 6D rotation)
+  std::vector<SetAbstractionSpec> levels;  ///< the three set-abstraction layers per tower
   std::vector<int> weightnet_hidden{8, 8};
-  int weight_channels{16};                ///< WeightNet output channels
+  int weight_channels{16};  ///< WeightNet output channels
   std::vector<int> densitynet_hidden{16, 8};
   std::vector<int> head_hidden{256, 128, 64};  ///< fc1, fc3, fc4 (the reference's names)
 
@@ -47,6 +47,12 @@ Architecture reference_bimanual_architecture();
 Architecture lite_architecture();
 /// By name: reference, reference_bimanual, lite. Throws ModelError for others.
 Architecture architecture_by_name(const std::string& name);
+
+/// `a` with P points per cloud and every convolution and head layer `width` times as wide
+/// (rounded, at least 1 channel): the capacity and resolution levers of the training study.
+/// The name stays; model files carry every number, so a loader sees the real shapes.
+/// Throws ModelError when the result does not make a network (Architecture::validate).
+Architecture resized(Architecture a, int points, double width);
 
 /// A parameter's name (as in the reference state dict) and shape.
 struct ParameterSpec {
