@@ -76,7 +76,8 @@ TEST_CASE("the bimanual variant takes 5 channels and predicts 18 numbers") {
   CHECK(saw_fc5);
 }
 
-TEST_CASE("a resized lite network has the asked points and widths, predicts, and refuses nonsense") {
+TEST_CASE(
+    "a resized lite network has the asked points and widths, predicts, and refuses nonsense") {
   const Architecture a = resized(lite_architecture(), 512, 2.0);
   CHECK(a.name == "lite");
   CHECK(a.points == 512);
@@ -339,6 +340,26 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   o.resume = true;
   const TrainReport r5 = train_ensemble(o);
   CHECK(epochs_seen == std::vector<int>{5});
+  // The history goes on over the resume, one row per epoch, and is what the files hold.
+  REQUIRE(r5.history.size() == 5);
+  CHECK(r5.history.front().epoch == 1);
+  CHECK(r5.history.back().epoch == 5);
+  CHECK(r5.history.front().train_loss == doctest::Approx(epoch_loss.front()));
+  CHECK(r5.history.back().member_samples_per_s > 0.0);
+  const auto h = read_history((fs::path(o.out) / "history.csv").string());
+  REQUIRE(h.size() == 5);
+  CHECK(h[3].ensemble_position_mm == doctest::Approx(r5.history[3].ensemble_position_mm));
+  CHECK(h[4].learning_rate == doctest::Approx(1e-3));
+  CHECK(read_history((fs::path(o.out) / "checkpoint" / "history.csv").string()).size() == 5);
+  {
+    std::ofstream bad(root / "bad-history.csv");
+    std::ifstream good(fs::path(o.out) / "history.csv");
+    std::string line;
+    std::getline(good, line);
+    bad << line << "\n1,1e-3,2,3,4,5,6,7,8,9\n3,1e-3,2,3,4,5,6,7,8,9\n";
+  }
+  CHECK_THROWS_WITH_AS(read_history((root / "bad-history.csv").string()),
+                       doctest::Contains("bad-history.csv:3"), FormatError);
 
   // The manifest carries the ensemble and the zero-motion predictor on the same samples,
   // and validate_ensemble finds the training's held-out split again.

@@ -12,6 +12,9 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/policy/runtime.h"
+#ifdef HAVE_TG_RENDER
+#include "tissueguard/render/plot.h"
+#endif
 #include "tissueguard/train/trainer.h"
 
 namespace tissueguard::cli {
@@ -34,6 +37,35 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : s / static_cast<double>(v.size());
 }
 
+constexpr const char* kCurveFile = "learning-curve.png";
+
+#ifdef HAVE_TG_RENDER
+// The run's learning curves: held-out translation error by epoch (mean member, ensemble,
+// the ensemble near the goal) beside the zero-motion predictor, and the training loss.
+void write_learning_curve(const std::vector<train::EpochRecord>& h, const std::string& path) {
+  render::Panel err{"held-out translation error", "epoch", "mm", {}, {}, {}, {}, {}, {}};
+  render::Series member{"mean member", {}, {}, {0.1, 0.3, 0.8}};
+  render::Series ensemble{"ensemble", {}, {}, {0.0, 0.55, 0.25}};
+  render::Series near{"ensemble, true translation < 1 mm", {}, {}, {0.85, 0.45, 0.0}};
+  render::Panel loss{"training loss", "epoch", "loss", {}, {}, {}, {}, {}, {}};
+  render::Series train_loss{"mean over members", {}, {}, {0.3, 0.3, 0.3}};
+  for (const auto& r : h) {
+    const double x = r.epoch;
+    member.x.push_back(x), member.y.push_back(r.val_position_mm);
+    ensemble.x.push_back(x), ensemble.y.push_back(r.ensemble_position_mm);
+    near.x.push_back(x), near.y.push_back(r.near_goal_position_mm);
+    train_loss.x.push_back(x), train_loss.y.push_back(r.train_loss);
+  }
+  for (auto* s : {&member, &ensemble, &near, &train_loss}) s->markers = true;
+  err.series = {member, ensemble, near};
+  err.hlines.push_back({h.back().trivial_position_mm, "zero motion", {0.85, 0.1, 0.1}, true});
+  loss.series = {train_loss};
+  loss.legend = false;
+  render::Figure f{"training history", 2, {err, loss}};
+  render::write_figure_png(f, 1200, 500, path);
+}
+#endif
+
 // --force: the files of an earlier ensemble in DIR go first, so that no member of it is
 // left beside the new ones; anything else in DIR (a README) stays.
 void remove_ensemble(const std::string& dir) {
@@ -43,7 +75,9 @@ void remove_ensemble(const std::string& dir) {
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     const bool member = name.rfind("member-", 0) == 0 && e.path().extension() == ".tgm";
-    if (name == "manifest.yaml" || name == "checkpoint" || member) fs::remove_all(e.path());
+    if (name == "manifest.yaml" || name == "checkpoint" || name == "history.csv" ||
+        name == kCurveFile || member)
+      fs::remove_all(e.path());
   }
 }
 
@@ -137,6 +171,10 @@ int run(Args& args) {
     }
   };
   const auto r = train::train_ensemble(o);
+#ifdef HAVE_TG_RENDER
+  if (!r.history.empty())
+    write_learning_curve(r.history, (std::filesystem::path(o.out) / kCurveFile).string());
+#endif
   std::cout << "trained " << o.members << " " << o.arch.name << " members on " << r.train_samples
             << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds)
             << " -> " << o.out << "\n";
@@ -170,7 +208,8 @@ const Registration reg{
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
     "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
-    "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm;\n"
+    "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm, the\n"
+    "                   epochs' history.csv and learning-curve.png;\n"
     "                   DIR/checkpoint holds the state after every epoch. DIR must be new\n"
     "                   or empty unless --resume or --force\n"
     "  --members N      ensemble size (default 5); member i is seeded with S + i\n"

@@ -22,6 +22,7 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/policy/model_file.h"
 #include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/torch_network.h"
@@ -331,7 +332,69 @@ Tensor translation_loss(const Tensor& pred, const Tensor& label, double near_goa
   return (se * w).sum(1) / w.sum(1);
 }
 
+constexpr const char* kHistoryHeader =
+    "epoch,learning_rate,train_loss,val_position_mm,val_rotation_deg,ensemble_position_mm,"
+    "ensemble_rotation_deg,near_goal_position_mm,trivial_position_mm,member_samples_per_s";
+
 }  // namespace
+
+void write_history(const std::string& path, const std::vector<EpochRecord>& rows) {
+  std::ostringstream out;
+  out << kHistoryHeader << "\n";
+  out.precision(9);
+  for (const EpochRecord& r : rows)
+    out << r.epoch << "," << r.learning_rate << "," << r.train_loss << "," << r.val_position_mm
+        << "," << r.val_rotation_deg << "," << r.ensemble_position_mm << ","
+        << r.ensemble_rotation_deg << "," << r.near_goal_position_mm << "," << r.trivial_position_mm
+        << "," << r.member_samples_per_s << "\n";
+  try {
+    io::write_file(path, out.str());
+  } catch (const std::exception& e) {
+    throw ModelError(e.what());
+  }
+}
+
+std::vector<EpochRecord> read_history(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw FormatError(path + ": cannot be read");
+  std::string line;
+  if (!std::getline(in, line) || line != kHistoryHeader)
+    throw FormatError(path + ":1: not a training history (expected the header '" + kHistoryHeader +
+                      "')");
+  std::vector<EpochRecord> rows;
+  for (int n = 2; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    std::vector<double> v;
+    std::stringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) {
+      char* end = nullptr;
+      const double x = std::strtod(cell.c_str(), &end);
+      if (cell.empty() || end != cell.c_str() + cell.size())
+        throw FormatError(path + ":" + std::to_string(n) + ": '" + cell + "' is not a number");
+      v.push_back(x);
+    }
+    if (v.size() != 10)
+      throw FormatError(path + ":" + std::to_string(n) + ": " + std::to_string(v.size()) +
+                        " values, expected 10");
+    EpochRecord r;
+    r.epoch = static_cast<int>(v[0]);
+    if (r.epoch != v[0] || r.epoch < 1 || (!rows.empty() && r.epoch != rows.back().epoch + 1))
+      throw FormatError(path + ":" + std::to_string(n) + ": epoch " + std::to_string(v[0]) +
+                        " does not follow the row before");
+    r.learning_rate = v[1];
+    r.train_loss = v[2];
+    r.val_position_mm = v[3];
+    r.val_rotation_deg = v[4];
+    r.ensemble_position_mm = v[5];
+    r.ensemble_rotation_deg = v[6];
+    r.near_goal_position_mm = v[7];
+    r.trivial_position_mm = v[8];
+    r.member_samples_per_s = v[9];
+    rows.push_back(r);
+  }
+  return rows;
+}
 
 ValidateReport validate_ensemble(const ValidateOptions& o) {
   configure_runtime({o.threads, true});
@@ -446,6 +509,11 @@ TrainReport train_ensemble(const TrainOptions& o) {
     }
     p = detail::stack_params(o.arch, ptrs, dev);
   }
+  std::vector<EpochRecord> history;
+  if (o.resume && fs::exists(ckpt / "history.csv")) {
+    history = read_history((ckpt / "history.csv").string());
+    while (!history.empty() && history.back().epoch > start_epoch) history.pop_back();
+  }
   for (auto& kv : p.p) kv.second.set_requires_grad(true);
   torch::optim::Adam opt(p.list(), torch::optim::AdamOptions(hp.learning_rate));
   if (o.resume && fs::exists(ckpt / "optimizer.pt"))
@@ -479,6 +547,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
                    perm[static_cast<std::size_t>(m)].end(),
                    std::mt19937_64(static_cast<std::uint64_t>((o.seed + m) * 7919 + epoch)));
     double running = 0;
+    const auto t_epoch = std::chrono::steady_clock::now();
     // TG_TORCH_PROFILE=FILE: a Chrome trace of the first epoch's operators (speed work).
     std::unique_ptr<torch::autograd::profiler::RecordProfile> profile;
     if (const char* prof = std::getenv("TG_TORCH_PROFILE"); prof && epoch == start_epoch)
@@ -517,9 +586,29 @@ TrainReport train_ensemble(const TrainOptions& o) {
       }
     }
     profile.reset();
+    const double epoch_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_epoch).count();
     v = validate(p, ex, val, B, dev);
     write_members(ckpt.string(), o, p, identity, epoch + 1, v);
     torch::save(opt, (ckpt / "optimizer.pt").string());
+    {
+      EpochRecord r;
+      r.epoch = epoch + 1;
+      r.learning_rate = lr;
+      r.train_loss = running / static_cast<double>(steps);
+      r.val_position_mm = std::accumulate(pos.begin(), pos.end(), 0.0) / pos.size();
+      r.val_rotation_deg = std::accumulate(rot.begin(), rot.end(), 0.0) / rot.size();
+      r.ensemble_position_mm = v.whole.ensemble_position_mm;
+      r.ensemble_rotation_deg = v.whole.ensemble_rotation_deg;
+      r.near_goal_position_mm = std::numeric_limits<double>::quiet_NaN();
+      for (const auto& bin : v.whole.bins)
+        if (bin.lo_mm == 0.0 && bin.samples > 0) r.near_goal_position_mm = bin.ensemble_position_mm;
+      r.trivial_position_mm = v.whole.trivial_position_mm;
+      r.member_samples_per_s =
+          epoch_s > 0 ? static_cast<double>(steps) * B * o.members / epoch_s : 0.0;
+      history.push_back(r);
+      write_history((ckpt / "history.csv").string(), history);
+    }
     if (o.progress) {
       TrainProgress pr;
       pr.epoch = epoch + 1;
@@ -539,6 +628,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
   }
   if (pos.empty()) v = validate(p, ex, val, B, dev);
   write_members(o.out, o, p, identity, hp.epochs, v);
+  write_history((fs::path(o.out) / "history.csv").string(), history);
+  report.history = history;
   report.validation = v.whole;
   report.val_position_mm = pos;
   report.val_rotation_deg = rot;

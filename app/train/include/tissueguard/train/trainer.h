@@ -45,6 +45,26 @@ struct TrainProgress {
   double member_samples_per_s{0};
 };
 
+/// One epoch of a training run: a row of OUT/history.csv (and of OUT/checkpoint/history.csv,
+/// which a resumed run continues). Errors are on the held-out split, in mm and degrees.
+struct EpochRecord {
+  int epoch{0};  ///< 1-based, counted over resumes
+  double learning_rate{0};
+  double train_loss{0};            ///< mean over members of the epoch's running loss
+  double val_position_mm{0};       ///< mean over members
+  double val_rotation_deg{0};      ///< mean over members
+  double ensemble_position_mm{0};  ///< the members' mean translation
+  double ensemble_rotation_deg{0};
+  double near_goal_position_mm{0};  ///< the ensemble on true translations below 1 mm (NaN: none)
+  double trivial_position_mm{0};    ///< the zero-motion predictor on the same samples
+  double member_samples_per_s{0};   ///< this epoch's training throughput
+};
+
+/// The history file: a header line, then one row per epoch. Throws ModelError (a write that
+/// fails) / FormatError (the file and line of a bad row).
+void write_history(const std::string& path, const std::vector<EpochRecord>& rows);
+std::vector<EpochRecord> read_history(const std::string& path);
+
 struct TrainOptions {
   std::string data;  ///< dataset directory or shard file
   std::string out;   ///< ensemble directory to write
@@ -67,7 +87,8 @@ struct TrainReport {
   int epochs{0};
   std::size_t train_samples{0}, val_samples{0};
   double seconds{0};
-  ManifestValidation validation;  ///< the ensemble and the trivial predictor, same samples
+  ManifestValidation validation;     ///< the ensemble and the trivial predictor, same samples
+  std::vector<EpochRecord> history;  ///< every epoch, those before a resume included
 };
 
 struct ValidateOptions {
