@@ -396,7 +396,7 @@ std::vector<Case> cases() {
            {train + "--device tpu", "--device"},
            {train + "--width 0", "--width"},
            {train + "--points 8", "--points"},
-           {train + "--points 48", "--points"},
+           {train + "--points 17", "--points"},
            {"bench --rate 1.5", "--rate"},
            {"bench --points 1000000000", "--points"},
            {"bench --threads -1", "--threads"},

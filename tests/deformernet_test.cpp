@@ -81,6 +81,10 @@ TEST_CASE(
   const Architecture a = resized(lite_architecture(), 512, 2.0);
   CHECK(a.name == "lite");
   CHECK(a.points == 512);
+  CHECK(a.levels[0].centres == 128);  // the centres follow the points
+  CHECK(a.levels[1].centres == 32);
+  CHECK(a.levels[1].neighbours == lite_architecture().levels[1].neighbours);
+  CHECK(a.levels[2].group_all);
   CHECK(a.levels[0].mlp == std::vector<int>{64});
   CHECK(a.levels[2].mlp == std::vector<int>{256});
   CHECK(a.head_hidden == std::vector<int>{256, 128, 64});
@@ -90,8 +94,8 @@ TEST_CASE(
   auto e = random_ensemble(a, 2, 5);
   CHECK(e->predict(test::slab_input(512, 4, 3)).members.size() == 2);
   CHECK_THROWS_AS(resized(lite_architecture(), 256, 0.0), ModelError);
-  // Fewer points than the first level has centres makes no network.
-  CHECK_THROWS_AS(resized(lite_architecture(), 32, 1.0), ModelError);
+  // Fewer points than a level's neighbours makes no network.
+  CHECK_THROWS_AS(resized(lite_architecture(), 16, 1.0), ModelError);
 }
 
 TEST_CASE("the roofline counts the reference's first set-abstraction level by hand") {

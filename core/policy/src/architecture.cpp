@@ -114,9 +114,15 @@ Architecture architecture_by_name(const std::string& name) {
 Architecture resized(Architecture a, int points, double width) {
   if (!(width > 0)) throw ModelError("architecture width must be positive");
   auto scale = [width](int c) { return std::max(1, static_cast<int>(std::lround(c * width))); };
+  // The centres follow the points, so that each level's neighbourhoods keep their extent
+  // (with the centres fixed, more points only shrink every kNN group).
+  const double more = static_cast<double>(points) / a.points;
   a.points = points;
-  for (auto& level : a.levels)
+  for (auto& level : a.levels) {
+    if (!level.group_all)
+      level.centres = std::max(1, static_cast<int>(std::lround(level.centres * more)));
     for (int& c : level.mlp) c = scale(c);
+  }
   for (int& c : a.head_hidden) c = scale(c);
   a.validate();
   return a;

@@ -48,8 +48,9 @@ Architecture lite_architecture();
 /// By name: reference, reference_bimanual, lite. Throws ModelError for others.
 Architecture architecture_by_name(const std::string& name);
 
-/// `a` with P points per cloud and every convolution and head layer `width` times as wide
-/// (rounded, at least 1 channel): the capacity and resolution levers of the training study.
+/// `a` with P points per cloud (each level's centres scaled with them, neighbours kept) and
+/// every convolution and head layer `width` times as wide (rounded, at least 1): the
+/// resolution and capacity levers of the training study.
 /// The name stays; model files carry every number, so a loader sees the real shapes.
 /// Throws ModelError when the result does not make a network (Architecture::validate).
 Architecture resized(Architecture a, int points, double width);
