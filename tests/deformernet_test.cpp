@@ -416,3 +416,27 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
   fs::remove_all(root);
 }
+
+// The rotation path (6D output, Gram-Schmidt, geodesic loss and its gradients) learns where
+// the rotation is visible: clouds turned rigidly about z by up to 0.2 rad. (On the simulated
+// tissue no run gets below the zero-motion predictor's rotation error; docs/training.md.)
+TEST_CASE("the network learns a rigid rotation well below the zero-motion predictor's error") {
+  namespace fs = std::filesystem;
+  const fs::path root =
+      fs::temp_directory_path() / ("tg_rotation_test_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  TrainOptions o;
+  o.data = write_toy_dataset(root / "data", 300);
+  o.out = (root / "ensemble").string();
+  o.members = 1;
+  o.arch = lite_architecture();
+  o.hp.epochs = 12;
+  o.hp.batch = 16;
+  o.hp.validation_fraction = 0.1;
+  o.threads = 1;
+  const TrainReport r = train_ensemble(o);
+  const double trivial = r.validation.trivial_rotation_deg;
+  CHECK(trivial > 4.0);  // the toy's turns: uniform in +-0.2 rad, 5.7 degrees on average
+  CHECK(r.validation.ensemble_rotation_deg < 0.6 * trivial);  // measured: 2.6 against 6.0
+  fs::remove_all(root);
+}
