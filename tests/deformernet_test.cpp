@@ -285,6 +285,28 @@ std::string write_toy_dataset(const std::filesystem::path& dir, int count,
   return shard;
 }
 
+// An empty directory of the test's own under the temporary directory.
+std::filesystem::path fresh_directory(const std::string& prefix) {
+  const auto root = std::filesystem::temp_directory_path() / (prefix + std::to_string(::getpid()));
+  std::filesystem::remove_all(root);
+  return root;
+}
+
+// `members` lite members for `epochs` epochs (batch 16) on `samples` toy samples in root/data,
+// written to root/ensemble.
+TrainOptions toy_training(const std::filesystem::path& root, int samples, int members, int epochs,
+                          double validation_fraction) {
+  TrainOptions o;
+  o.data = write_toy_dataset(root / "data", samples);
+  o.out = (root / "ensemble").string();
+  o.members = members;
+  o.arch = lite_architecture();
+  o.hp.epochs = epochs;
+  o.hp.batch = 16;
+  o.hp.validation_fraction = validation_fraction;
+  return o;
+}
+
 }  // namespace
 
 TEST_CASE("the near-goal weighting counts a sample at the goal twice as much as one at the scale") {
@@ -301,17 +323,8 @@ TEST_CASE("the near-goal weighting counts a sample at the goal twice as much as 
 
 TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and resumes") {
   namespace fs = std::filesystem;
-  const fs::path root =
-      fs::temp_directory_path() / ("tg_trainer_test_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  TrainOptions o;
-  o.data = write_toy_dataset(root / "data", 40);
-  o.out = (root / "ensemble").string();
-  o.members = 2;
-  o.arch = lite_architecture();
-  o.hp.epochs = 4;
-  o.hp.batch = 16;
-  o.hp.validation_fraction = 0.2;  // 8 of 40 samples
+  const fs::path root = fresh_directory("tg_trainer_test_");
+  TrainOptions o = toy_training(root, 40, 2, 4, 0.2);  // 8 of 40 samples held out
   std::vector<double> epoch_loss;
   std::vector<int> epochs_seen;
   o.progress = [&](const TrainProgress& p) {
@@ -422,17 +435,8 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
 // tissue no run gets below the zero-motion predictor's rotation error; docs/training.md.)
 TEST_CASE("the network learns a rigid rotation well below the zero-motion predictor's error") {
   namespace fs = std::filesystem;
-  const fs::path root =
-      fs::temp_directory_path() / ("tg_rotation_test_" + std::to_string(::getpid()));
-  fs::remove_all(root);
-  TrainOptions o;
-  o.data = write_toy_dataset(root / "data", 300);
-  o.out = (root / "ensemble").string();
-  o.members = 1;
-  o.arch = lite_architecture();
-  o.hp.epochs = 12;
-  o.hp.batch = 16;
-  o.hp.validation_fraction = 0.1;
+  const fs::path root = fresh_directory("tg_rotation_test_");
+  TrainOptions o = toy_training(root, 300, 1, 12, 0.1);
   o.threads = 1;
   const TrainReport r = train_ensemble(o);
   const double trivial = r.validation.trivial_rotation_deg;
