@@ -152,6 +152,72 @@ TEST_CASE("kNN returns the k closest points and density is highest in a cluster"
   CHECK(inv[0] < inv[3] / 2.5);
 }
 
+TEST_CASE("cross offsets give each point the vector to the other cloud's nearest point in cm") {
+  Architecture a = lite_architecture();
+  a.points = 3;
+  // Current (xyz + manipulation): three points on the x axis; the goal: the same points
+  // lifted by 1, 2 and 3 mm, so each point's nearest partner is its own counterpart.
+  const float current[] = {0, 0, 0, 1, 0.02f, 0, 0, 0, 0.04f, 0, 0, 0};
+  const float goal[] = {0, 0, 0.001f, 0.02f, 0, 0.002f, 0.04f, 0, 0.003f};
+  const TowerInputs plain = tower_inputs(a, current, goal);
+  CHECK(plain.current == std::vector<float>(current, current + 12));
+  CHECK(plain.goal == std::vector<float>(goal, goal + 9));
+
+  a.cross_offsets = true;
+  REQUIRE(a.current_features() == 7);
+  REQUIRE(a.goal_features() == 6);
+  const TowerInputs t = tower_inputs(a, current, goal);
+  REQUIRE(t.current.size() == 21);
+  REQUIRE(t.goal.size() == 18);
+  for (int j = 0; j < 3; ++j) {
+    CAPTURE(j);
+    // Own channels first, unchanged.
+    for (int c = 0; c < 4; ++c) CHECK(t.current[7 * j + c] == current[4 * j + c]);
+    for (int c = 0; c < 3; ++c) CHECK(t.goal[6 * j + c] == goal[3 * j + c]);
+    // Then the offset to the other cloud: +(j + 1) mm in z, i.e. 0.1 (j + 1) cm; back down
+    // from the goal.
+    CHECK(t.current[7 * j + 4] == doctest::Approx(0.0));
+    CHECK(t.current[7 * j + 6] == doctest::Approx(0.1 * (j + 1)));
+    CHECK(t.goal[6 * j + 5] == doctest::Approx(-0.1 * (j + 1)));
+  }
+  // Nearest, not corresponding: a goal point far from all but one current point.
+  const float far_goal[] = {0.041f, 0, 0, 0.041f, 0, 0, 0.041f, 0, 0};
+  const TowerInputs f = tower_inputs(a, current, far_goal);
+  CHECK(f.current[4] == doctest::Approx(4.1));              // point 0 -> (0.041, 0, 0)
+  CHECK(f.goal[3] == doctest::Approx(-0.1).epsilon(1e-4));  // every goal point -> point 2
+}
+
+TEST_CASE("a network with cross offsets takes three more channels per tower, in every path") {
+  const Architecture plain = lite_architecture();
+  const Architecture a = with_cross_offsets(plain);
+  CHECK(a != plain);
+  CHECK(a.summary().find("cross offsets") != std::string::npos);
+  auto first_conv = [](const Architecture& arch, const std::string& name) {
+    for (const auto& s : parameter_specs(arch))
+      if (s.name == name) return s.shape;
+    return std::vector<long>{};
+  };
+  // The first convolution sees the neighbour's offset (3) and its features.
+  CHECK(first_conv(plain, "sa1.mlp_convs.0.weight")[1] == 3 + 4);
+  CHECK(first_conv(a, "sa1.mlp_convs.0.weight")[1] == 3 + 7);
+  CHECK(first_conv(plain, "sa1_g.mlp_convs.0.weight")[1] == 3 + 3);
+  CHECK(first_conv(a, "sa1_g.mlp_convs.0.weight")[1] == 3 + 6);
+  CHECK(first_conv(a, "sa2.mlp_convs.0.weight") == first_conv(plain, "sa2.mlp_convs.0.weight"));
+  // The policy still takes the plain clouds; the fused kernel and LibTorch agree.
+  EnsembleOptions torch_path;
+  torch_path.fused = false;
+  auto fused = random_ensemble(a, 2, 5);
+  auto reference = random_ensemble(a, 2, 5, torch_path);
+  const auto in = test::slab_input(a.points, a.current_channels, 8);
+  const auto f = fused->predict(in).members;
+  CHECK(max_diff(f, reference->predict(in).members) < 2e-3);
+  // The offsets reach the network: the same clouds with the goal moved 2 mm give another
+  // prediction.
+  auto moved = in;
+  moved.goal.row(2).array() += 0.002f;
+  CHECK(max_diff(fused->predict(moved).members, f) > 1e-4);
+}
+
 TEST_CASE("an ensemble predicts one millimetre translation and one rotation per member") {
   const Architecture a = lite_architecture();
   auto p = random_ensemble(a, 3, 11);

@@ -34,6 +34,7 @@ using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::Row
 struct Case {
   TowerGeometry current, goal;
   NetworkInput in;
+  TowerInputs inputs;  ///< what the towers take (with cross offsets when the network has them)
 };
 
 Case make_case(const Architecture& a, unsigned seed) {
@@ -43,6 +44,7 @@ Case make_case(const Architecture& a, unsigned seed) {
   const RowMajor goal = c.in.goal;
   c.current = tower_geometry(cur.data(), a.points, a);
   c.goal = tower_geometry(goal.data(), a.points, a);
+  c.inputs = tower_inputs(a, c.in.current.data(), c.in.goal.data());
   return c;
 }
 
@@ -50,7 +52,7 @@ void serial(long n, const std::function<void(long, long)>& body) { body(0, n); }
 
 torch::Tensor fused_encode(FusedEncoders& f, const Case& c, int first, int count) {
   torch::Tensor out = torch::empty({count, 1, 2L * f.features()});
-  f.encode(c.current, c.goal, c.in.current.data(), c.in.goal.data(), first, count,
+  f.encode(c.current, c.goal, c.inputs.current.data(), c.inputs.goal.data(), first, count,
            out.data_ptr<float>(), serial);
   return out;
 }
@@ -66,10 +68,12 @@ torch::Tensor torch_encode(const StackedParams& p32, const Case& c, torch::Scala
       level.offsets = level.offsets.to(type);
       level.density_scale = level.density_scale.to(type);
     }
-  auto cur =
-      torch::from_blob(const_cast<float*>(c.in.current.data()), {1, a.points, a.current_channels})
+  auto cur = torch::from_blob(const_cast<float*>(c.inputs.current.data()),
+                              {1, a.points, a.current_features()})
+                 .to(type);
+  auto goal =
+      torch::from_blob(const_cast<float*>(c.inputs.goal.data()), {1, a.points, a.goal_features()})
           .to(type);
-  auto goal = torch::from_blob(const_cast<float*>(c.in.goal.data()), {1, a.points, 3}).to(type);
   return encode(p, g, cur, goal);
 }
 
@@ -85,9 +89,9 @@ std::vector<TensorMap> members_of(const StackedParams& p) {
 
 TEST_CASE("the fused encoders are as close to float64 as LibTorch's float32 encoders are") {
   torch::InferenceMode guard;
-  for (const Architecture& a :
-       {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
-    CAPTURE(a.name);
+  for (const Architecture& a : {lite_architecture(), with_cross_offsets(lite_architecture()),
+                                reference_architecture(), reference_bimanual_architecture()}) {
+    CAPTURE(a.summary());
     const StackedParams p = init_params(a, {11, 12, 13}, torch::kCPU);
     FusedEncoders fused(a, members_of(p));
     REQUIRE(fused.features() == a.feature_channels());
@@ -149,9 +153,10 @@ TEST_CASE("members run through the fused kernel one at a time equal the members 
   for (int i = 0; i < 4; ++i) CHECK(torch::equal(fused_encode(fused, c, i, 1)[0], all[i]));
   // Two towers on two threads, as the policy runs them, give the same numbers as one thread.
   torch::Tensor threaded = torch::empty_like(all);
-  fused.encode(
-      c.current, c.goal, c.in.current.data(), c.in.goal.data(), 0, 4, threaded.data_ptr<float>(),
-      [](long n, const std::function<void(long, long)>& body) { at::parallel_for(0, n, 1, body); });
+  fused.encode(c.current, c.goal, c.inputs.current.data(), c.inputs.goal.data(), 0, 4,
+               threaded.data_ptr<float>(), [](long n, const std::function<void(long, long)>& body) {
+                 at::parallel_for(0, n, 1, body);
+               });
   CHECK(torch::equal(threaded, all));
 }
 

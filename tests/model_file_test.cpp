@@ -1,17 +1,18 @@
 // Model files, manifests and every load error path.
+#include "tissueguard/policy/model_file.h"
+
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <unistd.h>
 #include <string>
 
 #include "policy_test_support.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/ensemble.h"
-#include "tissueguard/policy/model_file.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;
@@ -22,7 +23,8 @@ namespace {
 struct TempDir {
   fs::path path;
   explicit TempDir(const std::string& name) {
-    path = fs::temp_directory_path() / ("tg_model_file_test_" + name + "_" + std::to_string(::getpid()));
+    path = fs::temp_directory_path() /
+           ("tg_model_file_test_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -50,7 +52,9 @@ std::string model_error(F f) {
   return "";
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace
 
@@ -67,6 +71,24 @@ TEST_CASE("a member file round-trips bit for bit") {
   const fs::path again = d.path / "again.tgm";
   write_member_file(again.string(), meta, t);
   CHECK(read_bytes(file) == read_bytes(again));
+}
+
+TEST_CASE("cross offsets survive a member file, and a file without the field has none") {
+  TempDir d("cross");
+  const Architecture a = with_cross_offsets(lite_architecture());
+  write_random_ensemble(d.str(), a, 1, 40);
+  ModelMetadata meta;
+  TensorMap t;
+  read_member_file((d.path / "member-0.tgm").string(), meta, t);
+  CHECK(meta.architecture == a);
+  CHECK(meta.architecture.cross_offsets);
+  // The plain family's files never mention the field (they stay as they were written).
+  write_random_ensemble((d.path / "plain").string(), lite_architecture(), 1, 40);
+  const std::string bytes = read_bytes(d.path / "plain" / "member-0.tgm");
+  CHECK(bytes.find("cross_offsets") == std::string::npos);
+  CHECK(read_bytes(d.path / "member-0.tgm").find("cross_offsets") != std::string::npos);
+  read_member_file((d.path / "plain" / "member-0.tgm").string(), meta, t);
+  CHECK_FALSE(meta.architecture.cross_offsets);
 }
 
 TEST_CASE("a loaded ensemble predicts exactly what the saved one did") {
@@ -119,7 +141,8 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
   SUBCASE("missing manifest") {
     const fs::path p = fresh_copy("nomanifest");
     fs::remove(p / "manifest.yaml");
-    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "manifest.yaml: manifest not found"));
+    CHECK(contains(model_error([&] { load_ensemble(p.string()); }),
+                   "manifest.yaml: manifest not found"));
   }
   SUBCASE("missing member file") {
     const fs::path p = fresh_copy("nomember");
@@ -153,7 +176,8 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
   SUBCASE("a member of another architecture than the manifest") {
     const fs::path p = fresh_copy("otherarch");
     write_random_ensemble((d.path / "ref").string(), reference_architecture(), 1, 1);
-    fs::copy_file(d.path / "ref" / "member-0.tgm", p / "member-0.tgm", fs::copy_options::overwrite_existing);
+    fs::copy_file(d.path / "ref" / "member-0.tgm", p / "member-0.tgm",
+                  fs::copy_options::overwrite_existing);
     // Fix the CRC in the manifest so that the architecture check is what fires.
     Manifest m = read_manifest(p.string());
     m.members[0].crc32 = member_file_crc32((p / "member-0.tgm").string());
@@ -206,10 +230,10 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
     t.erase("fc5.bias");
     write_member_file((p / "member-0.tgm").string(), meta, t);
     CHECK(contains(model_error([&] {
-            ModelMetadata m2;
-            TensorMap t2;
-            read_member_file((p / "member-0.tgm").string(), m2, t2);
-          }),
-          "missing tensor 'fc5.bias'"));
+                     ModelMetadata m2;
+                     TensorMap t2;
+                     read_member_file((p / "member-0.tgm").string(), m2, t2);
+                   }),
+                   "missing tensor 'fc5.bias'"));
   }
 }

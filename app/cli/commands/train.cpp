@@ -105,6 +105,7 @@ int run(Args& args) {
     const double width = args.get_double("width", 1.0, {0.125, 8.0});
     try {
       o.arch = policy::resized(o.arch, points, width);
+      if (args.flag("cross-offsets")) o.arch = policy::with_cross_offsets(o.arch);
     } catch (const ModelError& e) {
       throw UsageError(std::string("flags --points/--width: ") + e.what());
     }
@@ -203,7 +204,7 @@ int run(Args& args) {
 const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
-    "       [--points P] [--width X]\n"
+    "       [--points P] [--width X] [--cross-offsets]\n"
     "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
@@ -217,6 +218,8 @@ const Registration reg{
     "  --points P       points per cloud instead of the configuration's (the dataset needs\n"
     "                   at least P; each cloud is farthest-point sampled to P)\n"
     "  --width X        every convolution and head layer X times as wide (default 1)\n"
+    "  --cross-offsets  each point also gets its offset to the nearest point of the other\n"
+    "                   cloud (3 more input channels per tower; docs/policy.md)\n"
     "  --epochs E       epochs (default 200, the reference's)\n"
     "  --batch B        samples per step and member (default 150)\n"
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"

@@ -39,8 +39,8 @@ namespace {
 constexpr double kRadToDeg = 57.29577951308232;
 
 struct Example {
-  std::vector<float> current;  // P x C, channels last
-  std::vector<float> goal;     // P x 3
+  std::vector<float> current;  // P x current_features(), channels last
+  std::vector<float> goal;     // P x goal_features()
   float translation_mm[3];
   float rotation[9];  // row-major
   TowerGeometry geo_current, geo_goal;
@@ -108,7 +108,8 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
   if (ex.size() < 2)
     throw FormatError(o.data + ": need at least 2 samples, found " + std::to_string(ex.size()));
   identity = content_identity(ex, a.points);
-  // Geometry once per sample, on every core.
+  // Geometry (and the towers' inputs) once per sample, on every core; the identity above is
+  // the data's, before anything derived from it.
   const unsigned workers = std::max(1u, std::thread::hardware_concurrency());
   std::vector<std::thread> pool;
   for (unsigned w = 0; w < workers; ++w)
@@ -124,6 +125,11 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
                   src[static_cast<std::size_t>(j * C + c)];
           (side == 0 ? ex[i].geo_current : ex[i].geo_goal) = tower_geometry(cm.data(), a.points, a);
         }
+        if (a.cross_offsets) {
+          TowerInputs t = tower_inputs(a, ex[i].current.data(), ex[i].goal.data());
+          ex[i].current = std::move(t.current);
+          ex[i].goal = std::move(t.goal);
+        }
       }
     });
   for (auto& t : pool) t.join();
@@ -132,7 +138,7 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
 
 struct Batch {
   detail::BatchGeometry geo;
-  Tensor current, goal;   // [G, B*P, C], [G, B*P, 3]
+  Tensor current, goal;   // [G, B*P, current_features], [G, B*P, goal_features]
   Tensor translation_mm;  // [G, B, 3]
   Tensor rotation;        // [G, B, 3, 3]
 };
@@ -141,11 +147,11 @@ struct Batch {
 Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>& idx, int groups,
                  const Architecture& a, const torch::Device& dev) {
   const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points,
-             C = a.current_channels;
+             C = a.current_features(), CG = a.goal_features();
   Batch b;
   std::vector<const TowerGeometry*> gc, gg;
   b.current = torch::empty({groups, B * P, C});
-  b.goal = torch::empty({groups, B * P, 3});
+  b.goal = torch::empty({groups, B * P, CG});
   b.translation_mm = torch::empty({groups, B, 3});
   b.rotation = torch::empty({groups, B, 3, 3});
   float* pc = b.current.data_ptr<float>();
@@ -155,7 +161,7 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
   for (long i = 0; i < n; ++i) {
     const Example& e = ex[idx[static_cast<std::size_t>(i)]];
     std::copy(e.current.begin(), e.current.end(), pc + i * P * C);
-    std::copy(e.goal.begin(), e.goal.end(), pg + i * P * 3);
+    std::copy(e.goal.begin(), e.goal.end(), pg + i * P * CG);
     std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
     std::copy(e.rotation, e.rotation + 9, pr + i * 9);
     gc.push_back(&e.geo_current);

@@ -17,7 +17,7 @@ bool Architecture::operator==(const Architecture& o) const {
   return name == o.name && points == o.points && current_channels == o.current_channels &&
          arms == o.arms && levels == o.levels && weightnet_hidden == o.weightnet_hidden &&
          weight_channels == o.weight_channels && densitynet_hidden == o.densitynet_hidden &&
-         head_hidden == o.head_hidden;
+         head_hidden == o.head_hidden && cross_offsets == o.cross_offsets;
 }
 
 void Architecture::validate() const {
@@ -68,6 +68,7 @@ std::string Architecture::summary() const {
   }
   s << ", weights " << weight_channels << ", head";
   for (int h : head_hidden) s << " " << h;
+  if (cross_offsets) s << ", cross offsets";
   return s.str();
 }
 
@@ -128,6 +129,12 @@ Architecture resized(Architecture a, int points, double width) {
   return a;
 }
 
+Architecture with_cross_offsets(Architecture a) {
+  a.cross_offsets = true;
+  a.validate();
+  return a;
+}
+
 long ParameterSpec::numel() const {
   long n = 1;
   for (long d : shape) n *= d;
@@ -181,8 +188,8 @@ void tower(std::vector<ParameterSpec>& out, const Architecture& a, const std::st
 
 std::vector<ParameterSpec> parameter_specs(const Architecture& a) {
   std::vector<ParameterSpec> out;
-  tower(out, a, "", a.current_channels);
-  tower(out, a, "_g", 3);
+  tower(out, a, "", a.current_features());
+  tower(out, a, "_g", a.goal_features());
   const char* fc[] = {"fc1", "fc3", "fc4"};
   const char* bn[] = {"bn1", "bn3", "bn4"};
   long in = 2L * a.feature_channels();

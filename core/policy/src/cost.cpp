@@ -25,7 +25,7 @@ std::vector<StageCost> forward_costs(const Architecture& a) {
   // Input points and feature channels of each level, per tower (current, goal).
   for (int tower = 0; tower < 2; ++tower) {
     double n = a.points;
-    int features = tower == 0 ? a.current_channels : 3;
+    int features = tower == 0 ? a.current_features() : a.goal_features();
     for (std::size_t l = 0; l < a.levels.size(); ++l) {
       const SetAbstractionSpec& s = a.levels[l];
       const double centres = s.group_all ? 1.0 : s.centres;

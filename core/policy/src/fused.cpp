@@ -558,7 +558,7 @@ FusedEncoders::FusedEncoders(const Architecture& arch, const std::vector<TensorM
   for (const TensorMap& m : members) {
     Member mem;
     for (int t = 0; t < 2; ++t) {
-      int features = t == 0 ? arch.current_channels : 3;
+      int features = t == 0 ? arch.current_features() : arch.goal_features();
       for (std::size_t l = 0; l < arch.levels.size(); ++l) {
         const std::string pre = "sa" + std::to_string(l + 1) + (t == 0 ? "" : "_g") + ".";
         Level L;

@@ -215,4 +215,41 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
   return t;
 }
 
+TowerInputs tower_inputs(const Architecture& arch, const float* current, const float* goal) {
+  const int n = arch.points, cc = arch.current_channels;
+  const int fc = arch.current_features(), fg = arch.goal_features();
+  TowerInputs t;
+  t.current.resize(static_cast<std::size_t>(n) * fc);
+  t.goal.resize(static_cast<std::size_t>(n) * fg);
+  for (int j = 0; j < n; ++j) {
+    std::copy(current + j * cc, current + (j + 1) * cc,
+              &t.current[static_cast<std::size_t>(j) * fc]);
+    std::copy(goal + j * 3, goal + (j + 1) * 3, &t.goal[static_cast<std::size_t>(j) * fg]);
+  }
+  if (!arch.cross_offsets) return t;
+  std::vector<float> cur_xyz(static_cast<std::size_t>(3 * n));
+  for (int j = 0; j < n; ++j)
+    for (int c = 0; c < 3; ++c) cur_xyz[static_cast<std::size_t>(3 * j + c)] = current[j * cc + c];
+  const Columns cur_cols(cur_xyz.data(), n), goal_cols(goal, n);
+  std::vector<float> d(static_cast<std::size_t>(n) + 16);
+  // Each point of `from` gets (nearest point of `to`) - itself, after its first `own` channels.
+  auto offsets = [&](const Columns& to, const float* from, int stride, std::vector<float>& out,
+                     int features) {
+    for (int i = 0; i < n; ++i) {
+      const float* q = from + static_cast<std::ptrdiff_t>(i) * stride;
+      squared_distances(to, q, d.data());
+      const auto best =
+          static_cast<std::size_t>(std::min_element(d.begin(), d.begin() + n) - d.begin());
+      float* o =
+          &out[static_cast<std::size_t>(i) * features + static_cast<std::size_t>(features - 3)];
+      o[0] = (to.x[best] - q[0]) * kCrossOffsetScale;
+      o[1] = (to.y[best] - q[1]) * kCrossOffsetScale;
+      o[2] = (to.z[best] - q[2]) * kCrossOffsetScale;
+    }
+  };
+  offsets(goal_cols, current, cc, t.current, fc);
+  offsets(cur_cols, goal, 3, t.goal, fg);
+  return t;
+}
+
 }  // namespace tissueguard::policy

@@ -56,6 +56,8 @@ void emit_architecture(YAML::Emitter& e, const Architecture& a) {
   e << YAML::Key << "weight_channels" << YAML::Value << a.weight_channels;
   e << YAML::Key << "densitynet_hidden" << YAML::Value << YAML::Flow << a.densitynet_hidden;
   e << YAML::Key << "head_hidden" << YAML::Value << YAML::Flow << a.head_hidden;
+  // Written only when on, so that files of the reference family stay as they were.
+  if (a.cross_offsets) e << YAML::Key << "cross_offsets" << YAML::Value << true;
   e << YAML::EndMap;
 }
 
@@ -94,6 +96,8 @@ Architecture parse_architecture(const YAML::Node& n, const std::string& where) {
   a.weight_channels = need<int>(n, "weight_channels", w);
   a.densitynet_hidden = need<std::vector<int>>(n, "densitynet_hidden", w);
   a.head_hidden = need<std::vector<int>>(n, "head_hidden", w);
+  // Model files written before the field existed have none: their towers see no offsets.
+  if (n["cross_offsets"]) a.cross_offsets = need<bool>(n, "cross_offsets", w);
   try {
     a.validate();
   } catch (const ModelError& e) {
@@ -143,7 +147,8 @@ class Reader {
 std::vector<char> read_all(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw ModelError(path + ": file not found");
-  if (fs::is_directory(path, ec)) throw ModelError(path + ": is a directory, expected a model file");
+  if (fs::is_directory(path, ec))
+    throw ModelError(path + ": is a directory, expected a model file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open");
   std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -228,7 +233,8 @@ ModelMetadata metadata_from_yaml(const std::string& text, const std::string& whe
   return m;
 }
 
-void write_member_file(const std::string& path, const ModelMetadata& meta, const TensorMap& tensors) {
+void write_member_file(const std::string& path, const ModelMetadata& meta,
+                       const TensorMap& tensors) {
   std::vector<char> b;
   auto put = [&b](const void* p, std::size_t n) {
     const char* c = static_cast<const char*>(p);
@@ -277,11 +283,12 @@ void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& t
   std::uint64_t total;
   std::memcpy(&total, b.data() + 12, 8);
   if (total != b.size())
-    throw ModelError(path + ": truncated or padded: " + std::to_string(b.size()) + " bytes, header says " +
-                     std::to_string(total));
+    throw ModelError(path + ": truncated or padded: " + std::to_string(b.size()) +
+                     " bytes, header says " + std::to_string(total));
   std::uint32_t stored_crc;
   std::memcpy(&stored_crc, b.data() + b.size() - 4, 4);
-  if (crc32(b.data(), b.size() - 4) != stored_crc) throw ModelError(path + ": corrupt (CRC mismatch)");
+  if (crc32(b.data(), b.size() - 4) != stored_crc)
+    throw ModelError(path + ": corrupt (CRC mismatch)");
   Reader r(b, b.size() - 4, path);
   r.str(8, "magic");
   r.get<std::uint32_t>("version");
@@ -294,12 +301,14 @@ void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& t
     const auto name_len = r.get<std::uint32_t>("tensor name length");
     const std::string name = r.str(name_len, "tensor name");
     const auto rank = r.get<std::uint32_t>("tensor rank");
-    if (rank > 8) throw ModelError(path + ": tensor '" + name + "' has rank " + std::to_string(rank));
+    if (rank > 8)
+      throw ModelError(path + ": tensor '" + name + "' has rank " + std::to_string(rank));
     StoredTensor t;
     long n = 1;
     for (std::uint32_t d = 0; d < rank; ++d) {
       const auto dim = r.get<std::int64_t>("tensor shape");
-      if (dim < 0 || dim > (1L << 30)) throw ModelError(path + ": tensor '" + name + "' has a bad shape");
+      if (dim < 0 || dim > (1L << 30))
+        throw ModelError(path + ": tensor '" + name + "' has a bad shape");
       t.shape.push_back(dim);
       n *= dim;
     }
@@ -359,18 +368,20 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     if (!v.bins.empty()) {
       e << YAML::Key << "by_true_translation_mm" << YAML::Value << YAML::BeginSeq;
       for (const auto& b : v.bins)
-        e << YAML::Flow << YAML::BeginMap << YAML::Key << "lo" << YAML::Value << b.lo_mm << YAML::Key << "hi"
-          << YAML::Value << b.hi_mm << YAML::Key << "samples" << YAML::Value << b.samples << YAML::Key
-          << "ensemble_position_mm" << YAML::Value << b.ensemble_position_mm << YAML::Key
-          << "ensemble_rotation_deg" << YAML::Value << b.ensemble_rotation_deg << YAML::Key
-          << "trivial_position_mm" << YAML::Value << b.trivial_position_mm << YAML::Key
-          << "trivial_rotation_deg" << YAML::Value << b.trivial_rotation_deg << YAML::EndMap;
+        e << YAML::Flow << YAML::BeginMap << YAML::Key << "lo" << YAML::Value << b.lo_mm
+          << YAML::Key << "hi" << YAML::Value << b.hi_mm << YAML::Key << "samples" << YAML::Value
+          << b.samples << YAML::Key << "ensemble_position_mm" << YAML::Value
+          << b.ensemble_position_mm << YAML::Key << "ensemble_rotation_deg" << YAML::Value
+          << b.ensemble_rotation_deg << YAML::Key << "trivial_position_mm" << YAML::Value
+          << b.trivial_position_mm << YAML::Key << "trivial_rotation_deg" << YAML::Value
+          << b.trivial_rotation_deg << YAML::EndMap;
       e << YAML::EndSeq;
     }
     e << YAML::EndMap;
   }
   e << YAML::EndMap;
-  if (!e.good()) throw ModelError(dir + "/manifest.yaml: cannot emit the manifest: " + e.GetLastError());
+  if (!e.good())
+    throw ModelError(dir + "/manifest.yaml: cannot emit the manifest: " + e.GetLastError());
   io::write_file((fs::path(dir) / "manifest.yaml").string(), std::string(e.c_str()) + "\n");
 }
 

@@ -128,11 +128,12 @@ class NativePolicy : public Policy {
     detail::BatchGeometry bg;
     if (!fused_) bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
     // Eigen is column-major: C x P data is already point-major, i.e. channels last.
-    Tensor cur = torch::from_blob(const_cast<float*>(in.current.data()),
-                                  {1, a.points, a.current_channels}, torch::kFloat32)
+    TowerInputs inputs = tower_inputs(a, in.current.data(), in.goal.data());
+    Tensor cur = torch::from_blob(inputs.current.data(), {1, a.points, a.current_features()},
+                                  torch::kFloat32)
                      .to(device_, false, true);
     Tensor goal =
-        torch::from_blob(const_cast<float*>(in.goal.data()), {1, a.points, 3}, torch::kFloat32)
+        torch::from_blob(inputs.goal.data(), {1, a.points, a.goal_features()}, torch::kFloat32)
             .to(device_, false, true);
     out.timings.geometry_ms = ms_since(t0);
 
@@ -140,10 +141,10 @@ class NativePolicy : public Policy {
     Tensor result;
     if (batched_ || mc_samples_ > 0) {
       const auto t1 = Clock::now();
-      Tensor enc =
-          fused_ ? fused_encode(cur_geo, goal_geo, in, 0, params_.members, &out.timings.level_ms)
-                 : detail::encode(params_, bg, cur, goal,
-                                  device_.is_cpu() ? &out.timings.level_ms : nullptr);
+      Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, inputs, 0, params_.members,
+                                         &out.timings.level_ms)
+                          : detail::encode(params_, bg, cur, goal,
+                                           device_.is_cpu() ? &out.timings.level_ms : nullptr);
       sync();
       out.timings.encoder_ms = ms_since(t1);
       const auto t2 = Clock::now();
@@ -167,7 +168,7 @@ class NativePolicy : public Policy {
       for (int i = 0; i < params_.members; ++i) {
         const StackedParams& m = singles_[static_cast<std::size_t>(i)];
         const auto t1 = Clock::now();
-        Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, in, i, 1, &out.timings.level_ms)
+        Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, inputs, i, 1, &out.timings.level_ms)
                             : detail::encode(m, bg, cur, goal,
                                              device_.is_cpu() ? &out.timings.level_ms : nullptr);
         sync();
@@ -193,7 +194,7 @@ class NativePolicy : public Policy {
     if (device_.is_cuda()) torch::cuda::synchronize();
   }
   // Members [first, first + count) through the fused kernel -> [count, 1, 2F].
-  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const NetworkInput& in,
+  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const TowerInputs& in,
                       int first, int count, std::vector<double>* level_ms) {
     Tensor enc = torch::empty({count, 1, 2L * fused_->features()}, torch::kFloat32);
     fused_->encode(

@@ -28,8 +28,17 @@ struct Architecture {
   int weight_channels{16};  ///< WeightNet output channels
   std::vector<int> densitynet_hidden{16, 8};
   std::vector<int> head_hidden{256, 128, 64};  ///< fc1, fc3, fc4 (the reference's names)
+  /// Each point of either cloud also carries its offset to the nearest point of the other
+  /// cloud [cm] (three more input channels per tower; see cross_offset_inputs). Off in the
+  /// reference: its towers meet only after the global pooling, where millimetre differences
+  /// between the clouds are already lost.
+  bool cross_offsets{false};
 
   int outputs() const { return 9 * arms; }
+  /// Input channels per point of the current tower: xyz, manipulation, cross offsets.
+  int current_features() const { return current_channels + (cross_offsets ? 3 : 0); }
+  /// Input channels per point of the goal tower: xyz, cross offsets.
+  int goal_features() const { return 3 + (cross_offsets ? 3 : 0); }
   int feature_channels() const { return levels.back().mlp.back(); }
   /// Throws ModelError naming the field when the numbers do not make a network.
   void validate() const;
@@ -54,6 +63,9 @@ Architecture architecture_by_name(const std::string& name);
 /// The name stays; model files carry every number, so a loader sees the real shapes.
 /// Throws ModelError when the result does not make a network (Architecture::validate).
 Architecture resized(Architecture a, int points, double width);
+
+/// `a` with cross offsets on (Architecture::cross_offsets): the correspondence lever.
+Architecture with_cross_offsets(Architecture a);
 
 /// A parameter's name (as in the reference state dict) and shape.
 struct ParameterSpec {

@@ -12,9 +12,9 @@ namespace tissueguard::policy {
 
 /// The grouping of one set-abstraction layer. Arrays are point-major (channels last).
 struct LevelGeometry {
-  int inputs{0};      ///< N: points entering the layer
-  int centres{0};     ///< S (1 for group-all)
-  int neighbours{0};  ///< K (N for group-all)
+  int inputs{0};                        ///< N: points entering the layer
+  int centres{0};                       ///< S (1 for group-all)
+  int neighbours{0};                    ///< K (N for group-all)
   std::vector<std::int64_t> group_idx;  ///< S*K indices into the layer's input points
   std::vector<float> offsets;           ///< S*K*3: neighbour xyz - centre xyz [m]
   std::vector<float> density_scale;     ///< S*K: inverse density / its max over the group
@@ -36,6 +36,22 @@ void nearest_neighbours(const float* xyz, int n, const float* query, int k, std:
 
 /// Inverse Gaussian-kernel density of each point: 1 / mean_j exp(-d_ij^2 / (2 h^2)) / (2.5 h).
 std::vector<float> inverse_density(const float* xyz, int n, double bandwidth_m);
+
+/// Cross offsets are given in centimetres: a millimetre offset is then of the order of the
+/// coordinates' spread [m], so neither part of the first convolution's input dwarfs the other.
+inline constexpr float kCrossOffsetScale = 100.0f;
+
+/// What the two towers take per point, point-major: `current` has arch.current_features()
+/// channels per point, `goal` arch.goal_features().
+struct TowerInputs {
+  std::vector<float> current, goal;
+};
+
+/// The towers' inputs from the network's clouds, point-major with arch.points points each
+/// (current: arch.current_channels per point, goal: xyz). With arch.cross_offsets each point
+/// gets its offset to the nearest point of the other cloud [cm] after its own channels;
+/// without, the clouds are copied as they are.
+TowerInputs tower_inputs(const Architecture& arch, const float* current, const float* goal);
 
 /// The whole tower's geometry for one cloud given channel-major (x row, y row, z row) with
 /// `n` == arch.points columns.
