@@ -13,26 +13,27 @@ architecture:
   weight_channels: 8
   densitynet_hidden: [16, 8]
   head_hidden: [128, 64, 32]
+  cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: /work/main/runs/data30k, 30000 samples, dataset.yaml crc32 0197ba78
-created: 2026-12-15T08:10:44Z
+data_identity: 30000 samples of 256 points, content crc32 3d022baa
+created: 2026-12-21T18:47:16Z
 dropout_rate: 0.25
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 1043334027
-    val_position_mm: 4.7345049133300785
-    val_rotation_deg: 3.951739173980827
+    crc32: 89886536
+    val_position_mm: 3.1613410797119141
+    val_rotation_deg: 3.9176217780199662
 validation:
   samples: 1500
-  ensemble_position_mm: 4.7345049133300785
-  ensemble_rotation_deg: 3.9517149861653644
+  ensemble_position_mm: 3.1613410797119141
+  ensemble_rotation_deg: 3.9176260579427082
   trivial_position_mm: 17.657781555175781
   trivial_rotation_deg: 3.9203155161539716
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 1.8537661029661403, ensemble_rotation_deg: 0.4250243781068746, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 2.4334970792898765, ensemble_rotation_deg: 3.4464219816220112, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 4.625857952969973, ensemble_rotation_deg: 3.0309723074563215, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 5.4006900180959043, ensemble_rotation_deg: 4.1216732567279699, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 7.816358204230224, ensemble_rotation_deg: 8.3332371194985235, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.48365807292654234, ensemble_rotation_deg: 0.32368163543588974, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
+    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.4583748494967437, ensemble_rotation_deg: 3.4089797040781913, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
+    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 2.4996615736699495, ensemble_rotation_deg: 3.0135347292560044, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
+    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 3.3342266793673239, ensemble_rotation_deg: 4.1163276670655859, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
+    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 6.6832912822097246, ensemble_rotation_deg: 8.3374839789317097, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}

@@ -13,26 +13,27 @@ architecture:
   weight_channels: 8
   densitynet_hidden: [16, 8]
   head_hidden: [128, 64, 32]
+  cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: /work/main/runs/data30k, 30000 samples, dataset.yaml crc32 0197ba78
-created: 2026-12-15T08:10:40Z
+data_identity: 30000 samples of 256 points, content crc32 3d022baa
+created: 2026-12-21T18:47:26Z
 dropout_rate: 0.5
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 276952176
-    val_position_mm: 6.4269062296549482
-    val_rotation_deg: 3.9602960622937764
+    crc32: 1993673439
+    val_position_mm: 6.1120262654622399
+    val_rotation_deg: 3.9191266144048242
 validation:
   samples: 1500
-  ensemble_position_mm: 6.4269062296549482
-  ensemble_rotation_deg: 3.9602937571207684
+  ensemble_position_mm: 6.1120262654622399
+  ensemble_rotation_deg: 3.9191341756184896
   trivial_position_mm: 17.657781555175781
   trivial_rotation_deg: 3.9203155161539716
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 1.4278219818367677, ensemble_rotation_deg: 0.43943076608812109, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 2.2915881321980405, ensemble_rotation_deg: 3.4222997136605091, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 5.0497500605270513, ensemble_rotation_deg: 3.0268078758579784, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 6.9584624061567917, ensemble_rotation_deg: 4.1263983337881252, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 13.145000500254111, ensemble_rotation_deg: 8.3543665284420001, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.62862441190025387, ensemble_rotation_deg: 0.32400348012938218, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
+    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.7258396026415703, ensemble_rotation_deg: 3.4119584052226481, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
+    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 4.0986044643355202, ensemble_rotation_deg: 3.0122528290895163, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
+    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 6.3859926722943783, ensemble_rotation_deg: 4.1179542614716205, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
+    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 14.05202554122056, ensemble_rotation_deg: 8.3419780200808358, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
