@@ -232,7 +232,7 @@ TowerInputs tower_inputs(const Architecture& arch, const float* current, const f
     for (int c = 0; c < 3; ++c) cur_xyz[static_cast<std::size_t>(3 * j + c)] = current[j * cc + c];
   const Columns cur_cols(cur_xyz.data(), n), goal_cols(goal, n);
   std::vector<float> d(static_cast<std::size_t>(n) + 16);
-  // Each point of `from` gets (nearest point of `to`) - itself, after its first `own` channels.
+  // Each point of `from` gets (nearest point of `to`) - itself in its last three channels.
   auto offsets = [&](const Columns& to, const float* from, int stride, std::vector<float>& out,
                      int features) {
     for (int i = 0; i < n; ++i) {
