@@ -211,8 +211,8 @@ TEST_CASE("a network with cross offsets takes three more channels per tower, in 
   const auto in = test::slab_input(a.points, a.current_channels, 8);
   const auto f = fused->predict(in).members;
   CHECK(max_diff(f, reference->predict(in).members) < 2e-3);
-  // The offsets reach the network: the same clouds with the goal moved 2 mm give another
-  // prediction.
+  // The prediction follows the goal (fused_encoders_test shows that the offset channels
+  // themselves reach the encoders).
   auto moved = in;
   moved.goal.row(2).array() += 0.002f;
   CHECK(max_diff(fused->predict(moved).members, f) > 1e-4);

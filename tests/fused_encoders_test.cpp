@@ -144,6 +144,19 @@ TEST_CASE("the shipped ensemble's fused encoders match float64 as closely as Lib
   }
 }
 
+TEST_CASE("the fused encoders read the cross-offset channels") {
+  const Architecture a = with_cross_offsets(lite_architecture());
+  const StackedParams p = init_params(a, {21}, torch::kCPU);
+  FusedEncoders fused(a, members_of(p));
+  Case c = make_case(a, 4);
+  const torch::Tensor with = fused_encode(fused, c, 0, 1);
+  // The same clouds and geometry, only the current tower's offsets zeroed.
+  const int f = a.current_features();
+  for (int j = 0; j < a.points; ++j)
+    for (int k = f - 3; k < f; ++k) c.inputs.current[static_cast<std::size_t>(j * f + k)] = 0.0f;
+  CHECK(max_abs(fused_encode(fused, c, 0, 1) - with) > 1e-3 * max_abs(with));
+}
+
 TEST_CASE("members run through the fused kernel one at a time equal the members run together") {
   const Architecture a = lite_architecture();
   const StackedParams p = init_params(a, {1, 2, 3, 4}, torch::kCPU);

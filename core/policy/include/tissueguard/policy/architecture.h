@@ -29,7 +29,7 @@ struct Architecture {
   std::vector<int> densitynet_hidden{16, 8};
   std::vector<int> head_hidden{256, 128, 64};  ///< fc1, fc3, fc4 (the reference's names)
   /// Each point of either cloud also carries its offset to the nearest point of the other
-  /// cloud [cm] (three more input channels per tower; see cross_offset_inputs). Off in the
+  /// cloud [cm] (three more input channels per tower; see tower_inputs). Off in the
   /// reference: its towers meet only after the global pooling, where millimetre differences
   /// between the clouds are already lost.
   bool cross_offsets{false};
