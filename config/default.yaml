@@ -14,7 +14,9 @@ servo:
     step_list: []                    # steps checked when steps = list [step numbers >= 1]
     position_threshold_mm2: -0.310   # request when u_p(t) is above this [mm^2/step] (the paper's value)
     rotation_threshold_rad: -0.487   # request when u_R(t) is above this [rad/step] (the paper's value)
-    thresholds_file: ""              # thresholds YAML from `tissueguard calibrate`; when set, its mode and two thresholds replace the three above (relative to the source tree)
+    completion_check: false          # also check where the loop would stop on its rule: ask the surgeon instead when the members still disagree (not in the paper; docs/meta-policy.md)
+    completion_threshold_mm2: 1.0    # request when Var_p at that step is above this [mm^2]
+    thresholds_file: ""              # thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds and completion check replace those above (relative to the source tree)
   limits:
     max_translation_m: 0.010         # largest autonomous translation per step [m]; the oracle reaches every in-distribution goal in 4-9 such steps (docs/evaluation.md); the dVRK takes larger steps than its servo tracking limit as move_cp (config/dvrk.yaml)
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)

@@ -90,6 +90,33 @@ TEST_CASE("a thresholds file from calibrate replaces the meta-policy's mode and 
   CHECK(c.servo.thresholds_file == th);
 }
 
+TEST_CASE("a thresholds file sets the completion check when it names it and leaves it otherwise") {
+  const std::string with =
+      write_temp("thresholds_completion",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  completion_check: true\n"
+                 "  completion_threshold_mm2: 1.75\n");
+  auto p =
+      write_temp("with_completion", "servo:\n  meta_policy:\n    thresholds_file: " + with + "\n");
+  auto c = config::load_app_config(p);
+  CHECK(c.servo.meta.completion_check);
+  CHECK(c.servo.meta.completion_threshold_mm2 == doctest::Approx(1.75));
+  const std::string older =
+      write_temp("thresholds_older",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n");
+  auto q = write_temp("with_older",
+                      "servo:\n  meta_policy:\n    completion_check: true\n"
+                      "    completion_threshold_mm2: 3.0\n    thresholds_file: " +
+                          older + "\n");
+  auto d = config::load_app_config(q);
+  CHECK(d.servo.meta.completion_check);
+  CHECK(d.servo.meta.completion_threshold_mm2 == doctest::Approx(3.0));
+  auto bad =
+      write_temp("bad_completion", "servo:\n  meta_policy:\n    completion_threshold_mm2: -1\n");
+  CHECK(error_of(bad).find("completion_threshold_mm2") != std::string::npos);
+}
+
 TEST_CASE("a missing or bad thresholds file is an error naming the file and key") {
   auto missing = write_temp("missing_thresholds", "servo:\n  meta_policy:\n    thresholds_file: /nonexistent/t.yaml\n");
   const std::string e1 = error_of(missing);

@@ -44,6 +44,7 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   s.final_distance_mm = 2.5;
   s.u1_p_mm2 = -0.2;
   s.var0_p_mm2 = 12.0;
+  s.var_final_p_mm2 = 0.75;
   s.handover.push_back({3, "AUTONOMOUS", "DONE", "converged", "|p-hat| below 1 mm", 4.5});
   s.interrupted = "SIGINT";
   const nlohmann::json j = io::to_json(s);
@@ -58,6 +59,7 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK(std::isnan(r.final_node_distance_mm));
   CHECK(r.u1_p_mm2 == doctest::Approx(-0.2));
   CHECK(std::isnan(r.u1_r_rad));
+  CHECK(r.var_final_p_mm2 == doctest::Approx(0.75));
   CHECK(r.converged());
   CHECK(r.interrupted == "SIGINT");
   nlohmann::json unknown = j;
@@ -66,6 +68,8 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   const io::EpisodeSummary u = io::summary_from_json(unknown, "summary.json");
   CHECK_FALSE(u.success.has_value());
   CHECK_FALSE(u.requested_at_step.has_value());
+  unknown.erase("var_final_p_mm2");  // summaries from before the completion check
+  CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").var_final_p_mm2));
   CHECK_THROWS_AS(io::summary_from_json(nlohmann::json::array(), "summary.json"), FormatError);
 }
 

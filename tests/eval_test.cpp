@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "random_ensemble_config.h"
+#include "tissueguard/run/evaluation.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -153,6 +154,35 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
   const int rc = sh(bin + " eval --rescore " + kRoot + "/stripped --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/x", &out);
   CHECK(rc == 2);
   CHECK(out.find("system_runs: all") != std::string::npos);
+}
+
+TEST_CASE(
+    "a trial is requested at t = 1 on its slope, else where it stopped when the completion check "
+    "fails") {
+  using tissueguard::MetaPolicyConfig;
+  MetaPolicyConfig meta;  // u_p(1) above -0.31 mm^2 requests (position mode)
+  tissueguard::run::TrialResult r;
+  r.u1_position_mm2 = -5.0;
+  r.u1_rotation_rad = -5.0;
+  r.alone_converged = true;
+  r.alone_steps = 7;
+  r.var_final_position_mm2 = 3.0;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());  // the check is off
+  meta.completion_check = true;
+  meta.completion_threshold_mm2 = 2.0;
+  CHECK(tissueguard::run::request_step(r, meta) == 7);
+  r.var_final_position_mm2 = 1.0;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.var_final_position_mm2 = 3.0;
+  r.alone_converged = false;  // stopped by the step limit: the check is never reached
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.alone_converged = true;
+  r.u1_position_mm2 = 1.0;  // the slope check comes first
+  CHECK(tissueguard::run::request_step(r, meta) == 1);
+  r.u1_position_mm2.reset();  // stopped at t = 0: no slope, the completion check still looks
+  r.u1_rotation_rad.reset();
+  r.alone_steps = 0;
+  CHECK(tissueguard::run::request_step(r, meta) == 0);
 }
 
 TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {

@@ -79,3 +79,33 @@ TEST_CASE("requests: never is the policy alone and always requests at every chec
   CHECK(request_rule_from_string("never") == RequestRule::kNever);
   CHECK_THROWS_AS(request_rule_from_string("sometimes"), ConfigError);
 }
+
+TEST_CASE(
+    "the completion check asks the surgeon when the members still disagree where the loop would "
+    "stop") {
+  MetaPolicyConfig c = paper(ThresholdMode::kPosition);
+  auto off = decide_completion(c, 6, 50.0);  // off by default: nothing is checked
+  CHECK_FALSE(off.checked);
+  CHECK_FALSE(off.request);
+  c.completion_check = true;
+  c.completion_threshold_mm2 = 1.5;
+  auto spread = decide_completion(c, 6, 2.0);
+  CHECK(spread.checked);
+  CHECK(spread.position_violated);
+  CHECK(spread.request);
+  CHECK(spread.step == 6);
+  CHECK(spread.reason.find("Var_p(6)=2.0000 mm^2 > 1.5000") != std::string::npos);
+  auto agreed = decide_completion(c, 6, 1.5);  // at the threshold: strictly above requests
+  CHECK(agreed.checked);
+  CHECK_FALSE(agreed.request);
+  CHECK(agreed.reason.find("goal reached") != std::string::npos);
+  CHECK(decide_completion(c, 6, NAN).request);  // an unmeasured spread is no evidence of success
+  c.requests = RequestRule::kNever;
+  auto alone = decide_completion(c, 6, 2.0);
+  CHECK(alone.checked);
+  CHECK(alone.position_violated);
+  CHECK_FALSE(alone.request);
+  CHECK(alone.reason.find("would request; requests: never") != std::string::npos);
+  c.requests = RequestRule::kAlways;
+  CHECK(decide_completion(c, 6, 0.1).request);
+}

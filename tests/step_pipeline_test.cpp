@@ -111,6 +111,40 @@ TEST_CASE("a small action stops on the rule and a request outranks it") {
   CHECK(asked.reason.find("meta-policy: ") == 0);
 }
 
+TEST_CASE(
+    "with the completion check a stop on the rule becomes a request while the members disagree") {
+  // Three members spread s = 1 mm along x: Var_p = 2 s^2 / 3 = 0.667 mm^2.
+  Rig wide;
+  wide.policy.action_mm = {-1.0, 0, 0};
+  wide.servo.termination_mm = 0.5;
+  wide.servo.meta.completion_check = true;
+  wide.servo.meta.completion_threshold_mm2 = 0.5;
+  const loop::StepOutcome asked = wide.run();
+  CHECK(asked.action == loop::StepAction::kRequest);
+  CHECK(asked.decision.checked);
+  CHECK(asked.decision.request);
+  CHECK(asked.reason.find("meta-policy: completion check: Var_p(0)=0.6667") == 0);
+  CHECK_FALSE(asked.plan.has_value());
+
+  Rig agreed;
+  agreed.policy.action_mm = {-1.0, 0, 0};
+  agreed.servo.termination_mm = 0.5;
+  agreed.servo.meta.completion_check = true;
+  agreed.servo.meta.completion_threshold_mm2 = 0.7;
+  const loop::StepOutcome stop = agreed.run();
+  CHECK(stop.action == loop::StepAction::kConverged);
+  CHECK(stop.decision.checked);  // recorded: the check was made and passed
+  CHECK(stop.decision.reason.find("goal reached") != std::string::npos);
+
+  // Far from the goal the check is not made: it belongs to the stopping step only.
+  Rig far;
+  far.servo.meta.completion_check = true;
+  far.servo.meta.completion_threshold_mm2 = 0.0;
+  const loop::StepOutcome go = far.run();
+  CHECK(go.action == loop::StepAction::kCommand);
+  CHECK_FALSE(go.decision.checked);
+}
+
 TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with their reasons") {
   Rig r;
   CameraFrame nan = grid_frame();

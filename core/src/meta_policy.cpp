@@ -1,6 +1,7 @@
 #include "tissueguard/core/meta_policy.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "tissueguard/core/error.h"
@@ -83,6 +84,34 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
                 : config.requests == RequestRule::kAlways ? "request intervention (requests: always)"
                 : d.request                               ? "request intervention"
                                                           : "continue");
+  d.reason = buf;
+  return d;
+}
+
+Decision decide_completion(const MetaPolicyConfig& config, int step, double var_position_mm2) {
+  Decision d;
+  d.step = step;
+  if (!config.completion_check) {
+    d.reason = "no completion check";
+    return d;
+  }
+  d.checked = true;
+  // A spread that cannot be measured is no evidence of success.
+  d.position_violated =
+      !std::isfinite(var_position_mm2) || var_position_mm2 > config.completion_threshold_mm2;
+  d.request = d.position_violated;
+  const bool by_threshold = d.request;
+  if (config.requests == RequestRule::kNever) d.request = false;
+  if (config.requests == RequestRule::kAlways) d.request = true;
+  char buf[224];
+  std::snprintf(
+      buf, sizeof buf, "completion check: Var_p(%d)=%.4f mm^2 %s %.4f: %s", step, var_position_mm2,
+      d.position_violated ? ">" : "<=", config.completion_threshold_mm2,
+      config.requests == RequestRule::kNever
+          ? (by_threshold ? "would request; requests: never, stop" : "stop (requests: never)")
+      : config.requests == RequestRule::kAlways ? "request intervention (requests: always)"
+      : d.request                               ? "request intervention"
+                                                : "goal reached");
   d.reason = buf;
   return d;
 }

@@ -1,4 +1,5 @@
 // tissueguard calibrate: thresholds for the meta-policy from recorded trials.
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -6,6 +7,7 @@
 
 #include "command.h"
 #include "tissueguard/core/calibration.h"
+#include "tissueguard/core/meta_policy.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/evaluation.h"
 
@@ -20,6 +22,7 @@ int run(Args& args) {
   auto budget = args.get_double_opt("budget", {0.0, 1.0});
   auto alpha = args.get_double_opt("alpha", {0.0, 1.0, true, true});
   const bool all = args.flag("all-trials");
+  const bool completion = args.flag("completion");
   args.finish();
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
@@ -66,15 +69,63 @@ int run(Args& args) {
                     {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
                     {"auroc", roc_auc(s)}};
   }
+  // The completion check, fitted by the same method on what the u(1) check leaves: the
+  // trials it does not request that stop on the rule (only those reach the check).
+  MetaPolicyConfig meta;
+  meta.mode = threshold_mode_from_string(mode);
+  meta.position_threshold_mm2 = th[0];
+  meta.rotation_threshold_rad = th[1];
+  double completion_th = meta.completion_threshold_mm2;
+  if (completion) {
+    std::vector<ScoredTrial> s;
+    for (const auto& t : used)
+      if (!run::request_step(t, meta) && t.alone_converged && t.var_final_position_mm2)
+        s.push_back({*t.var_final_position_mm2, !t.alone_success});
+    if (s.empty())
+      throw UsageError(trials_dir +
+                       ": no trial left to the completion check has Var_p at its stopping step "
+                       "(run the suite again with this version)");
+    if (alpha) {
+      auto q = conformal_threshold(s, *alpha);
+      if (!q) {
+        std::cerr << "calibrate: too few failure trials for a guarantee at alpha = " << *alpha
+                  << " (completion check); every trial would have to be requested\n";
+        return kExitFailed;
+      }
+      completion_th = *q;
+    } else if (budget) {
+      completion_th = calibrate_budget(s, *budget).threshold;
+    } else {
+      completion_th = calibrate_cost(s, p).threshold;
+    }
+    // A threshold below every score is a cut point, not a variance: keep it non-negative.
+    completion_th = std::max(0.0, completion_th);
+    const Confusion cf = confusion_at(s, completion_th);
+    report["completion"] = {{"threshold", completion_th},
+                            {"trials", s.size()},
+                            {"tp", cf.tp},
+                            {"fp", cf.fp},
+                            {"fn", cf.fn},
+                            {"tn", cf.tn},
+                            {"auroc", roc_auc(s)}};
+  }
   std::ostringstream f;
   f << "# Thresholds calibrated by `tissueguard calibrate` on " << used.size() << " trials of "
     << trials_dir << "\n# method: "
-    << (alpha ? "conformal alpha " + std::to_string(*alpha)
-              : budget ? "budget " + std::to_string(*budget) : "cost, P(failure|FP) = " + std::to_string(p))
-    << "\nmeta_policy:\n  mode: " << mode << "                 # position | rotation | both | either\n"
+    << (alpha    ? "conformal alpha " + std::to_string(*alpha)
+        : budget ? "budget " + std::to_string(*budget)
+                 : "cost, P(failure|FP) = " + std::to_string(p))
+    << (completion ? "; with the completion check (--completion)" : "")
+    << "\nmeta_policy:\n  mode: " << mode
+    << "                 # position | rotation | both | either\n"
     << "  position_threshold_mm2: " << th[0] << "   # request when u_p(1) is above [mm^2/step]\n"
     << "  rotation_threshold_rad: " << th[1] << "   # request when u_R(1) is above [rad/step]\n"
-    << "calibration:\n  report: '" << report.dump() << "'\n";
+    << "  completion_check: " << (completion ? "true" : "false")
+    << "   # also check Var_p where the loop stops on its rule\n";
+  if (completion)
+    f << "  completion_threshold_mm2: " << completion_th
+      << "   # request when Var_p there is above [mm^2]\n";
+  f << "calibration:\n  report: '" << report.dump() << "'\n";
   io::write_file(out, f.str());
   std::cout << report.dump(2) << "\n";
   return kExitOk;
@@ -83,13 +134,15 @@ int run(Args& args) {
 const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
     "--trials DIR --out F.yaml [--mode position|rotation|both|either]\n"
-    "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials]\n\n"
+    "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--completion]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
     "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
     "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
     "  --budget: intervention rate at most R with the fewest FN; --alpha: conformal,\n"
-    "  missed-failure rate <= alpha (docs/calibration.md). Writes a thresholds YAML that\n"
-    "  suites (thresholds:) and the console load.",
+    "  missed-failure rate <= alpha (docs/calibration.md). --completion: also fit the\n"
+    "  completion check's threshold on Var_p at the stopping step, by the same method, on\n"
+    "  the trials the u(1) check does not request (docs/meta-policy.md). Writes a\n"
+    "  thresholds YAML that suites (thresholds:) and the console load.",
     run};
 
 }  // namespace

@@ -60,8 +60,11 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
        << "` (`tissueguard eval --rescore`)\n";
   md << "- meta-policy: mode `" << s["meta_policy"].value("mode", "") << "`, u_p(1) threshold "
      << num(s["meta_policy"]["position_threshold_mm2"], "%.4g") << " mm², u_R(1) threshold "
-     << num(s["meta_policy"]["rotation_threshold_rad"], "%.4g") << " rad; thresholds file `"
-     << s.value("thresholds_file", "") << "`\n";
+     << num(s["meta_policy"]["rotation_threshold_rad"], "%.4g") << " rad";
+  if (s["meta_policy"].value("completion_check", false))
+    md << "; completion check: request where the loop stops on its rule when Var_p there is above "
+       << num(s["meta_policy"]["completion_threshold_mm2"], "%.4g") << " mm²";
+  md << "; thresholds file `" << s.value("thresholds_file", "") << "`\n";
   if (!s.value("thresholds_file", std::string()).empty()) {
     const std::string th = text_of(s["thresholds_file"].get<std::string>());
     if (!th.empty()) md << "\n```yaml\n" << th << "```\n\n";
@@ -85,6 +88,10 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
       md << "| AUROC of u(1), " << comp << " (raw Var(0) beside it) | ≥ 0.85 and above raw | "
          << num(auroc[comp].value("slope_u1", json())) << " (raw " << num(auroc[comp].value("raw_var0", json()))
          << ") |\n";
+  if (auroc.contains("position") && auroc["position"].contains("var_final"))
+    md << "| AUROC of Var_p at the stopping step (the completion check's score; trials stopped "
+          "by the rule) | – | "
+       << num(auroc["position"]["var_final"]) << " |\n";
   md << "\nConfusion (configured mode): TP " << conf.value("tp", 0) << ", FN " << conf.value("fn", 0) << ", FP "
      << conf.value("fp", 0) << ", TN " << conf.value("tn", 0) << "; accuracy " << num(conf["accuracy"]) << ", FPR "
      << num(conf["fpr"]) << ", FNR " << num(conf["fnr"]) << ".\n\n";

@@ -53,6 +53,9 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   meta.mode = threshold_mode_from_string(mode);
   m.field("position_threshold_mm2", meta.position_threshold_mm2, {-1e6, 1e6});
   m.field("rotation_threshold_rad", meta.rotation_threshold_rad, {-10, 10});
+  // Optional: files from before the completion check leave the configuration's as it is.
+  m.field("completion_check", meta.completion_check);
+  m.field("completion_threshold_mm2", meta.completion_threshold_mm2, {0, 1e6});
   m.finish();
   if (s.has("calibration")) s.child("calibration");  // provenance, not read back
   s.finish();

@@ -28,6 +28,8 @@ void bind(Section& s, loop::ServoSettings& v) {
       m.fail("step_list", "steps: list needs a non-empty step_list");
     m.field("position_threshold_mm2", v.meta.position_threshold_mm2, {-1e6, 1e6});
     m.field("rotation_threshold_rad", v.meta.rotation_threshold_rad, {-10, 10});
+    m.field("completion_check", v.meta.completion_check);
+    m.field("completion_threshold_mm2", v.meta.completion_threshold_mm2, {0, 1e6});
     m.field("thresholds_file", v.thresholds_file);
     m.finish();
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -66,11 +67,17 @@ json to_json(const TrialResult& r) {
           {"u1_rotation_rad", opt(r.u1_rotation_rad)},
           {"var0_position_mm2", opt(r.var0_position_mm2)},
           {"var0_rotation_rad", opt(r.var0_rotation_rad)},
+          {"var_final_position_mm2", opt(r.var_final_position_mm2)},
           {"requested", r.requested},
+          {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
           {"system_success", r.system_success},
           {"system_distance_mm", r.system_distance_mm},
           {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
           {"surgeon_distance_mm", opt(r.surgeon_distance_mm)},
+          {"stop_surgeon_success",
+           r.stop_surgeon_success ? json(*r.stop_surgeon_success) : json(nullptr)},
+          {"stop_surgeon_distance_mm", opt(r.stop_surgeon_distance_mm)},
+          {"stop_surgeon_node_distance_mm", opt(r.stop_surgeon_node_distance_mm)},
           {"run_dir", r.run_dir}};
 }
 
@@ -98,12 +105,21 @@ TrialResult from_json(const json& j) {
   r.u1_rotation_rad = opt_from(j.at("u1_rotation_rad"));
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
   r.var0_rotation_rad = opt_from(j.at("var0_rotation_rad"));
+  r.var_final_position_mm2 = opt_key("var_final_position_mm2");  // absent before the check
   r.requested = j.at("requested");
+  if (j.contains("requested_at_step") && j["requested_at_step"].is_number_integer())
+    r.requested_at_step = j["requested_at_step"].get<int>();
+  else if (r.requested)
+    r.requested_at_step = 1;  // runs from before the completion check requested at t = 1 only
   r.system_success = j.at("system_success");
   r.system_distance_mm = j.value("system_distance_mm", 0.0);
   if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean())
     r.surgeon_success = j["surgeon_success"].get<bool>();
   if (j.contains("surgeon_distance_mm")) r.surgeon_distance_mm = opt_from(j["surgeon_distance_mm"]);
+  if (j.contains("stop_surgeon_success") && j["stop_surgeon_success"].is_boolean())
+    r.stop_surgeon_success = j["stop_surgeon_success"].get<bool>();
+  r.stop_surgeon_distance_mm = opt_key("stop_surgeon_distance_mm");
+  r.stop_surgeon_node_distance_mm = opt_key("stop_surgeon_node_distance_mm");
   r.run_dir = j.value("run_dir", "");
   return r;
 }
@@ -113,16 +129,36 @@ std::string mc_group_name(const std::string& group, double rate) {
 }
 
 bool request_for(const TrialResult& r, const MetaPolicyConfig& meta) {
-  if (!r.u1_position_mm2 || !r.u1_rotation_rad) return false;  // ended before t = 1
-  return decide(meta, 1, VarianceSlope{*r.u1_position_mm2, *r.u1_rotation_rad}).request;
+  return request_step(r, meta).has_value();
 }
 
 // The system outcome: the surgeon run's when requested, the policy alone's otherwise.
 void set_system_outcome(TrialResult& r) {
-  const bool surgeon = r.requested && r.surgeon_success;
-  r.system_success = surgeon ? *r.surgeon_success : r.alone_success;
-  r.system_distance_mm =
-      surgeon && r.surgeon_distance_mm ? *r.surgeon_distance_mm : r.alone_distance_mm;
+  // A hand-over at step 1 is the same state whichever check made it: the t = 1 run.
+  const bool at_stop = r.requested_at_step.value_or(1) != 1;
+  const std::optional<bool>& ok = at_stop ? r.stop_surgeon_success : r.surgeon_success;
+  const std::optional<double>& mm = at_stop ? r.stop_surgeon_distance_mm : r.surgeon_distance_mm;
+  const bool surgeon = r.requested && ok;
+  r.system_success = surgeon ? *ok : r.alone_success;
+  r.system_distance_mm = surgeon && mm ? *mm : r.alone_distance_mm;
+}
+
+// Whether the trial has the surgeon run its request needs (none needed when unrequested).
+bool has_surgeon_run(const TrialResult& r) {
+  if (!r.requested) return true;
+  return r.requested_at_step.value_or(1) != 1 ? r.stop_surgeon_success.has_value()
+                                              : r.surgeon_success.has_value();
+}
+
+// A meta-policy that requests only where the loop stops on its rule: the completion check's
+// hand-over for a trial whose configured check would not request.
+MetaPolicyConfig request_at_stop(MetaPolicyConfig meta) {
+  meta.requests = RequestRule::kThresholds;
+  meta.mode = ThresholdMode::kPosition;
+  meta.position_threshold_mm2 = std::numeric_limits<double>::infinity();
+  meta.completion_check = true;
+  meta.completion_threshold_mm2 = -1.0;  // every spread is above it
+  return meta;
 }
 
 struct EpisodeFacts {
@@ -132,7 +168,7 @@ struct EpisodeFacts {
   int steps{0};
   bool torn{false};
   bool converged{false};
-  std::optional<double> var0_p, var0_r, u1_p, u1_r;
+  std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p;
 };
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
@@ -152,6 +188,7 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.var0_r = opt(s.var0_r_rad);
   f.u1_p = opt(s.u1_p_mm2);
   f.u1_r = opt(s.u1_r_rad);
+  f.var_final_p = opt(s.var_final_p_mm2);
   return f;
 }
 
@@ -233,6 +270,18 @@ Suite load_suite(const std::string& path) {
   return suite;
 }
 
+std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta) {
+  // u(1) exists when the run got past t = 1; the paper's check is made there.
+  if (r.u1_position_mm2 && r.u1_rotation_rad &&
+      decide(meta, 1, VarianceSlope{*r.u1_position_mm2, *r.u1_rotation_rad}).request)
+    return 1;
+  // The completion check is made where the loop stopped on its rule.
+  if (meta.completion_check && r.alone_converged &&
+      decide_completion(meta, r.alone_steps, r.var_final_position_mm2.value_or(NAN)).request)
+    return r.alone_steps;
+  return std::nullopt;
+}
+
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta) {
   Confusion c;
   for (const auto& r : results) {
@@ -291,8 +340,21 @@ std::vector<ScoredTrial> scored(const std::vector<TrialResult>& rs, bool positio
   return out;
 }
 
+// The completion check's score: Var_p at the stopping step, of the trials that stopped on
+// the rule (the others never reach the check).
+std::vector<ScoredTrial> scored_final(const std::vector<TrialResult>& rs) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs)
+    if (r.alone_converged && r.var_final_position_mm2)
+      out.push_back({*r.var_final_position_mm2, !r.alone_success});
+  return out;
+}
+
 void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& meta,
                    const std::string& dir, json& summary) {
+  const double final_auc = roc_auc(scored_final(rs));
+  summary["auroc"]["position"]["var_final"] =
+      std::isfinite(final_auc) ? json(final_auc) : json(nullptr);
 #ifdef HAVE_TG_RENDER
   json figs = json::array();
   for (bool position : {true, false}) {
@@ -509,7 +571,9 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                   {"meta_policy",
                    {{"mode", to_string(info.meta.mode)},
                     {"position_threshold_mm2", info.meta.position_threshold_mm2},
-                    {"rotation_threshold_rad", info.meta.rotation_threshold_rad}}},
+                    {"rotation_threshold_rad", info.meta.rotation_threshold_rad},
+                    {"completion_check", info.meta.completion_check},
+                    {"completion_threshold_mm2", info.meta.completion_threshold_mm2}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
   summary["groups"] = info.groups;
@@ -524,10 +588,12 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     e["success"] = r.system_success;
     e["final_distance_mm"] = r.system_distance_mm;
     // The ground truth of the same outcome (the surgeon's run when it was requested).
-    const bool by_surgeon = r.requested && r.surgeon_success.has_value();
-    e["final_node_distance_mm"] =
-        opt(by_surgeon ? r.surgeon_node_distance_mm : r.alone_node_distance_mm);
-    e["requested_at_step"] = r.requested ? json(1) : json(nullptr);
+    const bool at_stop = r.requested_at_step.value_or(1) != 1;
+    const bool by_surgeon = r.requested && has_surgeon_run(r);
+    e["final_node_distance_mm"] = opt(!by_surgeon ? r.alone_node_distance_mm
+                                      : at_stop   ? r.stop_surgeon_node_distance_mm
+                                                  : r.surgeon_node_distance_mm);
+    e["requested_at_step"] = r.requested_at_step ? json(*r.requested_at_step) : json(nullptr);
     episodes.push_back(e);
   }
   summary["episodes"] = episodes;
@@ -605,12 +671,15 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
       info.groups.push_back(r.group);
   for (auto& r : results) {
     if (!r.detection_trial()) continue;
-    r.requested = request_for(r, info.meta);
-    if (r.requested && !r.surgeon_success)
-      throw FormatError(
-          run_dir + "/trials.jsonl: trial " + r.group + " seed " + std::to_string(r.seed) +
-          " is requested with " + thresholds_file +
-          " but has no surgeon run: run the suite with `system_runs: all` to rescore it");
+    r.requested_at_step = request_step(r, info.meta);
+    r.requested = r.requested_at_step.has_value();
+    if (!has_surgeon_run(r))
+      throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " +
+                        std::to_string(r.seed) + " is requested at step " +
+                        std::to_string(r.requested_at_step.value_or(1)) + " with " +
+                        thresholds_file +
+                        " but has no surgeon run handed over there: run the "
+                        "suite with `system_runs: all` (this version) to rescore it");
     set_system_outcome(r);
   }
   write_outputs(results, info, out_dir);
@@ -695,19 +764,37 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.u1_rotation_rad = fa.u1_r;
         r.var0_position_mm2 = fa.var0_p;
         r.var0_rotation_rad = fa.var0_r;
-        r.requested = request_for(r, cfg.servo.meta);
-        if ((r.requested || suite.system_runs == "all") && r.detection_trial()) {
-          // The simulation is deterministic: up to t = 1 this run is the one above; from the
-          // request on the simulated surgeon finishes the task. The meta-policy requests at
-          // t = 1 whatever the thresholds (a request-everything meta-policy makes the run).
-          config::AppConfig sys_cfg = cfg;
-          if (!r.requested) sys_cfg.servo.meta.requests = RequestRule::kAlways;
-          auto sys = run_headless(trial_script(job.seed, true), sys_cfg, r.run_dir + "/system");
-          auto fs_ = read_facts(sys);
-          r.surgeon_success = fs_.success;
-          r.surgeon_distance_mm = fs_.distance_mm;
-          r.surgeon_distance_sampled_mm = fs_.sampled_mm;
-          r.surgeon_node_distance_mm = fs_.node_mm;
+        r.var_final_position_mm2 = fa.var_final_p;
+        r.requested_at_step = request_step(r, cfg.servo.meta);
+        r.requested = r.requested_at_step.has_value();
+        if (r.detection_trial()) {
+          // The simulation is deterministic: up to the request a system run is the alone run
+          // above; from there the simulated surgeon finishes the task. With `system_runs: all`
+          // every trial is also handed over at t = 1 (a request-everything meta-policy makes
+          // the run) and every stopped trial where it stopped, so that a rescore with other
+          // thresholds finds the run its requests need.
+          const bool all = suite.system_runs == "all";
+          const bool at_stop = r.requested_at_step.value_or(1) != 1;
+          if ((r.requested && !at_stop) || all) {
+            config::AppConfig sys_cfg = cfg;
+            if (!r.requested || at_stop) sys_cfg.servo.meta.requests = RequestRule::kAlways;
+            auto sys = run_headless(trial_script(job.seed, true), sys_cfg, r.run_dir + "/system");
+            auto fs_ = read_facts(sys);
+            r.surgeon_success = fs_.success;
+            r.surgeon_distance_mm = fs_.distance_mm;
+            r.surgeon_distance_sampled_mm = fs_.sampled_mm;
+            r.surgeon_node_distance_mm = fs_.node_mm;
+          }
+          if ((r.requested && at_stop) || (all && r.alone_converged)) {
+            config::AppConfig stop_cfg = cfg;
+            if (!(r.requested && at_stop)) stop_cfg.servo.meta = request_at_stop(cfg.servo.meta);
+            auto st =
+                run_headless(trial_script(job.seed, true), stop_cfg, r.run_dir + "/system-at-stop");
+            auto fst = read_facts(st);
+            r.stop_surgeon_success = fst.success;
+            r.stop_surgeon_distance_mm = fst.distance_mm;
+            r.stop_surgeon_node_distance_mm = fst.node_mm;
+          }
         }
         set_system_outcome(r);
       } catch (const std::exception& e) {

@@ -280,6 +280,7 @@ json to_json(const EpisodeSummary& s) {
       {"var0_r_rad", num(s.var0_r_rad)},
       {"u1_p_mm2", num(s.u1_p_mm2)},
       {"u1_r_rad", num(s.u1_r_rad)},
+      {"var_final_p_mm2", num(s.var_final_p_mm2)},
       {"record", s.record}};
   if (s.interrupted) j["interrupted"] = *s.interrupted;
   return j;
@@ -314,6 +315,7 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
   s.var0_r_rad = num_from(j, "var0_r_rad");
   s.u1_p_mm2 = num_from(j, "u1_p_mm2");
   s.u1_r_rad = num_from(j, "u1_r_rad");
+  s.var_final_p_mm2 = num_from(j, "var_final_p_mm2");
   s.record = j.value("record", "");
   if (j.contains("interrupted") && j["interrupted"].is_string())
     s.interrupted = j["interrupted"].get<std::string>();

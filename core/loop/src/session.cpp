@@ -143,6 +143,7 @@ struct Session::Impl {
   // Detection's inputs: the first autonomous segment's Var(0) and u(1).
   double var0_p_mm2{std::nan("")}, var0_r_rad{std::nan("")};
   double u1_p_mm2{std::nan("")}, u1_r_rad{std::nan("")};
+  double var_final_p_mm2{std::nan("")};  // at the segment's last decided step
   bool autonomous_motion{false};
 
   double now() const { return be.now_s ? be.now_s() : 0.0; }
@@ -554,6 +555,7 @@ struct Session::Impl {
     s.var0_r_rad = var0_r_rad;
     s.u1_p_mm2 = u1_p_mm2;
     s.u1_r_rad = u1_r_rad;
+    s.var_final_p_mm2 = var_final_p_mm2;
     return s;
   }
 
@@ -659,6 +661,7 @@ struct Session::Impl {
       var0_p_mm2 = o.estimate.var_position_mm2;
       var0_r_rad = o.estimate.var_rotation_rad;
     }
+    if (!requested_at_step) var_final_p_mm2 = o.estimate.var_position_mm2;
     if (o.t == 1 && o.slope && std::isnan(u1_p_mm2)) {
       u1_p_mm2 = o.slope->position_mm2;
       u1_r_rad = o.slope->rotation_rad;

@@ -74,6 +74,17 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
     return o;
   }
   if (o.estimate.translation_mm.norm() < servo_.termination_mm) {
+    if (servo_.meta.completion_check) {
+      // The slope check of this step (if any) did not request; one decision is recorded.
+      Decision done = decide_completion(servo_.meta, o.t, o.estimate.var_position_mm2);
+      if (o.decision.checked) done.reason = o.decision.reason + "; " + done.reason;
+      o.decision = done;
+      if (o.decision.request) {
+        o.action = StepAction::kRequest;
+        o.reason = "meta-policy: " + o.decision.reason;
+        return o;
+      }
+    }
     o.action = StepAction::kConverged;
     char buf[96];
     std::snprintf(buf, sizeof buf, "converged: |p-hat| = %.3f mm < %.3f mm",

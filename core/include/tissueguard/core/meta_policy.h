@@ -37,6 +37,14 @@ struct MetaPolicyConfig {
   /// components into the request. See docs/meta-policy.md.
   double position_threshold_mm2{-0.310};  ///< on u_p(t) [mm^2/step]
   double rotation_threshold_rad{-0.487};  ///< on u_R(t) [rad/step]
+  /// The completion check (not in the paper; off by default): at the step where the loop
+  /// would stop on its rule (|p-hat| below the termination distance), the members' spread
+  /// Var_p itself is compared with completion_threshold_mm2, and above it the robot asks the
+  /// surgeon instead of declaring the goal reached. `requests` applies as to the slope check.
+  /// In simulation the spread at the stopping step separates failures far better than u(1)
+  /// (docs/meta-policy.md).
+  bool completion_check{false};
+  double completion_threshold_mm2{1.0};  ///< on Var_p at the stopping step [mm^2]
 };
 
 /// The outcome of one check, with its reason in words for the log and the screen.
@@ -51,6 +59,10 @@ struct Decision {
 
 /// A component "violates" when the variance fails to drop fast enough: u > threshold.
 Decision decide(const MetaPolicyConfig& config, int step, const std::optional<VarianceSlope>& u);
+
+/// The completion check at step `step`, where the loop would stop by its rule, on the
+/// ensemble's position variance there [mm^2]. Not checked when completion_check is off.
+Decision decide_completion(const MetaPolicyConfig& config, int step, double var_position_mm2);
 
 /// Whether `step` is one the configuration checks.
 bool is_checked_step(const MetaPolicyConfig& config, int step);

@@ -65,15 +65,24 @@ struct TrialResult {
   bool alone_converged{false};     ///< stopped on the stopping rule (|p-hat| small), not the step limit
   std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
+  /// Var_p at the alone run's last decided step: the completion check's score [mm^2].
+  std::optional<double> var_final_position_mm2;
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon
   bool requested{false};           ///< for the configured mode
+  std::optional<int> requested_at_step;  ///< 1 (the slope check) or the stopping step
   double system_distance_mm{0};
-  /// The run with the meta-policy requesting at t = 1 and the simulated surgeon finishing
-  /// (made when requested, or for every trial with `system_runs: all`).
+  /// The run with the meta-policy requesting (at t = 1, or at the stopping step for the
+  /// completion check) and the simulated surgeon finishing (made when requested, or for
+  /// every trial with `system_runs: all`: unrequested trials are handed over at t = 1).
   std::optional<bool> surgeon_success;
   std::optional<double> surgeon_distance_mm;
   std::optional<double> surgeon_distance_sampled_mm;
   std::optional<double> surgeon_node_distance_mm;
+  /// The run handed over where the loop stopped on its rule (the completion check's hand-over;
+  /// made when the check requests, or for every stopped trial with `system_runs: all`).
+  std::optional<bool> stop_surgeon_success;
+  std::optional<double> stop_surgeon_distance_mm;
+  std::optional<double> stop_surgeon_node_distance_mm;
   std::string run_dir;
   /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
   bool detection_trial() const { return kind == "ensemble"; }
@@ -87,6 +96,10 @@ struct EvalOptions {
 
 /// Runs the suite; returns the results (also written under out_dir).
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);
+
+/// The step at which the meta-policy requests in trial `r` (the alone run's record): 1 when
+/// u(1) violates, the stopping step when the completion check fails; nullopt: no request.
+std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);

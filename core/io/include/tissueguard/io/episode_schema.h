@@ -63,6 +63,8 @@ struct EpisodeSummary {
   /// The first autonomous segment's uncertainty, for detection: Var(0) and u(1) (NaN when
   /// the episode did not get that far).
   double var0_p_mm2{NAN}, var0_r_rad{NAN}, u1_p_mm2{NAN}, u1_r_rad{NAN};
+  /// Var_p at that segment's last decided step (where the completion check looks) [mm^2].
+  double var_final_p_mm2{NAN};
   std::optional<std::string> interrupted;  ///< the reason an unfinished episode ended
   /// The loop stopped on the paper's rule (|p-hat| below termination_mm).
   bool converged() const;
