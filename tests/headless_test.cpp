@@ -58,6 +58,13 @@ Run headless(const std::string& name, const std::string& script_body,
   return r;
 }
 
+std::vector<json> lines_of(const std::vector<json>& record, const std::string& kind) {
+  std::vector<json> out;
+  for (const auto& l : record)
+    if (l["kind"] == kind) out.push_back(l);
+  return out;
+}
+
 int commands_after_first_request(const std::vector<json>& record) {
   bool requested = false;
   int commands = 0;
@@ -99,6 +106,30 @@ TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who f
   CHECK(commands_after_first_request(r.record) == 0);
 }
 
+TEST_CASE("the completion check hands a stop on the rule to the surgeon, who finishes") {
+  // Random members barely move, so the loop stops on the rule at t = 0 (termination 1 mm);
+  // a completion threshold of 0 holds any spread to be too large there.
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      kRoot + "/completion", 3, 7,
+      {{"completion_check: false", "completion_check: true"},
+       {"completion_threshold_mm2: 1.0", "completion_threshold_mm2: 0.0"}});
+  auto r = headless("completion_surgeon",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
+                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
+                    "expect: {request: true, final_state: DONE}\n",
+                    cfg);
+  INFO(r.out);
+  CHECK(r.status == 0);
+  CHECK(r.summary["requested_at_step"] == 0);
+  CHECK(r.summary["var_final_p_mm2"].get<double>() > 0.0);
+  bool reason = false;
+  for (const auto& l : lines_of(r.record, "step"))
+    reason = reason ||
+             l["decision"]["reason"].get<std::string>().find("completion check: Var_p(0)") == 0;
+  CHECK(reason);
+  CHECK(commands_after_first_request(r.record) == 0);
+}
+
 namespace {
 // A request forced at t = 1, nobody answering but the script's own events.
 const std::string kForcedRequest =
@@ -112,12 +143,6 @@ bool went_to_teleop(const std::vector<json>& record) {
   return false;
 }
 
-std::vector<json> lines_of(const std::vector<json>& record, const std::string& kind) {
-  std::vector<json> out;
-  for (const auto& l : record)
-    if (l["kind"] == kind) out.push_back(l);
-  return out;
-}
 }  // namespace
 
 TEST_CASE("a pedal tap after the request acknowledges it and hands the arm over") {
