@@ -13,6 +13,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   h.trial_seed = 4294967295ULL;
   h.meta_mode = "either";
   h.position_threshold_mm2 = -0.31;
+  h.completion_check = true;
+  h.completion_threshold_mm2 = 1.8;
   h.goal_file = "goals/goal-001.pcd";
   h.goal_captured_at = "2026-12-15T09:30:00Z";
   h.max_steps = 20;
@@ -24,6 +26,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.trial_seed == 4294967295ULL);
   CHECK(r.meta_mode == "either");
   CHECK(r.position_threshold_mm2 == doctest::Approx(-0.31));
+  CHECK(r.completion_check);
+  CHECK(r.completion_threshold_mm2 == doctest::Approx(1.8));
   CHECK(r.goal_file == "goals/goal-001.pcd");
   CHECK(r.max_steps == 20);
   nlohmann::json other = j;

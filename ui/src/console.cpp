@@ -651,7 +651,10 @@ void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
   };
   draw_plot(y, x, w, ph,
             "u_p " + num(up, "%+.3f") + " mm2/step  thr " +
-                fmt("%+.3f", s.meta.position_threshold_mm2) + "  Var(p) " + num(vp, "%.2f"),
+                fmt("%+.3f", s.meta.position_threshold_mm2) + "  Var(p) " + num(vp, "%.2f") +
+                (s.meta.completion_check
+                     ? " (stop if <= " + fmt("%.2f", s.meta.completion_threshold_mm2) + ")"
+                     : std::string()),
             s.slope_position_mm2, s.meta.position_threshold_mm2, s.request_steps);
   draw_plot(y + ph, x, w, remaining - ph,
             "u_R " + num(ur, "%+.3f") + " rad/step  thr " +

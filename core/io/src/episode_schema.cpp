@@ -204,7 +204,9 @@ json to_json(const EpisodeHeader& h) {
            {{"requests", h.meta_requests},
             {"mode", h.meta_mode},
             {"position_threshold_mm2", h.position_threshold_mm2},
-            {"rotation_threshold_rad", h.rotation_threshold_rad}}},
+            {"rotation_threshold_rad", h.rotation_threshold_rad},
+            {"completion_check", h.completion_check},
+            {"completion_threshold_mm2", h.completion_threshold_mm2}}},
           {"limits",
            {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
           {"max_steps", h.max_steps},
@@ -237,6 +239,8 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
     h.meta_mode = m.value("mode", "");
     h.position_threshold_mm2 = m.value("position_threshold_mm2", 0.0);
     h.rotation_threshold_rad = m.value("rotation_threshold_rad", 0.0);
+    h.completion_check = m.value("completion_check", false);  // absent in older records
+    h.completion_threshold_mm2 = m.value("completion_threshold_mm2", 0.0);
   }
   if (j.contains("limits") && j["limits"].is_object()) {
     h.max_translation_m = j["limits"].value("max_translation_m", 0.0);

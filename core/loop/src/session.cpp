@@ -904,6 +904,8 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   h.meta_mode = to_string(m.servo.meta.mode);
   h.position_threshold_mm2 = m.servo.meta.position_threshold_mm2;
   h.rotation_threshold_rad = m.servo.meta.rotation_threshold_rad;
+  h.completion_check = m.servo.meta.completion_check;
+  h.completion_threshold_mm2 = m.servo.meta.completion_threshold_mm2;
   h.max_translation_m = m.servo.limits.max_translation_m;
   h.max_rotation_rad = m.servo.limits.max_rotation_rad;
   h.max_steps = m.servo.max_steps;

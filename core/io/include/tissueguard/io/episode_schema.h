@@ -28,6 +28,8 @@ struct EpisodeHeader {
   std::string meta_requests{"thresholds"};  ///< thresholds | never (the policy alone) | always
   std::string meta_mode;                    ///< position | rotation | both | either
   double position_threshold_mm2{0}, rotation_threshold_rad{0};
+  bool completion_check{false};        ///< the completion check is on
+  double completion_threshold_mm2{0};  ///< its threshold on Var_p [mm^2]
   double max_translation_m{0}, max_rotation_rad{0};
   int max_steps{0};
   double termination_mm{0}, success_chamfer_mm{0};
