@@ -113,25 +113,24 @@ TEST_CASE("a small action stops on the rule and a request outranks it") {
 
 TEST_CASE(
     "with the completion check a stop on the rule becomes a request while the members disagree") {
-  // Three members spread s = 1 mm along x: Var_p = 2 s^2 / 3 = 0.667 mm^2.
-  Rig wide;
-  wide.policy.action_mm = {-1.0, 0, 0};
-  wide.servo.termination_mm = 0.5;
-  wide.servo.meta.completion_check = true;
-  wide.servo.meta.completion_threshold_mm2 = 0.5;
-  const loop::StepOutcome asked = wide.run();
+  // Three members spread s = 1 mm along x: Var_p = 2 s^2 / 3 = 0.667 mm^2; the action is
+  // zero with the first call's +1 mm, so the loop would stop on the rule.
+  auto stop_with_check = [](double threshold_mm2) {
+    Rig r;
+    r.policy.action_mm = {-1.0, 0, 0};
+    r.servo.termination_mm = 0.5;
+    r.servo.meta.completion_check = true;
+    r.servo.meta.completion_threshold_mm2 = threshold_mm2;
+    return r.run();
+  };
+  const loop::StepOutcome asked = stop_with_check(0.5);
   CHECK(asked.action == loop::StepAction::kRequest);
   CHECK(asked.decision.checked);
   CHECK(asked.decision.request);
   CHECK(asked.reason.find("meta-policy: completion check: Var_p(0)=0.6667") == 0);
   CHECK_FALSE(asked.plan.has_value());
 
-  Rig agreed;
-  agreed.policy.action_mm = {-1.0, 0, 0};
-  agreed.servo.termination_mm = 0.5;
-  agreed.servo.meta.completion_check = true;
-  agreed.servo.meta.completion_threshold_mm2 = 0.7;
-  const loop::StepOutcome stop = agreed.run();
+  const loop::StepOutcome stop = stop_with_check(0.7);
   CHECK(stop.action == loop::StepAction::kConverged);
   CHECK(stop.decision.checked);  // recorded: the check was made and passed
   CHECK(stop.decision.reason.find("goal reached") != std::string::npos);

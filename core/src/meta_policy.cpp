@@ -54,6 +54,26 @@ RequestRule request_rule_from_string(const std::string& text) {
   throw ConfigError("requests: '" + text + "' is not one of thresholds, never, always");
 }
 
+namespace {
+// Applies `requests` to a check's own verdict (d.request) and says what follows, in words;
+// `go_on` is what happens without a request.
+std::string apply_request_rule(const MetaPolicyConfig& config, Decision& d, const char* go_on) {
+  const bool by_thresholds = d.request;
+  if (config.requests == RequestRule::kNever) d.request = false;
+  if (config.requests == RequestRule::kAlways) d.request = true;
+  switch (config.requests) {
+    case RequestRule::kNever:
+      return by_thresholds ? std::string("would request; requests: never, ") + go_on
+                           : std::string(go_on) + " (requests: never)";
+    case RequestRule::kAlways:
+      return "request intervention (requests: always)";
+    case RequestRule::kThresholds:
+      break;
+  }
+  return d.request ? "request intervention" : go_on;
+}
+}  // namespace
+
 Decision decide(const MetaPolicyConfig& config, int step, const std::optional<VarianceSlope>& u) {
   Decision d;
   d.step = step;
@@ -70,20 +90,13 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
     case ThresholdMode::kBoth: d.request = d.position_violated && d.rotation_violated; break;
     case ThresholdMode::kEither: d.request = d.position_violated || d.rotation_violated; break;
   }
-  const bool by_thresholds = d.request;
-  if (config.requests == RequestRule::kNever) d.request = false;
-  if (config.requests == RequestRule::kAlways) d.request = true;
+  const std::string outcome = apply_request_rule(config, d, "continue");
   char buf[256];
   std::snprintf(buf, sizeof buf, "u_p(%d)=%+.4f mm^2 %s %.4f, u_R(%d)=%+.4f rad %s %.4f [%s]: %s",
-                step, u->position_mm2, d.position_violated ? ">" : "<=",
-                config.position_threshold_mm2, step, u->rotation_rad,
-                d.rotation_violated ? ">" : "<=", config.rotation_threshold_rad,
-                to_string(config.mode),
-                config.requests == RequestRule::kNever
-                    ? (by_thresholds ? "would request; requests: never, continue" : "continue (requests: never)")
-                : config.requests == RequestRule::kAlways ? "request intervention (requests: always)"
-                : d.request                               ? "request intervention"
-                                                          : "continue");
+                step, u->position_mm2,
+                d.position_violated ? ">" : "<=", config.position_threshold_mm2, step,
+                u->rotation_rad, d.rotation_violated ? ">" : "<=", config.rotation_threshold_rad,
+                to_string(config.mode), outcome.c_str());
   d.reason = buf;
   return d;
 }
@@ -100,18 +113,11 @@ Decision decide_completion(const MetaPolicyConfig& config, int step, double var_
   d.position_violated =
       !std::isfinite(var_position_mm2) || var_position_mm2 > config.completion_threshold_mm2;
   d.request = d.position_violated;
-  const bool by_threshold = d.request;
-  if (config.requests == RequestRule::kNever) d.request = false;
-  if (config.requests == RequestRule::kAlways) d.request = true;
+  const std::string outcome = apply_request_rule(config, d, "stop, goal reached");
   char buf[224];
-  std::snprintf(
-      buf, sizeof buf, "completion check: Var_p(%d)=%.4f mm^2 %s %.4f: %s", step, var_position_mm2,
-      d.position_violated ? ">" : "<=", config.completion_threshold_mm2,
-      config.requests == RequestRule::kNever
-          ? (by_threshold ? "would request; requests: never, stop" : "stop (requests: never)")
-      : config.requests == RequestRule::kAlways ? "request intervention (requests: always)"
-      : d.request                               ? "request intervention"
-                                                : "goal reached");
+  std::snprintf(buf, sizeof buf, "completion check: Var_p(%d)=%.4f mm^2 %s %.4f: %s", step,
+                var_position_mm2, d.position_violated ? ">" : "<=", config.completion_threshold_mm2,
+                outcome.c_str());
   d.reason = buf;
   return d;
 }
