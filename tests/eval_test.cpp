@@ -174,8 +174,16 @@ TEST_CASE(
   r.var_final_position_mm2 = 1.0;
   CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
   r.var_final_position_mm2 = 3.0;
-  r.alone_converged = false;  // stopped by the step limit: the check is never reached
+  r.alone_converged = false;  // ended otherwise (a fault): no stop to check
   CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.alone_step_limited = true;  // out of steps: handed over there, whatever the spread
+  r.var_final_position_mm2 = 0.1;
+  CHECK(tissueguard::run::request_step(r, meta) == 7);
+  meta.completion_check = false;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  meta.completion_check = true;
+  r.alone_step_limited = false;
+  r.var_final_position_mm2 = 3.0;
   r.alone_converged = true;
   r.u1_position_mm2 = 1.0;  // the slope check comes first
   CHECK(tissueguard::run::request_step(r, meta) == 1);

@@ -130,6 +130,31 @@ TEST_CASE("the completion check hands a stop on the rule to the surgeon, who fin
   CHECK(commands_after_first_request(r.record) == 0);
 }
 
+TEST_CASE("the completion check hands a run that reaches the step limit to the surgeon") {
+  // Termination 0: the random members never stop on the rule, so 2 steps run out; u(1)
+  // out of reach, so that only the completion check can request.
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      kRoot + "/step_limit", 3, 7,
+      {{"completion_check: false", "completion_check: true"},
+       {"position_threshold_mm2: -0.310", "position_threshold_mm2: 1000000"},
+       {"termination_mm: 1.0", "termination_mm: 0.0"},
+       {"max_steps: 20", "max_steps: 2"}});
+  auto r = headless("step_limit_surgeon",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
+                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
+                    "expect: {request: true, final_state: DONE}\n",
+                    cfg);
+  INFO(r.out);
+  CHECK(r.status == 0);
+  CHECK(r.summary["requested_at_step"] == 2);
+  bool asked = false;
+  for (const auto& l : lines_of(r.record, "transition"))
+    asked = asked || (l["to"] == "REQUESTED" &&
+                      l["reason"].get<std::string>().find("completion check: step limit 2") !=
+                          std::string::npos);
+  CHECK(asked);
+}
+
 namespace {
 // A request forced at t = 1, nobody answering but the script's own events.
 const std::string kForcedRequest =

@@ -109,3 +109,21 @@ TEST_CASE(
   c.requests = RequestRule::kAlways;
   CHECK(decide_completion(c, 6, 0.1).request);
 }
+
+TEST_CASE("with the completion check a run that reaches the step limit is handed to the surgeon") {
+  MetaPolicyConfig c = paper(ThresholdMode::kPosition);
+  CHECK_FALSE(decide_step_limit(c, 20).checked);  // off: the step limit ends the run as before
+  c.completion_check = true;
+  auto d = decide_step_limit(c, 20);
+  CHECK(d.checked);
+  CHECK(d.request);
+  CHECK(d.reason ==
+        "completion check: step limit 20 reached before the stopping rule: "
+        "request intervention");
+  c.requests = RequestRule::kNever;
+  d = decide_step_limit(c, 20);
+  CHECK(d.checked);
+  CHECK_FALSE(d.request);
+  CHECK(d.reason.find("would request; requests: never, stop at the step limit") !=
+        std::string::npos);
+}

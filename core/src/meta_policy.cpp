@@ -122,4 +122,20 @@ Decision decide_completion(const MetaPolicyConfig& config, int step, double var_
   return d;
 }
 
+Decision decide_step_limit(const MetaPolicyConfig& config, int step) {
+  Decision d;
+  d.step = step;
+  if (!config.completion_check) {
+    d.reason = "no completion check";
+    return d;
+  }
+  d.checked = true;
+  d.position_violated = true;  // not converged: nothing says the goal is reached
+  d.request = true;
+  const std::string outcome = apply_request_rule(config, d, "stop at the step limit");
+  d.reason = "completion check: step limit " + std::to_string(step) +
+             " reached before the stopping rule: " + outcome;
+  return d;
+}
+
 }  // namespace tissueguard

@@ -63,6 +63,7 @@ json to_json(const TrialResult& r) {
           {"alone_steps", r.alone_steps},
           {"alone_torn", r.alone_torn},
           {"alone_converged", r.alone_converged},
+          {"alone_step_limited", r.alone_step_limited},
           {"u1_position_mm2", opt(r.u1_position_mm2)},
           {"u1_rotation_rad", opt(r.u1_rotation_rad)},
           {"var0_position_mm2", opt(r.var0_position_mm2)},
@@ -101,6 +102,7 @@ TrialResult from_json(const json& j) {
   r.alone_steps = j.value("alone_steps", 0);
   r.alone_torn = j.value("alone_torn", false);
   r.alone_converged = j.value("alone_converged", false);
+  r.alone_step_limited = j.value("alone_step_limited", false);  // absent before the check
   r.u1_position_mm2 = opt_from(j.at("u1_position_mm2"));
   r.u1_rotation_rad = opt_from(j.at("u1_rotation_rad"));
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
@@ -150,8 +152,8 @@ bool has_surgeon_run(const TrialResult& r) {
                                               : r.surgeon_success.has_value();
 }
 
-// A meta-policy that requests only where the loop stops on its rule: the completion check's
-// hand-over for a trial whose configured check would not request.
+// A meta-policy that requests only where the loop stops (on its rule or at the step limit):
+// the completion check's hand-over for a trial whose configured check would not request.
 MetaPolicyConfig request_at_stop(MetaPolicyConfig meta) {
   meta.requests = RequestRule::kThresholds;
   meta.mode = ThresholdMode::kPosition;
@@ -168,6 +170,7 @@ struct EpisodeFacts {
   int steps{0};
   bool torn{false};
   bool converged{false};
+  bool step_limited{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p;
 };
 
@@ -184,6 +187,7 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.steps = s.steps;
   f.torn = s.tissue_torn;
   f.converged = s.converged();
+  f.step_limited = s.step_limited();
   f.var0_p = opt(s.var0_p_mm2);
   f.var0_r = opt(s.var0_r_rad);
   f.u1_p = opt(s.u1_p_mm2);
@@ -279,6 +283,7 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
   if (meta.completion_check && r.alone_converged &&
       decide_completion(meta, r.alone_steps, r.var_final_position_mm2.value_or(NAN)).request)
     return r.alone_steps;
+  if (r.alone_step_limited && decide_step_limit(meta, r.alone_steps).request) return r.alone_steps;
   return std::nullopt;
 }
 
@@ -760,6 +765,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.alone_steps = fa.steps;
         r.alone_torn = fa.torn;
         r.alone_converged = fa.converged;
+        r.alone_step_limited = fa.step_limited;
         r.u1_position_mm2 = fa.u1_p;
         r.u1_rotation_rad = fa.u1_r;
         r.var0_position_mm2 = fa.var0_p;
@@ -785,7 +791,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
             r.surgeon_distance_sampled_mm = fs_.sampled_mm;
             r.surgeon_node_distance_mm = fs_.node_mm;
           }
-          if ((r.requested && at_stop) || (all && r.alone_converged)) {
+          if ((r.requested && at_stop) || (all && (r.alone_converged || r.alone_step_limited))) {
             config::AppConfig stop_cfg = cfg;
             if (!(r.requested && at_stop)) stop_cfg.servo.meta = request_at_stop(cfg.servo.meta);
             auto st =

@@ -181,6 +181,12 @@ StepRecord step_from_json(const json& j, const std::string& where) {
   return s;
 }
 
+bool EpisodeSummary::step_limited() const {
+  for (const auto& h : handover)
+    if (h.event == "step_limit") return true;
+  return false;
+}
+
 bool EpisodeSummary::converged() const {
   for (const auto& h : handover)
     if (h.event == "converged") return true;

@@ -728,8 +728,14 @@ struct Session::Impl {
     ++step;
     world_after_motion();
     autonomous_motion = false;
-    if (step >= servo.max_steps)
-      transition(E::kStepLimit, "step limit " + std::to_string(servo.max_steps) + " reached");
+    if (step >= servo.max_steps) {
+      const Decision d = decide_step_limit(servo.meta, step);
+      if (d.checked) event(d.reason);
+      if (d.request)
+        transition(E::kRequest, "meta-policy: " + d.reason);
+      else
+        transition(E::kStepLimit, "step limit " + std::to_string(servo.max_steps) + " reached");
+    }
   }
 
   void teleop_tick(const hw::ArmState& arm_state) {

@@ -40,7 +40,8 @@ struct MetaPolicyConfig {
   /// The completion check (not in the paper; off by default): at the step where the loop
   /// would stop on its rule (|p-hat| below the termination distance), the members' spread
   /// Var_p itself is compared with completion_threshold_mm2, and above it the robot asks the
-  /// surgeon instead of declaring the goal reached. `requests` applies as to the slope check.
+  /// surgeon instead of declaring the goal reached; and a run that reaches the step limit
+  /// first is handed to the surgeon too. `requests` applies as to the slope check.
   /// In simulation the spread at the stopping step separates failures far better than u(1)
   /// (docs/meta-policy.md).
   bool completion_check{false};
@@ -63,6 +64,11 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
 /// The completion check at step `step`, where the loop would stop by its rule, on the
 /// ensemble's position variance there [mm^2]. Not checked when completion_check is off.
 Decision decide_completion(const MetaPolicyConfig& config, int step, double var_position_mm2);
+
+/// The completion check at the step limit: the loop ran out of steps before its stopping
+/// rule, so the task is not done by the robot's own measure. A violation whenever the check
+/// is on (then `requests` applies); not checked when it is off.
+Decision decide_step_limit(const MetaPolicyConfig& config, int step);
 
 /// Whether `step` is one the configuration checks.
 bool is_checked_step(const MetaPolicyConfig& config, int step);

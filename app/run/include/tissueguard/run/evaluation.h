@@ -63,6 +63,7 @@ struct TrialResult {
   int alone_steps{0};
   bool alone_torn{false};          ///< the simulated tissue tore in the policy-alone run
   bool alone_converged{false};     ///< stopped on the stopping rule (|p-hat| small), not the step limit
+  bool alone_step_limited{false};  ///< ran out of steps before the stopping rule
   std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
   /// Var_p at the alone run's last decided step: the completion check's score [mm^2].
@@ -98,7 +99,8 @@ struct EvalOptions {
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);
 
 /// The step at which the meta-policy requests in trial `r` (the alone run's record): 1 when
-/// u(1) violates, the stopping step when the completion check fails; nullopt: no request.
+/// u(1) violates, the stopping step when the completion check fails (at a stop on the rule
+/// or at the step limit); nullopt: no request.
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).

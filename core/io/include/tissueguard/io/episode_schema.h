@@ -70,6 +70,8 @@ struct EpisodeSummary {
   std::optional<std::string> interrupted;  ///< the reason an unfinished episode ended
   /// The loop stopped on the paper's rule (|p-hat| below termination_mm).
   bool converged() const;
+  /// The loop ran out of steps (the step-limit event ended the autonomous run).
+  bool step_limited() const;
 };
 
 /// What the arm was told at one step.
