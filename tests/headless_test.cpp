@@ -106,18 +106,26 @@ TEST_CASE("an acknowledged request hands the arm to the simulated surgeon, who f
   CHECK(commands_after_first_request(r.record) == 0);
 }
 
+namespace {
+// Trial 1001 with the completion check on (and `edits` to the random ensemble's config),
+// the simulated surgeon answering any request.
+Run completion_run(const std::string& name,
+                   std::vector<std::pair<std::string, std::string>> edits) {
+  edits.insert(edits.begin(), {"completion_check: false", "completion_check: true"});
+  const std::string cfg = tg_test_support::random_ensemble_config(kRoot + "/" + name + "_config", 3, 7, edits);
+  return headless(name,
+                  "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
+                  "surgeon: simulated\nacknowledge_after_s: 0.5\n"
+                  "expect: {request: true, final_state: DONE}\n",
+                  cfg);
+}
+}  // namespace
+
 TEST_CASE("the completion check hands a stop on the rule to the surgeon, who finishes") {
   // Random members barely move, so the loop stops on the rule at t = 0 (termination 1 mm);
   // a completion threshold of 0 holds any spread to be too large there.
-  const std::string cfg = tg_test_support::random_ensemble_config(
-      kRoot + "/completion", 3, 7,
-      {{"completion_check: false", "completion_check: true"},
-       {"completion_threshold_mm2: 1.0", "completion_threshold_mm2: 0.0"}});
-  auto r = headless("completion_surgeon",
-                    "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
-                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
-                    "expect: {request: true, final_state: DONE}\n",
-                    cfg);
+  auto r = completion_run("completion_surgeon",
+                          {{"completion_threshold_mm2: 1.0", "completion_threshold_mm2: 0.0"}});
   INFO(r.out);
   CHECK(r.status == 0);
   CHECK(r.summary["requested_at_step"] == 0);
@@ -133,17 +141,10 @@ TEST_CASE("the completion check hands a stop on the rule to the surgeon, who fin
 TEST_CASE("the completion check hands a run that reaches the step limit to the surgeon") {
   // Termination 0: the random members never stop on the rule, so 2 steps run out; u(1)
   // out of reach, so that only the completion check can request.
-  const std::string cfg = tg_test_support::random_ensemble_config(
-      kRoot + "/step_limit", 3, 7,
-      {{"completion_check: false", "completion_check: true"},
-       {"position_threshold_mm2: -0.310", "position_threshold_mm2: 1000000"},
-       {"termination_mm: 1.0", "termination_mm: 0.0"},
-       {"max_steps: 20", "max_steps: 2"}});
-  auto r = headless("step_limit_surgeon",
-                    "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
-                    "surgeon: simulated\nacknowledge_after_s: 0.5\n"
-                    "expect: {request: true, final_state: DONE}\n",
-                    cfg);
+  auto r = completion_run("step_limit_surgeon",
+                          {{"position_threshold_mm2: -0.310", "position_threshold_mm2: 1000000"},
+                           {"termination_mm: 1.0", "termination_mm: 0.0"},
+                           {"max_steps: 20", "max_steps: 2"}});
   INFO(r.out);
   CHECK(r.status == 0);
   CHECK(r.summary["requested_at_step"] == 2);

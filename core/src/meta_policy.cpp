@@ -101,7 +101,11 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
   return d;
 }
 
-Decision decide_completion(const MetaPolicyConfig& config, int step, double var_position_mm2) {
+namespace {
+// The completion check's verdict `violated` at `step` with the request rule applied (off:
+// not checked); `what` says what was compared, `go_on` what happens without a request.
+Decision completion_decision(const MetaPolicyConfig& config, int step, bool violated,
+                             const std::string& what, const char* go_on) {
   Decision d;
   d.step = step;
   if (!config.completion_check) {
@@ -109,33 +113,29 @@ Decision decide_completion(const MetaPolicyConfig& config, int step, double var_
     return d;
   }
   d.checked = true;
-  // A spread that cannot be measured is no evidence of success.
-  d.position_violated =
-      !std::isfinite(var_position_mm2) || var_position_mm2 > config.completion_threshold_mm2;
-  d.request = d.position_violated;
-  const std::string outcome = apply_request_rule(config, d, "stop, goal reached");
-  char buf[224];
-  std::snprintf(buf, sizeof buf, "completion check: Var_p(%d)=%.4f mm^2 %s %.4f: %s", step,
-                var_position_mm2, d.position_violated ? ">" : "<=", config.completion_threshold_mm2,
-                outcome.c_str());
-  d.reason = buf;
+  d.position_violated = violated;
+  d.request = violated;
+  d.reason = "completion check: " + what + ": " + apply_request_rule(config, d, go_on);
   return d;
+}
+}  // namespace
+
+Decision decide_completion(const MetaPolicyConfig& config, int step, double var_position_mm2) {
+  // A spread that cannot be measured is no evidence of success.
+  const bool violated =
+      !std::isfinite(var_position_mm2) || var_position_mm2 > config.completion_threshold_mm2;
+  char what[128];
+  std::snprintf(what, sizeof what, "Var_p(%d)=%.4f mm^2 %s %.4f", step, var_position_mm2,
+                violated ? ">" : "<=", config.completion_threshold_mm2);
+  return completion_decision(config, step, violated, what, "stop, goal reached");
 }
 
 Decision decide_step_limit(const MetaPolicyConfig& config, int step) {
-  Decision d;
-  d.step = step;
-  if (!config.completion_check) {
-    d.reason = "no completion check";
-    return d;
-  }
-  d.checked = true;
-  d.position_violated = true;  // not converged: nothing says the goal is reached
-  d.request = true;
-  const std::string outcome = apply_request_rule(config, d, "stop at the step limit");
-  d.reason = "completion check: step limit " + std::to_string(step) +
-             " reached before the stopping rule: " + outcome;
-  return d;
+  // Not converged: nothing says the goal is reached.
+  return completion_decision(
+      config, step, true,
+      "step limit " + std::to_string(step) + " reached before the stopping rule",
+      "stop at the step limit");
 }
 
 }  // namespace tissueguard
