@@ -112,7 +112,8 @@ namespace {
 Run completion_run(const std::string& name,
                    std::vector<std::pair<std::string, std::string>> edits) {
   edits.insert(edits.begin(), {"completion_check: false", "completion_check: true"});
-  const std::string cfg = tg_test_support::random_ensemble_config(kRoot + "/" + name + "_config", 3, 7, edits);
+  const std::string cfg =
+      tg_test_support::random_ensemble_config(kRoot + "/" + name + "_config", 3, 7, edits);
   return headless(name,
                   "scenario: config/scenarios/default.yaml\ntrial_seed: 1001\n"
                   "surgeon: simulated\nacknowledge_after_s: 0.5\n"
