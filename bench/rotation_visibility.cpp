@@ -55,6 +55,16 @@ double median(std::vector<double> v) {
   std::exit(2);
 }
 
+// A whole non-negative number, or exit 2 naming the flag.
+unsigned long long whole(const std::string& flag, const char* text) {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(text, &end, 10);
+  if (errno != 0 || end == text || *end != '\0' || text[0] == '-')
+    usage((flag + " needs a whole number, not '" + text + "'").c_str());
+  return v;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -67,9 +77,9 @@ int main(int argc, char** argv) {
     if (a == "--scenario")
       scenario_path = argv[++i];
     else if (a == "--tissues")
-      tissues = std::atoi(argv[++i]);
+      tissues = static_cast<int>(std::min(whole(a, argv[++i]), 1000ull));
     else if (a == "--seed")
-      seed = std::strtoull(argv[++i], nullptr, 10);
+      seed = whole(a, argv[++i]);
     else
       usage(("unknown flag " + a).c_str());
   }

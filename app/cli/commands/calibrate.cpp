@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "command.h"
@@ -40,6 +41,18 @@ int run(Args& args) {
     for (const auto& t : trials)
       if (t.detection_trial()) used.push_back(t);
   nlohmann::json report = {{"trials", used.size()}, {"source", trials_dir}};
+  // One fitting method for every score: nullopt when a conformal guarantee is impossible.
+  auto fit = [&](const std::vector<ScoredTrial>& s, const char* what) -> std::optional<double> {
+    if (alpha) {
+      auto q = conformal_threshold(s, *alpha);
+      if (!q)
+        std::cerr << "calibrate: too few failure trials for a guarantee at alpha = " << *alpha
+                  << " (" << what << "); every trial would have to be requested\n";
+      return q;
+    }
+    if (budget) return calibrate_budget(s, *budget).threshold;
+    return calibrate_cost(s, p).threshold;
+  };
   double th[2] = {-0.310, -0.487};
   for (int c = 0; c < 2; ++c) {
     std::vector<ScoredTrial> s;
@@ -49,19 +62,9 @@ int run(Args& args) {
     }
     if (s.empty()) throw UsageError(trials_dir + ": no trial reached t = 1 (no slope to calibrate)");
     const char* comp = c == 0 ? "position" : "rotation";
-    if (alpha) {
-      auto q = conformal_threshold(s, *alpha);
-      if (!q) {
-        std::cerr << "calibrate: too few failure trials for a guarantee at alpha = " << *alpha
-                  << " (" << comp << "); every trial would have to be requested\n";
-        return kExitFailed;
-      }
-      th[c] = *q;
-    } else if (budget) {
-      th[c] = calibrate_budget(s, *budget).threshold;
-    } else {
-      th[c] = calibrate_cost(s, p).threshold;
-    }
+    const auto fitted = fit(s, comp);
+    if (!fitted) return kExitFailed;
+    th[c] = *fitted;
     const Confusion cf = confusion_at(s, th[c]);
     const Metrics m = compute_metrics(cf);
     report[comp] = {{"threshold", th[c]}, {"tp", cf.tp}, {"fp", cf.fp}, {"fn", cf.fn}, {"tn", cf.tn},
@@ -85,19 +88,9 @@ int run(Args& args) {
       throw UsageError(trials_dir +
                        ": no trial left to the completion check has Var_p at its stopping step "
                        "(run the suite again with this version)");
-    if (alpha) {
-      auto q = conformal_threshold(s, *alpha);
-      if (!q) {
-        std::cerr << "calibrate: too few failure trials for a guarantee at alpha = " << *alpha
-                  << " (completion check); every trial would have to be requested\n";
-        return kExitFailed;
-      }
-      completion_th = *q;
-    } else if (budget) {
-      completion_th = calibrate_budget(s, *budget).threshold;
-    } else {
-      completion_th = calibrate_cost(s, p).threshold;
-    }
+    const auto fitted = fit(s, "completion check");
+    if (!fitted) return kExitFailed;
+    completion_th = *fitted;
     // A threshold below every score is a cut point, not a variance: keep it non-negative.
     completion_th = std::max(0.0, completion_th);
     const Confusion cf = confusion_at(s, completion_th);

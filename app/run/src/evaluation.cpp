@@ -130,14 +130,13 @@ std::string mc_group_name(const std::string& group, double rate) {
   return group + " (MC dropout " + std::to_string(static_cast<int>(rate * 100 + 0.5)) + "%)";
 }
 
-bool request_for(const TrialResult& r, const MetaPolicyConfig& meta) {
-  return request_step(r, meta).has_value();
-}
+// Whether the trial's request hands over where the loop stopped rather than at t = 1. A
+// hand-over at step 1 is the same state whichever check made it: the t = 1 run.
+bool handed_over_at_stop(const TrialResult& r) { return r.requested_at_step.value_or(1) != 1; }
 
 // The system outcome: the surgeon run's when requested, the policy alone's otherwise.
 void set_system_outcome(TrialResult& r) {
-  // A hand-over at step 1 is the same state whichever check made it: the t = 1 run.
-  const bool at_stop = r.requested_at_step.value_or(1) != 1;
+  const bool at_stop = handed_over_at_stop(r);
   const std::optional<bool>& ok = at_stop ? r.stop_surgeon_success : r.surgeon_success;
   const std::optional<double>& mm = at_stop ? r.stop_surgeon_distance_mm : r.surgeon_distance_mm;
   const bool surgeon = r.requested && ok;
@@ -148,8 +147,8 @@ void set_system_outcome(TrialResult& r) {
 // Whether the trial has the surgeon run its request needs (none needed when unrequested).
 bool has_surgeon_run(const TrialResult& r) {
   if (!r.requested) return true;
-  return r.requested_at_step.value_or(1) != 1 ? r.stop_surgeon_success.has_value()
-                                              : r.surgeon_success.has_value();
+  return handed_over_at_stop(r) ? r.stop_surgeon_success.has_value()
+                                : r.surgeon_success.has_value();
 }
 
 // A meta-policy that requests only where the loop stops (on its rule or at the step limit):
@@ -291,7 +290,7 @@ Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolic
   Confusion c;
   for (const auto& r : results) {
     if (!r.detection_trial()) continue;
-    const bool req = request_for(r, meta);
+    const bool req = request_step(r, meta).has_value();
     const bool needed = !r.alone_success;
     if (req && needed)
       ++c.tp;
@@ -593,7 +592,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     e["success"] = r.system_success;
     e["final_distance_mm"] = r.system_distance_mm;
     // The ground truth of the same outcome (the surgeon's run when it was requested).
-    const bool at_stop = r.requested_at_step.value_or(1) != 1;
+    const bool at_stop = handed_over_at_stop(r);
     const bool by_surgeon = r.requested && has_surgeon_run(r);
     e["final_node_distance_mm"] = opt(!by_surgeon ? r.alone_node_distance_mm
                                       : at_stop   ? r.stop_surgeon_node_distance_mm
@@ -780,7 +779,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           // the run) and every stopped trial where it stopped, so that a rescore with other
           // thresholds finds the run its requests need.
           const bool all = suite.system_runs == "all";
-          const bool at_stop = r.requested_at_step.value_or(1) != 1;
+          const bool at_stop = handed_over_at_stop(r);
           if ((r.requested && !at_stop) || all) {
             config::AppConfig sys_cfg = cfg;
             if (!r.requested || at_stop) sys_cfg.servo.meta.requests = RequestRule::kAlways;
