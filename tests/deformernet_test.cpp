@@ -480,6 +480,16 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   CHECK(validate_ensemble(vo).identity_note.empty());
   vo.data = write_toy_dataset(root / "other", 40, 5000u);
   CHECK_THROWS_WITH_AS(validate_ensemble(vo), doctest::Contains("held-out split"), ModelError);
+  // As a test set, other data is measured whole, and the manifest keeps the training's block.
+  vo.test_set = true;
+  vo.write = true;
+  const ValidateReport tr = validate_ensemble(vo);
+  CHECK(tr.validation.samples == 40);
+  CHECK(std::isfinite(tr.validation.ensemble_position_mm));
+  CHECK(tr.validation.trivial_position_mm != doctest::Approx(m5.validation.trivial_position_mm));
+  CHECK(read_manifest(o.out).validation.samples == 8);
+  vo.test_set = false;
+  vo.write = false;
 
   // A manifest from before the content identity (path, count, dataset.yaml CRC) is checked
   // by its count only, and the report says so; another count is refused.

@@ -1,4 +1,5 @@
-// tissueguard validate: re-measures an ensemble on its training's held-out split.
+// tissueguard validate: re-measures an ensemble on its training's held-out split, or on a
+// test set it never trained on.
 #ifdef HAVE_TG_POLICY
 #include <cstdio>
 #include <iostream>
@@ -18,7 +19,8 @@ int run(Args& args) {
   o.threads = static_cast<int>(args.get_int("threads", 0, {0, 256}));
   o.device = args.get_or("device", o.device);
   o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0, {0, 1000000000000L}));
-  o.write = !args.flag("dry-run");
+  o.test_set = args.flag("test");
+  o.write = !args.flag("dry-run") && !o.test_set;
   args.finish();
   if (const std::string why = policy::device_problem(o.device); !why.empty())
     throw UsageError("flag --device: " + why);
@@ -27,7 +29,8 @@ int run(Args& args) {
   if (!r.identity_note.empty())
     std::cerr << "tissueguard validate: note: " << r.identity_note << "\n";
   char buf[256];
-  std::printf("%ld held-out samples of %s\n", v.samples, o.data.c_str());
+  std::printf("%ld %s samples of %s\n", v.samples, o.test_set ? "test" : "held-out",
+              o.data.c_str());
   std::printf("| | translation error [mm] | rotation error [deg] |\n|---|---|---|\n");
   for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
     std::snprintf(buf, sizeof buf, "| member %zu | %.2f | %.2f |\n", m, r.val_position_mm[m],
@@ -53,13 +56,16 @@ int run(Args& args) {
 }
 
 const Registration reg{
-    "validate", "measure an ensemble on its training's held-out samples",
+    "validate", "measure an ensemble on its training's held-out samples or on a test set",
     "--data DIR --ensemble DIR [--seed S] [--threads T] [--device D] [--max-samples N]\n"
-    "       [--dry-run]\n\n"
+    "       [--dry-run] [--test]\n\n"
     "  --data DIR       the dataset the ensemble was trained on (its identity is checked)\n"
     "  --ensemble DIR   ensemble directory (manifest.yaml)\n"
     "  --seed S         the training's base seed (default 2022): it fixes the 5 % split\n"
     "  --dry-run        print only; without it the manifest's validation block is rewritten\n"
+    "  --test           DIR is a test set the ensemble never trained on (another datagen\n"
+    "                   seed or scenario): every sample is measured, nothing is checked\n"
+    "                   against the training and nothing is written\n"
     "  Prints per member, for the ensemble and for the zero-motion predictor the mean\n"
     "  translation error [mm] and rotation error [deg].",
     run};

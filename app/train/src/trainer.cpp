@@ -413,7 +413,7 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
   std::string identity;
   const std::vector<Example> ex = load_examples(t, identity);
   ValidateReport r;
-  if (identity != man.data_identity) {
+  if (!o.test_set && identity != man.data_identity) {
     // Ensembles trained before the content identity name their data by path, count and a
     // CRC of dataset.yaml, which a regenerated dataset never reproduces: for them only the
     // count can be checked, and the report says so.
@@ -431,21 +431,27 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
                       std::to_string(ex.size()) + ") was checked; this dataset is '" + identity +
                       "'";
   }
-  const Split split = split_examples(ex.size(), o.seed, o.validation_fraction);
+  std::vector<std::size_t> measured;
+  if (o.test_set) {
+    measured.resize(ex.size());
+    std::iota(measured.begin(), measured.end(), std::size_t{0});
+  } else {
+    measured = split_examples(ex.size(), o.seed, o.validation_fraction).val;
+  }
   std::vector<TensorMap> maps(man.members.size());
   std::vector<const TensorMap*> ptrs;
   for (std::size_t m = 0; m < man.members.size(); ++m) {
     ModelMetadata meta;
     read_member_file((fs::path(o.ensemble) / man.members[m].file).string(), meta, maps[m]);
-    if (m == 0 && meta.seed != o.seed)
+    if (m == 0 && !o.test_set && meta.seed != o.seed)
       throw ModelError(o.ensemble + ": member 0 was seeded " + std::to_string(meta.seed) +
                        ", not --seed " + std::to_string(o.seed) +
                        ": the held-out split would not be the training's");
     ptrs.push_back(&maps[m]);
   }
   const detail::StackedParams p = detail::stack_params(man.architecture, ptrs, dev);
-  const Validation v = validate(p, ex, split.val, 32, dev);
-  if (o.write) {
+  const Validation v = validate(p, ex, measured, 32, dev);
+  if (o.write && !o.test_set) {
     man.validation = v.whole;
     write_manifest(o.ensemble, man);
   }

@@ -100,6 +100,10 @@ struct ValidateOptions {
   int threads{0};
   std::string device{"cpu"};
   bool write{true};  ///< store the result as the manifest's `validation` block
+  /// `data` is a test set the ensemble never trained on (another seed or scenario): every
+  /// sample is measured, the data's identity and the seed are not checked, and nothing is
+  /// written (the manifest's block stays the training's own held-out figures).
+  bool test_set{false};
 };
 
 struct ValidateReport {
@@ -111,7 +115,8 @@ struct ValidateReport {
 };
 
 /// Re-measures an ensemble on the held-out split its training used (same data, same seed:
-/// the same samples), with the ensemble aggregate and the trivial predictor beside it.
+/// the same samples), or on every sample of a test set (`test_set`), with the ensemble
+/// aggregate and the trivial predictor beside it.
 /// Throws FormatError / ModelError.
 ValidateReport validate_ensemble(const ValidateOptions& o);
 
