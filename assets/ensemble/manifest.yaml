@@ -16,44 +16,44 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 30000 samples of 256 points, content crc32 3d022baa
-created: 2026-12-21T20:43:08Z
+data_identity: 40000 samples of 256 points, content crc32 08f9f55c
+created: 2026-12-21T23:39:23Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 334933134
-    val_position_mm: 2.2717384007771808
-    val_rotation_deg: 3.9214356827971515
+    crc32: 3817212631
+    val_position_mm: 1.7854849920272826
+    val_rotation_deg: 3.9025343545962716
   - file: member-1.tgm
     seed: 2023
-    crc32: 1333267029
-    val_position_mm: 2.0876710764567057
-    val_rotation_deg: 3.9147940888105
+    crc32: 81637423
+    val_position_mm: 1.7052371311187744
+    val_rotation_deg: 3.9029196916711282
   - file: member-2.tgm
     seed: 2024
-    crc32: 504791878
-    val_position_mm: 2.1961991043090818
-    val_rotation_deg: 3.9149234298260853
+    crc32: 3527190435
+    val_position_mm: 1.7506787071228027
+    val_rotation_deg: 3.9022288948762114
   - file: member-3.tgm
     seed: 2025
-    crc32: 139710636
-    val_position_mm: 2.2680766042073568
-    val_rotation_deg: 3.9182722852365179
+    crc32: 2926672924
+    val_position_mm: 1.8555831985473632
+    val_rotation_deg: 3.9024168992482111
   - file: member-4.tgm
     seed: 2026
-    crc32: 1946711657
-    val_position_mm: 2.1440486043294271
-    val_rotation_deg: 3.9135153271337129
+    crc32: 948178609
+    val_position_mm: 1.7423710575103759
+    val_rotation_deg: 3.9033343302575267
 validation:
-  samples: 1500
-  ensemble_position_mm: 1.918508076985677
-  ensemble_rotation_deg: 3.9136396280924477
-  trivial_position_mm: 17.657781555175781
-  trivial_rotation_deg: 3.9203155161539716
+  samples: 2000
+  ensemble_position_mm: 1.5349338383674622
+  ensemble_rotation_deg: 3.9020360813140869
+  trivial_position_mm: 13.926677604675293
+  trivial_rotation_deg: 3.9061258201599123
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.38113556074307248, ensemble_rotation_deg: 0.32340736045556912, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.2471639840648725, ensemble_rotation_deg: 3.4067399844718285, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 1.8893677630385415, ensemble_rotation_deg: 3.0113465216316162, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 2.1386658445311091, ensemble_rotation_deg: 4.1138803609646857, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 3.5304647605534236, ensemble_rotation_deg: 8.3268001450428581, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 714, ensemble_position_mm: 0.39931264723173709, ensemble_rotation_deg: 1.9019457506908088, trivial_position_mm: 0.13218731342368767, trivial_rotation_deg: 1.9028166520411895}
+    - {lo: 1, hi: 3, samples: 147, ensemble_position_mm: 1.1909847484559428, ensemble_rotation_deg: 5.6444187890104693, trivial_position_mm: 1.7738785735603904, trivial_rotation_deg: 5.6463357394649867}
+    - {lo: 3, hi: 10, samples: 421, ensemble_position_mm: 1.7480717816007392, ensemble_rotation_deg: 3.0597794055938721, trivial_position_mm: 6.5233412400560535, trivial_rotation_deg: 3.0586951737803121}
+    - {lo: 10, hi: 30, samples: 335, ensemble_position_mm: 1.963498520673211, ensemble_rotation_deg: 4.0357811635777132, trivial_position_mm: 16.511808073698585, trivial_rotation_deg: 4.0404426928109194}
+    - {lo: 30, hi: .inf, samples: 383, ensemble_position_mm: 3.1748654183301852, ensemble_rotation_deg: 7.7707556440803778, trivial_position_mm: 50.183892357131519, trivial_rotation_deg: 7.7868674386963832}

@@ -13,8 +13,8 @@ mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups
 mc_dropout_models: [../../assets/mc_dropout/p25, ../../assets/mc_dropout/p50, ../../assets/mc_dropout/p75]   # one network trained with each rate
 mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
 groups:
-  - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 15, first_seed: 1001, calibration: true}
-  - {name: calibration-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 15, first_seed: 1101, calibration: true}
+  - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 30, first_seed: 1001, calibration: true}
+  - {name: calibration-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 30, first_seed: 1101, calibration: true}
   - {name: in-distribution, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
   - {name: oracle, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, policy: oracle}   # the world's bound on the same trials (no network)
   - {name: ood-grasp, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 5, first_seed: 3001}
