@@ -41,12 +41,15 @@ constexpr const char* kCurveFile = "learning-curve.png";
 
 #ifdef HAVE_TG_RENDER
 // The run's learning curves: held-out translation error by epoch (mean member, ensemble,
-// the ensemble near the goal) beside the zero-motion predictor, and the training loss.
+// the ensemble near the goal) beside the zero-motion predictor, and the training loss. The
+// zero-motion error is drawn per epoch: a resume on other data changes the held-out samples.
 void write_learning_curve(const std::vector<train::EpochRecord>& h, const std::string& path) {
   render::Panel err{"held-out translation error", "epoch", "mm", {}, {}, {}, {}, {}, {}};
   render::Series member{"mean member", {}, {}, {0.1, 0.3, 0.8}};
   render::Series ensemble{"ensemble", {}, {}, {0.0, 0.55, 0.25}};
   render::Series near{"ensemble, true translation < 1 mm", {}, {}, {0.85, 0.45, 0.0}};
+  render::Series trivial{"zero motion", {}, {}, {0.85, 0.1, 0.1}};
+  trivial.dashed = true;
   render::Panel loss{"training loss", "epoch", "loss", {}, {}, {}, {}, {}, {}};
   render::Series train_loss{"mean over members", {}, {}, {0.3, 0.3, 0.3}};
   for (const auto& r : h) {
@@ -54,11 +57,11 @@ void write_learning_curve(const std::vector<train::EpochRecord>& h, const std::s
     member.x.push_back(x), member.y.push_back(r.val_position_mm);
     ensemble.x.push_back(x), ensemble.y.push_back(r.ensemble_position_mm);
     near.x.push_back(x), near.y.push_back(r.near_goal_position_mm);
+    trivial.x.push_back(x), trivial.y.push_back(r.trivial_position_mm);
     train_loss.x.push_back(x), train_loss.y.push_back(r.train_loss);
   }
   for (auto* s : {&member, &ensemble, &near, &train_loss}) s->markers = true;
-  err.series = {member, ensemble, near};
-  err.hlines.push_back({h.back().trivial_position_mm, "zero motion", {0.85, 0.1, 0.1}, true});
+  err.series = {member, ensemble, near, trivial};
   loss.series = {train_loss};
   loss.legend = false;
   render::Figure f{"training history", 2, {err, loss}};
