@@ -92,7 +92,7 @@ struct TrainReport {
 };
 
 struct ValidateOptions {
-  std::string data;      ///< the dataset the ensemble was trained on
+  std::string data;      ///< the dataset the ensemble was trained on, or a test set (test_set)
   std::string ensemble;  ///< ensemble directory (manifest.yaml)
   long seed{2022};       ///< the training base seed: it fixes the 95/5 split
   double validation_fraction{Hyperparameters{}.validation_fraction};  ///< the training's
