@@ -2,6 +2,7 @@
 #include "tissueguard/hw/sim/datagen.h"
 
 #include <doctest/doctest.h>
+#include <yaml-cpp/yaml.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -275,5 +276,59 @@ TEST_CASE("shards of different scenarios join one dataset and every scenario id 
   while (r.next(s)) ids.insert(s.scenario_id);
   CHECK(ids == std::set<std::uint32_t>{static_cast<std::uint32_t>(scenario().id),
                                        static_cast<std::uint32_t>(other.id)});
+  CHECK(identity.find("scenario_pairs") == std::string::npos);  // both shards pair alike
+  fs::remove_all(d);
+}
+
+TEST_CASE("a family that joins with its own pairing is recorded under its id, and kept to it") {
+  hw::SimSettings sim;
+  DatagenOptions o;
+  o.count = 8;
+  o.seed = 2;
+  o.shards = 2;
+  o.generator = small();
+  const fs::path d = fresh("pairing");
+  o.out_dir = d.string();
+  o.shard = 0;
+  o.scenario_arg = "default";
+  run_datagen(scenario(), sim, o);
+  // The turn family without excursions: pure turns, backward and zero pairs kept.
+  const auto turn =
+      config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/train_turn_near.yaml");
+  DatagenOptions t = o;
+  t.shard = 1;
+  t.scenario_arg = "train_turn_near";
+  t.generator.excursions = 0;
+  run_datagen(turn, sim, t);
+  const YAML::Node y = YAML::LoadFile((d / "dataset.yaml").string());
+  CHECK(y["pairs"]["excursions"].as<int>() == 4);
+  const YAML::Node own = y["scenario_pairs"][std::to_string(turn.id)];
+  REQUIRE(own.IsMap());
+  CHECK(own["excursions"].as<int>() == 0);
+  CHECK(own["backward"].as<bool>());
+  CHECK(!y["scenario_pairs"][std::to_string(scenario().id)]);
+  // The same family again with the dataset's pairing is refused, naming the scenario.
+  DatagenOptions again = t;
+  again.count = 16;
+  again.generator.excursions = 4;
+  std::string why;
+  try {
+    run_datagen(turn, sim, again);
+  } catch (const Error& e) {
+    why = e.what();
+  }
+  CHECK(why.find("scenario train_turn_near was made with the pairing {excursions: 0") !=
+        std::string::npos);
+  // A shard of the first family with the turn family's pairing is refused too.
+  DatagenOptions first = o;
+  first.count = 16;
+  first.generator.excursions = 0;
+  why.clear();
+  try {
+    run_datagen(scenario(), sim, first);
+  } catch (const Error& e) {
+    why = e.what();
+  }
+  CHECK(why.find("scenario default was made with the pairing {excursions: 4") != std::string::npos);
   fs::remove_all(d);
 }

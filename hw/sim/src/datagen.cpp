@@ -113,6 +113,43 @@ std::size_t records_of_sharding(const fs::path& dir, int shards) {
   return n;
 }
 
+// How a group's states are paired into samples (dataset.yaml's `pairs`).
+YAML::Node pairing_node(const GeneratorOptions& g) {
+  YAML::Node n(YAML::NodeType::Map);
+  n["excursions"] = g.excursions;
+  n["excursion_translation_m"] = g.excursion_translation_m;
+  n["excursion_rotation_rad"] = g.excursion_rotation_rad;
+  n["backward"] = g.backward_pairs;
+  n["zero_target"] = g.zero_pairs;
+  return n;
+}
+
+// One line that compares, read back as values (the file's text of a number may differ).
+std::string pairing_text(int excursions, double translation_m, double rotation_rad, bool backward,
+                         bool zero_target) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf,
+                "{excursions: %d, excursion_translation_m: %g, excursion_rotation_rad: %g, "
+                "backward: %s, zero_target: %s}",
+                excursions, translation_m, rotation_rad, backward ? "true" : "false",
+                zero_target ? "true" : "false");
+  return buf;
+}
+std::string pairing_text(const GeneratorOptions& g) {
+  return pairing_text(g.excursions, g.excursion_translation_m, g.excursion_rotation_rad,
+                      g.backward_pairs, g.zero_pairs);
+}
+std::string pairing_text(const YAML::Node& n) {
+  if (!n || !n.IsMap()) return "(none)";
+  try {
+    return pairing_text(n["excursions"].as<int>(), n["excursion_translation_m"].as<double>(),
+                        n["excursion_rotation_rad"].as<double>(), n["backward"].as<bool>(),
+                        n["zero_target"].as<bool>());
+  } catch (const YAML::Exception&) {
+    return "(unreadable)";
+  }
+}
+
 // dataset.yaml is the identity every shard of the directory shares: a run that disagrees
 // with it (another sharding, seed, point count, or a --count below what the shards already
 // hold) is refused, naming the conflict, before anything is written. A run of another
@@ -177,11 +214,25 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
     if (y["scenario_ids"] && y["scenario_ids"].IsSequence())
       for (const auto& n : y["scenario_ids"])
         known = known || (n.IsScalar() && n.Scalar() == std::to_string(sc.id));
+    // The pairing is the dataset's (`pairs`) unless a scenario joined with its own, which
+    // scenario_pairs then records under its id: one family may hold pure turns, another
+    // the default excursions, and the record says which.
+    const std::string id = std::to_string(sc.id);
+    const YAML::Node& cy = y;  // lookups through a const node add no keys
+    const YAML::Node own =
+        cy["scenario_pairs"] && cy["scenario_pairs"][id] ? cy["scenario_pairs"][id] : cy["pairs"];
+    const std::string want_pairs = pairing_text(opt.generator);
+    if (known && pairing_text(own) != "(none)" && pairing_text(own) != want_pairs)
+      throw ConfigError(path.string() + ": scenario " + sc.name + " was made with the pairing " +
+                        pairing_text(own) + ", this run has " + want_pairs + " (--shard " +
+                        std::to_string(opt.shard) + "/" + std::to_string(opt.shards) +
+                        "); use another --out or the dataset's flags");
     if (!known) {
       if (!y["scenario_ids"]) y["scenario_ids"] = YAML::Node(YAML::NodeType::Sequence);
       y["scenario_ids"].push_back(sc.id);
       y["scenarios"].push_back(sc.name);
       y["scenario_ids"].SetStyle(YAML::EmitterStyle::Flow);
+      if (pairing_text(cy["pairs"]) != want_pairs) y["scenario_pairs"][id] = pairing_node(opt.generator);
       changed = true;
     }
     if (changed) {
@@ -207,13 +258,7 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
   e << YAML::Key << "channels" << YAML::Value << channels;
   e << YAML::Key << "record_every" << YAML::Value << opt.generator.record_every;
   e << YAML::Key << "groups_per_instance" << YAML::Value << opt.generator.groups_per_instance;
-  e << YAML::Key << "pairs" << YAML::Value << YAML::BeginMap;
-  e << YAML::Key << "excursions" << YAML::Value << opt.generator.excursions;
-  e << YAML::Key << "excursion_translation_m" << YAML::Value << opt.generator.excursion_translation_m;
-  e << YAML::Key << "excursion_rotation_rad" << YAML::Value << opt.generator.excursion_rotation_rad;
-  e << YAML::Key << "backward" << YAML::Value << opt.generator.backward_pairs;
-  e << YAML::Key << "zero_target" << YAML::Value << opt.generator.zero_pairs;
-  e << YAML::EndMap;
+  e << YAML::Key << "pairs" << YAML::Value << pairing_node(opt.generator);
   e << YAML::Key << "units" << YAML::Value << "positions and translations in metres; rotation matrices";
   e << YAML::Key << "generator" << YAML::Value << "tissueguard 0.1.0 datagen";
   e << YAML::Key << "created" << YAML::Value << utc_now();
