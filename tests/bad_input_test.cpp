@@ -559,6 +559,14 @@ std::vector<Case> cases() {
                "eval --suite {D}/suite.yaml --out {D}/run",
                2,
                {"suite.yaml:2", "duplicate key"}});
+  c.push_back({"a suite target for a group it does not have is refused",
+               {{"suite.yaml", "name: a\ngroups:\n  - {name: g, scenario: " TG_SOURCE_DIR
+                               "/config/scenarios/default.yaml}\n"
+                               "targets: {alone_group: h, alone_success: 0.85}\n"}},
+               nullptr,
+               "eval --suite {D}/suite.yaml --out {D}/run",
+               2,
+               {"suite.yaml", "alone_group", "no group named h"}});
   c.push_back({"an empty thresholds file is refused",
                {{"th.yaml", "\n"},
                 {"config.yaml", "servo:\n  meta_policy:\n    thresholds_file: {D}/th.yaml\n"},

@@ -37,7 +37,9 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(kRoot + "/suite.yaml")
       << "name: tiny\nconfig: " << config << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
-      << "mc_groups: [in-distribution]\ngroups:\n"
+      << "mc_groups: [in-distribution]\n"
+      << "targets: {system_success: 0.95, autonomy: 0.6, auroc_u1: 0.8, alone_group: in-distribution, "
+         "alone_success: 0.85}\ngroups:\n"
       << "  - {name: calibration-in, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 11, calibration: true}\n"
       << "  - {name: in-distribution, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 21}\n"
       << "  - {name: ood-grasp, scenario: " << src << "/config/scenarios/suboptimal_grasp.yaml, trials: 1, first_seed: 31}\n";
@@ -94,6 +96,11 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   std::string results((std::istreambuf_iterator<char>(page)), {});
   CHECK(results.find("## Table I") != std::string::npos);
   CHECK(results.find("| in-distribution | Positional |") != std::string::npos);
+  // The suite's targets stand beside the paper's goals and the measured figures.
+  CHECK(s["targets"]["system_success"] == 0.95);
+  CHECK(results.find("| autonomy, TN / (TN + FP) | ≥ 0.85 | ≥ 0.60 | ") != std::string::npos);
+  CHECK(results.find("| policy alone, in-distribution | 1.00 (20 of 20) | ≥ 0.85 | ") != std::string::npos);
+  CHECK(results.find("| ≥ 0.80 and above raw | ") != std::string::npos);
   CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
   CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
 }

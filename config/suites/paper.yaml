@@ -12,6 +12,12 @@ system_runs: all                 # surgeon run for every trial, so `eval --resco
 mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups [-]
 mc_dropout_models: [../../assets/mc_dropout/p25, ../../assets/mc_dropout/p50, ../../assets/mc_dropout/p75]   # one network trained with each rate
 mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
+targets:                         # what the held-out results are held to; the report shows them beside the paper's goals
+  system_success: 0.95           # measured system success, with the simulated surgeon [-]
+  autonomy: 0.6                  # TN / (TN + FP) [-]
+  auroc_u1: 0.8                  # AUROC of u(1), position, and above the raw variance's [-]
+  alone_group: in-distribution   # the group whose policy-alone success is held to alone_success
+  alone_success: 0.85            # [-]
 groups:
   - {name: calibration-in, scenario: ../scenarios/default.yaml, trials: 30, first_seed: 1001, calibration: true}
   - {name: calibration-ood, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 30, first_seed: 1101, calibration: true}

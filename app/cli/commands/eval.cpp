@@ -76,21 +76,38 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
       md << " " << num(m["rate"], "%.2f") << " → `" << m.value("model", "") << "`;";
     md << "\n";
   }
-  md << "\n## Held-out trials against the goals\n\n| measure | goal | measured |\n|---|---|---|\n";
-  md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | ≥ 0.975 | "
+  // The paper's goals beside the suite's own targets (suite `targets:`; "–" where it has none).
+  const json targets = s.value("targets", json::object());
+  auto target = [&targets](const char* key) {
+    return targets.contains(key) ? "≥ " + num(targets[key], "%.2f") : std::string("–");
+  };
+  md << "\n## Held-out trials against the goals\n\nThe paper's goals, the suite's targets (`targets:` in "
+        "the suite file) and what was measured.\n\n"
+        "| measure | the paper's | target | measured |\n|---|---|---|---|\n";
+  md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | ≥ 0.975 | – | "
      << num(conf["system_success"]) << " |\n";
   md << "| system success, measured (the simulated surgeon's own outcome on requests) | – | "
-     << num(s.value("measured_system_success", json())) << " |\n";
-  md << "| autonomy, TN / (TN + FP) | ≥ 0.85 | " << num(conf["autonomy"]) << " |\n";
-  md << "| policy alone (baseline success) | – | " << num(conf["baseline_success"]) << " |\n";
+     << target("system_success") << " | " << num(s.value("measured_system_success", json())) << " |\n";
+  md << "| autonomy, TN / (TN + FP) | ≥ 0.85 | " << target("autonomy") << " | " << num(conf["autonomy"])
+     << " |\n";
+  md << "| policy alone (baseline success) | – | – | " << num(conf["baseline_success"]) << " |\n";
+  if (targets.contains("alone_group") && s.contains("alone_success_by_group"))
+    for (const auto& g : s["alone_success_by_group"])
+      if (g.value("group", "") == targets["alone_group"].get<std::string>() &&
+          g.value("kind", "") == "ensemble")
+        md << "| policy alone, " << g.value("group", "") << " | 1.00 (20 of 20) | " << target("alone_success")
+           << " | " << num(g.value("alone_success_rate", json())) << " (" << g.value("alone_successes", 0)
+           << " of " << g.value("trials", 0) << "; " << g.value("converged_before_step_limit", 0)
+           << " stopped by the rule) |\n";
   for (const char* comp : {"position", "rotation"})
     if (auroc.contains(comp))
       md << "| AUROC of u(1), " << comp << " (raw Var(0) beside it) | ≥ 0.85 and above raw | "
-         << num(auroc[comp].value("slope_u1", json())) << " (raw " << num(auroc[comp].value("raw_var0", json()))
-         << ") |\n";
+         << (std::string(comp) == "position" ? target("auroc_u1") + " and above raw" : std::string("–"))
+         << " | " << num(auroc[comp].value("slope_u1", json())) << " (raw "
+         << num(auroc[comp].value("raw_var0", json())) << ") |\n";
   if (auroc.contains("position") && auroc["position"].contains("var_final"))
     md << "| AUROC of Var_p at the stopping step (the completion check's score; trials stopped "
-          "by the rule) | – | "
+          "by the rule) | – | – | "
        << num(auroc["position"]["var_final"]) << " |\n";
   md << "\nConfusion (configured mode): TP " << conf.value("tp", 0) << ", FN " << conf.value("fn", 0) << ", FP "
      << conf.value("fp", 0) << ", TN " << conf.value("tn", 0) << "; accuracy " << num(conf["accuracy"]) << ", FPR "

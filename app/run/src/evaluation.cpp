@@ -267,6 +267,21 @@ Suite load_suite(const std::string& path) {
     suite.groups.push_back(grp);
   }
   if (suite.groups.empty()) s.fail("groups", "a suite needs at least one group");
+  {
+    auto t = s.child("targets");
+    t.field("system_success", suite.targets.system_success, {0.0, 1.0});
+    t.field("autonomy", suite.targets.autonomy, {0.0, 1.0});
+    t.field("auroc_u1", suite.targets.auroc_u1, {0.0, 1.0});
+    t.field("alone_group", suite.targets.alone_group);
+    t.field("alone_success", suite.targets.alone_success, {0.0, 1.0});
+    t.finish();
+    const auto& g = suite.groups;
+    if (!suite.targets.alone_group.empty() &&
+        std::none_of(g.begin(), g.end(), [&](const SuiteGroup& x) { return x.name == suite.targets.alone_group; }))
+      t.fail("alone_group", "no group named " + suite.targets.alone_group);
+    if (suite.targets.alone_group.empty() != (suite.targets.alone_success < 0))
+      t.fail("alone_success", "alone_group and alone_success go together");
+  }
   s.finish();
   if (!suite.config.empty()) suite.config = beside(path, suite.config);
   if (!suite.thresholds.empty()) suite.thresholds = beside(path, suite.thresholds);
@@ -480,6 +495,7 @@ struct RunInfo {
   std::vector<std::string> groups;  ///< in suite order
   json mc_dropout_models = json::array();
   json group_info = json::object();  ///< group name -> policy and oracle noise
+  json targets = json::object();     ///< the suite's targets (SuiteTargets; absent ones left out)
   double success_chamfer_mm{0};
 };
 
@@ -644,6 +660,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   summary["alone_success_by_group"] = by_group;
   summary["floor"] = floor_stats(results);
   summary["mc_dropout_models"] = info.mc_dropout_models;
+  summary["targets"] = info.targets;
   write_figures(main_results, info.meta, out_dir, summary);
   io::write_file((fs::path(out_dir) / "table.md").string(), md);
   io::write_file((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
@@ -668,6 +685,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   config::apply_thresholds_file(thresholds_file, info.meta);
   if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
   if (old.contains("group_info")) info.group_info = old["group_info"];
+  if (old.contains("targets")) info.targets = old["targets"];
   if (old.contains("groups"))
     for (const auto& g : old["groups"]) info.groups.push_back(g.get<std::string>());
   for (const auto& r : results)
@@ -825,6 +843,13 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   info.suite_file = suite.file;
   info.thresholds_file = suite.thresholds;
   info.meta = base.servo.meta;
+  const SuiteTargets& tg = suite.targets;
+  for (const auto& [key, v] : {std::pair<const char*, double>{"system_success", tg.system_success},
+                               {"autonomy", tg.autonomy},
+                               {"auroc_u1", tg.auroc_u1},
+                               {"alone_success", tg.alone_success}})
+    if (v >= 0) info.targets[key] = v;
+  if (!tg.alone_group.empty()) info.targets["alone_group"] = tg.alone_group;
   for (const auto& g : suite.groups) {
     info.groups.push_back(g.name);
     info.group_info[g.name] = {

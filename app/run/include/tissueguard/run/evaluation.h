@@ -27,6 +27,16 @@ struct SuiteGroup {
   bool oracle_translation_only{false};    ///< oracle: never rotate
 };
 
+/// What a suite's held-out results are held to (the report shows them beside the paper's
+/// goals); a negative value: no target.
+struct SuiteTargets {
+  double system_success{-1};  ///< measured system success, with the simulated surgeon [-]
+  double autonomy{-1};        ///< TN / (TN + FP) [-]
+  double auroc_u1{-1};        ///< AUROC of u(1), position [-]
+  std::string alone_group;    ///< the group whose policy-alone success is held to alone_success
+  double alone_success{-1};   ///< [-]
+};
+
 struct Suite {
   std::string file;
   std::string name;
@@ -42,6 +52,7 @@ struct Suite {
   std::vector<std::string> mc_dropout_models;
   std::vector<std::string> mc_groups;
   int workers{0};  ///< parallel trials, 0 = all cores
+  SuiteTargets targets;
 };
 
 Suite load_suite(const std::string& path);
