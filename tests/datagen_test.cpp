@@ -40,6 +40,19 @@ fs::path fresh(const std::string& n) {
   fs::remove_all(d);
   return d;
 }
+// Shard 0 of 2 of the default scenario, 8 samples in all, written into d.
+DatagenOptions first_of_two_shards(const fs::path& d, const hw::SimSettings& sim) {
+  DatagenOptions o;
+  o.count = 8;
+  o.seed = 2;
+  o.shards = 2;
+  o.generator = small();
+  o.out_dir = d.string();
+  o.shard = 0;
+  o.scenario_arg = "default";
+  run_datagen(scenario(), sim, o);
+  return o;
+}
 }  // namespace
 
 TEST_CASE("the same seed gives bit-identical samples; another seed gives others") {
@@ -253,21 +266,14 @@ TEST_CASE("a run that disagrees with the directory's dataset.yaml is refused nam
 
 TEST_CASE("shards of different scenarios join one dataset and every scenario id is declared") {
   hw::SimSettings sim;
-  DatagenOptions o;
-  o.count = 8;
-  o.seed = 2;
-  o.shards = 2;
-  o.generator = small();
   const fs::path d = fresh("families");
-  o.out_dir = d.string();
-  o.shard = 0;
-  o.scenario_arg = "default";
-  run_datagen(scenario(), sim, o);
-  o.shard = 1;
-  o.scenario_arg = "train_10kpa";
+  const DatagenOptions o = first_of_two_shards(d, sim);
+  DatagenOptions x = o;
+  x.shard = 1;
+  x.scenario_arg = "train_10kpa";
   const auto other =
       config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/train_10kpa.yaml");
-  run_datagen(other, sim, o);
+  run_datagen(other, sim, x);
   const std::string identity = bytes(d / "dataset.yaml");
   CHECK(identity.find("scenario_ids: [" + std::to_string(other.id) + "]") != std::string::npos);
   io::DatasetReader r(d.string(), nullptr);
@@ -282,16 +288,8 @@ TEST_CASE("shards of different scenarios join one dataset and every scenario id 
 
 TEST_CASE("a family that joins with its own pairing is recorded under its id, and kept to it") {
   hw::SimSettings sim;
-  DatagenOptions o;
-  o.count = 8;
-  o.seed = 2;
-  o.shards = 2;
-  o.generator = small();
   const fs::path d = fresh("pairing");
-  o.out_dir = d.string();
-  o.shard = 0;
-  o.scenario_arg = "default";
-  run_datagen(scenario(), sim, o);
+  const DatagenOptions o = first_of_two_shards(d, sim);
   // The turn family without excursions: pure turns, backward and zero pairs kept.
   const auto turn =
       config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/train_turn_near.yaml");
