@@ -16,44 +16,44 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 08f9f55c
-created: 2026-12-21T23:39:23Z
+data_identity: 40000 samples of 256 points, content crc32 ddf39ebf
+created: 2026-12-22T01:57:39Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 3817212631
-    val_position_mm: 1.7854849920272826
-    val_rotation_deg: 3.9025343545962716
+    crc32: 2712050232
+    val_position_mm: 1.5876732654571533
+    val_rotation_deg: 4.5737691940338507
   - file: member-1.tgm
     seed: 2023
-    crc32: 81637423
-    val_position_mm: 1.7052371311187744
-    val_rotation_deg: 3.9029196916711282
+    crc32: 1903653839
+    val_position_mm: 1.558537712097168
+    val_rotation_deg: 4.704593008396154
   - file: member-2.tgm
     seed: 2024
-    crc32: 3527190435
-    val_position_mm: 1.7506787071228027
-    val_rotation_deg: 3.9022288948762114
+    crc32: 3134375491
+    val_position_mm: 1.5379300737380981
+    val_rotation_deg: 4.8240654308484947
   - file: member-3.tgm
     seed: 2025
-    crc32: 2926672924
-    val_position_mm: 1.8555831985473632
-    val_rotation_deg: 3.9024168992482111
+    crc32: 1240450008
+    val_position_mm: 1.6362252578735352
+    val_rotation_deg: 4.7976945998027354
   - file: member-4.tgm
     seed: 2026
-    crc32: 948178609
-    val_position_mm: 1.7423710575103759
-    val_rotation_deg: 3.9033343302575267
+    crc32: 2874015350
+    val_position_mm: 1.53592436504364
+    val_rotation_deg: 4.7805350284660015
 validation:
   samples: 2000
-  ensemble_position_mm: 1.5349338383674622
-  ensemble_rotation_deg: 3.9020360813140869
-  trivial_position_mm: 13.926677604675293
-  trivial_rotation_deg: 3.9061258201599123
+  ensemble_position_mm: 1.357977686882019
+  ensemble_rotation_deg: 4.6978063602447513
+  trivial_position_mm: 10.927024475097657
+  trivial_rotation_deg: 4.8599940872192384
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 714, ensemble_position_mm: 0.39931264723173709, ensemble_rotation_deg: 1.9019457506908088, trivial_position_mm: 0.13218731342368767, trivial_rotation_deg: 1.9028166520411895}
-    - {lo: 1, hi: 3, samples: 147, ensemble_position_mm: 1.1909847484559428, ensemble_rotation_deg: 5.6444187890104693, trivial_position_mm: 1.7738785735603904, trivial_rotation_deg: 5.6463357394649867}
-    - {lo: 3, hi: 10, samples: 421, ensemble_position_mm: 1.7480717816007392, ensemble_rotation_deg: 3.0597794055938721, trivial_position_mm: 6.5233412400560535, trivial_rotation_deg: 3.0586951737803121}
-    - {lo: 10, hi: 30, samples: 335, ensemble_position_mm: 1.963498520673211, ensemble_rotation_deg: 4.0357811635777132, trivial_position_mm: 16.511808073698585, trivial_rotation_deg: 4.0404426928109194}
-    - {lo: 30, hi: .inf, samples: 383, ensemble_position_mm: 3.1748654183301852, ensemble_rotation_deg: 7.7707556440803778, trivial_position_mm: 50.183892357131519, trivial_rotation_deg: 7.7868674386963832}
+    - {lo: 0, hi: 1, samples: 844, ensemble_position_mm: 0.40230396106812699, ensemble_rotation_deg: 2.4307015013850131, trivial_position_mm: 0.18538700400573593, trivial_rotation_deg: 2.5978694629383172}
+    - {lo: 1, hi: 3, samples: 223, ensemble_position_mm: 1.1879886116314629, ensemble_rotation_deg: 6.9409154292713904, trivial_position_mm: 1.7924642252815144, trivial_rotation_deg: 7.3659074504279234}
+    - {lo: 3, hi: 10, samples: 378, ensemble_position_mm: 1.8006562874627807, ensemble_rotation_deg: 6.1468573736529502, trivial_position_mm: 5.6577699852998924, trivial_rotation_deg: 6.3523938173142378}
+    - {lo: 10, hi: 30, samples: 253, ensemble_position_mm: 1.8857619016773617, ensemble_rotation_deg: 4.0869458177579725, trivial_position_mm: 16.374775479433566, trivial_rotation_deg: 4.0674261186316079}
+    - {lo: 30, hi: .inf, samples: 302, ensemble_position_mm: 3.1580911678391574, ensemble_rotation_deg: 8.0753877269511189, trivial_position_mm: 49.723204461154559, trivial_rotation_deg: 8.1275673285126686}
