@@ -16,44 +16,44 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 ddf39ebf
-created: 2026-12-22T01:57:39Z
+data_identity: 40000 samples of 256 points, content crc32 5807840d
+created: 2026-12-22T02:53:49Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 2712050232
-    val_position_mm: 1.5876732654571533
-    val_rotation_deg: 4.5737691940338507
+    crc32: 747841879
+    val_position_mm: 1.6495070610046387
+    val_rotation_deg: 4.5665908462161777
   - file: member-1.tgm
     seed: 2023
-    crc32: 1903653839
-    val_position_mm: 1.558537712097168
-    val_rotation_deg: 4.704593008396154
+    crc32: 667848215
+    val_position_mm: 1.6074725103378296
+    val_rotation_deg: 4.5384049231343395
   - file: member-2.tgm
     seed: 2024
-    crc32: 3134375491
-    val_position_mm: 1.5379300737380981
-    val_rotation_deg: 4.8240654308484947
+    crc32: 1559364746
+    val_position_mm: 1.6885586576461793
+    val_rotation_deg: 4.7348572658348749
   - file: member-3.tgm
     seed: 2025
-    crc32: 1240450008
-    val_position_mm: 1.6362252578735352
-    val_rotation_deg: 4.7976945998027354
+    crc32: 1616243989
+    val_position_mm: 1.8590506763458252
+    val_rotation_deg: 4.3269246547879705
   - file: member-4.tgm
     seed: 2026
-    crc32: 2874015350
-    val_position_mm: 1.53592436504364
-    val_rotation_deg: 4.7805350284660015
+    crc32: 2964315445
+    val_position_mm: 1.6131323652267455
+    val_rotation_deg: 4.6225925336928793
 validation:
   samples: 2000
-  ensemble_position_mm: 1.357977686882019
-  ensemble_rotation_deg: 4.6978063602447513
-  trivial_position_mm: 10.927024475097657
-  trivial_rotation_deg: 4.8599940872192384
+  ensemble_position_mm: 1.4244084739685059
+  ensemble_rotation_deg: 4.4552783775329594
+  trivial_position_mm: 11.727449821472169
+  trivial_rotation_deg: 5.015213954925537
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 844, ensemble_position_mm: 0.40230396106812699, ensemble_rotation_deg: 2.4307015013850131, trivial_position_mm: 0.18538700400573593, trivial_rotation_deg: 2.5978694629383172}
-    - {lo: 1, hi: 3, samples: 223, ensemble_position_mm: 1.1879886116314629, ensemble_rotation_deg: 6.9409154292713904, trivial_position_mm: 1.7924642252815144, trivial_rotation_deg: 7.3659074504279234}
-    - {lo: 3, hi: 10, samples: 378, ensemble_position_mm: 1.8006562874627807, ensemble_rotation_deg: 6.1468573736529502, trivial_position_mm: 5.6577699852998924, trivial_rotation_deg: 6.3523938173142378}
-    - {lo: 10, hi: 30, samples: 253, ensemble_position_mm: 1.8857619016773617, ensemble_rotation_deg: 4.0869458177579725, trivial_position_mm: 16.374775479433566, trivial_rotation_deg: 4.0674261186316079}
-    - {lo: 30, hi: .inf, samples: 302, ensemble_position_mm: 3.1580911678391574, ensemble_rotation_deg: 8.0753877269511189, trivial_position_mm: 49.723204461154559, trivial_rotation_deg: 8.1275673285126686}
+    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.38741571853618578, ensemble_rotation_deg: 2.2911583122730543, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
+    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.1098346839391111, ensemble_rotation_deg: 6.1088509968613858, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
+    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 1.8708879694074469, ensemble_rotation_deg: 5.4614193346973865, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
+    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 2.1643031880132155, ensemble_rotation_deg: 3.9416424412375841, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
+    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 3.231028031708667, ensemble_rotation_deg: 7.9586750730361526, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
