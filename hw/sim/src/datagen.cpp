@@ -222,9 +222,10 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
     const YAML::Node own =
         cy["scenario_pairs"] && cy["scenario_pairs"][id] ? cy["scenario_pairs"][id] : cy["pairs"];
     const std::string want_pairs = pairing_text(opt.generator);
-    if (known && pairing_text(own) != "(none)" && pairing_text(own) != want_pairs)
+    const std::string have_pairs = pairing_text(own);
+    if (known && have_pairs != "(none)" && have_pairs != want_pairs)
       throw ConfigError(path.string() + ": scenario " + sc.name + " was made with the pairing " +
-                        pairing_text(own) + ", this run has " + want_pairs + " (--shard " +
+                        have_pairs + ", this run has " + want_pairs + " (--shard " +
                         std::to_string(opt.shard) + "/" + std::to_string(opt.shards) +
                         "); use another --out or the dataset's flags");
     if (!known) {
