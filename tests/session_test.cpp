@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <memory>
 
 #include "grid_frame.h"
 #include "tissueguard/core/error.h"
@@ -382,4 +383,60 @@ TEST_CASE("while the screen cannot show the state, autonomy commands nothing") {
   r.session->set_screen_hold(false);
   r.run(2);
   CHECK(r.arm.motions.size() == 2);
+}
+
+namespace {
+// A simulated tissue that tears at the `at`-th settling of the world.
+std::function<void(loop::Backend&)> tears_at_settle(int at) {
+  return [at](loop::Backend& be) {
+    auto settles = std::make_shared<int>(0);
+    auto settle = be.settle;
+    be.settle = [settle, settles](double s) {
+      settle(s);
+      ++*settles;
+    };
+    be.tissue_torn = [settles, at] { return *settles >= at; };
+  };
+}
+}  // namespace
+
+TEST_CASE("a tear under the policy is recorded with its step and fails the trial") {
+  Rig r("torn_autonomous", {}, {}, tears_at_settle(3));
+  r.run(20);
+  REQUIRE(r.session->state() == SupervisorState::kDone);
+  const auto s = io::summary_from_json(
+      io::read_episode_record(r.session->record_path()).back()["summary"], "record");
+  CHECK(s.tissue_torn);
+  REQUIRE(s.tissue_torn_at_step.has_value());
+  // The third motion (commanded at t = 2) tears it: the step count is 3 when it is seen,
+  // as for every event after a motion.
+  CHECK(*s.tissue_torn_at_step == 3);
+  CHECK(s.tissue_torn_while == "AUTONOMOUS");
+  REQUIRE(s.success.has_value());
+  CHECK_FALSE(*s.success);
+}
+
+TEST_CASE("a tear under the surgeon's hands is put down to teleoperation") {
+  Rig r(
+      "torn_teleop", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; }, {},
+      tears_at_settle(2));
+  r.run(5);
+  REQUIRE(r.session->state() == SupervisorState::kRequested);
+  r.session->acknowledge();
+  r.run(1);
+  REQUIRE(r.session->state() == SupervisorState::kTeleop);
+  r.session->jog(Eigen::Vector3d(0, 0, 0.002), Eigen::Vector3d::Zero());
+  r.run(1);
+  const io::EpisodeSummary s = r.session->summary();
+  CHECK(s.tissue_torn_at_step == 1);
+  CHECK(s.tissue_torn_while == "TELEOP");
+}
+
+TEST_CASE("a tissue that never tears leaves no tear on record") {
+  Rig r("not_torn", {}, {}, tears_at_settle(1000));
+  r.run(20);
+  const auto j = io::read_episode_record(r.session->record_path()).back()["summary"];
+  CHECK(j["tissue_torn"] == false);
+  CHECK(j["tissue_torn_at_step"].is_null());
+  CHECK_FALSE(io::summary_from_json(j, "record").tissue_torn_at_step.has_value());
 }

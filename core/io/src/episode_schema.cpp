@@ -286,6 +286,8 @@ json to_json(const EpisodeSummary& s) {
       {"final_reference_distance_m", num(s.final_reference_distance_m)},
       {"final_state", s.final_state},
       {"tissue_torn", s.tissue_torn},
+      {"tissue_torn_at_step", s.tissue_torn_at_step ? json(*s.tissue_torn_at_step) : json(nullptr)},
+      {"tissue_torn_while", s.tissue_torn_at_step ? json(s.tissue_torn_while) : json(nullptr)},
       {"var0_p_mm2", num(s.var0_p_mm2)},
       {"var0_r_rad", num(s.var0_r_rad)},
       {"u1_p_mm2", num(s.u1_p_mm2)},
@@ -321,6 +323,11 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
   s.final_reference_distance_m = num_from(j, "final_reference_distance_m");
   s.final_state = j.value("final_state", "");
   s.tissue_torn = j.value("tissue_torn", false);
+  if (j.contains("tissue_torn_at_step") && j["tissue_torn_at_step"].is_number_integer()) {
+    s.tissue_torn_at_step = j["tissue_torn_at_step"].get<int>();
+    if (j.contains("tissue_torn_while") && j["tissue_torn_while"].is_string())
+      s.tissue_torn_while = j["tissue_torn_while"].get<std::string>();
+  }
   s.var0_p_mm2 = num_from(j, "var0_p_mm2");
   s.var0_r_rad = num_from(j, "var0_r_rad");
   s.u1_p_mm2 = num_from(j, "u1_p_mm2");

@@ -137,6 +137,8 @@ struct Session::Impl {
   double camera_floor_mm{std::nan("")};            // sim: two captures of the goal state
   double camera_floor_sampled_mm{std::nan("")};
   bool tissue_torn{false};  // sim ground truth, reported in the summary
+  std::optional<int> torn_at_step;  // when the tear was first seen, and who was driving
+  std::string torn_while;
   double final_reference_m{std::nan("")};
   std::optional<int> requested_at_step;
   std::vector<io::HandoverRecord> handovers;
@@ -154,15 +156,18 @@ struct Session::Impl {
   double period_s() const { return 1.0 / servo.rate_hz; }
   void world_tick_started() {
     if (!be.fast && be.advance) be.advance(period_s());
+    note_tear();
   }
   void world_before_sensing() {
     if (be.fast && be.camera) be.camera->trigger();
   }
   void world_after_motion() {
     if (be.fast && be.settle) be.settle(10.0);
+    note_tear();
   }
   void world_idle() {
     if (be.fast && be.advance) be.advance(period_s());
+    note_tear();
   }
 
   void event(const std::string& text) {
@@ -472,6 +477,17 @@ struct Session::Impl {
     teleop_requested_at = now();
   }
 
+  // Sim ground truth, recorded and never acted on: the step at which the tissue tore and
+  // who was driving then (checked after each advance of the world), so that a failure can
+  // be put down to the policy or to the surgeon.
+  void note_tear() {
+    if (torn_at_step || !be.tissue_torn || !be.tissue_torn()) return;
+    torn_at_step = step;
+    torn_while = to_string(sup.state());
+    event("the simulated tissue tore (the FEM mesh broke down) while " + torn_while +
+          "; the trial is a failure");
+  }
+
   void finish_episode(const std::string& why) {
     if (finished) return;
     finished = true;
@@ -513,11 +529,11 @@ struct Session::Impl {
       event(std::string("final distance unavailable: ") + e.what());
     }
     if (be.node_distance_mm) final_node_distance_mm = be.node_distance_mm();
-    if (be.tissue_torn && be.tissue_torn()) {
+    note_tear();
+    if (torn_at_step) {
       // A torn tissue is a failed task whatever the view shows.
       tissue_torn = true;
       success = false;
-      event("the simulated tissue tore (the FEM mesh broke down); the trial is a failure");
     }
     char buf[160];
     std::snprintf(buf, sizeof buf, "episode finished (%s): %s, Chamfer %.2f mm (threshold %.2f mm)",
@@ -550,6 +566,8 @@ struct Session::Impl {
     s.final_reference_distance_m = final_reference_m;
     s.final_state = to_string(sup.state());
     s.tissue_torn = tissue_torn;
+    s.tissue_torn_at_step = torn_at_step;
+    s.tissue_torn_while = torn_while;
     s.record = record_path;
     s.var0_p_mm2 = var0_p_mm2;
     s.var0_r_rad = var0_r_rad;

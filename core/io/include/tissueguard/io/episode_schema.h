@@ -61,6 +61,10 @@ struct EpisodeSummary {
   double final_reference_distance_m{NAN};
   std::string final_state;
   bool tissue_torn{false};
+  /// Sim: when the tear was first seen, the step and the supervisor's state then (who was
+  /// driving: AUTONOMOUS is the policy, TELEOP the surgeon); absent when it did not tear.
+  std::optional<int> tissue_torn_at_step;
+  std::string tissue_torn_while;
   std::string record;  ///< the episode record's path
   /// The first autonomous segment's uncertainty, for detection: Var(0) and u(1) (NaN when
   /// the episode did not get that far).
