@@ -218,6 +218,56 @@ TEST_CASE("a network with cross offsets takes three more channels per tower, in 
   CHECK(max_diff(fused->predict(moved).members, f) > 1e-4);
 }
 
+TEST_CASE("grasp-centred inputs put the grasp at the origin of both clouds, with no new channel") {
+  Architecture a = lite_architecture();
+  a.points = 3;
+  // The grasp marks points 1 and 2 (x = 0.02 and 0.04): its centre is x = 0.03, z = 0.01.
+  const float current[] = {0, 0, 0.01f, 0, 0.02f, 0, 0.01f, 1, 0.04f, 0, 0.01f, 1};
+  const float goal[] = {0, 0, 0.011f, 0.02f, 0, 0.012f, 0.04f, 0, 0.013f};
+  const auto centre = grasp_centre(current, 3, 4);
+  CHECK(centre[0] == doctest::Approx(0.03));
+  CHECK(centre[2] == doctest::Approx(0.01));
+  a.grasp_centred = true;
+  CHECK(a.current_features() == 4);
+  const TowerInputs t = tower_inputs(a, current, goal);
+  REQUIRE(t.current.size() == 12);
+  CHECK(t.current[0] == doctest::Approx(-0.03));  // x of point 0
+  CHECK(t.current[3] == 0.0f);                    // the manipulation channel is kept
+  CHECK(t.current[7] == 1.0f);
+  CHECK(t.goal[6] == doctest::Approx(0.01));  // the goal moves by the same vector
+  CHECK(t.goal[8] == doctest::Approx(0.003));
+  // No point marked: the cloud's own mean.
+  const float unmarked[] = {0, 0, 0, 0, 0.02f, 0, 0, 0, 0.04f, 0, 0, 0};
+  CHECK(grasp_centre(unmarked, 3, 4)[0] == doctest::Approx(0.02));
+}
+
+TEST_CASE("a grasp-centred network predicts the same wherever the tissue lies") {
+  const Architecture plain = with_cross_offsets(lite_architecture());
+  const Architecture a = with_grasp_centring(plain);
+  CHECK(a != plain);
+  CHECK(a.summary().find("grasp-centred") != std::string::npos);
+  EnsembleOptions torch_path;
+  torch_path.fused = false;
+  for (bool fused : {true, false}) {
+    CAPTURE(fused);
+    auto centred = fused ? random_ensemble(a, 2, 5) : random_ensemble(a, 2, 5, torch_path);
+    auto absolute = fused ? random_ensemble(plain, 2, 5) : random_ensemble(plain, 2, 5, torch_path);
+    const auto in = test::slab_input(a.points, a.current_channels, 8);
+    auto shifted = in;  // both clouds 3 cm along x and 1 cm up
+    for (auto* m : {&shifted.current, &shifted.goal}) {
+      m->row(0).array() += 0.03f;
+      m->row(2).array() += 0.01f;
+    }
+    CHECK(max_diff(centred->predict(shifted).members, centred->predict(in).members) < 1e-4);
+    // Without the centring the same shift changes the prediction: the test can fail.
+    CHECK(max_diff(absolute->predict(shifted).members, absolute->predict(in).members) > 1e-3);
+    // The shape still matters: the goal alone moved does change it.
+    auto moved = in;
+    moved.goal.row(2).array() += 0.002f;
+    CHECK(max_diff(centred->predict(moved).members, centred->predict(in).members) > 1e-4);
+  }
+}
+
 TEST_CASE("an ensemble predicts one millimetre translation and one rotation per member") {
   const Architecture a = lite_architecture();
   auto p = random_ensemble(a, 3, 11);

@@ -91,6 +91,22 @@ TEST_CASE("cross offsets survive a member file, and a file without the field has
   CHECK_FALSE(meta.architecture.cross_offsets);
 }
 
+TEST_CASE("grasp centring survives a member file, and a file without the field has none") {
+  TempDir d("centred");
+  const Architecture a = with_grasp_centring(with_cross_offsets(lite_architecture()));
+  write_random_ensemble(d.str(), a, 1, 41);
+  ModelMetadata meta;
+  TensorMap t;
+  read_member_file((d.path / "member-0.tgm").string(), meta, t);
+  CHECK(meta.architecture == a);
+  CHECK(meta.architecture.grasp_centred);
+  write_random_ensemble((d.path / "plain").string(), with_cross_offsets(lite_architecture()), 1,
+                        41);
+  CHECK(read_bytes(d.path / "plain" / "member-0.tgm").find("grasp_centred") == std::string::npos);
+  read_member_file((d.path / "plain" / "member-0.tgm").string(), meta, t);
+  CHECK_FALSE(meta.architecture.grasp_centred);
+}
+
 TEST_CASE("a loaded ensemble predicts exactly what the saved one did") {
   TempDir d("predict");
   write_random_ensemble(d.str(), lite_architecture(), 3, 5);

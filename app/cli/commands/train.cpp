@@ -109,6 +109,7 @@ int run(Args& args) {
     try {
       o.arch = policy::resized(o.arch, points, width);
       if (args.flag("cross-offsets")) o.arch = policy::with_cross_offsets(o.arch);
+      if (args.flag("grasp-centred")) o.arch = policy::with_grasp_centring(o.arch);
     } catch (const ModelError& e) {
       throw UsageError(std::string("flags --points/--width: ") + e.what());
     }
@@ -207,7 +208,7 @@ int run(Args& args) {
 const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
-    "       [--points P] [--width X] [--cross-offsets]\n"
+    "       [--points P] [--width X] [--cross-offsets] [--grasp-centred]\n"
     "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
@@ -223,6 +224,7 @@ const Registration reg{
     "  --width X        every convolution and head layer X times as wide (default 1)\n"
     "  --cross-offsets  each point also gets its offset to the nearest point of the other\n"
     "                   cloud (3 more input channels per tower; docs/policy.md)\n"
+    "  --grasp-centred  both clouds relative to the current cloud's grasp (docs/policy.md)\n"
     "  --epochs E       epochs (default 200, the reference's)\n"
     "  --batch B        samples per step and member (default 150)\n"
     "  --lr R           Adam learning rate (default 1e-3), x0.1 every --lr-step epochs (100)\n"

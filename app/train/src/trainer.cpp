@@ -125,7 +125,7 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
                   src[static_cast<std::size_t>(j * C + c)];
           (side == 0 ? ex[i].geo_current : ex[i].geo_goal) = tower_geometry(cm.data(), a.points, a);
         }
-        if (a.cross_offsets) {
+        if (a.cross_offsets || a.grasp_centred) {
           TowerInputs t = tower_inputs(a, ex[i].current.data(), ex[i].goal.data());
           ex[i].current = std::move(t.current);
           ex[i].goal = std::move(t.goal);

@@ -17,7 +17,8 @@ bool Architecture::operator==(const Architecture& o) const {
   return name == o.name && points == o.points && current_channels == o.current_channels &&
          arms == o.arms && levels == o.levels && weightnet_hidden == o.weightnet_hidden &&
          weight_channels == o.weight_channels && densitynet_hidden == o.densitynet_hidden &&
-         head_hidden == o.head_hidden && cross_offsets == o.cross_offsets;
+         head_hidden == o.head_hidden && cross_offsets == o.cross_offsets &&
+         grasp_centred == o.grasp_centred;
 }
 
 void Architecture::validate() const {
@@ -69,6 +70,7 @@ std::string Architecture::summary() const {
   s << ", weights " << weight_channels << ", head";
   for (int h : head_hidden) s << " " << h;
   if (cross_offsets) s << ", cross offsets";
+  if (grasp_centred) s << ", grasp-centred";
   return s.str();
 }
 
@@ -131,6 +133,12 @@ Architecture resized(Architecture a, int points, double width) {
 
 Architecture with_cross_offsets(Architecture a) {
   a.cross_offsets = true;
+  a.validate();
+  return a;
+}
+
+Architecture with_grasp_centring(Architecture a) {
+  a.grasp_centred = true;
   a.validate();
   return a;
 }

@@ -215,6 +215,24 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
   return t;
 }
 
+std::array<float, 3> grasp_centre(const float* current, int n, int channels) {
+  double sum[3] = {0, 0, 0}, all[3] = {0, 0, 0};
+  int marked = 0;
+  for (int j = 0; j < n; ++j) {
+    const float* p = current + static_cast<std::ptrdiff_t>(j) * channels;
+    const bool grasp = channels > 3 && p[3] > 0.5f;
+    marked += grasp ? 1 : 0;
+    for (int c = 0; c < 3; ++c) {
+      all[c] += p[c];
+      if (grasp) sum[c] += p[c];
+    }
+  }
+  const double* s = marked > 0 ? sum : all;
+  const double count = marked > 0 ? marked : std::max(n, 1);
+  return {static_cast<float>(s[0] / count), static_cast<float>(s[1] / count),
+          static_cast<float>(s[2] / count)};
+}
+
 TowerInputs tower_inputs(const Architecture& arch, const float* current, const float* goal) {
   const int n = arch.points, cc = arch.current_channels;
   const int fc = arch.current_features(), fg = arch.goal_features();
@@ -225,6 +243,14 @@ TowerInputs tower_inputs(const Architecture& arch, const float* current, const f
     std::copy(current + j * cc, current + (j + 1) * cc,
               &t.current[static_cast<std::size_t>(j) * fc]);
     std::copy(goal + j * 3, goal + (j + 1) * 3, &t.goal[static_cast<std::size_t>(j) * fg]);
+  }
+  if (arch.grasp_centred) {
+    const auto o = grasp_centre(current, n, cc);
+    for (int j = 0; j < n; ++j)
+      for (int c = 0; c < 3; ++c) {
+        t.current[static_cast<std::size_t>(j) * fc + c] -= o[static_cast<std::size_t>(c)];
+        t.goal[static_cast<std::size_t>(j) * fg + c] -= o[static_cast<std::size_t>(c)];
+      }
   }
   if (!arch.cross_offsets) return t;
   std::vector<float> cur_xyz(static_cast<std::size_t>(3 * n));

@@ -58,6 +58,7 @@ void emit_architecture(YAML::Emitter& e, const Architecture& a) {
   e << YAML::Key << "head_hidden" << YAML::Value << YAML::Flow << a.head_hidden;
   // Written only when on, so that files of the reference family stay as they were.
   if (a.cross_offsets) e << YAML::Key << "cross_offsets" << YAML::Value << true;
+  if (a.grasp_centred) e << YAML::Key << "grasp_centred" << YAML::Value << true;
   e << YAML::EndMap;
 }
 
@@ -98,6 +99,7 @@ Architecture parse_architecture(const YAML::Node& n, const std::string& where) {
   a.head_hidden = need<std::vector<int>>(n, "head_hidden", w);
   // Model files written before the field existed have none: their towers see no offsets.
   if (n["cross_offsets"]) a.cross_offsets = need<bool>(n, "cross_offsets", w);
+  if (n["grasp_centred"]) a.grasp_centred = need<bool>(n, "grasp_centred", w);
   try {
     a.validate();
   } catch (const ModelError& e) {

@@ -33,6 +33,11 @@ struct Architecture {
   /// reference: its towers meet only after the global pooling, where millimetre differences
   /// between the clouds are already lost.
   bool cross_offsets{false};
+  /// Both clouds are moved so that the current cloud's grasp (the mean of the points its
+  /// first manipulation channel marks) is the origin: the towers see the shapes relative to
+  /// the grasp, not where the tissue lies in the base frame, and the prediction does not
+  /// change when both clouds are shifted together. No new channels. Off in the reference.
+  bool grasp_centred{false};
 
   int outputs() const { return 9 * arms; }
   /// Input channels per point of the current tower: xyz, manipulation, cross offsets.
@@ -66,6 +71,8 @@ Architecture resized(Architecture a, int points, double width);
 
 /// `a` with cross offsets on (Architecture::cross_offsets): the correspondence lever.
 Architecture with_cross_offsets(Architecture a);
+/// `a` with grasp-centred inputs on (Architecture::grasp_centred): the normalisation lever.
+Architecture with_grasp_centring(Architecture a);
 
 /// A parameter's name (as in the reference state dict) and shape.
 struct ParameterSpec {

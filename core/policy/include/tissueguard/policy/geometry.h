@@ -3,6 +3,7 @@
 // kNN grouping and the inverse kernel density of every set-abstraction layer. Computed
 // once per cloud in plain C++ and shared by every ensemble member and every MC-dropout
 // sample (the learned layers never change which points are grouped).
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -50,8 +51,13 @@ struct TowerInputs {
 /// The towers' inputs from the network's clouds, point-major with arch.points points each
 /// (current: arch.current_channels per point, goal: xyz). With arch.cross_offsets each point
 /// gets its offset to the nearest point of the other cloud [cm] after its own channels;
-/// without, the clouds are copied as they are.
+/// with arch.grasp_centred both clouds' xyz are taken relative to the current cloud's
+/// grasp (grasp_centre); without either, the clouds are copied as they are.
 TowerInputs tower_inputs(const Architecture& arch, const float* current, const float* goal);
+
+/// The mean xyz of the points of `current` (point-major, `channels` per point) whose first
+/// manipulation channel (index 3) is set; the mean of all points when none is.
+std::array<float, 3> grasp_centre(const float* current, int n, int channels);
 
 /// The whole tower's geometry for one cloud given channel-major (x row, y row, z row) with
 /// `n` == arch.points columns.
