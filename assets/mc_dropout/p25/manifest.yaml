@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 30000 samples of 256 points, content crc32 3d022baa
-created: 2026-12-21T18:47:16Z
+data_identity: 40000 samples of 256 points, content crc32 5807840d
+created: 2026-12-22T05:43:28Z
 dropout_rate: 0.25
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 89886536
-    val_position_mm: 3.1613410797119141
-    val_rotation_deg: 3.9176217780199662
+    crc32: 3441507080
+    val_position_mm: 2.171746337890625
+    val_rotation_deg: 5.0056124941950273
 validation:
-  samples: 1500
-  ensemble_position_mm: 3.1613410797119141
-  ensemble_rotation_deg: 3.9176260579427082
-  trivial_position_mm: 17.657781555175781
-  trivial_rotation_deg: 3.9203155161539716
+  samples: 2000
+  ensemble_position_mm: 2.171746337890625
+  ensemble_rotation_deg: 5.0056153450012211
+  trivial_position_mm: 11.727449821472169
+  trivial_rotation_deg: 5.015213954925537
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.48365807292654234, ensemble_rotation_deg: 0.32368163543588974, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.4583748494967437, ensemble_rotation_deg: 3.4089797040781913, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 2.4996615736699495, ensemble_rotation_deg: 3.0135347292560044, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 3.3342266793673239, ensemble_rotation_deg: 4.1163276670655859, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 6.6832912822097246, ensemble_rotation_deg: 8.3374839789317097, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.41358112622582027, ensemble_rotation_deg: 2.7570938265193274, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
+    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.3875413241560368, ensemble_rotation_deg: 7.5079860036529187, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
+    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 2.2747029897907707, ensemble_rotation_deg: 6.1705280587383591, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
+    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 3.274030808454905, ensemble_rotation_deg: 4.1041058050707369, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
+    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 6.3203602210383547, ensemble_rotation_deg: 8.1996434298213394, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}

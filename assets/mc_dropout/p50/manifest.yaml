@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 30000 samples of 256 points, content crc32 3d022baa
-created: 2026-12-21T18:47:26Z
+data_identity: 40000 samples of 256 points, content crc32 5807840d
+created: 2026-12-22T05:45:38Z
 dropout_rate: 0.5
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 1993673439
-    val_position_mm: 6.1120262654622399
-    val_rotation_deg: 3.9191266144048242
+    crc32: 556295055
+    val_position_mm: 3.0549615020751952
+    val_rotation_deg: 5.0048346824976297
 validation:
-  samples: 1500
-  ensemble_position_mm: 6.1120262654622399
-  ensemble_rotation_deg: 3.9191341756184896
-  trivial_position_mm: 17.657781555175781
-  trivial_rotation_deg: 3.9203155161539716
+  samples: 2000
+  ensemble_position_mm: 3.0549615020751952
+  ensemble_rotation_deg: 5.0048477973937988
+  trivial_position_mm: 11.727449821472169
+  trivial_rotation_deg: 5.015213954925537
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.62862441190025387, ensemble_rotation_deg: 0.32400348012938218, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.7258396026415703, ensemble_rotation_deg: 3.4119584052226481, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 4.0986044643355202, ensemble_rotation_deg: 3.0122528290895163, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 6.3859926722943783, ensemble_rotation_deg: 4.1179542614716205, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 14.05202554122056, ensemble_rotation_deg: 8.3419780200808358, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.62143697673828313, ensemble_rotation_deg: 2.7567853696218818, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
+    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.4606811340274728, ensemble_rotation_deg: 7.5083440969750095, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
+    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 2.6961703822974372, ensemble_rotation_deg: 6.1683951543122149, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
+    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 4.2626873433080492, ensemble_rotation_deg: 4.0967776119135895, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
+    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 10.00580233725432, ensemble_rotation_deg: 8.2033188438675477, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}

@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 30000 samples of 256 points, content crc32 3d022baa
-created: 2026-12-21T18:47:31Z
+data_identity: 40000 samples of 256 points, content crc32 5807840d
+created: 2026-12-22T05:48:15Z
 dropout_rate: 0.75
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 663742715
-    val_position_mm: 9.7861645202636716
-    val_rotation_deg: 3.9202301635155612
+    crc32: 3623135772
+    val_position_mm: 6.0615319709777831
+    val_rotation_deg: 5.0145100040418855
 validation:
-  samples: 1500
-  ensemble_position_mm: 9.7861645202636716
-  ensemble_rotation_deg: 3.9202335205078125
-  trivial_position_mm: 17.657781555175781
-  trivial_rotation_deg: 3.9203155161539716
+  samples: 2000
+  ensemble_position_mm: 6.0615319709777831
+  ensemble_rotation_deg: 5.0145122261047366
+  trivial_position_mm: 11.727449821472169
+  trivial_rotation_deg: 5.015213954925537
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 425, ensemble_position_mm: 0.88167787100462347, ensemble_rotation_deg: 0.32359452023225671, trivial_position_mm: 0.041113173840019633, trivial_rotation_deg: 0.32382326453924182}
-    - {lo: 1, hi: 3, samples: 78, ensemble_position_mm: 1.8930378181812091, ensemble_rotation_deg: 3.4138332262444191, trivial_position_mm: 1.9932365753711798, trivial_rotation_deg: 3.4121406887395258}
-    - {lo: 3, hi: 10, samples: 305, ensemble_position_mm: 4.7427693348439011, ensemble_rotation_deg: 3.0137350062854953, trivial_position_mm: 6.5972663300936336, trivial_rotation_deg: 3.0135175687856361}
-    - {lo: 10, hi: 30, samples: 288, ensemble_position_mm: 9.2993445851736602, ensemble_rotation_deg: 4.1198156225857225, trivial_position_mm: 16.720117472940021, trivial_rotation_deg: 4.120139863186826}
-    - {lo: 30, hi: .inf, samples: 404, ensemble_position_mm: 24.831982598446384, ensemble_rotation_deg: 8.3436820801199953, trivial_position_mm: 48.233085882545694, trivial_rotation_deg: 8.3440056002634293}
+    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.80212343304914813, ensemble_rotation_deg: 2.7635672339221253, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
+    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.780514826846225, ensemble_rotation_deg: 7.5310239639021299, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
+    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 4.1578657376582333, ensemble_rotation_deg: 6.1770581334331345, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
+    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 8.3405519861441384, ensemble_rotation_deg: 4.1143391431333161, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
+    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 23.298932901424038, ensemble_rotation_deg: 8.2063834443920491, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
