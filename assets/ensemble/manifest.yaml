@@ -16,44 +16,44 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 5807840d
-created: 2026-12-22T02:53:49Z
+data_identity: 40000 samples of 256 points, content crc32 51e05ab8
+created: 2026-12-22T06:13:56Z
 dropout_rate: 0
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 747841879
-    val_position_mm: 1.6495070610046387
-    val_rotation_deg: 4.5665908462161777
+    crc32: 2492934246
+    val_position_mm: 1.6911335544586181
+    val_rotation_deg: 3.8932378763245206
   - file: member-1.tgm
     seed: 2023
-    crc32: 667848215
-    val_position_mm: 1.6074725103378296
-    val_rotation_deg: 4.5384049231343395
+    crc32: 2349547989
+    val_position_mm: 1.5915890369415284
+    val_rotation_deg: 3.2763242485259196
   - file: member-2.tgm
     seed: 2024
-    crc32: 1559364746
-    val_position_mm: 1.6885586576461793
-    val_rotation_deg: 4.7348572658348749
+    crc32: 1779677673
+    val_position_mm: 1.6755542831420898
+    val_rotation_deg: 3.3438425348206859
   - file: member-3.tgm
     seed: 2025
-    crc32: 1616243989
-    val_position_mm: 1.8590506763458252
-    val_rotation_deg: 4.3269246547879705
+    crc32: 3934600568
+    val_position_mm: 1.6832378263473511
+    val_rotation_deg: 3.2607553257940425
   - file: member-4.tgm
     seed: 2026
-    crc32: 2964315445
-    val_position_mm: 1.6131323652267455
-    val_rotation_deg: 4.6225925336928793
+    crc32: 3379195729
+    val_position_mm: 1.5943413438796996
+    val_rotation_deg: 3.2505839310254654
 validation:
   samples: 2000
-  ensemble_position_mm: 1.4244084739685059
-  ensemble_rotation_deg: 4.4552783775329594
-  trivial_position_mm: 11.727449821472169
-  trivial_rotation_deg: 5.015213954925537
+  ensemble_position_mm: 1.3411995868682862
+  ensemble_rotation_deg: 3.19394580078125
+  trivial_position_mm: 11.16402857208252
+  trivial_rotation_deg: 4.9891582641601566
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.38741571853618578, ensemble_rotation_deg: 2.2911583122730543, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
-    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.1098346839391111, ensemble_rotation_deg: 6.1088509968613858, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
-    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 1.8708879694074469, ensemble_rotation_deg: 5.4614193346973865, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
-    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 2.1643031880132155, ensemble_rotation_deg: 3.9416424412375841, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
-    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 3.231028031708667, ensemble_rotation_deg: 7.9586750730361526, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
+    - {lo: 0, hi: 1, samples: 812, ensemble_position_mm: 0.34391309955877625, ensemble_rotation_deg: 1.204842211752029, trivial_position_mm: 0.19325602158738914, trivial_rotation_deg: 2.7048900337440185}
+    - {lo: 1, hi: 3, samples: 239, ensemble_position_mm: 1.0514222990144746, ensemble_rotation_deg: 3.4067041872684927, trivial_position_mm: 1.7956658407235246, trivial_rotation_deg: 7.8312305679630532}
+    - {lo: 3, hi: 10, samples: 424, ensemble_position_mm: 1.7910292023828007, ensemble_rotation_deg: 3.5320611565707707, trivial_position_mm: 5.7393898463474127, trivial_rotation_deg: 5.8999865168248711}
+    - {lo: 10, hi: 30, samples: 216, ensemble_position_mm: 1.9954388216137886, ensemble_rotation_deg: 4.0725533431740821, trivial_position_mm: 16.650385123712045, trivial_rotation_deg: 4.5359172640644294}
+    - {lo: 30, hi: .inf, samples: 309, ensemble_position_mm: 3.111458423261118, ensemble_rotation_deg: 7.1782909249796454, trivial_position_mm: 50.847846546605183, trivial_rotation_deg: 7.8606122967976972}

@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 5807840d
-created: 2026-12-22T05:43:28Z
+data_identity: 40000 samples of 256 points, content crc32 51e05ab8
+created: 2026-12-22T06:35:13Z
 dropout_rate: 0.25
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 3441507080
-    val_position_mm: 2.171746337890625
-    val_rotation_deg: 5.0056124941950273
+    crc32: 2634221725
+    val_position_mm: 1.9892496967315674
+    val_rotation_deg: 4.9757050834045904
 validation:
   samples: 2000
-  ensemble_position_mm: 2.171746337890625
-  ensemble_rotation_deg: 5.0056153450012211
-  trivial_position_mm: 11.727449821472169
-  trivial_rotation_deg: 5.015213954925537
+  ensemble_position_mm: 1.9892496967315674
+  ensemble_rotation_deg: 4.9757016754150394
+  trivial_position_mm: 11.16402857208252
+  trivial_rotation_deg: 4.9891582641601566
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.41358112622582027, ensemble_rotation_deg: 2.7570938265193274, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
-    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.3875413241560368, ensemble_rotation_deg: 7.5079860036529187, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
-    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 2.2747029897907707, ensemble_rotation_deg: 6.1705280587383591, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
-    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 3.274030808454905, ensemble_rotation_deg: 4.1041058050707369, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
-    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 6.3203602210383547, ensemble_rotation_deg: 8.1996434298213394, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
+    - {lo: 0, hi: 1, samples: 812, ensemble_position_mm: 0.50513479335857514, ensemble_rotation_deg: 2.683985108454606, trivial_position_mm: 0.19325602158738914, trivial_rotation_deg: 2.7048900337440185}
+    - {lo: 1, hi: 3, samples: 239, ensemble_position_mm: 1.4086393366049523, ensemble_rotation_deg: 7.7764465545760038, trivial_position_mm: 1.7956658407235246, trivial_rotation_deg: 7.8312305679630532}
+    - {lo: 3, hi: 10, samples: 424, ensemble_position_mm: 2.2513911805273787, ensemble_rotation_deg: 5.8855263392071961, trivial_position_mm: 5.7393898463474127, trivial_rotation_deg: 5.8999865168248711}
+    - {lo: 10, hi: 30, samples: 216, ensemble_position_mm: 2.6976639931952513, ensemble_rotation_deg: 4.6041639029841734, trivial_position_mm: 16.650385123712045, trivial_rotation_deg: 4.5359172640644294}
+    - {lo: 30, hi: .inf, samples: 309, ensemble_position_mm: 5.4834298518483306, ensemble_rotation_deg: 7.84295861099916, trivial_position_mm: 50.847846546605183, trivial_rotation_deg: 7.8606122967976972}

@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 5807840d
-created: 2026-12-22T05:45:38Z
+data_identity: 40000 samples of 256 points, content crc32 51e05ab8
+created: 2026-12-22T06:35:14Z
 dropout_rate: 0.5
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 556295055
-    val_position_mm: 3.0549615020751952
-    val_rotation_deg: 5.0048346824976297
+    crc32: 1192092830
+    val_position_mm: 2.8359471492767332
+    val_rotation_deg: 4.9751986453681996
 validation:
   samples: 2000
-  ensemble_position_mm: 3.0549615020751952
-  ensemble_rotation_deg: 5.0048477973937988
-  trivial_position_mm: 11.727449821472169
-  trivial_rotation_deg: 5.015213954925537
+  ensemble_position_mm: 2.8359471492767332
+  ensemble_rotation_deg: 4.9752068367004396
+  trivial_position_mm: 11.16402857208252
+  trivial_rotation_deg: 4.9891582641601566
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.62143697673828313, ensemble_rotation_deg: 2.7567853696218818, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
-    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.4606811340274728, ensemble_rotation_deg: 7.5083440969750095, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
-    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 2.6961703822974372, ensemble_rotation_deg: 6.1683951543122149, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
-    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 4.2626873433080492, ensemble_rotation_deg: 4.0967776119135895, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
-    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 10.00580233725432, ensemble_rotation_deg: 8.2033188438675477, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
+    - {lo: 0, hi: 1, samples: 812, ensemble_position_mm: 0.58017854746018216, ensemble_rotation_deg: 2.6857778773977987, trivial_position_mm: 0.19325602158738914, trivial_rotation_deg: 2.7048900337440185}
+    - {lo: 1, hi: 3, samples: 239, ensemble_position_mm: 1.463301864378622, ensemble_rotation_deg: 7.7742359816529261, trivial_position_mm: 1.7956658407235246, trivial_rotation_deg: 7.8312305679630532}
+    - {lo: 3, hi: 10, samples: 424, ensemble_position_mm: 2.7021765086870149, ensemble_rotation_deg: 5.8835327137648212, trivial_position_mm: 5.7393898463474127, trivial_rotation_deg: 5.8999865168248711}
+    - {lo: 10, hi: 30, samples: 216, ensemble_position_mm: 3.9929375791991197, ensemble_rotation_deg: 4.5999490981576621, trivial_position_mm: 16.650385123712045, trivial_rotation_deg: 4.5359172640644294}
+    - {lo: 30, hi: .inf, samples: 309, ensemble_position_mm: 9.2002034827729258, ensemble_rotation_deg: 7.8424361339471869, trivial_position_mm: 50.847846546605183, trivial_rotation_deg: 7.8606122967976972}

@@ -16,24 +16,24 @@ architecture:
   cross_offsets: true
 translation_unit: mm
 input_unit: m
-data_identity: 40000 samples of 256 points, content crc32 5807840d
-created: 2026-12-22T05:48:15Z
+data_identity: 40000 samples of 256 points, content crc32 51e05ab8
+created: 2026-12-22T06:35:06Z
 dropout_rate: 0.75
 members:
   - file: member-0.tgm
     seed: 2022
-    crc32: 3623135772
-    val_position_mm: 6.0615319709777831
-    val_rotation_deg: 5.0145100040418855
+    crc32: 2141426807
+    val_position_mm: 5.9289939689636233
+    val_rotation_deg: 4.9871047613368962
 validation:
   samples: 2000
-  ensemble_position_mm: 6.0615319709777831
-  ensemble_rotation_deg: 5.0145122261047366
-  trivial_position_mm: 11.727449821472169
-  trivial_rotation_deg: 5.015213954925537
+  ensemble_position_mm: 5.9289939689636233
+  ensemble_rotation_deg: 4.9871164474487308
+  trivial_position_mm: 11.16402857208252
+  trivial_rotation_deg: 4.9891582641601566
   by_true_translation_mm:
-    - {lo: 0, hi: 1, samples: 823, ensemble_position_mm: 0.80212343304914813, ensemble_rotation_deg: 2.7635672339221253, trivial_position_mm: 0.195872608404765, trivial_rotation_deg: 2.7635767520524173}
-    - {lo: 1, hi: 3, samples: 233, ensemble_position_mm: 1.780514826846225, ensemble_rotation_deg: 7.5310239639021299, trivial_position_mm: 1.7687589431525299, trivial_rotation_deg: 7.5325329657084437}
-    - {lo: 3, hi: 10, samples: 389, ensemble_position_mm: 4.1578657376582333, ensemble_rotation_deg: 6.1770581334331345, trivial_position_mm: 5.6845969363166002, trivial_rotation_deg: 6.1791547070853508}
-    - {lo: 10, hi: 30, samples: 234, ensemble_position_mm: 8.3405519861441384, ensemble_rotation_deg: 4.1143391431333161, trivial_position_mm: 17.446662487127842, trivial_rotation_deg: 4.1139310782090721}
-    - {lo: 30, hi: .inf, samples: 321, ensemble_position_mm: 23.298932901424038, ensemble_rotation_deg: 8.2063834443920491, trivial_position_mm: 51.675228814098325, trivial_rotation_deg: 8.2073926603961223}
+    - {lo: 0, hi: 1, samples: 812, ensemble_position_mm: 0.91331571149708601, ensemble_rotation_deg: 2.7034250964029818, trivial_position_mm: 0.19325602158738914, trivial_rotation_deg: 2.7048900337440185}
+    - {lo: 1, hi: 3, samples: 239, ensemble_position_mm: 1.8513989388693326, ensemble_rotation_deg: 7.8285973151857382, trivial_position_mm: 1.7956658407235246, trivial_rotation_deg: 7.8312305679630532}
+    - {lo: 3, hi: 10, samples: 424, ensemble_position_mm: 4.2456378446153877, ensemble_rotation_deg: 5.8972371922946483, trivial_position_mm: 5.7393898463474127, trivial_rotation_deg: 5.8999865168248711}
+    - {lo: 10, hi: 30, samples: 216, ensemble_position_mm: 8.4881613972010435, ensemble_rotation_deg: 4.5422159290217143, trivial_position_mm: 16.650385123712045, trivial_rotation_deg: 4.5359172640644294}
+    - {lo: 30, hi: .inf, samples: 309, ensemble_position_mm: 22.784135806136145, ensemble_rotation_deg: 7.852652673823548, trivial_position_mm: 50.847846546605183, trivial_rotation_deg: 7.8606122967976972}
