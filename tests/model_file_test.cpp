@@ -73,38 +73,31 @@ TEST_CASE("a member file round-trips bit for bit") {
   CHECK(read_bytes(file) == read_bytes(again));
 }
 
-TEST_CASE("cross offsets survive a member file, and a file without the field has none") {
-  TempDir d("cross");
-  const Architecture a = with_cross_offsets(lite_architecture());
-  write_random_ensemble(d.str(), a, 1, 40);
-  ModelMetadata meta;
-  TensorMap t;
-  read_member_file((d.path / "member-0.tgm").string(), meta, t);
-  CHECK(meta.architecture == a);
-  CHECK(meta.architecture.cross_offsets);
-  // The plain family's files never mention the field (they stay as they were written).
-  write_random_ensemble((d.path / "plain").string(), lite_architecture(), 1, 40);
-  const std::string bytes = read_bytes(d.path / "plain" / "member-0.tgm");
-  CHECK(bytes.find("cross_offsets") == std::string::npos);
-  CHECK(read_bytes(d.path / "member-0.tgm").find("cross_offsets") != std::string::npos);
-  read_member_file((d.path / "plain" / "member-0.tgm").string(), meta, t);
-  CHECK_FALSE(meta.architecture.cross_offsets);
-}
-
-TEST_CASE("grasp centring survives a member file, and a file without the field has none") {
-  TempDir d("centred");
-  const Architecture a = with_grasp_centring(with_cross_offsets(lite_architecture()));
-  write_random_ensemble(d.str(), a, 1, 41);
-  ModelMetadata meta;
-  TensorMap t;
-  read_member_file((d.path / "member-0.tgm").string(), meta, t);
-  CHECK(meta.architecture == a);
-  CHECK(meta.architecture.grasp_centred);
-  write_random_ensemble((d.path / "plain").string(), with_cross_offsets(lite_architecture()), 1,
-                        41);
-  CHECK(read_bytes(d.path / "plain" / "member-0.tgm").find("grasp_centred") == std::string::npos);
-  read_member_file((d.path / "plain" / "member-0.tgm").string(), meta, t);
-  CHECK_FALSE(meta.architecture.grasp_centred);
+TEST_CASE("each optional input field survives a member file, and a file without it has none") {
+  struct Option {
+    const char* field;
+    Architecture on, off;
+    bool Architecture::*flag;
+  };
+  const Architecture cross = with_cross_offsets(lite_architecture());
+  for (const Option& o :
+       {Option{"cross_offsets", cross, lite_architecture(), &Architecture::cross_offsets},
+        Option{"grasp_centred", with_grasp_centring(cross), cross, &Architecture::grasp_centred}}) {
+    CAPTURE(o.field);
+    TempDir d(o.field);
+    write_random_ensemble(d.str(), o.on, 1, 40);
+    ModelMetadata meta;
+    TensorMap t;
+    read_member_file((d.path / "member-0.tgm").string(), meta, t);
+    CHECK(meta.architecture == o.on);
+    CHECK(meta.architecture.*o.flag);
+    CHECK(read_bytes(d.path / "member-0.tgm").find(o.field) != std::string::npos);
+    // Files without the option never mention the field (they stay as they were written).
+    write_random_ensemble((d.path / "plain").string(), o.off, 1, 40);
+    CHECK(read_bytes(d.path / "plain" / "member-0.tgm").find(o.field) == std::string::npos);
+    read_member_file((d.path / "plain" / "member-0.tgm").string(), meta, t);
+    CHECK_FALSE(meta.architecture.*o.flag);
+  }
 }
 
 TEST_CASE("a loaded ensemble predicts exactly what the saved one did") {
