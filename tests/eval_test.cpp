@@ -163,6 +163,42 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
   CHECK(out.find("system_runs: all") != std::string::npos);
 }
 
+TEST_CASE("the AUROCs are of the held-out trials, and the calibration trials' are reported apart") {
+  // Needs the run of the first test. Scores are set so that u_p(1) ranks the calibration
+  // failure first and the held-out failure last: mixed, the two would cancel to 0.5.
+  REQUIRE(fs::exists(kRoot + "/run/trials.jsonl"));
+  const std::string bin = std::getenv("TG_BIN");
+  const std::string run = kRoot + "/ranked";
+  fs::remove_all(run);
+  fs::create_directories(run);
+  fs::copy_file(kRoot + "/run/summary.json", run + "/summary.json");
+  int cal = 0, held = 0;
+  {
+    std::ofstream o(run + "/trials.jsonl");
+    for (auto t : trial_lines(kRoot + "/run")) {
+      if (t["kind"] == "ensemble") {
+        const bool is_cal = t["calibration"].get<bool>();
+        const bool fails = (is_cal ? cal++ : held++) == 0;
+        t["alone_success"] = !fails;
+        t["u1_position_mm2"] = (fails == is_cal) ? 1.0 : -1.0;
+      }
+      o << t.dump() << "\n";
+    }
+  }
+  REQUIRE(cal == 2);
+  REQUIRE(held == 2);
+  std::string out;
+  REQUIRE(sh(bin + " eval --rescore " + run + " --thresholds " + kRoot + "/none.yaml --out " + run +
+                 "-x",
+             &out) == 0);
+  const json s = json::parse(std::ifstream(run + "-x/summary.json"));
+  CHECK(s["auroc"]["trials"] == 2);
+  CHECK(s["auroc"]["position"]["slope_u1"] == doctest::Approx(0.0));
+  CHECK(s["auroc_calibration"]["trials"] == 2);
+  CHECK(s["auroc_calibration"]["position"]["slope_u1"] == doctest::Approx(1.0));
+  CHECK(s["confusion"]["tn"].get<int>() + s["confusion"]["fn"].get<int>() == 2);
+}
+
 TEST_CASE(
     "a trial is requested at t = 1 on its slope, else where it stopped when the completion check "
     "fails") {

@@ -109,6 +109,21 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     md << "| AUROC of Var_p at the stopping step (the completion check's score; trials stopped "
           "by the rule) | – | – | "
        << num(auroc["position"]["var_final"]) << " |\n";
+  if (auroc.contains("trials")) {
+    // Older summaries mixed the calibration trials into these AUROCs and carry no count.
+    md << "\nThe AUROCs are of the " << auroc.value("trials", 0)
+       << (s.contains("auroc_calibration") ? " held-out" : "") << " trials, as the confusion below";
+    if (s.contains("auroc_calibration")) {
+      const json& c = s["auroc_calibration"];
+      md << "; on the " << c.value("trials", 0) << " calibration trials, u_p(1) "
+         << num(c["position"].value("slope_u1", json())) << " (raw "
+         << num(c["position"].value("raw_var0", json())) << "), u_R(1) "
+         << num(c["rotation"].value("slope_u1", json())) << " (raw "
+         << num(c["rotation"].value("raw_var0", json())) << "), Var_p at the stopping step "
+         << num(c["position"].value("var_final", json()));
+    }
+    md << ".\n";
+  }
   md << "\nConfusion (configured mode): TP " << conf.value("tp", 0) << ", FN " << conf.value("fn", 0) << ", FP "
      << conf.value("fp", 0) << ", TN " << conf.value("tn", 0) << "; accuracy " << num(conf["accuracy"]) << ", FPR "
      << num(conf["fpr"]) << ", FNR " << num(conf["fnr"]) << ".\n\n";
@@ -191,7 +206,7 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     md << "\n";
   }
   if (s.contains("figures")) {
-    md << "## Figures\n\n";
+    md << "## Figures\n\nOf the trials of the AUROCs above.\n\n";
     for (const auto& f : s["figures"]) {
       const std::string name = f.get<std::string>();
       fs::copy_file(fs::path(run_dir) / name, results / name, fs::copy_options::overwrite_existing);

@@ -369,11 +369,24 @@ std::vector<ScoredTrial> scored_final(const std::vector<TrialResult>& rs) {
   return out;
 }
 
+// The AUROCs of the detection scores (failure = the policy alone failed) over one set of
+// trials: u(1) and raw Var(0) per component, and Var_p at the stop (the completion check's).
+json auroc_json(const std::vector<TrialResult>& rs) {
+  auto finite = [](double a) { return std::isfinite(a) ? json(a) : json(nullptr); };
+  json a;
+  for (bool position : {true, false}) {
+    const std::string comp = position ? "position" : "rotation";
+    for (bool is_slope : {true, false})
+      a[comp][is_slope ? "slope_u1" : "raw_var0"] = finite(roc_auc(scored(rs, position, is_slope)));
+  }
+  a["position"]["var_final"] = finite(roc_auc(scored_final(rs)));
+  a["trials"] = rs.size();
+  return a;
+}
+
+// The figures and KL divergences of the trials `rs` (the held-out ones where there are).
 void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& meta,
                    const std::string& dir, json& summary) {
-  const double final_auc = roc_auc(scored_final(rs));
-  summary["auroc"]["position"]["var_final"] =
-      std::isfinite(final_auc) ? json(final_auc) : json(nullptr);
 #ifdef HAVE_TG_RENDER
   json figs = json::array();
   for (bool position : {true, false}) {
@@ -422,9 +435,6 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
         c.fpr.push_back(std::isfinite(p.fpr) ? p.fpr : 0);
         c.tpr.push_back(std::isfinite(p.tpr) ? p.tpr : 0);
       }
-      const double auc = roc_auc(sample);
-      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] =
-          std::isfinite(auc) ? json(auc) : json(nullptr);
       curves.push_back(c);
     }
     const std::string f3 = "roc_" + comp + ".png";
@@ -437,15 +447,7 @@ void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& m
   (void)rs;
   (void)meta;
   (void)dir;
-  for (bool position : {true, false}) {
-    const std::string comp = position ? "position" : "rotation";
-    for (bool is_slope : {true, false}) {
-      auto sample = scored(rs, position, is_slope);
-      const double auc = roc_auc(sample);
-      summary["auroc"][comp][is_slope ? "slope_u1" : "raw_var0"] =
-          std::isfinite(auc) ? json(auc) : json(nullptr);
-    }
-  }
+  (void)summary;
 #endif
 }
 
@@ -617,10 +619,14 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     episodes.push_back(e);
   }
   summary["episodes"] = episodes;
-  std::vector<TrialResult> held_out;
-  for (const auto& r : main_results)
-    if (!r.calibration) held_out.push_back(r);
+  // Every detection figure is of the held-out trials (all trials when none is held out); the
+  // calibration trials' AUROCs are reported apart, never mixed in.
+  std::vector<TrialResult> held_out, calibration;
+  for (const auto& r : main_results) (r.calibration ? calibration : held_out).push_back(r);
   const std::vector<TrialResult>& scored_set = held_out.empty() ? main_results : held_out;
+  summary["auroc"] = auroc_json(scored_set);
+  if (!held_out.empty() && !calibration.empty())
+    summary["auroc_calibration"] = auroc_json(calibration);
   const Confusion c = confusion_for(scored_set, info.meta);
   summary["confusion"] = metrics_json(c);
   // Measured, not assumed: the system success counts the simulated surgeon's own outcome
@@ -661,7 +667,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   summary["floor"] = floor_stats(results);
   summary["mc_dropout_models"] = info.mc_dropout_models;
   summary["targets"] = info.targets;
-  write_figures(main_results, info.meta, out_dir, summary);
+  write_figures(scored_set, info.meta, out_dir, summary);
   io::write_file((fs::path(out_dir) / "table.md").string(), md);
   io::write_file((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
 }
