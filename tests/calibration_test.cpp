@@ -98,6 +98,34 @@ TEST_CASE("AUROC is 1 for a separable set, 0.5 for identical scores") {
   CHECK(roc_auc(t) == doctest::Approx(8.0 / 9.0));
 }
 
+TEST_CASE("the Wilson interval of 20 of 20 reaches down to 0.84 and stays inside [0, 1]") {
+  const Interval all = wilson_interval(20, 20);
+  CHECK(all.lo == doctest::Approx(0.8389).epsilon(1e-3));
+  CHECK(all.hi == doctest::Approx(1.0));
+  const Interval none = wilson_interval(0, 20);
+  CHECK(none.lo == doctest::Approx(0.0));
+  CHECK(none.hi == doctest::Approx(1.0 - 0.8389).epsilon(1e-3));
+  const Interval half = wilson_interval(50, 100);  // symmetric about 0.5
+  CHECK(half.lo + half.hi == doctest::Approx(1.0));
+  CHECK(half.lo == doctest::Approx(0.4038).epsilon(1e-3));
+  CHECK(std::isnan(wilson_interval(0, 0).lo));
+  CHECK_THROWS_AS(wilson_interval(3, 2), EnsembleError);
+}
+
+TEST_CASE(
+    "DeLong's AUROC interval matches the hand computation and is a point for a separable set") {
+  // Failures 3, 1; successes 2, 0: placements V10 = {1, 1/2}, V01 = {1/2, 1}, AUC 3/4,
+  // variance 1/8 / 2 + 1/8 / 2, so AUC - 1.96 sqrt(1/8) and the upper bound clipped to 1.
+  const std::vector<ScoredTrial> t{{3, true}, {1, true}, {2, false}, {0, false}};
+  const Interval i = roc_auc_interval(t);
+  CHECK(i.lo == doctest::Approx(0.75 - 1.96 * std::sqrt(0.125)));
+  CHECK(i.hi == doctest::Approx(1.0));
+  const Interval s = roc_auc_interval(separable());
+  CHECK(s.lo == doctest::Approx(1.0));
+  CHECK(s.hi == doctest::Approx(1.0));
+  CHECK(std::isnan(roc_auc_interval({{1, true}, {0, false}, {2, false}}).lo));  // one failure
+}
+
 TEST_CASE("KL divergence of two known histograms matches the hand computation") {
   // P = (0.5, 0.5), Q = (0.25, 0.75): KL = 0.5 ln 2 + 0.5 ln(2/3) = 0.143841...
   CHECK(kl_divergence_counts({1, 1}, {1, 3}) == doctest::Approx(0.1438410362));

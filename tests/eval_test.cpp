@@ -59,6 +59,12 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   }
   for (const char* f : {"accuracy", "fpr", "fnr", "system_success", "autonomy", "baseline_success"})
     CHECK(s["confusion"].contains(f));
+  // Each rate of the held-out trials carries its 95 % interval, and it holds the rate.
+  const double sys = s["confusion"]["system_success"].get<double>();
+  REQUIRE(s["confusion"]["system_success_ci95"].is_array());
+  CHECK(s["confusion"]["system_success_ci95"][0].get<double>() <= sys);
+  CHECK(s["confusion"]["system_success_ci95"][1].get<double>() >= sys);
+  for (const auto& g : s["alone_success_by_group"]) CHECK(g["alone_success_ci95"].is_array());
   CHECK(s["tables"].contains("in-distribution"));
   // Per group in suite order, the MC-dropout comparison after the suite's own groups.
   std::vector<std::string> order;

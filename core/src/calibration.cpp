@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "tissueguard/core/error.h"
 
@@ -127,6 +128,47 @@ double roc_auc(const std::vector<ScoredTrial>& trials) {
   for (const auto& b : trials) neg += b.failed ? 0 : 1;
   if (pos == 0 || neg == 0) return std::numeric_limits<double>::quiet_NaN();
   return wins / (pos * neg);
+}
+
+Interval wilson_interval(int k, int n, double z) {
+  if (k < 0 || k > n)
+    throw EnsembleError("wilson_interval: " + std::to_string(k) + " of " + std::to_string(n));
+  if (n == 0)
+    return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+  const double p = static_cast<double>(k) / n, z2 = z * z;
+  const double centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n);
+  const double half = z * std::sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / (1.0 + z2 / n);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+Interval roc_auc_interval(const std::vector<ScoredTrial>& trials, double z) {
+  std::vector<double> pos, neg;
+  for (const auto& t : trials) (t.failed ? pos : neg).push_back(t.score);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (pos.size() < 2 || neg.size() < 2) return {nan, nan};
+  auto psi = [](double a, double b) { return a > b ? 1.0 : a == b ? 0.5 : 0.0; };
+  std::vector<double> v10(pos.size(), 0.0), v01(neg.size(), 0.0);
+  for (std::size_t i = 0; i < pos.size(); ++i)
+    for (std::size_t j = 0; j < neg.size(); ++j) {
+      const double s = psi(pos[i], neg[j]);
+      v10[i] += s / static_cast<double>(neg.size());
+      v01[j] += s / static_cast<double>(pos.size());
+    }
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / static_cast<double>(v.size());
+  };
+  auto variance = [&mean](const std::vector<double>& v) {
+    const double m = mean(v);
+    double s = 0;
+    for (double x : v) s += (x - m) * (x - m);
+    return s / static_cast<double>(v.size() - 1);
+  };
+  const double auc = mean(v10);
+  const double se = std::sqrt(variance(v10) / static_cast<double>(pos.size()) +
+                              variance(v01) / static_cast<double>(neg.size()));
+  return {std::max(0.0, auc - z * se), std::min(1.0, auc + z * se)};
 }
 
 std::vector<RocPoint> roc_curve(const std::vector<ScoredTrial>& trials) {

@@ -24,6 +24,14 @@ std::string num(const nlohmann::json& v, const char* fmt = "%.3f") {
   return b;
 }
 
+// "0.988 [0.94, 1.00]": the value and its 95 % interval where the summary has one.
+std::string num_ci(const nlohmann::json& v, const nlohmann::json& ci) {
+  std::string s = num(v);
+  if (ci.is_array() && ci.size() == 2)
+    s += " [" + num(ci[0], "%.2f") + ", " + num(ci[1], "%.2f") + "]";
+  return s;
+}
+
 std::string text_of(const std::filesystem::path& p) {
   std::ifstream in(p);
   return std::string((std::istreambuf_iterator<char>(in)), {});
@@ -81,34 +89,48 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   auto target = [&targets](const char* key) {
     return targets.contains(key) ? "≥ " + num(targets[key], "%.2f") : std::string("–");
   };
-  md << "\n## Held-out trials against the goals\n\nThe paper's goals, the suite's targets (`targets:` in "
-        "the suite file) and what was measured.\n\n"
+  md << "\n## Held-out trials against the goals\n\nThe paper's goals, the suite's targets "
+        "(`targets:` in "
+        "the suite file) and what was measured; in brackets the 95 % interval (Wilson's for a "
+        "rate, DeLong's for an AUROC).\n\n"
         "| measure | the paper's | target | measured |\n|---|---|---|---|\n";
   md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | ≥ 0.975 | – | "
-     << num(conf["system_success"]) << " |\n";
+     << num_ci(conf["system_success"], conf.value("system_success_ci95", json())) << " |\n";
   md << "| system success, measured (the simulated surgeon's own outcome on requests) | – | "
-     << target("system_success") << " | " << num(s.value("measured_system_success", json())) << " |\n";
-  md << "| autonomy, TN / (TN + FP) | ≥ 0.85 | " << target("autonomy") << " | " << num(conf["autonomy"])
+     << target("system_success") << " | "
+     << num_ci(s.value("measured_system_success", json()),
+               s.value("measured_system_success_ci95", json()))
      << " |\n";
-  md << "| policy alone (baseline success) | – | – | " << num(conf["baseline_success"]) << " |\n";
+  md << "| autonomy, TN / (TN + FP) | ≥ 0.85 | " << target("autonomy") << " | "
+     << num_ci(conf["autonomy"], conf.value("autonomy_ci95", json())) << " |\n";
+  md << "| policy alone (baseline success) | – | – | "
+     << num_ci(conf["baseline_success"], conf.value("baseline_success_ci95", json())) << " |\n";
   if (targets.contains("alone_group") && s.contains("alone_success_by_group"))
     for (const auto& g : s["alone_success_by_group"])
       if (g.value("group", "") == targets["alone_group"].get<std::string>() &&
           g.value("kind", "") == "ensemble")
-        md << "| policy alone, " << g.value("group", "") << " | 1.00 (20 of 20) | " << target("alone_success")
-           << " | " << num(g.value("alone_success_rate", json())) << " (" << g.value("alone_successes", 0)
-           << " of " << g.value("trials", 0) << "; " << g.value("converged_before_step_limit", 0)
-           << " stopped by the rule) |\n";
+        md << "| policy alone, " << g.value("group", "") << " | 1.00 (20 of 20) | "
+           << target("alone_success") << " | "
+           << num_ci(g.value("alone_success_rate", json()), g.value("alone_success_ci95", json()))
+           << " (" << g.value("alone_successes", 0) << " of " << g.value("trials", 0) << "; "
+           << g.value("converged_before_step_limit", 0) << " stopped by the rule) |\n";
   for (const char* comp : {"position", "rotation"})
     if (auroc.contains(comp))
       md << "| AUROC of u(1), " << comp << " (raw Var(0) beside it) | ≥ 0.85 and above raw | "
-         << (std::string(comp) == "position" ? target("auroc_u1") + " and above raw" : std::string("–"))
-         << " | " << num(auroc[comp].value("slope_u1", json())) << " (raw "
-         << num(auroc[comp].value("raw_var0", json())) << ") |\n";
+         << (std::string(comp) == "position" ? target("auroc_u1") + " and above raw"
+                                             : std::string("–"))
+         << " | "
+         << num_ci(auroc[comp].value("slope_u1", json()),
+                   auroc[comp].value("slope_u1_ci95", json()))
+         << " (raw "
+         << num_ci(auroc[comp].value("raw_var0", json()),
+                   auroc[comp].value("raw_var0_ci95", json()))
+         << ") |\n";
   if (auroc.contains("position") && auroc["position"].contains("var_final"))
     md << "| AUROC of Var_p at the stopping step (the completion check's score; trials stopped "
           "by the rule) | – | – | "
-       << num(auroc["position"]["var_final"]) << " |\n";
+       << num_ci(auroc["position"]["var_final"], auroc["position"].value("var_final_ci95", json()))
+       << " |\n";
   if (auroc.contains("trials")) {
     // Older summaries mixed the calibration trials into these AUROCs and carry no count.
     md << "\nThe AUROCs are of the " << auroc.value("trials", 0)

@@ -334,9 +334,15 @@ std::vector<TrialResult> read_trials(const std::string& run_dir) {
 
 namespace {
 
+// A 95 % interval as [lo, hi], or null where it is undefined.
+json interval_json(const Interval& i) {
+  return std::isfinite(i.lo) && std::isfinite(i.hi) ? json::array({i.lo, i.hi}) : json(nullptr);
+}
+
 json metrics_json(const Confusion& c) {
   const Metrics m = compute_metrics(c);
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  const int n = c.total();
   return {{"tp", c.tp},
           {"fp", c.fp},
           {"fn", c.fn},
@@ -346,7 +352,10 @@ json metrics_json(const Confusion& c) {
           {"fnr", num(m.fnr)},
           {"system_success", num(m.system_success)},
           {"autonomy", num(m.autonomy)},
-          {"baseline_success", num(m.baseline_success)}};
+          {"baseline_success", num(m.baseline_success)},
+          {"system_success_ci95", interval_json(wilson_interval(n - c.fn, n))},
+          {"autonomy_ci95", interval_json(wilson_interval(c.tn, c.tn + c.fp))},
+          {"baseline_success_ci95", interval_json(wilson_interval(c.fp + c.tn, n))}};
 }
 
 std::vector<ScoredTrial> scored(const std::vector<TrialResult>& rs, bool position, bool slope) {
@@ -376,10 +385,15 @@ json auroc_json(const std::vector<TrialResult>& rs) {
   json a;
   for (bool position : {true, false}) {
     const std::string comp = position ? "position" : "rotation";
-    for (bool is_slope : {true, false})
-      a[comp][is_slope ? "slope_u1" : "raw_var0"] = finite(roc_auc(scored(rs, position, is_slope)));
+    for (bool is_slope : {true, false}) {
+      const auto sample = scored(rs, position, is_slope);
+      const std::string key = is_slope ? "slope_u1" : "raw_var0";
+      a[comp][key] = finite(roc_auc(sample));
+      a[comp][key + "_ci95"] = interval_json(roc_auc_interval(sample));
+    }
   }
   a["position"]["var_final"] = finite(roc_auc(scored_final(rs)));
+  a["position"]["var_final_ci95"] = interval_json(roc_auc_interval(scored_final(rs)));
   a["trials"] = rs.size();
   return a;
 }
@@ -549,6 +563,7 @@ json group_stats(const std::string& name, const std::vector<const TrialResult*>&
           {"trials", sel.size()},
           {"alone_successes", ok},
           {"alone_success_rate", rate(ok, sel.size())},
+          {"alone_success_ci95", interval_json(wilson_interval(ok, static_cast<int>(sel.size())))},
           {"torn", torn},
           {"converged_before_step_limit", converged},
           {"node_success_rate", node_n ? json(rate(node_ok, node_n)) : json(nullptr)},
@@ -637,6 +652,8 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
       scored_set.empty()
           ? json(nullptr)
           : json(static_cast<double>(measured) / static_cast<double>(scored_set.size()));
+  summary["measured_system_success_ci95"] =
+      interval_json(wilson_interval(measured, static_cast<int>(scored_set.size())));
   // How the policy-alone success depends on the success threshold (a property of the
   // policy, not of the meta-policy): the fraction of trials ending below each distance.
   json sensitivity = json::array();

@@ -70,6 +70,24 @@ std::optional<double> conformal_threshold(const std::vector<ScoredTrial>& trials
 /// Area under the ROC curve of `score` predicting failure (Mann-Whitney, ties count 1/2).
 double roc_auc(const std::vector<ScoredTrial>& trials);
 
+/// A two-sided confidence interval; both bounds NaN where it is undefined.
+struct Interval {
+  double lo{0};
+  double hi{0};
+};
+
+/// Wilson score interval of `k` successes in `n` trials at the normal quantile `z`
+/// (1.96: 95 %). Unlike the normal approximation it stays inside [0, 1] and is not empty at
+/// k = 0 or k = n, the usual case for 20 trials. NaN when n is 0; throws EnsembleError
+/// when k is outside [0, n].
+Interval wilson_interval(int k, int n, double z = 1.96);
+
+/// DeLong's interval of roc_auc at the normal quantile `z` (1.96: 95 %), clipped to
+/// [0, 1]: AUC +- z sqrt(var(V10) / m + var(V01) / n), V10 and V01 the per-trial placement
+/// values of the m failures and n successes. NaN when either class has fewer than two
+/// trials. Asymptotic: with a handful of failures it is wide, which is what it should say.
+Interval roc_auc_interval(const std::vector<ScoredTrial>& trials, double z = 1.96);
+
 struct RocPoint {
   double fpr{0};
   double tpr{0};
