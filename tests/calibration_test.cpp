@@ -112,6 +112,15 @@ TEST_CASE("the Wilson interval of 20 of 20 reaches down to 0.84 and stays inside
   CHECK_THROWS_AS(wilson_interval(3, 2), EnsembleError);
 }
 
+TEST_CASE("the intervals of the paper's counts are Wilson's of each rate's own trials") {
+  const MetricIntervals ci = metric_intervals({19, 4, 2, 15});
+  CHECK(ci.system_success.lo == doctest::Approx(wilson_interval(38, 40).lo));
+  CHECK(ci.autonomy.lo == doctest::Approx(wilson_interval(15, 19).lo));
+  CHECK(ci.autonomy.hi == doctest::Approx(wilson_interval(15, 19).hi));
+  CHECK(ci.baseline_success.hi == doctest::Approx(wilson_interval(19, 40).hi));
+  CHECK_THROWS_AS(metric_intervals({-1, 0, 0, 0}), EnsembleError);
+}
+
 TEST_CASE(
     "DeLong's AUROC interval matches the hand computation and is a point for a separable set") {
   // Failures 3, 1; successes 2, 0: placements V10 = {1, 1/2}, V01 = {1/2, 1}, AUC 3/4,

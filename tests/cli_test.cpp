@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace {
@@ -33,6 +34,13 @@ TEST_CASE("metrics on the paper's positional counts prints its figures as JSON")
   CHECK(r.out.find("\"fpr\": 0.2105") != std::string::npos);
   CHECK(r.out.find("\"fnr\": 0.0952") != std::string::npos);
   CHECK(r.out.find("\"autonomy\": 0.789") != std::string::npos);
+  // 15 of 19 left autonomous: Wilson's 95 % interval is about [0.567, 0.915].
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j["autonomy_ci95"].is_array());
+  CHECK(j["autonomy_ci95"][0].get<double>() == doctest::Approx(0.5667).epsilon(1e-3));
+  CHECK(j["autonomy_ci95"][1].get<double>() == doctest::Approx(0.9149).epsilon(1e-3));
+  CHECK(nlohmann::json::parse(run("metrics --tp 0 --fp 0 --fn 0 --tn 0").out)["autonomy_ci95"]
+            .is_null());
 }
 
 TEST_CASE("a missing or unknown flag exits with status 2 and says why") {

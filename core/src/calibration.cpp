@@ -141,6 +141,13 @@ Interval wilson_interval(int k, int n, double z) {
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
 }
 
+MetricIntervals metric_intervals(const Confusion& c, double z) {
+  (void)compute_metrics(c);  // the same check of the counts
+  const int n = c.total();
+  return {wilson_interval(n - c.fn, n, z), wilson_interval(c.tn, c.tn + c.fp, z),
+          wilson_interval(c.fp + c.tn, n, z)};
+}
+
 Interval roc_auc_interval(const std::vector<ScoredTrial>& trials, double z) {
   std::vector<double> pos, neg;
   for (const auto& t : trials) (t.failed ? pos : neg).push_back(t.score);

@@ -14,6 +14,11 @@ nlohmann::json number_or_null(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
+nlohmann::json interval_or_null(const Interval& i) {
+  return std::isfinite(i.lo) && std::isfinite(i.hi) ? nlohmann::json::array({i.lo, i.hi})
+                                                    : nlohmann::json(nullptr);
+}
+
 int run(Args& args) {
   Confusion c;
   auto count = [&](const char* name) {
@@ -27,14 +32,21 @@ int run(Args& args) {
   c.tn = count("tn");
   args.finish();
   const Metrics m = compute_metrics(c);
-  nlohmann::json out = {{"tp", c.tp}, {"fp", c.fp}, {"fn", c.fn}, {"tn", c.tn},
+  const MetricIntervals ci = metric_intervals(c);
+  nlohmann::json out = {{"tp", c.tp},
+                        {"fp", c.fp},
+                        {"fn", c.fn},
+                        {"tn", c.tn},
                         {"total", c.total()},
                         {"accuracy", number_or_null(m.accuracy)},
                         {"fpr", number_or_null(m.fpr)},
                         {"fnr", number_or_null(m.fnr)},
                         {"system_success", number_or_null(m.system_success)},
                         {"autonomy", number_or_null(m.autonomy)},
-                        {"baseline_success", number_or_null(m.baseline_success)}};
+                        {"baseline_success", number_or_null(m.baseline_success)},
+                        {"system_success_ci95", interval_or_null(ci.system_success)},
+                        {"autonomy_ci95", interval_or_null(ci.autonomy)},
+                        {"baseline_success_ci95", interval_or_null(ci.baseline_success)}};
   std::cout << out.dump(2) << "\n";
   return kExitOk;
 }
@@ -46,7 +58,8 @@ const Registration reg{
     "  FP: requested, would have succeeded; FN: not requested, failed; TN: not requested,\n"
     "  succeeded. Prints one JSON object: accuracy, fpr = FP/(FP+TN), fnr = FN/(FN+TP),\n"
     "  system_success = 1 - FN/total, autonomy = TN/(TN+FP), baseline_success =\n"
-    "  (FP+TN)/total (the policy alone). An empty denominator gives null.",
+    "  (FP+TN)/total (the policy alone), and the 95 % Wilson interval [lo, hi] of each of\n"
+    "  the last three as <name>_ci95. An empty denominator gives null.",
     run};
 
 }  // namespace

@@ -341,8 +341,8 @@ json interval_json(const Interval& i) {
 
 json metrics_json(const Confusion& c) {
   const Metrics m = compute_metrics(c);
+  const MetricIntervals ci = metric_intervals(c);
   auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  const int n = c.total();
   return {{"tp", c.tp},
           {"fp", c.fp},
           {"fn", c.fn},
@@ -353,9 +353,9 @@ json metrics_json(const Confusion& c) {
           {"system_success", num(m.system_success)},
           {"autonomy", num(m.autonomy)},
           {"baseline_success", num(m.baseline_success)},
-          {"system_success_ci95", interval_json(wilson_interval(n - c.fn, n))},
-          {"autonomy_ci95", interval_json(wilson_interval(c.tn, c.tn + c.fp))},
-          {"baseline_success_ci95", interval_json(wilson_interval(c.fp + c.tn, n))}};
+          {"system_success_ci95", interval_json(ci.system_success)},
+          {"autonomy_ci95", interval_json(ci.autonomy)},
+          {"baseline_success_ci95", interval_json(ci.baseline_success)}};
 }
 
 std::vector<ScoredTrial> scored(const std::vector<TrialResult>& rs, bool position, bool slope) {

@@ -82,6 +82,16 @@ struct Interval {
 /// when k is outside [0, n].
 Interval wilson_interval(int k, int n, double z = 1.96);
 
+/// The Wilson intervals of the three success rates of Metrics, each of its own trials:
+/// system success (total − FN of total), autonomy (TN of TN + FP) and the policy alone
+/// (FP + TN of total). Throws EnsembleError on negative counts.
+struct MetricIntervals {
+  Interval system_success;
+  Interval autonomy;
+  Interval baseline_success;
+};
+MetricIntervals metric_intervals(const Confusion& c, double z = 1.96);
+
 /// DeLong's interval of roc_auc at the normal quantile `z` (1.96: 95 %), clipped to
 /// [0, 1]: AUC +- z sqrt(var(V10) / m + var(V01) / n), V10 and V01 the per-trial placement
 /// values of the m failures and n successes. NaN when either class has fewer than two
