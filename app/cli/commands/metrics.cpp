@@ -1,23 +1,14 @@
 // tissueguard metrics: the paper's figures from a confusion table.
-#include <cmath>
 #include <iostream>
 #include <limits>
 #include <nlohmann/json.hpp>
 
 #include "command.h"
 #include "tissueguard/core/calibration.h"
+#include "tissueguard/run/evaluation.h"
 
 namespace tissueguard::cli {
 namespace {
-
-nlohmann::json number_or_null(double v) {
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
-
-nlohmann::json interval_or_null(const Interval& i) {
-  return std::isfinite(i.lo) && std::isfinite(i.hi) ? nlohmann::json::array({i.lo, i.hi})
-                                                    : nlohmann::json(nullptr);
-}
 
 int run(Args& args) {
   Confusion c;
@@ -31,22 +22,8 @@ int run(Args& args) {
   c.fn = count("fn");
   c.tn = count("tn");
   args.finish();
-  const Metrics m = compute_metrics(c);
-  const MetricIntervals ci = metric_intervals(c);
-  nlohmann::json out = {{"tp", c.tp},
-                        {"fp", c.fp},
-                        {"fn", c.fn},
-                        {"tn", c.tn},
-                        {"total", c.total()},
-                        {"accuracy", number_or_null(m.accuracy)},
-                        {"fpr", number_or_null(m.fpr)},
-                        {"fnr", number_or_null(m.fnr)},
-                        {"system_success", number_or_null(m.system_success)},
-                        {"autonomy", number_or_null(m.autonomy)},
-                        {"baseline_success", number_or_null(m.baseline_success)},
-                        {"system_success_ci95", interval_or_null(ci.system_success)},
-                        {"autonomy_ci95", interval_or_null(ci.autonomy)},
-                        {"baseline_success_ci95", interval_or_null(ci.baseline_success)}};
+  nlohmann::json out = tissueguard::run::metrics_json(c);
+  out["total"] = c.total();
   std::cout << out.dump(2) << "\n";
   return kExitOk;
 }

@@ -339,25 +339,6 @@ json interval_json(const Interval& i) {
   return std::isfinite(i.lo) && std::isfinite(i.hi) ? json::array({i.lo, i.hi}) : json(nullptr);
 }
 
-json metrics_json(const Confusion& c) {
-  const Metrics m = compute_metrics(c);
-  const MetricIntervals ci = metric_intervals(c);
-  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
-  return {{"tp", c.tp},
-          {"fp", c.fp},
-          {"fn", c.fn},
-          {"tn", c.tn},
-          {"accuracy", num(m.accuracy)},
-          {"fpr", num(m.fpr)},
-          {"fnr", num(m.fnr)},
-          {"system_success", num(m.system_success)},
-          {"autonomy", num(m.autonomy)},
-          {"baseline_success", num(m.baseline_success)},
-          {"system_success_ci95", interval_json(ci.system_success)},
-          {"autonomy_ci95", interval_json(ci.autonomy)},
-          {"baseline_success_ci95", interval_json(ci.baseline_success)}};
-}
-
 std::vector<ScoredTrial> scored(const std::vector<TrialResult>& rs, bool position, bool slope) {
   std::vector<ScoredTrial> out;
   for (const auto& r : rs) {
@@ -392,8 +373,9 @@ json auroc_json(const std::vector<TrialResult>& rs) {
       a[comp][key + "_ci95"] = interval_json(roc_auc_interval(sample));
     }
   }
-  a["position"]["var_final"] = finite(roc_auc(scored_final(rs)));
-  a["position"]["var_final_ci95"] = interval_json(roc_auc_interval(scored_final(rs)));
+  const auto final_spread = scored_final(rs);
+  a["position"]["var_final"] = finite(roc_auc(final_spread));
+  a["position"]["var_final_ci95"] = interval_json(roc_auc_interval(final_spread));
   a["trials"] = rs.size();
   return a;
 }
@@ -690,6 +672,25 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
 }
 
 }  // namespace
+
+json metrics_json(const Confusion& c) {
+  const Metrics m = compute_metrics(c);
+  const MetricIntervals ci = metric_intervals(c);
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  return {{"tp", c.tp},
+          {"fp", c.fp},
+          {"fn", c.fn},
+          {"tn", c.tn},
+          {"accuracy", num(m.accuracy)},
+          {"fpr", num(m.fpr)},
+          {"fnr", num(m.fnr)},
+          {"system_success", num(m.system_success)},
+          {"autonomy", num(m.autonomy)},
+          {"baseline_success", num(m.baseline_success)},
+          {"system_success_ci95", interval_json(ci.system_success)},
+          {"autonomy_ci95", interval_json(ci.autonomy)},
+          {"baseline_success_ci95", interval_json(ci.baseline_success)}};
+}
 
 std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
                                      const std::string& out_dir) {

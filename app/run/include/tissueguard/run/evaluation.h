@@ -4,6 +4,7 @@
 // surgeon (the system outcome). Writes trials.jsonl, summary.json, Table I in markdown and
 // the figures. See docs/evaluation.md.
 #include <functional>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -113,6 +114,11 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
 /// u(1) violates, the stopping step when the completion check fails (at a stop on the rule
 /// or at the step limit); nullopt: no request.
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
+
+/// The confusion counts with the metrics of compute_metrics and the 95 % Wilson intervals
+/// of the three success rates (`<name>_ci95`: [lo, hi]); a ratio or interval with an empty
+/// denominator is null. The one writer of this object (summary.json, `tissueguard metrics`).
+nlohmann::json metrics_json(const Confusion& c);
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
