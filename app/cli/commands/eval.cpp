@@ -90,9 +90,8 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     return targets.contains(key) ? "≥ " + num(targets[key], "%.2f") : std::string("–");
   };
   md << "\n## Held-out trials against the goals\n\nThe paper's goals, the suite's targets "
-        "(`targets:` in "
-        "the suite file) and what was measured; in brackets the 95 % interval (Wilson's for a "
-        "rate, DeLong's for an AUROC).\n\n"
+        "(`targets:` in the suite file) and what was measured; in brackets the 95 % interval "
+        "(Wilson's for a rate, DeLong's for an AUROC).\n\n"
         "| measure | the paper's | target | measured |\n|---|---|---|---|\n";
   md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | ≥ 0.975 | – | "
      << num_ci(conf["system_success"], conf.value("system_success_ci95", json())) << " |\n";
