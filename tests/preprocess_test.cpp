@@ -1,10 +1,13 @@
 #include "tissueguard/cloud/preprocess.h"
 
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <string>
 
 #include "test_data.h"
 #include "tissueguard/cloud/cloud_file.h"
@@ -40,6 +43,36 @@ TEST_CASE("the table plane is removed and the tissue top is kept") {
   CHECK(r.table_points_removed > 10000);
   CHECK(pts.cols() > 500);
   CHECK(pts.row(2).minCoeff() > 0.015f);  // only the slab at z = 2 cm remains
+}
+
+TEST_CASE("RANSAC's complaints about degenerate samples stay out of the terminal") {
+  // Every sample of points on one line is degenerate: PCL reports each one on stderr.
+  CameraFrame f;
+  f.points_m.resize(3, 600);
+  for (Eigen::Index i = 0; i < f.points_m.cols(); ++i)
+    f.points_m.col(i) = Eigen::Vector3f(-0.1f + 0.0003f * static_cast<float>(i), 0.01f, 0.02f);
+  cloud::PreprocessOptions o;
+  o.remove_outliers = false;
+
+  std::FILE* sink = std::tmpfile();
+  REQUIRE(sink != nullptr);
+  std::fflush(stderr);
+  const int saved_stderr = ::dup(2);
+  REQUIRE(saved_stderr >= 0);
+  REQUIRE(::dup2(::fileno(sink), 2) >= 0);
+  cloud::PreprocessReport r;
+  const auto pts = cloud::filter_frame(f, o, &r);
+  std::fflush(stderr);
+  ::dup2(saved_stderr, 2);
+  ::close(saved_stderr);
+  std::rewind(sink);
+  std::string printed;
+  for (int c = std::fgetc(sink); c != EOF; c = std::fgetc(sink)) printed += static_cast<char>(c);
+  std::fclose(sink);
+
+  CHECK(printed.find("[pcl::") == std::string::npos);
+  CHECK(r.table_points_removed == 0);  // a line is no table
+  CHECK(pts.cols() == 600);
 }
 
 TEST_CASE("points are moved into the base frame by the extrinsics before cropping") {

@@ -1,6 +1,7 @@
 #include "tissueguard/cloud/preprocess.h"
 
 #include <pcl/ModelCoefficients.h>
+#include <pcl/console/print.h>
 #include <pcl/filters/extract_indices.h>
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/point_types.h>
@@ -8,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <string>
 
 #include "tissueguard/core/error.h"
@@ -20,6 +22,40 @@ void require_points(long have, int need, const std::string& stage) {
     throw CloudError("cloud has " + std::to_string(have) + " valid points after " + stage +
                      ", fewer than the " + std::to_string(need) + " required");
 }
+/// Silences PCL's console while it lives. RANSAC prints an error for every degenerate
+/// sample it draws and then draws again; the result is checked below, so those lines are
+/// noise in the user's terminal. PCL's verbosity is process-wide, so overlapping guards
+/// (frames filtered on several threads) share one count and the last restores the level.
+class QuietPcl {
+ public:
+  QuietPcl() {
+    std::lock_guard<std::mutex> lock(mutex());
+    if (count()++ == 0) {
+      saved() = pcl::console::getVerbosityLevel();
+      pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+    }
+  }
+  ~QuietPcl() {
+    std::lock_guard<std::mutex> lock(mutex());
+    if (--count() == 0) pcl::console::setVerbosityLevel(saved());
+  }
+  QuietPcl(const QuietPcl&) = delete;
+  QuietPcl& operator=(const QuietPcl&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static int& count() {
+    static int n = 0;
+    return n;
+  }
+  static pcl::console::VERBOSITY_LEVEL& saved() {
+    static pcl::console::VERBOSITY_LEVEL level = pcl::console::L_INFO;
+    return level;
+  }
+};
 }  // namespace
 
 Eigen::Matrix3Xf filter_frame(const CameraFrame& frame, const PreprocessOptions& o,
@@ -58,7 +94,10 @@ Eigen::Matrix3Xf filter_frame(const CameraFrame& frame, const PreprocessOptions&
     seg.setInputCloud(cloud);
     pcl::PointIndices::Ptr inliers(new pcl::PointIndices);
     pcl::ModelCoefficients coeff;
-    seg.segment(*inliers, coeff);
+    {
+      const QuietPcl quiet;
+      seg.segment(*inliers, coeff);
+    }
     // The table is the lowest large horizontal plane: a flat tissue top is also a plane,
     // so require that it holds many points and lies at the bottom of the crop box.
     bool is_table = false;
