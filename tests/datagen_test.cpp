@@ -152,6 +152,18 @@ TEST_CASE("a group is two-sided: back towards the start, both ways around the go
   for (const auto& x : r) CHECK(x.translation_m[0].dot(r.front().translation_m[0]) > 0);
 }
 
+TEST_CASE("a scenario whose goal another grasp makes is refused: its samples would have no label") {
+  const auto sc =
+      config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/misplaced_grasp.yaml");
+  try {
+    SampleGenerator gen(sc, hw::SimSettings{}, small());
+    FAIL("no error");
+  } catch (const ConfigError& e) {
+    CHECK(std::string(e.what()).find("misplaced_grasp.yaml") != std::string::npos);
+    CHECK(std::string(e.what()).find("goal.made_with_grasp") != std::string::npos);
+  }
+}
+
 TEST_CASE("two shards together and an interrupted, resumed run give the same files") {
   const auto sc = scenario();
   hw::SimSettings sim;

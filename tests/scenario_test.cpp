@@ -88,6 +88,10 @@ TEST_CASE("cross-field rules: custom material, left arm only when bimanual, came
             .find("only a bimanual goal") != std::string::npos);
   CHECK(error_of("name: x\ncamera:\n  position_m: [0, 0, 0.3]\n  target_m: [0, 0, 0.3]\n")
             .find("camera.target_m") != std::string::npos);
+  CHECK(error_of("name: x\ngoal:\n  kind: fold\n  made_with_grasp:\n    mode: top_region\n")
+            .find("only a transform goal can be made by another grasp") != std::string::npos);
+  CHECK(error_of("name: x\ngoal:\n  made_with_grasp:\n    mode: nowhere\n")
+            .find("goal.made_with_grasp.mode") != std::string::npos);
   CHECK(error_of("name: x\n").empty());  // the minimal file is valid
 }
 

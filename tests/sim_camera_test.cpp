@@ -179,6 +179,69 @@ TEST_CASE("the goal frame shows the tissue moved by the goal motion") {
   CHECK(be->chamfer_to_goal_mm() < 0.5 * before);
 }
 
+namespace {
+/// Drives `arm` through servo goals from `next` until it returns nullopt, then settles.
+template <class Next>
+void drive(SimBackend& be, Next next) {
+  auto& arm = be.arm();
+  arm.configure();
+  arm.activate();
+  for (int i = 0; i < 600; ++i) {
+    arm.read();
+    auto g = next(arm.state().measured, be.time_s());
+    if (!g) break;
+    arm.command({tissueguard::hw::CommandKind::kServo, *g});
+    arm.write();
+    be.advance(0.25);
+  }
+  be.settle(5.0);
+}
+}  // namespace
+
+TEST_CASE("a goal made by another grasp is out of this grasp's reach, and the surgeon regrasps") {
+  auto sc = tissueguard::config::load_scenario(std::string(TG_SOURCE_DIR) +
+                                               "/config/scenarios/misplaced_grasp.yaml");
+  REQUIRE(sc.goal.made_with_grasp.has_value());
+  tissueguard::hw::SimSettings sim;
+  sim.depth_noise_m = 0;
+  sim.dropout_fraction = 0;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    CAPTURE(seed);
+    // The best the trial's own grasp can do: the held nodes to their place in the goal.
+    auto own = make_sim_backend(sc, sim, seed);
+    const double before = own->chamfer_to_goal_mm();
+    const auto target = own->right_goal_waypoints();
+    REQUIRE(target.size() == 1);
+    drive(*own, [&](const tissueguard::Pose& m, double) -> std::optional<tissueguard::Pose> {
+      const Eigen::Isometry3d at = m.isometry();
+      if ((at.translation() - target[0].translation()).norm() < 5e-4 &&
+          rotation_angle(at.rotation(), target[0].rotation()) < 5e-3)
+        return std::nullopt;
+      return tissueguard::Pose::from_isometry(step_towards(at, target[0], 0.01, 0.2));
+    });
+    // Held elsewhere, the tissue does not take the goal shape (the mesh is millimetres off).
+    CHECK(own->node_distance_to_goal_mm() > 2.0);
+    // Taking over from there, the surgeon puts the tissue down, regrasps and reaches the goal.
+    drive(*own,
+          [&](const tissueguard::Pose& m, double t) { return own->surgeon().next_goal(m, t); });
+    CHECK(own->surgeon().finished());
+    CHECK(own->node_distance_to_goal_mm() < 1.0);
+    CHECK(own->tissue().healthy());
+
+    // From the start as well.
+    auto be = make_sim_backend(sc, sim, seed);
+    const std::vector<int> trial_hold = be->tissue().grasped_nodes(0);
+    CHECK(be->surgeon().describe().find("regrasp") != std::string::npos);
+    drive(*be, [&](const tissueguard::Pose& m, double t) { return be->surgeon().next_goal(m, t); });
+    CHECK(be->surgeon().finished());
+    CHECK(be->surgeon().describe().find("waypoint 1/1 (finished)") != std::string::npos);
+    CHECK(be->tissue().grasped_nodes(0) != trial_hold);  // it holds elsewhere now
+    CHECK(be->node_distance_to_goal_mm() < 1.0);
+    CHECK(be->chamfer_to_goal_mm() < 0.5 * before);
+    CHECK(be->tissue().healthy());
+  }
+}
+
 TEST_CASE("every shipped scenario builds a trial whose goal differs from its start") {
   namespace fs = std::filesystem;
   for (const auto& e : fs::directory_iterator(std::string(TG_SOURCE_DIR) + "/config/scenarios")) {

@@ -106,6 +106,13 @@ void bind_goal(Section& s, GoalScenario& g) {
            "only a bimanual goal has a left arm");
   if (g.kind == "bimanual" && !s.has("left_grasp"))
     s.fail("left_grasp", "a bimanual goal needs left_grasp (where the left arm takes hold)");
+  if (s.has("made_with_grasp")) {
+    if (g.kind != "transform")
+      s.fail("made_with_grasp", "only a transform goal can be made by another grasp");
+    auto made_with = s.child("made_with_grasp");
+    g.made_with_grasp = GraspScenario{};
+    bind_grasp(made_with, *g.made_with_grasp);
+  }
   interval(s, "fold_lift_m", g.fold_lift_m, {0.0, 0.15});
   interval(s, "fold_carry_x_m", g.fold_carry_x_m, {-0.2, 0.2});
   interval(s, "fold_place_z_m", g.fold_place_z_m, {0.0, 0.15});

@@ -107,6 +107,12 @@ double max_edge_stretch(const Tissue& t, const std::vector<double>& rest) {
 SampleGenerator::SampleGenerator(const hw::Scenario& sc, const hw::SimSettings& sim,
                                  GeneratorOptions opt)
     : scenario_(sc), sim_(sim), opt_(opt) {
+  // A sample's label is the motion of the grasp that makes its goal; a goal made by another
+  // grasp than the one the sample holds has no such label.
+  if (sc.goal.made_with_grasp)
+    throw ConfigError(sc.source_file +
+                      ": goal.made_with_grasp: a goal made by another grasp is for trials, "
+                      "not for datagen (its samples hold the grasp that makes the goal)");
   const auto& c = sc.camera;
   camera_ = CameraModel::look_at({c.position_m[0], c.position_m[1], c.position_m[2]},
                                  {c.target_m[0], c.target_m[1], c.target_m[2]}, c.width_px,

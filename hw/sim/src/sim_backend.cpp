@@ -1,5 +1,6 @@
 #include "tissueguard/hw/sim/sim_backend.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -55,6 +56,9 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
   // mesh for that fold) is drawn again from the next sub-seed, so a trial seed always gives
   // the same, valid trial.
   std::vector<std::vector<Eigen::Isometry3d>> way(static_cast<std::size_t>(arms));
+  std::vector<Eigen::Isometry3d>
+      made_with_way;               // made_with_grasp: the waypoints that made the goal
+  std::size_t made_with_node = 0;  // ... and the node its grasp point was on
   Tissue::State initial;
   bool valid = false;
   constexpr int kAttempts = 8;
@@ -64,8 +68,7 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
     tissue_->release(1);
     clock_s_ = 0;
     std::mt19937_64 rng(mix_seed(seed, 2 + static_cast<std::uint64_t>(attempt)));
-    for (int a = 0; a < arms; ++a) {
-      const auto& gs = a == 0 ? sc.grasp : sc.goal.left_grasp;
+    auto take_hold = [&](int a, const hw::GraspScenario& gs) {
       const Eigen::Vector3d gp =
           draw_grasp_point(gs, instance_, tissue_->mesh(), tissue_->positions(), rng);
       Eigen::Isometry3d g = Eigen::Isometry3d::Identity();
@@ -73,6 +76,15 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
       g.translation() = gp;
       tissue_->grasp(a, gp, g, gs.radius_m, gs.min_nodes);
       arms_[static_cast<std::size_t>(a)]->place(g);
+      return g;
+    };
+    // The goal is made by the grasp that made it: the trial's own, or (made_with_grasp)
+    // another one, which lets go before the trial's grasp takes hold.
+    const bool made_elsewhere = sc.goal.made_with_grasp.has_value();
+    for (int a = 0; a < arms; ++a) {
+      const auto& gs =
+          a == 0 ? (made_elsewhere ? *sc.goal.made_with_grasp : sc.grasp) : sc.goal.left_grasp;
+      const Eigen::Isometry3d g = take_hold(a, gs);
       way[static_cast<std::size_t>(a)] =
           goal_waypoints(sc.goal, a == 1, g, instance_.shape.length_m, rng);
     }
@@ -91,6 +103,36 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
     }
     settle(sc.solver.max_settle_s);
     valid = tissue_->healthy() && tissue_->inverted_count() == 0;
+    if (valid && made_elsewhere) {
+      // The trial's grasp takes hold of the untouched tissue. Its waypoint is the pose that
+      // puts the nodes it holds where the goal shape has them: the best this grasp can do,
+      // which need not reproduce the goal.
+      const Tissue::State goal = tissue_->save();
+      tissue_->restore(rest);
+      tissue_->release(0);
+      const std::vector<Eigen::Vector3d> rest_x = tissue_->positions();
+      const Eigen::Isometry3d made_from = initial.gripper[0];
+      made_with_way = way[0];
+      made_with_node = 0;
+      for (std::size_t n = 1; n < rest_x.size(); ++n)
+        if ((rest_x[n] - made_from.translation()).squaredNorm() <
+            (rest_x[made_with_node] - made_from.translation()).squaredNorm())
+          made_with_node = n;
+      const Eigen::Isometry3d g = take_hold(0, sc.grasp);
+      // The rigid motion that best carries the held nodes from rest to the goal (least
+      // squares, Umeyama), applied to the gripper.
+      const std::vector<int>& held = tissue_->grasped_nodes(0);
+      Eigen::Matrix3Xd from(3, static_cast<Eigen::Index>(held.size()));
+      Eigen::Matrix3Xd to(3, static_cast<Eigen::Index>(held.size()));
+      for (std::size_t i = 0; i < held.size(); ++i) {
+        from.col(static_cast<Eigen::Index>(i)) = rest_x[static_cast<std::size_t>(held[i])];
+        to.col(static_cast<Eigen::Index>(i)) = goal.x[static_cast<std::size_t>(held[i])];
+      }
+      const Eigen::Isometry3d fit(Eigen::umeyama(from, to, false));
+      way[0] = {fit * g};
+      initial = tissue_->save();
+      tissue_->restore(goal);
+    }
   }
   if (!valid)
     throw HardwareError(sc.source_file + ": trial " + std::to_string(seed) + ": " +
@@ -110,9 +152,30 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
   for (int a = 0; a < arms; ++a) arms_[static_cast<std::size_t>(a)]->place(initial.gripper[static_cast<std::size_t>(a)]);
   const double step_m = std::min(sc.arm.max_step_translation_m, 0.01);
   const double step_rad = std::min(sc.arm.max_step_rotation_rad, 0.2);
-  for (int a = 0; a < arms; ++a)
+  oracle_waypoints_ = way[0];
+  for (int a = 0; a < arms; ++a) {
+    if (a == 0 && sc.goal.made_with_grasp) {
+      // The surgeon puts the tissue down where it was taken hold of, lets go, takes hold where
+      // the goal was made and drives that grasp's path.
+      const hw::GraspScenario made_with = *sc.goal.made_with_grasp;
+      Regrasp regrasp{initial.gripper[0], [this] { tissue_->release(0); },
+                      [this, made_with_node] {
+                        Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+                        p.linear() = grasp_orientation();
+                        p.translation() = tissue_->positions()[made_with_node];
+                        return p;
+                      },
+                      [this, made_with](const Eigen::Isometry3d& pose) {
+                        tissue_->grasp(0, pose.translation(), pose, made_with.radius_m,
+                                       made_with.min_nodes);
+                      }};
+      surgeons_.push_back(std::make_unique<SimSurgeon>("PSM1", made_with_way, step_m, step_rad,
+                                                       5e-4, 5e-3, std::move(regrasp)));
+      continue;
+    }
     surgeons_.push_back(std::make_unique<SimSurgeon>(a == 0 ? "PSM1" : "PSM2",
                                                      way[static_cast<std::size_t>(a)], step_m, step_rad));
+  }
 }
 
 SimBackend::~SimBackend() = default;
@@ -254,7 +317,7 @@ CameraFrame SimBackend::goal_frame_again() {
 }
 
 const std::vector<Eigen::Isometry3d>& SimBackend::right_goal_waypoints() const {
-  return surgeons_.front()->waypoints();
+  return oracle_waypoints_;
 }
 
 }  // namespace tissueguard::hw::sim

@@ -5,13 +5,16 @@
 namespace tissueguard::hw::sim {
 
 SimSurgeon::SimSurgeon(std::string arm, std::vector<Eigen::Isometry3d> waypoints, double step_m,
-                       double step_rad, double tolerance_m, double tolerance_rad)
+                       double step_rad, double tolerance_m, double tolerance_rad,
+                       std::optional<Regrasp> regrasp)
     : arm_(std::move(arm)),
       waypoints_(std::move(waypoints)),
       step_m_(step_m),
       step_rad_(step_rad),
       tol_m_(tolerance_m),
-      tol_rad_(tolerance_rad) {}
+      tol_rad_(tolerance_rad),
+      regrasp_(std::move(regrasp)),
+      hold_(regrasp_ ? Hold::kPutDown : Hold::kHeld) {}
 
 void SimSurgeon::restart() {
   index_ = 0;
@@ -28,6 +31,22 @@ std::optional<Pose> SimSurgeon::next_goal(const Pose& measured, double) {
     return (w.translation() - m.translation()).norm() <= tol_m_ &&
            rotation_angle(w.rotation(), m.rotation()) <= tol_rad_;
   };
+  // The regrasp happens once, however often the surgeon is asked to take over.
+  if (hold_ == Hold::kPutDown) {
+    finished_ = false;
+    if (!reached(regrasp_->put_down))
+      return Pose::from_isometry(step_towards(m, regrasp_->put_down, step_m_, step_rad_));
+    regrasp_->release();
+    hold_ = Hold::kReach;
+  }
+  if (hold_ == Hold::kReach) {
+    // The let-go tissue settles while the free gripper travels: aim at where the point is now.
+    const Eigen::Isometry3d at = regrasp_->hold_pose();
+    finished_ = false;
+    if (!reached(at)) return Pose::from_isometry(step_towards(m, at, step_m_, step_rad_));
+    regrasp_->take_hold(m);
+    hold_ = Hold::kHeld;
+  }
   while (index_ + 1 < waypoints_.size() && reached(waypoints_[index_])) ++index_;
   if (index_ + 1 == waypoints_.size() && reached(waypoints_[index_])) {
     finished_ = true;
@@ -39,8 +58,14 @@ std::optional<Pose> SimSurgeon::next_goal(const Pose& measured, double) {
 
 std::string SimSurgeon::describe() const {
   std::ostringstream s;
-  s << "simulated surgeon on " << arm_ << ": waypoint " << std::min(index_ + 1, waypoints_.size())
-    << "/" << waypoints_.size() << (finished_ ? " (finished)" : "");
+  s << "simulated surgeon on " << arm_ << ": ";
+  if (hold_ == Hold::kPutDown)
+    s << "regrasping: putting the tissue down to let go";
+  else if (hold_ == Hold::kReach)
+    s << "regrasping: reaching the grasp point the goal was made with";
+  else
+    s << "waypoint " << std::min(index_ + 1, waypoints_.size()) << "/" << waypoints_.size()
+      << (finished_ ? " (finished)" : "");
   return s.str();
 }
 

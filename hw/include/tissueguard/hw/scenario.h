@@ -5,6 +5,7 @@
 // hw/sim/trial.h). These are the simulated backend's typed options; app/config reads the
 // file strictly (every key checked, errors name file:line:key).
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -80,6 +81,11 @@ struct GoalScenario {
   MotionScenario motion;          ///< transform, and the right arm of bimanual
   MotionScenario left_motion;     ///< bimanual: the left arm
   GraspScenario left_grasp;       ///< bimanual: where the left arm takes hold
+  /// transform only: where the grasp that *made* the goal took hold, when it is not the
+  /// trial's own grasp. The goal shape is then made by holding the tissue there; the arm
+  /// takes hold where `grasp` says, from where that shape may not be reachable (the
+  /// paper's sub-optimal grasping point). Unset: the goal is made by the trial's grasp.
+  std::optional<GraspScenario> made_with_grasp;
   // fold: lift the grasp, carry it towards +x, and lay it down.
   Interval fold_lift_m{0.04, 0.06};    ///< lift height above the start [m]
   Interval fold_carry_x_m{0.05, 0.08}; ///< carried this far towards +x [m]

@@ -73,7 +73,10 @@ struct SimBackend {
   /// A second capture of the settled goal state (new sensor noise): the camera's floor is
   /// the distance between it and goal_frame().
   CameraFrame goal_frame_again();
-  /// The right arm's goal waypoints (what the simulated surgeon drives through) [base].
+  /// The right arm's goal waypoints from its own grasp [base]: what the oracle policy drives
+  /// through, and the simulated surgeon too unless the goal was made by another grasp
+  /// (goal.made_with_grasp): then the held nodes' place in the goal, the best this grasp
+  /// can do, while the surgeon regrasps and drives the path that made the goal.
   const std::vector<Eigen::Isometry3d>& right_goal_waypoints() const;
 
   // For tests and tools.
@@ -98,6 +101,7 @@ struct SimBackend {
   CameraFrame goal_frame_;
   CameraFrame goal_clean_;  ///< the goal view without sensor noise (ground truth)
   Tissue::State goal_state_;
+  std::vector<Eigen::Isometry3d> oracle_waypoints_;
   double clock_s_{0};
   double pending_s_{0};
   double next_frame_s_{0};
