@@ -266,6 +266,21 @@ TEST_CASE("a camera drop-out goes to HOLD within one step with the reason record
   CHECK(r.summary["steps"] == 2);  // nothing commanded after the drop-out
 }
 
+TEST_CASE("a loop allowed longer steps than the simulated arm takes is refused before it moves") {
+  const std::string config = tg_test_support::random_ensemble_config(
+      kRoot + "/long_steps_config", 2, 7,
+      {{"max_translation_m: 0.010", "max_translation_m: 0.040"}});
+  auto r = headless("long_steps",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                    "max_ticks: 4\n",
+                    config);
+  CHECK(r.status == 2);
+  CHECK(r.out.find("servo.limits.max_translation_m: 0.04 exceeds the simulated arm's servo "
+                   "step limit 0.03") != std::string::npos);
+  CHECK(r.out.find("default.yaml") != std::string::npos);
+  CHECK(r.record.empty());  // nothing ran, nothing was recorded as if it had
+}
+
 TEST_CASE("a failed expectation exits with status 1 and a bad script with status 2") {
   auto fail = headless(
       "expect_fail",

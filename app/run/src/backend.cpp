@@ -1,3 +1,5 @@
+#include <sstream>
+
 #include "tissueguard/core/error.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
@@ -30,6 +32,22 @@ Backend make_sim(const config::AppConfig& cfg, const BackendOptions& o) {
   if (cfg.scenario.empty())
     throw ConfigError(cfg.source_file + ": scenario: the sim backend needs a scenario file");
   auto scenario = config::load_scenario(resolve_path(cfg.scenario));
+  // The simulated arm refuses a servo step beyond its limits (the scenario's arm:), as the
+  // dVRK refuses one beyond its tracking limit: a loop allowed larger steps would fault at
+  // its first long step in every trial.
+  const auto& l = cfg.servo.limits;
+  const auto too_large = [&](const char* key, double loop, const char* arm_key, double arm) {
+    if (loop <= arm + 1e-12) return;
+    std::ostringstream m;
+    m << cfg.source_file << ": servo.limits." << key << ": " << loop
+      << " exceeds the simulated arm's servo step limit " << arm << " (arm." << arm_key << " in "
+      << scenario.source_file << "): such a step would be refused";
+    throw ConfigError(m.str());
+  };
+  too_large("max_translation_m", l.max_translation_m, "max_step_translation_m",
+            scenario.arm.max_step_translation_m);
+  too_large("max_rotation_rad", l.max_rotation_rad, "max_step_rotation_rad",
+            scenario.arm.max_step_rotation_rad);
   config::SimSettings settings = cfg.sim;
   settings.real_time = settings.real_time || cfg.servo.real_time;  // one clock for camera and loop
   std::shared_ptr<hw::sim::SimBackend> sim =
