@@ -24,6 +24,7 @@ groups:
   - {name: in-distribution, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001}
   - {name: oracle, scenario: ../scenarios/default.yaml, trials: 20, first_seed: 2001, policy: oracle}   # the world's bound on the same trials (no network)
   - {name: ood-grasp, scenario: ../scenarios/suboptimal_grasp.yaml, trials: 5, first_seed: 3001}
+  - {name: ood-misplaced-grasp, scenario: ../scenarios/misplaced_grasp.yaml, trials: 10, first_seed: 3301}   # the goal made by a grasp in the training region, the arm holding elsewhere (the paper's sub-optimal grasping point)
   - {name: ood-fold, scenario: ../scenarios/fold.yaml, trials: 5, first_seed: 3101}
   - {name: ood-geometry, scenario: ../scenarios/thick_slab.yaml, trials: 5, first_seed: 3201}
   - {name: chicken, scenario: ../scenarios/chicken.yaml, trials: 20, first_seed: 4001}
