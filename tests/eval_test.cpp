@@ -76,6 +76,13 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
     CHECK(e["final_node_distance_mm"].is_number());
   }
   CHECK(s["floor"]["camera_noise_mm"]["n"].get<int>() > 0);
+  // The held-out failures' hand-overs add up to the failures.
+  const json& h = s["failure_hand_overs"];
+  CHECK(h["at_first_step"].get<int>() + h["at_stop"].get<int>() + h["at_step_limit"].get<int>() +
+            h["missed"].get<int>() ==
+        h["failures"].get<int>());
+  CHECK(h["failures"].get<int>() ==
+        s["confusion"]["tp"].get<int>() + s["confusion"]["fn"].get<int>());
   std::ifstream table(kRoot + "/run/table.md");
   std::string md((std::istreambuf_iterator<char>(table)), {});
   CHECK(md.find("| in-distribution | Positional |") != std::string::npos);
@@ -107,6 +114,8 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(results.find("| autonomy, TN / (TN + FP) | ≥ 0.85 | ≥ 0.60 | ") != std::string::npos);
   CHECK(results.find("| policy alone, in-distribution | 1.00 (20 of 20) | ≥ 0.85 | ") != std::string::npos);
   CHECK(results.find("| ≥ 0.80 and above raw | ") != std::string::npos);
+  CHECK(results.find("failing trials (the policy alone failed) were handed to the surgeon: ") !=
+        std::string::npos);
   CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
   CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
 }
@@ -203,6 +212,35 @@ TEST_CASE("the AUROCs are of the held-out trials, and the calibration trials' ar
   CHECK(s["auroc_calibration"]["trials"] == 2);
   CHECK(s["auroc_calibration"]["position"]["slope_u1"] == doctest::Approx(1.0));
   CHECK(s["confusion"]["tn"].get<int>() + s["confusion"]["fn"].get<int>() == 2);
+}
+
+TEST_CASE("the failures' hand-overs are counted by when they came: t = 1, the stop, the limit") {
+  using tissueguard::run::TrialResult;
+  auto trial = [](bool success, std::optional<int> step, bool step_limited) {
+    TrialResult r;
+    r.alone_success = success;
+    r.requested = step.has_value();
+    r.requested_at_step = step;
+    r.alone_step_limited = step_limited;
+    r.alone_converged = !step_limited;
+    return r;
+  };
+  const std::vector<TrialResult> rs = {trial(false, 1, false),
+                                       trial(false, 1, true),   // u(1) at t = 1, either way
+                                       trial(false, 7, false),  // the completion check
+                                       trial(false, 20, true),
+                                       trial(false, 20, true),             // out of steps
+                                       trial(false, std::nullopt, false),  // missed
+                                       trial(true, 5, false),
+                                       trial(true, std::nullopt, false)};  // successes: not counted
+  const auto h = tissueguard::run::failure_hand_overs_json(rs);
+  CHECK(h["failures"] == 6);
+  CHECK(h["at_first_step"] == 2);
+  CHECK(h["at_stop"] == 1);
+  CHECK(h["at_step_limit"] == 2);
+  CHECK(h["missed"] == 1);
+  CHECK(h["median_request_step"].get<double>() == doctest::Approx(7.0));  // of 1, 1, 7, 20, 20
+  CHECK(tissueguard::run::failure_hand_overs_json({})["median_request_step"].is_null());
 }
 
 TEST_CASE(

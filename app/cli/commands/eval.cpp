@@ -148,6 +148,16 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   md << "\nConfusion (configured mode): TP " << conf.value("tp", 0) << ", FN " << conf.value("fn", 0) << ", FP "
      << conf.value("fp", 0) << ", TN " << conf.value("tn", 0) << "; accuracy " << num(conf["accuracy"]) << ", FPR "
      << num(conf["fpr"]) << ", FNR " << num(conf["fnr"]) << ".\n\n";
+  if (s.contains("failure_hand_overs")) {
+    const json& h = s["failure_hand_overs"];
+    md << "When the " << h.value("failures", 0)
+       << " failing trials (the policy alone failed) were handed to the surgeon: "
+       << h.value("at_first_step", 0) << " at t = 1 (the u(1) check), " << h.value("at_stop", 0)
+       << " where the loop stopped on its rule (the completion check), "
+       << h.value("at_step_limit", 0) << " at the step limit, " << h.value("missed", 0)
+       << " not at all; median step of the request "
+       << num(h.value("median_request_step", json()), "%g") << ".\n\n";
+  }
   md << "## Table I (intervention needed / not needed × requested / not requested)\n\n" << table << "\n";
   if (s.contains("kl")) {
     md << "## KL divergence of successes from failures\n\n| component | raw Var(0) | slope u(1) |\n|---|---|---|\n";

@@ -626,6 +626,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
     summary["auroc_calibration"] = auroc_json(calibration);
   const Confusion c = confusion_for(scored_set, info.meta);
   summary["confusion"] = metrics_json(c);
+  summary["failure_hand_overs"] = failure_hand_overs_json(scored_set);
   // Measured, not assumed: the system success counts the simulated surgeon's own outcome
   // on requested trials (the paper's metric assumes every hand-over succeeds).
   int measured = 0;
@@ -672,6 +673,36 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
 }
 
 }  // namespace
+
+json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
+  int failures = 0, first = 0, at_stop = 0, at_limit = 0, missed = 0;
+  std::vector<int> steps;
+  for (const auto& r : rs) {
+    if (r.alone_success) continue;
+    ++failures;
+    if (!r.requested || !r.requested_at_step) {
+      ++missed;
+      continue;
+    }
+    const int step = *r.requested_at_step;
+    steps.push_back(step);
+    if (step == 1)
+      ++first;
+    else if (r.alone_step_limited)
+      ++at_limit;
+    else
+      ++at_stop;
+  }
+  json median = nullptr;
+  if (!steps.empty()) {
+    std::sort(steps.begin(), steps.end());
+    const std::size_t n = steps.size();
+    median =
+        n % 2 == 1 ? static_cast<double>(steps[n / 2]) : 0.5 * (steps[n / 2 - 1] + steps[n / 2]);
+  }
+  return {{"failures", failures},      {"at_first_step", first}, {"at_stop", at_stop},
+          {"at_step_limit", at_limit}, {"missed", missed},       {"median_request_step", median}};
+}
 
 json metrics_json(const Confusion& c) {
   const Metrics m = compute_metrics(c);

@@ -120,6 +120,14 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
 /// denominator is null. The one writer of this object (summary.json, `tissueguard metrics`).
 nlohmann::json metrics_json(const Confusion& c);
 
+/// When the failing trials of `results` (the policy alone failed) were handed to the surgeon:
+/// `at_first_step` (the u(1) check), `at_stop` (where the loop stopped on its rule: the
+/// completion check), `at_step_limit`, `missed`, with `failures` and `median_request_step`
+/// (null when none was requested). How early matters as much as whether: a failure caught at
+/// t = 1 spares the tissue the arm's remaining steps. The one writer of summary.json's
+/// `failure_hand_overs`.
+nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
+
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
 
