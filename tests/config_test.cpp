@@ -101,6 +101,17 @@ TEST_CASE("a thresholds file sets the completion check when it names it and leav
   auto c = config::load_app_config(p);
   CHECK(c.servo.meta.completion_check);
   CHECK(c.servo.meta.completion_threshold_mm2 == doctest::Approx(1.75));
+  CHECK_FALSE(c.servo.meta.progress_check);  // not named: the configuration's (off)
+  const std::string progress =
+      write_temp("thresholds_progress",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  progress_check: true\n"
+                 "  progress_min_ratio: 0.4\n");
+  auto pp = write_temp("with_progress",
+                       "servo:\n  meta_policy:\n    thresholds_file: " + progress + "\n");
+  auto pc = config::load_app_config(pp);
+  CHECK(pc.servo.meta.progress_check);
+  CHECK(pc.servo.meta.progress_min_ratio == doctest::Approx(0.4));
   const std::string older =
       write_temp("thresholds_older",
                  "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"

@@ -15,6 +15,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   h.position_threshold_mm2 = -0.31;
   h.completion_check = true;
   h.completion_threshold_mm2 = 1.8;
+  h.progress_check = true;
+  h.progress_min_ratio = 0.45;
   h.goal_file = "goals/goal-001.pcd";
   h.goal_captured_at = "2026-12-15T09:30:00Z";
   h.max_steps = 20;
@@ -28,6 +30,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.position_threshold_mm2 == doctest::Approx(-0.31));
   CHECK(r.completion_check);
   CHECK(r.completion_threshold_mm2 == doctest::Approx(1.8));
+  CHECK(r.progress_check);
+  CHECK(r.progress_min_ratio == doctest::Approx(0.45));
   CHECK(r.goal_file == "goals/goal-001.pcd");
   CHECK(r.max_steps == 20);
   nlohmann::json other = j;
@@ -49,6 +53,7 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   s.u1_p_mm2 = -0.2;
   s.var0_p_mm2 = 12.0;
   s.var_final_p_mm2 = 0.75;
+  s.progress1 = 0.62;
   s.handover.push_back({3, "AUTONOMOUS", "DONE", "converged", "|p-hat| below 1 mm", 4.5});
   s.interrupted = "SIGINT";
   const nlohmann::json j = io::to_json(s);
@@ -64,6 +69,7 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK(r.u1_p_mm2 == doctest::Approx(-0.2));
   CHECK(std::isnan(r.u1_r_rad));
   CHECK(r.var_final_p_mm2 == doctest::Approx(0.75));
+  CHECK(r.progress1 == doctest::Approx(0.62));
   CHECK(r.converged());
   CHECK(r.interrupted == "SIGINT");
   nlohmann::json unknown = j;
@@ -74,6 +80,8 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK_FALSE(u.requested_at_step.has_value());
   unknown.erase("var_final_p_mm2");  // summaries from before the completion check
   CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").var_final_p_mm2));
+  unknown.erase("progress1");  // and before the progress check
+  CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").progress1));
   CHECK_THROWS_AS(io::summary_from_json(nlohmann::json::array(), "summary.json"), FormatError);
 }
 

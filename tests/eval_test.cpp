@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "random_ensemble_config.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/run/evaluation.h"
 
 namespace fs = std::filesystem;
@@ -94,6 +95,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   std::ifstream th(kRoot + "/th.yaml");
   std::string y((std::istreambuf_iterator<char>(th)), {});
   CHECK(y.find("position_threshold_mm2:") != std::string::npos);
+  CHECK(y.find("progress_check: false") != std::string::npos);
   // A full disk under the thresholds file fails naming it; the trials are never an output.
   std::string full;
   CHECK(sh(bin + " calibrate --trials " + kRoot + "/run --out /dev/full", &full) == 1);
@@ -214,6 +216,59 @@ TEST_CASE("the AUROCs are of the held-out trials, and the calibration trials' ar
   CHECK(s["confusion"]["tn"].get<int>() + s["confusion"]["fn"].get<int>() == 2);
 }
 
+TEST_CASE(
+    "calibrate --progress fits the least first-step ratio between the failures and the rest") {
+  // Needs the run of the first test: its trials with first-step progress set so that the
+  // failures barely followed their prediction (0.1) and the successes did (0.9).
+  REQUIRE(fs::exists(kRoot + "/run/trials.jsonl"));
+  const std::string bin = std::getenv("TG_BIN");
+  const std::string run = kRoot + "/progress";
+  fs::remove_all(run);
+  fs::create_directories(run);
+  fs::copy_file(kRoot + "/run/summary.json", run + "/summary.json");
+  int n = 0;
+  {
+    std::ofstream o(run + "/trials.jsonl");
+    for (auto t : trial_lines(kRoot + "/run")) {
+      if (t["kind"] == "ensemble") {
+        const bool fails = n++ % 4 == 0;  // one in four: requesting none beats all
+        t["alone_success"] = !fails;
+        t["progress1"] = fails ? 0.1 : 0.9;
+        // u(1) ranks the failures below the successes: its best threshold requests none.
+        t["u1_position_mm2"] = fails ? -200.0 : -100.0;
+        t["u1_rotation_rad"] = fails ? -20.0 : -10.0;
+      }
+      o << t.dump() << "\n";
+    }
+  }
+  REQUIRE(n >= 4);
+  std::string out;
+  REQUIRE(
+      sh(bin + " calibrate --trials " + run + " --all-trials --out " + run + "/th.yaml --progress",
+         &out) == 0);
+  std::ifstream th(run + "/th.yaml");
+  const std::string y((std::istreambuf_iterator<char>(th)), {});
+  CHECK(y.find("progress_check: true") != std::string::npos);
+  CHECK(out.find("\"progress\"") != std::string::npos);
+  tissueguard::MetaPolicyConfig loaded;
+  tissueguard::config::apply_thresholds_file(run + "/th.yaml", loaded);
+  CHECK(loaded.progress_check);
+  CHECK(loaded.progress_min_ratio > 0.1);   // requests every failure ...
+  CHECK(loaded.progress_min_ratio <= 0.9);  // ... and no success
+  // Without a single first-step progress there is nothing to fit: a clear error.
+  {
+    std::ofstream o(run + "/trials.jsonl");
+    for (auto t : trial_lines(kRoot + "/run")) {
+      t.erase("progress1");
+      o << t.dump() << "\n";
+    }
+  }
+  CHECK(
+      sh(bin + " calibrate --trials " + run + " --all-trials --out " + run + "/th2.yaml --progress",
+         &out) == 2);
+  CHECK(out.find("no trial left to the progress check") != std::string::npos);
+}
+
 TEST_CASE("the failures' hand-overs are counted by when they came: t = 1, the stop, the limit") {
   using tissueguard::run::TrialResult;
   auto trial = [](bool success, std::optional<int> step, bool step_limited) {
@@ -267,6 +322,15 @@ TEST_CASE(
   r.var_final_position_mm2 = 0.1;
   CHECK(tissueguard::run::request_step(r, meta) == 7);
   meta.completion_check = false;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  // The progress check requests at t = 1, before any stop.
+  r.progress1 = 0.1;
+  meta.progress_check = true;
+  meta.progress_min_ratio = 0.5;
+  CHECK(tissueguard::run::request_step(r, meta) == 1);
+  r.progress1 = 0.9;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.progress1.reset();  // not measured: nothing to judge
   CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
   meta.completion_check = true;
   r.alone_step_limited = false;

@@ -1,7 +1,10 @@
+#include "tissueguard/core/meta_policy.h"
+
 #include <doctest/doctest.h>
 
+#include <cmath>
+
 #include "tissueguard/core/error.h"
-#include "tissueguard/core/meta_policy.h"
 
 using namespace tissueguard;
 
@@ -126,4 +129,30 @@ TEST_CASE("with the completion check a run that reaches the step limit is handed
   CHECK_FALSE(d.request);
   CHECK(d.reason.find("would request; requests: never, stop at the step limit") !=
         std::string::npos);
+}
+
+TEST_CASE("the progress check judges the first step only, and only a real move") {
+  MetaPolicyConfig c = paper(ThresholdMode::kPosition);
+  const FirstStepProgress stuck{0.5, 10.0};           // |p-hat| fell 0.5 mm over a 10 mm move
+  CHECK_FALSE(decide_progress(c, 1, stuck).checked);  // off by default
+  c.progress_check = true;
+  c.progress_min_ratio = 0.5;
+  auto d = decide_progress(c, 1, stuck);
+  CHECK(d.checked);
+  CHECK(d.request);
+  CHECK(d.reason ==
+        "progress check: |p-hat| fell 0.50 mm over a 10.00 mm move (0.050 < 0.500): request "
+        "intervention");
+  CHECK_FALSE(decide_progress(c, 1, {6.0, 10.0}).request);  // 0.6: following the prediction
+  CHECK(decide_progress(c, 1, {-3.0, 10.0}).request);       // the prediction grew
+  CHECK_FALSE(decide_progress(c, 2, stuck).checked);        // t = 1 only
+  const auto still = decide_progress(c, 1, {0.1, 0.2});     // the tool barely moved
+  CHECK_FALSE(still.checked);
+  CHECK_FALSE(still.request);
+  CHECK(still.reason.find("moved 0.20 mm: nothing to judge") != std::string::npos);
+  CHECK(std::isnan(FirstStepProgress{0.1, 0.2}.ratio()));
+  c.requests = RequestRule::kNever;
+  d = decide_progress(c, 1, stuck);
+  CHECK_FALSE(d.request);
+  CHECK(d.reason.find("would request; requests: never") != std::string::npos);
 }

@@ -144,6 +144,42 @@ TEST_CASE(
   CHECK_FALSE(go.decision.checked);
 }
 
+TEST_CASE("the progress check asks the surgeon when p-hat does not fall as the tool follows it") {
+  // One pipeline over t = 0 and t = 1, the tool 10 mm on between them; the slope check lets
+  // everything through, so what decides is how far |p-hat| fell over the move.
+  auto first_step = [](double p_hat_at_1_mm, bool check) {
+    Rig r;
+    r.servo.meta.position_threshold_mm2 = 1e6;
+    r.servo.meta.rotation_threshold_rad = 10;
+    r.servo.meta.progress_check = check;
+    r.servo.meta.progress_min_ratio = 0.5;
+    loop::StepPipeline p(r.policy, r.servo, grid_frame().points_m);
+    r.policy.action_mm = {29, 0, 0};  // with the first call's +1 mm: 30 mm
+    const auto t0 = p.run(grid_frame(), {Eigen::Vector3d(0, 0, 0.02)}, r.measured, r.slopes);
+    CHECK_FALSE(t0.progress.has_value());  // nothing to compare with yet
+    r.measured.position_m += Eigen::Vector3d(0.010, 0, 0);
+    r.policy.action_mm = {p_hat_at_1_mm - 2, 0, 0};  // the second call adds 2 mm
+    return p.run(grid_frame(), {Eigen::Vector3d(0, 0, 0.02)}, r.measured, r.slopes);
+  };
+  const auto stuck = first_step(29, true);  // fell 1 mm over 10 mm
+  REQUIRE(stuck.progress.has_value());
+  CHECK(stuck.progress->moved_mm == doctest::Approx(10.0));
+  CHECK(stuck.progress->ratio() == doctest::Approx(0.1));
+  CHECK(stuck.action == loop::StepAction::kRequest);
+  CHECK(stuck.reason.find("progress check: |p-hat| fell 1.00 mm over a 10.00 mm move "
+                          "(0.100 < 0.500): request intervention") != std::string::npos);
+  CHECK(stuck.reason.find("u_p(1)=") != std::string::npos);  // one decision: both checks
+
+  const auto following = first_step(22, true);  // fell 8 mm over 10 mm
+  CHECK(following.action == loop::StepAction::kCommand);
+  CHECK(following.decision.reason.find("(0.800 >= 0.500): continue") != std::string::npos);
+
+  const auto unchecked = first_step(29, false);  // off: recorded, never decides
+  REQUIRE(unchecked.progress.has_value());
+  CHECK(unchecked.progress->ratio() == doctest::Approx(0.1));
+  CHECK(unchecked.action == loop::StepAction::kCommand);
+}
+
 TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with their reasons") {
   Rig r;
   CameraFrame nan = grid_frame();

@@ -130,6 +130,34 @@ Decision decide_completion(const MetaPolicyConfig& config, int step, double var_
   return completion_decision(config, step, violated, what, "stop, goal reached");
 }
 
+double FirstStepProgress::ratio() const {
+  return moved_mm >= kMinProgressMove_mm ? fell_mm / moved_mm : std::nan("");
+}
+
+Decision decide_progress(const MetaPolicyConfig& config, int step, const FirstStepProgress& p) {
+  Decision d;
+  d.step = step;
+  if (!config.progress_check || step != 1) {
+    d.reason = "no progress check";
+    return d;
+  }
+  const double r = p.ratio();
+  char what[160];
+  if (!std::isfinite(r)) {
+    std::snprintf(what, sizeof what, "progress check: the tool moved %.2f mm: nothing to judge",
+                  p.moved_mm);
+    d.reason = what;
+    return d;
+  }
+  d.checked = true;
+  d.request = r < config.progress_min_ratio;  // a NaN ratio was handled above
+  std::snprintf(what, sizeof what, "|p-hat| fell %.2f mm over a %.2f mm move (%.3f %s %.3f)",
+                p.fell_mm, p.moved_mm, r, d.request ? "<" : ">=", config.progress_min_ratio);
+  d.reason =
+      std::string("progress check: ") + what + ": " + apply_request_rule(config, d, "continue");
+  return d;
+}
+
 Decision decide_step_limit(const MetaPolicyConfig& config, int step) {
   // Not converged: nothing says the goal is reached.
   return completion_decision(

@@ -24,6 +24,7 @@ int run(Args& args) {
   auto alpha = args.get_double_opt("alpha", {0.0, 1.0, true, true});
   const bool all = args.flag("all-trials");
   const bool completion = args.flag("completion");
+  const bool progress = args.flag("progress");
   args.finish();
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
@@ -72,12 +73,37 @@ int run(Args& args) {
                     {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
                     {"auroc", roc_auc(s)}};
   }
-  // The completion check, fitted by the same method on what the u(1) check leaves: the
-  // trials it does not request that stop on the rule (only those reach the check).
+  // The completion check, fitted by the same method on what the checks at t = 1 leave: the
+  // trials they do not request that stop on the rule (only those reach the check).
   MetaPolicyConfig meta;
   meta.mode = threshold_mode_from_string(mode);
   meta.position_threshold_mm2 = th[0];
   meta.rotation_threshold_rad = th[1];
+  // The progress check, fitted by the same method on what the u(1) check leaves at t = 1.
+  // Its score is the shortfall -ratio (a request above the threshold), so the least ratio is
+  // the threshold's negative.
+  if (progress) {
+    std::vector<ScoredTrial> s;
+    for (const auto& t : used)
+      if (!run::request_step(t, meta) && t.progress1)
+        s.push_back({-*t.progress1, !t.alone_success});
+    if (s.empty())
+      throw UsageError(trials_dir +
+                       ": no trial left to the progress check has its first-step progress "
+                       "(run the suite again with this version)");
+    const auto fitted = fit(s, "progress check");
+    if (!fitted) return kExitFailed;
+    meta.progress_check = true;
+    meta.progress_min_ratio = -*fitted;
+    const Confusion cf = confusion_at(s, *fitted);
+    report["progress"] = {{"min_ratio", meta.progress_min_ratio},
+                          {"trials", s.size()},
+                          {"tp", cf.tp},
+                          {"fp", cf.fp},
+                          {"fn", cf.fn},
+                          {"tn", cf.tn},
+                          {"auroc", roc_auc(s)}};
+  }
   double completion_th = meta.completion_threshold_mm2;
   if (completion) {
     std::vector<ScoredTrial> s;
@@ -108,6 +134,7 @@ int run(Args& args) {
     << (alpha    ? "conformal alpha " + std::to_string(*alpha)
         : budget ? "budget " + std::to_string(*budget)
                  : "cost, P(failure|FP) = " + std::to_string(p))
+    << (progress ? "; with the progress check (--progress)" : "")
     << (completion ? "; with the completion check (--completion)" : "")
     << "\nmeta_policy:\n  mode: " << mode
     << "                 # position | rotation | both | either\n"
@@ -118,6 +145,11 @@ int run(Args& args) {
   if (completion)
     f << "  completion_threshold_mm2: " << completion_th
       << "   # request when Var_p there is above [mm^2]\n";
+  f << "  progress_check: " << (progress ? "true" : "false")
+    << "   # also check at t = 1 that |p-hat| fell with the tool's first move\n";
+  if (progress)
+    f << "  progress_min_ratio: " << meta.progress_min_ratio
+      << "   # request when it fell by less than this share of the move [-]\n";
   f << "calibration:\n  report: '" << report.dump() << "'\n";
   io::write_file(out, f.str());
   std::cout << report.dump(2) << "\n";
@@ -127,14 +159,18 @@ int run(Args& args) {
 const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
     "--trials DIR --out F.yaml [--mode position|rotation|both|either]\n"
-    "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--completion]\n\n"
+    "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--progress]\n"
+    "          [--completion]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
     "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
     "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
     "  --budget: intervention rate at most R with the fewest FN; --alpha: conformal,\n"
-    "  missed-failure rate <= alpha (docs/calibration.md). --completion: also fit the\n"
-    "  completion check's threshold on Var_p at the stopping step, by the same method, on\n"
-    "  the trials the u(1) check does not request (docs/meta-policy.md). Writes a\n"
+    "  missed-failure rate <= alpha (docs/calibration.md). --progress: also fit the\n"
+    "  progress check's least ratio at t = 1 (how far |p-hat| fell over the tool's first\n"
+    "  move), by the same method, on the trials the u(1) check does not request.\n"
+    "  --completion: also fit the completion check's threshold on Var_p at the stopping\n"
+    "  step, by the same method, on the trials the checks at t = 1 do not request\n"
+    "  (docs/meta-policy.md). Writes a\n"
     "  thresholds YAML that suites (thresholds:) and the console load.",
     run};
 

@@ -69,6 +69,9 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   md << "- meta-policy: mode `" << s["meta_policy"].value("mode", "") << "`, u_p(1) threshold "
      << num(s["meta_policy"]["position_threshold_mm2"], "%.4g") << " mm², u_R(1) threshold "
      << num(s["meta_policy"]["rotation_threshold_rad"], "%.4g") << " rad";
+  if (s["meta_policy"].value("progress_check", false))
+    md << "; progress check: request at t = 1 when |p-hat| fell by less than "
+       << num(s["meta_policy"]["progress_min_ratio"], "%.3g") << " of the tool's first move";
   if (s["meta_policy"].value("completion_check", false))
     md << "; completion check: request where the loop stops on its rule when Var_p there is above "
        << num(s["meta_policy"]["completion_threshold_mm2"], "%.4g") << " mm²";
@@ -152,7 +155,7 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     const json& h = s["failure_hand_overs"];
     md << "When the " << h.value("failures", 0)
        << " failing trials (the policy alone failed) were handed to the surgeon: "
-       << h.value("at_first_step", 0) << " at t = 1 (the u(1) check), " << h.value("at_stop", 0)
+       << h.value("at_first_step", 0) << " at t = 1 (the checks there), " << h.value("at_stop", 0)
        << " where the loop stopped on its rule (the completion check), "
        << h.value("at_step_limit", 0) << " at the step limit, " << h.value("missed", 0)
        << " not at all; median step of the request "

@@ -56,6 +56,8 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   // Optional: files from before the completion check leave the configuration's as it is.
   m.field("completion_check", meta.completion_check);
   m.field("completion_threshold_mm2", meta.completion_threshold_mm2, {0, 1e6});
+  m.field("progress_check", meta.progress_check);  // optional as well
+  m.field("progress_min_ratio", meta.progress_min_ratio, {-10, 10});
   m.finish();
   if (s.has("calibration")) s.child("calibration");  // provenance, not read back
   s.finish();

@@ -30,6 +30,8 @@ void bind(Section& s, loop::ServoSettings& v) {
     m.field("rotation_threshold_rad", v.meta.rotation_threshold_rad, {-10, 10});
     m.field("completion_check", v.meta.completion_check);
     m.field("completion_threshold_mm2", v.meta.completion_threshold_mm2, {0, 1e6});
+    m.field("progress_check", v.meta.progress_check);
+    m.field("progress_min_ratio", v.meta.progress_min_ratio, {-10, 10});
     m.field("thresholds_file", v.thresholds_file);
     m.finish();
   }

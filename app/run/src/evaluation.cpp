@@ -69,6 +69,7 @@ json to_json(const TrialResult& r) {
           {"var0_position_mm2", opt(r.var0_position_mm2)},
           {"var0_rotation_rad", opt(r.var0_rotation_rad)},
           {"var_final_position_mm2", opt(r.var_final_position_mm2)},
+          {"progress1", opt(r.progress1)},
           {"requested", r.requested},
           {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
           {"system_success", r.system_success},
@@ -108,6 +109,7 @@ TrialResult from_json(const json& j) {
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
   r.var0_rotation_rad = opt_from(j.at("var0_rotation_rad"));
   r.var_final_position_mm2 = opt_key("var_final_position_mm2");  // absent before the check
+  r.progress1 = opt_key("progress1");                            // absent before the check
   r.requested = j.at("requested");
   if (j.contains("requested_at_step") && j["requested_at_step"].is_number_integer())
     r.requested_at_step = j["requested_at_step"].get<int>();
@@ -170,7 +172,7 @@ struct EpisodeFacts {
   bool torn{false};
   bool converged{false};
   bool step_limited{false};
-  std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p;
+  std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p, progress1;
 };
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
@@ -192,6 +194,7 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.u1_p = opt(s.u1_p_mm2);
   f.u1_r = opt(s.u1_r_rad);
   f.var_final_p = opt(s.var_final_p_mm2);
+  f.progress1 = opt(s.progress1);
   return f;
 }
 
@@ -292,6 +295,9 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
   // u(1) exists when the run got past t = 1; the paper's check is made there.
   if (r.u1_position_mm2 && r.u1_rotation_rad &&
       decide(meta, 1, VarianceSlope{*r.u1_position_mm2, *r.u1_rotation_rad}).request)
+    return 1;
+  // The progress check at t = 1 (the record keeps the ratio; over a unit move it is the fall).
+  if (r.progress1 && decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
     return 1;
   // The completion check is made where the loop stopped on its rule.
   if (meta.completion_check && r.alone_converged &&
@@ -592,7 +598,9 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                     {"position_threshold_mm2", info.meta.position_threshold_mm2},
                     {"rotation_threshold_rad", info.meta.rotation_threshold_rad},
                     {"completion_check", info.meta.completion_check},
-                    {"completion_threshold_mm2", info.meta.completion_threshold_mm2}}},
+                    {"completion_threshold_mm2", info.meta.completion_threshold_mm2},
+                    {"progress_check", info.meta.progress_check},
+                    {"progress_min_ratio", info.meta.progress_min_ratio}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
   summary["groups"] = info.groups;
@@ -843,6 +851,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.var0_position_mm2 = fa.var0_p;
         r.var0_rotation_rad = fa.var0_r;
         r.var_final_position_mm2 = fa.var_final_p;
+        r.progress1 = fa.progress1;
         r.requested_at_step = request_step(r, cfg.servo.meta);
         r.requested = r.requested_at_step.has_value();
         if (r.detection_trial()) {

@@ -212,7 +212,9 @@ json to_json(const EpisodeHeader& h) {
             {"position_threshold_mm2", h.position_threshold_mm2},
             {"rotation_threshold_rad", h.rotation_threshold_rad},
             {"completion_check", h.completion_check},
-            {"completion_threshold_mm2", h.completion_threshold_mm2}}},
+            {"completion_threshold_mm2", h.completion_threshold_mm2},
+            {"progress_check", h.progress_check},
+            {"progress_min_ratio", h.progress_min_ratio}}},
           {"limits",
            {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
           {"max_steps", h.max_steps},
@@ -247,6 +249,8 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
     h.rotation_threshold_rad = m.value("rotation_threshold_rad", 0.0);
     h.completion_check = m.value("completion_check", false);  // absent in older records
     h.completion_threshold_mm2 = m.value("completion_threshold_mm2", 0.0);
+    h.progress_check = m.value("progress_check", false);
+    h.progress_min_ratio = m.value("progress_min_ratio", 0.0);
   }
   if (j.contains("limits") && j["limits"].is_object()) {
     h.max_translation_m = j["limits"].value("max_translation_m", 0.0);
@@ -293,6 +297,7 @@ json to_json(const EpisodeSummary& s) {
       {"u1_p_mm2", num(s.u1_p_mm2)},
       {"u1_r_rad", num(s.u1_r_rad)},
       {"var_final_p_mm2", num(s.var_final_p_mm2)},
+      {"progress1", num(s.progress1)},
       {"record", s.record}};
   if (s.interrupted) j["interrupted"] = *s.interrupted;
   return j;
@@ -333,6 +338,7 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
   s.u1_p_mm2 = num_from(j, "u1_p_mm2");
   s.u1_r_rad = num_from(j, "u1_r_rad");
   s.var_final_p_mm2 = num_from(j, "var_final_p_mm2");
+  s.progress1 = num_from(j, "progress1");  // absent in older records: NaN
   s.record = j.value("record", "");
   if (j.contains("interrupted") && j["interrupted"].is_string())
     s.interrupted = j["interrupted"].get<std::string>();

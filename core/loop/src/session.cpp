@@ -146,6 +146,7 @@ struct Session::Impl {
   double var0_p_mm2{std::nan("")}, var0_r_rad{std::nan("")};
   double u1_p_mm2{std::nan("")}, u1_r_rad{std::nan("")};
   double var_final_p_mm2{std::nan("")};  // at the segment's last decided step
+  double progress1{std::nan("")};        // the segment's first-step progress ratio
   bool autonomous_motion{false};
 
   double now() const { return be.now_s ? be.now_s() : 0.0; }
@@ -574,6 +575,7 @@ struct Session::Impl {
     s.u1_p_mm2 = u1_p_mm2;
     s.u1_r_rad = u1_r_rad;
     s.var_final_p_mm2 = var_final_p_mm2;
+    s.progress1 = progress1;
     return s;
   }
 
@@ -683,6 +685,7 @@ struct Session::Impl {
     if (o.t == 1 && o.slope && std::isnan(u1_p_mm2)) {
       u1_p_mm2 = o.slope->position_mm2;
       u1_r_rad = o.slope->rotation_rad;
+      if (o.progress) progress1 = o.progress->ratio();
     }
     publish_decision(age, latency_ms);
     if (o.decision.checked) event(o.decision.reason);
@@ -930,6 +933,8 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   h.rotation_threshold_rad = m.servo.meta.rotation_threshold_rad;
   h.completion_check = m.servo.meta.completion_check;
   h.completion_threshold_mm2 = m.servo.meta.completion_threshold_mm2;
+  h.progress_check = m.servo.meta.progress_check;
+  h.progress_min_ratio = m.servo.meta.progress_min_ratio;
   h.max_translation_m = m.servo.limits.max_translation_m;
   h.max_rotation_rad = m.servo.limits.max_rotation_rad;
   h.max_steps = m.servo.max_steps;

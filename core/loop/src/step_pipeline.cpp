@@ -68,6 +68,24 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
   o.t = slopes.steps();
   o.slope = slopes.push(o.estimate);
   o.decision = decide(servo_.meta, o.t, o.slope);
+  const double p_hat_mm = o.estimate.translation_mm.norm();
+  if (o.t == 0) {
+    p_hat_mm_at_0_ = p_hat_mm;
+    tool_at_0_m_ = measured.position_m;
+  } else if (o.t == 1) {
+    o.progress = FirstStepProgress{p_hat_mm_at_0_ - p_hat_mm,
+                                   1000.0 * (measured.position_m - tool_at_0_m_).norm()};
+    // Checked with the slope check of t = 1; one decision is recorded.
+    if (!o.decision.request) {
+      Decision p = decide_progress(servo_.meta, o.t, *o.progress);
+      if (p.checked) {
+        if (o.decision.checked) p.reason = o.decision.reason + "; " + p.reason;
+        p.position_violated = o.decision.position_violated;  // the slope check's components
+        p.rotation_violated = o.decision.rotation_violated;
+        o.decision = p;
+      }
+    }
+  }
   if (o.decision.request) {
     o.action = StepAction::kRequest;
     o.reason = "meta-policy: " + o.decision.reason;

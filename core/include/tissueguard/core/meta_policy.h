@@ -46,7 +46,25 @@ struct MetaPolicyConfig {
   /// (docs/meta-policy.md).
   bool completion_check{false};
   double completion_threshold_mm2{1.0};  ///< on Var_p at the stopping step [mm^2]
+  /// The progress check (not in the paper; off by default): at t = 1 the ensemble's
+  /// predicted remaining motion |p-hat| must have fallen by at least progress_min_ratio of
+  /// the distance the tool moved over the first step. A prediction that does not shrink as
+  /// the tool follows it says the network is wrong about this tissue, e.g. a grasp from
+  /// where the goal is out of reach (docs/meta-policy.md). `requests` applies as to the
+  /// slope check; it is checked with the slope check at t = 1.
+  bool progress_check{false};
+  double progress_min_ratio{0.5};  ///< on (|p-hat(0)| - |p-hat(1)|) / tool move [-]
 };
+
+/// The progress of the first step: how far |p-hat| fell [mm] over how far the tool moved
+/// [mm] (measured poses of the frames at t = 0 and t = 1).
+struct FirstStepProgress {
+  double fell_mm{0};
+  double moved_mm{0};
+  /// fell / moved; NaN when the tool moved less than kMinProgressMove_mm (nothing to judge).
+  double ratio() const;
+};
+constexpr double kMinProgressMove_mm = 0.5;
 
 /// The outcome of one check, with its reason in words for the log and the screen.
 struct Decision {
@@ -69,6 +87,11 @@ Decision decide_completion(const MetaPolicyConfig& config, int step, double var_
 /// rule, so the task is not done by the robot's own measure. A violation whenever the check
 /// is on (then `requests` applies); not checked when it is off.
 Decision decide_step_limit(const MetaPolicyConfig& config, int step);
+
+/// The progress check at t = 1 on the first step's progress. Checked only at step 1, with
+/// the check on and a tool move of at least kMinProgressMove_mm; a violation when the ratio
+/// is below progress_min_ratio.
+Decision decide_progress(const MetaPolicyConfig& config, int step, const FirstStepProgress& p);
 
 /// Whether `step` is one the configuration checks.
 bool is_checked_step(const MetaPolicyConfig& config, int step);

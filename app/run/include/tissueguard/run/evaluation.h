@@ -80,6 +80,9 @@ struct TrialResult {
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
   /// Var_p at the alone run's last decided step: the completion check's score [mm^2].
   std::optional<double> var_final_position_mm2;
+  /// The alone run's first-step progress, (|p-hat(0)| - |p-hat(1)|) / tool move: the
+  /// progress check's score (none when the run did not get to t = 1 or barely moved) [-].
+  std::optional<double> progress1;
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon
   bool requested{false};           ///< for the configured mode
   std::optional<int> requested_at_step;  ///< 1 (the slope check) or the stopping step
@@ -111,8 +114,8 @@ struct EvalOptions {
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);
 
 /// The step at which the meta-policy requests in trial `r` (the alone run's record): 1 when
-/// u(1) violates, the stopping step when the completion check fails (at a stop on the rule
-/// or at the step limit); nullopt: no request.
+/// u(1) violates or the progress check fails, the stopping step when the completion check
+/// fails (at a stop on the rule or at the step limit); nullopt: no request.
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
 
 /// The confusion counts with the metrics of compute_metrics and the 95 % Wilson intervals

@@ -30,6 +30,8 @@ struct EpisodeHeader {
   double position_threshold_mm2{0}, rotation_threshold_rad{0};
   bool completion_check{false};        ///< the completion check is on
   double completion_threshold_mm2{0};  ///< its threshold on Var_p [mm^2]
+  bool progress_check{false};          ///< the progress check is on
+  double progress_min_ratio{0};        ///< its least share of the first move [-]
   double max_translation_m{0}, max_rotation_rad{0};
   int max_steps{0};
   double termination_mm{0}, success_chamfer_mm{0};
@@ -71,6 +73,10 @@ struct EpisodeSummary {
   double var0_p_mm2{NAN}, var0_r_rad{NAN}, u1_p_mm2{NAN}, u1_r_rad{NAN};
   /// Var_p at that segment's last decided step (where the completion check looks) [mm^2].
   double var_final_p_mm2{NAN};
+  /// That segment's first-step progress: how far |p-hat| fell over how far the tool moved
+  /// from t = 0 to t = 1, as a ratio (where the progress check looks; NaN when the episode
+  /// did not get that far or the tool moved too little to judge) [-].
+  double progress1{NAN};
   std::optional<std::string> interrupted;  ///< the reason an unfinished episode ended
   /// The loop stopped on the paper's rule (|p-hat| below termination_mm).
   bool converged() const;

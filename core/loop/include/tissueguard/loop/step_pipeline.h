@@ -43,6 +43,9 @@ struct StepOutcome {
   EnsembleEstimate estimate;
   int t{0};  ///< u(t)'s index
   std::optional<VarianceSlope> slope;
+  /// At t = 1: how far |p-hat| fell over how far the tool moved since t = 0 (recorded
+  /// whether or not the progress check is on).
+  std::optional<FirstStepProgress> progress;
   Decision decision;
   std::optional<StepPlan> plan;  ///< kCommand (and an impossible step: none)
 };
@@ -65,6 +68,8 @@ class StepPipeline {
   const ServoSettings& servo_;
   cloud::PreprocessOptions pre_;
   std::vector<Eigen::Matrix3Xf> goal_draws_;
+  double p_hat_mm_at_0_{0};  ///< |p-hat| at t = 0 of the current series [mm]
+  Eigen::Vector3d tool_at_0_m_{Eigen::Vector3d::Zero()};  ///< the tool there [m]
 };
 
 }  // namespace tissueguard::loop
