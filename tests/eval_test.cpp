@@ -224,6 +224,7 @@ TEST_CASE(
   const std::string bin = std::getenv("TG_BIN");
   const std::string run = kRoot + "/progress";
   fs::remove_all(run);
+  fs::remove_all(run + "-x");
   fs::create_directories(run);
   fs::copy_file(kRoot + "/run/summary.json", run + "/summary.json");
   int n = 0;
@@ -255,6 +256,12 @@ TEST_CASE(
   CHECK(loaded.progress_check);
   CHECK(loaded.progress_min_ratio > 0.1);   // requests every failure ...
   CHECK(loaded.progress_min_ratio <= 0.9);  // ... and no success
+  // The score's AUROC is reported beside the others: here it ranks perfectly.
+  REQUIRE(sh(bin + " eval --rescore " + run + " --thresholds " + kRoot + "/none.yaml --out " + run +
+                 "-x",
+             &out) == 0);
+  const json s = json::parse(std::ifstream(run + "-x/summary.json"));
+  CHECK(s["auroc_calibration"]["position"]["progress1"] == doctest::Approx(1.0));
   // Without a single first-step progress there is nothing to fit: a clear error.
   {
     std::ofstream o(run + "/trials.jsonl");

@@ -133,6 +133,11 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
           "by the rule) | – | – | "
        << num_ci(auroc["position"]["var_final"], auroc["position"].value("var_final_ci95", json()))
        << " |\n";
+  if (auroc.contains("position") && auroc["position"].contains("progress1"))
+    md << "| AUROC of the first step's shortfall, −(‖p̂(0)‖ − ‖p̂(1)‖) / tool move (the progress "
+          "check's score) | – | – | "
+       << num_ci(auroc["position"]["progress1"], auroc["position"].value("progress1_ci95", json()))
+       << " |\n";
   if (auroc.contains("trials")) {
     // Older summaries mixed the calibration trials into these AUROCs and carry no count.
     md << "\nThe AUROCs are of the " << auroc.value("trials", 0)
@@ -145,6 +150,8 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
          << num(c["rotation"].value("slope_u1", json())) << " (raw "
          << num(c["rotation"].value("raw_var0", json())) << "), Var_p at the stopping step "
          << num(c["position"].value("var_final", json()));
+      if (c["position"].contains("progress1"))
+        md << ", the first step's shortfall " << num(c["position"]["progress1"]);
     }
     md << ".\n";
   }

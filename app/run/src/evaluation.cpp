@@ -365,6 +365,15 @@ std::vector<ScoredTrial> scored_final(const std::vector<TrialResult>& rs) {
   return out;
 }
 
+// The progress check's score: the first step's shortfall, -progress1 (higher: the
+// prediction followed the tool less), of the trials that got to t = 1 and moved.
+std::vector<ScoredTrial> scored_progress(const std::vector<TrialResult>& rs) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs)
+    if (r.progress1) out.push_back({-*r.progress1, !r.alone_success});
+  return out;
+}
+
 // The AUROCs of the detection scores (failure = the policy alone failed) over one set of
 // trials: u(1) and raw Var(0) per component, and Var_p at the stop (the completion check's).
 json auroc_json(const std::vector<TrialResult>& rs) {
@@ -382,6 +391,9 @@ json auroc_json(const std::vector<TrialResult>& rs) {
   const auto final_spread = scored_final(rs);
   a["position"]["var_final"] = finite(roc_auc(final_spread));
   a["position"]["var_final_ci95"] = interval_json(roc_auc_interval(final_spread));
+  const auto progress = scored_progress(rs);
+  a["position"]["progress1"] = finite(roc_auc(progress));
+  a["position"]["progress1_ci95"] = interval_json(roc_auc_interval(progress));
   a["trials"] = rs.size();
   return a;
 }
