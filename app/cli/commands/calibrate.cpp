@@ -73,60 +73,59 @@ int run(Args& args) {
                     {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
                     {"auroc", roc_auc(s)}};
   }
-  // The completion check, fitted by the same method on what the checks at t = 1 leave: the
-  // trials they do not request that stop on the rule (only those reach the check).
   MetaPolicyConfig meta;
   meta.mode = threshold_mode_from_string(mode);
   meta.position_threshold_mm2 = th[0];
   meta.rotation_threshold_rad = th[1];
-  // The progress check, fitted by the same method on what the u(1) check leaves at t = 1.
-  // Its score is the shortfall -ratio (a request above the threshold), so the least ratio is
-  // the threshold's negative.
-  if (progress) {
+  // A later check is fitted by the same method on the trials the earlier checks leave
+  // (`score`: a trial's score where it reaches the check). The threshold and its report.
+  auto fit_on_the_rest = [&](const char* what, const char* needs,
+                             auto score) -> std::optional<std::pair<double, nlohmann::json>> {
     std::vector<ScoredTrial> s;
     for (const auto& t : used)
-      if (!run::request_step(t, meta) && t.progress1)
-        s.push_back({-*t.progress1, !t.alone_success});
+      if (!run::request_step(t, meta))
+        if (const std::optional<double> v = score(t)) s.push_back({*v, !t.alone_success});
     if (s.empty())
-      throw UsageError(trials_dir +
-                       ": no trial left to the progress check has its first-step progress "
-                       "(run the suite again with this version)");
-    const auto fitted = fit(s, "progress check");
-    if (!fitted) return kExitFailed;
-    meta.progress_check = true;
-    meta.progress_min_ratio = -*fitted;
+      throw UsageError(trials_dir + ": no trial left to the " + what + " has " + needs +
+                       " (run the suite again with this version)");
+    const auto fitted = fit(s, what);
+    if (!fitted) return std::nullopt;
     const Confusion cf = confusion_at(s, *fitted);
-    report["progress"] = {{"min_ratio", meta.progress_min_ratio},
-                          {"trials", s.size()},
-                          {"tp", cf.tp},
-                          {"fp", cf.fp},
-                          {"fn", cf.fn},
-                          {"tn", cf.tn},
-                          {"auroc", roc_auc(s)}};
+    return std::pair{*fitted, nlohmann::json{{"trials", s.size()},
+                                             {"tp", cf.tp},
+                                             {"fp", cf.fp},
+                                             {"fn", cf.fn},
+                                             {"tn", cf.tn},
+                                             {"auroc", roc_auc(s)}}};
+  };
+  // The progress check at t = 1, on what the u(1) check leaves. Its score is the shortfall
+  // -ratio (a request above the threshold), so the least ratio is the threshold's negative.
+  if (progress) {
+    const auto r = fit_on_the_rest("progress check", "its first-step progress",
+                                   [](const run::TrialResult& t) -> std::optional<double> {
+                                     if (!t.progress1) return std::nullopt;
+                                     return -*t.progress1;
+                                   });
+    if (!r) return kExitFailed;
+    meta.progress_check = true;
+    meta.progress_min_ratio = -r->first;
+    report["progress"] = r->second;
+    report["progress"]["min_ratio"] = meta.progress_min_ratio;
   }
+  // The completion check where the loop stopped on its rule (only those trials reach it),
+  // on what the checks at t = 1 leave.
   double completion_th = meta.completion_threshold_mm2;
   if (completion) {
-    std::vector<ScoredTrial> s;
-    for (const auto& t : used)
-      if (!run::request_step(t, meta) && t.alone_converged && t.var_final_position_mm2)
-        s.push_back({*t.var_final_position_mm2, !t.alone_success});
-    if (s.empty())
-      throw UsageError(trials_dir +
-                       ": no trial left to the completion check has Var_p at its stopping step "
-                       "(run the suite again with this version)");
-    const auto fitted = fit(s, "completion check");
-    if (!fitted) return kExitFailed;
-    completion_th = *fitted;
+    const auto r = fit_on_the_rest("completion check", "Var_p at its stopping step",
+                                   [](const run::TrialResult& t) -> std::optional<double> {
+                                     if (!t.alone_converged) return std::nullopt;
+                                     return t.var_final_position_mm2;
+                                   });
+    if (!r) return kExitFailed;
     // A threshold below every score is a cut point, not a variance: keep it non-negative.
-    completion_th = std::max(0.0, completion_th);
-    const Confusion cf = confusion_at(s, completion_th);
-    report["completion"] = {{"threshold", completion_th},
-                            {"trials", s.size()},
-                            {"tp", cf.tp},
-                            {"fp", cf.fp},
-                            {"fn", cf.fn},
-                            {"tn", cf.tn},
-                            {"auroc", roc_auc(s)}};
+    completion_th = std::max(0.0, r->first);
+    report["completion"] = r->second;
+    report["completion"]["threshold"] = completion_th;
   }
   std::ostringstream f;
   f << "# Thresholds calibrated by `tissueguard calibrate` on " << used.size() << " trials of "
