@@ -77,6 +77,16 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
     CHECK(e["final_node_distance_mm"].is_number());
   }
   CHECK(s["floor"]["camera_noise_mm"]["n"].get<int>() > 0);
+  // The paper's comparison on the same worlds: the ensemble's trials of the MC-dropout
+  // groups beside each rate's runs of them.
+  const json& by_policy = s["detection_by_policy"];
+  REQUIRE(by_policy.size() == 2);
+  CHECK(by_policy[0]["policy"] == "ensemble");
+  CHECK(by_policy[0]["rate"].is_null());
+  CHECK(by_policy[1]["policy"] == "mc_dropout");
+  CHECK(by_policy[1]["rate"] == doctest::Approx(0.5));
+  CHECK(by_policy[0]["trials"] == by_policy[1]["trials"]);
+  CHECK(by_policy[1]["auroc"]["position"].contains("slope_u1"));
   // The held-out failures' hand-overs add up to the failures.
   const json& h = s["failure_hand_overs"];
   CHECK(h["at_first_step"].get<int>() + h["at_stop"].get<int>() + h["at_step_limit"].get<int>() +
@@ -118,6 +128,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(results.find("| ≥ 0.80 and above raw | ") != std::string::npos);
   CHECK(results.find("failing trials (the policy alone failed) were handed to the surgeon: ") !=
         std::string::npos);
+  CHECK(results.find("| MC dropout 50 % | ") != std::string::npos);
   CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
   CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
 }
@@ -163,6 +174,7 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
   CHECK(s["rescored_from"] == kRoot + "/run");
   CHECK(s["meta_policy"]["position_threshold_mm2"] == doctest::Approx(-1e6));
   CHECK(s["confusion"]["fn"] == 0);
+  CHECK(s["detection_by_policy"].size() == 2);  // the MC runs' rate and group read back
   CHECK(fs::exists(kRoot + "/all/table.md"));
 
   // A run whose trials lack the surgeon run cannot be rescored to request them.

@@ -11,7 +11,7 @@ workers: 0                       # parallel trials, 0: all cores [-]
 system_runs: all                 # surgeon run for every trial, so `eval --rescore` can apply calibrated thresholds exactly
 mc_dropout_rates: [0.25, 0.5, 0.75]   # MC-dropout comparison rates on mc_groups [-]
 mc_dropout_models: [../../assets/mc_dropout/p25, ../../assets/mc_dropout/p50, ../../assets/mc_dropout/p75]   # one network trained with each rate
-mc_groups: [in-distribution]     # groups the MC-dropout comparison runs on
+mc_groups: [in-distribution, ood-misplaced-grasp]   # groups the MC-dropout comparison runs on (the misplaced grasps give it failures to rank)
 targets:                         # what the held-out results are held to; the report shows them beside the paper's goals
   system_success: 0.95           # measured system success, with the simulated surgeon [-]
   autonomy: 0.6                  # TN / (TN + FP) [-]

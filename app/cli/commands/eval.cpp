@@ -176,6 +176,37 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
          << " |\n";
     md << "\n";
   }
+  if (s.contains("detection_by_policy") && !s["detection_by_policy"].empty()) {
+    // The paper's comparison: the same worlds, each policy judged on its own outcome.
+    md << "## Detection by policy: the ensemble against MC dropout on the same trials\n\n"
+       << "The MC-dropout comparison's groups, each policy alone with its own successes and "
+          "failures; AUROC [95 % interval].\n\n"
+       << "| policy | trials | failures | u_p(1) | raw Var_p(0) | u_R(1) | Var_p at the stopping "
+          "step |\n"
+       << "|---|---|---|---|---|---|---|\n";
+    for (const auto& row : s["detection_by_policy"]) {
+      const json& a = row["auroc"];
+      const std::string name =
+          row["rate"].is_null()
+              ? std::string("ensemble")
+              : "MC dropout " + num(row["rate"].get<double>() * 100, "%.0f") + " %";
+      md << "| " << name << " | " << row.value("trials", 0) << " | " << row.value("failures", 0)
+         << " | "
+         << num_ci(a["position"].value("slope_u1", json()),
+                   a["position"].value("slope_u1_ci95", json()))
+         << " | "
+         << num_ci(a["position"].value("raw_var0", json()),
+                   a["position"].value("raw_var0_ci95", json()))
+         << " | "
+         << num_ci(a["rotation"].value("slope_u1", json()),
+                   a["rotation"].value("slope_u1_ci95", json()))
+         << " | "
+         << num_ci(a["position"].value("var_final", json()),
+                   a["position"].value("var_final_ci95", json()))
+         << " |\n";
+    }
+    md << "\n";
+  }
   md << "## The success measure and its floor\n\n"
      << "Success: " << s.value("success_measure", std::string("final distance below the threshold")) << " ("
      << num(s.value("success_chamfer_mm", json()), "%.2f")

@@ -47,40 +47,45 @@ std::optional<double> opt_from(const json& j) {
 }
 
 json to_json(const TrialResult& r) {
-  return {{"group", r.group},
-          {"kind", r.kind},
-          {"calibration", r.calibration},
-          {"scenario", r.scenario},
-          {"seed", r.seed},
-          {"alone_success", r.alone_success},
-          {"alone_distance_mm", r.alone_distance_mm},
-          {"alone_distance_sampled_mm", opt(r.alone_distance_sampled_mm)},
-          {"alone_node_distance_mm", opt(r.alone_node_distance_mm)},
-          {"camera_floor_mm", opt(r.camera_floor_mm)},
-          {"camera_floor_sampled_mm", opt(r.camera_floor_sampled_mm)},
-          {"surgeon_distance_sampled_mm", opt(r.surgeon_distance_sampled_mm)},
-          {"surgeon_node_distance_mm", opt(r.surgeon_node_distance_mm)},
-          {"alone_steps", r.alone_steps},
-          {"alone_torn", r.alone_torn},
-          {"alone_converged", r.alone_converged},
-          {"alone_step_limited", r.alone_step_limited},
-          {"u1_position_mm2", opt(r.u1_position_mm2)},
-          {"u1_rotation_rad", opt(r.u1_rotation_rad)},
-          {"var0_position_mm2", opt(r.var0_position_mm2)},
-          {"var0_rotation_rad", opt(r.var0_rotation_rad)},
-          {"var_final_position_mm2", opt(r.var_final_position_mm2)},
-          {"progress1", opt(r.progress1)},
-          {"requested", r.requested},
-          {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
-          {"system_success", r.system_success},
-          {"system_distance_mm", r.system_distance_mm},
-          {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
-          {"surgeon_distance_mm", opt(r.surgeon_distance_mm)},
-          {"stop_surgeon_success",
-           r.stop_surgeon_success ? json(*r.stop_surgeon_success) : json(nullptr)},
-          {"stop_surgeon_distance_mm", opt(r.stop_surgeon_distance_mm)},
-          {"stop_surgeon_node_distance_mm", opt(r.stop_surgeon_node_distance_mm)},
-          {"run_dir", r.run_dir}};
+  json j = {{"group", r.group},
+            {"kind", r.kind},
+            {"calibration", r.calibration},
+            {"scenario", r.scenario},
+            {"seed", r.seed},
+            {"alone_success", r.alone_success},
+            {"alone_distance_mm", r.alone_distance_mm},
+            {"alone_distance_sampled_mm", opt(r.alone_distance_sampled_mm)},
+            {"alone_node_distance_mm", opt(r.alone_node_distance_mm)},
+            {"camera_floor_mm", opt(r.camera_floor_mm)},
+            {"camera_floor_sampled_mm", opt(r.camera_floor_sampled_mm)},
+            {"surgeon_distance_sampled_mm", opt(r.surgeon_distance_sampled_mm)},
+            {"surgeon_node_distance_mm", opt(r.surgeon_node_distance_mm)},
+            {"alone_steps", r.alone_steps},
+            {"alone_torn", r.alone_torn},
+            {"alone_converged", r.alone_converged},
+            {"alone_step_limited", r.alone_step_limited},
+            {"u1_position_mm2", opt(r.u1_position_mm2)},
+            {"u1_rotation_rad", opt(r.u1_rotation_rad)},
+            {"var0_position_mm2", opt(r.var0_position_mm2)},
+            {"var0_rotation_rad", opt(r.var0_rotation_rad)},
+            {"var_final_position_mm2", opt(r.var_final_position_mm2)},
+            {"progress1", opt(r.progress1)},
+            {"requested", r.requested},
+            {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
+            {"system_success", r.system_success},
+            {"system_distance_mm", r.system_distance_mm},
+            {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
+            {"surgeon_distance_mm", opt(r.surgeon_distance_mm)},
+            {"stop_surgeon_success",
+             r.stop_surgeon_success ? json(*r.stop_surgeon_success) : json(nullptr)},
+            {"stop_surgeon_distance_mm", opt(r.stop_surgeon_distance_mm)},
+            {"stop_surgeon_node_distance_mm", opt(r.stop_surgeon_node_distance_mm)},
+            {"run_dir", r.run_dir}};
+  if (r.mc_rate) {
+    j["mc_dropout_rate"] = *r.mc_rate;
+    j["mc_of_group"] = r.mc_of_group;
+  }
+  return j;
 }
 
 TrialResult from_json(const json& j) {
@@ -91,6 +96,9 @@ TrialResult from_json(const json& j) {
   r.calibration = j.value("calibration", false);
   r.scenario = j.at("scenario");
   r.seed = j.at("seed");
+  if (j.contains("mc_dropout_rate") && j["mc_dropout_rate"].is_number())  // absent before
+    r.mc_rate = j["mc_dropout_rate"].get<double>();
+  r.mc_of_group = j.value("mc_of_group", "");
   r.alone_success = j.at("alone_success");
   r.alone_distance_mm = j.value("alone_distance_mm", 0.0);
   auto opt_key = [&j](const char* k) { return j.contains(k) ? opt_from(j[k]) : std::nullopt; };
@@ -647,6 +655,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   const Confusion c = confusion_for(scored_set, info.meta);
   summary["confusion"] = metrics_json(c);
   summary["failure_hand_overs"] = failure_hand_overs_json(scored_set);
+  summary["detection_by_policy"] = detection_by_policy_json(results);
   // Measured, not assumed: the system success counts the simulated surgeon's own outcome
   // on requested trials (the paper's metric assumes every hand-over succeeds).
   int measured = 0;
@@ -722,6 +731,44 @@ json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
   }
   return {{"failures", failures},      {"at_first_step", first}, {"at_stop", at_stop},
           {"at_step_limit", at_limit}, {"missed", missed},       {"median_request_step", median}};
+}
+
+json detection_by_policy_json(const std::vector<TrialResult>& results) {
+  std::vector<std::string> groups;  // the comparison's groups, as its runs name them
+  std::vector<double> rates;        // in the order they appear
+  for (const auto& r : results) {
+    if (r.kind != "mc_dropout" || !r.mc_rate) continue;
+    if (std::find(groups.begin(), groups.end(), r.mc_of_group) == groups.end())
+      groups.push_back(r.mc_of_group);
+    if (std::find(rates.begin(), rates.end(), *r.mc_rate) == rates.end())
+      rates.push_back(*r.mc_rate);
+  }
+  json out = json::array();
+  if (rates.empty()) return out;
+  auto in_groups = [&](const std::string& g) {
+    return std::find(groups.begin(), groups.end(), g) != groups.end();
+  };
+  auto row = [&](const char* policy, std::optional<double> rate,
+                 const std::vector<TrialResult>& rs) {
+    int failures = 0;
+    for (const auto& r : rs) failures += r.alone_success ? 0 : 1;
+    return json{{"policy", policy},
+                {"rate", rate ? json(*rate) : json(nullptr)},
+                {"trials", rs.size()},
+                {"failures", failures},
+                {"auroc", auroc_json(rs)}};
+  };
+  std::vector<TrialResult> ensemble;
+  for (const auto& r : results)
+    if (r.kind == "ensemble" && in_groups(r.group)) ensemble.push_back(r);
+  out.push_back(row("ensemble", std::nullopt, ensemble));
+  for (double rate : rates) {
+    std::vector<TrialResult> mc;
+    for (const auto& r : results)
+      if (r.kind == "mc_dropout" && r.mc_rate == rate) mc.push_back(r);
+    out.push_back(row("mc_dropout", rate, mc));
+  }
+  return out;
 }
 
 json metrics_json(const Confusion& c) {
@@ -822,6 +869,10 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
       r.group = job.mc_rate ? mc_group_name(job.group.name, *job.mc_rate) : job.group.name;
       r.scenario = job.group.scenario;
       r.kind = job.mc_rate ? "mc_dropout" : job.group.policy;
+      if (job.mc_rate) {
+        r.mc_rate = job.mc_rate;
+        r.mc_of_group = job.group.name;
+      }
       r.calibration = job.group.calibration;
       r.seed = job.seed;
       const std::string tag =

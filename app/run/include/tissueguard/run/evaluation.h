@@ -66,6 +66,9 @@ struct TrialResult {
   bool calibration{false};         ///< belongs to the calibration set
   std::string scenario;
   long seed{0};
+  /// kind mc_dropout: the dropout rate and the suite group whose worlds it ran on.
+  std::optional<double> mc_rate;
+  std::string mc_of_group;
   bool alone_success{false};       ///< the policy alone succeeded
   double alone_distance_mm{0};     ///< full resolution: what success is judged on
   std::optional<double> alone_distance_sampled_mm;  ///< the same views, sampled to P points
@@ -130,6 +133,14 @@ nlohmann::json metrics_json(const Confusion& c);
 /// t = 1 spares the tissue the arm's remaining steps. The one writer of summary.json's
 /// `failure_hand_overs`.
 nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
+
+/// Detection by policy on the same worlds (the paper's ensemble against MC dropout): for the
+/// suite's MC-dropout comparison groups, the AUROCs of auroc_json over the ensemble's trials
+/// of those groups and over each rate's MC-dropout runs of them, each judged on its own
+/// policy-alone outcome. An array of {policy, rate (null: the ensemble), trials, failures,
+/// auroc}; empty without MC-dropout runs (or runs from before mc_rate was recorded). The one
+/// writer of summary.json's `detection_by_policy`.
+nlohmann::json detection_by_policy_json(const std::vector<TrialResult>& results);
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
