@@ -1,4 +1,4 @@
-# Thresholds calibrated by `tissueguard calibrate` on 60 trials of runs/paper13
+# Thresholds calibrated by `tissueguard calibrate` on 60 trials of runs/paper14
 # method: cost, P(failure|FP) = 0.500000; with the completion check (--completion)
 meta_policy:
   mode: position                 # position | rotation | both | either
@@ -8,4 +8,4 @@ meta_policy:
   completion_threshold_mm2: 2.09209   # request when Var_p there is above [mm^2]
   progress_check: false   # also check at t = 1 that |p-hat| fell with the tool's first move
 calibration:
-  report: '{"completion":{"auroc":0.9869791666666666,"fn":0,"fp":2,"threshold":2.092085936575308,"tn":46,"tp":8,"trials":56},"position":{"auroc":0.5120593692022264,"fn":8,"fnr":0.7272727272727273,"fp":1,"fpr":0.02040816326530612,"threshold":18.195259317256927,"tn":48,"tp":3},"rotation":{"auroc":0.4805194805194805,"fn":10,"fnr":0.9090909090909091,"fp":0,"fpr":0.0,"threshold":0.010755524563684261,"tn":49,"tp":1},"source":"runs/paper13","trials":60}'
+  report: '{"completion":{"auroc":0.9869791666666666,"fn":0,"fp":2,"threshold":2.092085936575308,"tn":46,"tp":8,"trials":56},"position":{"auroc":0.5120593692022264,"fn":8,"fnr":0.7272727272727273,"fp":1,"fpr":0.02040816326530612,"threshold":18.195259317256927,"tn":48,"tp":3},"rotation":{"auroc":0.4805194805194805,"fn":10,"fnr":0.9090909090909091,"fp":0,"fpr":0.0,"threshold":0.010755524563684261,"tn":49,"tp":1},"source":"runs/paper14","trials":60}'
