@@ -404,3 +404,28 @@ TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
   // Oracle trials are the world's bound, not part of the detection study.
   CHECK(s["trials"] == 0);
 }
+
+TEST_CASE("a suite whose trials cannot start fails at the first, not once per trial") {
+  const std::string root = kRoot + "_bad";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  // Steps longer than the simulated arm takes: every trial would be refused at its start.
+  const std::string config = tg_test_support::random_ensemble_config(
+      root, 2, 7, {{"max_translation_m: 0.010", "max_translation_m: 0.040"}});
+  const std::string src = TG_SOURCE_DIR;
+  std::ofstream(root + "/suite.yaml")
+      << "name: bad\nconfig: " << config << "\nworkers: 1\ngroups:\n"
+      << "  - {name: a, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 4, first_seed: 1}\n";
+  const std::string bin = std::getenv("TG_BIN");
+  std::string out;
+  const int rc = sh(bin + " eval --suite " + root + "/suite.yaml --out " + root + "/run", &out);
+  INFO(out);
+  CHECK(rc != 0);
+  std::size_t n = 0;
+  for (std::size_t at = out.find(" ERROR: "); at != std::string::npos;
+       at = out.find(" ERROR: ", at + 1))
+    ++n;
+  CHECK(n == 1);  // the first trial's error; the other three were never started
+  CHECK(out.find("exceeds the simulated arm's servo step limit") != std::string::npos);
+}

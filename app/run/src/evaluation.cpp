@@ -861,9 +861,12 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   std::vector<std::string> errors(jobs.size());
   std::atomic<std::size_t> next{0};
   std::atomic<int> done{0};
+  // A trial that fails (a bad config, a broken scenario) fails the run: the jobs not yet
+  // started are not started, so the error shows once instead of once per trial.
+  std::atomic<bool> failed{false};
   std::mutex progress_mutex;
   auto work = [&] {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) {
+    for (std::size_t i = next++; i < jobs.size() && !failed; i = next++) {
       const Job& job = jobs[i];
       TrialResult r;
       r.group = job.mc_rate ? mc_group_name(job.group.name, *job.mc_rate) : job.group.name;
@@ -949,6 +952,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         set_system_outcome(r);
       } catch (const std::exception& e) {
         errors[i] = e.what();
+        failed = true;
       }
       results[i] = r;
       const int d = ++done;
