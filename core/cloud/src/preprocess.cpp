@@ -41,6 +41,8 @@ class QuietPcl {
   }
   QuietPcl(const QuietPcl&) = delete;
   QuietPcl& operator=(const QuietPcl&) = delete;
+  QuietPcl(QuietPcl&&) = delete;
+  QuietPcl& operator=(QuietPcl&&) = delete;
 
  private:
   static std::mutex& mutex() {
