@@ -281,6 +281,24 @@ TEST_CASE("a loop allowed longer steps than the simulated arm takes is refused b
   CHECK(r.record.empty());  // nothing ran, nothing was recorded as if it had
 }
 
+TEST_CASE("a script switches the completion and progress checks, and the header says so") {
+  auto r = headless("check_overrides",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                    "max_ticks: 3\nmeta_policy: {completion_check: true, completion_threshold_mm2: "
+                    "2.5, progress_check: true, progress_min_ratio: 0.4}\n");
+  REQUIRE_FALSE(r.record.empty());
+  const json& m = r.record.front()["meta_policy"];
+  CHECK(m["completion_check"] == true);
+  CHECK(m["completion_threshold_mm2"] == doctest::Approx(2.5));
+  CHECK(m["progress_check"] == true);
+  CHECK(m["progress_min_ratio"] == doctest::Approx(0.4));
+  auto bad =
+      headless("check_overrides_bad",
+               "scenario: config/scenarios/default.yaml\nmeta_policy: {progress_min_ratio: 99}\n");
+  CHECK(bad.status == 2);
+  CHECK(bad.out.find("meta_policy.progress_min_ratio") != std::string::npos);
+}
+
 TEST_CASE("a failed expectation exits with status 1 and a bad script with status 2") {
   auto fail = headless(
       "expect_fail",

@@ -97,6 +97,22 @@ HeadlessScript load_headless_script(const std::string& path) {
       m.field("rotation_threshold_rad", v, {-10, 10});
       h.rotation_threshold_rad = v;
     }
+    auto flag = [&m](const char* key, std::optional<bool>& out) {
+      if (!m.has(key)) return;
+      bool v = false;
+      m.field(key, v);
+      out = v;
+    };
+    auto number = [&m](const char* key, std::optional<double>& out, double lo, double hi) {
+      if (!m.has(key)) return;
+      double v = 0;
+      m.field(key, v, {lo, hi});
+      out = v;
+    };
+    flag("completion_check", h.completion_check);
+    number("completion_threshold_mm2", h.completion_threshold_mm2, 0, 1e6);
+    flag("progress_check", h.progress_check);
+    number("progress_min_ratio", h.progress_min_ratio, -10, 10);
     m.finish();
   }
   for (auto& e : s.children("events")) {
@@ -262,6 +278,11 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
     cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
   if (script.rotation_threshold_rad)
     cfg.servo.meta.rotation_threshold_rad = *script.rotation_threshold_rad;
+  if (script.completion_check) cfg.servo.meta.completion_check = *script.completion_check;
+  if (script.completion_threshold_mm2)
+    cfg.servo.meta.completion_threshold_mm2 = *script.completion_threshold_mm2;
+  if (script.progress_check) cfg.servo.meta.progress_check = *script.progress_check;
+  if (script.progress_min_ratio) cfg.servo.meta.progress_min_ratio = *script.progress_min_ratio;
 
   SessionOptions so;
   so.run_dir = out_dir;

@@ -67,6 +67,10 @@ struct HeadlessScript {
   std::string mode;                    ///< meta-policy mode override (empty: config)
   std::optional<double> position_threshold_mm2;
   std::optional<double> rotation_threshold_rad;
+  std::optional<bool> completion_check;  ///< the completion check on / off (unset: config)
+  std::optional<double> completion_threshold_mm2;
+  std::optional<bool> progress_check;  ///< the progress check on / off (unset: config)
+  std::optional<double> progress_min_ratio;
   std::vector<ScriptEvent> events;
   Expectations expect;
 };
