@@ -78,8 +78,8 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
       arms_[static_cast<std::size_t>(a)]->place(g);
       return g;
     };
-    // The goal is made by the grasp that made it: the trial's own, or (made_with_grasp)
-    // another one, which lets go before the trial's grasp takes hold.
+    // The goal is made by the trial's own grasp, or (made_with_grasp) by another one that
+    // lets go before the trial's grasp takes hold.
     const bool made_elsewhere = sc.goal.made_with_grasp.has_value();
     for (int a = 0; a < arms; ++a) {
       const auto& gs =
@@ -128,7 +128,11 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
         from.col(static_cast<Eigen::Index>(i)) = rest_x[static_cast<std::size_t>(held[i])];
         to.col(static_cast<Eigen::Index>(i)) = goal.x[static_cast<std::size_t>(held[i])];
       }
-      const Eigen::Isometry3d fit(Eigen::umeyama(from, to, false));
+      Eigen::Isometry3d fit(Eigen::umeyama(from, to, false));
+      if (!fit.matrix().allFinite()) {  // degenerate nodes (in a line): their mean shift only
+        fit = Eigen::Isometry3d::Identity();
+        fit.translation() = (to - from).rowwise().mean();
+      }
       way[0] = {fit * g};
       initial = tissue_->save();
       tissue_->restore(goal);
