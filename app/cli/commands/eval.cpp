@@ -190,20 +190,12 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
           row["rate"].is_null()
               ? std::string("ensemble")
               : "MC dropout " + num(row["rate"].get<double>() * 100, "%.0f") + " %";
+      auto ci = [&a](const char* comp, const std::string& key) {
+        return num_ci(a[comp].value(key, json()), a[comp].value(key + "_ci95", json()));
+      };
       md << "| " << name << " | " << row.value("trials", 0) << " | " << row.value("failures", 0)
-         << " | "
-         << num_ci(a["position"].value("slope_u1", json()),
-                   a["position"].value("slope_u1_ci95", json()))
-         << " | "
-         << num_ci(a["position"].value("raw_var0", json()),
-                   a["position"].value("raw_var0_ci95", json()))
-         << " | "
-         << num_ci(a["rotation"].value("slope_u1", json()),
-                   a["rotation"].value("slope_u1_ci95", json()))
-         << " | "
-         << num_ci(a["position"].value("var_final", json()),
-                   a["position"].value("var_final_ci95", json()))
-         << " |\n";
+         << " | " << ci("position", "slope_u1") << " | " << ci("position", "raw_var0") << " | "
+         << ci("rotation", "slope_u1") << " | " << ci("position", "var_final") << " |\n";
     }
     md << "\n";
   }
