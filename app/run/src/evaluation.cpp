@@ -705,7 +705,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
 
 json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
   int failures = 0, first = 0, at_stop = 0, at_limit = 0, missed = 0;
-  std::vector<int> steps;
+  std::vector<double> steps;
   for (const auto& r : rs) {
     if (r.alone_success) continue;
     ++failures;
@@ -722,13 +722,7 @@ json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
     else
       ++at_stop;
   }
-  json median = nullptr;
-  if (!steps.empty()) {
-    std::sort(steps.begin(), steps.end());
-    const std::size_t n = steps.size();
-    median =
-        n % 2 == 1 ? static_cast<double>(steps[n / 2]) : 0.5 * (steps[n / 2 - 1] + steps[n / 2]);
-  }
+  const json median = spread(steps).value("median", json(nullptr));
   return {{"failures", failures},      {"at_first_step", first}, {"at_stop", at_stop},
           {"at_step_limit", at_limit}, {"missed", missed},       {"median_request_step", median}};
 }
