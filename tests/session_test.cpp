@@ -200,12 +200,14 @@ TEST_CASE("teleoperation starts only after the surgeon acknowledges") {
   CHECK(r.arm.motions.size() == before + 1);  // the surgeon's jog, not the policy
 }
 
-TEST_CASE("hand-back returns to autonomy and restarts u(t) at t = 0") {
+TEST_CASE("hand-back returns to autonomy and restarts u(t) and the first-step progress at t = 0") {
   Rig r("handback", [](ScriptedPolicy& p) {
     p.spread = [](int call) { return call < 3 ? 1.0 + call : 4.0 / call; };
   });
   r.run(5);
   REQUIRE(r.session->state() == SupervisorState::kRequested);
+  // The same 3 mm prediction after a 3 mm step: |p-hat| did not fall at all.
+  CHECK(r.session->snapshot().progress1 == doctest::Approx(0.0));
   r.session->acknowledge();
   r.run(1);
   r.session->hand_back();
@@ -214,6 +216,7 @@ TEST_CASE("hand-back returns to autonomy and restarts u(t) at t = 0") {
   auto snap = r.session->snapshot();
   CHECK(snap.var_position_mm2.size() == 1);  // a fresh series: only the new t = 0
   CHECK(snap.slope_position_mm2.empty());
+  CHECK(std::isnan(snap.progress1));
 }
 
 TEST_CASE("a silent camera holds the arm with the reason") {

@@ -21,6 +21,7 @@
 #include "tissueguard/ui/console_banner.h"
 #include "tissueguard/ui/console_header.h"
 #include "tissueguard/ui/console_plot.h"
+#include "tissueguard/ui/console_state_line.h"
 #include "tissueguard/ui/console_view.h"
 #include "tissueguard/ui/keymap.h"
 #include "tissueguard/ui/terminal.h"
@@ -622,22 +623,7 @@ void Console::draw_right(const Layout& l, const loop::SessionSnapshot& s) {
                " s  " + s.state_reason,
            w, A_NORMAL, state_pair(s.state, false));
   // What the surgeon can do now.
-  std::string info;
-  if (s.state == SupervisorState::kTeleop) {
-    if (s.simulated_backend)
-      info = "keyboard jog: step " + fmt("%.1f", jog_mm_) + " mm / " + fmt("%.1f", jog_deg_) +
-             " deg  (g: sim surgeon)";
-    else
-      info = std::string("master console teleop: ") +
-             (s.teleop_following ? "FOLLOWING" : "not following yet");
-  } else if (s.state == SupervisorState::kRequested) {
-    info = "SPACE take over   e e-stop";
-  } else if (s.state == SupervisorState::kHold) {
-    info = "SPACE take over   r resume autonomy";
-  } else {
-    info = std::string("meta-policy: ") + to_string(s.meta.mode) +
-           (s.arm_moving ? "   arm moving" : "   arm still");
-  }
+  const std::string info = state_line_text(s, jog_mm_, jog_deg_);
   put_text(y++, x, info, w, A_NORMAL, state_pair(s.state, false));
 
   const int remaining = l.main_y + l.main_h - y;

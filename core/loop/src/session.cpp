@@ -579,9 +579,12 @@ struct Session::Impl {
     return s;
   }
 
-  /// The screen's copy of a decision: the frame's age, the latency, Var and u(t) so far.
-  void publish_decision(double age_s, double latency_ms) {
+  /// The screen's copy of a decision: the frame's age, the latency, Var and u(t) so far, and
+  /// the segment's first-step progress once judged.
+  void publish_decision(const StepOutcome& o, double age_s, double latency_ms) {
     std::lock_guard<std::mutex> lock(mutex);
+    if (o.t == 0) snap.progress1 = std::nan("");
+    if (o.progress) snap.progress1 = o.progress->ratio();
     snap.frame_age_s = age_s;
     snap.decision_latency_ms = latency_ms;
     snap.var_position_mm2 = slopes.var_position_mm2();
@@ -687,7 +690,7 @@ struct Session::Impl {
       u1_r_rad = o.slope->rotation_rad;
       if (o.progress) progress1 = o.progress->ratio();
     }
-    publish_decision(age, latency_ms);
+    publish_decision(o, age, latency_ms);
     if (o.decision.checked) event(o.decision.reason);
 
     switch (o.action) {

@@ -6,6 +6,7 @@
 // UI never blocks on the policy or the hardware.
 #include <Eigen/Core>
 #include <atomic>
+#include <cmath>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -40,6 +41,8 @@ struct SessionSnapshot {
   std::vector<double> var_position_mm2, var_rotation_rad;      ///< current autonomous segment
   std::vector<double> slope_position_mm2, slope_rotation_rad;  ///< u(t), t >= 1 (index 0 = u(1))
   MetaPolicyConfig meta;
+  double progress1{
+      std::nan("")};  ///< the segment's first-step progress ratio [-]; NaN until judged
   std::vector<int> request_steps, handover_steps;
   Eigen::Matrix3Xf current_cloud_m, goal_cloud_m;  ///< base frame [m], pre-processed
   Eigen::Vector3d grasp_point_m{Eigen::Vector3d::Zero()};

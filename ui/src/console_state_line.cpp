@@ -1,0 +1,40 @@
+#include "tissueguard/ui/console_state_line.h"
+
+#include <cmath>
+#include <cstdio>
+
+namespace tissueguard::ui {
+
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+std::string state_line_text(const loop::SessionSnapshot& s, double jog_mm, double jog_deg) {
+  switch (s.state) {
+    case SupervisorState::kTeleop:
+      if (s.simulated_backend)
+        return "keyboard jog: step " + fmt("%.1f", jog_mm) + " mm / " + fmt("%.1f", jog_deg) +
+               " deg  (g: sim surgeon)";
+      return std::string("master console teleop: ") +
+             (s.teleop_following ? "FOLLOWING" : "not following yet");
+    case SupervisorState::kRequested:
+      return "SPACE take over   e e-stop";
+    case SupervisorState::kHold:
+      return "SPACE take over   r resume autonomy";
+    default:
+      break;
+  }
+  std::string line = std::string("meta-policy: ") + to_string(s.meta.mode);
+  if (s.meta.progress_check)
+    line += "   progress " + (std::isfinite(s.progress1) ? fmt("%.2f", s.progress1) : "-") +
+            " (request below " + fmt("%.2f", s.meta.progress_min_ratio) + ")";
+  return line + (s.arm_moving ? "   arm moving" : "   arm still");
+}
+
+}  // namespace tissueguard::ui
