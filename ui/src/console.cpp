@@ -16,6 +16,7 @@
 #include <exception>
 #include <unordered_map>
 
+#include "number_text.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/ui/console_actions.h"
 #include "tissueguard/ui/console_banner.h"
@@ -139,11 +140,7 @@ void fill_row(int y, int x, int n, short pair, attr_t attrs = A_NORMAL) {
   attr_set(A_NORMAL, kPairText, nullptr);
 }
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+using detail::fmt;
 
 short state_pair(SupervisorState s, bool banner) {
   switch (s) {

@@ -3,15 +3,13 @@
 #include <cstdio>
 #include <vector>
 
+#include "number_text.h"
+
 namespace tissueguard::ui {
 
 namespace {
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+using detail::fmt;
 
 // Descriptions narrower than this are left out rather than cut to a stub.
 constexpr int kMinDescription = 16;

@@ -3,15 +3,13 @@
 #include <cmath>
 #include <cstdio>
 
+#include "number_text.h"
+
 namespace tissueguard::ui {
 
 namespace {
 
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
+using detail::fmt;
 
 }  // namespace
 
