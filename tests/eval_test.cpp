@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
@@ -428,4 +430,26 @@ TEST_CASE("a suite whose trials cannot start fails at the first, not once per tr
     ++n;
   CHECK(n == 1);  // the first trial's error; the other three were never started
   CHECK(out.find("exceeds the simulated arm's servo step limit") != std::string::npos);
+}
+
+TEST_CASE("every shipped suite loads, and the replica's seeds are used by no other suite") {
+  const fs::path dir = fs::path(TG_SOURCE_DIR) / "config/suites";
+  std::map<std::string, std::set<long>> seeds;  // suite file -> its trial seeds
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".yaml") continue;
+    CAPTURE(e.path().string());
+    tissueguard::run::Suite s;
+    REQUIRE_NOTHROW(s = tissueguard::run::load_suite(e.path().string()));
+    CHECK_FALSE(s.groups.empty());
+    for (const auto& g : s.groups)
+      for (long k = 0; k < g.trials; ++k)
+        seeds[e.path().filename().string()].insert(g.first_seed + k);
+  }
+  REQUIRE(seeds.count("replica.yaml") == 1);
+  REQUIRE(seeds.count("paper.yaml") == 1);
+  for (const auto& [file, used] : seeds) {
+    if (file == "replica.yaml") continue;
+    CAPTURE(file);
+    for (long seed : seeds["replica.yaml"]) CHECK(used.count(seed) == 0);
+  }
 }
