@@ -432,6 +432,27 @@ TEST_CASE("a suite whose trials cannot start fails at the first, not once per tr
   CHECK(out.find("exceeds the simulated arm's servo step limit") != std::string::npos);
 }
 
+TEST_CASE("a suite whose meta-policy checks steps eval does not score is refused before it runs") {
+  const std::string root = kRoot + "_steps";
+  fs::remove_all(root);
+  fs::create_directories(root);
+  const std::string config =
+      tg_test_support::random_ensemble_config(root, 2, 7, {{"steps: first", "steps: every"}});
+  const std::string src = TG_SOURCE_DIR;
+  std::ofstream(root + "/suite.yaml")
+      << "name: steps\nconfig: " << config
+      << "\nworkers: 1\ngroups:\n  - {name: a, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 2, first_seed: 1}\n";
+  std::string out;
+  const int rc = sh(std::string(std::getenv("TG_BIN")) + " eval --suite " + root +
+                        "/suite.yaml --out " + root + "/run",
+                    &out);
+  INFO(out);
+  CHECK(rc == 2);
+  CHECK(out.find(config + ": servo.meta_policy.steps") != std::string::npos);
+  CHECK_FALSE(fs::exists(root + "/run/trials.jsonl"));
+}
+
 TEST_CASE("every shipped suite loads, and the replica's seeds are used by no other suite") {
   const fs::path dir = fs::path(TG_SOURCE_DIR) / "config/suites";
   std::map<std::string, std::set<long>> seeds;  // suite file -> its trial seeds

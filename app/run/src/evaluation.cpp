@@ -161,6 +161,15 @@ bool has_surgeon_run(const TrialResult& r) {
                                 : r.surgeon_success.has_value();
 }
 
+// eval scores the checks at t = 1 and where the loop stops; a meta-policy that checks other
+// steps would be scored as if it did not, so it is refused rather than misreported.
+void require_scored_steps(const MetaPolicyConfig& meta, const std::string& config_file) {
+  if (meta.steps != CheckSteps::kFirst)
+    throw ConfigError(config_file +
+                      ": servo.meta_policy.steps: eval scores the checks at t = 1 and where the "
+                      "loop stops; set `steps: first` (the paper's) to evaluate");
+}
+
 // A meta-policy that requests only where the loop stops (on its rule or at the step limit):
 // the completion check's hand-over for a trial whose configured check would not request.
 MetaPolicyConfig request_at_stop(MetaPolicyConfig meta) {
@@ -796,8 +805,13 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   info.thresholds_file = thresholds_file;
   info.rescored_from = run_dir;
   const config::AppConfig defaults = config::load_app_config(config::default_config_path());
+  require_scored_steps(defaults.servo.meta, config::default_config_path());
   info.meta = defaults.servo.meta;
   info.success_chamfer_mm = old.value("success_chamfer_mm", defaults.servo.success_chamfer_mm);
+  // The file's meta-policy alone: a check it leaves out (a file from before that check) is
+  // off, whatever calibration the default configuration names.
+  info.meta.completion_check = false;
+  info.meta.progress_check = false;
   config::apply_thresholds_file(thresholds_file, info.meta);
   if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
   if (old.contains("group_info")) info.group_info = old["group_info"];
@@ -829,6 +843,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   config::AppConfig base =
       config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
   if (!suite.thresholds.empty()) config::apply_thresholds_file(suite.thresholds, base.servo.meta);
+  require_scored_steps(base.servo.meta,
+                       suite.config.empty() ? config::default_config_path() : suite.config);
 
   struct Job {
     SuiteGroup group;
