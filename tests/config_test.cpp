@@ -157,6 +157,13 @@ TEST_CASE(
     INFO("setting: " << key);
     REQUIRE(shipped.count(key) == 1);
     CHECK_MESSAGE(shipped.at(key).given, "config/default.yaml does not list it");
+    // The one exception: the shipped file names the shipped calibration, while a file that
+    // leaves the key out keeps the thresholds it gives itself (nothing it says is replaced).
+    if (key == "servo.meta_policy.thresholds_file") {
+      CHECK(v.value == "");
+      CHECK(shipped.at(key).value == "config/thresholds.yaml");
+      continue;
+    }
     CHECK(shipped.at(key).value == v.value);
   }
   CHECK(shipped.size() == builtin.size());

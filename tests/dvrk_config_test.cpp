@@ -135,7 +135,8 @@ TEST_CASE(
                                      "ros.workspace_min_m",
                                      "ros.workspace_max_m",
                                      "ros.max_step_m",
-                                     "ros.max_step_rad"};
+                                     "ros.max_step_rad",
+                                     "servo.meta_policy.thresholds_file"};
   for (const auto& [key, value] : def) {
     INFO(key);
     REQUIRE(dvrk.count(key) == 1);

@@ -17,6 +17,7 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   h.completion_threshold_mm2 = 1.8;
   h.progress_check = true;
   h.progress_min_ratio = 0.45;
+  h.thresholds_file = "/opt/lab/thresholds-psm1.yaml";
   h.goal_file = "goals/goal-001.pcd";
   h.goal_captured_at = "2026-12-15T09:30:00Z";
   h.max_steps = 20;
@@ -32,6 +33,7 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.completion_threshold_mm2 == doctest::Approx(1.8));
   CHECK(r.progress_check);
   CHECK(r.progress_min_ratio == doctest::Approx(0.45));
+  CHECK(r.thresholds_file == "/opt/lab/thresholds-psm1.yaml");
   CHECK(r.goal_file == "goals/goal-001.pcd");
   CHECK(r.max_steps == 20);
   nlohmann::json other = j;

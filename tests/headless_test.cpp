@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "random_ensemble_config.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/io/episode_record.h"
 
 namespace fs = std::filesystem;
@@ -297,6 +298,33 @@ TEST_CASE("a script switches the completion and progress checks, and the header 
                "scenario: config/scenarios/default.yaml\nmeta_policy: {progress_min_ratio: 99}\n");
   CHECK(bad.status == 2);
   CHECK(bad.out.find("meta_policy.progress_min_ratio") != std::string::npos);
+}
+
+TEST_CASE("the shipped configuration runs the shipped calibration, and the header names its file") {
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      kRoot + "/calibrated-config", 3, 7,
+      {{"thresholds_file: \"\"", "thresholds_file: config/thresholds.yaml"},
+       {"termination_mm: 1.0", "termination_mm: 0.0"}});
+  auto r = headless("calibrated",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                    "max_ticks: 2\n",
+                    cfg);
+  REQUIRE_FALSE(r.record.empty());
+  const json& m = r.record.front()["meta_policy"];
+  const std::string file = std::string(TG_SOURCE_DIR) + "/config/thresholds.yaml";
+  CHECK(m["thresholds_file"] == file);
+  tissueguard::MetaPolicyConfig shipped;
+  tissueguard::config::apply_thresholds_file(file, shipped);
+  CHECK(m["position_threshold_mm2"] == doctest::Approx(shipped.position_threshold_mm2));
+  CHECK(m["completion_check"] == shipped.completion_check);
+  CHECK(m["completion_threshold_mm2"] == doctest::Approx(shipped.completion_threshold_mm2));
+  // The tests' own configuration keeps its listed values, and says it took no file.
+  auto own = headless("uncalibrated",
+                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
+                      "max_ticks: 2\n");
+  REQUIRE_FALSE(own.record.empty());
+  CHECK(own.record.front()["meta_policy"]["thresholds_file"] == "");
+  CHECK(own.record.front()["meta_policy"]["position_threshold_mm2"] == doctest::Approx(-0.31));
 }
 
 TEST_CASE("a failed expectation exits with status 1 and a bad script with status 2") {

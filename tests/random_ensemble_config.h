@@ -30,6 +30,8 @@ inline std::string random_ensemble_config(
     text.replace(at, from.size(), to);
   };
   replace("ensemble_dir: assets/ensemble", "ensemble_dir: " + ens);
+  // The shipped calibration is the shipped ensemble's; random members keep the listed values.
+  replace("thresholds_file: config/thresholds.yaml", "thresholds_file: \"\"");
   for (const auto& [from, to] : edits) replace(from, to);
   const std::string cfg = (root / "config.yaml").string();
   std::ofstream(cfg) << text;

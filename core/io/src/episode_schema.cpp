@@ -214,7 +214,8 @@ json to_json(const EpisodeHeader& h) {
             {"completion_check", h.completion_check},
             {"completion_threshold_mm2", h.completion_threshold_mm2},
             {"progress_check", h.progress_check},
-            {"progress_min_ratio", h.progress_min_ratio}}},
+            {"progress_min_ratio", h.progress_min_ratio},
+            {"thresholds_file", h.thresholds_file}}},
           {"limits",
            {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
           {"max_steps", h.max_steps},
@@ -251,6 +252,7 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
     h.completion_threshold_mm2 = m.value("completion_threshold_mm2", 0.0);
     h.progress_check = m.value("progress_check", false);
     h.progress_min_ratio = m.value("progress_min_ratio", 0.0);
+    h.thresholds_file = m.value("thresholds_file", "");  // absent in older records
   }
   if (j.contains("limits") && j["limits"].is_object()) {
     h.max_translation_m = j["limits"].value("max_translation_m", 0.0);

@@ -938,6 +938,7 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   h.completion_threshold_mm2 = m.servo.meta.completion_threshold_mm2;
   h.progress_check = m.servo.meta.progress_check;
   h.progress_min_ratio = m.servo.meta.progress_min_ratio;
+  h.thresholds_file = m.servo.thresholds_file;
   h.max_translation_m = m.servo.limits.max_translation_m;
   h.max_rotation_rad = m.servo.limits.max_rotation_rad;
   h.max_steps = m.servo.max_steps;

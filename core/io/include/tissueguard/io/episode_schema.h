@@ -32,6 +32,9 @@ struct EpisodeHeader {
   double completion_threshold_mm2{0};  ///< its threshold on Var_p [mm^2]
   bool progress_check{false};          ///< the progress check is on
   double progress_min_ratio{0};        ///< its least share of the first move [-]
+  /// The calibration file the configuration took its thresholds from (empty: its own
+  /// values); the fields above are what ran, after any headless script's changes.
+  std::string thresholds_file;
   double max_translation_m{0}, max_rotation_rad{0};
   int max_steps{0};
   double termination_mm{0}, success_chamfer_mm{0};
