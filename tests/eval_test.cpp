@@ -299,6 +299,7 @@ TEST_CASE("the failures' hand-overs are counted by when they came: t = 1, the st
     r.requested_at_step = step;
     r.alone_step_limited = step_limited;
     r.alone_converged = !step_limited;
+    r.alone_steps = step && *step > 1 ? *step : 20;  // where the run ended
     return r;
   };
   const std::vector<TrialResult> rs = {trial(false, 1, false),
@@ -432,25 +433,97 @@ TEST_CASE("a suite whose trials cannot start fails at the first, not once per tr
   CHECK(out.find("exceeds the simulated arm's servo step limit") != std::string::npos);
 }
 
-TEST_CASE("a suite whose meta-policy checks steps eval does not score is refused before it runs") {
+TEST_CASE(
+    "a meta-policy that checks every step requests at the first violating u(t), before the stop") {
+  tissueguard::run::TrialResult r;
+  r.alone_steps = 6;
+  r.alone_converged = true;
+  r.var_final_position_mm2 = 3.0;
+  r.u1_position_mm2 = -5.0;
+  r.u1_rotation_rad = -0.1;
+  r.slopes_position_mm2 = {-5.0, -1.0, 40.0, -2.0, -1.0};  // u(1) .. u(5)
+  r.slopes_rotation_rad = {-0.1, -0.1, -0.1, -0.1, -0.1};
+  tissueguard::MetaPolicyConfig meta;
+  meta.position_threshold_mm2 = 18.0;
+  meta.completion_check = true;
+  meta.completion_threshold_mm2 = 2.0;
+  CHECK(tissueguard::run::request_step(r, meta) == 6);  // t = 1 only: the stop's spread
+  meta.steps = tissueguard::CheckSteps::kEvery;
+  CHECK(tissueguard::run::request_step(r, meta) == 3);  // the spread's jump at t = 3
+  meta.steps = tissueguard::CheckSteps::kList;
+  meta.step_list = {1, 4};
+  CHECK(tissueguard::run::request_step(r, meta) == 6);  // t = 3 is not checked
+  meta.step_list = {3};
+  CHECK(tissueguard::run::request_step(r, meta) == 3);
+  // A request at a later step is not one at the stop: its surgeon run is the one handed
+  // over there, which a run handed over at t = 1 is not.
+  meta.steps = tissueguard::CheckSteps::kEvery;
+  r.requested_at_step = tissueguard::run::request_step(r, meta);
+  r.requested = true;
+  std::vector<tissueguard::run::TrialResult> one = {r};
+  const json h = tissueguard::run::failure_hand_overs_json(one);
+  CHECK(h["at_later_step"] == 1);
+  CHECK(h["at_stop"] == 0);
+}
+
+TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over where eval says") {
   const std::string root = kRoot + "_steps";
   fs::remove_all(root);
   fs::create_directories(root);
-  const std::string config =
-      tg_test_support::random_ensemble_config(root, 2, 7, {{"steps: first", "steps: every"}});
+  // Random members: u(t) over the steps is whatever they give; a threshold of 0 on every
+  // step requests at the first rise after t = 1 or not at all, and either way the live
+  // system run must agree with eval's reading of the alone run (eval checks it).
+  const std::string config = tg_test_support::random_ensemble_config(
+      root, 3, 11,
+      {{"steps: first", "steps: every"},
+       {"position_threshold_mm2: -0.310", "position_threshold_mm2: 0.0"},
+       {"max_steps: 20", "max_steps: 6"},
+       {"termination_mm: 1.0", "termination_mm: 0.0"}});
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(root + "/suite.yaml")
       << "name: steps\nconfig: " << config
-      << "\nworkers: 1\ngroups:\n  - {name: a, scenario: " << src
-      << "/config/scenarios/default.yaml, trials: 2, first_seed: 1}\n";
+      << "\nworkers: 2\nsystem_runs: all\ngroups:\n  - {name: a, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 4, first_seed: 1}\n";
   std::string out;
   const int rc = sh(std::string(std::getenv("TG_BIN")) + " eval --suite " + root +
                         "/suite.yaml --out " + root + "/run",
                     &out);
   INFO(out);
-  CHECK(rc == 2);
-  CHECK(out.find(config + ": servo.meta_policy.steps") != std::string::npos);
-  CHECK_FALSE(fs::exists(root + "/run/trials.jsonl"));
+  REQUIRE(rc == 0);
+  std::ifstream in(root + "/run/trials.jsonl");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    const json t = json::parse(line);
+    ++n;
+    CHECK(t["slopes_position_mm2"].size() >= 1);
+    CHECK(t["slopes_position_mm2"].size() == t["slopes_rotation_rad"].size());
+    CHECK(t["slopes_position_mm2"][0].get<double>() ==
+          doctest::Approx(t["u1_position_mm2"].get<double>()));
+    if (t["requested"] == true && t["requested_at_step"] != t["alone_steps"])
+      CHECK(t["surgeon_handover_step"] == t["requested_at_step"]);
+  }
+  CHECK(n == 4);
+  // A run recorded without u(t) after t = 1 cannot be rescored for later-step checks.
+  const std::string old_run = root + "/old";
+  fs::create_directories(old_run);
+  fs::copy_file(root + "/run/summary.json", old_run + "/summary.json");
+  {
+    std::ofstream o(old_run + "/trials.jsonl");
+    for (auto t : trial_lines(root + "/run")) {
+      t.erase("slopes_position_mm2");
+      t.erase("slopes_rotation_rad");
+      o << t.dump() << "\n";
+    }
+  }
+  std::ofstream(root + "/th.yaml")
+      << "meta_policy:\n  mode: position\n  position_threshold_mm2: 0\n"
+         "  rotation_threshold_rad: 10\n";
+  const int old_rc = sh("TG_CONFIG=" + config + " " + std::getenv("TG_BIN") + " eval --rescore " +
+                            old_run + " --thresholds " + root + "/th.yaml --out " + root + "/old-x",
+                        &out);
+  CHECK(old_rc == 2);
+  CHECK(out.find("has no u(t) after t = 1") != std::string::npos);
 }
 
 TEST_CASE("every shipped suite loads, and the replica's seeds are used by no other suite") {

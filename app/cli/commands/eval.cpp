@@ -162,8 +162,11 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     const json& h = s["failure_hand_overs"];
     md << "When the " << h.value("failures", 0)
        << " failing trials (the policy alone failed) were handed to the surgeon: "
-       << h.value("at_first_step", 0) << " at t = 1 (the checks there), " << h.value("at_stop", 0)
-       << " where the loop stopped on its rule (the completion check), "
+       << h.value("at_first_step", 0) << " at t = 1 (the checks there), "
+       << (h.value("at_later_step", 0) > 0
+               ? std::to_string(h.value("at_later_step", 0)) + " by a later step's slope check, "
+               : std::string())
+       << h.value("at_stop", 0) << " where the loop stopped on its rule (the completion check), "
        << h.value("at_step_limit", 0) << " at the step limit, " << h.value("missed", 0)
        << " not at all; median step of the request "
        << num(h.value("median_request_step", json()), "%g") << ".\n\n";

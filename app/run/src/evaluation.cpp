@@ -66,6 +66,8 @@ json to_json(const TrialResult& r) {
             {"alone_step_limited", r.alone_step_limited},
             {"u1_position_mm2", opt(r.u1_position_mm2)},
             {"u1_rotation_rad", opt(r.u1_rotation_rad)},
+            {"slopes_position_mm2", r.slopes_position_mm2},
+            {"slopes_rotation_rad", r.slopes_rotation_rad},
             {"var0_position_mm2", opt(r.var0_position_mm2)},
             {"var0_rotation_rad", opt(r.var0_rotation_rad)},
             {"var_final_position_mm2", opt(r.var_final_position_mm2)},
@@ -75,6 +77,8 @@ json to_json(const TrialResult& r) {
             {"system_success", r.system_success},
             {"system_distance_mm", r.system_distance_mm},
             {"surgeon_success", r.surgeon_success ? json(*r.surgeon_success) : json(nullptr)},
+            {"surgeon_handover_step",
+             r.surgeon_handover_step ? json(*r.surgeon_handover_step) : json(nullptr)},
             {"surgeon_distance_mm", opt(r.surgeon_distance_mm)},
             {"stop_surgeon_success",
              r.stop_surgeon_success ? json(*r.stop_surgeon_success) : json(nullptr)},
@@ -114,6 +118,10 @@ TrialResult from_json(const json& j) {
   r.alone_step_limited = j.value("alone_step_limited", false);  // absent before the check
   r.u1_position_mm2 = opt_from(j.at("u1_position_mm2"));
   r.u1_rotation_rad = opt_from(j.at("u1_rotation_rad"));
+  if (j.contains("slopes_position_mm2") && j.contains("slopes_rotation_rad")) {  // absent before
+    r.slopes_position_mm2 = j["slopes_position_mm2"].get<std::vector<double>>();
+    r.slopes_rotation_rad = j["slopes_rotation_rad"].get<std::vector<double>>();
+  }
   r.var0_position_mm2 = opt_from(j.at("var0_position_mm2"));
   r.var0_rotation_rad = opt_from(j.at("var0_rotation_rad"));
   r.var_final_position_mm2 = opt_key("var_final_position_mm2");  // absent before the check
@@ -127,6 +135,10 @@ TrialResult from_json(const json& j) {
   r.system_distance_mm = j.value("system_distance_mm", 0.0);
   if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean())
     r.surgeon_success = j["surgeon_success"].get<bool>();
+  if (j.contains("surgeon_handover_step") && j["surgeon_handover_step"].is_number_integer())
+    r.surgeon_handover_step = j["surgeon_handover_step"].get<int>();
+  else if (r.surgeon_success)
+    r.surgeon_handover_step = 1;  // before it was recorded, that run was handed over at t = 1
   if (j.contains("surgeon_distance_mm")) r.surgeon_distance_mm = opt_from(j["surgeon_distance_mm"]);
   if (j.contains("stop_surgeon_success") && j["stop_surgeon_success"].is_boolean())
     r.stop_surgeon_success = j["stop_surgeon_success"].get<bool>();
@@ -142,7 +154,10 @@ std::string mc_group_name(const std::string& group, double rate) {
 
 // Whether the trial's request hands over where the loop stopped rather than at t = 1. A
 // hand-over at step 1 is the same state whichever check made it: the t = 1 run.
-bool handed_over_at_stop(const TrialResult& r) { return r.requested_at_step.value_or(1) != 1; }
+bool handed_over_at_stop(const TrialResult& r) {
+  const int k = r.requested_at_step.value_or(1);
+  return k != 1 && k == r.alone_steps;
+}
 
 // The system outcome: the surgeon run's when requested, the policy alone's otherwise.
 void set_system_outcome(TrialResult& r) {
@@ -157,17 +172,8 @@ void set_system_outcome(TrialResult& r) {
 // Whether the trial has the surgeon run its request needs (none needed when unrequested).
 bool has_surgeon_run(const TrialResult& r) {
   if (!r.requested) return true;
-  return handed_over_at_stop(r) ? r.stop_surgeon_success.has_value()
-                                : r.surgeon_success.has_value();
-}
-
-// eval scores the checks at t = 1 and where the loop stops; a meta-policy that checks other
-// steps would be scored as if it did not, so it is refused rather than misreported.
-void require_scored_steps(const MetaPolicyConfig& meta, const std::string& config_file) {
-  if (meta.steps != CheckSteps::kFirst)
-    throw ConfigError(config_file +
-                      ": servo.meta_policy.steps: eval scores the checks at t = 1 and where the "
-                      "loop stops; set `steps: first` (the paper's) to evaluate");
+  if (handed_over_at_stop(r)) return r.stop_surgeon_success.has_value();
+  return r.surgeon_success.has_value() && r.surgeon_handover_step == r.requested_at_step;
 }
 
 // A meta-policy that requests only where the loop stops (on its rule or at the step limit):
@@ -190,6 +196,8 @@ struct EpisodeFacts {
   bool converged{false};
   bool step_limited{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p, progress1;
+  std::optional<int> requested_at_step;
+  std::vector<double> slopes_p, slopes_r;  // u(t), t = 1, 2, ... of the first segment
 };
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
@@ -212,6 +220,19 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.u1_r = opt(s.u1_r_rad);
   f.var_final_p = opt(s.var_final_p_mm2);
   f.progress1 = opt(s.progress1);
+  f.requested_at_step = s.requested_at_step;
+  // u(t) from the record's step lines, up to the first hand-over (a new segment restarts t).
+  bool started = false;
+  for (const auto& l : io::read_episode_record(h.record_path)) {
+    if (l.value("kind", "") != "step" || !l.contains("t")) continue;
+    const int t = l["t"].get<int>();
+    if (t == 0 && started) break;
+    started = true;
+    if (t >= 1 && l["u_p_mm2"].is_number() && l["u_r_rad"].is_number()) {
+      f.slopes_p.push_back(l["u_p_mm2"].get<double>());
+      f.slopes_r.push_back(l["u_r_rad"].get<double>());
+    }
+  }
   return f;
 }
 
@@ -309,12 +330,26 @@ Suite load_suite(const std::string& path) {
 }
 
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta) {
-  // u(1) exists when the run got past t = 1; the paper's check is made there.
-  if (r.u1_position_mm2 && r.u1_rotation_rad &&
-      decide(meta, 1, VarianceSlope{*r.u1_position_mm2, *r.u1_rotation_rad}).request)
-    return 1;
-  // The progress check at t = 1 (the record keeps the ratio; over a unit move it is the fall).
-  if (r.progress1 && decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
+  // The slope check at every step it is made at, in the loop's order: u(1) exists when the
+  // run got past t = 1 (the paper's check); u(t) of later steps when they were recorded.
+  std::vector<VarianceSlope> u;
+  if (r.u1_position_mm2 && r.u1_rotation_rad) {
+    u.push_back({*r.u1_position_mm2, *r.u1_rotation_rad});
+    for (std::size_t i = 1; i < r.slopes_position_mm2.size() && i < r.slopes_rotation_rad.size();
+         ++i)
+      u.push_back({r.slopes_position_mm2[i], r.slopes_rotation_rad[i]});
+  }
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const int t = static_cast<int>(i) + 1;
+    if (decide(meta, t, u[i]).request) return t;
+    // The progress check with it at t = 1 (the record keeps the ratio; over a unit move it
+    // is the fall).
+    if (t == 1 && r.progress1 &&
+        decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
+      return 1;
+  }
+  if (u.empty() && r.progress1 &&
+      decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
     return 1;
   // The completion check is made where the loop stopped on its rule.
   if (meta.completion_check && r.alone_converged &&
@@ -713,7 +748,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
 }  // namespace
 
 json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
-  int failures = 0, first = 0, at_stop = 0, at_limit = 0, missed = 0;
+  int failures = 0, first = 0, later = 0, at_stop = 0, at_limit = 0, missed = 0;
   std::vector<double> steps;
   for (const auto& r : rs) {
     if (r.alone_success) continue;
@@ -726,14 +761,17 @@ json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
     steps.push_back(step);
     if (step == 1)
       ++first;
+    else if (step != r.alone_steps)
+      ++later;  // a later step's slope check (servo.meta_policy.steps), before the stop
     else if (r.alone_step_limited)
       ++at_limit;
     else
       ++at_stop;
   }
   const json median = spread(steps).value("median", json(nullptr));
-  return {{"failures", failures},      {"at_first_step", first}, {"at_stop", at_stop},
-          {"at_step_limit", at_limit}, {"missed", missed},       {"median_request_step", median}};
+  return {{"failures", failures},         {"at_first_step", first},    {"at_later_step", later},
+          {"at_stop", at_stop},           {"at_step_limit", at_limit}, {"missed", missed},
+          {"median_request_step", median}};
 }
 
 json detection_by_policy_json(const std::vector<TrialResult>& results) {
@@ -805,7 +843,6 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   info.thresholds_file = thresholds_file;
   info.rescored_from = run_dir;
   const config::AppConfig defaults = config::load_app_config(config::default_config_path());
-  require_scored_steps(defaults.servo.meta, config::default_config_path());
   info.meta = defaults.servo.meta;
   info.success_chamfer_mm = old.value("success_chamfer_mm", defaults.servo.success_chamfer_mm);
   // The file's meta-policy alone: a check it leaves out (a file from before that check) is
@@ -823,6 +860,11 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
       info.groups.push_back(r.group);
   for (auto& r : results) {
     if (!r.detection_trial()) continue;
+    if (info.meta.steps != CheckSteps::kFirst && r.slopes_position_mm2.empty() && r.alone_steps > 1)
+      throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " +
+                        std::to_string(r.seed) +
+                        " has no u(t) after t = 1 (a run from before they were recorded), and "
+                        "the default configuration checks later steps (servo.meta_policy.steps)");
     r.requested_at_step = request_step(r, info.meta);
     r.requested = r.requested_at_step.has_value();
     if (!has_surgeon_run(r))
@@ -843,8 +885,6 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   config::AppConfig base =
       config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
   if (!suite.thresholds.empty()) config::apply_thresholds_file(suite.thresholds, base.servo.meta);
-  require_scored_steps(base.servo.meta,
-                       suite.config.empty() ? config::default_config_path() : suite.config);
 
   struct Job {
     SuiteGroup group;
@@ -928,6 +968,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.var0_rotation_rad = fa.var0_r;
         r.var_final_position_mm2 = fa.var_final_p;
         r.progress1 = fa.progress1;
+        r.slopes_position_mm2 = fa.slopes_p;
+        r.slopes_rotation_rad = fa.slopes_r;
         r.requested_at_step = request_step(r, cfg.servo.meta);
         r.requested = r.requested_at_step.has_value();
         if (r.detection_trial()) {
@@ -943,6 +985,16 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
             if (!r.requested || at_stop) sys_cfg.servo.meta.requests = RequestRule::kAlways;
             auto sys = run_headless(trial_script(job.seed, true), sys_cfg, r.run_dir + "/system");
             auto fs_ = read_facts(sys);
+            // Deterministic up to the request: the live meta-policy must hand over where eval
+            // says it does, or the two disagree on what the loop does.
+            if (r.requested && sys_cfg.servo.meta.requests == RequestRule::kThresholds &&
+                fs_.requested_at_step != r.requested_at_step)
+              throw Error("trial " + r.group + " seed " + std::to_string(job.seed) +
+                          ": the system run handed over at step " +
+                          std::to_string(fs_.requested_at_step.value_or(-1)) +
+                          ", eval's reading of the alone run at step " +
+                          std::to_string(r.requested_at_step.value_or(-1)));
+            r.surgeon_handover_step = fs_.requested_at_step;
             r.surgeon_success = fs_.success;
             r.surgeon_distance_mm = fs_.distance_mm;
             r.surgeon_distance_sampled_mm = fs_.sampled_mm;

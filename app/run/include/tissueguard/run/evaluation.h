@@ -80,6 +80,10 @@ struct TrialResult {
   bool alone_converged{false};     ///< stopped on the stopping rule (|p-hat| small), not the step limit
   bool alone_step_limited{false};  ///< ran out of steps before the stopping rule
   std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
+  /// u(t) of the alone run for t = 1, 2, ... (its one autonomous segment): what a
+  /// meta-policy that checks later steps (servo.meta_policy.steps) decides on. Empty in
+  /// runs from before it was recorded.
+  std::vector<double> slopes_position_mm2, slopes_rotation_rad;
   std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
   /// Var_p at the alone run's last decided step: the completion check's score [mm^2].
   std::optional<double> var_final_position_mm2;
@@ -88,12 +92,16 @@ struct TrialResult {
   std::optional<double> progress1;
   bool system_success{false};      ///< with the meta-policy and the simulated surgeon
   bool requested{false};           ///< for the configured mode
-  std::optional<int> requested_at_step;  ///< 1 (the slope check) or the stopping step
+  /// The step of the request: of a slope check (1, or a later checked step), or the stopping
+  /// step (the completion check, the step limit).
+  std::optional<int> requested_at_step;
   double system_distance_mm{0};
   /// The run with the meta-policy requesting (at t = 1, or at the stopping step for the
   /// completion check) and the simulated surgeon finishing (made when requested, or for
   /// every trial with `system_runs: all`: unrequested trials are handed over at t = 1).
   std::optional<bool> surgeon_success;
+  /// The step that run was handed over at (runs from before it was recorded: 1).
+  std::optional<int> surgeon_handover_step;
   std::optional<double> surgeon_distance_mm;
   std::optional<double> surgeon_distance_sampled_mm;
   std::optional<double> surgeon_node_distance_mm;
@@ -116,9 +124,11 @@ struct EvalOptions {
 /// Runs the suite; returns the results (also written under out_dir).
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);
 
-/// The step at which the meta-policy requests in trial `r` (the alone run's record): 1 when
-/// u(1) violates or the progress check fails, the stopping step when the completion check
-/// fails (at a stop on the rule or at the step limit); nullopt: no request.
+/// The step at which the meta-policy requests in trial `r` (the alone run's record), in the
+/// loop's order: the first checked step t whose u(t) violates (t = 1 only unless
+/// `meta.steps` checks later ones), 1 when the progress check fails, the stopping step when
+/// the completion check fails (at a stop on the rule or at the step limit); nullopt: no
+/// request.
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
 
 /// The confusion counts with the metrics of compute_metrics and the 95 % Wilson intervals
@@ -127,9 +137,10 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
 nlohmann::json metrics_json(const Confusion& c);
 
 /// When the failing trials of `results` (the policy alone failed) were handed to the surgeon:
-/// `at_first_step` (the u(1) check), `at_stop` (where the loop stopped on its rule: the
-/// completion check), `at_step_limit`, `missed`, with `failures` and `median_request_step`
-/// (null when none was requested). How early matters as much as whether: a failure caught at
+/// `at_first_step` (the u(1) check), `at_later_step` (a later step's slope check, before the
+/// stop), `at_stop` (where the loop stopped on its rule: the completion check),
+/// `at_step_limit`, `missed`, with `failures` and `median_request_step` (null when none was
+/// requested). How early matters as much as whether: a failure caught at
 /// t = 1 spares the tissue the arm's remaining steps. The one writer of summary.json's
 /// `failure_hand_overs`.
 nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
