@@ -102,6 +102,27 @@ TEST_CASE("a thresholds file sets the completion check when it names it and leav
   CHECK(c.servo.meta.completion_check);
   CHECK(c.servo.meta.completion_threshold_mm2 == doctest::Approx(1.75));
   CHECK_FALSE(c.servo.meta.progress_check);  // not named: the configuration's (off)
+  CHECK(c.servo.meta.steps == CheckSteps::kFirst);
+  // A file may check its u(1) thresholds at every step; one that does not say leaves the
+  // configuration's steps, and a value other than first or every is refused.
+  const std::string every =
+      write_temp("thresholds_every",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  steps: every\n");
+  auto e = config::load_app_config(
+      write_temp("with_every", "servo:\n  meta_policy:\n    thresholds_file: " + every + "\n"));
+  CHECK(e.servo.meta.steps == CheckSteps::kEvery);
+  auto kept = config::load_app_config(
+      write_temp("with_every_config",
+                 "servo:\n  meta_policy:\n    steps: every\n    thresholds_file: " + with + "\n"));
+  CHECK(kept.servo.meta.steps == CheckSteps::kEvery);
+  const std::string listed =
+      write_temp("thresholds_list",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  steps: list\n");
+  CHECK(error_of(write_temp("with_list",
+                            "servo:\n  meta_policy:\n    thresholds_file: " + listed + "\n"))
+            .find("steps") != std::string::npos);
   const std::string progress =
       write_temp("thresholds_progress",
                  "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"

@@ -518,12 +518,25 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
   }
   std::ofstream(root + "/th.yaml")
       << "meta_policy:\n  mode: position\n  position_threshold_mm2: 0\n"
-         "  rotation_threshold_rad: 10\n";
-  const int old_rc = sh("TG_CONFIG=" + config + " " + std::getenv("TG_BIN") + " eval --rescore " +
-                            old_run + " --thresholds " + root + "/th.yaml --out " + root + "/old-x",
+         "  rotation_threshold_rad: 10\n  steps: every\n";
+  const int old_rc = sh(std::string(std::getenv("TG_BIN")) + " eval --rescore " + old_run +
+                            " --thresholds " + root + "/th.yaml --out " + root + "/old-x",
                         &out);
   CHECK(old_rc == 2);
   CHECK(out.find("has no u(t) after t = 1") != std::string::npos);
+  // calibrate writes the steps its thresholds are checked at, and needs u(t) for `every`.
+  const std::string bin = std::getenv("TG_BIN");
+  REQUIRE(sh(bin + " calibrate --trials " + root + "/run --all-trials --steps every --out " + root +
+                 "/every.yaml",
+             &out) == 0);
+  tissueguard::MetaPolicyConfig loaded;
+  tissueguard::config::apply_thresholds_file(root + "/every.yaml", loaded);
+  CHECK(loaded.steps == tissueguard::CheckSteps::kEvery);
+  CHECK(sh(bin + " calibrate --trials " + old_run + " --all-trials --steps every --out " + root +
+               "/every-old.yaml",
+           &out) == 2);
+  CHECK(out.find("has no u(t) after t = 1") != std::string::npos);
+  CHECK_FALSE(fs::exists(root + "/every-old.yaml"));
 }
 
 TEST_CASE("every shipped suite loads, and the replica's seeds are used by no other suite") {

@@ -25,7 +25,9 @@ int run(Args& args) {
   const bool all = args.flag("all-trials");
   const bool completion = args.flag("completion");
   const bool progress = args.flag("progress");
+  const std::string steps = args.get_or("steps", "first");
   args.finish();
+  if (steps != "first" && steps != "every") throw UsageError("--steps must be first or every");
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
   io::check_output_file(out, "--out", {trials_file, summary_file});
@@ -77,6 +79,14 @@ int run(Args& args) {
   meta.mode = threshold_mode_from_string(mode);
   meta.position_threshold_mm2 = th[0];
   meta.rotation_threshold_rad = th[1];
+  // The u(1) thresholds at every step: the later checks fitted below see what those leave,
+  // which needs each trial's u(t) after t = 1.
+  meta.steps = steps == "every" ? CheckSteps::kEvery : CheckSteps::kFirst;
+  if (meta.steps == CheckSteps::kEvery)
+    for (const auto& t : used)
+      if (t.alone_steps > 1 && t.slopes_position_mm2.empty())
+        throw UsageError(trials_dir + ": trial " + t.group + " seed " + std::to_string(t.seed) +
+                         " has no u(t) after t = 1 (run the suite again with this version)");
   // A later check is fitted by the same method on the trials the earlier checks leave
   // (`score`: a trial's score where it reaches the check). The threshold and its report.
   auto fit_on_the_rest = [&](const char* what, const char* needs,
@@ -135,6 +145,7 @@ int run(Args& args) {
                  : "cost, P(failure|FP) = " + std::to_string(p))
     << (progress ? "; with the progress check (--progress)" : "")
     << (completion ? "; with the completion check (--completion)" : "")
+    << (steps == "every" ? "; the slope check at every step (--steps every)" : "")
     << "\nmeta_policy:\n  mode: " << mode
     << "                 # position | rotation | both | either\n"
     << "  position_threshold_mm2: " << th[0] << "   # request when u_p(1) is above [mm^2/step]\n"
@@ -144,6 +155,8 @@ int run(Args& args) {
   if (completion)
     f << "  completion_threshold_mm2: " << completion_th
       << "   # request when Var_p there is above [mm^2]\n";
+  f << "  steps: " << steps
+    << "   # the u(1) thresholds are checked at: first (t = 1, the paper) | every step\n";
   f << "  progress_check: " << (progress ? "true" : "false")
     << "   # also check at t = 1 that |p-hat| fell with the tool's first move\n";
   if (progress)
@@ -159,7 +172,7 @@ const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
     "--trials DIR --out F.yaml [--mode position|rotation|both|either]\n"
     "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--progress]\n"
-    "          [--completion]\n\n"
+    "          [--completion] [--steps first|every]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
     "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
     "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
@@ -169,7 +182,8 @@ const Registration reg{
     "  move), by the same method, on the trials the u(1) check does not request.\n"
     "  --completion: also fit the completion check's threshold on Var_p at the stopping\n"
     "  step, by the same method, on the trials the checks at t = 1 do not request\n"
-    "  (docs/meta-policy.md). Writes a\n"
+    "  (docs/meta-policy.md). --steps every: the u(1) thresholds are checked at every\n"
+    "  step (the later checks are fitted on what those leave). Writes a\n"
     "  thresholds YAML that suites (thresholds:) and the console load.",
     run};
 

@@ -58,6 +58,13 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   m.field("completion_threshold_mm2", meta.completion_threshold_mm2, {0, 1e6});
   m.field("progress_check", meta.progress_check);  // optional as well
   m.field("progress_min_ratio", meta.progress_min_ratio, {-10, 10});
+  // Optional too: which steps the slope check is made at (files without it leave the
+  // configuration's).
+  if (m.has("steps")) {
+    std::string steps = "first";
+    m.choice("steps", steps, {"first", "every"});
+    meta.steps = steps == "every" ? CheckSteps::kEvery : CheckSteps::kFirst;
+  }
   m.finish();
   if (s.has("calibration")) s.child("calibration");  // provenance, not read back
   s.finish();

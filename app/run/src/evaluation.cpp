@@ -846,9 +846,11 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   info.meta = defaults.servo.meta;
   info.success_chamfer_mm = old.value("success_chamfer_mm", defaults.servo.success_chamfer_mm);
   // The file's meta-policy alone: a check it leaves out (a file from before that check) is
-  // off, whatever calibration the default configuration names.
+  // off, and its slope check is made at t = 1 unless it says otherwise, whatever the default
+  // configuration names.
   info.meta.completion_check = false;
   info.meta.progress_check = false;
+  info.meta.steps = CheckSteps::kFirst;
   config::apply_thresholds_file(thresholds_file, info.meta);
   if (old.contains("mc_dropout_models")) info.mc_dropout_models = old["mc_dropout_models"];
   if (old.contains("group_info")) info.group_info = old["group_info"];
@@ -863,8 +865,8 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
     if (info.meta.steps != CheckSteps::kFirst && r.slopes_position_mm2.empty() && r.alone_steps > 1)
       throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " +
                         std::to_string(r.seed) +
-                        " has no u(t) after t = 1 (a run from before they were recorded), and "
-                        "the default configuration checks later steps (servo.meta_policy.steps)");
+                        " has no u(t) after t = 1 (a run from before they were recorded), and " +
+                        thresholds_file + " checks later steps (steps: every)");
     r.requested_at_step = request_step(r, info.meta);
     r.requested = r.requested_at_step.has_value();
     if (!has_surgeon_run(r))
