@@ -492,10 +492,11 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
   REQUIRE(rc == 0);
   std::ifstream in(root + "/run/trials.jsonl");
   std::string line;
-  int n = 0;
+  int n = 0, from_first = 0;
   while (std::getline(in, line)) {
     const json t = json::parse(line);
     ++n;
+    if (t["surgeon_handover_step"] == 1) ++from_first;
     CHECK(t["slopes_position_mm2"].size() >= 1);
     CHECK(t["slopes_position_mm2"].size() == t["slopes_rotation_rad"].size());
     CHECK(t["slopes_position_mm2"][0].get<double>() ==
@@ -504,6 +505,11 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
       CHECK(t["surgeon_handover_step"] == t["requested_at_step"]);
   }
   CHECK(n == 4);
+  // The surgeon's floor is of the runs handed over at t = 1 only (a later hand-over starts
+  // from a state the policy made).
+  const json s = json::parse(std::ifstream(root + "/run/summary.json"));
+  CHECK(from_first < n);
+  CHECK(s["floor"]["surgeon_mm"]["n"] == from_first);
   // A run recorded without u(t) after t = 1 cannot be rescored for later-step checks.
   const std::string old_run = root + "/old";
   fs::create_directories(old_run);

@@ -69,6 +69,8 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   md << "- meta-policy: mode `" << s["meta_policy"].value("mode", "") << "`, u_p(1) threshold "
      << num(s["meta_policy"]["position_threshold_mm2"], "%.4g") << " mm², u_R(1) threshold "
      << num(s["meta_policy"]["rotation_threshold_rad"], "%.4g") << " rad";
+  if (s["meta_policy"].value("steps", "first") == "every")
+    md << " (both checked at every step, not at t = 1 alone)";
   if (s["meta_policy"].value("progress_check", false))
     md << "; progress check: request at t = 1 when |p-hat| fell by less than "
        << num(s["meta_policy"]["progress_min_ratio"], "%.3g") << " of the tool's first move";

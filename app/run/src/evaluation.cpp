@@ -633,6 +633,7 @@ json floor_stats(const std::vector<TrialResult>& results) {
     if (r.kind == "mc_dropout") continue;  // the same worlds as the ensemble's trials
     if (r.camera_floor_mm) cam.push_back(*r.camera_floor_mm);
     if (r.camera_floor_sampled_mm) cam_s.push_back(*r.camera_floor_sampled_mm);
+    if (r.surgeon_handover_step.value_or(1) != 1) continue;  // handed over later: no floor
     if (r.surgeon_distance_mm) sur.push_back(*r.surgeon_distance_mm);
     if (r.surgeon_distance_sampled_mm) sur_s.push_back(*r.surgeon_distance_sampled_mm);
     if (r.surgeon_node_distance_mm) sur_n.push_back(*r.surgeon_node_distance_mm);
@@ -661,6 +662,9 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                    {{"mode", to_string(info.meta.mode)},
                     {"position_threshold_mm2", info.meta.position_threshold_mm2},
                     {"rotation_threshold_rad", info.meta.rotation_threshold_rad},
+                    {"steps", info.meta.steps == CheckSteps::kFirst   ? "first"
+                              : info.meta.steps == CheckSteps::kEvery ? "every"
+                                                                      : "list"},
                     {"completion_check", info.meta.completion_check},
                     {"completion_threshold_mm2", info.meta.completion_threshold_mm2},
                     {"progress_check", info.meta.progress_check},
