@@ -7,13 +7,20 @@
 using namespace tissueguard;
 using tissueguard::ui::state_line_text;
 
-TEST_CASE("in autonomy the line names the meta-policy's mode and whether the arm moves") {
+TEST_CASE(
+    "in autonomy the line names the meta-policy's mode, its steps and whether the arm moves") {
   loop::SessionSnapshot s;
   s.arm_moving = true;
   const std::string line = state_line_text(s, 1.0, 2.0);
-  CHECK(line.find(std::string("meta-policy: ") + to_string(s.meta.mode)) == 0);
-  CHECK(line.find("arm moving") != std::string::npos);
+  CHECK(line.find("arm moving") == 0);  // first: a narrow panel cuts from the right
+  CHECK(line.find(std::string("meta-policy: ") + to_string(s.meta.mode) + " at t = 1") !=
+        std::string::npos);
   CHECK(line.find("progress") == std::string::npos);
+  s.meta.steps = CheckSteps::kEvery;
+  CHECK(state_line_text(s, 1.0, 2.0).find(" at every step") != std::string::npos);
+  s.meta.steps = CheckSteps::kList;
+  s.meta.step_list = {1, 3};
+  CHECK(state_line_text(s, 1.0, 2.0).find(" at t = 1, 3") != std::string::npos);
 }
 
 TEST_CASE("with the progress check on, autonomy shows the first step's ratio against its bound") {

@@ -28,11 +28,28 @@ std::string state_line_text(const loop::SessionSnapshot& s, double jog_mm, doubl
     default:
       break;
   }
-  std::string line = std::string("meta-policy: ") + to_string(s.meta.mode);
+  // Whether the arm moves comes first: a narrow panel cuts the line from the right. Then
+  // which steps the slope check is made at: the paper's t = 1, or every step.
+  std::string line = std::string(s.arm_moving ? "arm moving" : "arm still") +
+                     "   meta-policy: " + to_string(s.meta.mode);
+  switch (s.meta.steps) {
+    case CheckSteps::kFirst:
+      line += " at t = 1";
+      break;
+    case CheckSteps::kEvery:
+      line += " at every step";
+      break;
+    case CheckSteps::kList: {
+      line += " at t =";
+      for (std::size_t i = 0; i < s.meta.step_list.size(); ++i)
+        line += (i ? ", " : " ") + std::to_string(s.meta.step_list[i]);
+      break;
+    }
+  }
   if (s.meta.progress_check)
     line += "   progress " + (std::isfinite(s.progress1) ? fmt("%.2f", s.progress1) : "-") +
             " (request below " + fmt("%.2f", s.meta.progress_min_ratio) + ")";
-  return line + (s.arm_moving ? "   arm moving" : "   arm still");
+  return line;
 }
 
 }  // namespace tissueguard::ui

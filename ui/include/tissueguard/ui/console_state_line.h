@@ -9,6 +9,8 @@
 namespace tissueguard::ui {
 
 /// The line for `s`; `jog_mm` and `jog_deg` are the keyboard jog's step in simulated teleop.
+/// In autonomy it names the mode and the steps the slope check is made at (t = 1, every
+/// step, or the listed ones).
 /// With the progress check on, autonomy shows the segment's first-step ratio ("-" until it
 /// is judged at t = 1) beside the ratio below which it requests.
 std::string state_line_text(const loop::SessionSnapshot& s, double jog_mm, double jog_deg);
