@@ -26,6 +26,25 @@ ThresholdMode threshold_mode_from_string(const std::string& text) {
   throw ConfigError("threshold mode '" + text + "' is not one of position, rotation, both, either");
 }
 
+const char* to_string(CheckSteps steps) {
+  switch (steps) {
+    case CheckSteps::kFirst:
+      return "first";
+    case CheckSteps::kEvery:
+      return "every";
+    case CheckSteps::kList:
+      return "list";
+  }
+  return "first";
+}
+
+CheckSteps check_steps_from_string(const std::string& text) {
+  if (text == "first") return CheckSteps::kFirst;
+  if (text == "every") return CheckSteps::kEvery;
+  if (text == "list") return CheckSteps::kList;
+  throw ConfigError("steps '" + text + "' is not one of first, every, list");
+}
+
 bool is_checked_step(const MetaPolicyConfig& config, int step) {
   if (step < 1) return false;  // u(0) does not exist
   switch (config.steps) {

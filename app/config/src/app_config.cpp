@@ -61,9 +61,9 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   // Optional too: which steps the slope check is made at (files without it leave the
   // configuration's).
   if (m.has("steps")) {
-    std::string steps = "first";
+    std::string steps = to_string(meta.steps);
     m.choice("steps", steps, {"first", "every"});
-    meta.steps = steps == "every" ? CheckSteps::kEvery : CheckSteps::kFirst;
+    meta.steps = check_steps_from_string(steps);
   }
   m.finish();
   if (s.has("calibration")) s.child("calibration");  // provenance, not read back

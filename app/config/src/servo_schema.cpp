@@ -16,11 +16,9 @@ void bind(Section& s, loop::ServoSettings& v) {
     std::string requests = to_string(v.meta.requests);
     m.choice("requests", requests, {"thresholds", "never", "always"});
     v.meta.requests = request_rule_from_string(requests);
-    std::string steps = "first";
+    std::string steps = to_string(v.meta.steps);
     m.choice("steps", steps, {"first", "every", "list"});
-    v.meta.steps = steps == "first"   ? CheckSteps::kFirst
-                   : steps == "every" ? CheckSteps::kEvery
-                                      : CheckSteps::kList;
+    v.meta.steps = check_steps_from_string(steps);
     std::vector<double> list;
     m.list("step_list", list, 0, 1000, {1, 100000});
     v.meta.step_list.assign(list.begin(), list.end());

@@ -152,8 +152,10 @@ std::string mc_group_name(const std::string& group, double rate) {
   return group + " (MC dropout " + std::to_string(static_cast<int>(rate * 100 + 0.5)) + "%)";
 }
 
-// Whether the trial's request hands over where the loop stopped rather than at t = 1. A
-// hand-over at step 1 is the same state whichever check made it: the t = 1 run.
+// Whether the trial's request hands over where the loop stopped (the completion check, the
+// step limit, or a slope check at that same step) rather than at t = 1 or a later step's
+// slope check. A hand-over at step 1 is the same state whichever check made it: the t = 1
+// run.
 bool handed_over_at_stop(const TrialResult& r) {
   const int k = r.requested_at_step.value_or(1);
   return k != 1 && k == r.alone_steps;
@@ -197,8 +199,23 @@ struct EpisodeFacts {
   bool step_limited{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p, progress1;
   std::optional<int> requested_at_step;
-  std::vector<double> slopes_p, slopes_r;  // u(t), t = 1, 2, ... of the first segment
 };
+
+// u(t), t = 1, 2, ..., of a record's first autonomous segment (a hand-over restarts t): what
+// a check at later steps decides on. Read for the alone run only, the one it is needed of.
+void read_slopes(const std::string& record_path, TrialResult& r) {
+  bool started = false;
+  for (const auto& l : io::read_episode_record(record_path)) {
+    if (l.value("kind", "") != "step" || !l.contains("t")) continue;
+    const int t = l["t"].get<int>();
+    if (t == 0 && started) break;
+    started = true;
+    if (t >= 1 && l["u_p_mm2"].is_number() && l["u_r_rad"].is_number()) {
+      r.slopes_position_mm2.push_back(l["u_p_mm2"].get<double>());
+      r.slopes_rotation_rad.push_back(l["u_r_rad"].get<double>());
+    }
+  }
+}
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
   const io::EpisodeSummary& s = h.summary;
@@ -221,18 +238,6 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.var_final_p = opt(s.var_final_p_mm2);
   f.progress1 = opt(s.progress1);
   f.requested_at_step = s.requested_at_step;
-  // u(t) from the record's step lines, up to the first hand-over (a new segment restarts t).
-  bool started = false;
-  for (const auto& l : io::read_episode_record(h.record_path)) {
-    if (l.value("kind", "") != "step" || !l.contains("t")) continue;
-    const int t = l["t"].get<int>();
-    if (t == 0 && started) break;
-    started = true;
-    if (t >= 1 && l["u_p_mm2"].is_number() && l["u_r_rad"].is_number()) {
-      f.slopes_p.push_back(l["u_p_mm2"].get<double>());
-      f.slopes_r.push_back(l["u_r_rad"].get<double>());
-    }
-  }
   return f;
 }
 
@@ -339,18 +344,15 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
          ++i)
       u.push_back({r.slopes_position_mm2[i], r.slopes_rotation_rad[i]});
   }
-  for (std::size_t i = 0; i < u.size(); ++i) {
+  // The progress check is made with the slope check of t = 1 (the record keeps the ratio;
+  // over a unit move it is the fall).
+  const bool progress_fails =
+      r.progress1 && decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request;
+  for (std::size_t i = 0; i < std::max<std::size_t>(u.size(), 1); ++i) {
     const int t = static_cast<int>(i) + 1;
-    if (decide(meta, t, u[i]).request) return t;
-    // The progress check with it at t = 1 (the record keeps the ratio; over a unit move it
-    // is the fall).
-    if (t == 1 && r.progress1 &&
-        decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
-      return 1;
+    if (i < u.size() && decide(meta, t, u[i]).request) return t;
+    if (t == 1 && progress_fails) return 1;
   }
-  if (u.empty() && r.progress1 &&
-      decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request)
-    return 1;
   // The completion check is made where the loop stopped on its rule.
   if (meta.completion_check && r.alone_converged &&
       decide_completion(meta, r.alone_steps, r.var_final_position_mm2.value_or(NAN)).request)
@@ -662,9 +664,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                    {{"mode", to_string(info.meta.mode)},
                     {"position_threshold_mm2", info.meta.position_threshold_mm2},
                     {"rotation_threshold_rad", info.meta.rotation_threshold_rad},
-                    {"steps", info.meta.steps == CheckSteps::kFirst   ? "first"
-                              : info.meta.steps == CheckSteps::kEvery ? "every"
-                                                                      : "list"},
+                    {"steps", to_string(info.meta.steps)},
                     {"completion_check", info.meta.completion_check},
                     {"completion_threshold_mm2", info.meta.completion_threshold_mm2},
                     {"progress_check", info.meta.progress_check},
@@ -974,8 +974,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         r.var0_rotation_rad = fa.var0_r;
         r.var_final_position_mm2 = fa.var_final_p;
         r.progress1 = fa.progress1;
-        r.slopes_position_mm2 = fa.slopes_p;
-        r.slopes_rotation_rad = fa.slopes_r;
+        read_slopes(alone.record_path, r);
         r.requested_at_step = request_step(r, cfg.servo.meta);
         r.requested = r.requested_at_step.has_value();
         if (r.detection_trial()) {

@@ -22,6 +22,8 @@ enum class CheckSteps { kFirst, kEvery, kList };
 
 const char* to_string(ThresholdMode mode);
 ThresholdMode threshold_mode_from_string(const std::string& text);  // throws ConfigError
+const char* to_string(CheckSteps steps);                            // first | every | list
+CheckSteps check_steps_from_string(const std::string& text);        // throws ConfigError
 
 struct MetaPolicyConfig {
   /// kThresholds: request on a violation (the meta-policy). kNever: the policy alone;
