@@ -12,6 +12,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   h.backend = "dvrk";
   h.trial_seed = 4294967295ULL;
   h.meta_mode = "either";
+  h.meta_steps = "list";
+  h.meta_step_list = {1, 4};
   h.position_threshold_mm2 = -0.31;
   h.completion_check = true;
   h.completion_threshold_mm2 = 1.8;
@@ -28,6 +30,8 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.backend == "dvrk");
   CHECK(r.trial_seed == 4294967295ULL);
   CHECK(r.meta_mode == "either");
+  CHECK(r.meta_steps == "list");
+  CHECK(r.meta_step_list == std::vector<int>{1, 4});
   CHECK(r.position_threshold_mm2 == doctest::Approx(-0.31));
   CHECK(r.completion_check);
   CHECK(r.completion_threshold_mm2 == doctest::Approx(1.8));

@@ -318,6 +318,7 @@ TEST_CASE("the shipped configuration runs the shipped calibration, and the heade
   CHECK(m["position_threshold_mm2"] == doctest::Approx(shipped.position_threshold_mm2));
   CHECK(m["completion_check"] == shipped.completion_check);
   CHECK(m["completion_threshold_mm2"] == doctest::Approx(shipped.completion_threshold_mm2));
+  CHECK(m["steps"] == tissueguard::to_string(shipped.steps));  // what ran, from the file
   // The tests' own configuration keeps its listed values, and says it took no file.
   auto own = headless("uncalibrated",
                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"

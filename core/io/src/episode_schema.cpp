@@ -209,6 +209,8 @@ json to_json(const EpisodeHeader& h) {
           {"meta_policy",
            {{"requests", h.meta_requests},
             {"mode", h.meta_mode},
+            {"steps", h.meta_steps},
+            {"step_list", h.meta_step_list},
             {"position_threshold_mm2", h.position_threshold_mm2},
             {"rotation_threshold_rad", h.rotation_threshold_rad},
             {"completion_check", h.completion_check},
@@ -246,6 +248,8 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
     const json& m = j["meta_policy"];
     h.meta_requests = m.value("requests", "thresholds");
     h.meta_mode = m.value("mode", "");
+    h.meta_steps = m.value("steps", "first");  // absent in older records: t = 1 only
+    h.meta_step_list = m.value("step_list", std::vector<int>{});
     h.position_threshold_mm2 = m.value("position_threshold_mm2", 0.0);
     h.rotation_threshold_rad = m.value("rotation_threshold_rad", 0.0);
     h.completion_check = m.value("completion_check", false);  // absent in older records

@@ -932,6 +932,8 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   h.members = m.policy->members();
   h.meta_requests = to_string(m.servo.meta.requests);
   h.meta_mode = to_string(m.servo.meta.mode);
+  h.meta_steps = to_string(m.servo.meta.steps);
+  h.meta_step_list = m.servo.meta.step_list;
   h.position_threshold_mm2 = m.servo.meta.position_threshold_mm2;
   h.rotation_threshold_rad = m.servo.meta.rotation_threshold_rad;
   h.completion_check = m.servo.meta.completion_check;

@@ -27,6 +27,8 @@ struct EpisodeHeader {
   int points{0}, members{0};
   std::string meta_requests{"thresholds"};  ///< thresholds | never (the policy alone) | always
   std::string meta_mode;                    ///< position | rotation | both | either
+  std::string meta_steps{"first"};          ///< first | every | list (older records: first)
+  std::vector<int> meta_step_list;          ///< the steps checked when meta_steps is list
   double position_threshold_mm2{0}, rotation_threshold_rad{0};
   bool completion_check{false};        ///< the completion check is on
   double completion_threshold_mm2{0};  ///< its threshold on Var_p [mm^2]
