@@ -26,6 +26,7 @@
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/headless.h"
 #include "tissueguard/run/open_session.h"
 
@@ -394,6 +395,43 @@ TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the rob
 }
 
 TEST_CASE(
+    "a headless script on the dvrk backend ticks at servo.rate_hz, fires its time events on the "
+    "session clock and stops at max_time_s") {
+  graph().start_fake({"--start-enabled"});
+  const std::string dir = "/tmp/tg_dvrk_session_test_paced";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(write_goal_cloud(), dir + "/goal.pcd");
+  // 10 Hz for 2 s: about 20 ticks, however large max_ticks is; the estop at 1 s holds the arm.
+  std::ofstream(dir + "/script.yaml")
+      << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+      << "backend: dvrk\ngoal: goal.pcd\ngrasp: [0, 0, -0.13]\n"
+      << "surgeon: scripted\nmax_ticks: 300000\nmax_time_s: 2.0\n"
+      << "events:\n  - {at_time_s: 1.0, action: estop}\n";
+  const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  cfg.servo.rate_hz = 10.0;
+  const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
+  CHECK(res.ticks >= 15);
+  CHECK(res.ticks <= 22);
+  CHECK(res.wall_s >= 1.9);
+  const auto summary = nlohmann::json::parse(std::ifstream(dir + "/out/summary.json"));
+  CHECK(summary["time_bounded"] == true);
+  CHECK(summary["paced_hz"] == 10.0);
+  // The estop fired about 1 s after the start, on the session clock.
+  bool held = false;
+  for (const auto& h : res.summary.handover)
+    if (h.to == "HOLD") {
+      held = true;
+      CHECK(h.time_s > 0.8);
+      CHECK(h.time_s < 1.5);
+    }
+  CHECK(held);
+}
+
+TEST_CASE(
     "a goal captured on the fake dVRK is written, reloaded and starts an episode whose record "
     "names it") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
@@ -505,15 +543,17 @@ TEST_CASE(
   }
   std::ofstream(dir + "/script.yaml")
       << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
-      << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n";
+      << "backend: dvrk\ngoals: [goals]\nsurgeon: none\nmax_ticks: 2\n"
+      << "protocol: {phase: calibration, ready: none}\n";
   const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
   const run::HeadlessResult res = run::run_headless(script, cfg, dir + "/out");
   REQUIRE(res.trial_records.size() == 2);
-  const auto trials = nlohmann::json::parse(std::ifstream(dir + "/out/trials.json"));
-  REQUIRE(trials["trials"].size() == 2);
+  const std::vector<run::TrialResult> trials = run::read_trials(dir + "/out");
+  REQUIRE(trials.size() == 2);
   for (int k = 0; k < 2; ++k) {
     const std::string goal = dir + "/goals/goal-00" + std::to_string(k + 1) + ".pcd";
-    CHECK(trials["trials"][k]["goal"] == goal);
+    CHECK(trials[static_cast<std::size_t>(k)].goal_file == goal);
+    CHECK(trials[static_cast<std::size_t>(k)].phase == "calibration");
     std::ifstream in(res.trial_records[static_cast<std::size_t>(k)]);
     std::string first;
     REQUIRE(std::getline(in, first));

@@ -85,6 +85,11 @@ json to_json(const TrialResult& r) {
             {"stop_surgeon_distance_mm", opt(r.stop_surgeon_distance_mm)},
             {"stop_surgeon_node_distance_mm", opt(r.stop_surgeon_node_distance_mm)},
             {"run_dir", r.run_dir}};
+  if (!r.phase.empty()) {
+    j["phase"] = r.phase;
+    j["goal_file"] = r.goal_file;
+    j["label"] = r.label;
+  }
   if (r.mc_rate) {
     j["mc_dropout_rate"] = *r.mc_rate;
     j["mc_of_group"] = r.mc_of_group;
@@ -145,6 +150,13 @@ TrialResult from_json(const json& j) {
   r.stop_surgeon_distance_mm = opt_key("stop_surgeon_distance_mm");
   r.stop_surgeon_node_distance_mm = opt_key("stop_surgeon_node_distance_mm");
   r.run_dir = j.value("run_dir", "");
+  if (j.contains("phase")) {  // a protocol trial (headless goals: with protocol:)
+    r.phase = j.at("phase");
+    if (r.phase != "calibration" && r.phase != "supervised")
+      throw FormatError("phase: '" + r.phase + "' is not calibration or supervised");
+    r.goal_file = j.at("goal_file");
+    r.label = j.at("label");
+  }
   return r;
 }
 
@@ -334,6 +346,38 @@ Suite load_suite(const std::string& path) {
   return suite;
 }
 
+void fill_alone(TrialResult& r, const HeadlessResult& alone) {
+  const EpisodeFacts fa = read_facts(alone);
+  r.alone_success = fa.success;
+  r.alone_distance_mm = fa.distance_mm;
+  r.alone_distance_sampled_mm = fa.sampled_mm;
+  r.alone_node_distance_mm = fa.node_mm;
+  r.camera_floor_mm = fa.floor_mm;
+  r.camera_floor_sampled_mm = fa.floor_sampled_mm;
+  r.alone_steps = fa.steps;
+  r.alone_torn = fa.torn;
+  r.alone_converged = fa.converged;
+  r.alone_step_limited = fa.step_limited;
+  r.u1_position_mm2 = fa.u1_p;
+  r.u1_rotation_rad = fa.u1_r;
+  r.var0_position_mm2 = fa.var0_p;
+  r.var0_rotation_rad = fa.var0_r;
+  r.var_final_position_mm2 = fa.var_final_p;
+  r.progress1 = fa.progress1;
+  r.slopes_position_mm2.clear();
+  r.slopes_rotation_rad.clear();
+  read_slopes(alone.record_path, r);
+}
+
+void fill_surgeon(TrialResult& r, const HeadlessResult& system) {
+  const EpisodeFacts f = read_facts(system);
+  r.surgeon_handover_step = f.requested_at_step;
+  r.surgeon_success = f.success;
+  r.surgeon_distance_mm = f.distance_mm;
+  r.surgeon_distance_sampled_mm = f.sampled_mm;
+  r.surgeon_node_distance_mm = f.node_mm;
+}
+
 std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta) {
   // The slope check at every step it is made at, in the loop's order: u(1) exists when the
   // run got past t = 1 (the paper's check); u(t) of later steps when they were recorded.
@@ -365,7 +409,9 @@ Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolic
   Confusion c;
   for (const auto& r : results) {
     if (!r.detection_trial()) continue;
-    const bool req = request_step(r, meta).has_value();
+    // A supervised protocol trial asked (or not) live, on the robot: that is its request;
+    // a simulated trial's is read from its alone run, for any meta-policy.
+    const bool req = r.phase == "supervised" ? r.requested : request_step(r, meta).has_value();
     const bool needed = !r.alone_success;
     if (req && needed)
       ++c.tp;
@@ -558,16 +604,6 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
   return md.str();
 }
 
-// What the outputs of a run say about where it came from.
-struct RunInfo {
-  std::string suite, suite_file, thresholds_file, rescored_from;
-  MetaPolicyConfig meta;
-  std::vector<std::string> groups;  ///< in suite order
-  json mc_dropout_models = json::array();
-  json group_info = json::object();  ///< group name -> policy and oracle noise
-  json targets = json::object();     ///< the suite's targets (SuiteTargets; absent ones left out)
-  double success_chamfer_mm{0};
-};
 
 // The success test before the full-resolution measure: 256-point samples against 4 mm.
 constexpr double kOldSampledThresholdMm = 4.0;
@@ -647,8 +683,10 @@ json floor_stats(const std::vector<TrialResult>& results) {
           {"surgeon_node_mm", spread(sur_n)}};
 }
 
-void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
-                   const std::string& out_dir) {
+}  // namespace
+
+void write_run(const std::vector<TrialResult>& results, const RunInfo& info,
+               const std::string& out_dir) {
   fs::create_directories(out_dir);
   std::string trials;
   std::vector<TrialResult> main_results;
@@ -671,6 +709,7 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
                     {"progress_min_ratio", info.meta.progress_min_ratio}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
+  if (!info.protocol.is_null()) summary["protocol"] = info.protocol;
   summary["groups"] = info.groups;
   summary["group_info"] = info.group_info;
   summary["success_chamfer_mm"] = info.success_chamfer_mm;
@@ -748,8 +787,6 @@ void write_outputs(const std::vector<TrialResult>& results, const RunInfo& info,
   io::write_file((fs::path(out_dir) / "table.md").string(), md);
   io::write_file((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
 }
-
-}  // namespace
 
 json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
   int failures = 0, first = 0, later = 0, at_stop = 0, at_limit = 0, missed = 0;
@@ -882,7 +919,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
                         "suite with `system_runs: all` (this version) to rescore it");
     set_system_outcome(r);
   }
-  write_outputs(results, info, out_dir);
+  write_run(results, info, out_dir);
   return results;
 }
 
@@ -957,24 +994,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         }
         auto alone =
             run_headless(trial_script(job.seed, false), alone_config(cfg), r.run_dir + "/alone");
-        auto fa = read_facts(alone);
-        r.alone_success = fa.success;
-        r.alone_distance_mm = fa.distance_mm;
-        r.alone_distance_sampled_mm = fa.sampled_mm;
-        r.alone_node_distance_mm = fa.node_mm;
-        r.camera_floor_mm = fa.floor_mm;
-        r.camera_floor_sampled_mm = fa.floor_sampled_mm;
-        r.alone_steps = fa.steps;
-        r.alone_torn = fa.torn;
-        r.alone_converged = fa.converged;
-        r.alone_step_limited = fa.step_limited;
-        r.u1_position_mm2 = fa.u1_p;
-        r.u1_rotation_rad = fa.u1_r;
-        r.var0_position_mm2 = fa.var0_p;
-        r.var0_rotation_rad = fa.var0_r;
-        r.var_final_position_mm2 = fa.var_final_p;
-        r.progress1 = fa.progress1;
-        read_slopes(alone.record_path, r);
+        fill_alone(r, alone);
         r.requested_at_step = request_step(r, cfg.servo.meta);
         r.requested = r.requested_at_step.has_value();
         if (r.detection_trial()) {
@@ -999,11 +1019,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
                           std::to_string(fs_.requested_at_step.value_or(-1)) +
                           ", eval's reading of the alone run at step " +
                           std::to_string(r.requested_at_step.value_or(-1)));
-            r.surgeon_handover_step = fs_.requested_at_step;
-            r.surgeon_success = fs_.success;
-            r.surgeon_distance_mm = fs_.distance_mm;
-            r.surgeon_distance_sampled_mm = fs_.sampled_mm;
-            r.surgeon_node_distance_mm = fs_.node_mm;
+            fill_surgeon(r, sys);
           }
           if ((r.requested && at_stop) || (all && (r.alone_converged || r.alone_step_limited))) {
             config::AppConfig stop_cfg = cfg;
@@ -1069,7 +1085,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
          {"model", suite.mc_dropout_models.empty()
                        ? base.policy.ensemble_dir + " member 0, dropout at test time only"
                        : suite.mc_dropout_models[k]}});
-  write_outputs(results, info, options.out_dir);
+  write_run(results, info, options.out_dir);
   return results;
 }
 

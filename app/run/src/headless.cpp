@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -17,6 +18,8 @@
 #include "tissueguard/io/output.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/loop/tick_pacer.h"
+#include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/open_session.h"
 #if defined(HAVE_TG_RENDER) && __has_include("tissueguard/run/snapshot_writer.h")
 #define TG_SNAPSHOTS 1
@@ -49,6 +52,7 @@ HeadlessScript load_headless_script(const std::string& path) {
   h.file = path;
   s.field("config", h.config);
   s.field("scenario", h.scenario);
+  s.field("thresholds", h.thresholds);
   s.choice("backend", h.backend, {"sim", "replay", "dvrk"});
   s.field("replay", h.replay);
   s.field("goal", h.goal);
@@ -84,6 +88,22 @@ HeadlessScript load_headless_script(const std::string& path) {
   s.field("hand_back_after_teleop", h.hand_back_after_teleop);
   s.field("teleop_for_s", h.teleop_for_s, {0, 3600});
   s.field("max_ticks", h.max_ticks, {1, 1000000});
+  optional_field(s, "max_time_s", h.max_time_s, config::Range{0.001, 1e7});
+  if (s.has("protocol")) {
+    auto p = s.child("protocol");
+    ProtocolStep ps;
+    p.choice("phase", ps.phase, {"calibration", "supervised"});
+    p.field("group", ps.group);
+    p.choice("ready", ps.ready, {"", "topic", "pedal", "after_s", "none"});
+    p.field("ready_after_s", ps.ready_after_s, {0, 3600});
+    p.field("ready_timeout_s", ps.ready_timeout_s, {0.1, 86400});
+    p.field("label_runs", ps.label_runs);
+    p.finish();
+    if (h.goals.empty()) s.fail("protocol", "a protocol runs over a trial list: add goals:");
+    if (ps.group.find('/') != std::string::npos || ps.group == "." || ps.group == "..")
+      s.fail("protocol", "group: '" + ps.group + "' must be a plain name");
+    h.protocol = ps;
+  }
   if (s.has("meta_policy")) {
     auto m = s.child("meta_policy");
     m.choice("mode", h.mode, {"", "position", "rotation", "both", "either"});
@@ -273,6 +293,10 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
                             const std::string& out_dir,
                             const volatile std::sig_atomic_t* interrupt) {
   cfg.backend = script.backend;
+  if (!script.thresholds.empty()) {
+    cfg.servo.thresholds_file = relative_to(script.file, script.thresholds);
+    config::apply_thresholds_file(cfg.servo.thresholds_file, cfg.servo.meta);
+  }
   if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
   if (script.position_threshold_mm2)
     cfg.servo.meta.position_threshold_mm2 = *script.position_threshold_mm2;
@@ -309,6 +333,9 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
                            const SessionOptions& so, const std::string& captured,
                            const volatile std::sig_atomic_t* interrupt) {
   const std::string& out_dir = so.run_dir;
+  // A real-time backend ticks as the console does, at servo.rate_hz; fast mode back to back.
+  std::optional<TickPacer> pacer;
+  if (!be.fast) pacer.emplace(cfg.servo.rate_hz);
   auto opened = open_session(cfg, std::move(be), so);
   Session& session = *opened;
   SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s,
@@ -317,8 +344,16 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   std::vector<ScriptEvent> events = script.events;
   // An interrupt ends the run between ticks, with the arm held and a summary that says so.
   auto interrupted = [interrupt] { return interrupt ? static_cast<int>(*interrupt) : 0; };
-  for (int i = 0; i < script.max_ticks && !interrupted(); ++i) {
+  const double started_s = session.now_s();
+  const auto wall0 = std::chrono::steady_clock::now();
+  int ticks = 0;
+  bool timed_out = false;
+  for (; ticks < script.max_ticks && !interrupted(); ++ticks) {
     const double now = session.now_s();
+    if (script.max_time_s && now - started_s >= *script.max_time_s) {
+      timed_out = true;
+      break;
+    }
     for (auto& e : events) {
       if (e.done) continue;
       bool due =
@@ -349,9 +384,12 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
     }
     surgeon.before_tick(session);
     if (!session.tick()) break;
+    if (pacer) pacer->wait();
   }
 
   HeadlessResult r;
+  r.ticks = ticks;
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   r.interrupted_by = interrupted();
   if (r.interrupted_by) session.interrupt(r.interrupted_by == SIGINT ? "SIGINT" : "SIGTERM");
   r.record_path = session.record_path();
@@ -361,7 +399,10 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   nlohmann::json summary = io::to_json(r.summary);
   summary["script"] = script.file;
   if (!captured.empty()) summary["captured_goal"] = captured;
-  summary["ticks_bounded"] = !session.finished() && !r.interrupted_by;
+  summary["ticks_bounded"] = !session.finished() && !r.interrupted_by && !timed_out;
+  summary["time_bounded"] = timed_out && !session.finished();
+  summary["ticks"] = ticks;
+  summary["paced_hz"] = pacer ? nlohmann::json(cfg.servo.rate_hz) : nlohmann::json(nullptr);
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {
@@ -413,9 +454,8 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   return r;
 }
 
-HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg,
-                              Backend& be, const SessionOptions& so, const std::string& out_dir,
-                              const volatile std::sig_atomic_t* interrupt) {
+// The goal files of a trial list, in order: files, and directories' goal-*.pcd by name.
+std::vector<std::string> trial_goal_files(const HeadlessScript& script) {
   namespace fs = std::filesystem;
   std::vector<std::string> files;
   for (const auto& entry : script.goals) {
@@ -434,8 +474,69 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
       files.push_back(p);
     }
   }
-  HeadlessResult all;
-  nlohmann::json trials = nlohmann::json::array();
+  // Two entries naming one goal would run it twice into one row.
+  for (std::size_t i = 0; i < files.size(); ++i)
+    for (std::size_t j = i + 1; j < files.size(); ++j)
+      if (fs::weakly_canonical(files[i]) == fs::weakly_canonical(files[j]))
+        throw ConfigError(script.file + ": goals: " + files[j] + " is listed twice");
+  return files;
+}
+
+// The lab's "tissue reset, ready" before a trial: asked on the supervision topics, answered
+// by the ready topic, the acknowledge pedal, or a scripted wait. The arm is held meanwhile.
+void wait_for_ready(const ProtocolStep& p, const std::string& mode, Backend& be,
+                    const std::string& goal, int trial, int trials,
+                    const volatile std::sig_atomic_t* interrupt) {
+  if (be.supervision) be.supervision->trial_reset(goal, trial, trials);
+  if (mode == "none") return;
+  if (be.console_inputs) be.console_inputs->drain();  // only an answer after the question
+  const auto t0 = std::chrono::steady_clock::now();
+  auto waited = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  std::fprintf(stderr, "protocol: trial %d of %d (%s): reset the tissue, then say ready (%s)\n",
+               trial, trials, goal.c_str(), mode.c_str());
+  for (;;) {
+    if (interrupt && *interrupt) return;
+    if (mode == "after_s" && waited() >= p.ready_after_s) return;
+    if (be.console_inputs)
+      for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
+        using K = hw::ConsoleInput::Kind;
+        if (mode == "topic" && c.kind == K::kTissueReady) return;
+        if (mode == "pedal" && c.kind == K::kAcknowledgePedal && c.value) return;
+      }
+    if (waited() >= p.ready_timeout_s)
+      throw HardwareError("protocol: no 'tissue reset, ready' (" + mode + ") for trial " +
+                          std::to_string(trial) + " within " + std::to_string(p.ready_timeout_s) +
+                          " s (protocol.ready_timeout_s); the arm was held at the start pose");
+    if (be.fast && be.advance) be.advance(0.05);
+    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// A fresh folder for one trial's runs: a folder left by an interrupted attempt is kept as it
+// is (its record says what happened) and the new attempt goes beside it.
+std::string fresh_trial_dir(const std::string& out_dir, const std::string& name) {
+  namespace fs = std::filesystem;
+  const fs::path base = fs::path(out_dir) / "trials";
+  fs::path dir = base / name;
+  for (int k = 2; fs::exists(dir); ++k) dir = base / (name + "-attempt" + std::to_string(k));
+  return dir.string();
+}
+
+HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppConfig& cfg,
+                              Backend& be, const SessionOptions& so, const std::string& out_dir,
+                              const volatile std::sig_atomic_t* interrupt) {
+  namespace fs = std::filesystem;
+  const ProtocolStep p = script.protocol.value_or(ProtocolStep{});
+  const std::string ready = !p.ready.empty() ? p.ready : be.kind == "dvrk" ? "topic" : "none";
+  if (ready == "topic" && !be.supervision)
+    throw ConfigError(script.file + ": protocol.ready: topic needs ros.supervision_namespace (the "
+                                    "ready topic lives there)");
+  if (ready == "pedal" && !be.console_inputs)
+    throw ConfigError(script.file + ": protocol.ready: pedal needs a backend with foot pedals (dvrk)");
+  const std::string group = p.group.empty() ? p.phase : p.group;
+  const std::vector<std::string> files = trial_goal_files(script);
   // Every goal is read and checked before the arm moves for the first one.
   std::vector<Pose> starts;
   for (const auto& f : files) {
@@ -444,31 +545,131 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
       throw ConfigError(f + ": a trial list needs captured goals (this file has no start_pose)");
     starts.push_back(*g.start_pose);
   }
-  for (std::size_t k = 0; k < files.size(); ++k) {
+  // Resume: the rows already in OUT stay as they are; a goal with a row of this phase is done.
+  std::vector<TrialResult> rows;
+  if (fs::exists(fs::path(out_dir) / "trials.jsonl")) rows = read_trials(out_dir);
+  for (const auto& r : rows)
+    if (r.phase.empty())
+      throw ConfigError(out_dir + "/trials.jsonl: holds trials that are not a protocol's (an eval "
+                                  "suite's?): give the protocol its own --out");
+  auto done = [&](const std::string& goal) {
+    return std::any_of(rows.begin(), rows.end(), [&](const TrialResult& r) {
+      return r.phase == p.phase && fs::weakly_canonical(r.goal_file) == fs::weakly_canonical(goal);
+    });
+  };
+
+  RunInfo info;
+  info.suite = "protocol";
+  info.suite_file = script.file;
+  info.thresholds_file = cfg.servo.thresholds_file;
+  info.meta = cfg.servo.meta;
+  info.success_chamfer_mm = cfg.servo.success_chamfer_mm;
+  auto write = [&] {
+    info.groups.clear();
+    info.group_info = nlohmann::json::object();
+    int calibration = 0, supervised = 0;
+    for (const auto& r : rows) {
+      if (std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
+        info.groups.push_back(r.group);
+      info.group_info[r.group] = {
+          {"policy", "ensemble"}, {"phase", r.phase}, {"calibration", r.calibration}};
+      (r.phase == "calibration" ? calibration : supervised) += 1;
+    }
+    info.protocol = {{"backend", be.kind},
+                     {"backend_description", be.description},
+                     {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
+                     {"label", "camera"},
+                     {"label_rule",
+                      "intervention needed = the policy alone ended above success_chamfer_mm "
+                      "(the camera's full-resolution measure); supervised trials the meta-policy "
+                      "requested on are labelled by a policy-alone run on the same goal after a "
+                      "tissue reset"},
+                     {"last_phase", p.phase}};
+    write_run(rows, info, out_dir);
+  };
+
+  HeadlessResult all;
+  const int n = static_cast<int>(files.size());
+  // One episode on goal k into dir: the arm returned to the start, the lab's ready, the run.
+  auto episode = [&](std::size_t k, const config::AppConfig& c, const std::string& dir) {
     const std::string& f = files[k];
-    if (interrupt && *interrupt) break;
     move_arm_to(cfg.servo, be, starts[k], f);
+    wait_for_ready(p, ready, be, f, static_cast<int>(k) + 1, n, interrupt);
     Backend trial = be;  // the same devices; this trial's goal
     apply_goal_file(trial, f, script.grasps_m);
     SessionOptions tso = so;
-    tso.run_dir = (fs::path(out_dir) / fs::path(f).stem()).string();
-    HeadlessResult r = run_episode(script, cfg, trial, tso, "", interrupt);
-    const nlohmann::json summary = io::to_json(r.summary);
-    trials.push_back({{"goal", f},
-                      {"record", r.record_path},
-                      {"success", summary["success"]},
-                      {"final_distance_mm", summary["final_distance_mm"]},
-                      {"requested_at_step", summary["requested_at_step"]},
-                      {"expectations_met", r.expectations_met}});
+    tso.run_dir = dir;
+    HeadlessResult r = run_episode(script, c, trial, tso, "", interrupt);
     all.trial_records.push_back(r.record_path);
     all.record_path = r.record_path;
+    all.summary = r.summary;
+    all.ticks = r.ticks;
+    all.wall_s = r.wall_s;
     for (const auto& failure : r.failures) all.failures.push_back(f + ": " + failure);
     all.expectations_met = all.expectations_met && r.expectations_met;
     all.interrupted_by = r.interrupted_by;
+    return r;
+  };
+  config::AppConfig alone_cfg = cfg;
+  alone_cfg.servo.meta.requests = RequestRule::kNever;  // checks and records, never requests
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    const std::string& f = files[k];
+    if (interrupt && *interrupt) break;
+    if (done(f)) {
+      ++all.trials_skipped;
+      std::fprintf(stderr, "protocol: %s: done in an earlier run (%s phase), not repeated\n",
+                   f.c_str(), p.phase.c_str());
+      continue;
+    }
+    const std::string dir = fresh_trial_dir(out_dir, p.phase + "-" + fs::path(f).stem().string());
+    TrialResult r;
+    r.group = group;
+    r.kind = "ensemble";
+    r.phase = p.phase;
+    r.calibration = p.phase == "calibration";
+    r.goal_file = f;
+    r.scenario = f;
+    r.seed = static_cast<long>(k) + 1;
+    r.label = "camera";
+    r.run_dir = dir;
+    if (p.phase == "calibration") {
+      const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
+      if (alone.interrupted_by) break;  // an interrupted trial is no trial: no row
+      fill_alone(r, alone);
+      r.requested_at_step = request_step(r, cfg.servo.meta);
+      r.requested = false;  // nobody was asked: the policy ran alone
+    } else {
+      const HeadlessResult sys = episode(k, cfg, dir + "/system");
+      if (sys.interrupted_by) break;
+      r.requested_at_step = sys.summary.requested_at_step;
+      r.requested = sys.summary.requested_at_step.has_value();
+      if (!r.requested) {
+        fill_alone(r, sys);  // unrequested, the supervised run is the policy alone
+      } else {
+        fill_surgeon(r, sys);
+        r.stop_surgeon_success = r.surgeon_success;
+        r.stop_surgeon_distance_mm = r.surgeon_distance_mm;
+        if (p.label_runs) {
+          const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
+          if (alone.interrupted_by) break;
+          fill_alone(r, alone);
+        } else {
+          r.label = "none";
+        }
+      }
+    }
+    r.system_success = r.requested && r.surgeon_success ? *r.surgeon_success : r.alone_success;
+    r.system_distance_mm =
+        r.requested && r.surgeon_distance_mm ? *r.surgeon_distance_mm : r.alone_distance_mm;
+    if (r.label == "none") {
+      // Without a label run nothing says whether the request was needed: the trial is kept
+      // for the record and left out of the detection study.
+      r.kind = "unlabelled";
+    }
+    rows.push_back(r);
+    write();  // after every trial: a crash loses at most the trial it was in
   }
-  all.summary_path = (fs::path(out_dir) / "trials.json").string();
-  io::write_file(all.summary_path,
-                 nlohmann::json{{"script", script.file}, {"trials", trials}}.dump(2) + "\n");
+  all.summary_path = (fs::path(out_dir) / "summary.json").string();
   return all;
 }
 

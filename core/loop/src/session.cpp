@@ -1,4 +1,5 @@
 #include "tissueguard/loop/session.h"
+#include "tissueguard/loop/tick_pacer.h"
 
 #include <sys/stat.h>
 
@@ -309,6 +310,8 @@ struct Session::Impl {
         using K = hw::ConsoleInput::Kind;
         if (c.kind == K::kOperatorPresent)
           presence.push_back(c.value);
+        else if (c.kind == K::kTissueReady)
+          continue;  // a protocol's prompt between episodes: nothing to do in one
         else
           samples.push_back(
               {c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
@@ -995,9 +998,10 @@ void Session::start() {
   if (impl_->running.exchange(true)) return;
   impl_->thread = std::thread([this] {
     Impl& m = *impl_;
-    const auto period = std::chrono::duration<double>(1.0 / m.servo.rate_hz);
+    // Paced at servo.rate_hz even in fast mode, so that a surgeon can follow the steps;
+    // the simulated world's clock advances by one period per idle tick as well.
+    TickPacer pacer(m.servo.rate_hz);
     while (m.running) {
-      const auto t0 = std::chrono::steady_clock::now();
       bool more = true;
       try {
         more = m.tick();
@@ -1009,11 +1013,7 @@ void Session::start() {
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
         continue;
       }
-      // Paced at servo.rate_hz even in fast mode, so that a surgeon can follow the steps;
-      // the simulated world's clock advances by one period per idle tick as well.
-      const auto spent = std::chrono::steady_clock::now() - t0;
-      const std::chrono::duration<double> wait = std::chrono::duration<double>(period - spent);
-      if (wait.count() > 0) std::this_thread::sleep_for(wait);
+      pacer.wait();
     }
   });
 }

@@ -1,6 +1,7 @@
 #include "tissueguard/hw/ros1/ros1_backend.h"
 
 #include <sensor_msgs/Joy.h>
+#include <std_msgs/Empty.h>
 
 #include <mutex>
 #include <sstream>
@@ -49,6 +50,12 @@ class JoyInputs final : public ConsoleInputs {
       if (ns.empty() || ns.front() != '/') ns.insert(ns.begin(), '/');
       sub(ns + "/acknowledge", ConsoleInput::Kind::kAcknowledgePedal);
       sub(ns + "/hand_back", ConsoleInput::Kind::kHandBackPedal);
+      // The lab's "tissue reset, ready" between a protocol's trials.
+      subs_.push_back(node_->handle().subscribe<std_msgs::Empty>(
+          ns + "/protocol/ready", 10, [this](const std_msgs::Empty::ConstPtr&) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            queue_.push_back({ConsoleInput::Kind::kTissueReady, true, node_->now_s()});
+          }));
     }
   }
   std::vector<ConsoleInput> drain() override {

@@ -2,6 +2,7 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <std_msgs/Float64MultiArray.h>
+#include <std_msgs/String.h>
 
 #include <cmath>
 
@@ -38,6 +39,8 @@ SupervisionPublisher::SupervisionPublisher(std::shared_ptr<RosNode> node, const 
   state_ = nh.advertise<diagnostic_msgs::DiagnosticArray>(topic(ns, "state"), 10, /*latch=*/true);
   uncertainty_ = nh.advertise<std_msgs::Float64MultiArray>(topic(ns, "uncertainty"), 100);
   events_ = nh.advertise<diagnostic_msgs::DiagnosticArray>(topic(ns, "events"), 100);
+  // Latched: a lab tool that starts late still sees which goal to lay the tissue out for.
+  reset_ = nh.advertise<std_msgs::String>(topic(ns, "protocol/reset"), 10, /*latch=*/true);
 }
 
 void SupervisionPublisher::state(const std::string& state, const std::string& reason, int step,
@@ -89,6 +92,15 @@ void SupervisionPublisher::event(const std::string& kind, const std::string& tex
   s.values = {kv("step", std::to_string(step)), kv("time_s", std::to_string(time_s))};
   a.status.push_back(s);
   events_.publish(a);
+}
+
+void SupervisionPublisher::trial_reset(const std::string& goal_file, int trial, int trials) {
+  std_msgs::String m;
+  m.data = goal_file;
+  reset_.publish(m);
+  event("protocol", "reset the tissue for trial " + std::to_string(trial) + " of " +
+                        std::to_string(trials) + ": " + goal_file,
+        0, 0.0);
 }
 
 }  // namespace tissueguard::hw::ros1

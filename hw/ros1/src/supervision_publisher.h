@@ -24,10 +24,11 @@ class SupervisionPublisher final : public SupervisionSink {
   void state(const std::string& state, const std::string& reason, int step, double time_s) override;
   void step(const SupervisionStep& s) override;
   void event(const std::string& kind, const std::string& text, int step, double time_s) override;
+  void trial_reset(const std::string& goal_file, int trial, int trials) override;
 
  private:
   std::shared_ptr<RosNode> node_;
-  ros::Publisher state_, uncertainty_, events_;
+  ros::Publisher state_, uncertainty_, events_, reset_;
 };
 
 }  // namespace tissueguard::hw::ros1

@@ -8,7 +8,9 @@
 namespace tissueguard::hw {
 
 struct ConsoleInput {
-  enum class Kind { kAcknowledgePedal, kHandBackPedal, kOperatorPresent };
+  /// kTissueReady: the operator says the tissue is reset and the next trial may start (a
+  /// protocol's ready prompt, between episodes; a session ignores it).
+  enum class Kind { kAcknowledgePedal, kHandBackPedal, kOperatorPresent, kTissueReady };
   Kind kind{Kind::kAcknowledgePedal};
   bool value{false};  ///< pedal pressed / operator present
   double stamp_s{0};  ///< when it arrived, on the backend's session clock [s]

@@ -29,6 +29,11 @@ class SupervisionSink {
   virtual void step(const SupervisionStep& s) = 0;
   /// A request, a hand-over or a surgeon input: `kind` names it (the record's kind or event).
   virtual void event(const std::string& kind, const std::string& text, int step, double time_s) = 0;
+  /// A protocol waits for the tissue to be reset for trial `trial` of `trials`, on the captured
+  /// goal `goal_file`; the lab answers with ConsoleInput::Kind::kTissueReady.
+  virtual void trial_reset(const std::string& goal_file, int trial, int trials) {
+    (void)goal_file, (void)trial, (void)trials;
+  }
 };
 
 }  // namespace tissueguard::hw

@@ -4,7 +4,7 @@
 // surgeon (the system outcome). Writes trials.jsonl, summary.json, Table I in markdown and
 // the figures. See docs/evaluation.md.
 #include <functional>
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -111,6 +111,13 @@ struct TrialResult {
   std::optional<double> stop_surgeon_distance_mm;
   std::optional<double> stop_surgeon_node_distance_mm;
   std::string run_dir;
+  /// A protocol trial on captured goals (headless `goals:` with `protocol:`): calibration (the
+  /// policy alone) or supervised (the meta-policy live, the surgeon answering); empty for a
+  /// simulated suite's trial. Its request is the live one (see confusion_for).
+  std::string phase;
+  std::string goal_file;  ///< the captured goal the trial ran on
+  /// What decided alone_success: camera (the full-resolution measure on the robot's view).
+  std::string label;
   /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
   bool detection_trial() const { return kind == "ensemble"; }
 };
@@ -120,6 +127,32 @@ struct EvalOptions {
   int soak_episodes{0};
   std::function<void(int done, int total, const std::string& what)> progress;
 };
+
+/// What the outputs of a run say about where it came from.
+struct RunInfo {
+  std::string suite, suite_file, thresholds_file, rescored_from;
+  MetaPolicyConfig meta;
+  std::vector<std::string> groups;  ///< in suite order
+  nlohmann::json mc_dropout_models = nlohmann::json::array();
+  nlohmann::json group_info = nlohmann::json::object();  ///< group name -> policy, oracle noise
+  nlohmann::json targets = nlohmann::json::object();  ///< the suite's targets (absent: left out)
+  /// A protocol run on captured goals: backend, phases, label (null: a simulated suite).
+  nlohmann::json protocol;
+  double success_chamfer_mm{0};
+};
+
+/// Writes an eval run directory: trials.jsonl (the trial schema, one writer), summary.json,
+/// table.md and the figures. The one writer for suites, rescores and protocol runs, so that
+/// `calibrate --trials` and `eval --report` read all of them alike. Throws OutputError.
+void write_run(const std::vector<TrialResult>& results, const RunInfo& info,
+               const std::string& out_dir);
+
+struct HeadlessResult;
+/// The policy-alone fields of `r` (outcome, distances, Var(0), u(1), u(t), the checks'
+/// scores) from an alone run's summary and record.
+void fill_alone(TrialResult& r, const HeadlessResult& alone);
+/// The surgeon-run fields of `r` from a run the meta-policy handed over.
+void fill_surgeon(TrialResult& r, const HeadlessResult& system);
 
 /// Runs the suite; returns the results (also written under out_dir).
 std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& options);

@@ -44,10 +44,32 @@ struct CaptureStep {
   std::string directory;         ///< where goal-NNN.pcd go (default OUT/goals; relative to OUT)
 };
 
+/// The paper's protocol over a trial list of captured goals (docs/protocol.md): each trial
+/// returns the arm to its goal's start pose, waits for the lab's "tissue reset, ready", runs,
+/// and is written to OUT as a row of eval's trial schema (OUT/trials.jsonl, summary.json), so
+/// that `calibrate --trials OUT` and `eval --report OUT` read it. Resumable: a goal whose row
+/// for this phase is in OUT/trials.jsonl is not run again.
+struct ProtocolStep {
+  /// calibration: the policy alone (requests never); supervised: the meta-policy live, the
+  /// surgeon answering, and a policy-alone label run on each goal it requested on.
+  std::string phase{"supervised"};
+  std::string group;  ///< the trials' group in the run directory (default: the phase)
+  /// How the lab says "tissue reset, ready": topic (<ros.supervision_namespace>/protocol/
+  /// ready), pedal (the acknowledge pedal), after_s (a scripted lab: ready_after_s), none.
+  /// Default: topic on the dvrk backend, none elsewhere.
+  std::string ready;
+  double ready_after_s{0};      ///< ready after_s: the wait [s]
+  double ready_timeout_s{600};  ///< no ready within this: the run stops, the arm held [s]
+  bool label_runs{true};        ///< supervised: the label run on requested goals
+};
+
 struct HeadlessScript {
   std::string file;
   std::string config;      ///< config file (default: the default config)
   std::string scenario;    ///< scenario file (overrides the config's)
+  /// A thresholds file from `calibrate` (relative to the script): replaces the config's
+  /// meta-policy as servo.meta_policy.thresholds_file does (the supervised phase's).
+  std::string thresholds;
   std::string backend{"sim"};
   std::string replay;      ///< backend replay: the episode record to feed back
   std::string goal;  ///< backend dvrk: the goal cloud (PCD/PLY, base frame; relative to the script)
@@ -64,6 +86,9 @@ struct HeadlessScript {
   bool hand_back_after_teleop{false};  ///< simulated surgeon: hands back after driving this long
   double teleop_for_s{0};              ///< ... [s]
   int max_ticks{2000};                 ///< safety bound on loop iterations
+  /// Bound on the episode's length on the session clock (the simulator's in fast mode) [s].
+  std::optional<double> max_time_s;
+  std::optional<ProtocolStep> protocol;  ///< with goals: the protocol's phase (default one)
   std::string mode;                    ///< meta-policy mode override (empty: config)
   std::optional<double> position_threshold_mm2;
   std::optional<double> rotation_threshold_rad;
@@ -85,7 +110,10 @@ struct HeadlessResult {
   std::string record_path;
   io::EpisodeSummary summary;  ///< the episode's summary (a trial list: the last trial's)
   std::string captured_goal;  ///< the goal file written by the capture step, if any
-  std::vector<std::string> trial_records;  ///< a trial list: each goal's episode record
+  std::vector<std::string> trial_records;  ///< a trial list: each episode record it wrote
+  int trials_skipped{0};  ///< a trial list: goals whose row this phase already had (resumed)
+  int ticks{0};           ///< loop iterations of the (last) episode
+  double wall_s{0};       ///< wall time of the (last) episode's loop [s]
   int interrupted_by{0};  ///< the signal (SIGINT, SIGTERM) that ended the run early, or 0
 };
 

@@ -1,0 +1,170 @@
+// The paper's protocol over ROS, end to end, through the dvrk backend against the simulated
+// world served on the dVRK's own topics (tissueguard-sim-dvrk): goals captured by
+// teleoperation, the calibration phase, `calibrate`, the supervised phase with the simulated
+// surgeon answering by pedal, `eval --report`, and a cross-check with the sim backend on the
+// same worlds. Every step runs the real binary as a lab would, each in its own process.
+#include <doctest/doctest.h>
+#include <ros/ros.h>
+#include <std_msgs/Int64.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "binary_support.h"
+#include "ros_graph.h"
+#include "tissueguard/run/evaluation.h"
+
+namespace fs = std::filesystem;
+using namespace tg_test;
+using namespace tg_test_support;
+
+namespace {
+
+// The worlds of this test: trial seeds no suite uses, one per captured goal.
+const std::vector<long> kSeeds = {9301, 9302, 9303};
+
+std::string seeds_flag() {
+  std::string s;
+  for (long k : kSeeds) s += (s.empty() ? "" : ",") + std::to_string(k);
+  return s;
+}
+
+// One tissueguard command, bounded in time; its output is shown when it fails.
+std::string tg(const std::string& args, int timeout_s, int expect_status = 0) {
+  int status = -1;
+  const std::string out = run_capture(binary() + " " + args, timeout_s, &status);
+  INFO(args);
+  INFO(out);
+  CHECK(status == expect_status);
+  return out;
+}
+
+// The simulated lab and world on the ROS graph, up until the test ends.
+struct SimDvrk {
+  Child node;
+  explicit SimDvrk(const std::string& dir) {
+    const std::string ready = dir + "/sim_dvrk_ready";
+    node = Child(std::vector<std::string>{
+        TG_SIM_DVRK, "--config", source_dir() + "/config/default.yaml", "--scenario",
+        source_dir() + "/config/scenarios/default.yaml", "--seeds", seeds_flag(), "--answer-after",
+        "0.5", "--ready-file", ready});
+    REQUIRE(wait_until([&] { return fs::exists(ready); }, 60.0));
+  }
+};
+
+}  // namespace
+
+TEST_CASE(
+    "the paper's protocol runs over ROS on a deforming simulated tissue: capture, calibration "
+    "phase, calibrate, supervised phase answered by pedal, report, and the sim backend agrees") {
+  graph();  // rosmaster on a free port; ROS_MASTER_URI for every child
+  TempDir dir("protocol");
+  SimDvrk sim(dir.str());
+  int argc = 0;
+  ros::init(argc, nullptr, "protocol_test", ros::init_options::AnonymousName);
+  ros::NodeHandle nh;
+  ros::Publisher lay_out = nh.advertise<std_msgs::Int64>("/sim_dvrk/lay_out", 1, true);
+  const std::string config = source_dir() + "/config/sim_dvrk.yaml";
+
+  // 1. Capture one goal per world by teleoperation: the surgeon drives the tissue into its
+  //    goal shape, the view is captured, the arm returns on move_cp.
+  for (std::size_t k = 0; k < kSeeds.size(); ++k) {
+    std_msgs::Int64 m;
+    m.data = kSeeds[k];
+    lay_out.publish(m);
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // the world laid out afresh
+    const std::string script = dir / ("capture" + std::to_string(k + 1) + ".yaml");
+    write_file(script, "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 1\n" +
+                           "capture: {teleop_s: 12, return: move, directory: " + dir.str() +
+                           "/goals}\n");
+    tg("headless --script " + script + " --out " + dir / ("capture" + std::to_string(k + 1)),
+       120);
+  }
+  REQUIRE(fs::exists(dir / "goals/goal-003.pcd"));
+
+  // 2. The calibration phase: the policy alone on each goal, the lab resetting the tissue.
+  const std::string run = dir / "protocol";
+  write_file(dir / "calibration.yaml",
+             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 100\n" +
+                 "goals: [goals]\nprotocol: {phase: calibration, ready: topic, "
+                 "ready_timeout_s: 60}\n");
+  tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 300);
+  std::vector<tissueguard::run::TrialResult> rows = tissueguard::run::read_trials(run);
+  REQUIRE(rows.size() == kSeeds.size());
+  for (const auto& r : rows) {
+    CHECK(r.phase == "calibration");
+    CHECK(r.calibration);
+    CHECK(r.u1_position_mm2.has_value());  // the tissue moved and the members were read twice
+    CHECK(r.var0_position_mm2.has_value());
+    CHECK(!r.alone_node_distance_mm.has_value());  // no ground truth on a robot
+  }
+  // Run again: nothing is repeated or overwritten.
+  const std::string before = read_file(run + "/trials.jsonl");
+  const std::string again = tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 60);
+  CHECK(again.find("not repeated") != std::string::npos);
+  CHECK(read_file(run + "/trials.jsonl") == before);
+
+  // 3. calibrate on the robot's own trials.
+  tg("calibrate --trials " + run + " --out " + dir / "thresholds.yaml", 30);
+  REQUIRE(fs::exists(dir / "thresholds.yaml"));
+
+  // 4. The supervised phase with the calibrated thresholds; the simulated surgeon at the
+  //    console answers requests with the foot pedal (so the threshold requests at t = 1 here,
+  //    to make sure the pedal path is exercised: every goal asks).
+  write_file(dir / "supervised.yaml",
+             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 200\n" +
+                 "thresholds: thresholds.yaml\n"
+                 "meta_policy: {position_threshold_mm2: -100000, rotation_threshold_rad: -10}\n"
+                 "goals: [goals]\nprotocol: {phase: supervised, ready: topic, "
+                 "ready_timeout_s: 60}\n");
+  tg("headless --script " + dir / "supervised.yaml" + " --out " + run, 600);
+  rows = tissueguard::run::read_trials(run);
+  REQUIRE(rows.size() == 2 * kSeeds.size());
+  int supervised = 0;
+  for (const auto& r : rows) {
+    if (r.phase != "supervised") continue;
+    ++supervised;
+    CHECK(r.requested);
+    CHECK(r.requested_at_step == 1);
+    CHECK(r.surgeon_success.has_value());  // the surgeon finished it after the pedal
+    CHECK(r.u1_position_mm2.has_value());  // the label run's
+  }
+  CHECK(supervised == static_cast<int>(kSeeds.size()));
+
+  // 5. The report of the physical protocol, as for a suite.
+  tg("eval --report " + run + " --docs " + dir / "docs", 60);
+  const std::string report = read_file(dir / "docs/RESULTS.md");
+  CHECK(report.find("Protocol trials on captured goals") != std::string::npos);
+  CHECK(report.find("3 calibration trials") != std::string::npos);
+
+  // 6. The same worlds on the sim backend: the policy alone on the scenario's own goals.
+  //    Over ROS the goal is a capture of the same shape (another noise draw) and the world
+  //    runs in real time; outcomes must agree within the camera-noise floor.
+  write_file(dir / "cross.yaml",
+             "name: cross\nconfig: " + source_dir() + "/config/default.yaml\ngroups:\n" +
+                 "  - {name: sim, scenario: " + source_dir() +
+                 "/config/scenarios/default.yaml, trials: 3, first_seed: " +
+                 std::to_string(kSeeds.front()) + "}\n");
+  tg("eval --suite " + dir / "cross.yaml" + " --out " + dir / "sim", 600);
+  const std::vector<tissueguard::run::TrialResult> sim_rows =
+      tissueguard::run::read_trials(dir / "sim");
+  REQUIRE(sim_rows.size() == kSeeds.size());
+  std::map<long, const tissueguard::run::TrialResult*> by_seed;
+  for (const auto& r : sim_rows) by_seed[r.seed] = &r;
+  for (const auto& r : rows) {
+    if (r.phase != "calibration") continue;
+    const tissueguard::run::TrialResult& s = *by_seed.at(kSeeds[static_cast<std::size_t>(r.seed - 1)]);
+    INFO("goal " << r.goal_file << ": ROS " << r.alone_distance_mm << " mm in " << r.alone_steps
+                 << " steps, sim " << s.alone_distance_mm << " mm in " << s.alone_steps);
+    CHECK(r.alone_success == s.alone_success);
+    const double floor_mm = s.camera_floor_mm.value_or(0.6);
+    CHECK(std::abs(r.alone_distance_mm - s.alone_distance_mm) <= 2.0 * floor_mm + 0.3);
+  }
+  ros::shutdown();
+}
