@@ -9,3 +9,6 @@ target_include_directories(tg_config PUBLIC config/include)
 target_link_libraries(tg_config PUBLIC tg_core tg_hw tg_io tg_loop_settings yaml-cpp PRIVATE tg_warnings)
 target_compile_definitions(tg_config PRIVATE TG_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
 
+if(TARGET tg_hw_sim_dvrk)
+  add_subdirectory(sim_dvrk)  # tissueguard-sim-dvrk: the simulated world as a dVRK on ROS1
+endif()

@@ -13,3 +13,6 @@ endif()
 if(TG_WITH_ROS1 AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros1/CMakeLists.txt AND NOT "ros1" IN_LIST TG_DISABLE)
   add_subdirectory(ros1)
 endif()
+if(TARGET tg_hw_sim AND TARGET tg_hw_ros1 AND NOT "sim_dvrk" IN_LIST TG_DISABLE)
+  add_subdirectory(sim_dvrk)  # the simulated world on the dVRK's ROS topics
+endif()

@@ -420,13 +420,14 @@ TEST_CASE(
   const auto summary = nlohmann::json::parse(std::ifstream(dir + "/out/summary.json"));
   CHECK(summary["time_bounded"] == true);
   CHECK(summary["paced_hz"] == 10.0);
-  // The estop fired about 1 s after the start, on the session clock.
+  // The estop fired about 1 s after the episode's start, on the session clock.
+  const double t0 = summary["started_s"].get<double>();
   bool held = false;
   for (const auto& h : res.summary.handover)
     if (h.to == "HOLD") {
       held = true;
-      CHECK(h.time_s > 0.8);
-      CHECK(h.time_s < 1.5);
+      CHECK(h.time_s - t0 >= 1.0);
+      CHECK(h.time_s - t0 < 1.3);
     }
   CHECK(held);
 }

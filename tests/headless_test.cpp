@@ -341,6 +341,34 @@ TEST_CASE("a failed expectation exits with status 1 and a bad script with status
   CHECK(bad.out.find("surgeon: 'maybe' is not one of") != std::string::npos);
 }
 
+TEST_CASE("a protocol block without a trial list, or with a group that is a path, is bad input") {
+  auto no_goals = headless("protocol_no_goals",
+                           "scenario: config/scenarios/default.yaml\nprotocol: {phase: calibration}\n");
+  CHECK(no_goals.status == 2);
+  CHECK(no_goals.out.find("protocol: a protocol runs over a trial list") != std::string::npos);
+  auto phase = headless("protocol_bad_phase",
+                        "scenario: config/scenarios/default.yaml\ngoals: [g.pcd]\n"
+                        "protocol: {phase: training}\n");
+  CHECK(phase.status == 2);
+  CHECK(phase.out.find("phase: 'training' is not one of") != std::string::npos);
+  auto group = headless("protocol_bad_group",
+                        "scenario: config/scenarios/default.yaml\ngoals: [g.pcd]\n"
+                        "protocol: {phase: calibration, group: ../elsewhere}\n");
+  CHECK(group.status == 2);
+  CHECK(group.out.find("must be a plain name") != std::string::npos);
+}
+
+TEST_CASE("max_time_s ends a fast-mode episode on the simulator's clock, and the summary says so") {
+  auto r = headless("max_time", "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\n"
+                                "surgeon: none\nmax_ticks: 100000\nmax_time_s: 3\n"
+                                "events:\n  - {at_step: 0, action: estop}\n");
+  REQUIRE(r.summary.is_object());
+  CHECK(r.summary["time_bounded"] == true);
+  CHECK(r.summary["ticks_bounded"] == false);
+  CHECK(r.summary["paced_hz"].is_null());  // fast mode runs its ticks back to back
+  CHECK(r.summary["ticks"].get<int>() < 100000);
+}
+
 TEST_CASE(
     "averaged input draws and a step gain are on record and the arm moves the gain's share of "
     "p-hat") {

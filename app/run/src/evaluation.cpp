@@ -109,7 +109,11 @@ TrialResult from_json(const json& j) {
     r.mc_rate = j["mc_dropout_rate"].get<double>();
   r.mc_of_group = j.value("mc_of_group", "");
   r.alone_success = j.at("alone_success");
-  r.alone_distance_mm = j.value("alone_distance_mm", 0.0);
+  // A distance the run could not measure (no final view) is written as null: read back as NaN.
+  auto distance = [&j](const char* k) {
+    return j.contains(k) && j[k].is_number() ? j[k].get<double>() : std::nan("");
+  };
+  r.alone_distance_mm = j.contains("alone_distance_mm") ? distance("alone_distance_mm") : 0.0;
   auto opt_key = [&j](const char* k) { return j.contains(k) ? opt_from(j[k]) : std::nullopt; };
   r.alone_distance_sampled_mm = opt_key("alone_distance_sampled_mm");
   r.alone_node_distance_mm = opt_key("alone_node_distance_mm");
@@ -137,7 +141,7 @@ TrialResult from_json(const json& j) {
   else if (r.requested)
     r.requested_at_step = 1;  // runs from before the completion check requested at t = 1 only
   r.system_success = j.at("system_success");
-  r.system_distance_mm = j.value("system_distance_mm", 0.0);
+  r.system_distance_mm = j.contains("system_distance_mm") ? distance("system_distance_mm") : 0.0;
   if (j.contains("surgeon_success") && j["surgeon_success"].is_boolean())
     r.surgeon_success = j["surgeon_success"].get<bool>();
   if (j.contains("surgeon_handover_step") && j["surgeon_handover_step"].is_number_integer())

@@ -334,8 +334,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
                            const volatile std::sig_atomic_t* interrupt) {
   const std::string& out_dir = so.run_dir;
   // A real-time backend ticks as the console does, at servo.rate_hz; fast mode back to back.
-  std::optional<TickPacer> pacer;
-  if (!be.fast) pacer.emplace(cfg.servo.rate_hz);
+  const bool paced = !be.fast;
   auto opened = open_session(cfg, std::move(be), so);
   Session& session = *opened;
   SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s,
@@ -346,6 +345,9 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   auto interrupted = [interrupt] { return interrupt ? static_cast<int>(*interrupt) : 0; };
   const double started_s = session.now_s();
   const auto wall0 = std::chrono::steady_clock::now();
+  // Started with the loop, not before the session's set-up (which may take seconds).
+  std::optional<TickPacer> pacer;
+  if (paced) pacer.emplace(cfg.servo.rate_hz);
   int ticks = 0;
   bool timed_out = false;
   for (; ticks < script.max_ticks && !interrupted(); ++ticks) {
@@ -356,8 +358,10 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
     }
     for (auto& e : events) {
       if (e.done) continue;
-      bool due =
-          (e.at_step && session.step() >= *e.at_step) || (e.at_time_s && now >= *e.at_time_s);
+      // Times are the episode's: from its start on the session clock (a dVRK's clock runs
+      // from the node's start, a trial list's from its first trial).
+      bool due = (e.at_step && session.step() >= *e.at_step) ||
+                 (e.at_time_s && now - started_s >= *e.at_time_s);
       if (e.at_state && session.state() == *e.at_state) {
         const SessionSnapshot snap = session.snapshot();
         due = due || (snap.state == *e.at_state && now - snap.state_since_s >= e.after_s);
@@ -402,6 +406,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   summary["ticks_bounded"] = !session.finished() && !r.interrupted_by && !timed_out;
   summary["time_bounded"] = timed_out && !session.finished();
   summary["ticks"] = ticks;
+  summary["started_s"] = started_s;  // the loop's start on the session clock: events count from it
   summary["paced_hz"] = pacer ? nlohmann::json(cfg.servo.rate_hz) : nlohmann::json(nullptr);
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
