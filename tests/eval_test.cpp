@@ -545,7 +545,9 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
   CHECK_FALSE(fs::exists(root + "/every-old.yaml"));
 }
 
-TEST_CASE("every shipped suite loads, and the replica's seeds are used by no other suite") {
+TEST_CASE(
+    "every shipped suite loads, and the replica's and the pre-registered detection suite's seeds "
+    "are used by no other suite") {
   const fs::path dir = fs::path(TG_SOURCE_DIR) / "config/suites";
   std::map<std::string, std::set<long>> seeds;  // suite file -> its trial seeds
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -560,9 +562,12 @@ TEST_CASE("every shipped suite loads, and the replica's seeds are used by no oth
   }
   REQUIRE(seeds.count("replica.yaml") == 1);
   REQUIRE(seeds.count("paper.yaml") == 1);
-  for (const auto& [file, used] : seeds) {
-    if (file == "replica.yaml") continue;
-    CAPTURE(file);
-    for (long seed : seeds["replica.yaml"]) CHECK(used.count(seed) == 0);
-  }
+  REQUIRE(seeds.count("detection.yaml") == 1);
+  for (const char* fresh : {"replica.yaml", "detection.yaml"})
+    for (const auto& [file, used] : seeds) {
+      if (file == fresh) continue;
+      CAPTURE(file);
+      CAPTURE(fresh);
+      for (long seed : seeds[fresh]) CHECK(used.count(seed) == 0);
+    }
 }
