@@ -3,6 +3,7 @@
 // teleoperation, the calibration phase, `calibrate`, the supervised phase with the simulated
 // surgeon answering by pedal, `eval --report`, and a cross-check with the sim backend on the
 // same worlds. Every step runs the real binary as a lab would, each in its own process.
+#include <crtk_msgs/StringStamped.h>
 #include <doctest/doctest.h>
 #include <ros/ros.h>
 #include <std_msgs/Int64.h>
@@ -71,6 +72,15 @@ TEST_CASE(
   ros::NodeHandle nh;
   ros::Publisher lay_out = nh.advertise<std_msgs::Int64>("/sim_dvrk/lay_out", 1, true);
   const std::string config = source_dir() + "/config/sim_dvrk.yaml";
+  // The lab powers and homes the PSM at the dVRK console; tissueguard never does.
+  ros::Publisher state_command =
+      nh.advertise<crtk_msgs::StringStamped>("/PSM1/state_command", 2, true);
+  for (const char* command : {"enable", "home"}) {
+    crtk_msgs::StringStamped c;
+    c.string = command;
+    state_command.publish(c);
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+  }
 
   // 1. Capture one goal per world by teleoperation: the surgeon drives the tissue into its
   //    goal shape, the view is captured, the arm returns on move_cp.
@@ -83,8 +93,7 @@ TEST_CASE(
     write_file(script, "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 1\n" +
                            "capture: {teleop_s: 12, return: move, directory: " + dir.str() +
                            "/goals}\n");
-    tg("headless --script " + script + " --out " + dir / ("capture" + std::to_string(k + 1)),
-       120);
+    tg("headless --script " + script + " --out " + dir / ("capture" + std::to_string(k + 1)), 120);
   }
   REQUIRE(fs::exists(dir / "goals/goal-003.pcd"));
 
@@ -106,7 +115,8 @@ TEST_CASE(
   }
   // Run again: nothing is repeated or overwritten.
   const std::string before = read_file(run + "/trials.jsonl");
-  const std::string again = tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 60);
+  const std::string again =
+      tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 60);
   CHECK(again.find("not repeated") != std::string::npos);
   CHECK(read_file(run + "/trials.jsonl") == before);
 
@@ -134,6 +144,11 @@ TEST_CASE(
     CHECK(r.requested_at_step == 1);
     CHECK(r.surgeon_success.has_value());  // the surgeon finished it after the pedal
     CHECK(r.u1_position_mm2.has_value());  // the label run's
+    MESSAGE("supervised " << r.goal_file << ": request at step " << r.requested_at_step.value_or(-1)
+                          << ", surgeon "
+                          << (r.surgeon_success.value_or(false) ? "succeeded" : "failed") << " at "
+                          << r.surgeon_distance_mm.value_or(NAN) << " mm; label run "
+                          << r.alone_distance_mm << " mm");
   }
   CHECK(supervised == static_cast<int>(kSeeds.size()));
 
@@ -146,11 +161,11 @@ TEST_CASE(
   // 6. The same worlds on the sim backend: the policy alone on the scenario's own goals.
   //    Over ROS the goal is a capture of the same shape (another noise draw) and the world
   //    runs in real time; outcomes must agree within the camera-noise floor.
-  write_file(dir / "cross.yaml",
-             "name: cross\nconfig: " + source_dir() + "/config/default.yaml\ngroups:\n" +
-                 "  - {name: sim, scenario: " + source_dir() +
-                 "/config/scenarios/default.yaml, trials: 3, first_seed: " +
-                 std::to_string(kSeeds.front()) + "}\n");
+  write_file(dir / "cross.yaml", "name: cross\nconfig: " + source_dir() +
+                                     "/config/default.yaml\ngroups:\n" +
+                                     "  - {name: sim, scenario: " + source_dir() +
+                                     "/config/scenarios/default.yaml, trials: 3, first_seed: " +
+                                     std::to_string(kSeeds.front()) + "}\n");
   tg("eval --suite " + dir / "cross.yaml" + " --out " + dir / "sim", 600);
   const std::vector<tissueguard::run::TrialResult> sim_rows =
       tissueguard::run::read_trials(dir / "sim");
@@ -159,9 +174,16 @@ TEST_CASE(
   for (const auto& r : sim_rows) by_seed[r.seed] = &r;
   for (const auto& r : rows) {
     if (r.phase != "calibration") continue;
-    const tissueguard::run::TrialResult& s = *by_seed.at(kSeeds[static_cast<std::size_t>(r.seed - 1)]);
+    const tissueguard::run::TrialResult& s =
+        *by_seed.at(kSeeds[static_cast<std::size_t>(r.seed - 1)]);
     INFO("goal " << r.goal_file << ": ROS " << r.alone_distance_mm << " mm in " << r.alone_steps
                  << " steps, sim " << s.alone_distance_mm << " mm in " << s.alone_steps);
+    MESSAGE("cross-check seed " << s.seed << ": ROS " << r.alone_distance_mm << " mm, "
+                                << r.alone_steps << " steps, u_p(1) "
+                                << r.u1_position_mm2.value_or(NAN) << "; sim "
+                                << s.alone_distance_mm << " mm, " << s.alone_steps
+                                << " steps, u_p(1) " << s.u1_position_mm2.value_or(NAN)
+                                << "; camera floor " << s.camera_floor_mm.value_or(NAN) << " mm");
     CHECK(r.alone_success == s.alone_success);
     const double floor_mm = s.camera_floor_mm.value_or(0.6);
     CHECK(std::abs(r.alone_distance_mm - s.alone_distance_mm) <= 2.0 * floor_mm + 0.3);

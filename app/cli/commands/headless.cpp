@@ -13,7 +13,12 @@ int run(Args& args) {
   const std::string out = args.require("out");
   args.finish();
   auto script = run::load_headless_script(script_path);
-  io::claim_output_dir(out, "--out", {script_path, script.config, script.scenario, script.replay});
+  // A protocol phase continues its run directory (the rows there are kept, never rewritten);
+  // anything else needs a new one.
+  if (run::continues_protocol_run(script, out))
+    io::check_output_dir_inputs(out, "--out", {script_path, script.config, script.scenario});
+  else
+    io::claim_output_dir(out, "--out", {script_path, script.config, script.scenario, script.replay});
   auto result = run::run_headless(script, out);
   std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
   for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";

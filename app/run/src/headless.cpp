@@ -204,6 +204,17 @@ HeadlessScript load_headless_script(const std::string& path) {
   return h;
 }
 
+bool continues_protocol_run(const HeadlessScript& script, const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  if (script.goals.empty()) return false;
+  const fs::path summary = fs::path(out_dir) / "summary.json";
+  if (!fs::is_regular_file(summary) || !fs::is_regular_file(fs::path(out_dir) / "trials.jsonl"))
+    return false;
+  std::ifstream in(summary);
+  const nlohmann::json s = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  return s.is_object() && s.contains("protocol");
+}
+
 namespace {
 volatile std::sig_atomic_t g_interrupt = 0;
 void on_interrupt(int sig) { g_interrupt = sig; }
@@ -514,8 +525,10 @@ void wait_for_ready(const ProtocolStep& p, const std::string& mode, Backend& be,
       throw HardwareError("protocol: no 'tissue reset, ready' (" + mode + ") for trial " +
                           std::to_string(trial) + " within " + std::to_string(p.ready_timeout_s) +
                           " s (protocol.ready_timeout_s); the arm was held at the start pose");
-    if (be.fast && be.advance) be.advance(0.05);
-    else std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (be.fast && be.advance)
+      be.advance(0.05);
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
 }
 
@@ -536,10 +549,12 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
   const ProtocolStep p = script.protocol.value_or(ProtocolStep{});
   const std::string ready = !p.ready.empty() ? p.ready : be.kind == "dvrk" ? "topic" : "none";
   if (ready == "topic" && !be.supervision)
-    throw ConfigError(script.file + ": protocol.ready: topic needs ros.supervision_namespace (the "
-                                    "ready topic lives there)");
+    throw ConfigError(script.file +
+                      ": protocol.ready: topic needs ros.supervision_namespace (the "
+                      "ready topic lives there)");
   if (ready == "pedal" && !be.console_inputs)
-    throw ConfigError(script.file + ": protocol.ready: pedal needs a backend with foot pedals (dvrk)");
+    throw ConfigError(script.file +
+                      ": protocol.ready: pedal needs a backend with foot pedals (dvrk)");
   const std::string group = p.group.empty() ? p.phase : p.group;
   const std::vector<std::string> files = trial_goal_files(script);
   // Every goal is read and checked before the arm moves for the first one.
@@ -555,8 +570,9 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
   if (fs::exists(fs::path(out_dir) / "trials.jsonl")) rows = read_trials(out_dir);
   for (const auto& r : rows)
     if (r.phase.empty())
-      throw ConfigError(out_dir + "/trials.jsonl: holds trials that are not a protocol's (an eval "
-                                  "suite's?): give the protocol its own --out");
+      throw ConfigError(out_dir +
+                        "/trials.jsonl: holds trials that are not a protocol's (an eval "
+                        "suite's?): give the protocol its own --out");
   auto done = [&](const std::string& goal) {
     return std::any_of(rows.begin(), rows.end(), [&](const TrialResult& r) {
       return r.phase == p.phase && fs::weakly_canonical(r.goal_file) == fs::weakly_canonical(goal);

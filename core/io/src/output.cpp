@@ -36,13 +36,18 @@ bool same_or_inside(const std::string& a, const std::string& b) {
   return true;
 }
 
-void check_output_dir(const std::string& dir, const std::string& flag,
-                      const std::vector<std::string>& inputs) {
+void check_output_dir_inputs(const std::string& dir, const std::string& flag,
+                             const std::vector<std::string>& inputs) {
   if (dir.empty()) throw OutputConflict(flag + ": empty directory name");
   for (const auto& in : inputs)
     if (same_or_inside(in, dir))
       throw OutputConflict(dir + ": " + flag + " would write over an input of this command (" + in +
                            "); choose another directory");
+}
+
+void check_output_dir(const std::string& dir, const std::string& flag,
+                      const std::vector<std::string>& inputs) {
+  check_output_dir_inputs(dir, flag, inputs);
   std::error_code ec;
   const auto st = fs::status(dir, ec);
   if (fs::exists(st)) {

@@ -98,8 +98,9 @@ void SupervisionPublisher::trial_reset(const std::string& goal_file, int trial, 
   std_msgs::String m;
   m.data = goal_file;
   reset_.publish(m);
-  event("protocol", "reset the tissue for trial " + std::to_string(trial) + " of " +
-                        std::to_string(trials) + ": " + goal_file,
+  event("protocol",
+        "reset the tissue for trial " + std::to_string(trial) + " of " + std::to_string(trials) +
+            ": " + goal_file,
         0, 0.0);
 }
 

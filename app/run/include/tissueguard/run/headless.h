@@ -103,6 +103,11 @@ struct HeadlessScript {
 /// Strict loader (ConfigError with file:line:key).
 HeadlessScript load_headless_script(const std::string& path);
 
+/// Whether `out_dir` is a protocol run directory that this script (a trial list) continues:
+/// its summary.json says `protocol` and it holds trials.jsonl. Any other non-empty directory
+/// is an earlier run that must not be written into.
+bool continues_protocol_run(const HeadlessScript& script, const std::string& out_dir);
+
 struct HeadlessResult {
   bool expectations_met{true};
   std::vector<std::string> failures;  ///< each failed expectation, in words

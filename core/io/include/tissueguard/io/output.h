@@ -34,6 +34,11 @@ class OutputConflict : public Error {
 void check_output_dir(const std::string& dir, const std::string& flag,
                       const std::vector<std::string>& inputs = {});
 
+/// Only the first rule of check_output_dir: the directory is not, and holds not, one of
+/// `inputs` (for a run that continues a directory of its own kind).
+void check_output_dir_inputs(const std::string& dir, const std::string& flag,
+                             const std::vector<std::string>& inputs);
+
 /// check_output_dir, then creates the directory.
 void claim_output_dir(const std::string& dir, const std::string& flag,
                       const std::vector<std::string>& inputs = {});
