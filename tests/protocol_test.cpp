@@ -5,7 +5,9 @@
 // same worlds. Every step runs the real binary as a lab would, each in its own process.
 #include <crtk_msgs/StringStamped.h>
 #include <doctest/doctest.h>
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <ros/ros.h>
+#include <std_msgs/Bool.h>
 #include <std_msgs/Int64.h>
 
 #include <cmath>
@@ -97,12 +99,31 @@ TEST_CASE(
   }
   REQUIRE(fs::exists(dir / "goals/goal-003.pcd"));
 
+  // The operator at the console: asked whether each calibration trial's shape is right, says
+  // yes to the first two goals and no to the third (where the camera, on an in-distribution
+  // goal, says yes: the two labels are kept side by side).
+  ros::Publisher verdict = nh.advertise<std_msgs::Bool>("/tissueguard/protocol/verdict", 2);
+  ros::Subscriber events = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/tissueguard/events", 20, [&verdict](const diagnostic_msgs::DiagnosticArray::ConstPtr& m) {
+        for (const auto& s : m->status) {
+          if (s.name != "tissueguard/protocol" || s.message.rfind("verdict:", 0) != 0) continue;
+          std_msgs::Bool b;
+          b.data = s.message.find("goal-003") == std::string::npos;
+          std::thread([&verdict, b] {
+            std::this_thread::sleep_for(std::chrono::milliseconds(300));
+            verdict.publish(b);
+          }).detach();
+        }
+      });
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+
   // 2. The calibration phase: the policy alone on each goal, the lab resetting the tissue.
   const std::string run = dir / "protocol";
   write_file(dir / "calibration.yaml",
              "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 100\n" +
                  "goals: [goals]\nprotocol: {phase: calibration, ready: topic, "
-                 "ready_timeout_s: 60}\n");
+                 "ready_timeout_s: 60, verdict: topic, verdict_timeout_s: 30}\n");
   tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 300);
   std::vector<tissueguard::run::TrialResult> rows = tissueguard::run::read_trials(run);
   REQUIRE(rows.size() == kSeeds.size());
@@ -112,6 +133,10 @@ TEST_CASE(
     CHECK(r.u1_position_mm2.has_value());  // the tissue moved and the members were read twice
     CHECK(r.var0_position_mm2.has_value());
     CHECK(!r.alone_node_distance_mm.has_value());  // no ground truth on a robot
+    CHECK(r.label == "camera");
+    REQUIRE(r.operator_success.has_value());
+    CHECK(*r.operator_success == (r.goal_file.find("goal-003") == std::string::npos));
+    CHECK(r.camera_success == r.alone_success);  // the camera decides; the operator beside it
   }
   // Run again: nothing is repeated or overwritten.
   const std::string before = read_file(run + "/trials.jsonl");
@@ -146,8 +171,8 @@ TEST_CASE(
     CHECK(r.u1_position_mm2.has_value());  // the label run's
     MESSAGE("supervised " << r.goal_file << ": request at step " << r.requested_at_step.value_or(-1)
                           << ", surgeon "
-                          << (r.surgeon_success.value_or(false) ? "succeeded" : "failed") << " at "
-                          << r.surgeon_distance_mm.value_or(NAN) << " mm; label run "
+                          << std::string(r.surgeon_success.value_or(false) ? "succeeded" : "failed")
+                          << " at " << r.surgeon_distance_mm.value_or(NAN) << " mm; label run "
                           << r.alone_distance_mm << " mm");
   }
   CHECK(supervised == static_cast<int>(kSeeds.size()));
@@ -157,6 +182,7 @@ TEST_CASE(
   const std::string report = read_file(dir / "docs/RESULTS.md");
   CHECK(report.find("Protocol trials on captured goals") != std::string::npos);
   CHECK(report.find("3 calibration trials") != std::string::npos);
+  CHECK(report.find("the operator judged 3 label runs") != std::string::npos);
 
   // 6. The same worlds on the sim backend: the policy alone on the scenario's own goals.
   //    Over ROS the goal is a capture of the same shape (another noise draw) and the world

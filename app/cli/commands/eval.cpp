@@ -67,7 +67,12 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
        << p.at("trials").at("calibration").get<int>() << " calibration trials (the policy alone), "
        << p.at("trials").at("supervised").get<int>()
        << " supervised trials (the meta-policy live, the surgeon answering). Label: "
-       << p.at("label").get<std::string>() << " (" << p.at("label_rule").get<std::string>() << ").\n\n";
+       << p.at("label").get<std::string>() << " (" << p.at("label_rule").get<std::string>() << ")";
+    const json& v = p.at("verdicts");
+    if (v.at("judged").get<int>() > 0)
+      md << "; the operator judged " << v.at("judged").get<int>() << " label runs and the camera agreed on "
+         << v.at("camera_agrees").get<int>();
+    md << ".\n\n";
   } else {
     md << "Simulation only: the simulated world, the shipped ensemble and the simulated surgeon "
           "(docs/evaluation.md).\n\n";

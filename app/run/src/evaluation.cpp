@@ -89,6 +89,8 @@ json to_json(const TrialResult& r) {
     j["phase"] = r.phase;
     j["goal_file"] = r.goal_file;
     j["label"] = r.label;
+    j["camera_success"] = r.camera_success ? json(*r.camera_success) : json(nullptr);
+    j["operator_success"] = r.operator_success ? json(*r.operator_success) : json(nullptr);
   }
   if (r.mc_rate) {
     j["mc_dropout_rate"] = *r.mc_rate;
@@ -160,6 +162,11 @@ TrialResult from_json(const json& j) {
       throw FormatError("phase: '" + r.phase + "' is not calibration or supervised");
     r.goal_file = j.at("goal_file");
     r.label = j.at("label");
+    if (r.label != "camera" && r.label != "operator" && r.label != "none")
+      throw FormatError("label: '" + r.label + "' is not camera, operator or none");
+    if (j.at("camera_success").is_boolean()) r.camera_success = j["camera_success"].get<bool>();
+    if (j.at("operator_success").is_boolean())
+      r.operator_success = j["operator_success"].get<bool>();
   }
   return r;
 }

@@ -98,6 +98,11 @@ HeadlessScript load_headless_script(const std::string& path) {
     p.field("ready_after_s", ps.ready_after_s, {0, 3600});
     p.field("ready_timeout_s", ps.ready_timeout_s, {0.1, 86400});
     p.field("label_runs", ps.label_runs);
+    p.choice("verdict", ps.verdict, {"none", "topic", "pedal"});
+    p.field("verdict_timeout_s", ps.verdict_timeout_s, {0.1, 86400});
+    p.choice("label", ps.label, {"camera", "operator"});
+    if (ps.label == "operator" && ps.verdict == "none")
+      p.fail("label", "label: operator needs the operator's verdict (verdict: topic or pedal)");
     p.finish();
     if (h.goals.empty()) s.fail("protocol", "a protocol runs over a trial list: add goals:");
     if (ps.group.find('/') != std::string::npos || ps.group == "." || ps.group == "..")
@@ -503,9 +508,10 @@ std::vector<std::string> trial_goal_files(const HeadlessScript& script) {
 void wait_for_ready(const ProtocolStep& p, const std::string& mode, Backend& be,
                     const std::string& goal, int trial, int trials,
                     const volatile std::sig_atomic_t* interrupt) {
+  // Only an answer after the question counts: what came before is dropped first.
+  if (mode != "none" && be.console_inputs) be.console_inputs->drain();
   if (be.supervision) be.supervision->trial_reset(goal, trial, trials);
   if (mode == "none") return;
-  if (be.console_inputs) be.console_inputs->drain();  // only an answer after the question
   const auto t0 = std::chrono::steady_clock::now();
   auto waited = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -529,6 +535,36 @@ void wait_for_ready(const ProtocolStep& p, const std::string& mode, Backend& be,
       be.advance(0.05);
     else
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+// The operator's verdict on the trial just run ("is the shape right?"), or nothing when the
+// protocol does not ask. The arm is held meanwhile.
+std::optional<bool> ask_verdict(const ProtocolStep& p, Backend& be, const std::string& goal,
+                                const volatile std::sig_atomic_t* interrupt) {
+  if (p.verdict == "none") return std::nullopt;
+  if (!be.console_inputs)
+    throw ConfigError("protocol.verdict: " + p.verdict + " needs a backend with console inputs");
+  be.console_inputs->drain();  // only an answer after the question counts
+  if (be.supervision)
+    be.supervision->event("protocol", "verdict: is the shape right? (" + goal + ")", 0, 0.0);
+  std::fprintf(stderr, "protocol: %s: is the shape right? (%s)\n", goal.c_str(),
+               p.verdict == "pedal" ? "acknowledge pedal: yes, hand-back pedal: no"
+                                    : "std_msgs/Bool on protocol/verdict");
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    if (interrupt && *interrupt) return std::nullopt;
+    for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
+      using K = hw::ConsoleInput::Kind;
+      if (p.verdict == "topic" && c.kind == K::kVerdict) return c.value;
+      if (p.verdict == "pedal" && c.value && c.kind == K::kAcknowledgePedal) return true;
+      if (p.verdict == "pedal" && c.value && c.kind == K::kHandBackPedal) return false;
+    }
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >=
+        p.verdict_timeout_s)
+      throw HardwareError("protocol: no verdict (" + p.verdict + ") on " + goal + " within " +
+                          std::to_string(p.verdict_timeout_s) + " s (protocol.verdict_timeout_s)");
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
 }
 
@@ -588,8 +624,12 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
   auto write = [&] {
     info.groups.clear();
     info.group_info = nlohmann::json::object();
-    int calibration = 0, supervised = 0;
+    int calibration = 0, supervised = 0, judged = 0, agreed = 0;
     for (const auto& r : rows) {
+      if (r.camera_success && r.operator_success) {
+        ++judged;
+        agreed += *r.camera_success == *r.operator_success ? 1 : 0;
+      }
       if (std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
         info.groups.push_back(r.group);
       info.group_info[r.group] = {
@@ -599,13 +639,21 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
     info.protocol = {{"backend", be.kind},
                      {"backend_description", be.description},
                      {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
-                     {"label", "camera"},
+                     {"label", p.label},
+                     {"verdict", p.verdict},
                      {"label_rule",
-                      "intervention needed = the policy alone ended above success_chamfer_mm "
-                      "(the camera's full-resolution measure); supervised trials the meta-policy "
-                      "requested on are labelled by a policy-alone run on the same goal after a "
-                      "tissue reset"},
-                     {"last_phase", p.phase}};
+                      p.label == "operator"
+                          ? "intervention needed = the operator judged the policy-alone run's "
+                            "shape wrong (the camera's verdict is kept beside it as "
+                            "camera_success); supervised trials the meta-policy requested on are "
+                            "labelled by a policy-alone run on the same goal after a tissue reset"
+                          : "intervention needed = the policy alone ended above "
+                            "success_chamfer_mm (the camera's full-resolution measure); "
+                            "supervised trials the meta-policy requested on are labelled by a "
+                            "policy-alone run on the same goal after a tissue reset"},
+                     {"last_phase", p.phase},
+                     // How often the operator and the camera agree on a label run's outcome.
+                     {"verdicts", {{"judged", judged}, {"camera_agrees", agreed}}}};
     write_run(rows, info, out_dir);
   };
 
@@ -631,6 +679,14 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
     all.interrupted_by = r.interrupted_by;
     return r;
   };
+  // The label of a trial's policy-alone run: the camera's verdict, the operator's beside it,
+  // and the one the protocol names deciding "intervention needed".
+  auto label = [&](TrialResult& r, std::optional<bool> verdict) {
+    r.camera_success = r.alone_success;
+    r.operator_success = verdict;
+    if (p.label == "operator" && verdict) r.alone_success = *verdict;
+    r.label = p.label;
+  };
   config::AppConfig alone_cfg = cfg;
   alone_cfg.servo.meta.requests = RequestRule::kNever;  // checks and records, never requests
   for (std::size_t k = 0; k < files.size(); ++k) {
@@ -651,12 +707,13 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
     r.goal_file = f;
     r.scenario = f;
     r.seed = static_cast<long>(k) + 1;
-    r.label = "camera";
+    r.label = p.label;
     r.run_dir = dir;
     if (p.phase == "calibration") {
       const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
       if (alone.interrupted_by) break;  // an interrupted trial is no trial: no row
       fill_alone(r, alone);
+      label(r, ask_verdict(p, be, f, interrupt));
       r.requested_at_step = request_step(r, cfg.servo.meta);
       r.requested = false;  // nobody was asked: the policy ran alone
     } else {
@@ -666,6 +723,7 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
       r.requested = sys.summary.requested_at_step.has_value();
       if (!r.requested) {
         fill_alone(r, sys);  // unrequested, the supervised run is the policy alone
+        label(r, ask_verdict(p, be, f, interrupt));
       } else {
         fill_surgeon(r, sys);
         r.stop_surgeon_success = r.surgeon_success;
@@ -674,6 +732,7 @@ HeadlessResult run_trial_list(const HeadlessScript& script, const config::AppCon
           const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
           if (alone.interrupted_by) break;
           fill_alone(r, alone);
+          label(r, ask_verdict(p, be, f, interrupt));
         } else {
           r.label = "none";
         }

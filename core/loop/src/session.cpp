@@ -310,8 +310,8 @@ struct Session::Impl {
         using K = hw::ConsoleInput::Kind;
         if (c.kind == K::kOperatorPresent)
           presence.push_back(c.value);
-        else if (c.kind == K::kTissueReady)
-          continue;  // a protocol's prompt between episodes: nothing to do in one
+        else if (c.kind == K::kTissueReady || c.kind == K::kVerdict)
+          continue;  // a protocol's answers between episodes: nothing to do in one
         else
           samples.push_back(
               {c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,

@@ -1,6 +1,7 @@
 #include "tissueguard/hw/ros1/ros1_backend.h"
 
 #include <sensor_msgs/Joy.h>
+#include <std_msgs/Bool.h>
 #include <std_msgs/Empty.h>
 
 #include <mutex>
@@ -55,6 +56,12 @@ class JoyInputs final : public ConsoleInputs {
           ns + "/protocol/ready", 10, [this](const std_msgs::Empty::ConstPtr&) {
             std::lock_guard<std::mutex> lock(mutex_);
             queue_.push_back({ConsoleInput::Kind::kTissueReady, true, node_->now_s()});
+          }));
+      // The operator's verdict on a trial ("the shape is right": true).
+      subs_.push_back(node_->handle().subscribe<std_msgs::Bool>(
+          ns + "/protocol/verdict", 10, [this](const std_msgs::Bool::ConstPtr& m) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            queue_.push_back({ConsoleInput::Kind::kVerdict, m->data != 0, node_->now_s()});
           }));
     }
   }

@@ -10,7 +10,9 @@ namespace tissueguard::hw {
 struct ConsoleInput {
   /// kTissueReady: the operator says the tissue is reset and the next trial may start (a
   /// protocol's ready prompt, between episodes; a session ignores it).
-  enum class Kind { kAcknowledgePedal, kHandBackPedal, kOperatorPresent, kTissueReady };
+  /// kVerdict: the operator's own verdict on a protocol trial's outcome (value: the shape is
+  /// right), between episodes.
+  enum class Kind { kAcknowledgePedal, kHandBackPedal, kOperatorPresent, kTissueReady, kVerdict };
   Kind kind{Kind::kAcknowledgePedal};
   bool value{false};  ///< pedal pressed / operator present
   double stamp_s{0};  ///< when it arrived, on the backend's session clock [s]

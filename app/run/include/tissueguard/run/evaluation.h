@@ -116,8 +116,11 @@ struct TrialResult {
   /// simulated suite's trial. Its request is the live one (see confusion_for).
   std::string phase;
   std::string goal_file;  ///< the captured goal the trial ran on
-  /// What decided alone_success: camera (the full-resolution measure on the robot's view).
+  /// What decided alone_success: camera (the full-resolution measure on the robot's view),
+  /// operator (the operator's verdict), none (no label run).
   std::string label;
+  std::optional<bool> camera_success;    ///< protocol: the camera's verdict on the label run
+  std::optional<bool> operator_success;  ///< protocol: the operator's, when asked
   /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
   bool detection_trial() const { return kind == "ensemble"; }
 };

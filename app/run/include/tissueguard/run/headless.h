@@ -61,6 +61,12 @@ struct ProtocolStep {
   double ready_after_s{0};      ///< ready after_s: the wait [s]
   double ready_timeout_s{600};  ///< no ready within this: the run stops, the arm held [s]
   bool label_runs{true};        ///< supervised: the label run on requested goals
+  /// After each label run, ask the operator whether the shape is right: none, topic
+  /// (<ns>/protocol/verdict, std_msgs/Bool), pedal (acknowledge: yes, hand-back: no).
+  std::string verdict{"none"};
+  double verdict_timeout_s{600};  ///< no verdict within this: the run stops [s]
+  /// What decides "intervention needed": camera (default) or operator (needs verdict).
+  std::string label{"camera"};
 };
 
 struct HeadlessScript {
