@@ -4,6 +4,7 @@
 if(TARGET tg_ui)
   tg_test(keymap LIBS tg_ui LABELS console TIMEOUT 60)
   tg_test(setup_screen LIBS tg_ui LABELS console TIMEOUT 60)
+  tg_test(trial_prompt LIBS tg_ui LABELS console TIMEOUT 60)
   tg_test(console_actions LIBS tg_ui LABELS console TIMEOUT 60)
   tg_test(console_widgets LIBS tg_ui tg_render LABELS console TIMEOUT 60)
   tg_test(console_header LIBS tg_ui LABELS console TIMEOUT 60)
