@@ -21,5 +21,10 @@ if(TARGET tg_ui)
     # The real-console case writes a random-weight ensemble as its fixture.
     target_link_libraries(console_tmux_test PRIVATE tg_policy)
     target_compile_definitions(console_tmux_test PRIVATE TG_CONSOLE_HAVE_POLICY=1)
+    if(TARGET tg_run)
+      # The trial-list case reads the run directory it wrote.
+      target_link_libraries(console_tmux_test PRIVATE tg_run)
+      target_compile_definitions(console_tmux_test PRIVATE TG_CONSOLE_HAVE_RUN=1)
+    endif()
   endif()
 endif()

@@ -18,6 +18,9 @@
 
 #ifdef TG_CONSOLE_HAVE_POLICY
 #include "random_ensemble_config.h"
+#ifdef TG_CONSOLE_HAVE_RUN
+#include "tissueguard/run/evaluation.h"
+#endif
 #endif
 
 namespace fs = std::filesystem;
@@ -459,5 +462,60 @@ TEST_CASE("tissueguard console runs on the simulated backend and hands over on t
   REQUIRE(t.wait_for("EXIT=0", 60));
   t.wait_for("TTY=", 5);
   CHECK(t.screen().find("TTY=icanon echo") != std::string::npos);
+}
+#endif
+
+#if defined(TG_CONSOLE_HAVE_POLICY) && defined(TG_CONSOLE_HAVE_RUN)
+TEST_CASE(
+    "the console runs a trial list: the ready prompt, the episode, q, the verdict, the next trial, "
+    "and a row per goal in the run directory, not repeated when started again") {
+  if (!fs::exists(TG_TISSUEGUARD_BIN)) {
+    MESSAGE("skipped: " TG_TISSUEGUARD_BIN " is not built");
+    return;
+  }
+  const fs::path root = fresh_dir("tg_console_trials");
+  // Short trials: the step limit ends each episode after two steps.
+  const std::string cfg = tg_test_support::random_ensemble_config(
+      root, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 2"}});
+  // Two goals captured on the simulated backend (the world of trial seed 1, as the console's).
+  for (int k = 0; k < 2; ++k) {
+    const fs::path script = root / ("capture" + std::to_string(k) + ".yaml");
+    std::ofstream(script) << "config: " << cfg << "\nscenario: config/scenarios/default.yaml\n"
+                          << "surgeon: none\nmax_ticks: 1\ncapture: {teleop_s: " << 2 + 4 * k
+                          << ", return: move, directory: " << (root / "goals").string() << "}\n";
+    REQUIRE(std::system((std::string(TG_TISSUEGUARD_BIN) + " headless --script " + script.string() +
+                         " --out " + (root / ("c" + std::to_string(k))).string() + " >/dev/null 2>&1")
+                            .c_str()) == 0);
+  }
+  const std::string cmd = std::string(TG_TISSUEGUARD_BIN) + " console --config " + cfg +
+                          " --backend sim --goals " + (root / "goals").string() +
+                          " --phase calibration --record " + (root / "run").string();
+  {
+    Tmux t(cmd, 100, 30, "LANG=C.UTF-8 TERM=tmux-256color");
+    for (int k = 1; k <= 2; ++k) {
+      REQUIRE(t.wait_for("trial " + std::to_string(k) + " of 2", 60));
+      CHECK(t.screen().find("goal-00" + std::to_string(k) + ".pcd") != std::string::npos);
+      t.keys("Enter");
+      REQUIRE(t.wait_for("DONE for", 60));
+      CHECK(t.screen().find("arm still") != std::string::npos);  // DONE holds the arm
+      t.keys("q");
+      REQUIRE(t.wait_for("Is the shape right?", 20));
+      t.keys(k == 1 ? "y" : "n");
+    }
+    REQUIRE(t.wait_for("EXIT=0", 30));
+  }
+  const std::vector<tissueguard::run::TrialResult> rows =
+      tissueguard::run::read_trials((root / "run").string());
+  REQUIRE(rows.size() == 2);
+  CHECK(rows[0].phase == "calibration");
+  CHECK(rows[0].operator_success == true);
+  CHECK(rows[1].operator_success == false);
+  CHECK(rows[1].camera_success == rows[1].alone_success);
+  CHECK(rows[0].alone_steps == 2);
+  // Started again on the same run directory: both goals are done, nothing is asked or run.
+  Tmux again(cmd, 100, 30, "LANG=C.UTF-8 TERM=tmux-256color");
+  REQUIRE(again.wait_for("EXIT=0", 60));
+  CHECK(again.screen().find("0 episodes this time, 2 goals done before") != std::string::npos);
+  CHECK(tissueguard::run::read_trials((root / "run").string()).size() == 2);
 }
 #endif

@@ -1,13 +1,13 @@
 // The console's prompt between a trial list's trials: its key tables and the key line, without
 // a terminal.
-#include <doctest/doctest.h>
-
 #include "tissueguard/ui/trial_prompt.h"
 
-using tissueguard::ui::PromptAnswer;
-using tissueguard::ui::PromptQuestion;
+#include <doctest/doctest.h>
+
 using tissueguard::ui::prompt_answer_for_key;
 using tissueguard::ui::prompt_key_line;
+using tissueguard::ui::PromptAnswer;
+using tissueguard::ui::PromptQuestion;
 
 TEST_CASE("before a trial Enter says the tissue is ready and q stops the list; y means nothing") {
   CHECK(prompt_answer_for_key(PromptQuestion::kReady, '\r') == PromptAnswer::kReady);

@@ -152,7 +152,8 @@ std::optional<bool> ask_verdict(const ProtocolStep& p, Backend& be, const std::s
 
 HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg, Backend& be,
                             const SessionOptions& so, const std::string& out_dir,
-                            const ProtocolHooks& hooks, const volatile std::sig_atomic_t* interrupt) {
+                            const ProtocolHooks& hooks,
+                            const volatile std::sig_atomic_t* interrupt) {
   namespace fs = std::filesystem;
   const ProtocolStep& p = run.step;
   const std::string ready = ready_mode(p, be);
@@ -208,24 +209,24 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
           {"policy", "ensemble"}, {"phase", r.phase}, {"calibration", r.calibration}};
       (r.phase == "calibration" ? calibration : supervised) += 1;
     }
-    info.protocol = {{"backend", be.kind},
-                     {"backend_description", be.description},
-                     {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
-                     {"label", p.label},
-                     {"verdict", p.verdict},
-                     {"label_rule",
-                      p.label == "operator"
-                          ? "intervention needed = the operator judged the policy-alone run's "
-                            "shape wrong (the camera's verdict is kept beside it as "
-                            "camera_success); supervised trials the meta-policy requested on are "
-                            "labelled by a policy-alone run on the same goal after a tissue reset"
-                          : "intervention needed = the policy alone ended above "
-                            "success_chamfer_mm (the camera's full-resolution measure); "
-                            "supervised trials the meta-policy requested on are labelled by a "
-                            "policy-alone run on the same goal after a tissue reset"},
-                     {"last_phase", p.phase},
-                     // How often the operator and the camera agree on a label run's outcome.
-                     {"verdicts", {{"judged", judged}, {"camera_agrees", agreed}}}};
+    info.protocol = {
+        {"backend", be.kind},
+        {"backend_description", be.description},
+        {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
+        {"label", p.label},
+        {"verdict", p.verdict},
+        {"label_rule", p.label == "operator"
+                           ? "intervention needed = the operator judged the policy-alone run's "
+                             "shape wrong (the camera's verdict is kept beside it as "
+                             "camera_success); supervised trials the meta-policy requested on are "
+                             "labelled by a policy-alone run on the same goal after a tissue reset"
+                           : "intervention needed = the policy alone ended above "
+                             "success_chamfer_mm (the camera's full-resolution measure); "
+                             "supervised trials the meta-policy requested on are labelled by a "
+                             "policy-alone run on the same goal after a tissue reset"},
+        {"last_phase", p.phase},
+        // How often the operator and the camera agree on a label run's outcome.
+        {"verdicts", {{"judged", judged}, {"camera_agrees", agreed}}}};
     write_run(rows, info, out_dir);
   };
 

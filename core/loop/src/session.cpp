@@ -877,7 +877,10 @@ struct Session::Impl {
     if (be.second_arm) snap.tool_tips_m.push_back(be.second_arm->state().measured.position_m);
     auto grasps = be.live_grasps_m ? be.live_grasps_m() : be.grasps_m;
     if (!grasps.empty()) snap.grasp_point_m = grasps.front();
-    snap.arm_moving = autonomous_motion || a.busy || sup.state() == S::kAutonomous;
+    // DONE holds the arm: only a trajectory still running (move_cp) is motion then.
+    snap.arm_moving = sup.state() == S::kDone
+                          ? a.busy
+                          : autonomous_motion || a.busy || sup.state() == S::kAutonomous;
     snap.paused = paused;
     snap.teleop_following = a.teleop_following;  // the console's own flag, nothing inferred
     snap.teleop_source = sup.state() == S::kTeleop && teleop ? teleop->describe() : "";

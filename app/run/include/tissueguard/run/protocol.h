@@ -24,8 +24,8 @@ struct AppConfig;
 namespace tissueguard::run {
 
 struct ProtocolRun {
-  std::string source;                   ///< the script or command line the list came from
-  std::vector<std::string> goal_files;  ///< captured goals, in order (trial_goal_files)
+  std::string source;                     ///< the script or command line the list came from
+  std::vector<std::string> goal_files;    ///< captured goals, in order (trial_goal_files)
   std::vector<Eigen::Vector3d> grasps_m;  ///< grasp override per arm; empty: the goals'
   ProtocolStep step;
 };
@@ -34,7 +34,8 @@ struct ProtocolRun {
 struct ProtocolHooks {
   /// Runs one episode on `backend` (the trial's goal applied) into `options.run_dir`; an
   /// episode that was stopped before its end sets HeadlessResult::interrupted_by.
-  std::function<HeadlessResult(const config::AppConfig&, loop::Backend, const loop::SessionOptions&)>
+  std::function<HeadlessResult(const config::AppConfig&, loop::Backend,
+                               const loop::SessionOptions&)>
       episode;
   /// Waits for "tissue reset, ready" before trial `trial` of `trials` (the arm at its start
   /// pose, held); false: the operator stopped the list.
