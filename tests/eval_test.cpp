@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -34,18 +35,23 @@ int sh(const std::string& cmd, std::string* out = nullptr) {
 TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibrate reads them") {
   fs::remove_all(kRoot);
   fs::create_directories(kRoot);
-  const std::string config =
-      tg_test_support::random_ensemble_config(
-          kRoot, 3, 11, {{"max_steps: 20", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
+  const std::string config = tg_test_support::random_ensemble_config(
+      kRoot, 3, 11,
+      {{"max_steps: 20", "max_steps: 3"}, {"termination_mm: 1.0", "termination_mm: 0.0"}});
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(kRoot + "/suite.yaml")
-      << "name: tiny\nconfig: " << config << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
+      << "name: tiny\nconfig: " << config
+      << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
       << "mc_groups: [in-distribution]\n"
-      << "targets: {system_success: 0.95, autonomy: 0.6, auroc_u1: 0.8, alone_group: in-distribution, "
+      << "targets: {system_success: 0.95, autonomy: 0.6, auroc_u1: 0.8, alone_group: "
+         "in-distribution, "
          "alone_success: 0.85}\ngroups:\n"
-      << "  - {name: calibration-in, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 11, calibration: true}\n"
-      << "  - {name: in-distribution, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 21}\n"
-      << "  - {name: ood-grasp, scenario: " << src << "/config/scenarios/suboptimal_grasp.yaml, trials: 1, first_seed: 31}\n";
+      << "  - {name: calibration-in, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 2, first_seed: 11, calibration: true}\n"
+      << "  - {name: in-distribution, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 1, first_seed: 21}\n"
+      << "  - {name: ood-grasp, scenario: " << src
+      << "/config/scenarios/suboptimal_grasp.yaml, trials: 1, first_seed: 31}\n";
   const std::string bin = std::getenv("TG_BIN");
   std::string out;
   const int rc = sh(bin + " eval --suite " + kRoot + "/suite.yaml --out " + kRoot + "/run", &out);
@@ -101,7 +107,9 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(md.find("| in-distribution | Positional |") != std::string::npos);
   CHECK(fs::exists(kRoot + "/run/roc_position.png"));
   CHECK(fs::exists(kRoot + "/run/threshold_sweep_position.png"));
-  const int crc = sh(bin + " calibrate --trials " + kRoot + "/run --out " + kRoot + "/th.yaml --p-fail-fp 0.5", &out);
+  const int crc =
+      sh(bin + " calibrate --trials " + kRoot + "/run --out " + kRoot + "/th.yaml --p-fail-fp 0.5",
+         &out);
   INFO(out);
   CHECK(crc == 0);
   std::ifstream th(kRoot + "/th.yaml");
@@ -126,7 +134,8 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   // The suite's targets stand beside the paper's goals and the measured figures.
   CHECK(s["targets"]["system_success"] == 0.95);
   CHECK(results.find("| autonomy, TN / (TN + FP) | ≥ 0.85 | ≥ 0.60 | ") != std::string::npos);
-  CHECK(results.find("| policy alone, in-distribution | 1.00 (20 of 20) | ≥ 0.85 | ") != std::string::npos);
+  CHECK(results.find("| policy alone, in-distribution | 1.00 (20 of 20) | ≥ 0.85 | ") !=
+        std::string::npos);
   CHECK(results.find("| ≥ 0.80 and above raw | ") != std::string::npos);
   CHECK(results.find("failing trials (the policy alone failed) were handed to the surgeon: ") !=
         std::string::npos);
@@ -149,15 +158,21 @@ void write_thresholds(const std::string& path, const std::string& mode, double p
 }
 }  // namespace
 
-TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial without its surgeon run") {
+TEST_CASE(
+    "rescore applies other thresholds to a run exactly and refuses a trial without its surgeon "
+    "run") {
   // Needs the run of the test above (same process order: doctest runs them in file order).
   REQUIRE(fs::exists(kRoot + "/run/trials.jsonl"));
   const std::string bin = std::getenv("TG_BIN");
   std::string out;
   write_thresholds(kRoot + "/all.yaml", "either", -1e6, -10);
   write_thresholds(kRoot + "/none.yaml", "both", 1e6, 10);
-  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/all", &out) == 0);
-  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/none.yaml --out " + kRoot + "/none", &out) == 0);
+  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/all.yaml --out " +
+                 kRoot + "/all",
+             &out) == 0);
+  REQUIRE(sh(bin + " eval --rescore " + kRoot + "/run --thresholds " + kRoot + "/none.yaml --out " +
+                 kRoot + "/none",
+             &out) == 0);
   const auto all = trial_lines(kRoot + "/all"), none = trial_lines(kRoot + "/none");
   REQUIRE(all.size() == none.size());
   int main_trials = 0;
@@ -181,7 +196,8 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
 
   // A run whose trials lack the surgeon run cannot be rescored to request them.
   fs::create_directories(kRoot + "/stripped");
-  fs::copy_file(kRoot + "/run/summary.json", kRoot + "/stripped/summary.json", fs::copy_options::overwrite_existing);
+  fs::copy_file(kRoot + "/run/summary.json", kRoot + "/stripped/summary.json",
+                fs::copy_options::overwrite_existing);
   {
     std::ofstream o(kRoot + "/stripped/trials.jsonl");
     for (auto t : trial_lines(kRoot + "/run")) {
@@ -189,7 +205,9 @@ TEST_CASE("rescore applies other thresholds to a run exactly and refuses a trial
       o << t.dump() << "\n";
     }
   }
-  const int rc = sh(bin + " eval --rescore " + kRoot + "/stripped --thresholds " + kRoot + "/all.yaml --out " + kRoot + "/x", &out);
+  const int rc = sh(bin + " eval --rescore " + kRoot + "/stripped --thresholds " + kRoot +
+                        "/all.yaml --out " + kRoot + "/x",
+                    &out);
   CHECK(rc == 2);
   CHECK(out.find("system_runs: all") != std::string::npos);
 }
@@ -373,10 +391,13 @@ TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
   const std::string src = TG_SOURCE_DIR;
   std::ofstream(root + "/suite.yaml")
       << "name: oracle\nworkers: 2\npolicy: oracle\ngroups:\n"
-      << "  - {name: exact, scenario: " << src << "/config/scenarios/default.yaml, trials: 2, first_seed: 2001}\n"
-      << "  - {name: noisy, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
+      << "  - {name: exact, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 2, first_seed: 2001}\n"
+      << "  - {name: noisy, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
       << " oracle_noise: {translation_mm: 12, rotation_deg: 10}}\n"
-      << "  - {name: still, scenario: " << src << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
+      << "  - {name: still, scenario: " << src
+      << "/config/scenarios/default.yaml, trials: 1, first_seed: 2001,"
       << " oracle_noise: {translation_only: true, rotation_deg: 10}}\n";
   const std::string bin = std::getenv("TG_BIN");
   std::string out;
@@ -397,7 +418,8 @@ TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
     ++steps;
     for (const auto& m : r["members"])
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) CHECK(m["R"][i][j].get<double>() == doctest::Approx(i == j ? 1.0 : 0.0));
+        for (int j = 0; j < 3; ++j)
+          CHECK(m["R"][i][j].get<double>() == doctest::Approx(i == j ? 1.0 : 0.0));
   }
   CHECK(steps > 0);
   CHECK(exact["kind"] == "oracle");
@@ -546,10 +568,11 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
 }
 
 TEST_CASE(
-    "every shipped suite loads, and the replica's and the pre-registered detection suite's seeds "
-    "are used by no other suite") {
+    "every shipped suite loads, and the replica's seeds and the pre-registered detection suite's "
+    "test seeds are used by no other suite") {
   const fs::path dir = fs::path(TG_SOURCE_DIR) / "config/suites";
-  std::map<std::string, std::set<long>> seeds;  // suite file -> its trial seeds
+  std::map<std::string, std::set<long>> seeds;     // suite file -> its trial seeds
+  std::map<std::string, std::set<long>> held_out;  // ... those of its held-out groups
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() != ".yaml") continue;
     CAPTURE(e.path().string());
@@ -557,17 +580,58 @@ TEST_CASE(
     REQUIRE_NOTHROW(s = tissueguard::run::load_suite(e.path().string()));
     CHECK_FALSE(s.groups.empty());
     for (const auto& g : s.groups)
-      for (long k = 0; k < g.trials; ++k)
+      for (long k = 0; k < g.trials; ++k) {
         seeds[e.path().filename().string()].insert(g.first_seed + k);
+        if (!g.calibration) held_out[e.path().filename().string()].insert(g.first_seed + k);
+      }
   }
   REQUIRE(seeds.count("replica.yaml") == 1);
   REQUIRE(seeds.count("paper.yaml") == 1);
   REQUIRE(seeds.count("detection.yaml") == 1);
-  for (const char* fresh : {"replica.yaml", "detection.yaml"})
+  // The detection suite's calibration worlds may be studied elsewhere (the noise floor); its
+  // test worlds are applied once and seen nowhere else.
+  const std::map<std::string, std::set<long>> fresh = {
+      {"replica.yaml", seeds["replica.yaml"]}, {"detection.yaml", held_out["detection.yaml"]}};
+  for (const auto& [name, own] : fresh)
     for (const auto& [file, used] : seeds) {
-      if (file == fresh) continue;
+      if (file == name) continue;
       CAPTURE(file);
-      CAPTURE(fresh);
-      for (long seed : seeds[fresh]) CHECK(used.count(seed) == 0);
+      CAPTURE(name);
+      for (long seed : own) CHECK(used.count(seed) == 0);
     }
+}
+
+TEST_CASE(
+    "the detector's noise floor compares the spread within one world with the difference between "
+    "outcomes, and is null without repeats") {
+  using tissueguard::run::TrialResult;
+  auto draw = [](const std::string& group, long seed, int d, bool ok, double u1) {
+    TrialResult r;
+    r.group = group;
+    r.seed = seed;
+    r.kind = d == 0 ? "ensemble" : "repeat";
+    r.noise_draw = d;
+    r.alone_success = ok;
+    r.alone_distance_mm = ok ? 0.8 : 5.0;
+    r.var0_position_mm2 = 10.0;
+    r.u1_position_mm2 = u1;
+    r.var0_rotation_rad = 0.01;
+    r.u1_rotation_rad = 0.0;
+    return r;
+  };
+  std::vector<TrialResult> rs = {draw("g", 1, 0, true, 1.0), draw("g", 2, 0, false, 11.0)};
+  CHECK(tissueguard::run::detector_noise_json(rs).is_null());
+  rs.push_back(draw("g", 1, 1, true, 3.0));
+  rs.push_back(draw("g", 2, 1, true, 13.0));  // this draw of the failed world succeeds
+  const json d = tissueguard::run::detector_noise_json(rs);
+  CHECK(d["worlds"] == 2);
+  CHECK(d["draws"] == 4);
+  CHECK(d["outcome_disagreements"] == 1);
+  const json& u = d["metrics"]["u1_position_mm2"];
+  CHECK(u["within_world_sd"].get<double>() == doctest::Approx(std::sqrt(2.0)));
+  CHECK(u["between_outcomes"].get<double>() == doctest::Approx(10.0));  // by the first draw
+  CHECK(u["snr"].get<double>() == doctest::Approx(10.0 / std::sqrt(2.0)));
+  CHECK(u["finished_worlds"] == 1);
+  CHECK(u["failed_worlds"] == 1);
+  CHECK(d["metrics"]["var0_position_mm2"]["within_world_sd"].get<double>() == doctest::Approx(0.0));
 }

@@ -241,6 +241,21 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
     row("simulated surgeon, surface-node distance", f.value("surgeon_node_mm", json::object()));
     md << "\n";
   }
+  if (s.contains("detector_noise") && s["detector_noise"].is_object()) {
+    // The detector's own floor: the same worlds under other camera-noise and sampling draws.
+    const json& d = s["detector_noise"];
+    md << "## The detector's noise floor\n\n" << d.at("worlds").get<int>() << " worlds, "
+       << d.at("draws").get<int>() << " runs of the policy alone in all (the same world under other "
+       << "camera-noise and sampling draws); the draws of " << d.at("outcome_disagreements").get<int>()
+       << " worlds disagree on the outcome. " << d.at("rule").get<std::string>() << ".\n\n"
+       << "| score | within one world (sd) | failed − finished worlds | SNR | worlds finished / failed |\n"
+          "|---|---|---|---|---|\n";
+    for (const auto& [name, m] : d.at("metrics").items())
+      md << "| " << name << " | " << num(m.at("within_world_sd"), "%.3g") << " | "
+         << num(m.at("between_outcomes"), "%.3g") << " | " << num(m.at("snr"), "%.2f") << " | "
+         << m.at("finished_worlds").get<int>() << " / " << m.at("failed_worlds").get<int>() << " |\n";
+    md << "\n";
+  }
   if (s.contains("alone_success_by_group") && s["alone_success_by_group"].is_array()) {
     md << "## The policy alone per group (oracle and MC-dropout groups included)\n\n"
           "Success on the measure above; beside it the success rate on the surface-node distance "

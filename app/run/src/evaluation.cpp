@@ -5,7 +5,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -85,6 +87,7 @@ json to_json(const TrialResult& r) {
             {"stop_surgeon_distance_mm", opt(r.stop_surgeon_distance_mm)},
             {"stop_surgeon_node_distance_mm", opt(r.stop_surgeon_node_distance_mm)},
             {"run_dir", r.run_dir}};
+  if (r.noise_draw > 0) j["noise_draw"] = r.noise_draw;
   if (!r.phase.empty()) {
     j["phase"] = r.phase;
     j["goal_file"] = r.goal_file;
@@ -156,6 +159,7 @@ TrialResult from_json(const json& j) {
   r.stop_surgeon_distance_mm = opt_key("stop_surgeon_distance_mm");
   r.stop_surgeon_node_distance_mm = opt_key("stop_surgeon_node_distance_mm");
   r.run_dir = j.value("run_dir", "");
+  r.noise_draw = j.value("noise_draw", 0);
   if (j.contains("phase")) {  // a protocol trial (headless goals: with protocol:)
     r.phase = j.at("phase");
     if (r.phase != "calibration" && r.phase != "supervised")
@@ -327,6 +331,7 @@ Suite load_suite(const std::string& path) {
     g.field("first_seed", grp.first_seed, {0, 4294967295.0});
     g.field("calibration", grp.calibration);
     g.choice("policy", grp.policy, {"ensemble", "oracle"});
+    g.field("noise_draws", grp.noise_draws, {1, 100});
     bind_noise(g, grp);
     g.finish();
     if (grp.policy == "oracle" && grp.calibration)
@@ -679,7 +684,7 @@ json group_stats(const std::string& name, const std::vector<const TrialResult*>&
 json floor_stats(const std::vector<TrialResult>& results) {
   std::vector<double> cam, cam_s, sur, sur_s, sur_n;
   for (const auto& r : results) {
-    if (r.kind == "mc_dropout") continue;  // the same worlds as the ensemble's trials
+    if (r.kind == "mc_dropout" || r.kind == "repeat") continue;  // the same worlds again
     if (r.camera_floor_mm) cam.push_back(*r.camera_floor_mm);
     if (r.camera_floor_sampled_mm) cam_s.push_back(*r.camera_floor_sampled_mm);
     if (r.surgeon_handover_step.value_or(1) != 1) continue;  // handed over later: no floor
@@ -772,7 +777,7 @@ void write_run(const std::vector<TrialResult>& results, const RunInfo& info,
     for (const auto& g : info.groups) {
       int n = 0, ok = 0;
       for (const auto& r : results)
-        if (r.group == g)
+        if (r.group == g && r.kind != "repeat")
           ++n, ok += (std::isfinite(r.alone_distance_mm) && r.alone_distance_mm < mm) ? 1 : 0;
       if (n > 0) row[g] = static_cast<double>(ok) / n;
     }
@@ -787,11 +792,12 @@ void write_run(const std::vector<TrialResult>& results, const RunInfo& info,
   for (const auto& g : info.groups) {
     std::vector<const TrialResult*> sel;
     for (const auto& r : results)
-      if (r.group == g) sel.push_back(&r);
+      if (r.group == g && r.kind != "repeat") sel.push_back(&r);
     if (!sel.empty()) by_group.push_back(group_stats(g, sel, info.success_chamfer_mm));
   }
   summary["alone_success_by_group"] = by_group;
   summary["floor"] = floor_stats(results);
+  summary["detector_noise"] = detector_noise_json(results);
   summary["mc_dropout_models"] = info.mc_dropout_models;
   summary["targets"] = info.targets;
   write_figures(scored_set, info.meta, out_dir, summary);
@@ -861,6 +867,91 @@ json detection_by_policy_json(const std::vector<TrialResult>& results) {
       if (r.kind == "mc_dropout" && r.mc_rate == rate) mc.push_back(r);
     out.push_back(row("mc_dropout", rate, mc));
   }
+  return out;
+}
+
+json detector_noise_json(const std::vector<TrialResult>& results) {
+  // Each world: its draws (the trial, kind ensemble, and its repeats), keyed by group + seed.
+  std::map<std::pair<std::string, long>, std::vector<const TrialResult*>> worlds;
+  bool repeats = false;
+  for (const auto& r : results) {
+    if (r.kind != "ensemble" && r.kind != "repeat") continue;
+    repeats = repeats || r.kind == "repeat";
+    worlds[{r.group, r.seed}].push_back(&r);
+  }
+  if (!repeats) return nullptr;
+  struct Metric {
+    const char* name;
+    std::function<std::optional<double>(const TrialResult&)> of;
+  };
+  const std::vector<Metric> metrics = {
+      {"var0_position_mm2", [](const TrialResult& r) { return r.var0_position_mm2; }},
+      {"var1_position_mm2",
+       [](const TrialResult& r) -> std::optional<double> {
+         if (!r.var0_position_mm2 || !r.u1_position_mm2) return std::nullopt;
+         return *r.var0_position_mm2 + *r.u1_position_mm2;
+       }},
+      {"u1_position_mm2", [](const TrialResult& r) { return r.u1_position_mm2; }},
+      {"var0_rotation_rad", [](const TrialResult& r) { return r.var0_rotation_rad; }},
+      {"u1_rotation_rad", [](const TrialResult& r) { return r.u1_rotation_rad; }},
+      {"alone_distance_mm",
+       [](const TrialResult& r) -> std::optional<double> {
+         if (!std::isfinite(r.alone_distance_mm)) return std::nullopt;
+         return r.alone_distance_mm;
+       }},
+  };
+  int used = 0, disagree = 0, draws = 0;
+  for (const auto& [key, ds] : worlds) {
+    if (ds.size() < 2) continue;
+    ++used;
+    draws += static_cast<int>(ds.size());
+    bool any_ok = false, any_fail = false;
+    for (const TrialResult* r : ds) (r->alone_success ? any_ok : any_fail) = true;
+    disagree += any_ok && any_fail ? 1 : 0;
+  }
+  json out = {{"worlds", used},
+              {"draws", draws},
+              {"outcome_disagreements", disagree},
+              {"rule",
+               "within: pooled standard deviation of a world's draws (camera noise and sampling "
+               "only); between: mean over failed worlds minus mean over finished worlds of the "
+               "per-world means (outcome of the world's first draw); snr = |between| / within"}};
+  json per = json::object();
+  for (const Metric& m : metrics) {
+    double ss = 0;
+    int dof = 0;
+    std::vector<double> ok_means, fail_means;
+    for (const auto& [key, ds] : worlds) {
+      if (ds.size() < 2) continue;
+      std::vector<double> v;
+      for (const TrialResult* r : ds)
+        if (auto x = m.of(*r); x && std::isfinite(*x)) v.push_back(*x);
+      if (v.size() < 2) continue;
+      double mean = 0;
+      for (double x : v) mean += x;
+      mean /= static_cast<double>(v.size());
+      for (double x : v) ss += (x - mean) * (x - mean);
+      dof += static_cast<int>(v.size()) - 1;
+      const TrialResult* first = ds.front();
+      for (const TrialResult* r : ds)
+        if (r->noise_draw == 0) first = r;
+      (first->alone_success ? ok_means : fail_means).push_back(mean);
+    }
+    auto avg = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return v.empty() ? NAN : s / static_cast<double>(v.size());
+    };
+    const double within = dof > 0 ? std::sqrt(ss / dof) : NAN;
+    const double between = avg(fail_means) - avg(ok_means);
+    auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    per[m.name] = {{"within_world_sd", num(within)},
+                   {"between_outcomes", num(between)},
+                   {"snr", num(std::abs(between) / within)},
+                   {"finished_worlds", ok_means.size()},
+                   {"failed_worlds", fail_means.size()}};
+  }
+  out["metrics"] = per;
   return out;
 }
 
@@ -945,10 +1036,14 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
     long seed;
     std::optional<double> mc_rate;  // MC-dropout comparison run (alone only)
     std::string mc_model;           // its model directory; empty: the ensemble's member 0
+    int draw{0};                    // > 0: a repeat of the trial under other noise (alone only)
   };
   std::vector<Job> jobs;
   for (const auto& g : suite.groups)
-    for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}});
+    for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}, 0});
+  for (const auto& g : suite.groups)
+    for (int d = 1; d < g.noise_draws; ++d)
+      for (int i = 0; i < g.trials; ++i) jobs.push_back({g, g.first_seed + i, std::nullopt, {}, d});
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     for (const auto& g : suite.groups)
       if (g.policy == "ensemble" && std::find(suite.mc_groups.begin(), suite.mc_groups.end(),
@@ -956,7 +1051,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
         for (int i = 0; i < g.trials; ++i)
           jobs.push_back(
               {g, g.first_seed + i, suite.mc_dropout_rates[k],
-               suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k]});
+               suite.mc_dropout_models.empty() ? std::string() : suite.mc_dropout_models[k], 0});
 
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int workers = std::max(
@@ -975,7 +1070,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
       TrialResult r;
       r.group = job.mc_rate ? mc_group_name(job.group.name, *job.mc_rate) : job.group.name;
       r.scenario = job.group.scenario;
-      r.kind = job.mc_rate ? "mc_dropout" : job.group.policy;
+      r.kind = job.mc_rate ? "mc_dropout" : job.draw > 0 ? "repeat" : job.group.policy;
+      r.noise_draw = job.draw;
       if (job.mc_rate) {
         r.mc_rate = job.mc_rate;
         r.mc_of_group = job.group.name;
@@ -985,7 +1081,8 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
       const std::string tag =
           (job.mc_rate ? "mc" + std::to_string(static_cast<int>(*job.mc_rate * 100 + 0.5)) + "_"
                        : std::string()) +
-          job.group.name + "_" + std::to_string(job.seed);
+          job.group.name + "_" + std::to_string(job.seed) +
+          (job.draw > 0 ? "_draw" + std::to_string(job.draw) : std::string());
       r.run_dir = (fs::path(options.out_dir) / "trials" / tag).string();
       try {
         config::AppConfig cfg = base;
@@ -997,6 +1094,11 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
           cfg.policy.oracle_noise_rotation_deg = job.group.oracle_noise_rotation_deg;
           cfg.policy.oracle_translation_only = job.group.oracle_translation_only;
           cfg.policy.seed = job.seed;  // the noise of each trial its own
+        }
+        if (job.draw > 0) {
+          // The same world (trial seed), another camera-noise and sampling draw.
+          cfg.sim.seed = (cfg.sim.seed + 1000003L * job.draw) % 4294967296L;
+          cfg.policy.seed = (cfg.policy.seed + 7919L * job.draw) % 4294967296L;
         }
         if (job.mc_rate) {
           cfg.policy.kind = "mc_dropout";

@@ -26,6 +26,10 @@ struct SuiteGroup {
   double oracle_noise_translation_mm{0};  ///< oracle: per-axis action noise sigma [mm]
   double oracle_noise_rotation_deg{0};    ///< oracle: per-axis rotation noise sigma [deg]
   bool oracle_translation_only{false};    ///< oracle: never rotate
+  /// The detector's noise floor: each trial also runs noise_draws - 1 more times alone, the
+  /// same world under other camera-noise and sampling draws (sim.seed, policy.seed), as
+  /// `repeat` rows outside the detection study (summary.json detector_noise).
+  int noise_draws{1};
 };
 
 /// What a suite's held-out results are held to (the report shows them beside the paper's
@@ -111,6 +115,8 @@ struct TrialResult {
   std::optional<double> stop_surgeon_distance_mm;
   std::optional<double> stop_surgeon_node_distance_mm;
   std::string run_dir;
+  /// kind repeat: which draw of the same world (1, 2, ...; the trial itself is draw 0).
+  int noise_draw{0};
   /// A protocol trial on captured goals (headless `goals:` with `protocol:`): calibration (the
   /// policy alone) or supervised (the meta-policy live, the surgeon answering); empty for a
   /// simulated suite's trial. Its request is the live one (see confusion_for).
@@ -188,6 +194,14 @@ nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
 /// auroc}; empty without MC-dropout runs (or runs from before mc_rate was recorded). The one
 /// writer of summary.json's `detection_by_policy`.
 nlohmann::json detection_by_policy_json(const std::vector<TrialResult>& results);
+
+/// The detector's own noise (suite groups with noise_draws > 1): for Var_p(0), Var_p(1),
+/// u_p(1), Var_R(0), u_R(1) and the final distance, the spread within one world (pooled
+/// standard deviation over its draws) against the difference between the worlds the policy
+/// alone failed and those it finished (mean of the per-world means), and their ratio (the
+/// signal-to-noise ratio); also how many worlds' draws disagree on the outcome. The one
+/// writer of summary.json's `detector_noise` (null without repeats).
+nlohmann::json detector_noise_json(const std::vector<TrialResult>& results);
 
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
