@@ -111,20 +111,23 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
   auto target = [&targets](const char* key) {
     return targets.contains(key) ? "≥ " + num(targets[key], "%.2f") : std::string("–");
   };
-  md << "\n## Held-out trials against the goals\n\nThe paper's goals, the suite's targets "
-        "(`targets:` in the suite file) and what was measured; in brackets the 95 % interval "
-        "(Wilson's for a rate, DeLong's for an AUROC).\n\n"
-        "| measure | the paper's | target | measured |\n|---|---|---|---|\n";
-  md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | ≥ 0.975 | – | "
+  md << "\n## Held-out trials against the paper and the goals\n\nThe paper's own figures "
+        "(40 physical trials on chicken and bovine tissue, quoted as it gives them), the suite's "
+        "goals (`targets:` in the suite file) and what was measured; in brackets the 95 % "
+        "interval (Wilson's for a rate, DeLong's for an AUROC).\n\n"
+        "| measure | the paper's | goal | measured |\n|---|---|---|---|\n";
+  md << "| system success, 1 − FN/N (the paper's: every request saves the trial) | 0.95 "
+        "(positional or rotational thresholds; 0.975 with both) | – | "
      << num_ci(conf["system_success"], conf.value("system_success_ci95", json())) << " |\n";
   md << "| system success, measured (the simulated surgeon's own outcome on requests) | – | "
      << target("system_success") << " | "
      << num_ci(s.value("measured_system_success", json()),
                s.value("measured_system_success_ci95", json()))
      << " |\n";
-  md << "| autonomy, TN / (TN + FP) | ≥ 0.85 | " << target("autonomy") << " | "
+  md << "| autonomy, TN / (TN + FP) | 0.789 positional (rotational 0.579, both 0.526) | "
+     << target("autonomy") << " | "
      << num_ci(conf["autonomy"], conf.value("autonomy_ci95", json())) << " |\n";
-  md << "| policy alone (baseline success) | – | – | "
+  md << "| policy alone (baseline success) | 0.475 (it failed in 52.5 % of the 40 trials) | – | "
      << num_ci(conf["baseline_success"], conf.value("baseline_success_ci95", json())) << " |\n";
   if (targets.contains("alone_group") && s.contains("alone_success_by_group"))
     for (const auto& g : s["alone_success_by_group"])
@@ -137,7 +140,9 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
            << g.value("converged_before_step_limit", 0) << " stopped by the rule) |\n";
   for (const char* comp : {"position", "rotation"})
     if (auroc.contains(comp))
-      md << "| AUROC of u(1), " << comp << " (raw Var(0) beside it) | ≥ 0.85 and above raw | "
+      md << "| AUROC of u(1), " << comp
+         << " (raw Var(0) beside it) | not reported (KL of the slopes 3.107 / 4.078 against "
+            "0.357 / 0.507 for the raw variances, position / rotation) | "
          << (std::string(comp) == "position" ? target("auroc_u1") + " and above raw"
                                              : std::string("–"))
          << " | "
