@@ -76,15 +76,6 @@ SetupReaction setup_reaction(SetupAction a, const loop::SetupSnapshot& s, double
 
 namespace {
 
-void line(int y, const std::string& text, attr_t attrs = A_NORMAL) {
-  if (y >= LINES) return;
-  move(y, 0);
-  clrtoeol();
-  attron(attrs);
-  addnstr(text.c_str(), COLS);
-  attroff(attrs);
-}
-
 std::string pose_text(const Pose& p) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "x %+7.1f  y %+7.1f  z %+7.1f mm", p.position_m.x() * 1000,
@@ -132,34 +123,34 @@ SetupResult run_setup_screen(loop::GoalCapture& cap, double tolerance_m, const s
       }
     }
     erase();
-    line(0, title + "  SETUP: goal capture", A_BOLD | A_REVERSE);
-    line(2,
+    put_line(0, title + "  SETUP: goal capture", A_BOLD | A_REVERSE);
+    put_line(2,
          std::string("phase       ") + to_string(s.phase) +
              (s.teleop_following ? "  (console FOLLOWING)" : ""),
          A_BOLD);
-    line(3, "start pose  " + pose_text(s.start));
-    line(4, "tool now    " + pose_text(s.measured));
+    put_line(3, "start pose  " + pose_text(s.start));
+    put_line(4, "tool now    " + pose_text(s.measured));
     char buf[160];
     std::snprintf(buf, sizeof buf, "from start  %.1f mm (back within %.1f mm)",
                   s.distance_to_start_m * 1000, tolerance_m * 1000);
-    line(5, buf);
+    put_line(5, buf);
     if (s.frame_age_s < 0) {
-      line(6, "view        no camera frame yet", A_BOLD);
+      put_line(6, "view        no camera frame yet", A_BOLD);
     } else if (!s.view_problem.empty()) {
-      line(6, "view        cannot be captured: " + s.view_problem, A_BOLD);
+      put_line(6, "view        cannot be captured: " + s.view_problem, A_BOLD);
     } else {
       std::snprintf(buf, sizeof buf, "view        %d points after pre-processing, frame %.2f s old",
                     s.view_points, s.frame_age_s);
-      line(6, buf);
+      put_line(6, buf);
     }
-    line(8, "captured goals:", A_UNDERLINE);
+    put_line(8, "captured goals:", A_UNDERLINE);
     int y = 9;
-    if (s.captured.empty()) line(y++, "  none yet");
+    if (s.captured.empty()) put_line(y++, "  none yet");
     const std::size_t first = s.captured.size() > 6 ? s.captured.size() - 6 : 0;
-    for (std::size_t i = first; i < s.captured.size(); ++i) line(y++, "  " + s.captured[i]);
-    line(y + 1, s.message, s.message_is_warning ? A_BOLD : A_NORMAL);
-    if (!local.empty()) line(y + 2, local, A_BOLD);
-    line(LINES - 1, setup_key_line(COLS), A_REVERSE);
+    for (std::size_t i = first; i < s.captured.size(); ++i) put_line(y++, "  " + s.captured[i]);
+    put_line(y + 1, s.message, s.message_is_warning ? A_BOLD : A_NORMAL);
+    if (!local.empty()) put_line(y + 2, local, A_BOLD);
+    put_line(LINES - 1, setup_key_line(COLS), A_REVERSE);
     refresh();
   }
 }

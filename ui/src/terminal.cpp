@@ -120,4 +120,13 @@ Terminal::~Terminal() {
 
 int Terminal::quit_signal() { return static_cast<int>(g_quit_signal); }
 
+void put_line(int y, const std::string& text, unsigned attrs) {
+  if (y >= LINES) return;
+  move(y, 0);
+  clrtoeol();
+  attron(static_cast<int>(attrs));
+  addnstr(text.c_str(), COLS);
+  attroff(static_cast<int>(attrs));
+}
+
 }  // namespace tissueguard::ui

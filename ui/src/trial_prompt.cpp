@@ -38,17 +38,6 @@ std::string prompt_key_line(PromptQuestion question, int width) {
   return line;
 }
 
-namespace {
-void put_line(int y, const std::string& text, int attrs = A_NORMAL) {
-  if (y >= LINES) return;
-  move(y, 0);
-  clrtoeol();
-  attron(attrs);
-  addnstr(text.c_str(), COLS);
-  attroff(attrs);
-}
-}  // namespace
-
 PromptResult run_trial_prompt(const TrialPrompt& prompt) {
   Terminal term;
   timeout(100);

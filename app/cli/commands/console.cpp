@@ -19,8 +19,8 @@
 #include "tissueguard/loop/session.h"
 #include "tissueguard/run/open_session.h"
 #include "tissueguard/run/protocol.h"
-#include "tissueguard/ui/trial_prompt.h"
 #include "tissueguard/ui/setup_screen.h"
+#include "tissueguard/ui/trial_prompt.h"
 
 namespace tissueguard::cli {
 namespace {
@@ -28,9 +28,13 @@ namespace {
 // One episode on the console's screen: the session runs while the surgeon watches; the
 // console ends it with q. An episode left before its end (q while it runs, a signal) is no
 // trial: the session holds the arm and records why.
-run::HeadlessResult console_episode(const config::AppConfig& cfg, loop::Backend backend,
-                                    const loop::SessionOptions& so,
-                                    const ui::ConsoleOptions& opt) {
+struct ConsoleEpisode {
+  run::HeadlessResult result;
+  int status{0};  ///< run_console's: 0 after a quit, 128 + signal
+};
+ConsoleEpisode console_episode(const config::AppConfig& cfg, loop::Backend backend,
+                               const loop::SessionOptions& so, const ui::ConsoleOptions& opt,
+                               bool trial_of_a_list) {
   auto opened = run::open_session(cfg, std::move(backend), so);
   loop::Session& session = *opened;
   session.set_screen_hold(true);  // until the console has drawn the state once
@@ -39,13 +43,13 @@ run::HeadlessResult console_episode(const config::AppConfig& cfg, loop::Backend 
   const int rc = ui::run_console(port, opt);
   session.stop();
   run::HeadlessResult r;
-  if (!session.finished()) {
+  if (trial_of_a_list && !session.finished()) {
     r.interrupted_by = rc > 128 ? rc - 128 : SIGINT;
     session.interrupt(rc > 128 ? "signal " + std::to_string(rc - 128) : "quit before the end");
   }
   r.summary = session.summary();
   r.record_path = session.record_path();
-  return r;
+  return {r, rc};
 }
 
 // An answer to the prompt from the backend: the ready topic or the acknowledge pedal for
@@ -76,7 +80,9 @@ int run_trial_list(const config::AppConfig& cfg, loop::Backend& backend,
   run::ProtocolHooks hooks;
   hooks.episode = [&](const config::AppConfig& c, loop::Backend trial,
                       const loop::SessionOptions& tso) {
-    return console_episode(c, std::move(trial), tso, opt);
+    const ConsoleEpisode e = console_episode(c, std::move(trial), tso, opt, true);
+    if (e.status > 128) signal = e.status - 128;
+    return e.result;
   };
   hooks.ready = [&](const std::string& goal, int k, int n) {
     backend_answer(backend, ui::PromptQuestion::kReady);  // only an answer after the question
@@ -110,7 +116,7 @@ int run_trial_list(const config::AppConfig& cfg, loop::Backend& backend,
     if (!r.answer || *r.answer == ui::PromptAnswer::kStop) {
       // No answer is no label: the list ends and this trial gets no row.
       throw Error("the trial list was stopped at the verdict on " + goal +
-                       " (the trial is not kept; run the list again to repeat it)");
+                  " (the trial is not kept; run the list again to repeat it)");
     }
     return *r.answer == ui::PromptAnswer::kYes;
   };
@@ -244,14 +250,9 @@ int run(Args& args) {
     if (!setup.start) return setup.signal ? 128 + setup.signal : 0;
     loop::apply_goal_file(backend, setup.goal_file, so.backend.grasps_m);
   }
-  auto opened = run::open_session(cfg, std::move(backend), so);
-  loop::Session& session = *opened;
-  session.set_screen_hold(true);  // until the console has drawn the state once
-  session.start();
-  ui::SessionPort<loop::Session> port(session);
-  const int rc = ui::run_console(port, opt);
-  session.stop();
-  std::cout << "episode record: " << session.record_path() << "\n";
+  const ConsoleEpisode e = console_episode(cfg, std::move(backend), so, opt, false);
+  const int rc = e.status;
+  std::cout << "episode record: " << e.result.record_path << "\n";
   if (rc > 128) std::cerr << "tissueguard console: stopped by signal " << (rc - 128) << "\n";
   return rc;
 }

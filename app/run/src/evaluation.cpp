@@ -35,13 +35,6 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 namespace {
-std::string beside(const std::string& file, const std::string& path) {
-  if (path.empty() || fs::path(path).is_absolute()) return path;
-  fs::path b = fs::path(file).parent_path() / path;
-  if (fs::exists(b)) return b.string();
-  return resolve_path(path);
-}
-
 json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 std::optional<double> opt_from(const json& j) {
   if (j.is_null()) return std::nullopt;
@@ -306,7 +299,7 @@ Suite load_suite(const std::string& path) {
                                     std::to_string(suite.mc_dropout_rates.size()) + "), has " +
                                     std::to_string(suite.mc_dropout_models.size()));
   for (auto& m : suite.mc_dropout_models) {
-    m = beside(path, m);
+    m = resolve_beside(path, m);
     if (!fs::exists(fs::path(m) / "manifest.yaml"))
       s.fail("mc_dropout_models", m + ": no model directory (manifest.yaml) here");
   }
@@ -336,7 +329,7 @@ Suite load_suite(const std::string& path) {
     g.finish();
     if (grp.policy == "oracle" && grp.calibration)
       g.fail("calibration", "an oracle group cannot calibrate the meta-policy (it has no spread)");
-    grp.scenario = beside(path, grp.scenario);
+    grp.scenario = resolve_beside(path, grp.scenario);
     if (!fs::exists(grp.scenario)) g.fail("scenario", "file not found: " + grp.scenario);
     suite.groups.push_back(grp);
   }
@@ -357,8 +350,8 @@ Suite load_suite(const std::string& path) {
       t.fail("alone_success", "alone_group and alone_success go together");
   }
   s.finish();
-  if (!suite.config.empty()) suite.config = beside(path, suite.config);
-  if (!suite.thresholds.empty()) suite.thresholds = beside(path, suite.thresholds);
+  if (!suite.config.empty()) suite.config = resolve_beside(path, suite.config);
+  if (!suite.thresholds.empty()) suite.thresholds = resolve_beside(path, suite.thresholds);
   return suite;
 }
 

@@ -218,13 +218,6 @@ namespace {
 volatile std::sig_atomic_t g_interrupt = 0;
 void on_interrupt(int sig) { g_interrupt = sig; }
 
-std::string relative_to(const std::string& base_file, const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty() || fs::path(path).is_absolute()) return path;
-  fs::path beside = fs::path(base_file).parent_path() / path;
-  if (fs::exists(beside)) return beside.string();
-  return resolve_path(path);
-}
 // The setup state, scripted: begin, let the surgeon drive, capture, return, reload the
 // written file as the episode's goal. Returns the file.
 std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg, Backend& be,
@@ -272,9 +265,9 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
 
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir) {
   const std::string config_path = script.config.empty() ? config::default_config_path()
-                                                        : relative_to(script.file, script.config);
+                                                        : resolve_beside(script.file, script.config);
   config::AppConfig cfg = config::load_app_config(config_path);
-  if (!script.scenario.empty()) cfg.scenario = relative_to(script.file, script.scenario);
+  if (!script.scenario.empty()) cfg.scenario = resolve_beside(script.file, script.scenario);
   g_interrupt = 0;
   auto old_int = std::signal(SIGINT, on_interrupt);
   auto old_term = std::signal(SIGTERM, on_interrupt);
@@ -304,7 +297,7 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
                             const volatile std::sig_atomic_t* interrupt) {
   cfg.backend = script.backend;
   if (!script.thresholds.empty()) {
-    cfg.servo.thresholds_file = relative_to(script.file, script.thresholds);
+    cfg.servo.thresholds_file = resolve_beside(script.file, script.thresholds);
     config::apply_thresholds_file(cfg.servo.thresholds_file, cfg.servo.meta);
   }
   if (!script.mode.empty()) cfg.servo.meta.mode = threshold_mode_from_string(script.mode);
@@ -322,8 +315,8 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
   so.run_dir = out_dir;
   so.scenario_name = cfg.scenario;
   so.backend.trial_seed = static_cast<std::uint64_t>(script.trial_seed);
-  so.backend.replay_file = script.replay.empty() ? "" : relative_to(script.file, script.replay);
-  so.backend.goal_file = script.goal.empty() ? "" : relative_to(script.file, script.goal);
+  so.backend.replay_file = script.replay.empty() ? "" : resolve_beside(script.file, script.replay);
+  so.backend.goal_file = script.goal.empty() ? "" : resolve_beside(script.file, script.goal);
   so.backend.grasps_m = script.grasps_m;
   so.backend.capture_goal = script.capture.has_value() || !script.goals.empty();
   so.keyboard_teleop = false;  // the simulated surgeon drives in TELEOP

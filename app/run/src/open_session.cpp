@@ -24,6 +24,14 @@ std::string resolve_path(const std::string& path) {
   return path;
 }
 
+std::string resolve_beside(const std::string& file, const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || fs::path(path).is_absolute()) return path;
+  fs::path beside = fs::path(file).parent_path() / path;
+  if (fs::exists(beside)) return beside.string();
+  return resolve_path(path);
+}
+
 std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
                                                const Backend* backend) {
   if (config.policy.kind == "oracle") {

@@ -21,14 +21,6 @@ using namespace loop;
 
 namespace {
 
-std::string beside_source(const std::string& source, const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty() || fs::path(path).is_absolute()) return path;
-  fs::path beside = fs::path(source).parent_path() / path;
-  if (fs::exists(beside)) return beside.string();
-  return resolve_path(path);
-}
-
 // A fresh folder for one trial's runs: a folder left by an interrupted attempt is kept as it
 // is (its record says what happened) and the new attempt goes beside it.
 std::string fresh_trial_dir(const std::string& out_dir, const std::string& name) {
@@ -62,7 +54,7 @@ std::vector<std::string> trial_goal_files(const std::string& source,
   namespace fs = std::filesystem;
   std::vector<std::string> files;
   for (const auto& entry : entries) {
-    const std::string p = beside_source(source, entry);
+    const std::string p = resolve_beside(source, entry);
     if (fs::is_directory(p)) {
       std::vector<std::string> found;
       for (const auto& f : fs::directory_iterator(p)) {

@@ -36,4 +36,8 @@ std::unique_ptr<loop::Session> open_session(const config::AppConfig& config,
 /// and does not exist relative to the working directory.
 std::string resolve_path(const std::string& path);
 
+/// A path named in `file` (a script, a suite, a trial list): absolute as it is, else beside
+/// `file` when it exists there, else resolve_path().
+std::string resolve_beside(const std::string& file, const std::string& path);
+
 }  // namespace tissueguard::run
