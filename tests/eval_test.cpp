@@ -636,3 +636,23 @@ TEST_CASE(
   CHECK(u["failed_worlds"] == 1);
   CHECK(d["metrics"]["var0_position_mm2"]["within_world_sd"].get<double>() == doctest::Approx(0.0));
 }
+
+TEST_CASE("the AUROC table carries trivial baselines beside the detectors") {
+  using tissueguard::run::TrialResult;
+  std::vector<TrialResult> rs;
+  for (int k = 0; k < 6; ++k) {
+    TrialResult r;
+    r.kind = "ensemble";
+    r.alone_success = k < 3;
+    r.alone_steps = k < 3 ? 5 : 20;  // the failures ran to the step limit
+    r.var0_position_mm2 = 10.0 + k;
+    r.u1_position_mm2 = -1.0;
+    r.var0_rotation_rad = 0.01;
+    r.u1_rotation_rad = 0.0;
+    rs.push_back(r);
+  }
+  const json a = tissueguard::run::auroc_json(rs);
+  CHECK(a["baselines"]["steps_taken"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["baselines"]["raw_var1_position"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["baselines"]["random"] == 0.5);
+}

@@ -162,6 +162,14 @@ int write_report(const std::string& run_dir, const std::string& docs_dir) {
           "check's score) | – | – | "
        << num_ci(auroc["position"]["progress1"], auroc["position"].value("progress1_ci95", json()))
        << " |\n";
+  if (auroc.contains("baselines")) {
+    const json& b = auroc["baselines"];
+    md << "| AUROC of trivial scores: steps taken (known only at the end) / raw Var_p(1) / random | "
+          "– | – | "
+       << num_ci(b.value("steps_taken", json()), b.value("steps_taken_ci95", json())) << " / "
+       << num_ci(b.value("raw_var1_position", json()), b.value("raw_var1_position_ci95", json()))
+       << " / 0.5 |\n";
+  }
   if (auroc.contains("trials")) {
     // Older summaries mixed the calibration trials into these AUROCs and carry no count.
     md << "\nThe AUROCs are of the " << auroc.value("trials", 0)

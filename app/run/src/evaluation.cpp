@@ -344,7 +344,8 @@ Suite load_suite(const std::string& path) {
     t.finish();
     const auto& g = suite.groups;
     if (!suite.targets.alone_group.empty() &&
-        std::none_of(g.begin(), g.end(), [&](const SuiteGroup& x) { return x.name == suite.targets.alone_group; }))
+        std::none_of(g.begin(), g.end(),
+                     [&](const SuiteGroup& x) { return x.name == suite.targets.alone_group; }))
       t.fail("alone_group", "no group named " + suite.targets.alone_group);
     if (suite.targets.alone_group.empty() != (suite.targets.alone_success < 0))
       t.fail("alone_success", "alone_group and alone_success go together");
@@ -483,6 +484,8 @@ std::vector<ScoredTrial> scored_progress(const std::vector<TrialResult>& rs) {
   return out;
 }
 
+}  // namespace
+
 // The AUROCs of the detection scores (failure = the policy alone failed) over one set of
 // trials: u(1) and raw Var(0) per component, and Var_p at the stop (the completion check's).
 json auroc_json(const std::vector<TrialResult>& rs) {
@@ -503,9 +506,25 @@ json auroc_json(const std::vector<TrialResult>& rs) {
   const auto progress = scored_progress(rs);
   a["position"]["progress1"] = finite(roc_auc(progress));
   a["position"]["progress1_ci95"] = interval_json(roc_auc_interval(progress));
+  // Trivial scores beside the detectors: an uncertainty score is useful only where it beats
+  // them. Steps taken is known only at the end; the raw variance after the first step is
+  // what u(1) is made of; random ranks at 0.5 by construction.
+  std::vector<ScoredTrial> steps, var1;
+  for (const auto& r : rs) {
+    steps.push_back({static_cast<double>(r.alone_steps), !r.alone_success});
+    if (r.var0_position_mm2 && r.u1_position_mm2)
+      var1.push_back({*r.var0_position_mm2 + *r.u1_position_mm2, !r.alone_success});
+  }
+  a["baselines"] = {{"steps_taken", finite(roc_auc(steps))},
+                    {"steps_taken_ci95", interval_json(roc_auc_interval(steps))},
+                    {"raw_var1_position", finite(roc_auc(var1))},
+                    {"raw_var1_position_ci95", interval_json(roc_auc_interval(var1))},
+                    {"random", 0.5}};
   a["trials"] = rs.size();
   return a;
 }
+
+namespace {
 
 // The figures and KL divergences of the trials `rs` (the held-out ones where there are).
 void write_figures(const std::vector<TrialResult>& rs, const MetaPolicyConfig& meta,
@@ -612,7 +631,6 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
   }
   return md.str();
 }
-
 
 // The success test before the full-resolution measure: 256-point samples against 4 mm.
 constexpr double kOldSampledThresholdMm = 4.0;

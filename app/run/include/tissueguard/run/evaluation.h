@@ -203,6 +203,12 @@ nlohmann::json detection_by_policy_json(const std::vector<TrialResult>& results)
 /// writer of summary.json's `detector_noise` (null without repeats).
 nlohmann::json detector_noise_json(const std::vector<TrialResult>& results);
 
+/// The AUROCs of the detection scores over `results` (failure = the policy alone failed), each
+/// with its DeLong interval: u(1) and raw Var(0) per component, Var_p at the stop, the first
+/// step's progress, and trivial baselines (steps taken, raw Var_p(1), random). The one writer
+/// of summary.json's `auroc`.
+nlohmann::json auroc_json(const std::vector<TrialResult>& results);
+
 /// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
 Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
 
