@@ -3,9 +3,11 @@
 // teleoperation, the calibration phase, `calibrate`, the supervised phase with the simulated
 // surgeon answering by pedal, `eval --report`, and a cross-check with the sim backend on the
 // same worlds. Every step runs the real binary as a lab would, each in its own process.
+#include "tissueguard/run/protocol.h"
+
 #include <crtk_msgs/StringStamped.h>
-#include <doctest/doctest.h>
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <doctest/doctest.h>
 #include <ros/ros.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int64.h>
@@ -215,4 +217,27 @@ TEST_CASE(
     CHECK(std::abs(r.alone_distance_mm - s.alone_distance_mm) <= 2.0 * floor_mm + 0.3);
   }
   ros::shutdown();
+}
+
+TEST_CASE("ready and verdicts count only from the inputs their mode names") {
+  using K = tissueguard::hw::ConsoleInput::Kind;
+  using tissueguard::run::says_ready;
+  using tissueguard::run::verdict_of;
+  const tissueguard::hw::ConsoleInput topic{K::kTissueReady, true, 0},
+      press{K::kAcknowledgePedal, true, 0}, release{K::kAcknowledgePedal, false, 0},
+      back{K::kHandBackPedal, true, 0}, no{K::kVerdict, false, 0};
+  CHECK(says_ready(topic, "topic"));
+  CHECK_FALSE(says_ready(press, "topic"));
+  CHECK(says_ready(press, "pedal"));
+  CHECK_FALSE(says_ready(release, "pedal"));
+  CHECK_FALSE(says_ready(topic, "pedal"));
+  CHECK(says_ready(topic, "any"));
+  CHECK(says_ready(press, "any"));
+  CHECK(verdict_of(no, "topic") == false);
+  CHECK_FALSE(verdict_of(press, "topic").has_value());
+  CHECK(verdict_of(press, "pedal") == true);
+  CHECK(verdict_of(back, "pedal") == false);
+  CHECK_FALSE(verdict_of(release, "pedal").has_value());
+  CHECK_FALSE(verdict_of(no, "pedal").has_value());
+  CHECK(verdict_of(no, "any") == false);
 }

@@ -56,16 +56,12 @@ ConsoleEpisode console_episode(const config::AppConfig& cfg, loop::Backend backe
 // "ready"; the verdict topic, or the acknowledge (yes) and hand-back (no) pedals.
 std::optional<ui::PromptAnswer> backend_answer(loop::Backend& be, ui::PromptQuestion q) {
   if (!be.console_inputs) return std::nullopt;
-  using K = hw::ConsoleInput::Kind;
   for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
-    if (q == ui::PromptQuestion::kReady &&
-        (c.kind == K::kTissueReady || (c.kind == K::kAcknowledgePedal && c.value)))
+    if (q == ui::PromptQuestion::kReady && run::says_ready(c, "any"))
       return ui::PromptAnswer::kReady;
-    if (q == ui::PromptQuestion::kVerdict) {
-      if (c.kind == K::kVerdict) return c.value ? ui::PromptAnswer::kYes : ui::PromptAnswer::kNo;
-      if (c.kind == K::kAcknowledgePedal && c.value) return ui::PromptAnswer::kYes;
-      if (c.kind == K::kHandBackPedal && c.value) return ui::PromptAnswer::kNo;
-    }
+    if (q == ui::PromptQuestion::kVerdict)
+      if (auto v = run::verdict_of(c, "any"))
+        return *v ? ui::PromptAnswer::kYes : ui::PromptAnswer::kNo;
   }
   return std::nullopt;
 }
@@ -195,6 +191,7 @@ int run(Args& args) {
       at = rest.find(',');
       if (at != 0) list.goal_files.push_back(rest.substr(0, at));
     }
+    if (list.goal_files.empty()) throw UsageError("--goals: no goal named");
     list.step.phase = args.get_or("phase", "supervised");
     if (list.step.phase != "calibration" && list.step.phase != "supervised")
       throw UsageError("--phase: '" + list.step.phase + "' is not calibration or supervised");

@@ -43,6 +43,24 @@ bool is_protocol_run_dir(const std::string& out_dir) {
   return s.is_object() && s.contains("protocol");
 }
 
+bool says_ready(const hw::ConsoleInput& c, const std::string& mode) {
+  using K = hw::ConsoleInput::Kind;
+  const bool topic = c.kind == K::kTissueReady;
+  const bool pedal = c.kind == K::kAcknowledgePedal && c.value;
+  return (mode == "topic" && topic) || (mode == "pedal" && pedal) ||
+         (mode == "any" && (topic || pedal));
+}
+
+std::optional<bool> verdict_of(const hw::ConsoleInput& c, const std::string& mode) {
+  using K = hw::ConsoleInput::Kind;
+  if ((mode == "topic" || mode == "any") && c.kind == K::kVerdict) return c.value;
+  if ((mode == "pedal" || mode == "any") && c.value) {
+    if (c.kind == K::kAcknowledgePedal) return true;
+    if (c.kind == K::kHandBackPedal) return false;
+  }
+  return std::nullopt;
+}
+
 std::string ready_mode(const ProtocolStep& step, const Backend& backend) {
   if (!step.ready.empty()) return step.ready;
   return backend.kind == "dvrk" ? "topic" : "none";
@@ -96,19 +114,13 @@ void wait_for_ready(const ProtocolStep& p, const std::string& mode, Backend& be,
     if (interrupt && *interrupt) return;
     if (mode == "after_s" && waited() >= p.ready_after_s) return;
     if (be.console_inputs)
-      for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
-        using K = hw::ConsoleInput::Kind;
-        if (mode == "topic" && c.kind == K::kTissueReady) return;
-        if (mode == "pedal" && c.kind == K::kAcknowledgePedal && c.value) return;
-      }
+      for (const hw::ConsoleInput& c : be.console_inputs->drain())
+        if (says_ready(c, mode)) return;
     if (waited() >= p.ready_timeout_s)
       throw HardwareError("protocol: no 'tissue reset, ready' (" + mode + ") for trial " +
                           std::to_string(trial) + " within " + std::to_string(p.ready_timeout_s) +
                           " s (protocol.ready_timeout_s); the arm was held at the start pose");
-    if (be.fast && be.advance)
-      be.advance(0.05);
-    else
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the arm held
   }
 }
 
@@ -128,12 +140,8 @@ std::optional<bool> ask_verdict(const ProtocolStep& p, Backend& be, const std::s
   const auto t0 = std::chrono::steady_clock::now();
   for (;;) {
     if (interrupt && *interrupt) return std::nullopt;
-    for (const hw::ConsoleInput& c : be.console_inputs->drain()) {
-      using K = hw::ConsoleInput::Kind;
-      if (p.verdict == "topic" && c.kind == K::kVerdict) return c.value;
-      if (p.verdict == "pedal" && c.value && c.kind == K::kAcknowledgePedal) return true;
-      if (p.verdict == "pedal" && c.value && c.kind == K::kHandBackPedal) return false;
-    }
+    for (const hw::ConsoleInput& c : be.console_inputs->drain())
+      if (auto v = verdict_of(c, p.verdict)) return v;
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >=
         p.verdict_timeout_s)
       throw HardwareError("protocol: no verdict (" + p.verdict + ") on " + goal + " within " +
@@ -253,8 +261,10 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
   auto label = [&](TrialResult& r, std::optional<bool> verdict) {
     r.camera_success = r.alone_success;
     r.operator_success = verdict;
-    if (p.label == "operator" && verdict) r.alone_success = *verdict;
-    r.label = p.label;
+    // The row names what decided: the operator only where the operator answered.
+    const bool by_operator = p.label == "operator" && verdict.has_value();
+    if (by_operator) r.alone_success = *verdict;
+    r.label = by_operator ? "operator" : "camera";
   };
   config::AppConfig alone_cfg = cfg;
   alone_cfg.servo.meta.requests = RequestRule::kNever;  // checks and records, never requests

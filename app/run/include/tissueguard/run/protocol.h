@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "tissueguard/core/console_inputs.h"
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/session.h"
 #include "tissueguard/run/headless.h"
@@ -66,6 +67,13 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
                             loop::Backend& backend, const loop::SessionOptions& options,
                             const std::string& out_dir, const ProtocolHooks& hooks,
                             const volatile std::sig_atomic_t* interrupt = nullptr);
+
+/// Whether a console input says "tissue reset, ready" under `mode`: topic (the ready topic),
+/// pedal (a press of the acknowledge pedal), any (either: the console, which also has keys).
+bool says_ready(const hw::ConsoleInput& input, const std::string& mode);
+/// The operator's verdict a console input gives under `mode`, if any: topic (the verdict
+/// topic), pedal (acknowledge pressed: yes, hand-back pressed: no), any (either).
+std::optional<bool> verdict_of(const hw::ConsoleInput& input, const std::string& mode);
 
 /// The lab's "tissue reset, ready" through the backend: asks on the supervision topics
 /// (trial_reset) and waits for the ready topic, the acknowledge pedal, or ready_after_s
