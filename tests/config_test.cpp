@@ -1,5 +1,7 @@
 #include <doctest/doctest.h>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -66,7 +68,7 @@ TEST_CASE("a YAML syntax error and a missing file are config errors") {
   auto p = write_temp("syntax", "servo:\n  max_steps: [1, 2\n");
   CHECK(error_of(p).find("YAML syntax error") != std::string::npos);
   CHECK(error_of(p).rfind(p + ":", 0) == 0);
-  CHECK(error_of("/nonexistent/tg.yaml") == "/nonexistent/tg.yaml: cannot open file");
+  CHECK(error_of("/nonexistent/tg.yaml") == "/nonexistent/tg.yaml: cannot open file: No such file or directory");
 }
 
 TEST_CASE("an integer field rejects fractions and a vector field checks its length") {
@@ -230,4 +232,61 @@ TEST_CASE("an empty file, a null document and a second document are refused") {
 
 TEST_CASE("a directory given as a YAML file is named") {
   CHECK(error_of("/tmp") == "/tmp: is a directory, not a YAML file");
+}
+
+TEST_CASE("a duplicate key made through an anchor and an alias, or a merge key, is refused") {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"servo:\n  &k max_steps: 3\n  *k : 1\n", ":3: servo.max_steps: duplicate key"},
+      {"&b backend: sim\n*b : dvrk\n", ":2: backend: duplicate key (first given at line 1)"},
+      {"base: &base {max_steps: 3}\nservo:\n  <<: *base\n  max_steps: 1\n",
+       ":3: servo.<<: merge keys ('<<') are not accepted"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto p = write_temp("alias" + std::to_string(i), cases[i].first);
+    INFO(cases[i].first);
+    const std::string e = error_of(p);
+    CHECK_MESSAGE(e.rfind(p + cases[i].second, 0) == 0, e);
+  }
+  // An alias as a value is a value like any other.
+  CHECK(error_of(write_temp("alias_ok", "servo:\n  max_steps: &n 3\n  meta_policy:\n    "
+                                        "position_threshold_mm2: *n\n")) == "");
+}
+
+TEST_CASE("a section or list with no entries is refused, not taken for all defaults") {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"servo:\n  # max_steps: 3\n", ":1: servo: the section is empty"},
+      {"servo: ~\n", ":1: servo: the section is empty"},
+      {"servo:\n  meta_policy:\n", ":2: servo.meta_policy: the section is empty"},
+      {"ros:\n  max_step_m: 0.01\nsim: null\n", ":3: sim: the section is empty"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto p = write_temp("null_section" + std::to_string(i), cases[i].first);
+    INFO(cases[i].first);
+    const std::string e = error_of(p);
+    CHECK_MESSAGE(e.rfind(p + cases[i].second, 0) == 0, e);
+  }
+  CHECK(error_of(write_temp("empty_map_ok", "servo: {}\n")) == "");
+}
+
+TEST_CASE("a configuration from a pipe is read once, and its settings are the ones used") {
+  int fd[2];
+  REQUIRE(::pipe(fd) == 0);
+  const std::string text = "servo:\n  max_steps: 1\n";
+  REQUIRE(::write(fd[1], text.data(), text.size()) == static_cast<ssize_t>(text.size()));
+  ::close(fd[1]);
+  const std::string path = "/dev/fd/" + std::to_string(fd[0]);
+  const config::AppConfig c = config::load_app_config(path);
+  ::close(fd[0]);
+  CHECK(c.servo.max_steps == 1);
+}
+
+TEST_CASE("a file larger than a configuration is refused without reading it whole") {
+  const std::string p = "/tmp/tg_config_test_huge.yaml";
+  {
+    std::ofstream out(p);
+    const std::string line = "# " + std::string(1000, 'x') + "\n";
+    for (int i = 0; i < 17 * 1024; ++i) out << line;
+  }
+  CHECK(error_of(p).find("larger than 16 MiB") != std::string::npos);
+  std::remove(p.c_str());
 }

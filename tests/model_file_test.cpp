@@ -4,7 +4,9 @@
 #include <doctest/doctest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -180,7 +182,13 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
   SUBCASE("not a model file at all") {
     const fs::path p = fresh_copy("garbage");
     write_bytes(p / "member-0.tgm", "hello, I am not a network");
-    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "bad magic"));
+    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "the manifest states"));
+    CHECK(contains(model_error([&] {
+                     ModelMetadata meta;
+                     TensorMap t;
+                     read_member_file((p / "member-0.tgm").string(), meta, t);
+                   }),
+                   "bad magic"));
   }
   SUBCASE("a member of another architecture than the manifest") {
     const fs::path p = fresh_copy("otherarch");
@@ -190,6 +198,7 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
     // Fix the CRC in the manifest so that the architecture check is what fires.
     Manifest m = read_manifest(p.string());
     m.members[0].crc32 = member_file_crc32((p / "member-0.tgm").string());
+    m.members[0].bytes = fs::file_size(p / "member-0.tgm");
     write_manifest(p.string(), m);
     const auto e = model_error([&] { load_ensemble(p.string()); });
     CHECK(contains(e, "member-0.tgm"));
@@ -220,7 +229,7 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
   SUBCASE("a manifest that is not YAML") {
     const fs::path p = fresh_copy("badyaml");
     write_bytes(p / "manifest.yaml", "format: [unclosed\n");
-    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "unreadable YAML"));
+    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "YAML syntax error"));
   }
   SUBCASE("a member file whose tensors do not match its architecture") {
     const fs::path p = fresh_copy("shapes");
@@ -245,4 +254,134 @@ TEST_CASE("every broken ensemble is a ModelError naming the file and the problem
                    }),
                    "missing tensor 'fc5.bias'"));
   }
+}
+
+namespace {
+
+// Rewrites member `i` of `dir` with `edit` applied to its tensors, and the manifest to
+// match (CRC and size), as a careful forger would: only the rules on the weights remain.
+template <typename F>
+void forge_member(const fs::path& dir, int i, F edit) {
+  const fs::path file = dir / ("member-" + std::to_string(i) + ".tgm");
+  ModelMetadata meta;
+  TensorMap t;
+  read_member_file(file.string(), meta, t);
+  edit(t);
+  write_member_file(file.string(), meta, t);
+  Manifest m = read_manifest(dir.string());
+  m.members[static_cast<std::size_t>(i)].crc32 = member_file_crc32(file.string());
+  m.members[static_cast<std::size_t>(i)].bytes = fs::file_size(file);
+  write_manifest(dir.string(), m);
+}
+
+}  // namespace
+
+TEST_CASE("an ensemble whose spread could not warn is refused at load, naming the member") {
+  TempDir d("integrity");
+  const fs::path good = d.path / "good";
+  write_random_ensemble(good.string(), lite_architecture(), 3, 7);
+  auto fresh_copy = [&](const std::string& name) {
+    const fs::path p = d.path / name;
+    fs::copy(good, p, fs::copy_options::recursive);
+    return p;
+  };
+  REQUIRE(model_error([&] { load_ensemble(good.string()); }).empty());
+
+  SUBCASE("clones of one member, each with its own seed and CRC in order") {
+    const fs::path p = fresh_copy("clones");
+    ModelMetadata m0;
+    TensorMap t0;
+    read_member_file((p / "member-0.tgm").string(), m0, t0);
+    for (int i = 1; i < 3; ++i) forge_member(p, i, [&](TensorMap& t) { t = t0; });
+    const auto e = model_error([&] { load_ensemble(p.string()); });
+    CHECK_MESSAGE(contains(e, "member-1.tgm: has the same weights as"), e);
+    CHECK(contains(e, "member-0.tgm"));
+  }
+  SUBCASE("members that differ by one weight in the last bit agree on the probe") {
+    const fs::path p = fresh_copy("nearclones");
+    ModelMetadata m0;
+    TensorMap t0;
+    read_member_file((p / "member-0.tgm").string(), m0, t0);
+    for (int i = 1; i < 3; ++i)
+      forge_member(p, i, [&](TensorMap& t) {
+        t = t0;
+        auto& w = t.begin()->second.data[static_cast<std::size_t>(i)];
+        w = std::nextafter(w, 1.0F);
+      });
+    const auto e = model_error([&] { load_ensemble(p.string()); });
+    CHECK_MESSAGE(contains(e, "disagree by only"), e);
+    CHECK(contains(e, "probe_min_pairwise_mm"));
+  }
+  SUBCASE("a manifest that states more disagreement than the members show") {
+    const fs::path p = fresh_copy("stated");
+    Manifest m = read_manifest(p.string());
+    m.probe_min_pairwise_mm = 1e9;
+    write_manifest(p.string(), m);
+    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "disagree by only"));
+  }
+  SUBCASE("a weight that is not finite, or absurdly large, under a valid CRC") {
+    const float bad[] = {std::nanf(""), std::numeric_limits<float>::infinity(), 1e30F, -2e4F};
+    for (std::size_t k = 0; k < std::size(bad); ++k) {
+      const float v = bad[k];
+      const fs::path p = fresh_copy("weight" + std::to_string(k));
+      forge_member(p, 2, [&](TensorMap& t) { t.rbegin()->second.data.back() = v; });
+      const auto e = model_error([&] { load_ensemble(p.string()); });
+      CHECK_MESSAGE(contains(e, "member-2.tgm: tensor '"), e);
+      CHECK((contains(e, "not finite") || contains(e, "sane magnitude")));
+    }
+  }
+  SUBCASE("a member or a manifest that is a link to a device is not read") {
+    const fs::path p = fresh_copy("devzero");
+    fs::remove(p / "member-1.tgm");
+    fs::create_symlink("/dev/zero", p / "member-1.tgm");
+    const auto e = model_error([&] { load_ensemble(p.string()); });
+    CHECK_MESSAGE(contains(e, "member-1.tgm: not a regular file"), e);
+    const fs::path q = fresh_copy("devzero-manifest");
+    fs::remove(q / "manifest.yaml");
+    fs::create_symlink("/dev/zero", q / "manifest.yaml");
+    CHECK(contains(model_error([&] { load_ensemble(q.string()); }), "manifest.yaml"));
+  }
+  SUBCASE("MC dropout without dropout: every sample the same network") {
+    CHECK(contains(model_error([&] { load_mc_dropout(good.string(), 0.0, 8, 1); }),
+                   "identical samples"));
+    CHECK(model_error([&] { load_mc_dropout(good.string(), 0.25, 8, 1); }).empty());
+  }
+  SUBCASE("a member whose size is not the manifest's stated size") {
+    const fs::path p = fresh_copy("size");
+    Manifest m = read_manifest(p.string());
+    m.members[1].bytes += 4;
+    write_manifest(p.string(), m);
+    CHECK(contains(model_error([&] { load_ensemble(p.string()); }), "the manifest states"));
+  }
+  SUBCASE("a manifest with a key twice, a NaN, or a member listed twice") {
+    const std::string y = read_bytes(good / "manifest.yaml");
+    auto with = [&](const std::string& name, const std::string& from, const std::string& to) {
+      const fs::path p = fresh_copy(name);
+      std::string t = y;
+      const auto at = t.find(from);
+      REQUIRE(at != std::string::npos);
+      t.replace(at, from.size(), to);
+      write_bytes(p / "manifest.yaml", t);
+      return model_error([&] { load_ensemble(p.string()); });
+    };
+    CHECK(contains(with("dupkey", "dropout_rate: 0\n", "dropout_rate: 0\ndropout_rate: 0.5\n"),
+                   "duplicate key"));
+    CHECK(contains(with("nan", "dropout_rate: 0\n", "dropout_rate: .nan\n"),
+                   "'dropout_rate' must be finite"));
+    CHECK(contains(with("rate", "dropout_rate: 0\n", "dropout_rate: 1.5\n"), "dropout_rate"));
+    CHECK(contains(with("twice", "file: member-1.tgm", "file: member-0.tgm"), "listed twice"));
+  }
+}
+
+TEST_CASE("the shipped ensemble passes its own integrity rules and names itself") {
+  const std::string dir = std::string(TG_SOURCE_DIR) + "/assets/ensemble";
+  const Manifest m = read_manifest(dir);
+  CHECK(m.probe_min_pairwise_mm > kProbeFloorMm);
+  for (const auto& mm : m.members) CHECK(mm.bytes > 0);
+  auto policy = load_ensemble(dir);
+  const double least = probe_min_pairwise_mm(*policy, m.architecture);
+  MESSAGE("shipped ensemble: least pairwise disagreement on the probe " << least << " mm");
+  CHECK(least >= m.probe_min_pairwise_mm);
+  CHECK(contains(policy->describe(), "manifest crc32 "));
+  CHECK(contains(m.identity, "/assets/ensemble (manifest crc32 "));
 }

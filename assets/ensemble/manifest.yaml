@@ -23,28 +23,34 @@ members:
   - file: member-0.tgm
     seed: 2022
     crc32: 2492934246
+    bytes: 1673598
     val_position_mm: 1.6911335544586181
     val_rotation_deg: 3.8932378763245206
   - file: member-1.tgm
     seed: 2023
     crc32: 2349547989
+    bytes: 1673598
     val_position_mm: 1.5915890369415284
     val_rotation_deg: 3.2763242485259196
   - file: member-2.tgm
     seed: 2024
     crc32: 1779677673
+    bytes: 1673598
     val_position_mm: 1.6755542831420898
     val_rotation_deg: 3.3438425348206859
   - file: member-3.tgm
     seed: 2025
     crc32: 3934600568
+    bytes: 1673598
     val_position_mm: 1.6832378263473511
     val_rotation_deg: 3.2607553257940425
   - file: member-4.tgm
     seed: 2026
     crc32: 3379195729
+    bytes: 1673598
     val_position_mm: 1.5943413438796996
     val_rotation_deg: 3.2505839310254654
+probe_min_pairwise_mm: 1.382
 validation:
   samples: 2000
   ensemble_position_mm: 1.3411995868682862

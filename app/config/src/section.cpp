@@ -39,7 +39,11 @@ Section::Section(YAML::Node node, std::string file, std::string path)
 
 std::string Section::where(const std::string& key) const {
   int line = node_ ? node_.Mark().line + 1 : 0;
-  if (node_ && node_.IsMap() && node_[key]) line = node_[key].Mark().line + 1;
+  // The key's own line: a null value's mark is where the parser found it missing, which
+  // may be the next key's line.
+  if (node_ && node_.IsMap())
+    for (auto it = node_.begin(); it != node_.end(); ++it)
+      if (it->first.IsScalar() && it->first.Scalar() == key) line = it->first.Mark().line + 1;
   std::ostringstream m;
   m << file_ << ":" << std::max(line, 1) << ": " << join(path_, key);
   return m.str();
@@ -184,7 +188,12 @@ void Section::require(const std::string& key) {
 
 Section Section::child(const std::string& key) {
   auto n = get(key);
-  if (!n.IsDefined() || n.IsMap() || n.IsNull()) {
+  // A section given with no keys (all commented out, or ~) would silently mean every
+  // default; that is seldom what the file's author meant, so it is said, not assumed.
+  if (n.IsDefined() && n.IsNull())
+    fail(key, "the section is empty (every key commented out, or ~): give its keys, write {} "
+              "for its defaults, or remove it");
+  if (!n.IsDefined() || n.IsMap()) {
     Section out(n.IsDefined() ? n : YAML::Node(), file_, join(path_, key));
     out.record_ = record_;
     return out;
@@ -195,7 +204,10 @@ Section Section::child(const std::string& key) {
 std::vector<Section> Section::children(const std::string& key) {
   auto n = get(key);
   std::vector<Section> out;
-  if (!n.IsDefined() || n.IsNull()) return out;
+  if (!n.IsDefined()) return out;
+  if (n.IsNull())
+    fail(key, "the list is empty (every entry commented out, or ~): give its entries, write [] "
+              "for none, or remove it");
   if (!n.IsSequence()) fail(key, "expected a list");
   for (std::size_t i = 0; i < n.size(); ++i) {
     out.emplace_back(n[i], file_, join(path_, key) + "[" + std::to_string(i) + "]");

@@ -23,6 +23,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/model_file.h"
 #include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/torch_network.h"
@@ -305,9 +306,18 @@ void write_members(const std::string& dir, const TrainOptions& o, const detail::
                       detail::unstack_params(p, m));
     man.members.push_back({file, o.seed + m, member_file_crc32(path),
                            pos.empty() ? -1 : pos[static_cast<std::size_t>(m)],
-                           rot.empty() ? -1 : rot[static_cast<std::size_t>(m)]});
+                           rot.empty() ? -1 : rot[static_cast<std::size_t>(m)],
+                           static_cast<std::uint64_t>(fs::file_size(path))});
   }
   write_manifest(dir, man);
+  if (p.members > 1) {
+    // State half the members' measured disagreement on the probe input as the least the
+    // loader accepts: a member later swapped for a copy of another is refused by name.
+    auto policy = load_ensemble(dir);
+    const double least = probe_min_pairwise_mm(*policy, o.arch);
+    man.probe_min_pairwise_mm = std::max(kProbeFloorMm, std::floor(least * 500.0) / 1000.0);
+    write_manifest(dir, man);
+  }
 }
 
 struct Split {

@@ -6,6 +6,8 @@
 #include <yaml-cpp/anchor.h>
 #include <yaml-cpp/eventhandler.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -31,9 +33,18 @@ class StrictChecker : public YAML::EventHandler {
   }
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark& mark, YAML::anchor_t) override { node(mark, "~", true); }
-  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { node(mark, "", false); }
-  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+  // An alias used as a key stands for its anchor's text: `*k: 2` after `&k max_steps: 1`
+  // gives max_steps twice, which the loader would resolve silently to one of them.
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    const auto it = anchored_scalars_.find(anchor);
+    if (it != anchored_scalars_.end())
+      node(mark, it->second, true);
+    else
+      node(mark, "", false);
+  }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor,
                 const std::string& value) override {
+    if (anchor != YAML::NullAnchor) anchored_scalars_[anchor] = value;
     node(mark, value, true);
   }
   void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
@@ -80,6 +91,10 @@ class StrictChecker : public YAML::EventHandler {
     if (!f.map) return;
     if (f.expect_key) {
       f.current = is_scalar ? scalar : "?";
+      // A merge key copies another map's keys in, where a duplicate cannot be seen; the
+      // files this program reads have no use for it.
+      if (is_scalar && scalar == "<<")
+        fail(mark, path(scalar) + ": merge keys ('<<') are not accepted; write the keys out");
       if (is_scalar) {
         const auto [it, fresh] = f.keys.emplace(scalar, mark.line + 1);
         if (!fresh)
@@ -94,6 +109,7 @@ class StrictChecker : public YAML::EventHandler {
   int documents_{0};
   bool top_null_{false};
   std::vector<Frame> frames_;
+  std::map<YAML::anchor_t, std::string> anchored_scalars_;
 };
 
 [[noreturn]] void syntax_error(const std::string& path, const YAML::ParserException& e) {
@@ -105,25 +121,45 @@ class StrictChecker : public YAML::EventHandler {
 
 }  // namespace
 
-YAML::Node load_yaml_file(const std::string& path) {
+std::string read_yaml_text(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw ConfigError(path + ": is a directory, not a YAML file");
+  // One read into memory: a pipe (`--config <(...)`) or a file that changes underneath gives
+  // one text, checked and parsed, never a second read that would come back empty.
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open file");
+  if (!in) throw ConfigError(path + ": cannot open file: " + std::strerror(errno));
+  std::string text;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxYamlBytes)
+      throw ConfigError(path + ": larger than " + std::to_string(kMaxYamlBytes >> 20) +
+                        " MiB; not a configuration file");
+  }
+  if (in.bad()) throw ConfigError(path + ": read error: " + std::strerror(errno));
+  return text;
+}
+
+YAML::Node parse_yaml_text(const std::string& text, const std::string& path) {
   try {
     StrictChecker check(path);
-    YAML::Parser parser(in);
+    std::istringstream events(text);
+    YAML::Parser parser(events);
     while (parser.HandleNextDocument(check)) {
     }
     if (check.documents() == 0 || check.top_is_null())
       throw ConfigError(path + ": the file is empty (write {} for all defaults)");
-    return YAML::LoadFile(path);
+    return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
     syntax_error(path, e);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ": " + e.what());
   }
+}
+
+YAML::Node load_yaml_file(const std::string& path) {
+  return parse_yaml_text(read_yaml_text(path), path);
 }
 
 }  // namespace tissueguard::io

@@ -3,7 +3,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <array>
+#include <cmath>
+#include <type_traits>
+#include <cstdio>
 #include <cstring>
+#include <limits>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +16,7 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/io/yaml_file.h"
 
 namespace tissueguard::policy {
 
@@ -66,11 +71,24 @@ template <typename T>
 T need(const YAML::Node& n, const std::string& key, const std::string& where) {
   const YAML::Node v = n[key];
   if (!v) throw ModelError(where + ": missing field '" + key + "'");
+  T out{};
   try {
-    return v.as<T>();
+    out = v.as<T>();
   } catch (const YAML::Exception&) {
     throw ModelError(where + ": field '" + key + "' has the wrong type");
   }
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(out)) throw ModelError(where + ": field '" + key + "' must be finite");
+  }
+  return out;
+}
+
+// The last bin of a histogram is open: its upper bound may be .inf, never NaN.
+double need_upper_bound(const YAML::Node& n, const std::string& key, const std::string& where) {
+  const YAML::Node v = n[key];
+  if (v && v.IsScalar() && (v.Scalar() == ".inf" || v.Scalar() == ".Inf"))
+    return std::numeric_limits<double>::infinity();
+  return need<double>(n, key, where);
 }
 
 Architecture parse_architecture(const YAML::Node& n, const std::string& where) {
@@ -146,14 +164,29 @@ class Reader {
   std::string where_;
 };
 
-std::vector<char> read_all(const std::string& path) {
+// One bounded read: the size comes from the file system before anything is allocated, a
+// link to a device (/dev/zero) is not a model file, and `expected` (the manifest's stated
+// size, 0 where it states none) must match exactly.
+std::vector<char> read_all(const std::string& path, std::uint64_t expected = 0) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw ModelError(path + ": file not found");
-  if (fs::is_directory(path, ec))
-    throw ModelError(path + ": is a directory, expected a model file");
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw ModelError(path + ": file not found");
+  if (fs::is_directory(st)) throw ModelError(path + ": is a directory, expected a model file");
+  if (!fs::is_regular_file(st)) throw ModelError(path + ": not a regular file");
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw ModelError(path + ": cannot read its size: " + ec.message());
+  if (expected != 0 && size != expected)
+    throw ModelError(path + ": " + std::to_string(size) + " bytes, the manifest states " +
+                     std::to_string(expected));
+  if (size > kMaxModelFileBytes)
+    throw ModelError(path + ": " + std::to_string(size) + " bytes, more than a model file holds (" +
+                     std::to_string(kMaxModelFileBytes >> 20) + " MiB)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open");
-  std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<char> b(static_cast<std::size_t>(size));
+  in.read(b.data(), static_cast<std::streamsize>(b.size()));
+  if (static_cast<std::uintmax_t>(in.gcount()) != size)
+    throw ModelError(path + ": changed while it was read");
   return b;
 }
 
@@ -274,8 +307,9 @@ void write_member_file(const std::string& path, const ModelMetadata& meta,
   io::write_file(path, std::string(b.data(), b.size()));
 }
 
-void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors) {
-  const auto b = read_all(path);
+std::uint32_t read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors,
+                               std::uint64_t expected_bytes) {
+  const auto b = read_all(path, expected_bytes);
   if (b.size() < 8 + 4 + 8 + 4 || std::memcmp(b.data(), kMagic, 8) != 0)
     throw ModelError(path + ": not a tissueguard model file (bad magic)");
   std::uint32_t version;
@@ -318,6 +352,19 @@ void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& t
       throw ModelError(path + ": truncated in tensor '" + name + "'");
     t.data.resize(static_cast<std::size_t>(n));
     r.bytes(t.data.data(), t.data.size() * sizeof(float), "tensor data");
+    // A CRC says the bytes are the ones written, not that they are weights: a NaN would
+    // propagate through every prediction of this member, and 1e30 would dominate them.
+    for (std::size_t k = 0; k < t.data.size(); ++k) {
+      const float w = t.data[k];
+      if (!std::isfinite(w))
+        throw ModelError(path + ": tensor '" + name + "' element " + std::to_string(k) +
+                         " is not finite");
+      if (std::fabs(w) > kMaxWeightMagnitude)
+        throw ModelError(path + ": tensor '" + name + "' element " + std::to_string(k) + " is " +
+                         std::to_string(w) + ", beyond the weights' sane magnitude " +
+                         std::to_string(kMaxWeightMagnitude));
+    }
+    if (tensors.count(name)) throw ModelError(path + ": tensor '" + name + "' given twice");
     tensors[name] = std::move(t);
   }
   if (r.left() != 0) throw ModelError(path + ": trailing bytes after the tensors");
@@ -333,6 +380,7 @@ void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& t
   }
   for (const auto& [name, t] : tensors)
     if (!expected.count(name)) throw ModelError(path + ": unexpected tensor '" + name + "'");
+  return stored_crc;
 }
 
 void write_manifest(const std::string& dir, const Manifest& m) {
@@ -354,11 +402,14 @@ void write_manifest(const std::string& dir, const Manifest& m) {
     e << YAML::Key << "file" << YAML::Value << mm.file;
     e << YAML::Key << "seed" << YAML::Value << mm.seed;
     e << YAML::Key << "crc32" << YAML::Value << mm.crc32;
+    if (mm.bytes != 0) e << YAML::Key << "bytes" << YAML::Value << mm.bytes;
     e << YAML::Key << "val_position_mm" << YAML::Value << mm.val_position_mm;
     e << YAML::Key << "val_rotation_deg" << YAML::Value << mm.val_rotation_deg;
     e << YAML::EndMap;
   }
   e << YAML::EndSeq;
+  if (m.probe_min_pairwise_mm > 0)
+    e << YAML::Key << "probe_min_pairwise_mm" << YAML::Value << m.probe_min_pairwise_mm;
   if (m.validation.present) {
     const ManifestValidation& v = m.validation;
     e << YAML::Key << "validation" << YAML::Value << YAML::BeginMap;
@@ -392,14 +443,26 @@ Manifest read_manifest(const std::string& dir) {
   if (!fs::is_directory(dir, ec)) throw ModelError(dir + ": ensemble directory not found");
   const std::string path = (fs::path(dir) / "manifest.yaml").string();
   if (!fs::exists(path, ec)) throw ModelError(path + ": manifest not found");
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const YAML::Node n = parse_yaml(ss.str(), path);
+  // The strict loader: a key given twice (the loader would keep one silently) is refused.
+  // One read: the identity is the CRC of the very text parsed.
+  YAML::Node n;
+  std::string text;
+  try {
+    text = io::read_yaml_text(path);
+    n = io::parse_yaml_text(text, path);
+  } catch (const ConfigError& e) {
+    throw ModelError(e.what());
+  }
   if (!n.IsMap()) throw ModelError(path + ": not a map");
   if (need<std::string>(n, "format", path) != "tissueguard-deformernet-ensemble")
     throw ModelError(path + ": format is not tissueguard-deformernet-ensemble");
   Manifest m;
+  {
+    char hex[16];
+    std::snprintf(hex, sizeof hex, "%08x", crc32(text.data(), text.size()));
+    const fs::path abs = fs::weakly_canonical(fs::absolute(dir, ec), ec);
+    m.identity = (abs.empty() ? dir : abs.string()) + " (manifest crc32 " + hex + ")";
+  }
   m.architecture = parse_architecture(n["architecture"], path);
   m.translation_unit = need<std::string>(n, "translation_unit", path);
   m.input_unit = need<std::string>(n, "input_unit", path);
@@ -408,6 +471,8 @@ Manifest read_manifest(const std::string& dir) {
   m.data_identity = need<std::string>(n, "data_identity", path);
   m.created = need<std::string>(n, "created", path);
   m.dropout_rate = need<double>(n, "dropout_rate", path);
+  if (m.dropout_rate < 0 || m.dropout_rate >= 1)
+    throw ModelError(path + ": dropout_rate must lie in [0, 1)");
   const YAML::Node members = n["members"];
   if (!members || !members.IsSequence() || members.size() == 0)
     throw ModelError(path + ": 'members' must be a non-empty list");
@@ -419,7 +484,16 @@ Manifest read_manifest(const std::string& dir) {
     mm.crc32 = need<std::uint32_t>(members[i], "crc32", w);
     mm.val_position_mm = need<double>(members[i], "val_position_mm", w);
     mm.val_rotation_deg = need<double>(members[i], "val_rotation_deg", w);
+    // Manifests written before the field existed state no size: the reader's bound applies.
+    if (members[i]["bytes"]) mm.bytes = need<std::uint64_t>(members[i], "bytes", w);
+    for (const auto& other : m.members)
+      if (other.file == mm.file) throw ModelError(w + ": file " + mm.file + " is listed twice");
     m.members.push_back(mm);
+  }
+  if (n["probe_min_pairwise_mm"]) {
+    m.probe_min_pairwise_mm = need<double>(n, "probe_min_pairwise_mm", path);
+    if (m.probe_min_pairwise_mm < 0)
+      throw ModelError(path + ": probe_min_pairwise_mm must not be negative");
   }
   if (const YAML::Node v = n["validation"]) {
     const std::string w = path + ": validation";
@@ -436,7 +510,7 @@ Manifest read_manifest(const std::string& dir) {
         const std::string wb = w + ".by_true_translation_mm[" + std::to_string(i) + "]";
         ValidationBin b;
         b.lo_mm = need<double>(bins[i], "lo", wb);
-        b.hi_mm = need<double>(bins[i], "hi", wb);
+        b.hi_mm = need_upper_bound(bins[i], "hi", wb);
         b.samples = need<long>(bins[i], "samples", wb);
         b.ensemble_position_mm = need<double>(bins[i], "ensemble_position_mm", wb);
         b.ensemble_rotation_deg = need<double>(bins[i], "ensemble_rotation_deg", wb);

@@ -4,6 +4,8 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <exception>
 #include <filesystem>
 #include <sstream>
@@ -229,8 +231,7 @@ std::vector<LoadedMember> load_members(const std::string& dir, Manifest& manifes
     const auto& mm = manifest.members[i];
     const std::string path = (fs::path(dir) / mm.file).string();
     LoadedMember m;
-    read_member_file(path, m.meta, m.tensors);
-    const std::uint32_t crc = member_file_crc32(path);
+    const std::uint32_t crc = read_member_file(path, m.meta, m.tensors, mm.bytes);
     if (crc != mm.crc32)
       throw ModelError(path + ": CRC " + std::to_string(crc) + " differs from the manifest's " +
                        std::to_string(mm.crc32) + " (file replaced or corrupt)");
@@ -242,6 +243,13 @@ std::vector<LoadedMember> load_members(const std::string& dir, Manifest& manifes
                        " disagrees with the manifest's " + std::to_string(mm.seed));
     if (m.meta.data_identity != manifest.data_identity)
       throw ModelError(path + ": data identity disagrees with the manifest");
+    // A copy of another member adds nothing to the spread the detector reads: five clones
+    // would load as "an ensemble of 5" whose variance is zero at every step.
+    for (std::size_t j = 0; j < out.size(); ++j)
+      if (out[j].tensors == m.tensors)
+        throw ModelError(path + ": has the same weights as " +
+                         (fs::path(dir) / manifest.members[j].file).string() +
+                         " (members must differ)");
     out.push_back(std::move(m));
   }
   return out;
@@ -332,16 +340,67 @@ std::vector<long> seeds_from(long seed, int n) {
 
 }  // namespace
 
+NetworkInput probe_input(const Architecture& arch) {
+  // A sheet of 10 cm, its goal lifted in a bump of 2 cm and shifted 1 cm, grasped near one
+  // edge (and the other, bimanual): a deformation of the size the networks are trained on.
+  const int n = arch.points;
+  NetworkInput in;
+  in.current = Eigen::MatrixXf::Zero(arch.current_channels, n);
+  in.goal = Eigen::MatrixXf::Zero(3, n);
+  const double golden = 0.6180339887498949;
+  for (int i = 0; i < n; ++i) {
+    const double x = ((i + 0.5) / n - 0.5) * 0.1;
+    const double y = (std::fmod(i * golden, 1.0) - 0.5) * 0.1;
+    in.current(0, i) = static_cast<float>(x);
+    in.current(1, i) = static_cast<float>(y);
+    const double bump = 0.02 * std::exp(-(x * x + y * y) / (0.03 * 0.03));
+    in.goal(0, i) = static_cast<float>(x + 0.01);
+    in.goal(1, i) = static_cast<float>(y);
+    in.goal(2, i) = static_cast<float>(bump);
+    if (std::hypot(x - 0.04, y) < 0.015) in.current(3, i) = 1.0F;
+    if (arch.current_channels > 4 && std::hypot(x + 0.04, y) < 0.015) in.current(4, i) = 1.0F;
+  }
+  return in;
+}
+
+double probe_min_pairwise_mm(Policy& policy, const Architecture& arch) {
+  const PolicyOutput out = policy.predict(probe_input(arch));
+  double least = std::numeric_limits<double>::infinity();
+  const auto& m = out.members;
+  for (std::size_t i = 0; i < m.size(); ++i)
+    for (std::size_t j = i + 1; j < m.size(); ++j)
+      least = std::min(least, (m[i].translation_mm - m[j].translation_mm).norm());
+  return least;
+}
+
 std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOptions& o) {
   Manifest manifest;
   const auto members = load_members(dir, manifest);
-  return std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o, dir);
+  auto policy =
+      std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o,
+                                     manifest.identity);
+  if (members.size() > 1) {
+    const double stated = std::max(manifest.probe_min_pairwise_mm, kProbeFloorMm);
+    const double least = probe_min_pairwise_mm(*policy, manifest.architecture);
+    if (!(least >= stated)) {
+      std::ostringstream m;
+      m << dir << "/manifest.yaml: two members disagree by only " << least
+        << " mm on the probe input, below the least the ensemble must show (" << stated
+        << " mm, probe_min_pairwise_mm): its spread cannot warn of anything";
+      throw ModelError(m.str());
+    }
+  }
+  return policy;
 }
 
 std::unique_ptr<Policy> load_mc_dropout(const std::string& dir_or_file, double rate, int samples,
                                         long seed, const EnsembleOptions& o_in) {
   if (!(rate >= 0.0 && rate < 1.0)) throw ModelError("MC dropout rate must be in [0, 1)");
   if (samples < 1) throw ModelError("MC dropout needs at least one sample");
+  // Without dropout every sample is the same network: a spread of zero, a detector off.
+  if (samples > 1 && rate == 0.0)
+    throw ModelError(dir_or_file + ": MC dropout at rate 0 gives " + std::to_string(samples) +
+                     " identical samples (policy.mc_dropout_rate must be above 0)");
   EnsembleOptions o = o_in;
   o.seed = seed;
   std::vector<LoadedMember> members;
@@ -396,7 +455,8 @@ void write_random_ensemble(const std::string& dir, const Architecture& arch, int
     const std::string file = "member-" + std::to_string(i) + ".tgm";
     const std::string path = (fs::path(dir) / file).string();
     write_member_file(path, meta, detail::unstack_params(params, i));
-    man.members.push_back({file, meta.seed, member_file_crc32(path), -1, -1});
+    man.members.push_back({file, meta.seed, member_file_crc32(path), -1, -1,
+                           static_cast<std::uint64_t>(fs::file_size(path))});
   }
   write_manifest(dir, man);
 }

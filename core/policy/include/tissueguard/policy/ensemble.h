@@ -26,9 +26,23 @@ struct EnsembleOptions {
   bool fused{true};
 };
 
+/// The loader's own floor on the members' least pairwise disagreement on the probe input
+/// [mm], where the manifest states none: identical or near-identical members are refused.
+inline constexpr double kProbeFloorMm = 0.01;
+
+/// The fixed probe input of an architecture: a 10 cm sheet whose goal is a 2 cm bump
+/// shifted by 1 cm, grasped near an edge. Deterministic; no file or seed.
+NetworkInput probe_input(const Architecture& arch);
+/// The least distance between two members' translations on probe_input(arch) [mm]
+/// (infinity for one member).
+double probe_min_pairwise_mm(Policy& policy, const Architecture& arch);
+
 /// Throws ModelError (naming the file and the problem) for a missing directory, manifest or
-/// member, a corrupt or truncated file, or a member that disagrees with the manifest.
-/// Nothing is half-loaded: either every member loads or the call throws.
+/// member, a corrupt or truncated file, a member that disagrees with the manifest, a weight
+/// that is not finite or beyond kMaxWeightMagnitude, two members with the same weights, or
+/// members that disagree on the probe input by less than the manifest's
+/// probe_min_pairwise_mm (at least kProbeFloorMm). Nothing is half-loaded: either every
+/// member loads or the call throws. describe() names the manifest's identity.
 std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOptions& o = {});
 
 /// MC dropout on the last hidden layer at `rate` with `samples` head samples per predict.

@@ -40,6 +40,7 @@ struct ModelMetadata {
 struct StoredTensor {
   std::vector<long> shape;
   std::vector<float> data;
+  bool operator==(const StoredTensor& o) const { return shape == o.shape && data == o.data; }
 };
 using TensorMap = std::map<std::string, StoredTensor>;
 
@@ -48,9 +49,19 @@ std::string metadata_to_yaml(const ModelMetadata& m);
 ModelMetadata metadata_from_yaml(const std::string& text, const std::string& where);
 
 void write_member_file(const std::string& path, const ModelMetadata& meta, const TensorMap& tensors);
-/// Reads and checks magic, version, length, CRC, metadata and that the tensors are exactly
-/// the architecture's parameters with their shapes.
-void read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors);
+/// The largest model file read [bytes], where a manifest states no size.
+inline constexpr std::uint64_t kMaxModelFileBytes = std::uint64_t{1} << 30;
+/// The largest weight magnitude a member may hold: trained and initialised weights are of
+/// order 1; 1e30 is a corrupt or crafted file whose CRC was recomputed.
+inline constexpr float kMaxWeightMagnitude = 1e4F;
+
+/// Reads (once, bounded: a regular file of at most kMaxModelFileBytes, or exactly
+/// `expected_bytes` where non-zero) and checks magic, version, length, CRC, metadata, that
+/// the tensors are exactly the architecture's parameters with their shapes, and that every
+/// weight is finite and within kMaxWeightMagnitude. Returns the content CRC (what a
+/// manifest records). @throw ModelError naming the file, the tensor and the rule.
+std::uint32_t read_member_file(const std::string& path, ModelMetadata& meta, TensorMap& tensors,
+                               std::uint64_t expected_bytes = 0);
 
 struct ManifestMember {
   std::string file;                 ///< relative to the directory
@@ -58,6 +69,7 @@ struct ManifestMember {
   std::uint32_t crc32{0};           ///< of the member file
   double val_position_mm{-1};
   double val_rotation_deg{-1};
+  std::uint64_t bytes{0};           ///< the file's size; 0: not stated (older manifests)
 };
 
 /// Held-out accuracy of the whole ensemble beside the trivial predictor (zero translation,
@@ -90,10 +102,19 @@ struct Manifest {
   std::string created;
   double dropout_rate{0.0};
   std::vector<ManifestMember> members;
+  /// The least disagreement [mm] any two members must show on the fixed probe input
+  /// (policy::probe_input) for the ensemble to load; 0: not stated, the loader's own floor
+  /// applies. An ensemble whose members agree there has no spread to warn with.
+  double probe_min_pairwise_mm{0};
   ManifestValidation validation;  ///< optional in the file
+  /// Set when read, never written: the absolute directory and the CRC-32 of the manifest's
+  /// text (which holds every member's CRC), what names the ensemble on the console and in
+  /// the record.
+  std::string identity;
 };
 
 void write_manifest(const std::string& dir, const Manifest& m);
+/// Reads manifest.yaml once through the strict loader. @throw ModelError naming the field.
 Manifest read_manifest(const std::string& dir);
 
 /// CRC-32 (IEEE) of a byte range.
