@@ -10,7 +10,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
@@ -525,4 +527,119 @@ TEST_CASE(
   }
   CHECK(!grasp_line.empty());
   CHECK(!start_line.empty());
+}
+
+namespace {
+
+// A copy of a recorded run with `edit` applied to its record's lines, and frames.bin cut to
+// `frames_bytes` when that is given.
+std::string tampered_copy(const std::string& from, const std::string& name,
+                          const std::function<void(std::vector<json>&)>& edit,
+                          std::optional<std::uintmax_t> frames_bytes = std::nullopt) {
+  const std::string to = kRoot + "/" + name;
+  fs::remove_all(to);
+  fs::create_directories(to);
+  fs::copy_file(from + "/frames.bin", to + "/frames.bin");
+  if (frames_bytes) fs::resize_file(to + "/frames.bin", *frames_bytes);
+  std::vector<json> lines = tissueguard::io::read_episode_record(from + "/episode.jsonl");
+  edit(lines);
+  std::ofstream out(to + "/episode.jsonl");
+  for (const auto& l : lines) out << l.dump() << "\n";
+  return to;
+}
+
+}  // namespace
+
+TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps cannot be true") {
+  const std::string never_request =
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
+  auto rec = headless("to_tamper",
+                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2007\nsurgeon: "
+                      "none\nmax_ticks: 8\n" + never_request);
+  REQUIRE(lines_of(rec.record, "step").size() >= 3);
+  const std::string src = kRoot + "/to_tamper";
+  auto step_lines = [](std::vector<json>& lines) {
+    std::vector<json*> out;
+    for (auto& l : lines)
+      if (l["kind"] == "step") out.push_back(&l);
+    return out;
+  };
+  struct Case {
+    std::string name, expect;
+    std::function<void(std::vector<json>&)> edit;
+  };
+  const std::vector<Case> cases = {
+      {"reversed", "(steps must increase)",
+       [&](std::vector<json>& l) {
+         auto s = step_lines(l);
+         std::swap(*s[0], *s[2]);
+       }},
+      {"time_back", "than the step before it",
+       [&](std::vector<json>& l) {
+         auto s = step_lines(l);
+         (*s[2])["time_s"] = (*s[1])["time_s"].get<double>() - 0.01;
+       }},
+      {"time_negative", "time_s is not a time",
+       [&](std::vector<json>& l) { (*step_lines(l)[1])["time_s"] = -0.5; }},
+      {"frame_out", "is not in frames.bin",
+       [&](std::vector<json>& l) { (*step_lines(l)[1])["frame_index"] = 999; }},
+      {"zero_quaternion", "quaternion is not unit",
+       [&](std::vector<json>& l) {
+         (*step_lines(l)[0])["measured"]["orientation_xyzw"] = {0, 0, 0, 0};
+       }},
+      {"five_quaternion", "quaternion is not unit",
+       [&](std::vector<json>& l) {
+         (*step_lines(l)[1])["measured"]["orientation_xyzw"] = {5, 0, 0, 0};
+       }},
+      {"far_grasp", "a grasp point is not finite or beyond",
+       [&](std::vector<json>& l) { (*step_lines(l)[0])["grasps_m"][0][0] = 1e300; }},
+      {"final_out", "final_frame: frame index",
+       [&](std::vector<json>& l) {
+         l.push_back({{"kind", "final_frame"}, {"frame_index", 4000}, {"time_s", 9.0}});
+       }},
+  };
+  for (const auto& c : cases) {
+    INFO(c.name);
+    const std::string dir = tampered_copy(src, "tampered_" + c.name, c.edit);
+    auto rep = headless("replay_" + c.name, "backend: replay\nreplay: " + dir +
+                                                "\nsurgeon: none\nmax_ticks: 12\n" + never_request);
+    CHECK(rep.status == 2);
+    CHECK_MESSAGE(rep.out.find(dir + "/episode.jsonl:") != std::string::npos, rep.out);
+    CHECK_MESSAGE(rep.out.find(c.expect) != std::string::npos, rep.out);
+    CHECK(lines_of(rep.record, "step").empty());
+  }
+  // frames.bin cut inside the frames the steps read: refused, naming the torn tail.
+  const auto bytes = fs::file_size(src + "/frames.bin");
+  const std::string cut = tampered_copy(
+      src, "tampered_cut", [](std::vector<json>&) {}, bytes / 3);
+  auto rep = headless("replay_cut", "backend: replay\nreplay: " + cut +
+                                        "\nsurgeon: none\nmax_ticks: 12\n" + never_request);
+  CHECK(rep.status == 2);
+  CHECK_MESSAGE(rep.out.find("torn tail of") != std::string::npos, rep.out);
+}
+
+TEST_CASE("a replay counts and reports the commands that differ from its record") {
+  const std::string never_request =
+      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
+  auto rec = headless("to_diverge",
+                      "scenario: config/scenarios/default.yaml\ntrial_seed: 2009\nsurgeon: "
+                      "none\nmax_ticks: 6\n" + never_request);
+  REQUIRE(lines_of(rec.record, "step").size() >= 2);
+  auto same = headless("replay_same", "backend: replay\nreplay: " + kRoot +
+                                          "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" +
+                                          never_request);
+  REQUIRE(same.summary.contains("replay"));
+  CHECK(same.summary["replay"]["divergences"] == 0);
+  // Another step gain: every servo command differs from the recorded one.
+  const std::string half_gain = tg_test_support::random_ensemble_config(
+      kRoot + "/half_gain", 3, 7,
+      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"step_gain: 1.0", "step_gain: 0.5"}});
+  auto other = headless("replay_other",
+                        "backend: replay\nreplay: " + kRoot +
+                            "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" + never_request,
+                        half_gain);
+  INFO(other.out);
+  REQUIRE(other.summary.contains("replay"));
+  CHECK(other.summary["replay"]["divergences"].get<int>() >= 1);
+  CHECK(other.out.find("differ from the record") != std::string::npos);
 }

@@ -87,3 +87,40 @@ TEST_CASE("a step gain outside zero to one is an impossible step") {
   CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}), lim, 1.5), EnsembleError);
   CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}), lim, NAN), EnsembleError);
 }
+
+TEST_CASE("a measured orientation that is not a unit quaternion is an impossible step") {
+  StepLimits lim;
+  const Eigen::Vector4d bad[] = {{0, 0, 0, 0}, {5, 0, 0, 0}, {0, 0, 0, 2}, {0.6, 0, 0, 0.6}};
+  for (const auto& c : bad) {
+    Pose p = at({0.01, 0.0, 0.05});
+    p.orientation.coeffs() = c;  // x, y, z, w
+    INFO(c.transpose());
+    CHECK_FALSE(p.valid());
+    CHECK_THROWS_AS(plan_step(p, action({1, 0, 0}), lim), EnsembleError);
+  }
+  Pose ok = at({0.01, 0.0, 0.05});
+  ok.orientation.coeffs() << 0, 0, 0, 1.0004;  // float transport: inside the tolerance
+  CHECK(ok.valid());
+  CHECK_NOTHROW(plan_step(ok, action({1, 0, 0}), lim));
+}
+
+TEST_CASE("the commanded rotation from the measured tool never exceeds max_rotation_rad") {
+  StepLimits lim;
+  lim.max_rotation_rad = 0.2;
+  for (int k = 0; k < 50; ++k) {
+    Pose p = at({0.0, 0.0, 0.05});
+    p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.37 * k, Eigen::Vector3d(1, k, 2).normalized()));
+    const Eigen::Matrix3d r =
+        Eigen::AngleAxisd(0.11 * k, Eigen::Vector3d(k % 3, 1, -1).normalized()).toRotationMatrix();
+    const auto plan = plan_step(p, action({0, 0, 0}, r), lim);
+    CHECK(plan.goal.orientation.angularDistance(p.orientation) <= 0.2 + 1e-9);
+  }
+}
+
+TEST_CASE("an action whose rotation is not a rotation matrix is an impossible step") {
+  StepLimits lim;
+  const Eigen::Matrix3d scaled = 5.0 * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d mirror = Eigen::Vector3d(1, 1, -1).asDiagonal();
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}, scaled), lim), EnsembleError);
+  CHECK_THROWS_AS(plan_step(at({0, 0, 0.05}), action({1, 0, 0}, mirror), lim), EnsembleError);
+}

@@ -12,10 +12,21 @@ namespace tissueguard {
 StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const StepLimits& limits,
                    double gain) {
   if (!measured.finite()) throw EnsembleError("measured pose is not finite");
+  if (!measured.valid()) {
+    std::ostringstream m;
+    m << "measured orientation is not a unit quaternion (norm " << measured.orientation.norm()
+      << "): the tool's orientation is unknown";
+    throw EnsembleError(m.str());
+  }
   if (!(gain > 0.0 && gain <= 1.0))
     throw EnsembleError("step gain " + std::to_string(gain) + " is outside (0, 1]");
   if (!action.translation_mm.allFinite() || !action.rotation.allFinite())
     throw EnsembleError("ensemble action is not finite");
+  // Its angle is what the rotation clamp limits; a matrix that is not a rotation has none.
+  if ((action.rotation.transpose() * action.rotation - Eigen::Matrix3d::Identity()).norm() >
+          1e-3 ||
+      action.rotation.determinant() < 0)
+    throw EnsembleError("ensemble rotation is not a rotation matrix");
   const Eigen::Vector3d& p = measured.position_m;
   const double slack = 0.01;  // [m] tolerance before a pose counts as outside the workspace
   if ((p.array() < limits.workspace_min_m.array() - slack).any() ||
@@ -52,6 +63,14 @@ StepPlan plan_step(const Pose& measured, const EnsembleEstimate& action, const S
   plan.goal.position_m = bounded;
   plan.goal.orientation =
       Eigen::Quaterniond(dr * measured.orientation.normalized().toRotationMatrix()).normalized();
+  // The clamp holds between the command and the tool as measured, whatever the inputs.
+  const double commanded = plan.goal.orientation.angularDistance(measured.orientation.normalized());
+  if (!(commanded <= limits.max_rotation_rad + 1e-9)) {
+    std::ostringstream m;
+    m << "planned rotation " << commanded << " rad from the tool exceeds max_rotation_rad "
+      << limits.max_rotation_rad;
+    throw EnsembleError(m.str());
+  }
   plan.applied_translation_m = bounded - p;
   plan.applied_rotation_rad = angle;
   plan.note = note.str();

@@ -143,6 +143,8 @@ Backend make_replay(const config::AppConfig& cfg, const BackendOptions& o) {
   b.goal = rp->goal_frame();
   b.grasps_m = rp->steps().front().grasps_m;
   b.live_grasps_m = [raw] { return raw->grasps_m(); };
+  b.replay_divergences = [raw] { return raw->divergences(); };
+  b.replay_torn_frame_bytes = rp->torn_frame_bytes();
   b.owner = rp;
   return b;
 }

@@ -338,6 +338,8 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   const std::string& out_dir = so.run_dir;
   // A real-time backend ticks as the console does, at servo.rate_hz; fast mode back to back.
   const bool paced = !be.fast;
+  const auto replay_divergences = be.replay_divergences;
+  const std::size_t replay_torn_bytes = be.replay_torn_frame_bytes;
   auto opened = open_session(cfg, std::move(be), so);
   Session& session = *opened;
   SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s,
@@ -411,6 +413,17 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   summary["ticks"] = ticks;
   summary["started_s"] = started_s;  // the loop's start on the session clock: events count from it
   summary["paced_hz"] = pacer ? nlohmann::json(cfg.servo.rate_hz) : nlohmann::json(nullptr);
+  if (replay_divergences) {
+    // A replay that does not reproduce its record says so, in numbers.
+    const std::size_t n = replay_divergences();
+    summary["replay"] = {{"divergences", n}, {"torn_frame_bytes", replay_torn_bytes}};
+    if (n > 0)
+      std::fprintf(stderr, "tissueguard headless: the replay's commands differ from the record "
+                           "at %zu step(s)\n", n);
+    if (replay_torn_bytes > 0)
+      std::fprintf(stderr, "tissueguard headless: frames.bin ends in a torn tail of %zu bytes "
+                           "(no step refers to it)\n", replay_torn_bytes);
+  }
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {

@@ -63,6 +63,11 @@ long FrameLogWriter::append(const CameraFrame& f) {
 }
 
 std::vector<CameraFrame> read_frame_log(const std::string& path) {
+  return read_frame_log(path, nullptr);
+}
+
+std::vector<CameraFrame> read_frame_log(const std::string& path, std::size_t* torn_bytes) {
+  if (torn_bytes) *torn_bytes = 0;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FormatError(path + ": cannot open frame log");
   std::string data((std::istreambuf_iterator<char>(in)), {});
@@ -76,7 +81,11 @@ std::vector<CameraFrame> read_frame_log(const std::string& path) {
   const char* end = data.data() + data.size();
   while (p < end) {
     std::uint32_t bytes = 0;
-    if (!get(p, end, bytes) || end - p < static_cast<long>(bytes)) break;  // torn tail
+    const char* record = p;
+    if (!get(p, end, bytes) || end - p < static_cast<long>(bytes)) {  // torn tail
+      if (torn_bytes) *torn_bytes = static_cast<std::size_t>(end - record);
+      break;
+    }
     const char* q = p;
     const char* rend = p + bytes;
     std::int64_t index = 0, seq = 0;

@@ -108,7 +108,7 @@ void GoalCapture::begin() {
   be_.camera->activate();
   be_.arm->read();
   const hw::ArmState st = be_.arm->state();
-  if (st.stamp_s <= 0 || !st.measured.finite())
+  if (st.stamp_s <= 0 || !st.measured.valid())
     throw HardwareError("goal capture: " + be_.arm->name() +
                         " reports no valid pose: no start pose to record");
   start_ = st.measured;
@@ -212,7 +212,7 @@ std::string GoalCapture::capture() {
     throw HardwareError("goal capture: the newest camera frame is " +
                         std::to_string(t - last_frame_->stamp_s) +
                         " s old (servo.max_frame_age_s): nothing captured");
-  if (st.stamp_s <= 0 || t - st.stamp_s > servo_.arm_heartbeat_s || !st.measured.finite())
+  if (st.stamp_s <= 0 || t - st.stamp_s > servo_.arm_heartbeat_s || !st.measured.valid())
     throw HardwareError("goal capture: the arm's pose is stale: nothing captured");
   if (!view_problem_.empty())
     throw CloudError("goal capture: the view cannot be used: " + view_problem_);

@@ -1,6 +1,7 @@
 #include "tissueguard/hw/replay/replay_backend.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "tissueguard/core/error.h"
@@ -10,6 +11,11 @@
 
 namespace tissueguard::hw::replay {
 
+namespace {
+// The largest coordinate of a tissue scene [m], for the record's grasp points.
+constexpr double kMaxSceneCoordinateM = 10.0;
+}  // namespace
+
 struct ReplayBackend::Impl {
   std::vector<RecordedStep> steps;
   std::vector<CameraFrame> frames;
@@ -17,6 +23,7 @@ struct ReplayBackend::Impl {
   std::size_t cursor{0};  // next recorded step to replay
   double clock{0};
   std::size_t divergences{0};
+  std::size_t torn_frame_bytes{0};
   long final_frame{-1};  // frames.bin index of the view the original's success was judged on
   double final_time_s{0};
   bool final_delivered{false};
@@ -109,19 +116,56 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
   if (lines.empty() || lines.front().value("kind", "") != "header")
     throw FormatError(jsonl.string() + ":1: not an episode record (no header line)");
   impl_->scenario = io::header_from_json(lines.front(), jsonl.string() + ":1").scenario;
-  impl_->frames = io::read_frame_log(frames.string());
+  std::size_t torn = 0;
+  impl_->frames = io::read_frame_log(frames.string(), &torn);
   if (impl_->frames.empty()) throw FormatError(frames.string() + ": no goal frame");
+  impl_->torn_frame_bytes = torn;
+  const long frame_count = static_cast<long>(impl_->frames.size());
+  // A record is checked whole before anything replays: a step that would be skipped or
+  // reordered silently is a record that does not say what happened.
+  auto frame_problem = [&](long index) -> std::string {
+    if (index >= 0 && index < frame_count) return "";
+    return "frame index " + std::to_string(index) + " is not in frames.bin (" +
+           std::to_string(frame_count) + " frames" +
+           (torn > 0 ? ", and a torn tail of " + std::to_string(torn) + " bytes" : "") + ")";
+  };
   long number = 0;
+  int last_step = -1;
   for (const auto& l : lines) {
     ++number;
+    const std::string where = jsonl.string() + ":" + std::to_string(number);
     if (l.value("kind", "") == "final_frame") {
       impl_->final_frame = l.value("frame_index", -1L);
       impl_->final_time_s = l.value("time_s", 0.0);
+      if (const std::string why = frame_problem(impl_->final_frame); !why.empty())
+        throw FormatError(where + ": final_frame: " + why);
+      if (!std::isfinite(impl_->final_time_s))
+        throw FormatError(where + ": final_frame: time_s is not finite");
       continue;
     }
     if (l.value("kind", "") != "step") continue;
-    const io::StepRecord r =
-        io::step_from_json(l, jsonl.string() + ":" + std::to_string(number) + ": step line");
+    const io::StepRecord r = io::step_from_json(l, where + ": step line");
+    if (const std::string why = frame_problem(r.frame_index); !why.empty())
+      throw FormatError(where + ": step " + std::to_string(r.step) + ": " + why);
+    if (!std::isfinite(r.time_s) || r.time_s < 0)
+      throw FormatError(where + ": step " + std::to_string(r.step) + ": time_s is not a time");
+    if (!impl_->steps.empty()) {
+      if (r.step <= last_step)
+        throw FormatError(where + ": step " + std::to_string(r.step) + " follows step " +
+                          std::to_string(last_step) + " (steps must increase)");
+      if (r.time_s < impl_->steps.back().time_s)
+        throw FormatError(where + ": step " + std::to_string(r.step) + " is earlier (" +
+                          std::to_string(r.time_s) + " s) than the step before it");
+    }
+    last_step = r.step;
+    if (!r.measured.valid())
+      throw FormatError(where + ": step " + std::to_string(r.step) +
+                        ": measured pose is not finite or its quaternion is not unit");
+    for (const auto& g : r.grasps_m)
+      if (!g.allFinite() || g.cwiseAbs().maxCoeff() > kMaxSceneCoordinateM)
+        throw FormatError(where + ": step " + std::to_string(r.step) +
+                          ": a grasp point is not finite or beyond " +
+                          std::to_string(kMaxSceneCoordinateM) + " m");
     RecordedStep s;
     s.time_s = r.time_s;
     s.frame_index = r.frame_index;
@@ -151,6 +195,7 @@ double ReplayBackend::now_s() const { return impl_->clock; }
 void ReplayBackend::advance(double dt_s) { impl_->clock += dt_s; }
 const std::vector<RecordedStep>& ReplayBackend::steps() const { return impl_->steps; }
 std::size_t ReplayBackend::divergences() const { return impl_->divergences; }
+std::size_t ReplayBackend::torn_frame_bytes() const { return impl_->torn_frame_bytes; }
 std::string ReplayBackend::scenario() const { return impl_->scenario; }
 
 }  // namespace tissueguard::hw::replay

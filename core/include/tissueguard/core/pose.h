@@ -1,5 +1,6 @@
 #pragma once
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace tissueguard {
 
@@ -22,6 +23,15 @@ struct Pose {
     return p;
   }
   bool finite() const { return position_m.allFinite() && orientation.coeffs().allFinite(); }
+  /// Finite, with a unit quaternion (within kUnitQuaternionTolerance): a pose that says
+  /// where the tool is. A non-unit quaternion ([0,0,0,0], [5,0,0,0]) is no orientation at
+  /// all, and normalising it would invent one.
+  bool valid() const {
+    return finite() && std::abs(orientation.norm() - 1.0) <= kUnitQuaternionTolerance;
+  }
+  /// How far a quaternion's norm may stray from 1 [-]: float transport and a 6-digit
+  /// text record are well inside it.
+  static constexpr double kUnitQuaternionTolerance = 1e-3;
 };
 
 }  // namespace tissueguard

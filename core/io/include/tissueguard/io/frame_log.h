@@ -32,5 +32,8 @@ class FrameLogWriter {
 
 /// Reads every complete frame. Throws FormatError naming the file on a bad header.
 std::vector<CameraFrame> read_frame_log(const std::string& path);
+/// The same; `torn_bytes` receives the size of a torn tail (a record cut by a kill), which
+/// the reader above drops without a word.
+std::vector<CameraFrame> read_frame_log(const std::string& path, std::size_t* torn_bytes);
 
 }  // namespace tissueguard::io

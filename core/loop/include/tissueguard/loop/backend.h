@@ -51,6 +51,10 @@ struct Backend {
   std::function<CameraFrame()> goal_frame_again;
   /// Sim: the right arm's goal waypoints [base]; only the oracle policy reads them.
   std::vector<Eigen::Isometry3d> goal_waypoints;
+  /// Replay: how many commands differed from the record so far, and the size of a torn
+  /// tail of its frames.bin [bytes]; null elsewhere.
+  std::function<std::size_t()> replay_divergences;
+  std::size_t replay_torn_frame_bytes{0};
   std::shared_ptr<void> owner;  ///< keeps the backend objects alive
 };
 

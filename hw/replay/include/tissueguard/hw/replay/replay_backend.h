@@ -25,7 +25,10 @@ struct RecordedStep {
 
 class ReplayBackend {
  public:
-  /// Opens DIR/episode.jsonl (or the given .jsonl) and its frames.bin. Throws FormatError.
+  /// Opens DIR/episode.jsonl (or the given .jsonl) and its frames.bin and checks the record
+  /// whole: steps in increasing order with non-decreasing finite times, every frame index
+  /// (steps' and the final view's) in frames.bin, measured poses valid, grasp points finite
+  /// and within 10 m. @throw FormatError naming the file, line and step.
   explicit ReplayBackend(const std::string& record);
   ~ReplayBackend();
   ReplayBackend(const ReplayBackend&) = delete;
@@ -39,6 +42,7 @@ class ReplayBackend {
   void advance(double dt_s);
   const std::vector<RecordedStep>& steps() const;
   std::size_t divergences() const;  ///< commands that differ from the record
+  std::size_t torn_frame_bytes() const;  ///< frames.bin's torn tail (no step refers to it)
   std::string scenario() const;
 
   struct Impl;
