@@ -203,3 +203,17 @@ TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with
   CHECK(impossible.action == loop::StepAction::kFault);
   CHECK(impossible.reason.find("impossible step: ") == 0);
 }
+
+TEST_CASE("a grasp point that is not finite or not in the scene never reaches the network") {
+  for (const Eigen::Vector3d g : {Eigen::Vector3d(1e300, 0, 0), Eigen::Vector3d(0, NAN, 0.02),
+                                  Eigen::Vector3d(0, 0, -11.0)}) {
+    Rig r;
+    loop::StepPipeline p(r.policy, r.servo, grid_frame().points_m);
+    const loop::StepOutcome o = p.run(grid_frame(), {g}, r.measured, r.slopes);
+    INFO(g.transpose());
+    CHECK(o.action == loop::StepAction::kFault);
+    CHECK_FALSE(o.decided);
+    CHECK(o.reason.find("bad grasp point: ") == 0);
+    CHECK(r.policy.calls == 0);
+  }
+}

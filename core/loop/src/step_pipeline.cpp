@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <sstream>
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/loop/session.h"
@@ -24,6 +25,16 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
   const int draws = servo_.cloud.input_draws;
   std::vector<NetworkInput>
       inputs;  // one per draw; draw 0 is the sample the network was trained on
+  // The grasp marks the manipulation channel: a point that is not in the scene (a stale
+  // or corrupt grasp, 1e300) would mark nothing, or everything, and the network would act.
+  for (const auto& g : grasps_m)
+    if (!g.allFinite() || g.cwiseAbs().maxCoeff() > kMaxGraspCoordinateM) {
+      std::ostringstream m;
+      m << "bad grasp point: (" << g.transpose() << ") m is not finite or beyond "
+        << kMaxGraspCoordinateM << " m";
+      o.reason = m.str();
+      return o;
+    }
   try {
     o.view_m = cloud::filter_frame(frame, pre_, &o.preprocess);
     o.sampled_m = cloud::farthest_point_sample(o.view_m, policy_.points());

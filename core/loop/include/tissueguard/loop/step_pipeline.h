@@ -29,6 +29,10 @@ enum class StepAction {
   kFault,      ///< hold with `reason`; `decided` says whether a step line is written
 };
 
+/// The largest coordinate of a grasp point the network is given [m]: a tissue scene is
+/// metres across at most.
+inline constexpr double kMaxGraspCoordinateM = 10.0;
+
 struct StepOutcome {
   StepAction action{StepAction::kFault};
   /// The transition's reason: the request, the convergence or the fault, in words.
