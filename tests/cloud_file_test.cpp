@@ -200,8 +200,8 @@ TEST_CASE(
     "PLY coordinates of every scalar type are read as written, ASCII and binary of both byte "
     "orders") {
   // Points on a 1 mm grid; integer types hold the grid index (what such a file says is what
-  // is read: the loader never rescales).
-  const int n = 12;
+  // is read: the loader never rescales), at most 10, inside kMaxCloudCoordinate_m.
+  const int n = 10;
   struct Type {
     std::string name;
     double scale;  // file value = grid metres * scale
@@ -245,4 +245,284 @@ TEST_CASE(
       CHECK((f.points_m - expected).cwiseAbs().maxCoeff() < 1e-6f);
       CHECK(f.points_m.row(2).minCoeff() > 0.0f);  // never the origin
     }
+}
+
+namespace {
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+// A PCD header of x y z floats (and `extra` fields of the same kind, if any).
+std::string pcd_head(long width, long height, const std::string& data, long points = -1) {
+  return "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+         std::to_string(width) + "\nHEIGHT " + std::to_string(height) +
+         "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " +
+         std::to_string(points < 0 ? width * height : points) + "\nDATA " + data + "\n";
+}
+
+// n points of a 5 x 5 cm patch at z = 2 cm: ASCII lines, or packed little-endian floats.
+std::string ascii_points(int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i)
+    s += std::to_string(0.001 * (i % 50)) + " " + std::to_string(0.001 * (i / 50)) + " 0.02\n";
+  return s;
+}
+
+std::string binary_points(int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i) {
+    pack<float>(s, 0.001 * (i % 50), false);
+    pack<float>(s, 0.001 * (i / 50), false);
+    pack<float>(s, 0.02, false);
+  }
+  return s;
+}
+
+std::string ply_head(const std::string& format, long vertices, const std::string& more = "") {
+  return "ply\nformat " + format + " 1.0\nelement vertex " + std::to_string(vertices) +
+         "\nproperty float x\nproperty float y\nproperty float z\n" + more + "end_header\n";
+}
+}  // namespace
+
+TEST_CASE("header sizes whose product overflows are refused before anything is allocated") {
+  // POINTS 2^29 x a 2^35-byte point is 2^64: wrapped to 0 it passed the old length check and
+  // the reader walked 2^29 points through an empty buffer (a SIGSEGV).
+  std::string fields = "x y z", sizes = "4 4 4", types = "F F F", counts = "1 1 1";
+  for (int i = 0; i < 4095; ++i) {
+    fields += " f" + std::to_string(i);
+    sizes += " 8";
+    types += " U";
+    counts += " 1048576";
+  }
+  fields += " g h";
+  sizes += " 4 4";
+  types += " U U";
+  counts += " 1048576 1048573";
+  for (const std::string data : {"binary", "binary_compressed"}) {
+    const std::string path = "/tmp/tg_overflow_" + data + ".pcd";
+    write_bytes(path, "VERSION 0.7\nFIELDS " + fields + "\nSIZE " + sizes + "\nTYPE " + types +
+                          "\nCOUNT " + counts +
+                          "\nWIDTH 536870912\nHEIGHT 1\nPOINTS 536870912\nDATA " + data + "\n" +
+                          std::string(64, '\0'));
+    INFO(data);
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("overflows"), FormatError);
+  }
+  // PCL sized its buffer as vertices x 12 bytes in 32 bits: 357913942 x 12 wraps to 8 (a face
+  // element with a list first let the old check stop early).
+  const std::string ply = "/tmp/tg_overflow.ply";
+  write_bytes(ply,
+              "ply\nformat binary_little_endian 1.0\nelement face 1\n"
+              "property list uchar int vertex_indices\nelement vertex 357913942\n"
+              "property float x\nproperty float y\nproperty float z\nend_header\n" +
+                  std::string(1, '\0') + binary_points(4));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(ply), doctest::Contains("357913942 x 12 bytes"),
+                       FormatError);
+}
+
+TEST_CASE("a 114-byte PLY declaring 150 million vertices is refused from its length, not read") {
+  // The old reader sized 150 M vertices first: 2 GB resident for a 114-byte file.
+  for (const std::string format : {"ascii", "binary_little_endian"}) {
+    const std::string path = "/tmp/tg_huge_" + format + ".ply";
+    std::string text = ply_head(format, 150000000);
+    text += format == "ascii" ? std::string("0 0 0\n") : binary_points(1);
+    write_bytes(path, text);
+    INFO(format << " " << text.size() << " bytes");
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains("150000000"), FormatError);
+  }
+}
+
+TEST_CASE("data longer than the header declares, or followed by junk, is refused naming the file") {
+  struct Row {
+    std::string name, text, message;
+  };
+  const std::vector<Row> rows = {
+      {"long.pcd", pcd_head(100, 1, "ascii") + ascii_points(101), "goes on after its 100 points"},
+      {"junk.pcd", pcd_head(100, 1, "ascii") + ascii_points(100) + "garbage\n", "goes on after"},
+      {"junk_bin.pcd", pcd_head(100, 1, "binary") + binary_points(100) + "JUNK",
+       "4 bytes after its last point"},
+      {"long_bin.pcd", pcd_head(99, 1, "binary") + binary_points(100), "12 bytes after"},
+      {"long.ply", ply_head("ascii", 99) + ascii_points(100), "goes on after"},
+      {"junk.ply", ply_head("ascii", 100) + ascii_points(100) + "end\n", "goes on after"},
+      {"long_bin.ply", ply_head("binary_little_endian", 99) + binary_points(100),
+       "12 bytes after its last element"},
+      {"junk_bin.ply", ply_head("binary_little_endian", 100) + binary_points(100) + "JUNK",
+       "4 bytes after"},
+  };
+  for (const auto& r : rows) {
+    const std::string path = "/tmp/tg_" + r.name;
+    write_bytes(path, r.text);
+    INFO(r.name);
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(path.c_str()),
+                         FormatError);
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(r.message.c_str()),
+                         FormatError);
+  }
+  // The same files with the counts right read (and trailing blank lines are not data).
+  write_bytes("/tmp/tg_right.pcd", pcd_head(100, 1, "ascii") + ascii_points(100) + "\n \n");
+  CHECK(cloud::load_cloud_file("/tmp/tg_right.pcd").points_m.cols() == 100);
+  write_bytes("/tmp/tg_right.ply", ply_head("binary_little_endian", 100) + binary_points(100));
+  CHECK(cloud::load_cloud_file("/tmp/tg_right.ply").points_m.cols() == 100);
+}
+
+TEST_CASE("data shorter than the header declares is refused, ASCII and binary") {
+  write_bytes("/tmp/tg_short.ply", ply_head("ascii", 100) + ascii_points(99));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_short.ply"),
+                       doctest::Contains("99 of 100 vertex lines"), FormatError);
+  write_bytes("/tmp/tg_short.pcd", pcd_head(100, 1, "binary") + binary_points(99));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_short.pcd"),
+                       doctest::Contains("truncated (1188 of 1200 bytes"), FormatError);
+}
+
+TEST_CASE("compressed PCD data is checked against its sizes: zero padding is PCL's, junk is not") {
+  const std::string bytes = read_bytes(test_data("milk.pcd"));
+  const std::string padded = "/tmp/tg_milk_padded.pcd";
+  write_bytes(padded, bytes + std::string(100, '\0'));
+  CHECK(cloud::load_cloud_file(padded).points_m.cols() == 13704);
+  const std::string junk = "/tmp/tg_milk_junk.pcd";
+  write_bytes(junk, bytes + "JUNK");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(junk), doctest::Contains("not zero padding"),
+                       FormatError);
+  // A size word claiming more than LZF can inflate to is refused before the output exists.
+  const std::string head = pcd_head(300000000, 1, "binary_compressed");
+  std::string text = head;
+  const std::uint32_t sizes[2] = {16, 3600000000u};
+  text.append(reinterpret_cast<const char*>(sizes), 8);
+  text += std::string(16, '\x01');
+  const std::string liar = "/tmp/tg_lzf_liar.pcd";
+  write_bytes(liar, text);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(liar), doctest::Contains("cannot inflate"),
+                       FormatError);
+}
+
+TEST_CASE("a field or property named twice is refused, in PCD and in PLY") {
+  const std::string pcd = "/tmp/tg_dup.pcd";
+  write_bytes(pcd,
+              "VERSION 0.7\nFIELDS x y z x\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 1\n"
+              "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0.02 5\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(pcd), doctest::Contains("names x twice"),
+                       FormatError);
+  write_bytes(pcd,
+              "VERSION 0.7\nFIELDS x y z\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\n"
+              "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0.02\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(pcd),
+                       doctest::Contains("tg_dup.pcd:3: PCD header has a second FIELDS"),
+                       FormatError);
+  // PCL's padding fields '_' may repeat.
+  write_bytes(pcd,
+              "VERSION 0.7\nFIELDS x _ y _ z\nSIZE 4 4 4 4 4\nTYPE F F F F F\nWIDTH 1\n"
+              "HEIGHT 1\nPOINTS 1\nDATA ascii\n0.01 0 0.02 0 0.03\n");
+  CHECK(cloud::load_cloud_file(pcd).points_m(2, 0) == doctest::Approx(0.03f));
+  const std::string ply = "/tmp/tg_dup.ply";
+  write_bytes(ply, ply_head("ascii", 1, "property float x\n") + "0 0 0.02 5\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(ply),
+                       doctest::Contains("tg_dup.ply:7: PLY element vertex has property x twice"),
+                       FormatError);
+  write_bytes(ply, ply_head("binary_little_endian", 1, "element vertex 1\nproperty float x\n") +
+                       binary_points(1) + std::string(4, '\0'));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file(ply), doctest::Contains("element vertex twice"),
+                       FormatError);
+}
+
+TEST_CASE("an ASCII value outside its declared type is refused naming the file, line and field") {
+  struct Row {
+    std::string name, text, message;
+  };
+  const std::string pcd_u8 =
+      "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 1\nTYPE F F F U\nWIDTH 1\n"
+      "HEIGHT 1\nPOINTS 1\nDATA ascii\n";
+  const std::string pcd_i8 =
+      "VERSION 0.7\nFIELDS x y z label\nSIZE 4 4 4 1\nTYPE F F F I\nWIDTH 1\n"
+      "HEIGHT 1\nPOINTS 1\nDATA ascii\n";
+  const std::vector<Row> rows = {
+      {"uchar.ply", ply_head("ascii", 2, "property uchar red\n") + "0 0 0.02 255\n0 0 0.02 300\n",
+       "tg_uchar.ply:10: PLY vertex 2, red: '300' is out of range for its 1-byte unsigned type"},
+      {"uchar_neg.ply", ply_head("ascii", 1, "property uchar red\n") + "0 0 0.02 -1\n",
+       "out of range"},
+      {"char_frac.ply", ply_head("ascii", 1, "property char label\n") + "0 0 0.02 1.5\n",
+       "'1.5' is not an integer"},
+      {"float.ply", ply_head("ascii", 1) + "0 0 1e39\n",
+       "'1e39' is out of range for its 4-byte float"},
+      {"u8.pcd", pcd_u8 + "0 0 0.02 300\n", "tg_u8.pcd:9: PCD ASCII point 1, field label: '300'"},
+      {"i8.pcd", pcd_i8 + "0 0 0.02 -129\n", "1-byte signed type"},
+  };
+  for (const auto& r : rows) {
+    const std::string path = "/tmp/tg_" + r.name;
+    write_bytes(path, r.text);
+    INFO(r.name);
+    CHECK_THROWS_WITH_AS(cloud::load_cloud_file(path), doctest::Contains(r.message.c_str()),
+                         FormatError);
+  }
+  // The edges of the range are values of the type.
+  write_bytes("/tmp/tg_i8.pcd", pcd_i8 + "0 0 0.02 -128\n");
+  CHECK(cloud::load_cloud_file("/tmp/tg_i8.pcd").points_m.cols() == 1);
+}
+
+TEST_CASE("a point beyond the scene's bound is refused by file and point index, ASCII and binary") {
+  REQUIRE(cloud::kMaxCloudCoordinate_m == 10.0f);
+  // The old reader took a point at 1e38: a blank snapshot that still claimed 400 points.
+  std::string far = ascii_points(400);
+  far.replace(0, far.find('\n'), "1e38 0 0.02");
+  write_bytes("/tmp/tg_far.pcd", pcd_head(400, 1, "ascii") + far);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_far.pcd"),
+                       doctest::Contains("tg_far.pcd: point 1 has x = 1e+38 m"), FormatError);
+  std::string big;  // big-endian; y of point 57 at -1e38
+  for (int i = 0; i < 400; ++i) {
+    pack<float>(big, 0.001 * (i % 50), true);
+    pack<float>(big, i == 56 ? -1e38 : 0.001 * (i / 50), true);
+    pack<float>(big, 0.02, true);
+  }
+  write_bytes("/tmp/tg_far.ply", ply_head("binary_big_endian", 400) + big);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_far.ply"),
+                       doctest::Contains("tg_far.ply: point 57 has y = -1e+38 m"), FormatError);
+  // An infinity is no hole; a double 11 m away is beyond the bound before it is a float.
+  write_bytes("/tmp/tg_inf.pcd", pcd_head(1, 1, "ascii") + "0 inf 0.02\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_inf.pcd"),
+                       doctest::Contains("point 1 has y = inf"), FormatError);
+  write_bytes("/tmp/tg_far_double.ply",
+              "ply\nformat ascii 1.0\nelement vertex 2\nproperty double x\n"
+              "property double y\nproperty double z\nend_header\n"
+              "0 0 10\n0 0 -11\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_far_double.ply"),
+                       doctest::Contains("point 2 has z = -11 m"), FormatError);
+  // On the bound is inside, and NaN holes of an organised cloud stay.
+  write_bytes("/tmp/tg_edge.pcd",
+              pcd_head(2, 2, "ascii") + "10 -10 0.02\nnan nan nan\n0 0 0\n0 0 1\n");
+  const CameraFrame edge = cloud::load_cloud_file("/tmp/tg_edge.pcd");
+  CHECK(edge.points_m(0, 0) == 10.0f);
+  CHECK(std::isnan(edge.points_m(0, 1)));
+  CHECK(edge.width == 2);
+}
+
+TEST_CASE(
+    "a list in the vertex element is refused; lists in other elements are walked, not trusted") {
+  // PCL asserted (SIGABRT) on a vertex list count of 0xFFFFFFF0.
+  std::string data = binary_points(1);
+  const std::uint32_t huge = 0xFFFFFFF0u;
+  data.append(reinterpret_cast<const char*>(&huge), 4);
+  write_bytes("/tmp/tg_vlist.ply",
+              ply_head("binary_little_endian", 1, "property list uint int idx\n") + data);
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_vlist.ply"),
+                       doctest::Contains("tg_vlist.ply:7: PLY vertex element has a list property"),
+                       FormatError);
+  const std::string faces = "element face 1\nproperty list uint int vertex_indices\n";
+  write_bytes("/tmp/tg_flist.ply",
+              ply_head("binary_little_endian", 3, faces) + binary_points(3) + data.substr(12));
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_flist.ply"),
+                       doctest::Contains("truncated in element face 1 of 1"), FormatError);
+  // A real triangle reads, binary and ASCII.
+  std::string tri = binary_points(3);
+  for (const std::uint32_t w : {3u, 0u, 1u, 2u}) tri.append(reinterpret_cast<const char*>(&w), 4);
+  write_bytes("/tmp/tg_tri.ply", ply_head("binary_little_endian", 3, faces) + tri);
+  CHECK(cloud::load_cloud_file("/tmp/tg_tri.ply").points_m.cols() == 3);
+  write_bytes("/tmp/tg_tri.ply", ply_head("ascii", 3, faces) + ascii_points(3) + "3 0 1 2\n");
+  CHECK(cloud::load_cloud_file("/tmp/tg_tri.ply").points_m.cols() == 3);
+  write_bytes("/tmp/tg_tri.ply", ply_head("ascii", 3, faces) + ascii_points(3) + "4 0 1 2\n");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_tri.ply"),
+                       doctest::Contains("tg_tri.ply:13: PLY face 1 has too few values"),
+                       FormatError);
 }
