@@ -49,6 +49,9 @@ TEST_CASE("truncated, headerless, missing and unknown files are format errors na
   std::ofstream(junk) << "this is not a point cloud\n";
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(junk), doctest::Contains(junk.c_str()), FormatError);
   CHECK_THROWS_AS(cloud::load_cloud_file("/tmp/does_not_exist.pcd"), FormatError);
+  std::filesystem::create_directories("/tmp/tg_directory.pcd");
+  CHECK_THROWS_WITH_AS(cloud::load_cloud_file("/tmp/tg_directory.pcd"),
+                       doctest::Contains("tg_directory.pcd: is not a regular file"), FormatError);
   CHECK_THROWS_WITH_AS(cloud::load_cloud_file(test_data("README.md")), doctest::Contains("unknown point-cloud format"),
                        FormatError);
 }

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -64,6 +65,11 @@ u64 add(const std::string& path, u64 a, u64 b, const std::string& what) {
 
 // The whole file: its real length is what every declared size is checked against.
 std::string read_bytes(const std::string& path) {
+  // A directory opens but throws on the first read (libstdc++), a FIFO blocks the open.
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+    throw FormatError(path + ": is not a regular file (a point-cloud file was expected)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FormatError(path + ": cannot open point-cloud file");
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -768,13 +774,14 @@ CameraFrame load_cloud_file(const std::string& path) {
     if (!std::ifstream(path)) throw FormatError(path + ": cannot open point-cloud file");
     throw FormatError(path + ": unknown point-cloud format (expected .pcd or .ply)");
   }
-  const std::string bytes = read_bytes(path);
   try {
+    const std::string bytes = read_bytes(path);
     return ends_with(path, ".pcd") ? read_pcd(path, bytes) : read_ply(path, bytes);
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
-    // Only allocation can fail here (sizes are checked first); still an error naming the file.
+    // Only reading or allocation can fail here (sizes are checked first); still an error
+    // naming the file.
     throw FormatError(path + ": cannot read point cloud (" + e.what() + ")");
   }
 }
