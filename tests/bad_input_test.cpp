@@ -2,6 +2,9 @@
 // that names the file (and line, key or member) and the problem; nothing is commanded and no
 // episode record claims steps that never happened. Table-driven: each row writes its files
 // into a fresh temporary directory, runs one command there and checks status and message.
+#include <fcntl.h>
+#include <sys/file.h>
+
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -525,6 +528,79 @@ std::vector<Case> cases() {
                "soak --episodes 1 --out {D}/old",
                2,
                {"{D}/old", "not empty"}});
+  // --- outputs: names from data, files replaced, directories in use ---------------------
+  for (const std::string& name :
+       {std::string("../escape"), std::string("a/b"), std::string("..")}) {
+    c.push_back(
+        {"a suite group named '" + name + "' (out of --out) is refused naming the field",
+         {{"suite.yaml", "name: a\ngroups:\n  - {name: '" + name +
+                             "', scenario: " TG_SOURCE_DIR "/config/scenarios/default.yaml}\n"}},
+         nullptr,
+         "eval --suite {D}/suite.yaml --out {D}/run",
+         2,
+         {"suite.yaml:3", "groups[0].name", "trial directories"}});
+  }
+  c.push_back(
+      {"two suite groups of one name are refused naming the second",
+       {{"suite.yaml", "name: a\ngroups:\n  - {name: g, scenario: " TG_SOURCE_DIR
+                       "/config/scenarios/default.yaml}\n  - {name: g, scenario: " TG_SOURCE_DIR
+                       "/config/scenarios/default.yaml}\n"}},
+       nullptr,
+       "eval --suite {D}/suite.yaml --out {D}/run",
+       2,
+       {"suite.yaml:4", "groups[1].name", "'g' is the name of an earlier group"}});
+  c.push_back({"a suite group named like an MC-dropout run's directory is refused",
+               {{"suite.yaml", "name: a\ngroups:\n  - {name: mc25_g, scenario: " TG_SOURCE_DIR
+                               "/config/scenarios/default.yaml}\n"}},
+               nullptr,
+               "eval --suite {D}/suite.yaml --out {D}/run",
+               2,
+               {"suite.yaml:3", "groups[0].name", "MC-dropout"}});
+  c.push_back(
+      {"an mc_groups entry that is no group is refused naming it",
+       {{"suite.yaml", "name: a\nmc_groups: [h]\ngroups:\n  - {name: g, scenario: " TG_SOURCE_DIR
+                       "/config/scenarios/default.yaml}\n"}},
+       nullptr,
+       "eval --suite {D}/suite.yaml --out {D}/run",
+       2,
+       {"suite.yaml:2", "mc_groups", "no group named 'h'"}});
+  c.push_back({"calibrate --out over an existing file is refused without --force",
+               {{"run/trials.jsonl", ""}, {"run/summary.json", "{}\n"}, {"t.yaml", "kept\n"}},
+               nullptr,
+               "calibrate --trials {D}/run --out {D}/t.yaml",
+               2,
+               {"{D}/t.yaml", "exists", "--force"}});
+  c.push_back({"snapshot --out over an existing picture is refused without --force",
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"out.png", "an earlier figure"}},
+               nullptr,
+               kSnap,
+               2,
+               {"{D}/out.png", "exists", "--force"}});
+  c.push_back({"snapshot --force replaces an existing picture",
+               {{"config.yaml", "{}\n"},
+                {"current.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"goal.pcd", pcd_header(100, 1) + pcd_points(100)},
+                {"out.png", "an earlier figure"}},
+               nullptr,
+               kSnap + " --force",
+               0,
+               {}});
+  c.push_back({"an --out directory another run holds is refused as in use",
+               {},
+               [](const TempDir& d) {
+                 // The other run: a process holding the claim on the (empty) directory. The
+                 // descriptor stays open for this test process's life, as the other run's would.
+                 fs::create_directories(d / "out");
+                 const int fd = ::open((d / "out").c_str(), O_RDONLY | O_DIRECTORY);
+                 REQUIRE(fd >= 0);
+                 REQUIRE(::flock(fd, LOCK_EX) == 0);
+               },
+               "soak --episodes 1 --out {D}/out",
+               2,
+               {"{D}/out", "in use"}});
   // --- strict YAML: duplicate keys, a second document, an empty file --------------------
   c.push_back({"a config with a key given twice names both lines",
                {{"config.yaml", "servo:\n  max_steps: 3\n  max_steps: 4\n"},
@@ -644,4 +720,91 @@ TEST_CASE("every bad input exits with status 2 and a message naming the file and
       }
     }
   }
+}
+
+TEST_CASE("train --force with a bad --data leaves the ensemble it would replace as it was") {
+  TempDir d("force");
+  copy_ensemble(d);
+  write_file(d / "ens/README", "kept\n");
+  std::map<std::string, std::string> before;
+  for (const auto& e : fs::recursive_directory_iterator(d / "ens"))
+    if (e.is_regular_file()) before[e.path().string()] = read_file(e.path().string());
+  REQUIRE(before.size() > 2);
+  const Result r = run_tg("train --data " + (d / "typo") + " --out " + (d / "ens") +
+                          " --force --members 1 --quiet </dev/null");
+  INFO("output: " << r.output);
+  CHECK(r.status == 2);
+  CHECK(r.output.find(d / "typo") != std::string::npos);
+  std::map<std::string, std::string> after;
+  for (const auto& e : fs::recursive_directory_iterator(d / "ens"))
+    if (e.is_regular_file()) after[e.path().string()] = read_file(e.path().string());
+  CHECK(after == before);
+  // Nothing of the attempt is left beside it.
+  for (const auto& e : fs::directory_iterator(d.path))
+    CHECK_MESSAGE(e.path().filename().string().find("ens.new") == std::string::npos, e.path());
+}
+
+TEST_CASE("train --force replaces the ensemble whole: no old member is left, other files stay") {
+  TempDir d("force-ok");
+  copy_ensemble(d);  // three members
+  write_file(d / "ens/README", "kept\n");
+  bad_dataset(d, 7, 0.0f);  // a harmless value: a valid three-sample dataset
+  const Result r = run_tg("train --data " + (d / "data") + " --out " + (d / "ens") +
+                          " --force --members 1 --epochs 1 --points " +
+                          std::to_string(kDatasetPoints) + " --quiet </dev/null");
+  INFO("output: " << r.output);
+  REQUIRE(r.status == 0);
+  CHECK(fs::exists(d / "ens/member-0.tgm"));
+  CHECK_FALSE(fs::exists(d / "ens/member-1.tgm"));
+  CHECK_FALSE(fs::exists(d / "ens/member-2.tgm"));
+  CHECK(read_file(d / "ens/manifest.yaml").find("member-1") == std::string::npos);
+  CHECK(read_file(d / "ens/README") == "kept\n");
+  for (const auto& e : fs::directory_iterator(d.path))
+    CHECK_MESSAGE(e.path().filename().string().find("ens.new") == std::string::npos, e.path());
+}
+
+namespace {
+
+/// `tissueguard ARGS` with stdout sent to `stdout_to` (a redirection) and stderr captured.
+Result run_stdout_to(const std::string& args, const std::string& stdout_to) {
+  const std::string cmd = binary() + " " + args + " </dev/null 2>&1 " + stdout_to;
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  Result r;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int rc = pclose(p);
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("a result that cannot be written to stdout fails the command, naming stdout") {
+  TempDir d("stdout");
+  write_file(d / "config.yaml", "{}\n");
+  write_file(d / "current.pcd", pcd_header(100, 1) + pcd_points(100));
+  write_file(d / "goal.pcd", pcd_header(100, 1) + pcd_points(100));
+  int k = 0;
+  for (const std::string& args : std::vector<std::string>{
+           "--help", "metrics --help", "train --help", "metrics --tp 1 --fp 2 --fn 3 --tn 4",
+           "snapshot --current {D}/current.pcd --goal {D}/goal.pcd --out {D}/out{K}.png --config "
+           "{D}/config.yaml",
+           "soak --episodes 1 --max-steps 1 --quiet --out {D}/soak{K}"})
+    for (const std::string& to : {std::string(">/dev/full"), std::string(">&-")}) {
+      std::string a = expand(args, d);
+      for (std::size_t at; (at = a.find("{K}")) != std::string::npos;)
+        a.replace(at, 3, std::to_string(k));
+      ++k;
+      const Result r = run_stdout_to(a, to);
+      INFO("command: " << a << " " << to);
+      INFO("output: " << r.output);
+      CHECK(r.status == 1);
+      CHECK(r.output.find("standard output") != std::string::npos);
+      CHECK(r.output.find(to == ">&-" ? "Bad file descriptor" : "No space left") !=
+            std::string::npos);
+    }
+  // The same commands with stdout open succeed: the check fails only what was lost.
+  CHECK(run_stdout_to("metrics --tp 1 --fp 2 --fn 3 --tn 4", ">/dev/null").status == 0);
+  CHECK(run_stdout_to("--help", ">/dev/null").status == 0);
 }

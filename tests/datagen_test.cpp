@@ -2,21 +2,26 @@
 #include "tissueguard/hw/sim/datagen.h"
 
 #include <doctest/doctest.h>
-#include <yaml-cpp/yaml.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "tissueguard/config/scenario.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/hw/sim/sample_generator.h"
 #include "tissueguard/io/dataset.h"
+#include "tissueguard/io/output.h"
 
 namespace fs = std::filesystem;
 using namespace tissueguard;
@@ -340,5 +345,84 @@ TEST_CASE("a family that joins with its own pairing is recorded under its id, an
     why = e.what();
   }
   CHECK(why.find("scenario default was made with the pairing {excursions: 4") != std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST_CASE("a shard that lost samples its progress file counts is made again, not refused forever") {
+  const auto sc = scenario();
+  hw::SimSettings sim;
+  DatagenOptions o;
+  o.seed = 7;
+  o.generator = small();
+  o.scenario_arg = "default";
+  o.count = 40;
+  const fs::path a = fresh("lost_ref");
+  o.out_dir = a.string();
+  run_datagen(sc, sim, o);
+  const std::string reference = bytes(a / io::shard_file_name(0, 1));
+  // Two ways a shard ends up shorter than its progress says: a torn header (a run stopped
+  // while creating it) and the last counted record cut (a write the disk never kept).
+  for (const std::string& how : {std::string("header"), std::string("record")}) {
+    SUBCASE(how.c_str()) {
+      const fs::path b = fresh("lost_" + how);
+      o.out_dir = b.string();
+      o.count = 20;
+      run_datagen(sc, sim, o);
+      const fs::path shard = b / io::shard_file_name(0, 1);
+      fs::resize_file(shard, how == "header" ? 8 : fs::file_size(shard) - 100);
+      o.count = 40;
+      std::ostringstream warnings;
+      auto* old = std::cerr.rdbuf(warnings.rdbuf());
+      std::string error;
+      try {
+        run_datagen(sc, sim, o);
+      } catch (const Error& e) {
+        error = e.what();
+      }
+      std::cerr.rdbuf(old);
+      CHECK(error == "");
+      CHECK(warnings.str().find(shard.string()) != std::string::npos);
+      CHECK(warnings.str().find("bytes") != std::string::npos);
+      CHECK(bytes(shard) == reference);
+      // And the run after that has nothing to say.
+      warnings.str("");
+      old = std::cerr.rdbuf(warnings.rdbuf());
+      run_datagen(sc, sim, o);
+      std::cerr.rdbuf(old);
+      CHECK(warnings.str() == "");
+      fs::remove_all(b);
+    }
+  }
+  fs::remove_all(a);
+}
+
+TEST_CASE("a shard another run is writing is refused, naming it, and nothing is written") {
+  const auto sc = scenario();
+  hw::SimSettings sim;
+  DatagenOptions o;
+  o.count = 5;
+  o.seed = 8;
+  o.generator = small();
+  o.scenario_arg = "default";
+  const fs::path d = fresh("claimed");
+  o.out_dir = d.string();
+  fs::create_directories(d);
+  const fs::path shard = d / io::shard_file_name(0, 1);
+  // The other run's claim: the lock it holds on its shard for as long as it runs.
+  const int other =
+      ::open((d / ("." + shard.filename().string() + ".lock")).c_str(), O_CREAT | O_RDWR, 0644);
+  REQUIRE(other >= 0);
+  REQUIRE(::flock(other, LOCK_EX) == 0);
+  std::string why;
+  try {
+    run_datagen(sc, sim, o);
+  } catch (const io::OutputConflict& e) {
+    why = e.what();
+  }
+  CHECK(why.find(shard.string()) != std::string::npos);
+  CHECK(why.find("another running datagen") != std::string::npos);
+  CHECK_FALSE(fs::exists(shard));
+  ::close(other);  // that run has ended
+  CHECK(run_datagen(sc, sim, o).written == 5);
   fs::remove_all(d);
 }

@@ -1,6 +1,7 @@
 // The evaluation harness end to end on a tiny suite: every output is produced and
 // well-formed, and calibrate reads it back. Random-weight ensemble: outputs, not numbers.
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <array>
 #include <cmath>
@@ -14,6 +15,7 @@
 
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/run/evaluation.h"
 
 namespace fs = std::filesystem;
@@ -655,4 +657,41 @@ TEST_CASE("the AUROC table carries trivial baselines beside the detectors") {
   CHECK(a["baselines"]["steps_taken"].get<double>() == doctest::Approx(1.0));
   CHECK(a["baselines"]["raw_var1_position"].get<double>() == doctest::Approx(1.0));
   CHECK(a["baselines"]["random"] == 0.5);
+}
+
+TEST_CASE(
+    "a suite whose group names would leave --out, repeat or miss is refused naming the field") {
+  const fs::path dir = fs::temp_directory_path() / ("tg_eval_names_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string group =
+      "scenario: " + std::string(TG_SOURCE_DIR) + "/config/scenarios/default.yaml";
+  auto refusal = [&](const std::string& text) -> std::string {
+    const std::string path = (dir / "suite.yaml").string();
+    std::ofstream(path) << text;
+    try {
+      tissueguard::run::load_suite(path);
+    } catch (const tissueguard::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  for (const std::string& name :
+       {std::string("../escape"), std::string("a/b"), std::string("."), std::string("..")}) {
+    const std::string why =
+        refusal("name: s\ngroups:\n  - {name: '" + name + "', " + group + "}\n");
+    INFO(name << ": " << why);
+    CHECK(why.find("suite.yaml:3") != std::string::npos);
+    CHECK(why.find("groups[0].name") != std::string::npos);
+  }
+  std::string why =
+      refusal("name: s\ngroups:\n  - {name: g, " + group + "}\n  - {name: g, " + group + "}\n");
+  CHECK(why.find("groups[1].name") != std::string::npos);
+  CHECK(why.find("'g'") != std::string::npos);
+  why = refusal("name: s\nmc_groups: [g, typo]\ngroups:\n  - {name: g, " + group + "}\n");
+  CHECK(why.find("mc_groups") != std::string::npos);
+  CHECK(why.find("'typo'") != std::string::npos);
+  // The names the project's suites use are plain ones and load.
+  CHECK(refusal("name: s\nmc_groups: [in-distribution]\ngroups:\n  - {name: in-distribution, " +
+                group + "}\n  - {name: ood grasp (10 mm), " + group + "}\n") == "");
+  fs::remove_all(dir);
 }

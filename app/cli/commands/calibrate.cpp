@@ -26,11 +26,12 @@ int run(Args& args) {
   const bool completion = args.flag("completion");
   const bool progress = args.flag("progress");
   const std::string steps = args.get_or("steps", "first");
+  const bool force = args.flag("force");
   args.finish();
   if (steps != "first" && steps != "every") throw UsageError("--steps must be first or every");
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
-  io::check_output_file(out, "--out", {trials_file, summary_file});
+  io::check_output_file(out, "--out", {trials_file, summary_file}, force);
   if ((p_fail ? 1 : 0) + (budget ? 1 : 0) + (alpha ? 1 : 0) > 1)
     throw UsageError("give one of --p-fail-fp, --budget, --alpha");
   if (mode != "position" && mode != "rotation" && mode != "both" && mode != "either")
@@ -170,7 +171,7 @@ int run(Args& args) {
 
 const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
-    "--trials DIR --out F.yaml [--mode position|rotation|both|either]\n"
+    "--trials DIR --out F.yaml [--force] [--mode position|rotation|both|either]\n"
     "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--progress]\n"
     "          [--completion] [--steps first|every]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
@@ -184,7 +185,8 @@ const Registration reg{
     "  step, by the same method, on the trials the checks at t = 1 do not request\n"
     "  (docs/meta-policy.md). --steps every: the u(1) thresholds are checked at every\n"
     "  step (the later checks are fitted on what those leave). Writes a\n"
-    "  thresholds YAML that suites (thresholds:) and the console load.",
+    "  thresholds YAML that suites (thresholds:) and the console load; an existing F is\n"
+    "  replaced only with --force.",
     run};
 
 }  // namespace

@@ -15,10 +15,12 @@ int run(Args& args) {
   auto script = run::load_headless_script(script_path);
   // A protocol phase continues its run directory (the rows there are kept, never rewritten);
   // anything else needs a new one.
-  if (run::continues_protocol_run(script, out))
+  if (run::continues_protocol_run(script, out)) {
     io::check_output_dir_inputs(out, "--out", {script_path, script.config, script.scenario});
-  else
+    io::lock_output_dir(out, "--out");  // one phase at a time: two would mix their rows
+  } else {
     io::claim_output_dir(out, "--out", {script_path, script.config, script.scenario, script.replay});
+  }
   auto result = run::run_headless(script, out);
   std::cout << "episode record: " << result.record_path << "\nsummary: " << result.summary_path << "\n";
   for (const auto& f : result.failures) std::cerr << "expectation failed: " << f << "\n";

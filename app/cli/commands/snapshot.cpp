@@ -47,8 +47,9 @@ int run(Args& args) {
   const double zoom = args.get_double("zoom", 1.0, {0.0, 1000.0, true, false});
   std::string caption = args.get_or("caption", "");
   const bool no_caption = args.flag("no-caption");
+  const bool force = args.flag("force");
   args.finish();
-  io::check_output_file(out, "--out", {current, goal, config_path});
+  io::check_output_file(out, "--out", {current, goal, config_path}, force);
 
   render::Scene scene;
   scene.current_m = base_frame_points(current);
@@ -81,14 +82,15 @@ int run(Args& args) {
 
 const Registration reg{
     "snapshot", "render current and goal clouds (PCD/PLY) and a grasp point to PNG",
-    "--current A.pcd --goal B.pcd [--grasp X,Y,Z] --out F.png [flags]\n\n"
+    "--current A.pcd --goal B.pcd [--grasp X,Y,Z] --out F.png [--force] [flags]\n\n"
     "  Current cloud in grey, goal in red, grasp point in blue (colours and point sizes\n"
     "  from the console section of the config), over a table grid, from an orbit camera\n"
     "  that frames both clouds. Clouds are in the robot base frame [m].\n\n"
     "  --current F      current cloud (PCD or PLY)\n"
     "  --goal F         goal cloud (PCD or PLY)\n"
     "  --grasp X,Y,Z    grasp point [m]\n"
-    "  --out F.png      output picture\n"
+    "  --out F.png      output picture (an existing one is replaced only with --force)\n"
+    "  --force          replace an existing --out\n"
     "  --width W        [px] (default console.render_width)\n"
     "  --height H       [px] (default console.render_height)\n"
     "  --azimuth DEG    camera azimuth about z (default -90: camera on the -y side)\n"

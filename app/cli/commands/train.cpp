@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "command.h"
@@ -69,20 +70,47 @@ void write_learning_curve(const std::vector<train::EpochRecord>& h, const std::s
 }
 #endif
 
-// --force: the files of an earlier ensemble in DIR go first, so that no member of it is
-// left beside the new ones; anything else in DIR (a README) stays.
-void remove_ensemble(const std::string& dir) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    const bool member = name.rfind("member-", 0) == 0 && e.path().extension() == ".tgm";
-    if (name == "manifest.yaml" || name == "checkpoint" || name == "history.csv" ||
-        name == kCurveFile || member)
-      fs::remove_all(e.path());
-  }
+bool ensemble_file(const std::filesystem::path& p) {
+  const std::string name = p.filename().string();
+  const bool member = name.rfind("member-", 0) == 0 && p.extension() == ".tgm";
+  return name == "manifest.yaml" || name == "checkpoint" || name == "history.csv" ||
+         name == kCurveFile || member;
 }
+
+// --force: the new ensemble is trained into a directory beside DIR and moved in only once it
+// is whole, so that a run that fails (a mistyped --data, an interrupt) leaves DIR's ensemble
+// as it was. Then the old ensemble's files go, so that no member of it is left beside the new
+// ones; anything else in DIR (a README) stays.
+class Replacement {
+ public:
+  explicit Replacement(const std::string& dir) : dir_(dir) {
+    namespace fs = std::filesystem;
+    fs::path d = fs::absolute(dir).lexically_normal();
+    if (d.filename().empty()) d = d.parent_path();  // a trailing '/'
+    staging_ =
+        (d.parent_path() / ("." + d.filename().string() + ".new-" + std::to_string(::getpid())))
+            .string();
+    io::lock_output_dir(dir, "--out");
+    io::claim_output_dir(staging_, "--out (its replacement beside it)");
+  }
+  ~Replacement() {
+    std::error_code ec;
+    std::filesystem::remove_all(staging_, ec);
+  }
+  Replacement(const Replacement&) = delete;
+  Replacement& operator=(const Replacement&) = delete;
+  const std::string& staging() const { return staging_; }
+  void commit() {
+    namespace fs = std::filesystem;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (ensemble_file(e.path())) fs::remove_all(e.path());
+    for (const auto& e : fs::directory_iterator(staging_))
+      fs::rename(e.path(), fs::path(dir_) / e.path().filename());
+  }
+
+ private:
+  std::string dir_, staging_;
+};
 
 int run(Args& args) {
   // Defaults: the config's policy.train section when --config is given, else the
@@ -136,8 +164,16 @@ int run(Args& args) {
     throw UsageError("--resume continues the ensemble in --out, --force replaces it: give one");
   if (io::same_or_inside(o.data, o.out))
     throw io::OutputConflict(o.out + ": --out would write over the dataset " + o.data);
-  if (force) remove_ensemble(o.out);
-  if (!o.resume && !force) io::claim_output_dir(o.out, "--out", {o.data});
+  const std::string out = o.out;
+  std::optional<Replacement> replacement;
+  if (force) {
+    replacement.emplace(out);
+    o.out = replacement->staging();
+  } else if (o.resume) {
+    io::lock_output_dir(out, "--out");
+  } else {
+    io::claim_output_dir(out, "--out", {o.data});
+  }
 
   const bool tty = isatty(STDERR_FILENO);
   o.progress = [&](const train::TrainProgress& p) {
@@ -180,9 +216,10 @@ int run(Args& args) {
   if (!r.history.empty())
     write_learning_curve(r.history, (std::filesystem::path(o.out) / kCurveFile).string());
 #endif
+  if (replacement) replacement->commit();
   std::cout << "trained " << o.members << " " << o.arch.name << " members on " << r.train_samples
             << " samples (" << r.val_samples << " validation) in " << clock_text(r.seconds)
-            << " -> " << o.out << "\n";
+            << " -> " << out << "\n";
   char buf[96];
   for (std::size_t m = 0; m < r.val_position_mm.size(); ++m) {
     std::snprintf(buf, sizeof buf, "  member %zu: %.3f mm, %.3f deg\n", m, r.val_position_mm[m],
@@ -234,8 +271,9 @@ const Registration reg{
     "                   S^2 / (S^2 + |p|^2), normalised over the batch [mm] (default 0: plain "
     "MSE)\n"
     "  --resume         continue from DIR/checkpoint\n"
-    "  --force          replace the ensemble in DIR (its manifest, members and checkpoint\n"
-    "                   are removed first; other files stay)\n"
+    "  --force          replace the ensemble in DIR: the new one is trained beside DIR and\n"
+    "                   moved in when whole, then the old manifest, members and checkpoint\n"
+    "                   go (a failed run leaves DIR as it was; other files stay)\n"
     "  --threads T      torch threads (default: all cores)\n"
     "  --seed S         base seed (default 2022)\n"
     "  --device D       torch device (default cpu)\n"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -287,8 +288,8 @@ Suite load_suite(const std::string& path) {
   suite.file = path;
   s.require("name");
   s.field("name", suite.name);
-  s.field("config", suite.config);
-  s.field("thresholds", suite.thresholds);
+  s.path_field("config", suite.config);
+  s.path_field("thresholds", suite.thresholds);
   s.field("workers", suite.workers, {0, 64});
   s.choice("system_runs", suite.system_runs, {"requested", "all"});
   s.list("mc_dropout_rates", suite.mc_dropout_rates, 0, 10, {0.0, 0.95});
@@ -319,7 +320,24 @@ Suite load_suite(const std::string& path) {
     g.require("name");
     g.require("scenario");
     g.field("name", grp.name);
-    g.field("scenario", grp.scenario);
+    // The name is part of every trial directory's (trials/<name>_<seed>) and of the
+    // records': one plain file name, one group's, not one kept for the MC-dropout runs.
+    if (const std::string why = io::unsafe_name_problem(grp.name); !why.empty())
+      g.fail("name", "cannot name the group's trial directories: the name " + why);
+    std::size_t digits = 2;
+    while (grp.name.rfind("mc", 0) == 0 && digits < grp.name.size() &&
+           std::isdigit(static_cast<unsigned char>(grp.name[digits])))
+      ++digits;
+    if (digits > 2 && digits < grp.name.size() && grp.name[digits] == '_')
+      g.fail("name", "'" + grp.name + "': names mcN_... are the MC-dropout runs' directories");
+    if (grp.name.find(" (MC dropout ") != std::string::npos)
+      g.fail("name", "'" + grp.name + "': names '... (MC dropout N%)' are the MC-dropout runs'");
+    for (const auto& other : suite.groups)
+      if (other.name == grp.name)
+        g.fail("name", "'" + grp.name +
+                           "' is the name of an earlier group too (its trials and "
+                           "records would be mixed); give each group its own name");
+    g.path_field("scenario", grp.scenario);
     g.field("trials", grp.trials, {1, 10000});
     g.field("first_seed", grp.first_seed, {0, 4294967295.0});
     g.field("calibration", grp.calibration);
@@ -334,6 +352,10 @@ Suite load_suite(const std::string& path) {
     suite.groups.push_back(grp);
   }
   if (suite.groups.empty()) s.fail("groups", "a suite needs at least one group");
+  for (const auto& m : suite.mc_groups)
+    if (std::none_of(suite.groups.begin(), suite.groups.end(),
+                     [&](const SuiteGroup& x) { return x.name == m; }))
+      s.fail("mc_groups", "no group named '" + m + "' (a typo would leave it out silently)");
   {
     auto t = s.child("targets");
     t.field("system_success", suite.targets.system_success, {0.0, 1.0});

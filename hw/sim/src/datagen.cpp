@@ -5,16 +5,21 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <optional>
 #include <utility>
 #include <vector>
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/dataset.h"
+#include "tissueguard/io/output.h"
 
 namespace tissueguard::hw::sim {
 
@@ -40,16 +45,37 @@ std::string utc_now() {
   return buf;
 }
 
-// Written to a temporary name and renamed, so that a crash leaves the old or the new file.
+// Written to a temporary and renamed, so that a crash leaves the old or the new file.
 void write_atomically(const fs::path& p, const std::string& text) {
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream o(tmp);
-    o << text;
-    if (!o) throw FormatError(tmp.string() + ": cannot write");
-  }
-  fs::rename(tmp, p);
+  io::write_file(p.string(), text);
 }
+
+// One writer per shard: two runs given the same --shard would both append to it and double
+// its records. The lock (flock, freed by the kernel when the process ends, however it ends)
+// is held for the whole run; a second writer is refused at once.
+class ShardClaim {
+ public:
+  ShardClaim(const fs::path& shard, const DatagenOptions& opt) {
+    const fs::path lock = shard.parent_path() / ("." + shard.filename().string() + ".lock");
+    fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd_ < 0)
+      throw io::OutputError(lock.string() +
+                            ": cannot create the shard's lock: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      const std::string which = std::to_string(opt.shard) + "/" + std::to_string(opt.shards);
+      throw io::OutputConflict(
+          shard.string() + ": is being written by another running datagen (--shard " + which +
+          " into the same --out); wait for it, or give each run its own shard");
+    }
+  }
+  ~ShardClaim() { ::close(fd_); }
+  ShardClaim(const ShardClaim&) = delete;
+  ShardClaim& operator=(const ShardClaim&) = delete;
+
+ private:
+  int fd_{-1};
+};
 
 struct ProgressFile {
   std::uint64_t next_j{0};
@@ -103,12 +129,15 @@ void write_progress(const fs::path& p, const DatagenOptions& opt, const hw::Scen
   write_atomically(p, std::string(e.c_str()) + "\n");
 }
 
-// Whole records in the shards of this run's sharding (what the directory already holds).
-std::size_t records_of_sharding(const fs::path& dir, int shards) {
+// Whole records in the shards of this run's sharding (what the directory already holds). A
+// shard shorter than its header holds none: its writer was stopped (or is) creating it.
+std::size_t records_of_sharding(const fs::path& dir, int shards, std::uintmax_t header_bytes) {
   std::size_t n = 0;
   for (int i = 0; i < shards; ++i) {
     const fs::path f = dir / io::shard_file_name(i, shards);
-    if (fs::exists(f)) n += io::DatasetReader(f.string(), nullptr).records();
+    std::error_code ec;
+    if (fs::exists(f) && fs::file_size(f, ec) >= header_bytes && !ec)
+      n += io::DatasetReader(f.string(), nullptr).records();
   }
   return n;
 }
@@ -177,7 +206,8 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
                         std::to_string(opt.shard) + "/" + std::to_string(opt.shards) +
                         " cannot join it (use another --out)");
   }
-  const std::size_t held = records_of_sharding(dir, opt.shards);
+  const std::size_t held =
+      records_of_sharding(dir, opt.shards, io::shard_bytes(opt.generator.points, channels, 0));
   if (held > opt.count)
     throw ConfigError(dir.string() + ": holds " + std::to_string(held) +
                       " samples already, more than --count " + std::to_string(opt.count) +
@@ -285,21 +315,40 @@ DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
   const fs::path shard = dir / io::shard_file_name(opt.shard, opt.shards);
   const fs::path progress_path =
       dir / (shard.stem().string() + ".progress.yaml");
+  const ShardClaim claim(shard, opt);
   write_identity(dir, opt, sc, C);  // checks an existing identity; refuses a conflicting run
 
   ProgressFile pf = read_progress(progress_path, opt, sc);
   // Records after the last complete group (a run killed mid-group) are cut away, so the
   // resumed shard is byte-identical to an uninterrupted one.
-  if (fs::exists(shard) && fs::file_size(shard) > io::shard_bytes(P, C, pf.written))
-    fs::resize_file(shard, io::shard_bytes(P, C, pf.written));
-  io::DatasetWriter writer(shard.string(), P, C);
-  if (writer.count() < pf.written)
-    throw FormatError(shard.string() + ": holds " + std::to_string(writer.count()) +
-                      " samples but its progress file says " + std::to_string(pf.written));
+  const std::uintmax_t committed = io::shard_bytes(P, C, pf.written);
+  if (fs::exists(shard) && fs::file_size(shard) > committed) {
+    std::cerr << "warning: " << shard.string() << ": " << fs::file_size(shard) - committed
+              << " bytes after sample " << pf.written
+              << " (an interrupted run's unfinished group) are cut and written again\n";
+    fs::resize_file(shard, committed);
+  }
+  std::error_code no_size;
+  const std::uintmax_t size = fs::exists(shard) ? fs::file_size(shard, no_size) : 0;
+  std::optional<io::DatasetWriter> writer(std::in_place, shard.string(), P, C);
+  if (writer->count() < pf.written) {
+    // The shard lost samples its progress file counts (a write the disk never kept, a
+    // torn header): which group the last whole sample ends is not recorded, so the shard is
+    // made again from its start, which gives the same bytes as an uninterrupted run.
+    std::cerr << "warning: " << shard.string() << ": holds " << writer->count()
+              << " whole samples but its progress file says " << pf.written << "; the shard's "
+              << (no_size ? 0 : size) << " bytes are dropped and it is generated again from its "
+              << "start\n";
+    writer.reset();
+    fs::remove(shard);
+    fs::remove(progress_path);
+    pf = ProgressFile{};
+    writer.emplace(shard.string(), P, C);
+  }
 
   DatagenProgress pr;
   pr.target = shard_quota(opt.count, opt.shard, opt.shards);
-  pr.written = pr.resumed_from = writer.count();
+  pr.written = pr.resumed_from = writer->count();
   pr.rejects = pf.rejects;
   pr.groups = pf.next_j;
   std::vector<io::Sample> samples;
@@ -324,7 +373,7 @@ DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
           pf.partial = k;
           break;
         }
-        writer.write(samples[k]);
+        writer->write(samples[k]);
         ++pr.written;
         ++pr.written_this_run;
       }
@@ -337,7 +386,7 @@ DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
       ++pf.next_j;
     }
     pr.groups = pf.next_j;
-    writer.flush();
+    writer->flush();
     pf.written = pr.written;
     write_progress(progress_path, opt, sc, pf, pr.target);
     pr.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

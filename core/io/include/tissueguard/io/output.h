@@ -1,7 +1,11 @@
 #pragma once
 // The output rule of every subcommand (docs/reliability.md, "Outputs"):
 //  - a run's output directory must be absent or empty (but for links to devices): it is
-//    never mixed with an older run;
+//    never mixed with an older run, nor with a run going on at the same time (a claim locks
+//    it for the life of the process);
+//  - an existing output file is replaced only when asked (--force);
+//  - a name taken from data (a group name) that becomes part of an output path is one plain
+//    file name: it never leads out of the output directory;
 //  - an output file is written to a temporary beside it and renamed into place only when
 //    every byte is written, flushed and synced, so a failed write leaves the old file (or
 //    none) and never a half one; devices (/dev/null, /dev/full) are written directly;
@@ -39,19 +43,37 @@ void check_output_dir(const std::string& dir, const std::string& flag,
 void check_output_dir_inputs(const std::string& dir, const std::string& flag,
                              const std::vector<std::string>& inputs);
 
-/// check_output_dir, then creates the directory.
+/// check_output_dir, then creates the directory and locks it for the rest of the process
+/// (flock on the directory itself, so nothing is added to it and a crash frees it). Another
+/// process holding the lock is an OutputConflict saying the directory is in use; the
+/// emptiness is checked again under the lock, so of two runs given one new directory
+/// exactly one gets it.
 void claim_output_dir(const std::string& dir, const std::string& flag,
                       const std::vector<std::string>& inputs = {});
 
+/// Creates `dir` and takes the lock of claim_output_dir without the emptiness check (for a
+/// run that continues or replaces a directory of its own kind: train --resume, --force).
+void lock_output_dir(const std::string& dir, const std::string& flag);
+
 /// Refuses an output file that is a directory or one of `inputs` (the same file, however
-/// named). An existing regular file is replaced (atomically, by OutputFile).
+/// named), and an existing regular file unless `replace` (the command's --force): a result
+/// is never replaced without a word. Devices (/dev/null, /dev/full) are always written.
+/// The replacement itself is atomic (OutputFile).
 void check_output_file(const std::string& path, const std::string& flag,
-                       const std::vector<std::string>& inputs = {});
+                       const std::vector<std::string>& inputs = {}, bool replace = false);
+
+/// Why `name`, taken from data, cannot be one component of an output path (empty when it
+/// can): empty, `.` or `..`, a path separator, a control character, or longer than
+/// kMaxNameBytes.
+std::string unsafe_name_problem(const std::string& name);
+inline constexpr std::size_t kMaxNameBytes = 128;
 
 /// True when `a` and `b` name the same file or directory, or `a` lies inside directory `b`.
 bool same_or_inside(const std::string& a, const std::string& b);
 
-/// One output file, written whole or not at all (see above).
+/// One output file, written whole or not at all (see above). The temporary is created
+/// with O_EXCL (mkstemp), so a link planted at its name is never followed; it gets the
+/// mode of the file it replaces, else 0644.
 class OutputFile {
  public:
   explicit OutputFile(std::string path);
