@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <utility>
@@ -289,4 +290,44 @@ TEST_CASE("a file larger than a configuration is refused without reading it whol
   }
   CHECK(error_of(p).find("larger than 16 MiB") != std::string::npos);
   std::remove(p.c_str());
+}
+
+TEST_CASE("a path a configuration names resolves beside it or in the source tree, never the current folder") {
+  namespace fs = std::filesystem;
+  const fs::path here = fs::temp_directory_path() / ("tg_config_test_cwd_" + std::to_string(::getpid()));
+  fs::remove_all(here);
+  fs::create_directories(here / "assets/ensemble");
+  fs::create_directories(here / "config/scenarios");
+  std::ofstream(here / "assets/ensemble/manifest.yaml") << "format: planted\n";
+  std::ofstream(here / "config/thresholds.yaml") << "meta_policy: {mode: either}\n";
+  std::ofstream(here / "config/scenarios/default.yaml") << "planted: true\n";
+  const fs::path before = fs::current_path();
+  fs::current_path(here);
+  const std::string src = TG_SOURCE_DIR;
+  const config::AppConfig shipped = config::load_app_config(src + "/config/default.yaml");
+  CHECK(shipped.policy.ensemble_dir == src + "/assets/ensemble");
+  CHECK(shipped.servo.thresholds_file == src + "/config/thresholds.yaml");
+  CHECK(shipped.scenario == src + "/config/scenarios/default.yaml");
+  // A file of the user's own names its own data, beside it.
+  fs::create_directories(here / "mine/ens");
+  std::ofstream(here / "mine/c.yaml") << "policy:\n  ensemble_dir: ens\n";
+  const config::AppConfig mine = config::load_app_config((here / "mine/c.yaml").string());
+  CHECK(mine.policy.ensemble_dir == (here / "mine/ens").string());
+  fs::current_path(before);
+  fs::remove_all(here);
+}
+
+TEST_CASE("an impossible path in a configuration is refused naming the file, line and key") {
+  const std::string name(300, 'a');
+  const auto p = write_temp("long_path", "backend: sim\nscenario: " + name + "\n");
+  const std::string e = error_of(p);
+  CHECK_MESSAGE(e.rfind(p + ":2: scenario: a name in the path is 300 characters long", 0) == 0, e);
+  std::string deep;
+  for (int i = 0; i < 500; ++i) deep += "abcdefgh/";
+  const auto q = write_temp("deep_path", "policy:\n  ensemble_dir: " + deep + "\n");
+  const std::string f = error_of(q);
+  CHECK_MESSAGE(f.rfind(q + ":2: policy.ensemble_dir: the path is 4500 characters long", 0) == 0, f);
+  const auto th = write_temp("long_thresholds",
+                             "servo:\n  meta_policy:\n    thresholds_file: " + name + ".yaml\n");
+  CHECK(error_of(th).rfind(th + ":3: servo.meta_policy.thresholds_file: a name in the path", 0) == 0);
 }

@@ -142,10 +142,10 @@ int main(int argc, char** argv) {
   tissueguard::hw::Scenario scenario;
   tissueguard::hw::SimSettings sim;
   try {
-    const std::string cfg_path = config::resolve_in_source_tree(config_file);
+    const std::string cfg_path = config::resolve_flag_path(config_file);
     if (!std::ifstream(cfg_path)) usage_error("--config: cannot read " + config_file);
     sim = config::load_app_config(cfg_path).sim;
-    std::string sc_path = config::resolve_in_source_tree(scenario_file);
+    std::string sc_path = config::resolve_flag_path(scenario_file);
     if (!std::ifstream(sc_path)) sc_path = config::resolve_scenario_path(scenario_file);
     if (!std::ifstream(sc_path)) usage_error("--scenario: cannot read " + scenario_file);
     scenario = config::load_scenario(sc_path);

@@ -171,7 +171,7 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
 
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
 nlohmann::json python_reference(int threads, int members, int repeat) {
-  const std::string script = config::resolve_in_source_tree("bench/python_deformernet.py");
+  const std::string script = config::source_tree() + "/bench/python_deformernet.py";
   // Its best setting, as ours (runtime.cpp): one BLAS thread under torch's pool, unless set.
   const std::string blas = std::getenv("OPENBLAS_NUM_THREADS") ? "" : "OPENBLAS_NUM_THREADS=1 ";
   const std::string cmd = blas + "/usr/bin/python3 '" + script + "' --threads " +

@@ -14,6 +14,7 @@
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/config/scenario.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
@@ -131,7 +132,9 @@ int run(Args& args) {
       throw UsageError("--backend: '" + *b + "' is not one of sim, dvrk, replay");
     cfg.backend = *b;
   }
-  if (auto s = args.get("scenario")) cfg.scenario = *s;
+  // A flag's path is the user's, from the current folder; a bare name is a shipped scenario.
+  if (auto s = args.get("scenario"))
+    cfg.scenario = std::filesystem::absolute(config::resolve_scenario_path(*s)).string();
   if (auto m = args.get("mode")) cfg.servo.meta.mode = threshold_mode_from_string(*m);
   if (auto t = args.get_double_opt("position-threshold", {-1e6, 1e6}))
     cfg.servo.meta.position_threshold_mm2 = *t;
@@ -206,7 +209,7 @@ int run(Args& args) {
     list.step.ready = "none";  // the console's own prompt asks
     list.grasps_m = so.backend.grasps_m;
     if (auto t = args.get("thresholds")) {
-      cfg.servo.thresholds_file = *t;
+      cfg.servo.thresholds_file = std::filesystem::absolute(*t).string();
       config::apply_thresholds_file(*t, cfg.servo.meta);
     }
     if (so.backend.capture_goal || !so.backend.goal_file.empty())

@@ -1,4 +1,6 @@
+#include <climits>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 
 #include "tissueguard/config/schema.h"
@@ -30,12 +32,23 @@ AppConfig load_app_config(const std::string& path, SettingsRecord* settings) {
   auto ros = top.child("ros");
   bind(ros, c.ros);
   top.finish();
+  // Paths the file names resolve beside it or in the source tree, checked here, where the
+  // key and its line are known; the record then carries them absolute.
+  auto named = [&](Section& s, const std::string& key, std::string& value) {
+    if (value.empty()) return;
+    if (const std::string why = path_text_problem(value); !why.empty()) s.fail(key, why);
+    value = resolve_named_path(path, value);
+  };
+  named(top, "scenario", c.scenario);
+  named(policy, "ensemble_dir", c.policy.ensemble_dir);
   if (!c.servo.thresholds_file.empty()) {
-    const std::string th = resolve_in_source_tree(c.servo.thresholds_file);
-    if (!std::ifstream(th))
-      servo.child("meta_policy").fail("thresholds_file", "file not found: " + c.servo.thresholds_file);
-    apply_thresholds_file(th, c.servo.meta);
-    c.servo.thresholds_file = th;
+    Section meta = servo.child("meta_policy");
+    const std::string given = c.servo.thresholds_file;
+    named(meta, "thresholds_file", c.servo.thresholds_file);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(c.servo.thresholds_file, ec))
+      meta.fail("thresholds_file", "file not found: " + given);
+    apply_thresholds_file(c.servo.thresholds_file, c.servo.meta);
   }
   return c;
 }
@@ -70,18 +83,51 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   s.finish();
 }
 
-std::string resolve_in_source_tree(const std::string& path) {
-  if (path.empty() || path.front() == '/' || std::ifstream(path)) return path;
-  const std::string in_tree = std::string(TG_SOURCE_DIR_DEFAULT) + "/" + path;
-  if (std::ifstream(in_tree)) return in_tree;
+std::string source_tree() {
+  if (const char* env = std::getenv("TG_SOURCE_DIR"); env && *env) return env;
+  return TG_SOURCE_DIR_DEFAULT;
+}
+
+std::string resolve_named_path(const std::string& naming_file, const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return path;
+  std::error_code ec;
+  if (fs::path(path).is_absolute()) return path;
+  const fs::path beside = fs::absolute(fs::path(naming_file).parent_path() / path, ec);
+  if (fs::exists(beside, ec)) return beside.lexically_normal().string();
+  const fs::path in_tree = fs::absolute(fs::path(source_tree()) / path, ec);
+  if (fs::exists(in_tree, ec)) return in_tree.lexically_normal().string();
+  return beside.lexically_normal().string();
+}
+
+std::string resolve_flag_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path, ec)) return path;
+  const fs::path in_tree = fs::path(source_tree()) / path;
+  if (fs::exists(in_tree, ec)) return in_tree.string();
   return path;
+}
+
+std::string path_text_problem(const std::string& path) {
+  if (path.find('\0') != std::string::npos) return "the path holds a NUL byte";
+  if (path.size() >= PATH_MAX)
+    return "the path is " + std::to_string(path.size()) + " characters long (the limit is " +
+           std::to_string(PATH_MAX - 1) + ")";
+  std::size_t start = 0;
+  while (start <= path.size()) {
+    const std::size_t end = std::min(path.find('/', start), path.size());
+    if (end - start > NAME_MAX)
+      return "a name in the path is " + std::to_string(end - start) +
+             " characters long (the limit is " + std::to_string(NAME_MAX) + ")";
+    start = end + 1;
+  }
+  return "";
 }
 
 std::string default_config_path() {
   if (const char* env = std::getenv("TG_CONFIG")) return env;
-  std::string built = std::string(TG_SOURCE_DIR_DEFAULT) + "/config/default.yaml";
-  if (std::ifstream(built)) return built;
-  return "config/default.yaml";
+  return source_tree() + "/config/default.yaml";
 }
 
 }  // namespace tissueguard::config

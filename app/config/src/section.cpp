@@ -1,5 +1,7 @@
 #include "tissueguard/config/section.h"
 
+#include "tissueguard/config/app_config.h"
+
 #include <yaml-cpp/anchor.h>
 #include <yaml-cpp/eventhandler.h>
 
@@ -128,6 +130,10 @@ void Section::field(const std::string& key, std::string& target) {
     target = n.Scalar();
   }
   note(key, target);
+}
+void Section::path_field(const std::string& key, std::string& target) {
+  field(key, target);
+  if (const std::string why = path_text_problem(target); !why.empty()) fail(key, why);
 }
 void Section::choice(const std::string& key, std::string& target,
                      const std::vector<std::string>& allowed) {

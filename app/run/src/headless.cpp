@@ -51,12 +51,12 @@ HeadlessScript load_headless_script(const std::string& path) {
   config::Section s(root, path, "");
   HeadlessScript h;
   h.file = path;
-  s.field("config", h.config);
-  s.field("scenario", h.scenario);
-  s.field("thresholds", h.thresholds);
+  s.path_field("config", h.config);
+  s.path_field("scenario", h.scenario);
+  s.path_field("thresholds", h.thresholds);
   s.choice("backend", h.backend, {"sim", "replay", "dvrk"});
-  s.field("replay", h.replay);
-  s.field("goal", h.goal);
+  s.path_field("replay", h.replay);
+  s.path_field("goal", h.goal);
   if (s.has("grasp")) {
     // One x, y, z per autonomous arm [m, base frame].
     std::vector<double> g;

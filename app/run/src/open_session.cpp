@@ -14,22 +14,10 @@ using loop::Backend;
 using loop::Session;
 using loop::SessionOptions;
 
-std::string resolve_path(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty() || fs::path(path).is_absolute() || fs::exists(path)) return path;
-#ifdef TG_SOURCE_DIR_DEFAULT
-  fs::path in_tree = fs::path(TG_SOURCE_DIR_DEFAULT) / path;
-  if (fs::exists(in_tree)) return in_tree.string();
-#endif
-  return path;
-}
+std::string resolve_path(const std::string& path) { return config::resolve_named_path("", path); }
 
 std::string resolve_beside(const std::string& file, const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path.empty() || fs::path(path).is_absolute()) return path;
-  fs::path beside = fs::path(file).parent_path() / path;
-  if (fs::exists(beside)) return beside.string();
-  return resolve_path(path);
+  return config::resolve_named_path(file, path);
 }
 
 std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,

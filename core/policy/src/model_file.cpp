@@ -176,7 +176,8 @@ std::vector<char> read_all(const std::string& path, std::uint64_t expected = 0) 
   const std::uintmax_t size = fs::file_size(path, ec);
   if (ec) throw ModelError(path + ": cannot read its size: " + ec.message());
   if (expected != 0 && size != expected)
-    throw ModelError(path + ": " + std::to_string(size) + " bytes, the manifest states " +
+    throw ModelError(path + ": " + (size < expected ? "truncated" : "padded") + ": " +
+                     std::to_string(size) + " bytes, the manifest states " +
                      std::to_string(expected));
   if (size > kMaxModelFileBytes)
     throw ModelError(path + ": " + std::to_string(size) + " bytes, more than a model file holds (" +

@@ -37,11 +37,26 @@ AppConfig load_app_config(const std::string& path, std::map<std::string, Setting
 /// line and key.
 void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta);
 
-/// A relative path as given, else under the source tree the binary was built from.
-std::string resolve_in_source_tree(const std::string& path);
+/// The tree the program's own data (config/, assets/, bench/) belong to: $TG_SOURCE_DIR,
+/// else the source tree the binary was built from.
+std::string source_tree();
 
-/// The default config path: $TG_CONFIG, else config/default.yaml under the source tree
-/// the binary was built from, else ./config/default.yaml.
+/// A path named inside a file (a configuration, a script, a suite, a trial list): absolute
+/// as given; relative, beside `naming_file` when it exists there, else in source_tree().
+/// Never the current folder: a folder holding another assets/ensemble or thresholds file
+/// must not change what runs. Where neither exists the path beside the file is returned,
+/// for the caller's "not found" to name. The result is absolute.
+std::string resolve_named_path(const std::string& naming_file, const std::string& path);
+
+/// A path typed on the command line: as given when it exists from the current folder (the
+/// user named it), else in source_tree() (`--config config/dvrk.yaml` from anywhere).
+std::string resolve_flag_path(const std::string& path);
+
+/// What is wrong with a path's text before any system call sees it (a component longer
+/// than NAME_MAX, the whole longer than PATH_MAX, a NUL), or "".
+std::string path_text_problem(const std::string& path);
+
+/// The default config path: $TG_CONFIG, else config/default.yaml under source_tree().
 std::string default_config_path();
 
 }  // namespace tissueguard::config

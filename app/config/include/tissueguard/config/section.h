@@ -42,6 +42,9 @@ class Section {
   void field(const std::string& key, long& target, Range range = {});
   void field(const std::string& key, bool& target);
   void field(const std::string& key, std::string& target);
+  /// A string that names a file or folder: its text must be a possible path (no NUL, no
+  /// name over NAME_MAX, not over PATH_MAX), else file:line:key and why.
+  void path_field(const std::string& key, std::string& target);
   /// One of `allowed` (error lists them).
   void choice(const std::string& key, std::string& target, const std::vector<std::string>& allowed);
   /// Fixed-size numeric list, e.g. a 3-vector [x, y, z].

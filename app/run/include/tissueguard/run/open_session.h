@@ -32,12 +32,11 @@ std::unique_ptr<loop::Session> open_session(const config::AppConfig& config, loo
 std::unique_ptr<loop::Session> open_session(const config::AppConfig& config,
                                             const loop::SessionOptions& options);
 
-/// Resolves a path from the config relative to the source tree when it is not absolute
-/// and does not exist relative to the working directory.
+/// A configuration's path that names no file beside it: config::resolve_named_path with no
+/// naming file (the source tree; never the current folder).
 std::string resolve_path(const std::string& path);
 
-/// A path named in `file` (a script, a suite, a trial list): absolute as it is, else beside
-/// `file` when it exists there, else resolve_path().
+/// A path named in `file` (a script, a suite, a trial list): config::resolve_named_path.
 std::string resolve_beside(const std::string& file, const std::string& path);
 
 }  // namespace tissueguard::run
