@@ -49,7 +49,7 @@ servo:
     pedal_gesture: tap               # tap | hold: what a foot pedal must do to count; only a press that starts after the question counts
     pedal_tap_max_s: 0.6             # tap: released within this long after the press [s]
     pedal_hold_s: 0.5                # hold: pressed this long [s]
-    presence_required: false         # true: an acknowledgement counts only while the operator is present (dVRK head sensor, ros.operator_present_topic)
+    presence_required: false         # true: an acknowledgement or hand-back (key, pedal, topic) counts only while the operator is present (dVRK head sensor, ros.operator_present_topic)
   capture:                           # goal capture at the robot: the setup state before autonomy (docs/dvrk.md)
     directory: goals                 # captured goals are written here as goal-NNN.pcd (never replaced)
     max_return_m: 0.15               # the largest return to the start pose the console makes on move_cp; farther, the surgeon brings it back [m] (the simulated arm, as config/default.yaml)
@@ -141,6 +141,15 @@ ros:
   pedal_acknowledge_topic: /footpedals/bicoag    # foot pedal that answers "take over?" (sensor_msgs/Joy); empty: none. COAG and CLUTCH belong to the dVRK's teleop
   pedal_hand_back_topic: /footpedals/cam_minus   # foot pedal that hands the arm back to autonomy; empty: none
   operator_present_topic: /console/operator_present  # head sensor (sensor_msgs/Joy, 1 = present); empty: none
-  supervision_namespace: /tissueguard  # state, uncertainty and events topics, and the acknowledge / hand_back script inputs (docs/dvrk.md); empty: none
+  supervision_namespace: /tissueguard  # state, uncertainty and events topics (read-only), and the acting topics below (docs/dvrk.md); empty: none
+  # Acting topics under supervision_namespace. ROS1 has no authentication: ANY node on the
+  # master can publish on these and answer for the surgeon, so each is off unless turned on
+  # here (docs/dvrk.md, "Trust on the ROS graph"). The simulated lab publishes protocol/ready.
+  acting_topics:
+    acknowledge: false               # <ns>/acknowledge (sensor_msgs/Joy): answers "take over?" like the acknowledge pedal (gesture and presence gates apply)
+    hand_back: false                 # <ns>/hand_back (sensor_msgs/Joy): hands the arm back like the hand-back pedal
+    protocol: true                   # <ns>/protocol/ready (std_msgs/Empty) and <ns>/protocol/verdict (std_msgs/Bool): a protocol's "tissue reset" and the operator's verdict (the simulated lab's)
+  arm_publisher: ""                  # the one node whose arm and console state is believed (operating_state, measured_cp, following, ...): its name, or a prefix ending in * (the dVRK console's node is anonymous: rostopic info /PSM1/measured_cp names it); empty: the first node seen. Others are refused
+  console_publisher: ""              # the same for the pedal and operator-present topics, each pinned on its own
   record_bag: false                  # also record commanded and measured topics to a rosbag
   bag_path: tissueguard.bag          # rosbag file when record_bag is on

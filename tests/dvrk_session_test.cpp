@@ -281,7 +281,13 @@ TEST_CASE("the dVRK foot pedal acknowledges a request; a pedal held from before 
   CHECK(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
   int refused = 0, accepted = 0;
   for (const auto& j : r.record())
-    if (j["kind"] == "surgeon_input") ++(j["accepted"].get<bool>() ? accepted : refused);
+    if (j["kind"] == "surgeon_input") {
+      ++(j["accepted"].get<bool>() ? accepted : refused);
+      // Any node could publish the pedal's topic: the record names the one that did.
+      CHECK(j["source"] == "pedal");
+      CHECK(j["topic"] == "/footpedals/bicoag");
+      CHECK(j["publisher"] == ros::this_node::getName());
+    }
   CHECK(refused == 1);
   CHECK(accepted == 1);
 }
@@ -315,6 +321,49 @@ TEST_CASE("with presence required, an absent operator's pedal hands nothing over
   CHECK(presence_recorded);
 }
 
+TEST_CASE("with presence required, an absent operator's hand-back pedal hands nothing back") {
+  graph().start_fake({"--start-enabled", "--teleop-select", "select"});
+  Rig r(
+      "presence_hand_back",
+      [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; },
+      [](config::AppConfig& c) { c.servo.surgeon.presence_required = true; });
+  ros::NodeHandle nh;  // after the backend started roscpp
+  ros::Publisher ack = nh.advertise<sensor_msgs::Joy>("/footpedals/bicoag", 10);
+  ros::Publisher back = nh.advertise<sensor_msgs::Joy>("/footpedals/cam_minus", 10);
+  ros::Publisher present = nh.advertise<sensor_msgs::Joy>("/console/operator_present", 10, true);
+  REQUIRE(connected(ack));
+  REQUIRE(connected(back));
+  REQUIRE(connected(present));
+  send_joy(present, 1);
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
+  send_joy(ack, 1);
+  r.tick_for(0.2);
+  send_joy(ack, 0);
+  REQUIRE(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
+  send_joy(present, 0);  // the surgeon leaves the console
+  r.tick_for(0.3);
+  send_joy(back, 1);
+  r.tick_for(0.2);
+  send_joy(back, 0);
+  r.tick_for(0.6);
+  CHECK(r.session->state() == S::kTeleop);
+  bool refused = false;
+  for (const auto& j : r.record())
+    if (j["kind"] == "surgeon_input" && j["action"] == "hand_back") {
+      CHECK(j["accepted"] == false);
+      CHECK(j["reason"].get<std::string>().find("not at the console") != std::string::npos);
+      CHECK(j["topic"] == "/footpedals/cam_minus");
+      refused = true;
+    }
+  CHECK(refused);
+  send_joy(present, 1);  // back at the console: the same gesture hands back
+  r.tick_for(0.3);
+  send_joy(back, 1);
+  r.tick_for(0.2);
+  send_joy(back, 0);
+  CHECK(r.tick_until([&] { return r.session->state() == S::kAutonomous; }, 5));
+}
+
 TEST_CASE("the supervision topics carry the record's values; a script acknowledges on its topic") {
   graph().start_fake({"--start-enabled", "--teleop-select", "select"});
   ros::NodeHandle nh;
@@ -336,7 +385,9 @@ TEST_CASE("the supervision topics carry the record's values; a script acknowledg
   ros::Subscriber ss =
       nh.subscribe<diagnostic_msgs::DiagnosticArray>("/tissueguard/state", 10, on_state);
   ros::Publisher ack = nh.advertise<sensor_msgs::Joy>("/tissueguard/acknowledge", 10);
-  Rig r("supervision", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; });
+  Rig r(
+      "supervision", [](ScriptedPolicy& p) { p.spread = [](int call) { return 1.0 + call; }; },
+      [](config::AppConfig& c) { c.ros.acknowledge_topic = true; });  // an acting topic: opt in
   REQUIRE(connected(ack));
   REQUIRE(wait_until([&] { return su.getNumPublishers() > 0 && ss.getNumPublishers() > 0; }, 5));
   REQUIRE(r.tick_until([&] { return r.session->state() == S::kRequested; }, 10, 0.2));
@@ -345,6 +396,16 @@ TEST_CASE("the supervision topics carry the record's values; a script acknowledg
   send_joy(ack, 0);
   REQUIRE(r.tick_until([&] { return r.session->state() == S::kTeleop; }, 5));
   r.tick_for(0.3);
+  // The record credits the script's topic and node, not the surgeon's pedal.
+  int credited = 0;
+  for (const auto& j : r.record())
+    if (j["kind"] == "surgeon_input" && j["accepted"] == true) {
+      CHECK(j["source"] == "topic");
+      CHECK(j["topic"] == "/tissueguard/acknowledge");
+      CHECK(j["publisher"] == ros::this_node::getName());
+      ++credited;
+    }
+  CHECK(credited == 1);
   std::vector<nlohmann::json> record_steps;
   for (const auto& j : r.record())
     if (j["kind"] == "step") record_steps.push_back(j);

@@ -3,13 +3,18 @@
 #include <crtk_msgs/StringStamped.h>
 #include <doctest/doctest.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <sensor_msgs/Joy.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/Empty.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <fstream>
 #include <thread>
 
 #include "test_support.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/config/schema.h"
 #include "tissueguard/core/error.h"
 
@@ -316,6 +321,191 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
   CHECK_THROWS_WITH_AS(parse("workspace_min_m: [0, 0, 0]\nworkspace_max_m: [0.1, 0.1, 0]\n"),
                        doctest::Contains("workspace_max_m"), ConfigError);
   CHECK_THROWS_WITH_AS(parse("camera_topc: /x\n"), doctest::Contains("camera_topc"), ConfigError);
+}
+
+TEST_CASE("the acting topics are off unless ros.acting_topics turns each on, and the publishers "
+          "believed are names or prefixes") {
+  auto parse = [](const std::string& yaml) {
+    config::RosSettings s;
+    config::Section sec(YAML::Load(yaml), "test.yaml", "ros");
+    config::bind(sec, s);
+    return s;
+  };
+  const auto none = parse("arm: PSM1\n");
+  CHECK_FALSE(none.acknowledge_topic);
+  CHECK_FALSE(none.hand_back_topic);
+  CHECK_FALSE(none.protocol_topics);
+  CHECK(none.arm_publisher.empty());
+  CHECK(none.console_publisher.empty());
+  const auto on = parse("acting_topics: {acknowledge: true, protocol: true}\n"
+                        "arm_publisher: /dvrk_*\nconsole_publisher: /dvrk_console\n");
+  CHECK(on.acknowledge_topic);
+  CHECK_FALSE(on.hand_back_topic);
+  CHECK(on.protocol_topics);
+  CHECK(on.arm_publisher == "/dvrk_*");
+  CHECK_THROWS_WITH_AS(parse("acting_topics: {ack: true}\n"),
+                       doctest::Contains("ros.acting_topics.ack"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("acting_topics: {hand_back: true}\nsupervision_namespace: ''\n"),
+                       doctest::Contains("supervision_namespace"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("arm_publisher: '*'\n"), doctest::Contains("matches every node"),
+                       ConfigError);
+  CHECK_THROWS_WITH_AS(parse("console_publisher: '/dv rk'\n"),
+                       doctest::Contains("console_publisher"), ConfigError);
+  // The shipped configurations leave the acting topics off; only the simulated lab's opts in.
+  for (const char* file : {"default.yaml", "dvrk.yaml"}) {
+    INFO(file);
+    const auto c = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/" + file);
+    CHECK_FALSE(c.ros.acknowledge_topic);
+    CHECK_FALSE(c.ros.hand_back_topic);
+    CHECK_FALSE(c.ros.protocol_topics);
+  }
+}
+
+namespace {
+
+/// Everything the backend's console inputs received within `seconds`.
+std::vector<ConsoleInput> collect(ros1::Ros1Backend& backend, double seconds) {
+  std::vector<ConsoleInput> out;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    for (auto& c : backend.console_inputs().drain()) out.push_back(c);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the acting topics are not subscribed by default; turned on, they say who published") {
+  graph().start_fake({"--start-enabled"});
+  auto plain = ros1::make_ros1_backend(tg_test::fake_settings());  // roscpp starts here
+  ros::NodeHandle nh;
+  ros::Publisher ack = nh.advertise<sensor_msgs::Joy>("/tissueguard/acknowledge", 10);
+  ros::Publisher back = nh.advertise<sensor_msgs::Joy>("/tissueguard/hand_back", 10);
+  ros::Publisher ready = nh.advertise<std_msgs::Empty>("/tissueguard/protocol/ready", 10);
+  ros::Publisher verdict = nh.advertise<std_msgs::Bool>("/tissueguard/protocol/verdict", 10);
+  auto send_all = [&] {
+    sensor_msgs::Joy j;
+    j.buttons = {1};
+    ack.publish(j);
+    back.publish(j);
+    ready.publish(std_msgs::Empty());
+    std_msgs::Bool b;
+    b.data = true;
+    verdict.publish(b);
+  };
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  for (auto* p : {&ack, &back, &ready, &verdict}) {
+    INFO(p->getTopic());
+    CHECK(p->getNumSubscribers() == 0);
+  }
+  send_all();
+  CHECK(collect(*plain, 0.5).empty());
+  plain.reset();
+  auto settings = tg_test::fake_settings();
+  settings.acknowledge_topic = true;
+  settings.hand_back_topic = true;
+  settings.protocol_topics = true;
+  auto backend = ros1::make_ros1_backend(settings);
+  REQUIRE(wait_until(
+      [&] {
+        return ack.getNumSubscribers() > 0 && back.getNumSubscribers() > 0 &&
+               ready.getNumSubscribers() > 0 && verdict.getNumSubscribers() > 0;
+      },
+      5));
+  send_all();
+  const auto got = collect(*backend, 0.5);
+  REQUIRE(got.size() == 4);
+  for (const auto& c : got) {
+    INFO(c.topic);
+    CHECK(c.source == "topic");
+    CHECK(c.topic.rfind("/tissueguard/", 0) == 0);
+    CHECK(c.publisher == ros::this_node::getName());
+  }
+}
+
+TEST_CASE("a pedal's topic believes one node: a second node's presses are refused") {
+  graph().start_fake({"--start-enabled"});
+  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());
+  ros::NodeHandle nh;
+  ros::Publisher pedal = nh.advertise<sensor_msgs::Joy>("/footpedals/bicoag", 10);
+  REQUIRE(wait_until([&] { return pedal.getNumSubscribers() > 0; }, 5));
+  sensor_msgs::Joy j;
+  j.buttons = {1};
+  pedal.publish(j);
+  const auto first = collect(*backend, 0.3);
+  REQUIRE(first.size() == 1);
+  CHECK(first[0].kind == ConsoleInput::Kind::kAcknowledgePedal);
+  CHECK(first[0].source == "pedal");
+  CHECK(first[0].topic == "/footpedals/bicoag");
+  CHECK(first[0].publisher == ros::this_node::getName());
+  // Another node on the master presses the same pedal, 20 times a second.
+  run_capture("/usr/bin/rostopic pub -r 20 /footpedals/bicoag sensor_msgs/Joy '{buttons: [1]}'", 4);
+  CHECK(collect(*backend, 0.2).empty());
+  // The pinned node still counts.
+  pedal.publish(j);
+  CHECK(collect(*backend, 0.3).size() == 1);
+}
+
+TEST_CASE("a fake ENABLED from a second node does not clear a real arm fault") {
+  graph().start_fake({"--start-enabled"});
+  auto settings = tg_test::fake_settings();
+  settings.command_topic = "move_cp";
+  settings.workspace_min_m = {-1.0, -1.0, -1.0};  // our own box lets it through on purpose
+  settings.workspace_max_m = {1.0, 1.0, 1.0};
+  auto backend = ros1::make_ros1_backend(settings);
+  ros1::DvrkArm& arm = tg_test::activate(*backend);
+  ArmCommand move;
+  move.kind = CommandKind::kMove;
+  move.goal = arm.state().measured;
+  move.goal.position_m = Eigen::Vector3d(0.5, 0.0, -0.12);  // out of reach: the fake faults
+  arm.command(move);
+  arm.write();
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
+  drive(arm, 0.1, [] {});
+  const std::string fault = arm.state().error;
+  REQUIRE(fault.find("outside the reachable workspace") != std::string::npos);
+  CHECK(arm.foreign_messages_refused() == 0);
+
+  // Another node claims the arm is ENABLED and homed, 20 times a second.
+  std::atomic<bool> done{false};
+  std::thread spoof([&] {
+    run_capture("/usr/bin/rostopic pub -r 20 /PSM1/operating_state crtk_msgs/OperatingState "
+                "'{state: ENABLED, is_homed: true}'",
+                4);
+    done = true;
+  });
+  bool cleared = false;
+  while (!done) {
+    arm.read();
+    const ArmState s = arm.state();
+    cleared = cleared || s.operating != OperatingState::kFault || s.error != fault;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  spoof.join();
+  CHECK_FALSE(cleared);
+  CHECK(arm.foreign_messages_refused() > 10);
+}
+
+TEST_CASE("ros.arm_publisher names the node believed: a name or a prefix of the fake's "
+          "works, another name believes nothing") {
+  graph().start_fake({"--start-enabled"});
+  for (const char* name : {"/fake_dvrk", "/fake_*"}) {
+    INFO(name);
+    auto settings = tg_test::fake_settings();
+    settings.arm_publisher = name;
+    auto backend = ros1::make_ros1_backend(settings);
+    ros1::DvrkArm& arm = tg_test::activate(*backend);
+    CHECK(arm.state().connected);
+    CHECK(arm.foreign_messages_refused() == 0);
+  }
+  auto settings = tg_test::fake_settings();
+  settings.arm_publisher = "/dvrk_*";
+  settings.connect_timeout_s = 1.0;
+  auto backend = ros1::make_ros1_backend(settings);
+  backend->camera().activate();
+  CHECK_THROWS_AS(backend->arm().activate(), HardwareError);
+  CHECK(backend->arm().foreign_messages_refused() > 0);
 }
 
 TEST_CASE("a servo_cp reaches the robot's setpoint within a few servo periods") {

@@ -20,6 +20,16 @@ void check_name(Section& s, const std::string& key, const std::string& value, bo
   }
 }
 
+// A node's caller id, or a prefix of one ending in '*' (anonymous nodes); empty: any.
+void check_publisher(Section& s, const std::string& key, const std::string& value) {
+  const bool wildcard = !value.empty() && value.back() == '*';
+  const std::string name = wildcard ? value.substr(0, value.size() - 1) : value;
+  if (wildcard && (name.empty() || name == "/")) {
+    s.fail(key, "'" + value + "' matches every node: leave it empty to pin the first one seen");
+  }
+  check_name(s, key, name, true);
+}
+
 }  // namespace
 
 void bind(Section& s, RosSettings& v) {
@@ -83,6 +93,21 @@ void bind(Section& s, RosSettings& v) {
   check_name(s, "operator_present_topic", v.operator_present_topic, true);
   s.field("supervision_namespace", v.supervision_namespace);
   check_name(s, "supervision_namespace", v.supervision_namespace, true);
+  {
+    Section a = s.child("acting_topics");
+    a.field("acknowledge", v.acknowledge_topic);
+    a.field("hand_back", v.hand_back_topic);
+    a.field("protocol", v.protocol_topics);
+    a.finish();
+  }
+  if ((v.acknowledge_topic || v.hand_back_topic || v.protocol_topics) &&
+      v.supervision_namespace.empty()) {
+    s.fail("acting_topics", "needs ros.supervision_namespace (the acting topics live there)");
+  }
+  s.field("arm_publisher", v.arm_publisher);
+  check_publisher(s, "arm_publisher", v.arm_publisher);
+  s.field("console_publisher", v.console_publisher);
+  check_publisher(s, "console_publisher", v.console_publisher);
   s.field("record_bag", v.record_bag);
   s.field("bag_path", v.bag_path);
   if (v.record_bag && v.bag_path.empty()) s.fail("bag_path", "must be set when record_bag is on");

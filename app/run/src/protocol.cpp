@@ -161,6 +161,11 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
     throw ConfigError(run.source +
                       ": protocol.ready: topic needs ros.supervision_namespace (the "
                       "ready topic lives there)");
+  // The ready and verdict topics act for the lab: read only when the config turns them on.
+  if (be.kind == "dvrk" && !cfg.ros.protocol_topics && (ready == "topic" || p.verdict == "topic"))
+    throw ConfigError(run.source + ": protocol." + (ready == "topic" ? "ready" : "verdict") +
+                      ": topic needs ros.acting_topics.protocol: true (any node on the ROS "
+                      "master could answer; docs/dvrk.md, section 4a)");
   if (ready == "pedal" && !be.console_inputs)
     throw ConfigError(run.source +
                       ": protocol.ready: pedal needs a backend with foot pedals (dvrk)");

@@ -64,17 +64,28 @@ class KeyboardTeleop : public hw::Teleop {
 
 enum class Input { kAcknowledge, kHandBack, kEstop, kResume, kDelegate };
 
-// An input waiting for the next tick, with where it came from (console: keys and scripts;
-// pedal: a completed gesture whose hand-back the backend asked to retry).
+// Where a surgeon input came from, for the record: console (a key or a headless script),
+// pedal, or topic (an acting topic, ros.acting_topics), with the ROS topic and the node that
+// published it (empty when not over ROS).
+struct InputOrigin {
+  std::string source{"console"};
+  std::string topic{};
+  std::string publisher{};
+};
+
+// An input waiting for the next tick, with where it came from; `retry`: a hand-back the
+// backend asked to retry, whose gates were passed already.
 struct QueuedInput {
   Input input;
-  const char* source;
+  InputOrigin origin{};
+  bool retry{false};
 };
 
 struct PedalSample {
   PedalAction action;
   bool pressed;
   double stamp_s{-1};  // on the session clock; < 0: when applied
+  InputOrigin origin{"pedal"};
 };
 
 }  // namespace
@@ -114,6 +125,7 @@ struct Session::Impl {
   std::deque<bool> presence_samples;     // operator-present samples not yet applied, oldest first
   std::optional<bool> operator_present;  // unknown until the first sample
   PedalGesture acknowledge_pedal, hand_back_pedal;  // set from servo.surgeon in the constructor
+  InputOrigin acknowledge_press{"pedal"}, hand_back_press{"pedal"};  // each gesture's last press
   bool paused{false};
   bool screen_hold{false};  // the console cannot show the state: no autonomous command
 
@@ -283,15 +295,23 @@ struct Session::Impl {
       hand_back_pedal.disarm();
   }
 
-  void record_input(const std::string& source, const std::string& action, bool accepted,
+  void record_input(const InputOrigin& from, const std::string& action, bool accepted,
                     const std::string& reason) {
-    write_record({{"kind", "surgeon_input"},
-                  {"time_s", now()},
-                  {"step", step},
-                  {"source", source},
-                  {"action", action},
-                  {"accepted", accepted},
-                  {"reason", reason}});
+    json line = {{"kind", "surgeon_input"}, {"time_s", now()},       {"step", step},
+                 {"source", from.source},   {"action", action},      {"accepted", accepted},
+                 {"reason", reason}};
+    // Over ROS any node can publish: the record says which one acted.
+    if (!from.topic.empty()) line["topic"] = from.topic;
+    if (!from.publisher.empty()) line["publisher"] = from.publisher;
+    write_record(line);
+  }
+
+  // Why an acting input must not count now (presence_required and the operator not seen at
+  // the console), or nothing.
+  std::optional<std::string> operator_absent() const {
+    if (!servo.surgeon.presence_required || operator_present == true) return std::nullopt;
+    return std::string(operator_present ? "the operator is not at the console (head sensor)"
+                                        : "no operator-present signal yet (head sensor)");
   }
 
   // Pedal samples and the operator-present signal, before the queued inputs.
@@ -315,7 +335,8 @@ struct Session::Impl {
         else
           samples.push_back(
               {c.kind == K::kAcknowledgePedal ? PedalAction::kAcknowledge : PedalAction::kHandBack,
-               c.value, c.stamp_s});
+               c.value, c.stamp_s,
+               InputOrigin{c.source.empty() ? "pedal" : c.source, c.topic, c.publisher}});
       }
     for (bool present : presence) {
       if (operator_present == present) continue;  // every change, not every sample
@@ -336,24 +357,28 @@ struct Session::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       snap.operator_present = present;
     }
-    auto fired = [&](PedalAction a, bool pressed, double stamp_s) {
-      PedalGesture& g = a == PedalAction::kAcknowledge ? acknowledge_pedal : hand_back_pedal;
-      if (g.update(pressed, stamp_s >= 0 ? stamp_s : now())) return true;
+    // A gesture is credited to where its press came from.
+    auto fired = [&](const PedalSample& p) {
+      const bool ack = p.action == PedalAction::kAcknowledge;
+      PedalGesture& g = ack ? acknowledge_pedal : hand_back_pedal;
+      if (p.pressed) (ack ? acknowledge_press : hand_back_press) = p.origin;
+      if (g.update(p.pressed, p.stamp_s >= 0 ? p.stamp_s : now())) return true;
       if (g.refused()) {
-        const char* name = a == PedalAction::kAcknowledge ? "acknowledge" : "hand_back";
-        event(std::string("pedal ") + name + " not counted: " + g.last_refusal());
-        record_input("pedal", name, false, g.last_refusal());
+        const char* name = ack ? "acknowledge" : "hand_back";
+        event(p.origin.source + " " + name + " not counted: " + g.last_refusal());
+        record_input(p.origin, name, false, g.last_refusal());
       }
       return false;
     };
-    std::vector<Input> gestures;
+    std::vector<QueuedInput> gestures;
     for (const PedalSample& p : samples)
-      if (fired(p.action, p.pressed, p.stamp_s))
-        gestures.push_back(p.action == PedalAction::kAcknowledge ? Input::kAcknowledge
-                                                                 : Input::kHandBack);
-    if (acknowledge_pedal.poll(now())) gestures.push_back(Input::kAcknowledge);
-    if (hand_back_pedal.poll(now())) gestures.push_back(Input::kHandBack);
-    for (Input in : gestures) apply_input(in, "pedal");
+      if (fired(p))
+        gestures.push_back(p.action == PedalAction::kAcknowledge
+                               ? QueuedInput{Input::kAcknowledge, acknowledge_press}
+                               : QueuedInput{Input::kHandBack, hand_back_press});
+    if (acknowledge_pedal.poll(now())) gestures.push_back({Input::kAcknowledge, acknowledge_press});
+    if (hand_back_pedal.poll(now())) gestures.push_back({Input::kHandBack, hand_back_press});
+    for (const QueuedInput& q : gestures) apply_input(q);
   }
 
   void hold_arm() {
@@ -417,45 +442,51 @@ struct Session::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       todo.swap(inputs);
     }
-    for (const QueuedInput& q : todo) apply_input(q.input, q.source);
+    for (const QueuedInput& q : todo) apply_input(q);
   }
 
-  // One surgeon input from `source` (console: keys and scripts; pedal).
-  void apply_input(Input in, const std::string& source) {
-    switch (in) {
+  // One surgeon input, with where it came from. Every input that hands the arm over (a
+  // key, a pedal, an acting topic) counts only while the operator is at the console when
+  // servo.surgeon.presence_required is on.
+  void apply_input(const QueuedInput& q) {
+    const InputOrigin& from = q.origin;
+    const std::string by = from.source == "console" ? "" : " (" + from.source + ")";
+    switch (q.input) {
       case Input::kAcknowledge: {
         const bool open = sup.state() == S::kRequested || sup.state() == S::kHold;
-        if (open && servo.surgeon.presence_required && operator_present != true) {
-          const std::string why = operator_present
-                                      ? "the operator is not at the console (head sensor)"
-                                      : "no operator-present signal yet (head sensor)";
-          event("acknowledge not counted: " + why + "; the arm stays held");
-          record_input(source, "acknowledge", false, why);
+        if (!open) break;
+        if (auto why = operator_absent()) {
+          event("acknowledge not counted: " + *why + "; the arm stays held");
+          record_input(from, "acknowledge", false, *why);
           acknowledge_pedal.arm(now());  // the question is still open
           break;
         }
-        if (transition(E::kAcknowledge,
-                       source == "pedal" ? "surgeon took over (pedal)" : "surgeon took over")) {
-          if (source == "pedal") record_input(source, "acknowledge", true, "");
+        if (transition(E::kAcknowledge, "surgeon took over" + by)) {
+          record_input(from, "acknowledge", true, "");
           engage_teleop();
         }
         break;
       }
       case Input::kHandBack:
         if (sup.state() == S::kTeleop) {
+          if (!q.retry) {
+            if (auto why = operator_absent()) {
+              event("hand_back not counted: " + *why + "; the arm stays with the surgeon");
+              record_input(from, "hand_back", false, *why);
+              hand_back_pedal.arm(now());  // the surgeon may still hand back
+              break;
+            }
+          }
           if (be.arm && !be.arm->set_teleop(false)) {
             // The backend is still taking the arm back (dVRK: waiting for the teleop to
             // stop following); retry at the next tick.
             std::lock_guard<std::mutex> lock(mutex);
-            inputs.push_back({Input::kHandBack, source == "pedal" ? "pedal" : "console"});
+            inputs.push_back({Input::kHandBack, from, true});
             break;
           }
           teleop_engaged = false;
-          if (transition(E::kHandBack, source == "pedal"
-                                           ? "surgeon handed the arm back to autonomy (pedal)"
-                                           : "surgeon handed the arm back to autonomy") &&
-              source == "pedal")
-            record_input(source, "hand_back", true, "");
+          if (transition(E::kHandBack, "surgeon handed the arm back to autonomy" + by))
+            record_input(from, "hand_back", true, "");
         }
         break;
       case Input::kEstop:
@@ -1034,7 +1065,7 @@ SessionSnapshot Session::snapshot() const {
 namespace {
 void push(Session::Impl& m, Input in) {
   std::lock_guard<std::mutex> lock(m.mutex);
-  m.inputs.push_back({in, "console"});
+  m.inputs.push_back({in});
 }
 }  // namespace
 

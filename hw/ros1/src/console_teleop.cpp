@@ -3,20 +3,22 @@
 namespace tissueguard::hw::ros1 {
 
 ConsoleTeleopImpl::ConsoleTeleopImpl(std::shared_ptr<RosNode> node, const std::string& prefix,
-                                     std::string console_namespace, std::string teleop_pair)
+                                     std::string console_namespace, std::string teleop_pair,
+                                     std::shared_ptr<PublisherPin> pin)
     : node_(std::move(node)), console_namespace_(std::move(console_namespace)),
-      pair_(std::move(teleop_pair)) {
+      pair_(std::move(teleop_pair)), pin_(std::move(pin)) {
   ros::NodeHandle& nh = node_->handle();
-  sub_following_ = nh.subscribe<std_msgs::Bool>(
-      prefix + "/" + pair_ + "/following", 10, [this](const std_msgs::Bool::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        following_ = m->data;
-      });
-  sub_enabled_ = nh.subscribe<std_msgs::Bool>(
-      prefix + "/" + console_namespace_ + "/teleop/enabled", 10, [this](const std_msgs::Bool::ConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        enabled_ = m->data;
-      });
+  auto sub = [&](const std::string& topic, bool ConsoleTeleopImpl::*field) {
+    return subscribe_event<std_msgs::Bool>(
+        nh, topic, 10, [this, topic, field](const ros::MessageEvent<std_msgs::Bool const>& e) {
+          if (pin_ && !pin_->admit(e.getPublisherName(), topic)) return;
+          std::lock_guard<std::mutex> lock(mutex_);
+          this->*field = e.getMessage()->data;
+        });
+  };
+  sub_following_ = sub(prefix + "/" + pair_ + "/following", &ConsoleTeleopImpl::following_);
+  sub_enabled_ =
+      sub(prefix + "/" + console_namespace_ + "/teleop/enabled", &ConsoleTeleopImpl::enabled_);
 }
 
 ConsoleTeleopImpl::~ConsoleTeleopImpl() {

@@ -102,44 +102,66 @@ std::string CrtkArm::topic(const std::string& leaf) const {
   return options_.prefix + "/" + options_.arm + "/" + leaf;
 }
 
+bool CrtkArm::believed(const std::string& publisher, const std::string& topic_name) const {
+  return !options_.pin || options_.pin->admit(publisher, topic_name);
+}
+
+// A state change is believed only from the arm's own node: any node on the master could
+// publish operating_state ENABLED and so clear a real fault.
+template <class M, class F>
+ros::Subscriber CrtkArm::subscribe_pinned(const std::string& topic_name, F on,
+                                          const ros::TransportHints& hints) {
+  return subscribe_event<M>(
+      node_->handle(), topic_name, 10,
+      [this, topic_name, on](const ros::MessageEvent<M const>& e) {
+        if (believed(e.getPublisherName(), topic_name)) on(e.getMessage());
+      },
+      hints);
+}
+
 void CrtkArm::configure() {
   if (configured_) return;
   ros::NodeHandle& nh = node_->handle();
   // TCP_NODELAY: servo-rate pose streams must not wait for Nagle.
   const auto hints = ros::TransportHints().tcpNoDelay();
   if (options_.legacy_transform) {
-    sub_measured_ = nh.subscribe<geometry_msgs::TransformStamped>(
-        topic("measured_cp"), 10,
+    sub_measured_ = subscribe_pinned<geometry_msgs::TransformStamped>(
+        topic("measured_cp"),
         [this](const geometry_msgs::TransformStamped::ConstPtr& m) {
           on_measured(m->header.stamp, pose_from(m->transform));
         },
-        ros::VoidConstPtr(), hints);
-    sub_setpoint_ = nh.subscribe<geometry_msgs::TransformStamped>(
-        topic("setpoint_cp"), 10,
+        hints);
+    sub_setpoint_ = subscribe_pinned<geometry_msgs::TransformStamped>(
+        topic("setpoint_cp"),
         [this](const geometry_msgs::TransformStamped::ConstPtr& m) {
           on_setpoint(m->header.stamp, pose_from(m->transform));
         },
-        ros::VoidConstPtr(), hints);
+        hints);
   } else {
-    sub_measured_ = nh.subscribe<geometry_msgs::PoseStamped>(
-        topic("measured_cp"), 10,
+    sub_measured_ = subscribe_pinned<geometry_msgs::PoseStamped>(
+        topic("measured_cp"),
         [this](const geometry_msgs::PoseStamped::ConstPtr& m) {
           on_measured(m->header.stamp, pose_from(m->pose));
         },
-        ros::VoidConstPtr(), hints);
-    sub_setpoint_ = nh.subscribe<geometry_msgs::PoseStamped>(
-        topic("setpoint_cp"), 10,
+        hints);
+    sub_setpoint_ = subscribe_pinned<geometry_msgs::PoseStamped>(
+        topic("setpoint_cp"),
         [this](const geometry_msgs::PoseStamped::ConstPtr& m) {
           on_setpoint(m->header.stamp, pose_from(m->pose));
         },
-        ros::VoidConstPtr(), hints);
+        hints);
   }
-  sub_state_ = nh.subscribe(topic("operating_state"), 10, &CrtkArm::on_operating_state, this);
-  sub_error_ = nh.subscribe(topic("error"), 10, &CrtkArm::on_error, this);
-  sub_jaw_ = nh.subscribe(topic("jaw/measured_js"), 10, &CrtkArm::on_jaw, this);
+  sub_state_ = subscribe_pinned<crtk_msgs::OperatingState>(
+      topic("operating_state"),
+      [this](const crtk_msgs::OperatingState::ConstPtr& m) { on_operating_state(m); });
+  sub_error_ = subscribe_pinned<std_msgs::String>(
+      topic("error"), [this](const std_msgs::String::ConstPtr& m) { on_error(m); });
+  sub_jaw_ = subscribe_pinned<sensor_msgs::JointState>(
+      topic("jaw/measured_js"), [this](const sensor_msgs::JointState::ConstPtr& m) { on_jaw(m); });
   if (!options_.teleop_pair.empty()) {
-    sub_following_ = nh.subscribe(options_.prefix + "/" + options_.teleop_pair + "/following", 10,
-                                  &CrtkArm::on_following, this);
+    sub_following_ = subscribe_pinned<std_msgs::Bool>(
+        options_.prefix + "/" + options_.teleop_pair + "/following",
+        [this](const std_msgs::Bool::ConstPtr& m) { on_following(m); });
   }
   if (!options_.observe_only) {
     // move_cp always (large steps and command_topic move_cp); servo_cp unless every goal
@@ -161,7 +183,8 @@ void CrtkArm::configure() {
         topic(options_.use_move_cp ? "jaw/move_jp" : "jaw/servo_jp"), 10);
     if (!options_.teleop_pair.empty()) {
       const std::string ns = options_.prefix + "/" + options_.console_namespace + "/teleop/";
-      sub_enabled_ = nh.subscribe(ns + "enabled", 10, &CrtkArm::on_teleop_enabled, this);
+      sub_enabled_ = subscribe_pinned<std_msgs::Bool>(
+          ns + "enabled", [this](const std_msgs::Bool::ConstPtr& m) { on_teleop_enabled(m); });
       // Latched: a console that connects late still gets the last enable/select.
       pub_teleop_enable_ = nh.advertise<std_msgs::Bool>(ns + "enable", 10, true);
       if (options_.select_key_value) {
@@ -600,6 +623,10 @@ void CrtkArm::clear_hold() {
 long CrtkArm::zero_stamps_ignored() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return shared_->zero_stamps;
+}
+
+long CrtkArm::foreign_messages_refused() const {
+  return options_.pin ? options_.pin->refused() : 0;
 }
 
 long CrtkArm::commands_sent() const {

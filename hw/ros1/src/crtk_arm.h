@@ -15,6 +15,7 @@
 #include <string>
 
 #include "bag_recorder.h"
+#include "publisher_pin.h"
 #include "ros_node.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 
@@ -43,6 +44,9 @@ struct CrtkArmOptions {
   double connect_timeout_s{5.0};         ///< activate(): first messages [s]
   double handover_timeout_s{3.0};        ///< each hand-over wait [s]
   ArmLimits limits;
+  /// The node whose messages on the arm's topics are believed (shared by every arm and the
+  /// console teleop: the dVRK publishes them all from one node); nullptr: any node.
+  std::shared_ptr<PublisherPin> pin;
 };
 
 /// Returns the reason autonomous motion must not be sent now (e.g. a stale camera), or
@@ -74,6 +78,7 @@ class CrtkArm final : public DvrkArm {
   std::string hold_reason() const override;
   void clear_hold() override;
   long zero_stamps_ignored() const override;
+  long foreign_messages_refused() const override;
   long commands_sent() const override;
   long moves_sent() const override;
   Pose setpoint() const override;
@@ -84,6 +89,12 @@ class CrtkArm final : public DvrkArm {
  private:
   struct Shared;  // what the callbacks write, under mutex_
   std::string topic(const std::string& leaf) const;
+  /// True when a message on `topic_name` from `publisher` is believed (options_.pin).
+  bool believed(const std::string& publisher, const std::string& topic_name) const;
+  /// Subscribes `on(message)` for messages the pin believes.
+  template <class M, class F>
+  ros::Subscriber subscribe_pinned(const std::string& topic_name, F on,
+                                   const ros::TransportHints& hints = ros::TransportHints());
   void on_measured(const ros::Time& stamp, const Pose& pose);
   void on_setpoint(const ros::Time& stamp, const Pose& pose);
   void on_operating_state(const crtk_msgs::OperatingState::ConstPtr& m);

@@ -12,6 +12,7 @@
 #include "console_teleop_impl.h"
 #include "crtk_arm.h"
 #include "point_cloud2_camera.h"
+#include "publisher_pin.h"
 #include "ros_node.h"
 #include "supervision_publisher.h"
 #include "tissueguard/core/error.h"
@@ -28,42 +29,52 @@ std::string prefix(std::string ns) {
 }
 
 // sensor_msgs/Joy topics of the dVRK console: buttons[0] is the pedal (1 pressed) or the
-// head sensor (1 present).
+// head sensor (1 present). Each pedal and presence topic believes one node (ros.
+// console_publisher, else the first seen). The acting topics under supervision_namespace
+// are read only when ros.acting_topics turns them on: any node could publish them.
 class JoyInputs final : public ConsoleInputs {
  public:
   JoyInputs(std::shared_ptr<RosNode> node, const hw::RosSettings& s) : node_(std::move(node)) {
-    auto sub = [&](const std::string& topic, ConsoleInput::Kind kind) {
+    using K = ConsoleInput::Kind;
+    auto joy = [&](const std::string& topic, K kind, bool pinned) {
       if (topic.empty()) return;
-      subs_.push_back(node_->handle().subscribe<sensor_msgs::Joy>(
-          topic, 20, [this, kind](const sensor_msgs::Joy::ConstPtr& m) {
+      std::shared_ptr<PublisherPin> pin;
+      if (pinned)
+        pin = std::make_shared<PublisherPin>("the console's " + topic, s.console_publisher,
+                                             "ros.console_publisher");
+      subs_.push_back(subscribe_event<sensor_msgs::Joy>(
+          node_->handle(), topic, 20,
+          [this, kind, topic, pin](const ros::MessageEvent<sensor_msgs::Joy const>& e) {
+            if (pin && !pin->admit(e.getPublisherName(), topic)) return;
+            const auto& m = e.getMessage();
             if (m->buttons.empty()) return;  // not a pedal sample
-            std::lock_guard<std::mutex> lock(mutex_);
-            queue_.push_back({kind, m->buttons[0] != 0, node_->now_s()});
+            add(kind, m->buttons[0] != 0, pin ? "pedal" : "topic", topic, e.getPublisherName());
           }));
     };
-    sub(s.pedal_acknowledge_topic, ConsoleInput::Kind::kAcknowledgePedal);
-    sub(s.pedal_hand_back_topic, ConsoleInput::Kind::kHandBackPedal);
-    sub(s.operator_present_topic, ConsoleInput::Kind::kOperatorPresent);
-    // Experiment scripts answer like a pedal, through the same gesture gate.
-    if (!s.supervision_namespace.empty()) {
-      std::string ns = s.supervision_namespace;
-      while (!ns.empty() && ns.back() == '/') ns.pop_back();
-      if (ns.empty() || ns.front() != '/') ns.insert(ns.begin(), '/');
-      sub(ns + "/acknowledge", ConsoleInput::Kind::kAcknowledgePedal);
-      sub(ns + "/hand_back", ConsoleInput::Kind::kHandBackPedal);
-      // The lab's "tissue reset, ready" between a protocol's trials.
-      subs_.push_back(node_->handle().subscribe<std_msgs::Empty>(
-          ns + "/protocol/ready", 10, [this](const std_msgs::Empty::ConstPtr&) {
-            std::lock_guard<std::mutex> lock(mutex_);
-            queue_.push_back({ConsoleInput::Kind::kTissueReady, true, node_->now_s()});
-          }));
-      // The operator's verdict on a trial ("the shape is right": true).
-      subs_.push_back(node_->handle().subscribe<std_msgs::Bool>(
-          ns + "/protocol/verdict", 10, [this](const std_msgs::Bool::ConstPtr& m) {
-            std::lock_guard<std::mutex> lock(mutex_);
-            queue_.push_back({ConsoleInput::Kind::kVerdict, m->data != 0, node_->now_s()});
-          }));
-    }
+    joy(s.pedal_acknowledge_topic, K::kAcknowledgePedal, true);
+    joy(s.pedal_hand_back_topic, K::kHandBackPedal, true);
+    joy(s.operator_present_topic, K::kOperatorPresent, true);
+    if (s.supervision_namespace.empty()) return;
+    std::string ns = s.supervision_namespace;
+    while (!ns.empty() && ns.back() == '/') ns.pop_back();
+    if (ns.empty() || ns.front() != '/') ns.insert(ns.begin(), '/');
+    // Scripts answer like a pedal, through the same gesture and presence gates.
+    if (s.acknowledge_topic) joy(ns + "/acknowledge", K::kAcknowledgePedal, false);
+    if (s.hand_back_topic) joy(ns + "/hand_back", K::kHandBackPedal, false);
+    if (!s.protocol_topics) return;
+    // The lab's "tissue reset, ready" between a protocol's trials.
+    const std::string ready = ns + "/protocol/ready";
+    subs_.push_back(subscribe_event<std_msgs::Empty>(
+        node_->handle(), ready, 10, [this, ready](const ros::MessageEvent<std_msgs::Empty const>& e) {
+          add(K::kTissueReady, true, "topic", ready, e.getPublisherName());
+        }));
+    // The operator's verdict on a trial ("the shape is right": true).
+    const std::string verdict = ns + "/protocol/verdict";
+    subs_.push_back(subscribe_event<std_msgs::Bool>(
+        node_->handle(), verdict, 10,
+        [this, verdict](const ros::MessageEvent<std_msgs::Bool const>& e) {
+          add(K::kVerdict, e.getMessage()->data != 0, "topic", verdict, e.getPublisherName());
+        }));
   }
   std::vector<ConsoleInput> drain() override {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -73,6 +84,16 @@ class JoyInputs final : public ConsoleInputs {
   }
 
  private:
+  void add(ConsoleInput::Kind kind, bool value, const char* source, const std::string& topic,
+           const std::string& publisher) {
+    ConsoleInput c{kind, value, node_->now_s()};
+    c.source = source;
+    c.topic = topic;
+    c.publisher = publisher;
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back(std::move(c));
+  }
+
   std::shared_ptr<RosNode> node_;
   std::vector<ros::Subscriber> subs_;
   std::mutex mutex_;
@@ -140,6 +161,9 @@ class Backend final : public Ros1Backend {
       return o2.str();
     };
     o.release_by_unselect = !s.second_arm.empty();
+    // One node publishes the dVRK's arms and console: believed for all of them.
+    o.pin = std::make_shared<PublisherPin>("the dVRK's arm and console state", s.arm_publisher,
+                                           "ros.arm_publisher");
     arm_ = std::make_unique<CrtkArm>(node_, o, interlock, bag_);
 
     if (!s.second_arm.empty()) {
@@ -151,7 +175,7 @@ class Backend final : public Ros1Backend {
       second_ = std::make_unique<CrtkArm>(node_, o2, MotionInterlock{}, bag_);
     }
     teleop_ = std::make_unique<ConsoleTeleopImpl>(node_, o.prefix, s.console_namespace,
-                                                  s.teleop_pair);
+                                                  s.teleop_pair, o.pin);
     inputs_ = std::make_unique<JoyInputs>(node_, s);
     if (!s.supervision_namespace.empty())
       supervision_ = std::make_unique<SupervisionPublisher>(node_, s.supervision_namespace);

@@ -3,6 +3,7 @@
 // supervisor's questions and the operator-present signal (head sensor). A backend that has
 // them (dvrk: sensor_msgs/Joy topics) hands out what arrived; the session applies it at its
 // tick through the same gates as a key (PedalGesture, presence).
+#include <string>
 #include <vector>
 
 namespace tissueguard::hw {
@@ -16,6 +17,11 @@ struct ConsoleInput {
   Kind kind{Kind::kAcknowledgePedal};
   bool value{false};  ///< pedal pressed / operator present
   double stamp_s{0};  ///< when it arrived, on the backend's session clock [s]
+  /// What acted, for the record: "pedal" (a foot pedal or the head sensor) or "topic" (an
+  /// acting topic a script publishes, ros.acting_topics); empty: "pedal".
+  std::string source{};
+  std::string topic{};      ///< the ROS topic it came on (empty: not over ROS)
+  std::string publisher{};  ///< the node that published it (ROS caller id; empty: not over ROS)
 };
 
 class ConsoleInputs {

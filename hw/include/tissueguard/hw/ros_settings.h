@@ -52,9 +52,22 @@ struct RosSettings {
   /// The console's operator-present signal (sensor_msgs/Joy, buttons[0] 1 = present; dVRK
   /// 2.x: /console/operator_present); empty: not read.
   std::string operator_present_topic{"/console/operator_present"};
-  /// Namespace of the supervision topics (state, uncertainty, events) and of the script
-  /// inputs acknowledge / hand_back (sensor_msgs/Joy, gated like the pedals); empty: none.
+  /// Namespace of the supervision topics (state, uncertainty, events) and of the acting
+  /// topics below; empty: none.
   std::string supervision_namespace{"/tissueguard"};
+  /// Acting topics under supervision_namespace (`ros.acting_topics`). ROS1 has no
+  /// authentication: any node on the master can publish on them and answer for the surgeon,
+  /// so each is read only when the lab turns it on (docs/dvrk.md, "Trust on the ROS graph").
+  bool acknowledge_topic{false};  ///< <ns>/acknowledge (sensor_msgs/Joy): the acknowledge pedal's answer
+  bool hand_back_topic{false};    ///< <ns>/hand_back (sensor_msgs/Joy): the hand-back pedal's
+  bool protocol_topics{false};    ///< <ns>/protocol/ready (Empty), <ns>/protocol/verdict (Bool)
+  /// The one node whose arm and console state is believed (operating_state, measured_cp,
+  /// setpoint_cp, error, jaw, following, teleop/enabled): its caller id, or a prefix ending
+  /// in '*' (the dVRK console's node is anonymous); empty: the first node seen is pinned.
+  /// Messages from other nodes are refused and counted.
+  std::string arm_publisher;
+  /// The same for the pedal and operator-present topics, each topic pinned on its own.
+  std::string console_publisher;
   bool record_bag{false};            ///< write a rosbag of commanded and measured topics
   std::string bag_path{"tissueguard.bag"};  ///< where the bag goes (the app puts it beside the episode record)
 };

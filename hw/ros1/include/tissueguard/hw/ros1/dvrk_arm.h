@@ -13,6 +13,8 @@
 // teleop pair is not following, operating_state is ENABLED and homed, measured_cp is fresh,
 // the camera interlock passes and the goal is inside the limits; anything else is refused
 // (not sent) with the reason in state().error.
+// What the arm's topics say is believed from one node only (ros.arm_publisher, else the
+// first node seen): a message from any other node is refused and counted.
 #include <optional>
 #include <string>
 
@@ -35,6 +37,9 @@ class DvrkArm : public Arm {
   virtual void clear_hold() = 0;
   /// measured_cp / setpoint_cp messages dropped because their header stamp was zero.
   virtual long zero_stamps_ignored() const = 0;
+  /// Messages on the arm's topics refused because a node other than the one believed sent
+  /// them (ros.arm_publisher, else the first node seen): ROS1 lets any node publish.
+  virtual long foreign_messages_refused() const = 0;
   /// How many autonomous goals were actually sent on servo_cp/move_cp (logs and tests).
   virtual long commands_sent() const = 0;
   /// Of those, how many went on move_cp (every one with command_topic move_cp; with
