@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 
 #include "grid_frame.h"
 #include "tissueguard/core/error.h"
@@ -35,6 +36,7 @@ class FakeArm : public hw::Arm {
   void read() override {
     if (!frozen) state_.stamp_s = clock_.t;
     if (fault) state_.operating = hw::OperatingState::kFault;
+    if (orientation_xyzw) state_.measured.orientation.coeffs() = *orientation_xyzw;
   }
   void write() override {
     if (pending_.kind == hw::CommandKind::kServo || pending_.kind == hw::CommandKind::kMove) {
@@ -59,6 +61,8 @@ class FakeArm : public hw::Arm {
   bool teleop{false};
   bool fault{false};
   bool frozen{false};
+  /// Set to report this orientation (x, y, z, w) from the next read on.
+  std::optional<Eigen::Vector4d> orientation_xyzw;
 
  private:
   Clock& clock_;
@@ -283,6 +287,20 @@ TEST_CASE("an arm fault and a lost heartbeat hold the arm") {
   CHECK(b.session->state() == SupervisorState::kHold);
   CHECK(b.session->snapshot().state_reason.find("heartbeat") != std::string::npos);
   CHECK(b.arm.motions.size() == before);
+}
+
+TEST_CASE("an arm that reports no orientation (a non-unit quaternion) is held, not servoed") {
+  for (const Eigen::Vector4d q : {Eigen::Vector4d(0, 0, 0, 0), Eigen::Vector4d(5, 0, 0, 0)}) {
+    Rig r("quaternion");
+    r.run(1);
+    const auto before = r.arm.motions.size();
+    r.arm.orientation_xyzw = q;
+    r.run(2);
+    INFO(q.transpose());
+    CHECK(r.session->state() == SupervisorState::kHold);
+    CHECK(r.session->snapshot().state_reason.find("not a unit quaternion") != std::string::npos);
+    CHECK(r.arm.motions.size() == before);
+  }
 }
 
 TEST_CASE("the e-stop holds and resume needs the surgeon") {

@@ -423,6 +423,9 @@ struct Session::Impl {
       return std::string(buf);
     }
     if (!a.measured.finite()) return std::string("arm pose is not finite");
+    if (!a.measured.valid())
+      return "arm orientation is not a unit quaternion (norm " +
+             std::to_string(a.measured.orientation.norm()) + ")";
     if (sup.state() == S::kAutonomous) {
       if (a.teleop_following)
         return "the console's teleop is following " + arm +
