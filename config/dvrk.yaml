@@ -142,7 +142,7 @@ ros:
   supervision_namespace: /tissueguard  # state, uncertainty and events topics (read-only), and the acting topics below (docs/dvrk.md); empty: none
   # Acting topics under supervision_namespace. ROS1 has no authentication: ANY node on the
   # master can publish on these and answer for the surgeon, so each is off unless turned on
-  # here (docs/dvrk.md, "Trust on the ROS graph").
+  # here (docs/dvrk.md, section 4a).
   acting_topics:
     acknowledge: false               # <ns>/acknowledge (sensor_msgs/Joy): answers "take over?" like the acknowledge pedal (gesture and presence gates apply)
     hand_back: false                 # <ns>/hand_back (sensor_msgs/Joy): hands the arm back like the hand-back pedal

@@ -22,6 +22,7 @@
 #include "tissueguard/cloud/cloud_file.h"
 #include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/goal_capture.h"
@@ -433,6 +434,27 @@ TEST_CASE("the supervision topics carry the record's values; a script acknowledg
   CHECK(states.front() == "AUTONOMOUS");
   CHECK(std::find(states.begin(), states.end(), "REQUESTED") != states.end());
   CHECK(states.back() == "TELEOP");
+}
+
+TEST_CASE(
+    "a protocol answered on the ready topic is refused unless ros.acting_topics.protocol "
+    "is on") {
+  graph().start_fake({"--start-enabled"});
+  const std::string dir = "/tmp/tg_dvrk_session_test_protocol_topic";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(write_goal_cloud(), dir + "/goal-001.pcd");
+  std::ofstream(dir + "/script.yaml") << "config: " << TG_SOURCE_DIR << "/config/dvrk.yaml\n"
+                                      << "backend: dvrk\ngoals: [goal-001.pcd]\n"
+                                      << "surgeon: none\nmax_ticks: 1\n"
+                                      << "protocol: {phase: calibration, ready: topic}\n";
+  const run::HeadlessScript script = run::load_headless_script(dir + "/script.yaml");
+  config::AppConfig cfg = config::load_app_config(std::string(TG_SOURCE_DIR) + "/config/dvrk.yaml");
+  cfg.ros.master_uri = graph().uri();
+  cfg.ros.connect_timeout_s = 10.0;
+  // Any node on the master could say "ready" and start the arm: the lab must opt in.
+  CHECK_THROWS_WITH_AS(run::run_headless(script, cfg, dir + "/out"),
+                       doctest::Contains("needs ros.acting_topics.protocol: true"), ConfigError);
 }
 
 TEST_CASE("a headless script with backend dvrk, goal: and grasp: runs on the robot") {

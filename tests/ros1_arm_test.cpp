@@ -323,8 +323,9 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
   CHECK_THROWS_WITH_AS(parse("camera_topc: /x\n"), doctest::Contains("camera_topc"), ConfigError);
 }
 
-TEST_CASE("the acting topics are off unless ros.acting_topics turns each on, and the publishers "
-          "believed are names or prefixes") {
+TEST_CASE(
+    "the acting topics are off unless ros.acting_topics turns each on, and the publishers "
+    "believed are names or prefixes") {
   auto parse = [](const std::string& yaml) {
     config::RosSettings s;
     config::Section sec(YAML::Load(yaml), "test.yaml", "ros");
@@ -337,8 +338,9 @@ TEST_CASE("the acting topics are off unless ros.acting_topics turns each on, and
   CHECK_FALSE(none.protocol_topics);
   CHECK(none.arm_publisher.empty());
   CHECK(none.console_publisher.empty());
-  const auto on = parse("acting_topics: {acknowledge: true, protocol: true}\n"
-                        "arm_publisher: /dvrk_*\nconsole_publisher: /dvrk_console\n");
+  const auto on = parse(
+      "acting_topics: {acknowledge: true, protocol: true}\n"
+      "arm_publisher: /dvrk_*\nconsole_publisher: /dvrk_console\n");
   CHECK(on.acknowledge_topic);
   CHECK_FALSE(on.hand_back_topic);
   CHECK(on.protocol_topics);
@@ -461,7 +463,12 @@ TEST_CASE("a fake ENABLED from a second node does not clear a real arm fault") {
   move.goal.position_m = Eigen::Vector3d(0.5, 0.0, -0.12);  // out of reach: the fake faults
   arm.command(move);
   arm.write();
-  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
+  REQUIRE(wait_until(
+      [&] {
+        arm.read();
+        return arm.state().operating == OperatingState::kFault;
+      },
+      3));
   drive(arm, 0.1, [] {});
   const std::string fault = arm.state().error;
   REQUIRE(fault.find("outside the reachable workspace") != std::string::npos);
@@ -470,9 +477,10 @@ TEST_CASE("a fake ENABLED from a second node does not clear a real arm fault") {
   // Another node claims the arm is ENABLED and homed, 20 times a second.
   std::atomic<bool> done{false};
   std::thread spoof([&] {
-    run_capture("/usr/bin/rostopic pub -r 20 /PSM1/operating_state crtk_msgs/OperatingState "
-                "'{state: ENABLED, is_homed: true}'",
-                4);
+    run_capture(
+        "/usr/bin/rostopic pub -r 20 /PSM1/operating_state crtk_msgs/OperatingState "
+        "'{state: ENABLED, is_homed: true}'",
+        4);
     done = true;
   });
   bool cleared = false;
@@ -487,8 +495,9 @@ TEST_CASE("a fake ENABLED from a second node does not clear a real arm fault") {
   CHECK(arm.foreign_messages_refused() > 10);
 }
 
-TEST_CASE("ros.arm_publisher names the node believed: a name or a prefix of the fake's "
-          "works, another name believes nothing") {
+TEST_CASE(
+    "ros.arm_publisher names the node believed: a name or a prefix of the fake's "
+    "works, another name believes nothing") {
   graph().start_fake({"--start-enabled"});
   for (const char* name : {"/fake_dvrk", "/fake_*"}) {
     INFO(name);

@@ -297,8 +297,8 @@ struct Session::Impl {
 
   void record_input(const InputOrigin& from, const std::string& action, bool accepted,
                     const std::string& reason) {
-    json line = {{"kind", "surgeon_input"}, {"time_s", now()},       {"step", step},
-                 {"source", from.source},   {"action", action},      {"accepted", accepted},
+    json line = {{"kind", "surgeon_input"}, {"time_s", now()},  {"step", step},
+                 {"source", from.source},   {"action", action}, {"accepted", accepted},
                  {"reason", reason}};
     // Over ROS any node can publish: the record says which one acted.
     if (!from.topic.empty()) line["topic"] = from.topic;

@@ -5,8 +5,10 @@ namespace tissueguard::hw::ros1 {
 ConsoleTeleopImpl::ConsoleTeleopImpl(std::shared_ptr<RosNode> node, const std::string& prefix,
                                      std::string console_namespace, std::string teleop_pair,
                                      std::shared_ptr<PublisherPin> pin)
-    : node_(std::move(node)), console_namespace_(std::move(console_namespace)),
-      pair_(std::move(teleop_pair)), pin_(std::move(pin)) {
+    : node_(std::move(node)),
+      console_namespace_(std::move(console_namespace)),
+      pair_(std::move(teleop_pair)),
+      pin_(std::move(pin)) {
   ros::NodeHandle& nh = node_->handle();
   auto sub = [&](const std::string& topic, bool ConsoleTeleopImpl::*field) {
     return subscribe_event<std_msgs::Bool>(

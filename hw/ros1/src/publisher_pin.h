@@ -33,11 +33,9 @@ class PublisherPin {
     if (publisher == pinned_) return true;
     ++refused_;
     if (warned_.insert(publisher).second) {
-      const std::string believed =
-          pinned_.empty() ? "a node matching '" + pattern_ + "'" : pinned_;
+      const std::string believed = pinned_.empty() ? "a node matching '" + pattern_ + "'" : pinned_;
       std::fprintf(stderr, "tissueguard: refused %s from %s: %s is believed only from %s (%s)\n",
-                   topic.c_str(), publisher.c_str(), what_.c_str(), believed.c_str(),
-                   key_.c_str());
+                   topic.c_str(), publisher.c_str(), what_.c_str(), believed.c_str(), key_.c_str());
     }
     return false;
   }
@@ -73,8 +71,8 @@ class PublisherPin {
 /// Subscribes `f(const ros::MessageEvent<M const>&)`: the event carries the publisher's
 /// caller id, which a plain message callback does not see.
 template <class M, class F>
-ros::Subscriber subscribe_event(ros::NodeHandle& nh, const std::string& topic, uint32_t queue,
-                                F f, const ros::TransportHints& hints = ros::TransportHints()) {
+ros::Subscriber subscribe_event(ros::NodeHandle& nh, const std::string& topic, uint32_t queue, F f,
+                                const ros::TransportHints& hints = ros::TransportHints()) {
   using Event = const ros::MessageEvent<M const>&;
   return nh.subscribe<M, Event>(topic, queue, boost::function<void(Event)>(std::move(f)),
                                 ros::VoidConstPtr(), hints);

@@ -65,7 +65,8 @@ class JoyInputs final : public ConsoleInputs {
     // The lab's "tissue reset, ready" between a protocol's trials.
     const std::string ready = ns + "/protocol/ready";
     subs_.push_back(subscribe_event<std_msgs::Empty>(
-        node_->handle(), ready, 10, [this, ready](const ros::MessageEvent<std_msgs::Empty const>& e) {
+        node_->handle(), ready, 10,
+        [this, ready](const ros::MessageEvent<std_msgs::Empty const>& e) {
           add(K::kTissueReady, true, "topic", ready, e.getPublisherName());
         }));
     // The operator's verdict on a trial ("the shape is right": true).

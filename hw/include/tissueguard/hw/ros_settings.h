@@ -57,10 +57,10 @@ struct RosSettings {
   std::string supervision_namespace{"/tissueguard"};
   /// Acting topics under supervision_namespace (`ros.acting_topics`). ROS1 has no
   /// authentication: any node on the master can publish on them and answer for the surgeon,
-  /// so each is read only when the lab turns it on (docs/dvrk.md, "Trust on the ROS graph").
-  bool acknowledge_topic{false};  ///< <ns>/acknowledge (sensor_msgs/Joy): the acknowledge pedal's answer
-  bool hand_back_topic{false};    ///< <ns>/hand_back (sensor_msgs/Joy): the hand-back pedal's
-  bool protocol_topics{false};    ///< <ns>/protocol/ready (Empty), <ns>/protocol/verdict (Bool)
+  /// so each is read only when the lab turns it on (docs/dvrk.md, section 4a).
+  bool acknowledge_topic{false};  ///< <ns>/acknowledge (Joy): as the acknowledge pedal
+  bool hand_back_topic{false};    ///< <ns>/hand_back (Joy): as the hand-back pedal
+  bool protocol_topics{false};    ///< <ns>/protocol/ready (Empty) and /verdict (Bool)
   /// The one node whose arm and console state is believed (operating_state, measured_cp,
   /// setpoint_cp, error, jaw, following, teleop/enabled): its caller id, or a prefix ending
   /// in '*' (the dVRK console's node is anonymous); empty: the first node seen is pinned.
