@@ -1,9 +1,11 @@
 #include "tissueguard/cloud/goal_file.h"
 
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "test_data.h"
@@ -103,4 +105,19 @@ TEST_CASE("a plain PCD is a goal without metadata, and a malformed metadata line
     const std::string what = e.what();
     CHECK(what.find(broken + ":4: grasp_m") != std::string::npos);
   }
+}
+
+TEST_CASE("a link planted at a captured goal's temporary name is never written through") {
+  const std::string p = fresh("planted.pcd");
+  const std::string victim = fresh("victim.txt");
+  std::ofstream(victim) << "keep me\n";
+  const std::string tmp = p + ".tmp" + std::to_string(::getpid());
+  std::filesystem::remove(tmp);
+  std::filesystem::create_symlink(victim, tmp);
+  CHECK_THROWS_AS(cloud::save_goal_file(p, sample_goal()), FormatError);
+  std::ifstream in(victim);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  CHECK(text == "keep me\n");
+  CHECK_FALSE(std::filesystem::exists(p));
+  std::filesystem::remove(tmp);
 }

@@ -643,3 +643,18 @@ TEST_CASE("a replay counts and reports the commands that differ from its record"
   CHECK(other.summary["replay"]["divergences"].get<int>() >= 1);
   CHECK(other.out.find("differ from the record") != std::string::npos);
 }
+
+TEST_CASE("a trial list with two goals of one file name is refused before anything runs") {
+  const std::string dir = kRoot + "/same_name_goals";
+  fs::remove_all(dir);
+  for (const char* sub : {"/monday", "/tuesday"}) {
+    fs::create_directories(dir + sub);
+    std::ofstream(dir + sub + "/goal-001.pcd") << "not read: refused first\n";
+  }
+  auto r = headless("same_name_run", "scenario: config/scenarios/default.yaml\ngoals: [" + dir +
+                                         "/monday, " + dir + "/tuesday]\n"
+                                         "protocol: {phase: calibration, ready: none}\n");
+  CHECK(r.status == 2);
+  CHECK_MESSAGE(r.out.find("have one file name") != std::string::npos, r.out);
+  CHECK(r.record.empty());
+}

@@ -226,9 +226,10 @@ int run(Args& args) {
   if (goals) {
     list.goal_files = run::trial_goal_files(list.source, list.goal_files);
     // A phase continues its protocol run directory; anything else needs a new one.
-    if (run::is_protocol_run_dir(so.run_dir))
+    if (run::is_protocol_run_dir(so.run_dir)) {
       io::check_output_dir_inputs(so.run_dir, "--record", {config_path});
-    else
+      io::lock_output_dir(so.run_dir, "--record");  // one phase at a time: two would mix rows
+    } else
       io::claim_output_dir(so.run_dir, "--record", {config_path});
     so.backend.capture_goal = true;  // the backend starts with no goal; each trial sets its own
     loop::Backend backend = run::make_backend(cfg, so.backend);
@@ -236,6 +237,7 @@ int run(Args& args) {
   }
   io::check_output_dir(so.run_dir, "--record",
                        {config_path, so.backend.replay_file, so.backend.goal_file});
+  io::lock_output_dir(so.run_dir, "--record");  // a second console on one record is refused
 
   loop::Backend backend = run::make_backend(cfg, so.backend);
   if (so.backend.capture_goal) {

@@ -73,7 +73,8 @@ std::vector<std::string> trial_goal_files(const std::string& source,
   std::vector<std::string> files;
   for (const auto& entry : entries) {
     const std::string p = resolve_beside(source, entry);
-    if (fs::is_directory(p)) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
       std::vector<std::string> found;
       for (const auto& f : fs::directory_iterator(p)) {
         const std::string name = f.path().filename().string();
@@ -87,11 +88,17 @@ std::vector<std::string> trial_goal_files(const std::string& source,
       files.push_back(p);
     }
   }
-  // Two entries naming one goal would run it twice into one row.
+  // Two entries naming one goal would run it twice into one row; two goals of one file name
+  // (from two folders) would share a trial's folder and row.
   for (std::size_t i = 0; i < files.size(); ++i)
-    for (std::size_t j = i + 1; j < files.size(); ++j)
-      if (fs::weakly_canonical(files[i]) == fs::weakly_canonical(files[j]))
+    for (std::size_t j = i + 1; j < files.size(); ++j) {
+      std::error_code ec;
+      if (fs::weakly_canonical(files[i], ec) == fs::weakly_canonical(files[j], ec))
         throw ConfigError(source + ": goals: " + files[j] + " is listed twice");
+      if (fs::path(files[i]).filename() == fs::path(files[j]).filename())
+        throw ConfigError(source + ": goals: " + files[i] + " and " + files[j] +
+                          " have one file name; a trial is named after its goal's file");
+    }
   return files;
 }
 

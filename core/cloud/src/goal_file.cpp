@@ -1,5 +1,6 @@
 #include "tissueguard/cloud/goal_file.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -78,18 +79,31 @@ void save_goal_file(const std::string& path, const GoalFile& g) {
 
   const std::string tmp = path + ".tmp" + std::to_string(::getpid());
   {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw FormatError(tmp + ": cannot create (" + std::strerror(errno) + ")");
+    // O_EXCL | O_NOFOLLOW: a link planted at the temporary's name is never written through.
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0) throw FormatError(tmp + ": cannot create (" + std::strerror(errno) + ")");
     const std::string head = h.str();
-    out.write(head.data(), static_cast<std::streamsize>(head.size()));
+    auto put = [&](const char* p, std::size_t n) {
+      while (n > 0) {
+        const ssize_t w = ::write(fd, p, n);
+        if (w < 0 && errno == EINTR) continue;
+        if (w <= 0) return false;
+        p += w;
+        n -= static_cast<std::size_t>(w);
+      }
+      return true;
+    };
     // Matrix3Xf is column-major: x y z of each point are contiguous, as PCD's binary wants.
-    out.write(reinterpret_cast<const char*>(g.points_m.data()),
-              static_cast<std::streamsize>(sizeof(float) * 3 * static_cast<std::size_t>(n)));
-    out.flush();
-    if (!out) {
+    const bool ok =
+        put(head.data(), head.size()) &&
+        put(reinterpret_cast<const char*>(g.points_m.data()),
+            sizeof(float) * 3 * static_cast<std::size_t>(n)) &&
+        ::fsync(fd) == 0;
+    const int err = errno;
+    if (::close(fd) != 0 || !ok) {
       std::error_code ec;
       fs::remove(tmp, ec);
-      throw FormatError(tmp + ": write failed (" + std::strerror(errno) + ")");
+      throw FormatError(tmp + ": write failed (" + std::strerror(ok ? errno : err) + ")");
     }
   }
   // link() + unlink(): the name appears only complete and never replaces one made meanwhile.
