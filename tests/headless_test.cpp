@@ -658,3 +658,28 @@ TEST_CASE("a trial list with two goals of one file name is refused before anythi
   CHECK_MESSAGE(r.out.find("have one file name") != std::string::npos, r.out);
   CHECK(r.record.empty());
 }
+
+TEST_CASE("the record names its configuration, scenario, thresholds and ensemble by content") {
+  const std::string th = kRoot + "/named_thresholds.yaml";
+  std::ofstream(th) << "meta_policy: {mode: both, position_threshold_mm2: 1000000, "
+                       "rotation_threshold_rad: 10}\n";
+  auto r = headless("named_inputs", "scenario: config/scenarios/default.yaml\ntrial_seed: 2011\n"
+                                    "surgeon: none\nmax_ticks: 2\nthresholds: " + th + "\n");
+  REQUIRE(!r.record.empty());
+  const json& h = r.record.front();
+  INFO(h.dump());
+  CHECK(h["scenario"].get<std::string>().front() == '/');
+  CHECK(h["meta_policy"]["thresholds_file"] == th);
+  for (const char* k : {"config", "scenario", "thresholds"})
+    CHECK(h["content_crc32"][k].get<std::string>().rfind("crc32 ", 0) == 0);
+  CHECK(h["policy"].get<std::string>().find("(manifest crc32 ") != std::string::npos);
+  // Another content under the same path is another identity.
+  std::ofstream(th) << "meta_policy: {mode: either, position_threshold_mm2: 1000000, "
+                       "rotation_threshold_rad: 10}\n";
+  auto again = headless("named_inputs_again", "scenario: config/scenarios/default.yaml\n"
+                                              "trial_seed: 2011\nsurgeon: none\nmax_ticks: 2\n"
+                                              "thresholds: " + th + "\n");
+  REQUIRE(!again.record.empty());
+  CHECK(again.record.front()["content_crc32"]["thresholds"] != h["content_crc32"]["thresholds"]);
+  CHECK(again.record.front()["content_crc32"]["scenario"] == h["content_crc32"]["scenario"]);
+}

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/run/oracle_policy.h"
 #ifdef HAVE_TG_POLICY
 #include "tissueguard/policy/ensemble.h"
@@ -62,6 +63,11 @@ std::unique_ptr<Session> open_session(const config::AppConfig& cfg, Backend be,
   auto policy = load_configured_policy(cfg, &be);
   loop::SessionOptions options = so;
   if (options.config_file.empty()) options.config_file = cfg.source_file;
+  // The record names what ran by content, not only by path.
+  options.config_crc32 = io::file_crc32(options.config_file);
+  if (!options.scenario_name.empty())
+    options.scenario_crc32 = io::file_crc32(resolve_path(options.scenario_name));
+  options.thresholds_crc32 = io::file_crc32(cfg.servo.thresholds_file);
   return std::make_unique<Session>(cfg.servo, std::move(be), std::move(policy), options);
 }
 

@@ -224,7 +224,11 @@ json to_json(const EpisodeHeader& h) {
           {"termination_mm", h.termination_mm},
           {"step_gain", h.step_gain},
           {"input_draws", h.input_draws},
-          {"success_chamfer_mm", h.success_chamfer_mm}};
+          {"success_chamfer_mm", h.success_chamfer_mm},
+          {"content_crc32",
+           {{"config", h.config_crc32},
+            {"scenario", h.scenario_crc32},
+            {"thresholds", h.thresholds_crc32}}}};
 }
 
 EpisodeHeader header_from_json(const json& j, const std::string& where) {
@@ -261,6 +265,12 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
   if (j.contains("limits") && j["limits"].is_object()) {
     h.max_translation_m = j["limits"].value("max_translation_m", 0.0);
     h.max_rotation_rad = j["limits"].value("max_rotation_rad", 0.0);
+  }
+  if (j.contains("content_crc32") && j["content_crc32"].is_object()) {  // absent in older records
+    const json& c = j["content_crc32"];
+    h.config_crc32 = c.value("config", "");
+    h.scenario_crc32 = c.value("scenario", "");
+    h.thresholds_crc32 = c.value("thresholds", "");
   }
   h.max_steps = j.value("max_steps", 0);
   h.termination_mm = j.value("termination_mm", 0.0);

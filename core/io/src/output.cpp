@@ -1,13 +1,17 @@
 #include "tissueguard/io/output.h"
 
+#include "tissueguard/io/dataset.h"
+
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <map>
 #include <mutex>
@@ -210,6 +214,19 @@ void write_file(const std::string& path, const std::string& bytes) {
   OutputFile f(path);
   f.write(bytes);
   f.commit();
+}
+
+std::string file_crc32(const std::string& path) {
+  if (path.empty()) return "";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return "";  // a pipe was read once, at load
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw OutputError(path + ": cannot read it to record its content: " + errno_text());
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  char hex[16];
+  std::snprintf(hex, sizeof hex, "%08x",
+                record_crc32(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()));
+  return std::string("crc32 ") + hex;
 }
 
 }  // namespace tissueguard::io

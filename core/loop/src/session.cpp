@@ -990,6 +990,9 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   h.success_chamfer_mm = m.servo.success_chamfer_mm;
   h.goal_file = m.be.goal_file;
   h.goal_captured_at = m.be.goal_captured_at;
+  h.config_crc32 = m.opt.config_crc32;
+  h.scenario_crc32 = m.opt.scenario_crc32;
+  h.thresholds_crc32 = m.opt.thresholds_crc32;
   const json header = io::to_json(h);
   m.record->write(header);
   m.mirror(header);

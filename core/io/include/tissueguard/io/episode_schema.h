@@ -44,6 +44,10 @@ struct EpisodeHeader {
   int input_draws{1};            ///< samples of each view averaged per member (older records: 1)
   std::string goal_file;         ///< the goal cloud given or captured (empty in simulation)
   std::string goal_captured_at;  ///< a captured goal: when [UTC]
+  /// What the files above held when the session opened: "crc32 xxxxxxxx" of the config, the
+  /// scenario and the thresholds file ("" where there is none; absent in older records).
+  /// The ensemble's identity is in `policy` (its manifest's CRC).
+  std::string config_crc32, scenario_crc32, thresholds_crc32;
 };
 
 /// One supervisor transition as the summary lists it.

@@ -97,4 +97,8 @@ class OutputFile {
 /// `bytes` into `path` through OutputFile.
 void write_file(const std::string& path, const std::string& bytes);
 
+/// "crc32 xxxxxxxx" of a regular file's bytes, for a record to say which content ran; ""
+/// for an empty path. @throw OutputError naming a file that cannot be read.
+std::string file_crc32(const std::string& path);
+
 }  // namespace tissueguard::io

@@ -68,6 +68,9 @@ struct SessionOptions {
   std::string run_dir;      ///< where the episode record goes (created)
   std::string config_file;  ///< the configuration the settings came from, for the record
   std::string scenario_name;
+  /// The record's content identities of config_file, scenario_name and the thresholds file
+  /// ("crc32 xxxxxxxx"; run::open_session fills them).
+  std::string config_crc32, scenario_crc32, thresholds_crc32;
   BackendOptions backend;
   bool keyboard_teleop{
       true};  ///< console: the surgeon jogs; headless: the simulated surgeon drives
