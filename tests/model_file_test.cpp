@@ -370,6 +370,11 @@ TEST_CASE("an ensemble whose spread could not warn is refused at load, naming th
                    "'dropout_rate' must be finite"));
     CHECK(contains(with("rate", "dropout_rate: 0\n", "dropout_rate: 1.5\n"), "dropout_rate"));
     CHECK(contains(with("twice", "file: member-1.tgm", "file: member-0.tgm"), "listed twice"));
+    // A scalar where a map belongs was subscripted and threw past every check (fuzzer).
+    CHECK(contains(with("scalar_level", "    - {centres: 16", "    - 1.5\n    - {centres: 16"),
+                   "levels[1]: expected a map"));
+    CHECK(contains(with("scalar_member", "  - file: member-0.tgm", "  - 7\n  - file: member-0.tgm"),
+                   "members[0]: expected a map"));
   }
 }
 

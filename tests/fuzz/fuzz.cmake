@@ -10,7 +10,7 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 
   add_library(tg_fuzz_config STATIC ${TG_FUZZ_CONFIG_SOURCES})
   target_include_directories(tg_fuzz_config PUBLIC ${PROJECT_SOURCE_DIR}/app/config/include ${PROJECT_SOURCE_DIR}/core/loop/include)
-  target_link_libraries(tg_fuzz_config PUBLIC tg_core tg_hw yaml-cpp)
+  target_link_libraries(tg_fuzz_config PUBLIC tg_core tg_io tg_hw yaml-cpp)
   target_compile_definitions(tg_fuzz_config PRIVATE TG_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
   target_compile_options(tg_fuzz_config PRIVATE -fsanitize=fuzzer-no-link ${TG_FUZZ_SAN})
 
@@ -36,7 +36,7 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   find_package(nlohmann_json 3 REQUIRED)
   tg_fuzz_target(fuzz_headless_script
     SOURCES ${PROJECT_SOURCE_DIR}/app/run/src/headless.cpp
-    INCLUDES ${PROJECT_SOURCE_DIR}/app/run/include ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/core/io/include
+    INCLUDES ${PROJECT_SOURCE_DIR}/app/run/include ${PROJECT_SOURCE_DIR}/ui/include ${PROJECT_SOURCE_DIR}/core/io/include ${PROJECT_SOURCE_DIR}/core/cloud/include
     LIBS tg_fuzz_config nlohmann_json::nlohmann_json)
   target_compile_options(fuzz_headless_script PRIVATE -ffunction-sections -fdata-sections)
   target_link_options(fuzz_headless_script PRIVATE -fuse-ld=lld -Wl,--gc-sections)
@@ -50,6 +50,14 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     target_include_directories(fuzz_cloud_file SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
     target_compile_definitions(fuzz_cloud_file PRIVATE ${PCL_DEFINITIONS})
   endif()
+
+  # The ensemble's manifest and member files: their reader needs yaml-cpp and tg_io only,
+  # not LibTorch.
+  tg_fuzz_target(fuzz_model_file
+    SOURCES ${PROJECT_SOURCE_DIR}/core/policy/src/model_file.cpp
+            ${PROJECT_SOURCE_DIR}/core/policy/src/architecture.cpp
+    INCLUDES ${PROJECT_SOURCE_DIR}/core/policy/include
+    LIBS tg_io yaml-cpp)
 
   add_custom_target(tg_fuzz_all DEPENDS ${TG_FUZZ_TARGETS})
 endif()

@@ -69,6 +69,8 @@ void emit_architecture(YAML::Emitter& e, const Architecture& a) {
 
 template <typename T>
 T need(const YAML::Node& n, const std::string& key, const std::string& where) {
+  // Subscripting a scalar or a list throws past every check: a map is said first.
+  if (!n.IsMap()) throw ModelError(where + ": expected a map with field '" + key + "'");
   const YAML::Node v = n[key];
   if (!v) throw ModelError(where + ": missing field '" + key + "'");
   T out{};
@@ -85,6 +87,7 @@ T need(const YAML::Node& n, const std::string& key, const std::string& where) {
 
 // The last bin of a histogram is open: its upper bound may be .inf, never NaN.
 double need_upper_bound(const YAML::Node& n, const std::string& key, const std::string& where) {
+  if (!n.IsMap()) throw ModelError(where + ": expected a map with field '" + key + "'");
   const YAML::Node v = n[key];
   if (v && v.IsScalar() && (v.Scalar() == ".inf" || v.Scalar() == ".Inf"))
     return std::numeric_limits<double>::infinity();
