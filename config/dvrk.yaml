@@ -26,7 +26,7 @@ servo:
     completion_threshold_mm2: 1.0    # request when Var_p at that step is above this [mm^2]
     progress_check: false            # also check at t = 1 that |p-hat| fell by at least progress_min_ratio of the tool's first move (not in the paper; docs/meta-policy.md)
     progress_min_ratio: 0.5          # request when |p-hat| fell by less than this share of the first move [-]
-    thresholds_file: ""              # SETUP thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion and progress checks replace those above (relative to the source tree). Empty: the paper's values above, since config/thresholds.yaml was fitted on simulated trials; calibrate on trials recorded on your robot (docs/calibration.md)
+    thresholds_file: ""              # SETUP thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion and progress checks replace those above (relative: beside this file, else in the source tree; never the current folder). Empty: the paper's values above, since config/thresholds.yaml was fitted on simulated trials; calibrate on trials recorded on your robot (docs/calibration.md)
   limits:
     max_translation_m: 0.010         # largest autonomous translation per step [m]; on the dVRK steps up to ros.max_step_m go on servo_cp, larger ones on move_cp
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)
@@ -66,7 +66,7 @@ servo:
   record_dir: runs                   # episode records are written under this folder
 
 policy:
-  ensemble_dir: assets/ensemble      # ensemble directory with manifest.yaml (relative to the source tree)
+  ensemble_dir: assets/ensemble      # ensemble directory with manifest.yaml (relative: beside this file, else in the source tree; never the current folder)
   kind: ensemble                     # ensemble | mc_dropout | oracle (sim only: the exact motion to the goal waypoints, no network)
   mc_dropout_rate: 0.5               # dropout rate on the last hidden layer for mc_dropout [-]
   mc_samples: 100                    # MC dropout samples K [-]
@@ -149,5 +149,6 @@ ros:
     protocol: false                  # <ns>/protocol/ready (std_msgs/Empty) and <ns>/protocol/verdict (std_msgs/Bool): a protocol's "tissue reset" and the operator's verdict
   arm_publisher: ""                  # the one node whose arm and console state is believed (operating_state, measured_cp, following, ...): its name, or a prefix ending in * (the dVRK console's node is anonymous: rostopic info /PSM1/measured_cp names it); empty: the first node seen. Others are refused
   console_publisher: ""              # the same for the pedal and operator-present topics, each pinned on its own
+  camera_publisher: ""               # the same for the camera's PointCloud2 (ros.camera_topic): a cloud from another node would steer the arm
   record_bag: false                  # also record commanded and measured topics to a rosbag
   bag_path: tissueguard.bag          # rosbag file when record_bag is on

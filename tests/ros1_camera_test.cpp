@@ -214,3 +214,35 @@ TEST_CASE("xyz extraction reads FLOAT32 and FLOAT64 fields by name and refuses b
   big.is_bigendian = true;
   CHECK_THROWS_AS(xyz_from_cloud(big), CloudError);
 }
+
+TEST_CASE("the camera believes one node: another node's clouds never become a frame") {
+  graph().start_fake({"--start-enabled"});
+  auto settings = tg_test::fake_settings();
+  auto backend = ros1::make_ros1_backend(settings);
+  ros1::DvrkCamera& cam = backend->camera();
+  cam.activate();  // the fake's clouds come first: its node is believed
+  auto* pc2 = dynamic_cast<ros1::PointCloud2Camera*>(&cam);
+  REQUIRE(pc2 != nullptr);
+  // Another node publishes a one-point cloud on the same topic, 20 times a second.
+  std::atomic<bool> done{false};
+  std::thread forge([&] {
+    run_capture("/usr/bin/rostopic pub -r 20 " + settings.camera_topic +
+                    " sensor_msgs/PointCloud2 '{header: {stamp: now, frame_id: forged}, "
+                    "height: 1, width: 1, fields: [{name: x, offset: 0, datatype: 7, count: 1}, "
+                    "{name: y, offset: 4, datatype: 7, count: 1}, {name: z, offset: 8, "
+                    "datatype: 7, count: 1}], point_step: 12, row_step: 12, "
+                    "data: [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 128, 63], is_dense: true}'",
+                4);
+    done = true;
+  });
+  bool forged_frame = false;
+  while (!done) {
+    const auto f = cam.latest();
+    forged_frame = forged_frame || (f && f->frame_id == "forged");
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  forge.join();
+  CHECK_FALSE(forged_frame);
+  CHECK(pc2->foreign_clouds_refused() > 0);
+  CHECK(cam.latest()->width == 64);  // the believed node's frames still arrive
+}

@@ -108,6 +108,8 @@ void bind(Section& s, RosSettings& v) {
   check_publisher(s, "arm_publisher", v.arm_publisher);
   s.field("console_publisher", v.console_publisher);
   check_publisher(s, "console_publisher", v.console_publisher);
+  s.field("camera_publisher", v.camera_publisher);
+  check_publisher(s, "camera_publisher", v.camera_publisher);
   s.field("record_bag", v.record_bag);
   s.field("bag_path", v.bag_path);
   if (v.record_bag && v.bag_path.empty()) s.fail("bag_path", "must be set when record_bag is on");

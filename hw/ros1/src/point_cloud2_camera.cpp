@@ -80,20 +80,26 @@ Eigen::Matrix3Xf xyz_from_cloud(const sensor_msgs::PointCloud2& msg) {
 
 PointCloud2Camera::PointCloud2Camera(std::shared_ptr<RosNode> node, std::string topic,
                                      Eigen::Isometry3d base_from_camera, double max_frame_age_s,
-                                     double connect_timeout_s)
+                                     double connect_timeout_s, std::string publisher)
     : node_(std::move(node)),
       topic_(std::move(topic)),
       base_from_camera_(base_from_camera),
       max_frame_age_s_(max_frame_age_s),
-      connect_timeout_s_(connect_timeout_s) {}
+      connect_timeout_s_(connect_timeout_s),
+      pin_("the camera's view", std::move(publisher), "ros.camera_publisher") {}
 
 PointCloud2Camera::~PointCloud2Camera() { sub_.shutdown(); }
 
 void PointCloud2Camera::configure() {
   if (sub_) return;
   // Queue of 1: only the newest frame matters, older ones would only add latency.
-  sub_ = node_->handle().subscribe(topic_, 1, &PointCloud2Camera::on_cloud, this,
-                                   ros::TransportHints().tcpNoDelay());
+  // The publisher's caller id comes with the event: a cloud from another node is refused.
+  sub_ = subscribe_event<sensor_msgs::PointCloud2>(
+      node_->handle(), topic_, 1,
+      [this](const ros::MessageEvent<sensor_msgs::PointCloud2 const>& e) {
+        if (pin_.admit(e.getPublisherName(), topic_)) on_cloud(e.getConstMessage());
+      },
+      ros::TransportHints().tcpNoDelay());
 }
 
 void PointCloud2Camera::activate() {

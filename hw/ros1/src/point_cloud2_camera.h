@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "publisher_pin.h"
 #include "ros_node.h"
 #include "tissueguard/hw/ros1/dvrk_camera.h"
 
@@ -19,9 +20,11 @@ Eigen::Matrix3Xf xyz_from_cloud(const sensor_msgs::PointCloud2& msg);
 
 class PointCloud2Camera final : public DvrkCamera {
  public:
+  /// `publisher`: the node whose clouds are believed (ros.camera_publisher; empty: the
+  /// first node seen); clouds from any other node are refused and counted.
   PointCloud2Camera(std::shared_ptr<RosNode> node, std::string topic,
                     Eigen::Isometry3d base_from_camera, double max_frame_age_s,
-                    double connect_timeout_s);
+                    double connect_timeout_s, std::string publisher = "");
   ~PointCloud2Camera() override;
 
   void configure() override;
@@ -36,6 +39,8 @@ class PointCloud2Camera final : public DvrkCamera {
   long frames_received() const override;
   /// The last cloud that could not be used (empty when none).
   std::string last_error() const;
+  /// Clouds refused because another node than the believed one published them.
+  long foreign_clouds_refused() const { return pin_.refused(); }
 
  private:
   void on_cloud(const sensor_msgs::PointCloud2::ConstPtr& msg);
@@ -46,6 +51,7 @@ class PointCloud2Camera final : public DvrkCamera {
   double max_frame_age_s_;
   double connect_timeout_s_;
   ros::Subscriber sub_;
+  PublisherPin pin_;
   mutable std::mutex mutex_;
   std::optional<CameraFrame> latest_;
   long zero_stamps_{0};

@@ -119,7 +119,8 @@ class Backend final : public Ros1Backend {
                                     .normalized()
                                     .toRotationMatrix();
     camera_ = std::make_unique<PointCloud2Camera>(node_, s.camera_topic, base_from_camera,
-                                                  s.max_frame_age_s, s.connect_timeout_s);
+                                                  s.max_frame_age_s, s.connect_timeout_s,
+                                                  s.camera_publisher);
 
     CrtkArmOptions o;
     o.prefix = prefix(s.ros_namespace);

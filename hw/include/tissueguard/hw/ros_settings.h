@@ -68,6 +68,8 @@ struct RosSettings {
   std::string arm_publisher;
   /// The same for the pedal and operator-present topics, each topic pinned on its own.
   std::string console_publisher;
+  /// The same for the camera's PointCloud2: a cloud from any other node would steer the arm.
+  std::string camera_publisher;
   bool record_bag{false};            ///< write a rosbag of commanded and measured topics
   std::string bag_path{"tissueguard.bag"};  ///< where the bag goes (the app puts it beside the episode record)
 };

@@ -25,7 +25,7 @@ struct CloudSettings {
 /// How the surgeon answers at the robot: foot pedals and the operator-present signal.
 struct SurgeonInputSettings {
   PedalGestureOptions pedal;      ///< the deliberate gesture a pedal must make to count
-  bool presence_required{false};  ///< acknowledge only while the operator is present
+  bool presence_required{false};  ///< acknowledge and hand back only while the operator is present
 };
 
 /// Goal capture at the robot (docs/dvrk.md): the setup state before autonomy.

@@ -109,8 +109,8 @@ class Session {
   /// thread-safe.
   void pedal(PedalAction action, bool pressed);
   /// The console's operator-present signal (dVRK head sensor). With
-  /// servo.surgeon.presence_required, an acknowledgement counts only while it is true;
-  /// every change is recorded. Thread-safe.
+  /// servo.surgeon.presence_required, an acknowledgement or a hand-back counts only while it
+  /// is true; every change is recorded. Thread-safe.
   void set_operator_present(bool present);
   /// The console holds autonomy while its screen cannot show the state (too small, a
   /// question open); no autonomous step is taken until it releases. Thread-safe.
