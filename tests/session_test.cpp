@@ -303,6 +303,32 @@ TEST_CASE("an arm that reports no orientation (a non-unit quaternion) is held, n
   }
 }
 
+TEST_CASE("with presence required, resume counts only while the operator is present, e-stop always") {
+  Rig r("resume_presence", {}, [](loop::ServoSettings& s) { s.surgeon.presence_required = true; });
+  r.run(1);
+  r.session->set_operator_present(false);
+  r.session->estop();
+  r.run(2);
+  REQUIRE(r.session->state() == SupervisorState::kHold);  // the e-stop counts, present or not
+  r.session->resume();
+  r.run(2);
+  CHECK(r.session->state() == SupervisorState::kHold);
+  const auto before = r.arm.motions.size();
+  r.run(2);
+  CHECK(r.arm.motions.size() == before);
+  r.session->set_operator_present(true);
+  r.session->resume();
+  r.run(1);
+  CHECK(r.session->state() == SupervisorState::kAutonomous);
+  const auto lines = io::read_episode_record(r.dir + "/episode.jsonl");
+  int refused = 0, accepted = 0;
+  for (const auto& l : lines)
+    if (l.value("kind", "") == "surgeon_input" && l.value("action", "") == "resume")
+      (l.value("accepted", false) ? accepted : refused)++;
+  CHECK(refused == 1);
+  CHECK(accepted == 1);
+}
+
 TEST_CASE("the e-stop holds and resume needs the surgeon") {
   Rig r("estop");
   r.run(1);

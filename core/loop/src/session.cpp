@@ -496,7 +496,14 @@ struct Session::Impl {
         transition(E::kEstop, "surgeon e-stop");
         break;
       case Input::kResume:
-        transition(E::kResume, "surgeon resumed autonomy");
+        // Resuming hands the arm to autonomy: gated as a hand-back is. An e-stop never is.
+        if (auto why = operator_absent()) {
+          event("resume not counted: " + *why + "; the arm stays held");
+          record_input(from, "resume", false, *why);
+          break;
+        }
+        if (transition(E::kResume, "surgeon resumed autonomy" + by))
+          record_input(from, "resume", true, "");
         break;
       case Input::kDelegate:
         if (be.surgeon) {
