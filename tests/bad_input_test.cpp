@@ -767,15 +767,7 @@ namespace {
 
 /// `tissueguard ARGS` with stdout sent to `stdout_to` (a redirection) and stderr captured.
 Result run_stdout_to(const std::string& args, const std::string& stdout_to) {
-  const std::string cmd = binary() + " " + args + " </dev/null 2>&1 " + stdout_to;
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  Result r;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int rc = pclose(p);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
-  return r;
+  return run_tg(args + " </dev/null", "", "2>&1 " + stdout_to);
 }
 
 }  // namespace

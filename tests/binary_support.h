@@ -65,9 +65,11 @@ struct Result {
 };
 
 /// Runs `tissueguard ARGS` through the shell (ARGS may hold redirections or a prefix such as
-/// `ulimit -f N;` via `prefix`).
-inline Result run_tg(const std::string& args, const std::string& prefix = "") {
-  const std::string cmd = prefix + " " + binary() + " " + args + " 2>&1";
+/// `ulimit -f N;` via `prefix`); `redirect` ends the command line (stderr into the captured
+/// output by default).
+inline Result run_tg(const std::string& args, const std::string& prefix = "",
+                     const std::string& redirect = "2>&1") {
+  const std::string cmd = prefix + " " + binary() + " " + args + " " + redirect;
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p != nullptr);
   Result r;

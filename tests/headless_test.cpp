@@ -24,6 +24,9 @@ using nlohmann::json;
 namespace {
 
 const std::string kRoot = "/tmp/tg_headless_test";
+// A script line that keeps every trial autonomous (no threshold can be crossed).
+const std::string kNeverRequest =
+    "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
 
 std::string test_config() {
   // Random members barely move: without this the episode "converges" at t = 0.
@@ -441,12 +444,10 @@ TEST_CASE(
   const std::string cfg = tg_test_support::random_ensemble_config(
       kRoot + "/three_steps", 3, 7,
       {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 3"}});
-  const std::string never_request =
-      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
   auto rec = headless(
       "to_replay_final",
       "scenario: config/scenarios/default.yaml\ntrial_seed: 2005\nsurgeon: none\nmax_ticks: 20\n" +
-          never_request,
+          kNeverRequest,
       cfg);
   INFO(rec.out);
   REQUIRE(rec.summary["final_state"] == "DONE");
@@ -459,7 +460,7 @@ TEST_CASE(
         rec.summary["camera_floor_mm"].get<double>());
   auto rep = headless("replayed_final",
                       "backend: replay\nreplay: " + kRoot +
-                          "/to_replay_final\nsurgeon: none\nmax_ticks: 20\n" + never_request,
+                          "/to_replay_final\nsurgeon: none\nmax_ticks: 20\n" + kNeverRequest,
                       cfg);
   INFO(rep.out);
   REQUIRE(rep.summary["final_state"] == "DONE");
@@ -551,11 +552,9 @@ std::string tampered_copy(const std::string& from, const std::string& name,
 }  // namespace
 
 TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps cannot be true") {
-  const std::string never_request =
-      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
   auto rec = headless("to_tamper",
                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2007\nsurgeon: "
-                      "none\nmax_ticks: 8\n" + never_request);
+                      "none\nmax_ticks: 8\n" + kNeverRequest);
   REQUIRE(lines_of(rec.record, "step").size() >= 3);
   const std::string src = kRoot + "/to_tamper";
   auto step_lines = [](std::vector<json>& lines) {
@@ -602,7 +601,7 @@ TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps
     INFO(c.name);
     const std::string dir = tampered_copy(src, "tampered_" + c.name, c.edit);
     auto rep = headless("replay_" + c.name, "backend: replay\nreplay: " + dir +
-                                                "\nsurgeon: none\nmax_ticks: 12\n" + never_request);
+                                                "\nsurgeon: none\nmax_ticks: 12\n" + kNeverRequest);
     CHECK(rep.status == 2);
     CHECK_MESSAGE(rep.out.find(dir + "/episode.jsonl:") != std::string::npos, rep.out);
     CHECK_MESSAGE(rep.out.find(c.expect) != std::string::npos, rep.out);
@@ -613,21 +612,19 @@ TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps
   const std::string cut = tampered_copy(
       src, "tampered_cut", [](std::vector<json>&) {}, bytes / 3);
   auto rep = headless("replay_cut", "backend: replay\nreplay: " + cut +
-                                        "\nsurgeon: none\nmax_ticks: 12\n" + never_request);
+                                        "\nsurgeon: none\nmax_ticks: 12\n" + kNeverRequest);
   CHECK(rep.status == 2);
   CHECK_MESSAGE(rep.out.find("torn tail of") != std::string::npos, rep.out);
 }
 
 TEST_CASE("a replay counts and reports the commands that differ from its record") {
-  const std::string never_request =
-      "meta_policy: {mode: both, position_threshold_mm2: 1000000, rotation_threshold_rad: 10}\n";
   auto rec = headless("to_diverge",
                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2009\nsurgeon: "
-                      "none\nmax_ticks: 6\n" + never_request);
+                      "none\nmax_ticks: 6\n" + kNeverRequest);
   REQUIRE(lines_of(rec.record, "step").size() >= 2);
   auto same = headless("replay_same", "backend: replay\nreplay: " + kRoot +
                                           "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" +
-                                          never_request);
+                                          kNeverRequest);
   REQUIRE(same.summary.contains("replay"));
   CHECK(same.summary["replay"]["divergences"] == 0);
   // Another step gain: every servo command differs from the recorded one.
@@ -636,7 +633,7 @@ TEST_CASE("a replay counts and reports the commands that differ from its record"
       {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"step_gain: 1.0", "step_gain: 0.5"}});
   auto other = headless("replay_other",
                         "backend: replay\nreplay: " + kRoot +
-                            "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" + never_request,
+                            "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" + kNeverRequest,
                         half_gain);
   INFO(other.out);
   REQUIRE(other.summary.contains("replay"));
