@@ -148,3 +148,22 @@ TEST_CASE("a step line without its decision or with a bad pose is refused with t
   j.erase("grasps_m");
   CHECK_THROWS_WITH_AS(io::step_from_json(j, "rec:9"), doctest::Contains("grasps_m"), FormatError);
 }
+
+TEST_CASE("a field of the wrong type anywhere in a line is a FormatError naming the line") {
+  io::EpisodeHeader h;
+  h.backend = "sim";
+  nlohmann::json header = io::to_json(h);
+  header["policy"] = 5;
+  CHECK_THROWS_WITH_AS(io::header_from_json(header, "e.jsonl:1"),
+                       doctest::Contains("e.jsonl:1: a field has the wrong type"), FormatError);
+  header = io::to_json(h);
+  header["meta_policy"]["mode"] = nlohmann::json::array();
+  CHECK_THROWS_AS(io::header_from_json(header, "e.jsonl:1"), FormatError);
+  io::EpisodeSummary s;
+  nlohmann::json summary = io::to_json(s);
+  summary["final_state"] = 3.5;
+  CHECK_THROWS_AS(io::summary_from_json(summary, "e.jsonl:9"), FormatError);
+  CHECK(io::kind_of({{"kind", 7}}).empty());
+  CHECK(io::kind_of(nlohmann::json::array()).empty());
+  CHECK(io::kind_of({{"kind", "step"}}) == "step");
+}

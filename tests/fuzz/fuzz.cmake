@@ -59,5 +59,18 @@ if(TG_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     INCLUDES ${PROJECT_SOURCE_DIR}/core/policy/include
     LIBS tg_io yaml-cpp)
 
+  # A recorded episode as a replay reads it: the record and frame-log readers are compiled
+  # here with the backend, so that their branches guide the fuzzer.
+  if(TARGET tg_hw_replay)
+    tg_fuzz_target(fuzz_replay_record
+      SOURCES ${PROJECT_SOURCE_DIR}/hw/replay/src/replay_backend.cpp
+              ${PROJECT_SOURCE_DIR}/core/io/src/episode_record.cpp
+              ${PROJECT_SOURCE_DIR}/core/io/src/episode_schema.cpp
+              ${PROJECT_SOURCE_DIR}/core/io/src/frame_log.cpp
+      INCLUDES ${PROJECT_SOURCE_DIR}/hw/replay/include ${PROJECT_SOURCE_DIR}/core/io/include
+               ${PROJECT_SOURCE_DIR}/hw/include
+      LIBS tg_hw tg_core nlohmann_json::nlohmann_json)
+  endif()
+
   add_custom_target(tg_fuzz_all DEPENDS ${TG_FUZZ_TARGETS})
 endif()

@@ -65,7 +65,8 @@ json to_json(const Pose& p) {
            {p.orientation.x(), p.orientation.y(), p.orientation.z(), p.orientation.w()}}};
 }
 
-Pose pose_from_json(const json& j, const std::string& where) {
+namespace {
+Pose pose_from_json_unchecked(const json& j, const std::string& where) {
   if (!j.is_object() || !j.contains("position_m") || !j.contains("orientation_xyzw"))
     throw FormatError(where + ": not a pose (position_m, orientation_xyzw)");
   Pose p;
@@ -80,6 +81,17 @@ Pose pose_from_json(const json& j, const std::string& where) {
     throw FormatError(where + ": orientation_xyzw: not 4 numbers");
   }
   return p;
+}
+}  // namespace
+
+Pose pose_from_json(const json& j, const std::string& where) {
+  // A field of the wrong type (a number where text belongs) throws from json::value() past
+  // the checks above: it is the record's fault, and says so with its line.
+  try {
+    return pose_from_json_unchecked(j, where);
+  } catch (const json::exception& e) {
+    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
+  }
 }
 
 json to_json(const StepRecord& s) {
@@ -132,7 +144,14 @@ json to_json(const StepRecord& s) {
           {"command", command}};
 }
 
-StepRecord step_from_json(const json& j, const std::string& where) {
+std::string kind_of(const json& line) {
+  if (!line.is_object()) return "";
+  const auto it = line.find("kind");
+  return it != line.end() && it->is_string() ? it->get<std::string>() : "";
+}
+
+namespace {
+StepRecord step_from_json_unchecked(const json& j, const std::string& where) {
   if (j.value("kind", "") != "step") throw FormatError(where + ": not a step line");
   StepRecord s;
   s.time_s = required<double>(j, "time_s", where);
@@ -179,6 +198,17 @@ StepRecord step_from_json(const json& j, const std::string& where) {
   if (c.contains("goal")) s.command.goal = pose_from_json(c["goal"], where + ": command.goal");
   s.command.note = c.value("note", "");
   return s;
+}
+}  // namespace
+
+StepRecord step_from_json(const json& j, const std::string& where) {
+  // A field of the wrong type (a number where text belongs) throws from json::value() past
+  // the checks above: it is the record's fault, and says so with its line.
+  try {
+    return step_from_json_unchecked(j, where);
+  } catch (const json::exception& e) {
+    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
+  }
 }
 
 bool EpisodeSummary::step_limited() const {
@@ -231,7 +261,8 @@ json to_json(const EpisodeHeader& h) {
             {"thresholds", h.thresholds_crc32}}}};
 }
 
-EpisodeHeader header_from_json(const json& j, const std::string& where) {
+namespace {
+EpisodeHeader header_from_json_unchecked(const json& j, const std::string& where) {
   if (j.value("kind", "") != "header")
     throw FormatError(where + ": the first line is not the header");
   const std::string format = required<std::string>(j, "format", where);
@@ -279,6 +310,17 @@ EpisodeHeader header_from_json(const json& j, const std::string& where) {
   h.success_chamfer_mm = j.value("success_chamfer_mm", 0.0);
   return h;
 }
+}  // namespace
+
+EpisodeHeader header_from_json(const json& j, const std::string& where) {
+  // A field of the wrong type (a number where text belongs) throws from json::value() past
+  // the checks above: it is the record's fault, and says so with its line.
+  try {
+    return header_from_json_unchecked(j, where);
+  } catch (const json::exception& e) {
+    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
+  }
+}
 
 json to_json(const EpisodeSummary& s) {
   json handover = json::array();
@@ -319,7 +361,8 @@ json to_json(const EpisodeSummary& s) {
   return j;
 }
 
-EpisodeSummary summary_from_json(const json& j, const std::string& where) {
+namespace {
+EpisodeSummary summary_from_json_unchecked(const json& j, const std::string& where) {
   if (!j.is_object()) throw FormatError(where + ": the summary is not an object");
   EpisodeSummary s;
   s.scenario = j.value("scenario", "");
@@ -359,6 +402,17 @@ EpisodeSummary summary_from_json(const json& j, const std::string& where) {
   if (j.contains("interrupted") && j["interrupted"].is_string())
     s.interrupted = j["interrupted"].get<std::string>();
   return s;
+}
+}  // namespace
+
+EpisodeSummary summary_from_json(const json& j, const std::string& where) {
+  // A field of the wrong type (a number where text belongs) throws from json::value() past
+  // the checks above: it is the record's fault, and says so with its line.
+  try {
+    return summary_from_json_unchecked(j, where);
+  } catch (const json::exception& e) {
+    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
+  }
 }
 
 }  // namespace tissueguard::io

@@ -113,7 +113,7 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
   fs::path jsonl = fs::is_directory(record) ? fs::path(record) / "episode.jsonl" : fs::path(record);
   fs::path frames = jsonl.parent_path() / "frames.bin";
   auto lines = io::read_episode_record(jsonl.string());
-  if (lines.empty() || lines.front().value("kind", "") != "header")
+  if (lines.empty() || io::kind_of(lines.front()) != "header")
     throw FormatError(jsonl.string() + ":1: not an episode record (no header line)");
   impl_->scenario = io::header_from_json(lines.front(), jsonl.string() + ":1").scenario;
   std::size_t torn = 0;
@@ -134,16 +134,21 @@ ReplayBackend::ReplayBackend(const std::string& record) : impl_(std::make_unique
   for (const auto& l : lines) {
     ++number;
     const std::string where = jsonl.string() + ":" + std::to_string(number);
-    if (l.value("kind", "") == "final_frame") {
-      impl_->final_frame = l.value("frame_index", -1L);
-      impl_->final_time_s = l.value("time_s", 0.0);
+    if (io::kind_of(l) == "final_frame") {
+      const auto index = l.find("frame_index");
+      const auto time = l.find("time_s");
+      if (index == l.end() || !index->is_number_integer() || time == l.end() ||
+          !time->is_number())
+        throw FormatError(where + ": final_frame: frame_index and time_s must be numbers");
+      impl_->final_frame = index->get<long>();
+      impl_->final_time_s = time->get<double>();
       if (const std::string why = frame_problem(impl_->final_frame); !why.empty())
         throw FormatError(where + ": final_frame: " + why);
       if (!std::isfinite(impl_->final_time_s))
         throw FormatError(where + ": final_frame: time_s is not finite");
       continue;
     }
-    if (l.value("kind", "") != "step") continue;
+    if (io::kind_of(l) != "step") continue;
     const io::StepRecord r = io::step_from_json(l, where + ": step line");
     if (const std::string why = frame_problem(r.frame_index); !why.empty())
       throw FormatError(where + ": step " + std::to_string(r.step) + ": " + why);

@@ -132,6 +132,8 @@ nlohmann::json to_json(const EpisodeHeader& h);
 nlohmann::json to_json(const StepRecord& s);
 /// @throw FormatError naming `where` and the field.
 StepRecord step_from_json(const nlohmann::json& j, const std::string& where);
+/// A line's "kind" ("header", "step", ...), or "" when it has none or it is not text.
+std::string kind_of(const nlohmann::json& line);
 nlohmann::json to_json(const Pose& p);
 /// @throw FormatError naming `where` when the pose is missing or malformed.
 Pose pose_from_json(const nlohmann::json& j, const std::string& where);
