@@ -88,3 +88,18 @@ TEST_CASE("cutting with an ellipsis keeps short text and marks cut text") {
   CHECK(cut_with_ellipsis("abcdefgh", 2) == "ab");
   CHECK(cut_with_ellipsis("abcdefgh", 0).empty());
 }
+
+TEST_CASE("the ensemble's identity shows at 80 columns as its folder's name and manifest CRC") {
+  CHECK(short_identity("/work/x/assets/ensemble (manifest crc32 71d21055)") ==
+        "ensemble 71d21055");
+  CHECK(short_identity("/data/lab-ens/ (manifest crc32 0000abcd)") ==
+        "ensemble lab-ens 0000abcd");
+  CHECK(short_identity("").empty());
+  CHECK(short_identity("oracle") == "oracle");
+  HeaderFields f;
+  f.state = "AUTONOMOUS";
+  f.policy_identity = "/work/x/assets/ensemble (manifest crc32 71d21055)";
+  const std::string line = header_text(f, 80);
+  CHECK(line.size() <= 80);
+  CHECK(line.find("ensemble 71d21055") != std::string::npos);
+}

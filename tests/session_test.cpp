@@ -290,7 +290,7 @@ TEST_CASE("an arm fault and a lost heartbeat hold the arm") {
 }
 
 TEST_CASE("an arm that reports no orientation (a non-unit quaternion) is held, not servoed") {
-  for (const Eigen::Vector4d q : {Eigen::Vector4d(0, 0, 0, 0), Eigen::Vector4d(5, 0, 0, 0)}) {
+  for (const Eigen::Vector4d& q : {Eigen::Vector4d(0, 0, 0, 0), Eigen::Vector4d(5, 0, 0, 0)}) {
     Rig r("quaternion");
     r.run(1);
     const auto before = r.arm.motions.size();

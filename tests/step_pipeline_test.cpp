@@ -205,7 +205,7 @@ TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with
 }
 
 TEST_CASE("a grasp point that is not finite or not in the scene never reaches the network") {
-  for (const Eigen::Vector3d g : {Eigen::Vector3d(1e300, 0, 0), Eigen::Vector3d(0, NAN, 0.02),
+  for (const Eigen::Vector3d& g : {Eigen::Vector3d(1e300, 0, 0), Eigen::Vector3d(0, NAN, 0.02),
                                   Eigen::Vector3d(0, 0, -11.0)}) {
     Rig r;
     loop::StepPipeline p(r.policy, r.servo, grid_frame().points_m);

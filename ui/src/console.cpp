@@ -487,6 +487,7 @@ void Console::draw_header(const loop::SessionSnapshot& s) {
   h.frame_age_s = s.frame_age_s;
   h.decision_ms = s.decision_latency_ms;
   h.policy = s.policy;
+  h.policy_identity = s.policy_identity;
   if (auto f = worker_->frame()) {
     h.render_ms = f->render_ms;
     h.convert_ms = f->convert_ms;

@@ -30,6 +30,19 @@ std::string source_description(const std::string& backend, const std::string& sc
   return backend + ", scenario " + scenario;
 }
 
+std::string short_identity(const std::string& identity) {
+  if (identity.empty()) return "";
+  const std::string mark = " (manifest crc32 ";
+  const auto at = identity.rfind(mark);
+  if (at == std::string::npos || identity.back() != ')') return identity;
+  std::string dir = identity.substr(0, at);
+  while (dir.size() > 1 && dir.back() == '/') dir.pop_back();
+  const std::string name = dir.substr(dir.rfind('/') == std::string::npos ? 0 : dir.rfind('/') + 1);
+  const std::string crc = identity.substr(at + mark.size(), identity.size() - at - mark.size() - 1);
+  // The shipped folder is called "ensemble": no need to say it twice.
+  return "ensemble " + (name == "ensemble" || name.empty() ? "" : name + " ") + crc;
+}
+
 std::string header_text(const HeaderFields& f, int width) {
   if (width <= 0) return "";
   // Always shown, in this order (cut at the right edge if even they do not fit).
@@ -39,7 +52,9 @@ std::string header_text(const HeaderFields& f, int width) {
   line += "  frame age " + fmt("%.2f", f.frame_age_s) + " s";
   if (static_cast<int>(line.size()) >= width) return cut_with_ellipsis(line, width);
   // Shown when they fit whole, in this order.
-  std::vector<std::string> optional = {"decision " + fmt("%.0f", f.decision_ms) + " ms"};
+  std::vector<std::string> optional;
+  if (!f.policy_identity.empty()) optional.push_back(short_identity(f.policy_identity));
+  optional.push_back("decision " + fmt("%.0f", f.decision_ms) + " ms");
   if (!f.policy.empty()) optional.push_back("policy " + f.policy);
   if (f.render_ms && f.convert_ms)
     optional.push_back("view " + fmt("%.0f", *f.render_ms) + "+" + fmt("%.0f", *f.convert_ms) +

@@ -83,13 +83,13 @@ void save_goal_file(const std::string& path, const GoalFile& g) {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (fd < 0) throw FormatError(tmp + ": cannot create (" + std::strerror(errno) + ")");
     const std::string head = h.str();
-    auto put = [&](const char* p, std::size_t n) {
-      while (n > 0) {
-        const ssize_t w = ::write(fd, p, n);
+    auto put = [&](const char* bytes, std::size_t left) {
+      while (left > 0) {
+        const ssize_t w = ::write(fd, bytes, left);
         if (w < 0 && errno == EINTR) continue;
         if (w <= 0) return false;
-        p += w;
-        n -= static_cast<std::size_t>(w);
+        bytes += w;
+        left -= static_cast<std::size_t>(w);
       }
       return true;
     };

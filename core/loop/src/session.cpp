@@ -1021,6 +1021,7 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
   m.snap.backend = m.be.description;
   m.snap.scenario = m.opt.scenario_name;
   m.snap.policy = m.policy->describe();
+  m.snap.policy_identity = m.policy->identity();
   m.snap.simulated_backend = m.be.simulated;
   m.snap.presence_required = m.servo.surgeon.presence_required;
   m.snap.meta = m.servo.meta;

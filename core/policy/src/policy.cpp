@@ -92,6 +92,9 @@ class NativePolicy : public Policy {
   int points() const override { return params_.arch.points; }
   int current_channels() const override { return params_.arch.current_channels; }
   int members() const override { return mc_samples_ > 0 ? mc_samples_ : params_.members; }
+  std::string identity() const override { return identity_; }
+  void set_identity(std::string identity) { identity_ = std::move(identity); }
+
   std::string describe() const override {
     std::ostringstream s;
     if (mc_samples_ > 0)
@@ -208,6 +211,7 @@ class NativePolicy : public Policy {
     return enc;
   }
   StackedParams params_;
+  std::string identity_;
   torch::Device device_;
   bool batched_;
   std::string source_;
@@ -379,6 +383,7 @@ std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOpti
   auto policy =
       std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o,
                                      manifest.identity);
+  policy->set_identity(manifest.identity);
   if (members.size() > 1) {
     const double stated = std::max(manifest.probe_min_pairwise_mm, kProbeFloorMm);
     const double least = probe_min_pairwise_mm(*policy, manifest.architecture);

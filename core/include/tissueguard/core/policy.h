@@ -40,6 +40,9 @@ class Policy {
   virtual PolicyOutput predict(const NetworkInput& input) = 0;
   /// A short description for logs and the episode header (architecture, members, source).
   virtual std::string describe() const = 0;
+  /// What names the weights: an ensemble's absolute directory and its manifest's CRC
+  /// ("DIR (manifest crc32 XXXXXXXX)"); empty for a policy without such files.
+  virtual std::string identity() const { return ""; }
 };
 
 }  // namespace tissueguard

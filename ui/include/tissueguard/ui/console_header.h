@@ -18,6 +18,9 @@ struct HeaderFields {
   double frame_age_s{0};
   double decision_ms{0};
   std::string policy;
+  /// The ensemble's identity (Policy::identity()): shown short, its folder's name and its
+  /// manifest's CRC, so that the surgeon sees which weights drive the arm.
+  std::string policy_identity;
   std::optional<double> render_ms, convert_ms;  ///< the last view frame (render + chafa)
   double draw_ms{0};
   std::string title;                ///< e.g. tissueguard
@@ -26,6 +29,11 @@ struct HeaderFields {
 
 /// The header text, at most `width` characters (ASCII).
 std::string header_text(const HeaderFields& f, int width);
+
+/// "ensemble NAME XXXXXXXX" from an identity "DIR (manifest crc32 XXXXXXXX)" (NAME: the
+/// folder's name, left out when it is "ensemble"); the identity as it is when it has
+/// another form; "" for none.
+std::string short_identity(const std::string& identity);
 
 /// What the session runs on, said once: the backend's description, and the scenario only
 /// where it is not already part of it and the backend is the simulator (`simulated`).

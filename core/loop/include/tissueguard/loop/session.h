@@ -57,6 +57,7 @@ struct SessionSnapshot {
   bool simulated_backend{false};
   std::string teleop_source;  ///< keyboard | simulated surgeon | master console
   std::string backend, scenario, policy;
+  std::string policy_identity;  ///< Policy::identity(): the ensemble's directory and CRC
   bool finished{false};
   std::optional<bool> success;
   double final_distance_mm{0};       ///< full-resolution Chamfer of the judged view [mm]
