@@ -28,7 +28,7 @@ test-asan: deps
 # libFuzzer on the file parsers (clang-14): FUZZ_SECONDS per target, seeds in tests/fuzz/corpus,
 # new inputs and crashes under build-fuzz/ (docs/reliability.md).
 FUZZ_SECONDS ?= 600
-FUZZ_TARGETS ?= config scenario headless_script cloud_file model_file
+FUZZ_TARGETS ?= config scenario headless_script cloud_file model_file replay_record
 fuzz:
 	@if [ "$$(id -u)" -eq 0 ]; then scripts/install-deps --fuzz; else sudo scripts/install-deps --fuzz; fi
 	CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTG_FUZZ=ON $(CMAKE_FLAGS)
