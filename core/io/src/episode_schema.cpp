@@ -24,6 +24,17 @@ T required(const json& j, const char* key, const std::string& where) {
   }
 }
 
+// A field of the wrong type (a number where text belongs) throws from json::value() past a
+// reader's own checks: it is the record's fault, and says so with its line.
+template <class Read>
+auto checked(Read read, const json& j, const std::string& where) {
+  try {
+    return read(j, where);
+  } catch (const json::exception& e) {
+    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
+  }
+}
+
 json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 Eigen::Vector3d vec_from(const json& j, const std::string& where) {
@@ -85,13 +96,7 @@ Pose pose_from_json_unchecked(const json& j, const std::string& where) {
 }  // namespace
 
 Pose pose_from_json(const json& j, const std::string& where) {
-  // A field of the wrong type (a number where text belongs) throws from json::value() past
-  // the checks above: it is the record's fault, and says so with its line.
-  try {
-    return pose_from_json_unchecked(j, where);
-  } catch (const json::exception& e) {
-    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
-  }
+  return checked(pose_from_json_unchecked, j, where);
 }
 
 json to_json(const StepRecord& s) {
@@ -202,13 +207,7 @@ StepRecord step_from_json_unchecked(const json& j, const std::string& where) {
 }  // namespace
 
 StepRecord step_from_json(const json& j, const std::string& where) {
-  // A field of the wrong type (a number where text belongs) throws from json::value() past
-  // the checks above: it is the record's fault, and says so with its line.
-  try {
-    return step_from_json_unchecked(j, where);
-  } catch (const json::exception& e) {
-    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
-  }
+  return checked(step_from_json_unchecked, j, where);
 }
 
 bool EpisodeSummary::step_limited() const {
@@ -313,13 +312,7 @@ EpisodeHeader header_from_json_unchecked(const json& j, const std::string& where
 }  // namespace
 
 EpisodeHeader header_from_json(const json& j, const std::string& where) {
-  // A field of the wrong type (a number where text belongs) throws from json::value() past
-  // the checks above: it is the record's fault, and says so with its line.
-  try {
-    return header_from_json_unchecked(j, where);
-  } catch (const json::exception& e) {
-    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
-  }
+  return checked(header_from_json_unchecked, j, where);
 }
 
 json to_json(const EpisodeSummary& s) {
@@ -406,13 +399,7 @@ EpisodeSummary summary_from_json_unchecked(const json& j, const std::string& whe
 }  // namespace
 
 EpisodeSummary summary_from_json(const json& j, const std::string& where) {
-  // A field of the wrong type (a number where text belongs) throws from json::value() past
-  // the checks above: it is the record's fault, and says so with its line.
-  try {
-    return summary_from_json_unchecked(j, where);
-  } catch (const json::exception& e) {
-    throw FormatError(where + ": a field has the wrong type (" + e.what() + ")");
-  }
+  return checked(summary_from_json_unchecked, j, where);
 }
 
 }  // namespace tissueguard::io
