@@ -331,3 +331,17 @@ TEST_CASE("an impossible path in a configuration is refused naming the file, lin
                              "servo:\n  meta_policy:\n    thresholds_file: " + name + ".yaml\n");
   CHECK(error_of(th).rfind(th + ":3: servo.meta_policy.thresholds_file: a name in the path", 0) == 0);
 }
+
+TEST_CASE("a path no file names resolves in the source tree only, not the current folder") {
+  namespace fs = std::filesystem;
+  const fs::path here = fs::temp_directory_path() / ("tg_config_test_nofile_" + std::to_string(::getpid()));
+  fs::remove_all(here);
+  fs::create_directories(here / "assets/ensemble");
+  const fs::path before = fs::current_path();
+  fs::current_path(here);
+  CHECK(config::resolve_named_path("", "assets/ensemble") ==
+        std::string(TG_SOURCE_DIR) + "/assets/ensemble");
+  CHECK(config::resolve_named_path("", "nowhere/else") == "nowhere/else");
+  fs::current_path(before);
+  fs::remove_all(here);
+}

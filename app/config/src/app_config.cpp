@@ -93,11 +93,14 @@ std::string resolve_named_path(const std::string& naming_file, const std::string
   if (path.empty()) return path;
   std::error_code ec;
   if (fs::path(path).is_absolute()) return path;
-  const fs::path beside = fs::absolute(fs::path(naming_file).parent_path() / path, ec);
-  if (fs::exists(beside, ec)) return beside.lexically_normal().string();
-  const fs::path in_tree = fs::absolute(fs::path(source_tree()) / path, ec);
-  if (fs::exists(in_tree, ec)) return in_tree.lexically_normal().string();
-  return beside.lexically_normal().string();
+  const fs::path in_tree = fs::absolute(fs::path(source_tree()) / path, ec).lexically_normal();
+  // No naming file: the source tree alone (beside "" would be the current folder).
+  if (naming_file.empty()) return fs::exists(in_tree, ec) ? in_tree.string() : path;
+  const fs::path beside =
+      fs::absolute(fs::path(naming_file).parent_path() / path, ec).lexically_normal();
+  if (fs::exists(beside, ec)) return beside.string();
+  if (fs::exists(in_tree, ec)) return in_tree.string();
+  return beside.string();
 }
 
 std::string resolve_flag_path(const std::string& path) {

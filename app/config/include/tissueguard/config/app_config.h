@@ -45,7 +45,8 @@ std::string source_tree();
 /// as given; relative, beside `naming_file` when it exists there, else in source_tree().
 /// Never the current folder: a folder holding another assets/ensemble or thresholds file
 /// must not change what runs. Where neither exists the path beside the file is returned,
-/// for the caller's "not found" to name. The result is absolute.
+/// for the caller's "not found" to name. An empty `naming_file` looks in source_tree()
+/// only (and returns `path` as given where it is not there).
 std::string resolve_named_path(const std::string& naming_file, const std::string& path);
 
 /// A path typed on the command line: as given when it exists from the current folder (the
