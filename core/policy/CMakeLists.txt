@@ -13,6 +13,7 @@ add_library(tg_policy
   src/architecture.cpp
   src/cost.cpp
   src/geometry.cpp
+  src/knn.cpp
   src/model_file.cpp
   src/runtime.cpp
   src/network.cpp
@@ -28,6 +29,9 @@ target_link_libraries(tg_policy PUBLIC tg_core Eigen3::Eigen
 # Geometry's loops (the N^2 density kernel with its own vector exp, kNN distances, FPS)
 # are multi-versioned like the fused kernel (simd.h).
 set_source_files_properties(src/geometry.cpp PROPERTIES COMPILE_OPTIONS
+                            "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
+# kNN's selection: its scan is multi-versioned the same way (knn.cpp).
+set_source_files_properties(src/knn.cpp PROPERTIES COMPILE_OPTIONS
                             "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
 # The fused encoder kernel: its hot loops are multi-versioned for AVX-512/AVX2 (fused.cpp).
 # -Wno-psabi: its vector helpers are always inlined, so no vector crosses a call boundary.
