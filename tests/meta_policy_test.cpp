@@ -64,7 +64,9 @@ TEST_CASE("mode names round-trip and unknown names are a config error") {
   CHECK_THROWS_AS(threshold_mode_from_string("positional"), ConfigError);
 }
 
-TEST_CASE("requests: never is the policy alone and always requests at every checked step, both recorded") {
+TEST_CASE(
+    "requests: never is the policy alone and always requests at every checked step, both "
+    "recorded") {
   MetaPolicyConfig never = paper(ThresholdMode::kPosition);
   never.requests = RequestRule::kNever;
   auto d = decide(never, 1, VarianceSlope{5.0, 5.0});  // the thresholds would request
@@ -153,6 +155,51 @@ TEST_CASE("the progress check judges the first step only, and only a real move")
   CHECK(std::isnan(FirstStepProgress{0.1, 0.2}.ratio()));
   c.requests = RequestRule::kNever;
   d = decide_progress(c, 1, stuck);
+  CHECK_FALSE(d.request);
+  CHECK(d.reason.find("would request; requests: never") != std::string::npos);
+}
+
+TEST_CASE("the view check compares the distance the camera sees removed with the path covered") {
+  MetaPolicyConfig c = paper(ThresholdMode::kPosition);
+  // 20 mm of a 40 mm prediction covered: half the path; the view went from 10 to 9.5 mm,
+  // a twentieth of its distance: a tissue that does not follow the tool.
+  const ViewProgress stalled{10.0, 9.5, 20.0, 40.0};
+  CHECK(stalled.ratio() == doctest::Approx(0.1));
+  CHECK_FALSE(decide_view(c, 1, stalled).checked);  // off by default
+  c.view_check = true;
+  c.view_min_ratio = 0.5;
+  auto d = decide_view(c, 1, stalled);
+  CHECK(d.checked);
+  CHECK(d.request);
+  CHECK(d.reason ==
+        "view check: the view went from 10.00 to 9.50 mm over 20.00 mm of a 40.00 mm "
+        "prediction (0.100 < 0.500): request intervention");
+  CHECK_FALSE(decide_view(c, 2, {10.0, 5.0, 20.0, 40.0}).request);  // following: ratio 1
+  CHECK(decide_view(c, 2, {10.0, 11.0, 20.0, 40.0}).request);       // the view moved away
+  CHECK_FALSE(decide_view(c, 3, stalled).checked);                  // after view_last_step
+  CHECK_FALSE(decide_view(c, 0, stalled).checked);                  // nothing moved yet
+  c.view_last_step = 3;
+  CHECK(decide_view(c, 3, stalled).request);
+}
+
+TEST_CASE("the view check does not judge a view near the goal, a still tool or a bad number") {
+  MetaPolicyConfig c = paper(ThresholdMode::kPosition);
+  c.view_check = true;
+  const auto near = decide_view(c, 1, {2.0, 1.9, 10.0, 12.0});  // within the 3 mm default
+  CHECK_FALSE(near.checked);
+  CHECK_FALSE(near.request);
+  CHECK(near.reason.find("2.00 mm from the goal at t = 0 (< 3.00): nothing to judge") !=
+        std::string::npos);
+  const auto still = decide_view(c, 1, {10.0, 10.0, 0.2, 40.0});
+  CHECK_FALSE(still.checked);
+  CHECK(still.reason.find("moved 0.20 mm of a 40.00 mm prediction: nothing to judge") !=
+        std::string::npos);
+  CHECK(std::isnan(ViewProgress{10.0, 9.0, 10.0, 0.0}.ratio()));
+  CHECK(std::isnan(ViewProgress{10.0, std::nan(""), 10.0, 40.0}.ratio()));
+  CHECK_FALSE(decide_view(c, 1, {std::nan(""), 9.0, 10.0, 40.0}).checked);
+  c.requests = RequestRule::kNever;
+  const auto d = decide_view(c, 1, {10.0, 9.5, 20.0, 40.0});
+  CHECK(d.checked);
   CHECK_FALSE(d.request);
   CHECK(d.reason.find("would request; requests: never") != std::string::npos);
 }

@@ -10,10 +10,14 @@ namespace tissueguard {
 
 const char* to_string(ThresholdMode mode) {
   switch (mode) {
-    case ThresholdMode::kPosition: return "position";
-    case ThresholdMode::kRotation: return "rotation";
-    case ThresholdMode::kBoth: return "both";
-    case ThresholdMode::kEither: return "either";
+    case ThresholdMode::kPosition:
+      return "position";
+    case ThresholdMode::kRotation:
+      return "rotation";
+    case ThresholdMode::kBoth:
+      return "both";
+    case ThresholdMode::kEither:
+      return "either";
   }
   return "position";
 }
@@ -48,8 +52,10 @@ CheckSteps check_steps_from_string(const std::string& text) {
 bool is_checked_step(const MetaPolicyConfig& config, int step) {
   if (step < 1) return false;  // u(0) does not exist
   switch (config.steps) {
-    case CheckSteps::kFirst: return step == 1;
-    case CheckSteps::kEvery: return true;
+    case CheckSteps::kFirst:
+      return step == 1;
+    case CheckSteps::kEvery:
+      return true;
     case CheckSteps::kList:
       return std::find(config.step_list.begin(), config.step_list.end(), step) !=
              config.step_list.end();
@@ -59,9 +65,12 @@ bool is_checked_step(const MetaPolicyConfig& config, int step) {
 
 const char* to_string(RequestRule rule) {
   switch (rule) {
-    case RequestRule::kThresholds: return "thresholds";
-    case RequestRule::kNever: return "never";
-    case RequestRule::kAlways: return "always";
+    case RequestRule::kThresholds:
+      return "thresholds";
+    case RequestRule::kNever:
+      return "never";
+    case RequestRule::kAlways:
+      return "always";
   }
   return "?";
 }
@@ -104,10 +113,18 @@ Decision decide(const MetaPolicyConfig& config, int step, const std::optional<Va
   d.position_violated = u->position_mm2 > config.position_threshold_mm2;
   d.rotation_violated = u->rotation_rad > config.rotation_threshold_rad;
   switch (config.mode) {
-    case ThresholdMode::kPosition: d.request = d.position_violated; break;
-    case ThresholdMode::kRotation: d.request = d.rotation_violated; break;
-    case ThresholdMode::kBoth: d.request = d.position_violated && d.rotation_violated; break;
-    case ThresholdMode::kEither: d.request = d.position_violated || d.rotation_violated; break;
+    case ThresholdMode::kPosition:
+      d.request = d.position_violated;
+      break;
+    case ThresholdMode::kRotation:
+      d.request = d.rotation_violated;
+      break;
+    case ThresholdMode::kBoth:
+      d.request = d.position_violated && d.rotation_violated;
+      break;
+    case ThresholdMode::kEither:
+      d.request = d.position_violated || d.rotation_violated;
+      break;
   }
   const std::string outcome = apply_request_rule(config, d, "continue");
   char buf[256];
@@ -174,6 +191,49 @@ Decision decide_progress(const MetaPolicyConfig& config, int step, const FirstSt
                 p.fell_mm, p.moved_mm, r, d.request ? "<" : ">=", config.progress_min_ratio);
   d.reason =
       std::string("progress check: ") + what + ": " + apply_request_rule(config, d, "continue");
+  return d;
+}
+
+double ViewProgress::ratio() const {
+  const bool judgeable = std::isfinite(distance0_mm) && std::isfinite(distance_mm) &&
+                         std::isfinite(moved_mm) && std::isfinite(predicted_mm) &&
+                         distance0_mm > 0 && predicted_mm > 0 && moved_mm >= kMinProgressMove_mm;
+  if (!judgeable) return std::nan("");
+  return ((distance0_mm - distance_mm) / distance0_mm) / (moved_mm / predicted_mm);
+}
+
+Decision decide_view(const MetaPolicyConfig& config, int step, const ViewProgress& p) {
+  Decision d;
+  d.step = step;
+  if (!config.view_check || step < 1 || step > config.view_last_step) {
+    d.reason = "no view check";
+    return d;
+  }
+  char what[200];
+  if (!(p.distance0_mm >= config.view_min_distance_mm)) {
+    std::snprintf(what, sizeof what,
+                  "view check: the view was %.2f mm from the goal at t = 0 (< %.2f): nothing to "
+                  "judge",
+                  p.distance0_mm, config.view_min_distance_mm);
+    d.reason = what;
+    return d;
+  }
+  const double r = p.ratio();
+  if (!std::isfinite(r)) {
+    std::snprintf(what, sizeof what,
+                  "view check: the tool moved %.2f mm of a %.2f mm prediction: nothing to judge",
+                  p.moved_mm, p.predicted_mm);
+    d.reason = what;
+    return d;
+  }
+  d.checked = true;
+  d.request = r < config.view_min_ratio;
+  std::snprintf(what, sizeof what,
+                "the view went from %.2f to %.2f mm over %.2f mm of a %.2f mm prediction "
+                "(%.3f %s %.3f)",
+                p.distance0_mm, p.distance_mm, p.moved_mm, p.predicted_mm, r,
+                d.request ? "<" : ">=", config.view_min_ratio);
+  d.reason = std::string("view check: ") + what + ": " + apply_request_rule(config, d, "continue");
   return d;
 }
 

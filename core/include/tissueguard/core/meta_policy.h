@@ -56,6 +56,20 @@ struct MetaPolicyConfig {
   /// slope check; it is checked with the slope check at t = 1.
   bool progress_check{false};
   double progress_min_ratio{0.5};  ///< on (|p-hat(0)| - |p-hat(1)|) / tool move [-]
+  /// The view check (not in the paper; off by default): at t = 1 .. view_last_step the
+  /// camera's own progress towards the goal. Of the distance between the view and the goal
+  /// at t = 0 (full-resolution Chamfer), the share removed since must be at least
+  /// view_min_ratio of the share of the ensemble's predicted path |p-hat(0)| the tool has
+  /// covered. A tissue that does not follow the tool as the network expects (a grasp from
+  /// where the goal is out of reach, a fold) removes little of the distance it sees; it
+  /// needs no spread of the members, and it is far less noisy than one
+  /// (docs/meta-policy.md). A view already within view_min_distance_mm of the goal at
+  /// t = 0 is not judged (the camera's noise is then a large share of what is left).
+  /// `requests` applies as to the slope check.
+  bool view_check{false};
+  double view_min_ratio{0.5};        ///< on the view's progress ratio [-]
+  double view_min_distance_mm{3.0};  ///< least view-goal distance at t = 0 to judge [mm]
+  int view_last_step{2};             ///< judged at t = 1 .. this step [-]
 };
 
 /// The progress of the first step: how far |p-hat| fell [mm] over how far the tool moved
@@ -68,10 +82,23 @@ struct FirstStepProgress {
 };
 constexpr double kMinProgressMove_mm = 0.5;
 
+/// The camera's progress since t = 0 towards the goal, beside the path the ensemble
+/// predicted at t = 0.
+struct ViewProgress {
+  double distance0_mm{0};  ///< view-goal distance at t = 0 (full resolution) [mm]
+  double distance_mm{0};   ///< view-goal distance now [mm]
+  double moved_mm{0};      ///< tool move since t = 0 (measured poses of the frames) [mm]
+  double predicted_mm{0};  ///< |p-hat(0)|: the path the ensemble predicted at t = 0 [mm]
+  /// (share of distance0 removed) / (share of the predicted path covered); NaN when there is
+  /// nothing to judge: a move under kMinProgressMove_mm, a non-positive or non-finite
+  /// distance or prediction.
+  double ratio() const;
+};
+
 /// The outcome of one check, with its reason in words for the log and the screen.
 struct Decision {
-  bool checked{false};    ///< false when this step is not one the policy checks
-  bool request{false};    ///< true: ask the surgeon to take over
+  bool checked{false};  ///< false when this step is not one the policy checks
+  bool request{false};  ///< true: ask the surgeon to take over
   bool position_violated{false};
   bool rotation_violated{false};
   int step{0};
@@ -94,6 +121,11 @@ Decision decide_step_limit(const MetaPolicyConfig& config, int step);
 /// the check on and a tool move of at least kMinProgressMove_mm; a violation when the ratio
 /// is below progress_min_ratio.
 Decision decide_progress(const MetaPolicyConfig& config, int step, const FirstStepProgress& p);
+
+/// The view check at step `step` (1 .. view_last_step, with the check on). Not judged when
+/// the view was within view_min_distance_mm of the goal at t = 0 or the ratio is NaN; a
+/// violation when the ratio is below view_min_ratio.
+Decision decide_view(const MetaPolicyConfig& config, int step, const ViewProgress& p);
 
 /// Whether `step` is one the configuration checks.
 bool is_checked_step(const MetaPolicyConfig& config, int step);
