@@ -144,6 +144,42 @@ TEST_CASE("the shipped ensemble's fused encoders match float64 as closely as Lib
   }
 }
 
+TEST_CASE("the fused head is as close to float64 as LibTorch's float32 head is") {
+  torch::InferenceMode guard;
+  for (const Architecture& a :
+       {lite_architecture(), reference_architecture(), reference_bimanual_architecture()}) {
+    CAPTURE(a.summary());
+    const StackedParams p32 = init_params(a, {11, 12, 13}, torch::kCPU);
+    StackedParams p64 = p32;
+    for (auto& kv : p64.p) kv.second = kv.second.to(torch::kFloat64);
+    FusedHead head(a, members_of(p32));
+    FusedEncoders encoders(a, members_of(p32));
+    REQUIRE(head.inputs() == 2 * a.feature_channels());
+    REQUIRE(head.outputs() == a.outputs());
+    for (unsigned seed : {3u, 4u}) {
+      CAPTURE(seed);
+      // The encodings the head reads, as the encoders give them (ReLU outputs of GroupNorm).
+      const torch::Tensor enc = fused_encode(encoders, make_case(a, seed), 0, p32.members);
+      const torch::Tensor judge = head_output(p64, head_hidden(p64, enc.to(torch::kFloat64)));
+      const torch::Tensor theirs = head_output(p32, head_hidden(p32, enc)).to(torch::kFloat64);
+      torch::Tensor ours = torch::empty({p32.members, 1, head.outputs()});
+      std::vector<float> h(static_cast<std::size_t>(head.hidden()));
+      for (int m = 0; m < p32.members; ++m) {
+        head.hidden_layers(m, enc[m].contiguous().data_ptr<float>(), h.data());
+        head.output_layer(m, h.data(), ours[m].data_ptr<float>());
+      }
+      const double scale = max_abs(judge);
+      const double our_error = max_abs(ours.to(torch::kFloat64) - judge) / scale;
+      const double their_error = max_abs(theirs - judge) / scale;
+      MESSAGE(a.name << " seed " << seed << ": fused head " << our_error << ", LibTorch float32 "
+                     << their_error << " (relative to float64)");
+      // A wrong weight layout or norm shows as O(0.1); float32 sums over 512 inputs as 1e-6.
+      CHECK(our_error < 1e-4);
+      CHECK(our_error < std::max(5.0 * their_error, 1e-6));
+    }
+  }
+}
+
 TEST_CASE("the fused encoders read the cross-offset channels") {
   const Architecture a = with_cross_offsets(lite_architecture());
   const StackedParams p = init_params(a, {21}, torch::kCPU);

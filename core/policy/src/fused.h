@@ -93,4 +93,34 @@ class FusedEncoders {
   std::vector<std::vector<float>> outputs_;  ///< per task: the previous level's output
 };
 
+/// The head of every member (fc1, fc3, fc4: Linear + GroupNorm(1) + ReLU; fc5: Linear) as
+/// vector loops (fused_head.cpp): on a few rows of a few hundred floats LibTorch's operators
+/// cost more in dispatch than the arithmetic does. Inference only.
+class FusedHead {
+ public:
+  /// Copies each member's head parameters. @throw ModelError when a tensor is missing.
+  FusedHead(const Architecture& arch, const std::vector<TensorMap>& members);
+
+  int inputs() const { return inputs_; }    ///< 2F: both towers' features
+  int hidden() const { return hidden_; }    ///< fc4's width, what fc5 reads
+  int outputs() const { return outputs_; }  ///< 9 per arm
+
+  /// fc1..fc4 of `member` on x (inputs() floats) -> h (hidden() floats).
+  void hidden_layers(int member, const float* x, float* h) const;
+  /// fc5 of `member` on h (hidden() floats) -> out (outputs() floats).
+  void output_layer(int member, const float* h, float* out) const;
+
+ private:
+  struct Layer {
+    int in{0}, out{0};
+    std::vector<float> weight;  ///< [out][in] as stored: one dot product per output
+    std::vector<float> bias, gamma, beta;
+  };
+  struct Member {
+    Layer fc[4];  ///< fc1, fc3, fc4, fc5
+  };
+  int inputs_{0}, hidden_{0}, outputs_{0};
+  std::vector<Member> members_;
+};
+
 }  // namespace tissueguard::policy::detail

@@ -5,9 +5,9 @@
 
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <exception>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 
 #include "fused.h"
@@ -86,6 +86,7 @@ class NativePolicy : public Policy {
       for (int i = 0; i < params_.members; ++i)
         members.push_back(detail::unstack_params(params_, i));
       fused_ = std::make_unique<detail::FusedEncoders>(params_.arch, members);
+      head_ = std::make_unique<detail::FusedHead>(params_.arch, members);
     }
   }
 
@@ -134,22 +135,24 @@ class NativePolicy : public Policy {
     if (!fused_) bg = detail::batch_geometry({&cur_geo}, {&goal_geo}, 1, device_);
     // Eigen is column-major: C x P data is already point-major, i.e. channels last.
     TowerInputs inputs = tower_inputs(a, in.current.data(), in.goal.data());
-    Tensor cur = torch::from_blob(inputs.current.data(), {1, a.points, a.current_features()},
-                                  torch::kFloat32)
-                     .to(device_, false, true);
-    Tensor goal =
-        torch::from_blob(inputs.goal.data(), {1, a.points, a.goal_features()}, torch::kFloat32)
-            .to(device_, false, true);
+    Tensor cur, goal;  // the LibTorch path's inputs (the fused path reads `inputs`)
+    if (!fused_) {
+      cur = torch::from_blob(inputs.current.data(), {1, a.points, a.current_features()},
+                             torch::kFloat32)
+                .to(device_, false, true);
+      goal = torch::from_blob(inputs.goal.data(), {1, a.points, a.goal_features()}, torch::kFloat32)
+                 .to(device_, false, true);
+    }
     out.timings.geometry_ms = ms_since(t0);
 
     torch::InferenceMode guard;
     Tensor result;
-    if (batched_ || mc_samples_ > 0) {
+    if (fused_) {
+      result = fused_predict(cur_geo, goal_geo, inputs, out.timings);
+    } else if (batched_ || mc_samples_ > 0) {
       const auto t1 = Clock::now();
-      Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, inputs, 0, params_.members,
-                                         &out.timings.level_ms)
-                          : detail::encode(params_, bg, cur, goal,
-                                           device_.is_cpu() ? &out.timings.level_ms : nullptr);
+      Tensor enc = detail::encode(params_, bg, cur, goal,
+                                  device_.is_cpu() ? &out.timings.level_ms : nullptr);
       sync();
       out.timings.encoder_ms = ms_since(t1);
       const auto t2 = Clock::now();
@@ -173,9 +176,8 @@ class NativePolicy : public Policy {
       for (int i = 0; i < params_.members; ++i) {
         const StackedParams& m = singles_[static_cast<std::size_t>(i)];
         const auto t1 = Clock::now();
-        Tensor enc = fused_ ? fused_encode(cur_geo, goal_geo, inputs, i, 1, &out.timings.level_ms)
-                            : detail::encode(m, bg, cur, goal,
-                                             device_.is_cpu() ? &out.timings.level_ms : nullptr);
+        Tensor enc =
+            detail::encode(m, bg, cur, goal, device_.is_cpu() ? &out.timings.level_ms : nullptr);
         sync();
         out.timings.encoder_ms += ms_since(t1);
         const auto t2 = Clock::now();
@@ -198,17 +200,56 @@ class NativePolicy : public Policy {
   void sync() const {
     if (device_.is_cuda()) torch::cuda::synchronize();
   }
-  // Members [first, first + count) through the fused kernel -> [count, 1, 2F].
-  Tensor fused_encode(const TowerGeometry& cur, const TowerGeometry& goal, const TowerInputs& in,
-                      int first, int count, std::vector<double>* level_ms) {
-    Tensor enc = torch::empty({count, 1, 2L * fused_->features()}, torch::kFloat32);
-    fused_->encode(
-        cur, goal, in.current.data(), in.goal.data(), first, count, enc.data_ptr<float>(),
-        [](long n, const std::function<void(long, long)>& body) {
-          at::parallel_for(0, n, 1, body);
-        },
-        level_ms);
-    return enc;
+  // The whole network on the CPU without LibTorch's operators: the fused encoders, then the
+  // head's vector loops. Batched: the encoders of all members as one set of tasks; sequential:
+  // one member at a time (the same arithmetic per member, so the same numbers). MC dropout:
+  // the K masks on member 0's last hidden layer, then fc5 K times. -> [rows, outputs].
+  Tensor fused_predict(const TowerGeometry& cur, const TowerGeometry& goal, const TowerInputs& in,
+                       PredictionTimings& timings) {
+    const int M = params_.members, F2 = head_->inputs(), H = head_->hidden();
+    const int outputs = head_->outputs();
+    const auto parallel = [](long n, const std::function<void(long, long)>& body) {
+      at::parallel_for(0, n, 1, body);
+    };
+    encodings_.resize(static_cast<std::size_t>(M) * F2);
+    hidden_.resize(static_cast<std::size_t>(M) * H);
+    const int rows = mc_samples_ > 0 ? mc_samples_ : M;
+    Tensor result = torch::empty({rows, outputs}, torch::kFloat32);
+    float* res = result.data_ptr<float>();
+    const bool together = batched_ || mc_samples_ > 0;
+    for (int first = 0; first < M; first += together ? M : 1) {
+      const int count = together ? M : 1;
+      const auto t1 = Clock::now();
+      fused_->encode(cur, goal, in.current.data(), in.goal.data(), first, count,
+                     encodings_.data() + static_cast<std::size_t>(first) * F2, parallel,
+                     &timings.level_ms);
+      timings.encoder_ms += ms_since(t1);
+      const auto t2 = Clock::now();
+      for (int m = first; m < first + count; ++m) {
+        float* h = hidden_.data() + static_cast<std::size_t>(m) * H;
+        head_->hidden_layers(m, encodings_.data() + static_cast<std::size_t>(m) * F2, h);
+        if (mc_samples_ == 0) head_->output_layer(m, h, res + static_cast<long>(m) * outputs);
+      }
+      timings.head_ms += ms_since(t2);
+    }
+    if (mc_samples_ > 0) {
+      const auto t2 = Clock::now();
+      // Dropout on the last hidden layer; fc1..fc4 are deterministic, so only fc5 sees the K
+      // masks (drawn from the seeded generator as the LibTorch path draws them).
+      Tensor keep = torch::full({mc_samples_, H}, 1.0 - mc_rate_);
+      Tensor mask =
+          at::bernoulli(keep, gen_).div_(mc_rate_ < 1.0 ? 1.0 - mc_rate_ : 1.0).contiguous();
+      const float* mk = mask.data_ptr<float>();
+      std::vector<float> row(static_cast<std::size_t>(H));
+      for (int k = 0; k < mc_samples_; ++k) {
+        for (int j = 0; j < H; ++j)
+          row[static_cast<std::size_t>(j)] =
+              hidden_[static_cast<std::size_t>(j)] * mk[static_cast<long>(k) * H + j];
+        head_->output_layer(0, row.data(), res + static_cast<long>(k) * outputs);
+      }
+      timings.head_ms += ms_since(t2);
+    }
+    return result;
   }
   StackedParams params_;
   std::string identity_;
@@ -220,6 +261,8 @@ class NativePolicy : public Policy {
   at::Generator gen_;
   std::vector<StackedParams> singles_;
   std::unique_ptr<detail::FusedEncoders> fused_;  ///< CPU inference; null: LibTorch encoders
+  std::unique_ptr<detail::FusedHead> head_;       ///< with fused_: the head's vector loops
+  std::vector<float> encodings_, hidden_;         ///< fused_predict's [M, 2F] and [M, H]
 };
 
 struct LoadedMember {
@@ -380,9 +423,8 @@ double probe_min_pairwise_mm(Policy& policy, const Architecture& arch) {
 std::unique_ptr<Policy> load_ensemble(const std::string& dir, const EnsembleOptions& o) {
   Manifest manifest;
   const auto members = load_members(dir, manifest);
-  auto policy =
-      std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o,
-                                     manifest.identity);
+  auto policy = std::make_unique<NativePolicy>(stack_loaded(members, manifest.architecture), o,
+                                               manifest.identity);
   policy->set_identity(manifest.identity);
   if (members.size() > 1) {
     const double stated = std::max(manifest.probe_min_pairwise_mm, kProbeFloorMm);
