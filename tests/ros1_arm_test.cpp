@@ -82,11 +82,12 @@ TEST_CASE("a goal outside the workspace box is refused and never reaches the rob
   arm.read();
   Pose goal = arm.state().measured;
   goal.position_m.x() += 0.2;  // 20 cm: outside the box (x within +-0.15 m)
-  arm.command(servo_to(goal));
-  arm.write();
+  const CommandResult refused = arm.send(servo_to(goal));
+  CHECK(refused.was_refused());
+  CHECK(refused.reason.find("goal outside the workspace box") != std::string::npos);
   drive(arm, 0.3, [] {});
   CHECK(arm.commands_sent() == 0);
-  CHECK(arm.state().error.find("refused servo: goal outside the workspace box") !=
+  CHECK(arm.state().error.find("servo not sent: goal outside the workspace box") !=
         std::string::npos);
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(0.0).epsilon(1e-6));
   CHECK(arm.state().operating == OperatingState::kEnabled);

@@ -38,14 +38,17 @@ class FakeArm : public hw::Arm {
     if (fault) state_.operating = hw::OperatingState::kFault;
     if (orientation_xyzw) state_.measured.orientation.coeffs() = *orientation_xyzw;
   }
-  void write() override {
-    if (pending_.kind == hw::CommandKind::kServo || pending_.kind == hw::CommandKind::kMove) {
-      motions.push_back(pending_);
-      state_.measured = pending_.goal;
-    } else if (pending_.kind == hw::CommandKind::kHold) {
+  hw::CommandResult write_command() override {
+    const hw::ArmCommand c = pending_;
+    pending_ = {};
+    if (c.kind == hw::CommandKind::kServo || c.kind == hw::CommandKind::kMove) {
+      if (!refuse.empty()) return hw::CommandResult::refused(refuse);
+      motions.push_back(c);
+      state_.measured = c.goal;
+    } else if (c.kind == hw::CommandKind::kHold) {
       ++holds;
     }
-    pending_ = {};
+    return hw::CommandResult::sent();
   }
   void deactivate() override {}
   std::string name() const override { return "FAKE"; }
@@ -58,6 +61,7 @@ class FakeArm : public hw::Arm {
   }
   std::vector<hw::ArmCommand> motions;
   int holds{0};
+  std::string refuse;  ///< non-empty: every motion is refused with this reason (never sent)
   bool teleop{false};
   bool fault{false};
   bool frozen{false};

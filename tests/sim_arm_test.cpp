@@ -44,25 +44,34 @@ struct Rig {
 TEST_CASE("the arm refuses commands until it is activated, then reports ENABLED") {
   Rig r;
   CHECK(r.arm->state().operating == OperatingState::kDisabled);
-  CHECK_THROWS_AS(r.arm->command({CommandKind::kServo, Rig::at(0, 0, 0.06)}), HardwareError);
+  const CommandResult before = r.arm->send({CommandKind::kServo, Rig::at(0, 0, 0.06)});
+  CHECK(before.status == CommandResult::Status::kRefused);
+  CHECK(before.reason == "arm is DISABLED");
   r.arm->configure();
   r.arm->activate();
   r.arm->read();
   CHECK(r.arm->state().operating == OperatingState::kEnabled);
   CHECK(r.arm->state().connected);
-  CHECK_NOTHROW(r.arm->command({CommandKind::kServo, Rig::at(0, 0, 0.06)}));
+  CHECK(r.arm->send({CommandKind::kServo, Rig::at(0, 0, 0.06)}).was_sent());
 }
 
 TEST_CASE("servo steps over the limit, goals outside the workspace and NaN poses are refused") {
   Rig r;
   r.arm->activate();
   // 3 cm step limit: 2.9 cm passes, 3.1 cm does not.
-  CHECK_NOTHROW(r.arm->command({CommandKind::kServo, Rig::at(0.029, 0, 0.05)}));
-  CHECK_THROWS_AS(r.arm->command({CommandKind::kServo, Rig::at(0.031, 0, 0.05)}), HardwareError);
+  CHECK(r.arm->send({CommandKind::kServo, Rig::at(0.029, 0, 0.05)}).was_sent());
+  const CommandResult far = r.arm->send({CommandKind::kServo, Rig::at(0.031, 0, 0.05)});
+  CHECK(far.was_refused());
+  CHECK(far.reason.find("exceeds the step limits") != std::string::npos);
   // A move may go further, but not out of the workspace (x <= 0.15 m).
-  CHECK_NOTHROW(r.arm->command({CommandKind::kMove, Rig::at(0.10, 0, 0.05)}));
-  CHECK_THROWS_AS(r.arm->command({CommandKind::kMove, Rig::at(0.16, 0, 0.05)}), HardwareError);
+  CHECK(r.arm->send({CommandKind::kMove, Rig::at(0.10, 0, 0.05)}).was_sent());
+  const CommandResult out = r.arm->send({CommandKind::kMove, Rig::at(0.16, 0, 0.05)});
+  CHECK(out.was_refused());
+  CHECK(out.reason.find("outside the workspace") != std::string::npos);
+  // A non-finite pose is an error of the caller, not a rule of the arm: it throws.
   CHECK_THROWS_AS(r.arm->command({CommandKind::kMove, Rig::at(NAN, 0, 0.05)}), HardwareError);
+  CHECK(r.arm->send({CommandKind::kMove, Rig::at(NAN, 0, 0.05)}).status ==
+        CommandResult::Status::kError);
 }
 
 TEST_CASE("the gripper moves at the speed limit and stops on the goal") {
@@ -92,7 +101,7 @@ TEST_CASE("an injected fault stops the arm and reports FAULT until it is over") 
   CHECK(r.arm->state().operating == OperatingState::kFault);
   r.run(0.25);
   CHECK(r.arm->pose().translation().x() == doctest::Approx(0.02).epsilon(1e-9));
-  CHECK_THROWS_AS(r.arm->command({CommandKind::kServo, Rig::at(0.03, 0, 0.05)}), HardwareError);
+  CHECK(r.arm->send({CommandKind::kServo, Rig::at(0.03, 0, 0.05)}).reason == "arm is FAULT");
   r.run(0.5);
   r.arm->read();
   CHECK(r.arm->state().operating == OperatingState::kEnabled);

@@ -135,30 +135,20 @@ void GoalCapture::poll(double dt_s) {
     // Simulation: the surgeon's commands reach the arm through us (the dVRK console drives
     // its PSM itself and gives none).
     if (auto goal = be_.surgeon->next_goal(st.measured, now())) {
-      try {
-        be_.arm->command({hw::CommandKind::kServo, *goal});
-        be_.arm->write();
-      } catch (const HardwareError& e) {
-        note(std::string("the surgeon's command was refused: ") + e.what(), true);
-      }
+      if (const hw::CommandResult r = be_.arm->send({hw::CommandKind::kServo, *goal});
+          !r.was_sent())
+        note("the surgeon's command was refused: " + r.reason, true);
     }
   }
   if (phase_ == SetupPhase::kReleasing) {
     if (be_.arm->set_teleop(false)) {
-      std::string refused;
-      try {
-        be_.arm->command({hw::CommandKind::kMove, start_});
-        be_.arm->write();
-        be_.arm->read();
-        refused = be_.arm->state().error;
-      } catch (const HardwareError& e) {
-        refused = e.what();
-      }
-      if (!refused.empty()) {
+      const hw::CommandResult r = be_.arm->send({hw::CommandKind::kMove, start_});
+      be_.arm->read();
+      if (!r.was_sent()) {
         be_.arm->command({hw::CommandKind::kHold, st.measured});
         be_.arm->write();
         phase_ = SetupPhase::kHeld;
-        note("return refused by the arm: " + refused, true);
+        note("return refused by the arm: " + r.reason, true);
       } else {
         phase_ = SetupPhase::kReturning;
         move_resends_ = 0;
@@ -370,8 +360,8 @@ void move_arm_to(const ServoSettings& servo, Backend& be, const Pose& pose,
   for (int i = 0; i < 3; ++i)
     if (pose.position_m[i] < l.workspace_min_m[i] || pose.position_m[i] > l.workspace_max_m[i])
       throw HardwareError(why + ": the start pose is outside servo.limits' workspace");
-  be.arm->command({hw::CommandKind::kMove, pose});
-  be.arm->write();
+  if (const hw::CommandResult r = be.arm->send({hw::CommandKind::kMove, pose}); !r.was_sent())
+    throw HardwareError(why + ": the move to the start pose was refused: " + r.reason);
   const double tol = servo.capture.return_tolerance_m;
   int resent = 0;
   double idle_since_s = -1;

@@ -384,15 +384,8 @@ struct Session::Impl {
   void hold_arm() {
     autonomous_motion = false;
     if (!be.arm) return;
-    try {
-      hw::ArmCommand c;
-      c.kind = hw::CommandKind::kHold;
-      c.goal = be.arm->state().measured;
-      be.arm->command(c);
-      be.arm->write();
-    } catch (const std::exception& e) {
-      event(std::string("hold failed: ") + e.what());
-    }
+    const hw::CommandResult r = be.arm->send({hw::CommandKind::kHold, be.arm->state().measured});
+    if (!r.was_sent()) event("hold failed: " + r.reason);
   }
 
   /// Arm health: returns a reason when the arm may not be used, in words that say what the
@@ -431,10 +424,6 @@ struct Session::Impl {
         return "the console's teleop is following " + arm +
                " (the surgeon drives it): autonomy sends nothing; disable teleop on the dVRK "
                "console, then press r to resume";
-      // The backend refused the last goal (it was never sent): stop rather than keep
-      // recording goals that do not leave the process.
-      if (a.error.rfind("refused ", 0) == 0)
-        return "arm " + arm + " " + a.error + " (nothing was sent)";
     }
     return std::nullopt;
   }
@@ -559,7 +548,7 @@ struct Session::Impl {
                       {"stamp_s", f->stamp_s},
                       {"sequence", f->sequence}});
         last_full = cloud::filter_frame(*f, pre);
-        last_cloud = cloud::farthest_point_sample(last_full, policy->points());
+        last_cloud = cloud::farthest_points(last_full, policy->points());
       } else if (last_full.cols() > 0) {
         event("no new frame after the last step: success is judged on the last decided view");
       }
@@ -777,19 +766,21 @@ struct Session::Impl {
     line.command.note = plan.note;
     write_record(line);  // recorded before it is sent: a crash never hides a command
     if (sup.state() != S::kAutonomous) return;  // the record failed: now in HOLD
-    try {
-      be.arm->command(c);
-      be.arm->write();
-    } catch (const std::exception& e) {
-      transition(E::kFault, std::string("arm refused the command: ") + e.what());
+    const hw::CommandResult sent = be.arm->send(c);
+    if (sent.status == hw::CommandResult::Status::kError) {
+      transition(E::kFault, "arm refused the command: " + sent.reason);
       return;
     }
-    // A backend that refused the goal without throwing (the dVRK backend's bounds) says so in
-    // its state: the record then says that nothing was sent.
-    be.arm->read();
-    if (const std::string err = be.arm->state().error; err.rfind("refused ", 0) == 0) {
-      write_record({{"kind", "not_sent"}, {"time_s", now()}, {"step", step}, {"reason", err}});
-      transition(E::kFault, "arm " + be.arm->name() + " " + err + " (nothing was sent)");
+    if (sent.was_refused()) {
+      // The arm's own rules kept the goal from the device: the record says that nothing was
+      // sent, and the loop stops rather than keep recording goals that never leave.
+      write_record({{"kind", "not_sent"},
+                    {"time_s", now()},
+                    {"step", step},
+                    {"command", hw::to_string(c.kind)},
+                    {"reason", sent.reason}});
+      transition(E::kFault, "arm " + be.arm->name() + " refused " + hw::to_string(c.kind) + ": " +
+                                sent.reason + " (nothing was sent)");
       return;
     }
     autonomous_motion = true;
@@ -824,11 +815,8 @@ struct Session::Impl {
       hw::ArmCommand c;
       c.kind = hw::CommandKind::kServo;
       c.goal = *goal;
-      try {
-        be.arm->command(c);
-        be.arm->write();
-      } catch (const std::exception& e) {
-        transition(E::kFault, std::string("teleop command refused: ") + e.what());
+      if (const hw::CommandResult r = be.arm->send(c); !r.was_sent()) {
+        transition(E::kFault, "teleop command refused: " + r.reason);
         return;
       }
       write_record({{"kind", "teleop"},
@@ -851,12 +839,8 @@ struct Session::Impl {
     hw::ArmCommand c;
     c.kind = hw::CommandKind::kServo;
     c.goal = *goal;
-    try {
-      be.second_arm->command(c);
-      be.second_arm->write();
-    } catch (const std::exception& e) {
-      event(std::string("left arm command refused: ") + e.what());
-    }
+    if (const hw::CommandResult r = be.second_arm->send(c); !r.was_sent())
+      event("left arm command refused: " + r.reason);
   }
 
   bool tick() {
@@ -961,7 +945,7 @@ Session::Session(ServoSettings settings, Backend backend, std::unique_ptr<Policy
     const Eigen::Matrix3Xf again = cloud::filter_frame(m.be.goal_frame_again(), m.pre);
     m.camera_floor_mm = cloud::shape_distance(again, m.goal_full).chamfer_mm;
     m.camera_floor_sampled_mm =
-        cloud::shape_distance(cloud::farthest_point_sample(again, m.policy->points()), m.goal_cloud)
+        cloud::shape_distance(cloud::farthest_points(again, m.policy->points()), m.goal_cloud)
             .chamfer_mm;
   }
 

@@ -43,7 +43,7 @@ struct ReplayBackend::Impl {
       state_.operating = OperatingState::kEnabled;
       state_.homed = true;
     }
-    void write() override {
+    CommandResult write_command() override {
       if (pending_.kind == CommandKind::kServo || pending_.kind == CommandKind::kMove) {
         // The command of the step just decided (the camera already moved the cursor on).
         const std::size_t i = m_.cursor == 0 ? 0 : m_.cursor - 1;
@@ -55,6 +55,7 @@ struct ReplayBackend::Impl {
         }
       }
       pending_ = {};
+      return CommandResult::sent();  // a divergence is counted, never refused
     }
     void deactivate() override {}
     std::string name() const override { return "replay"; }

@@ -501,9 +501,14 @@ void CrtkArm::publish_unselect() {
   }
 }
 
-void CrtkArm::write() {
-  if (options_.observe_only || !active_) return;
+CommandResult CrtkArm::write_command() {
+  if (options_.observe_only) return CommandResult::sent();  // never commanded: nothing queued
   std::lock_guard<std::mutex> lock(mutex_);
+  if (!active_) {
+    const bool motion = pending_.kind == CommandKind::kServo || pending_.kind == CommandKind::kMove;
+    return motion ? CommandResult::refused("the arm is not active") : CommandResult::sent();
+  }
+  CommandResult result;
   const ArmCommand cmd = pending_;
   pending_ = ArmCommand{};
   const std::optional<double> jaw = pending_jaw_rad_;
@@ -521,8 +526,9 @@ void CrtkArm::write() {
   } else if (cmd.kind == CommandKind::kServo || cmd.kind == CommandKind::kMove) {
     bool as_move = false;
     if (auto why = refusal(cmd, now, &as_move)) {
-      refusal_ = std::string("refused ") + (cmd.kind == CommandKind::kServo ? "servo" : "move") +
-                 ": " + *why;
+      result = CommandResult::refused(*why);
+      // Shown with the arm's state until the next hold or sent goal; never parsed.
+      refusal_ = std::string(to_string(cmd.kind)) + " not sent: " + *why;
       // The arm stops where it is rather than coasting; once per refused stretch, since
       // every hold resets the setpoint to the measured pose.
       if (ours && !refusal_held_) {
@@ -545,7 +551,8 @@ void CrtkArm::write() {
     ArmCommand probe;
     probe.kind = CommandKind::kHold;  // only the state checks apply to the jaw
     if (auto why = refusal(probe, now)) {
-      refusal_ = "refused jaw: " + *why;
+      refusal_ = "jaw not sent: " + *why;
+      if (result.was_sent()) result = CommandResult::refused("jaw: " + *why);
     } else {
       sensor_msgs::JointState m;
       m.header.stamp = ros::Time::now();
@@ -556,6 +563,7 @@ void CrtkArm::write() {
                     m);
     }
   }
+  return result;
 }
 
 void CrtkArm::request_state(const std::string& crtk_command) {

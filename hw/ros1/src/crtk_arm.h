@@ -63,7 +63,6 @@ class CrtkArm final : public DvrkArm {
   void configure() override;
   void activate() override;
   void read() override;
-  void write() override;
   void deactivate() override;
 
   // Arm
@@ -71,6 +70,7 @@ class CrtkArm final : public DvrkArm {
   ArmState state() const override;
   ArmLimits limits() const override { return options_.limits; }
   void command(const ArmCommand& cmd) override;
+  CommandResult write_command() override;
   bool set_teleop(bool enabled) override;
 
   // DvrkArm
@@ -136,7 +136,7 @@ class CrtkArm final : public DvrkArm {
   ArmCommand pending_;
   std::optional<double> pending_jaw_rad_;
   HandoverMachine handover_;
-  std::string refusal_;
+  std::string refusal_;       ///< the last refusal, for state().error (display only)
   bool refusal_held_{false};  ///< hold already sent for the current run of refusals
   long commands_sent_{0};
   long moves_sent_{0};

@@ -61,39 +61,43 @@ void SimArm::command(const ArmCommand& cmd) {
   if (cmd.kind == CommandKind::kNone) return;
   if (cmd.kind != CommandKind::kHold && !cmd.goal.finite())
     throw HardwareError(name_ + ": command with a non-finite pose");
-  if (state_.operating != OperatingState::kEnabled)
-    throw HardwareError(name_ + ": command refused: arm is " + to_string(state_.operating));
-  if (cmd.kind != CommandKind::kHold) {
-    // The same workspace and step rules as the dVRK backend's gate (command_gate.h).
-    const Eigen::Vector3d p = cmd.goal.position_m;
-    if (!inside_workspace(p, limits_)) {
-      std::ostringstream m;
-      m << name_ << ": goal (" << p.transpose() << ") m is outside the workspace";
-      throw HardwareError(m.str());
-    }
-    if (cmd.kind == CommandKind::kServo) {
-      const StepSize st = step_size(Pose::from_isometry(pose_), cmd.goal);
-      if (!within_step(st, limits_)) {
-        std::ostringstream m;
-        m << name_ << ": servo step of " << st.translation_m * 1000 << " mm / " << st.rotation_rad
-          << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000 << " mm / "
-          << limits_.max_step_rotation_rad << " rad)";
-        throw HardwareError(m.str());
-      }
-    }
-  }
   pending_ = cmd;
 }
 
-void SimArm::write() {
-  if (pending_.kind == CommandKind::kNone) return;
+std::optional<std::string> SimArm::refusal(const ArmCommand& cmd) const {
+  if (state_.operating != OperatingState::kEnabled)
+    return std::string("arm is ") + to_string(state_.operating);
+  if (cmd.kind == CommandKind::kHold) return std::nullopt;
+  // The same workspace and step rules as the dVRK backend's gate (command_gate.h).
+  const Eigen::Vector3d p = cmd.goal.position_m;
+  if (!inside_workspace(p, limits_)) {
+    std::ostringstream m;
+    m << "goal (" << p.transpose() << ") m is outside the workspace";
+    return m.str();
+  }
+  if (cmd.kind == CommandKind::kServo) {
+    const StepSize st = step_size(Pose::from_isometry(pose_), cmd.goal);
+    if (!within_step(st, limits_)) {
+      std::ostringstream m;
+      m << "servo step of " << st.translation_m * 1000 << " mm / " << st.rotation_rad
+        << " rad exceeds the step limits (" << limits_.max_step_translation_m * 1000 << " mm / "
+        << limits_.max_step_rotation_rad << " rad)";
+      return m.str();
+    }
+  }
+  return std::nullopt;
+}
+
+CommandResult SimArm::write_command() {
+  if (pending_.kind == CommandKind::kNone) return CommandResult::sent();
   const ArmCommand cmd = pending_;
   pending_ = {};
-  if (state_.operating != OperatingState::kEnabled) return;
+  if (auto why = refusal(cmd)) return CommandResult::refused(*why);
   const Eigen::Isometry3d goal = cmd.kind == CommandKind::kHold ? pose_ : cmd.goal.isometry();
   if (cmd.kind == CommandKind::kHold) queue_.clear();
   const double lag = now() < lag_until_ ? lag_s_ : 0.0;
   queue_.push_back({now() + lag, goal});
+  return CommandResult::sent();
 }
 
 bool SimArm::set_teleop(bool enabled) {

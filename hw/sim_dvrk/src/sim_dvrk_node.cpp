@@ -333,12 +333,8 @@ struct SimDvrkNode::Impl {
   void stop_arm() {
     ArmCommand hold;
     hold.kind = CommandKind::kHold;
-    try {
-      arm().command(hold);
-      arm().write();
-    } catch (const HardwareError&) {
-      // The simulated arm is always enabled here: a hold is never refused.
-    }
+    // The simulated arm is always enabled here: a hold is never refused.
+    (void)arm().send(hold);
     setpoint = arm().pose();
     moving = false;
   }
@@ -380,11 +376,9 @@ struct SimDvrkNode::Impl {
     ArmCommand c;
     c.kind = move ? CommandKind::kMove : CommandKind::kServo;
     c.goal = goal;
-    try {
-      arm().command(c);
-      arm().write();
-    } catch (const HardwareError& e) {
-      fault(std::string(move ? "move_cp" : "servo_cp") + " refused: " + e.what());
+    if (const CommandResult r = arm().send(c); !r.was_sent()) {
+      fault(std::string(move ? "move_cp" : "servo_cp") + " refused: " + arm().name() + ": " +
+            r.reason);
       return;
     }
     setpoint = goal.isometry();
@@ -523,14 +517,11 @@ struct SimDvrkNode::Impl {
       ArmCommand c;
       c.kind = CommandKind::kServo;
       c.goal = *goal;
-      try {
-        arm().command(c);
-        arm().write();
-        setpoint = goal->isometry();
-      } catch (const HardwareError& e) {
-        fault(std::string("teleop servo_cp refused: ") + e.what());
+      if (const CommandResult r = arm().send(c); !r.was_sent()) {
+        fault("teleop servo_cp refused: " + arm().name() + ": " + r.reason);
         return;
       }
+      setpoint = goal->isometry();
     }
     if (surgeon.finished() && !handed_back) {
       tap(pub_hand_back, now);
@@ -550,13 +541,11 @@ struct SimDvrkNode::Impl {
     ArmCommand c;
     c.kind = CommandKind::kServo;
     c.goal = *goal;
-    try {
-      left->command(c);
-      left->write();
-    } catch (const HardwareError& e) {
+    if (const CommandResult r = left->send(c); !r.was_sent()) {
       // Once per reason: the surgeon asks again every tick.
-      if (left_error != e.what()) std::cerr << kTag << "left arm: " << e.what() << "\n";
-      left_error = e.what();
+      const std::string why = left->name() + ": " + r.reason;
+      if (left_error != why) std::cerr << kTag << "left arm: " << why << "\n";
+      left_error = why;
     }
   }
 

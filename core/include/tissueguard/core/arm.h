@@ -1,5 +1,6 @@
 #pragma once
 #include <string>
+#include <utility>
 
 #include "tissueguard/core/lifecycle.h"
 #include "tissueguard/core/pose.h"
@@ -39,6 +40,23 @@ struct ArmCommand {
   CommandKind kind{CommandKind::kNone};
   Pose goal;  ///< base frame [m]
 };
+const char* to_string(CommandKind k);  ///< none | servo | move | hold
+
+/// What became of a command (after ros2_control's return_type, with the reason): sent to the
+/// device, refused by the arm's own rules (nothing was sent), or failed (the device or the
+/// connection). The caller decides what a refusal means; no text is ever parsed for it.
+struct CommandResult {
+  enum class Status { kSent, kRefused, kError };
+  Status status{Status::kSent};
+  std::string reason;  ///< why it was refused or failed; empty when sent
+
+  static CommandResult sent() { return {}; }
+  static CommandResult refused(std::string why) { return {Status::kRefused, std::move(why)}; }
+  static CommandResult error(std::string why) { return {Status::kError, std::move(why)}; }
+  bool was_sent() const { return status == Status::kSent; }
+  bool was_refused() const { return status == Status::kRefused; }
+};
+const char* to_string(CommandResult::Status s);  ///< sent | refused | error
 
 /// One patient-side manipulator.
 class Arm : public Lifecycle {
@@ -48,6 +66,15 @@ class Arm : public Lifecycle {
   virtual ArmLimits limits() const = 0;
   /// Queue a command for the next write(). Throws HardwareError on a non-finite pose.
   virtual void command(const ArmCommand& cmd) = 0;
+  /// Sends the command queued by command(): Lifecycle's write() with its outcome. kSent also
+  /// when nothing was queued; kRefused with the arm's reason when its rules keep the command
+  /// from the device (limits, state, interlocks); kError when sending failed.
+  virtual CommandResult write_command() = 0;
+  /// Lifecycle: the outcome is dropped. Whoever acts on it calls write_command() or send().
+  void write() final { (void)write_command(); }
+  /// command() then write_command(); an exception from either (a non-finite pose, a failed
+  /// device) is kError with its text. Call from the thread that runs the control tick.
+  CommandResult send(const ArmCommand& cmd);
   /// Hand the arm to the surgeon's teleoperation (true) or take it back (false).
   /// Returns false while the hand-over is still in progress (poll again after read()).
   virtual bool set_teleop(bool enabled) = 0;

@@ -11,8 +11,9 @@
 // on move_cp so that the dVRK plans the trajectory.
 // Autonomous commands go out only while the hand-over phase is kAutonomous, the console's
 // teleop pair is not following, operating_state is ENABLED and homed, measured_cp is fresh,
-// the camera interlock passes and the goal is inside the limits; anything else is refused
-// (not sent) with the reason in state().error.
+// the camera interlock passes and the goal is inside the limits; anything else is refused:
+// never sent, write_command() returns kRefused with the reason (and state().error shows it
+// until the next hold or sent goal, for the screen; nothing parses it).
 // What the arm's topics say is believed from one node only (ros.arm_publisher, else the
 // first node seen): a message from any other node is refused and counted.
 #include <optional>
@@ -23,7 +24,7 @@
 
 namespace tissueguard::hw::ros1 {
 
-// The hand-over's phases are the pure machine's (hw/handover.h).
+// The hand-over's phases are the pure machine's (tissueguard/core/handover.h).
 using hw::Handover;
 using hw::to_string;
 

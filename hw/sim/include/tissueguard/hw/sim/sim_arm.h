@@ -4,6 +4,7 @@
 // injected: FAULT state, a disconnect (its state stops updating), and lag (commands take
 // effect late).
 #include <deque>
+#include <optional>
 #include <string>
 
 #include "tissueguard/core/arm.h"
@@ -18,15 +19,16 @@ class SimArm : public Arm {
   std::string name() const override { return name_; }
   ArmState state() const override { return state_; }
   ArmLimits limits() const override { return limits_; }
-  /// servo: a goal within the step limits and the workspace; move: any goal in the
-  /// workspace; hold: stay. Throws HardwareError for a non-finite pose, a goal outside the
-  /// workspace, a servo step over the limits, or a command while not enabled.
+  /// Queues the command; throws HardwareError for a non-finite pose.
   void command(const ArmCommand& cmd) override;
+  /// servo: a goal within the step limits and the workspace; move: any goal in the
+  /// workspace; hold: stay. Refused (never applied): a goal outside the workspace, a servo
+  /// step over the limits, any command while the arm is not enabled.
+  CommandResult write_command() override;
   bool set_teleop(bool enabled) override;
   void configure() override;
   void activate() override;
   void read() override;
-  void write() override;
   void deactivate() override;
 
   // The simulation side.
@@ -46,6 +48,8 @@ class SimArm : public Arm {
 
  private:
   double now() const { return clock_ ? *clock_ : 0.0; }
+  /// Why `cmd` must not be applied now, or nothing.
+  std::optional<std::string> refusal(const ArmCommand& cmd) const;
   std::string name_;
   ArmLimits limits_;
   double max_rate_rad_s_;
