@@ -18,7 +18,11 @@ servo:
     completion_threshold_mm2: 1.0    # request when Var_p at that step is above this [mm^2]
     progress_check: false            # also check at t = 1 that |p-hat| fell by at least progress_min_ratio of the tool's first move (not in the paper; docs/meta-policy.md)
     progress_min_ratio: 0.5          # request when |p-hat| fell by less than this share of the first move [-]
-    thresholds_file: config/thresholds.yaml  # thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion and progress checks replace those above (relative: beside this file, else in the source tree; never the current folder). The shipped file is the shipped ensemble's calibration on the simulator (docs/calibration.md); "" keeps the values above, as does a config that leaves this key out
+    view_check: false                # also check at t = 1..view_last_step that the camera sees the view approach the goal as the tool follows the prediction (not in the paper; docs/meta-policy.md)
+    view_min_ratio: 0.5              # request when the share of the view-goal distance removed is below this share of the predicted path covered [-]
+    view_min_distance_mm: 3.0        # a view within this of the goal at t = 0 is not judged (twice the success threshold: camera noise is then a large share of it) [mm]
+    view_last_step: 2                # judged at t = 1 .. this step [-]
+    thresholds_file: config/thresholds.yaml  # thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion, progress and view checks replace those above (relative: beside this file, else in the source tree; never the current folder). The shipped file is the shipped ensemble's calibration on the simulator (docs/calibration.md); "" keeps the values above, as does a config that leaves this key out
   limits:
     max_translation_m: 0.010         # largest autonomous translation per step [m]; the oracle reaches every in-distribution goal in 4-9 such steps (docs/evaluation.md); the dVRK takes larger steps than its servo tracking limit as move_cp (config/dvrk.yaml)
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)

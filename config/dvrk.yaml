@@ -26,7 +26,11 @@ servo:
     completion_threshold_mm2: 1.0    # request when Var_p at that step is above this [mm^2]
     progress_check: false            # also check at t = 1 that |p-hat| fell by at least progress_min_ratio of the tool's first move (not in the paper; docs/meta-policy.md)
     progress_min_ratio: 0.5          # request when |p-hat| fell by less than this share of the first move [-]
-    thresholds_file: ""              # SETUP thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion and progress checks replace those above (relative: beside this file, else in the source tree; never the current folder). Empty: the paper's values above, since config/thresholds.yaml was fitted on simulated trials; calibrate on trials recorded on your robot (docs/calibration.md)
+    view_check: false                # also check at t = 1..view_last_step that the camera sees the view approach the goal as the tool follows the prediction (not in the paper; docs/meta-policy.md)
+    view_min_ratio: 0.5              # request when the share of the view-goal distance removed is below this share of the predicted path covered [-]
+    view_min_distance_mm: 3.0        # a view within this of the goal at t = 0 is not judged (twice the success threshold: camera noise is then a large share of it) [mm]
+    view_last_step: 2                # judged at t = 1 .. this step [-]
+    thresholds_file: ""              # SETUP thresholds YAML from `tissueguard calibrate`; when set, its mode, thresholds, steps, completion, progress and view checks replace those above (relative: beside this file, else in the source tree; never the current folder). Empty: the paper's values above, since config/thresholds.yaml was fitted on simulated trials; calibrate on trials recorded on your robot (docs/calibration.md)
   limits:
     max_translation_m: 0.010         # largest autonomous translation per step [m]; on the dVRK steps up to ros.max_step_m go on servo_cp, larger ones on move_cp
     max_rotation_rad: 0.5236         # largest autonomous rotation per step [rad] (pi/6, as the reference clips)

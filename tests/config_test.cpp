@@ -136,6 +136,25 @@ TEST_CASE("a thresholds file sets the completion check when it names it and leav
   auto pc = config::load_app_config(pp);
   CHECK(pc.servo.meta.progress_check);
   CHECK(pc.servo.meta.progress_min_ratio == doctest::Approx(0.4));
+  CHECK_FALSE(pc.servo.meta.view_check);  // not named in the file: the configuration's (off)
+  const std::string view =
+      write_temp("thresholds_view",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  view_check: true\n"
+                 "  view_min_ratio: 0.45\n  view_last_step: 3\n");
+  auto vc = config::load_app_config(
+      write_temp("with_view", "servo:\n  meta_policy:\n    thresholds_file: " + view + "\n"));
+  CHECK(vc.servo.meta.view_check);
+  CHECK(vc.servo.meta.view_min_ratio == doctest::Approx(0.45));
+  CHECK(vc.servo.meta.view_last_step == 3);
+  CHECK(vc.servo.meta.view_min_distance_mm == doctest::Approx(3.0));  // the configuration's
+  const std::string bad_view =
+      write_temp("thresholds_bad_view",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  view_last_step: 0\n");
+  CHECK(error_of(write_temp("with_bad_view",
+                            "servo:\n  meta_policy:\n    thresholds_file: " + bad_view + "\n"))
+            .find("view_last_step") != std::string::npos);
   const std::string older =
       write_temp("thresholds_older",
                  "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"

@@ -19,6 +19,10 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   h.completion_threshold_mm2 = 1.8;
   h.progress_check = true;
   h.progress_min_ratio = 0.45;
+  h.view_check = true;
+  h.view_min_ratio = 0.55;
+  h.view_min_distance_mm = 3.0;
+  h.view_last_step = 2;
   h.thresholds_file = "/opt/lab/thresholds-psm1.yaml";
   h.goal_file = "goals/goal-001.pcd";
   h.goal_captured_at = "2026-12-15T09:30:00Z";
@@ -37,6 +41,13 @@ TEST_CASE("the header reads back what was written, and a record of another forma
   CHECK(r.completion_threshold_mm2 == doctest::Approx(1.8));
   CHECK(r.progress_check);
   CHECK(r.progress_min_ratio == doctest::Approx(0.45));
+  CHECK(r.view_check);
+  CHECK(r.view_min_ratio == doctest::Approx(0.55));
+  CHECK(r.view_min_distance_mm == doctest::Approx(3.0));
+  CHECK(r.view_last_step == 2);
+  nlohmann::json older = j;  // a record from before the view check: off
+  older["meta_policy"].erase("view_check");
+  CHECK_FALSE(io::header_from_json(older, "rec:1").view_check);
   CHECK(r.thresholds_file == "/opt/lab/thresholds-psm1.yaml");
   CHECK(r.goal_file == "goals/goal-001.pcd");
   CHECK(r.max_steps == 20);
@@ -60,6 +71,8 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   s.var0_p_mm2 = 12.0;
   s.var_final_p_mm2 = 0.75;
   s.progress1 = 0.62;
+  s.view_distance0_mm = 12.5;
+  s.view_progress1 = 0.9;
   s.handover.push_back({3, "AUTONOMOUS", "DONE", "converged", "|p-hat| below 1 mm", 4.5});
   s.interrupted = "SIGINT";
   const nlohmann::json j = io::to_json(s);
@@ -76,6 +89,10 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK(std::isnan(r.u1_r_rad));
   CHECK(r.var_final_p_mm2 == doctest::Approx(0.75));
   CHECK(r.progress1 == doctest::Approx(0.62));
+  CHECK(r.view_distance0_mm == doctest::Approx(12.5));
+  CHECK(r.view_progress1 == doctest::Approx(0.9));
+  CHECK(std::isnan(r.view_progress2));  // not reached: unknown, written as null
+  CHECK(j["view_progress2"].is_null());
   CHECK(r.converged());
   CHECK(r.interrupted == "SIGINT");
   nlohmann::json unknown = j;
@@ -88,6 +105,8 @@ TEST_CASE("the summary keeps unknowns unknown: NaN and missing values read back 
   CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").var_final_p_mm2));
   unknown.erase("progress1");  // and before the progress check
   CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").progress1));
+  unknown.erase("view_progress1");  // and before the view check
+  CHECK(std::isnan(io::summary_from_json(unknown, "summary.json").view_progress1));
   CHECK_THROWS_AS(io::summary_from_json(nlohmann::json::array(), "summary.json"), FormatError);
 }
 
@@ -104,6 +123,7 @@ TEST_CASE("a step line reads back what was written, with u(t) unknown at t = 0")
                {Eigen::Vector3d(-1, 0, 0.5), Eigen::Matrix3d::Identity()}};
   s.p_hat_mm = {0, 1, 1.75};
   s.var_p_mm2 = 4.25;
+  s.view_distance_mm = 11.25;
   s.checked = true;
   s.reason = "t = 0";
   s.timings_ms.decision = 3.5;
@@ -126,6 +146,10 @@ TEST_CASE("a step line reads back what was written, with u(t) unknown at t = 0")
   CHECK(r.p_hat_mm == Eigen::Vector3d(0, 1, 1.75));
   CHECK(r.var_p_mm2 == 4.25);
   CHECK_FALSE(r.u_p_mm2.has_value());
+  REQUIRE(r.view_distance_mm.has_value());
+  CHECK(*r.view_distance_mm == 11.25);
+  CHECK_FALSE(r.node_distance_mm.has_value());  // not the simulator: no ground truth
+  CHECK(j["node_distance_mm"].is_null());
   CHECK(r.checked);
   CHECK(r.timings_ms.decision == 3.5);
   CHECK(r.measured.position_m == s.measured.position_m);

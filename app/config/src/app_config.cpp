@@ -71,6 +71,10 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   m.field("completion_threshold_mm2", meta.completion_threshold_mm2, {0, 1e6});
   m.field("progress_check", meta.progress_check);  // optional as well
   m.field("progress_min_ratio", meta.progress_min_ratio, {-10, 10});
+  m.field("view_check", meta.view_check);  // optional as well
+  m.field("view_min_ratio", meta.view_min_ratio, {-10, 10});
+  m.field("view_min_distance_mm", meta.view_min_distance_mm, {0, 1000});
+  m.field("view_last_step", meta.view_last_step, {1, 100});
   // Optional too: which steps the slope check is made at (files without it leave the
   // configuration's).
   if (m.has("steps")) {

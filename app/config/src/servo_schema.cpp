@@ -30,6 +30,10 @@ void bind(Section& s, loop::ServoSettings& v) {
     m.field("completion_threshold_mm2", v.meta.completion_threshold_mm2, {0, 1e6});
     m.field("progress_check", v.meta.progress_check);
     m.field("progress_min_ratio", v.meta.progress_min_ratio, {-10, 10});
+    m.field("view_check", v.meta.view_check);
+    m.field("view_min_ratio", v.meta.view_min_ratio, {-10, 10});
+    m.field("view_min_distance_mm", v.meta.view_min_distance_mm, {0, 1000});
+    m.field("view_last_step", v.meta.view_last_step, {1, 100});
     m.field("thresholds_file", v.thresholds_file);
     m.finish();
   }

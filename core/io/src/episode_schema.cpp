@@ -136,6 +136,8 @@ json to_json(const StepRecord& s) {
           {"var_r_rad", s.var_r_rad},
           {"u_p_mm2", s.u_p_mm2 ? json(*s.u_p_mm2) : json(nullptr)},
           {"u_r_rad", s.u_r_rad ? json(*s.u_r_rad) : json(nullptr)},
+          {"view_distance_mm", s.view_distance_mm ? json(*s.view_distance_mm) : json(nullptr)},
+          {"node_distance_mm", s.node_distance_mm ? json(*s.node_distance_mm) : json(nullptr)},
           {"decision", {{"checked", s.checked}, {"request", s.request}, {"reason", s.reason}}},
           {"timings_ms",
            {{"preprocess", t.preprocess},
@@ -182,6 +184,8 @@ StepRecord step_from_json_unchecked(const json& j, const std::string& where) {
   s.var_r_rad = num_from(j, "var_r_rad");
   s.u_p_mm2 = optional_num(j, "u_p_mm2");
   s.u_r_rad = optional_num(j, "u_r_rad");
+  s.view_distance_mm = optional_num(j, "view_distance_mm");  // absent in older records
+  s.node_distance_mm = optional_num(j, "node_distance_mm");
   const json& d = child(j, "decision", where);
   s.checked = d.value("checked", false);
   s.request = required<bool>(d, "request", where + ": decision");
@@ -246,6 +250,10 @@ json to_json(const EpisodeHeader& h) {
             {"completion_threshold_mm2", h.completion_threshold_mm2},
             {"progress_check", h.progress_check},
             {"progress_min_ratio", h.progress_min_ratio},
+            {"view_check", h.view_check},
+            {"view_min_ratio", h.view_min_ratio},
+            {"view_min_distance_mm", h.view_min_distance_mm},
+            {"view_last_step", h.view_last_step},
             {"thresholds_file", h.thresholds_file}}},
           {"limits",
            {{"max_translation_m", h.max_translation_m}, {"max_rotation_rad", h.max_rotation_rad}}},
@@ -290,6 +298,10 @@ EpisodeHeader header_from_json_unchecked(const json& j, const std::string& where
     h.completion_threshold_mm2 = m.value("completion_threshold_mm2", 0.0);
     h.progress_check = m.value("progress_check", false);
     h.progress_min_ratio = m.value("progress_min_ratio", 0.0);
+    h.view_check = m.value("view_check", false);  // absent in older records
+    h.view_min_ratio = m.value("view_min_ratio", 0.0);
+    h.view_min_distance_mm = m.value("view_min_distance_mm", 0.0);
+    h.view_last_step = m.value("view_last_step", 0);
     h.thresholds_file = m.value("thresholds_file", "");  // absent in older records
   }
   if (j.contains("limits") && j["limits"].is_object()) {
@@ -349,6 +361,9 @@ json to_json(const EpisodeSummary& s) {
       {"u1_r_rad", num(s.u1_r_rad)},
       {"var_final_p_mm2", num(s.var_final_p_mm2)},
       {"progress1", num(s.progress1)},
+      {"view_distance0_mm", num(s.view_distance0_mm)},
+      {"view_progress1", num(s.view_progress1)},
+      {"view_progress2", num(s.view_progress2)},
       {"record", s.record}};
   if (s.interrupted) j["interrupted"] = *s.interrupted;
   return j;
@@ -391,6 +406,9 @@ EpisodeSummary summary_from_json_unchecked(const json& j, const std::string& whe
   s.u1_r_rad = num_from(j, "u1_r_rad");
   s.var_final_p_mm2 = num_from(j, "var_final_p_mm2");
   s.progress1 = num_from(j, "progress1");  // absent in older records: NaN
+  s.view_distance0_mm = num_from(j, "view_distance0_mm");
+  s.view_progress1 = num_from(j, "view_progress1");
+  s.view_progress2 = num_from(j, "view_progress2");
   s.record = j.value("record", "");
   if (j.contains("interrupted") && j["interrupted"].is_string())
     s.interrupted = j["interrupted"].get<std::string>();

@@ -34,6 +34,10 @@ struct EpisodeHeader {
   double completion_threshold_mm2{0};  ///< its threshold on Var_p [mm^2]
   bool progress_check{false};          ///< the progress check is on
   double progress_min_ratio{0};        ///< its least share of the first move [-]
+  bool view_check{false};              ///< the view check is on (older records: off)
+  double view_min_ratio{0};            ///< its least progress ratio [-]
+  double view_min_distance_mm{0};      ///< its least view-goal distance at t = 0 [mm]
+  int view_last_step{0};               ///< judged at t = 1 .. this step
   /// The calibration file the configuration took its thresholds from (empty: its own
   /// values); the fields above are what ran, after any headless script's changes.
   std::string thresholds_file;
@@ -86,6 +90,10 @@ struct EpisodeSummary {
   /// from t = 0 to t = 1, as a ratio (where the progress check looks; NaN when the episode
   /// did not get that far or the tool moved too little to judge) [-].
   double progress1{NAN};
+  /// That segment's view progress (where the view check looks): the view-goal distance at
+  /// t = 0 [mm] and the ratio at t = 1 and t = 2 (NaN where not reached or not judgeable;
+  /// absent in older records) [-].
+  double view_distance0_mm{NAN}, view_progress1{NAN}, view_progress2{NAN};
   std::optional<std::string> interrupted;  ///< the reason an unfinished episode ended
   /// The loop stopped on the paper's rule (|p-hat| below termination_mm).
   bool converged() const;
@@ -118,6 +126,12 @@ struct StepRecord {
   Eigen::Matrix3d r_hat{Eigen::Matrix3d::Identity()};
   double var_p_mm2{0}, var_r_rad{0};
   std::optional<double> u_p_mm2, u_r_rad;  ///< none at t = 0
+  /// The full-resolution distance between this step's filtered view and the goal's (mean
+  /// symmetric Chamfer), what the view check reads [mm]; none in older records.
+  std::optional<double> view_distance_mm;
+  /// Sim ground truth, never used to act: the surface nodes' mean distance to the goal
+  /// state when the frame was taken [mm]; none on other backends and in older records.
+  std::optional<double> node_distance_mm;
   bool checked{false}, request{false};
   std::string reason;
   struct Timings {
