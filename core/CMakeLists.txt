@@ -14,6 +14,7 @@ add_library(tg_core
   src/arm.cpp
   src/command_gate.cpp
   src/handover.cpp
+  src/sampling.cpp
 )
 target_include_directories(tg_core PUBLIC include)
 target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)

@@ -16,7 +16,7 @@ StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo,
   const int n = static_cast<int>(goal_m.cols());
   for (int k = 0; k < draws; ++k)
     goal_draws_.push_back(
-        cloud::farthest_point_sample(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
+        cloud::farthest_points(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
 }
 
 StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
@@ -37,7 +37,7 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
     }
   try {
     o.view_m = cloud::filter_frame(frame, pre_, &o.preprocess);
-    o.sampled_m = cloud::farthest_point_sample(o.view_m, policy_.points());
+    o.sampled_m = cloud::farthest_points(o.view_m, policy_.points());
     // One manipulation channel per autonomous grasp the network takes (bimanual: the
     // teleoperated left arm is not an input of the single-arm network).
     const auto wanted = static_cast<std::size_t>(std::max(1, policy_.current_channels() - 3));
@@ -49,7 +49,7 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
     const int n = static_cast<int>(o.view_m.cols());
     for (int k = 1; k < draws; ++k)
       inputs.push_back(cloud::make_network_input(
-          cloud::farthest_point_sample(o.view_m, policy_.points(), cloud::draw_start(n, k, draws)),
+          cloud::farthest_points(o.view_m, policy_.points(), cloud::draw_start(n, k, draws)),
           goal_draws_[static_cast<std::size_t>(k)], grasps_m, k_neighbours));
   } catch (const CloudError& e) {
     o.reason = std::string("bad camera cloud: ") + e.what();

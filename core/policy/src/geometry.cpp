@@ -10,30 +10,6 @@
 
 namespace tissueguard::policy {
 
-std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int start) {
-  std::vector<int> out(static_cast<std::size_t>(count));
-  std::vector<float> dist(static_cast<std::size_t>(n), 1e10f);
-  int farthest = start;
-  for (int i = 0; i < count; ++i) {
-    out[static_cast<std::size_t>(i)] = farthest;
-    const float cx = xyz[3 * farthest], cy = xyz[3 * farthest + 1], cz = xyz[3 * farthest + 2];
-    float best = -1.0f;
-    int best_j = 0;
-    for (int j = 0; j < n; ++j) {
-      const float dx = xyz[3 * j] - cx, dy = xyz[3 * j + 1] - cy, dz = xyz[3 * j + 2] - cz;
-      const float d = dx * dx + dy * dy + dz * dz;
-      float& dj = dist[static_cast<std::size_t>(j)];
-      if (d < dj) dj = d;
-      if (dj > best) {
-        best = dj;
-        best_j = j;
-      }
-    }
-    farthest = best_j;
-  }
-  return out;
-}
-
 namespace {
 
 using simd::v16;

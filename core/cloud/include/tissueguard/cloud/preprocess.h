@@ -11,6 +11,7 @@
 
 #include "tissueguard/core/network_input.h"
 #include "tissueguard/core/point_cloud.h"
+#include "tissueguard/core/sampling.h"
 
 namespace tissueguard::cloud {
 
@@ -46,22 +47,11 @@ struct PreprocessReport {
 Eigen::Matrix3Xf filter_frame(const CameraFrame& frame, const PreprocessOptions& options,
                               PreprocessReport* report = nullptr);
 
-/// Deterministic farthest-point sampling to exactly `count` points (repeats points when
-/// the cloud is smaller, which filter_frame prevents for real use). Starts at point
-/// `start` (0, as the training data were sampled); another start gives another, equally
-/// even, sample of the same surface. Throws CloudError when `start` is not a point index.
-Eigen::Matrix3Xf farthest_point_sample(const Eigen::Matrix3Xf& points, int count, int start = 0);
-
-/// The start point of draw `draw` of `draws` samples of an n-point cloud: spread evenly
-/// over the cloud's point order (draw 0 starts at 0).
-int draw_start(int n, int draw, int draws);
-
-/// Row of 0/1: 1 on the `k` nearest points to `grasp_m`.
-Eigen::RowVectorXf manipulation_channel(const Eigen::Matrix3Xf& points,
-                                        const Eigen::Vector3d& grasp_m, int k);
-
-/// The network input: current = [xyz; one manipulation row per grasp point], goal = xyz.
-NetworkInput make_network_input(const Eigen::Matrix3Xf& current_m, const Eigen::Matrix3Xf& goal_m,
-                                const std::vector<Eigen::Vector3d>& grasps_m, int k);
+// Sampling and the manipulation channel are tg_core's, shared with the dataset generator and
+// the network (tissueguard/core/sampling.h); named here too for the loop's callers.
+using tissueguard::draw_start;
+using tissueguard::farthest_points;
+using tissueguard::make_network_input;
+using tissueguard::manipulation_channel;
 
 }  // namespace tissueguard::cloud

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "tissueguard/core/sampling.h"
 #include "tissueguard/policy/architecture.h"
 
 namespace tissueguard::policy {
@@ -27,9 +28,9 @@ struct TowerGeometry {
   std::vector<LevelGeometry> levels;
 };
 
-/// Farthest point sampling of `count` indices from `n` points (point-major xyz), starting
-/// at `start` as the reference does (index 0); ties go to the lowest index.
-std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int start = 0);
+/// Farthest point sampling is the loop's and the dataset's (tissueguard/core/sampling.h):
+/// each layer starts at index 0, as the reference does.
+using tissueguard::farthest_point_sample;
 
 /// The `k` nearest of `n` points (point-major xyz) to `query` (3 floats), unordered.
 void nearest_neighbours(const float* xyz, int n, const float* query, int k, std::int64_t* out,
