@@ -69,6 +69,9 @@ void fold_norm(double mean, double var, const float* gamma, const float* beta, i
   }
 }
 
+// Up to this many rows a linear layer runs as dot products over W's rows, not as a GEMM.
+constexpr int kGemvRows = 4;
+
 // Rows are summed in float vectors and flushed to double every this many rows.
 constexpr long kFlushRows = 64;
 
@@ -120,46 +123,87 @@ TG_VECTOR_CLONES void mean_var(const float* y, long n, double& mean, double& var
   var = n > 0 ? q / static_cast<double>(n) : 0.0;
 }
 
-// y[r] = W x[r] + b for a 1x1 convolution with OUT (8 or 16) outputs, W input-major [in][OUT].
-template <int OUT>
-[[gnu::always_inline]] inline void small_conv_fixed(const float* x, long rows, int in,
+// The WeightNet/DensityNet stacks run channel-major: a buffer [channels][Rp] with the rows
+// padded to Rp, a multiple of 16, so that one vector holds 16 rows whatever the widths (row by
+// row, 8 channels fill half a vector under AVX-512 and DensityNet's last layer one lane).
+// The padded rows are computed and never read.
+
+// y[o][r] = b[o] + sum_i W[i][o] x[i][r] (W input-major [in][out]), IN inputs in registers.
+template <int IN>
+[[gnu::always_inline]] inline void stack_conv_fixed(const float* x, long rp, int out,
                                                     const float* wt, const float* b, float* y) {
-  using V = typename VecOf<OUT>::type;
-  const V bias = load<V>(b);
-  for (long r = 0; r < rows; ++r) {
-    const float* xr = x + r * in;
-    V acc = bias;
-    for (int i = 0; i < in; ++i) acc += xr[i] * load<V>(wt + i * OUT);
-    store(y + r * OUT, acc);
+  for (long r = 0; r < rp; r += 16) {
+    v16 xv[IN];
+    for (int i = 0; i < IN; ++i) xv[i] = load<v16>(x + i * rp + r);
+    for (int o = 0; o < out; ++o) {
+      v16 acc = v16{} + b[o];
+      for (int i = 0; i < IN; ++i) acc += wt[i * out + o] * xv[i];
+      store(y + o * rp + r, acc);
+    }
   }
 }
 
-// Any width: W input-major [in][out].
-TG_VECTOR_CLONES void small_conv(const float* x, long rows, int in, int out, const float* wt,
+TG_VECTOR_CLONES void stack_conv(const float* x, long rp, int in, int out, const float* wt,
                                  const float* b, float* y) {
-  if (out == 16) return small_conv_fixed<16>(x, rows, in, wt, b, y);
-  if (out == 8) return small_conv_fixed<8>(x, rows, in, wt, b, y);
-  for (long r = 0; r < rows; ++r) {
-    const float* xr = x + r * in;
-    float* yr = y + r * out;
-    for (int o = 0; o < out; ++o) yr[o] = b[o];
-    for (int i = 0; i < in; ++i)
-      for (int o = 0; o < out; ++o) yr[o] += wt[i * out + o] * xr[i];
+  switch (in) {
+    case 1:
+      return stack_conv_fixed<1>(x, rp, out, wt, b, y);
+    case 3:
+      return stack_conv_fixed<3>(x, rp, out, wt, b, y);
+    case 8:
+      return stack_conv_fixed<8>(x, rp, out, wt, b, y);
+    case 16:
+      return stack_conv_fixed<16>(x, rp, out, wt, b, y);
+    default:
+      break;
+  }
+  for (long r = 0; r < rp; r += 16)
+    for (int o = 0; o < out; ++o) {
+      v16 acc = v16{} + b[o];
+      for (int i = 0; i < in; ++i) acc += wt[i * out + o] * load<v16>(x + i * rp + r);
+      store(y + o * rp + r, acc);
+    }
+}
+
+// In place over [channels][rp]: y = relu(y * scale[c] + shift[c]).
+TG_VECTOR_CLONES void stack_scale_shift_relu(float* y, long rp, int channels, const float* scale,
+                                             const float* shift) {
+  for (int c = 0; c < channels; ++c) {
+    float* row = y + c * rp;
+    for (long r = 0; r < rp; r += 16)
+      store(row + r, relu(load<v16>(row + r) * scale[c] + shift[c]));
   }
 }
 
-// A WeightNet/DensityNet stack over `rows` rows; returns the buffer holding the result.
-float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, long rows, float* a,
-                 float* b, std::vector<float>& scale, std::vector<float>& shift) {
+// The widest WeightNet/DensityNet layer the channel-major stacks take (the constructor checks).
+constexpr int kMaxStackWidth = 64;
+
+// A stack over R rows given channel-major in x [in][rp]; returns the buffer (a or b) that holds
+// the result [out][rp]. GroupNorm's statistics cover the R real rows of every channel: each
+// channel's mean and variance (two passes), combined exactly in double.
+float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, long rows, long rp,
+                 float* a, float* b, std::vector<float>& scale, std::vector<float>& shift) {
   float* y = a;
   for (const auto& conv : stack) {
-    small_conv(x, rows, conv.in, conv.out, conv.weight.data(), conv.bias.data(), y);
-    double mean = 0, var = 0;
-    mean_var(y, rows * conv.out, mean, var);
+    stack_conv(x, rp, conv.in, conv.out, conv.weight.data(), conv.bias.data(), y);
+    double means[kMaxStackWidth];
+    double sum_mean = 0, sum_var = 0;
+    for (int c = 0; c < conv.out; ++c) {
+      double v = 0;
+      mean_var(y + c * rp, rows, means[c], v);
+      sum_mean += means[c];
+      sum_var += v;
+    }
+    const double mean = sum_mean / conv.out;
+    // Equal counts per channel: the total variance is the mean of the channels' variances
+    // plus the variance of their means (centred, so a large mean costs no precision).
+    double between = 0;
+    for (int c = 0; c < conv.out; ++c) between += (means[c] - mean) * (means[c] - mean);
+    const double var = sum_var / conv.out + between / conv.out;
     scale.resize(static_cast<std::size_t>(conv.out));
     shift.resize(static_cast<std::size_t>(conv.out));
     fold_norm(mean, var, conv.gamma.data(), conv.beta.data(), conv.out, scale.data(), shift.data());
-    scale_shift_relu(y, rows, conv.out, scale.data(), shift.data());
+    stack_scale_shift_relu(y, rp, conv.out, scale.data(), shift.data());
     x = y;
     y = (y == a) ? b : a;
   }
@@ -298,7 +342,7 @@ TG_VECTOR_CLONES void aggregate_level(const float* pp, int channels, int weights
 
 // Buffers of one thread, grown once and reused by every later call.
 struct Scratch {
-  std::vector<float> points, stack_a, stack_b, density, weights, aggregated, scale, shift,
+  std::vector<float> points, stack_in, stack_a, stack_b, density, weights, aggregated, scale, shift,
       offsets_scaled;
 };
 
@@ -342,23 +386,43 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const floa
   std::size_t widest = 1;
   for (const auto& c : L.density) widest = std::max(widest, static_cast<std::size_t>(c.out));
   for (const auto& c : L.weight) widest = std::max(widest, static_cast<std::size_t>(c.out));
-  float* a = sized(sc.stack_a, static_cast<std::size_t>(R) * widest);
-  float* b = sized(sc.stack_b, static_cast<std::size_t>(R) * widest);
-  const float* dens = run_stack(L.density, g.density_scale.data(), R, a, b, sc.scale, sc.shift);
-  float* density = sized(sc.density, static_cast<std::size_t>(R));
-  std::copy(dens, dens + R, density);
-  float* wt = run_stack(L.weight, g.offsets.data(), R, a, b, sc.scale, sc.shift);
+  float* a = sized(sc.stack_a, static_cast<std::size_t>((R + 15) / 16 * 16) * widest);
+  float* b = sized(sc.stack_b, static_cast<std::size_t>((R + 15) / 16 * 16) * widest);
+  // Channel-major inputs: the density scale is one channel; the offsets' three are split.
+  const long RP = (R + 15) / 16 * 16;
+  float* in = sized(sc.stack_in, static_cast<std::size_t>(3 * RP));
+  std::copy(g.density_scale.begin(), g.density_scale.begin() + R, in);
+  std::fill(in + R, in + RP, 0.0f);
+  const float* dens = run_stack(L.density, in, R, RP, a, b, sc.scale, sc.shift);
+  float* density = sized(sc.density, static_cast<std::size_t>(RP));
+  std::copy(dens, dens + RP, density);
+  for (int j = 0; j < 3; ++j) {
+    float* row = in + j * RP;
+    for (long r = 0; r < R; ++r) row[r] = g.offsets[static_cast<std::size_t>(3 * r + j)];
+    std::fill(row + R, row + RP, 0.0f);
+  }
+  const float* wc = run_stack(L.weight, in, R, RP, a, b, sc.scale, sc.shift);
+  // Back to row-major [R][W] for the aggregation, with the density scale.
+  float* wt = sized(sc.weights, static_cast<std::size_t>(R) * W);
   for (long r = 0; r < R; ++r)
-    for (int w = 0; w < W; ++w) wt[r * W + w] *= density[r];
+    for (int w = 0; w < W; ++w) wt[r * W + w] = wc[w * RP + r] * density[r];
 
   // scale/shift were reused by the stacks: the folded values already live in pp and wo.
   float* agg = sized(sc.aggregated, static_cast<std::size_t>(S) * C * W);
   aggregate_level(pp, C, W, g.group_idx.data(), g.offsets.data(), wo, wt, S, K, agg);
 
-  for (int r = 0; r < S; ++r)
-    std::copy(L.b_linear.begin(), L.b_linear.end(), y + static_cast<long>(r) * C);
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, S, C, C * W, 1.0f, agg, C * W,
-              L.w_linear.data(), C * W, 1.0f, y, C);
+  if (S <= kGemvRows) {
+    // A GEMM of a few rows packs all of W first: for the group-all level (S = 1) that copy
+    // of [C, C*W] (4 MB a member and tower in `reference`) costs more than the product.
+    for (int r = 0; r < S; ++r)
+      gemv(L.w_linear.data(), L.b_linear.data(), agg + static_cast<long>(r) * C * W, C * W, C,
+           y + static_cast<long>(r) * C);
+  } else {
+    for (int r = 0; r < S; ++r)
+      std::copy(L.b_linear.begin(), L.b_linear.end(), y + static_cast<long>(r) * C);
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, S, C, C * W, 1.0f, agg, C * W,
+                L.w_linear.data(), C * W, 1.0f, y, C);
+  }
   mean_var(y, static_cast<long>(S) * C, mean, var);
   float* ls = sized(sc.scale, static_cast<std::size_t>(C));
   float* lh = sized(sc.shift, static_cast<std::size_t>(C));
@@ -367,6 +431,48 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const floa
 }
 
 }  // namespace
+
+// y[o] = b[o] + W[o, :] . x: each output one dot product over a contiguous row, four rows at
+// a time so that x is loaded once per four.
+TG_VECTOR_CLONES void gemv(const float* w, const float* b, const float* x, int in, int out,
+                           float* y) {
+  int o = 0;
+  for (; o + 4 <= out; o += 4) {
+    const float* w0 = w + static_cast<long>(o) * in;
+    const float* w1 = w0 + in;
+    const float* w2 = w1 + in;
+    const float* w3 = w2 + in;
+    v16 a0 = {}, a1 = {}, a2 = {}, a3 = {};
+    int i = 0;
+    for (; i + 16 <= in; i += 16) {
+      const v16 xv = simd::load<v16>(x + i);
+      a0 += simd::load<v16>(w0 + i) * xv;
+      a1 += simd::load<v16>(w1 + i) * xv;
+      a2 += simd::load<v16>(w2 + i) * xv;
+      a3 += simd::load<v16>(w3 + i) * xv;
+    }
+    float s0 = simd::hsum(a0), s1 = simd::hsum(a1), s2 = simd::hsum(a2), s3 = simd::hsum(a3);
+    for (; i < in; ++i) {
+      s0 += w0[i] * x[i];
+      s1 += w1[i] * x[i];
+      s2 += w2[i] * x[i];
+      s3 += w3[i] * x[i];
+    }
+    y[o] = b[o] + s0;
+    y[o + 1] = b[o + 1] + s1;
+    y[o + 2] = b[o + 2] + s2;
+    y[o + 3] = b[o + 3] + s3;
+  }
+  for (; o < out; ++o) {
+    const float* wr = w + static_cast<long>(o) * in;
+    v16 a = {};
+    int i = 0;
+    for (; i + 16 <= in; i += 16) a += simd::load<v16>(wr + i) * simd::load<v16>(x + i);
+    float s = simd::hsum(a);
+    for (; i < in; ++i) s += wr[i] * x[i];
+    y[o] = b[o] + s;
+  }
+}
 
 TG_VECTOR_CLONES void aggregate_forward(const float* f, const float* wt, float* out, long begin,
                                         long end, int K, int C, int W) {
@@ -581,6 +687,12 @@ FusedEncoders::FusedEncoders(const Architecture& arch, const std::vector<TensorM
         L.beta = copy(m, pre + "mlp_bns.0.bias", C);
         L.density = conv_stack(m, pre + "densitynet.", 1, densitynet);
         L.weight = conv_stack(m, pre + "weightnet.", 3, weightnet);
+        for (const auto* st : {&L.density, &L.weight})
+          for (const Conv& c : *st)
+            if (c.out > kMaxStackWidth)
+              throw ModelError("fused kernel: a WeightNet/DensityNet layer of " +
+                               std::to_string(c.out) + " channels (at most " +
+                               std::to_string(kMaxStackWidth) + ")");
         L.w_linear = copy(m, pre + "linear.weight", C * C * W);
         L.b_linear = copy(m, pre + "linear.bias", C);
         L.g_linear = copy(m, pre + "bn_linear.weight", C);

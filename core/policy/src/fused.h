@@ -20,6 +20,10 @@ namespace tissueguard::policy::detail {
 /// Runs body(begin, end) over [0, n) on the caller's thread pool.
 using ParallelFor = std::function<void(long n, const std::function<void(long, long)>& body)>;
 
+/// y[o] = b[o] + w[o, :] . x for w [out][in] row-major (a linear layer on one row; vector
+/// loops, no GEMM packing).
+void gemv(const float* w, const float* b, const float* x, int in, int out, float* y);
+
 /// The PointConv aggregation of the training path over n matrices, rows [begin, end):
 /// out[n] = f[n]^T wt[n] with f [N, K, C], wt [N, K, W], out [N, C, W] (all contiguous).
 void aggregate_forward(const float* f, const float* wt, float* out, long begin, long end, int K,

@@ -5,14 +5,11 @@
 #include <string>
 
 #include "fused.h"
-#include "simd.h"
 #include "tissueguard/core/error.h"
 
 namespace tissueguard::policy::detail {
 
 namespace {
-
-using simd::v16;
 
 std::vector<float> parameter(const TensorMap& m, const std::string& name, std::size_t numel) {
   auto it = m.find(name);
@@ -22,48 +19,6 @@ std::vector<float> parameter(const TensorMap& m, const std::string& name, std::s
                      std::to_string(it->second.data.size()) + " values, expected " +
                      std::to_string(numel));
   return it->second.data;
-}
-
-// y[o] = b[o] + W[o, :] . x: each output one dot product over a contiguous row, four rows at
-// a time so that x is loaded once per four.
-TG_VECTOR_CLONES void gemv(const float* w, const float* b, const float* x, int in, int out,
-                           float* y) {
-  int o = 0;
-  for (; o + 4 <= out; o += 4) {
-    const float* w0 = w + static_cast<long>(o) * in;
-    const float* w1 = w0 + in;
-    const float* w2 = w1 + in;
-    const float* w3 = w2 + in;
-    v16 a0 = {}, a1 = {}, a2 = {}, a3 = {};
-    int i = 0;
-    for (; i + 16 <= in; i += 16) {
-      const v16 xv = simd::load<v16>(x + i);
-      a0 += simd::load<v16>(w0 + i) * xv;
-      a1 += simd::load<v16>(w1 + i) * xv;
-      a2 += simd::load<v16>(w2 + i) * xv;
-      a3 += simd::load<v16>(w3 + i) * xv;
-    }
-    float s0 = simd::hsum(a0), s1 = simd::hsum(a1), s2 = simd::hsum(a2), s3 = simd::hsum(a3);
-    for (; i < in; ++i) {
-      s0 += w0[i] * x[i];
-      s1 += w1[i] * x[i];
-      s2 += w2[i] * x[i];
-      s3 += w3[i] * x[i];
-    }
-    y[o] = b[o] + s0;
-    y[o + 1] = b[o + 1] + s1;
-    y[o + 2] = b[o + 2] + s2;
-    y[o + 3] = b[o + 3] + s3;
-  }
-  for (; o < out; ++o) {
-    const float* wr = w + static_cast<long>(o) * in;
-    v16 a = {};
-    int i = 0;
-    for (; i + 16 <= in; i += 16) a += simd::load<v16>(wr + i) * simd::load<v16>(x + i);
-    float s = simd::hsum(a);
-    for (; i < in; ++i) s += wr[i] * x[i];
-    y[o] = b[o] + s;
-  }
 }
 
 // GroupNorm(1, C) of one row of C values (statistics in double, two passes), then ReLU.
