@@ -101,9 +101,9 @@ TEST_CASE("samples are well-formed: finite, the manipulation channel marks the g
     CHECK(x.current.cols() == 256);
     CHECK(x.current.allFinite());
     CHECK(x.goal.allFinite());
-    // 50 per 1024 points: round(50 / 4) = 13 of 256 flagged, and they are the nearest to the
-    // grasp point: every flagged point is closer than every unflagged one.
-    CHECK(x.current.row(3).sum() == 13.0f);
+    // The loop's manipulation_neighbours (50) of the 256 points flagged, and they are the
+    // nearest to the grasp point: every flagged point is closer than every unflagged one.
+    CHECK(x.current.row(3).sum() == static_cast<float>(small().input.manipulation_neighbours));
     float flagged_max = 0, other_min = 1e9f;
     for (int i = 0; i < 256; ++i) {
       const float d = (x.current.col(i).head<3>() - x.grasp_m[0]).norm();
@@ -111,7 +111,7 @@ TEST_CASE("samples are well-formed: finite, the manipulation channel marks the g
       else other_min = std::min(other_min, d);
     }
     CHECK(flagged_max <= other_min);
-    CHECK(flagged_max < 0.04f);
+    CHECK(flagged_max < 0.08f);  // a fifth of the visible points of a 10-20 x 7.5-13 cm tissue
     CHECK((x.rotation[0] * x.rotation[0].transpose() - Eigen::Matrix3f::Identity()).norm() < 1e-5f);
     CHECK(x.rotation[0].determinant() == doctest::Approx(1.0).epsilon(1e-5));
   }

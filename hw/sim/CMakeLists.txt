@@ -26,7 +26,7 @@ target_include_directories(tg_hw_sim SYSTEM PRIVATE ${BULLET_ROOT_DIR}/${BULLET_
 separate_arguments(TG_BULLET_DEFS UNIX_COMMAND "${BULLET_DEFINITIONS}")
 string(REPLACE "-D" "" TG_BULLET_DEFS "${TG_BULLET_DEFS}")
 target_compile_definitions(tg_hw_sim PRIVATE ${TG_BULLET_DEFS})
-target_link_libraries(tg_hw_sim PUBLIC tg_core tg_hw tg_io Threads::Threads
+target_link_libraries(tg_hw_sim PUBLIC tg_core tg_hw tg_io tg_cloud Threads::Threads
                       PRIVATE tg_warnings yaml-cpp ${TG_BULLET_LIBS})
 if(OSMESA_FOUND)
   target_link_libraries(tg_hw_sim PRIVATE PkgConfig::OSMESA)

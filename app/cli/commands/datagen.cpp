@@ -14,6 +14,7 @@
 
 #ifdef HAVE_TG_HW_SIM
 #include "tissueguard/hw/sim/datagen.h"
+#include "tissueguard/loop/session.h"
 #endif
 
 namespace tissueguard::cli {
@@ -64,11 +65,18 @@ int run(Args& args) {
   args.finish();
 
   config::SimSettings sim;
+  // The samples' clouds are made as the loop makes its input from the same configuration
+  // (servo.cloud: the view filter and the manipulation channel).
+  auto use = [&](const std::string& path) {
+    const auto cfg = config::load_app_config(path);
+    sim = cfg.sim;
+    opt.generator.input = loop::preprocess_options(cfg.servo.cloud);
+  };
   if (config_path) {
-    sim = config::load_app_config(*config_path).sim;
+    use(*config_path);
   } else {
     const std::string def = config::default_config_path();
-    if (std::ifstream(def)) sim = config::load_app_config(def).sim;
+    if (std::ifstream(def)) use(def);
   }
   const config::Scenario sc = config::load_scenario(config::resolve_scenario_path(opt.scenario_arg));
 
@@ -132,8 +140,9 @@ const Registration reg{
     "  --excursions E    settled perturbations around each goal, paired both ways (default 4)\n"
     "  --forward-only    the reference's one-sided pairs only: no excursions, no pairs back\n"
     "                    towards the start, no zero-target pairs\n"
-    "  --config F        application config for the sim: section (camera noise); default\n"
-    "                    config/default.yaml\n"
+    "  --config F        application config: its sim: section (camera noise) and\n"
+    "                    servo.cloud (the loop's view filter and manipulation channel,\n"
+    "                    which every sample's clouds go through); default config/default.yaml\n"
     "  --quiet           no progress bar\n\n"
     "  Resumable: run the same command again after an interruption and it continues after\n"
     "  the last complete motion. Groups that fail validation (non-finite, inverted element,\n"

@@ -91,9 +91,11 @@ ProgressFile read_progress(const fs::path& p, const DatagenOptions& opt, const h
   try {
     n = YAML::LoadFile(p.string());
     if (n["seed"].as<std::uint64_t>() != opt.seed || n["shards"].as<int>() != opt.shards ||
-        n["scenario"].as<std::string>() != sc.name || n["points"].as<int>() != opt.generator.points ||
+        n["scenario"].as<std::string>() != sc.name ||
+        n["points"].as<int>() != opt.generator.points ||
         (n["excursions"] ? n["excursions"].as<int>() : 0) != opt.generator.excursions)
-      throw FormatError(p.string() + ": was written by a run with another seed, shard count, "
+      throw FormatError(p.string() +
+                        ": was written by a run with another seed, shard count, "
                         "scenario, point count or pairing; use another --out or the same flags");
     pf.next_j = n["next_group"].as<std::uint64_t>();
     pf.written = n["written"].as<std::size_t>();
@@ -263,7 +265,8 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
       y["scenario_ids"].push_back(sc.id);
       y["scenarios"].push_back(sc.name);
       y["scenario_ids"].SetStyle(YAML::EmitterStyle::Flow);
-      if (pairing_text(cy["pairs"]) != want_pairs) y["scenario_pairs"][id] = pairing_node(opt.generator);
+      if (pairing_text(cy["pairs"]) != want_pairs)
+        y["scenario_pairs"][id] = pairing_node(opt.generator);
       changed = true;
     }
     if (changed) {
@@ -290,7 +293,13 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
   e << YAML::Key << "record_every" << YAML::Value << opt.generator.record_every;
   e << YAML::Key << "groups_per_instance" << YAML::Value << opt.generator.groups_per_instance;
   e << YAML::Key << "pairs" << YAML::Value << pairing_node(opt.generator);
-  e << YAML::Key << "units" << YAML::Value << "positions and translations in metres; rotation matrices";
+  // How the clouds were made: as the loop makes its input (hw/sim sample_frame).
+  e << YAML::Key << "input" << YAML::Value << YAML::BeginMap << YAML::Key << "sampling"
+    << YAML::Value << "servo loop: filter_frame, farthest_points from point 0" << YAML::Key
+    << "manipulation_neighbours" << YAML::Value << opt.generator.input.manipulation_neighbours
+    << YAML::EndMap;
+  e << YAML::Key << "units" << YAML::Value
+    << "positions and translations in metres; rotation matrices";
   e << YAML::Key << "generator" << YAML::Value << "tissueguard 0.1.0 datagen";
   e << YAML::Key << "created" << YAML::Value << utc_now();
   e << YAML::EndMap;
@@ -313,8 +322,7 @@ DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
   SampleGenerator gen(sc, sim, opt.generator);
   const int P = opt.generator.points, C = gen.channels();
   const fs::path shard = dir / io::shard_file_name(opt.shard, opt.shards);
-  const fs::path progress_path =
-      dir / (shard.stem().string() + ".progress.yaml");
+  const fs::path progress_path = dir / (shard.stem().string() + ".progress.yaml");
   const ShardClaim claim(shard, opt);
   write_identity(dir, opt, sc, C);  // checks an existing identity; refuses a conflicting run
 
@@ -354,8 +362,8 @@ DatagenProgress run_datagen(const hw::Scenario& sc, const hw::SimSettings& sim,
   std::vector<io::Sample> samples;
   std::string reason;
   while (pr.written < pr.target) {
-    const std::uint64_t g = static_cast<std::uint64_t>(opt.shard) +
-                            pf.next_j * static_cast<std::uint64_t>(opt.shards);
+    const std::uint64_t g =
+        static_cast<std::uint64_t>(opt.shard) + pf.next_j * static_cast<std::uint64_t>(opt.shards);
     GroupStats st;
     const bool ok = gen.group(opt.seed, g, samples, reason, &st);
     pr.fem_s += st.fem_s;

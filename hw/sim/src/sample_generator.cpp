@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
-#include <map>
 #include <random>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/sampling.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
 
 namespace tissueguard::hw::sim {
@@ -19,63 +18,22 @@ double seconds_since(Clock::time_point t0) {
 }
 }  // namespace
 
-Eigen::Matrix3Xf farthest_point_sample(const std::vector<Eigen::Vector3f>& all, int n) {
-  // FPS costs N*n; a dense depth image gives N >> n. Thin it to about 4n with a fixed stride
-  // first (a coarser image, in effect): the n farthest points barely change.
-  std::vector<Eigen::Vector3f> thinned;
-  const std::vector<Eigen::Vector3f>* src = &all;
-  if (static_cast<int>(all.size()) > 4 * n) {
-    const std::size_t stride = (all.size() + 4 * static_cast<std::size_t>(n) - 1) / (4 * static_cast<std::size_t>(n));
-    for (std::size_t i = 0; i < all.size(); i += stride) thinned.push_back(all[i]);
-    src = &thinned;
+Eigen::Matrix3Xf sample_frame(const CameraFrame& frame, const cloud::PreprocessOptions& input,
+                              int points) {
+  Eigen::Matrix3Xf view;
+  try {
+    view = cloud::filter_frame(frame, input);
+  } catch (const CloudError&) {
+    return {};  // the loop would refuse this frame: no sample holds it
   }
-  const std::vector<Eigen::Vector3f>& pts = *src;
-  const int N = static_cast<int>(pts.size());
-  if (N < n)
-    throw CloudError("farthest point sampling: " + std::to_string(N) + " points, need " +
-                     std::to_string(n));
-  Eigen::Vector3f c = Eigen::Vector3f::Zero();
-  for (const auto& p : pts) c += p;
-  c /= static_cast<float>(N);
-  int cur = 0;
-  float best = std::numeric_limits<float>::infinity();
-  for (int i = 0; i < N; ++i) {
-    const float d = (pts[i] - c).squaredNorm();
-    if (d < best) {
-      best = d;
-      cur = i;
-    }
-  }
-  std::vector<float> dist(static_cast<std::size_t>(N), std::numeric_limits<float>::infinity());
-  Eigen::Matrix3Xf out(3, n);
-  for (int k = 0; k < n; ++k) {
-    out.col(k) = pts[cur];
-    const Eigen::Vector3f q = pts[cur];
-    int next = 0;
-    float far = -1;
-    for (int i = 0; i < N; ++i) {
-      const float d = (pts[i] - q).squaredNorm();
-      float& di = dist[static_cast<std::size_t>(i)];
-      if (d < di) di = d;
-      if (di > far) {
-        far = di;
-        next = i;
-      }
-    }
-    cur = next;
-  }
-  return out;
+  if (view.cols() < points) return {};
+  return farthest_points(view, points);
 }
 
-std::vector<int> nearest_indices(const Eigen::Matrix3Xf& cloud, const Eigen::Vector3f& p, int k) {
-  std::vector<std::pair<float, int>> d(static_cast<std::size_t>(cloud.cols()));
-  for (Eigen::Index i = 0; i < cloud.cols(); ++i)
-    d[static_cast<std::size_t>(i)] = {(cloud.col(i) - p).squaredNorm(), static_cast<int>(i)};
-  k = std::min<int>(k, static_cast<int>(d.size()));
-  std::partial_sort(d.begin(), d.begin() + k, d.end());
-  std::vector<int> out;
-  for (int i = 0; i < k; ++i) out.push_back(d[static_cast<std::size_t>(i)].second);
-  return out;
+NetworkInput sample_input(const Eigen::Matrix3Xf& current, const Eigen::Matrix3Xf& goal,
+                          const std::vector<Eigen::Vector3d>& grasps_m,
+                          const GeneratorOptions& options) {
+  return make_network_input(current, goal, grasps_m, options.input.manipulation_neighbours);
 }
 
 bool settle(Tissue& t, double speed_m_s, double max_s) {
@@ -127,9 +85,9 @@ void SampleGenerator::ensure_instance(std::uint64_t base_seed, std::uint64_t ins
   instance_ = instance;
   instance_seed_ = base_seed;
   tissue_instance_ = draw_tissue(scenario_, mix_seed(base_seed, 1000003ull + instance));
-  tissue_ = std::make_unique<Tissue>(make_tet_mesh(tissue_instance_.shape),
-                                     tissue_instance_.material, tissue_instance_.attachment,
-                                     tissue_instance_.solver);
+  tissue_ =
+      std::make_unique<Tissue>(make_tet_mesh(tissue_instance_.shape), tissue_instance_.material,
+                               tissue_instance_.attachment, tissue_instance_.solver);
   // The initial state: at rest on the table under gravity.
   settle(*tissue_, scenario_.solver.settle_speed_m_s, scenario_.solver.max_settle_s);
   rest_ = tissue_->save();
@@ -165,35 +123,39 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
 
   // Move, recording states along the way (each waypoint leg of each arm in lockstep).
   struct Recorded {
-    std::vector<Eigen::Vector3f> cloud;
+    Eigen::Matrix3Xf cloud;  // sampled to P points; empty when the loop would refuse the view
     std::array<Eigen::Isometry3d, 2> grip;
   };
   std::vector<Recorded> rec;
   const MotionLimits lim{sc.solver.path_step_m, sc.solver.path_step_rad, sc.solver.min_path_steps};
   SensorNoise noise{sim_.depth_noise_m, sim_.dropout_fraction, mix_seed(group_seed, 7)};
   long seq = 0;
-  double render_s = 0, fem_s = 0;
+  double render_s = 0, fem_s = 0, sample_s = 0;
+  const int P = opt_.points;
   auto record = [&] {
     const auto t0 = Clock::now();
     auto depth = render_depth(method_, camera_, t.positions(), t.mesh().surface);
     auto frame = depth_to_frame(camera_, depth, noise, t.time_s(), seq++);
+    const auto t1 = Clock::now();
     Recorded r;
-    r.cloud = frame_points_base(frame);
+    r.cloud = sample_frame(frame, opt_.input, P);
     r.grip = {t.gripper(0), t.gripper(1)};
     rec.push_back(std::move(r));
-    render_s += seconds_since(t0);
+    sample_s += seconds_since(t1);
+    render_s += std::chrono::duration<double>(t1 - t0).count();
   };
   const int legs = static_cast<int>(way[0].size());
   int step_count = 0;
   const auto t_fem = Clock::now();
-  record();                        // the start, at rest with the grasp
-  if (opt_.zero_pairs) record();   // and a second capture of it (a zero-target pair below)
+  record();                       // the start, at rest with the grasp
+  if (opt_.zero_pairs) record();  // and a second capture of it (a zero-target pair below)
   for (int leg = 0; leg < legs; ++leg) {
     std::array<GripperMotion, 2> mv;
     int n = 0;
     for (int a = 0; a < arms; ++a) {
       const auto& w = way[a];
-      mv[a] = GripperMotion(t.gripper(a), w[std::min(static_cast<std::size_t>(leg), w.size() - 1)], lim);
+      mv[a] = GripperMotion(t.gripper(a), w[std::min(static_cast<std::size_t>(leg), w.size() - 1)],
+                            lim);
       n = std::max(n, mv[a].steps());
     }
     for (int k = 1; k <= n; ++k) {
@@ -209,7 +171,7 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
     }
   }
   const bool settled = settle(t, sc.solver.settle_speed_m_s, sc.solver.max_settle_s);
-  fem_s = seconds_since(t_fem) - render_s;  // the renders along the motion are not FEM
+  fem_s = seconds_since(t_fem) - render_s - sample_s;  // nor are the renders along the motion
   if (stats) {
     stats->fem_steps = static_cast<int>(t.steps_taken() - steps0);
     stats->fem_s = fem_s;
@@ -252,7 +214,7 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
   // with the grasp), the goal G, and excursions around G. A second capture of each (new
   // sensor noise) is the current of its zero-target pair.
   const std::size_t motion_end = rec.size();  // rec[0..motion_end): start and the motion
-  record();                                    // G
+  record();                                   // G
   const std::size_t goal_index = rec.size() - 1;
   std::vector<std::size_t> again;  // second captures, parallel to `settled`
   if (opt_.zero_pairs) {
@@ -266,7 +228,8 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
   std::normal_distribution<double> gauss(0.0, 1.0);
   auto random_axis = [&] {
     Eigen::Vector3d v(gauss(ex_rng), gauss(ex_rng), gauss(ex_rng));
-    return v.norm() > 1e-9 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+    return v.norm() > 1e-9 ? Eigen::Vector3d(v.normalized())
+                           : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
   };
   const std::array<Eigen::Isometry3d, 2> goal_grip = rec[goal_index].grip;
   std::vector<std::size_t> excursion;
@@ -298,40 +261,32 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
     }
   }
   const auto t_sample = Clock::now();
-  const int P = opt_.points;
-  if (static_cast<int>(rec[goal_index].cloud.size()) < P) {
+  if (rec[goal_index].cloud.cols() < P) {
     reason = "too_few_points";
     return false;
   }
-  const int k_manip = std::max(1, static_cast<int>(std::lround(opt_.manipulation_neighbours * P / 1024.0)));
-  std::map<std::size_t, Eigen::Matrix3Xf> sampled;  // FPS once per recorded state
-  auto fps = [&](std::size_t r) -> const Eigen::Matrix3Xf* {
-    if (static_cast<int>(rec[r].cloud.size()) < P) return nullptr;  // fewer samples, counted by the caller
-    auto it = sampled.find(r);
-    if (it == sampled.end()) it = sampled.emplace(r, farthest_point_sample(rec[r].cloud, P)).first;
-    return &it->second;
-  };
   // One sample: the view of state `cur` and the goal view of state `goal`; the label is the
   // gripper motion that takes cur's grip to goal's.
-  auto pair = [&](std::size_t cur, std::size_t goal, const std::array<Eigen::Isometry3d, 2>& goal_pose) {
-    const Eigen::Matrix3Xf* c = fps(cur);
-    const Eigen::Matrix3Xf* gc = fps(goal);
-    if (!c || !gc) return;
+  auto pair = [&](std::size_t cur, std::size_t goal,
+                  const std::array<Eigen::Isometry3d, 2>& goal_pose) {
+    const Eigen::Matrix3Xf& c = rec[cur].cloud;
+    const Eigen::Matrix3Xf& gc = rec[goal].cloud;
+    if (c.cols() < P || gc.cols() < P) return;  // fewer samples, counted by the caller
     io::Sample s;
     s.seed = group_seed;
     s.scenario_id = static_cast<std::uint32_t>(sc.id);
-    s.current = Eigen::MatrixXf::Zero(channels(), P);
-    s.current.topRows(3) = *c;
+    std::vector<Eigen::Vector3d> grasps;
     for (int a = 0; a < arms; ++a) {
       const Eigen::Isometry3d& gk = rec[cur].grip[static_cast<std::size_t>(a)];
       const Eigen::Isometry3d& fin = goal_pose[static_cast<std::size_t>(a)];
-      const Eigen::Vector3f gpf = gk.translation().cast<float>();
-      for (int i : nearest_indices(*c, gpf, k_manip)) s.current(3 + a, i) = 1.0f;
-      s.grasp_m.push_back(gpf);
+      grasps.push_back(gk.translation());
+      s.grasp_m.push_back(gk.translation().cast<float>());
       s.translation_m.push_back((fin.translation() - gk.translation()).cast<float>());
       s.rotation.push_back((fin.rotation() * gk.rotation().transpose()).cast<float>());
     }
-    s.goal = *gc;
+    NetworkInput in = sample_input(c, gc, grasps, opt_);
+    s.current = std::move(in.current);
+    s.goal = std::move(in.goal);
     out.push_back(std::move(s));
   };
   // Forward along the motion: every state before G, towards G (as the reference collects).
@@ -356,7 +311,7 @@ bool SampleGenerator::group(std::uint64_t base_seed, std::uint64_t g, std::vecto
   }
   if (stats) {
     stats->render_s = render_s;
-    stats->sample_s = seconds_since(t_sample);
+    stats->sample_s = sample_s + seconds_since(t_sample);
   }
   if (out.empty()) {
     reason = "too_few_points";

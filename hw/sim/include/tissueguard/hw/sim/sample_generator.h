@@ -4,8 +4,8 @@
 // intermediate states along the motion, settle, and pair each recorded state with the settled
 // final state G as its goal (as the reference collects). Because a servo loop must also learn
 // to stop and to come back, a group adds two-sided pairs: settled excursions around G paired
-// both ways, states paired back towards the start, and zero-target pairs. One such motion is a "group";
-// group g of base seed S is fully determined by (scenario, S, g).
+// both ways, states paired back towards the start, and zero-target pairs. One such motion is a
+// "group"; group g of base seed S is fully determined by (scenario, S, g).
 #include <Eigen/Core>
 #include <cstdint>
 #include <map>
@@ -13,35 +13,47 @@
 #include <string>
 #include <vector>
 
+#include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/hw/scenario.h"
-#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/hw/sim/depth_renderer.h"
 #include "tissueguard/hw/sim/tissue.h"
 #include "tissueguard/hw/sim/trial.h"
+#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/io/dataset.h"
 
 namespace tissueguard::hw::sim {
 
-/// Farthest-point sampling of `n` points, starting from the point nearest the centroid
-/// (deterministic). Fewer than n input points: CloudError.
-Eigen::Matrix3Xf farthest_point_sample(const std::vector<Eigen::Vector3f>& pts, int n);
+/// A rendered frame as a sample holds it, the way the servo loop makes its input: filtered
+/// as the loop filters its frames (cloud::filter_frame with the loop's settings) and
+/// farthest-point sampled from point 0 to `points` (tissueguard/core/sampling.h). Empty when
+/// the filter refuses the frame or fewer than `points` points remain.
+Eigen::Matrix3Xf sample_frame(const CameraFrame& frame, const cloud::PreprocessOptions& input,
+                              int points);
 
-/// Indices of the k points of `cloud` nearest `p`.
-std::vector<int> nearest_indices(const Eigen::Matrix3Xf& cloud, const Eigen::Vector3f& p, int k);
+struct GeneratorOptions;
+
+/// A sample's network input (its current and goal clouds) from two sampled views and the
+/// grasp of each arm, made as the loop makes its input (make_network_input with the loop's
+/// manipulation_neighbours).
+NetworkInput sample_input(const Eigen::Matrix3Xf& current, const Eigen::Matrix3Xf& goal,
+                          const std::vector<Eigen::Vector3d>& grasps_m,
+                          const GeneratorOptions& options);
 
 struct GeneratorOptions {
   int points{1024};              ///< per cloud
   int record_every{2};           ///< record the state every this many FEM steps of the motion
   int groups_per_instance{20};   ///< motions on one drawn tissue before drawing another
   double max_edge_stretch{3.0};  ///< reject when an element edge exceeds this times its rest length
-  int manipulation_neighbours{50};  ///< manipulation channel: this many points per 1024
+  /// The servo loop's view filter and manipulation channel (servo.cloud): a sample is made
+  /// from its frames as the loop makes its input (sample_frame, make_network_input).
+  cloud::PreprocessOptions input;
   /// Two-sided data: settled excursions around the goal (both directions paired), pairs
   /// back towards the start, and zero-target pairs (a second capture of a settled state).
-  int excursions{4};                       ///< settled perturbations around the goal per group
-  double excursion_translation_m{0.012};   ///< largest excursion from the goal [m]
-  double excursion_rotation_rad{0.12};     ///< largest excursion rotation [rad]
-  bool backward_pairs{true};               ///< G and every other motion state towards the start
-  bool zero_pairs{true};                   ///< current = a second capture of the goal, target zero
+  int excursions{4};                      ///< settled perturbations around the goal per group
+  double excursion_translation_m{0.012};  ///< largest excursion from the goal [m]
+  double excursion_rotation_rad{0.12};    ///< largest excursion rotation [rad]
+  bool backward_pairs{true};              ///< G and every other motion state towards the start
+  bool zero_pairs{true};                  ///< current = a second capture of the goal, target zero
 };
 
 struct GroupStats {
@@ -51,8 +63,7 @@ struct GroupStats {
 
 class SampleGenerator {
  public:
-  SampleGenerator(const hw::Scenario& sc, const hw::SimSettings& sim,
-                  GeneratorOptions opt = {});
+  SampleGenerator(const hw::Scenario& sc, const hw::SimSettings& sim, GeneratorOptions opt = {});
   ~SampleGenerator();
   int channels() const { return scenario_.bimanual() ? 5 : 4; }
   /// The samples of group g; false (and `reject_reason`) when the group failed validation.
