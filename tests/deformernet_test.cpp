@@ -443,11 +443,16 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   TrainOptions o = toy_training(root, 40, 2, 4, 0.2);  // 8 of 40 samples held out
   std::vector<double> epoch_loss;
   std::vector<int> epochs_seen;
+  double phases_s = 0, elapsed_s = 0, batch_s = 0;
   o.progress = [&](const TrainProgress& p) {
     if (p.epoch_done) {
       epoch_loss.push_back(p.loss);
       epochs_seen.push_back(p.epoch);
       CHECK(p.val_position_mm.size() == 2);
+    } else {
+      phases_s = p.batch_s + p.forward_s + p.backward_s + p.optimizer_s;
+      elapsed_s = p.elapsed_s;
+      batch_s = p.batch_s;
     }
   };
   const TrainReport r = train_ensemble(o);
@@ -457,6 +462,11 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   CHECK(std::isfinite(r.val_position_mm[0]));
   CHECK(r.val_rotation_deg[1] >= 0.0);
   CHECK(epochs_seen == std::vector<int>{1, 2, 3, 4});
+  // The steps' phases (batch assembly, forward, backward, optimiser) are timed, within the
+  // run's wall time (which adds loading, validation and checkpoints).
+  CHECK(batch_s > 0.0);
+  CHECK(phases_s > batch_s);
+  CHECK(phases_s <= elapsed_s);
   // Adam at 1e-3 on a learnable task: the loss falls from the first to the last epoch.
   CHECK(epoch_loss.back() < epoch_loss.front());
   const Manifest m = read_manifest(o.out);

@@ -90,18 +90,28 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   o.hp.validation_fraction = 0.1;
   double rate = 0;
   std::size_t steps = 0;
+  train::TrainProgress last;
   o.progress = [&](const train::TrainProgress& p) {
     if (!p.epoch_done) {
       rate = p.member_samples_per_s;
       steps = p.step;
+      last = p;
     }
   };
   const train::TrainReport r = train::train_ensemble(o);
+  // The steps' time by phase: is the data path (batch assembly) the bottleneck?
+  const double total = last.batch_s + last.forward_s + last.backward_s + last.optimizer_s;
+  const auto share = [&](double s) { return total > 0 ? s / total : 0.0; };
   return {{"members", members},
           {"train_samples", r.train_samples},
           {"batch", batch},
           {"steps", steps},
-          {"member_samples_per_s", rate}};
+          {"member_samples_per_s", rate},
+          {"share",
+           {{"batch_assembly", share(last.batch_s)},
+            {"forward", share(last.forward_s)},
+            {"backward", share(last.backward_s)},
+            {"optimizer", share(last.optimizer_s)}}}};
 }
 
 struct Timing {
@@ -221,6 +231,11 @@ void print_table(const nlohmann::json& out) {
       std::cout << "| training, " << c["training"]["members"] << " members, batch "
                 << c["training"]["batch"] << " | "
                 << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n"
+                << "| training time: batch assembly / forward / backward / optimiser | "
+                << fixed(100 * c["training"]["share"]["batch_assembly"].get<double>(), 1) << " / "
+                << fixed(100 * c["training"]["share"]["forward"].get<double>(), 1) << " / "
+                << fixed(100 * c["training"]["share"]["backward"].get<double>(), 1) << " / "
+                << fixed(100 * c["training"]["share"]["optimizer"].get<double>(), 1) << " % |\n"
                 << "| training, LibTorch operators | "
                 << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
                 << " member-samples/s |\n";

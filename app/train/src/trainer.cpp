@@ -556,6 +556,7 @@ TrainReport train_ensemble(const TrainOptions& o) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count();
     return s > 0 ? steps_done * B * o.members / s : 0.0;
   };
+  double batch_s = 0, forward_s = 0, backward_s = 0, optimizer_s = 0;  // TrainProgress
   for (int epoch = start_epoch; epoch < hp.epochs; ++epoch) {
     const double lr =
         hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
@@ -580,15 +581,24 @@ TrainReport train_ensemble(const TrainOptions& o) {
         for (int k = 0; k < B; ++k)
           idx.push_back(perm[static_cast<std::size_t>(
               m)][(s * static_cast<std::size_t>(B) + static_cast<std::size_t>(k)) % train.size()]);
+      const auto t0 = std::chrono::steady_clock::now();
       Batch b = make_batch(ex, idx, o.members, o.arch, dev);
+      const auto t1 = std::chrono::steady_clock::now();
       Tensor out = forward(p, b, hp.dropout_rate, true);  // [M, B, 9]
       Tensor mse = translation_loss(out.narrow(2, 0, 3), b.translation_mm, hp.near_goal_scale_mm);
       Tensor geo = detail::geodesic(detail::gram_schmidt(out.narrow(2, 3, 6)), b.rotation).mean(1);
       Tensor loss = mse + hp.rotation_weight * geo;  // [M]
+      const auto t2 = std::chrono::steady_clock::now();
       opt.zero_grad();
       loss.sum().backward();
+      const auto t3 = std::chrono::steady_clock::now();
       opt.step();
       running += loss.mean().item<double>();
+      const auto t4 = std::chrono::steady_clock::now();
+      batch_s += std::chrono::duration<double>(t1 - t0).count();
+      forward_s += std::chrono::duration<double>(t2 - t1).count();
+      backward_s += std::chrono::duration<double>(t3 - t2).count();
+      optimizer_s += std::chrono::duration<double>(t4 - t3).count();
       if (o.progress) {
         TrainProgress pr;
         pr.epoch = epoch + 1;
@@ -604,6 +614,10 @@ TrainReport train_ensemble(const TrainOptions& o) {
             (epoch - start_epoch) + static_cast<double>(s + 1) / static_cast<double>(steps);
         pr.eta_s = pr.elapsed_s / done * (hp.epochs - start_epoch - done);
         pr.member_samples_per_s = throughput(done * static_cast<double>(steps));
+        pr.batch_s = batch_s;
+        pr.forward_s = forward_s;
+        pr.backward_s = backward_s;
+        pr.optimizer_s = optimizer_s;
         o.progress(pr);
       }
     }

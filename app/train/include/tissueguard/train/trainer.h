@@ -43,6 +43,10 @@ struct TrainProgress {
   /// Training throughput since the first step of this run: samples times members per
   /// second of wall time (data loading not counted).
   double member_samples_per_s{0};
+  /// Where the steps' wall time went since the first step of this run [s]: assembling the
+  /// batches (the data path: the members' sample order gathered into tensors with their
+  /// geometry), the forward pass with the loss, the backward pass, the optimiser's step.
+  double batch_s{0}, forward_s{0}, backward_s{0}, optimizer_s{0};
 };
 
 /// One epoch of a training run: a row of OUT/history.csv (and of OUT/checkpoint/history.csv,
