@@ -17,6 +17,7 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/suite.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -297,11 +298,12 @@ TEST_CASE(
              &out) == 0);
   const json s = json::parse(std::ifstream(run + "-x/summary.json"));
   CHECK(s["auroc_calibration"]["position"]["progress1"] == doctest::Approx(1.0));
-  // Without a single first-step progress there is nothing to fit: a clear error.
+  // Without a single first-step progress (null: not measured) there is nothing to fit: a
+  // clear error.
   {
     std::ofstream o(run + "/trials.jsonl");
     for (auto t : trial_lines(kRoot + "/run")) {
-      t.erase("progress1");
+      t["progress1"] = nullptr;
       o << t.dump() << "\n";
     }
   }
@@ -535,15 +537,16 @@ TEST_CASE("a run with later-step checks records u(t), and its surgeon takes over
   const json s = json::parse(std::ifstream(root + "/run/summary.json"));
   CHECK(from_first < n);
   CHECK(s["floor"]["surgeon_mm"]["n"] == from_first);
-  // A run recorded without u(t) after t = 1 cannot be rescored for later-step checks.
+  // A run recorded without u(t) after t = 1 (empty lists) cannot be rescored for later-step
+  // checks.
   const std::string old_run = root + "/old";
   fs::create_directories(old_run);
   fs::copy_file(root + "/run/summary.json", old_run + "/summary.json");
   {
     std::ofstream o(old_run + "/trials.jsonl");
     for (auto t : trial_lines(root + "/run")) {
-      t.erase("slopes_position_mm2");
-      t.erase("slopes_rotation_rad");
+      t["slopes_position_mm2"] = json::array();
+      t["slopes_rotation_rad"] = json::array();
       o << t.dump() << "\n";
     }
   }

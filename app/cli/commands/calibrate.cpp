@@ -10,7 +10,7 @@
 #include "tissueguard/core/calibration.h"
 #include "tissueguard/core/meta_policy.h"
 #include "tissueguard/io/output.h"
-#include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/scoring.h"
 
 namespace tissueguard::cli {
 namespace {

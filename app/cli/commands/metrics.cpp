@@ -5,7 +5,7 @@
 
 #include "command.h"
 #include "tissueguard/core/calibration.h"
-#include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/scoring.h"
 
 namespace tissueguard::cli {
 namespace {

@@ -44,6 +44,127 @@ void optional_field(config::Section& x, const std::string& key, std::optional<T>
   out = v;
 }
 
+// protocol: one trial list's phase, its ready and verdict inputs and its label.
+void bind_protocol(config::Section& s, HeadlessScript& h) {
+  auto p = s.child("protocol");
+  ProtocolStep ps;
+  p.choice("phase", ps.phase, {"calibration", "supervised"});
+  p.field("group", ps.group);
+  p.choice("ready", ps.ready, {"", "topic", "pedal", "after_s", "none"});
+  p.field("ready_after_s", ps.ready_after_s, {0, 3600});
+  p.field("ready_timeout_s", ps.ready_timeout_s, {0.1, 86400});
+  p.field("label_runs", ps.label_runs);
+  p.choice("verdict", ps.verdict, {"none", "topic", "pedal"});
+  p.field("verdict_timeout_s", ps.verdict_timeout_s, {0.1, 86400});
+  p.choice("label", ps.label, {"camera", "operator"});
+  if (ps.label == "operator" && ps.verdict == "none")
+    p.fail("label", "label: operator needs the operator's verdict (verdict: topic or pedal)");
+  p.finish();
+  if (h.goals.empty()) s.fail("protocol", "a protocol runs over a trial list: add goals:");
+  if (ps.group.find('/') != std::string::npos || ps.group == "." || ps.group == "..")
+    s.fail("protocol", "group: '" + ps.group + "' must be a plain name");
+  h.protocol = ps;
+}
+
+// meta_policy: what the script's own thresholds and checks replace.
+void bind_meta_policy(config::Section& s, HeadlessScript& h) {
+  auto m = s.child("meta_policy");
+  m.choice("mode", h.mode, {"", "position", "rotation", "both", "either"});
+  if (m.has("position_threshold_mm2")) {
+    double v = 0;
+    m.field("position_threshold_mm2", v, {-1e6, 1e6});
+    h.position_threshold_mm2 = v;
+  }
+  if (m.has("rotation_threshold_rad")) {
+    double v = 0;
+    m.field("rotation_threshold_rad", v, {-10, 10});
+    h.rotation_threshold_rad = v;
+  }
+  auto flag = [&m](const char* key, std::optional<bool>& out) {
+    if (!m.has(key)) return;
+    bool v = false;
+    m.field(key, v);
+    out = v;
+  };
+  auto number = [&m](const char* key, std::optional<double>& out, double lo, double hi) {
+    if (!m.has(key)) return;
+    double v = 0;
+    m.field(key, v, {lo, hi});
+    out = v;
+  };
+  flag("completion_check", h.completion_check);
+  number("completion_threshold_mm2", h.completion_threshold_mm2, 0, 1e6);
+  flag("progress_check", h.progress_check);
+  number("progress_min_ratio", h.progress_min_ratio, -10, 10);
+  m.finish();
+}
+
+ScriptEvent bind_event(config::Section& e) {
+  ScriptEvent ev;
+  if (e.has("at_step")) {
+    int v = 0;
+    e.field("at_step", v, {0, 1000000});
+    ev.at_step = v;
+  }
+  if (e.has("at_time_s")) {
+    double v = 0;
+    e.field("at_time_s", v, {0, 1e6});
+    ev.at_time_s = v;
+  }
+  if (e.has("at_state")) {
+    std::string st;
+    e.choice("at_state", st, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
+    ev.at_state = supervisor_state_from_string(st);
+    e.field("after_s", ev.after_s, {0, 1e6});
+  }
+  if (!ev.at_step && !ev.at_time_s && !ev.at_state)
+    e.fail("at_step", "an event needs at_step, at_time_s or at_state");
+  e.require("action");
+  e.choice(
+      "action", ev.action,
+      {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault", "pedal", "presence"});
+  if (ev.action == "pedal") {
+    e.require("pedal");
+    e.choice("pedal", ev.pedal, {"acknowledge", "hand_back"});
+    e.field("pressed", ev.pressed);
+  }
+  if (ev.action == "presence") {
+    e.require("present");
+    e.field("present", ev.present);
+  }
+  e.field("fault", ev.fault);
+  e.field("value", ev.value, {0, 1e6});
+  if (ev.action == "fault") {
+    // The simulated backend's fault names (hw/sim/include/tissueguard/hw/sim/sim_backend.h).
+    const std::vector<std::string> known = {
+        "camera_dropout", "camera_freeze",  "camera_latency",      "arm_fault",    "arm_disconnect",
+        "arm_lag",        "left_arm_fault", "left_arm_disconnect", "left_arm_lag", "clear"};
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    if (ev.fault.empty()) e.fail("fault", "action fault needs a fault name (" + list + ")");
+    if (std::find(known.begin(), known.end(), ev.fault) == known.end())
+      e.fail("fault", "'" + ev.fault + "' is not one of: " + list);
+  }
+  e.finish();
+  return ev;
+}
+
+void bind_expect(config::Section& s, Expectations& expect) {
+  auto x = s.child("expect");
+  optional_field(x, "request", expect.request);
+  optional_field(x, "request_by_step", expect.request_by_step, config::Range{0, 1000000});
+  if (x.has("final_state")) {
+    std::string v;
+    x.choice("final_state", v, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
+    expect.final_state = v;
+  }
+  optional_field(x, "success", expect.success);
+  optional_field(x, "hold_reason_contains", expect.hold_reason_contains);
+  optional_field(x, "max_steps_after_request", expect.max_steps_after_request,
+                 config::Range{0, 1000000});
+  x.finish();
+}
+
 }  // namespace
 
 HeadlessScript load_headless_script(const std::string& path) {
@@ -90,122 +211,10 @@ HeadlessScript load_headless_script(const std::string& path) {
   s.field("teleop_for_s", h.teleop_for_s, {0, 3600});
   s.field("max_ticks", h.max_ticks, {1, 1000000});
   optional_field(s, "max_time_s", h.max_time_s, config::Range{0.001, 1e7});
-  if (s.has("protocol")) {
-    auto p = s.child("protocol");
-    ProtocolStep ps;
-    p.choice("phase", ps.phase, {"calibration", "supervised"});
-    p.field("group", ps.group);
-    p.choice("ready", ps.ready, {"", "topic", "pedal", "after_s", "none"});
-    p.field("ready_after_s", ps.ready_after_s, {0, 3600});
-    p.field("ready_timeout_s", ps.ready_timeout_s, {0.1, 86400});
-    p.field("label_runs", ps.label_runs);
-    p.choice("verdict", ps.verdict, {"none", "topic", "pedal"});
-    p.field("verdict_timeout_s", ps.verdict_timeout_s, {0.1, 86400});
-    p.choice("label", ps.label, {"camera", "operator"});
-    if (ps.label == "operator" && ps.verdict == "none")
-      p.fail("label", "label: operator needs the operator's verdict (verdict: topic or pedal)");
-    p.finish();
-    if (h.goals.empty()) s.fail("protocol", "a protocol runs over a trial list: add goals:");
-    if (ps.group.find('/') != std::string::npos || ps.group == "." || ps.group == "..")
-      s.fail("protocol", "group: '" + ps.group + "' must be a plain name");
-    h.protocol = ps;
-  }
-  if (s.has("meta_policy")) {
-    auto m = s.child("meta_policy");
-    m.choice("mode", h.mode, {"", "position", "rotation", "both", "either"});
-    if (m.has("position_threshold_mm2")) {
-      double v = 0;
-      m.field("position_threshold_mm2", v, {-1e6, 1e6});
-      h.position_threshold_mm2 = v;
-    }
-    if (m.has("rotation_threshold_rad")) {
-      double v = 0;
-      m.field("rotation_threshold_rad", v, {-10, 10});
-      h.rotation_threshold_rad = v;
-    }
-    auto flag = [&m](const char* key, std::optional<bool>& out) {
-      if (!m.has(key)) return;
-      bool v = false;
-      m.field(key, v);
-      out = v;
-    };
-    auto number = [&m](const char* key, std::optional<double>& out, double lo, double hi) {
-      if (!m.has(key)) return;
-      double v = 0;
-      m.field(key, v, {lo, hi});
-      out = v;
-    };
-    flag("completion_check", h.completion_check);
-    number("completion_threshold_mm2", h.completion_threshold_mm2, 0, 1e6);
-    flag("progress_check", h.progress_check);
-    number("progress_min_ratio", h.progress_min_ratio, -10, 10);
-    m.finish();
-  }
-  for (auto& e : s.children("events")) {
-    ScriptEvent ev;
-    if (e.has("at_step")) {
-      int v = 0;
-      e.field("at_step", v, {0, 1000000});
-      ev.at_step = v;
-    }
-    if (e.has("at_time_s")) {
-      double v = 0;
-      e.field("at_time_s", v, {0, 1e6});
-      ev.at_time_s = v;
-    }
-    if (e.has("at_state")) {
-      std::string st;
-      e.choice("at_state", st, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
-      ev.at_state = supervisor_state_from_string(st);
-      e.field("after_s", ev.after_s, {0, 1e6});
-    }
-    if (!ev.at_step && !ev.at_time_s && !ev.at_state)
-      e.fail("at_step", "an event needs at_step, at_time_s or at_state");
-    e.require("action");
-    e.choice(
-        "action", ev.action,
-        {"acknowledge", "hand_back", "estop", "resume", "delegate", "fault", "pedal", "presence"});
-    if (ev.action == "pedal") {
-      e.require("pedal");
-      e.choice("pedal", ev.pedal, {"acknowledge", "hand_back"});
-      e.field("pressed", ev.pressed);
-    }
-    if (ev.action == "presence") {
-      e.require("present");
-      e.field("present", ev.present);
-    }
-    e.field("fault", ev.fault);
-    e.field("value", ev.value, {0, 1e6});
-    if (ev.action == "fault") {
-      // The simulated backend's fault names (hw/sim/include/tissueguard/hw/sim/sim_backend.h).
-      const std::vector<std::string> known = {
-          "camera_dropout", "camera_freeze", "camera_latency", "arm_fault",
-          "arm_disconnect", "arm_lag",       "left_arm_fault", "left_arm_disconnect",
-          "left_arm_lag",   "clear"};
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      if (ev.fault.empty()) e.fail("fault", "action fault needs a fault name (" + list + ")");
-      if (std::find(known.begin(), known.end(), ev.fault) == known.end())
-        e.fail("fault", "'" + ev.fault + "' is not one of: " + list);
-    }
-    e.finish();
-    h.events.push_back(ev);
-  }
-  if (s.has("expect")) {
-    auto x = s.child("expect");
-    optional_field(x, "request", h.expect.request);
-    optional_field(x, "request_by_step", h.expect.request_by_step, config::Range{0, 1000000});
-    if (x.has("final_state")) {
-      std::string v;
-      x.choice("final_state", v, {"AUTONOMOUS", "REQUESTED", "TELEOP", "HOLD", "DONE"});
-      h.expect.final_state = v;
-    }
-    optional_field(x, "success", h.expect.success);
-    optional_field(x, "hold_reason_contains", h.expect.hold_reason_contains);
-    optional_field(x, "max_steps_after_request", h.expect.max_steps_after_request,
-                   config::Range{0, 1000000});
-    x.finish();
-  }
+  if (s.has("protocol")) bind_protocol(s, h);
+  if (s.has("meta_policy")) bind_meta_policy(s, h);
+  for (auto& e : s.children("events")) h.events.push_back(bind_event(e));
+  if (s.has("expect")) bind_expect(s, h.expect);
   s.finish();
   return h;
 }
@@ -264,8 +273,9 @@ std::string run_capture_step(const CaptureStep& c, const config::AppConfig& cfg,
 }  // namespace
 
 HeadlessResult run_headless(const HeadlessScript& script, const std::string& out_dir) {
-  const std::string config_path = script.config.empty() ? config::default_config_path()
-                                                        : resolve_beside(script.file, script.config);
+  const std::string config_path = script.config.empty()
+                                      ? config::default_config_path()
+                                      : resolve_beside(script.file, script.config);
   config::AppConfig cfg = config::load_app_config(config_path);
   if (!script.scenario.empty()) cfg.scenario = resolve_beside(script.file, script.scenario);
   g_interrupt = 0;
@@ -284,6 +294,93 @@ HeadlessResult run_headless(const HeadlessScript& script, const std::string& out
 }
 
 namespace {
+// Fires the script's events that are due at `now` on the session clock (each once).
+void fire_due_events(Session& session, std::vector<ScriptEvent>& events, double now,
+                     double started_s) {
+  for (auto& e : events) {
+    if (e.done) continue;
+    // Times are the episode's: from its start on the session clock (a dVRK's clock runs
+    // from the node's start, a trial list's from its first trial).
+    bool due = (e.at_step && session.step() >= *e.at_step) ||
+               (e.at_time_s && now - started_s >= *e.at_time_s);
+    if (e.at_state && session.state() == *e.at_state) {
+      const SessionSnapshot snap = session.snapshot();
+      due = due || (snap.state == *e.at_state && now - snap.state_since_s >= e.after_s);
+    }
+    if (!due) continue;
+    e.done = true;
+    if (e.action == "acknowledge")
+      session.acknowledge();
+    else if (e.action == "hand_back")
+      session.hand_back();
+    else if (e.action == "estop")
+      session.estop();
+    else if (e.action == "resume")
+      session.resume();
+    else if (e.action == "delegate")
+      session.delegate_to_simulated_surgeon();
+    else if (e.action == "fault")
+      session.inject_fault(e.fault, e.value);
+    else if (e.action == "pedal")
+      session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack,
+                    e.pressed);
+    else if (e.action == "presence")
+      session.set_operator_present(e.present);
+  }
+}
+
+// A replay that does not reproduce its record says so, in numbers (and on stderr).
+nlohmann::json replay_summary(const hw::ReplayProbe& replay) {
+  const std::size_t n = replay.divergences();
+  const std::size_t replay_torn_bytes = replay.torn_frame_bytes();
+  if (n > 0)
+    std::fprintf(stderr,
+                 "tissueguard headless: the replay's commands differ from the record "
+                 "at %zu step(s)\n",
+                 n);
+  if (replay_torn_bytes > 0)
+    std::fprintf(stderr,
+                 "tissueguard headless: frames.bin ends in a torn tail of %zu bytes "
+                 "(no step refers to it)\n",
+                 replay_torn_bytes);
+  return {{"divergences", n}, {"torn_frame_bytes", replay_torn_bytes}};
+}
+
+// Where the run missed the script's expectations: r.failures, r.expectations_met.
+void check_expectations(const Expectations& x, const Session& session, const SurgeonDriver& surgeon,
+                        HeadlessResult& r) {
+  auto fail = [&](const std::string& what) {
+    r.expectations_met = false;
+    r.failures.push_back(what);
+  };
+  const bool requested = r.summary.requested_at_step.has_value();
+  if (x.request && *x.request != requested)
+    fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " +
+         (requested ? "one" : "none"));
+  if (x.request_by_step && (!requested || *r.summary.requested_at_step > *x.request_by_step))
+    fail("expected a request by step " + std::to_string(*x.request_by_step));
+  const std::string final_state = to_string(session.state());
+  if (x.final_state && *x.final_state != final_state)
+    fail("expected final state " + *x.final_state + ", got " + final_state);
+  if (x.success) {
+    if (!r.summary.success)
+      fail("expected success to be known");
+    else if (*r.summary.success != *x.success)
+      fail(std::string("expected ") + (*x.success ? "success" : "failure"));
+  }
+  if (x.hold_reason_contains) {
+    bool found = false;
+    for (const auto& h : r.summary.handover)
+      if (h.to == "HOLD" && h.reason.find(*x.hold_reason_contains) != std::string::npos)
+        found = true;
+    if (!found) fail("expected a HOLD whose reason contains '" + *x.hold_reason_contains + "'");
+  }
+  if (x.max_steps_after_request && surgeon.requested() &&
+      session.step() - surgeon.steps_at_first_request() > *x.max_steps_after_request)
+    fail("autonomous steps after the request: " +
+         std::to_string(session.step() - surgeon.steps_at_first_request()));
+}
+
 HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig& cfg, Backend be,
                            const SessionOptions& so, const std::string& captured,
                            const volatile std::sig_atomic_t* interrupt);
@@ -338,8 +435,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   const std::string& out_dir = so.run_dir;
   // A real-time backend ticks as the console does, at servo.rate_hz; fast mode back to back.
   const bool paced = !be.fast;
-  const auto replay_divergences = be.replay_divergences;
-  const std::size_t replay_torn_bytes = be.replay_torn_frame_bytes;
+  hw::ReplayProbe* const replay = be.replay;  // lives as long as the session's backend
   auto opened = open_session(cfg, std::move(be), so);
   Session& session = *opened;
   SurgeonDriver surgeon({script.surgeon == "simulated", script.acknowledge_after_s,
@@ -361,36 +457,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
       timed_out = true;
       break;
     }
-    for (auto& e : events) {
-      if (e.done) continue;
-      // Times are the episode's: from its start on the session clock (a dVRK's clock runs
-      // from the node's start, a trial list's from its first trial).
-      bool due = (e.at_step && session.step() >= *e.at_step) ||
-                 (e.at_time_s && now - started_s >= *e.at_time_s);
-      if (e.at_state && session.state() == *e.at_state) {
-        const SessionSnapshot snap = session.snapshot();
-        due = due || (snap.state == *e.at_state && now - snap.state_since_s >= e.after_s);
-      }
-      if (!due) continue;
-      e.done = true;
-      if (e.action == "acknowledge")
-        session.acknowledge();
-      else if (e.action == "hand_back")
-        session.hand_back();
-      else if (e.action == "estop")
-        session.estop();
-      else if (e.action == "resume")
-        session.resume();
-      else if (e.action == "delegate")
-        session.delegate_to_simulated_surgeon();
-      else if (e.action == "fault")
-        session.inject_fault(e.fault, e.value);
-      else if (e.action == "pedal")
-        session.pedal(e.pedal == "acknowledge" ? PedalAction::kAcknowledge : PedalAction::kHandBack,
-                      e.pressed);
-      else if (e.action == "presence")
-        session.set_operator_present(e.present);
-    }
+    fire_due_events(session, events, now, started_s);
     surgeon.before_tick(session);
     if (!session.tick()) break;
     if (pacer) pacer->wait();
@@ -413,17 +480,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   summary["ticks"] = ticks;
   summary["started_s"] = started_s;  // the loop's start on the session clock: events count from it
   summary["paced_hz"] = pacer ? nlohmann::json(cfg.servo.rate_hz) : nlohmann::json(nullptr);
-  if (replay_divergences) {
-    // A replay that does not reproduce its record says so, in numbers.
-    const std::size_t n = replay_divergences();
-    summary["replay"] = {{"divergences", n}, {"torn_frame_bytes", replay_torn_bytes}};
-    if (n > 0)
-      std::fprintf(stderr, "tissueguard headless: the replay's commands differ from the record "
-                           "at %zu step(s)\n", n);
-    if (replay_torn_bytes > 0)
-      std::fprintf(stderr, "tissueguard headless: frames.bin ends in a torn tail of %zu bytes "
-                           "(no step refers to it)\n", replay_torn_bytes);
-  }
+  if (replay) summary["replay"] = replay_summary(*replay);
   std::string output_failure;  // a file of the run that could not be written
 #ifdef TG_SNAPSHOTS
   try {
@@ -436,37 +493,7 @@ HeadlessResult run_episode(const HeadlessScript& script, const config::AppConfig
   }
 #endif
 
-  auto fail = [&](const std::string& what) {
-    r.expectations_met = false;
-    r.failures.push_back(what);
-  };
-  const auto& x = script.expect;
-  const bool requested = r.summary.requested_at_step.has_value();
-  if (x.request && *x.request != requested)
-    fail(std::string("expected ") + (*x.request ? "a" : "no") + " request, got " +
-         (requested ? "one" : "none"));
-  if (x.request_by_step && (!requested || *r.summary.requested_at_step > *x.request_by_step))
-    fail("expected a request by step " + std::to_string(*x.request_by_step));
-  const std::string final_state = to_string(session.state());
-  if (x.final_state && *x.final_state != final_state)
-    fail("expected final state " + *x.final_state + ", got " + final_state);
-  if (x.success) {
-    if (!r.summary.success)
-      fail("expected success to be known");
-    else if (*r.summary.success != *x.success)
-      fail(std::string("expected ") + (*x.success ? "success" : "failure"));
-  }
-  if (x.hold_reason_contains) {
-    bool found = false;
-    for (const auto& h : r.summary.handover)
-      if (h.to == "HOLD" && h.reason.find(*x.hold_reason_contains) != std::string::npos)
-        found = true;
-    if (!found) fail("expected a HOLD whose reason contains '" + *x.hold_reason_contains + "'");
-  }
-  if (x.max_steps_after_request && surgeon.requested() &&
-      session.step() - surgeon.steps_at_first_request() > *x.max_steps_after_request)
-    fail("autonomous steps after the request: " +
-         std::to_string(session.step() - surgeon.steps_at_first_request()));
+  check_expectations(script.expect, session, surgeon, r);
   summary["expectations_met"] = r.expectations_met;
   summary["expectation_failures"] = r.failures;
   io::write_file(r.summary_path, summary.dump(2) + "\n");

@@ -157,13 +157,12 @@ std::optional<bool> ask_verdict(const ProtocolStep& p, Backend& be, const std::s
   }
 }
 
-HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg, Backend& be,
-                            const SessionOptions& so, const std::string& out_dir,
-                            const ProtocolHooks& hooks,
-                            const volatile std::sig_atomic_t* interrupt) {
-  namespace fs = std::filesystem;
+namespace {
+
+// The protocol's checks of its inputs against the backend, before anything moves.
+void check_protocol_inputs(const ProtocolRun& run, const config::AppConfig& cfg, Backend& be,
+                           const std::string& ready) {
   const ProtocolStep& p = run.step;
-  const std::string ready = ready_mode(p, be);
   if (ready == "topic" && !be.supervision)
     throw ConfigError(run.source +
                       ": protocol.ready: topic needs ros.supervision_namespace (the "
@@ -176,9 +175,10 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
   if (ready == "pedal" && !be.console_inputs)
     throw ConfigError(run.source +
                       ": protocol.ready: pedal needs a backend with foot pedals (dvrk)");
-  const std::string group = p.group.empty() ? p.phase : p.group;
-  const std::vector<std::string>& files = run.goal_files;
-  // Every goal is read and checked before the arm moves for the first one.
+}
+
+// Every goal's start pose, each goal read and checked before the arm moves for the first one.
+std::vector<Pose> start_poses(const std::vector<std::string>& files) {
   std::vector<Pose> starts;
   for (const auto& f : files) {
     const cloud::GoalFile g = cloud::load_goal_file(f);
@@ -186,144 +186,134 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
       throw ConfigError(f + ": a trial list needs captured goals (this file has no start_pose)");
     starts.push_back(*g.start_pose);
   }
-  // Resume: the rows already in OUT stay as they are; a goal with a row of this phase is done.
+  return starts;
+}
+
+// The rows already in OUT (a resumed run): they stay as they are.
+std::vector<TrialResult> earlier_rows(const std::string& out_dir) {
   std::vector<TrialResult> rows;
-  if (fs::exists(fs::path(out_dir) / "trials.jsonl")) rows = read_trials(out_dir);
+  if (std::filesystem::exists(std::filesystem::path(out_dir) / "trials.jsonl"))
+    rows = read_trials(out_dir);
   for (const auto& r : rows)
     if (r.phase.empty())
       throw ConfigError(out_dir +
                         "/trials.jsonl: holds trials that are not a protocol's (an eval "
                         "suite's?): give the protocol its own --out");
-  auto done = [&](const std::string& goal) {
-    return std::any_of(rows.begin(), rows.end(), [&](const TrialResult& r) {
-      return r.phase == p.phase && fs::weakly_canonical(r.goal_file) == fs::weakly_canonical(goal);
-    });
-  };
+  return rows;
+}
 
-  RunInfo info;
-  info.suite = "protocol";
-  info.suite_file = run.source;
-  info.thresholds_file = cfg.servo.thresholds_file;
-  info.meta = cfg.servo.meta;
-  info.success_chamfer_mm = cfg.servo.success_chamfer_mm;
-  auto write = [&] {
-    info.groups.clear();
-    info.group_info = nlohmann::json::object();
-    int calibration = 0, supervised = 0, judged = 0, agreed = 0;
-    for (const auto& r : rows) {
-      if (r.camera_success && r.operator_success) {
-        ++judged;
-        agreed += *r.camera_success == *r.operator_success ? 1 : 0;
+const char* label_rule(const std::string& label) {
+  return label == "operator"
+             ? "intervention needed = the operator judged the policy-alone run's "
+               "shape wrong (the camera's verdict is kept beside it as "
+               "camera_success); supervised trials the meta-policy requested on are "
+               "labelled by a policy-alone run on the same goal after a tissue reset"
+             : "intervention needed = the policy alone ended above "
+               "success_chamfer_mm (the camera's full-resolution measure); "
+               "supervised trials the meta-policy requested on are labelled by a "
+               "policy-alone run on the same goal after a tissue reset";
+}
+
+// One phase over a trial list: its rows (earlier ones kept), one trial at a time, the run
+// directory written after each.
+class ProtocolRunner {
+ public:
+  ProtocolRunner(const ProtocolRun& run, const config::AppConfig& cfg, Backend& be,
+                 const SessionOptions& so, const std::string& out_dir, const ProtocolHooks& hooks,
+                 const volatile std::sig_atomic_t* interrupt)
+      : run_(run),
+        p_(run.step),
+        cfg_(cfg),
+        be_(be),
+        so_(so),
+        out_dir_(out_dir),
+        hooks_(hooks),
+        interrupt_(interrupt),
+        starts_(start_poses(run.goal_files)),
+        rows_(earlier_rows(out_dir)) {
+    alone_cfg_ = cfg;
+    alone_cfg_.servo.meta.requests = RequestRule::kNever;  // checks and records, never requests
+    info_.suite = "protocol";
+    info_.suite_file = run.source;
+    info_.thresholds_file = cfg.servo.thresholds_file;
+    info_.meta = cfg.servo.meta;
+    info_.success_chamfer_mm = cfg.servo.success_chamfer_mm;
+  }
+
+  HeadlessResult run() {
+    namespace fs = std::filesystem;
+    const std::vector<std::string>& files = run_.goal_files;
+    for (std::size_t k = 0; k < files.size(); ++k) {
+      const std::string& f = files[k];
+      if (interrupt_ && *interrupt_) break;
+      if (done(f)) {
+        ++all_.trials_skipped;
+        std::fprintf(stderr, "protocol: %s: done in an earlier run (%s phase), not repeated\n",
+                     f.c_str(), p_.phase.c_str());
+        continue;
       }
-      if (std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
-        info.groups.push_back(r.group);
-      info.group_info[r.group] = {
-          {"policy", "ensemble"}, {"phase", r.phase}, {"calibration", r.calibration}};
-      (r.phase == "calibration" ? calibration : supervised) += 1;
+      TrialResult r = new_row(k);
+      if (!run_trial(k, r)) break;  // an interrupted trial is no trial: no row
+      rows_.push_back(r);
+      write();  // after every trial: a crash loses at most the trial it was in
     }
-    info.protocol = {
-        {"backend", be.kind},
-        {"backend_description", be.description},
-        {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
-        {"label", p.label},
-        {"verdict", p.verdict},
-        {"label_rule", p.label == "operator"
-                           ? "intervention needed = the operator judged the policy-alone run's "
-                             "shape wrong (the camera's verdict is kept beside it as "
-                             "camera_success); supervised trials the meta-policy requested on are "
-                             "labelled by a policy-alone run on the same goal after a tissue reset"
-                           : "intervention needed = the policy alone ended above "
-                             "success_chamfer_mm (the camera's full-resolution measure); "
-                             "supervised trials the meta-policy requested on are labelled by a "
-                             "policy-alone run on the same goal after a tissue reset"},
-        {"last_phase", p.phase},
-        // How often the operator and the camera agree on a label run's outcome.
-        {"verdicts", {{"judged", judged}, {"camera_agrees", agreed}}}};
-    write_run(rows, info, out_dir);
-  };
+    all_.summary_path = (fs::path(out_dir_) / "summary.json").string();
+    return all_;
+  }
 
-  HeadlessResult all;
-  const int n = static_cast<int>(files.size());
-  // One episode on goal k into dir: the arm returned to the start, the lab's ready, the run.
-  auto episode = [&](std::size_t k, const config::AppConfig& c, const std::string& dir) {
-    const std::string& f = files[k];
-    move_arm_to(cfg.servo, be, starts[k], f);
-    if (!hooks.ready(f, static_cast<int>(k) + 1, n)) {
-      HeadlessResult stopped;
-      stopped.interrupted_by = interrupt && *interrupt ? static_cast<int>(*interrupt) : SIGINT;
-      return stopped;
-    }
-    Backend trial = be;  // the same devices; this trial's goal
-    apply_goal_file(trial, f, run.grasps_m);
-    SessionOptions tso = so;
-    tso.run_dir = dir;
-    HeadlessResult r = hooks.episode(c, trial, tso);
-    all.trial_records.push_back(r.record_path);
-    all.record_path = r.record_path;
-    all.summary = r.summary;
-    all.ticks = r.ticks;
-    all.wall_s = r.wall_s;
-    for (const auto& failure : r.failures) all.failures.push_back(f + ": " + failure);
-    all.expectations_met = all.expectations_met && r.expectations_met;
-    all.interrupted_by = r.interrupted_by;
-    return r;
-  };
-  // The label of a trial's policy-alone run: the camera's verdict, the operator's beside it,
-  // and the one the protocol names deciding "intervention needed".
-  auto label = [&](TrialResult& r, std::optional<bool> verdict) {
-    r.camera_success = r.alone_success;
-    r.operator_success = verdict;
-    // The row names what decided: the operator only where the operator answered.
-    const bool by_operator = p.label == "operator" && verdict.has_value();
-    if (by_operator) r.alone_success = *verdict;
-    r.label = by_operator ? "operator" : "camera";
-  };
-  config::AppConfig alone_cfg = cfg;
-  alone_cfg.servo.meta.requests = RequestRule::kNever;  // checks and records, never requests
-  for (std::size_t k = 0; k < files.size(); ++k) {
-    const std::string& f = files[k];
-    if (interrupt && *interrupt) break;
-    if (done(f)) {
-      ++all.trials_skipped;
-      std::fprintf(stderr, "protocol: %s: done in an earlier run (%s phase), not repeated\n",
-                   f.c_str(), p.phase.c_str());
-      continue;
-    }
-    const std::string dir = fresh_trial_dir(out_dir, p.phase + "-" + fs::path(f).stem().string());
+ private:
+  // Whether goal `goal` has a row of this phase (done in an earlier run).
+  bool done(const std::string& goal) const {
+    namespace fs = std::filesystem;
+    return std::any_of(rows_.begin(), rows_.end(), [&](const TrialResult& r) {
+      return r.phase == p_.phase && fs::weakly_canonical(r.goal_file) == fs::weakly_canonical(goal);
+    });
+  }
+
+  TrialResult new_row(std::size_t k) const {
+    const std::string& f = run_.goal_files[k];
     TrialResult r;
-    r.group = group;
+    r.group = p_.group.empty() ? p_.phase : p_.group;
     r.kind = "ensemble";
-    r.phase = p.phase;
-    r.calibration = p.phase == "calibration";
+    r.phase = p_.phase;
+    r.calibration = p_.phase == "calibration";
     r.goal_file = f;
     r.scenario = f;
     r.seed = static_cast<long>(k) + 1;
-    r.label = p.label;
-    r.run_dir = dir;
-    if (p.phase == "calibration") {
-      const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
-      if (alone.interrupted_by) break;  // an interrupted trial is no trial: no row
+    r.label = p_.label;
+    r.run_dir =
+        fresh_trial_dir(out_dir_, p_.phase + "-" + std::filesystem::path(f).stem().string());
+    return r;
+  }
+
+  // Trial k's runs into its row; false when a run was interrupted.
+  bool run_trial(std::size_t k, TrialResult& r) {
+    const std::string& f = run_.goal_files[k];
+    const std::string& dir = r.run_dir;
+    if (p_.phase == "calibration") {
+      const HeadlessResult alone = episode(k, alone_cfg_, dir + "/alone");
+      if (alone.interrupted_by) return false;
       fill_alone(r, alone);
-      label(r, hooks.verdict(f));
-      r.requested_at_step = request_step(r, cfg.servo.meta);
+      label(r, hooks_.verdict(f));
+      r.requested_at_step = request_step(r, cfg_.servo.meta);
       r.requested = false;  // nobody was asked: the policy ran alone
     } else {
-      const HeadlessResult sys = episode(k, cfg, dir + "/system");
-      if (sys.interrupted_by) break;
+      const HeadlessResult sys = episode(k, cfg_, dir + "/system");
+      if (sys.interrupted_by) return false;
       r.requested_at_step = sys.summary.requested_at_step;
       r.requested = sys.summary.requested_at_step.has_value();
       if (!r.requested) {
         fill_alone(r, sys);  // unrequested, the supervised run is the policy alone
-        label(r, hooks.verdict(f));
+        label(r, hooks_.verdict(f));
       } else {
         fill_surgeon(r, sys);
         r.stop_surgeon_success = r.surgeon_success;
         r.stop_surgeon_distance_mm = r.surgeon_distance_mm;
-        if (p.label_runs) {
-          const HeadlessResult alone = episode(k, alone_cfg, dir + "/alone");
-          if (alone.interrupted_by) break;
+        if (p_.label_runs) {
+          const HeadlessResult alone = episode(k, alone_cfg_, dir + "/alone");
+          if (alone.interrupted_by) return false;
           fill_alone(r, alone);
-          label(r, hooks.verdict(f));
+          label(r, hooks_.verdict(f));
         } else {
           r.label = "none";
         }
@@ -337,11 +327,96 @@ HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg
       // for the record and left out of the detection study.
       r.kind = "unlabelled";
     }
-    rows.push_back(r);
-    write();  // after every trial: a crash loses at most the trial it was in
+    return true;
   }
-  all.summary_path = (fs::path(out_dir) / "summary.json").string();
-  return all;
+
+  // One episode on goal k into dir: the arm returned to the start, the lab's ready, the run.
+  HeadlessResult episode(std::size_t k, const config::AppConfig& c, const std::string& dir) {
+    const std::string& f = run_.goal_files[k];
+    const int n = static_cast<int>(run_.goal_files.size());
+    move_arm_to(cfg_.servo, be_, starts_[k], f);
+    if (!hooks_.ready(f, static_cast<int>(k) + 1, n)) {
+      HeadlessResult stopped;
+      stopped.interrupted_by = interrupt_ && *interrupt_ ? static_cast<int>(*interrupt_) : SIGINT;
+      return stopped;
+    }
+    Backend trial = be_;  // the same devices; this trial's goal
+    apply_goal_file(trial, f, run_.grasps_m);
+    SessionOptions tso = so_;
+    tso.run_dir = dir;
+    HeadlessResult r = hooks_.episode(c, trial, tso);
+    all_.trial_records.push_back(r.record_path);
+    all_.record_path = r.record_path;
+    all_.summary = r.summary;
+    all_.ticks = r.ticks;
+    all_.wall_s = r.wall_s;
+    for (const auto& failure : r.failures) all_.failures.push_back(f + ": " + failure);
+    all_.expectations_met = all_.expectations_met && r.expectations_met;
+    all_.interrupted_by = r.interrupted_by;
+    return r;
+  }
+
+  // The label of a trial's policy-alone run: the camera's verdict, the operator's beside it,
+  // and the one the protocol names deciding "intervention needed".
+  void label(TrialResult& r, std::optional<bool> verdict) const {
+    r.camera_success = r.alone_success;
+    r.operator_success = verdict;
+    // The row names what decided: the operator only where the operator answered.
+    const bool by_operator = p_.label == "operator" && verdict.has_value();
+    if (by_operator) r.alone_success = *verdict;
+    r.label = by_operator ? "operator" : "camera";
+  }
+
+  void write() {
+    info_.groups.clear();
+    info_.group_info = nlohmann::json::object();
+    int calibration = 0, supervised = 0, judged = 0, agreed = 0;
+    for (const auto& r : rows_) {
+      if (r.camera_success && r.operator_success) {
+        ++judged;
+        agreed += *r.camera_success == *r.operator_success ? 1 : 0;
+      }
+      if (std::find(info_.groups.begin(), info_.groups.end(), r.group) == info_.groups.end())
+        info_.groups.push_back(r.group);
+      info_.group_info[r.group] = {
+          {"policy", "ensemble"}, {"phase", r.phase}, {"calibration", r.calibration}};
+      (r.phase == "calibration" ? calibration : supervised) += 1;
+    }
+    info_.protocol = {{"backend", be_.kind},
+                      {"backend_description", be_.description},
+                      {"trials", {{"calibration", calibration}, {"supervised", supervised}}},
+                      {"label", p_.label},
+                      {"verdict", p_.verdict},
+                      {"label_rule", label_rule(p_.label)},
+                      {"last_phase", p_.phase},
+                      // How often the operator and the camera agree on a label run's outcome.
+                      {"verdicts", {{"judged", judged}, {"camera_agrees", agreed}}}};
+    write_run(rows_, info_, out_dir_);
+  }
+
+  const ProtocolRun& run_;
+  const ProtocolStep& p_;
+  const config::AppConfig& cfg_;
+  config::AppConfig alone_cfg_;
+  Backend& be_;
+  const SessionOptions& so_;
+  const std::string& out_dir_;
+  const ProtocolHooks& hooks_;
+  const volatile std::sig_atomic_t* interrupt_;
+  std::vector<Pose> starts_;
+  std::vector<TrialResult> rows_;
+  RunInfo info_;
+  HeadlessResult all_;
+};
+
+}  // namespace
+
+HeadlessResult run_protocol(const ProtocolRun& run, const config::AppConfig& cfg, Backend& be,
+                            const SessionOptions& so, const std::string& out_dir,
+                            const ProtocolHooks& hooks,
+                            const volatile std::sig_atomic_t* interrupt) {
+  check_protocol_inputs(run, cfg, be, ready_mode(run.step, be));
+  return ProtocolRunner(run, cfg, be, so, out_dir, hooks, interrupt).run();
 }
 
 }  // namespace tissueguard::run

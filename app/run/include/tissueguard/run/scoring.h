@@ -1,0 +1,96 @@
+#pragma once
+// Scoring an eval run's trials: where the meta-policy requests, the system outcome, the
+// confusion counts and their metrics, the AUROCs, the hand-overs of the failures, detection
+// by policy, the detector's noise floor and the per-group statistics. Pure functions of the
+// trial rows (no simulation, no files): suites, rescores, protocol runs and `calibrate` score
+// alike. See docs/evaluation.md.
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tissueguard/core/calibration.h"
+#include "tissueguard/core/meta_policy.h"
+#include "tissueguard/run/trial.h"
+
+namespace tissueguard::run {
+
+/// Whether the trial's request hands over where the loop stopped (the completion check, the
+/// step limit, or a slope check at that same step) rather than at t = 1 or a later step.
+bool handed_over_at_stop(const TrialResult& r);
+/// The system outcome (system_success, system_distance_mm): the surgeon run's when
+/// requested, the policy alone's otherwise.
+void set_system_outcome(TrialResult& r);
+/// Whether the trial has the surgeon run its request needs (none needed when unrequested).
+bool has_surgeon_run(const TrialResult& r);
+
+/// The step at which the meta-policy requests in trial `r` (the alone run's record), in the
+/// loop's order: the first checked step t whose u(t) violates (t = 1 only unless
+/// `meta.steps` checks later ones), 1 when the progress check fails, the stopping step when
+/// the completion check fails (at a stop on the rule or at the step limit); nullopt: no
+/// request.
+std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta);
+
+/// Confusion counts of a result set for a mode and thresholds (score > threshold = request).
+Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta);
+
+/// A 95 % interval as [lo, hi], or null where it is undefined.
+nlohmann::json interval_json(const Interval& i);
+
+/// The detection score of each trial that has one, with its outcome (failed = the policy
+/// alone failed): u(1) (`slope`) or raw Var(0), of the position or the rotation.
+std::vector<ScoredTrial> scored_trials(const std::vector<TrialResult>& rs, bool position,
+                                       bool slope);
+
+/// The confusion counts with the metrics of compute_metrics and the 95 % Wilson intervals
+/// of the three success rates (`<name>_ci95`: [lo, hi]); a ratio or interval with an empty
+/// denominator is null. The one writer of this object (summary.json, `tissueguard metrics`).
+nlohmann::json metrics_json(const Confusion& c);
+
+/// When the failing trials of `results` (the policy alone failed) were handed to the surgeon:
+/// `at_first_step` (the u(1) check), `at_later_step` (a later step's slope check, before the
+/// stop), `at_stop` (where the loop stopped on its rule: the completion check),
+/// `at_step_limit`, `missed`, with `failures` and `median_request_step` (null when none was
+/// requested). How early matters as much as whether: a failure caught at
+/// t = 1 spares the tissue the arm's remaining steps. The one writer of summary.json's
+/// `failure_hand_overs`.
+nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
+
+/// Detection by policy on the same worlds (the paper's ensemble against MC dropout): for the
+/// suite's MC-dropout comparison groups, the AUROCs of auroc_json over the ensemble's trials
+/// of those groups and over each rate's MC-dropout runs of them, each judged on its own
+/// policy-alone outcome. An array of {policy, rate (null: the ensemble), trials, failures,
+/// auroc}; empty without MC-dropout runs (or runs from before mc_rate was recorded). The one
+/// writer of summary.json's `detection_by_policy`.
+nlohmann::json detection_by_policy_json(const std::vector<TrialResult>& results);
+
+/// The detector's own noise (suite groups with noise_draws > 1): for Var_p(0), Var_p(1),
+/// u_p(1), Var_R(0), u_R(1) and the final distance, the spread within one world (pooled
+/// standard deviation over its draws) against the difference between the worlds the policy
+/// alone failed and those it finished (mean of the per-world means), and their ratio (the
+/// signal-to-noise ratio); also how many worlds' draws disagree on the outcome. The one
+/// writer of summary.json's `detector_noise` (null without repeats).
+nlohmann::json detector_noise_json(const std::vector<TrialResult>& results);
+
+/// The AUROCs of the detection scores over `results` (failure = the policy alone failed), each
+/// with its DeLong interval: u(1) and raw Var(0) per component, Var_p at the stop, the first
+/// step's progress, and trivial baselines (steps taken, raw Var_p(1), random). The one writer
+/// of summary.json's `auroc`.
+nlohmann::json auroc_json(const std::vector<TrialResult>& results);
+
+/// Median, 95th percentile, min, max and count (`n`) of the finite values; `{n: 0}` alone
+/// when there is none.
+nlohmann::json spread_json(std::vector<double> v);
+
+/// The policy alone in one group (`sel`, not empty): successes with their interval, torn and
+/// stopped trials, the success on the node distance and on the old sampled measure, and the
+/// final distances' spreads. The one writer of summary.json's alone_success_by_group rows.
+nlohmann::json group_stats_json(const std::string& name, const std::vector<const TrialResult*>& sel,
+                                double threshold_mm);
+
+/// What the measure itself scores: two captures of the same goal state (camera noise), and
+/// where the simulated surgeon ends (it drives the exact goal waypoints from t = 1). The one
+/// writer of summary.json's `floor`.
+nlohmann::json floor_json(const std::vector<TrialResult>& results);
+
+}  // namespace tissueguard::run

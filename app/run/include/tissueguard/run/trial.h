@@ -1,0 +1,91 @@
+#pragma once
+// The trial row: one trial's outcome as eval's runs (suites, rescores, protocol runs) keep it
+// in trials.jsonl, its one writer and its one reader. The reader is strict: a key the writer
+// always writes is required, so a renamed or missing key names the file, the trial and the
+// key.
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tissueguard::run {
+
+/// One trial's outcome.
+struct TrialResult {
+  std::string group;
+  /// ensemble (the detection study), mc_dropout (the comparison) or oracle (the bound).
+  std::string kind{"ensemble"};
+  bool calibration{false};  ///< belongs to the calibration set
+  std::string scenario;
+  long seed{0};
+  /// kind mc_dropout: the dropout rate and the suite group whose worlds it ran on.
+  std::optional<double> mc_rate;
+  std::string mc_of_group;
+  bool alone_success{false};                        ///< the policy alone succeeded
+  double alone_distance_mm{0};                      ///< full resolution: what success is judged on
+  std::optional<double> alone_distance_sampled_mm;  ///< the same views, sampled to P points
+  std::optional<double> alone_node_distance_mm;     ///< sim ground truth (surface nodes)
+  std::optional<double> camera_floor_mm;            ///< two captures of the goal state
+  std::optional<double> camera_floor_sampled_mm;
+  int alone_steps{0};
+  bool alone_torn{false};  ///< the simulated tissue tore in the policy-alone run
+  bool alone_converged{
+      false};  ///< stopped on the stopping rule (|p-hat| small), not the step limit
+  bool alone_step_limited{false};  ///< ran out of steps before the stopping rule
+  std::optional<double> u1_position_mm2, u1_rotation_rad;  ///< u(1)
+  /// u(t) of the alone run for t = 1, 2, ... (its one autonomous segment): what a
+  /// meta-policy that checks later steps (servo.meta_policy.steps) decides on. Empty in
+  /// runs from before it was recorded.
+  std::vector<double> slopes_position_mm2, slopes_rotation_rad;
+  std::optional<double> var0_position_mm2, var0_rotation_rad;  ///< raw Var at t = 0
+  /// Var_p at the alone run's last decided step: the completion check's score [mm^2].
+  std::optional<double> var_final_position_mm2;
+  /// The alone run's first-step progress, (|p-hat(0)| - |p-hat(1)|) / tool move: the
+  /// progress check's score (none when the run did not get to t = 1 or barely moved) [-].
+  std::optional<double> progress1;
+  bool system_success{false};  ///< with the meta-policy and the simulated surgeon
+  bool requested{false};       ///< for the configured mode
+  /// The step of the request: of a slope check (1, or a later checked step), or the stopping
+  /// step (the completion check, the step limit).
+  std::optional<int> requested_at_step;
+  double system_distance_mm{0};
+  /// The run with the meta-policy requesting (at t = 1, or at the stopping step for the
+  /// completion check) and the simulated surgeon finishing (made when requested, or for
+  /// every trial with `system_runs: all`: unrequested trials are handed over at t = 1).
+  std::optional<bool> surgeon_success;
+  /// The step that run was handed over at (runs from before it was recorded: 1).
+  std::optional<int> surgeon_handover_step;
+  std::optional<double> surgeon_distance_mm;
+  std::optional<double> surgeon_distance_sampled_mm;
+  std::optional<double> surgeon_node_distance_mm;
+  /// The run handed over where the loop stopped on its rule (the completion check's hand-over;
+  /// made when the check requests, or for every stopped trial with `system_runs: all`).
+  std::optional<bool> stop_surgeon_success;
+  std::optional<double> stop_surgeon_distance_mm;
+  std::optional<double> stop_surgeon_node_distance_mm;
+  std::string run_dir;
+  /// kind repeat: which draw of the same world (1, 2, ...; the trial itself is draw 0).
+  int noise_draw{0};
+  /// A protocol trial on captured goals (headless `goals:` with `protocol:`): calibration (the
+  /// policy alone) or supervised (the meta-policy live, the surgeon answering); empty for a
+  /// simulated suite's trial. Its request is the live one (see confusion_for).
+  std::string phase;
+  std::string goal_file;  ///< the captured goal the trial ran on
+  /// What decided alone_success: camera (the full-resolution measure on the robot's view),
+  /// operator (the operator's verdict), none (no label run).
+  std::string label;
+  std::optional<bool> camera_success;    ///< protocol: the camera's verdict on the label run
+  std::optional<bool> operator_success;  ///< protocol: the operator's, when asked
+  /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
+  bool detection_trial() const { return kind == "ensemble"; }
+};
+
+/// The row of `r` (trials.jsonl, and summary.json's episodes start from it).
+nlohmann::json trial_to_json(const TrialResult& r);
+/// The trial of a row; a missing key or one of another type is a FormatError naming `where`.
+TrialResult trial_from_json(const nlohmann::json& j, const std::string& where);
+
+/// Reads trials.jsonl from an eval run directory.
+std::vector<TrialResult> read_trials(const std::string& run_dir);
+
+}  // namespace tissueguard::run

@@ -1,0 +1,403 @@
+#include "tissueguard/run/scoring.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+
+namespace tissueguard::run {
+
+using nlohmann::json;
+
+// Whether the trial's request hands over where the loop stopped (the completion check, the
+// step limit, or a slope check at that same step) rather than at t = 1 or a later step's
+// slope check. A hand-over at step 1 is the same state whichever check made it: the t = 1
+// run.
+bool handed_over_at_stop(const TrialResult& r) {
+  const int k = r.requested_at_step.value_or(1);
+  return k != 1 && k == r.alone_steps;
+}
+
+// The system outcome: the surgeon run's when requested, the policy alone's otherwise.
+void set_system_outcome(TrialResult& r) {
+  const bool at_stop = handed_over_at_stop(r);
+  const std::optional<bool>& ok = at_stop ? r.stop_surgeon_success : r.surgeon_success;
+  const std::optional<double>& mm = at_stop ? r.stop_surgeon_distance_mm : r.surgeon_distance_mm;
+  const bool surgeon = r.requested && ok;
+  r.system_success = surgeon ? *ok : r.alone_success;
+  r.system_distance_mm = surgeon && mm ? *mm : r.alone_distance_mm;
+}
+
+// Whether the trial has the surgeon run its request needs (none needed when unrequested).
+bool has_surgeon_run(const TrialResult& r) {
+  if (!r.requested) return true;
+  if (handed_over_at_stop(r)) return r.stop_surgeon_success.has_value();
+  return r.surgeon_success.has_value() && r.surgeon_handover_step == r.requested_at_step;
+}
+
+std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& meta) {
+  // The slope check at every step it is made at, in the loop's order: u(1) exists when the
+  // run got past t = 1 (the paper's check); u(t) of later steps when they were recorded.
+  std::vector<VarianceSlope> u;
+  if (r.u1_position_mm2 && r.u1_rotation_rad) {
+    u.push_back({*r.u1_position_mm2, *r.u1_rotation_rad});
+    for (std::size_t i = 1; i < r.slopes_position_mm2.size() && i < r.slopes_rotation_rad.size();
+         ++i)
+      u.push_back({r.slopes_position_mm2[i], r.slopes_rotation_rad[i]});
+  }
+  // The progress check is made with the slope check of t = 1 (the record keeps the ratio;
+  // over a unit move it is the fall).
+  const bool progress_fails =
+      r.progress1 && decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request;
+  for (std::size_t i = 0; i < std::max<std::size_t>(u.size(), 1); ++i) {
+    const int t = static_cast<int>(i) + 1;
+    if (i < u.size() && decide(meta, t, u[i]).request) return t;
+    if (t == 1 && progress_fails) return 1;
+  }
+  // The completion check is made where the loop stopped on its rule.
+  if (meta.completion_check && r.alone_converged &&
+      decide_completion(meta, r.alone_steps, r.var_final_position_mm2.value_or(NAN)).request)
+    return r.alone_steps;
+  if (r.alone_step_limited && decide_step_limit(meta, r.alone_steps).request) return r.alone_steps;
+  return std::nullopt;
+}
+
+Confusion confusion_for(const std::vector<TrialResult>& results, const MetaPolicyConfig& meta) {
+  Confusion c;
+  for (const auto& r : results) {
+    if (!r.detection_trial()) continue;
+    // A supervised protocol trial asked (or not) live, on the robot: that is its request;
+    // a simulated trial's is read from its alone run, for any meta-policy.
+    const bool req = r.phase == "supervised" ? r.requested : request_step(r, meta).has_value();
+    const bool needed = !r.alone_success;
+    if (req && needed)
+      ++c.tp;
+    else if (req && !needed)
+      ++c.fp;
+    else if (!req && needed)
+      ++c.fn;
+    else
+      ++c.tn;
+  }
+  return c;
+}
+
+json interval_json(const Interval& i) {
+  return std::isfinite(i.lo) && std::isfinite(i.hi) ? json::array({i.lo, i.hi}) : json(nullptr);
+}
+
+std::vector<ScoredTrial> scored_trials(const std::vector<TrialResult>& rs, bool position,
+                                       bool slope) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs) {
+    auto v = slope ? (position ? r.u1_position_mm2 : r.u1_rotation_rad)
+                   : (position ? r.var0_position_mm2 : r.var0_rotation_rad);
+    if (v) out.push_back({*v, !r.alone_success});
+  }
+  return out;
+}
+
+namespace {
+
+// The completion check's score: Var_p at the stopping step, of the trials that stopped on
+// the rule (the others never reach the check).
+std::vector<ScoredTrial> scored_final(const std::vector<TrialResult>& rs) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs)
+    if (r.alone_converged && r.var_final_position_mm2)
+      out.push_back({*r.var_final_position_mm2, !r.alone_success});
+  return out;
+}
+
+// The progress check's score: the first step's shortfall, -progress1 (higher: the
+// prediction followed the tool less), of the trials that got to t = 1 and moved.
+std::vector<ScoredTrial> scored_progress(const std::vector<TrialResult>& rs) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs)
+    if (r.progress1) out.push_back({-*r.progress1, !r.alone_success});
+  return out;
+}
+
+// The success test before the full-resolution measure: 256-point samples against 4 mm.
+constexpr double kOldSampledThresholdMm = 4.0;
+
+double rate(int k, std::size_t n) {
+  return n == 0 ? NAN : static_cast<double>(k) / static_cast<double>(n);
+}
+
+}  // namespace
+
+json auroc_json(const std::vector<TrialResult>& rs) {
+  auto finite = [](double a) { return std::isfinite(a) ? json(a) : json(nullptr); };
+  json a;
+  for (bool position : {true, false}) {
+    const std::string comp = position ? "position" : "rotation";
+    for (bool is_slope : {true, false}) {
+      const auto sample = scored_trials(rs, position, is_slope);
+      const std::string key = is_slope ? "slope_u1" : "raw_var0";
+      a[comp][key] = finite(roc_auc(sample));
+      a[comp][key + "_ci95"] = interval_json(roc_auc_interval(sample));
+    }
+  }
+  const auto final_spread = scored_final(rs);
+  a["position"]["var_final"] = finite(roc_auc(final_spread));
+  a["position"]["var_final_ci95"] = interval_json(roc_auc_interval(final_spread));
+  const auto progress = scored_progress(rs);
+  a["position"]["progress1"] = finite(roc_auc(progress));
+  a["position"]["progress1_ci95"] = interval_json(roc_auc_interval(progress));
+  // Trivial scores beside the detectors: an uncertainty score is useful only where it beats
+  // them. Steps taken is known only at the end; the raw variance after the first step is
+  // what u(1) is made of; random ranks at 0.5 by construction.
+  std::vector<ScoredTrial> steps, var1;
+  for (const auto& r : rs) {
+    steps.push_back({static_cast<double>(r.alone_steps), !r.alone_success});
+    if (r.var0_position_mm2 && r.u1_position_mm2)
+      var1.push_back({*r.var0_position_mm2 + *r.u1_position_mm2, !r.alone_success});
+  }
+  a["baselines"] = {{"steps_taken", finite(roc_auc(steps))},
+                    {"steps_taken_ci95", interval_json(roc_auc_interval(steps))},
+                    {"raw_var1_position", finite(roc_auc(var1))},
+                    {"raw_var1_position_ci95", interval_json(roc_auc_interval(var1))},
+                    {"random", 0.5}};
+  a["trials"] = rs.size();
+  return a;
+}
+
+json spread_json(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return {{"n", 0}};
+  std::sort(v.begin(), v.end());
+  auto q = [&v](double p) {
+    const double k = p * static_cast<double>(v.size() - 1);
+    const auto i = static_cast<std::size_t>(k);
+    const double f = k - static_cast<double>(i);
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  return {
+      {"n", v.size()}, {"median", q(0.5)}, {"p95", q(0.95)}, {"min", v.front()}, {"max", v.back()}};
+}
+
+json group_stats_json(const std::string& name, const std::vector<const TrialResult*>& sel,
+                      double threshold_mm) {
+  int ok = 0, torn = 0, node_ok = 0, old_ok = 0, converged = 0;
+  std::size_t node_n = 0, old_n = 0;
+  std::vector<double> full, sampled, node;
+  for (const TrialResult* r : sel) {
+    ok += r->alone_success ? 1 : 0;
+    torn += r->alone_torn ? 1 : 0;
+    converged += r->alone_converged ? 1 : 0;
+    full.push_back(r->alone_distance_mm);
+    if (r->alone_node_distance_mm) {
+      ++node_n;
+      node_ok += (!r->alone_torn && *r->alone_node_distance_mm < threshold_mm) ? 1 : 0;
+      node.push_back(*r->alone_node_distance_mm);
+    }
+    if (r->alone_distance_sampled_mm) {
+      ++old_n;
+      old_ok += (!r->alone_torn && *r->alone_distance_sampled_mm < kOldSampledThresholdMm) ? 1 : 0;
+      sampled.push_back(*r->alone_distance_sampled_mm);
+    }
+  }
+  return {{"group", name},
+          {"kind", sel.front()->kind},
+          {"trials", sel.size()},
+          {"alone_successes", ok},
+          {"alone_success_rate", rate(ok, sel.size())},
+          {"alone_success_ci95", interval_json(wilson_interval(ok, static_cast<int>(sel.size())))},
+          {"torn", torn},
+          {"converged_before_step_limit", converged},
+          {"node_success_rate", node_n ? json(rate(node_ok, node_n)) : json(nullptr)},
+          {"old_measure_success_rate", old_n ? json(rate(old_ok, old_n)) : json(nullptr)},
+          {"final_distance_mm", spread_json(full)},
+          {"final_distance_sampled_mm", spread_json(sampled)},
+          {"final_node_distance_mm", spread_json(node)}};
+}
+
+json floor_json(const std::vector<TrialResult>& results) {
+  std::vector<double> cam, cam_s, sur, sur_s, sur_n;
+  for (const auto& r : results) {
+    if (r.kind == "mc_dropout" || r.kind == "repeat") continue;  // the same worlds again
+    if (r.camera_floor_mm) cam.push_back(*r.camera_floor_mm);
+    if (r.camera_floor_sampled_mm) cam_s.push_back(*r.camera_floor_sampled_mm);
+    if (r.surgeon_handover_step.value_or(1) != 1) continue;  // handed over later: no floor
+    if (r.surgeon_distance_mm) sur.push_back(*r.surgeon_distance_mm);
+    if (r.surgeon_distance_sampled_mm) sur_s.push_back(*r.surgeon_distance_sampled_mm);
+    if (r.surgeon_node_distance_mm) sur_n.push_back(*r.surgeon_node_distance_mm);
+  }
+  return {{"camera_noise_mm", spread_json(cam)},
+          {"camera_noise_sampled_mm", spread_json(cam_s)},
+          {"surgeon_mm", spread_json(sur)},
+          {"surgeon_sampled_mm", spread_json(sur_s)},
+          {"surgeon_node_mm", spread_json(sur_n)}};
+}
+
+json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
+  int failures = 0, first = 0, later = 0, at_stop = 0, at_limit = 0, missed = 0;
+  std::vector<double> steps;
+  for (const auto& r : rs) {
+    if (r.alone_success) continue;
+    ++failures;
+    if (!r.requested || !r.requested_at_step) {
+      ++missed;
+      continue;
+    }
+    const int step = *r.requested_at_step;
+    steps.push_back(step);
+    if (step == 1)
+      ++first;
+    else if (step != r.alone_steps)
+      ++later;  // a later step's slope check (servo.meta_policy.steps), before the stop
+    else if (r.alone_step_limited)
+      ++at_limit;
+    else
+      ++at_stop;
+  }
+  const json median = spread_json(steps).value("median", json(nullptr));
+  return {{"failures", failures},         {"at_first_step", first},    {"at_later_step", later},
+          {"at_stop", at_stop},           {"at_step_limit", at_limit}, {"missed", missed},
+          {"median_request_step", median}};
+}
+
+json detection_by_policy_json(const std::vector<TrialResult>& results) {
+  std::vector<std::string> groups;  // the comparison's groups, as its runs name them
+  std::vector<double> rates;        // in the order they appear
+  for (const auto& r : results) {
+    if (r.kind != "mc_dropout" || !r.mc_rate) continue;
+    if (std::find(groups.begin(), groups.end(), r.mc_of_group) == groups.end())
+      groups.push_back(r.mc_of_group);
+    if (std::find(rates.begin(), rates.end(), *r.mc_rate) == rates.end())
+      rates.push_back(*r.mc_rate);
+  }
+  json out = json::array();
+  if (rates.empty()) return out;
+  auto in_groups = [&](const std::string& g) {
+    return std::find(groups.begin(), groups.end(), g) != groups.end();
+  };
+  auto row = [&](const char* policy, std::optional<double> rate,
+                 const std::vector<TrialResult>& rs) {
+    int failures = 0;
+    for (const auto& r : rs) failures += r.alone_success ? 0 : 1;
+    return json{{"policy", policy},
+                {"rate", rate ? json(*rate) : json(nullptr)},
+                {"trials", rs.size()},
+                {"failures", failures},
+                {"auroc", auroc_json(rs)}};
+  };
+  std::vector<TrialResult> ensemble;
+  for (const auto& r : results)
+    if (r.kind == "ensemble" && in_groups(r.group)) ensemble.push_back(r);
+  out.push_back(row("ensemble", std::nullopt, ensemble));
+  for (double rate : rates) {
+    std::vector<TrialResult> mc;
+    for (const auto& r : results)
+      if (r.kind == "mc_dropout" && r.mc_rate == rate) mc.push_back(r);
+    out.push_back(row("mc_dropout", rate, mc));
+  }
+  return out;
+}
+
+json detector_noise_json(const std::vector<TrialResult>& results) {
+  // Each world: its draws (the trial, kind ensemble, and its repeats), keyed by group + seed.
+  std::map<std::pair<std::string, long>, std::vector<const TrialResult*>> worlds;
+  bool repeats = false;
+  for (const auto& r : results) {
+    if (r.kind != "ensemble" && r.kind != "repeat") continue;
+    repeats = repeats || r.kind == "repeat";
+    worlds[{r.group, r.seed}].push_back(&r);
+  }
+  if (!repeats) return nullptr;
+  struct Metric {
+    const char* name;
+    std::function<std::optional<double>(const TrialResult&)> of;
+  };
+  const std::vector<Metric> metrics = {
+      {"var0_position_mm2", [](const TrialResult& r) { return r.var0_position_mm2; }},
+      {"var1_position_mm2",
+       [](const TrialResult& r) -> std::optional<double> {
+         if (!r.var0_position_mm2 || !r.u1_position_mm2) return std::nullopt;
+         return *r.var0_position_mm2 + *r.u1_position_mm2;
+       }},
+      {"u1_position_mm2", [](const TrialResult& r) { return r.u1_position_mm2; }},
+      {"var0_rotation_rad", [](const TrialResult& r) { return r.var0_rotation_rad; }},
+      {"u1_rotation_rad", [](const TrialResult& r) { return r.u1_rotation_rad; }},
+      {"alone_distance_mm",
+       [](const TrialResult& r) -> std::optional<double> {
+         if (!std::isfinite(r.alone_distance_mm)) return std::nullopt;
+         return r.alone_distance_mm;
+       }},
+  };
+  int used = 0, disagree = 0, draws = 0;
+  for (const auto& [key, ds] : worlds) {
+    if (ds.size() < 2) continue;
+    ++used;
+    draws += static_cast<int>(ds.size());
+    bool any_ok = false, any_fail = false;
+    for (const TrialResult* r : ds) (r->alone_success ? any_ok : any_fail) = true;
+    disagree += any_ok && any_fail ? 1 : 0;
+  }
+  json out = {{"worlds", used},
+              {"draws", draws},
+              {"outcome_disagreements", disagree},
+              {"rule",
+               "within: pooled standard deviation of a world's draws (camera noise and sampling "
+               "only); between: mean over failed worlds minus mean over finished worlds of the "
+               "per-world means (outcome of the world's first draw); snr = |between| / within"}};
+  json per = json::object();
+  for (const Metric& m : metrics) {
+    double ss = 0;
+    int dof = 0;
+    std::vector<double> ok_means, fail_means;
+    for (const auto& [key, ds] : worlds) {
+      if (ds.size() < 2) continue;
+      std::vector<double> v;
+      for (const TrialResult* r : ds)
+        if (auto x = m.of(*r); x && std::isfinite(*x)) v.push_back(*x);
+      if (v.size() < 2) continue;
+      double mean = 0;
+      for (double x : v) mean += x;
+      mean /= static_cast<double>(v.size());
+      for (double x : v) ss += (x - mean) * (x - mean);
+      dof += static_cast<int>(v.size()) - 1;
+      const TrialResult* first = ds.front();
+      for (const TrialResult* r : ds)
+        if (r->noise_draw == 0) first = r;
+      (first->alone_success ? ok_means : fail_means).push_back(mean);
+    }
+    auto avg = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return v.empty() ? NAN : s / static_cast<double>(v.size());
+    };
+    const double within = dof > 0 ? std::sqrt(ss / dof) : NAN;
+    const double between = avg(fail_means) - avg(ok_means);
+    auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+    per[m.name] = {{"within_world_sd", num(within)},
+                   {"between_outcomes", num(between)},
+                   {"snr", num(std::abs(between) / within)},
+                   {"finished_worlds", ok_means.size()},
+                   {"failed_worlds", fail_means.size()}};
+  }
+  out["metrics"] = per;
+  return out;
+}
+
+json metrics_json(const Confusion& c) {
+  const Metrics m = compute_metrics(c);
+  const MetricIntervals ci = metric_intervals(c);
+  auto num = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  return {{"tp", c.tp},
+          {"fp", c.fp},
+          {"fn", c.fn},
+          {"tn", c.tn},
+          {"accuracy", num(m.accuracy)},
+          {"fpr", num(m.fpr)},
+          {"fnr", num(m.fnr)},
+          {"system_success", num(m.system_success)},
+          {"autonomy", num(m.autonomy)},
+          {"baseline_success", num(m.baseline_success)},
+          {"system_success_ci95", interval_json(ci.system_success)},
+          {"autonomy_ci95", interval_json(ci.autonomy)},
+          {"baseline_success_ci95", interval_json(ci.baseline_success)}};
+}
+
+}  // namespace tissueguard::run

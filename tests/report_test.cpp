@@ -1,0 +1,123 @@
+// The results page of an eval run: written from the run's summary.json and table.md with the
+// figures beside it; a key of the summary that is missing or renamed is an error naming the
+// file and the key, and leaves the docs as they were.
+#include "tissueguard/run/report.h"
+
+#include <doctest/doctest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "tissueguard/core/error.h"
+#include "tissueguard/run/evaluation.h"
+
+using nlohmann::json;
+using tissueguard::run::TrialResult;
+namespace fs = std::filesystem;
+
+namespace {
+std::string text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A run of eight trials, half of them calibration, one failure in each half.
+fs::path write_sample_run(const fs::path& dir) {
+  std::vector<TrialResult> rs;
+  for (int k = 0; k < 8; ++k) {
+    TrialResult r;
+    r.group = k < 4 ? "calibration-in" : "in-distribution";
+    r.calibration = k < 4;
+    r.scenario = "s.yaml";
+    r.seed = k;
+    r.alone_success = k % 4 != 0;
+    r.alone_distance_mm = r.alone_success ? 0.8 : 4.0;
+    r.alone_steps = 5;
+    r.alone_converged = true;
+    r.u1_position_mm2 = r.alone_success ? -1.0 - k : 1.0;
+    r.u1_rotation_rad = -0.5;
+    r.var0_position_mm2 = 2.0 + k;
+    r.var0_rotation_rad = 0.1;
+    r.system_success = r.alone_success;
+    r.system_distance_mm = r.alone_distance_mm;
+    r.run_dir = (dir / "trials" / std::to_string(k)).string();
+    rs.push_back(r);
+  }
+  tissueguard::run::RunInfo info;
+  info.suite = "sample";
+  info.suite_file = "sample.yaml";
+  info.groups = {"calibration-in", "in-distribution"};
+  info.success_chamfer_mm = 1.5;
+  info.targets = {{"autonomy", 0.6}};
+  const fs::path run = dir / "run";
+  tissueguard::run::write_run(rs, info, run.string());
+  return run;
+}
+}  // namespace
+
+TEST_CASE("the results page is written from the run's summary and table, figures beside it") {
+  const fs::path dir = fs::temp_directory_path() / ("tg_report_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path run = write_sample_run(dir);
+  const std::string page =
+      tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9");
+  CHECK(page == (dir / "docs" / "RESULTS.md").string());
+  const std::string md = text(page);
+  CHECK(md.find("- suite: `sample.yaml` (sample), 8 trials") != std::string::npos);
+  CHECK(md.find("- tissueguard 9.9\n") != std::string::npos);
+  CHECK(md.find("| autonomy, TN / (TN + FP) | 0.789 positional (rotational 0.579, both 0.526) | "
+                "≥ 0.60 | ") != std::string::npos);
+  CHECK(md.find("## Table I") != std::string::npos);
+  CHECK(md.find("| in-distribution | Positional |") != std::string::npos);
+  CHECK(md.find(" held-out trials, as the confusion below; on the 4 calibration trials") !=
+        std::string::npos);
+  CHECK(fs::exists(dir / "docs" / "results" / "summary.json"));
+  const json s = json::parse(text(run / "summary.json"));
+  for (const auto& f : s["figures"])
+    CHECK(fs::exists(dir / "docs" / "results" / f.get<std::string>()));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a renamed or missing key of summary.json is an error naming the file and the key") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tg_report_test_keys_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path run = write_sample_run(dir);
+  const std::string summary = (run / "summary.json").string();
+  const json good = json::parse(text(summary));
+  auto refusal = [&](const json& s) {
+    std::ofstream(summary) << s.dump(2);
+    try {
+      tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9");
+    } catch (const tissueguard::FormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  json renamed = good;
+  renamed["confusion"]["autonomy_rate"] = renamed["confusion"]["autonomy"];
+  renamed["confusion"].erase("autonomy");
+  CHECK(refusal(renamed) == summary + ": confusion.autonomy: missing");
+  json missing = good;
+  missing["failure_hand_overs"].erase("at_stop");
+  CHECK(refusal(missing) == summary + ": failure_hand_overs.at_stop: missing");
+  json wrong = good;
+  wrong["trials"] = "eight";
+  CHECK(refusal(wrong) == summary + ": trials: not an integer");
+  json group = good;
+  group["alone_success_by_group"][1].erase("torn");
+  CHECK(refusal(group) == summary + ": alone_success_by_group[1].torn: missing");
+  // Nothing was copied or written for a refused summary.
+  CHECK_FALSE(fs::exists(dir / "docs"));
+  // Keys the writer leaves out where they do not apply stay optional.
+  json plain = good;
+  plain.erase("auroc_calibration");
+  plain.erase("kl");
+  CHECK(refusal(plain) == "");
+  fs::remove_all(dir);
+}
