@@ -5,6 +5,7 @@
 #include <limits>
 #include <numeric>
 
+#include "knn.h"
 #include "simd.h"
 #include "tissueguard/core/error.h"
 
@@ -63,23 +64,6 @@ TG_VECTOR_CLONES void squared_distances(const Columns& c, const float* q, float*
   }
 }
 
-// The k smallest of d[0..n): a k-element max-heap of (distance, index), one pass, O(n log k).
-void smallest_k(const float* d, int n, int k, std::vector<std::pair<float, int>>& heap,
-                std::int64_t* out) {
-  heap.clear();
-  for (int j = 0; j < n; ++j) {
-    if (static_cast<int>(heap.size()) < k) {
-      heap.emplace_back(d[j], j);
-      std::push_heap(heap.begin(), heap.end());
-    } else if (d[j] < heap.front().first) {
-      std::pop_heap(heap.begin(), heap.end());
-      heap.back() = {d[j], j};
-      std::push_heap(heap.begin(), heap.end());
-    }
-  }
-  for (int i = 0; i < k; ++i) out[i] = heap[static_cast<std::size_t>(i)].second;
-}
-
 // Inverse density over points already in columns (tower_geometry shares them with kNN).
 std::vector<float> inverse_density(const Columns& c, double bandwidth_m) {
   const int n = c.n;
@@ -107,9 +91,7 @@ void nearest_neighbours(const float* xyz, int n, const float* query, int k, std:
                 dz = xyz[3 * j + 2] - query[2];
     scratch[j] = dx * dx + dy * dy + dz * dz;
   }
-  std::vector<std::pair<float, int>> heap;
-  heap.reserve(static_cast<std::size_t>(k));
-  smallest_k(scratch, n, k, heap, out);
+  detail::smallest_k(scratch, n, k, out);
 }
 
 namespace {
@@ -169,14 +151,12 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       g.group_idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
       g.offsets.resize(g.group_idx.size() * 3);
       scratch.resize(static_cast<std::size_t>(n) + 16);
-      std::vector<std::pair<float, int>> heap;
-      heap.reserve(static_cast<std::size_t>(g.neighbours));
       for (int s = 0; s < g.centres; ++s) {
         const float* c = &pts[static_cast<std::size_t>(3 * fps[s])];
         std::copy(c, c + 3, &g.centre_xyz[static_cast<std::size_t>(3 * s)]);
         std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
         squared_distances(columns, c, scratch.data());
-        smallest_k(scratch.data(), n, g.neighbours, heap, idx);
+        detail::smallest_k(scratch.data(), n, g.neighbours, idx);
         for (int k = 0; k < g.neighbours; ++k)
           for (int d = 0; d < 3; ++d)
             g.offsets[(static_cast<std::size_t>(s) * g.neighbours + k) * 3 + d] =
