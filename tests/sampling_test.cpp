@@ -101,6 +101,52 @@ TEST_CASE("farthest-point sampling breaks ties towards the lower index") {
   CHECK(farthest_point_sample(line.data(), 11, 3, 5) == std::vector<int>{5, 0, 10});
 }
 
+// The greedy as a scalar loop, as it was before the vector one: the judge.
+std::vector<int> scalar_farthest(const std::vector<float>& xyz, int count) {
+  const int n = static_cast<int>(xyz.size() / 3);
+  std::vector<int> out;
+  std::vector<float> dist(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
+  int current = 0;
+  for (int i = 0; i < count; ++i) {
+    out.push_back(current);
+    const float* c = &xyz[static_cast<std::size_t>(3 * current)];
+    int best = 0;
+    float best_d = -1.0f;
+    for (int j = 0; j < n; ++j) {
+      const float* p = &xyz[static_cast<std::size_t>(3 * j)];
+      const float dx = p[0] - c[0], dy = p[1] - c[1], dz = p[2] - c[2];
+      const float d = dx * dx + (dy * dy + dz * dz);
+      float& dj = dist[static_cast<std::size_t>(j)];
+      if (d < dj) dj = d;
+      if (dj > best_d) {
+        best_d = dj;
+        best = j;
+      }
+    }
+    current = best;
+  }
+  return out;
+}
+
+TEST_CASE("the vector farthest-point sampling picks exactly the scalar loop's points") {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-0.06f, 0.06f);
+  // (points, count, on a 1 cm grid): the networks' sizes, a camera cloud, sizes that are no
+  // multiple of 16, and grids where many distances are equal (ties across vector lanes).
+  struct Size {
+    int n, count;
+    bool grid;
+  };
+  for (const Size sz : {Size{1024, 512, false}, Size{512, 128, false}, Size{5000, 1024, false},
+                        Size{1000, 333, true}, Size{257, 64, true}, Size{17, 9, true}}) {
+    CAPTURE(sz.n);
+    CAPTURE(sz.grid);
+    std::vector<float> xyz(static_cast<std::size_t>(3 * sz.n));
+    for (float& v : xyz) v = sz.grid ? std::round(u(rng) * 100.0f) / 100.0f : u(rng);
+    CHECK(farthest_point_sample(xyz.data(), sz.n, sz.count) == scalar_farthest(xyz, sz.count));
+  }
+}
+
 TEST_CASE("a cloud no larger than the count is taken in order and then repeated") {
   const Eigen::Matrix3Xf line = line_of(4);
   CHECK(farthest_point_sample(line.data(), 4, 6, 2) == std::vector<int>{0, 1, 2, 3, 0, 1});

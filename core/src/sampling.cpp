@@ -1,6 +1,8 @@
 #include "tissueguard/core/sampling.h"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -8,6 +10,60 @@
 #include "tissueguard/core/error.h"
 
 namespace tissueguard {
+
+namespace {
+
+// The distance loop is compiled for AVX-512 and AVX2 beside the baseline, the loader picking
+// one (GCC function multi-versioning, as core/policy's kernels).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define TG_SAMPLING_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define TG_SAMPLING_CLONES
+#endif
+
+using v16 = float __attribute__((vector_size(64)));
+using v16i = std::int32_t __attribute__((vector_size(64)));
+
+// One step of the greedy: dist[j] = min(dist[j], |p_j - c|^2) over the padded columns, and
+// the index of the largest dist (the lowest index among equal ones, as the scalar loop
+// keeps the first strict maximum). Each lane keeps its own first maximum; the lanes are
+// then compared value first, index second. fp-contract off: the squared distance rounds as
+// the scalar sum x + (y + z) does on every target, with no fused multiply-add, so every
+// clone picks the same points as the baseline.
+TG_SAMPLING_CLONES __attribute__((optimize("fp-contract=off"))) int farthest_step(
+    const float* x, const float* y, const float* z, float* dist, int padded, float cx, float cy,
+    float cz) {
+  v16 best = v16{} - 1.0f;
+  v16i best_j = {};
+  v16i index = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+  for (int j = 0; j < padded; j += 16) {
+    // Loads by memcpy: a function returning a vector would change the ABI per clone.
+    v16 px, py, pz, dj;
+    std::memcpy(&px, x + j, sizeof px);
+    std::memcpy(&py, y + j, sizeof py);
+    std::memcpy(&pz, z + j, sizeof pz);
+    std::memcpy(&dj, dist + j, sizeof dj);
+    const v16 dx = px - cx, dy = py - cy, dz = pz - cz;
+    const v16 d = dx * dx + (dy * dy + dz * dz);
+    dj = d < dj ? d : dj;
+    std::memcpy(dist + j, &dj, sizeof dj);
+    const v16i larger = dj > best;
+    best = larger ? dj : best;
+    best_j = larger ? index : best_j;
+    index += 16;
+  }
+  float value = best[0];
+  int at = best_j[0];
+  for (int i = 1; i < 16; ++i)
+    if (best[i] > value || (best[i] == value && best_j[i] < at)) {
+      value = best[i];
+      at = best_j[i];
+    }
+  return at;
+}
+
+}  // namespace
 
 std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int start) {
   if (n <= 0) throw CloudError("farthest-point sampling of an empty cloud");
@@ -20,26 +76,23 @@ std::vector<int> farthest_point_sample(const float* xyz, int n, int count, int s
     for (int i = 0; i < count; ++i) out[static_cast<std::size_t>(i)] = i % n;
     return out;
   }
-  std::vector<float> dist(static_cast<std::size_t>(n), std::numeric_limits<float>::infinity());
+  // Columns (x, y, z apart) padded to a multiple of 16; a padded point's distance stays -1,
+  // below every real one, so it is never the farthest.
+  const int padded = (n + 15) / 16 * 16;
+  std::vector<float> x(static_cast<std::size_t>(padded), 0.0f), y(x), z(x);
+  std::vector<float> dist(static_cast<std::size_t>(padded), -1.0f);
+  for (int j = 0; j < n; ++j) {
+    const auto u = static_cast<std::size_t>(j);
+    x[u] = xyz[3 * j];
+    y[u] = xyz[3 * j + 1];
+    z[u] = xyz[3 * j + 2];
+    dist[u] = std::numeric_limits<float>::infinity();
+  }
   int current = start;
   for (int i = 0; i < count; ++i) {
     out[static_cast<std::size_t>(i)] = current;
-    const float cx = xyz[3 * current], cy = xyz[3 * current + 1], cz = xyz[3 * current + 2];
-    int best = 0;
-    float best_d = -1.0f;
-    for (int j = 0; j < n; ++j) {
-      const float dx = xyz[3 * j] - cx, dy = xyz[3 * j + 1] - cy, dz = xyz[3 * j + 2] - cz;
-      // x + (y + z): the sum in the order Eigen's squaredNorm of a 3-vector takes, which
-      // the loop's sampling used before it was shared; another order moves near-ties.
-      const float d = dx * dx + (dy * dy + dz * dz);
-      float& dj = dist[static_cast<std::size_t>(j)];
-      if (d < dj) dj = d;
-      if (dj > best_d) {
-        best_d = dj;
-        best = j;
-      }
-    }
-    current = best;
+    current = farthest_step(x.data(), y.data(), z.data(), dist.data(), padded, xyz[3 * current],
+                            xyz[3 * current + 1], xyz[3 * current + 2]);
   }
   return out;
 }
