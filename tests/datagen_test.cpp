@@ -28,7 +28,7 @@ using namespace tissueguard;
 using namespace tissueguard::hw::sim;
 
 namespace {
-config::Scenario scenario() {
+hw::Scenario scenario() {
   return config::load_scenario(std::string(TG_SOURCE_DIR) + "/config/scenarios/default.yaml");
 }
 GeneratorOptions small() {
@@ -345,6 +345,39 @@ TEST_CASE("a family that joins with its own pairing is recorded under its id, an
     why = e.what();
   }
   CHECK(why.find("scenario default was made with the pairing {excursions: 4") != std::string::npos);
+  fs::remove_all(d);
+}
+
+TEST_CASE("a dataset whose clouds were made another way is not joined") {
+  hw::SimSettings sim;
+  const fs::path d = fresh("input_path");
+  const DatagenOptions o = first_of_two_shards(d, sim);
+  CHECK(YAML::LoadFile((d / "dataset.yaml").string())["input"]["manipulation_neighbours"].as<int>() ==
+        o.generator.input.manipulation_neighbours);
+  DatagenOptions other = o;
+  other.shard = 1;
+  auto refusal = [&](const DatagenOptions& run) {
+    try {
+      run_datagen(scenario(), sim, run);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  // Another channel size.
+  other.generator.input.manipulation_neighbours = 13;
+  CHECK(refusal(other).find("made with input.manipulation_neighbours 50, this run makes the "
+                            "loop's with manipulation_neighbours 13") != std::string::npos);
+  // A dataset of the earlier generator (no input: in its identity).
+  YAML::Node y = YAML::LoadFile((d / "dataset.yaml").string());
+  y.remove("input");
+  {
+    YAML::Emitter e;
+    e << y;
+    std::ofstream((d / "dataset.yaml").string()) << e.c_str() << "\n";
+  }
+  other.generator.input.manipulation_neighbours = 50;
+  CHECK(refusal(other).find("an earlier input path (no input:)") != std::string::npos);
   fs::remove_all(d);
 }
 

@@ -237,6 +237,22 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
                           ", this run has " + want + " (--shard " + std::to_string(opt.shard) +
                           "/" + std::to_string(opt.shards) +
                           "); use another --out or the dataset's flags");
+    // Clouds made another way (an earlier generator without `input:`, another channel size)
+    // would mix two input paths in one dataset.
+    const YAML::Node& yc = y;
+    const YAML::Node input = yc["input"];
+    const std::string have_k = input && input.IsMap() && input["manipulation_neighbours"] &&
+                                       input["manipulation_neighbours"].IsScalar()
+                                   ? input["manipulation_neighbours"].Scalar()
+                                   : std::string("(none)");
+    const std::string want_k = std::to_string(opt.generator.input.manipulation_neighbours);
+    if (have_k != want_k)
+      throw ConfigError(path.string() + ": the dataset's clouds were made with " +
+                        (have_k == "(none)" ? std::string("an earlier input path (no input:)")
+                                            : "input.manipulation_neighbours " + have_k) +
+                        ", this run makes the loop's with manipulation_neighbours " + want_k +
+                        " (--shard " + std::to_string(opt.shard) + "/" +
+                        std::to_string(opt.shards) + "); use another --out or the same config");
     bool changed = false;
     if (field("count") != std::to_string(opt.count)) {
       y["count"] = opt.count;  // a resumed run with a larger --count: the identity says so
