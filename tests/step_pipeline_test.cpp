@@ -180,6 +180,54 @@ TEST_CASE("the progress check asks the surgeon when p-hat does not fall as the t
   CHECK(unchecked.action == loop::StepAction::kCommand);
 }
 
+TEST_CASE(
+    "the view check asks the surgeon when the camera does not see the tissue follow the tool") {
+  // The goal lies 10 mm above the grid; by t = 1 the tool has covered 10 mm of the 30 mm the
+  // ensemble predicted at t = 0 (a third of the path). What decides is how much of the
+  // 10 mm the view has closed by then.
+  auto first_step = [](float view_rise_m, bool check) {
+    Rig r;
+    r.servo.meta.position_threshold_mm2 = 1e6;
+    r.servo.meta.rotation_threshold_rad = 10;
+    r.servo.meta.view_check = check;
+    r.servo.meta.view_min_ratio = 0.5;
+    CameraFrame goal = grid_frame();
+    goal.points_m.row(2).array() += 0.010f;
+    loop::StepPipeline p(r.policy, r.servo, goal.points_m);
+    r.policy.action_mm = {29, 0, 0};  // with the first call's +1 mm: 30 mm
+    const auto t0 = p.run(grid_frame(), {Eigen::Vector3d(0, 0, 0.02)}, r.measured, r.slopes);
+    REQUIRE(t0.view_distance_mm.has_value());
+    CHECK(*t0.view_distance_mm == doctest::Approx(10.0).epsilon(1e-3));
+    CHECK_FALSE(t0.view_progress.has_value());  // nothing to compare with yet
+    r.measured.position_m += Eigen::Vector3d(0.010, 0, 0);
+    r.policy.action_mm = {18, 0, 0};  // |p-hat| follows the tool: the progress check is content
+    CameraFrame now = grid_frame();
+    now.points_m.row(2).array() += view_rise_m;
+    return p.run(now, {Eigen::Vector3d(0, 0, 0.02)}, r.measured, r.slopes);
+  };
+  const auto stalled = first_step(0.0005f, true);  // closed 0.5 of the 10 mm
+  REQUIRE(stalled.view_progress.has_value());
+  CHECK(stalled.view_progress->distance_mm == doctest::Approx(9.5).epsilon(1e-3));
+  CHECK(stalled.view_progress->ratio() == doctest::Approx(0.15).epsilon(1e-2));
+  CHECK(stalled.action == loop::StepAction::kRequest);
+  INFO(stalled.reason);
+  CHECK(stalled.reason.find("view check: the view went from 10.01 to 9.51 mm over 10.00 mm of "
+                            "a 30.00 mm prediction (0.150 < 0.500): request intervention") !=
+        std::string::npos);
+  CHECK(stalled.reason.find("u_p(1)=") != std::string::npos);  // one decision with the slope's
+
+  const auto following = first_step(0.0035f, true);  // closed 3.5 of the 10 mm: about a third
+  CHECK(following.action == loop::StepAction::kCommand);
+  CHECK(following.decision.reason.find("view check: ") != std::string::npos);
+  CHECK(following.decision.reason.find(": continue") != std::string::npos);
+
+  const auto unchecked = first_step(0.0005f, false);  // off: measured, never decides
+  REQUIRE(unchecked.view_progress.has_value());
+  CHECK(unchecked.view_progress->ratio() == doctest::Approx(0.15).epsilon(1e-2));
+  CHECK(unchecked.action == loop::StepAction::kCommand);
+  CHECK(unchecked.decision.reason.find("view check") == std::string::npos);
+}
+
 TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with their reasons") {
   Rig r;
   CameraFrame nan = grid_frame();
@@ -206,7 +254,7 @@ TEST_CASE("a bad cloud, a rejected output and an impossible step are faults with
 
 TEST_CASE("a grasp point that is not finite or not in the scene never reaches the network") {
   for (const Eigen::Vector3d& g : {Eigen::Vector3d(1e300, 0, 0), Eigen::Vector3d(0, NAN, 0.02),
-                                  Eigen::Vector3d(0, 0, -11.0)}) {
+                                   Eigen::Vector3d(0, 0, -11.0)}) {
     Rig r;
     loop::StepPipeline p(r.policy, r.servo, grid_frame().points_m);
     const loop::StepOutcome o = p.run(grid_frame(), {g}, r.measured, r.slopes);

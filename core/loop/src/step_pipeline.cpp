@@ -9,9 +9,21 @@
 
 namespace tissueguard::loop {
 
+namespace {
+// A later check of the same step joins the decision made so far: its verdict, after the
+// earlier reasons; the slope check's components stay what they were.
+void combine(Decision& so_far, Decision later) {
+  if (so_far.checked) later.reason = so_far.reason + "; " + later.reason;
+  later.checked = later.checked || so_far.checked;
+  later.position_violated = so_far.position_violated;
+  later.rotation_violated = so_far.rotation_violated;
+  so_far = std::move(later);
+}
+}  // namespace
+
 StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo,
                            const Eigen::Matrix3Xf& goal_m)
-    : policy_(policy), servo_(servo), pre_(preprocess_options(servo.cloud)) {
+    : policy_(policy), servo_(servo), pre_(preprocess_options(servo.cloud)), goal_full_m_(goal_m) {
   const int draws = servo.cloud.input_draws;
   const int n = static_cast<int>(goal_m.cols());
   for (int k = 0; k < draws; ++k)
@@ -79,22 +91,33 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
   o.t = slopes.steps();
   o.slope = slopes.push(o.estimate);
   o.decision = decide(servo_.meta, o.t, o.slope);
+  try {
+    o.view_distance_mm = cloud::shape_distance(o.view_m, goal_full_m_).chamfer_mm;
+  } catch (const CloudError&) {
+    // Not measurable (an empty cloud, which filtering already refuses): nothing to judge.
+  }
   const double p_hat_mm = o.estimate.translation_mm.norm();
   if (o.t == 0) {
     p_hat_mm_at_0_ = p_hat_mm;
     tool_at_0_m_ = measured.position_m;
-  } else if (o.t == 1) {
+    view_distance_at_0_mm_ = o.view_distance_mm.value_or(std::nan(""));
+  } else if (o.t <= std::max(2, servo_.meta.view_last_step)) {
+    o.view_progress =
+        ViewProgress{view_distance_at_0_mm_, o.view_distance_mm.value_or(std::nan("")),
+                     1000.0 * (measured.position_m - tool_at_0_m_).norm(), p_hat_mm_at_0_};
+    // Made with the checks before it at this step; one decision is recorded.
+    if (!o.decision.request) {
+      Decision v = decide_view(servo_.meta, o.t, *o.view_progress);
+      if (v.checked || servo_.meta.view_check) combine(o.decision, v);
+    }
+  }
+  if (o.t == 1) {
     o.progress = FirstStepProgress{p_hat_mm_at_0_ - p_hat_mm,
                                    1000.0 * (measured.position_m - tool_at_0_m_).norm()};
     // Checked with the slope check of t = 1; one decision is recorded.
     if (!o.decision.request) {
       Decision p = decide_progress(servo_.meta, o.t, *o.progress);
-      if (p.checked) {
-        if (o.decision.checked) p.reason = o.decision.reason + "; " + p.reason;
-        p.position_violated = o.decision.position_violated;  // the slope check's components
-        p.rotation_violated = o.decision.rotation_violated;
-        o.decision = p;
-      }
+      if (p.checked) combine(o.decision, p);
     }
   }
   if (o.decision.request) {

@@ -1,16 +1,16 @@
 #pragma once
 // One autonomous step's sensing and deciding, as a typed result: pre-process the frame ->
 // sample it (servo.cloud.input_draws draws, each member's predictions averaged over them) ->
-// ensemble -> aggregate -> u(t) -> meta-policy -> stopping rule -> step plan. The session
-// applies the outcome (the record, the supervisor, the arm); nothing here commands or
-// records anything.
-// Not thread-safe: one session's thread calls run().
+// ensemble -> aggregate -> u(t) -> the view's distance to the goal -> meta-policy -> stopping rule
+// -> step plan. The session applies the outcome (the record, the supervisor, the arm); nothing here
+// commands or records anything. Not thread-safe: one session's thread calls run().
 #include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "tissueguard/cloud/preprocess.h"
+#include "tissueguard/cloud/shape_distance.h"
 #include "tissueguard/core/meta_policy.h"
 #include "tissueguard/core/point_cloud.h"
 #include "tissueguard/core/policy.h"
@@ -50,6 +50,12 @@ struct StepOutcome {
   /// At t = 1: how far |p-hat| fell over how far the tool moved since t = 0 (recorded
   /// whether or not the progress check is on).
   std::optional<FirstStepProgress> progress;
+  /// The full-resolution distance between this view and the goal's (what success is judged
+  /// on) [mm]; none when the view could not be filtered.
+  std::optional<double> view_distance_mm;
+  /// At t = 1 .. the view check's last step: the view's progress since t = 0 (recorded
+  /// whether or not the view check is on).
+  std::optional<ViewProgress> view_progress;
   Decision decision;
   std::optional<StepPlan> plan;  ///< kCommand (and an impossible step: none)
 };
@@ -72,7 +78,9 @@ class StepPipeline {
   const ServoSettings& servo_;
   cloud::PreprocessOptions pre_;
   std::vector<Eigen::Matrix3Xf> goal_draws_;
-  double p_hat_mm_at_0_{0};  ///< |p-hat| at t = 0 of the current series [mm]
+  Eigen::Matrix3Xf goal_full_m_;     ///< the goal's filtered view, every point [m]
+  double p_hat_mm_at_0_{0};          ///< |p-hat| at t = 0 of the current series [mm]
+  double view_distance_at_0_mm_{0};  ///< the view-goal distance there [mm]
   Eigen::Vector3d tool_at_0_m_{Eigen::Vector3d::Zero()};  ///< the tool there [m]
 };
 
