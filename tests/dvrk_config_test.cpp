@@ -14,6 +14,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/core/servo_step.h"
 #include "tissueguard/hw/ros1/ros1_backend.h"
+#include "tissueguard/io/yaml_file.h"
 #include "tissueguard/loop/backend.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/run/headless.h"
@@ -42,7 +43,7 @@ void leaves(const YAML::Node& n, const std::string& path, std::map<std::string, 
 
 std::map<std::string, std::string> leaves_of(const std::string& file) {
   std::map<std::string, std::string> out;
-  leaves(config::load_yaml_file(file), "", out);
+  leaves(io::load_yaml_file(file), "", out);
   return out;
 }
 

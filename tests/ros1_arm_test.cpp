@@ -294,7 +294,7 @@ TEST_CASE("the generated crtk_msgs carry the upstream md5 sums") {
 
 TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with the key path") {
   auto parse = [](const std::string& yaml) {
-    config::RosSettings s;
+    hw::RosSettings s;
     config::Section sec(YAML::Load(yaml), "test.yaml", "ros");
     config::bind(sec, s);
     return s;
@@ -328,7 +328,7 @@ TEST_CASE(
     "the acting topics are off unless ros.acting_topics turns each on, and the publishers "
     "believed are names or prefixes") {
   auto parse = [](const std::string& yaml) {
-    config::RosSettings s;
+    hw::RosSettings s;
     config::Section sec(YAML::Load(yaml), "test.yaml", "ros");
     config::bind(sec, s);
     return s;

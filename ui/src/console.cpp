@@ -18,6 +18,7 @@
 
 #include "number_text.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/render/session_view.h"
 #include "tissueguard/ui/console_actions.h"
 #include "tissueguard/ui/console_banner.h"
 #include "tissueguard/ui/console_header.h"
@@ -424,12 +425,12 @@ void Console::take_snapshot(const loop::SessionSnapshot& s) {
   localtime_r(&now, &tm);
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
   SnapshotRequest r;
-  r.scene = scene_from(s, opt_.settings);
+  r.scene = render::scene_from(s, opt_.settings.style);
   r.camera = camera_;
   r.width_px = opt_.settings.render_width;
   r.height_px = opt_.settings.render_height;
-  r.caption = caption_from(s);
-  r.plots = series_from(s);
+  r.caption = render::caption_from(s);
+  r.plots = render::series_from(s);
   r.dir = opt_.settings.snapshot_dir.empty() ? "snapshots" : opt_.settings.snapshot_dir;
   r.stem = std::string("snapshot-") + stamp + "-step" + std::to_string(s.step);
   ConsolePort* port = &port_;
@@ -445,7 +446,7 @@ void Console::request_view(const loop::SessionSnapshot& s, const Layout& l) {
     direction.azimuth_rad = camera_.azimuth_rad;
     direction.elevation_rad = camera_.elevation_rad;
     if (!camera_fitted_ && camera_version_ == 0) direction = render::OrbitCamera{};
-    camera_ = render::fit_camera(scene_from(s, opt_.settings), direction);
+    camera_ = render::fit_camera(render::scene_from(s, opt_.settings.style), direction);
     camera_fitted_ = true;
     ++camera_version_;
   }
@@ -455,7 +456,7 @@ void Console::request_view(const loop::SessionSnapshot& s, const Layout& l) {
   requested_key_ = key;
   ViewRequest r;
   r.key = key;
-  r.scene = scene_from(s, opt_.settings);
+  r.scene = render::scene_from(s, opt_.settings.style);
   r.camera = camera_;
   r.cols = cols;
   r.rows = rows;

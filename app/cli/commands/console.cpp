@@ -18,6 +18,7 @@
 #include "tissueguard/io/output.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
+#include "tissueguard/run/console_settings.h"
 #include "tissueguard/run/open_session.h"
 #include "tissueguard/run/protocol.h"
 #include "tissueguard/ui/setup_screen.h"
@@ -168,7 +169,7 @@ int run(Args& args) {
     throw UsageError("--backend replay needs --replay F.jsonl (a recorded episode)");
 
   ui::ConsoleOptions opt;
-  opt.settings = cfg.console;
+  opt.settings = run::console_settings(cfg.console);
   if (cfg.backend == "dvrk")
     opt.pedals = {cfg.ros.pedal_acknowledge_topic, cfg.ros.pedal_hand_back_topic,
                   to_string(cfg.servo.surgeon.pedal.kind)};

@@ -64,7 +64,7 @@ int run(Args& args) {
   auto config_path = args.get("config");
   args.finish();
 
-  config::SimSettings sim;
+  hw::SimSettings sim;
   // The samples' clouds are made as the loop makes its input from the same configuration
   // (servo.cloud: the view filter and the manipulation channel).
   auto use = [&](const std::string& path) {
@@ -78,7 +78,7 @@ int run(Args& args) {
     const std::string def = config::default_config_path();
     if (std::ifstream(def)) use(def);
   }
-  const config::Scenario sc = config::load_scenario(config::resolve_scenario_path(opt.scenario_arg));
+  const hw::Scenario sc = config::load_scenario(config::resolve_scenario_path(opt.scenario_arg));
 
   const bool tty = isatty(STDERR_FILENO) != 0;
   double last_print = -1;

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "tissueguard/config/schema.h"
+#include "tissueguard/io/yaml_file.h"
 
 #ifndef TG_SOURCE_DIR_DEFAULT
 #define TG_SOURCE_DIR_DEFAULT "."
@@ -14,7 +15,7 @@ namespace tissueguard::config {
 AppConfig load_app_config(const std::string& path) { return load_app_config(path, nullptr); }
 
 AppConfig load_app_config(const std::string& path, SettingsRecord* settings) {
-  YAML::Node root = load_yaml_file(path);
+  YAML::Node root = io::load_yaml_file(path);
   Section top(root, path, "");
   top.record_into(settings);
   AppConfig c;
@@ -54,7 +55,7 @@ AppConfig load_app_config(const std::string& path, SettingsRecord* settings) {
 }
 
 void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
-  YAML::Node root = load_yaml_file(path);
+  YAML::Node root = io::load_yaml_file(path);
   Section s(root, path, "");
   s.require("meta_policy");
   auto m = s.child("meta_policy");

@@ -1,6 +1,6 @@
-#include "tissueguard/config/schema.h"
-
 #include <cmath>
+
+#include "tissueguard/config/schema.h"
 
 namespace tissueguard::config {
 
@@ -32,7 +32,7 @@ void check_publisher(Section& s, const std::string& key, const std::string& valu
 
 }  // namespace
 
-void bind(Section& s, RosSettings& v) {
+void bind(Section& s, hw::RosSettings& v) {
   s.field("master_uri", v.master_uri);
   if (!v.master_uri.empty() && v.master_uri.rfind("http://", 0) != 0) {
     s.fail("master_uri", "must start with http:// (e.g. http://127.0.0.1:11311)");
@@ -68,8 +68,8 @@ void bind(Section& s, RosSettings& v) {
                                v.base_from_camera[5] * v.base_from_camera[5] +
                                v.base_from_camera[6] * v.base_from_camera[6]);
     if (std::abs(n - 1.0) > 1e-3) {
-      s.fail("base_from_camera", "quaternion (qx qy qz qw) must have unit norm, has " +
-                                     std::to_string(n));
+      s.fail("base_from_camera",
+             "quaternion (qx qy qz qw) must have unit norm, has " + std::to_string(n));
     }
   }
   s.vector("workspace_min_m", v.workspace_min_m, 3, {-2, 2});

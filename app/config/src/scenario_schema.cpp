@@ -5,6 +5,7 @@
 
 #include "tissueguard/config/scenario.h"
 #include "tissueguard/config/section.h"
+#include "tissueguard/io/yaml_file.h"
 
 #ifndef TG_SOURCE_DIR_DEFAULT
 #define TG_SOURCE_DIR_DEFAULT "."
@@ -15,7 +16,7 @@ namespace tissueguard::config {
 namespace {
 
 /// `key: x` (a fixed value) or `key: [min, max]`, each within `range`, min <= max.
-void interval(Section& s, const std::string& key, Interval& target, Range range) {
+void interval(Section& s, const std::string& key, hw::Interval& target, Range range) {
   if (!s.has(key)) {
     s.field(key, target.min, range);  // marks the key as read
     return;
@@ -25,15 +26,15 @@ void interval(Section& s, const std::string& key, Interval& target, Range range)
     std::vector<double> v;
     s.vector(key, v, 2, range);
     if (v[0] > v[1]) s.fail(key, "range [min, max] has min > max");
-    target = Interval(v[0], v[1]);
+    target = hw::Interval(v[0], v[1]);
   } else {
     double v = 0;
     s.field(key, v, range);
-    target = Interval(v);
+    target = hw::Interval(v);
   }
 }
 
-void bind_tissue(Section& s, TissueScenario& t) {
+void bind_tissue(Section& s, hw::TissueScenario& t) {
   s.choice("shape", t.shape, {"box", "tapered", "irregular", "dome"});
   interval(s, "length_m", t.length_m, {0.03, 0.30});
   interval(s, "width_m", t.width_m, {0.02, 0.25});
@@ -48,7 +49,7 @@ void bind_tissue(Section& s, TissueScenario& t) {
   s.finish();
 }
 
-void bind_material(Section& s, MaterialScenario& m) {
+void bind_material(Section& s, hw::MaterialScenario& m) {
   s.choice("preset", m.preset, {"1kpa", "5kpa", "10kpa", "chicken", "bovine", "custom"});
   interval(s, "youngs_modulus_pa", m.youngs_modulus_pa, {50, 1e6});
   interval(s, "poisson_ratio", m.poisson_ratio, {0.0, 0.49});
@@ -60,7 +61,7 @@ void bind_material(Section& s, MaterialScenario& m) {
   s.finish();
 }
 
-void bind_solver(Section& s, SolverScenario& v) {
+void bind_solver(Section& s, hw::SolverScenario& v) {
   s.field("dt_s", v.dt_s, {0.001, 0.2});
   s.field("cg_iterations", v.cg_iterations, {1, 300});
   s.field("cg_tolerance", v.cg_tolerance, {1e-12, 1e-2});
@@ -75,7 +76,7 @@ void bind_solver(Section& s, SolverScenario& v) {
   s.finish();
 }
 
-void bind_grasp(Section& s, GraspScenario& g) {
+void bind_grasp(Section& s, hw::GraspScenario& g) {
   s.choice("mode", g.mode, {"top_region", "suboptimal"});
   interval(s, "region_x", g.region_x, {-1, 1});
   interval(s, "region_y", g.region_y, {-1, 1});
@@ -84,7 +85,7 @@ void bind_grasp(Section& s, GraspScenario& g) {
   s.finish();
 }
 
-void bind_motion(Section& s, MotionScenario& m) {
+void bind_motion(Section& s, hw::MotionScenario& m) {
   interval(s, "translation_x_m", m.translation_x_m, {-0.2, 0.2});
   interval(s, "translation_y_m", m.translation_y_m, {-0.2, 0.2});
   interval(s, "translation_z_m", m.translation_z_m, {-0.1, 0.2});
@@ -93,7 +94,7 @@ void bind_motion(Section& s, MotionScenario& m) {
   s.finish();
 }
 
-void bind_goal(Section& s, GoalScenario& g) {
+void bind_goal(Section& s, hw::GoalScenario& g) {
   s.choice("kind", g.kind, {"transform", "fold", "bimanual"});
   auto motion = s.child("motion");
   bind_motion(motion, g.motion);
@@ -110,7 +111,7 @@ void bind_goal(Section& s, GoalScenario& g) {
     if (g.kind != "transform")
       s.fail("made_with_grasp", "only a transform goal can be made by another grasp");
     auto made_with = s.child("made_with_grasp");
-    g.made_with_grasp = GraspScenario{};
+    g.made_with_grasp = hw::GraspScenario{};
     bind_grasp(made_with, *g.made_with_grasp);
   }
   interval(s, "fold_lift_m", g.fold_lift_m, {0.0, 0.15});
@@ -120,7 +121,7 @@ void bind_goal(Section& s, GoalScenario& g) {
   s.finish();
 }
 
-void bind_arm(Section& s, ArmScenario& a) {
+void bind_arm(Section& s, hw::ArmScenario& a) {
   s.vector("workspace_min_m", a.workspace_min_m, 3, {-1, 1});
   s.vector("workspace_max_m", a.workspace_max_m, 3, {-1, 1});
   for (int i = 0; i < 3; ++i)
@@ -133,7 +134,7 @@ void bind_arm(Section& s, ArmScenario& a) {
   s.finish();
 }
 
-void bind_camera(Section& s, CameraScenario& c) {
+void bind_camera(Section& s, hw::CameraScenario& c) {
   s.vector("position_m", c.position_m, 3, {-2, 2});
   s.vector("target_m", c.target_m, 3, {-2, 2});
   s.field("width_px", c.width_px, {16, 1920});
@@ -144,17 +145,18 @@ void bind_camera(Section& s, CameraScenario& c) {
   if (c.min_range_m >= c.max_range_m) s.fail("max_range_m", "must exceed min_range_m");
   s.choice("method", c.method, {"raycast", "osmesa"});
   double d2 = 0;
-  for (int i = 0; i < 3; ++i) d2 += (c.position_m[i] - c.target_m[i]) * (c.position_m[i] - c.target_m[i]);
+  for (int i = 0; i < 3; ++i)
+    d2 += (c.position_m[i] - c.target_m[i]) * (c.position_m[i] - c.target_m[i]);
   if (d2 < 1e-6) s.fail("target_m", "camera target coincides with its position");
   s.finish();
 }
 
 }  // namespace
 
-Scenario load_scenario(const std::string& path) {
-  YAML::Node root = load_yaml_file(path);
+hw::Scenario load_scenario(const std::string& path) {
+  YAML::Node root = io::load_yaml_file(path);
   Section top(root, path, "");
-  Scenario sc;
+  hw::Scenario sc;
   sc.source_file = path;
   top.require("name");
   top.field("name", sc.name);

@@ -16,6 +16,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/io/yaml_file.h"
 #include "tissueguard/loop/goal_capture.h"
 #include "tissueguard/loop/session.h"
 #include "tissueguard/loop/tick_pacer.h"
@@ -168,7 +169,7 @@ void bind_expect(config::Section& s, Expectations& expect) {
 }  // namespace
 
 HeadlessScript load_headless_script(const std::string& path) {
-  YAML::Node root = config::load_yaml_file(path);
+  YAML::Node root = io::load_yaml_file(path);
   config::Section s(root, path, "");
   HeadlessScript h;
   h.file = path;

@@ -13,6 +13,7 @@
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/io/yaml_file.h"
 #include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/headless.h"
 #include "tissueguard/run/open_session.h"
@@ -124,7 +125,7 @@ void bind_targets(config::Section& s, Suite& suite) {
 }  // namespace
 
 Suite load_suite(const std::string& path) {
-  YAML::Node root = config::load_yaml_file(path);
+  YAML::Node root = io::load_yaml_file(path);
   config::Section s(root, path, "");
   Suite suite;
   suite.file = path;

@@ -7,21 +7,21 @@
 #include <optional>
 #include <string>
 
-#include "tissueguard/config/console_settings.h"
 #include "tissueguard/ui/console_image.h"
 #include "tissueguard/ui/console_port.h"
+#include "tissueguard/ui/console_settings.h"
 #include "tissueguard/ui/keymap.h"
 
 namespace tissueguard::ui {
 
 struct ConsoleOptions {
-  config::ConsoleSettings settings;
-  std::optional<bool> unicode;            ///< default: from the locale's codeset
-  std::optional<CellColours> colours;     ///< default: from the terminal (COLORS, COLOR_PAIRS)
+  ConsoleSettings settings;
+  std::optional<bool> unicode;         ///< default: from the locale's codeset
+  std::optional<CellColours> colours;  ///< default: from the terminal (COLORS, COLOR_PAIRS)
   std::string title{"tissueguard"};
-  PedalBindings pedals;                   ///< dvrk: the foot pedals the help lists
+  PedalBindings pedals;  ///< dvrk: the foot pedals the help lists
 
-  bool stop_session_on_exit{true};        ///< call port.stop() when the console ends
+  bool stop_session_on_exit{true};  ///< call port.stop() when the console ends
 };
 
 /// Runs until the surgeon quits or a termination signal arrives. Returns 0 after a quit,

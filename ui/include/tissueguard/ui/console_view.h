@@ -13,7 +13,6 @@
 #include <thread>
 #include <vector>
 
-#include "tissueguard/config/console_settings.h"
 #include "tissueguard/loop/session.h"
 #include "tissueguard/render/figures.h"
 #include "tissueguard/render/scene.h"
@@ -82,12 +81,5 @@ class ConsoleViewWorker {
   bool stop_{false};
   std::thread thread_;
 };
-
-/// The scene the console shows for a snapshot of the session, in the configured colours.
-render::Scene scene_from(const loop::SessionSnapshot& s, const config::ConsoleSettings& settings);
-/// The episode plots of a snapshot.
-render::EpisodeSeries series_from(const loop::SessionSnapshot& s);
-/// "t 12.3 s  step 4  REQUESTED  ..." for captions.
-std::string caption_from(const loop::SessionSnapshot& s);
 
 }  // namespace tissueguard::ui

@@ -7,8 +7,8 @@
 
 #include "tissueguard/config/console_settings.h"
 #include "tissueguard/config/policy_settings.h"
-#include "tissueguard/config/ros_settings.h"
-#include "tissueguard/config/sim_settings.h"
+#include "tissueguard/hw/ros_settings.h"
+#include "tissueguard/hw/sim_settings.h"
 #include "tissueguard/loop/servo_settings.h"
 
 namespace tissueguard::config {
@@ -19,9 +19,9 @@ struct AppConfig {
   std::string scenario{"config/scenarios/default.yaml"};  ///< scenario file for the sim backend
   loop::ServoSettings servo;
   PolicySettings policy;
-  SimSettings sim;
+  hw::SimSettings sim;
   ConsoleSettings console;
-  RosSettings ros;
+  hw::RosSettings ros;
 };
 
 /// Reads and validates a config file; throws ConfigError (file:line: key.path: message).

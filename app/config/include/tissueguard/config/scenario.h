@@ -7,19 +7,8 @@
 
 namespace tissueguard::config {
 
-using hw::Interval;
-using hw::TissueScenario;
-using hw::MaterialScenario;
-using hw::SolverScenario;
-using hw::GraspScenario;
-using hw::MotionScenario;
-using hw::GoalScenario;
-using hw::ArmScenario;
-using hw::CameraScenario;
-using hw::Scenario;
-
 /// Reads and validates a scenario file; throws ConfigError (file:line: key.path: message).
-Scenario load_scenario(const std::string& path);
+hw::Scenario load_scenario(const std::string& path);
 
 /// Resolves a scenario name or path: an existing path as is, else
 /// <source>/config/scenarios/<name>.yaml.

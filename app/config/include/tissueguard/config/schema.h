@@ -8,8 +8,8 @@ namespace tissueguard::config {
 
 void bind(Section& s, loop::ServoSettings& v);
 void bind(Section& s, PolicySettings& v);
-void bind(Section& s, SimSettings& v);
+void bind(Section& s, hw::SimSettings& v);
 void bind(Section& s, ConsoleSettings& v);
-void bind(Section& s, RosSettings& v);
+void bind(Section& s, hw::RosSettings& v);
 
 }  // namespace tissueguard::config

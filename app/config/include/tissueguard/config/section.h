@@ -87,7 +87,4 @@ class Section {
   SettingsRecord* record_{nullptr};
 };
 
-/// The strict loader lives with the file formats (core/io); the configuration uses it here.
-using io::load_yaml_file;
-
 }  // namespace tissueguard::config
