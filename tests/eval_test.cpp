@@ -136,8 +136,8 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(results.find("| in-distribution | Positional |") != std::string::npos);
   // The suite's targets stand beside the paper's goals and the measured figures.
   CHECK(s["targets"]["system_success"] == 0.95);
-  CHECK(results.find("| autonomy, TN / (TN + FP) | 0.789 positional (rotational 0.579, both 0.526) | ≥ 0.60 | ") !=
-        std::string::npos);  // the paper quoted, the goal apart
+  CHECK(results.find("| autonomy, TN / (TN + FP) | 0.789 positional (rotational 0.579, both 0.526) "
+                     "| ≥ 0.60 | ") != std::string::npos);  // the paper quoted, the goal apart
   CHECK(results.find("| policy alone, in-distribution | 1.00 (20 of 20) | ≥ 0.85 | ") !=
         std::string::npos);
   CHECK(results.find("| ≥ 0.80 and above raw | ") != std::string::npos);
