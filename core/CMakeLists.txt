@@ -15,6 +15,7 @@ add_library(tg_core
   src/command_gate.cpp
   src/handover.cpp
   src/sampling.cpp
+  src/utc_time.cpp
 )
 target_include_directories(tg_core PUBLIC include)
 target_link_libraries(tg_core PUBLIC Eigen3::Eigen PRIVATE tg_warnings)

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/utc_time.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/policy/ensemble.h"

@@ -11,6 +11,7 @@
 #include "tissueguard/cloud/goal_file.h"
 #include "tissueguard/cloud/preprocess.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/utc_time.h"
 #include "tissueguard/loop/session.h"
 
 namespace tissueguard::loop {
@@ -34,15 +35,6 @@ const char* to_string(SetupPhase p) {
 }
 
 namespace {
-
-std::string utc_now() {
-  char buf[32];
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
 
 std::string mm(double m) {
   char buf[32];
@@ -211,7 +203,7 @@ std::string GoalCapture::capture() {
   g.grasps_m = {st.measured.position_m};
   g.start_pose = start_;
   g.frame = be_.arm->name() + "_base";
-  g.captured_at = utc_now();
+  g.captured_at = utc_now_iso8601();
   g.camera = camera_;
   g.camera_stamp_s = last_frame_->stamp_s;
   g.preprocessed = true;

@@ -214,15 +214,6 @@ std::uint32_t member_file_crc32(const std::string& path) {
   return c;
 }
 
-std::string utc_now_iso8601() {
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 std::string metadata_to_yaml(const ModelMetadata& m) {
   YAML::Emitter e;
   e.SetDoublePrecision(17);

@@ -13,6 +13,7 @@
 #include "fused.h"
 #include "state_dict.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/utc_time.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/runtime.h"
 #include "tissueguard/policy/torch_network.h"

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/utc_time.h"
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/io/output.h"
 
@@ -37,13 +38,6 @@ std::size_t shard_quota(std::size_t count, int shard, int shards) {
 }
 
 namespace {
-
-std::string utc_now() {
-  std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
 
 // Written to a temporary and renamed, so that a crash leaves the old or the new file.
 void write_atomically(const fs::path& p, const std::string& text) {
@@ -126,7 +120,7 @@ void write_progress(const fs::path& p, const DatagenOptions& opt, const hw::Scen
   e << YAML::Key << "rejects" << YAML::Value << YAML::BeginMap;
   for (const auto& [k, v] : pf.rejects) e << YAML::Key << k << YAML::Value << v;
   e << YAML::EndMap;
-  e << YAML::Key << "updated" << YAML::Value << utc_now();
+  e << YAML::Key << "updated" << YAML::Value << utc_now_iso8601();
   e << YAML::EndMap;
   write_atomically(p, std::string(e.c_str()) + "\n");
 }
@@ -286,7 +280,7 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
       changed = true;
     }
     if (changed) {
-      y["updated"] = utc_now();
+      y["updated"] = utc_now_iso8601();
       YAML::Emitter e;
       e << y;
       write_atomically(path, std::string(e.c_str()) + "\n");
@@ -317,7 +311,7 @@ void write_identity(const fs::path& dir, const DatagenOptions& opt, const hw::Sc
   e << YAML::Key << "units" << YAML::Value
     << "positions and translations in metres; rotation matrices";
   e << YAML::Key << "generator" << YAML::Value << "tissueguard 0.1.0 datagen";
-  e << YAML::Key << "created" << YAML::Value << utc_now();
+  e << YAML::Key << "created" << YAML::Value << utc_now_iso8601();
   e << YAML::EndMap;
   write_atomically(dir / "dataset.yaml", std::string(e.c_str()) + "\n");
 }

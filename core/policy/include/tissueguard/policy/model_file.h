@@ -124,7 +124,4 @@ std::uint32_t crc32(const void* data, std::size_t n, std::uint32_t crc = 0);
 /// ends in its own CRC is a constant, so it cannot serve.) Throws ModelError.
 std::uint32_t member_file_crc32(const std::string& path);
 
-/// Current UTC time as ISO 8601.
-std::string utc_now_iso8601();
-
 }  // namespace tissueguard::policy
