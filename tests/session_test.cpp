@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "grid_frame.h"
+#include "loop_fakes.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
 
@@ -19,113 +20,8 @@ using namespace tissueguard;
 
 namespace {
 
-struct Clock {
-  double t{1.0};
-};
-
-class FakeArm : public hw::Arm {
- public:
-  explicit FakeArm(Clock& c) : clock_(c) {
-    state_.measured.position_m = {0, 0, 0.05};
-    state_.operating = hw::OperatingState::kEnabled;
-    state_.homed = true;
-    state_.connected = true;
-  }
-  void configure() override {}
-  void activate() override {}
-  void read() override {
-    if (!frozen) state_.stamp_s = clock_.t;
-    if (fault) state_.operating = hw::OperatingState::kFault;
-    if (orientation_xyzw) state_.measured.orientation.coeffs() = *orientation_xyzw;
-  }
-  hw::CommandResult write_command() override {
-    const hw::ArmCommand c = pending_;
-    pending_ = {};
-    if (c.kind == hw::CommandKind::kServo || c.kind == hw::CommandKind::kMove) {
-      if (!refuse.empty()) return hw::CommandResult::refused(refuse);
-      motions.push_back(c);
-      state_.measured = c.goal;
-    } else if (c.kind == hw::CommandKind::kHold) {
-      ++holds;
-    }
-    return hw::CommandResult::sent();
-  }
-  void deactivate() override {}
-  std::string name() const override { return "FAKE"; }
-  hw::ArmState state() const override { return state_; }
-  hw::ArmLimits limits() const override { return {}; }
-  void command(const hw::ArmCommand& c) override { pending_ = c; }
-  bool set_teleop(bool enabled) override {
-    teleop = enabled;
-    return true;
-  }
-  std::vector<hw::ArmCommand> motions;
-  int holds{0};
-  std::string refuse;  ///< non-empty: every motion is refused with this reason (never sent)
-  bool teleop{false};
-  bool fault{false};
-  bool frozen{false};
-  /// Set to report this orientation (x, y, z, w) from the next read on.
-  std::optional<Eigen::Vector4d> orientation_xyzw;
-
- private:
-  Clock& clock_;
-  hw::ArmState state_;
-  hw::ArmCommand pending_;
-};
-
+using namespace tg_loop_fakes;
 using tg_test_support::grid_frame;
-
-class FakeCamera : public hw::DepthCamera {
- public:
-  explicit FakeCamera(Clock& c) : clock_(c) {}
-  void configure() override {}
-  void activate() override {}
-  void read() override {}
-  void deactivate() override {}
-  void trigger() override {
-    if (silent) return;
-    if (frozen && frame_) return;
-    frame_ = grid_frame(clock_.t - lag, ++seq_);
-    frame_->points_m.row(2).array() += static_cast<float>(shift_z_m);
-    if (nan_cloud) frame_->points_m.setConstant(NAN);
-  }
-  std::optional<CameraFrame> latest() const override { return frame_; }
-  bool silent{false};
-  bool frozen{false};
-  bool nan_cloud{false};
-  double lag{0.0};
-  double shift_z_m{0.0};
-
- private:
-  Clock& clock_;
-  std::optional<CameraFrame> frame_;
-  long seq_{0};
-};
-
-/// Members spread by `spread(call)` mm around a fixed action of `action_mm`.
-class ScriptedPolicy : public Policy {
- public:
-  std::function<double(int)> spread = [](int call) { return 4.0 / (1 + call); };
-  Eigen::Vector3d action_mm{3, 0, 0};
-  bool nan_member{false};
-  int calls{0};
-  int points() const override { return 256; }
-  int current_channels() const override { return 4; }
-  int members() const override { return 3; }
-  PolicyOutput predict(const NetworkInput& in) override {
-    REQUIRE(in.current.rows() == 4);
-    REQUIRE(in.current.cols() == 256);
-    const double s = spread(calls++);
-    PolicyOutput out;
-    for (int i = -1; i <= 1; ++i)
-      out.members.push_back(
-          {action_mm + Eigen::Vector3d(s * i, 0, 0), Eigen::Matrix3d::Identity()});
-    if (nan_member) out.members[1].translation_mm.x() = NAN;
-    return out;
-  }
-  std::string describe() const override { return "scripted"; }
-};
 
 struct Rig {
   Clock clock;
@@ -137,7 +33,7 @@ struct Rig {
 
   explicit Rig(const std::string& name, std::function<void(ScriptedPolicy&)> setup = {},
                std::function<void(loop::ServoSettings&)> tune = {},
-               std::function<void(loop::Backend&)> wire = {}) {
+               std::function<void(loop::Backend&, Clock&)> wire = {}) {
     loop::ServoSettings cfg;
     cfg.cloud.remove_table_plane = false;
     cfg.cloud.min_valid_points = 100;
@@ -150,12 +46,10 @@ struct Rig {
     be.simulated = true;
     be.arm = &arm;
     be.camera = &camera;
-    be.now_s = [this] { return clock.t; };
-    be.advance = [this](double dt) { clock.t += dt; };
-    be.settle = [this](double) { clock.t += 0.2; };
+    be.clock = &clock;
     be.goal = grid_frame(0.5, 0);
     be.grasps_m = {Eigen::Vector3d(0, 0, 0.02)};
-    if (wire) wire(be);
+    if (wire) wire(be, clock);
     auto p = std::make_unique<ScriptedPolicy>();
     policy = p.get();
     if (setup) setup(*p);
@@ -381,14 +275,15 @@ TEST_CASE(
     "record") {
   // The fake camera shows the goal's grid at every frame; a second capture of the goal is the
   // grid shaken by 0.5 mm, so the floor of the measure is above zero.
-  Rig r("floor", {}, {}, [](loop::Backend& be) {
-    be.goal_frame_again = [] {
+  Rig r("floor", {}, {}, [](loop::Backend& be, Clock& world) {
+    be.sim = &world;
+    world.again = [] {
       CameraFrame f = grid_frame(0.5, 0);
       for (Eigen::Index i = 0; i < f.points_m.cols(); ++i)
         f.points_m(2, i) += (i % 2 ? 5e-4f : -5e-4f);
       return f;
     };
-    be.node_distance_mm = [] { return 0.25; };
+    world.node_mm = 0.25;
   });
   r.run(20);
   REQUIRE(r.session->state() == SupervisorState::kDone);
@@ -438,15 +333,10 @@ TEST_CASE("while the screen cannot show the state, autonomy commands nothing") {
 
 namespace {
 // A simulated tissue that tears at the `at`-th settling of the world.
-std::function<void(loop::Backend&)> tears_at_settle(int at) {
-  return [at](loop::Backend& be) {
-    auto settles = std::make_shared<int>(0);
-    auto settle = be.settle;
-    be.settle = [settle, settles](double s) {
-      settle(s);
-      ++*settles;
-    };
-    be.tissue_torn = [settles, at] { return *settles >= at; };
+std::function<void(loop::Backend&, Clock&)> tears_at_settle(int at) {
+  return [at](loop::Backend& be, Clock& world) {
+    be.sim = &world;
+    world.tear_at = at;
   };
 }
 }  // namespace

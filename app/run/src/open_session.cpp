@@ -24,14 +24,15 @@ std::string resolve_beside(const std::string& file, const std::string& path) {
 std::unique_ptr<Policy> load_configured_policy(const config::AppConfig& config,
                                                const Backend* backend) {
   if (config.policy.kind == "oracle") {
-    if (!backend || backend->goal_waypoints.empty() || !backend->arm)
+    if (!backend || !backend->sim || !backend->probe_knows_goal || !backend->arm ||
+        backend->sim->goal_waypoints().empty())
       throw ConfigError(config.source_file +
                         ": policy.kind: oracle runs only on the simulated backend (it needs the "
                         "scenario's goal waypoints)");
     // 256 points: the sampled measure beside the full-resolution one uses the shipped
     // network's input size.
     return std::make_unique<OraclePolicy>(
-        backend->arm, backend->goal_waypoints,
+        backend->arm, backend->sim->goal_waypoints(),
         OracleNoise{config.policy.oracle_noise_translation_mm,
                     config.policy.oracle_noise_rotation_deg, config.policy.oracle_translation_only},
         static_cast<std::uint64_t>(config.policy.seed), 256, backend->second_arm ? 5 : 4);

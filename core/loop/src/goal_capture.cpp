@@ -69,7 +69,7 @@ GoalCapture::GoalCapture(const ServoSettings& settings, Backend& backend, std::s
     throw HardwareError("goal capture: the backend has no arm or no camera");
 }
 
-double GoalCapture::now() const { return be_.now_s ? be_.now_s() : 0.0; }
+double GoalCapture::now() const { return be_.now_s(); }
 
 void GoalCapture::note(const std::string& m, bool warning) {
   message_ = m;
@@ -84,8 +84,8 @@ bool GoalCapture::hand_over_to_surgeon() {
         be_.fast ? now() - t0
                  : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     if (waited > servo_.handover_timeout_s) return false;
-    if (be_.fast && be_.advance)
-      be_.advance(0.01);
+    if (be_.fast && be_.clock)
+      be_.clock->advance(0.01);
     else
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     be_.arm->read();
@@ -117,7 +117,7 @@ void GoalCapture::begin() {
 void GoalCapture::poll(double dt_s) {
   if (be_.fast) {
     // Fast mode: the world runs (one servo period by default), then the camera captures it.
-    if (be_.advance) be_.advance(dt_s > 0 ? dt_s : 1.0 / servo_.rate_hz);
+    if (be_.clock) be_.clock->advance(dt_s > 0 ? dt_s : 1.0 / servo_.rate_hz);
     be_.camera->trigger();
   }
   be_.arm->read();
@@ -310,9 +310,7 @@ void apply_goal_file(Backend& be, const std::string& path,
     throw ConfigError(path +
                       ": the goal names no grasp point: give --grasp X,Y,Z (metres, base frame)");
   // The scenario's ground truth belongs to its own goal, not to this one.
-  be.goal_frame_again = nullptr;
-  be.node_distance_mm = nullptr;
-  be.goal_waypoints.clear();
+  be.probe_knows_goal = false;
   if (be.kind == "dvrk") be.live_grasps_m = grasps_following_tool(be.arm, be.grasps_m);
 }
 
@@ -323,15 +321,15 @@ void move_arm_to(const ServoSettings& servo, Backend& be, const Pose& pose,
   be.camera->configure();
   be.camera->activate();
   const auto wall0 = std::chrono::steady_clock::now();
-  const double t0 = be.now_s ? be.now_s() : 0.0;
+  const double t0 = be.now_s();
   auto waited = [&] {
     return be.fast
-               ? (be.now_s ? be.now_s() : 0.0) - t0
+               ? be.now_s() - t0
                : std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   };
   auto pause = [&] {
-    if (be.fast && be.advance)
-      be.advance(0.05);
+    if (be.fast && be.clock)
+      be.clock->advance(0.05);
     else
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     be.arm->read();

@@ -86,7 +86,7 @@ SimBackend::SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim,
           a == 0 ? (made_elsewhere ? *sc.goal.made_with_grasp : sc.grasp) : sc.goal.left_grasp;
       const Eigen::Isometry3d g = take_hold(a, gs);
       way[static_cast<std::size_t>(a)] =
-          goal_waypoints(sc.goal, a == 1, g, instance_.shape.length_m, rng);
+          sim::goal_waypoints(sc.goal, a == 1, g, instance_.shape.length_m, rng);
     }
     initial = tissue_->save();
     // Goal: the same arms, the same motion code, leg by leg, then settle.

@@ -1,9 +1,16 @@
 #pragma once
 // A session runs the supervised shape-servo loop: sense -> pre-process -> ensemble ->
 // aggregate -> u(t) -> meta-policy -> (command | hold | hand over). The console and the
-// headless runner share it. tick() does one iteration; start() runs ticks on a thread at
-// the configured rate. All surgeon inputs are queued and applied at the next tick, so the
-// UI never blocks on the policy or the hardware.
+// headless runner share it. tick() does one iteration: the control cycle (control_cycle.h),
+// whose results the episode's observers record (episode_observer.h); start() runs ticks on
+// a thread at the configured rate. All surgeon inputs are queued and applied at the next
+// tick, so the UI never blocks on the policy or the hardware.
+//
+// Threads. One thread ticks: the caller of tick() or, after start(), the session's own. It
+// alone touches the control state, the backend and the record. The session's one mutex
+// guards the snapshot and the queued inputs (keys, pedal and presence samples, pause and
+// screen hold) and nothing else; it is never held while the policy runs or the hardware is
+// called. Below, "any thread" means the call only takes that mutex.
 #include <Eigen/Core>
 #include <atomic>
 #include <cmath>
@@ -91,14 +98,17 @@ class Session {
   Session& operator=(const Session&) = delete;
 
   /// One loop iteration (sense, decide, act). Returns false once the episode is finished.
+  /// The ticking thread only (never while start() runs); takes the mutex briefly.
   bool tick();
-  /// Runs tick() on a thread at servo.rate_hz (real time) or as fast as possible (fast).
+  /// Runs tick() on a thread of its own, paced at servo.rate_hz. Any thread, once.
   void start();
+  /// Stops and joins that thread. Any thread but the session's own.
   void stop();
 
+  /// A consistent copy of what the screen shows. Any thread (takes the mutex).
   SessionSnapshot snapshot() const;
 
-  // Surgeon inputs: queued, applied at the next tick.
+  // Surgeon inputs: queued, applied at the next tick. Any thread (each takes the mutex).
   void acknowledge();
   void hand_back();
   void estop();
@@ -118,17 +128,25 @@ class Session {
   void set_screen_hold(bool held);
   /// Ends an unfinished episode that the user interrupted: the arm is held (a recorded
   /// transition to HOLD with `reason`) and the record ends with a summary line that says
-  /// `interrupted`. Call from the thread that ticks. No effect on a finished episode.
+  /// `interrupted`. The ticking thread only (or any once stop() returned). No effect on a
+  /// finished episode.
   void interrupt(const std::string& reason);
+  /// Keyboard jog in TELEOP (the simulated backend): any thread (the jog's own mutex).
   void jog(const Eigen::Vector3d& dpos_m, const Eigen::Vector3d& drot_rad);
+  /// Queued as the inputs above. Any thread.
   void delegate_to_simulated_surgeon();
+  /// Injects a fault into the simulator (its probe). The ticking thread only: the world is
+  /// not thread-safe. @throw HardwareError on a backend without a simulation probe.
   void inject_fault(const std::string& fault, double value);
 
-  /// Writes the state as JSON (snapshot key of the console); returns the path.
+  /// Writes the state as JSON (snapshot key of the console); returns the path. Any thread.
   std::string write_state_json(const std::string& path) const;
-  /// This episode's summary as it stands (the record's last line, summary.json).
+  /// This episode's summary as it stands (the record's last line, summary.json). The
+  /// ticking thread only (or any once stop() returned).
   io::EpisodeSummary summary() const;
 
+  // The ticking thread only (or any once stop() returned); no lock. Elsewhere read
+  // snapshot().
   SupervisorState state() const;
   int step() const;
   bool finished() const;

@@ -10,6 +10,8 @@
 
 #include "tissueguard/core/arm.h"
 #include "tissueguard/core/depth_camera.h"
+#include "tissueguard/core/sim_probe.h"
+#include "tissueguard/core/world_clock.h"
 
 namespace tissueguard::hw::replay {
 
@@ -23,14 +25,16 @@ struct RecordedStep {
   bool request{false};
 };
 
-class ReplayBackend {
+/// A replay's world runs only when asked (fast mode); its probe says how the replay compares
+/// with the record.
+class ReplayBackend final : public ReplayProbe, public WorldClock {
  public:
   /// Opens DIR/episode.jsonl (or the given .jsonl) and its frames.bin and checks the record
   /// whole: steps in increasing order with non-decreasing finite times, every frame index
   /// (steps' and the final view's) in frames.bin, measured poses valid, grasp points finite
   /// and within 10 m. @throw FormatError naming the file, line and step.
   explicit ReplayBackend(const std::string& record);
-  ~ReplayBackend();
+  ~ReplayBackend() override;
   ReplayBackend(const ReplayBackend&) = delete;
   ReplayBackend& operator=(const ReplayBackend&) = delete;
 
@@ -38,11 +42,11 @@ class ReplayBackend {
   DepthCamera& camera();
   CameraFrame goal_frame() const;
   std::vector<Eigen::Vector3d> grasps_m() const;  ///< of the step being replayed
-  double now_s() const;
-  void advance(double dt_s);
+  double now_s() const override;
+  void advance(double dt_s) override;
   const std::vector<RecordedStep>& steps() const;
-  std::size_t divergences() const;  ///< commands that differ from the record
-  std::size_t torn_frame_bytes() const;  ///< frames.bin's torn tail (no step refers to it)
+  std::size_t divergences() const override;       ///< commands that differ from the record
+  std::size_t torn_frame_bytes() const override;  ///< frames.bin's torn tail (no step refers to it)
   std::string scenario() const;
 
   struct Impl;

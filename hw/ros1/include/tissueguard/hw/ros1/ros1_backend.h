@@ -13,6 +13,7 @@
 
 #include "tissueguard/core/console_inputs.h"
 #include "tissueguard/core/supervision_sink.h"
+#include "tissueguard/core/world_clock.h"
 #include "tissueguard/hw/ros1/console_teleop.h"
 #include "tissueguard/hw/ros1/dvrk_arm.h"
 #include "tissueguard/hw/ros1/dvrk_camera.h"
@@ -20,12 +21,13 @@
 
 namespace tissueguard::hw::ros1 {
 
-class Ros1Backend {
+/// The robot's world runs on its own: its clock only tells the time.
+class Ros1Backend : public WorldClock {
  public:
   Ros1Backend() = default;
   Ros1Backend(const Ros1Backend&) = delete;
   Ros1Backend& operator=(const Ros1Backend&) = delete;
-  virtual ~Ros1Backend() = default;
+  ~Ros1Backend() override = default;
 
   virtual DvrkArm& arm() = 0;
   /// The bimanual task's second arm (observed only); nullptr when ros.second_arm is empty.
@@ -38,7 +40,7 @@ class Ros1Backend {
   /// The supervision topics under ros.supervision_namespace; nullptr when it is empty.
   virtual SupervisionSink* supervision() = 0;
   /// The session clock [s] (see above).
-  virtual double now_s() const = 0;
+  double now_s() const override = 0;
 };
 
 /// The dVRK PSM's servo tracking limit: a servo_cp goal farther than this from the measured

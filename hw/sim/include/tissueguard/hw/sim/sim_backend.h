@@ -18,7 +18,9 @@
 #include "tissueguard/core/arm.h"
 #include "tissueguard/core/depth_camera.h"
 #include "tissueguard/core/point_cloud.h"
+#include "tissueguard/core/sim_probe.h"
 #include "tissueguard/core/teleop.h"
+#include "tissueguard/core/world_clock.h"
 #include "tissueguard/hw/scenario.h"
 #include "tissueguard/hw/sim/sim_arm.h"
 #include "tissueguard/hw/sim/sim_camera.h"
@@ -38,11 +40,13 @@ struct SimBackend;
 std::unique_ptr<SimBackend> make_sim_backend(const hw::Scenario& sc, const hw::SimSettings& sim,
                                              std::uint64_t trial_seed);
 
-struct SimBackend {
+/// The simulator is the one backend with a probe (ground truth, fault injection), and its
+/// world runs only when asked (WorldClock::advance, settle).
+struct SimBackend final : public SimProbe, public WorldClock {
   SimBackend(const hw::Scenario& sc, const hw::SimSettings& sim, std::uint64_t seed);
   SimBackend(const SimBackend&) = delete;
   SimBackend& operator=(const SimBackend&) = delete;
-  ~SimBackend();
+  ~SimBackend() override;
 
   Arm& arm();              ///< the autonomous (right) PSM
   Arm* second_arm();       ///< bimanual: the left PSM (nullptr single-arm)
@@ -53,14 +57,18 @@ struct SimBackend {
   Eigen::Vector3d grasp_point_m() const;                  ///< right gripper now, base [m]
   std::vector<Eigen::Vector3d> grasp_points_m() const;    ///< all grippers now, base [m]
   double time_s() const { return clock_s_; }
+  double now_s() const override { return clock_s_; }  ///< WorldClock: time_s()
   /// Advances physics and clock by dt (in FEM steps of the scenario's dt; a remainder is
   /// carried over). Real-time mode also renders frames at the camera rate.
-  void advance(double dt_s);
+  void advance(double dt_s) override;
   /// Advances until no arm is moving and the tissue has settled, at most max_s of sim time;
   /// true when settled.
-  bool settle(double max_s);
+  bool settle(double max_s) override;
   bool run_until_settled(double max_s) { return settle(max_s); }
-  void inject(const std::string& fault, double value);
+  void inject(const std::string& fault, double value) override;
+  bool tissue_torn() const override { return tissue_->torn(); }
+  /// SimProbe: surface_node_distance_to_goal_mm().
+  double node_distance_mm() const override { return surface_node_distance_to_goal_mm(); }
 
   /// Ground truth: mean symmetric Chamfer distance [mm] between the current and the goal
   /// views (noise-free renders, on the dense views thinned to at most 16 x `points`).
@@ -72,12 +80,14 @@ struct SimBackend {
   double surface_node_distance_to_goal_mm() const;
   /// A second capture of the settled goal state (new sensor noise): the camera's floor is
   /// the distance between it and goal_frame().
-  CameraFrame goal_frame_again();
+  CameraFrame goal_frame_again() override;
   /// The right arm's goal waypoints from its own grasp [base]: what the oracle policy drives
   /// through, and the simulated surgeon too unless the goal was made by another grasp
   /// (goal.made_with_grasp): then the held nodes' place in the goal, the best this grasp
   /// can do, while the surgeon regrasps and drives the path that made the goal.
   const std::vector<Eigen::Isometry3d>& right_goal_waypoints() const;
+  /// SimProbe: a copy of right_goal_waypoints().
+  std::vector<Eigen::Isometry3d> goal_waypoints() const override { return right_goal_waypoints(); }
 
   // For tests and tools.
   SimArm& sim_arm(int i) { return *arms_[static_cast<std::size_t>(i)]; }
