@@ -18,6 +18,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/suite.h"
+#include "binary_support.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -26,12 +27,9 @@ namespace {
 const std::string kRoot = "/tmp/tg_eval_test";
 
 int sh(const std::string& cmd, std::string* out = nullptr) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  std::string text;
-  while (std::fgets(buf.data(), buf.size(), p)) text += buf.data();
-  if (out) *out = text;
-  return WEXITSTATUS(pclose(p));
+  const auto r = tg_test_support::run_shell(cmd + " 2>&1");
+  if (out) *out = r.output;
+  return r.status;
 }
 }  // namespace
 
@@ -389,6 +387,37 @@ TEST_CASE(
   CHECK(tissueguard::run::request_step(r, meta) == 0);
 }
 
+TEST_CASE("the view check requests at the first of t = 1, 2 whose view progress is short") {
+  using tissueguard::MetaPolicyConfig;
+  MetaPolicyConfig meta;
+  meta.position_threshold_mm2 = 1e6;  // the slope check never requests here
+  meta.rotation_threshold_rad = 10;
+  tissueguard::run::TrialResult r;
+  r.u1_position_mm2 = -5.0;
+  r.u1_rotation_rad = -5.0;
+  r.alone_converged = true;
+  r.alone_steps = 7;
+  r.view_distance0_mm = 10.0;
+  r.view_progress1 = 0.9;
+  r.view_progress2 = 0.2;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());  // the check is off
+  meta.view_check = true;
+  meta.view_min_ratio = 0.5;
+  CHECK(tissueguard::run::request_step(r, meta) == 2);
+  r.view_progress1 = 0.3;
+  CHECK(tissueguard::run::request_step(r, meta) == 1);
+  r.view_distance0_mm = 2.0;  // near the goal at t = 0: not judged
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.view_distance0_mm = 10.0;
+  meta.view_last_step = 1;  // judged at t = 1 only
+  r.view_progress1 = 0.9;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+  r.view_progress1.reset();  // older runs: nothing recorded, nothing judged
+  r.view_progress2.reset();
+  meta.view_last_step = 2;
+  CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
+}
+
 TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
   const std::string root = kRoot + "_oracle";
   fs::remove_all(root);
@@ -654,12 +683,19 @@ TEST_CASE("the AUROC table carries trivial baselines beside the detectors") {
     r.u1_position_mm2 = -1.0;
     r.var0_rotation_rad = 0.01;
     r.u1_rotation_rad = 0.0;
+    // The view closes its distance as the tool follows in the successes, not in the failures;
+    // the last failure starts near the goal, where the view check does not judge.
+    r.view_distance0_mm = k == 5 ? 2.0 : 10.0 - k;
+    r.view_progress1 = k < 3 ? 0.9 : 0.1;
     rs.push_back(r);
   }
   const json a = tissueguard::run::auroc_json(rs);
   CHECK(a["baselines"]["steps_taken"].get<double>() == doctest::Approx(1.0));
   CHECK(a["baselines"]["raw_var1_position"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["baselines"]["view_distance0"].get<double>() == doctest::Approx(0.0));  // nearer
   CHECK(a["baselines"]["random"] == 0.5);
+  CHECK(a["position"]["view_progress1"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["position"]["view_progress2"].is_null());  // none reached t = 2
 }
 
 TEST_CASE(

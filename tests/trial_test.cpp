@@ -82,3 +82,46 @@ TEST_CASE(
   CHECK(why == (dir / "trials.jsonl").string() + ": trial 2: var_final_position_mm2: missing");
   fs::remove_all(dir);
 }
+
+TEST_CASE("a trial's severity is judged on the surface nodes, with the cut points of the floors") {
+  using tissueguard::run::Severity;
+  using tissueguard::run::severity;
+  TrialResult r = sample_trial();
+  CHECK(severity(r) == Severity::kUnknown);  // no ground truth: a robot trial
+  CHECK_FALSE(tissueguard::run::node_success(r).has_value());
+  r.alone_node_distance_mm = 2.9;
+  CHECK(severity(r) == Severity::kClearSuccess);
+  CHECK(tissueguard::run::node_success(r) == true);
+  r.alone_node_distance_mm = 3.1;  // the camera may pass it; the nodes are off
+  CHECK(severity(r) == Severity::kNearMiss);
+  CHECK(tissueguard::run::node_success(r) == false);
+  r.alone_node_distance_mm = 5.1;
+  CHECK(severity(r) == Severity::kGrossFailure);
+  r.alone_node_distance_mm = 1.0;
+  r.alone_torn = true;  // a tear is gross wherever the nodes are
+  CHECK(severity(r) == Severity::kGrossFailure);
+  r.alone_torn = false;
+  r.alone_step_limited = true;  // out of steps near the goal: the robot did not know it was done
+  CHECK(severity(r) == Severity::kNearMiss);
+  r.alone_node_distance_mm = 4.0;  // out of steps and not near: gross
+  CHECK(severity(r) == Severity::kGrossFailure);
+  CHECK(tissueguard::run::trial_to_json(r)["severity"] == "gross_failure");
+}
+
+TEST_CASE("the view check's scores read back, and a row from before them reads as unknown") {
+  TrialResult r = sample_trial();
+  r.view_distance0_mm = 12.0;
+  r.view_progress1 = 0.8;
+  json row = tissueguard::run::trial_to_json(r);
+  CHECK(row["view_progress2"].is_null());
+  const TrialResult back = tissueguard::run::trial_from_json(row, "t");
+  CHECK(back.view_distance0_mm == 12.0);
+  CHECK(back.view_progress1 == 0.8);
+  CHECK_FALSE(back.view_progress2.has_value());
+  row.erase("view_distance0_mm");
+  row.erase("view_progress1");
+  row.erase("view_progress2");
+  const TrialResult older = tissueguard::run::trial_from_json(row, "t");
+  CHECK_FALSE(older.view_distance0_mm.has_value());
+  CHECK_FALSE(older.view_progress1.has_value());
+}

@@ -34,6 +34,7 @@ struct EpisodeFacts {
   bool converged{false};
   bool step_limited{false};
   std::optional<double> var0_p, var0_r, u1_p, u1_r, var_final_p, progress1;
+  std::optional<double> view_distance0, view_progress1, view_progress2;
   std::optional<int> requested_at_step;
 };
 
@@ -73,6 +74,9 @@ EpisodeFacts read_facts(const HeadlessResult& h) {
   f.u1_r = opt(s.u1_r_rad);
   f.var_final_p = opt(s.var_final_p_mm2);
   f.progress1 = opt(s.progress1);
+  f.view_distance0 = opt(s.view_distance0_mm);
+  f.view_progress1 = opt(s.view_progress1);
+  f.view_progress2 = opt(s.view_progress2);
   f.requested_at_step = s.requested_at_step;
   return f;
 }
@@ -97,6 +101,9 @@ void fill_alone(TrialResult& r, const HeadlessResult& alone) {
   r.var0_rotation_rad = fa.var0_r;
   r.var_final_position_mm2 = fa.var_final_p;
   r.progress1 = fa.progress1;
+  r.view_distance0_mm = fa.view_distance0;
+  r.view_progress1 = fa.view_progress1;
+  r.view_progress2 = fa.view_progress2;
   r.slopes_position_mm2.clear();
   r.slopes_rotation_rad.clear();
   read_slopes(alone.record_path, r);

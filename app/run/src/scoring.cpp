@@ -49,9 +49,19 @@ std::optional<int> request_step(const TrialResult& r, const MetaPolicyConfig& me
   // over a unit move it is the fall).
   const bool progress_fails =
       r.progress1 && decide_progress(meta, 1, FirstStepProgress{*r.progress1, 1.0}).request;
-  for (std::size_t i = 0; i < std::max<std::size_t>(u.size(), 1); ++i) {
+  // The view check after the slope check of its step (the record keeps the ratio; over a
+  // unit path and distance it is the share removed).
+  auto view_fails = [&](int t) {
+    const std::optional<double>& ratio = t == 1 ? r.view_progress1 : r.view_progress2;
+    if (!ratio || !r.view_distance0_mm) return false;
+    const double d0 = *r.view_distance0_mm;
+    return decide_view(meta, t, ViewProgress{d0, d0 * (1 - *ratio), 1.0, 1.0}).request;
+  };
+  const std::size_t last = std::max<std::size_t>(u.size(), r.view_progress2 ? 2 : 1);
+  for (std::size_t i = 0; i < last; ++i) {
     const int t = static_cast<int>(i) + 1;
     if (i < u.size() && decide(meta, t, u[i]).request) return t;
+    if (t <= 2 && view_fails(t)) return t;
     if (t == 1 && progress_fails) return 1;
   }
   // The completion check is made where the loop stopped on its rule.
@@ -118,6 +128,20 @@ std::vector<ScoredTrial> scored_progress(const std::vector<TrialResult>& rs) {
   return out;
 }
 
+// The view check's score at step t: the shortfall -view_progress(t) (higher: the view
+// closed less of its distance than the tool covered of the predicted path), of the trials
+// it judges (a view at least `min_distance_mm` from the goal at t = 0).
+std::vector<ScoredTrial> scored_view(const std::vector<TrialResult>& rs, int t,
+                                     double min_distance_mm) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs) {
+    const std::optional<double>& v = t == 1 ? r.view_progress1 : r.view_progress2;
+    if (v && r.view_distance0_mm && *r.view_distance0_mm >= min_distance_mm)
+      out.push_back({-*v, !r.alone_success});
+  }
+  return out;
+}
+
 // The success test before the full-resolution measure: 256-point samples against 4 mm.
 constexpr double kOldSampledThresholdMm = 4.0;
 
@@ -145,12 +169,20 @@ json auroc_json(const std::vector<TrialResult>& rs) {
   const auto progress = scored_progress(rs);
   a["position"]["progress1"] = finite(roc_auc(progress));
   a["position"]["progress1_ci95"] = interval_json(roc_auc_interval(progress));
+  const double min_distance = MetaPolicyConfig{}.view_min_distance_mm;
+  for (int t : {1, 2}) {
+    const auto view = scored_view(rs, t, min_distance);
+    const std::string key = "view_progress" + std::to_string(t);
+    a["position"][key] = finite(roc_auc(view));
+    a["position"][key + "_ci95"] = interval_json(roc_auc_interval(view));
+  }
   // Trivial scores beside the detectors: an uncertainty score is useful only where it beats
   // them. Steps taken is known only at the end; the raw variance after the first step is
   // what u(1) is made of; random ranks at 0.5 by construction.
-  std::vector<ScoredTrial> steps, var1;
+  std::vector<ScoredTrial> steps, var1, view0;
   for (const auto& r : rs) {
     steps.push_back({static_cast<double>(r.alone_steps), !r.alone_success});
+    if (r.view_distance0_mm) view0.push_back({*r.view_distance0_mm, !r.alone_success});
     if (r.var0_position_mm2 && r.u1_position_mm2)
       var1.push_back({*r.var0_position_mm2 + *r.u1_position_mm2, !r.alone_success});
   }
@@ -158,6 +190,8 @@ json auroc_json(const std::vector<TrialResult>& rs) {
                     {"steps_taken_ci95", interval_json(roc_auc_interval(steps))},
                     {"raw_var1_position", finite(roc_auc(var1))},
                     {"raw_var1_position_ci95", interval_json(roc_auc_interval(var1))},
+                    {"view_distance0", finite(roc_auc(view0))},
+                    {"view_distance0_ci95", interval_json(roc_auc_interval(view0))},
                     {"random", 0.5}};
   a["trials"] = rs.size();
   return a;

@@ -41,6 +41,10 @@ json trial_to_json(const TrialResult& r) {
             {"var0_rotation_rad", opt(r.var0_rotation_rad)},
             {"var_final_position_mm2", opt(r.var_final_position_mm2)},
             {"progress1", opt(r.progress1)},
+            {"view_distance0_mm", opt(r.view_distance0_mm)},
+            {"view_progress1", opt(r.view_progress1)},
+            {"view_progress2", opt(r.view_progress2)},
+            {"severity", to_string(severity(r))},  // derived: severity() is its reader
             {"requested", r.requested},
             {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
             {"system_success", r.system_success},
@@ -67,6 +71,37 @@ json trial_to_json(const TrialResult& r) {
     j["mc_of_group"] = r.mc_of_group;
   }
   return j;
+}
+
+Severity severity(const TrialResult& r) {
+  if (r.alone_torn) return Severity::kGrossFailure;
+  if (!r.alone_node_distance_mm || !std::isfinite(*r.alone_node_distance_mm))
+    return Severity::kUnknown;
+  const double nodes = *r.alone_node_distance_mm;
+  if (nodes > kGrossFailureNodeMm) return Severity::kGrossFailure;
+  if (nodes > kClearSuccessNodeMm)
+    return r.alone_step_limited ? Severity::kGrossFailure : Severity::kNearMiss;
+  return r.alone_step_limited ? Severity::kNearMiss : Severity::kClearSuccess;
+}
+
+const char* to_string(Severity s) {
+  switch (s) {
+    case Severity::kClearSuccess:
+      return "clear_success";
+    case Severity::kNearMiss:
+      return "near_miss";
+    case Severity::kGrossFailure:
+      return "gross_failure";
+    case Severity::kUnknown:
+      return "unknown";
+  }
+  return "unknown";
+}
+
+std::optional<bool> node_success(const TrialResult& r) {
+  const Severity s = severity(r);
+  if (s == Severity::kUnknown) return std::nullopt;
+  return s == Severity::kClearSuccess;
 }
 
 TrialResult trial_from_json(const json& j, const std::string& where) {
@@ -103,6 +138,11 @@ TrialResult trial_from_json(const json& j, const std::string& where) {
   r.var0_rotation_rad = row.number_or_null("var0_rotation_rad");
   r.var_final_position_mm2 = row.number_or_null("var_final_position_mm2");
   r.progress1 = row.number_or_null("progress1");
+  // Absent in runs from before the view check: unknown.
+  for (auto [key, target] : {std::pair{"view_distance0_mm", &r.view_distance0_mm},
+                             std::pair{"view_progress1", &r.view_progress1},
+                             std::pair{"view_progress2", &r.view_progress2}})
+    if (row.has(key)) *target = row.number_or_null(key);
   r.requested = row.boolean("requested");
   if (const auto k = row.integer_or_null("requested_at_step"))
     r.requested_at_step = static_cast<int>(*k);

@@ -43,6 +43,11 @@ struct TrialResult {
   /// The alone run's first-step progress, (|p-hat(0)| - |p-hat(1)|) / tool move: the
   /// progress check's score (none when the run did not get to t = 1 or barely moved) [-].
   std::optional<double> progress1;
+  /// The alone run's view check scores: the view-goal distance at t = 0 [mm] and the view's
+  /// progress at t = 1 and t = 2 (the share of that distance removed over the share of
+  /// |p-hat(0)| covered) [-]; none where not reached or not judgeable, and in runs from
+  /// before they were recorded.
+  std::optional<double> view_distance0_mm, view_progress1, view_progress2;
   bool system_success{false};  ///< with the meta-policy and the simulated surgeon
   bool requested{false};       ///< for the configured mode
   /// The step of the request: of a slope check (1, or a later checked step), or the stopping
@@ -79,6 +84,26 @@ struct TrialResult {
   /// Part of the detection study (calibration, Table I, AUROC): the ensemble's trials.
   bool detection_trial() const { return kind == "ensemble"; }
 };
+
+/// How badly the policy alone missed, judged on the simulator's ground truth (the surface
+/// nodes), not on the camera. The cut points come from the floors (docs/evaluation.md): a
+/// policy that drives the translation exactly and never rotates ends within 2.5 mm at the
+/// 95th percentile, which the camera cannot tell from the goal; one whose every step errs by
+/// 4 mm per axis ends within 4.8 mm. Beyond that the tissue is somewhere else.
+enum class Severity {
+  kUnknown,       ///< no ground truth (a robot trial)
+  kClearSuccess,  ///< nodes within kClearSuccessNodeMm, stopped on the rule, no tear
+  kNearMiss,      ///< nodes within kGrossFailureNodeMm, no tear (or the step limit within the clear
+                  ///< cut)
+  kGrossFailure,  ///< a tear, nodes beyond kGrossFailureNodeMm, or the step limit beyond the clear
+                  ///< cut
+};
+inline constexpr double kClearSuccessNodeMm = 3.0;
+inline constexpr double kGrossFailureNodeMm = 5.0;
+Severity severity(const TrialResult& r);
+const char* to_string(Severity s);  ///< clear_success | near_miss | gross_failure | unknown
+/// The outcome judged on the nodes: a clear success (none without ground truth).
+std::optional<bool> node_success(const TrialResult& r);
 
 /// The row of `r` (trials.jsonl, and summary.json's episodes start from it).
 nlohmann::json trial_to_json(const TrialResult& r);
