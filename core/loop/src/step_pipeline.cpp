@@ -31,12 +31,11 @@ StepPipeline::StepPipeline(Policy& policy, const ServoSettings& servo,
         cloud::farthest_points(goal_m, policy.points(), cloud::draw_start(n, k, draws)));
 }
 
-StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
-                              const Pose& measured, SlopeTracker& slopes) {
-  StepOutcome o;
+// The network's inputs, one per draw (draw 0 is the sample the network was trained on);
+// false with o.reason when the grasp or the cloud is unusable.
+bool StepPipeline::make_inputs(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
+                               StepOutcome& o, std::vector<NetworkInput>& inputs) {
   const int draws = servo_.cloud.input_draws;
-  std::vector<NetworkInput>
-      inputs;  // one per draw; draw 0 is the sample the network was trained on
   // The grasp marks the manipulation channel: a point that is not in the scene (a stale
   // or corrupt grasp, 1e300) would mark nothing, or everything, and the network would act.
   for (const auto& g : grasps_m)
@@ -45,7 +44,7 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
       m << "bad grasp point: (" << g.transpose() << ") m is not finite or beyond "
         << kMaxGraspCoordinateM << " m";
       o.reason = m.str();
-      return o;
+      return false;
     }
   try {
     o.view_m = cloud::filter_frame(frame, pre_, &o.preprocess);
@@ -65,8 +64,14 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
           goal_draws_[static_cast<std::size_t>(k)], grasps_m, k_neighbours));
   } catch (const CloudError& e) {
     o.reason = std::string("bad camera cloud: ") + e.what();
-    return o;
+    return false;
   }
+  return true;
+}
+
+// The members averaged over the draws and their aggregate; false with o.reason when the
+// policy's output is rejected.
+bool StepPipeline::predict(const std::vector<NetworkInput>& inputs, StepOutcome& o) {
   try {
     std::vector<MemberPredictions> per_draw;
     for (const auto& input : inputs) {
@@ -85,12 +90,14 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
     o.estimate = aggregate(o.policy.members);
   } catch (const Error& e) {
     o.reason = std::string("policy output rejected: ") + e.what();
-    return o;
+    return false;
   }
-  o.decided = true;
-  o.t = slopes.steps();
-  o.slope = slopes.push(o.estimate);
-  o.decision = decide(servo_.meta, o.t, o.slope);
+  return true;
+}
+
+// The checks of the series since t = 0 (the view's progress, the first step's progress),
+// made with the slope check of this step; one decision is recorded.
+void StepPipeline::check_progress(const Pose& measured, StepOutcome& o) {
   try {
     o.view_distance_mm = cloud::shape_distance(o.view_m, goal_full_m_).chamfer_mm;
   } catch (const CloudError&) {
@@ -120,6 +127,18 @@ StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vecto
       if (p.checked) combine(o.decision, p);
     }
   }
+}
+
+StepOutcome StepPipeline::run(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m,
+                              const Pose& measured, SlopeTracker& slopes) {
+  StepOutcome o;
+  std::vector<NetworkInput> inputs;
+  if (!make_inputs(frame, std::move(grasps_m), o, inputs) || !predict(inputs, o)) return o;
+  o.decided = true;
+  o.t = slopes.steps();
+  o.slope = slopes.push(o.estimate);
+  o.decision = decide(servo_.meta, o.t, o.slope);
+  check_progress(measured, o);
   if (o.decision.request) {
     o.action = StepAction::kRequest;
     o.reason = "meta-policy: " + o.decision.reason;

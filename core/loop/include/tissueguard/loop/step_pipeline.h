@@ -74,6 +74,11 @@ class StepPipeline {
   const Eigen::Matrix3Xf& goal_sample() const { return goal_draws_.front(); }
 
  private:
+  bool make_inputs(const CameraFrame& frame, std::vector<Eigen::Vector3d> grasps_m, StepOutcome& o,
+                   std::vector<NetworkInput>& inputs);
+  bool predict(const std::vector<NetworkInput>& inputs, StepOutcome& o);
+  void check_progress(const Pose& measured, StepOutcome& o);
+
   Policy& policy_;
   const ServoSettings& servo_;
   cloud::PreprocessOptions pre_;
