@@ -1,5 +1,6 @@
 # tg_loop: the supervised servo loop (Session: sense -> pre-process -> ensemble -> u(t) ->
-# meta-policy -> command | hold | hand over), the backend bundle it runs on, goal capture and
+# meta-policy -> command | hold | hand over, one ControlCycle per tick, its observers keeping
+# the record and the episode's numbers), the backend interfaces it runs on, goal capture and
 # the simulated surgeon's driver. It programs against core's hardware interfaces and takes
 # typed settings (servo_settings.h); it never sees the configuration file, a backend, the
 # network's implementation or the screen.
