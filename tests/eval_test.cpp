@@ -13,12 +13,12 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "binary_support.h"
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/suite.h"
-#include "binary_support.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -309,6 +309,65 @@ TEST_CASE(
       sh(bin + " calibrate --trials " + run + " --all-trials --out " + run + "/th2.yaml --progress",
          &out) == 2);
   CHECK(out.find("no trial left to the progress check") != std::string::npos);
+}
+
+TEST_CASE("calibrate --view fits the view check's least ratio, judged on the nodes with --label") {
+  // Needs the run of the first test. Here the camera passes every trial, but one in four
+  // ended with its nodes 8 mm off (a sheet that slid in its own plane): on the nodes those
+  // needed the surgeon, and their views closed little of their distance as the tool moved.
+  REQUIRE(fs::exists(kRoot + "/run/trials.jsonl"));
+  const std::string bin = std::getenv("TG_BIN");
+  const std::string run = kRoot + "/view";
+  fs::remove_all(run);
+  fs::create_directories(run);
+  fs::copy_file(kRoot + "/run/summary.json", run + "/summary.json");
+  int n = 0;
+  auto write = [&](bool ground_truth) {
+    n = 0;
+    std::ofstream o(run + "/trials.jsonl");
+    for (auto t : trial_lines(kRoot + "/run")) {
+      if (t["kind"] == "ensemble") {
+        const bool slid = n++ % 4 == 0;
+        t["alone_success"] = true;
+        t["alone_torn"] = false;
+        t["alone_step_limited"] = false;
+        t["alone_node_distance_mm"] = ground_truth ? json(slid ? 8.0 : 1.0) : json(nullptr);
+        t["view_distance0_mm"] = 12.0;
+        t["view_progress1"] = slid ? 0.2 : 0.9;
+        t["view_progress2"] = slid ? 0.1 : 1.0;
+        t["u1_position_mm2"] = -100.0;  // the slope check requests none
+        t["u1_rotation_rad"] = -10.0;
+      }
+      o << t.dump() << "\n";
+    }
+  };
+  write(true);
+  REQUIRE(n >= 4);
+  std::string out;
+  REQUIRE(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +
+                 "/th.yaml --view --label nodes",
+             &out) == 0);
+  tissueguard::MetaPolicyConfig loaded;
+  tissueguard::config::apply_thresholds_file(run + "/th.yaml", loaded);
+  CHECK(loaded.view_check);
+  CHECK(loaded.view_min_ratio > 0.1);   // requests every slid sheet (its least ratio) ...
+  CHECK(loaded.view_min_ratio <= 0.9);  // ... and no clear success
+  CHECK(out.find("\"label\": \"nodes\"") != std::string::npos);
+  // On the camera's label nothing needed the surgeon: the check would only cost autonomy.
+  REQUIRE(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +
+                 "/th-camera.yaml --view",
+             &out) == 0);
+  tissueguard::MetaPolicyConfig camera;
+  tissueguard::config::apply_thresholds_file(run + "/th-camera.yaml", camera);
+  CHECK(camera.view_min_ratio <= 0.1);
+  // Trials without ground truth cannot be judged on the nodes: a clear error.
+  write(false);
+  CHECK(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +
+               "/th-bad.yaml --view --label nodes",
+           &out) == 2);
+  CHECK(out.find("has no ground truth") != std::string::npos);
+  CHECK(sh(bin + " calibrate --trials " + run + " --out " + run + "/th-x.yaml --label eyes",
+           &out) == 2);
 }
 
 TEST_CASE("the failures' hand-overs are counted by when they came: t = 1, the stop, the limit") {

@@ -25,10 +25,13 @@ int run(Args& args) {
   const bool all = args.flag("all-trials");
   const bool completion = args.flag("completion");
   const bool progress = args.flag("progress");
+  const bool view = args.flag("view");
+  const std::string label = args.get_or("label", "camera");
   const std::string steps = args.get_or("steps", "first");
   const bool force = args.flag("force");
   args.finish();
   if (steps != "first" && steps != "every") throw UsageError("--steps must be first or every");
+  if (label != "camera" && label != "nodes") throw UsageError("--label must be camera or nodes");
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
   io::check_output_file(out, "--out", {trials_file, summary_file}, force);
@@ -44,7 +47,17 @@ int run(Args& args) {
   if (used.empty())  // no calibration group marked: every trial of the detection study
     for (const auto& t : trials)
       if (t.detection_trial()) used.push_back(t);
-  nlohmann::json report = {{"trials", used.size()}, {"source", trials_dir}};
+  // Whether a trial needed the surgeon: the camera's verdict (what a robot has), or in
+  // simulation the surface nodes' (anything but a clear success).
+  auto needed = [&](const run::TrialResult& t) {
+    if (label == "camera") return !t.alone_success;
+    const auto ok = run::node_success(t);
+    if (!ok)
+      throw UsageError(trials_dir + ": trial " + t.group + " seed " + std::to_string(t.seed) +
+                       " has no ground truth (--label nodes needs simulated trials)");
+    return !*ok;
+  };
+  nlohmann::json report = {{"trials", used.size()}, {"source", trials_dir}, {"label", label}};
   // One fitting method for every score: nullopt when a conformal guarantee is impossible.
   auto fit = [&](const std::vector<ScoredTrial>& s, const char* what) -> std::optional<double> {
     if (alpha) {
@@ -62,16 +75,21 @@ int run(Args& args) {
     std::vector<ScoredTrial> s;
     for (const auto& t : used) {
       auto v = c == 0 ? t.u1_position_mm2 : t.u1_rotation_rad;
-      if (v) s.push_back({*v, !t.alone_success});
+      if (v) s.push_back({*v, needed(t)});
     }
-    if (s.empty()) throw UsageError(trials_dir + ": no trial reached t = 1 (no slope to calibrate)");
+    if (s.empty())
+      throw UsageError(trials_dir + ": no trial reached t = 1 (no slope to calibrate)");
     const char* comp = c == 0 ? "position" : "rotation";
     const auto fitted = fit(s, comp);
     if (!fitted) return kExitFailed;
     th[c] = *fitted;
     const Confusion cf = confusion_at(s, th[c]);
     const Metrics m = compute_metrics(cf);
-    report[comp] = {{"threshold", th[c]}, {"tp", cf.tp}, {"fp", cf.fp}, {"fn", cf.fn}, {"tn", cf.tn},
+    report[comp] = {{"threshold", th[c]},
+                    {"tp", cf.tp},
+                    {"fp", cf.fp},
+                    {"fn", cf.fn},
+                    {"tn", cf.tn},
                     {"fpr", std::isfinite(m.fpr) ? nlohmann::json(m.fpr) : nlohmann::json(nullptr)},
                     {"fnr", std::isfinite(m.fnr) ? nlohmann::json(m.fnr) : nlohmann::json(nullptr)},
                     {"auroc", roc_auc(s)}};
@@ -95,7 +113,7 @@ int run(Args& args) {
     std::vector<ScoredTrial> s;
     for (const auto& t : used)
       if (!run::request_step(t, meta))
-        if (const std::optional<double> v = score(t)) s.push_back({*v, !t.alone_success});
+        if (const std::optional<double> v = score(t)) s.push_back({*v, needed(t)});
     if (s.empty())
       throw UsageError(trials_dir + ": no trial left to the " + what + " has " + needs +
                        " (run the suite again with this version)");
@@ -109,6 +127,28 @@ int run(Args& args) {
                                              {"tn", cf.tn},
                                              {"auroc", roc_auc(s)}}};
   };
+  // The view check at t = 1, 2, on what the slope check leaves (the loop makes it next). Its
+  // score is the shortfall -ratio at the first judged step that falls short the most: the
+  // least of the two ratios it judges, so the least ratio is the threshold's negative.
+  if (view) {
+    const double min_distance = meta.view_min_distance_mm;
+    const auto r =
+        fit_on_the_rest("view check", "its view progress",
+                        [min_distance](const run::TrialResult& t) -> std::optional<double> {
+                          if (!t.view_distance0_mm || *t.view_distance0_mm < min_distance)
+                            return std::nullopt;
+                          std::optional<double> least;
+                          for (const auto& v : {t.view_progress1, t.view_progress2})
+                            if (v) least = least ? std::min(*least, *v) : *v;
+                          if (!least) return std::nullopt;
+                          return -*least;
+                        });
+    if (!r) return kExitFailed;
+    meta.view_check = true;
+    meta.view_min_ratio = -r->first;
+    report["view"] = r->second;
+    report["view"]["min_ratio"] = meta.view_min_ratio;
+  }
   // The progress check at t = 1, on what the u(1) check leaves. Its score is the shortfall
   // -ratio (a request above the threshold), so the least ratio is the threshold's negative.
   if (progress) {
@@ -145,6 +185,8 @@ int run(Args& args) {
         : budget ? "budget " + std::to_string(*budget)
                  : "cost, P(failure|FP) = " + std::to_string(p))
     << (progress ? "; with the progress check (--progress)" : "")
+    << (view ? "; with the view check (--view)" : "")
+    << (label == "nodes" ? "; intervention needed judged on the surface nodes (--label nodes)" : "")
     << (completion ? "; with the completion check (--completion)" : "")
     << (steps == "every" ? "; the slope check at every step (--steps every)" : "")
     << "\nmeta_policy:\n  mode: " << mode
@@ -163,6 +205,11 @@ int run(Args& args) {
   if (progress)
     f << "  progress_min_ratio: " << meta.progress_min_ratio
       << "   # request when it fell by less than this share of the move [-]\n";
+  f << "  view_check: " << (view ? "true" : "false")
+    << "   # also check at t = 1, 2 that the view approached the goal as the tool followed\n";
+  if (view)
+    f << "  view_min_ratio: " << meta.view_min_ratio
+      << "   # request when its progress ratio is below this [-]\n";
   f << "calibration:\n  report: '" << report.dump() << "'\n";
   io::write_file(out, f.str());
   std::cout << report.dump(2) << "\n";
@@ -173,7 +220,7 @@ const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
     "--trials DIR --out F.yaml [--force] [--mode position|rotation|both|either]\n"
     "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--progress]\n"
-    "          [--completion] [--steps first|every]\n\n"
+    "          [--completion] [--view] [--steps first|every] [--label camera|nodes]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
     "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
     "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
@@ -183,7 +230,13 @@ const Registration reg{
     "  move), by the same method, on the trials the u(1) check does not request.\n"
     "  --completion: also fit the completion check's threshold on Var_p at the stopping\n"
     "  step, by the same method, on the trials the checks at t = 1 do not request\n"
-    "  (docs/meta-policy.md). --steps every: the u(1) thresholds are checked at every\n"
+    "  (docs/meta-policy.md). --view: also fit the view check's least ratio (t = 1, 2:\n"
+    "  the share of the view-goal distance removed over the share of the predicted path\n"
+    "  covered), by the same method, on the trials the slope check does not request; the\n"
+    "  progress and completion checks are then fitted on what it leaves. --label nodes\n"
+    "  (simulated trials): a trial needed the surgeon unless its surface nodes ended a\n"
+    "  clear success (docs/evaluation.md); default camera. --steps every: the u(1) thresholds are "
+    "checked at every\n"
     "  step (the later checks are fitted on what those leave). Writes a\n"
     "  thresholds YAML that suites (thresholds:) and the console load; an existing F is\n"
     "  replaced only with --force.",
