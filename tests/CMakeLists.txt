@@ -4,7 +4,8 @@ add_library(tg_doctest_main STATIC doctest_main.cpp)
 target_compile_definitions(tg_doctest_main PUBLIC TG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(tg_doctest_main PUBLIC /usr/include/doctest ${CMAKE_CURRENT_SOURCE_DIR})
 
-# tg_test(<unit> [LABELS l...] LIBS lib...) -> tests/<unit>_test.cpp
+# tg_test(<unit> [LABELS l...] LIBS lib...) -> tests/<unit>_test.cpp (its tier label is added
+# below, from what it links)
 function(tg_test unit)
   cmake_parse_arguments(T "" "TIMEOUT" "LIBS;LABELS" ${ARGN})
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${unit}_test.cpp)
@@ -31,4 +32,39 @@ endfunction()
 file(GLOB TG_TEST_FRAGMENTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 foreach(fragment ${TG_TEST_FRAGMENTS})
   include(${fragment})
+endforeach()
+
+# Every test carries its tier as a ctest label (`ctest -L hw`): the highest tier among the
+# libraries its executable links (core < hw < render < ui < app, as in the README), and
+# `integration` where it runs the binary (it depends on the tissueguard target). Read from
+# the targets once every fragment has added its tests, links and dependencies.
+function(tg_tier_of libs out)
+  set(tier "")
+  foreach(t core hw render ui app)
+    foreach(lib ${libs})
+      if((t STREQUAL "core" AND lib MATCHES "^tg_(core|io|policy|policy_torch|cloud|loop)$") OR
+         (t STREQUAL "hw" AND lib MATCHES "^tg_hw") OR
+         (t STREQUAL "render" AND lib STREQUAL "tg_render") OR
+         (t STREQUAL "ui" AND lib STREQUAL "tg_ui") OR
+         (t STREQUAL "app" AND lib MATCHES "^tg_(config|train|run)$"))
+        set(tier ${t})
+      endif()
+    endforeach()
+  endforeach()
+  set(${out} ${tier} PARENT_SCOPE)
+endfunction()
+get_property(TG_TEST_UNITS DIRECTORY PROPERTY TESTS)
+foreach(unit ${TG_TEST_UNITS})
+  if(NOT TARGET ${unit}_test)
+    continue()
+  endif()
+  get_target_property(libs ${unit}_test LINK_LIBRARIES)
+  tg_tier_of("${libs}" tier)
+  get_target_property(deps ${unit}_test MANUALLY_ADDED_DEPENDENCIES)
+  if(deps AND "tissueguard" IN_LIST deps)
+    list(APPEND tier integration)
+  elseif(NOT tier)
+    message(WARNING "test ${unit} neither links a library of a tier nor runs the binary")
+  endif()
+  set_property(TEST ${unit} APPEND PROPERTY LABELS ${tier})
 endforeach()

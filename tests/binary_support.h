@@ -1,9 +1,8 @@
 #pragma once
 // Shared by the tests that run the real binary: the source tree, the binary (TG_BIN),
-// temporary directories, whole-file reads and writes, and a run with its exit status and
-// output.
+// temporary directories, whole-file reads and writes, and the one runner of a command line
+// (run_shell; run_tg for the binary) with its exit status and output.
 #include <doctest/doctest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -60,24 +59,30 @@ inline std::string read_file(const std::string& path) {
 }
 
 struct Result {
-  int status{-1};       ///< exit status, or 128 + signal
-  std::string output;   ///< stdout and stderr together
+  int status{-1};      ///< exit status, or 128 + signal
+  std::string output;  ///< what the command line wrote to its stdout
 };
+
+/// Runs a shell command line (the tests' one runner: tmux, a background run, the binary);
+/// its stdout is captured as it is, binary bytes included.
+inline Result run_shell(const std::string& cmd) {
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  Result r;
+  std::array<char, 4096> buf{};
+  std::size_t n = 0;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int rc = pclose(p);
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
+  return r;
+}
 
 /// Runs `tissueguard ARGS` through the shell (ARGS may hold redirections or a prefix such as
 /// `ulimit -f N;` via `prefix`); `redirect` ends the command line (stderr into the captured
 /// output by default).
 inline Result run_tg(const std::string& args, const std::string& prefix = "",
                      const std::string& redirect = "2>&1") {
-  const std::string cmd = prefix + " " + binary() + " " + args + " " + redirect;
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  Result r;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int rc = pclose(p);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : 128 + WTERMSIG(rc);
-  return r;
+  return run_shell(prefix + " " + binary() + " " + args + " " + redirect);
 }
 
 }  // namespace tg_test_support

@@ -19,6 +19,7 @@
 #ifdef TG_CONSOLE_HAVE_POLICY
 #include "random_ensemble_config.h"
 #ifdef TG_CONSOLE_HAVE_RUN
+#include "binary_support.h"
 #include "tissueguard/run/evaluation.h"
 #endif
 #endif
@@ -27,15 +28,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string sh(const std::string& cmd) {
-  std::string out;
-  std::unique_ptr<FILE, int (*)(FILE*)> p(popen(cmd.c_str(), "r"), pclose);
-  if (!p) return out;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p.get())) > 0) out.append(buf.data(), n);
-  return out;
-}
+std::string sh(const std::string& cmd) { return tg_test_support::run_shell(cmd).output; }
 
 std::string quote(const std::string& s) {
   std::string q = "'";
@@ -50,21 +43,28 @@ class Tmux {
     static int counter = 0;
     socket_ = "tg_console_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
     // The pane outlives the program by a few seconds so its last words can be read.
-    const std::string inner = "env " + env + " " + command + "; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon -e -icanon -e echo -e -echo); sleep 20";
-    sh("tmux -L " + socket_ + " -f /dev/null new-session -d -s t -x " + std::to_string(cols) + " -y " +
-       std::to_string(rows) + " " + quote(inner) + " 2>&1");
+    const std::string inner = "env " + env + " " + command +
+                              "; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e "
+                              "icanon -e -icanon -e echo -e -echo); sleep 20";
+    sh("tmux -L " + socket_ + " -f /dev/null new-session -d -s t -x " + std::to_string(cols) +
+       " -y " + std::to_string(rows) + " " + quote(inner) + " 2>&1");
   }
   ~Tmux() { sh("tmux -L " + socket_ + " kill-server 2>/dev/null"); }
-  std::string screen() const { return sh("tmux -L " + socket_ + " capture-pane -p -t t 2>/dev/null"); }
+  std::string screen() const {
+    return sh("tmux -L " + socket_ + " capture-pane -p -t t 2>/dev/null");
+  }
   /// The screen with its colours as SGR escape sequences.
   std::string screen_with_colours() const {
     return sh("tmux -L " + socket_ + " capture-pane -p -e -t t 2>/dev/null");
   }
   void keys(const std::string& k) const { sh("tmux -L " + socket_ + " send-keys -t t " + k); }
   void resize(int cols, int rows) const {
-    sh("tmux -L " + socket_ + " resize-window -t t -x " + std::to_string(cols) + " -y " + std::to_string(rows));
+    sh("tmux -L " + socket_ + " resize-window -t t -x " + std::to_string(cols) + " -y " +
+       std::to_string(rows));
   }
-  std::string pane_pid() const { return sh("tmux -L " + socket_ + " display -p -t t '#{pane_pid}'"); }
+  std::string pane_pid() const {
+    return sh("tmux -L " + socket_ + " display -p -t t '#{pane_pid}'");
+  }
   /// Quits with q (answering y when the arm is moving); true once the program has exited 0.
   bool quit() const {
     keys("q");
@@ -97,7 +97,8 @@ int count_files(const fs::path& dir, const std::string& suffix) {
   if (!fs::exists(dir)) return 0;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
-    if (name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0 &&
+    if (name.size() >= suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0 &&
         fs::file_size(e.path()) > 0)
       ++n;
   }
@@ -150,18 +151,27 @@ std::vector<std::vector<CellColour>> colour_cells(const std::string& escaped) {
         std::size_t j = i + 2;
         std::vector<int> ps{0};
         for (; j < cps.size() && cps[j] != U'm'; ++j) {
-          if (cps[j] == U';') ps.push_back(0);
-          else ps.back() = ps.back() * 10 + static_cast<int>(cps[j] - U'0');
+          if (cps[j] == U';')
+            ps.push_back(0);
+          else
+            ps.back() = ps.back() * 10 + static_cast<int>(cps[j] - U'0');
         }
         for (std::size_t k = 0; k < ps.size(); ++k) {
           const int p = ps[k];
-          if (p == 0) cur.fg = cur.bg = -1;
-          else if (p >= 30 && p <= 37) cur.fg = p - 30;
-          else if (p >= 40 && p <= 47) cur.bg = p - 40;
-          else if (p >= 90 && p <= 97) cur.fg = p - 90 + 8;
-          else if (p >= 100 && p <= 107) cur.bg = p - 100 + 8;
-          else if (p == 39) cur.fg = -1;
-          else if (p == 49) cur.bg = -1;
+          if (p == 0)
+            cur.fg = cur.bg = -1;
+          else if (p >= 30 && p <= 37)
+            cur.fg = p - 30;
+          else if (p >= 40 && p <= 47)
+            cur.bg = p - 40;
+          else if (p >= 90 && p <= 97)
+            cur.fg = p - 90 + 8;
+          else if (p >= 100 && p <= 107)
+            cur.bg = p - 100 + 8;
+          else if (p == 39)
+            cur.fg = -1;
+          else if (p == 49)
+            cur.bg = -1;
           else if ((p == 38 || p == 48) && k + 2 < ps.size() && ps[k + 1] == 5) {
             (p == 38 ? cur.fg : cur.bg) = ps[k + 2];
             k += 2;
@@ -194,9 +204,11 @@ std::map<int, int> view_colours(const std::string& escaped) {
 
 }  // namespace
 
-TEST_CASE("the console shows the request, takes over on SPACE, writes a snapshot and exits cleanly") {
+TEST_CASE(
+    "the console shows the request, takes over on SPACE, writes a snapshot and exits cleanly") {
   const fs::path snaps = fresh_dir("tg_console_snap");
-  Tmux t(TG_CONSOLE_FAKE " 3", 100, 30, "LANG=C.UTF-8 TERM=tmux-256color TG_SNAPSHOT_DIR=" + snaps.string());
+  Tmux t(TG_CONSOLE_FAKE " 3", 100, 30,
+         "LANG=C.UTF-8 TERM=tmux-256color TG_SNAPSHOT_DIR=" + snaps.string());
   REQUIRE(t.wait_for("AUTONOMOUS", 10));
   // The scripted session asks for the surgeon at step 3 (about 1 s in).
   REQUIRE(t.wait_for("INTERVENTION REQUESTED", 10));
@@ -333,7 +345,8 @@ TEST_CASE("at 80x24 the view shows the current and goal clouds in 256 and in 8 c
     const char* env;
     bool eight;
   };
-  for (const Mode m : {Mode{"LANG=C.UTF-8 TERM=tmux-256color", false}, Mode{"LANG=C LC_ALL=C TERM=screen", true}}) {
+  for (const Mode m : {Mode{"LANG=C.UTF-8 TERM=tmux-256color", false},
+                       Mode{"LANG=C LC_ALL=C TERM=screen", true}}) {
     const std::string env = m.env;
     CAPTURE(env);
     // No request: the slab rises towards the goal, step by step (0.25 s each, from 0.5 s).
@@ -411,7 +424,8 @@ TEST_CASE("a fatal signal still restores the terminal") {
 // policy's skill, are under test; the thresholds are forced so that t = 1 requests, and
 // termination is off so that barely-moving random members do not "converge" at t = 0.
 std::string random_ensemble_config(const fs::path& root) {
-  return tg_test_support::random_ensemble_config(root, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}});
+  return tg_test_support::random_ensemble_config(root, 3, 7,
+                                                 {{"termination_mm: 1.0", "termination_mm: 0.0"}});
 }
 
 TEST_CASE("tissueguard console runs on the simulated backend and hands over on the keys") {
@@ -476,16 +490,18 @@ TEST_CASE(
   const fs::path root = fresh_dir("tg_console_trials");
   // Short trials: the step limit ends each episode after two steps.
   const std::string cfg = tg_test_support::random_ensemble_config(
-      root, 3, 7, {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 2"}});
+      root, 3, 7,
+      {{"termination_mm: 1.0", "termination_mm: 0.0"}, {"max_steps: 20", "max_steps: 2"}});
   // Two goals captured on the simulated backend (the world of trial seed 1, as the console's).
   for (int k = 0; k < 2; ++k) {
     const fs::path script = root / ("capture" + std::to_string(k) + ".yaml");
     std::ofstream(script) << "config: " << cfg << "\nscenario: config/scenarios/default.yaml\n"
                           << "surgeon: none\nmax_ticks: 1\ncapture: {teleop_s: " << 2 + 4 * k
                           << ", return: move, directory: " << (root / "goals").string() << "}\n";
-    REQUIRE(std::system((std::string(TG_TISSUEGUARD_BIN) + " headless --script " + script.string() +
-                         " --out " + (root / ("c" + std::to_string(k))).string() + " >/dev/null 2>&1")
-                            .c_str()) == 0);
+    REQUIRE(
+        std::system((std::string(TG_TISSUEGUARD_BIN) + " headless --script " + script.string() +
+                     " --out " + (root / ("c" + std::to_string(k))).string() + " >/dev/null 2>&1")
+                        .c_str()) == 0);
   }
   const std::string cmd = std::string(TG_TISSUEGUARD_BIN) + " console --config " + cfg +
                           " --backend sim --goals " + (root / "goals").string() +

@@ -1,5 +1,5 @@
-# Foundation: the uncertainty core, meta-policy, calibration, supervisor, step planning,
-# the strict config loader, the episode record and the command line.
+# tg_core: the uncertainty core, meta-policy, calibration, supervisor, step planning, the
+# gates and the hand-over machine; and the command line (the binary's own flags).
 tg_test(uncertainty LIBS tg_core)
 tg_test(meta_policy LIBS tg_core)
 tg_test(calibration LIBS tg_core)
@@ -10,9 +10,5 @@ tg_test(command_gate LIBS tg_core)
 tg_test(frame_gate LIBS tg_core)
 tg_test(handover LIBS tg_core)
 tg_test(utc_time LIBS tg_core)
-tg_test(config LIBS tg_config)
-tg_test(episode_record LIBS tg_io)
-tg_test(output LIBS tg_io)
-tg_test(episode_schema LIBS tg_io)
 tg_test(cli LIBS tg_core)
 add_dependencies(cli_test tissueguard)

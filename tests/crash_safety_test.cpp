@@ -9,6 +9,7 @@
 #include <chrono>
 #include <thread>
 
+#include "binary_support.h"
 #include "reliability_support.h"
 #include "tissueguard/io/episode_record.h"
 
@@ -44,7 +45,8 @@ pid_t spawn_headless(const std::string& script, const std::string& out, const st
 
 }  // namespace
 
-TEST_CASE("SIGKILL in the middle of an episode leaves a valid record up to the last finished line") {
+TEST_CASE(
+    "SIGKILL in the middle of an episode leaves a valid record up to the last finished line") {
   // Three kills after a different number of finished lines, so that the kill lands in
   // different places of the loop (policy, settle, the write itself).
   for (const int kill_after : {3, 5, 8}) {
@@ -86,16 +88,7 @@ TEST_CASE("SIGKILL in the middle of an episode leaves a valid record up to the l
 
 namespace {
 
-std::string sh(const std::string& cmd) {
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return out;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  pclose(p);
-  return out;
-}
+std::string sh(const std::string& cmd) { return tg_test_support::run_shell(cmd).output; }
 
 /// The scripted console (console_fake) in a private tmux server; after it ends the pane
 /// prints its exit status and the tty's icanon/echo flags.
@@ -103,16 +96,19 @@ struct TmuxConsole {
   std::string socket;
   explicit TmuxConsole(const std::string& tag) {
     socket = "tg_rel_" + tag + "_" + std::to_string(getpid());
-    const std::string inner = std::string("env LANG=C.UTF-8 TERM=tmux-256color ") + TG_CONSOLE_FAKE +
-                              " 1000; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon "
-                              "-e -icanon -e echo -e -echo); sleep 20";
+    const std::string inner =
+        std::string("env LANG=C.UTF-8 TERM=tmux-256color ") + TG_CONSOLE_FAKE +
+        " 1000; echo EXIT=$?; echo TTY=$(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon "
+        "-e -icanon -e echo -e -echo); sleep 20";
     std::string quoted = "'";
     for (char c : inner) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
     quoted += "'";
     sh("tmux -L " + socket + " -f /dev/null new-session -d -s t -x 80 -y 24 " + quoted + " 2>&1");
   }
   ~TmuxConsole() { sh("tmux -L " + socket + " kill-server 2>/dev/null"); }
-  std::string screen() const { return sh("tmux -L " + socket + " capture-pane -p -t t 2>/dev/null"); }
+  std::string screen() const {
+    return sh("tmux -L " + socket + " capture-pane -p -t t 2>/dev/null");
+  }
   bool wait_for(const std::string& text, double seconds) const {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     while (std::chrono::steady_clock::now() < end) {

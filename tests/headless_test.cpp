@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "binary_support.h"
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/episode_record.h"
@@ -53,10 +54,9 @@ Run headless(const std::string& name, const std::string& script_body,
   const std::string cmd = std::string(std::getenv("TG_BIN")) + " headless --script " + script +
                           " --out " + dir + " 2>&1";
   Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) r.out += buf.data();
-  r.status = WEXITSTATUS(pclose(p));
+  const auto ran = tg_test_support::run_shell(cmd);
+  r.out = ran.output;
+  r.status = ran.status;
   if (fs::exists(dir + "/summary.json"))
     r.summary = json::parse(std::ifstream(dir + "/summary.json"));
   if (fs::exists(dir + "/episode.jsonl"))
@@ -347,8 +347,9 @@ TEST_CASE("a failed expectation exits with status 1 and a bad script with status
 }
 
 TEST_CASE("a protocol block without a trial list, or with a group that is a path, is bad input") {
-  auto no_goals = headless("protocol_no_goals",
-                           "scenario: config/scenarios/default.yaml\nprotocol: {phase: calibration}\n");
+  auto no_goals =
+      headless("protocol_no_goals",
+               "scenario: config/scenarios/default.yaml\nprotocol: {phase: calibration}\n");
   CHECK(no_goals.status == 2);
   CHECK(no_goals.out.find("protocol: a protocol runs over a trial list") != std::string::npos);
   auto phase = headless("protocol_bad_phase",
@@ -364,9 +365,10 @@ TEST_CASE("a protocol block without a trial list, or with a group that is a path
 }
 
 TEST_CASE("max_time_s ends a fast-mode episode on the simulator's clock, and the summary says so") {
-  auto r = headless("max_time", "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\n"
-                                "surgeon: none\nmax_ticks: 100000\nmax_time_s: 3\n"
-                                "events:\n  - {at_step: 0, action: estop}\n");
+  auto r = headless("max_time",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\n"
+                    "surgeon: none\nmax_ticks: 100000\nmax_time_s: 3\n"
+                    "events:\n  - {at_step: 0, action: estop}\n");
   REQUIRE(r.summary.is_object());
   CHECK(r.summary["time_bounded"] == true);
   CHECK(r.summary["ticks_bounded"] == false);
@@ -482,11 +484,7 @@ TEST_CASE("SIGTERM during a headless run holds the arm and ends with an interrup
   const std::string cmd =
       "( " + std::string(std::getenv("TG_BIN")) + " headless --script " + script + " --out " + dir +
       " >/dev/null 2>&1 & pid=$!; sleep 8; kill -TERM $pid; wait $pid; echo rc=$? )";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 256> buf{};
-  std::string out;
-  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
-  pclose(p);
+  const std::string out = tg_test_support::run_shell(cmd).output;
   INFO(out);
   CHECK(out.find("rc=143") != std::string::npos);  // 128 + SIGTERM, as a shell reports it
   REQUIRE(fs::exists(dir + "/summary.json"));
@@ -554,7 +552,8 @@ std::string tampered_copy(const std::string& from, const std::string& name,
 TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps cannot be true") {
   auto rec = headless("to_tamper",
                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2007\nsurgeon: "
-                      "none\nmax_ticks: 8\n" + kNeverRequest);
+                      "none\nmax_ticks: 8\n" +
+                          kNeverRequest);
   REQUIRE(lines_of(rec.record, "step").size() >= 3);
   const std::string src = kRoot + "/to_tamper";
   auto step_lines = [](std::vector<json>& lines) {
@@ -620,11 +619,12 @@ TEST_CASE("a replay refuses a record whose steps, times, frames, poses or grasps
 TEST_CASE("a replay counts and reports the commands that differ from its record") {
   auto rec = headless("to_diverge",
                       "scenario: config/scenarios/default.yaml\ntrial_seed: 2009\nsurgeon: "
-                      "none\nmax_ticks: 6\n" + kNeverRequest);
+                      "none\nmax_ticks: 6\n" +
+                          kNeverRequest);
   REQUIRE(lines_of(rec.record, "step").size() >= 2);
-  auto same = headless("replay_same", "backend: replay\nreplay: " + kRoot +
-                                          "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" +
-                                          kNeverRequest);
+  auto same =
+      headless("replay_same", "backend: replay\nreplay: " + kRoot +
+                                  "/to_diverge\nsurgeon: none\nmax_ticks: 12\n" + kNeverRequest);
   REQUIRE(same.summary.contains("replay"));
   CHECK(same.summary["replay"]["divergences"] == 0);
   // Another step gain: every servo command differs from the recorded one.
@@ -649,7 +649,8 @@ TEST_CASE("a trial list with two goals of one file name is refused before anythi
     std::ofstream(dir + sub + "/goal-001.pcd") << "not read: refused first\n";
   }
   auto r = headless("same_name_run", "scenario: config/scenarios/default.yaml\ngoals: [" + dir +
-                                         "/monday, " + dir + "/tuesday]\n"
+                                         "/monday, " + dir +
+                                         "/tuesday]\n"
                                          "protocol: {phase: calibration, ready: none}\n");
   CHECK(r.status == 2);
   CHECK_MESSAGE(r.out.find("have one file name") != std::string::npos, r.out);
@@ -660,8 +661,10 @@ TEST_CASE("the record names its configuration, scenario, thresholds and ensemble
   const std::string th = kRoot + "/named_thresholds.yaml";
   std::ofstream(th) << "meta_policy: {mode: both, position_threshold_mm2: 1000000, "
                        "rotation_threshold_rad: 10}\n";
-  auto r = headless("named_inputs", "scenario: config/scenarios/default.yaml\ntrial_seed: 2011\n"
-                                    "surgeon: none\nmax_ticks: 2\nthresholds: " + th + "\n");
+  auto r = headless("named_inputs",
+                    "scenario: config/scenarios/default.yaml\ntrial_seed: 2011\n"
+                    "surgeon: none\nmax_ticks: 2\nthresholds: " +
+                        th + "\n");
   REQUIRE(!r.record.empty());
   const json& h = r.record.front();
   INFO(h.dump());
@@ -673,9 +676,11 @@ TEST_CASE("the record names its configuration, scenario, thresholds and ensemble
   // Another content under the same path is another identity.
   std::ofstream(th) << "meta_policy: {mode: either, position_threshold_mm2: 1000000, "
                        "rotation_threshold_rad: 10}\n";
-  auto again = headless("named_inputs_again", "scenario: config/scenarios/default.yaml\n"
-                                              "trial_seed: 2011\nsurgeon: none\nmax_ticks: 2\n"
-                                              "thresholds: " + th + "\n");
+  auto again = headless("named_inputs_again",
+                        "scenario: config/scenarios/default.yaml\n"
+                        "trial_seed: 2011\nsurgeon: none\nmax_ticks: 2\n"
+                        "thresholds: " +
+                            th + "\n");
   REQUIRE(!again.record.empty());
   CHECK(again.record.front()["content_crc32"]["thresholds"] != h["content_crc32"]["thresholds"]);
   CHECK(again.record.front()["content_crc32"]["scenario"] == h["content_crc32"]["scenario"]);

@@ -6,4 +6,7 @@ if(TARGET tg_render)
 endif()
 if(TARGET tg_render AND TARGET tg_cloud)
   tg_test(snapshot_cli LIBS tg_render LABELS render cli TIMEOUT 60)
+  if(TARGET snapshot_cli_test AND TARGET tissueguard)
+    add_dependencies(snapshot_cli_test tissueguard)  # it runs the binary's snapshot command
+  endif()
 endif()

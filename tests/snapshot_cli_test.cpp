@@ -10,6 +10,7 @@
 #include <fstream>
 #include <memory>
 
+#include "binary_support.h"
 #include "tissueguard/render/png_file.h"
 
 namespace fs = std::filesystem;
@@ -23,15 +24,8 @@ struct Out {
 };
 
 Out run(const std::string& cmd) {
-  Out o{-1, {}};
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return o;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) o.text.append(buf.data(), n);
-  const int st = pclose(p);
-  o.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return o;
+  const auto r = tg_test_support::run_shell(cmd + " 2>&1");
+  return {r.status, r.output};
 }
 
 // An ascii PCD of a flat 16 x 16 grid, 8 cm square, at height z [m].
@@ -40,7 +34,8 @@ void write_grid(const fs::path& path, float z) {
   f << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 256\n"
        "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 256\nDATA ascii\n";
   for (int i = 0; i < 16; ++i)
-    for (int j = 0; j < 16; ++j) f << -0.04 + 0.08 * i / 15 << " " << -0.04 + 0.08 * j / 15 << " " << z << "\n";
+    for (int j = 0; j < 16; ++j)
+      f << -0.04 + 0.08 * i / 15 << " " << -0.04 + 0.08 * j / 15 << " " << z << "\n";
 }
 
 }  // namespace
@@ -56,9 +51,9 @@ TEST_CASE("tissueguard snapshot renders two PCD clouds and a grasp point to a PN
   write_grid(d / "cur.pcd", 0.02f);
   write_grid(d / "goal.pcd", 0.05f);  // 3 cm higher: seen from above it hides nothing of red
   const fs::path out = d / "snap.png";
-  const Out r = run(std::string(bin) + " snapshot --current " + (d / "cur.pcd").string() + " --goal " +
-                    (d / "goal.pcd").string() + " --grasp 0,0,0.06 --width 320 --height 240 --out " +
-                    out.string());
+  const Out r = run(std::string(bin) + " snapshot --current " + (d / "cur.pcd").string() +
+                    " --goal " + (d / "goal.pcd").string() +
+                    " --grasp 0,0,0.06 --width 320 --height 240 --out " + out.string());
   INFO(r.text);
   REQUIRE(r.status == 0);
   const PngFile png = read_png(out.string());
@@ -84,7 +79,9 @@ TEST_CASE("tissueguard snapshot renders two PCD clouds and a grasp point to a PN
 TEST_CASE("tissueguard snapshot names a missing cloud file and exits 2") {
   const char* bin = std::getenv("TG_BIN");
   if (!bin || !fs::exists(bin)) return;
-  const Out r = run(std::string(bin) + " snapshot --current /nonexistent/a.pcd --goal /nonexistent/b.pcd --out /tmp/x.png");
+  const Out r =
+      run(std::string(bin) +
+          " snapshot --current /nonexistent/a.pcd --goal /nonexistent/b.pcd --out /tmp/x.png");
   CHECK(r.status == 2);
   CHECK(r.text.find("/nonexistent/a.pcd") != std::string::npos);
 }
