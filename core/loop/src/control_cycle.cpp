@@ -315,6 +315,10 @@ CycleResult ControlCycle::autonomous_step(const hw::ArmState& arm_state) {
                                     arm_state.measured);
   line.step = step_;
   line.state = to_string(sup_.state());
+  line.view_distance_mm = o.view_distance_mm;
+  // Ground truth beside the decision, for the study of when a failure became irreversible;
+  // nothing here reads it.
+  if (be_.sim && be_.probe_knows_goal) line.node_distance_mm = be_.sim->node_distance_mm();
   obs_.on_decision(o, slopes_, s->age_s, latency_ms);
   if (o.decision.checked) event(o.decision.reason);
   r = act(o, *s, line, decided_at);

@@ -125,6 +125,13 @@ void EpisodeObserver::on_transition(const CycleTransition& t) {
 }
 
 void EpisodeObserver::on_decision(const StepOutcome& o, const SlopeTracker&, double, double) {
+  // Detection is scored on the first autonomous segment: a t = 0 after it starts another.
+  if (o.t == 0 && !std::isnan(var0_p_mm2_)) first_segment_ = false;
+  if (first_segment_) {
+    if (o.t == 0) view_distance0_mm_ = o.view_distance_mm.value_or(std::nan(""));
+    if (o.view_progress && (o.t == 1 || o.t == 2))
+      (o.t == 1 ? view_progress1_ : view_progress2_) = o.view_progress->ratio();
+  }
   if (o.t == 0 && std::isnan(var0_p_mm2_)) {
     var0_p_mm2_ = o.estimate.var_position_mm2;
     var0_r_rad_ = o.estimate.var_rotation_rad;
@@ -220,6 +227,9 @@ io::EpisodeSummary EpisodeObserver::summary(const std::string& scenario,
   s.u1_r_rad = u1_r_rad_;
   s.var_final_p_mm2 = var_final_p_mm2_;
   s.progress1 = progress1_;
+  s.view_distance0_mm = view_distance0_mm_;
+  s.view_progress1 = view_progress1_;
+  s.view_progress2 = view_progress2_;
   return s;
 }
 

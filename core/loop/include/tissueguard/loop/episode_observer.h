@@ -93,9 +93,12 @@ class EpisodeObserver : public CycleObserver {
   std::optional<bool> success_;
   double final_distance_mm_{std::nan("")};          // full resolution: what success is judged on
   double final_distance_sampled_mm_{std::nan("")};  // the same views, sampled to P points
-  double final_node_distance_mm_{std::nan("")};     // sim ground truth (surface nodes)
-  long final_frame_index_{-1};                      // frames.bin index of the judged view
-  double camera_floor_mm_{std::nan("")};            // sim: two captures of the goal state
+  bool first_segment_{true};  // the decisions so far are of the first autonomous segment
+  double view_distance0_mm_{std::nan("")};  // its view-goal distance at t = 0 [mm]
+  double view_progress1_{std::nan("")}, view_progress2_{std::nan("")};  // at t = 1, 2 [-]
+  double final_node_distance_mm_{std::nan("")};  // sim ground truth (surface nodes)
+  long final_frame_index_{-1};                   // frames.bin index of the judged view
+  double camera_floor_mm_{std::nan("")};         // sim: two captures of the goal state
   double camera_floor_sampled_mm_{std::nan("")};
   bool tissue_torn_{false};          // sim ground truth, reported in the summary
   std::optional<int> torn_at_step_;  // when the tear was first seen, and who was driving
