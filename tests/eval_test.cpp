@@ -477,6 +477,48 @@ TEST_CASE("the view check requests at the first of t = 1, 2 whose view progress 
   CHECK_FALSE(tissueguard::run::request_step(r, meta).has_value());
 }
 
+TEST_CASE("severity counts each class's hand-overs by step 1 and 2, and the deadline curve") {
+  using tissueguard::run::TrialResult;
+  auto trial = [](double nodes, bool camera_ok, std::optional<int> request, int steps) {
+    TrialResult r;
+    r.alone_node_distance_mm = nodes;
+    r.alone_success = camera_ok;
+    r.alone_steps = steps;
+    r.requested = request.has_value();
+    r.requested_at_step = request;
+    r.surgeon_node_distance_mm = 0.2;  // the simulated surgeon finishes on the nodes
+    return r;
+  };
+  std::vector<TrialResult> rs = {
+      trial(1.0, true, std::nullopt, 5),  // clear success, left alone
+      trial(1.2, true, 1, 6),             // clear success handed over at t = 1: autonomy lost
+      trial(4.0, true, std::nullopt, 7),  // near miss the camera passes, not caught
+      trial(20.0, false, 2, 20),          // gross failure caught at t = 2
+      trial(30.0, false, 9, 20),          // gross failure caught late
+  };
+  TrialResult robot;  // no ground truth: left out of the severity figures
+  robot.alone_success = true;
+  rs.push_back(robot);
+  const json s = tissueguard::run::severity_json(rs);
+  CHECK(s["trials"] == 5);
+  CHECK(s["without_ground_truth"] == 1);
+  CHECK(s["classes"]["gross_failure"]["trials"] == 2);
+  CHECK(s["classes"]["gross_failure"]["handed_over_by_step_1"] == 0);
+  CHECK(s["classes"]["gross_failure"]["handed_over_by_step_2"] == 1);
+  CHECK(s["classes"]["gross_failure"]["handed_over"] == 2);
+  CHECK(s["classes"]["clear_success"]["handed_over_by_step_1"] == 1);
+  CHECK(s["classes"]["near_miss"]["camera_success"] == 1);
+  // On the nodes: both clear successes, both gross failures (the surgeon's), not the near miss.
+  CHECK(s["node_system_success"].get<double>() == doctest::Approx(0.8));
+  CHECK(s["autonomy"].get<double>() == doctest::Approx(0.4));
+  const json& d = s["deadline"];
+  REQUIRE(d.size() == 20);  // up to the most steps a trial took
+  CHECK(d[0]["node_system_success"].get<double>() == doctest::Approx(0.4));  // by step 1
+  CHECK(d[1]["node_system_success"].get<double>() == doctest::Approx(0.6));  // + the t = 2 catch
+  CHECK(d[8]["node_system_success"].get<double>() == doctest::Approx(0.8));  // + the late one
+  CHECK(tissueguard::run::severity_json({robot}).is_null());
+}
+
 TEST_CASE("an oracle trial succeeds, and with large action noise it fails") {
   const std::string root = kRoot + "_oracle";
   fs::remove_all(root);

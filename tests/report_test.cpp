@@ -27,7 +27,7 @@ std::string text(const fs::path& p) {
 }
 
 // A run of eight trials, half of them calibration, one failure in each half.
-fs::path write_sample_run(const fs::path& dir) {
+fs::path write_sample_run(const fs::path& dir, bool ground_truth = false) {
   std::vector<TrialResult> rs;
   for (int k = 0; k < 8; ++k) {
     TrialResult r;
@@ -46,6 +46,12 @@ fs::path write_sample_run(const fs::path& dir) {
     r.system_success = r.alone_success;
     r.system_distance_mm = r.alone_distance_mm;
     r.run_dir = (dir / "trials" / std::to_string(k)).string();
+    if (ground_truth) {  // the failures ended 9 mm off on the nodes; one success 4 mm off
+      r.alone_node_distance_mm = r.alone_success ? (k == 5 ? 4.0 : 1.0) : 9.0;
+      r.requested = !r.alone_success;
+      if (r.requested) r.requested_at_step = 1;
+      r.surgeon_node_distance_mm = 0.5;
+    }
     rs.push_back(r);
   }
   tissueguard::run::RunInfo info;
@@ -80,6 +86,26 @@ TEST_CASE("the results page is written from the run's summary and table, figures
   const json s = json::parse(text(run / "summary.json"));
   for (const auto& f : s["figures"])
     CHECK(fs::exists(dir / "docs" / "results" / f.get<std::string>()));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("the results page judges detection on the surface nodes where the run has them") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tg_report_test_nodes_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  std::string md = text(tissueguard::run::write_report(write_sample_run(dir).string(),
+                                                       (dir / "docs").string(), "9.9"));
+  CHECK(md.find("## Detection judged on the surface nodes") == std::string::npos);  // none
+  fs::remove_all(dir);
+  md = text(tissueguard::run::write_report(write_sample_run(dir, true).string(),
+                                           (dir / "docs").string(), "9.9"));
+  CHECK(md.find("## Detection judged on the surface nodes") != std::string::npos);
+  // Held out: trials 4-7; trial 4 failed (gross, handed over at t = 1), 5 is a near miss.
+  CHECK(md.find("| gross_failure | 1 | 0 | 1 | 1 | 1 |") != std::string::npos);
+  CHECK(md.find("| near_miss | 1 | 1 | 0 | 0 | 0 |") != std::string::npos);
+  CHECK(md.find("| clear_success | 2 | 2 | 0 | 0 | 0 |") != std::string::npos);
+  CHECK(md.find("System success judged on the nodes (a hand-over counts the surgeon run's): "
+                "0.750") != std::string::npos);
   fs::remove_all(dir);
 }
 

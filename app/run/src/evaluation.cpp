@@ -294,6 +294,7 @@ void add_detection(json& summary, const std::vector<TrialResult>& main_results,
   const Confusion c = confusion_for(scored_set, info.meta);
   summary["confusion"] = metrics_json(c);
   summary["failure_hand_overs"] = failure_hand_overs_json(scored_set);
+  summary["severity"] = severity_json(scored_set);
   summary["detection_by_policy"] = detection_by_policy_json(results);
   // Measured, not assumed: the system success counts the simulated surgeon's own outcome
   // on requested trials (the paper's metric assumes every hand-over succeeds).

@@ -168,6 +168,11 @@ void write_aurocs(std::ostringstream& md, const JsonReader& s) {
   md << "| AUROC of the first step's shortfall, −(‖p̂(0)‖ − ‖p̂(1)‖) / tool move (the progress "
         "check's score) | – | – | "
      << num_ci(position, "progress1") << " |\n";
+  if (position.has("view_progress1"))  // absent in summaries from before the view check
+    md << "| AUROC of the view's shortfall at t = 1 / t = 2, −(share of the view-goal distance "
+          "removed / share of ‖p̂(0)‖ covered) (the view check's score) | – | – | "
+       << num_ci(position, "view_progress1") << " / " << num_ci(position, "view_progress2")
+       << " |\n";
   const JsonReader b = auroc.object("baselines");
   md << "| AUROC of trivial scores: steps taken (known only at the end) / raw Var_p(1) / random | "
         "– | – | "
@@ -213,6 +218,47 @@ void write_confusion(std::ostringstream& md, const JsonReader& s, const std::str
          << num(where_set(v, "slope_u1")) << " |\n";
     md << "\n";
   }
+}
+
+// Detection judged on the simulator's ground truth: the severity classes, how early each
+// was handed over, and the system success on the nodes with its deadline curve. Absent in
+// summaries from before the severity labels, and null without ground truth (a robot run).
+void write_severity(std::ostringstream& md, const JsonReader& s) {
+  if (!s.has("severity")) return;
+  const std::optional<JsonReader> sev = s.object_or_null("severity");
+  if (!sev) return;
+  const JsonReader rule = sev->object("rule");
+  md << "## Detection judged on the surface nodes\n\n"
+     << "Severity of the policy alone's outcome on the simulator's ground truth: a clear "
+        "success ends with the surface nodes within "
+     << num(rule.number_or_null("clear_success_node_mm"), "%g")
+     << " mm of the goal state, stopped by the rule; a gross failure tears, ends beyond "
+     << num(rule.number_or_null("gross_failure_node_mm"), "%g")
+     << " mm, or runs out of steps beyond the clear cut; a near miss is between "
+        "(docs/evaluation.md, \"Severity\"). The camera's verdict stays beside it; on the "
+        "robot it (or the operator's) is all there is.\n\n"
+     << "| severity | trials | camera success | handed over by step 1 | by step 2 | at all |\n"
+     << "|---|---|---|---|---|---|\n";
+  const JsonReader classes = sev->object("classes");
+  for (const char* c : {"clear_success", "near_miss", "gross_failure"}) {
+    const JsonReader k = classes.object(c);
+    md << "| " << c << " | " << k.integer("trials") << " | " << k.integer("camera_success") << " | "
+       << k.integer("handed_over_by_step_1") << " | " << k.integer("handed_over_by_step_2") << " | "
+       << k.integer("handed_over") << " |\n";
+  }
+  md << "\nSystem success judged on the nodes (a hand-over counts the surgeon run's): "
+     << num_ci(*sev, "node_system_success") << "; autonomy " << num(sev->number_or_null("autonomy"))
+     << "; of " << sev->integer("trials") << " trials with ground truth.\n\n"
+     << "Deadline: the node-judged system success when only hand-overs by step k count.\n\n"
+     << "| k |";
+  const std::vector<JsonReader> curve = sev->objects("deadline");
+  for (const auto& p : curve) md << " " << p.integer("by_step") << " |";
+  md << "\n|---|";
+  for (std::size_t i = 0; i < curve.size(); ++i) md << "---|";
+  md << "\n| success |";
+  for (const auto& p : curve)
+    md << " " << num(p.number_or_null("node_system_success"), "%.2f") << " |";
+  md << "\n\n";
 }
 
 // The paper's comparison: the same worlds, each policy judged on its own outcome.
@@ -370,6 +416,7 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   write_goals(md, s);
   write_aurocs(md, s);
   write_confusion(md, s, table);
+  write_severity(md, s);
   write_detection_by_policy(md, s);
   write_floor(md, s);
   write_alone_by_group(md, s);

@@ -292,6 +292,80 @@ json failure_hand_overs_json(const std::vector<TrialResult>& rs) {
           {"median_request_step", median}};
 }
 
+namespace {
+// The node-judged outcome of the system when hand-overs after step `deadline` do not count:
+// the surgeon run's nodes where it took over in time, the policy alone's otherwise.
+std::optional<bool> node_system_success(const TrialResult& r, int deadline) {
+  const std::optional<bool> alone = node_success(r);
+  if (!alone) return std::nullopt;
+  if (!r.requested || !r.requested_at_step || *r.requested_at_step > deadline) return alone;
+  const std::optional<double>& nodes =
+      handed_over_at_stop(r) ? r.stop_surgeon_node_distance_mm : r.surgeon_node_distance_mm;
+  if (!nodes) return alone;  // no surgeon run of that hand-over: the arm's outcome
+  return *nodes <= kClearSuccessNodeMm;
+}
+}  // namespace
+
+json severity_json(const std::vector<TrialResult>& rs) {
+  int max_steps = 1;
+  for (const auto& r : rs) max_steps = std::max(max_steps, r.alone_steps);
+  struct Class {
+    int trials{0}, camera_success{0}, by_step_1{0}, by_step_2{0}, handed_over{0};
+  };
+  Class classes[3];
+  int known = 0, unknown = 0;
+  for (const auto& r : rs) {
+    const Severity sev = severity(r);
+    if (sev == Severity::kUnknown) {
+      ++unknown;
+      continue;
+    }
+    ++known;
+    Class& c = classes[static_cast<int>(sev) - 1];
+    ++c.trials;
+    c.camera_success += r.alone_success ? 1 : 0;
+    if (!r.requested || !r.requested_at_step) continue;
+    ++c.handed_over;
+    c.by_step_1 += *r.requested_at_step <= 1 ? 1 : 0;
+    c.by_step_2 += *r.requested_at_step <= 2 ? 1 : 0;
+  }
+  if (known == 0) return nullptr;
+  json out = {{"rule",
+               {{"clear_success_node_mm", kClearSuccessNodeMm},
+                {"gross_failure_node_mm", kGrossFailureNodeMm}}},
+              {"trials", known},
+              {"without_ground_truth", unknown}};
+  for (Severity sev : {Severity::kClearSuccess, Severity::kNearMiss, Severity::kGrossFailure}) {
+    const Class& c = classes[static_cast<int>(sev) - 1];
+    out["classes"][to_string(sev)] = {
+        {"trials", c.trials},
+        {"camera_success", c.camera_success},
+        {"handed_over_by_step_1", c.by_step_1},
+        {"handed_over_by_step_2", c.by_step_2},
+        {"handed_over", c.handed_over},
+        {"by_step_2_rate", c.trials ? json(rate(c.by_step_2, c.trials)) : json(nullptr)}};
+  }
+  int ok = 0, autonomous = 0;
+  for (const auto& r : rs)
+    if (const auto s = node_system_success(r, max_steps)) {
+      ok += *s ? 1 : 0;
+      autonomous += r.requested ? 0 : 1;
+    }
+  out["node_system_success"] = rate(ok, static_cast<std::size_t>(known));
+  out["node_system_success_ci95"] = interval_json(wilson_interval(ok, known));
+  out["autonomy"] = rate(autonomous, static_cast<std::size_t>(known));
+  json deadline = json::array();
+  for (int k = 1; k <= max_steps; ++k) {
+    int in_time = 0;
+    for (const auto& r : rs)
+      if (const auto s = node_system_success(r, k)) in_time += *s ? 1 : 0;
+    deadline.push_back(
+        {{"by_step", k}, {"node_system_success", rate(in_time, static_cast<std::size_t>(known))}});
+  }
+  out["deadline"] = deadline;
+  return out;
+}
+
 json detection_by_policy_json(const std::vector<TrialResult>& results) {
   std::vector<std::string> groups;  // the comparison's groups, as its runs name them
   std::vector<double> rates;        // in the order they appear
