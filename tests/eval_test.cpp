@@ -510,7 +510,7 @@ TEST_CASE("severity counts each class's hand-overs by step 1 and 2, and the dead
   CHECK(s["classes"]["near_miss"]["camera_success"] == 1);
   // On the nodes: both clear successes, both gross failures (the surgeon's), not the near miss.
   CHECK(s["node_system_success"].get<double>() == doctest::Approx(0.8));
-  CHECK(s["autonomy"].get<double>() == doctest::Approx(0.4));
+  CHECK(s["autonomy"].get<double>() == doctest::Approx(0.5));  // of the two clear successes
   const json& d = s["deadline"];
   REQUIRE(d.size() == 20);  // up to the most steps a trial took
   CHECK(d[0]["node_system_success"].get<double>() == doctest::Approx(0.4));  // by step 1

@@ -247,8 +247,9 @@ void write_severity(std::ostringstream& md, const JsonReader& s) {
        << k.integer("handed_over") << " |\n";
   }
   md << "\nSystem success judged on the nodes (a hand-over counts the surgeon run's): "
-     << num_ci(*sev, "node_system_success") << "; autonomy " << num(sev->number_or_null("autonomy"))
-     << "; of " << sev->integer("trials") << " trials with ground truth.\n\n"
+     << num_ci(*sev, "node_system_success") << "; autonomy (the clear successes left to the robot) "
+     << num(sev->number_or_null("autonomy")) << "; of " << sev->integer("trials")
+     << " trials with ground truth.\n\n"
      << "Deadline: the node-judged system success when only hand-overs by step k count.\n\n"
      << "| k |";
   const std::vector<JsonReader> curve = sev->objects("deadline");

@@ -345,15 +345,18 @@ json severity_json(const std::vector<TrialResult>& rs) {
         {"handed_over", c.handed_over},
         {"by_step_2_rate", c.trials ? json(rate(c.by_step_2, c.trials)) : json(nullptr)}};
   }
-  int ok = 0, autonomous = 0;
+  int ok = 0;
   for (const auto& r : rs)
-    if (const auto s = node_system_success(r, max_steps)) {
-      ok += *s ? 1 : 0;
-      autonomous += r.requested ? 0 : 1;
-    }
+    if (const auto s = node_system_success(r, max_steps)) ok += *s ? 1 : 0;
   out["node_system_success"] = rate(ok, static_cast<std::size_t>(known));
   out["node_system_success_ci95"] = interval_json(wilson_interval(ok, known));
-  out["autonomy"] = rate(autonomous, static_cast<std::size_t>(known));
+  // The paper's autonomy, TN / (TN + FP), with "not needed" judged on the nodes: the clear
+  // successes left to the robot.
+  const Class& clear = classes[static_cast<int>(Severity::kClearSuccess) - 1];
+  out["autonomy"] =
+      clear.trials
+          ? json(rate(clear.trials - clear.handed_over, static_cast<std::size_t>(clear.trials)))
+          : json(nullptr);
   json deadline = json::array();
   for (int k = 1; k <= max_steps; ++k) {
     int in_time = 0;

@@ -59,7 +59,8 @@ nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
 /// Detection judged on the ground truth (simulated trials with surface nodes): for each
 /// severity class (trial.h) the trials, the camera's verdict on them, and how many were handed
 /// to the surgeon by step 1, by step 2 and at all; the system success judged on the nodes (a
-/// hand-over counts the surgeon run's nodes) with its interval and the autonomy; and the
+/// hand-over counts the surgeon run's nodes) with its interval and the autonomy (TN / (TN +
+/// FP) with the clear successes as the trials not needing the surgeon); and the
 /// deadline curve, the node-judged system success when only hand-overs by step k count
 /// (k = 1 .. the most steps a trial took; later ones leave the arm alone). The rule's cut points
 /// are named. The one writer of summary.json's `severity` (null without ground truth).
