@@ -113,10 +113,8 @@ void StepPipeline::check_progress(const Pose& measured, StepOutcome& o) {
         ViewProgress{view_distance_at_0_mm_, o.view_distance_mm.value_or(std::nan("")),
                      1000.0 * (measured.position_m - tool_at_0_m_).norm(), p_hat_mm_at_0_};
     // Made with the checks before it at this step; one decision is recorded.
-    if (!o.decision.request) {
-      Decision v = decide_view(servo_.meta, o.t, *o.view_progress);
-      if (v.checked || servo_.meta.view_check) combine(o.decision, v);
-    }
+    if (servo_.meta.view_check && !o.decision.request)
+      combine(o.decision, decide_view(servo_.meta, o.t, *o.view_progress));
   }
   if (o.t == 1) {
     o.progress = FirstStepProgress{p_hat_mm_at_0_ - p_hat_mm,
