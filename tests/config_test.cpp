@@ -107,7 +107,7 @@ TEST_CASE("a thresholds file sets the completion check when it names it and leav
   CHECK_FALSE(c.servo.meta.progress_check);  // not named: the configuration's (off)
   CHECK(c.servo.meta.steps == CheckSteps::kFirst);
   // A file may check its u(1) thresholds at every step; one that does not say leaves the
-  // configuration's steps, and a value other than first or every is refused.
+  // configuration's steps, and a value other than first, every or none is refused.
   const std::string every =
       write_temp("thresholds_every",
                  "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
@@ -115,6 +115,15 @@ TEST_CASE("a thresholds file sets the completion check when it names it and leav
   auto e = config::load_app_config(
       write_temp("with_every", "servo:\n  meta_policy:\n    thresholds_file: " + every + "\n"));
   CHECK(e.servo.meta.steps == CheckSteps::kEvery);
+  // steps: none (a file fitted without the slope check) loads as well.
+  const std::string none =
+      write_temp("thresholds_none",
+                 "meta_policy:\n  mode: position\n  position_threshold_mm2: 2.5\n"
+                 "  rotation_threshold_rad: -0.125\n  steps: none\n  view_check: true\n");
+  auto nn = config::load_app_config(
+      write_temp("with_none", "servo:\n  meta_policy:\n    thresholds_file: " + none + "\n"));
+  CHECK(nn.servo.meta.steps == CheckSteps::kNone);
+  CHECK(nn.servo.meta.view_check);
   auto kept = config::load_app_config(
       write_temp("with_every_config",
                  "servo:\n  meta_policy:\n    steps: every\n    thresholds_file: " + with + "\n"));

@@ -360,6 +360,23 @@ TEST_CASE("calibrate --view fits the view check's least ratio, judged on the nod
   tissueguard::MetaPolicyConfig camera;
   tissueguard::config::apply_thresholds_file(run + "/th-camera.yaml", camera);
   CHECK(camera.view_min_ratio <= 0.1);
+  // Without the slope check (u(1) here ranks nothing on the nodes' label) the view check is
+  // fitted on every trial, and the file says the slope check is off.
+  REQUIRE(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +
+                 "/th-none.yaml --view --label nodes --steps none",
+             &out) == 0);
+  tissueguard::MetaPolicyConfig none;
+  tissueguard::config::apply_thresholds_file(run + "/th-none.yaml", none);
+  CHECK(none.steps == tissueguard::CheckSteps::kNone);
+  CHECK(none.view_check);
+  CHECK(none.view_min_ratio > 0.1);
+  CHECK(none.view_min_ratio <= 0.9);
+  CHECK(out.find("\"threshold\": null") != std::string::npos);
+  // With no check left to fit there is nothing to write.
+  CHECK(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +
+               "/th-empty.yaml --steps none",
+           &out) == 2);
+  CHECK(out.find("no check to fit") != std::string::npos);
   // Trials without ground truth cannot be judged on the nodes: a clear error.
   write(false);
   CHECK(sh(bin + " calibrate --trials " + run + " --all-trials --out " + run +

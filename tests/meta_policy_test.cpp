@@ -55,6 +55,11 @@ TEST_CASE("only the configured steps are checked") {
   CHECK(decide(c, 4, bad).request);
   CHECK_FALSE(decide(c, 3, bad).checked);
   CHECK_FALSE(decide(c, 2, std::nullopt).checked);
+  // none: the slope check decides nothing, at any step (the other checks decide alone).
+  c.steps = CheckSteps::kNone;
+  for (int t = 1; t <= 3; ++t) CHECK_FALSE(decide(c, t, bad).checked);
+  CHECK(check_steps_from_string(to_string(CheckSteps::kNone)) == CheckSteps::kNone);
+  CHECK_THROWS_AS(check_steps_from_string("never"), ConfigError);
 }
 
 TEST_CASE("mode names round-trip and unknown names are a config error") {

@@ -38,6 +38,8 @@ const char* to_string(CheckSteps steps) {
       return "every";
     case CheckSteps::kList:
       return "list";
+    case CheckSteps::kNone:
+      return "none";
   }
   return "first";
 }
@@ -46,7 +48,8 @@ CheckSteps check_steps_from_string(const std::string& text) {
   if (text == "first") return CheckSteps::kFirst;
   if (text == "every") return CheckSteps::kEvery;
   if (text == "list") return CheckSteps::kList;
-  throw ConfigError("steps '" + text + "' is not one of first, every, list");
+  if (text == "none") return CheckSteps::kNone;
+  throw ConfigError("steps '" + text + "' is not one of first, every, list, none");
 }
 
 bool is_checked_step(const MetaPolicyConfig& config, int step) {
@@ -59,6 +62,8 @@ bool is_checked_step(const MetaPolicyConfig& config, int step) {
     case CheckSteps::kList:
       return std::find(config.step_list.begin(), config.step_list.end(), step) !=
              config.step_list.end();
+    case CheckSteps::kNone:
+      return false;
   }
   return false;
 }

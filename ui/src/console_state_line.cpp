@@ -45,6 +45,9 @@ std::string state_line_text(const loop::SessionSnapshot& s, double jog_mm, doubl
         line += (i ? ", " : " ") + std::to_string(s.meta.step_list[i]);
       break;
     }
+    case CheckSteps::kNone:
+      line += " off";
+      break;
   }
   if (s.meta.progress_check)
     line += "   progress " + (std::isfinite(s.progress1) ? fmt("%.2f", s.progress1) : "-") +

@@ -30,7 +30,11 @@ int run(Args& args) {
   const std::string steps = args.get_or("steps", "first");
   const bool force = args.flag("force");
   args.finish();
-  if (steps != "first" && steps != "every") throw UsageError("--steps must be first or every");
+  if (steps != "first" && steps != "every" && steps != "none")
+    throw UsageError("--steps must be first, every or none");
+  const bool slope_check = steps != "none";
+  if (!slope_check && !view && !progress && !completion)
+    throw UsageError("--steps none leaves no check to fit: add --view, --progress or --completion");
   if (label != "camera" && label != "nodes") throw UsageError("--label must be camera or nodes");
   const std::string trials_file = trials_dir + "/trials.jsonl",
                     summary_file = trials_dir + "/summary.json";
@@ -80,6 +84,11 @@ int run(Args& args) {
     if (s.empty())
       throw UsageError(trials_dir + ": no trial reached t = 1 (no slope to calibrate)");
     const char* comp = c == 0 ? "position" : "rotation";
+    // Without the slope check its thresholds decide nothing: its ranking is still reported.
+    if (!slope_check) {
+      report[comp] = {{"threshold", nullptr}, {"auroc", roc_auc(s)}};
+      continue;
+    }
     const auto fitted = fit(s, comp);
     if (!fitted) return kExitFailed;
     th[c] = *fitted;
@@ -100,7 +109,7 @@ int run(Args& args) {
   meta.rotation_threshold_rad = th[1];
   // The u(1) thresholds at every step: the later checks fitted below see what those leave,
   // which needs each trial's u(t) after t = 1.
-  meta.steps = steps == "every" ? CheckSteps::kEvery : CheckSteps::kFirst;
+  meta.steps = check_steps_from_string(steps);
   if (meta.steps == CheckSteps::kEvery)
     for (const auto& t : used)
       if (t.alone_steps > 1 && t.slopes_position_mm2.empty())
@@ -188,7 +197,9 @@ int run(Args& args) {
     << (view ? "; with the view check (--view)" : "")
     << (label == "nodes" ? "; intervention needed judged on the surface nodes (--label nodes)" : "")
     << (completion ? "; with the completion check (--completion)" : "")
-    << (steps == "every" ? "; the slope check at every step (--steps every)" : "")
+    << (steps == "every"  ? "; the slope check at every step (--steps every)"
+        : steps == "none" ? "; no slope check (--steps none)"
+                          : "")
     << "\nmeta_policy:\n  mode: " << mode
     << "                 # position | rotation | both | either\n"
     << "  position_threshold_mm2: " << th[0] << "   # request when u_p(1) is above [mm^2/step]\n"
@@ -199,7 +210,8 @@ int run(Args& args) {
     f << "  completion_threshold_mm2: " << completion_th
       << "   # request when Var_p there is above [mm^2]\n";
   f << "  steps: " << steps
-    << "   # the u(1) thresholds are checked at: first (t = 1, the paper) | every step\n";
+    << "   # the u(1) thresholds are checked at: first (t = 1, the paper) | every step | none "
+       "(not checked; u(t) is still recorded)\n";
   f << "  progress_check: " << (progress ? "true" : "false")
     << "   # also check at t = 1 that |p-hat| fell with the tool's first move\n";
   if (progress)
@@ -220,7 +232,7 @@ const Registration reg{
     "calibrate", "fit the meta-policy thresholds on recorded trials",
     "--trials DIR --out F.yaml [--force] [--mode position|rotation|both|either]\n"
     "          [--p-fail-fp P | --budget R | --alpha A] [--all-trials] [--progress]\n"
-    "          [--completion] [--view] [--steps first|every] [--label camera|nodes]\n\n"
+    "          [--completion] [--view] [--steps first|every|none] [--label camera|nodes]\n\n"
     "  DIR is an eval run directory (trials.jsonl); its calibration groups are used (all\n"
     "  trials with --all-trials). Scores are u(1) per component; a request is raised when\n"
     "  the score is above the threshold. --p-fail-fp: minimise FN + P*FP (default P = 0.5);\n"
@@ -235,9 +247,9 @@ const Registration reg{
     "  covered), by the same method, on the trials the slope check does not request; the\n"
     "  progress and completion checks are then fitted on what it leaves. --label nodes\n"
     "  (simulated trials): a trial needed the surgeon unless its surface nodes ended a\n"
-    "  clear success (docs/evaluation.md); default camera. --steps every: the u(1) thresholds are "
-    "checked at every\n"
-    "  step (the later checks are fitted on what those leave). Writes a\n"
+    "  clear success (docs/evaluation.md); default camera. --steps every: the u(1)\n"
+    "  thresholds are checked at every step (the later checks are fitted on what those\n"
+    "  leave); --steps none: no slope check (its AUROC is still reported). Writes a\n"
     "  thresholds YAML that suites (thresholds:) and the console load; an existing F is\n"
     "  replaced only with --force.",
     run};

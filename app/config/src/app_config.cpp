@@ -80,7 +80,7 @@ void apply_thresholds_file(const std::string& path, MetaPolicyConfig& meta) {
   // configuration's).
   if (m.has("steps")) {
     std::string steps = to_string(meta.steps);
-    m.choice("steps", steps, {"first", "every"});
+    m.choice("steps", steps, {"first", "every", "none"});
     meta.steps = check_steps_from_string(steps);
   }
   m.finish();

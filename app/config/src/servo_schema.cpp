@@ -17,7 +17,7 @@ void bind(Section& s, loop::ServoSettings& v) {
     m.choice("requests", requests, {"thresholds", "never", "always"});
     v.meta.requests = request_rule_from_string(requests);
     std::string steps = to_string(v.meta.steps);
-    m.choice("steps", steps, {"first", "every", "list"});
+    m.choice("steps", steps, {"first", "every", "list", "none"});
     v.meta.steps = check_steps_from_string(steps);
     std::vector<double> list;
     m.list("step_list", list, 0, 1000, {1, 100000});

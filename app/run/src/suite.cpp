@@ -37,6 +37,9 @@ MetaPolicyConfig request_at_stop(MetaPolicyConfig meta) {
   meta.position_threshold_mm2 = std::numeric_limits<double>::infinity();
   meta.completion_check = true;
   meta.completion_threshold_mm2 = -1.0;  // every spread is above it
+  // The checks at t = 1 .. 2 would hand over before the stop.
+  meta.progress_check = false;
+  meta.view_check = false;
   return meta;
 }
 
@@ -258,7 +261,10 @@ void run_surgeon(TrialResult& r, long seed, const config::AppConfig& cfg, bool a
   const bool at_stop = handed_over_at_stop(r);
   if ((r.requested && !at_stop) || all) {
     config::AppConfig sys_cfg = cfg;
-    if (!r.requested || at_stop) sys_cfg.servo.meta.requests = RequestRule::kAlways;
+    if (!r.requested || at_stop) {  // handed over at t = 1, whichever steps the slope check has
+      sys_cfg.servo.meta.requests = RequestRule::kAlways;
+      sys_cfg.servo.meta.steps = CheckSteps::kFirst;
+    }
     auto sys = run_headless(trial_script(seed, true), sys_cfg, r.run_dir + "/system");
     const std::optional<int> asked = r.requested_at_step;
     fill_surgeon(r, sys);

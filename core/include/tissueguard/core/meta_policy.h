@@ -17,12 +17,13 @@ enum class RequestRule { kThresholds, kNever, kAlways };
 const char* to_string(RequestRule rule);
 RequestRule request_rule_from_string(const std::string& text);  // throws ConfigError
 
-/// Which steps are checked: only t = 1 (the paper), every step, or a given list.
-enum class CheckSteps { kFirst, kEvery, kList };
+/// Which steps the slope check is made at: only t = 1 (the paper), every step, a given list,
+/// or none (u(t) is still computed and recorded; the other checks decide alone).
+enum class CheckSteps { kFirst, kEvery, kList, kNone };
 
 const char* to_string(ThresholdMode mode);
 ThresholdMode threshold_mode_from_string(const std::string& text);  // throws ConfigError
-const char* to_string(CheckSteps steps);                            // first | every | list
+const char* to_string(CheckSteps steps);                            // first | every | list | none
 CheckSteps check_steps_from_string(const std::string& text);        // throws ConfigError
 
 struct MetaPolicyConfig {
