@@ -17,7 +17,9 @@
 #include "random_ensemble_config.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/io/episode_schema.h"
 #include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/scoring.h"
 #include "tissueguard/run/suite.h"
 
 namespace fs = std::filesystem;
@@ -850,5 +852,237 @@ TEST_CASE(
   // The names the project's suites use are plain ones and load.
   CHECK(refusal("name: s\nmc_groups: [in-distribution]\ngroups:\n  - {name: in-distribution, " +
                 group + "}\n  - {name: ood grasp (10 mm), " + group + "}\n") == "");
+  fs::remove_all(dir);
+}
+
+TEST_CASE("the offline slope estimators read Var_p(t) as Var_p(0) plus the summed slopes") {
+  using tissueguard::run::TrialResult;
+  TrialResult r;
+  r.var0_position_mm2 = 10.0;
+  r.u1_position_mm2 = -2.0;
+  r.slopes_position_mm2 = {-2.0, -4.0, 3.0};  // Var_p(t) = 10, 8, 4, 7
+  const std::vector<double> v = tissueguard::run::position_variances(r);
+  REQUIRE(v.size() == 4);
+  CHECK(v[3] == doctest::Approx(7.0));
+  // Least squares over t = 0..k: (V2 - V0) / 2, and (-1.5 V0 - 0.5 V1 + 0.5 V2 + 1.5 V3) / 5.
+  CHECK(*tissueguard::run::variance_ls_slope(r, 1) == doctest::Approx(-2.0));  // u_p(1)
+  CHECK(*tissueguard::run::variance_ls_slope(r, 2) == doctest::Approx(-3.0));
+  CHECK(*tissueguard::run::variance_ls_slope(r, 3) == doctest::Approx(-1.3));
+  CHECK_FALSE(tissueguard::run::variance_ls_slope(r, 4).has_value());  // not reached
+  CHECK(*tissueguard::run::normalised_slope(r, 1) == doctest::Approx(-0.2));
+  CHECK(*tissueguard::run::normalised_slope(r, 2) == doctest::Approx(-0.5));
+  r.slopes_position_mm2.clear();  // a row from before u(t): u_p(1) alone
+  CHECK(tissueguard::run::position_variances(r).size() == 2);
+  CHECK_FALSE(tissueguard::run::variance_ls_slope(r, 2).has_value());
+  r.var0_position_mm2.reset();
+  CHECK(tissueguard::run::position_variances(r).empty());
+}
+
+namespace {
+// Six trials whose u_p(1) ranks them backwards while the later spread ranks them right: the
+// failures' spread falls at the first step and rises after it.
+std::vector<tissueguard::run::TrialResult> slope_trials() {
+  std::vector<tissueguard::run::TrialResult> rs;
+  for (int k = 0; k < 6; ++k) {
+    tissueguard::run::TrialResult r;
+    const bool fails = k >= 3;
+    r.alone_success = !fails;
+    r.alone_steps = 5;
+    r.var0_position_mm2 = 20.0;
+    r.u1_position_mm2 = fails ? -3.0 - k : -1.0 - k;
+    r.slopes_position_mm2 = {*r.u1_position_mm2, fails ? 8.0 : -2.0, fails ? 8.0 : -2.0};
+    r.var0_rotation_rad = 0.01;
+    r.u1_rotation_rad = 0.0;
+    r.view_distance0_mm = 10.0;
+    r.alone_node_distance_mm = fails ? 20.0 : 1.0;  // gross failures and clear successes
+    rs.push_back(r);
+  }
+  return rs;
+}
+}  // namespace
+
+TEST_CASE("the AUROC table carries the offline slope estimators beside u_p(1)") {
+  const json a = tissueguard::run::auroc_json(slope_trials());
+  CHECK(a["position"]["slope_u1"].get<double>() == doctest::Approx(0.0));
+  CHECK(a["position"]["slope_ls2"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["position"]["slope_ls3"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["position"]["slope_u1_normalised"].get<double>() == doctest::Approx(0.0));
+  CHECK(a["position"]["slope_u2_normalised"].get<double>() == doctest::Approx(1.0));
+  CHECK(a["position"]["slope_ls2_ci95"].is_array());
+}
+
+TEST_CASE("the lever table judges each early score on both labels against the trivial ones") {
+  const json l = tissueguard::run::levers_json(slope_trials());
+  std::map<std::string, json> by;
+  for (const auto& row : l["levers"]) by[row["score"].get<std::string>()] = row;
+  REQUIRE(by.count("slope_ls2"));
+  const json& ls2 = by["slope_ls2"];
+  CHECK(ls2["known_at_step"] == 2);
+  CHECK(ls2["gross"]["auroc"].get<double>() == doctest::Approx(1.0));
+  CHECK(ls2["gross"]["failures"] == 3);
+  CHECK(ls2["camera"]["auroc"].get<double>() == doctest::Approx(1.0));
+  // Every view distance is the same: the best trivial score known by t = 2 ranks at 0.5.
+  CHECK(ls2["gross"]["difference"].get<double>() == doctest::Approx(0.5));
+  CHECK(ls2["gross"]["beats_baseline"] == true);
+  // u_p(1) ranks them backwards: it does not beat a coin.
+  CHECK(by["u_p1"]["gross"]["auroc"].get<double>() == doctest::Approx(0.0));
+  CHECK(by["u_p1"]["gross"]["beats_baseline"] == false);
+  // Steps taken is known only at the end and never a baseline for an early score.
+  CHECK(by["steps_taken"]["known_at_step"].is_null());
+  CHECK(by["steps_taken"]["trivial"] == true);
+  CHECK(ls2["gross"]["baseline"] != "steps_taken");
+  CHECK(by["random"]["camera"]["auroc"].get<double>() == doctest::Approx(0.5));
+}
+
+TEST_CASE("lead time sets the gross failures' requests against their irreversible steps") {
+  using tissueguard::run::TrialResult;
+  auto gross = [](std::optional<int> irreversible, std::optional<int> request) {
+    TrialResult r;
+    r.alone_node_distance_mm = 20.0;
+    r.alone_steps = 20;
+    r.irreversible_step = irreversible;
+    r.requested = request.has_value();
+    r.requested_at_step = request;
+    return r;
+  };
+  std::vector<TrialResult> rs = {gross(8, 2),  gross(8, 8),  gross(5, 9),
+                                 gross(6, {}), gross({}, 3), gross({}, {})};
+  TrialResult old = gross(4, 1);
+  old.irreversible_recorded = false;  // a row from before the step was recorded
+  rs.push_back(old);
+  TrialResult ok;  // a clear success: no irreversible step
+  ok.alone_node_distance_mm = 1.0;
+  ok.alone_steps = 6;
+  rs.push_back(ok);
+  const json l = tissueguard::run::lead_time_json(rs);
+  CHECK(l["gross_failures"] == 7);
+  CHECK(l["not_recorded"] == 1);
+  CHECK(l["with_irreversible_step"] == 4);
+  CHECK(l["requested_before"] == 1);
+  CHECK(l["requested_at"] == 1);
+  CHECK(l["requested_after"] == 1);
+  CHECK(l["not_requested"] == 1);
+  CHECK(l["without_irreversible_step"] == 2);
+  CHECK(l["without_irreversible_step_requested"] == 1);
+  CHECK(l["other_classes_with_irreversible_step"] == 0);
+  CHECK(l["lead_steps"]["n"] == 3);
+  CHECK(l["lead_steps"]["median"].get<double>() == doctest::Approx(0.0));  // 6, 0, -4
+  CHECK(l["trials"][0]["lead_steps"] == 6);
+  TrialResult robot;  // no ground truth
+  CHECK(tissueguard::run::lead_time_json({robot}).is_null());
+}
+
+namespace {
+// An alone run's record: step lines with the given node distances (step = t), the spread
+// falling by 2 mm² a step, then its summary (the tear, the state after the last command).
+void write_alone_record(const fs::path& path, const std::vector<double>& nodes, int steps,
+                        double final_nodes, std::optional<int> torn_at) {
+  fs::create_directories(path.parent_path());
+  std::ofstream o(path);
+  for (std::size_t t = 0; t < nodes.size(); ++t) {
+    tissueguard::io::StepRecord s;
+    s.step = s.t = static_cast<int>(t);
+    s.p_hat_mm = Eigen::Vector3d(3.0, 4.0, 0.0);
+    s.var_p_mm2 = 20.0 - 2.0 * static_cast<double>(t);
+    if (t > 0) s.u_p_mm2 = -2.0, s.u_r_rad = 0.0;
+    s.node_distance_mm = nodes[t];
+    o << tissueguard::io::to_json(s).dump() << "\n";
+  }
+  tissueguard::io::EpisodeSummary sum;
+  sum.steps = steps;
+  sum.final_node_distance_mm = final_nodes;
+  sum.tissue_torn = torn_at.has_value();
+  sum.tissue_torn_at_step = torn_at;
+  o << json{{"kind", "summary"}, {"summary", tissueguard::io::to_json(sum)}}.dump() << "\n";
+}
+}  // namespace
+
+TEST_CASE("the alone record gives u(t), |p-hat(0)| and the irreversible step from its nodes") {
+  const fs::path dir = fs::temp_directory_path() / ("tg_eval_alone_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path rec = dir / "episode.jsonl";
+  tissueguard::run::TrialResult r;
+  // The nodes close to 8 mm, then move away; the state after the last command is the farthest.
+  write_alone_record(rec, {30, 20, 10, 8, 12}, 5, 16.0, std::nullopt);
+  tissueguard::run::read_alone_record(rec.string(), r);
+  CHECK(r.slopes_position_mm2.size() == 4);
+  CHECK(*r.p_hat0_mm == doctest::Approx(5.0));
+  CHECK(r.irreversible_recorded);
+  CHECK(r.irreversible_step == 5);  // 16 mm after the fifth command: 8 mm farther than 8
+  // Torn at step 2: irreversible there.
+  write_alone_record(rec, {30, 20, 10, 8, 12}, 5, 16.0, 2);
+  tissueguard::run::read_alone_record(rec.string(), r);
+  CHECK(r.irreversible_step == 2);
+  // A stall: none.
+  write_alone_record(rec, {30, 20, 10, 8, 8.5}, 5, 8.4, std::nullopt);
+  tissueguard::run::read_alone_record(rec.string(), r);
+  CHECK_FALSE(r.irreversible_step.has_value());
+  fs::remove_all(dir);
+}
+
+TEST_CASE(
+    "a rescore of a run from before the irreversible step reads it from the alone record, with "
+    "only the checks its thresholds file names") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tg_eval_backfill_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  std::vector<tissueguard::run::TrialResult> rs;
+  for (int k = 0; k < 2; ++k) {
+    tissueguard::run::TrialResult r;
+    r.group = "g";
+    r.scenario = "s.yaml";
+    r.seed = k;
+    r.alone_success = k == 0;
+    r.alone_steps = 5;
+    r.alone_step_limited = k == 1;
+    r.alone_converged = k == 0;
+    r.alone_node_distance_mm = k == 0 ? 1.0 : 16.0;
+    r.var0_position_mm2 = 20.0;
+    r.u1_position_mm2 = -2.0;
+    r.u1_rotation_rad = 0.0;
+    r.run_dir = (dir / "trials" / std::to_string(k)).string();
+    // The failure's view does not approach the goal: a view check would request it at t = 1,
+    // and there is no surgeon run for that. The thresholds file below leaves the view check
+    // out, so it is off, whatever the default configuration's calibration turns on.
+    r.view_distance0_mm = 10.0;
+    r.view_progress1 = k == 0 ? 1.0 : 0.0;
+    write_alone_record(
+        fs::path(r.run_dir) / "alone" / "episode.jsonl",
+        k == 0 ? std::vector<double>{30, 20, 10, 5, 2} : std::vector<double>{30, 20, 10, 8, 12}, 5,
+        k == 0 ? 1.0 : 16.0, std::nullopt);
+    rs.push_back(r);
+  }
+  tissueguard::run::RunInfo info;
+  info.suite = "sample";
+  info.suite_file = "sample.yaml";
+  info.groups = {"g"};
+  info.success_chamfer_mm = 1.5;
+  const fs::path run = dir / "run";
+  tissueguard::run::write_run(rs, info, run.string());
+  // Strip the keys, as a run from before them has its rows.
+  std::string rows;
+  {
+    std::ifstream in(run / "trials.jsonl");
+    for (std::string line; std::getline(in, line);) {
+      json j = json::parse(line);
+      j.erase("irreversible_step");
+      j.erase("p_hat0_mm");
+      rows += j.dump() + "\n";
+    }
+  }
+  std::ofstream(run / "trials.jsonl") << rows;
+  CHECK_FALSE(tissueguard::run::read_trials(run.string())[1].irreversible_recorded);
+  const fs::path th = dir / "t.yaml";
+  std::ofstream(th) << "meta_policy:\n  mode: position\n  position_threshold_mm2: 100\n"
+                       "  rotation_threshold_rad: 1\n";
+  tissueguard::run::rescore_run(run.string(), th.string(), (dir / "out").string());
+  const auto back = tissueguard::run::read_trials((dir / "out").string());
+  CHECK(back[0].irreversible_recorded);
+  CHECK_FALSE(back[0].irreversible_step.has_value());
+  CHECK(back[1].irreversible_step == 5);
+  CHECK(*back[1].p_hat0_mm == doctest::Approx(5.0));
+  const json s = json::parse(std::ifstream(dir / "out" / "summary.json"));
+  CHECK(s["lead_time"]["with_irreversible_step"] == 1);
+  CHECK(s["lead_time"]["not_requested"] == 1);
   fs::remove_all(dir);
 }

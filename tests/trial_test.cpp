@@ -125,3 +125,53 @@ TEST_CASE("the view check's scores read back, and a row from before them reads a
   CHECK_FALSE(older.view_distance0_mm.has_value());
   CHECK_FALSE(older.view_progress1.has_value());
 }
+
+TEST_CASE("a failure becomes irreversible where the nodes move away past the rise, or it tears") {
+  using tissueguard::run::irreversible_step;
+  using tissueguard::run::kIrreversibleRiseMm;
+  using tissueguard::run::NodeSample;
+  // Closest at step 3 (8 mm); step 5 is beyond the gross cut and more than the rise above it.
+  const std::vector<NodeSample> away = {{0, 30}, {1, 20}, {2, 10}, {3, 8}, {4, 12}, {5, 15}};
+  CHECK(irreversible_step(away, std::nullopt) == 5);
+  // Exactly the rise above the closest is not past it.
+  CHECK_FALSE(irreversible_step({{0, 20}, {1, 8}, {2, 8 + kIrreversibleRiseMm}}, std::nullopt));
+  // A rise near the goal that stays within the gross cut: the loop can still come back.
+  CHECK_FALSE(irreversible_step({{0, 20}, {1, 0.2}, {2, 4.9}}, std::nullopt));
+  // A rise beyond the gross cut from near the goal counts.
+  CHECK(irreversible_step({{0, 20}, {1, 0.2}, {2, 6.5}}, std::nullopt) == 2);
+  // A stall short of the goal never moves away: no irreversible step.
+  CHECK_FALSE(irreversible_step({{0, 20}, {1, 10}, {2, 6}, {3, 6.5}, {4, 7}}, std::nullopt));
+  // The tear is irreversible, unless the nodes had already moved away before it.
+  CHECK(irreversible_step({{0, 20}, {1, 18}, {2, 17}, {3, 140}}, 3) == 3);
+  CHECK(irreversible_step(away, 9) == 5);
+  CHECK(irreversible_step(away, 4) == 4);
+  CHECK(irreversible_step({}, 2) == 2);  // torn, no node samples
+}
+
+TEST_CASE("the irreversible step and |p-hat(0)| read back, and a row from before them says so") {
+  TrialResult r = sample_trial();
+  r.irreversible_step = 7;
+  r.p_hat0_mm = 42.0;
+  json row = tissueguard::run::trial_to_json(r);
+  TrialResult back = tissueguard::run::trial_from_json(row, "t");
+  CHECK(back.irreversible_step == 7);
+  CHECK(back.irreversible_recorded);
+  CHECK(back.p_hat0_mm == 42.0);
+  row["irreversible_step"] = nullptr;  // recorded: it never became irreversible
+  back = tissueguard::run::trial_from_json(row, "t");
+  CHECK_FALSE(back.irreversible_step.has_value());
+  CHECK(back.irreversible_recorded);
+  row.erase("irreversible_step");
+  row.erase("p_hat0_mm");
+  back = tissueguard::run::trial_from_json(row, "t");
+  CHECK_FALSE(back.irreversible_recorded);
+  CHECK_FALSE(back.p_hat0_mm.has_value());
+  row["irreversible_step"] = "seven";
+  std::string why;
+  try {
+    tissueguard::run::trial_from_json(row, "t.jsonl: trial 1");
+  } catch (const tissueguard::FormatError& e) {
+    why = e.what();
+  }
+  CHECK(why.find("t.jsonl: trial 1: irreversible_step") == 0);
+}

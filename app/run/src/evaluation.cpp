@@ -10,6 +10,7 @@
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_record.h"
+#include "tissueguard/io/episode_schema.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/headless.h"
 #include "tissueguard/run/json_reader.h"
@@ -38,21 +39,57 @@ struct EpisodeFacts {
   std::optional<int> requested_at_step;
 };
 
-// u(t), t = 1, 2, ..., of a record's first autonomous segment (a hand-over restarts t): what
-// a check at later steps decides on. Read for the alone run only, the one it is needed of.
-void read_slopes(const std::string& record_path, TrialResult& r) {
-  bool started = false;
+}  // namespace
+
+// What the alone run's record says beyond its summary, from its first autonomous segment (a
+// hand-over restarts t): u(t), t = 1, 2, ..., what a check at later steps decides on; |p-hat(0)|;
+// and the ground truth at each step (the nodes, the tear), when its failure became
+// irreversible. Read for the alone run only, the one it is needed of.
+void read_alone_record(const std::string& record_path, TrialResult& r) {
+  r.slopes_position_mm2.clear();
+  r.slopes_rotation_rad.clear();
+  r.p_hat0_mm.reset();
+  std::vector<NodeSample> nodes;
+  std::optional<int> torn_at;
+  bool started = false, segment_over = false, ground_truth = false;
+  int line = 0;
   for (const auto& l : io::read_episode_record(record_path)) {
-    if (l.value("kind", "") != "step" || !l.contains("t")) continue;
-    const int t = l["t"].get<int>();
-    if (t == 0 && started) break;
+    ++line;
+    const std::string kind = l.value("kind", "");
+    const std::string where = record_path + ": line " + std::to_string(line);
+    if (kind == "summary") {
+      if (!l.contains("summary") || !l["summary"].is_object())
+        throw FormatError(where + ": summary line without its summary object");
+      const io::EpisodeSummary sum = io::summary_from_json(l["summary"], where + ": summary");
+      torn_at = sum.tissue_torn_at_step;
+      // The state after the last command, when no step line was read on it (the step limit).
+      if (!segment_over && std::isfinite(sum.final_node_distance_mm) &&
+          (nodes.empty() || nodes.back().step < sum.steps))
+        nodes.push_back({sum.steps, sum.final_node_distance_mm});
+      continue;
+    }
+    if (kind != "step" || segment_over) continue;
+    const io::StepRecord st = io::step_from_json(l, where);
+    if (st.t == 0 && started) {
+      segment_over = true;  // a second segment: the alone run has one; the rest is another's
+      continue;
+    }
     started = true;
-    if (t >= 1 && l["u_p_mm2"].is_number() && l["u_r_rad"].is_number()) {
-      r.slopes_position_mm2.push_back(l["u_p_mm2"].get<double>());
-      r.slopes_rotation_rad.push_back(l["u_r_rad"].get<double>());
+    if (st.t == 0) r.p_hat0_mm = st.p_hat_mm.norm();
+    if (st.t >= 1 && st.u_p_mm2 && st.u_r_rad) {
+      r.slopes_position_mm2.push_back(*st.u_p_mm2);
+      r.slopes_rotation_rad.push_back(*st.u_r_rad);
+    }
+    if (st.node_distance_mm) {
+      ground_truth = true;
+      nodes.push_back({st.step, *st.node_distance_mm});
     }
   }
+  r.irreversible_recorded = true;
+  r.irreversible_step = ground_truth || torn_at ? irreversible_step(nodes, torn_at) : std::nullopt;
 }
+
+namespace {
 
 EpisodeFacts read_facts(const HeadlessResult& h) {
   const io::EpisodeSummary& s = h.summary;
@@ -104,9 +141,7 @@ void fill_alone(TrialResult& r, const HeadlessResult& alone) {
   r.view_distance0_mm = fa.view_distance0;
   r.view_progress1 = fa.view_progress1;
   r.view_progress2 = fa.view_progress2;
-  r.slopes_position_mm2.clear();
-  r.slopes_rotation_rad.clear();
-  read_slopes(alone.record_path, r);
+  read_alone_record(alone.record_path, r);
 }
 
 void fill_surgeon(TrialResult& r, const HeadlessResult& system) {
@@ -295,6 +330,8 @@ void add_detection(json& summary, const std::vector<TrialResult>& main_results,
   summary["confusion"] = metrics_json(c);
   summary["failure_hand_overs"] = failure_hand_overs_json(scored_set);
   summary["severity"] = severity_json(scored_set);
+  summary["lead_time"] = lead_time_json(scored_set);
+  summary["levers"] = levers_json(scored_set);
   summary["detection_by_policy"] = detection_by_policy_json(results);
   // Measured, not assumed: the system success counts the simulated surgeon's own outcome
   // on requested trials (the paper's metric assumes every hand-over succeeds).
@@ -391,6 +428,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   // configuration names.
   info.meta.completion_check = false;
   info.meta.progress_check = false;
+  info.meta.view_check = false;
   info.meta.steps = CheckSteps::kFirst;
   config::apply_thresholds_file(thresholds_file, info.meta);
   for (const auto& m : old.objects("mc_dropout_models"))
@@ -403,6 +441,11 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
       info.groups.push_back(r.group);
   for (auto& r : results) {
     if (!r.detection_trial()) continue;
+    // A row from before the irreversible step was recorded: read it (and |p-hat(0)|) from the
+    // alone run's record where the run directory still has it; otherwise it stays unknown.
+    const fs::path alone_record = fs::path(r.run_dir) / "alone" / "episode.jsonl";
+    if (!r.irreversible_recorded && fs::is_regular_file(alone_record))
+      read_alone_record(alone_record.string(), r);
     if (info.meta.steps != CheckSteps::kFirst && r.slopes_position_mm2.empty() && r.alone_steps > 1)
       throw FormatError(run_dir + "/trials.jsonl: trial " + r.group + " seed " +
                         std::to_string(r.seed) +

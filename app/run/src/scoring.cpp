@@ -1,6 +1,7 @@
 #include "tissueguard/run/scoring.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
@@ -151,6 +152,49 @@ double rate(int k, std::size_t n) {
 
 }  // namespace
 
+std::vector<double> position_variances(const TrialResult& r) {
+  std::vector<double> v;
+  if (!r.var0_position_mm2) return v;
+  v.push_back(*r.var0_position_mm2);
+  if (!r.slopes_position_mm2.empty())
+    for (double u : r.slopes_position_mm2) v.push_back(v.back() + u);
+  else if (r.u1_position_mm2)
+    v.push_back(v.back() + *r.u1_position_mm2);
+  return v;
+}
+
+std::optional<double> variance_ls_slope(const TrialResult& r, int k) {
+  const std::vector<double> v = position_variances(r);
+  if (k < 1 || v.size() < static_cast<std::size_t>(k) + 1) return std::nullopt;
+  const double mean_t = k / 2.0;
+  double num = 0, den = 0;
+  for (int t = 0; t <= k; ++t) {
+    num += (t - mean_t) * v[static_cast<std::size_t>(t)];
+    den += (t - mean_t) * (t - mean_t);
+  }
+  return num / den;
+}
+
+std::optional<double> normalised_slope(const TrialResult& r, int t) {
+  const std::vector<double> v = position_variances(r);
+  if (t < 1 || v.size() < static_cast<std::size_t>(t) + 1) return std::nullopt;
+  const double before = v[static_cast<std::size_t>(t) - 1];
+  if (!(before > 0)) return std::nullopt;
+  return (v[static_cast<std::size_t>(t)] - before) / before;
+}
+
+namespace {
+// A score of each trial that has one, against the camera's label (the policy alone failed).
+std::vector<ScoredTrial> scored_by(
+    const std::vector<TrialResult>& rs,
+    const std::function<std::optional<double>(const TrialResult&)>& f) {
+  std::vector<ScoredTrial> out;
+  for (const auto& r : rs)
+    if (const auto v = f(r); v && std::isfinite(*v)) out.push_back({*v, !r.alone_success});
+  return out;
+}
+}  // namespace
+
 json auroc_json(const std::vector<TrialResult>& rs) {
   auto finite = [](double a) { return std::isfinite(a) ? json(a) : json(nullptr); };
   json a;
@@ -175,6 +219,19 @@ json auroc_json(const std::vector<TrialResult>& rs) {
     const std::string key = "view_progress" + std::to_string(t);
     a["position"][key] = finite(roc_auc(view));
     a["position"][key + "_ci95"] = interval_json(roc_auc_interval(view));
+  }
+  // Offline estimators of the slope, never in the loop: over more steps (less noise), and
+  // relative to the spread it starts from (the level of the spread carries the signal).
+  const std::pair<const char*, std::function<std::optional<double>(const TrialResult&)>>
+      estimators[] = {
+          {"slope_ls2", [](const TrialResult& r) { return variance_ls_slope(r, 2); }},
+          {"slope_ls3", [](const TrialResult& r) { return variance_ls_slope(r, 3); }},
+          {"slope_u1_normalised", [](const TrialResult& r) { return normalised_slope(r, 1); }},
+          {"slope_u2_normalised", [](const TrialResult& r) { return normalised_slope(r, 2); }}};
+  for (const auto& [key, f] : estimators) {
+    const auto sample = scored_by(rs, f);
+    a["position"][key] = finite(roc_auc(sample));
+    a["position"][std::string(key) + "_ci95"] = interval_json(roc_auc_interval(sample));
   }
   // Trivial scores beside the detectors: an uncertainty score is useful only where it beats
   // them. Steps taken is known only at the end; the raw variance after the first step is
@@ -306,6 +363,29 @@ std::optional<bool> node_system_success(const TrialResult& r, int deadline) {
 }
 }  // namespace
 
+namespace {
+// The class's trial at its median node distance (the lower of the middle two for an even
+// count; torn trials sort by where their nodes ended): what the class looks like, with its
+// alone run's final view. Null for an empty class.
+json representative(std::vector<const TrialResult*> sel) {
+  if (sel.empty()) return nullptr;
+  // A tear without a node distance sorts last: its nodes are nowhere near the goal.
+  auto nodes = [](const TrialResult* r) { return r->alone_node_distance_mm.value_or(INFINITY); };
+  std::stable_sort(sel.begin(), sel.end(), [&nodes](const TrialResult* a, const TrialResult* b) {
+    return nodes(a) < nodes(b);
+  });
+  const TrialResult& r = *sel[(sel.size() - 1) / 2];
+  const bool camera = std::isfinite(r.alone_distance_mm);
+  return {{"group", r.group},
+          {"seed", r.seed},
+          {"node_distance_mm",
+           r.alone_node_distance_mm ? json(*r.alone_node_distance_mm) : json(nullptr)},
+          {"camera_distance_mm", camera ? json(r.alone_distance_mm) : json(nullptr)},
+          {"torn", r.alone_torn},
+          {"picture", r.run_dir.empty() ? json(nullptr) : json(r.run_dir + "/alone/final.png")}};
+}
+}  // namespace
+
 json severity_json(const std::vector<TrialResult>& rs) {
   int max_steps = 1;
   for (const auto& r : rs) max_steps = std::max(max_steps, r.alone_steps);
@@ -313,6 +393,7 @@ json severity_json(const std::vector<TrialResult>& rs) {
     int trials{0}, camera_success{0}, by_step_1{0}, by_step_2{0}, handed_over{0};
   };
   Class classes[3];
+  std::vector<const TrialResult*> members[3];
   int known = 0, unknown = 0;
   for (const auto& r : rs) {
     const Severity sev = severity(r);
@@ -321,6 +402,7 @@ json severity_json(const std::vector<TrialResult>& rs) {
       continue;
     }
     ++known;
+    members[static_cast<int>(sev) - 1].push_back(&r);
     Class& c = classes[static_cast<int>(sev) - 1];
     ++c.trials;
     c.camera_success += r.alone_success ? 1 : 0;
@@ -343,7 +425,8 @@ json severity_json(const std::vector<TrialResult>& rs) {
         {"handed_over_by_step_1", c.by_step_1},
         {"handed_over_by_step_2", c.by_step_2},
         {"handed_over", c.handed_over},
-        {"by_step_2_rate", c.trials ? json(rate(c.by_step_2, c.trials)) : json(nullptr)}};
+        {"by_step_2_rate", c.trials ? json(rate(c.by_step_2, c.trials)) : json(nullptr)},
+        {"representative", representative(members[static_cast<int>(sev) - 1])}};
   }
   int ok = 0;
   for (const auto& r : rs)
@@ -367,6 +450,243 @@ json severity_json(const std::vector<TrialResult>& rs) {
   }
   out["deadline"] = deadline;
   return out;
+}
+
+json lead_time_json(const std::vector<TrialResult>& rs) {
+  int gross = 0, known = 0, not_recorded = 0, with_step = 0, before = 0, at = 0, after = 0,
+      not_requested = 0, without_step = 0, without_step_requested = 0, misfired = 0;
+  std::vector<double> leads;
+  json trials = json::array();
+  for (const auto& r : rs) {
+    const Severity sev = severity(r);
+    if (sev == Severity::kUnknown) continue;
+    ++known;
+    if (sev != Severity::kGrossFailure) {
+      misfired += r.irreversible_step ? 1 : 0;
+      continue;
+    }
+    ++gross;
+    const bool asked = r.requested && r.requested_at_step.has_value();
+    const int req = asked ? *r.requested_at_step : 0;
+    json row = {{"group", r.group},
+                {"seed", r.seed},
+                {"irreversible_step", nullptr},
+                {"requested_at_step", asked ? json(req) : json(nullptr)},
+                {"lead_steps", nullptr},
+                {"recorded", r.irreversible_recorded}};
+    if (!r.irreversible_recorded) {
+      ++not_recorded;
+    } else if (!r.irreversible_step) {
+      ++without_step;
+      without_step_requested += asked ? 1 : 0;
+    } else {
+      ++with_step;
+      const int irr = *r.irreversible_step;
+      row["irreversible_step"] = irr;
+      if (!asked) {
+        ++not_requested;
+      } else {
+        const int lead = irr - req;
+        row["lead_steps"] = lead;
+        leads.push_back(lead);
+        (lead > 0 ? before : lead == 0 ? at : after) += 1;
+      }
+    }
+    trials.push_back(row);
+  }
+  if (known == 0) return nullptr;
+  return {{"rule",
+           {{"rise_mm", kIrreversibleRiseMm},
+            {"gross_failure_node_mm", kGrossFailureNodeMm},
+            {"what",
+             "the first step the tissue tore, or whose surface-node distance is beyond "
+             "gross_failure_node_mm and more than rise_mm above the least of the steps before "
+             "it; lead = irreversible step - request step"}}},
+          {"gross_failures", gross},
+          {"not_recorded", not_recorded},
+          {"with_irreversible_step", with_step},
+          {"requested_before", before},
+          {"requested_at", at},
+          {"requested_after", after},
+          {"not_requested", not_requested},
+          {"without_irreversible_step", without_step},
+          {"without_irreversible_step_requested", without_step_requested},
+          {"other_classes_with_irreversible_step", misfired},
+          {"lead_steps", spread_json(leads)},
+          {"trials", trials}};
+}
+
+namespace {
+
+// Whether trial `r` is a failure for a label: the gross failures against every other trial
+// with ground truth, or the camera's failures against its successes (none: not labelled).
+std::optional<bool> failed_for(const TrialResult& r, bool gross) {
+  if (!gross) return !r.alone_success;
+  const Severity s = severity(r);
+  if (s == Severity::kUnknown) return std::nullopt;
+  return s == Severity::kGrossFailure;
+}
+
+// The AUROC difference of score a over score b on the trials both score (DeLong's paired
+// variance: the covariance of the two scores' placement values), with its 95 % interval.
+struct PairedDifference {
+  double difference{NAN};
+  Interval ci{NAN, NAN};
+};
+PairedDifference paired_difference(const std::vector<std::array<double, 2>>& scores,
+                                   const std::vector<bool>& failed) {
+  std::vector<std::array<double, 2>> pos, neg;
+  for (std::size_t i = 0; i < scores.size(); ++i) (failed[i] ? pos : neg).push_back(scores[i]);
+  PairedDifference out;
+  if (pos.size() < 2 || neg.size() < 2) return out;
+  auto psi = [](double x, double y) { return x > y ? 1.0 : x == y ? 0.5 : 0.0; };
+  const std::size_t m = pos.size(), n = neg.size();
+  std::vector<std::array<double, 2>> v10(m, {0, 0}), v01(n, {0, 0});
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < n; ++j)
+      for (std::size_t c = 0; c < 2; ++c) {
+        const double p = psi(pos[i][c], neg[j][c]);
+        v10[i][c] += p / static_cast<double>(n);
+        v01[j][c] += p / static_cast<double>(m);
+      }
+  // The variance of the per-trial difference of placement values, over each class.
+  auto var_of_difference = [](const std::vector<std::array<double, 2>>& v) {
+    double mean = 0;
+    for (const auto& x : v) mean += x[0] - x[1];
+    mean /= static_cast<double>(v.size());
+    double ss = 0;
+    for (const auto& x : v) ss += (x[0] - x[1] - mean) * (x[0] - x[1] - mean);
+    return ss / static_cast<double>(v.size() - 1);
+  };
+  double auc_a = 0, auc_b = 0;
+  for (const auto& x : v10) auc_a += x[0], auc_b += x[1];
+  out.difference = (auc_a - auc_b) / static_cast<double>(m);
+  const double se = std::sqrt(var_of_difference(v10) / static_cast<double>(m) +
+                              var_of_difference(v01) / static_cast<double>(n));
+  out.ci = {out.difference - 1.96 * se, out.difference + 1.96 * se};
+  return out;
+}
+
+struct Lever {
+  const char* name;
+  const char* what;
+  std::optional<int> known_at;  ///< the step it is known at; none: only at the end
+  bool trivial;
+  std::function<std::optional<double>(const TrialResult&)> score;
+};
+
+std::vector<Lever> levers() {
+  using R = const TrialResult&;
+  using O = std::optional<double>;
+  const double min_view = MetaPolicyConfig{}.view_min_distance_mm;
+  auto view = [min_view](R r, int t) -> O {
+    const std::optional<double>& v = t == 1 ? r.view_progress1 : r.view_progress2;
+    if (!v || !r.view_distance0_mm || *r.view_distance0_mm < min_view) return std::nullopt;
+    return -*v;
+  };
+  return {
+      {"u_p1", "u_p(1), the paper's slope [mm²/step]", 1, false,
+       [](R r) { return r.u1_position_mm2; }},
+      {"slope_ls2", "least-squares slope of Var_p over t = 0..2", 2, false,
+       [](R r) { return variance_ls_slope(r, 2); }},
+      {"slope_ls3", "least-squares slope of Var_p over t = 0..3", 3, false,
+       [](R r) { return variance_ls_slope(r, 3); }},
+      {"u_p1_over_var0", "u_p(1) / Var_p(0)", 1, false, [](R r) { return normalised_slope(r, 1); }},
+      {"u_p2_over_var1", "u_p(2) / Var_p(1)", 2, false, [](R r) { return normalised_slope(r, 2); }},
+      {"var0_position", "raw Var_p(0)", 0, false, [](R r) { return r.var0_position_mm2; }},
+      {"var1_position", "raw Var_p(1)", 1, false,
+       [](R r) -> O {
+         const std::vector<double> v = position_variances(r);
+         return v.size() > 1 ? O(v[1]) : std::nullopt;
+       }},
+      {"p_hat0_norm", "‖p̂(0)‖, the predicted distance to the goal at t = 0", 0, false,
+       [](R r) { return r.p_hat0_mm; }},
+      {"progress1_shortfall", "the first step's shortfall, −progress ratio", 1, false,
+       [](R r) -> O { return r.progress1 ? O(-*r.progress1) : std::nullopt; }},
+      {"view_shortfall1", "the view check's shortfall at t = 1", 1, false,
+       [view](R r) { return view(r, 1); }},
+      {"view_shortfall2", "the view check's shortfall at t = 2", 2, false,
+       [view](R r) { return view(r, 2); }},
+      {"steps_taken", "steps taken (known only at the end)", std::nullopt, true,
+       [](R r) -> O { return static_cast<double>(r.alone_steps); }},
+      {"view_distance0", "view-goal distance at t = 0", 0, true,
+       [](R r) { return r.view_distance0_mm; }},
+      {"random", "random (every trial the same score)", 0, true, [](R) -> O { return 0.0; }},
+  };
+}
+
+}  // namespace
+
+json levers_json(const std::vector<TrialResult>& rs) {
+  const std::vector<Lever> ls = levers();
+  // Each lever's AUROC per label, kept to pick the best trivial baseline by step.
+  std::map<std::string, double> auc[2];
+  json rows = json::array();
+  for (const Lever& l : ls) {
+    json row = {{"score", l.name},
+                {"what", l.what},
+                {"known_at_step", l.known_at ? json(*l.known_at) : json(nullptr)},
+                {"trivial", l.trivial}};
+    for (bool gross : {true, false}) {
+      std::vector<ScoredTrial> sample;
+      for (const auto& r : rs) {
+        const auto f = failed_for(r, gross);
+        const auto v = l.score(r);
+        if (f && v && std::isfinite(*v)) sample.push_back({*v, *f});
+      }
+      int failures = 0;
+      for (const auto& t : sample) failures += t.failed ? 1 : 0;
+      const double a = roc_auc(sample);
+      auc[gross ? 0 : 1][l.name] = a;
+      row[gross ? "gross" : "camera"] = {{"trials", sample.size()},
+                                         {"failures", failures},
+                                         {"auroc", std::isfinite(a) ? json(a) : json(nullptr)},
+                                         {"auroc_ci95", interval_json(roc_auc_interval(sample))}};
+    }
+    rows.push_back(row);
+  }
+  // Against the best trivial score known by the same step.
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    const Lever& l = ls[i];
+    if (l.trivial || !l.known_at) continue;
+    for (bool gross : {true, false}) {
+      const Lever* best = nullptr;
+      for (const Lever& b : ls) {
+        if (!b.trivial || !b.known_at || *b.known_at > *l.known_at) continue;
+        const double ab = auc[gross ? 0 : 1][b.name];
+        if (std::isfinite(ab) && (!best || ab > auc[gross ? 0 : 1][best->name])) best = &b;
+      }
+      json& cell = rows[i][gross ? "gross" : "camera"];
+      if (!best) {
+        cell["baseline"] = nullptr;
+        cell["difference"] = nullptr;
+        cell["difference_ci95"] = nullptr;
+        cell["beats_baseline"] = false;
+        continue;
+      }
+      std::vector<std::array<double, 2>> both;
+      std::vector<bool> failed;
+      for (const auto& r : rs) {
+        const auto f = failed_for(r, gross);
+        const auto a = l.score(r), b = best->score(r);
+        if (f && a && b && std::isfinite(*a) && std::isfinite(*b)) {
+          both.push_back({*a, *b});
+          failed.push_back(*f);
+        }
+      }
+      const PairedDifference d = paired_difference(both, failed);
+      cell["baseline"] = best->name;
+      cell["difference"] = std::isfinite(d.difference) ? json(d.difference) : json(nullptr);
+      cell["difference_ci95"] = interval_json(d.ci);
+      cell["beats_baseline"] = std::isfinite(d.ci.lo) && d.ci.lo > 0;
+    }
+  }
+  return {{"rule",
+           "AUROC [DeLong 95 %] against the gross failures (every other trial with ground truth "
+           "the negatives) and against the camera's failures; beats_baseline: the paired DeLong "
+           "interval of the AUROC difference to the best trivial score known by the same step "
+           "lies above zero"},
+          {"levers", rows}};
 }
 
 json detection_by_policy_json(const std::vector<TrialResult>& results) {
@@ -431,6 +751,9 @@ json detector_noise_json(const std::vector<TrialResult>& results) {
       {"u1_position_mm2", [](const TrialResult& r) { return r.u1_position_mm2; }},
       {"var0_rotation_rad", [](const TrialResult& r) { return r.var0_rotation_rad; }},
       {"u1_rotation_rad", [](const TrialResult& r) { return r.u1_rotation_rad; }},
+      // The view check's scores: the camera's own progress, no spread of the members.
+      {"view_progress1", [](const TrialResult& r) { return r.view_progress1; }},
+      {"view_progress2", [](const TrialResult& r) { return r.view_progress2; }},
       {"alone_distance_mm",
        [](const TrialResult& r) -> std::optional<double> {
          if (!std::isfinite(r.alone_distance_mm)) return std::nullopt;

@@ -1,5 +1,6 @@
 #include "tissueguard/run/trial.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -44,6 +45,8 @@ json trial_to_json(const TrialResult& r) {
             {"view_distance0_mm", opt(r.view_distance0_mm)},
             {"view_progress1", opt(r.view_progress1)},
             {"view_progress2", opt(r.view_progress2)},
+            {"p_hat0_mm", opt(r.p_hat0_mm)},
+            {"irreversible_step", r.irreversible_step ? json(*r.irreversible_step) : json(nullptr)},
             {"severity", to_string(severity(r))},  // derived: severity() is its reader
             {"requested", r.requested},
             {"requested_at_step", r.requested_at_step ? json(*r.requested_at_step) : json(nullptr)},
@@ -98,6 +101,21 @@ const char* to_string(Severity s) {
   return "unknown";
 }
 
+std::optional<int> irreversible_step(const std::vector<NodeSample>& samples,
+                                     std::optional<int> torn_at_step) {
+  double least = INFINITY;
+  for (const NodeSample& s : samples) {
+    if (torn_at_step && s.step >= *torn_at_step) break;
+    if (std::isfinite(s.node_distance_mm)) {
+      if (s.node_distance_mm > kGrossFailureNodeMm &&
+          s.node_distance_mm > least + kIrreversibleRiseMm)
+        return s.step;
+      least = std::min(least, s.node_distance_mm);
+    }
+  }
+  return torn_at_step;
+}
+
 std::optional<bool> node_success(const TrialResult& r) {
   const Severity s = severity(r);
   if (s == Severity::kUnknown) return std::nullopt;
@@ -143,6 +161,13 @@ TrialResult trial_from_json(const json& j, const std::string& where) {
                              std::pair{"view_progress1", &r.view_progress1},
                              std::pair{"view_progress2", &r.view_progress2}})
     if (row.has(key)) *target = row.number_or_null(key);
+  // Absent in runs from before they were recorded: unknown (eval --rescore fills them in from
+  // the alone run's record where the run directory still has it).
+  if (row.has("p_hat0_mm")) r.p_hat0_mm = row.number_or_null("p_hat0_mm");
+  r.irreversible_recorded = row.has("irreversible_step");
+  if (r.irreversible_recorded)
+    if (const auto k = row.integer_or_null("irreversible_step"))
+      r.irreversible_step = static_cast<int>(*k);
   r.requested = row.boolean("requested");
   if (const auto k = row.integer_or_null("requested_at_step"))
     r.requested_at_step = static_cast<int>(*k);

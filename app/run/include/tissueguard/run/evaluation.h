@@ -36,6 +36,11 @@ struct HeadlessResult;
 /// The policy-alone fields of `r` (outcome, distances, Var(0), u(1), u(t), the checks'
 /// scores) from an alone run's summary and record.
 void fill_alone(TrialResult& r, const HeadlessResult& alone);
+/// The fields of `r` read from the alone run's record (`record_path`, its episode.jsonl) beyond
+/// its summary: u(t) of its first autonomous segment, |p-hat(0)|, and the irreversible step
+/// from the step lines' node distances and the summary's tear (none without ground truth).
+/// Throws FormatError for a line the record schema refuses.
+void read_alone_record(const std::string& record_path, TrialResult& r);
 /// The surgeon-run fields of `r` from a run the meta-policy handed over.
 void fill_surgeon(TrialResult& r, const HeadlessResult& system);
 

@@ -62,8 +62,10 @@ nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
 /// hand-over counts the surgeon run's nodes) with its interval and the autonomy (TN / (TN +
 /// FP) with the clear successes as the trials not needing the surgeon); and the
 /// deadline curve, the node-judged system success when only hand-overs by step k count
-/// (k = 1 .. the most steps a trial took; later ones leave the arm alone). The rule's cut points
-/// are named. The one writer of summary.json's `severity` (null without ground truth).
+/// (k = 1 .. the most steps a trial took; later ones leave the arm alone); and each class's
+/// representative, the trial at its median node distance, with its alone run's final view
+/// (`picture`, <run_dir>/alone/final.png). The rule's cut points are named. The one writer of
+/// summary.json's `severity` (null without ground truth).
 nlohmann::json severity_json(const std::vector<TrialResult>& results);
 
 /// Detection by policy on the same worlds (the paper's ensemble against MC dropout): for the
@@ -82,11 +84,44 @@ nlohmann::json detection_by_policy_json(const std::vector<TrialResult>& results)
 /// writer of summary.json's `detector_noise` (null without repeats).
 nlohmann::json detector_noise_json(const std::vector<TrialResult>& results);
 
+/// Var_p(t) of the alone run for t = 0, 1, ...: Var_p(0) plus the u_p(t) summed up to t (the
+/// record's own Var_p(t), to rounding); empty without Var_p(0). From u_p(1) alone in rows
+/// from before u(t) was kept.
+std::vector<double> position_variances(const TrialResult& r);
+/// The least-squares slope of Var_p(t) over t = 0 .. k [mm^2/step] (k >= 1; k = 1 is u_p(1)):
+/// a slope over k steps, less noisy than one step's difference. None when the run did not get
+/// to t = k. An offline score, never in the loop.
+std::optional<double> variance_ls_slope(const TrialResult& r, int k);
+/// u_p(t) / Var_p(t - 1) [1/step], t >= 1: the slope relative to the spread it starts from.
+/// None when not reached or Var_p(t - 1) is not positive. An offline score.
+std::optional<double> normalised_slope(const TrialResult& r, int t);
+
 /// The AUROCs of the detection scores over `results` (failure = the policy alone failed), each
 /// with its DeLong interval: u(1) and raw Var(0) per component, Var_p at the stop, the first
-/// step's progress, and trivial baselines (steps taken, raw Var_p(1), random). The one writer
-/// of summary.json's `auroc`.
+/// step's progress, the view check's shortfall at t = 1 and 2, the offline slope estimators
+/// (variance_ls_slope for k = 2, 3; normalised_slope for t = 1, 2), and trivial baselines
+/// (steps taken, raw Var_p(1), the view distance at t = 0, random). The one writer of
+/// summary.json's `auroc`.
 nlohmann::json auroc_json(const std::vector<TrialResult>& results);
+
+/// When the gross failures (severity, trial.h) of `results` became irreversible against when
+/// the configured meta-policy requested: of those with an irreversible step, requested before
+/// it, at it, after it, or not at all; the lead times (irreversible step - request step) of
+/// those requested; the gross failures without one (stalls short of the goal, never torn) and
+/// how many of them were requested; any trial of another class with an irreversible step
+/// (the rule misfiring); and each gross failure's steps. Rows from before the step was
+/// recorded are counted apart. The one writer of summary.json's `lead_time` (null without
+/// ground truth).
+nlohmann::json lead_time_json(const std::vector<TrialResult>& results);
+
+/// The early scores side by side: each with the step it is known at, its AUROC with DeLong's
+/// interval against the gross failures (severity, trials with ground truth) and against the
+/// camera's failures, and for each label whether it beats the best trivial score known by
+/// the same step (view distance at t = 0, random; steps taken is known only at the end): the
+/// paired DeLong difference of the two AUROCs on the trials both score, with its interval;
+/// it beats the baseline when that interval lies above zero. The one writer of summary.json's
+/// `levers`.
+nlohmann::json levers_json(const std::vector<TrialResult>& results);
 
 /// Median, 95th percentile, min, max and count (`n`) of the finite values; `{n: 0}` alone
 /// when there is none.

@@ -48,6 +48,14 @@ struct TrialResult {
   /// |p-hat(0)| covered) [-]; none where not reached or not judgeable, and in runs from
   /// before they were recorded.
   std::optional<double> view_distance0_mm, view_progress1, view_progress2;
+  /// |p-hat(0)| of the alone run [mm]: how far the ensemble predicts the goal at t = 0 (none
+  /// in rows from before it was recorded).
+  std::optional<double> p_hat0_mm;
+  /// The alone run's first step at which its failure became irreversible on the ground truth
+  /// (irreversible_step below); none when it never did or there is no ground truth.
+  std::optional<int> irreversible_step;
+  /// Whether the row carries irreversible_step (false: a row from before it was recorded).
+  bool irreversible_recorded{true};
   bool system_success{false};  ///< with the meta-policy and the simulated surgeon
   bool requested{false};       ///< for the configured mode
   /// The step of the request: of a slope check (1, or a later checked step), or the stopping
@@ -104,6 +112,24 @@ Severity severity(const TrialResult& r);
 const char* to_string(Severity s);  ///< clear_success | near_miss | gross_failure | unknown
 /// The outcome judged on the nodes: a clear success (none without ground truth).
 std::optional<bool> node_success(const TrialResult& r);
+
+/// One step of the alone run's record on the ground truth: the commands sent so far and the
+/// surface nodes' distance to the goal state then [mm].
+struct NodeSample {
+  int step{0};
+  double node_distance_mm{0};
+};
+/// How far the nodes must move away from the goal, above the closest they came, before the
+/// failure counts as irreversible [mm]. From the floors (docs/evaluation.md, "When a failure
+/// became irreversible"): the oracle whose every step errs by 4 mm per axis, a loop that keeps
+/// correcting, moves away from its closest by at most 5.1 mm, so 6 mm never fires on it.
+inline constexpr double kIrreversibleRiseMm = 6.0;
+/// The first step at which the alone run's failure became irreversible: the tear
+/// (`torn_at_step`, the step it was first seen at), or the first sample beyond
+/// kGrossFailureNodeMm and more than kIrreversibleRiseMm above the least node distance of the
+/// samples before it, whichever comes first; none when neither happens. `samples` in step order.
+std::optional<int> irreversible_step(const std::vector<NodeSample>& samples,
+                                     std::optional<int> torn_at_step);
 
 /// The row of `r` (trials.jsonl, and summary.json's episodes start from it).
 nlohmann::json trial_to_json(const TrialResult& r);
