@@ -51,6 +51,7 @@ fs::path write_sample_run(const fs::path& dir, bool ground_truth = false) {
       r.requested = !r.alone_success;
       if (r.requested) r.requested_at_step = 1;
       r.surgeon_node_distance_mm = 0.5;
+      if (!r.alone_success) r.irreversible_step = 3;  // moved away at step 3, asked at t = 1
     }
     rs.push_back(r);
   }
@@ -145,5 +146,41 @@ TEST_CASE("a renamed or missing key of summary.json is an error naming the file 
   plain.erase("auroc_calibration");
   plain.erase("kl");
   CHECK(refusal(plain) == "");
+  fs::remove_all(dir);
+}
+
+TEST_CASE(
+    "the results page shows each class's median trial, sets the requests against the "
+    "irreversible steps and lists the levers") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tg_report_test_lead_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  std::string md = text(tissueguard::run::write_report(write_sample_run(dir).string(),
+                                                       (dir / "docs").string(), "9.9"));
+  CHECK(md.find("## Lead time") == std::string::npos);  // no ground truth
+  CHECK(md.find("## Early scores against both labels") != std::string::npos);
+  CHECK(md.find("| AUROC of offline slope estimators") != std::string::npos);
+  fs::remove_all(dir);
+  const fs::path run = write_sample_run(dir, true);
+  // The held-out clear successes are trials 6 and 7 (1 mm each): the first is the median one.
+  fs::create_directories(dir / "trials" / "6" / "alone");
+  std::ofstream(dir / "trials" / "6" / "alone" / "final.png") << "png";
+  md = text(tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9"));
+  CHECK(md.find("![clear_success](results/severity_clear_success.png)\n\n*clear_success: "
+                "in-distribution 6, surface nodes 1.00 mm off, camera Chamfer 0.80 mm*") !=
+        std::string::npos);
+  CHECK(text(dir / "docs" / "results" / "severity_clear_success.png") == "png");
+  CHECK(md.find("*gross_failure: in-distribution 4, surface nodes 9.00 mm off, camera Chamfer "
+                "4.00 mm (no picture: ") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "docs" / "results" / "severity_gross_failure.png"));
+  // Held out: one gross failure (trial 4), irreversible at 3, handed over at 1.
+  CHECK(md.find("| 1 | 1 | 1 | 0 | 0 | 0 | 0 (0) |") != std::string::npos);
+  CHECK(md.find("| in-distribution 4 | 3 | 1 | 2 |") != std::string::npos);
+  // The held-out u_p(1) ranks the one failure first (1.0 against -6 .. -8): AUROC 1 on both
+  // labels; with one failure there is no interval, so no verdict against the trivial scores.
+  CHECK(md.find("| u_p(1), the paper's slope [mm²/step] | 1 | 1.000 (1 of 4) | no: ") !=
+        std::string::npos);
+  CHECK(md.find("| random (every trial the same score) | 0 | 0.500 (1 of 4) | trivial |") !=
+        std::string::npos);
   fs::remove_all(dir);
 }

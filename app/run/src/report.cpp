@@ -1,5 +1,3 @@
-#include "tissueguard/run/report.h"
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +9,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/json_reader.h"
+#include "tissueguard/run/report.h"
 
 namespace tissueguard::run {
 
@@ -173,6 +172,12 @@ void write_aurocs(std::ostringstream& md, const JsonReader& s) {
           "removed / share of ‖p̂(0)‖ covered) (the view check's score) | – | – | "
        << num_ci(position, "view_progress1") << " / " << num_ci(position, "view_progress2")
        << " |\n";
+  if (position.has("slope_ls2"))  // absent in summaries from before the offline estimators
+    md << "| AUROC of offline slope estimators (not in the loop): least-squares slope of Var_p "
+          "over t = 0..2 / 0..3; u_p(1) / Var_p(0) / u_p(2) / Var_p(1) | – | – | "
+       << num_ci(position, "slope_ls2") << " / " << num_ci(position, "slope_ls3") << "; "
+       << num_ci(position, "slope_u1_normalised") << " / "
+       << num_ci(position, "slope_u2_normalised") << " |\n";
   const JsonReader b = auroc.object("baselines");
   md << "| AUROC of trivial scores: steps taken (known only at the end) / raw Var_p(1) / random | "
         "– | – | "
@@ -223,7 +228,13 @@ void write_confusion(std::ostringstream& md, const JsonReader& s, const std::str
 // Detection judged on the simulator's ground truth: the severity classes, how early each
 // was handed over, and the system success on the nodes with its deadline curve. Absent in
 // summaries from before the severity labels, and null without ground truth (a robot run).
-void write_severity(std::ostringstream& md, const JsonReader& s) {
+// A picture the page shows: its source and its name in DOCS/results/.
+struct Picture {
+  fs::path source;
+  std::string name;
+};
+
+void write_severity(std::ostringstream& md, const JsonReader& s, std::vector<Picture>& pictures) {
   if (!s.has("severity")) return;
   const std::optional<JsonReader> sev = s.object_or_null("severity");
   if (!sev) return;
@@ -246,6 +257,35 @@ void write_severity(std::ostringstream& md, const JsonReader& s) {
        << k.integer("handed_over_by_step_1") << " | " << k.integer("handed_over_by_step_2") << " | "
        << k.integer("handed_over") << " |\n";
   }
+  // One picture per class: the trial at the class's median node distance (absent in
+  // summaries from before it; a class without trials, or a run moved without its trial
+  // directories, has none).
+  bool heading = false;
+  for (const char* c : {"clear_success", "near_miss", "gross_failure"}) {
+    const JsonReader k = classes.object(c);
+    if (!k.has("representative")) continue;
+    const std::optional<JsonReader> rep = k.object_or_null("representative");
+    if (!rep) continue;
+    if (!heading)
+      md << "\nWhat each class looks like: the final view of the policy alone (current white, "
+            "goal red) of the trial at the class's median node distance.\n\n";
+    heading = true;
+    const auto picture = rep->raw().at("picture");
+    const std::string caption =
+        std::string(c) + ": " + rep->string("group") + " " + std::to_string(rep->integer("seed")) +
+        ", surface nodes " + num(rep->number_or_null("node_distance_mm"), "%.2f") +
+        " mm off, camera Chamfer " + num(rep->number_or_null("camera_distance_mm"), "%.2f") +
+        " mm" + (rep->boolean("torn") ? ", torn" : "");
+    if (picture.is_string() && fs::is_regular_file(picture.get<std::string>())) {
+      const std::string name = std::string("severity_") + c + ".png";
+      pictures.push_back({picture.get<std::string>(), name});
+      md << "![" << c << "](results/" << name << ")\n\n*" << caption << "*\n\n";
+    } else {
+      md << "*" << caption << " (no picture: "
+         << (picture.is_string() ? picture.get<std::string>() + " is missing" : "no run directory")
+         << ")*\n\n";
+    }
+  }
   md << "\nSystem success judged on the nodes (a hand-over counts the surgeon run's): "
      << num_ci(*sev, "node_system_success") << "; autonomy (the clear successes left to the robot) "
      << num(sev->number_or_null("autonomy")) << "; of " << sev->integer("trials")
@@ -260,6 +300,84 @@ void write_severity(std::ostringstream& md, const JsonReader& s) {
   for (const auto& p : curve)
     md << " " << num(p.number_or_null("node_system_success"), "%.2f") << " |";
   md << "\n\n";
+}
+
+// When the gross failures became irreversible on the ground truth against when they were
+// handed over. Absent in summaries from before it, null without ground truth.
+void write_lead_time(std::ostringstream& md, const JsonReader& s) {
+  if (!s.has("lead_time")) return;
+  const std::optional<JsonReader> lt = s.object_or_null("lead_time");
+  if (!lt) return;
+  const JsonReader rule = lt->object("rule");
+  md << "## Lead time: the request against when the failure became irreversible\n\n"
+     << "A gross failure became irreversible at the first step the tissue tore, or whose "
+        "surface nodes were beyond "
+     << num(rule.number_or_null("gross_failure_node_mm"), "%g") << " mm of the goal and more than "
+     << num(rule.number_or_null("rise_mm"), "%g")
+     << " mm farther than the closest they had come (docs/evaluation.md, \"When a failure "
+        "became irreversible\"); lead time = that step − the request's step.\n\n"
+     << "| gross failures | with an irreversible step | requested before it | at it | after it | "
+        "not requested | without one (requested) |\n"
+     << "|---|---|---|---|---|---|---|\n"
+     << "| " << lt->integer("gross_failures") << " | " << lt->integer("with_irreversible_step")
+     << " | " << lt->integer("requested_before") << " | " << lt->integer("requested_at") << " | "
+     << lt->integer("requested_after") << " | " << lt->integer("not_requested") << " | "
+     << lt->integer("without_irreversible_step") << " ("
+     << lt->integer("without_irreversible_step_requested") << ") |\n\n";
+  const JsonReader lead = lt->object("lead_steps");
+  md << "Lead time of the requested ones: median " << num(spread_at(lead, "median"), "%g")
+     << " steps, min " << num(spread_at(lead, "min"), "%g") << ", max "
+     << num(spread_at(lead, "max"), "%g") << " (" << lead.integer("n") << " trials).";
+  if (lt->integer("not_recorded") > 0)
+    md << " " << lt->integer("not_recorded")
+       << " gross failures come from rows recorded before the irreversible step was.";
+  md << " Trials of the other classes with an irreversible step (the rule misfiring): "
+     << lt->integer("other_classes_with_irreversible_step") << ".\n\n"
+     << "| trial | irreversible at | requested at | lead [steps] |\n|---|---|---|---|\n";
+  for (const auto& t : lt->objects("trials")) {
+    const auto irr = t.integer_or_null("irreversible_step");
+    const auto req = t.integer_or_null("requested_at_step");
+    const auto lead_steps = t.integer_or_null("lead_steps");
+    md << "| " << t.string("group") << " " << t.integer("seed") << " | "
+       << (t.boolean("recorded") ? (irr ? std::to_string(*irr) : std::string("never"))
+                                 : std::string("not recorded"))
+       << " | " << (req ? std::to_string(*req) : std::string("–")) << " | "
+       << (lead_steps ? std::to_string(*lead_steps) : std::string("–")) << " |\n";
+  }
+  md << "\n";
+}
+
+// The early scores against both labels and the best trivial score known as early: the
+// verdicts are the summary's, computed, never written here.
+void write_levers(std::ostringstream& md, const JsonReader& s) {
+  if (!s.has("levers")) return;  // absent in summaries from before it
+  const JsonReader lv = s.object("levers");
+  md << "## Early scores against both labels\n\n"
+     << "Each score the loop could act on early, with the step it is known at "
+        "(docs/evaluation.md, \"Early scores\"): "
+     << lv.string("rule")
+     << ". Only u_p(1), the progress ratio and the view check's shortfall are checks of the "
+        "loop; the others are offline scores.\n\n"
+     << "| score | known at t | AUROC, gross failures | beats the trivial | AUROC, camera failures "
+        "| beats the trivial |\n|---|---|---|---|---|---|\n";
+  auto cell = [](const JsonReader& c, bool trivial) {
+    std::string auc = num_ci(c.number_or_null("auroc"), c.interval("auroc_ci95")) + " (" +
+                      std::to_string(c.integer("failures")) + " of " +
+                      std::to_string(c.integer("trials")) + ")";
+    if (trivial) return auc + " | trivial";
+    if (c.raw().at("baseline").is_null()) return auc + " | –";  // no trivial score to beat
+    return auc + " | " + (c.boolean("beats_baseline") ? "**yes**" : "no") + ": " +
+           num_ci(c.number_or_null("difference"), c.interval("difference_ci95")) + " over " +
+           c.string("baseline");
+  };
+  for (const auto& l : lv.objects("levers")) {
+    const auto at = l.integer_or_null("known_at_step");
+    const bool trivial = l.boolean("trivial");
+    md << "| " << l.string("what") << " | " << (at ? std::to_string(*at) : std::string("end"))
+       << " | " << cell(l.object("gross"), trivial) << " | " << cell(l.object("camera"), trivial)
+       << " |\n";
+  }
+  md << "\n";
 }
 
 // The paper's comparison: the same worlds, each policy judged on its own outcome.
@@ -417,7 +535,10 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   write_goals(md, s);
   write_aurocs(md, s);
   write_confusion(md, s, table);
-  write_severity(md, s);
+  std::vector<Picture> pictures;
+  write_severity(md, s, pictures);
+  write_lead_time(md, s);
+  write_levers(md, s);
   write_detection_by_policy(md, s);
   write_floor(md, s);
   write_alone_by_group(md, s);
@@ -433,6 +554,8 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   fs::copy_file(summary_path, results / "summary.json", fs::copy_options::overwrite_existing);
   for (const auto& name : figures)
     fs::copy_file(fs::path(run_dir) / name, results / name, fs::copy_options::overwrite_existing);
+  for (const Picture& p : pictures)
+    fs::copy_file(p.source, results / p.name, fs::copy_options::overwrite_existing);
   const std::string page = (fs::path(docs_dir) / "RESULTS.md").string();
   io::write_file(page, md.str());
   return page;

@@ -7,9 +7,10 @@
 
 namespace tissueguard::run {
 
-/// Writes DOCS/RESULTS.md from the run directory `run_dir` and copies its summary.json and
-/// figures into DOCS/results/ (those generated files are replaced); `version` is the
-/// program's, named in the page. Returns the page's path. Throws FormatError for a run
+/// Writes DOCS/RESULTS.md from the run directory `run_dir` and copies its summary.json,
+/// figures and each severity class's picture (its representative trial's final.png, as
+/// severity_<class>.png) into DOCS/results/ (those generated files are replaced); `version`
+/// is the program's, named in the page. Returns the page's path. Throws FormatError for a run
 /// directory that is not one, io::OutputConflict when DOCS/results/ is the run itself.
 std::string write_report(const std::string& run_dir, const std::string& docs_dir,
                          const std::string& version);
