@@ -210,63 +210,103 @@ float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, 
   return const_cast<float*>(x);
 }
 
-// GroupNorm statistics of the grouped first-convolution rows z[r] = pp[idx[r]] + off[r] Wo,
-// without storing z. The mean is linear in z: from each input point's row sum and the
-// offset weights' column sums, in double. `pp` comes back centred (z - mean), and the
-// variance is summed over the centred rows, so a large mean costs no precision.
-TG_VECTOR_CLONES void grouped_mean_var(float* pp, int points, int channels, const std::int64_t* idx,
-                                       const float* off, const float* wo, long rows, double& mean,
-                                       double& var) {
-  const float* w0 = wo;
-  const float* w1 = wo + channels;
-  const float* w2 = wo + 2 * channels;
-  double wsum[3] = {0, 0, 0};
-  for (int c = 0; c < channels; ++c) {
-    wsum[0] += w0[c];
-    wsum[1] += w1[c];
-    wsum[2] += w2[c];
+// What the grouping of one level gives every member alike, for the GroupNorm statistics of
+// the grouped rows z[r] = pp[idx[r]] + off[r] Wo: how often each input point is gathered, the
+// sum of its offsets, and the sum and the second moments of all offsets (in double).
+struct GroupStats {
+  std::vector<double> uses;    ///< [N]
+  std::vector<double> offset;  ///< [N][3]: the sum of the offsets of the rows gathering n
+  double total[3]{};           ///< sum over rows of off[r]
+  double moment[3][3]{};       ///< sum over rows of off[r] off[r]^T
+};
+
+GroupStats group_stats(const LevelGeometry& g) {
+  GroupStats st;
+  st.uses.assign(static_cast<std::size_t>(g.inputs), 0.0);
+  st.offset.assign(static_cast<std::size_t>(g.inputs) * 3, 0.0);
+  const long rows = static_cast<long>(g.centres) * g.neighbours;
+  for (long r = 0; r < rows; ++r) {
+    const auto n = static_cast<std::size_t>(g.group_idx[static_cast<std::size_t>(r)]);
+    const float* o = g.offsets.data() + 3 * r;
+    st.uses[n] += 1.0;
+    for (int i = 0; i < 3; ++i) {
+      st.offset[3 * n + static_cast<std::size_t>(i)] += o[i];
+      st.total[i] += o[i];
+      for (int j = 0; j <= i; ++j) st.moment[i][j] += static_cast<double>(o[i]) * o[j];
+    }
   }
-  // Row sums of pp, reached through idx: count how often each input point is gathered.
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j) st.moment[i][j] = st.moment[j][i];
+  return st;
+}
+
+using v8d = double __attribute__((vector_size(64)));
+
+// Sum of n floats in double lanes (vectorised: a scalar double sum is one dependent add a
+// value).
+[[gnu::always_inline]] inline double sum_double(const float* p, int n) {
+  v8d acc = {};
+  int c = 0;
+  for (; c + 8 <= n; c += 8) acc += __builtin_convertvector(load<v8>(p + c), v8d);
+  double s = 0;
+  for (int i = 0; i < 8; ++i) s += acc[i];
+  for (; c < n; ++c) s += p[c];
+  return s;
+}
+
+// GroupNorm statistics of the grouped first-convolution rows z[r] = pp[idx[r]] + off[r] Wo,
+// without storing z, from per-point sums (O(N C) instead of O(rows C)). The mean is linear in
+// z: each input point's row sum times its uses, plus the offsets' sum against the offset
+// weights' column sums. `pp` comes back centred (p = pp - mean); then with o[r] = off[r] Wo,
+// sum_r |z[r] - mean|^2 = sum_n uses[n] |p[n]|^2 + 2 sum_n p[n] . (offset[n] Wo)
+//                       + sum_ij moment[i][j] (Wo_i . Wo_j),
+// each term summed in double over float dot products, so a large mean costs no precision.
+TG_VECTOR_CLONES void grouped_mean_var(float* pp, int points, int channels, const GroupStats& st,
+                                       const float* wo, long rows, double& mean, double& var) {
+  const float* w[3] = {wo, wo + channels, wo + 2 * channels};
+  double gram[3][3];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double s = 0;
+      for (int c = 0; c < channels; ++c) s += static_cast<double>(w[i][c]) * w[j][c];
+      gram[i][j] = s;
+    }
   double total = 0;
-  for (long r = 0; r < rows; ++r)
-    total += off[3 * r] * wsum[0] + off[3 * r + 1] * wsum[1] + off[3 * r + 2] * wsum[2];
-  thread_local std::vector<long> uses;
-  uses.assign(static_cast<std::size_t>(points), 0);
-  for (long r = 0; r < rows; ++r) ++uses[static_cast<std::size_t>(idx[r])];
+  for (int i = 0; i < 3; ++i) total += st.total[i] * sum_double(w[i], channels);
   for (int n = 0; n < points; ++n) {
-    if (!uses[static_cast<std::size_t>(n)]) continue;
-    const float* p = pp + static_cast<long>(n) * channels;
-    double rs = 0;
-    for (int c = 0; c < channels; ++c) rs += p[c];
-    total += rs * static_cast<double>(uses[static_cast<std::size_t>(n)]);
+    const double u = st.uses[static_cast<std::size_t>(n)];
+    if (u != 0.0) total += u * sum_double(pp + static_cast<long>(n) * channels, channels);
   }
   mean = total / (static_cast<double>(rows) * channels);
   const float m = static_cast<float>(mean);
-  for (long i = 0; i < static_cast<long>(points) * channels; ++i) pp[i] -= m;
   double q = 0;
-  v16 vq = {};
-  float tq = 0;
-  for (long r = 0; r < rows; ++r) {
-    const float* p = pp + idx[r] * channels;
-    const float o0 = off[3 * r], o1 = off[3 * r + 1], o2 = off[3 * r + 2];
+  for (int n = 0; n < points; ++n) {
+    float* p = pp + static_cast<long>(n) * channels;
+    for (int c = 0; c < channels; ++c) p[c] -= m;
+    const double u = st.uses[static_cast<std::size_t>(n)];
+    if (u == 0.0) continue;
+    v16 s2 = {}, d0 = {}, d1 = {}, d2 = {};
     int c = 0;
     for (; c + 16 <= channels; c += 16) {
-      const v16 z = load<v16>(p + c) + o0 * load<v16>(w0 + c) + o1 * load<v16>(w1 + c) +
-                    o2 * load<v16>(w2 + c);
-      vq += z * z;
+      const v16 pv = load<v16>(p + c);
+      s2 += pv * pv;
+      d0 += pv * load<v16>(w[0] + c);
+      d1 += pv * load<v16>(w[1] + c);
+      d2 += pv * load<v16>(w[2] + c);
     }
+    float t2 = hsum(s2), t0 = hsum(d0), t1 = hsum(d1), t3 = hsum(d2);
     for (; c < channels; ++c) {
-      const float z = p[c] + o0 * w0[c] + o1 * w1[c] + o2 * w2[c];
-      tq += z * z;
+      t2 += p[c] * p[c];
+      t0 += p[c] * w[0][c];
+      t1 += p[c] * w[1][c];
+      t3 += p[c] * w[2][c];
     }
-    if ((r + 1) % kFlushRows == 0) {
-      q += hsum(vq) + tq;
-      vq = v16{};
-      tq = 0;
-    }
+    const double* o = st.offset.data() + 3 * static_cast<std::size_t>(n);
+    q += u * t2 + 2.0 * (o[0] * t0 + o[1] * t1 + o[2] * t3);
   }
-  q += hsum(vq) + tq;
-  var = q / (static_cast<double>(rows) * channels);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) q += st.moment[i][j] * gram[i][j];
+  var = std::max(0.0, q) / (static_cast<double>(rows) * channels);
 }
 
 // One centre: out[c*W + w] = sum_k relu(pp[idx[k], c] + off[k] Wo[:, c]) * wt[k, w], with pp
@@ -353,7 +393,8 @@ T* sized(std::vector<T>& v, std::size_t n) {
 }
 
 // One level of one tower for one member: x [N, cin] -> y [S, C].
-void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const float* x, float* y) {
+void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const GroupStats& st,
+               const float* x, float* y) {
   thread_local Scratch sc;
   const int N = g.inputs, S = g.centres, K = g.neighbours, C = L.channels, W = L.weight_channels;
   const int cin = L.inputs_channels;
@@ -365,8 +406,7 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const floa
   cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, N, C, cin, 1.0f, x, cin, L.w_points.data(),
               C, 1.0f, pp, C);
   double mean = 0, var = 0;
-  grouped_mean_var(pp, N, C, g.group_idx.data(), g.offsets.data(), L.w_offsets.data(), R, mean,
-                   var);
+  grouped_mean_var(pp, N, C, st, L.w_offsets.data(), R, mean, var);
   float* scale = sized(sc.scale, static_cast<std::size_t>(C));
   float* shift = sized(sc.shift, static_cast<std::size_t>(C));
   // pp is centred now: normalise with the variance alone.
@@ -719,6 +759,10 @@ void FusedEncoders::encode(const TowerGeometry& current_geometry,
   if (level_ms) level_ms->resize(levels, 0.0);
   for (std::size_t l = 0; l < levels; ++l) {
     const auto t0 = std::chrono::steady_clock::now();
+    GroupStats stats[2];
+    parallel(2, [&](long begin, long end) {
+      for (long t = begin; t < end; ++t) stats[t] = group_stats(geo[t]->levels[l]);
+    });
     parallel(tasks, [&](long begin, long end) {
       for (long task = begin; task < end; ++task) {
         const int t = static_cast<int>(task % 2);
@@ -728,7 +772,7 @@ void FusedEncoders::encode(const TowerGeometry& current_geometry,
                                 : outputs_[static_cast<std::size_t>(2 * task + (l - 1) % 2)].data();
         std::vector<float>& y = outputs_[static_cast<std::size_t>(2 * task + l % 2)];
         y.resize(static_cast<std::size_t>(g.centres) * L.channels);
-        run_level(L, g, x, y.data());
+        run_level(L, g, stats[t], x, y.data());
       }
     });
     if (level_ms)
