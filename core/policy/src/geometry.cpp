@@ -122,7 +122,6 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       pts[static_cast<std::size_t>(3 * j + c)] = v;
     }
   TowerGeometry t;
-  std::vector<float> scratch;
   for (const auto& spec : arch.levels) {
     LevelGeometry g;
     g.inputs = n;
@@ -150,13 +149,12 @@ TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arc
       g.centre_xyz.resize(static_cast<std::size_t>(3 * g.centres));
       g.group_idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
       g.offsets.resize(g.group_idx.size() * 3);
-      scratch.resize(static_cast<std::size_t>(n) + 16);
+      detail::group_nearest(columns.x.data(), columns.y.data(), columns.z.data(), n, fps.data(),
+                            g.centres, g.neighbours, g.group_idx.data());
       for (int s = 0; s < g.centres; ++s) {
         const float* c = &pts[static_cast<std::size_t>(3 * fps[s])];
         std::copy(c, c + 3, &g.centre_xyz[static_cast<std::size_t>(3 * s)]);
-        std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
-        squared_distances(columns, c, scratch.data());
-        detail::smallest_k(scratch.data(), n, g.neighbours, idx);
+        const std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
         for (int k = 0; k < g.neighbours; ++k)
           for (int d = 0; d < 3; ++d)
             g.offsets[(static_cast<std::size_t>(s) * g.neighbours + k) * 3 + d] =

@@ -87,35 +87,102 @@ void select_least(std::int64_t* a, int n, int k, std::int64_t* tmp) {
 
 // Candidates below a threshold go to a buffer of 4k keys; a full buffer is cut to its k least
 // and the threshold drops to the k-th, so the buffer refills after about four times as many
-// points: log4(n / k) cuts in all. A point not below the threshold cannot be among the k least: its
-// index is above every buffered one, so even an equal distance orders after the k-th. The
-// scan compares 16 distances per instruction and touches only the lanes that pass.
-TG_VECTOR_CLONES void smallest_k(const float* d, int n, int k, std::int64_t* out) {
+// points: log4(n / k) cuts in all (none or one from a good first bound). A point not below the
+// threshold cannot be among the k least: its index is above every buffered one, so even an
+// equal distance orders after the k-th. The scan compares 16 distances per instruction and
+// touches only the lanes that pass.
+TG_VECTOR_CLONES float smallest_k(const float* d, int n, int k, std::int64_t* out, float bound) {
   thread_local std::vector<std::int64_t> buffer, scratch;
   const int cap = 4 * k;
   buffer.resize(static_cast<std::size_t>(cap) + 16);
   scratch.resize(2 * buffer.size());
   std::int64_t* keys = buffer.data();
-  int size = 0;
-  float threshold = __builtin_inff();
-  int j = 0;
-  for (; j + 16 <= n; j += 16) {
-    unsigned pass = below(simd::load<v16>(d + j), threshold);
-    while (pass) {
-      const int i = __builtin_ctz(pass);
-      pass &= pass - 1;
-      keys[size++] = key(d[j + i], j + i);
+  for (;;) {
+    int size = 0;
+    float threshold = bound;
+    int j = 0;
+    for (; j + 16 <= n; j += 16) {
+      unsigned pass = below(simd::load<v16>(d + j), threshold);
+      while (pass) {
+        const int i = __builtin_ctz(pass);
+        pass &= pass - 1;
+        keys[size++] = key(d[j + i], j + i);
+      }
+      if (size >= cap) {
+        select_least(keys, size, k, scratch.data());
+        size = k;
+        threshold = distance_of(keys[k - 1]);
+      }
     }
-    if (size >= cap) {
-      select_least(keys, size, k, scratch.data());
-      size = k;
-      threshold = distance_of(keys[k - 1]);
+    for (; j < n; ++j)
+      if (d[j] < threshold) keys[size++] = key(d[j], j);
+    if (size < k) {
+      // A bound that fewer than k distances are below (not one the grouping gives): again
+      // without it.
+      bound = __builtin_inff();
+      continue;
     }
+    if (size > k) select_least(keys, size, k, scratch.data());
+    std::int64_t kth = keys[0];
+    for (int i = 0; i < k; ++i) {
+      out[i] = static_cast<std::int64_t>(keys[i] & 0xffffffff);
+      kth = std::max(kth, keys[i]);
+    }
+    return distance_of(kth);
   }
-  for (; j < n; ++j)
-    if (d[j] < threshold) keys[size++] = key(d[j], j);
-  if (size > k) select_least(keys, size, k, scratch.data());
-  for (int i = 0; i < k; ++i) out[i] = static_cast<std::int64_t>(keys[i] & 0xffffffff);
+}
+
+namespace {
+
+// Squared distances of the n points (columns padded to a multiple of 16) to point q.
+[[gnu::always_inline]] inline void distances_to(const float* x, const float* y, const float* z,
+                                                int n, int q, float* d) {
+  const float qx = x[q], qy = y[q], qz = z[q];
+  for (int j = 0; j < n; j += 16) {
+    const v16 dx = simd::load<v16>(x + j) - qx, dy = simd::load<v16>(y + j) - qy,
+              dz = simd::load<v16>(z + j) - qz;
+    simd::store(d + j, dx * dx + dy * dy + dz * dz);
+  }
+}
+
+// The least (sqrt(d[j]) + r[j])^2 over j: with r[j] the k-th distance's root of a point
+// already grouped (infinity for the others), the k points of that group lie within that
+// squared distance of the query (triangle inequality).
+[[gnu::always_inline]] inline float triangle_bound(const float* d, const float* r, int n) {
+  v16 best = v16{} + __builtin_inff();
+  for (int j = 0; j < n; j += 16) {
+    const v16 dv = simd::load<v16>(d + j);
+    v16 root;
+    for (int i = 0; i < 16; ++i) root[i] = __builtin_sqrtf(dv[i]);
+    const v16 reach = root + simd::load<v16>(r + j);
+    best = reach < best ? reach : best;
+  }
+  float b = best[0];
+  for (int i = 1; i < 16; ++i) b = std::min(b, best[i]);
+  return b * b;
+}
+
+}  // namespace
+
+TG_VECTOR_CLONES void group_nearest(const float* x, const float* y, const float* z, int n,
+                                    const int* centres, int count, int k, std::int64_t* idx,
+                                    bool bounded, float* distances) {
+  const int padded = (n + 15) / 16 * 16;
+  thread_local std::vector<float> d, radius;
+  d.resize(static_cast<std::size_t>(padded));
+  radius.assign(static_cast<std::size_t>(padded), __builtin_inff());
+  for (int s = 0; s < count; ++s) {
+    const int q = centres[s];
+    distances_to(x, y, z, n, q, d.data());
+    // The result does not depend on the bound (smallest_k rescans below k candidates); the
+    // margin keeps rounding (a few units in the last place of the distances and the bound)
+    // from putting it below the k-th distance, which would cost that second scan.
+    float bound = __builtin_inff();
+    if (bounded) bound = triangle_bound(d.data(), radius.data(), padded) * 1.0001f + 1e-30f;
+    const float kth = smallest_k(d.data(), n, k, idx + static_cast<std::size_t>(s) * k, bound);
+    radius[static_cast<std::size_t>(q)] = __builtin_sqrtf(kth);
+    if (distances) std::copy(d.begin(), d.begin() + n, distances + static_cast<std::size_t>(s) * n);
+  }
 }
 
 }  // namespace tissueguard::policy::detail
