@@ -146,6 +146,19 @@ TEST_CASE("a renamed or missing key of summary.json is an error naming the file 
   plain.erase("auroc_calibration");
   plain.erase("kl");
   CHECK(refusal(plain) == "");
+  // A summary from before the lead time, the levers and the offline estimators still reads.
+  json older = good;
+  older.erase("lead_time");
+  older.erase("levers");
+  for (const char* k : {"slope_ls2", "slope_ls3", "slope_u1_normalised", "slope_u2_normalised"}) {
+    older["auroc"]["position"].erase(k);
+    older["auroc"]["position"].erase(std::string(k) + "_ci95");
+  }
+  CHECK(refusal(older) == "");
+  // One that has them is read strictly.
+  json lever = good;
+  lever["levers"]["levers"][0]["gross"].erase("auroc_ci95");
+  CHECK(refusal(lever) == summary + ": levers.levers[0].gross.auroc_ci95: missing");
   fs::remove_all(dir);
 }
 
