@@ -197,3 +197,60 @@ TEST_CASE(
         std::string::npos);
   fs::remove_all(dir);
 }
+
+TEST_CASE(
+    "the page sets each of the paper's claims beside the measured figure with its verdict, and "
+    "shows the floor of a noise run named with --noise") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("tg_report_claims_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path run = write_sample_run(dir);
+  std::string md =
+      text(tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9"));
+  // In distribution 3 of 4 finish: the paper's 100 % lies above the interval.
+  CHECK(md.find("## What reproduces and what does not") != std::string::npos);
+  CHECK(md.find("| in distribution the policy alone reaches the goal | 100 % | 0.750 [") !=
+        std::string::npos);
+  CHECK(md.find("(3 of 4) | – | does not reproduce (ours lower) |") != std::string::npos);
+  CHECK(md.find("The detector's noise floor") == std::string::npos);  // none in this run
+  // A noise run: two worlds drawn twice each, one of them failing.
+  std::vector<TrialResult> rs;
+  for (int w = 0; w < 2; ++w)
+    for (int d = 0; d < 2; ++d) {
+      TrialResult r;
+      r.group = "noise";
+      r.kind = d == 0 ? "ensemble" : "repeat";
+      r.scenario = "s.yaml";
+      r.seed = w;
+      r.alone_success = w == 0;
+      r.alone_distance_mm = w == 0 ? 0.8 : 4.0;
+      r.alone_steps = 5;
+      r.u1_position_mm2 = d == 0 ? 1.0 : -1.0;
+      r.u1_rotation_rad = -0.5;
+      r.var0_position_mm2 = w == 0 ? 2.0 + d : 40.0 + d;
+      r.var0_rotation_rad = 0.1;
+      r.system_success = r.alone_success;
+      r.system_distance_mm = r.alone_distance_mm;
+      r.run_dir = (dir / "noise-trials" / std::to_string(w * 2 + d)).string();
+      rs.push_back(r);
+    }
+  tissueguard::run::RunInfo info;
+  info.suite = "noise";
+  info.suite_file = "noise.yaml";
+  info.groups = {"noise"};
+  info.success_chamfer_mm = 1.5;
+  const fs::path noise = dir / "noise";
+  tissueguard::run::write_run(rs, info, noise.string());
+  md = text(
+      tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9", noise.string()));
+  CHECK(md.find("## The detector's noise floor\n\nFrom the noise run `" + noise.string()) !=
+        std::string::npos);
+  CHECK(md.find("| var0_position_mm2 | ") != std::string::npos);
+  CHECK(md.find("SNR under camera and sampling noise: u(1) ") != std::string::npos);
+  CHECK(fs::exists(dir / "docs" / "results" / "noise_summary.json"));
+  // A run without noise draws named as the noise run is refused, naming its file.
+  CHECK_THROWS_WITH_AS(
+      tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9", run.string()),
+      doctest::Contains("detector_noise"), tissueguard::FormatError);
+  fs::remove_all(dir);
+}

@@ -18,8 +18,9 @@ namespace {
 int run(Args& args) {
   if (auto report = args.get("report")) {
     const std::string docs = args.get_or("docs", "docs");
+    const std::string noise = args.get_or("noise", "");
     args.finish();
-    std::cout << run::write_report(*report, docs, TG_VERSION_STRING) << "\n";
+    std::cout << run::write_report(*report, docs, TG_VERSION_STRING, noise) << "\n";
     return kExitOk;
   }
   if (auto rescore = args.get("rescore")) {
@@ -76,7 +77,7 @@ const Registration reg{
     "--suite F.yaml --out DIR [--workers N]\n"
     "       tissueguard eval --soak N --out DIR [--config F]\n"
     "       tissueguard eval --rescore RUN --thresholds T.yaml --out DIR\n"
-    "       tissueguard eval --report RUN [--docs DIR]\n\n"
+    "       tissueguard eval --report RUN [--docs DIR] [--noise NOISE_RUN]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
     "  meta-policy requests, again with the simulated surgeon (the system outcome).\n"
     "  Writes DIR/trials.jsonl, DIR/summary.json, DIR/table.md and the figures (DIR must be\n"
@@ -89,7 +90,8 @@ const Registration reg{
     "  without simulating again; RUN must come from a suite with `system_runs: all`.\n"
     "  --report RUN: write DIR/RESULTS.md (default docs/) from an eval run directory and\n"
     "  copy its summary.json and figures into DIR/results/ (these generated files are\n"
-    "  replaced).",
+    "  replaced). --noise NOISE_RUN: a run with noise draws (config/suites/noise.yaml) whose\n"
+    "  detector noise floor the page shows where RUN has none.",
     run};
 
 }  // namespace

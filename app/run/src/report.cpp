@@ -1,3 +1,5 @@
+#include "tissueguard/run/report.h"
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -6,10 +8,10 @@
 #include <sstream>
 #include <vector>
 
+#include "tissueguard/core/calibration.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/json_reader.h"
-#include "tissueguard/run/report.h"
 
 namespace tissueguard::run {
 
@@ -403,7 +405,10 @@ void write_detection_by_policy(std::ostringstream& md, const JsonReader& s) {
   md << "\n";
 }
 
-void write_floor(std::ostringstream& md, const JsonReader& s) {
+// `noise`: the summary of another run that holds the noise draws (eval --report --noise), used
+// where this run has none; `noise_dir` names it on the page.
+void write_floor(std::ostringstream& md, const JsonReader& s,
+                 const std::optional<JsonReader>& noise, const std::string& noise_dir) {
   md << "## The success measure and its floor\n\n"
      << "Success: " << s.string("success_measure") << " ("
      << num(s.number_or_null("success_chamfer_mm"), "%.2f")
@@ -425,10 +430,18 @@ void write_floor(std::ostringstream& md, const JsonReader& s) {
   row("simulated surgeon, surface-node distance", "surgeon_node_mm");
   md << "\n";
   // The detector's own floor: the same worlds under other camera-noise and sampling draws.
-  const std::optional<JsonReader> d = s.object_or_null("detector_noise");
+  std::optional<JsonReader> d = s.object_or_null("detector_noise");
+  std::string source;
+  if (!d && noise) {
+    d = noise->object_or_null("detector_noise");
+    if (!d)
+      throw FormatError(noise->where("detector_noise") + ": null (a run without noise draws)");
+    source = "From the noise run `" + noise_dir + "` (suite `" + noise->string("suite") +
+             "`; its summary is results/noise_summary.json), not this run: ";
+  }
   if (!d) return;
   md << "## The detector's noise floor\n\n"
-     << d->integer("worlds") << " worlds, " << d->integer("draws")
+     << source << d->integer("worlds") << " worlds, " << d->integer("draws")
      << " runs of the policy alone in all (the same world under other "
      << "camera-noise and sampling draws); the draws of " << d->integer("outcome_disagreements")
      << " worlds disagree on the outcome. " << d->string("rule") << ".\n\n"
@@ -498,6 +511,154 @@ void write_alone_vs_chamfer(std::ostringstream& md, const JsonReader& s) {
   md << "\n";
 }
 
+// The paper's claims one by one: its figure (quoted), ours with its interval, the floor that
+// bounds ours, and a verdict by one stated rule, so that no verdict is written by hand: a rate
+// reproduces when the paper's figure lies inside our 95 % interval; a ranking reproduces when
+// its interval lies above chance, and a comparison when its sign holds.
+struct Claim {
+  std::string what, paper, measured, floor, verdict;
+};
+
+std::string rate_verdict(double paper, std::optional<double> v, const Interval95& ci) {
+  if (!v || !ci) return "not measured";
+  if (paper >= ci->first && paper <= ci->second) return "reproduces";
+  return paper < ci->first ? "does not reproduce (ours higher)" : "does not reproduce (ours lower)";
+}
+
+std::string chance_verdict(const Interval95& ci) {
+  if (!ci) return "not measured";
+  return ci->first > 0.5 ? "ranks above chance" : "does not reproduce (not above chance)";
+}
+
+void write_reproduces(std::ostringstream& md, const JsonReader& s,
+                      const std::optional<JsonReader>& noise) {
+  std::vector<Claim> claims;
+  // The policy alone, pooled over the groups `pick` selects (ensemble rows).
+  auto pooled = [&s](auto pick) {
+    long ok = 0, n = 0;
+    for (const auto& g : s.objects("alone_success_by_group"))
+      if (g.string("kind") == "ensemble" && pick(g.string("group"))) {
+        ok += g.integer("alone_successes");
+        n += g.integer("trials");
+      }
+    return std::pair{ok, n};
+  };
+  auto rate_text = [](long ok, long n) {
+    const Interval ci = wilson_interval(static_cast<int>(ok), static_cast<int>(n));
+    return std::pair{num_ci(static_cast<double>(ok) / static_cast<double>(n),
+                            Interval95{std::pair{ci.lo, ci.hi}}) +
+                         " (" + std::to_string(ok) + " of " + std::to_string(n) + ")",
+                     Interval95{std::pair{ci.lo, ci.hi}}};
+  };
+  std::string oracle_floor = "–";
+  for (const auto& g : s.objects("alone_success_by_group"))
+    if (g.string("kind") == "oracle")
+      oracle_floor =
+          "the oracle on the same worlds: " + num(g.number_or_null("alone_success_rate"), "%.2f") +
+          " (" + std::to_string(g.integer("alone_successes")) + " of " +
+          std::to_string(g.integer("trials")) + ")";
+  if (const auto [ok, n] = pooled([](const std::string& g) { return g == "in-distribution"; }); n) {
+    const auto [text, ci] = rate_text(ok, n);
+    claims.push_back({"in distribution the policy alone reaches the goal", "100 %", text,
+                      oracle_floor, rate_verdict(1.0, double(ok) / double(n), ci)});
+  }
+  if (const auto [ok, n] = pooled([](const std::string& g) { return g.rfind("ood", 0) == 0; }); n) {
+    const auto [text, ci] = rate_text(ok, n);
+    claims.push_back({"out of distribution (groups ood-*) it fails", "1 of 15 succeed (0.067)",
+                      text, "a surgeon who regrasps reaches these goals (floor below)",
+                      rate_verdict(1.0 / 15.0, double(ok) / double(n), ci)});
+  }
+  // Raw variances against the slope at t = 1: the paper's KL, our KL and AUROC.
+  // The KL divergences are written only where both outcomes have samples.
+  const std::optional<JsonReader> kl =
+      s.has("kl") ? std::optional<JsonReader>(s.object("kl")) : std::nullopt;
+  const JsonReader auroc = s.object("auroc");
+  const char* paper_kl[2] = {"0.357 raw, 3.107 slope", "0.507 raw, 4.078 slope"};
+  int c = 0;
+  for (const char* comp : {"position", "rotation"}) {
+    const JsonReader a = auroc.object(comp);
+    std::optional<double> raw, slope;
+    if (kl && kl->has(comp)) {
+      const JsonReader k = kl->object(comp);
+      raw = where_set(k, "raw_var0");
+      slope = where_set(k, "slope_u1");
+    }
+    std::string floor = "–";
+    if (noise)
+      if (const auto d = noise->object_or_null("detector_noise")) {
+        const JsonReader m = d->object("metrics");
+        const std::string u = std::string("u1_") + comp + (c == 0 ? "_mm2" : "_rad"),
+                          v = std::string("var0_") + comp + (c == 0 ? "_mm2" : "_rad");
+        if (m.has(u) && m.has(v))
+          floor = "SNR under camera and sampling noise: u(1) " +
+                  num(m.object(u).number_or_null("snr"), "%.2f") + ", Var(0) " +
+                  num(m.object(v).number_or_null("snr"), "%.2f");
+      }
+    claims.push_back({std::string("the slope u(1) separates the outcomes where the raw variance "
+                                  "does not (KL, ") +
+                          comp + ")",
+                      paper_kl[c],
+                      num(raw, "%.3f") + " raw, " + num(slope, "%.3f") + " slope; AUROC " +
+                          num_ci(a, "raw_var0") + " raw, " + num_ci(a, "slope_u1") + " slope",
+                      floor,
+                      !raw || !slope  ? "not measured"
+                      : *slope > *raw ? "the sign holds (slope above raw)"
+                                      : "does not reproduce (raw at or above slope)"});
+    claims.push_back({std::string("u(1) ranks the failures (AUROC, ") + comp + ")", "not reported",
+                      num_ci(a, "slope_u1"), "random 0.5",
+                      chance_verdict(a.interval("slope_u1_ci95"))});
+    ++c;
+  }
+  // The system: every request saved (1 − FN/N), then the simulated surgeon's own outcome.
+  const JsonReader conf = s.object("confusion");
+  const auto sys = conf.number_or_null("system_success");
+  claims.push_back({"system success with the meta-policy, 1 − FN/N",
+                    "0.95 (positional or rotational thresholds)", num_ci(conf, "system_success"),
+                    "the surgeon saves every request by this count",
+                    rate_verdict(0.95, sys, conf.interval("system_success_ci95"))});
+  claims.push_back({"system success, the simulated surgeon's own outcome on requests", "–",
+                    num_ci(s, "measured_system_success"),
+                    "the surgeon's final distance: see the floor below",
+                    rate_verdict(0.95, s.number_or_null("measured_system_success"),
+                                 s.interval("measured_system_success_ci95"))});
+  claims.push_back(
+      {"autonomy, TN / (TN + FP)", "0.789 positional (0.579 rotational)", num_ci(conf, "autonomy"),
+       "–", rate_verdict(0.789, conf.number_or_null("autonomy"), conf.interval("autonomy_ci95"))});
+  // The ensemble against the best MC-dropout rate, on the spread where the loop stops.
+  std::optional<double> ensemble, best_mc;
+  for (const auto& r : s.objects("detection_by_policy")) {
+    const auto v = where_set(r.object("auroc").object("position"), "var_final");
+    if (!v) continue;
+    if (r.string("policy") == "ensemble")
+      ensemble = v;
+    else if (!best_mc || *v > *best_mc)
+      best_mc = v;
+  }
+  claims.push_back(
+      {"deep ensembles signal failure better than MC dropout (AUROC of Var_p where the loop "
+       "stops, the best dropout rate)",
+       "a stronger signal (no figure given; its MC-dropout policy completed 0 of 10 "
+       "in-distribution cases)",
+       ensemble && best_mc ? num(ensemble) + " against " + num(best_mc)
+                           : "not measured in this run",
+       "–",
+       !ensemble || !best_mc  ? "not measured"
+       : *ensemble > *best_mc ? "the sign holds"
+                              : "does not reproduce"});
+  md << "## What reproduces and what does not\n\n"
+        "Each of the paper's claims beside what this run measured (held-out trials; 95 % "
+        "intervals) and the floor that bounds it. The verdict follows one rule: a rate "
+        "reproduces when the paper's figure lies inside the measured interval, a ranking when "
+        "its interval lies above chance, a comparison when its sign holds. The shipped "
+        "meta-policy's requests come from the checks its thresholds file turns on (Provenance "
+        "above), which need not be the paper's slope check.\n\n"
+        "| claim | the paper's | measured | floor | verdict |\n|---|---|---|---|---|\n";
+  for (const Claim& k : claims)
+    md << "| " << k.what << " | " << k.paper << " | " << k.measured << " | " << k.floor << " | "
+       << k.verdict << " |\n";
+  md << "\n";
+}
+
 void write_reproduce(std::ostringstream& md, const JsonReader& s) {
   md << "## Reproduce\n\n```\ntissueguard eval --suite " << s.string("suite_file")
      << " --out RUN\n";
@@ -514,7 +675,7 @@ void write_reproduce(std::ostringstream& md, const JsonReader& s) {
 }  // namespace
 
 std::string write_report(const std::string& run_dir, const std::string& docs_dir,
-                         const std::string& version) {
+                         const std::string& version, const std::string& noise_dir) {
   const std::string summary_path = (fs::path(run_dir) / "summary.json").string();
   if (!fs::exists(summary_path)) throw FormatError(summary_path + ": not an eval run directory");
   const json doc = read_json_file(summary_path);
@@ -523,6 +684,13 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   if (!fs::is_regular_file(table_path))
     throw FormatError(table_path.string() + ": missing (the run's Table I)");
   const std::string table = text_of(table_path);
+  const std::string noise_path =
+      noise_dir.empty() ? std::string() : (fs::path(noise_dir) / "summary.json").string();
+  if (!noise_path.empty() && !fs::exists(noise_path))
+    throw FormatError(noise_path + ": not an eval run directory (--noise)");
+  const json noise_doc = noise_path.empty() ? json(nullptr) : read_json_file(noise_path);
+  std::optional<JsonReader> noise;
+  if (!noise_path.empty()) noise.emplace(noise_doc, noise_path);
   const fs::path results = fs::path(docs_dir) / "results";
   if (io::same_or_inside(results.string(), run_dir) ||
       io::same_or_inside(run_dir, results.string()))
@@ -535,12 +703,13 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   write_goals(md, s);
   write_aurocs(md, s);
   write_confusion(md, s, table);
+  write_reproduces(md, s, noise);
   std::vector<Picture> pictures;
   write_severity(md, s, pictures);
   write_lead_time(md, s);
   write_levers(md, s);
   write_detection_by_policy(md, s);
-  write_floor(md, s);
+  write_floor(md, s, noise, noise_dir);
   write_alone_by_group(md, s);
   write_alone_vs_chamfer(md, s);
   const std::vector<std::string> figures =
@@ -552,6 +721,8 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
   write_reproduce(md, s);
   fs::create_directories(results);
   fs::copy_file(summary_path, results / "summary.json", fs::copy_options::overwrite_existing);
+  if (noise)
+    fs::copy_file(noise_path, results / "noise_summary.json", fs::copy_options::overwrite_existing);
   for (const auto& name : figures)
     fs::copy_file(fs::path(run_dir) / name, results / name, fs::copy_options::overwrite_existing);
   for (const Picture& p : pictures)

@@ -12,7 +12,9 @@ namespace tissueguard::run {
 /// severity_<class>.png) into DOCS/results/ (those generated files are replaced); `version`
 /// is the program's, named in the page. Returns the page's path. Throws FormatError for a run
 /// directory that is not one, io::OutputConflict when DOCS/results/ is the run itself.
+/// `noise_dir` (may be empty): another run with noise draws whose detector noise floor the page
+/// shows where `run_dir` has none; its summary is copied as results/noise_summary.json.
 std::string write_report(const std::string& run_dir, const std::string& docs_dir,
-                         const std::string& version);
+                         const std::string& version, const std::string& noise_dir = "");
 
 }  // namespace tissueguard::run
