@@ -79,6 +79,15 @@ torch::Tensor torch_encode(const StackedParams& p32, const Case& c, torch::Scala
 
 double max_abs(const torch::Tensor& t) { return t.abs().max().item<double>(); }
 
+// `a` with other level widths and WeightNet outputs: the kernel's paths for widths that are
+// not a multiple of its vectors.
+Architecture with_widths(Architecture a, const std::vector<int>& channels, int weights) {
+  for (std::size_t l = 0; l < a.levels.size(); ++l) a.levels[l].mlp = {channels[l]};
+  a.weight_channels = weights;
+  a.name += " widths";
+  return a;
+}
+
 std::vector<TensorMap> members_of(const StackedParams& p) {
   std::vector<TensorMap> out;
   for (int i = 0; i < p.members; ++i) out.push_back(unstack_params(p, i));
@@ -89,8 +98,10 @@ std::vector<TensorMap> members_of(const StackedParams& p) {
 
 TEST_CASE("the fused encoders are as close to float64 as LibTorch's float32 encoders are") {
   torch::InferenceMode guard;
-  for (const Architecture& a : {lite_architecture(), with_cross_offsets(lite_architecture()),
-                                reference_architecture(), reference_bimanual_architecture()}) {
+  for (const Architecture& a :
+       {lite_architecture(), with_cross_offsets(lite_architecture()), reference_architecture(),
+        reference_bimanual_architecture(), with_widths(lite_architecture(), {24, 40, 72}, 5),
+        with_widths(lite_architecture(), {48, 80, 96}, 16)}) {
     CAPTURE(a.summary());
     const StackedParams p = init_params(a, {11, 12, 13}, torch::kCPU);
     FusedEncoders fused(a, members_of(p));

@@ -69,9 +69,6 @@ void fold_norm(double mean, double var, const float* gamma, const float* beta, i
   }
 }
 
-// Up to this many rows a linear layer runs as dot products over W's rows, not as a GEMM.
-constexpr int kGemvRows = 4;
-
 // Rows are summed in float vectors and flushed to double every this many rows.
 constexpr long kFlushRows = 64;
 
@@ -309,47 +306,47 @@ TG_VECTOR_CLONES void grouped_mean_var(float* pp, int points, int channels, cons
   var = std::max(0.0, q) / (static_cast<double>(rows) * channels);
 }
 
-// One centre: out[c*W + w] = sum_k relu(pp[idx[k], c] + off[k] Wo[:, c]) * wt[k, w], with pp
-// and Wo already carrying the GroupNorm scale and shift, and wt the density scale. Blocks of
-// 16 channels keep a 16 x W accumulator in vector registers.
+// One centre: out[w*C + c] = sum_k relu(pp[idx[k], c] + off[k] Wo[:, c]) * wt[w][k], with pp
+// and Wo already carrying the GroupNorm scale and shift, and wt (channel-major, row stride
+// rp, at the centre's first row) the density scale. 16 channels a vector and W accumulators:
+// each weight is one broadcast operand of its multiply-add (with the channels across the
+// weights instead, every product needs a lane shuffle).
 template <int W>
 [[gnu::always_inline]] inline void aggregate_centre(const float* pp, int channels,
                                                     const std::int64_t* idx, const float* off,
-                                                    const float* wo, const float* wt,
+                                                    const float* wo, const float* wt, long rp,
                                                     int neighbours, float* out) {
-  using V = typename VecOf<W>::type;
-  constexpr int kBlock = 16;
   const float* w0 = wo;
   const float* w1 = wo + channels;
   const float* w2 = wo + 2 * channels;
   int cb = 0;
-  for (; cb + kBlock <= channels; cb += kBlock) {
-    V acc[kBlock] = {};
+  for (; cb + 16 <= channels; cb += 16) {
+    v16 acc[W] = {};
     const v16 a0 = load<v16>(w0 + cb), a1 = load<v16>(w1 + cb), a2 = load<v16>(w2 + cb);
     for (int k = 0; k < neighbours; ++k) {
       const v16 f = relu(load<v16>(pp + idx[k] * channels + cb) + off[3 * k] * a0 +
                          off[3 * k + 1] * a1 + off[3 * k + 2] * a2);
-      const V wr = load<V>(wt + static_cast<long>(k) * W);
 #pragma GCC unroll 16
-      for (int c = 0; c < kBlock; ++c) acc[c] += f[c] * wr;
+      for (int w = 0; w < W; ++w) acc[w] += wt[w * rp + k] * f;
     }
-    for (int c = 0; c < kBlock; ++c) store(out + (cb + c) * W, acc[c]);
+    for (int w = 0; w < W; ++w) store(out + static_cast<long>(w) * channels + cb, acc[w]);
   }
   for (; cb < channels; ++cb) {
-    V acc = {};
+    float acc[W] = {};
     for (int k = 0; k < neighbours; ++k) {
       const float z = pp[idx[k] * channels + cb] + off[3 * k] * w0[cb] + off[3 * k + 1] * w1[cb] +
                       off[3 * k + 2] * w2[cb];
-      acc += std::max(0.0f, z) * load<V>(wt + static_cast<long>(k) * W);
+      const float f = std::max(0.0f, z);
+      for (int w = 0; w < W; ++w) acc[w] += wt[w * rp + k] * f;
     }
-    store(out + cb * W, acc);
+    for (int w = 0; w < W; ++w) out[static_cast<long>(w) * channels + cb] = acc[w];
   }
 }
 
-// Any W (not a register-sized one): the same sums, plainly.
+// Any W: the same sums, plainly.
 void aggregate_centre_any(const float* pp, int channels, int weights, const std::int64_t* idx,
-                          const float* off, const float* wo, const float* wt, int neighbours,
-                          float* out) {
+                          const float* off, const float* wo, const float* wt, long rp,
+                          int neighbours, float* out) {
   std::fill(out, out + static_cast<long>(channels) * weights, 0.0f);
   for (int k = 0; k < neighbours; ++k)
     for (int c = 0; c < channels; ++c) {
@@ -357,32 +354,66 @@ void aggregate_centre_any(const float* pp, int channels, int weights, const std:
                       off[3 * k + 1] * wo[channels + c] + off[3 * k + 2] * wo[2 * channels + c];
       const float f = std::max(0.0f, z);
       for (int w = 0; w < weights; ++w)
-        out[c * weights + w] += f * wt[static_cast<long>(k) * weights + w];
+        out[static_cast<long>(w) * channels + c] += f * wt[w * rp + k];
     }
 }
 
-TG_VECTOR_CLONES void aggregate_level(const float* pp, int channels, int weights,
-                                      const std::int64_t* idx, const float* off, const float* wo,
-                                      const float* wt, int centres, int neighbours, float* agg) {
+// Centres [first, first + count) into agg [count][W*C] (w-major rows).
+TG_VECTOR_CLONES void aggregate_centres(const float* pp, int channels, int weights,
+                                        const std::int64_t* idx, const float* off, const float* wo,
+                                        const float* wt, long rp, int first, int count,
+                                        int neighbours, float* agg) {
   const long row = static_cast<long>(channels) * weights;
-  for (int s = 0; s < centres; ++s) {
+  for (int s = first; s < first + count; ++s) {
     const long base = static_cast<long>(s) * neighbours;
     const std::int64_t* i = idx + base;
     const float* o = off + 3 * base;
-    const float* w = wt + base * weights;
-    float* out = agg + s * row;
+    const float* w = wt + base;
+    float* out = agg + (s - first) * row;
     if (weights == 16)
-      aggregate_centre<16>(pp, channels, i, o, wo, w, neighbours, out);
+      aggregate_centre<16>(pp, channels, i, o, wo, w, rp, neighbours, out);
     else if (weights == 8)
-      aggregate_centre<8>(pp, channels, i, o, wo, w, neighbours, out);
+      aggregate_centre<8>(pp, channels, i, o, wo, w, rp, neighbours, out);
     else
-      aggregate_centre_any(pp, channels, weights, i, o, wo, w, neighbours, out);
+      aggregate_centre_any(pp, channels, weights, i, o, wo, w, rp, neighbours, out);
   }
+}
+
+// y[r][c0 + j] = b[c0 + j] + sum_k a[r][k] bp[k][c0 + j] for MR rows and 16 NV columns: the
+// linear layer on a few aggregated rows, its weights packed k-major (bp [KK][C]), MR x NV
+// accumulators in registers, each a[r][k] a broadcast operand.
+template <int MR, int NV>
+[[gnu::always_inline]] inline void linear_tile(const float* a, int kk, const float* bp, int ldb,
+                                               const float* bias, float* y, int ldy) {
+  v16 acc[MR][NV];
+  for (int r = 0; r < MR; ++r)
+    for (int v = 0; v < NV; ++v) acc[r][v] = load<v16>(bias + 16 * v);
+  for (int k = 0; k < kk; ++k) {
+    const float* b = bp + static_cast<long>(k) * ldb;
+    v16 bv[NV];
+    for (int v = 0; v < NV; ++v) bv[v] = load<v16>(b + 16 * v);
+#pragma GCC unroll 16
+    for (int r = 0; r < MR; ++r) {
+      const float x = a[static_cast<long>(r) * kk + k];
+      for (int v = 0; v < NV; ++v) acc[r][v] += x * bv[v];
+    }
+  }
+  for (int r = 0; r < MR; ++r)
+    for (int v = 0; v < NV; ++v) store(y + static_cast<long>(r) * ldy + 16 * v, acc[r][v]);
+}
+
+// MR rows of aggregated features a [MR][KK] through the linear layer into y [MR][C]
+// (C a multiple of 16 NV).
+template <int MR, int NV>
+TG_VECTOR_CLONES void linear_rows(const float* a, int kk, const float* bp, int channels,
+                                  const float* bias, float* y) {
+  for (int c0 = 0; c0 < channels; c0 += 16 * NV)
+    linear_tile<MR, NV>(a, kk, bp + c0, channels, bias + c0, y + c0, channels);
 }
 
 // Buffers of one thread, grown once and reused by every later call.
 struct Scratch {
-  std::vector<float> points, stack_in, stack_a, stack_b, density, weights, aggregated, scale, shift,
+  std::vector<float> points, stack_in, stack_a, stack_b, density, aggregated, tail, scale, shift,
       offsets_scaled;
 };
 
@@ -426,10 +457,13 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const Grou
   std::size_t widest = 1;
   for (const auto& c : L.density) widest = std::max(widest, static_cast<std::size_t>(c.out));
   for (const auto& c : L.weight) widest = std::max(widest, static_cast<std::size_t>(c.out));
-  float* a = sized(sc.stack_a, static_cast<std::size_t>((R + 15) / 16 * 16) * widest);
-  float* b = sized(sc.stack_b, static_cast<std::size_t>((R + 15) / 16 * 16) * widest);
+  // Channel-major rows padded to a multiple of 16, and one vector more: the aggregation reads
+  // W channels at once, and a stride of a multiple of 4 KB would put them all in one set of
+  // the first-level cache.
+  const long RP = (R + 15) / 16 * 16 + 16;
+  float* a = sized(sc.stack_a, static_cast<std::size_t>(RP) * widest);
+  float* b = sized(sc.stack_b, static_cast<std::size_t>(RP) * widest);
   // Channel-major inputs: the density scale is one channel; the offsets' three are split.
-  const long RP = (R + 15) / 16 * 16;
   float* in = sized(sc.stack_in, static_cast<std::size_t>(3 * RP));
   std::copy(g.density_scale.begin(), g.density_scale.begin() + R, in);
   std::fill(in + R, in + RP, 0.0f);
@@ -441,27 +475,51 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const Grou
     for (long r = 0; r < R; ++r) row[r] = g.offsets[static_cast<std::size_t>(3 * r + j)];
     std::fill(row + R, row + RP, 0.0f);
   }
-  const float* wc = run_stack(L.weight, in, R, RP, a, b, sc.scale, sc.shift);
-  // Back to row-major [R][W] for the aggregation, with the density scale.
-  float* wt = sized(sc.weights, static_cast<std::size_t>(R) * W);
-  for (long r = 0; r < R; ++r)
-    for (int w = 0; w < W; ++w) wt[r * W + w] = wc[w * RP + r] * density[r];
+  float* wt = run_stack(L.weight, in, R, RP, a, b, sc.scale, sc.shift);
+  // The density scale on the weights, channel-major as the aggregation reads them.
+  for (int w = 0; w < W; ++w) {
+    float* row = wt + w * RP;
+    for (long r = 0; r < RP; r += 16) store(row + r, load<v16>(row + r) * load<v16>(density + r));
+  }
 
   // scale/shift were reused by the stacks: the folded values already live in pp and wo.
-  float* agg = sized(sc.aggregated, static_cast<std::size_t>(S) * C * W);
-  aggregate_level(pp, C, W, g.group_idx.data(), g.offsets.data(), wo, wt, S, K, agg);
-
-  if (S <= kGemvRows) {
-    // A GEMM of a few rows packs all of W first: for the group-all level (S = 1) that copy
-    // of [C, C*W] (4 MB a member and tower in `reference`) costs more than the product.
+  const std::int64_t* idx = g.group_idx.data();
+  const float* off = g.offsets.data();
+  const int KK = C * W;
+  if (!L.w_linear.empty()) {
+    // The group-all level (one centre): dot products over W's rows; a GEMM of one row packs
+    // all of W first, a copy of [C, C*W] (4 MB a member and tower in `reference`) that costs
+    // more than the product.
+    float* agg = sized(sc.aggregated, static_cast<std::size_t>(S) * KK);
+    aggregate_centres(pp, C, W, idx, off, wo, wt, RP, 0, S, K, agg);
     for (int r = 0; r < S; ++r)
-      gemv(L.w_linear.data(), L.b_linear.data(), agg + static_cast<long>(r) * C * W, C * W, C,
+      gemv(L.w_linear.data(), L.b_linear.data(), agg + static_cast<long>(r) * KK, KK, C,
            y + static_cast<long>(r) * C);
+  } else if (C % 32 == 0) {
+    // A few centres at a time, aggregated and then through the linear layer while their rows
+    // are in the first-level cache (all S rows, S*C*W floats, would be 2 MB in `reference`).
+    const bool wide = C % 64 == 0;
+    const int mr = wide ? 6 : 12;
+    float* agg = sized(sc.aggregated, static_cast<std::size_t>(mr) * KK);
+    float* tail = sized(sc.tail, static_cast<std::size_t>(mr) * C);
+    for (int s0 = 0; s0 < S; s0 += mr) {
+      const int n = std::min(mr, S - s0);
+      aggregate_centres(pp, C, W, idx, off, wo, wt, RP, s0, n, K, agg);
+      std::fill(agg + static_cast<long>(n) * KK, agg + static_cast<long>(mr) * KK, 0.0f);
+      float* out = n == mr ? y + static_cast<long>(s0) * C : tail;
+      if (wide)
+        linear_rows<6, 4>(agg, KK, L.w_packed.data(), C, L.b_linear.data(), out);
+      else
+        linear_rows<12, 2>(agg, KK, L.w_packed.data(), C, L.b_linear.data(), out);
+      if (n < mr) std::copy(tail, tail + static_cast<long>(n) * C, y + static_cast<long>(s0) * C);
+    }
   } else {
+    float* agg = sized(sc.aggregated, static_cast<std::size_t>(S) * KK);
+    aggregate_centres(pp, C, W, idx, off, wo, wt, RP, 0, S, K, agg);
     for (int r = 0; r < S; ++r)
       std::copy(L.b_linear.begin(), L.b_linear.end(), y + static_cast<long>(r) * C);
-    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, S, C, C * W, 1.0f, agg, C * W,
-                L.w_linear.data(), C * W, 1.0f, y, C);
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, S, C, KK, 1.0f, agg, KK,
+                L.w_packed.data(), C, 1.0f, y, C);
   }
   mean_var(y, static_cast<long>(S) * C, mean, var);
   float* ls = sized(sc.scale, static_cast<std::size_t>(C));
@@ -733,7 +791,21 @@ FusedEncoders::FusedEncoders(const Architecture& arch, const std::vector<TensorM
               throw ModelError("fused kernel: a WeightNet/DensityNet layer of " +
                                std::to_string(c.out) + " channels (at most " +
                                std::to_string(kMaxStackWidth) + ")");
-        L.w_linear = copy(m, pre + "linear.weight", C * C * W);
+        // Stored [C][C*W] with the inputs c-major (c*W + w); the kernel aggregates w-major
+        // (w*C + c). The group-all level reads it row by row, the others k-major, packed.
+        const StoredTensor& wl = tensor(m, pre + "linear.weight", C * C * W);
+        std::vector<float>& dst = arch.levels[l].group_all ? L.w_linear : L.w_packed;
+        dst.resize(C * C * W);
+        for (std::size_t o = 0; o < C; ++o)
+          for (std::size_t c = 0; c < C; ++c)
+            for (std::size_t w = 0; w < W; ++w) {
+              const float v = wl.data[o * C * W + c * W + w];
+              const std::size_t k = w * C + c;
+              if (arch.levels[l].group_all)
+                dst[o * C * W + k] = v;
+              else
+                dst[k * C + o] = v;
+            }
         L.b_linear = copy(m, pre + "linear.bias", C);
         L.g_linear = copy(m, pre + "bn_linear.weight", C);
         L.be_linear = copy(m, pre + "bn_linear.bias", C);

@@ -83,7 +83,8 @@ class FusedEncoders {
     std::vector<float> w_offsets;  ///< [3][C]: its offset part
     std::vector<float> bias, gamma, beta;
     std::vector<Conv> density, weight;
-    std::vector<float> w_linear;  ///< [C][C*W] as stored
+    std::vector<float> w_linear;  ///< group-all levels: [C][W*C], the inputs w-major
+    std::vector<float> w_packed;  ///< the others: [W*C][C], k-major (k = w*C + c)
     std::vector<float> b_linear, g_linear, be_linear;
   };
 
