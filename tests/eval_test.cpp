@@ -1017,6 +1017,21 @@ TEST_CASE("the alone record gives u(t), |p-hat(0)| and the irreversible step fro
   write_alone_record(rec, {30, 20, 10, 8, 8.5}, 5, 8.4, std::nullopt);
   tissueguard::run::read_alone_record(rec.string(), r);
   CHECK_FALSE(r.irreversible_step.has_value());
+  // Var_p(t) from Var_p(0) and the slopes read is the step lines' own (20 - 2 t).
+  r.var0_position_mm2 = 20.0;
+  const std::vector<double> v = tissueguard::run::position_variances(r);
+  REQUIRE(v.size() == 5);
+  CHECK(v[4] == doctest::Approx(12.0));
+  // A robot's record has no nodes: recorded, and never known to be irreversible.
+  {
+    std::ofstream o(rec);
+    tissueguard::io::StepRecord st;
+    o << tissueguard::io::to_json(st).dump() << "\n";
+  }
+  r.irreversible_step = 3;
+  tissueguard::run::read_alone_record(rec.string(), r);
+  CHECK(r.irreversible_recorded);
+  CHECK_FALSE(r.irreversible_step.has_value());
   fs::remove_all(dir);
 }
 
