@@ -213,6 +213,14 @@ TEST_CASE(
         std::string::npos);
   CHECK(md.find("(3 of 4) | – | does not reproduce (ours lower) |") != std::string::npos);
   CHECK(md.find("The detector's noise floor") == std::string::npos);  // none in this run
+  // On the nodes' label the detection study's goals, each judged on its side of the goal: the
+  // gross failure asked at t = 1, no clear success asked, the near miss left to the robot.
+  md = text(tissueguard::run::write_report(write_sample_run(dir, true).string(),
+                                           (dir / "docs").string(), "9.9"));
+  CHECK(md.find("| gross failures handed over by step 2 ≥ 0.80 | 1.000 [") != std::string::npos);
+  CHECK(md.find("| clear successes handed over by step 2 ≤ 0.15 | 0.000 [") != std::string::npos);
+  CHECK(md.find("| system success judged on the nodes ≥ 0.95 | 0.750 [") != std::string::npos);
+  CHECK(md.find("] | **no** |") != std::string::npos);
   // A noise run: two worlds drawn twice each, one of them failing.
   std::vector<TrialResult> rs;
   for (int w = 0; w < 2; ++w)

@@ -281,7 +281,11 @@ json summary_head(const RunInfo& info, std::size_t trials) {
                     {"completion_check", info.meta.completion_check},
                     {"completion_threshold_mm2", info.meta.completion_threshold_mm2},
                     {"progress_check", info.meta.progress_check},
-                    {"progress_min_ratio", info.meta.progress_min_ratio}}},
+                    {"progress_min_ratio", info.meta.progress_min_ratio},
+                    {"view_check", info.meta.view_check},
+                    {"view_min_ratio", info.meta.view_min_ratio},
+                    {"view_min_distance_mm", info.meta.view_min_distance_mm},
+                    {"view_last_step", info.meta.view_last_step}}},
                   {"thresholds_file", info.thresholds_file}};
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
   if (!info.protocol.is_null()) summary["protocol"] = info.protocol;

@@ -93,6 +93,14 @@ void write_provenance(std::ostringstream& md, const JsonReader& s, const std::st
      << num(mp.number_or_null("position_threshold_mm2"), "%.4g") << " mm², u_R(1) threshold "
      << num(mp.number_or_null("rotation_threshold_rad"), "%.4g") << " rad";
   if (mp.string("steps") == "every") md << " (both checked at every step, not at t = 1 alone)";
+  if (mp.string("steps") == "none") md << " (not checked: the slope check is off, u(t) recorded)";
+  // Absent in summaries from before the view check.
+  if (mp.has("view_check") && mp.boolean("view_check"))
+    md << "; view check: request at t = 1 .. " << mp.integer("view_last_step")
+       << " when the share of the view-goal distance removed is below "
+       << num(mp.number_or_null("view_min_ratio"), "%.3g")
+       << " of the share of the predicted path covered (views within "
+       << num(mp.number_or_null("view_min_distance_mm"), "%.3g") << " mm of the goal not judged)";
   if (mp.boolean("progress_check"))
     md << "; progress check: request at t = 1 when |p-hat| fell by less than "
        << num(mp.number_or_null("progress_min_ratio"), "%.3g") << " of the tool's first move";
@@ -236,6 +244,50 @@ struct Picture {
   std::string name;
 };
 
+// The early-detection study's goals (its issue, set before the study), on the nodes' label.
+struct DetectionGoal {
+  const char* what;
+  bool at_least;  ///< true: the measured rate must reach it; false: stay at or below it
+  double goal;
+};
+constexpr DetectionGoal kDetectionGoals[] = {
+    {"gross failures handed over by step 2", true, 0.80},
+    {"clear successes handed over by step 2", false, 0.15},
+    {"system success judged on the nodes", true, 0.95},
+    {"autonomy, the clear successes left to the robot", true, 0.85},
+};
+
+void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
+  const JsonReader classes = sev.object("classes");
+  const JsonReader gross = classes.object("gross_failure"), clear = classes.object("clear_success");
+  auto rate = [](long k, long n) -> std::pair<std::optional<double>, Interval95> {
+    if (n == 0) return {std::nullopt, std::nullopt};
+    const Interval ci = wilson_interval(static_cast<int>(k), static_cast<int>(n));
+    return {static_cast<double>(k) / static_cast<double>(n), Interval95{std::pair{ci.lo, ci.hi}}};
+  };
+  const long trials = sev.integer("trials");
+  const std::pair<std::optional<double>, Interval95> measured[] = {
+      rate(gross.integer("handed_over_by_step_2"), gross.integer("trials")),
+      rate(clear.integer("handed_over_by_step_2"), clear.integer("trials")),
+      {sev.number_or_null("node_system_success"), sev.interval("node_system_success_ci95")},
+      rate(clear.integer("trials") - clear.integer("handed_over"), clear.integer("trials"))};
+  md << "\nThe detection study's goals, set before it ran, on these " << trials
+     << " trials (95 % Wilson intervals). Met: the measured rate is on the goal's side; the "
+        "interval says whether the trials are enough to tell.\n\n"
+        "| goal | measured | met |\n|---|---|---|\n";
+  for (std::size_t i = 0; i < std::size(kDetectionGoals); ++i) {
+    const DetectionGoal& g = kDetectionGoals[i];
+    const auto& [v, ci] = measured[i];
+    const bool met = v && (g.at_least ? *v >= g.goal : *v <= g.goal);
+    md << "| " << g.what << " " << (g.at_least ? "≥ " : "≤ ") << num(g.goal, "%.2f") << " | "
+       << num_ci(v, ci) << " | "
+       << (!v    ? "not measured"
+           : met ? "yes"
+                 : "**no**")
+       << " |\n";
+  }
+}
+
 void write_severity(std::ostringstream& md, const JsonReader& s, std::vector<Picture>& pictures) {
   if (!s.has("severity")) return;
   const std::optional<JsonReader> sev = s.object_or_null("severity");
@@ -291,8 +343,9 @@ void write_severity(std::ostringstream& md, const JsonReader& s, std::vector<Pic
   md << "\nSystem success judged on the nodes (a hand-over counts the surgeon run's): "
      << num_ci(*sev, "node_system_success") << "; autonomy (the clear successes left to the robot) "
      << num(sev->number_or_null("autonomy")) << "; of " << sev->integer("trials")
-     << " trials with ground truth.\n\n"
-     << "Deadline: the node-judged system success when only hand-overs by step k count.\n\n"
+     << " trials with ground truth.\n";
+  write_detection_goals(md, *sev);
+  md << "\nDeadline: the node-judged system success when only hand-overs by step k count.\n\n"
      << "| k |";
   const std::vector<JsonReader> curve = sev->objects("deadline");
   for (const auto& p : curve) md << " " << p.integer("by_step") << " |";
