@@ -712,16 +712,21 @@ void write_reproduces(std::ostringstream& md, const JsonReader& s,
   md << "\n";
 }
 
-void write_reproduce(std::ostringstream& md, const JsonReader& s) {
+void write_reproduce(std::ostringstream& md, const JsonReader& s,
+                     const std::optional<JsonReader>& noise) {
   md << "## Reproduce\n\n```\ntissueguard eval --suite " << s.string("suite_file")
      << " --out RUN\n";
+  if (noise)
+    md << "tissueguard eval --suite " << noise->string("suite_file")
+       << " --out NOISE   # the noise floor\n";
+  const std::string noise_flag = noise ? " --noise NOISE" : "";
   if (s.has("rescored_from"))
     md << "tissueguard calibrate --trials RUN --out THRESHOLDS.yaml   # as recorded in the "
           "thresholds file\n"
        << "tissueguard eval --rescore RUN --thresholds THRESHOLDS.yaml --out RUN2\n"
-       << "tissueguard eval --report RUN2 --docs docs\n";
+       << "tissueguard eval --report RUN2 --docs docs" << noise_flag << "\n";
   else
-    md << "tissueguard eval --report RUN --docs docs\n";
+    md << "tissueguard eval --report RUN --docs docs" << noise_flag << "\n";
   md << "```\n";
 }
 
@@ -771,7 +776,7 @@ std::string write_report(const std::string& run_dir, const std::string& docs_dir
     md << "## Figures\n\nOf the trials of the AUROCs above.\n\n";
     for (const auto& name : figures) md << "![" << name << "](results/" << name << ")\n\n";
   }
-  write_reproduce(md, s);
+  write_reproduce(md, s, noise);
   fs::create_directories(results);
   fs::copy_file(summary_path, results / "summary.json", fs::copy_options::overwrite_existing);
   if (noise)
