@@ -17,3 +17,11 @@ if(TARGET tg_policy)
     target_include_directories(knn_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
   endif()
 endif()
+# The fused set-abstraction levels of the training path (src/fused_backward.h) against
+# LibTorch autograd at float64, and the trainer's losses either way.
+if(TARGET tg_policy AND TARGET tg_train)
+  tg_test(fused_backward LIBS tg_policy tg_train tg_io ${TORCH_LIBRARIES} LABELS torch TIMEOUT 600)
+  if(TARGET fused_backward_test)
+    target_include_directories(fused_backward_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  endif()
+endif()

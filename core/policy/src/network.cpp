@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "fused.h"
+#include "fused_backward.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/torch_network.h"
 
@@ -260,6 +261,193 @@ Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta,
 
 namespace {
 
+// One set-abstraction level up to the aggregation ([M, B*S, C*W]) as fused_backward.h's
+// loops, one task per (member, cloud): the LibTorch chain it replaces (a gather, a dozen
+// small batched products, six GroupNorm-ReLUs and their backward) wrote and re-read tensors of
+// [M, B*S*K, C] and cost more in dispatch than in arithmetic on `lite`'s sizes (profiled,
+// docs/training.md). params: the first convolution (weight, bias, GroupNorm weight and bias),
+// then DensityNet's layers, then WeightNet's, four tensors each.
+class FusedLevel : public torch::autograd::Function<FusedLevel> {
+ public:
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& x_in,
+                        const Tensor& index, const Tensor& offsets, const Tensor& density,
+                        at::TensorList params_in, std::int64_t members, std::int64_t density_layers,
+                        std::int64_t S, std::int64_t K, std::int64_t N) {
+    Tensor x = x_in.contiguous();
+    std::vector<Tensor> params;
+    for (const Tensor& t : params_in) params.push_back(t.contiguous());
+    const long M = members, B = x.size(1) / N, C = params[0].size(1);
+    const long W = params.back().size(1);
+    Tensor agg = torch::empty({M, B * S, C * W}, x.options());
+    Tensor pp = torch::empty({M, B * N, C}, x.options());
+    float* pa = agg.data_ptr<float>();
+    float* pp_data = pp.data_ptr<float>();
+    at::parallel_for(0, M * B, 1, [&](long begin, long end) {
+      for (long task = begin; task < end; ++task) {
+        const long m = task / B, b = task % B;
+        const FusedLevelTask t =
+            level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
+        fused_level_forward(t, pa + task * S * C * W, pp_data + task * N * C);
+      }
+    });
+    std::vector<Tensor> saved = {x, index, offsets, density, pp};
+    saved.insert(saved.end(), params.begin(), params.end());
+    ctx->save_for_backward(saved);
+    ctx->saved_data["members"] = members;
+    ctx->saved_data["density_layers"] = density_layers;
+    ctx->saved_data["S"] = S;
+    ctx->saved_data["K"] = K;
+    ctx->saved_data["N"] = N;
+    ctx->saved_data["x_grad"] = x_in.requires_grad();
+    return agg;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const Tensor &x = saved[0], &index = saved[1], &offsets = saved[2], &density = saved[3],
+                 &pp = saved[4];
+    const std::vector<Tensor> params(saved.begin() + 5, saved.end());
+    const long M = ctx->saved_data["members"].toInt();
+    const long density_layers = ctx->saved_data["density_layers"].toInt();
+    const long S = ctx->saved_data["S"].toInt(), K = ctx->saved_data["K"].toInt(),
+               N = ctx->saved_data["N"].toInt();
+    const bool x_grad = ctx->saved_data["x_grad"].toBool();
+    const long B = x.size(1) / N, C = params[0].size(1), W = params.back().size(1);
+    Tensor g = grads[0].contiguous();
+    // Each task's share of every parameter's gradient, summed over the clouds below.
+    std::vector<Tensor> shares;
+    std::vector<long> share_size;
+    for (const Tensor& p : params) {
+      share_size.push_back(p.numel() / M);
+      shares.push_back(torch::empty({M, B, share_size.back()}, p.options()));
+    }
+    Tensor gx = x_grad ? torch::empty({M, B * N, x.size(2)}, x.options()) : Tensor();
+    const float* pg = g.data_ptr<float>();
+    const float* ppp = pp.data_ptr<float>();
+    at::parallel_for(0, M * B, 1, [&](long begin, long end) {
+      for (long task = begin; task < end; ++task) {
+        const long m = task / B, b = task % B;
+        const FusedLevelTask t =
+            level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
+        auto share = [&](std::size_t i) {
+          return shares[i].data_ptr<float>() + task * share_size[i];
+        };
+        FusedLevelGrads lg;
+        lg.w0 = share(0);
+        lg.b0 = share(1);
+        lg.gamma0 = share(2);
+        lg.beta0 = share(3);
+        for (std::size_t i = 4; i < params.size(); ++i)
+          (i < 4 + 4 * static_cast<std::size_t>(density_layers) ? lg.densitynet : lg.weightnet)
+              .push_back(share(i));
+        lg.x = x_grad ? gx.data_ptr<float>() + task * N * x.size(2) : nullptr;
+        fused_level_backward(t, pg + task * S * C * W, ppp + task * N * C, lg);
+      }
+    });
+    torch::autograd::tensor_list out;
+    // x shared by the members (one group): their gradients add up.
+    out.push_back(!x_grad ? Tensor() : x.size(0) == M ? gx : gx.sum(0, true));
+    out.insert(out.end(), {Tensor(), Tensor(), Tensor()});
+    for (std::size_t i = 0; i < params.size(); ++i)
+      out.push_back(shares[i].sum(1).view(params[i].sizes()));
+    out.insert(out.end(), {Tensor(), Tensor(), Tensor(), Tensor(), Tensor()});
+    return out;
+  }
+
+ private:
+  // Pointers of task (member m, cloud b). x, index, offsets and density hold one group
+  // (shared by the members) or one per member.
+  static FusedLevelTask level_task(const Tensor& x, const Tensor& index, const Tensor& offsets,
+                                   const Tensor& density, const std::vector<Tensor>& params,
+                                   long density_layers, long m, long b, long S, long K, long N) {
+    FusedLevelTask t;
+    const long xg = x.size(0) == 1 ? 0 : m, gg = index.size(0) == 1 ? 0 : m;
+    const long sk = S * K;
+    t.N = static_cast<int>(N);
+    t.S = static_cast<int>(S);
+    t.K = static_cast<int>(K);
+    t.cin = static_cast<int>(x.size(2));
+    t.C = static_cast<int>(params[0].size(1));
+    t.W = static_cast<int>(params.back().size(1));
+    t.x = x.data_ptr<float>() + (xg * x.size(1) + b * N) * t.cin;
+    t.index = index.data_ptr<std::int64_t>() + gg * index.size(1) + b * sk;
+    t.index_base = b * N;
+    t.offsets = offsets.data_ptr<float>() + (gg * offsets.size(1) + b * sk) * 3;
+    t.density_scale = density.data_ptr<float>() + gg * density.size(1) + b * sk;
+    auto member = [&](std::size_t i) {
+      return params[i].data_ptr<float>() + m * (params[i].numel() / params[i].size(0));
+    };
+    t.w0 = member(0);
+    t.b0 = member(1);
+    t.gamma0 = member(2);
+    t.beta0 = member(3);
+    for (std::size_t i = 4; i + 3 < params.size(); i += 4) {
+      FusedStackLayer L;
+      L.out = static_cast<int>(params[i].size(1));
+      L.in = static_cast<int>(params[i].size(2));
+      L.weight = member(i);
+      L.bias = member(i + 1);
+      L.gamma = member(i + 2);
+      L.beta = member(i + 3);
+      (i < 4 + 4 * static_cast<std::size_t>(density_layers) ? t.densitynet : t.weightnet)
+          .push_back(L);
+    }
+    return t;
+  }
+};
+
+// Whether the level runs as FusedLevel: training on CPU float32 with one convolution per
+// level and WeightNet/DensityNet layers the loops take (at most 64 channels).
+bool fused_level_applies(const StackedParams& p, const std::string& pre,
+                         const SetAbstractionSpec& spec, const Tensor& x) {
+  if (!g_fused_training_kernels.load() || spec.mlp.size() != 1 || !x.device().is_cpu() ||
+      x.scalar_type() != torch::kFloat32 || !torch::GradMode::is_enabled() ||
+      !p.at(pre + "linear.weight").requires_grad())
+    return false;
+  const Architecture& a = p.arch;
+  for (int c : a.weightnet_hidden)
+    if (c > 64) return false;
+  for (int c : a.densitynet_hidden)
+    if (c > 64) return false;
+  return a.weight_channels <= 64;
+}
+
+Tensor fused_level(const StackedParams& p, const std::string& pre, const LevelTensors& g,
+                   const Tensor& x) {
+  const Architecture& a = p.arch;
+  torch::autograd::variable_list params;
+  auto add = [&](const std::string& name) { params.push_back(p.at(name)); };
+  add(pre + "mlp_convs.0.weight");
+  add(pre + "mlp_convs.0.bias");
+  add(pre + "mlp_bns.0.weight");
+  add(pre + "mlp_bns.0.bias");
+  auto stack = [&](const std::string& prefix, std::size_t layers) {
+    for (std::size_t i = 0; i < layers; ++i) {
+      const std::string n = std::to_string(i);
+      add(prefix + "mlp_convs." + n + ".weight");
+      add(prefix + "mlp_convs." + n + ".bias");
+      add(prefix + "mlp_bns." + n + ".weight");
+      add(prefix + "mlp_bns." + n + ".bias");
+    }
+  };
+  const std::size_t density_layers = a.densitynet_hidden.size() + 1;
+  stack(pre + "densitynet.", density_layers);
+  stack(pre + "weightnet.", a.weightnet_hidden.size() + 1);
+  // The convolutions' weights [M, out, in, 1, 1] read as [M, out, in].
+  for (auto& t : params)
+    if (t.dim() > 3) t = t.flatten(2);
+  return FusedLevel::apply(
+      x, g.index, g.offsets, g.density_scale, at::TensorList(params),
+      static_cast<std::int64_t>(p.members), static_cast<std::int64_t>(density_layers),
+      static_cast<std::int64_t>(g.centres), static_cast<std::int64_t>(g.neighbours),
+      static_cast<std::int64_t>(g.inputs));
+}
+
+}  // namespace
+
+namespace {
+
 // y = x W^T + b for every member: x [M or 1, R, Cin], W [M, Cout, Cin, ...] -> [M, R, Cout].
 Tensor linear(const Tensor& x, const Tensor& w, const Tensor& b) {
   const long M = w.size(0);
@@ -282,9 +470,8 @@ Tensor conv_stack(const StackedParams& p, const std::string& prefix, Tensor x, s
   return x;
 }
 
-// One PointConvDensitySetAbstraction layer. x: [1|M, B*N, Cin] channels-last features of the
-// layer's input points; returns [M, B*S, Cout].
-Tensor set_abstraction(const StackedParams& p, const std::string& pre,
+// One level up to the aggregation through LibTorch's operators: [M*B*S, C, W].
+Tensor level_aggregate(const StackedParams& p, const std::string& pre,
                        const SetAbstractionSpec& spec, const LevelTensors& g, const Tensor& x,
                        long B) {
   const Architecture& a = p.arch;
@@ -330,7 +517,25 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre,
   // Per centre: features^T [C, K] x weights [K, W] -> [C, W], flattened c-major as the
   // reference's view(B, npoint, -1).
   Tensor agg = aggregate(f.view({M * B * S, K, C}), weights.view({M * B * S, K, W}));
-  agg = agg.view({M, B * S, C * W});
+  return agg;
+}
+
+// One PointConvDensitySetAbstraction layer. x: [1|M, B*N, Cin] channels-last features of the
+// layer's input points; returns [M, B*S, Cout].
+Tensor set_abstraction(const StackedParams& p, const std::string& pre,
+                       const SetAbstractionSpec& spec, const LevelTensors& g, const Tensor& x,
+                       long B) {
+  const long M = p.members, S = g.centres;
+  Tensor agg;
+  long C = 0;
+  if (fused_level_applies(p, pre, spec, x)) {
+    agg = fused_level(p, pre, g, x);
+    C = p.at(pre + "mlp_convs.0.weight").size(1);
+  } else {
+    agg = level_aggregate(p, pre, spec, g, x, B);
+    C = agg.size(1);
+    agg = agg.view({M, B * S, -1});
+  }
   Tensor y = linear(agg, p.at(pre + "linear.weight"), p.at(pre + "linear.bias"));
   y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"),
                       p.at(pre + "bn_linear.bias"));

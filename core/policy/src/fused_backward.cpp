@@ -1,0 +1,375 @@
+#include "fused_backward.h"
+
+#include <cblas.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "fused.h"
+#include "simd.h"
+
+namespace tissueguard::policy::detail {
+
+namespace {
+
+template <typename T>
+T* sized(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+// Rows are summed in float and flushed to double every this many rows (as fused.cpp).
+constexpr long kFlushRows = 64;
+
+// out[c] = sum_r x[r][c], float partial sums flushed to double.
+TG_VECTOR_CLONES void column_sums(const float* x, long rows, int C, float* out) {
+  thread_local std::vector<double> acc;
+  thread_local std::vector<float> part;
+  acc.assign(static_cast<std::size_t>(C), 0.0);
+  part.assign(static_cast<std::size_t>(C), 0.0f);
+  float* p = part.data();
+  for (long r = 0; r < rows; ++r) {
+    const float* xr = x + r * C;
+    for (int c = 0; c < C; ++c) p[c] += xr[c];
+    if ((r + 1) % kFlushRows == 0 || r + 1 == rows)
+      for (int c = 0; c < C; ++c) {
+        acc[static_cast<std::size_t>(c)] += p[c];
+        p[c] = 0.0f;
+      }
+  }
+  for (int c = 0; c < C; ++c) out[c] = static_cast<float>(acc[static_cast<std::size_t>(c)]);
+}
+
+// The grouped rows z[r] = pp[index[r]] + offsets[r] . w0[:, 0:3].
+TG_VECTOR_CLONES void grouped_rows(const FusedLevelTask& t, const float* pp, float* z) {
+  const int C = t.C, ld = 3 + t.cin;
+  thread_local std::vector<float> wo;
+  float* w = sized(wo, static_cast<std::size_t>(3) * C);
+  for (int j = 0; j < 3; ++j)
+    for (int c = 0; c < C; ++c) w[j * C + c] = t.w0[c * ld + j];
+  const long R = static_cast<long>(t.S) * t.K;
+  for (long r = 0; r < R; ++r) {
+    const float* src = pp + (t.index[r] - t.index_base) * C;
+    const float o0 = t.offsets[3 * r], o1 = t.offsets[3 * r + 1], o2 = t.offsets[3 * r + 2];
+    float* zr = z + r * C;
+    for (int c = 0; c < C; ++c) zr[c] = src[c] + o0 * w[c] + o1 * w[C + c] + o2 * w[2 * C + c];
+  }
+}
+
+// WeightNet and DensityNet run channel-major, as in the inference kernel: [channels][RP]
+// with the rows padded to RP, a multiple of 16, so that one vector holds 16 rows whatever the
+// widths (row by row, 8 channels fill half a vector and DensityNet's last layer one lane).
+// The padded rows are computed but left out of every statistic and every sum: their
+// gradients are kept at zero.
+
+using simd::v16;
+
+// y[o][r] = b[o] + sum_i w[o][i] x[i][r], w as stored [out][in]; IN inputs in registers.
+template <int IN>
+[[gnu::always_inline]] inline void cm_conv_fixed(const float* x, long rp, int out, const float* w,
+                                                 const float* b, float* y) {
+  for (long r = 0; r < rp; r += 16) {
+    v16 xv[IN];
+    for (int i = 0; i < IN; ++i) xv[i] = simd::load<v16>(x + i * rp + r);
+    for (int o = 0; o < out; ++o) {
+      v16 acc = v16{} + b[o];
+      for (int i = 0; i < IN; ++i) acc += w[o * IN + i] * xv[i];
+      simd::store(y + o * rp + r, acc);
+    }
+  }
+}
+
+TG_VECTOR_CLONES void cm_conv(const float* x, long rp, int in, int out, const float* w,
+                              const float* b, float* y) {
+  switch (in) {
+    case 1:
+      return cm_conv_fixed<1>(x, rp, out, w, b, y);
+    case 3:
+      return cm_conv_fixed<3>(x, rp, out, w, b, y);
+    case 8:
+      return cm_conv_fixed<8>(x, rp, out, w, b, y);
+    case 16:
+      return cm_conv_fixed<16>(x, rp, out, w, b, y);
+    default:
+      break;
+  }
+  for (long r = 0; r < rp; r += 16)
+    for (int o = 0; o < out; ++o) {
+      v16 acc = v16{} + b[o];
+      for (int i = 0; i < in; ++i) acc += w[o * in + i] * simd::load<v16>(x + i * rp + r);
+      simd::store(y + o * rp + r, acc);
+    }
+}
+
+// GroupNorm(1) statistics of the R real rows of every channel of h [out][rp], two passes
+// (the second over centred values), in double; then a = relu(h * scale[c] + shift[c]).
+TG_VECTOR_CLONES void cm_norm_relu(const float* h, long rp, long R, int out, const float* gamma,
+                                   const float* beta, float* a, float& mean_out, float& rstd_out) {
+  // Sums of R floats: 16 lanes, flushed to double every 64 vectors, then the tail.
+  auto sum = [R](const float* row, float centre, bool squares) {
+    double total = 0;
+    v16 acc = {};
+    long r = 0;
+    for (long since = 0; r + 16 <= R; r += 16) {
+      const v16 d = simd::load<v16>(row + r) - centre;
+      acc += squares ? d * d : d;
+      if (++since == 64) {
+        total += simd::hsum(acc);
+        acc = v16{};
+        since = 0;
+      }
+    }
+    total += simd::hsum(acc);
+    for (; r < R; ++r) {
+      const double d = row[r] - centre;
+      total += squares ? d * d : d;
+    }
+    return total;
+  };
+  double s = 0;
+  for (int c = 0; c < out; ++c) s += sum(h + c * rp, 0.0f, false);
+  const double n = static_cast<double>(R) * out;
+  const double mean = s / n;
+  const float m = static_cast<float>(mean);
+  double q = 0;
+  for (int c = 0; c < out; ++c) q += sum(h + c * rp, m, true);
+  const double rstd = 1.0 / std::sqrt(q / n + 1e-5);
+  mean_out = m;
+  rstd_out = static_cast<float>(rstd);
+  for (int c = 0; c < out; ++c) {
+    const float scale = static_cast<float>(gamma[c] * rstd);
+    const float shift = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
+    const float* row = h + c * rp;
+    float* dst = a + c * rp;
+    for (long r = 0; r < rp; r += 16)
+      simd::store(dst + r, simd::relu(simd::load<v16>(row + r) * scale + shift));
+  }
+}
+
+// The backward of cm_norm_relu and of the convolution before it. g [out][rp] comes in as
+// d loss / d a with zero padded rows and leaves as d loss / d h (padded rows zero again);
+// writes the layer's dweight [out][in], dbias, dgamma, dbeta, and, when gin is given,
+// d loss / d x [in][rp].
+TG_VECTOR_CLONES void cm_layer_backward(const float* h, const float* x, long rp, long R, int in,
+                                        int out, const float* w, const float* gamma,
+                                        const float* beta, float mean, float rstd, float* g,
+                                        float* dw, float* db, float* dgamma, float* dbeta,
+                                        float* gin) {
+  double a1 = 0, a2 = 0;
+  for (int c = 0; c < out; ++c) {
+    const float* hr = h + c * rp;
+    float* gr = g + c * rp;
+    const float ga = gamma[c], be = beta[c];
+    v16 sg = {}, sb = {};
+    double dsg = 0, dsb = 0;
+    for (long r = 0; r < rp; r += 16) {
+      const v16 xh = (simd::load<v16>(hr + r) - mean) * rstd;
+      const v16 z = xh * ga + be;
+      const v16 gz = z > v16{} ? simd::load<v16>(gr + r) : v16{};
+      simd::store(gr + r, gz);
+      sg += gz * xh;
+      sb += gz;
+      if ((r / 16 + 1) % 64 == 0) {
+        dsg += simd::hsum(sg);
+        dsb += simd::hsum(sb);
+        sg = v16{};
+        sb = v16{};
+      }
+    }
+    dsg += simd::hsum(sg);
+    dsb += simd::hsum(sb);
+    dgamma[c] = static_cast<float>(dsg);
+    dbeta[c] = static_cast<float>(dsb);
+    a1 += ga * dsb;
+    a2 += ga * dsg;
+  }
+  const double n = static_cast<double>(R) * out;
+  const float m1 = static_cast<float>(a1 / n), m2 = static_cast<float>(a2 / n);
+  for (int c = 0; c < out; ++c) {
+    const float* hr = h + c * rp;
+    float* gr = g + c * rp;
+    const float ga = gamma[c];
+    for (long r = 0; r < rp; r += 16) {
+      const v16 xh = (simd::load<v16>(hr + r) - mean) * rstd;
+      simd::store(gr + r, rstd * (simd::load<v16>(gr + r) * ga - m1 - xh * m2));
+    }
+    for (long r = R; r < rp; ++r) gr[r] = 0.0f;
+  }
+  // The convolution: dweight and dbias as sums over the rows, then the input's gradient.
+  for (int o = 0; o < out; ++o) {
+    const float* gr = g + o * rp;
+    v16 sb = {};
+    for (long r = 0; r < rp; r += 16) sb += simd::load<v16>(gr + r);
+    db[o] = simd::hsum(sb);
+    for (int i = 0; i < in; ++i) {
+      const float* xr = x + i * rp;
+      v16 acc = {};
+      double total = 0;
+      for (long r = 0; r < rp; r += 16) {
+        acc += simd::load<v16>(gr + r) * simd::load<v16>(xr + r);
+        if ((r / 16 + 1) % 64 == 0) {
+          total += simd::hsum(acc);
+          acc = v16{};
+        }
+      }
+      dw[o * in + i] = static_cast<float>(total + simd::hsum(acc));
+    }
+  }
+  if (!gin) return;
+  for (long r = 0; r < rp; r += 16)
+    for (int i = 0; i < in; ++i) {
+      v16 acc = {};
+      for (int o = 0; o < out; ++o) acc += w[o * in + i] * simd::load<v16>(g + o * rp + r);
+      simd::store(gin + i * rp + r, acc);
+    }
+}
+
+// One stack's activations as the backward needs them: per layer the pre-norm rows h, the
+// layer's output a = relu(GroupNorm(h)), and its statistics.
+struct StackState {
+  std::vector<std::vector<float>> h, a;
+  std::vector<float> mean, rstd;
+};
+
+// Runs `layers` over x [layers[0].in][rp]; the result is st.a.back() [out][rp].
+void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
+                   StackState& st) {
+  st.h.resize(layers.size());
+  st.a.resize(layers.size());
+  st.mean.resize(layers.size());
+  st.rstd.resize(layers.size());
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const FusedStackLayer& L = layers[l];
+    float* h = sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
+    float* a = sized(st.a[l], static_cast<std::size_t>(rp) * L.out);
+    cm_conv(x, rp, L.in, L.out, L.weight, L.bias, h);
+    cm_norm_relu(h, rp, R, L.out, L.gamma, L.beta, a, st.mean[l], st.rstd[l]);
+    x = a;
+  }
+}
+
+// Given g = d loss / d (the stack's output) [out][rp] with zero padded rows (overwritten),
+// writes each layer's parameter gradients (4 pointers per layer: weight, bias, gamma, beta).
+void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
+                    const StackState& st, std::vector<float>& ga, std::vector<float>& gb,
+                    const std::vector<float*>& grads) {
+  for (std::size_t l = layers.size(); l-- > 0;) {
+    const FusedStackLayer& L = layers[l];
+    float* const* gp = grads.data() + 4 * l;
+    const float* in = l == 0 ? x : st.a[l - 1].data();
+    float* gin = l == 0 ? nullptr : sized(gb, static_cast<std::size_t>(rp) * L.in);
+    cm_layer_backward(st.h[l].data(), in, rp, R, L.in, L.out, L.weight, L.gamma, L.beta, st.mean[l],
+                      st.rstd[l], ga.data(), gp[0], gp[1], gp[2], gp[3], gin);
+    if (gin) std::swap(ga, gb);
+  }
+}
+
+struct Scratch {
+  std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
+  StackState density, weight;
+};
+
+// pp = x w0[:, 3:]^T + b0, one GEMM over the input points.
+void point_rows(const FusedLevelTask& t, float* pp) {
+  for (int n = 0; n < t.N; ++n) std::copy(t.b0, t.b0 + t.C, pp + static_cast<long>(n) * t.C);
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, t.N, t.C, t.cin, 1.0f, t.x, t.cin, t.w0 + 3,
+              3 + t.cin, 1.0f, pp, t.C);
+}
+
+// Everything up to the aggregation's operands: the grouped rows z, f = relu(GroupNorm(z)),
+// both stacks (channel-major) and the density-scaled weights [R][W]; returns the level's
+// GroupNorm stats.
+void level_operands(const FusedLevelTask& t, const float* pp, Scratch& sc, float& mean,
+                    float& rstd) {
+  const long R = static_cast<long>(t.S) * t.K, RP = (R + 15) / 16 * 16;
+  float* z = sized(sc.z, static_cast<std::size_t>(R) * t.C);
+  float* f = sized(sc.f, static_cast<std::size_t>(R) * t.C);
+  grouped_rows(t, pp, z);
+  norm_relu_forward(z, t.gamma0, t.beta0, f, &mean, &rstd, 0, 1, R, t.C, 1, true);
+  // Channel-major inputs: the density scale [1][RP], then the offsets [3][RP].
+  float* in = sized(sc.stack_in, static_cast<std::size_t>(4) * RP);
+  std::fill(in, in + 4 * RP, 0.0f);
+  std::copy(t.density_scale, t.density_scale + R, in);
+  for (long r = 0; r < R; ++r)
+    for (int j = 0; j < 3; ++j) in[(1 + j) * RP + r] = t.offsets[3 * r + j];
+  stack_forward(t.densitynet, in, R, RP, sc.density);
+  stack_forward(t.weightnet, in + RP, R, RP, sc.weight);
+  const float* d = sc.density.a.back().data();
+  const float* wn = sc.weight.a.back().data();
+  float* wt = sized(sc.weights, static_cast<std::size_t>(R) * t.W);
+  for (long r = 0; r < R; ++r)
+    for (int w = 0; w < t.W; ++w) wt[r * t.W + w] = wn[w * RP + r] * d[r];
+}
+
+}  // namespace
+
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp) {
+  thread_local Scratch sc;
+  point_rows(t, pp);
+  float mean = 0, rstd = 0;
+  level_operands(t, pp, sc, mean, rstd);
+  aggregate_forward(sc.f.data(), sc.weights.data(), agg, 0, t.S, t.K, t.C, t.W);
+}
+
+void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
+                          const FusedLevelGrads& g) {
+  thread_local Scratch sc;
+  const long R = static_cast<long>(t.S) * t.K;
+  const int C = t.C, W = t.W, ld = 3 + t.cin;
+  float mean = 0, rstd = 0;
+  level_operands(t, pp, sc, mean, rstd);
+  // The aggregation: the features' gradient gf [R][C] and the weights' [R][W].
+  float* gf = sized(sc.gf, static_cast<std::size_t>(R) * C);
+  float* gwt = sized(sc.weights_grad, static_cast<std::size_t>(R) * W);
+  aggregate_backward(sc.f.data(), sc.weights.data(), gagg, gf, gwt, 0, t.S, t.K, C, W);
+  // GroupNorm + ReLU of the grouped rows, in place: gf becomes d loss / d z.
+  norm_relu_backward(sc.z.data(), gf, t.gamma0, t.beta0, &mean, &rstd, gf, g.gamma0, g.beta0, 0, 1,
+                     R, C, 1, true);
+  // z = pp[index] + offsets . w0[:, 0:3]: the offsets' columns of w0, then the per-point rows.
+  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, 3, static_cast<int>(R), 1.0f, gf, C,
+              t.offsets, 3, 0.0f, g.w0, ld);
+  float* gpp = sized(sc.gpp, static_cast<std::size_t>(t.N) * C);
+  std::fill(gpp, gpp + static_cast<long>(t.N) * C, 0.0f);
+  for (long r = 0; r < R; ++r) {
+    float* dst = gpp + (t.index[r] - t.index_base) * C;
+    const float* src = gf + r * C;
+    for (int c = 0; c < C; ++c) dst[c] += src[c];
+  }
+  column_sums(gpp, t.N, C, g.b0);
+  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, t.cin, t.N, 1.0f, gpp, C, t.x, t.cin,
+              0.0f, g.w0 + 3, ld);
+  if (g.x)
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, t.N, t.cin, C, 1.0f, gpp, C, t.w0 + 3,
+                ld, 0.0f, g.x, t.cin);
+  // wt = wn * d: the weights' and the density's gradients (channel-major, padded rows zero),
+  // then back through both stacks.
+  const long RP = (R + 15) / 16 * 16;
+  const float* d = sc.density.a.back().data();
+  const float* wn = sc.weight.a.back().data();
+  int widest = W;
+  for (const auto* st : {&t.densitynet, &t.weightnet})
+    for (const FusedStackLayer& L : *st) widest = std::max({widest, L.in, L.out});
+  widest = std::max(widest, W + 1);
+  float* ga = sized(sc.ga, static_cast<std::size_t>(RP) * widest);
+  sized(sc.gb, static_cast<std::size_t>(RP) * widest);
+  std::fill(ga, ga + RP * (W + 1), 0.0f);
+  float* gd = ga + RP * W;  // DensityNet's gradient, after WeightNet's W channels
+  for (long r = 0; r < R; ++r) {
+    float s = 0;
+    for (int w = 0; w < W; ++w) {
+      s += gwt[r * W + w] * wn[w * RP + r];
+      ga[w * RP + r] = gwt[r * W + w] * d[r];
+    }
+    gd[r] = s;
+  }
+  // DensityNet's gradient moves to a buffer of its own: WeightNet's backward reuses ga.
+  std::vector<float>& gdv = sc.gweights;
+  sized(gdv, static_cast<std::size_t>(RP) * widest);
+  std::copy(gd, gd + RP, gdv.data());
+  const float* in = sc.stack_in.data();
+  stack_backward(t.weightnet, in + RP, R, RP, sc.weight, sc.ga, sc.gb, g.weightnet);
+  std::swap(sc.ga, sc.gweights);
+  stack_backward(t.densitynet, in, R, RP, sc.density, sc.ga, sc.gb, g.densitynet);
+}
+
+}  // namespace tissueguard::policy::detail

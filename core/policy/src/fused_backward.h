@@ -1,0 +1,56 @@
+#pragma once
+// One set-abstraction level of the training path, up to the aggregation, forward and backward
+// as loops over one (member, cloud) at a time (no torch here; network.cpp wraps it in an
+// autograd Function). Per task: the first convolution's feature part as one GEMM over the
+// input points, the grouped rows (gathered per-point rows plus the offsets' part), GroupNorm
+// and ReLU, DensityNet and WeightNet (1x1 convolution, GroupNorm, ReLU per layer), and the
+// PointConv aggregation against the density-scaled weights. The forward keeps only the
+// per-point rows; the backward recomputes the grouped rows and
+// the two small stacks instead of storing them ([S*K, C] per task, the largest tensors of
+// the LibTorch path).
+#include <cstdint>
+#include <vector>
+
+namespace tissueguard::policy::detail {
+
+/// One 1x1 convolution + GroupNorm(1, out) + ReLU of WeightNet or DensityNet (as stored).
+struct FusedStackLayer {
+  int in{0}, out{0};
+  const float* weight{nullptr};  ///< [out][in]
+  const float* bias{nullptr};    ///< [out]
+  const float* gamma{nullptr};   ///< [out]
+  const float* beta{nullptr};    ///< [out]
+};
+
+/// One (member, cloud) of a level: inputs, geometry and the member's parameters.
+struct FusedLevelTask {
+  int N{0}, S{0}, K{0}, cin{0}, C{0}, W{0};
+  const float* x{nullptr};             ///< [N][cin] the level's input features
+  const std::int64_t* index{nullptr};  ///< [S*K] grouped rows, index - index_base in [0, N)
+  std::int64_t index_base{0};
+  const float* offsets{nullptr};        ///< [S*K][3]
+  const float* density_scale{nullptr};  ///< [S*K]
+  const float* w0{nullptr};             ///< [C][3 + cin]: the first convolution as stored
+  const float* b0{nullptr};             ///< [C]
+  const float* gamma0{nullptr};         ///< [C]
+  const float* beta0{nullptr};          ///< [C]
+  std::vector<FusedStackLayer> densitynet, weightnet;  ///< DensityNet ends in 1, WeightNet in W
+};
+
+/// Forward: agg [S][C*W] (c-major, as the reference's view), and what the backward needs:
+/// the per-point rows pp [N][C] (bias included).
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp);
+
+/// The gradients of one task's parameters, each laid out as its parameter (overwritten).
+struct FusedLevelGrads {
+  float* w0{nullptr};  ///< [C][3 + cin]
+  float *b0{nullptr}, *gamma0{nullptr}, *beta0{nullptr};
+  std::vector<float*> densitynet, weightnet;  ///< per layer 4 pointers: weight, bias, gamma, beta
+  float* x{nullptr};                          ///< [N][cin], or null when not needed
+};
+
+/// Backward given gagg = d loss / d agg [S][C*W] and the forward's pp.
+void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
+                          const FusedLevelGrads& g);
+
+}  // namespace tissueguard::policy::detail

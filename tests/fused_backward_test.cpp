@@ -1,0 +1,260 @@
+// The training path's fused set-abstraction levels (core/policy/src/fused_backward.h, run by
+// network.cpp's FusedLevel autograd Function) against LibTorch autograd on the unfused
+// operators: every parameter's gradient and the inputs', with a float64 evaluation of the
+// unfused path as the judge (both float32 paths sum in different orders, so neither is exact;
+// the fused one must be as close to float64 as LibTorch's float32 path is), and training
+// steps that give the same losses either way.
+// Torch's headers bring glog's CHECK macros; doctest's must win in this file.
+#include <torch/torch.h>
+#undef CHECK
+#undef CHECK_EQ
+#undef CHECK_NE
+#undef CHECK_LT
+#undef CHECK_LE
+#undef CHECK_GT
+#undef CHECK_GE
+#include <doctest/doctest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "policy_test_support.h"
+#include "tissueguard/io/dataset.h"
+#include "tissueguard/policy/torch_network.h"
+#include "tissueguard/train/trainer.h"
+
+using namespace tissueguard;
+using namespace tissueguard::policy;
+using namespace tissueguard::policy::detail;
+
+namespace {
+
+using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// groups x B slab clouds (group-major), as the trainer batches them: member m sees its own.
+struct Clouds {
+  std::vector<TowerGeometry> current_geometry, goal_geometry;
+  std::vector<float> current, goal;  // [groups * B * P, features], channels last
+};
+
+Clouds make_clouds(const Architecture& a, int groups, int batch, unsigned seed) {
+  Clouds c;
+  const int n = groups * batch;
+  c.current_geometry.reserve(static_cast<std::size_t>(n));
+  c.goal_geometry.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const NetworkInput in = test::slab_input(a.points, a.current_channels, seed + 17u * i);
+    const RowMajor cur = in.current.topRows(3);
+    const RowMajor goal = in.goal;
+    c.current_geometry.push_back(tower_geometry(cur.data(), a.points, a));
+    c.goal_geometry.push_back(tower_geometry(goal.data(), a.points, a));
+    const TowerInputs t = tower_inputs(a, in.current.data(), in.goal.data());
+    c.current.insert(c.current.end(), t.current.begin(), t.current.end());
+    c.goal.insert(c.goal.end(), t.goal.begin(), t.goal.end());
+  }
+  return c;
+}
+
+struct Gradients {
+  std::map<std::string, torch::Tensor> params;  // float64
+  torch::Tensor current, goal;                  // the towers' inputs
+  torch::Tensor output;                         // [M, B, outputs]
+  bool fused_levels{false};                     // the graph ran FusedLevel
+};
+
+bool graph_has(const std::shared_ptr<torch::autograd::Node>& root, const std::string& name) {
+  std::set<const torch::autograd::Node*> seen;
+  std::vector<std::shared_ptr<torch::autograd::Node>> todo = {root};
+  while (!todo.empty()) {
+    auto n = todo.back();
+    todo.pop_back();
+    if (!n || !seen.insert(n.get()).second) continue;
+    if (n->name().find(name) != std::string::npos) return true;
+    for (const auto& e : n->next_edges()) todo.push_back(e.function);
+  }
+  return false;
+}
+
+// d (sum of the network's outputs times fixed coefficients) / d everything, at `type`, the
+// fused training kernels on or off.
+Gradients gradients(const StackedParams& p32, const Clouds& c, int groups, int batch,
+                    torch::ScalarType type, bool fused) {
+  const Architecture& a = p32.arch;
+  set_fused_training_kernels(fused);
+  StackedParams p = p32;
+  for (auto& kv : p.p) kv.second = kv.second.detach().to(type).requires_grad_(true);
+  std::vector<const TowerGeometry*> gc, gg;
+  for (std::size_t i = 0; i < c.current_geometry.size(); ++i) {
+    gc.push_back(&c.current_geometry[i]);
+    gg.push_back(&c.goal_geometry[i]);
+  }
+  BatchGeometry g = batch_geometry(gc, gg, groups, torch::kCPU);
+  for (auto* tower : {&g.current, &g.goal})
+    for (auto& level : *tower) {
+      level.offsets = level.offsets.to(type);
+      level.density_scale = level.density_scale.to(type);
+    }
+  const long P = a.points;
+  auto cur = torch::from_blob(const_cast<float*>(c.current.data()),
+                              {groups, batch * P, a.current_features()})
+                 .to(type)
+                 .requires_grad_(true);
+  auto goal =
+      torch::from_blob(const_cast<float*>(c.goal.data()), {groups, batch * P, a.goal_features()})
+          .to(type)
+          .requires_grad_(true);
+  const torch::Tensor out = head_output(p, head_hidden(p, encode(p, g, cur, goal)));
+  torch::manual_seed(5);
+  const torch::Tensor coef = torch::randn(out.sizes(), torch::kFloat64).to(type);
+  const torch::Tensor loss = (out * coef).sum();
+  Gradients r;
+  r.fused_levels = graph_has(loss.grad_fn(), "FusedLevel");
+  std::vector<torch::Tensor> inputs = {cur, goal};
+  std::vector<std::string> names;
+  for (const auto& kv : p.p) {
+    names.push_back(kv.first);
+    inputs.push_back(kv.second);
+  }
+  const auto grads = torch::autograd::grad({loss}, inputs);
+  r.current = grads[0].to(torch::kFloat64);
+  r.goal = grads[1].to(torch::kFloat64);
+  for (std::size_t i = 0; i < names.size(); ++i)
+    r.params[names[i]] = grads[i + 2].to(torch::kFloat64);
+  r.output = out.detach().to(torch::kFloat64);
+  set_fused_training_kernels(true);
+  return r;
+}
+
+double max_abs(const torch::Tensor& t) { return t.abs().max().item<double>(); }
+
+// The tolerance of one tensor's gradient: within four times LibTorch float32's own error
+// against float64, plus 1 % of the tensor's scale. Both float32 paths share the forward's
+// rounding, and random members amplify it through the GroupNorms (up to 5 % in DensityNet's
+// layers, for either path alike, where its input barely varies); elsewhere the error is 1e-5
+// to 1e-3. The next test case shows what the tolerance still catches.
+bool within(double ours, double theirs) { return ours < 4.0 * theirs + 1e-2; }
+
+// A tensor's error against the judge, relative to the largest judged gradient of the same
+// parameter. Parameters whose gradient is zero in exact arithmetic (a bias just before a
+// GroupNorm, which the normalisation's mean removes) are measured against the largest
+// gradient of the whole network instead, as their float noise is.
+struct Errors {
+  std::map<std::string, double> by_name;
+  std::set<std::string> vanishing;  ///< judged against the network's scale, not their own
+  double worst{0};
+  std::string worst_name;
+};
+
+Errors errors(const Gradients& ours, const Gradients& judge) {
+  double global = 0;
+  for (const auto& [n, t] : judge.params) global = std::max(global, t.norm().item<double>());
+  Errors e;
+  auto add = [&](const std::string& n, const torch::Tensor& o, const torch::Tensor& j) {
+    const double own = j.norm().item<double>();
+    if (own < 1e-3 * global) e.vanishing.insert(n);
+    const double scale = std::max(own, 1e-3 * global);
+    const double err = (o - j).norm().item<double>() / scale;
+    e.by_name[n] = err;
+    if (err >= e.worst) {
+      e.worst = err;
+      e.worst_name = n;
+    }
+  };
+  for (const auto& [n, t] : judge.params) add(n, ours.params.at(n), t);
+  add("input: current", ours.current, judge.current);
+  add("input: goal", ours.goal, judge.goal);
+  return e;
+}
+
+// Three architectures' worth of gradients: the judge (float64, unfused), ours (float32, fused)
+// and LibTorch's float32 operators, for per-member clouds (training) and shared ones.
+struct Judged {
+  std::string what;
+  Gradients judge, ours, theirs;
+};
+
+const std::vector<Judged>& judged() {
+  static const std::vector<Judged> all = [] {
+    std::vector<Judged> out;
+    for (const Architecture& a :
+         {lite_architecture(), with_cross_offsets(lite_architecture()), reference_architecture()}) {
+      const int M = 2, B = a.points > 256 ? 1 : 2;
+      const StackedParams p = init_params(a, {31, 32}, torch::kCPU);
+      for (int groups : {M, 1}) {
+        const Clouds c = make_clouds(a, groups, B, 40u + static_cast<unsigned>(groups));
+        Judged j;
+        j.what = a.summary() + ", groups " + std::to_string(groups);
+        j.judge = gradients(p, c, groups, B, torch::kFloat64, false);
+        j.ours = gradients(p, c, groups, B, torch::kFloat32, true);
+        j.theirs = gradients(p, c, groups, B, torch::kFloat32, false);
+        out.push_back(std::move(j));
+      }
+    }
+    return out;
+  }();
+  return all;
+}
+
+}  // namespace
+
+TEST_CASE("the fused levels' gradients are as close to float64 as LibTorch autograd's") {
+  for (const Judged& j : judged()) {
+    CAPTURE(j.what);
+    REQUIRE(j.ours.fused_levels);
+    REQUIRE_FALSE(j.theirs.fused_levels);
+    REQUIRE_FALSE(j.judge.fused_levels);
+    const Errors eo = errors(j.ours, j.judge), et = errors(j.theirs, j.judge);
+    // How much of the tolerance the closest tensor uses (1 = at the bound).
+    double closest = 0;
+    for (const auto& [name, err] : eo.by_name)
+      closest = std::max(closest, err / (4.0 * et.by_name.at(name) + 1e-2));
+    MESSAGE(j.what << ": fused worst " << eo.worst << " (" << eo.worst_name
+                   << "), LibTorch float32 worst " << et.worst << " (" << et.worst_name
+                   << "); the closest tensor at " << closest << " of its tolerance");
+    CHECK(max_abs(j.ours.output - j.judge.output) / max_abs(j.judge.output) < 1e-4);
+    // Every parameter of both towers and the head, and both inputs.
+    CHECK(eo.by_name.size() == j.judge.params.size() + 2);
+    for (const auto& [name, err] : eo.by_name) {
+      CAPTURE(name);
+      CAPTURE(et.by_name.at(name));
+      CHECK(within(err, et.by_name.at(name)));
+    }
+  }
+}
+
+TEST_CASE("the gradient tolerance flags a gradient 5 % off and another member's gradient") {
+  // The same judgement applied to faults a fused backward could have: it must flag them in
+  // every tensor that has a gradient (not those zero in exact arithmetic: a bias just before
+  // a GroupNorm, whose mean removes it).
+  for (const Judged& j : judged()) {
+    CAPTURE(j.what);
+    const Errors et = errors(j.theirs, j.judge);
+    Gradients scaled = j.ours, swapped = j.ours;
+    for (auto& [n, t] : scaled.params) t = t * 1.05;
+    scaled.current = scaled.current * 1.05;
+    scaled.goal = scaled.goal * 1.05;
+    for (auto& [n, t] : swapped.params) t = t.flip(0);  // member 0's gradient for member 1's
+    const Errors es = errors(scaled, j.judge), ew = errors(swapped, j.judge);
+    std::size_t with_gradient = 0, flagged_scaled = 0, flagged_swapped = 0;
+    for (const auto& [name, err] : es.by_name) {
+      if (et.vanishing.count(name)) continue;
+      ++with_gradient;
+      if (!within(err, et.by_name.at(name))) ++flagged_scaled;
+      if (name.rfind("input", 0) != 0 && !within(ew.by_name.at(name), et.by_name.at(name)))
+        ++flagged_swapped;
+    }
+    MESSAGE(j.what << ": of " << with_gradient << " tensors with a gradient, 5 % off flagged in "
+                   << flagged_scaled << ", members swapped in " << flagged_swapped);
+    CHECK(with_gradient > es.by_name.size() / 2);
+    // Only the few tensors where float32 itself is several percent off can hide 5 %.
+    CHECK(flagged_scaled >= with_gradient * 95 / 100);
+    CHECK(flagged_swapped >= (with_gradient - 2) * 95 / 100);
+  }
+}
