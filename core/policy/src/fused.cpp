@@ -178,19 +178,41 @@ constexpr int kMaxStackWidth = 64;
 // A stack over R rows given channel-major in x [in][rp]; returns the buffer (a or b) that holds
 // the result [out][rp]. GroupNorm's statistics cover the R real rows of every channel: each
 // channel's mean and variance (two passes), combined exactly in double.
+// The mean and covariance of a stack's input channels over its rows (the density scale, or the
+// offsets), in double: the first layer is linear in them, so its statistics need no pass.
+struct InputMoments {
+  int channels{0};
+  double mean[3]{};
+  double cov[3][3]{};
+};
+
 float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, long rows, long rp,
-                 float* a, float* b, std::vector<float>& scale, std::vector<float>& shift) {
+                 float* a, float* b, std::vector<float>& scale, std::vector<float>& shift,
+                 const InputMoments& input) {
   float* y = a;
+  bool first = true;
   for (const auto& conv : stack) {
     stack_conv(x, rp, conv.in, conv.out, conv.weight.data(), conv.bias.data(), y);
     double means[kMaxStackWidth];
     double sum_mean = 0, sum_var = 0;
     for (int c = 0; c < conv.out; ++c) {
       double v = 0;
-      mean_var(y + c * rp, rows, means[c], v);
+      if (first && input.channels == conv.in) {
+        // z_c = b_c + sum_i W[i][c] x_i: mean b_c + W_c . mean(x), variance W_c^T cov(x) W_c.
+        const float* w = conv.weight.data();
+        means[c] = conv.bias[static_cast<std::size_t>(c)];
+        for (int i = 0; i < conv.in; ++i) {
+          means[c] += static_cast<double>(w[i * conv.out + c]) * input.mean[i];
+          for (int j = 0; j < conv.in; ++j)
+            v += static_cast<double>(w[i * conv.out + c]) * w[j * conv.out + c] * input.cov[i][j];
+        }
+      } else {
+        mean_var(y + c * rp, rows, means[c], v);
+      }
       sum_mean += means[c];
       sum_var += v;
     }
+    first = false;
     const double mean = sum_mean / conv.out;
     // Equal counts per channel: the total variance is the mean of the channels' variances
     // plus the variance of their means (centred, so a large mean costs no precision).
@@ -211,10 +233,11 @@ float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, 
 // the grouped rows z[r] = pp[idx[r]] + off[r] Wo: how often each input point is gathered, the
 // sum of its offsets, and the sum and the second moments of all offsets (in double).
 struct GroupStats {
-  std::vector<double> uses;    ///< [N]
-  std::vector<double> offset;  ///< [N][3]: the sum of the offsets of the rows gathering n
-  double total[3]{};           ///< sum over rows of off[r]
-  double moment[3][3]{};       ///< sum over rows of off[r] off[r]^T
+  std::vector<double> uses;       ///< [N]
+  std::vector<double> offset;     ///< [N][3]: the sum of the offsets of the rows gathering n
+  double total[3]{};              ///< sum over rows of off[r]
+  double moment[3][3]{};          ///< sum over rows of off[r] off[r]^T
+  InputMoments density, offsets;  ///< the stacks' inputs
 };
 
 GroupStats group_stats(const LevelGeometry& g) {
@@ -234,6 +257,23 @@ GroupStats group_stats(const LevelGeometry& g) {
   }
   for (int i = 0; i < 3; ++i)
     for (int j = i + 1; j < 3; ++j) st.moment[i][j] = st.moment[j][i];
+  // The offsets' covariance from the sums (their mean is small against their spread: the
+  // neighbours surround the centre), the density scale's in two passes.
+  st.offsets.channels = 3;
+  for (int i = 0; i < 3; ++i) st.offsets.mean[i] = st.total[i] / static_cast<double>(rows);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      st.offsets.cov[i][j] =
+          st.moment[i][j] / static_cast<double>(rows) - st.offsets.mean[i] * st.offsets.mean[j];
+  st.density.channels = 1;
+  double sum = 0, sq = 0;
+  for (long r = 0; r < rows; ++r) sum += g.density_scale[static_cast<std::size_t>(r)];
+  st.density.mean[0] = sum / static_cast<double>(rows);
+  for (long r = 0; r < rows; ++r) {
+    const double d = g.density_scale[static_cast<std::size_t>(r)] - st.density.mean[0];
+    sq += d * d;
+  }
+  st.density.cov[0][0] = sq / static_cast<double>(rows);
   return st;
 }
 
@@ -413,14 +453,43 @@ TG_VECTOR_CLONES void linear_rows(const float* a, int kk, const float* bp, int c
 
 // Buffers of one thread, grown once and reused by every later call.
 struct Scratch {
-  std::vector<float> points, stack_in, stack_a, stack_b, density, aggregated, tail, scale, shift,
-      offsets_scaled;
+  std::vector<float> points, stack_in, stack_a, stack_b, density, aggregated, tail, pad, scale,
+      shift, offsets_scaled;
 };
 
 template <typename T>
 T* sized(std::vector<T>& v, std::size_t n) {
   if (v.size() < n) v.resize(n);
   return v.data();
+}
+
+// y [rows][C] = bias + a [rows][kk] bp [kk][C] through the register tiles (C a multiple of 32;
+// the BLAS's AVX2 kernel, its packing and its call cost more on these small products), the
+// last rows through a zero-padded copy.
+void product_rows(const float* a, int rows, int kk, const float* bp, int channels,
+                  const float* bias, float* y, Scratch& sc) {
+  const bool wide = channels % 64 == 0;
+  const int mr = wide ? 6 : 12;
+  const int full = rows / mr * mr;
+  for (int r = 0; r < full; r += mr) {
+    const float* ar = a + static_cast<long>(r) * kk;
+    float* yr = y + static_cast<long>(r) * channels;
+    if (wide)
+      linear_rows<6, 4>(ar, kk, bp, channels, bias, yr);
+    else
+      linear_rows<12, 2>(ar, kk, bp, channels, bias, yr);
+  }
+  if (full == rows) return;
+  const int n = rows - full;
+  float* pad = sized(sc.pad, static_cast<std::size_t>(mr) * kk);
+  float* tail = sized(sc.tail, static_cast<std::size_t>(mr) * channels);
+  std::copy(a + static_cast<long>(full) * kk, a + static_cast<long>(rows) * kk, pad);
+  std::fill(pad + static_cast<long>(n) * kk, pad + static_cast<long>(mr) * kk, 0.0f);
+  if (wide)
+    linear_rows<6, 4>(pad, kk, bp, channels, bias, tail);
+  else
+    linear_rows<12, 2>(pad, kk, bp, channels, bias, tail);
+  std::copy(tail, tail + static_cast<long>(n) * channels, y + static_cast<long>(full) * channels);
 }
 
 // One level of one tower for one member: x [N, cin] -> y [S, C].
@@ -432,10 +501,14 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const Grou
   const long R = static_cast<long>(S) * K;
   // The first convolution's feature part, once per input point (bias included).
   float* pp = sized(sc.points, static_cast<std::size_t>(N) * C);
-  for (int n = 0; n < N; ++n)
-    std::copy(L.bias.begin(), L.bias.end(), pp + static_cast<long>(n) * C);
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, N, C, cin, 1.0f, x, cin, L.w_points.data(),
-              C, 1.0f, pp, C);
+  if (C % 32 == 0) {
+    product_rows(x, N, cin, L.w_points.data(), C, L.bias.data(), pp, sc);
+  } else {
+    for (int n = 0; n < N; ++n)
+      std::copy(L.bias.begin(), L.bias.end(), pp + static_cast<long>(n) * C);
+    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, N, C, cin, 1.0f, x, cin,
+                L.w_points.data(), C, 1.0f, pp, C);
+  }
   double mean = 0, var = 0;
   grouped_mean_var(pp, N, C, st, L.w_offsets.data(), R, mean, var);
   float* scale = sized(sc.scale, static_cast<std::size_t>(C));
@@ -467,7 +540,7 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const Grou
   float* in = sized(sc.stack_in, static_cast<std::size_t>(3 * RP));
   std::copy(g.density_scale.begin(), g.density_scale.begin() + R, in);
   std::fill(in + R, in + RP, 0.0f);
-  const float* dens = run_stack(L.density, in, R, RP, a, b, sc.scale, sc.shift);
+  const float* dens = run_stack(L.density, in, R, RP, a, b, sc.scale, sc.shift, st.density);
   float* density = sized(sc.density, static_cast<std::size_t>(RP));
   std::copy(dens, dens + RP, density);
   for (int j = 0; j < 3; ++j) {
@@ -475,7 +548,7 @@ void run_level(const FusedEncoders::Level& L, const LevelGeometry& g, const Grou
     for (long r = 0; r < R; ++r) row[r] = g.offsets[static_cast<std::size_t>(3 * r + j)];
     std::fill(row + R, row + RP, 0.0f);
   }
-  float* wt = run_stack(L.weight, in, R, RP, a, b, sc.scale, sc.shift);
+  float* wt = run_stack(L.weight, in, R, RP, a, b, sc.scale, sc.shift, st.offsets);
   // The density scale on the weights, channel-major as the aggregation reads them.
   for (int w = 0; w < W; ++w) {
     float* row = wt + w * RP;
@@ -829,12 +902,19 @@ void FusedEncoders::encode(const TowerGeometry& current_geometry,
   const TowerGeometry* geo[2] = {&current_geometry, &goal_geometry};
   const std::size_t levels = arch_.levels.size();
   if (level_ms) level_ms->resize(levels, 0.0);
+  // The grouping statistics of every level and tower, in one parallel region (a region per
+  // level costs a barrier each, of the order of a `lite` task); timed with the first level.
+  const auto t_stats = std::chrono::steady_clock::now();
+  std::vector<GroupStats> stats(2 * levels);
+  parallel(static_cast<long>(stats.size()), [&](long begin, long end) {
+    for (long i = begin; i < end; ++i)
+      stats[static_cast<std::size_t>(i)] = group_stats(
+          geo[i / static_cast<long>(levels)]->levels[static_cast<std::size_t>(i) % levels]);
+  });
+  const double stats_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_stats).count();
   for (std::size_t l = 0; l < levels; ++l) {
     const auto t0 = std::chrono::steady_clock::now();
-    GroupStats stats[2];
-    parallel(2, [&](long begin, long end) {
-      for (long t = begin; t < end; ++t) stats[t] = group_stats(geo[t]->levels[l]);
-    });
     parallel(tasks, [&](long begin, long end) {
       for (long task = begin; task < end; ++task) {
         const int t = static_cast<int>(task % 2);
@@ -844,12 +924,13 @@ void FusedEncoders::encode(const TowerGeometry& current_geometry,
                                 : outputs_[static_cast<std::size_t>(2 * task + (l - 1) % 2)].data();
         std::vector<float>& y = outputs_[static_cast<std::size_t>(2 * task + l % 2)];
         y.resize(static_cast<std::size_t>(g.centres) * L.channels);
-        run_level(L, g, stats[t], x, y.data());
+        run_level(L, g, stats[static_cast<std::size_t>(t) * levels + l], x, y.data());
       }
     });
     if (level_ms)
       (*level_ms)[l] +=
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() +
+          (l == 0 ? stats_ms : 0.0);
   }
   const std::size_t last = (levels - 1) % 2;
   for (long task = 0; task < tasks; ++task) {
