@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -257,4 +258,82 @@ TEST_CASE("the gradient tolerance flags a gradient 5 % off and another member's 
     CHECK(flagged_scaled >= with_gradient * 95 / 100);
     CHECK(flagged_swapped >= (with_gradient - 2) * 95 / 100);
   }
+}
+
+namespace {
+
+// Every step's running mean loss of a 2-member `lite` training (batch 8, 2 epochs) on 40
+// synthetic rigid motions of the slab, with the fused training kernels on or off.
+std::vector<double> loss_trajectory(bool fused, double learning_rate) {
+  namespace fs = std::filesystem;
+  const Architecture a = lite_architecture();
+  const fs::path root =
+      fs::temp_directory_path() / ("tg_fused_backward_test_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "data");
+  {
+    io::DatasetWriter w((root / "data" / "shard-0000-of-0001.tgds").string(), a.points,
+                        a.current_channels);
+    std::mt19937 rng(3);
+    for (int i = 0; i < 40; ++i)
+      w.write(io::synthetic_rigid_sample(
+          test::slab_input(a.points, a.current_channels, 500u + static_cast<unsigned>(i)).current,
+          static_cast<std::uint64_t>(i), rng));
+    w.flush();
+  }
+  train::TrainOptions o;
+  o.data = (root / "data").string();
+  o.out = (root / "ensemble").string();
+  o.members = 2;
+  o.arch = a;
+  o.threads = 2;
+  o.fused_kernels = fused;
+  o.hp.epochs = 2;
+  o.hp.batch = 8;
+  o.hp.learning_rate = learning_rate;
+  o.hp.validation_fraction = 0.1;
+  std::vector<double> losses;
+  o.progress = [&](const train::TrainProgress& p) {
+    if (!p.epoch_done) losses.push_back(p.loss);
+  };
+  train::train_ensemble(o);
+  fs::remove_all(root);
+  return losses;
+}
+
+// The largest relative difference over steps [first, last).
+double largest_relative_difference(const std::vector<double>& a, const std::vector<double>& b,
+                                   std::size_t first, std::size_t last) {
+  double d = 0;
+  for (std::size_t i = first; i < last; ++i)
+    d = std::max(d, std::abs(a[i] - b[i]) / std::abs(b[i]));
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("training with the fused levels follows the LibTorch path's losses step by step") {
+  const std::vector<double> ours = loss_trajectory(true, 1e-3);
+  const std::vector<double> theirs = loss_trajectory(false, 1e-3);
+  // The same run with a learning rate 10 % higher: what the tolerance must tell apart.
+  const std::vector<double> faster = loss_trajectory(false, 1.1e-3);
+  REQUIRE(ours.size() == 10);  // 36 training samples in batches of 8, two epochs
+  REQUIRE(theirs.size() == ours.size());
+  REQUIRE(faster.size() == ours.size());
+  const double first = largest_relative_difference(ours, theirs, 0, 3);
+  const double all = largest_relative_difference(ours, theirs, 0, ours.size());
+  const double other_rate = largest_relative_difference(faster, theirs, 0, 3);
+  MESSAGE("running loss, fused against LibTorch: first three steps within "
+          << first << ", all ten within " << all << "; a 10 % higher rate: " << other_rate
+          << " in the first three");
+  // The first forward differs by float32 rounding (GroupNorm-amplified, 4e-5 measured), the
+  // next steps by that carried through Adam's first updates.
+  CHECK(first < 2e-4);
+  CHECK(other_rate > 10 * 2e-4);
+  // Later, Adam's normalised steps turn rounding-level differences in gradients that are
+  // nearly zero into full-size updates, so the trajectories part slowly (0.8 % after ten
+  // steps, measured); a wrong gradient parts them from the first update on.
+  CHECK(all < 0.02);
+  // The losses move: the comparison is of a trajectory, not of one number.
+  CHECK(std::abs(ours.back() - ours.front()) > 0.1 * ours.front());
 }
