@@ -126,12 +126,17 @@ TG_VECTOR_CLONES void mean_var(const float* y, long n, double& mean, double& var
 // The padded rows are computed and never read.
 
 // y[o][r] = b[o] + sum_i W[i][o] x[i][r] (W input-major [in][out]), IN inputs in registers.
+// With xs/xh, the input is the previous layer's before its GroupNorm and ReLU, applied here
+// as it is loaded: relu(x * xs[i] + xh[i]) (one pass over the rows fewer than in place).
 template <int IN>
 [[gnu::always_inline]] inline void stack_conv_fixed(const float* x, long rp, int out,
-                                                    const float* wt, const float* b, float* y) {
+                                                    const float* wt, const float* b,
+                                                    const float* xs, const float* xh, float* y) {
   for (long r = 0; r < rp; r += 16) {
     v16 xv[IN];
     for (int i = 0; i < IN; ++i) xv[i] = load<v16>(x + i * rp + r);
+    if (xs)
+      for (int i = 0; i < IN; ++i) xv[i] = relu(xv[i] * xs[i] + xh[i]);
     for (int o = 0; o < out; ++o) {
       v16 acc = v16{} + b[o];
       for (int i = 0; i < IN; ++i) acc += wt[i * out + o] * xv[i];
@@ -141,23 +146,27 @@ template <int IN>
 }
 
 TG_VECTOR_CLONES void stack_conv(const float* x, long rp, int in, int out, const float* wt,
-                                 const float* b, float* y) {
+                                 const float* b, const float* xs, const float* xh, float* y) {
   switch (in) {
     case 1:
-      return stack_conv_fixed<1>(x, rp, out, wt, b, y);
+      return stack_conv_fixed<1>(x, rp, out, wt, b, xs, xh, y);
     case 3:
-      return stack_conv_fixed<3>(x, rp, out, wt, b, y);
+      return stack_conv_fixed<3>(x, rp, out, wt, b, xs, xh, y);
     case 8:
-      return stack_conv_fixed<8>(x, rp, out, wt, b, y);
+      return stack_conv_fixed<8>(x, rp, out, wt, b, xs, xh, y);
     case 16:
-      return stack_conv_fixed<16>(x, rp, out, wt, b, y);
+      return stack_conv_fixed<16>(x, rp, out, wt, b, xs, xh, y);
     default:
       break;
   }
   for (long r = 0; r < rp; r += 16)
     for (int o = 0; o < out; ++o) {
       v16 acc = v16{} + b[o];
-      for (int i = 0; i < in; ++i) acc += wt[i * out + o] * load<v16>(x + i * rp + r);
+      for (int i = 0; i < in; ++i) {
+        v16 xi = load<v16>(x + i * rp + r);
+        if (xs) xi = relu(xi * xs[i] + xh[i]);
+        acc += wt[i * out + o] * xi;
+      }
       store(y + o * rp + r, acc);
     }
 }
@@ -191,8 +200,12 @@ float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, 
                  const InputMoments& input) {
   float* y = a;
   bool first = true;
-  for (const auto& conv : stack) {
-    stack_conv(x, rp, conv.in, conv.out, conv.weight.data(), conv.bias.data(), y);
+  // The previous layer's folded GroupNorm, applied with its ReLU as the next layer loads it.
+  float xs[kMaxStackWidth], xh[kMaxStackWidth];
+  for (std::size_t l = 0; l < stack.size(); ++l) {
+    const FusedEncoders::Conv& conv = stack[l];
+    stack_conv(x, rp, conv.in, conv.out, conv.weight.data(), conv.bias.data(), first ? nullptr : xs,
+               xh, y);
     double means[kMaxStackWidth];
     double sum_mean = 0, sum_var = 0;
     for (int c = 0; c < conv.out; ++c) {
@@ -222,7 +235,12 @@ float* run_stack(const std::vector<FusedEncoders::Conv>& stack, const float* x, 
     scale.resize(static_cast<std::size_t>(conv.out));
     shift.resize(static_cast<std::size_t>(conv.out));
     fold_norm(mean, var, conv.gamma.data(), conv.beta.data(), conv.out, scale.data(), shift.data());
-    stack_scale_shift_relu(y, rp, conv.out, scale.data(), shift.data());
+    if (l + 1 == stack.size()) {
+      stack_scale_shift_relu(y, rp, conv.out, scale.data(), shift.data());
+    } else {
+      std::copy(scale.begin(), scale.end(), xs);
+      std::copy(shift.begin(), shift.end(), xh);
+    }
     x = y;
     y = (y == a) ? b : a;
   }
