@@ -287,13 +287,19 @@ TEST_CASE("a loop allowed longer steps than the simulated arm takes is refused b
   CHECK(r.record.empty());  // nothing ran, nothing was recorded as if it had
 }
 
-TEST_CASE("a script switches the completion and progress checks, and the header says so") {
+TEST_CASE(
+    "a script switches the completion, progress and view checks and the slope check's steps, and "
+    "the header says so") {
   auto r = headless("check_overrides",
                     "scenario: config/scenarios/default.yaml\ntrial_seed: 2001\nsurgeon: none\n"
                     "max_ticks: 3\nmeta_policy: {completion_check: true, completion_threshold_mm2: "
-                    "2.5, progress_check: true, progress_min_ratio: 0.4}\n");
+                    "2.5, progress_check: true, progress_min_ratio: 0.4, steps: none, view_check: "
+                    "true, view_min_ratio: 0.3}\n");
   REQUIRE_FALSE(r.record.empty());
   const json& m = r.record.front()["meta_policy"];
+  CHECK(m["steps"] == "none");
+  CHECK(m["view_check"] == true);
+  CHECK(m["view_min_ratio"] == doctest::Approx(0.3));
   CHECK(m["completion_check"] == true);
   CHECK(m["completion_threshold_mm2"] == doctest::Approx(2.5));
   CHECK(m["progress_check"] == true);
@@ -303,6 +309,11 @@ TEST_CASE("a script switches the completion and progress checks, and the header 
                "scenario: config/scenarios/default.yaml\nmeta_policy: {progress_min_ratio: 99}\n");
   CHECK(bad.status == 2);
   CHECK(bad.out.find("meta_policy.progress_min_ratio") != std::string::npos);
+  auto bad_steps =
+      headless("check_overrides_bad_steps",
+               "scenario: config/scenarios/default.yaml\nmeta_policy: {steps: often}\n");
+  CHECK(bad_steps.status == 2);
+  CHECK(bad_steps.out.find("meta_policy.steps") != std::string::npos);
 }
 
 TEST_CASE("the shipped configuration runs the shipped calibration, and the header names its file") {

@@ -4,7 +4,7 @@ scenario: config/scenarios/default.yaml
 trial_seed: 2001
 surgeon: none
 max_ticks: 40
-meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}
+meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10, steps: first}
 expect:
   request: true
   request_by_step: 1

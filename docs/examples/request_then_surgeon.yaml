@@ -4,7 +4,7 @@ scenario: config/scenarios/suboptimal_grasp.yaml
 trial_seed: 3001
 surgeon: simulated
 acknowledge_after_s: 0.5
-meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10}
+meta_policy: {mode: either, position_threshold_mm2: -1000000, rotation_threshold_rad: -10, steps: first}
 expect:
   request: true
   request_by_step: 1

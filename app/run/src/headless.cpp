@@ -97,6 +97,11 @@ void bind_meta_policy(config::Section& s, HeadlessScript& h) {
   number("completion_threshold_mm2", h.completion_threshold_mm2, 0, 1e6);
   flag("progress_check", h.progress_check);
   number("progress_min_ratio", h.progress_min_ratio, -10, 10);
+  // A script that states thresholds for the slope check also says at which steps it is made:
+  // the shipped calibration may have it off.
+  m.choice("steps", h.steps, {"", "first", "every", "none"});
+  flag("view_check", h.view_check);
+  number("view_min_ratio", h.view_min_ratio, -10, 10);
   m.finish();
 }
 
@@ -408,6 +413,9 @@ HeadlessResult run_headless(const HeadlessScript& script, config::AppConfig cfg,
     cfg.servo.meta.completion_threshold_mm2 = *script.completion_threshold_mm2;
   if (script.progress_check) cfg.servo.meta.progress_check = *script.progress_check;
   if (script.progress_min_ratio) cfg.servo.meta.progress_min_ratio = *script.progress_min_ratio;
+  if (!script.steps.empty()) cfg.servo.meta.steps = check_steps_from_string(script.steps);
+  if (script.view_check) cfg.servo.meta.view_check = *script.view_check;
+  if (script.view_min_ratio) cfg.servo.meta.view_min_ratio = *script.view_min_ratio;
 
   SessionOptions so;
   so.run_dir = out_dir;

@@ -120,6 +120,10 @@ io::EpisodeHeader Session::Impl::header() const {
   h.completion_threshold_mm2 = m.completion_threshold_mm2;
   h.progress_check = m.progress_check;
   h.progress_min_ratio = m.progress_min_ratio;
+  h.view_check = m.view_check;
+  h.view_min_ratio = m.view_min_ratio;
+  h.view_min_distance_mm = m.view_min_distance_mm;
+  h.view_last_step = m.view_last_step;
   h.thresholds_file = servo.thresholds_file;
   h.max_translation_m = servo.limits.max_translation_m;
   h.max_rotation_rad = servo.limits.max_rotation_rad;

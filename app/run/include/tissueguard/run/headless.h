@@ -15,45 +15,46 @@
 namespace tissueguard::run {
 
 struct ScriptEvent {
-  std::optional<int> at_step;     ///< when the servo step count reaches this
-  std::optional<double> at_time_s;  ///< or when the session clock passes this [s]
+  std::optional<int> at_step;               ///< when the servo step count reaches this
+  std::optional<double> at_time_s;          ///< or when the session clock passes this [s]
   std::optional<SupervisorState> at_state;  ///< or once the supervisor has been in this state
   double after_s{0};                        ///< ... for this long [s]
-  std::string action;  ///< acknowledge | hand_back | estop | resume | delegate | fault | pedal | presence
-  std::string fault;              ///< fault name for action = fault
-  double value{0};                ///< fault duration or size
-  std::string pedal;              ///< action pedal: acknowledge | hand_back
-  bool pressed{true};             ///< action pedal: the pedal's state from now on
-  bool present{true};             ///< action presence: the operator-present signal
+  std::string
+      action;  ///< acknowledge | hand_back | estop | resume | delegate | fault | pedal | presence
+  std::string fault;   ///< fault name for action = fault
+  double value{0};     ///< fault duration or size
+  std::string pedal;   ///< action pedal: acknowledge | hand_back
+  bool pressed{true};  ///< action pedal: the pedal's state from now on
+  bool present{true};  ///< action presence: the operator-present signal
   bool done{false};
 };
 
 struct Expectations {
-  std::optional<bool> request;         ///< an intervention request happens (or not)
-  std::optional<int> request_by_step;  ///< ... no later than this step
+  std::optional<bool> request;             ///< an intervention request happens (or not)
+  std::optional<int> request_by_step;      ///< ... no later than this step
   std::optional<std::string> final_state;  ///< AUTONOMOUS | REQUESTED | TELEOP | HOLD | DONE
   std::optional<bool> success;
   std::optional<std::string> hold_reason_contains;  ///< a HOLD happened with this in its reason
-  std::optional<int> max_steps_after_request;  ///< autonomous steps after the first request
+  std::optional<int> max_steps_after_request;       ///< autonomous steps after the first request
 };
 
 /// The setup state before autonomy (GoalCapture): the surgeon shapes the tissue, the
 /// view is captured as the goal, the arm returns to its start, autonomy starts on it.
 struct CaptureStep {
-  double teleop_s{1.0};          ///< the surgeon drives this long before the capture [s]
+  double teleop_s{1.0};             ///< the surgeon drives this long before the capture [s]
   std::string return_mode{"move"};  ///< move: on move_cp; surgeon: the script waits for it; none
-  std::string directory;         ///< where goal-NNN.pcd go (default OUT/goals; relative to OUT)
+  std::string directory;            ///< where goal-NNN.pcd go (default OUT/goals; relative to OUT)
 };
 
 struct HeadlessScript {
   std::string file;
-  std::string config;      ///< config file (default: the default config)
-  std::string scenario;    ///< scenario file (overrides the config's)
+  std::string config;    ///< config file (default: the default config)
+  std::string scenario;  ///< scenario file (overrides the config's)
   /// A thresholds file from `calibrate` (relative to the script): replaces the config's
   /// meta-policy as servo.meta_policy.thresholds_file does (the supervised phase's).
   std::string thresholds;
   std::string backend{"sim"};
-  std::string replay;      ///< backend replay: the episode record to feed back
+  std::string replay;  ///< backend replay: the episode record to feed back
   std::string goal;  ///< backend dvrk: the goal cloud (PCD/PLY, base frame; relative to the script)
   std::vector<Eigen::Vector3d>
       grasps_m;  ///< backend dvrk: grasp point per autonomous arm [m, base frame]
@@ -63,21 +64,24 @@ struct HeadlessScript {
   /// in OUT/<goal name>/; OUT/trials.json sums them up.
   std::vector<std::string> goals;
   long trial_seed{1};
-  std::string surgeon{"simulated"};  ///< simulated | none | scripted
-  double acknowledge_after_s{1.0};   ///< simulated surgeon: answers a request after this [s]
+  std::string surgeon{"simulated"};    ///< simulated | none | scripted
+  double acknowledge_after_s{1.0};     ///< simulated surgeon: answers a request after this [s]
   bool hand_back_after_teleop{false};  ///< simulated surgeon: hands back after driving this long
   double teleop_for_s{0};              ///< ... [s]
   int max_ticks{2000};                 ///< safety bound on loop iterations
   /// Bound on the episode's length on the session clock (the simulator's in fast mode) [s].
   std::optional<double> max_time_s;
   std::optional<ProtocolStep> protocol;  ///< with goals: the protocol's phase (default one)
-  std::string mode;                    ///< meta-policy mode override (empty: config)
+  std::string mode;                      ///< meta-policy mode override (empty: config)
   std::optional<double> position_threshold_mm2;
   std::optional<double> rotation_threshold_rad;
   std::optional<bool> completion_check;  ///< the completion check on / off (unset: config)
   std::optional<double> completion_threshold_mm2;
   std::optional<bool> progress_check;  ///< the progress check on / off (unset: config)
   std::optional<double> progress_min_ratio;
+  std::string steps;  ///< the slope check's steps: first | every | none (empty: config)
+  std::optional<bool> view_check;  ///< the view check on / off (unset: config)
+  std::optional<double> view_min_ratio;
   std::vector<ScriptEvent> events;
   Expectations expect;
 };
@@ -96,7 +100,7 @@ struct HeadlessResult {
   std::string summary_path;
   std::string record_path;
   io::EpisodeSummary summary;  ///< the episode's summary (a trial list: the last trial's)
-  std::string captured_goal;  ///< the goal file written by the capture step, if any
+  std::string captured_goal;   ///< the goal file written by the capture step, if any
   std::vector<std::string> trial_records;  ///< a trial list: each episode record it wrote
   int trials_skipped{0};  ///< a trial list: goals whose row this phase already had (resumed)
   int ticks{0};           ///< loop iterations of the (last) episode
