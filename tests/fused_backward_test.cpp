@@ -337,3 +337,52 @@ TEST_CASE("training with the fused levels follows the LibTorch path's losses ste
   // The losses move: the comparison is of a trajectory, not of one number.
   CHECK(std::abs(ours.back() - ours.front()) > 0.1 * ours.front());
 }
+
+TEST_CASE("the one-loop Adam step gives torch::optim::Adam's parameters and state") {
+  torch::manual_seed(9);
+  std::vector<torch::Tensor> ours, theirs, initial;
+  for (const std::vector<long>& shape :
+       std::vector<std::vector<long>>{{2, 37}, {2, 8, 3, 1, 1}, {100001}}) {
+    const torch::Tensor t = torch::randn(shape);
+    initial.push_back(t.clone());
+    ours.push_back(t.clone().requires_grad_(true));
+    theirs.push_back(t.clone().requires_grad_(true));
+  }
+  torch::optim::Adam a(ours, torch::optim::AdamOptions(1e-3));
+  torch::optim::Adam b(theirs, torch::optim::AdamOptions(1e-3));
+  for (int step = 0; step < 6; ++step) {
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+      // Gradients of every size, some zero, as training sees them.
+      const torch::Tensor g = torch::randn(ours[i].sizes()) * std::pow(10.0, step % 3 - 1);
+      ours[i].mutable_grad() = g.clone();
+      theirs[i].mutable_grad() = g.clone();
+    }
+    ours[0].mutable_grad().narrow(1, 0, 5).zero_();
+    theirs[0].mutable_grad().narrow(1, 0, 5).zero_();
+    // The last step through LibTorch's own: the state the loop kept is the one it reads.
+    if (step < 5)
+      adam_step(a);
+    else
+      a.step();
+    b.step();
+  }
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    CAPTURE(i);
+    // 6 steps of lr 1e-3 move a weight by up to 6e-3 (a learning rate 1 % off: 6e-5); the
+    // rounding of the two orders is 1e-7.
+    CHECK(max_abs(theirs[i].detach() - initial[i]) > 1e-3);
+    CHECK(max_abs(ours[i].detach() - theirs[i].detach()) < 1e-6);
+  }
+  const auto& sa = a.state();
+  const auto& sb = b.state();
+  REQUIRE(sa.size() == sb.size());
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    const auto& x = static_cast<const torch::optim::AdamParamState&>(
+        *sa.at(c10::guts::to_string(ours[i].unsafeGetTensorImpl())));
+    const auto& y = static_cast<const torch::optim::AdamParamState&>(
+        *sb.at(c10::guts::to_string(theirs[i].unsafeGetTensorImpl())));
+    CHECK(x.step() == y.step());
+    CHECK(max_abs(x.exp_avg() - y.exp_avg()) < 1e-6 * max_abs(y.exp_avg()) + 1e-12);
+    CHECK(max_abs(x.exp_avg_sq() - y.exp_avg_sq()) < 1e-6 * max_abs(y.exp_avg_sq()) + 1e-12);
+  }
+}

@@ -593,7 +593,10 @@ TrainReport train_ensemble(const TrainOptions& o) {
       opt.zero_grad();
       loss.sum().backward();
       const auto t3 = std::chrono::steady_clock::now();
-      opt.step();
+      if (o.fused_kernels)
+        detail::adam_step(opt);
+      else
+        opt.step();
       running += loss.mean().item<double>();
       const auto t4 = std::chrono::steady_clock::now();
       batch_s += std::chrono::duration<double>(t1 - t0).count();

@@ -585,6 +585,63 @@ Tensor head_output(const StackedParams& p, const Tensor& h) {
   return linear(h, p.at("fc5.weight"), p.at("fc5.bias"));
 }
 
+void adam_step(torch::optim::Adam& opt) {
+  // The same arithmetic as torch::optim::Adam::step (LibTorch 1.13), element by element.
+  auto plain = [&] {
+    for (const auto& group : opt.param_groups()) {
+      const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
+      if (o.weight_decay() != 0 || o.amsgrad()) return false;
+      for (const Tensor& p : group.params())
+        if (p.grad().defined() && (!p.device().is_cpu() || p.scalar_type() != torch::kFloat32 ||
+                                   !p.is_contiguous() || !p.grad().is_contiguous()))
+          return false;
+    }
+    return true;
+  };
+  if (!plain()) {
+    opt.step();
+    return;
+  }
+  torch::NoGradGuard no_grad;
+  auto& states = opt.state();
+  for (auto& group : opt.param_groups()) {
+    const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
+    const double beta1 = std::get<0>(o.betas()), beta2 = std::get<1>(o.betas());
+    for (Tensor& p : group.params()) {
+      if (!p.grad().defined()) continue;
+      const std::string key = c10::guts::to_string(p.unsafeGetTensorImpl());
+      auto it = states.find(key);
+      if (it == states.end()) {
+        auto fresh = std::make_unique<torch::optim::AdamParamState>();
+        fresh->step(0);
+        fresh->exp_avg(torch::zeros_like(p, at::MemoryFormat::Preserve));
+        fresh->exp_avg_sq(torch::zeros_like(p, at::MemoryFormat::Preserve));
+        it = states.emplace(key, std::move(fresh)).first;
+      }
+      auto& st = static_cast<torch::optim::AdamParamState&>(*it->second);
+      st.step(st.step() + 1);
+      const double bc1 = 1 - std::pow(beta1, static_cast<double>(st.step()));
+      const double bc2 = 1 - std::pow(beta2, static_cast<double>(st.step()));
+      const float b1 = static_cast<float>(beta1), b2 = static_cast<float>(beta2);
+      const float a1 = static_cast<float>(1 - beta1), a2 = static_cast<float>(1 - beta2);
+      const float sqrt_bc2 = static_cast<float>(std::sqrt(bc2));
+      const float eps = static_cast<float>(o.eps());
+      const float step_size = static_cast<float>(o.lr() / bc1);
+      float* w = p.data_ptr<float>();
+      const float* g = p.grad().data_ptr<float>();
+      float* m = st.exp_avg().data_ptr<float>();
+      float* v = st.exp_avg_sq().data_ptr<float>();
+      at::parallel_for(0, p.numel(), 1 << 15, [&](long begin, long end) {
+        for (long i = begin; i < end; ++i) {
+          m[i] = m[i] * b1 + a1 * g[i];
+          v[i] = v[i] * b2 + a2 * g[i] * g[i];
+          w[i] -= step_size * (m[i] / (std::sqrt(v[i]) / sqrt_bc2 + eps));
+        }
+      });
+    }
+  }
+}
+
 Tensor gram_schmidt(const Tensor& six) {
   auto normalise = [](const Tensor& v) { return v / v.norm(2, -1, true).clamp_min(1e-8); };
   Tensor x = normalise(six.narrow(-1, 0, 3));

@@ -78,6 +78,12 @@ torch::Tensor aggregate(const torch::Tensor& f, const torch::Tensor& wt);
 /// operators, the reference the kernels are tested against.
 torch::Tensor group_norm_relu(const torch::Tensor& x, const torch::Tensor& gamma,
                               const torch::Tensor& beta, bool relu = true);
+/// torch::optim::Adam's step (no weight decay, no AMSGrad) as one loop over each parameter
+/// instead of about ten LibTorch operators per tensor (206 tensors a member: their dispatch
+/// was a fifth of a `lite` training step). It reads and writes the optimiser's own state, so
+/// checkpoints and `opt.step()` can be mixed. Falls back to `opt.step()` for other options,
+/// devices or types.
+void adam_step(torch::optim::Adam& opt);
 /// 6D -> rotation matrix with the columns x, y, z: [..., 6] -> [..., 3, 3].
 torch::Tensor gram_schmidt(const torch::Tensor& six);
 /// Geodesic angle between rotation batches [..., 3, 3] -> [...] [rad], clamped for gradients.
