@@ -1,10 +1,11 @@
 #pragma once
 // The fused CPU inference kernel of the encoders (no torch here). One task is one member's
-// tower on one cloud; per set-abstraction level it runs the first convolution as one GEMM
-// over the input points, takes GroupNorm's statistics of the grouped rows in one pass
-// without storing them, and then, centre by centre, normalises, gathers and aggregates the
-// grouped features against WeightNet's weights in registers (the [S*K, C] tensor of the
-// LibTorch path is never written). The linear layer after the aggregation is one GEMM.
+// tower on one cloud; per set-abstraction level it runs the first convolution's point part
+// once over the input points, takes GroupNorm's statistics of the grouped rows from
+// per-point sums without forming them, and then, centre by centre, normalises, gathers and
+// aggregates the grouped features against WeightNet's weights in registers (the [S*K, C]
+// tensor of the LibTorch path is never written). The linear layer after the aggregation
+// runs in register tiles over a few centres at a time.
 // Inference only (no gradients); the LibTorch path in network.cpp is the reference it is
 // tested against (deformernet_test: equal to 1e-5).
 #include <cstdint>
