@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
+#include <thread>
+#include <vector>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
@@ -142,6 +145,54 @@ nlohmann::json stages_json(const Timing& t) {
           {"head_ms", t.stages.head_ms}};
 }
 
+using v16 = float __attribute__((vector_size(64)));
+
+// `iterations` steps of 12 independent multiply-add chains of 16 floats (the widest vectors
+// the CPU has, as the fused kernel's clones pick them), so nothing but the multiply-add
+// units limits it.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+float fma_chains(long iterations, float seed) {
+  const v16 x = v16{} + seed, y = v16{} + 0.999999f;
+  // Twelve named chains: held in registers at -O2 (an array is kept in memory there).
+  v16 a0 = x, a1 = x + 1, a2 = x + 2, a3 = x + 3, a4 = x + 4, a5 = x + 5, a6 = x + 6, a7 = x + 7,
+      a8 = x + 8, a9 = x + 9, a10 = x + 10, a11 = x + 11;
+  for (long n = 0; n < iterations; ++n) {
+    a0 = a0 * y + x;
+    a1 = a1 * y + x;
+    a2 = a2 * y + x;
+    a3 = a3 * y + x;
+    a4 = a4 * y + x;
+    a5 = a5 * y + x;
+    a6 = a6 * y + x;
+    a7 = a7 * y + x;
+    a8 = a8 * y + x;
+    a9 = a9 * y + x;
+    a10 = a10 * y + x;
+    a11 = a11 * y + x;
+  }
+  const v16 s = a0 + a1 + a2 + a3 + a4 + a5 + a6 + a7 + a8 + a9 + a10 + a11;
+  return s[0];
+}
+
+// The machine's multiply-add peak [GFLOP/s] on `threads` threads: the ceiling of the fused
+// kernel's own vector loops, which the BLAS's sgemm (the "GEMM peak") need not reach (its
+// kernel may use narrower vectors than the CPU has).
+double measure_fma_gflops(int threads) {
+  constexpr long kIterations = 60'000'000;
+  std::vector<std::thread> pool;
+  std::vector<float> sink(static_cast<std::size_t>(threads));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int t = 0; t < threads; ++t)
+    pool.emplace_back([&sink, t] {
+      sink[static_cast<std::size_t>(t)] = fma_chains(kIterations, 1.0f + static_cast<float>(t));
+    });
+  for (auto& th : pool) th.join();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return 2.0 * 16 * 12 * static_cast<double>(kIterations) * threads / s / 1e9;
+}
+
 // Per stage of one timed policy: the FLOPs the architecture says it does (members x the
 // per-member count; geometry once), the time it took and the rate against the GEMM peak.
 nlohmann::json roofline_json(const policy::Architecture& a, int members, const Timing& t,
@@ -212,7 +263,8 @@ std::string fixed(double v, int decimals) {
 void print_table(const nlohmann::json& out) {
   std::cout << "threads " << out["threads"] << ", BLAS " << out["blas"].get<std::string>()
             << ", GEMM peak " << fixed(out["gemm_peak_gflops"], 1) << " GFLOP/s (" << out["gemm_n"]
-            << "^2 sgemm, same run)\n\n";
+            << "^2 sgemm, same run), multiply-add peak " << fixed(out["fma_peak_gflops"], 1)
+            << " GFLOP/s\n\n";
   for (const auto& [name, c] : out["configurations"].items()) {
     std::cout << "## " << name << " (" << c["points"] << " points, " << c["parameters_per_member"]
               << " parameters per member)\n\n| | median [ms] |\n|---|---|\n";
@@ -258,7 +310,9 @@ void print_table(const nlohmann::json& out) {
     std::cout << "| total | " << fixed(r["total"]["gflop"], 4) << " | "
               << fixed(r["total"]["ms"], 2) << " | " << fixed(r["total"]["gflops"], 1) << " | "
               << fixed(100 * r["total"]["of_peak"].get<double>(), 1)
-              << " % |\n\nat the GEMM peak: " << fixed(r["total"]["bound_ms"], 2) << " ms\n\n";
+              << " % |\n\nat the GEMM peak: " << fixed(r["total"]["bound_ms"], 2)
+              << " ms; of the multiply-add peak: "
+              << fixed(100 * r["total"]["of_fma_peak"].get<double>(), 1) << " %\n\n";
   }
 }
 
@@ -299,6 +353,10 @@ int run(Args& args) {
   out["blas"] = policy::blas_library();
   out["device"] = device;
   out["gemm_n"] = gemm_n;
+  // Before anything runs on torch's pool: its idle workers spin for a while after each
+  // parallel region, and would share the cores with these threads.
+  const double fma_peak = measure_fma_gflops(std::max(1, policy::runtime_threads()));
+  out["fma_peak_gflops"] = fma_peak;
   const double peak = policy::measure_gemm_gflops(gemm_n, 10);
   out["gemm_peak_gflops"] = peak;
   std::stringstream names(arch_flag);
@@ -343,6 +401,10 @@ int run(Args& args) {
     j["roofline"] = {{"single", roofline_json(a, 1, ts, peak)},
                      {"sequential", roofline_json(a, members, tq, peak)},
                      {"batched", roofline_json(a, members, tb, peak)}};
+    // The same rate against the machine's multiply-add peak (of_peak stays the GEMM's).
+    for (auto& [kind, r] : j["roofline"].items())
+      r["total"]["of_fma_peak"] =
+          fma_peak > 0 ? r["total"]["gflops"].get<double>() / fma_peak : 0.0;
     // The Python network has the reference's sizes: compared only where ours has them too.
     if (compare_python && name == "reference" && points_flag == 0) {
       j["python"] = python_reference(policy::runtime_threads(), members, repeat);
@@ -383,7 +445,9 @@ const Registration reg{
     "  --stock-malloc   keep glibc's heap trimming (to measure what the tuning buys)\n"
     "  Roofline: the FLOPs of each stage counted from the architecture (geometry, each\n"
     "  set-abstraction level of both towers, head), the rate achieved, and its fraction of\n"
-    "  an N x N sgemm through the same BLAS measured in this run (--gemm N).\n"
+    "  an N x N sgemm through the same BLAS measured in this run (--gemm N); beside it the\n"
+    "  total against the machine's multiply-add peak (independent vector chains on every\n"
+    "  thread: the ceiling of the kernel's own vector loops, which the BLAS need not reach).\n"
     "  --compare-python time the PyTorch DeformerNet (bench/python_deformernet.py, Debian's\n"
     "                   python3-torch) in the same run and give the ratios (reference only)\n"
     "  --train-samples N  training throughput (LibTorch's autograd path, with the fused\n"
