@@ -372,4 +372,14 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   stack_backward(t.densitynet, in, R, RP, sc.density, sc.ga, sc.gb, g.densitynet);
 }
 
+TG_VECTOR_CLONES void adam_update(float* w, const float* g, float* m, float* v, long n, float b1,
+                                  float b2, float a1, float a2, float sqrt_bc2, float eps,
+                                  float step) {
+  for (long i = 0; i < n; ++i) {
+    m[i] = m[i] * b1 + a1 * g[i];
+    v[i] = v[i] * b2 + a2 * g[i] * g[i];
+    w[i] -= step * (m[i] / (std::sqrt(v[i]) / sqrt_bc2 + eps));
+  }
+}
+
 }  // namespace tissueguard::policy::detail

@@ -53,4 +53,10 @@ struct FusedLevelGrads {
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
                           const FusedLevelGrads& g);
 
+/// Adam's update of n weights (torch::optim::Adam's arithmetic; network.cpp's adam_step):
+/// m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2, w -= step (m / (sqrt(v) / sqrt_bc2 + eps)).
+/// a1 = 1 - b1 and a2 = 1 - b2 are given as LibTorch rounds them (from the double betas).
+void adam_update(float* w, const float* g, float* m, float* v, long n, float b1, float b2, float a1,
+                 float a2, float sqrt_bc2, float eps, float step);
+
 }  // namespace tissueguard::policy::detail

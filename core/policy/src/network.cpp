@@ -632,11 +632,8 @@ void adam_step(torch::optim::Adam& opt) {
       float* m = st.exp_avg().data_ptr<float>();
       float* v = st.exp_avg_sq().data_ptr<float>();
       at::parallel_for(0, p.numel(), 1 << 15, [&](long begin, long end) {
-        for (long i = begin; i < end; ++i) {
-          m[i] = m[i] * b1 + a1 * g[i];
-          v[i] = v[i] * b2 + a2 * g[i] * g[i];
-          w[i] -= step_size * (m[i] / (std::sqrt(v[i]) / sqrt_bc2 + eps));
-        }
+        adam_update(w + begin, g + begin, m + begin, v + begin, end - begin, b1, b2, a1, a2,
+                    sqrt_bc2, eps, step_size);
       });
     }
   }
