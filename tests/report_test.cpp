@@ -253,6 +253,7 @@ TEST_CASE(
       tissueguard::run::write_report(run.string(), (dir / "docs").string(), "9.9", noise.string()));
   CHECK(md.find("## The detector's noise floor\n\nFrom the noise run `" + noise.string()) !=
         std::string::npos);
+  CHECK(md.find(" --noise " + noise.string() + "` from the run's") != std::string::npos);
   CHECK(md.find("| var0_position_mm2 | ") != std::string::npos);
   CHECK(md.find("SNR under camera and sampling noise: u(1) ") != std::string::npos);
   CHECK(fs::exists(dir / "docs" / "results" / "noise_summary.json"));
