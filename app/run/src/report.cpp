@@ -247,6 +247,13 @@ struct Picture {
   std::string name;
 };
 
+// k of n as a rate with its Wilson 95 % interval; none for no trials.
+std::pair<std::optional<double>, Interval95> wilson_rate(long k, long n) {
+  if (n == 0) return {std::nullopt, std::nullopt};
+  const Interval ci = wilson_interval(static_cast<int>(k), static_cast<int>(n));
+  return {static_cast<double>(k) / static_cast<double>(n), Interval95{std::pair{ci.lo, ci.hi}}};
+}
+
 // The early-detection study's goals (its issue, set before the study), on the nodes' label.
 struct DetectionGoal {
   const char* what;
@@ -263,17 +270,12 @@ constexpr DetectionGoal kDetectionGoals[] = {
 void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
   const JsonReader classes = sev.object("classes");
   const JsonReader gross = classes.object("gross_failure"), clear = classes.object("clear_success");
-  auto rate = [](long k, long n) -> std::pair<std::optional<double>, Interval95> {
-    if (n == 0) return {std::nullopt, std::nullopt};
-    const Interval ci = wilson_interval(static_cast<int>(k), static_cast<int>(n));
-    return {static_cast<double>(k) / static_cast<double>(n), Interval95{std::pair{ci.lo, ci.hi}}};
-  };
   const long trials = sev.integer("trials");
   const std::pair<std::optional<double>, Interval95> measured[] = {
-      rate(gross.integer("handed_over_by_step_2"), gross.integer("trials")),
-      rate(clear.integer("handed_over_by_step_2"), clear.integer("trials")),
+      wilson_rate(gross.integer("handed_over_by_step_2"), gross.integer("trials")),
+      wilson_rate(clear.integer("handed_over_by_step_2"), clear.integer("trials")),
       {sev.number_or_null("node_system_success"), sev.interval("node_system_success_ci95")},
-      rate(clear.integer("trials") - clear.integer("handed_over"), clear.integer("trials"))};
+      wilson_rate(clear.integer("trials") - clear.integer("handed_over"), clear.integer("trials"))};
   md << "\nThe detection study's goals, set before it ran, on these " << trials
      << " trials (95 % Wilson intervals). Met: the measured rate is on the goal's side; the "
         "interval says whether the trials are enough to tell.\n\n"
@@ -600,11 +602,9 @@ void write_reproduces(std::ostringstream& md, const JsonReader& s,
     return std::pair{ok, n};
   };
   auto rate_text = [](long ok, long n) {
-    const Interval ci = wilson_interval(static_cast<int>(ok), static_cast<int>(n));
-    return std::pair{num_ci(static_cast<double>(ok) / static_cast<double>(n),
-                            Interval95{std::pair{ci.lo, ci.hi}}) +
-                         " (" + std::to_string(ok) + " of " + std::to_string(n) + ")",
-                     Interval95{std::pair{ci.lo, ci.hi}}};
+    const auto [v, ci] = wilson_rate(ok, n);
+    return std::pair{num_ci(v, ci) + " (" + std::to_string(ok) + " of " + std::to_string(n) + ")",
+                     ci};
   };
   std::string oracle_floor = "–";
   for (const auto& g : s.objects("alone_success_by_group"))
