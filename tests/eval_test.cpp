@@ -46,6 +46,7 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
       << "name: tiny\nconfig: " << config
       << "\nworkers: 2\nsystem_runs: all\nmc_dropout_rates: [0.5]\n"
       << "mc_groups: [in-distribution]\n"
+      << "servo: {limits: {max_translation_m: 0.008}}\n"  // a lever over the config's 10 mm
       << "targets: {system_success: 0.95, autonomy: 0.6, auroc_u1: 0.8, alone_group: "
          "in-distribution, "
          "alone_success: 0.85}\ngroups:\n"
@@ -88,6 +89,18 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
     CHECK(e["final_node_distance_mm"].is_number());
   }
   CHECK(s["floor"]["camera_noise_mm"]["n"].get<int>() > 0);
+  // The suite's servo setting is what every trial ran with, and the run says so.
+  CHECK(s["loop"]["max_translation_m"].get<double>() == doctest::Approx(0.008));
+  CHECK(s["loop"]["max_steps"] == 3);  // the config's, untouched
+  for (const char* run :
+       {"calibration-in_11/alone", "ood-grasp_31/system", "in-distribution_21/alone"}) {
+    std::ifstream rec(kRoot + "/run/trials/" + run + "/episode.jsonl");
+    std::string first;
+    REQUIRE(std::getline(rec, first));
+    INFO(run);
+    CHECK(json::parse(first)["limits"]["max_translation_m"].get<double>() ==
+          doctest::Approx(0.008));
+  }
   // The paper's comparison on the same worlds: the ensemble's trials of the MC-dropout
   // groups beside each rate's runs of them.
   const json& by_policy = s["detection_by_policy"];
@@ -144,6 +157,8 @@ TEST_CASE("a small suite writes trials, summary, Table I and figures, and calibr
   CHECK(results.find("failing trials (the policy alone failed) were handed to the surgeon: ") !=
         std::string::npos);
   CHECK(results.find("| MC dropout 50 % | ") != std::string::npos);
+  CHECK(results.find("- loop: at most 8 mm and 0.524 rad a step, gain 1, 1 input draw(s), at "
+                     "most 3 steps") != std::string::npos);
   CHECK(fs::exists(kRoot + "/docs/results/summary.json"));
   CHECK(fs::exists(kRoot + "/docs/results/roc_position.png"));
 }
@@ -852,6 +867,41 @@ TEST_CASE(
   // The names the project's suites use are plain ones and load.
   CHECK(refusal("name: s\nmc_groups: [in-distribution]\ngroups:\n  - {name: in-distribution, " +
                 group + "}\n  - {name: ood grasp (10 mm), " + group + "}\n") == "");
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a suite's servo settings lie over its config's, and a bad one is refused by line") {
+  const fs::path dir = fs::temp_directory_path() / ("tg_eval_servo_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string path = (dir / "suite.yaml").string();
+  const std::string head =
+      "name: s\ngroups:\n  - {name: g, scenario: " + std::string(TG_SOURCE_DIR) +
+      "/config/scenarios/default.yaml}\n";
+  std::ofstream(path) << head << "servo:\n  limits: {max_translation_m: 0.02}\n  step_gain: 0.5\n";
+  const tissueguard::run::Suite suite = tissueguard::run::load_suite(path);
+  tissueguard::loop::ServoSettings servo;
+  servo.max_steps = 7;
+  tissueguard::run::apply_servo_overrides(suite, servo);
+  CHECK(servo.limits.max_translation_m == doctest::Approx(0.02));
+  CHECK(servo.step_gain == doctest::Approx(0.5));
+  CHECK(servo.max_steps == 7);  // what the suite leaves out stays the config's
+  auto refusal = [&](const std::string& servo_text) -> std::string {
+    std::ofstream(path) << head << servo_text;
+    try {
+      tissueguard::run::load_suite(path);
+    } catch (const tissueguard::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::string why = refusal("servo:\n  limits:\n    max_translation_m: 0.5\n");
+  CHECK(why.find("suite.yaml:6") != std::string::npos);  // the line of the bad value
+  CHECK(why.find("servo.limits.max_translation_m") != std::string::npos);
+  why = refusal("servo:\n  step_gian: 0.5\n");
+  CHECK(why.find("servo.step_gian") != std::string::npos);
+  why = refusal("servo:\n  meta_policy: {view_check: false}\n");
+  CHECK(why.find("thresholds") != std::string::npos);
+  CHECK(refusal("servo: 3\n").find("servo") != std::string::npos);
   fs::remove_all(dir);
 }
 

@@ -268,6 +268,19 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
   return md.str();
 }
 
+}  // namespace
+
+json loop_levers_json(const loop::ServoSettings& servo) {
+  return {{"max_translation_m", servo.limits.max_translation_m},
+          {"max_rotation_rad", servo.limits.max_rotation_rad},
+          {"step_gain", servo.step_gain},
+          {"input_draws", servo.cloud.input_draws},
+          {"max_steps", servo.max_steps},
+          {"termination_mm", servo.termination_mm}};
+}
+
+namespace {
+
 // summary.json's head: where the run came from and what it was scored with.
 json summary_head(const RunInfo& info, std::size_t trials) {
   json summary = {{"suite", info.suite},
@@ -287,6 +300,7 @@ json summary_head(const RunInfo& info, std::size_t trials) {
                     {"view_min_distance_mm", info.meta.view_min_distance_mm},
                     {"view_last_step", info.meta.view_last_step}}},
                   {"thresholds_file", info.thresholds_file}};
+  if (!info.loop.is_null()) summary["loop"] = info.loop;
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
   if (!info.protocol.is_null()) summary["protocol"] = info.protocol;
   summary["groups"] = info.groups;
@@ -438,6 +452,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   for (const auto& m : old.objects("mc_dropout_models"))
     info.mc_dropout_models.push_back(m.raw());  // carried over as they are
   info.group_info = old.object("group_info").raw();
+  if (old.has("loop")) info.loop = old.object("loop").raw();
   info.targets = old.object("targets").raw();
   info.groups = old.strings("groups");
   for (const auto& r : results)

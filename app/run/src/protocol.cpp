@@ -238,6 +238,7 @@ class ProtocolRunner {
     info_.thresholds_file = cfg.servo.thresholds_file;
     info_.meta = cfg.servo.meta;
     info_.success_chamfer_mm = cfg.servo.success_chamfer_mm;
+    info_.loop = loop_levers_json(cfg.servo);
   }
 
   HeadlessResult run() {

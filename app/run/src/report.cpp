@@ -116,6 +116,15 @@ void write_provenance(std::ostringstream& md, const JsonReader& s, const std::st
     const std::string th = text_of(thresholds_file);
     if (!th.empty()) md << "\n```yaml\n" << th << "```\n\n";
   }
+  // Absent in runs from before the loop's levers were recorded.
+  if (s.has("loop")) {
+    const JsonReader lp = s.object("loop");
+    md << "- loop: at most " << num(lp.number("max_translation_m") * 1000.0, "%.3g") << " mm and "
+       << num(lp.number_or_null("max_rotation_rad"), "%.3g") << " rad a step, gain "
+       << num(lp.number_or_null("step_gain"), "%.3g") << ", " << lp.integer("input_draws")
+       << " input draw(s), at most " << lp.integer("max_steps") << " steps, stop below "
+       << num(lp.number_or_null("termination_mm"), "%.3g") << " mm\n";
+  }
   md << "- tissueguard " << version << "\n";
   const std::vector<JsonReader> models = s.objects("mc_dropout_models");
   if (!models.empty()) {

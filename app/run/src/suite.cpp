@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/config/schema.h"
 #include "tissueguard/config/section.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
@@ -127,6 +128,12 @@ void bind_targets(config::Section& s, Suite& suite) {
 
 }  // namespace
 
+void apply_servo_overrides(const Suite& suite, loop::ServoSettings& servo) {
+  if (!suite.servo) return;
+  config::Section sec(suite.servo, suite.file, "servo");
+  config::bind(sec, servo);
+}
+
 Suite load_suite(const std::string& path) {
   YAML::Node root = io::load_yaml_file(path);
   config::Section s(root, path, "");
@@ -161,6 +168,15 @@ Suite load_suite(const std::string& path) {
                      [&](const SuiteGroup& x) { return x.name == m; }))
       s.fail("mc_groups", "no group named '" + m + "' (a typo would leave it out silently)");
   bind_targets(s, suite);
+  if (s.has("servo")) {
+    auto servo = s.child("servo");  // marks the key used; its own keys are the schema's
+    suite.servo = root["servo"];
+    if (!suite.servo.IsMap()) s.fail("servo", "must be a map of config servo settings");
+    if (suite.servo["meta_policy"])
+      servo.fail("meta_policy", "the meta-policy is the suite's thresholds: file, not an override");
+    loop::ServoSettings check;
+    apply_servo_overrides(suite, check);  // refused here, before any trial runs
+  }
   s.finish();
   if (!suite.config.empty()) suite.config = resolve_beside(path, suite.config);
   if (!suite.thresholds.empty()) suite.thresholds = resolve_beside(path, suite.thresholds);
@@ -353,6 +369,7 @@ RunInfo suite_run_info(const Suite& suite, const config::AppConfig& base) {
       if (in_mc_groups(suite, g))
         info.groups.push_back(mc_group_name(g.name, suite.mc_dropout_rates[k]));
   info.success_chamfer_mm = base.servo.success_chamfer_mm;
+  info.loop = loop_levers_json(base.servo);
   for (std::size_t k = 0; k < suite.mc_dropout_rates.size(); ++k)
     info.mc_dropout_models.push_back(
         {{"rate", suite.mc_dropout_rates[k]},
@@ -369,6 +386,7 @@ std::vector<TrialResult> run_suite(const Suite& suite, const EvalOptions& option
   config::AppConfig base =
       config::load_app_config(suite.config.empty() ? config::default_config_path() : suite.config);
   if (!suite.thresholds.empty()) config::apply_thresholds_file(suite.thresholds, base.servo.meta);
+  apply_servo_overrides(suite, base.servo);
   const std::vector<Job> jobs = suite_jobs(suite);
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int workers = std::max(

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tissueguard/core/meta_policy.h"
+#include "tissueguard/loop/servo_settings.h"
 #include "tissueguard/run/scoring.h"
 #include "tissueguard/run/trial.h"
 
@@ -17,6 +18,9 @@ namespace tissueguard::run {
 struct RunInfo {
   std::string suite, suite_file, thresholds_file, rescored_from;
   MetaPolicyConfig meta;
+  /// The loop's levers the trials ran with (loop_levers_json); null: not recorded (a run
+  /// from before they were).
+  nlohmann::json loop;
   std::vector<std::string> groups;  ///< in suite order
   nlohmann::json mc_dropout_models = nlohmann::json::array();
   nlohmann::json group_info = nlohmann::json::object();  ///< group name -> policy, oracle noise
@@ -25,6 +29,10 @@ struct RunInfo {
   nlohmann::json protocol;
   double success_chamfer_mm{0};
 };
+
+/// summary.json's `loop`: the settings a lever changes (the step limit, the gain, the input
+/// draws, the steps per episode, the stopping rule).
+nlohmann::json loop_levers_json(const loop::ServoSettings& servo);
 
 /// Writes an eval run directory: trials.jsonl (the trial schema, one writer), summary.json,
 /// table.md and the figures. The one writer for suites, rescores and protocol runs, so that

@@ -3,10 +3,13 @@
 // an intervention was needed) and, when the meta-policy requests, again with the simulated
 // surgeon (the system outcome), on a pool of worker threads; the run is written by write_run
 // (evaluation.h). See docs/evaluation.md.
+#include <yaml-cpp/yaml.h>
+
 #include <functional>
 #include <string>
 #include <vector>
 
+#include "tissueguard/loop/servo_settings.h"
 #include "tissueguard/run/trial.h"
 
 namespace tissueguard::run {
@@ -44,6 +47,10 @@ struct Suite {
   std::string name;
   std::string config;      ///< config file (default config when empty)
   std::string thresholds;  ///< thresholds YAML written by calibrate (optional)
+  /// `servo:` settings laid over the config's, in the config file's own layout and schema
+  /// (a lever such as servo.limits.max_translation_m compared on the same worlds without a
+  /// second config file); null: none. The meta-policy is the thresholds file's, not this.
+  YAML::Node servo;
   std::vector<SuiteGroup> groups;
   /// requested: the surgeon run only for requested trials; all: for every trial, so that
   /// `rescore` can evaluate other thresholds exactly without simulating again.
@@ -57,7 +64,12 @@ struct Suite {
   SuiteTargets targets;
 };
 
+/// Reads and checks a suite; throws ConfigError naming the file, line and key.
 Suite load_suite(const std::string& path);
+
+/// Lays the suite's `servo:` settings over `servo` (the config's); throws ConfigError naming
+/// the suite file, line and key.
+void apply_servo_overrides(const Suite& suite, loop::ServoSettings& servo);
 
 struct EvalOptions {
   std::string out_dir;
