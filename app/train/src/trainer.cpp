@@ -194,7 +194,8 @@ struct Validation {
 };
 
 Validation validate(const detail::StackedParams& p, const std::vector<Example>& ex,
-                    const std::vector<std::size_t>& val, int batch, const torch::Device& dev) {
+                    const std::vector<std::size_t>& val, int batch, const torch::Device& dev,
+                    std::vector<SamplePredictions>* keep = nullptr) {
   torch::NoGradGuard ng;
   const int M = p.members;
   std::vector<double> sp(static_cast<std::size_t>(M), 0.0), sr(static_cast<std::size_t>(M), 0.0);
@@ -216,6 +217,29 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
     Tensor perr = (t - b.translation_mm).norm(2, 2).sum(1).to(torch::kCPU);
     Tensor R = detail::gram_schmidt(out.narrow(2, 3, 6));  // [M, B, 3, 3]
     Tensor rerr = detail::geodesic(R, b.rotation.expand_as(R)).sum(1).to(torch::kCPU);
+    if (keep) {
+      const Tensor tc = t.to(torch::kCPU).to(torch::kDouble).contiguous();
+      const Tensor rc = R.to(torch::kCPU).to(torch::kDouble).contiguous();
+      const double* pt = tc.data_ptr<double>();
+      const double* pr = rc.data_ptr<double>();
+      const long nb = static_cast<long>(idx.size());
+      for (long i = 0; i < nb; ++i) {
+        const Example& e = ex[idx[static_cast<std::size_t>(i)]];
+        SamplePredictions sp_i;
+        sp_i.index = idx[static_cast<std::size_t>(i)];
+        for (int c = 0; c < 3; ++c) sp_i.label_translation_mm[c] = e.translation_mm[c];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) sp_i.label_rotation(r, c) = e.rotation[r * 3 + c];
+        for (int m = 0; m < M; ++m) {
+          MemberPrediction mp;
+          for (int c = 0; c < 3; ++c) mp.translation_mm[c] = pt[(m * nb + i) * 3 + c];
+          for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 3; ++c) mp.rotation(r, c) = pr[(m * nb + i) * 9 + r * 3 + c];
+          sp_i.members.push_back(mp);
+        }
+        keep->push_back(std::move(sp_i));
+      }
+    }
     for (int m = 0; m < M; ++m) {
       sp[static_cast<std::size_t>(m)] += perr[m].item<double>();
       sr[static_cast<std::size_t>(m)] += rerr[m].item<double>() * kRadToDeg;
@@ -461,7 +485,8 @@ ValidateReport validate_ensemble(const ValidateOptions& o) {
     ptrs.push_back(&maps[m]);
   }
   const detail::StackedParams p = detail::stack_params(man.architecture, ptrs, dev);
-  const Validation v = validate(p, ex, measured, 32, dev);
+  const Validation v =
+      validate(p, ex, measured, 32, dev, o.keep_predictions ? &r.samples : nullptr);
   if (o.write && !o.test_set) {
     man.validation = v.whole;
     write_manifest(o.ensemble, man);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "tissueguard/core/member_prediction.h"
 #include "tissueguard/policy/architecture.h"
 #include "tissueguard/policy/model_file.h"
 
@@ -108,6 +109,18 @@ struct ValidateOptions {
   /// sample is measured, the data's identity and the seed are not checked, and nothing is
   /// written (the manifest's block stays the training's own held-out figures).
   bool test_set{false};
+  /// Keep every measured sample's member predictions (ValidateReport::samples), for the
+  /// spread-against-error analysis (spread.h).
+  bool keep_predictions{false};
+};
+
+/// One measured sample: each member's prediction (translation [mm], rotation after
+/// Gram-Schmidt, as the loop receives them) and the label.
+struct SamplePredictions {
+  std::size_t index{0};  ///< in the dataset's order
+  MemberPredictions members;
+  Eigen::Vector3d label_translation_mm{Eigen::Vector3d::Zero()};
+  Eigen::Matrix3d label_rotation{Eigen::Matrix3d::Identity()};
 };
 
 struct ValidateReport {
@@ -116,6 +129,7 @@ struct ValidateReport {
   /// Non-empty when the data could be checked only in part (an ensemble from before the
   /// content identity): what was and was not checked.
   std::string identity_note;
+  std::vector<SamplePredictions> samples;  ///< only with ValidateOptions::keep_predictions
 };
 
 /// Re-measures an ensemble on the held-out split its training used (same data, same seed:
