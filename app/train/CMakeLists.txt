@@ -6,6 +6,6 @@ if(NOT TARGET tg_policy)
 endif()
 find_package(Torch REQUIRED)  # its imported targets are scoped to the directory that finds it
 find_package(OpenMP REQUIRED)
-add_library(tg_train src/trainer.cpp)
+add_library(tg_train src/trainer.cpp src/spread.cpp)
 target_include_directories(tg_train PUBLIC include)
 target_link_libraries(tg_train PUBLIC tg_policy tg_io PRIVATE tg_policy_torch tg_warnings Threads::Threads OpenMP::OpenMP_CXX)

@@ -5,7 +5,9 @@
 #include <iostream>
 
 #include "command.h"
+#include "tissueguard/io/output.h"
 #include "tissueguard/policy/runtime.h"
+#include "tissueguard/train/spread.h"
 #include "tissueguard/train/trainer.h"
 
 namespace tissueguard::cli {
@@ -21,9 +23,16 @@ int run(Args& args) {
   o.max_samples = static_cast<std::size_t>(args.get_int("max-samples", 0, {0, 1000000000000L}));
   o.test_set = args.flag("test");
   o.write = !args.flag("dry-run") && !o.test_set;
+  const std::string spread_file = args.get_or("spread", "");
+  const double threshold_mm = args.get_double("error-threshold", 3.0, {0, 1e6, true});
+  const int resamples = static_cast<int>(args.get_int("resamples", 1000, {1, 1000000}));
+  const bool force = args.flag("force");
   args.finish();
   if (const std::string why = policy::device_problem(o.device); !why.empty())
     throw UsageError("flag --device: " + why);
+  o.keep_predictions = !spread_file.empty();
+  if (o.keep_predictions)
+    io::check_output_file(spread_file, "--spread", {o.data, o.ensemble}, force);
   const auto r = train::validate_ensemble(o);
   const auto& v = r.validation;
   if (!r.identity_note.empty())
@@ -51,6 +60,18 @@ int run(Args& args) {
         b.ensemble_rotation_deg, b.trivial_rotation_deg);
     std::cout << buf;
   }
+  if (o.keep_predictions) {
+    if (r.samples.size() < 5)
+      throw FormatError(o.data + ": " + std::to_string(r.samples.size()) +
+                        " samples measured, --spread needs at least 5 (one per quintile)");
+    const auto rows = train::spread_rows(r.samples);
+    train::write_spread_csv(spread_file, rows);
+    std::cout << "\nSpread against error (Var_p of the members' translations; the baseline "
+                 "|p-hat| is the norm of the ensemble's predicted translation):\n\n"
+              << train::format_spread_summary(
+                     train::summarise_spread(rows, threshold_mm, resamples))
+              << "per-sample rows written to " << spread_file << "\n";
+  }
   if (o.write) std::cout << "written to " << o.ensemble << "/manifest.yaml (validation)\n";
   return kExitOk;
 }
@@ -58,7 +79,8 @@ int run(Args& args) {
 const Registration reg{
     "validate", "measure an ensemble on its training's held-out samples or on a test set",
     "--data DIR --ensemble DIR [--seed S] [--threads T] [--device D] [--max-samples N]\n"
-    "       [--dry-run] [--test]\n\n"
+    "       [--dry-run] [--test] [--spread F.csv [--error-threshold MM] [--resamples N]\n"
+    "       [--force]]\n\n"
     "  --data DIR       the dataset the ensemble was trained on (its identity is checked)\n"
     "  --ensemble DIR   ensemble directory (manifest.yaml)\n"
     "  --seed S         the training's base seed (default 2022): it fixes the 5 % split\n"
@@ -66,6 +88,14 @@ const Registration reg{
     "  --test           DIR is a test set the ensemble never trained on (another datagen\n"
     "                   seed or scenario): every sample is measured, nothing is checked\n"
     "                   against the training and nothing is written\n"
+    "  --spread F.csv   per sample: each member's translation [mm] and rotation vector\n"
+    "                   [rad], the ensemble mean's error and the members' spread Var_p\n"
+    "                   [mm^2] (as the meta-policy aggregates them), written as CSV; prints\n"
+    "                   how well Var_p ranks the error (Spearman, AUROC for an error above\n"
+    "                   --error-threshold MM (default 3), the error by Var_p quintile, with\n"
+    "                   bootstrap 95 % intervals over --resamples N (default 1000)) beside\n"
+    "                   the trivial score |p-hat| and the oracle (the error itself)\n"
+    "  --force          replace an existing --spread file\n"
     "  Prints per member, for the ensemble and for the zero-motion predictor the mean\n"
     "  translation error [mm] and rotation error [deg].",
     run};
