@@ -7,6 +7,7 @@
 #include "command.h"
 #include "tissueguard/config/app_config.h"
 #include "tissueguard/io/output.h"
+#include "tissueguard/run/compare.h"
 #include "tissueguard/run/evaluation.h"
 #include "tissueguard/run/report.h"
 #include "tissueguard/run/soak.h"
@@ -21,6 +22,22 @@ int run(Args& args) {
     const std::string noise = args.get_or("noise", "");
     args.finish();
     std::cout << run::write_report(*report, docs, TG_VERSION_STRING, noise) << "\n";
+    return kExitOk;
+  }
+  if (auto first = args.get("compare")) {
+    const std::string second = args.require("with");
+    const std::string out = args.require("out");
+    const bool force = args.flag("force");
+    args.finish();
+    const std::string json_out = out + ".json";
+    const std::vector<std::string> inputs = {*first + "/trials.jsonl", second + "/trials.jsonl"};
+    io::check_output_file(out, "--out", inputs, force);
+    io::check_output_file(json_out, "--out", inputs, force);
+    const nlohmann::json c = run::compare_runs(run::read_trials(*first), run::read_trials(second));
+    io::write_file(json_out, c.dump(2) + "\n");
+    io::write_file(out, run::comparison_markdown(c, *first, second));
+    std::cout << "trials: " << c["trials"].get<int>() << " worlds in both\nresults: " << out << ", "
+              << json_out << "\n";
     return kExitOk;
   }
   if (auto rescore = args.get("rescore")) {
@@ -77,7 +94,8 @@ const Registration reg{
     "--suite F.yaml --out DIR [--workers N]\n"
     "       tissueguard eval --soak N --out DIR [--config F]\n"
     "       tissueguard eval --rescore RUN --thresholds T.yaml --out DIR\n"
-    "       tissueguard eval --report RUN [--docs DIR] [--noise NOISE_RUN]\n\n"
+    "       tissueguard eval --report RUN [--docs DIR] [--noise NOISE_RUN]\n"
+    "       tissueguard eval --compare RUN_A --with RUN_B --out F.md [--force]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
     "  meta-policy requests, again with the simulated surgeon (the system outcome).\n"
     "  Writes DIR/trials.jsonl, DIR/summary.json, DIR/table.md and the figures (DIR must be\n"
@@ -91,7 +109,11 @@ const Registration reg{
     "  --report RUN: write DIR/RESULTS.md (default docs/) from an eval run directory and\n"
     "  copy its summary.json and figures into DIR/results/ (these generated files are\n"
     "  replaced). --noise NOISE_RUN: a run with noise draws (config/suites/noise.yaml) whose\n"
-    "  detector noise floor the page shows where RUN has none.",
+    "  detector noise floor the page shows where RUN has none.\n"
+    "  --compare RUN_A --with RUN_B: two runs of the same held-out worlds (a lever against\n"
+    "  the default, or a second sample of one policy) side by side: the detection goals and\n"
+    "  the camera's rates of each with the difference's paired bootstrap interval, and the\n"
+    "  early scores' AUROCs; writes F.md and F.md.json (existing ones only with --force).",
     run};
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/run/json_reader.h"
+#include "tissueguard/run/scoring.h"
 
 namespace tissueguard::run {
 
@@ -263,19 +264,6 @@ std::pair<std::optional<double>, Interval95> wilson_rate(long k, long n) {
   return {static_cast<double>(k) / static_cast<double>(n), Interval95{std::pair{ci.lo, ci.hi}}};
 }
 
-// The early-detection study's goals (its issue, set before the study), on the nodes' label.
-struct DetectionGoal {
-  const char* what;
-  bool at_least;  ///< true: the measured rate must reach it; false: stay at or below it
-  double goal;
-};
-constexpr DetectionGoal kDetectionGoals[] = {
-    {"gross failures handed over by step 2", true, 0.80},
-    {"clear successes handed over by step 2", false, 0.15},
-    {"system success judged on the nodes", true, 0.95},
-    {"autonomy, the clear successes left to the robot", true, 0.85},
-};
-
 void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
   const JsonReader classes = sev.object("classes");
   const JsonReader gross = classes.object("gross_failure"), clear = classes.object("clear_success");
@@ -292,7 +280,7 @@ void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
   for (std::size_t i = 0; i < std::size(kDetectionGoals); ++i) {
     const DetectionGoal& g = kDetectionGoals[i];
     const auto& [v, ci] = measured[i];
-    const bool met = v && (g.at_least ? *v >= g.goal : *v <= g.goal);
+    const bool met = v && detection_goal_met(g, *v);
     md << "| " << g.what << " " << (g.at_least ? "≥ " : "≤ ") << num(g.goal, "%.2f") << " | "
        << num_ci(v, ci) << " | "
        << (!v    ? "not measured"

@@ -452,6 +452,28 @@ json severity_json(const std::vector<TrialResult>& rs) {
   return out;
 }
 
+std::vector<std::optional<double>> detection_goal_values(const json& severity) {
+  std::vector<std::optional<double>> v(kDetectionGoalCount);
+  if (!severity.is_object()) return v;
+  const json& gross = severity["classes"]["gross_failure"];
+  const json& clear = severity["classes"]["clear_success"];
+  auto share = [](const json& c, const char* key) -> std::optional<double> {
+    const int n = c["trials"].get<int>();
+    if (n == 0) return std::nullopt;
+    return static_cast<double>(c[key].get<int>()) / n;
+  };
+  v[0] = share(gross, "handed_over_by_step_2");
+  v[1] = share(clear, "handed_over_by_step_2");
+  if (severity["node_system_success"].is_number())
+    v[2] = severity["node_system_success"].get<double>();
+  if (severity["autonomy"].is_number()) v[3] = severity["autonomy"].get<double>();
+  return v;
+}
+
+bool detection_goal_met(const DetectionGoal& g, double value) {
+  return g.at_least ? value >= g.goal : value <= g.goal;
+}
+
 json lead_time_json(const std::vector<TrialResult>& rs) {
   int gross = 0, known = 0, not_recorded = 0, with_step = 0, before = 0, at = 0, after = 0,
       not_requested = 0, without_step = 0, without_step_requested = 0, misfired = 0;

@@ -4,6 +4,7 @@
 // by policy, the detector's noise floor and the per-group statistics. Pure functions of the
 // trial rows (no simulation, no files): suites, rescores, protocol runs and `calibrate` score
 // alike. See docs/evaluation.md.
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -67,6 +68,27 @@ nlohmann::json failure_hand_overs_json(const std::vector<TrialResult>& results);
 /// (`picture`, <run_dir>/alone/final.png). The rule's cut points are named. The one writer of
 /// summary.json's `severity` (null without ground truth).
 nlohmann::json severity_json(const std::vector<TrialResult>& results);
+
+/// One of the early-detection study's goals (its issue, set before the study), on the nodes'
+/// label.
+struct DetectionGoal {
+  const char* what;
+  bool at_least;  ///< true: the measured rate must reach it; false: stay at or below it
+  double goal;
+};
+/// The four goals, in the order of detection_goal_values.
+inline constexpr DetectionGoal kDetectionGoals[] = {
+    {"gross failures handed over by step 2", true, 0.80},
+    {"clear successes handed over by step 2", false, 0.15},
+    {"system success judged on the nodes", true, 0.95},
+    {"autonomy, the clear successes left to the robot", true, 0.85},
+};
+inline constexpr std::size_t kDetectionGoalCount = std::size(kDetectionGoals);
+/// Each goal's measured rate from severity_json's object (nullopt where its class has no
+/// trials or `severity` is null).
+std::vector<std::optional<double>> detection_goal_values(const nlohmann::json& severity);
+/// Whether `value` is on the goal's side.
+bool detection_goal_met(const DetectionGoal& g, double value);
 
 /// Detection by policy on the same worlds (the paper's ensemble against MC dropout): for the
 /// suite's MC-dropout comparison groups, the AUROCs of auroc_json over the ensemble's trials
