@@ -3,9 +3,11 @@
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <random>
 #include <set>
 #include <sstream>
@@ -563,6 +565,46 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   legacy.data_identity = "/old/place/data, 41 samples, dataset.yaml crc32 0197ba78";
   write_manifest(o.out, legacy);
   CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
+  fs::remove_all(root);
+}
+
+TEST_CASE("with bootstrap each member trains on its own resample, without it on the whole split") {
+  std::vector<std::size_t> train(400);
+  std::iota(train.begin(), train.end(), std::size_t{100});
+  const std::vector<long> seeds = {2022, 2023, 2024};
+  const auto plain = member_training_samples(train, seeds, false);
+  REQUIRE(plain.size() == 3);
+  for (const auto& m : plain) CHECK(m == train);  // the default: every member, every sample
+  const auto boot = member_training_samples(train, seeds, true);
+  REQUIRE(boot.size() == 3);
+  std::vector<std::vector<std::size_t>> sorted;
+  for (const auto& m : boot) {
+    REQUIRE(m.size() == train.size());
+    CHECK(std::all_of(m.begin(), m.end(), [](std::size_t i) { return i >= 100 && i < 500; }));
+    std::vector<std::size_t> s = m;
+    std::sort(s.begin(), s.end());
+    // With replacement: about 1 - 1/e = 63 % distinct (253 of 400, sd 6).
+    const auto distinct = std::unique(s.begin(), s.end()) - s.begin();
+    CHECK(distinct > 220);
+    CHECK(distinct < 290);
+    sorted.push_back(m);
+    std::sort(sorted.back().begin(), sorted.back().end());
+  }
+  CHECK(sorted[0] != sorted[1]);
+  CHECK(sorted[1] != sorted[2]);
+  // A member's resample follows its seed alone (the same on a resume, whatever the others).
+  CHECK(member_training_samples(train, {2023}, true)[0] == boot[1]);
+
+  // The trainer uses it: the same seeds and schedule, another data multiset per member.
+  namespace fs = std::filesystem;
+  const fs::path root = fresh_directory("tg_bootstrap_test_");
+  TrainOptions o = toy_training(root, 40, 2, 1, 0.2);
+  const TrainReport whole = train_ensemble(o);
+  o.out = (root / "bootstrapped").string();
+  o.bootstrap = true;
+  const TrainReport bagged = train_ensemble(o);
+  CHECK(bagged.train_samples == whole.train_samples);
+  CHECK(bagged.val_position_mm[0] != whole.val_position_mm[0]);
   fs::remove_all(root);
 }
 

@@ -150,6 +150,7 @@ int run(Args& args) {
   o.hp.rotation_weight = args.get_double("rotation-weight", o.hp.rotation_weight, {0.0, 1e6});
   o.hp.near_goal_scale_mm =
       args.get_double("near-goal-scale", o.hp.near_goal_scale_mm, {0.0, 1000.0});
+  o.bootstrap = args.flag("bootstrap");
   o.resume = args.flag("resume");
   const bool force = args.flag("force");
   o.threads = static_cast<int>(args.get_int("threads", ps.threads, {0, 256}));
@@ -246,7 +247,8 @@ const Registration reg{
     "train", "train a DeformerNet ensemble on a datagen dataset",
     "--data DIR --out DIR [--members 5] [--arch lite|reference|reference_bimanual]\n"
     "       [--points P] [--width X] [--cross-offsets] [--grasp-centred]\n"
-    "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--resume | --force]\n"
+    "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--bootstrap]\n"
+    "       [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
     "       [--config F]\n\n"
     "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
@@ -270,6 +272,9 @@ const Registration reg{
     "  --near-goal-scale S  weight each sample's squared translation error by\n"
     "                   S^2 / (S^2 + |p|^2), normalised over the batch [mm] (default 0: plain "
     "MSE)\n"
+    "  --bootstrap      each member trains on its own resample with replacement of the\n"
+    "                   training split (seeded by the member's seed; give it again on\n"
+    "                   --resume)\n"
     "  --resume         continue from DIR/checkpoint\n"
     "  --force          replace the ensemble in DIR: the new one is trained beside DIR and\n"
     "                   moved in when whole, then the old manifest, members and checkpoint\n"

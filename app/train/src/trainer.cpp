@@ -514,6 +514,20 @@ double translation_loss_mm2(const std::vector<Eigen::Vector3d>& predicted_mm,
   return translation_loss(pred, label, near_goal_scale_mm).item<double>();
 }
 
+std::vector<std::vector<std::size_t>> member_training_samples(const std::vector<std::size_t>& train,
+                                                              const std::vector<long>& seeds,
+                                                              bool bootstrap) {
+  std::vector<std::vector<std::size_t>> out(seeds.size(), train);
+  if (!bootstrap || train.empty()) return out;
+  for (std::size_t m = 0; m < seeds.size(); ++m) {
+    // Its own stream (not the epochs' shuffle seeds), so the resample is fixed for the run.
+    std::mt19937_64 rng(static_cast<std::uint64_t>(seeds[m]) * 104729u + 17u);
+    std::uniform_int_distribution<std::size_t> pick(0, train.size() - 1);
+    for (std::size_t& i : out[m]) i = train[pick(rng)];
+  }
+  return out;
+}
+
 TrainReport train_ensemble(const TrainOptions& o) {
   const auto t_start = std::chrono::steady_clock::now();
   o.arch.validate();
@@ -536,6 +550,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
   std::vector<long> seeds;
   for (int m = 0; m < o.members; ++m) seeds.push_back(o.seed + m);
   detail::StackedParams p = detail::init_params(o.arch, seeds, dev);
+  const std::vector<std::vector<std::size_t>> member_samples =
+      member_training_samples(train, seeds, o.bootstrap);
   const fs::path ckpt = fs::path(o.out) / "checkpoint";
   int start_epoch = 0;
   if (o.resume) {
@@ -588,9 +604,9 @@ TrainReport train_ensemble(const TrainOptions& o) {
         hp.learning_rate * std::pow(hp.lr_decay, epoch / std::max(1, hp.lr_step_epochs));
     for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     torch::manual_seed(static_cast<std::uint64_t>(o.seed * 1000 + epoch));  // dropout masks
-    // Each member its own order; the last short batch wraps around so all members step
-    // together with equal batch sizes.
-    std::vector<std::vector<std::size_t>> perm(static_cast<std::size_t>(o.members), train);
+    // Each member its own order (of its own resample with bootstrap); the last short batch
+    // wraps around so all members step together with equal batch sizes.
+    std::vector<std::vector<std::size_t>> perm = member_samples;
     for (int m = 0; m < o.members; ++m)
       std::shuffle(perm[static_cast<std::size_t>(m)].begin(),
                    perm[static_cast<std::size_t>(m)].end(),

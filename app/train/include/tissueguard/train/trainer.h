@@ -84,6 +84,9 @@ struct TrainOptions {
   /// false: LibTorch's operators instead of the fused CPU kernels (benchmarks only; the
   /// same network, slower).
   bool fused_kernels{true};
+  /// Each member trains on its own resample with replacement of the training split
+  /// (member_training_samples), for diversity beyond the seeds and the data order.
+  bool bootstrap{false};
   std::function<void(const TrainProgress&)> progress;  ///< called per step and per epoch
 };
 
@@ -140,6 +143,14 @@ ValidateReport validate_ensemble(const ValidateOptions& o);
 
 /// Throws FormatError for a bad dataset, ModelError for a bad checkpoint or output.
 TrainReport train_ensemble(const TrainOptions& o);
+
+/// The samples each member (one per seed) trains on, drawn from `train` (the training
+/// split): all of `train` for every member, or with `bootstrap` each member's own resample
+/// with replacement of it, as many draws as samples, seeded by the member's seed alone (the
+/// same on every epoch and on a resume). The trainer shuffles each epoch within these.
+std::vector<std::vector<std::size_t>> member_training_samples(const std::vector<std::size_t>& train,
+                                                              const std::vector<long>& seeds,
+                                                              bool bootstrap);
 
 /// The translation term of the training loss for one member's batch [mm^2]: the mean squared
 /// error per axis, each sample weighted S^2 / (S^2 + |p|^2) and normalised over the batch when
