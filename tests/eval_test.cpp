@@ -1151,3 +1151,84 @@ TEST_CASE(
   CHECK(s["lead_time"]["not_requested"] == 1);
   fs::remove_all(dir);
 }
+
+namespace {
+// A run of the worlds `seeds` of group g (alone records with a header naming `ensemble`'s
+// manifest and a step limit of `max_translation_m`), written as eval writes one.
+fs::path pool_run(const fs::path& dir, const std::string& name, const std::vector<long>& seeds,
+                  const std::string& ensemble, double max_translation_m) {
+  std::vector<tissueguard::run::TrialResult> rs;
+  for (long seed : seeds) {
+    tissueguard::run::TrialResult r;
+    r.group = "g";
+    r.scenario = "s.yaml";
+    r.seed = seed;
+    r.alone_success = seed % 2 == 0;
+    r.alone_steps = 5;
+    r.alone_converged = true;
+    r.alone_node_distance_mm = r.alone_success ? 1.0 : 9.0;
+    r.u1_position_mm2 = r.alone_success ? -3.0 : 2.0;
+    r.u1_rotation_rad = 0.0;
+    r.surgeon_success = true;
+    r.surgeon_node_distance_mm = 0.5;
+    r.run_dir = (dir / name / "trials" / ("g_" + std::to_string(seed))).string();
+    const fs::path rec = fs::path(r.run_dir) / "alone" / "episode.jsonl";
+    write_alone_record(rec, {20, 10, 5, 3, r.alone_success ? 1.0 : 9.0}, 5,
+                       r.alone_success ? 1.0 : 9.0, std::nullopt);
+    tissueguard::io::EpisodeHeader h;
+    h.policy = "DeformerNet ensemble of 5, from /somewhere (manifest crc32 " + ensemble + ")";
+    h.max_translation_m = max_translation_m;
+    h.max_rotation_rad = 0.5236;
+    h.max_steps = 20;
+    h.termination_mm = 1.0;
+    std::ifstream in(rec);
+    const std::string body((std::istreambuf_iterator<char>(in)), {});
+    in.close();
+    std::ofstream(rec) << tissueguard::io::to_json(h).dump() << "\n" << body;
+    rs.push_back(r);
+  }
+  tissueguard::run::RunInfo info;
+  info.suite = name;
+  info.suite_file = name + ".yaml";
+  info.groups = {"g"};
+  info.group_info = {
+      {"g", {{"policy", "ensemble"}, {"scenario", "s.yaml"}, {"calibration", false}}}};
+  info.success_chamfer_mm = 1.5;
+  tissueguard::run::write_run(rs, info, (dir / name).string());
+  return dir / name;
+}
+}  // namespace
+
+TEST_CASE("a rescore pools runs of other worlds made alike, and refuses any that differ") {
+  const fs::path dir = fs::temp_directory_path() / ("tg_eval_pool_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const fs::path a = pool_run(dir, "a", {1, 2, 3, 4}, "aaaa0001", 0.010);
+  const fs::path b = pool_run(dir, "b", {5, 6, 7, 8, 9, 10}, "aaaa0001", 0.010);
+  const fs::path th = dir / "t.yaml";
+  std::ofstream(th) << "meta_policy:\n  mode: position\n  position_threshold_mm2: 0\n"
+                       "  rotation_threshold_rad: 1\n";
+  const auto pooled =
+      tissueguard::run::rescore_run(a.string(), th.string(), (dir / "ab").string(), {b.string()});
+  CHECK(pooled.size() == 10);
+  const json s = json::parse(std::ifstream(dir / "ab" / "summary.json"));
+  CHECK(s["trials"] == 10);
+  CHECK(s["severity"]["classes"]["gross_failure"]["trials"] == 5);  // the odd seeds of both
+  CHECK(s["severity"]["classes"]["gross_failure"]["handed_over_by_step_2"] == 5);
+  CHECK(s["suite"] == "a + b");
+  CHECK(s["loop"]["max_translation_m"].get<double>() == doctest::Approx(0.010));  // the records'
+  auto refusal = [&](const fs::path& other, const std::string& out) -> std::string {
+    try {
+      tissueguard::run::rescore_run(a.string(), th.string(), (dir / out).string(),
+                                    {other.string()});
+    } catch (const tissueguard::FormatError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  CHECK(refusal(a, "aa").find("both have the trial g seed 1") != std::string::npos);
+  const fs::path other_net = pool_run(dir, "c", {11}, "bbbb0002", 0.010);
+  CHECK(refusal(other_net, "ac").find("another ensemble ran") != std::string::npos);
+  const fs::path other_step = pool_run(dir, "d", {12}, "aaaa0001", 0.020);
+  CHECK(refusal(other_step, "ad").find("other settings") != std::string::npos);
+  fs::remove_all(dir);
+}

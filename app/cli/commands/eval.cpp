@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <sstream>
+#include <vector>
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
@@ -43,9 +45,18 @@ int run(Args& args) {
   if (auto rescore = args.get("rescore")) {
     const std::string thresholds = args.require("thresholds");
     const std::string out = args.require("out");
+    std::vector<std::string> pooled;
+    if (auto pool = args.get("pool")) {
+      std::stringstream list(*pool);
+      for (std::string run; std::getline(list, run, ',');)
+        if (!run.empty()) pooled.push_back(run);
+      if (pooled.empty()) throw UsageError("--pool: name at least one run directory");
+    }
     args.finish();
-    io::claim_output_dir(out, "--out", {*rescore, thresholds});
-    auto results = run::rescore_run(*rescore, thresholds, out);
+    std::vector<std::string> inputs = {*rescore, thresholds};
+    inputs.insert(inputs.end(), pooled.begin(), pooled.end());
+    io::claim_output_dir(out, "--out", inputs);
+    auto results = run::rescore_run(*rescore, thresholds, out, pooled);
     std::cout << "trials: " << results.size() << " rescored with " << thresholds
               << "\nresults: " << out << "/summary.json, " << out << "/table.md, " << out
               << "/trials.jsonl\n";
@@ -93,7 +104,7 @@ const Registration reg{
     "eval", "run an evaluation suite in simulation: Table I, metrics, figures",
     "--suite F.yaml --out DIR [--workers N]\n"
     "       tissueguard eval --soak N --out DIR [--config F]\n"
-    "       tissueguard eval --rescore RUN --thresholds T.yaml --out DIR\n"
+    "       tissueguard eval --rescore RUN --thresholds T.yaml --out DIR [--pool RUN2[,RUN3..]]\n"
     "       tissueguard eval --report RUN [--docs DIR] [--noise NOISE_RUN]\n"
     "       tissueguard eval --compare RUN_A --with RUN_B --out F.md [--force]\n\n"
     "  Each trial runs with the policy alone (was an intervention needed?) and, when the\n"
@@ -106,6 +117,8 @@ const Registration reg{
     "  state (DIR/soak.json); exit 1 if an episode got stuck.\n"
     "  --rescore RUN: the same outputs for other thresholds (from tissueguard calibrate),\n"
     "  without simulating again; RUN must come from a suite with `system_runs: all`.\n"
+    "  --pool: score more runs of other worlds with RUN as one (two held-out samples of\n"
+    "  one policy); refused unless they ran the same ensemble and loop settings.\n"
     "  --report RUN: write DIR/RESULTS.md (default docs/) from an eval run directory and\n"
     "  copy its summary.json and figures into DIR/results/ (these generated files are\n"
     "  replaced). --noise NOISE_RUN: a run with noise draws (config/suites/noise.yaml) whose\n"

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "tissueguard/config/app_config.h"
@@ -426,8 +427,70 @@ void write_run(const std::vector<TrialResult>& results, const RunInfo& info,
   io::write_file((fs::path(out_dir) / "summary.json").string(), summary.dump(2) + "\n");
 }
 
+namespace {
+
+// What runs must share to be pooled: the ensemble that ran (its manifest's CRC, from the
+// first detection trial's record header) and the loop's levers (summary.json's `loop`, or
+// that header's for a run from before it was recorded).
+struct RunIdentity {
+  std::string ensemble;  ///< "" when no record says
+  json loop;             ///< null when no record says
+};
+
+RunIdentity run_identity(const std::string& run_dir, const JsonReader& summary,
+                         const std::vector<TrialResult>& results) {
+  RunIdentity id;
+  if (summary.has("loop")) id.loop = summary.object("loop").raw();
+  for (const auto& r : results) {
+    const fs::path record = fs::path(r.run_dir) / "alone" / "episode.jsonl";
+    if (!r.detection_trial() || !fs::is_regular_file(record)) continue;
+    const std::vector<json> lines = io::read_episode_record(record.string());
+    if (lines.empty() || io::kind_of(lines.front()) != "header") continue;
+    const io::EpisodeHeader h = io::header_from_json(lines.front(), record.string() + ": line 1");
+    const std::size_t at = h.policy.find("manifest crc32 ");
+    id.ensemble = at == std::string::npos ? h.policy : h.policy.substr(at);
+    if (id.loop.is_null()) {
+      loop::ServoSettings servo;
+      servo.limits.max_translation_m = h.max_translation_m;
+      servo.limits.max_rotation_rad = h.max_rotation_rad;
+      servo.step_gain = h.step_gain;
+      servo.cloud.input_draws = h.input_draws;
+      servo.max_steps = h.max_steps;
+      servo.termination_mm = h.termination_mm;
+      id.loop = loop_levers_json(servo);
+    }
+    break;
+  }
+  if (id.ensemble.empty())
+    throw FormatError(run_dir +
+                      ": no detection trial's record says which ensemble ran, so it "
+                      "cannot be pooled with another run");
+  return id;
+}
+
+// Two runs' entries of one group name are the same group: the same policy and role, and the
+// same scenario (by content where the runs were made from different checkouts).
+bool same_group(json a, json b) {
+  const std::string sa = a.value("scenario", ""), sb = b.value("scenario", "");
+  a.erase("scenario");
+  b.erase("scenario");
+  if (a != b) return false;
+  if (sa == sb) return true;
+  const std::string ca = io::file_crc32(sa), cb = io::file_crc32(sb);
+  return !ca.empty() && ca == cb;
+}
+
+std::string world_of(const TrialResult& r) {
+  return r.group + " seed " + std::to_string(r.seed) + " (" + r.kind +
+         (r.noise_draw > 0 ? " draw " + std::to_string(r.noise_draw) : std::string()) +
+         (r.mc_rate ? " rate " + std::to_string(*r.mc_rate) : std::string()) + ")";
+}
+
+}  // namespace
+
 std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
-                                     const std::string& out_dir) {
+                                     const std::string& out_dir,
+                                     const std::vector<std::string>& pooled) {
   const std::string summary_path = (fs::path(run_dir) / "summary.json").string();
   if (!fs::exists(summary_path)) throw FormatError(summary_path + ": not an eval run directory");
   const json doc = read_json_file(summary_path);
@@ -455,6 +518,47 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   if (old.has("loop")) info.loop = old.object("loop").raw();
   info.targets = old.object("targets").raw();
   info.groups = old.strings("groups");
+  if (!pooled.empty()) {
+    const RunIdentity first = run_identity(run_dir, old, results);
+    info.loop = first.loop;
+    std::set<std::string> worlds;
+    for (const auto& r : results) worlds.insert(world_of(r));
+    for (const auto& other : pooled) {
+      const std::string other_summary = (fs::path(other) / "summary.json").string();
+      if (!fs::exists(other_summary))
+        throw FormatError(other_summary + ": not an eval run directory");
+      const json other_doc = read_json_file(other_summary);
+      const JsonReader o(other_doc, other_summary);
+      std::vector<TrialResult> rows = read_trials(other);
+      const RunIdentity id = run_identity(other, o, rows);
+      const std::string refusal = other + " cannot be pooled with " + run_dir + ": ";
+      if (id.ensemble != first.ensemble)
+        throw FormatError(refusal + "another ensemble ran (" + id.ensemble + " against " +
+                          first.ensemble + ")");
+      if (id.loop != first.loop)
+        throw FormatError(refusal + "the loop ran with other settings (" + id.loop.dump() +
+                          " against " + first.loop.dump() + ")");
+      if (o.number("success_chamfer_mm") != info.success_chamfer_mm)
+        throw FormatError(refusal + "success is judged at another Chamfer distance");
+      for (const auto& [group, g] : o.object("group_info").raw().items()) {
+        if (info.group_info.contains(group) && !same_group(info.group_info[group], g))
+          throw FormatError(refusal + "its group '" + group + "' is another (" + g.dump() +
+                            " against " + info.group_info[group].dump() + ")");
+        info.group_info[group] = g;
+      }
+      for (const auto& r : rows)
+        if (!worlds.insert(world_of(r)).second)
+          throw FormatError(refusal + "both have the trial " + world_of(r) +
+                            ": a pool counts each world once");
+      for (const auto& g : o.strings("groups"))
+        if (std::find(info.groups.begin(), info.groups.end(), g) == info.groups.end())
+          info.groups.push_back(g);
+      info.suite += " + " + o.string("suite");
+      info.suite_file += " + " + o.string("suite_file");
+      info.rescored_from += " + " + other;
+      results.insert(results.end(), rows.begin(), rows.end());
+    }
+  }
   for (const auto& r : results)
     if (std::find(info.groups.begin(), info.groups.end(), r.group) == info.groups.end())
       info.groups.push_back(r.group);

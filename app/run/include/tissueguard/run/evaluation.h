@@ -57,8 +57,12 @@ void fill_stop_surgeon(TrialResult& r, const HeadlessResult& at_stop);
 
 /// Re-evaluates an eval run (made with `system_runs: all`) with other thresholds: requests,
 /// system outcomes, Table I, metrics and figures, without simulating again. Writes out_dir
-/// like run_suite does. Throws FormatError when a newly requested trial has no surgeon run.
+/// like run_suite does. `pooled`: more runs of other worlds scored with it as one (two
+/// held-out samples of one policy); each must have run the same ensemble and loop settings
+/// and judge success alike, and no world may be in two of them. Throws FormatError naming the
+/// run and what differs, or when a newly requested trial has no surgeon run.
 std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
-                                     const std::string& out_dir);
+                                     const std::string& out_dir,
+                                     const std::vector<std::string>& pooled = {});
 
 }  // namespace tissueguard::run
