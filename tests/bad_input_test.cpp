@@ -406,6 +406,9 @@ std::vector<Case> cases() {
            {"bench --members 0", "--members"},
            {"bench --train-samples 2", "--train-samples"},
            {"validate --data {D}/data --ensemble {D}/ens --threads 99999999999", "--threads"},
+           {"validate --data {D}/data --ensemble {D}/ens --test --spread {D}/s.csv "
+            "--error-threshold 0",
+            "--error-threshold"},
            {"eval --suite {D}/suite.yaml --out {D}/run --workers -3", "--workers"},
            {"calibrate --trials {D} --out {D}/t.yaml --alpha 2", "--alpha"},
            {"calibrate --trials {D} --out {D}/t.yaml --budget -0.5", "--budget"},
