@@ -68,6 +68,7 @@ struct Gradients {
   torch::Tensor current, goal;                  // the towers' inputs
   torch::Tensor output;                         // [M, B, outputs]
   bool fused_levels{false};                     // the graph ran FusedLevel
+  int norm_relu_nodes{0};                       // GroupNorm-ReLU nodes outside FusedLevel
 };
 
 bool graph_has(const std::shared_ptr<torch::autograd::Node>& root, const std::string& name) {
@@ -81,6 +82,21 @@ bool graph_has(const std::shared_ptr<torch::autograd::Node>& root, const std::st
     for (const auto& e : n->next_edges()) todo.push_back(e.function);
   }
   return false;
+}
+
+// How many nodes of the graph have `name` in their name.
+int graph_count(const std::shared_ptr<torch::autograd::Node>& root, const std::string& name) {
+  std::set<const torch::autograd::Node*> seen;
+  std::vector<std::shared_ptr<torch::autograd::Node>> todo = {root};
+  int n = 0;
+  while (!todo.empty()) {
+    auto node = todo.back();
+    todo.pop_back();
+    if (!node || !seen.insert(node.get()).second) continue;
+    if (node->name().find(name) != std::string::npos) ++n;
+    for (const auto& e : node->next_edges()) todo.push_back(e.function);
+  }
+  return n;
 }
 
 // d (sum of the network's outputs times fixed coefficients) / d everything, at `type`, the
@@ -117,6 +133,7 @@ Gradients gradients(const StackedParams& p32, const Clouds& c, int groups, int b
   const torch::Tensor loss = (out * coef).sum();
   Gradients r;
   r.fused_levels = graph_has(loss.grad_fn(), "FusedLevel");
+  r.norm_relu_nodes = graph_count(loss.grad_fn(), "NormRelu");
   std::vector<torch::Tensor> inputs = {cur, goal};
   std::vector<std::string> names;
   for (const auto& kv : p.p) {
@@ -211,6 +228,9 @@ TEST_CASE("the fused levels' gradients are as close to float64 as LibTorch autog
     REQUIRE(j.ours.fused_levels);
     REQUIRE_FALSE(j.theirs.fused_levels);
     REQUIRE_FALSE(j.judge.fused_levels);
+    // The linear layer after each aggregation and its GroupNorm-ReLU run inside FusedLevel:
+    // the only GroupNorm-ReLU nodes left are the head's three (fc1, fc3, fc4).
+    CHECK(j.ours.norm_relu_nodes == 3);
     const Errors eo = errors(j.ours, j.judge), et = errors(j.theirs, j.judge);
     // How much of the tolerance the closest tensor uses (1 = at the bound).
     double closest = 0;
@@ -244,16 +264,32 @@ TEST_CASE("the gradient tolerance flags a gradient 5 % off and another member's 
     for (auto& [n, t] : swapped.params) t = t.flip(0);  // member 0's gradient for member 1's
     const Errors es = errors(scaled, j.judge), ew = errors(swapped, j.judge);
     std::size_t with_gradient = 0, flagged_scaled = 0, flagged_swapped = 0;
+    // The levels' linear layers and their GroupNorms (FusedLevel's last step), on their own.
+    std::size_t linear = 0, linear_scaled = 0, linear_swapped = 0;
     for (const auto& [name, err] : es.by_name) {
       if (et.vanishing.count(name)) continue;
       ++with_gradient;
-      if (!within(err, et.by_name.at(name))) ++flagged_scaled;
-      if (name.rfind("input", 0) != 0 && !within(ew.by_name.at(name), et.by_name.at(name)))
+      const bool is_linear = name.find("linear.") != std::string::npos;
+      linear += is_linear;
+      if (!within(err, et.by_name.at(name))) {
+        ++flagged_scaled;
+        linear_scaled += is_linear;
+      }
+      if (name.rfind("input", 0) != 0 && !within(ew.by_name.at(name), et.by_name.at(name))) {
         ++flagged_swapped;
+        linear_swapped += is_linear;
+      }
     }
     MESSAGE(j.what << ": of " << with_gradient << " tensors with a gradient, 5 % off flagged in "
-                   << flagged_scaled << ", members swapped in " << flagged_swapped);
+                   << flagged_scaled << ", members swapped in " << flagged_swapped
+                   << "; of the levels' " << linear << " linear and GroupNorm tensors, "
+                   << linear_scaled << " and " << linear_swapped);
     CHECK(with_gradient > es.by_name.size() / 2);
+    // At least every level's linear weight and both GroupNorm tensors, in both towers (its
+    // bias, which the GroupNorm's mean removes, counts where float noise gives it a gradient).
+    CHECK(linear >= 6 * 3);
+    CHECK(linear_scaled == linear);
+    CHECK(linear_swapped == linear);
     // Only the few tensors where float32 itself is several percent off can hide 5 %.
     CHECK(flagged_scaled >= with_gradient * 95 / 100);
     CHECK(flagged_swapped >= (with_gradient - 2) * 95 / 100);

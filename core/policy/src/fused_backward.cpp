@@ -372,6 +372,25 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   stack_backward(t.densitynet, in, R, RP, sc.density, sc.ga, sc.gb, g.densitynet);
 }
 
+void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* b,
+                    float* y) {
+  for (long r = 0; r < rows; ++r) std::copy(b, b + out, y + r * out);
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(rows), out, in, 1.0f, x, in,
+              w, in, 1.0f, y, out);
+}
+
+void linear_input_grad(const float* g, long rows, int in, int out, const float* w, float* gx) {
+  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(rows), in, out, 1.0f, g,
+              out, w, in, 0.0f, gx, in);
+}
+
+void linear_weight_grad(const float* g, const float* x, long rows, int in, int out, int j0, int j1,
+                        float* dw, float* db) {
+  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, out, j1 - j0, static_cast<int>(rows), 1.0f,
+              g, out, x + j0, in, 0.0f, dw + j0, in);
+  if (db) column_sums(g, rows, out, db);
+}
+
 TG_VECTOR_CLONES void adam_update(float* w, const float* g, float* m, float* v, long n, float b1,
                                   float b2, float a1, float a2, float sqrt_bc2, float eps,
                                   float step) {

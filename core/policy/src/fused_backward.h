@@ -53,6 +53,17 @@ struct FusedLevelGrads {
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
                           const FusedLevelGrads& g);
 
+/// The linear layer after a level's aggregation, on `rows` rows: y = x w^T + b with x
+/// [rows][in], w [out][in] as stored, y [rows][out] (overwritten).
+void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* b,
+                    float* y);
+/// Its input's gradient gx = g w [rows][in] (overwritten), given g = d loss / d y [rows][out].
+void linear_input_grad(const float* g, long rows, int in, int out, const float* w, float* gx);
+/// Its weight's gradient for the input columns [j0, j1): dw[o][j] = sum_r g[r][o] x[r][j] (dw as
+/// stored [out][in], only those columns written) and, where db is given, db[o] = sum_r g[r][o].
+void linear_weight_grad(const float* g, const float* x, long rows, int in, int out, int j0, int j1,
+                        float* dw, float* db);
+
 /// Adam's update of n weights (torch::optim::Adam's arithmetic; network.cpp's adam_step):
 /// m = b1 m + (1 - b1) g, v = b2 v + (1 - b2) g^2, w -= step (m / (sqrt(v) / sqrt_bc2 + eps)).
 /// a1 = 1 - b1 and a2 = 1 - b2 are given as LibTorch rounds them (from the double betas).

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -261,12 +262,13 @@ Tensor group_norm_relu(const Tensor& x, const Tensor& gamma, const Tensor& beta,
 
 namespace {
 
-// One set-abstraction level up to the aggregation ([M, B*S, C*W]) as fused_backward.h's
-// loops, one task per (member, cloud): the LibTorch chain it replaces (a gather, a dozen
-// small batched products, six GroupNorm-ReLUs and their backward) wrote and re-read tensors of
-// [M, B*S*K, C] and cost more in dispatch than in arithmetic on `lite`'s sizes (profiled,
-// docs/training.md). params: the first convolution (weight, bias, GroupNorm weight and bias),
-// then DensityNet's layers, then WeightNet's, four tensors each.
+// One set-abstraction level ([M, B*S, C]: up to the linear layer after the aggregation, its
+// GroupNorm and ReLU) as fused_backward.h's loops, one task per (member, cloud) up to the
+// aggregation: the LibTorch chain it replaces (a gather, a dozen small batched products, seven
+// GroupNorm-ReLUs and their backward) wrote and re-read tensors of [M, B*S*K, C] and cost more in
+// dispatch than in arithmetic on `lite`'s sizes (profiled, docs/training.md). params: the first
+// convolution (weight, bias, GroupNorm weight and bias), then DensityNet's layers, then
+// WeightNet's, then the linear layer and its GroupNorm, four tensors each.
 class FusedLevel : public torch::autograd::Function<FusedLevel> {
  public:
   static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& x_in,
@@ -277,8 +279,8 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     std::vector<Tensor> params;
     for (const Tensor& t : params_in) params.push_back(t.contiguous());
     const long M = members, B = x.size(1) / N, C = params[0].size(1);
-    const long W = params.back().size(1);
-    Tensor agg = torch::empty({M, B * S, C * W}, x.options());
+    const long CW = C * weight_channels(params);
+    Tensor agg = torch::empty({M, B * S, CW}, x.options());
     Tensor pp = torch::empty({M, B * N, C}, x.options());
     float* pa = agg.data_ptr<float>();
     float* pp_data = pp.data_ptr<float>();
@@ -287,10 +289,27 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
         const long m = task / B, b = task % B;
         const FusedLevelTask t =
             level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
-        fused_level_forward(t, pa + task * S * C * W, pp_data + task * N * C);
+        fused_level_forward(t, pa + task * S * CW, pp_data + task * N * C);
       }
     });
-    std::vector<Tensor> saved = {x, index, offsets, density, pp};
+    // The linear layer and its GroupNorm-ReLU, a few clouds of a member at a time (one product
+    // over their rows; the normalisation per cloud).
+    Tensor lin = torch::empty({M, B * S, C}, x.options()), y = torch::empty_like(lin);
+    Tensor mean = torch::empty({M * B}, x.options()), rstd = torch::empty({M * B}, x.options());
+    const Linear L(params);
+    float *pl = lin.data_ptr<float>(), *py = y.data_ptr<float>();
+    float *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
+    const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
+    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
+      for (long piece = begin; piece < end; ++piece) {
+        const long m = piece / pieces, g0 = m * B + piece % pieces * per,
+                   g1 = std::min(m * B + B, g0 + per);
+        linear_forward(pa + g0 * S * CW, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
+                       L.w + m * C * CW, L.b + m * C, pl + g0 * S * C);
+        norm_relu_forward(pl, L.gamma, L.beta, py, pm, pr, g0, g1, S, static_cast<int>(C), B, true);
+      }
+    });
+    std::vector<Tensor> saved = {x, index, offsets, density, pp, agg, lin, mean, rstd};
     saved.insert(saved.end(), params.begin(), params.end());
     ctx->save_for_backward(saved);
     ctx->saved_data["members"] = members;
@@ -299,31 +318,53 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     ctx->saved_data["K"] = K;
     ctx->saved_data["N"] = N;
     ctx->saved_data["x_grad"] = x_in.requires_grad();
-    return agg;
+    return y;
   }
 
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                torch::autograd::tensor_list grads) {
     const auto saved = ctx->get_saved_variables();
     const Tensor &x = saved[0], &index = saved[1], &offsets = saved[2], &density = saved[3],
-                 &pp = saved[4];
-    const std::vector<Tensor> params(saved.begin() + 5, saved.end());
+                 &pp = saved[4], &agg = saved[5], &lin = saved[6], &mean = saved[7],
+                 &rstd = saved[8];
+    const std::vector<Tensor> params(saved.begin() + 9, saved.end());
     const long M = ctx->saved_data["members"].toInt();
     const long density_layers = ctx->saved_data["density_layers"].toInt();
     const long S = ctx->saved_data["S"].toInt(), K = ctx->saved_data["K"].toInt(),
                N = ctx->saved_data["N"].toInt();
     const bool x_grad = ctx->saved_data["x_grad"].toBool();
-    const long B = x.size(1) / N, C = params[0].size(1), W = params.back().size(1);
-    Tensor g = grads[0].contiguous();
-    // Each task's share of every parameter's gradient, summed over the clouds below.
+    const long B = x.size(1) / N, C = params[0].size(1), CW = C * weight_channels(params);
+    const Linear L(params);
+    // Back through the GroupNorm-ReLU and the linear layer to the aggregation's gradient.
+    Tensor gy = grads[0].contiguous();
+    Tensor glin = torch::empty({M, B * S, C}, x.options());
+    Tensor gagg = torch::empty({M, B * S, CW}, x.options());
+    Tensor dgamma = torch::empty({M * B, C}, x.options()), dbeta = torch::empty_like(dgamma);
+    const float *pl = lin.data_ptr<float>(), *pgy = gy.data_ptr<float>(),
+                *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>(),
+                *pa = agg.data_ptr<float>();
+    float *pgl = glin.data_ptr<float>(), *pga = gagg.data_ptr<float>();
+    float *pdg = dgamma.data_ptr<float>(), *pdb = dbeta.data_ptr<float>();
+    const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
+    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
+      for (long piece = begin; piece < end; ++piece) {
+        const long m = piece / pieces, g0 = m * B + piece % pieces * per,
+                   g1 = std::min(m * B + B, g0 + per);
+        norm_relu_backward(pl, pgy, L.gamma, L.beta, pm, pr, pgl, pdg, pdb, g0, g1, S,
+                           static_cast<int>(C), B, true);
+        linear_input_grad(pgl + g0 * S * C, (g1 - g0) * S, static_cast<int>(CW),
+                          static_cast<int>(C), L.w + m * C * CW, pga + g0 * S * CW);
+      }
+    });
+    // Each task's share of every level parameter's gradient, summed over the clouds below.
+    const std::size_t level_params = params.size() - 4;
     std::vector<Tensor> shares;
     std::vector<long> share_size;
-    for (const Tensor& p : params) {
-      share_size.push_back(p.numel() / M);
-      shares.push_back(torch::empty({M, B, share_size.back()}, p.options()));
+    for (std::size_t i = 0; i < level_params; ++i) {
+      share_size.push_back(params[i].numel() / M);
+      shares.push_back(torch::empty({M, B, share_size.back()}, params[i].options()));
     }
     Tensor gx = x_grad ? torch::empty({M, B * N, x.size(2)}, x.options()) : Tensor();
-    const float* pg = g.data_ptr<float>();
     const float* ppp = pp.data_ptr<float>();
     at::parallel_for(0, M * B, 1, [&](long begin, long end) {
       for (long task = begin; task < end; ++task) {
@@ -338,24 +379,62 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
         lg.b0 = share(1);
         lg.gamma0 = share(2);
         lg.beta0 = share(3);
-        for (std::size_t i = 4; i < params.size(); ++i)
+        for (std::size_t i = 4; i < level_params; ++i)
           (i < 4 + 4 * static_cast<std::size_t>(density_layers) ? lg.densitynet : lg.weightnet)
               .push_back(share(i));
         lg.x = x_grad ? gx.data_ptr<float>() + task * N * x.size(2) : nullptr;
-        fused_level_backward(t, pg + task * S * C * W, ppp + task * N * C, lg);
+        fused_level_backward(t, pga + task * S * CW, ppp + task * N * C, lg);
+      }
+    });
+    // The linear layer's weight: one product over a member's rows per block of its inputs
+    // (blocks so that both threads have work whatever the members).
+    Tensor dw = torch::empty({M, C, CW}, x.options()), db = torch::empty({M, C}, x.options());
+    float *pdw = dw.data_ptr<float>(), *pdbl = db.data_ptr<float>();
+    const long blocks =
+        std::clamp<long>((4L * at::get_num_threads() + M - 1) / M, 1, std::max<long>(1, CW / 64));
+    at::parallel_for(0, M * blocks, 1, [&](long begin, long end) {
+      for (long piece = begin; piece < end; ++piece) {
+        const long m = piece / blocks, k = piece % blocks;
+        linear_weight_grad(pgl + m * B * S * C, pa + m * B * S * CW, B * S, static_cast<int>(CW),
+                           static_cast<int>(C), static_cast<int>(CW * k / blocks),
+                           static_cast<int>(CW * (k + 1) / blocks), pdw + m * C * CW,
+                           k == 0 ? pdbl + m * C : nullptr);
       }
     });
     torch::autograd::tensor_list out;
     // x shared by the members (one group): their gradients add up.
     out.push_back(!x_grad ? Tensor() : x.size(0) == M ? gx : gx.sum(0, true));
     out.insert(out.end(), {Tensor(), Tensor(), Tensor()});
-    for (std::size_t i = 0; i < params.size(); ++i)
+    for (std::size_t i = 0; i < level_params; ++i)
       out.push_back(shares[i].sum(1).view(params[i].sizes()));
+    out.push_back(dw.view(params[level_params].sizes()));
+    out.push_back(db.view(params[level_params + 1].sizes()));
+    out.push_back(dgamma.view({M, B, C}).sum(1).view(params[level_params + 2].sizes()));
+    out.push_back(dbeta.view({M, B, C}).sum(1).view(params[level_params + 3].sizes()));
     out.insert(out.end(), {Tensor(), Tensor(), Tensor(), Tensor(), Tensor()});
     return out;
   }
 
  private:
+  // The linear layer after the aggregation and its GroupNorm: the last four parameters.
+  struct Linear {
+    const float *w, *b, *gamma, *beta;
+    explicit Linear(const std::vector<Tensor>& p)
+        : w(p[p.size() - 4].data_ptr<float>()),
+          b(p[p.size() - 3].data_ptr<float>()),
+          gamma(p[p.size() - 2].data_ptr<float>()),
+          beta(p[p.size() - 1].data_ptr<float>()) {}
+  };
+
+  // W: the outputs of WeightNet's last layer, whose four tensors come before the linear's.
+  static long weight_channels(const std::vector<Tensor>& params) {
+    return params[params.size() - 8].size(1);
+  }
+
+  // Clouds per product of the linear layer: at least 64 rows where the clouds have fewer
+  // centres (one row each at the last level), so that its weight is read once per member there.
+  static long clouds_per_piece(long B, long S) { return std::clamp<long>((64 + S - 1) / S, 1, B); }
+
   // Pointers of task (member m, cloud b). x, index, offsets and density hold one group
   // (shared by the members) or one per member.
   static FusedLevelTask level_task(const Tensor& x, const Tensor& index, const Tensor& offsets,
@@ -369,7 +448,7 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     t.K = static_cast<int>(K);
     t.cin = static_cast<int>(x.size(2));
     t.C = static_cast<int>(params[0].size(1));
-    t.W = static_cast<int>(params.back().size(1));
+    t.W = static_cast<int>(weight_channels(params));
     t.x = x.data_ptr<float>() + (xg * x.size(1) + b * N) * t.cin;
     t.index = index.data_ptr<std::int64_t>() + gg * index.size(1) + b * sk;
     t.index_base = b * N;
@@ -382,7 +461,7 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     t.b0 = member(1);
     t.gamma0 = member(2);
     t.beta0 = member(3);
-    for (std::size_t i = 4; i + 3 < params.size(); i += 4) {
+    for (std::size_t i = 4; i + 4 < params.size(); i += 4) {
       FusedStackLayer L;
       L.out = static_cast<int>(params[i].size(1));
       L.in = static_cast<int>(params[i].size(2));
@@ -434,6 +513,10 @@ Tensor fused_level(const StackedParams& p, const std::string& pre, const LevelTe
   const std::size_t density_layers = a.densitynet_hidden.size() + 1;
   stack(pre + "densitynet.", density_layers);
   stack(pre + "weightnet.", a.weightnet_hidden.size() + 1);
+  add(pre + "linear.weight");
+  add(pre + "linear.bias");
+  add(pre + "bn_linear.weight");
+  add(pre + "bn_linear.bias");
   // The convolutions' weights [M, out, in, 1, 1] read as [M, out, in].
   for (auto& t : params)
     if (t.dim() > 3) t = t.flatten(2);
@@ -526,16 +609,10 @@ Tensor set_abstraction(const StackedParams& p, const std::string& pre,
                        const SetAbstractionSpec& spec, const LevelTensors& g, const Tensor& x,
                        long B) {
   const long M = p.members, S = g.centres;
-  Tensor agg;
-  long C = 0;
-  if (fused_level_applies(p, pre, spec, x)) {
-    agg = fused_level(p, pre, g, x);
-    C = p.at(pre + "mlp_convs.0.weight").size(1);
-  } else {
-    agg = level_aggregate(p, pre, spec, g, x, B);
-    C = agg.size(1);
-    agg = agg.view({M, B * S, -1});
-  }
+  if (fused_level_applies(p, pre, spec, x)) return fused_level(p, pre, g, x);
+  Tensor agg = level_aggregate(p, pre, spec, g, x, B);
+  const long C = agg.size(1);
+  agg = agg.view({M, B * S, -1});
   Tensor y = linear(agg, p.at(pre + "linear.weight"), p.at(pre + "linear.bias"));
   y = group_norm_relu(y.view({M, B, S, C}), p.at(pre + "bn_linear.weight"),
                       p.at(pre + "bn_linear.bias"));
