@@ -396,10 +396,13 @@ TEST_CASE("the one-loop Adam step gives torch::optim::Adam's parameters and stat
     ours[0].mutable_grad().narrow(1, 0, 5).zero_();
     theirs[0].mutable_grad().narrow(1, 0, 5).zero_();
     // The last step through LibTorch's own: the state the loop kept is the one it reads.
-    if (step < 5)
+    if (step < 5) {
       adam_step(a);
-    else
+      // The gradients are released: the next backward stores its own instead of adding.
+      for (const torch::Tensor& t : ours) CHECK_FALSE(t.grad().defined());
+    } else {
       a.step();
+    }
     b.step();
   }
   for (std::size_t i = 0; i < ours.size(); ++i) {

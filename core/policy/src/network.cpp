@@ -356,14 +356,18 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
                           static_cast<int>(C), L.w + m * C * CW, pga + g0 * S * CW);
       }
     });
-    // Each task's share of every level parameter's gradient, summed over the clouds below.
+    // Each task's share of every level parameter's gradient, in one buffer [M * B][total]
+    // (parameter i at offset[i]), summed over the clouds below.
     const std::size_t level_params = params.size() - 4;
-    std::vector<Tensor> shares;
-    std::vector<long> share_size;
+    std::vector<long> share_size, offset;
+    long total = 0;
     for (std::size_t i = 0; i < level_params; ++i) {
       share_size.push_back(params[i].numel() / M);
-      shares.push_back(torch::empty({M, B, share_size.back()}, params[i].options()));
+      offset.push_back(total);
+      total += share_size.back();
     }
+    Tensor shares = torch::empty({M * B, total}, x.options());
+    float* psh = shares.data_ptr<float>();
     Tensor gx = x_grad ? torch::empty({M, B * N, x.size(2)}, x.options()) : Tensor();
     const float* ppp = pp.data_ptr<float>();
     at::parallel_for(0, M * B, 1, [&](long begin, long end) {
@@ -371,9 +375,7 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
         const long m = task / B, b = task % B;
         const FusedLevelTask t =
             level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
-        auto share = [&](std::size_t i) {
-          return shares[i].data_ptr<float>() + task * share_size[i];
-        };
+        auto share = [&](std::size_t i) { return psh + task * total + offset[i]; };
         FusedLevelGrads lg;
         lg.w0 = share(0);
         lg.b0 = share(1);
@@ -405,8 +407,23 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     // x shared by the members (one group): their gradients add up.
     out.push_back(!x_grad ? Tensor() : x.size(0) == M ? gx : gx.sum(0, true));
     out.insert(out.end(), {Tensor(), Tensor(), Tensor()});
+    // The members' sums, each parameter's [M, ...] contiguous in one buffer: one loop instead
+    // of a LibTorch sum per tensor (about 30 a level).
+    Tensor summed = torch::empty({M * total}, x.options());
+    float* psum = summed.data_ptr<float>();
+    at::parallel_for(0, M * static_cast<long>(level_params), 1, [&](long begin, long end) {
+      for (long item = begin; item < end; ++item) {
+        const long m = item / static_cast<long>(level_params);
+        const std::size_t i = static_cast<std::size_t>(item % static_cast<long>(level_params));
+        float* dst = psum + M * offset[i] + m * share_size[i];
+        const float* src = psh + m * B * total + offset[i];
+        std::copy(src, src + share_size[i], dst);
+        for (long b = 1; b < B; ++b)
+          for (long e = 0; e < share_size[i]; ++e) dst[e] += src[b * total + e];
+      }
+    });
     for (std::size_t i = 0; i < level_params; ++i)
-      out.push_back(shares[i].sum(1).view(params[i].sizes()));
+      out.push_back(summed.narrow(0, M * offset[i], M * share_size[i]).view(params[i].sizes()));
     out.push_back(dw.view(params[level_params].sizes()));
     out.push_back(db.view(params[level_params + 1].sizes()));
     out.push_back(dgamma.view({M, B, C}).sum(1).view(params[level_params + 2].sizes()));
@@ -712,6 +729,10 @@ void adam_step(torch::optim::Adam& opt) {
         adam_update(w + begin, g + begin, m + begin, v + begin, end - begin, b1, b2, a1, a2,
                     sqrt_bc2, eps, step_size);
       });
+      // Released, as zero_grad(set_to_none) would: the next backward's gradient is then kept
+      // as it comes (no zero_ and detach_ in zero_grad, no add_ into it: three operators
+      // per tensor, 206 tensors a member).
+      p.mutable_grad() = Tensor();
     }
   }
 }

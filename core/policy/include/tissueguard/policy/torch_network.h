@@ -81,8 +81,9 @@ torch::Tensor group_norm_relu(const torch::Tensor& x, const torch::Tensor& gamma
 /// torch::optim::Adam's step (no weight decay, no AMSGrad) as one loop over each parameter
 /// instead of about ten LibTorch operators per tensor (206 tensors a member: their dispatch
 /// was a fifth of a `lite` training step). It reads and writes the optimiser's own state, so
-/// checkpoints and `opt.step()` can be mixed. Falls back to `opt.step()` for other options,
-/// devices or types.
+/// checkpoints and `opt.step()` can be mixed. It leaves the gradients undefined (as
+/// zero_grad(set_to_none) would), so the next backward keeps its gradients without adding them
+/// into zeroed ones. Falls back to `opt.step()` for other options, devices or types.
 void adam_step(torch::optim::Adam& opt);
 /// 6D -> rotation matrix with the columns x, y, z: [..., 6] -> [..., 3, 3].
 torch::Tensor gram_schmidt(const torch::Tensor& six);
