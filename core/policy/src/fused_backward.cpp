@@ -264,6 +264,86 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
   }
 }
 
+// The aggregation's gradients for one task's S centres (fused.cpp's aggregate_backward, the
+// same sums in the same order, with the accumulators in registers): gf[k][c] = sum_w wt[k][w]
+// g[c][w] and gw[k][w] = sum_c f[k][c] g[c][w] per centre, f [K][C], wt [K][W], g [C][W].
+// The loop it replaces stored gf's row once per weight and ran gw's sum as one dependent chain
+// of C multiply-adds.
+template <typename V, int WV>
+[[gnu::always_inline]] inline void centre_backward(const float* f, const float* wt, const float* g,
+                                                   const float* gt, float* gf, float* gw, int K,
+                                                   int C) {
+  constexpr int kW = WV;
+  // gf: two rows of 32 channels at a time (8 accumulators), the W weights inside.
+  int k = 0;
+  for (; k + 2 <= K; k += 2) {
+    const float* w0 = wt + k * kW;
+    const float* w1 = w0 + kW;
+    int c = 0;
+    for (; c + 32 <= C; c += 32) {
+      v16 a0 = {}, a1 = {}, b0 = {}, b1 = {};
+      for (int w = 0; w < kW; ++w) {
+        const v16 r0 = simd::load<v16>(gt + w * C + c), r1 = simd::load<v16>(gt + w * C + c + 16);
+        a0 += w0[w] * r0;
+        a1 += w0[w] * r1;
+        b0 += w1[w] * r0;
+        b1 += w1[w] * r1;
+      }
+      simd::store(gf + k * C + c, a0);
+      simd::store(gf + k * C + c + 16, a1);
+      simd::store(gf + (k + 1) * C + c, b0);
+      simd::store(gf + (k + 1) * C + c + 16, b1);
+    }
+    for (; c < C; ++c) {
+      float a = 0, b = 0;
+      for (int w = 0; w < kW; ++w) {
+        a += w0[w] * gt[w * C + c];
+        b += w1[w] * gt[w * C + c];
+      }
+      gf[k * C + c] = a;
+      gf[(k + 1) * C + c] = b;
+    }
+  }
+  for (; k < K; ++k)
+    for (int c = 0; c < C; ++c) {
+      float a = 0;
+      for (int w = 0; w < kW; ++w) a += wt[k * kW + w] * gt[w * C + c];
+      gf[k * C + c] = a;
+    }
+  // gw: eight rows at a time, eight independent chains over the channels.
+  k = 0;
+  for (; k + 8 <= K; k += 8) {
+    V acc[8] = {};
+    for (int c = 0; c < C; ++c) {
+      const V gc = simd::load<V>(g + c * kW);
+      for (int j = 0; j < 8; ++j) acc[j] += f[(k + j) * C + c] * gc;
+    }
+    for (int j = 0; j < 8; ++j) simd::store(gw + (k + j) * kW, acc[j]);
+  }
+  for (; k < K; ++k) {
+    V acc = {};
+    for (int c = 0; c < C; ++c) acc += f[k * C + c] * simd::load<V>(g + c * kW);
+    simd::store(gw + k * kW, acc);
+  }
+}
+
+TG_VECTOR_CLONES void level_aggregate_backward(const float* f, const float* wt, const float* g,
+                                               float* gf, float* gw, int S, int K, int C, int W) {
+  if (W != 8 && W != 16) return aggregate_backward(f, wt, g, gf, gw, 0, S, K, C, W);
+  thread_local std::vector<float> gtv;  // g[n] transposed: [W][C]
+  float* gt = sized(gtv, static_cast<std::size_t>(C) * W);
+  for (long n = 0; n < S; ++n) {
+    const float* gn = g + n * C * W;
+    for (int c = 0; c < C; ++c)
+      for (int w = 0; w < W; ++w) gt[w * C + c] = gn[c * W + w];
+    const long fo = n * K * C, wo = n * K * W;
+    if (W == 16)
+      centre_backward<v16, 16>(f + fo, wt + wo, gn, gt, gf + fo, gw + wo, K, C);
+    else
+      centre_backward<simd::v8, 8>(f + fo, wt + wo, gn, gt, gf + fo, gw + wo, K, C);
+  }
+}
+
 struct Scratch {
   std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
   StackState density, weight;
@@ -321,7 +401,7 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   // The aggregation: the features' gradient gf [R][C] and the weights' [R][W].
   float* gf = sized(sc.gf, static_cast<std::size_t>(R) * C);
   float* gwt = sized(sc.weights_grad, static_cast<std::size_t>(R) * W);
-  aggregate_backward(sc.f.data(), sc.weights.data(), gagg, gf, gwt, 0, t.S, t.K, C, W);
+  level_aggregate_backward(sc.f.data(), sc.weights.data(), gagg, gf, gwt, t.S, t.K, C, W);
   // GroupNorm + ReLU of the grouped rows, in place: gf becomes d loss / d z.
   norm_relu_backward(sc.z.data(), gf, t.gamma0, t.beta0, &mean, &rstd, gf, g.gamma0, g.beta0, 0, 1,
                      R, C, 1, true);
