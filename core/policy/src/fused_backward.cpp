@@ -196,12 +196,31 @@ TG_VECTOR_CLONES void cm_layer_backward(const float* h, const float* x, long rp,
     for (long r = R; r < rp; ++r) gr[r] = 0.0f;
   }
   // The convolution: dweight and dbias as sums over the rows, then the input's gradient.
+  // Four inputs at a time share each load of the gradient's row (the same sums, in the same
+  // order, as one input at a time).
   for (int o = 0; o < out; ++o) {
     const float* gr = g + o * rp;
     v16 sb = {};
     for (long r = 0; r < rp; r += 16) sb += simd::load<v16>(gr + r);
     db[o] = simd::hsum(sb);
-    for (int i = 0; i < in; ++i) {
+    int i = 0;
+    for (; i + 4 <= in; i += 4) {
+      const float* xr = x + i * rp;
+      v16 acc[4] = {};
+      double total[4] = {};
+      for (long r = 0; r < rp; r += 16) {
+        const v16 gv = simd::load<v16>(gr + r);
+        for (int j = 0; j < 4; ++j) acc[j] += gv * simd::load<v16>(xr + j * rp + r);
+        if ((r / 16 + 1) % 64 == 0)
+          for (int j = 0; j < 4; ++j) {
+            total[j] += simd::hsum(acc[j]);
+            acc[j] = v16{};
+          }
+      }
+      for (int j = 0; j < 4; ++j)
+        dw[o * in + i + j] = static_cast<float>(total[j] + simd::hsum(acc[j]));
+    }
+    for (; i < in; ++i) {
       const float* xr = x + i * rp;
       v16 acc = {};
       double total = 0;
@@ -216,12 +235,22 @@ TG_VECTOR_CLONES void cm_layer_backward(const float* h, const float* x, long rp,
     }
   }
   if (!gin) return;
-  for (long r = 0; r < rp; r += 16)
-    for (int i = 0; i < in; ++i) {
+  for (long r = 0; r < rp; r += 16) {
+    int i = 0;
+    for (; i + 4 <= in; i += 4) {
+      v16 acc[4] = {};
+      for (int o = 0; o < out; ++o) {
+        const v16 gv = simd::load<v16>(g + o * rp + r);
+        for (int j = 0; j < 4; ++j) acc[j] += w[o * in + i + j] * gv;
+      }
+      for (int j = 0; j < 4; ++j) simd::store(gin + (i + j) * rp + r, acc[j]);
+    }
+    for (; i < in; ++i) {
       v16 acc = {};
       for (int o = 0; o < out; ++o) acc += w[o * in + i] * simd::load<v16>(g + o * rp + r);
       simd::store(gin + i * rp + r, acc);
     }
+  }
 }
 
 // One stack's activations as the backward needs them: per layer the pre-norm rows h, the
