@@ -19,6 +19,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/episode_schema.h"
 #include "tissueguard/run/evaluation.h"
+#include "tissueguard/run/report.h"
 #include "tissueguard/run/scoring.h"
 #include "tissueguard/run/suite.h"
 
@@ -1216,6 +1217,18 @@ TEST_CASE("a rescore pools runs of other worlds made alike, and refuses any that
   CHECK(s["severity"]["classes"]["gross_failure"]["handed_over_by_step_2"] == 5);
   CHECK(s["suite"] == "a + b");
   CHECK(s["loop"]["max_translation_m"].get<double>() == doctest::Approx(0.010));  // the records'
+  // Each sample's own figures beside the pool's: a's 2 gross failures, b's 3, all handed over.
+  REQUIRE(s["samples"].size() == 2);
+  CHECK(s["samples"][0]["trials"] == 4);
+  CHECK(s["samples"][1]["trials"] == 6);
+  CHECK(s["samples"][1]["classes"]["gross_failure"]["trials"] == 3);
+  CHECK(s["samples"][0]["goals"][0].get<double>() == doctest::Approx(1.0));
+  tissueguard::run::write_report((dir / "ab").string(), (dir / "docs").string(), "test");
+  std::ifstream page(dir / "docs" / "RESULTS.md");
+  const std::string md((std::istreambuf_iterator<char>(page)), {});
+  CHECK(md.find("| goal | measured | `" + a.string() + "` (4) | `" + b.string() +
+                "` (6) | met |") != std::string::npos);
+  CHECK(md.find("| 1.000 (2 of 2) | 1.000 (3 of 3) |") != std::string::npos);
   auto refusal = [&](const fs::path& other, const std::string& out) -> std::string {
     try {
       tissueguard::run::rescore_run(a.string(), th.string(), (dir / out).string(),

@@ -271,6 +271,27 @@ std::string table_markdown(const std::vector<TrialResult>& rs, const MetaPolicyC
 
 }  // namespace
 
+json pooled_samples_json(
+    const std::vector<std::pair<std::string, std::vector<TrialResult>>>& parts) {
+  json out = json::array();
+  for (const auto& [run, rows] : parts) {
+    std::vector<TrialResult> held_out;
+    for (const auto& r : rows)
+      if (r.detection_trial() && !r.calibration) held_out.push_back(r);
+    const json sev = severity_json(held_out);
+    json goals = json::array();
+    for (const auto& v : detection_goal_values(sev)) goals.push_back(v ? json(*v) : json(nullptr));
+    json classes = json::object();
+    if (sev.is_object())
+      for (const char* c : {"clear_success", "near_miss", "gross_failure"})
+        classes[c] = {{"trials", sev["classes"][c]["trials"]},
+                      {"handed_over_by_step_2", sev["classes"][c]["handed_over_by_step_2"]}};
+    out.push_back(
+        {{"run", run}, {"trials", held_out.size()}, {"goals", goals}, {"classes", classes}});
+  }
+  return out;
+}
+
 json loop_levers_json(const loop::ServoSettings& servo) {
   return {{"max_translation_m", servo.limits.max_translation_m},
           {"max_rotation_rad", servo.limits.max_rotation_rad},
@@ -303,6 +324,7 @@ json summary_head(const RunInfo& info, std::size_t trials) {
                   {"thresholds_file", info.thresholds_file}};
   if (!info.loop.is_null()) summary["loop"] = info.loop;
   if (!info.rescored_from.empty()) summary["rescored_from"] = info.rescored_from;
+  if (!info.samples.is_null()) summary["samples"] = info.samples;
   if (!info.protocol.is_null()) summary["protocol"] = info.protocol;
   summary["groups"] = info.groups;
   summary["group_info"] = info.group_info;
@@ -518,6 +540,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
   if (old.has("loop")) info.loop = old.object("loop").raw();
   info.targets = old.object("targets").raw();
   info.groups = old.strings("groups");
+  std::vector<std::size_t> part_ends = {results.size()};  // where each pooled run's rows end
   if (!pooled.empty()) {
     const RunIdentity first = run_identity(run_dir, old, results);
     info.loop = first.loop;
@@ -557,6 +580,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
       info.suite_file += " + " + o.string("suite_file");
       info.rescored_from += " + " + other;
       results.insert(results.end(), rows.begin(), rows.end());
+      part_ends.push_back(results.size());
     }
   }
   for (const auto& r : results)
@@ -584,6 +608,18 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
                         " but has no surgeon run handed over there: run the "
                         "suite with `system_runs: all` (this version) to rescore it");
     set_system_outcome(r);
+  }
+  if (!pooled.empty()) {
+    std::vector<std::pair<std::string, std::vector<TrialResult>>> parts;
+    std::size_t begin = 0;
+    for (std::size_t k = 0; k < part_ends.size(); ++k) {
+      parts.emplace_back(
+          k == 0 ? run_dir : pooled[k - 1],
+          std::vector<TrialResult>(results.begin() + static_cast<long>(begin),
+                                   results.begin() + static_cast<long>(part_ends[k])));
+      begin = part_ends[k];
+    }
+    info.samples = pooled_samples_json(parts);
   }
   write_run(results, info, out_dir);
   return results;

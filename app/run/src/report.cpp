@@ -264,7 +264,21 @@ std::pair<std::optional<double>, Interval95> wilson_rate(long k, long n) {
   return {static_cast<double>(k) / static_cast<double>(n), Interval95{std::pair{ci.lo, ci.hi}}};
 }
 
-void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
+// A pooled run's sample's own figure for goal `i`: the rate with its counts where it is one
+// class's share.
+std::string sample_goal(const JsonReader& sample, std::size_t i) {
+  const nlohmann::json& v = sample.raw()["goals"][i];
+  std::string text = num(v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt);
+  const char* cls = i == 0 ? "gross_failure" : i == 1 ? "clear_success" : nullptr;
+  if (cls && sample.object("classes").has(cls)) {
+    const JsonReader c = sample.object("classes").object(cls);
+    text += " (" + std::to_string(c.integer("handed_over_by_step_2")) + " of " +
+            std::to_string(c.integer("trials")) + ")";
+  }
+  return text;
+}
+
+void write_detection_goals(std::ostringstream& md, const JsonReader& sev, const JsonReader& s) {
   const JsonReader classes = sev.object("classes");
   const JsonReader gross = classes.object("gross_failure"), clear = classes.object("clear_success");
   const long trials = sev.integer("trials");
@@ -273,20 +287,30 @@ void write_detection_goals(std::ostringstream& md, const JsonReader& sev) {
       wilson_rate(clear.integer("handed_over_by_step_2"), clear.integer("trials")),
       {sev.number_or_null("node_system_success"), sev.interval("node_system_success_ci95")},
       wilson_rate(clear.integer("trials") - clear.integer("handed_over"), clear.integer("trials"))};
+  // Absent in runs that are not pools of held-out samples.
+  const std::vector<JsonReader> samples =
+      s.has("samples") ? s.objects("samples") : std::vector<JsonReader>{};
   md << "\nThe detection study's goals, set before it ran, on these " << trials
      << " trials (95 % Wilson intervals). Met: the measured rate is on the goal's side; the "
-        "interval says whether the trials are enough to tell.\n\n"
-        "| goal | measured | met |\n|---|---|---|\n";
+        "interval says whether the trials are enough to tell.";
+  if (!samples.empty())
+    md << " The trials pool " << samples.size()
+       << " held-out samples of the same policy; each sample's own figure stands beside the "
+          "pooled one, as the floor of what a second sample moves.";
+  md << "\n\n| goal | measured |";
+  for (const auto& sample : samples)
+    md << " `" << sample.string("run") << "` (" << sample.integer("trials") << ") |";
+  md << " met |\n|---|---|";
+  for (std::size_t k = 0; k < samples.size(); ++k) md << "---|";
+  md << "---|\n";
   for (std::size_t i = 0; i < std::size(kDetectionGoals); ++i) {
     const DetectionGoal& g = kDetectionGoals[i];
     const auto& [v, ci] = measured[i];
     const bool met = v && detection_goal_met(g, *v);
     md << "| " << g.what << " " << (g.at_least ? "≥ " : "≤ ") << num(g.goal, "%.2f") << " | "
-       << num_ci(v, ci) << " | "
-       << (!v    ? "not measured"
-           : met ? "yes"
-                 : "**no**")
-       << " |\n";
+       << num_ci(v, ci) << " | ";
+    for (const auto& sample : samples) md << sample_goal(sample, i) << " | ";
+    md << (!v ? "not measured" : met ? "yes" : "**no**") << " |\n";
   }
 }
 
@@ -346,7 +370,7 @@ void write_severity(std::ostringstream& md, const JsonReader& s, std::vector<Pic
      << num_ci(*sev, "node_system_success") << "; autonomy (the clear successes left to the robot) "
      << num(sev->number_or_null("autonomy")) << "; of " << sev->integer("trials")
      << " trials with ground truth.\n";
-  write_detection_goals(md, *sev);
+  write_detection_goals(md, *sev, s);
   md << "\nDeadline: the node-judged system success when only hand-overs by step k count.\n\n"
      << "| k |";
   const std::vector<JsonReader> curve = sev->objects("deadline");

@@ -21,6 +21,9 @@ struct RunInfo {
   /// The loop's levers the trials ran with (loop_levers_json); null: not recorded (a run
   /// from before they were).
   nlohmann::json loop;
+  /// A pooled rescore: each run's own held-out detection figures (pooled_samples_json), so the
+  /// page shows how far two samples of one policy differ; null otherwise.
+  nlohmann::json samples;
   std::vector<std::string> groups;  ///< in suite order
   nlohmann::json mc_dropout_models = nlohmann::json::array();
   nlohmann::json group_info = nlohmann::json::object();  ///< group name -> policy, oracle noise
@@ -33,6 +36,12 @@ struct RunInfo {
 /// summary.json's `loop`: the settings a lever changes (the step limit, the gain, the input
 /// draws, the steps per episode, the stopping rule).
 nlohmann::json loop_levers_json(const loop::ServoSettings& servo);
+
+/// summary.json's `samples`: for each named part of a pool (`run`, its rows `rows`), its
+/// held-out detection trials and each of kDetectionGoals' measured values with the counts
+/// behind the rates.
+nlohmann::json pooled_samples_json(
+    const std::vector<std::pair<std::string, std::vector<TrialResult>>>& parts);
 
 /// Writes an eval run directory: trials.jsonl (the trial schema, one writer), summary.json,
 /// table.md and the figures. The one writer for suites, rescores and protocol runs, so that
