@@ -101,38 +101,45 @@ TG_VECTOR_CLONES void cm_conv(const float* x, long rp, int in, int out, const fl
     }
 }
 
+// The sum of (row[r] - centre), or of its squares, over R floats: 16 lanes, flushed to
+// double every 64 vectors, then the tail. Always inlined, so that it is compiled for the
+// caller's target clone (as a lambda it was one baseline function: four SSE operations per
+// vector, the largest loop of a `lite` step). Four independent chains, tried, ran faster
+// still but moved one judged case's DensityNet GroupNorm, whose input barely varies, past
+// its tolerance.
+template <bool kSquares>
+[[gnu::always_inline]] inline double row_sum(const float* row, long R, float centre) {
+  double total = 0;
+  v16 acc = {};
+  long r = 0;
+  for (long since = 0; r + 16 <= R; r += 16) {
+    const v16 d = simd::load<v16>(row + r) - centre;
+    acc += kSquares ? d * d : d;
+    if (++since == 64) {
+      total += simd::hsum(acc);
+      acc = v16{};
+      since = 0;
+    }
+  }
+  total += simd::hsum(acc);
+  for (; r < R; ++r) {
+    const double d = row[r] - centre;
+    total += kSquares ? d * d : d;
+  }
+  return total;
+}
+
 // GroupNorm(1) statistics of the R real rows of every channel of h [out][rp], two passes
 // (the second over centred values), in double; then a = relu(h * scale[c] + shift[c]).
 TG_VECTOR_CLONES void cm_norm_relu(const float* h, long rp, long R, int out, const float* gamma,
                                    const float* beta, float* a, float& mean_out, float& rstd_out) {
-  // Sums of R floats: 16 lanes, flushed to double every 64 vectors, then the tail.
-  auto sum = [R](const float* row, float centre, bool squares) {
-    double total = 0;
-    v16 acc = {};
-    long r = 0;
-    for (long since = 0; r + 16 <= R; r += 16) {
-      const v16 d = simd::load<v16>(row + r) - centre;
-      acc += squares ? d * d : d;
-      if (++since == 64) {
-        total += simd::hsum(acc);
-        acc = v16{};
-        since = 0;
-      }
-    }
-    total += simd::hsum(acc);
-    for (; r < R; ++r) {
-      const double d = row[r] - centre;
-      total += squares ? d * d : d;
-    }
-    return total;
-  };
   double s = 0;
-  for (int c = 0; c < out; ++c) s += sum(h + c * rp, 0.0f, false);
+  for (int c = 0; c < out; ++c) s += row_sum<false>(h + c * rp, R, 0.0f);
   const double n = static_cast<double>(R) * out;
   const double mean = s / n;
   const float m = static_cast<float>(mean);
   double q = 0;
-  for (int c = 0; c < out; ++c) q += sum(h + c * rp, m, true);
+  for (int c = 0; c < out; ++c) q += row_sum<true>(h + c * rp, R, m);
   const double rstd = 1.0 / std::sqrt(q / n + 1e-5);
   mean_out = m;
   rstd_out = static_cast<float>(rstd);
