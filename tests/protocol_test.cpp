@@ -53,12 +53,22 @@ std::string tg(const std::string& args, int timeout_s, int expect_status = 0) {
 // The simulated lab and world on the ROS graph, up until the test ends.
 struct SimDvrk {
   Child node;
-  explicit SimDvrk(const std::string& dir) {
+  explicit SimDvrk(const std::string& dir, const std::string& scenario = "default",
+                   const std::string& seeds = seeds_flag(), bool start_enabled = false) {
     const std::string ready = dir + "/sim_dvrk_ready";
-    node = Child(std::vector<std::string>{
-        TG_SIM_DVRK, "--config", source_dir() + "/config/default.yaml", "--scenario",
-        source_dir() + "/config/scenarios/default.yaml", "--seeds", seeds_flag(), "--answer-after",
-        "0.5", "--ready-file", ready});
+    std::vector<std::string> argv = {TG_SIM_DVRK,
+                                     "--config",
+                                     source_dir() + "/config/default.yaml",
+                                     "--scenario",
+                                     source_dir() + "/config/scenarios/" + scenario + ".yaml",
+                                     "--seeds",
+                                     seeds,
+                                     "--answer-after",
+                                     "0.5",
+                                     "--ready-file",
+                                     ready};
+    if (start_enabled) argv.push_back("--start-enabled");
+    node = Child(argv);
     REQUIRE(wait_until([&] { return fs::exists(ready); }, 60.0));
   }
 };
@@ -240,4 +250,49 @@ TEST_CASE("ready and verdicts count only from the inputs their mode names") {
   CHECK_FALSE(verdict_of(release, "pedal").has_value());
   CHECK_FALSE(verdict_of(no, "pedal").has_value());
   CHECK(verdict_of(no, "any") == false);
+}
+
+TEST_CASE(
+    "over ROS the shipped meta-policy's view check hands a folding tissue to the surgeon by "
+    "step 2, and the surgeon's pedal and teleoperation finish the trial") {
+  graph();
+  TempDir dir("protocol_view");
+  // A fold (the grasp's far edge folded under): out of the networks' distribution, and in
+  // 25 of 25 simulated folds the view closed under 0.53 of the path by t = 2, where the shipped
+  // check asks at 0.597. The lab powers and homes the PSM: here the node starts so.
+  SimDvrk sim(dir.str(), "fold", "9311", true);
+  const std::string config = source_dir() + "/config/sim_dvrk.yaml";
+  write_file(dir / "capture.yaml", "config: " + config +
+                                       "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 1\n"
+                                       "capture: {teleop_s: 12, return: move, directory: " +
+                                       dir.str() + "/goals}\n");
+  tg("headless --script " + dir / "capture.yaml" + " --out " + dir / "capture", 120);
+  REQUIRE(fs::exists(dir / "goals/goal-001.pcd"));
+  // The shipped configuration for the simulated dVRK, its calibrated thresholds unchanged.
+  const std::string run = dir / "protocol";
+  write_file(dir / "supervised.yaml",
+             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 200\n" +
+                 "goals: [goals]\nprotocol: {phase: supervised, ready: topic, "
+                 "ready_timeout_s: 60}\n");
+  tg("headless --script " + dir / "supervised.yaml" + " --out " + run, 300);
+  const std::vector<tissueguard::run::TrialResult> rows = tissueguard::run::read_trials(run);
+  REQUIRE(rows.size() == 1);
+  const tissueguard::run::TrialResult& r = rows[0];
+  INFO("request at step " << r.requested_at_step.value_or(-1) << ", view progress at t = 1 "
+                          << r.view_progress1.value_or(NAN));
+  CHECK(r.requested);
+  REQUIRE(r.requested_at_step.has_value());
+  CHECK(*r.requested_at_step <= 2);
+  CHECK(r.surgeon_success.has_value());  // the pedal came, and the surgeon finished it
+  // The supervised run's record says which check asked: the view check, once.
+  int view_requests = 0;
+  std::ifstream record(fs::path(r.run_dir) / "system" / "episode.jsonl");
+  for (std::string line; std::getline(record, line);) {
+    const nlohmann::json j = nlohmann::json::parse(line);
+    if (j.value("kind", "") != "step" || !j.contains("decision")) continue;
+    const nlohmann::json& d = j["decision"];
+    if (d.value("request", false) && d.value("reason", std::string()).rfind("view check", 0) == 0)
+      ++view_requests;
+  }
+  CHECK(view_requests == 1);
 }
