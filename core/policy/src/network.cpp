@@ -299,15 +299,10 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     const Linear L(params);
     float *pl = lin.data_ptr<float>(), *py = y.data_ptr<float>();
     float *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
-    const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
-    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
-      for (long piece = begin; piece < end; ++piece) {
-        const long m = piece / pieces, g0 = m * B + piece % pieces * per,
-                   g1 = std::min(m * B + B, g0 + per);
-        linear_forward(pa + g0 * S * CW, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
-                       L.w + m * C * CW, L.b + m * C, pl + g0 * S * C);
-        norm_relu_forward(pl, L.gamma, L.beta, py, pm, pr, g0, g1, S, static_cast<int>(C), B, true);
-      }
+    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
+      linear_forward(pa + g0 * S * CW, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
+                     L.w + m * C * CW, L.b + m * C, pl + g0 * S * C);
+      norm_relu_forward(pl, L.gamma, L.beta, py, pm, pr, g0, g1, S, static_cast<int>(C), B, true);
     });
     std::vector<Tensor> saved = {x, index, offsets, density, pp, agg, lin, mean, rstd};
     saved.insert(saved.end(), params.begin(), params.end());
@@ -345,16 +340,11 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
                 *pa = agg.data_ptr<float>();
     float *pgl = glin.data_ptr<float>(), *pga = gagg.data_ptr<float>();
     float *pdg = dgamma.data_ptr<float>(), *pdb = dbeta.data_ptr<float>();
-    const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
-    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
-      for (long piece = begin; piece < end; ++piece) {
-        const long m = piece / pieces, g0 = m * B + piece % pieces * per,
-                   g1 = std::min(m * B + B, g0 + per);
-        norm_relu_backward(pl, pgy, L.gamma, L.beta, pm, pr, pgl, pdg, pdb, g0, g1, S,
-                           static_cast<int>(C), B, true);
-        linear_input_grad(pgl + g0 * S * C, (g1 - g0) * S, static_cast<int>(CW),
-                          static_cast<int>(C), L.w + m * C * CW, pga + g0 * S * CW);
-      }
+    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
+      norm_relu_backward(pl, pgy, L.gamma, L.beta, pm, pr, pgl, pdg, pdb, g0, g1, S,
+                         static_cast<int>(C), B, true);
+      linear_input_grad(pgl + g0 * S * C, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
+                        L.w + m * C * CW, pga + g0 * S * CW);
     });
     // Each task's share of every level parameter's gradient, in one buffer [M * B][total]
     // (parameter i at offset[i]), summed over the clouds below.
@@ -451,6 +441,19 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
   // Clouds per product of the linear layer: at least 64 rows where the clouds have fewer
   // centres (one row each at the last level), so that its weight is read once per member there.
   static long clouds_per_piece(long B, long S) { return std::clamp<long>((64 + S - 1) / S, 1, B); }
+
+  // fn(m, g0, g1) for every piece of clouds [g0, g1) of member m (clouds_per_piece at a time,
+  // never across members), in parallel.
+  template <class Fn>
+  static void for_each_piece(long M, long B, long S, const Fn& fn) {
+    const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
+    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
+      for (long piece = begin; piece < end; ++piece) {
+        const long m = piece / pieces, g0 = m * B + piece % pieces * per;
+        fn(m, g0, std::min(m * B + B, g0 + per));
+      }
+    });
+  }
 
   // Pointers of task (member m, cloud b). x, index, offsets and density hold one group
   // (shared by the members) or one per member.
