@@ -50,6 +50,28 @@ std::string tg(const std::string& args, int timeout_s, int expect_status = 0) {
   return out;
 }
 
+// A headless script on the dvrk backend with `config`, no surgeon of its own (the node's
+// answers by pedal), then `body`.
+std::string dvrk_script(const std::string& config, int max_ticks, const std::string& body) {
+  return "config: " + config +
+         "\nbackend: dvrk\nsurgeon: none\nmax_ticks: " + std::to_string(max_ticks) + "\n" + body;
+}
+
+// A goal captured by teleoperation into goals_dir, the arm returning on move_cp.
+std::string capture_script(const std::string& config, const std::string& goals_dir) {
+  return dvrk_script(config, 1,
+                     "capture: {teleop_s: 12, return: move, directory: " + goals_dir + "}\n");
+}
+
+// One phase of the protocol over the captured goals, the lab saying "ready" on its topic;
+// `settings` go before the goals, `more` into the protocol's own map.
+std::string phase_script(const std::string& config, const std::string& phase, int max_ticks,
+                         const std::string& settings = "", const std::string& more = "") {
+  return dvrk_script(config, max_ticks,
+                     settings + "goals: [goals]\nprotocol: {phase: " + phase +
+                         ", ready: topic, ready_timeout_s: 60" + more + "}\n");
+}
+
 // The simulated lab and world on the ROS graph, up until the test ends.
 struct SimDvrk {
   Child node;
@@ -104,9 +126,7 @@ TEST_CASE(
     lay_out.publish(m);
     std::this_thread::sleep_for(std::chrono::seconds(2));  // the world laid out afresh
     const std::string script = dir / ("capture" + std::to_string(k + 1) + ".yaml");
-    write_file(script, "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 1\n" +
-                           "capture: {teleop_s: 12, return: move, directory: " + dir.str() +
-                           "/goals}\n");
+    write_file(script, capture_script(config, dir.str() + "/goals"));
     tg("headless --script " + script + " --out " + dir / ("capture" + std::to_string(k + 1)), 120);
   }
   REQUIRE(fs::exists(dir / "goals/goal-003.pcd"));
@@ -132,10 +152,8 @@ TEST_CASE(
 
   // 2. The calibration phase: the policy alone on each goal, the lab resetting the tissue.
   const std::string run = dir / "protocol";
-  write_file(dir / "calibration.yaml",
-             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 100\n" +
-                 "goals: [goals]\nprotocol: {phase: calibration, ready: topic, "
-                 "ready_timeout_s: 60, verdict: topic, verdict_timeout_s: 30}\n");
+  write_file(dir / "calibration.yaml", phase_script(config, "calibration", 100, "",
+                                                    ", verdict: topic, verdict_timeout_s: 30"));
   tg("headless --script " + dir / "calibration.yaml" + " --out " + run, 300);
   std::vector<tissueguard::run::TrialResult> rows = tissueguard::run::read_trials(run);
   REQUIRE(rows.size() == kSeeds.size());
@@ -164,12 +182,10 @@ TEST_CASE(
   // 4. The supervised phase with the calibrated thresholds; the simulated surgeon at the
   //    console answers requests with the foot pedal (so the threshold requests at t = 1 here,
   //    to make sure the pedal path is exercised: every goal asks).
-  write_file(dir / "supervised.yaml",
-             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 200\n" +
-                 "thresholds: thresholds.yaml\n"
-                 "meta_policy: {position_threshold_mm2: -100000, rotation_threshold_rad: -10}\n"
-                 "goals: [goals]\nprotocol: {phase: supervised, ready: topic, "
-                 "ready_timeout_s: 60}\n");
+  write_file(dir / "supervised.yaml", phase_script(config, "supervised", 200,
+                                                   "thresholds: thresholds.yaml\n"
+                                                   "meta_policy: {position_threshold_mm2: -100000, "
+                                                   "rotation_threshold_rad: -10}\n"));
   tg("headless --script " + dir / "supervised.yaml" + " --out " + run, 600);
   rows = tissueguard::run::read_trials(run);
   REQUIRE(rows.size() == 2 * kSeeds.size());
@@ -262,18 +278,12 @@ TEST_CASE(
   // check asks at 0.597. The lab powers and homes the PSM: here the node starts so.
   SimDvrk sim(dir.str(), "fold", "9311", true);
   const std::string config = source_dir() + "/config/sim_dvrk.yaml";
-  write_file(dir / "capture.yaml", "config: " + config +
-                                       "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 1\n"
-                                       "capture: {teleop_s: 12, return: move, directory: " +
-                                       dir.str() + "/goals}\n");
+  write_file(dir / "capture.yaml", capture_script(config, dir.str() + "/goals"));
   tg("headless --script " + dir / "capture.yaml" + " --out " + dir / "capture", 120);
   REQUIRE(fs::exists(dir / "goals/goal-001.pcd"));
   // The shipped configuration for the simulated dVRK, its calibrated thresholds unchanged.
   const std::string run = dir / "protocol";
-  write_file(dir / "supervised.yaml",
-             "config: " + config + "\nbackend: dvrk\nsurgeon: none\nmax_ticks: 200\n" +
-                 "goals: [goals]\nprotocol: {phase: supervised, ready: topic, "
-                 "ready_timeout_s: 60}\n");
+  write_file(dir / "supervised.yaml", phase_script(config, "supervised", 200));
   tg("headless --script " + dir / "supervised.yaml" + " --out " + run, 300);
   const std::vector<tissueguard::run::TrialResult> rows = tissueguard::run::read_trials(run);
   REQUIRE(rows.size() == 1);
