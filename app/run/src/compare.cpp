@@ -18,15 +18,6 @@ using nlohmann::json;
 
 namespace {
 
-std::string world_key(const TrialResult& r) { return r.group + " seed " + std::to_string(r.seed); }
-
-std::vector<TrialResult> held_out_detection(const std::vector<TrialResult>& rs) {
-  std::vector<TrialResult> out;
-  for (const auto& r : rs)
-    if (r.detection_trial() && !r.calibration) out.push_back(r);
-  return out;
-}
-
 using Rates = std::vector<std::optional<double>>;
 
 // The camera's rates: the policy alone's success, the system's (the surgeon's run where the
@@ -102,14 +93,15 @@ json paired_rows(const std::vector<TrialResult>& a, const std::vector<TrialResul
 
 json compare_runs(const std::vector<TrialResult>& all_a, const std::vector<TrialResult>& all_b,
                   const CompareOptions& o) {
-  const std::vector<TrialResult> a0 = held_out_detection(all_a), b0 = held_out_detection(all_b);
+  const std::vector<TrialResult> a0 = held_out_detection_trials(all_a),
+                                 b0 = held_out_detection_trials(all_b);
   std::map<std::string, const TrialResult*> in_b;
-  for (const auto& r : b0) in_b[world_key(r)] = &r;
+  for (const auto& r : b0) in_b[world_name(r)] = &r;
   std::vector<TrialResult> a, b;
   for (const auto& r : a0) {
-    const auto it = in_b.find(world_key(r));
+    const auto it = in_b.find(world_name(r));
     if (it == in_b.end())
-      throw FormatError("the second run has no trial of " + world_key(r) +
+      throw FormatError("the second run has no trial of " + world_name(r) +
                         ": a comparison needs the same worlds in both");
     a.push_back(r);
     b.push_back(*it->second);

@@ -275,9 +275,7 @@ json pooled_samples_json(
     const std::vector<std::pair<std::string, std::vector<TrialResult>>>& parts) {
   json out = json::array();
   for (const auto& [run, rows] : parts) {
-    std::vector<TrialResult> held_out;
-    for (const auto& r : rows)
-      if (r.detection_trial() && !r.calibration) held_out.push_back(r);
+    const std::vector<TrialResult> held_out = held_out_detection_trials(rows);
     const json sev = severity_json(held_out);
     json goals = json::array();
     for (const auto& v : detection_goal_values(sev)) goals.push_back(v ? json(*v) : json(nullptr));
@@ -502,12 +500,6 @@ bool same_group(json a, json b) {
   return !ca.empty() && ca == cb;
 }
 
-std::string world_of(const TrialResult& r) {
-  return r.group + " seed " + std::to_string(r.seed) + " (" + r.kind +
-         (r.noise_draw > 0 ? " draw " + std::to_string(r.noise_draw) : std::string()) +
-         (r.mc_rate ? " rate " + std::to_string(*r.mc_rate) : std::string()) + ")";
-}
-
 }  // namespace
 
 std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::string& thresholds_file,
@@ -545,7 +537,7 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
     const RunIdentity first = run_identity(run_dir, old, results);
     info.loop = first.loop;
     std::set<std::string> worlds;
-    for (const auto& r : results) worlds.insert(world_of(r));
+    for (const auto& r : results) worlds.insert(world_name(r));
     for (const auto& other : pooled) {
       const std::string other_summary = (fs::path(other) / "summary.json").string();
       if (!fs::exists(other_summary))
@@ -570,8 +562,8 @@ std::vector<TrialResult> rescore_run(const std::string& run_dir, const std::stri
         info.group_info[group] = g;
       }
       for (const auto& r : rows)
-        if (!worlds.insert(world_of(r)).second)
-          throw FormatError(refusal + "both have the trial " + world_of(r) +
+        if (!worlds.insert(world_name(r)).second)
+          throw FormatError(refusal + "both have the trial " + world_name(r) +
                             ": a pool counts each world once");
       for (const auto& g : o.strings("groups"))
         if (std::find(info.groups.begin(), info.groups.end(), g) == info.groups.end())

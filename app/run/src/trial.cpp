@@ -214,4 +214,17 @@ std::vector<TrialResult> read_trials(const std::string& run_dir) {
   return out;
 }
 
+std::vector<TrialResult> held_out_detection_trials(const std::vector<TrialResult>& rows) {
+  std::vector<TrialResult> out;
+  for (const auto& r : rows)
+    if (r.detection_trial() && !r.calibration) out.push_back(r);
+  return out;
+}
+
+std::string world_name(const TrialResult& r) {
+  return r.group + " seed " + std::to_string(r.seed) + " (" + r.kind +
+         (r.noise_draw > 0 ? " draw " + std::to_string(r.noise_draw) : std::string()) +
+         (r.mc_rate ? " rate " + std::to_string(*r.mc_rate) : std::string()) + ")";
+}
+
 }  // namespace tissueguard::run

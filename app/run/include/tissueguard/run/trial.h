@@ -139,4 +139,10 @@ TrialResult trial_from_json(const nlohmann::json& j, const std::string& where);
 /// Reads trials.jsonl from an eval run directory.
 std::vector<TrialResult> read_trials(const std::string& run_dir);
 
+/// The rows of the detection study's held-out trials (kind ensemble, not calibration).
+std::vector<TrialResult> held_out_detection_trials(const std::vector<TrialResult>& rows);
+/// Which world a row ran, for messages and for matching runs: "group seed N (kind[ draw D]
+/// [ rate R])".
+std::string world_name(const TrialResult& r);
+
 }  // namespace tissueguard::run
