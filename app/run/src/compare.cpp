@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "number_text.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/run/scoring.h"
 
@@ -160,12 +161,7 @@ json compare_runs(const std::vector<TrialResult>& all_a, const std::vector<Trial
 
 namespace {
 
-std::string fmt(const json& v, const char* f = "%.3f") {
-  if (!v.is_number()) return "–";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, f, v.get<double>());
-  return buf;
-}
+std::string fmt(const json& v, const char* f = "%.3f") { return num(number_of(v), f); }
 
 std::string with_ci(const json& v, const json& ci, const char* f = "%.3f") {
   std::string s = fmt(v, f);

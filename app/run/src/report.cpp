@@ -8,6 +8,7 @@
 #include <sstream>
 #include <vector>
 
+#include "number_text.h"
 #include "tissueguard/core/calibration.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
@@ -20,13 +21,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-std::string num(std::optional<double> v, const char* fmt = "%.3f") {
-  if (!v) return "–";
-  char b[48];
-  std::snprintf(b, sizeof b, fmt, *v);
-  return b;
-}
 
 // "0.988 [0.94, 1.00]": the value and its 95 % interval where the summary has one.
 std::string num_ci(std::optional<double> v, const Interval95& ci) {
@@ -268,7 +262,7 @@ std::pair<std::optional<double>, Interval95> wilson_rate(long k, long n) {
 // class's share.
 std::string sample_goal(const JsonReader& sample, std::size_t i) {
   const nlohmann::json& v = sample.raw()["goals"][i];
-  std::string text = num(v.is_number() ? std::optional<double>(v.get<double>()) : std::nullopt);
+  std::string text = num(number_of(v));
   const char* cls = i == 0 ? "gross_failure" : i == 1 ? "clear_success" : nullptr;
   if (cls && sample.object("classes").has(cls)) {
     const JsonReader c = sample.object("classes").object(cls);
