@@ -4,6 +4,7 @@
 if(TARGET tg_policy)
   tg_test(deformernet LIBS tg_policy tg_train tg_io LABELS torch TIMEOUT 300)
   tg_test(model_file LIBS tg_policy LABELS torch TIMEOUT 120)
+  tg_test(geometry LIBS tg_policy LABELS torch TIMEOUT 120)
   tg_test(torchscript_import LIBS tg_policy LABELS torch TIMEOUT 300)
   find_package(Torch REQUIRED)
   tg_test(fused_encoders LIBS tg_policy ${TORCH_LIBRARIES} LABELS torch TIMEOUT 300)

@@ -45,7 +45,9 @@ struct Example {
   std::vector<float> goal;     // P x goal_features()
   float translation_mm[3];
   float rotation[9];  // row-major
-  TowerGeometry geo_current, geo_goal;
+  // Compact: a `reference` sample's full geometry is 1.2 MB, so 30,000 samples would not
+  // fit in memory; make_batch expands it per step.
+  CompactTowerGeometry geo_current, geo_goal;
 };
 
 // Farthest-point subsample of a channel-major C x P cloud to `points` columns (all channels
@@ -125,7 +127,8 @@ std::vector<Example> load_examples(const TrainOptions& o, std::string& identity)
             for (int c = 0; c < 3; ++c)
               cm[static_cast<std::size_t>(c * a.points + j)] =
                   src[static_cast<std::size_t>(j * C + c)];
-          (side == 0 ? ex[i].geo_current : ex[i].geo_goal) = tower_geometry(cm.data(), a.points, a);
+          (side == 0 ? ex[i].geo_current : ex[i].geo_goal) =
+              compact_tower_geometry(cm.data(), a.points, a);
         }
         if (a.cross_offsets || a.grasp_centred) {
           TowerInputs t = tower_inputs(a, ex[i].current.data(), ex[i].goal.data());
@@ -151,6 +154,7 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
   const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points,
              C = a.current_features(), CG = a.goal_features();
   Batch b;
+  std::vector<TowerGeometry> full(static_cast<std::size_t>(2 * n));
   std::vector<const TowerGeometry*> gc, gg;
   b.current = torch::empty({groups, B * P, C});
   b.goal = torch::empty({groups, B * P, CG});
@@ -166,8 +170,10 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
     std::copy(e.goal.begin(), e.goal.end(), pg + i * P * CG);
     std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
     std::copy(e.rotation, e.rotation + 9, pr + i * 9);
-    gc.push_back(&e.geo_current);
-    gg.push_back(&e.geo_goal);
+    full[static_cast<std::size_t>(2 * i)] = expand(e.geo_current);
+    full[static_cast<std::size_t>(2 * i + 1)] = expand(e.geo_goal);
+    gc.push_back(&full[static_cast<std::size_t>(2 * i)]);
+    gg.push_back(&full[static_cast<std::size_t>(2 * i + 1)]);
   }
   b.geo = detail::batch_geometry(gc, gg, groups, dev);
   if (dev != torch::kCPU) {

@@ -109,64 +109,114 @@ void fill_density_scale(LevelGeometry& g, const std::vector<float>& inv) {
 
 }  // namespace
 
-TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arch) {
+CompactTowerGeometry compact_tower_geometry(const float* xyz_cm, int n, const Architecture& arch) {
   if (n != arch.points)
     throw CloudError("cloud has " + std::to_string(n) + " points, the network expects " +
                      std::to_string(arch.points));
-  std::vector<float> pts(static_cast<std::size_t>(3 * n));
+  CompactTowerGeometry t;
+  t.xyz.resize(static_cast<std::size_t>(3 * n));
   for (int j = 0; j < n; ++j)
     for (int c = 0; c < 3; ++c) {
       const float v = xyz_cm[static_cast<std::size_t>(c) * n + j];
       if (!std::isfinite(v))
         throw CloudError("cloud point " + std::to_string(j) + " is not finite");
-      pts[static_cast<std::size_t>(3 * j + c)] = v;
+      t.xyz[static_cast<std::size_t>(3 * j + c)] = v;
     }
-  TowerGeometry t;
+  std::vector<float> pts = t.xyz;
+  std::vector<std::int64_t> idx;
   for (const auto& spec : arch.levels) {
-    LevelGeometry g;
+    CompactLevelGeometry g;
     g.inputs = n;
+    g.group_all = spec.group_all;
     const Columns columns(pts.data(), n);
-    const auto inv = inverse_density(columns, spec.bandwidth_m);
-    if (spec.group_all) {
+    g.inverse_density = inverse_density(columns, spec.bandwidth_m);
+    if (spec.group_all) {  // the last level (Architecture::validate)
       g.centres = 1;
       g.neighbours = n;
-      g.group_idx.resize(static_cast<std::size_t>(n));
-      std::iota(g.group_idx.begin(), g.group_idx.end(), 0);
-      double m[3] = {0, 0, 0};
-      for (int j = 0; j < n; ++j)
-        for (int c = 0; c < 3; ++c) m[c] += pts[static_cast<std::size_t>(3 * j + c)];
-      g.centre_xyz = {static_cast<float>(m[0] / n), static_cast<float>(m[1] / n),
-                      static_cast<float>(m[2] / n)};
-      g.offsets.resize(static_cast<std::size_t>(3 * n));
-      for (int j = 0; j < n; ++j)
-        for (int c = 0; c < 3; ++c)
-          g.offsets[static_cast<std::size_t>(3 * j + c)] =
-              pts[static_cast<std::size_t>(3 * j + c)] - g.centre_xyz[c];
-    } else {
-      g.centres = spec.centres;
-      g.neighbours = spec.neighbours;
-      const auto fps = farthest_point_sample(pts.data(), n, g.centres, 0);
-      g.centre_xyz.resize(static_cast<std::size_t>(3 * g.centres));
-      g.group_idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
-      g.offsets.resize(g.group_idx.size() * 3);
-      detail::group_nearest(columns.x.data(), columns.y.data(), columns.z.data(), n, fps.data(),
-                            g.centres, g.neighbours, g.group_idx.data());
-      for (int s = 0; s < g.centres; ++s) {
-        const float* c = &pts[static_cast<std::size_t>(3 * fps[s])];
-        std::copy(c, c + 3, &g.centre_xyz[static_cast<std::size_t>(3 * s)]);
-        const std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
-        for (int k = 0; k < g.neighbours; ++k)
-          for (int d = 0; d < 3; ++d)
-            g.offsets[(static_cast<std::size_t>(s) * g.neighbours + k) * 3 + d] =
-                pts[static_cast<std::size_t>(3 * idx[k] + d)] - c[d];
-      }
+      t.levels.push_back(std::move(g));
+      break;
     }
-    fill_density_scale(g, inv);
-    pts = g.centre_xyz;
+    g.centres = spec.centres;
+    g.neighbours = spec.neighbours;
+    const auto fps = farthest_point_sample(pts.data(), n, g.centres, 0);
+    g.centre_idx.assign(fps.begin(), fps.end());
+    idx.resize(static_cast<std::size_t>(g.centres) * g.neighbours);
+    detail::group_nearest(columns.x.data(), columns.y.data(), columns.z.data(), n, fps.data(),
+                          g.centres, g.neighbours, idx.data());
+    g.group_idx.assign(idx.begin(), idx.end());
+    std::vector<float> centres(static_cast<std::size_t>(3 * g.centres));
+    for (int s = 0; s < g.centres; ++s)
+      std::copy_n(&pts[static_cast<std::size_t>(3 * fps[s])], 3,
+                  &centres[static_cast<std::size_t>(3 * s)]);
+    pts = std::move(centres);
     n = g.centres;
     t.levels.push_back(std::move(g));
   }
   return t;
+}
+
+TowerGeometry expand(const CompactTowerGeometry& compact) {
+  TowerGeometry t;
+  std::vector<float> pts = compact.xyz;
+  for (const CompactLevelGeometry& c : compact.levels) {
+    const int n = c.inputs;
+    LevelGeometry g;
+    g.inputs = n;
+    g.centres = c.centres;
+    g.neighbours = c.neighbours;
+    if (c.group_all) {
+      g.group_idx.resize(static_cast<std::size_t>(n));
+      std::iota(g.group_idx.begin(), g.group_idx.end(), 0);
+      double m[3] = {0, 0, 0};
+      for (int j = 0; j < n; ++j)
+        for (int d = 0; d < 3; ++d) m[d] += pts[static_cast<std::size_t>(3 * j + d)];
+      g.centre_xyz = {static_cast<float>(m[0] / n), static_cast<float>(m[1] / n),
+                      static_cast<float>(m[2] / n)};
+      g.offsets.resize(static_cast<std::size_t>(3 * n));
+      for (int j = 0; j < n; ++j)
+        for (int d = 0; d < 3; ++d)
+          g.offsets[static_cast<std::size_t>(3 * j + d)] =
+              pts[static_cast<std::size_t>(3 * j + d)] - g.centre_xyz[static_cast<std::size_t>(d)];
+    } else {
+      g.group_idx.assign(c.group_idx.begin(), c.group_idx.end());
+      g.centre_xyz.resize(static_cast<std::size_t>(3 * g.centres));
+      g.offsets.resize(g.group_idx.size() * 3);
+      for (int s = 0; s < g.centres; ++s) {
+        const float* centre =
+            &pts[static_cast<std::size_t>(3 * c.centre_idx[static_cast<std::size_t>(s)])];
+        std::copy(centre, centre + 3, &g.centre_xyz[static_cast<std::size_t>(3 * s)]);
+        const std::int64_t* idx = &g.group_idx[static_cast<std::size_t>(s) * g.neighbours];
+        for (int k = 0; k < g.neighbours; ++k)
+          for (int d = 0; d < 3; ++d)
+            g.offsets[(static_cast<std::size_t>(s) * g.neighbours + k) * 3 + d] =
+                pts[static_cast<std::size_t>(3 * idx[k] + d)] - centre[d];
+      }
+    }
+    fill_density_scale(g, c.inverse_density);
+    pts = g.centre_xyz;
+    t.levels.push_back(std::move(g));
+  }
+  return t;
+}
+
+TowerGeometry tower_geometry(const float* xyz_cm, int n, const Architecture& arch) {
+  return expand(compact_tower_geometry(xyz_cm, n, arch));
+}
+
+std::size_t CompactTowerGeometry::bytes() const {
+  std::size_t b = xyz.size() * sizeof(float);
+  for (const CompactLevelGeometry& l : levels)
+    b += (l.centre_idx.size() + l.group_idx.size()) * sizeof(std::int32_t) +
+         l.inverse_density.size() * sizeof(float);
+  return b;
+}
+
+std::size_t TowerGeometry::bytes() const {
+  std::size_t b = 0;
+  for (const LevelGeometry& l : levels)
+    b += l.group_idx.size() * sizeof(std::int64_t) +
+         (l.offsets.size() + l.density_scale.size() + l.centre_xyz.size()) * sizeof(float);
+  return b;
 }
 
 std::array<float, 3> grasp_centre(const float* current, int n, int channels) {

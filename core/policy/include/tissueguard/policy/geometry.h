@@ -4,6 +4,7 @@
 // once per cloud in plain C++ and shared by every ensemble member and every MC-dropout
 // sample (the learned layers never change which points are grouped).
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -26,6 +27,25 @@ struct LevelGeometry {
 /// All layers of one tower (the current or the goal cloud).
 struct TowerGeometry {
   std::vector<LevelGeometry> levels;
+  std::size_t bytes() const;  ///< the arrays' size
+};
+
+/// What a level's grouping is made of: the sampled centres, the neighbours' indices and
+/// the input points' inverse densities. The offsets, the centres' xyz and the density
+/// scales follow from these and the points (expand); about a fifth of the memory, for a
+/// trainer that keeps every sample's geometry (1.2 MB a sample for `reference` in full).
+struct CompactLevelGeometry {
+  int inputs{0}, centres{0}, neighbours{0};
+  bool group_all{false};                 ///< one group of every input point, in order
+  std::vector<std::int32_t> centre_idx;  ///< S indices into the level's input points
+  std::vector<std::int32_t> group_idx;   ///< S*K (empty for group-all)
+  std::vector<float> inverse_density;    ///< N: of the level's input points
+};
+
+struct CompactTowerGeometry {
+  std::vector<float> xyz;  ///< the cloud, point-major [m]
+  std::vector<CompactLevelGeometry> levels;
+  std::size_t bytes() const;  ///< the arrays' size
 };
 
 /// Farthest point sampling is the loop's and the dataset's (tissueguard/core/sampling.h):
@@ -61,7 +81,17 @@ TowerInputs tower_inputs(const Architecture& arch, const float* current, const f
 std::array<float, 3> grasp_centre(const float* current, int n, int channels);
 
 /// The whole tower's geometry for one cloud given channel-major (x row, y row, z row) with
-/// `n` == arch.points columns.
+/// `n` == arch.points columns: expand(compact_tower_geometry(...)).
+/// @throw CloudError when n is not arch.points or a coordinate is not finite.
 TowerGeometry tower_geometry(const float* xyz_channel_major, int n, const Architecture& arch);
+
+/// The sampling, grouping and densities of tower_geometry, without what follows from them.
+/// @throw CloudError as tower_geometry.
+CompactTowerGeometry compact_tower_geometry(const float* xyz_channel_major, int n,
+                                            const Architecture& arch);
+
+/// The full geometry from its compact form (the same arithmetic as tower_geometry, which
+/// is this of compact_tower_geometry: equal to the bit).
+TowerGeometry expand(const CompactTowerGeometry& compact);
 
 }  // namespace tissueguard::policy
