@@ -20,6 +20,7 @@
 #include "tissueguard/policy/cost.h"
 #include "tissueguard/policy/ensemble.h"
 #include "tissueguard/policy/geometry.h"
+#include "tissueguard/policy/runtime.h"
 #include "tissueguard/train/trainer.h"
 
 using namespace tissueguard;
@@ -565,6 +566,24 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
   legacy.data_identity = "/old/place/data, 41 samples, dataset.yaml crc32 0197ba78";
   write_manifest(o.out, legacy);
   CHECK_THROWS_AS(validate_ensemble(vo), ModelError);
+  fs::remove_all(root);
+}
+
+TEST_CASE("a training run at one thread keeps to one thread after writing its checkpoints") {
+  // Writing a checkpoint of several members loads it back to probe it; that load must not
+  // hand the run every core (a run at --threads 1 beside another job would take both).
+  namespace fs = std::filesystem;
+  const fs::path root = fresh_directory("tg_trainer_threads_");
+  TrainOptions o = toy_training(root, 24, 2, 3, 0.2);
+  o.threads = 1;
+  std::vector<int> threads_seen;
+  o.progress = [&](const TrainProgress& p) {
+    if (!p.epoch_done) threads_seen.push_back(runtime_threads());
+  };
+  train_ensemble(o);
+  REQUIRE(threads_seen.size() > 3);
+  CHECK(std::all_of(threads_seen.begin(), threads_seen.end(), [](int t) { return t == 1; }));
+  CHECK(runtime_threads() == 1);
   fs::remove_all(root);
 }
 

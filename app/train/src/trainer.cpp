@@ -344,7 +344,11 @@ void write_members(const std::string& dir, const TrainOptions& o, const detail::
   if (p.members > 1) {
     // State half the members' measured disagreement on the probe input as the least the
     // loader accepts: a member later swapped for a copy of another is refused by name.
-    auto policy = load_ensemble(dir);
+    // On the run's own threads: the loader configures the runtime, and its default (every
+    // core) would stay for the rest of the run.
+    EnsembleOptions eo;
+    eo.threads = o.threads;
+    auto policy = load_ensemble(dir, eo);
     const double least = probe_min_pairwise_mm(*policy, o.arch);
     man.probe_min_pairwise_mm = std::max(kProbeFloorMm, std::floor(least * 500.0) / 1000.0);
     write_manifest(dir, man);
