@@ -55,6 +55,9 @@ NetworkInput synthetic_input(int points, int channels, unsigned seed) {
   return in;
 }
 
+// Steps of a training epoch that warm up and are timed apart from the rate.
+constexpr std::size_t kTrainingWarmupSteps = 2;
+
 // Training throughput: one epoch of `members` members over `samples` synthetic samples (the
 // bench's slab, moved and turned about z) in a temporary directory that is removed after.
 nlohmann::json training_throughput(const policy::Architecture& a, int members, int samples,
@@ -91,30 +94,55 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   o.hp.epochs = 1;
   o.hp.batch = batch;
   o.hp.validation_fraction = 0.1;
-  double rate = 0;
-  std::size_t steps = 0;
-  train::TrainProgress last;
+  // Each step's phase times from the running totals TrainProgress reports.
+  struct Phases {
+    double batch{0}, forward{0}, backward{0}, optimizer{0};
+    double total() const { return batch + forward + backward + optimizer; }
+  };
+  std::vector<Phases> step_phases;
+  Phases before;
+  double epoch_rate = 0;
   o.progress = [&](const train::TrainProgress& p) {
-    if (!p.epoch_done) {
-      rate = p.member_samples_per_s;
-      steps = p.step;
-      last = p;
-    }
+    if (p.epoch_done) return;
+    const Phases now{p.batch_s, p.forward_s, p.backward_s, p.optimizer_s};
+    step_phases.push_back({now.batch - before.batch, now.forward - before.forward,
+                           now.backward - before.backward, now.optimizer - before.optimizer});
+    before = now;
+    epoch_rate = p.member_samples_per_s;
   };
   const train::TrainReport r = train::train_ensemble(o);
-  // The steps' time by phase: is the data path (batch assembly) the bottleneck?
-  const double total = last.batch_s + last.forward_s + last.backward_s + last.optimizer_s;
-  const auto share = [&](double s) { return total > 0 ? s / total : 0.0; };
+  // The first steps warm up (the optimiser's state, the per-thread buffers, fresh pages): a
+  // one-time cost of a run, reported on its own, as the inference medians follow warm-up
+  // runs. The rate is that of the median later step; the shares are of the later steps.
+  const std::size_t warm = std::min<std::size_t>(kTrainingWarmupSteps, step_phases.size() - 1);
+  double warmup_s = 0;
+  for (std::size_t i = 0; i < warm; ++i) warmup_s += step_phases[i].total();
+  std::vector<double> later;
+  Phases sum;
+  for (std::size_t i = warm; i < step_phases.size(); ++i) {
+    const Phases& s = step_phases[i];
+    later.push_back(s.total());
+    sum = {sum.batch + s.batch, sum.forward + s.forward, sum.backward + s.backward,
+           sum.optimizer + s.optimizer};
+  }
+  std::sort(later.begin(), later.end());
+  const double median_s = later.empty() ? 0.0 : later[later.size() / 2];
+  const double per_step = static_cast<double>(batch) * members;
+  const auto share = [&](double s) { return sum.total() > 0 ? s / sum.total() : 0.0; };
   return {{"members", members},
           {"train_samples", r.train_samples},
           {"batch", batch},
-          {"steps", steps},
-          {"member_samples_per_s", rate},
+          {"steps", step_phases.size()},
+          {"warmup_steps", warm},
+          {"warmup_ms", 1e3 * warmup_s},
+          {"median_step_ms", 1e3 * median_s},
+          {"member_samples_per_s", median_s > 0 ? per_step / median_s : 0.0},
+          {"epoch_member_samples_per_s", epoch_rate},
           {"share",
-           {{"batch_assembly", share(last.batch_s)},
-            {"forward", share(last.forward_s)},
-            {"backward", share(last.backward_s)},
-            {"optimizer", share(last.optimizer_s)}}}};
+           {{"batch_assembly", share(sum.batch)},
+            {"forward", share(sum.forward)},
+            {"backward", share(sum.backward)},
+            {"optimizer", share(sum.optimizer)}}}};
 }
 
 struct Timing {
@@ -283,6 +311,11 @@ void print_table(const nlohmann::json& out) {
       std::cout << "| training, " << c["training"]["members"] << " members, batch "
                 << c["training"]["batch"] << " | "
                 << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n"
+                << "| training: median step after " << c["training"]["warmup_steps"]
+                << " warm-up steps / the warm-up / the whole epoch | "
+                << fixed(c["training"]["median_step_ms"], 1) << " ms / "
+                << fixed(c["training"]["warmup_ms"], 1) << " ms / "
+                << fixed(c["training"]["epoch_member_samples_per_s"], 1) << " member-samples/s |\n"
                 << "| training time: batch assembly / forward / backward / optimiser | "
                 << fixed(100 * c["training"]["share"]["batch_assembly"].get<double>(), 1) << " / "
                 << fixed(100 * c["training"]["share"]["forward"].get<double>(), 1) << " / "
@@ -329,7 +362,7 @@ int run(Args& args) {
   const bool compare_python = args.flag("compare-python");
   const bool table = args.flag("table");
   const int gemm_n = static_cast<int>(args.get_int("gemm", 1024, {64, 8192}));
-  const int train_samples = static_cast<int>(args.get_int("train-samples", 24, {0, 100000}));
+  const int train_samples = static_cast<int>(args.get_int("train-samples", 80, {0, 100000}));
   const int train_members = static_cast<int>(args.get_int("train-members", 2, {1, 64}));
   args.finish();
   // One epoch needs a training and a held-out part.
@@ -434,7 +467,7 @@ const Registration reg{
     "bench", "DeformerNet inference timings as JSON",
     "[--members 5] [--points P] [--threads 2] [--arch lite,reference] [--repeat 10]\n"
     "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n"
-    "       [--compare-python] [--table] [--gemm 1024] [--train-samples 24] [--train-members 2]\n\n"
+    "       [--compare-python] [--table] [--gemm 1024] [--train-samples 80] [--train-members 2]\n\n"
     "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
     "  one member, N members one after another, N members batched, MC dropout with K\n"
     "  samples, and N batched through LibTorch's operators instead of the fused CPU\n"
@@ -453,7 +486,9 @@ const Registration reg{
     "  --train-samples N  training throughput (LibTorch's autograd path, with the fused\n"
     "                   CPU kernels and with LibTorch's operators alone): one epoch of\n"
     "                   --train-members members over N synthetic samples (batch 8, in a\n"
-    "                   temporary directory), member-samples/s; 0: off\n"
+    "                   temporary directory, a tenth held out), member-samples/s of the\n"
+    "                   median step after 2 warm-up steps (timed apart, with the whole\n"
+    "                   epoch's rate beside); 0: off\n"
     "  --table          Markdown tables instead of JSON",
     run};
 
