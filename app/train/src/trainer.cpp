@@ -3,6 +3,7 @@
 // all members as one batched graph with per-member data order.
 #include "tissueguard/train/trainer.h"
 
+#include <ATen/Parallel.h>
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
@@ -155,7 +156,7 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
              C = a.current_features(), CG = a.goal_features();
   Batch b;
   std::vector<TowerGeometry> full(static_cast<std::size_t>(2 * n));
-  std::vector<const TowerGeometry*> gc, gg;
+  std::vector<const TowerGeometry*> gc(static_cast<std::size_t>(n)), gg(gc.size());
   b.current = torch::empty({groups, B * P, C});
   b.goal = torch::empty({groups, B * P, CG});
   b.translation_mm = torch::empty({groups, B, 3});
@@ -164,17 +165,21 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
   float* pg = b.goal.data_ptr<float>();
   float* pt = b.translation_mm.data_ptr<float>();
   float* pr = b.rotation.data_ptr<float>();
-  for (long i = 0; i < n; ++i) {
-    const Example& e = ex[idx[static_cast<std::size_t>(i)]];
-    std::copy(e.current.begin(), e.current.end(), pc + i * P * C);
-    std::copy(e.goal.begin(), e.goal.end(), pg + i * P * CG);
-    std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
-    std::copy(e.rotation, e.rotation + 9, pr + i * 9);
-    full[static_cast<std::size_t>(2 * i)] = expand(e.geo_current);
-    full[static_cast<std::size_t>(2 * i + 1)] = expand(e.geo_goal);
-    gc.push_back(&full[static_cast<std::size_t>(2 * i)]);
-    gg.push_back(&full[static_cast<std::size_t>(2 * i + 1)]);
-  }
+  // The samples in parallel: each writes its own rows.
+  at::parallel_for(0, n, 1, [&](long begin, long end) {
+    for (long i = begin; i < end; ++i) {
+      const Example& e = ex[idx[static_cast<std::size_t>(i)]];
+      std::copy(e.current.begin(), e.current.end(), pc + i * P * C);
+      std::copy(e.goal.begin(), e.goal.end(), pg + i * P * CG);
+      std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
+      std::copy(e.rotation, e.rotation + 9, pr + i * 9);
+      const auto k = static_cast<std::size_t>(i);
+      full[2 * k] = expand(e.geo_current);
+      full[2 * k + 1] = expand(e.geo_goal);
+      gc[k] = &full[2 * k];
+      gg[k] = &full[2 * k + 1];
+    }
+  });
   b.geo = detail::batch_geometry(gc, gg, groups, dev);
   if (dev != torch::kCPU) {
     b.current = b.current.to(dev);

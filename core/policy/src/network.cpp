@@ -119,14 +119,16 @@ BatchGeometry batch_geometry(const std::vector<const TowerGeometry*>& current,
       auto* idx = t.index.data_ptr<std::int64_t>();
       auto* off = t.offsets.data_ptr<float>();
       auto* ds = t.density_scale.data_ptr<float>();
-      for (long gb = 0; gb < G * B; ++gb) {
-        const long b = gb % B;
-        const LevelGeometry& lg = clouds[static_cast<std::size_t>(gb)]->levels[l];
-        for (long i = 0; i < sk; ++i)
-          idx[gb * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
-        std::copy(lg.offsets.begin(), lg.offsets.end(), off + gb * sk * 3);
-        std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + gb * sk);
-      }
+      at::parallel_for(0, G * B, 1, [&](long begin, long end) {
+        for (long gb = begin; gb < end; ++gb) {
+          const long b = gb % B;
+          const LevelGeometry& lg = clouds[static_cast<std::size_t>(gb)]->levels[l];
+          for (long i = 0; i < sk; ++i)
+            idx[gb * sk + i] = lg.group_idx[static_cast<std::size_t>(i)] + b * first.inputs;
+          std::copy(lg.offsets.begin(), lg.offsets.end(), off + gb * sk * 3);
+          std::copy(lg.density_scale.begin(), lg.density_scale.end(), ds + gb * sk);
+        }
+      });
       if (device != torch::kCPU) {
         t.index = t.index.to(device);
         t.offsets = t.offsets.to(device);
