@@ -362,7 +362,10 @@ int run(Args& args) {
   const bool compare_python = args.flag("compare-python");
   const bool table = args.flag("table");
   const int gemm_n = static_cast<int>(args.get_int("gemm", 1024, {64, 8192}));
-  const int train_samples = static_cast<int>(args.get_int("train-samples", 80, {0, 100000}));
+  const int train_batch = static_cast<int>(args.get_int("train-batch", 8, {1, 4096}));
+  // Enough for the warm-up steps and seven timed ones, a tenth held out.
+  const int train_samples =
+      static_cast<int>(args.get_int("train-samples", 10L * train_batch, {0, 1000000}));
   const int train_members = static_cast<int>(args.get_int("train-members", 2, {1, 64}));
   args.finish();
   // One epoch needs a training and a held-out part.
@@ -447,9 +450,10 @@ int run(Args& args) {
     }
     if (train_samples > 0 && device == "cpu") {
       // The same epoch through LibTorch's operators: what the fused kernels buy.
-      j["training"] = training_throughput(a, train_members, train_samples, 8, threads, true);
+      j["training"] =
+          training_throughput(a, train_members, train_samples, train_batch, threads, true);
       j["training_libtorch"] =
-          training_throughput(a, train_members, train_samples, 8, threads, false);
+          training_throughput(a, train_members, train_samples, train_batch, threads, false);
       j["training_fused_over_libtorch"] =
           j["training"]["member_samples_per_s"].get<double>() /
           std::max(1e-9, j["training_libtorch"]["member_samples_per_s"].get<double>());
@@ -467,7 +471,8 @@ const Registration reg{
     "bench", "DeformerNet inference timings as JSON",
     "[--members 5] [--points P] [--threads 2] [--arch lite,reference] [--repeat 10]\n"
     "       [--samples 100] [--rate 0.5] [--stock-malloc] [--device cpu]\n"
-    "       [--compare-python] [--table] [--gemm 1024] [--train-samples 80] [--train-members 2]\n\n"
+    "       [--compare-python] [--table] [--gemm 1024] [--train-samples 80] [--train-members 2]\n"
+    "       [--train-batch 8]\n\n"
     "  For each configuration (randomly initialised weights, a synthetic slab cloud):\n"
     "  one member, N members one after another, N members batched, MC dropout with K\n"
     "  samples, and N batched through LibTorch's operators instead of the fused CPU\n"
@@ -485,7 +490,8 @@ const Registration reg{
     "                   python3-torch) in the same run and give the ratios (reference only)\n"
     "  --train-samples N  training throughput (LibTorch's autograd path, with the fused\n"
     "                   CPU kernels and with LibTorch's operators alone): one epoch of\n"
-    "                   --train-members members over N synthetic samples (batch 8, in a\n"
+    "                   --train-members members over N synthetic samples (batch\n"
+    "                   --train-batch, default 8 (N defaults to 10 batches), in a\n"
     "                   temporary directory, a tenth held out), member-samples/s of the\n"
     "                   median step after 2 warm-up steps (timed apart, with the whole\n"
     "                   epoch's rate beside); 0: off\n"
