@@ -63,6 +63,23 @@ Clouds make_clouds(const Architecture& a, int groups, int batch, unsigned seed) 
   return c;
 }
 
+// The members' outputs through LibTorch's operators, no gradients: [M, B, outputs].
+torch::Tensor gradients_free_forward(const StackedParams& p, const Clouds& c, int batch) {
+  const Architecture& a = p.arch;
+  std::vector<const TowerGeometry*> gc, gg;
+  for (std::size_t i = 0; i < c.current_geometry.size(); ++i) {
+    gc.push_back(&c.current_geometry[i]);
+    gg.push_back(&c.goal_geometry[i]);
+  }
+  const BatchGeometry g = batch_geometry(gc, gg, 1, torch::kCPU);
+  const long P = a.points;
+  const auto cur =
+      torch::from_blob(const_cast<float*>(c.current.data()), {1, batch * P, a.current_features()});
+  const auto goal =
+      torch::from_blob(const_cast<float*>(c.goal.data()), {1, batch * P, a.goal_features()});
+  return head_output(p, head_hidden(p, encode(p, g, cur, goal))).contiguous();
+}
+
 struct Gradients {
   std::map<std::string, torch::Tensor> params;  // float64
   torch::Tensor current, goal;                  // the towers' inputs
@@ -247,6 +264,47 @@ TEST_CASE("the fused levels' gradients are as close to float64 as LibTorch autog
       CAPTURE(et.by_name.at(name));
       CHECK(within(err, et.by_name.at(name)));
     }
+  }
+}
+
+TEST_CASE("the trainer's fused inference predicts what the LibTorch path does, every member") {
+  // The validation path: random members (as training starts), cross offsets and not.
+  for (const Architecture& a : {lite_architecture(), with_cross_offsets(lite_architecture())}) {
+    CAPTURE(a.summary());
+    const StackedParams p = init_params(a, {31, 32, 33}, torch::kCPU);
+    const int batch = 3;
+    const Clouds c = make_clouds(a, 1, batch, 77);
+    torch::Tensor theirs;
+    {
+      torch::NoGradGuard no_grad;
+      theirs = gradients_free_forward(p, c, batch);  // [M, B, outputs], LibTorch's operators
+    }
+    REQUIRE(FusedInference::supports(p));
+    FusedInference f(p);
+    const long P = a.points, O = f.outputs();
+    std::vector<float> out(static_cast<std::size_t>(p.members * O));
+    double worst = 0;
+    for (int b = 0; b < batch; ++b) {
+      f.predict(c.current_geometry[static_cast<std::size_t>(b)],
+                c.goal_geometry[static_cast<std::size_t>(b)],
+                c.current.data() + b * P * a.current_features(),
+                c.goal.data() + b * P * a.goal_features(), out.data());
+      for (int m = 0; m < p.members; ++m)
+        for (long o = 0; o < O; ++o)
+          worst = std::max(worst, std::abs(out[static_cast<std::size_t>(m * O + o)] -
+                                           theirs[m][b][o].item<double>()));
+    }
+    CHECK(worst < 1e-4 * max_abs(theirs.to(torch::kFloat64)));
+    // A snapshot: changing the members afterwards does not change its predictions...
+    StackedParams q = p;
+    for (auto& kv : q.p) kv.second = kv.second.clone();
+    FusedInference g(q);
+    q.p.begin()->second.add_(1.0);
+    std::vector<float> again(out.size());
+    g.predict(c.current_geometry.back(), c.goal_geometry.back(),
+              c.current.data() + (batch - 1) * P * a.current_features(),
+              c.goal.data() + (batch - 1) * P * a.goal_features(), again.data());
+    CHECK(again == out);
   }
 }
 

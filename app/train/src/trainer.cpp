@@ -218,12 +218,31 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
   for (std::size_t k = 0; k + 1 < edges.size(); ++k)
     bins[k].lo_mm = edges[k], bins[k].hi_mm = edges[k + 1];
   std::vector<std::array<double, 4>> bin_sum(bins.size(), {0, 0, 0, 0});
+  // Through the loop's own fused CPU kernels where they cover the members (LibTorch's
+  // operators are about 15 times slower at inference): a snapshot of this epoch's weights.
+  std::unique_ptr<detail::FusedInference> fused;
+  if (detail::fused_training_kernels() && detail::FusedInference::supports(p))
+    fused = std::make_unique<detail::FusedInference>(p);
   for (std::size_t s = 0; s < val.size(); s += static_cast<std::size_t>(batch)) {
     std::vector<std::size_t> idx(
         val.begin() + static_cast<long>(s),
         val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
     Batch b = make_batch(ex, idx, 1, p.arch, dev);
-    Tensor out = forward(p, b, 0.0, false);  // [M, B, 9]
+    Tensor out;  // [M, B, 9]
+    if (fused) {
+      const long nb = static_cast<long>(idx.size()), O = fused->outputs();
+      out = torch::empty({M, nb, O});
+      std::vector<float> rows(static_cast<std::size_t>(M * O));
+      float* po = out.data_ptr<float>();
+      for (long i = 0; i < nb; ++i) {
+        const Example& e = ex[idx[static_cast<std::size_t>(i)]];
+        fused->predict(expand(e.geo_current), expand(e.geo_goal), e.current.data(), e.goal.data(),
+                       rows.data());
+        for (int m = 0; m < M; ++m) std::copy_n(rows.data() + m * O, O, po + (m * nb + i) * O);
+      }
+    } else {
+      out = forward(p, b, 0.0, false);
+    }
     Tensor t = out.narrow(2, 0, 3);
     Tensor perr = (t - b.translation_mm).norm(2, 2).sum(1).to(torch::kCPU);
     Tensor R = detail::gram_schmidt(out.narrow(2, 3, 6));  // [M, B, 3, 3]

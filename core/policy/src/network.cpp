@@ -90,6 +90,51 @@ TensorMap unstack_params(const StackedParams& p, int i) {
   return out;
 }
 
+struct FusedInference::Impl {
+  int members{0};
+  FusedEncoders encoders;
+  FusedHead head;
+  std::vector<float> encodings, hidden;
+  Impl(const Architecture& a, const std::vector<TensorMap>& m)
+      : members(static_cast<int>(m.size())), encoders(a, m), head(a, m) {}
+};
+
+bool FusedInference::supports(const StackedParams& p) {
+  for (const auto& kv : p.p)
+    if (!kv.second.device().is_cpu() || kv.second.scalar_type() != torch::kFloat32) return false;
+  return FusedEncoders::supports(p.arch);
+}
+
+FusedInference::FusedInference(const StackedParams& p) {
+  if (!supports(p))
+    throw ModelError("fused inference: " + p.arch.name +
+                     " is not covered by the fused kernel (or not CPU float32)");
+  std::vector<TensorMap> members;
+  for (int i = 0; i < p.members; ++i) members.push_back(unstack_params(p, i));
+  impl_ = std::make_unique<Impl>(p.arch, members);
+}
+
+FusedInference::~FusedInference() = default;
+
+int FusedInference::outputs() const { return impl_->head.outputs(); }
+
+void FusedInference::predict(const TowerGeometry& current, const TowerGeometry& goal,
+                             const float* current_inputs, const float* goal_inputs, float* out) {
+  Impl& f = *impl_;
+  const int M = f.members, F2 = f.head.inputs(), H = f.head.hidden(), O = f.head.outputs();
+  f.encodings.resize(static_cast<std::size_t>(M) * F2);
+  f.hidden.resize(static_cast<std::size_t>(M) * H);
+  const auto parallel = [](long n, const std::function<void(long, long)>& body) {
+    at::parallel_for(0, n, 1, body);
+  };
+  f.encoders.encode(current, goal, current_inputs, goal_inputs, 0, M, f.encodings.data(), parallel);
+  for (int m = 0; m < M; ++m) {
+    float* h = f.hidden.data() + static_cast<std::size_t>(m) * H;
+    f.head.hidden_layers(m, f.encodings.data() + static_cast<std::size_t>(m) * F2, h);
+    f.head.output_layer(m, h, out + static_cast<std::size_t>(m) * O);
+  }
+}
+
 Tensor channels_last(const float* data, int channels, int points) {
   return torch::from_blob(const_cast<float*>(data), {channels, points}, torch::kFloat32)
       .t()

@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,31 @@ StackedParams stack_params(const Architecture& arch, const std::vector<const Ten
                            const torch::Device& device);
 /// Member i as stored tensors (copied to CPU).
 TensorMap unstack_params(const StackedParams& p, int i);
+
+/// The members' forward at inference through the fused CPU kernels, the loop's own path
+/// (fused.h), for a caller that holds each sample's geometry and tower inputs: the trainer's
+/// validation, where LibTorch's operators run about 15 times slower. Equal to the LibTorch
+/// path to float32 rounding (fused_backward_test).
+class FusedInference {
+ public:
+  /// Whether it covers `p`: CPU float32 members of an architecture the kernel takes.
+  static bool supports(const StackedParams& p);
+  /// Copies the members' parameters (a snapshot: later updates of `p` are not seen).
+  /// @throw ModelError when `p` is not supported.
+  explicit FusedInference(const StackedParams& p);
+  ~FusedInference();
+  FusedInference(const FusedInference&) = delete;
+  FusedInference& operator=(const FusedInference&) = delete;
+  int outputs() const;
+  /// Every member's outputs for one sample (tower inputs point-major, as tower_inputs gives
+  /// them): out [members][outputs()]. Not thread-safe; runs on torch's threads.
+  void predict(const TowerGeometry& current, const TowerGeometry& goal, const float* current_inputs,
+               const float* goal_inputs, float* out);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// One layer's grouping for a batch of B clouds as tensors.
 struct LevelTensors {
