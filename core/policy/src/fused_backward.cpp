@@ -380,6 +380,35 @@ TG_VECTOR_CLONES void level_aggregate_backward(const float* f, const float* wt, 
   }
 }
 
+// wt[r][w] = wn[w][r] * d[r]: given gwt = d loss / d wt [R][W], WeightNet's output gradient
+// ga [W][RP] and DensityNet's gd [RP] (rows < R written). Blocks of rows go channel-major
+// first, so that both run as unit-stride vector loops (row by row, wn and ga were read and
+// written a channel apart: 8 % of a `reference` step as scalar code). gd sums over w in
+// the same order as before.
+TG_VECTOR_CLONES void weights_backward(const float* gwt, const float* wn, const float* d, long R,
+                                       long RP, int W, float* ga, float* gd) {
+  constexpr long kBlock = 256;
+  thread_local std::vector<float> tv;
+  float* t = sized(tv, static_cast<std::size_t>(W) * kBlock);
+  for (long r0 = 0; r0 < R; r0 += kBlock) {
+    const long n = std::min(kBlock, R - r0);
+    for (long i = 0; i < n; ++i)
+      for (int w = 0; w < W; ++w) t[w * kBlock + i] = gwt[(r0 + i) * W + w];
+    float* gdb = gd + r0;
+    const float* db = d + r0;
+    for (long i = 0; i < n; ++i) gdb[i] = 0.0f;
+    for (int w = 0; w < W; ++w) {
+      const float* tw = t + w * kBlock;
+      const float* wnw = wn + w * RP + r0;
+      float* gaw = ga + w * RP + r0;
+      for (long i = 0; i < n; ++i) {
+        gaw[i] = tw[i] * db[i];
+        gdb[i] += tw[i] * wnw[i];
+      }
+    }
+  }
+}
+
 struct Scratch {
   std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
   StackState density, weight;
@@ -470,14 +499,7 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   sized(sc.gb, static_cast<std::size_t>(RP) * widest);
   std::fill(ga, ga + RP * (W + 1), 0.0f);
   float* gd = ga + RP * W;  // DensityNet's gradient, after WeightNet's W channels
-  for (long r = 0; r < R; ++r) {
-    float s = 0;
-    for (int w = 0; w < W; ++w) {
-      s += gwt[r * W + w] * wn[w * RP + r];
-      ga[w * RP + r] = gwt[r * W + w] * d[r];
-    }
-    gd[r] = s;
-  }
+  weights_backward(gwt, wn, d, R, RP, W, ga, gd);
   // DensityNet's gradient moves to a buffer of its own: WeightNet's backward reuses ga.
   std::vector<float>& gdv = sc.gweights;
   sized(gdv, static_cast<std::size_t>(RP) * widest);
