@@ -405,6 +405,7 @@ std::vector<Case> cases() {
            {"bench --threads -1", "--threads"},
            {"bench --members 0", "--members"},
            {"bench --train-samples 2", "--train-samples"},
+           {"bench --train-batch 0", "--train-batch"},
            {"validate --data {D}/data --ensemble {D}/ens --threads 99999999999", "--threads"},
            {"validate --data {D}/data --ensemble {D}/ens --test --spread {D}/s.csv "
             "--error-threshold 0",
@@ -497,6 +498,18 @@ std::vector<Case> cases() {
                "train --data {D}/data --out {D}/ens2 --members 1",
                2,
                {"{D}/ens2", "not empty"}});
+  c.push_back({"train --plot of a file that is no training history names the file and line",
+               {{"h.csv", "epoch,loss\n1,2\n"}},
+               nullptr,
+               "train --plot {D}/h.csv --out {D}/curves.png",
+               2,
+               {"{D}/h.csv:1", "not a training history"}});
+  c.push_back({"train --plot with a label too few is refused before anything is read",
+               {},
+               nullptr,
+               "train --plot {D}/a.csv,{D}/b.csv --labels one --out {D}/curves.png",
+               2,
+               {"--labels", "1 labels for 2 histories"}});
   c.push_back(
       {"a trial row without its kind (ensemble or MC dropout) names the file and the trial",
        {{"run/trials.jsonl",

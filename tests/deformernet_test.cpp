@@ -502,10 +502,25 @@ TEST_CASE("the trainer writes a loadable ensemble, reports validation errors and
     std::ifstream good(fs::path(o.out) / "history.csv");
     std::string line;
     std::getline(good, line);
-    bad << line << "\n1,1e-3,2,3,4,5,6,7,8,9\n3,1e-3,2,3,4,5,6,7,8,9\n";
+    bad << line << "\n1,1e-3,2,3,4,5,6,7,8,9,10\n3,1e-3,2,3,4,5,6,7,8,9,10\n";
   }
   CHECK_THROWS_WITH_AS(read_history((root / "bad-history.csv").string()),
                        doctest::Contains("bad-history.csv:3"), FormatError);
+  // Each row counts the samples a member has trained on, on over the resume (32 training
+  // samples a epoch: 2 steps of 16).
+  CHECK(h[0].member_samples == 32.0);
+  CHECK(h[4].member_samples == 160.0);
+  // A history from before that column is still read, its count unknown.
+  {
+    std::ofstream old(root / "old-history.csv");
+    old << "epoch,learning_rate,train_loss,val_position_mm,val_rotation_deg,ensemble_position_mm,"
+           "ensemble_rotation_deg,near_goal_position_mm,trivial_position_mm,member_samples_per_s\n"
+           "1,1e-3,2,3,4,5,6,7,8,9\n";
+  }
+  const auto old_rows = read_history((root / "old-history.csv").string());
+  REQUIRE(old_rows.size() == 1);
+  CHECK(old_rows[0].val_position_mm == 3.0);
+  CHECK(std::isnan(old_rows[0].member_samples));
 
   // The manifest carries the ensemble and the zero-motion predictor on the same samples,
   // and validate_ensemble finds the training's held-out split again.

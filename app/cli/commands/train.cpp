@@ -11,6 +11,7 @@
 
 #include "command.h"
 #include "tissueguard/config/app_config.h"
+#include "tissueguard/core/error.h"
 #include "tissueguard/io/output.h"
 #include "tissueguard/policy/runtime.h"
 #ifdef HAVE_TG_RENDER
@@ -70,6 +71,43 @@ void write_learning_curve(const std::vector<train::EpochRecord>& h, const std::s
 }
 #endif
 
+#ifdef HAVE_TG_RENDER
+// Several runs' held-out error of the mean member against the samples each member trained
+// on: runs of other architectures or resolutions side by side on what they cost in data.
+void write_curves(const std::vector<std::string>& files, const std::vector<std::string>& labels,
+                  const std::string& path) {
+  static const render::Rgb kColours[] = {
+      {0.1, 0.3, 0.8}, {0.85, 0.45, 0.0}, {0.0, 0.55, 0.25}, {0.55, 0.2, 0.7}, {0.3, 0.3, 0.3}};
+  render::Panel err{"held-out translation error, mean member",
+                    "member-samples trained",
+                    "mm",
+                    {},
+                    {},
+                    {},
+                    {},
+                    {},
+                    {}};
+  render::Series trivial{"zero motion (" + labels.front() + ")", {}, {}, {0.85, 0.1, 0.1}};
+  trivial.dashed = true;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const std::vector<train::EpochRecord> h = train::read_history(files[i]);
+    render::Series s{labels[i], {}, {}, kColours[i % std::size(kColours)]};
+    s.markers = true;
+    for (const auto& r : h) {
+      if (!std::isfinite(r.member_samples))
+        throw FormatError(files[i] + ": epoch " + std::to_string(r.epoch) +
+                          " has no member_samples (a history written before that column)");
+      s.x.push_back(r.member_samples), s.y.push_back(r.val_position_mm);
+      if (i == 0) trivial.x.push_back(r.member_samples), trivial.y.push_back(r.trivial_position_mm);
+    }
+    err.series.push_back(s);
+  }
+  err.series.push_back(trivial);
+  render::Figure f{"learning curves", 1, {err}};
+  render::write_figure_png(f, 900, 520, path);
+}
+#endif
+
 bool ensemble_file(const std::filesystem::path& p) {
   const std::string name = p.filename().string();
   const bool member = name.rfind("member-", 0) == 0 && p.extension() == ".tgm";
@@ -112,7 +150,36 @@ class Replacement {
   std::string dir_, staging_;
 };
 
+int plot(Args& args, const std::string& list) {
+  std::vector<std::string> files, labels;
+  std::stringstream in(list);
+  for (std::string f; std::getline(in, f, ',');)
+    if (!f.empty()) files.push_back(f);
+  if (files.empty()) throw UsageError("--plot: name at least one history.csv");
+  if (auto l = args.get("labels")) {
+    std::stringstream ls(*l);
+    for (std::string x; std::getline(ls, x, ',');) labels.push_back(x);
+    if (labels.size() != files.size())
+      throw UsageError("--labels: " + std::to_string(labels.size()) + " labels for " +
+                       std::to_string(files.size()) + " histories");
+  } else {
+    for (const auto& f : files) labels.push_back(std::filesystem::path(f).parent_path().string());
+  }
+  const std::string out = args.require("out");
+  const bool force = args.flag("force");
+  args.finish();
+  io::check_output_file(out, "--out", files, force);
+#ifdef HAVE_TG_RENDER
+  write_curves(files, labels, out);
+  std::cout << "learning curves of " << files.size() << " runs -> " << out << "\n";
+  return kExitOk;
+#else
+  throw UsageError("--plot: this build has no renderer (libpng)");
+#endif
+}
+
 int run(Args& args) {
+  if (auto list = args.get("plot")) return plot(args, *list);
   // Defaults: the config's policy.train section when --config is given, else the
   // reference's numbers (the same values config/default.yaml documents).
   config::PolicySettings ps;
@@ -250,7 +317,13 @@ const Registration reg{
     "       [--epochs E] [--batch B] [--lr R] [--lr-step E] [--dropout P] [--bootstrap]\n"
     "       [--resume | --force]\n"
     "       [--threads T] [--seed S] [--device cpu|cuda] [--max-samples N] [--quiet]\n"
-    "       [--config F]\n\n"
+    "       [--config F]\n"
+    "       tissueguard train --plot H.csv[,H.csv...] --out F.png [--labels A,B...] [--force]\n\n"
+    "  --plot           the held-out error of each run's mean member (its history.csv, or\n"
+    "                   DIR/checkpoint/history.csv while it trains) against the samples each\n"
+    "                   member trained on, with the first run's zero-motion error, to F.png\n"
+    "                   (an existing F.png only with --force); labels default to the\n"
+    "                   histories' directories\n"
     "  --data DIR       dataset directory (shards + dataset.yaml) from tissueguard datagen\n"
     "  --out DIR        ensemble directory to write: manifest.yaml + member-I.tgm, the\n"
     "                   epochs' history.csv and learning-curve.png;\n"

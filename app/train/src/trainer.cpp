@@ -407,9 +407,11 @@ Tensor translation_loss(const Tensor& pred, const Tensor& label, double near_goa
   return (se * w).sum(1) / w.sum(1);
 }
 
-constexpr const char* kHistoryHeader =
+// Histories written before the member_samples column: read, with the count unknown.
+constexpr const char* kHistoryHeaderWithoutCount =
     "epoch,learning_rate,train_loss,val_position_mm,val_rotation_deg,ensemble_position_mm,"
     "ensemble_rotation_deg,near_goal_position_mm,trivial_position_mm,member_samples_per_s";
+const std::string kHistoryHeader = std::string(kHistoryHeaderWithoutCount) + ",member_samples";
 
 }  // namespace
 
@@ -421,7 +423,7 @@ void write_history(const std::string& path, const std::vector<EpochRecord>& rows
     out << r.epoch << "," << r.learning_rate << "," << r.train_loss << "," << r.val_position_mm
         << "," << r.val_rotation_deg << "," << r.ensemble_position_mm << ","
         << r.ensemble_rotation_deg << "," << r.near_goal_position_mm << "," << r.trivial_position_mm
-        << "," << r.member_samples_per_s << "\n";
+        << "," << r.member_samples_per_s << "," << r.member_samples << "\n";
   try {
     io::write_file(path, out.str());
   } catch (const std::exception& e) {
@@ -433,9 +435,10 @@ std::vector<EpochRecord> read_history(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw FormatError(path + ": cannot be read");
   std::string line;
-  if (!std::getline(in, line) || line != kHistoryHeader)
+  if (!std::getline(in, line) || (line != kHistoryHeader && line != kHistoryHeaderWithoutCount))
     throw FormatError(path + ":1: not a training history (expected the header '" + kHistoryHeader +
                       "')");
+  const std::size_t columns = line == kHistoryHeader ? 11 : 10;
   std::vector<EpochRecord> rows;
   for (int n = 2; std::getline(in, line); ++n) {
     if (line.empty()) continue;
@@ -449,9 +452,9 @@ std::vector<EpochRecord> read_history(const std::string& path) {
         throw FormatError(path + ":" + std::to_string(n) + ": '" + cell + "' is not a number");
       v.push_back(x);
     }
-    if (v.size() != 10)
+    if (v.size() != columns)
       throw FormatError(path + ":" + std::to_string(n) + ": " + std::to_string(v.size()) +
-                        " values, expected 10");
+                        " values, expected " + std::to_string(columns));
     EpochRecord r;
     r.epoch = static_cast<int>(v[0]);
     if (r.epoch != v[0] || r.epoch < 1 || (!rows.empty() && r.epoch != rows.back().epoch + 1))
@@ -466,6 +469,7 @@ std::vector<EpochRecord> read_history(const std::string& path) {
     r.near_goal_position_mm = v[7];
     r.trivial_position_mm = v[8];
     r.member_samples_per_s = v[9];
+    r.member_samples = columns == 11 ? v[10] : std::numeric_limits<double>::quiet_NaN();
     rows.push_back(r);
   }
   return rows;
@@ -721,6 +725,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
       r.trivial_position_mm = v.whole.trivial_position_mm;
       r.member_samples_per_s =
           epoch_s > 0 ? static_cast<double>(steps) * B * o.members / epoch_s : 0.0;
+      r.member_samples =
+          (history.empty() ? 0.0 : history.back().member_samples) + static_cast<double>(steps) * B;
       history.push_back(r);
       write_history((ckpt / "history.csv").string(), history);
     }

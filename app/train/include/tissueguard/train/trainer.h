@@ -63,10 +63,15 @@ struct EpochRecord {
   double near_goal_position_mm{0};  ///< the ensemble on true translations below 1 mm (NaN: none)
   double trivial_position_mm{0};    ///< the zero-motion predictor on the same samples
   double member_samples_per_s{0};   ///< this epoch's training throughput
+  /// Samples each member has trained on by the end of this epoch, over the run and those it
+  /// resumed (the steps times the batch; NaN where a history written before this column
+  /// leaves the count unknown).
+  double member_samples{0};
 };
 
 /// The history file: a header line, then one row per epoch. Throws ModelError (a write that
-/// fails) / FormatError (the file and line of a bad row).
+/// fails) / FormatError (the file and line of a bad row). Reads files without the
+/// member_samples column too (member_samples NaN).
 void write_history(const std::string& path, const std::vector<EpochRecord>& rows);
 std::vector<EpochRecord> read_history(const std::string& path);
 
