@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -78,17 +79,11 @@ void write_curves(const std::vector<std::string>& files, const std::vector<std::
                   const std::string& path) {
   static const render::Rgb kColours[] = {
       {0.1, 0.3, 0.8}, {0.85, 0.45, 0.0}, {0.0, 0.55, 0.25}, {0.55, 0.2, 0.7}, {0.3, 0.3, 0.3}};
-  render::Panel err{"held-out translation error, mean member",
-                    "member-samples trained",
-                    "mm",
-                    {},
-                    {},
-                    {},
-                    {},
-                    {},
-                    {}};
-  render::Series trivial{"zero motion (" + labels.front() + ")", {}, {}, {0.85, 0.1, 0.1}};
-  trivial.dashed = true;
+  render::Panel err;
+  err.title = "held-out translation error, mean member";
+  err.x_label = "member-samples trained";
+  err.y_label = "mm";
+  double trivial_mm = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t i = 0; i < files.size(); ++i) {
     const std::vector<train::EpochRecord> h = train::read_history(files[i]);
     render::Series s{labels[i], {}, {}, kColours[i % std::size(kColours)]};
@@ -98,11 +93,13 @@ void write_curves(const std::vector<std::string>& files, const std::vector<std::
         throw FormatError(files[i] + ": epoch " + std::to_string(r.epoch) +
                           " has no member_samples (a history written before that column)");
       s.x.push_back(r.member_samples), s.y.push_back(r.val_position_mm);
-      if (i == 0) trivial.x.push_back(r.member_samples), trivial.y.push_back(r.trivial_position_mm);
     }
+    if (i == 0 && !h.empty()) trivial_mm = h.back().trivial_position_mm;
     err.series.push_back(s);
   }
-  err.series.push_back(trivial);
+  // The zero-motion predictor on the first run's held-out samples (its last epoch's).
+  if (std::isfinite(trivial_mm))
+    err.hlines.push_back({trivial_mm, "zero motion (" + labels.front() + ")", {0.85, 0.1, 0.1}});
   render::Figure f{"learning curves", 1, {err}};
   render::write_figure_png(f, 900, 520, path);
 }
