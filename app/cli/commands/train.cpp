@@ -160,7 +160,10 @@ int plot(Args& args, const std::string& list) {
       throw UsageError("--labels: " + std::to_string(labels.size()) + " labels for " +
                        std::to_string(files.size()) + " histories");
   } else {
-    for (const auto& f : files) labels.push_back(std::filesystem::path(f).parent_path().string());
+    for (const auto& f : files) {
+      const std::string dir = std::filesystem::path(f).parent_path().string();
+      labels.push_back(dir.empty() ? f : dir);
+    }
   }
   const std::string out = args.require("out");
   const bool force = args.flag("force");

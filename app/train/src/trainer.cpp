@@ -150,6 +150,22 @@ struct Batch {
 };
 
 // groups x B examples (group-major) into tensors.
+// The labels of samples idx (groups x B, group-major): b.translation_mm [groups, B, 3] and
+// b.rotation [groups, B, 3, 3], on the CPU.
+void batch_labels(const std::vector<Example>& ex, const std::vector<std::size_t>& idx, int groups,
+                  Batch& b) {
+  const long n = static_cast<long>(idx.size()), B = n / groups;
+  b.translation_mm = torch::empty({groups, B, 3});
+  b.rotation = torch::empty({groups, B, 3, 3});
+  float* pt = b.translation_mm.data_ptr<float>();
+  float* pr = b.rotation.data_ptr<float>();
+  for (long i = 0; i < n; ++i) {
+    const Example& e = ex[idx[static_cast<std::size_t>(i)]];
+    std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
+    std::copy(e.rotation, e.rotation + 9, pr + i * 9);
+  }
+}
+
 Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>& idx, int groups,
                  const Architecture& a, const torch::Device& dev) {
   const long n = static_cast<long>(idx.size()), B = n / groups, P = a.points,
@@ -159,20 +175,15 @@ Batch make_batch(const std::vector<Example>& ex, const std::vector<std::size_t>&
   std::vector<const TowerGeometry*> gc(static_cast<std::size_t>(n)), gg(gc.size());
   b.current = torch::empty({groups, B * P, C});
   b.goal = torch::empty({groups, B * P, CG});
-  b.translation_mm = torch::empty({groups, B, 3});
-  b.rotation = torch::empty({groups, B, 3, 3});
+  batch_labels(ex, idx, groups, b);
   float* pc = b.current.data_ptr<float>();
   float* pg = b.goal.data_ptr<float>();
-  float* pt = b.translation_mm.data_ptr<float>();
-  float* pr = b.rotation.data_ptr<float>();
   // The samples in parallel: each writes its own rows.
   at::parallel_for(0, n, 1, [&](long begin, long end) {
     for (long i = begin; i < end; ++i) {
       const Example& e = ex[idx[static_cast<std::size_t>(i)]];
       std::copy(e.current.begin(), e.current.end(), pc + i * P * C);
       std::copy(e.goal.begin(), e.goal.end(), pg + i * P * CG);
-      std::copy(e.translation_mm, e.translation_mm + 3, pt + i * 3);
-      std::copy(e.rotation, e.rotation + 9, pr + i * 9);
       const auto k = static_cast<std::size_t>(i);
       full[2 * k] = expand(e.geo_current);
       full[2 * k + 1] = expand(e.geo_goal);
@@ -227,9 +238,10 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
     std::vector<std::size_t> idx(
         val.begin() + static_cast<long>(s),
         val.begin() + static_cast<long>(std::min(val.size(), s + static_cast<std::size_t>(batch))));
-    Batch b = make_batch(ex, idx, 1, p.arch, dev);
+    Batch b;     // the network's inputs only where LibTorch's operators take them
     Tensor out;  // [M, B, 9]
     if (fused) {
+      batch_labels(ex, idx, 1, b);
       const long nb = static_cast<long>(idx.size()), O = fused->outputs();
       out = torch::empty({M, nb, O});
       std::vector<float> rows(static_cast<std::size_t>(M * O));
@@ -241,6 +253,7 @@ Validation validate(const detail::StackedParams& p, const std::vector<Example>& 
         for (int m = 0; m < M; ++m) std::copy_n(rows.data() + m * O, O, po + (m * nb + i) * O);
       }
     } else {
+      b = make_batch(ex, idx, 1, p.arch, dev);
       out = forward(p, b, 0.0, false);
     }
     Tensor t = out.narrow(2, 0, 3);
