@@ -56,6 +56,8 @@ servo:
   max_frame_age_s: 0.5               # older camera frames are stale [s]
   max_decision_age_s: 1.0            # a decision older than this is never acted on [s]
   arm_heartbeat_s: 0.5               # arm state older than this is a fault [s]
+  settle_s: 0.2                      # real time: a decision waits for a frame taken this long after the arm came to rest (its move done, measured_cp still within 0.1 mm): the tissue settles after the tool [s]
+  rest_timeout_s: 10.0               # real time: an arm not at rest with such a frame this long after the wait began is a fault [s]
   rate_hz: 2.0                       # servo steps per second in real-time mode [Hz]
   real_time: false                   # false: fast mode, each step moves, settles and senses at once
   handover_timeout_s: 5.0            # each hand-over wait goes to HOLD after this [s]

@@ -13,6 +13,7 @@ add_library(tg_core
   src/frame_gate.cpp
   src/arm.cpp
   src/command_gate.cpp
+  src/rest_tracker.cpp
   src/handover.cpp
   src/sampling.cpp
   src/utc_time.cpp

@@ -165,3 +165,52 @@ TEST_CASE("while autonomy is held the cycle sends nothing and comes back idle") 
   CHECK(r.record.lines.empty());
   CHECK(r.run().action == CycleAction::kCommanded);
 }
+
+TEST_CASE(
+    "in real time a decision waits for a frame taken settle_s after the arm came to rest, and "
+    "an arm that never comes to rest is a fault") {
+  CycleRig r;
+  r.be.fast = false;  // the world and the camera run on their own
+  r.servo.settle_s = 0.2;
+  r.servo.rest_timeout_s = 2.0;
+  auto tick = [&](double rested_s_before_frame) {
+    r.cycle->start_tick();  // one period of the world
+    if (rested_s_before_frame >= 0) r.arm.rest_since_s = r.clock.t - rested_s_before_frame;
+    r.camera.trigger();  // the newest frame, taken now
+    return r.cycle->run(false);
+  };
+  // At rest long before the first frame: decided and sent.
+  CHECK(tick(5.0).action == CycleAction::kCommanded);
+  REQUIRE(r.arm.motions.size() == 1);
+  // The step's move still runs: no decision on a frame of it.
+  r.arm.busy = true;
+  CycleResult c = tick(-1);
+  CHECK(c.action == CycleAction::kIdle);
+  CHECK_FALSE(c.decided);
+  CHECK(c.reason.find("move is still running") != std::string::npos);
+  // Arrived, but the frame is 0.1 s after the arm stopped: the tissue still settles.
+  r.arm.busy = false;
+  c = tick(0.1);
+  CHECK(c.action == CycleAction::kIdle);
+  CHECK(c.reason.find("came to rest") != std::string::npos);
+  CHECK(r.arm.motions.size() == 1);
+  CHECK(c.state == SupervisorState::kAutonomous);
+  // A frame 0.25 s after: decided on, the next step sent.
+  c = tick(0.25);
+  CHECK(c.action == CycleAction::kCommanded);
+  CHECK(c.decided);
+  CHECK(r.arm.motions.size() == 2);
+  CHECK(r.record.of_kind("step").size() == 2);  // the waits decided nothing and logged no step
+  // A move that never ends: a fault after rest_timeout_s, the arm held.
+  r.arm.busy = true;
+  for (int k = 0; k < 8 && c.state == SupervisorState::kAutonomous; ++k) c = tick(-1);
+  CHECK(c.state == SupervisorState::kHold);
+  CHECK(c.reason.find("not at rest") != std::string::npos);
+  CHECK(r.arm.motions.size() == 2);
+}
+
+TEST_CASE("fast mode never waits for rest: the world settles inside the cycle") {
+  CycleRig r;
+  r.arm.busy = true;  // a simulated arm is done by the time the world has settled
+  CHECK(r.run().action == CycleAction::kCommanded);
+}

@@ -59,6 +59,8 @@ class FakeArm : public hw::Arm {
     if (!frozen) state_.stamp_s = clock_.t;
     if (fault) state_.operating = hw::OperatingState::kFault;
     if (orientation_xyzw) state_.measured.orientation.coeffs() = *orientation_xyzw;
+    state_.busy = busy;
+    state_.at_rest_since_s = rest_since_s;
   }
   hw::CommandResult write_command() override {
     const hw::ArmCommand c = pending_;
@@ -86,6 +88,8 @@ class FakeArm : public hw::Arm {
   std::string refuse;  ///< non-empty: every motion is refused with this reason (never sent)
   bool teleop{false};
   bool fault{false};
+  bool busy{false};        ///< a move_cp trajectory runs
+  double rest_since_s{0};  ///< at rest since [s]; 0: the fake cannot say
   bool frozen{false};
   /// Set to report this orientation (x, y, z, w) from the next read on.
   std::optional<Eigen::Vector4d> orientation_xyzw;

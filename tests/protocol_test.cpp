@@ -23,6 +23,7 @@
 
 #include "binary_support.h"
 #include "ros_graph.h"
+#include "tissueguard/config/app_config.h"
 #include "tissueguard/run/evaluation.h"
 
 namespace fs = std::filesystem;
@@ -226,6 +227,12 @@ TEST_CASE(
   REQUIRE(sim_rows.size() == kSeeds.size());
   std::map<long, const tissueguard::run::TrialResult*> by_seed;
   for (const auto& r : sim_rows) by_seed[r.seed] = &r;
+  // The shipped success threshold: an outcome within one camera floor of it is noise's to
+  // decide, and only the distances are compared there.
+  const double threshold_mm =
+      tissueguard::config::load_app_config(source_dir() + "/config/default.yaml")
+          .servo.success_chamfer_mm;
+  int decisive = 0;
   for (const auto& r : rows) {
     if (r.phase != "calibration") continue;
     const tissueguard::run::TrialResult& s =
@@ -238,10 +245,15 @@ TEST_CASE(
                                 << s.alone_distance_mm << " mm, " << s.alone_steps
                                 << " steps, u_p(1) " << s.u1_position_mm2.value_or(NAN)
                                 << "; camera floor " << s.camera_floor_mm.value_or(NAN) << " mm");
-    CHECK(r.alone_success == s.alone_success);
     const double floor_mm = s.camera_floor_mm.value_or(0.6);
+    if (std::abs(r.alone_distance_mm - threshold_mm) > floor_mm &&
+        std::abs(s.alone_distance_mm - threshold_mm) > floor_mm) {
+      ++decisive;
+      CHECK(r.alone_success == s.alone_success);
+    }
     CHECK(std::abs(r.alone_distance_mm - s.alone_distance_mm) <= 2.0 * floor_mm + 0.3);
   }
+  CHECK(decisive >= 1);  // in-distribution goals: most end well inside the threshold
   ros::shutdown();
 }
 

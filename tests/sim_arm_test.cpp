@@ -1,4 +1,6 @@
 // The simulated PSM: lifecycle, limits, speed, faults, and the simulated surgeon.
+#include "tissueguard/hw/sim/sim_arm.h"
+
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -6,7 +8,6 @@
 
 #include "tissueguard/core/error.h"
 #include "tissueguard/hw/sim/gripper_motion.h"
-#include "tissueguard/hw/sim/sim_arm.h"
 #include "tissueguard/hw/sim/sim_surgeon.h"
 
 using namespace tissueguard;
@@ -160,4 +161,42 @@ TEST_CASE("the simulated surgeon drives the arm through every waypoint from anyw
   CHECK(rotation_angle(r.arm->pose().rotation(), way[2].rotation()) < 0.01);
   // The path is ~0.07 + 0.06 + 0.02 m in steps of at most 1 cm: at least 15 commands.
   CHECK(commands >= 15);
+}
+
+TEST_CASE(
+    "the arm reports since when it has been at rest: from its start, and from where a move "
+    "ended") {
+  Rig r;
+  r.arm->configure();
+  r.arm->activate();
+  r.arm->read();
+  CHECK(r.arm->state().at_rest_since_s > 0);  // placed, never moved
+  CHECK(r.arm->state().at_rest_since_s < 1e-6);
+  r.clock = 1.0;
+  REQUIRE(r.arm->send({CommandKind::kMove, Rig::at(0, 0, 0.058)}).was_sent());  // 8 mm: 0.1 s
+  r.run(0.05);
+  r.arm->read();
+  CHECK(r.arm->state().busy);
+  CHECK(r.arm->state().at_rest_since_s == 0.0);  // moving
+  r.run(0.5);
+  r.arm->read();
+  CHECK_FALSE(r.arm->state().busy);
+  CHECK(r.arm->state().at_rest_since_s == doctest::Approx(1.1).epsilon(0.06));
+}
+
+TEST_CASE("a move ends on its goal exactly, whatever its rotation: it never stays busy") {
+  Rig r;
+  r.arm->activate();
+  // Rotations whose interpolation lands a rounding error away from the goal.
+  for (int k = 1; k <= 40; ++k) {
+    Pose g = Rig::at(0.001 * (k % 7), -0.002 * (k % 5), 0.05 + 0.0005 * k);
+    g.orientation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.013 * k, Eigen::Vector3d(1, k, 2).normalized()));
+    REQUIRE(r.arm->send({CommandKind::kMove, g}).was_sent());
+    r.run(1.0);
+    r.arm->read();
+    INFO("goal " << k);
+    CHECK_FALSE(r.arm->state().busy);
+    CHECK((r.arm->pose().translation() - g.position_m).norm() == 0.0);
+  }
 }

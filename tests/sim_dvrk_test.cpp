@@ -108,6 +108,7 @@ class Rig {
         "/PSM1/measured_cp", 10, [this](const geometry_msgs::PoseStamped::ConstPtr& m) {
           std::lock_guard<std::mutex> lock(mu_);
           measured_ = pose_of(m->pose);
+          measured_stamp_ = m->header.stamp.toSec();
           measured_frame_ = m->header.frame_id;
           ++measured_count_;
         }));
@@ -199,6 +200,19 @@ class Rig {
   Eigen::Isometry3d measured() const {
     std::lock_guard<std::mutex> lock(mu_);
     return measured_;
+  }
+  /// measured_cp as published after this call: operating_state and measured_cp are separate
+  /// connections (no order between them), and a loaded machine delivers either late.
+  Eigen::Isometry3d measured_now(double timeout_s = 3.0) const {
+    const double asked = ros::Time::now().toSec();
+    if (!wait_until(
+            [&] {
+              std::lock_guard<std::mutex> lock(mu_);
+              return measured_stamp_ >= asked;
+            },
+            timeout_s))
+      throw std::runtime_error("no measured_cp stamped after the question within the timeout");
+    return measured();
   }
   std::string measured_frame() const {
     std::lock_guard<std::mutex> lock(mu_);
@@ -313,6 +327,7 @@ class Rig {
   tg_test::Child node_;
   mutable std::mutex mu_;
   Eigen::Isometry3d measured_{Eigen::Isometry3d::Identity()};
+  double measured_stamp_{0};
   std::string measured_frame_;
   long measured_count_{0};
   crtk_msgs::OperatingState state_;
@@ -358,12 +373,12 @@ TEST_CASE("the node comes up DISABLED and not homed, and ignores motion until en
   CHECK(st.state == "DISABLED");
   CHECK_FALSE(st.is_homed);
   CHECK(r.measured_frame() == "PSM1_base");
-  const Eigen::Isometry3d before = r.measured();
+  const Eigen::Isometry3d before = r.measured_now();
   Eigen::Isometry3d goal = before;
   goal.translation().z() += 0.002;
   r.send(r.servo, goal);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  CHECK(distance_m(r.measured(), before) < 1e-4);
+  CHECK(distance_m(r.measured_now(), before) < 1e-4);
   CHECK(r.state().state == "DISABLED");  // ignored, not faulted
 
   // The operator sits at the console from the start (the head sensor, latched).
@@ -386,8 +401,8 @@ TEST_CASE("the PSM starts at the grasp of the trial's initial state, where the s
   World w;
   auto world = w.make(1);
   const Eigen::Isometry3d grasp = world->sim_arm(0).pose();
-  CHECK(distance_m(r.measured(), grasp) < 2e-4);
-  CHECK(hw::sim::rotation_angle(r.measured().rotation(), grasp.rotation()) < 1e-3);
+  CHECK(distance_m(r.measured_now(), grasp) < 2e-4);
+  CHECK(hw::sim::rotation_angle(r.measured_now().rotation(), grasp.rotation()) < 1e-3);
 }
 
 TEST_CASE(
@@ -456,7 +471,7 @@ TEST_CASE(
   const auto clean = frame_points(world->sim_camera().render_now(false));
   CHECK(mean_nearest_m(pts, clean) < 0.0015);
   // And the gripper holds the tissue where the camera sees it.
-  const Eigen::Vector3f grasp = r.measured().translation().cast<float>();
+  const Eigen::Vector3f grasp = r.measured_now().translation().cast<float>();
   float nearest = INFINITY;
   for (const auto& p : pts) nearest = std::min(nearest, (p - grasp).norm());
   CHECK(nearest < 0.006);
@@ -469,7 +484,7 @@ TEST_CASE(
 TEST_CASE("a small servo_cp step moves measured_cp by that step") {
   Rig& r = rig();
   r.make_ready();
-  const Eigen::Isometry3d start = r.measured();
+  const Eigen::Isometry3d start = r.measured_now();
   Eigen::Isometry3d goal = start;
   goal.translation() += Eigen::Vector3d(0.001, 0.0, 0.002);
   r.send(r.servo, goal);
@@ -481,12 +496,12 @@ TEST_CASE("move_cp is the arm's own planned move: busy until the arm arrives") {
   Rig& r = rig();
   r.make_ready();
   r.clear_busy();
-  Eigen::Isometry3d goal = r.measured();
+  Eigen::Isometry3d goal = r.measured_now();
   goal.translation() += Eigen::Vector3d(0.0, 0.01, 0.01);  // 14 mm: beyond one servo_cp
   r.send(r.move, goal);
   CHECK(wait_until([&] { return r.ever_busy(); }, 2.0));
   CHECK(wait_until([&] { return !r.state().is_busy; }, 5.0));
-  CHECK(distance_m(r.measured(), goal) < 2e-4);
+  CHECK(distance_m(r.measured_now(), goal) < 2e-4);  // arrived when it says so
   CHECK(r.state().state == "ENABLED");
 }
 
@@ -494,7 +509,7 @@ TEST_CASE("a servo_cp farther than the tracking limit faults the PSM with an err
   Rig& r = rig();
   r.make_ready();
   const std::size_t errors = r.errors().size();
-  const Eigen::Isometry3d start = r.measured();
+  const Eigen::Isometry3d start = r.measured_now();
   Eigen::Isometry3d goal = start;
   goal.translation().z() += 0.008;  // 8 mm > 5 mm
   r.send(r.servo, goal);
@@ -502,14 +517,14 @@ TEST_CASE("a servo_cp farther than the tracking limit faults the PSM with an err
   REQUIRE(wait_until([&] { return r.errors().size() > errors; }, 2.0));
   CHECK(r.errors().back().find("tracking error") != std::string::npos);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  CHECK(distance_m(r.measured(), start) < 5e-4);  // the arm stayed
+  CHECK(distance_m(r.measured_now(), start) < 5e-4);  // the arm stayed
 }
 
 TEST_CASE("a goal the simulated arm refuses faults the PSM with the arm's reason") {
   Rig& r = rig();
   r.make_ready();  // enable clears the fault
   const std::size_t errors = r.errors().size();
-  Eigen::Isometry3d goal = r.measured();
+  Eigen::Isometry3d goal = r.measured_now();
   goal.translation().z() = 0.5;  // above the scenario's workspace
   r.send(r.move, goal);
   REQUIRE(r.wait_state("FAULT"));
@@ -521,7 +536,7 @@ TEST_CASE("a servo_cp with a non-unit quaternion faults the PSM") {
   Rig& r = rig();
   r.make_ready();
   const std::size_t errors = r.errors().size();
-  const Eigen::Vector3d at = r.measured().translation();
+  const Eigen::Vector3d at = r.measured_now().translation();
   geometry_msgs::PoseStamped m;
   m.header.stamp = ros::Time::now();
   m.header.frame_id = "PSM1_base";
@@ -596,7 +611,7 @@ TEST_CASE(
   REQUIRE(wait_until([&] { return r.hand_back().size() >= 2; }, 20.0));
   CHECK(r.hand_back()[0].first == 1);
   CHECK(r.hand_back()[1].first == 0);
-  CHECK(distance_m(r.measured(), world->right_goal_waypoints().back()) < 1e-3);
+  CHECK(distance_m(r.measured_now(), world->right_goal_waypoints().back()) < 1e-3);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the tissue settles
   const auto after = r.next_cloud(r.clouds());
   REQUIRE(after != nullptr);
@@ -616,7 +631,7 @@ TEST_CASE(
   Rig& r = rig();
   World w;
   const Eigen::Isometry3d grasp = w.make(1)->sim_arm(0).pose();
-  REQUIRE(distance_m(r.measured(), grasp) > 0.005);  // moved by the previous case
+  REQUIRE(distance_m(r.measured_now(), grasp) > 0.005);  // moved by the previous case
   const std::string state = r.state().state;
   std_msgs::Int64 seed;
   seed.data = 1;
@@ -629,12 +644,12 @@ TEST_CASE("a protocol reset to goal-002 lays out the second trial seed, then say
   Rig& r = rig();
   World w;
   const Eigen::Isometry3d grasp2 = w.make(2)->sim_arm(0).pose();
-  REQUIRE(distance_m(r.measured(), grasp2) > 1e-3);  // seed 2 grasps elsewhere
+  REQUIRE(distance_m(r.measured_now(), grasp2) > 1e-3);  // seed 2 grasps elsewhere
   std_msgs::String goal;
   goal.data = "/tmp/run/goals/goal-002.pcd";
   r.reset.publish(goal);
   REQUIRE(wait_until([&] { return !r.ready_at().empty(); }, 10.0));
-  CHECK(distance_m(r.measured(), grasp2) < 2e-4);
+  CHECK(distance_m(r.measured_now(), grasp2) < 2e-4);
   CHECK(r.ready_at().size() == 1);
 }
 

@@ -93,6 +93,8 @@ void bind(Section& s, loop::ServoSettings& v) {
   s.field("max_frame_age_s", v.max_frame_age_s, {0.001, 60});
   s.field("max_decision_age_s", v.max_decision_age_s, {0.001, 60});
   s.field("arm_heartbeat_s", v.arm_heartbeat_s, {0.001, 60});
+  s.field("settle_s", v.settle_s, {0, 30});
+  s.field("rest_timeout_s", v.rest_timeout_s, {0.1, 600});
   s.field("rate_hz", v.rate_hz, {0.01, 100});
   s.field("real_time", v.real_time);
   s.field("handover_timeout_s", v.handover_timeout_s, {0.01, 600});

@@ -261,7 +261,8 @@ CycleResult ControlCycle::run(bool hold_autonomy) {
 
 // A fresh frame, checked against the frame gate and logged; nothing (and the cycle's
 // result filled in) on a fault, which is then already in HOLD.
-std::optional<ControlCycle::Sensed> ControlCycle::sense(CycleResult& r) {
+std::optional<ControlCycle::Sensed> ControlCycle::sense(CycleResult& r,
+                                                        const hw::ArmState& arm_state) {
   Sensed s;
   s.t0 = std::chrono::steady_clock::now();
   world_before_sensing();
@@ -276,6 +277,33 @@ std::optional<ControlCycle::Sensed> ControlCycle::sense(CycleResult& r) {
     r = held(verdict.reason);
     return std::nullopt;
   }
+  // Real time: the step before may still be running, or the tissue still moving after it; a
+  // decision on such a frame plans from a state that is not the one the arm will start from.
+  if (!be_.fast) {
+    if (auto why = not_at_rest(arm_state, frame->stamp_s)) {
+      if (rest_wait_since_s_ < 0) rest_wait_since_s_ = s.read_at_s;
+      const double waited_s = s.read_at_s - rest_wait_since_s_;
+      if (waited_s > servo_.rest_timeout_s) {
+        char buf[96];
+        std::snprintf(buf, sizeof buf, " for %.1f s (limit %.1f s)", waited_s,
+                      servo_.rest_timeout_s);
+        const std::string reason = "not at rest: " + *why + buf;
+        transition(E::kFault, reason);
+        r = held(reason);
+        return std::nullopt;
+      }
+      if (!rest_wait_reported_) {
+        event("step " + std::to_string(step_) + " waits: " + *why);
+        rest_wait_reported_ = true;
+      }
+      world_idle();
+      r.action = CycleAction::kIdle;
+      r.reason = "waiting: " + *why;
+      return std::nullopt;
+    }
+    rest_wait_since_s_ = -1;
+    rest_wait_reported_ = false;
+  }
   s.age_s = verdict.age_s;
   s.frame = std::move(*frame);
   std::optional<std::string> failure;
@@ -288,6 +316,28 @@ std::optional<ControlCycle::Sensed> ControlCycle::sense(CycleResult& r) {
   return s;
 }
 
+/// Why a frame at `frame_stamp_s` may not be decided on yet: an arm's move still running, or
+/// the frame taken before every arm had rested servo.settle_s; nothing when it may. A backend
+/// that cannot say when its arm came to rest (0) is taken at its busy flag.
+std::optional<std::string> ControlCycle::not_at_rest(const hw::ArmState& a,
+                                                     double frame_stamp_s) const {
+  auto check = [&](const hw::ArmState& st, const std::string& name) -> std::optional<std::string> {
+    if (st.busy) return "arm " + name + "'s move is still running";
+    if (st.at_rest_since_s > 0 && frame_stamp_s < st.at_rest_since_s + servo_.settle_s) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "the newest frame is %.2f s after arm %s came to rest (the tissue settles "
+                    "for %.2f s)",
+                    frame_stamp_s - st.at_rest_since_s, name.c_str(), servo_.settle_s);
+      return std::string(buf);
+    }
+    return std::nullopt;
+  };
+  if (auto why = check(a, be_.arm->name())) return why;
+  if (be_.second_arm) return check(be_.second_arm->state(), be_.second_arm->name());
+  return std::nullopt;
+}
+
 /// Sense and decide on a fresh frame, then act on the decision.
 CycleResult ControlCycle::autonomous_step(const hw::ArmState& arm_state) {
   if (sup_.needs_rearm()) {
@@ -296,7 +346,7 @@ CycleResult ControlCycle::autonomous_step(const hw::ArmState& arm_state) {
     event("meta-policy re-armed: u(t) restarts at t = 0 on the next frame");
   }
   CycleResult r;
-  std::optional<Sensed> s = sense(r);
+  std::optional<Sensed> s = sense(r, arm_state);
   if (!s) return r;
   StepOutcome o = pipeline_->run(s->frame, be_.current_grasps_m(), arm_state.measured, slopes_);
   // The clouds are taken, not copied: the outcome's own are not read again.

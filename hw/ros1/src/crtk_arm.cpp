@@ -13,6 +13,7 @@
 
 #include "tissueguard/core/command_gate.h"
 #include "tissueguard/core/error.h"
+#include "tissueguard/core/rest_tracker.h"
 
 namespace tissueguard::hw::ros1 {
 
@@ -58,6 +59,7 @@ struct CrtkArm::Shared {
   Pose measured;
   double measured_stamp_s{0.0};
   double measured_received_s{-1.0};  ///< session time the last valid measured_cp arrived
+  RestTracker rest;  ///< when measured_cp came to rest (a running move_cp is motion)
   Pose setpoint;
   bool have_state{false};
   OperatingState operating{OperatingState::kDisabled};
@@ -209,6 +211,10 @@ void CrtkArm::on_measured(const ros::Time& stamp, const Pose& pose) {
   shared_->measured = pose;
   shared_->measured_stamp_s = node_->to_session(stamp);
   shared_->measured_received_s = node_->now_s();
+  if (shared_->busy)
+    shared_->rest.moving();
+  else
+    shared_->rest.update(pose, shared_->measured_stamp_s);
   if (bag_) {
     geometry_msgs::PoseStamped m;
     m.header.stamp = stamp;
@@ -238,6 +244,7 @@ void CrtkArm::on_operating_state(const crtk_msgs::OperatingState::ConstPtr& m) {
   shared_->operating = parse_state(m->state);
   shared_->homed = m->is_homed;
   shared_->busy = m->is_busy;
+  if (m->is_busy) shared_->rest.moving();
   if (shared_->operating == OperatingState::kEnabled) shared_->device_error.clear();
   if (bag_) bag_->write(topic("operating_state"), m->header.stamp, *m);
 }
@@ -343,6 +350,7 @@ ArmState CrtkArm::snapshot(double now) const {
   st.operating = shared_->operating;
   st.homed = shared_->homed;
   st.busy = shared_->busy;
+  st.at_rest_since_s = shared_->busy ? 0.0 : shared_->rest.since_s();
   st.connected = shared_->measured_received_s >= 0.0 &&
                  now - shared_->measured_received_s <= options_.arm_timeout_s;
   st.teleop_following = shared_->following.value_or(false);

@@ -1,5 +1,6 @@
 #include "tissueguard/hw/sim/sim_arm.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "tissueguard/core/command_gate.h"
@@ -55,6 +56,7 @@ void SimArm::read() {
   state_.measured = Pose::from_isometry(pose_);
   state_.stamp_s = t > 0 ? t : 1e-9;  // 0 means invalid
   state_.busy = moving();
+  state_.at_rest_since_s = state_.busy ? 0.0 : rest_since_s_;
 }
 
 void SimArm::command(const ArmCommand& cmd) {
@@ -115,12 +117,25 @@ const Eigen::Isometry3d& SimArm::tick(double dt) {
     queue_.clear();
     return pose_;
   }
-  pose_ = step_towards(pose_, goal_, limits_.max_speed_m_s * dt, max_rate_rad_s_ * dt);
+  const double max_m = limits_.max_speed_m_s * dt, max_rad = max_rate_rad_s_ * dt;
+  // The last step lands on the goal exactly: an interpolated pose is a rounding error away
+  // from it, and that error would keep the move (and a move_cp's busy) running for ever.
+  if ((goal_.translation() - pose_.translation()).norm() <= max_m &&
+      rotation_angle(goal_.rotation(), pose_.rotation()) <= max_rad)
+    pose_ = goal_;
+  else
+    pose_ = step_towards(pose_, goal_, max_m, max_rad);
+  // The clock is this step's start: the pose reached is the one at its end.
+  if (moving())
+    rest_since_s_ = 0.0;
+  else if (rest_since_s_ == 0.0)
+    rest_since_s_ = std::max(now() + dt, 1e-9);
   return pose_;
 }
 
 void SimArm::place(const Eigen::Isometry3d& pose) {
   pose_ = goal_ = pose;
+  rest_since_s_ = std::max(now(), 1e-9);
   queue_.clear();
   pending_ = {};
   state_.measured = Pose::from_isometry(pose_);
@@ -133,8 +148,8 @@ void SimArm::drive_to(const Eigen::Isometry3d& goal) {
 
 bool SimArm::moving() const {
   if (!queue_.empty()) return true;
-  return (goal_.translation() - pose_.translation()).norm() > 1e-9 ||
-         rotation_angle(goal_.rotation(), pose_.rotation()) > 1e-9;
+  // Exact: every path to the goal ends on it (tick's last step, place, hold).
+  return !(goal_.matrix().array() == pose_.matrix().array()).all();
 }
 
 void SimArm::inject_fault(double until_s) { fault_until_ = until_s; }

@@ -17,7 +17,11 @@ struct ArmState {
   double stamp_s{0.0};  ///< time of measured_cp on the session clock [s]; 0 invalid
   OperatingState operating{OperatingState::kDisabled};
   bool homed{false};
-  bool busy{false};              ///< a move_cp trajectory is running
+  bool busy{false};  ///< a move_cp trajectory is running
+  /// Session time since which the tool has stayed at rest: measured_cp within the backend's
+  /// rest band (SimArm: no motion left) [s]; 0 while it moves or when the backend cannot say.
+  /// A real-time loop decides only on a frame taken a settling time after it.
+  double at_rest_since_s{0.0};
   bool connected{false};         ///< heartbeat seen within the backend's timeout
   bool teleop_following{false};  ///< the console teleop streams servo_cp to this arm
   std::string error;             ///< last error text from the device, empty if none

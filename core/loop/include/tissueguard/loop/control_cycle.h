@@ -31,7 +31,8 @@ enum class CycleAction {
   kRequested,  ///< the meta-policy asked the surgeon to take over (reason)
   kHeld,       ///< the arm is held: a fault, a stale decision, convergence or the state (reason)
   kTeleop,     ///< the surgeon drives the arm (command: the goal passed on, if any)
-  kIdle,       ///< nothing to do: paused, the screen holds autonomy, or the episode is over
+  kIdle,       ///< nothing to do: paused, the screen holds autonomy, the arm or tissue still moving
+               ///< (real time), or the episode is over
 };
 const char* to_string(CycleAction a);  ///< commanded | refused | requested | held | teleop | idle
 
@@ -140,7 +141,8 @@ class ControlCycle {
   bool write_step(const io::StepRecord& line);
   void event(const std::string& text) { obs_.on_event(text); }
   CycleResult autonomous_step(const hw::ArmState& arm_state);
-  std::optional<Sensed> sense(CycleResult& r);
+  std::optional<Sensed> sense(CycleResult& r, const hw::ArmState& arm_state);
+  std::optional<std::string> not_at_rest(const hw::ArmState& a, double frame_stamp_s) const;
   CycleResult act(const StepOutcome& o, const Sensed& s, io::StepRecord& line, double decided_at);
   CycleResult send_step(const StepPlan& plan, io::StepRecord& line);
   CycleResult teleop_cycle(const hw::ArmState& arm_state);
@@ -163,6 +165,8 @@ class ControlCycle {
   Eigen::Matrix3Xf last_full_;   // last pre-processed current cloud, every kept point
   Eigen::Matrix3Xf last_cloud_;  // ... sampled to P points
   bool autonomous_motion_{false};
+  double rest_wait_since_s_{-1};  // real time: since when a decision waits for rest; < 0 none
+  bool rest_wait_reported_{false};
 };
 
 }  // namespace tissueguard::loop

@@ -56,6 +56,12 @@ struct ServoSettings {
   double max_frame_age_s{0.5};  ///< older frames are stale [s]
   double max_decision_age_s{1.0};  ///< a decision older than this may not be acted on [s]
   double arm_heartbeat_s{0.5};     ///< arm state older than this is a fault [s]
+  /// Real time: a decision waits for a frame taken this long after every arm came to rest
+  /// (the tissue stops moving after the tool does) [s].
+  double settle_s{0.2};
+  /// Real time: an arm not at rest with such a frame this long after the wait began is a
+  /// fault [s].
+  double rest_timeout_s{10.0};
   double rate_hz{2.0};             ///< servo steps per second in real-time mode [Hz]
   bool real_time{false};           ///< false: fast mode, steps as fast as the world allows
   double handover_timeout_s{5.0};  ///< every hand-over wait goes to HOLD after this [s]

@@ -66,6 +66,7 @@ class SimArm : public Arm {
   bool configured_{false};
   bool active_{false};
   double fault_until_{-1}, disconnect_until_{-1}, lag_until_{-1}, lag_s_{0};
+  double rest_since_s_{1e-9};  ///< end of the last motion (sim clock) [s]; 0 while moving
 };
 
 }  // namespace tissueguard::hw::sim
