@@ -56,7 +56,7 @@ servo:
   max_frame_age_s: 0.5               # older camera frames are stale [s]
   max_decision_age_s: 1.0            # a decision older than this is never acted on [s]
   arm_heartbeat_s: 0.5               # arm state older than this is a fault [s]
-  settle_s: 0.2                      # real time: a decision waits for a frame taken this long after the arm came to rest (its move done, measured_cp still within 0.1 mm): the tissue settles after the tool [s]
+  settle_s: 0.2                      # real time: a decision waits for a frame taken this long after the arm came to rest (its move done, measured_cp still within ros.rest_band_m): the tissue settles after the tool [s]
   rest_timeout_s: 10.0               # real time: an arm not at rest with such a frame this long after the wait began is a fault [s]
   rate_hz: 2.0                       # servo steps per second in real-time mode [Hz]
   real_time: false                   # false: fast mode, each step moves, settles and senses at once
@@ -132,6 +132,8 @@ ros:
   max_step_rad: 0.05                 # largest servo_cp rotation from measured_cp [rad] (about 3 deg); larger rotations go on move_cp
   max_frame_age_s: 0.5               # older camera frames are stale: no autonomous motion [s]
   arm_timeout_s: 0.5                 # no valid measured_cp this long: arm lost [s]
+  rest_band_m: 0.0001                # measured_cp within this of where it stopped is at rest: servo.settle_s counts from then (above the arm's jitter, below a step) [m]
+  rest_band_rad: 0.001               # ... and within this rotation [rad]
   connect_timeout_s: 5.0             # waits for the master, first messages, subscribers [s]
   handover_timeout_s: 3.0            # each hand-over wait; past it the arm goes to HOLD [s]
   pedal_acknowledge_topic: /footpedals/bicoag    # foot pedal that answers "take over?" (sensor_msgs/Joy); empty: none. COAG and CLUTCH belong to the dVRK's teleop

@@ -361,6 +361,10 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
   CHECK_THROWS_WITH_AS(parse("workspace_min_m: [0, 0, 0]\nworkspace_max_m: [0.1, 0.1, 0]\n"),
                        doctest::Contains("workspace_max_m"), ConfigError);
   CHECK_THROWS_WITH_AS(parse("camera_topc: /x\n"), doctest::Contains("camera_topc"), ConfigError);
+  CHECK(parse("rest_band_m: 0.0002\n").rest_band_m == doctest::Approx(0.0002));
+  CHECK_THROWS_WITH_AS(parse("rest_band_m: 0\n"), doctest::Contains("rest_band_m"), ConfigError);
+  CHECK_THROWS_WITH_AS(parse("rest_band_rad: .nan\n"), doctest::Contains("rest_band_rad"),
+                       ConfigError);
 }
 
 TEST_CASE(

@@ -83,6 +83,8 @@ void bind(Section& s, hw::RosSettings& v) {
   s.field("max_step_rad", v.max_step_rad, {0.001, 1.6});
   s.field("max_frame_age_s", v.max_frame_age_s, {0.01, 60});
   s.field("arm_timeout_s", v.arm_timeout_s, {0.01, 60});
+  s.field("rest_band_m", v.rest_band_m, {1e-6, 0.005});
+  s.field("rest_band_rad", v.rest_band_rad, {1e-5, 0.1});
   s.field("connect_timeout_s", v.connect_timeout_s, {0.1, 600});
   s.field("handover_timeout_s", v.handover_timeout_s, {0.1, 600});
   s.field("pedal_acknowledge_topic", v.pedal_acknowledge_topic);

@@ -79,6 +79,7 @@ CrtkArm::CrtkArm(std::shared_ptr<RosNode> node, CrtkArmOptions options, MotionIn
       interlock_(std::move(interlock)),
       bag_(std::move(bag)),
       shared_(std::make_unique<Shared>()) {
+  shared_->rest = RestTracker(options_.rest_band_m, options_.rest_band_rad);
   HandoverSettings h;
   h.release_by_unselect = options_.release_by_unselect;
   h.timeout_s = options_.handover_timeout_s;

@@ -135,6 +135,8 @@ class Backend final : public Ros1Backend {
     o.use_move_cp = s.command_topic == "move_cp";
     o.base_frame = s.base_frame;
     o.arm_timeout_s = s.arm_timeout_s;
+    o.rest_band_m = s.rest_band_m;
+    o.rest_band_rad = s.rest_band_rad;
     o.connect_timeout_s = s.connect_timeout_s;
     o.handover_timeout_s = s.handover_timeout_s;
     if (s.workspace_min_m.size() != 3 || s.workspace_max_m.size() != 3) {
