@@ -60,6 +60,13 @@ TEST_CASE("an out-of-range value is an error with the allowed range") {
   CHECK(error_of(p) == p + ":3: servo.limits.max_translation_m: value 0.5 is out of range [1e-05, 0.05]");
 }
 
+TEST_CASE("the real-time rest wait's settings are range-checked") {
+  auto neg = write_temp("settle", "servo:\n  settle_s: -0.1\n");
+  CHECK(error_of(neg) == neg + ":2: servo.settle_s: value -0.1 is out of range [0, 30]");
+  auto zero = write_temp("rest_timeout", "servo:\n  rest_timeout_s: 0\n");
+  CHECK(error_of(zero) == zero + ":2: servo.rest_timeout_s: value 0 is out of range [0.1, 600]");
+}
+
 TEST_CASE("a bad choice lists the allowed values") {
   auto p = write_temp("choice", "backend: gazebo\n");
   CHECK(error_of(p) == p + ":1: backend: 'gazebo' is not one of: sim, dvrk, replay");

@@ -116,29 +116,17 @@ TEST_CASE("commands wait for ENABLED and homed, and rostopic pub drives state_co
   // An external client enables and homes the arm: this only works when our generated
   // crtk_msgs/StringStamped has the dVRK's md5 sum (rostopic uses the genpy module).
   int rc = -1;
-  run_capture(
-      "/usr/bin/rostopic pub -1 /PSM1/state_command crtk_msgs/StringStamped "
-      "'{string: enable}'",
-      20, &rc);
+  run_capture("/usr/bin/rostopic pub -1 /PSM1/state_command crtk_msgs/StringStamped "
+              "'{string: enable}'", 20, &rc);
   CHECK(rc == 0);
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return arm.state().operating == OperatingState::kEnabled;
-      },
-      5));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kEnabled; }, 5));
   arm.command(servo_to(goal));
   arm.write();
   arm.read();
   CHECK(arm.commands_sent() == 0);
   CHECK(arm.state().error.find("not homed") != std::string::npos);
   arm.request_state("home");  // our own publisher this time; the fake homes in 0.3 s
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return arm.state().homed;
-      },
-      5));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().homed; }, 5));
   drive(arm, 0.3, [&] { arm.command(servo_to(goal)); });
   CHECK(arm.commands_sent() > 0);
   CHECK(arm.state().measured.position_m.y() == doctest::Approx(0.002).epsilon(0.05));
@@ -180,8 +168,8 @@ TEST_CASE("measured_cp with a zero header stamp is ignored and the arm counts as
   arm.read();
   const Pose before = arm.state().measured;
   tg_test::Hook zero("arm_zero_stamp");
-  zero.set(true);                         // the fake now sends (9, 9, 9) m with stamp 0
-  drive(arm, 0.5, [] {});                 // longer than arm_timeout_s 0.3 s
+  zero.set(true);  // the fake now sends (9, 9, 9) m with stamp 0
+  drive(arm, 0.5, [] {});  // longer than arm_timeout_s 0.3 s
   CHECK(arm.zero_stamps_ignored() > 10);  // 200 Hz for ~0.5 s, two topics
   CHECK(arm.state().measured.position_m.x() == doctest::Approx(before.position_m.x()));
   CHECK(arm.state().measured.position_m.x() < 1.0);
@@ -194,14 +182,8 @@ TEST_CASE("measured_cp with a zero header stamp is ignored and the arm counts as
   CHECK(arm.commands_sent() == 0);
   CHECK(arm.state().error.find("measured_cp older than") != std::string::npos);
   zero.set(false);
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return arm.state().connected;
-      },
-      3));
-  CHECK(arm.state().measured.position_m.x() ==
-        doctest::Approx(before.position_m.x()).epsilon(1e-6));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().connected; }, 3));
+  CHECK(arm.state().measured.position_m.x() == doctest::Approx(before.position_m.x()).epsilon(1e-6));
 }
 
 TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT with its text") {
@@ -223,19 +205,9 @@ TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT 
   move.goal = goal;
   arm.command(move);
   arm.write();
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return arm.state().busy;
-      },
-      2));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().busy; }, 2));
   CHECK(arm.state().at_rest_since_s == 0.0);  // a running move is motion
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return !arm.state().busy;
-      },
-      3));
+  REQUIRE(wait_until([&] { arm.read(); return !arm.state().busy; }, 3));
   drive(arm, 0.2, [] {});
   CHECK(arm.state().measured.position_m.y() == doctest::Approx(0.03).epsilon(0.01));
   // At rest since the move ended, on measured_cp's clock.
@@ -245,12 +217,7 @@ TEST_CASE("an impossible move_cp faults the robot and the backend reports FAULT 
   move.goal.position_m = Eigen::Vector3d(0.5, 0.0, -0.12);  // 0.51 m from the RCM
   arm.command(move);
   arm.write();
-  REQUIRE(wait_until(
-      [&] {
-        arm.read();
-        return arm.state().operating == OperatingState::kFault;
-      },
-      3));
+  REQUIRE(wait_until([&] { arm.read(); return arm.state().operating == OperatingState::kFault; }, 3));
   drive(arm, 0.1, [] {});
   CHECK(arm.state().error.find("outside the reachable workspace") != std::string::npos);
   const long sent = arm.commands_sent();
@@ -336,9 +303,8 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
     config::bind(sec, s);
     return s;
   };
-  const auto ok = parse(
-      "arm: PSM2\nbase_from_camera: [0.1, 0, 0.4, 0, 0, 0, 1]\n"
-      "teleop_select: select\nmax_frame_age_s: 0.2\n");
+  const auto ok = parse("arm: PSM2\nbase_from_camera: [0.1, 0, 0.4, 0, 0, 0, 1]\n"
+                        "teleop_select: select\nmax_frame_age_s: 0.2\n");
   CHECK(ok.arm == "PSM2");
   CHECK(ok.base_from_camera[0] == doctest::Approx(0.1));
   CHECK(ok.teleop_select == "select");
@@ -349,11 +315,10 @@ TEST_CASE("the ros: section rejects bad extrinsics, names and unknown keys with 
   CHECK_THROWS_WITH_AS(parse("arm: 'PSM 1'\n"), doctest::Contains("not a valid ROS name"),
                        ConfigError);
   CHECK_THROWS_WITH_AS(parse("second_arm: PSM1\n"), doctest::Contains("must differ"), ConfigError);
-  for (const char* key : {"pedal_acknowledge_topic", "pedal_hand_back_topic",
-                          "operator_present_topic", "supervision_namespace"}) {
+  for (const char* key : {"pedal_acknowledge_topic", "pedal_hand_back_topic", "operator_present_topic",
+                          "supervision_namespace"}) {
     INFO(key);
-    CHECK_THROWS_WITH_AS(parse(std::string(key) + ": '/foot pedal'\n"), doctest::Contains(key),
-                         ConfigError);
+    CHECK_THROWS_WITH_AS(parse(std::string(key) + ": '/foot pedal'\n"), doctest::Contains(key), ConfigError);
     CHECK(parse(std::string(key) + ": ''\n").arm == "PSM1");  // empty: not used
   }
   CHECK_THROWS_WITH_AS(parse("master_uri: 127.0.0.1:11311\n"), doctest::Contains("http://"),
@@ -576,8 +541,9 @@ TEST_CASE("a servo_cp reaches the robot's setpoint within a few servo periods") 
     const auto t0 = std::chrono::steady_clock::now();
     arm.write();
     // The fake publishes setpoint_cp at 200 Hz, so the echo resolution is 5 ms.
-    REQUIRE(wait_until(
-        [&] { return std::abs(arm.setpoint().position_m.x() - goal.position_m.x()) < 1e-9; }, 1.0));
+    REQUIRE(wait_until([&] {
+      return std::abs(arm.setpoint().position_m.x() - goal.position_m.x()) < 1e-9;
+    }, 1.0));
     delays_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
@@ -626,7 +592,8 @@ TEST_CASE(
     "steps within ros.max_step_m go on servo_cp and larger ones on move_cp, never tripping the "
     "tracking limit") {
   graph().start_fake({"--start-enabled", "--tracking-limit", "0.005"});
-  auto backend = ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm
+  auto backend =
+      ros1::make_ros1_backend(tg_test::fake_settings());  // max_step_m 4 mm
   ros1::DvrkArm& arm = tg_test::activate(*backend);
   const Pose start = arm.state().measured;
   // The loop's 10 mm clamp, and a step clamped to exactly the old 5 mm limit.

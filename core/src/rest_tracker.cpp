@@ -18,12 +18,9 @@ void RestTracker::update(const Pose& pose, double stamp_s) {
   last_s_ = stamp_s;
   if (have_anchor_) {
     const StepSize d = step_size(anchor_, pose);
-    if (d.translation_m <= band_m_ && d.rotation_rad <= band_rad_) {
-      if (since_s_ == 0.0) since_s_ = stamp_s;  // the first pose after moving() rests
-      return;
-    }
+    if (d.translation_m <= band_m_ && d.rotation_rad <= band_rad_) return;
   }
-  // Outside the band (or the first pose): the rest starts here, at this pose.
+  // Outside the band (or the first pose, also after moving()): the rest starts here.
   anchor_ = pose;
   have_anchor_ = true;
   since_s_ = stamp_s;

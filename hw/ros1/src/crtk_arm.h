@@ -22,8 +22,8 @@
 namespace tissueguard::hw::ros1 {
 
 struct CrtkArmOptions {
-  std::string prefix;       ///< namespace in front of every topic ("" or "/dvrk")
-  std::string arm{"PSM1"};  ///< arm namespace
+  std::string prefix;                    ///< namespace in front of every topic ("" or "/dvrk")
+  std::string arm{"PSM1"};               ///< arm namespace
   std::string console_namespace{"console"};
   std::string teleop_pair{"MTMR_PSM1"};  ///< empty: no teleop hand-over (observe-only arms)
   /// How the pair is selected: by name on teleop/select (String, dVRK 2.4+) and/or by
@@ -31,20 +31,20 @@ struct CrtkArmOptions {
   /// reads the topic it has.
   bool select_by_name{true};
   bool select_key_value{true};
-  bool legacy_transform{false};  ///< TransformStamped _cp topics (dVRK 2.0/2.1)
+  bool legacy_transform{false};          ///< TransformStamped _cp topics (dVRK 2.0/2.1)
   /// Every autonomous goal on move_cp. Off: goals within limits.max_step_translation_m and
   /// max_step_rotation_rad of measured_cp go on servo_cp, larger ones on move_cp.
   bool use_move_cp{false};
-  bool observe_only{false};  ///< the surgeon's arm: never commanded
+  bool observe_only{false};              ///< the surgeon's arm: never commanded
   /// Bimanual: take the arm back by unselecting its pair only, so that the console keeps
   /// teleoperating the other arm (teleop/enable false would stop both).
   bool release_by_unselect{false};
-  std::string base_frame;          ///< frame_id of commands
-  double arm_timeout_s{0.5};       ///< measured_cp older than this: disconnected [s]
-  double rest_band_m{1e-4};        ///< measured_cp within this since it stopped: at rest [m]
-  double rest_band_rad{1e-3};      ///< ... and within this rotation [rad]
-  double connect_timeout_s{5.0};   ///< activate(): first messages [s]
-  double handover_timeout_s{3.0};  ///< each hand-over wait [s]
+  std::string base_frame;                ///< frame_id of commands
+  double arm_timeout_s{0.5};             ///< measured_cp older than this: disconnected [s]
+  double rest_band_m{1e-4};              ///< measured_cp within this since it stopped: at rest [m]
+  double rest_band_rad{1e-3};            ///< ... and within this rotation [rad]
+  double connect_timeout_s{5.0};         ///< activate(): first messages [s]
+  double handover_timeout_s{3.0};        ///< each hand-over wait [s]
   ArmLimits limits;
   /// The node whose messages on the arm's topics are believed (shared by every arm and the
   /// console teleop: the dVRK publishes them all from one node); nullptr: any node.
