@@ -17,6 +17,11 @@ if(TARGET tg_policy)
   if(TARGET knn_test)
     target_include_directories(knn_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
   endif()
+  # The kernels' products are internal too (src/gemm.h).
+  tg_test(gemm LIBS tg_policy LABELS torch TIMEOUT 120)
+  if(TARGET gemm_test)
+    target_include_directories(gemm_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
+  endif()
 endif()
 # The fused set-abstraction levels of the training path (src/fused_backward.h) against
 # LibTorch autograd at float64, and the trainer's losses either way.

@@ -19,6 +19,7 @@ add_library(tg_policy
   src/network.cpp
   src/fused.cpp
   src/fused_backward.cpp
+  src/gemm.cpp
   src/fused_head.cpp
   src/policy.cpp
   src/state_dict.cpp
@@ -37,7 +38,7 @@ set_source_files_properties(src/knn.cpp PROPERTIES COMPILE_OPTIONS
                             "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
 # The fused encoder kernel: its hot loops are multi-versioned for AVX-512/AVX2 (fused.cpp).
 # -Wno-psabi: its vector helpers are always inlined, so no vector crosses a call boundary.
-set_source_files_properties(src/fused.cpp src/fused_head.cpp src/fused_backward.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(src/fused.cpp src/fused_head.cpp src/fused_backward.cpp src/gemm.cpp PROPERTIES COMPILE_OPTIONS
                             "-O3;-fno-math-errno;-fno-trapping-math;-Wno-psabi")
 
 # The torch-level network (policy/torch_network.h) for code that trains it: torch's headers

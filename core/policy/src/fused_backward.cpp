@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "fused.h"
+#include "gemm.h"
 #include "simd.h"
 
 namespace tissueguard::policy::detail {
@@ -417,8 +418,12 @@ struct Scratch {
 // pp = x w0[:, 3:]^T + b0, one GEMM over the input points.
 void point_rows(const FusedLevelTask& t, float* pp) {
   for (int n = 0; n < t.N; ++n) std::copy(t.b0, t.b0 + t.C, pp + static_cast<long>(n) * t.C);
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, t.N, t.C, t.cin, 1.0f, t.x, t.cin, t.w0 + 3,
-              3 + t.cin, 1.0f, pp, t.C);
+  // B = w0[:, 3:]^T [cin][C]: the product runs along the channels.
+  thread_local std::vector<float> wt;
+  float* w = sized(wt, static_cast<std::size_t>(t.cin) * t.C);
+  for (int c = 0; c < t.C; ++c)
+    for (int j = 0; j < t.cin; ++j) w[j * t.C + c] = t.w0[c * (3 + t.cin) + 3 + j];
+  gemm(t.N, t.C, t.cin, t.x, t.cin, 1, w, t.C, pp, t.C, true);
 }
 
 // Everything up to the aggregation's operands: the grouped rows z, f = relu(GroupNorm(z)),
@@ -481,11 +486,8 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
     for (int c = 0; c < C; ++c) dst[c] += src[c];
   }
   column_sums(gpp, t.N, C, g.b0);
-  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, t.cin, t.N, 1.0f, gpp, C, t.x, t.cin,
-              0.0f, g.w0 + 3, ld);
-  if (g.x)
-    cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, t.N, t.cin, C, 1.0f, gpp, C, t.w0 + 3,
-                ld, 0.0f, g.x, t.cin);
+  gemm(C, t.cin, t.N, gpp, 1, C, t.x, t.cin, g.w0 + 3, ld, false);
+  if (g.x) gemm(t.N, t.cin, C, gpp, C, 1, t.w0 + 3, ld, g.x, t.cin, false);
   // wt = wn * d: the weights' and the density's gradients (channel-major, padded rows zero),
   // then back through both stacks.
   const long RP = (R + 15) / 16 * 16;
@@ -510,22 +512,32 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   stack_backward(t.densitynet, in, R, RP, sc.density, sc.ga, sc.gb, g.densitynet);
 }
 
-void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* b,
-                    float* y) {
+void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* wt,
+                    const float* b, float* y) {
   for (long r = 0; r < rows; ++r) std::copy(b, b + out, y + r * out);
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, static_cast<int>(rows), out, in, 1.0f, x, in,
-              w, in, 1.0f, y, out);
+  if (wt)
+    gemm(rows, out, in, x, in, 1, wt, out, y, out, true);
+  else
+    gemm_nt(rows, out, in, x, in, w, in, y, out, true);
+}
+
+void transpose_weight(const float* w, int out, int in, float* wt) {
+  // 16 x 16 blocks: each block's rows and columns stay in a few cache lines.
+  constexpr int kB = 16;
+  for (int o0 = 0; o0 < out; o0 += kB)
+    for (int i0 = 0; i0 < in; i0 += kB)
+      for (int o = o0; o < std::min(out, o0 + kB); ++o)
+        for (int i = i0; i < std::min(in, i0 + kB); ++i)
+          wt[static_cast<long>(i) * out + o] = w[static_cast<long>(o) * in + i];
 }
 
 void linear_input_grad(const float* g, long rows, int in, int out, const float* w, float* gx) {
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, static_cast<int>(rows), in, out, 1.0f, g,
-              out, w, in, 0.0f, gx, in);
+  gemm(rows, in, out, g, out, 1, w, in, gx, in, false);
 }
 
 void linear_weight_grad(const float* g, const float* x, long rows, int in, int out, int j0, int j1,
                         float* dw, float* db) {
-  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, out, j1 - j0, static_cast<int>(rows), 1.0f,
-              g, out, x + j0, in, 0.0f, dw + j0, in);
+  gemm(out, j1 - j0, rows, g, 1, out, x + j0, in, dw + j0, in, false);
   if (db) column_sums(g, rows, out, db);
 }
 

@@ -54,9 +54,16 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
                           const FusedLevelGrads& g);
 
 /// The linear layer after a level's aggregation, on `rows` rows: y = x w^T + b with x
-/// [rows][in], w [out][in] as stored, y [rows][out] (overwritten).
-void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* b,
-                    float* y);
+/// [rows][in], w [out][in] as stored, y [rows][out] (overwritten). wt, where given, is w^T
+/// [in][out] (transpose_weight): the product then runs along the outputs, which is faster
+/// where many rows share the transposition; without it, as dot products along the inputs.
+void linear_forward(const float* x, long rows, int in, int out, const float* w, const float* wt,
+                    const float* b, float* y);
+/// wt[i][o] = w[o][i]: a weight [out][in] as stored, transposed for linear_forward.
+void transpose_weight(const float* w, int out, int in, float* wt);
+/// The rows from which linear_forward is given the transposed weight (its cost then under a
+/// sixtieth of the product's).
+constexpr long kTransposedWeightRows = 64;
 /// Its input's gradient gx = g w [rows][in] (overwritten), given g = d loss / d y [rows][out].
 void linear_input_grad(const float* g, long rows, int in, int out, const float* w, float* gx);
 /// Its weight's gradient for the input columns [j0, j1): dw[o][j] = sum_r g[r][o] x[r][j] (dw as

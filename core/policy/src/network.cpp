@@ -251,6 +251,9 @@ namespace {
 // tensors, profiled); on CPU float32 it runs as fused.cpp's two-pass kernels.
 class NormRelu : public torch::autograd::Function<NormRelu> {
  public:
+  // Items per thread: the head's rows (one GroupNorm of a hundred values each) run on one
+  // thread, as a parallel region costs more than they do.
+  static long grain(long values_per_item) { return std::max(1L, 8192 / values_per_item); }
   static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& x_in,
                         const Tensor& gamma_in, const Tensor& beta_in, bool relu) {
     Tensor x = x_in.contiguous(), gamma = gamma_in.contiguous(), beta = beta_in.contiguous();
@@ -260,7 +263,7 @@ class NormRelu : public torch::autograd::Function<NormRelu> {
     const float *px = x.data_ptr<float>(), *pg = gamma.data_ptr<float>(),
                 *pb = beta.data_ptr<float>();
     float *py = y.data_ptr<float>(), *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
-    at::parallel_for(0, M * B, 1, [&](long b, long e) {
+    at::parallel_for(0, M * B, grain(L * C), [&](long b, long e) {
       norm_relu_forward(px, pg, pb, py, pm, pr, b, e, L, static_cast<int>(C), B, relu);
     });
     ctx->save_for_backward({x, gamma, beta, mean, rstd});
@@ -281,7 +284,7 @@ class NormRelu : public torch::autograd::Function<NormRelu> {
                 *pg = gamma.data_ptr<float>(), *pb = beta.data_ptr<float>(),
                 *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
     float *pgx = gx.data_ptr<float>(), *pdg = dg.data_ptr<float>(), *pdb = db.data_ptr<float>();
-    at::parallel_for(0, M * B, 1, [&](long b, long e) {
+    at::parallel_for(0, M * B, grain(L * C), [&](long b, long e) {
       norm_relu_backward(px, pgo, pg, pb, pm, pr, pgx, pdg, pdb, b, e, L, static_cast<int>(C), B,
                          relu);
     });
@@ -331,25 +334,36 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     Tensor pp = torch::empty({M, B * N, C}, x.options());
     float* pa = agg.data_ptr<float>();
     float* pp_data = pp.data_ptr<float>();
-    at::parallel_for(0, M * B, 1, [&](long begin, long end) {
-      for (long task = begin; task < end; ++task) {
-        const long m = task / B, b = task % B;
-        const FusedLevelTask t =
-            level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
-        fused_level_forward(t, pa + task * S * CW, pp_data + task * N * C);
-      }
-    });
-    // The linear layer and its GroupNorm-ReLU, a few clouds of a member at a time (one product
-    // over their rows; the normalisation per cloud).
+    // Per piece of a few clouds of a member (for_each_piece): each cloud's level up to the
+    // aggregation, then the linear layer over the piece's rows (one product) and its
+    // GroupNorm-ReLU per cloud, in one parallel region (the rows still in cache, no barrier
+    // between the two).
     Tensor lin = torch::empty({M, B * S, C}, x.options()), y = torch::empty_like(lin);
     Tensor mean = torch::empty({M * B}, x.options()), rstd = torch::empty({M * B}, x.options());
     const Linear L(params);
     float *pl = lin.data_ptr<float>(), *py = y.data_ptr<float>();
     float *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
-    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
+    // Each member's linear weight transposed once, where its rows are many.
+    std::vector<float> wt;
+    if (B * S >= kTransposedWeightRows) {
+      wt.resize(static_cast<std::size_t>(M * CW * C));
+      for (long m = 0; m < M; ++m)
+        transpose_weight(L.w + m * C * CW, static_cast<int>(C), static_cast<int>(CW),
+                         wt.data() + m * CW * C);
+    }
+    auto linear_piece = [&](long m, long g0, long g1) {
       linear_forward(pa + g0 * S * CW, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
-                     L.w + m * C * CW, L.b + m * C, pl + g0 * S * C);
+                     L.w + m * C * CW, wt.empty() ? nullptr : wt.data() + m * CW * C, L.b + m * C,
+                     pl + g0 * S * C);
       norm_relu_forward(pl, L.gamma, L.beta, py, pm, pr, g0, g1, S, static_cast<int>(C), B, true);
+    };
+    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
+      for (long task = g0; task < g1; ++task) {
+        const FusedLevelTask t = level_task(x, index, offsets, density, params, density_layers, m,
+                                            task - m * B, S, K, N);
+        fused_level_forward(t, pa + task * S * CW, pp_data + task * N * C);
+      }
+      linear_piece(m, g0, g1);
     });
     std::vector<Tensor> saved = {x, index, offsets, density, pp, agg, lin, mean, rstd};
     saved.insert(saved.end(), params.begin(), params.end());
@@ -387,12 +401,6 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
                 *pa = agg.data_ptr<float>();
     float *pgl = glin.data_ptr<float>(), *pga = gagg.data_ptr<float>();
     float *pdg = dgamma.data_ptr<float>(), *pdb = dbeta.data_ptr<float>();
-    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
-      norm_relu_backward(pl, pgy, L.gamma, L.beta, pm, pr, pgl, pdg, pdb, g0, g1, S,
-                         static_cast<int>(C), B, true);
-      linear_input_grad(pgl + g0 * S * C, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
-                        L.w + m * C * CW, pga + g0 * S * CW);
-    });
     // Each task's share of every level parameter's gradient, in one buffer [M * B][total]
     // (parameter i at offset[i]), summed over the clouds below.
     const std::size_t level_params = params.size() - 4;
@@ -407,11 +415,16 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     float* psh = shares.data_ptr<float>();
     Tensor gx = x_grad ? torch::empty({M, B * N, x.size(2)}, x.options()) : Tensor();
     const float* ppp = pp.data_ptr<float>();
-    at::parallel_for(0, M * B, 1, [&](long begin, long end) {
-      for (long task = begin; task < end; ++task) {
-        const long m = task / B, b = task % B;
-        const FusedLevelTask t =
-            level_task(x, index, offsets, density, params, density_layers, m, b, S, K, N);
+    // Per piece, as the forward: the aggregation's gradient over the piece's rows, then each
+    // of its clouds back through the level, in one parallel region.
+    for_each_piece(M, B, S, [&](long m, long g0, long g1) {
+      norm_relu_backward(pl, pgy, L.gamma, L.beta, pm, pr, pgl, pdg, pdb, g0, g1, S,
+                         static_cast<int>(C), B, true);
+      linear_input_grad(pgl + g0 * S * C, (g1 - g0) * S, static_cast<int>(CW), static_cast<int>(C),
+                        L.w + m * C * CW, pga + g0 * S * CW);
+      for (long task = g0; task < g1; ++task) {
+        const FusedLevelTask t = level_task(x, index, offsets, density, params, density_layers, m,
+                                            task - m * B, S, K, N);
         auto share = [&](std::size_t i) { return psh + task * total + offset[i]; };
         FusedLevelGrads lg;
         lg.w0 = share(0);
@@ -425,46 +438,53 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
         fused_level_backward(t, pga + task * S * CW, ppp + task * N * C, lg);
       }
     });
-    // The linear layer's weight: one product over a member's rows per block of its inputs
-    // (blocks so that both threads have work whatever the members).
-    Tensor dw = torch::empty({M, C, CW}, x.options()), db = torch::empty({M, C}, x.options());
-    float *pdw = dw.data_ptr<float>(), *pdbl = db.data_ptr<float>();
+    // The parameters' gradients in one buffer, each [M, ...] contiguous: the level's (the
+    // tasks' shares summed over the clouds), then the linear layer's weight, bias and its
+    // GroupNorm's two. One parallel region: piece (m, k) takes block k of the linear weight's
+    // inputs (one product over the member's rows; blocks so that both threads have work
+    // whatever the members) and every blocks-th of the member's sums. The outputs are views
+    // of the buffer (a LibTorch sum and view per tensor cost more than the sums, about 30 a
+    // level).
+    const long lin_w = M * total, lin_b = lin_w + M * C * CW, lin_g = lin_b + M * C,
+               lin_be = lin_g + M * C;
+    Tensor summed = torch::empty({lin_be + M * C}, x.options());
+    float* psum = summed.data_ptr<float>();
     const long blocks =
         std::clamp<long>((4L * at::get_num_threads() + M - 1) / M, 1, std::max<long>(1, CW / 64));
+    auto sum_clouds = [&](const float* src, long stride, long n, float* dst) {
+      std::copy(src, src + n, dst);
+      for (long b = 1; b < B; ++b)
+        for (long e = 0; e < n; ++e) dst[e] += src[b * stride + e];
+    };
     at::parallel_for(0, M * blocks, 1, [&](long begin, long end) {
       for (long piece = begin; piece < end; ++piece) {
         const long m = piece / blocks, k = piece % blocks;
         linear_weight_grad(pgl + m * B * S * C, pa + m * B * S * CW, B * S, static_cast<int>(CW),
                            static_cast<int>(C), static_cast<int>(CW * k / blocks),
-                           static_cast<int>(CW * (k + 1) / blocks), pdw + m * C * CW,
-                           k == 0 ? pdbl + m * C : nullptr);
+                           static_cast<int>(CW * (k + 1) / blocks), psum + lin_w + m * C * CW,
+                           k == 0 ? psum + lin_b + m * C : nullptr);
+        for (std::size_t i = static_cast<std::size_t>(k); i < level_params;
+             i += static_cast<std::size_t>(blocks))
+          sum_clouds(psh + m * B * total + offset[i], total, share_size[i],
+                     psum + M * offset[i] + m * share_size[i]);
+        if (k == blocks - 1) {
+          sum_clouds(pdg + m * B * C, C, C, psum + lin_g + m * C);
+          sum_clouds(pdb + m * B * C, C, C, psum + lin_be + m * C);
+        }
       }
     });
     torch::autograd::tensor_list out;
     // x shared by the members (one group): their gradients add up.
     out.push_back(!x_grad ? Tensor() : x.size(0) == M ? gx : gx.sum(0, true));
     out.insert(out.end(), {Tensor(), Tensor(), Tensor()});
-    // The members' sums, each parameter's [M, ...] contiguous in one buffer: one loop instead
-    // of a LibTorch sum per tensor (about 30 a level).
-    Tensor summed = torch::empty({M * total}, x.options());
-    float* psum = summed.data_ptr<float>();
-    at::parallel_for(0, M * static_cast<long>(level_params), 1, [&](long begin, long end) {
-      for (long item = begin; item < end; ++item) {
-        const long m = item / static_cast<long>(level_params);
-        const std::size_t i = static_cast<std::size_t>(item % static_cast<long>(level_params));
-        float* dst = psum + M * offset[i] + m * share_size[i];
-        const float* src = psh + m * B * total + offset[i];
-        std::copy(src, src + share_size[i], dst);
-        for (long b = 1; b < B; ++b)
-          for (long e = 0; e < share_size[i]; ++e) dst[e] += src[b * total + e];
-      }
-    });
-    for (std::size_t i = 0; i < level_params; ++i)
-      out.push_back(summed.narrow(0, M * offset[i], M * share_size[i]).view(params[i].sizes()));
-    out.push_back(dw.view(params[level_params].sizes()));
-    out.push_back(db.view(params[level_params + 1].sizes()));
-    out.push_back(dgamma.view({M, B, C}).sum(1).view(params[level_params + 2].sizes()));
-    out.push_back(dbeta.view({M, B, C}).sum(1).view(params[level_params + 3].sizes()));
+    auto view = [&](const Tensor& param, long at) {
+      return summed.as_strided(param.sizes(), param.strides(), at);
+    };
+    for (std::size_t i = 0; i < level_params; ++i) out.push_back(view(params[i], M * offset[i]));
+    out.push_back(view(params[level_params], lin_w));
+    out.push_back(view(params[level_params + 1], lin_b));
+    out.push_back(view(params[level_params + 2], lin_g));
+    out.push_back(view(params[level_params + 3], lin_be));
     out.insert(out.end(), {Tensor(), Tensor(), Tensor(), Tensor(), Tensor()});
     return out;
   }
@@ -598,9 +618,67 @@ Tensor fused_level(const StackedParams& p, const std::string& pre, const LevelTe
 
 namespace {
 
+// y = x W^T + b per member as one BLAS product each way, forward and backward: through
+// LibTorch's operators the head's four layers cost a transposed view, a batched product and
+// a flatten per layer, and their backward (gradients copied back through the transpose and
+// the flatten) was a sixth of a `lite` step's backward (timed).
+class MemberLinear : public torch::autograd::Function<MemberLinear> {
+ public:
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& x_in,
+                        const Tensor& w_in, const Tensor& b_in) {
+    const long M = w_in.size(0), out = w_in.size(1), in = x_in.size(2), R = x_in.size(1);
+    Tensor x = x_in.contiguous(), w = w_in.reshape({M, out, in}).contiguous(),
+           b = b_in.reshape({M, out}).contiguous();
+    Tensor y = torch::empty({M, R, out}, x.options());
+    const long xg = x.size(0) == 1 ? 0 : 1;
+    std::vector<float> wt(R >= kTransposedWeightRows ? static_cast<std::size_t>(out * in) : 0);
+    for (long m = 0; m < M; ++m) {
+      const float* wm = w.data_ptr<float>() + m * out * in;
+      if (!wt.empty()) transpose_weight(wm, static_cast<int>(out), static_cast<int>(in), wt.data());
+      linear_forward(x.data_ptr<float>() + xg * m * R * in, R, static_cast<int>(in),
+                     static_cast<int>(out), wm, wt.empty() ? nullptr : wt.data(),
+                     b.data_ptr<float>() + m * out, y.data_ptr<float>() + m * R * out);
+    }
+    ctx->save_for_backward({x, w});
+    ctx->saved_data["x_grad"] = x_in.requires_grad();
+    ctx->saved_data["w_sizes"] = w_in.sizes();
+    ctx->saved_data["b_sizes"] = b_in.sizes();
+    return y;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const Tensor &x = saved[0], &w = saved[1];
+    const Tensor g = grads[0].contiguous();
+    const long M = w.size(0), out = w.size(1), in = w.size(2), R = x.size(1);
+    const long xg = x.size(0) == 1 ? 0 : 1;
+    Tensor gw = torch::empty({M, out, in}, w.options()), gb = torch::empty({M, out}, w.options());
+    Tensor gx;
+    const bool x_grad = ctx->saved_data["x_grad"].toBool();
+    if (x_grad) gx = torch::empty({M, R, in}, x.options());
+    for (long m = 0; m < M; ++m) {
+      const float* gm = g.data_ptr<float>() + m * R * out;
+      linear_weight_grad(gm, x.data_ptr<float>() + xg * m * R * in, R, static_cast<int>(in),
+                         static_cast<int>(out), 0, static_cast<int>(in),
+                         gw.data_ptr<float>() + m * out * in, gb.data_ptr<float>() + m * out);
+      if (x_grad)
+        linear_input_grad(gm, R, static_cast<int>(in), static_cast<int>(out),
+                          w.data_ptr<float>() + m * out * in, gx.data_ptr<float>() + m * R * in);
+    }
+    // x shared by the members (one group): their gradients add up.
+    if (x_grad && x.size(0) != M) gx = gx.sum(0, true);
+    return {gx, gw.view(ctx->saved_data["w_sizes"].toIntVector()),
+            gb.view(ctx->saved_data["b_sizes"].toIntVector())};
+  }
+};
+
 // y = x W^T + b for every member: x [M or 1, R, Cin], W [M, Cout, Cin, ...] -> [M, R, Cout].
 Tensor linear(const Tensor& x, const Tensor& w, const Tensor& b) {
   const long M = w.size(0);
+  if (g_fused_training_kernels.load() && torch::GradMode::is_enabled() && w.requires_grad() &&
+      x.device().is_cpu() && x.scalar_type() == torch::kFloat32 &&
+      w.scalar_type() == torch::kFloat32 && (x.size(0) == M || x.size(0) == 1))
+    return MemberLinear::apply(x, w, b);
   Tensor wt = w.flatten(2).transpose(1, 2);  // [M, Cin, Cout]
   if (x.size(0) == M) return torch::baddbmm(b.unsqueeze(1), x, wt);
   return torch::matmul(x, wt) + b.unsqueeze(1);
