@@ -483,3 +483,70 @@ TEST_CASE("the one-loop Adam step gives torch::optim::Adam's parameters and stat
     CHECK(max_abs(x.exp_avg_sq() - y.exp_avg_sq()) < 1e-6 * max_abs(y.exp_avg_sq()) + 1e-12);
   }
 }
+
+namespace {
+
+// pose_loss's value and d (sum_m c_m loss_m) / d out, at `type`, fused or composed.
+std::pair<torch::Tensor, torch::Tensor> pose_loss_and_grad(const torch::Tensor& out,
+                                                           const torch::Tensor& translation,
+                                                           const torch::Tensor& rotation,
+                                                           double near_goal_scale,
+                                                           torch::ScalarType type, bool fused) {
+  set_fused_training_kernels(fused);
+  const torch::Tensor o = out.detach().to(type).requires_grad_(true);
+  const torch::Tensor loss =
+      pose_loss(o, translation.to(type), rotation.to(type), near_goal_scale, 54.65);
+  const torch::Tensor coef = torch::arange(1, out.size(0) + 1, torch::kFloat64).to(type);
+  const auto g = torch::autograd::grad({(loss * coef).sum()}, {o});
+  set_fused_training_kernels(true);
+  return {loss.detach().to(torch::kFloat64), g[0].to(torch::kFloat64)};
+}
+
+}  // namespace
+
+TEST_CASE(
+    "the fused pose loss and its gradient are the LibTorch composition's, judged in float64") {
+  torch::manual_seed(21);
+  const long M = 3, B = 6;
+  torch::Tensor out = torch::randn({M, B, 9}) * 3.0;
+  const torch::Tensor translation = torch::randn({M, B, 3}) * 8.0;
+  const torch::Tensor rotation = gram_schmidt(torch::randn({M, B, 6}));
+  // One sample predicts its label's rotation exactly: the angle sits in acos's clamp, where
+  // the composition's gradient is zero.
+  out[0][2].narrow(0, 3, 3).copy_(rotation[0][2].select(1, 0));
+  out[0][2].narrow(0, 6, 3).copy_(rotation[0][2].select(1, 1));
+  for (double near : {0.0, 10.0}) {
+    for (bool shared : {false, true}) {
+      CAPTURE(near);
+      CAPTURE(shared);
+      // Labels of one group, shared by the members, broadcast as the trainer's are.
+      const torch::Tensor t = shared ? translation.narrow(0, 0, 1) : translation;
+      const torch::Tensor r = shared ? rotation.narrow(0, 0, 1) : rotation;
+      const auto judge = pose_loss_and_grad(out, t, r, near, torch::kFloat64, false);
+      const auto ours = pose_loss_and_grad(out, t, r, near, torch::kFloat32, true);
+      const auto theirs = pose_loss_and_grad(out, t, r, near, torch::kFloat32, false);
+      const double loss_err = max_abs(ours.first - judge.first) / max_abs(judge.first);
+      const double grad_err = max_abs(ours.second - judge.second) / max_abs(judge.second);
+      const double their_grad_err = max_abs(theirs.second - judge.second) / max_abs(judge.second);
+      MESSAGE("near " << near << std::string(shared ? ", shared labels" : "") << ": loss "
+                      << loss_err << ", gradient " << grad_err << " (LibTorch float32 "
+                      << their_grad_err << ")");
+      CHECK(loss_err < 1e-6);
+      CHECK(grad_err < 1e-5);
+      // The clamped sample's rotation gradient is zero on both.
+      CHECK(max_abs(judge.second[0][2].narrow(0, 3, 6)) == 0.0);
+      CHECK(max_abs(ours.second[0][2].narrow(0, 3, 6)) == 0.0);
+      // The weighting changes the gradient (the case is not trivially equal).
+      CHECK(max_abs(judge.second) > 0.1);
+    }
+  }
+  // The near-goal weighting changes the translation's gradient, which the cases above judge.
+  const auto judge = pose_loss_and_grad(out, translation, rotation, 0.0, torch::kFloat64, false);
+  const auto weighted =
+      pose_loss_and_grad(out, translation, rotation, 10.0, torch::kFloat64, false);
+  CHECK(max_abs(judge.second.narrow(2, 0, 3) - weighted.second.narrow(2, 0, 3)) > 0.01);
+  // A 1 % change of one sample's translation gradient is far outside that tolerance.
+  torch::Tensor off = judge.second.clone();
+  off[1][3][0] *= 1.01;
+  CHECK(max_abs(off - judge.second) / max_abs(judge.second) > 1e-5);
+}

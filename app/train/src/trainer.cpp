@@ -678,9 +678,8 @@ TrainReport train_ensemble(const TrainOptions& o) {
       Batch b = make_batch(ex, idx, o.members, o.arch, dev);
       const auto t1 = std::chrono::steady_clock::now();
       Tensor out = forward(p, b, hp.dropout_rate, true);  // [M, B, 9]
-      Tensor mse = translation_loss(out.narrow(2, 0, 3), b.translation_mm, hp.near_goal_scale_mm);
-      Tensor geo = detail::geodesic(detail::gram_schmidt(out.narrow(2, 3, 6)), b.rotation).mean(1);
-      Tensor loss = mse + hp.rotation_weight * geo;  // [M]
+      const Tensor loss = detail::pose_loss(out, b.translation_mm, b.rotation,
+                                            hp.near_goal_scale_mm, hp.rotation_weight);  // [M]
       const auto t2 = std::chrono::steady_clock::now();
       opt.zero_grad();
       loss.sum().backward();

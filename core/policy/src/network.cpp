@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -863,6 +864,142 @@ void adam_step(torch::optim::Adam& opt) {
       p.mutable_grad() = Tensor();
     }
   }
+}
+
+namespace {
+
+// The loss of pose_loss and its gradient d loss_m / d out[m, b, :], per sample in float64, as
+// LibTorch's composition differentiates it (clamp_min on the norms, the clamp before acos).
+class PoseLoss : public torch::autograd::Function<PoseLoss> {
+ public:
+  static Tensor forward(torch::autograd::AutogradContext* ctx, const Tensor& out_in,
+                        const Tensor& translation_in, const Tensor& rotation_in,
+                        double near_goal_scale_mm, double rotation_weight) {
+    const Tensor out = out_in.contiguous();
+    const long M = out.size(0), B = out.size(1);
+    // Labels shared by the members (one group) broadcast to each.
+    const Tensor t = translation_in.expand({M, B, 3}).contiguous(),
+                 rot = rotation_in.expand({M, B, 3, 3}).contiguous();
+    Tensor loss = torch::empty({M}, out.options());
+    Tensor grad = torch::empty({M, B, 9}, out.options());
+    const float *po = out.data_ptr<float>(), *pt = t.data_ptr<float>(), *pr = rot.data_ptr<float>();
+    float *pl = loss.data_ptr<float>(), *pg = grad.data_ptr<float>();
+    const double s2 = near_goal_scale_mm * near_goal_scale_mm;
+    for (long m = 0; m < M; ++m) {
+      // Translation: each sample's weight, then their normalised sum.
+      std::vector<double> w(static_cast<std::size_t>(B), 1.0);
+      double wsum = 0;
+      for (long b = 0; b < B; ++b) {
+        const float* l = pt + (m * B + b) * 3;
+        if (near_goal_scale_mm > 0)
+          w[static_cast<std::size_t>(b)] =
+              s2 / (double{l[0]} * l[0] + double{l[1]} * l[1] + double{l[2]} * l[2] + s2);
+        wsum += w[static_cast<std::size_t>(b)];
+      }
+      double mse = 0, angle = 0;
+      for (long b = 0; b < B; ++b) {
+        const float* o = po + (m * B + b) * 9;
+        const float* l = pt + (m * B + b) * 3;
+        float* g = pg + (m * B + b) * 9;
+        const double wb = w[static_cast<std::size_t>(b)] / wsum;
+        for (int j = 0; j < 3; ++j) {
+          const double d = double{o[j]} - l[j];
+          mse += wb * d * d / 3.0;
+          g[j] = static_cast<float>(wb * 2.0 * d / 3.0);
+        }
+        const double theta_grad = rotation_weight / static_cast<double>(B);
+        angle += rotation_angle(o + 3, pr + (m * B + b) * 9, theta_grad, g + 3);
+      }
+      pl[m] = static_cast<float>(mse + rotation_weight * angle / static_cast<double>(B));
+    }
+    ctx->save_for_backward({grad});
+    return loss;
+  }
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
+    const Tensor g = ctx->get_saved_variables()[0];
+    return {g * grads[0].view({-1, 1, 1}), Tensor(), Tensor(), Tensor(), Tensor()};
+  }
+
+ private:
+  using V3 = std::array<double, 3>;
+  static V3 cross(const V3& a, const V3& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+  }
+  static double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+  // v / max(|v|, 1e-8), and the gradient of that map applied to g.
+  static V3 normalise(const V3& v, double& norm) {
+    norm = std::max(std::sqrt(dot(v, v)), 1e-8);
+    return {v[0] / norm, v[1] / norm, v[2] / norm};
+  }
+  static V3 normalise_grad(const V3& n, double norm, const V3& g, bool clamped) {
+    const double k = clamped ? 0.0 : dot(n, g);
+    return {(g[0] - n[0] * k) / norm, (g[1] - n[1] * k) / norm, (g[2] - n[2] * k) / norm};
+  }
+
+  // The geodesic angle between gram_schmidt(six) and the label rotation (row-major 3 x 3);
+  // writes scale x its gradient with respect to six.
+  static double rotation_angle(const float* six, const float* label, double scale, float* g6) {
+    const V3 a = {six[0], six[1], six[2]}, bv = {six[3], six[4], six[5]};
+    double na = 0, nu = 0;
+    const V3 x = normalise(a, na);
+    const V3 u = cross(x, bv);
+    const V3 z = normalise(u, nu);
+    const V3 y = cross(z, x);
+    // R's columns are x, y, z: trace(R L^T) = sum_i sum_k R[i][k] L[i][k].
+    double tr = 0;
+    for (int i = 0; i < 3; ++i)
+      tr += x[i] * label[i * 3] + y[i] * label[i * 3 + 1] + z[i] * label[i * 3 + 2];
+    const double c = (tr - 1.0) * 0.5, lo = -1.0 + 1e-6, hi = 1.0 - 1e-6;
+    const double cc = std::clamp(c, lo, hi);
+    const double theta = std::acos(cc);
+    // d theta / d tr (zero where the clamp holds the value), then back through R.
+    const double dtr = (c >= lo && c <= hi) ? -0.5 / std::sqrt(1.0 - cc * cc) : 0.0;
+    V3 gx, gy, gz;
+    for (int i = 0; i < 3; ++i) {
+      gx[i] = scale * dtr * label[i * 3];
+      gy[i] = scale * dtr * label[i * 3 + 1];
+      gz[i] = scale * dtr * label[i * 3 + 2];
+    }
+    // y = z x x.
+    const V3 gz_y = cross(x, gy), gx_y = cross(gy, z);
+    for (int i = 0; i < 3; ++i) {
+      gz[i] += gz_y[i];
+      gx[i] += gx_y[i];
+    }
+    // z = normalise(u), u = x x b.
+    const V3 gu = normalise_grad(z, nu, gz, std::sqrt(dot(u, u)) < 1e-8);
+    const V3 gx_u = cross(bv, gu), gb = cross(gu, x);
+    for (int i = 0; i < 3; ++i) gx[i] += gx_u[i];
+    // x = normalise(a).
+    const V3 ga = normalise_grad(x, na, gx, std::sqrt(dot(a, a)) < 1e-8);
+    for (int i = 0; i < 3; ++i) {
+      g6[i] = static_cast<float>(ga[i]);
+      g6[3 + i] = static_cast<float>(gb[i]);
+    }
+    return theta;
+  }
+};
+
+}  // namespace
+
+Tensor pose_loss(const Tensor& out, const Tensor& translation_mm, const Tensor& rotation,
+                 double near_goal_scale_mm, double rotation_weight) {
+  if (g_fused_training_kernels.load() && torch::GradMode::is_enabled() && out.requires_grad() &&
+      out.device().is_cpu() && out.scalar_type() == torch::kFloat32 &&
+      translation_mm.scalar_type() == torch::kFloat32 && rotation.scalar_type() == torch::kFloat32)
+    return PoseLoss::apply(out, translation_mm, rotation, near_goal_scale_mm, rotation_weight);
+  Tensor se = (out.narrow(2, 0, 3) - translation_mm).pow(2).mean(2);  // [M, B]
+  Tensor mse;
+  if (near_goal_scale_mm <= 0) {
+    mse = se.mean(1);
+  } else {
+    const double s2 = near_goal_scale_mm * near_goal_scale_mm;
+    Tensor w = s2 / (translation_mm.pow(2).sum(2) + s2);  // [M, B], in (0, 1]
+    mse = (se * w).sum(1) / w.sum(1);
+  }
+  Tensor geo = geodesic(gram_schmidt(out.narrow(2, 3, 6)), rotation).mean(1);
+  return mse + rotation_weight * geo;
 }
 
 Tensor gram_schmidt(const Tensor& six) {

@@ -116,6 +116,18 @@ torch::Tensor gram_schmidt(const torch::Tensor& six);
 /// Geodesic angle between rotation batches [..., 3, 3] -> [...] [rad], clamped for gradients.
 torch::Tensor geodesic(const torch::Tensor& a, const torch::Tensor& b);
 
+/// The training loss per member [M]: MSE of the translation [mm] (weighted towards the goal
+/// by S^2 / (S^2 + |label|^2), normalised over the batch, where near_goal_scale_mm S > 0),
+/// plus rotation_weight x the mean geodesic angle [rad] of gram_schmidt(out[..., 3:9])
+/// against the label rotation. out [M, B, 9], translation_mm [M, B, 3], rotation
+/// [M, B, 3, 3]. On CPU float32 (out recording gradients, the fused training kernels on) it
+/// is one autograd node computed in float64 per sample (the about 40 LibTorch operators of
+/// the composition, forward and backward, were a twentieth of a `lite` step, all on one
+/// thread); otherwise that composition.
+torch::Tensor pose_loss(const torch::Tensor& out, const torch::Tensor& translation_mm,
+                        const torch::Tensor& rotation, double near_goal_scale_mm,
+                        double rotation_weight);
+
 /// Channel-major C x P float rows -> [P, C] tensor (channels last).
 torch::Tensor channels_last(const float* data, int channels, int points);
 
