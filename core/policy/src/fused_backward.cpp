@@ -57,6 +57,64 @@ TG_VECTOR_CLONES void grouped_rows(const FusedLevelTask& t, const float* pp, flo
   }
 }
 
+// The backward of grouped_rows given gf = d loss / d z [R][C]: gpp[index[r]] += gf[r] and
+// w0[c][j] = sum_r gf[r][c] offsets[r][j] for j < 3 (w0 as stored, [C][3 + cin]), one pass
+// over gf (the second was a BLAS product of 3 columns over R rows, 4 % of a `reference`
+// step). The sums run in registers, flushed to double every kFlushRows rows.
+template <int C>
+[[gnu::always_inline]] inline void grouped_rows_backward_fixed(const FusedLevelTask& t,
+                                                               const float* gf, float* gpp,
+                                                               float* w0) {
+  constexpr int kV = C / 16;
+  const long R = static_cast<long>(t.S) * t.K;
+  simd::v16 part[3][kV] = {};
+  double total[3][C] = {};
+  for (long r = 0; r < R; ++r) {
+    float* dst = gpp + (t.index[r] - t.index_base) * C;
+    const float* src = gf + r * C;
+    const float o0 = t.offsets[3 * r], o1 = t.offsets[3 * r + 1], o2 = t.offsets[3 * r + 2];
+    for (int v = 0; v < kV; ++v) {
+      const simd::v16 x = simd::load<simd::v16>(src + 16 * v);
+      simd::store(dst + 16 * v, simd::load<simd::v16>(dst + 16 * v) + x);
+      part[0][v] += x * o0;
+      part[1][v] += x * o1;
+      part[2][v] += x * o2;
+    }
+    if ((r + 1) % kFlushRows == 0 || r + 1 == R)
+      for (int j = 0; j < 3; ++j)
+        for (int v = 0; v < kV; ++v) {
+          for (int l = 0; l < 16; ++l) total[j][16 * v + l] += part[j][v][l];
+          part[j][v] = simd::v16{};
+        }
+  }
+  const int ld = 3 + t.cin;
+  for (int c = 0; c < C; ++c)
+    for (int j = 0; j < 3; ++j) w0[c * ld + j] = static_cast<float>(total[j][c]);
+}
+
+TG_VECTOR_CLONES void grouped_rows_backward(const FusedLevelTask& t, const float* gf, float* gpp,
+                                            float* w0) {
+  switch (t.C) {
+    case 32:
+      return grouped_rows_backward_fixed<32>(t, gf, gpp, w0);
+    case 64:
+      return grouped_rows_backward_fixed<64>(t, gf, gpp, w0);
+    case 128:
+      return grouped_rows_backward_fixed<128>(t, gf, gpp, w0);
+    default:
+      break;
+  }
+  const int C = t.C;
+  const long R = static_cast<long>(t.S) * t.K;
+  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, 3, static_cast<int>(R), 1.0f, gf, C,
+              t.offsets, 3, 0.0f, w0, 3 + t.cin);
+  for (long r = 0; r < R; ++r) {
+    float* dst = gpp + (t.index[r] - t.index_base) * C;
+    const float* src = gf + r * C;
+    for (int c = 0; c < C; ++c) dst[c] += src[c];
+  }
+}
+
 // WeightNet and DensityNet run channel-major, as in the inference kernel: [channels][RP]
 // with the rows padded to RP, a multiple of 16, so that one vector holds 16 rows whatever the
 // widths (row by row, 8 channels fill half a vector and DensityNet's last layer one lane).
@@ -475,16 +533,11 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   // GroupNorm + ReLU of the grouped rows, in place: gf becomes d loss / d z.
   norm_relu_backward(sc.z.data(), gf, t.gamma0, t.beta0, &mean, &rstd, gf, g.gamma0, g.beta0, 0, 1,
                      R, C, 1, true);
-  // z = pp[index] + offsets . w0[:, 0:3]: the offsets' columns of w0, then the per-point rows.
-  cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, 3, static_cast<int>(R), 1.0f, gf, C,
-              t.offsets, 3, 0.0f, g.w0, ld);
+  // z = pp[index] + offsets . w0[:, 0:3]: the per-point rows' gradient and the offsets'
+  // columns of w0, in one pass over gf.
   float* gpp = sized(sc.gpp, static_cast<std::size_t>(t.N) * C);
   std::fill(gpp, gpp + static_cast<long>(t.N) * C, 0.0f);
-  for (long r = 0; r < R; ++r) {
-    float* dst = gpp + (t.index[r] - t.index_base) * C;
-    const float* src = gf + r * C;
-    for (int c = 0; c < C; ++c) dst[c] += src[c];
-  }
+  grouped_rows_backward(t, gf, gpp, g.w0);
   column_sums(gpp, t.N, C, g.b0);
   gemm(C, t.cin, t.N, gpp, 1, C, t.x, t.cin, g.w0 + 3, ld, false);
   if (g.x) gemm(t.N, t.cin, C, gpp, C, 1, t.w0 + 3, ld, g.x, t.cin, false);
