@@ -73,12 +73,17 @@ void fold_norm(double mean, double var, const float* gamma, const float* beta, i
 constexpr long kFlushRows = 64;
 
 // In place: y = relu(y * scale + shift) over rows of C.
-TG_VECTOR_CLONES void scale_shift_relu(float* y, long rows, int channels, const float* scale,
-                                       const float* shift) {
+// y = relu(x * scale + shift) per channel; x may be y.
+TG_VECTOR_CLONES void scale_shift_relu(const float* x, float* y, long rows, int channels,
+                                       const float* scale, const float* shift) {
   for (long r = 0; r < rows; ++r) {
+    const float* in = x + r * channels;
     float* row = y + r * channels;
-    for (int c = 0; c < channels; ++c) row[c] = std::max(0.0f, row[c] * scale[c] + shift[c]);
+    for (int c = 0; c < channels; ++c) row[c] = std::max(0.0f, in[c] * scale[c] + shift[c]);
   }
+}
+void scale_shift_relu(float* y, long rows, int channels, const float* scale, const float* shift) {
+  scale_shift_relu(y, y, rows, channels, scale, shift);
 }
 
 // Mean and (population) variance of n floats in two passes: the second sums squares of the
@@ -754,8 +759,7 @@ TG_VECTOR_CLONES void norm_relu_forward(const float* x, const float* gamma, cons
     const float* xg = x + g * n;
     float* yg = y + g * n;
     if (relu) {
-      std::copy(xg, xg + n, yg);
-      scale_shift_relu(yg, rows, C, scale.data(), shift.data());
+      scale_shift_relu(xg, yg, rows, C, scale.data(), shift.data());
     } else {
       for (long r = 0; r < rows; ++r)
         for (int c = 0; c < C; ++c) yg[r * C + c] = xg[r * C + c] * scale[c] + shift[c];
