@@ -16,7 +16,9 @@ std::atomic<bool> g_own{true};
 
 bool cpu_has_avx512() {
 #if defined(__x86_64__) && defined(__GNUC__)
-  static const bool has = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+  // The level the kernels are compiled for (AVX-512 F, BW, CD, DQ, VL), as the target clones'
+  // resolver decides.
+  static const bool has = __builtin_cpu_supports("x86-64-v4");
   return has;
 #else
   return false;
