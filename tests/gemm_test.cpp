@@ -111,7 +111,8 @@ void check_all(bool nt) {
 }  // namespace
 
 TEST_CASE("gemm gives the float64 product to float rounding on every shape class") {
-  MESSAGE("own vector kernel on this CPU: " << (gemm_own_kernel() ? "yes" : "no (the BLAS)"));
+  MESSAGE("own vector kernel on this CPU: " << std::string(gemm_own_kernel() ? "yes"
+                                                                             : "no (the BLAS)"));
   check_all(false);
 }
 
