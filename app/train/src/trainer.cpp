@@ -410,16 +410,6 @@ Split split_examples(std::size_t n, long seed, double validation_fraction) {
   return s;
 }
 
-/// Mean squared translation error per member [M], optionally weighted towards the goal
-/// (Hyperparameters::near_goal_scale_mm). pred and label are [M, B, 3] in mm.
-Tensor translation_loss(const Tensor& pred, const Tensor& label, double near_goal_scale_mm) {
-  Tensor se = (pred - label).pow(2).mean(2);  // [M, B]
-  if (near_goal_scale_mm <= 0) return se.mean(1);
-  const double s2 = near_goal_scale_mm * near_goal_scale_mm;
-  Tensor w = s2 / (label.pow(2).sum(2) + s2);  // [M, B], in (0, 1]
-  return (se * w).sum(1) / w.sum(1);
-}
-
 // Histories written before the member_samples column: read, with the count unknown.
 constexpr const char* kHistoryHeaderWithoutCount =
     "epoch,learning_rate,train_loss,val_position_mm,val_rotation_deg,ensemble_position_mm,"
@@ -562,7 +552,7 @@ double translation_loss_mm2(const std::vector<Eigen::Vector3d>& predicted_mm,
       pred[0][i][c] = predicted_mm[static_cast<std::size_t>(i)][c];
       label[0][i][c] = true_mm[static_cast<std::size_t>(i)][c];
     }
-  return translation_loss(pred, label, near_goal_scale_mm).item<double>();
+  return detail::translation_loss(pred, label, near_goal_scale_mm).item<double>();
 }
 
 std::vector<std::vector<std::size_t>> member_training_samples(const std::vector<std::size_t>& train,

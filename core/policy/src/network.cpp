@@ -619,7 +619,7 @@ Tensor fused_level(const StackedParams& p, const std::string& pre, const LevelTe
 
 namespace {
 
-// y = x W^T + b per member as one BLAS product each way, forward and backward: through
+// y = x W^T + b per member as one product each way (gemm.h), forward and backward: through
 // LibTorch's operators the head's four layers cost a transposed view, a batched product and
 // a flatten per layer, and their backward (gradients copied back through the transpose and
 // the flatten) was a sixth of a `lite` step's backward (timed).
@@ -989,17 +989,17 @@ Tensor pose_loss(const Tensor& out, const Tensor& translation_mm, const Tensor& 
       out.device().is_cpu() && out.scalar_type() == torch::kFloat32 &&
       translation_mm.scalar_type() == torch::kFloat32 && rotation.scalar_type() == torch::kFloat32)
     return PoseLoss::apply(out, translation_mm, rotation, near_goal_scale_mm, rotation_weight);
-  Tensor se = (out.narrow(2, 0, 3) - translation_mm).pow(2).mean(2);  // [M, B]
-  Tensor mse;
-  if (near_goal_scale_mm <= 0) {
-    mse = se.mean(1);
-  } else {
-    const double s2 = near_goal_scale_mm * near_goal_scale_mm;
-    Tensor w = s2 / (translation_mm.pow(2).sum(2) + s2);  // [M, B], in (0, 1]
-    mse = (se * w).sum(1) / w.sum(1);
-  }
-  Tensor geo = geodesic(gram_schmidt(out.narrow(2, 3, 6)), rotation).mean(1);
+  const Tensor mse = translation_loss(out.narrow(2, 0, 3), translation_mm, near_goal_scale_mm);
+  const Tensor geo = geodesic(gram_schmidt(out.narrow(2, 3, 6)), rotation).mean(1);
   return mse + rotation_weight * geo;
+}
+
+Tensor translation_loss(const Tensor& pred, const Tensor& label, double near_goal_scale_mm) {
+  Tensor se = (pred - label).pow(2).mean(2);  // [M, B]
+  if (near_goal_scale_mm <= 0) return se.mean(1);
+  const double s2 = near_goal_scale_mm * near_goal_scale_mm;
+  Tensor w = s2 / (label.pow(2).sum(2) + s2);  // [M, B], in (0, 1]
+  return (se * w).sum(1) / w.sum(1);
 }
 
 Tensor gram_schmidt(const Tensor& six) {

@@ -128,6 +128,12 @@ torch::Tensor pose_loss(const torch::Tensor& out, const torch::Tensor& translati
                         const torch::Tensor& rotation, double near_goal_scale_mm,
                         double rotation_weight);
 
+/// The translation part of pose_loss as LibTorch operators: the mean squared error per axis
+/// per member [M], each sample weighted S^2 / (S^2 + |label|^2) and normalised over the batch
+/// where near_goal_scale_mm S > 0. pred and label [M, B, 3] in mm.
+torch::Tensor translation_loss(const torch::Tensor& pred, const torch::Tensor& label,
+                               double near_goal_scale_mm);
+
 /// Channel-major C x P float rows -> [P, C] tensor (channels last).
 torch::Tensor channels_last(const float* data, int channels, int points);
 
