@@ -208,8 +208,10 @@ Errors errors(const Gradients& ours, const Gradients& judge) {
   return e;
 }
 
-// Three architectures' worth of gradients: the judge (float64, unfused), ours (float32, fused)
-// and LibTorch's float32 operators, for per-member clouds (training) and shared ones.
+// Four architectures' worth of gradients: the judge (float64, unfused), ours (float32, fused)
+// and LibTorch's float32 operators, for per-member clouds (training) and shared ones. `lite`
+// at three quarters' width (24, 48 and 96 channels) takes the row-by-row path, the others the
+// per-centre kernels.
 struct Judged {
   std::string what;
   Gradients judge, ours, theirs;
@@ -219,7 +221,8 @@ const std::vector<Judged>& judged() {
   static const std::vector<Judged> all = [] {
     std::vector<Judged> out;
     for (const Architecture& a :
-         {lite_architecture(), with_cross_offsets(lite_architecture()), reference_architecture()}) {
+         {lite_architecture(), with_cross_offsets(lite_architecture()),
+          resized(lite_architecture(), 256, 0.75), reference_architecture()}) {
       const int M = 2, B = a.points > 256 ? 1 : 2;
       const StackedParams p = init_params(a, {31, 32}, torch::kCPU);
       for (int groups : {M, 1}) {

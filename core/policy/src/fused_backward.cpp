@@ -468,8 +468,222 @@ TG_VECTOR_CLONES void weights_backward(const float* gwt, const float* wn, const 
   }
 }
 
+// The per-centre kernels: the grouped rows z[r] = pp[index[r]] + offsets[r] . w0[:, 0:3] and
+// their GroupNorm-ReLU f are formed in registers, centre by centre, as the inference kernel
+// does, forward and backward; neither [S*K, C] tensor, nor their gradients, is written (in
+// the row-by-row path those passes were two fifths of a `reference` step). They take whole
+// vectors of channels and W of 8 or 16; other widths run the row-by-row path.
+bool per_centre(const FusedLevelTask& t) { return t.C % 16 == 0 && (t.W == 16 || t.W == 8); }
+
+// The offsets' columns of w0, input-major: wo[j][c] = w0[c][j], j < 3.
+void offset_weights(const FusedLevelTask& t, float* wo) {
+  const int ld = 3 + t.cin;
+  for (int j = 0; j < 3; ++j)
+    for (int c = 0; c < t.C; ++c) wo[j * t.C + c] = t.w0[c * ld + j];
+}
+
+// 16 channels of one grouped row, from its point's row `src` and its offset `o`.
+[[gnu::always_inline]] inline v16 grouped_row(const float* src, const float* o, const float* wo,
+                                              int C, int c) {
+  return simd::load<v16>(src + c) + o[0] * simd::load<v16>(wo + c) +
+         o[1] * simd::load<v16>(wo + C + c) + o[2] * simd::load<v16>(wo + 2 * C + c);
+}
+
+// The sum over all grouped rows of (z - centre), or of its squares: the row's channel vectors
+// added up, flushed to double every 1024 floats per lane-sum (as mean_var's 64 vectors).
+template <bool kSquares>
+[[gnu::always_inline]] inline double grouped_sum(const FusedLevelTask& t, const float* pp,
+                                                 const float* wo, float centre) {
+  const int C = t.C;
+  const long R = static_cast<long>(t.S) * t.K, flush = std::max(1, 1024 / C);
+  double total = 0;
+  v16 acc = {};
+  for (long r = 0; r < R; ++r) {
+    const float* src = pp + (t.index[r] - t.index_base) * C;
+    const float* o = t.offsets + 3 * r;
+    for (int c = 0; c < C; c += 16) {
+      const v16 d = grouped_row(src, o, wo, C, c) - centre;
+      acc += kSquares ? d * d : d;
+    }
+    if ((r + 1) % flush == 0) {
+      total += simd::hsum(acc);
+      acc = v16{};
+    }
+  }
+  return total + simd::hsum(acc);
+}
+
+// GroupNorm(1, C)'s mean and variance of the grouped rows, in two passes over them (the
+// second over centred values), the rows formed on the fly.
+TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp, const float* wo,
+                                       double& mean, double& var) {
+  const double n = static_cast<double>(t.S) * t.K * t.C;
+  mean = grouped_sum<false>(t, pp, wo, 0.0f) / n;
+  var = grouped_sum<true>(t, pp, wo, static_cast<float>(mean)) / n;
+}
+
+// The normalisation and its affine folded: f = relu(z * scale + shift), as norm_relu_forward.
+void fold(const FusedLevelTask& t, double mean, double var, float* scale, float* shift) {
+  const double rstd = 1.0 / std::sqrt(var + 1e-5);
+  for (int c = 0; c < t.C; ++c) {
+    scale[c] = static_cast<float>(t.gamma0[c] * rstd);
+    shift[c] = static_cast<float>(t.beta0[c] - mean * t.gamma0[c] * rstd);
+  }
+}
+
+// One centre's f rows [K][C] into `f`.
+[[gnu::always_inline]] inline void centre_rows(const float* pp, const std::int64_t* idx,
+                                               std::int64_t base, const float* off, const float* wo,
+                                               const float* scale, const float* shift, int K, int C,
+                                               float* f) {
+  for (int k = 0; k < K; ++k) {
+    const float* src = pp + (idx[k] - base) * C;
+    for (int c = 0; c < C; c += 16)
+      simd::store(f + k * C + c,
+                  simd::relu(grouped_row(src, off + 3 * k, wo, C, c) * simd::load<v16>(scale + c) +
+                             simd::load<v16>(shift + c)));
+  }
+}
+
+// One centre's aggregation out[c][w] = sum_k f[k][c] wt[k][w] (c-major, as the reference's
+// view): 16 channels' accumulators of W lanes at a time, each f a broadcast operand.
+template <typename V, int W>
+[[gnu::always_inline]] inline void centre_aggregate(const float* f, const float* wt, int K, int C,
+                                                    float* out) {
+  for (int c0 = 0; c0 < C; c0 += 16) {
+    V acc[16] = {};
+    for (int k = 0; k < K; ++k) {
+      const V wv = simd::load<V>(wt + k * W);
+      const float* fr = f + k * C + c0;
+#pragma GCC unroll 16
+      for (int j = 0; j < 16; ++j) acc[j] += fr[j] * wv;
+    }
+    for (int j = 0; j < 16; ++j) simd::store(out + (c0 + j) * W, acc[j]);
+  }
+}
+
+template <typename V, int W>
+[[gnu::always_inline]] inline void centres_forward(const FusedLevelTask& t, const float* pp,
+                                                   const float* wo, const float* scale,
+                                                   const float* shift, const float* wt, float* f,
+                                                   float* agg) {
+  const int K = t.K, C = t.C;
+  for (int s = 0; s < t.S; ++s) {
+    const long base = static_cast<long>(s) * K;
+    centre_rows(pp, t.index + base, t.index_base, t.offsets + 3 * base, wo, scale, shift, K, C, f);
+    centre_aggregate<V, W>(f, wt + base * W, K, C, agg + static_cast<long>(s) * C * W);
+  }
+}
+
+TG_VECTOR_CLONES void level_centres_forward(const FusedLevelTask& t, const float* pp,
+                                            const float* wo, const float* scale, const float* shift,
+                                            const float* wt, float* f, float* agg) {
+  if (t.W == 16) return centres_forward<v16, 16>(t, pp, wo, scale, shift, wt, f, agg);
+  centres_forward<simd::v8, 8>(t, pp, wo, scale, shift, wt, f, agg);
+}
+
+// The sums the backward's GroupNorm correction needs, per channel: dgamma = sum gz xh, dbeta
+// = sum gz, and go[j] = sum gz offsets[j] (gz the gradient past the ReLU), in double.
+struct RowSums {
+  std::vector<double> dgamma, dbeta, go[3];
+};
+
+// The backward of one task's centres, given g = d loss / d agg [S][C][W]: gw = d loss / d wt
+// [R][W] (written), and per point G[n] = sum of gz over the rows gathering n (added), and the
+// RowSums. Per centre: g transposed [W][C], then per 16 channels the rows' gf = wt g^T (W
+// broadcast multiply-adds), the ReLU's mask and the sums, with f kept for gw = f g.
+template <typename V, int W>
+[[gnu::always_inline]] inline void centres_backward(const FusedLevelTask& t, const float* pp,
+                                                    const float* wo, const float* scale,
+                                                    const float* shift, float mean, float rstd,
+                                                    const float* wt, const float* g, float* gt,
+                                                    float* f, float* part, float* gw, float* G,
+                                                    RowSums& sums) {
+  const int K = t.K, C = t.C;
+  // Float sums per channel (part [5][C]), flushed to double every 64 rows or more.
+  const int flush = std::max(1, 64 / K);
+  std::fill(part, part + 5 * C, 0.0f);
+  double* dst[5] = {sums.dgamma.data(), sums.dbeta.data(), sums.go[0].data(), sums.go[1].data(),
+                    sums.go[2].data()};
+  for (int s = 0; s < t.S; ++s) {
+    const long base = static_cast<long>(s) * K;
+    const std::int64_t* idx = t.index + base;
+    const float* off = t.offsets + 3 * base;
+    const float* wk = wt + base * W;
+    const float* gs = g + static_cast<long>(s) * C * W;
+    for (int c = 0; c < C; ++c)
+      for (int w = 0; w < W; ++w) gt[w * C + c] = gs[c * W + w];
+    for (int cb = 0; cb < C; cb += 16) {
+      v16 gtv[W];
+      for (int w = 0; w < W; ++w) gtv[w] = simd::load<v16>(gt + w * C + cb);
+      const v16 ga = simd::load<v16>(t.gamma0 + cb), be = simd::load<v16>(t.beta0 + cb);
+      const v16 sc = simd::load<v16>(scale + cb), sh = simd::load<v16>(shift + cb);
+      v16 dg = {}, db = {}, s0 = {}, s1 = {}, s2 = {};
+      for (int k = 0; k < K; ++k) {
+        const std::int64_t n = idx[k] - t.index_base;
+        const float* o = off + 3 * k;
+        const v16 z = grouped_row(pp + n * C, o, wo, C, cb);
+        simd::store(f + k * C + cb, simd::relu(z * sc + sh));
+        const v16 xh = (z - mean) * rstd;
+        const v16 y = xh * ga + be;
+        v16 gf = {};
+#pragma GCC unroll 16
+        for (int w = 0; w < W; ++w) gf += wk[k * W + w] * gtv[w];
+        const v16 gz = y > v16{} ? gf : v16{};
+        dg += gz * xh;
+        db += gz;
+        s0 += gz * o[0];
+        s1 += gz * o[1];
+        s2 += gz * o[2];
+        float* gn = G + n * C + cb;
+        simd::store(gn, simd::load<v16>(gn) + gz);
+      }
+      const v16 acc[5] = {dg, db, s0, s1, s2};
+      for (int j = 0; j < 5; ++j)
+        simd::store(part + j * C + cb, simd::load<v16>(part + j * C + cb) + acc[j]);
+    }
+    if ((s + 1) % flush == 0 || s + 1 == t.S)
+      for (int j = 0; j < 5; ++j)
+        for (int c = 0; c < C; ++c) {
+          dst[j][c] += part[j * C + c];
+          part[j * C + c] = 0.0f;
+        }
+    // gw[k][:] = sum_c f[k][c] g[c][:]: eight rows at a time, eight independent chains.
+    int k = 0;
+    float* gwk = gw + base * W;
+    for (; k + 8 <= K; k += 8) {
+      V acc[8] = {};
+      for (int c = 0; c < C; ++c) {
+        const V gc = simd::load<V>(gs + c * W);
+        for (int j = 0; j < 8; ++j) acc[j] += f[(k + j) * C + c] * gc;
+      }
+      for (int j = 0; j < 8; ++j) simd::store(gwk + (k + j) * W, acc[j]);
+    }
+    for (; k < K; ++k) {
+      V acc = {};
+      for (int c = 0; c < C; ++c) acc += f[k * C + c] * simd::load<V>(gs + c * W);
+      simd::store(gwk + k * W, acc);
+    }
+  }
+}
+
+TG_VECTOR_CLONES void level_centres_backward(const FusedLevelTask& t, const float* pp,
+                                             const float* wo, const float* scale,
+                                             const float* shift, float mean, float rstd,
+                                             const float* wt, const float* g, float* gt, float* f,
+                                             float* part, float* gw, float* G, RowSums& sums) {
+  if (t.W == 16)
+    return centres_backward<v16, 16>(t, pp, wo, scale, shift, mean, rstd, wt, g, gt, f, part, gw, G,
+                                     sums);
+  centres_backward<simd::v8, 8>(t, pp, wo, scale, shift, mean, rstd, wt, g, gt, f, part, gw, G,
+                                sums);
+}
+
 struct Scratch {
   std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
+  std::vector<float> wo, scale, shift, gt, part, G;
+  std::vector<double> geometry, offsets_moment;
+  RowSums sums;
   StackState density, weight;
 };
 
@@ -484,16 +698,9 @@ void point_rows(const FusedLevelTask& t, float* pp) {
   gemm(t.N, t.C, t.cin, t.x, t.cin, 1, w, t.C, pp, t.C, true);
 }
 
-// Everything up to the aggregation's operands: the grouped rows z, f = relu(GroupNorm(z)),
-// both stacks (channel-major) and the density-scaled weights [R][W]; returns the level's
-// GroupNorm stats.
-void level_operands(const FusedLevelTask& t, const float* pp, Scratch& sc, float& mean,
-                    float& rstd) {
+// Both stacks (channel-major) and the density-scaled weights [R][W] they give.
+void stack_operands(const FusedLevelTask& t, Scratch& sc) {
   const long R = static_cast<long>(t.S) * t.K, RP = (R + 15) / 16 * 16;
-  float* z = sized(sc.z, static_cast<std::size_t>(R) * t.C);
-  float* f = sized(sc.f, static_cast<std::size_t>(R) * t.C);
-  grouped_rows(t, pp, z);
-  norm_relu_forward(z, t.gamma0, t.beta0, f, &mean, &rstd, 0, 1, R, t.C, 1, true);
   // Channel-major inputs: the density scale [1][RP], then the offsets [3][RP].
   float* in = sized(sc.stack_in, static_cast<std::size_t>(4) * RP);
   std::fill(in, in + 4 * RP, 0.0f);
@@ -509,35 +716,143 @@ void level_operands(const FusedLevelTask& t, const float* pp, Scratch& sc, float
     for (int w = 0; w < t.W; ++w) wt[r * t.W + w] = wn[w * RP + r] * d[r];
 }
 
+// The row-by-row path's operands: the grouped rows z and f = relu(GroupNorm(z)), both [R][C];
+// returns the level's GroupNorm stats.
+void grouped_operands(const FusedLevelTask& t, const float* pp, Scratch& sc, float& mean,
+                      float& rstd) {
+  const long R = static_cast<long>(t.S) * t.K;
+  float* z = sized(sc.z, static_cast<std::size_t>(R) * t.C);
+  float* f = sized(sc.f, static_cast<std::size_t>(R) * t.C);
+  grouped_rows(t, pp, z);
+  norm_relu_forward(z, t.gamma0, t.beta0, f, &mean, &rstd, 0, 1, R, t.C, 1, true);
+}
+
+// The GroupNorm backward's correction, gz = rstd (gamma gz' - a1 - xh a2) per grouped row,
+// summed without the rows: its sum over the rows gathering point n, gpp[n], and its products
+// with the offsets (w0's offset columns) are affine in what centres_backward summed and in
+// per-point sums of the geometry (uses, offsets, their second moments), since
+// xh = rstd (pp[n] - mean + offsets . w0[:, 0:3]). In double.
+void grouped_correction(const FusedLevelTask& t, const float* pp, const float* wo, float mean,
+                        float rstd, const float* G, const RowSums& sums, Scratch& sc, float* gpp,
+                        const FusedLevelGrads& g) {
+  const int N = t.N, C = t.C, ld = 3 + t.cin;
+  const long R = static_cast<long>(t.S) * t.K;
+  // Per point: uses and the sum of its offsets; over all rows: the offsets' sum and moments.
+  double* geo = sized(sc.geometry, static_cast<std::size_t>(4) * N);
+  std::fill(geo, geo + 4 * N, 0.0);
+  double total[3] = {}, moment[3][3] = {};
+  for (long r = 0; r < R; ++r) {
+    double* p = geo + 4 * (t.index[r] - t.index_base);
+    const float* o = t.offsets + 3 * r;
+    p[0] += 1.0;
+    for (int i = 0; i < 3; ++i) {
+      p[1 + i] += o[i];
+      total[i] += o[i];
+      for (int j = 0; j < 3; ++j) moment[i][j] += static_cast<double>(o[i]) * o[j];
+    }
+  }
+  const double n = static_cast<double>(R) * C;
+  double s1 = 0, s2 = 0;
+  for (int c = 0; c < C; ++c) {
+    s1 += t.gamma0[c] * sums.dbeta[static_cast<std::size_t>(c)];
+    s2 += t.gamma0[c] * sums.dgamma[static_cast<std::size_t>(c)];
+    g.gamma0[c] = static_cast<float>(sums.dgamma[static_cast<std::size_t>(c)]);
+    g.beta0[c] = static_cast<float>(sums.dbeta[static_cast<std::size_t>(c)]);
+  }
+  const double a1 = s1 / n, a2 = s2 / n, rs = rstd;
+  // xo[c][j] = sum_r xh[r][c] offsets[r][j] / rstd.
+  double* x_o = sized(sc.offsets_moment, static_cast<std::size_t>(3) * C);
+  std::fill(x_o, x_o + 3 * C, 0.0);
+  for (int p = 0; p < N; ++p) {
+    const double* q = geo + 4 * p;
+    if (q[0] == 0.0) {
+      for (int c = 0; c < C; ++c) gpp[static_cast<long>(p) * C + c] = 0.0f;
+      continue;
+    }
+    const float* row = pp + static_cast<long>(p) * C;
+    const float* gr = G + static_cast<long>(p) * C;
+    float* out = gpp + static_cast<long>(p) * C;
+    for (int c = 0; c < C; ++c) {
+      const double centred = static_cast<double>(row[c]) - mean;
+      const double xh =
+          rs * (q[0] * centred + q[1] * wo[c] + q[2] * wo[C + c] + q[3] * wo[2 * C + c]);
+      out[c] =
+          static_cast<float>(rs * (t.gamma0[c] * static_cast<double>(gr[c]) - a1 * q[0] - a2 * xh));
+      for (int j = 0; j < 3; ++j) x_o[j * C + c] += centred * q[1 + j];
+    }
+  }
+  for (int c = 0; c < C; ++c)
+    for (int j = 0; j < 3; ++j) {
+      double m = x_o[j * C + c];
+      for (int i = 0; i < 3; ++i) m += wo[i * C + c] * moment[i][j];
+      const double xoc = rs * m;
+      g.w0[c * ld + j] = static_cast<float>(
+          rs * (t.gamma0[c] * sums.go[j][static_cast<std::size_t>(c)] - a1 * total[j] - a2 * xoc));
+    }
+}
+
 }  // namespace
 
-void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp) {
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* stats) {
   thread_local Scratch sc;
   point_rows(t, pp);
-  float mean = 0, rstd = 0;
-  level_operands(t, pp, sc, mean, rstd);
-  aggregate_forward(sc.f.data(), sc.weights.data(), agg, 0, t.S, t.K, t.C, t.W);
+  stack_operands(t, sc);
+  if (!per_centre(t)) {
+    float mean = 0, rstd = 0;
+    grouped_operands(t, pp, sc, mean, rstd);
+    aggregate_forward(sc.f.data(), sc.weights.data(), agg, 0, t.S, t.K, t.C, t.W);
+    // The row-by-row backward takes its statistics again from the rows it forms.
+    stats[0] = mean;
+    stats[1] = 0.0;
+    return;
+  }
+  float* wo = sized(sc.wo, static_cast<std::size_t>(3) * t.C);
+  offset_weights(t, wo);
+  grouped_mean_var(t, pp, wo, stats[0], stats[1]);
+  fold(t, stats[0], stats[1], sized(sc.scale, static_cast<std::size_t>(t.C)),
+       sized(sc.shift, static_cast<std::size_t>(t.C)));
+  level_centres_forward(t, pp, sc.wo.data(), sc.scale.data(), sc.shift.data(), sc.weights.data(),
+                        sized(sc.f, static_cast<std::size_t>(t.K) * t.C), agg);
 }
 
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
-                          const FusedLevelGrads& g) {
+                          const double* stats, const FusedLevelGrads& g) {
   thread_local Scratch sc;
   const long R = static_cast<long>(t.S) * t.K;
   const int C = t.C, W = t.W, ld = 3 + t.cin;
-  float mean = 0, rstd = 0;
-  level_operands(t, pp, sc, mean, rstd);
-  // The aggregation: the features' gradient gf [R][C] and the weights' [R][W].
-  float* gf = sized(sc.gf, static_cast<std::size_t>(R) * C);
+  stack_operands(t, sc);
   float* gwt = sized(sc.weights_grad, static_cast<std::size_t>(R) * W);
-  level_aggregate_backward(sc.f.data(), sc.weights.data(), gagg, gf, gwt, t.S, t.K, C, W);
-  // GroupNorm + ReLU of the grouped rows, in place: gf becomes d loss / d z.
-  norm_relu_backward(sc.z.data(), gf, t.gamma0, t.beta0, &mean, &rstd, gf, g.gamma0, g.beta0, 0, 1,
-                     R, C, 1, true);
-  // z = pp[index] + offsets . w0[:, 0:3]: the per-point rows' gradient and the offsets'
-  // columns of w0, in one pass over gf.
   float* gpp = sized(sc.gpp, static_cast<std::size_t>(t.N) * C);
-  std::fill(gpp, gpp + static_cast<long>(t.N) * C, 0.0f);
-  grouped_rows_backward(t, gf, gpp, g.w0);
+  if (per_centre(t)) {
+    offset_weights(t, sized(sc.wo, static_cast<std::size_t>(3) * C));
+    fold(t, stats[0], stats[1], sized(sc.scale, static_cast<std::size_t>(C)),
+         sized(sc.shift, static_cast<std::size_t>(C)));
+    const auto mean = static_cast<float>(stats[0]);
+    const auto rstd = static_cast<float>(1.0 / std::sqrt(stats[1] + 1e-5));
+    float* G = sized(sc.G, static_cast<std::size_t>(t.N) * C);
+    std::fill(G, G + static_cast<long>(t.N) * C, 0.0f);
+    for (auto* v :
+         {&sc.sums.dgamma, &sc.sums.dbeta, &sc.sums.go[0], &sc.sums.go[1], &sc.sums.go[2]})
+      v->assign(static_cast<std::size_t>(C), 0.0);
+    level_centres_backward(t, pp, sc.wo.data(), sc.scale.data(), sc.shift.data(), mean, rstd,
+                           sc.weights.data(), gagg, sized(sc.gt, static_cast<std::size_t>(C) * W),
+                           sized(sc.f, static_cast<std::size_t>(t.K) * C),
+                           sized(sc.part, static_cast<std::size_t>(5) * C), gwt, G, sc.sums);
+    grouped_correction(t, pp, sc.wo.data(), mean, rstd, G, sc.sums, sc, gpp, g);
+  } else {
+    float mean = 0, rstd = 0;
+    grouped_operands(t, pp, sc, mean, rstd);
+    // The aggregation: the features' gradient gf [R][C] and the weights' [R][W].
+    float* gf = sized(sc.gf, static_cast<std::size_t>(R) * C);
+    level_aggregate_backward(sc.f.data(), sc.weights.data(), gagg, gf, gwt, t.S, t.K, C, W);
+    // GroupNorm + ReLU of the grouped rows, in place: gf becomes d loss / d z.
+    norm_relu_backward(sc.z.data(), gf, t.gamma0, t.beta0, &mean, &rstd, gf, g.gamma0, g.beta0, 0,
+                       1, R, C, 1, true);
+    // z = pp[index] + offsets . w0[:, 0:3]: the per-point rows' gradient and the offsets'
+    // columns of w0, in one pass over gf.
+    std::fill(gpp, gpp + static_cast<long>(t.N) * C, 0.0f);
+    grouped_rows_backward(t, gf, gpp, g.w0);
+  }
   column_sums(gpp, t.N, C, g.b0);
   gemm(C, t.cin, t.N, gpp, 1, C, t.x, t.cin, g.w0 + 3, ld, false);
   if (g.x) gemm(t.N, t.cin, C, gpp, C, 1, t.w0 + 3, ld, g.x, t.cin, false);

@@ -5,9 +5,10 @@
 // input points, the grouped rows (gathered per-point rows plus the offsets' part), GroupNorm
 // and ReLU, DensityNet and WeightNet (1x1 convolution, GroupNorm, ReLU per layer), and the
 // PointConv aggregation against the density-scaled weights. The forward keeps only the
-// per-point rows; the backward recomputes the grouped rows and
-// the two small stacks instead of storing them ([S*K, C] per task, the largest tensors of
-// the LibTorch path).
+// per-point rows and two statistics; the backward recomputes the two small stacks instead of
+// storing them. Where the channels fill whole vectors, the grouped rows ([S*K, C] per task,
+// the largest tensors of the LibTorch path) are formed centre by centre in registers, forward
+// and backward, and never stored; otherwise row by row.
 #include <cstdint>
 #include <vector>
 
@@ -38,8 +39,9 @@ struct FusedLevelTask {
 };
 
 /// Forward: agg [S][C*W] (c-major, as the reference's view), and what the backward needs:
-/// the per-point rows pp [N][C] (bias included).
-void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp);
+/// the per-point rows pp [N][C] (bias included) and the grouped rows' GroupNorm mean and
+/// variance, stats[2].
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* stats);
 
 /// The gradients of one task's parameters, each laid out as its parameter (overwritten).
 struct FusedLevelGrads {
@@ -49,9 +51,9 @@ struct FusedLevelGrads {
   float* x{nullptr};                          ///< [N][cin], or null when not needed
 };
 
-/// Backward given gagg = d loss / d agg [S][C*W] and the forward's pp.
+/// Backward given gagg = d loss / d agg [S][C*W] and the forward's pp and stats.
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
-                          const FusedLevelGrads& g);
+                          const double* stats, const FusedLevelGrads& g);
 
 /// The linear layer after a level's aggregation, on `rows` rows: y = x w^T + b with x
 /// [rows][in], w [out][in] as stored, y [rows][out] (overwritten). wt, where given, is w^T
