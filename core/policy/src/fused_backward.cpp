@@ -120,227 +120,332 @@ TG_VECTOR_CLONES void grouped_rows_backward(const FusedLevelTask& t, const float
 // widths (row by row, 8 channels fill half a vector and DensityNet's last layer one lane).
 // The padded rows are computed but left out of every statistic and every sum: their
 // gradients are kept at zero.
+//
+// Each layer is one sweep over the rows each way. Forward, a layer reads the previous
+// layer's rows before their GroupNorm-ReLU (applied as they are loaded), writes its own and
+// sums their statistics on the way. Backward, a layer reads its rows, their gradient and
+// its input's rows, and writes its input's gradient, with its parameters' gradients and the
+// next layer down's GroupNorm sums summed on the way. (Layer by layer over separate passes,
+// the stacks were a quarter of a `reference` step.)
 
 using simd::v16;
 
-// y[o][r] = b[o] + sum_i w[o][i] x[i][r], w as stored [out][in]; IN inputs in registers.
+// Float sums are flushed to double every this many vectors of rows.
+constexpr long kFlushVectors = 64;
+
+// The lanes of the 16 rows from r that are real rows (r + lane < R): all ones or zeros.
+[[gnu::always_inline]] inline v16 real_rows(long r, long R) {
+  v16 m;
+  for (int l = 0; l < 16; ++l) m[l] = r + l < R ? 1.0f : 0.0f;
+  return m;
+}
+
+// One layer's GroupNorm, folded as fold() does: a = relu(h * scale + shift).
+struct LayerNorm {
+  float mean{0}, rstd{0};
+  std::vector<float> scale, shift;
+};
+
+// The rows go in blocks of this many vectors (128 rows): a block's inputs and gradients stay
+// in the first-level cache, so that each product runs over them with its operands in
+// registers or as memory operands, not as a load and a store of a running sum per row.
+constexpr int kBlockVectors = 8;
+constexpr long kBlockRows = 16 * kBlockVectors;
+
+// h[o][r] = b[o] + sum_i w[o][i] x[i][r] (w as stored [out][in]), the input x given before
+// its GroupNorm-ReLU where `in_norm` is given (then applied as it is loaded); and per channel
+// the sums of (h - shift) and of its squares over the R real rows (shift: the channel's first
+// row, so that a mean large against the spread costs no precision), in double.
 template <int IN>
-[[gnu::always_inline]] inline void cm_conv_fixed(const float* x, long rp, int out, const float* w,
-                                                 const float* b, float* y) {
-  for (long r = 0; r < rp; r += 16) {
-    v16 xv[IN];
-    for (int i = 0; i < IN; ++i) xv[i] = simd::load<v16>(x + i * rp + r);
-    for (int o = 0; o < out; ++o) {
-      v16 acc = v16{} + b[o];
-      for (int i = 0; i < IN; ++i) acc += w[o * IN + i] * xv[i];
-      simd::store(y + o * rp + r, acc);
+[[gnu::always_inline]] inline void conv_sweep_fixed(const float* x, const LayerNorm* in_norm,
+                                                    long rp, long R, int in, int out,
+                                                    const float* w, const float* b, float* h,
+                                                    double* s1, double* s2, float* first) {
+  const int n_in = IN > 0 ? IN : in;
+  for (int o = 0; o < out; ++o) {
+    // The first row's value: the channel's shift.
+    float acc = b[o];
+    for (int i = 0; i < n_in; ++i) {
+      const float v = in_norm
+                          ? std::max(0.0f, x[i * rp] * in_norm->scale[static_cast<std::size_t>(i)] +
+                                               in_norm->shift[static_cast<std::size_t>(i)])
+                          : x[i * rp];
+      acc += w[o * n_in + i] * v;
     }
+    first[o] = acc;
   }
-}
-
-TG_VECTOR_CLONES void cm_conv(const float* x, long rp, int in, int out, const float* w,
-                              const float* b, float* y) {
-  switch (in) {
-    case 1:
-      return cm_conv_fixed<1>(x, rp, out, w, b, y);
-    case 3:
-      return cm_conv_fixed<3>(x, rp, out, w, b, y);
-    case 8:
-      return cm_conv_fixed<8>(x, rp, out, w, b, y);
-    case 16:
-      return cm_conv_fixed<16>(x, rp, out, w, b, y);
-    default:
-      break;
-  }
-  for (long r = 0; r < rp; r += 16)
-    for (int o = 0; o < out; ++o) {
-      v16 acc = v16{} + b[o];
-      for (int i = 0; i < in; ++i) acc += w[o * in + i] * simd::load<v16>(x + i * rp + r);
-      simd::store(y + o * rp + r, acc);
+  // Per-lane float sums [out][2][16], added to once a block and flushed to double every
+  // kFlushVectors (a sum across the lanes is 16 dependent additions).
+  thread_local std::vector<float> block, lanes;
+  float* xb = sized(block, static_cast<std::size_t>(n_in) * kBlockRows);
+  lanes.assign(static_cast<std::size_t>(out) * 32, 0.0f);
+  float* part = lanes.data();
+  long since = 0;
+  for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
+    const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
+    const bool full = r0 + 16 * nv <= R;
+    const float* src = x + r0;
+    long stride = rp;
+    if (in_norm) {
+      for (int i = 0; i < n_in; ++i)
+        for (int v = 0; v < nv; ++v)
+          simd::store(xb + i * kBlockRows + 16 * v,
+                      simd::relu(simd::load<v16>(x + i * rp + r0 + 16 * v) * in_norm->scale[i] +
+                                 in_norm->shift[i]));
+      src = xb;
+      stride = kBlockRows;
     }
-}
-
-// The sum of (row[r] - centre), or of its squares, over R floats: 16 lanes, flushed to
-// double every 64 vectors, then the tail. Always inlined, so that it is compiled for the
-// caller's target clone (as a lambda it was one baseline function: four SSE operations per
-// vector, the largest loop of a `lite` step). Four independent chains, tried, ran faster
-// still but moved one judged case's DensityNet GroupNorm, whose input barely varies, past
-// its tolerance.
-template <bool kSquares>
-[[gnu::always_inline]] inline double row_sum(const float* row, long R, float centre) {
-  double total = 0;
-  v16 acc = {};
-  long r = 0;
-  for (long since = 0; r + 16 <= R; r += 16) {
-    const v16 d = simd::load<v16>(row + r) - centre;
-    acc += kSquares ? d * d : d;
-    if (++since == 64) {
-      total += simd::hsum(acc);
-      acc = v16{};
+    for (int o = 0; o < out; ++o) {
+      v16 q1 = {}, q2 = {};
+      for (int v = 0; v < nv; ++v) {
+        v16 acc = v16{} + b[o];
+        for (int i = 0; i < n_in; ++i)
+          acc += w[o * n_in + i] * simd::load<v16>(src + i * stride + 16 * v);
+        simd::store(h + o * rp + r0 + 16 * v, acc);
+        v16 d = acc - first[o];
+        if (!full) d *= real_rows(r0 + 16 * v, R);
+        q1 += d;
+        q2 += d * d;
+      }
+      float* po = part + 32 * o;
+      simd::store(po, simd::load<v16>(po) + q1);
+      simd::store(po + 16, simd::load<v16>(po + 16) + q2);
+    }
+    since += nv;
+    if (since >= kFlushVectors || r0 + kBlockRows >= rp) {
+      for (int o = 0; o < out; ++o) {
+        float* po = part + 32 * o;
+        s1[o] += simd::hsum(simd::load<v16>(po));
+        s2[o] += simd::hsum(simd::load<v16>(po + 16));
+        std::fill(po, po + 32, 0.0f);
+      }
       since = 0;
     }
   }
-  total += simd::hsum(acc);
-  for (; r < R; ++r) {
-    const double d = row[r] - centre;
-    total += kSquares ? d * d : d;
-  }
-  return total;
 }
 
-// GroupNorm(1) statistics of the R real rows of every channel of h [out][rp], two passes
-// (the second over centred values), in double; then a = relu(h * scale[c] + shift[c]).
-TG_VECTOR_CLONES void cm_norm_relu(const float* h, long rp, long R, int out, const float* gamma,
-                                   const float* beta, float* a, float& mean_out, float& rstd_out) {
-  double s = 0;
-  for (int c = 0; c < out; ++c) s += row_sum<false>(h + c * rp, R, 0.0f);
-  const double n = static_cast<double>(R) * out;
-  const double mean = s / n;
-  const float m = static_cast<float>(mean);
-  double q = 0;
-  for (int c = 0; c < out; ++c) q += row_sum<true>(h + c * rp, R, m);
-  const double rstd = 1.0 / std::sqrt(q / n + 1e-5);
-  mean_out = m;
-  rstd_out = static_cast<float>(rstd);
-  for (int c = 0; c < out; ++c) {
-    const float scale = static_cast<float>(gamma[c] * rstd);
-    const float shift = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
-    const float* row = h + c * rp;
-    float* dst = a + c * rp;
+TG_VECTOR_CLONES void conv_sweep(const float* x, const LayerNorm* in_norm, long rp, long R, int in,
+                                 int out, const float* w, const float* b, float* h, double* s1,
+                                 double* s2, float* first) {
+  switch (in) {
+    case 1:
+      return conv_sweep_fixed<1>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
+    case 3:
+      return conv_sweep_fixed<3>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
+    case 8:
+      return conv_sweep_fixed<8>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
+    case 16:
+      return conv_sweep_fixed<16>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
+    default:
+      return conv_sweep_fixed<0>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
+  }
+}
+
+// a = relu(h * scale + shift) over [out][rp].
+TG_VECTOR_CLONES void norm_relu_sweep(const float* h, long rp, int out, const LayerNorm& n,
+                                      float* a) {
+  for (int c = 0; c < out; ++c)
     for (long r = 0; r < rp; r += 16)
-      simd::store(dst + r, simd::relu(simd::load<v16>(row + r) * scale + shift));
-  }
+      simd::store(a + c * rp + r,
+                  simd::relu(simd::load<v16>(h + c * rp + r) * n.scale[c] + n.shift[c]));
 }
 
-// The backward of cm_norm_relu and of the convolution before it. g [out][rp] comes in as
-// d loss / d a with zero padded rows and leaves as d loss / d h (padded rows zero again);
-// writes the layer's dweight [out][in], dbias, dgamma, dbeta, and, when gin is given,
-// d loss / d x [in][rp].
-TG_VECTOR_CLONES void cm_layer_backward(const float* h, const float* x, long rp, long R, int in,
-                                        int out, const float* w, const float* gamma,
-                                        const float* beta, float mean, float rstd, float* g,
-                                        float* dw, float* db, float* dgamma, float* dbeta,
-                                        float* gin) {
-  double a1 = 0, a2 = 0;
+// The GroupNorm sums of a layer given g = d loss / d a [out][rp] (padded rows zero): per
+// channel dgamma = sum gz xh and dbeta = sum gz, gz the gradient past the ReLU.
+TG_VECTOR_CLONES void norm_sums_sweep(const float* h, const float* g, long rp, int out,
+                                      const LayerNorm& n, const float* gamma, const float* beta,
+                                      double* dgamma, double* dbeta) {
   for (int c = 0; c < out; ++c) {
     const float* hr = h + c * rp;
-    float* gr = g + c * rp;
-    const float ga = gamma[c], be = beta[c];
+    const float* gr = g + c * rp;
     v16 sg = {}, sb = {};
     double dsg = 0, dsb = 0;
+    long since = 0;
     for (long r = 0; r < rp; r += 16) {
-      const v16 xh = (simd::load<v16>(hr + r) - mean) * rstd;
-      const v16 z = xh * ga + be;
-      const v16 gz = z > v16{} ? simd::load<v16>(gr + r) : v16{};
-      simd::store(gr + r, gz);
+      const v16 xh = (simd::load<v16>(hr + r) - n.mean) * n.rstd;
+      const v16 gz = xh * gamma[c] + beta[c] > v16{} ? simd::load<v16>(gr + r) : v16{};
       sg += gz * xh;
       sb += gz;
-      if ((r / 16 + 1) % 64 == 0) {
+      if (++since == kFlushVectors) {
         dsg += simd::hsum(sg);
         dsb += simd::hsum(sb);
-        sg = v16{};
-        sb = v16{};
+        sg = sb = v16{};
+        since = 0;
       }
     }
-    dsg += simd::hsum(sg);
-    dsb += simd::hsum(sb);
-    dgamma[c] = static_cast<float>(dsg);
-    dbeta[c] = static_cast<float>(dsb);
-    a1 += ga * dsb;
-    a2 += ga * dsg;
+    dgamma[c] = dsg + simd::hsum(sg);
+    dbeta[c] = dsb + simd::hsum(sb);
   }
-  const double n = static_cast<double>(R) * out;
-  const float m1 = static_cast<float>(a1 / n), m2 = static_cast<float>(a2 / n);
-  for (int c = 0; c < out; ++c) {
-    const float* hr = h + c * rp;
-    float* gr = g + c * rp;
-    const float ga = gamma[c];
-    for (long r = 0; r < rp; r += 16) {
-      const v16 xh = (simd::load<v16>(hr + r) - mean) * rstd;
-      simd::store(gr + r, rstd * (simd::load<v16>(gr + r) * ga - m1 - xh * m2));
-    }
-    for (long r = R; r < rp; ++r) gr[r] = 0.0f;
-  }
-  // The convolution: dweight and dbias as sums over the rows, then the input's gradient.
-  // Four inputs at a time share each load of the gradient's row (the same sums, in the same
-  // order, as one input at a time).
-  for (int o = 0; o < out; ++o) {
-    const float* gr = g + o * rp;
-    v16 sb = {};
-    for (long r = 0; r < rp; r += 16) sb += simd::load<v16>(gr + r);
-    db[o] = simd::hsum(sb);
-    int i = 0;
-    for (; i + 4 <= in; i += 4) {
-      const float* xr = x + i * rp;
-      v16 acc[4] = {};
-      double total[4] = {};
-      for (long r = 0; r < rp; r += 16) {
-        const v16 gv = simd::load<v16>(gr + r);
-        for (int j = 0; j < 4; ++j) acc[j] += gv * simd::load<v16>(xr + j * rp + r);
-        if ((r / 16 + 1) % 64 == 0)
-          for (int j = 0; j < 4; ++j) {
-            total[j] += simd::hsum(acc[j]);
-            acc[j] = v16{};
-          }
+}
+
+// One layer's backward in one sweep, given g = d loss / d a [out][rp] (padded rows zero) and
+// the layer's dgamma/dbeta sums: gh = d loss / d h = rstd (gamma gz - m1 - xh m2) per row;
+// dw[o][i] = sum gh[o] x[i] and db[o] = sum gh[o] (x the layer's input after its previous
+// layer's GroupNorm-ReLU, recomputed); where gin is given, gin = w^T gh [in][rp] (padded rows
+// zero) and the previous layer's sums from it (prev_dgamma, prev_dbeta). dw runs per block as
+// four inputs at a time against one output's row of gh, in registers.
+template <int IN>
+[[gnu::always_inline]] inline void layer_backward_sweep_fixed(
+    const float* h, const float* g, const float* x, const LayerNorm* in_norm, const float* in_gamma,
+    const float* in_beta, long rp, long R, int in, int out, const float* w, const float* gamma,
+    const float* beta, const LayerNorm& n, float m1, float m2, double* dw, double* db, float* gin,
+    double* prev_dgamma, double* prev_dbeta) {
+  constexpr int kMaxIn = 64;
+  const int n_in = IN > 0 ? IN : in;
+  // Per-lane partial sums of dw [out][in] and then db [out], 16 floats each, flushed to double
+  // every kFlushVectors; the block's inputs [in][128] and gradients gh [out][128].
+  thread_local std::vector<float> part, block_x, block_g;
+  part.assign(static_cast<std::size_t>(out) * (n_in + 1) * 16, 0.0f);
+  float* xb = sized(block_x, static_cast<std::size_t>(n_in) * kBlockRows);
+  float* gb = sized(block_g, static_cast<std::size_t>(out) * kBlockRows);
+  v16 pg[kMaxIn], pb[kMaxIn];  // the previous layer's sums
+  for (int i = 0; i < n_in; ++i) pg[i] = pb[i] = v16{};
+  long since = 0;
+  for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
+    const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
+    const bool full = r0 + 16 * nv <= R;
+    for (int v = 0; v < nv; ++v) {
+      const long r = r0 + 16 * v;
+      v16 gi[IN > 0 ? IN : kMaxIn];
+      for (int i = 0; i < n_in; ++i) {
+        v16 xv = simd::load<v16>(x + i * rp + r);
+        if (in_norm) xv = simd::relu(xv * in_norm->scale[i] + in_norm->shift[i]);
+        simd::store(xb + i * kBlockRows + 16 * v, xv);
+        gi[i] = v16{};
       }
-      for (int j = 0; j < 4; ++j)
-        dw[o * in + i + j] = static_cast<float>(total[j] + simd::hsum(acc[j]));
-    }
-    for (; i < in; ++i) {
-      const float* xr = x + i * rp;
-      v16 acc = {};
-      double total = 0;
-      for (long r = 0; r < rp; r += 16) {
-        acc += simd::load<v16>(gr + r) * simd::load<v16>(xr + r);
-        if ((r / 16 + 1) % 64 == 0) {
-          total += simd::hsum(acc);
-          acc = v16{};
-        }
-      }
-      dw[o * in + i] = static_cast<float>(total + simd::hsum(acc));
-    }
-  }
-  if (!gin) return;
-  for (long r = 0; r < rp; r += 16) {
-    int i = 0;
-    for (; i + 4 <= in; i += 4) {
-      v16 acc[4] = {};
       for (int o = 0; o < out; ++o) {
-        const v16 gv = simd::load<v16>(g + o * rp + r);
-        for (int j = 0; j < 4; ++j) acc[j] += w[o * in + i + j] * gv;
+        const v16 xh = (simd::load<v16>(h + o * rp + r) - n.mean) * n.rstd;
+        const v16 gz = xh * gamma[o] + beta[o] > v16{} ? simd::load<v16>(g + o * rp + r) : v16{};
+        v16 gh = n.rstd * (gz * gamma[o] - m1 - xh * m2);
+        if (!full) gh *= real_rows(r, R);
+        simd::store(gb + o * kBlockRows + 16 * v, gh);
+        for (int i = 0; i < n_in; ++i) gi[i] += w[o * n_in + i] * gh;
       }
-      for (int j = 0; j < 4; ++j) simd::store(gin + (i + j) * rp + r, acc[j]);
+      if (gin)
+        for (int i = 0; i < n_in; ++i) {
+          simd::store(gin + i * rp + r, gi[i]);
+          const v16 xh = (simd::load<v16>(x + i * rp + r) - in_norm->mean) * in_norm->rstd;
+          const v16 gz = xh * in_gamma[i] + in_beta[i] > v16{} ? gi[i] : v16{};
+          pg[i] += gz * xh;
+          pb[i] += gz;
+        }
     }
-    for (; i < in; ++i) {
+    for (int o = 0; o < out; ++o) {
+      const float* go = gb + o * kBlockRows;
+      float* po = part.data() + static_cast<std::size_t>(o) * (n_in + 1) * 16;
+      int i = 0;
+      for (; i + 4 <= n_in; i += 4) {
+        v16 acc[4] = {};
+        for (int v = 0; v < nv; ++v) {
+          const v16 gv = simd::load<v16>(go + 16 * v);
+          for (int j = 0; j < 4; ++j)
+            acc[j] += gv * simd::load<v16>(xb + (i + j) * kBlockRows + 16 * v);
+        }
+        for (int j = 0; j < 4; ++j)
+          simd::store(po + 16 * (i + j), simd::load<v16>(po + 16 * (i + j)) + acc[j]);
+      }
+      for (; i < n_in; ++i) {
+        v16 acc = {};
+        for (int v = 0; v < nv; ++v)
+          acc += simd::load<v16>(go + 16 * v) * simd::load<v16>(xb + i * kBlockRows + 16 * v);
+        simd::store(po + 16 * i, simd::load<v16>(po + 16 * i) + acc);
+      }
       v16 acc = {};
-      for (int o = 0; o < out; ++o) acc += w[o * in + i] * simd::load<v16>(g + o * rp + r);
-      simd::store(gin + i * rp + r, acc);
+      for (int v = 0; v < nv; ++v) acc += simd::load<v16>(go + 16 * v);
+      simd::store(po + 16 * n_in, simd::load<v16>(po + 16 * n_in) + acc);
+    }
+    since += nv;
+    if (since >= kFlushVectors || r0 + kBlockRows >= rp) {
+      for (int o = 0; o < out; ++o) {
+        float* po = part.data() + static_cast<std::size_t>(o) * (n_in + 1) * 16;
+        for (int i = 0; i < n_in; ++i) dw[o * n_in + i] += simd::hsum(simd::load<v16>(po + 16 * i));
+        db[o] += simd::hsum(simd::load<v16>(po + 16 * n_in));
+        std::fill(po, po + (n_in + 1) * 16, 0.0f);
+      }
+      if (gin)
+        for (int i = 0; i < n_in; ++i) {
+          prev_dgamma[i] += simd::hsum(pg[i]);
+          prev_dbeta[i] += simd::hsum(pb[i]);
+          pg[i] = pb[i] = v16{};
+        }
+      since = 0;
     }
   }
 }
 
-// One stack's activations as the backward needs them: per layer the pre-norm rows h, the
-// layer's output a = relu(GroupNorm(h)), and its statistics.
+TG_VECTOR_CLONES void layer_backward_sweep(const float* h, const float* g, const float* x,
+                                           const LayerNorm* in_norm, const float* in_gamma,
+                                           const float* in_beta, long rp, long R, int in, int out,
+                                           const float* w, const float* gamma, const float* beta,
+                                           const LayerNorm& n, float m1, float m2, double* dw,
+                                           double* db, float* gin, double* prev_dgamma,
+                                           double* prev_dbeta) {
+#define TG_LAYER_BACKWARD(IN)                                                                   \
+  layer_backward_sweep_fixed<IN>(h, g, x, in_norm, in_gamma, in_beta, rp, R, in, out, w, gamma, \
+                                 beta, n, m1, m2, dw, db, gin, prev_dgamma, prev_dbeta)
+  switch (in) {
+    case 1:
+      return TG_LAYER_BACKWARD(1);
+    case 3:
+      return TG_LAYER_BACKWARD(3);
+    case 8:
+      return TG_LAYER_BACKWARD(8);
+    case 16:
+      return TG_LAYER_BACKWARD(16);
+    default:
+      return TG_LAYER_BACKWARD(0);
+  }
+#undef TG_LAYER_BACKWARD
+}
+
+// One stack's state as the backward needs it: per layer the rows before their GroupNorm h
+// [out][rp] and the GroupNorm, and the stack's output relu(GroupNorm(h)) of the last layer.
 struct StackState {
-  std::vector<std::vector<float>> h, a;
-  std::vector<float> mean, rstd;
+  std::vector<std::vector<float>> h;
+  std::vector<LayerNorm> norm;
+  std::vector<float> out;
 };
 
-// Runs `layers` over x [layers[0].in][rp]; the result is st.a.back() [out][rp].
+// Runs `layers` over x [layers[0].in][rp]; the result is st.out [out][rp].
 void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
                    StackState& st) {
   st.h.resize(layers.size());
-  st.a.resize(layers.size());
-  st.mean.resize(layers.size());
-  st.rstd.resize(layers.size());
+  st.norm.resize(layers.size());
   for (std::size_t l = 0; l < layers.size(); ++l) {
     const FusedStackLayer& L = layers[l];
     float* h = sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
-    float* a = sized(st.a[l], static_cast<std::size_t>(rp) * L.out);
-    cm_conv(x, rp, L.in, L.out, L.weight, L.bias, h);
-    cm_norm_relu(h, rp, R, L.out, L.gamma, L.beta, a, st.mean[l], st.rstd[l]);
-    x = a;
+    double s1[64] = {}, s2[64] = {};
+    float first[64];
+    conv_sweep(l == 0 ? x : st.h[l - 1].data(), l == 0 ? nullptr : &st.norm[l - 1], rp, R, L.in,
+               L.out, L.weight, L.bias, h, s1, s2, first);
+    // GroupNorm(1): the channels' means and variances combined (equal counts: the total
+    // variance is the mean of theirs plus the variance of their means).
+    double means[64], sum_mean = 0, sum_var = 0;
+    for (int c = 0; c < L.out; ++c) {
+      const double d = s1[c] / static_cast<double>(R);
+      means[c] = first[c] + d;
+      sum_mean += means[c];
+      sum_var += std::max(0.0, s2[c] / static_cast<double>(R) - d * d);
+    }
+    const double mean = sum_mean / L.out;
+    double between = 0;
+    for (int c = 0; c < L.out; ++c) between += (means[c] - mean) * (means[c] - mean);
+    const double var = (sum_var + between) / L.out;
+    const double rstd = 1.0 / std::sqrt(var + 1e-5);
+    LayerNorm& n = st.norm[l];
+    n.mean = static_cast<float>(mean);
+    n.rstd = static_cast<float>(rstd);
+    n.scale.resize(static_cast<std::size_t>(L.out));
+    n.shift.resize(static_cast<std::size_t>(L.out));
+    for (int c = 0; c < L.out; ++c) {
+      n.scale[static_cast<std::size_t>(c)] = static_cast<float>(L.gamma[c] * rstd);
+      n.shift[static_cast<std::size_t>(c)] =
+          static_cast<float>(L.beta[c] - mean * L.gamma[c] * rstd);
+    }
   }
+  const FusedStackLayer& last = layers.back();
+  norm_relu_sweep(st.h.back().data(), rp, last.out, st.norm.back(),
+                  sized(st.out, static_cast<std::size_t>(rp) * last.out));
 }
 
 // Given g = d loss / d (the stack's output) [out][rp] with zero padded rows (overwritten),
@@ -348,14 +453,35 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
 void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
                     const StackState& st, std::vector<float>& ga, std::vector<float>& gb,
                     const std::vector<float*>& grads) {
-  for (std::size_t l = layers.size(); l-- > 0;) {
+  std::size_t l = layers.size() - 1;
+  double dgamma[64], dbeta[64];
+  norm_sums_sweep(st.h[l].data(), ga.data(), rp, layers[l].out, st.norm[l], layers[l].gamma,
+                  layers[l].beta, dgamma, dbeta);
+  for (;; --l) {
     const FusedStackLayer& L = layers[l];
     float* const* gp = grads.data() + 4 * l;
-    const float* in = l == 0 ? x : st.a[l - 1].data();
-    float* gin = l == 0 ? nullptr : sized(gb, static_cast<std::size_t>(rp) * L.in);
-    cm_layer_backward(st.h[l].data(), in, rp, R, L.in, L.out, L.weight, L.gamma, L.beta, st.mean[l],
-                      st.rstd[l], ga.data(), gp[0], gp[1], gp[2], gp[3], gin);
-    if (gin) std::swap(ga, gb);
+    const double n = static_cast<double>(R) * L.out;
+    double s1 = 0, s2 = 0;
+    for (int c = 0; c < L.out; ++c) {
+      gp[2][c] = static_cast<float>(dgamma[c]);
+      gp[3][c] = static_cast<float>(dbeta[c]);
+      s1 += L.gamma[c] * dbeta[c];
+      s2 += L.gamma[c] * dgamma[c];
+    }
+    double dw[64 * 64] = {}, db[64] = {}, prev_dgamma[64] = {}, prev_dbeta[64] = {};
+    const bool below = l > 0;
+    float* gin = below ? sized(gb, static_cast<std::size_t>(rp) * L.in) : nullptr;
+    layer_backward_sweep(st.h[l].data(), ga.data(), below ? st.h[l - 1].data() : x,
+                         below ? &st.norm[l - 1] : nullptr, below ? layers[l - 1].gamma : nullptr,
+                         below ? layers[l - 1].beta : nullptr, rp, R, L.in, L.out, L.weight,
+                         L.gamma, L.beta, st.norm[l], static_cast<float>(s1 / n),
+                         static_cast<float>(s2 / n), dw, db, gin, prev_dgamma, prev_dbeta);
+    for (int i = 0; i < L.out * L.in; ++i) gp[0][i] = static_cast<float>(dw[i]);
+    for (int o = 0; o < L.out; ++o) gp[1][o] = static_cast<float>(db[o]);
+    if (!below) break;
+    std::swap(ga, gb);
+    std::copy(prev_dgamma, prev_dgamma + layers[l - 1].out, dgamma);
+    std::copy(prev_dbeta, prev_dbeta + layers[l - 1].out, dbeta);
   }
 }
 
@@ -709,8 +835,8 @@ void stack_operands(const FusedLevelTask& t, Scratch& sc) {
     for (int j = 0; j < 3; ++j) in[(1 + j) * RP + r] = t.offsets[3 * r + j];
   stack_forward(t.densitynet, in, R, RP, sc.density);
   stack_forward(t.weightnet, in + RP, R, RP, sc.weight);
-  const float* d = sc.density.a.back().data();
-  const float* wn = sc.weight.a.back().data();
+  const float* d = sc.density.out.data();
+  const float* wn = sc.weight.out.data();
   float* wt = sized(sc.weights, static_cast<std::size_t>(R) * t.W);
   for (long r = 0; r < R; ++r)
     for (int w = 0; w < t.W; ++w) wt[r * t.W + w] = wn[w * RP + r] * d[r];
@@ -859,8 +985,8 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   // wt = wn * d: the weights' and the density's gradients (channel-major, padded rows zero),
   // then back through both stacks.
   const long RP = (R + 15) / 16 * 16;
-  const float* d = sc.density.a.back().data();
-  const float* wn = sc.weight.a.back().data();
+  const float* d = sc.density.out.data();
+  const float* wn = sc.weight.out.data();
   int widest = W;
   for (const auto* st : {&t.densitynet, &t.weightnet})
     for (const FusedStackLayer& L : *st) widest = std::max({widest, L.in, L.out});
