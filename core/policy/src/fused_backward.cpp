@@ -615,37 +615,87 @@ void offset_weights(const FusedLevelTask& t, float* wo) {
          o[1] * simd::load<v16>(wo + C + c) + o[2] * simd::load<v16>(wo + 2 * C + c);
 }
 
-// The sum over all grouped rows of (z - centre), or of its squares: the row's channel vectors
-// added up, flushed to double every 1024 floats per lane-sum (as mean_var's 64 vectors).
-template <bool kSquares>
-[[gnu::always_inline]] inline double grouped_sum(const FusedLevelTask& t, const float* pp,
-                                                 const float* wo, float centre) {
-  const int C = t.C;
-  const long R = static_cast<long>(t.S) * t.K, flush = std::max(1, 1024 / C);
-  double total = 0;
-  v16 acc = {};
+// What a task's grouping gives both directions' GroupNorm of the grouped rows (in double):
+// per input point, how often it is gathered and the sum of its rows' offsets [N][4]; over all
+// rows, the offsets' sum and second moments.
+struct GroupGeometry {
+  std::vector<double> point;
+  double total[3]{}, moment[3][3]{};
+};
+
+void group_geometry(const FusedLevelTask& t, GroupGeometry& geo) {
+  const long R = static_cast<long>(t.S) * t.K;
+  geo.point.assign(static_cast<std::size_t>(4) * t.N, 0.0);
+  double total[3] = {}, moment[6] = {};
   for (long r = 0; r < R; ++r) {
-    const float* src = pp + (t.index[r] - t.index_base) * C;
-    const float* o = t.offsets + 3 * r;
-    for (int c = 0; c < C; c += 16) {
-      const v16 d = grouped_row(src, o, wo, C, c) - centre;
-      acc += kSquares ? d * d : d;
-    }
-    if ((r + 1) % flush == 0) {
-      total += simd::hsum(acc);
-      acc = v16{};
-    }
+    double* p = geo.point.data() + 4 * (t.index[r] - t.index_base);
+    const double o0 = t.offsets[3 * r], o1 = t.offsets[3 * r + 1], o2 = t.offsets[3 * r + 2];
+    p[0] += 1.0;
+    p[1] += o0;
+    p[2] += o1;
+    p[3] += o2;
+    total[0] += o0;
+    total[1] += o1;
+    total[2] += o2;
+    moment[0] += o0 * o0;
+    moment[1] += o0 * o1;
+    moment[2] += o0 * o2;
+    moment[3] += o1 * o1;
+    moment[4] += o1 * o2;
+    moment[5] += o2 * o2;
   }
-  return total + simd::hsum(acc);
+  const int at[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+  for (int i = 0; i < 3; ++i) {
+    geo.total[i] = total[i];
+    for (int j = 0; j < 3; ++j) geo.moment[i][j] = moment[at[i][j]];
+  }
 }
 
-// GroupNorm(1, C)'s mean and variance of the grouped rows, in two passes over them (the
-// second over centred values), the rows formed on the fly.
+// GroupNorm(1, C)'s mean and variance of the grouped rows z[r] = pp[n] + o[r] . wo, without
+// forming them (O(N C), as the inference kernel's): with p = pp - mean,
+// sum_r |z[r] - mean|^2 = sum_n uses[n] |p[n]|^2 + 2 sum_n p[n] . (offsets[n] wo)
+//                       + sum_ij moment[i][j] (wo_i . wo_j), in double.
 TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp, const float* wo,
-                                       double& mean, double& var) {
-  const double n = static_cast<double>(t.S) * t.K * t.C;
-  mean = grouped_sum<false>(t, pp, wo, 0.0f) / n;
-  var = grouped_sum<true>(t, pp, wo, static_cast<float>(mean)) / n;
+                                       const GroupGeometry& geo, double& mean, double& var) {
+  const int N = t.N, C = t.C;
+  const double n = static_cast<double>(t.S) * t.K * C;
+  double total = 0;
+  for (int j = 0; j < 3; ++j) {
+    double s = 0;
+    for (int c = 0; c < C; ++c) s += wo[j * C + c];
+    total += geo.total[j] * s;
+  }
+  for (int p = 0; p < N; ++p) {
+    const double u = geo.point[static_cast<std::size_t>(4) * p];
+    if (u == 0.0) continue;
+    const float* row = pp + static_cast<long>(p) * C;
+    double s = 0;
+    for (int c = 0; c < C; ++c) s += row[c];
+    total += u * s;
+  }
+  mean = total / n;
+  double q = 0;
+  for (int p = 0; p < N; ++p) {
+    const double* g = geo.point.data() + static_cast<std::size_t>(4) * p;
+    if (g[0] == 0.0) continue;
+    const float* row = pp + static_cast<long>(p) * C;
+    double s2 = 0, d0 = 0, d1 = 0, d2 = 0;
+    for (int c = 0; c < C; ++c) {
+      const double d = row[c] - mean;
+      s2 += d * d;
+      d0 += d * wo[c];
+      d1 += d * wo[C + c];
+      d2 += d * wo[2 * C + c];
+    }
+    q += g[0] * s2 + 2.0 * (g[1] * d0 + g[2] * d1 + g[3] * d2);
+  }
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double gram = 0;
+      for (int c = 0; c < C; ++c) gram += static_cast<double>(wo[i * C + c]) * wo[j * C + c];
+      q += geo.moment[i][j] * gram;
+    }
+  var = std::max(0.0, q) / n;
 }
 
 // The normalisation and its affine folded: f = relu(z * scale + shift), as norm_relu_forward.
@@ -752,9 +802,11 @@ template <typename V, int W>
         simd::store(f + k * C + cb, simd::relu(z * sc + sh));
         const v16 xh = (z - mean) * rstd;
         const v16 y = xh * ga + be;
-        v16 gf = {};
+        // Four independent chains of W / 4 (one chain of W multiply-adds waited on each).
+        v16 gq[4] = {};
 #pragma GCC unroll 16
-        for (int w = 0; w < W; ++w) gf += wk[k * W + w] * gtv[w];
+        for (int w = 0; w < W; ++w) gq[w % 4] += wk[k * W + w] * gtv[w];
+        const v16 gf = (gq[0] + gq[1]) + (gq[2] + gq[3]);
         const v16 gz = y > v16{} ? gf : v16{};
         dg += gz * xh;
         db += gz;
@@ -808,7 +860,8 @@ TG_VECTOR_CLONES void level_centres_backward(const FusedLevelTask& t, const floa
 struct Scratch {
   std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
   std::vector<float> wo, scale, shift, gt, part, G;
-  std::vector<double> geometry, offsets_moment;
+  std::vector<double> offsets_moment;
+  GroupGeometry geometry;
   RowSums sums;
   StackState density, weight;
 };
@@ -824,9 +877,15 @@ void point_rows(const FusedLevelTask& t, float* pp) {
   gemm(t.N, t.C, t.cin, t.x, t.cin, 1, w, t.C, pp, t.C, true);
 }
 
+// The row stride of the channel-major stacks: R rounded up to whole vectors, and one vector
+// more, as in the inference kernel: the sweeps touch every channel's row at once, and at a
+// stride of a multiple of 4 KB (16,384 rows in `reference`) all of them would fall in one set
+// of the first-level cache.
+long padded_rows(long R) { return (R + 15) / 16 * 16 + 16; }
+
 // Both stacks (channel-major) and the density-scaled weights [R][W] they give.
 void stack_operands(const FusedLevelTask& t, Scratch& sc) {
-  const long R = static_cast<long>(t.S) * t.K, RP = (R + 15) / 16 * 16;
+  const long R = static_cast<long>(t.S) * t.K, RP = padded_rows(R);
   // Channel-major inputs: the density scale [1][RP], then the offsets [3][RP].
   float* in = sized(sc.stack_in, static_cast<std::size_t>(4) * RP);
   std::fill(in, in + 4 * RP, 0.0f);
@@ -858,25 +917,15 @@ void grouped_operands(const FusedLevelTask& t, const float* pp, Scratch& sc, flo
 // with the offsets (w0's offset columns) are affine in what centres_backward summed and in
 // per-point sums of the geometry (uses, offsets, their second moments), since
 // xh = rstd (pp[n] - mean + offsets . w0[:, 0:3]). In double.
-void grouped_correction(const FusedLevelTask& t, const float* pp, const float* wo, float mean,
-                        float rstd, const float* G, const RowSums& sums, Scratch& sc, float* gpp,
-                        const FusedLevelGrads& g) {
+TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* pp, const float* wo,
+                                         float mean, float rstd, const float* G,
+                                         const RowSums& sums, const GroupGeometry& geo_sums,
+                                         Scratch& sc, float* gpp, const FusedLevelGrads& g) {
   const int N = t.N, C = t.C, ld = 3 + t.cin;
   const long R = static_cast<long>(t.S) * t.K;
-  // Per point: uses and the sum of its offsets; over all rows: the offsets' sum and moments.
-  double* geo = sized(sc.geometry, static_cast<std::size_t>(4) * N);
-  std::fill(geo, geo + 4 * N, 0.0);
-  double total[3] = {}, moment[3][3] = {};
-  for (long r = 0; r < R; ++r) {
-    double* p = geo + 4 * (t.index[r] - t.index_base);
-    const float* o = t.offsets + 3 * r;
-    p[0] += 1.0;
-    for (int i = 0; i < 3; ++i) {
-      p[1 + i] += o[i];
-      total[i] += o[i];
-      for (int j = 0; j < 3; ++j) moment[i][j] += static_cast<double>(o[i]) * o[j];
-    }
-  }
+  const double* geo = geo_sums.point.data();
+  const double* total = geo_sums.total;
+  const auto& moment = geo_sums.moment;
   const double n = static_cast<double>(R) * C;
   double s1 = 0, s2 = 0;
   for (int c = 0; c < C; ++c) {
@@ -934,7 +983,8 @@ void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double*
   }
   float* wo = sized(sc.wo, static_cast<std::size_t>(3) * t.C);
   offset_weights(t, wo);
-  grouped_mean_var(t, pp, wo, stats[0], stats[1]);
+  group_geometry(t, sc.geometry);
+  grouped_mean_var(t, pp, wo, sc.geometry, stats[0], stats[1]);
   fold(t, stats[0], stats[1], sized(sc.scale, static_cast<std::size_t>(t.C)),
        sized(sc.shift, static_cast<std::size_t>(t.C)));
   level_centres_forward(t, pp, sc.wo.data(), sc.scale.data(), sc.shift.data(), sc.weights.data(),
@@ -964,7 +1014,8 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
                            sc.weights.data(), gagg, sized(sc.gt, static_cast<std::size_t>(C) * W),
                            sized(sc.f, static_cast<std::size_t>(t.K) * C),
                            sized(sc.part, static_cast<std::size_t>(5) * C), gwt, G, sc.sums);
-    grouped_correction(t, pp, sc.wo.data(), mean, rstd, G, sc.sums, sc, gpp, g);
+    group_geometry(t, sc.geometry);
+    grouped_correction(t, pp, sc.wo.data(), mean, rstd, G, sc.sums, sc.geometry, sc, gpp, g);
   } else {
     float mean = 0, rstd = 0;
     grouped_operands(t, pp, sc, mean, rstd);
@@ -984,7 +1035,7 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   if (g.x) gemm(t.N, t.cin, C, gpp, C, 1, t.w0 + 3, ld, g.x, t.cin, false);
   // wt = wn * d: the weights' and the density's gradients (channel-major, padded rows zero),
   // then back through both stacks.
-  const long RP = (R + 15) / 16 * 16;
+  const long RP = padded_rows(R);
   const float* d = sc.density.out.data();
   const float* wn = sc.weight.out.data();
   int widest = W;
