@@ -787,8 +787,17 @@ template <typename V, int W>
     const float* off = t.offsets + 3 * base;
     const float* wk = wt + base * W;
     const float* gs = g + static_cast<long>(s) * C * W;
-    for (int c = 0; c < C; ++c)
-      for (int w = 0; w < W; ++w) gt[w * C + c] = gs[c * W + w];
+    if constexpr (W == 16) {
+      for (int cb = 0; cb < C; cb += 16) {
+        v16 r[16];
+        for (int i = 0; i < 16; ++i) r[i] = simd::load<v16>(gs + (cb + i) * 16);
+        simd::transpose16(r);
+        for (int w = 0; w < 16; ++w) simd::store(gt + w * C + cb, r[w]);
+      }
+    } else {
+      for (int c = 0; c < C; ++c)
+        for (int w = 0; w < W; ++w) gt[w * C + c] = gs[c * W + w];
+    }
     for (int cb = 0; cb < C; cb += 16) {
       v16 gtv[W];
       for (int w = 0; w < W; ++w) gtv[w] = simd::load<v16>(gt + w * C + cb);
@@ -883,6 +892,23 @@ void point_rows(const FusedLevelTask& t, float* pp) {
 // of the first-level cache.
 long padded_rows(long R) { return (R + 15) / 16 * 16 + 16; }
 
+// wt[r][w] = wn[w][r] d[r]: WeightNet's output (channel-major, [W][RP]) scaled by the density,
+// row-major for the aggregation; W = 16 in 16 x 16 register transposes.
+TG_VECTOR_CLONES void density_scaled_weights(const float* wn, const float* d, long R, long RP,
+                                             int W, float* wt) {
+  long r = 0;
+  if (W == 16)
+    for (; r + 16 <= R; r += 16) {
+      const v16 dv = simd::load<v16>(d + r);
+      v16 x[16];
+      for (int w = 0; w < 16; ++w) x[w] = simd::load<v16>(wn + w * RP + r) * dv;
+      simd::transpose16(x);
+      for (int i = 0; i < 16; ++i) simd::store(wt + (r + i) * 16, x[i]);
+    }
+  for (; r < R; ++r)
+    for (int w = 0; w < W; ++w) wt[r * W + w] = wn[w * RP + r] * d[r];
+}
+
 // Both stacks (channel-major) and the density-scaled weights [R][W] they give.
 void stack_operands(const FusedLevelTask& t, Scratch& sc) {
   const long R = static_cast<long>(t.S) * t.K, RP = padded_rows(R);
@@ -894,11 +920,8 @@ void stack_operands(const FusedLevelTask& t, Scratch& sc) {
     for (int j = 0; j < 3; ++j) in[(1 + j) * RP + r] = t.offsets[3 * r + j];
   stack_forward(t.densitynet, in, R, RP, sc.density);
   stack_forward(t.weightnet, in + RP, R, RP, sc.weight);
-  const float* d = sc.density.out.data();
-  const float* wn = sc.weight.out.data();
-  float* wt = sized(sc.weights, static_cast<std::size_t>(R) * t.W);
-  for (long r = 0; r < R; ++r)
-    for (int w = 0; w < t.W; ++w) wt[r * t.W + w] = wn[w * RP + r] * d[r];
+  density_scaled_weights(sc.weight.out.data(), sc.density.out.data(), R, RP, t.W,
+                         sized(sc.weights, static_cast<std::size_t>(R) * t.W));
 }
 
 // The row-by-row path's operands: the grouped rows z and f = relu(GroupNorm(z)), both [R][C];

@@ -53,6 +53,31 @@ template <typename V>
   return v > zero ? v : zero;
 }
 
+/// One stage of transpose16: rows i and i + b (i & b == 0) swap their off-diagonal b-lane
+/// blocks.
+[[gnu::always_inline]] inline void transpose16_stage(v16* x, int b, v16i lo, v16i hi) {
+  for (int i = 0; i < 16; ++i) {
+    if (i & b) continue;
+    const v16 a = x[i], c = x[i + b];
+    x[i] = __builtin_shuffle(a, c, lo);
+    x[i + b] = __builtin_shuffle(a, c, hi);
+  }
+}
+
+/// Transposes 16 rows of 16 lanes in place (r[i][l] becomes r[l][i]): four stages that swap
+/// the off-diagonal blocks of 8, 4, 2 and 1 lanes, 16 two-vector shuffles each, instead of 256
+/// scalar moves through memory.
+[[gnu::always_inline]] inline void transpose16(v16* r) {
+  transpose16_stage(r, 8, v16i{0, 1, 2, 3, 4, 5, 6, 7, 16, 17, 18, 19, 20, 21, 22, 23},
+                    v16i{8, 9, 10, 11, 12, 13, 14, 15, 24, 25, 26, 27, 28, 29, 30, 31});
+  transpose16_stage(r, 4, v16i{0, 1, 2, 3, 16, 17, 18, 19, 8, 9, 10, 11, 24, 25, 26, 27},
+                    v16i{4, 5, 6, 7, 20, 21, 22, 23, 12, 13, 14, 15, 28, 29, 30, 31});
+  transpose16_stage(r, 2, v16i{0, 1, 16, 17, 4, 5, 20, 21, 8, 9, 24, 25, 12, 13, 28, 29},
+                    v16i{2, 3, 18, 19, 6, 7, 22, 23, 10, 11, 26, 27, 14, 15, 30, 31});
+  transpose16_stage(r, 1, v16i{0, 16, 2, 18, 4, 20, 6, 22, 8, 24, 10, 26, 12, 28, 14, 30},
+                    v16i{1, 17, 3, 19, 5, 21, 7, 23, 9, 25, 11, 27, 13, 29, 15, 31});
+}
+
 /// exp(x) for x <= 0, 16 lanes: 2^n * p(r) with r = x - n ln 2 in [-ln2/2, ln2/2] and a
 /// degree-6 polynomial (relative error ~2e-7, as glibc's expf to float resolution). Below
 /// -87.3 the result is 0 (exp underflows float there anyway).
