@@ -133,6 +133,9 @@ using simd::v16;
 // Float sums are flushed to double every this many vectors of rows.
 constexpr long kFlushVectors = 64;
 
+// The widest stack layer the sweeps take (network.cpp's fused_level_applies admits no wider).
+constexpr int kMaxStackChannels = 64;
+
 // The lanes of the 16 rows from r that are real rows (r + lane < R): all ones or zeros.
 [[gnu::always_inline]] inline v16 real_rows(long r, long R) {
   v16 m;
@@ -290,7 +293,6 @@ template <int IN>
     const float* in_beta, long rp, long R, int in, int out, const float* w, const float* gamma,
     const float* beta, const LayerNorm& n, float m1, float m2, double* dw, double* db, float* gin,
     double* prev_dgamma, double* prev_dbeta) {
-  constexpr int kMaxIn = 64;
   const int n_in = IN > 0 ? IN : in;
   // Per-lane partial sums of dw [out][in] and then db [out], 16 floats each, flushed to double
   // every kFlushVectors; the block's inputs [in][128] and gradients gh [out][128].
@@ -298,7 +300,7 @@ template <int IN>
   part.assign(static_cast<std::size_t>(out) * (n_in + 1) * 16, 0.0f);
   float* xb = sized(block_x, static_cast<std::size_t>(n_in) * kBlockRows);
   float* gb = sized(block_g, static_cast<std::size_t>(out) * kBlockRows);
-  v16 pg[kMaxIn], pb[kMaxIn];  // the previous layer's sums
+  v16 pg[kMaxStackChannels], pb[kMaxStackChannels];  // the previous layer's sums
   for (int i = 0; i < n_in; ++i) pg[i] = pb[i] = v16{};
   long since = 0;
   for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
@@ -306,7 +308,7 @@ template <int IN>
     const bool full = r0 + 16 * nv <= R;
     for (int v = 0; v < nv; ++v) {
       const long r = r0 + 16 * v;
-      v16 gi[IN > 0 ? IN : kMaxIn];
+      v16 gi[IN > 0 ? IN : kMaxStackChannels];
       for (int i = 0; i < n_in; ++i) {
         v16 xv = simd::load<v16>(x + i * rp + r);
         if (in_norm) xv = simd::relu(xv * in_norm->scale[i] + in_norm->shift[i]);
@@ -414,13 +416,13 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
   for (std::size_t l = 0; l < layers.size(); ++l) {
     const FusedStackLayer& L = layers[l];
     float* h = sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
-    double s1[64] = {}, s2[64] = {};
-    float first[64];
+    double s1[kMaxStackChannels] = {}, s2[kMaxStackChannels] = {};
+    float first[kMaxStackChannels];
     conv_sweep(l == 0 ? x : st.h[l - 1].data(), l == 0 ? nullptr : &st.norm[l - 1], rp, R, L.in,
                L.out, L.weight, L.bias, h, s1, s2, first);
     // GroupNorm(1): the channels' means and variances combined (equal counts: the total
     // variance is the mean of theirs plus the variance of their means).
-    double means[64], sum_mean = 0, sum_var = 0;
+    double means[kMaxStackChannels], sum_mean = 0, sum_var = 0;
     for (int c = 0; c < L.out; ++c) {
       const double d = s1[c] / static_cast<double>(R);
       means[c] = first[c] + d;
@@ -454,7 +456,7 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
                     const StackState& st, std::vector<float>& ga, std::vector<float>& gb,
                     const std::vector<float*>& grads) {
   std::size_t l = layers.size() - 1;
-  double dgamma[64], dbeta[64];
+  double dgamma[kMaxStackChannels], dbeta[kMaxStackChannels];
   norm_sums_sweep(st.h[l].data(), ga.data(), rp, layers[l].out, st.norm[l], layers[l].gamma,
                   layers[l].beta, dgamma, dbeta);
   for (;; --l) {
@@ -468,7 +470,9 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
       s1 += L.gamma[c] * dbeta[c];
       s2 += L.gamma[c] * dgamma[c];
     }
-    double dw[64 * 64] = {}, db[64] = {}, prev_dgamma[64] = {}, prev_dbeta[64] = {};
+    double dw[kMaxStackChannels * kMaxStackChannels] = {}, db[kMaxStackChannels] = {},
+                                  prev_dgamma[kMaxStackChannels] = {},
+                                  prev_dbeta[kMaxStackChannels] = {};
     const bool below = l > 0;
     float* gin = below ? sized(gb, static_cast<std::size_t>(rp) * L.in) : nullptr;
     layer_backward_sweep(st.h[l].data(), ga.data(), below ? st.h[l - 1].data() : x,
@@ -958,9 +962,10 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
     g.beta0[c] = static_cast<float>(sums.dbeta[static_cast<std::size_t>(c)]);
   }
   const double a1 = s1 / n, a2 = s2 / n, rs = rstd;
-  // xo[c][j] = sum_r xh[r][c] offsets[r][j] / rstd.
-  double* x_o = sized(sc.offsets_moment, static_cast<std::size_t>(3) * C);
-  std::fill(x_o, x_o + 3 * C, 0.0);
+  // centred_offsets[j][c] = sum_n (pp[n][c] - mean) offsets[n][j]: with the moments, the
+  // sum over the rows of xh[r][c] offsets[r][j].
+  double* centred_offsets = sized(sc.offsets_moment, static_cast<std::size_t>(3) * C);
+  std::fill(centred_offsets, centred_offsets + 3 * C, 0.0);
   for (int p = 0; p < N; ++p) {
     const double* q = geo + 4 * p;
     if (q[0] == 0.0) {
@@ -972,20 +977,22 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
     float* out = gpp + static_cast<long>(p) * C;
     for (int c = 0; c < C; ++c) {
       const double centred = static_cast<double>(row[c]) - mean;
-      const double xh =
+      // The sum of xh over the rows that gather point p.
+      const double xh_sum =
           rs * (q[0] * centred + q[1] * wo[c] + q[2] * wo[C + c] + q[3] * wo[2 * C + c]);
-      out[c] =
-          static_cast<float>(rs * (t.gamma0[c] * static_cast<double>(gr[c]) - a1 * q[0] - a2 * xh));
-      for (int j = 0; j < 3; ++j) x_o[j * C + c] += centred * q[1 + j];
+      out[c] = static_cast<float>(
+          rs * (t.gamma0[c] * static_cast<double>(gr[c]) - a1 * q[0] - a2 * xh_sum));
+      for (int j = 0; j < 3; ++j) centred_offsets[j * C + c] += centred * q[1 + j];
     }
   }
   for (int c = 0; c < C; ++c)
     for (int j = 0; j < 3; ++j) {
-      double m = x_o[j * C + c];
+      double m = centred_offsets[j * C + c];
       for (int i = 0; i < 3; ++i) m += wo[i * C + c] * moment[i][j];
-      const double xoc = rs * m;
-      g.w0[c * ld + j] = static_cast<float>(
-          rs * (t.gamma0[c] * sums.go[j][static_cast<std::size_t>(c)] - a1 * total[j] - a2 * xoc));
+      const double xh_offsets = rs * m;  // sum_r xh[r][c] offsets[r][j]
+      g.w0[c * ld + j] =
+          static_cast<float>(rs * (t.gamma0[c] * sums.go[j][static_cast<std::size_t>(c)] -
+                                   a1 * total[j] - a2 * xh_offsets));
     }
 }
 
