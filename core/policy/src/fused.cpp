@@ -16,8 +16,6 @@ namespace {
 
 using namespace simd;
 
-constexpr double kNormEpsilon = 1e-5;  // GroupNorm's eps, as torch's default
-
 const StoredTensor& tensor(const TensorMap& m, const std::string& name, std::size_t numel) {
   auto it = m.find(name);
   if (it == m.end()) throw ModelError("fused kernel: no parameter '" + name + "'");
@@ -56,17 +54,6 @@ std::vector<FusedEncoders::Conv> conv_stack(const TensorMap& m, const std::strin
     c = channels[i];
   }
   return out;
-}
-
-// GroupNorm(1, C) statistics -> per-channel scale and shift that fold the normalisation and
-// the affine: y = x * scale + shift.
-void fold_norm(double mean, double var, const float* gamma, const float* beta, int channels,
-               float* scale, float* shift) {
-  const double rstd = 1.0 / std::sqrt(var + kNormEpsilon);
-  for (int c = 0; c < channels; ++c) {
-    scale[c] = static_cast<float>(gamma[c] * rstd);
-    shift[c] = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
-  }
 }
 
 // Rows are summed in float vectors and flushed to double every this many rows.
@@ -834,6 +821,15 @@ TG_VECTOR_CLONES void norm_relu_backward(const float* x, const float* go, const 
         out[c] = rs * (gz * ga[c] - a1 - xh * a2);
       }
     }
+  }
+}
+
+void fold_norm(double mean, double var, const float* gamma, const float* beta, int channels,
+               float* scale, float* shift) {
+  const double rstd = 1.0 / std::sqrt(var + kNormEpsilon);
+  for (int c = 0; c < channels; ++c) {
+    scale[c] = static_cast<float>(gamma[c] * rstd);
+    shift[c] = static_cast<float>(beta[c] - mean * gamma[c] * rstd);
   }
 }
 

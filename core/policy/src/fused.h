@@ -18,6 +18,14 @@
 
 namespace tissueguard::policy::detail {
 
+/// GroupNorm's eps, as torch's default.
+constexpr double kNormEpsilon = 1e-5;
+
+/// GroupNorm(1, C) statistics -> per-channel scale and shift that fold the normalisation and
+/// the affine: y = x * scale + shift.
+void fold_norm(double mean, double var, const float* gamma, const float* beta, int channels,
+               float* scale, float* shift);
+
 /// Runs body(begin, end) over [0, n) on the caller's thread pool.
 using ParallelFor = std::function<void(long n, const std::function<void(long, long)>& body)>;
 

@@ -143,7 +143,7 @@ constexpr int kMaxStackChannels = 64;
   return m;
 }
 
-// One layer's GroupNorm, folded as fold() does: a = relu(h * scale + shift).
+// One layer's GroupNorm, folded as fold_norm does: a = relu(h * scale + shift).
 struct LayerNorm {
   float mean{0}, rstd{0};
   std::vector<float> scale, shift;
@@ -433,17 +433,12 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
     double between = 0;
     for (int c = 0; c < L.out; ++c) between += (means[c] - mean) * (means[c] - mean);
     const double var = (sum_var + between) / L.out;
-    const double rstd = 1.0 / std::sqrt(var + 1e-5);
     LayerNorm& n = st.norm[l];
     n.mean = static_cast<float>(mean);
-    n.rstd = static_cast<float>(rstd);
+    n.rstd = static_cast<float>(1.0 / std::sqrt(var + kNormEpsilon));
     n.scale.resize(static_cast<std::size_t>(L.out));
     n.shift.resize(static_cast<std::size_t>(L.out));
-    for (int c = 0; c < L.out; ++c) {
-      n.scale[static_cast<std::size_t>(c)] = static_cast<float>(L.gamma[c] * rstd);
-      n.shift[static_cast<std::size_t>(c)] =
-          static_cast<float>(L.beta[c] - mean * L.gamma[c] * rstd);
-    }
+    fold_norm(mean, var, L.gamma, L.beta, L.out, n.scale.data(), n.shift.data());
   }
   const FusedStackLayer& last = layers.back();
   norm_relu_sweep(st.h.back().data(), rp, last.out, st.norm.back(),
@@ -486,6 +481,27 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
     std::swap(ga, gb);
     std::copy(prev_dgamma, prev_dgamma + layers[l - 1].out, dgamma);
     std::copy(prev_dbeta, prev_dbeta + layers[l - 1].out, dbeta);
+  }
+}
+
+// One centre's weights' gradient gw[k][:] = sum_c f[k][c] g[c][:] (f [K][C], g [C][W], gw
+// [K][W]): eight rows at a time, eight independent chains over the channels.
+template <typename V, int W>
+[[gnu::always_inline]] inline void centre_weights_grad(const float* f, const float* g, int K, int C,
+                                                       float* gw) {
+  int k = 0;
+  for (; k + 8 <= K; k += 8) {
+    V acc[8] = {};
+    for (int c = 0; c < C; ++c) {
+      const V gc = simd::load<V>(g + c * W);
+      for (int j = 0; j < 8; ++j) acc[j] += f[(k + j) * C + c] * gc;
+    }
+    for (int j = 0; j < 8; ++j) simd::store(gw + (k + j) * W, acc[j]);
+  }
+  for (; k < K; ++k) {
+    V acc = {};
+    for (int c = 0; c < C; ++c) acc += f[k * C + c] * simd::load<V>(g + c * W);
+    simd::store(gw + k * W, acc);
   }
 }
 
@@ -535,21 +551,7 @@ template <typename V, int WV>
       for (int w = 0; w < kW; ++w) a += wt[k * kW + w] * gt[w * C + c];
       gf[k * C + c] = a;
     }
-  // gw: eight rows at a time, eight independent chains over the channels.
-  k = 0;
-  for (; k + 8 <= K; k += 8) {
-    V acc[8] = {};
-    for (int c = 0; c < C; ++c) {
-      const V gc = simd::load<V>(g + c * kW);
-      for (int j = 0; j < 8; ++j) acc[j] += f[(k + j) * C + c] * gc;
-    }
-    for (int j = 0; j < 8; ++j) simd::store(gw + (k + j) * kW, acc[j]);
-  }
-  for (; k < K; ++k) {
-    V acc = {};
-    for (int c = 0; c < C; ++c) acc += f[k * C + c] * simd::load<V>(g + c * kW);
-    simd::store(gw + k * kW, acc);
-  }
+  centre_weights_grad<V, kW>(f, g, K, C, gw);
 }
 
 TG_VECTOR_CLONES void level_aggregate_backward(const float* f, const float* wt, const float* g,
@@ -619,20 +621,25 @@ void offset_weights(const FusedLevelTask& t, float* wo) {
          o[1] * simd::load<v16>(wo + C + c) + o[2] * simd::load<v16>(wo + 2 * C + c);
 }
 
-// What a task's grouping gives both directions' GroupNorm of the grouped rows (in double):
-// per input point, how often it is gathered and the sum of its rows' offsets [N][4]; over all
-// rows, the offsets' sum and second moments.
+// What a task's grouping gives both directions' GroupNorm of the grouped rows (in double),
+// summed once in the forward and kept for the backward (after the mean and the variance in
+// the task's saved doubles): over all rows, the offsets' sum and second moments; per input
+// point, how often it is gathered and the sum of its rows' offsets [N][4].
+constexpr long kSavedTotal = 2, kSavedMoment = 5, kSavedPoint = 14;
+
 struct GroupGeometry {
-  std::vector<double> point;
-  double total[3]{}, moment[3][3]{};
+  const double *total, *moment, *point;  ///< [3], [3][3], [N][4]
+  explicit GroupGeometry(const double* saved)
+      : total(saved + kSavedTotal), moment(saved + kSavedMoment), point(saved + kSavedPoint) {}
 };
 
-void group_geometry(const FusedLevelTask& t, GroupGeometry& geo) {
+void group_geometry(const FusedLevelTask& t, double* saved) {
   const long R = static_cast<long>(t.S) * t.K;
-  geo.point.assign(static_cast<std::size_t>(4) * t.N, 0.0);
+  double* point = saved + kSavedPoint;
+  std::fill(point, point + 4L * t.N, 0.0);
   double total[3] = {}, moment[6] = {};
   for (long r = 0; r < R; ++r) {
-    double* p = geo.point.data() + 4 * (t.index[r] - t.index_base);
+    double* p = point + 4 * (t.index[r] - t.index_base);
     const double o0 = t.offsets[3 * r], o1 = t.offsets[3 * r + 1], o2 = t.offsets[3 * r + 2];
     p[0] += 1.0;
     p[1] += o0;
@@ -650,8 +657,8 @@ void group_geometry(const FusedLevelTask& t, GroupGeometry& geo) {
   }
   const int at[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
   for (int i = 0; i < 3; ++i) {
-    geo.total[i] = total[i];
-    for (int j = 0; j < 3; ++j) geo.moment[i][j] = moment[at[i][j]];
+    saved[kSavedTotal + i] = total[i];
+    for (int j = 0; j < 3; ++j) saved[kSavedMoment + 3 * i + j] = moment[at[i][j]];
   }
 }
 
@@ -670,7 +677,7 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
     total += geo.total[j] * s;
   }
   for (int p = 0; p < N; ++p) {
-    const double u = geo.point[static_cast<std::size_t>(4) * p];
+    const double u = geo.point[4 * p];
     if (u == 0.0) continue;
     const float* row = pp + static_cast<long>(p) * C;
     double s = 0;
@@ -680,7 +687,7 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
   mean = total / n;
   double q = 0;
   for (int p = 0; p < N; ++p) {
-    const double* g = geo.point.data() + static_cast<std::size_t>(4) * p;
+    const double* g = geo.point + 4 * p;
     if (g[0] == 0.0) continue;
     const float* row = pp + static_cast<long>(p) * C;
     double s2 = 0, d0 = 0, d1 = 0, d2 = 0;
@@ -697,18 +704,9 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
     for (int j = 0; j < 3; ++j) {
       double gram = 0;
       for (int c = 0; c < C; ++c) gram += static_cast<double>(wo[i * C + c]) * wo[j * C + c];
-      q += geo.moment[i][j] * gram;
+      q += geo.moment[3 * i + j] * gram;
     }
   var = std::max(0.0, q) / n;
-}
-
-// The normalisation and its affine folded: f = relu(z * scale + shift), as norm_relu_forward.
-void fold(const FusedLevelTask& t, double mean, double var, float* scale, float* shift) {
-  const double rstd = 1.0 / std::sqrt(var + 1e-5);
-  for (int c = 0; c < t.C; ++c) {
-    scale[c] = static_cast<float>(t.gamma0[c] * rstd);
-    shift[c] = static_cast<float>(t.beta0[c] - mean * t.gamma0[c] * rstd);
-  }
 }
 
 // One centre's f rows [K][C] into `f`.
@@ -839,22 +837,7 @@ template <typename V, int W>
           dst[j][c] += part[j * C + c];
           part[j * C + c] = 0.0f;
         }
-    // gw[k][:] = sum_c f[k][c] g[c][:]: eight rows at a time, eight independent chains.
-    int k = 0;
-    float* gwk = gw + base * W;
-    for (; k + 8 <= K; k += 8) {
-      V acc[8] = {};
-      for (int c = 0; c < C; ++c) {
-        const V gc = simd::load<V>(gs + c * W);
-        for (int j = 0; j < 8; ++j) acc[j] += f[(k + j) * C + c] * gc;
-      }
-      for (int j = 0; j < 8; ++j) simd::store(gwk + (k + j) * W, acc[j]);
-    }
-    for (; k < K; ++k) {
-      V acc = {};
-      for (int c = 0; c < C; ++c) acc += f[k * C + c] * simd::load<V>(gs + c * W);
-      simd::store(gwk + k * W, acc);
-    }
+    centre_weights_grad<V, W>(f, gs, K, C, gw + base * W);
   }
 }
 
@@ -874,7 +857,6 @@ struct Scratch {
   std::vector<float> z, f, weights, weights_grad, gweights, gf, ga, gb, gpp, stack_in;
   std::vector<float> wo, scale, shift, gt, part, G;
   std::vector<double> offsets_moment;
-  GroupGeometry geometry;
   RowSums sums;
   StackState density, weight;
 };
@@ -950,9 +932,9 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
                                          Scratch& sc, float* gpp, const FusedLevelGrads& g) {
   const int N = t.N, C = t.C, ld = 3 + t.cin;
   const long R = static_cast<long>(t.S) * t.K;
-  const double* geo = geo_sums.point.data();
+  const double* geo = geo_sums.point;
   const double* total = geo_sums.total;
-  const auto& moment = geo_sums.moment;
+  const double* moment = geo_sums.moment;
   const double n = static_cast<double>(R) * C;
   double s1 = 0, s2 = 0;
   for (int c = 0; c < C; ++c) {
@@ -988,7 +970,7 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
   for (int c = 0; c < C; ++c)
     for (int j = 0; j < 3; ++j) {
       double m = centred_offsets[j * C + c];
-      for (int i = 0; i < 3; ++i) m += wo[i * C + c] * moment[i][j];
+      for (int i = 0; i < 3; ++i) m += wo[i * C + c] * moment[3 * i + j];
       const double xh_offsets = rs * m;  // sum_r xh[r][c] offsets[r][j]
       g.w0[c * ld + j] =
           static_cast<float>(rs * (t.gamma0[c] * sums.go[j][static_cast<std::size_t>(c)] -
@@ -998,7 +980,9 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
 
 }  // namespace
 
-void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* stats) {
+long fused_level_saved_size(int N) { return kSavedPoint + 4L * N; }
+
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* saved) {
   thread_local Scratch sc;
   point_rows(t, pp);
   stack_operands(t, sc);
@@ -1007,22 +991,23 @@ void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double*
     grouped_operands(t, pp, sc, mean, rstd);
     aggregate_forward(sc.f.data(), sc.weights.data(), agg, 0, t.S, t.K, t.C, t.W);
     // The row-by-row backward takes its statistics again from the rows it forms.
-    stats[0] = mean;
-    stats[1] = 0.0;
+    saved[0] = mean;
+    saved[1] = 0.0;
     return;
   }
   float* wo = sized(sc.wo, static_cast<std::size_t>(3) * t.C);
   offset_weights(t, wo);
-  group_geometry(t, sc.geometry);
-  grouped_mean_var(t, pp, wo, sc.geometry, stats[0], stats[1]);
-  fold(t, stats[0], stats[1], sized(sc.scale, static_cast<std::size_t>(t.C)),
-       sized(sc.shift, static_cast<std::size_t>(t.C)));
+  group_geometry(t, saved);
+  grouped_mean_var(t, pp, wo, GroupGeometry(saved), saved[0], saved[1]);
+  fold_norm(saved[0], saved[1], t.gamma0, t.beta0, t.C,
+            sized(sc.scale, static_cast<std::size_t>(t.C)),
+            sized(sc.shift, static_cast<std::size_t>(t.C)));
   level_centres_forward(t, pp, sc.wo.data(), sc.scale.data(), sc.shift.data(), sc.weights.data(),
                         sized(sc.f, static_cast<std::size_t>(t.K) * t.C), agg);
 }
 
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
-                          const double* stats, const FusedLevelGrads& g) {
+                          const double* saved, const FusedLevelGrads& g) {
   thread_local Scratch sc;
   const long R = static_cast<long>(t.S) * t.K;
   const int C = t.C, W = t.W, ld = 3 + t.cin;
@@ -1031,10 +1016,11 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   float* gpp = sized(sc.gpp, static_cast<std::size_t>(t.N) * C);
   if (per_centre(t)) {
     offset_weights(t, sized(sc.wo, static_cast<std::size_t>(3) * C));
-    fold(t, stats[0], stats[1], sized(sc.scale, static_cast<std::size_t>(C)),
-         sized(sc.shift, static_cast<std::size_t>(C)));
-    const auto mean = static_cast<float>(stats[0]);
-    const auto rstd = static_cast<float>(1.0 / std::sqrt(stats[1] + 1e-5));
+    fold_norm(saved[0], saved[1], t.gamma0, t.beta0, C,
+              sized(sc.scale, static_cast<std::size_t>(C)),
+              sized(sc.shift, static_cast<std::size_t>(C)));
+    const auto mean = static_cast<float>(saved[0]);
+    const auto rstd = static_cast<float>(1.0 / std::sqrt(saved[1] + kNormEpsilon));
     float* G = sized(sc.G, static_cast<std::size_t>(t.N) * C);
     std::fill(G, G + static_cast<long>(t.N) * C, 0.0f);
     for (auto* v :
@@ -1044,8 +1030,8 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
                            sc.weights.data(), gagg, sized(sc.gt, static_cast<std::size_t>(C) * W),
                            sized(sc.f, static_cast<std::size_t>(t.K) * C),
                            sized(sc.part, static_cast<std::size_t>(5) * C), gwt, G, sc.sums);
-    group_geometry(t, sc.geometry);
-    grouped_correction(t, pp, sc.wo.data(), mean, rstd, G, sc.sums, sc.geometry, sc, gpp, g);
+    grouped_correction(t, pp, sc.wo.data(), mean, rstd, G, sc.sums, GroupGeometry(saved), sc, gpp,
+                       g);
   } else {
     float mean = 0, rstd = 0;
     grouped_operands(t, pp, sc, mean, rstd);

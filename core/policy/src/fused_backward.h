@@ -38,10 +38,13 @@ struct FusedLevelTask {
   std::vector<FusedStackLayer> densitynet, weightnet;  ///< DensityNet ends in 1, WeightNet in W
 };
 
+/// The doubles a task with N input points keeps from the forward for the backward: the
+/// grouped rows' GroupNorm mean and variance, and the grouping's sums both directions use.
+long fused_level_saved_size(int N);
+
 /// Forward: agg [S][C*W] (c-major, as the reference's view), and what the backward needs:
-/// the per-point rows pp [N][C] (bias included) and the grouped rows' GroupNorm mean and
-/// variance, stats[2].
-void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* stats);
+/// the per-point rows pp [N][C] (bias included) and `saved` (fused_level_saved_size(N)).
+void fused_level_forward(const FusedLevelTask& t, float* agg, float* pp, double* saved);
 
 /// The gradients of one task's parameters, each laid out as its parameter (overwritten).
 struct FusedLevelGrads {
@@ -51,9 +54,9 @@ struct FusedLevelGrads {
   float* x{nullptr};                          ///< [N][cin], or null when not needed
 };
 
-/// Backward given gagg = d loss / d agg [S][C*W] and the forward's pp and stats.
+/// Backward given gagg = d loss / d agg [S][C*W] and the forward's pp and saved.
 void fused_level_backward(const FusedLevelTask& t, const float* gagg, const float* pp,
-                          const double* stats, const FusedLevelGrads& g);
+                          const double* saved, const FusedLevelGrads& g);
 
 /// The linear layer after a level's aggregation, on `rows` rows: y = x w^T + b with x
 /// [rows][in], w [out][in] as stored, y [rows][out] (overwritten). wt, where given, is w^T

@@ -341,8 +341,9 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     // between the two).
     Tensor lin = torch::empty({M, B * S, C}, x.options()), y = torch::empty_like(lin);
     Tensor mean = torch::empty({M * B}, x.options()), rstd = torch::empty({M * B}, x.options());
-    Tensor stats = torch::empty({M * B, 2}, x.options().dtype(torch::kFloat64));
-    double* pst = stats.data_ptr<double>();
+    const long saved_size = fused_level_saved_size(static_cast<int>(N));
+    Tensor level_saved = torch::empty({M * B, saved_size}, x.options().dtype(torch::kFloat64));
+    double* pst = level_saved.data_ptr<double>();
     const Linear L(params);
     float *pl = lin.data_ptr<float>(), *py = y.data_ptr<float>();
     float *pm = mean.data_ptr<float>(), *pr = rstd.data_ptr<float>();
@@ -364,11 +365,11 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
       for (long task = g0; task < g1; ++task) {
         const FusedLevelTask t = level_task(x, index, offsets, density, params, density_layers, m,
                                             task - m * B, S, K, N);
-        fused_level_forward(t, pa + task * S * CW, pp_data + task * N * C, pst + 2 * task);
+        fused_level_forward(t, pa + task * S * CW, pp_data + task * N * C, pst + saved_size * task);
       }
       linear_piece(m, g0, g1);
     });
-    std::vector<Tensor> saved = {x, index, offsets, density, pp, agg, lin, mean, rstd, stats};
+    std::vector<Tensor> saved = {x, index, offsets, density, pp, agg, lin, mean, rstd, level_saved};
     saved.insert(saved.end(), params.begin(), params.end());
     ctx->save_for_backward(saved);
     ctx->saved_data["members"] = members;
@@ -385,7 +386,7 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
     const auto saved = ctx->get_saved_variables();
     const Tensor &x = saved[0], &index = saved[1], &offsets = saved[2], &density = saved[3],
                  &pp = saved[4], &agg = saved[5], &lin = saved[6], &mean = saved[7],
-                 &rstd = saved[8], &stats = saved[9];
+                 &rstd = saved[8], &level_saved = saved[9];
     const std::vector<Tensor> params(saved.begin() + 10, saved.end());
     const long M = ctx->saved_data["members"].toInt();
     const long density_layers = ctx->saved_data["density_layers"].toInt();
@@ -439,7 +440,7 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
               .push_back(share(i));
         lg.x = x_grad ? gx.data_ptr<float>() + task * N * x.size(2) : nullptr;
         fused_level_backward(t, pga + task * S * CW, ppp + task * N * C,
-                             stats.data_ptr<double>() + 2 * task, lg);
+                             level_saved.data_ptr<double>() + level_saved.size(1) * task, lg);
       }
     });
     // The parameters' gradients in one buffer, each [M, ...] contiguous: the level's (the
