@@ -668,45 +668,48 @@ void group_geometry(const FusedLevelTask& t, double* saved) {
 //                       + sum_ij moment[i][j] (wo_i . wo_j), in double.
 TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp, const float* wo,
                                        const GroupGeometry& geo, double& mean, double& var) {
-  const int N = t.N, C = t.C;
+  using simd::v8d;
+  const int N = t.N, C = t.C;  // C: whole vectors (per_centre)
   const double n = static_cast<double>(t.S) * t.K * C;
   double total = 0;
   for (int j = 0; j < 3; ++j) {
-    double s = 0;
-    for (int c = 0; c < C; ++c) s += wo[j * C + c];
-    total += geo.total[j] * s;
+    v8d s = {};
+    for (int c = 0; c < C; c += 8) s += simd::load_widened(wo + j * C + c);
+    total += geo.total[j] * simd::hsum_d(s);
   }
   for (int p = 0; p < N; ++p) {
     const double u = geo.point[4 * p];
     if (u == 0.0) continue;
     const float* row = pp + static_cast<long>(p) * C;
-    double s = 0;
-    for (int c = 0; c < C; ++c) s += row[c];
-    total += u * s;
+    v8d s = {};
+    for (int c = 0; c < C; c += 8) s += simd::load_widened(row + c);
+    total += u * simd::hsum_d(s);
   }
   mean = total / n;
-  double q = 0;
+  v8d q = {};
   for (int p = 0; p < N; ++p) {
     const double* g = geo.point + 4 * p;
     if (g[0] == 0.0) continue;
     const float* row = pp + static_cast<long>(p) * C;
-    double s2 = 0, d0 = 0, d1 = 0, d2 = 0;
-    for (int c = 0; c < C; ++c) {
-      const double d = row[c] - mean;
+    v8d s2 = {}, d0 = {}, d1 = {}, d2 = {};
+    for (int c = 0; c < C; c += 8) {
+      const v8d d = simd::load_widened(row + c) - mean;
       s2 += d * d;
-      d0 += d * wo[c];
-      d1 += d * wo[C + c];
-      d2 += d * wo[2 * C + c];
+      d0 += d * simd::load_widened(wo + c);
+      d1 += d * simd::load_widened(wo + C + c);
+      d2 += d * simd::load_widened(wo + 2 * C + c);
     }
     q += g[0] * s2 + 2.0 * (g[1] * d0 + g[2] * d1 + g[3] * d2);
   }
+  double qs = simd::hsum_d(q);
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) {
-      double gram = 0;
-      for (int c = 0; c < C; ++c) gram += static_cast<double>(wo[i * C + c]) * wo[j * C + c];
-      q += geo.moment[3 * i + j] * gram;
+      v8d gram = {};
+      for (int c = 0; c < C; c += 8)
+        gram += simd::load_widened(wo + i * C + c) * simd::load_widened(wo + j * C + c);
+      qs += geo.moment[3 * i + j] * simd::hsum_d(gram);
     }
-  var = std::max(0.0, q) / n;
+  var = std::max(0.0, qs) / n;
 }
 
 // One centre's f rows [K][C] into `f`.
@@ -945,26 +948,33 @@ TG_VECTOR_CLONES void grouped_correction(const FusedLevelTask& t, const float* p
   }
   const double a1 = s1 / n, a2 = s2 / n, rs = rstd;
   // centred_offsets[j][c] = sum_n (pp[n][c] - mean) offsets[n][j]: with the moments, the
-  // sum over the rows of xh[r][c] offsets[r][j].
+  // sum over the rows of xh[r][c] offsets[r][j]. Eight channels at a time in double (C is
+  // whole vectors: per_centre).
+  using simd::v8d;
   double* centred_offsets = sized(sc.offsets_moment, static_cast<std::size_t>(3) * C);
   std::fill(centred_offsets, centred_offsets + 3 * C, 0.0);
   for (int p = 0; p < N; ++p) {
     const double* q = geo + 4 * p;
+    float* out = gpp + static_cast<long>(p) * C;
     if (q[0] == 0.0) {
-      for (int c = 0; c < C; ++c) gpp[static_cast<long>(p) * C + c] = 0.0f;
+      std::fill(out, out + C, 0.0f);
       continue;
     }
     const float* row = pp + static_cast<long>(p) * C;
     const float* gr = G + static_cast<long>(p) * C;
-    float* out = gpp + static_cast<long>(p) * C;
-    for (int c = 0; c < C; ++c) {
-      const double centred = static_cast<double>(row[c]) - mean;
+    for (int c = 0; c < C; c += 8) {
+      const v8d centred = simd::load_widened(row + c) - static_cast<double>(mean);
       // The sum of xh over the rows that gather point p.
-      const double xh_sum =
-          rs * (q[0] * centred + q[1] * wo[c] + q[2] * wo[C + c] + q[3] * wo[2 * C + c]);
-      out[c] = static_cast<float>(
-          rs * (t.gamma0[c] * static_cast<double>(gr[c]) - a1 * q[0] - a2 * xh_sum));
-      for (int j = 0; j < 3; ++j) centred_offsets[j * C + c] += centred * q[1 + j];
+      const v8d xh_sum =
+          rs * (q[0] * centred + q[1] * simd::load_widened(wo + c) +
+                q[2] * simd::load_widened(wo + C + c) + q[3] * simd::load_widened(wo + 2 * C + c));
+      simd::store_narrowed(
+          out + c, rs * (simd::load_widened(t.gamma0 + c) * simd::load_widened(gr + c) - a1 * q[0] -
+                         a2 * xh_sum));
+      for (int j = 0; j < 3; ++j) {
+        double* co = centred_offsets + j * C + c;
+        simd::store_d(co, simd::load_d(co) + centred * q[1 + j]);
+      }
     }
   }
   for (int c = 0; c < C; ++c)

@@ -19,6 +19,8 @@ namespace tissueguard::policy::simd {
 using v16 = float __attribute__((vector_size(64)));
 using v8 = float __attribute__((vector_size(32)));
 using v16i = std::int32_t __attribute__((vector_size(64)));
+/// Eight doubles: the kernels' sums that must stay in double, a vector at a time.
+using v8d = double __attribute__((vector_size(64)));
 
 template <int N>
 struct VecOf;
@@ -41,6 +43,25 @@ template <typename V>
 [[gnu::always_inline]] inline void store(float* p, V v) {
   std::memcpy(p, &v, sizeof v);
 }
+/// Eight floats from p, widened to double.
+[[gnu::always_inline]] inline v8d load_widened(const float* p) {
+  return __builtin_convertvector(load<v8>(p), v8d);
+}
+[[gnu::always_inline]] inline v8d load_d(const double* p) {
+  v8d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+[[gnu::always_inline]] inline void store_d(double* p, v8d v) { std::memcpy(p, &v, sizeof v); }
+/// v rounded to float into p[0..8).
+[[gnu::always_inline]] inline void store_narrowed(float* p, v8d v) {
+  store(p, __builtin_convertvector(v, v8));
+}
+/// The lanes' sum in double, as four pairs, two pairs and one (three dependent additions).
+[[gnu::always_inline]] inline double hsum_d(v8d v) {
+  return ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]));
+}
+
 template <typename V>
 [[gnu::always_inline]] inline float hsum(V v) {
   float s = 0;
