@@ -149,6 +149,28 @@ struct LayerNorm {
   std::vector<float> scale, shift;
 };
 
+// A layer's rows before their GroupNorm [out][rp], stored, or formed again where they are
+// loaded: h[c] = b[c] + sum_j w[c][j] in[j] for a stack's first layer, whose one or three
+// input channels (the density, the offsets) are cheaper to read than its 16 or 8 outputs.
+struct Rows {
+  const float* h{nullptr};  ///< stored [out][rp], or null: formed from in, w and b
+  const float* in{nullptr};
+  int n_in{0};
+  const float *w{nullptr}, *b{nullptr};
+  [[gnu::always_inline]] v16 load(int c, long r, long rp) const {
+    if (h) return simd::load<v16>(h + c * rp + r);
+    v16 acc = v16{} + b[c];
+    for (int j = 0; j < n_in; ++j) acc += w[c * n_in + j] * simd::load<v16>(in + j * rp + r);
+    return acc;
+  }
+  [[gnu::always_inline]] float at(int c, long r, long rp) const {
+    if (h) return h[c * rp + r];
+    float acc = b[c];
+    for (int j = 0; j < n_in; ++j) acc += w[c * n_in + j] * in[j * rp + r];
+    return acc;
+  }
+};
+
 // The rows go in blocks of this many vectors (128 rows): a block's inputs and gradients stay
 // in the first-level cache, so that each product runs over them with its operands in
 // registers or as memory operands, not as a load and a store of a running sum per row.
@@ -160,7 +182,7 @@ constexpr long kBlockRows = 16 * kBlockVectors;
 // the sums of (h - shift) and of its squares over the R real rows (shift: the channel's first
 // row, so that a mean large against the spread costs no precision), in double.
 template <int IN>
-[[gnu::always_inline]] inline void conv_sweep_fixed(const float* x, const LayerNorm* in_norm,
+[[gnu::always_inline]] inline void conv_sweep_fixed(const Rows& x, const LayerNorm* in_norm,
                                                     long rp, long R, int in, int out,
                                                     const float* w, const float* b, float* h,
                                                     double* s1, double* s2, float* first) {
@@ -169,10 +191,10 @@ template <int IN>
     // The first row's value: the channel's shift.
     float acc = b[o];
     for (int i = 0; i < n_in; ++i) {
-      const float v = in_norm
-                          ? std::max(0.0f, x[i * rp] * in_norm->scale[static_cast<std::size_t>(i)] +
-                                               in_norm->shift[static_cast<std::size_t>(i)])
-                          : x[i * rp];
+      const float v =
+          in_norm ? std::max(0.0f, x.at(i, 0, rp) * in_norm->scale[static_cast<std::size_t>(i)] +
+                                       in_norm->shift[static_cast<std::size_t>(i)])
+                  : x.at(i, 0, rp);
       acc += w[o * n_in + i] * v;
     }
     first[o] = acc;
@@ -187,14 +209,14 @@ template <int IN>
   for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
     const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
     const bool full = r0 + 16 * nv <= R;
-    const float* src = x + r0;
+    const float* src = x.h + r0;
     long stride = rp;
     if (in_norm) {
       for (int i = 0; i < n_in; ++i)
         for (int v = 0; v < nv; ++v)
-          simd::store(xb + i * kBlockRows + 16 * v,
-                      simd::relu(simd::load<v16>(x + i * rp + r0 + 16 * v) * in_norm->scale[i] +
-                                 in_norm->shift[i]));
+          simd::store(
+              xb + i * kBlockRows + 16 * v,
+              simd::relu(x.load(i, r0 + 16 * v, rp) * in_norm->scale[i] + in_norm->shift[i]));
       src = xb;
       stride = kBlockRows;
     }
@@ -204,7 +226,7 @@ template <int IN>
         v16 acc = v16{} + b[o];
         for (int i = 0; i < n_in; ++i)
           acc += w[o * n_in + i] * simd::load<v16>(src + i * stride + 16 * v);
-        simd::store(h + o * rp + r0 + 16 * v, acc);
+        if (h) simd::store(h + o * rp + r0 + 16 * v, acc);
         v16 d = acc - first[o];
         if (!full) d *= real_rows(r0 + 16 * v, R);
         q1 += d;
@@ -227,7 +249,7 @@ template <int IN>
   }
 }
 
-TG_VECTOR_CLONES void conv_sweep(const float* x, const LayerNorm* in_norm, long rp, long R, int in,
+TG_VECTOR_CLONES void conv_sweep(const Rows& x, const LayerNorm* in_norm, long rp, long R, int in,
                                  int out, const float* w, const float* b, float* h, double* s1,
                                  double* s2, float* first) {
   switch (in) {
@@ -289,7 +311,7 @@ TG_VECTOR_CLONES void norm_sums_sweep(const float* h, const float* g, long rp, i
 // four inputs at a time against one output's row of gh, in registers.
 template <int IN>
 [[gnu::always_inline]] inline void layer_backward_sweep_fixed(
-    const float* h, const float* g, const float* x, const LayerNorm* in_norm, const float* in_gamma,
+    const Rows& h, const float* g, const Rows& x, const LayerNorm* in_norm, const float* in_gamma,
     const float* in_beta, long rp, long R, int in, int out, const float* w, const float* gamma,
     const float* beta, const LayerNorm& n, float m1, float m2, double* dw, double* db, float* gin,
     double* prev_dgamma, double* prev_dbeta) {
@@ -309,14 +331,16 @@ template <int IN>
     for (int v = 0; v < nv; ++v) {
       const long r = r0 + 16 * v;
       v16 gi[IN > 0 ? IN : kMaxStackChannels];
+      v16 xs[IN > 0 ? IN : kMaxStackChannels];  // the input rows before their GroupNorm
       for (int i = 0; i < n_in; ++i) {
-        v16 xv = simd::load<v16>(x + i * rp + r);
+        v16 xv = x.load(i, r, rp);
+        xs[i] = xv;
         if (in_norm) xv = simd::relu(xv * in_norm->scale[i] + in_norm->shift[i]);
         simd::store(xb + i * kBlockRows + 16 * v, xv);
         gi[i] = v16{};
       }
       for (int o = 0; o < out; ++o) {
-        const v16 xh = (simd::load<v16>(h + o * rp + r) - n.mean) * n.rstd;
+        const v16 xh = (h.load(o, r, rp) - n.mean) * n.rstd;
         const v16 gz = xh * gamma[o] + beta[o] > v16{} ? simd::load<v16>(g + o * rp + r) : v16{};
         v16 gh = n.rstd * (gz * gamma[o] - m1 - xh * m2);
         if (!full) gh *= real_rows(r, R);
@@ -326,7 +350,7 @@ template <int IN>
       if (gin)
         for (int i = 0; i < n_in; ++i) {
           simd::store(gin + i * rp + r, gi[i]);
-          const v16 xh = (simd::load<v16>(x + i * rp + r) - in_norm->mean) * in_norm->rstd;
+          const v16 xh = (xs[i] - in_norm->mean) * in_norm->rstd;
           const v16 gz = xh * in_gamma[i] + in_beta[i] > v16{} ? gi[i] : v16{};
           pg[i] += gz * xh;
           pb[i] += gz;
@@ -375,7 +399,7 @@ template <int IN>
   }
 }
 
-TG_VECTOR_CLONES void layer_backward_sweep(const float* h, const float* g, const float* x,
+TG_VECTOR_CLONES void layer_backward_sweep(const Rows& h, const float* g, const Rows& x,
                                            const LayerNorm* in_norm, const float* in_gamma,
                                            const float* in_beta, long rp, long R, int in, int out,
                                            const float* w, const float* gamma, const float* beta,
@@ -401,12 +425,28 @@ TG_VECTOR_CLONES void layer_backward_sweep(const float* h, const float* g, const
 }
 
 // One stack's state as the backward needs it: per layer the rows before their GroupNorm h
-// [out][rp] and the GroupNorm, and the stack's output relu(GroupNorm(h)) of the last layer.
+// [out][rp] (not the first layer's where it is formed again: first_formed) and the GroupNorm,
+// and the stack's output relu(GroupNorm(h)) of the last layer.
 struct StackState {
   std::vector<std::vector<float>> h;
   std::vector<LayerNorm> norm;
   std::vector<float> out;
 };
+
+// Whether a stack's first layer's rows are formed again where they are loaded, not stored:
+// where its input is at most three channels and a later layer reads them (the last layer's
+// rows are read by every sweep of the output, so they stay stored).
+bool first_formed(const std::vector<FusedStackLayer>& layers) {
+  return layers.size() >= 2 && layers[0].in <= 3;
+}
+
+// Layer l's rows before their GroupNorm, x the stack's input [in][rp].
+Rows layer_rows(const std::vector<FusedStackLayer>& layers, const StackState& st, const float* x,
+                std::size_t l) {
+  if (l == 0 && first_formed(layers))
+    return {nullptr, x, layers[0].in, layers[0].weight, layers[0].bias};
+  return {st.h[l].data(), nullptr, 0, nullptr, nullptr};
+}
 
 // Runs `layers` over x [layers[0].in][rp]; the result is st.out [out][rp].
 void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
@@ -415,11 +455,16 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
   st.norm.resize(layers.size());
   for (std::size_t l = 0; l < layers.size(); ++l) {
     const FusedStackLayer& L = layers[l];
-    float* h = sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
+    // The first layer's rows only summed where they are formed again (first_formed).
+    float* h = l == 0 && first_formed(layers)
+                   ? nullptr
+                   : sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
     double s1[kMaxStackChannels] = {}, s2[kMaxStackChannels] = {};
     float first[kMaxStackChannels];
-    conv_sweep(l == 0 ? x : st.h[l - 1].data(), l == 0 ? nullptr : &st.norm[l - 1], rp, R, L.in,
-               L.out, L.weight, L.bias, h, s1, s2, first);
+    const Rows in =
+        l == 0 ? Rows{x, nullptr, 0, nullptr, nullptr} : layer_rows(layers, st, x, l - 1);
+    conv_sweep(in, l == 0 ? nullptr : &st.norm[l - 1], rp, R, L.in, L.out, L.weight, L.bias, h, s1,
+               s2, first);
     // GroupNorm(1): the channels' means and variances combined (equal counts: the total
     // variance is the mean of theirs plus the variance of their means).
     double means[kMaxStackChannels], sum_mean = 0, sum_var = 0;
@@ -470,11 +515,13 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
                                   prev_dbeta[kMaxStackChannels] = {};
     const bool below = l > 0;
     float* gin = below ? sized(gb, static_cast<std::size_t>(rp) * L.in) : nullptr;
-    layer_backward_sweep(st.h[l].data(), ga.data(), below ? st.h[l - 1].data() : x,
-                         below ? &st.norm[l - 1] : nullptr, below ? layers[l - 1].gamma : nullptr,
-                         below ? layers[l - 1].beta : nullptr, rp, R, L.in, L.out, L.weight,
-                         L.gamma, L.beta, st.norm[l], static_cast<float>(s1 / n),
-                         static_cast<float>(s2 / n), dw, db, gin, prev_dgamma, prev_dbeta);
+    layer_backward_sweep(
+        layer_rows(layers, st, x, l), ga.data(),
+        below ? layer_rows(layers, st, x, l - 1) : Rows{x, nullptr, 0, nullptr, nullptr},
+        below ? &st.norm[l - 1] : nullptr, below ? layers[l - 1].gamma : nullptr,
+        below ? layers[l - 1].beta : nullptr, rp, R, L.in, L.out, L.weight, L.gamma, L.beta,
+        st.norm[l], static_cast<float>(s1 / n), static_cast<float>(s2 / n), dw, db, gin,
+        prev_dgamma, prev_dbeta);
     for (int i = 0; i < L.out * L.in; ++i) gp[0][i] = static_cast<float>(dw[i]);
     for (int o = 0; o < L.out; ++o) gp[1][o] = static_cast<float>(db[o]);
     if (!below) break;
