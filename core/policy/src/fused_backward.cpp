@@ -625,10 +625,25 @@ TG_VECTOR_CLONES void level_aggregate_backward(const float* f, const float* wt, 
 // the same order as before.
 TG_VECTOR_CLONES void weights_backward(const float* gwt, const float* wn, const float* d, long R,
                                        long RP, int W, float* ga, float* gd) {
+  long r = 0;
+  // W = 16: 16 rows at a time through a register transpose (as density_scaled_weights).
+  if (W == 16)
+    for (; r + 16 <= R; r += 16) {
+      v16 x[16];
+      for (int i = 0; i < 16; ++i) x[i] = simd::load<v16>(gwt + (r + i) * 16);
+      simd::transpose16(x);
+      const v16 dv = simd::load<v16>(d + r);
+      v16 acc = {};
+      for (int w = 0; w < 16; ++w) {
+        simd::store(ga + w * RP + r, x[w] * dv);
+        acc += x[w] * simd::load<v16>(wn + w * RP + r);
+      }
+      simd::store(gd + r, acc);
+    }
   constexpr long kBlock = 256;
   thread_local std::vector<float> tv;
   float* t = sized(tv, static_cast<std::size_t>(W) * kBlock);
-  for (long r0 = 0; r0 < R; r0 += kBlock) {
+  for (long r0 = r; r0 < R; r0 += kBlock) {
     const long n = std::min(kBlock, R - r0);
     for (long i = 0; i < n; ++i)
       for (int w = 0; w < W; ++w) t[w * kBlock + i] = gwt[(r0 + i) * W + w];
