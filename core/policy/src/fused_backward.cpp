@@ -157,6 +157,7 @@ struct Rows {
   const float* in{nullptr};
   int n_in{0};
   const float *w{nullptr}, *b{nullptr};
+  static Rows stored(const float* rows) { return {rows, nullptr, 0, nullptr, nullptr}; }
   [[gnu::always_inline]] v16 load(int c, long r, long rp) const {
     if (h) return simd::load<v16>(h + c * rp + r);
     v16 acc = v16{} + b[c];
@@ -209,6 +210,7 @@ template <int IN>
   for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
     const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
     const bool full = r0 + 16 * nv <= R;
+    // Rows formed again are a layer's output, so they always come with its GroupNorm.
     const float* src = x.h + r0;
     long stride = rp;
     if (in_norm) {
@@ -264,15 +266,6 @@ TG_VECTOR_CLONES void conv_sweep(const Rows& x, const LayerNorm* in_norm, long r
     default:
       return conv_sweep_fixed<0>(x, in_norm, rp, R, in, out, w, b, h, s1, s2, first);
   }
-}
-
-// a = relu(h * scale + shift) over [out][rp].
-TG_VECTOR_CLONES void norm_relu_sweep(const float* h, long rp, int out, const LayerNorm& n,
-                                      float* a) {
-  for (int c = 0; c < out; ++c)
-    for (long r = 0; r < rp; r += 16)
-      simd::store(a + c * rp + r,
-                  simd::relu(simd::load<v16>(h + c * rp + r) * n.scale[c] + n.shift[c]));
 }
 
 // The GroupNorm sums of a layer given g = d loss / d a [out][rp] (padded rows zero): per
@@ -425,12 +418,26 @@ TG_VECTOR_CLONES void layer_backward_sweep(const Rows& h, const float* g, const 
 }
 
 // One stack's state as the backward needs it: per layer the rows before their GroupNorm h
-// [out][rp] (not the first layer's where it is formed again: first_formed) and the GroupNorm,
-// and the stack's output relu(GroupNorm(h)) of the last layer.
+// [out][rp] (not the first layer's where it is formed again: first_formed) and the GroupNorm.
 struct StackState {
   std::vector<std::vector<float>> h;
   std::vector<LayerNorm> norm;
-  std::vector<float> out;
+};
+
+// A stack's output a = relu(GroupNorm(h)) of its last layer, applied where it is loaded (it
+// was a stored [out][rp] copy, written and read once each way).
+struct StackOutput {
+  const float *h, *scale, *shift;
+  explicit StackOutput(const StackState& st)
+      : h(st.h.back().data()),
+        scale(st.norm.back().scale.data()),
+        shift(st.norm.back().shift.data()) {}
+  [[gnu::always_inline]] v16 load(int c, long r, long rp) const {
+    return simd::relu(simd::load<v16>(h + c * rp + r) * scale[c] + shift[c]);
+  }
+  [[gnu::always_inline]] float at(int c, long r, long rp) const {
+    return std::max(0.0f, h[c * rp + r] * scale[c] + shift[c]);
+  }
 };
 
 // Whether a stack's first layer's rows are formed again where they are loaded, not stored:
@@ -445,10 +452,10 @@ Rows layer_rows(const std::vector<FusedStackLayer>& layers, const StackState& st
                 std::size_t l) {
   if (l == 0 && first_formed(layers))
     return {nullptr, x, layers[0].in, layers[0].weight, layers[0].bias};
-  return {st.h[l].data(), nullptr, 0, nullptr, nullptr};
+  return Rows::stored(st.h[l].data());
 }
 
-// Runs `layers` over x [layers[0].in][rp]; the result is st.out [out][rp].
+// Runs `layers` over x [layers[0].in][rp]; the result is StackOutput(st).
 void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, long R, long rp,
                    StackState& st) {
   st.h.resize(layers.size());
@@ -461,8 +468,7 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
                    : sized(st.h[l], static_cast<std::size_t>(rp) * L.out);
     double s1[kMaxStackChannels] = {}, s2[kMaxStackChannels] = {};
     float first[kMaxStackChannels];
-    const Rows in =
-        l == 0 ? Rows{x, nullptr, 0, nullptr, nullptr} : layer_rows(layers, st, x, l - 1);
+    const Rows in = l == 0 ? Rows::stored(x) : layer_rows(layers, st, x, l - 1);
     conv_sweep(in, l == 0 ? nullptr : &st.norm[l - 1], rp, R, L.in, L.out, L.weight, L.bias, h, s1,
                s2, first);
     // GroupNorm(1): the channels' means and variances combined (equal counts: the total
@@ -485,9 +491,6 @@ void stack_forward(const std::vector<FusedStackLayer>& layers, const float* x, l
     n.shift.resize(static_cast<std::size_t>(L.out));
     fold_norm(mean, var, L.gamma, L.beta, L.out, n.scale.data(), n.shift.data());
   }
-  const FusedStackLayer& last = layers.back();
-  norm_relu_sweep(st.h.back().data(), rp, last.out, st.norm.back(),
-                  sized(st.out, static_cast<std::size_t>(rp) * last.out));
 }
 
 // Given g = d loss / d (the stack's output) [out][rp] with zero padded rows (overwritten),
@@ -515,13 +518,12 @@ void stack_backward(const std::vector<FusedStackLayer>& layers, const float* x, 
                                   prev_dbeta[kMaxStackChannels] = {};
     const bool below = l > 0;
     float* gin = below ? sized(gb, static_cast<std::size_t>(rp) * L.in) : nullptr;
-    layer_backward_sweep(
-        layer_rows(layers, st, x, l), ga.data(),
-        below ? layer_rows(layers, st, x, l - 1) : Rows{x, nullptr, 0, nullptr, nullptr},
-        below ? &st.norm[l - 1] : nullptr, below ? layers[l - 1].gamma : nullptr,
-        below ? layers[l - 1].beta : nullptr, rp, R, L.in, L.out, L.weight, L.gamma, L.beta,
-        st.norm[l], static_cast<float>(s1 / n), static_cast<float>(s2 / n), dw, db, gin,
-        prev_dgamma, prev_dbeta);
+    layer_backward_sweep(layer_rows(layers, st, x, l), ga.data(),
+                         below ? layer_rows(layers, st, x, l - 1) : Rows::stored(x),
+                         below ? &st.norm[l - 1] : nullptr, below ? layers[l - 1].gamma : nullptr,
+                         below ? layers[l - 1].beta : nullptr, rp, R, L.in, L.out, L.weight,
+                         L.gamma, L.beta, st.norm[l], static_cast<float>(s1 / n),
+                         static_cast<float>(s2 / n), dw, db, gin, prev_dgamma, prev_dbeta);
     for (int i = 0; i < L.out * L.in; ++i) gp[0][i] = static_cast<float>(dw[i]);
     for (int o = 0; o < L.out; ++o) gp[1][o] = static_cast<float>(db[o]);
     if (!below) break;
@@ -623,8 +625,9 @@ TG_VECTOR_CLONES void level_aggregate_backward(const float* f, const float* wt, 
 // first, so that both run as unit-stride vector loops (row by row, wn and ga were read and
 // written a channel apart: 8 % of a `reference` step as scalar code). gd sums over w in
 // the same order as before.
-TG_VECTOR_CLONES void weights_backward(const float* gwt, const float* wn, const float* d, long R,
-                                       long RP, int W, float* ga, float* gd) {
+TG_VECTOR_CLONES void weights_backward(const float* gwt, const StackOutput& wn,
+                                       const StackOutput& d, long R, long RP, int W, float* ga,
+                                       float* gd) {
   long r = 0;
   // W = 16: 16 rows at a time through a register transpose (as density_scaled_weights).
   if (W == 16)
@@ -632,31 +635,31 @@ TG_VECTOR_CLONES void weights_backward(const float* gwt, const float* wn, const 
       v16 x[16];
       for (int i = 0; i < 16; ++i) x[i] = simd::load<v16>(gwt + (r + i) * 16);
       simd::transpose16(x);
-      const v16 dv = simd::load<v16>(d + r);
+      const v16 dv = d.load(0, r, RP);
       v16 acc = {};
       for (int w = 0; w < 16; ++w) {
         simd::store(ga + w * RP + r, x[w] * dv);
-        acc += x[w] * simd::load<v16>(wn + w * RP + r);
+        acc += x[w] * wn.load(w, r, RP);
       }
       simd::store(gd + r, acc);
     }
   constexpr long kBlock = 256;
   thread_local std::vector<float> tv;
-  float* t = sized(tv, static_cast<std::size_t>(W) * kBlock);
+  float* t = sized(tv, static_cast<std::size_t>(W + 1) * kBlock);
+  float* db = t + static_cast<long>(W) * kBlock;  // the block's density scale
   for (long r0 = r; r0 < R; r0 += kBlock) {
     const long n = std::min(kBlock, R - r0);
     for (long i = 0; i < n; ++i)
       for (int w = 0; w < W; ++w) t[w * kBlock + i] = gwt[(r0 + i) * W + w];
+    for (long i = 0; i < n; ++i) db[i] = d.at(0, r0 + i, RP);
     float* gdb = gd + r0;
-    const float* db = d + r0;
     for (long i = 0; i < n; ++i) gdb[i] = 0.0f;
     for (int w = 0; w < W; ++w) {
       const float* tw = t + w * kBlock;
-      const float* wnw = wn + w * RP + r0;
       float* gaw = ga + w * RP + r0;
       for (long i = 0; i < n; ++i) {
         gaw[i] = tw[i] * db[i];
-        gdb[i] += tw[i] * wnw[i];
+        gdb[i] += tw[i] * wn.at(w, r0 + i, RP);
       }
     }
   }
@@ -943,21 +946,23 @@ void point_rows(const FusedLevelTask& t, float* pp) {
 // of the first-level cache.
 long padded_rows(long R) { return (R + 15) / 16 * 16 + 16; }
 
-// wt[r][w] = wn[w][r] d[r]: WeightNet's output (channel-major, [W][RP]) scaled by the density,
-// row-major for the aggregation; W = 16 in 16 x 16 register transposes.
-TG_VECTOR_CLONES void density_scaled_weights(const float* wn, const float* d, long R, long RP,
-                                             int W, float* wt) {
+// wt[r][w] = wn[w][r] d[r]: WeightNet's output (channel-major, from its last rows) scaled by
+// DensityNet's, row-major for the aggregation; W = 16 in 16 x 16 register transposes.
+TG_VECTOR_CLONES void density_scaled_weights(const StackOutput& wn, const StackOutput& d, long R,
+                                             long RP, int W, float* wt) {
   long r = 0;
   if (W == 16)
     for (; r + 16 <= R; r += 16) {
-      const v16 dv = simd::load<v16>(d + r);
+      const v16 dv = d.load(0, r, RP);
       v16 x[16];
-      for (int w = 0; w < 16; ++w) x[w] = simd::load<v16>(wn + w * RP + r) * dv;
+      for (int w = 0; w < 16; ++w) x[w] = wn.load(w, r, RP) * dv;
       simd::transpose16(x);
       for (int i = 0; i < 16; ++i) simd::store(wt + (r + i) * 16, x[i]);
     }
-  for (; r < R; ++r)
-    for (int w = 0; w < W; ++w) wt[r * W + w] = wn[w * RP + r] * d[r];
+  for (; r < R; ++r) {
+    const float dr = d.at(0, r, RP);
+    for (int w = 0; w < W; ++w) wt[r * W + w] = wn.at(w, r, RP) * dr;
+  }
 }
 
 // Both stacks (channel-major) and the density-scaled weights [R][W] they give.
@@ -971,7 +976,7 @@ void stack_operands(const FusedLevelTask& t, Scratch& sc) {
     for (int j = 0; j < 3; ++j) in[(1 + j) * RP + r] = t.offsets[3 * r + j];
   stack_forward(t.densitynet, in, R, RP, sc.density);
   stack_forward(t.weightnet, in + RP, R, RP, sc.weight);
-  density_scaled_weights(sc.weight.out.data(), sc.density.out.data(), R, RP, t.W,
+  density_scaled_weights(StackOutput(sc.weight), StackOutput(sc.density), R, RP, t.W,
                          sized(sc.weights, static_cast<std::size_t>(R) * t.W));
 }
 
@@ -1124,8 +1129,6 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   // wt = wn * d: the weights' and the density's gradients (channel-major, padded rows zero),
   // then back through both stacks.
   const long RP = padded_rows(R);
-  const float* d = sc.density.out.data();
-  const float* wn = sc.weight.out.data();
   int widest = W;
   for (const auto* st : {&t.densitynet, &t.weightnet})
     for (const FusedStackLayer& L : *st) widest = std::max({widest, L.in, L.out});
@@ -1134,7 +1137,7 @@ void fused_level_backward(const FusedLevelTask& t, const float* gagg, const floa
   sized(sc.gb, static_cast<std::size_t>(RP) * widest);
   std::fill(ga, ga + RP * (W + 1), 0.0f);
   float* gd = ga + RP * W;  // DensityNet's gradient, after WeightNet's W channels
-  weights_backward(gwt, wn, d, R, RP, W, ga, gd);
+  weights_backward(gwt, StackOutput(sc.weight), StackOutput(sc.density), R, RP, W, ga, gd);
   // DensityNet's gradient moves to a buffer of its own: WeightNet's backward reuses ga.
   std::vector<float>& gdv = sc.gweights;
   sized(gdv, static_cast<std::size_t>(RP) * widest);
