@@ -287,20 +287,6 @@ GroupStats group_stats(const LevelGeometry& g) {
   return st;
 }
 
-using v8d = double __attribute__((vector_size(64)));
-
-// Sum of n floats in double lanes (vectorised: a scalar double sum is one dependent add a
-// value).
-[[gnu::always_inline]] inline double sum_double(const float* p, int n) {
-  v8d acc = {};
-  int c = 0;
-  for (; c + 8 <= n; c += 8) acc += __builtin_convertvector(load<v8>(p + c), v8d);
-  double s = 0;
-  for (int i = 0; i < 8; ++i) s += acc[i];
-  for (; c < n; ++c) s += p[c];
-  return s;
-}
-
 // GroupNorm statistics of the grouped first-convolution rows z[r] = pp[idx[r]] + off[r] Wo,
 // without storing z, from per-point sums (O(N C) instead of O(rows C)). The mean is linear in
 // z: each input point's row sum times its uses, plus the offsets' sum against the offset
@@ -319,10 +305,10 @@ TG_VECTOR_CLONES void grouped_mean_var(float* pp, int points, int channels, cons
       gram[i][j] = s;
     }
   double total = 0;
-  for (int i = 0; i < 3; ++i) total += st.total[i] * sum_double(w[i], channels);
+  for (int i = 0; i < 3; ++i) total += st.total[i] * sum_widened(w[i], channels);
   for (int n = 0; n < points; ++n) {
     const double u = st.uses[static_cast<std::size_t>(n)];
-    if (u != 0.0) total += u * sum_double(pp + static_cast<long>(n) * channels, channels);
+    if (u != 0.0) total += u * sum_widened(pp + static_cast<long>(n) * channels, channels);
   }
   mean = total / (static_cast<double>(rows) * channels);
   const float m = static_cast<float>(mean);

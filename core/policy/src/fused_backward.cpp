@@ -737,18 +737,10 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
   const int N = t.N, C = t.C;  // C: whole vectors (per_centre)
   const double n = static_cast<double>(t.S) * t.K * C;
   double total = 0;
-  for (int j = 0; j < 3; ++j) {
-    v8d s = {};
-    for (int c = 0; c < C; c += 8) s += simd::load_widened(wo + j * C + c);
-    total += geo.total[j] * simd::hsum_d(s);
-  }
+  for (int j = 0; j < 3; ++j) total += geo.total[j] * simd::sum_widened(wo + j * C, C);
   for (int p = 0; p < N; ++p) {
     const double u = geo.point[4 * p];
-    if (u == 0.0) continue;
-    const float* row = pp + static_cast<long>(p) * C;
-    v8d s = {};
-    for (int c = 0; c < C; c += 8) s += simd::load_widened(row + c);
-    total += u * simd::hsum_d(s);
+    if (u != 0.0) total += u * simd::sum_widened(pp + static_cast<long>(p) * C, C);
   }
   mean = total / n;
   v8d q = {};

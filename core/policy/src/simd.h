@@ -57,6 +57,16 @@ template <typename V>
 [[gnu::always_inline]] inline void store_narrowed(float* p, v8d v) {
   store(p, __builtin_convertvector(v, v8));
 }
+/// Sum of n floats in double lanes (a scalar double sum is one dependent add a value).
+[[gnu::always_inline]] inline double sum_widened(const float* p, int n) {
+  v8d acc = {};
+  int c = 0;
+  for (; c + 8 <= n; c += 8) acc += load_widened(p + c);
+  double s = 0;
+  for (int i = 0; i < 8; ++i) s += acc[i];
+  for (; c < n; ++c) s += p[c];
+  return s;
+}
 /// The lanes' sum in double, as four pairs, two pairs and one (three dependent additions).
 [[gnu::always_inline]] inline double hsum_d(v8d v) {
   return ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]));
