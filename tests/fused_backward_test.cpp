@@ -4,16 +4,6 @@
 // unfused path as the judge (both float32 paths sum in different orders, so neither is exact;
 // the fused one must be as close to float64 as LibTorch's float32 path is), and training
 // steps that give the same losses either way.
-// Torch's headers bring glog's CHECK macros; doctest's must win in this file.
-#include <torch/torch.h>
-#undef CHECK
-#undef CHECK_EQ
-#undef CHECK_NE
-#undef CHECK_LT
-#undef CHECK_LE
-#undef CHECK_GT
-#undef CHECK_GE
-#include <doctest/doctest.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,6 +20,7 @@
 #include "tissueguard/io/dataset.h"
 #include "tissueguard/policy/torch_network.h"
 #include "tissueguard/train/trainer.h"
+#include "torch_doctest.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;

@@ -2,17 +2,6 @@
 // replaces for inference, with a float64 evaluation of the LibTorch path as the judge: both
 // are float32, summing in different orders, so neither is exact; the kernel must be as close
 // to float64 as LibTorch's float32 path is.
-// Torch's headers bring glog's CHECK macros; doctest's must win in this file.
-#include <torch/torch.h>
-#undef CHECK
-#undef CHECK_EQ
-#undef CHECK_NE
-#undef CHECK_LT
-#undef CHECK_LE
-#undef CHECK_GT
-#undef CHECK_GE
-#include <doctest/doctest.h>
-
 #include <algorithm>
 #include <string>
 #include <vector>
@@ -22,6 +11,7 @@
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/model_file.h"
 #include "tissueguard/policy/torch_network.h"
+#include "torch_doctest.h"
 
 using namespace tissueguard;
 using namespace tissueguard::policy;
