@@ -1,11 +1,16 @@
 # DeformerNet (core/policy). Each executable links LibTorch (slow to link); only
-# fused_encoders includes torch headers (it checks an internal kernel against the LibTorch
-# path at float64). Label `torch` for selecting them.
+# fused_encoders and fused_backward include torch headers (they check internal kernels
+# against the LibTorch path at float64). Label `torch` for selecting them.
 if(TARGET tg_policy)
   tg_test(deformernet LIBS tg_policy tg_train tg_io LABELS torch TIMEOUT 300)
   tg_test(model_file LIBS tg_policy LABELS torch TIMEOUT 120)
   tg_test(geometry LIBS tg_policy LABELS torch TIMEOUT 120)
   tg_test(torchscript_import LIBS tg_policy LABELS torch TIMEOUT 300)
+  # `tissueguard bench` through the binary: what a run reports about its host.
+  tg_test(bench LIBS tg_core LABELS torch TIMEOUT 120)
+  if(TARGET bench_test)
+    add_dependencies(bench_test tissueguard)
+  endif()
   find_package(Torch REQUIRED)
   tg_test(fused_encoders LIBS tg_policy ${TORCH_LIBRARIES} LABELS torch TIMEOUT 300)
   if(TARGET fused_encoders_test)

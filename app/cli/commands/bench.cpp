@@ -127,6 +127,8 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
   }
   std::sort(later.begin(), later.end());
   const double median_s = later.empty() ? 0.0 : later[later.size() / 2];
+  const double fastest_s = later.empty() ? 0.0 : later.front();
+  const double slowest_s = later.empty() ? 0.0 : later.back();
   const double per_step = static_cast<double>(batch) * members;
   const auto share = [&](double s) { return sum.total() > 0 ? s / sum.total() : 0.0; };
   return {{"members", members},
@@ -136,6 +138,8 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
           {"warmup_steps", warm},
           {"warmup_ms", 1e3 * warmup_s},
           {"median_step_ms", 1e3 * median_s},
+          {"fastest_step_ms", 1e3 * fastest_s},
+          {"slowest_step_ms", 1e3 * slowest_s},
           {"member_samples_per_s", median_s > 0 ? per_step / median_s : 0.0},
           {"epoch_member_samples_per_s", epoch_rate},
           {"share",
@@ -144,6 +148,10 @@ nlohmann::json training_throughput(const policy::Architecture& a, int members, i
             {"backward", share(sum.backward)},
             {"optimizer", share(sum.optimizer)}}}};
 }
+
+// A run whose peaks moved by more than this is reported as taken on an unsteady host: on a
+// quiet machine of this kind they moved by 3-4 % between runs (docs/training.md).
+constexpr double kSteadyPeakSpread = 0.05;
 
 struct Timing {
   double median_ms{0}, min_ms{0};
@@ -206,19 +214,64 @@ float fma_chains(long iterations, float seed) {
 
 // The machine's multiply-add peak [GFLOP/s] on `threads` threads: the ceiling of the fused
 // kernel's own vector loops, which the BLAS's sgemm (the "GEMM peak") need not reach (its
-// kernel may use narrower vectors than the CPU has).
+// kernel may use narrower vectors than the CPU has). The best of five short runs: one run
+// of the same length read 40 % low now and then (a thread descheduled for part of it).
 double measure_fma_gflops(int threads) {
-  constexpr long kIterations = 60'000'000;
-  std::vector<std::thread> pool;
+  constexpr long kIterations = 12'000'000;
+  constexpr int kRuns = 5;
+  double best = 0;
   std::vector<float> sink(static_cast<std::size_t>(threads));
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&sink, t] {
-      sink[static_cast<std::size_t>(t)] = fma_chains(kIterations, 1.0f + static_cast<float>(t));
-    });
-  for (auto& th : pool) th.join();
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return 2.0 * 16 * 12 * static_cast<double>(kIterations) * threads / s / 1e9;
+  for (int run = 0; run < kRuns; ++run) {
+    std::vector<std::thread> pool;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&sink, t] {
+        sink[static_cast<std::size_t>(t)] = fma_chains(kIterations, 1.0f + static_cast<float>(t));
+      });
+    for (auto& th : pool) th.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    best = std::max(best, 2.0 * 16 * 12 * static_cast<double>(kIterations) * threads / s / 1e9);
+  }
+  return best;
+}
+
+// The two peaks measured again through the run (at the start and after each
+// configuration): on a shared or throttled host they move, and every figure of the run moves
+// with them. Their spread is the run's own floor: a figure that differs from another run's
+// by less than it says nothing.
+struct PeakSample {
+  std::string at;
+  double gemm_gflops{0}, fma_gflops{0};
+};
+
+PeakSample measure_peaks(const std::string& at, int threads, int gemm_n) {
+  // Torch's idle workers spin for a moment after a parallel region: let them sleep first.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  PeakSample s{at, 0, measure_fma_gflops(threads)};
+  s.gemm_gflops = policy::measure_gemm_gflops(gemm_n, 10);
+  return s;
+}
+
+// (max - min) / max of one peak over the samples.
+double spread(const std::vector<PeakSample>& samples, double PeakSample::*peak) {
+  double lo = 0, hi = 0;
+  for (const PeakSample& s : samples) {
+    lo = lo == 0 ? s.*peak : std::min(lo, s.*peak);
+    hi = std::max(hi, s.*peak);
+  }
+  return hi > 0 ? (hi - lo) / hi : 0.0;
+}
+
+nlohmann::json peaks_json(const std::vector<PeakSample>& samples) {
+  nlohmann::json j;
+  for (const PeakSample& s : samples)
+    j["samples"].push_back(
+        {{"at", s.at}, {"gemm_gflops", s.gemm_gflops}, {"fma_gflops", s.fma_gflops}});
+  j["gemm_spread"] = spread(samples, &PeakSample::gemm_gflops);
+  j["fma_spread"] = spread(samples, &PeakSample::fma_gflops);
+  j["steady"] =
+      std::max(j["gemm_spread"].get<double>(), j["fma_spread"].get<double>()) <= kSteadyPeakSpread;
+  return j;
 }
 
 // Per stage of one timed policy: the FLOPs the architecture says it does (members x the
@@ -312,8 +365,10 @@ void print_table(const nlohmann::json& out) {
                 << c["training"]["batch"] << " | "
                 << fixed(c["training"]["member_samples_per_s"], 1) << " member-samples/s |\n"
                 << "| training: median step after " << c["training"]["warmup_steps"]
-                << " warm-up steps / the warm-up / the whole epoch | "
-                << fixed(c["training"]["median_step_ms"], 1) << " ms / "
+                << " warm-up steps (fastest-slowest) / the warm-up / the whole epoch | "
+                << fixed(c["training"]["median_step_ms"], 1) << " ms ("
+                << fixed(c["training"]["fastest_step_ms"], 1) << "-"
+                << fixed(c["training"]["slowest_step_ms"], 1) << ") / "
                 << fixed(c["training"]["warmup_ms"], 1) << " ms / "
                 << fixed(c["training"]["epoch_member_samples_per_s"], 1) << " member-samples/s |\n"
                 << "| training time: batch assembly / forward / backward / optimiser | "
@@ -347,6 +402,21 @@ void print_table(const nlohmann::json& out) {
               << " ms; of the multiply-add peak: "
               << fixed(100 * r["total"]["of_fma_peak"].get<double>(), 1) << " %\n\n";
   }
+  const auto& p = out["peaks"];
+  std::cout << "## The host during the run\n\n| peaks measured | GEMM [GFLOP/s] | multiply-add "
+               "[GFLOP/s] |\n|---|---|---|\n";
+  for (const auto& s : p["samples"])
+    std::cout << "| " << s["at"].get<std::string>() << " | " << fixed(s["gemm_gflops"], 1) << " | "
+              << fixed(s["fma_gflops"], 1) << " |\n";
+  std::cout << "\nspread (max - min) / max: GEMM " << fixed(100 * p["gemm_spread"].get<double>(), 1)
+            << " %, multiply-add " << fixed(100 * p["fma_spread"].get<double>(), 1) << " %: "
+            << (p["steady"].get<bool>()
+                    ? "a steady host"
+                    : "an unsteady host (the peaks moved by more than " +
+                          fixed(100 * kSteadyPeakSpread, 0) +
+                          " %): this run's figures are good only to about that spread; compare "
+                          "figures measured side by side in one run")
+            << "\n";
 }
 
 int run(Args& args) {
@@ -391,9 +461,11 @@ int run(Args& args) {
   out["gemm_n"] = gemm_n;
   // Before anything runs on torch's pool: its idle workers spin for a while after each
   // parallel region, and would share the cores with these threads.
-  const double fma_peak = measure_fma_gflops(std::max(1, policy::runtime_threads()));
+  const int peak_threads = std::max(1, policy::runtime_threads());
+  std::vector<PeakSample> peaks = {measure_peaks("start", peak_threads, gemm_n)};
+  // Every rate of the run is judged against the peaks at its start.
+  const double fma_peak = peaks.front().fma_gflops, peak = peaks.front().gemm_gflops;
   out["fma_peak_gflops"] = fma_peak;
-  const double peak = policy::measure_gemm_gflops(gemm_n, 10);
   out["gemm_peak_gflops"] = peak;
   std::stringstream names(arch_flag);
   for (std::string name; std::getline(names, name, ',');) {
@@ -459,7 +531,9 @@ int run(Args& args) {
           std::max(1e-9, j["training_libtorch"]["member_samples_per_s"].get<double>());
     }
     out["configurations"][name] = j;
+    peaks.push_back(measure_peaks("after " + name, peak_threads, gemm_n));
   }
+  out["peaks"] = peaks_json(peaks);
   if (table)
     print_table(out);
   else
@@ -495,6 +569,9 @@ const Registration reg{
     "                   temporary directory, a tenth held out), member-samples/s of the\n"
     "                   median step after 2 warm-up steps (timed apart, with the whole\n"
     "                   epoch's rate beside); 0: off\n"
+    "  Host: both peaks are measured again after each configuration (\"peaks\": their\n"
+    "  samples and spread, (max - min) / max); a spread above 5 % marks the run as taken on\n"
+    "  an unsteady host, whose figures are good only to about that spread.\n"
     "  --table          Markdown tables instead of JSON",
     run};
 

@@ -1,0 +1,56 @@
+// tissueguard bench (app/cli/commands/bench.cpp) through the binary: what a run reports about
+// the host it ran on. Speeds are measured by the command, never asserted here.
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "binary_support.h"
+
+using tg_test_support::run_tg;
+
+namespace {
+
+// The smallest run: lite, one member, one timed repeat, no training.
+const char* kShortRun =
+    "bench --arch lite --members 1 --repeat 1 --samples 2 --train-samples 0 --gemm 256";
+
+}  // namespace
+
+TEST_CASE("a bench run samples both peaks at its start and after each configuration") {
+  const auto r = run_tg(kShortRun);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.output);
+  const auto& samples = j["peaks"]["samples"];
+  REQUIRE(samples.size() == 2);
+  CHECK(samples[0]["at"] == "start");
+  CHECK(samples[1]["at"] == "after lite");
+  double lo_gemm = 1e300, hi_gemm = 0, lo_fma = 1e300, hi_fma = 0;
+  for (const auto& s : samples) {
+    CHECK(s["gemm_gflops"].get<double>() > 0);
+    CHECK(s["fma_gflops"].get<double>() > 0);
+    lo_gemm = std::min(lo_gemm, s["gemm_gflops"].get<double>());
+    hi_gemm = std::max(hi_gemm, s["gemm_gflops"].get<double>());
+    lo_fma = std::min(lo_fma, s["fma_gflops"].get<double>());
+    hi_fma = std::max(hi_fma, s["fma_gflops"].get<double>());
+  }
+  // The rates of the run are judged against the first sample.
+  CHECK(j["gemm_peak_gflops"].get<double>() == samples[0]["gemm_gflops"].get<double>());
+  CHECK(j["fma_peak_gflops"].get<double>() == samples[0]["fma_gflops"].get<double>());
+  const double gemm_spread = j["peaks"]["gemm_spread"].get<double>();
+  const double fma_spread = j["peaks"]["fma_spread"].get<double>();
+  CHECK(gemm_spread == doctest::Approx((hi_gemm - lo_gemm) / hi_gemm));
+  CHECK(fma_spread == doctest::Approx((hi_fma - lo_fma) / hi_fma));
+  CHECK(j["peaks"]["steady"].get<bool>() == (std::max(gemm_spread, fma_spread) <= 0.05));
+}
+
+TEST_CASE("the bench's table says how far the host's peaks moved and what that means") {
+  const auto r = run_tg(std::string(kShortRun) + " --table");
+  REQUIRE(r.status == 0);
+  CHECK(r.output.find("## The host during the run") != std::string::npos);
+  CHECK(r.output.find("| after lite |") != std::string::npos);
+  const bool steady = r.output.find("a steady host") != std::string::npos;
+  const bool unsteady = r.output.find("an unsteady host") != std::string::npos;
+  CHECK(steady != unsteady);
+}
