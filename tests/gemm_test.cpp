@@ -85,8 +85,8 @@ Outcome run(const Case& c, bool nt, unsigned seed) {
 
 std::vector<Case> cases() {
   std::vector<Case> all;
-  for (long M : {1L, 5L, 6L, 7L, 13L, 64L})
-    for (long N : {1L, 3L, 4L, 15L, 16L, 17L, 48L, 50L, 100L})
+  for (long M : {1L, 5L, 6L, 7L, 13L, 64L, 200L})
+    for (long N : {1L, 3L, 4L, 15L, 16L, 17L, 48L, 50L, 100L, 130L})
       for (long K : {0L, 1L, 7L, 16L, 33L, 256L, 300L})
         for (bool t : {false, true})
           for (bool acc : {false, true}) all.push_back({M, N, K, t, acc});
