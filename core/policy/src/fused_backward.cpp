@@ -143,6 +143,27 @@ constexpr int kMaxStackChannels = 64;
   return m;
 }
 
+// The rows go in blocks of this many vectors (128 rows): a block's inputs and gradients stay
+// in the first-level cache, so that each product runs over them with its operands in
+// registers or as memory operands, not as a load and a store of a running sum per row.
+constexpr int kBlockVectors = 8;
+constexpr long kBlockRows = 16 * kBlockVectors;
+
+// Channel rows [channels][rp] from p: the rows r .. r + kBlockRows of each requested ahead of
+// use. A sweep reads or writes 20-50 such rows at once, more streams than the hardware's
+// prefetchers follow, and a task's rows (a few MB) are past the second-level cache.
+[[gnu::always_inline]] inline void prefetch_rows(const float* p, int channels, long rp, long r,
+                                                 bool write) {
+  if (!p || r >= rp) return;
+  for (int c = 0; c < channels; ++c)
+    for (long i = 0; i < kBlockRows && r + i < rp; i += 16) {
+      if (write)
+        __builtin_prefetch(p + c * rp + r + i, 1, 3);
+      else
+        __builtin_prefetch(p + c * rp + r + i, 0, 3);
+    }
+}
+
 // One layer's GroupNorm, folded as fold_norm does: a = relu(h * scale + shift).
 struct LayerNorm {
   float mean{0}, rstd{0};
@@ -164,6 +185,13 @@ struct Rows {
     for (int j = 0; j < n_in; ++j) acc += w[c * n_in + j] * simd::load<v16>(in + j * rp + r);
     return acc;
   }
+  /// The rows r .. r + kBlockRows of what load reads, ahead of use (prefetch_rows).
+  [[gnu::always_inline]] void prefetch(int channels, long r, long rp) const {
+    if (h)
+      prefetch_rows(h, channels, rp, r, false);
+    else
+      prefetch_rows(in, n_in, rp, r, false);
+  }
   [[gnu::always_inline]] float at(int c, long r, long rp) const {
     if (h) return h[c * rp + r];
     float acc = b[c];
@@ -171,12 +199,6 @@ struct Rows {
     return acc;
   }
 };
-
-// The rows go in blocks of this many vectors (128 rows): a block's inputs and gradients stay
-// in the first-level cache, so that each product runs over them with its operands in
-// registers or as memory operands, not as a load and a store of a running sum per row.
-constexpr int kBlockVectors = 8;
-constexpr long kBlockRows = 16 * kBlockVectors;
 
 // h[o][r] = b[o] + sum_i w[o][i] x[i][r] (w as stored [out][in]), the input x given before
 // its GroupNorm-ReLU where `in_norm` is given (then applied as it is loaded); and per channel
@@ -210,6 +232,8 @@ template <int IN>
   for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
     const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
     const bool full = r0 + 16 * nv <= R;
+    x.prefetch(n_in, r0 + kBlockRows, rp);
+    prefetch_rows(h, out, rp, r0 + kBlockRows, true);
     // Rows formed again are a layer's output, so they always come with its GroupNorm.
     const float* src = x.h + r0;
     long stride = rp;
@@ -321,6 +345,10 @@ template <int IN>
   for (long r0 = 0; r0 < rp; r0 += kBlockRows) {
     const int nv = static_cast<int>(std::min<long>(kBlockVectors, (rp - r0) / 16));
     const bool full = r0 + 16 * nv <= R;
+    x.prefetch(n_in, r0 + kBlockRows, rp);
+    h.prefetch(out, r0 + kBlockRows, rp);
+    prefetch_rows(g, out, rp, r0 + kBlockRows, false);
+    prefetch_rows(gin, n_in, rp, r0 + kBlockRows, true);
     for (int v = 0; v < nv; ++v) {
       const long r = r0 + 16 * v;
       v16 gi[IN > 0 ? IN : kMaxStackChannels];
@@ -783,6 +811,21 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
   }
 }
 
+// The next centre's gathered point rows (and, where given, their gradient rows), requested
+// ahead of use: the gather's addresses follow the neighbour indices, so the hardware cannot
+// predict them, and its first load of each row was the kernels' single most costly stall.
+[[gnu::always_inline]] inline void prefetch_gathered(const float* pp, const float* G,
+                                                     const std::int64_t* idx, std::int64_t base,
+                                                     int K, int C) {
+  for (int k = 0; k < K; ++k) {
+    const long n = (idx[k] - base) * C;
+    for (int c = 0; c < C; c += 16) {
+      __builtin_prefetch(pp + n + c, 0, 3);
+      if (G) __builtin_prefetch(G + n + c, 1, 3);
+    }
+  }
+}
+
 // One centre's aggregation out[c][w] = sum_k f[k][c] wt[k][w] (c-major, as the reference's
 // view): 16 channels' accumulators of W lanes at a time, each f a broadcast operand.
 template <typename V, int W>
@@ -808,6 +851,7 @@ template <typename V, int W>
   const int K = t.K, C = t.C;
   for (int s = 0; s < t.S; ++s) {
     const long base = static_cast<long>(s) * K;
+    if (s + 1 < t.S) prefetch_gathered(pp, nullptr, t.index + base + K, t.index_base, K, C);
     centre_rows(pp, t.index + base, t.index_base, t.offsets + 3 * base, wo, scale, shift, K, C, f);
     centre_aggregate<V, W>(f, wt + base * W, K, C, agg + static_cast<long>(s) * C * W);
   }
@@ -849,6 +893,7 @@ template <typename V, int W>
     const float* off = t.offsets + 3 * base;
     const float* wk = wt + base * W;
     const float* gs = g + static_cast<long>(s) * C * W;
+    if (s + 1 < t.S) prefetch_gathered(pp, G, idx + K, t.index_base, K, C);
     if constexpr (W == 16) {
       for (int cb = 0; cb < C; cb += 16) {
         v16 r[16];
