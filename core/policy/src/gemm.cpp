@@ -74,21 +74,15 @@ template <int NV>
   }
 }
 
-// Blocks of 256 k, 64, 48, 32 or 16 columns at a time (a panel of B of up to 256 x 64
-// floats, reused by every row tile), 6 rows at a time (24 accumulators of the 32 registers).
-// Where the row tiles are many the panel is first copied to contiguous memory: B's rows are
-// often 4 KB or 8 KB apart (a layer's 1024 or 2048 inputs), so that all of a panel's rows
-// fall in the same few sets of the first-level cache and each tile read it again from the
-// second (side by side, 1.3-1.5 times the rate for the input gradients' products). With few
-// row tiles (the weight gradients', 64 or 128 rows) the copy is not repaid. Columns past the
-// last multiple of 16 go through a zero-padded copy.
-constexpr long kPackRows = 192;
+// Blocks of 256 k (a panel of B of 256 x 64 floats, reused by every row tile), 64, 48, 32 or
+// 16 columns at a time, 6 rows at a time (24 accumulators of the 32 registers: 4 loads of B
+// and 6 broadcasts of A per 24 multiply-adds). Columns past the last multiple of 16 go through
+// a zero-padded copy. B's panel is not copied to contiguous memory: in the training step
+// that was 6-19 % slower on most of its products, timed call by call.
 TG_AVX512 void own_gemm(long M, long N, long K, const float* a, long a_row, long a_col,
                         const float* b, long ldb, float* c, long ldc, bool accumulate) {
   constexpr long kBlock = 256;
   const long N16 = N / 16 * 16;
-  const bool pack = M >= kPackRows;
-  thread_local float panel[kBlock * 64];
   for (long k0 = 0; k0 < K || k0 == 0; k0 += kBlock) {
     const long kk = std::min(kBlock, K - k0);
     const bool acc = accumulate || k0 > 0;
@@ -97,26 +91,18 @@ TG_AVX512 void own_gemm(long M, long N, long K, const float* a, long a_row, long
     for (long n = 0; n < N16;) {
       const long left = N16 - n;
       const int nv = left >= 64 ? 4 : left >= 48 ? 3 : left >= 32 ? 2 : 1;
-      const float* bp = bk + n;
-      long lb = ldb;
-      if (pack) {
-        for (long k = 0; k < kk; ++k)
-          std::memcpy(panel + k * 16 * nv, bp + k * ldb, sizeof(float) * 16 * nv);
-        bp = panel;
-        lb = 16L * nv;
-      }
       for (long m = 0; m < M; m += 6) {
         const int mr = static_cast<int>(std::min<long>(6, M - m));
         const float* ap = ak + m * a_row;
         float* cp = c + m * ldc + n;
         if (nv == 4)
-          rows<4>(mr, ap, a_row, a_col, bp, lb, cp, ldc, kk, acc);
+          rows<4>(mr, ap, a_row, a_col, bk + n, ldb, cp, ldc, kk, acc);
         else if (nv == 3)
-          rows<3>(mr, ap, a_row, a_col, bp, lb, cp, ldc, kk, acc);
+          rows<3>(mr, ap, a_row, a_col, bk + n, ldb, cp, ldc, kk, acc);
         else if (nv == 2)
-          rows<2>(mr, ap, a_row, a_col, bp, lb, cp, ldc, kk, acc);
+          rows<2>(mr, ap, a_row, a_col, bk + n, ldb, cp, ldc, kk, acc);
         else
-          rows<1>(mr, ap, a_row, a_col, bp, lb, cp, ldc, kk, acc);
+          rows<1>(mr, ap, a_row, a_col, bk + n, ldb, cp, ldc, kk, acc);
       }
       n += 16L * nv;
     }
