@@ -811,9 +811,10 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
   }
 }
 
-// The next centre's gathered point rows (and, where given, their gradient rows), requested
-// ahead of use: the gather's addresses follow the neighbour indices, so the hardware cannot
-// predict them, and its first load of each row was the kernels' single most costly stall.
+// The backward's next centre: its gathered point rows and their gradient rows, requested
+// ahead of use. The gather's addresses follow the neighbour indices, so the hardware cannot
+// predict them, and its first load of each row was the centre backward's costliest stall.
+// (In the forward, whose centre loop has less work per row, it made sa1 and sa2 2-3 % slower.)
 [[gnu::always_inline]] inline void prefetch_gathered(const float* pp, const float* G,
                                                      const std::int64_t* idx, std::int64_t base,
                                                      int K, int C) {
@@ -821,7 +822,7 @@ TG_VECTOR_CLONES void grouped_mean_var(const FusedLevelTask& t, const float* pp,
     const long n = (idx[k] - base) * C;
     for (int c = 0; c < C; c += 16) {
       __builtin_prefetch(pp + n + c, 0, 3);
-      if (G) __builtin_prefetch(G + n + c, 1, 3);
+      __builtin_prefetch(G + n + c, 1, 3);
     }
   }
 }
@@ -851,7 +852,6 @@ template <typename V, int W>
   const int K = t.K, C = t.C;
   for (int s = 0; s < t.S; ++s) {
     const long base = static_cast<long>(s) * K;
-    if (s + 1 < t.S) prefetch_gathered(pp, nullptr, t.index + base + K, t.index_base, K, C);
     centre_rows(pp, t.index + base, t.index_base, t.offsets + 3 * base, wo, scale, shift, K, C, f);
     centre_aggregate<V, W>(f, wt + base * W, K, C, agg + static_cast<long>(s) * C * W);
   }
