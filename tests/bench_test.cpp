@@ -54,3 +54,26 @@ TEST_CASE("the bench's table says how far the host's peaks moved and what that m
   const bool unsteady = r.output.find("an unsteady host") != std::string::npos;
   CHECK(steady != unsteady);
 }
+
+TEST_CASE("a bench run judges the training rate against the rate its step's arithmetic allows") {
+  const auto r = run_tg(
+      "bench --arch lite --members 1 --repeat 1 --samples 2 --gemm 256 --train-samples 8 "
+      "--train-batch 2 --train-members 1");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.output);
+  const auto& c = j["configurations"]["lite"];
+  const auto& roof = c["training"]["roofline"];
+  const double flop = 1e9 * roof["gflop_per_member_sample"].get<double>();
+  // A step is a forward pass and two gradients of (nearly) every product: a little under
+  // three times one member's forward count without the geometry.
+  double forward = 0;
+  for (const auto& s : c["roofline"]["single"]["stages"])
+    if (s["stage"] != "geometry") forward += 1e9 * s["gflop"].get<double>();
+  CHECK(flop > 2.8 * forward);
+  CHECK(flop < 3.0 * forward);
+  const double peak = j["gemm_peak_gflops"].get<double>();
+  const double bound = roof["bound_member_samples_per_s"].get<double>();
+  CHECK(bound == doctest::Approx(peak * 1e9 / flop));
+  CHECK(roof["of_peak"].get<double>() ==
+        doctest::Approx(c["training"]["member_samples_per_s"].get<double>() / bound));
+}

@@ -130,6 +130,32 @@ TEST_CASE("the roofline counts the reference's first set-abstraction level by ha
   CHECK(per_member < 6e8);
 }
 
+TEST_CASE("a training step counts each product three times unless its input is data") {
+  const auto forward = forward_costs(reference_architecture());
+  const auto training = training_costs(reference_architecture());
+  REQUIRE(training.size() == 4);  // no geometry: the trainer computes it once per sample
+  CHECK(training[0].name == "sa1");
+  CHECK(training[3].name == "head");
+  // Forward, weight gradient, input gradient: three times the forward count, less one for
+  // every product whose input nothing differentiates. At sa1 (see the forward count above):
+  //   feature part of conv 0 (the cloud)   524,288 (current), 393,216 (goal)
+  //   offset part                        6,291,456 a tower
+  //   DensityNet's 1 -> 16 (the density)   2 * 16384 * 16 =   524,288 a tower
+  //   WeightNet's 3 -> 8 (the offsets)     2 * 16384 * 24 =   786,432 a tower
+  const double sa1_data = 524288.0 + 393216 + 2 * (6291456.0 + 524288 + 786432);
+  CHECK(training[0].flops == doctest::Approx(3 * forward[1].flops - sa1_data));
+  // At sa2 the first conv's input is sa1's output, so only the geometric inputs are data
+  // (8192 grouped points, 128 channels): 2 * 8192 * (3 * 128 + 16 + 24) a tower.
+  CHECK(training[1].flops == doctest::Approx(3 * forward[2].flops - 2 * 2.0 * 8192 * (384 + 40)));
+  CHECK(training[3].flops == doctest::Approx(3 * forward[4].flops));
+  double sum = 0;
+  for (const StageCost& s : training) sum += s.flops;
+  CHECK(training_flops(reference_architecture()) == doctest::Approx(sum));
+  // About 1.5 GFLOP a member-sample: 150 member-samples/s asks for about 225 GFLOP/s.
+  CHECK(sum > 1.4e9);
+  CHECK(sum < 1.6e9);
+}
+
 TEST_CASE("farthest point sampling starts at index 0 and picks the farthest point next") {
   // Points on a line at x = 0, 1, 2, 10: from 0 the farthest is 10 (index 3); then the
   // distances to the nearer chosen point are 1 for x = 1 and 2 for x = 2, so x = 2 (index 2).

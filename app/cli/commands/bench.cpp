@@ -311,6 +311,17 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
             {"bound_ms", peak_gflops > 0 ? total_flops / (peak_gflops * 1e6) : 0.0}}}};
 }
 
+// A training rate against the GEMM peak: the FLOPs of a member-sample's step counted from the
+// architecture (policy::training_flops), the rate the peak would allow, and the share of it.
+nlohmann::json training_roofline_json(const policy::Architecture& a, double member_samples_per_s,
+                                      double peak_gflops) {
+  const double flops = policy::training_flops(a);
+  const double bound = peak_gflops > 0 ? peak_gflops * 1e9 / flops : 0.0;
+  return {{"gflop_per_member_sample", flops / 1e9},
+          {"bound_member_samples_per_s", bound},
+          {"of_peak", bound > 0 ? member_samples_per_s / bound : 0.0}};
+}
+
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
 nlohmann::json python_reference(int threads, int members, int repeat) {
   const std::string script = config::source_tree() + "/bench/python_deformernet.py";
@@ -376,6 +387,12 @@ void print_table(const nlohmann::json& out) {
                 << fixed(100 * c["training"]["share"]["forward"].get<double>(), 1) << " / "
                 << fixed(100 * c["training"]["share"]["backward"].get<double>(), 1) << " / "
                 << fixed(100 * c["training"]["share"]["optimizer"].get<double>(), 1) << " % |\n"
+                << "| training at the GEMM peak ("
+                << fixed(c["training"]["roofline"]["gflop_per_member_sample"], 3)
+                << " GFLOP a member-sample) / this run's share of it | "
+                << fixed(c["training"]["roofline"]["bound_member_samples_per_s"], 1)
+                << " member-samples/s / "
+                << fixed(100 * c["training"]["roofline"]["of_peak"].get<double>(), 1) << " % |\n"
                 << "| training, LibTorch operators | "
                 << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
                 << " member-samples/s |\n";
@@ -524,6 +541,8 @@ int run(Args& args) {
       // The same epoch through LibTorch's operators: what the fused kernels buy.
       j["training"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, true);
+      j["training"]["roofline"] =
+          training_roofline_json(a, j["training"]["member_samples_per_s"].get<double>(), peak);
       j["training_libtorch"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, false);
       j["training_fused_over_libtorch"] =
@@ -568,7 +587,10 @@ const Registration reg{
     "                   --train-batch, default 8 (N defaults to 10 batches), in a\n"
     "                   temporary directory, a tenth held out), member-samples/s of the\n"
     "                   median step after 2 warm-up steps (timed apart, with the whole\n"
-    "                   epoch's rate beside); 0: off\n"
+    "                   epoch's rate beside); 0: off. Beside the fused rate: its\n"
+    "                   roofline, the FLOPs of a member-sample's step counted from the\n"
+    "                   architecture (forward, weight and input gradients; no geometry),\n"
+    "                   the rate the run's GEMM peak would allow, and the share reached\n"
     "  Host: both peaks are measured again after each configuration (\"peaks\": their\n"
     "  samples and spread, (max - min) / max); a spread above 5 % marks the run as taken on\n"
     "  an unsteady host, whose figures are good only to about that spread.\n"
