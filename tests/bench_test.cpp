@@ -74,6 +74,8 @@ TEST_CASE("a bench run judges the training rate against the rate its step's arit
   const double peak = j["gemm_peak_gflops"].get<double>();
   const double bound = roof["bound_member_samples_per_s"].get<double>();
   CHECK(bound == doctest::Approx(peak * 1e9 / flop));
-  CHECK(roof["of_peak"].get<double>() ==
-        doctest::Approx(c["training"]["member_samples_per_s"].get<double>() / bound));
+  const double rate = c["training"]["member_samples_per_s"].get<double>();
+  CHECK(roof["of_peak"].get<double>() == doctest::Approx(rate / bound));
+  CHECK(roof["of_fma_peak"].get<double>() ==
+        doctest::Approx(rate * flop / 1e9 / j["fma_peak_gflops"].get<double>()));
 }

@@ -314,12 +314,15 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
 // A training rate against the GEMM peak: the FLOPs of a member-sample's step counted from the
 // architecture (policy::training_flops), the rate the peak would allow, and the share of it.
 nlohmann::json training_roofline_json(const policy::Architecture& a, double member_samples_per_s,
-                                      double peak_gflops) {
+                                      double peak_gflops, double fma_peak_gflops) {
   const double flops = policy::training_flops(a);
   const double bound = peak_gflops > 0 ? peak_gflops * 1e9 / flops : 0.0;
+  const double gflops = member_samples_per_s * flops / 1e9;
   return {{"gflop_per_member_sample", flops / 1e9},
           {"bound_member_samples_per_s", bound},
-          {"of_peak", bound > 0 ? member_samples_per_s / bound : 0.0}};
+          {"gflops", gflops},
+          {"of_peak", bound > 0 ? member_samples_per_s / bound : 0.0},
+          {"of_fma_peak", fma_peak_gflops > 0 ? gflops / fma_peak_gflops : 0.0}};
 }
 
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
@@ -389,10 +392,12 @@ void print_table(const nlohmann::json& out) {
                 << fixed(100 * c["training"]["share"]["optimizer"].get<double>(), 1) << " % |\n"
                 << "| training at the GEMM peak ("
                 << fixed(c["training"]["roofline"]["gflop_per_member_sample"], 3)
-                << " GFLOP a member-sample) / this run's share of it | "
+                << " GFLOP a member-sample) / this run's share of it / of the multiply-add peak | "
                 << fixed(c["training"]["roofline"]["bound_member_samples_per_s"], 1)
                 << " member-samples/s / "
-                << fixed(100 * c["training"]["roofline"]["of_peak"].get<double>(), 1) << " % |\n"
+                << fixed(100 * c["training"]["roofline"]["of_peak"].get<double>(), 1) << " % / "
+                << fixed(100 * c["training"]["roofline"]["of_fma_peak"].get<double>(), 1)
+                << " % |\n"
                 << "| training, LibTorch operators | "
                 << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
                 << " member-samples/s |\n";
@@ -541,8 +546,8 @@ int run(Args& args) {
       // The same epoch through LibTorch's operators: what the fused kernels buy.
       j["training"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, true);
-      j["training"]["roofline"] =
-          training_roofline_json(a, j["training"]["member_samples_per_s"].get<double>(), peak);
+      j["training"]["roofline"] = training_roofline_json(
+          a, j["training"]["member_samples_per_s"].get<double>(), peak, fma_peak);
       j["training_libtorch"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, false);
       j["training_fused_over_libtorch"] =
@@ -591,6 +596,7 @@ const Registration reg{
     "                   roofline, the FLOPs of a member-sample's step counted from the\n"
     "                   architecture (forward, weight and input gradients; no geometry),\n"
     "                   the rate the run's GEMM peak would allow, and the share reached\n"
+    "                   of it and of the multiply-add peak\n"
     "  Host: both peaks are measured again after each configuration (\"peaks\": their\n"
     "  samples and spread, (max - min) / max); a spread above 5 % marks the run as taken on\n"
     "  an unsteady host, whose figures are good only to about that spread.\n"
