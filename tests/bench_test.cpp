@@ -78,4 +78,14 @@ TEST_CASE("a bench run judges the training rate against the rate its step's arit
   CHECK(roof["of_peak"].get<double>() == doctest::Approx(rate / bound));
   CHECK(roof["of_fma_peak"].get<double>() ==
         doctest::Approx(rate * flop / 1e9 / j["fma_peak_gflops"].get<double>()));
+  // And against the same run's batched encoders (the levels of inference).
+  double level_flop = 0, level_s = 0;
+  for (const auto& s : c["roofline"]["batched"]["stages"])
+    if (s["stage"] != "geometry" && s["stage"] != "head") {
+      level_flop += 1e9 * s["gflop"].get<double>();
+      level_s += s["ms"].get<double>() / 1e3;
+    }
+  REQUIRE(level_s > 0);
+  CHECK(roof["over_batched_encoders"].get<double>() ==
+        doctest::Approx(rate * flop / (level_flop / level_s)));
 }

@@ -398,6 +398,9 @@ void print_table(const nlohmann::json& out) {
                 << fixed(100 * c["training"]["roofline"]["of_peak"].get<double>(), 1) << " % / "
                 << fixed(100 * c["training"]["roofline"]["of_fma_peak"].get<double>(), 1)
                 << " % |\n"
+                << "| training's GFLOP/s over the 5 batched encoders' (the same products "
+                   "without gradients) | "
+                << fixed(c["training"]["roofline"]["over_batched_encoders"], 3) << " |\n"
                 << "| training, LibTorch operators | "
                 << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
                 << " member-samples/s |\n";
@@ -548,6 +551,18 @@ int run(Args& args) {
           training_throughput(a, train_members, train_samples, train_batch, threads, true);
       j["training"]["roofline"] = training_roofline_json(
           a, j["training"]["member_samples_per_s"].get<double>(), peak, fma_peak);
+      // Against the same products without their gradients, timed in the same minute: the
+      // host moves this ratio less than either rate (docs/training.md).
+      double level_flop = 0, level_ms = 0;
+      for (const auto& st : j["roofline"]["batched"]["stages"])
+        if (st["stage"] != "geometry" && st["stage"] != "head") {
+          level_flop += st["gflop"].get<double>();
+          level_ms += st["ms"].get<double>();
+        }
+      j["training"]["roofline"]["over_batched_encoders"] =
+          level_ms > 0
+              ? j["training"]["roofline"]["gflops"].get<double>() / (level_flop / (level_ms / 1e3))
+              : 0.0;
       j["training_libtorch"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, false);
       j["training_fused_over_libtorch"] =
@@ -596,7 +611,8 @@ const Registration reg{
     "                   roofline, the FLOPs of a member-sample's step counted from the\n"
     "                   architecture (forward, weight and input gradients; no geometry),\n"
     "                   the rate the run's GEMM peak would allow, and the share reached\n"
-    "                   of it and of the multiply-add peak\n"
+    "                   of it and of the multiply-add peak, and its GFLOP/s over the\n"
+    "                   batched encoders' (the levels of N batched members' inference)\n"
     "  Host: both peaks are measured again after each configuration (\"peaks\": their\n"
     "  samples and spread, (max - min) / max); a spread above 5 % marks the run as taken on\n"
     "  an unsteady host, whose figures are good only to about that spread.\n"
