@@ -254,9 +254,10 @@ PeakSample measure_peaks(const std::string& at, int threads, int gemm_n) {
 
 // (max - min) / max of one peak over the samples.
 double spread(const std::vector<PeakSample>& samples, double PeakSample::*peak) {
-  double lo = 0, hi = 0;
+  if (samples.empty()) return 0.0;
+  double lo = samples.front().*peak, hi = lo;
   for (const PeakSample& s : samples) {
-    lo = lo == 0 ? s.*peak : std::min(lo, s.*peak);
+    lo = std::min(lo, s.*peak);
     hi = std::max(hi, s.*peak);
   }
   return hi > 0 ? (hi - lo) / hi : 0.0;
@@ -551,8 +552,9 @@ int run(Args& args) {
           training_throughput(a, train_members, train_samples, train_batch, threads, true);
       j["training"]["roofline"] = training_roofline_json(
           a, j["training"]["member_samples_per_s"].get<double>(), peak, fma_peak);
-      // Against the same products without their gradients, timed in the same minute: the
-      // host moves this ratio less than either rate (docs/training.md).
+      // Against the same products without their gradients, in the same run: how much of
+      // the inference kernels' rate the training step keeps (on a moving host, a run's
+      // inference and training see different minutes of it: docs/training.md).
       double level_flop = 0, level_ms = 0;
       for (const auto& st : j["roofline"]["batched"]["stages"])
         if (st["stage"] != "geometry" && st["stage"] != "head") {
@@ -614,9 +616,11 @@ const Registration reg{
     "                   of it and of the multiply-add peak, and its GFLOP/s over the\n"
     "                   batched encoders' (the levels of N batched members' inference)\n"
     "  Host: both peaks are measured again after each configuration (\"peaks\": their\n"
-    "  samples and spread, (max - min) / max); a spread above 5 % marks the run as taken on\n"
-    "  an unsteady host, whose figures are good only to about that spread.\n"
-    "  --table          Markdown tables instead of JSON",
+    "  samples and spread, (max - min) / max); a spread above " +
+        fixed(100 * kSteadyPeakSpread, 0) +
+        " % marks the run as taken on\n"
+        "  an unsteady host, whose figures are good only to about that spread.\n"
+        "  --table          Markdown tables instead of JSON",
     run};
 
 }  // namespace
