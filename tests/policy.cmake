@@ -22,6 +22,15 @@ if(TARGET tg_policy)
   if(TARGET knn_test)
     target_include_directories(knn_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
   endif()
+  # The training levels' task hand-out is internal too (src/parallel_tasks.h); it includes
+  # only ATen's parallel header, whose loops need OpenMP as tg_policy's do.
+  tg_test(parallel_tasks LIBS tg_policy ${TORCH_LIBRARIES} LABELS torch TIMEOUT 120)
+  if(TARGET parallel_tasks_test)
+    target_include_directories(parallel_tasks_test PRIVATE ${PROJECT_SOURCE_DIR}/core/policy/src)
+    target_include_directories(parallel_tasks_test SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+    find_package(OpenMP REQUIRED)
+    target_link_libraries(parallel_tasks_test PRIVATE OpenMP::OpenMP_CXX)
+  endif()
   # The kernels' products are internal too (src/gemm.h).
   tg_test(gemm LIBS tg_policy LABELS torch TIMEOUT 120)
   if(TARGET gemm_test)

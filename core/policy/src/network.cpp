@@ -6,6 +6,7 @@
 
 #include "fused.h"
 #include "fused_backward.h"
+#include "parallel_tasks.h"
 #include "tissueguard/core/error.h"
 #include "tissueguard/policy/torch_network.h"
 
@@ -461,21 +462,19 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
       for (long b = 1; b < B; ++b)
         for (long e = 0; e < n; ++e) dst[e] += src[b * stride + e];
     };
-    at::parallel_for(0, M * blocks, 1, [&](long begin, long end) {
-      for (long piece = begin; piece < end; ++piece) {
-        const long m = piece / blocks, k = piece % blocks;
-        linear_weight_grad(pgl + m * B * S * C, pa + m * B * S * CW, B * S, static_cast<int>(CW),
-                           static_cast<int>(C), static_cast<int>(CW * k / blocks),
-                           static_cast<int>(CW * (k + 1) / blocks), psum + lin_w + m * C * CW,
-                           k == 0 ? psum + lin_b + m * C : nullptr);
-        for (std::size_t i = static_cast<std::size_t>(k); i < level_params;
-             i += static_cast<std::size_t>(blocks))
-          sum_clouds(psh + m * B * total + offset[i], total, share_size[i],
-                     psum + M * offset[i] + m * share_size[i]);
-        if (k == blocks - 1) {
-          sum_clouds(pdg + m * B * C, C, C, psum + lin_g + m * C);
-          sum_clouds(pdb + m * B * C, C, C, psum + lin_be + m * C);
-        }
+    parallel_tasks(M * blocks, [&](long piece) {
+      const long m = piece / blocks, k = piece % blocks;
+      linear_weight_grad(pgl + m * B * S * C, pa + m * B * S * CW, B * S, static_cast<int>(CW),
+                         static_cast<int>(C), static_cast<int>(CW * k / blocks),
+                         static_cast<int>(CW * (k + 1) / blocks), psum + lin_w + m * C * CW,
+                         k == 0 ? psum + lin_b + m * C : nullptr);
+      for (std::size_t i = static_cast<std::size_t>(k); i < level_params;
+           i += static_cast<std::size_t>(blocks))
+        sum_clouds(psh + m * B * total + offset[i], total, share_size[i],
+                   psum + M * offset[i] + m * share_size[i]);
+      if (k == blocks - 1) {
+        sum_clouds(pdg + m * B * C, C, C, psum + lin_g + m * C);
+        sum_clouds(pdb + m * B * C, C, C, psum + lin_be + m * C);
       }
     });
     torch::autograd::tensor_list out;
@@ -515,15 +514,13 @@ class FusedLevel : public torch::autograd::Function<FusedLevel> {
   static long clouds_per_piece(long B, long S) { return std::clamp<long>((64 + S - 1) / S, 1, B); }
 
   // fn(m, g0, g1) for every piece of clouds [g0, g1) of member m (clouds_per_piece at a time,
-  // never across members), in parallel.
+  // never across members), in parallel, the pieces handed out one at a time (parallel_tasks).
   template <class Fn>
   static void for_each_piece(long M, long B, long S, const Fn& fn) {
     const long per = clouds_per_piece(B, S), pieces = (B + per - 1) / per;
-    at::parallel_for(0, M * pieces, 1, [&](long begin, long end) {
-      for (long piece = begin; piece < end; ++piece) {
-        const long m = piece / pieces, g0 = m * B + piece % pieces * per;
-        fn(m, g0, std::min(m * B + B, g0 + per));
-      }
+    parallel_tasks(M * pieces, [&](long piece) {
+      const long m = piece / pieces, g0 = m * B + piece % pieces * per;
+      fn(m, g0, std::min(m * B + B, g0 + per));
     });
   }
 
