@@ -827,6 +827,16 @@ void adam_step(torch::optim::Adam& opt) {
     return;
   }
   torch::NoGradGuard no_grad;
+  // Each tensor's coefficients first (its state's step), then every tensor's elements in one
+  // parallel region, in pieces: most of a member's 206 tensors are too small for a region of
+  // their own, and one by one they ran on one thread.
+  struct Update {
+    float *w, *m, *v;
+    const float* g;
+    Tensor grad;  // keeps g alive until its update has run
+    float b1, b2, a1, a2, sqrt_bc2, eps, step_size;
+  };
+  std::vector<Update> updates;
   auto& states = opt.state();
   for (auto& group : opt.param_groups()) {
     const auto& o = static_cast<const torch::optim::AdamOptions&>(group.options());
@@ -846,25 +856,34 @@ void adam_step(torch::optim::Adam& opt) {
       st.step(st.step() + 1);
       const double bc1 = 1 - std::pow(beta1, static_cast<double>(st.step()));
       const double bc2 = 1 - std::pow(beta2, static_cast<double>(st.step()));
-      const float b1 = static_cast<float>(beta1), b2 = static_cast<float>(beta2);
-      const float a1 = static_cast<float>(1 - beta1), a2 = static_cast<float>(1 - beta2);
-      const float sqrt_bc2 = static_cast<float>(std::sqrt(bc2));
-      const float eps = static_cast<float>(o.eps());
-      const float step_size = static_cast<float>(o.lr() / bc1);
-      float* w = p.data_ptr<float>();
-      const float* g = p.grad().data_ptr<float>();
-      float* m = st.exp_avg().data_ptr<float>();
-      float* v = st.exp_avg_sq().data_ptr<float>();
-      at::parallel_for(0, p.numel(), 1 << 15, [&](long begin, long end) {
-        adam_update(w + begin, g + begin, m + begin, v + begin, end - begin, b1, b2, a1, a2,
-                    sqrt_bc2, eps, step_size);
-      });
+      updates.push_back({p.data_ptr<float>(), st.exp_avg().data_ptr<float>(),
+                         st.exp_avg_sq().data_ptr<float>(), p.grad().data_ptr<float>(), p.grad(),
+                         static_cast<float>(beta1), static_cast<float>(beta2),
+                         static_cast<float>(1 - beta1), static_cast<float>(1 - beta2),
+                         static_cast<float>(std::sqrt(bc2)), static_cast<float>(o.eps()),
+                         static_cast<float>(o.lr() / bc1)});
       // Released, as zero_grad(set_to_none) would: the next backward's gradient is then kept
       // as it comes (no zero_ and detach_ in zero_grad, no add_ into it: three operators
       // per tensor, 206 tensors a member).
       p.mutable_grad() = Tensor();
     }
   }
+  // Pieces of at most kPiece elements, never across tensors.
+  constexpr long kPiece = 1L << 14;
+  struct Piece {
+    std::size_t update;
+    long begin, end;
+  };
+  std::vector<Piece> pieces;
+  for (std::size_t u = 0; u < updates.size(); ++u)
+    for (long b = 0, n = updates[u].grad.numel(); b < n; b += kPiece)
+      pieces.push_back({u, b, std::min(n, b + kPiece)});
+  parallel_tasks(static_cast<long>(pieces.size()), [&](long i) {
+    const Piece& pc = pieces[static_cast<std::size_t>(i)];
+    const Update& u = updates[pc.update];
+    adam_update(u.w + pc.begin, u.g + pc.begin, u.m + pc.begin, u.v + pc.begin, pc.end - pc.begin,
+                u.b1, u.b2, u.a1, u.a2, u.sqrt_bc2, u.eps, u.step_size);
+  });
 }
 
 namespace {
