@@ -313,17 +313,28 @@ nlohmann::json roofline_json(const policy::Architecture& a, int members, const T
 }
 
 // A training rate against the GEMM peak: the FLOPs of a member-sample's step counted from the
-// architecture (policy::training_flops), the rate the peak would allow, and the share of it.
+// architecture (policy::training_flops), the rate the peak would allow, and the share of it;
+// and against the same products without their gradients in the same run (the batched
+// encoders' stages: how much of the inference kernels' rate the step keeps; on a moving host
+// a run's inference and training see different minutes of it, docs/training.md).
 nlohmann::json training_roofline_json(const policy::Architecture& a, double member_samples_per_s,
-                                      double peak_gflops, double fma_peak_gflops) {
+                                      double peak_gflops, double fma_peak_gflops,
+                                      const nlohmann::json& batched_stages) {
   const double flops = policy::training_flops(a);
   const double bound = peak_gflops > 0 ? peak_gflops * 1e9 / flops : 0.0;
   const double gflops = member_samples_per_s * flops / 1e9;
+  double level_gflop = 0, level_ms = 0;
+  for (const auto& st : batched_stages)
+    if (st["stage"] != "geometry" && st["stage"] != "head") {
+      level_gflop += st["gflop"].get<double>();
+      level_ms += st["ms"].get<double>();
+    }
   return {{"gflop_per_member_sample", flops / 1e9},
           {"bound_member_samples_per_s", bound},
           {"gflops", gflops},
           {"of_peak", bound > 0 ? member_samples_per_s / bound : 0.0},
-          {"of_fma_peak", fma_peak_gflops > 0 ? gflops / fma_peak_gflops : 0.0}};
+          {"of_fma_peak", fma_peak_gflops > 0 ? gflops / fma_peak_gflops : 0.0},
+          {"over_batched_encoders", level_ms > 0 ? gflops / (level_gflop / (level_ms / 1e3)) : 0.0}};
 }
 
 // The PyTorch DeformerNet of tests/python timed in a child process of this run.
@@ -399,8 +410,8 @@ void print_table(const nlohmann::json& out) {
                 << fixed(100 * c["training"]["roofline"]["of_peak"].get<double>(), 1) << " % / "
                 << fixed(100 * c["training"]["roofline"]["of_fma_peak"].get<double>(), 1)
                 << " % |\n"
-                << "| training's GFLOP/s over the 5 batched encoders' (the same products "
-                   "without gradients) | "
+                << "| training's GFLOP/s over the " << out["members"]
+                << " batched encoders' (the same products without gradients) | "
                 << fixed(c["training"]["roofline"]["over_batched_encoders"], 3) << " |\n"
                 << "| training, LibTorch operators | "
                 << fixed(c["training_libtorch"]["member_samples_per_s"], 1)
@@ -550,21 +561,9 @@ int run(Args& args) {
       // The same epoch through LibTorch's operators: what the fused kernels buy.
       j["training"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, true);
-      j["training"]["roofline"] = training_roofline_json(
-          a, j["training"]["member_samples_per_s"].get<double>(), peak, fma_peak);
-      // Against the same products without their gradients, in the same run: how much of
-      // the inference kernels' rate the training step keeps (on a moving host, a run's
-      // inference and training see different minutes of it: docs/training.md).
-      double level_flop = 0, level_ms = 0;
-      for (const auto& st : j["roofline"]["batched"]["stages"])
-        if (st["stage"] != "geometry" && st["stage"] != "head") {
-          level_flop += st["gflop"].get<double>();
-          level_ms += st["ms"].get<double>();
-        }
-      j["training"]["roofline"]["over_batched_encoders"] =
-          level_ms > 0
-              ? j["training"]["roofline"]["gflops"].get<double>() / (level_flop / (level_ms / 1e3))
-              : 0.0;
+      j["training"]["roofline"] =
+          training_roofline_json(a, j["training"]["member_samples_per_s"].get<double>(), peak,
+                                 fma_peak, j["roofline"]["batched"]["stages"]);
       j["training_libtorch"] =
           training_throughput(a, train_members, train_samples, train_batch, threads, false);
       j["training_fused_over_libtorch"] =
